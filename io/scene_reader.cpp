@@ -1,0 +1,406 @@
+#include "io/scene_reader.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+namespace numfrac {
+namespace {
+
+std::string type_name(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::table: return "a table";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::string: return "the string \"" + std::string(*n.value<std::string_view>()) + "\"";
+    case toml::node_type::integer: return "the integer " + std::to_string(*n.value<std::int64_t>());
+    case toml::node_type::floating_point: {
+      std::ostringstream s;
+      s << "the number " << *n.value<double>();
+      return s.str();
+    }
+    case toml::node_type::boolean: return *n.value<bool>() ? "true" : "false";
+    default: return "a date/time";
+  }
+}
+
+// A table being read: knows its dotted path, which keys were used, and how to word an error.
+class Reader {
+ public:
+  Reader(const toml::table& table, std::string path, const std::string& file)
+      : table_(table), path_(std::move(path)), file_(file) {}
+
+  std::string key_path(std::string_view key) const {
+    return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
+  }
+
+  [[noreturn]] void fail_at(const toml::node* node, std::string_view key, const std::string& what) const {
+    std::ostringstream msg;
+    msg << file_;
+    if (node && node->source().begin.line > 0)
+      msg << ":" << node->source().begin.line;
+    else if (!node && table_.source().begin.line > 0)
+      msg << ":" << table_.source().begin.line;
+    msg << ": key '" << key_path(key) << "': " << what;
+    if (node && node->source().begin.line == 0) msg << " (the value came from --set)";
+    throw InputError(msg.str());
+  }
+
+  const toml::node* find(std::string_view key) {
+    used_.insert(std::string(key));
+    return table_.get(key);
+  }
+  bool has(std::string_view key) const { return table_.contains(key); }
+
+  const toml::node& require(std::string_view key, const std::string& expected) {
+    const toml::node* n = find(key);
+    if (!n) fail_at(nullptr, key, "missing; expected " + expected);
+    return *n;
+  }
+
+  double number(std::string_view key, const std::string& expected, std::optional<double> fallback,
+                bool (*valid)(double)) {
+    const toml::node* n = fallback ? find(key) : &require(key, expected);
+    if (!n) return *fallback;
+    if (!n->is_number()) fail_at(n, key, "expected " + expected + ", got " + type_name(*n));
+    const double v = *n->value<double>();
+    if (!std::isfinite(v) || (valid && !valid(v)))
+      fail_at(n, key, "expected " + expected + ", got " + type_name(*n));
+    return v;
+  }
+
+  std::int64_t integer(std::string_view key, const std::string& expected, std::optional<std::int64_t> fallback,
+                       std::int64_t min_value) {
+    const toml::node* n = fallback ? find(key) : &require(key, expected);
+    if (!n) return *fallback;
+    if (!n->is_integer() || *n->value<std::int64_t>() < min_value)
+      fail_at(n, key, "expected " + expected + ", got " + type_name(*n));
+    return *n->value<std::int64_t>();
+  }
+
+  bool boolean(std::string_view key, bool fallback) {
+    const toml::node* n = find(key);
+    if (!n) return fallback;
+    if (!n->is_boolean()) fail_at(n, key, "expected true or false, got " + type_name(*n));
+    return *n->value<bool>();
+  }
+
+  std::string string(std::string_view key, const std::string& expected, std::optional<std::string> fallback) {
+    const toml::node* n = fallback ? find(key) : &require(key, expected);
+    if (!n) return *fallback;
+    if (!n->is_string()) fail_at(n, key, "expected " + expected + ", got " + type_name(*n));
+    return std::string(*n->value<std::string_view>());
+  }
+
+  // An array of `dim` numbers; z = 0 in 2D.
+  Vec3 vector(std::string_view key, int dim, const std::string& unit, std::optional<Vec3> fallback) {
+    const std::string expected = "an array of " + std::to_string(dim) + " numbers (" + unit + ")";
+    const toml::node* n = fallback ? find(key) : &require(key, expected);
+    if (!n) return *fallback;
+    const toml::array* a = n->as_array();
+    if (!a || a->size() != static_cast<std::size_t>(dim))
+      fail_at(n, key, "expected " + expected + ", got " + type_name(*n) +
+                          (a ? " of " + std::to_string(a->size()) + " elements" : ""));
+    Vec3 v{};
+    for (int k = 0; k < dim; ++k) {
+      const toml::node& e = *a->get(k);
+      if (!e.is_number() || !std::isfinite(*e.value<double>()))
+        fail_at(&e, key, "expected " + expected + "; element " + std::to_string(k) + " is " + type_name(e));
+      v[k] = *e.value<double>();
+    }
+    return v;
+  }
+
+  const toml::table& table(std::string_view key, bool required) {
+    const toml::node* n = required ? &require(key, "a table") : find(key);
+    static const toml::table empty;
+    if (!n) return empty;
+    if (!n->is_table()) fail_at(n, key, "expected a table, got " + type_name(*n));
+    return *n->as_table();
+  }
+
+  // Unknown keys are errors: a misspelt key must never be silently ignored.
+  void finish() const {
+    for (auto&& [k, v] : table_) {
+      if (used_.count(std::string(k.str()))) continue;
+      std::string known;
+      for (const auto& u : used_) known += (known.empty() ? "" : ", ") + u;
+      fail_at(&v, k.str(), "unknown key" + (known.empty() ? std::string() : " (known here: " + known + ")"));
+    }
+  }
+
+  const std::string& path() const { return path_; }
+  const std::string& file() const { return file_; }
+
+ private:
+  const toml::table& table_;
+  std::string path_;
+  const std::string& file_;
+  std::set<std::string> used_;
+};
+
+bool positive(double v) { return v > 0.0; }
+bool non_negative(double v) { return v >= 0.0; }
+
+ShapeSpec read_shape(Reader& parent, std::string_view key, const toml::node& node, int dim,
+                     const std::string& path) {
+  if (!node.is_table())
+    parent.fail_at(&node, key, "expected a shape table such as { type = \"box\", min = [...], max = [...] }, got " +
+                                   type_name(node));
+  Reader r(*node.as_table(), path, parent.file());
+  ShapeSpec s;
+  const std::string type = r.string("type", "\"box\", \"sphere\" (\"disc\" in 2D) or \"cylinder\" (3D)", {});
+  if (type == "box" || type == "rectangle") {
+    s.kind = ShapeSpec::Kind::box;
+    s.min = r.vector("min", dim, "m", {});
+    s.max = r.vector("max", dim, "m", {});
+    for (int k = 0; k < dim; ++k)
+      if (!(s.max[k] > s.min[k])) r.fail_at(r.find("max"), "max", "every component must exceed min's");
+  } else if (type == "sphere" || type == "disc" || type == "circle") {
+    s.kind = ShapeSpec::Kind::sphere;
+    s.center = r.vector("center", dim, "m", {});
+    s.radius = r.number("radius", "a positive number (m)", {}, positive);
+  } else if (type == "cylinder" && dim == 3) {
+    s.kind = ShapeSpec::Kind::cylinder;
+    s.axis_from = r.vector("from", dim, "m", {});
+    s.axis_to = r.vector("to", dim, "m", {});
+    s.radius = r.number("radius", "a positive number (m)", {}, positive);
+    if (norm(s.axis_to - s.axis_from) <= 0.0) r.fail_at(r.find("to"), "to", "must differ from 'from'");
+  } else {
+    r.fail_at(r.find("type"), "type",
+              dim == 2 ? "expected \"box\" (or \"rectangle\") or \"disc\" in 2D, got \"" + type + "\""
+                       : "expected \"box\", \"sphere\" or \"cylinder\", got \"" + type + "\"");
+  }
+  r.finish();
+  return s;
+}
+
+void read_materials(Reader& top, Scene& scene) {
+  const toml::table& mats = top.table("materials", true);
+  if (mats.empty()) top.fail_at(top.find("materials"), "materials", "expected at least one [materials.NAME] table");
+  Reader list(mats, "materials", scene.file);
+  for (auto&& [name, node] : mats) {
+    const toml::table& t = list.table(name.str(), true);
+    Reader r(t, "materials." + std::string(name.str()), scene.file);
+    MaterialSpec m;
+    m.name = std::string(name.str());
+    m.density = r.number("density", "a positive number (kg/m^3)", {}, positive);
+    m.young = r.number("young", "a positive number (Pa)", {}, positive);
+    m.poisson = r.number("poisson", "a number in (-1, 0.5)", {}, [](double v) { return v > -1.0 && v < 0.5; });
+    m.damping = r.number("damping", "a non-negative number (1/s)", 0.0, non_negative);
+    r.finish();
+    scene.materials.push_back(m);
+  }
+  list.finish();
+}
+
+void read_lattice(Reader& top, Scene& scene) {
+  Reader r(top.table("lattice", true), "lattice", scene.file);
+  const int dim = scene.dimension;
+  const std::string type =
+      r.string("type", dim == 2 ? "\"triangular\" (or \"hexagonal\")" : "\"fcc\" or \"simple_cubic\"", {});
+  if (dim == 2 && (type == "triangular" || type == "hexagonal"))
+    scene.lattice.type = LatticeType::triangular;
+  else if (dim == 3 && type == "fcc")
+    scene.lattice.type = LatticeType::fcc;
+  else if (dim == 3 && (type == "simple_cubic" || type == "sc"))
+    scene.lattice.type = LatticeType::simple_cubic;
+  else
+    r.fail_at(r.find("type"), "type",
+              std::string("expected ") + (dim == 2 ? "\"triangular\" or \"hexagonal\" in 2D" : "\"fcc\" or \"simple_cubic\" in 3D") +
+                  ", got \"" + type + "\"");
+  scene.lattice.spacing = r.number("spacing", "a positive number (m)", {}, positive);
+  const std::optional<std::string> only =
+      scene.materials.size() == 1 ? std::optional<std::string>(scene.materials[0].name) : std::nullopt;
+  const std::string mat = r.string("material", "the name of a [materials.NAME] table", only);
+  scene.lattice.material = -1;
+  for (std::size_t m = 0; m < scene.materials.size(); ++m)
+    if (scene.materials[m].name == mat) scene.lattice.material = static_cast<int>(m);
+  if (scene.lattice.material < 0) r.fail_at(r.find("material"), "material", "no material named \"" + mat + "\"");
+  if (dim == 2)
+    scene.lattice.thickness = r.number("thickness", "a positive number (m)", scene.lattice.spacing, positive);
+  r.finish();
+}
+
+void read_geometry(Reader& top, Scene& scene) {
+  const int dim = scene.dimension;
+  Reader r(top.table("geometry", true), "geometry", scene.file);
+  scene.shape = read_shape(r, "shape", r.require("shape", "a shape table"), dim, "geometry.shape");
+  if (const toml::node* sub = r.find("subtract")) {
+    const toml::array* a = sub->as_array();
+    if (!a) r.fail_at(sub, "subtract", "expected an array of shape tables, got " + type_name(*sub));
+    for (std::size_t k = 0; k < a->size(); ++k)
+      scene.subtract.push_back(read_shape(r, "subtract", *a->get(k), dim, "geometry.subtract." + std::to_string(k)));
+  }
+  r.finish();
+}
+
+void read_bonding(Reader& top, Scene& scene) {
+  Reader r(top.table("bonding", false), "bonding", scene.file);
+  scene.bonding.cutoff =
+      r.number("cutoff", "a number in (1, 1.4) (times lattice.spacing)", 1.1, [](double v) { return v > 1.0 && v < 1.4; });
+  const std::string law = r.string("law", "\"shear_beam\"", std::string("shear_beam"));
+  if (law != "shear_beam") r.fail_at(r.find("law"), "law", "expected \"shear_beam\", got \"" + law + "\"");
+  scene.bonding.law = BondLaw::shear_beam;
+  r.finish();
+}
+
+void read_groups(Reader& top, Scene& scene) {
+  const toml::table& groups = top.table("groups", false);
+  Reader list(groups, "groups", scene.file);
+  const int dim = scene.dimension;
+  for (auto&& [name, node] : groups) {
+    const std::string path = "groups." + std::string(name.str());
+    Reader r(list.table(name.str(), true), path, scene.file);
+    GroupSpec g;
+    g.name = std::string(name.str());
+    g.region = read_shape(r, "region", r.require("region", "a shape table"), dim, path + ".region");
+    const bool fixed = r.boolean("fixed", false);
+    const bool has_velocity = r.has("velocity") || r.has("velocity_amplitude");
+    const bool has_force = r.has("force");
+    if (int(fixed) + int(has_velocity) + int(has_force) != 1)
+      r.fail_at(nullptr, "fixed",
+                "a group takes exactly one of: fixed = true, velocity = [...] (with optional velocity_amplitude, "
+                "frequency, phase), force = [...]");
+    if (fixed) {
+      g.kind = GroupSpec::Kind::fixed;
+    } else if (has_velocity) {
+      g.kind = GroupSpec::Kind::velocity;
+      g.velocity = r.vector("velocity", dim, "m/s", Vec3{});
+      g.velocity_amplitude = r.vector("velocity_amplitude", dim, "m/s", Vec3{});
+      const bool sinusoidal = norm(g.velocity_amplitude) > 0.0;
+      g.frequency = r.number("frequency", "a positive number (Hz)", sinusoidal ? std::nullopt : std::optional<double>(0.0),
+                             positive);
+      g.phase = r.number("phase", "a number (rad)", 0.0, nullptr);
+    } else {
+      g.kind = GroupSpec::Kind::force;
+      g.force = r.vector("force", dim, "N, total on the group", {});
+    }
+    r.finish();
+    scene.groups.push_back(g);
+  }
+  if (scene.groups.size() > 32) list.fail_at(nullptr, scene.groups[32].name, "at most 32 groups");
+  list.finish();
+}
+
+void read_time(Reader& top, Scene& scene) {
+  Reader r(top.table("time", true), "time", scene.file);
+  const toml::node& dt = r.require("dt", "\"auto\" or a positive number (s)");
+  if (dt.is_string() && *dt.value<std::string_view>() == "auto") {
+    scene.time.dt.reset();
+  } else if (dt.is_number() && *dt.value<double>() > 0.0 && std::isfinite(*dt.value<double>())) {
+    scene.time.dt = *dt.value<double>();
+  } else {
+    r.fail_at(&dt, "dt", "expected \"auto\" or a positive number (s), got " + type_name(dt));
+  }
+  scene.time.safety = r.number("safety", "a number in (0, 1] (fraction of the critical step)", 0.5,
+                               [](double v) { return v > 0.0 && v <= 1.0; });
+  if (r.has("end_time") == r.has("steps"))
+    r.fail_at(nullptr, "end_time", "give exactly one of end_time (s) and steps");
+  if (r.has("end_time")) scene.time.end_time = r.number("end_time", "a positive number (s)", {}, positive);
+  if (r.has("steps")) scene.time.steps = r.integer("steps", "a positive integer", {}, 1);
+  r.finish();
+}
+
+void read_output(Reader& top, Scene& scene) {
+  Reader r(top.table("output", false), "output", scene.file);
+  scene.output.snapshot_every = r.integer("snapshot_every", "a positive integer (steps)", 0, 1);
+  scene.output.diagnostics_every = r.integer("diagnostics_every", "a positive integer (steps)", 0, 1);
+  scene.output.snapshots = r.boolean("snapshots", true);
+  scene.output.progress_seconds = r.number("progress_seconds", "a positive number (s)", 2.0, positive);
+  r.finish();
+}
+
+// --set key.path=value: replaces (or adds) one value in the parsed tree.
+void apply_override(toml::table& root, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError("command line: --set '" + assignment + "': expected key.path=value");
+  const std::string path = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  toml::table parsed;
+  try {
+    parsed = toml::parse("value = " + text);
+  } catch (const toml::parse_error&) {
+    parsed = toml::table{};
+    parsed.insert("value", text);
+  }
+  std::vector<std::string> parts;
+  std::stringstream ss(path);
+  for (std::string part; std::getline(ss, part, '.');) {
+    if (part.empty()) throw InputError("command line: --set '" + assignment + "': empty component in key path");
+    parts.push_back(part);
+  }
+  toml::node* here = &root;
+  for (std::size_t k = 0; k + 1 < parts.size(); ++k) {
+    if (toml::table* t = here->as_table()) {
+      if (!t->contains(parts[k])) t->insert(parts[k], toml::table{});
+      here = t->get(parts[k]);
+    } else if (toml::array* a = here->as_array()) {
+      const std::size_t index = std::strtoul(parts[k].c_str(), nullptr, 10);
+      if (index >= a->size())
+        throw InputError("command line: --set '" + assignment + "': index " + parts[k] + " out of range");
+      here = a->get(index);
+    } else {
+      throw InputError("command line: --set '" + assignment + "': '" + parts[k] + "' is not a table");
+    }
+  }
+  toml::node* value = parsed.get("value");
+  if (toml::table* t = here->as_table()) {
+    t->insert_or_assign(parts.back(), std::move(*value));
+  } else if (toml::array* a = here->as_array()) {
+    const std::size_t index = std::strtoul(parts.back().c_str(), nullptr, 10);
+    if (index >= a->size())
+      throw InputError("command line: --set '" + assignment + "': index " + parts.back() + " out of range");
+    a->replace(a->begin() + static_cast<std::ptrdiff_t>(index), std::move(*value));
+  } else {
+    throw InputError("command line: --set '" + assignment + "': the parent of '" + parts.back() + "' is not a table");
+  }
+}
+
+Scene read_scene(toml::table& root, const std::string& name, const std::vector<std::string>& overrides) {
+  for (const auto& o : overrides) apply_override(root, o);
+  Scene scene;
+  scene.file = name;
+  Reader top(root, "", scene.file);
+  scene.dimension = static_cast<int>(top.integer("dimension", "2 or 3", {}, 2));
+  if (scene.dimension != 2 && scene.dimension != 3)
+    top.fail_at(top.find("dimension"), "dimension", "expected 2 or 3, got " + std::to_string(scene.dimension));
+  read_materials(top, scene);
+  read_lattice(top, scene);
+  read_geometry(top, scene);
+  read_bonding(top, scene);
+  read_groups(top, scene);
+  scene.gravity = top.vector("gravity", scene.dimension, "m/s^2", Vec3{});
+  read_time(top, scene);
+  read_output(top, scene);
+  top.finish();
+  return scene;
+}
+
+}  // namespace
+
+Scene read_scene_text(const std::string& text, const std::string& name, const std::vector<std::string>& overrides) {
+  toml::table root;
+  try {
+    root = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream msg;
+    msg << name << ":" << e.source().begin.line << ":" << e.source().begin.column << ": not valid TOML: "
+        << e.description();
+    throw InputError(msg.str());
+  }
+  return read_scene(root, name, overrides);
+}
+
+Scene read_scene_file(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the scene file (does it exist and is it readable?)");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return read_scene_text(text.str(), path, overrides);
+}
+
+}  // namespace numfrac

@@ -1,0 +1,20 @@
+// Reads a scene file (TOML) into a validated Scene. Every error is an InputError naming the file, the key
+// (and line when the file gives one) and what was expected; unknown keys are errors.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "scene/scene.hpp"
+
+namespace numfrac {
+
+// overrides: "key.path=value" strings (the command line's --set), applied before validation. value is
+// read as a TOML value (number, bool, array, quoted string); anything else is taken as a bare string.
+Scene read_scene_file(const std::string& path, const std::vector<std::string>& overrides = {});
+
+// The same from TOML text already in memory; `name` is used in messages in place of a file name.
+Scene read_scene_text(const std::string& text, const std::string& name,
+                      const std::vector<std::string>& overrides = {});
+
+}  // namespace numfrac

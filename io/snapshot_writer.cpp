@@ -1,0 +1,612 @@
+#include "io/snapshot_writer.hpp"
+
+#include <hdf5.h>
+
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <system_error>
+#include <utility>
+
+namespace numfrac {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kFormatAttribute = "format";
+constexpr const char* kFormatName = "numfrac-snapshots-1";
+constexpr const char* kH5FileName = "snapshots.h5";
+constexpr const char* kXdmfFileName = "snapshots.xdmf";
+constexpr const char* kXdmfTempSuffix = ".tmp";
+
+// Row numbers 0..N-1 of a snapshot: the explicit Polyvertex connectivity. XDMF 2 readers generate it when the
+// Topology has no DataItem, XDMF 3 readers (ParaView's Xdmf3 reader) do not and would show no cells.
+constexpr const char* kParticleIndexDataset = "particle_index";
+
+// HDF5 keeps an error stack per thread; its innermost entry is the most specific (it carries errno and the
+// file name for I/O failures), so that is what goes into our exception messages.
+std::string take_hdf5_error_detail() {
+  std::string detail;
+  const auto innermost = [](unsigned n, const H5E_error2_t* error, void* out) -> herr_t {
+    if (n == 0 && error->desc != nullptr) *static_cast<std::string*>(out) = error->desc;
+    return 0;
+  };
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, innermost, &detail);
+  H5Eclear2(H5E_DEFAULT);
+  return detail;
+}
+
+[[noreturn]] void fail(const std::string& file, const std::string& what) {
+  const std::string detail = take_hdf5_error_detail();
+  throw std::runtime_error(file + ": " + what + (detail.empty() ? "" : " (HDF5: " + detail + ")"));
+}
+
+// We report failures ourselves, as exceptions; HDF5's default handler would also print the stack to stderr.
+void silence_hdf5_error_printing() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+
+// Owns one HDF5 identifier; closes it on destruction, ignoring the result (release paths must not throw).
+class Handle {
+ public:
+  using Closer = herr_t (*)(hid_t);
+
+  Handle() = default;
+  Handle(hid_t id, Closer closer) : id_(id), closer_(closer) {}
+  ~Handle() { close(); }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  Handle(Handle&& other) noexcept : id_(std::exchange(other.id_, H5I_INVALID_HID)), closer_(other.closer_) {}
+  Handle& operator=(Handle&& other) noexcept {
+    if (this != &other) {
+      close();
+      id_ = std::exchange(other.id_, H5I_INVALID_HID);
+      closer_ = other.closer_;
+    }
+    return *this;
+  }
+
+  hid_t get() const { return id_; }
+  bool valid() const { return id_ >= 0; }
+
+  // Closes now and reports whether HDF5 managed to (for the file, where a failed close loses data).
+  bool close() {
+    if (!valid()) return true;
+    const herr_t status = closer_(id_);
+    id_ = H5I_INVALID_HID;
+    return status >= 0;
+  }
+
+ private:
+  hid_t id_ = H5I_INVALID_HID;
+  Closer closer_ = nullptr;
+};
+
+Handle checked(hid_t id, Handle::Closer closer, const std::string& file, const std::string& what) {
+  if (id < 0) fail(file, what);
+  return Handle(id, closer);
+}
+
+void check(herr_t status, const std::string& file, const std::string& what) {
+  if (status < 0) fail(file, what);
+}
+
+// Element types: little-endian fixed-width in the file (portable), native in memory (HDF5 converts).
+template <class T>
+struct H5Types;
+template <>
+struct H5Types<double> {
+  static hid_t file() { return H5T_IEEE_F64LE; }
+  static hid_t memory() { return H5T_NATIVE_DOUBLE; }
+  static constexpr const char* xdmf = R"(NumberType="Float" Precision="8")";
+};
+template <>
+struct H5Types<std::int64_t> {
+  static hid_t file() { return H5T_STD_I64LE; }
+  static hid_t memory() { return H5T_NATIVE_INT64; }
+  static constexpr const char* xdmf = R"(NumberType="Int" Precision="8")";
+};
+template <>
+struct H5Types<std::int32_t> {
+  static hid_t file() { return H5T_STD_I32LE; }
+  static hid_t memory() { return H5T_NATIVE_INT32; }
+  static constexpr const char* xdmf = R"(NumberType="Int" Precision="4")";
+};
+
+std::string group_name(std::size_t index) {
+  char name[32];
+  std::snprintf(name, sizeof name, "snapshot_%06zu", index);
+  return name;
+}
+
+// Shortest text that reads back as the same double, so XDMF times match the HDF5 ones exactly.
+std::string exact_text(double value) {
+  std::array<char, 64> buffer{};
+  const auto result = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
+  return std::string(buffer.data(), result.ptr);
+}
+
+template <class T>
+void write_scalar_attribute(hid_t object, const char* name, T value, const std::string& file,
+                            const std::string& where) {
+  const std::string what = "cannot write attribute '" + std::string(name) + "' of " + where;
+  Handle space = checked(H5Screate(H5S_SCALAR), H5Sclose, file, what);
+  Handle attribute = checked(H5Acreate2(object, name, H5Types<T>::file(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+                             H5Aclose, file, what);
+  check(H5Awrite(attribute.get(), H5Types<T>::memory(), &value), file, what);
+}
+
+void write_string_attribute(hid_t object, const char* name, const std::string& value, const std::string& file) {
+  const std::string what = "cannot write attribute '" + std::string(name) + "'";
+  Handle type = checked(H5Tcopy(H5T_C_S1), H5Tclose, file, what);
+  check(H5Tset_size(type.get(), value.size()), file, what);
+  check(H5Tset_strpad(type.get(), H5T_STR_NULLPAD), file, what);
+  Handle space = checked(H5Screate(H5S_SCALAR), H5Sclose, file, what);
+  Handle attribute =
+      checked(H5Acreate2(object, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose, file, what);
+  check(H5Awrite(attribute.get(), type.get(), value.data()), file, what);
+}
+
+// Writes a rows x columns dataset (columns == 0: one-dimensional). Zero rows gives a valid empty dataset.
+template <class T>
+void write_dataset(hid_t group, const std::string& path, const std::vector<T>& values, std::size_t rows,
+                   std::size_t columns, const std::string& file) {
+  const std::string what = "cannot write dataset " + path;
+  const std::array<hsize_t, 2> dims{rows, columns};
+  Handle space = checked(H5Screate_simple(columns == 0 ? 1 : 2, dims.data(), nullptr), H5Sclose, file, what);
+  const std::string name = path.substr(path.rfind('/') + 1);
+  Handle dataset = checked(
+      H5Dcreate2(group, name.c_str(), H5Types<T>::file(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+      H5Dclose, file, what);
+  if (!values.empty())
+    check(H5Dwrite(dataset.get(), H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), file,
+          what);
+}
+
+void validate(const SnapshotData& s) {
+  const auto bad = [&](const std::string& what) {
+    throw std::invalid_argument("snapshot of step " + std::to_string(s.step) + ": " + what);
+  };
+  if (s.dimension != 2 && s.dimension != 3) bad("dimension must be 2 or 3, not " + std::to_string(s.dimension));
+  if (!std::isfinite(s.time)) bad("time is not finite");
+  const std::size_t n = s.global_id.size();
+  const std::size_t orientation_width = s.dimension == 2 ? 1 : 4;
+  const auto expect = [&](const char* field, std::size_t actual, std::size_t expected) {
+    if (actual != expected)
+      bad(std::string(field) + " has " + std::to_string(actual) + " values, expected " + std::to_string(expected) +
+          " for " + std::to_string(n) + " particles");
+  };
+  expect("position", s.position.size(), 3 * n);
+  expect("velocity", s.velocity.size(), 3 * n);
+  expect("displacement", s.displacement.size(), 3 * n);
+  expect("orientation", s.orientation.size(), orientation_width * n);
+  expect("broken_bonds", s.broken_bonds.size(), n);
+  if (s.bonds.size() % 2 != 0) bad("bonds has an odd number of particle indices");
+  for (const std::int64_t row : s.bonds)
+    if (row < 0 || static_cast<std::size_t>(row) >= n)
+      bad("bond end " + std::to_string(row) + " is not a particle row (0.." + std::to_string(n) + ")");
+}
+
+// A Uniform grid's DataItem referencing one dataset of snapshots.h5.
+template <class T>
+std::string data_item(const std::string& dims, const std::string& path) {
+  return "<DataItem Dimensions=\"" + dims + "\" " + H5Types<T>::xdmf + " Format=\"HDF\">" + kH5FileName + ":" +
+         path + "</DataItem>";
+}
+
+template <class T>
+std::string xdmf_attribute(const char* name, const char* type, const std::string& dims, const std::string& path) {
+  return std::string("          <Attribute Name=\"") + name + "\" AttributeType=\"" + type + "\" Center=\"Node\">\n" +
+         "            " + data_item<T>(dims, path) + "\n          </Attribute>\n";
+}
+
+// What the XDMF file needs to know about one stored snapshot; the datasets shared with an earlier snapshot are
+// referenced by the path that really holds them.
+struct StoredSnapshot {
+  std::string group;
+  double time = 0.0;
+  int dimension = 3;
+  std::size_t particles = 0;
+  std::size_t bonds = 0;
+  std::string particle_index_path;
+  std::string bonds_path;
+};
+
+std::string xdmf_fragment(const StoredSnapshot& s) {
+  const std::string n = std::to_string(s.particles);
+  const std::string vectors = n + " 3";
+  const std::string base = "/" + s.group + "/";
+  std::ostringstream out;
+  out << "      <Grid Name=\"" << s.group << "\" GridType=\"Collection\" CollectionType=\"Spatial\">\n"
+      << "        <Time Value=\"" << exact_text(s.time) << "\"/>\n";
+  // ParaView cannot build a grid from zero points, so an empty snapshot is an empty collection.
+  if (s.particles > 0) {
+    const std::string geometry = "          <Geometry GeometryType=\"XYZ\">\n            " +
+                                 data_item<double>(vectors, base + "position") + "\n          </Geometry>\n";
+    out << "        <Grid Name=\"particles\" GridType=\"Uniform\">\n"
+        << "          <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n << "\" NodesPerElement=\"1\">\n"
+        << "            " << data_item<std::int64_t>(n, s.particle_index_path) << "\n"
+        << "          </Topology>\n"
+        << geometry << xdmf_attribute<double>("velocity", "Vector", vectors, base + "velocity")
+        << xdmf_attribute<double>("displacement", "Vector", vectors, base + "displacement")
+        << (s.dimension == 2 ? xdmf_attribute<double>("orientation", "Scalar", n, base + "orientation")
+                             : xdmf_attribute<double>("orientation", "Matrix", n + " 4", base + "orientation"))
+        << xdmf_attribute<std::int32_t>("broken_bonds", "Scalar", n, base + "broken_bonds")
+        << xdmf_attribute<std::int64_t>("global_id", "Scalar", n, base + "global_id") << "        </Grid>\n";
+    if (s.bonds > 0) {
+      const std::string m = std::to_string(s.bonds);
+      out << "        <Grid Name=\"bonds\" GridType=\"Uniform\">\n"
+          << "          <Topology TopologyType=\"Polyline\" NumberOfElements=\"" << m << "\" NodesPerElement=\"2\">\n"
+          << "            " << data_item<std::int64_t>(m + " 2", s.bonds_path) << "\n"
+          << "          </Topology>\n"
+          << geometry << "        </Grid>\n";
+    }
+  }
+  out << "      </Grid>\n";
+  return out.str();
+}
+
+// Opens a snapshots file for reading and checks it is one of ours.
+Handle open_snapshot_file(const std::string& h5_file) {
+  silence_hdf5_error_printing();
+  std::error_code ec;
+  if (!fs::is_regular_file(h5_file, ec)) throw std::runtime_error(h5_file + ": no such snapshot file");
+  const htri_t is_hdf5 = H5Fis_hdf5(h5_file.c_str());
+  if (is_hdf5 < 0) fail(h5_file, "cannot be read");
+  if (is_hdf5 == 0) {
+    H5Eclear2(H5E_DEFAULT);
+    throw std::runtime_error(h5_file + ": not an HDF5 file (corrupt or not a numfrac snapshot file)");
+  }
+  Handle file = checked(H5Fopen(h5_file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, h5_file,
+                        "cannot open HDF5 file (corrupt?)");
+
+  const std::string not_ours = "not a numfrac snapshot file: ";
+  const htri_t has_format = H5Aexists(file.get(), kFormatAttribute);
+  if (has_format < 0) fail(h5_file, "cannot read the root attributes (corrupt?)");
+  if (has_format == 0) throw std::runtime_error(h5_file + ": " + not_ours + "no root attribute 'format'");
+  const std::string what = "cannot read the root attribute 'format'";
+  Handle attribute = checked(H5Aopen(file.get(), kFormatAttribute, H5P_DEFAULT), H5Aclose, h5_file, what);
+  Handle type = checked(H5Aget_type(attribute.get()), H5Tclose, h5_file, what);
+  if (H5Tget_class(type.get()) != H5T_STRING)
+    throw std::runtime_error(h5_file + ": " + not_ours + "root attribute 'format' is not a string");
+  std::string format;
+  const htri_t variable = H5Tis_variable_str(type.get());
+  if (variable < 0) fail(h5_file, what);
+  if (variable > 0) {
+    char* text = nullptr;
+    Handle memory_type = checked(H5Tcopy(H5T_C_S1), H5Tclose, h5_file, what);
+    check(H5Tset_size(memory_type.get(), H5T_VARIABLE), h5_file, what);
+    check(H5Aread(attribute.get(), memory_type.get(), &text), h5_file, what);
+    if (text != nullptr) format = text;
+    H5free_memory(text);
+  } else {
+    const std::size_t size = H5Tget_size(type.get());
+    if (size == 0) fail(h5_file, what);
+    std::string buffer(size, '\0');
+    check(H5Aread(attribute.get(), type.get(), buffer.data()), h5_file, what);
+    format = buffer.substr(0, buffer.find('\0'));
+  }
+  if (format != kFormatName)
+    throw std::runtime_error(h5_file + ": " + not_ours + "format is '" + format + "', expected '" + kFormatName +
+                             "'");
+  return file;
+}
+
+std::size_t count_snapshots(hid_t file, const std::string& h5_file) {
+  std::size_t count = 0;
+  for (;; ++count) {
+    const htri_t exists = H5Lexists(file, group_name(count).c_str(), H5P_DEFAULT);
+    if (exists < 0) fail(h5_file, "cannot list the snapshot groups (corrupt?)");
+    if (exists == 0) return count;
+  }
+}
+
+template <class T>
+T read_scalar_attribute(hid_t group, const char* name, const std::string& file, const std::string& where) {
+  const htri_t exists = H5Aexists(group, name);
+  if (exists < 0) fail(file, "cannot read the attributes of " + where);
+  if (exists == 0)
+    throw std::runtime_error(file + ": " + where + " has no attribute '" + name + "' (incomplete snapshot?)");
+  const std::string what = "cannot read attribute '" + std::string(name) + "' of " + where;
+  Handle attribute = checked(H5Aopen(group, name, H5P_DEFAULT), H5Aclose, file, what);
+  Handle space = checked(H5Aget_space(attribute.get()), H5Sclose, file, what);
+  if (H5Sget_simple_extent_npoints(space.get()) != 1)
+    throw std::runtime_error(file + ": attribute '" + name + "' of " + where + " is not a single value");
+  T value{};
+  check(H5Aread(attribute.get(), H5Types<T>::memory(), &value), file, what);
+  return value;
+}
+
+// Reads a dataset and checks its shape: `columns` == 0 for one-dimensional, `rows` < 0 to accept any count.
+template <class T>
+std::vector<T> read_dataset(hid_t group, const std::string& group_path, const char* name, long long rows,
+                            std::size_t columns, const std::string& file, std::size_t* rows_read = nullptr) {
+  const std::string path = group_path + "/" + name;
+  const htri_t exists = H5Lexists(group, name, H5P_DEFAULT);
+  if (exists < 0) fail(file, "cannot look up dataset " + path);
+  if (exists == 0) throw std::runtime_error(file + ": dataset " + path + " is missing (incomplete snapshot?)");
+  const std::string what = "cannot read dataset " + path;
+  Handle dataset = checked(H5Dopen2(group, name, H5P_DEFAULT), H5Dclose, file, what + " (dangling link?)");
+  Handle space = checked(H5Dget_space(dataset.get()), H5Sclose, file, what);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0) fail(file, what);
+  std::array<hsize_t, 2> dims{0, 0};
+  const int expected_rank = columns == 0 ? 1 : 2;
+  if (rank != expected_rank ||
+      H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0 || (columns != 0 && dims[1] != columns) ||
+      (rows >= 0 && dims[0] != static_cast<hsize_t>(rows))) {
+    H5Eclear2(H5E_DEFAULT);
+    std::string expected = (rows >= 0 ? std::to_string(rows) : std::string("M"));
+    if (columns != 0) expected += " x " + std::to_string(columns);
+    throw std::runtime_error(file + ": dataset " + path + " has the wrong shape (expected " + expected + ")");
+  }
+  std::vector<T> values(static_cast<std::size_t>(dims[0]) * (columns == 0 ? 1 : columns));
+  if (!values.empty())
+    check(H5Dread(dataset.get(), H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), file, what);
+  if (rows_read != nullptr) *rows_read = static_cast<std::size_t>(dims[0]);
+  return values;
+}
+
+}  // namespace
+
+template <int D>
+SnapshotData make_snapshot(const Particles<D>& p, const Bonds<D>& b, std::int64_t step, double time) {
+  SnapshotData s;
+  s.step = step;
+  s.time = time;
+  s.dimension = D;
+  const std::size_t n = p.n_owned;
+  s.global_id.assign(p.global_id.begin(), p.global_id.begin() + static_cast<std::ptrdiff_t>(n));
+  s.position.reserve(3 * n);
+  s.velocity.reserve(3 * n);
+  s.displacement.reserve(3 * n);
+  s.orientation.reserve((D == 2 ? 1 : 4) * n);
+  for (std::size_t k = 0; k < n; ++k) {
+    for (int c = 0; c < 3; ++c) {
+      const bool in_plane = c < D;  // 2D vectors get z = 0
+      s.position.push_back(in_plane ? p.position[k][c] : 0.0);
+      s.velocity.push_back(in_plane ? p.velocity[k][c] : 0.0);
+      s.displacement.push_back(in_plane ? p.position[k][c] - p.initial_position[k][c] : 0.0);
+    }
+    if constexpr (D == 2) {
+      s.orientation.push_back(p.orientation[k]);
+    } else {
+      const Quat& q = p.orientation[k];
+      s.orientation.insert(s.orientation.end(), {q.w, q.x, q.y, q.z});
+    }
+  }
+
+  // Ghost rows are another rank's particles: a bond reaching one is that rank's to draw, but a broken bond
+  // still counts towards the owned end.
+  s.broken_bonds.assign(n, 0);
+  const auto owned = [n](std::int32_t row) { return row >= 0 && static_cast<std::size_t>(row) < n; };
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    const std::int32_t i = b.i[k], j = b.j[k];
+    if (b.alive[k] == 0) {
+      if (owned(i)) ++s.broken_bonds[static_cast<std::size_t>(i)];
+      if (owned(j)) ++s.broken_bonds[static_cast<std::size_t>(j)];
+    } else if (owned(i) && owned(j)) {
+      s.bonds.push_back(i);
+      s.bonds.push_back(j);
+    }
+  }
+  return s;
+}
+
+template SnapshotData make_snapshot<2>(const Particles<2>&, const Bonds<2>&, std::int64_t, double);
+template SnapshotData make_snapshot<3>(const Particles<3>&, const Bonds<3>&, std::int64_t, double);
+
+struct SnapshotWriter::Impl {
+  std::string h5_path;
+  std::string xdmf_path;
+  Handle file;
+  std::vector<StoredSnapshot> stored;
+  std::vector<std::string> xdmf_fragments;  // one per stored snapshot, so a rewrite only concatenates
+
+  // Connectivity of the last snapshot that wrote its own, to detect an unchanged one and link to it instead.
+  std::vector<std::int64_t> last_bonds;
+  std::string last_bonds_path;
+  std::size_t last_particle_count = 0;
+  std::string last_particle_index_path;
+
+  void write_snapshot(const SnapshotData& s, const std::string& group_path, StoredSnapshot& record);
+  void link_or_write_shared(hid_t group, const std::string& group_path, StoredSnapshot& record,
+                            const SnapshotData& s);
+  void rewrite_xdmf() const;
+};
+
+void SnapshotWriter::Impl::write_snapshot(const SnapshotData& s, const std::string& group_path,
+                                          StoredSnapshot& record) {
+  Handle group = checked(H5Gcreate2(file.get(), group_path.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                         H5Gclose, h5_path, "cannot create group " + group_path);
+  const std::size_t n = s.global_id.size();
+  write_dataset(group.get(), group_path + "/global_id", s.global_id, n, 0, h5_path);
+  write_dataset(group.get(), group_path + "/position", s.position, n, 3, h5_path);
+  write_dataset(group.get(), group_path + "/velocity", s.velocity, n, 3, h5_path);
+  write_dataset(group.get(), group_path + "/displacement", s.displacement, n, 3, h5_path);
+  write_dataset(group.get(), group_path + "/orientation", s.orientation, n, s.dimension == 2 ? 0 : 4, h5_path);
+  write_dataset(group.get(), group_path + "/broken_bonds", s.broken_bonds, n, 0, h5_path);
+  link_or_write_shared(group.get(), group_path, record, s);
+  // Attributes last: a group without them was interrupted mid-write, and read_snapshot says so.
+  write_scalar_attribute<std::int64_t>(group.get(), "step", s.step, h5_path, group_path);
+  write_scalar_attribute<double>(group.get(), "time", s.time, h5_path, group_path);
+  write_scalar_attribute<std::int32_t>(group.get(), "dimension", s.dimension, h5_path, group_path);
+}
+
+// Bond connectivity (and the particle row index) rarely changes between snapshots but can be large: an unchanged
+// one becomes a soft link to the dataset that holds it, which HDF5 readers (and read_snapshot) follow unaided.
+void SnapshotWriter::Impl::link_or_write_shared(hid_t group, const std::string& group_path,
+                                                StoredSnapshot& record, const SnapshotData& s) {
+  const std::size_t n = s.global_id.size();
+  const std::size_t m = s.bonds.size() / 2;
+  if (!last_particle_index_path.empty() && last_particle_count == n) {
+    check(H5Lcreate_soft(last_particle_index_path.c_str(), group, kParticleIndexDataset, H5P_DEFAULT, H5P_DEFAULT),
+          h5_path, "cannot link " + group_path + "/" + kParticleIndexDataset);
+    record.particle_index_path = last_particle_index_path;
+  } else {
+    std::vector<std::int64_t> rows(n);
+    for (std::size_t k = 0; k < n; ++k) rows[k] = static_cast<std::int64_t>(k);
+    record.particle_index_path = group_path + "/" + kParticleIndexDataset;
+    write_dataset(group, record.particle_index_path, rows, n, 0, h5_path);
+  }
+  if (!last_bonds_path.empty() && last_bonds == s.bonds) {
+    check(H5Lcreate_soft(last_bonds_path.c_str(), group, "bonds", H5P_DEFAULT, H5P_DEFAULT), h5_path,
+          "cannot link " + group_path + "/bonds");
+    record.bonds_path = last_bonds_path;
+  } else {
+    record.bonds_path = group_path + "/bonds";
+    write_dataset(group, record.bonds_path, s.bonds, m, 2, h5_path);
+  }
+}
+
+void SnapshotWriter::Impl::rewrite_xdmf() const {
+  std::string text =
+      "<?xml version=\"1.0\" ?>\n"
+      "<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n"
+      "<Xdmf Version=\"3.0\" xmlns:xi=\"http://www.w3.org/2001/XInclude\">\n"
+      "  <Domain>\n"
+      "    <Grid Name=\"numfrac\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  for (const std::string& fragment : xdmf_fragments) text += fragment;
+  text +=
+      "    </Grid>\n"
+      "  </Domain>\n"
+      "</Xdmf>\n";
+
+  // Written under a temporary name and renamed over the old file (atomic on POSIX), so a reader never sees a
+  // half-written XDMF and a failure leaves the previous one intact.
+  const std::string temp_path = xdmf_path + kXdmfTempSuffix;
+  {
+    std::ofstream out(temp_path, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(temp_path + ": cannot open for writing");
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.close();
+    if (!out) {
+      std::error_code ignored;
+      fs::remove(temp_path, ignored);
+      throw std::runtime_error(temp_path + ": write failed (disk full?)");
+    }
+  }
+  std::error_code ec;
+  fs::rename(temp_path, xdmf_path, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(temp_path, ignored);
+    throw std::runtime_error(xdmf_path + ": cannot replace with " + temp_path + ": " + ec.message());
+  }
+}
+
+SnapshotWriter::SnapshotWriter(const std::string& directory) : impl_(std::make_unique<Impl>()) {
+  silence_hdf5_error_printing();
+  const fs::path dir(directory);
+  impl_->h5_path = (dir / kH5FileName).string();
+  impl_->xdmf_path = (dir / kXdmfFileName).string();
+
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir, ec))
+    throw std::runtime_error(directory + ": cannot create the snapshot directory" +
+                             (ec ? ": " + ec.message() : std::string(" (a file has that name)")));
+  // A previous run's XDMF would point into the snapshots.h5 we are about to truncate.
+  fs::remove(impl_->xdmf_path, ec);
+  if (ec) throw std::runtime_error(impl_->xdmf_path + ": cannot remove the previous run's file: " + ec.message());
+
+  impl_->file = checked(H5Fcreate(impl_->h5_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
+                        impl_->h5_path, "cannot create HDF5 file");
+  write_string_attribute(impl_->file.get(), kFormatAttribute, kFormatName, impl_->h5_path);
+  check(H5Fflush(impl_->file.get(), H5F_SCOPE_LOCAL), impl_->h5_path, "cannot flush");
+}
+
+SnapshotWriter::~SnapshotWriter() {
+  try {
+    close();
+  } catch (...) {
+    // Nothing sensible to do with a close failure while unwinding or tearing down; close() reports it.
+  }
+}
+
+void SnapshotWriter::write(const SnapshotData& snapshot) {
+  Impl& w = *impl_;
+  if (!w.file.valid()) throw std::runtime_error(w.h5_path + ": snapshot written after the writer was closed");
+  validate(snapshot);
+
+  StoredSnapshot record;
+  record.group = group_name(w.stored.size());
+  record.time = snapshot.time;
+  record.dimension = snapshot.dimension;
+  record.particles = snapshot.global_id.size();
+  record.bonds = snapshot.bonds.size() / 2;
+  const std::string group_path = "/" + record.group;
+  try {
+    w.write_snapshot(snapshot, group_path, record);
+    check(H5Fflush(w.file.get(), H5F_SCOPE_LOCAL), w.h5_path, "cannot flush after writing " + group_path);
+  } catch (...) {
+    // Drop the partial group so the file holds only whole snapshots and the next write can reuse the name.
+    if (H5Lexists(w.file.get(), record.group.c_str(), H5P_DEFAULT) > 0)
+      H5Ldelete(w.file.get(), record.group.c_str(), H5P_DEFAULT);
+    H5Eclear2(H5E_DEFAULT);
+    throw;
+  }
+
+  if (record.bonds_path == group_path + "/bonds") {
+    w.last_bonds = snapshot.bonds;
+    w.last_bonds_path = record.bonds_path;
+  }
+  w.last_particle_count = record.particles;
+  w.last_particle_index_path = record.particle_index_path;
+  w.xdmf_fragments.push_back(xdmf_fragment(record));
+  w.stored.push_back(std::move(record));
+  // The snapshot is in the HDF5 file whatever happens next; a failed XDMF rewrite leaves the previous XDMF,
+  // and the next successful one lists this snapshot too.
+  w.rewrite_xdmf();
+}
+
+void SnapshotWriter::close() {
+  if (!impl_->file.valid()) return;
+  const bool flushed = H5Fflush(impl_->file.get(), H5F_SCOPE_LOCAL) >= 0;
+  const bool closed = impl_->file.close();
+  if (!flushed || !closed) fail(impl_->h5_path, "cannot close HDF5 file (data may be lost)");
+}
+
+std::size_t SnapshotWriter::count() const { return impl_->stored.size(); }
+
+SnapshotData read_snapshot(const std::string& h5_file, std::size_t index) {
+  Handle file = open_snapshot_file(h5_file);
+  const std::string name = group_name(index);
+  const htri_t exists = H5Lexists(file.get(), name.c_str(), H5P_DEFAULT);
+  if (exists < 0) fail(h5_file, "cannot look up group /" + name);
+  if (exists == 0)
+    throw std::runtime_error(h5_file + ": no snapshot " + std::to_string(index) + " (the file holds " +
+                             std::to_string(count_snapshots(file.get(), h5_file)) + ")");
+  const std::string group_path = "/" + name;
+  Handle group = checked(H5Gopen2(file.get(), name.c_str(), H5P_DEFAULT), H5Gclose, h5_file,
+                         "cannot open group " + group_path);
+
+  SnapshotData s;
+  s.step = read_scalar_attribute<std::int64_t>(group.get(), "step", h5_file, group_path);
+  s.time = read_scalar_attribute<double>(group.get(), "time", h5_file, group_path);
+  s.dimension = read_scalar_attribute<std::int32_t>(group.get(), "dimension", h5_file, group_path);
+  if (s.dimension != 2 && s.dimension != 3)
+    throw std::runtime_error(h5_file + ": " + group_path + " has dimension " + std::to_string(s.dimension));
+
+  std::size_t n = 0;
+  s.global_id = read_dataset<std::int64_t>(group.get(), group_path, "global_id", -1, 0, h5_file, &n);
+  const auto rows = static_cast<long long>(n);
+  s.position = read_dataset<double>(group.get(), group_path, "position", rows, 3, h5_file);
+  s.velocity = read_dataset<double>(group.get(), group_path, "velocity", rows, 3, h5_file);
+  s.displacement = read_dataset<double>(group.get(), group_path, "displacement", rows, 3, h5_file);
+  s.orientation =
+      read_dataset<double>(group.get(), group_path, "orientation", rows, s.dimension == 2 ? 0 : 4, h5_file);
+  s.broken_bonds = read_dataset<std::int32_t>(group.get(), group_path, "broken_bonds", rows, 0, h5_file);
+  s.bonds = read_dataset<std::int64_t>(group.get(), group_path, "bonds", -1, 2, h5_file);
+  return s;
+}
+
+std::size_t snapshot_count(const std::string& h5_file) {
+  Handle file = open_snapshot_file(h5_file);
+  return count_snapshots(file.get(), h5_file);
+}
+
+}  // namespace numfrac

@@ -1,0 +1,57 @@
+// Snapshots: one HDF5 file per run (snapshots.h5) with a group per snapshot, and an XDMF file
+// (snapshots.xdmf) that ParaView opens: particles as a Polyvertex grid and live bonds as Polyline cells,
+// one temporal collection. The XDMF file is rewritten (temporary name, then rename) after every snapshot,
+// so it only ever points at complete snapshots; the HDF5 file is flushed after each.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "model/bonds.hpp"
+#include "model/particles.hpp"
+
+namespace numfrac {
+
+// Plain, dimension-independent copy of one snapshot (what the writer stores; what tests read back).
+// Vectors are 3 components per particle (z = 0 in 2D); orientation is 1 value (2D angle, rad) or
+// 4 (3D quaternion w, x, y, z) per particle.
+struct SnapshotData {
+  std::int64_t step = 0;
+  double time = 0.0;
+  int dimension = 3;
+  std::vector<std::int64_t> global_id;
+  std::vector<double> position;      // m, 3 per particle
+  std::vector<double> velocity;      // m/s, 3 per particle
+  std::vector<double> displacement;  // m, 3 per particle
+  std::vector<double> orientation;   // 1 or 4 per particle
+  std::vector<std::int32_t> broken_bonds;  // per particle
+  std::vector<std::int64_t> bonds;   // live bonds, 2 particle indices (rows of the arrays above) per bond
+};
+
+template <int D>
+SnapshotData make_snapshot(const Particles<D>& p, const Bonds<D>& b, std::int64_t step, double time);
+
+class SnapshotWriter {
+ public:
+  // Creates (truncates) DIR/snapshots.h5; writes DIR/snapshots.xdmf after each snapshot.
+  explicit SnapshotWriter(const std::string& directory);
+  ~SnapshotWriter();
+  SnapshotWriter(const SnapshotWriter&) = delete;
+  SnapshotWriter& operator=(const SnapshotWriter&) = delete;
+
+  void write(const SnapshotData& snapshot);
+  void close();
+  std::size_t count() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Reads snapshot number `index` (0-based, in writing order) back from an snapshots.h5 file.
+SnapshotData read_snapshot(const std::string& h5_file, std::size_t index);
+std::size_t snapshot_count(const std::string& h5_file);
+
+}  // namespace numfrac

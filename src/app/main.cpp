@@ -1,0 +1,65 @@
+// numfrac command line: run and check scenes.
+#include <omp.h>
+
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "io/scene_reader.hpp"
+#include "partition/communicator.hpp"
+#include "run/run_loop.hpp"
+
+int main(int argc, char** argv) {
+  using namespace numfrac;
+  CLI::App app{"numfrac: fracture, fragmentation and flow of bonded-particle solids"};
+  app.require_subcommand(1);
+  std::string scene_path, out_dir;
+  std::vector<std::string> overrides;
+  std::int64_t steps = 0;
+  int threads = 0;
+  bool quiet = false;
+
+  CLI::App* run = app.add_subcommand("run", "run a scene");
+  run->add_option("scene", scene_path, "scene file (TOML)")->required();
+  run->add_option("--out", out_dir, "output directory (default: out/<scene name>)");
+  run->add_option("--steps", steps, "number of steps (overrides the scene's time.steps / time.end_time)")
+      ->check(CLI::PositiveNumber);
+  run->add_option("--threads", threads, "OpenMP threads (default: OMP_NUM_THREADS, else all cores)")
+      ->check(CLI::PositiveNumber);
+  run->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
+  run->add_flag("--quiet", quiet, "no progress lines");
+
+  CLI::App* check = app.add_subcommand("check", "validate a scene and print what it makes, the time-step bound and the cost");
+  check->add_option("scene", scene_path, "scene file (TOML)")->required();
+  check->add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  check->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+
+  try {
+    Communicator comm(&argc, &argv);
+    if (threads > 0) omp_set_num_threads(threads);
+    const Scene scene = read_scene_file(scene_path, overrides);
+    if (*check) return check_scene(scene, std::cout);
+    RunOptions options;
+    options.out_dir = out_dir.empty() ? "out/" + std::filesystem::path(scene_path).stem().string() : out_dir;
+    if (steps > 0) options.steps = steps;
+    options.progress = !quiet;
+    return run_scene(scene, options, comm);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "numfrac: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "numfrac: error: %s\n", e.what());
+    return 1;
+  }
+}

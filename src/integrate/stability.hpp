@@ -1,0 +1,23 @@
+// Time-step bound: the central-difference scheme is stable iff omega_max * dt < 2 (whatever the
+// mass-proportional damping), so the critical step is 2 / omega_max, with omega_max^2 the largest
+// eigenvalue of M^-1/2 K M^-1/2.
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <vector>
+
+namespace numfrac {
+
+struct LanczosResult {
+  double largest = 0.0;  // largest eigenvalue estimate (converges from below)
+  int iterations = 0;
+  bool converged = false;
+};
+
+// Lanczos iteration on a symmetric operator y = A x of size n, from a fixed pseudo-random start vector
+// (deterministic). Stops when the largest Ritz value changes by less than tolerance (relative).
+LanczosResult lanczos_largest(std::size_t n, const std::function<void(const std::vector<double>&, std::vector<double>&)>& apply,
+                              int max_iterations = 80, double tolerance = 1e-7);
+
+}  // namespace numfrac

@@ -1,0 +1,319 @@
+#include "run/run_loop.hpp"
+
+#include <omp.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "io/snapshot_writer.hpp"
+#include "io/text_output.hpp"
+#include "run/simulation.hpp"
+
+namespace numfrac {
+namespace {
+
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+struct MemoryReport {
+  double particle_bytes = 0, bond_bytes = 0, adjacency_bytes = 0, work_bytes = 0, other_bytes = 0;
+  double total() const { return particle_bytes + bond_bytes + adjacency_bytes + work_bytes + other_bytes; }
+};
+
+template <int D>
+MemoryReport memory_of(const Simulation<D>& sim) {
+  const double n = static_cast<double>(sim.particles().size());
+  const double m = static_cast<double>(sim.bonds().size());
+  MemoryReport r;
+  r.particle_bytes = n * Particles<D>::bytes_per_particle();
+  r.bond_bytes = m * Bonds<D>::bytes_per_bond();
+  r.adjacency_bytes = (n + 1) * sizeof(std::size_t) + 2.0 * m * (sizeof(std::int32_t) + sizeof(std::uint8_t));
+  r.work_bytes = m * sizeof(BondResult<D>);
+  r.other_bytes = n * sizeof(std::uint8_t);  // motion rule
+  return r;
+}
+
+std::string human_seconds(double s) {
+  std::ostringstream o;
+  o << std::setprecision(3);
+  if (!std::isfinite(s)) return "?";
+  if (s < 120) o << s << " s";
+  else if (s < 7200) o << s / 60 << " min";
+  else o << s / 3600 << " h";
+  return o.str();
+}
+
+struct StepPlan {
+  double dt = 0.0;
+  std::int64_t steps = 0;
+  std::string dt_origin;
+};
+
+template <int D>
+StepPlan plan_steps(const Scene& scene, const StepBound& bound, std::optional<std::int64_t> steps_override) {
+  StepPlan plan;
+  if (scene.time.dt) {
+    plan.dt = *scene.time.dt;
+    plan.dt_origin = "time.dt";
+  } else {
+    if (!std::isfinite(bound.lanczos))
+      throw InputError(scene.file + ": key 'time.dt': \"auto\" needs a free particle with a bond; every particle is "
+                                    "fixed or unbonded, so give dt in seconds");
+    plan.dt = scene.time.safety * bound.lanczos;
+    std::ostringstream o;
+    o << "auto: " << scene.time.safety << " x critical step";
+    plan.dt_origin = o.str();
+  }
+  if (steps_override)
+    plan.steps = *steps_override;
+  else if (scene.time.steps)
+    plan.steps = *scene.time.steps;
+  else
+    plan.steps = static_cast<std::int64_t>(std::ceil(*scene.time.end_time / plan.dt - 1e-9));
+  plan.steps = std::max<std::int64_t>(plan.steps, 1);
+  return plan;
+}
+
+JsonObject ledger_json(const EnergyLedger& l) {
+  JsonObject j;
+  j.add("time", l.time)
+      .add("kinetic_translation", l.kinetic_translation)
+      .add("kinetic_rotation", l.kinetic_rotation)
+      .add("elastic", l.elastic)
+      .add("damping_dissipated", l.damping_dissipated)
+      .add("external_work", l.external_work)
+      .add("broken_bonds_energy", 0.0)
+      .add("initial_total", l.initial_total)
+      .add("imbalance", l.imbalance())
+      .add("relative_imbalance", l.relative_imbalance());
+  return j;
+}
+
+template <int D>
+int run_dimension(const Scene& scene, const RunOptions& options, const Communicator& comm) {
+  const bool root = comm.is_root();
+  const auto t_start = Clock::now();
+  Simulation<D> sim(scene, build_body<D>(scene));
+  const double setup_build = seconds_since(t_start);
+  const StepBound bound = sim.step_bound(true);
+  const StepPlan plan = plan_steps<D>(scene, bound, options.steps);
+  sim.set_dt(plan.dt);
+  const std::size_t n_particles = sim.particles().n_owned;
+  if (root && plan.dt > bound.lanczos)
+    std::fprintf(stderr, "numfrac: warning: dt = %.6g s exceeds the computed critical step %.6g s; expect the run "
+                         "to be stopped as unstable\n", plan.dt, bound.lanczos);
+
+  std::filesystem::create_directories(options.out_dir);
+  const std::string dir = options.out_dir;
+  const std::int64_t snapshot_every =
+      scene.output.snapshot_every > 0 ? scene.output.snapshot_every : std::max<std::int64_t>(1, plan.steps / 20);
+  const std::int64_t diagnostics_every =
+      scene.output.diagnostics_every > 0 ? scene.output.diagnostics_every : std::max<std::int64_t>(1, plan.steps / 200);
+  // The stability guard runs every step; the ledger is measured at least every 50 steps for the progress line.
+  const std::int64_t measure_every = std::min<std::int64_t>(diagnostics_every, 50);
+
+  std::unique_ptr<SnapshotWriter> snapshots;
+  if (scene.output.snapshots) snapshots = std::make_unique<SnapshotWriter>(dir);
+  std::vector<std::string> columns = {"step", "time", "kinetic_translation", "kinetic_rotation", "elastic",
+                                      "damping_dissipated", "external_work", "broken_bonds_energy", "ledger_imbalance",
+                                      "relative_imbalance", "bonds_broken", "wall_seconds"};
+  for (int p = 0; p < static_cast<int>(Phase::count); ++p)
+    columns.push_back(std::string("seconds_") + phase_name(static_cast<Phase>(p)));
+  CsvWriter diagnostics(dir + "/diagnostics.csv", columns);
+
+  if (root) {
+    std::fprintf(stderr, "numfrac: %zu particles, %zu bonds (%dD), dt = %.6g s (%s; critical %.6g s), %lld steps to t = %.6g s\n",
+                 n_particles, sim.bonds().size(), D, plan.dt, plan.dt_origin.c_str(), bound.lanczos,
+                 static_cast<long long>(plan.steps), plan.dt * static_cast<double>(plan.steps));
+    std::fprintf(stderr, "numfrac: output in %s\n", dir.c_str());
+  }
+
+  g_stop_signal = 0;
+  auto previous_int = std::signal(SIGINT, on_stop_signal);
+  auto previous_term = std::signal(SIGTERM, on_stop_signal);
+  const bool tty = isatty(fileno(stderr));
+  std::string status = "completed";
+  std::string failure;
+  const auto t_loop = Clock::now();
+  double last_progress = 0.0;
+  std::int64_t steps_done = 0;
+  try {
+    for (std::int64_t n = 0; n < plan.steps; ++n) {
+      if (g_stop_signal) {
+        status = "interrupted";
+        break;
+      }
+      if (snapshots && n % snapshot_every == 0) {
+        ScopedPhase timer(sim.timers(), Phase::output);
+        snapshots->write(make_snapshot(sim.particles(), sim.bonds(), sim.step_index(), sim.time()));
+      }
+      const bool diagnostics_row = n % diagnostics_every == 0 || n + 1 == plan.steps;
+      sim.step(diagnostics_row || n % measure_every == 0);
+      ++steps_done;
+      if (diagnostics_row) {
+        ScopedPhase timer(sim.timers(), Phase::diagnostics);
+        const EnergyLedger& l = sim.ledger();
+        std::vector<double> row = {double(l.step), l.time, l.kinetic_translation, l.kinetic_rotation, l.elastic,
+                                   l.damping_dissipated, l.external_work, 0.0, l.imbalance(), l.relative_imbalance(),
+                                   double(sim.bonds().size() - sim.live_bonds()), seconds_since(t_loop)};
+        for (double s : sim.timers().seconds) row.push_back(s);
+        diagnostics.row(row);
+      }
+      const double elapsed = seconds_since(t_loop);
+      if (root && options.progress && (elapsed - last_progress >= scene.output.progress_seconds || n + 1 == plan.steps)) {
+        last_progress = elapsed;
+        const double rate = static_cast<double>(steps_done) / std::max(elapsed, 1e-9);
+        const EnergyLedger& l = sim.ledger();
+        std::fprintf(stderr, "%sstep %lld/%lld (%.0f%%)  t = %.4g s  %.4g steps/s  ETA %s  E_kin %.4g J  E_el %.4g J  "
+                             "ledger %.1e%s",
+                     tty ? "\r" : "", static_cast<long long>(n + 1), static_cast<long long>(plan.steps),
+                     100.0 * double(n + 1) / double(plan.steps), sim.time(), rate,
+                     human_seconds(double(plan.steps - n - 1) / rate).c_str(), l.kinetic(), l.elastic,
+                     l.relative_imbalance(), tty ? "   " : "\n");
+      }
+    }
+  } catch (const UnstableError& e) {
+    status = "unstable";
+    failure = e.what();
+  }
+  if (root && options.progress && tty) std::fprintf(stderr, "\n");
+  std::signal(SIGINT, previous_int);
+  std::signal(SIGTERM, previous_term);
+  const double loop_seconds = seconds_since(t_loop);
+
+  // The final state: after the last completed step (also when interrupted or unstable, for inspection).
+  if (snapshots) {
+    ScopedPhase timer(sim.timers(), Phase::output);
+    snapshots->write(make_snapshot(sim.particles(), sim.bonds(), sim.step_index(), sim.time()));
+    snapshots->close();
+  }
+  const MemoryReport memory = memory_of(sim);
+  JsonObject timings;
+  for (int p = 0; p < static_cast<int>(Phase::count); ++p)
+    timings.add(phase_name(static_cast<Phase>(p)), sim.timers().seconds[p]);
+  timings.add("setup", setup_build).add("loop", loop_seconds);
+  const double particle_steps = double(n_particles) * double(std::max<std::int64_t>(steps_done, 1));
+  JsonObject summary;
+  summary.add("numfrac_version", std::string("0.1.0"))
+      .add("scene", scene.file)
+      .add("status", status)
+      .add("dimension", static_cast<long long>(D))
+      .add("particles", static_cast<long long>(n_particles))
+      .add("bonds", static_cast<long long>(sim.bonds().size()))
+      .add("bonds_broken", static_cast<long long>(sim.bonds().size() - sim.live_bonds()))
+      .add("steps", static_cast<long long>(steps_done))
+      .add("dt", plan.dt)
+      .add("critical_dt", bound.lanczos)
+      .add("simulated_time", sim.time())
+      .add("wall_seconds", seconds_since(t_start))
+      .add("ns_per_particle_step", 1e9 * loop_seconds / particle_steps)
+      .add("ns_per_particle_step_compute",
+           1e9 * (sim.timers()[Phase::bonds] + sim.timers()[Phase::integrate]) / particle_steps)
+      .add("bytes_per_particle", memory.total() / double(n_particles))
+      .add("threads", static_cast<long long>(omp_get_max_threads()))
+      .add("ranks", static_cast<long long>(comm.size()))
+      .add("energy", ledger_json(sim.ledger()))
+      .add("timings_seconds", timings);
+  if (!failure.empty()) summary.add("failure", failure);
+  write_file_atomically(dir + "/summary.json", summary.str() + "\n");
+
+  if (status == "unstable") {
+    std::fprintf(stderr, "numfrac: %s\nnumfrac: the state at the failure is the last snapshot in %s\n", failure.c_str(),
+                 dir.c_str());
+    return 3;
+  }
+  if (status == "interrupted") {
+    std::fprintf(stderr, "numfrac: interrupted by signal %d after %lld steps; state and summary written to %s\n",
+                 int(g_stop_signal), static_cast<long long>(steps_done), dir.c_str());
+    return 128 + int(g_stop_signal);
+  }
+  if (root) {
+    std::fprintf(stderr, "numfrac: done: %lld steps in %s (%.3g ns per particle-step on %d threads); ledger closes to %.2e\n",
+                 static_cast<long long>(steps_done), human_seconds(loop_seconds).c_str(),
+                 1e9 * loop_seconds / particle_steps, omp_get_max_threads(), sim.ledger().relative_imbalance());
+    std::printf("Output: %s\n", std::filesystem::absolute(dir).c_str());
+    if (snapshots)
+      std::printf("  open %s/snapshots.xdmf in ParaView (choose the Xdmf3 reader); diagnostics.csv and summary.json beside it\n",
+                  std::filesystem::absolute(dir).c_str());
+  }
+  return 0;
+}
+
+template <int D>
+int check_dimension(const Scene& scene, std::ostream& out) {
+  const auto t0 = Clock::now();
+  Body<D> body = build_body<D>(scene);
+  const double build_seconds = seconds_since(t0);
+  const Body<D> copy_for_report = body;
+  Simulation<D> sim(scene, std::move(body));
+  const StepBound bound = sim.step_bound(true);
+  const StepPlan plan = plan_steps<D>(scene, bound, std::nullopt);
+  const std::size_t n = sim.particles().n_owned;
+  const std::size_t m = sim.bonds().size();
+  static const char* lattice_names[] = {"triangular", "fcc", "simple_cubic"};
+  out << std::setprecision(6);
+  out << "scene        " << scene.file << " (" << D << "D, " << lattice_names[int(scene.lattice.type)] << " lattice, spacing "
+      << scene.lattice.spacing << " m)\n";
+  out << "particles    " << n << "\n";
+  out << "bonds        " << m << " (mean coordination " << (n ? 2.0 * double(m) / double(n) : 0.0) << ")\n";
+  for (std::size_t g = 0; g < scene.groups.size(); ++g) {
+    static const char* kinds[] = {"fixed", "prescribed velocity", "applied force"};
+    out << "group        " << scene.groups[g].name << ": " << copy_for_report.group_size[g] << " particles, "
+        << kinds[int(scene.groups[g].kind)] << "\n";
+  }
+  const MaterialSpec& mat = scene.materials[scene.lattice.material];
+  const ShearBeamCalibration& cal = copy_for_report.calibration[0];
+  out << "material     " << mat.name << ": E = " << mat.young << " Pa, nu = " << mat.poisson << ", density " << mat.density
+      << " kg/m^3, damping " << mat.damping << " 1/s\n";
+  out << "shear beam   k_n = " << cal.law.k_n << " N/m, k_bend = " << cal.law.k_bend << " N m/rad";
+  if (D == 3) out << ", k_twist = " << cal.law.k_twist << " N m/rad";
+  out << "\n             lattice formula gives back E = " << cal.predicted_young << " Pa, nu = " << cal.predicted_poisson
+      << "\n";
+  const MemoryReport mem = memory_of(sim);
+  out << "memory       " << mem.total() / 1048576.0 << " MiB = " << mem.total() / double(n) << " bytes/particle: particles "
+      << mem.particle_bytes / double(n) << ", bonds " << mem.bond_bytes / double(n) << ", adjacency "
+      << mem.adjacency_bytes / double(n) << ", bond results " << mem.work_bytes / double(n) << ", other "
+      << mem.other_bytes / double(n) << "\n";
+  out << "critical dt  " << bound.lanczos << " s (all modes; Lanczos, " << bound.lanczos_iterations << " iterations); "
+      << bound.lanczos_translation << " s with rotations held\n";
+  out << "safe bound   " << bound.gershgorin << " s (Gershgorin: translations " << bound.gershgorin_translation
+      << " s, rotations " << bound.gershgorin_rotation << " s)\n";
+  out << "dt           " << plan.dt << " s (" << plan.dt_origin << ") = " << plan.dt / bound.lanczos
+      << " of the critical step\n";
+  out << "steps        " << plan.steps << " to t = " << plan.dt * double(plan.steps) << " s\n";
+  sim.set_dt(plan.dt);
+  const int probe = 5;
+  const auto t1 = Clock::now();
+  for (int k = 0; k < probe; ++k) sim.step(k == probe - 1);
+  const double per_step = seconds_since(t1) / probe;
+  out << "cost         " << per_step * 1e3 << " ms/step measured over " << probe << " steps on " << omp_get_max_threads()
+      << " threads (" << 1e9 * per_step / double(n) << " ns per particle-step); run estimate "
+      << human_seconds(per_step * double(plan.steps)) << " plus set-up (" << human_seconds(build_seconds) << ")\n";
+  return 0;
+}
+
+}  // namespace
+
+int run_scene(const Scene& scene, const RunOptions& options, const Communicator& comm) {
+  if (comm.size() > 1)
+    throw InputError("command line: this build runs on one MPI rank; the MPI decomposition is not implemented yet");
+  return scene.dimension == 2 ? run_dimension<2>(scene, options, comm) : run_dimension<3>(scene, options, comm);
+}
+
+int check_scene(const Scene& scene, std::ostream& out) {
+  return scene.dimension == 2 ? check_dimension<2>(scene, out) : check_dimension<3>(scene, out);
+}
+
+}  // namespace numfrac

@@ -1,0 +1,28 @@
+// The run loop (`numfrac run`) and the scene report (`numfrac check`).
+#pragma once
+
+#include <cstdint>
+#include <iosfwd>
+#include <optional>
+#include <string>
+
+#include "partition/communicator.hpp"
+#include "scene/scene.hpp"
+
+namespace numfrac {
+
+struct RunOptions {
+  std::string out_dir;                // created if missing
+  std::optional<std::int64_t> steps;  // overrides time.steps / time.end_time
+  bool progress = true;               // progress lines on stderr
+};
+
+// Exit status of a run: 0 completed, 3 stopped as unstable, 130/143 interrupted by SIGINT/SIGTERM (after
+// writing a final snapshot and the summary).
+int run_scene(const Scene& scene, const RunOptions& options, const Communicator& comm);
+
+// Prints what the scene makes: particles, bonds, memory, the time-step bounds and the chosen dt, and the
+// measured cost per step. Returns 0.
+int check_scene(const Scene& scene, std::ostream& out);
+
+}  // namespace numfrac

@@ -1,0 +1,260 @@
+#include "run/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "integrate/stability.hpp"
+
+namespace numfrac {
+
+double EnergyLedger::relative_imbalance() const {
+  const double scale = std::max({std::fabs(kinetic()) + std::fabs(elastic), std::fabs(damping_dissipated),
+                                 std::fabs(external_work), std::fabs(initial_total)});
+  return scale > 0.0 ? std::fabs(imbalance()) / scale : 0.0;
+}
+
+template <int D>
+Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), body_(std::move(body)) {
+  adjacency_.build(body_.particles, body_.bonds);
+  for (const MaterialSpec& m : scene_.materials) damping_of_material_.push_back(m.damping);
+
+  const Particles<D>& p = body_.particles;
+  motion_rule_.assign(p.size(), kFreeParticle);
+  // A particle in several groups: fixed wins over a prescribed velocity; the first such group counts.
+  for (int pass = 0; pass < 2; ++pass) {
+    const auto wanted = pass == 0 ? GroupSpec::Kind::fixed : GroupSpec::Kind::velocity;
+    for (std::size_t g = 0; g < scene_.groups.size(); ++g) {
+      if (scene_.groups[g].kind != wanted) continue;
+      const auto index = static_cast<std::uint8_t>(prescribed_group_.size());
+      prescribed_group_.push_back(&scene_.groups[g]);
+      for (std::size_t a = 0; a < p.size(); ++a)
+        if ((p.group_bits[a] >> g & 1u) && motion_rule_[a] == kFreeParticle) motion_rule_[a] = index;
+    }
+  }
+  prescribed_velocity_.resize(prescribed_group_.size());
+  for (std::size_t g = 0; g < scene_.groups.size(); ++g) {
+    const GroupSpec& spec = scene_.groups[g];
+    if (spec.kind != GroupSpec::Kind::force) continue;
+    AppliedForce<D> f;
+    f.group_bit = 1u << g;
+    for (int k = 0; k < D; ++k) f.per_particle[k] = spec.force[k] / static_cast<double>(body_.group_size[g]);
+    applied_.push_back(f);
+  }
+}
+
+template <int D>
+std::size_t Simulation<D>::live_bonds() const {
+  return static_cast<std::size_t>(std::count(body_.bonds.alive.begin(), body_.bonds.alive.end(), 1));
+}
+
+template <int D>
+double Simulation<D>::compute_bond_forces(bool need_energy) {
+  evaluate_bonds(body_.particles, body_.bonds, body_.bond_types, work_);
+  gather_bond_forces(body_.particles, adjacency_, work_, body_.particles.n_owned);
+  return need_energy ? total_bond_energy(work_) : 0.0;
+}
+
+template <int D>
+void Simulation<D>::update_prescribed_velocities(double t_mid) {
+  for (std::size_t k = 0; k < prescribed_group_.size(); ++k) {
+    const GroupSpec& g = *prescribed_group_[k];
+    Vec<D> v{};
+    if (g.kind == GroupSpec::Kind::velocity) {
+      const double wave = std::sin(2.0 * M_PI * g.frequency * t_mid + g.phase);
+      for (int c = 0; c < D; ++c) v[c] = g.velocity[c] + g.velocity_amplitude[c] * wave;
+    }
+    prescribed_velocity_[k] = v;
+  }
+}
+
+template <int D>
+void Simulation<D>::set_dt(double dt) {
+  if (step_ != 0) throw std::logic_error("Simulation::set_dt after the first step");
+  dt_ = dt;
+}
+
+template <int D>
+void Simulation<D>::step(bool measure) {
+  measure = measure || step_ == 0;
+  double elastic = 0.0;
+  {
+    ScopedPhase timer(timers_, Phase::bonds);
+    elastic = compute_bond_forces(measure);
+  }
+  LeapfrogSums s;
+  {
+    ScopedPhase timer(timers_, Phase::integrate);
+    update_prescribed_velocities(time() + 0.5 * dt_);
+    LeapfrogInputs<D> in;
+    in.dt = dt_;
+    in.damping_of_material = &damping_of_material_;
+    in.motion_rule = &motion_rule_;
+    in.prescribed_velocity = &prescribed_velocity_;
+    for (int k = 0; k < D; ++k) in.gravity[k] = scene_.gravity[k];
+    in.applied = &applied_;
+    s = leapfrog_step(body_.particles, in);
+  }
+  damping_sum_ += dt_ * s.damping_power;
+  external_sum_ += dt_ * s.external_power;
+  if (step_ == 0) {
+    damping_start_ = dt_ * s.damping_power - s.damping_correction;
+    external_start_ = dt_ * s.external_power - s.external_correction;
+  }
+  if (measure) {
+    ledger_.step = step_;
+    ledger_.time = time();
+    ledger_.kinetic_translation = s.kinetic_translation;
+    ledger_.kinetic_rotation = s.kinetic_rotation;
+    ledger_.elastic = elastic;
+    ledger_.damping_dissipated = damping_sum_ - s.damping_correction - damping_start_;
+    ledger_.external_work = external_sum_ - s.external_correction - external_start_;
+    if (step_ == 0) ledger_.initial_total = ledger_.kinetic() + ledger_.elastic;
+  }
+  if (!(s.max_step_ratio <= 0.5)) {
+    const Particles<D>& p = body_.particles;
+    const std::size_t a = s.fastest;
+    std::ostringstream msg;
+    msg << "unstable at step " << step_ << " (t = " << time() << " s): particle " << p.global_id[a] << " at (";
+    for (int k = 0; k < D; ++k) msg << (k ? ", " : "") << p.position[a][k];
+    msg << ") m ";
+    if (std::isfinite(s.max_step_ratio))
+      msg << "moved " << s.max_step_ratio << " times its radius in one step (|v| = " << norm(p.velocity[a]) << " m/s)";
+    else
+      msg << "has a non-finite position or velocity";
+    msg << "; dt = " << dt_ << " s";
+    if (critical_step_ > 0.0) msg << " is " << dt_ / critical_step_ << " of the computed critical step " << critical_step_ << " s";
+    msg << ". Lower time.dt (or time.safety with dt = \"auto\").";
+    throw UnstableError(msg.str());
+  }
+  ++step_;
+}
+
+template <int D>
+double Simulation<D>::gershgorin_omega2(bool translation, bool rotation) const {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  constexpr bool has_twist = D == 3;
+  double worst = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    if (motion_rule_[a] != kFreeParticle) continue;
+    double t_diag = 0.0, t_off = 0.0, r_diag = 0.0, r_off = 0.0;
+    for (std::size_t s = adjacency_.offset[a]; s < adjacency_.offset[a + 1]; ++s) {
+      const std::int32_t k = adjacency_.bond[s];
+      if (!b.alive[k]) continue;
+      const std::int32_t q = adjacency_.is_end_j[s] ? b.i[k] : b.j[k];
+      const ShearBeam& law = body_.bond_types[b.type[k]];
+      const double L = b.rest_length[k];
+      const double k_s = 2.0 * law.k_bend / (L * L);
+      const double k_t = has_twist ? law.k_twist : 0.0;
+      const double partner_free = motion_rule_[q] == kFreeParticle ? 1.0 : 0.0;
+      const double m = p.mass[a], I = p.inertia[a], mq = p.mass[q], Iq = p.inertia[q];
+      t_diag += std::max(law.k_n, k_s) / m;
+      t_off += partner_free * std::max(law.k_n, k_s) / std::sqrt(m * mq);
+      r_diag += std::max(law.k_bend, k_t) / I;
+      r_off += partner_free * k_t / std::sqrt(I * Iq);
+      if (translation && rotation) {
+        const double coupling = law.k_bend / L;
+        t_off += coupling / std::sqrt(m * I) + partner_free * coupling / std::sqrt(m * Iq);
+        r_off += coupling / std::sqrt(I * m) + partner_free * coupling / std::sqrt(I * mq);
+      }
+    }
+    if (translation) worst = std::max(worst, t_diag + t_off);
+    if (rotation) worst = std::max(worst, r_diag + r_off);
+  }
+  return worst;
+}
+
+template <int D>
+double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
+  Particles<D>& p = body_.particles;
+  constexpr int R = DimTraits<D>::rotational_dofs;
+  const int per = D + (rotations ? R : 0);
+  std::vector<std::size_t> free;
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    if (motion_rule_[a] == kFreeParticle) free.push_back(a);
+  const std::vector<Vec<D>> x0 = p.position;
+  const std::vector<Orientation<D>> q0 = p.orientation;
+  std::vector<Vec<D>> f_plus(p.n_owned);
+  std::vector<AngularVector<D>> t_plus(p.n_owned);
+  const double spacing = scene_.lattice.spacing;
+
+  // y = M^-1/2 K M^-1/2 v by a central difference of the bond forces.
+  auto apply = [&](const std::vector<double>& v, std::vector<double>& y) {
+    double largest = 0.0;
+    for (std::size_t n = 0; n < free.size(); ++n) {
+      const std::size_t a = free[n];
+      for (int c = 0; c < D; ++c) largest = std::max(largest, std::fabs(v[n * per + c]) / std::sqrt(p.mass[a]));
+      for (int c = D; c < per; ++c)
+        largest = std::max(largest, std::fabs(v[n * per + c]) * p.radius[a] / std::sqrt(p.inertia[a]));
+    }
+    const double eps = largest > 0.0 ? 1e-7 * spacing / largest : 1.0;
+    for (int sign = 1; sign >= -1; sign -= 2) {
+      for (std::size_t n = 0; n < free.size(); ++n) {
+        const std::size_t a = free[n];
+        const double h = sign * eps;
+        for (int c = 0; c < D; ++c) p.position[a][c] = x0[a][c] + h * v[n * per + c] / std::sqrt(p.mass[a]);
+        if (rotations) {
+          if constexpr (D == 2) {
+            p.orientation[a] = q0[a] + h * v[n * per + D] / std::sqrt(p.inertia[a]);
+          } else {
+            Vec3 phi;
+            for (int c = 0; c < 3; ++c) phi[c] = h * v[n * per + D + c] / std::sqrt(p.inertia[a]);
+            p.orientation[a] = quat_from_rotation_vector(phi) * q0[a];
+          }
+        }
+      }
+      compute_bond_forces(false);
+      if (sign == 1) {
+        std::copy(p.force.begin(), p.force.begin() + p.n_owned, f_plus.begin());
+        std::copy(p.torque.begin(), p.torque.begin() + p.n_owned, t_plus.begin());
+      }
+    }
+    for (std::size_t n = 0; n < free.size(); ++n) {
+      const std::size_t a = free[n];
+      const Vec<D> kx = (-0.5 / eps) * (f_plus[a] - p.force[a]);
+      for (int c = 0; c < D; ++c) y[n * per + c] = kx[c] / std::sqrt(p.mass[a]);
+      if (rotations) {
+        if constexpr (D == 2) {
+          y[n * per + D] = (-0.5 / eps) * (t_plus[a] - p.torque[a]) / std::sqrt(p.inertia[a]);
+        } else {
+          const Vec3 kr = (-0.5 / eps) * (t_plus[a] - p.torque[a]);
+          for (int c = 0; c < 3; ++c) y[n * per + D + c] = kr[c] / std::sqrt(p.inertia[a]);
+        }
+      }
+    }
+  };
+  const LanczosResult r = lanczos_largest(free.size() * static_cast<std::size_t>(per), apply);
+  p.position = x0;
+  p.orientation = q0;
+  compute_bond_forces(false);
+  if (iterations) *iterations = r.iterations;
+  return r.largest;
+}
+
+template <int D>
+StepBound Simulation<D>::step_bound(bool with_lanczos) {
+  auto critical = [](double omega2) {
+    return omega2 > 0.0 ? 2.0 / std::sqrt(omega2) : std::numeric_limits<double>::infinity();
+  };
+  StepBound b;
+  b.gershgorin = critical(gershgorin_omega2(true, true));
+  b.gershgorin_translation = critical(gershgorin_omega2(true, false));
+  b.gershgorin_rotation = critical(gershgorin_omega2(false, true));
+  if (with_lanczos) {
+    int it_full = 0, it_trans = 0;
+    b.lanczos = critical(lanczos_omega2(true, &it_full));
+    b.lanczos_translation = critical(lanczos_omega2(false, &it_trans));
+    b.lanczos_iterations = it_full + it_trans;
+    critical_step_ = b.lanczos;
+  } else {
+    critical_step_ = b.gershgorin;
+  }
+  return b;
+}
+
+template class Simulation<2>;
+template class Simulation<3>;
+
+}  // namespace numfrac

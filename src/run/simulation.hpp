@@ -1,0 +1,128 @@
+// Simulation<D>: owns the body and advances it one step at a time in a fixed phase order (ARCHITECTURE.md
+// section 3). The run loop (run_loop.hpp) drives it and does the I/O.
+#pragma once
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "integrate/leapfrog.hpp"
+#include "kernels/bond_forces.hpp"
+#include "scene/builder.hpp"
+#include "scene/scene.hpp"
+
+namespace numfrac {
+
+// Energy ledger at time t_n (J). Closes when kinetic + elastic + damping_dissipated - external_work equals
+// initial_total.
+struct EnergyLedger {
+  std::int64_t step = 0;
+  double time = 0.0;
+  double kinetic_translation = 0.0;  // leapfrog kinetic energy 1/2 m v(t-dt/2).v(t+dt/2)
+  double kinetic_rotation = 0.0;
+  double elastic = 0.0;
+  double damping_dissipated = 0.0;
+  double external_work = 0.0;  // work of gravity, applied loads and boundary reactions
+  double initial_total = 0.0;
+
+  double kinetic() const { return kinetic_translation + kinetic_rotation; }
+  double imbalance() const { return kinetic() + elastic + damping_dissipated - external_work - initial_total; }
+  // |imbalance| over the largest magnitude in the ledger.
+  double relative_imbalance() const;
+};
+
+// Critical time steps (s): 2 / omega_max.
+struct StepBound {
+  double gershgorin = 0.0;              // safe upper bound of omega_max (block Gershgorin), all modes
+  double gershgorin_translation = 0.0;  // translational rows only
+  double gershgorin_rotation = 0.0;     // rotational rows only
+  double lanczos = 0.0;                 // sharp: Lanczos on the linearised operator, all modes
+  double lanczos_translation = 0.0;     // sharp, with rotations held
+  int lanczos_iterations = 0;
+};
+
+enum class Phase : int { bonds, integrate, diagnostics, output, count };
+inline const char* phase_name(Phase p) {
+  static const char* names[] = {"bonds", "integrate", "diagnostics", "output"};
+  return names[static_cast<int>(p)];
+}
+
+struct PhaseTimers {
+  std::array<double, static_cast<int>(Phase::count)> seconds{};
+  double& operator[](Phase p) { return seconds[static_cast<int>(p)]; }
+  double operator[](Phase p) const { return seconds[static_cast<int>(p)]; }
+};
+
+// Adds the wall time of its scope to one phase.
+class ScopedPhase {
+ public:
+  ScopedPhase(PhaseTimers& t, Phase p) : timers_(t), phase_(p), start_(std::chrono::steady_clock::now()) {}
+  ~ScopedPhase() {
+    timers_[phase_] += std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+ private:
+  PhaseTimers& timers_;
+  Phase phase_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+template <int D>
+class Simulation {
+ public:
+  Simulation(const Scene& scene, Body<D> body);
+
+  // The bound at the current state. with_lanczos = false gives only the cheap Gershgorin bounds.
+  StepBound step_bound(bool with_lanczos = true);
+  // Fixes the step for the run (before the first step; the ledger assumes a constant dt).
+  void set_dt(double dt);
+  double dt() const { return dt_; }
+
+  // One step: forces at t_n, then v(t_n + dt/2) and x(t_n + dt). With measure = true the ledger at t_n is
+  // updated (step 0 is always measured). Throws UnstableError when a particle moves more than half its
+  // radius in one step or the state becomes non-finite.
+  void step(bool measure);
+
+  std::int64_t step_index() const { return step_; }
+  double time() const { return static_cast<double>(step_) * dt_; }
+  const EnergyLedger& ledger() const { return ledger_; }
+  const PhaseTimers& timers() const { return timers_; }
+  PhaseTimers& timers() { return timers_; }
+
+  Particles<D>& particles() { return body_.particles; }
+  const Particles<D>& particles() const { return body_.particles; }
+  const Bonds<D>& bonds() const { return body_.bonds; }
+  const Body<D>& body() const { return body_; }
+  std::size_t live_bonds() const;
+
+  // Bond forces and torques at the current state into particles().force/torque; returns the elastic
+  // energy. Used by the step and by tests that check forces directly.
+  double compute_bond_forces(bool need_energy);
+
+ private:
+  void update_prescribed_velocities(double t_mid);
+  double gershgorin_omega2(bool translation, bool rotation) const;
+  double lanczos_omega2(bool rotations, int* iterations);
+
+  Scene scene_;
+  Body<D> body_;
+  BondAdjacency adjacency_;
+  BondWork<D> work_;
+  std::vector<double> damping_of_material_;
+  std::vector<std::uint8_t> motion_rule_;       // per particle: kFreeParticle or index into the two below
+  std::vector<const GroupSpec*> prescribed_group_;
+  std::vector<Vec<D>> prescribed_velocity_;
+  std::vector<AppliedForce<D>> applied_;
+  double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
+  double dt_ = 0.0;
+  std::int64_t step_ = 0;
+  // Ledger accumulators: sums of dt * power, and the start corrections (see leapfrog.hpp).
+  double damping_sum_ = 0.0, external_sum_ = 0.0;
+  double damping_start_ = 0.0, external_start_ = 0.0;
+  EnergyLedger ledger_;
+  PhaseTimers timers_;
+};
+
+}  // namespace numfrac

@@ -1,0 +1,186 @@
+#include "scene/builder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <unordered_map>
+
+namespace numfrac {
+namespace {
+
+// Lattice sites (3 components, z = 0 in 2D) inside the shape and outside every subtracted shape, in a fixed
+// order: that order defines the global ids.
+std::vector<Vec3> lattice_sites(const Scene& scene) {
+  const double d = scene.lattice.spacing;
+  const double tol = 1e-9 * d;
+  Vec3 lo, hi;
+  scene.shape.bounding_box(lo, hi);
+  std::vector<Vec3> basis;
+  Vec3 cell{};
+  switch (scene.lattice.type) {
+    case LatticeType::triangular:
+      // Rows d*sqrt(3)/2 apart, odd rows shifted by d/2: a rectangular cell of two sites.
+      cell = {{d, 2.0 * d * std::sqrt(3.0) / 2.0, 0.0}};
+      basis = {{{0.0, 0.0, 0.0}}, {{0.5 * d, d * std::sqrt(3.0) / 2.0, 0.0}}};
+      break;
+    case LatticeType::fcc: {
+      const double a = d * std::sqrt(2.0);
+      cell = {{a, a, a}};
+      basis = {{{0, 0, 0}}, {{0.5 * a, 0.5 * a, 0}}, {{0.5 * a, 0, 0.5 * a}}, {{0, 0.5 * a, 0.5 * a}}};
+      break;
+    }
+    case LatticeType::simple_cubic:
+      cell = {{d, d, d}};
+      basis = {{{0, 0, 0}}};
+      break;
+  }
+  const int dims = scene.dimension;
+  std::array<long, 3> count{1, 1, 1};
+  for (int k = 0; k < dims; ++k) count[k] = static_cast<long>(std::floor((hi[k] - lo[k] + tol) / cell[k])) + 1;
+  const double expected = double(count[0]) * double(count[1]) * double(count[2]) * double(basis.size());
+  if (expected > 4.0e9)
+    throw InputError(scene.file + ": key 'lattice.spacing': " + std::to_string(expected) +
+                     " lattice sites in the shape's bounding box; more than this build handles on one rank");
+  std::vector<Vec3> sites;
+  for (long kz = 0; kz < count[2]; ++kz)
+    for (long ky = 0; ky < count[1]; ++ky)
+      for (long kx = 0; kx < count[0]; ++kx)
+        for (const Vec3& b : basis) {
+          const Vec3 x{{lo[0] + kx * cell[0] + b[0], lo[1] + ky * cell[1] + b[1],
+                        dims == 3 ? lo[2] + kz * cell[2] + b[2] : 0.0}};
+          bool inside = true;
+          for (int k = 0; k < dims; ++k)
+            if (x[k] > hi[k] + tol) inside = false;
+          if (!inside || !scene.shape.contains(x, tol)) continue;
+          bool removed = false;
+          for (const ShapeSpec& s : scene.subtract) removed = removed || s.contains(x, tol);
+          if (!removed) sites.push_back(x);
+        }
+  return sites;
+}
+
+template <int D>
+Vec<D> to_dim(const Vec3& x) {
+  Vec<D> v;
+  for (int k = 0; k < D; ++k) v[k] = x[k];
+  return v;
+}
+
+// All pairs closer than `range`, each once as (lower index, higher index), sorted; O(N) by binning.
+std::vector<std::pair<std::int32_t, std::int32_t>> close_pairs(const std::vector<Vec3>& x, double range) {
+  Vec3 lo = x[0];
+  for (const Vec3& p : x)
+    for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]);
+  auto cell_of = [&](const Vec3& p) {
+    std::array<long, 3> c;
+    for (int k = 0; k < 3; ++k) c[k] = static_cast<long>(std::floor((p[k] - lo[k]) / range));
+    return c;
+  };
+  auto key = [](long cx, long cy, long cz) {
+    return (static_cast<std::uint64_t>(cx) << 42) ^ (static_cast<std::uint64_t>(cy) << 21) ^ static_cast<std::uint64_t>(cz);
+  };
+  std::unordered_map<std::uint64_t, std::vector<std::int32_t>> cells;
+  cells.reserve(x.size());
+  for (std::size_t a = 0; a < x.size(); ++a) {
+    const auto c = cell_of(x[a]);
+    cells[key(c[0], c[1], c[2])].push_back(static_cast<std::int32_t>(a));
+  }
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+  const double range2 = range * range;
+  for (std::size_t a = 0; a < x.size(); ++a) {
+    const auto c = cell_of(x[a]);
+    for (long dz = -1; dz <= 1; ++dz)
+      for (long dy = -1; dy <= 1; ++dy)
+        for (long dx = -1; dx <= 1; ++dx) {
+          if (c[0] + dx < 0 || c[1] + dy < 0 || c[2] + dz < 0) continue;
+          const auto it = cells.find(key(c[0] + dx, c[1] + dy, c[2] + dz));
+          if (it == cells.end()) continue;
+          for (const std::int32_t b : it->second)
+            if (b > static_cast<std::int32_t>(a) && dot(x[b] - x[a], x[b] - x[a]) < range2)
+              pairs.emplace_back(static_cast<std::int32_t>(a), b);
+        }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  return pairs;
+}
+
+}  // namespace
+
+SiteProperties lattice_site(const Scene& scene, const MaterialSpec& material) {
+  const double d = scene.lattice.spacing;
+  const double r = 0.5 * d;
+  SiteProperties s{};
+  s.radius = r;
+  switch (scene.lattice.type) {
+    case LatticeType::triangular:
+      s.mass = material.density * (std::sqrt(3.0) / 2.0) * d * d * scene.lattice.thickness;
+      s.inertia = 0.5 * s.mass * r * r;  // disc
+      break;
+    case LatticeType::fcc:
+      s.mass = material.density * d * d * d / std::sqrt(2.0);
+      s.inertia = 0.4 * s.mass * r * r;  // sphere
+      break;
+    case LatticeType::simple_cubic:
+      s.mass = material.density * d * d * d;
+      s.inertia = 0.4 * s.mass * r * r;
+      break;
+  }
+  return s;
+}
+
+template <int D>
+Body<D> build_body(const Scene& scene) {
+  Body<D> body;
+  const std::vector<Vec3> sites = lattice_sites(scene);
+  if (sites.empty())
+    throw InputError(scene.file + ": key 'geometry.shape': the shape holds no lattice site (is lattice.spacing larger "
+                                  "than the shape?)");
+  if (sites.size() > static_cast<std::size_t>(INT32_MAX))
+    throw InputError(scene.file + ": key 'lattice.spacing': too many particles for one rank");
+  const MaterialSpec& material = scene.materials[scene.lattice.material];
+  const SiteProperties site = lattice_site(scene, material);
+
+  Particles<D>& p = body.particles;
+  p.resize(sites.size());
+  p.n_owned = sites.size();
+  body.group_size.assign(scene.groups.size(), 0);
+  const double tol = 1e-9 * scene.lattice.spacing;
+  for (std::size_t a = 0; a < sites.size(); ++a) {
+    p.position[a] = to_dim<D>(sites[a]);
+    p.initial_position[a] = p.position[a];
+    p.mass[a] = site.mass;
+    p.inertia[a] = site.inertia;
+    p.radius[a] = site.radius;
+    p.material[a] = static_cast<std::uint16_t>(scene.lattice.material);
+    p.global_id[a] = static_cast<std::int64_t>(a);
+    std::uint32_t bits = 0;
+    for (std::size_t g = 0; g < scene.groups.size(); ++g)
+      if (scene.groups[g].region.contains(sites[a], tol)) {
+        bits |= 1u << g;
+        ++body.group_size[g];
+      }
+    p.group_bits[a] = bits;
+  }
+  for (std::size_t g = 0; g < scene.groups.size(); ++g)
+    if (body.group_size[g] == 0)
+      throw InputError(scene.file + ": key 'groups." + scene.groups[g].name +
+                       ".region': the region selects no particle of the body");
+
+  const double thickness = D == 2 ? scene.lattice.thickness : 0.0;
+  body.calibration.push_back(calibrate_shear_beam(scene.lattice.type, material.young, material.poisson,
+                                                  scene.lattice.spacing, thickness,
+                                                  scene.file + ": key 'materials." + material.name + ".poisson'"));
+  body.bond_types.push_back(body.calibration.back().law);
+
+  for (const auto& [a, b] : close_pairs(sites, scene.bonding.cutoff * scene.lattice.spacing)) {
+    const double length = norm(p.position[b] - p.position[a]);
+    body.bonds.add(a, b, p.global_id[a], p.global_id[b], 0, length,
+                   make_bond_frame(p.position[a], p.position[b], p.orientation[a], p.orientation[b]));
+  }
+  return body;
+}
+
+template Body<2> build_body<2>(const Scene&);
+template Body<3> build_body<3>(const Scene&);
+
+}  // namespace numfrac

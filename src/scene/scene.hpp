@@ -1,0 +1,92 @@
+// Scene: the typed, validated description of a run (read from TOML by io/scene_reader). SI units.
+// Vectors are stored with three components; in 2D the third is zero.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "model/errors.hpp"
+#include "model/lattice.hpp"
+#include "model/vec.hpp"
+
+namespace numfrac {
+
+struct MaterialSpec {
+  std::string name;
+  double density = 0.0;   // kg/m^3
+  double young = 0.0;     // Pa
+  double poisson = 0.0;   // 1
+  double damping = 0.0;   // 1/s, mass-proportional viscous damping rate (C = damping * M)
+};
+
+// A solid region: box, sphere (3D) / disc (2D), cylinder (3D, finite, between two axis points).
+struct ShapeSpec {
+  enum class Kind { box, sphere, cylinder };
+  Kind kind = Kind::box;
+  Vec3 min{}, max{};      // box corners, m
+  Vec3 center{};          // sphere/disc centre, m
+  double radius = 0.0;    // sphere/disc/cylinder radius, m
+  Vec3 axis_from{}, axis_to{};  // cylinder axis end points, m
+
+  // tolerance: the shape is grown by this much (m), so lattice sites on its surface count as inside.
+  bool contains(const Vec3& x, double tolerance = 0.0) const;
+  void bounding_box(Vec3& lo, Vec3& hi) const;
+};
+
+struct LatticeSpec {
+  LatticeType type = LatticeType::fcc;
+  double spacing = 0.0;      // nearest-neighbour distance = particle diameter, m
+  int material = 0;          // index into Scene::materials
+  double thickness = 0.0;    // 2D only: out-of-plane thickness of the plate, m (default: spacing)
+};
+
+enum class BondLaw { shear_beam };
+
+struct BondingSpec {
+  double cutoff = 1.1;  // bond every pair closer than cutoff * spacing
+  BondLaw law = BondLaw::shear_beam;
+};
+
+struct GroupSpec {
+  enum class Kind { fixed, velocity, force };
+  std::string name;
+  ShapeSpec region;
+  Kind kind = Kind::fixed;
+  Vec3 velocity{};            // m/s, constant part of a prescribed velocity
+  Vec3 velocity_amplitude{};  // m/s, sinusoidal part: amplitude * sin(2 pi f t + phase)
+  double frequency = 0.0;     // Hz
+  double phase = 0.0;         // rad
+  Vec3 force{};               // N, total force on the group, shared equally by its particles
+};
+
+struct TimeSpec {
+  std::optional<double> dt;         // s; empty = "auto"
+  double safety = 0.5;              // auto: dt = safety * critical step
+  std::optional<double> end_time;   // s
+  std::optional<std::int64_t> steps;
+};
+
+struct OutputSpec {
+  std::int64_t snapshot_every = 0;     // steps between snapshots; 0 = 20 snapshots per run
+  std::int64_t diagnostics_every = 0;  // steps between diagnostics rows; 0 = 200 rows per run
+  bool snapshots = true;
+  double progress_seconds = 2.0;       // wall-clock seconds between progress lines
+};
+
+struct Scene {
+  std::string file;  // where it was read from (for messages)
+  int dimension = 3;
+  std::vector<MaterialSpec> materials;
+  LatticeSpec lattice;
+  ShapeSpec shape;
+  std::vector<ShapeSpec> subtract;  // notches and holes: removed from shape
+  BondingSpec bonding;
+  std::vector<GroupSpec> groups;
+  Vec3 gravity{};  // m/s^2
+  TimeSpec time;
+  OutputSpec output;
+};
+
+}  // namespace numfrac

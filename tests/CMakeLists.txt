@@ -1,0 +1,29 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One executable per folder; each test case is its own ctest test (gtest_discover_tests).
+function(numfrac_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE numfrac_run GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE NUMFRAC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             NUMFRAC_EXECUTABLE="$<TARGET_FILE:numfrac>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+numfrac_test(numfrac_unit_tests
+  unit/test_vec.cpp
+  unit/test_scene_reader.cpp
+  unit/test_bad_scenes.cpp
+  unit/test_snapshot_roundtrip.cpp
+  unit/test_cli.cpp)
+add_dependencies(numfrac_unit_tests numfrac)
+
+numfrac_test(numfrac_kernel_tests
+  kernels/test_shear_beam.cpp
+  kernels/test_determinism.cpp)
+
+numfrac_test(numfrac_validation_tests
+  validation/test_objectivity.cpp
+  validation/test_energy.cpp
+  validation/test_stability.cpp
+  validation/test_calibration.cpp)
