@@ -261,7 +261,7 @@ Handle open_snapshot_file(const std::string& h5_file) {
     throw std::runtime_error(h5_file + ": not an HDF5 file (corrupt or not a numfrac snapshot file)");
   }
   Handle file = checked(H5Fopen(h5_file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, h5_file,
-                        "cannot open HDF5 file (corrupt?)");
+                        "cannot open HDF5 file");
 
   const std::string not_ours = "not a numfrac snapshot file: ";
   const htri_t has_format = H5Aexists(file.get(), kFormatAttribute);

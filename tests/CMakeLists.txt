@@ -5,6 +5,7 @@ include(GoogleTest)
 function(numfrac_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE numfrac_run GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE NUMFRAC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              NUMFRAC_EXECUTABLE="$<TARGET_FILE:numfrac>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

@@ -37,7 +37,7 @@ LanczosResult lanczos_largest(std::size_t n, const std::function<void(const std:
   const double v_norm = norm_of(v);
   for (double& x : v) x /= v_norm;
   std::vector<double> alpha, beta;
-  double previous = 0.0;
+  std::vector<double> history;
   const int limit = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(max_iterations), n));
   for (int it = 0; it < limit; ++it) {
     apply(v, w);
@@ -55,11 +55,12 @@ LanczosResult lanczos_largest(std::size_t n, const std::function<void(const std:
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver;
     solver.computeFromTridiagonal(diag, sub, Eigen::EigenvaluesOnly);
     out.largest = solver.eigenvalues().maxCoeff();
-    if (it > 4 && std::fabs(out.largest - previous) <= tolerance * std::fabs(out.largest)) {
+    // Converged when the largest Ritz value moved less than `tolerance` over the last 5 iterations.
+    history.push_back(out.largest);
+    if (history.size() > 5 && std::fabs(out.largest - history[history.size() - 6]) <= tolerance * std::fabs(out.largest)) {
       out.converged = true;
       break;
     }
-    previous = out.largest;
     // An invariant subspace was found: the Ritz values are exact.
     if (b <= 1e-14 * std::fabs(out.largest)) {
       out.converged = true;

@@ -11,7 +11,7 @@ namespace numfrac {
 
 double EnergyLedger::relative_imbalance() const {
   const double scale = std::max({std::fabs(kinetic()) + std::fabs(elastic), std::fabs(damping_dissipated),
-                                 std::fabs(external_work), std::fabs(initial_total)});
+                                 std::fabs(external_work), std::fabs(initial_total), energy_floor});
   return scale > 0.0 ? std::fabs(imbalance()) / scale : 0.0;
 }
 
@@ -34,6 +34,10 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), bod
     }
   }
   prescribed_velocity_.resize(prescribed_group_.size());
+  for (std::size_t k = 0; k < body_.bonds.size(); ++k) {
+    const double strain_length = 1e-9 * body_.bonds.rest_length[k];
+    ledger_.energy_floor += 0.5 * body_.bond_types[body_.bonds.type[k]].k_n * strain_length * strain_length;
+  }
   for (std::size_t g = 0; g < scene_.groups.size(); ++g) {
     const GroupSpec& spec = scene_.groups[g];
     if (spec.kind != GroupSpec::Kind::force) continue;

@@ -26,10 +26,13 @@ struct EnergyLedger {
   double damping_dissipated = 0.0;
   double external_work = 0.0;  // work of gravity, applied loads and boundary reactions
   double initial_total = 0.0;
+  // Round-off scale: the elastic energy of every bond at strain 1e-9. A ledger whose terms are all below it
+  // (a body at rest) reports a relative imbalance against this instead of against round-off.
+  double energy_floor = 0.0;
 
   double kinetic() const { return kinetic_translation + kinetic_rotation; }
   double imbalance() const { return kinetic() + elastic + damping_dissipated - external_work - initial_total; }
-  // |imbalance| over the largest magnitude in the ledger.
+  // |imbalance| over the largest magnitude in the ledger (at least energy_floor).
   double relative_imbalance() const;
 };
 

@@ -8,7 +8,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -121,24 +120,38 @@ bool well_formed(const std::string& xml, std::string& error) {
   return true;
 }
 
+// The value of attribute `name` in the tag starting at `tag_start`, or "" when the tag has none.
+std::string tag_attribute(const std::string& xml, std::size_t tag_start, const std::string& name) {
+  const std::size_t tag_end = xml.find('>', tag_start);
+  const std::size_t at = xml.find(" " + name + "=\"", tag_start);
+  if (at == std::string::npos || at > tag_end) return "";
+  const std::size_t value = at + name.size() + 3;
+  return xml.substr(value, xml.find('"', value) - value);
+}
+
 struct XdmfSnapshot {
   std::string group;
   double time = 0.0;
-  std::string body;  // the text of its Spatial collection
+  std::string body;  // the text of its Spatial collection, up to the next one
 };
 
 std::vector<XdmfSnapshot> xdmf_snapshots(const std::string& xml) {
   std::vector<XdmfSnapshot> found;
-  const std::regex grid(
-      R"re(<Grid Name="(snapshot_\d{6})" GridType="Collection" CollectionType="Spatial">\s*<Time Value="([^"]+)"/>)re");
-  for (auto it = std::sregex_iterator(xml.begin(), xml.end(), grid); it != std::sregex_iterator(); ++it) {
+  const std::string spatial = "CollectionType=\"Spatial\"";
+  for (std::size_t at = xml.find(spatial); at != std::string::npos;) {
+    const std::size_t tag_start = xml.rfind('<', at);
+    const std::size_t next = xml.find(spatial, at + spatial.size());
     XdmfSnapshot s;
-    s.group = (*it)[1];
-    s.time = std::strtod((*it)[2].str().c_str(), nullptr);
-    const std::size_t start = static_cast<std::size_t>(it->position());
-    const std::size_t next = xml.find("CollectionType=\"Spatial\"", start + it->length());
-    s.body = xml.substr(start, next == std::string::npos ? std::string::npos : next - start);
+    s.group = tag_attribute(xml, tag_start, "Name");
+    s.body = xml.substr(tag_start, next == std::string::npos ? std::string::npos : next - tag_start);
+    const std::size_t time_tag = s.body.find("<Time ");
+    // The Time must be the collection's first child, before any of its grids.
+    if (time_tag != std::string::npos && time_tag < s.body.find("<Grid ", 1))
+      s.time = std::strtod(tag_attribute(s.body, time_tag, "Value").c_str(), nullptr);
+    else
+      s.time = -1.0;
     found.push_back(s);
+    at = next;
   }
   return found;
 }
@@ -146,12 +159,16 @@ std::vector<XdmfSnapshot> xdmf_snapshots(const std::string& xml) {
 // Every "snapshots.h5:/path" DataItem, with the Dimensions it declares.
 std::vector<std::pair<std::string, std::vector<hsize_t>>> xdmf_references(const std::string& xml) {
   std::vector<std::pair<std::string, std::vector<hsize_t>>> refs;
-  const std::regex item(R"re(<DataItem Dimensions="([0-9 ]+)"[^>]*Format="HDF">snapshots\.h5:(/[^<]+)</DataItem>)re");
-  for (auto it = std::sregex_iterator(xml.begin(), xml.end(), item); it != std::sregex_iterator(); ++it) {
-    std::istringstream dims((*it)[1].str());
+  const std::string open = "<DataItem ";
+  for (std::size_t at = xml.find(open); at != std::string::npos; at = xml.find(open, at + 1)) {
+    const std::size_t text = xml.find('>', at) + 1;
+    const std::string reference = xml.substr(text, xml.find('<', text) - text);
+    EXPECT_EQ(tag_attribute(xml, at, "Format"), "HDF");
+    EXPECT_TRUE(reference.starts_with("snapshots.h5:/")) << reference;
+    std::istringstream dims(tag_attribute(xml, at, "Dimensions"));
     std::vector<hsize_t> shape;
     for (hsize_t d; dims >> d;) shape.push_back(d);
-    refs.emplace_back((*it)[2], shape);
+    refs.emplace_back(reference.substr(reference.find(':') + 1), shape);
   }
   return refs;
 }
@@ -223,7 +240,7 @@ TEST(SnapshotRoundTrip, ThreeDimensionalSnapshotsReadBackExactly) {
   const std::vector<SnapshotData> written{
       synthetic(3, 5, 0, 0.0, bonds),
       synthetic(3, 5, 1500, 1.5e-4, bonds),                // unchanged connectivity: shared
-      synthetic(3, 5, 3000, 3.0000000000000001e-4, {0, 1, 2, 3}),  // bonds broke: written anew
+      synthetic(3, 5, 3000, 1e-3 / 3.0, {0, 1, 2, 3}),  // bonds broke: written anew
   };
   {
     SnapshotWriter writer(dir.str());
