@@ -34,10 +34,19 @@ struct ShearBeam {
   double k_bend = 0.0;   // bending (node rotation off axis) stiffness, N m / rad
   double k_twist = 0.0;  // twist stiffness (3D), N m / rad
 
-  // theta / sin(theta) given s = sin(theta) >= 0 and c = cos(theta); the ratio stays finite as s -> 0.
-  static double theta_over_sin(double s, double c) {
-    const double theta = std::atan2(s, c);
-    if (s < 1e-6 && c > 0.0) return 1.0 + theta * theta / 6.0;
+  // atan2(y, x), with a short odd series when x > 0 and |y| < 0.05 x (the elastic range of bond angles):
+  // truncation error <= t^13/13, below round-off, and several times cheaper than libm's atan2.
+  static double angle(double y, double x) {
+    if (x > 0.0 && std::fabs(y) < 0.05 * x) {
+      const double t = y / x, t2 = t * t;
+      return t * (1.0 - t2 * (1.0 / 3.0 - t2 * (1.0 / 5.0 - t2 * (1.0 / 7.0 - t2 * (1.0 / 9.0 - t2 * (1.0 / 11.0))))));
+    }
+    return std::atan2(y, x);
+  }
+
+  // theta / sin(theta) for theta = atan2(s, c), s >= 0; the ratio stays finite as s -> 0.
+  static double theta_over_sin(double theta, double s) {
+    if (s < 1e-6 && theta < 1.0) return 1.0 + theta * theta / 6.0;
     return theta / s;
   }
 
@@ -78,13 +87,13 @@ struct ShearBeam {
     const double c_i = dot(arm_i, e);
     const Vec3 axis_i = cross(arm_i, e);
     const double s_i = norm(axis_i);
-    const double f_i = theta_over_sin(s_i, c_i);
-    const double bend_i = std::atan2(s_i, c_i);
+    const double bend_i = angle(s_i, c_i);
+    const double f_i = theta_over_sin(bend_i, s_i);
     const double c_j = -dot(arm_j, e);
     const Vec3 axis_j = cross(arm_j, -e);
     const double s_j = norm(axis_j);
-    const double f_j = theta_over_sin(s_j, c_j);
-    const double bend_j = std::atan2(s_j, c_j);
+    const double bend_j = angle(s_j, c_j);
+    const double f_j = theta_over_sin(bend_j, s_j);
     out.torque_i = (k_bend * f_i) * axis_i;
     out.torque_j = (k_bend * f_j) * axis_j;
     // End i pulls j towards its arm; end j pulls i towards its arm (so pushes j the other way).
@@ -98,7 +107,7 @@ struct ShearBeam {
     const Vec3 pij = cross(perp_i, perp_j);
     const double y = dot(e, pij);
     const double x = dot(perp_i, perp_j) - ei * ej;
-    const double twist = std::atan2(y, x);
+    const double twist = angle(y, x);
     const double inv_den = 1.0 / (x * x + y * y);
     const double scale = k_twist * twist * inv_den;
     // dphi = (x dy - y dx) / (x^2 + y^2)

@@ -1,1 +1,153 @@
+// The numfrac command line end to end: run and check on a small scene, the output files, --set, and the
+// exit codes and messages for bad input.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "io/snapshot_writer.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string output;  // stdout and stderr together
+};
+
+Result run(const std::string& arguments) {
+  const std::string command = std::string(NUMFRAC_EXECUTABLE) + " " + arguments + " 2>&1";
+  Result r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buffer;
+  while (fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
+  const int raw = pclose(pipe);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+  return r;
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("numfrac_cli_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    scene_ = dir_ / "plate.toml";
+    std::ofstream(scene_) << R"(dimension = 2
+gravity = [0.0, -9.81]
+[materials.ice]
+density = 910.0
+young = 1.0e9
+poisson = 0.3
+damping = 10.0
+[lattice]
+type = "triangular"
+spacing = 0.1
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [1.0, 0.4] }
+subtract = [ { type = "disc", center = [0.5, 0.2], radius = 0.12 } ]
+[groups.clamp]
+region = { type = "box", min = [-1.0, -1.0], max = [0.05, 1.0] }
+fixed = true
+[time]
+dt = "auto"
+steps = 60
+[output]
+snapshot_every = 20
+)";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_, scene_;
+};
+
+TEST_F(Cli, RunWritesCompleteOutput) {
+  const fs::path out = dir_ / "out";
+  const Result r = run("run " + scene_.string() + " --out " + out.string() + " --threads 1");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("Output: "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("ParaView"), std::string::npos) << r.output;
+  for (const char* f : {"snapshots.h5", "snapshots.xdmf", "diagnostics.csv", "summary.json"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  EXPECT_FALSE(fs::exists(out / "summary.json.tmp"));
+  const std::string summary = read_text(out / "summary.json");
+  for (const char* key : {"\"particles\"", "\"bonds\"", "\"bonds_broken\"", "\"steps\": 60", "\"dt\"", "\"wall_seconds\"",
+                          "\"ns_per_particle_step\"", "\"bytes_per_particle\"", "\"energy\"", "\"relative_imbalance\"",
+                          "\"status\": \"completed\""})
+    EXPECT_NE(summary.find(key), std::string::npos) << key << " missing from\n" << summary;
+  // Snapshots at steps 0, 20, 40 and the final state at 60.
+  EXPECT_EQ(numfrac::snapshot_count((out / "snapshots.h5").string()), 4u);
+  const numfrac::SnapshotData last = numfrac::read_snapshot((out / "snapshots.h5").string(), 3);
+  EXPECT_EQ(last.step, 60);
+  const std::string csv = read_text(out / "diagnostics.csv");
+  EXPECT_EQ(csv.rfind("step,time,", 0), 0u);
+  EXPECT_NE(csv.find("seconds_bonds"), std::string::npos);
+}
+
+TEST_F(Cli, StepsAndSetOverrideTheScene) {
+  const fs::path out = dir_ / "out";
+  const Result r = run("run " + scene_.string() + " --out " + out.string() + " --steps 7 --quiet --set " +
+                       "output.snapshots=false --set materials.ice.young=2e9");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(read_text(out / "summary.json").find("\"steps\": 7"), std::string::npos);
+  EXPECT_FALSE(fs::exists(out / "snapshots.h5"));
+}
+
+TEST_F(Cli, CheckReportsWhatTheSceneMakes) {
+  const Result r = run("check " + scene_.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  for (const char* line : {"particles", "bonds", "memory", "bytes/particle", "critical dt", "rotations held", "Gershgorin",
+                           "dt ", "ms/step"})
+    EXPECT_NE(r.output.find(line), std::string::npos) << line << " missing from\n" << r.output;
+}
+
+TEST_F(Cli, BadSceneIsOneClearErrorAndExitTwo) {
+  std::ofstream(dir_ / "bad.toml") << read_text(scene_) << "[extra]\nvalue = 1\n";
+  const Result r = run("check " + (dir_ / "bad.toml").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("bad.toml:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("'extra'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("unknown key"), std::string::npos) << r.output;
+}
+
+TEST_F(Cli, MissingSceneFileNamesIt) {
+  const Result r = run("run " + (dir_ / "nowhere.toml").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("nowhere.toml"), std::string::npos) << r.output;
+}
+
+TEST_F(Cli, BadCommandLineFails) {
+  EXPECT_NE(run("run").status, 0);
+  EXPECT_NE(run("run " + scene_.string() + " --steps -3").status, 0);
+  EXPECT_NE(run("frobnicate").status, 0);
+  const Result r = run("run " + scene_.string() + " --set nonsense");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("--set"), std::string::npos) << r.output;
+}
+
+TEST_F(Cli, UnstableRunStopsWithExitThreeAndKeepsOutput) {
+  const fs::path out = dir_ / "out";
+  // 50 times the default step is far past the critical step.
+  const Result r = run("run " + scene_.string() + " --out " + out.string() + " --steps 400 --set time.dt=0.002 --quiet");
+  EXPECT_EQ(r.status, 3) << r.output;
+  EXPECT_NE(r.output.find("unstable at step"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("particle "), std::string::npos) << r.output;
+  EXPECT_NE(read_text(out / "summary.json").find("\"status\": \"unstable\""), std::string::npos);
+}
+
+}  // namespace
