@@ -1,9 +1,14 @@
 // The numfrac command line end to end: run and check on a small scene, the output files, --set, and the
 // exit codes and messages for bad input.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
+#include <chrono>
+#include <thread>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -148,6 +153,33 @@ TEST_F(Cli, UnstableRunStopsWithExitThreeAndKeepsOutput) {
   EXPECT_NE(r.output.find("unstable at step"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("particle "), std::string::npos) << r.output;
   EXPECT_NE(read_text(out / "summary.json").find("\"status\": \"unstable\""), std::string::npos);
+}
+
+// SIGTERM (what Slurm sends at the time limit) ends the run after the current step, with a final snapshot and a
+// complete summary, and exit status 128 + 15.
+TEST_F(Cli, SigtermWritesFinalStateAndSummary) {
+  const fs::path out = dir_ / "out";
+  const std::string exe = NUMFRAC_EXECUTABLE, scene = scene_.string(), out_dir = out.string();
+  std::vector<std::string> args = {exe, "run", scene, "--out", out_dir, "--steps", "100000000", "--quiet"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  ASSERT_EQ(posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), environ), 0);
+  // Wait until the run loop is writing diagnostics, then stop it.
+  for (int k = 0; k < 300 && !fs::exists(out / "diagnostics.csv"); ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  kill(pid, SIGTERM);
+  int raw = 0;
+  waitpid(pid, &raw, 0);
+  ASSERT_TRUE(WIFEXITED(raw));
+  EXPECT_EQ(WEXITSTATUS(raw), 143);
+  const std::string summary = read_text(out / "summary.json");
+  EXPECT_NE(summary.find("\"status\": \"interrupted\""), std::string::npos) << summary;
+  const std::size_t n = numfrac::snapshot_count((out / "snapshots.h5").string());
+  ASSERT_GE(n, 2u);
+  EXPECT_GT(numfrac::read_snapshot((out / "snapshots.h5").string(), n - 1).step, 0);
 }
 
 }  // namespace
