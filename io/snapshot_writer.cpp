@@ -85,6 +85,14 @@ class Handle {
   Closer closer_ = nullptr;
 };
 
+Handle checked(hid_t id, Handle::Closer closer, const std::string& file, const std::string& what);
+void check(herr_t status, const std::string& file, const std::string& what);
+
+// File access without HDF5's file lock: a user opens snapshots.h5 in ParaView while the run is still writing
+// it; readers only see the snapshots the XDMF lists, which are complete and flushed. Writer and readers in one
+// process must open the file with the same locking setting.
+Handle unlocked_file_access(const std::string& file);
+
 Handle checked(hid_t id, Handle::Closer closer, const std::string& file, const std::string& what) {
   if (id < 0) fail(file, what);
   return Handle(id, closer);
@@ -92,6 +100,12 @@ Handle checked(hid_t id, Handle::Closer closer, const std::string& file, const s
 
 void check(herr_t status, const std::string& file, const std::string& what) {
   if (status < 0) fail(file, what);
+}
+
+Handle unlocked_file_access(const std::string& file) {
+  Handle access = checked(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, file, "cannot create a file access property list");
+  check(H5Pset_file_locking(access.get(), false, true), file, "cannot disable file locking");
+  return access;
 }
 
 // Element types: little-endian fixed-width in the file (portable), native in memory (HDF5 converts).
@@ -260,7 +274,7 @@ Handle open_snapshot_file(const std::string& h5_file) {
     H5Eclear2(H5E_DEFAULT);
     throw std::runtime_error(h5_file + ": not an HDF5 file (corrupt or not a numfrac snapshot file)");
   }
-  Handle file = checked(H5Fopen(h5_file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose, h5_file,
+  Handle file = checked(H5Fopen(h5_file.c_str(), H5F_ACC_RDONLY, unlocked_file_access(h5_file).get()), H5Fclose, h5_file,
                         "cannot open HDF5 file");
 
   const std::string not_ours = "not a numfrac snapshot file: ";
@@ -513,7 +527,8 @@ SnapshotWriter::SnapshotWriter(const std::string& directory) : impl_(std::make_u
   fs::remove(impl_->xdmf_path, ec);
   if (ec) throw std::runtime_error(impl_->xdmf_path + ": cannot remove the previous run's file: " + ec.message());
 
-  impl_->file = checked(H5Fcreate(impl_->h5_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
+  const Handle access = unlocked_file_access(impl_->h5_path);
+  impl_->file = checked(H5Fcreate(impl_->h5_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), H5Fclose,
                         impl_->h5_path, "cannot create HDF5 file");
   write_string_attribute(impl_->file.get(), kFormatAttribute, kFormatName, impl_->h5_path);
   check(H5Fflush(impl_->file.get(), H5F_SCOPE_LOCAL), impl_->h5_path, "cannot flush");

@@ -19,6 +19,16 @@
 namespace numfrac {
 namespace {
 
+// The writer opens without HDF5's file lock; a second open in the same process must use the same setting.
+hid_t unlocked_access() {
+  static const hid_t access = [] {
+    const hid_t a = H5Pcreate(H5P_FILE_ACCESS);
+    H5Pset_file_locking(a, false, true);
+    return a;
+  }();
+  return access;
+}
+
 namespace fs = std::filesystem;
 
 // A fresh directory per test, removed afterwards.
@@ -175,7 +185,7 @@ std::vector<std::pair<std::string, std::vector<hsize_t>>> xdmf_references(const 
 
 // Shape of a dataset (following soft links), or nullopt-like empty + false when it does not open.
 bool dataset_shape(const std::string& h5_file, const std::string& path, std::vector<hsize_t>& shape) {
-  const hid_t file = H5Fopen(h5_file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  const hid_t file = H5Fopen(h5_file.c_str(), H5F_ACC_RDONLY, unlocked_access());
   if (file < 0) return false;
   const hid_t dataset = H5Dopen2(file, path.c_str(), H5P_DEFAULT);
   bool ok = dataset >= 0;
@@ -192,7 +202,7 @@ bool dataset_shape(const std::string& h5_file, const std::string& path, std::vec
 }
 
 H5L_type_t link_type(const std::string& h5_file, const std::string& path) {
-  const hid_t file = H5Fopen(h5_file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  const hid_t file = H5Fopen(h5_file.c_str(), H5F_ACC_RDONLY, unlocked_access());
   H5L_info_t info{};
   info.type = H5L_TYPE_ERROR;
   if (file >= 0) {
