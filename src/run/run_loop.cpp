@@ -105,6 +105,10 @@ template <int D>
 int run_dimension(const Scene& scene, const RunOptions& options, const Communicator& comm) {
   const bool root = comm.is_root();
   const auto t_start = Clock::now();
+  // Installed before set-up, so a signal during the build or the time-step bound still ends in a summary.
+  g_stop_signal = 0;
+  auto previous_int = std::signal(SIGINT, on_stop_signal);
+  auto previous_term = std::signal(SIGTERM, on_stop_signal);
   Simulation<D> sim(scene, build_body<D>(scene));
   const double setup_build = seconds_since(t_start);
   const StepBound bound = sim.step_bound(true);
@@ -117,6 +121,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
 
   std::filesystem::create_directories(options.out_dir);
   const std::string dir = options.out_dir;
+  // A directory never mixes two runs: an earlier run's files (say snapshots, when this run writes none) go.
+  for (const char* name : {"snapshots.h5", "snapshots.xdmf", "diagnostics.csv", "summary.json"})
+    std::filesystem::remove(std::filesystem::path(dir) / name);
   const std::int64_t snapshot_every =
       scene.output.snapshot_every > 0 ? scene.output.snapshot_every : std::max<std::int64_t>(1, plan.steps / 20);
   const std::int64_t diagnostics_every =
@@ -140,9 +147,6 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     std::fprintf(stderr, "numfrac: output in %s\n", dir.c_str());
   }
 
-  g_stop_signal = 0;
-  auto previous_int = std::signal(SIGINT, on_stop_signal);
-  auto previous_term = std::signal(SIGTERM, on_stop_signal);
   const bool tty = isatty(fileno(stderr));
   std::string status = "completed";
   std::string failure;

@@ -69,8 +69,10 @@ struct TimeSpec {
 };
 
 struct OutputSpec {
-  std::int64_t snapshot_every = 0;     // steps between snapshots; 0 = 20 snapshots per run
-  std::int64_t diagnostics_every = 0;  // steps between diagnostics rows; 0 = 200 rows per run
+  // Steps between snapshots / diagnostics rows; 0 (key absent) = max(1, steps/20) / max(1, steps/200).
+  // The final state is always written as one more snapshot, and the last step as one more row.
+  std::int64_t snapshot_every = 0;
+  std::int64_t diagnostics_every = 0;
   bool snapshots = true;
   double progress_seconds = 2.0;       // wall-clock seconds between progress lines
 };
