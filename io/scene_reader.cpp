@@ -1,6 +1,8 @@
 #include "io/scene_reader.hpp"
 
+#include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -52,7 +54,10 @@ class Reader {
     used_.insert(std::string(key));
     return table_.get(key);
   }
-  bool has(std::string_view key) const { return table_.contains(key); }
+  bool has(std::string_view key) {
+    used_.insert(std::string(key));
+    return table_.contains(key);
+  }
 
   const toml::node& require(std::string_view key, const std::string& expected) {
     const toml::node* n = find(key);
@@ -218,7 +223,11 @@ void read_lattice(Reader& top, Scene& scene) {
   scene.lattice.material = -1;
   for (std::size_t m = 0; m < scene.materials.size(); ++m)
     if (scene.materials[m].name == mat) scene.lattice.material = static_cast<int>(m);
-  if (scene.lattice.material < 0) r.fail_at(r.find("material"), "material", "no material named \"" + mat + "\"");
+  if (scene.lattice.material < 0) r.fail_at(r.find("material"), "material", [&] {
+    std::string names;
+    for (const auto& m : scene.materials) names += (names.empty() ? "\"" : ", \"") + m.name + "\"";
+    return "no material named \"" + mat + "\" (there are: " + names + ")";
+  }());
   if (dim == 2)
     scene.lattice.thickness = r.number("thickness", "a positive number (m)", scene.lattice.spacing, positive);
   r.finish();
@@ -232,7 +241,7 @@ void read_geometry(Reader& top, Scene& scene) {
     const toml::array* a = sub->as_array();
     if (!a) r.fail_at(sub, "subtract", "expected an array of shape tables, got " + type_name(*sub));
     for (std::size_t k = 0; k < a->size(); ++k)
-      scene.subtract.push_back(read_shape(r, "subtract", *a->get(k), dim, "geometry.subtract." + std::to_string(k)));
+      scene.subtract.push_back(read_shape(r, "subtract." + std::to_string(k), *a->get(k), dim, "geometry.subtract." + std::to_string(k)));
   }
   r.finish();
 }
@@ -313,7 +322,17 @@ void read_output(Reader& top, Scene& scene) {
   r.finish();
 }
 
-// --set key.path=value: replaces (or adds) one value in the parsed tree.
+// A key-path component that indexes an array: all digits, or an error.
+std::size_t array_index(const std::string& part, const std::string& assignment) {
+  std::size_t index = 0;
+  const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), index);
+  if (ec != std::errc() || end != part.data() + part.size())
+    throw InputError("command line: --set '" + assignment + "': '" + part + "' is not an array index");
+  return index;
+}
+
+// --set key.path=value: replaces (or adds) one value in the parsed tree. The value is copied, so it carries no
+// source position: errors about it then say it came from --set instead of quoting a line of the file.
 void apply_override(toml::table& root, const std::string& assignment) {
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0)
@@ -327,6 +346,7 @@ void apply_override(toml::table& root, const std::string& assignment) {
     parsed = toml::table{};
     parsed.insert("value", text);
   }
+  if (path.back() == '.') throw InputError("command line: --set '" + assignment + "': empty component in key path");
   std::vector<std::string> parts;
   std::stringstream ss(path);
   for (std::string part; std::getline(ss, part, '.');) {
@@ -339,22 +359,22 @@ void apply_override(toml::table& root, const std::string& assignment) {
       if (!t->contains(parts[k])) t->insert(parts[k], toml::table{});
       here = t->get(parts[k]);
     } else if (toml::array* a = here->as_array()) {
-      const std::size_t index = std::strtoul(parts[k].c_str(), nullptr, 10);
+      const std::size_t index = array_index(parts[k], assignment);
       if (index >= a->size())
         throw InputError("command line: --set '" + assignment + "': index " + parts[k] + " out of range");
       here = a->get(index);
     } else {
-      throw InputError("command line: --set '" + assignment + "': '" + parts[k] + "' is not a table");
+      throw InputError("command line: --set '" + assignment + "': '" + parts[k - 1] + "' is not a table");
     }
   }
   toml::node* value = parsed.get("value");
   if (toml::table* t = here->as_table()) {
-    t->insert_or_assign(parts.back(), std::move(*value));
+    t->insert_or_assign(parts.back(), *value);
   } else if (toml::array* a = here->as_array()) {
-    const std::size_t index = std::strtoul(parts.back().c_str(), nullptr, 10);
+    const std::size_t index = array_index(parts.back(), assignment);
     if (index >= a->size())
       throw InputError("command line: --set '" + assignment + "': index " + parts.back() + " out of range");
-    a->replace(a->begin() + static_cast<std::ptrdiff_t>(index), std::move(*value));
+    a->replace(a->begin() + static_cast<std::ptrdiff_t>(index), *value);
   } else {
     throw InputError("command line: --set '" + assignment + "': the parent of '" + parts.back() + "' is not a table");
   }
@@ -365,9 +385,10 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   Scene scene;
   scene.file = name;
   Reader top(root, "", scene.file);
-  scene.dimension = static_cast<int>(top.integer("dimension", "2 or 3", {}, 2));
-  if (scene.dimension != 2 && scene.dimension != 3)
-    top.fail_at(top.find("dimension"), "dimension", "expected 2 or 3, got " + std::to_string(scene.dimension));
+  const std::int64_t dimension = top.integer("dimension", "2 or 3", {}, 2);
+  if (dimension != 2 && dimension != 3)
+    top.fail_at(top.find("dimension"), "dimension", "expected 2 or 3, got " + std::to_string(dimension));
+  scene.dimension = static_cast<int>(dimension);
   read_materials(top, scene);
   read_lattice(top, scene);
   read_geometry(top, scene);
@@ -397,7 +418,7 @@ Scene read_scene_text(const std::string& text, const std::string& name, const st
 
 Scene read_scene_file(const std::string& path, const std::vector<std::string>& overrides) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open the scene file (does it exist and is it readable?)");
+  if (!in || std::filesystem::is_directory(path)) throw InputError(path + ": cannot open the scene file (does it exist and is it readable?)");
   std::ostringstream text;
   text << in.rdbuf();
   return read_scene_text(text.str(), path, overrides);
