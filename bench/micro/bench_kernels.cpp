@@ -1,1 +1,352 @@
-int main(){}
+// Microbenchmarks of the hot loops (bond forces, leapfrog, the full step) on lattices made by the real scene
+// builder, plus two machine probes (STREAM-like triad, FMA peak) so kernel rates can be read as roofline
+// fractions. Timing is reported, never asserted. See bench/README.md for the counters.
+#include <benchmark/benchmark.h>
+#include <omp.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "integrate/leapfrog.hpp"
+#include "io/scene_reader.hpp"
+#include "kernels/bond_forces.hpp"
+#include "run/simulation.hpp"
+#include "scene/builder.hpp"
+
+namespace {
+
+using namespace numfrac;
+
+constexpr double kSpacing = 0.01;  // m; the model is scale-invariant, so any spacing measures the same work
+
+// Nominal particle counts. The largest is registered only with NUMFRAC_BENCH_LARGE=1 so that the ctest
+// smoke run stays short on small machines.
+std::vector<std::int64_t> particle_counts() {
+  std::vector<std::int64_t> counts = {1000, 10000};
+  const char* large = std::getenv("NUMFRAC_BENCH_LARGE");
+  if (large != nullptr && std::string(large) == "1") counts.push_back(100000);
+  return counts;
+}
+
+// Registers (particles, threads) for every nominal size and 1 and 2 threads.
+void size_and_threads(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"particles", "threads"});
+  for (const std::int64_t n : particle_counts())
+    for (const std::int64_t threads : {1, 2}) b->Args({n, threads});
+  b->UseRealTime();  // OpenMP workers do not show in the main thread's CPU time
+}
+
+// A cube (3D, FCC) or square (2D, triangular) holding about `particles` lattice sites.
+std::string lattice_scene(int dimension, std::int64_t particles) {
+  const double n = static_cast<double>(particles);
+  // Volume per site: spacing^3 / sqrt(2) for FCC, area per site: spacing^2 sqrt(3)/2 for triangular.
+  const double side =
+      kSpacing * (dimension == 3 ? std::cbrt(n / std::sqrt(2.0)) : std::sqrt(n * std::sqrt(3.0) / 2.0));
+  const std::string s = std::to_string(side);
+  const std::string box = dimension == 3 ? "min = [0.0, 0.0, 0.0], max = [" + s + ", " + s + ", " + s + "]"
+                                         : "min = [0.0, 0.0], max = [" + s + ", " + s + "]";
+  return "dimension = " + std::to_string(dimension) + R"(
+[materials.rock]
+density = 2500.0
+young = 3.0e9
+poisson = 0.2
+damping = 1.0
+[lattice]
+type = ")" + (dimension == 3 ? std::string("fcc") : std::string("triangular")) + R"("
+spacing = )" + std::to_string(kSpacing) + R"(
+[geometry]
+shape = { type = "box", )" + box + R"( }
+[time]
+dt = "auto"
+steps = 100
+[output]
+snapshots = false
+)";
+}
+
+// splitmix64 -> uniform in [-1, 1): reproducible perturbations.
+double hashed_uniform(std::uint64_t k) {
+  std::uint64_t z = k * 0x9e3779b97f4a7c15ULL + 0x632be59bd9b4e019ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  z ^= z >> 31;
+  return static_cast<double>(z >> 11) * 0x1.0p-52 - 1.0;
+}
+
+// Moves every particle by ~1e-3 spacing and turns it by ~1e-3 rad after the bonds were made, so stretch,
+// bending and twist are all non-zero and the laws take their general (atan2, not small-angle) branches.
+template <int D>
+void perturb(Particles<D>& p) {
+  for (std::size_t a = 0; a < p.size(); ++a) {
+    for (int c = 0; c < D; ++c) p.position[a][c] += 1e-3 * kSpacing * hashed_uniform(10 * a + c);
+    if constexpr (D == 2) {
+      p.orientation[a] += 1e-3 * hashed_uniform(10 * a + 5);
+    } else {
+      const Vec3 turn{{1e-3 * hashed_uniform(10 * a + 5), 1e-3 * hashed_uniform(10 * a + 6),
+                       1e-3 * hashed_uniform(10 * a + 7)}};
+      p.orientation[a] = normalized(quat_from_rotation_vector(turn) * p.orientation[a]);
+    }
+  }
+}
+
+template <int D>
+struct BenchBody {
+  Scene scene;
+  Body<D> body;
+  BondAdjacency adjacency;
+  double dt = 0.0;  // s: half the Gershgorin critical step, as a production run would use
+};
+
+// Bodies are built once per size and shared by the thread-count variants (building 1e5 particles takes
+// longer than measuring them).
+template <int D>
+const BenchBody<D>& bench_body(std::int64_t particles) {
+  static std::map<std::int64_t, std::unique_ptr<BenchBody<D>>> cache;
+  auto& slot = cache[particles];
+  if (!slot) {
+    auto made = std::make_unique<BenchBody<D>>();
+    made->scene = read_scene_text(lattice_scene(D, particles), "bench.toml");
+    made->body = build_body<D>(made->scene);
+    perturb(made->body.particles);
+    made->adjacency.build(made->body.particles, made->body.bonds);
+    Simulation<D> probe(made->scene, made->body);
+    made->dt = 0.5 * probe.step_bound(false).gershgorin;
+    slot = std::move(made);
+  }
+  return *slot;
+}
+
+// Arithmetic operations (+ - * / sqrt, one each; an FMA counts as two, as in the peak) per bond, counted
+// from ShearBeam::evaluate and gather_bond_forces. libm calls are not counted: 3D makes 5 atan2 calls per
+// bond, 2D 1 atan2 and 2 remainder, each worth tens of operations.
+//  3D evaluate: axis, length, unit vector, stretch force 18; 4 quaternion rotations 4 x 30 = 120; bending
+//  (dots, crosses, norms, theta/sin) 42; bending forces and torques 36; twist angle (2 dots, cross, x, y)
+//  31; its denominator and scale 6; twist gradients 77; twist force and torques 37; energy 13 -> 380.
+//  3D gather: per end 3 force + 3 torque additions -> 12.                               Total 392.
+//  2D evaluate: axis, length, unit vector 9; bend angles 4; stretch 1; force 10; torques 2; energy 9 -> 35.
+//  2D gather: per end 2 force + 1 torque additions -> 6.                                 Total 41.
+template <int D>
+constexpr double kFlopsPerBond = D == 3 ? 392.0 : 41.0;
+
+// Bytes evaluate_bonds touches per bond: alive, ends, type, rest length, frame; position and orientation
+// of both ends (counted per bond, an upper bound on DRAM traffic since neighbours share cache lines); the
+// BondResult written.
+template <int D>
+constexpr double evaluate_bytes_per_bond() {
+  const std::size_t bond_fields = sizeof(std::uint8_t) + 2 * sizeof(std::int32_t) + sizeof(std::uint16_t) +
+                                  sizeof(double) + sizeof(BondFrame<D>);
+  const std::size_t particle_fields = 2 * (sizeof(Vec<D>) + sizeof(Orientation<D>));
+  return static_cast<double>(bond_fields + particle_fields + sizeof(BondResult<D>));
+}
+
+// Bytes gather_bond_forces touches per bond: two adjacency entries (bond index, end flag), the BondResult
+// read once per end, and per particle its CSR offset and the force and torque written.
+template <int D>
+double gather_bytes_per_bond(double particles, double bonds) {
+  const double per_entry = sizeof(std::int32_t) + sizeof(std::uint8_t) + sizeof(BondResult<D>);
+  const double per_particle = sizeof(std::size_t) + sizeof(Vec<D>) + sizeof(AngularVector<D>);
+  return 2.0 * per_entry + per_particle * particles / bonds;
+}
+
+using Clock = std::chrono::steady_clock;
+
+// Wall seconds since `start`. The derived counters are computed from this clock around the timing loop
+// rather than as rate counters, so they print as plain numbers without a "/s" suffix.
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+// ns of one core per item: wall time * threads / items.
+double core_ns_per_item(const benchmark::State& state, double seconds, double items_per_iteration, int threads) {
+  return 1e9 * seconds * threads / (static_cast<double>(state.iterations()) * items_per_iteration);
+}
+
+template <int D>
+void bond_kernel(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(1));
+  omp_set_num_threads(threads);
+  const BenchBody<D>& source = bench_body<D>(state.range(0));
+  Particles<D> particles = source.body.particles;  // gather writes force and torque
+  const Bonds<D>& bonds = source.body.bonds;
+  BondWork<D> work;
+  auto sweep = [&] {
+    evaluate_bonds(particles, bonds, source.body.bond_types, work);
+    gather_bond_forces(particles, source.adjacency, work, particles.n_owned);
+  };
+  sweep();  // allocates and first-touches the per-bond results outside the timing
+  const auto start = Clock::now();
+  for (auto _ : state) {
+    sweep();
+    benchmark::DoNotOptimize(particles.force.data());
+    benchmark::ClobberMemory();
+  }
+  const double seconds = seconds_since(start);
+  const double n_bonds = static_cast<double>(bonds.size());
+  const double n_particles = static_cast<double>(particles.n_owned);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(bonds.size()));
+  state.counters["n_particles"] = n_particles;
+  state.counters["n_bonds"] = n_bonds;
+  state.counters["ns_per_bond"] = core_ns_per_item(state, seconds, n_bonds, threads);
+  state.counters["bytes_per_bond"] = evaluate_bytes_per_bond<D>();
+  state.counters["gather_bytes_per_bond"] = gather_bytes_per_bond<D>(n_particles, n_bonds);
+  state.counters["flops_per_bond"] = kFlopsPerBond<D>;
+}
+
+void BM_BondKernel3D(benchmark::State& state) { bond_kernel<3>(state); }
+void BM_BondKernel2D(benchmark::State& state) { bond_kernel<2>(state); }
+BENCHMARK(BM_BondKernel3D)->Apply(size_and_threads);
+BENCHMARK(BM_BondKernel2D)->Apply(size_and_threads);
+
+template <int D>
+void leapfrog(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(1));
+  omp_set_num_threads(threads);
+  const BenchBody<D>& source = bench_body<D>(state.range(0));
+  Particles<D> p = source.body.particles;
+  {
+    BondWork<D> work;
+    evaluate_bonds(p, source.body.bonds, source.body.bond_types, work);
+    gather_bond_forces(p, source.adjacency, work, p.n_owned);
+  }
+  // Rotations of ~1e-5 rad per step: the quaternion update takes its sin/cos branch as in real runs.
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    if constexpr (D == 2) {
+      p.angular_velocity[a] = 1e-5 / source.dt * hashed_uniform(10 * a + 8);
+    } else {
+      for (int c = 0; c < 3; ++c) p.angular_velocity[a][c] = 1e-5 / source.dt * hashed_uniform(10 * a + 8 + c);
+    }
+  }
+  std::vector<double> damping_of_material;
+  for (const MaterialSpec& m : source.scene.materials) damping_of_material.push_back(m.damping);
+  const std::vector<std::uint8_t> motion_rule(p.size(), kFreeParticle);
+  const std::vector<Vec<D>> prescribed_velocity;
+  const std::vector<AppliedForce<D>> applied;
+  LeapfrogInputs<D> in;
+  in.dt = source.dt;
+  in.damping_of_material = &damping_of_material;
+  in.motion_rule = &motion_rule;
+  in.prescribed_velocity = &prescribed_velocity;
+  in.applied = &applied;
+  leapfrog_step(p, in);
+  const auto start = Clock::now();
+  for (auto _ : state) {
+    LeapfrogSums sums = leapfrog_step(p, in);
+    benchmark::DoNotOptimize(sums);
+    benchmark::ClobberMemory();
+  }
+  const double seconds = seconds_since(start);
+  const double n = static_cast<double>(p.n_owned);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(p.n_owned));
+  state.counters["n_particles"] = n;
+  state.counters["ns_per_particle"] = core_ns_per_item(state, seconds, n, threads);
+}
+
+void BM_Leapfrog3D(benchmark::State& state) { leapfrog<3>(state); }
+void BM_Leapfrog2D(benchmark::State& state) { leapfrog<2>(state); }
+BENCHMARK(BM_Leapfrog3D)->Apply(size_and_threads);
+BENCHMARK(BM_Leapfrog2D)->Apply(size_and_threads);
+
+void BM_FullStep3D(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(1));
+  omp_set_num_threads(threads);
+  const BenchBody<3>& source = bench_body<3>(state.range(0));
+  Simulation<3> sim(source.scene, source.body);
+  sim.set_dt(source.dt);
+  double seconds = 0.0;
+  try {
+    sim.step(false);  // step 0 always measures the ledger and allocates; keep it out of the timing
+    const auto start = Clock::now();
+    for (auto _ : state) sim.step(false);
+    seconds = seconds_since(start);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  const double n = static_cast<double>(sim.particles().n_owned);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+  state.counters["n_particles"] = n;
+  state.counters["ns_per_particle_step"] = core_ns_per_item(state, seconds, n, threads);
+}
+BENCHMARK(BM_FullStep3D)->Apply(size_and_threads);
+
+void threads_only(benchmark::internal::Benchmark* b) {
+  b->ArgName("threads");
+  for (const std::int64_t threads : {1, 2}) b->Arg(threads);
+  b->UseRealTime();
+}
+
+// 3 arrays of 64 MiB: far beyond any last-level cache, so the triad measures DRAM bandwidth.
+constexpr std::size_t kTriadLength = std::size_t{1} << 23;
+
+// a[i] = b[i] + s c[i]. Bytes counted as in STREAM: 2 reads + 1 write of 8 B per element (the
+// write-allocate read of a is not counted, so the true traffic is 4/3 of the reported one).
+void BM_StreamTriad(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  omp_set_num_threads(threads);
+  const std::size_t n = kTriadLength;
+  std::unique_ptr<double[]> a(new double[n]), b(new double[n]), c(new double[n]);
+  // First touch with the same static schedule as the triad, so each thread's pages are local to it.
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    a[i] = 0.0;
+    b[i] = 1.0;
+    c[i] = 2.0;
+  }
+  const double s = 3.0;
+  const auto start = Clock::now();
+  for (auto _ : state) {
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) a[i] = b[i] + s * c[i];
+    benchmark::DoNotOptimize(a.get());
+    benchmark::ClobberMemory();
+  }
+  const double seconds = seconds_since(start);
+  const double bytes = 3.0 * sizeof(double) * static_cast<double>(n) * static_cast<double>(state.iterations());
+  state.counters["GB_per_s"] = 1e-9 * bytes / seconds;
+}
+BENCHMARK(BM_StreamTriad)->Apply(threads_only);
+
+// Independent multiply-add chains, enough to hide the latency of the vector units: 14 chains of the
+// target's vector width (two more registers of the 16 hold the constants), so nothing spills. The compiler
+// emits FMA instructions only when the target has them (-DNUMFRAC_NATIVE=ON), so the peak is the one the
+// kernels are compiled for.
+#if defined(__AVX__)
+constexpr int kDoublesPerVector = 4;
+#else
+constexpr int kDoublesPerVector = 2;
+#endif
+constexpr int kFmaLanes = 14 * kDoublesPerVector;
+constexpr int kFmaRepeats = 1 << 16;
+
+void BM_FmaPeak(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  omp_set_num_threads(threads);
+  const auto start = Clock::now();
+  for (auto _ : state) {
+#pragma omp parallel num_threads(threads)
+    {
+      double acc[kFmaLanes];
+      for (int k = 0; k < kFmaLanes; ++k) acc[k] = 1.0 + 1e-3 * k;
+      // Converges to 1 without denormals or overflow; kept opaque so the loop cannot be folded.
+      double scale = 0.999999, shift = 1e-6;
+      benchmark::DoNotOptimize(scale);
+      benchmark::DoNotOptimize(shift);
+      for (int r = 0; r < kFmaRepeats; ++r)
+        for (int k = 0; k < kFmaLanes; ++k) acc[k] = acc[k] * scale + shift;
+      for (int k = 0; k < kFmaLanes; ++k) benchmark::DoNotOptimize(acc[k]);
+    }
+  }
+  const double seconds = seconds_since(start);
+  const double flops =
+      2.0 * kFmaLanes * static_cast<double>(kFmaRepeats) * threads * static_cast<double>(state.iterations());
+  state.counters["GFLOP_per_s"] = 1e-9 * flops / seconds;
+}
+BENCHMARK(BM_FmaPeak)->Apply(threads_only);
+
+}  // namespace
+
+BENCHMARK_MAIN();
