@@ -15,6 +15,7 @@
 
 #include "integrate/leapfrog.hpp"
 #include "io/scene_reader.hpp"
+#include "model/hash_random.hpp"
 #include "kernels/bond_forces.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
@@ -70,17 +71,8 @@ snapshots = false
 )";
 }
 
-// splitmix64 -> uniform in [-1, 1): reproducible perturbations.
-double hashed_uniform(std::uint64_t k) {
-  std::uint64_t z = k * 0x9e3779b97f4a7c15ULL + 0x632be59bd9b4e019ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  z ^= z >> 31;
-  return static_cast<double>(z >> 11) * 0x1.0p-52 - 1.0;
-}
-
 // Moves every particle by ~1e-3 spacing and turns it by ~1e-3 rad after the bonds were made, so stretch,
-// bending and twist are all non-zero and the laws take their general (atan2, not small-angle) branches.
+// bending and twist are all non-zero (elastic-range angles: the laws take their small-angle atan2 series).
 template <int D>
 void perturb(Particles<D>& p) {
   for (std::size_t a = 0; a < p.size(); ++a) {
@@ -123,8 +115,8 @@ const BenchBody<D>& bench_body(std::int64_t particles) {
 }
 
 // Arithmetic operations (+ - * / sqrt, one each; an FMA counts as two, as in the peak) per bond, counted
-// from ShearBeam::evaluate and gather_bond_forces. libm calls are not counted: 3D makes 5 atan2 calls per
-// bond, 2D 1 atan2 and 2 remainder, each worth tens of operations.
+// from ShearBeam::evaluate and gather_bond_forces. libm calls are not counted: 3D makes none in the elastic
+// range (its three angles use a short series, counted) and sqrt; 2D makes 1 atan2 and 2 remainder calls.
 //  3D evaluate: axis, length, unit vector, stretch force 18; 4 quaternion rotations 4 x 30 = 120; bending
 //  (dots, crosses, norms, theta/sin) 42; bending forces and torques 36; twist angle (2 dots, cross, x, y)
 //  31; its denominator and scale 6; twist gradients 77; twist force and torques 37; energy 13 -> 380.

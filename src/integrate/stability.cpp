@@ -5,17 +5,10 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "model/hash_random.hpp"
+
 namespace numfrac {
 namespace {
-
-// splitmix64: a counter-based hash, so the start vector is the same for any thread count.
-double unit_random(std::uint64_t k) {
-  std::uint64_t z = k + 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  z ^= z >> 31;
-  return static_cast<double>(z >> 11) * 0x1.0p-53 - 0.5;
-}
 
 double norm_of(const std::vector<double>& v) {
   double s = 0.0;
@@ -33,7 +26,7 @@ LanczosResult lanczos_largest(std::size_t n, const std::function<void(const std:
     return out;
   }
   std::vector<double> v(n), v_prev(n, 0.0), w(n);
-  for (std::size_t k = 0; k < n; ++k) v[k] = unit_random(k);
+  for (std::size_t k = 0; k < n; ++k) v[k] = hashed_uniform(k);  // counter-based: the same start for any thread count
   const double v_norm = norm_of(v);
   for (double& x : v) x /= v_norm;
   std::vector<double> alpha, beta;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "io/scene_reader.hpp"
+#include "model/hash_random.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
 
@@ -58,15 +59,6 @@ snapshots = false
 )";
   if (clamped) s += "[groups.clamp]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [0.001, 2.0] }\nfixed = true\n";
   return s + extra;
-}
-
-// splitmix64 hash -> uniform in [-1, 1): reproducible perturbations for tests.
-inline double hashed_uniform(std::uint64_t k) {
-  std::uint64_t z = k * 0x9e3779b97f4a7c15ULL + 0x632be59bd9b4e019ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  z ^= z >> 31;
-  return static_cast<double>(z >> 11) * 0x1.0p-52 - 1.0;
 }
 
 // Random velocities (m/s) and angular velocities on the free particles: every mode is excited.
