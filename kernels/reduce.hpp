@@ -9,7 +9,8 @@
 
 namespace numfrac {
 
-inline constexpr std::size_t kReductionBlock = 4096;
+// Small enough that 1e4 particles give every thread of a node several blocks; large enough to amortise.
+inline constexpr std::size_t kReductionBlock = 1024;
 
 // f(k, acc) adds item k's contributions into acc (std::array<double, K>).
 template <std::size_t K, class F>

@@ -8,7 +8,9 @@ function(numfrac_test name)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE NUMFRAC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              NUMFRAC_EXECUTABLE="$<TARGET_FILE:numfrac>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # ctest runs tests side by side; one OpenMP thread each keeps spinning threads from fighting over the cores
+  # (tests that need two threads ask for them with omp_set_num_threads).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1")
 endfunction()
 
 numfrac_test(numfrac_unit_tests
