@@ -258,10 +258,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
 template <int D>
 int check_dimension(const Scene& scene, std::ostream& out) {
   const auto t0 = Clock::now();
-  Body<D> body = build_body<D>(scene);
+  Simulation<D> sim(scene, build_body<D>(scene));
   const double build_seconds = seconds_since(t0);
-  const Body<D> copy_for_report = body;
-  Simulation<D> sim(scene, std::move(body));
+  const Body<D>& body = sim.body();
   const StepBound bound = sim.step_bound(true);
   const StepPlan plan = plan_steps<D>(scene, bound, std::nullopt);
   const std::size_t n = sim.particles().n_owned;
@@ -274,11 +273,11 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   out << "bonds        " << m << " (mean coordination " << (n ? 2.0 * double(m) / double(n) : 0.0) << ")\n";
   for (std::size_t g = 0; g < scene.groups.size(); ++g) {
     static const char* kinds[] = {"fixed", "prescribed velocity", "applied force"};
-    out << "group        " << scene.groups[g].name << ": " << copy_for_report.group_size[g] << " particles, "
+    out << "group        " << scene.groups[g].name << ": " << body.group_size[g] << " particles, "
         << kinds[int(scene.groups[g].kind)] << "\n";
   }
   const MaterialSpec& mat = scene.materials[scene.lattice.material];
-  const ShearBeamCalibration& cal = copy_for_report.calibration[0];
+  const ShearBeamCalibration& cal = body.calibration[0];
   out << "material     " << mat.name << ": E = " << mat.young << " Pa, nu = " << mat.poisson << ", density " << mat.density
       << " kg/m^3, damping " << mat.damping << " 1/s\n";
   out << "shear beam   k_n = " << cal.law.k_n << " N/m, k_bend = " << cal.law.k_bend << " N m/rad";

@@ -28,7 +28,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), bod
     for (std::size_t g = 0; g < scene_.groups.size(); ++g) {
       if (scene_.groups[g].kind != wanted) continue;
       const auto index = static_cast<std::uint8_t>(prescribed_group_.size());
-      prescribed_group_.push_back(&scene_.groups[g]);
+      prescribed_group_.push_back(g);
       for (std::size_t a = 0; a < p.size(); ++a)
         if ((p.group_bits[a] >> g & 1u) && motion_rule_[a] == kFreeParticle) motion_rule_[a] = index;
     }
@@ -63,7 +63,7 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
 template <int D>
 void Simulation<D>::update_prescribed_velocities(double t_mid) {
   for (std::size_t k = 0; k < prescribed_group_.size(); ++k) {
-    const GroupSpec& g = *prescribed_group_[k];
+    const GroupSpec& g = scene_.groups[prescribed_group_[k]];
     Vec<D> v{};
     if (g.kind == GroupSpec::Kind::velocity) {
       const double wave = std::sin(2.0 * M_PI * g.frequency * t_mid + g.phase);

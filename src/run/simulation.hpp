@@ -115,7 +115,7 @@ class Simulation {
   BondWork<D> work_;
   std::vector<double> damping_of_material_;
   std::vector<std::uint8_t> motion_rule_;       // per particle: kFreeParticle or index into the two below
-  std::vector<const GroupSpec*> prescribed_group_;
+  std::vector<std::size_t> prescribed_group_;   // index into scene_.groups
   std::vector<Vec<D>> prescribed_velocity_;
   std::vector<AppliedForce<D>> applied_;
   double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
