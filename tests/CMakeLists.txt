@@ -30,3 +30,11 @@ numfrac_test(numfrac_validation_tests
   validation/test_energy.cpp
   validation/test_stability.cpp
   validation/test_calibration.cpp)
+
+# Every shipped scene must stay valid: `numfrac check` reads, builds and times it.
+file(GLOB shipped_scenes CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenes/*.toml)
+foreach(scene ${shipped_scenes})
+  get_filename_component(scene_name ${scene} NAME_WE)
+  add_test(NAME scene_check_${scene_name} COMMAND numfrac check ${scene})
+  set_tests_properties(scene_check_${scene_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 300)
+endforeach()
