@@ -23,6 +23,7 @@ add_dependencies(numfrac_unit_tests numfrac)
 
 numfrac_test(numfrac_kernel_tests
   kernels/test_shear_beam.cpp
+  kernels/test_beam.cpp
   kernels/test_determinism.cpp)
 
 numfrac_test(numfrac_validation_tests
