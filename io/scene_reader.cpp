@@ -246,13 +246,56 @@ void read_geometry(Reader& top, Scene& scene) {
   r.finish();
 }
 
+// law, section, section_size, beam_poisson; `base` supplies the defaults.
+BondLawSpec read_bond_law(Reader& r, const BondLawSpec& base) {
+  BondLawSpec spec = base;
+  const std::string law = r.string("law", "\"shear_beam\", \"euler_bernoulli\", \"timoshenko\" or \"lennard_jones\"",
+                                   std::string(law_name(base.law)));
+  if (law == "shear_beam") spec.law = BondLawKind::shear_beam;
+  else if (law == "euler_bernoulli") spec.law = BondLawKind::euler_bernoulli;
+  else if (law == "timoshenko") spec.law = BondLawKind::timoshenko;
+  else if (law == "lennard_jones") spec.law = BondLawKind::lennard_jones;
+  else
+    r.fail_at(r.find("law"), "law",
+              "expected \"shear_beam\", \"euler_bernoulli\", \"timoshenko\" or \"lennard_jones\", got \"" + law + "\"");
+  const std::string section = r.string("section", "\"circular\" or \"square\"",
+                                       std::string(base.section == SectionShape::circular ? "circular" : "square"));
+  if (section == "circular") spec.section = SectionShape::circular;
+  else if (section == "square") spec.section = SectionShape::square;
+  else r.fail_at(r.find("section"), "section", "expected \"circular\" or \"square\", got \"" + section + "\"");
+  if (r.has("section_size"))
+    spec.section_size = r.number("section_size",
+                                 "a positive number (circular: radius / particle radius; square: width / spacing)", {},
+                                 positive);
+  spec.beam_poisson = r.number("beam_poisson", "a number in (-1, 0.5)", base.beam_poisson,
+                               [](double v) { return v > -1.0 && v < 0.5; });
+  const bool beam = spec.law == BondLawKind::euler_bernoulli || spec.law == BondLawKind::timoshenko;
+  for (const char* key : {"section", "section_size"})
+    if (!beam && r.has(key))
+      r.fail_at(r.find(key), key, std::string("applies to euler_bernoulli and timoshenko beams only; law is \"") +
+                                      law_name(spec.law) + "\"");
+  return spec;
+}
+
 void read_bonding(Reader& top, Scene& scene) {
   Reader r(top.table("bonding", false), "bonding", scene.file);
   scene.bonding.cutoff =
       r.number("cutoff", "a number in (1, 1.4) (times lattice.spacing)", 1.1, [](double v) { return v > 1.0 && v < 1.4; });
-  const std::string law = r.string("law", "\"shear_beam\"", std::string("shear_beam"));
-  if (law != "shear_beam") r.fail_at(r.find("law"), "law", "expected \"shear_beam\", got \"" + law + "\"");
-  scene.bonding.law = BondLaw::shear_beam;
+  scene.bonding.law = read_bond_law(r, BondLawSpec{});
+  const toml::table& types = r.table("types", false);
+  Reader list(types, "bonding.types", scene.file);
+  for (auto&& [name, node] : types) {
+    const std::string path = "bonding.types." + std::string(name.str());
+    Reader t(list.table(name.str(), true), path, scene.file);
+    BondTypeSpec spec;
+    spec.name = std::string(name.str());
+    spec.region = read_shape(t, "region", t.require("region", "a shape table"), scene.dimension, path + ".region");
+    spec.law = read_bond_law(t, scene.bonding.law);
+    t.finish();
+    scene.bonding.types.push_back(spec);
+  }
+  if (scene.bonding.types.size() > 1000) list.fail_at(nullptr, scene.bonding.types[1000].name, "at most 1000 bond types");
+  list.finish();
   r.finish();
 }
 

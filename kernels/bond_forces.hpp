@@ -4,12 +4,13 @@
 #pragma once
 
 #include <cstddef>
+#include <stdexcept>
 #include <vector>
 
 #include "kernels/reduce.hpp"
 #include "model/bonds.hpp"
 #include "model/particles.hpp"
-#include "physics/shear_beam.hpp"
+#include "physics/bond_type.hpp"
 
 namespace numfrac {
 
@@ -18,22 +19,48 @@ struct BondWork {
   std::vector<BondResult<D>> result;
 };
 
-// Evaluates every live bond; dead bonds get a zero result. law_of_type[type] holds the law parameters.
+// Bonds are stored grouped by type; each range of one type is evaluated with that type's concrete law.
+struct BondTypeRange {
+  std::uint16_t type;
+  std::size_t begin, end;
+};
+
+template <int D>
+std::vector<BondTypeRange> bond_type_ranges(const Bonds<D>& b) {
+  std::vector<BondTypeRange> ranges;
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    if (ranges.empty() || ranges.back().type != b.type[k]) {
+      for (const BondTypeRange& r : ranges)
+        if (r.type == b.type[k]) throw std::logic_error("bonds are not grouped by type");
+      ranges.push_back({b.type[k], k, k});
+    }
+    ranges.back().end = k + 1;
+  }
+  return ranges;
+}
+
+// Evaluates the live bonds [begin, end) with one law; dead bonds get a zero result.
 template <int D, class Law>
-void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const std::vector<Law>& law_of_type,
-                    BondWork<D>& work) {
-  const std::size_t n = b.size();
-  work.result.resize(n);
+void evaluate_bond_range(const Particles<D>& p, const Bonds<D>& b, const Law& law, std::size_t begin,
+                         std::size_t end, BondWork<D>& work) {
 #pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < n; ++k) {
+  for (std::size_t k = begin; k < end; ++k) {
     if (!b.alive[k]) {
       work.result[k] = BondResult<D>{};
       continue;
     }
     const auto i = b.i[k], j = b.j[k];
-    work.result[k] = law_of_type[b.type[k]].evaluate(p.position[i], p.position[j], p.orientation[i],
-                                                     p.orientation[j], b.frame[k], b.rest_length[k]);
+    work.result[k] = law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
+                                  b.rest_length[k]);
   }
+}
+
+template <int D>
+void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const std::vector<BondType>& types,
+                    const std::vector<BondTypeRange>& ranges, BondWork<D>& work) {
+  work.result.resize(b.size());
+  for (const BondTypeRange& r : ranges)
+    types[r.type].with_law([&](const auto& law) { evaluate_bond_range(p, b, law, r.begin, r.end, work); });
 }
 
 // force[a] and torque[a] = sum of a's bond results, for the particles [0, n_particles).

@@ -165,8 +165,9 @@ void bond_kernel(benchmark::State& state) {
   Particles<D> particles = source.body.particles;  // gather writes force and torque
   const Bonds<D>& bonds = source.body.bonds;
   BondWork<D> work;
+  const std::vector<BondTypeRange> ranges = bond_type_ranges(bonds);
   auto sweep = [&] {
-    evaluate_bonds(particles, bonds, source.body.bond_types, work);
+    evaluate_bonds(particles, bonds, source.body.bond_types, ranges, work);
     gather_bond_forces(particles, source.adjacency, work, particles.n_owned);
   };
   sweep();  // allocates and first-touches the per-bond results outside the timing
@@ -201,7 +202,7 @@ void leapfrog(benchmark::State& state) {
   Particles<D> p = source.body.particles;
   {
     BondWork<D> work;
-    evaluate_bonds(p, source.body.bonds, source.body.bond_types, work);
+    evaluate_bonds(p, source.body.bonds, source.body.bond_types, bond_type_ranges(source.body.bonds), work);
     gather_bond_forces(p, source.adjacency, work, p.n_owned);
   }
   // Rotations of ~1e-5 rad per step: the quaternion update takes its sin/cos branch as in real runs.

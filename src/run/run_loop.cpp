@@ -277,13 +277,25 @@ int check_dimension(const Scene& scene, std::ostream& out) {
         << kinds[int(scene.groups[g].kind)] << "\n";
   }
   const MaterialSpec& mat = scene.materials[scene.lattice.material];
-  const ShearBeamCalibration& cal = body.calibration[0];
-  out << "material     " << mat.name << ": E = " << mat.young << " Pa, nu = " << mat.poisson << ", density " << mat.density
-      << " kg/m^3, damping " << mat.damping << " 1/s\n";
-  out << "shear beam   k_n = " << cal.law.k_n << " N/m, k_bend = " << cal.law.k_bend << " N m/rad";
-  if (D == 3) out << ", k_twist = " << cal.law.k_twist << " N m/rad";
-  out << "\n             lattice formula gives back E = " << cal.predicted_young << " Pa, nu = " << cal.predicted_poisson
-      << "\n";
+  for (const BondCalibration& cal : body.calibration) {
+    const Beam& beam = cal.type.beam;
+    out << "bond type    " << cal.type.name << ": " << law_name(cal.type.kind) << ", k_n = " << beam.k_n << " N/m";
+    if (cal.type.kind == BondLawKind::lennard_jones) {
+      out << ", epsilon = " << cal.type.lj.epsilon << " J";
+    } else {
+      out << ", k_bend = " << beam.k_bend << " N m/rad";
+      if (beam.k_bend_cross != 0.0) out << ", k_bend_cross = " << beam.k_bend_cross << " N m/rad";
+      if (D == 3) out << ", k_twist = " << beam.k_twist << " N m/rad";
+    }
+    out << " (k_s/k_n = " << cal.alpha << ")\n";
+    if (cal.beam_young > 0.0)
+      out << "             beam: E_b = " << cal.beam_young << " Pa, section size " << cal.section_size
+          << (cal.phi > 0.0 ? ", Phi = " + std::to_string(cal.phi) : std::string()) << "\n";
+    out << "             lattice formula gives back E = " << cal.predicted_young << " Pa, nu = " << cal.predicted_poisson;
+    if (std::fabs(cal.predicted_poisson - mat.poisson) > 1e-6 && scene.lattice.type != LatticeType::simple_cubic)
+      out << "  (differs from the material's nu: the section or the law fixes it)";
+    out << "\n";
+  }
   const MemoryReport mem = memory_of(sim);
   out << "memory       " << mem.total() / 1048576.0 << " MiB = " << mem.total() / double(n) << " bytes/particle: particles "
       << mem.particle_bytes / double(n) << ", bonds " << mem.bond_bytes / double(n) << ", adjacency "

@@ -18,6 +18,7 @@ double EnergyLedger::relative_imbalance() const {
 template <int D>
 Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), body_(std::move(body)) {
   adjacency_.build(body_.particles, body_.bonds);
+  type_ranges_ = bond_type_ranges(body_.bonds);
   for (const MaterialSpec& m : scene_.materials) damping_of_material_.push_back(m.damping);
 
   const Particles<D>& p = body_.particles;
@@ -36,7 +37,8 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), bod
   prescribed_velocity_.resize(prescribed_group_.size());
   for (std::size_t k = 0; k < body_.bonds.size(); ++k) {
     const double strain_length = 1e-9 * body_.bonds.rest_length[k];
-    ledger_.energy_floor += 0.5 * body_.bond_types[body_.bonds.type[k]].k_n * strain_length * strain_length;
+    const double k_n = body_.bond_types[body_.bonds.type[k]].stiffness(body_.bonds.rest_length[k]).axial;
+    ledger_.energy_floor += 0.5 * k_n * strain_length * strain_length;
   }
   for (std::size_t g = 0; g < scene_.groups.size(); ++g) {
     const GroupSpec& spec = scene_.groups[g];
@@ -55,7 +57,7 @@ std::size_t Simulation<D>::live_bonds() const {
 
 template <int D>
 double Simulation<D>::compute_bond_forces(bool need_energy) {
-  evaluate_bonds(body_.particles, body_.bonds, body_.bond_types, work_);
+  evaluate_bonds(body_.particles, body_.bonds, body_.bond_types, type_ranges_, work_);
   gather_bond_forces(body_.particles, adjacency_, work_, body_.particles.n_owned);
   return need_energy ? total_bond_energy(work_) : 0.0;
 }
@@ -139,7 +141,6 @@ template <int D>
 double Simulation<D>::gershgorin_omega2(bool translation, bool rotation) const {
   const Particles<D>& p = body_.particles;
   const Bonds<D>& b = body_.bonds;
-  constexpr bool has_twist = D == 3;
   double worst = 0.0;
   for (std::size_t a = 0; a < p.n_owned; ++a) {
     if (motion_rule_[a] != kFreeParticle) continue;
@@ -148,20 +149,17 @@ double Simulation<D>::gershgorin_omega2(bool translation, bool rotation) const {
       const std::int32_t k = adjacency_.bond[s];
       if (!b.alive[k]) continue;
       const std::int32_t q = adjacency_.is_end_j[s] ? b.i[k] : b.j[k];
-      const ShearBeam& law = body_.bond_types[b.type[k]];
-      const double L = b.rest_length[k];
-      const double k_s = 2.0 * law.k_bend / (L * L);
-      const double k_t = has_twist ? law.k_twist : 0.0;
+      const BondStiffness ks = body_.bond_types[b.type[k]].stiffness(b.rest_length[k]);
       const double partner_free = motion_rule_[q] == kFreeParticle ? 1.0 : 0.0;
       const double m = p.mass[a], I = p.inertia[a], mq = p.mass[q], Iq = p.inertia[q];
-      t_diag += std::max(law.k_n, k_s) / m;
-      t_off += partner_free * std::max(law.k_n, k_s) / std::sqrt(m * mq);
-      r_diag += std::max(law.k_bend, k_t) / I;
-      r_off += partner_free * k_t / std::sqrt(I * Iq);
+      const double translational = std::max(ks.axial, ks.shear);
+      t_diag += translational / m;
+      t_off += partner_free * translational / std::sqrt(m * mq);
+      r_diag += ks.rotation / I;
+      r_off += partner_free * ks.rotation_cross / std::sqrt(I * Iq);
       if (translation && rotation) {
-        const double coupling = law.k_bend / L;
-        t_off += coupling / std::sqrt(m * I) + partner_free * coupling / std::sqrt(m * Iq);
-        r_off += coupling / std::sqrt(I * m) + partner_free * coupling / std::sqrt(I * mq);
+        t_off += ks.coupling / std::sqrt(m * I) + partner_free * ks.coupling / std::sqrt(m * Iq);
+        r_off += ks.coupling / std::sqrt(I * m) + partner_free * ks.coupling / std::sqrt(I * mq);
       }
     }
     if (translation) worst = std::max(worst, t_diag + t_off);

@@ -113,6 +113,7 @@ class Simulation {
   Body<D> body_;
   BondAdjacency adjacency_;
   BondWork<D> work_;
+  std::vector<BondTypeRange> type_ranges_;
   std::vector<double> damping_of_material_;
   std::vector<std::uint8_t> motion_rule_;       // per particle: kFreeParticle or index into the two below
   std::vector<std::size_t> prescribed_group_;   // index into scene_.groups

@@ -166,17 +166,35 @@ Body<D> build_body(const Scene& scene) {
       throw InputError(scene.file + ": key 'groups." + scene.groups[g].name +
                        ".region': the region selects no particle of the body");
 
+  // Bond types: 0 is [bonding]'s law, then each [bonding.types.NAME] in the scene's (alphabetical) order.
   const double thickness = D == 2 ? scene.lattice.thickness : 0.0;
-  body.calibration.push_back(calibrate_shear_beam(scene.lattice.type, material.young, material.poisson,
-                                                  scene.lattice.spacing, thickness,
-                                                  scene.file + ": key 'materials." + material.name + ".poisson'"));
-  body.bond_types.push_back(body.calibration.back().law);
+  auto calibrate = [&](const BondLawSpec& law, const std::string& name, const std::string& key) {
+    BondCalibration c = calibrate_bond(scene.lattice.type, law.law, law.section, law.section_size, law.beam_poisson,
+                                       material.young, material.poisson, scene.lattice.spacing, thickness,
+                                       scene.file + ": key 'materials." + material.name + ".poisson'",
+                                       scene.file + ": key '" + key + "'");
+    c.type.name = name;
+    body.calibration.push_back(c);
+    body.bond_types.push_back(c.type);
+  };
+  calibrate(scene.bonding.law, "default", "bonding.law");
+  for (const BondTypeSpec& t : scene.bonding.types) calibrate(t.law, t.name, "bonding.types." + t.name + ".law");
 
-  for (const auto& [a, b] : close_pairs(sites, scene.bonding.cutoff * scene.lattice.spacing)) {
-    const double length = norm(p.position[b] - p.position[a]);
-    body.bonds.add(a, b, p.global_id[a], p.global_id[b], 0, length,
-                   make_bond_frame(p.position[a], p.position[b], p.orientation[a], p.orientation[b]));
+  std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> pairs_of_type(body.bond_types.size());
+  for (const auto& pair : close_pairs(sites, scene.bonding.cutoff * scene.lattice.spacing)) {
+    const Vec3 midpoint = 0.5 * (sites[pair.first] + sites[pair.second]);
+    std::size_t type = 0;
+    for (std::size_t t = 0; t < scene.bonding.types.size() && type == 0; ++t)
+      if (scene.bonding.types[t].region.contains(midpoint, tol)) type = t + 1;
+    pairs_of_type[type].push_back(pair);
   }
+  // Stored grouped by type (the kernel runs one law per contiguous range), each group in (i, j) order.
+  for (std::size_t type = 0; type < pairs_of_type.size(); ++type)
+    for (const auto& [a, b] : pairs_of_type[type]) {
+      const double length = norm(p.position[b] - p.position[a]);
+      body.bonds.add(a, b, p.global_id[a], p.global_id[b], static_cast<std::uint16_t>(type), length,
+                     make_bond_frame(p.position[a], p.position[b], p.orientation[a], p.orientation[b]));
+    }
   return body;
 }
 

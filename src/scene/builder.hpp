@@ -15,8 +15,8 @@ template <int D>
 struct Body {
   Particles<D> particles;
   Bonds<D> bonds;
-  std::vector<ShearBeam> bond_types;              // law parameters, indexed by Bonds::type
-  std::vector<ShearBeamCalibration> calibration;  // per bond type, for reports
+  std::vector<BondType> bond_types;           // law parameters, indexed by Bonds::type; 0 is the default
+  std::vector<BondCalibration> calibration;  // per bond type, for reports
   std::vector<std::size_t> group_size;            // particles per scene group
 };
 

@@ -10,6 +10,7 @@
 #include "model/errors.hpp"
 #include "model/lattice.hpp"
 #include "model/vec.hpp"
+#include "physics/bond_type.hpp"
 
 namespace numfrac {
 
@@ -42,11 +43,27 @@ struct LatticeSpec {
   double thickness = 0.0;    // 2D only: out-of-plane thickness of the plate, m (default: spacing)
 };
 
-enum class BondLaw { shear_beam };
+// A bond law and, for beams, its cross-section. Without section_size the section is sized so that the
+// lattice reproduces the material's Poisson ratio; with it, the section is given and nu follows from it.
+struct BondLawSpec {
+  BondLawKind law = BondLawKind::shear_beam;
+  SectionShape section = SectionShape::circular;
+  std::optional<double> section_size;  // circular: radius / particle radius; square: width / spacing
+  double beam_poisson = 0.3;           // Poisson ratio of the beam material (shear and torsion moduli)
+};
+
+// Bonds whose midpoint lies in `region` get this law instead of the default (first matching type in
+// alphabetical order of names).
+struct BondTypeSpec {
+  std::string name;
+  ShapeSpec region;
+  BondLawSpec law;
+};
 
 struct BondingSpec {
   double cutoff = 1.1;  // bond every pair closer than cutoff * spacing
-  BondLaw law = BondLaw::shear_beam;
+  BondLawSpec law;      // the default type
+  std::vector<BondTypeSpec> types;
 };
 
 struct GroupSpec {

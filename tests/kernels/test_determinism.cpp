@@ -76,7 +76,7 @@ TEST(BondKernel, MatchesPlainReferenceLoop) {
   double reference_energy = 0.0;
   const Bonds<3>& b = run.sim.bonds();
   for (std::size_t k = 0; k < b.size(); ++k) {
-    const auto r = run.sim.body().bond_types[b.type[k]].evaluate(p.position[b.i[k]], p.position[b.j[k]],
+    const auto r = run.sim.body().bond_types[b.type[k]].beam.evaluate(p.position[b.i[k]], p.position[b.j[k]],
                                                                   p.orientation[b.i[k]], p.orientation[b.j[k]],
                                                                   b.frame[k], b.rest_length[k]);
     f[b.i[k]] -= r.force_j;

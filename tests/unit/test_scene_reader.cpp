@@ -138,7 +138,7 @@ TEST(SceneReader, FullSceneGivesEveryField) {
   EXPECT_DOUBLE_EQ(s.subtract[1].radius, 0.01);
 
   EXPECT_DOUBLE_EQ(s.bonding.cutoff, 1.3);
-  EXPECT_EQ(s.bonding.law, BondLaw::shear_beam);
+  EXPECT_EQ(s.bonding.law.law, BondLawKind::shear_beam);
 
   ASSERT_EQ(s.groups.size(), 4u);
   const GroupSpec* clamp = group(s, "clamp");
@@ -198,7 +198,7 @@ TEST(SceneReader, MinimalSceneTakesTheDefaults) {
   EXPECT_DOUBLE_EQ(s.lattice.thickness, s.lattice.spacing);
   EXPECT_TRUE(s.subtract.empty());
   EXPECT_DOUBLE_EQ(s.bonding.cutoff, 1.1);
-  EXPECT_EQ(s.bonding.law, BondLaw::shear_beam);
+  EXPECT_EQ(s.bonding.law.law, BondLawKind::shear_beam);
   EXPECT_TRUE(s.groups.empty());
   expect_vec(s.gravity, 0.0, 0.0, 0.0);
   EXPECT_FALSE(s.time.dt.has_value());  // "auto"

@@ -84,7 +84,7 @@ TEST(Stability, TriangularCentralForceReference) {
   TestRun<2> run(toml, {"geometry.shape.max=[3.0, 2.6]"});
   const StepBound bound = run.sim.step_bound(true);
   const double m = run.sim.particles().mass[0];
-  const double k_n = run.sim.body().bond_types[0].k_n;
+  const double k_n = run.sim.body().bond_types[0].beam.k_n;
   const double reference = 0.8165 * std::sqrt(m / k_n);
   // Finite-size: the free-surface modes lie just below the bulk band edge; 1 % covers a 30 x 30 sample.
   EXPECT_GE(bound.lanczos_translation, reference * (1.0 - 1e-3));

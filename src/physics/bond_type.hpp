@@ -1,0 +1,43 @@
+// The table of bond types: each type is one law with its parameters. Bonds are stored grouped by type, so the
+// force kernel runs one concrete law over each contiguous range (no per-bond branching on the law).
+#pragma once
+
+#include <string>
+
+#include "physics/beam.hpp"
+#include "physics/lennard_jones.hpp"
+
+namespace numfrac {
+
+enum class BondLawKind { shear_beam, euler_bernoulli, timoshenko, lennard_jones };
+enum class SectionShape { circular, square };
+
+inline const char* law_name(BondLawKind k) {
+  switch (k) {
+    case BondLawKind::shear_beam: return "shear_beam";
+    case BondLawKind::euler_bernoulli: return "euler_bernoulli";
+    case BondLawKind::timoshenko: return "timoshenko";
+    case BondLawKind::lennard_jones: return "lennard_jones";
+  }
+  return "?";
+}
+
+struct BondType {
+  std::string name;  // "default" or the scene's bonding.types.NAME
+  BondLawKind kind = BondLawKind::shear_beam;
+  Beam beam;          // shear_beam, euler_bernoulli, timoshenko
+  LennardJones lj;    // lennard_jones
+
+  bool is_beam() const { return kind != BondLawKind::lennard_jones; }
+  BondStiffness stiffness(double rest_length) const {
+    return is_beam() ? beam.stiffness(rest_length) : lj.stiffness(rest_length);
+  }
+  // Calls f(law) with the concrete law struct.
+  template <class F>
+  decltype(auto) with_law(F&& f) const {
+    if (is_beam()) return f(beam);
+    return f(lj);
+  }
+};
+
+}  // namespace numfrac
