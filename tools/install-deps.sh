@@ -9,7 +9,7 @@ packages=(
   libeigen3-dev libhdf5-openmpi-dev libmetis-dev
   libtomlplusplus-dev libcli11-dev librandom123-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3 python3-numpy python3-h5py
+  python3 python3-numpy python3-h5py python3-matplotlib
 )
 
 missing=()
