@@ -30,7 +30,9 @@ numfrac_test(numfrac_validation_tests
   validation/test_objectivity.cpp
   validation/test_energy.cpp
   validation/test_stability.cpp
-  validation/test_calibration.cpp)
+  validation/test_calibration.cpp
+  validation/test_lattice_elasticity.cpp
+  validation/test_laws.cpp)
 
 # Every shipped scene must stay valid: `numfrac check` reads, builds and times it.
 file(GLOB shipped_scenes CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenes/*.toml)
