@@ -141,12 +141,17 @@ inline BondCalibration calibrate_bond(LatticeType lattice, BondLawKind law, Sect
         size = *section_size;
       } else {
         const double alpha = alpha_for_poisson(lattice, poisson, where_poisson);
+        if (alpha <= 0.0)
+          throw InputError(where_poisson + ": Poisson ratio " + number(poisson) +
+                           " needs bonds without shear stiffness, which a beam has only with a zero section; use "
+                           "lennard_jones or shear_beam, or a lower Poisson ratio");
         // alpha = 12 rho / (1 + Phi(rho)), rho = I/(A L^2), Phi = 24 (1 + nu_b) rho / kappa.
         const double denominator = 12.0 - (timoshenko ? 24.0 * (1.0 + beam_poisson) * alpha / unit.kappa : 0.0);
         if (denominator <= 0.0)
           throw InputError(where_poisson + ": Poisson ratio " + number(poisson) + " needs k_s/k_n = " + number(alpha) +
                            ", more than a Timoshenko beam reaches (kappa / (2 (1 + beam_poisson)) = " +
-                           number(unit.kappa / (2.0 * (1.0 + beam_poisson))) + "); raise the Poisson ratio");
+                           number(unit.kappa / (2.0 * (1.0 + beam_poisson))) +
+                           "); raise the Poisson ratio, use euler_bernoulli, or give bonding.section_size");
         const double rho = alpha / denominator;
         size = std::sqrt(rho / shape_factor);
       }

@@ -288,9 +288,11 @@ int check_dimension(const Scene& scene, std::ostream& out) {
       if (D == 3) out << ", k_twist = " << beam.k_twist << " N m/rad";
     }
     out << " (k_s/k_n = " << cal.alpha << ")\n";
-    if (cal.beam_young > 0.0)
-      out << "             beam: E_b = " << cal.beam_young << " Pa, section size " << cal.section_size
-          << (cal.phi > 0.0 ? ", Phi = " + std::to_string(cal.phi) : std::string()) << "\n";
+    if (cal.beam_young > 0.0) {
+      out << "             beam: E_b = " << cal.beam_young << " Pa, section size " << cal.section_size;
+      if (cal.phi > 0.0) out << ", Phi = " << cal.phi;
+      out << "\n";
+    }
     out << "             lattice formula gives back E = " << cal.predicted_young << " Pa, nu = " << cal.predicted_poisson;
     if (std::fabs(cal.predicted_poisson - mat.poisson) > 1e-6 && scene.lattice.type != LatticeType::simple_cubic)
       out << "  (differs from the material's nu: the section or the law fixes it)";

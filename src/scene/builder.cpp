@@ -171,7 +171,8 @@ Body<D> build_body(const Scene& scene) {
   auto calibrate = [&](const BondLawSpec& law, const std::string& name, const std::string& key) {
     BondCalibration c = calibrate_bond(scene.lattice.type, law.law, law.section, law.section_size, law.beam_poisson,
                                        material.young, material.poisson, scene.lattice.spacing, thickness,
-                                       scene.file + ": key 'materials." + material.name + ".poisson'",
+                                       scene.file + ": key 'materials." + material.name + ".poisson' (bond type '" +
+                                           name + "', law " + law_name(law.law) + ")",
                                        scene.file + ": key '" + key + "'");
     c.type.name = name;
     body.calibration.push_back(c);
