@@ -31,6 +31,7 @@ numfrac_test(numfrac_validation_tests
   validation/test_energy.cpp
   validation/test_stability.cpp
   validation/test_calibration.cpp
+  validation/test_cantilever.cpp
   validation/test_lattice_elasticity.cpp
   validation/test_laws.cpp)
 
