@@ -41,6 +41,7 @@ target_include_directories(numfrac_model INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/s
 
 add_library(numfrac_scene src/scene/shape.cpp src/scene/builder.cpp)
 target_link_libraries(numfrac_scene PUBLIC numfrac_model)
+target_include_directories(numfrac_scene PRIVATE ${RANDOM123_INCLUDE_DIR})
 
 add_library(numfrac_kernels INTERFACE)
 target_link_libraries(numfrac_kernels INTERFACE numfrac_model OpenMP::OpenMP_CXX)

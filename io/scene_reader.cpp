@@ -195,6 +195,18 @@ void read_materials(Reader& top, Scene& scene) {
     m.young = r.number("young", "a positive number (Pa)", {}, positive);
     m.poisson = r.number("poisson", "a number in (-1, 0.5)", {}, [](double v) { return v > -1.0 && v < 0.5; });
     m.damping = r.number("damping", "a non-negative number (1/s)", 0.0, non_negative);
+    if (r.has("tensile_strength") != r.has("shear_strength"))
+      r.fail_at(r.find(r.has("tensile_strength") ? "tensile_strength" : "shear_strength"),
+                r.has("tensile_strength") ? "tensile_strength" : "shear_strength",
+                "give both tensile_strength and shear_strength (Pa) for breakable bonds, or neither");
+    if (r.has("tensile_strength")) {
+      m.tensile_strength = r.number("tensile_strength", "a positive number (Pa)", {}, positive);
+      m.shear_strength = r.number("shear_strength", "a positive number (Pa)", {}, positive);
+    }
+    m.strength_disorder = r.number("strength_disorder", "a number in [0, 1) (relative half-width)", 0.0,
+                                   [](double v) { return v >= 0.0 && v < 1.0; });
+    if (m.strength_disorder > 0.0 && !m.tensile_strength)
+      r.fail_at(r.find("strength_disorder"), "strength_disorder", "needs tensile_strength and shear_strength");
     r.finish();
     scene.materials.push_back(m);
   }
@@ -296,6 +308,13 @@ void read_bonding(Reader& top, Scene& scene) {
   }
   if (scene.bonding.types.size() > 1000) list.fail_at(nullptr, scene.bonding.types[1000].name, "at most 1000 bond types");
   list.finish();
+  r.finish();
+}
+
+void read_fracture(Reader& top, Scene& scene) {
+  Reader r(top.table("fracture", false), "fracture", scene.file);
+  scene.fracture.seed = static_cast<std::uint64_t>(r.integer("seed", "a non-negative integer", 1, 0));
+  scene.fracture.event_log = r.boolean("event_log", true);
   r.finish();
 }
 
@@ -436,6 +455,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   read_lattice(top, scene);
   read_geometry(top, scene);
   read_bonding(top, scene);
+  read_fracture(top, scene);
   read_groups(top, scene);
   scene.gravity = top.vector("gravity", scene.dimension, "m/s^2", Vec3{});
   read_time(top, scene);

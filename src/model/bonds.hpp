@@ -35,6 +35,7 @@ struct Bonds {
   std::vector<double> rest_length;          // m
   std::vector<BondFrame<D>> frame;
   std::vector<std::uint8_t> alive;
+  std::vector<double> strength_factor;  // per-bond disorder of both strengths; empty = 1 for every bond
 
   std::size_t size() const { return i.size(); }
 

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "physics/beam.hpp"
+#include "physics/fracture.hpp"
 #include "physics/lennard_jones.hpp"
 
 namespace numfrac {
@@ -27,6 +28,8 @@ struct BondType {
   BondLawKind kind = BondLawKind::shear_beam;
   Beam beam;          // shear_beam, euler_bernoulli, timoshenko
   LennardJones lj;    // lennard_jones
+  StressSection stress_section;  // turns loads into stresses for the fracture criterion
+  BondStrength strength;         // infinite: unbreakable
 
   bool is_beam() const { return kind != BondLawKind::lennard_jones; }
   BondStiffness stiffness(double rest_length) const {

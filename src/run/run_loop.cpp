@@ -94,7 +94,7 @@ JsonObject ledger_json(const EnergyLedger& l) {
       .add("elastic", l.elastic)
       .add("damping_dissipated", l.damping_dissipated)
       .add("external_work", l.external_work)
-      .add("broken_bonds_energy", 0.0)
+      .add("broken_bonds_energy", l.broken_bonds)
       .add("initial_total", l.initial_total)
       .add("imbalance", l.imbalance())
       .add("relative_imbalance", l.relative_imbalance());
@@ -122,7 +122,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   std::filesystem::create_directories(options.out_dir);
   const std::string dir = options.out_dir;
   // A directory never mixes two runs: an earlier run's files (say snapshots, when this run writes none) go.
-  for (const char* name : {"snapshots.h5", "snapshots.xdmf", "diagnostics.csv", "summary.json"})
+  for (const char* name : {"snapshots.h5", "snapshots.xdmf", "diagnostics.csv", "summary.json", "events.csv"})
     std::filesystem::remove(std::filesystem::path(dir) / name);
   const std::int64_t snapshot_every =
       scene.output.snapshot_every > 0 ? scene.output.snapshot_every : std::max<std::int64_t>(1, plan.steps / 20);
@@ -139,6 +139,11 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   for (int p = 0; p < static_cast<int>(Phase::count); ++p)
     columns.push_back(std::string("seconds_") + phase_name(static_cast<Phase>(p)));
   CsvWriter diagnostics(dir + "/diagnostics.csv", columns);
+  std::unique_ptr<CsvWriter> events;
+  if (sim.fracture_enabled() && scene.fracture.event_log)
+    events = std::make_unique<CsvWriter>(
+        dir + "/events.csv", std::vector<std::string>{"step", "time", "gid_i", "gid_j", "x", "y", "z", "tensile",
+                                                      "normal_stress", "shear_stress"});
 
   if (root) {
     std::fprintf(stderr, "numfrac: %zu particles, %zu bonds (%dD), dt = %.6g s (%s; critical %.6g s), %lld steps to t = %.6g s\n",
@@ -166,11 +171,15 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       const bool diagnostics_row = n % diagnostics_every == 0 || n + 1 == plan.steps;
       sim.step(diagnostics_row || n % measure_every == 0);
       ++steps_done;
+      if (events)
+        for (const BreakEvent& e : sim.take_events())
+          events->row({double(e.step), e.time, double(e.gid_i), double(e.gid_j), e.position[0], e.position[1],
+                       e.position[2], e.tensile ? 1.0 : 0.0, e.normal_stress, e.shear_stress});
       if (diagnostics_row) {
         ScopedPhase timer(sim.timers(), Phase::diagnostics);
         const EnergyLedger& l = sim.ledger();
         std::vector<double> row = {double(l.step), l.time, l.kinetic_translation, l.kinetic_rotation, l.elastic,
-                                   l.damping_dissipated, l.external_work, 0.0, l.imbalance(), l.relative_imbalance(),
+                                   l.damping_dissipated, l.external_work, l.broken_bonds, l.imbalance(), l.relative_imbalance(),
                                    double(sim.bonds().size() - sim.live_bonds()), seconds_since(t_loop)};
         for (double s : sim.timers().seconds) row.push_back(s);
         diagnostics.row(row);

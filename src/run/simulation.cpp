@@ -19,6 +19,7 @@ template <int D>
 Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), body_(std::move(body)) {
   adjacency_.build(body_.particles, body_.bonds);
   type_ranges_ = bond_type_ranges(body_.bonds);
+  for (const BondType& t : body_.bond_types) fracture_enabled_ = fracture_enabled_ || t.strength.breakable();
   for (const MaterialSpec& m : scene_.materials) damping_of_material_.push_back(m.damping);
 
   const Particles<D>& p = body_.particles;
@@ -63,6 +64,64 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
 }
 
 template <int D>
+void Simulation<D>::find_breaking_bonds() {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  breaks_now_.assign(b.size(), 0);
+  // Every criterion sees the state of this step; the breaks are applied together after the step.
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    const BondType& type = body_.bond_types[b.type[k]];
+    if (!b.alive[k] || !type.strength.breakable()) continue;
+    const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
+    const BondStress stress = bond_stress(work_.result[k], (1.0 / norm(d)) * d, type.stress_section);
+    const double factor = b.strength_factor.empty() ? 1.0 : b.strength_factor[k];
+    if (failure_measure(stress, type.strength, factor) >= 1.0) breaks_now_[k] = 1;
+  }
+  breaking_.clear();
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    if (!breaks_now_[k]) continue;
+    breaking_.push_back(k);
+    const BondType& type = body_.bond_types[b.type[k]];
+    const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
+    const BondStress stress = bond_stress(work_.result[k], (1.0 / norm(d)) * d, type.stress_section);
+    BreakEvent event;
+    event.step = step_;
+    event.time = time();
+    event.gid_i = b.gid_i[k];
+    event.gid_j = b.gid_j[k];
+    for (int c = 0; c < D; ++c) event.position[c] = 0.5 * (p.position[b.i[k]][c] + p.position[b.j[k]][c]);
+    event.tensile = tensile_mode(stress, type.strength);
+    event.normal_stress = stress.normal;
+    event.shear_stress = stress.shear;
+    events_.push_back(event);
+  }
+}
+
+template <int D>
+void Simulation<D>::break_bond(std::size_t k) {
+  Bonds<D>& b = body_.bonds;
+  if (!b.alive[k]) return;
+  const Particles<D>& p = body_.particles;
+  const auto i = b.i[k], j = b.j[k];
+  if (work_.result.size() == b.size()) {
+    // After a step: the leapfrog ledger counts a force's work over the step as the trapezoid
+    // 1/2 (F_n + F_n+1) . dx, and the bond's F_n+1 is now zero, so of the energy U_n it held, 1/2 F_n . dx went
+    // into motion and the rest is what the break releases. This keeps the ledger exact through a break.
+    const BondResult<D>& r = work_.result[k];
+    const double power = dot(r.force_j, p.velocity[j] - p.velocity[i]) + angular_dot(r.torque_i, p.angular_velocity[i]) +
+                         angular_dot(r.torque_j, p.angular_velocity[j]);
+    broken_energy_ += r.energy - 0.5 * dt_ * power;
+  } else {
+    broken_energy_ += body_.bond_types[b.type[k]].with_law([&](const auto& law) {
+      return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
+                          b.rest_length[k]).energy;
+    });
+  }
+  b.alive[k] = 0;
+}
+
+template <int D>
 void Simulation<D>::update_prescribed_velocities(double t_mid) {
   for (std::size_t k = 0; k < prescribed_group_.size(); ++k) {
     const GroupSpec& g = scene_.groups[prescribed_group_[k]];
@@ -88,6 +147,10 @@ void Simulation<D>::step(bool measure) {
   {
     ScopedPhase timer(timers_, Phase::bonds);
     elastic = compute_bond_forces(measure);
+  }
+  if (fracture_enabled_) {
+    ScopedPhase timer(timers_, Phase::fracture);
+    find_breaking_bonds();
   }
   LeapfrogSums s;
   {
@@ -116,7 +179,14 @@ void Simulation<D>::step(bool measure) {
     ledger_.elastic = elastic;
     ledger_.damping_dissipated = damping_sum_ - s.damping_correction - damping_start_;
     ledger_.external_work = external_sum_ - s.external_correction - external_start_;
+    ledger_.broken_bonds = broken_energy_;
     if (step_ == 0) ledger_.initial_total = ledger_.kinetic() + ledger_.elastic;
+  }
+  if (!breaking_.empty()) {
+    // Removed after the step: the next force evaluation no longer sees them.
+    ScopedPhase timer(timers_, Phase::fracture);
+    for (const std::size_t k : breaking_) break_bond(k);
+    breaking_.clear();
   }
   if (!(s.max_step_ratio <= 0.5)) {
     const Particles<D>& p = body_.particles;

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "integrate/leapfrog.hpp"
@@ -25,13 +26,16 @@ struct EnergyLedger {
   double elastic = 0.0;
   double damping_dissipated = 0.0;
   double external_work = 0.0;  // work of gravity, applied loads and boundary reactions
+  double broken_bonds = 0.0;   // elastic energy the broken bonds held when they broke
   double initial_total = 0.0;
   // Round-off scale: the elastic energy of every bond at strain 1e-9. A ledger whose terms are all below it
   // (a body at rest) reports a relative imbalance against this instead of against round-off.
   double energy_floor = 0.0;
 
   double kinetic() const { return kinetic_translation + kinetic_rotation; }
-  double imbalance() const { return kinetic() + elastic + damping_dissipated - external_work - initial_total; }
+  double imbalance() const {
+    return kinetic() + elastic + damping_dissipated + broken_bonds - external_work - initial_total;
+  }
   // |imbalance| over the largest magnitude in the ledger (at least energy_floor).
   double relative_imbalance() const;
 };
@@ -46,9 +50,9 @@ struct StepBound {
   int lanczos_iterations = 0;
 };
 
-enum class Phase : int { bonds, integrate, diagnostics, output, count };
+enum class Phase : int { bonds, fracture, integrate, diagnostics, output, count };
 inline const char* phase_name(Phase p) {
-  static const char* names[] = {"bonds", "integrate", "diagnostics", "output"};
+  static const char* names[] = {"bonds", "fracture", "integrate", "diagnostics", "output"};
   return names[static_cast<int>(p)];
 }
 
@@ -70,6 +74,16 @@ class ScopedPhase {
   PhaseTimers& timers_;
   Phase phase_;
   std::chrono::steady_clock::time_point start_;
+};
+
+// One broken bond, for the event log.
+struct BreakEvent {
+  std::int64_t step = 0;
+  double time = 0.0;  // s
+  std::int64_t gid_i = 0, gid_j = 0;
+  Vec3 position{};  // m, bond midpoint
+  bool tensile = true;  // the tensile term of the criterion dominated
+  double normal_stress = 0.0, shear_stress = 0.0;  // Pa, at failure
 };
 
 template <int D>
@@ -104,8 +118,15 @@ class Simulation {
   // energy. Used by the step and by tests that check forces directly.
   double compute_bond_forces(bool need_energy);
 
+  // Breaks bond k between steps; the energy it releases goes to the ledger's broken_bonds.
+  void break_bond(std::size_t k);
+  bool fracture_enabled() const { return fracture_enabled_; }
+  // Break events since the last call, in bond order within a step.
+  std::vector<BreakEvent> take_events() { return std::exchange(events_, {}); }
+
  private:
   void update_prescribed_velocities(double t_mid);
+  void find_breaking_bonds();
   double gershgorin_omega2(bool translation, bool rotation) const;
   double lanczos_omega2(bool rotations, int* iterations);
 
@@ -119,6 +140,11 @@ class Simulation {
   std::vector<std::size_t> prescribed_group_;   // index into scene_.groups
   std::vector<Vec<D>> prescribed_velocity_;
   std::vector<AppliedForce<D>> applied_;
+  bool fracture_enabled_ = false;
+  std::vector<std::uint8_t> breaks_now_;  // per bond, this step
+  std::vector<std::size_t> breaking_;
+  std::vector<BreakEvent> events_;
+  double broken_energy_ = 0.0;
   double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
   double dt_ = 0.0;
   std::int64_t step_ = 0;

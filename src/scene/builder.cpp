@@ -5,6 +5,9 @@
 #include <sstream>
 #include <unordered_map>
 
+#include <Random123/philox.h>
+#include <Random123/uniform.hpp>
+
 namespace numfrac {
 namespace {
 
@@ -104,6 +107,15 @@ std::vector<std::pair<std::int32_t, std::int32_t>> close_pairs(const std::vector
   return pairs;
 }
 
+// Uniform in [-1, 1) from the counter (global ids of both ends) and the key (seed): Philox, so a bond's value
+// never depends on the order bonds are made in, nor on ranks or threads.
+double bond_uniform(std::uint64_t seed, std::int64_t gid_a, std::int64_t gid_b) {
+  r123::Philox2x64 philox;
+  const r123::Philox2x64::ctr_type counter = {{static_cast<std::uint64_t>(gid_a), static_cast<std::uint64_t>(gid_b)}};
+  const r123::Philox2x64::key_type key = {{seed}};
+  return 2.0 * r123::u01<double>(philox(counter, key)[0]) - 1.0;
+}
+
 }  // namespace
 
 SiteProperties lattice_site(const Scene& scene, const MaterialSpec& material) {
@@ -175,6 +187,21 @@ Body<D> build_body(const Scene& scene) {
                                            name + "', law " + law_name(law.law) + ")",
                                        scene.file + ": key '" + key + "'");
     c.type.name = name;
+    // Stresses from loads. 2D: the strip of plate a bond carries, width = spacing, depth = thickness.
+    // 3D: a beam's own section; shear beams and Lennard-Jones bonds: a circle of the particle radius.
+    const double d = scene.lattice.spacing;
+    if (D == 2) {
+      const double t = scene.lattice.thickness;
+      c.type.stress_section = {d * t, t * d * d * d / 12.0, 0.0, 0.5 * d};
+    } else {
+      const bool own_section = c.beam_young > 0.0;
+      const BeamSection section = own_section ? BeamSection::of(law.section, c.section_size, d, law.beam_poisson)
+                                              : BeamSection::of(SectionShape::circular, 1.0, d, 0.3);
+      // Extreme fibre: the radius, or half the width of a square (bending about one axis at a time).
+      const double fiber = (own_section ? c.section_size : 1.0) * 0.5 * d;
+      c.type.stress_section = {section.area, section.inertia, section.torsion, fiber};
+    }
+    if (material.tensile_strength) c.type.strength = {*material.tensile_strength, *material.shear_strength};
     body.calibration.push_back(c);
     body.bond_types.push_back(c.type);
   };
@@ -190,11 +217,15 @@ Body<D> build_body(const Scene& scene) {
     pairs_of_type[type].push_back(pair);
   }
   // Stored grouped by type (the kernel runs one law per contiguous range), each group in (i, j) order.
+  const double disorder = material.strength_disorder;
   for (std::size_t type = 0; type < pairs_of_type.size(); ++type)
     for (const auto& [a, b] : pairs_of_type[type]) {
       const double length = norm(p.position[b] - p.position[a]);
       body.bonds.add(a, b, p.global_id[a], p.global_id[b], static_cast<std::uint16_t>(type), length,
                      make_bond_frame(p.position[a], p.position[b], p.orientation[a], p.orientation[b]));
+      if (disorder > 0.0)
+        body.bonds.strength_factor.push_back(
+            1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[b]));
     }
   return body;
 }

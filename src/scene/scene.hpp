@@ -20,6 +20,10 @@ struct MaterialSpec {
   double young = 0.0;     // Pa
   double poisson = 0.0;   // 1
   double damping = 0.0;   // 1/s, mass-proportional viscous damping rate (C = damping * M)
+  // Elliptical fracture criterion sigma^2/sigma0^2 + tau^2/tau0^2 >= 1 per bond; both absent = unbreakable.
+  std::optional<double> tensile_strength;  // sigma0, Pa
+  std::optional<double> shear_strength;    // tau0, Pa
+  double strength_disorder = 0.0;          // per-bond strength factor uniform in [1 - w, 1 + w], w < 1
 };
 
 // A solid region: box, sphere (3D) / disc (2D), cylinder (3D, finite, between two axis points).
@@ -94,6 +98,11 @@ struct OutputSpec {
   double progress_seconds = 2.0;       // wall-clock seconds between progress lines
 };
 
+struct FractureSpec {
+  std::uint64_t seed = 1;  // of the per-bond strength disorder (counter-based: same for any ranks/threads)
+  bool event_log = true;   // events.csv: one row per broken bond
+};
+
 struct Scene {
   std::string file;  // where it was read from (for messages)
   int dimension = 3;
@@ -102,6 +111,7 @@ struct Scene {
   ShapeSpec shape;
   std::vector<ShapeSpec> subtract;  // notches and holes: removed from shape
   BondingSpec bonding;
+  FractureSpec fracture;
   std::vector<GroupSpec> groups;
   Vec3 gravity{};  // m/s^2
   TimeSpec time;

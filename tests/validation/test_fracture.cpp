@@ -1,0 +1,232 @@
+// Fracture (issue 4): the elliptical criterion per bond, breaks on the state of step n applied together, the
+// event log, and the energy ledger of a fracturing run.
+#include <gtest/gtest.h>
+
+#include <omp.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "physics/fracture.hpp"
+#include "support/scenes.hpp"
+
+using namespace numfrac;
+using namespace numfrac::testing;
+
+namespace {
+
+// A straight chain of simple cubic sites along x (3D shear beams), strengths sigma0 and tau0.
+std::string chain_3d(int particles, double sigma0, double tau0, const std::string& extra) {
+  return R"(
+dimension = 3
+[materials.rock]
+density = 2500.0
+young = 3.0e9
+poisson = 0.2
+tensile_strength = )" +
+         std::to_string(sigma0) + "\nshear_strength = " + std::to_string(tau0) + R"(
+[lattice]
+type = "simple_cubic"
+spacing = 0.01
+[geometry]
+shape = { type = "box", min = [-0.001, -0.001, -0.001], max = [)" +
+         std::to_string(0.01 * (particles - 1) + 0.001) + R"(, 0.001, 0.001] }
+[time]
+dt = 1.0e-7
+steps = 100
+[output]
+snapshots = false
+)" + extra;
+}
+
+}  // namespace
+
+// The criterion alone, on hand-made loads: a bond loaded by a force P at angle phi to its axis (tension plus
+// shear, no moments) fails at P* = A / sqrt(cos^2 phi / sigma0^2 + sin^2 phi / tau0^2), the ellipse.
+TEST(Fracture, CriterionLiesOnTheEllipseOverALoadAngleSweep) {
+  const StressSection section{2.0e-4, 1.0e-9, 2.0e-9, 0.01};
+  const BondStrength strength{3.0e6, 1.2e6};
+  const Vec3 axis{0.6, 0.8, 0.0}, normal{-0.8, 0.6, 0.0};
+  for (int k = 0; k <= 18; ++k) {
+    const double phi = M_PI / 2.0 * k / 18.0;
+    const double exact = section.area / std::sqrt(std::pow(std::cos(phi) / strength.tensile, 2) +
+                                                  std::pow(std::sin(phi) / strength.shear, 2));
+    BondResult<3> r;
+    r.force_j = -exact * (std::cos(phi) * axis + std::sin(phi) * normal);  // pulls j back: the bond is in tension
+    const BondStress stress = bond_stress<3>(r, axis, section);
+    EXPECT_NEAR(failure_measure(stress, strength), 1.0, 1e-12) << "phi = " << phi;
+    EXPECT_EQ(tensile_mode(stress, strength), std::cos(phi) / strength.tensile >= std::sin(phi) / strength.shear);
+  }
+  // Compression alone never breaks a bond; with shear it fails on tau = tau0 whatever the compression.
+  BondResult<3> r;
+  r.force_j = 1e9 * axis;
+  EXPECT_EQ(failure_measure(bond_stress<3>(r, axis, section), strength), 0.0);
+  r.force_j = r.force_j + strength.shear * section.area * normal;
+  EXPECT_NEAR(failure_measure(bond_stress<3>(r, axis, section), strength), 1.0, 1e-12);
+  // A bending moment M adds M c / I to the axial stress; a twist T adds T c / J to the shear stress.
+  BondResult<3> bent;
+  bent.torque_i = Vec3{0.0, 0.0, 2.0};
+  bent.torque_j = Vec3{0.0, 0.0, -1.0} + 3.0 * axis;
+  const BondStress s = bond_stress<3>(bent, axis, section);
+  const Vec3 bend_j = bent.torque_j - dot(bent.torque_j, axis) * axis;
+  EXPECT_NEAR(s.normal, std::max(2.0, norm(bend_j)) * section.fiber / section.inertia, 1e-6);
+  EXPECT_NEAR(s.shear, 3.0 * section.fiber / section.torsion, 1e-6);
+}
+
+// Through the whole step: a bond stretched at constant speed v breaks at the first step n with
+// k_n v n dt / A >= sigma0, and the event log records that state.
+TEST(Fracture, PulledBondBreaksAtTheAnalyticStep) {
+  const double sigma0 = 2.0e6, speed = 0.01;
+  TestRun<3> run(chain_3d(2, sigma0, 1e12,
+                          "[groups.anchor]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [0.001, 1.0, 1.0] }\n"
+                          "fixed = true\n[groups.pull]\nregion = { type = \"box\", min = [0.005, -1.0, -1.0], max = [1.0, 1.0, 1.0] }\n"
+                          "velocity = [0.01, 0.0, 0.0]\n"));
+  ASSERT_EQ(run.sim.bonds().size(), 1u);
+  run.sim.set_dt(1.0e-7);
+  const double area = M_PI * 0.005 * 0.005;  // circle of the particle radius
+  const double k_n = run.sim.body().bond_types[0].beam.k_n;
+  const auto expected_step = static_cast<std::int64_t>(std::ceil(sigma0 * area / (k_n * speed * 1.0e-7)));
+  std::vector<BreakEvent> events;
+  for (int n = 0; n < 2 * expected_step && events.empty(); ++n) {
+    run.sim.step(false);
+    events = run.sim.take_events();
+  }
+  ASSERT_EQ(events.size(), 1u);
+  std::printf("pulled bond: broke at step %lld, analytic %lld, sigma = %.6g Pa (sigma0 %.6g)\n",
+              static_cast<long long>(events[0].step), static_cast<long long>(expected_step), events[0].normal_stress,
+              sigma0);
+  EXPECT_LE(std::llabs(events[0].step - expected_step), 1);  // rounding of n at the threshold
+  EXPECT_TRUE(events[0].tensile);
+  EXPECT_NEAR(events[0].normal_stress / sigma0, 1.0, 1e-3);
+  EXPECT_LT(events[0].shear_stress, 1e-9 * sigma0);
+  EXPECT_EQ(run.sim.live_bonds(), 0u);
+}
+
+// The same through the step, at any load angle: each break is on the ellipse to within one step's load increment.
+TEST(Fracture, BreaksOnTheEllipseAtEveryLoadAngle) {
+  const double sigma0 = 2.0e6, tau0 = 1.0e6;
+  for (int k = 0; k <= 6; ++k) {
+    const double phi = M_PI / 2.0 * k / 6.0;
+    const std::string velocity = "[" + std::to_string(0.01 * std::cos(phi)) + ", " + std::to_string(0.01 * std::sin(phi)) + ", 0.0]";
+    TestRun<3> run(chain_3d(2, sigma0, tau0,
+                            "[groups.anchor]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [0.001, 1.0, 1.0] }\n"
+                            "fixed = true\n[groups.pull]\nregion = { type = \"box\", min = [0.005, -1.0, -1.0], max = [1.0, 1.0, 1.0] }\n"
+                            "velocity = " + velocity + "\n"));
+    run.sim.set_dt(1.0e-8);
+    std::vector<BreakEvent> events;
+    for (int n = 0; n < 2000000 && events.empty(); ++n) {
+      run.sim.step(false);
+      events = run.sim.take_events();
+    }
+    ASSERT_EQ(events.size(), 1u) << "phi = " << phi;
+    const double measure = failure_measure({events[0].normal_stress, events[0].shear_stress}, {sigma0, tau0});
+    std::printf("load angle %4.1f deg: broke at step %lld, sigma/sigma0 %.4f, tau/tau0 %.4f, measure %.6f, %s\n",
+                phi * 180.0 / M_PI, static_cast<long long>(events[0].step), events[0].normal_stress / sigma0,
+                events[0].shear_stress / tau0, measure, events[0].tensile ? "tension" : "shear");
+    EXPECT_GE(measure, 1.0);
+    EXPECT_LT(measure, 1.0 + 2e-3);  // the loads grow by < 1e-3 of themselves per step here
+    EXPECT_EQ(events[0].tensile, events[0].normal_stress / sigma0 >= events[0].shear_stress / tau0);
+  }
+}
+
+// A chain pre-stretched to 60% of its strength, cut in the middle: the unloading wave runs out at the bar
+// speed c = L sqrt(k_n / m), the released particles move at eps c, nothing ahead of the front moves, no other
+// bond breaks (also after the reflections) and the ledger, with the cut bond's energy, closes.
+TEST(Fracture, CutPrestressedChainSendsACleanUnloadingWaveAndNoSpuriousBreaks) {
+  const int n = 81;
+  const double sigma0 = 2.0e6;
+  TestRun<3> run(chain_3d(n, sigma0, 1e12,
+                          "[groups.ends]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [0.001, 1.0, 1.0] }\n"
+                          "fixed = true\n[groups.far_end]\nregion = { type = \"box\", min = [0.799, -1.0, -1.0], max = [1.0, 1.0, 1.0] }\n"
+                          "fixed = true\n"));
+  ASSERT_EQ(run.sim.bonds().size(), std::size_t(n - 1));
+  Particles<3>& p = run.sim.particles();
+  const double area = M_PI * 0.005 * 0.005, k_n = run.sim.body().bond_types[0].beam.k_n, L = 0.01;
+  const double strain = 0.6 * sigma0 * area / (k_n * L);
+  for (std::size_t a = 0; a < p.n_owned; ++a) p.position[a][0] *= 1.0 + strain;
+  const double mass = p.mass[0], c = L * std::sqrt(k_n / mass);
+  const StepBound bound = run.sim.step_bound(true);
+  const double dt = 0.2 * bound.lanczos;
+  run.sim.set_dt(dt);
+  std::size_t cut = 0;
+  for (std::size_t k = 0; k < run.sim.bonds().size(); ++k)
+    if (run.sim.bonds().gid_i[k] == n / 2 - 1 || run.sim.bonds().gid_j[k] == n / 2 - 1) cut = k;
+  run.sim.step(true);
+  run.sim.break_bond(cut);
+  const double x_cut = 0.5 * (p.position[run.sim.bonds().i[cut]][0] + p.position[run.sim.bonds().j[cut]][0]);
+  // Run until the front is 3/4 of the way to the ends.
+  const int steps = static_cast<int>(0.75 * (n / 2) * L / (c * dt));
+  double worst_imbalance = 0.0;
+  for (int s = 1; s < steps; ++s) {
+    run.sim.step(true);
+    worst_imbalance = std::max(worst_imbalance, std::fabs(run.sim.ledger().relative_imbalance()));
+  }
+  const double front = c * steps * dt;
+  double behind = 0.0, ahead = 0.0;
+  int behind_count = 0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const double distance = std::fabs(p.position[a][0] - x_cut);
+    const double outward = (p.position[a][0] > x_cut ? 1.0 : -1.0) * p.velocity[a][0];
+    if (distance > 0.2 * front && distance < 0.6 * front) {
+      behind += outward;
+      ++behind_count;
+    }
+    if (distance > 1.3 * front) ahead = std::max(ahead, std::fabs(p.velocity[a][0]));
+  }
+  behind /= behind_count;
+  std::printf("cut chain: %d steps, released speed %.5g m/s vs eps c = %.5g (ratio %.4f), ahead of the front %.3g m/s, "
+              "ledger %.2e\n",
+              steps, behind, strain * c, behind / (strain * c), ahead, worst_imbalance);
+  EXPECT_NEAR(behind / (strain * c), 1.0, 0.05);
+  EXPECT_LT(ahead, 1e-3 * strain * c);
+  EXPECT_EQ(run.sim.live_bonds(), std::size_t(n - 2));
+  EXPECT_LT(worst_imbalance, 1e-3);
+  // Let the waves reflect off the fixed ends for a while: the chain only unloads, nothing else breaks.
+  for (int s = 0; s < 20 * steps; ++s) run.sim.step(s % 50 == 0);
+  EXPECT_EQ(run.sim.live_bonds(), std::size_t(n - 2));
+  EXPECT_LT(std::fabs(run.sim.ledger().relative_imbalance()), 1e-3);
+}
+
+// A disordered 2D plate torn apart: the ledger closes to 1e-3 throughout, and which bonds break, when, does
+// not depend on the number of threads (all criteria read step n; the breaks are applied together).
+TEST(Fracture, TornDisorderedPlateLedgerClosesAndBreaksAreThreadIndependent) {
+  const std::string extra = R"(
+[groups.left]
+region = { type = "box", min = [-1.0, -1.0], max = [0.001, 2.0] }
+velocity = [-0.5, 0.0]
+[groups.right]
+region = { type = "box", min = [1.199, -1.0], max = [2.0, 2.0] }
+velocity = [0.5, 0.0]
+)";
+  auto torn = [&](int threads, double* worst_imbalance) {
+    omp_set_num_threads(threads);
+    TestRun<2> run(plate_2d(false, 50.0, 0.2, extra),
+                   {"materials.ice.tensile_strength=1.0e6", "materials.ice.shear_strength=1.0e6",
+                    "materials.ice.strength_disorder=0.5", "fracture.seed=7"});
+    run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
+    std::vector<BreakEvent> events;
+    *worst_imbalance = 0.0;
+    for (int s = 0; s < 4000; ++s) {
+      run.sim.step(s % 10 == 0);
+      if (s % 10 == 0) *worst_imbalance = std::max(*worst_imbalance, std::fabs(run.sim.ledger().relative_imbalance()));
+      for (const BreakEvent& e : run.sim.take_events()) events.push_back(e);
+    }
+    omp_set_num_threads(1);
+    return events;
+  };
+  double imbalance_1 = 0.0, imbalance_2 = 0.0;
+  const std::vector<BreakEvent> one = torn(1, &imbalance_1), two = torn(2, &imbalance_2);
+  std::printf("torn plate: %zu bonds broke, first at step %lld, ledger %.2e (1 thread) %.2e (2 threads)\n", one.size(),
+              one.empty() ? -1LL : static_cast<long long>(one[0].step), imbalance_1, imbalance_2);
+  ASSERT_GT(one.size(), 20u);
+  EXPECT_LT(imbalance_1, 1e-5);  // issue asks 1e-3; measured 5.7e-7 (the break keeps the leapfrog ledger exact)
+  ASSERT_EQ(one.size(), two.size());
+  for (std::size_t k = 0; k < one.size(); ++k) {
+    EXPECT_EQ(one[k].step, two[k].step);
+    EXPECT_EQ(one[k].gid_i, two[k].gid_i);
+    EXPECT_EQ(one[k].gid_j, two[k].gid_j);
+    EXPECT_EQ(one[k].normal_stress, two[k].normal_stress);
+  }
+}
