@@ -318,6 +318,55 @@ void read_fracture(Reader& top, Scene& scene) {
   r.finish();
 }
 
+void read_contacts(Reader& top, Scene& scene) {
+  if (!top.has("contacts")) return;
+  Reader r(top.table("contacts", true), "contacts", scene.file);
+  ContactSpec& c = scene.contacts;
+  c.enabled = true;
+  const std::string model = r.string("model", "\"linear\" or \"hertz\"", std::string("linear"));
+  if (model == "hertz") {
+    if (scene.dimension == 2) r.fail_at(r.find("model"), "model", "\"hertz\" is a 3D contact law (spheres); use \"linear\" in 2D");
+    c.model = ContactModel::hertz;
+  } else if (model != "linear") {
+    r.fail_at(r.find("model"), "model", "expected \"linear\" or \"hertz\", got \"" + model + "\"");
+  }
+  if (r.has("stiffness")) {
+    if (c.model == ContactModel::hertz)
+      r.fail_at(r.find("stiffness"), "stiffness", "the hertz law takes its stiffness from the material's young and poisson");
+    c.stiffness = r.number("stiffness", "a positive number (N/m)", {}, positive);
+  }
+  c.restitution = r.number("restitution", "a number in (0, 1]", 0.5, [](double v) { return v > 0.0 && v <= 1.0; });
+  c.friction = r.number("friction", "a non-negative number", 0.5, non_negative);
+  if (r.has("tangential_ratio")) c.tangential_ratio = r.number("tangential_ratio", "a non-negative number", {}, non_negative);
+  c.skin = r.number("skin", "a positive number (x lattice.spacing)", 0.1, positive);
+  r.finish();
+}
+
+void read_walls(Reader& top, Scene& scene) {
+  if (!top.has("walls")) return;
+  const toml::table& walls = top.table("walls", true);
+  Reader list(walls, "walls", scene.file);
+  const int dim = scene.dimension;
+  for (auto&& [name, node] : walls) {
+    const std::string path = "walls." + std::string(name.str());
+    Reader r(list.table(name.str(), true), path, scene.file);
+    if (!scene.contacts.enabled)
+      r.fail_at(nullptr, "point", "walls need a [contacts] table (the contact law they push with)");
+    WallSpec w;
+    w.name = std::string(name.str());
+    w.point = r.vector("point", dim, "m", {});
+    w.normal = r.vector("normal", dim, "1, pointing into the domain", {});
+    const double length = norm(w.normal);
+    if (!(length > 0.0)) r.fail_at(r.find("normal"), "normal", "a non-zero vector (pointing into the domain)");
+    w.normal = (1.0 / length) * w.normal;
+    w.velocity = r.vector("velocity", dim, "m/s", Vec3{});
+    w.friction = r.number("friction", "a non-negative number", scene.contacts.friction, non_negative);
+    r.finish();
+    scene.walls.push_back(w);
+  }
+  list.finish();
+}
+
 void read_groups(Reader& top, Scene& scene) {
   const toml::table& groups = top.table("groups", false);
   Reader list(groups, "groups", scene.file);
@@ -331,10 +380,11 @@ void read_groups(Reader& top, Scene& scene) {
     const bool fixed = r.boolean("fixed", false);
     const bool has_velocity = r.has("velocity") || r.has("velocity_amplitude");
     const bool has_force = r.has("force");
-    if (int(fixed) + int(has_velocity) + int(has_force) != 1)
+    const bool has_initial = r.has("initial_velocity");
+    if (int(fixed) + int(has_velocity) + int(has_force) + int(has_initial) != 1)
       r.fail_at(nullptr, "fixed",
                 "a group takes exactly one of: fixed = true, velocity = [...] (with optional velocity_amplitude, "
-                "frequency, phase), force = [...]");
+                "frequency, phase), force = [...], initial_velocity = [...]");
     if (fixed) {
       g.kind = GroupSpec::Kind::fixed;
     } else if (has_velocity) {
@@ -345,6 +395,9 @@ void read_groups(Reader& top, Scene& scene) {
       g.frequency = r.number("frequency", "a positive number (Hz)", sinusoidal ? std::nullopt : std::optional<double>(0.0),
                              positive);
       g.phase = r.number("phase", "a number (rad)", 0.0, nullptr);
+    } else if (has_initial) {
+      g.kind = GroupSpec::Kind::initial_velocity;
+      g.initial_velocity = r.vector("initial_velocity", dim, "m/s", {});
     } else {
       g.kind = GroupSpec::Kind::force;
       g.force = r.vector("force", dim, "N, total on the group", {});
@@ -456,6 +509,8 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   read_geometry(top, scene);
   read_bonding(top, scene);
   read_fracture(top, scene);
+  read_contacts(top, scene);
+  read_walls(top, scene);
   read_groups(top, scene);
   scene.gravity = top.vector("gravity", scene.dimension, "m/s^2", Vec3{});
   read_time(top, scene);

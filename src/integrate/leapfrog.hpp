@@ -36,6 +36,9 @@ struct LeapfrogInputs {
   const std::vector<Vec<D>>* prescribed_velocity;     // per prescribed index, at t + dt/2 (m/s)
   Vec<D> gravity{};                                   // m/s^2
   const std::vector<AppliedForce<D>>* applied;
+  // Contact forces and torques per particle (null: contacts off); their work is booked apart for the ledger.
+  const std::vector<Vec<D>>* contact_force = nullptr;
+  const std::vector<AngularVector<D>>* contact_torque = nullptr;
 };
 
 // What one step's loop reduces (deterministically) for the ledger and the stability guard.
@@ -44,6 +47,8 @@ struct LeapfrogSums {
   double external_power = 0.0;     // sum G.vbar for gravity, loads and boundary reactions, W
   double damping_correction = 0.0; // 1/2 dt sum g m vbar.v(t+dt/2), J
   double external_correction = 0.0;// 1/2 dt sum G.v(t+dt/2), J
+  double contact_power = 0.0;      // sum Fc.vbar + Tc.wbar of the contact forces, W
+  double contact_correction = 0.0; // 1/2 dt sum Fc.v(t+dt/2) + Tc.w(t+dt/2), J
   double kinetic_translation = 0.0;  // leapfrog kinetic energy, J
   double kinetic_rotation = 0.0;
   double max_step_ratio = 0.0;     // largest |x(t+dt) - x(t)| / radius
@@ -64,7 +69,7 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   using Ang = AngularVector<D>;
   const double dt = in.dt;
   const std::vector<std::uint8_t>& rule = *in.motion_rule;
-  enum Slot { damp, ext, damp_corr, ext_corr, kin_t, kin_r, ratio, who, slots };
+  enum Slot { damp, ext, damp_corr, ext_corr, cont, cont_corr, kin_t, kin_r, ratio, who, slots };
   const auto r = deterministic_reduce<slots>(
       p.n_owned,
       [&](std::size_t a, std::array<double, slots>& acc) {
@@ -72,7 +77,13 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
         Vec<D> external = m * in.gravity;
         for (const AppliedForce<D>& f : *in.applied)
           if (p.group_bits[a] & f.group_bit) external += f.per_particle;
-        const Vec<D> total = p.force[a] + external;
+        Vec<D> contact{};
+        Ang contact_torque{};
+        if (in.contact_force) {
+          contact = (*in.contact_force)[a];
+          contact_torque = (*in.contact_torque)[a];
+        }
+        const Vec<D> total = p.force[a] + external + contact;
         const Vec<D> v_old = p.velocity[a];
         const Ang w_old = p.angular_velocity[a];
         Vec<D> v_new;
@@ -82,22 +93,26 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
           const double h = 0.5 * g * dt;
           const double scale = 1.0 / (1.0 + h);
           v_new = scale * ((1.0 - h) * v_old + (dt / m) * total);
-          w_new = scale * ((1.0 - h) * w_old + (dt / inertia) * p.torque[a]);
+          w_new = scale * ((1.0 - h) * w_old + (dt / inertia) * (p.torque[a] + contact_torque));
           const Vec<D> v_bar = 0.5 * (v_old + v_new);
           const Ang w_bar = 0.5 * (w_old + w_new);
           acc[damp] += g * (m * dot(v_bar, v_bar) + inertia * detail::ang_norm2(w_bar));
           acc[damp_corr] += 0.5 * dt * g * (m * dot(v_bar, v_new) + inertia * angular_dot(w_bar, w_new));
           acc[ext] += dot(external, v_bar);
           acc[ext_corr] += 0.5 * dt * dot(external, v_new);
+          acc[cont] += dot(contact, v_bar) + angular_dot(contact_torque, w_bar);
+          acc[cont_corr] += 0.5 * dt * (dot(contact, v_new) + angular_dot(contact_torque, w_new));
         } else {
           // Prescribed translation, rotation held: the boundary reaction G makes m dv/dt = F + G.
           v_new = (*in.prescribed_velocity)[rule[a]];
-          const Vec<D> reaction = (m / dt) * (v_new - v_old) - p.force[a];
+          const Vec<D> reaction = (m / dt) * (v_new - v_old) - p.force[a] - contact;
           const Vec<D> v_bar = 0.5 * (v_old + v_new);
           const Ang w_bar = 0.5 * w_old;
-          const Ang torque_reaction = (-inertia / dt) * w_old - p.torque[a];
+          const Ang torque_reaction = (-inertia / dt) * w_old - p.torque[a] - contact_torque;
           acc[ext] += dot(reaction, v_bar) + angular_dot(torque_reaction, w_bar);
           acc[ext_corr] += 0.5 * dt * dot(reaction, v_new);
+          acc[cont] += dot(contact, v_bar) + angular_dot(contact_torque, w_bar);
+          acc[cont_corr] += 0.5 * dt * dot(contact, v_new);
         }
         acc[kin_t] += 0.5 * m * dot(v_old, v_new);
         acc[kin_r] += 0.5 * inertia * angular_dot(w_old, w_new);
@@ -124,6 +139,8 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   s.external_power = r[ext];
   s.damping_correction = r[damp_corr];
   s.external_correction = r[ext_corr];
+  s.contact_power = r[cont];
+  s.contact_correction = r[cont_corr];
   s.kinetic_translation = r[kin_t];
   s.kinetic_rotation = r[kin_r];
   s.max_step_ratio = r[ratio];

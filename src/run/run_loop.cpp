@@ -69,8 +69,8 @@ StepPlan plan_steps(const Scene& scene, const StepBound& bound, std::optional<st
     plan.dt_origin = "time.dt";
   } else {
     if (!std::isfinite(bound.lanczos))
-      throw InputError(scene.file + ": key 'time.dt': \"auto\" needs a free particle with a bond; every particle is "
-                                    "fixed or unbonded, so give dt in seconds");
+      throw InputError(scene.file + ": key 'time.dt': \"auto\" needs a free particle with a bond (or contacts); every "
+                                    "particle is fixed or unbonded, so give dt in seconds");
     plan.dt = scene.time.safety * bound.lanczos;
     std::ostringstream o;
     o << "auto: " << scene.time.safety << " x critical step";
@@ -95,6 +95,7 @@ JsonObject ledger_json(const EnergyLedger& l) {
       .add("damping_dissipated", l.damping_dissipated)
       .add("external_work", l.external_work)
       .add("broken_bonds_energy", l.broken_bonds)
+      .add("contact_work", l.contact_work)
       .add("initial_total", l.initial_total)
       .add("imbalance", l.imbalance())
       .add("relative_imbalance", l.relative_imbalance());
@@ -138,6 +139,14 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
                                       "relative_imbalance", "bonds_broken", "wall_seconds"};
   for (int p = 0; p < static_cast<int>(Phase::count); ++p)
     columns.push_back(std::string("seconds_") + phase_name(static_cast<Phase>(p)));
+  if (sim.contacts_enabled()) {
+    for (const char* c : {"contact_work", "contact_elastic", "contacts", "contact_list_builds"}) columns.push_back(c);
+    static const char* axes[] = {"x", "y", "z"};
+    for (const WallSpec& w : scene.walls) {
+      for (int c = 0; c < D; ++c) columns.push_back("wall_" + w.name + "_position_" + axes[c]);
+      for (int c = 0; c < D; ++c) columns.push_back("wall_" + w.name + "_force_" + axes[c]);
+    }
+  }
   CsvWriter diagnostics(dir + "/diagnostics.csv", columns);
   std::unique_ptr<CsvWriter> events;
   if (sim.fracture_enabled() && scene.fracture.event_log)
@@ -182,6 +191,15 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
                                    l.damping_dissipated, l.external_work, l.broken_bonds, l.imbalance(), l.relative_imbalance(),
                                    double(sim.bonds().size() - sim.live_bonds()), seconds_since(t_loop)};
         for (double s : sim.timers().seconds) row.push_back(s);
+        if (sim.contacts_enabled()) {
+          for (double v : {l.contact_work, l.contact_elastic, double(sim.contacts_touching()), double(sim.contact_list_builds())})
+            row.push_back(v);
+          for (std::size_t w = 0; w < scene.walls.size(); ++w) {
+            const Vec<D> at = sim.wall_point(w, l.time);
+            for (int c = 0; c < D; ++c) row.push_back(at[c]);
+            for (int c = 0; c < D; ++c) row.push_back(sim.wall_forces()[w][c]);
+          }
+        }
         diagnostics.row(row);
       }
       const double elapsed = seconds_since(t_loop);
@@ -233,7 +251,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("wall_seconds", seconds_since(t_start))
       .add("ns_per_particle_step", 1e9 * loop_seconds / particle_steps)
       .add("ns_per_particle_step_compute",
-           1e9 * (sim.timers()[Phase::bonds] + sim.timers()[Phase::integrate]) / particle_steps)
+           1e9 * (sim.timers()[Phase::bonds] + sim.timers()[Phase::contacts] + sim.timers()[Phase::fracture] + sim.timers()[Phase::integrate]) / particle_steps)
       .add("bytes_per_particle", memory.total() / double(n_particles))
       .add("threads", static_cast<long long>(omp_get_max_threads()))
       .add("ranks", static_cast<long long>(comm.size()))
@@ -281,7 +299,7 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   out << "particles    " << n << "\n";
   out << "bonds        " << m << " (mean coordination " << (n ? 2.0 * double(m) / double(n) : 0.0) << ")\n";
   for (std::size_t g = 0; g < scene.groups.size(); ++g) {
-    static const char* kinds[] = {"fixed", "prescribed velocity", "applied force"};
+    static const char* kinds[] = {"fixed", "prescribed velocity", "applied force", "initial velocity"};
     out << "group        " << scene.groups[g].name << ": " << body.group_size[g] << " particles, "
         << kinds[int(scene.groups[g].kind)] << "\n";
   }
@@ -312,8 +330,21 @@ int check_dimension(const Scene& scene, std::ostream& out) {
       << mem.particle_bytes / double(n) << ", bonds " << mem.bond_bytes / double(n) << ", adjacency "
       << mem.adjacency_bytes / double(n) << ", bond results " << mem.work_bytes / double(n) << ", other "
       << mem.other_bytes / double(n) << "\n";
-  out << "critical dt  " << bound.lanczos << " s (all modes; Lanczos, " << bound.lanczos_iterations << " iterations); "
-      << bound.lanczos_translation << " s with rotations held\n";
+  if (sim.contacts_enabled()) {
+    const ContactLaw& law = sim.contact_law();
+    out << "contacts     " << (law.model == ContactModel::linear ? "linear, k = " : "hertz, E* = ") << law.stiffness
+        << (law.model == ContactModel::linear ? " N/m" : " Pa") << ", damping ratio " << law.damping_ratio
+        << " (restitution " << scene.contacts.restitution << "), friction " << law.friction << ", k_t/k_n "
+        << law.tangential_ratio << ", skin " << scene.contacts.skin * scene.lattice.spacing << " m; bound " << bound.contact
+        << " s\n";
+    for (const WallSpec& w : scene.walls)
+      out << "wall         " << w.name << ": through (" << w.point[0] << ", " << w.point[1] << (D == 3 ? ", " + std::to_string(w.point[2]) : std::string())
+          << ") m, normal (" << w.normal[0] << ", " << w.normal[1] << (D == 3 ? ", " + std::to_string(w.normal[2]) : std::string())
+          << "), friction " << w.friction << "\n";
+  }
+  out << "critical dt  " << bound.lanczos << " s (all modes; Lanczos, " << bound.lanczos_iterations << " iterations"
+      << (sim.contacts_enabled() ? ", and the contact bound" : "") << "); " << bound.lanczos_translation
+      << " s with rotations held\n";
   out << "safe bound   " << bound.gershgorin << " s (Gershgorin: translations " << bound.gershgorin_translation
       << " s, rotations " << bound.gershgorin_rotation << " s)\n";
   out << "dt           " << plan.dt << " s (" << plan.dt_origin << ") = " << plan.dt / bound.lanczos

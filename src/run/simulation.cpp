@@ -11,7 +11,8 @@ namespace numfrac {
 
 double EnergyLedger::relative_imbalance() const {
   const double scale = std::max({std::fabs(kinetic()) + std::fabs(elastic), std::fabs(damping_dissipated),
-                                 std::fabs(external_work), std::fabs(initial_total), energy_floor});
+                                 std::fabs(external_work), std::fabs(contact_work), std::fabs(broken_bonds),
+                                 std::fabs(initial_total), energy_floor});
   return scale > 0.0 ? std::fabs(imbalance()) / scale : 0.0;
 }
 
@@ -49,6 +50,76 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), bod
     for (int k = 0; k < D; ++k) f.per_particle[k] = spec.force[k] / static_cast<double>(body_.group_size[g]);
     applied_.push_back(f);
   }
+  Particles<D>& q = body_.particles;
+  for (std::size_t g = 0; g < scene_.groups.size(); ++g) {
+    const GroupSpec& spec = scene_.groups[g];
+    if (spec.kind != GroupSpec::Kind::initial_velocity) continue;
+    for (std::size_t a = 0; a < q.size(); ++a)
+      if ((q.group_bits[a] >> g & 1u) && motion_rule_[a] == kFreeParticle)
+        for (int c = 0; c < D; ++c) q.velocity[a][c] = spec.initial_velocity[c];
+  }
+  setup_contacts();
+}
+
+template <int D>
+void Simulation<D>::setup_contacts() {
+  const ContactSpec& spec = scene_.contacts;
+  contacts_enabled_ = spec.enabled;
+  if (!contacts_enabled_) return;
+  const MaterialSpec& material = scene_.materials[scene_.lattice.material];
+  ContactLaw& law = contact_law_;
+  law.model = spec.model;
+  if (spec.model == ContactModel::linear) {
+    if (spec.stiffness) {
+      law.stiffness = *spec.stiffness;
+    } else {
+      if (body_.bond_types.empty() || body_.bonds.size() == 0)
+        throw InputError(scene_.file + ": key 'contacts.stiffness': the default is the bonds' k_n, and this body has "
+                                       "no bonds; give the stiffness in N/m");
+      law.stiffness = body_.bond_types[0].beam.k_n;
+    }
+    law.wall_stiffness = law.stiffness;
+  } else {
+    const double plane_strain = material.young / (1.0 - material.poisson * material.poisson);
+    law.stiffness = 0.5 * plane_strain;  // two equal spheres: 1/E* = 2 (1 - nu^2) / E
+    law.wall_stiffness = plane_strain;   // a rigid wall
+  }
+  law.damping_ratio = damping_ratio_for_restitution(spec.restitution);
+  law.friction = spec.friction;
+  law.tangential_ratio =
+      spec.tangential_ratio ? *spec.tangential_ratio : 2.0 * (1.0 - material.poisson) / (2.0 - material.poisson);
+  contact_skin_ = spec.skin * scene_.lattice.spacing;
+  for (const WallSpec& w : scene_.walls) {
+    Wall<D> wall;
+    for (int c = 0; c < D; ++c) {
+      wall.point[c] = w.point[c];
+      wall.normal[c] = w.normal[c];
+      wall.velocity[c] = w.velocity[c];
+    }
+    wall.friction = w.friction;
+    walls_.push_back(wall);
+  }
+  wall_force_.assign(walls_.size(), Vec<D>{});
+}
+
+template <int D>
+void Simulation<D>::compute_contact_forces() {
+  const Particles<D>& p = body_.particles;
+  if (contact_list_stale(p, contact_list_)) build_contact_list(p, adjacency_, body_.bonds, contact_skin_, contact_list_);
+  touching_ = evaluate_contacts(p, body_.bonds.alive, contact_law_, dt_, contact_list_, contact_work_);
+  gather_contact_forces(contact_list_, p.n_owned, contact_work_);
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    std::size_t on_wall = 0;
+    wall_force_[w] = add_wall_contacts(p, contact_law_, time(), dt_, walls_[w], contact_work_, &on_wall);
+    touching_ += on_wall;
+  }
+}
+
+template <int D>
+double Simulation<D>::contact_elastic_energy() const {
+  double sum = 0.0;
+  for (const ContactResult<D>& r : contact_work_.result) sum += r.elastic;
+  return sum;
 }
 
 template <int D>
@@ -148,6 +219,10 @@ void Simulation<D>::step(bool measure) {
     ScopedPhase timer(timers_, Phase::bonds);
     elastic = compute_bond_forces(measure);
   }
+  if (contacts_enabled_) {
+    ScopedPhase timer(timers_, Phase::contacts);
+    compute_contact_forces();
+  }
   if (fracture_enabled_) {
     ScopedPhase timer(timers_, Phase::fracture);
     find_breaking_bonds();
@@ -163,13 +238,19 @@ void Simulation<D>::step(bool measure) {
     in.prescribed_velocity = &prescribed_velocity_;
     for (int k = 0; k < D; ++k) in.gravity[k] = scene_.gravity[k];
     in.applied = &applied_;
+    if (contacts_enabled_) {
+      in.contact_force = &contact_work_.force;
+      in.contact_torque = &contact_work_.torque;
+    }
     s = leapfrog_step(body_.particles, in);
   }
   damping_sum_ += dt_ * s.damping_power;
   external_sum_ += dt_ * s.external_power;
+  contact_sum_ += dt_ * s.contact_power;
   if (step_ == 0) {
     damping_start_ = dt_ * s.damping_power - s.damping_correction;
     external_start_ = dt_ * s.external_power - s.external_correction;
+    contact_start_ = dt_ * s.contact_power - s.contact_correction;
   }
   if (measure) {
     ledger_.step = step_;
@@ -180,6 +261,8 @@ void Simulation<D>::step(bool measure) {
     ledger_.damping_dissipated = damping_sum_ - s.damping_correction - damping_start_;
     ledger_.external_work = external_sum_ - s.external_correction - external_start_;
     ledger_.broken_bonds = broken_energy_;
+    ledger_.contact_work = contact_sum_ - s.contact_correction - contact_start_;
+    if (contacts_enabled_) ledger_.contact_elastic = contact_elastic_energy();
     if (step_ == 0) ledger_.initial_total = ledger_.kinetic() + ledger_.elastic;
   }
   if (!breaking_.empty()) {
@@ -319,10 +402,23 @@ StepBound Simulation<D>::step_bound(bool with_lanczos) {
     b.lanczos = critical(lanczos_omega2(true, &it_full));
     b.lanczos_translation = critical(lanczos_omega2(false, &it_trans));
     b.lanczos_iterations = it_full + it_trans;
-    critical_step_ = b.lanczos;
-  } else {
-    critical_step_ = b.gershgorin;
   }
+  if (contacts_enabled_) {
+    // The stiffest contact: the smallest particle against a wall (m* = m) or squeezed between neighbours, with
+    // the normal and tangential springs of D contacts in series with it; Hertz at an overlap of 5% of its radius.
+    const Particles<D>& p = body_.particles;
+    double worst = 0.0;
+    for (std::size_t a = 0; a < p.n_owned; ++a) {
+      double k = contact_law_.wall_stiffness;
+      if (contact_law_.model == ContactModel::hertz) k = 2.0 * k * std::sqrt(p.radius[a] * 0.05 * p.radius[a]);
+      const double rotational = 1.0 + p.mass[a] * p.radius[a] * p.radius[a] / p.inertia[a];
+      worst = std::max(worst, 2.0 * D * k * std::max(1.0, contact_law_.tangential_ratio * rotational) / p.mass[a]);
+    }
+    b.contact = critical(worst);
+    b.lanczos = std::min(b.lanczos, b.contact);
+    b.gershgorin = std::min(b.gershgorin, b.contact);
+  }
+  critical_step_ = with_lanczos ? b.lanczos : b.gershgorin;
   return b;
 }
 

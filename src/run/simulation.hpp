@@ -5,11 +5,13 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "integrate/leapfrog.hpp"
+#include "kernels/contacts.hpp"
 #include "kernels/bond_forces.hpp"
 #include "scene/builder.hpp"
 #include "scene/scene.hpp"
@@ -27,6 +29,8 @@ struct EnergyLedger {
   double damping_dissipated = 0.0;
   double external_work = 0.0;  // work of gravity, applied loads and boundary reactions
   double broken_bonds = 0.0;   // elastic energy the broken bonds held when they broke
+  double contact_work = 0.0;   // work of contact forces (particles and walls) on the particles; <= 0 when dissipative
+  double contact_elastic = 0.0;  // stored in the contact springs now (information: part of -contact_work)
   double initial_total = 0.0;
   // Round-off scale: the elastic energy of every bond at strain 1e-9. A ledger whose terms are all below it
   // (a body at rest) reports a relative imbalance against this instead of against round-off.
@@ -34,7 +38,7 @@ struct EnergyLedger {
 
   double kinetic() const { return kinetic_translation + kinetic_rotation; }
   double imbalance() const {
-    return kinetic() + elastic + damping_dissipated + broken_bonds - external_work - initial_total;
+    return kinetic() + elastic + damping_dissipated + broken_bonds - external_work - contact_work - initial_total;
   }
   // |imbalance| over the largest magnitude in the ledger (at least energy_floor).
   double relative_imbalance() const;
@@ -48,11 +52,12 @@ struct StepBound {
   double lanczos = 0.0;                 // sharp: Lanczos on the linearised operator, all modes
   double lanczos_translation = 0.0;     // sharp, with rotations held
   int lanczos_iterations = 0;
+  double contact = std::numeric_limits<double>::infinity();  // s, 2/omega of the stiffest contact (contacts on)
 };
 
-enum class Phase : int { bonds, fracture, integrate, diagnostics, output, count };
+enum class Phase : int { bonds, contacts, fracture, integrate, diagnostics, output, count };
 inline const char* phase_name(Phase p) {
-  static const char* names[] = {"bonds", "fracture", "integrate", "diagnostics", "output"};
+  static const char* names[] = {"bonds", "contacts", "fracture", "integrate", "diagnostics", "output"};
   return names[static_cast<int>(p)];
 }
 
@@ -124,9 +129,22 @@ class Simulation {
   // Break events since the last call, in bond order within a step.
   std::vector<BreakEvent> take_events() { return std::exchange(events_, {}); }
 
+  bool contacts_enabled() const { return contacts_enabled_; }
+  const ContactLaw& contact_law() const { return contact_law_; }
+  std::size_t contacts_touching() const { return touching_; }
+  std::int64_t contact_list_builds() const { return contact_list_.builds; }
+  std::size_t contact_candidates() const { return contact_list_.size(); }
+  // Total contact force on each wall (scene order) at the last step, N.
+  const std::vector<Vec<D>>& wall_forces() const { return wall_force_; }
+  // Wall w's plane point at time t (it moves at its constant velocity).
+  Vec<D> wall_point(std::size_t w, double t) const { return walls_[w].point + t * walls_[w].velocity; }
+
  private:
   void update_prescribed_velocities(double t_mid);
   void find_breaking_bonds();
+  void setup_contacts();
+  void compute_contact_forces();
+  double contact_elastic_energy() const;
   double gershgorin_omega2(bool translation, bool rotation) const;
   double lanczos_omega2(bool rotations, int* iterations);
 
@@ -145,6 +163,15 @@ class Simulation {
   std::vector<std::size_t> breaking_;
   std::vector<BreakEvent> events_;
   double broken_energy_ = 0.0;
+  bool contacts_enabled_ = false;
+  ContactLaw contact_law_;
+  double contact_skin_ = 0.0;  // m
+  ContactList<D> contact_list_;
+  ContactWork<D> contact_work_;
+  std::vector<Wall<D>> walls_;
+  std::vector<Vec<D>> wall_force_;
+  std::size_t touching_ = 0;
+  double contact_sum_ = 0.0, contact_start_ = 0.0;
   double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
   double dt_ = 0.0;
   std::int64_t step_ = 0;

@@ -11,6 +11,7 @@
 #include "model/lattice.hpp"
 #include "model/vec.hpp"
 #include "physics/bond_type.hpp"
+#include "physics/contact.hpp"
 
 namespace numfrac {
 
@@ -71,7 +72,7 @@ struct BondingSpec {
 };
 
 struct GroupSpec {
-  enum class Kind { fixed, velocity, force };
+  enum class Kind { fixed, velocity, force, initial_velocity };
   std::string name;
   ShapeSpec region;
   Kind kind = Kind::fixed;
@@ -80,6 +81,7 @@ struct GroupSpec {
   double frequency = 0.0;     // Hz
   double phase = 0.0;         // rad
   Vec3 force{};               // N, total force on the group, shared equally by its particles
+  Vec3 initial_velocity{};    // m/s: free particles that start with this velocity
 };
 
 struct TimeSpec {
@@ -103,6 +105,25 @@ struct FractureSpec {
   bool event_log = true;   // events.csv: one row per broken bond
 };
 
+// Contacts between unbonded particles (and with walls); absent table = off.
+struct ContactSpec {
+  bool enabled = false;
+  ContactModel model = ContactModel::linear;
+  std::optional<double> stiffness;  // linear: N/m (default: the bonds' k_n); hertz: unused (E* from the material)
+  double restitution = 0.5;         // 1
+  double friction = 0.5;            // 1
+  std::optional<double> tangential_ratio;  // k_t / k_n; default 2 (1 - nu) / (2 - nu) (Mindlin)
+  double skin = 0.1;                // x lattice.spacing
+};
+
+struct WallSpec {
+  std::string name;
+  Vec3 point{};     // m
+  Vec3 normal{};    // unit, into the domain
+  Vec3 velocity{};  // m/s
+  double friction = 0.0;  // default: contacts.friction
+};
+
 struct Scene {
   std::string file;  // where it was read from (for messages)
   int dimension = 3;
@@ -112,6 +133,8 @@ struct Scene {
   std::vector<ShapeSpec> subtract;  // notches and holes: removed from shape
   BondingSpec bonding;
   FractureSpec fracture;
+  ContactSpec contacts;
+  std::vector<WallSpec> walls;
   std::vector<GroupSpec> groups;
   Vec3 gravity{};  // m/s^2
   TimeSpec time;

@@ -326,6 +326,27 @@ std::vector<BadScene> bad_scenes() {
       {"SetBadArray", plate, {"gravity=[0, 0, -1]"}, {"'gravity'", "an array of 2 numbers", "from --set"}, ""},
       {"SetBadNewTable", plate, {"bonding.cutoff=2"}, {"'bonding.cutoff'", "a number in (1, 1.4)", "from --set"}, ""},
       {"SetUnknownKey", plate, {"time.stop=3"}, {"'time.stop'", "unknown key", "from --set"}, ""},
+      // Fracture: both strengths or neither; disorder in [0, 1) and only with strengths.
+      {"OnlyTensileStrength", with(plate, "poisson = 0.3", "poisson = 0.3\ntensile_strength = 1.0e6"), {},
+          {"'materials.ice.tensile_strength'", "give both tensile_strength and shear_strength"}, "tensile_strength"},
+      {"NegativeShearStrength", with(plate, "poisson = 0.3", "poisson = 0.3\ntensile_strength = 1.0e6\nshear_strength = -1.0"), {},
+          {"'materials.ice.shear_strength'", "a positive number (Pa)"}, "shear_strength"},
+      {"DisorderOne", with(plate, "poisson = 0.3", "poisson = 0.3\ntensile_strength = 1.0e6\nshear_strength = 1.0e6\nstrength_disorder = 1.0"), {},
+          {"'materials.ice.strength_disorder'", "[0, 1)"}, "strength_disorder"},
+      {"DisorderWithoutStrength", with(plate, "poisson = 0.3", "poisson = 0.3\nstrength_disorder = 0.2"), {},
+          {"'materials.ice.strength_disorder'", "needs tensile_strength"}, "strength_disorder"},
+      // Contacts and walls.
+      {"ContactUnknownModel", plate + "[contacts]\nmodel = \"hooke\"\n", {}, {"'contacts.model'", "\"linear\" or \"hertz\""}, "model ="},
+      {"ContactHertzIn2D", plate + "[contacts]\nmodel = \"hertz\"\n", {}, {"'contacts.model'", "3D contact law"}, "model ="},
+      {"ContactRestitutionZero", plate + "[contacts]\nrestitution = 0.0\n", {}, {"'contacts.restitution'", "(0, 1]"}, "restitution"},
+      {"ContactHertzWithStiffness", with(block, "[time]", "[contacts]\nmodel = \"hertz\"\nstiffness = 1.0e5\n[time]"), {},
+          {"'contacts.stiffness'", "young and poisson"}, "stiffness"},
+      {"WallWithoutContacts", plate + "[walls.floor]\npoint = [0.0, 0.0]\nnormal = [0.0, 1.0]\n", {},
+          {"'walls.floor", "need a [contacts] table"}, ""},
+      {"WallZeroNormal", plate + "[contacts]\n[walls.floor]\npoint = [0.0, 0.0]\nnormal = [0.0, 0.0]\n", {},
+          {"'walls.floor.normal'", "non-zero vector"}, "normal ="},
+      {"WallUnknownKey", plate + "[contacts]\n[walls.floor]\npoint = [0.0, 0.0]\nnormal = [0.0, 1.0]\nspeed = 1.0\n", {},
+          {"'walls.floor.speed'", "unknown key"}, "speed ="},
   };
 }
 

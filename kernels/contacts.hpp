@@ -1,0 +1,295 @@
+// Contact detection and contact forces.
+// Detection: particles are binned into cubic cells of side >= the largest contact reach (counting sort, O(N));
+// each particle's candidates are the particles j > i in its own and neighbouring cells closer than
+// r_i + r_j + skin (a Verlet list, CSR by i). Bonded pairs stay in the list, marked with their bond, and count
+// as contacts once that bond breaks. The list is rebuilt only when some particle has moved more than half the
+// skin since the last build, so between rebuilds no pair can come into contact unseen.
+// Forces: each candidate pair is evaluated once into a per-pair result; each particle sums its pairs in list
+// order (a CSR of particle -> pairs), so results are bit-identical for any thread count, as for bonds.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "model/bonds.hpp"
+#include "model/particles.hpp"
+#include "physics/contact.hpp"
+#include "reduce.hpp"
+
+namespace numfrac {
+
+template <int D>
+struct ContactList {
+  std::vector<std::uint32_t> i, j;     // local indices, i < j, sorted by (i, j)
+  std::vector<std::int64_t> bond;      // bond index while bonded, -1 for none
+  std::vector<Vec<D>> history;         // tangential spring xi, m
+  std::vector<std::uint8_t> touching;  // in contact at the last evaluation
+  // particle -> pairs CSR (both ends), for the deterministic gather
+  std::vector<std::size_t> offset;
+  std::vector<std::uint32_t> pair;
+  std::vector<std::uint8_t> is_end_j;
+  std::vector<Vec<D>> position_at_build;
+  double skin = 0.0;  // m
+  std::int64_t builds = 0;
+  std::size_t size() const { return i.size(); }
+};
+
+// Index of the bond (live or broken) between local particles a and b, or -1 (a's bonds: a dozen at most).
+template <int D>
+std::int64_t find_bond(const BondAdjacency& adj, const Bonds<D>& bonds, std::size_t a, std::size_t b) {
+  for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
+    const auto k = static_cast<std::size_t>(adj.bond[s]);
+    if ((adj.is_end_j[s] ? bonds.i[k] : bonds.j[k]) == b) return static_cast<std::int64_t>(k);
+  }
+  return -1;
+}
+
+template <int D>
+void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const Bonds<D>& bonds, double skin,
+                        ContactList<D>& list) {
+  const std::size_t n = p.size();
+  double max_radius = 0.0;
+  Vec<D> lo, hi;
+  for (int c = 0; c < D; ++c) lo[c] = hi[c] = n ? p.position[0][c] : 0.0;
+  for (std::size_t a = 0; a < n; ++a) {
+    max_radius = std::max(max_radius, p.radius[a]);
+    for (int c = 0; c < D; ++c) {
+      lo[c] = std::min(lo[c], p.position[a][c]);
+      hi[c] = std::max(hi[c], p.position[a][c]);
+    }
+  }
+  const double cell = 2.0 * max_radius + skin;
+  std::array<std::int64_t, 3> dims{1, 1, 1};
+  // Capped at 2^20 cells per axis (a body that has flown apart gets coarser cells, still correct).
+  for (int c = 0; c < D; ++c)
+    dims[c] = std::clamp<std::int64_t>(static_cast<std::int64_t>((hi[c] - lo[c]) / cell) + 1, 1, 1 << 20);
+  std::int64_t total_cells = dims[0] * dims[1] * dims[2];
+  while (total_cells > static_cast<std::int64_t>(4 * n + 64)) {  // memory O(N): merge cells if sparse
+    for (int c = 0; c < D; ++c) dims[c] = std::max<std::int64_t>(1, (dims[c] + 1) / 2);
+    total_cells = dims[0] * dims[1] * dims[2];
+  }
+  std::array<double, 3> size{1, 1, 1};
+  for (int c = 0; c < D; ++c) size[c] = std::max(cell, (hi[c] - lo[c]) / double(dims[c]) * (1.0 + 1e-12));
+  auto coord = [&](std::size_t a, int c) {
+    return std::clamp<std::int64_t>(static_cast<std::int64_t>((p.position[a][c] - lo[c]) / size[c]), 0, dims[c] - 1);
+  };
+  auto cell_of = [&](std::size_t a) {
+    std::int64_t id = 0;
+    for (int c = D - 1; c >= 0; --c) id = id * dims[c] + coord(a, c);
+    return id;
+  };
+  // Counting sort of particles by cell.
+  std::vector<std::size_t> cell_start(static_cast<std::size_t>(total_cells) + 1, 0);
+  std::vector<std::int64_t> cell_id(n);
+  for (std::size_t a = 0; a < n; ++a) ++cell_start[static_cast<std::size_t>(cell_id[a] = cell_of(a)) + 1];
+  for (std::size_t c = 0; c < static_cast<std::size_t>(total_cells); ++c) cell_start[c + 1] += cell_start[c];
+  std::vector<std::uint32_t> sorted(n);
+  {
+    std::vector<std::size_t> fill(cell_start.begin(), cell_start.end() - 1);
+    for (std::size_t a = 0; a < n; ++a) sorted[fill[static_cast<std::size_t>(cell_id[a])]++] = static_cast<std::uint32_t>(a);
+  }
+  auto visit = [&](std::size_t a, auto&& emit) {
+    std::array<std::int64_t, 3> home{0, 0, 0};
+    for (int c = 0; c < D; ++c) home[c] = coord(a, c);
+    const std::int64_t reach_z = D == 3 ? 1 : 0;
+    for (std::int64_t dz = -reach_z; dz <= reach_z; ++dz)
+      for (std::int64_t dy = -1; dy <= 1; ++dy)
+        for (std::int64_t dx = -1; dx <= 1; ++dx) {
+          const std::array<std::int64_t, 3> q{home[0] + dx, home[1] + dy, home[2] + dz};
+          bool inside = true;
+          for (int c = 0; c < 3; ++c) inside = inside && q[c] >= 0 && q[c] < dims[c];
+          if (!inside) continue;
+          const auto id = static_cast<std::size_t>((q[2] * dims[1] + q[1]) * dims[0] + q[0]);
+          for (std::size_t s = cell_start[id]; s < cell_start[id + 1]; ++s) {
+            const std::size_t b = sorted[s];
+            if (b <= a) continue;
+            const Vec<D> d = p.position[b] - p.position[a];
+            const double reach = p.radius[a] + p.radius[b] + skin;
+            if (dot(d, d) < reach * reach) emit(b);
+          }
+        }
+  };
+  // Two passes (count, then fill in order of j) give the CSR without locks.
+  std::vector<std::size_t> count(n + 1, 0);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (std::size_t a = 0; a < n; ++a) visit(a, [&](std::size_t) { ++count[a + 1]; });
+  for (std::size_t a = 0; a < n; ++a) count[a + 1] += count[a];
+  ContactList<D> next;
+  next.skin = skin;
+  next.builds = list.builds + 1;
+  const std::size_t pairs = count[n];
+  next.i.resize(pairs);
+  next.j.resize(pairs);
+  next.bond.resize(pairs);
+  next.history.assign(pairs, Vec<D>{});
+  next.touching.assign(pairs, 0);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (std::size_t a = 0; a < n; ++a) {
+    std::size_t at = count[a];
+    visit(a, [&](std::size_t b) {
+      next.i[at] = static_cast<std::uint32_t>(a);
+      next.j[at] = static_cast<std::uint32_t>(b);
+      ++at;
+    });
+    std::sort(next.j.begin() + static_cast<std::ptrdiff_t>(count[a]), next.j.begin() + static_cast<std::ptrdiff_t>(at));
+    for (std::size_t s = count[a]; s < at; ++s) next.bond[s] = find_bond(adj, bonds, a, next.j[s]);
+  }
+  // Carry the tangential springs of lasting contacts over (both lists are sorted by (i, j)).
+  for (std::size_t s = 0, t = 0; s < list.size() && t < pairs;) {
+    if (list.i[s] < next.i[t] || (list.i[s] == next.i[t] && list.j[s] < next.j[t])) {
+      ++s;
+    } else if (list.i[s] == next.i[t] && list.j[s] == next.j[t]) {
+      next.history[t] = list.history[s];
+      next.touching[t] = list.touching[s];
+      ++s;
+      ++t;
+    } else {
+      ++t;
+    }
+  }
+  // Particle -> pairs.
+  next.offset.assign(n + 1, 0);
+  for (std::size_t s = 0; s < pairs; ++s) {
+    ++next.offset[next.i[s] + 1];
+    ++next.offset[next.j[s] + 1];
+  }
+  for (std::size_t a = 0; a < n; ++a) next.offset[a + 1] += next.offset[a];
+  next.pair.resize(2 * pairs);
+  next.is_end_j.resize(2 * pairs);
+  {
+    std::vector<std::size_t> fill(next.offset.begin(), next.offset.end() - 1);
+    for (std::size_t s = 0; s < pairs; ++s) {
+      next.pair[fill[next.i[s]]] = static_cast<std::uint32_t>(s);
+      next.is_end_j[fill[next.i[s]]++] = 0;
+      next.pair[fill[next.j[s]]] = static_cast<std::uint32_t>(s);
+      next.is_end_j[fill[next.j[s]]++] = 1;
+    }
+  }
+  next.position_at_build = p.position;
+  list = std::move(next);
+}
+
+// Whether some particle has moved more than half the skin since the list was built.
+template <int D>
+bool contact_list_stale(const Particles<D>& p, const ContactList<D>& list) {
+  if (list.position_at_build.size() != p.size()) return true;
+  const double limit = 0.25 * list.skin * list.skin;
+  const auto moved = deterministic_reduce<1>(
+      p.size(),
+      [&](std::size_t a, std::array<double, 1>& acc) {
+        const Vec<D> d = p.position[a] - list.position_at_build[a];
+        acc[0] = std::max(acc[0], dot(d, d));
+      },
+      [](std::array<double, 1>& total, const std::array<double, 1>& block) { total[0] = std::max(total[0], block[0]); });
+  return moved[0] > limit;
+}
+
+template <int D>
+struct ContactWork {
+  std::vector<ContactResult<D>> result;  // per pair
+  std::vector<Vec<D>> force;             // per particle, N (the gather)
+  std::vector<AngularVector<D>> torque;  // per particle, N m
+};
+
+// The point velocity of particle a at the arm s n from its centre.
+template <int D>
+Vec<D> contact_point_velocity(const Particles<D>& p, std::size_t a, const Vec<D>& arm) {
+  return p.velocity[a] + contact_detail::spin_velocity(p.angular_velocity[a], arm);
+}
+
+// Evaluates every unbonded candidate pair; returns the number touching.
+template <int D>
+std::size_t evaluate_contacts(const Particles<D>& p, const std::vector<std::uint8_t>& bond_alive, const ContactLaw& law,
+                              double dt, ContactList<D>& list, ContactWork<D>& work) {
+  work.result.resize(list.size());
+  const auto touching = deterministic_sum<1>(list.size(), [&](std::size_t s, std::array<double, 1>& acc) {
+    const std::size_t a = list.i[s], b = list.j[s];
+    work.result[s] = ContactResult<D>{};
+    const Vec<D> d = p.position[b] - p.position[a];
+    const double distance = norm(d);
+    const double overlap = p.radius[a] + p.radius[b] - distance;
+    if ((list.bond[s] >= 0 && bond_alive[static_cast<std::size_t>(list.bond[s])]) || overlap <= 0.0 || distance <= 0.0) {
+      list.history[s] = Vec<D>{};
+      list.touching[s] = 0;
+      return;
+    }
+    const Vec<D> n = (1.0 / distance) * d;
+    const double r_a = p.radius[a] - 0.5 * overlap, r_b = p.radius[b] - 0.5 * overlap;  // arms to the contact point
+    const Vec<D> v_rel = contact_point_velocity(p, b, (-r_b) * n) - contact_point_velocity(p, a, r_a * n);
+    const double m_eff = p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]);
+    const double r_eff = p.radius[a] * p.radius[b] / (p.radius[a] + p.radius[b]);
+    work.result[s] = evaluate_contact<D>(law, law.stiffness, law.friction, n, overlap, v_rel, r_a, r_b, m_eff, r_eff, dt,
+                                         list.history[s]);
+    list.touching[s] = 1;
+    acc[0] += 1.0;
+  });
+  return static_cast<std::size_t>(touching[0]);
+}
+
+// Sums the pair results per particle into work.force / work.torque (overwriting them).
+template <int D>
+void gather_contact_forces(const ContactList<D>& list, std::size_t n_particles, ContactWork<D>& work) {
+  work.force.resize(n_particles);
+  work.torque.resize(n_particles);
+#pragma omp parallel for schedule(static)
+  for (std::size_t a = 0; a < n_particles; ++a) {
+    Vec<D> f{};
+    AngularVector<D> t{};
+    for (std::size_t s = list.offset[a]; s < list.offset[a + 1]; ++s) {
+      const ContactResult<D>& r = work.result[list.pair[s]];
+      if (list.is_end_j[s]) {
+        f += r.force_j;
+        t += r.torque_j;
+      } else {
+        f -= r.force_j;
+        t += r.torque_i;
+      }
+    }
+    work.force[a] = f;
+    work.torque[a] = t;
+  }
+}
+
+// A plane wall: particles live on the side its normal points to.
+template <int D>
+struct Wall {
+  Vec<D> point{};     // m, at t = 0
+  Vec<D> normal{};    // unit
+  Vec<D> velocity{};  // m/s, constant
+  double friction = 0.0;
+  std::vector<Vec<D>> history;  // per particle tangential spring
+};
+
+// Adds the wall's forces into work.force / work.torque; returns the total force on the wall (N), summed in
+// fixed blocks, and (via touching) how many particles touch it.
+template <int D>
+Vec<D> add_wall_contacts(const Particles<D>& p, const ContactLaw& law, double time, double dt, Wall<D>& wall,
+                         ContactWork<D>& work, std::size_t* touching) {
+  wall.history.resize(p.n_owned);
+  const Vec<D> point = wall.point + time * wall.velocity;
+  const auto sums = deterministic_sum<D + 1>(p.n_owned, [&](std::size_t a, std::array<double, D + 1>& acc) {
+    const double overlap = p.radius[a] - dot(p.position[a] - point, wall.normal);
+    if (overlap <= 0.0) {
+      wall.history[a] = Vec<D>{};
+      return;
+    }
+    const Vec<D>& n = wall.normal;  // from the wall (end i) to the particle (end j)
+    const double arm = p.radius[a] - overlap;
+    const Vec<D> v_rel = contact_point_velocity(p, a, (-arm) * n) - wall.velocity;
+    const ContactResult<D> r = evaluate_contact<D>(law, law.wall_stiffness, wall.friction, n, overlap, v_rel, 0.0, arm,
+                                                   p.mass[a], p.radius[a], dt, wall.history[a]);
+    work.force[a] += r.force_j;
+    work.torque[a] += r.torque_j;
+    for (int c = 0; c < D; ++c) acc[c] -= r.force_j[c];
+    acc[D] += 1.0;
+  });
+  Vec<D> on_wall;
+  for (int c = 0; c < D; ++c) on_wall[c] = sums[c];
+  if (touching) *touching = static_cast<std::size_t>(sums[D]);
+  return on_wall;
+}
+
+}  // namespace numfrac
