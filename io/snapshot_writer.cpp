@@ -198,6 +198,7 @@ void validate(const SnapshotData& s) {
   expect("displacement", s.displacement.size(), 3 * n);
   expect("orientation", s.orientation.size(), orientation_width * n);
   expect("broken_bonds", s.broken_bonds.size(), n);
+  expect("mass", s.mass.size(), n);
   if (s.bonds.size() % 2 != 0) bad("bonds has an odd number of particle indices");
   for (const std::int64_t row : s.bonds)
     if (row < 0 || static_cast<std::size_t>(row) >= n)
@@ -249,6 +250,7 @@ std::string xdmf_fragment(const StoredSnapshot& s) {
         << (s.dimension == 2 ? xdmf_attribute<double>("orientation", "Scalar", n, base + "orientation")
                              : xdmf_attribute<double>("orientation", "Matrix", n + " 4", base + "orientation"))
         << xdmf_attribute<std::int32_t>("broken_bonds", "Scalar", n, base + "broken_bonds")
+        << xdmf_attribute<double>("mass", "Scalar", n, base + "mass")
         << xdmf_attribute<std::int64_t>("global_id", "Scalar", n, base + "global_id") << "        </Grid>\n";
     if (s.bonds > 0) {
       const std::string m = std::to_string(s.bonds);
@@ -374,6 +376,7 @@ SnapshotData make_snapshot(const Particles<D>& p, const Bonds<D>& b, std::int64_
   s.dimension = D;
   const std::size_t n = p.n_owned;
   s.global_id.assign(p.global_id.begin(), p.global_id.begin() + static_cast<std::ptrdiff_t>(n));
+  s.mass.assign(p.mass.begin(), p.mass.begin() + static_cast<std::ptrdiff_t>(n));
   s.position.reserve(3 * n);
   s.velocity.reserve(3 * n);
   s.displacement.reserve(3 * n);
@@ -443,6 +446,7 @@ void SnapshotWriter::Impl::write_snapshot(const SnapshotData& s, const std::stri
   write_dataset(group.get(), group_path + "/displacement", s.displacement, n, 3, h5_path);
   write_dataset(group.get(), group_path + "/orientation", s.orientation, n, s.dimension == 2 ? 0 : 4, h5_path);
   write_dataset(group.get(), group_path + "/broken_bonds", s.broken_bonds, n, 0, h5_path);
+  write_dataset(group.get(), group_path + "/mass", s.mass, n, 0, h5_path);
   link_or_write_shared(group.get(), group_path, record, s);
   // Attributes last: a group without them was interrupted mid-write, and read_snapshot says so.
   write_scalar_attribute<std::int64_t>(group.get(), "step", s.step, h5_path, group_path);
@@ -615,6 +619,7 @@ SnapshotData read_snapshot(const std::string& h5_file, std::size_t index) {
   s.orientation =
       read_dataset<double>(group.get(), group_path, "orientation", rows, s.dimension == 2 ? 0 : 4, h5_file);
   s.broken_bonds = read_dataset<std::int32_t>(group.get(), group_path, "broken_bonds", rows, 0, h5_file);
+  s.mass = read_dataset<double>(group.get(), group_path, "mass", rows, 0, h5_file);
   s.bonds = read_dataset<std::int64_t>(group.get(), group_path, "bonds", -1, 2, h5_file);
   return s;
 }

@@ -27,6 +27,7 @@ struct SnapshotData {
   std::vector<double> displacement;  // m, 3 per particle
   std::vector<double> orientation;   // 1 or 4 per particle
   std::vector<std::int32_t> broken_bonds;  // per particle
+  std::vector<double> mass;          // kg, per particle
   std::vector<std::int64_t> bonds;   // live bonds, 2 particle indices (rows of the arrays above) per bond
 };
 

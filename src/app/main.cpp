@@ -1,4 +1,4 @@
-// numfrac command line: run and check scenes.
+// numfrac command line: run and check scenes, analyse fragments.
 #include <omp.h>
 
 #include <cstdio>
@@ -10,6 +10,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "analysis/fragments.hpp"
 #include "io/scene_reader.hpp"
 #include "partition/communicator.hpp"
 #include "run/run_loop.hpp"
@@ -38,6 +39,15 @@ int main(int argc, char** argv) {
   check->add_option("scene", scene_path, "scene file (TOML)")->required();
   check->add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
   check->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
+  std::string run_dir;
+  long long snapshot = -1;
+  int bins_per_decade = 5;
+  CLI::App* fragments = app.add_subcommand(
+      "fragments", "fragments (connected bond clusters) of a run's snapshot: fragments.csv, fragment_sizes.csv and .png");
+  fragments->add_option("run_dir", run_dir, "output directory of a run (holds snapshots.h5)")->required();
+  fragments->add_option("--snapshot", snapshot, "snapshot index, 0-based; negative counts from the end (default -1: the last)");
+  fragments->add_option("--bins-per-decade", bins_per_decade, "logarithmic bins per decade of mass (default 5)")
+      ->check(CLI::Range(1, 50));
 
   try {
     app.parse(argc, argv);
@@ -46,6 +56,7 @@ int main(int argc, char** argv) {
   }
 
   try {
+    if (*fragments) return fragments_command(run_dir, snapshot, bins_per_decade);
     Communicator comm(&argc, &argv);
     if (threads > 0) omp_set_num_threads(threads);
     const Scene scene = read_scene_file(scene_path, overrides);

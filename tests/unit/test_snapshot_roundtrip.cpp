@@ -75,6 +75,7 @@ SnapshotData synthetic(int dimension, std::size_t n, std::int64_t step, double t
       s.orientation.insert(s.orientation.end(), {0.5, -0.5, 0.5, 0.1 * static_cast<double>(k)});
     }
     s.broken_bonds.push_back(static_cast<std::int32_t>(k % 3));
+    s.mass.push_back(1.0 + 0.5 * double(k));
   }
   s.bonds = std::move(bonds);
   return s;
@@ -90,6 +91,7 @@ void expect_same(const SnapshotData& expected, const SnapshotData& actual) {
   EXPECT_EQ(expected.displacement, actual.displacement);
   EXPECT_EQ(expected.orientation, actual.orientation);
   EXPECT_EQ(expected.broken_bonds, actual.broken_bonds);
+  EXPECT_EQ(expected.mass, actual.mass);
   EXPECT_EQ(expected.bonds, actual.bonds);
 }
 

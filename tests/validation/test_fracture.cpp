@@ -230,3 +230,37 @@ velocity = [0.5, 0.0]
     EXPECT_EQ(one[k].normal_stress, two[k].normal_stress);
   }
 }
+
+// The shipped Brazilian test (D = 1 m, 50 particles across), to just after failure: the platen load rises, peaks and drops (brittle failure),
+// the breaks gather in a central vertical band (the splitting crack), the ledger closes, and the tensile
+// strength 2 P / (pi D t) stands in the measured relation to the bond strength (docs/models/fracture.md).
+TEST(Fracture, BrazilianDiscSplitsAlongTheLoadedDiameter) {
+  const Scene scene = read_scene_file(std::string(NUMFRAC_SOURCE_DIR) + "/scenes/brazilian_2d.toml");
+  Simulation<2> sim(scene, build_body<2>(scene));
+  sim.set_dt(0.5 * sim.step_bound(true).lanczos);
+  const auto steps = static_cast<int>(0.01 / sim.dt());
+  double peak = 0.0, last = 0.0, worst = 0.0;
+  std::vector<BreakEvent> events;
+  for (int n = 0; n < steps; ++n) {
+    sim.step(n % 20 == 0);
+    if (n % 20 == 0) worst = std::max(worst, std::fabs(sim.ledger().relative_imbalance()));
+    last = sim.wall_forces()[1][1];  // walls in name order (bottom, top): the load P on the top platen
+    peak = std::max(peak, last);
+    for (const BreakEvent& e : sim.take_events()) events.push_back(e);
+  }
+  std::size_t central = 0;
+  for (const BreakEvent& e : events) central += std::fabs(e.position[0]) < 0.1 ? 1 : 0;
+  const double diameter = 1.0, thickness = 0.02, sigma0 = 1.0e7;
+  const double strength = 2.0 * peak / (M_PI * diameter * thickness);
+  std::printf("brazilian: %d steps, P_max %.4g N, final %.3g N, sigma_t = %.4g Pa = %.3f sigma0, %zu "
+              "breaks, %.0f%% within |x| < 0.1 D, ledger %.1e\n",
+              steps, peak, last, strength, strength / sigma0, events.size(), 100.0 * double(central) / double(events.size()),
+              worst);
+  ASSERT_GT(events.size(), 50u);
+  EXPECT_LT(last, 0.2 * peak);                              // it failed: the load dropped
+  EXPECT_GT(double(central) / double(events.size()), 0.4);  // 20% of the width holds most breaks
+  // A lattice's strength depends on its resolution (0.64 sigma0 at spacing 0.04 m, measured): this pins the
+  // value at the shipped resolution, 0.47.
+  EXPECT_NEAR(strength / sigma0, 0.47, 0.05);
+  EXPECT_LT(worst, 1e-3);
+}
