@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "kernels/gather.hpp"
 #include "kernels/reduce.hpp"
 #include "model/bonds.hpp"
 #include "model/particles.hpp"
@@ -67,23 +68,7 @@ void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const std::vector<
 template <int D>
 void gather_bond_forces(Particles<D>& p, const BondAdjacency& adj, const BondWork<D>& work,
                         std::size_t n_particles) {
-#pragma omp parallel for schedule(static)
-  for (std::size_t a = 0; a < n_particles; ++a) {
-    Vec<D> f{};
-    AngularVector<D> t{};
-    for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
-      const BondResult<D>& r = work.result[adj.bond[s]];
-      if (adj.is_end_j[s]) {
-        f += r.force_j;
-        t += r.torque_j;
-      } else {
-        f -= r.force_j;
-        t += r.torque_i;
-      }
-    }
-    p.force[a] = f;
-    p.torque[a] = t;
-  }
+  gather_pair_loads<D>(adj.offset, adj.bond, adj.is_end_j, work.result, n_particles, p.force, p.torque);
 }
 
 template <int D>

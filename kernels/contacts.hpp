@@ -17,7 +17,8 @@
 #include "model/bonds.hpp"
 #include "model/particles.hpp"
 #include "physics/contact.hpp"
-#include "reduce.hpp"
+#include "kernels/gather.hpp"
+#include "kernels/reduce.hpp"
 
 namespace numfrac {
 
@@ -200,12 +201,18 @@ Vec<D> contact_point_velocity(const Particles<D>& p, std::size_t a, const Vec<D>
   return p.velocity[a] + contact_detail::spin_velocity(p.angular_velocity[a], arm);
 }
 
-// Evaluates every unbonded candidate pair; returns the number touching.
+// What a contact loop counts: contacts touching now and the energy in their springs.
+struct ContactSums {
+  std::size_t touching = 0;
+  double elastic = 0.0;  // J
+};
+
+// Evaluates every unbonded candidate pair.
 template <int D>
-std::size_t evaluate_contacts(const Particles<D>& p, const std::vector<std::uint8_t>& bond_alive, const ContactLaw& law,
+ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint8_t>& bond_alive, const ContactLaw& law,
                               double dt, ContactList<D>& list, ContactWork<D>& work) {
   work.result.resize(list.size());
-  const auto touching = deterministic_sum<1>(list.size(), [&](std::size_t s, std::array<double, 1>& acc) {
+  const auto sums = deterministic_sum<2>(list.size(), [&](std::size_t s, std::array<double, 2>& acc) {
     const std::size_t a = list.i[s], b = list.j[s];
     work.result[s] = ContactResult<D>{};
     const Vec<D> d = p.position[b] - p.position[a];
@@ -225,8 +232,9 @@ std::size_t evaluate_contacts(const Particles<D>& p, const std::vector<std::uint
                                          list.history[s]);
     list.touching[s] = 1;
     acc[0] += 1.0;
+    acc[1] += work.result[s].elastic;
   });
-  return static_cast<std::size_t>(touching[0]);
+  return {static_cast<std::size_t>(sums[0]), sums[1]};
 }
 
 // Sums the pair results per particle into work.force / work.torque (overwriting them).
@@ -234,23 +242,7 @@ template <int D>
 void gather_contact_forces(const ContactList<D>& list, std::size_t n_particles, ContactWork<D>& work) {
   work.force.resize(n_particles);
   work.torque.resize(n_particles);
-#pragma omp parallel for schedule(static)
-  for (std::size_t a = 0; a < n_particles; ++a) {
-    Vec<D> f{};
-    AngularVector<D> t{};
-    for (std::size_t s = list.offset[a]; s < list.offset[a + 1]; ++s) {
-      const ContactResult<D>& r = work.result[list.pair[s]];
-      if (list.is_end_j[s]) {
-        f += r.force_j;
-        t += r.torque_j;
-      } else {
-        f -= r.force_j;
-        t += r.torque_i;
-      }
-    }
-    work.force[a] = f;
-    work.torque[a] = t;
-  }
+  gather_pair_loads<D>(list.offset, list.pair, list.is_end_j, work.result, n_particles, work.force, work.torque);
 }
 
 // A plane wall: particles live on the side its normal points to.
@@ -264,13 +256,13 @@ struct Wall {
 };
 
 // Adds the wall's forces into work.force / work.torque; returns the total force on the wall (N), summed in
-// fixed blocks, and (via touching) how many particles touch it.
+// fixed blocks, and how many particles touch it with how much energy in their springs.
 template <int D>
 Vec<D> add_wall_contacts(const Particles<D>& p, const ContactLaw& law, double time, double dt, Wall<D>& wall,
-                         ContactWork<D>& work, std::size_t* touching) {
+                         ContactWork<D>& work, ContactSums& sums_out) {
   wall.history.resize(p.n_owned);
   const Vec<D> point = wall.point + time * wall.velocity;
-  const auto sums = deterministic_sum<D + 1>(p.n_owned, [&](std::size_t a, std::array<double, D + 1>& acc) {
+  const auto sums = deterministic_sum<D + 2>(p.n_owned, [&](std::size_t a, std::array<double, D + 2>& acc) {
     const double overlap = p.radius[a] - dot(p.position[a] - point, wall.normal);
     if (overlap <= 0.0) {
       wall.history[a] = Vec<D>{};
@@ -285,10 +277,12 @@ Vec<D> add_wall_contacts(const Particles<D>& p, const ContactLaw& law, double ti
     work.torque[a] += r.torque_j;
     for (int c = 0; c < D; ++c) acc[c] -= r.force_j[c];
     acc[D] += 1.0;
+    acc[D + 1] += r.elastic;
   });
   Vec<D> on_wall;
   for (int c = 0; c < D; ++c) on_wall[c] = sums[c];
-  if (touching) *touching = static_cast<std::size_t>(sums[D]);
+  sums_out.touching += static_cast<std::size_t>(sums[D]);
+  sums_out.elastic += sums[D + 1];
   return on_wall;
 }
 

@@ -106,20 +106,10 @@ template <int D>
 void Simulation<D>::compute_contact_forces() {
   const Particles<D>& p = body_.particles;
   if (contact_list_stale(p, contact_list_)) build_contact_list(p, adjacency_, body_.bonds, contact_skin_, contact_list_);
-  touching_ = evaluate_contacts(p, body_.bonds.alive, contact_law_, dt_, contact_list_, contact_work_);
+  contact_sums_ = evaluate_contacts(p, body_.bonds.alive, contact_law_, dt_, contact_list_, contact_work_);
   gather_contact_forces(contact_list_, p.n_owned, contact_work_);
-  for (std::size_t w = 0; w < walls_.size(); ++w) {
-    std::size_t on_wall = 0;
-    wall_force_[w] = add_wall_contacts(p, contact_law_, time(), dt_, walls_[w], contact_work_, &on_wall);
-    touching_ += on_wall;
-  }
-}
-
-template <int D>
-double Simulation<D>::contact_elastic_energy() const {
-  double sum = 0.0;
-  for (const ContactResult<D>& r : contact_work_.result) sum += r.elastic;
-  return sum;
+  for (std::size_t w = 0; w < walls_.size(); ++w)
+    wall_force_[w] = add_wall_contacts(p, contact_law_, time(), dt_, walls_[w], contact_work_, contact_sums_);
 }
 
 template <int D>
@@ -262,7 +252,7 @@ void Simulation<D>::step(bool measure) {
     ledger_.external_work = external_sum_ - s.external_correction - external_start_;
     ledger_.broken_bonds = broken_energy_;
     ledger_.contact_work = contact_sum_ - s.contact_correction - contact_start_;
-    if (contacts_enabled_) ledger_.contact_elastic = contact_elastic_energy();
+    ledger_.contact_elastic = contact_sums_.elastic;
     if (step_ == 0) ledger_.initial_total = ledger_.kinetic() + ledger_.elastic;
   }
   if (!breaking_.empty()) {

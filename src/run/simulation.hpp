@@ -28,7 +28,7 @@ struct EnergyLedger {
   double elastic = 0.0;
   double damping_dissipated = 0.0;
   double external_work = 0.0;  // work of gravity, applied loads and boundary reactions
-  double broken_bonds = 0.0;   // elastic energy the broken bonds held when they broke
+  double broken_bonds = 0.0;   // elastic energy released by broken bonds (docs/models/fracture.md, Energy)
   double contact_work = 0.0;   // work of contact forces (particles and walls) on the particles; <= 0 when dissipative
   double contact_elastic = 0.0;  // stored in the contact springs now (information: part of -contact_work)
   double initial_total = 0.0;
@@ -131,7 +131,7 @@ class Simulation {
 
   bool contacts_enabled() const { return contacts_enabled_; }
   const ContactLaw& contact_law() const { return contact_law_; }
-  std::size_t contacts_touching() const { return touching_; }
+  std::size_t contacts_touching() const { return contact_sums_.touching; }
   std::int64_t contact_list_builds() const { return contact_list_.builds; }
   std::size_t contact_candidates() const { return contact_list_.size(); }
   // Total contact force on each wall (scene order) at the last step, N.
@@ -144,7 +144,6 @@ class Simulation {
   void find_breaking_bonds();
   void setup_contacts();
   void compute_contact_forces();
-  double contact_elastic_energy() const;
   double gershgorin_omega2(bool translation, bool rotation) const;
   double lanczos_omega2(bool rotations, int* iterations);
 
@@ -170,7 +169,7 @@ class Simulation {
   ContactWork<D> contact_work_;
   std::vector<Wall<D>> walls_;
   std::vector<Vec<D>> wall_force_;
-  std::size_t touching_ = 0;
+  ContactSums contact_sums_;  // of the last step: pairs and wall contacts
   double contact_sum_ = 0.0, contact_start_ = 0.0;
   double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
   double dt_ = 0.0;
