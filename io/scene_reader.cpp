@@ -313,6 +313,12 @@ void read_bonding(Reader& top, Scene& scene) {
 
 void read_fracture(Reader& top, Scene& scene) {
   Reader r(top.table("fracture", false), "fracture", scene.file);
+  const std::string criterion = r.string("criterion", "\"bond\" or \"particle\"", std::string("bond"));
+  if (criterion == "particle") {
+    scene.fracture.criterion = FractureSpec::Criterion::particle;
+  } else if (criterion != "bond") {
+    r.fail_at(r.find("criterion"), "criterion", "expected \"bond\" or \"particle\", got \"" + criterion + "\"");
+  }
   scene.fracture.seed = static_cast<std::uint64_t>(r.integer("seed", "a non-negative integer", 1, 0));
   scene.fracture.event_log = r.boolean("event_log", true);
   r.finish();

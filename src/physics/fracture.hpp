@@ -10,6 +10,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -66,6 +67,26 @@ inline double failure_measure(const BondStress& stress, const BondStrength& stre
   const double tension = std::max(stress.normal, 0.0) / (factor * strength.tensile);
   const double shear = stress.shear / (factor * strength.shear);
   return tension * tension + shear * shear;
+}
+
+// (b) On the particle-averaged stress tensor (NUMFRAC paper, Eq. 5 with the invariants): sigma is the mean
+// stress tr(S)/D (tension positive: the negative of the pressure, the first invariant) and tau = sqrt(J2), J2
+// the second invariant of the deviator of the symmetric part of S.
+template <int D>
+using StressTensor = std::array<double, D * D>;  // row-major, Pa
+
+template <int D>
+BondStress invariant_stress(const StressTensor<D>& s) {
+  double mean = 0.0;
+  for (int a = 0; a < D; ++a) mean += s[a * D + a];
+  mean /= D;
+  double j2 = 0.0;
+  for (int a = 0; a < D; ++a)
+    for (int b = 0; b < D; ++b) {
+      const double sym = 0.5 * (s[a * D + b] + s[b * D + a]) - (a == b ? mean : 0.0);
+      j2 += 0.5 * sym * sym;
+    }
+  return {mean, std::sqrt(j2)};
 }
 
 // Whether the tensile term dominates at failure (for the event log).

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "integrate/stability.hpp"
+#include "kernels/particle_stress.hpp"
 
 namespace numfrac {
 
@@ -21,7 +22,12 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), bod
   adjacency_.build(body_.particles, body_.bonds);
   type_ranges_ = bond_type_ranges(body_.bonds);
   for (const BondType& t : body_.bond_types) fracture_enabled_ = fracture_enabled_ || t.strength.breakable();
-  for (const MaterialSpec& m : scene_.materials) damping_of_material_.push_back(m.damping);
+  for (const MaterialSpec& m : scene_.materials) {
+    damping_of_material_.push_back(m.damping);
+    density_of_material_.push_back(m.density);
+  }
+  if (const MaterialSpec& m = scene_.materials[scene_.lattice.material]; m.tensile_strength)
+    particle_strength_ = {*m.tensile_strength, *m.shear_strength};
 
   const Particles<D>& p = body_.particles;
   motion_rule_.assign(p.size(), kFreeParticle);
@@ -126,37 +132,93 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
 
 template <int D>
 void Simulation<D>::find_breaking_bonds() {
+  if (scene_.fracture.criterion == FractureSpec::Criterion::particle) {
+    find_breaking_bonds_by_particle();
+    return;
+  }
   const Particles<D>& p = body_.particles;
   const Bonds<D>& b = body_.bonds;
   breaks_now_.assign(b.size(), 0);
   // Every criterion sees the state of this step; the breaks are applied together after the step.
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < b.size(); ++k) {
-    const BondType& type = body_.bond_types[b.type[k]];
-    if (!b.alive[k] || !type.strength.breakable()) continue;
-    const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
-    const BondStress stress = bond_stress(work_.result[k], (1.0 / norm(d)) * d, type.stress_section);
-    const double factor = b.strength_factor.empty() ? 1.0 : b.strength_factor[k];
-    if (failure_measure(stress, type.strength, factor) >= 1.0) breaks_now_[k] = 1;
+    if (bond_failure_measure(k) >= 1.0) breaks_now_[k] = 1;
   }
   breaking_.clear();
   for (std::size_t k = 0; k < b.size(); ++k) {
     if (!breaks_now_[k]) continue;
-    breaking_.push_back(k);
     const BondType& type = body_.bond_types[b.type[k]];
     const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
-    const BondStress stress = bond_stress(work_.result[k], (1.0 / norm(d)) * d, type.stress_section);
-    BreakEvent event;
-    event.step = step_;
-    event.time = time();
-    event.gid_i = b.gid_i[k];
-    event.gid_j = b.gid_j[k];
-    for (int c = 0; c < D; ++c) event.position[c] = 0.5 * (p.position[b.i[k]][c] + p.position[b.j[k]][c]);
-    event.tensile = tensile_mode(stress, type.strength);
-    event.normal_stress = stress.normal;
-    event.shear_stress = stress.shear;
-    events_.push_back(event);
+    record_break(k, bond_stress(work_.result[k], (1.0 / norm(d)) * d, type.stress_section), type.strength);
   }
+}
+
+template <int D>
+double Simulation<D>::bond_failure_measure(std::size_t k) const {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  const BondType& type = body_.bond_types[b.type[k]];
+  if (!b.alive[k] || !type.strength.breakable()) return 0.0;
+  const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
+  const BondStress stress = bond_stress(work_.result[k], (1.0 / norm(d)) * d, type.stress_section);
+  return failure_measure(stress, type.strength, b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
+}
+
+template <int D>
+const std::vector<StressTensor<D>>& Simulation<D>::compute_particle_stresses() {
+  particle_stress(body_.particles, body_.bonds, adjacency_, work_, density_of_material_, particle_stress_);
+  return particle_stress_;
+}
+
+template <int D>
+void Simulation<D>::find_breaking_bonds_by_particle() {
+  const Particles<D>& p = body_.particles;
+  compute_particle_stresses();
+  const BondStrength strength = particle_strength_;
+  particle_pick_.assign(p.n_owned, -1);
+  // A failing particle gives up the bond that is nearest its own failure (the largest bond measure).
+#pragma omp parallel for schedule(static)
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const double factor = body_.particle_strength_factor.empty() ? 1.0 : body_.particle_strength_factor[a];
+    if (failure_measure(invariant_stress<D>(particle_stress_[a]), strength, factor) < 1.0) continue;
+    double worst = -1.0;
+    for (std::size_t e = adjacency_.offset[a]; e < adjacency_.offset[a + 1]; ++e) {
+      const auto k = static_cast<std::size_t>(adjacency_.bond[e]);
+      if (!body_.bonds.alive[k]) continue;
+      const double m = bond_failure_measure(k);
+      if (m > worst) {
+        worst = m;
+        particle_pick_[a] = static_cast<std::int64_t>(k);
+      }
+    }
+  }
+  // In particle order, each bond once (both its ends may pick it): deterministic events.
+  breaking_.clear();
+  breaks_now_.assign(body_.bonds.size(), 0);
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    if (particle_pick_[a] < 0) continue;
+    const auto k = static_cast<std::size_t>(particle_pick_[a]);
+    if (breaks_now_[k]) continue;
+    breaks_now_[k] = 1;
+    record_break(k, invariant_stress<D>(particle_stress_[a]), strength);
+  }
+}
+
+template <int D>
+void Simulation<D>::record_break(std::size_t k, const BondStress& stress, const BondStrength& strength) {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  breaking_.push_back(k);
+  BreakEvent event;
+  event.step = step_;
+  event.time = time();
+  event.gid_i = b.gid_i[k];
+  event.gid_j = b.gid_j[k];
+  for (int c = 0; c < D; ++c) event.position[c] = 0.5 * (p.position[b.i[k]][c] + p.position[b.j[k]][c]);
+  event.tensile = tensile_mode(stress, strength);
+  event.normal_stress = stress.normal;
+  event.shear_stress = stress.shear;
+  events_.push_back(event);
 }
 
 template <int D>

@@ -117,6 +117,8 @@ class Simulation {
   const Particles<D>& particles() const { return body_.particles; }
   const Bonds<D>& bonds() const { return body_.bonds; }
   const Body<D>& body() const { return body_; }
+  // Particle-averaged stress tensors (Pa) from the last bond evaluation (a step or compute_bond_forces).
+  const std::vector<StressTensor<D>>& compute_particle_stresses();
   std::size_t live_bonds() const;
 
   // Bond forces and torques at the current state into particles().force/torque; returns the elastic
@@ -142,6 +144,9 @@ class Simulation {
  private:
   void update_prescribed_velocities(double t_mid);
   void find_breaking_bonds();
+  void find_breaking_bonds_by_particle();
+  double bond_failure_measure(std::size_t k) const;  // 0 for broken or unbreakable bonds
+  void record_break(std::size_t k, const BondStress& stress, const BondStrength& strength);
   void setup_contacts();
   void compute_contact_forces();
   double gershgorin_omega2(bool translation, bool rotation) const;
@@ -153,12 +158,16 @@ class Simulation {
   BondWork<D> work_;
   std::vector<BondTypeRange> type_ranges_;
   std::vector<double> damping_of_material_;
+  std::vector<double> density_of_material_;  // kg/m^3, for particle volumes
   std::vector<std::uint8_t> motion_rule_;       // per particle: kFreeParticle or index into the two below
   std::vector<std::size_t> prescribed_group_;   // index into scene_.groups
   std::vector<Vec<D>> prescribed_velocity_;
   std::vector<AppliedForce<D>> applied_;
   bool fracture_enabled_ = false;
   std::vector<std::uint8_t> breaks_now_;  // per bond, this step
+  BondStrength particle_strength_;       // the material's sigma0, tau0 (particle-averaged criterion)
+  std::vector<StressTensor<D>> particle_stress_;
+  std::vector<std::int64_t> particle_pick_;  // per particle: the bond it gives up this step, or -1
   std::vector<std::size_t> breaking_;
   std::vector<BreakEvent> events_;
   double broken_energy_ = 0.0;

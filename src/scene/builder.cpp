@@ -227,6 +227,11 @@ Body<D> build_body(const Scene& scene) {
         body.bonds.strength_factor.push_back(
             1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[b]));
     }
+  if (disorder > 0.0 && scene.fracture.criterion == FractureSpec::Criterion::particle) {
+    // Counter (gid, gid): never a bond's (its two ends differ), so particle and bond draws are independent.
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      body.particle_strength_factor.push_back(1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[a]));
+  }
   return body;
 }
 

@@ -18,6 +18,8 @@ struct Body {
   std::vector<BondType> bond_types;           // law parameters, indexed by Bonds::type; 0 is the default
   std::vector<BondCalibration> calibration;  // per bond type, for reports
   std::vector<std::size_t> group_size;            // particles per scene group
+  // Strength factor of each particle for the particle-averaged criterion (disorder); empty = 1.
+  std::vector<double> particle_strength_factor;
 };
 
 // Throws InputError for scenes that make no particles, groups that select none, and materials the lattice

@@ -101,6 +101,10 @@ struct OutputSpec {
 };
 
 struct FractureSpec {
+  enum class Criterion { bond, particle };
+  // bond: the ellipse on each bond's own stresses; particle: on the invariants of the particle-averaged
+  // stress tensor, and a failing particle loses its most loaded bond.
+  Criterion criterion = Criterion::bond;
   std::uint64_t seed = 1;  // of the per-bond strength disorder (counter-based: same for any ranks/threads)
   bool event_log = true;   // events.csv: one row per broken bond
 };

@@ -335,6 +335,8 @@ std::vector<BadScene> bad_scenes() {
           {"'materials.ice.strength_disorder'", "[0, 1)"}, "strength_disorder"},
       {"DisorderWithoutStrength", with(plate, "poisson = 0.3", "poisson = 0.3\nstrength_disorder = 0.2"), {},
           {"'materials.ice.strength_disorder'", "needs tensile_strength"}, "strength_disorder"},
+      {"FractureUnknownCriterion", plate + "[fracture]\ncriterion = \"average\"\n", {},
+          {"'fracture.criterion'", "\"bond\" or \"particle\""}, "criterion ="},
       // Contacts and walls.
       {"ContactUnknownModel", plate + "[contacts]\nmodel = \"hooke\"\n", {}, {"'contacts.model'", "\"linear\" or \"hertz\""}, "model ="},
       {"ContactHertzIn2D", plate + "[contacts]\nmodel = \"hertz\"\n", {}, {"'contacts.model'", "3D contact law"}, "model ="},

@@ -264,3 +264,142 @@ TEST(Fracture, BrazilianDiscSplitsAlongTheLoadedDiameter) {
   EXPECT_NEAR(strength / sigma0, 0.47, 0.05);
   EXPECT_LT(worst, 1e-3);
 }
+
+// (b) The particle-averaged stress under a homogeneous strain (affine, no node rotation: an equilibrium of
+// these centrosymmetric lattices), at the particle nearest the centre, against a plain lattice sum over the
+// neighbour directions n: bond force k_n L (n.eps.n) n + k_s L (eps n - (n.eps.n) n), k_s = 2 k_bend / L^2,
+// S = (1/2V) sum L n (x) f. In 2D the triangular lattice is isotropic, and S is also the plane-stress Hooke
+// stress of the calibrated E and nu; FCC is cubic (its C44 is not E / (2 (1 + nu)): the calibration matches an
+// isotropic average), so 3D is checked against the lattice sum only.
+TEST(Fracture, ParticleAveragedStressUnderHomogeneousStrain) {
+  auto check = [](auto tag, const std::string& toml, const std::array<double, 9>& strain,
+                  const std::vector<std::array<double, 3>>& directions) {
+    constexpr int D = decltype(tag)::value;
+    TestRun<D> run(toml);
+    Particles<D>& p = run.sim.particles();
+    Vec<D> centre{};
+    for (std::size_t a = 0; a < p.n_owned; ++a) centre += (1.0 / double(p.n_owned)) * p.position[a];
+    for (std::size_t a = 0; a < p.n_owned; ++a) {
+      const Vec<D> x = p.position[a] - centre;
+      for (int r = 0; r < D; ++r)
+        for (int c = 0; c < D; ++c) p.position[a][r] += strain[3 * r + c] * x[c];
+    }
+    run.sim.compute_bond_forces(false);
+    const auto& stress = run.sim.compute_particle_stresses();
+    std::size_t inner = 0;  // the particle nearest the centre: all its neighbours are there
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      if (norm(p.position[a] - centre) < norm(p.position[inner] - centre)) inner = a;
+    const Beam& beam = run.sim.body().bond_types[0].beam;
+    const double L = run.scene.lattice.spacing, k_s = 2.0 * beam.k_bend / (L * L);
+    const double volume = p.mass[inner] / run.scene.materials[0].density;
+    std::array<double, 9> lattice_sum{};
+    for (const auto& n : directions) {
+      std::array<double, 3> eps_n{};
+      double stretch = 0.0;
+      for (int r = 0; r < D; ++r)
+        for (int c = 0; c < D; ++c) eps_n[r] += strain[3 * r + c] * n[c];
+      for (int r = 0; r < D; ++r) stretch += n[r] * eps_n[r];
+      for (int r = 0; r < D; ++r)
+        for (int c = 0; c < D; ++c)
+          lattice_sum[3 * r + c] += 0.5 / volume * L * n[r] *
+                                    (beam.k_n * L * stretch * n[c] + k_s * L * (eps_n[c] - stretch * n[c]));
+    }
+    const double young = run.sim.body().calibration[0].predicted_young, nu = run.sim.body().calibration[0].predicted_poisson;
+    double trace = 0.0;
+    for (int r = 0; r < D; ++r) trace += strain[3 * r + r];
+    double worst_sum = 0.0, worst_hooke = 0.0, scale = 0.0;
+    for (int r = 0; r < D; ++r)
+      for (int c = 0; c < D; ++c) {
+        const double eps = 0.5 * (strain[3 * r + c] + strain[3 * c + r]);
+        const double hooke = young / (1.0 - nu * nu) * ((1.0 - nu) * eps + (r == c ? nu * trace : 0.0));
+        const double sym = 0.5 * (stress[inner][r * D + c] + stress[inner][c * D + r]);
+        worst_sum = std::max(worst_sum, std::fabs(sym - 0.5 * (lattice_sum[3 * r + c] + lattice_sum[3 * c + r])));
+        worst_hooke = std::max(worst_hooke, std::fabs(sym - hooke));
+        scale = std::max(scale, std::fabs(sym));
+      }
+    std::printf("%dD particle stress: error %.3e against the lattice sum (of %.4g Pa)", D, worst_sum / scale, scale);
+    if (D == 2) std::printf(", %.3e against plane-stress Hooke", worst_hooke / scale);
+    std::printf("\n");
+    EXPECT_LT(worst_sum / scale, 1e-4);  // geometric non-linearity at strain 1e-6, and round-off
+    if (D == 2) EXPECT_LT(worst_hooke / scale, 1e-4);
+  };
+  std::vector<std::array<double, 3>> triangular, fcc;
+  for (int k = 0; k < 6; ++k) triangular.push_back({std::cos(k * M_PI / 3.0), std::sin(k * M_PI / 3.0), 0.0});
+  for (int a = 0; a < 3; ++a)
+    for (int sa : {-1, 1})
+      for (int sb : {-1, 1}) {
+        std::array<double, 3> n{};
+        n[a] = sa / std::sqrt(2.0);
+        n[(a + 1) % 3] = sb / std::sqrt(2.0);
+        fcc.push_back(n);
+      }
+  check(std::integral_constant<int, 2>{}, plate_2d(false), {1e-6, 0.4e-6, 0, 0.4e-6, -0.3e-6, 0, 0, 0, 0}, triangular);
+  check(std::integral_constant<int, 3>{}, block_3d(false),
+        {1e-6, 0.4e-6, 0.2e-6, 0.4e-6, -0.3e-6, 0.1e-6, 0.2e-6, 0.1e-6, 0.5e-6}, fcc);
+}
+
+// (b) The criterion on the invariants: sigma = tr(S)/D, tau = sqrt(J2); on the ellipse at the failure load.
+TEST(Fracture, ParticleCriterionUsesMeanStressAndSqrtJ2) {
+  const BondStrength strength{2.0e6, 1.0e6};
+  for (int k = 0; k <= 10; ++k) {
+    const double phi = M_PI / 2.0 * k / 10.0;
+    const double mean = strength.tensile * std::cos(phi), shear = strength.shear * std::sin(phi);
+    // 3D: mean stress on the diagonal plus a deviator of pure shear tau in xy (J2 = tau^2).
+    StressTensor<3> s{};
+    for (int a = 0; a < 3; ++a) s[a * 3 + a] = mean;
+    s[1] = s[3] = shear;
+    EXPECT_NEAR(failure_measure(invariant_stress<3>(s), strength), 1.0, 1e-12);
+    // 2D: a uniaxial-free deviator diag(t, -t) has J2 = t^2.
+    StressTensor<2> t{mean + shear, 0.0, 0.0, mean - shear};
+    EXPECT_NEAR(failure_measure(invariant_stress<2>(t), strength), 1.0, 1e-12);
+  }
+  StressTensor<3> pressure{};
+  for (int a = 0; a < 3; ++a) pressure[a * 3 + a] = -1e12;  // any pressure alone: intact
+  EXPECT_EQ(failure_measure(invariant_stress<3>(pressure), strength), 0.0);
+}
+
+// (b) Through the step: a disordered plate torn with the particle criterion breaks one bond per failing
+// particle per step, the same with 1 and 2 threads, and the ledger closes.
+TEST(Fracture, ParticleCriterionTearsAPlateThreadIndependently) {
+  const std::string extra = R"(
+[groups.left]
+region = { type = "box", min = [-1.0, -1.0], max = [0.001, 2.0] }
+velocity = [-0.5, 0.0]
+[groups.right]
+region = { type = "box", min = [1.199, -1.0], max = [2.0, 2.0] }
+velocity = [0.5, 0.0]
+)";
+  auto torn = [&](int threads, double* worst) {
+    omp_set_num_threads(threads);
+    TestRun<2> run(plate_2d(false, 50.0, 0.2, extra),
+                   {"materials.ice.tensile_strength=1.0e6", "materials.ice.shear_strength=1.0e6",
+                    "materials.ice.strength_disorder=0.5", "fracture.criterion=particle"});
+    run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
+    std::vector<BreakEvent> events;
+    *worst = 0.0;
+    std::size_t most_in_a_step = 0;
+    for (int s = 0; s < 4000; ++s) {
+      run.sim.step(s % 10 == 0);
+      if (s % 10 == 0) *worst = std::max(*worst, std::fabs(run.sim.ledger().relative_imbalance()));
+      const std::vector<BreakEvent> now = run.sim.take_events();
+      most_in_a_step = std::max(most_in_a_step, now.size());
+      events.insert(events.end(), now.begin(), now.end());
+    }
+    EXPECT_LE(most_in_a_step, run.sim.particles().n_owned);
+    omp_set_num_threads(1);
+    return events;
+  };
+  double worst_1 = 0.0, worst_2 = 0.0;
+  const std::vector<BreakEvent> one = torn(1, &worst_1), two = torn(2, &worst_2);
+  std::printf("particle criterion, torn plate: %zu bonds broke, ledger %.2e\n", one.size(), worst_1);
+  ASSERT_GT(one.size(), 20u);
+  EXPECT_LT(worst_1, 1e-5);
+  ASSERT_EQ(one.size(), two.size());
+  for (std::size_t k = 0; k < one.size(); ++k) {
+    EXPECT_EQ(one[k].step, two[k].step);
+    EXPECT_EQ(one[k].gid_i, two[k].gid_i);
+    EXPECT_EQ(one[k].gid_j, two[k].gid_j);
+    EXPECT_EQ(one[k].normal_stress, two[k].normal_stress);
+    EXPECT_GE(failure_measure({one[k].normal_stress, one[k].shear_stress}, {1.0e6, 1.0e6}), 0.5 * 0.5);  // factor >= 0.5
+  }
+}
