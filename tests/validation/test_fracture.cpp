@@ -231,38 +231,75 @@ velocity = [0.5, 0.0]
   }
 }
 
-// The shipped Brazilian test (D = 1 m, 50 particles across), to just after failure: the platen load rises, peaks and drops (brittle failure),
-// the breaks gather in a central vertical band (the splitting crack), the ledger closes, and the tensile
-// strength 2 P / (pi D t) stands in the measured relation to the bond strength (docs/models/fracture.md).
-TEST(Fracture, BrazilianDiscSplitsAlongTheLoadedDiameter) {
-  const Scene scene = read_scene_file(std::string(NUMFRAC_SOURCE_DIR) + "/scenes/brazilian_2d.toml");
-  Simulation<2> sim(scene, build_body<2>(scene));
+namespace {
+
+struct Brazilian {
+  double peak = 0.0, last = 0.0;  // N, platen load
+  double strength = 0.0;           // Pa, 2 P_max / (pi D t)
+  double central = 0.0;            // fraction of the breaks within |x| < 0.1 D
+  std::size_t breaks = 0;
+  double worst_imbalance = 0.0;
+};
+
+// Runs a shipped Brazilian scene to end_time; the platens are the walls "bottom" and "top" (name order), the
+// load axis the last one. t: the slab thickness (2D: lattice.thickness; 3D: the particles' volume over the
+// disc's face area).
+template <int D>
+Brazilian brazilian(const std::string& file, double end_time, double diameter) {
+  const Scene scene = read_scene_file(std::string(NUMFRAC_SOURCE_DIR) + "/scenes/" + file);
+  Simulation<D> sim(scene, build_body<D>(scene));
   sim.set_dt(0.5 * sim.step_bound(true).lanczos);
-  const auto steps = static_cast<int>(0.01 / sim.dt());
-  double peak = 0.0, last = 0.0, worst = 0.0;
-  std::vector<BreakEvent> events;
+  const auto steps = static_cast<int>(end_time / sim.dt());
+  Brazilian out;
+  std::size_t central = 0;
   for (int n = 0; n < steps; ++n) {
     sim.step(n % 20 == 0);
-    if (n % 20 == 0) worst = std::max(worst, std::fabs(sim.ledger().relative_imbalance()));
-    last = sim.wall_forces()[1][1];  // walls in name order (bottom, top): the load P on the top platen
-    peak = std::max(peak, last);
-    for (const BreakEvent& e : sim.take_events()) events.push_back(e);
+    if (n % 20 == 0) out.worst_imbalance = std::max(out.worst_imbalance, std::fabs(sim.ledger().relative_imbalance()));
+    out.last = sim.wall_forces()[1][D - 1];
+    out.peak = std::max(out.peak, out.last);
+    for (const BreakEvent& e : sim.take_events()) {
+      ++out.breaks;
+      central += std::fabs(e.position[0]) < 0.1 * diameter ? 1 : 0;
+    }
   }
-  std::size_t central = 0;
-  for (const BreakEvent& e : events) central += std::fabs(e.position[0]) < 0.1 ? 1 : 0;
-  const double diameter = 1.0, thickness = 0.02, sigma0 = 1.0e7;
-  const double strength = 2.0 * peak / (M_PI * diameter * thickness);
-  std::printf("brazilian: %d steps, P_max %.4g N, final %.3g N, sigma_t = %.4g Pa = %.3f sigma0, %zu "
-              "breaks, %.0f%% within |x| < 0.1 D, ledger %.1e\n",
-              steps, peak, last, strength, strength / sigma0, events.size(), 100.0 * double(central) / double(events.size()),
-              worst);
-  ASSERT_GT(events.size(), 50u);
-  EXPECT_LT(last, 0.2 * peak);                              // it failed: the load dropped
-  EXPECT_GT(double(central) / double(events.size()), 0.4);  // 20% of the width holds most breaks
-  // A lattice's strength depends on its resolution (0.64 sigma0 at spacing 0.04 m, measured): this pins the
-  // value at the shipped resolution, 0.47.
-  EXPECT_NEAR(strength / sigma0, 0.47, 0.05);
-  EXPECT_LT(worst, 1e-3);
+  double thickness = scene.lattice.thickness;
+  if (D == 3) {
+    double volume = 0.0;
+    for (std::size_t a = 0; a < sim.particles().n_owned; ++a) volume += sim.particles().mass[a] / scene.materials[0].density;
+    thickness = volume / (M_PI * 0.25 * diameter * diameter);
+  }
+  out.strength = 2.0 * out.peak / (M_PI * diameter * thickness);
+  out.central = out.breaks ? double(central) / double(out.breaks) : 0.0;
+  std::printf("brazilian %dD (%s): %d steps, P_max %.4g N, final %.3g N, sigma_t = %.4g Pa = %.3f sigma0, %zu breaks, "
+              "%.0f%% within |x| < 0.1 D, ledger %.1e\n",
+              D, file.c_str(), steps, out.peak, out.last, out.strength, out.strength / 1.0e7, out.breaks,
+              100.0 * out.central, out.worst_imbalance);
+  return out;
+}
+
+}  // namespace
+
+// The shipped Brazilian tests, to just after failure: the platen load rises, peaks and drops (brittle
+// failure), the breaks gather in a central band along the loaded diameter (the splitting crack), the ledger
+// closes, and the tensile strength 2 P / (pi D t) stands in the measured relation to the bond strength
+// sigma0 = 1e7 Pa (docs/models/fracture.md). A lattice's strength depends on its resolution (2D: 0.64 sigma0
+// at spacing 0.04 m, measured), so these pin the values at the shipped resolutions.
+TEST(Fracture, BrazilianDiscSplitsAlongTheLoadedDiameter) {
+  const Brazilian b = brazilian<2>("brazilian_2d.toml", 0.01, 1.0);  // D = 1 m, 50 particles across
+  ASSERT_GT(b.breaks, 50u);
+  EXPECT_LT(b.last, 0.2 * b.peak);   // it failed: the load dropped
+  EXPECT_GT(b.central, 0.4);         // 20% of the width holds most breaks
+  EXPECT_NEAR(b.strength / 1.0e7, 0.47, 0.05);
+  EXPECT_LT(b.worst_imbalance, 1e-3);
+}
+
+TEST(Fracture, BrazilianDisc3DSplitsAlongTheLoadedDiameter) {
+  const Brazilian b = brazilian<3>("brazilian_3d.toml", 0.007, 0.2);  // D = 0.2 m, 20 particles across
+  ASSERT_GT(b.breaks, 50u);
+  EXPECT_LT(b.last, 0.2 * b.peak);
+  EXPECT_GT(b.central, 0.7);  // measured 90%: a clean central crack
+  EXPECT_NEAR(b.strength / 1.0e7, 0.355, 0.05);
+  EXPECT_LT(b.worst_imbalance, 1e-3);
 }
 
 // (b) The particle-averaged stress under a homogeneous strain (affine, no node rotation: an equilibrium of
