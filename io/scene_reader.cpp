@@ -345,6 +345,7 @@ void read_contacts(Reader& top, Scene& scene) {
   c.friction = r.number("friction", "a non-negative number", 0.5, non_negative);
   if (r.has("tangential_ratio")) c.tangential_ratio = r.number("tangential_ratio", "a non-negative number", {}, non_negative);
   c.skin = r.number("skin", "a positive number (x lattice.spacing)", 0.1, positive);
+  c.rolling_friction = r.number("rolling_friction", "a non-negative number", 0.0, non_negative);
   r.finish();
 }
 

@@ -26,7 +26,7 @@ template <int D>
 struct ContactList {
   std::vector<std::uint32_t> i, j;     // local indices, i < j, sorted by (i, j)
   std::vector<std::int64_t> bond;      // bond index while bonded, -1 for none
-  std::vector<Vec<D>> history;         // tangential spring xi, m
+  std::vector<ContactState<D>> history;  // the contact's springs
   std::vector<std::uint8_t> touching;  // in contact at the last evaluation
   // particle -> pairs CSR (both ends), for the deterministic gather
   std::vector<std::size_t> offset;
@@ -125,7 +125,7 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
   next.i.resize(pairs);
   next.j.resize(pairs);
   next.bond.resize(pairs);
-  next.history.assign(pairs, Vec<D>{});
+  next.history.assign(pairs, ContactState<D>{});
   next.touching.assign(pairs, 0);
 #pragma omp parallel for schedule(dynamic, 256)
   for (std::size_t a = 0; a < n; ++a) {
@@ -219,7 +219,7 @@ ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint
     const double distance = norm(d);
     const double overlap = p.radius[a] + p.radius[b] - distance;
     if ((list.bond[s] >= 0 && bond_alive[static_cast<std::size_t>(list.bond[s])]) || overlap <= 0.0 || distance <= 0.0) {
-      list.history[s] = Vec<D>{};
+      list.history[s] = ContactState<D>{};
       list.touching[s] = 0;
       return;
     }
@@ -228,8 +228,9 @@ ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint
     const Vec<D> v_rel = contact_point_velocity(p, b, (-r_b) * n) - contact_point_velocity(p, a, r_a * n);
     const double m_eff = p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]);
     const double r_eff = p.radius[a] * p.radius[b] / (p.radius[a] + p.radius[b]);
-    work.result[s] = evaluate_contact<D>(law, law.stiffness, law.friction, n, overlap, v_rel, r_a, r_b, m_eff, r_eff, dt,
-                                         list.history[s]);
+    const AngularVector<D> w_rel = p.angular_velocity[b] - p.angular_velocity[a];
+    work.result[s] = evaluate_contact<D>(law, law.stiffness, law.friction, n, overlap, v_rel, w_rel, r_a, r_b, m_eff,
+                                         r_eff, dt, list.history[s]);
     list.touching[s] = 1;
     acc[0] += 1.0;
     acc[1] += work.result[s].elastic;
@@ -252,7 +253,7 @@ struct Wall {
   Vec<D> normal{};    // unit
   Vec<D> velocity{};  // m/s, constant
   double friction = 0.0;
-  std::vector<Vec<D>> history;  // per particle tangential spring
+  std::vector<ContactState<D>> history;  // per particle
 };
 
 // Adds the wall's forces into work.force / work.torque; returns the total force on the wall (N), summed in
@@ -265,14 +266,15 @@ Vec<D> add_wall_contacts(const Particles<D>& p, const ContactLaw& law, double ti
   const auto sums = deterministic_sum<D + 2>(p.n_owned, [&](std::size_t a, std::array<double, D + 2>& acc) {
     const double overlap = p.radius[a] - dot(p.position[a] - point, wall.normal);
     if (overlap <= 0.0) {
-      wall.history[a] = Vec<D>{};
+      wall.history[a] = ContactState<D>{};
       return;
     }
     const Vec<D>& n = wall.normal;  // from the wall (end i) to the particle (end j)
     const double arm = p.radius[a] - overlap;
     const Vec<D> v_rel = contact_point_velocity(p, a, (-arm) * n) - wall.velocity;
-    const ContactResult<D> r = evaluate_contact<D>(law, law.wall_stiffness, wall.friction, n, overlap, v_rel, 0.0, arm,
-                                                   p.mass[a], p.radius[a], dt, wall.history[a]);
+    const ContactResult<D> r = evaluate_contact<D>(law, law.wall_stiffness, wall.friction, n, overlap, v_rel,
+                                                   p.angular_velocity[a], 0.0, arm, p.mass[a], p.radius[a], dt,
+                                                   wall.history[a]);
     work.force[a] += r.force_j;
     work.torque[a] += r.torque_j;
     for (int c = 0; c < D; ++c) acc[c] -= r.force_j[c];

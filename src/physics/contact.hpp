@@ -10,6 +10,9 @@
 // (the dashpot may pull at the very end of the contact, as in the analytic solution); the Hertz law uses the
 // same zeta on the tangent stiffness, c_h = 2 zeta sqrt(m* 3/2 k_h delta^(1/2)) (Tsuji et al. 1992 form, where e
 // follows zeta only approximately).
+//   rolling (optional, mu_r > 0): a spring on the relative rolling rotation theta_r (Ai et al. 2011, EPSD
+//                type), M_r = -k_r theta_r on j (+ on i), k_r = 2.25 k_n mu_r^2 R*^2, capped by
+//                |M_r| <= mu_r R* max(f_n, 0): a rolling sphere feels a constant resisting torque.
 // A wall is a half-space (a plane with a unit normal pointing into the domain); it is the contact's i end,
 // with infinite mass and radius, and may move at a constant velocity (an indenter, a press platen).
 #pragma once
@@ -31,6 +34,14 @@ struct ContactLaw {
   double damping_ratio = 0.0;     // zeta, from the restitution
   double friction = 0.0;          // mu, particle-particle
   double tangential_ratio = 1.0;  // k_t / k_n (hertz: of the tangent normal stiffness)
+  double rolling_friction = 0.0;  // mu_r (0: no rolling resistance)
+};
+
+// What a contact remembers while it lasts.
+template <int D>
+struct ContactState {
+  Vec<D> tangential{};           // xi, m
+  AngularVector<D> rolling{};    // theta_r, rad
 };
 
 // zeta of a linear spring-dashpot with restitution e in (0, 1].
@@ -55,13 +66,23 @@ inline double arm_torque(const Vec2& arm, const Vec2& f) { return cross(arm, f);
 inline Vec3 arm_torque(const Vec3& arm, const Vec3& f) { return cross(arm, f); }
 }  // namespace contact_detail
 
+namespace contact_detail {
+// The part of a relative angular velocity that rolls (3D: normal to n; the spin about n is twist).
+inline double rolling_part(double w, const Vec2&) { return w; }
+inline Vec3 rolling_part(const Vec3& w, const Vec3& n) { return w - dot(w, n) * n; }
+inline double angular_norm(double w) { return std::fabs(w); }
+inline double angular_norm(const Vec3& w) { return norm(w); }
+}  // namespace contact_detail
+
 // One contact. n: unit normal from i to j; overlap > 0; relative velocity of the contact point of j against
-// that of i; r_i, r_j the arms (r_i = 0 for a wall); stiffness as in the law (pair or wall); m_eff, r_eff the
-// reduced mass and radius. xi: the tangential spring, updated in place over dt.
+// that of i, and relative angular velocity omega_j - omega_i; r_i, r_j the arms (r_i = 0 for a wall);
+// stiffness as in the law (pair or wall); m_eff, r_eff the reduced mass and radius. state: the contact's
+// springs, updated in place over dt.
 template <int D>
 ContactResult<D> evaluate_contact(const ContactLaw& law, double stiffness, double friction, const Vec<D>& n,
-                                  double overlap, const Vec<D>& v_rel, double r_i, double r_j, double m_eff,
-                                  double r_eff, double dt, Vec<D>& xi) {
+                                  double overlap, const Vec<D>& v_rel, const AngularVector<D>& w_rel, double r_i,
+                                  double r_j, double m_eff, double r_eff, double dt, ContactState<D>& state) {
+  Vec<D>& xi = state.tangential;
   using namespace contact_detail;
   ContactResult<D> out;
   const double v_normal = dot(v_rel, n);  // > 0: separating
@@ -97,6 +118,20 @@ ContactResult<D> evaluate_contact(const ContactLaw& law, double stiffness, doubl
   out.force_j = f_n * n + f_t;
   out.torque_j = arm_torque((-r_j) * n, f_t);
   out.torque_i = arm_torque((-r_i) * n, f_t);
+  if (law.rolling_friction > 0.0) {
+    const double k_r = 2.25 * k_tangent * law.rolling_friction * law.rolling_friction * r_eff * r_eff;
+    AngularVector<D> theta = rolling_part(state.rolling, n) + dt * rolling_part(w_rel, n);
+    AngularVector<D> moment = -k_r * theta;
+    const double limit = law.rolling_friction * r_eff * std::max(f_n, 0.0), size = angular_norm(moment);
+    if (size > limit) {
+      moment = (limit / size) * moment;
+      theta = (-1.0 / k_r) * moment;
+    }
+    state.rolling = theta;
+    out.elastic += 0.5 * angular_norm(moment) * angular_norm(moment) / k_r;
+    out.torque_j += moment;
+    out.torque_i -= moment;
+  }
   return out;
 }
 

@@ -335,7 +335,7 @@ int check_dimension(const Scene& scene, std::ostream& out) {
     out << "contacts     " << (law.model == ContactModel::linear ? "linear, k = " : "hertz, E* = ") << law.stiffness
         << (law.model == ContactModel::linear ? " N/m" : " Pa") << ", damping ratio " << law.damping_ratio
         << " (restitution " << scene.contacts.restitution << "), friction " << law.friction << ", k_t/k_n "
-        << law.tangential_ratio << ", skin " << scene.contacts.skin * scene.lattice.spacing << " m; bound " << bound.contact
+        << law.tangential_ratio << ", rolling friction " << law.rolling_friction << ", skin " << scene.contacts.skin * scene.lattice.spacing << " m; bound " << bound.contact
         << " s\n";
     for (const WallSpec& w : scene.walls)
       out << "wall         " << w.name << ": through (" << w.point[0] << ", " << w.point[1] << (D == 3 ? ", " + std::to_string(w.point[2]) : std::string())

@@ -92,6 +92,7 @@ void Simulation<D>::setup_contacts() {
   }
   law.damping_ratio = damping_ratio_for_restitution(spec.restitution);
   law.friction = spec.friction;
+  law.rolling_friction = spec.rolling_friction;
   law.tangential_ratio =
       spec.tangential_ratio ? *spec.tangential_ratio : 2.0 * (1.0 - material.poisson) / (2.0 - material.poisson);
   contact_skin_ = spec.skin * scene_.lattice.spacing;
@@ -464,7 +465,9 @@ StepBound Simulation<D>::step_bound(bool with_lanczos) {
       double k = contact_law_.wall_stiffness;
       if (contact_law_.model == ContactModel::hertz) k = 2.0 * k * std::sqrt(p.radius[a] * 0.05 * p.radius[a]);
       const double rotational = 1.0 + p.mass[a] * p.radius[a] * p.radius[a] / p.inertia[a];
-      worst = std::max(worst, 2.0 * D * k * std::max(1.0, contact_law_.tangential_ratio * rotational) / p.mass[a]);
+      const double rolling = 2.25 * contact_law_.rolling_friction * contact_law_.rolling_friction * p.mass[a] *
+                             p.radius[a] * p.radius[a] / p.inertia[a];
+      worst = std::max(worst, 2.0 * D * k * std::max({1.0, contact_law_.tangential_ratio * rotational, rolling}) / p.mass[a]);
     }
     b.contact = critical(worst);
     b.lanczos = std::min(b.lanczos, b.contact);

@@ -118,6 +118,7 @@ struct ContactSpec {
   double friction = 0.5;            // 1
   std::optional<double> tangential_ratio;  // k_t / k_n; default 2 (1 - nu) / (2 - nu) (Mindlin)
   double skin = 0.1;                // x lattice.spacing
+  double rolling_friction = 0.0;    // mu_r, 1 (0: off)
 };
 
 struct WallSpec {

@@ -340,6 +340,8 @@ std::vector<BadScene> bad_scenes() {
       // Contacts and walls.
       {"ContactUnknownModel", plate + "[contacts]\nmodel = \"hooke\"\n", {}, {"'contacts.model'", "\"linear\" or \"hertz\""}, "model ="},
       {"ContactHertzIn2D", plate + "[contacts]\nmodel = \"hertz\"\n", {}, {"'contacts.model'", "3D contact law"}, "model ="},
+      {"ContactNegativeRollingFriction", plate + "[contacts]\nrolling_friction = -0.1\n", {},
+          {"'contacts.rolling_friction'", "a non-negative number"}, "rolling_friction"},
       {"ContactRestitutionZero", plate + "[contacts]\nrestitution = 0.0\n", {}, {"'contacts.restitution'", "(0, 1]"}, "restitution"},
       {"ContactHertzWithStiffness", with(block, "[time]", "[contacts]\nmodel = \"hertz\"\nstiffness = 1.0e5\n[time]"), {},
           {"'contacts.stiffness'", "young and poisson"}, "stiffness"},

@@ -263,3 +263,50 @@ TEST(Contacts, CellListFindsExactlyTheBruteForcePairs) {
   p.position[7][0] += 0.02 * skin;
   EXPECT_TRUE(contact_list_stale(p, list));
 }
+
+// Rolling resistance: a sphere (disc) rolling on a plane under gravity feels the capped torque mu_r R m g and
+// decelerates at a = mu_r g / (1 + I / (m R^2)) without slipping; with mu_r = 0 it rolls on at constant speed.
+TEST(Contacts, RollingResistanceDeceleratesARollingParticle) {
+  const double g = 9.81, v0 = 0.5;
+  for (int dim : {2, 3}) {
+    for (const double mu_r : {0.0, 0.05, 0.2}) {
+      const bool three = dim == 3;
+      std::string scene = single_particle(dim, "model = \"linear\"\nstiffness = 1.0e5\nrestitution = 0.1\nfriction = 0.5\n"
+                                               "rolling_friction = " + std::to_string(mu_r));
+      scene = "gravity = " + std::string(three ? "[0.0, 0.0, -9.81]" : "[0.0, -9.81]") + "\n" + scene;
+      // Resting on the floor (no initial gap) and rolling along +x.
+      const std::string gap = three ? "[0.0, 0.0, -0.0051]" : "[0.0, -0.0051]";
+      scene.replace(scene.find(gap), gap.size(), three ? "[0.0, 0.0, -0.005]" : "[0.0, -0.005]");
+      const std::string fall = three ? "initial_velocity = [0.0, 0.0, -1.0]" : "initial_velocity = [0.0, -1.0]";
+      scene.replace(scene.find(fall), fall.size(), three ? "initial_velocity = [0.5, 0.0, 0.0]" : "initial_velocity = [0.5, 0.0]");
+      auto run_it = [&](auto tag) {
+        constexpr int D = decltype(tag)::value;
+        TestRun<D> run(scene);
+        Particles<D>& p = run.sim.particles();
+        const double r = p.radius[0];
+        if constexpr (D == 3) p.angular_velocity[0] = Vec3{0.0, v0 / r, 0.0};
+        else p.angular_velocity[0] = -v0 / r;
+        run.sim.set_dt(1e-5);
+        const double t1 = 0.05, t2 = 0.15;
+        double v1 = 0.0, slip = 0.0;
+        for (int n = 0; n < static_cast<int>(t2 / 1e-5); ++n) {
+          run.sim.step(false);
+          if (n + 1 == static_cast<int>(t1 / 1e-5)) v1 = p.velocity[0][0];
+          double spin_speed;
+          if constexpr (D == 3) spin_speed = r * p.angular_velocity[0][1];
+          else spin_speed = -r * p.angular_velocity[0];
+          if (n * 1e-5 > t1) slip = std::max(slip, std::fabs(p.velocity[0][0] - spin_speed));
+        }
+        const double deceleration = (v1 - p.velocity[0][0]) / (t2 - t1);
+        const double expected = mu_r * g / (1.0 + p.inertia[0] / (p.mass[0] * r * r));
+        std::printf("rolling %dD mu_r %.2f: deceleration %.5f m/s^2, expected %.5f, slip %.2e m/s\n", D, mu_r,
+                    deceleration, expected, slip);
+        if (mu_r > 0.0) EXPECT_NEAR(deceleration / expected, 1.0, 0.02);
+        else EXPECT_LT(std::fabs(deceleration), 1e-3);
+        EXPECT_LT(slip, 1e-3 * v0);
+      };
+      if (three) run_it(std::integral_constant<int, 3>{});
+      else run_it(std::integral_constant<int, 2>{});
+    }
+  }
+}
