@@ -36,7 +36,8 @@ numfrac_test(numfrac_validation_tests
   validation/test_lattice_elasticity.cpp
   validation/test_laws.cpp
   validation/test_fracture.cpp
-  validation/test_contacts.cpp)
+  validation/test_contacts.cpp
+  validation/test_fragmentation.cpp)
 
 # Every shipped scene must stay valid: `numfrac check` reads, builds and times it.
 file(GLOB shipped_scenes CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenes/*.toml)
