@@ -17,6 +17,7 @@
 #include "io/scene_reader.hpp"
 #include "model/hash_random.hpp"
 #include "kernels/bond_forces.hpp"
+#include "kernels/contacts.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
 
@@ -265,6 +266,58 @@ void BM_FullStep3D(benchmark::State& state) {
   state.counters["ns_per_particle_step"] = core_ns_per_item(state, seconds, n, threads);
 }
 BENCHMARK(BM_FullStep3D)->Apply(size_and_threads);
+
+// Contact detection: one cell-list + Verlet-list build (counting sort, two-pass CSR, bond marks, history
+// carry-over) of the lattice with a skin of 0.1 spacing. ns per particle should not grow with N (O(N)).
+void BM_ContactListBuild3D(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(1));
+  omp_set_num_threads(threads);
+  const BenchBody<3>& source = bench_body<3>(state.range(0));
+  const Particles<3>& p = source.body.particles;
+  ContactList<3> list;
+  const auto start = Clock::now();
+  for (auto _ : state) build_contact_list(p, source.adjacency, source.body.bonds, 0.1 * kSpacing, list);
+  const double seconds = seconds_since(start);
+  const double n = static_cast<double>(p.n_owned);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+  state.counters["pairs_per_particle"] = double(list.size()) / n;
+  state.counters["ns_per_particle"] = core_ns_per_item(state, seconds, n, threads);
+}
+BENCHMARK(BM_ContactListBuild3D)->Apply(size_and_threads);
+
+// One step's contact work on an intact lattice (every candidate is a bonded pair: the mark check and the
+// staleness test), and the same after all bonds are broken (every neighbour a touching contact).
+void contact_step(benchmark::State& state, bool broken) {
+  const int threads = static_cast<int>(state.range(1));
+  omp_set_num_threads(threads);
+  const BenchBody<3>& source = bench_body<3>(state.range(0));
+  const Particles<3>& p = source.body.particles;
+  std::vector<std::uint8_t> alive(source.body.bonds.size(), broken ? 0 : 1);
+  ContactLaw law;
+  law.stiffness = law.wall_stiffness = source.body.bond_types[0].beam.k_n;
+  law.damping_ratio = 0.3;
+  law.friction = 0.5;
+  law.tangential_ratio = 0.9;
+  ContactList<3> list;
+  build_contact_list(p, source.adjacency, source.body.bonds, 0.1 * kSpacing, list);
+  ContactWork<3> work;
+  std::size_t touching = 0;
+  const auto start = Clock::now();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(contact_list_stale(p, list));
+    touching = evaluate_contacts(p, alive, law, source.dt, list, work).touching;
+    gather_contact_forces(list, p.n_owned, work);
+  }
+  const double seconds = seconds_since(start);
+  const double n = static_cast<double>(p.n_owned);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+  state.counters["touching_per_particle"] = double(touching) / n;
+  state.counters["ns_per_particle_step"] = core_ns_per_item(state, seconds, n, threads);
+}
+void BM_ContactStepBonded3D(benchmark::State& state) { contact_step(state, false); }
+void BM_ContactStepBroken3D(benchmark::State& state) { contact_step(state, true); }
+BENCHMARK(BM_ContactStepBonded3D)->Apply(size_and_threads);
+BENCHMARK(BM_ContactStepBroken3D)->Apply(size_and_threads);
 
 void threads_only(benchmark::internal::Benchmark* b) {
   b->ArgName("threads");
