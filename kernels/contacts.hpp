@@ -193,6 +193,7 @@ struct ContactWork {
   std::vector<ContactResult<D>> result;  // per pair
   std::vector<Vec<D>> force;             // per particle, N (the gather)
   std::vector<AngularVector<D>> torque;  // per particle, N m
+  std::int64_t list_build = -1;          // the list build `result` is indexed by
 };
 
 // The point velocity of particle a at the arm s n from its centre.
@@ -211,18 +212,26 @@ struct ContactSums {
 template <int D>
 ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint8_t>& bond_alive, const ContactLaw& law,
                               double dt, ContactList<D>& list, ContactWork<D>& work) {
-  work.result.resize(list.size());
+  // A pair that is not touching keeps a zero result and history, so only pairs that touch now or did at the
+  // last evaluation are written (an intact lattice's bonded pairs cost a flag test each).
+  if (work.list_build != list.builds) {
+    work.result.assign(list.size(), ContactResult<D>{});
+    work.list_build = list.builds;
+  }
   const auto sums = deterministic_sum<2>(list.size(), [&](std::size_t s, std::array<double, 2>& acc) {
+    auto part = [&] {
+      if (list.touching[s]) {
+        work.result[s] = ContactResult<D>{};
+        list.history[s] = ContactState<D>{};
+        list.touching[s] = 0;
+      }
+    };
+    if (list.bond[s] >= 0 && bond_alive[static_cast<std::size_t>(list.bond[s])]) return part();
     const std::size_t a = list.i[s], b = list.j[s];
-    work.result[s] = ContactResult<D>{};
     const Vec<D> d = p.position[b] - p.position[a];
     const double distance = norm(d);
     const double overlap = p.radius[a] + p.radius[b] - distance;
-    if ((list.bond[s] >= 0 && bond_alive[static_cast<std::size_t>(list.bond[s])]) || overlap <= 0.0 || distance <= 0.0) {
-      list.history[s] = ContactState<D>{};
-      list.touching[s] = 0;
-      return;
-    }
+    if (overlap <= 0.0 || distance <= 0.0) return part();
     const Vec<D> n = (1.0 / distance) * d;
     const double r_a = p.radius[a] - 0.5 * overlap, r_b = p.radius[b] - 0.5 * overlap;  // arms to the contact point
     const Vec<D> v_rel = contact_point_velocity(p, b, (-r_b) * n) - contact_point_velocity(p, a, r_a * n);
