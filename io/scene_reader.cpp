@@ -4,10 +4,13 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 
 #include <toml++/toml.h>
+
+#include "io/particle_file.hpp"
 
 namespace numfrac {
 namespace {
@@ -182,6 +185,67 @@ ShapeSpec read_shape(Reader& parent, std::string_view key, const toml::node& nod
   return s;
 }
 
+// A number (a constant) or a table { distribution = "uniform" | "lognormal" | "table" | "weibull", ... }.
+// `factor`: a dimensionless per-particle factor (weibull allowed, scaled to mean 1); else a length (m).
+DistributionSpec read_distribution(Reader& parent, std::string_view key, const toml::node& node, bool factor) {
+  const std::string unit = factor ? "1" : "m";
+  DistributionSpec d;
+  if (node.is_number()) {
+    d.value = parent.number(key, "a positive number (" + unit + ")", {}, positive);
+    return d;
+  }
+  const std::string kinds = factor ? "\"uniform\", \"lognormal\", \"table\" or \"weibull\"" : "\"uniform\", \"lognormal\" or \"table\"";
+  if (!node.is_table())
+    parent.fail_at(&node, key, "expected a positive number (" + unit + ") or a table { distribution = " + kinds + ", ... }, got " + type_name(node));
+  Reader r(*node.as_table(), parent.key_path(key), parent.file());
+  const std::string kind = r.string("distribution", kinds, {});
+  if (kind == "uniform") {
+    d.kind = DistributionSpec::Kind::uniform;
+    d.min = r.number("min", "a positive number (" + unit + ")", {}, positive);
+    d.max = r.number("max", "a positive number (" + unit + ")", {}, positive);
+    if (!(d.max >= d.min)) r.fail_at(r.find("max"), "max", "must be at least min");
+  } else if (kind == "lognormal") {
+    d.kind = DistributionSpec::Kind::lognormal;
+    d.median = r.number("median", "a positive number (" + unit + ")", {}, positive);
+    d.sigma = r.number("sigma", "a positive number (the standard deviation of ln)", {}, positive);
+    d.min = r.number("min", "a positive number (" + unit + ")", 0.0, non_negative);
+    d.max = r.number("max", "a positive number (" + unit + ")", std::numeric_limits<double>::infinity(), positive);
+    if (!(d.max > d.min)) r.fail_at(r.find("max"), "max", "must exceed min");
+    if (!(d.median > d.min && d.median < d.max)) r.fail_at(r.find("median"), "median", "must lie between min and max");
+  } else if (kind == "table") {
+    d.kind = DistributionSpec::Kind::table;
+    const std::string values_key = factor ? "values" : "radii";
+    for (const std::string& k : {values_key, std::string("fractions")}) {
+      const toml::node* n = r.find(k);
+      if (!n) r.fail_at(nullptr, k, "missing; expected an array of positive numbers");
+      const toml::array* a = n->as_array();
+      if (!a || a->empty()) r.fail_at(n, k, "expected a non-empty array of positive numbers, got " + type_name(*n));
+      std::vector<double>& out = k == "fractions" ? d.fractions : d.values;
+      for (std::size_t i = 0; i < a->size(); ++i) {
+        const toml::node& e = *a->get(i);
+        if (!e.is_number() || !(*e.value<double>() > 0.0) || !std::isfinite(*e.value<double>()))
+          r.fail_at(&e, k, "element " + std::to_string(i) + " is " + type_name(e) + "; expected a positive number");
+        out.push_back(*e.value<double>());
+      }
+    }
+    if (d.values.size() != d.fractions.size())
+      r.fail_at(r.find("fractions"), "fractions", "needs one fraction per entry of " + values_key + " (" +
+                                                      std::to_string(d.values.size()) + "), got " + std::to_string(d.fractions.size()));
+    double total = 0.0;
+    for (double f : d.fractions) total += f;
+    if (std::fabs(total - 1.0) > 1e-6)
+      r.fail_at(r.find("fractions"), "fractions", "the number fractions must sum to 1, they sum to " + std::to_string(total));
+  } else if (kind == "weibull" && factor) {
+    d.kind = DistributionSpec::Kind::weibull;
+    d.modulus = r.number("modulus", "a positive number (the Weibull modulus m)", {}, positive);
+    d.value = 1.0;
+  } else {
+    r.fail_at(r.find("distribution"), "distribution", "expected " + kinds + ", got \"" + kind + "\"");
+  }
+  r.finish();
+  return d;
+}
+
 void read_materials(Reader& top, Scene& scene) {
   const toml::table& mats = top.table("materials", true);
   if (mats.empty()) top.fail_at(top.find("materials"), "materials", "expected at least one [materials.NAME] table");
@@ -207,10 +271,127 @@ void read_materials(Reader& top, Scene& scene) {
                                    [](double v) { return v >= 0.0 && v < 1.0; });
     if (m.strength_disorder > 0.0 && !m.tensile_strength)
       r.fail_at(r.find("strength_disorder"), "strength_disorder", "needs tensile_strength and shear_strength");
+    if (const toml::node* n = r.find("young_factor")) m.young_factor = read_distribution(r, "young_factor", *n, true);
+    if (const toml::node* n = r.find("strength_factor")) {
+      if (!m.tensile_strength) r.fail_at(n, "strength_factor", "needs tensile_strength and shear_strength");
+      m.strength_factor = read_distribution(r, "strength_factor", *n, true);
+    }
     r.finish();
     scene.materials.push_back(m);
   }
   list.finish();
+}
+
+int material_index(Reader& r, std::string_view key, const toml::node* node, const std::string& name, const Scene& scene) {
+  for (std::size_t m = 0; m < scene.materials.size(); ++m)
+    if (scene.materials[m].name == name) return static_cast<int>(m);
+  std::string names;
+  for (const auto& m : scene.materials) names += (names.empty() ? "\"" : ", \"") + m.name + "\"";
+  r.fail_at(node, key, "no material named \"" + name + "\" (there are: " + names + ")");
+}
+
+// Mean of a distribution by the midpoint rule on its inverse CDF (for the length scale; exact for tables).
+double distribution_mean(const DistributionSpec& d) {
+  const int n = 4096;
+  double sum = 0.0;
+  for (int k = 0; k < n; ++k) sum += d.sample((k + 0.5) / n);
+  return sum / n;
+}
+
+void read_packing(Reader& top, Scene& scene) {
+  Reader r(top.table("packing", true), "packing", scene.file);
+  const int dim = scene.dimension;
+  PackingSpec p;
+  // Materials: one name, or a list with number fractions.
+  if (r.has("material") && r.has("materials"))
+    r.fail_at(r.find("materials"), "materials", "give material = \"NAME\" or materials = [...] with fractions, not both");
+  if (const toml::node* list = r.find("materials")) {
+    const toml::array* a = list->as_array();
+    if (!a || a->empty()) r.fail_at(list, "materials", "expected a non-empty array of material names, got " + type_name(*list));
+    for (std::size_t k = 0; k < a->size(); ++k) {
+      const toml::node& e = *a->get(k);
+      if (!e.is_string()) r.fail_at(&e, "materials", "element " + std::to_string(k) + " is " + type_name(e) + "; expected a material name");
+      p.materials.push_back(material_index(r, "materials", &e, std::string(*e.value<std::string_view>()), scene));
+    }
+    if (const toml::node* f = r.find("fractions")) {
+      const toml::array* fa = f->as_array();
+      if (!fa || fa->size() != a->size())
+        r.fail_at(f, "fractions", "expected an array of " + std::to_string(a->size()) + " number fractions (one per material)");
+      double total = 0.0;
+      for (std::size_t k = 0; k < fa->size(); ++k) {
+        const toml::node& e = *fa->get(k);
+        if (!e.is_number() || !(*e.value<double>() >= 0.0))
+          r.fail_at(&e, "fractions", "element " + std::to_string(k) + " is " + type_name(e) + "; expected a non-negative number");
+        p.material_fractions.push_back(*e.value<double>());
+        total += p.material_fractions.back();
+      }
+      if (std::fabs(total - 1.0) > 1e-6) r.fail_at(f, "fractions", "the fractions must sum to 1, they sum to " + std::to_string(total));
+    } else if (a->size() == 1) {
+      p.material_fractions = {1.0};
+    } else {
+      r.fail_at(nullptr, "fractions", "missing; expected the number fraction of each of the " + std::to_string(a->size()) + " materials");
+    }
+  } else {
+    const std::optional<std::string> only =
+        scene.materials.size() == 1 ? std::optional<std::string>(scene.materials[0].name) : std::nullopt;
+    const std::string name = r.string("material", "the name of a [materials.NAME] table", only);
+    p.materials = {material_index(r, "material", r.find("material"), name, scene)};
+    p.material_fractions = {1.0};
+  }
+  p.file = r.string("file", "a path to a .csv or .h5 particle file", std::string());
+  double mean_radius = 0.0;
+  if (!p.file.empty()) {
+    for (const char* key : {"mode", "packing_fraction", "radius", "seed", "overlap_tolerance", "tile_particles"})
+      if (r.has(key)) r.fail_at(r.find(key), key, "applies to generated packings, not to one read from 'file'");
+    p.bonds_file = r.string("bonds", "a path to a .csv file of bonds (columns i,j)", std::string());
+    namespace fs = std::filesystem;
+    const fs::path scene_dir = fs::path(scene.file).parent_path();
+    auto resolve = [&](const std::string& f) {
+      const fs::path path(f);
+      return path.is_absolute() || scene_dir.empty() ? path.string() : (scene_dir / path).string();
+    };
+    std::vector<std::string> names;
+    for (int m : p.materials) names.push_back(scene.materials[m].name);
+    const std::string where = scene.file + ": key 'packing.file'";
+    auto set = std::make_shared<ParticleSet>(read_particle_file(resolve(p.file), dim, names, where));
+    if (!p.bonds_file.empty()) {
+      if (!set->bonds.empty())
+        r.fail_at(r.find("bonds"), "bonds", "the particle file already holds bonds; give them in one place");
+      set->bonds = read_bond_file(resolve(p.bonds_file), set->size(), scene.file + ": key 'packing.bonds'");
+    }
+    double sum = 0.0;
+    for (double x : set->radius) sum += x;
+    mean_radius = sum / static_cast<double>(set->size());
+    p.imported = set;
+  } else {
+    if (r.has("bonds")) r.fail_at(r.find("bonds"), "bonds", "applies to packings read from 'file'");
+    const std::string mode = r.string("mode", "\"dense\" or \"loose\"", std::string("dense"));
+    if (mode == "loose") p.mode = PackingSpec::Mode::loose;
+    else if (mode != "dense") r.fail_at(r.find("mode"), "mode", "expected \"dense\" or \"loose\", got \"" + mode + "\"");
+    if (p.mode == PackingSpec::Mode::loose)
+      p.packing_fraction = r.number("packing_fraction", std::string("a number in (0.2, 0.8) for a loose packing (the ") +
+                                                            (dim == 2 ? "area" : "volume") + " fraction of the solid)",
+                                    {}, [](double v) { return v > 0.2 && v < 0.8; });
+    else if (r.has("packing_fraction"))
+      r.fail_at(r.find("packing_fraction"), "packing_fraction", "applies to mode = \"loose\"; a dense packing jams at its own fraction");
+    p.radius = read_distribution(r, "radius", r.require("radius", "a positive number (m) or a distribution table"), false);
+    const double smallest = p.radius.sample(0.0), largest = p.radius.sample(1.0 - 1e-12);
+    if (largest > 20.0 * smallest)
+      r.fail_at(r.find("radius"), "radius", "the radii span a ratio of " + std::to_string(largest / smallest) +
+                                              "; at most 20 is supported (give min and max to truncate the distribution)");
+    p.seed = static_cast<std::uint64_t>(r.integer("seed", "a non-negative integer", 1, 0));
+    p.overlap_tolerance = r.number("overlap_tolerance", "a number in (0, 0.05] (largest overlap / (r_i + r_j))", 0.005,
+                                   [](double v) { return v > 0.0 && v <= 0.05; });
+    p.tile_particles = static_cast<std::size_t>(r.integer("tile_particles", "an integer >= 500", 20000, 500));
+    mean_radius = distribution_mean(p.radius);
+  }
+  p.keep_largest_cluster = r.boolean("keep_largest_cluster", true);
+  scene.lattice.spacing = 2.0 * mean_radius;
+  scene.lattice.material = p.materials[0];
+  if (dim == 2)
+    scene.lattice.thickness = r.number("thickness", "a positive number (m)", scene.lattice.spacing, positive);
+  r.finish();
+  scene.packing = std::move(p);
 }
 
 void read_lattice(Reader& top, Scene& scene) {
@@ -247,6 +428,21 @@ void read_lattice(Reader& top, Scene& scene) {
 
 void read_geometry(Reader& top, Scene& scene) {
   const int dim = scene.dimension;
+  if (!top.has("geometry") && scene.packing && scene.packing->imported) {
+    // An imported particle set needs no shape: its bounding box, grown by the largest radius.
+    const ParticleSet& set = *scene.packing->imported;
+    ShapeSpec& box = scene.shape;
+    box.kind = ShapeSpec::Kind::box;
+    double r_max = 0.0;
+    for (double r : set.radius) r_max = std::max(r_max, r);
+    box.min = box.max = set.position[0];
+    for (const Vec3& x : set.position)
+      for (int k = 0; k < dim; ++k) {
+        box.min[k] = std::min(box.min[k], x[k] - r_max);
+        box.max[k] = std::max(box.max[k], x[k] + r_max);
+      }
+    return;
+  }
   Reader r(top.table("geometry", true), "geometry", scene.file);
   scene.shape = read_shape(r, "shape", r.require("shape", "a shape table"), dim, "geometry.shape");
   if (const toml::node* sub = r.find("subtract")) {
@@ -291,8 +487,10 @@ BondLawSpec read_bond_law(Reader& r, const BondLawSpec& base) {
 
 void read_bonding(Reader& top, Scene& scene) {
   Reader r(top.table("bonding", false), "bonding", scene.file);
-  scene.bonding.cutoff =
-      r.number("cutoff", "a number in (1, 1.4) (times lattice.spacing)", 1.1, [](double v) { return v > 1.0 && v < 1.4; });
+  scene.bonding.cutoff = scene.packing
+                             ? r.number("cutoff", "a number in (1, 1.4) (times r_i + r_j)", 1.02, [](double v) { return v > 1.0 && v < 1.4; })
+                             : r.number("cutoff", "a number in (1, 1.4) (times lattice.spacing)", 1.1,
+                                        [](double v) { return v > 1.0 && v < 1.4; });
   scene.bonding.law = read_bond_law(r, BondLawSpec{});
   const toml::table& types = r.table("types", false);
   Reader list(types, "bonding.types", scene.file);
@@ -512,7 +710,12 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
     top.fail_at(top.find("dimension"), "dimension", "expected 2 or 3, got " + std::to_string(dimension));
   scene.dimension = static_cast<int>(dimension);
   read_materials(top, scene);
-  read_lattice(top, scene);
+  if (top.has("packing") == top.has("lattice"))
+    top.fail_at(nullptr, top.has("packing") ? "packing" : "lattice",
+                top.has("packing") ? "give [lattice] or [packing], not both"
+                                   : "missing; expected a [lattice] table (a regular lattice) or a [packing] table (a random packing or a particle file)");
+  if (top.has("packing")) read_packing(top, scene);
+  else read_lattice(top, scene);
   read_geometry(top, scene);
   read_bonding(top, scene);
   read_fracture(top, scene);

@@ -56,12 +56,34 @@ void evaluate_bond_range(const Particles<D>& p, const Bonds<D>& b, const Law& la
   }
 }
 
+// The same with each bond's own beam parameters (random packings, per-particle stiffness): law[k].
+template <int D>
+void evaluate_bond_range_per_bond(const Particles<D>& p, const Bonds<D>& b, const std::vector<Beam>& law,
+                                  std::size_t begin, std::size_t end, BondWork<D>& work) {
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = begin; k < end; ++k) {
+    if (!b.alive[k]) {
+      work.result[k] = BondResult<D>{};
+      continue;
+    }
+    const auto i = b.i[k], j = b.j[k];
+    work.result[k] = law[k].evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
+                                     b.rest_length[k]);
+  }
+}
+
+// per_bond_law: empty, or one Beam per bond that replaces its (beam) type's parameters.
 template <int D>
 void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const std::vector<BondType>& types,
-                    const std::vector<BondTypeRange>& ranges, BondWork<D>& work) {
+                    const std::vector<BondTypeRange>& ranges, BondWork<D>& work,
+                    const std::vector<Beam>& per_bond_law = {}) {
   work.result.resize(b.size());
-  for (const BondTypeRange& r : ranges)
-    types[r.type].with_law([&](const auto& law) { evaluate_bond_range(p, b, law, r.begin, r.end, work); });
+  for (const BondTypeRange& r : ranges) {
+    if (!per_bond_law.empty() && types[r.type].is_beam())
+      evaluate_bond_range_per_bond(p, b, per_bond_law, r.begin, r.end, work);
+    else
+      types[r.type].with_law([&](const auto& law) { evaluate_bond_range(p, b, law, r.begin, r.end, work); });
+  }
 }
 
 // force[a] and torque[a] = sum of a's bond results, for the particles [0, n_particles).

@@ -38,7 +38,11 @@ MemoryReport memory_of(const Simulation<D>& sim) {
   const double m = static_cast<double>(sim.bonds().size());
   MemoryReport r;
   r.particle_bytes = n * Particles<D>::bytes_per_particle();
-  r.bond_bytes = m * Bonds<D>::bytes_per_bond();
+  const Body<D>& body = sim.body();
+  r.bond_bytes = m * Bonds<D>::bytes_per_bond() +
+                 static_cast<double>(body.bond_law.size() * sizeof(Beam) + body.bond_section.size() * sizeof(StressSection) +
+                                     body.bond_strength.size() * sizeof(BondStrength) +
+                                     body.bonds.strength_factor.size() * sizeof(double));
   r.adjacency_bytes = (n + 1) * sizeof(std::size_t) + 2.0 * m * (sizeof(std::int32_t) + sizeof(std::uint8_t));
   r.work_bytes = m * sizeof(BondResult<D>);
   r.other_bytes = n * sizeof(std::uint8_t);  // motion rule
@@ -282,6 +286,37 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   return 0;
 }
 
+// Packing fraction, coordination and size distributions of a random packing or an imported set.
+void report_packing(const Scene& scene, const PackingReport& r, std::ostream& out) {
+  const int D = scene.dimension;
+  out << "packing      fraction " << r.packing_fraction << " (" << (D == 2 ? "area" : "volume") << ", bulk";
+  if (r.generated) {
+    out << "; jammed tile " << r.periodic_fraction << " with " << r.tile_particles << " particles";
+    if (r.tiles > 1) out << ", repeated " << r.tiles << " times";
+    out << ", " << r.sweeps << " sweeps, " << human_seconds(r.generation_seconds);
+  }
+  out << "); largest overlap " << 100.0 * r.max_overlap << " % of r_i + r_j\n";
+  if (r.removed_diluted + r.removed_unconnected > 0)
+    out << "             removed " << r.removed_diluted << " particles to dilute, " << r.removed_unconnected
+        << " not bonded to the largest cluster\n";
+  out << "coordination mean " << r.mean_coordination_interior << " in the bulk (" << r.interior_particles << " particles at least 2 largest diameters inside), "
+      << r.mean_coordination << " overall; bulk histogram";
+  std::size_t total = 0;
+  for (std::size_t c : r.coordination_histogram) total += c;
+  for (std::size_t z = 0; z < r.coordination_histogram.size(); ++z)
+    if (r.coordination_histogram[z] > 0)
+      out << " " << z << ":" << std::setprecision(3) << 100.0 * double(r.coordination_histogram[z]) / double(total) << "%";
+  out << std::setprecision(6) << "\n";
+  out << "radii        min " << r.radius_min << ", p10 " << r.radius_percentiles[0] << ", p25 " << r.radius_percentiles[1]
+      << ", median " << r.radius_percentiles[2] << ", p75 " << r.radius_percentiles[3] << ", p90 " << r.radius_percentiles[4]
+      << ", max " << r.radius_max << ", mean " << r.radius_mean << " m\n";
+  out << "calibration  affine: E = E_b x " << r.bond_sum << " (the bonds' (1/V) sum l^2 (A/l) w(k_s/k_n))";
+  for (std::size_t m = 0; m < scene.materials.size(); ++m)
+    out << "; E_b(" << scene.materials[m].name << ") = " << r.bond_modulus[m] << " Pa";
+  out << "\n             the built body's affine E = " << r.affine_young
+      << " Pa (with its per-particle factors); relaxed random networks come out softer (docs/models/random-packing.md)\n";
+}
+
 template <int D>
 int check_dimension(const Scene& scene, std::ostream& out) {
   const auto t0 = Clock::now();
@@ -294,10 +329,19 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   const std::size_t m = sim.bonds().size();
   static const char* lattice_names[] = {"triangular", "fcc", "simple_cubic"};
   out << std::setprecision(6);
-  out << "scene        " << scene.file << " (" << D << "D, " << lattice_names[int(scene.lattice.type)] << " lattice, spacing "
-      << scene.lattice.spacing << " m)\n";
+  if (scene.packing) {
+    const PackingReport& r = *body.packing;
+    out << "scene        " << scene.file << " (" << D << "D, "
+        << (r.generated ? (scene.packing->mode == PackingSpec::Mode::dense ? "random dense packing" : "random loose packing")
+                        : "particles from " + scene.packing->file)
+        << ", mean diameter " << 2.0 * r.radius_mean << " m)\n";
+  } else {
+    out << "scene        " << scene.file << " (" << D << "D, " << lattice_names[int(scene.lattice.type)] << " lattice, spacing "
+        << scene.lattice.spacing << " m)\n";
+  }
   out << "particles    " << n << "\n";
   out << "bonds        " << m << " (mean coordination " << (n ? 2.0 * double(m) / double(n) : 0.0) << ")\n";
+  if (scene.packing) report_packing(scene, *body.packing, out);
   for (std::size_t g = 0; g < scene.groups.size(); ++g) {
     static const char* kinds[] = {"fixed", "prescribed velocity", "applied force", "initial velocity"};
     out << "group        " << scene.groups[g].name << ": " << body.group_size[g] << " particles, "
@@ -306,7 +350,8 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   const MaterialSpec& mat = scene.materials[scene.lattice.material];
   for (const BondCalibration& cal : body.calibration) {
     const Beam& beam = cal.type.beam;
-    out << "bond type    " << cal.type.name << ": " << law_name(cal.type.kind) << ", k_n = " << beam.k_n << " N/m";
+    out << "bond type    " << cal.type.name << ": " << law_name(cal.type.kind) << (scene.packing ? ", mean k_n = " : ", k_n = ")
+        << beam.k_n << " N/m";
     if (cal.type.kind == BondLawKind::lennard_jones) {
       out << ", epsilon = " << cal.type.lj.epsilon << " J";
     } else {
@@ -315,6 +360,7 @@ int check_dimension(const Scene& scene, std::ostream& out) {
       if (D == 3) out << ", k_twist = " << beam.k_twist << " N m/rad";
     }
     out << " (k_s/k_n = " << cal.alpha << ")\n";
+    if (scene.packing) continue;
     if (cal.beam_young > 0.0) {
       out << "             beam: E_b = " << cal.beam_young << " Pa, section size " << cal.section_size;
       if (cal.phi > 0.0) out << ", Phi = " << cal.phi;

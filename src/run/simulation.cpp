@@ -22,12 +22,14 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), bod
   adjacency_.build(body_.particles, body_.bonds);
   type_ranges_ = bond_type_ranges(body_.bonds);
   for (const BondType& t : body_.bond_types) fracture_enabled_ = fracture_enabled_ || t.strength.breakable();
+  for (const BondStrength& s : body_.bond_strength) fracture_enabled_ = fracture_enabled_ || s.breakable();
   for (const MaterialSpec& m : scene_.materials) {
     damping_of_material_.push_back(m.damping);
     density_of_material_.push_back(m.density);
   }
-  if (const MaterialSpec& m = scene_.materials[scene_.lattice.material]; m.tensile_strength)
-    particle_strength_ = {*m.tensile_strength, *m.shear_strength};
+  for (const MaterialSpec& m : scene_.materials)
+    particle_strength_of_material_.push_back(m.tensile_strength ? BondStrength{*m.tensile_strength, *m.shear_strength}
+                                                                : BondStrength{});
 
   const Particles<D>& p = body_.particles;
   motion_rule_.assign(p.size(), kFreeParticle);
@@ -45,7 +47,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), bod
   prescribed_velocity_.resize(prescribed_group_.size());
   for (std::size_t k = 0; k < body_.bonds.size(); ++k) {
     const double strain_length = 1e-9 * body_.bonds.rest_length[k];
-    const double k_n = body_.bond_types[body_.bonds.type[k]].stiffness(body_.bonds.rest_length[k]).axial;
+    const double k_n = body_.stiffness_of(k).axial;
     ledger_.energy_floor += 0.5 * k_n * strain_length * strain_length;
   }
   for (std::size_t g = 0; g < scene_.groups.size(); ++g) {
@@ -82,7 +84,14 @@ void Simulation<D>::setup_contacts() {
       if (body_.bond_types.empty() || body_.bonds.size() == 0)
         throw InputError(scene_.file + ": key 'contacts.stiffness': the default is the bonds' k_n, and this body has "
                                        "no bonds; give the stiffness in N/m");
-      law.stiffness = body_.bond_types[0].beam.k_n;
+      if (body_.bond_law.empty()) {
+        law.stiffness = body_.bond_types[0].beam.k_n;
+      } else {
+        // Bonds differ: their mean k_n.
+        double sum = 0.0;
+        for (const Beam& b : body_.bond_law) sum += b.k_n;
+        law.stiffness = sum / static_cast<double>(body_.bond_law.size());
+      }
     }
     law.wall_stiffness = law.stiffness;
   } else {
@@ -95,7 +104,7 @@ void Simulation<D>::setup_contacts() {
   law.rolling_friction = spec.rolling_friction;
   law.tangential_ratio =
       spec.tangential_ratio ? *spec.tangential_ratio : 2.0 * (1.0 - material.poisson) / (2.0 - material.poisson);
-  contact_skin_ = spec.skin * scene_.lattice.spacing;
+  contact_skin_ = spec.skin * body_.length_scale;
   for (const WallSpec& w : scene_.walls) {
     Wall<D> wall;
     for (int c = 0; c < D; ++c) {
@@ -126,7 +135,7 @@ std::size_t Simulation<D>::live_bonds() const {
 
 template <int D>
 double Simulation<D>::compute_bond_forces(bool need_energy) {
-  evaluate_bonds(body_.particles, body_.bonds, body_.bond_types, type_ranges_, work_);
+  evaluate_bonds(body_.particles, body_.bonds, body_.bond_types, type_ranges_, work_, body_.bond_law);
   gather_bond_forces(body_.particles, adjacency_, work_, body_.particles.n_owned);
   return need_energy ? total_bond_energy(work_) : 0.0;
 }
@@ -148,9 +157,8 @@ void Simulation<D>::find_breaking_bonds() {
   breaking_.clear();
   for (std::size_t k = 0; k < b.size(); ++k) {
     if (!breaks_now_[k]) continue;
-    const BondType& type = body_.bond_types[b.type[k]];
     const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
-    record_break(k, bond_stress(work_.result[k], (1.0 / norm(d)) * d, type.stress_section), type.strength);
+    record_break(k, bond_stress(work_.result[k], (1.0 / norm(d)) * d, body_.section_of(k)), body_.strength_of(k));
   }
 }
 
@@ -158,11 +166,11 @@ template <int D>
 double Simulation<D>::bond_failure_measure(std::size_t k) const {
   const Particles<D>& p = body_.particles;
   const Bonds<D>& b = body_.bonds;
-  const BondType& type = body_.bond_types[b.type[k]];
-  if (!b.alive[k] || !type.strength.breakable()) return 0.0;
+  const BondStrength& strength = body_.strength_of(k);
+  if (!b.alive[k] || !strength.breakable()) return 0.0;
   const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
-  const BondStress stress = bond_stress(work_.result[k], (1.0 / norm(d)) * d, type.stress_section);
-  return failure_measure(stress, type.strength, b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
+  const BondStress stress = bond_stress(work_.result[k], (1.0 / norm(d)) * d, body_.section_of(k));
+  return failure_measure(stress, strength, b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
 }
 
 template <int D>
@@ -175,13 +183,13 @@ template <int D>
 void Simulation<D>::find_breaking_bonds_by_particle() {
   const Particles<D>& p = body_.particles;
   compute_particle_stresses();
-  const BondStrength strength = particle_strength_;
   particle_pick_.assign(p.n_owned, -1);
   // A failing particle gives up the bond that is nearest its own failure (the largest bond measure).
 #pragma omp parallel for schedule(static)
   for (std::size_t a = 0; a < p.n_owned; ++a) {
     const double factor = body_.particle_strength_factor.empty() ? 1.0 : body_.particle_strength_factor[a];
-    if (failure_measure(invariant_stress<D>(particle_stress_[a]), strength, factor) < 1.0) continue;
+    const BondStrength& strength = particle_strength_of_material_[p.material[a]];
+    if (!strength.breakable() || failure_measure(invariant_stress<D>(particle_stress_[a]), strength, factor) < 1.0) continue;
     double worst = -1.0;
     for (std::size_t e = adjacency_.offset[a]; e < adjacency_.offset[a + 1]; ++e) {
       const auto k = static_cast<std::size_t>(adjacency_.bond[e]);
@@ -201,7 +209,7 @@ void Simulation<D>::find_breaking_bonds_by_particle() {
     const auto k = static_cast<std::size_t>(particle_pick_[a]);
     if (breaks_now_[k]) continue;
     breaks_now_[k] = 1;
-    record_break(k, invariant_stress<D>(particle_stress_[a]), strength);
+    record_break(k, invariant_stress<D>(particle_stress_[a]), particle_strength_of_material_[p.material[a]]);
   }
 }
 
@@ -237,10 +245,12 @@ void Simulation<D>::break_bond(std::size_t k) {
                          angular_dot(r.torque_j, p.angular_velocity[j]);
     broken_energy_ += r.energy - 0.5 * dt_ * power;
   } else {
-    broken_energy_ += body_.bond_types[b.type[k]].with_law([&](const auto& law) {
-      return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
-                          b.rest_length[k]).energy;
-    });
+    auto energy = [&](const auto& law) {
+      return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k], b.rest_length[k])
+          .energy;
+    };
+    const BondType& type = body_.bond_types[b.type[k]];
+    broken_energy_ += !body_.bond_law.empty() && type.is_beam() ? energy(body_.bond_law[k]) : type.with_law(energy);
   }
   b.alive[k] = 0;
 }
@@ -355,7 +365,7 @@ double Simulation<D>::gershgorin_omega2(bool translation, bool rotation) const {
       const std::int32_t k = adjacency_.bond[s];
       if (!b.alive[k]) continue;
       const std::int32_t q = adjacency_.is_end_j[s] ? b.i[k] : b.j[k];
-      const BondStiffness ks = body_.bond_types[b.type[k]].stiffness(b.rest_length[k]);
+      const BondStiffness ks = body_.stiffness_of(k);
       const double partner_free = motion_rule_[q] == kFreeParticle ? 1.0 : 0.0;
       const double m = p.mass[a], I = p.inertia[a], mq = p.mass[q], Iq = p.inertia[q];
       const double translational = std::max(ks.axial, ks.shear);
@@ -386,7 +396,7 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
   const std::vector<Orientation<D>> q0 = p.orientation;
   std::vector<Vec<D>> f_plus(p.n_owned);
   std::vector<AngularVector<D>> t_plus(p.n_owned);
-  const double spacing = scene_.lattice.spacing;
+  const double spacing = body_.length_scale;
 
   // y = M^-1/2 K M^-1/2 v by a central difference of the bond forces.
   auto apply = [&](const std::vector<double>& v, std::vector<double>& y) {

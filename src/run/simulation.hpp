@@ -165,7 +165,7 @@ class Simulation {
   std::vector<AppliedForce<D>> applied_;
   bool fracture_enabled_ = false;
   std::vector<std::uint8_t> breaks_now_;  // per bond, this step
-  BondStrength particle_strength_;       // the material's sigma0, tau0 (particle-averaged criterion)
+  std::vector<BondStrength> particle_strength_of_material_;  // sigma0, tau0 (particle-averaged criterion)
   std::vector<StressTensor<D>> particle_stress_;
   std::vector<std::int64_t> particle_pick_;  // per particle: the bond it gives up this step, or -1
   std::vector<std::size_t> breaking_;

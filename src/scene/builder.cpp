@@ -8,6 +8,8 @@
 #include <Random123/philox.h>
 #include <Random123/uniform.hpp>
 
+#include "scene/packing.hpp"
+
 namespace numfrac {
 namespace {
 
@@ -142,7 +144,9 @@ SiteProperties lattice_site(const Scene& scene, const MaterialSpec& material) {
 
 template <int D>
 Body<D> build_body(const Scene& scene) {
+  if (scene.packing) return build_packed_body<D>(scene);
   Body<D> body;
+  body.length_scale = scene.lattice.spacing;
   const std::vector<Vec3> sites = lattice_sites(scene);
   if (sites.empty())
     throw InputError(scene.file + ": key 'geometry.shape': the shape holds no lattice site (is lattice.spacing larger "
@@ -227,10 +231,42 @@ Body<D> build_body(const Scene& scene) {
         body.bonds.strength_factor.push_back(
             1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[b]));
     }
+  if (material.has_particle_factors()) {
+    // Per-particle factors: a bond's stiffness scales with the series mean of its ends' Young's factors, its
+    // strengths with the smaller of their strength factors. All of a beam's stiffnesses scale with E.
+    std::vector<double> young(p.n_owned), strength(p.n_owned);
+    for (std::size_t a = 0; a < p.n_owned; ++a) {
+      young[a] = material.young_factor.sample(packing_uniform(scene.fracture.seed, a, 51));
+      strength[a] = material.strength_factor.sample(packing_uniform(scene.fracture.seed, a, 52));
+    }
+    for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+      const BondType& type = body.bond_types[body.bonds.type[k]];
+      if (!type.is_beam())
+        throw InputError(scene.file + ": key 'materials." + material.name + ".young_factor': lennard_jones bonds take no "
+                                      "per-particle factors; use a beam law");
+      const auto a = body.bonds.i[k], b = body.bonds.j[k];
+      const double h = 2.0 * young[a] * young[b] / (young[a] + young[b]);
+      Beam beam = type.beam;
+      beam.k_n *= h;
+      beam.k_bend *= h;
+      beam.k_bend_cross *= h;
+      beam.k_twist *= h;
+      body.bond_law.push_back(beam);
+      body.bond_section.push_back(type.stress_section);
+      BondStrength s = type.strength;
+      s.tensile *= std::min(strength[a], strength[b]);
+      s.shear *= std::min(strength[a], strength[b]);
+      body.bond_strength.push_back(s);
+    }
+    if (!material.tensile_strength) body.bond_strength.clear();
+    if (scene.fracture.criterion == FractureSpec::Criterion::particle && !material.strength_factor.is_constant())
+      body.particle_strength_factor = strength;
+  }
   if (disorder > 0.0 && scene.fracture.criterion == FractureSpec::Criterion::particle) {
     // Counter (gid, gid): never a bond's (its two ends differ), so particle and bond draws are independent.
+    if (body.particle_strength_factor.empty()) body.particle_strength_factor.assign(p.n_owned, 1.0);
     for (std::size_t a = 0; a < p.n_owned; ++a)
-      body.particle_strength_factor.push_back(1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[a]));
+      body.particle_strength_factor[a] *= 1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[a]);
   }
   return body;
 }

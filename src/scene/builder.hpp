@@ -2,6 +2,8 @@
 // bond-law parameters from the material calibration.
 #pragma once
 
+#include <array>
+#include <optional>
 #include <vector>
 
 #include "model/bonds.hpp"
@@ -10,6 +12,26 @@
 #include "scene/scene.hpp"
 
 namespace numfrac {
+
+// What a random packing or an imported particle set became (for `numfrac check` and the tests).
+struct PackingReport {
+  bool generated = false;
+  double packing_fraction = 0.0;       // of the solid in the bulk (area fraction in 2D)
+  double periodic_fraction = 0.0;      // generated: the jammed periodic tile's, before dilution
+  double max_overlap = 0.0;            // largest overlap / (r_i + r_j) among bonded or touching pairs
+  std::size_t tile_particles = 0, tiles = 1;
+  long sweeps = 0;
+  double generation_seconds = 0.0;
+  std::size_t removed_diluted = 0, removed_unconnected = 0;
+  std::size_t interior_particles = 0;  // used for the bulk statistics and the calibration
+  std::vector<std::size_t> coordination_histogram;  // interior particles with 0, 1, 2, ... bonds
+  double mean_coordination_interior = 0.0, mean_coordination = 0.0;
+  double radius_min = 0.0, radius_mean = 0.0, radius_max = 0.0;
+  std::array<double, 5> radius_percentiles{};  // 10, 25, 50, 75, 90 %
+  double bond_sum = 0.0;               // S = (1/V) sum l^2 (A/l) w(alpha): E = E_b S (affine)
+  std::vector<double> bond_modulus;    // Pa, E_b of each scene material
+  double affine_young = 0.0, affine_poisson = 0.0;  // of the built body, with its factors (first material's nu)
+};
 
 template <int D>
 struct Body {
@@ -20,12 +42,35 @@ struct Body {
   std::vector<std::size_t> group_size;            // particles per scene group
   // Strength factor of each particle for the particle-averaged criterion (disorder); empty = 1.
   std::vector<double> particle_strength_factor;
+  // Per-bond parameters, where bonds differ within a type (random packings: radii and lengths differ;
+  // per-particle stiffness or strength factors). Empty = the type's. Indexed like the bonds.
+  std::vector<Beam> bond_law;
+  std::vector<StressSection> bond_section;
+  std::vector<BondStrength> bond_strength;
+  std::optional<PackingReport> packing;  // what the packing generator or import made
+  double length_scale = 0.0;             // m: lattice spacing, or the mean particle diameter
+
+  const Beam& beam_of(std::size_t k) const { return bond_law.empty() ? bond_types[bonds.type[k]].beam : bond_law[k]; }
+  BondStiffness stiffness_of(std::size_t k) const {
+    return bond_law.empty() || !bond_types[bonds.type[k]].is_beam() ? bond_types[bonds.type[k]].stiffness(bonds.rest_length[k])
+                                                                     : bond_law[k].stiffness(bonds.rest_length[k]);
+  }
+  const StressSection& section_of(std::size_t k) const {
+    return bond_section.empty() ? bond_types[bonds.type[k]].stress_section : bond_section[k];
+  }
+  const BondStrength& strength_of(std::size_t k) const {
+    return bond_strength.empty() ? bond_types[bonds.type[k]].strength : bond_strength[k];
+  }
 };
 
 // Throws InputError for scenes that make no particles, groups that select none, and materials the lattice
 // cannot represent.
 template <int D>
 Body<D> build_body(const Scene& scene);
+
+// The part of build_body for scenes with a [packing] (src/scene/packed_body.cpp).
+template <int D>
+Body<D> build_packed_body(const Scene& scene);
 
 // Particle mass, inertia and radius for a lattice site: mass = density * the lattice's volume per site
 // (so the body has the material's density), radius = spacing / 2.

@@ -7,11 +7,15 @@
 #include <string>
 #include <vector>
 
+#include <memory>
+
 #include "model/errors.hpp"
 #include "model/lattice.hpp"
 #include "model/vec.hpp"
 #include "physics/bond_type.hpp"
 #include "physics/contact.hpp"
+#include "scene/distribution.hpp"
+#include "scene/packing.hpp"
 
 namespace numfrac {
 
@@ -25,6 +29,12 @@ struct MaterialSpec {
   std::optional<double> tensile_strength;  // sigma0, Pa
   std::optional<double> shear_strength;    // tau0, Pa
   double strength_disorder = 0.0;          // per-bond strength factor uniform in [1 - w, 1 + w], w < 1
+  // Per-particle factors (random packings and lattices): a particle's Young's modulus and strengths are the
+  // material's times a draw from these (constant 1 = none). A bond takes the series (harmonic) mean of its
+  // ends' stiffness factors and the smaller of their strength factors.
+  DistributionSpec young_factor;
+  DistributionSpec strength_factor;
+  bool has_particle_factors() const { return !young_factor.is_constant() || !strength_factor.is_constant(); }
 };
 
 // A solid region: box, sphere (3D) / disc (2D), cylinder (3D, finite, between two axis points).
@@ -48,6 +58,27 @@ struct LatticeSpec {
   double thickness = 0.0;    // 2D only: out-of-plane thickness of the plate, m (default: spacing)
 };
 
+// A random packing of discs/spheres instead of a lattice ([packing]; docs/models/random-packing.md), or a
+// particle set read from a file. When a scene has one, LatticeSpec keeps the parts that still apply:
+// spacing = the mean particle diameter (the length scale of skins and tolerances), material = the first of
+// `materials`, thickness = the 2D thickness.
+struct PackingSpec {
+  enum class Mode { dense, loose };
+  Mode mode = Mode::dense;
+  std::optional<double> packing_fraction;  // loose: the target (area fraction in 2D)
+  DistributionSpec radius;                 // m
+  std::vector<int> materials;              // indices into Scene::materials
+  std::vector<double> material_fractions;  // number fractions, sum 1
+  std::uint64_t seed = 1;
+  double overlap_tolerance = 0.005;  // largest overlap / (r_i + r_j) a generated packing keeps
+  std::size_t tile_particles = 20000;  // larger bodies repeat a periodic tile of about this many particles
+  bool keep_largest_cluster = true;    // drop particles not bonded to the largest cluster (rattlers, islands)
+  // Import: particles (and optionally bonds) from a CSV or HDF5 file, read with the scene.
+  std::string file;
+  std::string bonds_file;
+  std::shared_ptr<const ParticleSet> imported;
+};
+
 // A bond law and, for beams, its cross-section. Without section_size the section is sized so that the
 // lattice reproduces the material's Poisson ratio; with it, the section is given and nu follows from it.
 struct BondLawSpec {
@@ -66,7 +97,8 @@ struct BondTypeSpec {
 };
 
 struct BondingSpec {
-  double cutoff = 1.1;  // bond every pair closer than cutoff * spacing
+  // Bond every pair closer than cutoff * spacing (lattice) or cutoff * (r_i + r_j) (packing).
+  double cutoff = 1.1;
   BondLawSpec law;      // the default type
   std::vector<BondTypeSpec> types;
 };
@@ -134,6 +166,7 @@ struct Scene {
   int dimension = 3;
   std::vector<MaterialSpec> materials;
   LatticeSpec lattice;
+  std::optional<PackingSpec> packing;  // set: particles from a random packing or a file, not the lattice
   ShapeSpec shape;
   std::vector<ShapeSpec> subtract;  // notches and holes: removed from shape
   BondingSpec bonding;

@@ -1,0 +1,636 @@
+// Builder for random packings and imported particle sets (docs/models/random-packing.md): particles from the
+// generator or the file, bonds by the proximity rule |x_i - x_j| < cutoff (r_i + r_j) (or the file's bonds), and
+// per-bond law parameters from the affine calibration of a disordered network.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+
+#include "scene/builder.hpp"
+#include "scene/packing.hpp"
+
+namespace numfrac {
+namespace {
+
+template <int D>
+double volume_of(double r, double thickness) {
+  return D == 2 ? M_PI * r * r * thickness : 4.0 / 3.0 * M_PI * r * r * r;
+}
+
+std::string number(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+struct Candidate {
+  ParticleSet set;
+  double bulk_fraction = 0.0;  // generated: the periodic tile's fraction; imported: estimated below
+  PackingReport report;
+};
+
+// Is x at least `margin` inside the shape and away from every subtracted shape (along the coordinate axes)?
+bool interior_point(const Scene& scene, const Vec3& x, double margin) {
+  for (int k = 0; k < scene.dimension; ++k)
+    for (double sign : {-1.0, 1.0}) {
+      Vec3 y = x;
+      y[k] += sign * margin;
+      if (!scene.shape.contains(y)) return false;
+      for (const ShapeSpec& s : scene.subtract)
+        if (s.contains(y)) return false;
+    }
+  return true;
+}
+
+// A jammed periodic tile, repeated over the shape's bounding box and cut to the shape by particle centres.
+Candidate generate(const Scene& scene) {
+  const PackingSpec& spec = *scene.packing;
+  const int dims = scene.dimension;
+  const auto t0 = std::chrono::steady_clock::now();
+  Vec3 lo, hi;
+  scene.shape.bounding_box(lo, hi);
+  Vec3 extent{};
+  for (int k = 0; k < dims; ++k) extent[k] = hi[k] - lo[k];
+  // Radii are drawn in index order until their volume fills the tile at the expected jammed fraction.
+  const double expected = dims == 2 ? 0.84 : 0.64;
+  double mean_volume = 0.0;
+  const int probe = 4096;
+  double r_largest = 0.0;
+  for (int k = 0; k < probe; ++k) {
+    const double r = spec.radius.sample((k + 0.5) / probe);
+    r_largest = std::max(r_largest, r);
+    mean_volume += (dims == 2 ? M_PI * r * r : 4.0 / 3.0 * M_PI * r * r * r) / probe;
+  }
+  double box_volume = 1.0;
+  for (int k = 0; k < dims; ++k) box_volume *= extent[k];
+  const double body_particles = expected * box_volume / mean_volume;
+  // Tile edges: the bounding box when the body is small; else edges shrunk towards a cube of tile_particles,
+  // never below 5 largest diameters (the periodic cell list needs 3 cells of the reach).
+  Vec3 tile = extent;
+  const double minimum_edge = 10.0 * r_largest;
+  if (body_particles > static_cast<double>(spec.tile_particles)) {
+    const double tile_volume = static_cast<double>(spec.tile_particles) * mean_volume / expected;
+    double lo_edge = 0.0, hi_edge = 0.0;
+    for (int k = 0; k < dims; ++k) hi_edge = std::max(hi_edge, extent[k]);
+    for (int it = 0; it < 60; ++it) {  // edge c such that prod min(extent_k, c) = tile_volume
+      const double c = 0.5 * (lo_edge + hi_edge);
+      double v = 1.0;
+      for (int k = 0; k < dims; ++k) v *= std::min(extent[k], c);
+      (v < tile_volume ? lo_edge : hi_edge) = c;
+    }
+    for (int k = 0; k < dims; ++k) tile[k] = std::min(extent[k], hi_edge);
+  }
+  for (int k = 0; k < dims; ++k) tile[k] = std::max(tile[k] * 1.02, minimum_edge);  // jammed tiles come out a little small
+  double tile_volume = 1.0;
+  for (int k = 0; k < dims; ++k) tile_volume *= tile[k];
+  std::vector<double> radii;
+  double filled = 0.0;
+  for (std::uint64_t k = 0; filled < expected * tile_volume; ++k) {
+    const double r = spec.radius.sample(packing_uniform(spec.seed, k, 1));
+    radii.push_back(r);
+    filled += dims == 2 ? M_PI * r * r : 4.0 / 3.0 * M_PI * r * r * r;
+    if (radii.size() > 50'000'000)
+      throw InputError(scene.file + ": key 'packing.tile_particles': the tile would hold more than 5e7 particles");
+  }
+  JammingOptions options;
+  options.seed = spec.seed;
+  options.overlap_tolerance = spec.overlap_tolerance;
+  options.growth_tolerance = spec.overlap_tolerance;
+  options.momentum = 0.8;
+  const PeriodicPacking tile_packing = jam_periodic(dims, radii, tile, options);
+
+  Candidate c;
+  c.bulk_fraction = tile_packing.packing_fraction;
+  c.set.dimension = dims;
+  std::array<long, 3> images{1, 1, 1};
+  for (int k = 0; k < dims; ++k) images[k] = static_cast<long>(std::ceil(extent[k] / tile_packing.box[k] - 1e-12));
+  const double tol = 1e-9 * r_largest;
+  for (long iz = 0; iz < images[2]; ++iz)
+    for (long iy = 0; iy < images[1]; ++iy)
+      for (long ix = 0; ix < images[0]; ++ix)
+        for (std::size_t a = 0; a < tile_packing.position.size(); ++a) {
+          Vec3 x{};
+          const long image[3] = {ix, iy, iz};
+          for (int k = 0; k < dims; ++k) x[k] = lo[k] + tile_packing.position[a][k] + image[k] * tile_packing.box[k];
+          bool inside = scene.shape.contains(x, tol);
+          for (const ShapeSpec& s : scene.subtract) inside = inside && !s.contains(x, tol);
+          if (!inside) continue;
+          c.set.position.push_back(x);
+          c.set.radius.push_back(tile_packing.radius[a]);
+        }
+  c.report.generated = true;
+  c.report.periodic_fraction = tile_packing.packing_fraction;
+  c.report.max_overlap = tile_packing.max_overlap;
+  c.report.tile_particles = tile_packing.position.size();
+  c.report.tiles = static_cast<std::size_t>(images[0] * images[1] * images[2]);
+  c.report.sweeps = tile_packing.sweeps;
+  c.report.generation_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (c.set.size() == 0)
+    throw InputError(scene.file + ": key 'geometry.shape': the shape holds no particle centre of the packing (are the "
+                                  "radii larger than the shape?)");
+  // Spatial order (cells of two largest diameters, x fastest): neighbours near in memory.
+  std::vector<std::size_t> order(c.set.size());
+  std::iota(order.begin(), order.end(), 0);
+  const double cell = 4.0 * r_largest;
+  auto key = [&](std::size_t a) {
+    std::array<long, 3> q{0, 0, 0};
+    for (int k = 0; k < dims; ++k) q[k] = static_cast<long>(std::floor((c.set.position[a][k] - lo[k]) / cell));
+    return q[2] * 1'000'000'000'000L + q[1] * 1'000'000L + q[0];
+  };
+  std::vector<long> keys(c.set.size());
+  for (std::size_t a = 0; a < keys.size(); ++a) keys[a] = key(a);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return keys[a] < keys[b]; });
+  ParticleSet sorted;
+  sorted.dimension = dims;
+  for (std::size_t a : order) {
+    sorted.position.push_back(c.set.position[a]);
+    sorted.radius.push_back(c.set.radius[a]);
+  }
+  c.set = std::move(sorted);
+  return c;
+}
+
+// Union-find over the live particles and pairs: the largest connected cluster (ties: the lowest index).
+std::vector<std::uint8_t> largest_cluster(std::size_t n, const std::vector<std::uint8_t>& alive,
+                                          const std::vector<std::pair<std::int32_t, std::int32_t>>& pairs) {
+  std::vector<std::int32_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](std::int32_t a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
+  for (const auto& [a, b] : pairs)
+    if (alive[a] && alive[b]) {
+      const std::int32_t ra = find(a), rb = find(b);
+      if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
+    }
+  std::vector<std::size_t> size(n, 0);
+  for (std::size_t a = 0; a < n; ++a)
+    if (alive[a]) ++size[find(static_cast<std::int32_t>(a))];
+  const std::size_t best = static_cast<std::size_t>(std::max_element(size.begin(), size.end()) - size.begin());
+  std::vector<std::uint8_t> keep(n, 0);
+  for (std::size_t a = 0; a < n; ++a) keep[a] = alive[a] && static_cast<std::size_t>(find(static_cast<std::int32_t>(a))) == best;
+  return keep;
+}
+
+// Bond geometry of one pair for its law: k_n per unit bond modulus (A/l, m), the node-rotation ratio rho =
+// I/(A l^2), the Timoshenko Phi, k_s/k_n, and the section that turns loads into stresses.
+struct BondGeometry {
+  double stretch_per_modulus = 0.0;
+  double rho = 0.0, phi = 0.0, alpha = 0.0;
+  double torsion_over_bending = 2.0;  // J / I of the section
+  StressSection section;
+};
+
+template <int D>
+BondGeometry bond_geometry(const BondLawSpec& law, double alpha_target, double length, double r_i, double r_j,
+                           double thickness, const std::string& where) {
+  BondGeometry g;
+  const double r_bar = 2.0 * r_i * r_j / (r_i + r_j);  // harmonic mean: the smaller particle dominates
+  // The bond's "strip": a circle of radius r_bar (3D) or a 2 r_bar wide strip of the plate (2D).
+  const double area = D == 2 ? 2.0 * r_bar * thickness : M_PI * r_bar * r_bar;
+  g.stretch_per_modulus = area / length;
+  const bool own_section = law.law == BondLawKind::euler_bernoulli || law.law == BondLawKind::timoshenko;
+  if (!own_section) {
+    g.alpha = law.law == BondLawKind::lennard_jones ? 0.0 : alpha_target;
+    g.rho = g.alpha / 12.0;
+    if (D == 2) g.section = {area, thickness * std::pow(2.0 * r_bar, 3) / 12.0, 0.0, r_bar};
+    else g.section = {area, M_PI * std::pow(r_bar, 4) / 4.0, M_PI * std::pow(r_bar, 4) / 2.0, r_bar};
+    return g;
+  }
+  const bool timoshenko = law.law == BondLawKind::timoshenko;
+  const BeamSection unit = BeamSection::of(law.section, 1.0, 1.0, law.beam_poisson);
+  const double phi_per_rho = timoshenko ? 24.0 * (1.0 + law.beam_poisson) / unit.kappa : 0.0;
+  if (law.section_size) {
+    // circular: radius = size * r_bar; square: width = size * 2 r_bar.
+    const double s = *law.section_size * (law.section == SectionShape::circular ? r_bar : 2.0 * r_bar);
+    g.rho = (law.section == SectionShape::circular ? s * s / 4.0 : s * s / 12.0) / (length * length);
+  } else {
+    if (alpha_target <= 0.0)
+      throw InputError(where + ": this Poisson ratio needs bonds without shear stiffness, which a beam has only "
+                               "with a zero section; use lennard_jones or shear_beam, or a lower Poisson ratio");
+    const double denominator = 12.0 - phi_per_rho * alpha_target;
+    if (denominator <= 0.0)
+      throw InputError(where + ": the Poisson ratio needs k_s/k_n = " + number(alpha_target) +
+                       ", more than a Timoshenko beam reaches; raise the Poisson ratio, use euler_bernoulli, or give "
+                       "bonding.section_size");
+    g.rho = alpha_target / denominator;
+  }
+  g.phi = phi_per_rho * g.rho;
+  g.alpha = 12.0 * g.rho / (1.0 + g.phi);
+  g.torsion_over_bending = unit.torsion / unit.inertia;
+  // The beam's own section for stresses, at the size that gives rho at this length.
+  if (law.section == SectionShape::circular) {
+    const double rs = 2.0 * length * std::sqrt(g.rho);
+    g.section = {M_PI * rs * rs, M_PI * std::pow(rs, 4) / 4.0, M_PI * std::pow(rs, 4) / 2.0, rs};
+  } else {
+    const double w = length * std::sqrt(12.0 * g.rho);
+    g.section = {w * w, std::pow(w, 4) / 12.0, 0.140577 * std::pow(w, 4), 0.5 * w};
+  }
+  return g;
+}
+
+// The law's parameters from k_n and the geometry (the beam relations of physics/calibration.hpp with
+// EI = k_n rho L^3).
+Beam beam_from(const BondLawSpec& law, const BondGeometry& g, double k_n, double length, double poisson) {
+  Beam b;
+  b.k_n = k_n;
+  const double L2 = length * length;
+  if (law.law == BondLawKind::shear_beam) {
+    b.k_bend = 0.5 * g.alpha * k_n * L2;
+    b.k_twist = b.k_bend / (1.0 + poisson);
+  } else if (law.law != BondLawKind::lennard_jones) {
+    const double ei_over_l = k_n * g.rho * L2;
+    b.k_bend = (4.0 + g.phi) * ei_over_l / (1.0 + g.phi);
+    b.k_bend_cross = (2.0 - g.phi) * ei_over_l / (1.0 + g.phi);
+    b.k_twist = ei_over_l * g.torsion_over_bending / (2.0 * (1.0 + law.beam_poisson));
+  }
+  return b;
+}
+
+// Affine weight of a bond: E = (1/V) sum l^2 k_n w(alpha); nu = (1 - alpha)/(3 + alpha) (2D), (1 - alpha)/(4 + alpha) (3D).
+template <int D>
+double affine_weight(double alpha) {
+  return D == 2 ? (1.0 + alpha) / (3.0 + alpha) : (2.0 + 3.0 * alpha) / (3.0 * (4.0 + alpha));
+}
+
+template <int D>
+double affine_alpha(double poisson, const std::string& where) {
+  const double most = D == 2 ? 1.0 / 3.0 : 0.25;
+  if (poisson > most)
+    throw InputError(where + ": Poisson ratio " + number(poisson) + " is above " + (D == 2 ? "1/3" : "1/4") +
+                     ", the most an (affine) random network of bonds can represent");
+  return D == 2 ? (1.0 - 3.0 * poisson) / (1.0 + poisson) : (1.0 - 4.0 * poisson) / (1.0 + poisson);
+}
+
+}  // namespace
+
+template <int D>
+Body<D> build_packed_body(const Scene& scene) {
+  const PackingSpec& spec = *scene.packing;
+  const double thickness = D == 2 ? scene.lattice.thickness : 0.0;
+  Candidate c;
+  if (spec.imported) {
+    c.set = *spec.imported;
+  } else {
+    c = generate(scene);
+  }
+  ParticleSet& set = c.set;
+  const std::size_t n0 = set.size();
+  if (n0 > static_cast<std::size_t>(INT32_MAX)) throw InputError(scene.file + ": key 'packing': too many particles for one rank");
+  if (set.material.empty()) {
+    set.material.assign(n0, 0);
+    if (!spec.imported && spec.materials.size() > 1) {
+      for (std::size_t a = 0; a < n0; ++a) {
+        const double u = packing_uniform(spec.seed, a, 50);
+        double cumulative = 0.0;
+        std::uint16_t m = static_cast<std::uint16_t>(spec.materials.size() - 1);
+        for (std::size_t k = 0; k < spec.materials.size(); ++k) {
+          cumulative += spec.material_fractions[k];
+          if (u < cumulative) {
+            m = static_cast<std::uint16_t>(k);
+            break;
+          }
+        }
+        set.material[a] = m;
+      }
+    }
+  }
+
+  // Pairs: the file's bonds, or the proximity rule.
+  std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+  const std::string where_file = scene.file + ": key 'packing.file' (" + spec.file + ")";
+  if (!set.bonds.empty()) {
+    for (const auto& b : set.bonds)
+      pairs.emplace_back(static_cast<std::int32_t>(std::min(b[0], b[1])), static_cast<std::int32_t>(std::max(b[0], b[1])));
+    std::sort(pairs.begin(), pairs.end());
+  } else {
+    pairs = proximity_pairs(set.position, set.radius, scene.bonding.cutoff);
+  }
+  double worst_overlap = 0.0;
+  for (const auto& [a, b] : pairs) {
+    const double d = norm(set.position[b] - set.position[a]);
+    const double contact = set.radius[a] + set.radius[b];
+    if (d < 0.5 * contact)
+      throw InputError((spec.imported ? where_file : scene.file + ": key 'packing'") + ": particles " + std::to_string(a) +
+                       " and " + std::to_string(b) + " (0-based rows) are " + number(d) + " m apart, less than half their radii's sum " +
+                       number(contact) + " m: overlapping or duplicated particles");
+    worst_overlap = std::max(worst_overlap, (contact - d) / contact);
+  }
+  if (spec.imported) c.report.max_overlap = worst_overlap;
+
+  // Which particles stay: loose packings are diluted (random removal, a fixed priority per particle), then
+  // everything outside the largest bonded cluster goes (rattlers without bonds, cut-off islands).
+  std::vector<std::uint8_t> alive(n0, 1);
+  double volume_all = 0.0;
+  for (std::size_t a = 0; a < n0; ++a) volume_all += volume_of<D>(set.radius[a], 1.0);
+  auto kept_volume = [&](const std::vector<std::uint8_t>& keep) {
+    double v = 0.0;
+    for (std::size_t a = 0; a < n0; ++a)
+      if (keep[a]) v += volume_of<D>(set.radius[a], 1.0);
+    return v;
+  };
+  if (c.bulk_fraction == 0.0) {
+    // Imported: the fraction in an inner box (the bounding box less two largest diameters each side).
+    Vec3 lo = set.position[0], hi = set.position[0];
+    double r_max = 0.0;
+    for (std::size_t a = 0; a < n0; ++a) {
+      r_max = std::max(r_max, set.radius[a]);
+      for (int k = 0; k < D; ++k) {
+        lo[k] = std::min(lo[k], set.position[a][k]);
+        hi[k] = std::max(hi[k], set.position[a][k]);
+      }
+    }
+    double inner = 1.0, solid = 0.0;
+    bool usable = true;
+    for (int k = 0; k < D; ++k) {
+      lo[k] += 4.0 * r_max;
+      hi[k] -= 4.0 * r_max;
+      usable = usable && hi[k] > lo[k];
+      inner *= hi[k] - lo[k];
+    }
+    if (usable)
+      for (std::size_t a = 0; a < n0; ++a) {
+        bool in = true;
+        for (int k = 0; k < D; ++k) in = in && set.position[a][k] >= lo[k] && set.position[a][k] < hi[k];
+        if (in) solid += volume_of<D>(set.radius[a], 1.0);
+      }
+    c.bulk_fraction = usable && solid > 0.0 ? solid / inner : 0.0;
+  }
+  std::vector<std::uint8_t> keep = alive;
+  if (!spec.imported && spec.mode == PackingSpec::Mode::loose) {
+    const double target = *spec.packing_fraction;
+    if (target >= c.bulk_fraction)
+      throw InputError(scene.file + ": key 'packing.packing_fraction': " + number(target) + " is not below the jammed fraction " +
+                       number(c.bulk_fraction) + " of these radii; use mode = \"dense\" or a lower fraction");
+    double removed = 1.0 - target / c.bulk_fraction;
+    for (int it = 0; it < 6; ++it) {
+      std::vector<std::uint8_t> trial(n0);
+      for (std::size_t a = 0; a < n0; ++a) trial[a] = packing_uniform(spec.seed, a, 60) >= removed;
+      keep = largest_cluster(n0, trial, pairs);
+      const double fraction = c.bulk_fraction * kept_volume(keep) / volume_all;
+      if (std::fabs(fraction - target) < 1e-3 * target) break;
+      removed = std::clamp(removed + (fraction - target) / c.bulk_fraction, 0.0, 0.95);
+    }
+    std::size_t diluted = 0;
+    for (std::size_t a = 0; a < n0; ++a) diluted += packing_uniform(spec.seed, a, 60) < removed;
+    c.report.removed_diluted = diluted;
+    if (kept_volume(keep) < 0.5 * volume_all * target / c.bulk_fraction)
+      throw InputError(scene.file + ": key 'packing.packing_fraction': at " + number(target) +
+                       " the diluted packing falls apart (its largest bonded cluster holds under half the particles); raise "
+                       "the fraction or bonding.cutoff");
+  } else if (spec.keep_largest_cluster) {
+    keep = largest_cluster(n0, alive, pairs);
+  }
+  std::size_t kept = 0;
+  for (std::uint8_t k : keep) kept += k;
+  c.report.removed_unconnected = n0 - kept - c.report.removed_diluted;
+  c.report.packing_fraction = c.bulk_fraction * kept_volume(keep) / volume_all;
+
+  // Renumber: kept particles in their order; global id = new index (imported: file rows stay in order).
+  std::vector<std::int32_t> new_index(n0, -1);
+  {
+    std::int32_t next = 0;
+    for (std::size_t a = 0; a < n0; ++a)
+      if (keep[a]) new_index[a] = next++;
+  }
+  Body<D> body;
+  body.length_scale = scene.lattice.spacing;
+  Particles<D>& p = body.particles;
+  p.resize(kept);
+  p.n_owned = kept;
+  body.group_size.assign(scene.groups.size(), 0);
+  std::vector<double> young_factor(kept, 1.0), strength_factor(kept, 1.0);
+  bool any_strength = false;
+  for (std::size_t a = 0; a < n0; ++a) {
+    if (!keep[a]) continue;
+    const std::size_t q = static_cast<std::size_t>(new_index[a]);
+    const int m = spec.materials[set.material[a]];
+    const MaterialSpec& mat = scene.materials[m];
+    const double r = set.radius[a];
+    for (int k = 0; k < D; ++k) p.position[q][k] = set.position[a][k];
+    p.initial_position[q] = p.position[q];
+    p.radius[q] = r;
+    p.mass[q] = mat.density * volume_of<D>(r, thickness);
+    p.inertia[q] = (D == 2 ? 0.5 : 0.4) * p.mass[q] * r * r;
+    p.material[q] = static_cast<std::uint16_t>(m);
+    p.global_id[q] = static_cast<std::int64_t>(q);
+    std::uint32_t bits = 0;
+    for (std::size_t g = 0; g < scene.groups.size(); ++g)
+      if (scene.groups[g].region.contains(set.position[a], 1e-9 * r)) {
+        bits |= 1u << g;
+        ++body.group_size[g];
+      }
+    p.group_bits[q] = bits;
+    young_factor[q] = mat.young_factor.sample(packing_uniform(scene.fracture.seed, q, 51));
+    strength_factor[q] = mat.strength_factor.sample(packing_uniform(scene.fracture.seed, q, 52));
+    any_strength = any_strength || !mat.strength_factor.is_constant();
+  }
+  for (std::size_t g = 0; g < scene.groups.size(); ++g)
+    if (body.group_size[g] == 0)
+      throw InputError(scene.file + ": key 'groups." + scene.groups[g].name + ".region': the region selects no particle of the body");
+
+  // Bond types: as for lattices, 0 is [bonding]'s law, then each [bonding.types.NAME]; a bond's type is the first
+  // whose region holds its midpoint.
+  std::vector<const BondLawSpec*> laws{&scene.bonding.law};
+  for (const BondTypeSpec& t : scene.bonding.types) laws.push_back(&t.law);
+  for (std::size_t t = 0; t < laws.size(); ++t) {
+    BondType type;
+    type.name = t == 0 ? "default" : scene.bonding.types[t - 1].name;
+    type.kind = laws[t]->law;
+    if (type.kind == BondLawKind::lennard_jones)
+      throw InputError(scene.file + ": key '" + (t == 0 ? std::string("bonding.law") : "bonding.types." + type.name + ".law") +
+                       "': lennard_jones bonds are not available in random packings yet (their bonds differ in length "
+                       "and stiffness); use shear_beam, euler_bernoulli or timoshenko");
+    body.bond_types.push_back(type);
+  }
+  struct PendingBond {
+    std::int32_t a, b;
+    std::uint16_t type;
+    double length;
+    BondGeometry geometry;
+    double poisson;
+  };
+  std::vector<std::vector<PendingBond>> of_type(laws.size());
+  for (const auto& [a0, b0] : pairs) {
+    if (!keep[a0] || !keep[b0]) continue;
+    const std::int32_t a = new_index[a0], b = new_index[b0];
+    const Vec3 midpoint = 0.5 * (set.position[a0] + set.position[b0]);
+    std::uint16_t type = 0;
+    for (std::size_t t = 0; t < scene.bonding.types.size() && type == 0; ++t)
+      if (scene.bonding.types[t].region.contains(midpoint, 1e-9 * p.radius[a])) type = static_cast<std::uint16_t>(t + 1);
+    const double nu = 0.5 * (scene.materials[p.material[a]].poisson + scene.materials[p.material[b]].poisson);
+    const std::string where = scene.file + ": key 'materials." + scene.materials[p.material[a]].name + ".poisson'";
+    const double length = norm(p.position[b] - p.position[a]);
+    const BondGeometry g = bond_geometry<D>(*laws[type], affine_alpha<D>(nu, where), length, p.radius[a], p.radius[b],
+                                            thickness, where);
+    of_type[type].push_back({a, b, type, length, g, nu});
+  }
+
+  // Calibration: the bond modulus E_b of each material so that a body of it alone has E (affine): E = E_b S,
+  // S = (1/V) sum_b l_b^2 (A_b / l_b) w(alpha_b), summed over the bulk: each interior particle with half of
+  // each of its bonds, V = their volume / the bulk packing fraction.
+  std::vector<std::uint8_t> interior(kept, 0);
+  double r_max = 0.0, r_sum = 0.0;
+  for (std::size_t q = 0; q < kept; ++q) {
+    r_max = std::max(r_max, p.radius[q]);
+    r_sum += p.radius[q];
+  }
+  const double margin = 4.0 * r_max;
+  std::size_t n_interior = 0;
+  for (std::size_t q = 0; q < kept; ++q) {
+    Vec3 x{};
+    for (int k = 0; k < D; ++k) x[k] = p.position[q][k];
+    interior[q] = spec.imported ? 1 : interior_point(scene, x, margin);
+    n_interior += interior[q];
+  }
+  if (spec.imported) {
+    // No shape to measure from: the inner box of the set, as for the fraction.
+    Vec3 lo{}, hi{};
+    for (int k = 0; k < D; ++k) {
+      lo[k] = hi[k] = p.position[0][k];
+      for (std::size_t q = 0; q < kept; ++q) {
+        lo[k] = std::min(lo[k], p.position[q][k]);
+        hi[k] = std::max(hi[k], p.position[q][k]);
+      }
+    }
+    n_interior = 0;
+    for (std::size_t q = 0; q < kept; ++q) {
+      bool in = true;
+      for (int k = 0; k < D; ++k) in = in && p.position[q][k] > lo[k] + margin && p.position[q][k] < hi[k] - margin;
+      interior[q] = in;
+      n_interior += in;
+    }
+  }
+  if (n_interior < 50) {
+    std::fill(interior.begin(), interior.end(), 1);  // too small for a bulk: the whole body
+    n_interior = kept;
+  }
+  double bulk_volume = 0.0, bond_sum = 0.0;
+  for (std::size_t q = 0; q < kept; ++q)
+    if (interior[q]) bulk_volume += volume_of<D>(p.radius[q], D == 2 ? thickness : 1.0);
+  const double fraction = c.report.packing_fraction > 0.0 ? c.report.packing_fraction : 1.0;
+  bulk_volume /= fraction;
+  for (const auto& list : of_type)
+    for (const PendingBond& pb : list) {
+      const double share = 0.5 * (interior[pb.a] + interior[pb.b]);
+      bond_sum += share * pb.length * pb.length * pb.geometry.stretch_per_modulus * affine_weight<D>(pb.geometry.alpha);
+    }
+  if (!(bond_sum > 0.0))
+    throw InputError(scene.file + ": key 'bonding.cutoff': the packing makes no bonds among its bulk particles; raise the cutoff");
+  const double S = bond_sum / bulk_volume;
+  std::vector<double> modulus(scene.materials.size(), 0.0);
+  for (std::size_t m = 0; m < scene.materials.size(); ++m) modulus[m] = scene.materials[m].young / S;
+
+  // Bonds, grouped by type; each with its own law parameters, stress section and strength.
+  const bool breakable_any = std::any_of(scene.materials.begin(), scene.materials.end(),
+                                         [](const MaterialSpec& m) { return m.tensile_strength.has_value(); });
+  double affine_young = 0.0;
+  for (const auto& list : of_type)
+    for (const PendingBond& pb : list) {
+      const double e_a = modulus[p.material[pb.a]] * young_factor[pb.a], e_b = modulus[p.material[pb.b]] * young_factor[pb.b];
+      const double bond_modulus = 2.0 * e_a * e_b / (e_a + e_b);  // two half-bonds in series
+      const double k_n = bond_modulus * pb.geometry.stretch_per_modulus;
+      body.bonds.add(pb.a, pb.b, p.global_id[pb.a], p.global_id[pb.b], pb.type, pb.length,
+                     make_bond_frame(p.position[pb.a], p.position[pb.b], p.orientation[pb.a], p.orientation[pb.b]));
+      body.bond_law.push_back(beam_from(*laws[pb.type], pb.geometry, k_n, pb.length, pb.poisson));
+      body.bond_section.push_back(pb.geometry.section);
+      BondStrength strength;
+      for (const std::int32_t end : {pb.a, pb.b}) {
+        const MaterialSpec& m = scene.materials[p.material[end]];
+        if (!m.tensile_strength) continue;
+        strength.tensile = std::min(strength.tensile, *m.tensile_strength * strength_factor[end]);
+        strength.shear = std::min(strength.shear, *m.shear_strength * strength_factor[end]);
+      }
+      const double disorder = std::max(scene.materials[p.material[pb.a]].strength_disorder,
+                                       scene.materials[p.material[pb.b]].strength_disorder);
+      if (disorder > 0.0) {
+        const double u = 2.0 * packing_uniform(scene.fracture.seed ^ 0x626f6e64ULL, static_cast<std::uint64_t>(pb.a) << 32 | static_cast<std::uint32_t>(pb.b), 53) - 1.0;
+        strength.tensile *= 1.0 + disorder * u;
+        strength.shear *= 1.0 + disorder * u;
+      }
+      body.bond_strength.push_back(strength);
+      const double share = 0.5 * (interior[pb.a] + interior[pb.b]);
+      affine_young += share * pb.length * pb.length * k_n * affine_weight<D>(pb.geometry.alpha);
+    }
+  if (!breakable_any) body.bond_strength.clear();
+  if (scene.fracture.criterion == FractureSpec::Criterion::particle && any_strength) body.particle_strength_factor = strength_factor;
+
+  // Calibration records per type (for reports): the mean law of the type's bonds.
+  for (std::size_t t = 0; t < laws.size(); ++t) {
+    BondCalibration cal;
+    cal.type = body.bond_types[t];
+    std::size_t count = 0;
+    double alpha = 0.0;
+    for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+      if (body.bonds.type[k] != t) continue;
+      ++count;
+      cal.type.beam.k_n += body.bond_law[k].k_n;
+      cal.type.beam.k_bend += body.bond_law[k].k_bend;
+      cal.type.beam.k_bend_cross += body.bond_law[k].k_bend_cross;
+      cal.type.beam.k_twist += body.bond_law[k].k_twist;
+      alpha += body.bond_law[k].k_n > 0.0 ? 2.0 * (body.bond_law[k].k_bend + body.bond_law[k].k_bend_cross) /
+                                                (body.bond_law[k].k_n * body.bonds.rest_length[k] * body.bonds.rest_length[k])
+                                          : 0.0;
+    }
+    if (count) {
+      const double inv = 1.0 / static_cast<double>(count);
+      cal.type.beam.k_n *= inv;
+      cal.type.beam.k_bend *= inv;
+      cal.type.beam.k_bend_cross *= inv;
+      cal.type.beam.k_twist *= inv;
+      cal.alpha = alpha * inv;
+    }
+    cal.predicted_young = 0.0;
+    body.calibration.push_back(cal);
+    body.bond_types[t].beam = cal.type.beam;  // the mean, for anything that reads a type's law
+  }
+
+  // Report.
+  PackingReport& r = c.report;
+  r.interior_particles = n_interior;
+  r.bond_sum = S;
+  r.bond_modulus = modulus;
+  r.affine_young = affine_young / bulk_volume;
+  const double nu0 = scene.materials[scene.lattice.material].poisson;
+  r.affine_poisson = nu0;
+  std::vector<std::size_t> degree(kept, 0);
+  for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+    ++degree[body.bonds.i[k]];
+    ++degree[body.bonds.j[k]];
+  }
+  double z_sum = 0.0, z_interior = 0.0;
+  for (std::size_t q = 0; q < kept; ++q) {
+    z_sum += static_cast<double>(degree[q]);
+    if (!interior[q]) continue;
+    z_interior += static_cast<double>(degree[q]);
+    if (r.coordination_histogram.size() <= degree[q]) r.coordination_histogram.resize(degree[q] + 1, 0);
+    ++r.coordination_histogram[degree[q]];
+  }
+  r.mean_coordination = kept ? z_sum / static_cast<double>(kept) : 0.0;
+  r.mean_coordination_interior = z_interior / static_cast<double>(n_interior);
+  std::vector<double> radii(p.radius.begin(), p.radius.begin() + static_cast<std::ptrdiff_t>(kept));
+  std::sort(radii.begin(), radii.end());
+  r.radius_min = radii.front();
+  r.radius_max = radii.back();
+  r.radius_mean = r_sum / static_cast<double>(kept);
+  const double quantiles[5] = {0.1, 0.25, 0.5, 0.75, 0.9};
+  for (int k = 0; k < 5; ++k)
+    r.radius_percentiles[k] = radii[std::min(kept - 1, static_cast<std::size_t>(quantiles[k] * static_cast<double>(kept)))];
+  if (!r.generated) {
+    double worst = 0.0;
+    for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+      const double contact = p.radius[body.bonds.i[k]] + p.radius[body.bonds.j[k]];
+      worst = std::max(worst, (contact - body.bonds.rest_length[k]) / contact);
+    }
+    r.max_overlap = worst;
+  }
+  body.packing = r;
+  return body;
+}
+
+template Body<2> build_packed_body<2>(const Scene&);
+template Body<3> build_packed_body<3>(const Scene&);
+
+}  // namespace numfrac
