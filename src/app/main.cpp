@@ -39,6 +39,13 @@ int main(int argc, char** argv) {
   check->add_option("scene", scene_path, "scene file (TOML)")->required();
   check->add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
   check->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
+  std::string packing_out;
+  CLI::App* packing = app.add_subcommand(
+      "packing", "build a scene's particles and bonds (e.g. a random packing) and write them to a .csv or .h5 file");
+  packing->add_option("scene", scene_path, "scene file (TOML)")->required();
+  packing->add_option("--out", packing_out, "output file: NAME.csv (bonds in NAME.bonds.csv) or NAME.h5")->required();
+  packing->add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  packing->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
   std::string run_dir;
   long long snapshot = -1;
   int bins_per_decade = 5;
@@ -61,6 +68,7 @@ int main(int argc, char** argv) {
     if (threads > 0) omp_set_num_threads(threads);
     const Scene scene = read_scene_file(scene_path, overrides);
     if (*check) return check_scene(scene, std::cout);
+    if (*packing) return export_packing(scene, packing_out, std::cout);
     RunOptions options;
     options.out_dir = out_dir.empty() ? "out/" + std::filesystem::path(scene_path).stem().string() : out_dir;
     if (steps > 0) options.steps = steps;

@@ -14,6 +14,7 @@
 #include <memory>
 #include <sstream>
 
+#include "io/particle_file.hpp"
 #include "io/snapshot_writer.hpp"
 #include "io/text_output.hpp"
 #include "run/simulation.hpp"
@@ -289,7 +290,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
 // Packing fraction, coordination and size distributions of a random packing or an imported set.
 void report_packing(const Scene& scene, const PackingReport& r, std::ostream& out) {
   const int D = scene.dimension;
-  out << "packing      fraction " << r.packing_fraction << " (" << (D == 2 ? "area" : "volume") << ", bulk";
+  out << "packing      fraction " << r.packing_fraction << " (" << (D == 2 ? "area" : "volume")
+      << (r.fraction_estimated_from_all ? ", of the whole set over its bounding box: too few particles for a bulk" : ", bulk");
   if (r.generated) {
     out << "; jammed tile " << r.periodic_fraction << " with " << r.tile_particles << " particles";
     if (r.tiles > 1) out << ", repeated " << r.tiles << " times";
@@ -299,7 +301,8 @@ void report_packing(const Scene& scene, const PackingReport& r, std::ostream& ou
   if (r.removed_diluted + r.removed_unconnected > 0)
     out << "             removed " << r.removed_diluted << " particles to dilute, " << r.removed_unconnected
         << " not bonded to the largest cluster\n";
-  out << "coordination mean " << r.mean_coordination_interior << " in the bulk (" << r.interior_particles << " particles at least 2 largest diameters inside), "
+  out << "coordination mean " << r.mean_coordination_interior << " in the bulk (" << r.interior_particles
+      << (r.interior_particles == r.particles ? " particles: all of them, too few for a bulk" : " particles at least 2 largest diameters inside") << "), "
       << r.mean_coordination << " overall; bulk histogram";
   std::size_t total = 0;
   for (std::size_t c : r.coordination_histogram) total += c;
@@ -413,6 +416,39 @@ int run_scene(const Scene& scene, const RunOptions& options, const Communicator&
   if (comm.size() > 1)
     throw InputError("command line: this build runs on one MPI rank; the MPI decomposition is not implemented yet");
   return scene.dimension == 2 ? run_dimension<2>(scene, options, comm) : run_dimension<3>(scene, options, comm);
+}
+
+namespace {
+
+template <int D>
+int export_dimension(const Scene& scene, const std::string& path, std::ostream& out) {
+  const auto t0 = Clock::now();
+  const Body<D> body = build_body<D>(scene);
+  ParticleSet set;
+  set.dimension = D;
+  std::vector<std::string> names;
+  std::vector<int> scene_materials = scene.packing ? scene.packing->materials : std::vector<int>{scene.lattice.material};
+  for (int m : scene_materials) names.push_back(scene.materials[m].name);
+  const Particles<D>& p = body.particles;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    Vec3 x{};
+    for (int k = 0; k < D; ++k) x[k] = p.position[a][k];
+    set.position.push_back(x);
+    set.radius.push_back(p.radius[a]);
+    const auto found = std::find(scene_materials.begin(), scene_materials.end(), p.material[a]);
+    set.material.push_back(static_cast<std::uint16_t>(found - scene_materials.begin()));
+  }
+  for (std::size_t k = 0; k < body.bonds.size(); ++k) set.bonds.push_back({body.bonds.i[k], body.bonds.j[k]});
+  for (const std::string& file : write_particle_file(path, set, names)) out << "wrote        " << file << "\n";
+  out << "particles    " << set.size() << ", bonds " << set.bonds.size() << " (built in " << human_seconds(seconds_since(t0))
+      << "); read it back with [packing] file = \"" << std::filesystem::path(path).filename().string() << "\"\n";
+  return 0;
+}
+
+}  // namespace
+
+int export_packing(const Scene& scene, const std::string& path, std::ostream& out) {
+  return scene.dimension == 2 ? export_dimension<2>(scene, path, out) : export_dimension<3>(scene, path, out);
 }
 
 int check_scene(const Scene& scene, std::ostream& out) {

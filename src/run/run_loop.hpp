@@ -25,4 +25,8 @@ int run_scene(const Scene& scene, const RunOptions& options, const Communicator&
 // measured cost per step. Returns 0.
 int check_scene(const Scene& scene, std::ostream& out);
 
+// Builds the scene's body and writes its particles (positions, radii, materials) and bonds to path (.csv, with
+// the bonds beside it in <stem>.bonds.csv, or .h5), in the format [packing] file = "..." reads. Returns 0.
+int export_packing(const Scene& scene, const std::string& path, std::ostream& out);
+
 }  // namespace numfrac

@@ -17,12 +17,14 @@ namespace numfrac {
 struct PackingReport {
   bool generated = false;
   double packing_fraction = 0.0;       // of the solid in the bulk (area fraction in 2D)
+  bool fraction_estimated_from_all = false;  // imported sets too small for an interior estimate
   double periodic_fraction = 0.0;      // generated: the jammed periodic tile's, before dilution
   double max_overlap = 0.0;            // largest overlap / (r_i + r_j) among bonded or touching pairs
   std::size_t tile_particles = 0, tiles = 1;
   long sweeps = 0;
   double generation_seconds = 0.0;
   std::size_t removed_diluted = 0, removed_unconnected = 0;
+  std::size_t particles = 0;
   std::size_t interior_particles = 0;  // used for the bulk statistics and the calibration
   std::vector<std::size_t> coordination_histogram;  // interior particles with 0, 1, 2, ... bonds
   double mean_coordination_interior = 0.0, mean_coordination = 0.0;

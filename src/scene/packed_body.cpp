@@ -356,7 +356,17 @@ Body<D> build_packed_body(const Scene& scene) {
         for (int k = 0; k < D; ++k) in = in && set.position[a][k] >= lo[k] && set.position[a][k] < hi[k];
         if (in) solid += volume_of<D>(set.radius[a], 1.0);
       }
-    c.bulk_fraction = usable && solid > 0.0 ? solid / inner : 0.0;
+    if (usable && solid > 0.0) {
+      c.bulk_fraction = solid / inner;
+    } else {
+      // Too small for an inner box: the whole set over its bounding box grown by the mean radius (an
+      // underestimate, as the surface's voids count).
+      double box = 1.0, mean_r = 0.0;
+      for (std::size_t a = 0; a < n0; ++a) mean_r += set.radius[a] / static_cast<double>(n0);
+      for (int k = 0; k < D; ++k) box *= hi[k] - lo[k] + 8.0 * r_max + 2.0 * mean_r;
+      c.bulk_fraction = volume_all / box;
+      c.report.fraction_estimated_from_all = true;
+    }
   }
   std::vector<std::uint8_t> keep = alive;
   if (!spec.imported && spec.mode == PackingSpec::Mode::loose) {
@@ -589,6 +599,7 @@ Body<D> build_packed_body(const Scene& scene) {
 
   // Report.
   PackingReport& r = c.report;
+  r.particles = kept;
   r.interior_particles = n_interior;
   r.bond_sum = S;
   r.bond_modulus = modulus;
