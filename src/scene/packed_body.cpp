@@ -96,7 +96,6 @@ Candidate generate(const Scene& scene) {
   JammingOptions options;
   options.seed = spec.seed;
   options.overlap_tolerance = spec.overlap_tolerance;
-  options.growth_tolerance = spec.overlap_tolerance;
   options.momentum = 0.8;
   const PeriodicPacking tile_packing = jam_periodic(dims, radii, tile, options);
 

@@ -164,9 +164,18 @@ class Jammer {
     double growth = 0.02;
     const double growth_min = 2e-5, growth_max = 0.05;
     const int max_sweeps = options_.sweeps_per_growth;
+    // The growth tolerance tightens from `loose` far from jamming to the final one near it, where the
+    // overlaps of the loose phase have long been relaxed away.
+    const double start_fraction = fraction_at(s_);
+    const double near = options_.expected_fraction * 0.92;
+    auto tolerance_now = [&] {
+      const double f = fraction_at(s_);
+      const double w = std::clamp((near - f) / std::max(near - start_fraction, 1e-12), 0.0, 1.0);
+      return tight + (std::max(loose, tight) - tight) * w;
+    };
     while (growth >= growth_min) {
       s_ = s_ok * (1.0 + growth);
-      const int used = relax(loose, max_sweeps);
+      const int used = relax(tolerance_now(), max_sweeps);
       if (used >= 0) {
         s_ok = s_;
         x_ok = x_;
@@ -399,11 +408,13 @@ PeriodicPacking jam_periodic(int dimension, const std::vector<double>& radii, co
   if (radii.empty()) throw std::invalid_argument("jam_periodic: no particles");
   // Start at a third of the expected jammed fraction: random centres overlap little there.
   const double expected = dimension == 2 ? 0.84 : 0.64;
+  JammingOptions with_expected = options;
+  with_expected.expected_fraction = expected;
   if (dimension == 2) {
-    Jammer<2> j(radii, box_shape, options);
+    Jammer<2> j(radii, box_shape, with_expected);
     return j.run(std::sqrt(expected / 3.0 / j.fraction_at(1.0)));
   }
-  Jammer<3> j(radii, box_shape, options);
+  Jammer<3> j(radii, box_shape, with_expected);
   return j.run(std::cbrt(expected / 3.0 / j.fraction_at(1.0)));
 }
 

@@ -41,7 +41,8 @@ struct PeriodicPacking {
 
 struct JammingOptions {
   double overlap_tolerance = 0.005;  // largest accepted overlap / (r_i + r_j) of the result
-  double growth_tolerance = 0.02;    // the same while growing (tightened to overlap_tolerance at the end)
+  double growth_tolerance = 0.05;    // the same while far from jamming (tightened to overlap_tolerance near it)
+  double expected_fraction = 0.64;   // where jamming is expected (the tolerance is tight from 0.92 of it)
   double momentum = 0.6;             // heavy-ball share of the last move in each sweep
   int sweeps_per_growth = 60;        // a growth step that needs more is undone and halved
   std::uint64_t seed = 1;
