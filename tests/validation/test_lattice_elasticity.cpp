@@ -20,6 +20,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 #include <string>
 
@@ -251,5 +252,202 @@ TEST(LatticeElasticity, FccShearBeam100) {
 TEST(LatticeElasticity, FccLennardJones100) {
   check_bar("lennard_jones", 0.2, "law = \"lennard_jones\"", 0.035, 0.02);
 }
+
+// Random dense packings (docs/models/random-packing.md): a free block pulled by end forces, solved statically
+// (conjugate gradients on the linearised bond forces; the damped dynamics of the lattice cases gives the same
+// E and nu to 3 digits but needs ~1e5 steps). The bonds are calibrated by the affine estimate
+// (validation-references.md, Disordered packings), which a relaxed random network does not reach: the measured
+// E and nu are reported against it, and asserted within bands around the measured values. The stress is the end
+// force over the nominal box section; the strain is fitted away from the ends and the free faces.
+struct RandomBlock {
+  int dim = 2;
+  double radius_min = 0.0008, radius_max = 0.0012, density = 2000.0, young = 1.0e9, strain = 1e-6;
+  double length = 0.096, height = 0.048, thickness = 0.002;  // 2D: thickness = the mean diameter
+  double section() const { return dim == 2 ? height * thickness : height * height; }
+  double force() const { return strain * young * section(); }
+  double damping() const { return M_PI * std::sqrt(young / (0.7 * density)) / length; }
+
+  std::string toml(double poisson, const std::string& bonding) const {
+    std::ostringstream s;
+    const std::string z = dim == 3 ? ", " : "";
+    auto v = [&](double x, double y, double zz) { return "[" + num(x) + ", " + num(y) + (dim == 3 ? ", " + num(zz) : "") + "]"; };
+    s << "dimension = " << dim << "\n[materials.solid]\ndensity = " << num(density) << "\nyoung = " << num(young)
+      << "\npoisson = " << num(poisson) << "\ndamping = " << num(damping())
+      << "\n[packing]\nradius = { distribution = \"uniform\", min = " << num(radius_min) << ", max = " << num(radius_max)
+      << " }\nseed = 5\n" << (dim == 2 ? "thickness = " + num(thickness) + "\n" : "")
+      << "[geometry]\nshape = { type = \"box\", min = " << v(0, 0, 0) << ", max = " << v(length, height, height) << " }\n[bonding]\n"
+      << bonding << "\n[groups.pull_left]\nregion = { type = \"box\", min = " << v(-1, -1, -1) << ", max = " << v(0.003, 1, 1)
+      << " }\nforce = " << v(-force(), 0, 0) << "\n[groups.pull_right]\nregion = { type = \"box\", min = "
+      << v(length - 0.003, -1, -1) << ", max = " << v(1, 1, 1) << " }\nforce = " << v(force(), 0, 0)
+      << "\n[time]\ndt = \"auto\"\nsteps = 1\n[output]\nsnapshots = false\n";
+    return s.str();
+  }
+};
+
+// Linear static response K u = f of the free body by conjugate gradients, K v from central differences of the
+// bond forces (as the Lanczos bound does). Unknowns: translations and rotations times the particle radius (for
+// conditioning). The loads balance, so the rigid modes in K's null space do not stop CG. Leaves the solution
+// in the particles' positions and orientations (initial_position unchanged) and returns the iterations.
+template <int D>
+int static_solve(Simulation<D>& sim, const std::vector<Vec<D>>& load, double relative_residual) {
+  Particles<D>& p = sim.particles();
+  constexpr int R = DimTraits<D>::rotational_dofs;
+  const std::size_t n = p.n_owned, per = D + R, size = n * per;
+  const std::vector<Vec<D>> x0 = p.position;
+  const std::vector<Orientation<D>> q0 = p.orientation;
+  auto place = [&](const std::vector<double>& u, double h) {
+    for (std::size_t a = 0; a < n; ++a) {
+      for (int c = 0; c < D; ++c) p.position[a][c] = x0[a][c] + h * u[a * per + c];
+      if constexpr (D == 2) {
+        p.orientation[a] = q0[a] + h * u[a * per + 2] / p.radius[a];
+      } else {
+        Vec3 phi;
+        for (int c = 0; c < 3; ++c) phi[c] = h * u[a * per + 3 + c] / p.radius[a];
+        p.orientation[a] = quat_from_rotation_vector(phi) * q0[a];
+      }
+    }
+  };
+  std::vector<double> f_plus(size);
+  auto apply = [&](const std::vector<double>& v, std::vector<double>& y) {
+    double largest = 0.0;
+    for (double x : v) largest = std::max(largest, std::fabs(x));
+    const double h = largest > 0.0 ? 1e-6 * sim.body().length_scale / largest : 1.0;
+    for (int sign = 1; sign >= -1; sign -= 2) {
+      place(v, sign * h);
+      sim.compute_bond_forces(false);
+      std::vector<double>& out = sign == 1 ? f_plus : y;
+      for (std::size_t a = 0; a < n; ++a) {
+        for (int c = 0; c < D; ++c) out[a * per + c] = p.force[a][c];
+        if constexpr (D == 2) out[a * per + 2] = p.torque[a] / p.radius[a];
+        else for (int c = 0; c < 3; ++c) out[a * per + 3 + c] = p.torque[a][c] / p.radius[a];
+      }
+    }
+    for (std::size_t k = 0; k < size; ++k) y[k] = -(f_plus[k] - y[k]) / (2.0 * h);
+  };
+  // Rigid modes (translations; rotations: u = omega x (x - centre) and the particle's own rotation): an
+  // orthonormal basis, projected out of the residual and the search direction, since the end loads of a random
+  // body balance in force but not exactly in moment.
+  constexpr int modes = D == 2 ? 3 : 6;
+  std::vector<std::vector<double>> rigid(modes, std::vector<double>(size, 0.0));
+  Vec<D> centre{};
+  for (std::size_t a = 0; a < n; ++a) centre += (1.0 / static_cast<double>(n)) * x0[a];
+  for (std::size_t a = 0; a < n; ++a) {
+    const Vec<D> x = x0[a] - centre;
+    for (int c = 0; c < D; ++c) rigid[c][a * per + c] = 1.0;
+    if constexpr (D == 2) {
+      rigid[2][a * per + 0] = -x[1];
+      rigid[2][a * per + 1] = x[0];
+      rigid[2][a * per + 2] = p.radius[a];
+    } else {
+      for (int w = 0; w < 3; ++w) {
+        Vec3 omega{};
+        omega[w] = 1.0;
+        const Vec3 v = cross(omega, x);
+        for (int c = 0; c < 3; ++c) rigid[3 + w][a * per + c] = v[c];
+        rigid[3 + w][a * per + 3 + w] = p.radius[a];
+      }
+    }
+  }
+  auto dot_of = [&](const std::vector<double>& a, const std::vector<double>& b) {
+    double s = 0.0;
+    for (std::size_t k = 0; k < size; ++k) s += a[k] * b[k];
+    return s;
+  };
+  for (int m = 0; m < modes; ++m) {
+    for (int l = 0; l < m; ++l) {
+      const double c = dot_of(rigid[m], rigid[l]);
+      for (std::size_t k = 0; k < size; ++k) rigid[m][k] -= c * rigid[l][k];
+    }
+    const double norm_m = std::sqrt(dot_of(rigid[m], rigid[m]));
+    for (double& v : rigid[m]) v /= norm_m;
+  }
+  auto project = [&](std::vector<double>& v) {
+    for (const auto& mode : rigid) {
+      const double c = dot_of(v, mode);
+      for (std::size_t k = 0; k < size; ++k) v[k] -= c * mode[k];
+    }
+  };
+  std::vector<double> u(size, 0.0), r(size, 0.0), d, q(size);
+  for (std::size_t a = 0; a < n; ++a)
+    for (int c = 0; c < D; ++c) r[a * per + c] = load[a][c];
+  project(r);
+  d = r;
+  const double r0 = std::sqrt(dot_of(r, r));
+  double rr = r0 * r0;
+  int it = 0;
+  for (; it < 20000 && std::sqrt(rr) > relative_residual * r0; ++it) {
+    apply(d, q);
+    project(q);
+    const double step = rr / dot_of(d, q);
+    for (std::size_t k = 0; k < size; ++k) {
+      u[k] += step * d[k];
+      r[k] -= step * q[k];
+    }
+    const double rr_new = dot_of(r, r);
+    for (std::size_t k = 0; k < size; ++k) d[k] = r[k] + (rr_new / rr) * d[k];
+    rr = rr_new;
+  }
+  place(u, 1.0);
+  return it;
+}
+
+template <int D>
+void check_random(double poisson, const std::string& bonding, double young_lo, double young_hi, double poisson_lo,
+                  double poisson_hi) {
+  RandomBlock block;
+  block.dim = D;
+  if (D == 3) {
+    block.length = 0.048;
+    block.height = 0.024;
+  }
+  // NUMFRAC_RANDOM_BLOCK_SCALE=2 doubles the block's edges (the size study in docs/models/random-packing.md).
+  const double scale = std::getenv("NUMFRAC_RANDOM_BLOCK_SCALE") ? std::atof(std::getenv("NUMFRAC_RANDOM_BLOCK_SCALE")) : 1.0;
+  block.length *= scale;
+  block.height *= scale;
+  TestRun<D> run(block.toml(poisson, bonding));
+  const PackingReport& r = *run.sim.body().packing;
+  const double margin = 0.004;  // two mean diameters off the free faces
+  Vec<D> lo, hi;
+  lo[0] = 0.25 * block.length;
+  hi[0] = 0.75 * block.length;
+  for (int k = 1; k < D; ++k) {
+    lo[k] = margin;
+    hi[k] = block.height - margin;
+  }
+  std::vector<Vec<D>> load(run.sim.particles().n_owned);
+  const Body<D>& body = run.sim.body();
+  for (std::size_t a = 0; a < load.size(); ++a)
+    for (int g = 0; g < 2; ++g)
+      if (body.particles.group_bits[a] >> g & 1u)
+        load[a][0] = (g == 0 ? -1.0 : 1.0) * block.force() / static_cast<double>(body.group_size[g]);
+  const int iterations = static_solve(run.sim, load, 1e-9);
+  std::size_t fitted = 0;
+  const auto grad = displacement_gradient(run.sim.particles(), lo, hi, &fitted);
+  double lateral = 0.0;
+  for (int k = 1; k < D; ++k) lateral += grad[k][k] / (D - 1);
+  Measured m;
+  m.young = block.force() / block.section() / grad[0][0];
+  m.poisson = -lateral / grad[0][0];
+  m.steps = iterations;
+  m.fitted = fitted;
+  const double affine_nu = D == 2 ? poisson : poisson;  // the calibration's target is the affine nu
+  std::printf("%dD random %-10s %zu particles, fraction %.4f, bulk coordination %.3f: E %.5g Pa = %.3f x affine, nu %.4f "
+              "(affine %.3f, ratio %.3f); %ld CG iterations, %zu fitted\n",
+              D, bonding.c_str(), run.sim.particles().n_owned, r.packing_fraction, r.mean_coordination_interior, m.young,
+              m.young / r.affine_young, m.poisson, affine_nu, m.poisson / affine_nu, m.steps, m.fitted);
+  EXPECT_GE(m.young / r.affine_young, young_lo);
+  EXPECT_LE(m.young / r.affine_young, young_hi);
+  EXPECT_GE(m.poisson, poisson_lo);
+  EXPECT_LE(m.poisson, poisson_hi);
+}
+
+// Measured (shear beams, nu = 0.2 targeted, radii uniform in 0.8..1.2 mm, cutoff 1.02), block edges x1, x1.5, x2:
+//   2D (1200, 2727, 4758 discs):     E / affine 0.796, 0.826, 0.774;  nu 0.235, 0.241, 0.247
+//   3D (4028, 13407, 31832 spheres): E / affine 0.695, 0.698, 0.714;  nu 0.220, 0.227, 0.231
+// so the relaxed network is about 20 % (2D) and 29 % (3D) softer than the affine estimate and its nu rises by
+// 0.03-0.05: the bands below hold the shipped size's values with room for round-off and platform differences.
+TEST(RandomPackingElasticity, Dense2DShearBeam) { check_random<2>(0.2, "law = \"shear_beam\"", 0.74, 0.86, 0.215, 0.26); }
+
+TEST(RandomPackingElasticity, Dense3DShearBeam) { check_random<3>(0.2, "law = \"shear_beam\"", 0.66, 0.75, 0.20, 0.245); }
 
 }  // namespace
