@@ -39,8 +39,9 @@ endif()
 add_library(numfrac_model INTERFACE)
 target_include_directories(numfrac_model INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 
-add_library(numfrac_scene src/scene/shape.cpp src/scene/builder.cpp src/scene/packing.cpp src/scene/packed_body.cpp)
-target_link_libraries(numfrac_scene PUBLIC numfrac_model OpenMP::OpenMP_CXX)
+add_library(numfrac_scene src/scene/shape.cpp src/scene/builder.cpp src/scene/packing.cpp src/scene/packed_body.cpp
+            src/scene/elastic_probe.cpp)
+target_link_libraries(numfrac_scene PUBLIC numfrac_model numfrac_kernels OpenMP::OpenMP_CXX)
 target_include_directories(numfrac_scene PRIVATE ${RANDOM123_INCLUDE_DIR})
 
 add_library(numfrac_kernels INTERFACE)

@@ -386,6 +386,14 @@ void read_packing(Reader& top, Scene& scene) {
     mean_radius = distribution_mean(p.radius);
   }
   p.keep_largest_cluster = r.boolean("keep_largest_cluster", true);
+  const std::string calibration = r.string("calibration", "\"affine\" or \"measured\"", std::string("affine"));
+  if (calibration == "measured") {
+    if (!p.file.empty())
+      r.fail_at(r.find("calibration"), "calibration", "\"measured\" tests a generated sample of the packing; a set read from 'file' uses \"affine\"");
+    p.calibration = PackingSpec::Calibration::measured;
+  } else if (calibration != "affine") {
+    r.fail_at(r.find("calibration"), "calibration", "expected \"affine\" or \"measured\", got \"" + calibration + "\"");
+  }
   scene.lattice.spacing = 2.0 * mean_radius;
   scene.lattice.material = p.materials[0];
   if (dim == 2)

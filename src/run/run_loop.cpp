@@ -316,8 +316,16 @@ void report_packing(const Scene& scene, const PackingReport& r, std::ostream& ou
   out << "calibration  affine: E = E_b x " << r.bond_sum << " (the bonds' (1/V) sum l^2 (A/l) w(k_s/k_n))";
   for (std::size_t m = 0; m < scene.materials.size(); ++m)
     out << "; E_b(" << scene.materials[m].name << ") = " << r.bond_modulus[m] << " Pa";
-  out << "\n             the built body's affine E = " << r.affine_young
-      << " Pa (with its per-particle factors); relaxed random networks come out softer (docs/models/random-packing.md)\n";
+  if (r.measured) {
+    out << "\n             measured on a sample block of " << r.sample_particles << " particles (" << r.sample_probes
+        << " static solves): with affine bonds E = " << r.sample_young_affine << " Pa, nu = " << r.sample_poisson_affine
+        << "; rotational stiffnesses x " << r.rotation_factor << ", all stiffnesses x " << r.stiffness_factor
+        << " give E = " << r.sample_young << " Pa, nu = " << r.sample_poisson << "\n";
+  } else {
+    out << "\n             the built body's affine E = " << r.affine_young
+        << " Pa (with its per-particle factors); a relaxed random network is softer (about 0.8 x in 2D, 0.7 x in 3D) "
+           "and its nu higher: calibration = \"measured\" corrects both (docs/models/random-packing.md)\n";
+  }
 }
 
 template <int D>
@@ -344,7 +352,26 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   }
   out << "particles    " << n << "\n";
   out << "bonds        " << m << " (mean coordination " << (n ? 2.0 * double(m) / double(n) : 0.0) << ")\n";
-  if (scene.packing) report_packing(scene, *body.packing, out);
+  if (scene.packing) {
+    report_packing(scene, *body.packing, out);
+  } else {
+    // The lattice's own packing fraction (discs / spheres of diameter = spacing) and the body's coordination.
+    static const double lattice_fraction[] = {M_PI / (2.0 * std::sqrt(3.0)), M_PI / (3.0 * std::sqrt(2.0)), M_PI / 6.0};
+    std::vector<std::size_t> degree(n, 0), histogram;
+    for (std::size_t k = 0; k < m; ++k) {
+      ++degree[body.bonds.i[k]];
+      ++degree[body.bonds.j[k]];
+    }
+    for (std::size_t z : degree) {
+      if (histogram.size() <= z) histogram.resize(z + 1, 0);
+      ++histogram[z];
+    }
+    out << "packing      fraction " << lattice_fraction[int(scene.lattice.type)] << " (" << (D == 2 ? "area" : "volume")
+        << ", the lattice's); coordination histogram";
+    for (std::size_t z = 0; z < histogram.size(); ++z)
+      if (histogram[z] > 0) out << " " << z << ":" << std::setprecision(3) << 100.0 * double(histogram[z]) / double(n) << "%";
+    out << std::setprecision(6) << "; radius " << 0.5 * scene.lattice.spacing << " m (all equal)\n";
+  }
   for (std::size_t g = 0; g < scene.groups.size(); ++g) {
     static const char* kinds[] = {"fixed", "prescribed velocity", "applied force", "initial velocity"};
     out << "group        " << scene.groups[g].name << ": " << body.group_size[g] << " particles, "

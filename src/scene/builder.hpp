@@ -33,6 +33,14 @@ struct PackingReport {
   double bond_sum = 0.0;               // S = (1/V) sum l^2 (A/l) w(alpha): E = E_b S (affine)
   std::vector<double> bond_modulus;    // Pa, E_b of each scene material
   double affine_young = 0.0, affine_poisson = 0.0;  // of the built body, with its factors (first material's nu)
+  // calibration = "measured": the sample block and the two factors applied to every bond's law.
+  bool measured = false;
+  std::size_t sample_particles = 0;
+  double sample_young_affine = 0.0, sample_poisson_affine = 0.0;  // measured with the affine bonds
+  double sample_young = 0.0, sample_poisson = 0.0;                // measured after the correction
+  double rotation_factor = 1.0;   // on k_bend, k_bend_cross, k_twist (sets nu)
+  double stiffness_factor = 1.0;  // on every stiffness (sets E)
+  int sample_probes = 0;
 };
 
 template <int D>

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "scene/builder.hpp"
+#include "scene/elastic_probe.hpp"
 #include "scene/packing.hpp"
 
 namespace numfrac {
@@ -266,7 +267,7 @@ double affine_alpha(double poisson, const std::string& where) {
 }  // namespace
 
 template <int D>
-Body<D> build_packed_body(const Scene& scene) {
+Body<D> build_affine_body(const Scene& scene) {
   const PackingSpec& spec = *scene.packing;
   const double thickness = D == 2 ? scene.lattice.thickness : 0.0;
   Candidate c;
@@ -637,6 +638,102 @@ Body<D> build_packed_body(const Scene& scene) {
     r.max_overlap = worst;
   }
   body.packing = r;
+  return body;
+}
+
+namespace {
+
+template <int D>
+void scale_laws(Body<D>& body, double rotation, double stiffness) {
+  for (Beam& b : body.bond_law) {
+    b.k_n *= stiffness;
+    b.k_bend *= rotation * stiffness;
+    b.k_bend_cross *= rotation * stiffness;
+    b.k_twist *= rotation * stiffness;
+  }
+}
+
+}  // namespace
+
+// calibration = "measured": a sample block of the same packing (radii, mode, fraction, materials, factors,
+// bonding; another seed) is built with the affine bonds and pulled statically (probe_elasticity). A factor on
+// the bonds' rotational stiffnesses is found by the secant method so that the sample's nu is the first
+// material's, then a factor on all stiffnesses so that its E is that material's E. Both factors are applied
+// to every bond of the body.
+template <int D>
+Body<D> build_packed_body(const Scene& scene) {
+  if (scene.packing->calibration != PackingSpec::Calibration::measured) return build_affine_body<D>(scene);
+  const double d = scene.lattice.spacing;  // mean diameter
+  const double length = (D == 2 ? 48.0 : 24.0) * d, height = (D == 2 ? 24.0 : 12.0) * d;
+  Scene sample = scene;
+  sample.packing->calibration = PackingSpec::Calibration::affine;
+  sample.packing->seed = scene.packing->seed + 7919;
+  sample.shape = ShapeSpec{};
+  sample.shape.kind = ShapeSpec::Kind::box;
+  sample.shape.min = Vec3{};
+  sample.shape.max = Vec3{{length, height, D == 3 ? height : 0.0}};
+  sample.subtract.clear();
+  sample.groups.clear();
+  sample.bonding.types.clear();
+  Body<D> probe_body = build_affine_body<D>(sample);
+  const MaterialSpec& target = scene.materials[scene.lattice.material];
+  const double section = D == 2 ? height * scene.lattice.thickness : height * height;
+  const double force = 1e-6 * target.young * section;
+  int probes = 0;
+  auto measure = [&](double rotation) {
+    Body<D> scaled = probe_body;
+    scale_laws(scaled, rotation, 1.0);
+    ++probes;
+    return probe_elasticity(scaled, force, section, 1.5 * d, 2.0 * d);
+  };
+  ElasticProbe first = measure(1.0);
+  if (!(first.young > 0.0))
+    throw InputError(scene.file + ": key 'packing.calibration': the sample block of the packing did not give a positive "
+                                  "Young's modulus (too few bonds?); use \"affine\"");
+  // Secant on the rotation factor for nu; its start from the affine slope dnu/dalpha.
+  double rotation = 1.0, previous_rotation = 0.0;
+  ElasticProbe now = first, previous{};
+  for (int it = 0; it < 6 && std::fabs(now.poisson - target.poisson) > 1e-3; ++it) {
+    double next;
+    if (it == 0) {
+      next = rotation * (1.0 + 5.0 * (now.poisson - target.poisson));
+    } else {
+      const double slope = (now.poisson - previous.poisson) / (rotation - previous_rotation);
+      next = slope != 0.0 ? rotation - (now.poisson - target.poisson) / slope : rotation;
+    }
+    next = std::clamp(next, 0.25 * rotation, 4.0 * rotation);
+    previous = now;
+    previous_rotation = rotation;
+    rotation = next;
+    now = measure(rotation);
+  }
+  if (std::fabs(now.poisson - target.poisson) > 0.01)
+    throw InputError(scene.file + ": key 'materials." + target.name + ".poisson': the packing's bonds cannot reach nu = " +
+                     number(target.poisson) + " (the sample gives " + number(now.poisson) + "); use calibration = \"affine\"");
+  const double stiffness = target.young / now.young;
+  Body<D> body = build_affine_body<D>(scene);
+  scale_laws(body, rotation, stiffness);
+  for (std::size_t t = 0; t < body.calibration.size(); ++t) {
+    Beam& mean = body.bond_types[t].beam;
+    mean.k_n *= stiffness;
+    mean.k_bend *= rotation * stiffness;
+    mean.k_bend_cross *= rotation * stiffness;
+    mean.k_twist *= rotation * stiffness;
+    body.calibration[t].type.beam = mean;
+    body.calibration[t].alpha *= rotation;
+  }
+  PackingReport& r = *body.packing;
+  r.measured = true;
+  r.sample_particles = probe_body.particles.n_owned;
+  r.sample_young_affine = first.young;
+  r.sample_poisson_affine = first.poisson;
+  r.sample_young = now.young * stiffness;
+  r.sample_poisson = now.poisson;
+  r.rotation_factor = rotation;
+  r.stiffness_factor = stiffness;
+  r.sample_probes = probes;
+  for (double& e : r.bond_modulus) e *= stiffness;
+  r.affine_young *= stiffness;
   return body;
 }
 

@@ -73,6 +73,11 @@ struct PackingSpec {
   double overlap_tolerance = 0.005;  // largest overlap / (r_i + r_j) a generated packing keeps
   std::size_t tile_particles = 20000;  // larger bodies repeat a periodic tile of about this many particles
   bool keep_largest_cluster = true;    // drop particles not bonded to the largest cluster (rattlers, islands)
+  // affine: bond moduli from the affine estimate (fast; the relaxed network is softer, docs/models/random-packing.md).
+  // measured: then corrected by a static test of a sample block of the same packing, so that its E and nu
+  // are the material's.
+  enum class Calibration { affine, measured };
+  Calibration calibration = Calibration::affine;
   // Import: particles (and optionally bonds) from a CSV or HDF5 file, read with the scene.
   std::string file;
   std::string bonds_file;

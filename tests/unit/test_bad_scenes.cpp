@@ -116,7 +116,7 @@ std::vector<BadScene> bad_scenes() {
               without(without(without(plate, "[materials.ice]"), "density = 910.0"), "young = 1.0e9"), "poisson = 0.3"),
           {}, {"'materials'", "missing", "a table"}, ""},
       {"MissingLattice", without(without(without(plate, "[lattice]"), "type = \"triangular\""), "spacing = 0.1"), {},
-          {"'lattice'", "missing", "a table"}, ""},
+          {"'lattice'", "missing", "[lattice] table", "[packing] table"}, ""},
       {"MissingGeometry",
           without(without(plate, "[geometry]"), "shape = { type = \"box\", min = [0.0, 0.0], max = [1.0, 0.5] }"), {},
           {"'geometry'", "missing", "a table"}, ""},

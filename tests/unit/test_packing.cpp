@@ -140,6 +140,34 @@ TEST(Packing, RepeatedTilesHaveNoSeams) {
   expect_packing(body, 0.80, 0.86, 4.0, 5.5, 0.005);
 }
 
+// Any shape: a ball with a cylindrical hole through it. Every centre inside the ball and outside the hole, no
+// overlaps, and the bulk as dense as in a box.
+TEST(Packing, FillsAnyShape) {
+  const std::string toml = R"(
+dimension = 3
+[materials.grain]
+density = 2000.0
+young = 1.0e9
+poisson = 0.2
+[packing]
+radius = { distribution = "uniform", min = 0.0008, max = 0.0012 }
+[geometry]
+shape = { type = "sphere", center = [0.0, 0.0, 0.0], radius = 0.02 }
+subtract = [ { type = "cylinder", from = [0.0, 0.0, -1.0], to = [0.0, 0.0, 1.0], radius = 0.006 } ]
+[time]
+dt = "auto"
+steps = 1
+)";
+  const Body<3> body = build<3>(toml);
+  const Particles<3>& p = body.particles;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const Vec3& x = p.position[a];
+    ASSERT_LE(norm(x), 0.02 + 1e-12) << a;
+    ASSERT_GE(std::hypot(x[0], x[1]), 0.006 - 1e-12) << a;
+  }
+  expect_packing(body, 0.60, 0.66, 6.0, 8.0, 0.005);
+}
+
 TEST(Packing, SizeDistributions) {
   // A table of two radii with number fractions 0.3 / 0.7.
   const Body<2> table = build<2>(packing_scene(2, 40),

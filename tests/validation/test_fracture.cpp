@@ -440,3 +440,82 @@ velocity = [0.5, 0.0]
     EXPECT_GE(failure_measure({one[k].normal_stress, one[k].shear_stress}, {1.0e6, 1.0e6}), 0.5 * 0.5);  // factor >= 0.5
   }
 }
+
+// A loose random packing of two materials with per-particle stiffness and strength factors and per-bond
+// disorder, contacts on, torn apart: every bond has its own law, section and strength. The ledger closes and
+// the breaks and the final state are the same on 1 and 2 threads.
+TEST(Fracture, TornRandomPackingLedgerClosesAndIsThreadIndependent) {
+  const std::string toml = R"(
+dimension = 2
+[materials.ice]
+density = 910.0
+young = 1.0e9
+poisson = 0.25
+damping = 100.0
+tensile_strength = 1.0e6
+shear_strength = 2.0e6
+strength_disorder = 0.3
+young_factor = { distribution = "uniform", min = 0.6, max = 1.4 }
+strength_factor = { distribution = "weibull", modulus = 4.0 }
+[materials.grit]
+density = 2600.0
+young = 3.0e9
+poisson = 0.2
+tensile_strength = 3.0e6
+shear_strength = 6.0e6
+[packing]
+mode = "loose"
+packing_fraction = 0.72
+radius = { distribution = "lognormal", median = 0.01, sigma = 0.2, min = 0.006, max = 0.016 }
+materials = ["ice", "grit"]
+fractions = [0.8, 0.2]
+seed = 4
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [0.8, 0.4] }
+[contacts]
+friction = 0.5
+[groups.left]
+region = { type = "box", min = [-1.0, -1.0], max = [0.02, 2.0] }
+velocity = [-0.5, 0.0]
+[groups.right]
+region = { type = "box", min = [0.78, -1.0], max = [2.0, 2.0] }
+velocity = [0.5, 0.0]
+[time]
+dt = "auto"
+steps = 1
+[output]
+snapshots = false
+)";
+  struct Outcome {
+    std::vector<BreakEvent> events;
+    Particles<2> particles;
+    double worst_imbalance = 0.0;
+  };
+  auto torn = [&](int threads) {
+    omp_set_num_threads(threads);
+    TestRun<2> run(toml);
+    run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
+    Outcome out;
+    for (int s = 0; s < 3000; ++s) {
+      run.sim.step(s % 10 == 0);
+      if (s % 10 == 0) out.worst_imbalance = std::max(out.worst_imbalance, std::fabs(run.sim.ledger().relative_imbalance()));
+      for (const BreakEvent& e : run.sim.take_events()) out.events.push_back(e);
+    }
+    out.particles = run.sim.particles();
+    omp_set_num_threads(1);
+    return out;
+  };
+  const Outcome one = torn(1), two = torn(2);
+  std::printf("torn random packing: %zu particles, %zu bonds broke, ledger %.2e (1 thread) %.2e (2 threads)\n",
+              one.particles.n_owned, one.events.size(), one.worst_imbalance, two.worst_imbalance);
+  ASSERT_GT(one.events.size(), 20u);
+  EXPECT_LT(one.worst_imbalance, 1e-5);
+  ASSERT_EQ(one.events.size(), two.events.size());
+  for (std::size_t k = 0; k < one.events.size(); ++k) {
+    EXPECT_EQ(one.events[k].step, two.events[k].step);
+    EXPECT_EQ(one.events[k].gid_i, two.events[k].gid_i);
+    EXPECT_EQ(one.events[k].gid_j, two.events[k].gid_j);
+  }
+  for (std::size_t a = 0; a < one.particles.n_owned; ++a)
+    for (int c = 0; c < 2; ++c) ASSERT_EQ(one.particles.position[a][c], two.particles.position[a][c]) << a;
+}

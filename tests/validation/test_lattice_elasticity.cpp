@@ -24,6 +24,7 @@
 #include <sstream>
 #include <string>
 
+#include "scene/elastic_probe.hpp"
 #include "support/scenes.hpp"
 
 using namespace numfrac;
@@ -284,116 +285,9 @@ struct RandomBlock {
   }
 };
 
-// Linear static response K u = f of the free body by conjugate gradients, K v from central differences of the
-// bond forces (as the Lanczos bound does). Unknowns: translations and rotations times the particle radius (for
-// conditioning). The loads balance, so the rigid modes in K's null space do not stop CG. Leaves the solution
-// in the particles' positions and orientations (initial_position unchanged) and returns the iterations.
-template <int D>
-int static_solve(Simulation<D>& sim, const std::vector<Vec<D>>& load, double relative_residual) {
-  Particles<D>& p = sim.particles();
-  constexpr int R = DimTraits<D>::rotational_dofs;
-  const std::size_t n = p.n_owned, per = D + R, size = n * per;
-  const std::vector<Vec<D>> x0 = p.position;
-  const std::vector<Orientation<D>> q0 = p.orientation;
-  auto place = [&](const std::vector<double>& u, double h) {
-    for (std::size_t a = 0; a < n; ++a) {
-      for (int c = 0; c < D; ++c) p.position[a][c] = x0[a][c] + h * u[a * per + c];
-      if constexpr (D == 2) {
-        p.orientation[a] = q0[a] + h * u[a * per + 2] / p.radius[a];
-      } else {
-        Vec3 phi;
-        for (int c = 0; c < 3; ++c) phi[c] = h * u[a * per + 3 + c] / p.radius[a];
-        p.orientation[a] = quat_from_rotation_vector(phi) * q0[a];
-      }
-    }
-  };
-  std::vector<double> f_plus(size);
-  auto apply = [&](const std::vector<double>& v, std::vector<double>& y) {
-    double largest = 0.0;
-    for (double x : v) largest = std::max(largest, std::fabs(x));
-    const double h = largest > 0.0 ? 1e-6 * sim.body().length_scale / largest : 1.0;
-    for (int sign = 1; sign >= -1; sign -= 2) {
-      place(v, sign * h);
-      sim.compute_bond_forces(false);
-      std::vector<double>& out = sign == 1 ? f_plus : y;
-      for (std::size_t a = 0; a < n; ++a) {
-        for (int c = 0; c < D; ++c) out[a * per + c] = p.force[a][c];
-        if constexpr (D == 2) out[a * per + 2] = p.torque[a] / p.radius[a];
-        else for (int c = 0; c < 3; ++c) out[a * per + 3 + c] = p.torque[a][c] / p.radius[a];
-      }
-    }
-    for (std::size_t k = 0; k < size; ++k) y[k] = -(f_plus[k] - y[k]) / (2.0 * h);
-  };
-  // Rigid modes (translations; rotations: u = omega x (x - centre) and the particle's own rotation): an
-  // orthonormal basis, projected out of the residual and the search direction, since the end loads of a random
-  // body balance in force but not exactly in moment.
-  constexpr int modes = D == 2 ? 3 : 6;
-  std::vector<std::vector<double>> rigid(modes, std::vector<double>(size, 0.0));
-  Vec<D> centre{};
-  for (std::size_t a = 0; a < n; ++a) centre += (1.0 / static_cast<double>(n)) * x0[a];
-  for (std::size_t a = 0; a < n; ++a) {
-    const Vec<D> x = x0[a] - centre;
-    for (int c = 0; c < D; ++c) rigid[c][a * per + c] = 1.0;
-    if constexpr (D == 2) {
-      rigid[2][a * per + 0] = -x[1];
-      rigid[2][a * per + 1] = x[0];
-      rigid[2][a * per + 2] = p.radius[a];
-    } else {
-      for (int w = 0; w < 3; ++w) {
-        Vec3 omega{};
-        omega[w] = 1.0;
-        const Vec3 v = cross(omega, x);
-        for (int c = 0; c < 3; ++c) rigid[3 + w][a * per + c] = v[c];
-        rigid[3 + w][a * per + 3 + w] = p.radius[a];
-      }
-    }
-  }
-  auto dot_of = [&](const std::vector<double>& a, const std::vector<double>& b) {
-    double s = 0.0;
-    for (std::size_t k = 0; k < size; ++k) s += a[k] * b[k];
-    return s;
-  };
-  for (int m = 0; m < modes; ++m) {
-    for (int l = 0; l < m; ++l) {
-      const double c = dot_of(rigid[m], rigid[l]);
-      for (std::size_t k = 0; k < size; ++k) rigid[m][k] -= c * rigid[l][k];
-    }
-    const double norm_m = std::sqrt(dot_of(rigid[m], rigid[m]));
-    for (double& v : rigid[m]) v /= norm_m;
-  }
-  auto project = [&](std::vector<double>& v) {
-    for (const auto& mode : rigid) {
-      const double c = dot_of(v, mode);
-      for (std::size_t k = 0; k < size; ++k) v[k] -= c * mode[k];
-    }
-  };
-  std::vector<double> u(size, 0.0), r(size, 0.0), d, q(size);
-  for (std::size_t a = 0; a < n; ++a)
-    for (int c = 0; c < D; ++c) r[a * per + c] = load[a][c];
-  project(r);
-  d = r;
-  const double r0 = std::sqrt(dot_of(r, r));
-  double rr = r0 * r0;
-  int it = 0;
-  for (; it < 20000 && std::sqrt(rr) > relative_residual * r0; ++it) {
-    apply(d, q);
-    project(q);
-    const double step = rr / dot_of(d, q);
-    for (std::size_t k = 0; k < size; ++k) {
-      u[k] += step * d[k];
-      r[k] -= step * q[k];
-    }
-    const double rr_new = dot_of(r, r);
-    for (std::size_t k = 0; k < size; ++k) d[k] = r[k] + (rr_new / rr) * d[k];
-    rr = rr_new;
-  }
-  place(u, 1.0);
-  return it;
-}
-
 template <int D>
 void check_random(double poisson, const std::string& bonding, double young_lo, double young_hi, double poisson_lo,
-                  double poisson_hi) {
+                  double poisson_hi, const std::string& calibration = "affine") {
   RandomBlock block;
   block.dim = D;
   if (D == 3) {
@@ -404,8 +298,10 @@ void check_random(double poisson, const std::string& bonding, double young_lo, d
   const double scale = std::getenv("NUMFRAC_RANDOM_BLOCK_SCALE") ? std::atof(std::getenv("NUMFRAC_RANDOM_BLOCK_SCALE")) : 1.0;
   block.length *= scale;
   block.height *= scale;
-  TestRun<D> run(block.toml(poisson, bonding));
+  TestRun<D> run(block.toml(poisson, bonding), {"packing.calibration=\"" + calibration + "\""});
   const PackingReport& r = *run.sim.body().packing;
+  // The ratios are against E as the material gives it; with "affine" the bonds give it in the affine estimate.
+  const double reference = calibration == "affine" ? r.affine_young : block.young;
   const double margin = 0.004;  // two mean diameters off the free faces
   Vec<D> lo, hi;
   lo[0] = 0.25 * block.length;
@@ -414,29 +310,22 @@ void check_random(double poisson, const std::string& bonding, double young_lo, d
     lo[k] = margin;
     hi[k] = block.height - margin;
   }
-  std::vector<Vec<D>> load(run.sim.particles().n_owned);
-  const Body<D>& body = run.sim.body();
-  for (std::size_t a = 0; a < load.size(); ++a)
-    for (int g = 0; g < 2; ++g)
-      if (body.particles.group_bits[a] >> g & 1u)
-        load[a][0] = (g == 0 ? -1.0 : 1.0) * block.force() / static_cast<double>(body.group_size[g]);
-  const int iterations = static_solve(run.sim, load, 1e-9);
-  std::size_t fitted = 0;
-  const auto grad = displacement_gradient(run.sim.particles(), lo, hi, &fitted);
-  double lateral = 0.0;
-  for (int k = 1; k < D; ++k) lateral += grad[k][k] / (D - 1);
+  const ElasticProbe probe = probe_elasticity(run.sim.body(), block.force(), block.section(), 0.003, margin);
   Measured m;
-  m.young = block.force() / block.section() / grad[0][0];
-  m.poisson = -lateral / grad[0][0];
-  m.steps = iterations;
-  m.fitted = fitted;
-  const double affine_nu = D == 2 ? poisson : poisson;  // the calibration's target is the affine nu
-  std::printf("%dD random %-10s %zu particles, fraction %.4f, bulk coordination %.3f: E %.5g Pa = %.3f x affine, nu %.4f "
-              "(affine %.3f, ratio %.3f); %ld CG iterations, %zu fitted\n",
-              D, bonding.c_str(), run.sim.particles().n_owned, r.packing_fraction, r.mean_coordination_interior, m.young,
-              m.young / r.affine_young, m.poisson, affine_nu, m.poisson / affine_nu, m.steps, m.fitted);
-  EXPECT_GE(m.young / r.affine_young, young_lo);
-  EXPECT_LE(m.young / r.affine_young, young_hi);
+  m.young = probe.young;
+  m.poisson = probe.poisson;
+  m.steps = probe.iterations;
+  m.fitted = probe.fitted;
+  std::printf("%dD random, %s calibration, %s: %zu particles, fraction %.4f, bulk coordination %.3f: E %.5g Pa = %.3f x "
+              "the calibration's, nu %.4f (target %.3f); %ld CG iterations, %zu fitted\n",
+              D, calibration.c_str(), bonding.c_str(), run.sim.particles().n_owned, r.packing_fraction,
+              r.mean_coordination_interior, m.young, m.young / reference, m.poisson, poisson, m.steps, m.fitted);
+  if (r.measured)
+    std::printf("  sample %zu particles: affine bonds E %.4g nu %.4f; rotation x %.4f, stiffness x %.4f (%d solves)\n",
+                r.sample_particles, r.sample_young_affine, r.sample_poisson_affine, r.rotation_factor, r.stiffness_factor,
+                r.sample_probes);
+  EXPECT_GE(m.young / reference, young_lo);
+  EXPECT_LE(m.young / reference, young_hi);
   EXPECT_GE(m.poisson, poisson_lo);
   EXPECT_LE(m.poisson, poisson_hi);
 }
@@ -449,5 +338,19 @@ void check_random(double poisson, const std::string& bonding, double young_lo, d
 TEST(RandomPackingElasticity, Dense2DShearBeam) { check_random<2>(0.2, "law = \"shear_beam\"", 0.74, 0.86, 0.215, 0.26); }
 
 TEST(RandomPackingElasticity, Dense3DShearBeam) { check_random<3>(0.2, "law = \"shear_beam\"", 0.66, 0.75, 0.20, 0.245); }
+
+// calibration = "measured": the bonds are corrected on a sample block of another seed; this block (seed 5)
+// then has the material's E within 4 % and nu within 0.015: what carries over from one packing to another.
+TEST(RandomPackingElasticity, MeasuredCalibration2D) {
+  check_random<2>(0.2, "law = \"shear_beam\"", 0.96, 1.04, 0.185, 0.215, "measured");
+}
+
+TEST(RandomPackingElasticity, MeasuredCalibration3D) {
+  check_random<3>(0.2, "law = \"shear_beam\"", 0.96, 1.04, 0.185, 0.215, "measured");
+}
+
+TEST(RandomPackingElasticity, MeasuredCalibration3DEulerBernoulli) {
+  check_random<3>(0.15, "law = \"euler_bernoulli\"", 0.96, 1.04, 0.135, 0.165, "measured");
+}
 
 }  // namespace
