@@ -9,8 +9,10 @@ function(numfrac_test name)
   target_compile_definitions(${name} PRIVATE NUMFRAC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              NUMFRAC_EXECUTABLE="$<TARGET_FILE:numfrac>")
   # ctest runs tests side by side; one OpenMP thread each keeps spinning threads from fighting over the cores
-  # (tests that need two threads ask for them with omp_set_num_threads).
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1")
+  # (tests that need two threads ask for them with omp_set_num_threads), and a passive wait policy makes those
+  # two-thread phases sleep at barriers instead of spinning on a core the neighbouring test needs.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1"
+                       ENVIRONMENT_MODIFICATION "OMP_WAIT_POLICY=set:PASSIVE")
 endfunction()
 
 numfrac_test(numfrac_unit_tests

@@ -318,7 +318,7 @@ void report_packing(const Scene& scene, const PackingReport& r, std::ostream& ou
     out << "; E_b(" << scene.materials[m].name << ") = " << r.bond_modulus[m] << " Pa";
   if (r.measured) {
     out << "\n             measured on a sample block of " << r.sample_particles << " particles (" << r.sample_probes
-        << " static solves): with affine bonds E = " << r.sample_young_affine << " Pa, nu = " << r.sample_poisson_affine
+        << " static solves, " << r.sample_iterations << " CG iterations): with affine bonds E = " << r.sample_young_affine << " Pa, nu = " << r.sample_poisson_affine
         << "; rotational stiffnesses x " << r.rotation_factor << ", all stiffnesses x " << r.stiffness_factor
         << " give E = " << r.sample_young << " Pa, nu = " << r.sample_poisson << "\n";
   } else {

@@ -41,6 +41,7 @@ struct PackingReport {
   double rotation_factor = 1.0;   // on k_bend, k_bend_cross, k_twist (sets nu)
   double stiffness_factor = 1.0;  // on every stiffness (sets E)
   int sample_probes = 0;
+  long sample_iterations = 0;     // CG iterations of all the solves
 };
 
 template <int D>

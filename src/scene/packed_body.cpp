@@ -680,11 +680,14 @@ Body<D> build_packed_body(const Scene& scene) {
   const double section = D == 2 ? height * scene.lattice.thickness : height * height;
   const double force = 1e-6 * target.young * section;
   int probes = 0;
+  long iterations = 0;
   auto measure = [&](double rotation) {
     Body<D> scaled = probe_body;
     scale_laws(scaled, rotation, 1.0);
     ++probes;
-    return probe_elasticity(scaled, force, section, 1.5 * d, 2.0 * d);
+    const ElasticProbe e = probe_elasticity(scaled, force, section, 1.5 * d, 2.0 * d);
+    iterations += e.iterations;
+    return e;
   };
   ElasticProbe first = measure(1.0);
   if (!(first.young > 0.0))
@@ -732,6 +735,7 @@ Body<D> build_packed_body(const Scene& scene) {
   r.rotation_factor = rotation;
   r.stiffness_factor = stiffness;
   r.sample_probes = probes;
+  r.sample_iterations = iterations;
   for (double& e : r.bond_modulus) e *= stiffness;
   r.affine_young *= stiffness;
   return body;
