@@ -56,10 +56,11 @@ void evaluate_bond_range(const Particles<D>& p, const Bonds<D>& b, const Law& la
   }
 }
 
-// The same with each bond's own beam parameters (random packings, per-particle stiffness): law[k].
-template <int D>
-void evaluate_bond_range_per_bond(const Particles<D>& p, const Bonds<D>& b, const std::vector<Beam>& law,
-                                  std::size_t begin, std::size_t end, BondWork<D>& work) {
+// The same with each bond's own parameters (random packings, per-particle stiffness): law_of(k) makes bond k's
+// law struct (a Beam, or a LennardJones from the bond's k_n).
+template <int D, class LawOf>
+void evaluate_bond_range_per_bond(const Particles<D>& p, const Bonds<D>& b, const LawOf& law_of, std::size_t begin,
+                                  std::size_t end, BondWork<D>& work) {
 #pragma omp parallel for schedule(static)
   for (std::size_t k = begin; k < end; ++k) {
     if (!b.alive[k]) {
@@ -67,22 +68,26 @@ void evaluate_bond_range_per_bond(const Particles<D>& p, const Bonds<D>& b, cons
       continue;
     }
     const auto i = b.i[k], j = b.j[k];
-    work.result[k] = law[k].evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
-                                     b.rest_length[k]);
+    work.result[k] = law_of(k).evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
+                                        b.rest_length[k]);
   }
 }
 
-// per_bond_law: empty, or one Beam per bond that replaces its (beam) type's parameters.
+// per_bond_law: empty, or one Beam per bond that replaces its type's parameters (Lennard-Jones types: the
+// bond's k_n, as epsilon = k_n L0^2 / 72).
 template <int D>
 void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const std::vector<BondType>& types,
                     const std::vector<BondTypeRange>& ranges, BondWork<D>& work,
                     const std::vector<Beam>& per_bond_law = {}) {
   work.result.resize(b.size());
   for (const BondTypeRange& r : ranges) {
-    if (!per_bond_law.empty() && types[r.type].is_beam())
-      evaluate_bond_range_per_bond(p, b, per_bond_law, r.begin, r.end, work);
-    else
+    if (per_bond_law.empty())
       types[r.type].with_law([&](const auto& law) { evaluate_bond_range(p, b, law, r.begin, r.end, work); });
+    else if (types[r.type].is_beam())
+      evaluate_bond_range_per_bond(p, b, [&](std::size_t k) -> const Beam& { return per_bond_law[k]; }, r.begin, r.end, work);
+    else
+      evaluate_bond_range_per_bond(p, b, [&](std::size_t k) { return lennard_jones_of(per_bond_law[k], b.rest_length[k]); },
+                                   r.begin, r.end, work);
   }
 }
 

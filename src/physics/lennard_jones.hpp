@@ -35,4 +35,10 @@ struct LennardJones {
   }
 };
 
+// A Lennard-Jones bond with the stretch stiffness k_n of `stiffness` at rest length L0: epsilon = k_n L0^2 / 72
+// (per-bond parameters are stored as a Beam; only k_n is read).
+inline LennardJones lennard_jones_of(const Beam& stiffness, double rest_length) {
+  return LennardJones{stiffness.k_n * rest_length * rest_length / 72.0};
+}
+
 }  // namespace numfrac

@@ -245,12 +245,10 @@ void Simulation<D>::break_bond(std::size_t k) {
                          angular_dot(r.torque_j, p.angular_velocity[j]);
     broken_energy_ += r.energy - 0.5 * dt_ * power;
   } else {
-    auto energy = [&](const auto& law) {
+    broken_energy_ += body_.with_law_of(k, [&](const auto& law) {
       return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k], b.rest_length[k])
           .energy;
-    };
-    const BondType& type = body_.bond_types[b.type[k]];
-    broken_energy_ += !body_.bond_law.empty() && type.is_beam() ? energy(body_.bond_law[k]) : type.with_law(energy);
+    });
   }
   b.alive[k] = 0;
 }

@@ -241,12 +241,9 @@ Body<D> build_body(const Scene& scene) {
     }
     for (std::size_t k = 0; k < body.bonds.size(); ++k) {
       const BondType& type = body.bond_types[body.bonds.type[k]];
-      if (!type.is_beam())
-        throw InputError(scene.file + ": key 'materials." + material.name + ".young_factor': lennard_jones bonds take no "
-                                      "per-particle factors; use a beam law");
       const auto a = body.bonds.i[k], b = body.bonds.j[k];
       const double h = 2.0 * young[a] * young[b] / (young[a] + young[b]);
-      Beam beam = type.beam;
+      Beam beam = type.beam;  // Lennard-Jones types keep their k_n here (epsilon = k_n L0^2 / 72)
       beam.k_n *= h;
       beam.k_bend *= h;
       beam.k_bend_cross *= h;

@@ -61,10 +61,16 @@ struct Body {
   std::optional<PackingReport> packing;  // what the packing generator or import made
   double length_scale = 0.0;             // m: lattice spacing, or the mean particle diameter
 
-  const Beam& beam_of(std::size_t k) const { return bond_law.empty() ? bond_types[bonds.type[k]].beam : bond_law[k]; }
+  // Calls f(law) with bond k's concrete law struct: its type's, or its own parameters.
+  template <class F>
+  decltype(auto) with_law_of(std::size_t k, F&& f) const {
+    const BondType& type = bond_types[bonds.type[k]];
+    if (bond_law.empty()) return type.with_law(f);
+    if (type.is_beam()) return f(bond_law[k]);
+    return f(lennard_jones_of(bond_law[k], bonds.rest_length[k]));
+  }
   BondStiffness stiffness_of(std::size_t k) const {
-    return bond_law.empty() || !bond_types[bonds.type[k]].is_beam() ? bond_types[bonds.type[k]].stiffness(bonds.rest_length[k])
-                                                                     : bond_law[k].stiffness(bonds.rest_length[k]);
+    return with_law_of(k, [&](const auto& law) { return law.stiffness(bonds.rest_length[k]); });
   }
   const StressSection& section_of(std::size_t k) const {
     return bond_section.empty() ? bond_types[bonds.type[k]].stress_section : bond_section[k];

@@ -449,10 +449,6 @@ Body<D> build_affine_body(const Scene& scene) {
     BondType type;
     type.name = t == 0 ? "default" : scene.bonding.types[t - 1].name;
     type.kind = laws[t]->law;
-    if (type.kind == BondLawKind::lennard_jones)
-      throw InputError(scene.file + ": key '" + (t == 0 ? std::string("bonding.law") : "bonding.types." + type.name + ".law") +
-                       "': lennard_jones bonds are not available in random packings yet (their bonds differ in length "
-                       "and stiffness); use shear_beam, euler_bernoulli or timoshenko");
     body.bond_types.push_back(type);
   }
   struct PendingBond {
@@ -473,8 +469,9 @@ Body<D> build_affine_body(const Scene& scene) {
     const double nu = 0.5 * (scene.materials[p.material[a]].poisson + scene.materials[p.material[b]].poisson);
     const std::string where = scene.file + ": key 'materials." + scene.materials[p.material[a]].name + ".poisson'";
     const double length = norm(p.position[b] - p.position[a]);
-    const BondGeometry g = bond_geometry<D>(*laws[type], affine_alpha<D>(nu, where), length, p.radius[a], p.radius[b],
-                                            thickness, where);
+    // Lennard-Jones bonds carry no shear: their nu is the network's (alpha = 0), not the material's.
+    const double alpha = laws[type]->law == BondLawKind::lennard_jones ? 0.0 : affine_alpha<D>(nu, where);
+    const BondGeometry g = bond_geometry<D>(*laws[type], alpha, length, p.radius[a], p.radius[b], thickness, where);
     of_type[type].push_back({a, b, type, length, g, nu});
   }
 
@@ -696,7 +693,10 @@ Body<D> build_packed_body(const Scene& scene) {
   // Secant on the rotation factor for nu; its start from the affine slope dnu/dalpha.
   double rotation = 1.0, previous_rotation = 0.0;
   ElasticProbe now = first, previous{};
-  for (int it = 0; it < 6 && std::fabs(now.poisson - target.poisson) > 1e-3; ++it) {
+  // Central (Lennard-Jones) bonds have no rotational stiffness to tune: only E is corrected.
+  const bool tunable = std::any_of(probe_body.bond_types.begin(), probe_body.bond_types.end(),
+                                   [](const BondType& t) { return t.is_beam(); });
+  for (int it = 0; tunable && it < 6 && std::fabs(now.poisson - target.poisson) > 1e-3; ++it) {
     double next;
     if (it == 0) {
       next = rotation * (1.0 + 5.0 * (now.poisson - target.poisson));
@@ -710,7 +710,7 @@ Body<D> build_packed_body(const Scene& scene) {
     rotation = next;
     now = measure(rotation);
   }
-  if (std::fabs(now.poisson - target.poisson) > 0.01)
+  if (tunable && std::fabs(now.poisson - target.poisson) > 0.01)
     throw InputError(scene.file + ": key 'materials." + target.name + ".poisson': the packing's bonds cannot reach nu = " +
                      number(target.poisson) + " (the sample gives " + number(now.poisson) + "); use calibration = \"affine\"");
   const double stiffness = target.young / now.young;

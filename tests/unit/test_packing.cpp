@@ -223,6 +223,29 @@ TEST(Packing, CalibrationGivesTheAffineModulus) {
   }
 }
 
+// Lennard-Jones bonds in a packing: each bond's epsilon = k_n L0^2 / 72 from its own k_n; shaken and
+// undamped, the ledger closes (the per-bond law is the one whose energy the ledger books).
+TEST(Packing, LennardJonesBondsConserveEnergy) {
+  const std::string toml = packing_scene(2, 24) + "[bonding]\nlaw = \"lennard_jones\"\n";
+  numfrac::testing::TestRun<2> run(toml);
+  const Body<2>& body = run.sim.body();
+  ASSERT_FALSE(body.bond_law.empty());
+  for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+    EXPECT_EQ(body.bond_law[k].k_bend, 0.0);
+    EXPECT_NEAR(body.stiffness_of(k).axial, body.bond_law[k].k_n, 1e-12 * body.bond_law[k].k_n);
+  }
+  run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
+  numfrac::testing::shake(run.sim.particles(), 1e-3, 0.0);
+  double worst = 0.0;
+  for (int s = 0; s < 2000; ++s) {
+    run.sim.step(s % 10 == 0);
+    if (s % 10 == 0) worst = std::max(worst, std::fabs(run.sim.ledger().relative_imbalance()));
+  }
+  std::printf("Lennard-Jones packing: %zu particles, %zu bonds, ledger %.2e over 2000 steps\n", body.particles.n_owned,
+              body.bonds.size(), worst);
+  EXPECT_LT(worst, 1e-3);
+}
+
 TEST(Packing, ExportAndImportRoundTrip) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("numfrac_packing_" + std::to_string(::getpid()));
