@@ -175,7 +175,9 @@ double Simulation<D>::bond_failure_measure(std::size_t k) const {
 
 template <int D>
 const std::vector<StressTensor<D>>& Simulation<D>::compute_particle_stresses() {
-  particle_stress(body_.particles, body_.bonds, adjacency_, work_, density_of_material_, particle_stress_);
+  const double volume_factor =
+      body_.packing && body_.packing->packing_fraction > 0.0 ? 1.0 / body_.packing->packing_fraction : 1.0;
+  particle_stress(body_.particles, body_.bonds, adjacency_, work_, density_of_material_, particle_stress_, volume_factor);
   return particle_stress_;
 }
 

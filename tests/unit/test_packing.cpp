@@ -246,6 +246,42 @@ TEST(Packing, LennardJonesBondsConserveEnergy) {
   EXPECT_LT(worst, 1e-3);
 }
 
+// The particle-averaged stress of a packing divides by each particle's share of space (its volume / phi):
+// under a homogeneous strain eps_xx the bulk mean of sigma_xx is the affine C11 eps, C11 = (1/V) sum l^2 k_n
+// (3 + 2 alpha) / 15 (3D, isotropic bond directions), within the packing's anisotropy and its bulk sampling (measured -2.6 %).
+TEST(Packing, ParticleStressUsesTheShareOfSpace) {
+  numfrac::testing::TestRun<3> run(packing_scene(3, 20));
+  Particles<3>& p = run.sim.particles();
+  const Body<3>& body = run.sim.body();
+  const double strain = 1e-7;
+  for (std::size_t a = 0; a < p.n_owned; ++a) p.position[a][0] *= 1.0 + strain;
+  run.sim.compute_bond_forces(false);
+  const auto& stress = run.sim.compute_particle_stresses();
+  // Bulk: particles away from every face of the box by 3 mean diameters.
+  Vec3 lo = p.position[0], hi = p.position[0];
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], p.initial_position[a][k]);
+      hi[k] = std::max(hi[k], p.initial_position[a][k]);
+    }
+  double sum = 0.0, weight = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    bool bulk = true;
+    for (int k = 0; k < 3; ++k) bulk = bulk && p.initial_position[a][k] > lo[k] + 6e-3 && p.initial_position[a][k] < hi[k] - 6e-3;
+    if (!bulk) continue;
+    const double v = p.mass[a];  // weights: the particle volumes (one density)
+    sum += stress[a][0] * v;
+    weight += v;
+  }
+  // C11 from the calibration's own sum: E = S_E = (1/V) sum l^2 k_n (2 + 3a)/(3 (4 + a)) is the affine E.
+  const double alpha = (1.0 - 0.8) / 1.2;
+  const double c11 = body.packing->affine_young * (3.0 + 2.0 * alpha) / 15.0 * 3.0 * (4.0 + alpha) / (2.0 + 3.0 * alpha);
+  const double measured = sum / weight / strain;
+  std::printf("particle stress: bulk sigma_xx / eps = %.5g Pa, affine C11 %.5g Pa (%+.2f %%)\n", measured, c11,
+              100.0 * (measured / c11 - 1.0));
+  EXPECT_NEAR(measured, c11, 0.04 * c11);
+}
+
 TEST(Packing, ExportAndImportRoundTrip) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("numfrac_packing_" + std::to_string(::getpid()));
