@@ -11,6 +11,7 @@
 #include <sstream>
 #include <system_error>
 
+#include "io/hdf5_error.hpp"
 #include "model/errors.hpp"
 
 namespace numfrac {
@@ -131,14 +132,9 @@ ParticleSet read_csv_particles(const std::string& path, int dimension, const std
 
 // --- HDF5 ---
 
+// " (HDF5: ...)" for a message, or "".
 std::string hdf5_detail() {
-  std::string detail;
-  const auto innermost = [](unsigned n, const H5E_error2_t* error, void* out) -> herr_t {
-    if (n == 0 && error->desc != nullptr) *static_cast<std::string*>(out) = error->desc;
-    return 0;
-  };
-  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, innermost, &detail);
-  H5Eclear2(H5E_DEFAULT);
+  const std::string detail = take_hdf5_error_detail();
   return detail.empty() ? "" : " (HDF5: " + detail + ")";
 }
 

@@ -1,5 +1,7 @@
 #include "io/snapshot_writer.hpp"
 
+#include "io/hdf5_error.hpp"
+
 #include <hdf5.h>
 
 #include <array>
@@ -27,19 +29,6 @@ constexpr const char* kXdmfTempSuffix = ".tmp";
 // Row numbers 0..N-1 of a snapshot: the explicit Polyvertex connectivity. XDMF 2 readers generate it when the
 // Topology has no DataItem, XDMF 3 readers (ParaView's Xdmf3 reader) do not and would show no cells.
 constexpr const char* kParticleIndexDataset = "particle_index";
-
-// HDF5 keeps an error stack per thread; its innermost entry is the most specific (it carries errno and the
-// file name for I/O failures), so that is what goes into our exception messages.
-std::string take_hdf5_error_detail() {
-  std::string detail;
-  const auto innermost = [](unsigned n, const H5E_error2_t* error, void* out) -> herr_t {
-    if (n == 0 && error->desc != nullptr) *static_cast<std::string*>(out) = error->desc;
-    return 0;
-  };
-  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, innermost, &detail);
-  H5Eclear2(H5E_DEFAULT);
-  return detail;
-}
 
 [[noreturn]] void fail(const std::string& file, const std::string& what) {
   const std::string detail = take_hdf5_error_detail();

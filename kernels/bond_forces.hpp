@@ -40,27 +40,12 @@ std::vector<BondTypeRange> bond_type_ranges(const Bonds<D>& b) {
   return ranges;
 }
 
-// Evaluates the live bonds [begin, end) with one law; dead bonds get a zero result.
-template <int D, class Law>
-void evaluate_bond_range(const Particles<D>& p, const Bonds<D>& b, const Law& law, std::size_t begin,
-                         std::size_t end, BondWork<D>& work) {
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = begin; k < end; ++k) {
-    if (!b.alive[k]) {
-      work.result[k] = BondResult<D>{};
-      continue;
-    }
-    const auto i = b.i[k], j = b.j[k];
-    work.result[k] = law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
-                                  b.rest_length[k]);
-  }
-}
-
-// The same with each bond's own parameters (random packings, per-particle stiffness): law_of(k) makes bond k's
-// law struct (a Beam, or a LennardJones from the bond's k_n).
+// Evaluates the live bonds [begin, end); dead bonds get a zero result. law_of(k) gives bond k's law struct:
+// one law for a whole range of a type, or the bond's own parameters (random packings, per-particle factors:
+// a Beam, or a LennardJones from the bond's k_n).
 template <int D, class LawOf>
-void evaluate_bond_range_per_bond(const Particles<D>& p, const Bonds<D>& b, const LawOf& law_of, std::size_t begin,
-                                  std::size_t end, BondWork<D>& work) {
+void evaluate_bond_range(const Particles<D>& p, const Bonds<D>& b, const LawOf& law_of, std::size_t begin,
+                         std::size_t end, BondWork<D>& work) {
 #pragma omp parallel for schedule(static)
   for (std::size_t k = begin; k < end; ++k) {
     if (!b.alive[k]) {
@@ -82,12 +67,14 @@ void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const std::vector<
   work.result.resize(b.size());
   for (const BondTypeRange& r : ranges) {
     if (per_bond_law.empty())
-      types[r.type].with_law([&](const auto& law) { evaluate_bond_range(p, b, law, r.begin, r.end, work); });
+      types[r.type].with_law([&](const auto& law) {
+        evaluate_bond_range(p, b, [&](std::size_t) -> const auto& { return law; }, r.begin, r.end, work);
+      });
     else if (types[r.type].is_beam())
-      evaluate_bond_range_per_bond(p, b, [&](std::size_t k) -> const Beam& { return per_bond_law[k]; }, r.begin, r.end, work);
+      evaluate_bond_range(p, b, [&](std::size_t k) -> const Beam& { return per_bond_law[k]; }, r.begin, r.end, work);
     else
-      evaluate_bond_range_per_bond(p, b, [&](std::size_t k) { return lennard_jones_of(per_bond_law[k], b.rest_length[k]); },
-                                   r.begin, r.end, work);
+      evaluate_bond_range(p, b, [&](std::size_t k) { return lennard_jones_of(per_bond_law[k], b.rest_length[k]); },
+                          r.begin, r.end, work);
   }
 }
 
