@@ -385,7 +385,8 @@ void read_packing(Reader& top, Scene& scene) {
     p.tile_particles = static_cast<std::size_t>(r.integer("tile_particles", "an integer >= 500", 20000, 500));
     mean_radius = distribution_mean(p.radius);
   }
-  p.keep_largest_cluster = r.boolean("keep_largest_cluster", true);
+  // Imported sets are kept as they are (their rows are the user's numbering) unless asked.
+  p.keep_largest_cluster = r.boolean("keep_largest_cluster", p.file.empty());
   const std::string calibration = r.string("calibration", "\"affine\" or \"measured\"", std::string("affine"));
   if (calibration == "measured") {
     if (!p.file.empty())

@@ -375,17 +375,20 @@ Body<D> build_affine_body(const Scene& scene) {
       throw InputError(scene.file + ": key 'packing.packing_fraction': " + number(target) + " is not below the jammed fraction " +
                        number(c.bulk_fraction) + " of these radii; use mode = \"dense\" or a lower fraction");
     double removed = 1.0 - target / c.bulk_fraction;
+    std::size_t diluted = 0;
     for (int it = 0; it < 6; ++it) {
       std::vector<std::uint8_t> trial(n0);
-      for (std::size_t a = 0; a < n0; ++a) trial[a] = packing_uniform(spec.seed, a, 60) >= removed;
+      diluted = 0;
+      for (std::size_t a = 0; a < n0; ++a) {
+        trial[a] = packing_uniform(spec.seed, a, 60) >= removed;
+        diluted += !trial[a];
+      }
       keep = largest_cluster(n0, trial, pairs);
       const double fraction = c.bulk_fraction * kept_volume(keep) / volume_all;
       if (std::fabs(fraction - target) < 1e-3 * target) break;
-      removed = std::clamp(removed + (fraction - target) / c.bulk_fraction, 0.0, 0.95);
+      if (it < 5) removed = std::clamp(removed + (fraction - target) / c.bulk_fraction, 0.0, 0.95);
     }
-    std::size_t diluted = 0;
-    for (std::size_t a = 0; a < n0; ++a) diluted += packing_uniform(spec.seed, a, 60) < removed;
-    c.report.removed_diluted = diluted;
+    c.report.removed_diluted = diluted;  // of the removal actually applied
     if (kept_volume(keep) < 0.5 * volume_all * target / c.bulk_fraction)
       throw InputError(scene.file + ": key 'packing.packing_fraction': at " + number(target) +
                        " the diluted packing falls apart (its largest bonded cluster holds under half the particles); raise "

@@ -72,7 +72,8 @@ struct PackingSpec {
   std::uint64_t seed = 1;
   double overlap_tolerance = 0.005;  // largest overlap / (r_i + r_j) a generated packing keeps
   std::size_t tile_particles = 20000;  // larger bodies repeat a periodic tile of about this many particles
-  bool keep_largest_cluster = true;    // drop particles not bonded to the largest cluster (rattlers, islands)
+  bool keep_largest_cluster = true;    // drop particles not bonded to the largest cluster (rattlers, islands);
+                                       // the reader's default is false for imported sets
   // affine: bond moduli from the affine estimate (fast; the relaxed network is softer, docs/models/random-packing.md).
   // measured: then corrected by a static test of a sample block of the same packing, so that its E and nu
   // are the material's.
