@@ -32,7 +32,7 @@ struct PackingReport {
   std::array<double, 5> radius_percentiles{};  // 10, 25, 50, 75, 90 %
   double bond_sum = 0.0;               // S = (1/V) sum l^2 (A/l) w(alpha): E = E_b S (affine)
   std::vector<double> bond_modulus;    // Pa, E_b of each scene material
-  double affine_young = 0.0, affine_poisson = 0.0;  // of the built body, with its factors (first material's nu)
+  double affine_young = 0.0;           // Pa, of the built body, with its factors
   // calibration = "measured": the sample block and the two factors applied to every bond's law.
   bool measured = false;
   std::size_t sample_particles = 0;

@@ -79,18 +79,6 @@ struct DistributionSpec {
     }
     return value;
   }
-
-  // Largest value the distribution can return (for cell sizes); weibull: its 1 - 1e-16 quantile.
-  double largest() const {
-    switch (kind) {
-      case Kind::constant: return value;
-      case Kind::uniform: return max;
-      case Kind::lognormal: return sample(1.0 - 1e-16);
-      case Kind::table: return *std::max_element(values.begin(), values.end());
-      case Kind::weibull: return sample(1.0 - 1e-16);
-    }
-    return value;
-  }
 };
 
 }  // namespace numfrac

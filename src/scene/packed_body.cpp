@@ -604,8 +604,6 @@ Body<D> build_affine_body(const Scene& scene) {
   r.bond_sum = S;
   r.bond_modulus = modulus;
   r.affine_young = affine_young / bulk_volume;
-  const double nu0 = scene.materials[scene.lattice.material].poisson;
-  r.affine_poisson = nu0;
   std::vector<std::size_t> degree(kept, 0);
   for (std::size_t k = 0; k < body.bonds.size(); ++k) {
     ++degree[body.bonds.i[k]];
