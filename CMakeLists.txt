@@ -50,15 +50,15 @@ target_link_libraries(numfrac_kernels INTERFACE numfrac_model OpenMP::OpenMP_CXX
 add_library(numfrac_integrate src/integrate/stability.cpp)
 target_link_libraries(numfrac_integrate PUBLIC numfrac_kernels Eigen3::Eigen)
 
-add_library(numfrac_partition partition/communicator.cpp)
-target_link_libraries(numfrac_partition PUBLIC numfrac_model MPI::MPI_C METIS::METIS)
+add_library(numfrac_partition partition/communicator.cpp partition/decomposition.cpp)
+target_link_libraries(numfrac_partition PUBLIC numfrac_scene MPI::MPI_C METIS::METIS)
 
 add_library(numfrac_io io/scene_reader.cpp io/snapshot_writer.cpp io/text_output.cpp io/particle_file.cpp)
 target_include_directories(numfrac_io PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(numfrac_io PUBLIC numfrac_scene tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES} MPI::MPI_C)
 target_compile_definitions(numfrac_io PUBLIC ${HDF5_DEFINITIONS})
 
-add_library(numfrac_run src/run/simulation.cpp src/run/run_loop.cpp src/analysis/fragments.cpp)
+add_library(numfrac_run src/run/simulation.cpp src/run/distributed.cpp src/run/run_loop.cpp src/analysis/fragments.cpp)
 target_link_libraries(numfrac_run PUBLIC numfrac_integrate numfrac_io numfrac_partition numfrac_scene)
 
 add_executable(numfrac src/app/main.cpp)

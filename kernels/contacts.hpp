@@ -1,11 +1,12 @@
 // Contact detection and contact forces.
 // Detection: particles are binned into cubic cells of side >= the largest contact reach (counting sort, O(N));
-// each particle's candidates are the particles j > i in its own and neighbouring cells closer than
-// r_i + r_j + skin (a Verlet list, CSR by i). Bonded pairs stay in the list, marked with their bond, and count
+// each particle's candidates are the particles of higher global id in its own and neighbouring cells closer
+// than r_i + r_j + skin (a Verlet list, CSR by i); on a rank, pairs of two ghosts are left out. Bonded pairs stay in the list, marked with their bond, and count
 // as contacts once that bond breaks. The list is rebuilt only when some particle has moved more than half the
 // skin since the last build, so between rebuilds no pair can come into contact unseen.
 // Forces: each candidate pair is evaluated once into a per-pair result; each particle sums its pairs in list
-// order (a CSR of particle -> pairs), so results are bit-identical for any thread count, as for bonds.
+// order (a CSR of particle -> pairs, by partner global id), so results are bit-identical for any thread
+// count and any partition across ranks, as for bonds.
 #pragma once
 
 #include <algorithm>
@@ -24,10 +25,11 @@ namespace numfrac {
 
 template <int D>
 struct ContactList {
-  std::vector<std::uint32_t> i, j;     // local indices, i < j, sorted by (i, j)
+  std::vector<std::uint32_t> i, j;     // local indices, gid(i) < gid(j); by i, then by gid(j)
   std::vector<std::int64_t> bond;      // bond index while bonded, -1 for none
   std::vector<ContactState<D>> history;  // the contact's springs
   std::vector<std::uint8_t> touching;  // in contact at the last evaluation
+  std::vector<std::int64_t> gid_i, gid_j;  // global ids of the ends (carrying springs over a rebuild)
   // particle -> pairs CSR (both ends), for the deterministic gather
   std::vector<std::size_t> offset;
   std::vector<std::uint32_t> pair;
@@ -48,10 +50,12 @@ std::int64_t find_bond(const BondAdjacency& adj, const Bonds<D>& bonds, std::siz
   return -1;
 }
 
+// n_owned: pairs need at least one end below it (the rank's own particles; all of them on one rank).
 template <int D>
 void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const Bonds<D>& bonds, double skin,
-                        ContactList<D>& list) {
+                        ContactList<D>& list, std::size_t n_owned) {
   const std::size_t n = p.size();
+  const std::vector<std::int64_t>& gid = p.global_id;
   double max_radius = 0.0;
   Vec<D> lo, hi;
   for (int c = 0; c < D; ++c) lo[c] = hi[c] = n ? p.position[0][c] : 0.0;
@@ -106,7 +110,7 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
           const auto id = static_cast<std::size_t>((q[2] * dims[1] + q[1]) * dims[0] + q[0]);
           for (std::size_t s = cell_start[id]; s < cell_start[id + 1]; ++s) {
             const std::size_t b = sorted[s];
-            if (b <= a) continue;
+            if (gid[b] <= gid[a] || (a >= n_owned && b >= n_owned)) continue;
             const Vec<D> d = p.position[b] - p.position[a];
             const double reach = p.radius[a] + p.radius[b] + skin;
             if (dot(d, d) < reach * reach) emit(b);
@@ -135,21 +139,44 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
       next.j[at] = static_cast<std::uint32_t>(b);
       ++at;
     });
-    std::sort(next.j.begin() + static_cast<std::ptrdiff_t>(count[a]), next.j.begin() + static_cast<std::ptrdiff_t>(at));
+    std::sort(next.j.begin() + static_cast<std::ptrdiff_t>(count[a]), next.j.begin() + static_cast<std::ptrdiff_t>(at),
+              [&](std::uint32_t x, std::uint32_t y) { return gid[x] < gid[y]; });
     for (std::size_t s = count[a]; s < at; ++s) next.bond[s] = find_bond(adj, bonds, a, next.j[s]);
   }
-  // Carry the tangential springs of lasting contacts over (both lists are sorted by (i, j)).
-  for (std::size_t s = 0, t = 0; s < list.size() && t < pairs;) {
-    if (list.i[s] < next.i[t] || (list.i[s] == next.i[t] && list.j[s] < next.j[t])) {
-      ++s;
-    } else if (list.i[s] == next.i[t] && list.j[s] == next.j[t]) {
-      next.history[t] = list.history[s];
-      next.touching[t] = list.touching[s];
-      ++s;
-      ++t;
-    } else {
-      ++t;
+  // Carry the tangential springs of lasting contacts over, matched by the pair's global ids (a rebuild of
+  // the ghosts renumbers local indices).
+  {
+    auto keyed = [](const std::vector<std::int64_t>& gi, const std::vector<std::int64_t>& gj) {
+      std::vector<std::size_t> idx(gi.size());
+      for (std::size_t s = 0; s < idx.size(); ++s) idx[s] = s;
+      std::sort(idx.begin(), idx.end(), [&](std::size_t x, std::size_t y) {
+        return gi[x] != gi[y] ? gi[x] < gi[y] : gj[x] < gj[y];
+      });
+      return idx;
+    };
+    std::vector<std::int64_t> new_i(pairs), new_j(pairs);
+    for (std::size_t s = 0; s < pairs; ++s) {
+      new_i[s] = gid[next.i[s]];
+      new_j[s] = gid[next.j[s]];
     }
+    const std::vector<std::size_t> old_order = keyed(list.gid_i, list.gid_j), new_order = keyed(new_i, new_j);
+    for (std::size_t u = 0, v = 0; u < old_order.size() && v < new_order.size();) {
+      const std::size_t s = old_order[u], t = new_order[v];
+      const auto old_key = std::make_pair(list.gid_i[s], list.gid_j[s]);
+      const auto new_key = std::make_pair(new_i[t], new_j[t]);
+      if (old_key < new_key) {
+        ++u;
+      } else if (new_key < old_key) {
+        ++v;
+      } else {
+        next.history[t] = list.history[s];
+        next.touching[t] = list.touching[s];
+        ++u;
+        ++v;
+      }
+    }
+    next.gid_i = std::move(new_i);
+    next.gid_j = std::move(new_j);
   }
   // Particle -> pairs.
   next.offset.assign(n + 1, 0);
@@ -169,17 +196,37 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
       next.is_end_j[fill[next.j[s]]++] = 1;
     }
   }
+  // Each particle's pairs by partner global id (on one rank this is already their order).
+#pragma omp parallel for schedule(dynamic, 256)
+  for (std::size_t a = 0; a < n; ++a) {
+    const std::size_t begin = next.offset[a], end = next.offset[a + 1];
+    auto partner = [&](std::size_t e) { return gid[next.is_end_j[e] ? next.i[next.pair[e]] : next.j[next.pair[e]]]; };
+    bool sorted_already = true;
+    for (std::size_t e = begin + 1; e < end && sorted_already; ++e) sorted_already = partner(e - 1) < partner(e);
+    if (sorted_already) continue;
+    std::vector<std::pair<std::int64_t, std::size_t>> order;
+    for (std::size_t e = begin; e < end; ++e) order.emplace_back(partner(e), e);
+    std::sort(order.begin(), order.end());
+    std::vector<std::uint32_t> pair_sorted;
+    std::vector<std::uint8_t> end_sorted;
+    for (const auto& o : order) {
+      pair_sorted.push_back(next.pair[o.second]);
+      end_sorted.push_back(next.is_end_j[o.second]);
+    }
+    std::copy(pair_sorted.begin(), pair_sorted.end(), next.pair.begin() + static_cast<std::ptrdiff_t>(begin));
+    std::copy(end_sorted.begin(), end_sorted.end(), next.is_end_j.begin() + static_cast<std::ptrdiff_t>(begin));
+  }
   next.position_at_build = p.position;
   list = std::move(next);
 }
 
-// Whether some particle has moved more than half the skin since the list was built.
+// Whether one of the particles [0, n) has moved more than half the skin since the list was built.
 template <int D>
-bool contact_list_stale(const Particles<D>& p, const ContactList<D>& list) {
-  if (list.position_at_build.size() != p.size()) return true;
+bool contact_list_stale(const Particles<D>& p, const ContactList<D>& list, std::size_t n) {
+  if (list.position_at_build.size() < n || list.builds == 0) return true;
   const double limit = 0.25 * list.skin * list.skin;
   const auto moved = deterministic_reduce<1>(
-      p.size(),
+      n,
       [&](std::size_t a, std::array<double, 1>& acc) {
         const Vec<D> d = p.position[a] - list.position_at_build[a];
         acc[0] = std::max(acc[0], dot(d, d));
@@ -208,10 +255,11 @@ struct ContactSums {
   double elastic = 0.0;  // J
 };
 
-// Evaluates every unbonded candidate pair.
+// Evaluates every unbonded candidate pair. The sums count the pairs whose end i is below n_owned (on a rank:
+// each pair once over all ranks).
 template <int D>
 ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint8_t>& bond_alive, const ContactLaw& law,
-                              double dt, ContactList<D>& list, ContactWork<D>& work) {
+                              double dt, ContactList<D>& list, ContactWork<D>& work, std::size_t n_owned) {
   // A pair that is not touching keeps a zero result and history, so only pairs that touch now or did at the
   // last evaluation are written (an intact lattice's bonded pairs cost a flag test each).
   if (work.list_build != list.builds) {
@@ -241,8 +289,10 @@ ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint
     work.result[s] = evaluate_contact<D>(law, law.stiffness, law.friction, n, overlap, v_rel, w_rel, r_a, r_b, m_eff,
                                          r_eff, dt, list.history[s]);
     list.touching[s] = 1;
-    acc[0] += 1.0;
-    acc[1] += work.result[s].elastic;
+    if (a < n_owned) {
+      acc[0] += 1.0;
+      acc[1] += work.result[s].elastic;
+    }
   });
   return {static_cast<std::size_t>(sums[0]), sums[1]};
 }

@@ -1,10 +1,38 @@
 #include "partition/communicator.hpp"
 
+#include <chrono>
 #include <cstdlib>
+#include <stdexcept>
 
 #include <mpi.h>
 
 namespace numfrac {
+
+struct PendingExchange::Requests {
+  std::vector<MPI_Request> requests;
+};
+
+PendingExchange::PendingExchange() = default;
+PendingExchange::~PendingExchange() {
+  if (active()) wait();
+}
+PendingExchange::PendingExchange(PendingExchange&&) noexcept = default;
+PendingExchange& PendingExchange::operator=(PendingExchange&& other) noexcept {
+  if (this != &other) {
+    if (active()) wait();
+    requests_ = std::move(other.requests_);
+  }
+  return *this;
+}
+bool PendingExchange::active() const { return requests_ && !requests_->requests.empty(); }
+
+double PendingExchange::wait() {
+  if (!active()) return 0.0;
+  const auto t0 = std::chrono::steady_clock::now();
+  MPI_Waitall(static_cast<int>(requests_->requests.size()), requests_->requests.data(), MPI_STATUSES_IGNORE);
+  requests_->requests.clear();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
 
 Communicator::Communicator(int* argc, char*** argv) {
   int initialised = 0;
@@ -36,10 +64,24 @@ std::int64_t Communicator::sum(std::int64_t local) const {
   return total;
 }
 
+void Communicator::sum(std::vector<double>& values) const {
+  if (size_ == 1 || values.empty()) return;
+  MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+}
+
 double Communicator::max(double local) const {
   double m = 0.0;
   MPI_Allreduce(&local, &m, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
   return m;
+}
+
+std::pair<double, int> Communicator::max_and_rank(double local) const {
+  struct {
+    double value;
+    int rank;
+  } in{local, rank_}, out{};
+  MPI_Allreduce(&in, &out, 1, MPI_DOUBLE_INT, MPI_MAXLOC, MPI_COMM_WORLD);
+  return {out.value, out.rank};
 }
 
 void Communicator::barrier() const { MPI_Barrier(MPI_COMM_WORLD); }
@@ -47,6 +89,115 @@ void Communicator::barrier() const { MPI_Barrier(MPI_COMM_WORLD); }
 void Communicator::abort(int code) const {
   if (size_ > 1) MPI_Abort(MPI_COMM_WORLD, code);
   std::exit(code);
+}
+
+void Communicator::broadcast(std::vector<int>& values, int root) const {
+  if (size_ == 1) return;
+  long long n = static_cast<long long>(values.size());
+  MPI_Bcast(&n, 1, MPI_LONG_LONG, root, MPI_COMM_WORLD);
+  values.resize(static_cast<std::size_t>(n));
+  MPI_Bcast(values.data(), static_cast<int>(n), MPI_INT, root, MPI_COMM_WORLD);
+}
+
+void Communicator::broadcast(std::vector<double>& values, int root) const {
+  if (size_ == 1) return;
+  long long n = static_cast<long long>(values.size());
+  MPI_Bcast(&n, 1, MPI_LONG_LONG, root, MPI_COMM_WORLD);
+  values.resize(static_cast<std::size_t>(n));
+  MPI_Bcast(values.data(), static_cast<int>(n), MPI_DOUBLE, root, MPI_COMM_WORLD);
+}
+
+void Communicator::broadcast(std::string& text, int root) const {
+  if (size_ == 1) return;
+  long long n = static_cast<long long>(text.size());
+  MPI_Bcast(&n, 1, MPI_LONG_LONG, root, MPI_COMM_WORLD);
+  text.resize(static_cast<std::size_t>(n));
+  MPI_Bcast(text.data(), static_cast<int>(n), MPI_CHAR, root, MPI_COMM_WORLD);
+}
+
+std::vector<double> Communicator::allgather(const std::vector<double>& local) const {
+  std::vector<double> all(local.size() * static_cast<std::size_t>(size_));
+  MPI_Allgather(local.data(), static_cast<int>(local.size()), MPI_DOUBLE, all.data(), static_cast<int>(local.size()),
+                MPI_DOUBLE, MPI_COMM_WORLD);
+  return all;
+}
+
+namespace {
+template <class T>
+std::vector<T> gather_impl(const std::vector<T>& local, MPI_Datatype type, int rank, int size) {
+  const int n = static_cast<int>(local.size());
+  std::vector<int> counts(static_cast<std::size_t>(size)), displs(static_cast<std::size_t>(size), 0);
+  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+  std::vector<T> all;
+  if (rank == 0) {
+    long long total = 0;
+    for (int r = 0; r < size; ++r) {
+      displs[static_cast<std::size_t>(r)] = static_cast<int>(total);
+      total += counts[static_cast<std::size_t>(r)];
+    }
+    if (total > 2147483647LL) throw std::runtime_error("gather to rank 0: more than 2^31 values");
+    all.resize(static_cast<std::size_t>(total));
+  }
+  MPI_Gatherv(local.data(), n, type, all.data(), counts.data(), displs.data(), type, 0, MPI_COMM_WORLD);
+  return all;
+}
+}  // namespace
+
+std::vector<double> Communicator::gather_to_root(const std::vector<double>& local) const {
+  if (size_ == 1) return local;
+  return gather_impl(local, MPI_DOUBLE, rank_, size_);
+}
+
+std::vector<std::int64_t> Communicator::gather_to_root(const std::vector<std::int64_t>& local) const {
+  if (size_ == 1) return local;
+  return gather_impl(local, MPI_INT64_T, rank_, size_);
+}
+
+std::vector<std::vector<double>> Communicator::all_to_all(const std::vector<std::vector<double>>& send) const {
+  const auto p = static_cast<std::size_t>(size_);
+  if (send.size() != p) throw std::logic_error("Communicator::all_to_all: one send vector per rank");
+  std::vector<int> send_counts(p), recv_counts(p), send_displs(p, 0), recv_displs(p, 0);
+  std::vector<double> send_flat;
+  for (std::size_t r = 0; r < p; ++r) {
+    send_displs[r] = static_cast<int>(send_flat.size());
+    send_counts[r] = static_cast<int>(send[r].size());
+    send_flat.insert(send_flat.end(), send[r].begin(), send[r].end());
+  }
+  MPI_Alltoall(send_counts.data(), 1, MPI_INT, recv_counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  std::size_t total = 0;
+  for (std::size_t r = 0; r < p; ++r) {
+    recv_displs[r] = static_cast<int>(total);
+    total += static_cast<std::size_t>(recv_counts[r]);
+  }
+  std::vector<double> recv_flat(total);
+  MPI_Alltoallv(send_flat.data(), send_counts.data(), send_displs.data(), MPI_DOUBLE, recv_flat.data(),
+                recv_counts.data(), recv_displs.data(), MPI_DOUBLE, MPI_COMM_WORLD);
+  std::vector<std::vector<double>> recv(p);
+  for (std::size_t r = 0; r < p; ++r)
+    recv[r].assign(recv_flat.begin() + recv_displs[r], recv_flat.begin() + recv_displs[r] + recv_counts[r]);
+  return recv;
+}
+
+PendingExchange Communicator::start_exchange(const std::vector<int>& neighbours,
+                                             const std::vector<std::vector<double>>& send,
+                                             std::vector<std::vector<double>>& recv, int tag) const {
+  PendingExchange exchange;
+  exchange.requests_ = std::make_unique<PendingExchange::Requests>();
+  auto& requests = exchange.requests_->requests;
+  requests.reserve(2 * neighbours.size());
+  for (std::size_t k = 0; k < neighbours.size(); ++k) {
+    if (recv[k].empty()) continue;
+    requests.emplace_back();
+    MPI_Irecv(recv[k].data(), static_cast<int>(recv[k].size()), MPI_DOUBLE, neighbours[k], tag, MPI_COMM_WORLD,
+              &requests.back());
+  }
+  for (std::size_t k = 0; k < neighbours.size(); ++k) {
+    if (send[k].empty()) continue;
+    requests.emplace_back();
+    MPI_Isend(send[k].data(), static_cast<int>(send[k].size()), MPI_DOUBLE, neighbours[k], tag, MPI_COMM_WORLD,
+              &requests.back());
+  }
+  return exchange;
 }
 
 }  // namespace numfrac

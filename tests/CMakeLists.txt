@@ -49,3 +49,17 @@ foreach(scene ${shipped_scenes})
   add_test(NAME scene_check_${scene_name} COMMAND numfrac check ${scene})
   set_tests_properties(scene_check_${scene_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 300)
 endforeach()
+
+# The parallel contract under mpiexec: ranks {1, 2, 4} x threads {1, 2} (oversubscribed on a small machine).
+add_executable(numfrac_mpi_tests mpi/test_distributed.cpp)
+target_link_libraries(numfrac_mpi_tests PRIVATE numfrac_run GTest::gtest)
+target_include_directories(numfrac_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+foreach(ranks 1 2 4)
+  foreach(threads 1 2)
+    add_test(NAME mpi_ranks${ranks}_threads${threads}
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${ranks} --oversubscribe --bind-to none
+                     $<TARGET_FILE:numfrac_mpi_tests>)
+    set_tests_properties(mpi_ranks${ranks}_threads${threads} PROPERTIES TIMEOUT 900
+      ENVIRONMENT "OMP_NUM_THREADS=${threads};OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+  endforeach()
+endforeach()

@@ -276,7 +276,7 @@ void BM_ContactListBuild3D(benchmark::State& state) {
   const Particles<3>& p = source.body.particles;
   ContactList<3> list;
   const auto start = Clock::now();
-  for (auto _ : state) build_contact_list(p, source.adjacency, source.body.bonds, 0.1 * kSpacing, list);
+  for (auto _ : state) build_contact_list(p, source.adjacency, source.body.bonds, 0.1 * kSpacing, list, p.n_owned);
   const double seconds = seconds_since(start);
   const double n = static_cast<double>(p.n_owned);
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
@@ -299,13 +299,13 @@ void contact_step(benchmark::State& state, bool broken) {
   law.friction = 0.5;
   law.tangential_ratio = 0.9;
   ContactList<3> list;
-  build_contact_list(p, source.adjacency, source.body.bonds, 0.1 * kSpacing, list);
+  build_contact_list(p, source.adjacency, source.body.bonds, 0.1 * kSpacing, list, p.n_owned);
   ContactWork<3> work;
   std::size_t touching = 0;
   const auto start = Clock::now();
   for (auto _ : state) {
-    benchmark::DoNotOptimize(contact_list_stale(p, list));
-    touching = evaluate_contacts(p, alive, law, source.dt, list, work).touching;
+    benchmark::DoNotOptimize(contact_list_stale(p, list, p.n_owned));
+    touching = evaluate_contacts(p, alive, law, source.dt, list, work, p.n_owned).touching;
     gather_contact_forces(list, p.n_owned, work);
   }
   const double seconds = seconds_since(start);

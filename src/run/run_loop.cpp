@@ -17,6 +17,7 @@
 #include "io/particle_file.hpp"
 #include "io/snapshot_writer.hpp"
 #include "io/text_output.hpp"
+#include "run/distributed.hpp"
 #include "run/simulation.hpp"
 
 namespace numfrac {
@@ -115,21 +116,25 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   g_stop_signal = 0;
   auto previous_int = std::signal(SIGINT, on_stop_signal);
   auto previous_term = std::signal(SIGTERM, on_stop_signal);
-  Simulation<D> sim(scene, build_body<D>(scene));
+  DistributedSetup<D> setup = set_up_simulation<D>(scene, comm);
+  Simulation<D>& sim = *setup.sim;
   const double setup_build = seconds_since(t_start);
-  const StepBound bound = sim.step_bound(true);
+  const StepBound bound = setup.bound;
   const StepPlan plan = plan_steps<D>(scene, bound, options.steps);
   sim.set_dt(plan.dt);
-  const std::size_t n_particles = sim.particles().n_owned;
+  const std::size_t n_particles = sim.total_particles();
+  const std::size_t n_bonds = sim.total_bonds();
   if (root && plan.dt > bound.lanczos)
     std::fprintf(stderr, "numfrac: warning: dt = %.6g s exceeds the computed critical step %.6g s; expect the run "
                          "to be stopped as unstable\n", plan.dt, bound.lanczos);
 
-  std::filesystem::create_directories(options.out_dir);
   const std::string dir = options.out_dir;
-  // A directory never mixes two runs: an earlier run's files (say snapshots, when this run writes none) go.
-  for (const char* name : {"snapshots.h5", "snapshots.xdmf", "diagnostics.csv", "summary.json", "events.csv"})
-    std::filesystem::remove(std::filesystem::path(dir) / name);
+  if (root) {
+    std::filesystem::create_directories(options.out_dir);
+    // A directory never mixes two runs: an earlier run's files (say snapshots, when this run writes none) go.
+    for (const char* name : {"snapshots.h5", "snapshots.xdmf", "diagnostics.csv", "summary.json", "events.csv"})
+      std::filesystem::remove(std::filesystem::path(dir) / name);
+  }
   const std::int64_t snapshot_every =
       scene.output.snapshot_every > 0 ? scene.output.snapshot_every : std::max<std::int64_t>(1, plan.steps / 20);
   const std::int64_t diagnostics_every =
@@ -137,8 +142,14 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // The stability guard runs every step; the ledger is measured at least every 50 steps for the progress line.
   const std::int64_t measure_every = std::min<std::int64_t>(diagnostics_every, 50);
 
+  // Rank 0 writes every file; the other ranks send it their particles and events.
   std::unique_ptr<SnapshotWriter> snapshots;
-  if (scene.output.snapshots) snapshots = std::make_unique<SnapshotWriter>(dir);
+  if (root && scene.output.snapshots) snapshots = std::make_unique<SnapshotWriter>(dir);
+  auto write_snapshot = [&] {
+    ScopedPhase timer(sim.timers(), Phase::output);
+    const SnapshotData data = gather_snapshot(sim, comm);
+    if (snapshots) snapshots->write(data);
+  };
   std::vector<std::string> columns = {"step", "time", "kinetic_translation", "kinetic_rotation", "elastic",
                                       "damping_dissipated", "external_work", "broken_bonds_energy", "ledger_imbalance",
                                       "relative_imbalance", "bonds_broken", "wall_seconds"};
@@ -152,18 +163,24 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       for (int c = 0; c < D; ++c) columns.push_back("wall_" + w.name + "_force_" + axes[c]);
     }
   }
-  CsvWriter diagnostics(dir + "/diagnostics.csv", columns);
+  std::unique_ptr<CsvWriter> diagnostics;
+  if (root) diagnostics = std::make_unique<CsvWriter>(dir + "/diagnostics.csv", columns);
   std::unique_ptr<CsvWriter> events;
-  if (sim.fracture_enabled() && scene.fracture.event_log)
+  const bool log_events = sim.fracture_enabled() && scene.fracture.event_log;
+  if (root && log_events)
     events = std::make_unique<CsvWriter>(
         dir + "/events.csv", std::vector<std::string>{"step", "time", "gid_i", "gid_j", "x", "y", "z", "tensile",
                                                       "normal_stress", "shear_stress"});
 
   if (root) {
     std::fprintf(stderr, "numfrac: %zu particles, %zu bonds (%dD), dt = %.6g s (%s; critical %.6g s), %lld steps to t = %.6g s\n",
-                 n_particles, sim.bonds().size(), D, plan.dt, plan.dt_origin.c_str(), bound.lanczos,
+                 n_particles, n_bonds, D, plan.dt, plan.dt_origin.c_str(), bound.lanczos,
                  static_cast<long long>(plan.steps), plan.dt * static_cast<double>(plan.steps));
     std::fprintf(stderr, "numfrac: output in %s\n", dir.c_str());
+    if (comm.size() > 1)
+      std::fprintf(stderr, "numfrac: %d ranks x %d threads; METIS cut %lld of %zu bonds (%s graph of %zu vertices, %.3g s)\n",
+                   comm.size(), omp_get_max_threads(), static_cast<long long>(setup.partition.edge_cut), n_bonds,
+                   setup.partition.coarsened ? "coarsened" : "particle", setup.partition.graph_vertices, setup.partition.seconds);
   }
 
   const bool tty = isatty(fileno(stderr));
@@ -174,19 +191,19 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   std::int64_t steps_done = 0;
   try {
     for (std::int64_t n = 0; n < plan.steps; ++n) {
-      if (g_stop_signal) {
+      // Every rank stops at the same step when any of them got the signal.
+      const bool stop = comm.size() > 1 ? comm.max(g_stop_signal ? double(g_stop_signal) : 0.0) > 0.0 : g_stop_signal != 0;
+      if (stop) {
+        if (!g_stop_signal) g_stop_signal = SIGTERM;
         status = "interrupted";
         break;
       }
-      if (snapshots && n % snapshot_every == 0) {
-        ScopedPhase timer(sim.timers(), Phase::output);
-        snapshots->write(make_snapshot(sim.particles(), sim.bonds(), sim.step_index(), sim.time()));
-      }
+      if (scene.output.snapshots && n % snapshot_every == 0) write_snapshot();
       const bool diagnostics_row = n % diagnostics_every == 0 || n + 1 == plan.steps;
       sim.step(diagnostics_row || n % measure_every == 0);
       ++steps_done;
-      if (events)
-        for (const BreakEvent& e : sim.take_events())
+      if (log_events)
+        for (const BreakEvent& e : gather_events(sim.take_events(), comm))
           events->row({double(e.step), e.time, double(e.gid_i), double(e.gid_j), e.position[0], e.position[1],
                        e.position[2], e.tensile ? 1.0 : 0.0, e.normal_stress, e.shear_stress});
       if (diagnostics_row) {
@@ -194,7 +211,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
         const EnergyLedger& l = sim.ledger();
         std::vector<double> row = {double(l.step), l.time, l.kinetic_translation, l.kinetic_rotation, l.elastic,
                                    l.damping_dissipated, l.external_work, l.broken_bonds, l.imbalance(), l.relative_imbalance(),
-                                   double(sim.bonds().size() - sim.live_bonds()), seconds_since(t_loop)};
+                                   double(n_bonds - sim.live_bonds()), seconds_since(t_loop)};
         for (double s : sim.timers().seconds) row.push_back(s);
         if (sim.contacts_enabled()) {
           for (double v : {l.contact_work, l.contact_elastic, double(sim.contacts_touching()), double(sim.contact_list_builds())})
@@ -205,7 +222,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
             for (int c = 0; c < D; ++c) row.push_back(sim.wall_forces()[w][c]);
           }
         }
-        diagnostics.row(row);
+        if (diagnostics) diagnostics->row(row);
       }
       const double elapsed = seconds_since(t_loop);
       if (root && options.progress && (elapsed - last_progress >= scene.output.progress_seconds || n + 1 == plan.steps)) {
@@ -230,12 +247,13 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   const double loop_seconds = seconds_since(t_loop);
 
   // The final state: after the last completed step (also when interrupted or unstable, for inspection).
-  if (snapshots) {
-    ScopedPhase timer(sim.timers(), Phase::output);
-    snapshots->write(make_snapshot(sim.particles(), sim.bonds(), sim.step_index(), sim.time()));
-    snapshots->close();
-  }
+  if (scene.output.snapshots) write_snapshot();
+  if (snapshots) snapshots->close();
+  const std::size_t bonds_broken = n_bonds - sim.live_bonds();
+  // Memory and phase times: the largest over the ranks (the slowest rank sets the pace).
   const MemoryReport memory = memory_of(sim);
+  const double bytes_per_rank = comm.max(memory.total());
+  for (double& t : sim.timers().seconds) t = comm.max(t);
   JsonObject timings;
   for (int p = 0; p < static_cast<int>(Phase::count); ++p)
     timings.add(phase_name(static_cast<Phase>(p)), sim.timers().seconds[p]);
@@ -247,8 +265,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("status", status)
       .add("dimension", static_cast<long long>(D))
       .add("particles", static_cast<long long>(n_particles))
-      .add("bonds", static_cast<long long>(sim.bonds().size()))
-      .add("bonds_broken", static_cast<long long>(sim.bonds().size() - sim.live_bonds()))
+      .add("bonds", static_cast<long long>(n_bonds))
+      .add("bonds_broken", static_cast<long long>(bonds_broken))
       .add("steps", static_cast<long long>(steps_done))
       .add("dt", plan.dt)
       .add("critical_dt", bound.lanczos)
@@ -257,20 +275,23 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("ns_per_particle_step", 1e9 * loop_seconds / particle_steps)
       .add("ns_per_particle_step_compute",
            1e9 * (sim.timers()[Phase::bonds] + sim.timers()[Phase::contacts] + sim.timers()[Phase::fracture] + sim.timers()[Phase::integrate]) / particle_steps)
-      .add("bytes_per_particle", memory.total() / double(n_particles))
+      .add("bytes_per_particle", comm.size() > 1 ? comm.sum(memory.total()) / double(n_particles) : memory.total() / double(n_particles))
+      .add("bytes_largest_rank", bytes_per_rank)
       .add("threads", static_cast<long long>(omp_get_max_threads()))
       .add("ranks", static_cast<long long>(comm.size()))
       .add("energy", ledger_json(sim.ledger()))
       .add("timings_seconds", timings);
   if (!failure.empty()) summary.add("failure", failure);
-  write_file_atomically(dir + "/summary.json", summary.str() + "\n");
+  if (root) write_file_atomically(dir + "/summary.json", summary.str() + "\n");
 
   if (status == "unstable") {
+    if (!root) return 3;
     std::fprintf(stderr, "numfrac: %s\nnumfrac: the state at the failure is the last snapshot in %s\n", failure.c_str(),
                  dir.c_str());
     return 3;
   }
   if (status == "interrupted") {
+    if (!root) return 128 + int(g_stop_signal);
     std::fprintf(stderr, "numfrac: interrupted by signal %d after %lld steps; state and summary written to %s\n",
                  int(g_stop_signal), static_cast<long long>(steps_done), dir.c_str());
     return 128 + int(g_stop_signal);
@@ -440,8 +461,6 @@ int check_dimension(const Scene& scene, std::ostream& out) {
 }  // namespace
 
 int run_scene(const Scene& scene, const RunOptions& options, const Communicator& comm) {
-  if (comm.size() > 1)
-    throw InputError("command line: this build runs on one MPI rank; the MPI decomposition is not implemented yet");
   return scene.dimension == 2 ? run_dimension<2>(scene, options, comm) : run_dimension<3>(scene, options, comm);
 }
 

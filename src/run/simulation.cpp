@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <tuple>
 
 #include "integrate/stability.hpp"
 #include "kernels/particle_stress.hpp"
@@ -19,8 +20,39 @@ double EnergyLedger::relative_imbalance() const {
 
 template <int D>
 Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), body_(std::move(body)) {
+  initialise();
+}
+
+template <int D>
+Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Domain<D>> domain)
+    : scene_(scene), body_(std::move(part)), domain_(std::move(domain)) {
+  if (scene_.fracture.criterion == FractureSpec::Criterion::particle && domain_->ranks() > 1)
+    throw InputError(scene_.file + ": key 'fracture.criterion': \"particle\" runs on one MPI rank only (a bond's break "
+                                   "would depend on the stress of a ghost's other bonds); run with one rank, or use \"bond\"");
+  initialise();
+}
+
+template <int D>
+void Simulation<D>::initialise() {
   adjacency_.build(body_.particles, body_.bonds);
   type_ranges_ = bond_type_ranges(body_.bonds);
+  {
+    // Distributed: each type range splits where its bonds start reaching a ghost (distribute_body ordered them).
+    const std::size_t n_owned = body_.particles.n_owned;
+    for (const BondTypeRange& r : type_ranges_) {
+      std::size_t split = r.begin;
+      while (split < r.end && static_cast<std::size_t>(body_.bonds.i[split]) < n_owned &&
+             static_cast<std::size_t>(body_.bonds.j[split]) < n_owned)
+        ++split;
+      for (std::size_t k = split; k < r.end; ++k)
+        if (domain_ && static_cast<std::size_t>(body_.bonds.i[k]) < n_owned && static_cast<std::size_t>(body_.bonds.j[k]) < n_owned)
+          throw std::logic_error("Simulation: interior bonds after boundary bonds in a type range");
+      interior_ranges_.push_back({r.type, r.begin, split});
+      boundary_ranges_.push_back({r.type, split, r.end});
+    }
+  }
+  for (std::size_t a = 0; a < body_.particles.size(); ++a) max_radius_ = std::max(max_radius_, body_.particles.radius[a]);
+  if (domain_) max_radius_ = domain_->comm().max(max_radius_);
   for (const BondType& t : body_.bond_types) fracture_enabled_ = fracture_enabled_ || t.strength.breakable();
   for (const BondStrength& s : body_.bond_strength) fracture_enabled_ = fracture_enabled_ || s.breakable();
   for (const MaterialSpec& m : scene_.materials) {
@@ -46,10 +78,12 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), bod
   }
   prescribed_velocity_.resize(prescribed_group_.size());
   for (std::size_t k = 0; k < body_.bonds.size(); ++k) {
+    if (!counts_here(k)) continue;
     const double strain_length = 1e-9 * body_.bonds.rest_length[k];
     const double k_n = body_.stiffness_of(k).axial;
     ledger_.energy_floor += 0.5 * k_n * strain_length * strain_length;
   }
+  if (domain_) ledger_.energy_floor = domain_->comm().sum(ledger_.energy_floor);
   for (std::size_t g = 0; g < scene_.groups.size(); ++g) {
     const GroupSpec& spec = scene_.groups[g];
     if (spec.kind != GroupSpec::Kind::force) continue;
@@ -87,7 +121,9 @@ void Simulation<D>::setup_contacts() {
       if (body_.bond_law.empty()) {
         law.stiffness = body_.bond_types[0].beam.k_n;
       } else {
-        // Bonds differ: their mean k_n.
+        // Bonds differ: their mean k_n (over the whole body, in bond order, so every rank gets the same).
+        if (domain_)
+          throw std::logic_error("Simulation: a distributed body with per-bond laws needs contacts.stiffness from the whole body");
         double sum = 0.0;
         for (const Beam& b : body_.bond_law) sum += b.k_n;
         law.stiffness = sum / static_cast<double>(body_.bond_law.size());
@@ -119,10 +155,28 @@ void Simulation<D>::setup_contacts() {
 }
 
 template <int D>
+void Simulation<D>::rebuild_contact_ghosts() {
+  Particles<D>& p = body_.particles;
+  // Every pair that can touch before the next rebuild is closer than the two largest radii plus the skin.
+  domain_->rebuild_contact_ghosts(p, 2.0 * max_radius_ + contact_skin_);
+  // Contact ghosts have no bonds: the adjacency only grows by empty lists.
+  adjacency_.offset.resize(p.size() + 1, adjacency_.offset.back());
+  motion_rule_.resize(p.size(), kFreeParticle);
+}
+
+template <int D>
 void Simulation<D>::compute_contact_forces() {
   const Particles<D>& p = body_.particles;
-  if (contact_list_stale(p, contact_list_)) build_contact_list(p, adjacency_, body_.bonds, contact_skin_, contact_list_);
-  contact_sums_ = evaluate_contacts(p, body_.bonds.alive, contact_law_, dt_, contact_list_, contact_work_);
+  bool stale = contact_list_stale(p, contact_list_, p.n_owned);
+  if (domain_) {
+    ScopedPhase timer(timers_, Phase::reduce);
+    stale = domain_->comm().max(stale ? 1.0 : 0.0) > 0.0;
+  }
+  if (stale) {
+    if (domain_) rebuild_contact_ghosts();
+    build_contact_list(p, adjacency_, body_.bonds, contact_skin_, contact_list_, p.n_owned);
+  }
+  contact_sums_ = evaluate_contacts(p, body_.bonds.alive, contact_law_, dt_, contact_list_, contact_work_, p.n_owned);
   gather_contact_forces(contact_list_, p.n_owned, contact_work_);
   for (std::size_t w = 0; w < walls_.size(); ++w)
     wall_force_[w] = add_wall_contacts(p, contact_law_, time(), dt_, walls_[w], contact_work_, contact_sums_);
@@ -130,14 +184,60 @@ void Simulation<D>::compute_contact_forces() {
 
 template <int D>
 std::size_t Simulation<D>::live_bonds() const {
-  return static_cast<std::size_t>(std::count(body_.bonds.alive.begin(), body_.bonds.alive.end(), 1));
+  std::int64_t live = 0;
+  for (std::size_t k = 0; k < body_.bonds.size(); ++k) live += body_.bonds.alive[k] && counts_here(k);
+  return static_cast<std::size_t>(domain_ ? domain_->comm().sum(live) : live);
+}
+
+template <int D>
+std::size_t Simulation<D>::total_bonds() const {
+  return domain_ ? static_cast<std::size_t>(domain_->global_bonds) : body_.bonds.size();
+}
+
+template <int D>
+std::size_t Simulation<D>::total_particles() const {
+  return domain_ ? static_cast<std::size_t>(domain_->global_particles) : body_.particles.n_owned;
+}
+
+template <int D>
+void Simulation<D>::book_pending_breaks() {
+  // The leapfrog ledger counts a force's work over the step as the trapezoid 1/2 (F_n + F_n+1) . dx, and a
+  // broken bond's F_n+1 is zero, so of the energy U_n it held, 1/2 F_n . dx went into motion and the rest is
+  // what the break releases (this keeps the ledger exact through a break). It needs both ends' v(t + dt/2):
+  // booked once the ghosts carry it, each bond on the rank that owns its end i.
+  const Particles<D>& p = body_.particles;
+  for (const PendingBreak& pb : pending_breaks_) {
+    if (!counts_here(pb.bond)) continue;
+    const auto i = body_.bonds.i[pb.bond], j = body_.bonds.j[pb.bond];
+    const BondResult<D>& r = pb.result;
+    const double power = dot(r.force_j, p.velocity[j] - p.velocity[i]) + angular_dot(r.torque_i, p.angular_velocity[i]) +
+                         angular_dot(r.torque_j, p.angular_velocity[j]);
+    broken_energy_ += r.energy - 0.5 * dt_ * power;
+  }
+  pending_breaks_.clear();
 }
 
 template <int D>
 double Simulation<D>::compute_bond_forces(bool need_energy) {
-  evaluate_bonds(body_.particles, body_.bonds, body_.bond_types, type_ranges_, work_, body_.bond_law);
-  gather_bond_forces(body_.particles, adjacency_, work_, body_.particles.n_owned);
-  return need_energy ? total_bond_energy(work_) : 0.0;
+  Particles<D>& p = body_.particles;
+  if (domain_ && domain_->update_pending()) {
+    // Bonds between two owned particles need no ghost: they run while the ghost messages travel.
+    evaluate_bonds(p, body_.bonds, body_.bond_types, interior_ranges_, work_, body_.bond_law);
+    {
+      ScopedPhase timer(timers_, Phase::halo);
+      domain_->finish_update(p);
+    }
+    evaluate_bonds(p, body_.bonds, body_.bond_types, boundary_ranges_, work_, body_.bond_law);
+  } else {
+    evaluate_bonds(p, body_.bonds, body_.bond_types, type_ranges_, work_, body_.bond_law);
+  }
+  book_pending_breaks();
+  gather_bond_forces(p, adjacency_, work_, p.n_owned);
+  if (!need_energy) return 0.0;
+  const Bonds<D>& b = body_.bonds;
+  return deterministic_sum<1>(work_.result.size(), [&](std::size_t k, std::array<double, 1>& acc) {
+    if (static_cast<std::size_t>(b.i[k]) < p.n_owned) acc[0] += work_.result[k].energy;
+  })[0];
 }
 
 template <int D>
@@ -157,6 +257,10 @@ void Simulation<D>::find_breaking_bonds() {
   breaking_.clear();
   for (std::size_t k = 0; k < b.size(); ++k) {
     if (!breaks_now_[k]) continue;
+    if (!counts_here(k)) {
+      breaking_.push_back(k);  // the rank owning end i records the event
+      continue;
+    }
     const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
     record_break(k, bond_stress(work_.result[k], (1.0 / norm(d)) * d, body_.section_of(k)), body_.strength_of(k));
   }
@@ -225,6 +329,7 @@ void Simulation<D>::record_break(std::size_t k, const BondStress& stress, const 
   event.time = time();
   event.gid_i = b.gid_i[k];
   event.gid_j = b.gid_j[k];
+  event.bond = domain_ ? domain_->global_bond[k] : static_cast<std::int64_t>(k);
   for (int c = 0; c < D; ++c) event.position[c] = 0.5 * (p.position[b.i[k]][c] + p.position[b.j[k]][c]);
   event.tensile = tensile_mode(stress, strength);
   event.normal_stress = stress.normal;
@@ -239,14 +344,9 @@ void Simulation<D>::break_bond(std::size_t k) {
   const Particles<D>& p = body_.particles;
   const auto i = b.i[k], j = b.j[k];
   if (work_.result.size() == b.size()) {
-    // After a step: the leapfrog ledger counts a force's work over the step as the trapezoid
-    // 1/2 (F_n + F_n+1) . dx, and the bond's F_n+1 is now zero, so of the energy U_n it held, 1/2 F_n . dx went
-    // into motion and the rest is what the break releases. This keeps the ledger exact through a break.
-    const BondResult<D>& r = work_.result[k];
-    const double power = dot(r.force_j, p.velocity[j] - p.velocity[i]) + angular_dot(r.torque_i, p.angular_velocity[i]) +
-                         angular_dot(r.torque_j, p.angular_velocity[j]);
-    broken_energy_ += r.energy - 0.5 * dt_ * power;
-  } else {
+    // After a step: booked by book_pending_breaks before the next force evaluation.
+    pending_breaks_.push_back({k, work_.result[k]});
+  } else if (counts_here(k)) {
     broken_energy_ += body_.with_law_of(k, [&](const auto& law) {
       return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k], b.rest_length[k])
           .energy;
@@ -272,6 +372,11 @@ template <int D>
 void Simulation<D>::set_dt(double dt) {
   if (step_ != 0) throw std::logic_error("Simulation::set_dt after the first step");
   dt_ = dt;
+}
+
+template <int D>
+void Simulation<D>::set_critical_step(double critical) {
+  critical_step_ = critical;
 }
 
 template <int D>
@@ -316,16 +421,37 @@ void Simulation<D>::step(bool measure) {
     contact_start_ = dt_ * s.contact_power - s.contact_correction;
   }
   if (measure) {
+    // Each term is a sum over particles (or bonds, counted on the rank of end i): one collective sum.
+    std::vector<double> terms = {s.kinetic_translation,
+                                 s.kinetic_rotation,
+                                 elastic,
+                                 damping_sum_ - s.damping_correction - damping_start_,
+                                 external_sum_ - s.external_correction - external_start_,
+                                 broken_energy_,
+                                 contact_sum_ - s.contact_correction - contact_start_,
+                                 contact_sums_.elastic,
+                                 static_cast<double>(contact_sums_.touching)};
+    if (domain_) {
+      for (const Vec<D>& f : wall_force_)
+        for (int c = 0; c < D; ++c) terms.push_back(f[c]);
+      ScopedPhase timer(timers_, Phase::reduce);
+      domain_->comm().sum(terms);
+      std::size_t at = 9;
+      for (Vec<D>& f : wall_force_)
+        for (int c = 0; c < D; ++c) f[c] = terms[at++];
+    }
     ledger_.step = step_;
     ledger_.time = time();
-    ledger_.kinetic_translation = s.kinetic_translation;
-    ledger_.kinetic_rotation = s.kinetic_rotation;
-    ledger_.elastic = elastic;
-    ledger_.damping_dissipated = damping_sum_ - s.damping_correction - damping_start_;
-    ledger_.external_work = external_sum_ - s.external_correction - external_start_;
-    ledger_.broken_bonds = broken_energy_;
-    ledger_.contact_work = contact_sum_ - s.contact_correction - contact_start_;
-    ledger_.contact_elastic = contact_sums_.elastic;
+    ledger_.kinetic_translation = terms[0];
+    ledger_.kinetic_rotation = terms[1];
+    ledger_.elastic = terms[2];
+    ledger_.damping_dissipated = terms[3];
+    ledger_.external_work = terms[4];
+    ledger_.broken_bonds = terms[5];
+    ledger_.contact_work = terms[6];
+    ledger_.contact_elastic = terms[7];
+    contact_sums_.elastic = terms[7];
+    contact_sums_.touching = static_cast<std::size_t>(terms[8]);
     if (step_ == 0) ledger_.initial_total = ledger_.kinetic() + ledger_.elastic;
   }
   if (!breaking_.empty()) {
@@ -334,7 +460,24 @@ void Simulation<D>::step(bool measure) {
     for (const std::size_t k : breaking_) break_bond(k);
     breaking_.clear();
   }
-  if (!(s.max_step_ratio <= 0.5)) {
+  double worst = s.max_step_ratio;
+  int worst_rank = 0;
+  if (domain_) {
+    ScopedPhase timer(timers_, Phase::reduce);
+    // NaN compares false everywhere: send it as +infinity so that MAXLOC finds it.
+    std::tie(worst, worst_rank) = domain_->comm().max_and_rank(std::isnan(worst) ? HUGE_VAL : worst);
+  }
+  if (!(worst <= 0.5)) throw_unstable(s, worst, worst_rank);
+  ++step_;
+  // The owners send the new state of every ghost; the next force evaluation waits for it.
+  if (domain_) domain_->start_update(body_.particles);
+}
+
+template <int D>
+void Simulation<D>::throw_unstable(const LeapfrogSums& s, double worst, int worst_rank) {
+  std::string text;
+  const bool mine = !domain_ || domain_->rank() == worst_rank;
+  if (mine) {
     const Particles<D>& p = body_.particles;
     const std::size_t a = s.fastest;
     std::ostringstream msg;
@@ -348,9 +491,11 @@ void Simulation<D>::step(bool measure) {
     msg << "; dt = " << dt_ << " s";
     if (critical_step_ > 0.0) msg << " is " << dt_ / critical_step_ << " of the computed critical step " << critical_step_ << " s";
     msg << ". Lower time.dt (or time.safety with dt = \"auto\").";
-    throw UnstableError(msg.str());
+    text = msg.str();
   }
-  ++step_;
+  (void)worst;
+  if (domain_) domain_->comm().broadcast(text, worst_rank);
+  throw UnstableError(text);
 }
 
 template <int D>
@@ -453,6 +598,7 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
 
 template <int D>
 StepBound Simulation<D>::step_bound(bool with_lanczos) {
+  if (domain_) throw std::logic_error("Simulation::step_bound on a distributed body: take the whole body's bound");
   auto critical = [](double omega2) {
     return omega2 > 0.0 ? 2.0 / std::sqrt(omega2) : std::numeric_limits<double>::infinity();
   };

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "integrate/leapfrog.hpp"
 #include "kernels/contacts.hpp"
 #include "kernels/bond_forces.hpp"
+#include "partition/domain.hpp"
 #include "scene/builder.hpp"
 #include "scene/scene.hpp"
 
@@ -55,9 +57,11 @@ struct StepBound {
   double contact = std::numeric_limits<double>::infinity();  // s, 2/omega of the stiffest contact (contacts on)
 };
 
-enum class Phase : int { bonds, contacts, fracture, integrate, diagnostics, output, count };
+// halo: waiting for ghost messages that the interior bonds did not hide; reduce: the collective sums of the
+// ledger and the stability guard (both zero on one rank).
+enum class Phase : int { bonds, contacts, fracture, integrate, halo, reduce, diagnostics, output, count };
 inline const char* phase_name(Phase p) {
-  static const char* names[] = {"bonds", "contacts", "fracture", "integrate", "diagnostics", "output"};
+  static const char* names[] = {"bonds", "contacts", "fracture", "integrate", "halo", "reduce", "diagnostics", "output"};
   return names[static_cast<int>(p)];
 }
 
@@ -86,6 +90,7 @@ struct BreakEvent {
   std::int64_t step = 0;
   double time = 0.0;  // s
   std::int64_t gid_i = 0, gid_j = 0;
+  std::int64_t bond = 0;  // index of the bond in the whole body (the event order within a step)
   Vec3 position{};  // m, bond midpoint
   bool tensile = true;  // the tensile term of the criterion dominated
   double normal_stress = 0.0, shear_stress = 0.0;  // Pa, at failure
@@ -95,12 +100,18 @@ template <int D>
 class Simulation {
  public:
   Simulation(const Scene& scene, Body<D> body);
+  // One rank's part of a distributed body (partition/domain.hpp: distribute_body made both).
+  Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Domain<D>> domain);
 
-  // The bound at the current state. with_lanczos = false gives only the cheap Gershgorin bounds.
+  // The bound at the current state. with_lanczos = false gives only the cheap Gershgorin bounds. One rank
+  // only: a distributed run takes the bound of the whole body (run_loop.cpp).
   StepBound step_bound(bool with_lanczos = true);
   // Fixes the step for the run (before the first step; the ledger assumes a constant dt).
   void set_dt(double dt);
   double dt() const { return dt_; }
+  // The critical step the unstable message compares dt with (set by step_bound; a distributed run sets the
+  // whole body's).
+  void set_critical_step(double critical);
 
   // One step: forces at t_n, then v(t_n + dt/2) and x(t_n + dt). With measure = true the ledger at t_n is
   // updated (step 0 is always measured). Throws UnstableError when a particle moves more than half its
@@ -119,7 +130,11 @@ class Simulation {
   const Body<D>& body() const { return body_; }
   // Particle-averaged stress tensors (Pa) from the last bond evaluation (a step or compute_bond_forces).
   const std::vector<StressTensor<D>>& compute_particle_stresses();
+  // Live bonds and all bonds of the whole body (collective on a distributed body).
   std::size_t live_bonds() const;
+  std::size_t total_bonds() const;
+  std::size_t total_particles() const;
+  const Domain<D>* domain() const { return domain_.get(); }
 
   // Bond forces and torques at the current state into particles().force/torque; returns the elastic
   // energy. Used by the step and by tests that check forces directly.
@@ -147,6 +162,11 @@ class Simulation {
   void find_breaking_bonds_by_particle();
   double bond_failure_measure(std::size_t k) const;  // 0 for broken or unbreakable bonds
   void record_break(std::size_t k, const BondStress& stress, const BondStrength& strength);
+  void book_pending_breaks();
+  bool counts_here(std::size_t k) const { return static_cast<std::size_t>(body_.bonds.i[k]) < body_.particles.n_owned; }
+  void initialise();
+  void rebuild_contact_ghosts();
+  [[noreturn]] void throw_unstable(const LeapfrogSums& s, double worst, int worst_rank);
   void setup_contacts();
   void compute_contact_forces();
   double gershgorin_omega2(bool translation, bool rotation) const;
@@ -154,6 +174,14 @@ class Simulation {
 
   Scene scene_;
   Body<D> body_;
+  std::unique_ptr<Domain<D>> domain_;  // null on one rank
+  std::vector<BondTypeRange> interior_ranges_, boundary_ranges_;  // distributed: bonds without / with a ghost end
+  struct PendingBreak {
+    std::size_t bond;
+    BondResult<D> result;
+  };
+  std::vector<PendingBreak> pending_breaks_;  // broken after the last step; energy booked with fresh ghosts
+  double max_radius_ = 0.0;  // m, over the whole body
   BondAdjacency adjacency_;
   BondWork<D> work_;
   std::vector<BondTypeRange> type_ranges_;
@@ -178,7 +206,7 @@ class Simulation {
   ContactWork<D> contact_work_;
   std::vector<Wall<D>> walls_;
   std::vector<Vec<D>> wall_force_;
-  ContactSums contact_sums_;  // of the last step: pairs and wall contacts
+  ContactSums contact_sums_;  // of the last step: pairs and wall contacts (whole body, at measured steps)
   double contact_sum_ = 0.0, contact_start_ = 0.0;
   double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
   double dt_ = 0.0;

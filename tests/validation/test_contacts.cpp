@@ -239,7 +239,7 @@ TEST(Contacts, CellListFindsExactlyTheBruteForcePairs) {
   ContactList<3> list;
   BondAdjacency adjacency;
   adjacency.build(p, run.sim.bonds());
-  build_contact_list(p, adjacency, run.sim.bonds(), skin, list);
+  build_contact_list(p, adjacency, run.sim.bonds(), skin, list, p.n_owned);
   std::set<std::pair<std::uint32_t, std::uint32_t>> brute;
   for (std::size_t a = 0; a < p.n_owned; ++a)
     for (std::size_t b = a + 1; b < p.n_owned; ++b)
@@ -257,11 +257,11 @@ TEST(Contacts, CellListFindsExactlyTheBruteForcePairs) {
   std::printf("cell list: %zu pairs, brute force %zu\n", found.size(), brute.size());
   EXPECT_EQ(found, brute);
   EXPECT_EQ(found.size(), list.size());
-  EXPECT_FALSE(contact_list_stale(p, list));
+  EXPECT_FALSE(contact_list_stale(p, list, p.n_owned));
   p.position[7][0] += 0.49 * skin;
-  EXPECT_FALSE(contact_list_stale(p, list));
+  EXPECT_FALSE(contact_list_stale(p, list, p.n_owned));
   p.position[7][0] += 0.02 * skin;
-  EXPECT_TRUE(contact_list_stale(p, list));
+  EXPECT_TRUE(contact_list_stale(p, list, p.n_owned));
 }
 
 // Rolling resistance: a sphere (disc) rolling on a plane under gravity feels the capped torque mu_r R m g and

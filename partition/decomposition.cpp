@@ -1,0 +1,150 @@
+#include "partition/decomposition.hpp"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+
+#include <metis.h>
+
+namespace numfrac {
+namespace {
+
+// CSR graph for METIS from an edge list (both directions, duplicates merged into weights, self-loops dropped).
+struct Graph {
+  std::vector<idx_t> xadj, adjncy, adjwgt, vwgt;
+};
+
+Graph make_graph(std::size_t n, const std::vector<std::int64_t>& ea, const std::vector<std::int64_t>& eb,
+                 std::vector<idx_t> vertex_weight) {
+  std::vector<std::pair<std::int64_t, std::int64_t>> edges;
+  edges.reserve(2 * ea.size());
+  for (std::size_t k = 0; k < ea.size(); ++k) {
+    if (ea[k] == eb[k]) continue;
+    edges.emplace_back(ea[k], eb[k]);
+    edges.emplace_back(eb[k], ea[k]);
+  }
+  std::sort(edges.begin(), edges.end());
+  Graph g;
+  g.xadj.assign(n + 1, 0);
+  for (std::size_t e = 0; e < edges.size();) {
+    std::size_t f = e;
+    while (f < edges.size() && edges[f] == edges[e]) ++f;
+    g.adjncy.push_back(static_cast<idx_t>(edges[e].second));
+    g.adjwgt.push_back(static_cast<idx_t>(f - e));
+    ++g.xadj[static_cast<std::size_t>(edges[e].first) + 1];
+    e = f;
+  }
+  std::partial_sum(g.xadj.begin(), g.xadj.end(), g.xadj.begin());
+  g.vwgt = std::move(vertex_weight);
+  return g;
+}
+
+std::vector<idx_t> metis_parts(Graph& g, int parts) {
+  idx_t n = static_cast<idx_t>(g.xadj.size() - 1);
+  std::vector<idx_t> part(static_cast<std::size_t>(n), 0);
+  if (parts <= 1 || n == 0) return part;
+  if (n < parts) {
+    // Fewer vertices than parts: one vertex each, the rest of the parts empty.
+    for (idx_t v = 0; v < n; ++v) part[static_cast<std::size_t>(v)] = v;
+    return part;
+  }
+  idx_t ncon = 1, nparts = parts, objval = 0;
+  idx_t options[METIS_NOPTIONS];
+  METIS_SetDefaultOptions(options);
+  options[METIS_OPTION_SEED] = 20261216;
+  options[METIS_OPTION_CONTIG] = 0;
+  options[METIS_OPTION_UFACTOR] = 30;  // 3 % imbalance allowed (METIS' default for k-way)
+  const int status = METIS_PartGraphKway(&n, &ncon, g.xadj.data(), g.adjncy.data(), g.vwgt.data(), nullptr,
+                                         g.adjwgt.empty() ? nullptr : g.adjwgt.data(), &nparts, nullptr, nullptr,
+                                         options, &objval, part.data());
+  if (status != METIS_OK)
+    throw std::runtime_error("METIS_PartGraphKway failed (status " + std::to_string(status) + ") for " +
+                             std::to_string(parts) + " parts of " + std::to_string(n) + " vertices");
+  return part;
+}
+
+}  // namespace
+
+PartitionResult partition_bond_graph(const std::vector<Vec3>& positions, const std::vector<std::int32_t>& bond_i,
+                                     const std::vector<std::int32_t>& bond_j, const PartitionOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t n = positions.size();
+  PartitionResult result;
+  result.owner.assign(n, 0);
+  if (options.parts > 1 && n > 0) {
+    std::vector<std::int64_t> ea(bond_i.begin(), bond_i.end()), eb(bond_j.begin(), bond_j.end());
+    if (n <= options.coarsen_above) {
+      // Vertex weight: 1 + the particle's bonds (the work of its gather and integration, roughly).
+      std::vector<idx_t> weight(n, 1);
+      for (std::size_t k = 0; k < bond_i.size(); ++k) {
+        ++weight[static_cast<std::size_t>(bond_i[k])];
+        ++weight[static_cast<std::size_t>(bond_j[k])];
+      }
+      Graph g = make_graph(n, ea, eb, std::move(weight));
+      const std::vector<idx_t> part = metis_parts(g, options.parts);
+      for (std::size_t a = 0; a < n; ++a) result.owner[a] = static_cast<int>(part[a]);
+      result.graph_vertices = n;
+    } else {
+      // Cells of a grid hold about particles_per_cell particles each; cells are the vertices.
+      Vec3 lo = positions[0], hi = positions[0];
+      for (const Vec3& x : positions)
+        for (int c = 0; c < 3; ++c) {
+          lo[c] = std::min(lo[c], x[c]);
+          hi[c] = std::max(hi[c], x[c]);
+        }
+      int dims_used = 0;
+      double volume = 1.0;
+      for (int c = 0; c < 3; ++c)
+        if (hi[c] > lo[c]) {
+          ++dims_used;
+          volume *= hi[c] - lo[c];
+        }
+      const double cells_wanted = std::max(1.0, double(n) / double(options.particles_per_cell));
+      const double side = dims_used ? std::pow(volume / cells_wanted, 1.0 / dims_used) : 1.0;
+      std::array<std::int64_t, 3> dims{1, 1, 1};
+      for (int c = 0; c < 3; ++c)
+        if (hi[c] > lo[c]) dims[c] = std::max<std::int64_t>(1, static_cast<std::int64_t>((hi[c] - lo[c]) / side) + 1);
+      std::vector<std::int64_t> cell_key(n);
+      for (std::size_t a = 0; a < n; ++a) {
+        std::int64_t key = 0;
+        for (int c = 2; c >= 0; --c) {
+          const auto q = std::clamp<std::int64_t>(static_cast<std::int64_t>((positions[a][c] - lo[c]) / side), 0, dims[c] - 1);
+          key = key * dims[c] + q;
+        }
+        cell_key[a] = key;
+      }
+      // Number the occupied cells in key order.
+      std::vector<std::int64_t> keys(cell_key);
+      std::sort(keys.begin(), keys.end());
+      keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+      std::vector<std::int64_t> vertex(n);
+      std::vector<idx_t> weight(keys.size(), 0);
+      for (std::size_t a = 0; a < n; ++a) {
+        vertex[a] = std::lower_bound(keys.begin(), keys.end(), cell_key[a]) - keys.begin();
+        ++weight[static_cast<std::size_t>(vertex[a])];
+      }
+      for (std::size_t k = 0; k < ea.size(); ++k) {
+        weight[static_cast<std::size_t>(vertex[static_cast<std::size_t>(ea[k])])] += 1;
+        ea[k] = vertex[static_cast<std::size_t>(ea[k])];
+        eb[k] = vertex[static_cast<std::size_t>(eb[k])];
+      }
+      Graph g = make_graph(keys.size(), ea, eb, std::move(weight));
+      const std::vector<idx_t> part = metis_parts(g, options.parts);
+      for (std::size_t a = 0; a < n; ++a) result.owner[a] = static_cast<int>(part[static_cast<std::size_t>(vertex[a])]);
+      result.coarsened = true;
+      result.graph_vertices = keys.size();
+    }
+  }
+  for (std::size_t k = 0; k < bond_i.size(); ++k)
+    if (result.owner[static_cast<std::size_t>(bond_i[k])] != result.owner[static_cast<std::size_t>(bond_j[k])])
+      ++result.edge_cut;
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+}  // namespace numfrac

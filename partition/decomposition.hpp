@@ -1,0 +1,37 @@
+// Decomposition of a body across ranks (ARCHITECTURE.md sections 4-5; docs/parallel.md).
+// The bond graph (particles as vertices, bonds as edges) is cut by METIS k-way into one part per rank. Above
+// `coarsen_above` particles the graph is first coarsened onto the cells of a grid (cells as vertices weighted by
+// their particles, edges weighted by the bonds between cells), so the partitioner's cost and memory follow the
+// number of cells, not of particles.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "model/vec.hpp"
+
+namespace numfrac {
+
+struct PartitionOptions {
+  int parts = 1;
+  // Particles above which the graph is coarsened onto grid cells of about `particles_per_cell` particles.
+  std::size_t coarsen_above = 2'000'000;
+  std::size_t particles_per_cell = 64;
+  // Particles per part below which METIS is not asked (a single part, or too few particles to split).
+};
+
+struct PartitionResult {
+  std::vector<int> owner;  // per particle (global id order): its part
+  bool coarsened = false;
+  std::size_t graph_vertices = 0;
+  std::int64_t edge_cut = 0;  // bonds whose ends are in different parts
+  double seconds = 0.0;
+};
+
+// positions: particle centres (m); bond_i/bond_j: the ends of every bond (particle indices). Deterministic: the
+// same input gives the same parts on any machine and rank count (METIS with a fixed seed, one thread).
+PartitionResult partition_bond_graph(const std::vector<Vec3>& positions, const std::vector<std::int32_t>& bond_i,
+                                     const std::vector<std::int32_t>& bond_j, const PartitionOptions& options);
+
+}  // namespace numfrac

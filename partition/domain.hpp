@@ -1,0 +1,339 @@
+// A rank's part of a distributed body and the communication plans that keep its ghosts current
+// (docs/parallel.md). Particles are stored [owned | bond ghosts | contact ghosts]:
+//   owned         this rank integrates them (global-id order);
+//   bond ghosts   other ranks' particles bonded to an owned one (global-id order; fixed for the run);
+//   contact ghosts other ranks' particles near this rank's owned particles (rebuilt with the contact list).
+// Three verbs, each a reusable plan: update_ghosts (start / finish: the owners send the state of every ghost),
+// rebuild_contact_ghosts (bounding boxes + all-to-all), and distribute_body (the set-up migration: every
+// rank keeps its owned particles, their bonds and the ghosts those bonds reach).
+// A bond between two ranks is stored and evaluated on both from identical data, so both make the same break
+// decision; every per-particle sum runs in partner-global-id order, so a particle's force is bit-identical
+// whatever the partition.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <vector>
+
+#include "model/bonds.hpp"
+#include "model/particles.hpp"
+#include "partition/communicator.hpp"
+#include "scene/builder.hpp"
+
+namespace numfrac {
+
+template <int D>
+class Domain {
+ public:
+  static constexpr int kOrientationValues = D == 2 ? 1 : 4;
+  static constexpr int kAngularValues = D == 2 ? 1 : 3;
+  // Per ghost and update: position, velocity, orientation, angular velocity.
+  static constexpr int kStateValues = 2 * D + kOrientationValues + kAngularValues;
+  // Per new contact ghost: the state and gid, mass, inertia, radius, material, group bits, initial position.
+  static constexpr int kGhostValues = kStateValues + 6 + D;
+
+  explicit Domain(const Communicator& comm) : comm_(&comm) {}
+
+  const Communicator& comm() const { return *comm_; }
+  int rank() const { return comm_->rank(); }
+  int ranks() const { return comm_->size(); }
+
+  std::size_t n_bond_ghosts = 0;
+  std::int64_t global_particles = 0;
+  std::int64_t global_bonds = 0;
+  std::vector<std::int64_t> global_bond;  // per local bond: its index in the whole body
+
+  // The state of every ghost from its owner. start_update packs and posts; finish_update waits and unpacks.
+  void start_update(const Particles<D>& p) {
+    for (std::size_t k = 0; k < neighbours_.size(); ++k) {
+      std::vector<double>& out = send_buffer_[k];
+      out.resize(send_[k].size() * kStateValues);
+      double* at = out.data();
+      for (const std::uint32_t a : send_[k]) at = pack_state(p, a, at);
+      recv_buffer_[k].resize(recv_[k].size() * kStateValues);
+    }
+    pending_ = comm_->start_exchange(neighbours_, send_buffer_, recv_buffer_, kUpdateTag);
+  }
+  // Returns the seconds spent waiting for messages (communication not hidden behind computation).
+  double finish_update(Particles<D>& p) {
+    if (!pending_.active()) return 0.0;
+    const double waited = pending_.wait();
+    for (std::size_t k = 0; k < neighbours_.size(); ++k) {
+      const double* at = recv_buffer_[k].data();
+      for (const std::uint32_t a : recv_[k]) at = unpack_state(p, a, at);
+    }
+    return waited;
+  }
+  bool update_pending() const { return pending_.active(); }
+
+  // Replaces the contact ghosts by every other rank's owned particle that lies within `reach` of this rank's
+  // owned bounding box (and is not a bond ghost here already). reach >= the largest r_i + r_j + skin, so every
+  // pair that can touch before the next rebuild has both particles on the rank of each owned end.
+  void rebuild_contact_ghosts(Particles<D>& p, double reach) {
+    finish_update(p);
+    const std::size_t ranks_n = static_cast<std::size_t>(ranks());
+    std::vector<double> box(2 * D);
+    for (int c = 0; c < D; ++c) {
+      box[c] = std::numeric_limits<double>::infinity();
+      box[D + c] = -std::numeric_limits<double>::infinity();
+    }
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      for (int c = 0; c < D; ++c) {
+        box[c] = std::min(box[c], p.position[a][c]);
+        box[D + c] = std::max(box[D + c], p.position[a][c]);
+      }
+    const std::vector<double> boxes = comm_->allgather(box);
+    std::vector<std::vector<double>> outgoing(ranks_n);
+    std::vector<std::vector<std::uint32_t>> contact_send(ranks_n);
+    for (std::size_t r = 0; r < ranks_n; ++r) {
+      if (static_cast<int>(r) == rank()) continue;
+      const double* b = &boxes[r * 2 * D];
+      if (!(b[0] <= b[D])) continue;  // that rank owns nothing
+      const std::vector<std::uint32_t>* bonded = nullptr;
+      for (std::size_t k = 0; k < neighbours_.size(); ++k)
+        if (neighbours_[k] == static_cast<int>(r)) bonded = &static_send_[k];
+      for (std::size_t a = 0; a < p.n_owned; ++a) {
+        bool near = true;
+        for (int c = 0; c < D && near; ++c)
+          near = p.position[a][c] >= b[c] - reach && p.position[a][c] <= b[D + c] + reach;
+        if (!near) continue;
+        if (bonded && std::binary_search(bonded->begin(), bonded->end(), static_cast<std::uint32_t>(a))) continue;
+        contact_send[r].push_back(static_cast<std::uint32_t>(a));
+        const std::size_t at = outgoing[r].size();
+        outgoing[r].resize(at + kGhostValues);
+        double* out = pack_state(p, a, &outgoing[r][at]);
+        *out++ = static_cast<double>(p.global_id[a]);
+        *out++ = p.mass[a];
+        *out++ = p.inertia[a];
+        *out++ = p.radius[a];
+        *out++ = static_cast<double>(p.material[a]);
+        *out++ = static_cast<double>(p.group_bits[a]);
+        for (int c = 0; c < D; ++c) *out++ = p.initial_position[a][c];
+      }
+    }
+    const std::vector<std::vector<double>> incoming = comm_->all_to_all(outgoing);
+    std::size_t total = 0;
+    for (const auto& in : incoming) total += in.size() / kGhostValues;
+    const std::size_t first = p.n_owned + n_bond_ghosts;
+    p.n_ghost = n_bond_ghosts + total;
+    p.resize(p.size());
+    std::vector<std::vector<std::uint32_t>> contact_recv(ranks_n);
+    std::size_t slot = first;
+    for (std::size_t r = 0; r < ranks_n; ++r) {
+      const double* in = incoming[r].data();
+      for (std::size_t q = 0; q < incoming[r].size() / kGhostValues; ++q, ++slot) {
+        const auto a = static_cast<std::uint32_t>(slot);
+        in = unpack_state(p, a, in);
+        p.global_id[a] = static_cast<std::int64_t>(*in++);
+        p.mass[a] = *in++;
+        p.inertia[a] = *in++;
+        p.radius[a] = *in++;
+        p.material[a] = static_cast<std::uint16_t>(*in++);
+        p.group_bits[a] = static_cast<std::uint32_t>(*in++);
+        for (int c = 0; c < D; ++c) p.initial_position[a][c] = *in++;
+        p.force[a] = Vec<D>{};
+        p.torque[a] = AngularVector<D>{};
+        contact_recv[r].push_back(a);
+      }
+    }
+    // Plans: the bond-ghost lists, then the contact-ghost lists, per neighbour rank.
+    std::vector<int> neighbours;
+    std::vector<std::vector<std::uint32_t>> send, recv, static_send, static_recv;
+    for (std::size_t r = 0; r < ranks_n; ++r) {
+      std::vector<std::uint32_t> s, v;
+      for (std::size_t k = 0; k < neighbours_.size(); ++k)
+        if (neighbours_[k] == static_cast<int>(r)) {
+          s = static_send_[k];
+          v = static_recv_[k];
+        }
+      std::vector<std::uint32_t> ss = s, sv = v;
+      s.insert(s.end(), contact_send[r].begin(), contact_send[r].end());
+      v.insert(v.end(), contact_recv[r].begin(), contact_recv[r].end());
+      if (s.empty() && v.empty()) continue;
+      neighbours.push_back(static_cast<int>(r));
+      send.push_back(std::move(s));
+      recv.push_back(std::move(v));
+      static_send.push_back(std::move(ss));
+      static_recv.push_back(std::move(sv));
+    }
+    set_plan(std::move(neighbours), std::move(send), std::move(recv), std::move(static_send), std::move(static_recv));
+    contact_ghosts_ = total;
+  }
+
+  std::size_t contact_ghosts() const { return contact_ghosts_; }
+  std::size_t neighbour_count() const { return neighbours_.size(); }
+  // Values sent per update (all neighbours): for the halo-bytes report.
+  std::size_t ghost_values_sent() const {
+    std::size_t n = 0;
+    for (const auto& s : send_) n += s.size() * kStateValues;
+    return n;
+  }
+
+  void set_plan(std::vector<int> neighbours, std::vector<std::vector<std::uint32_t>> send,
+                std::vector<std::vector<std::uint32_t>> recv, std::vector<std::vector<std::uint32_t>> static_send,
+                std::vector<std::vector<std::uint32_t>> static_recv) {
+    neighbours_ = std::move(neighbours);
+    send_ = std::move(send);
+    recv_ = std::move(recv);
+    static_send_ = std::move(static_send);
+    static_recv_ = std::move(static_recv);
+    send_buffer_.assign(neighbours_.size(), {});
+    recv_buffer_.assign(neighbours_.size(), {});
+  }
+
+ private:
+  static constexpr int kUpdateTag = 7101;
+
+  static double* pack_state(const Particles<D>& p, std::uint32_t a, double* out) {
+    for (int c = 0; c < D; ++c) *out++ = p.position[a][c];
+    for (int c = 0; c < D; ++c) *out++ = p.velocity[a][c];
+    if constexpr (D == 2) {
+      *out++ = p.orientation[a];
+      *out++ = p.angular_velocity[a];
+    } else {
+      const Quat& q = p.orientation[a];
+      *out++ = q.w;
+      *out++ = q.x;
+      *out++ = q.y;
+      *out++ = q.z;
+      for (int c = 0; c < 3; ++c) *out++ = p.angular_velocity[a][c];
+    }
+    return out;
+  }
+  static const double* unpack_state(Particles<D>& p, std::uint32_t a, const double* in) {
+    for (int c = 0; c < D; ++c) p.position[a][c] = *in++;
+    for (int c = 0; c < D; ++c) p.velocity[a][c] = *in++;
+    if constexpr (D == 2) {
+      p.orientation[a] = *in++;
+      p.angular_velocity[a] = *in++;
+    } else {
+      Quat& q = p.orientation[a];
+      q.w = *in++;
+      q.x = *in++;
+      q.y = *in++;
+      q.z = *in++;
+      for (int c = 0; c < 3; ++c) p.angular_velocity[a][c] = *in++;
+    }
+    return in;
+  }
+
+  const Communicator* comm_;
+  std::vector<int> neighbours_;
+  std::vector<std::vector<std::uint32_t>> send_, recv_;                // what each update moves
+  std::vector<std::vector<std::uint32_t>> static_send_, static_recv_;  // the bond-ghost part of them
+  std::vector<std::vector<double>> send_buffer_, recv_buffer_;
+  PendingExchange pending_;
+  std::size_t contact_ghosts_ = 0;
+};
+
+// This rank's part of `whole` (built identically on every rank) under `owner` (per particle, global-id
+// order): owned particles, bond ghosts, and every bond with an owned end. Within each bond type, bonds with
+// both ends owned come first (they need no ghost data: evaluated while the ghost messages travel).
+template <int D>
+Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Domain<D>& domain) {
+  const int me = domain.rank();
+  const Particles<D>& all = whole.particles;
+  const Bonds<D>& wb = whole.bonds;
+  const std::size_t n = all.n_owned;
+  if (owner.size() != n) throw std::logic_error("distribute_body: one owner per particle");
+  std::vector<std::int32_t> local(n, -1);
+  std::vector<std::size_t> order;
+  for (std::size_t a = 0; a < n; ++a)
+    if (owner[a] == me) order.push_back(a);
+  const std::size_t n_owned = order.size();
+  std::vector<std::size_t> ghosts;
+  for (std::size_t k = 0; k < wb.size(); ++k) {
+    const bool oi = owner[wb.i[k]] == me, oj = owner[wb.j[k]] == me;
+    if (oi && !oj) ghosts.push_back(static_cast<std::size_t>(wb.j[k]));
+    if (oj && !oi) ghosts.push_back(static_cast<std::size_t>(wb.i[k]));
+  }
+  auto by_gid = [&](std::size_t x, std::size_t y) { return all.global_id[x] < all.global_id[y]; };
+  std::sort(order.begin(), order.end(), by_gid);
+  std::sort(ghosts.begin(), ghosts.end(), by_gid);
+  ghosts.erase(std::unique(ghosts.begin(), ghosts.end()), ghosts.end());
+  order.insert(order.end(), ghosts.begin(), ghosts.end());
+  for (std::size_t q = 0; q < order.size(); ++q) local[order[q]] = static_cast<std::int32_t>(q);
+
+  Body<D> part;
+  Particles<D>& p = part.particles;
+  p.n_owned = n_owned;
+  p.n_ghost = ghosts.size();
+  p.resize(order.size());
+  for (std::size_t q = 0; q < order.size(); ++q) {
+    const std::size_t a = order[q];
+    p.position[q] = all.position[a];
+    p.initial_position[q] = all.initial_position[a];
+    p.velocity[q] = all.velocity[a];
+    p.orientation[q] = all.orientation[a];
+    p.angular_velocity[q] = all.angular_velocity[a];
+    p.mass[q] = all.mass[a];
+    p.inertia[q] = all.inertia[a];
+    p.radius[q] = all.radius[a];
+    p.material[q] = all.material[a];
+    p.group_bits[q] = all.group_bits[a];
+    p.global_id[q] = all.global_id[a];
+  }
+  if (!whole.particle_strength_factor.empty())
+    for (const std::size_t a : order) part.particle_strength_factor.push_back(whole.particle_strength_factor[a]);
+
+  // Bonds: per type range (bonds are grouped by type), interior ones first, then those reaching a ghost.
+  std::vector<std::size_t> kept;
+  for (std::size_t k = 0; k < wb.size();) {
+    std::size_t end = k;
+    while (end < wb.size() && wb.type[end] == wb.type[k]) ++end;
+    for (int boundary = 0; boundary < 2; ++boundary)
+      for (std::size_t q = k; q < end; ++q) {
+        const bool oi = owner[wb.i[q]] == me, oj = owner[wb.j[q]] == me;
+        if (!oi && !oj) continue;
+        if ((oi && oj) == (boundary == 0)) kept.push_back(q);
+      }
+    k = end;
+  }
+  Bonds<D>& b = part.bonds;
+  for (const std::size_t k : kept) {
+    b.add(local[wb.i[k]], local[wb.j[k]], wb.gid_i[k], wb.gid_j[k], wb.type[k], wb.rest_length[k], wb.frame[k]);
+    b.alive.back() = wb.alive[k];
+    if (!wb.strength_factor.empty()) b.strength_factor.push_back(wb.strength_factor[k]);
+    if (!whole.bond_law.empty()) part.bond_law.push_back(whole.bond_law[k]);
+    if (!whole.bond_section.empty()) part.bond_section.push_back(whole.bond_section[k]);
+    if (!whole.bond_strength.empty()) part.bond_strength.push_back(whole.bond_strength[k]);
+    domain.global_bond.push_back(static_cast<std::int64_t>(k));
+  }
+  part.bond_types = whole.bond_types;
+  part.calibration = whole.calibration;
+  part.group_size = whole.group_size;
+  part.packing = whole.packing;
+  part.length_scale = whole.length_scale;
+
+  // Plans: to rank r go the owned particles bonded to one of r's; from r come the ghosts r owns. Both sides
+  // list them in global-id order, so the lists match without a handshake.
+  const std::size_t ranks_n = static_cast<std::size_t>(domain.ranks());
+  std::vector<std::vector<std::uint32_t>> send(ranks_n), recv(ranks_n);
+  for (std::size_t k = 0; k < wb.size(); ++k) {
+    const int oi = owner[wb.i[k]], oj = owner[wb.j[k]];
+    if (oi == oj) continue;
+    if (oi == me) send[static_cast<std::size_t>(oj)].push_back(static_cast<std::uint32_t>(local[wb.i[k]]));
+    if (oj == me) send[static_cast<std::size_t>(oi)].push_back(static_cast<std::uint32_t>(local[wb.j[k]]));
+  }
+  for (std::size_t q = n_owned; q < order.size(); ++q) recv[static_cast<std::size_t>(owner[order[q]])].push_back(static_cast<std::uint32_t>(q));
+  std::vector<int> neighbours;
+  std::vector<std::vector<std::uint32_t>> s_list, r_list;
+  for (std::size_t r = 0; r < ranks_n; ++r) {
+    std::sort(send[r].begin(), send[r].end());  // owned local order = global-id order
+    send[r].erase(std::unique(send[r].begin(), send[r].end()), send[r].end());
+    if (send[r].empty() && recv[r].empty()) continue;
+    neighbours.push_back(static_cast<int>(r));
+    s_list.push_back(send[r]);
+    r_list.push_back(recv[r]);
+  }
+  domain.set_plan(neighbours, s_list, r_list, s_list, r_list);
+  domain.n_bond_ghosts = ghosts.size();
+  domain.global_particles = static_cast<std::int64_t>(n);
+  domain.global_bonds = static_cast<std::int64_t>(wb.size());
+  return part;
+}
+
+}  // namespace numfrac

@@ -1,0 +1,45 @@
+// Set-up and gathers of a run on one or many MPI ranks (docs/parallel.md).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "io/snapshot_writer.hpp"
+#include "partition/communicator.hpp"
+#include "partition/decomposition.hpp"
+#include "run/simulation.hpp"
+
+namespace numfrac {
+
+template <int D>
+struct DistributedSetup {
+  std::unique_ptr<Simulation<D>> sim;
+  StepBound bound;               // of the whole body (computed on rank 0, the same on every rank)
+  PartitionResult partition;     // owner per particle (every rank holds it at set-up)
+  double build_seconds = 0.0;    // the body (every rank builds the whole body: docs/parallel.md)
+  double bound_seconds = 0.0;
+};
+
+// Builds the scene's body, its time-step bound and, on several ranks, the partition and this rank's part.
+// The same on any rank count: every result of a run depends only on the scene.
+template <int D>
+DistributedSetup<D> set_up_simulation(const Scene& scene, const Communicator& comm, bool with_lanczos = true);
+
+// The whole body's snapshot on rank 0, rows in global-id order (empty on the other ranks).
+template <int D>
+SnapshotData gather_snapshot(const Simulation<D>& sim, const Communicator& comm);
+
+// Rank 0: per particle in global-id order, position (D), velocity (D), orientation (1 or 4), angular velocity
+// (1 or 3): the state the determinism contract compares bit for bit. Empty on the other ranks.
+template <int D>
+std::vector<double> gather_state(const Simulation<D>& sim, const Communicator& comm);
+
+// Rank 0: the broken bonds as (gid_i, gid_j) pairs, sorted.
+template <int D>
+std::vector<std::int64_t> gather_broken_bonds(const Simulation<D>& sim, const Communicator& comm);
+
+// Rank 0: every rank's events, in the order one rank records them (step, then bond order).
+std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, const Communicator& comm);
+
+}  // namespace numfrac

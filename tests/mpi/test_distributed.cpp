@@ -1,0 +1,277 @@
+// The parallel contract (docs/parallel.md), run by ctest under mpiexec with 1, 2 and 4 ranks and 1 and 2
+// threads: a distributed run ends in the bit-identical particle states and the same broken bonds as one rank,
+// its ghosts hold their owners' state, counts are conserved, and the snapshot file is the same.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "io/scene_reader.hpp"
+#include "io/snapshot_writer.hpp"
+#include "run/distributed.hpp"
+#include "run/run_loop.hpp"
+
+namespace numfrac {
+namespace {
+
+Communicator* g_comm = nullptr;
+
+// A plate (2D) or block (3D) held at x = 0 and driven at the other end into it and sideways: it cracks, and
+// the pairs of broken bonds squeezed together touch as contacts. Disordered strengths, damping.
+std::string driven_body(int dimension) {
+  const bool two = dimension == 2;
+  std::string s = two ? R"(
+dimension = 2
+[materials.ice]
+density = 910.0
+young = 1.0e9
+poisson = 0.2
+damping = 20.0
+tensile_strength = 1.5e6
+shear_strength = 1.5e6
+strength_disorder = 0.5
+[lattice]
+type = "triangular"
+spacing = 0.05
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [1.2, 0.6] }
+[groups.clamp]
+region = { type = "box", min = [-1.0, -1.0], max = [0.001, 2.0] }
+fixed = true
+[groups.drive]
+region = { type = "box", min = [1.199, -1.0], max = [2.0, 2.0] }
+velocity = [-0.4, 0.8]
+)"
+                    : R"(
+dimension = 3
+[materials.rock]
+density = 2500.0
+young = 3.0e9
+poisson = 0.2
+damping = 20.0
+tensile_strength = 3.0e6
+shear_strength = 3.0e6
+strength_disorder = 0.5
+[lattice]
+type = "fcc"
+spacing = 0.01
+[geometry]
+shape = { type = "box", min = [0.0, 0.0, 0.0], max = [0.1, 0.04, 0.04] }
+[groups.clamp]
+region = { type = "box", min = [-1.0, -1.0, -1.0], max = [0.001, 1.0, 1.0] }
+fixed = true
+[groups.drive]
+region = { type = "box", min = [0.089, -1.0, -1.0], max = [1.0, 1.0, 1.0] }
+velocity = [-0.4, 0.8, 0.0]
+)";
+  s += R"(
+[fracture]
+seed = 11
+[contacts]
+model = "linear"
+restitution = 0.3
+friction = 0.5
+[time]
+dt = "auto"
+safety = 0.3
+steps = 1
+[output]
+snapshots = false
+)";
+  return s;
+}
+
+struct Outcome {
+  std::vector<double> state;
+  std::vector<std::int64_t> broken;
+  std::vector<BreakEvent> events;
+  EnergyLedger ledger;
+  std::int64_t list_builds = 0;
+  std::size_t touching = 0;
+};
+
+template <int D>
+Outcome run_distributed(const Scene& scene, int steps) {
+  DistributedSetup<D> setup = set_up_simulation<D>(scene, *g_comm);
+  Simulation<D>& sim = *setup.sim;
+  sim.set_dt(scene.time.safety * setup.bound.lanczos);
+  Outcome out;
+  for (int n = 0; n < steps; ++n) {
+    sim.step(n % 25 == 0 || n + 1 == steps);
+    for (const BreakEvent& e : gather_events(sim.take_events(), *g_comm)) out.events.push_back(e);
+  }
+  out.state = gather_state(sim, *g_comm);
+  out.broken = gather_broken_bonds(sim, *g_comm);
+  out.ledger = sim.ledger();
+  out.list_builds = sim.contact_list_builds();
+  out.touching = sim.contacts_touching();
+  return out;
+}
+
+// The one-rank reference, computed on rank 0 alone.
+template <int D>
+Outcome run_one_rank(const Scene& scene, int steps) {
+  Simulation<D> sim(scene, build_body<D>(scene));
+  sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
+  Outcome out;
+  for (int n = 0; n < steps; ++n) {
+    sim.step(n % 25 == 0 || n + 1 == steps);
+    for (const BreakEvent& e : sim.take_events()) out.events.push_back(e);
+  }
+  const Particles<D>& p = sim.particles();
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    for (int c = 0; c < D; ++c) out.state.push_back(p.position[a][c]);
+    for (int c = 0; c < D; ++c) out.state.push_back(p.velocity[a][c]);
+    if constexpr (D == 2) {
+      out.state.push_back(p.orientation[a]);
+      out.state.push_back(p.angular_velocity[a]);
+    } else {
+      const Quat& q = p.orientation[a];
+      out.state.insert(out.state.end(), {q.w, q.x, q.y, q.z});
+      for (int c = 0; c < 3; ++c) out.state.push_back(p.angular_velocity[a][c]);
+    }
+  }
+  for (std::size_t k = 0; k < sim.bonds().size(); ++k)
+    if (!sim.bonds().alive[k]) out.broken.insert(out.broken.end(), {sim.bonds().gid_i[k], sim.bonds().gid_j[k]});
+  out.ledger = sim.ledger();
+  out.list_builds = sim.contact_list_builds();
+  out.touching = sim.contacts_touching();
+  return out;
+}
+
+template <int D>
+void expect_identical_to_one_rank(const std::string& text, int steps) {
+  const Scene scene = read_scene_text(text, "driven_body");
+  const Outcome many = run_distributed<D>(scene, steps);
+  if (!g_comm->is_root()) return;
+  const Outcome one = run_one_rank<D>(scene, steps);
+  std::printf("%dD on %d ranks x %d threads: %zu particles' states, %zu broken bonds, %zu contacts touching, %lld list "
+              "builds; ledger %.3e (one rank %.3e)\n",
+              D, g_comm->size(), omp_get_max_threads(), one.state.size() / (D == 2 ? 6 : 13), one.broken.size() / 2,
+              one.touching, static_cast<long long>(one.list_builds), many.ledger.relative_imbalance(),
+              one.ledger.relative_imbalance());
+  // The scene must exercise what the contract is about.
+  ASSERT_GT(one.broken.size() / 2, 20u);
+  ASSERT_GT(one.touching, 0u);
+  ASSERT_EQ(many.state.size(), one.state.size());
+  std::size_t differing = 0;
+  for (std::size_t k = 0; k < one.state.size(); ++k)
+    differing += std::memcmp(&many.state[k], &one.state[k], sizeof(double)) != 0;
+  EXPECT_EQ(differing, 0u) << "state values that differ in any bit from the one-rank run";
+  EXPECT_EQ(many.broken, one.broken);
+  ASSERT_EQ(many.events.size(), one.events.size());
+  for (std::size_t e = 0; e < one.events.size(); ++e) {
+    EXPECT_EQ(many.events[e].step, one.events[e].step);
+    EXPECT_EQ(many.events[e].gid_i, one.events[e].gid_i);
+    EXPECT_EQ(many.events[e].gid_j, one.events[e].gid_j);
+    EXPECT_EQ(many.events[e].normal_stress, one.events[e].normal_stress);
+  }
+  EXPECT_EQ(many.list_builds, one.list_builds);
+  EXPECT_EQ(many.touching, one.touching);
+  // Ledger terms are sums over ranks: equal to round-off, not bit for bit.
+  const double scale = std::fabs(one.ledger.kinetic()) + std::fabs(one.ledger.elastic) + std::fabs(one.ledger.external_work);
+  EXPECT_NEAR(many.ledger.elastic, one.ledger.elastic, 1e-12 * scale);
+  EXPECT_NEAR(many.ledger.kinetic(), one.ledger.kinetic(), 1e-12 * scale);
+  EXPECT_NEAR(many.ledger.broken_bonds, one.ledger.broken_bonds, 1e-12 * scale);
+  EXPECT_NEAR(many.ledger.contact_work, one.ledger.contact_work, 1e-12 * scale);
+  EXPECT_LT(many.ledger.relative_imbalance(), 1e-4);
+}
+
+TEST(Distributed, CrackedPlate2DIsBitIdenticalToOneRank) { expect_identical_to_one_rank<2>(driven_body(2), 1500); }
+
+TEST(Distributed, CrackedBlock3DIsBitIdenticalToOneRank) { expect_identical_to_one_rank<3>(driven_body(3), 600); }
+
+// A plate thrown across the domain at a wall: it travels many particle diameters (every particle's contact
+// neighbourhood changes ranks' bounding boxes), shatters on the wall and its pieces touch.
+TEST(Distributed, PlateThrownAtAWallIsBitIdenticalToOneRank) {
+  std::string text = driven_body(2);
+  const std::string drive = "[groups.drive]\nregion = { type = \"box\", min = [1.199, -1.0], max = [2.0, 2.0] }\nvelocity = [-0.4, 0.8]\n";
+  const std::string clamp = "[groups.clamp]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [0.001, 2.0] }\nfixed = true\n";
+  text.replace(text.find(drive), drive.size(),
+               "[groups.all]\nregion = { type = \"box\", min = [-10.0, -10.0], max = [10.0, 10.0] }\ninitial_velocity = [-30.0, 0.0]\n"
+               "[walls.stop]\npoint = [-0.3, 0.0]\nnormal = [1.0, 0.0]\nfriction = 0.3\n");
+  text.replace(text.find(clamp), clamp.size(), "");
+  expect_identical_to_one_rank<2>(text, 1500);
+}
+
+// Every ghost holds exactly its owner's state, and the particles and bonds add up to the whole body's.
+TEST(Distributed, GhostsHoldTheirOwnersStateAndCountsAreConserved) {
+  const Scene scene = read_scene_text(driven_body(3), "driven_body");
+  DistributedSetup<3> setup = set_up_simulation<3>(scene, *g_comm);
+  Simulation<3>& sim = *setup.sim;
+  sim.set_dt(scene.time.safety * setup.bound.lanczos);
+  for (int n = 0; n < 200; ++n) sim.step(false);
+  std::vector<double> whole = gather_state(sim, *g_comm);
+  g_comm->broadcast(whole);
+  const Particles<3>& p = sim.particles();
+  // Ghost update of the last step: finished by the next force evaluation; force it now.
+  sim.compute_bond_forces(false);
+  std::size_t stale = 0;
+  for (std::size_t a = p.n_owned; a < p.size(); ++a) {
+    const double* row = &whole[static_cast<std::size_t>(p.global_id[a]) * 13];
+    const double mine[13] = {p.position[a][0], p.position[a][1], p.position[a][2], p.velocity[a][0], p.velocity[a][1],
+                             p.velocity[a][2], p.orientation[a].w, p.orientation[a].x, p.orientation[a].y, p.orientation[a].z,
+                             p.angular_velocity[a][0], p.angular_velocity[a][1], p.angular_velocity[a][2]};
+    stale += std::memcmp(row, mine, sizeof mine) != 0;
+  }
+  const std::int64_t stale_total = g_comm->sum(static_cast<std::int64_t>(stale));
+  const std::int64_t ghosts_total = g_comm->sum(static_cast<std::int64_t>(p.n_ghost));
+  EXPECT_EQ(stale_total, 0) << "ghosts differing from their owner, of " << ghosts_total;
+  EXPECT_EQ(g_comm->sum(static_cast<std::int64_t>(p.n_owned)), static_cast<std::int64_t>(sim.total_particles()));
+  std::int64_t bonds_here = 0;
+  for (std::size_t k = 0; k < sim.bonds().size(); ++k) bonds_here += static_cast<std::size_t>(sim.bonds().i[k]) < p.n_owned;
+  EXPECT_EQ(g_comm->sum(bonds_here), static_cast<std::int64_t>(sim.total_bonds()));
+  if (g_comm->size() > 1) EXPECT_GT(ghosts_total, 0);
+}
+
+// `numfrac run` on R ranks writes the same snapshots.h5 content as one rank: rows in global-id order.
+TEST(Distributed, SnapshotFileIsTheSameOnAnyRankCount) {
+  std::string text = driven_body(2);
+  text.replace(text.find("snapshots = false"), 17, "snapshots = true\nsnapshot_every = 100");
+  const Scene scene = read_scene_text(text, "driven_body");
+  const std::string dir = (std::filesystem::temp_directory_path() / ("numfrac_mpi_snap_" + std::to_string(g_comm->size()))).string();
+  RunOptions options;
+  options.out_dir = dir;
+  options.steps = 300;
+  options.progress = false;
+  ASSERT_EQ(run_scene(scene, options, *g_comm), 0);
+  if (!g_comm->is_root()) return;
+  // The one-rank reference state after 300 steps.
+  Simulation<2> sim(scene, build_body<2>(scene));
+  sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
+  for (int n = 0; n < 300; ++n) sim.step(false);
+  const SnapshotData one = make_snapshot(sim.particles(), sim.bonds(), sim.step_index(), sim.time());
+  const std::string h5 = dir + "/snapshots.h5";
+  const SnapshotData many = read_snapshot(h5, snapshot_count(h5) - 1);
+  EXPECT_EQ(many.step, one.step);
+  EXPECT_EQ(many.global_id, one.global_id);
+  EXPECT_EQ(many.position, one.position);
+  EXPECT_EQ(many.velocity, one.velocity);
+  EXPECT_EQ(many.displacement, one.displacement);
+  EXPECT_EQ(many.orientation, one.orientation);
+  EXPECT_EQ(many.broken_bonds, one.broken_bonds);
+  EXPECT_EQ(many.mass, one.mass);
+  EXPECT_EQ(many.bonds, one.bonds);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace numfrac
+
+int main(int argc, char** argv) {
+  numfrac::Communicator comm(&argc, &argv);
+  numfrac::g_comm = &comm;
+  ::testing::InitGoogleTest(&argc, argv);
+  // One report: rank 0's. Another rank's failure still fails the run through the exit status.
+  if (!comm.is_root()) delete ::testing::UnitTest::GetInstance()->listeners().Release(
+      ::testing::UnitTest::GetInstance()->listeners().default_result_printer());
+  const int local = RUN_ALL_TESTS();
+  const double failed = comm.max(local != 0 ? 1.0 : 0.0);
+  return failed > 0.0 ? 1 : 0;
+}
