@@ -9,8 +9,10 @@
 #   OUT      output directory                    (out/<job name>-<job id>)
 #   NUMFRAC  the numfrac executable              (numfrac, from PATH)
 #
-# One rank only for now: numfrac refuses more than one MPI rank with a clear error until the MPI domain
-# decomposition exists, so keep nodes=1 and ntasks-per-node=1. Multi-node runs will need that decomposition.
+# Ranks x threads: any. The defaults are one rank per node with a thread per core; on nodes with several
+# NUMA domains one rank per domain is usually faster, e.g. for 2 x 64-core nodes with 8 domains:
+#   sbatch --nodes=4 --ntasks-per-node=8 --cpus-per-task=16 jobscripts/run.slurm
+# Results are bit-identical for any ranks x threads (docs/parallel.md).
 #
 # Time limit: --signal=TERM@120 makes Slurm send SIGTERM to the job step 120 s before the limit. numfrac
 # stops cleanly on SIGTERM after the current step, writes a final snapshot and summary.json, and exits
@@ -37,7 +39,7 @@ export OMP_PROC_BIND=close
 # would be bound to a single core.
 export SRUN_CPUS_PER_TASK="${SLURM_CPUS_PER_TASK}"
 
-echo "numfrac job ${SLURM_JOB_ID:-local} on $(hostname): scene ${SCENE}, output ${OUT}, ${OMP_NUM_THREADS} threads"
+echo "numfrac job ${SLURM_JOB_ID:-local} on $(hostname): scene ${SCENE}, output ${OUT}, ${SLURM_NTASKS:-1} ranks x ${OMP_NUM_THREADS} threads"
 
 status=0
 srun --cpu-bind=cores "${NUMFRAC}" run "${SCENE}" --out "${OUT}" --threads "${SLURM_CPUS_PER_TASK}" || status=$?

@@ -148,3 +148,104 @@ PartitionResult partition_bond_graph(const std::vector<Vec3>& positions, const s
 }
 
 }  // namespace numfrac
+
+namespace numfrac {
+
+PartStatistics partition_statistics(const std::vector<Vec3>& positions, int dimension,
+                                    const std::vector<std::int32_t>& bond_i, const std::vector<std::int32_t>& bond_j,
+                                    const std::vector<int>& owner, int parts, double contact_reach, int state_values) {
+  const auto P = static_cast<std::size_t>(parts);
+  const std::size_t n = positions.size();
+  PartStatistics s;
+  s.owned.assign(P, 0);
+  s.bonds.assign(P, 0);
+  s.interior_bonds.assign(P, 0);
+  s.bond_ghosts.assign(P, 0);
+  s.contact_ghosts.assign(P, 0);
+  s.neighbours.assign(P, 0);
+  s.halo_bytes.assign(P, 0);
+  for (std::size_t a = 0; a < n; ++a) ++s.owned[static_cast<std::size_t>(owner[a])];
+  std::vector<std::pair<int, std::int32_t>> ghost;  // (part, particle)
+  for (std::size_t k = 0; k < bond_i.size(); ++k) {
+    const int oi = owner[static_cast<std::size_t>(bond_i[k])], oj = owner[static_cast<std::size_t>(bond_j[k])];
+    ++s.bonds[static_cast<std::size_t>(oi)];
+    if (oi == oj) {
+      ++s.interior_bonds[static_cast<std::size_t>(oi)];
+      continue;
+    }
+    ++s.bonds[static_cast<std::size_t>(oj)];
+    ghost.emplace_back(oi, bond_j[k]);
+    ghost.emplace_back(oj, bond_i[k]);
+  }
+  std::sort(ghost.begin(), ghost.end());
+  ghost.erase(std::unique(ghost.begin(), ghost.end()), ghost.end());
+  for (const auto& [part, particle] : ghost) ++s.bond_ghosts[static_cast<std::size_t>(part)];
+  // Contact ghosts: a grid of cells of side `reach` finds the particles near each part's box.
+  std::vector<std::vector<std::int32_t>> contact(P);
+  if (contact_reach > 0.0 && n > 0) {
+    std::vector<Vec3> lo(P, Vec3{HUGE_VAL, HUGE_VAL, HUGE_VAL}), hi(P, Vec3{-HUGE_VAL, -HUGE_VAL, -HUGE_VAL});
+    Vec3 body_lo = positions[0], body_hi = positions[0];
+    for (std::size_t a = 0; a < n; ++a) {
+      const auto r = static_cast<std::size_t>(owner[a]);
+      for (int c = 0; c < 3; ++c) {
+        lo[r][c] = std::min(lo[r][c], positions[a][c]);
+        hi[r][c] = std::max(hi[r][c], positions[a][c]);
+        body_lo[c] = std::min(body_lo[c], positions[a][c]);
+        body_hi[c] = std::max(body_hi[c], positions[a][c]);
+      }
+    }
+    std::array<std::int64_t, 3> dims{1, 1, 1};
+    for (int c = 0; c < dimension; ++c)
+      dims[c] = std::max<std::int64_t>(1, static_cast<std::int64_t>((body_hi[c] - body_lo[c]) / contact_reach) + 1);
+    auto cell_coord = [&](double x, int c) {
+      return std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((x - body_lo[c]) / contact_reach)), 0, dims[c] - 1);
+    };
+    std::vector<std::int64_t> key(n);
+    for (std::size_t a = 0; a < n; ++a)
+      key[a] = (cell_coord(positions[a][2], 2) * dims[1] + cell_coord(positions[a][1], 1)) * dims[0] + cell_coord(positions[a][0], 0);
+    std::vector<std::int32_t> sorted(n);
+    std::iota(sorted.begin(), sorted.end(), 0);
+    std::sort(sorted.begin(), sorted.end(), [&](std::int32_t x, std::int32_t y) { return key[static_cast<std::size_t>(x)] < key[static_cast<std::size_t>(y)]; });
+    std::vector<std::int64_t> sorted_key(n);
+    for (std::size_t q = 0; q < n; ++q) sorted_key[q] = key[static_cast<std::size_t>(sorted[q])];
+    std::size_t ghost_at = 0;
+    for (std::size_t r = 0; r < P; ++r) {
+      if (s.owned[r] == 0) continue;
+      std::vector<std::int32_t> bonded;
+      while (ghost_at < ghost.size() && static_cast<std::size_t>(ghost[ghost_at].first) == r) bonded.push_back(ghost[ghost_at++].second);
+      std::array<std::int64_t, 3> from{0, 0, 0}, to{0, 0, 0};
+      for (int c = 0; c < dimension; ++c) {
+        from[c] = cell_coord(lo[r][c] - contact_reach, c);
+        to[c] = cell_coord(hi[r][c] + contact_reach, c);
+      }
+      for (std::int64_t z = from[2]; z <= to[2]; ++z)
+        for (std::int64_t y = from[1]; y <= to[1]; ++y) {
+          const std::int64_t row_begin = (z * dims[1] + y) * dims[0] + from[0], row_end = (z * dims[1] + y) * dims[0] + to[0];
+          auto q = std::lower_bound(sorted_key.begin(), sorted_key.end(), row_begin) - sorted_key.begin();
+          for (; q < static_cast<std::ptrdiff_t>(n) && sorted_key[static_cast<std::size_t>(q)] <= row_end; ++q) {
+            const std::int32_t a = sorted[static_cast<std::size_t>(q)];
+            if (static_cast<std::size_t>(owner[static_cast<std::size_t>(a)]) == r) continue;
+            bool near = true;
+            for (int c = 0; c < dimension && near; ++c)
+              near = positions[static_cast<std::size_t>(a)][c] >= lo[r][c] - contact_reach &&
+                     positions[static_cast<std::size_t>(a)][c] <= hi[r][c] + contact_reach;
+            if (near && !std::binary_search(bonded.begin(), bonded.end(), a)) contact[r].push_back(a);
+          }
+        }
+      s.contact_ghosts[r] = contact[r].size();
+    }
+  }
+  // Neighbours: the parts a part receives ghosts from (the update is symmetric for bond ghosts).
+  std::vector<std::vector<int>> from(P);
+  for (const auto& [part, particle] : ghost) from[static_cast<std::size_t>(part)].push_back(owner[static_cast<std::size_t>(particle)]);
+  for (std::size_t r = 0; r < P; ++r) {
+    for (const std::int32_t a : contact[r]) from[r].push_back(owner[static_cast<std::size_t>(a)]);
+    std::sort(from[r].begin(), from[r].end());
+    from[r].erase(std::unique(from[r].begin(), from[r].end()), from[r].end());
+    s.neighbours[r] = from[r].size();
+    s.halo_bytes[r] = (s.bond_ghosts[r] + s.contact_ghosts[r]) * static_cast<std::size_t>(state_values) * sizeof(double);
+  }
+  return s;
+}
+
+}  // namespace numfrac

@@ -35,3 +35,21 @@ PartitionResult partition_bond_graph(const std::vector<Vec3>& positions, const s
                                      const std::vector<std::int32_t>& bond_j, const PartitionOptions& options);
 
 }  // namespace numfrac
+
+namespace numfrac {
+
+// What a partition costs each rank: `numfrac partition` prints it; docs/parallel.md predicts scaling from it.
+struct PartStatistics {
+  std::vector<std::size_t> owned, bonds, interior_bonds, bond_ghosts, contact_ghosts, neighbours;
+  // Values (8 bytes each) a rank receives per step in the ghost update: ghosts x state values.
+  std::vector<std::size_t> halo_bytes;
+};
+
+// contact_reach: 0 without contacts, else the contact ghosts' reach (2 largest radii + skin, m): the particles
+// of other parts within it of a part's owned bounding box, as Domain::rebuild_contact_ghosts selects them.
+// state_values: doubles per ghost per update (2D 6, 3D 13).
+PartStatistics partition_statistics(const std::vector<Vec3>& positions, int dimension,
+                                    const std::vector<std::int32_t>& bond_i, const std::vector<std::int32_t>& bond_j,
+                                    const std::vector<int>& owner, int parts, double contact_reach, int state_values);
+
+}  // namespace numfrac

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <memory>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "analysis/fragments.hpp"
 #include "io/scene_reader.hpp"
 #include "partition/communicator.hpp"
+#include "partition/decomposition.hpp"
 #include "run/run_loop.hpp"
 
 int main(int argc, char** argv) {
@@ -46,6 +48,15 @@ int main(int argc, char** argv) {
   packing->add_option("--out", packing_out, "output file: NAME.csv (bonds in NAME.bonds.csv) or NAME.h5")->required();
   packing->add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
   packing->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
+  int ranks = 0;
+  std::size_t coarsen_above = PartitionOptions{}.coarsen_above;
+  CLI::App* partition = app.add_subcommand(
+      "partition", "partition a scene's bond graph for R ranks without running: per-rank particles, ghosts, edge cut, halo bytes");
+  partition->add_option("scene", scene_path, "scene file (TOML)")->required();
+  partition->add_option("--ranks", ranks, "number of MPI ranks (parts)")->required()->check(CLI::Range(1, 1000000));
+  partition->add_option("--coarsen-above", coarsen_above,
+                        "particles above which the graph is coarsened onto grid cells first (default 2000000)");
+  partition->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
   std::string run_dir;
   long long snapshot = -1;
   int bins_per_decade = 5;
@@ -62,23 +73,34 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
 
+  // On several ranks an error on one of them ends them all (the others would wait in the next collective).
+  std::unique_ptr<Communicator> world;
+  auto fail = [&](int code) {
+    if (world && world->size() > 1) world->abort(code);
+    return code;
+  };
   try {
     if (*fragments) return fragments_command(run_dir, snapshot, bins_per_decade);
-    Communicator comm(&argc, &argv);
+    world = std::make_unique<Communicator>(&argc, &argv);
+    const Communicator& comm = *world;
     if (threads > 0) omp_set_num_threads(threads);
     const Scene scene = read_scene_file(scene_path, overrides);
     if (*check) return check_scene(scene, std::cout);
     if (*packing) return export_packing(scene, packing_out, std::cout);
+    if (*partition) return partition_scene(scene, ranks, coarsen_above, std::cout);
     RunOptions options;
     options.out_dir = out_dir.empty() ? "out/" + std::filesystem::path(scene_path).stem().string() : out_dir;
     if (steps > 0) options.steps = steps;
     options.progress = !quiet;
     return run_scene(scene, options, comm);
   } catch (const InputError& e) {
-    std::fprintf(stderr, "numfrac: error: %s\n", e.what());
+    // Every rank reads the same scene and meets the same input error: rank 0 reports it (should one rank alone
+    // meet it, its non-zero exit makes mpiexec end the others).
+    if (!world || world->is_root()) std::fprintf(stderr, "numfrac: error: %s\n", e.what());
     return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "numfrac: error: %s\n", e.what());
-    return 1;
+    std::fprintf(stderr, "numfrac: error%s: %s\n",
+                 world && world->size() > 1 ? (" on rank " + std::to_string(world->rank())).c_str() : "", e.what());
+    return fail(1);
   }
 }

@@ -493,6 +493,81 @@ int export_dimension(const Scene& scene, const std::string& path, std::ostream& 
 
 }  // namespace
 
+namespace {
+
+template <int D>
+int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above, std::ostream& out) {
+  const auto t0 = Clock::now();
+  const Body<D> body = build_body<D>(scene);
+  const double build_seconds = seconds_since(t0);
+  const Particles<D>& p = body.particles;
+  const std::size_t n = p.n_owned;
+  std::vector<Vec3> positions(n);
+  double max_radius = 0.0;
+  for (std::size_t a = 0; a < n; ++a) {
+    for (int c = 0; c < D; ++c) positions[a][c] = p.position[a][c];
+    max_radius = std::max(max_radius, p.radius[a]);
+  }
+  PartitionOptions options;
+  options.parts = ranks;
+  options.coarsen_above = coarsen_above;
+  const PartitionResult part = partition_bond_graph(positions, body.bonds.i, body.bonds.j, options);
+  const double reach = scene.contacts.enabled ? 2.0 * max_radius + scene.contacts.skin * body.length_scale : 0.0;
+  const PartStatistics s = partition_statistics(positions, D, body.bonds.i, body.bonds.j, part.owner, ranks, reach,
+                                                Domain<D>::kStateValues);
+  auto stats = [](const std::vector<std::size_t>& v) {
+    std::vector<std::size_t> sorted(v);
+    std::sort(sorted.begin(), sorted.end());
+    double mean = 0.0;
+    for (std::size_t x : v) mean += double(x);
+    mean /= double(std::max<std::size_t>(v.size(), 1));
+    std::ostringstream o;
+    o << "min " << sorted.front() << ", median " << sorted[sorted.size() / 2] << ", mean " << std::setprecision(4) << mean
+      << ", max " << sorted.back();
+    return std::make_pair(o.str(), mean);
+  };
+  out << "scene        " << scene.file << " (" << D << "D): " << n << " particles, " << body.bonds.size() << " bonds (built in "
+      << human_seconds(build_seconds) << ")\n";
+  out << "partition    METIS k-way into " << ranks << " parts of the " << (part.coarsened ? "coarsened (grid-cell) " : "particle ")
+      << "bond graph, " << part.graph_vertices << " vertices, in " << human_seconds(part.seconds) << "\n";
+  out << "edge cut     " << part.edge_cut << " bonds (" << std::setprecision(4) << 100.0 * double(part.edge_cut) / double(std::max<std::size_t>(body.bonds.size(), 1))
+      << " % of all): each is evaluated on both of its ranks\n";
+  const auto [owned_text, owned_mean] = stats(s.owned);
+  const std::size_t owned_max = *std::max_element(s.owned.begin(), s.owned.end());
+  out << "particles    per rank " << owned_text << "; imbalance max/mean " << std::setprecision(4) << double(owned_max) / owned_mean << "\n";
+  out << "bonds        per rank " << stats(s.bonds).first << " (of which both ends owned: " << stats(s.interior_bonds).first << ")\n";
+  out << "bond ghosts  per rank " << stats(s.bond_ghosts).first << "\n";
+  if (reach > 0.0) out << "contact gh.  per rank " << stats(s.contact_ghosts).first << " (owned bounding box + " << reach << " m)\n";
+  out << "neighbours   per rank " << stats(s.neighbours).first << "\n";
+  const auto [halo_text, halo_mean] = stats(s.halo_bytes);
+  double halo_total = 0.0;
+  for (std::size_t b : s.halo_bytes) halo_total += double(b);
+  out << "halo         bytes received per rank per step " << halo_text << "; all ranks " << halo_total << " bytes/step ("
+      << Domain<D>::kStateValues << " doubles per ghost)\n";
+  // Set-up memory: every rank builds the whole body before keeping its part (docs/parallel.md).
+  const double body_bytes = double(n) * Particles<D>::bytes_per_particle() + double(body.bonds.size()) * Bonds<D>::bytes_per_bond();
+  out << "memory       set-up: the whole body on every rank, " << body_bytes / 1048576.0 << " MiB; then the largest part's "
+      << "particles and ghosts " << double(owned_max) * Particles<D>::bytes_per_particle() / 1048576.0 << " MiB + ghosts\n";
+  if (ranks <= 16) {
+    out << "rank  particles  bonds  interior  bond_ghosts  contact_ghosts  neighbours  halo_bytes\n";
+    for (int r = 0; r < ranks; ++r) {
+      const auto q = static_cast<std::size_t>(r);
+      out << std::setw(4) << r << std::setw(11) << s.owned[q] << std::setw(7) << s.bonds[q] << std::setw(10) << s.interior_bonds[q]
+          << std::setw(13) << s.bond_ghosts[q] << std::setw(16) << s.contact_ghosts[q] << std::setw(12) << s.neighbours[q]
+          << std::setw(12) << s.halo_bytes[q] << "\n";
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int partition_scene(const Scene& scene, int ranks, std::size_t coarsen_above, std::ostream& out) {
+  if (ranks < 1) throw InputError("command line: --ranks must be at least 1");
+  return scene.dimension == 2 ? partition_dimension<2>(scene, ranks, coarsen_above, out)
+                              : partition_dimension<3>(scene, ranks, coarsen_above, out);
+}
+
 int export_packing(const Scene& scene, const std::string& path, std::ostream& out) {
   return scene.dimension == 2 ? export_dimension<2>(scene, path, out) : export_dimension<3>(scene, path, out);
 }

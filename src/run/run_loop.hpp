@@ -25,6 +25,10 @@ int run_scene(const Scene& scene, const RunOptions& options, const Communicator&
 // measured cost per step. Returns 0.
 int check_scene(const Scene& scene, std::ostream& out);
 
+// Partitions the scene's body into `ranks` parts as a run would (METIS on the bond graph) without running, and
+// prints per-rank particles, bonds, ghosts, the edge cut, the imbalance and the halo bytes per step. Returns 0.
+int partition_scene(const Scene& scene, int ranks, std::size_t coarsen_above, std::ostream& out);
+
 // Builds the scene's body and writes its particles (positions, radii, materials) and bonds to path (.csv, with
 // the bonds beside it in <stem>.bonds.csv, or .h5), in the format [packing] file = "..." reads. Returns 0.
 int export_packing(const Scene& scene, const std::string& path, std::ostream& out);
