@@ -104,7 +104,9 @@ PartitionResult partition_bond_graph(const std::vector<Vec3>& positions, const s
           ++dims_used;
           volume *= hi[c] - lo[c];
         }
-      const double cells_wanted = std::max(1.0, double(n) / double(options.particles_per_cell));
+      // At least 32 cells per part, so that cells stay small against a part and METIS can balance them.
+      const double cells_wanted =
+          std::min(double(n), std::max({1.0, double(n) / double(options.particles_per_cell), 32.0 * options.parts}));
       const double side = dims_used ? std::pow(volume / cells_wanted, 1.0 / dims_used) : 1.0;
       std::array<std::int64_t, 3> dims{1, 1, 1};
       for (int c = 0; c < 3; ++c)

@@ -15,10 +15,10 @@ namespace numfrac {
 
 struct PartitionOptions {
   int parts = 1;
-  // Particles above which the graph is coarsened onto grid cells of about `particles_per_cell` particles.
+  // Particles above which the graph is coarsened onto grid cells of about `particles_per_cell` particles
+  // (fewer when that would leave less than 32 cells per part).
   std::size_t coarsen_above = 2'000'000;
   std::size_t particles_per_cell = 64;
-  // Particles per part below which METIS is not asked (a single part, or too few particles to split).
 };
 
 struct PartitionResult {

@@ -163,6 +163,20 @@ class Domain {
     contact_ghosts_ = total;
   }
 
+  // values[a] for the owned particles a; returns them for every local particle, ghosts from their owners.
+  std::vector<double> share_with_ghosts(const Particles<D>& p, std::vector<double> values) {
+    values.resize(p.size());
+    std::vector<std::vector<double>> out(neighbours_.size()), in(neighbours_.size());
+    for (std::size_t k = 0; k < neighbours_.size(); ++k) {
+      for (const std::uint32_t a : send_[k]) out[k].push_back(values[a]);
+      in[k].resize(recv_[k].size());
+    }
+    comm_->start_exchange(neighbours_, out, in, kShareTag).wait();
+    for (std::size_t k = 0; k < neighbours_.size(); ++k)
+      for (std::size_t q = 0; q < recv_[k].size(); ++q) values[recv_[k][q]] = in[k][q];
+    return values;
+  }
+
   std::size_t contact_ghosts() const { return contact_ghosts_; }
   std::size_t neighbour_count() const { return neighbours_.size(); }
   // Values sent per update (all neighbours): for the halo-bytes report.
@@ -186,6 +200,7 @@ class Domain {
 
  private:
   static constexpr int kUpdateTag = 7101;
+  static constexpr int kShareTag = 7102;
 
   static double* pack_state(const Particles<D>& p, std::uint32_t a, double* out) {
     for (int c = 0; c < D; ++c) *out++ = p.position[a][c];

@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <tuple>
 
 #include "integrate/stability.hpp"
 #include "kernels/particle_stress.hpp"
+#include "partition/decomposition.hpp"
+#include "partition/migration.hpp"
 
 namespace numfrac {
 
@@ -33,24 +36,47 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
 }
 
 template <int D>
-void Simulation<D>::initialise() {
+void Simulation<D>::build_local_structures() {
   adjacency_.build(body_.particles, body_.bonds);
   type_ranges_ = bond_type_ranges(body_.bonds);
-  {
-    // Distributed: each type range splits where its bonds start reaching a ghost (distribute_body ordered them).
-    const std::size_t n_owned = body_.particles.n_owned;
-    for (const BondTypeRange& r : type_ranges_) {
-      std::size_t split = r.begin;
-      while (split < r.end && static_cast<std::size_t>(body_.bonds.i[split]) < n_owned &&
-             static_cast<std::size_t>(body_.bonds.j[split]) < n_owned)
-        ++split;
-      for (std::size_t k = split; k < r.end; ++k)
-        if (domain_ && static_cast<std::size_t>(body_.bonds.i[k]) < n_owned && static_cast<std::size_t>(body_.bonds.j[k]) < n_owned)
-          throw std::logic_error("Simulation: interior bonds after boundary bonds in a type range");
-      interior_ranges_.push_back({r.type, r.begin, split});
-      boundary_ranges_.push_back({r.type, split, r.end});
+  // Distributed: each type range splits where its bonds start reaching a ghost (distribute_body and migrate
+  // ordered them so).
+  interior_ranges_.clear();
+  boundary_ranges_.clear();
+  const std::size_t n_owned = body_.particles.n_owned;
+  for (const BondTypeRange& r : type_ranges_) {
+    std::size_t split = r.begin;
+    while (split < r.end && static_cast<std::size_t>(body_.bonds.i[split]) < n_owned &&
+           static_cast<std::size_t>(body_.bonds.j[split]) < n_owned)
+      ++split;
+    for (std::size_t k = split; k < r.end; ++k)
+      if (domain_ && static_cast<std::size_t>(body_.bonds.i[k]) < n_owned && static_cast<std::size_t>(body_.bonds.j[k]) < n_owned)
+        throw std::logic_error("Simulation: interior bonds after boundary bonds in a type range");
+    interior_ranges_.push_back({r.type, r.begin, split});
+    boundary_ranges_.push_back({r.type, split, r.end});
+  }
+}
+
+template <int D>
+void Simulation<D>::assign_motion_rules() {
+  const Particles<D>& p = body_.particles;
+  motion_rule_.assign(p.size(), kFreeParticle);
+  // A particle in several groups: fixed wins over a prescribed velocity; the first such group counts.
+  std::uint8_t index = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    const auto wanted = pass == 0 ? GroupSpec::Kind::fixed : GroupSpec::Kind::velocity;
+    for (std::size_t g = 0; g < scene_.groups.size(); ++g) {
+      if (scene_.groups[g].kind != wanted) continue;
+      for (std::size_t a = 0; a < p.size(); ++a)
+        if ((p.group_bits[a] >> g & 1u) && motion_rule_[a] == kFreeParticle) motion_rule_[a] = index;
+      ++index;
     }
   }
+}
+
+template <int D>
+void Simulation<D>::initialise() {
+  build_local_structures();
   for (std::size_t a = 0; a < body_.particles.size(); ++a) max_radius_ = std::max(max_radius_, body_.particles.radius[a]);
   if (domain_) max_radius_ = domain_->comm().max(max_radius_);
   for (const BondType& t : body_.bond_types) fracture_enabled_ = fracture_enabled_ || t.strength.breakable();
@@ -63,19 +89,12 @@ void Simulation<D>::initialise() {
     particle_strength_of_material_.push_back(m.tensile_strength ? BondStrength{*m.tensile_strength, *m.shear_strength}
                                                                 : BondStrength{});
 
-  const Particles<D>& p = body_.particles;
-  motion_rule_.assign(p.size(), kFreeParticle);
-  // A particle in several groups: fixed wins over a prescribed velocity; the first such group counts.
   for (int pass = 0; pass < 2; ++pass) {
     const auto wanted = pass == 0 ? GroupSpec::Kind::fixed : GroupSpec::Kind::velocity;
-    for (std::size_t g = 0; g < scene_.groups.size(); ++g) {
-      if (scene_.groups[g].kind != wanted) continue;
-      const auto index = static_cast<std::uint8_t>(prescribed_group_.size());
-      prescribed_group_.push_back(g);
-      for (std::size_t a = 0; a < p.size(); ++a)
-        if ((p.group_bits[a] >> g & 1u) && motion_rule_[a] == kFreeParticle) motion_rule_[a] = index;
-    }
+    for (std::size_t g = 0; g < scene_.groups.size(); ++g)
+      if (scene_.groups[g].kind == wanted) prescribed_group_.push_back(g);
   }
+  assign_motion_rules();
   prescribed_velocity_.resize(prescribed_group_.size());
   for (std::size_t k = 0; k < body_.bonds.size(); ++k) {
     if (!counts_here(k)) continue;
@@ -496,6 +515,101 @@ void Simulation<D>::throw_unstable(const LeapfrogSums& s, double worst, int wors
   (void)worst;
   if (domain_) domain_->comm().broadcast(text, worst_rank);
   throw UnstableError(text);
+}
+
+template <int D>
+void Simulation<D>::migrate(const std::vector<int>& destination) {
+  if (!domain_) throw std::logic_error("Simulation::migrate on a body that is not distributed");
+  Particles<D>& p = body_.particles;
+  if (destination.size() != p.n_owned) throw std::logic_error("Simulation::migrate: one destination per owned particle");
+  {
+    ScopedPhase timer(timers_, Phase::halo);
+    domain_->finish_update(p);
+  }
+  book_pending_breaks();
+  // Wall springs travel with their particle; contact springs with both ends.
+  constexpr std::size_t state_values = sizeof(ContactState<D>) / sizeof(double);
+  const std::size_t extra_values = walls_.size() * state_values;
+  std::vector<double> extras(p.n_owned * extra_values);
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    walls_[w].history.resize(p.n_owned);
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      std::memcpy(&extras[a * extra_values + w * state_values], &walls_[w].history[a], sizeof(ContactState<D>));
+  }
+  std::vector<ContactSpring<D>> springs_out, springs_in;
+  const ContactList<D>& list = contact_list_;
+  for (std::size_t s = 0; s < list.size(); ++s)
+    if (list.touching[s] && list.i[s] < p.n_owned)
+      springs_out.push_back({p.global_id[list.i[s]], p.global_id[list.j[s]], list.history[s], list.touching[s]});
+  body_ = numfrac::migrate(body_, *domain_, destination, extras, extra_values, springs_out, springs_in);
+  build_local_structures();
+  assign_motion_rules();
+  Particles<D>& q = body_.particles;
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    walls_[w].history.assign(q.n_owned, ContactState<D>{});
+    for (std::size_t a = 0; a < q.n_owned; ++a)
+      std::memcpy(&walls_[w].history[a], &extras[a * extra_values + w * state_values], sizeof(ContactState<D>));
+  }
+  // The contact list is rebuilt at the next step (with new contact ghosts); it carries these springs over.
+  ContactList<D> carried;
+  carried.skin = contact_list_.skin;
+  carried.builds = contact_list_.builds;
+  for (const ContactSpring<D>& spring : springs_in) {
+    carried.gid_i.push_back(spring.gid_i);
+    carried.gid_j.push_back(spring.gid_j);
+    carried.history.push_back(spring.history);
+    carried.touching.push_back(spring.touching);
+  }
+  contact_list_ = std::move(carried);
+  contact_work_.list_build = -1;
+  work_.result.clear();
+}
+
+template <int D>
+std::pair<std::int64_t, std::int64_t> Simulation<D>::repartition() {
+  if (!domain_) return {0, 0};
+  const Communicator& comm = domain_->comm();
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  std::vector<std::int64_t> gids(p.global_id.begin(), p.global_id.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
+  std::vector<double> xyz;
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    for (int c = 0; c < 3; ++c) xyz.push_back(c < D ? p.position[a][c] : 0.0);
+  std::vector<std::int64_t> live;
+  for (std::size_t k = 0; k < b.size(); ++k)
+    if (b.alive[k] && counts_here(k)) live.insert(live.end(), {b.gid_i[k], b.gid_j[k]});
+  const std::vector<std::int64_t> all_gids = comm.gather_to_root(gids), all_live = comm.gather_to_root(live);
+  const std::vector<double> all_xyz = comm.gather_to_root(xyz);
+  std::vector<int> owner;
+  std::int64_t cut = 0;
+  if (comm.is_root()) {
+    const std::size_t n = all_gids.size();
+    std::vector<Vec3> positions(n);
+    for (std::size_t q = 0; q < n; ++q) {
+      const auto g = static_cast<std::size_t>(all_gids[q]);
+      if (g >= n) throw std::logic_error("Simulation::repartition: global ids are not 0..N-1");
+      for (int c = 0; c < 3; ++c) positions[g][c] = all_xyz[3 * q + static_cast<std::size_t>(c)];
+    }
+    std::vector<std::int32_t> bi, bj;
+    for (std::size_t e = 0; e + 1 < all_live.size(); e += 2) {
+      bi.push_back(static_cast<std::int32_t>(all_live[e]));
+      bj.push_back(static_cast<std::int32_t>(all_live[e + 1]));
+    }
+    PartitionOptions options;
+    options.parts = comm.size();
+    PartitionResult result = partition_bond_graph(positions, bi, bj, options);
+    owner = std::move(result.owner);
+    cut = result.edge_cut;
+  }
+  comm.broadcast(owner);
+  std::vector<int> destination(p.n_owned);
+  std::int64_t moved = 0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    destination[a] = owner[static_cast<std::size_t>(p.global_id[a])];
+    moved += destination[a] != domain_->rank();
+  }
+  migrate(destination);
+  return {comm.sum(moved), static_cast<std::int64_t>(comm.max(static_cast<double>(cut)))};
 }
 
 template <int D>

@@ -130,6 +130,13 @@ class Simulation {
   const Body<D>& body() const { return body_; }
   // Particle-averaged stress tensors (Pa) from the last bond evaluation (a step or compute_bond_forces).
   const std::vector<StressTensor<D>>& compute_particle_stresses();
+  // Distributed bodies, between steps (collective): moves each owned particle a to rank destination[a], with
+  // its bonds, springs and wall contacts (partition/migration.hpp).
+  void migrate(const std::vector<int>& destination);
+  // Cuts the current graph (live bonds) anew with METIS on rank 0 and migrates to it. Returns the number of
+  // particles that changed rank and the new edge cut.
+  std::pair<std::int64_t, std::int64_t> repartition();
+
   // Live bonds and all bonds of the whole body (collective on a distributed body).
   std::size_t live_bonds() const;
   std::size_t total_bonds() const;
@@ -165,6 +172,8 @@ class Simulation {
   void book_pending_breaks();
   bool counts_here(std::size_t k) const { return static_cast<std::size_t>(body_.bonds.i[k]) < body_.particles.n_owned; }
   void initialise();
+  void build_local_structures();
+  void assign_motion_rules();
   void rebuild_contact_ghosts();
   [[noreturn]] void throw_unstable(const LeapfrogSums& s, double worst, int worst_rank);
   void setup_contacts();

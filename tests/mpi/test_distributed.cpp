@@ -97,12 +97,26 @@ struct Outcome {
 };
 
 template <int D>
-Outcome run_distributed(const Scene& scene, int steps) {
+Outcome run_distributed(const Scene& scene, int steps, int repartition_every = 0, std::int64_t* moved = nullptr) {
   DistributedSetup<D> setup = set_up_simulation<D>(scene, *g_comm);
   Simulation<D>& sim = *setup.sim;
   sim.set_dt(scene.time.safety * setup.bound.lanczos);
   Outcome out;
   for (int n = 0; n < steps; ++n) {
+    if (repartition_every > 0 && n > 0 && n % repartition_every == 0) {
+      const auto [changed, cut] = sim.repartition();
+      if (moved) *moved += changed;
+      // Nothing is lost or doubled on the way.
+      EXPECT_EQ(g_comm->sum(static_cast<std::int64_t>(sim.particles().n_owned)), static_cast<std::int64_t>(sim.total_particles()));
+      std::int64_t bonds_here = 0, alive_here = 0;
+      for (std::size_t k = 0; k < sim.bonds().size(); ++k)
+        if (static_cast<std::size_t>(sim.bonds().i[k]) < sim.particles().n_owned) {
+          ++bonds_here;
+          alive_here += sim.bonds().alive[k];
+        }
+      EXPECT_EQ(g_comm->sum(bonds_here), static_cast<std::int64_t>(sim.total_bonds()));
+      EXPECT_EQ(g_comm->sum(alive_here), static_cast<std::int64_t>(sim.live_bonds()));
+    }
     sim.step(n % 25 == 0 || n + 1 == steps);
     for (const BreakEvent& e : gather_events(sim.take_events(), *g_comm)) out.events.push_back(e);
   }
@@ -146,10 +160,13 @@ Outcome run_one_rank(const Scene& scene, int steps) {
 }
 
 template <int D>
-void expect_identical_to_one_rank(const std::string& text, int steps) {
+void expect_identical_to_one_rank(const std::string& text, int steps, int repartition_every = 0) {
   const Scene scene = read_scene_text(text, "driven_body");
-  const Outcome many = run_distributed<D>(scene, steps);
+  std::int64_t moved = 0;
+  const Outcome many = run_distributed<D>(scene, steps, repartition_every, &moved);
+  if (repartition_every > 0 && g_comm->size() > 1) EXPECT_GT(moved, 0) << "the repartitions moved no particle";
   if (!g_comm->is_root()) return;
+  if (repartition_every > 0) std::printf("repartitions every %d steps moved %lld particles in all\n", repartition_every, static_cast<long long>(moved));
   const Outcome one = run_one_rank<D>(scene, steps);
   std::printf("%dD on %d ranks x %d threads: %zu particles' states, %zu broken bonds, %zu contacts touching, %lld list "
               "builds; ledger %.3e (one rank %.3e)\n",
@@ -172,7 +189,8 @@ void expect_identical_to_one_rank(const std::string& text, int steps) {
     EXPECT_EQ(many.events[e].gid_j, one.events[e].gid_j);
     EXPECT_EQ(many.events[e].normal_stress, one.events[e].normal_stress);
   }
-  EXPECT_EQ(many.list_builds, one.list_builds);
+  // A migration rebuilds the contact list (with the springs carried over): more builds, same forces.
+  if (repartition_every == 0) EXPECT_EQ(many.list_builds, one.list_builds);
   EXPECT_EQ(many.touching, one.touching);
   // Ledger terms are sums over ranks: equal to round-off, not bit for bit.
   const double scale = std::fabs(one.ledger.kinetic()) + std::fabs(one.ledger.elastic) + std::fabs(one.ledger.external_work);
@@ -189,7 +207,7 @@ TEST(Distributed, CrackedBlock3DIsBitIdenticalToOneRank) { expect_identical_to_o
 
 // A plate thrown across the domain at a wall: it travels many particle diameters (every particle's contact
 // neighbourhood changes ranks' bounding boxes), shatters on the wall and its pieces touch.
-TEST(Distributed, PlateThrownAtAWallIsBitIdenticalToOneRank) {
+std::string thrown_plate() {
   std::string text = driven_body(2);
   const std::string drive = "[groups.drive]\nregion = { type = \"box\", min = [1.199, -1.0], max = [2.0, 2.0] }\nvelocity = [-0.4, 0.8]\n";
   const std::string clamp = "[groups.clamp]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [0.001, 2.0] }\nfixed = true\n";
@@ -197,7 +215,19 @@ TEST(Distributed, PlateThrownAtAWallIsBitIdenticalToOneRank) {
                "[groups.all]\nregion = { type = \"box\", min = [-10.0, -10.0], max = [10.0, 10.0] }\ninitial_velocity = [-30.0, 0.0]\n"
                "[walls.stop]\npoint = [-0.3, 0.0]\nnormal = [1.0, 0.0]\nfriction = 0.3\n");
   text.replace(text.find(clamp), clamp.size(), "");
-  expect_identical_to_one_rank<2>(text, 1500);
+  return text;
+}
+
+TEST(Distributed, PlateThrownAtAWallIsBitIdenticalToOneRank) { expect_identical_to_one_rank<2>(thrown_plate(), 1500); }
+
+// The same with the graph cut anew every 100 steps: particles, bonds, contact and wall springs migrate to new
+// ranks as the plate shatters, and the run stays bit-identical to one rank.
+TEST(Distributed, RepartitionedThrownPlateMigratesAndStaysBitIdentical) {
+  expect_identical_to_one_rank<2>(thrown_plate(), 1500, 100);
+}
+
+TEST(Distributed, RepartitionedCrackedBlock3DMigratesAndStaysBitIdentical) {
+  expect_identical_to_one_rank<3>(driven_body(3), 600, 75);
 }
 
 // Every ghost holds exactly its owner's state, and the particles and bonds add up to the whole body's.

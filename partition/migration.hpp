@@ -1,0 +1,315 @@
+// Migration: particles move to new owner ranks with everything that lives with them (ARCHITECTURE.md section
+// 5; docs/parallel.md). Owned particles travel with their per-particle extras (wall springs); each bond goes
+// to the new owners of both its ends (sent once by the rank that owns its end i); each contact spring goes
+// likewise to both ends' new owners. Then every rank asks the owners of its new bond ghosts for them, and the
+// ghost-update plan is rebuilt from the requests. No rank ever holds more than its part.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
+#include <unordered_map>
+#include <vector>
+
+#include "partition/domain.hpp"
+#include "physics/contact.hpp"
+
+namespace numfrac {
+
+namespace migration_detail {
+
+template <class T>
+void put(std::vector<double>& out, const T& value) {
+  static_assert(std::is_trivially_copyable_v<T> && sizeof(T) % sizeof(double) == 0);
+  const std::size_t at = out.size();
+  out.resize(at + sizeof(T) / sizeof(double));
+  std::memcpy(&out[at], &value, sizeof(T));
+}
+template <class T>
+T take(const double*& in) {
+  T value;
+  std::memcpy(&value, in, sizeof(T));
+  in += sizeof(T) / sizeof(double);
+  return value;
+}
+
+}  // namespace migration_detail
+
+// One contact's spring, keyed by its ends' global ids (gid_i < gid_j).
+template <int D>
+struct ContactSpring {
+  std::int64_t gid_i = 0, gid_j = 0;
+  ContactState<D> history{};
+  std::uint8_t touching = 0;
+};
+
+// extras: per owned particle, `extra_values` doubles that travel with it (in: the old owned order; out: the
+// new). springs_out: the contacts whose end i is owned here; springs_in (out): every contact with an end owned
+// here after the move. destination: per owned particle. Returns this rank's new part; the domain's plan, bond
+// ghosts and global bond indices are replaced. Collective.
+template <int D>
+Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& destination,
+                std::vector<double>& extras, std::size_t extra_values,
+                const std::vector<ContactSpring<D>>& springs_out,
+                std::vector<ContactSpring<D>>& springs_in) {
+  using namespace migration_detail;
+  const Communicator& comm = domain.comm();
+  const auto P = static_cast<std::size_t>(comm.size());
+  const Particles<D>& p = part.particles;
+  const Bonds<D>& b = part.bonds;
+  const std::size_t n_owned = p.n_owned;
+  // Whether the body has per-particle / per-bond arrays: a rank with no bonds has them empty either way.
+  const bool has_particle_strength = comm.max(part.particle_strength_factor.empty() ? 0.0 : 1.0) > 0.0;
+  const bool has_bond_strength_factor = comm.max(b.strength_factor.empty() ? 0.0 : 1.0) > 0.0;
+  const bool has_bond_law = comm.max(part.bond_law.empty() ? 0.0 : 1.0) > 0.0;
+  const bool has_bond_section = comm.max(part.bond_section.empty() ? 0.0 : 1.0) > 0.0;
+  const bool has_bond_strength = comm.max(part.bond_strength.empty() ? 0.0 : 1.0) > 0.0;
+
+  std::vector<double> owned_destination(destination.begin(), destination.end());
+  const std::vector<double> new_owner = domain.share_with_ghosts(p, owned_destination);
+
+  auto pack_particle = [&](std::vector<double>& out, std::size_t a, bool with_extras) {
+    out.push_back(double(p.global_id[a]));
+    put(out, p.position[a]);
+    put(out, p.initial_position[a]);
+    put(out, p.velocity[a]);
+    if constexpr (D == 2) {
+      out.push_back(p.orientation[a]);
+      out.push_back(p.angular_velocity[a]);
+    } else {
+      put(out, p.orientation[a]);
+      put(out, p.angular_velocity[a]);
+    }
+    out.insert(out.end(), {p.mass[a], p.inertia[a], p.radius[a], double(p.material[a]), double(p.group_bits[a])});
+    if (has_particle_strength) out.push_back(part.particle_strength_factor[a]);
+    if (with_extras) out.insert(out.end(), extras.begin() + static_cast<std::ptrdiff_t>(a * extra_values),
+                                extras.begin() + static_cast<std::ptrdiff_t>((a + 1) * extra_values));
+  };
+  struct Incoming {
+    std::int64_t gid;
+    const double* record;
+  };
+  auto unpack_particle = [&](Particles<D>& q, std::vector<double>& strength, std::size_t at, const double*& in) {
+    q.global_id[at] = static_cast<std::int64_t>(*in++);
+    q.position[at] = take<Vec<D>>(in);
+    q.initial_position[at] = take<Vec<D>>(in);
+    q.velocity[at] = take<Vec<D>>(in);
+    if constexpr (D == 2) {
+      q.orientation[at] = *in++;
+      q.angular_velocity[at] = *in++;
+    } else {
+      q.orientation[at] = take<Quat>(in);
+      q.angular_velocity[at] = take<Vec3>(in);
+    }
+    q.mass[at] = *in++;
+    q.inertia[at] = *in++;
+    q.radius[at] = *in++;
+    q.material[at] = static_cast<std::uint16_t>(*in++);
+    q.group_bits[at] = static_cast<std::uint32_t>(*in++);
+    if (has_particle_strength) strength[at] = *in++;
+  };
+  const std::size_t particle_values = 1 + 3 * D + (D == 2 ? 2 : 7) + 5 + (has_particle_strength ? 1 : 0);
+
+  // 1. Owned particles to their destinations.
+  std::vector<std::vector<double>> send(P);
+  for (std::size_t a = 0; a < n_owned; ++a) pack_particle(send[static_cast<std::size_t>(destination[a])], a, true);
+  const std::vector<std::vector<double>> particles_in = comm.all_to_all(send);
+
+  // 2. Bonds (sent by the owner of end i) to the new owners of both ends.
+  for (auto& s : send) s.clear();
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    if (static_cast<std::size_t>(b.i[k]) >= n_owned) continue;
+    const int di = static_cast<int>(new_owner[static_cast<std::size_t>(b.i[k])]);
+    const int dj = static_cast<int>(new_owner[static_cast<std::size_t>(b.j[k])]);
+    for (const int d : {di, dj}) {
+      std::vector<double>& out = send[static_cast<std::size_t>(d)];
+      out.insert(out.end(), {double(domain.global_bond[k]), double(b.gid_i[k]), double(b.gid_j[k]), double(di), double(dj),
+                             double(b.type[k]), b.rest_length[k], double(b.alive[k])});
+      put(out, b.frame[k]);
+      if (has_bond_strength_factor) out.push_back(b.strength_factor[k]);
+      if (has_bond_law) put(out, part.bond_law[k]);
+      if (has_bond_section) put(out, part.bond_section[k]);
+      if (has_bond_strength) put(out, part.bond_strength[k]);
+      if (di == dj) break;
+    }
+  }
+  const std::vector<std::vector<double>> bonds_in = comm.all_to_all(send);
+
+  // 3. Contact springs to the new owners of both ends.
+  for (auto& s : send) s.clear();
+  {
+    std::unordered_map<std::int64_t, std::size_t> local_of;
+    for (std::size_t a = 0; a < p.size(); ++a) local_of.emplace(p.global_id[a], a);
+    for (const ContactSpring<D>& spring : springs_out) {
+      const int di = static_cast<int>(new_owner[local_of.at(spring.gid_i)]);
+      const int dj = static_cast<int>(new_owner[local_of.at(spring.gid_j)]);
+      for (const int d : {di, dj}) {
+        std::vector<double>& out = send[static_cast<std::size_t>(d)];
+        out.insert(out.end(), {double(spring.gid_i), double(spring.gid_j), double(spring.touching)});
+        put(out, spring.history);
+        if (di == dj) break;
+      }
+    }
+  }
+  const std::vector<std::vector<double>> springs_received = comm.all_to_all(send);
+
+  // The new owned set, in global-id order.
+  std::vector<Incoming> owned_in;
+  const std::size_t owned_record = particle_values + extra_values;
+  for (const auto& from : particles_in)
+    for (std::size_t q = 0; q + owned_record <= from.size(); q += owned_record)
+      owned_in.push_back({static_cast<std::int64_t>(from[q]), &from[q]});
+  std::sort(owned_in.begin(), owned_in.end(), [](const Incoming& x, const Incoming& y) { return x.gid < y.gid; });
+
+  // The new bonds, in the whole body's bond order (type-grouped), each with its ends' owners.
+  struct BondIn {
+    std::int64_t global;
+    const double* record;
+  };
+  const std::size_t bond_values = 8 + sizeof(BondFrame<D>) / sizeof(double) + (has_bond_strength_factor ? 1 : 0) +
+                                  (has_bond_law ? sizeof(Beam) / sizeof(double) : 0) +
+                                  (has_bond_section ? sizeof(StressSection) / sizeof(double) : 0) +
+                                  (has_bond_strength ? sizeof(BondStrength) / sizeof(double) : 0);
+  std::vector<BondIn> bonds;
+  for (const auto& from : bonds_in)
+    for (std::size_t q = 0; q + bond_values <= from.size(); q += bond_values)
+      bonds.push_back({static_cast<std::int64_t>(from[q]), &from[q]});
+  std::sort(bonds.begin(), bonds.end(), [](const BondIn& x, const BondIn& y) { return x.global < y.global; });
+
+  // Ghosts: the ends of the new bonds that another rank owns, by owner.
+  const int me = comm.rank();
+  std::vector<std::vector<double>> request(P);
+  {
+    std::vector<std::pair<int, std::int64_t>> wanted;
+    for (const BondIn& bond : bonds) {
+      const double* r = bond.record;
+      const int di = static_cast<int>(r[3]), dj = static_cast<int>(r[4]);
+      if (di != me) wanted.emplace_back(di, static_cast<std::int64_t>(r[1]));
+      if (dj != me) wanted.emplace_back(dj, static_cast<std::int64_t>(r[2]));
+    }
+    std::sort(wanted.begin(), wanted.end());
+    wanted.erase(std::unique(wanted.begin(), wanted.end()), wanted.end());
+    for (const auto& [owner, gid] : wanted) request[static_cast<std::size_t>(owner)].push_back(double(gid));
+  }
+  const std::vector<std::vector<double>> requested = comm.all_to_all(request);
+
+  // The new owned particles are what this rank sends in reply: pack them from the new owned records.
+  Body<D> next;
+  Particles<D>& q = next.particles;
+  q.n_owned = owned_in.size();
+  std::size_t n_ghost = 0;
+  for (const auto& r : request) n_ghost += r.size();
+  q.n_ghost = n_ghost;
+  q.resize(q.n_owned + n_ghost);
+  if (has_particle_strength) next.particle_strength_factor.assign(q.size(), 1.0);
+  std::vector<double> new_extras(q.n_owned * extra_values);
+  for (std::size_t a = 0; a < q.n_owned; ++a) {
+    const double* in = owned_in[a].record;
+    unpack_particle(q, next.particle_strength_factor, a, in);
+    std::copy(in, in + extra_values, new_extras.begin() + static_cast<std::ptrdiff_t>(a * extra_values));
+    q.force[a] = Vec<D>{};
+    q.torque[a] = AngularVector<D>{};
+  }
+  std::vector<std::vector<std::uint32_t>> send_list(P), recv_list(P);
+  std::vector<std::vector<double>> reply(P);
+  for (std::size_t r = 0; r < P; ++r)
+    for (const double g : requested[r]) {
+      const auto gid = static_cast<std::int64_t>(g);
+      const auto it = std::lower_bound(owned_in.begin(), owned_in.end(), gid,
+                                       [](const Incoming& x, std::int64_t v) { return x.gid < v; });
+      if (it == owned_in.end() || it->gid != gid) throw std::logic_error("migrate: a ghost was requested from a rank that does not own it");
+      const auto a = static_cast<std::size_t>(it - owned_in.begin());
+      send_list[r].push_back(static_cast<std::uint32_t>(a));
+    }
+  // Reply with the state as it is on the new owner (identical: the record travelled bit for bit).
+  for (std::size_t r = 0; r < P; ++r)
+    for (const std::uint32_t a : send_list[r]) {
+      std::vector<double>& out = reply[r];
+      out.push_back(double(q.global_id[a]));
+      put(out, q.position[a]);
+      put(out, q.initial_position[a]);
+      put(out, q.velocity[a]);
+      if constexpr (D == 2) {
+        out.push_back(q.orientation[a]);
+        out.push_back(q.angular_velocity[a]);
+      } else {
+        put(out, q.orientation[a]);
+        put(out, q.angular_velocity[a]);
+      }
+      out.insert(out.end(), {q.mass[a], q.inertia[a], q.radius[a], double(q.material[a]), double(q.group_bits[a])});
+      if (has_particle_strength) out.push_back(next.particle_strength_factor[a]);
+    }
+  const std::vector<std::vector<double>> ghosts_in = comm.all_to_all(reply);
+  std::size_t slot = q.n_owned;
+  for (std::size_t r = 0; r < P; ++r) {
+    const double* in = ghosts_in[r].data();
+    for (std::size_t g = 0; g < request[r].size(); ++g, ++slot) {
+      unpack_particle(q, next.particle_strength_factor, slot, in);
+      recv_list[r].push_back(static_cast<std::uint32_t>(slot));
+    }
+  }
+  // Ghost slots are grouped by owner, each group in global-id order; the owner's send list is in the same order.
+  std::unordered_map<std::int64_t, std::int32_t> local;
+  for (std::size_t a = 0; a < q.size(); ++a) local.emplace(q.global_id[a], static_cast<std::int32_t>(a));
+
+  // Bonds: per type range, both ends owned first.
+  Bonds<D>& nb = next.bonds;
+  domain.global_bond.clear();
+  for (std::size_t k = 0; k < bonds.size();) {
+    std::size_t end = k;
+    const auto type_of = [&](std::size_t e) { return static_cast<std::uint16_t>(bonds[e].record[5]); };
+    while (end < bonds.size() && type_of(end) == type_of(k)) ++end;
+    for (int boundary = 0; boundary < 2; ++boundary)
+      for (std::size_t e = k; e < end; ++e) {
+        const double* r = bonds[e].record;
+        const bool interior = static_cast<int>(r[3]) == me && static_cast<int>(r[4]) == me;
+        if (interior != (boundary == 0)) continue;
+        const auto gi = static_cast<std::int64_t>(r[1]), gj = static_cast<std::int64_t>(r[2]);
+        const double* in = r + 8;
+        const BondFrame<D> frame = take<BondFrame<D>>(in);
+        nb.add(local.at(gi), local.at(gj), gi, gj, type_of(e), r[6], frame);
+        nb.alive.back() = static_cast<std::uint8_t>(r[7]);
+        if (has_bond_strength_factor) nb.strength_factor.push_back(*in++);
+        if (has_bond_law) next.bond_law.push_back(take<Beam>(in));
+        if (has_bond_section) next.bond_section.push_back(take<StressSection>(in));
+        if (has_bond_strength) next.bond_strength.push_back(take<BondStrength>(in));
+        domain.global_bond.push_back(bonds[e].global);
+      }
+    k = end;
+  }
+  next.bond_types = part.bond_types;
+  next.calibration = part.calibration;
+  next.group_size = part.group_size;
+  next.packing = part.packing;
+  next.length_scale = part.length_scale;
+
+  std::vector<int> neighbours;
+  std::vector<std::vector<std::uint32_t>> s_list, r_list;
+  for (std::size_t r = 0; r < P; ++r) {
+    if (send_list[r].empty() && recv_list[r].empty()) continue;
+    neighbours.push_back(static_cast<int>(r));
+    s_list.push_back(send_list[r]);
+    r_list.push_back(recv_list[r]);
+  }
+  domain.set_plan(neighbours, s_list, r_list, s_list, r_list);
+  domain.n_bond_ghosts = n_ghost;
+
+  springs_in.clear();
+  constexpr std::size_t spring_values = 3 + sizeof(ContactState<D>) / sizeof(double);
+  for (const auto& from : springs_received)
+    for (std::size_t e = 0; e + spring_values <= from.size(); e += spring_values) {
+      const double* in = &from[e];
+      ContactSpring<D> spring;
+      spring.gid_i = static_cast<std::int64_t>(in[0]);
+      spring.gid_j = static_cast<std::int64_t>(in[1]);
+      spring.touching = static_cast<std::uint8_t>(in[2]);
+      in += 3;
+      spring.history = take<ContactState<D>>(in);
+      springs_in.push_back(spring);
+    }
+  extras = std::move(new_extras);
+  return next;
+}
+
+}  // namespace numfrac
