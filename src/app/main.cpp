@@ -36,6 +36,10 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   run->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
   run->add_flag("--quiet", quiet, "no progress lines");
+  std::int64_t repartition_every = 0;
+  run->add_option("--repartition-every", repartition_every,
+                  "on several MPI ranks: cut the live-bond graph anew and migrate every N steps (default 0: never)")
+      ->check(CLI::NonNegativeNumber);
 
   CLI::App* check = app.add_subcommand("check", "validate a scene and print what it makes, the time-step bound and the cost");
   check->add_option("scene", scene_path, "scene file (TOML)")->required();
@@ -92,6 +96,7 @@ int main(int argc, char** argv) {
     options.out_dir = out_dir.empty() ? "out/" + std::filesystem::path(scene_path).stem().string() : out_dir;
     if (steps > 0) options.steps = steps;
     options.progress = !quiet;
+    options.repartition_every = repartition_every;
     return run_scene(scene, options, comm);
   } catch (const InputError& e) {
     // Every rank reads the same scene and meets the same input error: rank 0 reports it (should one rank alone

@@ -199,6 +199,12 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
         break;
       }
       if (scene.output.snapshots && n % snapshot_every == 0) write_snapshot();
+      if (comm.size() > 1 && options.repartition_every > 0 && n > 0 && n % options.repartition_every == 0) {
+        const auto [moved, cut] = sim.repartition();
+        if (root && options.progress)
+          std::fprintf(stderr, "%snumfrac: step %lld: repartitioned, %lld particles moved rank, %lld live bonds cut\n",
+                       tty ? "\r" : "", static_cast<long long>(n), static_cast<long long>(moved), static_cast<long long>(cut));
+      }
       const bool diagnostics_row = n % diagnostics_every == 0 || n + 1 == plan.steps;
       sim.step(diagnostics_row || n % measure_every == 0);
       ++steps_done;

@@ -580,6 +580,7 @@ std::pair<std::int64_t, std::int64_t> Simulation<D>::repartition() {
     if (b.alive[k] && counts_here(k)) live.insert(live.end(), {b.gid_i[k], b.gid_j[k]});
   const std::vector<std::int64_t> all_gids = comm.gather_to_root(gids), all_live = comm.gather_to_root(live);
   const std::vector<double> all_xyz = comm.gather_to_root(xyz);
+  ScopedPhase timer(timers_, Phase::migrate);
   std::vector<int> owner;
   std::int64_t cut = 0;
   if (comm.is_root()) {

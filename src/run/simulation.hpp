@@ -58,10 +58,11 @@ struct StepBound {
 };
 
 // halo: waiting for ghost messages that the interior bonds did not hide; reduce: the collective sums of the
-// ledger and the stability guard (both zero on one rank).
-enum class Phase : int { bonds, contacts, fracture, integrate, halo, reduce, diagnostics, output, count };
+// ledger and the stability guard; migrate: repartitions (all three zero on one rank).
+enum class Phase : int { bonds, contacts, fracture, integrate, halo, reduce, migrate, diagnostics, output, count };
 inline const char* phase_name(Phase p) {
-  static const char* names[] = {"bonds", "contacts", "fracture", "integrate", "halo", "reduce", "diagnostics", "output"};
+  static const char* names[] = {"bonds",  "contacts", "fracture",    "integrate", "halo",
+                                "reduce", "migrate",  "diagnostics", "output"};
   return names[static_cast<int>(p)];
 }
 
