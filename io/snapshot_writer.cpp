@@ -3,6 +3,7 @@
 #include "io/hdf5_error.hpp"
 
 #include <hdf5.h>
+#include <mpi.h>
 
 #include <array>
 #include <charconv>
@@ -153,20 +154,41 @@ void write_string_attribute(hid_t object, const char* name, const std::string& v
   check(H5Awrite(attribute.get(), type.get(), value.data()), file, what);
 }
 
-// Writes a rows x columns dataset (columns == 0: one-dimensional). Zero rows gives a valid empty dataset.
+// Where this process's rows go in a dataset of total_rows rows, and how they are transferred (collectively
+// on several ranks).
+struct RowBlock {
+  hsize_t total = 0, offset = 0, rows = 0;
+  hid_t transfer = H5P_DEFAULT;
+};
+
+// Writes a total x columns dataset (columns == 0: one-dimensional), this process's rows at block.offset.
+// Zero rows gives a valid empty dataset.
 template <class T>
-void write_dataset(hid_t group, const std::string& path, const std::vector<T>& values, std::size_t rows,
+void write_dataset(hid_t group, const std::string& path, const std::vector<T>& values, const RowBlock& block,
                    std::size_t columns, const std::string& file) {
   const std::string what = "cannot write dataset " + path;
-  const std::array<hsize_t, 2> dims{rows, columns};
-  Handle space = checked(H5Screate_simple(columns == 0 ? 1 : 2, dims.data(), nullptr), H5Sclose, file, what);
+  const int rank = columns == 0 ? 1 : 2;
+  const std::array<hsize_t, 2> dims{block.total, columns};
+  Handle space = checked(H5Screate_simple(rank, dims.data(), nullptr), H5Sclose, file, what);
   const std::string name = path.substr(path.rfind('/') + 1);
   Handle dataset = checked(
       H5Dcreate2(group, name.c_str(), H5Types<T>::file(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
       H5Dclose, file, what);
-  if (!values.empty())
-    check(H5Dwrite(dataset.get(), H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), file,
-          what);
+  const bool collective = block.transfer != H5P_DEFAULT;
+  if (!collective && values.empty()) return;
+  const std::array<hsize_t, 2> start{block.offset, 0}, count{block.rows, columns == 0 ? 1 : columns};
+  const std::array<hsize_t, 2> memory_dims{block.rows, columns};
+  Handle memory = checked(H5Screate_simple(rank, memory_dims.data(), nullptr), H5Sclose, file, what);
+  if (block.rows > 0) {
+    check(H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr), file, what);
+  } else {
+    check(H5Sselect_none(space.get()), file, what);
+    check(H5Sselect_none(memory.get()), file, what);
+  }
+  static const T none{};
+  check(H5Dwrite(dataset.get(), H5Types<T>::memory(), memory.get(), space.get(), block.transfer,
+                 values.empty() ? &none : values.data()),
+        file, what);
 }
 
 void validate(const SnapshotData& s) {
@@ -176,6 +198,7 @@ void validate(const SnapshotData& s) {
   if (s.dimension != 2 && s.dimension != 3) bad("dimension must be 2 or 3, not " + std::to_string(s.dimension));
   if (!std::isfinite(s.time)) bad("time is not finite");
   const std::size_t n = s.global_id.size();
+  const auto rows = static_cast<std::size_t>(s.rows_in_file());
   const std::size_t orientation_width = s.dimension == 2 ? 1 : 4;
   const auto expect = [&](const char* field, std::size_t actual, std::size_t expected) {
     if (actual != expected)
@@ -190,8 +213,8 @@ void validate(const SnapshotData& s) {
   expect("mass", s.mass.size(), n);
   if (s.bonds.size() % 2 != 0) bad("bonds has an odd number of particle indices");
   for (const std::int64_t row : s.bonds)
-    if (row < 0 || static_cast<std::size_t>(row) >= n)
-      bad("bond end " + std::to_string(row) + " is not a particle row (0.." + std::to_string(n) + ")");
+    if (row < 0 || static_cast<std::size_t>(row) >= rows)
+      bad("bond end " + std::to_string(row) + " is not a particle row (0.." + std::to_string(rows) + ")");
 }
 
 // A Uniform grid's DataItem referencing one dataset of snapshots.h5.
@@ -409,11 +432,31 @@ struct SnapshotWriter::Impl {
   std::string h5_path;
   std::string xdmf_path;
   Handle file;
+  bool parallel = false;
+  MPI_Comm comm = MPI_COMM_NULL;
+  int rank = 0;
+  Handle transfer;  // collective data transfer (parallel)
+  // Whether every rank says yes (one rank: what it says).
+  bool all(bool mine) const {
+    if (!parallel) return mine;
+    int in = mine ? 1 : 0, out = 0;
+    MPI_Allreduce(&in, &out, 1, MPI_INT, MPI_LAND, comm);
+    return out != 0;
+  }
+  RowBlock rows_of(const SnapshotData& s) const {
+    return {static_cast<hsize_t>(s.rows_in_file()), static_cast<hsize_t>(s.row_offset), s.global_id.size(),
+            parallel ? transfer.get() : H5P_DEFAULT};
+  }
+  RowBlock bonds_of(const SnapshotData& s) const {
+    return {static_cast<hsize_t>(s.bonds_in_file()), static_cast<hsize_t>(s.bond_offset), s.bonds.size() / 2,
+            parallel ? transfer.get() : H5P_DEFAULT};
+  }
   std::vector<StoredSnapshot> stored;
   std::vector<std::string> xdmf_fragments;  // one per stored snapshot, so a rewrite only concatenates
 
   // Connectivity of the last snapshot that wrote its own, to detect an unchanged one and link to it instead.
   std::vector<std::int64_t> last_bonds;
+  std::int64_t last_bond_offset = 0, last_bond_total = 0;
   std::string last_bonds_path;
   std::size_t last_particle_count = 0;
   std::string last_particle_index_path;
@@ -428,7 +471,7 @@ void SnapshotWriter::Impl::write_snapshot(const SnapshotData& s, const std::stri
                                           StoredSnapshot& record) {
   Handle group = checked(H5Gcreate2(file.get(), group_path.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                          H5Gclose, h5_path, "cannot create group " + group_path);
-  const std::size_t n = s.global_id.size();
+  const RowBlock n = rows_of(s);
   write_dataset(group.get(), group_path + "/global_id", s.global_id, n, 0, h5_path);
   write_dataset(group.get(), group_path + "/position", s.position, n, 3, h5_path);
   write_dataset(group.get(), group_path + "/velocity", s.velocity, n, 3, h5_path);
@@ -447,25 +490,27 @@ void SnapshotWriter::Impl::write_snapshot(const SnapshotData& s, const std::stri
 // one becomes a soft link to the dataset that holds it, which HDF5 readers (and read_snapshot) follow unaided.
 void SnapshotWriter::Impl::link_or_write_shared(hid_t group, const std::string& group_path,
                                                 StoredSnapshot& record, const SnapshotData& s) {
-  const std::size_t n = s.global_id.size();
-  const std::size_t m = s.bonds.size() / 2;
+  const auto n = static_cast<std::size_t>(s.rows_in_file());
   if (!last_particle_index_path.empty() && last_particle_count == n) {
     check(H5Lcreate_soft(last_particle_index_path.c_str(), group, kParticleIndexDataset, H5P_DEFAULT, H5P_DEFAULT),
           h5_path, "cannot link " + group_path + "/" + kParticleIndexDataset);
     record.particle_index_path = last_particle_index_path;
   } else {
-    std::vector<std::int64_t> rows(n);
-    for (std::size_t k = 0; k < n; ++k) rows[k] = static_cast<std::int64_t>(k);
+    const RowBlock block = rows_of(s);
+    std::vector<std::int64_t> rows(block.rows);
+    for (std::size_t k = 0; k < block.rows; ++k) rows[k] = static_cast<std::int64_t>(block.offset + k);
     record.particle_index_path = group_path + "/" + kParticleIndexDataset;
-    write_dataset(group, record.particle_index_path, rows, n, 0, h5_path);
+    write_dataset(group, record.particle_index_path, rows, block, 0, h5_path);
   }
-  if (!last_bonds_path.empty() && last_bonds == s.bonds) {
+  // Unchanged on every rank (its block of bonds, at the same place) is unchanged.
+  if (all(!last_bonds_path.empty() && last_bonds == s.bonds && last_bond_offset == s.bond_offset &&
+          last_bond_total == s.bonds_in_file())) {
     check(H5Lcreate_soft(last_bonds_path.c_str(), group, "bonds", H5P_DEFAULT, H5P_DEFAULT), h5_path,
           "cannot link " + group_path + "/bonds");
     record.bonds_path = last_bonds_path;
   } else {
     record.bonds_path = group_path + "/bonds";
-    write_dataset(group, record.bonds_path, s.bonds, m, 2, h5_path);
+    write_dataset(group, record.bonds_path, s.bonds, bonds_of(s), 2, h5_path);
   }
 }
 
@@ -505,26 +550,47 @@ void SnapshotWriter::Impl::rewrite_xdmf() const {
   }
 }
 
-SnapshotWriter::SnapshotWriter(const std::string& directory) : impl_(std::make_unique<Impl>()) {
+SnapshotWriter::SnapshotWriter(const std::string& directory) : SnapshotWriter(directory, -1) {}
+
+SnapshotWriter::SnapshotWriter(const std::string& directory, int mpi_comm_fortran) : impl_(std::make_unique<Impl>()) {
   silence_hdf5_error_printing();
+  Impl& w = *impl_;
+  if (mpi_comm_fortran >= 0) {
+    w.comm = MPI_Comm_f2c(mpi_comm_fortran);
+    int size = 1;
+    MPI_Comm_size(w.comm, &size);
+    MPI_Comm_rank(w.comm, &w.rank);
+    w.parallel = size > 1;
+  }
   const fs::path dir(directory);
-  impl_->h5_path = (dir / kH5FileName).string();
-  impl_->xdmf_path = (dir / kXdmfFileName).string();
+  w.h5_path = (dir / kH5FileName).string();
+  w.xdmf_path = (dir / kXdmfFileName).string();
 
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir, ec))
-    throw std::runtime_error(directory + ": cannot create the snapshot directory" +
-                             (ec ? ": " + ec.message() : std::string(" (a file has that name)")));
-  // A previous run's XDMF would point into the snapshots.h5 we are about to truncate.
-  fs::remove(impl_->xdmf_path, ec);
-  if (ec) throw std::runtime_error(impl_->xdmf_path + ": cannot remove the previous run's file: " + ec.message());
+  std::string problem;
+  if (w.rank == 0) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec || !fs::is_directory(dir, ec))
+      problem = directory + ": cannot create the snapshot directory" +
+                (ec ? ": " + ec.message() : std::string(" (a file has that name)"));
+    // A previous run's XDMF would point into the snapshots.h5 we are about to truncate.
+    if (problem.empty()) {
+      fs::remove(w.xdmf_path, ec);
+      if (ec) problem = w.xdmf_path + ": cannot remove the previous run's file: " + ec.message();
+    }
+  }
+  if (!w.all(problem.empty())) throw std::runtime_error(problem.empty() ? directory + ": rank 0 could not prepare the snapshot directory" : problem);
 
-  const Handle access = unlocked_file_access(impl_->h5_path);
-  impl_->file = checked(H5Fcreate(impl_->h5_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), H5Fclose,
-                        impl_->h5_path, "cannot create HDF5 file");
-  write_string_attribute(impl_->file.get(), kFormatAttribute, kFormatName, impl_->h5_path);
-  check(H5Fflush(impl_->file.get(), H5F_SCOPE_LOCAL), impl_->h5_path, "cannot flush");
+  const Handle access = unlocked_file_access(w.h5_path);
+  if (w.parallel) {
+    check(H5Pset_fapl_mpio(access.get(), w.comm, MPI_INFO_NULL), w.h5_path, "cannot set MPI-IO file access");
+    w.transfer = checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose, w.h5_path, "cannot create a transfer property list");
+    check(H5Pset_dxpl_mpio(w.transfer.get(), H5FD_MPIO_COLLECTIVE), w.h5_path, "cannot set collective transfers");
+  }
+  w.file = checked(H5Fcreate(w.h5_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), H5Fclose, w.h5_path,
+                   "cannot create HDF5 file");
+  write_string_attribute(w.file.get(), kFormatAttribute, kFormatName, w.h5_path);
+  check(H5Fflush(w.file.get(), H5F_SCOPE_LOCAL), w.h5_path, "cannot flush");
 }
 
 SnapshotWriter::~SnapshotWriter() {
@@ -544,8 +610,8 @@ void SnapshotWriter::write(const SnapshotData& snapshot) {
   record.group = group_name(w.stored.size());
   record.time = snapshot.time;
   record.dimension = snapshot.dimension;
-  record.particles = snapshot.global_id.size();
-  record.bonds = snapshot.bonds.size() / 2;
+  record.particles = static_cast<std::size_t>(snapshot.rows_in_file());
+  record.bonds = static_cast<std::size_t>(snapshot.bonds_in_file());
   const std::string group_path = "/" + record.group;
   try {
     w.write_snapshot(snapshot, group_path, record);
@@ -560,6 +626,8 @@ void SnapshotWriter::write(const SnapshotData& snapshot) {
 
   if (record.bonds_path == group_path + "/bonds") {
     w.last_bonds = snapshot.bonds;
+    w.last_bond_offset = snapshot.bond_offset;
+    w.last_bond_total = snapshot.bonds_in_file();
     w.last_bonds_path = record.bonds_path;
   }
   w.last_particle_count = record.particles;
@@ -568,7 +636,7 @@ void SnapshotWriter::write(const SnapshotData& snapshot) {
   w.stored.push_back(std::move(record));
   // The snapshot is in the HDF5 file whatever happens next; a failed XDMF rewrite leaves the previous XDMF,
   // and the next successful one lists this snapshot too.
-  w.rewrite_xdmf();
+  if (w.rank == 0) w.rewrite_xdmf();
 }
 
 void SnapshotWriter::close() {

@@ -29,6 +29,14 @@ struct SnapshotData {
   std::vector<std::int32_t> broken_bonds;  // per particle
   std::vector<double> mass;          // kg, per particle
   std::vector<std::int64_t> bonds;   // live bonds, 2 particle indices (rows of the arrays above) per bond
+
+  // A collective write on several ranks: this rank holds rows [row_offset, row_offset + rows) of total_rows,
+  // and bonds [bond_offset, bond_offset + bonds) of total_bonds; bond ends are global rows. Negative totals:
+  // one writer holds everything (the defaults).
+  std::int64_t row_offset = 0, total_rows = -1;
+  std::int64_t bond_offset = 0, total_bonds = -1;
+  std::int64_t rows_in_file() const { return total_rows >= 0 ? total_rows : static_cast<std::int64_t>(global_id.size()); }
+  std::int64_t bonds_in_file() const { return total_bonds >= 0 ? total_bonds : static_cast<std::int64_t>(bonds.size() / 2); }
 };
 
 template <int D>
@@ -38,6 +46,10 @@ class SnapshotWriter {
  public:
   // Creates (truncates) DIR/snapshots.h5; writes DIR/snapshots.xdmf after each snapshot.
   explicit SnapshotWriter(const std::string& directory);
+  // Collective over the ranks of an MPI communicator (its Fortran handle, MPI_Comm_c2f: io/ takes no
+  // Communicator). Every rank calls write() with its block of rows (SnapshotData::row_offset); parallel HDF5
+  // writes them collectively into one file, and rank 0 writes the XDMF.
+  SnapshotWriter(const std::string& directory, int mpi_comm_fortran);
   ~SnapshotWriter();
   SnapshotWriter(const SnapshotWriter&) = delete;
   SnapshotWriter& operator=(const SnapshotWriter&) = delete;

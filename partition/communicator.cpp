@@ -86,6 +86,14 @@ std::pair<double, int> Communicator::max_and_rank(double local) const {
 
 void Communicator::barrier() const { MPI_Barrier(MPI_COMM_WORLD); }
 
+std::int64_t Communicator::exclusive_prefix_sum(std::int64_t local) const {
+  std::int64_t below = 0;
+  MPI_Exscan(&local, &below, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+  return rank_ == 0 ? 0 : below;
+}
+
+int Communicator::fortran_handle() const { return static_cast<int>(MPI_Comm_c2f(MPI_COMM_WORLD)); }
+
 void Communicator::abort(int code) const {
   if (size_ > 1) MPI_Abort(MPI_COMM_WORLD, code);
   std::exit(code);

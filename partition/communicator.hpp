@@ -46,11 +46,16 @@ class Communicator {
   // Element-wise sum over ranks, in place (the same length on every rank).
   void sum(std::vector<double>& values) const;
   double max(double local) const;
+  // The sum of `local` over the ranks below this one (0 on rank 0).
+  std::int64_t exclusive_prefix_sum(std::int64_t local) const;
   // The largest value over ranks and the lowest rank holding it.
   std::pair<double, int> max_and_rank(double local) const;
   void barrier() const;
   // Ends every rank of the job with this exit code (after the caller printed its message).
   [[noreturn]] void abort(int code) const;
+  // The communicator as MPI's Fortran handle (MPI_Comm_c2f), for libraries that take one (parallel HDF5 in
+  // io/), so that their headers need no <mpi.h>.
+  int fortran_handle() const;
 
   // Root's values on every rank (the other ranks' vectors are resized to root's).
   void broadcast(std::vector<int>& values, int root = 0) const;

@@ -100,74 +100,91 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
 }
 
 template <int D>
-SnapshotData gather_snapshot(const Simulation<D>& sim, const Communicator& comm) {
+SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm) {
   const Particles<D>& p = sim.particles();
   const Bonds<D>& b = sim.bonds();
   if (!sim.domain()) return make_snapshot(p, b, sim.step_index(), sim.time());
-  // Per owned particle: position 3, velocity 3, displacement 3, orientation 1|4, broken bonds, mass.
+  const auto R = static_cast<std::int64_t>(comm.size());
+  const auto N = static_cast<std::int64_t>(sim.total_particles());
+  const auto M = static_cast<std::int64_t>(sim.total_bonds());
+  auto row_block = [&](std::int64_t gid) { return static_cast<std::size_t>(gid * R / std::max<std::int64_t>(N, 1)); };
+  auto bond_block = [&](std::int64_t g) { return static_cast<std::size_t>(g * R / std::max<std::int64_t>(M, 1)); };
+  // Per owned particle: gid, position 3, velocity 3, displacement 3, orientation 1|4, broken bonds, mass.
   constexpr std::size_t kOrient = D == 2 ? 1 : 4;
-  constexpr std::size_t width = 9 + kOrient + 2;
+  constexpr std::size_t width = 10 + kOrient + 2;
   const std::size_t n = p.n_owned;
   std::vector<double> broken(n, 0.0);
-  std::vector<std::int64_t> live_pairs;
+  std::vector<std::vector<double>> rows_out(static_cast<std::size_t>(R)), bonds_out(static_cast<std::size_t>(R));
   for (std::size_t k = 0; k < b.size(); ++k) {
     const auto i = static_cast<std::size_t>(b.i[k]), j = static_cast<std::size_t>(b.j[k]);
     if (!b.alive[k]) {
       if (i < n) broken[i] += 1.0;
       if (j < n) broken[j] += 1.0;
     } else if (i < n) {
-      live_pairs.push_back(sim.domain()->global_bond[k]);
-      live_pairs.push_back(b.gid_i[k]);
-      live_pairs.push_back(b.gid_j[k]);
+      const std::int64_t g = sim.domain()->global_bond[k];
+      bonds_out[bond_block(g)].insert(bonds_out[bond_block(g)].end(), {double(g), double(b.gid_i[k]), double(b.gid_j[k])});
     }
   }
-  std::vector<std::int64_t> gids(p.global_id.begin(), p.global_id.begin() + static_cast<std::ptrdiff_t>(n));
-  std::vector<double> values;
-  values.reserve(n * width);
   for (std::size_t a = 0; a < n; ++a) {
-    for (int c = 0; c < 3; ++c) values.push_back(c < D ? p.position[a][c] : 0.0);
-    for (int c = 0; c < 3; ++c) values.push_back(c < D ? p.velocity[a][c] : 0.0);
-    for (int c = 0; c < 3; ++c) values.push_back(c < D ? p.position[a][c] - p.initial_position[a][c] : 0.0);
+    if (p.global_id[a] < 0 || p.global_id[a] >= N) throw std::logic_error("block_snapshot: global ids are not 0..N-1");
+    std::vector<double>& out = rows_out[row_block(p.global_id[a])];
+    out.push_back(double(p.global_id[a]));
+    for (int c = 0; c < 3; ++c) out.push_back(c < D ? p.position[a][c] : 0.0);
+    for (int c = 0; c < 3; ++c) out.push_back(c < D ? p.velocity[a][c] : 0.0);
+    for (int c = 0; c < 3; ++c) out.push_back(c < D ? p.position[a][c] - p.initial_position[a][c] : 0.0);
     if constexpr (D == 2) {
-      values.push_back(p.orientation[a]);
+      out.push_back(p.orientation[a]);
     } else {
       const Quat& q = p.orientation[a];
-      values.insert(values.end(), {q.w, q.x, q.y, q.z});
+      out.insert(out.end(), {q.w, q.x, q.y, q.z});
     }
-    values.push_back(broken[a]);
-    values.push_back(p.mass[a]);
+    out.push_back(broken[a]);
+    out.push_back(p.mass[a]);
   }
-  std::vector<std::int64_t> sorted_gids;
-  const std::vector<double> rows = gather_rows(gids, values, width, comm, &sorted_gids);
-  std::vector<std::int64_t> pairs = comm.gather_to_root(live_pairs);
+  const std::vector<std::vector<double>> rows_in = comm.all_to_all(rows_out);
+  const std::vector<std::vector<double>> bonds_in = comm.all_to_all(bonds_out);
+
   SnapshotData s;
   s.step = sim.step_index();
   s.time = sim.time();
   s.dimension = D;
-  if (!comm.is_root()) return s;
-  const std::size_t total = sorted_gids.size();
-  s.global_id = sorted_gids;
-  for (std::size_t q = 0; q < total; ++q) {
-    const double* r = &rows[q * width];
-    s.position.insert(s.position.end(), r, r + 3);
-    s.velocity.insert(s.velocity.end(), r + 3, r + 6);
-    s.displacement.insert(s.displacement.end(), r + 6, r + 9);
-    if constexpr (D == 3) s.orientation.insert(s.orientation.end(), r + 9, r + 13);
-    else s.orientation.push_back(r[9]);
-    s.broken_bonds.push_back(static_cast<std::int32_t>(r[9 + kOrient]));
-    s.mass.push_back(r[10 + kOrient]);
-  }
-  // Bonds as rows (the rows are sorted by global id), in the whole body's bond order: what one rank writes.
-  auto row_of = [&](std::int64_t gid) {
-    return static_cast<std::int64_t>(std::lower_bound(sorted_gids.begin(), sorted_gids.end(), gid) - sorted_gids.begin());
-  };
+  const auto r = static_cast<std::int64_t>(comm.rank());
+  const std::int64_t first = (N * r + R - 1) / R, last = (N * (r + 1) + R - 1) / R;  // rows whose block is r
+  s.row_offset = first;
+  s.total_rows = N;
+  const auto count = static_cast<std::size_t>(last - first);
+  s.global_id.resize(count);
+  s.position.resize(3 * count);
+  s.velocity.resize(3 * count);
+  s.displacement.resize(3 * count);
+  s.orientation.resize(kOrient * count);
+  s.broken_bonds.resize(count);
+  s.mass.resize(count);
+  std::size_t filled = 0;
+  for (const auto& from : rows_in)
+    for (std::size_t q = 0; q + width <= from.size(); q += width, ++filled) {
+      const double* v = &from[q];
+      const auto gid = static_cast<std::int64_t>(v[0]);
+      if (gid < first || gid >= last) throw std::logic_error("block_snapshot: a row reached the wrong block");
+      const auto row = static_cast<std::size_t>(gid - first);
+      s.global_id[row] = gid;
+      std::copy_n(v + 1, 3, &s.position[3 * row]);
+      std::copy_n(v + 4, 3, &s.velocity[3 * row]);
+      std::copy_n(v + 7, 3, &s.displacement[3 * row]);
+      std::copy_n(v + 10, kOrient, &s.orientation[kOrient * row]);
+      s.broken_bonds[row] = static_cast<std::int32_t>(v[10 + kOrient]);
+      s.mass[row] = v[11 + kOrient];
+    }
+  if (filled != count) throw std::logic_error("block_snapshot: rows missing from a block");
   std::vector<std::array<std::int64_t, 3>> bonds;
-  for (std::size_t e = 0; e + 2 < pairs.size(); e += 3) bonds.push_back({pairs[e], pairs[e + 1], pairs[e + 2]});
+  for (const auto& from : bonds_in)
+    for (std::size_t q = 0; q + 3 <= from.size(); q += 3)
+      bonds.push_back({static_cast<std::int64_t>(from[q]), static_cast<std::int64_t>(from[q + 1]), static_cast<std::int64_t>(from[q + 2])});
   std::sort(bonds.begin(), bonds.end());
-  for (const auto& bond : bonds) {
-    s.bonds.push_back(row_of(bond[1]));
-    s.bonds.push_back(row_of(bond[2]));
-  }
+  for (const auto& bond : bonds) s.bonds.insert(s.bonds.end(), {bond[1], bond[2]});  // rows = global ids
+  const auto live_here = static_cast<std::int64_t>(bonds.size());
+  s.bond_offset = comm.exclusive_prefix_sum(live_here);
+  s.total_bonds = comm.sum(live_here);
   return s;
 }
 
@@ -241,8 +258,8 @@ std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, cons
 
 template DistributedSetup<2> set_up_simulation<2>(const Scene&, const Communicator&, bool);
 template DistributedSetup<3> set_up_simulation<3>(const Scene&, const Communicator&, bool);
-template SnapshotData gather_snapshot<2>(const Simulation<2>&, const Communicator&);
-template SnapshotData gather_snapshot<3>(const Simulation<3>&, const Communicator&);
+template SnapshotData block_snapshot<2>(const Simulation<2>&, const Communicator&);
+template SnapshotData block_snapshot<3>(const Simulation<3>&, const Communicator&);
 template std::vector<double> gather_state<2>(const Simulation<2>&, const Communicator&);
 template std::vector<double> gather_state<3>(const Simulation<3>&, const Communicator&);
 template std::vector<std::int64_t> gather_broken_bonds<2>(const Simulation<2>&, const Communicator&);

@@ -26,9 +26,11 @@ struct DistributedSetup {
 template <int D>
 DistributedSetup<D> set_up_simulation(const Scene& scene, const Communicator& comm, bool with_lanczos = true);
 
-// The whole body's snapshot on rank 0, rows in global-id order (empty on the other ranks).
+// This rank's block of the whole body's snapshot, for a collective write: rows in global-id order, rank r
+// holding rows [N r / R, N (r + 1) / R); the live bonds in the body's bond order, cut into blocks likewise.
+// On one rank: the whole snapshot.
 template <int D>
-SnapshotData gather_snapshot(const Simulation<D>& sim, const Communicator& comm);
+SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm);
 
 // Rank 0: per particle in global-id order, position (D), velocity (D), orientation (1 or 4), angular velocity
 // (1 or 3): the state the determinism contract compares bit for bit. Empty on the other ranks.

@@ -142,13 +142,15 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // The stability guard runs every step; the ledger is measured at least every 50 steps for the progress line.
   const std::int64_t measure_every = std::min<std::int64_t>(diagnostics_every, 50);
 
-  // Rank 0 writes every file; the other ranks send it their particles and events.
+  // Snapshots: one file, written collectively by every rank (parallel HDF5), each rank a block of rows in
+  // global-id order. Rank 0 writes the other files; the other ranks send it their events.
   std::unique_ptr<SnapshotWriter> snapshots;
-  if (root && scene.output.snapshots) snapshots = std::make_unique<SnapshotWriter>(dir);
+  if (scene.output.snapshots)
+    snapshots = comm.size() > 1 ? std::make_unique<SnapshotWriter>(dir, comm.fortran_handle())
+                                : std::make_unique<SnapshotWriter>(dir);
   auto write_snapshot = [&] {
     ScopedPhase timer(sim.timers(), Phase::output);
-    const SnapshotData data = gather_snapshot(sim, comm);
-    if (snapshots) snapshots->write(data);
+    snapshots->write(block_snapshot(sim, comm));
   };
   std::vector<std::string> columns = {"step", "time", "kinetic_translation", "kinetic_rotation", "elastic",
                                       "damping_dissipated", "external_work", "broken_bonds_energy", "ledger_imbalance",

@@ -260,7 +260,8 @@ TEST(Distributed, GhostsHoldTheirOwnersStateAndCountsAreConserved) {
   if (g_comm->size() > 1) EXPECT_GT(ghosts_total, 0);
 }
 
-// `numfrac run` on R ranks writes the same snapshots.h5 content as one rank: rows in global-id order.
+// `numfrac run` on R ranks writes (collectively, parallel HDF5) the same snapshots.h5 content as one rank:
+// rows in global-id order, bonds in the body's bond order.
 TEST(Distributed, SnapshotFileIsTheSameOnAnyRankCount) {
   std::string text = driven_body(2);
   text.replace(text.find("snapshots = false"), 17, "snapshots = true\nsnapshot_every = 100");
@@ -278,7 +279,8 @@ TEST(Distributed, SnapshotFileIsTheSameOnAnyRankCount) {
   for (int n = 0; n < 300; ++n) sim.step(false);
   const SnapshotData one = make_snapshot(sim.particles(), sim.bonds(), sim.step_index(), sim.time());
   const std::string h5 = dir + "/snapshots.h5";
-  const SnapshotData many = read_snapshot(h5, snapshot_count(h5) - 1);
+  ASSERT_EQ(snapshot_count(h5), 4u);  // steps 0, 100, 200 and the final state at 300
+  const SnapshotData many = read_snapshot(h5, 3);
   EXPECT_EQ(many.step, one.step);
   EXPECT_EQ(many.global_id, one.global_id);
   EXPECT_EQ(many.position, one.position);
