@@ -1,6 +1,7 @@
 #include "partition/communicator.hpp"
 
 #include <chrono>
+#include <algorithm>
 #include <cstdlib>
 #include <stdexcept>
 
@@ -90,6 +91,19 @@ std::int64_t Communicator::exclusive_prefix_sum(std::int64_t local) const {
   std::int64_t below = 0;
   MPI_Exscan(&local, &below, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
   return rank_ == 0 ? 0 : below;
+}
+
+std::vector<std::int64_t> Communicator::exclusive_prefix_sum(const std::vector<std::int64_t>& local) const {
+  std::vector<std::int64_t> below(local.size(), 0);
+  if (size_ > 1 && !local.empty())
+    MPI_Exscan(local.data(), below.data(), static_cast<int>(local.size()), MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+  if (rank_ == 0) std::fill(below.begin(), below.end(), 0);
+  return below;
+}
+
+void Communicator::sum(std::vector<std::int64_t>& values) const {
+  if (size_ == 1 || values.empty()) return;
+  MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
 }
 
 int Communicator::fortran_handle() const { return static_cast<int>(MPI_Comm_c2f(MPI_COMM_WORLD)); }

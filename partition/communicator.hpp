@@ -46,8 +46,10 @@ class Communicator {
   // Element-wise sum over ranks, in place (the same length on every rank).
   void sum(std::vector<double>& values) const;
   double max(double local) const;
-  // The sum of `local` over the ranks below this one (0 on rank 0).
+  // The sum of `local` over the ranks below this one (0 on rank 0); element-wise for a vector.
   std::int64_t exclusive_prefix_sum(std::int64_t local) const;
+  std::vector<std::int64_t> exclusive_prefix_sum(const std::vector<std::int64_t>& local) const;
+  void sum(std::vector<std::int64_t>& values) const;
   // The largest value over ranks and the lowest rank holding it.
   std::pair<double, int> max_and_rank(double local) const;
   void barrier() const;

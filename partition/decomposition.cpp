@@ -20,23 +20,29 @@ struct Graph {
 };
 
 Graph make_graph(std::size_t n, const std::vector<std::int64_t>& ea, const std::vector<std::int64_t>& eb,
-                 std::vector<idx_t> vertex_weight) {
-  std::vector<std::pair<std::int64_t, std::int64_t>> edges;
+                 std::vector<idx_t> vertex_weight, const std::vector<idx_t>& edge_weight = {}) {
+  struct Edge {
+    std::int64_t from, to;
+    idx_t weight;
+  };
+  std::vector<Edge> edges;
   edges.reserve(2 * ea.size());
   for (std::size_t k = 0; k < ea.size(); ++k) {
     if (ea[k] == eb[k]) continue;
-    edges.emplace_back(ea[k], eb[k]);
-    edges.emplace_back(eb[k], ea[k]);
+    const idx_t w = edge_weight.empty() ? 1 : edge_weight[k];
+    edges.push_back({ea[k], eb[k], w});
+    edges.push_back({eb[k], ea[k], w});
   }
-  std::sort(edges.begin(), edges.end());
+  std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) { return x.from != y.from ? x.from < y.from : x.to < y.to; });
   Graph g;
   g.xadj.assign(n + 1, 0);
   for (std::size_t e = 0; e < edges.size();) {
     std::size_t f = e;
-    while (f < edges.size() && edges[f] == edges[e]) ++f;
-    g.adjncy.push_back(static_cast<idx_t>(edges[e].second));
-    g.adjwgt.push_back(static_cast<idx_t>(f - e));
-    ++g.xadj[static_cast<std::size_t>(edges[e].first) + 1];
+    idx_t w = 0;
+    while (f < edges.size() && edges[f].from == edges[e].from && edges[f].to == edges[e].to) w += edges[f++].weight;
+    g.adjncy.push_back(static_cast<idx_t>(edges[e].to));
+    g.adjwgt.push_back(w);
+    ++g.xadj[static_cast<std::size_t>(edges[e].from) + 1];
     e = f;
   }
   std::partial_sum(g.xadj.begin(), g.xadj.end(), g.xadj.begin());
@@ -152,6 +158,41 @@ PartitionResult partition_bond_graph(const std::vector<Vec3>& positions, const s
 }  // namespace numfrac
 
 namespace numfrac {
+
+std::vector<int> partition_cells(const std::vector<std::int64_t>& count, const std::array<std::int64_t, 3>& dims, int parts) {
+  std::vector<std::int64_t> vertex(count.size(), -1);
+  std::vector<idx_t> weight;
+  for (std::size_t c = 0; c < count.size(); ++c)
+    if (count[c] > 0) {
+      vertex[c] = static_cast<std::int64_t>(weight.size());
+      weight.push_back(static_cast<idx_t>(count[c]));
+    }
+  std::vector<std::int64_t> ea, eb;
+  std::vector<idx_t> ew;
+  for (std::int64_t z = 0; z < dims[2]; ++z)
+    for (std::int64_t y = 0; y < dims[1]; ++y)
+      for (std::int64_t x = 0; x < dims[0]; ++x) {
+        const auto c = static_cast<std::size_t>((z * dims[1] + y) * dims[0] + x);
+        if (vertex[c] < 0) continue;
+        for (std::int64_t dz = -1; dz <= 1; ++dz)
+          for (std::int64_t dy = -1; dy <= 1; ++dy)
+            for (std::int64_t dx = -1; dx <= 1; ++dx) {
+              const std::int64_t X = x + dx, Y = y + dy, Z = z + dz;
+              if (X < 0 || Y < 0 || Z < 0 || X >= dims[0] || Y >= dims[1] || Z >= dims[2]) continue;
+              const auto d = static_cast<std::size_t>((Z * dims[1] + Y) * dims[0] + X);
+              if (d <= c || vertex[d] < 0) continue;
+              ea.push_back(vertex[c]);
+              eb.push_back(vertex[d]);
+              ew.push_back(static_cast<idx_t>(std::max<std::int64_t>(1, std::min(count[c], count[d]))));
+            }
+      }
+  Graph g = make_graph(weight.size(), ea, eb, weight, ew);
+  const std::vector<idx_t> part = metis_parts(g, parts);
+  std::vector<int> cell_part(count.size(), -1);
+  for (std::size_t c = 0; c < count.size(); ++c)
+    if (vertex[c] >= 0) cell_part[c] = static_cast<int>(part[static_cast<std::size_t>(vertex[c])]);
+  return cell_part;
+}
 
 PartStatistics partition_statistics(const std::vector<Vec3>& positions, int dimension,
                                     const std::vector<std::int32_t>& bond_i, const std::vector<std::int32_t>& bond_j,

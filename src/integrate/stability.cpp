@@ -8,34 +8,32 @@
 #include "model/hash_random.hpp"
 
 namespace numfrac {
-namespace {
-
-double norm_of(const std::vector<double>& v) {
-  double s = 0.0;
-  for (double x : v) s += x * x;
-  return std::sqrt(s);
-}
-
-}  // namespace
-
 LanczosResult lanczos_largest(std::size_t n, const std::function<void(const std::vector<double>&, std::vector<double>&)>& apply,
-                              int max_iterations, double tolerance) {
+                              int max_iterations, double tolerance, const LanczosSpace& space) {
   LanczosResult out;
-  if (n == 0) {
+  const std::size_t global_n = space.global_size ? space.global_size : n;
+  if (global_n == 0) {
     out.converged = true;
     return out;
   }
+  auto dot = [&](const std::vector<double>& a, const std::vector<double>& b) {
+    if (space.dot) return space.dot(a, b);
+    double s = 0.0;
+    for (std::size_t k = 0; k < a.size(); ++k) s += a[k] * b[k];
+    return s;
+  };
+  auto norm_of = [&](const std::vector<double>& a) { return std::sqrt(dot(a, a)); };
   std::vector<double> v(n), v_prev(n, 0.0), w(n);
-  for (std::size_t k = 0; k < n; ++k) v[k] = hashed_uniform(k);  // counter-based: the same start for any thread count
+  // Counter-based: the same start for any thread count (and, keyed by global ids, any rank count).
+  for (std::size_t k = 0; k < n; ++k) v[k] = space.start ? space.start(k) : hashed_uniform(k);
   const double v_norm = norm_of(v);
   for (double& x : v) x /= v_norm;
   std::vector<double> alpha, beta;
   std::vector<double> history;
-  const int limit = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(max_iterations), n));
+  const int limit = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(max_iterations), global_n));
   for (int it = 0; it < limit; ++it) {
     apply(v, w);
-    double a = 0.0;
-    for (std::size_t k = 0; k < n; ++k) a += w[k] * v[k];
+    const double a = dot(w, v);
     const double b_prev = beta.empty() ? 0.0 : beta.back();
     for (std::size_t k = 0; k < n; ++k) w[k] -= a * v[k] + b_prev * v_prev[k];
     alpha.push_back(a);

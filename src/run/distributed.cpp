@@ -1,9 +1,12 @@
 #include "run/distributed.hpp"
 
+#include "partition/reproducible_sum.hpp"
+
 #include <algorithm>
 #include <array>
 #include <chrono>
 #include <numeric>
+#include <cmath>
 
 namespace numfrac {
 namespace {
@@ -48,21 +51,204 @@ std::vector<double> gather_rows(const std::vector<std::int64_t>& gids, const std
   return rows;
 }
 
+// The mean k_n of bonds spread over ranks (`bonds` here, `total` over all): a reproducible sum, so the mean
+// is the same bits on any rank count.
+double mean_bond_stiffness(const std::vector<Beam>& bonds, const Communicator& comm, std::size_t total) {
+  std::vector<double> k_n;
+  for (const Beam& b : bonds) k_n.push_back(b.k_n);
+  return reproducible_sum(k_n, comm) / static_cast<double>(total);
+}
+
+// The index each bond has in the whole body's storage order (by type, then by the global ids of its ends),
+// for the bonds whose end i this rank owns, without any rank holding all bonds: per type, a bond's index is
+// the bonds of lower types, plus those of its type whose end i has a lower global id (a prefix sum over
+// global ids, done in blocks of ids as block_snapshot cuts rows), plus those of its own end i with a lower
+// partner id.
+template <int D>
+void assign_global_bond_indices(const Body<D>& part, Domain<D>& domain, std::int64_t total_particles) {
+  const Communicator& comm = domain.comm();
+  const Bonds<D>& b = part.bonds;
+  const std::size_t n_owned = part.particles.n_owned;
+  const std::size_t types = part.bond_types.size();
+  const auto R = static_cast<std::int64_t>(comm.size());
+  const std::int64_t N = std::max<std::int64_t>(total_particles, 1);
+  auto block_of = [&](std::int64_t gid) { return static_cast<std::size_t>(gid * R / N); };
+  // Per (type, gid_i): this rank's bonds, in (gid_j) order.
+  std::vector<std::size_t> mine;
+  for (std::size_t k = 0; k < b.size(); ++k)
+    if (static_cast<std::size_t>(b.i[k]) < n_owned) mine.push_back(k);
+  std::sort(mine.begin(), mine.end(), [&](std::size_t x, std::size_t y) {
+    if (b.type[x] != b.type[y]) return b.type[x] < b.type[y];
+    if (b.gid_i[x] != b.gid_i[y]) return b.gid_i[x] < b.gid_i[y];
+    return b.gid_j[x] < b.gid_j[y];
+  });
+  std::vector<std::int64_t> per_type(types, 0);
+  std::vector<std::vector<double>> out(static_cast<std::size_t>(R));
+  for (std::size_t q = 0; q < mine.size();) {
+    std::size_t e = q;
+    while (e < mine.size() && b.type[mine[e]] == b.type[mine[q]] && b.gid_i[mine[e]] == b.gid_i[mine[q]]) ++e;
+    out[block_of(b.gid_i[mine[q]])].insert(out[block_of(b.gid_i[mine[q]])].end(),
+                                           {double(b.type[mine[q]]), double(b.gid_i[mine[q]]), double(e - q)});
+    per_type[b.type[mine[q]]] += static_cast<std::int64_t>(e - q);
+    q = e;
+  }
+  std::vector<std::int64_t> type_total = per_type;
+  comm.sum(type_total);
+  std::vector<std::int64_t> type_start(types, 0);
+  for (std::size_t t = 1; t < types; ++t) type_start[t] = type_start[t - 1] + type_total[t - 1];
+  // Blocks: prefix sums over (type, gid) within the block, then over the blocks below.
+  const std::vector<std::vector<double>> in = comm.all_to_all(out);
+  struct Entry {
+    std::int64_t type, gid, count;
+    std::size_t from, slot;
+  };
+  std::vector<Entry> entries;
+  for (std::size_t r = 0; r < in.size(); ++r)
+    for (std::size_t q = 0; q + 3 <= in[r].size(); q += 3)
+      entries.push_back({static_cast<std::int64_t>(in[r][q]), static_cast<std::int64_t>(in[r][q + 1]),
+                         static_cast<std::int64_t>(in[r][q + 2]), r, q / 3});
+  std::sort(entries.begin(), entries.end(),
+            [](const Entry& x, const Entry& y) { return x.type != y.type ? x.type < y.type : x.gid < y.gid; });
+  std::vector<std::int64_t> block_total(types, 0);
+  for (const Entry& e : entries) block_total[static_cast<std::size_t>(e.type)] += e.count;
+  const std::vector<std::int64_t> below = comm.exclusive_prefix_sum(block_total);
+  std::vector<std::vector<double>> reply(static_cast<std::size_t>(R));
+  for (std::size_t r = 0; r < in.size(); ++r) reply[r].assign(in[r].size() / 3, 0.0);
+  std::vector<std::int64_t> running(types, 0);
+  for (const Entry& e : entries) {
+    const auto t = static_cast<std::size_t>(e.type);
+    reply[e.from][e.slot] = static_cast<double>(type_start[t] + below[t] + running[t]);
+    running[t] += e.count;
+  }
+  const std::vector<std::vector<double>> first = comm.all_to_all(reply);
+  // Answers come back in the order this rank asked.
+  std::vector<std::size_t> asked(static_cast<std::size_t>(R), 0);
+  domain.global_bond.assign(b.size(), -1);
+  for (std::size_t q = 0; q < mine.size();) {
+    std::size_t e = q;
+    while (e < mine.size() && b.type[mine[e]] == b.type[mine[q]] && b.gid_i[mine[e]] == b.gid_i[mine[q]]) ++e;
+    const std::size_t r = block_of(b.gid_i[mine[q]]);
+    const auto start = static_cast<std::int64_t>(first[r][asked[r]++]);
+    for (std::size_t f = q; f < e; ++f) domain.global_bond[mine[f]] = start + static_cast<std::int64_t>(f - q);
+    q = e;
+  }
+}
+
+}  // namespace
+
+double census_cell_side(const Scene& scene, int ranks) {
+  const int D = scene.dimension;
+  const double spacing = scene.lattice.spacing;
+  const double reach = scene.bonding.cutoff * spacing * (1.0 + 1e-6);
+  Vec3 lo, hi;
+  scene.shape.bounding_box(lo, hi);
+  double volume = 1.0;
+  for (int k = 0; k < D; ++k) volume *= std::max(hi[k] - lo[k], spacing);
+  static const double site_volume_factor[] = {std::sqrt(3.0) / 2.0, 1.0 / std::sqrt(2.0), 1.0};
+  const double site_volume = site_volume_factor[static_cast<int>(scene.lattice.type)] * std::pow(spacing, D);
+  const double sites_estimate = std::max(1.0, volume / site_volume);
+  // Cells of about 64 sites, at least 32 per rank, never thinner than the bonds' reach (so that one layer of
+  // cells around a rank's own holds every partner of its particles).
+  const double side_64 = std::pow(volume * 64.0 / sites_estimate, 1.0 / D);
+  const double side_ranks = std::pow(volume / (32.0 * ranks), 1.0 / D);
+  return std::max(reach, std::min(side_64, side_ranks));
+}
+
+namespace {
+
+// Lattice scenes on several ranks: no rank builds the whole body. Every rank counts the lattice sites per
+// cell of a grid (a census: O(N) time, O(cells) memory); rank 0 cuts the cell graph with METIS; every rank
+// then builds the particles of its cells and of the cells around them (the bonds' reach), and keeps its part.
+template <int D>
+bool set_up_lattice_part(const Scene& scene, const Communicator& comm, DistributedSetup<D>& setup) {
+  if (scene.fracture.criterion == FractureSpec::Criterion::particle) return false;  // refused on several ranks later
+  const double side = census_cell_side(scene, comm.size());
+  const LatticeCensus census = lattice_census(scene, side);
+  std::int64_t occupied = 0;
+  for (const std::int64_t c : census.count) occupied += c > 0;
+  if (occupied < 4 * comm.size()) return false;  // too small to cut by cells: the whole-body path
+  auto t0 = std::chrono::steady_clock::now();
+  std::vector<int> cell_part;
+  if (comm.is_root()) cell_part = partition_cells(census.count, census.dims, comm.size());
+  comm.broadcast(cell_part);
+  setup.partition.coarsened = true;
+  setup.partition.graph_vertices = static_cast<std::size_t>(occupied);
+  setup.partition.seconds = seconds_since(t0);
+  const int me = comm.rank();
+  std::vector<std::uint8_t> keep(cell_part.size(), 0);
+  const auto& dims = census.dims;
+  for (std::int64_t z = 0; z < dims[2]; ++z)
+    for (std::int64_t y = 0; y < dims[1]; ++y)
+      for (std::int64_t x = 0; x < dims[0]; ++x) {
+        if (cell_part[static_cast<std::size_t>((z * dims[1] + y) * dims[0] + x)] != me) continue;
+        for (std::int64_t dz = -1; dz <= 1; ++dz)
+          for (std::int64_t dy = -1; dy <= 1; ++dy)
+            for (std::int64_t dx = -1; dx <= 1; ++dx) {
+              const std::int64_t X = x + dx, Y = y + dy, Z = z + dz;
+              if (X < 0 || Y < 0 || Z < 0 || X >= dims[0] || Y >= dims[1] || Z >= dims[2]) continue;
+              keep[static_cast<std::size_t>((Z * dims[1] + Y) * dims[0] + X)] = 1;
+            }
+      }
+  t0 = std::chrono::steady_clock::now();
+  Body<D> superset = build_lattice_part<D>(scene, census, [&](std::int64_t c) { return keep[static_cast<std::size_t>(c)] != 0; });
+  std::vector<int> owner(superset.particles.n_owned);
+  for (std::size_t a = 0; a < owner.size(); ++a) {
+    Vec3 x{};
+    for (int k = 0; k < D; ++k) x[k] = superset.particles.position[a][k];
+    owner[a] = cell_part[static_cast<std::size_t>(census.cell_of(x))];
+  }
+  auto domain = std::make_unique<Domain<D>>(comm);
+  Body<D> part = distribute_body(superset, owner, *domain);
+  superset = Body<D>{};
+  // Whole-body counts, summed over the ranks' owned particles and bonds.
+  const Particles<D>& p = part.particles;
+  std::vector<std::int64_t> groups(scene.groups.size(), 0);
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    for (std::size_t g = 0; g < scene.groups.size(); ++g) groups[g] += p.group_bits[a] >> g & 1u;
+  comm.sum(groups);
+  part.group_size.assign(groups.begin(), groups.end());
+  check_group_sizes(scene, part.group_size);
+  std::int64_t bonds_here = 0;
+  for (std::size_t k = 0; k < part.bonds.size(); ++k) bonds_here += static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned;
+  domain->global_particles = census.sites;
+  domain->global_bonds = comm.sum(bonds_here);
+  assign_global_bond_indices(part, *domain, census.sites);
+  std::int64_t cut = 0;
+  for (std::size_t k = 0; k < part.bonds.size(); ++k)
+    cut += static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned && static_cast<std::size_t>(part.bonds.j[k]) >= p.n_owned;
+  setup.partition.edge_cut = comm.sum(cut);
+  setup.build_seconds = seconds_since(t0);
+  Scene local_scene = scene;
+  if (scene.contacts.enabled && !scene.contacts.stiffness && comm.max(part.bond_law.empty() ? 0.0 : 1.0) > 0.0) {
+    std::vector<Beam> mine;
+    for (std::size_t k = 0; k < part.bonds.size(); ++k)
+      if (static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned) mine.push_back(part.bond_law[k]);
+    local_scene.contacts.stiffness = mean_bond_stiffness(mine, comm, static_cast<std::size_t>(domain->global_bonds));
+  }
+  setup.sim = std::make_unique<Simulation<D>>(local_scene, std::move(part), std::move(domain));
+  return true;
+}
+
 }  // namespace
 
 template <int D>
 DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator& comm, bool with_lanczos) {
   DistributedSetup<D> setup;
+  Scene scene = scene_in;
   auto t0 = std::chrono::steady_clock::now();
+  // Lattices on several ranks: every rank builds only its part, and the bound is the distributed body's.
+  if (comm.size() > 1 && !scene.packing && set_up_lattice_part<D>(scene, comm, setup)) {
+    t0 = std::chrono::steady_clock::now();
+    setup.bound = setup.sim->step_bound(with_lanczos);
+    setup.bound_seconds = seconds_since(t0);
+    return setup;
+  }
   Body<D> body = build_body<D>(scene_in);
   setup.build_seconds = seconds_since(t0);
-  Scene scene = scene_in;
   if (scene.contacts.enabled && !scene.contacts.stiffness && !body.bond_law.empty()) {
     // The default contact stiffness of a body whose bonds differ is their mean k_n: taken over the whole
     // body here, so that every rank uses the same value.
-    double sum = 0.0;
-    for (const Beam& b : body.bond_law) sum += b.k_n;
-    scene.contacts.stiffness = sum / static_cast<double>(body.bond_law.size());
+    scene.contacts.stiffness = mean_bond_stiffness(body.bond_law, comm, body.bond_law.size());
   }
   if (comm.size() == 1) {
     setup.sim = std::make_unique<Simulation<D>>(scene, std::move(body));

@@ -21,6 +21,10 @@ struct DistributedSetup {
   double bound_seconds = 0.0;
 };
 
+// Lattice scenes on several ranks are cut by cells of this side (m) before any particle is built: cells of
+// about 64 sites, at least 32 per rank, never thinner than the bonds' reach.
+double census_cell_side(const Scene& scene, int ranks);
+
 // Builds the scene's body, its time-step bound and, on several ranks, the partition and this rank's part.
 // The same on any rank count: every result of a run depends only on the scene.
 template <int D>

@@ -519,7 +519,26 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
   PartitionOptions options;
   options.parts = ranks;
   options.coarsen_above = coarsen_above;
-  const PartitionResult part = partition_bond_graph(positions, body.bonds.i, body.bonds.j, options);
+  PartitionResult part;
+  std::int64_t occupied = 0;
+  LatticeCensus census;
+  if (!scene.packing && ranks > 1) {
+    // What a run does with a lattice: cut the grid cells of a site census (docs/parallel.md).
+    const auto t_cut = Clock::now();
+    census = lattice_census(scene, census_cell_side(scene, ranks));
+    for (const std::int64_t c : census.count) occupied += c > 0;
+    if (occupied >= 4 * ranks) {
+      const std::vector<int> cell_part = partition_cells(census.count, census.dims, ranks);
+      part.owner.resize(n);
+      for (std::size_t a = 0; a < n; ++a) part.owner[a] = cell_part[static_cast<std::size_t>(census.cell_of(positions[a]))];
+      for (std::size_t k = 0; k < body.bonds.size(); ++k)
+        part.edge_cut += part.owner[static_cast<std::size_t>(body.bonds.i[k])] != part.owner[static_cast<std::size_t>(body.bonds.j[k])];
+      part.coarsened = true;
+      part.graph_vertices = static_cast<std::size_t>(occupied);
+      part.seconds = seconds_since(t_cut);
+    }
+  }
+  if (part.owner.empty()) part = partition_bond_graph(positions, body.bonds.i, body.bonds.j, options);
   const double reach = scene.contacts.enabled ? 2.0 * max_radius + scene.contacts.skin * body.length_scale : 0.0;
   const PartStatistics s = partition_statistics(positions, D, body.bonds.i, body.bonds.j, part.owner, ranks, reach,
                                                 Domain<D>::kStateValues);
@@ -536,8 +555,10 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
   };
   out << "scene        " << scene.file << " (" << D << "D): " << n << " particles, " << body.bonds.size() << " bonds (built in "
       << human_seconds(build_seconds) << ")\n";
-  out << "partition    METIS k-way into " << ranks << " parts of the " << (part.coarsened ? "coarsened (grid-cell) " : "particle ")
-      << "bond graph, " << part.graph_vertices << " vertices, in " << human_seconds(part.seconds) << "\n";
+  out << "partition    METIS k-way into " << ranks << " parts of the "
+      << (occupied > 0 && part.coarsened ? "lattice's grid cells (site census, cells of " + std::to_string(census.cell_side) + " m)"
+                                         : part.coarsened ? std::string("coarsened (grid-cell) bond graph") : std::string("particle bond graph"))
+      << ", " << part.graph_vertices << " vertices, in " << human_seconds(part.seconds) << " (census included)\n";
   out << "edge cut     " << part.edge_cut << " bonds (" << std::setprecision(4) << 100.0 * double(part.edge_cut) / double(std::max<std::size_t>(body.bonds.size(), 1))
       << " % of all): each is evaluated on both of its ranks\n";
   const auto [owned_text, owned_mean] = stats(s.owned);
@@ -552,10 +573,16 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
   for (std::size_t b : s.halo_bytes) halo_total += double(b);
   out << "halo         bytes received per rank per step " << halo_text << "; all ranks " << halo_total << " bytes/step ("
       << Domain<D>::kStateValues << " doubles per ghost)\n";
-  // Set-up memory: every rank builds the whole body before keeping its part (docs/parallel.md).
-  const double body_bytes = double(n) * Particles<D>::bytes_per_particle() + double(body.bonds.size()) * Bonds<D>::bytes_per_bond();
-  out << "memory       set-up: the whole body on every rank, " << body_bytes / 1048576.0 << " MiB; then the largest part's "
-      << "particles and ghosts " << double(owned_max) * Particles<D>::bytes_per_particle() / 1048576.0 << " MiB + ghosts\n";
+  // Set-up memory (docs/parallel.md): lattices build only a rank's cells and the layer around them;
+  // packings build the whole body on every rank.
+  const double per_particle = Particles<D>::bytes_per_particle() +
+                              double(body.bonds.size()) / double(std::max<std::size_t>(n, 1)) * Bonds<D>::bytes_per_bond();
+  if (occupied > 0 && part.coarsened)
+    out << "memory       set-up per rank: the census, " << double(census.count.size()) * 8.0 / 1048576.0
+        << " MiB, and the largest part with its layer of cells, about "
+        << double(owned_max + *std::max_element(s.bond_ghosts.begin(), s.bond_ghosts.end())) * per_particle / 1048576.0 << " MiB\n";
+  else
+    out << "memory       set-up: the whole body on every rank, " << double(n) * per_particle / 1048576.0 << " MiB\n";
   if (ranks <= 16) {
     out << "rank  particles  bonds  interior  bond_ghosts  contact_ghosts  neighbours  halo_bytes\n";
     for (int r = 0; r < ranks; ++r) {

@@ -11,6 +11,8 @@
 #include "kernels/particle_stress.hpp"
 #include "partition/decomposition.hpp"
 #include "partition/migration.hpp"
+#include "partition/reproducible_sum.hpp"
+#include "model/hash_random.hpp"
 
 namespace numfrac {
 
@@ -641,7 +643,7 @@ double Simulation<D>::gershgorin_omega2(bool translation, bool rotation) const {
     if (translation) worst = std::max(worst, t_diag + t_off);
     if (rotation) worst = std::max(worst, r_diag + r_off);
   }
-  return worst;
+  return domain_ ? domain_->comm().max(worst) : worst;
 }
 
 template <int D>
@@ -652,6 +654,10 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
   std::vector<std::size_t> free;
   for (std::size_t a = 0; a < p.n_owned; ++a)
     if (motion_rule_[a] == kFreeParticle) free.push_back(a);
+  // On several ranks the vectors are spread like the owned particles; ghosts follow each perturbation, and the
+  // dot products are reproducible sums, so the bound has the same bits on any rank count.
+  const Communicator* comm = domain_ ? &domain_->comm() : nullptr;
+  auto global_max = [&](double x) { return comm ? comm->max(x) : x; };
   const std::vector<Vec<D>> x0 = p.position;
   const std::vector<Orientation<D>> q0 = p.orientation;
   std::vector<Vec<D>> f_plus(p.n_owned);
@@ -667,6 +673,7 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
       for (int c = D; c < per; ++c)
         largest = std::max(largest, std::fabs(v[n * per + c]) * p.radius[a] / std::sqrt(p.inertia[a]));
     }
+    largest = global_max(largest);
     const double eps = largest > 0.0 ? 1e-7 * spacing / largest : 1.0;
     for (int sign = 1; sign >= -1; sign -= 2) {
       for (std::size_t n = 0; n < free.size(); ++n) {
@@ -683,6 +690,7 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
           }
         }
       }
+      if (domain_) domain_->start_update(p);
       compute_bond_forces(false);
       if (sign == 1) {
         std::copy(p.force.begin(), p.force.begin() + p.n_owned, f_plus.begin());
@@ -703,9 +711,24 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
       }
     }
   };
-  const LanczosResult r = lanczos_largest(free.size() * static_cast<std::size_t>(per), apply);
+  LanczosSpace space;
+  std::int64_t free_total = static_cast<std::int64_t>(free.size());
+  if (comm) free_total = comm->sum(free_total);
+  space.global_size = static_cast<std::size_t>(free_total) * static_cast<std::size_t>(per);
+  space.start = [&](std::size_t k) {
+    return hashed_uniform(static_cast<std::uint64_t>(p.global_id[free[k / static_cast<std::size_t>(per)]]) *
+                              static_cast<std::uint64_t>(per) + k % static_cast<std::size_t>(per));
+  };
+  std::vector<double> terms;
+  space.dot = [&](const std::vector<double>& x, const std::vector<double>& y) {
+    terms.resize(x.size());
+    for (std::size_t k = 0; k < x.size(); ++k) terms[k] = x[k] * y[k];
+    return comm ? reproducible_sum(terms, *comm) : reproducible_sum_local(terms);
+  };
+  const LanczosResult r = lanczos_largest(free.size() * static_cast<std::size_t>(per), apply, 60, 1e-5, space);
   p.position = x0;
   p.orientation = q0;
+  if (domain_) domain_->start_update(p);
   compute_bond_forces(false);
   if (iterations) *iterations = r.iterations;
   return r.largest;
@@ -713,7 +736,6 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
 
 template <int D>
 StepBound Simulation<D>::step_bound(bool with_lanczos) {
-  if (domain_) throw std::logic_error("Simulation::step_bound on a distributed body: take the whole body's bound");
   auto critical = [](double omega2) {
     return omega2 > 0.0 ? 2.0 / std::sqrt(omega2) : std::numeric_limits<double>::infinity();
   };
@@ -740,6 +762,7 @@ StepBound Simulation<D>::step_bound(bool with_lanczos) {
                              p.radius[a] * p.radius[a] / p.inertia[a];
       worst = std::max(worst, 2.0 * D * k * std::max({1.0, contact_law_.tangential_ratio * rotational, rolling}) / p.mass[a]);
     }
+    if (domain_) worst = domain_->comm().max(worst);
     b.contact = critical(worst);
     b.lanczos = std::min(b.lanczos, b.contact);
     b.gershgorin = std::min(b.gershgorin, b.contact);

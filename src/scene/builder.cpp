@@ -1,6 +1,7 @@
 #include "scene/builder.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <sstream>
 #include <unordered_map>
@@ -13,9 +14,10 @@
 namespace numfrac {
 namespace {
 
-// Lattice sites (3 components, z = 0 in 2D) inside the shape and outside every subtracted shape, in a fixed
-// order: that order defines the global ids.
-std::vector<Vec3> lattice_sites(const Scene& scene) {
+// Calls site(x) for every lattice site (3 components, z = 0 in 2D) inside the shape and outside every
+// subtracted shape, in a fixed order: the n-th call is global id n.
+template <class F>
+void for_each_lattice_site(const Scene& scene, F&& site) {
   const double d = scene.lattice.spacing;
   const double tol = 1e-9 * d;
   Vec3 lo, hi;
@@ -43,10 +45,9 @@ std::vector<Vec3> lattice_sites(const Scene& scene) {
   std::array<long, 3> count{1, 1, 1};
   for (int k = 0; k < dims; ++k) count[k] = static_cast<long>(std::floor((hi[k] - lo[k] + tol) / cell[k])) + 1;
   const double expected = double(count[0]) * double(count[1]) * double(count[2]) * double(basis.size());
-  if (expected > 4.0e9)
+  if (expected > 4.0e12)
     throw InputError(scene.file + ": key 'lattice.spacing': " + std::to_string(expected) +
-                     " lattice sites in the shape's bounding box; more than this build handles on one rank");
-  std::vector<Vec3> sites;
+                     " lattice sites in the shape's bounding box; more than numfrac's global ids allow for");
   for (long kz = 0; kz < count[2]; ++kz)
     for (long ky = 0; ky < count[1]; ++ky)
       for (long kx = 0; kx < count[0]; ++kx)
@@ -59,9 +60,8 @@ std::vector<Vec3> lattice_sites(const Scene& scene) {
           if (!inside || !scene.shape.contains(x, tol)) continue;
           bool removed = false;
           for (const ShapeSpec& s : scene.subtract) removed = removed || s.contains(x, tol);
-          if (!removed) sites.push_back(x);
+          if (!removed) site(x);
         }
-  return sites;
 }
 
 template <int D>
@@ -142,17 +142,17 @@ SiteProperties lattice_site(const Scene& scene, const MaterialSpec& material) {
   return s;
 }
 
+namespace {
+
+// The body of the lattice sites `sites` (global ids `gids`, ascending): all of a scene's sites, or a rank's
+// share of them (build_lattice_part). check_groups: every group must select a particle of these sites.
 template <int D>
-Body<D> build_body(const Scene& scene) {
-  if (scene.packing) return build_packed_body<D>(scene);
+Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, const std::vector<std::int64_t>& gids,
+                           bool check_groups) {
   Body<D> body;
   body.length_scale = scene.lattice.spacing;
-  const std::vector<Vec3> sites = lattice_sites(scene);
-  if (sites.empty())
-    throw InputError(scene.file + ": key 'geometry.shape': the shape holds no lattice site (is lattice.spacing larger "
-                                  "than the shape?)");
   if (sites.size() > static_cast<std::size_t>(INT32_MAX))
-    throw InputError(scene.file + ": key 'lattice.spacing': too many particles for one rank");
+    throw InputError(scene.file + ": key 'lattice.spacing': too many particles for one rank (use more MPI ranks)");
   const MaterialSpec& material = scene.materials[scene.lattice.material];
   const SiteProperties site = lattice_site(scene, material);
 
@@ -168,7 +168,7 @@ Body<D> build_body(const Scene& scene) {
     p.inertia[a] = site.inertia;
     p.radius[a] = site.radius;
     p.material[a] = static_cast<std::uint16_t>(scene.lattice.material);
-    p.global_id[a] = static_cast<std::int64_t>(a);
+    p.global_id[a] = gids[a];
     std::uint32_t bits = 0;
     for (std::size_t g = 0; g < scene.groups.size(); ++g)
       if (scene.groups[g].region.contains(sites[a], tol)) {
@@ -177,10 +177,7 @@ Body<D> build_body(const Scene& scene) {
       }
     p.group_bits[a] = bits;
   }
-  for (std::size_t g = 0; g < scene.groups.size(); ++g)
-    if (body.group_size[g] == 0)
-      throw InputError(scene.file + ": key 'groups." + scene.groups[g].name +
-                       ".region': the region selects no particle of the body");
+  if (check_groups) check_group_sizes(scene, body.group_size);
 
   // Bond types: 0 is [bonding]'s law, then each [bonding.types.NAME] in the scene's (alphabetical) order.
   const double thickness = D == 2 ? scene.lattice.thickness : 0.0;
@@ -236,8 +233,9 @@ Body<D> build_body(const Scene& scene) {
     // strengths with the smaller of their strength factors. All of a beam's stiffnesses scale with E.
     std::vector<double> young(p.n_owned), strength(p.n_owned);
     for (std::size_t a = 0; a < p.n_owned; ++a) {
-      young[a] = material.young_factor.sample(packing_uniform(scene.fracture.seed, a, 51));
-      strength[a] = material.strength_factor.sample(packing_uniform(scene.fracture.seed, a, 52));
+      const auto gid = static_cast<std::uint64_t>(p.global_id[a]);
+      young[a] = material.young_factor.sample(packing_uniform(scene.fracture.seed, gid, 51));
+      strength[a] = material.strength_factor.sample(packing_uniform(scene.fracture.seed, gid, 52));
     }
     for (std::size_t k = 0; k < body.bonds.size(); ++k) {
       const BondType& type = body.bond_types[body.bonds.type[k]];
@@ -268,7 +266,73 @@ Body<D> build_body(const Scene& scene) {
   return body;
 }
 
+}  // namespace
+
+void check_group_sizes(const Scene& scene, const std::vector<std::size_t>& group_size) {
+  for (std::size_t g = 0; g < scene.groups.size(); ++g)
+    if (group_size[g] == 0)
+      throw InputError(scene.file + ": key 'groups." + scene.groups[g].name +
+                       ".region': the region selects no particle of the body");
+}
+
+template <int D>
+Body<D> build_body(const Scene& scene) {
+  if (scene.packing) return build_packed_body<D>(scene);
+  std::vector<Vec3> sites;
+  for_each_lattice_site(scene, [&](const Vec3& x) { sites.push_back(x); });
+  if (sites.empty())
+    throw InputError(scene.file + ": key 'geometry.shape': the shape holds no lattice site (is lattice.spacing larger "
+                                  "than the shape?)");
+  std::vector<std::int64_t> gids(sites.size());
+  for (std::size_t a = 0; a < gids.size(); ++a) gids[a] = static_cast<std::int64_t>(a);
+  return build_lattice_body<D>(scene, sites, gids, true);
+}
+
+LatticeCensus lattice_census(const Scene& scene, double cell_side) {
+  LatticeCensus c;
+  c.cell_side = cell_side;
+  Vec3 hi;
+  scene.shape.bounding_box(c.lo, hi);
+  for (int k = 0; k < 3; ++k) {
+    c.lo[k] -= 1e-6 * cell_side;
+    c.dims[k] = k < scene.dimension ? static_cast<std::int64_t>(std::floor((hi[k] - c.lo[k]) / cell_side)) + 1 : 1;
+  }
+  c.count.assign(static_cast<std::size_t>(c.dims[0] * c.dims[1] * c.dims[2]), 0);
+  for_each_lattice_site(scene, [&](const Vec3& x) {
+    ++c.count[static_cast<std::size_t>(c.cell_of(x))];
+    ++c.sites;
+  });
+  return c;
+}
+
+std::int64_t LatticeCensus::cell_of(const Vec3& x) const {
+  std::int64_t key = 0;
+  for (int k = 2; k >= 0; --k) {
+    const auto q = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((x[k] - lo[k]) / cell_side)), 0, dims[k] - 1);
+    key = key * dims[k] + q;
+  }
+  return key;
+}
+
+template <int D>
+Body<D> build_lattice_part(const Scene& scene, const LatticeCensus& census, const std::function<bool(std::int64_t)>& keep_cell) {
+  if (scene.packing) throw std::logic_error("build_lattice_part: a lattice scene only");
+  std::vector<Vec3> sites;
+  std::vector<std::int64_t> gids;
+  std::int64_t gid = 0;
+  for_each_lattice_site(scene, [&](const Vec3& x) {
+    if (keep_cell(census.cell_of(x))) {
+      sites.push_back(x);
+      gids.push_back(gid);
+    }
+    ++gid;
+  });
+  return build_lattice_body<D>(scene, sites, gids, false);
+}
+
 template Body<2> build_body<2>(const Scene&);
 template Body<3> build_body<3>(const Scene&);
+template Body<2> build_lattice_part<2>(const Scene&, const LatticeCensus&, const std::function<bool(std::int64_t)>&);
+template Body<3> build_lattice_part<3>(const Scene&, const LatticeCensus&, const std::function<bool(std::int64_t)>&);
 
 }  // namespace numfrac

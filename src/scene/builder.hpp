@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -84,6 +85,26 @@ struct Body {
 // cannot represent.
 template <int D>
 Body<D> build_body(const Scene& scene);
+
+// Lattice sites per cell of a uniform grid (cubes of side cell_side from the shape's bounding box), counted
+// without building a particle: what a distributed set-up partitions before any rank builds (docs/parallel.md).
+struct LatticeCensus {
+  Vec3 lo{};
+  double cell_side = 0.0;
+  std::array<std::int64_t, 3> dims{1, 1, 1};
+  std::vector<std::int64_t> count;  // per cell, x fastest
+  std::int64_t sites = 0;
+  std::int64_t cell_of(const Vec3& x) const;
+};
+LatticeCensus lattice_census(const Scene& scene, double cell_side);
+
+// The lattice body's particles whose census cell keep_cell() accepts (global ids as in build_body), with the
+// bonds among them. Group sizes count these particles only (the caller sums them over ranks).
+template <int D>
+Body<D> build_lattice_part(const Scene& scene, const LatticeCensus& census, const std::function<bool(std::int64_t)>& keep_cell);
+
+// Throws InputError naming the first group that selects no particle.
+void check_group_sizes(const Scene& scene, const std::vector<std::size_t>& group_size);
 
 // The part of build_body for scenes with a [packing] (src/scene/packed_body.cpp).
 template <int D>
