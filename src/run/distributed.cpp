@@ -166,7 +166,7 @@ bool set_up_lattice_part(const Scene& scene, const Communicator& comm, Distribut
   const LatticeCensus census = lattice_census(scene, side);
   std::int64_t occupied = 0;
   for (const std::int64_t c : census.count) occupied += c > 0;
-  if (occupied < 4 * comm.size()) return false;  // too small to cut by cells: the whole-body path
+  if (occupied < 16 * comm.size()) return false;  // too few cells per rank to cut well: the whole-body path
   auto t0 = std::chrono::steady_clock::now();
   std::vector<int> cell_part;
   if (comm.is_root()) cell_part = partition_cells(census.count, census.dims, comm.size());

@@ -522,13 +522,35 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
   PartitionResult part;
   std::int64_t occupied = 0;
   LatticeCensus census;
+  std::vector<std::int64_t> built(static_cast<std::size_t>(ranks), 0);  // particles each rank builds at set-up
   if (!scene.packing && ranks > 1) {
     // What a run does with a lattice: cut the grid cells of a site census (docs/parallel.md).
     const auto t_cut = Clock::now();
     census = lattice_census(scene, census_cell_side(scene, ranks));
     for (const std::int64_t c : census.count) occupied += c > 0;
-    if (occupied >= 4 * ranks) {
+    if (occupied >= 16 * ranks) {
       const std::vector<int> cell_part = partition_cells(census.count, census.dims, ranks);
+      // A rank builds its cells and every cell next to one of them: each cell is built by the parts around it.
+      const auto& dims = census.dims;
+      std::vector<int> around;
+      for (std::int64_t z = 0; z < dims[2]; ++z)
+        for (std::int64_t y = 0; y < dims[1]; ++y)
+          for (std::int64_t x = 0; x < dims[0]; ++x) {
+            const auto c = static_cast<std::size_t>((z * dims[1] + y) * dims[0] + x);
+            if (census.count[c] == 0) continue;
+            around.clear();
+            for (std::int64_t dz = -1; dz <= 1; ++dz)
+              for (std::int64_t dy = -1; dy <= 1; ++dy)
+                for (std::int64_t dx = -1; dx <= 1; ++dx) {
+                  const std::int64_t X = x + dx, Y = y + dy, Z = z + dz;
+                  if (X < 0 || Y < 0 || Z < 0 || X >= dims[0] || Y >= dims[1] || Z >= dims[2]) continue;
+                  const int q = cell_part[static_cast<std::size_t>((Z * dims[1] + Y) * dims[0] + X)];
+                  if (q >= 0) around.push_back(q);
+                }
+            std::sort(around.begin(), around.end());
+            around.erase(std::unique(around.begin(), around.end()), around.end());
+            for (const int q : around) built[static_cast<std::size_t>(q)] += census.count[c];
+          }
       part.owner.resize(n);
       for (std::size_t a = 0; a < n; ++a) part.owner[a] = cell_part[static_cast<std::size_t>(census.cell_of(positions[a]))];
       for (std::size_t k = 0; k < body.bonds.size(); ++k)
@@ -579,8 +601,8 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
                               double(body.bonds.size()) / double(std::max<std::size_t>(n, 1)) * Bonds<D>::bytes_per_bond();
   if (occupied > 0 && part.coarsened)
     out << "memory       set-up per rank: the census, " << double(census.count.size()) * 8.0 / 1048576.0
-        << " MiB, and the largest part with its layer of cells, about "
-        << double(owned_max + *std::max_element(s.bond_ghosts.begin(), s.bond_ghosts.end())) * per_particle / 1048576.0 << " MiB\n";
+        << " MiB, and its cells with the layer around them, at most " << *std::max_element(built.begin(), built.end())
+        << " particles = " << double(*std::max_element(built.begin(), built.end())) * per_particle / 1048576.0 << " MiB\n";
   else
     out << "memory       set-up: the whole body on every rank, " << double(n) * per_particle / 1048576.0 << " MiB\n";
   if (ranks <= 16) {
