@@ -241,6 +241,7 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
     t0 = std::chrono::steady_clock::now();
     setup.bound = setup.sim->step_bound(with_lanczos);
     setup.bound_seconds = seconds_since(t0);
+    setup.sim->timers() = PhaseTimers{};  // the bound's ghost updates are set-up, not steps
     return setup;
   }
   Body<D> body = build_body<D>(scene_in);

@@ -242,30 +242,11 @@ template <int D>
 double Simulation<D>::compute_bond_forces(bool need_energy) {
   Particles<D>& p = body_.particles;
   if (domain_ && domain_->update_pending()) {
-    // Tasks of kBondBlock bonds. The main thread queues the interior blocks (both ends owned: no ghost
-    // needed), then waits for the ghost messages (only it calls MPI) while the other threads run those
-    // tasks, then queues the blocks that reach a ghost. Results are per bond: the order tasks run in does
-    // not matter.
-    constexpr std::size_t kBondBlock = 4096;
-    work_.result.resize(body_.bonds.size());
-    double waited = 0.0;
-    auto queue = [&](const std::vector<BondTypeRange>& ranges) {
-      for (const BondTypeRange& r : ranges)
-        for (std::size_t begin = r.begin; begin < r.end; begin += kBondBlock) {
-          const std::vector<BondTypeRange> block{{r.type, begin, std::min(r.end, begin + kBondBlock)}};
-#pragma omp task firstprivate(block)
-          evaluate_bonds(p, body_.bonds, body_.bond_types, block, work_, body_.bond_law);
-        }
-    };
-#pragma omp parallel
-#pragma omp master
-    {
-      queue(interior_ranges_);
-      waited = domain_->finish_update(p);
-      queue(boundary_ranges_);
-#pragma omp taskwait
-    }
-    // The main thread's wait; with more than one thread the interior blocks run on the others meanwhile.
+    // Bonds between two owned particles need no ghost: they run (on every thread) while the ghost messages
+    // travel; then the main thread waits for them, and the bonds that reach a ghost run.
+    evaluate_bonds(p, body_.bonds, body_.bond_types, interior_ranges_, work_, body_.bond_law);
+    const double waited = domain_->finish_update(p);
+    evaluate_bonds(p, body_.bonds, body_.bond_types, boundary_ranges_, work_, body_.bond_law);
     timers_[Phase::halo] += waited;
   } else {
     evaluate_bonds(p, body_.bonds, body_.bond_types, type_ranges_, work_, body_.bond_law);
