@@ -42,19 +42,25 @@ std::vector<BondTypeRange> bond_type_ranges(const Bonds<D>& b) {
 
 // Evaluates the live bonds [begin, end); dead bonds get a zero result. law_of(k) gives bond k's law struct:
 // one law for a whole range of a type, or the bond's own parameters (random packings, per-particle factors:
-// a Beam, or a LennardJones from the bond's k_n).
+// a Beam, or a LennardJones from the bond's k_n). threaded = false: on the calling thread only (an OpenMP
+// task's block).
 template <int D, class LawOf>
 void evaluate_bond_range(const Particles<D>& p, const Bonds<D>& b, const LawOf& law_of, std::size_t begin,
-                         std::size_t end, BondWork<D>& work) {
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = begin; k < end; ++k) {
+                         std::size_t end, BondWork<D>& work, bool threaded = true) {
+  auto one = [&](std::size_t k) {
     if (!b.alive[k]) {
       work.result[k] = BondResult<D>{};
-      continue;
+      return;
     }
     const auto i = b.i[k], j = b.j[k];
     work.result[k] = law_of(k).evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
                                         b.rest_length[k]);
+  };
+  if (threaded) {
+#pragma omp parallel for schedule(static)
+    for (std::size_t k = begin; k < end; ++k) one(k);
+  } else {
+    for (std::size_t k = begin; k < end; ++k) one(k);
   }
 }
 
@@ -63,18 +69,19 @@ void evaluate_bond_range(const Particles<D>& p, const Bonds<D>& b, const LawOf& 
 template <int D>
 void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const std::vector<BondType>& types,
                     const std::vector<BondTypeRange>& ranges, BondWork<D>& work,
-                    const std::vector<Beam>& per_bond_law = {}) {
-  work.result.resize(b.size());
+                    const std::vector<Beam>& per_bond_law = {}, bool threaded = true) {
+  if (threaded) work.result.resize(b.size());  // a task's block (threaded = false) finds it sized
   for (const BondTypeRange& r : ranges) {
     if (per_bond_law.empty())
       types[r.type].with_law([&](const auto& law) {
-        evaluate_bond_range(p, b, [&](std::size_t) -> const auto& { return law; }, r.begin, r.end, work);
+        evaluate_bond_range(p, b, [&](std::size_t) -> const auto& { return law; }, r.begin, r.end, work, threaded);
       });
     else if (types[r.type].is_beam())
-      evaluate_bond_range(p, b, [&](std::size_t k) -> const Beam& { return per_bond_law[k]; }, r.begin, r.end, work);
+      evaluate_bond_range(p, b, [&](std::size_t k) -> const Beam& { return per_bond_law[k]; }, r.begin, r.end, work,
+                          threaded);
     else
       evaluate_bond_range(p, b, [&](std::size_t k) { return lennard_jones_of(per_bond_law[k], b.rest_length[k]); },
-                          r.begin, r.end, work);
+                          r.begin, r.end, work, threaded);
   }
 }
 

@@ -239,14 +239,39 @@ void Simulation<D>::book_pending_breaks() {
 }
 
 template <int D>
+void Simulation<D>::evaluate_bond_block(const BondTypeRange& block) {
+  evaluate_bonds(body_.particles, body_.bonds, body_.bond_types, {block}, work_, body_.bond_law, false);
+}
+
+template <int D>
 double Simulation<D>::compute_bond_forces(bool need_energy) {
   Particles<D>& p = body_.particles;
   if (domain_ && domain_->update_pending()) {
-    // Bonds between two owned particles need no ghost: they run (on every thread) while the ghost messages
-    // travel; then the main thread waits for them, and the bonds that reach a ghost run.
-    evaluate_bonds(p, body_.bonds, body_.bond_types, interior_ranges_, work_, body_.bond_law);
-    const double waited = domain_->finish_update(p);
-    evaluate_bonds(p, body_.bonds, body_.bond_types, boundary_ranges_, work_, body_.bond_law);
+    // Tasks of kBondBlock bonds. The main thread queues the blocks whose bonds have both ends owned (no
+    // ghost needed), waits for the ghost messages (only it calls MPI) while the other threads run those
+    // tasks, then queues the blocks that reach a ghost. Results are per bond, so the order tasks run in does
+    // not matter. Tasks see everything through pointers: a reference would be copied into each task.
+    constexpr std::size_t kBondBlock = 4096;
+    work_.result.resize(body_.bonds.size());
+    Simulation<D>* self = this;
+    double waited = 0.0;
+    auto queue = [self](const std::vector<BondTypeRange>& ranges) {
+      for (const BondTypeRange& r : ranges)
+        for (std::size_t begin = r.begin; begin < r.end; begin += kBondBlock) {
+          const BondTypeRange block{r.type, begin, std::min(r.end, begin + kBondBlock)};
+#pragma omp task firstprivate(block, self)
+          self->evaluate_bond_block(block);
+        }
+    };
+#pragma omp parallel
+#pragma omp master
+    {
+      queue(interior_ranges_);
+      waited = domain_->finish_update(p);
+      queue(boundary_ranges_);
+#pragma omp taskwait
+    }
+    // The main thread's wait; with more than one thread the interior blocks run on the others meanwhile.
     timers_[Phase::halo] += waited;
   } else {
     evaluate_bonds(p, body_.bonds, body_.bond_types, type_ranges_, work_, body_.bond_law);

@@ -171,6 +171,7 @@ class Simulation {
   double bond_failure_measure(std::size_t k) const;  // 0 for broken or unbreakable bonds
   void record_break(std::size_t k, const BondStress& stress, const BondStrength& strength);
   void book_pending_breaks();
+  void evaluate_bond_block(const BondTypeRange& block);  // one task's bonds, on the calling thread
   bool counts_here(std::size_t k) const { return static_cast<std::size_t>(body_.bonds.i[k]) < body_.particles.n_owned; }
   void initialise();
   void build_local_structures();
