@@ -161,7 +161,6 @@ namespace {
 // then builds the particles of its cells and of the cells around them (the bonds' reach), and keeps its part.
 template <int D>
 bool set_up_lattice_part(const Scene& scene, const Communicator& comm, DistributedSetup<D>& setup) {
-  if (scene.fracture.criterion == FractureSpec::Criterion::particle) return false;  // refused on several ranks later
   const double side = census_cell_side(scene, comm.size());
   const LatticeCensus census = lattice_census(scene, side);
   std::int64_t occupied = 0;
@@ -249,7 +248,10 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
   if (scene.contacts.enabled && !scene.contacts.stiffness && !body.bond_law.empty()) {
     // The default contact stiffness of a body whose bonds differ is their mean k_n: taken over the whole
     // body here, so that every rank uses the same value.
-    scene.contacts.stiffness = mean_bond_stiffness(body.bond_law, comm, body.bond_law.size());
+    // (Every rank holds all of them: summed here, not over ranks.)
+    std::vector<double> k_n;
+    for (const Beam& b : body.bond_law) k_n.push_back(b.k_n);
+    scene.contacts.stiffness = reproducible_sum_local(k_n) / static_cast<double>(body.bond_law.size());
   }
   if (comm.size() == 1) {
     setup.sim = std::make_unique<Simulation<D>>(scene, std::move(body));
@@ -416,11 +418,11 @@ std::vector<std::int64_t> gather_broken_bonds(const Simulation<D>& sim, const Co
 
 std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, const Communicator& comm) {
   if (comm.size() == 1) return local;
-  constexpr std::size_t width = 11;
+  constexpr std::size_t width = 12;
   std::vector<double> values;
   for (const BreakEvent& e : local)
     values.insert(values.end(), {double(e.step), e.time, double(e.gid_i), double(e.gid_j), double(e.bond), e.position[0],
-                                 e.position[1], e.position[2], e.tensile ? 1.0 : 0.0, e.normal_stress, e.shear_stress});
+                                 e.position[1], e.position[2], e.tensile ? 1.0 : 0.0, e.normal_stress, e.shear_stress, double(e.order)});
   const std::vector<double> all = comm.gather_to_root(values);
   std::vector<BreakEvent> events;
   for (std::size_t q = 0; q + width <= all.size(); q += width) {
@@ -435,10 +437,11 @@ std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, cons
     e.tensile = v[8] != 0.0;
     e.normal_stress = v[9];
     e.shear_stress = v[10];
+    e.order = static_cast<std::int64_t>(v[11]);
     events.push_back(e);
   }
   std::stable_sort(events.begin(), events.end(), [](const BreakEvent& x, const BreakEvent& y) {
-    return x.step != y.step ? x.step < y.step : x.bond < y.bond;
+    return x.step != y.step ? x.step < y.step : x.order < y.order;
   });
   return events;
 }

@@ -31,9 +31,6 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> body) : scene_(scene), bod
 template <int D>
 Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Domain<D>> domain)
     : scene_(scene), body_(std::move(part)), domain_(std::move(domain)) {
-  if (scene_.fracture.criterion == FractureSpec::Criterion::particle && domain_->ranks() > 1)
-    throw InputError(scene_.file + ": key 'fracture.criterion': \"particle\" runs on one MPI rank only (a bond's break "
-                                   "would depend on the stress of a ghost's other bonds); run with one rank, or use \"bond\"");
   initialise();
 }
 
@@ -142,12 +139,13 @@ void Simulation<D>::setup_contacts() {
       if (body_.bond_law.empty()) {
         law.stiffness = body_.bond_types[0].beam.k_n;
       } else {
-        // Bonds differ: their mean k_n (over the whole body, in bond order, so every rank gets the same).
+        // Bonds differ: their mean k_n, a reproducible sum (a distributed set-up gives the same bits; it
+        // passes the whole body's mean in as contacts.stiffness).
         if (domain_)
           throw std::logic_error("Simulation: a distributed body with per-bond laws needs contacts.stiffness from the whole body");
-        double sum = 0.0;
-        for (const Beam& b : body_.bond_law) sum += b.k_n;
-        law.stiffness = sum / static_cast<double>(body_.bond_law.size());
+        std::vector<double> k_n;
+        for (const Beam& b : body_.bond_law) k_n.push_back(b.k_n);
+        law.stiffness = reproducible_sum_local(k_n) / static_cast<double>(body_.bond_law.size());
       }
     }
     law.wall_stiffness = law.stiffness;
@@ -352,20 +350,54 @@ void Simulation<D>::find_breaking_bonds_by_particle() {
       }
     }
   }
-  // In particle order, each bond once (both its ends may pick it): deterministic events.
+  // On several ranks a bond to a ghost breaks when either end picks it: each owner tells its ghosts the
+  // global id of the partner it gives up (-1: none).
+  const Bonds<D>& b = body_.bonds;
+  auto other_end = [&](std::size_t k, std::size_t a) { return static_cast<std::size_t>(b.i[k]) == a ? b.j[k] : b.i[k]; };
+  std::vector<double> partner_picked;
+  if (domain_) {
+    std::vector<double> mine(p.n_owned, -1.0);
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      if (particle_pick_[a] >= 0)
+        mine[a] = static_cast<double>(p.global_id[other_end(static_cast<std::size_t>(particle_pick_[a]), a)]);
+    partner_picked = domain_->share_with_ghosts(p, std::move(mine));
+  }
+  // In particle order, each bond once (both its ends may pick it): deterministic events. The end with the
+  // lower global id records the event, with its stress (as one rank, looping in global-id order, does).
   breaking_.clear();
-  breaks_now_.assign(body_.bonds.size(), 0);
+  breaks_now_.assign(b.size(), 0);
   for (std::size_t a = 0; a < p.n_owned; ++a) {
     if (particle_pick_[a] < 0) continue;
     const auto k = static_cast<std::size_t>(particle_pick_[a]);
     if (breaks_now_[k]) continue;
     breaks_now_[k] = 1;
-    record_break(k, invariant_stress<D>(particle_stress_[a]), particle_strength_of_material_[p.material[a]]);
+    const auto q = static_cast<std::size_t>(other_end(k, a));
+    const bool q_picked = q < p.n_owned ? particle_pick_[q] == static_cast<std::int64_t>(k)
+                                        : partner_picked[q] == static_cast<double>(p.global_id[a]);
+    if (q_picked && p.global_id[q] < p.global_id[a]) {
+      breaking_.push_back(k);  // the other end's rank records it
+      continue;
+    }
+    record_break(k, invariant_stress<D>(particle_stress_[a]), particle_strength_of_material_[p.material[a]],
+                 p.global_id[a]);
+  }
+  if (!domain_) return;
+  // Bonds that only their ghost end gives up: broken here too, recorded by the ghost's owner.
+  for (std::size_t q = p.n_owned; q < p.size(); ++q) {
+    if (partner_picked[q] < 0.0) continue;
+    const auto gid = static_cast<std::int64_t>(partner_picked[q]);
+    const auto it = std::lower_bound(p.global_id.begin(), p.global_id.begin() + static_cast<std::ptrdiff_t>(p.n_owned), gid);
+    if (it == p.global_id.begin() + static_cast<std::ptrdiff_t>(p.n_owned) || *it != gid) continue;  // not bonded here
+    const std::int64_t k = find_bond(adjacency_, b, q, static_cast<std::size_t>(it - p.global_id.begin()));
+    if (k < 0 || breaks_now_[static_cast<std::size_t>(k)]) continue;
+    breaks_now_[static_cast<std::size_t>(k)] = 1;
+    breaking_.push_back(static_cast<std::size_t>(k));
   }
 }
 
 template <int D>
-void Simulation<D>::record_break(std::size_t k, const BondStress& stress, const BondStrength& strength) {
+void Simulation<D>::record_break(std::size_t k, const BondStress& stress, const BondStrength& strength,
+                                 std::int64_t order) {
   const Particles<D>& p = body_.particles;
   const Bonds<D>& b = body_.bonds;
   breaking_.push_back(k);
@@ -375,6 +407,7 @@ void Simulation<D>::record_break(std::size_t k, const BondStress& stress, const 
   event.gid_i = b.gid_i[k];
   event.gid_j = b.gid_j[k];
   event.bond = domain_ ? domain_->global_bond[k] : static_cast<std::int64_t>(k);
+  event.order = order >= 0 ? order : event.bond;
   for (int c = 0; c < D; ++c) event.position[c] = 0.5 * (p.position[b.i[k]][c] + p.position[b.j[k]][c]);
   event.tensile = tensile_mode(stress, strength);
   event.normal_stress = stress.normal;

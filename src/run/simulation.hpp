@@ -91,7 +91,8 @@ struct BreakEvent {
   std::int64_t step = 0;
   double time = 0.0;  // s
   std::int64_t gid_i = 0, gid_j = 0;
-  std::int64_t bond = 0;  // index of the bond in the whole body (the event order within a step)
+  std::int64_t bond = 0;   // index of the bond in the whole body
+  std::int64_t order = 0;  // the event's place within its step: the bond index, or the recording particle's gid
   Vec3 position{};  // m, bond midpoint
   bool tensile = true;  // the tensile term of the criterion dominated
   double normal_stress = 0.0, shear_stress = 0.0;  // Pa, at failure
@@ -169,7 +170,9 @@ class Simulation {
   void find_breaking_bonds();
   void find_breaking_bonds_by_particle();
   double bond_failure_measure(std::size_t k) const;  // 0 for broken or unbreakable bonds
-  void record_break(std::size_t k, const BondStress& stress, const BondStrength& strength);
+  // order: the event's place within its step (the recording particle's global id, particle criterion); -1: the
+  // bond's index.
+  void record_break(std::size_t k, const BondStress& stress, const BondStrength& strength, std::int64_t order = -1);
   void book_pending_breaks();
   void evaluate_bond_block(const BondTypeRange& block);  // one task's bonds, on the calling thread
   bool counts_here(std::size_t k) const { return static_cast<std::size_t>(body_.bonds.i[k]) < body_.particles.n_owned; }

@@ -203,6 +203,14 @@ void expect_identical_to_one_rank(const std::string& text, int steps, int repart
 
 TEST(Distributed, CrackedPlate2DIsBitIdenticalToOneRank) { expect_identical_to_one_rank<2>(driven_body(2), 1500); }
 
+// The particle-averaged criterion: a failing particle gives up its worst bond; a bond to a ghost breaks when
+// either end's rank says so (the picks are shared with the ghosts).
+TEST(Distributed, ParticleCriterionPlate2DIsBitIdenticalToOneRank) {
+  std::string text = driven_body(2);
+  text.replace(text.find("[fracture]\nseed = 11"), 20, "[fracture]\nseed = 11\ncriterion = \"particle\"");
+  expect_identical_to_one_rank<2>(text, 1500);
+}
+
 TEST(Distributed, CrackedBlock3DIsBitIdenticalToOneRank) { expect_identical_to_one_rank<3>(driven_body(3), 600); }
 
 // A plate thrown across the domain at a wall: it travels many particle diameters (every particle's contact
@@ -228,6 +236,58 @@ TEST(Distributed, RepartitionedThrownPlateMigratesAndStaysBitIdentical) {
 
 TEST(Distributed, RepartitionedCrackedBlock3DMigratesAndStaysBitIdentical) {
   expect_identical_to_one_rank<3>(driven_body(3), 600, 75);
+}
+
+// A random packing (two materials, per-particle stiffness and Weibull strength factors, contacts) takes the
+// whole-body path: every rank builds the packing, METIS cuts its bond graph.
+TEST(Distributed, TornRandomPacking2DIsBitIdenticalToOneRank) {
+  const std::string text = R"(
+dimension = 2
+[materials.ice]
+density = 910.0
+young = 9.0e9
+poisson = 0.3
+damping = 200.0
+tensile_strength = 1.0e6
+shear_strength = 2.0e6
+young_factor = { distribution = "uniform", min = 0.7, max = 1.3 }
+strength_factor = { distribution = "weibull", modulus = 4.0 }
+[materials.grit]
+density = 2600.0
+young = 30.0e9
+poisson = 0.25
+tensile_strength = 5.0e6
+shear_strength = 10.0e6
+[packing]
+mode = "loose"
+packing_fraction = 0.70
+radius = { distribution = "lognormal", median = 0.01, sigma = 0.25, min = 0.006, max = 0.018 }
+materials = ["ice", "grit"]
+fractions = [0.9, 0.1]
+seed = 2
+thickness = 0.02
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [0.5, 0.25] }
+[bonding]
+law = "shear_beam"
+[contacts]
+model = "linear"
+restitution = 0.3
+friction = 0.5
+[groups.left]
+region = { type = "box", min = [-1.0, -1.0], max = [0.03, 2.0] }
+velocity = [-0.5, 0.2]
+[groups.right]
+region = { type = "box", min = [0.47, -1.0], max = [3.0, 2.0] }
+velocity = [0.5, -0.2]
+[time]
+dt = "auto"
+safety = 0.3
+steps = 1
+[output]
+snapshots = false
+)";
+  expect_identical_to_one_rank<2>(text, 1200);
 }
 
 // Every ghost holds exactly its owner's state, and the particles and bonds add up to the whole body's.
