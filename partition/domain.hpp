@@ -160,7 +160,6 @@ class Domain {
       static_recv.push_back(std::move(sv));
     }
     set_plan(std::move(neighbours), std::move(send), std::move(recv), std::move(static_send), std::move(static_recv));
-    contact_ghosts_ = total;
   }
 
   // values[a] for the owned particles a; returns them for every local particle, ghosts from their owners.
@@ -175,15 +174,6 @@ class Domain {
     for (std::size_t k = 0; k < neighbours_.size(); ++k)
       for (std::size_t q = 0; q < recv_[k].size(); ++q) values[recv_[k][q]] = in[k][q];
     return values;
-  }
-
-  std::size_t contact_ghosts() const { return contact_ghosts_; }
-  std::size_t neighbour_count() const { return neighbours_.size(); }
-  // Values sent per update (all neighbours): for the halo-bytes report.
-  std::size_t ghost_values_sent() const {
-    std::size_t n = 0;
-    for (const auto& s : send_) n += s.size() * kStateValues;
-    return n;
   }
 
   void set_plan(std::vector<int> neighbours, std::vector<std::vector<std::uint32_t>> send,
@@ -241,7 +231,6 @@ class Domain {
   std::vector<std::vector<std::uint32_t>> static_send_, static_recv_;  // the bond-ghost part of them
   std::vector<std::vector<double>> send_buffer_, recv_buffer_;
   PendingExchange pending_;
-  std::size_t contact_ghosts_ = 0;
 };
 
 // This rank's part of `whole` (built identically on every rank) under `owner` (per particle, global-id
