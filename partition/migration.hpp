@@ -69,22 +69,22 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
   std::vector<double> owned_destination(destination.begin(), destination.end());
   const std::vector<double> new_owner = domain.share_with_ghosts(p, owned_destination);
 
-  auto pack_particle = [&](std::vector<double>& out, std::size_t a, bool with_extras) {
-    out.push_back(double(p.global_id[a]));
-    put(out, p.position[a]);
-    put(out, p.initial_position[a]);
-    put(out, p.velocity[a]);
+  // One particle's record (without extras), from `from` with its strength factors `strength`.
+  auto pack_particle = [&](std::vector<double>& out, const Particles<D>& from, const std::vector<double>& strength,
+                           std::size_t a) {
+    out.push_back(double(from.global_id[a]));
+    put(out, from.position[a]);
+    put(out, from.initial_position[a]);
+    put(out, from.velocity[a]);
     if constexpr (D == 2) {
-      out.push_back(p.orientation[a]);
-      out.push_back(p.angular_velocity[a]);
+      out.push_back(from.orientation[a]);
+      out.push_back(from.angular_velocity[a]);
     } else {
-      put(out, p.orientation[a]);
-      put(out, p.angular_velocity[a]);
+      put(out, from.orientation[a]);
+      put(out, from.angular_velocity[a]);
     }
-    out.insert(out.end(), {p.mass[a], p.inertia[a], p.radius[a], double(p.material[a]), double(p.group_bits[a])});
-    if (has_particle_strength) out.push_back(part.particle_strength_factor[a]);
-    if (with_extras) out.insert(out.end(), extras.begin() + static_cast<std::ptrdiff_t>(a * extra_values),
-                                extras.begin() + static_cast<std::ptrdiff_t>((a + 1) * extra_values));
+    out.insert(out.end(), {from.mass[a], from.inertia[a], from.radius[a], double(from.material[a]), double(from.group_bits[a])});
+    if (has_particle_strength) out.push_back(strength[a]);
   };
   struct Incoming {
     std::int64_t gid;
@@ -113,7 +113,12 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
 
   // 1. Owned particles to their destinations.
   std::vector<std::vector<double>> send(P);
-  for (std::size_t a = 0; a < n_owned; ++a) pack_particle(send[static_cast<std::size_t>(destination[a])], a, true);
+  for (std::size_t a = 0; a < n_owned; ++a) {
+    std::vector<double>& out = send[static_cast<std::size_t>(destination[a])];
+    pack_particle(out, p, part.particle_strength_factor, a);
+    out.insert(out.end(), extras.begin() + static_cast<std::ptrdiff_t>(a * extra_values),
+               extras.begin() + static_cast<std::ptrdiff_t>((a + 1) * extra_values));
+  }
   const std::vector<std::vector<double>> particles_in = comm.all_to_all(send);
 
   // 2. Bonds (sent by the owner of end i) to the new owners of both ends.
@@ -224,22 +229,7 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     }
   // Reply with the state as it is on the new owner (identical: the record travelled bit for bit).
   for (std::size_t r = 0; r < P; ++r)
-    for (const std::uint32_t a : send_list[r]) {
-      std::vector<double>& out = reply[r];
-      out.push_back(double(q.global_id[a]));
-      put(out, q.position[a]);
-      put(out, q.initial_position[a]);
-      put(out, q.velocity[a]);
-      if constexpr (D == 2) {
-        out.push_back(q.orientation[a]);
-        out.push_back(q.angular_velocity[a]);
-      } else {
-        put(out, q.orientation[a]);
-        put(out, q.angular_velocity[a]);
-      }
-      out.insert(out.end(), {q.mass[a], q.inertia[a], q.radius[a], double(q.material[a]), double(q.group_bits[a])});
-      if (has_particle_strength) out.push_back(next.particle_strength_factor[a]);
-    }
+    for (const std::uint32_t a : send_list[r]) pack_particle(reply[r], q, next.particle_strength_factor, a);
   const std::vector<std::vector<double>> ghosts_in = comm.all_to_all(reply);
   std::size_t slot = q.n_owned;
   for (std::size_t r = 0; r < P; ++r) {

@@ -3,6 +3,7 @@
 // its ghosts hold their owners' state, counts are conserved, and the snapshot file is the same.
 #include <gtest/gtest.h>
 #include <omp.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -326,7 +327,9 @@ TEST(Distributed, SnapshotFileIsTheSameOnAnyRankCount) {
   std::string text = driven_body(2);
   text.replace(text.find("snapshots = false"), 17, "snapshots = true\nsnapshot_every = 100");
   const Scene scene = read_scene_text(text, "driven_body");
-  const std::string dir = (std::filesystem::temp_directory_path() / ("numfrac_mpi_snap_" + std::to_string(g_comm->size()))).string();
+  // One directory per run (ctest runs the rank/thread cases side by side): named by rank 0's process id.
+  std::string dir = (std::filesystem::temp_directory_path() / ("numfrac_mpi_snap_" + std::to_string(getpid()))).string();
+  g_comm->broadcast(dir, 0);
   RunOptions options;
   options.out_dir = dir;
   options.steps = 300;
