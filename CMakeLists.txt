@@ -29,6 +29,10 @@ find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp REQUIRED)
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unknown-pragmas)
+# Math functions never set errno and no code enables floating-point traps: without these two the compiler
+# keeps sqrt calls and branchy selects scalar, and the bond kernel's lanes do not vectorise. Results do not
+# change (IEEE arithmetic as before).
+add_compile_options(-fno-math-errno -fno-trapping-math)
 # The C API only: keep the deprecated MPI C++ bindings out of every translation unit.
 add_compile_definitions(OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
 if(NUMFRAC_NATIVE)
@@ -44,8 +48,8 @@ add_library(numfrac_scene src/scene/shape.cpp src/scene/builder.cpp src/scene/pa
 target_link_libraries(numfrac_scene PUBLIC numfrac_model numfrac_kernels OpenMP::OpenMP_CXX)
 target_include_directories(numfrac_scene PRIVATE ${RANDOM123_INCLUDE_DIR})
 
-add_library(numfrac_kernels INTERFACE)
-target_link_libraries(numfrac_kernels INTERFACE numfrac_model OpenMP::OpenMP_CXX)
+add_library(numfrac_kernels kernels/beam_lanes.cpp)
+target_link_libraries(numfrac_kernels PUBLIC numfrac_model OpenMP::OpenMP_CXX)
 
 add_library(numfrac_integrate src/integrate/stability.cpp)
 target_link_libraries(numfrac_integrate PUBLIC numfrac_kernels Eigen3::Eigen)

@@ -612,6 +612,8 @@ void read_groups(Reader& top, Scene& scene) {
     } else if (has_initial) {
       g.kind = GroupSpec::Kind::initial_velocity;
       g.initial_velocity = r.vector("initial_velocity", dim, "m/s", {});
+      g.initial_strain_rate = r.vector("initial_strain_rate", dim, "1/s", Vec3{});
+      g.strain_rate_origin = r.vector("strain_rate_origin", dim, "m", Vec3{});
     } else {
       g.kind = GroupSpec::Kind::force;
       g.force = r.vector("force", dim, "N, total on the group", {});

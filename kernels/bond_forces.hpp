@@ -1,12 +1,20 @@
 // Bond force kernel: the loop over bonds, for any law struct with evaluate(...). Each bond is evaluated
-// once and its result stored per bond; a second loop gathers the results per particle over the CSR
-// adjacency in partner-global-id order. No atomics, and the sums do not depend on the thread count.
+// once and its loads stored per bond; a second loop gathers them per particle over the CSR adjacency in
+// partner-global-id order. No atomics, and the sums do not depend on the thread count.
+//
+// Two variants compute the same thing (docs/performance.md):
+//   reference: Beam::evaluate / LennardJones::evaluate one bond at a time (every law, 2D and 3D);
+//   lanes:     3D beams (shear beam, Euler-Bernoulli, Timoshenko), kLanes bonds per vector pass
+//              (kernels/beam_lanes.hpp), with the fracture measure in the same pass.
+// tests/kernels/test_bond_kernels.cpp checks lanes against reference on random inputs.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <stdexcept>
 #include <vector>
 
+#include "kernels/beam_lanes.hpp"
 #include "kernels/gather.hpp"
 #include "kernels/reduce.hpp"
 #include "model/bonds.hpp"
@@ -15,9 +23,51 @@
 
 namespace numfrac {
 
+// What the gather and the fracture test read of a bond's result.
+template <int D>
+struct BondLoad {
+  Vec<D> force_j{};             // N, on end j; end i receives -force_j
+  AngularVector<D> torque_i{};  // N m
+  AngularVector<D> torque_j{};
+};
+
 template <int D>
 struct BondWork {
-  std::vector<BondResult<D>> result;
+  std::vector<BondLoad<D>> load;  // per bond (zero for broken bonds)
+  std::vector<double> energy;     // per bond, J
+  std::vector<double> failure;    // per bond, the elliptical criterion's left-hand side (0: broken or
+                                  // unbreakable); empty when the pass was asked for none
+
+  void resize(std::size_t bonds, bool with_failure) {
+    load.resize(bonds);
+    energy.resize(bonds);
+    if (with_failure) failure.resize(bonds);
+    else failure.clear();
+  }
+};
+
+// The law parameters of every bond: its type's, or its own where bonds differ within a type (random packings,
+// per-particle factors; Body::bond_law and friends).
+struct BondLawTable {
+  const std::vector<BondType>& types;
+  const std::vector<Beam>& per_bond_law;  // empty: the types'
+  const std::vector<StressSection>& per_bond_section;
+  const std::vector<BondStrength>& per_bond_strength;
+
+  const StressSection& section_of(std::uint16_t type, std::size_t k) const {
+    return per_bond_section.empty() ? types[type].stress_section : per_bond_section[k];
+  }
+  const BondStrength& strength_of(std::uint16_t type, std::size_t k) const {
+    return per_bond_strength.empty() ? types[type].strength : per_bond_strength[k];
+  }
+};
+
+enum class BondKernel { reference, lanes };
+
+struct BondPassOptions {
+  bool threaded = true;  // false: on the calling thread only (an OpenMP task's block; work is sized)
+  bool failure = false;  // also compute the fracture measure per bond
+  BondKernel kernel = BondKernel::lanes;  // lanes where the law has them, else reference
 };
 
 // Bonds are stored grouped by type; each range of one type is evaluated with that type's concrete law.
@@ -40,62 +90,191 @@ std::vector<BondTypeRange> bond_type_ranges(const Bonds<D>& b) {
   return ranges;
 }
 
-// Evaluates the live bonds [begin, end); dead bonds get a zero result. law_of(k) gives bond k's law struct:
-// one law for a whole range of a type, or the bond's own parameters (random packings, per-particle factors:
-// a Beam, or a LennardJones from the bond's k_n). threaded = false: on the calling thread only (an OpenMP
-// task's block).
+namespace detail {
+
+template <int D>
+void store_result(const BondResult<D>& r, std::size_t k, BondWork<D>& work) {
+  work.load[k] = {r.force_j, r.torque_i, r.torque_j};
+  work.energy[k] = r.energy;
+}
+
+// The failure measure of live bond k from its loads (fracture.hpp).
+template <int D>
+double failure_of(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws, std::uint16_t type,
+                  std::size_t k, const BondLoad<D>& load) {
+  const BondStrength& strength = laws.strength_of(type, k);
+  if (!strength.breakable()) return 0.0;
+  const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
+  const BondStress stress = bond_stress(load, (1.0 / norm(d)) * d, laws.section_of(type, k));
+  return failure_measure(stress, strength, b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
+}
+
 template <int D, class LawOf>
-void evaluate_bond_range(const Particles<D>& p, const Bonds<D>& b, const LawOf& law_of, std::size_t begin,
-                         std::size_t end, BondWork<D>& work, bool threaded = true) {
-  auto one = [&](std::size_t k) {
-    if (!b.alive[k]) {
-      work.result[k] = BondResult<D>{};
-      return;
+void reference_one(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws, std::uint16_t type,
+                   const LawOf& law_of, std::size_t k, BondWork<D>& work, bool failure) {
+  if (!b.alive[k]) {
+    work.load[k] = BondLoad<D>{};
+    work.energy[k] = 0.0;
+    if (failure) work.failure[k] = 0.0;
+    return;
+  }
+  const auto i = b.i[k], j = b.j[k];
+  store_result(law_of(k).evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
+                                  b.rest_length[k]),
+               k, work);
+  if (failure) work.failure[k] = failure_of(p, b, laws, type, k, work.load[k]);
+}
+
+// Calls f(law_of) with the law of each bond of a range of `type`: one law for the range, or the bond's own.
+template <class F>
+void with_range_law(const BondLawTable& laws, std::uint16_t type, const std::vector<double>& rest_length, F&& f) {
+  const BondType& t = laws.types[type];
+  if (laws.per_bond_law.empty())
+    t.with_law([&](const auto& law) { f([&law](std::size_t) -> const auto& { return law; }); });
+  else if (t.is_beam())
+    f([&laws](std::size_t k) -> const Beam& { return laws.per_bond_law[k]; });
+  else
+    f([&laws, &rest_length](std::size_t k) { return lennard_jones_of(laws.per_bond_law[k], rest_length[k]); });
+}
+
+inline void set_law_lane(BeamLanes& lanes, int l, const Beam& law) {
+  lanes.k_n[l] = law.k_n;
+  lanes.k_bend[l] = law.k_bend;
+  lanes.k_twist[l] = law.k_twist;
+  lanes.k_bend_cross[l] = law.k_bend_cross;
+}
+
+inline void set_failure_lane(BeamLanes& lanes, int l, const StressSection& s, const BondStrength& strength, double factor) {
+  lanes.inv_area[l] = 1.0 / s.area;
+  lanes.bend_modulus[l] = s.inertia > 0.0 ? s.fiber / s.inertia : 0.0;
+  lanes.twist_modulus[l] = s.torsion > 0.0 ? s.fiber / s.torsion : 0.0;
+  lanes.inv_tensile[l] = 1.0 / (factor * strength.tensile);
+  lanes.inv_shear[l] = 1.0 / (factor * strength.shear);
+}
+
+// 3D beams, kLanes bonds per pass; lanes outside the small-angle series fall back to the reference law.
+// Parameters the range shares (one law, one section and strength) are set once, not per bond.
+inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws, std::uint16_t type,
+                        std::size_t begin, std::size_t end, BondWork<3>& work, bool failure, bool threaded) {
+  const std::size_t chunks = (end - begin + kLanes - 1) / kLanes;
+  const bool per_bond_law = !laws.per_bond_law.empty();
+  const bool per_bond_failure =
+      failure && (!laws.per_bond_section.empty() || !laws.per_bond_strength.empty() || !b.strength_factor.empty());
+  const Beam& type_law = laws.types[type].beam;
+  const bool type_breakable = laws.types[type].strength.breakable();
+  auto shared_lanes = [&](BeamLanes& lanes) {
+    for (int l = 0; l < kLanes; ++l) {
+      set_law_lane(lanes, l, type_law);
+      if (failure) set_failure_lane(lanes, l, laws.types[type].stress_section, laws.types[type].strength, 1.0);
+      else set_failure_lane(lanes, l, StressSection{1.0, 0.0, 0.0, 0.0}, BondStrength{}, 1.0);
     }
-    const auto i = b.i[k], j = b.j[k];
-    work.result[k] = law_of(k).evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
-                                        b.rest_length[k]);
+  };
+  auto chunk = [&](std::size_t c, BeamLanes& lanes) {
+    const std::size_t first = begin + c * kLanes;
+    for (int l = 0; l < kLanes; ++l) {
+      // Lanes past the range repeat its first bond (results discarded): every lane runs the same code.
+      const std::size_t k = first + l < end ? first + l : first;
+      const Vec3& xi = p.position[b.i[k]];
+      const Vec3& xj = p.position[b.j[k]];
+      const Quat& qi = p.orientation[b.i[k]];
+      const Quat& qj = p.orientation[b.j[k]];
+      const BondFrame<3>& f = b.frame[k];
+      for (int a = 0; a < 3; ++a) {
+        lanes.xi[a][l] = xi[a];
+        lanes.xj[a][l] = xj[a];
+        lanes.arm_i[a][l] = f.arm_i[a];
+        lanes.arm_j[a][l] = f.arm_j[a];
+        lanes.perp_i[a][l] = f.perp_i[a];
+        lanes.perp_j[a][l] = f.perp_j[a];
+      }
+      lanes.qi[0][l] = qi.w, lanes.qi[1][l] = qi.x, lanes.qi[2][l] = qi.y, lanes.qi[3][l] = qi.z;
+      lanes.qj[0][l] = qj.w, lanes.qj[1][l] = qj.x, lanes.qj[2][l] = qj.y, lanes.qj[3][l] = qj.z;
+      lanes.rest_length[l] = b.rest_length[k];
+      if (per_bond_law) set_law_lane(lanes, l, laws.per_bond_law[k]);
+      if (per_bond_failure)
+        set_failure_lane(lanes, l, laws.section_of(type, k), laws.strength_of(type, k),
+                         b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
+    }
+    evaluate_beam_lanes(lanes);
+    for (int l = 0; l < kLanes && first + l < end; ++l) {
+      const std::size_t k = first + l;
+      if (!b.alive[k]) {
+        work.load[k] = BondLoad<3>{};
+        work.energy[k] = 0.0;
+        if (failure) work.failure[k] = 0.0;
+        continue;
+      }
+      if (lanes.outside_series[l]) {
+        const Beam& law = per_bond_law ? laws.per_bond_law[k] : type_law;
+        reference_one(p, b, laws, type, [&law](std::size_t) -> const Beam& { return law; }, k, work, failure);
+        continue;
+      }
+      BondLoad<3>& out = work.load[k];
+      for (int a = 0; a < 3; ++a) {
+        out.force_j[a] = lanes.force_j[a][l];
+        out.torque_i[a] = lanes.torque_i[a][l];
+        out.torque_j[a] = lanes.torque_j[a][l];
+      }
+      work.energy[k] = lanes.energy[l];
+      if (failure) {
+        const bool breakable = per_bond_failure ? laws.strength_of(type, k).breakable() : type_breakable;
+        work.failure[k] = breakable ? lanes.failure[l] : 0.0;
+      }
+    }
   };
   if (threaded) {
-#pragma omp parallel for schedule(static)
-    for (std::size_t k = begin; k < end; ++k) one(k);
+#pragma omp parallel
+    {
+      BeamLanes lanes;
+      shared_lanes(lanes);
+#pragma omp for schedule(static)
+      for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
+    }
   } else {
-    for (std::size_t k = begin; k < end; ++k) one(k);
+    BeamLanes lanes;
+    shared_lanes(lanes);
+    for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
   }
 }
 
-// per_bond_law: empty, or one Beam per bond that replaces its type's parameters (Lennard-Jones types: the
-// bond's k_n, as epsilon = k_n L0^2 / 72).
+}  // namespace detail
+
+// Evaluates the bonds of `ranges` into work (broken bonds get zero loads).
 template <int D>
-void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const std::vector<BondType>& types,
-                    const std::vector<BondTypeRange>& ranges, BondWork<D>& work,
-                    const std::vector<Beam>& per_bond_law = {}, bool threaded = true) {
-  if (threaded) work.result.resize(b.size());  // a task's block (threaded = false) finds it sized
+void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws,
+                    const std::vector<BondTypeRange>& ranges, BondWork<D>& work, const BondPassOptions& options = {}) {
+  if (options.threaded) work.resize(b.size(), options.failure);
   for (const BondTypeRange& r : ranges) {
-    if (per_bond_law.empty())
-      types[r.type].with_law([&](const auto& law) {
-        evaluate_bond_range(p, b, [&](std::size_t) -> const auto& { return law; }, r.begin, r.end, work, threaded);
-      });
-    else if (types[r.type].is_beam())
-      evaluate_bond_range(p, b, [&](std::size_t k) -> const Beam& { return per_bond_law[k]; }, r.begin, r.end, work,
-                          threaded);
-    else
-      evaluate_bond_range(p, b, [&](std::size_t k) { return lennard_jones_of(per_bond_law[k], b.rest_length[k]); },
-                          r.begin, r.end, work, threaded);
+    if constexpr (D == 3) {
+      if (options.kernel == BondKernel::lanes && laws.types[r.type].is_beam()) {
+        detail::lanes_range(p, b, laws, r.type, r.begin, r.end, work, options.failure, options.threaded);
+        continue;
+      }
+    }
+    detail::with_range_law(laws, r.type, b.rest_length, [&](const auto& law_of) {
+      if (options.threaded) {
+#pragma omp parallel for schedule(static)
+        for (std::size_t k = r.begin; k < r.end; ++k)
+          detail::reference_one(p, b, laws, r.type, law_of, k, work, options.failure);
+      } else {
+        for (std::size_t k = r.begin; k < r.end; ++k)
+          detail::reference_one(p, b, laws, r.type, law_of, k, work, options.failure);
+      }
+    });
   }
 }
 
-// force[a] and torque[a] = sum of a's bond results, for the particles [0, n_particles).
+// force[a] and torque[a] = sum of a's bond loads, for the particles [0, n_particles).
 template <int D>
 void gather_bond_forces(Particles<D>& p, const BondAdjacency& adj, const BondWork<D>& work,
                         std::size_t n_particles) {
-  gather_pair_loads<D>(adj.offset, adj.bond, adj.is_end_j, work.result, n_particles, p.force, p.torque);
+  gather_pair_loads<D>(adj.offset, adj.bond, adj.is_end_j, work.load, n_particles, p.force, p.torque);
 }
 
 template <int D>
 double total_bond_energy(const BondWork<D>& work) {
-  return deterministic_sum<1>(work.result.size(),
-                              [&](std::size_t k, std::array<double, 1>& acc) { acc[0] += work.result[k].energy; })[0];
+  return deterministic_sum<1>(work.energy.size(),
+                              [&](std::size_t k, std::array<double, 1>& acc) { acc[0] += work.energy[k]; })[0];
 }
 
 }  // namespace numfrac

@@ -25,7 +25,7 @@ void particle_stress(const Particles<D>& p, const Bonds<D>& b, const BondAdjacen
       const auto k = static_cast<std::size_t>(adj.bond[e]);
       if (!b.alive[k]) continue;
       const Vec<D> r = p.position[b.j[k]] - p.position[b.i[k]];
-      const Vec<D>& f = work.result[k].force_j;
+      const Vec<D>& f = work.load[k].force_j;
       for (int row = 0; row < D; ++row)
         for (int col = 0; col < D; ++col) s[row * D + col] -= 0.5 * r[row] * f[col];
     }

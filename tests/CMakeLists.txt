@@ -28,7 +28,8 @@ add_dependencies(numfrac_unit_tests numfrac)
 numfrac_test(numfrac_kernel_tests
   kernels/test_shear_beam.cpp
   kernels/test_beam.cpp
-  kernels/test_determinism.cpp)
+  kernels/test_determinism.cpp
+  kernels/test_bond_kernels.cpp)
 
 numfrac_test(numfrac_validation_tests
   validation/test_objectivity.cpp

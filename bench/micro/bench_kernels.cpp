@@ -45,7 +45,7 @@ void size_and_threads(benchmark::internal::Benchmark* b) {
 }
 
 // A cube (3D, FCC) or square (2D, triangular) holding about `particles` lattice sites.
-std::string lattice_scene(int dimension, std::int64_t particles) {
+std::string lattice_scene(int dimension, std::int64_t particles, const std::string& law = "shear_beam") {
   const double n = static_cast<double>(particles);
   // Volume per site: spacing^3 / sqrt(2) for FCC, area per site: spacing^2 sqrt(3)/2 for triangular.
   const double side =
@@ -64,6 +64,8 @@ type = ")" + (dimension == 3 ? std::string("fcc") : std::string("triangular")) +
 spacing = )" + std::to_string(kSpacing) + R"(
 [geometry]
 shape = { type = "box", )" + box + R"( }
+[bonding]
+law = ")" + law + R"("
 [time]
 dt = "auto"
 steps = 100
@@ -99,12 +101,12 @@ struct BenchBody {
 // Bodies are built once per size and shared by the thread-count variants (building 1e5 particles takes
 // longer than measuring them).
 template <int D>
-const BenchBody<D>& bench_body(std::int64_t particles) {
-  static std::map<std::int64_t, std::unique_ptr<BenchBody<D>>> cache;
-  auto& slot = cache[particles];
+const BenchBody<D>& bench_body(std::int64_t particles, const std::string& law = "shear_beam") {
+  static std::map<std::pair<std::int64_t, std::string>, std::unique_ptr<BenchBody<D>>> cache;
+  auto& slot = cache[{particles, law}];
   if (!slot) {
     auto made = std::make_unique<BenchBody<D>>();
-    made->scene = read_scene_text(lattice_scene(D, particles), "bench.toml");
+    made->scene = read_scene_text(lattice_scene(D, particles, law), "bench.toml");
     made->body = build_body<D>(made->scene);
     perturb(made->body.particles);
     made->adjacency.build(made->body.particles, made->body.bonds);
@@ -129,20 +131,20 @@ constexpr double kFlopsPerBond = D == 3 ? 392.0 : 41.0;
 
 // Bytes evaluate_bonds touches per bond: alive, ends, type, rest length, frame; position and orientation
 // of both ends (counted per bond, an upper bound on DRAM traffic since neighbours share cache lines); the
-// BondResult written.
+// loads and energy written.
 template <int D>
 constexpr double evaluate_bytes_per_bond() {
   const std::size_t bond_fields = sizeof(std::uint8_t) + 2 * sizeof(std::int32_t) + sizeof(std::uint16_t) +
                                   sizeof(double) + sizeof(BondFrame<D>);
   const std::size_t particle_fields = 2 * (sizeof(Vec<D>) + sizeof(Orientation<D>));
-  return static_cast<double>(bond_fields + particle_fields + sizeof(BondResult<D>));
+  return static_cast<double>(bond_fields + particle_fields + sizeof(BondLoad<D>) + sizeof(double));
 }
 
-// Bytes gather_bond_forces touches per bond: two adjacency entries (bond index, end flag), the BondResult
+// Bytes gather_bond_forces touches per bond: two adjacency entries (bond index, end flag), the BondLoad
 // read once per end, and per particle its CSR offset and the force and torque written.
 template <int D>
 double gather_bytes_per_bond(double particles, double bonds) {
-  const double per_entry = sizeof(std::int32_t) + sizeof(std::uint8_t) + sizeof(BondResult<D>);
+  const double per_entry = sizeof(std::int32_t) + sizeof(std::uint8_t) + sizeof(BondLoad<D>);
   const double per_particle = sizeof(std::size_t) + sizeof(Vec<D>) + sizeof(AngularVector<D>);
   return 2.0 * per_entry + per_particle * particles / bonds;
 }
@@ -158,17 +160,25 @@ double core_ns_per_item(const benchmark::State& state, double seconds, double it
   return 1e9 * seconds * threads / (static_cast<double>(state.iterations()) * items_per_iteration);
 }
 
+const char* const kLawNames[] = {"shear_beam", "euler_bernoulli", "timoshenko", "lennard_jones"};
+
+// Bond forces (evaluate + gather) of one law and kernel variant. With failure, the fracture measure too
+// (a run with fracture on asks for it; BM_BondKernel* leave it off).
 template <int D>
-void bond_kernel(benchmark::State& state) {
+void bond_kernel(benchmark::State& state, const std::string& law = "shear_beam",
+                 BondKernel kernel = BondKernel::lanes, bool failure = false) {
   const int threads = static_cast<int>(state.range(1));
   omp_set_num_threads(threads);
-  const BenchBody<D>& source = bench_body<D>(state.range(0));
+  const BenchBody<D>& source = bench_body<D>(state.range(0), law);
   Particles<D> particles = source.body.particles;  // gather writes force and torque
   const Bonds<D>& bonds = source.body.bonds;
   BondWork<D> work;
   const std::vector<BondTypeRange> ranges = bond_type_ranges(bonds);
+  BondPassOptions options;
+  options.kernel = kernel;
+  options.failure = failure;
   auto sweep = [&] {
-    evaluate_bonds(particles, bonds, source.body.bond_types, ranges, work);
+    evaluate_bonds(particles, bonds, source.body.laws(), ranges, work, options);
     gather_bond_forces(particles, source.adjacency, work, particles.n_owned);
   };
   sweep();  // allocates and first-touches the per-bond results outside the timing
@@ -195,6 +205,23 @@ void BM_BondKernel2D(benchmark::State& state) { bond_kernel<2>(state); }
 BENCHMARK(BM_BondKernel3D)->Apply(size_and_threads);
 BENCHMARK(BM_BondKernel2D)->Apply(size_and_threads);
 
+// Every law, each kernel variant, with the fracture measure (as a run with fracture on): 1e4 particles, one
+// thread. kernel 0 = reference (one bond at a time), 1 = lanes (3D beams; other laws fall back to reference).
+void laws_and_kernels(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"particles", "threads", "law", "kernel"});
+  for (std::int64_t law = 0; law < 4; ++law)
+    for (std::int64_t kernel = 0; kernel < 2; ++kernel) b->Args({10000, 1, law, kernel});
+  b->UseRealTime();
+}
+template <int D>
+void bond_law(benchmark::State& state) {
+  bond_kernel<D>(state, kLawNames[state.range(2)], state.range(3) ? BondKernel::lanes : BondKernel::reference, true);
+}
+void BM_BondLaw3D(benchmark::State& state) { bond_law<3>(state); }
+void BM_BondLaw2D(benchmark::State& state) { bond_law<2>(state); }
+BENCHMARK(BM_BondLaw3D)->Apply(laws_and_kernels);
+BENCHMARK(BM_BondLaw2D)->Apply(laws_and_kernels);
+
 template <int D>
 void leapfrog(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(1));
@@ -203,11 +230,16 @@ void leapfrog(benchmark::State& state) {
   Particles<D> p = source.body.particles;
   {
     BondWork<D> work;
-    evaluate_bonds(p, source.body.bonds, source.body.bond_types, bond_type_ranges(source.body.bonds), work);
+    evaluate_bonds(p, source.body.bonds, source.body.laws(), bond_type_ranges(source.body.bonds), work);
     gather_bond_forces(p, source.adjacency, work, p.n_owned);
   }
-  // Rotations of ~1e-5 rad per step: the quaternion update takes its sin/cos branch as in real runs.
+  // Rotations of ~1e-5 rad per step, as in real runs (the quaternion update's series branch). The bond loads
+  // are kept but scaled down 1e6 times: the timing loop repeats the step with the same loads, and full loads
+  // would speed every particle up without bound over the iterations (the first version of this benchmark
+  // ended up timing libm's sin and cos of large angles).
   for (std::size_t a = 0; a < p.n_owned; ++a) {
+    p.force[a] *= 1e-6;
+    p.torque[a] *= 1e-6;
     if constexpr (D == 2) {
       p.angular_velocity[a] = 1e-5 / source.dt * hashed_uniform(10 * a + 8);
     } else {
@@ -392,6 +424,39 @@ void BM_FmaPeak(benchmark::State& state) {
   state.counters["GFLOP_per_s"] = 1e-9 * flops / seconds;
 }
 BENCHMARK(BM_FmaPeak)->Apply(threads_only);
+
+// The same chains compiled as the bond kernel's lanes are (kernels/beam_lanes.cpp): one clone per
+// instruction set, the loader picking the widest this CPU runs, with FMA where it has it. This is the peak
+// the lanes kernel's GFLOP/s is a fraction of.
+constexpr int kWideLanes = 112;  // 14 chains of 8 doubles
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
+#endif
+__attribute__((noinline)) void fma_chains(double* acc, double scale, double shift, int repeats) {
+  for (int r = 0; r < repeats; ++r)
+#pragma omp simd
+    for (int k = 0; k < kWideLanes; ++k) acc[k] = acc[k] * scale + shift;
+}
+
+void BM_FmaPeakVector(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  omp_set_num_threads(threads);
+  const auto start = Clock::now();
+  for (auto _ : state) {
+#pragma omp parallel num_threads(threads)
+    {
+      alignas(64) double acc[kWideLanes];
+      for (int k = 0; k < kWideLanes; ++k) acc[k] = 1.0 + 1e-3 * k;
+      fma_chains(acc, 0.999999, 1e-6, kFmaRepeats);
+      for (int k = 0; k < kWideLanes; ++k) benchmark::DoNotOptimize(acc[k]);
+    }
+  }
+  const double seconds = seconds_since(start);
+  const double flops =
+      2.0 * kWideLanes * static_cast<double>(kFmaRepeats) * threads * static_cast<double>(state.iterations());
+  state.counters["GFLOP_per_s"] = 1e-9 * flops / seconds;
+}
+BENCHMARK(BM_FmaPeakVector)->Apply(threads_only);
 
 }  // namespace
 

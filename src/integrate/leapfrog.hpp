@@ -59,92 +59,138 @@ namespace detail {
 inline double ang_norm2(double w) { return w * w; }
 inline double ang_norm2(const Vec3& w) { return dot(w, w); }
 inline void advance_orientation(double& theta, double omega, double dt) { theta += dt * omega; }
+// q <- exp(omega dt) q. One step turns a particle by far less than 0.05 rad, where the series of cos(a/2) and
+// sin(a/2)/a to a^8 are exact to round-off (next terms below 1e-22); larger turns take sin and cos.
 inline void advance_orientation(Quat& q, const Vec3& omega, double dt) {
-  q = normalized(quat_from_rotation_vector(dt * omega) * q);
+  const Vec3 phi = dt * omega;
+  const double a2 = dot(phi, phi);
+  Quat turn;
+  if (a2 < 0.05 * 0.05) {
+    const double cos_half = 1.0 - a2 * (1.0 / 8.0 - a2 * (1.0 / 384.0 - a2 * (1.0 / 46080.0 - a2 * (1.0 / 10321920.0))));
+    const double sinc_half = 0.5 - a2 * (1.0 / 48.0 - a2 * (1.0 / 3840.0 - a2 * (1.0 / 645120.0 - a2 * (1.0 / 185794560.0))));
+    turn = {cos_half, sinc_half * phi[0], sinc_half * phi[1], sinc_half * phi[2]};
+  } else {
+    turn = quat_from_rotation_vector(phi);
+  }
+  const Quat r = turn * q;
+  const double inv = 1.0 / std::sqrt(r.w * r.w + r.x * r.x + r.y * r.y + r.z * r.z);
+  q = {inv * r.w, inv * r.x, inv * r.y, inv * r.z};
 }
 }  // namespace detail
 
+// One pass over the owned particles. The ledger sums run in fixed blocks of kReductionBlock particles and the
+// block sums in block order (kernels/reduce.hpp): bit-identical for any thread count. The loop body is written
+// out (no per-particle callback) so that the compiler keeps the accumulators in registers.
 template <int D>
 LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
+  using V = Vec<D>;
   using Ang = AngularVector<D>;
   const double dt = in.dt;
-  const std::vector<std::uint8_t>& rule = *in.motion_rule;
-  enum Slot { damp, ext, damp_corr, ext_corr, cont, cont_corr, kin_t, kin_r, ratio, who, slots };
-  const auto r = deterministic_reduce<slots>(
-      p.n_owned,
-      [&](std::size_t a, std::array<double, slots>& acc) {
-        const double m = p.mass[a], inertia = p.inertia[a];
-        Vec<D> external = m * in.gravity;
-        for (const AppliedForce<D>& f : *in.applied)
-          if (p.group_bits[a] & f.group_bit) external += f.per_particle;
-        Vec<D> contact{};
-        Ang contact_torque{};
-        if (in.contact_force) {
-          contact = (*in.contact_force)[a];
-          contact_torque = (*in.contact_torque)[a];
-        }
-        const Vec<D> total = p.force[a] + external + contact;
-        const Vec<D> v_old = p.velocity[a];
-        const Ang w_old = p.angular_velocity[a];
-        Vec<D> v_new;
-        Ang w_new{};
-        if (rule[a] == kFreeParticle) {
-          const double g = (*in.damping_of_material)[p.material[a]];
-          const double h = 0.5 * g * dt;
-          const double scale = 1.0 / (1.0 + h);
-          v_new = scale * ((1.0 - h) * v_old + (dt / m) * total);
-          w_new = scale * ((1.0 - h) * w_old + (dt / inertia) * (p.torque[a] + contact_torque));
-          const Vec<D> v_bar = 0.5 * (v_old + v_new);
-          const Ang w_bar = 0.5 * (w_old + w_new);
-          acc[damp] += g * (m * dot(v_bar, v_bar) + inertia * detail::ang_norm2(w_bar));
-          acc[damp_corr] += 0.5 * dt * g * (m * dot(v_bar, v_new) + inertia * angular_dot(w_bar, w_new));
-          acc[ext] += dot(external, v_bar);
-          acc[ext_corr] += 0.5 * dt * dot(external, v_new);
-          acc[cont] += dot(contact, v_bar) + angular_dot(contact_torque, w_bar);
-          acc[cont_corr] += 0.5 * dt * (dot(contact, v_new) + angular_dot(contact_torque, w_new));
-        } else {
-          // Prescribed translation, rotation held: the boundary reaction G makes m dv/dt = F + G.
-          v_new = (*in.prescribed_velocity)[rule[a]];
-          const Vec<D> reaction = (m / dt) * (v_new - v_old) - p.force[a] - contact;
-          const Vec<D> v_bar = 0.5 * (v_old + v_new);
-          const Ang w_bar = 0.5 * w_old;
-          const Ang torque_reaction = (-inertia / dt) * w_old - p.torque[a] - contact_torque;
-          acc[ext] += dot(reaction, v_bar) + angular_dot(torque_reaction, w_bar);
-          acc[ext_corr] += 0.5 * dt * dot(reaction, v_new);
-          acc[cont] += dot(contact, v_bar) + angular_dot(contact_torque, w_bar);
-          acc[cont_corr] += 0.5 * dt * dot(contact, v_new);
-        }
-        acc[kin_t] += 0.5 * m * dot(v_old, v_new);
-        acc[kin_r] += 0.5 * inertia * angular_dot(w_old, w_new);
-        p.velocity[a] = v_new;
-        p.angular_velocity[a] = w_new;
-        p.position[a] += dt * v_new;
-        detail::advance_orientation(p.orientation[a], w_new, dt);
-        const double step_ratio = dt * norm(v_new) / p.radius[a];
-        // `!(<=)` also catches NaN.
-        if (!(step_ratio <= acc[ratio]) && !(acc[ratio] != acc[ratio])) {
-          acc[ratio] = step_ratio;
-          acc[who] = static_cast<double>(a);
-        }
-      },
-      [](std::array<double, slots>& total, const std::array<double, slots>& block) {
-        for (int k = damp; k <= kin_r; ++k) total[k] += block[k];
-        if (!(block[ratio] <= total[ratio]) && !(total[ratio] != total[ratio])) {
-          total[ratio] = block[ratio];
-          total[who] = block[who];
-        }
-      });
+  const std::size_t n = p.n_owned;
+  const std::uint8_t* const rule = in.motion_rule->data();
+  const double* const damping_of = in.damping_of_material->data();
+  const V* const prescribed = in.prescribed_velocity->data();
+  const std::vector<AppliedForce<D>>& applied = *in.applied;
+  const V* const contact_force = in.contact_force ? in.contact_force->data() : nullptr;
+  const Ang* const contact_torque = in.contact_torque ? in.contact_torque->data() : nullptr;
+  V* const position = p.position.data();
+  V* const velocity = p.velocity.data();
+  Ang* const angular_velocity = p.angular_velocity.data();
+  Orientation<D>* const orientation = p.orientation.data();
+  const V* const force = p.force.data();
+  const Ang* const torque = p.torque.data();
+  const double* const mass = p.mass.data();
+  const double* const inertia_of = p.inertia.data();
+  const double* const radius = p.radius.data();
+  const std::uint16_t* const material = p.material.data();
+  const std::uint32_t* const group_bits = p.group_bits.data();
+  const V gravity = in.gravity;
+
+  struct Block {
+    double damp = 0, ext = 0, damp_corr = 0, ext_corr = 0, cont = 0, cont_corr = 0, kin_t = 0, kin_r = 0;
+    double ratio2 = 0;  // largest (|x(t+dt) - x(t)| / radius)^2, NaN once any is NaN
+    std::size_t who = 0;
+  };
+  const std::size_t blocks = (n + kReductionBlock - 1) / kReductionBlock;
+  std::vector<Block> partial(blocks);
+#pragma omp parallel for schedule(static)
+  for (std::size_t blk = 0; blk < blocks; ++blk) {
+    Block acc;
+    const std::size_t end = std::min(n, (blk + 1) * kReductionBlock);
+    for (std::size_t a = blk * kReductionBlock; a < end; ++a) {
+      const double m = mass[a], inertia = inertia_of[a];
+      V external = m * gravity;
+      for (const AppliedForce<D>& f : applied)
+        if (group_bits[a] & f.group_bit) external += f.per_particle;
+      V contact{};
+      Ang contact_t{};
+      if (contact_force) {
+        contact = contact_force[a];
+        contact_t = contact_torque[a];
+      }
+      const V total = force[a] + external + contact;
+      const V v_old = velocity[a];
+      const Ang w_old = angular_velocity[a];
+      V v_new;
+      Ang w_new{};
+      if (rule[a] == kFreeParticle) {
+        const double g = damping_of[material[a]];
+        const double h = 0.5 * g * dt;
+        const double scale = 1.0 / (1.0 + h);
+        v_new = scale * ((1.0 - h) * v_old + (dt / m) * total);
+        w_new = scale * ((1.0 - h) * w_old + (dt / inertia) * (torque[a] + contact_t));
+        const V v_bar = 0.5 * (v_old + v_new);
+        const Ang w_bar = 0.5 * (w_old + w_new);
+        acc.damp += g * (m * dot(v_bar, v_bar) + inertia * detail::ang_norm2(w_bar));
+        acc.damp_corr += 0.5 * dt * g * (m * dot(v_bar, v_new) + inertia * angular_dot(w_bar, w_new));
+        acc.ext += dot(external, v_bar);
+        acc.ext_corr += 0.5 * dt * dot(external, v_new);
+        acc.cont += dot(contact, v_bar) + angular_dot(contact_t, w_bar);
+        acc.cont_corr += 0.5 * dt * (dot(contact, v_new) + angular_dot(contact_t, w_new));
+      } else {
+        // Prescribed translation, rotation held: the boundary reaction G makes m dv/dt = F + G.
+        v_new = prescribed[rule[a]];
+        const V reaction = (m / dt) * (v_new - v_old) - force[a] - contact;
+        const V v_bar = 0.5 * (v_old + v_new);
+        const Ang w_bar = 0.5 * w_old;
+        const Ang torque_reaction = (-inertia / dt) * w_old - torque[a] - contact_t;
+        acc.ext += dot(reaction, v_bar) + angular_dot(torque_reaction, w_bar);
+        acc.ext_corr += 0.5 * dt * dot(reaction, v_new);
+        acc.cont += dot(contact, v_bar) + angular_dot(contact_t, w_bar);
+        acc.cont_corr += 0.5 * dt * dot(contact, v_new);
+      }
+      acc.kin_t += 0.5 * m * dot(v_old, v_new);
+      acc.kin_r += 0.5 * inertia * angular_dot(w_old, w_new);
+      velocity[a] = v_new;
+      angular_velocity[a] = w_new;
+      position[a] += dt * v_new;
+      detail::advance_orientation(orientation[a], w_new, dt);
+      const double step_ratio2 = dt * dt * dot(v_new, v_new) / (radius[a] * radius[a]);
+      // `!(<=)` also catches NaN; a NaN, once found, stays.
+      if (!(step_ratio2 <= acc.ratio2) && !(acc.ratio2 != acc.ratio2)) {
+        acc.ratio2 = step_ratio2;
+        acc.who = a;
+      }
+    }
+    partial[blk] = acc;
+  }
   LeapfrogSums s;
-  s.damping_power = r[damp];
-  s.external_power = r[ext];
-  s.damping_correction = r[damp_corr];
-  s.external_correction = r[ext_corr];
-  s.contact_power = r[cont];
-  s.contact_correction = r[cont_corr];
-  s.kinetic_translation = r[kin_t];
-  s.kinetic_rotation = r[kin_r];
-  s.max_step_ratio = r[ratio];
-  s.fastest = static_cast<std::size_t>(r[who]);
+  double ratio2 = 0.0;
+  for (const Block& b : partial) {
+    s.damping_power += b.damp;
+    s.external_power += b.ext;
+    s.damping_correction += b.damp_corr;
+    s.external_correction += b.ext_corr;
+    s.contact_power += b.cont;
+    s.contact_correction += b.cont_corr;
+    s.kinetic_translation += b.kin_t;
+    s.kinetic_rotation += b.kin_r;
+    if (!(b.ratio2 <= ratio2) && !(ratio2 != ratio2)) {
+      ratio2 = b.ratio2;
+      s.fastest = b.who;
+    }
+  }
+  s.max_step_ratio = std::sqrt(ratio2);
   return s;
 }
 

@@ -48,9 +48,10 @@ auto axis_for_moments(const Vec<D>& e) {
 }
 }  // namespace detail
 
-// Stresses of a bond from its evaluated loads; e is the current unit bond axis (i -> j).
-template <int D>
-BondStress bond_stress(const BondResult<D>& r, const Vec<D>& e, const StressSection& s) {
+// Stresses of a bond from its evaluated loads (a BondResult or BondLoad: force_j, torque_i, torque_j); e is
+// the current unit bond axis (i -> j).
+template <int D, class Loads>
+BondStress bond_stress(const Loads& r, const Vec<D>& e, const StressSection& s) {
   const double axial = -dot(r.force_j, e);  // the force on j pulls it back towards i under tension
   const double shear = norm(r.force_j + axial * e);
   const auto axis = detail::axis_for_moments<D>(e);

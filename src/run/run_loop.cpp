@@ -46,7 +46,8 @@ MemoryReport memory_of(const Simulation<D>& sim) {
                                      body.bond_strength.size() * sizeof(BondStrength) +
                                      body.bonds.strength_factor.size() * sizeof(double));
   r.adjacency_bytes = (n + 1) * sizeof(std::size_t) + 2.0 * m * (sizeof(std::int32_t) + sizeof(std::uint8_t));
-  r.work_bytes = m * sizeof(BondResult<D>);
+  // Per bond: its loads and energy, and its failure measure when fracture is on (kernels/bond_forces.hpp).
+  r.work_bytes = m * (sizeof(BondLoad<D>) + sizeof(double) + (sim.fracture_enabled() ? sizeof(double) : 0));
   r.other_bytes = n * sizeof(std::uint8_t);  // motion rule
   return r;
 }

@@ -116,7 +116,9 @@ void Simulation<D>::initialise() {
     if (spec.kind != GroupSpec::Kind::initial_velocity) continue;
     for (std::size_t a = 0; a < q.size(); ++a)
       if ((q.group_bits[a] >> g & 1u) && motion_rule_[a] == kFreeParticle)
-        for (int c = 0; c < D; ++c) q.velocity[a][c] = spec.initial_velocity[c];
+        for (int c = 0; c < D; ++c)
+          q.velocity[a][c] = spec.initial_velocity[c] +
+                             spec.initial_strain_rate[c] * (q.position[a][c] - spec.strain_rate_origin[c]);
   }
   setup_contacts();
 }
@@ -228,17 +230,20 @@ void Simulation<D>::book_pending_breaks() {
   for (const PendingBreak& pb : pending_breaks_) {
     if (!counts_here(pb.bond)) continue;
     const auto i = body_.bonds.i[pb.bond], j = body_.bonds.j[pb.bond];
-    const BondResult<D>& r = pb.result;
+    const BondLoad<D>& r = pb.load;
     const double power = dot(r.force_j, p.velocity[j] - p.velocity[i]) + angular_dot(r.torque_i, p.angular_velocity[i]) +
                          angular_dot(r.torque_j, p.angular_velocity[j]);
-    broken_energy_ += r.energy - 0.5 * dt_ * power;
+    broken_energy_ += pb.energy - 0.5 * dt_ * power;
   }
   pending_breaks_.clear();
 }
 
 template <int D>
 void Simulation<D>::evaluate_bond_block(const BondTypeRange& block) {
-  evaluate_bonds(body_.particles, body_.bonds, body_.bond_types, {block}, work_, body_.bond_law, false);
+  BondPassOptions options;
+  options.threaded = false;
+  options.failure = fracture_enabled_;
+  evaluate_bonds(body_.particles, body_.bonds, body_.laws(), {block}, work_, options);
 }
 
 template <int D>
@@ -250,7 +255,7 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
     // tasks, then queues the blocks that reach a ghost. Results are per bond, so the order tasks run in does
     // not matter. Tasks see everything through pointers: a reference would be copied into each task.
     constexpr std::size_t kBondBlock = 4096;
-    work_.result.resize(body_.bonds.size());
+    work_.resize(body_.bonds.size(), fracture_enabled_);
     Simulation<D>* self = this;
     double waited = 0.0;
     auto queue = [self](const std::vector<BondTypeRange>& ranges) {
@@ -272,14 +277,16 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
     // The main thread's wait; with more than one thread the interior blocks run on the others meanwhile.
     timers_[Phase::halo] += waited;
   } else {
-    evaluate_bonds(p, body_.bonds, body_.bond_types, type_ranges_, work_, body_.bond_law);
+    BondPassOptions options;
+    options.failure = fracture_enabled_;
+    evaluate_bonds(p, body_.bonds, body_.laws(), type_ranges_, work_, options);
   }
   book_pending_breaks();
   gather_bond_forces(p, adjacency_, work_, p.n_owned);
   if (!need_energy) return 0.0;
   const Bonds<D>& b = body_.bonds;
-  return deterministic_sum<1>(work_.result.size(), [&](std::size_t k, std::array<double, 1>& acc) {
-    if (static_cast<std::size_t>(b.i[k]) < p.n_owned) acc[0] += work_.result[k].energy;
+  return deterministic_sum<1>(work_.energy.size(), [&](std::size_t k, std::array<double, 1>& acc) {
+    if (static_cast<std::size_t>(b.i[k]) < p.n_owned) acc[0] += work_.energy[k];
   })[0];
 }
 
@@ -292,10 +299,11 @@ void Simulation<D>::find_breaking_bonds() {
   const Particles<D>& p = body_.particles;
   const Bonds<D>& b = body_.bonds;
   breaks_now_.assign(b.size(), 0);
-  // Every criterion sees the state of this step; the breaks are applied together after the step.
+  // Every criterion sees the state of this step; the breaks are applied together after the step. The bond
+  // pass computed each bond's measure.
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < b.size(); ++k) {
-    if (bond_failure_measure(k) >= 1.0) breaks_now_[k] = 1;
+    if (work_.failure[k] >= 1.0) breaks_now_[k] = 1;
   }
   breaking_.clear();
   for (std::size_t k = 0; k < b.size(); ++k) {
@@ -305,19 +313,13 @@ void Simulation<D>::find_breaking_bonds() {
       continue;
     }
     const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
-    record_break(k, bond_stress(work_.result[k], (1.0 / norm(d)) * d, body_.section_of(k)), body_.strength_of(k));
+    record_break(k, bond_stress(work_.load[k], (1.0 / norm(d)) * d, body_.section_of(k)), body_.strength_of(k));
   }
 }
 
 template <int D>
 double Simulation<D>::bond_failure_measure(std::size_t k) const {
-  const Particles<D>& p = body_.particles;
-  const Bonds<D>& b = body_.bonds;
-  const BondStrength& strength = body_.strength_of(k);
-  if (!b.alive[k] || !strength.breakable()) return 0.0;
-  const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
-  const BondStress stress = bond_stress(work_.result[k], (1.0 / norm(d)) * d, body_.section_of(k));
-  return failure_measure(stress, strength, b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
+  return work_.failure[k];
 }
 
 template <int D>
@@ -421,9 +423,9 @@ void Simulation<D>::break_bond(std::size_t k) {
   if (!b.alive[k]) return;
   const Particles<D>& p = body_.particles;
   const auto i = b.i[k], j = b.j[k];
-  if (work_.result.size() == b.size()) {
+  if (work_.load.size() == b.size()) {
     // After a step: booked by book_pending_breaks before the next force evaluation.
-    pending_breaks_.push_back({k, work_.result[k]});
+    pending_breaks_.push_back({k, work_.load[k], work_.energy[k]});
   } else if (counts_here(k)) {
     broken_energy_ += body_.with_law_of(k, [&](const auto& law) {
       return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k], b.rest_length[k])
@@ -621,7 +623,7 @@ void Simulation<D>::migrate(const std::vector<int>& destination) {
   }
   contact_list_ = std::move(carried);
   contact_work_.list_build = -1;
-  work_.result.clear();
+  work_ = BondWork<D>{};
 }
 
 template <int D>

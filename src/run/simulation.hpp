@@ -192,7 +192,8 @@ class Simulation {
   std::vector<BondTypeRange> interior_ranges_, boundary_ranges_;  // distributed: bonds without / with a ghost end
   struct PendingBreak {
     std::size_t bond;
-    BondResult<D> result;
+    BondLoad<D> load;
+    double energy;  // J, at the step's start
   };
   std::vector<PendingBreak> pending_breaks_;  // broken after the last step; energy booked with fresh ghosts
   double max_radius_ = 0.0;  // m, over the whole body

@@ -7,6 +7,7 @@
 #include <optional>
 #include <vector>
 
+#include "kernels/bond_forces.hpp"
 #include "model/bonds.hpp"
 #include "model/particles.hpp"
 #include "physics/calibration.hpp"
@@ -79,6 +80,7 @@ struct Body {
   const BondStrength& strength_of(std::size_t k) const {
     return bond_strength.empty() ? bond_types[bonds.type[k]].strength : bond_strength[k];
   }
+  BondLawTable laws() const { return {bond_types, bond_law, bond_section, bond_strength}; }
 };
 
 // Throws InputError for scenes that make no particles, groups that select none, and materials the lattice

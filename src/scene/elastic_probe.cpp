@@ -54,7 +54,7 @@ ElasticProbe probe_elasticity(const Body<D>& body, double force, double section,
     }
   };
   auto forces = [&](std::vector<double>& out) {
-    evaluate_bonds(p, bonds, body.bond_types, ranges, work, body.bond_law);
+    evaluate_bonds(p, bonds, body.laws(), ranges, work);
     gather_bond_forces(p, adjacency, work, n);
     for (std::size_t a = 0; a < n; ++a) {
       for (int c = 0; c < D; ++c) out[a * per + c] = p.force[a][c];

@@ -120,6 +120,9 @@ struct GroupSpec {
   double phase = 0.0;         // rad
   Vec3 force{};               // N, total force on the group, shared equally by its particles
   Vec3 initial_velocity{};    // m/s: free particles that start with this velocity
+  // Initial-velocity groups: plus a ramp, v_c += initial_strain_rate_c (x_c - strain_rate_origin_c) (1/s, m).
+  Vec3 initial_strain_rate{};
+  Vec3 strain_rate_origin{};
 };
 
 struct TimeSpec {

@@ -1,0 +1,43 @@
+// The 3D co-rotational beam (physics/beam.hpp, Beam::evaluate) evaluated on kLanes bonds at once, laid out
+// as structure-of-arrays lanes so that the compiler turns every operation into one vector instruction
+// (`#pragma omp simd` over a fixed trip count: no remainder loop, so every lane runs the same instructions and
+// a bond's result does not depend on its position in the list: the determinism contract holds across ranks
+// and threads). The arithmetic is Beam::evaluate's, with its branches made selects:
+//   - the three angles (two bends and the twist) take their small-angle series, valid when the cosine is
+//     positive and |sin| < 0.05 cos (every elastic bond); a lane outside that range is flagged and the caller
+//     evaluates that bond with the reference law;
+//   - f = angle/s and h = (1/c - f)/s^2 take their series for s < 1e-4 exactly as the reference does.
+// The failure measure of the elliptical criterion (physics/fracture.hpp) is computed in the same pass, so
+// the fracture test needs no second sweep over the bonds.
+// tests/kernels/test_bond_kernels.cpp compares it with Beam::evaluate on random inputs.
+#pragma once
+
+
+namespace numfrac {
+
+inline constexpr int kLanes = 8;
+
+struct BeamLanes {
+  // Inputs per lane.
+  alignas(64) double xi[3][kLanes], xj[3][kLanes];   // m
+  alignas(64) double qi[4][kLanes], qj[4][kLanes];   // w, x, y, z
+  alignas(64) double arm_i[3][kLanes], arm_j[3][kLanes], perp_i[3][kLanes], perp_j[3][kLanes];  // body frames
+  alignas(64) double rest_length[kLanes];
+  alignas(64) double k_n[kLanes], k_bend[kLanes], k_twist[kLanes], k_bend_cross[kLanes];
+  // Section and strengths for the failure measure, as factors (bond_stress, failure_measure):
+  // normal = N / A + |M_bend| c / I, shear = |V| / A + |M_twist| c / J; measure = (normal+ / sigma0)^2 +
+  // (shear / tau0)^2. c/I and c/J are 0 where I or J is; infinite strengths give inverse 0 (measure 0).
+  alignas(64) double inv_area[kLanes], bend_modulus[kLanes], twist_modulus[kLanes];
+  alignas(64) double inv_tensile[kLanes], inv_shear[kLanes];
+  // Outputs per lane.
+  alignas(64) double force_j[3][kLanes], torque_i[3][kLanes], torque_j[3][kLanes];
+  alignas(64) double energy[kLanes], failure[kLanes];
+  alignas(64) int outside_series[kLanes];  // 1: an angle is outside the series' range, use the reference law
+
+};
+
+// BeamLanes::evaluate compiled for this machine's widest vectors: kernels/beam_lanes.cpp builds it for
+// baseline x86-64, AVX2+FMA and AVX-512 and the loader picks the best one the CPU runs (GCC target_clones).
+void evaluate_beam_lanes(BeamLanes& lanes);
+
+}  // namespace numfrac

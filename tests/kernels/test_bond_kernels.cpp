@@ -1,0 +1,162 @@
+// Every optimised bond kernel against its plain reference twin (kernels/bond_forces.hpp) on random inputs:
+// random positions, orientations and bond frames, bonds in the elastic range (the vector lanes' series),
+// bonds far outside it (the lanes' fallback to the reference law), bonds with s < 1e-4 (the tiny-angle
+// series), broken bonds, infinite strengths, and per-bond laws, sections and strength factors.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "kernels/bond_forces.hpp"
+#include "model/hash_random.hpp"
+#include "physics/beam.hpp"
+
+namespace {
+
+using namespace numfrac;
+
+struct RandomBonds {
+  Particles<3> particles;
+  Bonds<3> bonds;
+  std::vector<BondType> types;
+  std::vector<Beam> per_bond_law;
+  std::vector<StressSection> per_bond_section;
+  std::vector<BondStrength> per_bond_strength;
+  BondLawTable laws() const { return {types, per_bond_law, per_bond_section, per_bond_strength}; }
+};
+
+double uniform(std::uint64_t key) { return hashed_uniform(key); }  // in [-1, 1)
+
+Vec3 random_vector(std::uint64_t key, double scale) {
+  return {{scale * uniform(key), scale * uniform(key + 1), scale * uniform(key + 2)}};
+}
+
+// n_bonds bonds between 2 n_bonds particles spaced 0.01 m; bond k's ends are turned by angle_of(k) rad about
+// random axes after the frames were made, and moved by 1e-4 m at random.
+template <class AngleOf>
+RandomBonds make_bonds(std::size_t n_bonds, AngleOf angle_of, bool per_bond) {
+  RandomBonds r;
+  Particles<3>& p = r.particles;
+  p.resize(2 * n_bonds);
+  p.n_owned = 2 * n_bonds;
+  BondType type;
+  type.beam = Beam{2.0e7, 40.0, 30.0, 10.0};
+  type.stress_section = StressSection{7.85e-5, 4.9e-10, 9.8e-10, 0.005};
+  type.strength = BondStrength{3.0e6, 6.0e6};
+  r.types = {type};
+  for (std::size_t k = 0; k < n_bonds; ++k) {
+    const std::size_t i = 2 * k, j = 2 * k + 1;
+    const std::uint64_t key = 1000 * k;
+    p.position[i] = random_vector(key, 1.0);
+    Vec3 axis = random_vector(key + 3, 1.0);
+    axis *= 0.01 / norm(axis);
+    p.position[j] = p.position[i] + axis;
+    p.orientation[i] = quat_from_rotation_vector(random_vector(key + 6, 3.0));
+    p.orientation[j] = quat_from_rotation_vector(random_vector(key + 9, 3.0));
+    p.global_id[i] = static_cast<std::int64_t>(i);
+    p.global_id[j] = static_cast<std::int64_t>(j);
+    r.bonds.add(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j), i, j, 0, 0.01,
+                make_bond_frame(p.position[i], p.position[j], p.orientation[i], p.orientation[j]));
+    // Deform: move, turn each end, break one bond in 13.
+    p.position[j] += random_vector(key + 12, 1e-4);
+    const double angle = angle_of(k);
+    for (const std::size_t a : {i, j}) {
+      Vec3 turn = random_vector(key + 15 + 3 * a, 1.0);
+      turn *= angle * std::fabs(uniform(key + 40 + a)) / norm(turn);
+      p.orientation[a] = normalized(quat_from_rotation_vector(turn) * p.orientation[a]);
+    }
+    if (k % 13 == 5) r.bonds.alive[k] = 0;
+  }
+  if (per_bond) {
+    for (std::size_t k = 0; k < n_bonds; ++k) {
+      const double factor = 1.0 + 0.5 * uniform(1000 * k + 50);
+      r.per_bond_law.push_back(Beam{2.0e7 * factor, 40.0 / factor, 30.0 * factor, k % 2 ? 0.0 : 10.0});
+      StressSection s = type.stress_section;
+      if (k % 7 == 3) s.torsion = 0.0;
+      if (k % 11 == 4) s.inertia = 0.0;
+      r.per_bond_section.push_back(s);
+      BondStrength strength = type.strength;
+      if (k % 5 == 2) strength = BondStrength{};  // unbreakable
+      if (k % 9 == 1) strength.shear = std::numeric_limits<double>::infinity();
+      r.per_bond_strength.push_back(strength);
+      r.bonds.strength_factor.push_back(1.0 + 0.3 * uniform(1000 * k + 51));
+    }
+  }
+  return r;
+}
+
+// Largest difference between the two kernels' results, per component kind, over the bonds, relative to
+// that kind's largest magnitude.
+void expect_kernels_agree(const RandomBonds& r, double tolerance) {
+  const std::vector<BondTypeRange> ranges = bond_type_ranges(r.bonds);
+  BondWork<3> reference, lanes;
+  BondPassOptions options;
+  options.failure = true;
+  options.kernel = BondKernel::reference;
+  evaluate_bonds(r.particles, r.bonds, r.laws(), ranges, reference, options);
+  options.kernel = BondKernel::lanes;
+  evaluate_bonds(r.particles, r.bonds, r.laws(), ranges, lanes, options);
+  double f_scale = 0.0, t_scale = 0.0, e_scale = 0.0, m_scale = 0.0;
+  for (std::size_t k = 0; k < r.bonds.size(); ++k) {
+    f_scale = std::max(f_scale, norm(reference.load[k].force_j));
+    t_scale = std::max({t_scale, norm(reference.load[k].torque_i), norm(reference.load[k].torque_j)});
+    e_scale = std::max(e_scale, reference.energy[k]);
+    m_scale = std::max(m_scale, reference.failure[k]);
+  }
+  ASSERT_GT(f_scale, 0.0);
+  ASSERT_GT(t_scale, 0.0);
+  ASSERT_GT(m_scale, 0.0);
+  for (std::size_t k = 0; k < r.bonds.size(); ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_LE(norm(lanes.load[k].force_j - reference.load[k].force_j), tolerance * f_scale);
+    EXPECT_LE(norm(lanes.load[k].torque_i - reference.load[k].torque_i), tolerance * t_scale);
+    EXPECT_LE(norm(lanes.load[k].torque_j - reference.load[k].torque_j), tolerance * t_scale);
+    EXPECT_LE(std::fabs(lanes.energy[k] - reference.energy[k]), tolerance * e_scale);
+    EXPECT_LE(std::fabs(lanes.failure[k] - reference.failure[k]), tolerance * m_scale);
+    if (!r.bonds.alive[k]) {
+      EXPECT_EQ(lanes.energy[k], 0.0);
+      EXPECT_EQ(lanes.failure[k], 0.0);
+    }
+  }
+}
+
+// 1003 bonds: not a multiple of the lane count, so the last pass has idle lanes.
+TEST(BondKernelTwins, Lanes3DMatchReferenceInTheElasticRange) {
+  expect_kernels_agree(make_bonds(1003, [](std::size_t) { return 0.02; }, false), 1e-12);
+}
+
+TEST(BondKernelTwins, Lanes3DMatchReferenceWithTinyAndLargeRotations) {
+  // Every third bond turned by up to 2 rad (outside the series: the lanes fall back), every third by at most
+  // 1e-5 rad (the s < 1e-4 branch).
+  expect_kernels_agree(make_bonds(1003, [](std::size_t k) { return k % 3 == 0 ? 2.0 : k % 3 == 1 ? 1e-5 : 0.03; }, false),
+                       1e-12);
+}
+
+TEST(BondKernelTwins, Lanes3DMatchReferenceWithPerBondParameters) {
+  expect_kernels_agree(make_bonds(517, [](std::size_t k) { return k % 4 == 0 ? 1.5 : 0.02; }, true), 1e-12);
+}
+
+// A bond's lanes result does not depend on the lane it runs in or on the other bonds of its pass (the
+// determinism contract across ranks): the same bonds evaluated from two different starting offsets agree
+// bit for bit.
+TEST(BondKernelTwins, Lanes3DResultIndependentOfPosition) {
+  const RandomBonds r = make_bonds(203, [](std::size_t) { return 0.02; }, false);
+  BondWork<3> whole, shifted;
+  BondPassOptions options;
+  options.failure = true;
+  evaluate_bonds(r.particles, r.bonds, r.laws(), {{0, 0, r.bonds.size()}}, whole, options);
+  evaluate_bonds(r.particles, r.bonds, r.laws(), {{0, 0, 3}, {0, 3, r.bonds.size()}}, shifted, options);
+  for (std::size_t k = 0; k < r.bonds.size(); ++k) {
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_EQ(whole.load[k].force_j[a], shifted.load[k].force_j[a]);
+      EXPECT_EQ(whole.load[k].torque_i[a], shifted.load[k].torque_i[a]);
+      EXPECT_EQ(whole.load[k].torque_j[a], shifted.load[k].torque_j[a]);
+    }
+    EXPECT_EQ(whole.energy[k], shifted.energy[k]);
+    EXPECT_EQ(whole.failure[k], shifted.failure[k]);
+  }
+}
+
+}  // namespace
