@@ -9,6 +9,15 @@ namespace {
 inline double atan_ratio(double t2) {
   return 1.0 - t2 * (1.0 / 3.0 - t2 * (1.0 / 5.0 - t2 * (1.0 / 7.0 - t2 * (1.0 / 9.0 - t2 * (1.0 / 11.0)))));
 }
+// Body-frame vector into space: v' = v + w t + u x t, t = 2 u x v (vec.hpp rotate). Always inlined: a call
+// inside the lanes loop would keep it scalar.
+[[gnu::always_inline]] inline void rotate(double qw, double qx, double qy, double qz, double vx, double vy, double vz,
+                                          double& ox, double& oy, double& oz) {
+  const double tx = 2.0 * (qy * vz - qz * vy), ty = 2.0 * (qz * vx - qx * vz), tz = 2.0 * (qx * vy - qy * vx);
+  ox = vx + qw * tx + (qy * tz - qz * ty);
+  oy = vy + qw * ty + (qz * tx - qx * tz);
+  oz = vz + qw * tz + (qx * ty - qy * tx);
+}
 }  // namespace
 
 // One clone per instruction set; x86-64 only (elsewhere the compiler's default target). The clones differ
@@ -32,14 +41,6 @@ void evaluate_beam_lanes(BeamLanes& lanes) {
     const double axial_force = -k_n[l] * stretch;
     double fx = axial_force * ex, fy = axial_force * ey, fz = axial_force * ez;
 
-    // Body-frame vectors into space: v' = v + w t + u x t, t = 2 u x v (vec.hpp rotate).
-    auto rotate = [](double qw, double qx, double qy, double qz, double vx, double vy, double vz, double& ox,
-                     double& oy, double& oz) {
-      const double tx = 2.0 * (qy * vz - qz * vy), ty = 2.0 * (qz * vx - qx * vz), tz = 2.0 * (qx * vy - qy * vx);
-      ox = vx + qw * tx + (qy * tz - qz * ty);
-      oy = vy + qw * ty + (qz * tx - qx * tz);
-      oz = vz + qw * tz + (qx * ty - qy * tx);
-    };
     double aix, aiy, aiz, ajx, ajy, ajz, pix, piy, piz, pjx, pjy, pjz;
     rotate(qi[0][l], qi[1][l], qi[2][l], qi[3][l], arm_i[0][l], arm_i[1][l], arm_i[2][l], aix, aiy, aiz);
     rotate(qj[0][l], qj[1][l], qj[2][l], qj[3][l], arm_j[0][l], arm_j[1][l], arm_j[2][l], ajx, ajy, ajz);

@@ -37,6 +37,15 @@ struct ContactList {
   std::vector<Vec<D>> position_at_build;
   double skin = 0.0;  // m
   std::int64_t builds = 0;
+  // The pairs that can touch: unbonded, or bonded by a broken bond. An intact solid's candidates are nearly
+  // all bonded neighbours, and visiting only these makes contacts cost what its cracks hold, not what the
+  // body holds. With their own particle -> pairs CSR, a sub-list of the one above in the same order.
+  std::vector<std::uint32_t> free;
+  std::vector<std::size_t> free_offset;
+  std::vector<std::uint32_t> free_pair;
+  std::vector<std::uint8_t> free_is_end_j;
+  std::int64_t free_build = -1;          // the build `free` was taken at (-1: none)
+  std::int64_t free_bond_version = -1;   // the bond_alive version it was taken at
   std::size_t size() const { return i.size(); }
 };
 
@@ -255,18 +264,57 @@ struct ContactSums {
   double elastic = 0.0;  // J
 };
 
-// Evaluates every unbonded candidate pair. The sums count the pairs whose end i is below n_owned (on a rank:
-// each pair once over all ranks).
+// Takes the pairs that can touch (list.free and its CSR) anew; bonded pairs that touched are parted.
 template <int D>
-ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint8_t>& bond_alive, const ContactLaw& law,
-                              double dt, ContactList<D>& list, ContactWork<D>& work, std::size_t n_owned) {
+void refresh_free_pairs(const std::vector<std::uint8_t>& bond_alive, ContactList<D>& list, ContactWork<D>& work) {
+  const std::size_t pairs = list.size();
+  std::vector<std::uint8_t> is_free(pairs);
+  list.free.clear();
+  for (std::size_t s = 0; s < pairs; ++s) {
+    is_free[s] = !(list.bond[s] >= 0 && bond_alive[static_cast<std::size_t>(list.bond[s])]);
+    if (is_free[s]) {
+      list.free.push_back(static_cast<std::uint32_t>(s));
+    } else if (list.touching[s]) {
+      work.result[s] = ContactResult<D>{};
+      list.history[s] = ContactState<D>{};
+      list.touching[s] = 0;
+    }
+  }
+  const std::size_t n = list.offset.empty() ? 0 : list.offset.size() - 1;
+  list.free_offset.assign(n + 1, 0);
+  list.free_pair.clear();
+  list.free_is_end_j.clear();
+  for (std::size_t a = 0; a < n; ++a) {
+    for (std::size_t e = list.offset[a]; e < list.offset[a + 1]; ++e)
+      if (is_free[list.pair[e]]) {
+        list.free_pair.push_back(list.pair[e]);
+        list.free_is_end_j.push_back(list.is_end_j[e]);
+      }
+    list.free_offset[a + 1] = list.free_pair.size();
+  }
+}
+
+// Evaluates every candidate pair that can touch (unbonded, or its bond broken). bond_alive_version changes
+// whenever bond_alive does (a count of breaks): the free pairs are taken anew then and after each list
+// build. The sums count the pairs whose end i is below n_owned (on a rank: each pair once over all ranks).
+template <int D>
+ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint8_t>& bond_alive,
+                              std::int64_t bond_alive_version, const ContactLaw& law, double dt, ContactList<D>& list,
+                              ContactWork<D>& work, std::size_t n_owned) {
   // A pair that is not touching keeps a zero result and history, so only pairs that touch now or did at the
-  // last evaluation are written (an intact lattice's bonded pairs cost a flag test each).
+  // last evaluation are written.
   if (work.list_build != list.builds) {
     work.result.assign(list.size(), ContactResult<D>{});
     work.list_build = list.builds;
+    list.free_build = -1;
   }
-  const auto sums = deterministic_sum<2>(list.size(), [&](std::size_t s, std::array<double, 2>& acc) {
+  if (list.free_build != list.builds || list.free_bond_version != bond_alive_version) {
+    refresh_free_pairs(bond_alive, list, work);
+    list.free_build = list.builds;
+    list.free_bond_version = bond_alive_version;
+  }
+  const auto sums = deterministic_sum<2>(list.free.size(), [&](std::size_t q, std::array<double, 2>& acc) {
+    const std::size_t s = list.free[q];
     auto part = [&] {
       if (list.touching[s]) {
         work.result[s] = ContactResult<D>{};
@@ -274,7 +322,6 @@ ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint
         list.touching[s] = 0;
       }
     };
-    if (list.bond[s] >= 0 && bond_alive[static_cast<std::size_t>(list.bond[s])]) return part();
     const std::size_t a = list.i[s], b = list.j[s];
     const Vec<D> d = p.position[b] - p.position[a];
     const double distance = norm(d);
@@ -297,12 +344,14 @@ ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint
   return {static_cast<std::size_t>(sums[0]), sums[1]};
 }
 
-// Sums the pair results per particle into work.force / work.torque (overwriting them).
+// Sums the pair results per particle into work.force / work.torque (overwriting them), over the pairs that
+// can touch (the others hold zero results; skipping them changes no sum).
 template <int D>
 void gather_contact_forces(const ContactList<D>& list, std::size_t n_particles, ContactWork<D>& work) {
   work.force.resize(n_particles);
   work.torque.resize(n_particles);
-  gather_pair_loads<D>(list.offset, list.pair, list.is_end_j, work.result, n_particles, work.force, work.torque);
+  gather_pair_loads<D>(list.free_offset, list.free_pair, list.free_is_end_j, work.result, n_particles, work.force,
+                       work.torque);
 }
 
 // A plane wall: particles live on the side its normal points to.

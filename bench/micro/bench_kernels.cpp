@@ -337,7 +337,7 @@ void contact_step(benchmark::State& state, bool broken) {
   const auto start = Clock::now();
   for (auto _ : state) {
     benchmark::DoNotOptimize(contact_list_stale(p, list, p.n_owned));
-    touching = evaluate_contacts(p, alive, law, source.dt, list, work, p.n_owned).touching;
+    touching = evaluate_contacts(p, alive, 0, law, source.dt, list, work, p.n_owned).touching;
     gather_contact_forces(list, p.n_owned, work);
   }
   const double seconds = seconds_since(start);

@@ -197,7 +197,8 @@ void Simulation<D>::compute_contact_forces() {
     if (domain_) rebuild_contact_ghosts();
     build_contact_list(p, adjacency_, body_.bonds, contact_skin_, contact_list_, p.n_owned);
   }
-  contact_sums_ = evaluate_contacts(p, body_.bonds.alive, contact_law_, dt_, contact_list_, contact_work_, p.n_owned);
+  contact_sums_ = evaluate_contacts(p, body_.bonds.alive, bond_breaks_, contact_law_, dt_, contact_list_, contact_work_,
+                                    p.n_owned);
   gather_contact_forces(contact_list_, p.n_owned, contact_work_);
   for (std::size_t w = 0; w < walls_.size(); ++w)
     wall_force_[w] = add_wall_contacts(p, contact_law_, time(), dt_, walls_[w], contact_work_, contact_sums_);
@@ -433,6 +434,7 @@ void Simulation<D>::break_bond(std::size_t k) {
     });
   }
   b.alive[k] = 0;
+  ++bond_breaks_;
 }
 
 template <int D>

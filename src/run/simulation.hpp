@@ -214,6 +214,7 @@ class Simulation {
   std::vector<std::size_t> breaking_;
   std::vector<BreakEvent> events_;
   double broken_energy_ = 0.0;
+  std::int64_t bond_breaks_ = 0;  // bonds broken on this rank so far (the contacts' bond_alive version)
   bool contacts_enabled_ = false;
   ContactLaw contact_law_;
   double contact_skin_ = 0.0;  // m
