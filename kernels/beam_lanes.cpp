@@ -20,13 +20,8 @@ inline double atan_ratio(double t2) {
 }
 }  // namespace
 
-// One clone per instruction set; x86-64 only (elsewhere the compiler's default target). The clones differ
-// only in vector width and FMA contraction, so results may differ in the last bits between machines of
-// different kinds, never between ranks or threads on one kind (docs/performance.md).
-#if defined(__x86_64__) && defined(__GNUC__)
-__attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
-#endif
-void evaluate_beam_lanes(BeamLanes& lanes) {
+namespace {
+[[gnu::always_inline]] inline void evaluate_lanes(BeamLanes& lanes) {
   auto& [xi, xj, qi, qj, arm_i, arm_j, perp_i, perp_j, rest_length, k_n, k_bend, k_twist, k_bend_cross, inv_area,
          bend_modulus, twist_modulus, inv_tensile, inv_shear, force_j, torque_i, torque_j, energy, failure,
          outside_series] = lanes;
@@ -150,6 +145,68 @@ void evaluate_beam_lanes(BeamLanes& lanes) {
     const double shear_ratio = shear_stress * inv_shear[l];
     failure[l] = tension * tension + shear_ratio * shear_ratio;
   }
+}
+
+}  // namespace
+
+// One clone per instruction set; x86-64 only (elsewhere the compiler's default target). The clones differ
+// only in vector width and FMA contraction, so results may differ in the last bits between machines of
+// different kinds, never between ranks or threads on one kind (docs/performance.md).
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
+#endif
+unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanes& lanes) {
+  alignas(64) std::size_t bond_of[kLanes];
+  alignas(64) std::int32_t end_i[kLanes], end_j[kLanes];
+  for (int l = 0; l < kLanes; ++l) {
+    // Lanes past the range repeat its first bond (results discarded): every lane runs the same code.
+    bond_of[l] = first + l < end ? first + l : first;
+    end_i[l] = bonds.i[bond_of[l]];
+    end_j[l] = bonds.j[bond_of[l]];
+  }
+  for (int l = 0; l < kLanes; ++l) {
+    const Vec3& xi = bonds.position[end_i[l]];
+    const Vec3& xj = bonds.position[end_j[l]];
+    const Quat& qi = bonds.orientation[end_i[l]];
+    const Quat& qj = bonds.orientation[end_j[l]];
+    const BondFrame<3>& f = bonds.frame[bond_of[l]];
+    for (int a = 0; a < 3; ++a) {
+      lanes.xi[a][l] = xi[a];
+      lanes.xj[a][l] = xj[a];
+      lanes.arm_i[a][l] = f.arm_i[a];
+      lanes.arm_j[a][l] = f.arm_j[a];
+      lanes.perp_i[a][l] = f.perp_i[a];
+      lanes.perp_j[a][l] = f.perp_j[a];
+    }
+    lanes.qi[0][l] = qi.w, lanes.qi[1][l] = qi.x, lanes.qi[2][l] = qi.y, lanes.qi[3][l] = qi.z;
+    lanes.qj[0][l] = qj.w, lanes.qj[1][l] = qj.x, lanes.qj[2][l] = qj.y, lanes.qj[3][l] = qj.z;
+    lanes.rest_length[l] = bonds.rest_length[bond_of[l]];
+  }
+  if (bonds.per_bond_law)
+    for (int l = 0; l < kLanes; ++l) {
+      const Beam& law = bonds.per_bond_law[bond_of[l]];
+      lanes.k_n[l] = law.k_n;
+      lanes.k_bend[l] = law.k_bend;
+      lanes.k_twist[l] = law.k_twist;
+      lanes.k_bend_cross[l] = law.k_bend_cross;
+    }
+  evaluate_lanes(lanes);
+  unsigned fallback = 0;
+  const int count = static_cast<int>(end - first < std::size_t(kLanes) ? end - first : kLanes);
+  for (int l = 0; l < count; ++l) {
+    const std::size_t k = first + l;
+    const bool live = bonds.alive[k] != 0;
+    if (live && lanes.outside_series[l]) fallback |= 1u << l;
+    BondLoad<3>& out = bonds.load[k];
+    for (int a = 0; a < 3; ++a) {
+      out.force_j[a] = live ? lanes.force_j[a][l] : 0.0;
+      out.torque_i[a] = live ? lanes.torque_i[a][l] : 0.0;
+      out.torque_j[a] = live ? lanes.torque_j[a][l] : 0.0;
+    }
+    bonds.energy[k] = live ? lanes.energy[l] : 0.0;
+    if (bonds.failure) bonds.failure[k] = live ? lanes.failure[l] : 0.0;
+  }
+  return fallback;
 }
 
 }  // namespace numfrac

@@ -12,6 +12,12 @@
 // tests/kernels/test_bond_kernels.cpp compares it with Beam::evaluate on random inputs.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
+
+#include "model/bonds.hpp"
+#include "physics/beam.hpp"
+
 
 namespace numfrac {
 
@@ -36,8 +42,26 @@ struct BeamLanes {
 
 };
 
-// BeamLanes::evaluate compiled for this machine's widest vectors: kernels/beam_lanes.cpp builds it for
-// baseline x86-64, AVX2+FMA and AVX-512 and the loader picks the best one the CPU runs (GCC target_clones).
-void evaluate_beam_lanes(BeamLanes& lanes);
+// The bond and particle arrays one pass reads and writes (3D; kernels/bond_forces.hpp fills it).
+struct BeamBondArrays {
+  const Vec3* position;
+  const Quat* orientation;
+  const std::int32_t* i;
+  const std::int32_t* j;
+  const BondFrame<3>* frame;
+  const double* rest_length;
+  const std::uint8_t* alive;
+  const Beam* per_bond_law;  // null: the lanes' k_* hold the range's law
+  BondLoad<3>* load;         // out, per bond
+  double* energy;            // out, per bond
+  double* failure;           // out, per bond; null: not wanted
+};
+
+// Bonds [first, min(first + kLanes, end)): gathers them into the lanes (the k_* and failure lanes are set by
+// the caller unless per_bond_law), evaluates, and writes loads, energy and failure (zero for broken bonds).
+// Returns a bit mask of the lanes whose bond is outside the series: the caller evaluates those with the
+// reference law. kernels/beam_lanes.cpp builds it for baseline x86-64, AVX2+FMA and AVX-512 and the loader
+// picks the best the CPU runs (GCC target_clones).
+unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanes& lanes);
 
 }  // namespace numfrac

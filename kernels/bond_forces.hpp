@@ -23,14 +23,6 @@
 
 namespace numfrac {
 
-// What the gather and the fracture test read of a bond's result.
-template <int D>
-struct BondLoad {
-  Vec<D> force_j{};             // N, on end j; end i receives -force_j
-  AngularVector<D> torque_i{};  // N m
-  AngularVector<D> torque_j{};
-};
-
 template <int D>
 struct BondWork {
   std::vector<BondLoad<D>> load;  // per bond (zero for broken bonds)
@@ -161,7 +153,6 @@ inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawT
   const bool per_bond_failure =
       failure && (!laws.per_bond_section.empty() || !laws.per_bond_strength.empty() || !b.strength_factor.empty());
   const Beam& type_law = laws.types[type].beam;
-  const bool type_breakable = laws.types[type].strength.breakable();
   auto shared_lanes = [&](BeamLanes& lanes) {
     for (int l = 0; l < kLanes; ++l) {
       set_law_lane(lanes, l, type_law);
@@ -169,57 +160,25 @@ inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawT
       else set_failure_lane(lanes, l, StressSection{1.0, 0.0, 0.0, 0.0}, BondStrength{}, 1.0);
     }
   };
+  const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frame.data(),
+                              b.rest_length.data(), b.alive.data(), per_bond_law ? laws.per_bond_law.data() : nullptr,
+                              work.load.data(), work.energy.data(), failure ? work.failure.data() : nullptr};
   auto chunk = [&](std::size_t c, BeamLanes& lanes) {
     const std::size_t first = begin + c * kLanes;
-    for (int l = 0; l < kLanes; ++l) {
-      // Lanes past the range repeat its first bond (results discarded): every lane runs the same code.
-      const std::size_t k = first + l < end ? first + l : first;
-      const Vec3& xi = p.position[b.i[k]];
-      const Vec3& xj = p.position[b.j[k]];
-      const Quat& qi = p.orientation[b.i[k]];
-      const Quat& qj = p.orientation[b.j[k]];
-      const BondFrame<3>& f = b.frame[k];
-      for (int a = 0; a < 3; ++a) {
-        lanes.xi[a][l] = xi[a];
-        lanes.xj[a][l] = xj[a];
-        lanes.arm_i[a][l] = f.arm_i[a];
-        lanes.arm_j[a][l] = f.arm_j[a];
-        lanes.perp_i[a][l] = f.perp_i[a];
-        lanes.perp_j[a][l] = f.perp_j[a];
-      }
-      lanes.qi[0][l] = qi.w, lanes.qi[1][l] = qi.x, lanes.qi[2][l] = qi.y, lanes.qi[3][l] = qi.z;
-      lanes.qj[0][l] = qj.w, lanes.qj[1][l] = qj.x, lanes.qj[2][l] = qj.y, lanes.qj[3][l] = qj.z;
-      lanes.rest_length[l] = b.rest_length[k];
-      if (per_bond_law) set_law_lane(lanes, l, laws.per_bond_law[k]);
-      if (per_bond_failure)
+    if (per_bond_failure)
+      for (int l = 0; l < kLanes; ++l) {
+        const std::size_t k = first + l < end ? first + l : first;
         set_failure_lane(lanes, l, laws.section_of(type, k), laws.strength_of(type, k),
                          b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
-    }
-    evaluate_beam_lanes(lanes);
-    for (int l = 0; l < kLanes && first + l < end; ++l) {
+      }
+    // Broken bonds come back zero; unbreakable ones have zero inverse strengths, so measure 0.
+    unsigned fallback = evaluate_beam_chunk(arrays, first, end, lanes);
+    while (fallback) {
+      const int l = __builtin_ctz(fallback);
+      fallback &= fallback - 1;
       const std::size_t k = first + l;
-      if (!b.alive[k]) {
-        work.load[k] = BondLoad<3>{};
-        work.energy[k] = 0.0;
-        if (failure) work.failure[k] = 0.0;
-        continue;
-      }
-      if (lanes.outside_series[l]) {
-        const Beam& law = per_bond_law ? laws.per_bond_law[k] : type_law;
-        reference_one(p, b, laws, type, [&law](std::size_t) -> const Beam& { return law; }, k, work, failure);
-        continue;
-      }
-      BondLoad<3>& out = work.load[k];
-      for (int a = 0; a < 3; ++a) {
-        out.force_j[a] = lanes.force_j[a][l];
-        out.torque_i[a] = lanes.torque_i[a][l];
-        out.torque_j[a] = lanes.torque_j[a][l];
-      }
-      work.energy[k] = lanes.energy[l];
-      if (failure) {
-        const bool breakable = per_bond_failure ? laws.strength_of(type, k).breakable() : type_breakable;
-        work.failure[k] = breakable ? lanes.failure[l] : 0.0;
-      }
+      const Beam& law = per_bond_law ? laws.per_bond_law[k] : type_law;
+      reference_one(p, b, laws, type, [&law](std::size_t) -> const Beam& { return law; }, k, work, failure);
     }
   };
   if (threaded) {

@@ -35,6 +35,14 @@ struct BondResult {
   double twist = 0.0;                 // rad (3D)
 };
 
+// What the gather and the fracture test read of a bond's result (kernels/bond_forces.hpp stores it per bond).
+template <int D>
+struct BondLoad {
+  Vec<D> force_j{};             // N, on end j; end i receives -force_j
+  AngularVector<D> torque_i{};  // N m
+  AngularVector<D> torque_j{};
+};
+
 // Linearised stiffness of one bond about its rest state, for the time-step bound.
 struct BondStiffness {
   double axial = 0.0;      // N/m
