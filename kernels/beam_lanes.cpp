@@ -169,7 +169,7 @@ unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std
     const Vec3& xj = bonds.position[end_j[l]];
     const Quat& qi = bonds.orientation[end_i[l]];
     const Quat& qj = bonds.orientation[end_j[l]];
-    const BondFrame<3>& f = bonds.frame[bond_of[l]];
+    const BondFrame<3>& f = bonds.frames[bonds.frame_index[bond_of[l]]];
     for (int a = 0; a < 3; ++a) {
       lanes.xi[a][l] = xi[a];
       lanes.xj[a][l] = xj[a];

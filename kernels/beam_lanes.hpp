@@ -48,7 +48,8 @@ struct BeamBondArrays {
   const Quat* orientation;
   const std::int32_t* i;
   const std::int32_t* j;
-  const BondFrame<3>* frame;
+  const BondFrame<3>* frames;         // the distinct frames
+  const std::uint32_t* frame_index;   // per bond
   const double* rest_length;
   const std::uint8_t* alive;
   const Beam* per_bond_law;  // null: the lanes' k_* hold the range's law

@@ -111,7 +111,7 @@ void reference_one(const Particles<D>& p, const Bonds<D>& b, const BondLawTable&
     return;
   }
   const auto i = b.i[k], j = b.j[k];
-  store_result(law_of(k).evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k],
+  store_result(law_of(k).evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k),
                                   b.rest_length[k]),
                k, work);
   if (failure) work.failure[k] = failure_of(p, b, laws, type, k, work.load[k]);
@@ -160,7 +160,7 @@ inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawT
       else set_failure_lane(lanes, l, StressSection{1.0, 0.0, 0.0, 0.0}, BondStrength{}, 1.0);
     }
   };
-  const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frame.data(),
+  const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(), b.frame_index.data(),
                               b.rest_length.data(), b.alive.data(), per_bond_law ? laws.per_bond_law.data() : nullptr,
                               work.load.data(), work.energy.data(), failure ? work.failure.data() : nullptr};
   auto chunk = [&](std::size_t c, BeamLanes& lanes) {

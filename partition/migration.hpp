@@ -131,7 +131,7 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
       std::vector<double>& out = send[static_cast<std::size_t>(d)];
       out.insert(out.end(), {double(domain.global_bond[k]), double(b.gid_i[k]), double(b.gid_j[k]), double(di), double(dj),
                              double(b.type[k]), b.rest_length[k], double(b.alive[k])});
-      put(out, b.frame[k]);
+      put(out, b.frame_of(k));
       if (has_bond_strength_factor) out.push_back(b.strength_factor[k]);
       if (has_bond_law) put(out, part.bond_law[k]);
       if (has_bond_section) put(out, part.bond_section[k]);

@@ -129,13 +129,13 @@ const BenchBody<D>& bench_body(std::int64_t particles, const std::string& law = 
 template <int D>
 constexpr double kFlopsPerBond = D == 3 ? 392.0 : 41.0;
 
-// Bytes evaluate_bonds touches per bond: alive, ends, type, rest length, frame; position and orientation
-// of both ends (counted per bond, an upper bound on DRAM traffic since neighbours share cache lines); the
-// loads and energy written.
+// Bytes evaluate_bonds touches per bond: alive, ends, type, rest length, frame index (a lattice's dozen
+// shared frames stay in cache); position and orientation of both ends (counted per bond, an upper bound on
+// DRAM traffic since neighbours share cache lines); the loads and energy written.
 template <int D>
 constexpr double evaluate_bytes_per_bond() {
   const std::size_t bond_fields = sizeof(std::uint8_t) + 2 * sizeof(std::int32_t) + sizeof(std::uint16_t) +
-                                  sizeof(double) + sizeof(BondFrame<D>);
+                                  sizeof(double) + sizeof(std::uint32_t);
   const std::size_t particle_fields = 2 * (sizeof(Vec<D>) + sizeof(Orientation<D>));
   return static_cast<double>(bond_fields + particle_fields + sizeof(BondLoad<D>) + sizeof(double));
 }

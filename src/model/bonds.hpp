@@ -2,7 +2,10 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
+#include <cstring>
+#include <unordered_map>
 #include <numeric>
 #include <vector>
 
@@ -33,11 +36,15 @@ struct Bonds {
   std::vector<std::int64_t> gid_i, gid_j;   // global ids of both ends
   std::vector<std::uint16_t> type;          // index into the bond-type table of law parameters
   std::vector<double> rest_length;          // m
-  std::vector<BondFrame<D>> frame;
+  // Each bond's frame is an index into a table of distinct frames: a lattice's bonds share a dozen (12
+  // doubles each in 3D), so the table replaces 96 bytes per bond by 4 (docs/performance.md, memory).
+  std::vector<std::uint32_t> frame_index;
+  std::vector<BondFrame<D>> frames;
   std::vector<std::uint8_t> alive;
   std::vector<double> strength_factor;  // per-bond disorder of both strengths; empty = 1 for every bond
 
   std::size_t size() const { return i.size(); }
+  const BondFrame<D>& frame_of(std::size_t k) const { return frames[frame_index[k]]; }
 
   void add(std::int32_t a, std::int32_t b, std::int64_t ga, std::int64_t gb, std::uint16_t bond_type,
            double length, const BondFrame<D>& f) {
@@ -47,13 +54,46 @@ struct Bonds {
     gid_j.push_back(gb);
     type.push_back(bond_type);
     rest_length.push_back(length);
-    frame.push_back(f);
+    frame_index.push_back(shared_frame(f));
     alive.push_back(1);
   }
 
+  // Bytes per bond, the frame table apart.
   static constexpr std::size_t bytes_per_bond() {
     return 2 * sizeof(std::int32_t) + 2 * sizeof(std::int64_t) + sizeof(std::uint16_t) + sizeof(double) +
-           sizeof(BondFrame<D>) + sizeof(std::uint8_t);
+           sizeof(std::uint32_t) + sizeof(std::uint8_t);
+  }
+
+ private:
+  // Frames are shared when their bits are equal. Bodies whose frames are all different (random packings) stop
+  // looking after kMaxShared and store one frame per bond, so the lookup never costs more than it saves.
+  static constexpr std::size_t kMaxShared = 4096;
+  struct FrameHash {
+    std::size_t operator()(const BondFrame<D>& f) const {
+      std::array<std::uint64_t, sizeof(BondFrame<D>) / 8> bits;
+      std::memcpy(bits.data(), &f, sizeof f);
+      std::uint64_t h = 0x9e3779b97f4a7c15ull;
+      for (const std::uint64_t w : bits) h = (h ^ w) * 0x100000001b3ull;
+      return static_cast<std::size_t>(h ^ (h >> 29));
+    }
+  };
+  struct FrameEqual {
+    bool operator()(const BondFrame<D>& x, const BondFrame<D>& y) const { return std::memcmp(&x, &y, sizeof x) == 0; }
+  };
+  std::unordered_map<BondFrame<D>, std::uint32_t, FrameHash, FrameEqual> frame_lookup_;
+  bool share_frames_ = true;
+
+  std::uint32_t shared_frame(const BondFrame<D>& f) {
+    if (share_frames_) {
+      const auto [it, inserted] = frame_lookup_.try_emplace(f, static_cast<std::uint32_t>(frames.size()));
+      if (!inserted) return it->second;
+      if (frames.size() >= kMaxShared) {
+        share_frames_ = false;
+        frame_lookup_ = {};
+      }
+    }
+    frames.push_back(f);
+    return static_cast<std::uint32_t>(frames.size() - 1);
   }
 };
 

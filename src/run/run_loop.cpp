@@ -30,8 +30,8 @@ using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 struct MemoryReport {
-  double particle_bytes = 0, bond_bytes = 0, adjacency_bytes = 0, work_bytes = 0, other_bytes = 0;
-  double total() const { return particle_bytes + bond_bytes + adjacency_bytes + work_bytes + other_bytes; }
+  double particle_bytes = 0, bond_bytes = 0, adjacency_bytes = 0, work_bytes = 0, contact_bytes = 0, other_bytes = 0;
+  double total() const { return particle_bytes + bond_bytes + adjacency_bytes + work_bytes + contact_bytes + other_bytes; }
 };
 
 template <int D>
@@ -41,13 +41,14 @@ MemoryReport memory_of(const Simulation<D>& sim) {
   MemoryReport r;
   r.particle_bytes = n * Particles<D>::bytes_per_particle();
   const Body<D>& body = sim.body();
-  r.bond_bytes = m * Bonds<D>::bytes_per_bond() +
+  r.bond_bytes = m * Bonds<D>::bytes_per_bond() + static_cast<double>(body.bonds.frames.size() * sizeof(BondFrame<D>)) +
                  static_cast<double>(body.bond_law.size() * sizeof(Beam) + body.bond_section.size() * sizeof(StressSection) +
                                      body.bond_strength.size() * sizeof(BondStrength) +
                                      body.bonds.strength_factor.size() * sizeof(double));
   r.adjacency_bytes = (n + 1) * sizeof(std::size_t) + 2.0 * m * (sizeof(std::int32_t) + sizeof(std::uint8_t));
   // Per bond: its loads and energy, and its failure measure when fracture is on (kernels/bond_forces.hpp).
   r.work_bytes = m * (sizeof(BondLoad<D>) + sizeof(double) + (sim.fracture_enabled() ? sizeof(double) : 0));
+  r.contact_bytes = sim.contact_bytes();  // the list as built at set-up (it grows as cracks open)
   r.other_bytes = n * sizeof(std::uint8_t);  // motion rule
   return r;
 }
@@ -434,7 +435,8 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   const MemoryReport mem = memory_of(sim);
   out << "memory       " << mem.total() / 1048576.0 << " MiB = " << mem.total() / double(n) << " bytes/particle: particles "
       << mem.particle_bytes / double(n) << ", bonds " << mem.bond_bytes / double(n) << ", adjacency "
-      << mem.adjacency_bytes / double(n) << ", bond results " << mem.work_bytes / double(n) << ", other "
+      << mem.adjacency_bytes / double(n) << ", bond results " << mem.work_bytes / double(n) << ", contacts "
+      << mem.contact_bytes / double(n) << ", other "
       << mem.other_bytes / double(n) << "\n";
   if (sim.contacts_enabled()) {
     const ContactLaw& law = sim.contact_law();

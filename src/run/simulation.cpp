@@ -205,6 +205,16 @@ void Simulation<D>::compute_contact_forces() {
 }
 
 template <int D>
+double Simulation<D>::contact_bytes() const {
+  const ContactList<D>& l = contact_list_;
+  auto bytes = [](const auto& v) { return static_cast<double>(v.size() * sizeof(v[0])); };
+  return bytes(l.i) + bytes(l.j) + bytes(l.bond) + bytes(l.history) + bytes(l.touching) + bytes(l.gid_i) +
+         bytes(l.gid_j) + bytes(l.offset) + bytes(l.pair) + bytes(l.is_end_j) + bytes(l.position_at_build) +
+         bytes(l.free) + bytes(l.free_offset) + bytes(l.free_pair) + bytes(l.free_is_end_j) +
+         bytes(contact_work_.result) + bytes(contact_work_.force) + bytes(contact_work_.torque);
+}
+
+template <int D>
 std::size_t Simulation<D>::live_bonds() const {
   std::int64_t live = 0;
   for (std::size_t k = 0; k < body_.bonds.size(); ++k) live += body_.bonds.alive[k] && counts_here(k);
@@ -429,7 +439,7 @@ void Simulation<D>::break_bond(std::size_t k) {
     pending_breaks_.push_back({k, work_.load[k], work_.energy[k]});
   } else if (counts_here(k)) {
     broken_energy_ += body_.with_law_of(k, [&](const auto& law) {
-      return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame[k], b.rest_length[k])
+      return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k), b.rest_length[k])
           .energy;
     });
   }

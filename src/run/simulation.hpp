@@ -160,6 +160,8 @@ class Simulation {
   std::size_t contacts_touching() const { return contact_sums_.touching; }
   std::int64_t contact_list_builds() const { return contact_list_.builds; }
   std::size_t contact_candidates() const { return contact_list_.size(); }
+  // Bytes the contact list and the contact work hold now (the memory report).
+  double contact_bytes() const;
   // Total contact force on each wall (scene order) at the last step, N.
   const std::vector<Vec<D>>& wall_forces() const { return wall_force_; }
   // Wall w's plane point at time t (it moves at its constant velocity).

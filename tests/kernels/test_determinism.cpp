@@ -78,7 +78,7 @@ TEST(BondKernel, MatchesPlainReferenceLoop) {
   for (std::size_t k = 0; k < b.size(); ++k) {
     const auto r = run.sim.body().bond_types[b.type[k]].beam.evaluate(p.position[b.i[k]], p.position[b.j[k]],
                                                                   p.orientation[b.i[k]], p.orientation[b.j[k]],
-                                                                  b.frame[k], b.rest_length[k]);
+                                                                  b.frame_of(k), b.rest_length[k]);
     f[b.i[k]] -= r.force_j;
     f[b.j[k]] += r.force_j;
     t[b.i[k]] += r.torque_i;
