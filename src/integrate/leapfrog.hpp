@@ -73,7 +73,11 @@ inline void advance_orientation(Quat& q, const Vec3& omega, double dt) {
     turn = quat_from_rotation_vector(phi);
   }
   const Quat r = turn * q;
-  const double inv = 1.0 / std::sqrt(r.w * r.w + r.x * r.x + r.y * r.y + r.z * r.z);
+  // The product of two unit quaternions has |r|^2 = 1 + O(1e-16): one Newton step for 1/sqrt from 1,
+  // 1.5 - 0.5 |r|^2, is exact to round-off (its error is O((|r|^2 - 1)^2)) and needs no sqrt or division.
+  // Far from unit length (never in a run) the exact normalisation is taken.
+  const double n2 = r.w * r.w + r.x * r.x + r.y * r.y + r.z * r.z;
+  const double inv = std::fabs(n2 - 1.0) < 1e-6 ? 1.5 - 0.5 * n2 : 1.0 / std::sqrt(n2);
   q = {inv * r.w, inv * r.x, inv * r.y, inv * r.z};
 }
 }  // namespace detail
@@ -105,6 +109,14 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   const std::uint16_t* const material = p.material.data();
   const std::uint32_t* const group_bits = p.group_bits.data();
   const V gravity = in.gravity;
+  // Per material: the damped kick's factors 1/(1 + g dt/2) and (1 - g dt/2)/(1 + g dt/2), once, not per particle.
+  const std::size_t n_materials = in.damping_of_material->size();
+  std::vector<double> kick_scale(n_materials), kick_keep(n_materials);
+  for (std::size_t m = 0; m < n_materials; ++m) {
+    const double h = 0.5 * damping_of[m] * dt;
+    kick_scale[m] = 1.0 / (1.0 + h);
+    kick_keep[m] = (1.0 - h) * kick_scale[m];
+  }
 
   struct Block {
     double damp = 0, ext = 0, damp_corr = 0, ext_corr = 0, cont = 0, cont_corr = 0, kin_t = 0, kin_r = 0;
@@ -135,10 +147,9 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
       Ang w_new{};
       if (rule[a] == kFreeParticle) {
         const double g = damping_of[material[a]];
-        const double h = 0.5 * g * dt;
-        const double scale = 1.0 / (1.0 + h);
-        v_new = scale * ((1.0 - h) * v_old + (dt / m) * total);
-        w_new = scale * ((1.0 - h) * w_old + (dt / inertia) * (torque[a] + contact_t));
+        const double scale = kick_scale[material[a]], keep = kick_keep[material[a]];
+        v_new = keep * v_old + (scale * dt / m) * total;
+        w_new = keep * w_old + (scale * dt / inertia) * (torque[a] + contact_t);
         const V v_bar = 0.5 * (v_old + v_new);
         const Ang w_bar = 0.5 * (w_old + w_new);
         acc.damp += g * (m * dot(v_bar, v_bar) + inertia * detail::ang_norm2(w_bar));
