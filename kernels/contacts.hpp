@@ -42,7 +42,7 @@ struct ContactList {
   // body holds. With their own particle -> pairs CSR, a sub-list of the one above in the same order.
   std::vector<std::uint32_t> free;
   std::vector<std::size_t> free_offset;
-  std::vector<std::uint32_t> free_pair;
+  std::vector<std::uint32_t> free_pair;  // index into `free` (and ContactWork::result)
   std::vector<std::uint8_t> free_is_end_j;
   std::int64_t free_build = -1;          // the build `free` was taken at (-1: none)
   std::int64_t free_bond_version = -1;   // the bond_alive version it was taken at
@@ -246,7 +246,7 @@ bool contact_list_stale(const Particles<D>& p, const ContactList<D>& list, std::
 
 template <int D>
 struct ContactWork {
-  std::vector<ContactResult<D>> result;  // per pair
+  std::vector<ContactResult<D>> result;  // per pair that can touch (ContactList::free)
   std::vector<Vec<D>> force;             // per particle, N (the gather)
   std::vector<AngularVector<D>> torque;  // per particle, N m
   std::int64_t list_build = -1;          // the list build `result` is indexed by
@@ -264,30 +264,32 @@ struct ContactSums {
   double elastic = 0.0;  // J
 };
 
-// Takes the pairs that can touch (list.free and its CSR) anew; bonded pairs that touched are parted.
+// Takes the pairs that can touch (list.free and its CSR) anew; bonded pairs that touched are parted. The
+// results are per free pair (and zero until the next evaluation writes them): a bonded pair needs none.
 template <int D>
 void refresh_free_pairs(const std::vector<std::uint8_t>& bond_alive, ContactList<D>& list, ContactWork<D>& work) {
   const std::size_t pairs = list.size();
-  std::vector<std::uint8_t> is_free(pairs);
+  constexpr std::uint32_t kNotFree = 0xFFFFFFFFu;
+  std::vector<std::uint32_t> free_index(pairs, kNotFree);
   list.free.clear();
   for (std::size_t s = 0; s < pairs; ++s) {
-    is_free[s] = !(list.bond[s] >= 0 && bond_alive[static_cast<std::size_t>(list.bond[s])]);
-    if (is_free[s]) {
+    if (!(list.bond[s] >= 0 && bond_alive[static_cast<std::size_t>(list.bond[s])])) {
+      free_index[s] = static_cast<std::uint32_t>(list.free.size());
       list.free.push_back(static_cast<std::uint32_t>(s));
     } else if (list.touching[s]) {
-      work.result[s] = ContactResult<D>{};
       list.history[s] = ContactState<D>{};
       list.touching[s] = 0;
     }
   }
+  work.result.assign(list.free.size(), ContactResult<D>{});
   const std::size_t n = list.offset.empty() ? 0 : list.offset.size() - 1;
   list.free_offset.assign(n + 1, 0);
   list.free_pair.clear();
   list.free_is_end_j.clear();
   for (std::size_t a = 0; a < n; ++a) {
     for (std::size_t e = list.offset[a]; e < list.offset[a + 1]; ++e)
-      if (is_free[list.pair[e]]) {
-        list.free_pair.push_back(list.pair[e]);
+      if (free_index[list.pair[e]] != kNotFree) {
+        list.free_pair.push_back(free_index[list.pair[e]]);
         list.free_is_end_j.push_back(list.is_end_j[e]);
       }
     list.free_offset[a + 1] = list.free_pair.size();
@@ -304,7 +306,6 @@ ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint
   // A pair that is not touching keeps a zero result and history, so only pairs that touch now or did at the
   // last evaluation are written.
   if (work.list_build != list.builds) {
-    work.result.assign(list.size(), ContactResult<D>{});
     work.list_build = list.builds;
     list.free_build = -1;
   }
@@ -317,7 +318,7 @@ ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint
     const std::size_t s = list.free[q];
     auto part = [&] {
       if (list.touching[s]) {
-        work.result[s] = ContactResult<D>{};
+        work.result[q] = ContactResult<D>{};
         list.history[s] = ContactState<D>{};
         list.touching[s] = 0;
       }
@@ -333,12 +334,12 @@ ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint
     const double m_eff = p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]);
     const double r_eff = p.radius[a] * p.radius[b] / (p.radius[a] + p.radius[b]);
     const AngularVector<D> w_rel = p.angular_velocity[b] - p.angular_velocity[a];
-    work.result[s] = evaluate_contact<D>(law, law.stiffness, law.friction, n, overlap, v_rel, w_rel, r_a, r_b, m_eff,
+    work.result[q] = evaluate_contact<D>(law, law.stiffness, law.friction, n, overlap, v_rel, w_rel, r_a, r_b, m_eff,
                                          r_eff, dt, list.history[s]);
     list.touching[s] = 1;
     if (a < n_owned) {
       acc[0] += 1.0;
-      acc[1] += work.result[s].elastic;
+      acc[1] += work.result[q].elastic;
     }
   });
   return {static_cast<std::size_t>(sums[0]), sums[1]};

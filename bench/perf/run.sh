@@ -31,13 +31,24 @@ grep -qw avx512f /proc/cpuinfo && echo "bond kernel clone: x86-64-v4 (AVX-512)" 
   { grep -qw avx2 /proc/cpuinfo && echo "bond kernel clone: x86-64-v3 (AVX2+FMA)" || echo "bond kernel clone: baseline x86-64"; }
 
 echo "== microbenchmarks (1 thread unless named)"
-OMP_NUM_THREADS=1 "$micro" --benchmark_min_time=0.3 --benchmark_format=json --benchmark_out="$out/micro.json" \
+# Three repetitions each, the fastest kept: on a shared machine the others measure the neighbours.
+OMP_NUM_THREADS=1 "$micro" --benchmark_min_time=0.3 --benchmark_repetitions=3 --benchmark_format=json \
+  --benchmark_out="$out/micro.json" \
   --benchmark_out_format=json \
   --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000' \
   >/dev/null
 python3 - "$out/micro.json" <<'PY'
 import json, sys
-runs = json.load(open(sys.argv[1]))["benchmarks"]
+runs = [r for r in json.load(open(sys.argv[1]))["benchmarks"] if r.get("run_type") == "iteration"]
+best = {}
+for r in runs:
+    key = r["run_name"]
+    time_of = lambda x: x.get("ns_per_bond", x.get("ns_per_particle", x.get("ns_per_particle_step", -x.get("GB_per_s", x.get("GFLOP_per_s", 0)))))
+    if key not in best or time_of(r) < time_of(best[key]):
+        best[key] = r
+runs = list(best.values())
+for r in runs:
+    r["name"] = r["run_name"]
 by = {r["name"]: r for r in runs}
 triad = by["BM_StreamTriad/threads:1/real_time"]["GB_per_s"]
 fma = by["BM_FmaPeak/threads:1/real_time"]["GFLOP_per_s"]
