@@ -203,6 +203,8 @@ template <int D>
 void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws,
                     const std::vector<BondTypeRange>& ranges, BondWork<D>& work, const BondPassOptions& options = {}) {
   if (options.threaded) work.resize(b.size(), options.failure);
+  if (work.load.size() < b.size() || (options.failure && work.failure.size() < b.size()))
+    throw std::logic_error("evaluate_bonds: a task's block needs its work sized (BondWork::resize) beforehand");
   for (const BondTypeRange& r : ranges) {
     if constexpr (D == 3) {
       if (options.kernel == BondKernel::lanes && laws.types[r.type].is_beam()) {

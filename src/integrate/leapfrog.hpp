@@ -74,10 +74,10 @@ inline void advance_orientation(Quat& q, const Vec3& omega, double dt) {
   }
   const Quat r = turn * q;
   // The product of two unit quaternions has |r|^2 = 1 + O(1e-16): one Newton step for 1/sqrt from 1,
-  // 1.5 - 0.5 |r|^2, is exact to round-off (its error is O((|r|^2 - 1)^2)) and needs no sqrt or division.
-  // Far from unit length (never in a run) the exact normalisation is taken.
+  // 1.5 - 0.5 |r|^2, has the relative error 3/8 (|r|^2 - 1)^2, below 4e-17 under the 1e-8 guard (round-off),
+  // and needs no sqrt or division. Further from unit length (never in a run) the exact normalisation is taken.
   const double n2 = r.w * r.w + r.x * r.x + r.y * r.y + r.z * r.z;
-  const double inv = std::fabs(n2 - 1.0) < 1e-6 ? 1.5 - 0.5 * n2 : 1.0 / std::sqrt(n2);
+  const double inv = std::fabs(n2 - 1.0) < 1e-8 ? 1.5 - 0.5 * n2 : 1.0 / std::sqrt(n2);
   q = {inv * r.w, inv * r.x, inv * r.y, inv * r.z};
 }
 }  // namespace detail

@@ -600,8 +600,10 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
       << Domain<D>::kStateValues << " doubles per ghost)\n";
   // Set-up memory (docs/parallel.md): lattices build only a rank's cells and the layer around them;
   // packings build the whole body on every rank.
-  const double per_particle = Particles<D>::bytes_per_particle() +
-                              double(body.bonds.size()) / double(std::max<std::size_t>(n, 1)) * Bonds<D>::bytes_per_bond();
+  const double per_particle =
+      Particles<D>::bytes_per_particle() +
+      (double(body.bonds.size()) * Bonds<D>::bytes_per_bond() + double(body.bonds.frames.size() * sizeof(BondFrame<D>))) /
+          double(std::max<std::size_t>(n, 1));
   if (occupied > 0 && part.coarsened)
     out << "memory       set-up per rank: the census, " << double(census.count.size()) * 8.0 / 1048576.0
         << " MiB, and its cells with the layer around them, at most " << *std::max_element(built.begin(), built.end())

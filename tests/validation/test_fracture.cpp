@@ -125,7 +125,9 @@ TEST(Fracture, BreaksOnTheEllipseAtEveryLoadAngle) {
     std::printf("load angle %4.1f deg: broke at step %lld, sigma/sigma0 %.4f, tau/tau0 %.4f, measure %.6f, %s\n",
                 phi * 180.0 / M_PI, static_cast<long long>(events[0].step), events[0].normal_stress / sigma0,
                 events[0].shear_stress / tau0, measure, events[0].tensile ? "tension" : "shear");
-    EXPECT_GE(measure, 1.0);
+    // The break was decided on the bond pass's measure (the lanes kernel) and the event's stresses come from
+    // the reference formula: the same arithmetic up to round-off.
+    EXPECT_GE(measure, 1.0 - 1e-12);
     EXPECT_LT(measure, 1.0 + 2e-3);  // the loads grow by < 1e-3 of themselves per step here
     EXPECT_EQ(events[0].tensile, events[0].normal_stress / sigma0 >= events[0].shear_stress / tau0);
   }
