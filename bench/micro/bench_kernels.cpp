@@ -400,28 +400,36 @@ constexpr int kDoublesPerVector = 2;
 constexpr int kFmaLanes = 14 * kDoublesPerVector;
 constexpr int kFmaRepeats = 1 << 16;
 
-void BM_FmaPeak(benchmark::State& state) {
+// Times `chains(acc)` (repeats x lanes multiply-adds on a per-thread accumulator array, initialised here)
+// on every thread; reports GFLOP/s, 2 operations per multiply-add.
+template <int Lanes, class Chains>
+void time_fma_chains(benchmark::State& state, Chains&& chains) {
   const int threads = static_cast<int>(state.range(0));
   omp_set_num_threads(threads);
   const auto start = Clock::now();
   for (auto _ : state) {
 #pragma omp parallel num_threads(threads)
     {
-      double acc[kFmaLanes];
-      for (int k = 0; k < kFmaLanes; ++k) acc[k] = 1.0 + 1e-3 * k;
-      // Converges to 1 without denormals or overflow; kept opaque so the loop cannot be folded.
-      double scale = 0.999999, shift = 1e-6;
-      benchmark::DoNotOptimize(scale);
-      benchmark::DoNotOptimize(shift);
-      for (int r = 0; r < kFmaRepeats; ++r)
-        for (int k = 0; k < kFmaLanes; ++k) acc[k] = acc[k] * scale + shift;
-      for (int k = 0; k < kFmaLanes; ++k) benchmark::DoNotOptimize(acc[k]);
+      alignas(64) double acc[Lanes];
+      for (int k = 0; k < Lanes; ++k) acc[k] = 1.0 + 1e-3 * k;
+      chains(acc);
+      for (int k = 0; k < Lanes; ++k) benchmark::DoNotOptimize(acc[k]);
     }
   }
   const double seconds = seconds_since(start);
-  const double flops =
-      2.0 * kFmaLanes * static_cast<double>(kFmaRepeats) * threads * static_cast<double>(state.iterations());
+  const double flops = 2.0 * Lanes * static_cast<double>(kFmaRepeats) * threads * static_cast<double>(state.iterations());
   state.counters["GFLOP_per_s"] = 1e-9 * flops / seconds;
+}
+
+void BM_FmaPeak(benchmark::State& state) {
+  time_fma_chains<kFmaLanes>(state, [](double* acc) {
+    // Converges to 1 without denormals or overflow; kept opaque so the loop cannot be folded.
+    double scale = 0.999999, shift = 1e-6;
+    benchmark::DoNotOptimize(scale);
+    benchmark::DoNotOptimize(shift);
+    for (int r = 0; r < kFmaRepeats; ++r)
+      for (int k = 0; k < kFmaLanes; ++k) acc[k] = acc[k] * scale + shift;
+  });
 }
 BENCHMARK(BM_FmaPeak)->Apply(threads_only);
 
@@ -439,22 +447,7 @@ __attribute__((noinline)) void fma_chains(double* acc, double scale, double shif
 }
 
 void BM_FmaPeakVector(benchmark::State& state) {
-  const int threads = static_cast<int>(state.range(0));
-  omp_set_num_threads(threads);
-  const auto start = Clock::now();
-  for (auto _ : state) {
-#pragma omp parallel num_threads(threads)
-    {
-      alignas(64) double acc[kWideLanes];
-      for (int k = 0; k < kWideLanes; ++k) acc[k] = 1.0 + 1e-3 * k;
-      fma_chains(acc, 0.999999, 1e-6, kFmaRepeats);
-      for (int k = 0; k < kWideLanes; ++k) benchmark::DoNotOptimize(acc[k]);
-    }
-  }
-  const double seconds = seconds_since(start);
-  const double flops =
-      2.0 * kWideLanes * static_cast<double>(kFmaRepeats) * threads * static_cast<double>(state.iterations());
-  state.counters["GFLOP_per_s"] = 1e-9 * flops / seconds;
+  time_fma_chains<kWideLanes>(state, [](double* acc) { fma_chains(acc, 0.999999, 1e-6, kFmaRepeats); });
 }
 BENCHMARK(BM_FmaPeakVector)->Apply(threads_only);
 
