@@ -1,10 +1,13 @@
 // Contact detection and contact forces.
 // Detection: particles are binned into cubic cells of side >= the largest contact reach (counting sort, O(N));
 // each particle's candidates are the particles of higher global id in its own and neighbouring cells closer
-// than r_i + r_j + skin (a Verlet list, CSR by i); on a rank, pairs of two ghosts are left out. Bonded pairs stay in the list, marked with their bond, and count
-// as contacts once that bond breaks. The list is rebuilt only when some particle has moved more than half the
-// skin since the last build, so between rebuilds no pair can come into contact unseen.
-// Forces: each candidate pair is evaluated once into a per-pair result; each particle sums its pairs in list
+// than r_i + r_j + skin; on a rank, pairs of two ghosts are left out. The list (a Verlet list) keeps only the
+// candidates that can touch: pairs without a bond, or whose bond is broken. A pair joined by a live bond is
+// left out (an intact solid's candidates are nearly all bonded neighbours, so the list holds what its cracks
+// hold, not what the body holds); when that bond breaks its pair is added to the list at the next evaluation.
+// The list is rebuilt only when some particle has moved more than half the skin since the last build, so
+// between rebuilds no pair can come into contact unseen. Bonds never heal, so a listed pair stays unbonded.
+// Forces: each listed pair is evaluated once into a per-pair result; each particle sums its pairs in a fixed
 // order (a CSR of particle -> pairs, by partner global id), so results are bit-identical for any thread
 // count and any partition across ranks, as for bonds.
 #pragma once
@@ -23,29 +26,80 @@
 
 namespace numfrac {
 
+// Particles binned into a grid of cells at least `cell` wide (counting sort): cell c holds
+// sorted[cell_start[c] .. cell_start[c+1]). Cells are merged when sparse, so memory stays O(N).
+template <int D>
+struct CellGrid {
+  std::array<std::int64_t, 3> dims{1, 1, 1};
+  std::array<double, 3> size{1, 1, 1};  // m, per axis
+  std::array<double, 3> lo{0, 0, 0};    // m
+  std::vector<std::size_t> cell_start;
+  std::vector<std::uint32_t> sorted;
+
+  std::int64_t coordinate(const Vec<D>& x, int c) const {
+    return std::clamp<std::int64_t>(static_cast<std::int64_t>((x[c] - lo[c]) / size[c]), 0, dims[c] - 1);
+  }
+  std::size_t index(const std::array<std::int64_t, 3>& q) const {
+    return static_cast<std::size_t>((q[2] * dims[1] + q[1]) * dims[0] + q[0]);
+  }
+  std::size_t cells() const { return static_cast<std::size_t>(dims[0] * dims[1] * dims[2]); }
+};
+
+template <int D>
+void bin_particles(const Particles<D>& p, double cell, CellGrid<D>& grid) {
+  const std::size_t n = p.size();
+  Vec<D> lo, hi;
+  for (int c = 0; c < D; ++c) lo[c] = hi[c] = n ? p.position[0][c] : 0.0;
+  for (std::size_t a = 0; a < n; ++a)
+    for (int c = 0; c < D; ++c) {
+      lo[c] = std::min(lo[c], p.position[a][c]);
+      hi[c] = std::max(hi[c], p.position[a][c]);
+    }
+  grid.dims = {1, 1, 1};
+  grid.size = {1, 1, 1};
+  grid.lo = {0, 0, 0};
+  // Capped at 2^20 cells per axis (a body that has flown apart gets coarser cells, still correct).
+  for (int c = 0; c < D; ++c)
+    grid.dims[c] = std::clamp<std::int64_t>(static_cast<std::int64_t>((hi[c] - lo[c]) / cell) + 1, 1, 1 << 20);
+  while (grid.dims[0] * grid.dims[1] * grid.dims[2] > static_cast<std::int64_t>(4 * n + 64))
+    for (int c = 0; c < D; ++c) grid.dims[c] = std::max<std::int64_t>(1, (grid.dims[c] + 1) / 2);
+  for (int c = 0; c < D; ++c) {
+    grid.lo[c] = lo[c];
+    grid.size[c] = std::max(cell, (hi[c] - lo[c]) / double(grid.dims[c]) * (1.0 + 1e-12));
+  }
+  const std::size_t cells = grid.cells();
+  grid.cell_start.assign(cells + 1, 0);
+  std::vector<std::uint32_t> cell_of(n);
+  for (std::size_t a = 0; a < n; ++a) {
+    std::array<std::int64_t, 3> q{0, 0, 0};
+    for (int c = 0; c < D; ++c) q[c] = grid.coordinate(p.position[a], c);
+    cell_of[a] = static_cast<std::uint32_t>(grid.index(q));
+    ++grid.cell_start[cell_of[a] + 1];
+  }
+  for (std::size_t c = 0; c < cells; ++c) grid.cell_start[c + 1] += grid.cell_start[c];
+  grid.sorted.resize(n);
+  std::vector<std::size_t> fill(grid.cell_start.begin(), grid.cell_start.end() - 1);
+  for (std::size_t a = 0; a < n; ++a) grid.sorted[fill[cell_of[a]]++] = static_cast<std::uint32_t>(a);
+}
+
 template <int D>
 struct ContactList {
-  std::vector<std::uint32_t> i, j;     // local indices, gid(i) < gid(j); by i, then by gid(j)
-  std::vector<std::int64_t> bond;      // bond index while bonded, -1 for none
+  // The pairs that can touch, by i then gid(j) as built, then the pairs of bonds broken since the build.
+  std::vector<std::uint32_t> i, j;       // local indices, gid(i) < gid(j)
+  std::vector<std::int64_t> bond;        // the (broken) bond between the ends, -1 for none
   std::vector<ContactState<D>> history;  // the contact's springs
-  std::vector<std::uint8_t> touching;  // in contact at the last evaluation
+  std::vector<std::uint8_t> touching;    // in contact at the last evaluation
   std::vector<std::int64_t> gid_i, gid_j;  // global ids of the ends (carrying springs over a rebuild)
   // particle -> pairs CSR (both ends), for the deterministic gather
   std::vector<std::size_t> offset;
   std::vector<std::uint32_t> pair;
   std::vector<std::uint8_t> is_end_j;
+  std::vector<std::uint8_t> bond_seen_broken;  // per bond: broken when the list last took breaks in
   std::vector<Vec<D>> position_at_build;
   double skin = 0.0;  // m
   std::int64_t builds = 0;
-  // The pairs that can touch: unbonded, or bonded by a broken bond. An intact solid's candidates are nearly
-  // all bonded neighbours, and visiting only these makes contacts cost what its cracks hold, not what the
-  // body holds. With their own particle -> pairs CSR, a sub-list of the one above in the same order.
-  std::vector<std::uint32_t> free;
-  std::vector<std::size_t> free_offset;
-  std::vector<std::uint32_t> free_pair;  // index into `free` (and ContactWork::result)
-  std::vector<std::uint8_t> free_is_end_j;
-  std::int64_t free_build = -1;          // the build `free` was taken at (-1: none)
-  std::int64_t free_bond_version = -1;   // the bond_alive version it was taken at
+  std::int64_t bond_version = -1;     // the bond_alive version the list has taken in (-1: not yet)
+  std::size_t bonded_candidates = 0;  // pairs within reach at the build left out for their live bond
   std::size_t size() const { return i.size(); }
 };
 
@@ -59,81 +113,99 @@ std::int64_t find_bond(const BondAdjacency& adj, const Bonds<D>& bonds, std::siz
   return -1;
 }
 
+// The particle -> pairs CSR of `list` over n particles, each particle's pairs by partner global id.
+template <int D>
+void index_pairs_by_particle(const std::vector<std::int64_t>& gid, std::size_t n, ContactList<D>& list) {
+  const std::size_t pairs = list.size();
+  list.offset.assign(n + 1, 0);
+  for (std::size_t s = 0; s < pairs; ++s) {
+    ++list.offset[list.i[s] + 1];
+    ++list.offset[list.j[s] + 1];
+  }
+  for (std::size_t a = 0; a < n; ++a) list.offset[a + 1] += list.offset[a];
+  list.pair.resize(2 * pairs);
+  list.is_end_j.resize(2 * pairs);
+  {
+    std::vector<std::size_t> fill(list.offset.begin(), list.offset.end() - 1);
+    for (std::size_t s = 0; s < pairs; ++s) {
+      list.pair[fill[list.i[s]]] = static_cast<std::uint32_t>(s);
+      list.is_end_j[fill[list.i[s]]++] = 0;
+      list.pair[fill[list.j[s]]] = static_cast<std::uint32_t>(s);
+      list.is_end_j[fill[list.j[s]]++] = 1;
+    }
+  }
+#pragma omp parallel for schedule(dynamic, 256)
+  for (std::size_t a = 0; a < n; ++a) {
+    const std::size_t begin = list.offset[a], end = list.offset[a + 1];
+    auto partner = [&](std::size_t e) { return gid[list.is_end_j[e] ? list.i[list.pair[e]] : list.j[list.pair[e]]]; };
+    bool sorted_already = true;
+    for (std::size_t e = begin + 1; e < end && sorted_already; ++e) sorted_already = partner(e - 1) < partner(e);
+    if (sorted_already) continue;
+    std::vector<std::pair<std::int64_t, std::size_t>> order;
+    for (std::size_t e = begin; e < end; ++e) order.emplace_back(partner(e), e);
+    std::sort(order.begin(), order.end());
+    std::vector<std::uint32_t> pair_sorted;
+    std::vector<std::uint8_t> end_sorted;
+    for (const auto& o : order) {
+      pair_sorted.push_back(list.pair[o.second]);
+      end_sorted.push_back(list.is_end_j[o.second]);
+    }
+    std::copy(pair_sorted.begin(), pair_sorted.end(), list.pair.begin() + static_cast<std::ptrdiff_t>(begin));
+    std::copy(end_sorted.begin(), end_sorted.end(), list.is_end_j.begin() + static_cast<std::ptrdiff_t>(begin));
+  }
+}
+
 // n_owned: pairs need at least one end below it (the rank's own particles; all of them on one rank).
+// Pairs joined by a live bond (bonds.alive) are left out.
 template <int D>
 void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const Bonds<D>& bonds, double skin,
                         ContactList<D>& list, std::size_t n_owned) {
   const std::size_t n = p.size();
   const std::vector<std::int64_t>& gid = p.global_id;
   double max_radius = 0.0;
-  Vec<D> lo, hi;
-  for (int c = 0; c < D; ++c) lo[c] = hi[c] = n ? p.position[0][c] : 0.0;
-  for (std::size_t a = 0; a < n; ++a) {
-    max_radius = std::max(max_radius, p.radius[a]);
-    for (int c = 0; c < D; ++c) {
-      lo[c] = std::min(lo[c], p.position[a][c]);
-      hi[c] = std::max(hi[c], p.position[a][c]);
-    }
-  }
-  const double cell = 2.0 * max_radius + skin;
-  std::array<std::int64_t, 3> dims{1, 1, 1};
-  // Capped at 2^20 cells per axis (a body that has flown apart gets coarser cells, still correct).
-  for (int c = 0; c < D; ++c)
-    dims[c] = std::clamp<std::int64_t>(static_cast<std::int64_t>((hi[c] - lo[c]) / cell) + 1, 1, 1 << 20);
-  std::int64_t total_cells = dims[0] * dims[1] * dims[2];
-  while (total_cells > static_cast<std::int64_t>(4 * n + 64)) {  // memory O(N): merge cells if sparse
-    for (int c = 0; c < D; ++c) dims[c] = std::max<std::int64_t>(1, (dims[c] + 1) / 2);
-    total_cells = dims[0] * dims[1] * dims[2];
-  }
-  std::array<double, 3> size{1, 1, 1};
-  for (int c = 0; c < D; ++c) size[c] = std::max(cell, (hi[c] - lo[c]) / double(dims[c]) * (1.0 + 1e-12));
-  auto coord = [&](std::size_t a, int c) {
-    return std::clamp<std::int64_t>(static_cast<std::int64_t>((p.position[a][c] - lo[c]) / size[c]), 0, dims[c] - 1);
-  };
-  auto cell_of = [&](std::size_t a) {
-    std::int64_t id = 0;
-    for (int c = D - 1; c >= 0; --c) id = id * dims[c] + coord(a, c);
-    return id;
-  };
-  // Counting sort of particles by cell.
-  std::vector<std::size_t> cell_start(static_cast<std::size_t>(total_cells) + 1, 0);
-  std::vector<std::int64_t> cell_id(n);
-  for (std::size_t a = 0; a < n; ++a) ++cell_start[static_cast<std::size_t>(cell_id[a] = cell_of(a)) + 1];
-  for (std::size_t c = 0; c < static_cast<std::size_t>(total_cells); ++c) cell_start[c + 1] += cell_start[c];
-  std::vector<std::uint32_t> sorted(n);
-  {
-    std::vector<std::size_t> fill(cell_start.begin(), cell_start.end() - 1);
-    for (std::size_t a = 0; a < n; ++a) sorted[fill[static_cast<std::size_t>(cell_id[a])]++] = static_cast<std::uint32_t>(a);
-  }
+  for (std::size_t a = 0; a < n; ++a) max_radius = std::max(max_radius, p.radius[a]);
+  CellGrid<D> grid;
+  bin_particles(p, 2.0 * max_radius + skin, grid);
+  // emit(b, bond) for each candidate b of a; returns how many were left out for a live bond.
   auto visit = [&](std::size_t a, auto&& emit) {
+    std::size_t bonded = 0;
     std::array<std::int64_t, 3> home{0, 0, 0};
-    for (int c = 0; c < D; ++c) home[c] = coord(a, c);
+    for (int c = 0; c < D; ++c) home[c] = grid.coordinate(p.position[a], c);
     const std::int64_t reach_z = D == 3 ? 1 : 0;
     for (std::int64_t dz = -reach_z; dz <= reach_z; ++dz)
       for (std::int64_t dy = -1; dy <= 1; ++dy)
         for (std::int64_t dx = -1; dx <= 1; ++dx) {
           const std::array<std::int64_t, 3> q{home[0] + dx, home[1] + dy, home[2] + dz};
           bool inside = true;
-          for (int c = 0; c < 3; ++c) inside = inside && q[c] >= 0 && q[c] < dims[c];
+          for (int c = 0; c < 3; ++c) inside = inside && q[c] >= 0 && q[c] < grid.dims[c];
           if (!inside) continue;
-          const auto id = static_cast<std::size_t>((q[2] * dims[1] + q[1]) * dims[0] + q[0]);
-          for (std::size_t s = cell_start[id]; s < cell_start[id + 1]; ++s) {
-            const std::size_t b = sorted[s];
+          const std::size_t id = grid.index(q);
+          for (std::size_t s = grid.cell_start[id]; s < grid.cell_start[id + 1]; ++s) {
+            const std::size_t b = grid.sorted[s];
             if (gid[b] <= gid[a] || (a >= n_owned && b >= n_owned)) continue;
             const Vec<D> d = p.position[b] - p.position[a];
             const double reach = p.radius[a] + p.radius[b] + skin;
-            if (dot(d, d) < reach * reach) emit(b);
+            if (!(dot(d, d) < reach * reach)) continue;
+            const std::int64_t k = find_bond(adj, bonds, a, b);
+            if (k >= 0 && bonds.alive[static_cast<std::size_t>(k)]) {
+              ++bonded;
+              continue;
+            }
+            emit(b, k);
           }
         }
+    return bonded;
   };
   // Two passes (count, then fill in order of j) give the CSR without locks.
   std::vector<std::size_t> count(n + 1, 0);
-#pragma omp parallel for schedule(dynamic, 256)
-  for (std::size_t a = 0; a < n; ++a) visit(a, [&](std::size_t) { ++count[a + 1]; });
+  std::size_t bonded = 0;
+#pragma omp parallel for schedule(dynamic, 256) reduction(+ : bonded)
+  for (std::size_t a = 0; a < n; ++a) bonded += visit(a, [&](std::size_t, std::int64_t) { ++count[a + 1]; });
   for (std::size_t a = 0; a < n; ++a) count[a + 1] += count[a];
   ContactList<D> next;
   next.skin = skin;
   next.builds = list.builds + 1;
+  next.bonded_candidates = bonded;
   const std::size_t pairs = count[n];
   next.i.resize(pairs);
   next.j.resize(pairs);
@@ -142,16 +214,28 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
   next.touching.assign(pairs, 0);
 #pragma omp parallel for schedule(dynamic, 256)
   for (std::size_t a = 0; a < n; ++a) {
-    std::size_t at = count[a];
-    visit(a, [&](std::size_t b) {
+    const std::size_t first = count[a];
+    std::size_t at = first;
+    visit(a, [&](std::size_t b, std::int64_t k) {
       next.i[at] = static_cast<std::uint32_t>(a);
       next.j[at] = static_cast<std::uint32_t>(b);
+      next.bond[at] = k;
       ++at;
     });
-    std::sort(next.j.begin() + static_cast<std::ptrdiff_t>(count[a]), next.j.begin() + static_cast<std::ptrdiff_t>(at),
-              [&](std::uint32_t x, std::uint32_t y) { return gid[x] < gid[y]; });
-    for (std::size_t s = count[a]; s < at; ++s) next.bond[s] = find_bond(adj, bonds, a, next.j[s]);
+    // By gid(j), the bond marks with them (a buffer per thread: this runs once per particle).
+    thread_local std::vector<std::pair<std::int64_t, std::pair<std::uint32_t, std::int64_t>>> order;
+    order.clear();
+    for (std::size_t s = first; s < at; ++s) order.push_back({gid[next.j[s]], {next.j[s], next.bond[s]}});
+    std::sort(order.begin(), order.end());
+    for (std::size_t s = first; s < at; ++s) {
+      next.j[s] = order[s - first].second.first;
+      next.bond[s] = order[s - first].second.second;
+    }
   }
+  // Bonds broken by now are in the list where their ends are within reach; those that break later are taken
+  // in by add_broken_bond_pairs.
+  next.bond_seen_broken.resize(bonds.size());
+  for (std::size_t k = 0; k < bonds.size(); ++k) next.bond_seen_broken[k] = !bonds.alive[k];
   // Carry the tangential springs of lasting contacts over, matched by the pair's global ids (a rebuild of
   // the ghosts renumbers local indices).
   {
@@ -187,44 +271,7 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
     next.gid_i = std::move(new_i);
     next.gid_j = std::move(new_j);
   }
-  // Particle -> pairs.
-  next.offset.assign(n + 1, 0);
-  for (std::size_t s = 0; s < pairs; ++s) {
-    ++next.offset[next.i[s] + 1];
-    ++next.offset[next.j[s] + 1];
-  }
-  for (std::size_t a = 0; a < n; ++a) next.offset[a + 1] += next.offset[a];
-  next.pair.resize(2 * pairs);
-  next.is_end_j.resize(2 * pairs);
-  {
-    std::vector<std::size_t> fill(next.offset.begin(), next.offset.end() - 1);
-    for (std::size_t s = 0; s < pairs; ++s) {
-      next.pair[fill[next.i[s]]] = static_cast<std::uint32_t>(s);
-      next.is_end_j[fill[next.i[s]]++] = 0;
-      next.pair[fill[next.j[s]]] = static_cast<std::uint32_t>(s);
-      next.is_end_j[fill[next.j[s]]++] = 1;
-    }
-  }
-  // Each particle's pairs by partner global id (on one rank this is already their order).
-#pragma omp parallel for schedule(dynamic, 256)
-  for (std::size_t a = 0; a < n; ++a) {
-    const std::size_t begin = next.offset[a], end = next.offset[a + 1];
-    auto partner = [&](std::size_t e) { return gid[next.is_end_j[e] ? next.i[next.pair[e]] : next.j[next.pair[e]]]; };
-    bool sorted_already = true;
-    for (std::size_t e = begin + 1; e < end && sorted_already; ++e) sorted_already = partner(e - 1) < partner(e);
-    if (sorted_already) continue;
-    std::vector<std::pair<std::int64_t, std::size_t>> order;
-    for (std::size_t e = begin; e < end; ++e) order.emplace_back(partner(e), e);
-    std::sort(order.begin(), order.end());
-    std::vector<std::uint32_t> pair_sorted;
-    std::vector<std::uint8_t> end_sorted;
-    for (const auto& o : order) {
-      pair_sorted.push_back(next.pair[o.second]);
-      end_sorted.push_back(next.is_end_j[o.second]);
-    }
-    std::copy(pair_sorted.begin(), pair_sorted.end(), next.pair.begin() + static_cast<std::ptrdiff_t>(begin));
-    std::copy(end_sorted.begin(), end_sorted.end(), next.is_end_j.begin() + static_cast<std::ptrdiff_t>(begin));
-  }
+  index_pairs_by_particle(gid, n, next);
   next.position_at_build = p.position;
   list = std::move(next);
 }
@@ -246,7 +293,7 @@ bool contact_list_stale(const Particles<D>& p, const ContactList<D>& list, std::
 
 template <int D>
 struct ContactWork {
-  std::vector<ContactResult<D>> result;  // per pair that can touch (ContactList::free)
+  std::vector<ContactResult<D>> result;  // per pair of the list
   std::vector<Vec<D>> force;             // per particle, N (the gather)
   std::vector<AngularVector<D>> torque;  // per particle, N m
   std::int64_t list_build = -1;          // the list build `result` is indexed by
@@ -264,61 +311,57 @@ struct ContactSums {
   double elastic = 0.0;  // J
 };
 
-// Takes the pairs that can touch (list.free and its CSR) anew; bonded pairs that touched are parted. The
-// results are per free pair (and zero until the next evaluation writes them): a bonded pair needs none.
+// Adds the pairs of the bonds broken since the list last took breaks in (their ends were left out of the
+// build while the bond held; they can touch from now on, wherever they are). Pairs of two ghosts are left
+// out, as in the build. Returns whether any pair was added.
 template <int D>
-void refresh_free_pairs(const std::vector<std::uint8_t>& bond_alive, ContactList<D>& list, ContactWork<D>& work) {
-  const std::size_t pairs = list.size();
-  constexpr std::uint32_t kNotFree = 0xFFFFFFFFu;
-  std::vector<std::uint32_t> free_index(pairs, kNotFree);
-  list.free.clear();
-  for (std::size_t s = 0; s < pairs; ++s) {
-    if (!(list.bond[s] >= 0 && bond_alive[static_cast<std::size_t>(list.bond[s])])) {
-      free_index[s] = static_cast<std::uint32_t>(list.free.size());
-      list.free.push_back(static_cast<std::uint32_t>(s));
-    } else if (list.touching[s]) {
-      list.history[s] = ContactState<D>{};
-      list.touching[s] = 0;
-    }
+bool add_broken_bond_pairs(const Particles<D>& p, const Bonds<D>& bonds, ContactList<D>& list, ContactWork<D>& work,
+                           std::size_t n_owned) {
+  bool added = false;
+  list.bond_seen_broken.resize(bonds.size(), 0);
+  for (std::size_t k = 0; k < bonds.size(); ++k) {
+    if (bonds.alive[k] || list.bond_seen_broken[k]) continue;
+    list.bond_seen_broken[k] = 1;
+    std::uint32_t a = static_cast<std::uint32_t>(bonds.i[k]), b = static_cast<std::uint32_t>(bonds.j[k]);
+    if (a >= n_owned && b >= n_owned) continue;
+    if (p.global_id[b] < p.global_id[a]) std::swap(a, b);
+    list.i.push_back(a);
+    list.j.push_back(b);
+    list.bond.push_back(static_cast<std::int64_t>(k));
+    list.history.push_back(ContactState<D>{});
+    list.touching.push_back(0);
+    list.gid_i.push_back(p.global_id[a]);
+    list.gid_j.push_back(p.global_id[b]);
+    added = true;
   }
-  work.result.assign(list.free.size(), ContactResult<D>{});
-  const std::size_t n = list.offset.empty() ? 0 : list.offset.size() - 1;
-  list.free_offset.assign(n + 1, 0);
-  list.free_pair.clear();
-  list.free_is_end_j.clear();
-  for (std::size_t a = 0; a < n; ++a) {
-    for (std::size_t e = list.offset[a]; e < list.offset[a + 1]; ++e)
-      if (free_index[list.pair[e]] != kNotFree) {
-        list.free_pair.push_back(free_index[list.pair[e]]);
-        list.free_is_end_j.push_back(list.is_end_j[e]);
-      }
-    list.free_offset[a + 1] = list.free_pair.size();
+  if (added) {
+    index_pairs_by_particle(p.global_id, p.size(), list);
+    work.result.resize(list.size(), ContactResult<D>{});
   }
+  return added;
 }
 
-// Evaluates every candidate pair that can touch (unbonded, or its bond broken). bond_alive_version changes
-// whenever bond_alive does (a count of breaks): the free pairs are taken anew then and after each list
-// build. The sums count the pairs whose end i is below n_owned (on a rank: each pair once over all ranks).
+// Evaluates every pair of the list. bond_alive_version changes whenever bonds.alive does (a count of breaks):
+// the pairs of newly broken bonds are added then. The sums count the pairs whose end i is below n_owned (on a
+// rank: each pair once over all ranks).
 template <int D>
-ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint8_t>& bond_alive,
-                              std::int64_t bond_alive_version, const ContactLaw& law, double dt, ContactList<D>& list,
-                              ContactWork<D>& work, std::size_t n_owned) {
+ContactSums evaluate_contacts(const Particles<D>& p, const Bonds<D>& bonds, std::int64_t bond_alive_version,
+                              const ContactLaw& law, double dt, ContactList<D>& list, ContactWork<D>& work,
+                              std::size_t n_owned) {
   // A pair that is not touching keeps a zero result and history, so only pairs that touch now or did at the
   // last evaluation are written.
   if (work.list_build != list.builds) {
     work.list_build = list.builds;
-    list.free_build = -1;
+    work.result.assign(list.size(), ContactResult<D>{});
   }
-  if (list.free_build != list.builds || list.free_bond_version != bond_alive_version) {
-    refresh_free_pairs(bond_alive, list, work);
-    list.free_build = list.builds;
-    list.free_bond_version = bond_alive_version;
+  if (list.bond_version != bond_alive_version) {
+    add_broken_bond_pairs(p, bonds, list, work, n_owned);
+    list.bond_version = bond_alive_version;
   }
-  const auto sums = deterministic_sum<2>(list.free.size(), [&](std::size_t q, std::array<double, 2>& acc) {
-    const std::size_t s = list.free[q];
+  const auto sums = deterministic_sum<2>(list.size(), [&](std::size_t s, std::array<double, 2>& acc) {
     auto part = [&] {
       if (list.touching[s]) {
-        work.result[q] = ContactResult<D>{};
+        work.result[s] = ContactResult<D>{};
         list.history[s] = ContactState<D>{};
         list.touching[s] = 0;
       }
@@ -334,25 +377,23 @@ ContactSums evaluate_contacts(const Particles<D>& p, const std::vector<std::uint
     const double m_eff = p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]);
     const double r_eff = p.radius[a] * p.radius[b] / (p.radius[a] + p.radius[b]);
     const AngularVector<D> w_rel = p.angular_velocity[b] - p.angular_velocity[a];
-    work.result[q] = evaluate_contact<D>(law, law.stiffness, law.friction, n, overlap, v_rel, w_rel, r_a, r_b, m_eff,
+    work.result[s] = evaluate_contact<D>(law, law.stiffness, law.friction, n, overlap, v_rel, w_rel, r_a, r_b, m_eff,
                                          r_eff, dt, list.history[s]);
     list.touching[s] = 1;
     if (a < n_owned) {
       acc[0] += 1.0;
-      acc[1] += work.result[q].elastic;
+      acc[1] += work.result[s].elastic;
     }
   });
   return {static_cast<std::size_t>(sums[0]), sums[1]};
 }
 
-// Sums the pair results per particle into work.force / work.torque (overwriting them), over the pairs that
-// can touch (the others hold zero results; skipping them changes no sum).
+// Sums the pair results per particle into work.force / work.torque (overwriting them).
 template <int D>
 void gather_contact_forces(const ContactList<D>& list, std::size_t n_particles, ContactWork<D>& work) {
   work.force.resize(n_particles);
   work.torque.resize(n_particles);
-  gather_pair_loads<D>(list.free_offset, list.free_pair, list.free_is_end_j, work.result, n_particles, work.force,
-                       work.torque);
+  gather_pair_loads<D>(list.offset, list.pair, list.is_end_j, work.result, n_particles, work.force, work.torque);
 }
 
 // A plane wall: particles live on the side its normal points to.

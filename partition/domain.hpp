@@ -49,10 +49,7 @@ class Domain {
   // The state of every ghost from its owner. start_update packs and posts; finish_update waits and unpacks.
   void start_update(const Particles<D>& p) {
     for (std::size_t k = 0; k < neighbours_.size(); ++k) {
-      std::vector<double>& out = send_buffer_[k];
-      out.resize(send_[k].size() * kStateValues);
-      double* at = out.data();
-      for (const std::uint32_t a : send_[k]) at = pack_state(p, a, at);
+      pack_states(p, send_[k], send_buffer_[k]);
       recv_buffer_[k].resize(recv_[k].size() * kStateValues);
     }
     pending_ = comm_->start_exchange(neighbours_, send_buffer_, recv_buffer_, kUpdateTag);
@@ -61,11 +58,19 @@ class Domain {
   double finish_update(Particles<D>& p) {
     if (!pending_.active()) return 0.0;
     const double waited = pending_.wait();
-    for (std::size_t k = 0; k < neighbours_.size(); ++k) {
-      const double* at = recv_buffer_[k].data();
-      for (const std::uint32_t a : recv_[k]) at = unpack_state(p, a, at);
-    }
+    for (std::size_t k = 0; k < neighbours_.size(); ++k) unpack_states(p, recv_[k], recv_buffer_[k]);
     return waited;
+  }
+  // One update message: the states (kStateValues each) of the particles `which`, in that order.
+  static void pack_states(const Particles<D>& p, const std::vector<std::uint32_t>& which, std::vector<double>& out) {
+    out.resize(which.size() * kStateValues);
+    double* at = out.data();
+    for (const std::uint32_t a : which) at = pack_state(p, a, at);
+  }
+  static void unpack_states(Particles<D>& p, const std::vector<std::uint32_t>& which, const std::vector<double>& in) {
+    if (in.size() != which.size() * kStateValues) throw std::logic_error("Domain::unpack_states: message size");
+    const double* at = in.data();
+    for (const std::uint32_t a : which) at = unpack_state(p, a, at);
   }
   bool update_pending() const { return pending_.active(); }
 

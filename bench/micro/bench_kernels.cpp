@@ -16,6 +16,7 @@
 #include "integrate/leapfrog.hpp"
 #include "io/scene_reader.hpp"
 #include "model/hash_random.hpp"
+#include "partition/domain.hpp"
 #include "kernels/bond_forces.hpp"
 #include "kernels/contacts.hpp"
 #include "run/simulation.hpp"
@@ -317,6 +318,63 @@ void BM_ContactListBuild3D(benchmark::State& state) {
 }
 BENCHMARK(BM_ContactListBuild3D)->Apply(size_and_threads);
 
+// Cell binning alone (bounding box, counting sort into cells of the contact reach): the first part of
+// every contact-list build and of nothing else. ns per particle should not grow with N.
+void BM_CellListBuild3D(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(1));
+  omp_set_num_threads(threads);
+  const BenchBody<3>& source = bench_body<3>(state.range(0));
+  const Particles<3>& p = source.body.particles;
+  CellGrid<3> grid;
+  const double cell = 2.0 * p.radius[0] + 0.1 * kSpacing;
+  const auto start = Clock::now();
+  for (auto _ : state) {
+    bin_particles(p, cell, grid);
+    benchmark::DoNotOptimize(grid.sorted.data());
+  }
+  const double seconds = seconds_since(start);
+  const double n = static_cast<double>(p.n_owned);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+  state.counters["particles_per_cell"] = n / double(grid.cells());
+  state.counters["ns_per_particle"] = core_ns_per_item(state, seconds, n, threads);
+}
+BENCHMARK(BM_CellListBuild3D)->Apply(size_and_threads);
+
+// Ghost update, both ends of one message: the owner packs the state (position, velocity, orientation,
+// angular velocity: 13 doubles in 3D) of the particles a neighbour holds as ghosts, and the neighbour
+// unpacks it into its ghost slots. The ghosts are the lattice's slab one bond reach thick at x = 0, as a
+// neighbouring rank across that face would hold them. The message passing itself is not in it (MPI's cost,
+// measured by bench/parallel). Serial, as in Domain::start_update / finish_update.
+void BM_GhostPackUnpack3D(benchmark::State& state) {
+  const BenchBody<3>& source = bench_body<3>(state.range(0));
+  Particles<3> p = source.body.particles;
+  std::vector<std::uint32_t> slab;
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    if (p.position[a][0] < 1.5 * kSpacing) slab.push_back(static_cast<std::uint32_t>(a));
+  // The receiving slots: the same count of particles at the other end of the store, as ghosts sit after
+  // the owned particles.
+  std::vector<std::uint32_t> slots(slab.size());
+  for (std::size_t s = 0; s < slots.size(); ++s) slots[s] = static_cast<std::uint32_t>(p.size() - slots.size() + s);
+  std::vector<double> message;
+  const auto start = Clock::now();
+  for (auto _ : state) {
+    Domain<3>::pack_states(p, slab, message);
+    Domain<3>::unpack_states(p, slots, message);
+    benchmark::ClobberMemory();
+  }
+  const double seconds = seconds_since(start);
+  const double ghosts = static_cast<double>(slab.size());
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(ghosts));
+  // Bytes moved per ghost: read the state, write the message, read it, write the slot.
+  state.SetBytesProcessed(state.iterations() * static_cast<std::int64_t>(ghosts) * 4 * Domain<3>::kStateValues * 8);
+  state.counters["ghosts"] = ghosts;
+  state.counters["ns_per_ghost"] = 1e9 * seconds / (double(state.iterations()) * ghosts);
+}
+BENCHMARK(BM_GhostPackUnpack3D)->ArgName("particles")->Apply([](benchmark::internal::Benchmark* b) {
+  for (const std::int64_t n : particle_counts()) b->Arg(n);
+  b->UseRealTime();
+});
+
 // One step's contact work on an intact lattice (every candidate is a bonded pair: the mark check and the
 // staleness test), and the same after all bonds are broken (every neighbour a touching contact).
 void contact_step(benchmark::State& state, bool broken) {
@@ -324,20 +382,21 @@ void contact_step(benchmark::State& state, bool broken) {
   omp_set_num_threads(threads);
   const BenchBody<3>& source = bench_body<3>(state.range(0));
   const Particles<3>& p = source.body.particles;
-  std::vector<std::uint8_t> alive(source.body.bonds.size(), broken ? 0 : 1);
+  Bonds<3> bonds = source.body.bonds;
+  bonds.alive.assign(bonds.size(), broken ? 0 : 1);
   ContactLaw law;
   law.stiffness = law.wall_stiffness = source.body.bond_types[0].beam.k_n;
   law.damping_ratio = 0.3;
   law.friction = 0.5;
   law.tangential_ratio = 0.9;
   ContactList<3> list;
-  build_contact_list(p, source.adjacency, source.body.bonds, 0.1 * kSpacing, list, p.n_owned);
+  build_contact_list(p, source.adjacency, bonds, 0.1 * kSpacing, list, p.n_owned);
   ContactWork<3> work;
   std::size_t touching = 0;
   const auto start = Clock::now();
   for (auto _ : state) {
     benchmark::DoNotOptimize(contact_list_stale(p, list, p.n_owned));
-    touching = evaluate_contacts(p, alive, 0, law, source.dt, list, work, p.n_owned).touching;
+    touching = evaluate_contacts(p, bonds, 0, law, source.dt, list, work, p.n_owned).touching;
     gather_contact_forces(list, p.n_owned, work);
   }
   const double seconds = seconds_since(start);

@@ -197,7 +197,7 @@ void Simulation<D>::compute_contact_forces() {
     if (domain_) rebuild_contact_ghosts();
     build_contact_list(p, adjacency_, body_.bonds, contact_skin_, contact_list_, p.n_owned);
   }
-  contact_sums_ = evaluate_contacts(p, body_.bonds.alive, bond_breaks_, contact_law_, dt_, contact_list_, contact_work_,
+  contact_sums_ = evaluate_contacts(p, body_.bonds, bond_breaks_, contact_law_, dt_, contact_list_, contact_work_,
                                     p.n_owned);
   gather_contact_forces(contact_list_, p.n_owned, contact_work_);
   for (std::size_t w = 0; w < walls_.size(); ++w)
@@ -209,8 +209,8 @@ double Simulation<D>::contact_bytes() const {
   const ContactList<D>& l = contact_list_;
   auto bytes = [](const auto& v) { return static_cast<double>(v.size() * sizeof(v[0])); };
   return bytes(l.i) + bytes(l.j) + bytes(l.bond) + bytes(l.history) + bytes(l.touching) + bytes(l.gid_i) +
-         bytes(l.gid_j) + bytes(l.offset) + bytes(l.pair) + bytes(l.is_end_j) + bytes(l.position_at_build) +
-         bytes(l.free) + bytes(l.free_offset) + bytes(l.free_pair) + bytes(l.free_is_end_j) +
+         bytes(l.gid_j) + bytes(l.offset) + bytes(l.pair) + bytes(l.is_end_j) + bytes(l.bond_seen_broken) +
+         bytes(l.position_at_build) +
          bytes(contact_work_.result) + bytes(contact_work_.force) + bytes(contact_work_.torque);
 }
 

@@ -227,8 +227,9 @@ snapshots = false
   }
 }
 
-// The cell-list Verlet list holds exactly the pairs a brute-force search finds within r_i + r_j + skin, and is
-// rebuilt only after some particle has moved half the skin.
+// The cell-list Verlet list holds exactly the pairs a brute-force search finds within r_i + r_j + skin that
+// no live bond joins, takes in a bond's pair when the bond breaks, and is rebuilt only after some particle
+// has moved half the skin.
 TEST(Contacts, CellListFindsExactlyTheBruteForcePairs) {
   TestRun<3> run(block_3d(false));
   Particles<3>& p = run.sim.particles();
@@ -236,27 +237,70 @@ TEST(Contacts, CellListFindsExactlyTheBruteForcePairs) {
   for (std::size_t a = 0; a < p.n_owned; ++a)
     for (int c = 0; c < 3; ++c) p.position[a][c] += 0.004 * p.velocity[a][c];  // up to 4 mm off the lattice
   const double skin = 0.002;
+  Bonds<3> bonds = run.sim.bonds();
+  ASSERT_GT(bonds.size(), 10u);
+  for (std::size_t k = 0; k < bonds.size(); k += 3) bonds.alive[k] = 0;  // a third broken before the build
   ContactList<3> list;
   BondAdjacency adjacency;
-  adjacency.build(p, run.sim.bonds());
-  build_contact_list(p, adjacency, run.sim.bonds(), skin, list, p.n_owned);
+  adjacency.build(p, bonds);
+  build_contact_list(p, adjacency, bonds, skin, list, p.n_owned);
+  std::set<std::pair<std::uint32_t, std::uint32_t>> live_bonded;
+  for (std::size_t k = 0; k < bonds.size(); ++k)
+    if (bonds.alive[k]) live_bonded.insert({std::min(bonds.i[k], bonds.j[k]), std::max(bonds.i[k], bonds.j[k])});
   std::set<std::pair<std::uint32_t, std::uint32_t>> brute;
+  std::size_t brute_bonded = 0;
   for (std::size_t a = 0; a < p.n_owned; ++a)
     for (std::size_t b = a + 1; b < p.n_owned; ++b)
-      if (norm(p.position[b] - p.position[a]) < p.radius[a] + p.radius[b] + skin)
-        brute.insert({static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b)});
+      if (norm(p.position[b] - p.position[a]) < p.radius[a] + p.radius[b] + skin) {
+        const std::pair<std::uint32_t, std::uint32_t> ab{static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b)};
+        if (live_bonded.count(ab)) {
+          ++brute_bonded;
+        } else {
+          brute.insert(ab);
+        }
+      }
   std::set<std::pair<std::uint32_t, std::uint32_t>> found;
   for (std::size_t s = 0; s < list.size(); ++s) {
     found.insert({list.i[s], list.j[s]});
     if (s > 0) EXPECT_TRUE(list.i[s - 1] < list.i[s] || (list.i[s - 1] == list.i[s] && list.j[s - 1] < list.j[s]));
     const std::int64_t k = list.bond[s];
     if (k >= 0) {
-      EXPECT_TRUE((run.sim.bonds().i[k] == list.i[s] && run.sim.bonds().j[k] == list.j[s]));
+      EXPECT_TRUE((bonds.i[k] == list.i[s] && bonds.j[k] == list.j[s]));
+      EXPECT_FALSE(bonds.alive[k]);
     }
   }
-  std::printf("cell list: %zu pairs, brute force %zu\n", found.size(), brute.size());
+  std::printf("cell list: %zu pairs (%zu left out for a live bond), brute force %zu (%zu)\n", found.size(),
+              list.bonded_candidates, brute.size(), brute_bonded);
+  ASSERT_GT(brute_bonded, 0u);
+  ASSERT_GT(brute.size(), 0u);
   EXPECT_EQ(found, brute);
   EXPECT_EQ(found.size(), list.size());
+  EXPECT_EQ(list.bonded_candidates, brute_bonded);
+  // Every pair is in the particle -> pairs index of both its ends, once.
+  ASSERT_EQ(list.offset.size(), p.size() + 1);
+  EXPECT_EQ(list.offset.back(), 2 * list.size());
+
+  // A bond that breaks after the build: its pair comes in at the next evaluation, and only once.
+  std::size_t broken_now = 1;
+  while (!bonds.alive[broken_now]) ++broken_now;
+  bonds.alive[broken_now] = 0;
+  ContactLaw law;
+  law.stiffness = law.wall_stiffness = 1.0e6;
+  ContactWork<3> work;
+  const std::size_t before = list.size();
+  evaluate_contacts(p, bonds, 0, law, 1e-6, list, work, p.n_owned);  // version 0: takes the break in
+  evaluate_contacts(p, bonds, 0, law, 1e-6, list, work, p.n_owned);
+  ASSERT_EQ(list.size(), before + 1);
+  EXPECT_EQ(list.bond.back(), static_cast<std::int64_t>(broken_now));
+  EXPECT_EQ(std::min(list.i.back(), list.j.back()), std::min(bonds.i[broken_now], bonds.j[broken_now]));
+  EXPECT_EQ(std::max(list.i.back(), list.j.back()), std::max(bonds.i[broken_now], bonds.j[broken_now]));
+  EXPECT_EQ(work.result.size(), list.size());
+  EXPECT_EQ(list.offset.back(), 2 * list.size());
+  std::size_t mentions = 0;
+  for (std::size_t a : {static_cast<std::size_t>(list.i.back()), static_cast<std::size_t>(list.j.back())})
+    for (std::size_t e = list.offset[a]; e < list.offset[a + 1]; ++e) mentions += list.pair[e] == list.size() - 1;
+  EXPECT_EQ(mentions, 2u);
+
   EXPECT_FALSE(contact_list_stale(p, list, p.n_owned));
   p.position[7][0] += 0.49 * skin;
   EXPECT_FALSE(contact_list_stale(p, list, p.n_owned));
