@@ -501,6 +501,13 @@ void read_bonding(Reader& top, Scene& scene) {
                              : r.number("cutoff", "a number in (1, 1.4) (times lattice.spacing)", 1.1,
                                         [](double v) { return v > 1.0 && v < 1.4; });
   scene.bonding.law = read_bond_law(r, BondLawSpec{});
+  const std::string precision = r.string("precision", "\"float64\" or \"float32\"", std::string("float64"));
+  if (precision == "float32") scene.bonding.precision = BondPrecision::float32;
+  else if (precision != "float64")
+    r.fail_at(r.find("precision"), "precision", "expected \"float64\" or \"float32\", got \"" + precision + "\"");
+  if (scene.bonding.precision == BondPrecision::float32 && scene.dimension != 3)
+    r.fail_at(r.find("precision"), "precision",
+              "\"float32\" applies to the 3D beam laws only (2D bonds are computed in float64); remove it or set dimension = 3");
   const toml::table& types = r.table("types", false);
   Reader list(types, "bonding.types", scene.file);
   for (auto&& [name, node] : types) {

@@ -1,19 +1,27 @@
 #include "kernels/beam_lanes.hpp"
 
 #include <cmath>
+#include <type_traits>
 
 namespace numfrac {
 
 namespace {
 // atan(t) / t as a series in t^2, for |t| < 0.05 (bond_angle's series).
-inline double atan_ratio(double t2) {
-  return 1.0 - t2 * (1.0 / 3.0 - t2 * (1.0 / 5.0 - t2 * (1.0 / 7.0 - t2 * (1.0 / 9.0 - t2 * (1.0 / 11.0)))));
+template <class T>
+[[gnu::always_inline]] inline T atan_ratio(T t2) {
+  return T(1) - t2 * (T(1.0 / 3.0) - t2 * (T(1.0 / 5.0) - t2 * (T(1.0 / 7.0) - t2 * (T(1.0 / 9.0) - t2 * T(1.0 / 11.0)))));
+}
+// (1 - atan_ratio(t^2)) / t^2, the same series divided through: h = that / c^3 without the cancellation
+// of (1/c - f) / s^2, which single precision cannot afford.
+template <class T>
+[[gnu::always_inline]] inline T atan_ratio_defect(T t2) {
+  return T(1.0 / 3.0) - t2 * (T(1.0 / 5.0) - t2 * (T(1.0 / 7.0) - t2 * (T(1.0 / 9.0) - t2 * T(1.0 / 11.0))));
 }
 // Body-frame vector into space: v' = v + w t + u x t, t = 2 u x v (vec.hpp rotate). Always inlined: a call
 // inside the lanes loop would keep it scalar.
-[[gnu::always_inline]] inline void rotate(double qw, double qx, double qy, double qz, double vx, double vy, double vz,
-                                          double& ox, double& oy, double& oz) {
-  const double tx = 2.0 * (qy * vz - qz * vy), ty = 2.0 * (qz * vx - qx * vz), tz = 2.0 * (qx * vy - qy * vx);
+template <class T>
+[[gnu::always_inline]] inline void rotate(T qw, T qx, T qy, T qz, T vx, T vy, T vz, T& ox, T& oy, T& oz) {
+  const T tx = T(2) * (qy * vz - qz * vy), ty = T(2) * (qz * vx - qx * vz), tz = T(2) * (qx * vy - qy * vx);
   ox = vx + qw * tx + (qy * tz - qz * ty);
   oy = vy + qw * ty + (qz * tx - qx * tz);
   oz = vz + qw * tz + (qx * ty - qy * tx);
@@ -21,87 +29,97 @@ inline double atan_ratio(double t2) {
 }  // namespace
 
 namespace {
-[[gnu::always_inline]] inline void evaluate_lanes(BeamLanes& lanes) {
-  auto& [xi, xj, qi, qj, arm_i, arm_j, perp_i, perp_j, rest_length, k_n, k_bend, k_twist, k_bend_cross, inv_area,
+template <class T>
+[[gnu::always_inline]] inline void evaluate_lanes(BeamLanesT<T>& lanes) {
+  auto& [d, qi, qj, arm_i, arm_j, perp_i, perp_j, rest_length, k_n, k_bend, k_twist, k_bend_cross, inv_area,
          bend_modulus, twist_modulus, inv_tensile, inv_shear, force_j, torque_i, torque_j, energy, failure,
          outside_series] = lanes;
-  auto max_of = [](double a, double b) { return a > b ? a : b; };  // a select, unlike fmax's NaN rules
+  auto max_of = [](T a, T b) { return a > b ? a : b; };  // a select, unlike fmax's NaN rules
 #pragma omp simd
   for (int l = 0; l < kLanes; ++l) {
-    const double dx = xj[0][l] - xi[0][l], dy = xj[1][l] - xi[1][l], dz = xj[2][l] - xi[2][l];
-    const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const double inv_r = 1.0 / r;
-    const double ex = inv_r * dx, ey = inv_r * dy, ez = inv_r * dz;
-    const double stretch = r - rest_length[l];
-    const double axial_force = -k_n[l] * stretch;
-    double fx = axial_force * ex, fy = axial_force * ey, fz = axial_force * ez;
+    const T dx = d[0][l], dy = d[1][l], dz = d[2][l];
+    const T r = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const T inv_r = T(1.0) / r;
+    const T ex = inv_r * dx, ey = inv_r * dy, ez = inv_r * dz;
+    const T stretch = r - rest_length[l];
+    const T axial_force = -k_n[l] * stretch;
+    T fx = axial_force * ex, fy = axial_force * ey, fz = axial_force * ez;
 
-    double aix, aiy, aiz, ajx, ajy, ajz, pix, piy, piz, pjx, pjy, pjz;
+    T aix, aiy, aiz, ajx, ajy, ajz, pix, piy, piz, pjx, pjy, pjz;
     rotate(qi[0][l], qi[1][l], qi[2][l], qi[3][l], arm_i[0][l], arm_i[1][l], arm_i[2][l], aix, aiy, aiz);
     rotate(qj[0][l], qj[1][l], qj[2][l], qj[3][l], arm_j[0][l], arm_j[1][l], arm_j[2][l], ajx, ajy, ajz);
     rotate(qi[0][l], qi[1][l], qi[2][l], qi[3][l], perp_i[0][l], perp_i[1][l], perp_i[2][l], pix, piy, piz);
     rotate(qj[0][l], qj[1][l], qj[2][l], qj[3][l], perp_j[0][l], perp_j[1][l], perp_j[2][l], pjx, pjy, pjz);
 
     // Bending: w_i = e x A_i, w_j = A_j x e; psi = f(|w|) w.
-    const double wix = ey * aiz - ez * aiy, wiy = ez * aix - ex * aiz, wiz = ex * aiy - ey * aix;
-    const double wjx = ajy * ez - ajz * ey, wjy = ajz * ex - ajx * ez, wjz = ajx * ey - ajy * ex;
-    const double si = std::sqrt(wix * wix + wiy * wiy + wiz * wiz), ci = ex * aix + ey * aiy + ez * aiz;
-    const double sj = std::sqrt(wjx * wjx + wjy * wjy + wjz * wjz), cj = -(ex * ajx + ey * ajy + ez * ajz);
+    const T wix = ey * aiz - ez * aiy, wiy = ez * aix - ex * aiz, wiz = ex * aiy - ey * aix;
+    const T wjx = ajy * ez - ajz * ey, wjy = ajz * ex - ajx * ez, wjz = ajx * ey - ajy * ex;
+    const T si = std::sqrt(wix * wix + wiy * wiy + wiz * wiz), ci = ex * aix + ey * aiy + ez * aiz;
+    const T sj = std::sqrt(wjx * wjx + wjy * wjy + wjz * wjz), cj = -(ex * ajx + ey * ajy + ez * ajz);
     // Bitwise & and selects only: short-circuit operators would be branches, which do not vectorise.
-    const bool series_i = (ci > 0.0) & (si < 0.05 * ci), series_j = (cj > 0.0) & (sj < 0.05 * cj);
-    const double inv_ci = 1.0 / (series_i ? ci : 1.0), inv_cj = 1.0 / (series_j ? cj : 1.0);
+    const bool series_i = (ci > T(0.0)) & (si < T(0.05) * ci), series_j = (cj > T(0.0)) & (sj < T(0.05) * cj);
+    const T inv_ci = T(1.0) / (series_i ? ci : T(1.0)), inv_cj = T(1.0) / (series_j ? cj : T(1.0));
     // angle = t atan_ratio(t^2) with t = s/c, so angle/s = atan_ratio/c: no division by s.
-    const double ti = si * inv_ci, tj = sj * inv_cj;
-    const double ratio_i = atan_ratio(ti * ti), ratio_j = atan_ratio(tj * tj);
-    const double angle_i = ti * ratio_i, angle_j = tj * ratio_j;
-    const bool tiny_i = si < 1e-4, tiny_j = sj < 1e-4;
-    const double si_safe = tiny_i ? 1.0 : si, sj_safe = tiny_j ? 1.0 : sj;
-    const double ci_safe = series_i ? ci : 1.0, cj_safe = series_j ? cj : 1.0;
-    const double f_big_i = ratio_i * inv_ci, f_big_j = ratio_j * inv_cj;
+    const T ti = si * inv_ci, tj = sj * inv_cj;
+    const T ratio_i = atan_ratio(ti * ti), ratio_j = atan_ratio(tj * tj);
+    const T angle_i = ti * ratio_i, angle_j = tj * ratio_j;
+    const bool tiny_i = si < T(1e-4), tiny_j = sj < T(1e-4);
+    const T si_safe = tiny_i ? T(1.0) : si, sj_safe = tiny_j ? T(1.0) : sj;
+    const T ci_safe = series_i ? ci : T(1.0), cj_safe = series_j ? cj : T(1.0);
+    const T f_big_i = ratio_i * inv_ci, f_big_j = ratio_j * inv_cj;
     // Both arms computed, then selected: a division inside a conditional arm would stay a branch.
-    const double f_tiny_i = 1.0 + si * si / 6.0, f_tiny_j = 1.0 + sj * sj / 6.0;
-    const double h_tiny_i = 1.0 / 3.0 + 0.3 * si * si, h_tiny_j = 1.0 / 3.0 + 0.3 * sj * sj;
-    const double h_big_i = (inv_ci - f_big_i) / (si_safe * si_safe);
-    const double h_big_j = (inv_cj - f_big_j) / (sj_safe * sj_safe);
-    const double f_i = tiny_i ? f_tiny_i : f_big_i, f_j = tiny_j ? f_tiny_j : f_big_j;
-    const double h_i = tiny_i ? h_tiny_i : h_big_i, h_j = tiny_j ? h_tiny_j : h_big_j;
-    const double psix_i = f_i * wix, psiy_i = f_i * wiy, psiz_i = f_i * wiz;
-    const double psix_j = f_j * wjx, psiy_j = f_j * wjy, psiz_j = f_j * wjz;
-    const double kb = k_bend[l], kc = k_bend_cross[l];
-    const double gix = kb * psix_i + kc * psix_j, giy = kb * psiy_i + kc * psiy_j, giz = kb * psiz_i + kc * psiz_j;
-    const double gjx = kb * psix_j + kc * psix_i, gjy = kb * psiy_j + kc * psiy_i, gjz = kb * psiz_j + kc * psiz_i;
-    const double hgi = h_i * (gix * wix + giy * wiy + giz * wiz), hgj = h_j * (gjx * wjx + gjy * wjy + gjz * wjz);
-    const double Gix = f_i * gix + hgi * wix, Giy = f_i * giy + hgi * wiy, Giz = f_i * giz + hgi * wiz;
-    const double Gjx = f_j * gjx + hgj * wjx, Gjy = f_j * gjy + hgj * wjy, Gjz = f_j * gjz + hgj * wjz;
+    const T f_tiny_i = T(1.0) + si * si / T(6.0), f_tiny_j = T(1.0) + sj * sj / T(6.0);
+    const T h_tiny_i = T(1.0) / T(3.0) + T(0.3) * si * si, h_tiny_j = T(1.0) / T(3.0) + T(0.3) * sj * sj;
+    T f_i, f_j, h_i, h_j;
+    if constexpr (std::is_same_v<T, double>) {
+      // Beam::evaluate's arithmetic, so that the lanes match the reference law to round-off.
+      const T h_big_i = (inv_ci - f_big_i) / (si_safe * si_safe);
+      const T h_big_j = (inv_cj - f_big_j) / (sj_safe * sj_safe);
+      f_i = tiny_i ? f_tiny_i : f_big_i, f_j = tiny_j ? f_tiny_j : f_big_j;
+      h_i = tiny_i ? h_tiny_i : h_big_i, h_j = tiny_j ? h_tiny_j : h_big_j;
+    } else {
+      // In the series' range f = atan_ratio / c and h = atan_ratio_defect / c^3 hold down to s = T(0.)
+      f_i = f_big_i, f_j = f_big_j;
+      h_i = atan_ratio_defect(ti * ti) * inv_ci * inv_ci * inv_ci;
+      h_j = atan_ratio_defect(tj * tj) * inv_cj * inv_cj * inv_cj;
+    }
+    const T psix_i = f_i * wix, psiy_i = f_i * wiy, psiz_i = f_i * wiz;
+    const T psix_j = f_j * wjx, psiy_j = f_j * wjy, psiz_j = f_j * wjz;
+    const T kb = k_bend[l], kc = k_bend_cross[l];
+    const T gix = kb * psix_i + kc * psix_j, giy = kb * psiy_i + kc * psiy_j, giz = kb * psiz_i + kc * psiz_j;
+    const T gjx = kb * psix_j + kc * psix_i, gjy = kb * psiy_j + kc * psiy_i, gjz = kb * psiz_j + kc * psiz_i;
+    const T hgi = h_i * (gix * wix + giy * wiy + giz * wiz), hgj = h_j * (gjx * wjx + gjy * wjy + gjz * wjz);
+    const T Gix = f_i * gix + hgi * wix, Giy = f_i * giy + hgi * wiy, Giz = f_i * giz + hgi * wiz;
+    const T Gjx = f_j * gjx + hgj * wjx, Gjy = f_j * gjy + hgj * wjy, Gjz = f_j * gjz + hgj * wjz;
     // dU/de = A_i x G_i - A_j x G_j.
-    double dex = (aiy * Giz - aiz * Giy) - (ajy * Gjz - ajz * Gjy);
-    double dey = (aiz * Gix - aix * Giz) - (ajz * Gjx - ajx * Gjz);
-    double dez = (aix * Giy - aiy * Gix) - (ajx * Gjy - ajy * Gjx);
+    T dex = (aiy * Giz - aiz * Giy) - (ajy * Gjz - ajz * Gjy);
+    T dey = (aiz * Gix - aix * Giz) - (ajz * Gjx - ajx * Gjz);
+    T dez = (aix * Giy - aiy * Gix) - (ajx * Gjy - ajy * Gjx);
     // torque_i = -A_i x (G_i x e), torque_j = A_j x (G_j x e).
-    const double cix = Giy * ez - Giz * ey, ciy = Giz * ex - Gix * ez, ciz = Gix * ey - Giy * ex;
-    const double cjx = Gjy * ez - Gjz * ey, cjy = Gjz * ex - Gjx * ez, cjz = Gjx * ey - Gjy * ex;
-    double tix = -(aiy * ciz - aiz * ciy), tiy = -(aiz * cix - aix * ciz), tiz = -(aix * ciy - aiy * cix);
-    double tjx = ajy * cjz - ajz * cjy, tjy = ajz * cjx - ajx * cjz, tjz = ajx * cjy - ajy * cjx;
+    const T cix = Giy * ez - Giz * ey, ciy = Giz * ex - Gix * ez, ciz = Gix * ey - Giy * ex;
+    const T cjx = Gjy * ez - Gjz * ey, cjy = Gjz * ex - Gjx * ez, cjz = Gjx * ey - Gjy * ex;
+    T tix = -(aiy * ciz - aiz * ciy), tiy = -(aiz * cix - aix * ciz), tiz = -(aix * ciy - aiy * cix);
+    T tjx = ajy * cjz - ajz * cjy, tjy = ajz * cjx - ajx * cjz, tjz = ajx * cjy - ajy * cjx;
 
     // Twist: signed angle between the perpendicular markers projected on the plane normal to e.
-    const double e_pi = ex * pix + ey * piy + ez * piz, e_pj = ex * pjx + ey * pjy + ez * pjz;
-    const double pijx = piy * pjz - piz * pjy, pijy = piz * pjx - pix * pjz, pijz = pix * pjy - piy * pjx;
-    const double y = ex * pijx + ey * pijy + ez * pijz;
-    const double x = (pix * pjx + piy * pjy + piz * pjz) - e_pi * e_pj;
-    const bool series_twist = (x > 0.0) & (std::fabs(y) < 0.05 * x);
-    const double tw = y / (series_twist ? x : 1.0);
-    const double twist = tw * atan_ratio(tw * tw);
-    const double scale = k_twist[l] * twist / (x * x + y * y);
-    const double gex = x * pijx + y * (e_pj * pix + e_pi * pjx);
-    const double gey = x * pijy + y * (e_pj * piy + e_pi * pjy);
-    const double gez = x * pijz + y * (e_pj * piz + e_pi * pjz);
+    const T e_pi = ex * pix + ey * piy + ez * piz, e_pj = ex * pjx + ey * pjy + ez * pjz;
+    const T pijx = piy * pjz - piz * pjy, pijy = piz * pjx - pix * pjz, pijz = pix * pjy - piy * pjx;
+    const T y = ex * pijx + ey * pijy + ez * pijz;
+    const T x = (pix * pjx + piy * pjy + piz * pjz) - e_pi * e_pj;
+    const bool series_twist = (x > T(0.0)) & (std::fabs(y) < T(0.05) * x);
+    const T tw = y / (series_twist ? x : T(1.0));
+    const T twist = tw * atan_ratio(tw * tw);
+    const T scale = k_twist[l] * twist / (x * x + y * y);
+    const T gex = x * pijx + y * (e_pj * pix + e_pi * pjx);
+    const T gey = x * pijy + y * (e_pj * piy + e_pi * pjy);
+    const T gez = x * pijz + y * (e_pj * piz + e_pi * pjz);
     // grad_pi = x (P_j x e) - y (P_j - e_pj e); grad_pj = x (e x P_i) - y (P_i - e_pi e).
-    const double gpix = x * (pjy * ez - pjz * ey) - y * (pjx - e_pj * ex);
-    const double gpiy = x * (pjz * ex - pjx * ez) - y * (pjy - e_pj * ey);
-    const double gpiz = x * (pjx * ey - pjy * ex) - y * (pjz - e_pj * ez);
-    const double gpjx = x * (ey * piz - ez * piy) - y * (pix - e_pi * ex);
-    const double gpjy = x * (ez * pix - ex * piz) - y * (piy - e_pi * ey);
-    const double gpjz = x * (ex * piy - ey * pix) - y * (piz - e_pi * ez);
+    const T gpix = x * (pjy * ez - pjz * ey) - y * (pjx - e_pj * ex);
+    const T gpiy = x * (pjz * ex - pjx * ez) - y * (pjy - e_pj * ey);
+    const T gpiz = x * (pjx * ey - pjy * ex) - y * (pjz - e_pj * ez);
+    const T gpjx = x * (ey * piz - ez * piy) - y * (pix - e_pi * ex);
+    const T gpjy = x * (ez * pix - ex * piz) - y * (piy - e_pi * ey);
+    const T gpjz = x * (ex * piy - ey * pix) - y * (piz - e_pi * ez);
     tix -= scale * (piy * gpiz - piz * gpiy);
     tiy -= scale * (piz * gpix - pix * gpiz);
     tiz -= scale * (pix * gpiy - piy * gpix);
@@ -112,7 +130,7 @@ namespace {
     dex += scale * gex;
     dey += scale * gey;
     dez += scale * gez;
-    const double de_e = dex * ex + dey * ey + dez * ez;
+    const T de_e = dex * ex + dey * ey + dez * ez;
     fx -= inv_r * (dex - de_e * ex);
     fy -= inv_r * (dey - de_e * ey);
     fz -= inv_r * (dez - de_e * ez);
@@ -126,36 +144,31 @@ namespace {
     torque_j[0][l] = tjx;
     torque_j[1][l] = tjy;
     torque_j[2][l] = tjz;
-    energy[l] = 0.5 * k_n[l] * stretch * stretch + 0.5 * kb * (angle_i * angle_i + angle_j * angle_j) +
-                kc * (psix_i * psix_j + psiy_i * psiy_j + psiz_i * psiz_j) + 0.5 * k_twist[l] * twist * twist;
+    energy[l] = T(0.5) * k_n[l] * stretch * stretch + T(0.5) * kb * (angle_i * angle_i + angle_j * angle_j) +
+                kc * (psix_i * psix_j + psiy_i * psiy_j + psiz_i * psiz_j) + T(0.5) * k_twist[l] * twist * twist;
     outside_series[l] = (series_i & series_j & series_twist) ? 0 : 1;
 
     // Failure measure (fracture.hpp bond_stress and failure_measure).
-    const double axial = -(fx * ex + fy * ey + fz * ez);
-    const double vx = fx + axial * ex, vy = fy + axial * ey, vz = fz + axial * ez;
-    const double transverse = std::sqrt(vx * vx + vy * vy + vz * vz);
-    const double ti_e = tix * ex + tiy * ey + tiz * ez, tj_e = tjx * ex + tjy * ey + tjz * ez;
-    const double bix = tix - ti_e * ex, biy = tiy - ti_e * ey, biz = tiz - ti_e * ez;
-    const double bjx = tjx - tj_e * ex, bjy = tjy - tj_e * ey, bjz = tjz - tj_e * ez;
-    const double bend_moment = max_of(std::sqrt(bix * bix + biy * biy + biz * biz), std::sqrt(bjx * bjx + bjy * bjy + bjz * bjz));
-    const double twist_moment = max_of(std::fabs(ti_e), std::fabs(tj_e));
-    const double normal = axial * inv_area[l] + bend_moment * bend_modulus[l];
-    const double shear_stress = transverse * inv_area[l] + twist_moment * twist_modulus[l];
-    const double tension = max_of(normal, 0.0) * inv_tensile[l];
-    const double shear_ratio = shear_stress * inv_shear[l];
+    const T axial = -(fx * ex + fy * ey + fz * ez);
+    const T vx = fx + axial * ex, vy = fy + axial * ey, vz = fz + axial * ez;
+    const T transverse = std::sqrt(vx * vx + vy * vy + vz * vz);
+    const T ti_e = tix * ex + tiy * ey + tiz * ez, tj_e = tjx * ex + tjy * ey + tjz * ez;
+    const T bix = tix - ti_e * ex, biy = tiy - ti_e * ey, biz = tiz - ti_e * ez;
+    const T bjx = tjx - tj_e * ex, bjy = tjy - tj_e * ey, bjz = tjz - tj_e * ez;
+    const T bend_moment = max_of(std::sqrt(bix * bix + biy * biy + biz * biz), std::sqrt(bjx * bjx + bjy * bjy + bjz * bjz));
+    const T twist_moment = max_of(std::fabs(ti_e), std::fabs(tj_e));
+    const T normal = axial * inv_area[l] + bend_moment * bend_modulus[l];
+    const T shear_stress = transverse * inv_area[l] + twist_moment * twist_modulus[l];
+    const T tension = max_of(normal, T(0.0)) * inv_tensile[l];
+    const T shear_ratio = shear_stress * inv_shear[l];
     failure[l] = tension * tension + shear_ratio * shear_ratio;
   }
 }
 
-}  // namespace
 
-// One clone per instruction set; x86-64 only (elsewhere the compiler's default target). The clones differ
-// only in vector width and FMA contraction, so results may differ in the last bits between machines of
-// different kinds, never between ranks or threads on one kind (docs/performance.md).
-#if defined(__x86_64__) && defined(__GNUC__)
-__attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
-#endif
-unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanes& lanes) {
+template <class T>
+[[gnu::always_inline]] inline unsigned beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end,
+                                                BeamLanesT<T>& lanes) {
   alignas(64) std::size_t bond_of[kLanes];
   alignas(64) std::int32_t end_i[kLanes], end_j[kLanes];
   for (int l = 0; l < kLanes; ++l) {
@@ -171,24 +184,25 @@ unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std
     const Quat& qj = bonds.orientation[end_j[l]];
     const BondFrame<3>& f = bonds.frames[bonds.frame_index[bond_of[l]]];
     for (int a = 0; a < 3; ++a) {
-      lanes.xi[a][l] = xi[a];
-      lanes.xj[a][l] = xj[a];
-      lanes.arm_i[a][l] = f.arm_i[a];
-      lanes.arm_j[a][l] = f.arm_j[a];
-      lanes.perp_i[a][l] = f.perp_i[a];
-      lanes.perp_j[a][l] = f.perp_j[a];
+      lanes.d[a][l] = static_cast<T>(xj[a] - xi[a]);  // in double, then rounded
+      lanes.arm_i[a][l] = static_cast<T>(f.arm_i[a]);
+      lanes.arm_j[a][l] = static_cast<T>(f.arm_j[a]);
+      lanes.perp_i[a][l] = static_cast<T>(f.perp_i[a]);
+      lanes.perp_j[a][l] = static_cast<T>(f.perp_j[a]);
     }
-    lanes.qi[0][l] = qi.w, lanes.qi[1][l] = qi.x, lanes.qi[2][l] = qi.y, lanes.qi[3][l] = qi.z;
-    lanes.qj[0][l] = qj.w, lanes.qj[1][l] = qj.x, lanes.qj[2][l] = qj.y, lanes.qj[3][l] = qj.z;
-    lanes.rest_length[l] = bonds.rest_length[bond_of[l]];
+    lanes.qi[0][l] = static_cast<T>(qi.w), lanes.qi[1][l] = static_cast<T>(qi.x);
+    lanes.qi[2][l] = static_cast<T>(qi.y), lanes.qi[3][l] = static_cast<T>(qi.z);
+    lanes.qj[0][l] = static_cast<T>(qj.w), lanes.qj[1][l] = static_cast<T>(qj.x);
+    lanes.qj[2][l] = static_cast<T>(qj.y), lanes.qj[3][l] = static_cast<T>(qj.z);
+    lanes.rest_length[l] = static_cast<T>(bonds.rest_length[bond_of[l]]);
   }
   if (bonds.per_bond_law)
     for (int l = 0; l < kLanes; ++l) {
       const Beam& law = bonds.per_bond_law[bond_of[l]];
-      lanes.k_n[l] = law.k_n;
-      lanes.k_bend[l] = law.k_bend;
-      lanes.k_twist[l] = law.k_twist;
-      lanes.k_bend_cross[l] = law.k_bend_cross;
+      lanes.k_n[l] = static_cast<T>(law.k_n);
+      lanes.k_bend[l] = static_cast<T>(law.k_bend);
+      lanes.k_twist[l] = static_cast<T>(law.k_twist);
+      lanes.k_bend_cross[l] = static_cast<T>(law.k_bend_cross);
     }
   evaluate_lanes(lanes);
   unsigned fallback = 0;
@@ -199,14 +213,34 @@ unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std
     if (live && lanes.outside_series[l]) fallback |= 1u << l;
     BondLoad<3>& out = bonds.load[k];
     for (int a = 0; a < 3; ++a) {
-      out.force_j[a] = live ? lanes.force_j[a][l] : 0.0;
-      out.torque_i[a] = live ? lanes.torque_i[a][l] : 0.0;
-      out.torque_j[a] = live ? lanes.torque_j[a][l] : 0.0;
+      out.force_j[a] = live ? static_cast<double>(lanes.force_j[a][l]) : 0.0;
+      out.torque_i[a] = live ? static_cast<double>(lanes.torque_i[a][l]) : 0.0;
+      out.torque_j[a] = live ? static_cast<double>(lanes.torque_j[a][l]) : 0.0;
     }
-    bonds.energy[k] = live ? lanes.energy[l] : 0.0;
-    if (bonds.failure) bonds.failure[k] = live ? lanes.failure[l] : 0.0;
+    bonds.energy[k] = live ? static_cast<double>(lanes.energy[l]) : 0.0;
+    if (bonds.failure) bonds.failure[k] = live ? static_cast<double>(lanes.failure[l]) : 0.0;
   }
   return fallback;
 }
+
+}  // namespace
+
+// One clone per instruction set; x86-64 only (elsewhere the compiler's default target). The clones differ
+// only in vector width and FMA contraction, so results may differ in the last bits between machines of
+// different kinds, never between ranks or threads on one kind (docs/performance.md).
+#if defined(__x86_64__) && defined(__GNUC__)
+#define NUMFRAC_CLONES __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
+#else
+#define NUMFRAC_CLONES
+#endif
+NUMFRAC_CLONES
+unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanes& lanes) {
+  return beam_chunk(bonds, first, end, lanes);
+}
+NUMFRAC_CLONES
+unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanesFloat& lanes) {
+  return beam_chunk(bonds, first, end, lanes);
+}
+#undef NUMFRAC_CLONES
 
 }  // namespace numfrac

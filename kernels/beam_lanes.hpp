@@ -23,24 +23,30 @@ namespace numfrac {
 
 inline constexpr int kLanes = 8;
 
-struct BeamLanes {
+// T = double: the float64 path (the default). T = float: the float32 force path ([bonding] precision =
+// "float32"): the relative position x_j - x_i is taken in double and then rounded, and every step after it is
+// single precision; loads, energy and failure measure are stored in double again (docs/performance.md gives
+// the error against float64).
+template <class T>
+struct BeamLanesT {
   // Inputs per lane.
-  alignas(64) double xi[3][kLanes], xj[3][kLanes];   // m
-  alignas(64) double qi[4][kLanes], qj[4][kLanes];   // w, x, y, z
-  alignas(64) double arm_i[3][kLanes], arm_j[3][kLanes], perp_i[3][kLanes], perp_j[3][kLanes];  // body frames
-  alignas(64) double rest_length[kLanes];
-  alignas(64) double k_n[kLanes], k_bend[kLanes], k_twist[kLanes], k_bend_cross[kLanes];
+  alignas(64) T d[3][kLanes];                   // m, x_j - x_i (taken in double)
+  alignas(64) T qi[4][kLanes], qj[4][kLanes];   // w, x, y, z
+  alignas(64) T arm_i[3][kLanes], arm_j[3][kLanes], perp_i[3][kLanes], perp_j[3][kLanes];  // body frames
+  alignas(64) T rest_length[kLanes];
+  alignas(64) T k_n[kLanes], k_bend[kLanes], k_twist[kLanes], k_bend_cross[kLanes];
   // Section and strengths for the failure measure, as factors (bond_stress, failure_measure):
   // normal = N / A + |M_bend| c / I, shear = |V| / A + |M_twist| c / J; measure = (normal+ / sigma0)^2 +
   // (shear / tau0)^2. c/I and c/J are 0 where I or J is; infinite strengths give inverse 0 (measure 0).
-  alignas(64) double inv_area[kLanes], bend_modulus[kLanes], twist_modulus[kLanes];
-  alignas(64) double inv_tensile[kLanes], inv_shear[kLanes];
+  alignas(64) T inv_area[kLanes], bend_modulus[kLanes], twist_modulus[kLanes];
+  alignas(64) T inv_tensile[kLanes], inv_shear[kLanes];
   // Outputs per lane.
-  alignas(64) double force_j[3][kLanes], torque_i[3][kLanes], torque_j[3][kLanes];
-  alignas(64) double energy[kLanes], failure[kLanes];
+  alignas(64) T force_j[3][kLanes], torque_i[3][kLanes], torque_j[3][kLanes];
+  alignas(64) T energy[kLanes], failure[kLanes];
   alignas(64) int outside_series[kLanes];  // 1: an angle is outside the series' range, use the reference law
-
 };
+using BeamLanes = BeamLanesT<double>;
+using BeamLanesFloat = BeamLanesT<float>;
 
 // The bond and particle arrays one pass reads and writes (3D; kernels/bond_forces.hpp fills it).
 struct BeamBondArrays {
@@ -64,5 +70,6 @@ struct BeamBondArrays {
 // reference law. kernels/beam_lanes.cpp builds it for baseline x86-64, AVX2+FMA and AVX-512 and the loader
 // picks the best the CPU runs (GCC target_clones).
 unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanes& lanes);
+unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanesFloat& lanes);
 
 }  // namespace numfrac

@@ -167,7 +167,8 @@ const char* const kLawNames[] = {"shear_beam", "euler_bernoulli", "timoshenko", 
 // (a run with fracture on asks for it; BM_BondKernel* leave it off).
 template <int D>
 void bond_kernel(benchmark::State& state, const std::string& law = "shear_beam",
-                 BondKernel kernel = BondKernel::lanes, bool failure = false) {
+                 BondKernel kernel = BondKernel::lanes, bool failure = false,
+                 BondPrecision precision = BondPrecision::float64) {
   const int threads = static_cast<int>(state.range(1));
   omp_set_num_threads(threads);
   const BenchBody<D>& source = bench_body<D>(state.range(0), law);
@@ -178,6 +179,7 @@ void bond_kernel(benchmark::State& state, const std::string& law = "shear_beam",
   BondPassOptions options;
   options.kernel = kernel;
   options.failure = failure;
+  options.precision = precision;
   auto sweep = [&] {
     evaluate_bonds(particles, bonds, source.body.laws(), ranges, work, options);
     gather_bond_forces(particles, source.adjacency, work, particles.n_owned);
@@ -207,21 +209,26 @@ BENCHMARK(BM_BondKernel3D)->Apply(size_and_threads);
 BENCHMARK(BM_BondKernel2D)->Apply(size_and_threads);
 
 // Every law, each kernel variant, with the fracture measure (as a run with fracture on): 1e4 particles, one
-// thread. kernel 0 = reference (one bond at a time), 1 = lanes (3D beams; other laws fall back to reference).
-void laws_and_kernels(benchmark::internal::Benchmark* b) {
+// and two threads. kernel 0 = reference (one bond at a time), 1 = lanes in float64 (3D beams; other laws
+// fall back to reference), 2 = lanes in float32 (3D beams only).
+void laws_and_kernels(benchmark::internal::Benchmark* b, std::int64_t kernels) {
   b->ArgNames({"particles", "threads", "law", "kernel"});
-  for (std::int64_t law = 0; law < 4; ++law)
-    for (std::int64_t kernel = 0; kernel < 2; ++kernel) b->Args({10000, 1, law, kernel});
+  for (const std::int64_t threads : {1, 2})
+    for (std::int64_t law = 0; law < 4; ++law)
+      for (std::int64_t kernel = 0; kernel < kernels; ++kernel)
+        if (kernel < 2 || law < 3) b->Args({10000, threads, law, kernel});
   b->UseRealTime();
 }
 template <int D>
 void bond_law(benchmark::State& state) {
-  bond_kernel<D>(state, kLawNames[state.range(2)], state.range(3) ? BondKernel::lanes : BondKernel::reference, true);
+  const std::int64_t kernel = state.range(3);
+  bond_kernel<D>(state, kLawNames[state.range(2)], kernel ? BondKernel::lanes : BondKernel::reference, true,
+                 kernel == 2 ? BondPrecision::float32 : BondPrecision::float64);
 }
 void BM_BondLaw3D(benchmark::State& state) { bond_law<3>(state); }
 void BM_BondLaw2D(benchmark::State& state) { bond_law<2>(state); }
-BENCHMARK(BM_BondLaw3D)->Apply(laws_and_kernels);
-BENCHMARK(BM_BondLaw2D)->Apply(laws_and_kernels);
+BENCHMARK(BM_BondLaw3D)->Apply([](benchmark::internal::Benchmark* b) { laws_and_kernels(b, 3); });
+BENCHMARK(BM_BondLaw2D)->Apply([](benchmark::internal::Benchmark* b) { laws_and_kernels(b, 2); });
 
 template <int D>
 void leapfrog(benchmark::State& state) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The figures of docs/performance.md, in one command, on this machine:
 #   1. machine probes: STREAM-like triad (GB/s) and FMA peaks (baseline x86-64 and the bond kernel's clone);
-#   2. kernel microbenchmarks (bench/micro): every bond law and kernel variant, leapfrog, contacts;
+#   2. kernel microbenchmarks (bench/micro): every bond law and kernel variant (float32 lanes too), leapfrog,
+#      contacts, cell binning, contact-list build, ghost pack/unpack;
 #   3. the standard scene (scenes/bench/notched_bar.toml), 1 rank x 1 thread, at 1e4 and 1e5 particles
 #      (1e6 with --large): ns per particle-step per phase and bytes per particle by field;
 #   4. strong scaling 1x1, 1x2, 2x1 of the 1e5 scene (bench/parallel/run.sh).
@@ -35,7 +36,7 @@ echo "== microbenchmarks (1 thread unless named)"
 OMP_NUM_THREADS=1 "$micro" --benchmark_min_time=0.3 --benchmark_repetitions=3 --benchmark_format=json \
   --benchmark_out="$out/micro.json" \
   --benchmark_out_format=json \
-  --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000' \
+  --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D/particles:10000/threads:1/|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000|BM_CellListBuild3D/particles:10000|BM_GhostPackUnpack3D/particles:10000' \
   >/dev/null
 python3 - "$out/micro.json" <<'PY'
 import json, sys
@@ -43,7 +44,7 @@ runs = [r for r in json.load(open(sys.argv[1]))["benchmarks"] if r.get("run_type
 best = {}
 for r in runs:
     key = r["run_name"]
-    time_of = lambda x: x.get("ns_per_bond", x.get("ns_per_particle", x.get("ns_per_particle_step", -x.get("GB_per_s", x.get("GFLOP_per_s", 0)))))
+    time_of = lambda x: x.get("ns_per_bond", x.get("ns_per_particle", x.get("ns_per_particle_step", x.get("ns_per_ghost", -x.get("GB_per_s", x.get("GFLOP_per_s", 0))))))
     if key not in best or time_of(r) < time_of(best[key]):
         best[key] = r
 runs = list(best.values())
@@ -63,21 +64,24 @@ for r in runs:
         label = n.replace("/real_time", "")
         for k, law in enumerate(laws):
             label = label.replace(f"law:{k}", law)
-        label = label.replace("kernel:0", "reference").replace("kernel:1", "lanes")
+        label = label.replace("kernel:0", "reference").replace("kernel:1", "lanes").replace("kernel:2", "lanes-float32")
         print(f"{label:<70} {r['ns_per_bond']:8.1f} ns/bond  {gflops:6.2f} GFLOP/s ({100*gflops/fma_v:4.1f}% of vector peak)"
               f"  {gbs:6.2f} GB/s ({100*gbs/triad:4.0f}% of triad)")
     elif "ns_per_particle" in r or "ns_per_particle_step" in r:
         v = r.get("ns_per_particle", r.get("ns_per_particle_step"))
         print(f"{n.replace('/real_time', ''):<70} {v:8.1f} ns/particle")
+    elif "ns_per_ghost" in r:
+        print(f"{n.replace('/real_time', ''):<70} {r['ns_per_ghost']:8.1f} ns/ghost ({r['bytes_per_second'] / 1e9:.1f} GB/s)")
 PY
 
 echo "== standard scene, 1 rank x 1 thread, $steps steps"
-sizes="0.00827:1e4 0.00384:1e5"
-[ "$large" = 1 ] && sizes="$sizes 0.00178:1e6"
+sizes="0.00827:1e4:float64 0.00384:1e5:float64 0.00384:1e5:float32"
+[ "$large" = 1 ] && sizes="$sizes 0.00178:1e6:float64"
 for entry in $sizes; do
   spacing="${entry%%:*}"
+  precision="${entry##*:}"
   OMP_NUM_THREADS=1 "$exe" run "$root/scenes/bench/notched_bar.toml" --quiet --steps "$steps" \
-    --set "lattice.spacing=$spacing" --out "$out/bar_$spacing" >/dev/null 2>"$out/bar.log" || { cat "$out/bar.log" >&2; exit 1; }
+    --set "lattice.spacing=$spacing" --set "bonding.precision=\"$precision\"" --out "$out/bar_$spacing" >/dev/null 2>"$out/bar.log" || { cat "$out/bar.log" >&2; exit 1; }
   OMP_NUM_THREADS=1 "$exe" check "$root/scenes/bench/notched_bar.toml" --set "lattice.spacing=$spacing" 2>/dev/null |
     grep '^memory' > "$out/memory_$spacing.txt" || true
   python3 - "$out/bar_$spacing/summary.json" "$out/memory_$spacing.txt" <<'PY'
@@ -87,8 +91,8 @@ t = s["timings_seconds"]
 n, steps = s["particles"], s["steps"]
 per = lambda k: 1e9 * t[k] / (n * steps)
 phases = "  ".join(f"{k} {per(k):.0f}" for k in ("bonds", "contacts", "fracture", "integrate", "diagnostics", "output"))
-print(f"{n:>8} particles: {s['ns_per_particle_step']:.0f} ns/particle-step (loop {t['loop']:.1f} s); per phase, ns: {phases};"
-      f" {s.get('bonds_broken', '?')} bonds broken")
+print(f"{n:>8} particles, {s['bond_precision']}: {s['ns_per_particle_step']:.0f} ns/particle-step (loop {t['loop']:.1f} s); per phase, ns: {phases};"
+      f" {s.get('bonds_broken', '?')} bonds broken; {s['bytes_per_particle']:.0f} bytes/particle after the run (summary.json)")
 mem = open(sys.argv[2]).read().strip()
 if mem:
     print(f"          {mem}")

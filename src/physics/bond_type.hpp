@@ -11,6 +11,9 @@
 namespace numfrac {
 
 enum class BondLawKind { shear_beam, euler_bernoulli, timoshenko, lennard_jones };
+// The arithmetic of the 3D beams' force pass ([bonding] precision): float32 rounds each bond's relative
+// position (taken in float64) and computes in single precision; positions, velocities, sums stay float64.
+enum class BondPrecision { float64, float32 };
 enum class SectionShape { circular, square };
 
 inline const char* law_name(BondLawKind k) {

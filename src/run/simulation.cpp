@@ -78,6 +78,7 @@ void Simulation<D>::initialise() {
   build_local_structures();
   for (std::size_t a = 0; a < body_.particles.size(); ++a) max_radius_ = std::max(max_radius_, body_.particles.radius[a]);
   if (domain_) max_radius_ = domain_->comm().max(max_radius_);
+  bond_precision_ = scene_.bonding.precision;
   for (const BondType& t : body_.bond_types) fracture_enabled_ = fracture_enabled_ || t.strength.breakable();
   for (const BondStrength& s : body_.bond_strength) fracture_enabled_ = fracture_enabled_ || s.breakable();
   for (const MaterialSpec& m : scene_.materials) {
@@ -254,6 +255,7 @@ void Simulation<D>::evaluate_bond_block(const BondTypeRange& block) {
   BondPassOptions options;
   options.threaded = false;
   options.failure = fracture_enabled_;
+  options.precision = bond_precision_;
   evaluate_bonds(body_.particles, body_.bonds, body_.laws(), {block}, work_, options);
 }
 
@@ -290,6 +292,7 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
   } else {
     BondPassOptions options;
     options.failure = fracture_enabled_;
+    options.precision = bond_precision_;
     evaluate_bonds(p, body_.bonds, body_.laws(), type_ranges_, work_, options);
   }
   book_pending_breaks();
@@ -731,6 +734,13 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
   auto global_max = [&](double x) { return comm ? comm->max(x) : x; };
   const std::vector<Vec<D>> x0 = p.position;
   const std::vector<Orientation<D>> q0 = p.orientation;
+  // A central difference over 1e-7 of the spacing needs float64 forces whatever the scene's precision.
+  struct Float64Forces {
+    BondPrecision& precision;
+    const BondPrecision saved;
+    explicit Float64Forces(BondPrecision& p) : precision(p), saved(p) { precision = BondPrecision::float64; }
+    ~Float64Forces() { precision = saved; }
+  } float64_forces(bond_precision_);
   std::vector<Vec<D>> f_plus(p.n_owned);
   std::vector<AngularVector<D>> t_plus(p.n_owned);
   const double spacing = body_.length_scale;

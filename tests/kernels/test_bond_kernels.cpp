@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <vector>
 
@@ -88,8 +89,9 @@ RandomBonds make_bonds(std::size_t n_bonds, AngleOf angle_of, bool per_bond) {
 }
 
 // Largest difference between the two kernels' results, per component kind, over the bonds, relative to
-// that kind's largest magnitude.
-void expect_kernels_agree(const RandomBonds& r, double tolerance) {
+// that kind's largest magnitude. Returns the largest of those relative differences.
+double expect_kernels_agree(const RandomBonds& r, double tolerance,
+                            BondPrecision precision = BondPrecision::float64) {
   const std::vector<BondTypeRange> ranges = bond_type_ranges(r.bonds);
   BondWork<3> reference, lanes;
   BondPassOptions options;
@@ -97,6 +99,7 @@ void expect_kernels_agree(const RandomBonds& r, double tolerance) {
   options.kernel = BondKernel::reference;
   evaluate_bonds(r.particles, r.bonds, r.laws(), ranges, reference, options);
   options.kernel = BondKernel::lanes;
+  options.precision = precision;
   evaluate_bonds(r.particles, r.bonds, r.laws(), ranges, lanes, options);
   double f_scale = 0.0, t_scale = 0.0, e_scale = 0.0, m_scale = 0.0;
   for (std::size_t k = 0; k < r.bonds.size(); ++k) {
@@ -105,11 +108,17 @@ void expect_kernels_agree(const RandomBonds& r, double tolerance) {
     e_scale = std::max(e_scale, reference.energy[k]);
     m_scale = std::max(m_scale, reference.failure[k]);
   }
-  ASSERT_GT(f_scale, 0.0);
-  ASSERT_GT(t_scale, 0.0);
-  ASSERT_GT(m_scale, 0.0);
+  EXPECT_GT(f_scale, 0.0);
+  EXPECT_GT(t_scale, 0.0);
+  EXPECT_GT(m_scale, 0.0);
+  double worst = 0.0;
   for (std::size_t k = 0; k < r.bonds.size(); ++k) {
     SCOPED_TRACE(k);
+    worst = std::max({worst, norm(lanes.load[k].force_j - reference.load[k].force_j) / f_scale,
+                      norm(lanes.load[k].torque_i - reference.load[k].torque_i) / t_scale,
+                      norm(lanes.load[k].torque_j - reference.load[k].torque_j) / t_scale,
+                      std::fabs(lanes.energy[k] - reference.energy[k]) / e_scale,
+                      std::fabs(lanes.failure[k] - reference.failure[k]) / m_scale});
     EXPECT_LE(norm(lanes.load[k].force_j - reference.load[k].force_j), tolerance * f_scale);
     EXPECT_LE(norm(lanes.load[k].torque_i - reference.load[k].torque_i), tolerance * t_scale);
     EXPECT_LE(norm(lanes.load[k].torque_j - reference.load[k].torque_j), tolerance * t_scale);
@@ -120,6 +129,7 @@ void expect_kernels_agree(const RandomBonds& r, double tolerance) {
       EXPECT_EQ(lanes.failure[k], 0.0);
     }
   }
+  return worst;
 }
 
 // 1003 bonds: not a multiple of the lane count, so the last pass has idle lanes.
@@ -138,14 +148,56 @@ TEST(BondKernelTwins, Lanes3DMatchReferenceWithPerBondParameters) {
   expect_kernels_agree(make_bonds(517, [](std::size_t k) { return k % 4 == 0 ? 1.5 : 0.02; }, true), 1e-12);
 }
 
+// The float32 lanes against the float64 reference law. Round-off of single precision (2^-24 = 6e-8) grows
+// through the stretch r - L (here 1e-4 m of 0.01 m: x100) and the bend and twist angles; measured here at
+// 1e-5 of each quantity's largest value (the test prints it), asserted at 1e-4. The tiny-angle bonds (1e-5 rad) need the
+// cancellation-free form of h.
+TEST(BondKernelTwins, Float32Lanes3DMatchReferenceToSinglePrecision) {
+  const double elastic = expect_kernels_agree(make_bonds(1003, [](std::size_t) { return 0.02; }, false), 1e-4,
+                                              BondPrecision::float32);
+  const double mixed = expect_kernels_agree(
+      make_bonds(1003, [](std::size_t k) { return k % 3 == 0 ? 2.0 : k % 3 == 1 ? 1e-5 : 0.03; }, false), 1e-4,
+      BondPrecision::float32);
+  const double per_bond = expect_kernels_agree(make_bonds(517, [](std::size_t k) { return k % 4 == 0 ? 1.5 : 0.02; }, true),
+                                               1e-4, BondPrecision::float32);
+  std::printf("float32 lanes against float64 reference, largest relative difference: elastic %.2e, tiny and "
+              "large rotations %.2e, per-bond parameters %.2e\n", elastic, mixed, per_bond);
+  // Not float64 in disguise: single precision leaves a visible difference.
+  EXPECT_GT(elastic, 1e-9);
+}
+
+// The float32 path keeps positions in double: a body 1 km from the origin gets the same float32 loads as at
+// the origin (the relative position is taken in double before it is rounded), to float64 round-off of the
+// 1 km offset (1e-13 m in 0.01 m).
+TEST(BondKernelTwins, Float32LanesDoNotDependOnTheDistanceFromTheOrigin) {
+  const RandomBonds near = make_bonds(203, [](std::size_t) { return 0.02; }, false);
+  RandomBonds far = near;
+  for (Vec3& x : far.particles.position) x += Vec3{{1000.0, -1000.0, 1000.0}};
+  BondPassOptions options;
+  options.failure = true;
+  options.precision = BondPrecision::float32;
+  BondWork<3> at_origin, at_km;
+  evaluate_bonds(near.particles, near.bonds, near.laws(), bond_type_ranges(near.bonds), at_origin, options);
+  evaluate_bonds(far.particles, far.bonds, far.laws(), bond_type_ranges(far.bonds), at_km, options);
+  double f_scale = 0.0, worst = 0.0;
+  for (std::size_t k = 0; k < near.bonds.size(); ++k) f_scale = std::max(f_scale, norm(at_origin.load[k].force_j));
+  for (std::size_t k = 0; k < near.bonds.size(); ++k)
+    worst = std::max(worst, norm(at_km.load[k].force_j - at_origin.load[k].force_j) / f_scale);
+  std::printf("float32 loads, 1 km from the origin against at it: %.2e of the largest force\n", worst);
+  EXPECT_LE(worst, 1e-5);
+}
+
 // A bond's lanes result does not depend on the lane it runs in or on the other bonds of its pass (the
 // determinism contract across ranks): the same bonds evaluated from two different starting offsets agree
 // bit for bit.
 TEST(BondKernelTwins, Lanes3DResultIndependentOfPosition) {
+  for (const BondPrecision precision : {BondPrecision::float64, BondPrecision::float32}) {
+  SCOPED_TRACE(precision == BondPrecision::float64 ? "float64" : "float32");
   const RandomBonds r = make_bonds(203, [](std::size_t) { return 0.02; }, false);
   BondWork<3> whole, shifted;
   BondPassOptions options;
   options.failure = true;
+  options.precision = precision;
   evaluate_bonds(r.particles, r.bonds, r.laws(), {{0, 0, r.bonds.size()}}, whole, options);
   evaluate_bonds(r.particles, r.bonds, r.laws(), {{0, 0, 3}, {0, 3, r.bonds.size()}}, shifted, options);
   for (std::size_t k = 0; k < r.bonds.size(); ++k) {
@@ -156,6 +208,7 @@ TEST(BondKernelTwins, Lanes3DResultIndependentOfPosition) {
     }
     EXPECT_EQ(whole.energy[k], shifted.energy[k]);
     EXPECT_EQ(whole.failure[k], shifted.failure[k]);
+  }
   }
 }
 

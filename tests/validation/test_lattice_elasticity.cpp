@@ -91,7 +91,8 @@ struct Measured {
 // Steps the damped, end-loaded sample until the fitted strains stop changing (1e-7 of the axial strain over
 // a block), then returns E = stress / eps_xx and nu = -eps_yy / eps_xx (3D: the mean of eps_yy and eps_zz).
 template <int D>
-Measured relax_and_measure(TestRun<D>& run, double stress, const Vec<D>& lo, const Vec<D>& hi, long max_steps) {
+Measured relax_and_measure(TestRun<D>& run, double stress, const Vec<D>& lo, const Vec<D>& hi, long max_steps,
+                           double settle = 1e-7) {
   const StepBound bound = run.sim.step_bound(true);
   run.sim.set_dt(0.9 * bound.lanczos);
   Measured m;
@@ -105,7 +106,7 @@ Measured relax_and_measure(TestRun<D>& run, double stress, const Vec<D>& lo, con
     for (int k = 1; k < D; ++k) lateral += g[k][k] / (D - 1);
     const double xx = g[0][0];
     const bool settled =
-        std::fabs(xx - previous_xx) < 1e-7 * std::fabs(xx) && std::fabs(lateral - previous_lateral) < 1e-7 * std::fabs(xx);
+        std::fabs(xx - previous_xx) < settle * std::fabs(xx) && std::fabs(lateral - previous_lateral) < settle * std::fabs(xx);
     previous_xx = xx;
     previous_lateral = lateral;
     m.young = stress / xx;
@@ -246,6 +247,51 @@ void check_bar(const std::string& label, double poisson, const std::string& bond
 // Measured: E_100 -0.78 %, nu_100 +0.0048 (12-cell section: -0.55 %, +0.0039).
 TEST(LatticeElasticity, FccShearBeam100) {
   check_bar("shear_beam", 0.2, "law = \"shear_beam\"", 0.02, 0.01);
+}
+
+// The float32 force path ([bonding] precision = "float32") on the same bar, against the float64 run, at three
+// strains (docs/performance.md, "Precision", quotes this test's output). Single precision rounds each bond's
+// relative position to 6e-8 of its length, so the error in a bond's stretch is 6e-8 / strain of it: at a
+// strain of 1e-6 the float32 bar does not settle (its noise floor) and reads E_100 2 % high; at 1e-3 (rock near
+// failure) it reads the float64 moduli to 2e-5. Measured: the difference is 1.8e-8 / strain.
+TEST(Precision, Float32FccShearBeam100) {
+  std::printf("strain | E_100 float64 | float32 | rel. difference | nu_100 float64 | float32 | difference\n");
+  for (const double strain : {1e-3, 1e-4, 1e-6}) {
+    Measured m[2];
+    for (int f32 = 0; f32 < 2; ++f32) {
+      Bar bar;
+      bar.strain = strain;
+      const double force = bar.strain * bar.young * bar.area();
+      TestRun<3> run(bar.toml(0.2, std::string("law = \"shear_beam\"\nprecision = ") + (f32 ? "\"float32\"" : "\"float64\""),
+                              force));
+      const double a = bar.edge(), L = bar.length(), W = bar.width();
+      const Vec3 lo{{0.25 * L - 1e-6, 1.5 * a - 1e-6, 1.5 * a - 1e-6}};
+      const Vec3 hi{{0.75 * L + 1e-6, W - 1.5 * a + 1e-6, W - 1.5 * a + 1e-6}};
+      // Settled: the strains change by less than 1e-5 of the axial strain over 500 steps (float32 at 1e-6
+      // does not get there: it stops at the step limit, which is what its row shows).
+      const long limit = strain < 1e-5 ? 4000 : 20000;
+      if (f32 && strain < 1e-5) {
+        // Expected not to settle: measured without the failure relax_and_measure reports.
+        const StepBound bound = run.sim.step_bound(true);
+        run.sim.set_dt(0.9 * bound.lanczos);
+        for (long n = 0; n < limit; ++n) run.sim.step(false);
+        const auto g = displacement_gradient(run.sim.particles(), lo, hi, &m[1].fitted);
+        m[1].young = force / bar.area() / g[0][0];
+        m[1].poisson = -(g[1][1] + g[2][2]) / (2.0 * g[0][0]);
+        m[1].steps = limit;
+      } else {
+        m[f32] = relax_and_measure(run, force / bar.area(), lo, hi, limit, 1e-5);
+      }
+    }
+    const double de = m[1].young / m[0].young - 1.0, dnu = m[1].poisson - m[0].poisson;
+    std::printf("%.0e | %.6g | %.6g | %+.2e | %.5f | %.5f | %+.2e (steps %ld, %ld)\n", strain, m[0].young, m[1].young,
+                de, m[0].poisson, m[1].poisson, dnu, m[0].steps, m[1].steps);
+    if (strain >= 1e-4) {
+      // Bounds at about 3x what this test measured (1.8e-8 / strain).
+      EXPECT_LT(std::fabs(de), 6e-8 / strain) << strain;
+      EXPECT_LT(std::fabs(dnu), 6e-8 / strain) << strain;
+    }
+  }
 }
 
 // Central springs (nu_100 = 1/3): here the surface effect is larger, E_100 -2.4 %, nu_100 +0.012 (12-cell
