@@ -439,6 +439,17 @@ int check_dimension(const Scene& scene, std::ostream& out) {
       << mem.adjacency_bytes / double(n) << ", bond results " << mem.work_bytes / double(n) << ", contacts "
       << mem.contact_bytes / double(n) << ", other "
       << mem.other_bytes / double(n) << "\n";
+  if (sim.contacts_enabled() && mem.contact_bytes == 0.0) {
+    // The contact list is built at the first step: its per-particle part (positions at the build, CSR
+    // offset, gathered force and torque, a mark per bond) is known now, its pairs are not. Per pair: ends,
+    // bond, springs, touching, global ids, two CSR entries, result (kernels/contacts.hpp).
+    const double per_particle = 2.0 * sizeof(Vec<D>) + sizeof(AngularVector<D>) + sizeof(std::size_t) +
+                                double(sim.bonds().size()) / double(n);
+    const std::size_t per_pair = 2 * sizeof(std::uint32_t) + sizeof(std::int64_t) + sizeof(ContactState<D>) + 1 +
+                                 2 * sizeof(std::int64_t) + 2 * (sizeof(std::uint32_t) + 1) + sizeof(ContactResult<D>);
+    out << "             contacts: the list is built at the first step, then " << per_particle
+        << " bytes/particle plus " << per_pair << " bytes per pair that can touch (unbonded or bond broken)\n";
+  }
   if (sim.contacts_enabled()) {
     const ContactLaw& law = sim.contact_law();
     out << "contacts     " << (law.model == ContactModel::linear ? "linear, k = " : "hertz, E* = ") << law.stiffness
