@@ -31,7 +31,7 @@ template <class T>
 namespace {
 template <class T>
 [[gnu::always_inline]] inline void evaluate_lanes(BeamLanesT<T>& lanes) {
-  auto& [d, qi, qj, arm_i, arm_j, perp_i, perp_j, rest_length, k_n, k_bend, k_twist, k_bend_cross, inv_area,
+  auto& [d, qi, qj, arm_i, arm_j, perp_i, perp_j, rest_length, double_stretch, k_n, k_bend, k_twist, k_bend_cross, inv_area,
          bend_modulus, twist_modulus, inv_tensile, inv_shear, force_j, torque_i, torque_j, energy, failure,
          outside_series] = lanes;
   auto max_of = [](T a, T b) { return a > b ? a : b; };  // a select, unlike fmax's NaN rules
@@ -41,7 +41,8 @@ template <class T>
     const T r = std::sqrt(dx * dx + dy * dy + dz * dz);
     const T inv_r = T(1.0) / r;
     const T ex = inv_r * dx, ey = inv_r * dy, ez = inv_r * dz;
-    const T stretch = r - rest_length[l];
+    // float64: as Beam::evaluate. float32: from the gather, where it was taken in double.
+    const T stretch = std::is_same_v<T, double> ? r - rest_length[l] : double_stretch[l];
     const T axial_force = -k_n[l] * stretch;
     T fx = axial_force * ex, fy = axial_force * ey, fz = axial_force * ez;
 
@@ -65,7 +66,6 @@ template <class T>
     const T angle_i = ti * ratio_i, angle_j = tj * ratio_j;
     const bool tiny_i = si < T(1e-4), tiny_j = sj < T(1e-4);
     const T si_safe = tiny_i ? T(1.0) : si, sj_safe = tiny_j ? T(1.0) : sj;
-    const T ci_safe = series_i ? ci : T(1.0), cj_safe = series_j ? cj : T(1.0);
     const T f_big_i = ratio_i * inv_ci, f_big_j = ratio_j * inv_cj;
     // Both arms computed, then selected: a division inside a conditional arm would stay a branch.
     const T f_tiny_i = T(1.0) + si * si / T(6.0), f_tiny_j = T(1.0) + sj * sj / T(6.0);
@@ -171,6 +171,7 @@ template <class T>
                                                 BeamLanesT<T>& lanes) {
   alignas(64) std::size_t bond_of[kLanes];
   alignas(64) std::int32_t end_i[kLanes], end_j[kLanes];
+  alignas(64) double relative[3][kLanes], rest[kLanes];  // float32: the stretch's inputs, in double
   for (int l = 0; l < kLanes; ++l) {
     // Lanes past the range repeat its first bond (results discarded): every lane runs the same code.
     bond_of[l] = first + l < end ? first + l : first;
@@ -195,6 +196,17 @@ template <class T>
     lanes.qj[0][l] = static_cast<T>(qj.w), lanes.qj[1][l] = static_cast<T>(qj.x);
     lanes.qj[2][l] = static_cast<T>(qj.y), lanes.qj[3][l] = static_cast<T>(qj.z);
     lanes.rest_length[l] = static_cast<T>(bonds.rest_length[bond_of[l]]);
+    if constexpr (!std::is_same_v<T, double>) {
+      for (int a = 0; a < 3; ++a) relative[a][l] = xj[a] - xi[a];
+      rest[l] = bonds.rest_length[bond_of[l]];
+    }
+  }
+  if constexpr (!std::is_same_v<T, double>) {
+#pragma omp simd
+    for (int l = 0; l < kLanes; ++l)
+      lanes.stretch[l] = static_cast<T>(
+          std::sqrt(relative[0][l] * relative[0][l] + relative[1][l] * relative[1][l] + relative[2][l] * relative[2][l]) -
+          rest[l]);
   }
   if (bonds.per_bond_law)
     for (int l = 0; l < kLanes; ++l) {

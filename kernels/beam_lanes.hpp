@@ -24,9 +24,9 @@ namespace numfrac {
 inline constexpr int kLanes = 8;
 
 // T = double: the float64 path (the default). T = float: the float32 force path ([bonding] precision =
-// "float32"): the relative position x_j - x_i is taken in double and then rounded, and every step after it is
-// single precision; loads, energy and failure measure are stored in double again (docs/performance.md gives
-// the error against float64).
+// "float32"): the relative position x_j - x_i and the stretch |x_j - x_i| - L are taken in double and then
+// rounded, and every step after them is single precision; loads, energy and failure measure are stored in
+// double again (docs/performance.md gives the error against float64).
 template <class T>
 struct BeamLanesT {
   // Inputs per lane.
@@ -34,6 +34,8 @@ struct BeamLanesT {
   alignas(64) T qi[4][kLanes], qj[4][kLanes];   // w, x, y, z
   alignas(64) T arm_i[3][kLanes], arm_j[3][kLanes], perp_i[3][kLanes], perp_j[3][kLanes];  // body frames
   alignas(64) T rest_length[kLanes];
+  alignas(64) T stretch[kLanes];  // m, |x_j - x_i| - rest length taken in double (float32 only: a bond's
+                                  // stretch is ~1e-3 of its length, too small a difference for float)
   alignas(64) T k_n[kLanes], k_bend[kLanes], k_twist[kLanes], k_bend_cross[kLanes];
   // Section and strengths for the failure measure, as factors (bond_stress, failure_measure):
   // normal = N / A + |M_bend| c / I, shear = |V| / A + |M_twist| c / J; measure = (normal+ / sigma0)^2 +

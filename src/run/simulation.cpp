@@ -740,7 +740,8 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
     const BondPrecision saved;
     explicit Float64Forces(BondPrecision& p) : precision(p), saved(p) { precision = BondPrecision::float64; }
     ~Float64Forces() { precision = saved; }
-  } float64_forces(bond_precision_);
+  };
+  auto float64_forces = std::make_unique<Float64Forces>(bond_precision_);
   std::vector<Vec<D>> f_plus(p.n_owned);
   std::vector<AngularVector<D>> t_plus(p.n_owned);
   const double spacing = body_.length_scale;
@@ -807,6 +808,7 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
     return comm ? reproducible_sum(terms, *comm) : reproducible_sum_local(terms);
   };
   const LanczosResult r = lanczos_largest(free.size() * static_cast<std::size_t>(per), apply, 60, 1e-5, space);
+  float64_forces.reset();  // the restored state's loads in the scene's precision
   p.position = x0;
   p.orientation = q0;
   if (domain_) domain_->start_update(p);

@@ -35,9 +35,10 @@ Vec3 random_vector(std::uint64_t key, double scale) {
 }
 
 // n_bonds bonds between 2 n_bonds particles spaced 0.01 m; bond k's ends are turned by angle_of(k) rad about
-// random axes after the frames were made, and moved by 1e-4 m at random.
+// random axes after the frames were made, and moved by 1e-4 m at random (or, sideways = false, by up to
+// 1e-5 m along the bond).
 template <class AngleOf>
-RandomBonds make_bonds(std::size_t n_bonds, AngleOf angle_of, bool per_bond) {
+RandomBonds make_bonds(std::size_t n_bonds, AngleOf angle_of, bool per_bond, bool sideways = true) {
   RandomBonds r;
   Particles<3>& p = r.particles;
   p.resize(2 * n_bonds);
@@ -61,7 +62,10 @@ RandomBonds make_bonds(std::size_t n_bonds, AngleOf angle_of, bool per_bond) {
     r.bonds.add(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j), i, j, 0, 0.01,
                 make_bond_frame(p.position[i], p.position[j], p.orientation[i], p.orientation[j]));
     // Deform: move, turn each end, break one bond in 13.
-    p.position[j] += random_vector(key + 12, 1e-4);
+    // Moved 1e-4 m every way (which also tilts the bond by up to 1e-2 rad), or along the bond by 1e-5 m only
+    // (the ends' turns are then the bond's only angles).
+    if (sideways) p.position[j] += random_vector(key + 12, 1e-4);
+    else p.position[j] += (1e-3 * uniform(key + 12)) * axis;
     const double angle = angle_of(k);
     for (const std::size_t a : {i, j}) {
       Vec3 turn = random_vector(key + 15 + 3 * a, 1.0);
@@ -160,8 +164,14 @@ TEST(BondKernelTwins, Float32Lanes3DMatchReferenceToSinglePrecision) {
       BondPrecision::float32);
   const double per_bond = expect_kernels_agree(make_bonds(517, [](std::size_t k) { return k % 4 == 0 ? 1.5 : 0.02; }, true),
                                                1e-4, BondPrecision::float32);
+  // Tiny angles only (1e-5 and 1e-6 rad, no sideways move): every bond in the series, below the float64
+  // path's s < 1e-4 switch, where (1/c - f) / s^2 would lose every digit in float (error ~ 6e-8 / s^2).
+  // Single precision rounds the arms to ~6e-8 absolute, so a 1e-6 rad angle is good to a few per cent:
+  // asserted at 0.2 of the largest torque, against the O(1e4) the cancelling form would give.
+  const double tiny = expect_kernels_agree(make_bonds(1003, [](std::size_t k) { return k % 2 ? 1e-5 : 1e-6; }, false, false),
+                                           0.2, BondPrecision::float32);
   std::printf("float32 lanes against float64 reference, largest relative difference: elastic %.2e, tiny and "
-              "large rotations %.2e, per-bond parameters %.2e\n", elastic, mixed, per_bond);
+              "large rotations %.2e, per-bond parameters %.2e, tiny angles only %.2e\n", elastic, mixed, per_bond, tiny);
   // Not float64 in disguise: single precision leaves a visible difference.
   EXPECT_GT(elastic, 1e-9);
 }

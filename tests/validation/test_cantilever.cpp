@@ -592,7 +592,7 @@ TEST(Precision, Float32OnTheBeamCases) {
   EXPECT_LT(f32.tip_moderate, 4e-6);
   EXPECT_LT(f32.elastica, 2e-3);  // discretisation (4e-4) still dominates
   // Not float64 in disguise.
-  EXPECT_GT(f32.tip_small, 1e-8);
+  EXPECT_GT(f32.tip_small, 3e-9);
 }
 
 // The step bound differentiates the bond forces over 1e-7 of the spacing, which single precision cannot

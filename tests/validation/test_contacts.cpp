@@ -289,7 +289,8 @@ TEST(Contacts, CellListFindsExactlyTheBruteForcePairs) {
   ContactWork<3> work;
   const std::size_t before = list.size();
   evaluate_contacts(p, bonds, 0, law, 1e-6, list, work, p.n_owned);  // version 0: takes the break in
-  evaluate_contacts(p, bonds, 0, law, 1e-6, list, work, p.n_owned);
+  ASSERT_EQ(list.size(), before + 1);
+  evaluate_contacts(p, bonds, 1, law, 1e-6, list, work, p.n_owned);  // a new version, no new break
   ASSERT_EQ(list.size(), before + 1);
   EXPECT_EQ(list.bond.back(), static_cast<std::int64_t>(broken_now));
   EXPECT_EQ(std::min(list.i.back(), list.j.back()), std::min(bonds.i[broken_now], bonds.j[broken_now]));

@@ -250,10 +250,11 @@ TEST(LatticeElasticity, FccShearBeam100) {
 }
 
 // The float32 force path ([bonding] precision = "float32") on the same bar, against the float64 run, at three
-// strains (docs/performance.md, "Precision", quotes this test's output). Single precision rounds each bond's
-// relative position to 6e-8 of its length, so the error in a bond's stretch is 6e-8 / strain of it: at a
-// strain of 1e-6 the float32 bar does not settle (its noise floor) and reads E_100 2 % high; at 1e-3 (rock near
-// failure) it reads the float64 moduli to 2e-5. Measured: the difference is 1.8e-8 / strain.
+// strains (docs/performance.md, "Precision", quotes this test's output). The stretch |x_j - x_i| - L is taken
+// in double before it is rounded, so the moduli differ from float64 by about 2.5e-10 / strain (2.7e-7 at a
+// strain of 1e-3, rock near failure). Taking the stretch in float instead gave 1.8e-8 / strain: a bond's
+// length rounded to 6e-8 of itself is that fraction of its stretch. At 1e-6 the bend angles (1e-6 rad, against
+// the arms' rounding of ~6e-8 absolute) are the limit: the float32 bar does not settle and reads E_100 1 % high.
 TEST(Precision, Float32FccShearBeam100) {
   std::printf("strain | E_100 float64 | float32 | rel. difference | nu_100 float64 | float32 | difference\n");
   for (const double strain : {1e-3, 1e-4, 1e-6}) {
@@ -287,10 +288,12 @@ TEST(Precision, Float32FccShearBeam100) {
     std::printf("%.0e | %.6g | %.6g | %+.2e | %.5f | %.5f | %+.2e (steps %ld, %ld)\n", strain, m[0].young, m[1].young,
                 de, m[0].poisson, m[1].poisson, dnu, m[0].steps, m[1].steps);
     if (strain >= 1e-4) {
-      // Bounds at about 3x what this test measured (1.8e-8 / strain).
-      EXPECT_LT(std::fabs(de), 6e-8 / strain) << strain;
-      EXPECT_LT(std::fabs(dnu), 6e-8 / strain) << strain;
+      // Bounds at about 4x what this test measured (2.7e-10 / strain).
+      EXPECT_LT(std::fabs(de), 1e-9 / strain) << strain;
+      EXPECT_LT(std::fabs(dnu), 1e-9 / strain) << strain;
     }
+    // Not float64 in disguise.
+    EXPECT_GT(std::fabs(de) + std::fabs(dnu), 1e-9) << strain;
   }
 }
 
