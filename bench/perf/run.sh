@@ -36,7 +36,7 @@ echo "== microbenchmarks (1 thread unless named)"
 OMP_NUM_THREADS=1 "$micro" --benchmark_min_time=0.3 --benchmark_repetitions=3 --benchmark_format=json \
   --benchmark_out="$out/micro.json" \
   --benchmark_out_format=json \
-  --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D/particles:10000/threads:1/|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000|BM_CellListBuild3D/particles:10000|BM_GhostPackUnpack3D/particles:10000' \
+  --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D/particles:10000/threads:1/|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000|BM_CellListBuild3D/particles:10000|BM_GhostPackUnpack3D/particles:10000|BM_BondOwnerComputes3D/particles:10000/threads:1|BM_BondComputeOnceReference3D/particles:10000/threads:1' \
   >/dev/null
 python3 - "$out/micro.json" <<'PY'
 import json, sys
@@ -58,7 +58,9 @@ print(f"triad {triad:.2f} GB/s per core; FMA peak {fma:.2f} GFLOP/s baseline, {f
 laws = ["shear_beam", "euler_bernoulli", "timoshenko", "lennard_jones"]
 for r in runs:
     n = r["name"]
-    if "ns_per_bond" in r:
+    if "ns_per_bond" in r and "flops_per_bond" not in r:  # owner computes: time only
+        print(f"{n.replace('/real_time', ''):<70} {r['ns_per_bond']:8.1f} ns/bond")
+    elif "ns_per_bond" in r:
         gflops = r["flops_per_bond"] / r["ns_per_bond"] if "BondLaw3D" not in n or "law:3" not in n else float("nan")
         gbs = (r["bytes_per_bond"] + r["gather_bytes_per_bond"]) / r["ns_per_bond"]
         label = n.replace("/real_time", "")
