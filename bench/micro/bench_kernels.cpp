@@ -161,6 +161,23 @@ double core_ns_per_item(const benchmark::State& state, double seconds, double it
   return 1e9 * seconds * threads / (static_cast<double>(state.iterations()) * items_per_iteration);
 }
 
+// Times sweep() (a bond pass that writes the particles' forces) and sets the bond counters every bond
+// benchmark reports: items (bonds), n_bonds, ns_per_bond.
+template <int D, class Sweep>
+void time_bond_sweep(benchmark::State& state, Sweep&& sweep, const Particles<D>& particles, std::size_t n_bonds,
+                     int threads) {
+  const auto start = Clock::now();
+  for (auto _ : state) {
+    sweep();
+    benchmark::DoNotOptimize(particles.force.data());
+    benchmark::ClobberMemory();
+  }
+  const double seconds = seconds_since(start);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n_bonds));
+  state.counters["n_bonds"] = static_cast<double>(n_bonds);
+  state.counters["ns_per_bond"] = core_ns_per_item(state, seconds, static_cast<double>(n_bonds), threads);
+}
+
 const char* const kLawNames[] = {"shear_beam", "euler_bernoulli", "timoshenko", "lennard_jones"};
 
 // Bond forces (evaluate + gather) of one law and kernel variant. With failure, the fracture measure too
@@ -185,19 +202,10 @@ void bond_kernel(benchmark::State& state, const std::string& law = "shear_beam",
     gather_bond_forces(particles, source.adjacency, work, particles.n_owned);
   };
   sweep();  // allocates and first-touches the per-bond results outside the timing
-  const auto start = Clock::now();
-  for (auto _ : state) {
-    sweep();
-    benchmark::DoNotOptimize(particles.force.data());
-    benchmark::ClobberMemory();
-  }
-  const double seconds = seconds_since(start);
+  time_bond_sweep(state, sweep, particles, bonds.size(), threads);
   const double n_bonds = static_cast<double>(bonds.size());
   const double n_particles = static_cast<double>(particles.n_owned);
-  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(bonds.size()));
   state.counters["n_particles"] = n_particles;
-  state.counters["n_bonds"] = n_bonds;
-  state.counters["ns_per_bond"] = core_ns_per_item(state, seconds, n_bonds, threads);
   state.counters["bytes_per_bond"] = evaluate_bytes_per_bond<D>();
   state.counters["gather_bytes_per_bond"] = gather_bytes_per_bond<D>(n_particles, n_bonds);
   state.counters["flops_per_bond"] = kFlopsPerBond<D>;
@@ -244,17 +252,7 @@ void BM_BondOwnerComputes3D(benchmark::State& state) {
       p.torque[a] = t;
     }
   };
-  const auto start = Clock::now();
-  for (auto _ : state) {
-    sweep();
-    benchmark::DoNotOptimize(p.force.data());
-    benchmark::ClobberMemory();
-  }
-  const double seconds = seconds_since(start);
-  const double n_bonds = static_cast<double>(bonds.size());
-  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(bonds.size()));
-  state.counters["n_bonds"] = n_bonds;
-  state.counters["ns_per_bond"] = core_ns_per_item(state, seconds, n_bonds, threads);
+  time_bond_sweep(state, sweep, p, bonds.size(), threads);
 }
 BENCHMARK(BM_BondOwnerComputes3D)->Apply(size_and_threads);
 
