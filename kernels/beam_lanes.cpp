@@ -166,15 +166,12 @@ template <class T>
 }
 
 
+// Gathers the bonds bond_of[0..kLanes) into the lanes (the k_* lanes too when the bonds have laws of their own).
 template <class T>
-[[gnu::always_inline]] inline unsigned beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end,
-                                                BeamLanesT<T>& lanes) {
-  alignas(64) std::size_t bond_of[kLanes];
+[[gnu::always_inline]] inline void gather_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanesT<T>& lanes) {
   alignas(64) std::int32_t end_i[kLanes], end_j[kLanes];
   alignas(64) double relative[3][kLanes], rest[kLanes];  // float32: the stretch's inputs, in double
   for (int l = 0; l < kLanes; ++l) {
-    // Lanes past the range repeat its first bond (results discarded): every lane runs the same code.
-    bond_of[l] = first + l < end ? first + l : first;
     end_i[l] = bonds.i[bond_of[l]];
     end_j[l] = bonds.j[bond_of[l]];
   }
@@ -216,6 +213,25 @@ template <class T>
       lanes.k_twist[l] = static_cast<T>(law.k_twist);
       lanes.k_bend_cross[l] = static_cast<T>(law.k_bend_cross);
     }
+}
+
+template <class T>
+[[gnu::always_inline]] inline unsigned beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanesT<T>& lanes) {
+  gather_lanes(bonds, bond_of, lanes);
+  evaluate_lanes(lanes);
+  unsigned outside = 0;
+  for (int l = 0; l < kLanes; ++l)
+    if (lanes.outside_series[l]) outside |= 1u << l;
+  return outside;
+}
+
+template <class T>
+[[gnu::always_inline]] inline unsigned beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end,
+                                                BeamLanesT<T>& lanes) {
+  alignas(64) std::size_t bond_of[kLanes];
+  // Lanes past the range repeat its first bond (results discarded): every lane runs the same code.
+  for (int l = 0; l < kLanes; ++l) bond_of[l] = first + l < end ? first + l : first;
+  gather_lanes(bonds, bond_of, lanes);
   evaluate_lanes(lanes);
   unsigned fallback = 0;
   const int count = static_cast<int>(end - first < std::size_t(kLanes) ? end - first : kLanes);
@@ -252,6 +268,14 @@ unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std
 NUMFRAC_CLONES
 unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanesFloat& lanes) {
   return beam_chunk(bonds, first, end, lanes);
+}
+NUMFRAC_CLONES
+unsigned evaluate_beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanes& lanes) {
+  return beam_lanes(bonds, bond_of, lanes);
+}
+NUMFRAC_CLONES
+unsigned evaluate_beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanesFloat& lanes) {
+  return beam_lanes(bonds, bond_of, lanes);
 }
 #undef NUMFRAC_CLONES
 

@@ -74,4 +74,11 @@ struct BeamBondArrays {
 unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanes& lanes);
 unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanesFloat& lanes);
 
+// The bonds bond_of[0..kLanes) (any bonds, repeats allowed), for the owner-computes pass (kernels/bond_owner.hpp):
+// gathers and evaluates them and leaves the results in the lanes' outputs (load, energy and failure arrays
+// are not used; broken bonds are not zeroed). The arithmetic is evaluate_beam_chunk's, so a bond's result is
+// the same bits by either call. Returns the bit mask of the lanes outside the series.
+unsigned evaluate_beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanes& lanes);
+unsigned evaluate_beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanesFloat& lanes);
+
 }  // namespace numfrac

@@ -18,6 +18,7 @@
 #include "model/hash_random.hpp"
 #include "partition/domain.hpp"
 #include "kernels/bond_forces.hpp"
+#include "kernels/bond_owner.hpp"
 #include "kernels/contacts.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
@@ -216,51 +217,36 @@ void BM_BondKernel2D(benchmark::State& state) { bond_kernel<2>(state); }
 BENCHMARK(BM_BondKernel3D)->Apply(size_and_threads);
 BENCHMARK(BM_BondKernel2D)->Apply(size_and_threads);
 
-// The alternative to compute-once-then-gather: owner computes. Each particle evaluates every bond it holds
-// itself and sums the loads straight into its force and torque, in its adjacency order (deterministic, no
-// atomics), so no per-bond results are stored (88 bytes per bond, about 520 bytes per particle, less) at
-// twice the law's arithmetic. Both variants here use the reference law (one call per bond), so their ratio
-// isolates that trade; kernel 0 of BM_BondLaw3D is the compute-once reference, measured beside it.
+// The alternative to compute-once-then-gather: owner computes ([bonding] loads = "recomputed",
+// kernels/bond_owner.hpp). Each particle evaluates every bond it holds itself and sums the loads straight into
+// its force and torque, in its adjacency order, so no per-bond loads are kept (72 bytes per bond, about 425
+// bytes per particle, less) at twice the law's arithmetic. With the fracture measure, 1e4 particles; kernel
+// as BM_BondLaw3D's (0 reference, 1 lanes float64, 2 lanes float32), whose law:0 rows are the compute-once
+// baseline measured beside it.
 void BM_BondOwnerComputes3D(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(1));
   omp_set_num_threads(threads);
   const BenchBody<3>& source = bench_body<3>(state.range(0));
   Particles<3> p = source.body.particles;
   const Bonds<3>& bonds = source.body.bonds;
-  const BondAdjacency& adj = source.adjacency;
-  const Beam& law = source.body.bond_types[0].beam;
+  const std::vector<BondTypeRange> ranges = bond_type_ranges(bonds);
+  BondWork<3> work;
+  BondPassOptions options;
+  options.failure = true;
+  options.kernel = state.range(2) ? BondKernel::lanes : BondKernel::reference;
+  options.precision = state.range(2) == 2 ? BondPrecision::float32 : BondPrecision::float64;
   auto sweep = [&] {
-#pragma omp parallel for schedule(static)
-    for (std::size_t a = 0; a < p.n_owned; ++a) {
-      Vec3 f{};
-      Vec3 t{};
-      for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
-        const auto k = static_cast<std::size_t>(adj.bond[s]);
-        if (!bonds.alive[k]) continue;
-        const auto i = bonds.i[k], j = bonds.j[k];
-        const BondResult<3> r = law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j],
-                                             bonds.frame_of(k), bonds.rest_length[k]);
-        if (adj.is_end_j[s]) {
-          f += r.force_j;
-          t += r.torque_j;
-        } else {
-          f -= r.force_j;
-          t += r.torque_i;
-        }
-      }
-      p.force[a] = f;
-      p.torque[a] = t;
-    }
+    evaluate_bond_forces_by_owner(p, bonds, source.adjacency, source.body.laws(), ranges, p.n_owned, work, options);
   };
+  sweep();
   time_bond_sweep(state, sweep, p, bonds.size(), threads);
 }
-BENCHMARK(BM_BondOwnerComputes3D)->Apply(size_and_threads);
-
-// The compute-once reference without the fracture measure, the owner-computes variant's baseline.
-void BM_BondComputeOnceReference3D(benchmark::State& state) {
-  bond_kernel<3>(state, "shear_beam", BondKernel::reference, false);
-}
-BENCHMARK(BM_BondComputeOnceReference3D)->Apply(size_and_threads);
+BENCHMARK(BM_BondOwnerComputes3D)->Apply([](benchmark::internal::Benchmark* b) {
+  b->ArgNames({"particles", "threads", "kernel"});
+  for (const std::int64_t threads : {1, 2})
+    for (std::int64_t kernel = 0; kernel < 3; ++kernel) b->Args({10000, threads, kernel});
+  b->UseRealTime();
+});
 
 // Every law, each kernel variant, with the fracture measure (as a run with fracture on): 1e4 particles, one
 // and two threads. kernel 0 = reference (one bond at a time), 1 = lanes in float64 (3D beams; other laws

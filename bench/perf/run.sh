@@ -36,7 +36,7 @@ echo "== microbenchmarks (1 thread unless named)"
 OMP_NUM_THREADS=1 "$micro" --benchmark_min_time=0.3 --benchmark_repetitions=3 --benchmark_format=json \
   --benchmark_out="$out/micro.json" \
   --benchmark_out_format=json \
-  --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D/particles:10000/threads:1/|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000|BM_CellListBuild3D/particles:10000|BM_GhostPackUnpack3D/particles:10000|BM_BondOwnerComputes3D/particles:10000/threads:1|BM_BondComputeOnceReference3D/particles:10000/threads:1' \
+  --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D/particles:10000/threads:1/|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000|BM_CellListBuild3D/particles:10000|BM_GhostPackUnpack3D/particles:10000|BM_BondOwnerComputes3D/particles:10000/threads:1/' \
   >/dev/null
 python3 - "$out/micro.json" <<'PY'
 import json, sys
@@ -59,7 +59,8 @@ laws = ["shear_beam", "euler_bernoulli", "timoshenko", "lennard_jones"]
 for r in runs:
     n = r["name"]
     if "ns_per_bond" in r and "flops_per_bond" not in r:  # owner computes: time only
-        print(f"{n.replace('/real_time', ''):<70} {r['ns_per_bond']:8.1f} ns/bond")
+        label = n.replace("/real_time", "").replace("kernel:0", "reference").replace("kernel:1", "lanes").replace("kernel:2", "lanes-float32")
+        print(f"{label:<70} {r['ns_per_bond']:8.1f} ns/bond")
     elif "ns_per_bond" in r:
         gflops = r["flops_per_bond"] / r["ns_per_bond"] if "BondLaw3D" not in n or "law:3" not in n else float("nan")
         gbs = (r["bytes_per_bond"] + r["gather_bytes_per_bond"]) / r["ns_per_bond"]
@@ -77,14 +78,15 @@ for r in runs:
 PY
 
 echo "== standard scene, 1 rank x 1 thread, $steps steps"
-sizes="0.00827:1e4:float64 0.00384:1e5:float64 0.00384:1e5:float32"
-[ "$large" = 1 ] && sizes="$sizes 0.00178:1e6:float64"
+# spacing:size:precision:loads (bonding.precision, bonding.loads)
+sizes="0.00827:1e4:float64:stored 0.00384:1e5:float64:stored 0.00384:1e5:float32:stored 0.00384:1e5:float64:recomputed"
+[ "$large" = 1 ] && sizes="$sizes 0.00178:1e6:float64:stored 0.00178:1e6:float64:recomputed"
 for entry in $sizes; do
-  spacing="${entry%%:*}"
-  precision="${entry##*:}"
+  IFS=: read -r spacing _ precision loads <<< "$entry"
+  settings=(--set "lattice.spacing=$spacing" --set "bonding.precision=\"$precision\"" --set "bonding.loads=\"$loads\"")
   OMP_NUM_THREADS=1 "$exe" run "$root/scenes/bench/notched_bar.toml" --quiet --steps "$steps" \
-    --set "lattice.spacing=$spacing" --set "bonding.precision=\"$precision\"" --out "$out/bar_$spacing" >/dev/null 2>"$out/bar.log" || { cat "$out/bar.log" >&2; exit 1; }
-  OMP_NUM_THREADS=1 "$exe" check "$root/scenes/bench/notched_bar.toml" --set "lattice.spacing=$spacing" 2>/dev/null |
+    "${settings[@]}" --out "$out/bar_$spacing" >/dev/null 2>"$out/bar.log" || { cat "$out/bar.log" >&2; exit 1; }
+  OMP_NUM_THREADS=1 "$exe" check "$root/scenes/bench/notched_bar.toml" "${settings[@]}" 2>/dev/null |
     grep '^memory' > "$out/memory_$spacing.txt" || true
   python3 - "$out/bar_$spacing/summary.json" "$out/memory_$spacing.txt" <<'PY'
 import json, sys
@@ -93,7 +95,7 @@ t = s["timings_seconds"]
 n, steps = s["particles"], s["steps"]
 per = lambda k: 1e9 * t[k] / (n * steps)
 phases = "  ".join(f"{k} {per(k):.0f}" for k in ("bonds", "contacts", "fracture", "integrate", "diagnostics", "output"))
-print(f"{n:>8} particles, {s['bond_precision']}: {s['ns_per_particle_step']:.0f} ns/particle-step (loop {t['loop']:.1f} s); per phase, ns: {phases};"
+print(f"{n:>8} particles, {s['bond_precision']}, loads {s['bond_loads']}: {s['ns_per_particle_step']:.0f} ns/particle-step (loop {t['loop']:.1f} s); per phase, ns: {phases};"
       f" {s.get('bonds_broken', '?')} bonds broken; {s['bytes_per_particle']:.0f} bytes/particle after the run (summary.json)")
 mem = open(sys.argv[2]).read().strip()
 if mem:

@@ -8,6 +8,7 @@
 #include <tuple>
 
 #include "integrate/stability.hpp"
+#include "kernels/bond_owner.hpp"
 #include "kernels/particle_stress.hpp"
 #include "partition/decomposition.hpp"
 #include "partition/migration.hpp"
@@ -79,6 +80,7 @@ void Simulation<D>::initialise() {
   for (std::size_t a = 0; a < body_.particles.size(); ++a) max_radius_ = std::max(max_radius_, body_.particles.radius[a]);
   if (domain_) max_radius_ = domain_->comm().max(max_radius_);
   bond_precision_ = scene_.bonding.precision;
+  bond_loads_ = scene_.bonding.loads;
   for (const BondType& t : body_.bond_types) fracture_enabled_ = fracture_enabled_ || t.strength.breakable();
   for (const BondStrength& s : body_.bond_strength) fracture_enabled_ = fracture_enabled_ || s.breakable();
   for (const MaterialSpec& m : scene_.materials) {
@@ -251,18 +253,37 @@ void Simulation<D>::book_pending_breaks() {
 }
 
 template <int D>
-void Simulation<D>::evaluate_bond_block(const BondTypeRange& block) {
+BondPassOptions Simulation<D>::bond_pass_options() const {
   BondPassOptions options;
-  options.threaded = false;
   options.failure = fracture_enabled_;
   options.precision = bond_precision_;
+  return options;
+}
+
+template <int D>
+BondLoad<D> Simulation<D>::bond_load(std::size_t k) const {
+  if (work_.load.size() == body_.bonds.size()) return work_.load[k];
+  return bond_load_of(body_.particles, body_.bonds, body_.laws(), k, bond_pass_options());
+}
+
+template <int D>
+void Simulation<D>::evaluate_bond_block(const BondTypeRange& block) {
+  BondPassOptions options = bond_pass_options();
+  options.threaded = false;
   evaluate_bonds(body_.particles, body_.bonds, body_.laws(), {block}, work_, options);
 }
 
 template <int D>
 double Simulation<D>::compute_bond_forces(bool need_energy) {
   Particles<D>& p = body_.particles;
-  if (domain_ && domain_->update_pending()) {
+  if (bond_loads_ == BondLoads::recomputed) {
+    // Every owned particle evaluates its own bonds, ghosts included, so the ghosts are awaited first (no
+    // overlap of the halo with interior bonds in this mode).
+    if (domain_ && domain_->update_pending()) timers_[Phase::halo] += domain_->finish_update(p);
+    evaluate_bond_forces_by_owner(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_,
+                                  bond_pass_options());
+    book_pending_breaks();
+  } else if (domain_ && domain_->update_pending()) {
     // Tasks of kBondBlock bonds. The main thread queues the blocks whose bonds have both ends owned (no
     // ghost needed), waits for the ghost messages (only it calls MPI) while the other threads run those
     // tasks, then queues the blocks that reach a ghost. Results are per bond, so the order tasks run in does
@@ -290,13 +311,12 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
     // The main thread's wait; with more than one thread the interior blocks run on the others meanwhile.
     timers_[Phase::halo] += waited;
   } else {
-    BondPassOptions options;
-    options.failure = fracture_enabled_;
-    options.precision = bond_precision_;
-    evaluate_bonds(p, body_.bonds, body_.laws(), type_ranges_, work_, options);
+    evaluate_bonds(p, body_.bonds, body_.laws(), type_ranges_, work_, bond_pass_options());
   }
-  book_pending_breaks();
-  gather_bond_forces(p, adjacency_, work_, p.n_owned);
+  if (bond_loads_ == BondLoads::stored) {
+    book_pending_breaks();
+    gather_bond_forces(p, adjacency_, work_, p.n_owned);
+  }
   if (!need_energy) return 0.0;
   const Bonds<D>& b = body_.bonds;
   return deterministic_sum<1>(work_.energy.size(), [&](std::size_t k, std::array<double, 1>& acc) {
@@ -308,6 +328,7 @@ template <int D>
 void Simulation<D>::find_breaking_bonds() {
   if (scene_.fracture.criterion == FractureSpec::Criterion::particle) {
     find_breaking_bonds_by_particle();
+    keep_breaking_loads();
     return;
   }
   const Particles<D>& p = body_.particles;
@@ -327,8 +348,9 @@ void Simulation<D>::find_breaking_bonds() {
       continue;
     }
     const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
-    record_break(k, bond_stress(work_.load[k], (1.0 / norm(d)) * d, body_.section_of(k)), body_.strength_of(k));
+    record_break(k, bond_stress(bond_load(k), (1.0 / norm(d)) * d, body_.section_of(k)), body_.strength_of(k));
   }
+  keep_breaking_loads();
 }
 
 template <int D>
@@ -340,7 +362,15 @@ template <int D>
 const std::vector<StressTensor<D>>& Simulation<D>::compute_particle_stresses() {
   const double volume_factor =
       body_.packing && body_.packing->packing_fraction > 0.0 ? 1.0 / body_.packing->packing_fraction : 1.0;
-  particle_stress(body_.particles, body_.bonds, adjacency_, work_, density_of_material_, particle_stress_, volume_factor);
+  if (work_.load.size() == body_.bonds.size()) {
+    particle_stress(body_.particles, body_.bonds, adjacency_, work_, density_of_material_, particle_stress_, volume_factor);
+  } else {
+    // bonding.loads = "recomputed" keeps no loads: a stored pass for this call only (the particle criterion,
+    // which would need it every step, is refused with that mode by the scene reader).
+    BondWork<D> stored;
+    evaluate_bonds(body_.particles, body_.bonds, body_.laws(), type_ranges_, stored, bond_pass_options());
+    particle_stress(body_.particles, body_.bonds, adjacency_, stored, density_of_material_, particle_stress_, volume_factor);
+  }
   return particle_stress_;
 }
 
@@ -432,14 +462,21 @@ void Simulation<D>::record_break(std::size_t k, const BondStress& stress, const 
 }
 
 template <int D>
-void Simulation<D>::break_bond(std::size_t k) {
+void Simulation<D>::keep_breaking_loads() {
+  breaking_load_.clear();
+  if (work_.load.size() == body_.bonds.size()) return;
+  for (const std::size_t k : breaking_) breaking_load_.push_back(bond_load(k));
+}
+
+template <int D>
+void Simulation<D>::break_bond(std::size_t k, const BondLoad<D>* last_load) {
   Bonds<D>& b = body_.bonds;
   if (!b.alive[k]) return;
   const Particles<D>& p = body_.particles;
   const auto i = b.i[k], j = b.j[k];
-  if (work_.load.size() == b.size()) {
+  if (work_.energy.size() == b.size()) {
     // After a step: booked by book_pending_breaks before the next force evaluation.
-    pending_breaks_.push_back({k, work_.load[k], work_.energy[k]});
+    pending_breaks_.push_back({k, last_load ? *last_load : bond_load(k), work_.energy[k]});
   } else if (counts_here(k)) {
     broken_energy_ += body_.with_law_of(k, [&](const auto& law) {
       return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k), b.rest_length[k])
@@ -552,8 +589,10 @@ void Simulation<D>::step(bool measure) {
   if (!breaking_.empty()) {
     // Removed after the step: the next force evaluation no longer sees them.
     ScopedPhase timer(timers_, Phase::fracture);
-    for (const std::size_t k : breaking_) break_bond(k);
+    for (std::size_t n = 0; n < breaking_.size(); ++n)
+      break_bond(breaking_[n], n < breaking_load_.size() ? &breaking_load_[n] : nullptr);
     breaking_.clear();
+    breaking_load_.clear();
   }
   double worst = s.max_step_ratio;
   int worst_rank = 0;

@@ -150,7 +150,8 @@ class Simulation {
   double compute_bond_forces(bool need_energy);
 
   // Breaks bond k between steps; the energy it releases goes to the ledger's broken_bonds.
-  void break_bond(std::size_t k);
+  void break_bond(std::size_t k) { break_bond(k, nullptr); }
+  BondLoads bond_loads() const { return bond_loads_; }
   bool fracture_enabled() const { return fracture_enabled_; }
   // Break events since the last call, in bond order within a step.
   std::vector<BreakEvent> take_events() { return std::exchange(events_, {}); }
@@ -176,7 +177,14 @@ class Simulation {
   // bond's index.
   void record_break(std::size_t k, const BondStress& stress, const BondStrength& strength, std::int64_t order = -1);
   void book_pending_breaks();
-  void evaluate_bond_block(const BondTypeRange& block);  // one task's bonds, on the calling thread
+  void evaluate_bond_block(const BondTypeRange& block);
+  BondPassOptions bond_pass_options() const;
+  // Bond k's loads from the last pass: stored, or recomputed from the current positions (the same bits
+  // while the positions are those the pass saw).
+  BondLoad<D> bond_load(std::size_t k) const;
+  void keep_breaking_loads();
+  // last_load: the bond's loads at the last pass (null: work_'s stored ones).
+  void break_bond(std::size_t k, const BondLoad<D>* last_load);  // one task's bonds, on the calling thread
   bool counts_here(std::size_t k) const { return static_cast<std::size_t>(body_.bonds.i[k]) < body_.particles.n_owned; }
   void initialise();
   void build_local_structures();
@@ -211,11 +219,15 @@ class Simulation {
   bool fracture_enabled_ = false;
   // The bond pass's arithmetic: the scene's, except float64 while the step bound differentiates the forces.
   BondPrecision bond_precision_ = BondPrecision::float64;
+  BondLoads bond_loads_ = BondLoads::stored;
   std::vector<std::uint8_t> breaks_now_;  // per bond, this step
   std::vector<BondStrength> particle_strength_of_material_;  // sigma0, tau0 (particle-averaged criterion)
   std::vector<StressTensor<D>> particle_stress_;
   std::vector<std::int64_t> particle_pick_;  // per particle: the bond it gives up this step, or -1
   std::vector<std::size_t> breaking_;
+  // bonding.loads = "recomputed": the loads of breaking_'s bonds from this step's pass (the positions move
+  // before the breaks are applied, and the pass kept no loads).
+  std::vector<BondLoad<D>> breaking_load_;
   std::vector<BreakEvent> events_;
   double broken_energy_ = 0.0;
   std::int64_t bond_breaks_ = 0;  // bonds broken on this rank so far (the contacts' bond_alive version)

@@ -108,6 +108,7 @@ struct BondingSpec {
   BondLawSpec law;      // the default type
   std::vector<BondTypeSpec> types;
   BondPrecision precision = BondPrecision::float64;  // the 3D beams' force arithmetic
+  BondLoads loads = BondLoads::stored;                // memory against bond-pass time (bond_type.hpp)
 };
 
 struct GroupSpec {

@@ -8,9 +8,11 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "kernels/bond_forces.hpp"
+#include "kernels/bond_owner.hpp"
 #include "model/hash_random.hpp"
 #include "physics/beam.hpp"
 
@@ -220,6 +222,123 @@ TEST(BondKernelTwins, Lanes3DResultIndependentOfPosition) {
     EXPECT_EQ(whole.failure[k], shifted.failure[k]);
   }
   }
+}
+
+}  // namespace
+
+namespace {
+
+// A grid of particles, each bonded to its neighbours up to the face diagonals (up to 18 bonds each), in three
+// bond types: two beams (the second stiffer) and, unless beams_only, Lennard-Jones. The last `ghosts`
+// particles stand for another rank's: bonds between two of them are not held. Ends turned and moved at
+// random; every 13th bond broken; every 17th turned by 1.5 rad (outside the lanes' series).
+RandomBonds make_bonded_grid(int n, std::size_t ghosts, bool per_bond, bool beams_only) {
+  RandomBonds r;
+  Particles<3>& p = r.particles;
+  const std::size_t count = static_cast<std::size_t>(n) * n * n;
+  p.resize(count);
+  p.n_owned = count - ghosts;
+  p.n_ghost = ghosts;
+  const double spacing = 0.01;
+  for (std::size_t a = 0; a < count; ++a) {
+    const int x = static_cast<int>(a) % n, y = static_cast<int>(a) / n % n, z = static_cast<int>(a) / (n * n);
+    p.position[a] = Vec3{{spacing * x, spacing * y, spacing * z}};
+    p.orientation[a] = quat_from_rotation_vector(random_vector(7000 + 10 * a, 3.0));
+    p.global_id[a] = static_cast<std::int64_t>(a);
+  }
+  BondType soft, stiff, lj;
+  soft.beam = Beam{2.0e7, 40.0, 30.0, 10.0};
+  soft.stress_section = StressSection{7.85e-5, 4.9e-10, 9.8e-10, 0.005};
+  soft.strength = BondStrength{3.0e6, 6.0e6};
+  stiff = soft;
+  stiff.beam = Beam{5.0e7, 90.0, 70.0, 0.0};
+  stiff.strength = BondStrength{5.0e6, 8.0e6};
+  lj.kind = BondLawKind::lennard_jones;
+  lj.lj = LennardJones{1e-3};
+  r.types = beams_only ? std::vector<BondType>{soft, stiff} : std::vector<BondType>{soft, stiff, lj};
+  for (std::uint16_t type = 0; type < r.types.size(); ++type)
+    for (std::size_t a = 0; a < count; ++a)
+      for (std::size_t q = a + 1; q < count; ++q) {
+        const double d = norm(p.position[q] - p.position[a]);
+        if (d > 1.5 * spacing || (a >= p.n_owned && q >= p.n_owned)) continue;
+        if ((a + q) % r.types.size() != type) continue;
+        r.bonds.add(static_cast<std::int32_t>(a), static_cast<std::int32_t>(q), static_cast<std::int64_t>(a),
+                    static_cast<std::int64_t>(q), type, d,
+                    make_bond_frame(p.position[a], p.position[q], p.orientation[a], p.orientation[q]));
+      }
+  for (std::size_t a = 0; a < count; ++a) {
+    p.position[a] += random_vector(9000 + 10 * a, 5e-5);
+    const double angle = a % 17 == 3 ? 1.5 : 0.02;
+    Vec3 turn = random_vector(9500 + 10 * a, 1.0);
+    turn *= angle / norm(turn);
+    p.orientation[a] = normalized(quat_from_rotation_vector(turn) * p.orientation[a]);
+  }
+  for (std::size_t k = 0; k < r.bonds.size(); ++k) {
+    if (k % 13 == 5) r.bonds.alive[k] = 0;
+    if (!per_bond) continue;
+    const double factor = 1.0 + 0.5 * uniform(1000 * k + 50);
+    const Beam& law = r.types[r.bonds.type[k]].beam;
+    r.per_bond_law.push_back(Beam{law.k_n * factor, law.k_bend / factor, law.k_twist * factor, law.k_bend_cross});
+    r.per_bond_section.push_back(r.types[r.bonds.type[k]].stress_section);
+    r.per_bond_strength.push_back(k % 5 == 2 ? BondStrength{} : r.types[r.bonds.type[k]].strength);
+    r.bonds.strength_factor.push_back(1.0 + 0.3 * uniform(1000 * k + 51));
+  }
+  return r;
+}
+
+// The owner-computes pass against evaluate_bonds + gather_bond_forces: the same bits for every owned
+// particle's force and torque and every bond's energy and failure measure.
+void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrecision precision) {
+  const std::vector<BondTypeRange> ranges = bond_type_ranges(r.bonds);
+  BondAdjacency adjacency;
+  adjacency.build(r.particles, r.bonds);
+  BondPassOptions options;
+  options.failure = true;
+  options.kernel = kernel;
+  options.precision = precision;
+  Particles<3> stored = r.particles, owner = r.particles;
+  BondWork<3> stored_work, owner_work;
+  evaluate_bonds(stored, r.bonds, r.laws(), ranges, stored_work, options);
+  gather_bond_forces(stored, adjacency, stored_work, stored.n_owned);
+  for (std::size_t a = 0; a < owner.n_owned; ++a) {
+    owner.force[a] = Vec3{{1.0, 1.0, 1.0}};  // overwritten
+    owner.torque[a] = AngularVector<3>{{1.0, 1.0, 1.0}};
+  }
+  evaluate_bond_forces_by_owner(owner, r.bonds, adjacency, r.laws(), ranges, owner.n_owned, owner_work, options);
+  EXPECT_TRUE(owner_work.load.empty());
+  double largest_force = 0.0;
+  std::size_t differing = 0;
+  for (std::size_t a = 0; a < owner.n_owned; ++a) {
+    largest_force = std::max(largest_force, norm(stored.force[a]));
+    for (int c = 0; c < 3; ++c)
+      differing += (owner.force[a][c] != stored.force[a][c]) + (owner.torque[a][c] != stored.torque[a][c]);
+  }
+  EXPECT_GT(largest_force, 0.0);
+  for (std::size_t k = 0; k < r.bonds.size(); ++k)
+    differing += (owner_work.energy[k] != stored_work.energy[k]) + (owner_work.failure[k] != stored_work.failure[k]);
+  EXPECT_EQ(differing, 0u);
+}
+
+TEST(BondOwnerPass, MatchesComputeOnceThenGatherBitForBit) {
+  for (const bool per_bond : {false, true})
+    for (const bool beams_only : {true, false}) {
+      SCOPED_TRACE(std::string(per_bond ? "per-bond parameters" : "type parameters") +
+                   (beams_only ? ", beams" : ", beams and Lennard-Jones"));
+      const RandomBonds r = make_bonded_grid(9, 40, per_bond, beams_only);
+      ASSERT_GT(r.bonds.size(), 2000u);
+      expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
+      expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
+      expect_owner_pass_matches(r, BondKernel::reference, BondPrecision::float64);
+    }
+}
+
+// One bond type, one law: the lanes' law set once per thread.
+TEST(BondOwnerPass, MatchesWithOneBondType) {
+  RandomBonds r = make_bonded_grid(7, 0, false, true);
+  r.types.resize(1);
+  for (std::uint16_t& t : r.bonds.type) t = 0;
+  expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
+  expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
 }
 
 }  // namespace

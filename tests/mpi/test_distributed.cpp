@@ -160,15 +160,17 @@ Outcome run_one_rank(const Scene& scene, int steps) {
   return out;
 }
 
+// one_rank_text: the one-rank reference's scene, when it differs (default: the same scene).
 template <int D>
-void expect_identical_to_one_rank(const std::string& text, int steps, int repartition_every = 0) {
+void expect_identical_to_one_rank(const std::string& text, int steps, int repartition_every = 0,
+                                  const std::string& one_rank_text = "") {
   const Scene scene = read_scene_text(text, "driven_body");
   std::int64_t moved = 0;
   const Outcome many = run_distributed<D>(scene, steps, repartition_every, &moved);
   if (repartition_every > 0 && g_comm->size() > 1) EXPECT_GT(moved, 0) << "the repartitions moved no particle";
   if (!g_comm->is_root()) return;
   if (repartition_every > 0) std::printf("repartitions every %d steps moved %lld particles in all\n", repartition_every, static_cast<long long>(moved));
-  const Outcome one = run_one_rank<D>(scene, steps);
+  const Outcome one = run_one_rank<D>(one_rank_text.empty() ? scene : read_scene_text(one_rank_text, "driven_body"), steps);
   std::printf("%dD on %d ranks x %d threads: %zu particles' states, %zu broken bonds, %zu contacts touching, %lld list "
               "builds; ledger %.3e (one rank %.3e)\n",
               D, g_comm->size(), omp_get_max_threads(), one.state.size() / (D == 2 ? 6 : 13), one.broken.size() / 2,
@@ -213,6 +215,16 @@ TEST(Distributed, ParticleCriterionPlate2DIsBitIdenticalToOneRank) {
 }
 
 TEST(Distributed, CrackedBlock3DIsBitIdenticalToOneRank) { expect_identical_to_one_rank<3>(driven_body(3), 600); }
+
+// bonding.loads = "recomputed" (each particle evaluates its own bonds, no per-bond loads kept) on any rank
+// and thread count against the one-rank run that stores the loads: the same bits, the same breaks. 3D runs
+// the lanes kernel, 2D the reference law.
+TEST(Distributed, RecomputedLoadsBlock3DIsBitIdenticalToStoredOnOneRank) {
+  expect_identical_to_one_rank<3>(driven_body(3) + "\n[bonding]\nloads = \"recomputed\"\n", 600, 0, driven_body(3));
+}
+TEST(Distributed, RecomputedLoadsPlate2DIsBitIdenticalToStoredOnOneRank) {
+  expect_identical_to_one_rank<2>(driven_body(2) + "\n[bonding]\nloads = \"recomputed\"\n", 1500, 0, driven_body(2));
+}
 
 // A plate thrown across the domain at a wall: it travels many particle diameters (every particle's contact
 // neighbourhood changes ranks' bounding boxes), shatters on the wall and its pieces touch.

@@ -1,0 +1,255 @@
+// Owner-computes bond pass ([bonding] loads = "recomputed"): each owned particle evaluates every one of its
+// bonds itself and sums the loads on itself in its adjacency order (partner global id), so no per-bond
+// loads are kept (BondLoad: 72 bytes per bond in 3D, about 425 bytes per particle of an FCC solid). Every
+// bond is therefore evaluated at both ends: about twice the arithmetic of evaluate_bonds +
+// gather_bond_forces, whose sums it reproduces bit for bit (a bond's lanes result does not depend on its
+// lane or on the bonds beside it, and the sums run in the same order). Energy and failure measure are still
+// stored per bond, each written once, by the bond's first owned end (i, or j where i is a ghost).
+//
+// Two variants, as for evaluate_bonds: the lanes (3D beams, kLanes adjacency entries per vector pass, which
+// may belong to several particles) and the reference law one entry at a time (every law, 2D and 3D).
+// tests/kernels/test_bond_kernels.cpp checks both against evaluate_bonds + gather_bond_forces.
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <stdexcept>
+#include <type_traits>
+#include <vector>
+
+#include "kernels/bond_forces.hpp"
+
+namespace numfrac {
+
+namespace detail {
+
+// The particle whose entry s is the one that writes bond k's energy and failure measure.
+inline bool writes_bond(const BondAdjacency& adj, std::size_t s, std::int32_t end_i, std::size_t n_owned) {
+  return adj.is_end_j[s] == 0 || static_cast<std::size_t>(end_i) >= n_owned;
+}
+
+template <int D>
+struct LoadSum {
+  Vec<D> force{};
+  AngularVector<D> torque{};
+  // gather_pair_loads' arithmetic, in its order.
+  void add(bool is_end_j, const Vec<D>& force_j, const AngularVector<D>& torque_i, const AngularVector<D>& torque_j) {
+    if (is_end_j) {
+      force += force_j;
+      torque += torque_j;
+    } else {
+      force -= force_j;
+      torque += torque_i;
+    }
+  }
+};
+
+// Bond k by the reference law, with its failure measure when wanted: evaluate_bonds' reference_one.
+template <int D>
+BondResult<D> reference_result(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws, std::size_t k,
+                               bool failure, double& measure) {
+  measure = 0.0;
+  BondResult<D> r{};
+  if (!b.alive[k]) return r;
+  const std::uint16_t type = b.type[k];
+  const auto i = b.i[k], j = b.j[k];
+  with_range_law(laws, type, b.rest_length, [&](const auto& law_of) {
+    r = law_of(k).evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k), b.rest_length[k]);
+  });
+  if (failure) measure = failure_of(p, b, laws, type, k, BondLoad<D>{r.force_j, r.torque_i, r.torque_j});
+  return r;
+}
+
+template <int D>
+void owner_reference_block(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj, const BondLawTable& laws,
+                           std::size_t a0, std::size_t a1, std::size_t n_owned, BondWork<D>& work, bool failure) {
+  for (std::size_t a = a0; a < a1; ++a) {
+    LoadSum<D> sum;
+    for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
+      const auto k = static_cast<std::size_t>(adj.bond[s]);
+      const bool writes = writes_bond(adj, s, b.i[k], n_owned);
+      double measure = 0.0;
+      const BondResult<D> r = reference_result(p, b, laws, k, failure && writes, measure);
+      sum.add(adj.is_end_j[s] != 0, r.force_j, r.torque_i, r.torque_j);
+      if (writes) {
+        work.energy[k] = r.energy;
+        if (failure) work.failure[k] = measure;
+      }
+    }
+    p.force[a] = sum.force;
+    p.torque[a] = sum.torque;
+  }
+}
+
+// What the lanes pass needs to know of the bonds' laws.
+struct OwnerLanesPlan {
+  bool single_law = false;      // one beam type and no per-bond law: the k_* lanes are set once
+  bool single_failure = false;  // one type and no per-bond section, strength or factor: failure lanes once
+  std::uint16_t type = 0;       // the type when single_law
+};
+
+template <class Lanes>
+void set_lanes_of_type(Lanes& lanes, const BondLawTable& laws, std::uint16_t type, bool failure) {
+  for (int l = 0; l < kLanes; ++l) {
+    set_law_lane(lanes, l, laws.types[type].beam);
+    if (failure) set_failure_lane(lanes, l, laws.types[type].stress_section, laws.types[type].strength, 1.0);
+    else set_failure_lane(lanes, l, StressSection{1.0, 0.0, 0.0, 0.0}, BondStrength{}, 1.0);
+  }
+}
+
+template <class Lanes>
+void owner_lanes_block(Particles<3>& p, const Bonds<3>& b, const BondAdjacency& adj, const BondLawTable& laws,
+                       const OwnerLanesPlan& plan, std::size_t a0, std::size_t a1, std::size_t n_owned,
+                       BondWork<3>& work, bool failure, Lanes& lanes) {
+  const bool per_bond_law = !laws.per_bond_law.empty();
+  const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(),
+                              b.frame_index.data(), b.rest_length.data(), b.alive.data(),
+                              per_bond_law ? laws.per_bond_law.data() : nullptr, nullptr, nullptr, nullptr};
+  const std::size_t e0 = adj.offset[a0], e1 = adj.offset[a1];
+  std::size_t a = a0;
+  LoadSum<3> sum;
+  auto finish_particles_before = [&](std::size_t s) {
+    while (a < a1 && adj.offset[a + 1] <= s) {
+      p.force[a] = sum.force;
+      p.torque[a] = sum.torque;
+      sum = LoadSum<3>{};
+      ++a;
+    }
+  };
+  alignas(64) std::size_t bond_of[kLanes];
+  for (std::size_t first = e0; first < e1; first += kLanes) {
+    const int count = static_cast<int>(std::min<std::size_t>(kLanes, e1 - first));
+    // Lanes past the block repeat its last entry (results discarded).
+    for (int l = 0; l < kLanes; ++l) bond_of[l] = static_cast<std::size_t>(adj.bond[first + std::min(l, count - 1)]);
+    for (int l = 0; l < kLanes; ++l) {
+      const std::size_t k = bond_of[l];
+      const std::uint16_t type = b.type[k];
+      if (!plan.single_law && !per_bond_law) set_law_lane(lanes, l, laws.types[type].beam);
+      if (failure && !plan.single_failure)
+        set_failure_lane(lanes, l, laws.section_of(type, k), laws.strength_of(type, k),
+                         b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
+    }
+    const unsigned outside = evaluate_beam_lanes(arrays, bond_of, lanes);
+    for (int l = 0; l < count; ++l) {
+      const std::size_t s = first + static_cast<std::size_t>(l);
+      finish_particles_before(s);
+      const std::size_t k = bond_of[l];
+      const bool live = b.alive[k] != 0;
+      const bool is_end_j = adj.is_end_j[s] != 0;
+      const bool writes = writes_bond(adj, s, b.i[k], n_owned);
+      if (!laws.types[b.type[k]].is_beam() || (live && (outside >> l & 1u))) {
+        double measure = 0.0;
+        const BondResult<3> r = reference_result(p, b, laws, k, failure && writes, measure);
+        sum.add(is_end_j, r.force_j, r.torque_i, r.torque_j);
+        if (writes) {
+          work.energy[k] = r.energy;
+          if (failure) work.failure[k] = measure;
+        }
+        continue;
+      }
+      Vec3 force_j{};
+      AngularVector<3> torque_i{}, torque_j{};
+      for (int c = 0; c < 3; ++c) {
+        force_j[c] = live ? static_cast<double>(lanes.force_j[c][l]) : 0.0;
+        torque_i[c] = live ? static_cast<double>(lanes.torque_i[c][l]) : 0.0;
+        torque_j[c] = live ? static_cast<double>(lanes.torque_j[c][l]) : 0.0;
+      }
+      sum.add(is_end_j, force_j, torque_i, torque_j);
+      if (writes) {
+        work.energy[k] = live ? static_cast<double>(lanes.energy[l]) : 0.0;
+        if (failure) work.failure[k] = live ? static_cast<double>(lanes.failure[l]) : 0.0;
+      }
+    }
+  }
+  finish_particles_before(e1 + 1);
+}
+
+}  // namespace detail
+
+// Bond k's loads with the bits the pass of `options` gives it (zero for a broken bond): for the few bonds
+// that break, whose loads the recomputed pass does not keep.
+template <int D>
+BondLoad<D> bond_load_of(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws, std::size_t k,
+                         const BondPassOptions& options) {
+  if (!b.alive[k]) return {};
+  if constexpr (D == 3) {
+    if (options.kernel == BondKernel::lanes && laws.types[b.type[k]].is_beam()) {
+      auto by_lanes = [&](auto* precision_tag, BondLoad<3>& load) {
+        using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
+        Lanes lanes;
+        detail::set_lanes_of_type(lanes, laws, b.type[k], false);
+        const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(),
+                                    b.frame_index.data(), b.rest_length.data(), b.alive.data(),
+                                    laws.per_bond_law.empty() ? nullptr : laws.per_bond_law.data(), nullptr, nullptr, nullptr};
+        alignas(64) std::size_t bond_of[kLanes];
+        for (std::size_t& bond : bond_of) bond = k;
+        if (evaluate_beam_lanes(arrays, bond_of, lanes) & 1u) return false;  // outside the series: reference
+        for (int c = 0; c < 3; ++c) {
+          load.force_j[c] = static_cast<double>(lanes.force_j[c][0]);
+          load.torque_i[c] = static_cast<double>(lanes.torque_i[c][0]);
+          load.torque_j[c] = static_cast<double>(lanes.torque_j[c][0]);
+        }
+        return true;
+      };
+      BondLoad<3> load;
+      const bool done = options.precision == BondPrecision::float32 ? by_lanes(static_cast<BeamLanesFloat*>(nullptr), load)
+                                                                    : by_lanes(static_cast<BeamLanes*>(nullptr), load);
+      if (done) return load;
+    }
+  }
+  double measure = 0.0;
+  const BondResult<D> r = detail::reference_result(p, b, laws, k, false, measure);
+  return {r.force_j, r.torque_i, r.torque_j};
+}
+
+// force[a], torque[a] (overwritten) = the bond loads on each owned particle a < n_owned; work.energy and
+// work.failure (when options.failure) per bond; work.load is left empty. Threaded over blocks of particles.
+template <int D>
+void evaluate_bond_forces_by_owner(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj,
+                                   const BondLawTable& laws, const std::vector<BondTypeRange>& ranges,
+                                   std::size_t n_owned, BondWork<D>& work, const BondPassOptions& options = {}) {
+  if (!options.threaded) throw std::logic_error("evaluate_bond_forces_by_owner runs threaded only");
+  work.load.clear();
+  work.energy.resize(b.size());
+  if (options.failure) work.failure.resize(b.size());
+  else work.failure.clear();
+  // Blocks of particles, so that a lanes pass seldom straddles two threads' work.
+  constexpr std::size_t kParticleBlock = 256;
+  const std::size_t blocks = (n_owned + kParticleBlock - 1) / kParticleBlock;
+  bool lanes = false;
+  if constexpr (D == 3) {
+    for (const BondTypeRange& r : ranges) lanes = lanes || laws.types[r.type].is_beam();
+    lanes = lanes && options.kernel == BondKernel::lanes;
+  }
+  if (!lanes) {
+#pragma omp parallel for schedule(static)
+    for (std::size_t block = 0; block < blocks; ++block)
+      detail::owner_reference_block(p, b, adj, laws, block * kParticleBlock,
+                                    std::min(n_owned, (block + 1) * kParticleBlock), n_owned, work, options.failure);
+    return;
+  }
+  if constexpr (D == 3) {
+    detail::OwnerLanesPlan plan;
+    plan.single_law = ranges.size() == 1 && laws.per_bond_law.empty();
+    plan.single_failure = ranges.size() == 1 && laws.per_bond_section.empty() && laws.per_bond_strength.empty() &&
+                          b.strength_factor.empty();
+    plan.type = ranges.empty() ? 0 : ranges.front().type;
+    auto run = [&](auto* precision_tag) {
+      using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
+#pragma omp parallel
+      {
+        Lanes lanes_here;
+        detail::set_lanes_of_type(lanes_here, laws, plan.type, options.failure);
+#pragma omp for schedule(static)
+        for (std::size_t block = 0; block < blocks; ++block)
+          detail::owner_lanes_block(p, b, adj, laws, plan, block * kParticleBlock,
+                                    std::min(n_owned, (block + 1) * kParticleBlock), n_owned, work, options.failure,
+                                    lanes_here);
+      }
+    };
+    if (options.precision == BondPrecision::float32) run(static_cast<BeamLanesFloat*>(nullptr));
+    else run(static_cast<BeamLanes*>(nullptr));
+  }
+}
+
+}  // namespace numfrac
