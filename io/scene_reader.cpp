@@ -508,10 +508,11 @@ void read_bonding(Reader& top, Scene& scene) {
   if (scene.bonding.precision == BondPrecision::float32 && scene.dimension != 3)
     r.fail_at(r.find("precision"), "precision",
               "\"float32\" applies to the 3D beam laws only (2D bonds are computed in float64); remove it or set dimension = 3");
-  const std::string loads = r.string("loads", "\"stored\" or \"recomputed\"", std::string("stored"));
+  const std::string loads = r.string("loads", "\"stored\", \"recomputed\" or \"streamed\"", std::string("stored"));
   if (loads == "recomputed") scene.bonding.loads = BondLoads::recomputed;
+  else if (loads == "streamed") scene.bonding.loads = BondLoads::streamed;
   else if (loads != "stored")
-    r.fail_at(r.find("loads"), "loads", "expected \"stored\" or \"recomputed\", got \"" + loads + "\"");
+    r.fail_at(r.find("loads"), "loads", "expected \"stored\", \"recomputed\" or \"streamed\", got \"" + loads + "\"");
   const toml::table& types = r.table("types", false);
   Reader list(types, "bonding.types", scene.file);
   for (auto&& [name, node] : types) {
@@ -534,10 +535,11 @@ void read_fracture(Reader& top, Scene& scene) {
   const std::string criterion = r.string("criterion", "\"bond\" or \"particle\"", std::string("bond"));
   if (criterion == "particle") {
     scene.fracture.criterion = FractureSpec::Criterion::particle;
-    if (scene.bonding.loads == BondLoads::recomputed)
+    if (scene.bonding.loads != BondLoads::stored)
       r.fail_at(r.find("criterion"), "criterion",
-                "\"particle\" averages the bonds' stored loads, which bonding.loads = \"recomputed\" does not keep; "
-                "use criterion = \"bond\" or bonding.loads = \"stored\"");
+                "\"particle\" averages the bonds' stored loads, which bonding.loads = \"" +
+                    std::string(scene.bonding.loads == BondLoads::recomputed ? "recomputed" : "streamed") +
+                    "\" does not keep; use criterion = \"bond\" or bonding.loads = \"stored\"");
   } else if (criterion != "bond") {
     r.fail_at(r.find("criterion"), "criterion", "expected \"bond\" or \"particle\", got \"" + criterion + "\"");
   }

@@ -19,6 +19,7 @@
 #include "partition/domain.hpp"
 #include "kernels/bond_forces.hpp"
 #include "kernels/bond_owner.hpp"
+#include "kernels/bond_stream.hpp"
 #include "kernels/contacts.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
@@ -223,7 +224,8 @@ BENCHMARK(BM_BondKernel2D)->Apply(size_and_threads);
 // bytes per particle, less) at twice the law's arithmetic. With the fracture measure, 1e4 particles; kernel
 // as BM_BondLaw3D's (0 reference, 1 lanes float64, 2 lanes float32), whose law:0 rows are the compute-once
 // baseline measured beside it.
-void BM_BondOwnerComputes3D(benchmark::State& state) {
+template <class Pass>
+void bond_pass_without_loads(benchmark::State& state, Pass&& pass) {
   const int threads = static_cast<int>(state.range(1));
   omp_set_num_threads(threads);
   const BenchBody<3>& source = bench_body<3>(state.range(0));
@@ -235,18 +237,27 @@ void BM_BondOwnerComputes3D(benchmark::State& state) {
   options.failure = true;
   options.kernel = state.range(2) ? BondKernel::lanes : BondKernel::reference;
   options.precision = state.range(2) == 2 ? BondPrecision::float32 : BondPrecision::float64;
-  auto sweep = [&] {
-    evaluate_bond_forces_by_owner(p, bonds, source.adjacency, source.body.laws(), ranges, p.n_owned, work, options);
-  };
+  auto sweep = [&] { pass(p, bonds, source.adjacency, source.body.laws(), ranges, p.n_owned, work, options); };
   sweep();
   time_bond_sweep(state, sweep, p, bonds.size(), threads);
 }
-BENCHMARK(BM_BondOwnerComputes3D)->Apply([](benchmark::internal::Benchmark* b) {
+void pass_sizes(benchmark::internal::Benchmark* b) {
   b->ArgNames({"particles", "threads", "kernel"});
   for (const std::int64_t threads : {1, 2})
     for (std::int64_t kernel = 0; kernel < 3; ++kernel) b->Args({10000, threads, kernel});
   b->UseRealTime();
-});
+}
+void BM_BondOwnerComputes3D(benchmark::State& state) {
+  bond_pass_without_loads(state, [](auto&&... args) { evaluate_bond_forces_by_owner<3>(args...); });
+}
+BENCHMARK(BM_BondOwnerComputes3D)->Apply(pass_sizes);
+
+// [bonding] loads = "streamed" (kernels/bond_stream.hpp): each bond once, the partner's share parked in a
+// ring until the partner is swept; no per-bond loads either. Same arguments and baseline as above.
+void BM_BondStreamed3D(benchmark::State& state) {
+  bond_pass_without_loads(state, [](auto&&... args) { evaluate_bond_forces_streamed<3>(args...); });
+}
+BENCHMARK(BM_BondStreamed3D)->Apply(pass_sizes);
 
 // Every law, each kernel variant, with the fracture measure (as a run with fracture on): 1e4 particles, one
 // and two threads. kernel 0 = reference (one bond at a time), 1 = lanes in float64 (3D beams; other laws

@@ -1,5 +1,7 @@
 #include "run/simulation.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -9,6 +11,7 @@
 
 #include "integrate/stability.hpp"
 #include "kernels/bond_owner.hpp"
+#include "kernels/bond_stream.hpp"
 #include "kernels/particle_stress.hpp"
 #include "partition/decomposition.hpp"
 #include "partition/migration.hpp"
@@ -261,6 +264,14 @@ BondPassOptions Simulation<D>::bond_pass_options() const {
 }
 
 template <int D>
+double Simulation<D>::bond_pass_buffer_bytes() const {
+  if (bond_loads_ != BondLoads::streamed) return 0.0;
+  return static_cast<double>(omp_get_max_threads()) *
+         static_cast<double>(stream_window(body_.bonds, adjacency_, 0, body_.particles.n_owned) *
+                             stream_bytes_per_ring_entry<D>());
+}
+
+template <int D>
 BondLoad<D> Simulation<D>::bond_load(std::size_t k) const {
   if (work_.load.size() == body_.bonds.size()) return work_.load[k];
   return bond_load_of(body_.particles, body_.bonds, body_.laws(), k, bond_pass_options());
@@ -276,12 +287,16 @@ void Simulation<D>::evaluate_bond_block(const BondTypeRange& block) {
 template <int D>
 double Simulation<D>::compute_bond_forces(bool need_energy) {
   Particles<D>& p = body_.particles;
-  if (bond_loads_ == BondLoads::recomputed) {
-    // Every owned particle evaluates its own bonds, ghosts included, so the ghosts are awaited first (no
-    // overlap of the halo with interior bonds in this mode).
+  if (bond_loads_ != BondLoads::stored) {
+    // Every owned particle sums its bonds in the pass, ghosts included, so the ghosts are awaited first (no
+    // overlap of the halo with interior bonds in these modes).
     if (domain_ && domain_->update_pending()) timers_[Phase::halo] += domain_->finish_update(p);
-    evaluate_bond_forces_by_owner(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_,
-                                  bond_pass_options());
+    if (bond_loads_ == BondLoads::recomputed)
+      evaluate_bond_forces_by_owner(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_,
+                                    bond_pass_options());
+    else
+      evaluate_bond_forces_streamed(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_,
+                                    bond_pass_options());
     book_pending_breaks();
   } else if (domain_ && domain_->update_pending()) {
     // Tasks of kBondBlock bonds. The main thread queues the blocks whose bonds have both ends owned (no

@@ -152,6 +152,9 @@ class Simulation {
   // Breaks bond k between steps; the energy it releases goes to the ledger's broken_bonds.
   void break_bond(std::size_t k) { break_bond(k, nullptr); }
   BondLoads bond_loads() const { return bond_loads_; }
+  // Bytes the bond pass holds besides the per-bond results: the streamed pass's rings (one per thread,
+  // bounded by the whole owned range's window), else 0.
+  double bond_pass_buffer_bytes() const;
   bool fracture_enabled() const { return fracture_enabled_; }
   // Break events since the last call, in bond order within a step.
   std::vector<BreakEvent> take_events() { return std::exchange(events_, {}); }

@@ -3,6 +3,7 @@
 // bonds far outside it (the lanes' fallback to the reference law), bonds with s < 1e-4 (the tiny-angle
 // series), broken bonds, infinite strengths, and per-bond laws, sections and strength factors.
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +14,7 @@
 
 #include "kernels/bond_forces.hpp"
 #include "kernels/bond_owner.hpp"
+#include "kernels/bond_stream.hpp"
 #include "model/hash_random.hpp"
 #include "physics/beam.hpp"
 
@@ -288,7 +290,10 @@ RandomBonds make_bonded_grid(int n, std::size_t ghosts, bool per_bond, bool beam
 
 // The owner-computes pass against evaluate_bonds + gather_bond_forces: the same bits for every owned
 // particle's force and torque and every bond's energy and failure measure.
-void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrecision precision) {
+enum class LoadsPass { recomputed, streamed };
+
+void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrecision precision,
+                               LoadsPass pass = LoadsPass::recomputed) {
   const std::vector<BondTypeRange> ranges = bond_type_ranges(r.bonds);
   BondAdjacency adjacency;
   adjacency.build(r.particles, r.bonds);
@@ -304,7 +309,10 @@ void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrec
     owner.force[a] = Vec3{{1.0, 1.0, 1.0}};  // overwritten
     owner.torque[a] = AngularVector<3>{{1.0, 1.0, 1.0}};
   }
-  evaluate_bond_forces_by_owner(owner, r.bonds, adjacency, r.laws(), ranges, owner.n_owned, owner_work, options);
+  if (pass == LoadsPass::recomputed)
+    evaluate_bond_forces_by_owner(owner, r.bonds, adjacency, r.laws(), ranges, owner.n_owned, owner_work, options);
+  else
+    evaluate_bond_forces_streamed(owner, r.bonds, adjacency, r.laws(), ranges, owner.n_owned, owner_work, options);
   EXPECT_TRUE(owner_work.load.empty());
   double largest_force = 0.0;
   std::size_t differing = 0;
@@ -339,6 +347,24 @@ TEST(BondOwnerPass, MatchesWithOneBondType) {
   for (std::uint16_t& t : r.bonds.type) t = 0;
   expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
   expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
+}
+
+// The streamed pass (each bond once, partner shares parked in a ring) on one, two and three threads: the
+// thread ranges' boundaries cut bonds, which the later range evaluates again without writing them.
+TEST(BondStreamedPass, MatchesComputeOnceThenGatherBitForBit) {
+  for (const int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    for (const bool per_bond : {false, true})
+      for (const bool beams_only : {true, false}) {
+        SCOPED_TRACE(std::to_string(threads) + " threads, " + (per_bond ? "per-bond parameters" : "type parameters") +
+                     (beams_only ? ", beams" : ", beams and Lennard-Jones"));
+        const RandomBonds r = make_bonded_grid(9, 40, per_bond, beams_only);
+        expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float64, LoadsPass::streamed);
+        expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float32, LoadsPass::streamed);
+        expect_owner_pass_matches(r, BondKernel::reference, BondPrecision::float64, LoadsPass::streamed);
+      }
+  }
+  omp_set_num_threads(2);
 }
 
 }  // namespace

@@ -222,6 +222,12 @@ TEST(Distributed, CrackedBlock3DIsBitIdenticalToOneRank) { expect_identical_to_o
 TEST(Distributed, RecomputedLoadsBlock3DIsBitIdenticalToStoredOnOneRank) {
   expect_identical_to_one_rank<3>(driven_body(3) + "\n[bonding]\nloads = \"recomputed\"\n", 600, 0, driven_body(3));
 }
+TEST(Distributed, StreamedLoadsBlock3DIsBitIdenticalToStoredOnOneRank) {
+  expect_identical_to_one_rank<3>(driven_body(3) + "\n[bonding]\nloads = \"streamed\"\n", 600, 0, driven_body(3));
+}
+TEST(Distributed, StreamedLoadsPlate2DIsBitIdenticalToStoredOnOneRank) {
+  expect_identical_to_one_rank<2>(driven_body(2) + "\n[bonding]\nloads = \"streamed\"\n", 1500, 0, driven_body(2));
+}
 TEST(Distributed, RecomputedLoadsPlate2DIsBitIdenticalToStoredOnOneRank) {
   expect_identical_to_one_rank<2>(driven_body(2) + "\n[bonding]\nloads = \"recomputed\"\n", 1500, 0, driven_body(2));
 }

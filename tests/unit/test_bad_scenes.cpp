@@ -352,7 +352,7 @@ std::vector<BadScene> bad_scenes() {
       {"BondPrecisionInABondType", with(block, "law = \"shear_beam\"", "law = \"shear_beam\"\n[bonding.types.soft]\nregion = { type = \"sphere\", center = [0.0, 0.0, 0.0], radius = 0.02 }\nprecision = \"float32\""), {},
           {"'bonding.types.soft.precision'", "unknown key"}, "precision ="},
       {"BondLoadsUnknown", with(block, "law = \"shear_beam\"", "law = \"shear_beam\"\nloads = \"cached\""), {},
-          {"'bonding.loads'", "\"stored\" or \"recomputed\"", "cached"}, "loads ="},
+          {"'bonding.loads'", "\"stored\", \"recomputed\" or \"streamed\"", "cached"}, "loads ="},
       {"BondLoadsRecomputedWithParticleCriterion",
           plate + "[bonding]\nloads = \"recomputed\"\n[fracture]\ncriterion = \"particle\"\n", {},
           {"'fracture.criterion'", "bonding.loads = \"recomputed\" does not keep"}, "criterion ="},

@@ -1,0 +1,235 @@
+// Streamed bond pass ([bonding] loads = "streamed"): each bond evaluated once, as evaluate_bonds does, but
+// no per-bond loads kept. The owned particles are swept in storage order (global-id order, the
+// determinism contract); a particle evaluates its bonds to later particles (and to ghosts), adds its own
+// share at once and parks its partner's share in a ring until the partner is swept. By then every earlier
+// particle has been swept, so a particle's sum walks its adjacency in order (partner global id), taking
+// parked shares and its own evaluations as they come: the order gather_bond_forces adds them, so the same
+// bits as evaluate_bonds + gather_bond_forces.
+//
+// The ring holds the shares of bonds whose ends are not both swept yet: a window of the adjacency as wide as
+// the bonds reach in storage order (about one lattice plane of sites for the builder's order). Each thread
+// sweeps one contiguous range and evaluates again the few bonds that reach back into the range before it.
+// Energy and failure measure are stored per bond, written once (by the bond's earlier owned end, or by the
+// owned end of a bond to a ghost).
+// tests/kernels/test_bond_kernels.cpp checks it against evaluate_bonds + gather_bond_forces.
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <omp.h>
+#include <type_traits>
+#include <vector>
+
+#include "kernels/bond_owner.hpp"
+
+namespace numfrac {
+
+namespace detail {
+
+template <int D>
+struct ParkedShare {
+  Vec<D> force{};
+  AngularVector<D> torque{};
+};
+
+template <int D>
+struct EvaluatedBond {
+  BondLoad<D> load;
+  double energy = 0.0, failure = 0.0;
+};
+
+template <int D>
+std::size_t partner_of(const BondAdjacency& adj, const Bonds<D>& b, std::size_t s) {
+  const auto k = static_cast<std::size_t>(adj.bond[s]);
+  return static_cast<std::size_t>(adj.is_end_j[s] ? b.i[k] : b.j[k]);
+}
+
+// Evaluates bonds[0..n) into out[0..n): the lanes (3D beams) or the reference law, as evaluate_bonds would.
+template <class Lanes>
+void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws,
+                           const OwnerLanesPlan& plan, const std::size_t* bonds, std::size_t n,
+                           EvaluatedBond<3>* out, bool failure, Lanes& lanes) {
+  const bool per_bond_law = !laws.per_bond_law.empty();
+  const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(),
+                              b.frame_index.data(), b.rest_length.data(), b.alive.data(),
+                              per_bond_law ? laws.per_bond_law.data() : nullptr, nullptr, nullptr, nullptr};
+  alignas(64) std::size_t bond_of[kLanes];
+  for (std::size_t first = 0; first < n; first += kLanes) {
+    const int count = static_cast<int>(std::min<std::size_t>(kLanes, n - first));
+    for (int l = 0; l < kLanes; ++l) bond_of[l] = bonds[first + static_cast<std::size_t>(std::min(l, count - 1))];
+    for (int l = 0; l < kLanes; ++l) {
+      const std::size_t k = bond_of[l];
+      const std::uint16_t type = b.type[k];
+      if (!plan.single_law && !per_bond_law) set_law_lane(lanes, l, laws.types[type].beam);
+      if (failure && !plan.single_failure)
+        set_failure_lane(lanes, l, laws.section_of(type, k), laws.strength_of(type, k),
+                         b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
+    }
+    const unsigned outside = evaluate_beam_lanes(arrays, bond_of, lanes);
+    for (int l = 0; l < count; ++l) {
+      const std::size_t k = bond_of[l];
+      EvaluatedBond<3>& e = out[first + static_cast<std::size_t>(l)];
+      const bool live = b.alive[k] != 0;
+      if (!laws.types[b.type[k]].is_beam() || (live && (outside >> l & 1u))) {
+        const BondResult<3> r = reference_result(p, b, laws, k, failure, e.failure);
+        e.load = {r.force_j, r.torque_i, r.torque_j};
+        e.energy = r.energy;
+        continue;
+      }
+      for (int c = 0; c < 3; ++c) {
+        e.load.force_j[c] = live ? static_cast<double>(lanes.force_j[c][l]) : 0.0;
+        e.load.torque_i[c] = live ? static_cast<double>(lanes.torque_i[c][l]) : 0.0;
+        e.load.torque_j[c] = live ? static_cast<double>(lanes.torque_j[c][l]) : 0.0;
+      }
+      e.energy = live ? static_cast<double>(lanes.energy[l]) : 0.0;
+      e.failure = live && failure ? static_cast<double>(lanes.failure[l]) : 0.0;
+    }
+  }
+}
+
+}  // namespace detail
+
+// Ring entries a sweep over the owned particles [begin, end) needs: while particle a is swept, the parked
+// shares not yet taken belong to the particles (a, reach], reach being the furthest partner in the range
+// of any particle swept so far. Rounded up to a power of two, so that a ring slot is a mask, not a division.
+template <int D>
+std::size_t stream_window(const Bonds<D>& b, const BondAdjacency& adj, std::size_t begin, std::size_t end) {
+  std::size_t window = 1, reach = begin;
+  for (std::size_t a = begin; a < end; ++a) {
+    for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
+      const std::size_t q = detail::partner_of(adj, b, s);
+      if (q > a && q < end) reach = std::max(reach, q);
+    }
+    if (reach > a) window = std::max(window, adj.offset[reach + 1] - adj.offset[a + 1]);
+  }
+  std::size_t ring = 1;
+  while (ring < window) ring *= 2;
+  return ring;
+}
+
+template <int D>
+constexpr std::size_t stream_bytes_per_ring_entry() {
+  return sizeof(detail::ParkedShare<D>);
+}
+
+namespace detail {
+
+// One thread's sweep over the owned particles [begin, end). evaluate(bonds, n, out) evaluates a list.
+template <int D, class Evaluate>
+void stream_range(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj, std::size_t begin, std::size_t end,
+                  std::size_t n_owned, BondWork<D>& work, bool failure, Evaluate&& evaluate) {
+  if (begin >= end) return;
+  const std::size_t window = stream_window(b, adj, begin, end), slot_mask = window - 1;
+  // Kept per thread between passes: the ring is ~window x 48 bytes, too large to allocate every step.
+  thread_local std::vector<ParkedShare<D>> ring;
+  thread_local std::vector<std::size_t> listed;
+  thread_local std::vector<EvaluatedBond<D>> evaluated;
+  if (ring.size() < window) ring.resize(window);
+  // Particles in segments: the segment's bonds are evaluated together (lanes), then swept in order.
+  constexpr std::size_t kSegment = 64;
+  for (std::size_t first = begin; first < end; first += kSegment) {
+    const std::size_t last = std::min(end, first + kSegment);
+    listed.clear();
+    for (std::size_t a = first; a < last; ++a)
+      for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
+        const std::size_t q = partner_of(adj, b, s);
+        if (!(q < a && q >= begin)) listed.push_back(static_cast<std::size_t>(adj.bond[s]));
+      }
+    evaluated.resize(listed.size());
+    evaluate(listed.data(), listed.size(), evaluated.data());
+    std::size_t next = 0;
+    for (std::size_t a = first; a < last; ++a) {
+      LoadSum<D> sum;
+      for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
+        const std::size_t q = partner_of(adj, b, s);
+        if (q < a && q >= begin) {
+          // Parked as what gather_pair_loads adds: end i's -force_j adds the same bits as its subtraction.
+          const ParkedShare<D>& share = ring[s & slot_mask];
+          sum.force += share.force;
+          sum.torque += share.torque;
+          continue;
+        }
+        const auto k = static_cast<std::size_t>(adj.bond[s]);
+        const EvaluatedBond<D>& e = evaluated[next++];
+        const bool is_end_j = adj.is_end_j[s] != 0;
+        sum.add(is_end_j, e.load.force_j, e.load.torque_i, e.load.torque_j);
+        if (q > a && q < end) {
+          std::size_t s_q = adj.offset[q];
+          while (static_cast<std::size_t>(adj.bond[s_q]) != k) ++s_q;
+          ParkedShare<D>& share = ring[s_q & slot_mask];
+          if (is_end_j) {  // the partner is end i
+            share.force = -1.0 * e.load.force_j;
+            share.torque = e.load.torque_i;
+          } else {
+            share.force = e.load.force_j;
+            share.torque = e.load.torque_j;
+          }
+        }
+        // The writer: the earlier owned end, or the owned end of a bond to a ghost (not a bond that reaches
+        // back into the previous thread's range, whose earlier end writes it).
+        if (q > a || q >= n_owned) {
+          work.energy[k] = e.energy;
+          if (failure) work.failure[k] = e.failure;
+        }
+      }
+      p.force[a] = sum.force;
+      p.torque[a] = sum.torque;
+    }
+  }
+}
+
+}  // namespace detail
+
+// force[a], torque[a] (overwritten) = the bond loads on each owned particle a < n_owned; work.energy and
+// work.failure (when options.failure) per bond; work.load is left empty. Any storage order gives the same
+// bits; an order in which bonds reach far (not the builder's or the domain's) only widens the ring.
+template <int D>
+void evaluate_bond_forces_streamed(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj,
+                                   const BondLawTable& laws, const std::vector<BondTypeRange>& ranges,
+                                   std::size_t n_owned, BondWork<D>& work, const BondPassOptions& options = {}) {
+  work.load.clear();
+  work.energy.resize(b.size());
+  if (options.failure) work.failure.resize(b.size());
+  else work.failure.clear();
+  bool lanes = false;
+  if constexpr (D == 3) {
+    for (const BondTypeRange& r : ranges) lanes = lanes || laws.types[r.type].is_beam();
+    lanes = lanes && options.kernel == BondKernel::lanes;
+  }
+  const bool failure = options.failure;
+#pragma omp parallel
+  {
+    const auto threads = static_cast<std::size_t>(omp_get_num_threads());
+    const auto t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t begin = n_owned * t / threads, end = n_owned * (t + 1) / threads;
+    auto reference = [&](const std::size_t* bonds, std::size_t n, detail::EvaluatedBond<D>* out) {
+      for (std::size_t m = 0; m < n; ++m) {
+        const BondResult<D> r = detail::reference_result(p, b, laws, bonds[m], failure, out[m].failure);
+        out[m].load = {r.force_j, r.torque_i, r.torque_j};
+        out[m].energy = r.energy;
+      }
+    };
+    if (!lanes) {
+      detail::stream_range(p, b, adj, begin, end, n_owned, work, failure, reference);
+    } else if constexpr (D == 3) {
+      detail::OwnerLanesPlan plan;
+      plan.single_law = ranges.size() == 1 && laws.per_bond_law.empty();
+      plan.single_failure = ranges.size() == 1 && laws.per_bond_section.empty() && laws.per_bond_strength.empty() &&
+                            b.strength_factor.empty();
+      plan.type = ranges.empty() ? 0 : ranges.front().type;
+      auto run = [&](auto* precision_tag) {
+        using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
+        Lanes lanes_here;
+        detail::set_lanes_of_type(lanes_here, laws, plan.type, failure);
+        detail::stream_range(p, b, adj, begin, end, n_owned, work, failure,
+                             [&](const std::size_t* bonds, std::size_t n, detail::EvaluatedBond<3>* out) {
+                               detail::evaluate_listed_lanes(p, b, laws, plan, bonds, n, out, failure, lanes_here);
+                             });
+      };
+      if (options.precision == BondPrecision::float32) run(static_cast<BeamLanesFloat*>(nullptr));
+      else run(static_cast<BeamLanes*>(nullptr));
+    }
+  }
+}
+
+}  // namespace numfrac
