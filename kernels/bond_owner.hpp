@@ -97,30 +97,30 @@ void set_lanes_of_type(Lanes& lanes, const BondLawTable& laws, std::uint16_t typ
   }
 }
 
+// The arrays the lanes read (no per-bond outputs: the callers take the results from the lanes).
+inline BeamBondArrays beam_arrays_of(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws) {
+  return {p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(), b.frame_index.data(),
+          b.rest_length.data(), b.alive.data(), laws.per_bond_law.empty() ? nullptr : laws.per_bond_law.data(),
+          nullptr, nullptr, nullptr};
+}
+
+template <int D>
+struct EvaluatedBond {
+  BondLoad<D> load;
+  double energy = 0.0, failure = 0.0;
+};
+
+// Evaluates bonds[0..n) into out[0..n): the lanes (3D beams) or the reference law, as evaluate_bonds would.
 template <class Lanes>
-void owner_lanes_block(Particles<3>& p, const Bonds<3>& b, const BondAdjacency& adj, const BondLawTable& laws,
-                       const OwnerLanesPlan& plan, std::size_t a0, std::size_t a1, std::size_t n_owned,
-                       BondWork<3>& work, bool failure, Lanes& lanes) {
+void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws,
+                           const OwnerLanesPlan& plan, const std::size_t* bonds, std::size_t n,
+                           EvaluatedBond<3>* out, bool failure, Lanes& lanes) {
   const bool per_bond_law = !laws.per_bond_law.empty();
-  const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(),
-                              b.frame_index.data(), b.rest_length.data(), b.alive.data(),
-                              per_bond_law ? laws.per_bond_law.data() : nullptr, nullptr, nullptr, nullptr};
-  const std::size_t e0 = adj.offset[a0], e1 = adj.offset[a1];
-  std::size_t a = a0;
-  LoadSum<3> sum;
-  auto finish_particles_before = [&](std::size_t s) {
-    while (a < a1 && adj.offset[a + 1] <= s) {
-      p.force[a] = sum.force;
-      p.torque[a] = sum.torque;
-      sum = LoadSum<3>{};
-      ++a;
-    }
-  };
+  const BeamBondArrays arrays = beam_arrays_of(p, b, laws);
   alignas(64) std::size_t bond_of[kLanes];
-  for (std::size_t first = e0; first < e1; first += kLanes) {
-    const int count = static_cast<int>(std::min<std::size_t>(kLanes, e1 - first));
-    // Lanes past the block repeat its last entry (results discarded).
-    for (int l = 0; l < kLanes; ++l) bond_of[l] = static_cast<std::size_t>(adj.bond[first + std::min(l, count - 1)]);
+  for (std::size_t first = 0; first < n; first += kLanes) {
+    const int count = static_cast<int>(std::min<std::size_t>(kLanes, n - first));
+    for (int l = 0; l < kLanes; ++l) bond_of[l] = bonds[first + static_cast<std::size_t>(std::min(l, count - 1))];
     for (int l = 0; l < kLanes; ++l) {
       const std::size_t k = bond_of[l];
       const std::uint16_t type = b.type[k];
@@ -131,37 +131,51 @@ void owner_lanes_block(Particles<3>& p, const Bonds<3>& b, const BondAdjacency& 
     }
     const unsigned outside = evaluate_beam_lanes(arrays, bond_of, lanes);
     for (int l = 0; l < count; ++l) {
-      const std::size_t s = first + static_cast<std::size_t>(l);
-      finish_particles_before(s);
       const std::size_t k = bond_of[l];
+      EvaluatedBond<3>& e = out[first + static_cast<std::size_t>(l)];
       const bool live = b.alive[k] != 0;
-      const bool is_end_j = adj.is_end_j[s] != 0;
-      const bool writes = writes_bond(adj, s, b.i[k], n_owned);
       if (!laws.types[b.type[k]].is_beam() || (live && (outside >> l & 1u))) {
-        double measure = 0.0;
-        const BondResult<3> r = reference_result(p, b, laws, k, failure && writes, measure);
-        sum.add(is_end_j, r.force_j, r.torque_i, r.torque_j);
-        if (writes) {
-          work.energy[k] = r.energy;
-          if (failure) work.failure[k] = measure;
-        }
+        const BondResult<3> r = reference_result(p, b, laws, k, failure, e.failure);
+        e.load = {r.force_j, r.torque_i, r.torque_j};
+        e.energy = r.energy;
         continue;
       }
-      Vec3 force_j{};
-      AngularVector<3> torque_i{}, torque_j{};
       for (int c = 0; c < 3; ++c) {
-        force_j[c] = live ? static_cast<double>(lanes.force_j[c][l]) : 0.0;
-        torque_i[c] = live ? static_cast<double>(lanes.torque_i[c][l]) : 0.0;
-        torque_j[c] = live ? static_cast<double>(lanes.torque_j[c][l]) : 0.0;
+        e.load.force_j[c] = live ? static_cast<double>(lanes.force_j[c][l]) : 0.0;
+        e.load.torque_i[c] = live ? static_cast<double>(lanes.torque_i[c][l]) : 0.0;
+        e.load.torque_j[c] = live ? static_cast<double>(lanes.torque_j[c][l]) : 0.0;
       }
-      sum.add(is_end_j, force_j, torque_i, torque_j);
-      if (writes) {
-        work.energy[k] = live ? static_cast<double>(lanes.energy[l]) : 0.0;
-        if (failure) work.failure[k] = live ? static_cast<double>(lanes.failure[l]) : 0.0;
-      }
+      e.energy = live ? static_cast<double>(lanes.energy[l]) : 0.0;
+      e.failure = live && failure ? static_cast<double>(lanes.failure[l]) : 0.0;
     }
   }
-  finish_particles_before(e1 + 1);
+}
+
+// The particles [a0, a1): their entries' bonds evaluated as one list, then summed per particle.
+template <class Lanes>
+void owner_lanes_block(Particles<3>& p, const Bonds<3>& b, const BondAdjacency& adj, const BondLawTable& laws,
+                       const OwnerLanesPlan& plan, std::size_t a0, std::size_t a1, std::size_t n_owned,
+                       BondWork<3>& work, bool failure, Lanes& lanes) {
+  thread_local std::vector<std::size_t> listed;
+  thread_local std::vector<EvaluatedBond<3>> evaluated;
+  const std::size_t e0 = adj.offset[a0], e1 = adj.offset[a1];
+  listed.assign(adj.bond.begin() + static_cast<std::ptrdiff_t>(e0), adj.bond.begin() + static_cast<std::ptrdiff_t>(e1));
+  evaluated.resize(listed.size());
+  evaluate_listed_lanes(p, b, laws, plan, listed.data(), listed.size(), evaluated.data(), failure, lanes);
+  for (std::size_t a = a0; a < a1; ++a) {
+    LoadSum<3> sum;
+    for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
+      const std::size_t k = listed[s - e0];
+      const EvaluatedBond<3>& e = evaluated[s - e0];
+      sum.add(adj.is_end_j[s] != 0, e.load.force_j, e.load.torque_i, e.load.torque_j);
+      if (writes_bond(adj, s, b.i[k], n_owned)) {
+        work.energy[k] = e.energy;
+        if (failure) work.failure[k] = e.failure;
+      }
+    }
+    p.force[a] = sum.force;
+    p.torque[a] = sum.torque;
+  }
 }
 
 }  // namespace detail
@@ -178,9 +192,7 @@ BondLoad<D> bond_load_of(const Particles<D>& p, const Bonds<D>& b, const BondLaw
         using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
         Lanes lanes;
         detail::set_lanes_of_type(lanes, laws, b.type[k], false);
-        const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(),
-                                    b.frame_index.data(), b.rest_length.data(), b.alive.data(),
-                                    laws.per_bond_law.empty() ? nullptr : laws.per_bond_law.data(), nullptr, nullptr, nullptr};
+        const BeamBondArrays arrays = detail::beam_arrays_of(p, b, laws);
         alignas(64) std::size_t bond_of[kLanes];
         for (std::size_t& bond : bond_of) bond = k;
         if (evaluate_beam_lanes(arrays, bond_of, lanes) & 1u) return false;  // outside the series: reference

@@ -33,58 +33,9 @@ struct ParkedShare {
 };
 
 template <int D>
-struct EvaluatedBond {
-  BondLoad<D> load;
-  double energy = 0.0, failure = 0.0;
-};
-
-template <int D>
 std::size_t partner_of(const BondAdjacency& adj, const Bonds<D>& b, std::size_t s) {
   const auto k = static_cast<std::size_t>(adj.bond[s]);
   return static_cast<std::size_t>(adj.is_end_j[s] ? b.i[k] : b.j[k]);
-}
-
-// Evaluates bonds[0..n) into out[0..n): the lanes (3D beams) or the reference law, as evaluate_bonds would.
-template <class Lanes>
-void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws,
-                           const OwnerLanesPlan& plan, const std::size_t* bonds, std::size_t n,
-                           EvaluatedBond<3>* out, bool failure, Lanes& lanes) {
-  const bool per_bond_law = !laws.per_bond_law.empty();
-  const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(),
-                              b.frame_index.data(), b.rest_length.data(), b.alive.data(),
-                              per_bond_law ? laws.per_bond_law.data() : nullptr, nullptr, nullptr, nullptr};
-  alignas(64) std::size_t bond_of[kLanes];
-  for (std::size_t first = 0; first < n; first += kLanes) {
-    const int count = static_cast<int>(std::min<std::size_t>(kLanes, n - first));
-    for (int l = 0; l < kLanes; ++l) bond_of[l] = bonds[first + static_cast<std::size_t>(std::min(l, count - 1))];
-    for (int l = 0; l < kLanes; ++l) {
-      const std::size_t k = bond_of[l];
-      const std::uint16_t type = b.type[k];
-      if (!plan.single_law && !per_bond_law) set_law_lane(lanes, l, laws.types[type].beam);
-      if (failure && !plan.single_failure)
-        set_failure_lane(lanes, l, laws.section_of(type, k), laws.strength_of(type, k),
-                         b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
-    }
-    const unsigned outside = evaluate_beam_lanes(arrays, bond_of, lanes);
-    for (int l = 0; l < count; ++l) {
-      const std::size_t k = bond_of[l];
-      EvaluatedBond<3>& e = out[first + static_cast<std::size_t>(l)];
-      const bool live = b.alive[k] != 0;
-      if (!laws.types[b.type[k]].is_beam() || (live && (outside >> l & 1u))) {
-        const BondResult<3> r = reference_result(p, b, laws, k, failure, e.failure);
-        e.load = {r.force_j, r.torque_i, r.torque_j};
-        e.energy = r.energy;
-        continue;
-      }
-      for (int c = 0; c < 3; ++c) {
-        e.load.force_j[c] = live ? static_cast<double>(lanes.force_j[c][l]) : 0.0;
-        e.load.torque_i[c] = live ? static_cast<double>(lanes.torque_i[c][l]) : 0.0;
-        e.load.torque_j[c] = live ? static_cast<double>(lanes.torque_j[c][l]) : 0.0;
-      }
-      e.energy = live ? static_cast<double>(lanes.energy[l]) : 0.0;
-      e.failure = live && failure ? static_cast<double>(lanes.failure[l]) : 0.0;
-    }
-  }
 }
 
 }  // namespace detail
