@@ -238,7 +238,7 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
   // Lattices on several ranks: every rank builds only its part, and the bound is the distributed body's.
   if (comm.size() > 1 && !scene.packing && set_up_lattice_part<D>(scene, comm, setup)) {
     t0 = std::chrono::steady_clock::now();
-    setup.bound = setup.sim->step_bound(with_lanczos);
+    setup.bound = setup.sim->step_bound(with_lanczos, false);
     setup.bound_seconds = seconds_since(t0);
     setup.sim->timers() = PhaseTimers{};  // the bound's ghost updates are set-up, not steps
     return setup;
@@ -256,7 +256,7 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
   if (comm.size() == 1) {
     setup.sim = std::make_unique<Simulation<D>>(scene, std::move(body));
     t0 = std::chrono::steady_clock::now();
-    setup.bound = setup.sim->step_bound(with_lanczos);
+    setup.bound = setup.sim->step_bound(with_lanczos, false);
     setup.bound_seconds = seconds_since(t0);
     setup.partition.owner.assign(setup.sim->particles().n_owned, 0);
     return setup;
@@ -266,7 +266,7 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
   std::vector<int> owner;
   if (comm.is_root()) {
     Simulation<D> whole(scene, body);
-    bound = bound_values(whole.step_bound(with_lanczos));
+    bound = bound_values(whole.step_bound(with_lanczos, false));
     std::vector<Vec3> positions(body.particles.n_owned);
     for (std::size_t a = 0; a < positions.size(); ++a)
       for (int c = 0; c < D; ++c) positions[a][c] = body.particles.position[a][c];

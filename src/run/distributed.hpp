@@ -25,7 +25,8 @@ struct DistributedSetup {
 // about 64 sites, at least 32 per rank, never thinner than the bonds' reach.
 double census_cell_side(const Scene& scene, int ranks);
 
-// Builds the scene's body, its time-step bound and, on several ranks, the partition and this rank's part.
+// Builds the scene's body, its time-step bound (without the rotations-held Lanczos bound, which a run does not
+// use) and, on several ranks, the partition and this rank's part.
 // The same on any rank count: every result of a run depends only on the scene.
 template <int D>
 DistributedSetup<D> set_up_simulation(const Scene& scene, const Communicator& comm, bool with_lanczos = true);

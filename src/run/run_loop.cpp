@@ -183,6 +183,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     std::fprintf(stderr, "numfrac: %zu particles, %zu bonds (%dD), dt = %.6g s (%s; critical %.6g s), %lld steps to t = %.6g s\n",
                  n_particles, n_bonds, D, plan.dt, plan.dt_origin.c_str(), bound.lanczos,
                  static_cast<long long>(plan.steps), plan.dt * static_cast<double>(plan.steps));
+    std::fprintf(stderr, "numfrac: set-up %.3g s, of which the critical step %.3g s (Lanczos, %d iterations)\n",
+                 setup_build, setup.bound_seconds, bound.lanczos_iterations);
     std::fprintf(stderr, "numfrac: output in %s\n", dir.c_str());
     if (comm.size() > 1)
       std::fprintf(stderr, "numfrac: %d ranks x %d threads; METIS cut %lld of %zu bonds (%s graph of %zu vertices, %.3g s)\n",
@@ -270,7 +272,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   JsonObject timings;
   for (int p = 0; p < static_cast<int>(Phase::count); ++p)
     timings.add(phase_name(static_cast<Phase>(p)), sim.timers().seconds[p]);
-  timings.add("setup", setup_build).add("loop", loop_seconds);
+  timings.add("setup", setup_build).add("setup_step_bound", setup.bound_seconds).add("loop", loop_seconds);
   const double particle_steps = double(n_particles) * double(std::max<std::int64_t>(steps_done, 1));
   JsonObject summary;
   summary.add("numfrac_version", std::string("0.1.0"))
@@ -371,8 +373,6 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   Simulation<D> sim(scene, build_body<D>(scene));
   const double build_seconds = seconds_since(t0);
   const Body<D>& body = sim.body();
-  const StepBound bound = sim.step_bound(true);
-  const StepPlan plan = plan_steps<D>(scene, bound, std::nullopt);
   const std::size_t n = sim.particles().n_owned;
   const std::size_t m = sim.bonds().size();
   static const char* lattice_names[] = {"triangular", "fcc", "simple_cubic"};
@@ -455,6 +455,13 @@ int check_dimension(const Scene& scene, std::ostream& out) {
     out << "             contacts: the list is built at the first step, then " << per_particle
         << " bytes/particle plus " << per_pair << " bytes per pair that can touch (unbonded or bond broken)\n";
   }
+  // The bound takes the longest on a large scene (two Lanczos runs of up to 61 bond passes each): what is
+  // known already is on the screen while it runs.
+  out.flush();
+  const auto t_bound = Clock::now();
+  const StepBound bound = sim.step_bound(true);
+  const double bound_seconds = seconds_since(t_bound);
+  const StepPlan plan = plan_steps<D>(scene, bound, std::nullopt);
   if (sim.contacts_enabled()) {
     const ContactLaw& law = sim.contact_law();
     out << "contacts     " << (law.model == ContactModel::linear ? "linear, k = " : "hertz, E* = ") << law.stiffness
@@ -482,7 +489,8 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   const double per_step = seconds_since(t1) / probe;
   out << "cost         " << per_step * 1e3 << " ms/step measured over " << probe << " steps on " << omp_get_max_threads()
       << " threads (" << 1e9 * per_step / double(n) << " ns per particle-step); run estimate "
-      << human_seconds(per_step * double(plan.steps)) << " plus set-up (" << human_seconds(build_seconds) << ")\n";
+      << human_seconds(per_step * double(plan.steps)) << " plus set-up (" << human_seconds(build_seconds + bound_seconds)
+      << ", of which the critical step " << human_seconds(bound_seconds) << ")\n";
   return 0;
 }
 

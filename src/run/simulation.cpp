@@ -796,53 +796,65 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
     ~Float64Forces() { precision = saved; }
   };
   auto float64_forces = std::make_unique<Float64Forces>(bond_precision_);
-  std::vector<Vec<D>> f_plus(p.n_owned);
-  std::vector<AngularVector<D>> t_plus(p.n_owned);
+  // One-sided differences from the forces at the current state: one bond pass per iteration instead of two.
+  // The O(h) truncation is ~1e-7 of K v at h = 1e-7 of the spacing, far below the Lanczos tolerance (1e-5).
+  if (domain_) domain_->start_update(p);
+  compute_bond_forces(false);
+  const std::vector<Vec<D>> f_rest(p.force.begin(), p.force.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
+  const std::vector<AngularVector<D>> t_rest(p.torque.begin(), p.torque.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
   const double spacing = body_.length_scale;
 
-  // y = M^-1/2 K M^-1/2 v by a central difference of the bond forces.
+  // Per free particle: sqrt(m) and sqrt(I), taken once (the divisions below keep the bits of dividing by
+  // sqrt(m) in place).
+  const std::size_t n_free = free.size();
+  std::vector<double> sqrt_mass(n_free), sqrt_inertia(n_free);
+  for (std::size_t n = 0; n < n_free; ++n) {
+    sqrt_mass[n] = std::sqrt(p.mass[free[n]]);
+    sqrt_inertia[n] = std::sqrt(p.inertia[free[n]]);
+  }
+  const auto n_free_signed = static_cast<std::ptrdiff_t>(n_free);
+
+  // y = M^-1/2 K M^-1/2 v by a difference of the bond forces. Every loop is element-wise (or a max), so the
+  // threads do not change the bits.
   auto apply = [&](const std::vector<double>& v, std::vector<double>& y) {
     double largest = 0.0;
-    for (std::size_t n = 0; n < free.size(); ++n) {
-      const std::size_t a = free[n];
-      for (int c = 0; c < D; ++c) largest = std::max(largest, std::fabs(v[n * per + c]) / std::sqrt(p.mass[a]));
-      for (int c = D; c < per; ++c)
-        largest = std::max(largest, std::fabs(v[n * per + c]) * p.radius[a] / std::sqrt(p.inertia[a]));
+#pragma omp parallel for schedule(static) reduction(max : largest)
+    for (std::ptrdiff_t n = 0; n < n_free_signed; ++n) {
+      const auto k = static_cast<std::size_t>(n) * static_cast<std::size_t>(per);
+      for (int c = 0; c < D; ++c) largest = std::max(largest, std::fabs(v[k + c]) / sqrt_mass[n]);
+      for (int c = D; c < per; ++c) largest = std::max(largest, std::fabs(v[k + c]) * p.radius[free[n]] / sqrt_inertia[n]);
     }
     largest = global_max(largest);
-    const double eps = largest > 0.0 ? 1e-7 * spacing / largest : 1.0;
-    for (int sign = 1; sign >= -1; sign -= 2) {
-      for (std::size_t n = 0; n < free.size(); ++n) {
-        const std::size_t a = free[n];
-        const double h = sign * eps;
-        for (int c = 0; c < D; ++c) p.position[a][c] = x0[a][c] + h * v[n * per + c] / std::sqrt(p.mass[a]);
-        if (rotations) {
-          if constexpr (D == 2) {
-            p.orientation[a] = q0[a] + h * v[n * per + D] / std::sqrt(p.inertia[a]);
-          } else {
-            Vec3 phi;
-            for (int c = 0; c < 3; ++c) phi[c] = h * v[n * per + D + c] / std::sqrt(p.inertia[a]);
-            p.orientation[a] = quat_from_rotation_vector(phi) * q0[a];
-          }
-        }
-      }
-      if (domain_) domain_->start_update(p);
-      compute_bond_forces(false);
-      if (sign == 1) {
-        std::copy(p.force.begin(), p.force.begin() + p.n_owned, f_plus.begin());
-        std::copy(p.torque.begin(), p.torque.begin() + p.n_owned, t_plus.begin());
-      }
-    }
-    for (std::size_t n = 0; n < free.size(); ++n) {
+    const double h = largest > 0.0 ? 1e-7 * spacing / largest : 1.0;
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t n = 0; n < n_free_signed; ++n) {
       const std::size_t a = free[n];
-      const Vec<D> kx = (-0.5 / eps) * (f_plus[a] - p.force[a]);
-      for (int c = 0; c < D; ++c) y[n * per + c] = kx[c] / std::sqrt(p.mass[a]);
+      const auto k = static_cast<std::size_t>(n) * static_cast<std::size_t>(per);
+      for (int c = 0; c < D; ++c) p.position[a][c] = x0[a][c] + h * v[k + c] / sqrt_mass[n];
       if (rotations) {
         if constexpr (D == 2) {
-          y[n * per + D] = (-0.5 / eps) * (t_plus[a] - p.torque[a]) / std::sqrt(p.inertia[a]);
+          p.orientation[a] = q0[a] + h * v[k + D] / sqrt_inertia[n];
         } else {
-          const Vec3 kr = (-0.5 / eps) * (t_plus[a] - p.torque[a]);
-          for (int c = 0; c < 3; ++c) y[n * per + D + c] = kr[c] / std::sqrt(p.inertia[a]);
+          Vec3 phi;
+          for (int c = 0; c < 3; ++c) phi[c] = h * v[k + D + c] / sqrt_inertia[n];
+          p.orientation[a] = quat_from_rotation_vector(phi) * q0[a];
+        }
+      }
+    }
+    if (domain_) domain_->start_update(p);
+    compute_bond_forces(false);
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t n = 0; n < n_free_signed; ++n) {
+      const std::size_t a = free[n];
+      const auto k = static_cast<std::size_t>(n) * static_cast<std::size_t>(per);
+      const Vec<D> kx = (-1.0 / h) * (p.force[a] - f_rest[a]);
+      for (int c = 0; c < D; ++c) y[k + c] = kx[c] / sqrt_mass[n];
+      if (rotations) {
+        if constexpr (D == 2) {
+          y[k + D] = (-1.0 / h) * (p.torque[a] - t_rest[a]) / sqrt_inertia[n];
+        } else {
+          const Vec3 kr = (-1.0 / h) * (p.torque[a] - t_rest[a]);
+          for (int c = 0; c < 3; ++c) y[k + D + c] = kr[c] / sqrt_inertia[n];
         }
       }
     }
@@ -858,7 +870,9 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
   std::vector<double> terms;
   space.dot = [&](const std::vector<double>& x, const std::vector<double>& y) {
     terms.resize(x.size());
-    for (std::size_t k = 0; k < x.size(); ++k) terms[k] = x[k] * y[k];
+    const auto size = static_cast<std::ptrdiff_t>(x.size());
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t k = 0; k < size; ++k) terms[k] = x[k] * y[k];
     return comm ? reproducible_sum(terms, *comm) : reproducible_sum_local(terms);
   };
   const LanczosResult r = lanczos_largest(free.size() * static_cast<std::size_t>(per), apply, 60, 1e-5, space);
@@ -872,7 +886,7 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
 }
 
 template <int D>
-StepBound Simulation<D>::step_bound(bool with_lanczos) {
+StepBound Simulation<D>::step_bound(bool with_lanczos, bool with_translation) {
   auto critical = [](double omega2) {
     return omega2 > 0.0 ? 2.0 / std::sqrt(omega2) : std::numeric_limits<double>::infinity();
   };
@@ -883,7 +897,7 @@ StepBound Simulation<D>::step_bound(bool with_lanczos) {
   if (with_lanczos) {
     int it_full = 0, it_trans = 0;
     b.lanczos = critical(lanczos_omega2(true, &it_full));
-    b.lanczos_translation = critical(lanczos_omega2(false, &it_trans));
+    if (with_translation) b.lanczos_translation = critical(lanczos_omega2(false, &it_trans));
     b.lanczos_iterations = it_full + it_trans;
   }
   if (contacts_enabled_) {

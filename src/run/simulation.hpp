@@ -52,8 +52,8 @@ struct StepBound {
   double gershgorin_translation = 0.0;  // translational rows only
   double gershgorin_rotation = 0.0;     // rotational rows only
   double lanczos = 0.0;                 // sharp: Lanczos on the linearised operator, all modes
-  double lanczos_translation = 0.0;     // sharp, with rotations held
-  int lanczos_iterations = 0;
+  double lanczos_translation = 0.0;     // sharp, with rotations held (0: not asked for)
+  int lanczos_iterations = 0;           // of both Lanczos runs: one bond pass each, plus one at rest per run
   double contact = std::numeric_limits<double>::infinity();  // s, 2/omega of the stiffest contact (contacts on)
 };
 
@@ -105,9 +105,10 @@ class Simulation {
   // One rank's part of a distributed body (partition/domain.hpp: distribute_body made both).
   Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Domain<D>> domain);
 
-  // The bound at the current state. with_lanczos = false gives only the cheap Gershgorin bounds. One rank
-  // only: a distributed run takes the bound of the whole body (run_loop.cpp).
-  StepBound step_bound(bool with_lanczos = true);
+  // The bound at the current state. with_lanczos = false gives only the cheap Gershgorin bounds;
+  // with_translation = false skips the rotations-held Lanczos bound (a second Lanczos run, only reported by
+  // `numfrac check`). One rank only: a distributed run takes the bound of the whole body (run_loop.cpp).
+  StepBound step_bound(bool with_lanczos = true, bool with_translation = true);
   // Fixes the step for the run (before the first step; the ledger assumes a constant dt).
   void set_dt(double dt);
   double dt() const { return dt_; }

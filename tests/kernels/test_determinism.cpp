@@ -5,6 +5,7 @@
 
 #include <cstring>
 
+#include "partition/reproducible_sum.hpp"
 #include "support/scenes.hpp"
 
 using namespace numfrac;
@@ -98,3 +99,70 @@ TEST(BondKernel, MatchesPlainReferenceLoop) {
 }
 
 }  // namespace
+
+namespace {
+
+// The sum as first written (ldexp for every scaling), kept as the plain twin of the optimised one.
+double reproducible_sum_reference(const std::vector<double>& terms) {
+  double largest = 0.0;
+  for (const double t : terms) largest = std::max(largest, std::fabs(t));
+  if (!(largest > 0.0)) return largest == 0.0 ? 0.0 : largest;
+  int exponent = 0;
+  std::frexp(largest, &exponent);
+  const int shift = 96 - exponent;
+  __int128 total = 0;
+  for (const double t : terms) {
+    const double scaled = std::ldexp(t, shift);
+    const double high = std::trunc(std::ldexp(scaled, -48));
+    const double rest = scaled - std::ldexp(high, 48);
+    total += static_cast<__int128>(static_cast<std::int64_t>(high)) * (static_cast<__int128>(1) << 48) +
+             static_cast<__int128>(std::llround(rest));
+  }
+  const bool negative = total < 0;
+  const unsigned __int128 magnitude = negative ? static_cast<unsigned __int128>(-total) : static_cast<unsigned __int128>(total);
+  const double value = std::ldexp(static_cast<double>(static_cast<std::uint64_t>(magnitude >> 64)), 64) +
+                       static_cast<double>(static_cast<std::uint64_t>(magnitude));
+  return std::ldexp(negative ? -value : value, -shift);
+}
+
+}  // namespace
+
+// The fast scaling (a multiply by 2^shift) gives the reference's bits over magnitudes from subnormal to near
+// overflow, in any term order, and the sum is exact to the grid (2^-96 of the largest term).
+TEST(ReproducibleSum, MatchesLdexpReferenceBitForBitInAnyOrder) {
+  std::uint64_t seed = 12345;
+  auto uniform = [&seed] {
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(seed >> 11) * 0x1p-53;
+  };
+  int cases = 0;
+  for (const int magnitude : {-1070, -1030, -600, -40, 0, 30, 500, 1000, 1020}) {
+    for (int trial = 0; trial < 4; ++trial) {
+      std::vector<double> terms(1000 + 37 * trial);
+      for (double& t : terms) t = std::ldexp(2.0 * uniform() - 1.0, magnitude - static_cast<int>(60.0 * uniform()));
+      const double fast = reproducible_sum_local(terms);
+      const double reference = reproducible_sum_reference(terms);
+      EXPECT_EQ(std::memcmp(&fast, &reference, sizeof(double)), 0) << "magnitude 2^" << magnitude << ": " << fast
+                                                                   << " against " << reference;
+      std::vector<double> reversed(terms.rbegin(), terms.rend());
+      const double backwards = reproducible_sum_local(reversed);
+      EXPECT_EQ(std::memcmp(&fast, &backwards, sizeof(double)), 0) << "magnitude 2^" << magnitude;
+      ++cases;
+    }
+  }
+  EXPECT_EQ(cases, 36);
+  // Long enough for the threaded path: 1 and 3 threads, the reference's bits.
+  std::vector<double> many(200003);
+  for (double& t : many) t = std::ldexp(2.0 * uniform() - 1.0, -static_cast<int>(80.0 * uniform()));
+  const double reference = reproducible_sum_reference(many);
+  const int saved_threads = omp_get_max_threads();
+  for (const int threads : {1, 3}) {
+    omp_set_num_threads(threads);
+    const double threaded = reproducible_sum_local(many);
+    EXPECT_EQ(std::memcmp(&threaded, &reference, sizeof(double)), 0) << threads << " threads: " << threaded;
+  }
+  omp_set_num_threads(saved_threads);
+  // Exact where a plain sum is not: 1 + 2^-60 - 1 keeps the 2^-60.
+  EXPECT_EQ(reproducible_sum_local({1.0, 0x1p-60, -1.0}), 0x1p-60);
+  EXPECT_EQ(reproducible_sum_local({}), 0.0);
+}
