@@ -303,7 +303,7 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
   }
   Bonds<D>& b = part.bonds;
   for (const std::size_t k : kept) {
-    b.add(local[wb.i[k]], local[wb.j[k]], wb.gid_i[k], wb.gid_j[k], wb.type[k], wb.rest_length[k], wb.frame_of(k));
+    b.add(local[wb.i[k]], local[wb.j[k]], wb.type[k], wb.rest_length[k], wb.frame_of(k));
     b.alive.back() = wb.alive[k];
     if (!wb.strength_factor.empty()) b.strength_factor.push_back(wb.strength_factor[k]);
     if (!whole.bond_law.empty()) part.bond_law.push_back(whole.bond_law[k]);

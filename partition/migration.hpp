@@ -129,7 +129,7 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     const int dj = static_cast<int>(new_owner[static_cast<std::size_t>(b.j[k])]);
     for (const int d : {di, dj}) {
       std::vector<double>& out = send[static_cast<std::size_t>(d)];
-      out.insert(out.end(), {double(domain.global_bond[k]), double(b.gid_i[k]), double(b.gid_j[k]), double(di), double(dj),
+      out.insert(out.end(), {double(domain.global_bond[k]), double(b.gid_i(p, k)), double(b.gid_j(p, k)), double(di), double(dj),
                              double(b.type[k]), b.rest_length[k], double(b.alive[k])});
       put(out, b.frame_of(k));
       if (has_bond_strength_factor) out.push_back(b.strength_factor[k]);
@@ -258,7 +258,7 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
         const auto gi = static_cast<std::int64_t>(r[1]), gj = static_cast<std::int64_t>(r[2]);
         const double* in = r + 8;
         const BondFrame<D> frame = take<BondFrame<D>>(in);
-        nb.add(local.at(gi), local.at(gj), gi, gj, type_of(e), r[6], frame);
+        nb.add(local.at(gi), local.at(gj), type_of(e), r[6], frame);
         nb.alive.back() = static_cast<std::uint8_t>(r[7]);
         if (has_bond_strength_factor) nb.strength_factor.push_back(*in++);
         if (has_bond_law) next.bond_law.push_back(take<Beam>(in));

@@ -33,7 +33,6 @@ struct BondFrame<3> {
 template <int D>
 struct Bonds {
   std::vector<std::int32_t> i, j;           // local particle indices
-  std::vector<std::int64_t> gid_i, gid_j;   // global ids of both ends
   std::vector<std::uint16_t> type;          // index into the bond-type table of law parameters
   std::vector<double> rest_length;          // m
   // Each bond's frame is an index into a table of distinct frames: a lattice's bonds share a dozen (12
@@ -46,12 +45,14 @@ struct Bonds {
   std::size_t size() const { return i.size(); }
   const BondFrame<D>& frame_of(std::size_t k) const { return frames[frame_index[k]]; }
 
-  void add(std::int32_t a, std::int32_t b, std::int64_t ga, std::int64_t gb, std::uint16_t bond_type,
-           double length, const BondFrame<D>& f) {
+  // The global ids of bond k's ends, through the particles that hold them: every end, owned or ghost, carries
+  // its id, so keeping them per bond as well would cost 16 bytes a bond (docs/performance.md, memory).
+  std::int64_t gid_i(const Particles<D>& p, std::size_t k) const { return p.global_id[static_cast<std::size_t>(i[k])]; }
+  std::int64_t gid_j(const Particles<D>& p, std::size_t k) const { return p.global_id[static_cast<std::size_t>(j[k])]; }
+
+  void add(std::int32_t a, std::int32_t b, std::uint16_t bond_type, double length, const BondFrame<D>& f) {
     i.push_back(a);
     j.push_back(b);
-    gid_i.push_back(ga);
-    gid_j.push_back(gb);
     type.push_back(bond_type);
     rest_length.push_back(length);
     frame_index.push_back(shared_frame(f));
@@ -60,7 +61,7 @@ struct Bonds {
 
   // Bytes per bond, the frame table apart.
   static constexpr std::size_t bytes_per_bond() {
-    return 2 * sizeof(std::int32_t) + 2 * sizeof(std::int64_t) + sizeof(std::uint16_t) + sizeof(double) +
+    return 2 * sizeof(std::int32_t) + sizeof(std::uint16_t) + sizeof(double) +
            sizeof(std::uint32_t) + sizeof(std::uint8_t);
   }
 
@@ -127,7 +128,7 @@ struct BondAdjacency {
       order.clear();
       for (std::size_t s = offset[a]; s < offset[a + 1]; ++s) {
         const std::int32_t k = bond[s];
-        order.emplace_back(is_end_j[s] ? b.gid_i[k] : b.gid_j[k], s);
+        order.emplace_back(is_end_j[s] ? b.gid_i(p, k) : b.gid_j(p, k), s);
       }
       std::sort(order.begin(), order.end());
       std::vector<std::int32_t> sorted_bond(order.size());

@@ -68,6 +68,7 @@ template <int D>
 void assign_global_bond_indices(const Body<D>& part, Domain<D>& domain, std::int64_t total_particles) {
   const Communicator& comm = domain.comm();
   const Bonds<D>& b = part.bonds;
+  const Particles<D>& particles = part.particles;
   const std::size_t n_owned = part.particles.n_owned;
   const std::size_t types = part.bond_types.size();
   const auto R = static_cast<std::int64_t>(comm.size());
@@ -79,16 +80,16 @@ void assign_global_bond_indices(const Body<D>& part, Domain<D>& domain, std::int
     if (static_cast<std::size_t>(b.i[k]) < n_owned) mine.push_back(k);
   std::sort(mine.begin(), mine.end(), [&](std::size_t x, std::size_t y) {
     if (b.type[x] != b.type[y]) return b.type[x] < b.type[y];
-    if (b.gid_i[x] != b.gid_i[y]) return b.gid_i[x] < b.gid_i[y];
-    return b.gid_j[x] < b.gid_j[y];
+    if (b.gid_i(particles, x) != b.gid_i(particles, y)) return b.gid_i(particles, x) < b.gid_i(particles, y);
+    return b.gid_j(particles, x) < b.gid_j(particles, y);
   });
   std::vector<std::int64_t> per_type(types, 0);
   std::vector<std::vector<double>> out(static_cast<std::size_t>(R));
   for (std::size_t q = 0; q < mine.size();) {
     std::size_t e = q;
-    while (e < mine.size() && b.type[mine[e]] == b.type[mine[q]] && b.gid_i[mine[e]] == b.gid_i[mine[q]]) ++e;
-    out[block_of(b.gid_i[mine[q]])].insert(out[block_of(b.gid_i[mine[q]])].end(),
-                                           {double(b.type[mine[q]]), double(b.gid_i[mine[q]]), double(e - q)});
+    while (e < mine.size() && b.type[mine[e]] == b.type[mine[q]] && b.gid_i(particles, mine[e]) == b.gid_i(particles, mine[q])) ++e;
+    out[block_of(b.gid_i(particles, mine[q]))].insert(out[block_of(b.gid_i(particles, mine[q]))].end(),
+                                           {double(b.type[mine[q]]), double(b.gid_i(particles, mine[q])), double(e - q)});
     per_type[b.type[mine[q]]] += static_cast<std::int64_t>(e - q);
     q = e;
   }
@@ -126,8 +127,8 @@ void assign_global_bond_indices(const Body<D>& part, Domain<D>& domain, std::int
   domain.global_bond.assign(b.size(), -1);
   for (std::size_t q = 0; q < mine.size();) {
     std::size_t e = q;
-    while (e < mine.size() && b.type[mine[e]] == b.type[mine[q]] && b.gid_i[mine[e]] == b.gid_i[mine[q]]) ++e;
-    const std::size_t r = block_of(b.gid_i[mine[q]]);
+    while (e < mine.size() && b.type[mine[e]] == b.type[mine[q]] && b.gid_i(particles, mine[e]) == b.gid_i(particles, mine[q])) ++e;
+    const std::size_t r = block_of(b.gid_i(particles, mine[q]));
     const auto start = static_cast<std::int64_t>(first[r][asked[r]++]);
     for (std::size_t f = q; f < e; ++f) domain.global_bond[mine[f]] = start + static_cast<std::int64_t>(f - q);
     q = e;
@@ -311,7 +312,7 @@ SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm) 
       if (j < n) broken[j] += 1.0;
     } else if (i < n) {
       const std::int64_t g = sim.domain()->global_bond[k];
-      bonds_out[bond_block(g)].insert(bonds_out[bond_block(g)].end(), {double(g), double(b.gid_i[k]), double(b.gid_j[k])});
+      bonds_out[bond_block(g)].insert(bonds_out[bond_block(g)].end(), {double(g), double(b.gid_i(p, k)), double(b.gid_j(p, k))});
     }
   }
   for (std::size_t a = 0; a < n; ++a) {
@@ -404,8 +405,8 @@ std::vector<std::int64_t> gather_broken_bonds(const Simulation<D>& sim, const Co
   std::vector<std::int64_t> local;
   for (std::size_t k = 0; k < b.size(); ++k)
     if (!b.alive[k] && static_cast<std::size_t>(b.i[k]) < sim.particles().n_owned) {
-      local.push_back(b.gid_i[k]);
-      local.push_back(b.gid_j[k]);
+      local.push_back(b.gid_i(sim.particles(), k));
+      local.push_back(b.gid_j(sim.particles(), k));
     }
   std::vector<std::int64_t> all = comm.gather_to_root(local);
   std::vector<std::pair<std::int64_t, std::int64_t>> pairs;

@@ -465,8 +465,8 @@ void Simulation<D>::record_break(std::size_t k, const BondStress& stress, const 
   BreakEvent event;
   event.step = step_;
   event.time = time();
-  event.gid_i = b.gid_i[k];
-  event.gid_j = b.gid_j[k];
+  event.gid_i = b.gid_i(body_.particles, k);
+  event.gid_j = b.gid_j(body_.particles, k);
   event.bond = domain_ ? domain_->global_bond[k] : static_cast<std::int64_t>(k);
   event.order = order >= 0 ? order : event.bond;
   for (int c = 0; c < D; ++c) event.position[c] = 0.5 * (p.position[b.i[k]][c] + p.position[b.j[k]][c]);
@@ -707,7 +707,7 @@ std::pair<std::int64_t, std::int64_t> Simulation<D>::repartition() {
     for (int c = 0; c < 3; ++c) xyz.push_back(c < D ? p.position[a][c] : 0.0);
   std::vector<std::int64_t> live;
   for (std::size_t k = 0; k < b.size(); ++k)
-    if (b.alive[k] && counts_here(k)) live.insert(live.end(), {b.gid_i[k], b.gid_j[k]});
+    if (b.alive[k] && counts_here(k)) live.insert(live.end(), {b.gid_i(body_.particles, k), b.gid_j(body_.particles, k)});
   const std::vector<std::int64_t> all_gids = comm.gather_to_root(gids), all_live = comm.gather_to_root(live);
   const std::vector<double> all_xyz = comm.gather_to_root(xyz);
   ScopedPhase timer(timers_, Phase::migrate);

@@ -222,7 +222,7 @@ Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, c
   for (std::size_t type = 0; type < pairs_of_type.size(); ++type)
     for (const auto& [a, b] : pairs_of_type[type]) {
       const double length = norm(p.position[b] - p.position[a]);
-      body.bonds.add(a, b, p.global_id[a], p.global_id[b], static_cast<std::uint16_t>(type), length,
+      body.bonds.add(a, b, static_cast<std::uint16_t>(type), length,
                      make_bond_frame(p.position[a], p.position[b], p.orientation[a], p.orientation[b]));
       if (disorder > 0.0)
         body.bonds.strength_factor.push_back(

@@ -542,7 +542,7 @@ Body<D> build_affine_body(const Scene& scene) {
       const double e_a = modulus[p.material[pb.a]] * young_factor[pb.a], e_b = modulus[p.material[pb.b]] * young_factor[pb.b];
       const double bond_modulus = 2.0 * e_a * e_b / (e_a + e_b);  // two half-bonds in series
       const double k_n = bond_modulus * pb.geometry.stretch_per_modulus;
-      body.bonds.add(pb.a, pb.b, p.global_id[pb.a], p.global_id[pb.b], pb.type, pb.length,
+      body.bonds.add(pb.a, pb.b, pb.type, pb.length,
                      make_bond_frame(p.position[pb.a], p.position[pb.b], p.orientation[pb.a], p.orientation[pb.b]));
       body.bond_law.push_back(beam_from(*laws[pb.type], pb.geometry, k_n, pb.length, pb.poisson));
       body.bond_section.push_back(pb.geometry.section);

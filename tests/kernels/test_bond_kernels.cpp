@@ -63,7 +63,7 @@ RandomBonds make_bonds(std::size_t n_bonds, AngleOf angle_of, bool per_bond, boo
     p.orientation[j] = quat_from_rotation_vector(random_vector(key + 9, 3.0));
     p.global_id[i] = static_cast<std::int64_t>(i);
     p.global_id[j] = static_cast<std::int64_t>(j);
-    r.bonds.add(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j), i, j, 0, 0.01,
+    r.bonds.add(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j), 0, 0.01,
                 make_bond_frame(p.position[i], p.position[j], p.orientation[i], p.orientation[j]));
     // Deform: move, turn each end, break one bond in 13.
     // Moved 1e-4 m every way (which also tilts the bond by up to 1e-2 rad), or along the bond by 1e-5 m only
@@ -264,8 +264,7 @@ RandomBonds make_bonded_grid(int n, std::size_t ghosts, bool per_bond, bool beam
         const double d = norm(p.position[q] - p.position[a]);
         if (d > 1.5 * spacing || (a >= p.n_owned && q >= p.n_owned)) continue;
         if ((a + q) % r.types.size() != type) continue;
-        r.bonds.add(static_cast<std::int32_t>(a), static_cast<std::int32_t>(q), static_cast<std::int64_t>(a),
-                    static_cast<std::int64_t>(q), type, d,
+        r.bonds.add(static_cast<std::int32_t>(a), static_cast<std::int32_t>(q), type, d,
                     make_bond_frame(p.position[a], p.position[q], p.orientation[a], p.orientation[q]));
       }
   for (std::size_t a = 0; a < count; ++a) {

@@ -153,7 +153,7 @@ Outcome run_one_rank(const Scene& scene, int steps) {
     }
   }
   for (std::size_t k = 0; k < sim.bonds().size(); ++k)
-    if (!sim.bonds().alive[k]) out.broken.insert(out.broken.end(), {sim.bonds().gid_i[k], sim.bonds().gid_j[k]});
+    if (!sim.bonds().alive[k]) out.broken.insert(out.broken.end(), {sim.bonds().gid_i(sim.particles(), k), sim.bonds().gid_j(sim.particles(), k)});
   out.ledger = sim.ledger();
   out.list_builds = sim.contact_list_builds();
   out.touching = sim.contacts_touching();

@@ -479,11 +479,11 @@ TEST(ReadSnapshotErrors, IndexOutOfRangeThrows) {
 template <int D>
 void add_test_bonds(Bonds<D>& b) {
   const BondFrame<D> frame{};
-  b.add(0, 1, 100, 101, 0, 1.0, frame);
-  b.add(1, 2, 101, 102, 0, 1.0, frame);
-  b.add(0, 2, 100, 102, 0, 1.0, frame);
-  b.add(2, 3, 102, 103, 0, 1.0, frame);
-  b.add(1, 3, 101, 103, 0, 1.0, frame);
+  b.add(0, 1, 0, 1.0, frame);
+  b.add(1, 2, 0, 1.0, frame);
+  b.add(0, 2, 0, 1.0, frame);
+  b.add(2, 3, 0, 1.0, frame);
+  b.add(1, 3, 0, 1.0, frame);
   b.alive[1] = 0;
   b.alive[4] = 0;
 }

@@ -154,7 +154,7 @@ TEST(Fracture, CutPrestressedChainSendsACleanUnloadingWaveAndNoSpuriousBreaks) {
   run.sim.set_dt(dt);
   std::size_t cut = 0;
   for (std::size_t k = 0; k < run.sim.bonds().size(); ++k)
-    if (run.sim.bonds().gid_i[k] == n / 2 - 1 || run.sim.bonds().gid_j[k] == n / 2 - 1) cut = k;
+    if (run.sim.bonds().gid_i(run.sim.particles(), k) == n / 2 - 1 || run.sim.bonds().gid_j(run.sim.particles(), k) == n / 2 - 1) cut = k;
   run.sim.step(true);
   run.sim.break_bond(cut);
   const double x_cut = 0.5 * (p.position[run.sim.bonds().i[cut]][0] + p.position[run.sim.bonds().j[cut]][0]);
