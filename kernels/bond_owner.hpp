@@ -3,8 +3,9 @@
 // loads are kept (BondLoad: 72 bytes per bond in 3D, about 425 bytes per particle of an FCC solid). Every
 // bond is therefore evaluated at both ends: about twice the arithmetic of evaluate_bonds +
 // gather_bond_forces, whose sums it reproduces bit for bit (a bond's lanes result does not depend on its
-// lane or on the bonds beside it, and the sums run in the same order). Energy and failure measure are still
-// stored per bond, each written once, by the bond's first owned end (i, or j where i is a ghost).
+// lane or on the bonds beside it, and the sums run in the same order). The failure measure is still stored
+// per bond, and the energy unless options.energy is false, each written once, by the bond's first owned end
+// (i, or j where i is a ghost).
 //
 // Two variants, as for evaluate_bonds: the lanes (3D beams, kLanes adjacency entries per vector pass, which
 // may belong to several particles) and the reference law one entry at a time (every law, 2D and 3D).
@@ -72,7 +73,7 @@ void owner_reference_block(Particles<D>& p, const Bonds<D>& b, const BondAdjacen
       const BondResult<D> r = reference_result(p, b, laws, k, failure && writes, measure);
       sum.add(adj.is_end_j[s] != 0, r.force_j, r.torque_i, r.torque_j);
       if (writes) {
-        work.energy[k] = r.energy;
+        if (!work.energy.empty()) work.energy[k] = r.energy;
         if (failure) work.failure[k] = measure;
       }
     }
@@ -169,7 +170,7 @@ void owner_lanes_block(Particles<3>& p, const Bonds<3>& b, const BondAdjacency& 
       const EvaluatedBond<3>& e = evaluated[s - e0];
       sum.add(adj.is_end_j[s] != 0, e.load.force_j, e.load.torque_i, e.load.torque_j);
       if (writes_bond(adj, s, b.i[k], n_owned)) {
-        work.energy[k] = e.energy;
+        if (!work.energy.empty()) work.energy[k] = e.energy;
         if (failure) work.failure[k] = e.failure;
       }
     }
@@ -180,11 +181,12 @@ void owner_lanes_block(Particles<3>& p, const Bonds<3>& b, const BondAdjacency& 
 
 }  // namespace detail
 
-// Bond k's loads with the bits the pass of `options` gives it (zero for a broken bond): for the few bonds
-// that break, whose loads the recomputed pass does not keep.
+// Bond k's loads (and, with energy given, its energy) with the bits the pass of `options` gives them (zero
+// for a broken bond): for the few bonds that break, whose loads the recomputed pass does not keep.
 template <int D>
 BondLoad<D> bond_load_of(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws, std::size_t k,
-                         const BondPassOptions& options) {
+                         const BondPassOptions& options, double* energy = nullptr) {
+  if (energy) *energy = 0.0;
   if (!b.alive[k]) return {};
   if constexpr (D == 3) {
     if (options.kernel == BondKernel::lanes && laws.types[b.type[k]].is_beam()) {
@@ -201,6 +203,7 @@ BondLoad<D> bond_load_of(const Particles<D>& p, const Bonds<D>& b, const BondLaw
           load.torque_i[c] = static_cast<double>(lanes.torque_i[c][0]);
           load.torque_j[c] = static_cast<double>(lanes.torque_j[c][0]);
         }
+        if (energy) *energy = static_cast<double>(lanes.energy[0]);
         return true;
       };
       BondLoad<3> load;
@@ -211,7 +214,75 @@ BondLoad<D> bond_load_of(const Particles<D>& p, const Bonds<D>& b, const BondLaw
   }
   double measure = 0.0;
   const BondResult<D> r = detail::reference_result(p, b, laws, k, false, measure);
+  if (energy) *energy = r.energy;
   return {r.force_j, r.torque_i, r.torque_j};
+}
+
+// The elastic energy of the bonds whose end i is owned, evaluated again at the current positions with the
+// pass's arithmetic and summed as deterministic_sum sums a stored pass's work.energy (blocks of
+// kReductionBlock bonds in bond order, each in index order, then the blocks in order): the same bits, with no
+// per-bond energy kept. One bond evaluation per bond, on the steps that measure the ledger only.
+template <int D>
+double bond_energy_sum(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws, std::size_t n_owned,
+                       const BondPassOptions& options) {
+  const std::size_t n = b.size();
+  const std::size_t blocks = (n + kReductionBlock - 1) / kReductionBlock;
+  std::vector<double> partial(blocks, 0.0);
+  auto add_block = [&](std::size_t block, const std::size_t* listed, const detail::EvaluatedBond<D>* evaluated) {
+    double acc = 0.0;
+    const std::size_t first = block * kReductionBlock, count = std::min(n, first + kReductionBlock) - first;
+    for (std::size_t m = 0; m < count; ++m)
+      if (static_cast<std::size_t>(b.i[listed[m]]) < n_owned) acc += evaluated[m].energy;
+    partial[block] = acc;
+  };
+  auto run = [&](auto evaluate) {
+#pragma omp parallel
+    {
+      std::vector<std::size_t> listed(kReductionBlock);
+      std::vector<detail::EvaluatedBond<D>> evaluated(kReductionBlock);
+      auto evaluate_here = evaluate();
+#pragma omp for schedule(static)
+      for (std::size_t block = 0; block < blocks; ++block) {
+        const std::size_t first = block * kReductionBlock, count = std::min(n, first + kReductionBlock) - first;
+        for (std::size_t m = 0; m < count; ++m) listed[m] = first + m;
+        evaluate_here(listed.data(), count, evaluated.data());
+        add_block(block, listed.data(), evaluated.data());
+      }
+    }
+  };
+  auto reference = [&] {
+    return [&](const std::size_t* bonds, std::size_t count, detail::EvaluatedBond<D>* out) {
+      for (std::size_t m = 0; m < count; ++m) {
+        double measure = 0.0;
+        out[m].energy = detail::reference_result(p, b, laws, bonds[m], false, measure).energy;
+      }
+    };
+  };
+  bool lanes = false;
+  if constexpr (D == 3) {
+    for (std::size_t t = 0; t < laws.types.size(); ++t) lanes = lanes || laws.types[t].is_beam();
+    lanes = lanes && options.kernel == BondKernel::lanes;
+  }
+  if (!lanes) {
+    run(reference);
+  } else if constexpr (D == 3) {
+    const detail::OwnerLanesPlan plan;  // the law lanes set per bond: a measure step's pass, not worth a plan
+    auto by_lanes = [&](auto* precision_tag) {
+      using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
+      run([&] {
+        Lanes lanes_here;
+        detail::set_lanes_of_type(lanes_here, laws, 0, false);
+        return [&, lanes_here](const std::size_t* bonds, std::size_t count, detail::EvaluatedBond<3>* out) mutable {
+          detail::evaluate_listed_lanes(p, b, laws, plan, bonds, count, out, false, lanes_here);
+        };
+      });
+    };
+    if (options.precision == BondPrecision::float32) by_lanes(static_cast<BeamLanesFloat*>(nullptr));
+    else by_lanes(static_cast<BeamLanes*>(nullptr));
+  }
+  double total = 0.0;
+  for (const double block_sum : partial) total += block_sum;
+  return total;
 }
 
 // force[a], torque[a] (overwritten) = the bond loads on each owned particle a < n_owned; work.energy and
@@ -222,7 +293,8 @@ void evaluate_bond_forces_by_owner(Particles<D>& p, const Bonds<D>& b, const Bon
                                    std::size_t n_owned, BondWork<D>& work, const BondPassOptions& options = {}) {
   if (!options.threaded) throw std::logic_error("evaluate_bond_forces_by_owner runs threaded only");
   work.load.clear();
-  work.energy.resize(b.size());
+  if (options.energy) work.energy.resize(b.size());
+  else work.energy.clear();
   if (options.failure) work.failure.resize(b.size());
   else work.failure.clear();
   // Blocks of particles, so that a lanes pass seldom straddles two threads' work.

@@ -9,8 +9,8 @@
 // The ring holds the shares of bonds whose ends are not both swept yet: a window of the adjacency as wide as
 // the bonds reach in storage order (about one lattice plane of sites for the builder's order). Each thread
 // sweeps one contiguous range and evaluates again the few bonds that reach back into the range before it.
-// Energy and failure measure are stored per bond, written once (by the bond's earlier owned end, or by the
-// owned end of a bond to a ghost).
+// The failure measure (and the energy, unless options.energy is false) is stored per bond, written once (by
+// the bond's earlier owned end, or by the owned end of a bond to a ghost).
 // tests/kernels/test_bond_kernels.cpp checks it against evaluate_bonds + gather_bond_forces.
 #pragma once
 
@@ -119,7 +119,7 @@ void stream_range(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj, 
         // The writer: the earlier owned end, or the owned end of a bond to a ghost (not a bond that reaches
         // back into the previous thread's range, whose earlier end writes it).
         if (q > a || q >= n_owned) {
-          work.energy[k] = e.energy;
+          if (!work.energy.empty()) work.energy[k] = e.energy;
           if (failure) work.failure[k] = e.failure;
         }
       }
@@ -139,7 +139,8 @@ void evaluate_bond_forces_streamed(Particles<D>& p, const Bonds<D>& b, const Bon
                                    const BondLawTable& laws, const std::vector<BondTypeRange>& ranges,
                                    std::size_t n_owned, BondWork<D>& work, const BondPassOptions& options = {}) {
   work.load.clear();
-  work.energy.resize(b.size());
+  if (options.energy) work.energy.resize(b.size());
+  else work.energy.clear();
   if (options.failure) work.failure.resize(b.size());
   else work.failure.clear();
   bool lanes = false;

@@ -46,11 +46,10 @@ MemoryReport memory_of(const Simulation<D>& sim) {
                                      body.bond_strength.size() * sizeof(BondStrength) +
                                      body.bonds.strength_factor.size() * sizeof(double));
   r.adjacency_bytes = (n + 1) * sizeof(std::size_t) + 2.0 * m * (sizeof(std::int32_t) + sizeof(std::uint8_t));
-  // Per bond: its loads (unless bonding.loads = "recomputed") and energy, and its failure measure when
-  // fracture is on (kernels/bond_forces.hpp, kernels/bond_owner.hpp).
-  const double load_bytes = sim.bond_loads() == BondLoads::stored ? sizeof(BondLoad<D>) : 0.0;
-  r.work_bytes = m * (load_bytes + sizeof(double) + (sim.fracture_enabled() ? sizeof(double) : 0)) +
-                 sim.bond_pass_buffer_bytes();
+  // Per bond: its loads and energy (bonding.loads = "stored" only), and its failure measure when fracture is
+  // on (kernels/bond_forces.hpp, kernels/bond_owner.hpp).
+  const double load_bytes = sim.bond_loads() == BondLoads::stored ? sizeof(BondLoad<D>) + sizeof(double) : 0.0;
+  r.work_bytes = m * (load_bytes + (sim.fracture_enabled() ? sizeof(double) : 0)) + sim.bond_pass_buffer_bytes();
   r.contact_bytes = sim.contact_bytes();  // the list as built at set-up (it grows as cracks open)
   r.other_bytes = n * sizeof(std::uint8_t);  // motion rule
   return r;

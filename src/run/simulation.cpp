@@ -287,17 +287,20 @@ void Simulation<D>::evaluate_bond_block(const BondTypeRange& block) {
 template <int D>
 double Simulation<D>::compute_bond_forces(bool need_energy) {
   Particles<D>& p = body_.particles;
+  bond_pass_done_ = true;
   if (bond_loads_ != BondLoads::stored) {
     // Every owned particle sums its bonds in the pass, ghosts included, so the ghosts are awaited first (no
     // overlap of the halo with interior bonds in these modes).
+    // No per-bond energy either: the steps that measure the ledger evaluate the bonds' energies once more.
     if (domain_ && domain_->update_pending()) timers_[Phase::halo] += domain_->finish_update(p);
+    BondPassOptions options = bond_pass_options();
+    options.energy = false;
     if (bond_loads_ == BondLoads::recomputed)
-      evaluate_bond_forces_by_owner(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_,
-                                    bond_pass_options());
+      evaluate_bond_forces_by_owner(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_, options);
     else
-      evaluate_bond_forces_streamed(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_,
-                                    bond_pass_options());
+      evaluate_bond_forces_streamed(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_, options);
     book_pending_breaks();
+    return need_energy ? bond_energy_sum(p, body_.bonds, body_.laws(), p.n_owned, options) : 0.0;
   } else if (domain_ && domain_->update_pending()) {
     // Tasks of kBondBlock bonds. The main thread queues the blocks whose bonds have both ends owned (no
     // ghost needed), waits for the ghost messages (only it calls MPI) while the other threads run those
@@ -328,10 +331,8 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
   } else {
     evaluate_bonds(p, body_.bonds, body_.laws(), type_ranges_, work_, bond_pass_options());
   }
-  if (bond_loads_ == BondLoads::stored) {
-    book_pending_breaks();
-    gather_bond_forces(p, adjacency_, work_, p.n_owned);
-  }
+  book_pending_breaks();
+  gather_bond_forces(p, adjacency_, work_, p.n_owned);
   if (!need_energy) return 0.0;
   const Bonds<D>& b = body_.bonds;
   return deterministic_sum<1>(work_.energy.size(), [&](std::size_t k, std::array<double, 1>& acc) {
@@ -479,19 +480,31 @@ void Simulation<D>::record_break(std::size_t k, const BondStress& stress, const 
 template <int D>
 void Simulation<D>::keep_breaking_loads() {
   breaking_load_.clear();
+  breaking_energy_.clear();
   if (work_.load.size() == body_.bonds.size()) return;
-  for (const std::size_t k : breaking_) breaking_load_.push_back(bond_load(k));
+  for (const std::size_t k : breaking_) {
+    double energy = 0.0;
+    breaking_load_.push_back(bond_load_of(body_.particles, body_.bonds, body_.laws(), k, bond_pass_options(), &energy));
+    breaking_energy_.push_back(energy);
+  }
 }
 
 template <int D>
-void Simulation<D>::break_bond(std::size_t k, const BondLoad<D>* last_load) {
+void Simulation<D>::break_bond(std::size_t k, const BondLoad<D>* last_load, const double* last_energy) {
   Bonds<D>& b = body_.bonds;
   if (!b.alive[k]) return;
   const Particles<D>& p = body_.particles;
   const auto i = b.i[k], j = b.j[k];
-  if (work_.energy.size() == b.size()) {
-    // After a step: booked by book_pending_breaks before the next force evaluation.
+  // After a step: booked by book_pending_breaks before the next force evaluation.
+  if (last_load && last_energy) {
+    pending_breaks_.push_back({k, *last_load, *last_energy});
+  } else if (work_.energy.size() == b.size()) {
     pending_breaks_.push_back({k, last_load ? *last_load : bond_load(k), work_.energy[k]});
+  } else if (bond_loads_ != BondLoads::stored && bond_pass_done_) {
+    // Neither loads nor energies kept: both from the current positions.
+    double energy = 0.0;
+    const BondLoad<D> load = bond_load_of(p, b, body_.laws(), k, bond_pass_options(), &energy);
+    pending_breaks_.push_back({k, load, energy});
   } else if (counts_here(k)) {
     broken_energy_ += body_.with_law_of(k, [&](const auto& law) {
       return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k), b.rest_length[k])
@@ -605,9 +618,11 @@ void Simulation<D>::step(bool measure) {
     // Removed after the step: the next force evaluation no longer sees them.
     ScopedPhase timer(timers_, Phase::fracture);
     for (std::size_t n = 0; n < breaking_.size(); ++n)
-      break_bond(breaking_[n], n < breaking_load_.size() ? &breaking_load_[n] : nullptr);
+      break_bond(breaking_[n], n < breaking_load_.size() ? &breaking_load_[n] : nullptr,
+                 n < breaking_energy_.size() ? &breaking_energy_[n] : nullptr);
     breaking_.clear();
     breaking_load_.clear();
+    breaking_energy_.clear();
   }
   double worst = s.max_step_ratio;
   int worst_rank = 0;

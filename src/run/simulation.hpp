@@ -151,7 +151,7 @@ class Simulation {
   double compute_bond_forces(bool need_energy);
 
   // Breaks bond k between steps; the energy it releases goes to the ledger's broken_bonds.
-  void break_bond(std::size_t k) { break_bond(k, nullptr); }
+  void break_bond(std::size_t k) { break_bond(k, nullptr, nullptr); }
   BondLoads bond_loads() const { return bond_loads_; }
   // Bytes the bond pass holds besides the per-bond results: the streamed pass's rings (one per thread,
   // bounded by the whole owned range's window), else 0.
@@ -187,8 +187,9 @@ class Simulation {
   // while the positions are those the pass saw).
   BondLoad<D> bond_load(std::size_t k) const;
   void keep_breaking_loads();
-  // last_load: the bond's loads at the last pass (null: work_'s stored ones).
-  void break_bond(std::size_t k, const BondLoad<D>* last_load);  // one task's bonds, on the calling thread
+  // last_load, last_energy: the bond's loads and energy at the last pass (null: work_'s stored ones, or, where
+  // the pass keeps none, recomputed from the current positions).
+  void break_bond(std::size_t k, const BondLoad<D>* last_load, const double* last_energy);
   bool counts_here(std::size_t k) const { return static_cast<std::size_t>(body_.bonds.i[k]) < body_.particles.n_owned; }
   void initialise();
   void build_local_structures();
@@ -232,6 +233,8 @@ class Simulation {
   // bonding.loads = "recomputed": the loads of breaking_'s bonds from this step's pass (the positions move
   // before the breaks are applied, and the pass kept no loads).
   std::vector<BondLoad<D>> breaking_load_;
+  std::vector<double> breaking_energy_;  // with breaking_load_: the energies the non-stored passes do not keep
+  bool bond_pass_done_ = false;          // a bond pass has run (break_bond: book the break as pending)
   std::vector<BreakEvent> events_;
   double broken_energy_ = 0.0;
   std::int64_t bond_breaks_ = 0;  // bonds broken on this rank so far (the contacts' bond_alive version)

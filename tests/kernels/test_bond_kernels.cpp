@@ -264,8 +264,11 @@ RandomBonds make_bonded_grid(int n, std::size_t ghosts, bool per_bond, bool beam
         const double d = norm(p.position[q] - p.position[a]);
         if (d > 1.5 * spacing || (a >= p.n_owned && q >= p.n_owned)) continue;
         if ((a + q) % r.types.size() != type) continue;
-        r.bonds.add(static_cast<std::int32_t>(a), static_cast<std::int32_t>(q), type, d,
-                    make_bond_frame(p.position[a], p.position[q], p.orientation[a], p.orientation[q]));
+        // Half the bonds to a ghost have the ghost as end i, as on a rank whose neighbour holds end i.
+        const bool ghost_first = q >= p.n_owned && (a + q / 3) % 2 == 0;
+        const std::size_t end_i = ghost_first ? q : a, end_j = ghost_first ? a : q;
+        r.bonds.add(static_cast<std::int32_t>(end_i), static_cast<std::int32_t>(end_j), type, d,
+                    make_bond_frame(p.position[end_i], p.position[end_j], p.orientation[end_i], p.orientation[end_j]));
       }
   for (std::size_t a = 0; a < count; ++a) {
     p.position[a] += random_vector(9000 + 10 * a, 5e-5);
@@ -324,6 +327,33 @@ void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrec
   for (std::size_t k = 0; k < r.bonds.size(); ++k)
     differing += (owner_work.energy[k] != stored_work.energy[k]) + (owner_work.failure[k] != stored_work.failure[k]);
   EXPECT_EQ(differing, 0u);
+
+  // Without per-bond energies: the same forces, no energy kept, and bond_energy_sum gives the stored energies'
+  // deterministic sum over the bonds with end i owned, bit for bit.
+  Particles<3> lean = r.particles;
+  BondWork<3> lean_work;
+  BondPassOptions no_energy = options;
+  no_energy.energy = false;
+  if (pass == LoadsPass::recomputed)
+    evaluate_bond_forces_by_owner(lean, r.bonds, adjacency, r.laws(), ranges, lean.n_owned, lean_work, no_energy);
+  else
+    evaluate_bond_forces_streamed(lean, r.bonds, adjacency, r.laws(), ranges, lean.n_owned, lean_work, no_energy);
+  EXPECT_TRUE(lean_work.energy.empty());
+  std::size_t lean_differing = 0;
+  for (std::size_t a = 0; a < lean.n_owned; ++a)
+    for (int c = 0; c < 3; ++c)
+      lean_differing += (lean.force[a][c] != stored.force[a][c]) + (lean.torque[a][c] != stored.torque[a][c]);
+  for (std::size_t k = 0; k < r.bonds.size(); ++k) lean_differing += lean_work.failure[k] != stored_work.failure[k];
+  EXPECT_EQ(lean_differing, 0u);
+  std::size_t ghost_first = 0;
+  for (std::size_t k = 0; k < r.bonds.size(); ++k) ghost_first += static_cast<std::size_t>(r.bonds.i[k]) >= stored.n_owned;
+  if (stored.n_ghost > 0) EXPECT_GT(ghost_first, 0u);
+  const double stored_sum = deterministic_sum<1>(stored_work.energy.size(), [&](std::size_t k, std::array<double, 1>& acc) {
+    if (static_cast<std::size_t>(r.bonds.i[k]) < stored.n_owned) acc[0] += stored_work.energy[k];
+  })[0];
+  const double recomputed_sum = bond_energy_sum(r.particles, r.bonds, r.laws(), r.particles.n_owned, no_energy);
+  EXPECT_GT(stored_sum, 0.0);
+  EXPECT_EQ(std::memcmp(&stored_sum, &recomputed_sum, sizeof(double)), 0) << stored_sum << " against " << recomputed_sum;
 }
 
 TEST(BondOwnerPass, MatchesComputeOnceThenGatherBitForBit) {

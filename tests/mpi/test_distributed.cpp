@@ -195,7 +195,13 @@ void expect_identical_to_one_rank(const std::string& text, int steps, int repart
   // A migration rebuilds the contact list (with the springs carried over): more builds, same forces.
   if (repartition_every == 0) EXPECT_EQ(many.list_builds, one.list_builds);
   EXPECT_EQ(many.touching, one.touching);
-  // Ledger terms are sums over ranks: equal to round-off, not bit for bit.
+  // On one rank (whatever the bond pass: stored, streamed or recomputed, whose energies bond_energy_sum
+  // evaluates again) the ledger has the same bits. Over several ranks its terms are sums over ranks: equal
+  // to round-off, not bit for bit.
+  if (g_comm->size() == 1) {
+    EXPECT_EQ(std::memcmp(&many.ledger.elastic, &one.ledger.elastic, sizeof(double)), 0);
+    EXPECT_EQ(std::memcmp(&many.ledger.broken_bonds, &one.ledger.broken_bonds, sizeof(double)), 0);
+  }
   const double scale = std::fabs(one.ledger.kinetic()) + std::fabs(one.ledger.elastic) + std::fabs(one.ledger.external_work);
   EXPECT_NEAR(many.ledger.elastic, one.ledger.elastic, 1e-12 * scale);
   EXPECT_NEAR(many.ledger.kinetic(), one.ledger.kinetic(), 1e-12 * scale);
