@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstdint>
 #include <omp.h>
 #include <type_traits>
 #include <vector>
@@ -30,6 +31,12 @@ template <int D>
 struct ParkedShare {
   Vec<D> force{};
   AngularVector<D> torque{};
+};
+
+struct WindowCache {
+  const BondAdjacency* adjacency = nullptr;
+  std::uint64_t generation = 0;
+  std::size_t begin = 0, end = 0, window = 0;
 };
 
 template <int D>
@@ -70,32 +77,48 @@ template <int D, class Evaluate>
 void stream_range(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj, std::size_t begin, std::size_t end,
                   std::size_t n_owned, BondWork<D>& work, bool failure, Evaluate&& evaluate) {
   if (begin >= end) return;
-  const std::size_t window = stream_window(b, adj, begin, end), slot_mask = window - 1;
+  // The window depends only on the adjacency and the range: taken once per adjacency build and range.
+  thread_local WindowCache cache;
+  if (cache.adjacency != &adj || cache.generation != adj.generation || cache.begin != begin || cache.end != end)
+    cache = {&adj, adj.generation, begin, end, stream_window(b, adj, begin, end)};
+  const std::size_t window = cache.window, slot_mask = window - 1;
   // Kept per thread between passes: the ring is ~window x 48 bytes, too large to allocate every step.
   thread_local std::vector<ParkedShare<D>> ring;
-  thread_local std::vector<std::size_t> listed;
-  thread_local std::vector<EvaluatedBond<D>> evaluated;
+  thread_local std::vector<std::size_t> listed_store, partner_store;
+  thread_local std::vector<EvaluatedBond<D>> evaluated_store;
   if (ring.size() < window) ring.resize(window);
+  ParkedShare<D>* const slots = ring.data();
   // Particles in segments: the segment's bonds are evaluated together (lanes), then swept in order.
   constexpr std::size_t kSegment = 64;
   for (std::size_t first = begin; first < end; first += kSegment) {
     const std::size_t last = std::min(end, first + kSegment);
-    listed.clear();
+    const std::size_t entries = adj.offset[last] - adj.offset[first];
+    if (listed_store.size() < entries) {
+      listed_store.resize(entries);
+      partner_store.resize(entries);
+      evaluated_store.resize(entries);
+    }
+    // Each entry's partner, found once (through the bond's ends) for both loops below.
+    const std::size_t e0 = adj.offset[first];
+    std::size_t* const partner = partner_store.data();
+    std::size_t* const listed = listed_store.data();
+    std::size_t n_listed = 0;
     for (std::size_t a = first; a < last; ++a)
       for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
         const std::size_t q = partner_of(adj, b, s);
-        if (!(q < a && q >= begin)) listed.push_back(static_cast<std::size_t>(adj.bond[s]));
+        partner[s - e0] = q;
+        if (!(q < a && q >= begin)) listed[n_listed++] = static_cast<std::size_t>(adj.bond[s]);
       }
-    evaluated.resize(listed.size());
-    evaluate(listed.data(), listed.size(), evaluated.data());
+    EvaluatedBond<D>* const evaluated = evaluated_store.data();
+    evaluate(listed, n_listed, evaluated);
     std::size_t next = 0;
     for (std::size_t a = first; a < last; ++a) {
       LoadSum<D> sum;
       for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
-        const std::size_t q = partner_of(adj, b, s);
+        const std::size_t q = partner[s - e0];
         if (q < a && q >= begin) {
           // Parked as what gather_pair_loads adds: end i's -force_j adds the same bits as its subtraction.
-          const ParkedShare<D>& share = ring[s & slot_mask];
+          const ParkedShare<D>& share = slots[s & slot_mask];
           sum.force += share.force;
           sum.torque += share.torque;
           continue;
@@ -107,7 +130,7 @@ void stream_range(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj, 
         if (q > a && q < end) {
           std::size_t s_q = adj.offset[q];
           while (static_cast<std::size_t>(adj.bond[s_q]) != k) ++s_q;
-          ParkedShare<D>& share = ring[s_q & slot_mask];
+          ParkedShare<D>& share = slots[s_q & slot_mask];
           if (is_end_j) {  // the partner is end i
             share.force = -1.0 * e.load.force_j;
             share.torque = e.load.torque_i;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <cstring>
 #include <unordered_map>
@@ -104,9 +105,13 @@ struct BondAdjacency {
   std::vector<std::size_t> offset;  // size n_particles + 1
   std::vector<std::int32_t> bond;   // bond index
   std::vector<std::uint8_t> is_end_j;  // 1 when the particle is end j of that bond
+  // Distinct for every build (process-wide), so that what is derived from an adjacency can be cached.
+  std::uint64_t generation = 0;
 
   template <int D>
   void build(const Particles<D>& p, const Bonds<D>& b) {
+    static std::atomic<std::uint64_t> builds{0};
+    generation = ++builds;
     const std::size_t n = p.size();
     offset.assign(n + 1, 0);
     for (std::size_t k = 0; k < b.size(); ++k) {
