@@ -96,7 +96,8 @@ n, steps = s["particles"], s["steps"]
 per = lambda k: 1e9 * t[k] / (n * steps)
 phases = "  ".join(f"{k} {per(k):.0f}" for k in ("bonds", "contacts", "fracture", "integrate", "diagnostics", "output"))
 print(f"{n:>8} particles, {s['bond_precision']}, loads {s['bond_loads']}: {s['ns_per_particle_step']:.0f} ns/particle-step (loop {t['loop']:.1f} s); per phase, ns: {phases};"
-      f" {s.get('bonds_broken', '?')} bonds broken; {s['bytes_per_particle']:.0f} bytes/particle after the run (summary.json)")
+      f" {s.get('bonds_broken', '?')} bonds broken; {s['bytes_per_particle']:.0f} bytes/particle after the run (summary.json);"
+      f" set-up {t['setup']:.1f} s, of which the time-step bound {t.get('setup_step_bound', 0.0):.1f} s")
 mem = open(sys.argv[2]).read().strip()
 if mem:
     print(f"          {mem}")
