@@ -101,17 +101,21 @@ struct Bonds {
 
 // particle -> its bonds, each particle's list sorted by partner global id so that per-particle sums run in
 // a fixed order whatever the storage order of the bonds (determinism contract).
+// Counts adjacency builds over the whole process (both dimensions).
+inline std::atomic<std::uint64_t> g_adjacency_builds{0};
+
 struct BondAdjacency {
   std::vector<std::size_t> offset;  // size n_particles + 1
   std::vector<std::int32_t> bond;   // bond index
   std::vector<std::uint8_t> is_end_j;  // 1 when the particle is end j of that bond
-  // Distinct for every build (process-wide), so that what is derived from an adjacency can be cached.
+  // Distinct for every build (process-wide), so that what is derived from an adjacency can be cached. What is
+  // derived from it and the bonds (the streamed pass's window) assumes the bonds' ends change only with a
+  // new build, as they do (breaks keep the ends; migration builds again).
   std::uint64_t generation = 0;
 
   template <int D>
   void build(const Particles<D>& p, const Bonds<D>& b) {
-    static std::atomic<std::uint64_t> builds{0};
-    generation = ++builds;
+    generation = ++g_adjacency_builds;
     const std::size_t n = p.size();
     offset.assign(n + 1, 0);
     for (std::size_t k = 0; k < b.size(); ++k) {

@@ -708,6 +708,7 @@ void Simulation<D>::migrate(const std::vector<int>& destination) {
   contact_list_ = std::move(carried);
   contact_work_.list_build = -1;
   work_ = BondWork<D>{};
+  bond_pass_done_ = false;
 }
 
 template <int D>

@@ -53,7 +53,7 @@ struct StepBound {
   double gershgorin_rotation = 0.0;     // rotational rows only
   double lanczos = 0.0;                 // sharp: Lanczos on the linearised operator, all modes
   double lanczos_translation = 0.0;     // sharp, with rotations held (0: not asked for)
-  int lanczos_iterations = 0;           // of both Lanczos runs: one bond pass each, plus one at rest per run
+  int lanczos_iterations = 0;           // of both Lanczos runs: one bond pass each, plus two per run (at rest, restore)
   double contact = std::numeric_limits<double>::infinity();  // s, 2/omega of the stiffest contact (contacts on)
 };
 
@@ -188,7 +188,9 @@ class Simulation {
   BondLoad<D> bond_load(std::size_t k) const;
   void keep_breaking_loads();
   // last_load, last_energy: the bond's loads and energy at the last pass (null: work_'s stored ones, or, where
-  // the pass keeps none, recomputed from the current positions).
+  // the pass keeps none, recomputed from the current positions: after a step those are x(t + dt), so a
+  // public break_bond there books a slightly different energy than in the stored mode; step() always passes
+  // both).
   void break_bond(std::size_t k, const BondLoad<D>* last_load, const double* last_energy);
   bool counts_here(std::size_t k) const { return static_cast<std::size_t>(body_.bonds.i[k]) < body_.particles.n_owned; }
   void initialise();
