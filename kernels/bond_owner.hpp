@@ -29,6 +29,24 @@ inline bool writes_bond(const BondAdjacency& adj, std::size_t s, std::int32_t en
   return adj.is_end_j[s] == 0 || static_cast<std::size_t>(end_i) >= n_owned;
 }
 
+// What a pass without per-bond loads keeps: the failure measure (options.failure) and the energy
+// (options.energy), one entry per bond.
+template <int D>
+void size_work_without_loads(BondWork<D>& work, std::size_t bonds, const BondPassOptions& options) {
+  work.load.clear();
+  if (options.energy) work.energy.resize(bonds);
+  else work.energy.clear();
+  if (options.failure) work.failure.resize(bonds);
+  else work.failure.clear();
+}
+
+// Bond k's energy and measure, by the one entry that writes them.
+template <int D>
+void write_bond_results(BondWork<D>& work, std::size_t k, double energy, double measure, bool failure) {
+  if (!work.energy.empty()) work.energy[k] = energy;
+  if (failure) work.failure[k] = measure;
+}
+
 template <int D>
 struct LoadSum {
   Vec<D> force{};
@@ -72,10 +90,7 @@ void owner_reference_block(Particles<D>& p, const Bonds<D>& b, const BondAdjacen
       double measure = 0.0;
       const BondResult<D> r = reference_result(p, b, laws, k, failure && writes, measure);
       sum.add(adj.is_end_j[s] != 0, r.force_j, r.torque_i, r.torque_j);
-      if (writes) {
-        if (!work.energy.empty()) work.energy[k] = r.energy;
-        if (failure) work.failure[k] = measure;
-      }
+      if (writes) write_bond_results(work, k, r.energy, measure, failure);
     }
     p.force[a] = sum.force;
     p.torque[a] = sum.torque;
@@ -169,10 +184,7 @@ void owner_lanes_block(Particles<3>& p, const Bonds<3>& b, const BondAdjacency& 
       const std::size_t k = listed[s - e0];
       const EvaluatedBond<3>& e = evaluated[s - e0];
       sum.add(adj.is_end_j[s] != 0, e.load.force_j, e.load.torque_i, e.load.torque_j);
-      if (writes_bond(adj, s, b.i[k], n_owned)) {
-        if (!work.energy.empty()) work.energy[k] = e.energy;
-        if (failure) work.failure[k] = e.failure;
-      }
+      if (writes_bond(adj, s, b.i[k], n_owned)) write_bond_results(work, k, e.energy, e.failure, failure);
     }
     p.force[a] = sum.force;
     p.torque[a] = sum.torque;
@@ -292,11 +304,7 @@ void evaluate_bond_forces_by_owner(Particles<D>& p, const Bonds<D>& b, const Bon
                                    const BondLawTable& laws, const std::vector<BondTypeRange>& ranges,
                                    std::size_t n_owned, BondWork<D>& work, const BondPassOptions& options = {}) {
   if (!options.threaded) throw std::logic_error("evaluate_bond_forces_by_owner runs threaded only");
-  work.load.clear();
-  if (options.energy) work.energy.resize(b.size());
-  else work.energy.clear();
-  if (options.failure) work.failure.resize(b.size());
-  else work.failure.clear();
+  detail::size_work_without_loads(work, b.size(), options);
   // Blocks of particles, so that a lanes pass seldom straddles two threads' work.
   constexpr std::size_t kParticleBlock = 256;
   const std::size_t blocks = (n_owned + kParticleBlock - 1) / kParticleBlock;

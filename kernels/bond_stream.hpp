@@ -141,10 +141,7 @@ void stream_range(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj, 
         }
         // The writer: the earlier owned end, or the owned end of a bond to a ghost (not a bond that reaches
         // back into the previous thread's range, whose earlier end writes it).
-        if (q > a || q >= n_owned) {
-          if (!work.energy.empty()) work.energy[k] = e.energy;
-          if (failure) work.failure[k] = e.failure;
-        }
+        if (q > a || q >= n_owned) write_bond_results(work, k, e.energy, e.failure, failure);
       }
       p.force[a] = sum.force;
       p.torque[a] = sum.torque;
@@ -161,11 +158,7 @@ template <int D>
 void evaluate_bond_forces_streamed(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj,
                                    const BondLawTable& laws, const std::vector<BondTypeRange>& ranges,
                                    std::size_t n_owned, BondWork<D>& work, const BondPassOptions& options = {}) {
-  work.load.clear();
-  if (options.energy) work.energy.resize(b.size());
-  else work.energy.clear();
-  if (options.failure) work.failure.resize(b.size());
-  else work.failure.clear();
+  detail::size_work_without_loads(work, b.size(), options);
   bool lanes = false;
   if constexpr (D == 3) {
     for (const BondTypeRange& r : ranges) lanes = lanes || laws.types[r.type].is_beam();
