@@ -104,6 +104,28 @@ struct OwnerLanesPlan {
   std::uint16_t type = 0;       // the type when single_law
 };
 
+// The lanes plan of a pass over the bond-type ranges `ranges`.
+template <int D>
+OwnerLanesPlan lanes_plan_of(const std::vector<BondTypeRange>& ranges, const BondLawTable& laws, const Bonds<D>& b) {
+  OwnerLanesPlan plan;
+  plan.single_law = ranges.size() == 1 && laws.per_bond_law.empty();
+  plan.single_failure = ranges.size() == 1 && laws.per_bond_section.empty() && laws.per_bond_strength.empty() &&
+                        b.strength_factor.empty();
+  plan.type = ranges.empty() ? 0 : ranges.front().type;
+  return plan;
+}
+
+// Whether a pass runs the lanes: 3D, some beam type, and the lanes kernel asked for.
+template <int D>
+bool pass_runs_lanes(const std::vector<BondTypeRange>& ranges, const BondLawTable& laws, const BondPassOptions& options) {
+  bool lanes = false;
+  if constexpr (D == 3) {
+    for (const BondTypeRange& r : ranges) lanes = lanes || laws.types[r.type].is_beam();
+    lanes = lanes && options.kernel == BondKernel::lanes;
+  }
+  return lanes;
+}
+
 template <class Lanes>
 void set_lanes_of_type(Lanes& lanes, const BondLawTable& laws, std::uint16_t type, bool failure) {
   for (int l = 0; l < kLanes; ++l) {
@@ -125,6 +147,17 @@ struct EvaluatedBond {
   BondLoad<D> load;
   double energy = 0.0, failure = 0.0;
 };
+
+// Evaluates bonds[0..n) into out[0..n) by the reference law.
+template <int D>
+void evaluate_listed_reference(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws,
+                               const std::size_t* bonds, std::size_t n, EvaluatedBond<D>* out, bool failure) {
+  for (std::size_t m = 0; m < n; ++m) {
+    const BondResult<D> r = reference_result(p, b, laws, bonds[m], failure, out[m].failure);
+    out[m].load = {r.force_j, r.torque_i, r.torque_j};
+    out[m].energy = r.energy;
+  }
+}
 
 // Evaluates bonds[0..n) into out[0..n): the lanes (3D beams) or the reference law, as evaluate_bonds would.
 template <class Lanes>
@@ -264,10 +297,7 @@ double bond_energy_sum(const Particles<D>& p, const Bonds<D>& b, const BondLawTa
   };
   auto reference = [&] {
     return [&](const std::size_t* bonds, std::size_t count, detail::EvaluatedBond<D>* out) {
-      for (std::size_t m = 0; m < count; ++m) {
-        double measure = 0.0;
-        out[m].energy = detail::reference_result(p, b, laws, bonds[m], false, measure).energy;
-      }
+      detail::evaluate_listed_reference(p, b, laws, bonds, count, out, false);
     };
   };
   bool lanes = false;
@@ -308,12 +338,7 @@ void evaluate_bond_forces_by_owner(Particles<D>& p, const Bonds<D>& b, const Bon
   // Blocks of particles, so that a lanes pass seldom straddles two threads' work.
   constexpr std::size_t kParticleBlock = 256;
   const std::size_t blocks = (n_owned + kParticleBlock - 1) / kParticleBlock;
-  bool lanes = false;
-  if constexpr (D == 3) {
-    for (const BondTypeRange& r : ranges) lanes = lanes || laws.types[r.type].is_beam();
-    lanes = lanes && options.kernel == BondKernel::lanes;
-  }
-  if (!lanes) {
+  if (!detail::pass_runs_lanes<D>(ranges, laws, options)) {
 #pragma omp parallel for schedule(static)
     for (std::size_t block = 0; block < blocks; ++block)
       detail::owner_reference_block(p, b, adj, laws, block * kParticleBlock,
@@ -321,11 +346,7 @@ void evaluate_bond_forces_by_owner(Particles<D>& p, const Bonds<D>& b, const Bon
     return;
   }
   if constexpr (D == 3) {
-    detail::OwnerLanesPlan plan;
-    plan.single_law = ranges.size() == 1 && laws.per_bond_law.empty();
-    plan.single_failure = ranges.size() == 1 && laws.per_bond_section.empty() && laws.per_bond_strength.empty() &&
-                          b.strength_factor.empty();
-    plan.type = ranges.empty() ? 0 : ranges.front().type;
+    const detail::OwnerLanesPlan plan = detail::lanes_plan_of(ranges, laws, b);
     auto run = [&](auto* precision_tag) {
       using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
 #pragma omp parallel

@@ -159,11 +159,7 @@ void evaluate_bond_forces_streamed(Particles<D>& p, const Bonds<D>& b, const Bon
                                    const BondLawTable& laws, const std::vector<BondTypeRange>& ranges,
                                    std::size_t n_owned, BondWork<D>& work, const BondPassOptions& options = {}) {
   detail::size_work_without_loads(work, b.size(), options);
-  bool lanes = false;
-  if constexpr (D == 3) {
-    for (const BondTypeRange& r : ranges) lanes = lanes || laws.types[r.type].is_beam();
-    lanes = lanes && options.kernel == BondKernel::lanes;
-  }
+  const bool lanes = detail::pass_runs_lanes<D>(ranges, laws, options);
   const bool failure = options.failure;
 #pragma omp parallel
   {
@@ -171,20 +167,12 @@ void evaluate_bond_forces_streamed(Particles<D>& p, const Bonds<D>& b, const Bon
     const auto t = static_cast<std::size_t>(omp_get_thread_num());
     const std::size_t begin = n_owned * t / threads, end = n_owned * (t + 1) / threads;
     auto reference = [&](const std::size_t* bonds, std::size_t n, detail::EvaluatedBond<D>* out) {
-      for (std::size_t m = 0; m < n; ++m) {
-        const BondResult<D> r = detail::reference_result(p, b, laws, bonds[m], failure, out[m].failure);
-        out[m].load = {r.force_j, r.torque_i, r.torque_j};
-        out[m].energy = r.energy;
-      }
+      detail::evaluate_listed_reference(p, b, laws, bonds, n, out, failure);
     };
     if (!lanes) {
       detail::stream_range(p, b, adj, begin, end, n_owned, work, failure, reference);
     } else if constexpr (D == 3) {
-      detail::OwnerLanesPlan plan;
-      plan.single_law = ranges.size() == 1 && laws.per_bond_law.empty();
-      plan.single_failure = ranges.size() == 1 && laws.per_bond_section.empty() && laws.per_bond_strength.empty() &&
-                            b.strength_factor.empty();
-      plan.type = ranges.empty() ? 0 : ranges.front().type;
+      const detail::OwnerLanesPlan plan = detail::lanes_plan_of(ranges, laws, b);
       auto run = [&](auto* precision_tag) {
         using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
         Lanes lanes_here;
