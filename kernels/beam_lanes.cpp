@@ -32,8 +32,8 @@ namespace {
 template <class T>
 [[gnu::always_inline]] inline void evaluate_lanes(BeamLanesT<T>& lanes) {
   auto& [d, qi, qj, arm_i, arm_j, perp_i, perp_j, rest_length, double_stretch, k_n, k_bend, k_twist, k_bend_cross, inv_area,
-         bend_modulus, twist_modulus, inv_tensile, inv_shear, force_j, torque_i, torque_j, energy, failure,
-         outside_series] = lanes;
+         bend_modulus, twist_modulus, inv_tensile, inv_shear, tensile_strength, shear_strength, force_j, torque_i,
+         torque_j, energy, failure, outside_series] = lanes;
   auto max_of = [](T a, T b) { return a > b ? a : b; };  // a select, unlike fmax's NaN rules
 #pragma omp simd
   for (int l = 0; l < kLanes; ++l) {
@@ -64,25 +64,13 @@ template <class T>
     const T ti = si * inv_ci, tj = sj * inv_cj;
     const T ratio_i = atan_ratio(ti * ti), ratio_j = atan_ratio(tj * tj);
     const T angle_i = ti * ratio_i, angle_j = tj * ratio_j;
-    const bool tiny_i = si < T(1e-4), tiny_j = sj < T(1e-4);
-    const T si_safe = tiny_i ? T(1.0) : si, sj_safe = tiny_j ? T(1.0) : sj;
-    const T f_big_i = ratio_i * inv_ci, f_big_j = ratio_j * inv_cj;
-    // Both arms computed, then selected: a division inside a conditional arm would stay a branch.
-    const T f_tiny_i = T(1.0) + si * si / T(6.0), f_tiny_j = T(1.0) + sj * sj / T(6.0);
-    const T h_tiny_i = T(1.0) / T(3.0) + T(0.3) * si * si, h_tiny_j = T(1.0) / T(3.0) + T(0.3) * sj * sj;
-    T f_i, f_j, h_i, h_j;
-    if constexpr (std::is_same_v<T, double>) {
-      // Beam::evaluate's arithmetic, so that the lanes match the reference law to round-off.
-      const T h_big_i = (inv_ci - f_big_i) / (si_safe * si_safe);
-      const T h_big_j = (inv_cj - f_big_j) / (sj_safe * sj_safe);
-      f_i = tiny_i ? f_tiny_i : f_big_i, f_j = tiny_j ? f_tiny_j : f_big_j;
-      h_i = tiny_i ? h_tiny_i : h_big_i, h_j = tiny_j ? h_tiny_j : h_big_j;
-    } else {
-      // In the series' range f = atan_ratio / c and h = atan_ratio_defect / c^3 hold down to s = T(0.)
-      f_i = f_big_i, f_j = f_big_j;
-      h_i = atan_ratio_defect(ti * ti) * inv_ci * inv_ci * inv_ci;
-      h_j = atan_ratio_defect(tj * tj) * inv_cj * inv_cj * inv_cj;
-    }
+    // In the series' range f = angle / s = atan_ratio / c and h = (1/c - f) / s^2 = atan_ratio_defect / c^3
+    // hold down to s = 0: no tiny-s arm and no division by s, and h without the reference's cancellation
+    // of 1/c - f (a relative error of an ulp / t^2 in h, which meets terms of size t^2: the two agree to
+    // round-off, tests/kernels/test_bond_kernels.cpp).
+    const T f_i = ratio_i * inv_ci, f_j = ratio_j * inv_cj;
+    const T h_i = atan_ratio_defect(ti * ti) * inv_ci * inv_ci * inv_ci;
+    const T h_j = atan_ratio_defect(tj * tj) * inv_cj * inv_cj * inv_cj;
     const T psix_i = f_i * wix, psiy_i = f_i * wiy, psiz_i = f_i * wiz;
     const T psix_j = f_j * wjx, psiy_j = f_j * wjy, psiz_j = f_j * wjz;
     const T kb = k_bend[l], kc = k_bend_cross[l];
@@ -155,7 +143,8 @@ template <class T>
     const T ti_e = tix * ex + tiy * ey + tiz * ez, tj_e = tjx * ex + tjy * ey + tjz * ez;
     const T bix = tix - ti_e * ex, biy = tiy - ti_e * ey, biz = tiz - ti_e * ez;
     const T bjx = tjx - tj_e * ex, bjy = tjy - tj_e * ey, bjz = tjz - tj_e * ez;
-    const T bend_moment = max_of(std::sqrt(bix * bix + biy * biy + biz * biz), std::sqrt(bjx * bjx + bjy * bjy + bjz * bjz));
+    // max(sqrt a, sqrt b) = sqrt(max(a, b)) bit for bit (sqrt is correctly rounded and monotonic), one sqrt.
+    const T bend_moment = std::sqrt(max_of(bix * bix + biy * biy + biz * biz, bjx * bjx + bjy * bjy + bjz * bjz));
     const T twist_moment = max_of(std::fabs(ti_e), std::fabs(tj_e));
     const T normal = axial * inv_area[l] + bend_moment * bend_modulus[l];
     const T shear_stress = transverse * inv_area[l] + twist_moment * twist_modulus[l];
@@ -204,6 +193,17 @@ template <class T>
       lanes.stretch[l] = static_cast<T>(
           std::sqrt(relative[0][l] * relative[0][l] + relative[1][l] * relative[1][l] + relative[2][l] * relative[2][l]) -
           rest[l]);
+  }
+  if (bonds.strength_factor) {
+    // The division of set_failure_lane (bond_forces.hpp) with the same operands in the same order, so the
+    // same bits, as one vector division per array instead of a scalar one per lane.
+    alignas(64) double factor[kLanes];
+    for (int l = 0; l < kLanes; ++l) factor[l] = bonds.strength_factor[bond_of[l]];
+#pragma omp simd
+    for (int l = 0; l < kLanes; ++l) {
+      lanes.inv_tensile[l] = static_cast<T>(1.0 / (factor[l] * lanes.tensile_strength[l]));
+      lanes.inv_shear[l] = static_cast<T>(1.0 / (factor[l] * lanes.shear_strength[l]));
+    }
   }
   if (bonds.per_bond_law)
     for (int l = 0; l < kLanes; ++l) {

@@ -6,7 +6,9 @@
 //   - the three angles (two bends and the twist) take their small-angle series, valid when the cosine is
 //     positive and |sin| < 0.05 cos (every elastic bond); a lane outside that range is flagged and the caller
 //     evaluates that bond with the reference law;
-//   - f = angle/s and h = (1/c - f)/s^2 take their series for s < 1e-4 exactly as the reference does.
+//   - in that range f = angle/s and h = (1/c - f)/s^2 are taken as atan_ratio/c and atan_ratio_defect/c^3 (the
+//     series divided through), which hold down to s = 0: no tiny-s arm and fewer divisions than the
+//     reference's f = angle/s and h = (1/c - f)/s^2, which agree with them to round-off.
 // The failure measure of the elliptical criterion (physics/fracture.hpp) is computed in the same pass, so
 // the fracture test needs no second sweep over the bonds.
 // tests/kernels/test_bond_kernels.cpp compares it with Beam::evaluate on random inputs.
@@ -42,6 +44,9 @@ struct BeamLanesT {
   // (shear / tau0)^2. c/I and c/J are 0 where I or J is; infinite strengths give inverse 0 (measure 0).
   alignas(64) T inv_area[kLanes], bend_modulus[kLanes], twist_modulus[kLanes];
   alignas(64) T inv_tensile[kLanes], inv_shear[kLanes];
+  // The strengths before a bond's strength factor, Pa (set with the inv_* lanes): where the arrays carry
+  // per-bond factors, the gather takes inv_tensile = 1 / (factor tensile) from them, vector for vector.
+  alignas(64) double tensile_strength[kLanes], shear_strength[kLanes];
   // Outputs per lane.
   alignas(64) T force_j[3][kLanes], torque_i[3][kLanes], torque_j[3][kLanes];
   alignas(64) T energy[kLanes], failure[kLanes];
@@ -61,13 +66,15 @@ struct BeamBondArrays {
   const double* rest_length;
   const std::uint8_t* alive;
   const Beam* per_bond_law;  // null: the lanes' k_* hold the range's law
+  // Per bond (strength disorder), or null: the lanes' inv_tensile and inv_shear hold the bonds' strengths.
+  const double* strength_factor;
   BondLoad<3>* load;         // out, per bond
   double* energy;            // out, per bond
   double* failure;           // out, per bond; null: not wanted
 };
 
 // Bonds [first, min(first + kLanes, end)): gathers them into the lanes (the k_* and failure lanes are set by
-// the caller unless per_bond_law), evaluates, and writes loads, energy and failure (zero for broken bonds).
+// the caller, but for per_bond_law and strength_factor), evaluates, and writes loads, energy and failure (zero for broken bonds).
 // Returns a bit mask of the lanes whose bond is outside the series: the caller evaluates those with the
 // reference law. kernels/beam_lanes.cpp builds it for baseline x86-64, AVX2+FMA and AVX-512 and the loader
 // picks the best the CPU runs (GCC target_clones).

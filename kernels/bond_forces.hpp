@@ -151,6 +151,8 @@ void set_failure_lane(BeamLanesT<T>& lanes, int l, const StressSection& s, const
   lanes.twist_modulus[l] = static_cast<T>(s.torsion > 0.0 ? s.fiber / s.torsion : 0.0);
   lanes.inv_tensile[l] = static_cast<T>(1.0 / (factor * strength.tensile));
   lanes.inv_shear[l] = static_cast<T>(1.0 / (factor * strength.shear));
+  lanes.tensile_strength[l] = strength.tensile;
+  lanes.shear_strength[l] = strength.shear;
 }
 
 // 3D beams, kLanes bonds per pass; lanes outside the small-angle series fall back to the reference law.
@@ -161,8 +163,10 @@ void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& l
                         std::size_t begin, std::size_t end, BondWork<3>& work, bool failure, bool threaded) {
   const std::size_t chunks = (end - begin + kLanes - 1) / kLanes;
   const bool per_bond_law = !laws.per_bond_law.empty();
-  const bool per_bond_failure =
-      failure && (!laws.per_bond_section.empty() || !laws.per_bond_strength.empty() || !b.strength_factor.empty());
+  // Per-bond sections or strengths set the failure lanes bond by bond; a per-bond strength factor alone is
+  // applied in the gather (BeamBondArrays::strength_factor).
+  const bool per_bond_failure = failure && (!laws.per_bond_section.empty() || !laws.per_bond_strength.empty());
+  const bool per_bond_factor = failure && !b.strength_factor.empty();
   const Beam& type_law = laws.types[type].beam;
   auto shared_lanes = [&](Lanes& lanes) {
     for (int l = 0; l < kLanes; ++l) {
@@ -173,14 +177,14 @@ void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& l
   };
   const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(), b.frame_index.data(),
                               b.rest_length.data(), b.alive.data(), per_bond_law ? laws.per_bond_law.data() : nullptr,
+                              per_bond_factor ? b.strength_factor.data() : nullptr,
                               work.load.data(), work.energy.data(), failure ? work.failure.data() : nullptr};
   auto chunk = [&](std::size_t c, Lanes& lanes) {
     const std::size_t first = begin + c * kLanes;
     if (per_bond_failure)
       for (int l = 0; l < kLanes; ++l) {
         const std::size_t k = first + l < end ? first + l : first;
-        set_failure_lane(lanes, l, laws.section_of(type, k), laws.strength_of(type, k),
-                         b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
+        set_failure_lane(lanes, l, laws.section_of(type, k), laws.strength_of(type, k), 1.0);
       }
     // Broken bonds come back zero; unbreakable ones have zero inverse strengths, so measure 0.
     unsigned fallback = evaluate_beam_chunk(arrays, first, end, lanes);

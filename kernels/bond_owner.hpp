@@ -100,7 +100,8 @@ void owner_reference_block(Particles<D>& p, const Bonds<D>& b, const BondAdjacen
 // What the lanes pass needs to know of the bonds' laws.
 struct OwnerLanesPlan {
   bool single_law = false;      // one beam type and no per-bond law: the k_* lanes are set once
-  bool single_failure = false;  // one type and no per-bond section, strength or factor: failure lanes once
+  bool single_failure = false;  // one type and no per-bond section or strength: failure lanes once (a per-bond
+                                // strength factor is applied in the gather, BeamBondArrays::strength_factor)
   std::uint16_t type = 0;       // the type when single_law
 };
 
@@ -109,8 +110,7 @@ template <int D>
 OwnerLanesPlan lanes_plan_of(const std::vector<BondTypeRange>& ranges, const BondLawTable& laws, const Bonds<D>& b) {
   OwnerLanesPlan plan;
   plan.single_law = ranges.size() == 1 && laws.per_bond_law.empty();
-  plan.single_failure = ranges.size() == 1 && laws.per_bond_section.empty() && laws.per_bond_strength.empty() &&
-                        b.strength_factor.empty();
+  plan.single_failure = ranges.size() == 1 && laws.per_bond_section.empty() && laws.per_bond_strength.empty();
   plan.type = ranges.empty() ? 0 : ranges.front().type;
   return plan;
 }
@@ -136,10 +136,10 @@ void set_lanes_of_type(Lanes& lanes, const BondLawTable& laws, std::uint16_t typ
 }
 
 // The arrays the lanes read (no per-bond outputs: the callers take the results from the lanes).
-inline BeamBondArrays beam_arrays_of(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws) {
+inline BeamBondArrays beam_arrays_of(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws, bool failure) {
   return {p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(), b.frame_index.data(),
           b.rest_length.data(), b.alive.data(), laws.per_bond_law.empty() ? nullptr : laws.per_bond_law.data(),
-          nullptr, nullptr, nullptr};
+          failure && !b.strength_factor.empty() ? b.strength_factor.data() : nullptr, nullptr, nullptr, nullptr};
 }
 
 template <int D>
@@ -165,7 +165,7 @@ void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondL
                            const OwnerLanesPlan& plan, const std::size_t* bonds, std::size_t n,
                            EvaluatedBond<3>* out, bool failure, Lanes& lanes) {
   const bool per_bond_law = !laws.per_bond_law.empty();
-  const BeamBondArrays arrays = beam_arrays_of(p, b, laws);
+  const BeamBondArrays arrays = beam_arrays_of(p, b, laws, failure);
   alignas(64) std::size_t bond_of[kLanes];
   for (std::size_t first = 0; first < n; first += kLanes) {
     const int count = static_cast<int>(std::min<std::size_t>(kLanes, n - first));
@@ -175,8 +175,7 @@ void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondL
       const std::uint16_t type = b.type[k];
       if (!plan.single_law && !per_bond_law) set_law_lane(lanes, l, laws.types[type].beam);
       if (failure && !plan.single_failure)
-        set_failure_lane(lanes, l, laws.section_of(type, k), laws.strength_of(type, k),
-                         b.strength_factor.empty() ? 1.0 : b.strength_factor[k]);
+        set_failure_lane(lanes, l, laws.section_of(type, k), laws.strength_of(type, k), 1.0);
     }
     const unsigned outside = evaluate_beam_lanes(arrays, bond_of, lanes);
     for (int l = 0; l < count; ++l) {
@@ -239,7 +238,7 @@ BondLoad<D> bond_load_of(const Particles<D>& p, const Bonds<D>& b, const BondLaw
         using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
         Lanes lanes;
         detail::set_lanes_of_type(lanes, laws, b.type[k], false);
-        const BeamBondArrays arrays = detail::beam_arrays_of(p, b, laws);
+        const BeamBondArrays arrays = detail::beam_arrays_of(p, b, laws, false);
         alignas(64) std::size_t bond_of[kLanes];
         for (std::size_t& bond : bond_of) bond = k;
         if (evaluate_beam_lanes(arrays, bond_of, lanes) & 1u) return false;  // outside the series: reference

@@ -142,14 +142,17 @@ double expect_kernels_agree(const RandomBonds& r, double tolerance,
 
 // 1003 bonds: not a multiple of the lane count, so the last pass has idle lanes.
 TEST(BondKernelTwins, Lanes3DMatchReferenceInTheElasticRange) {
-  expect_kernels_agree(make_bonds(1003, [](std::size_t) { return 0.02; }, false), 1e-12);
+  const double worst = expect_kernels_agree(make_bonds(1003, [](std::size_t) { return 0.02; }, false), 1e-12);
+  std::printf("float64 lanes against the reference law, elastic range: largest relative difference %.2e\n", worst);
 }
 
 TEST(BondKernelTwins, Lanes3DMatchReferenceWithTinyAndLargeRotations) {
   // Every third bond turned by up to 2 rad (outside the series: the lanes fall back), every third by at most
   // 1e-5 rad (the s < 1e-4 branch).
-  expect_kernels_agree(make_bonds(1003, [](std::size_t k) { return k % 3 == 0 ? 2.0 : k % 3 == 1 ? 1e-5 : 0.03; }, false),
-                       1e-12);
+  const double worst = expect_kernels_agree(
+      make_bonds(1003, [](std::size_t k) { return k % 3 == 0 ? 2.0 : k % 3 == 1 ? 1e-5 : 0.03; }, false), 1e-12);
+  std::printf("float64 lanes against the reference law, tiny and large rotations: largest relative difference "
+              "%.2e\n", worst);
 }
 
 TEST(BondKernelTwins, Lanes3DMatchReferenceWithPerBondParameters) {
