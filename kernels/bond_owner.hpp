@@ -106,8 +106,7 @@ struct OwnerLanesPlan {
 };
 
 // The lanes plan of a pass over the bond-type ranges `ranges`.
-template <int D>
-OwnerLanesPlan lanes_plan_of(const std::vector<BondTypeRange>& ranges, const BondLawTable& laws, const Bonds<D>& b) {
+inline OwnerLanesPlan lanes_plan_of(const std::vector<BondTypeRange>& ranges, const BondLawTable& laws) {
   OwnerLanesPlan plan;
   plan.single_law = ranges.size() == 1 && laws.per_bond_law.empty();
   plan.single_failure = ranges.size() == 1 && laws.per_bond_section.empty() && laws.per_bond_strength.empty();
@@ -345,7 +344,7 @@ void evaluate_bond_forces_by_owner(Particles<D>& p, const Bonds<D>& b, const Bon
     return;
   }
   if constexpr (D == 3) {
-    const detail::OwnerLanesPlan plan = detail::lanes_plan_of(ranges, laws, b);
+    const detail::OwnerLanesPlan plan = detail::lanes_plan_of(ranges, laws);
     auto run = [&](auto* precision_tag) {
       using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
 #pragma omp parallel

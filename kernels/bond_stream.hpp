@@ -172,7 +172,7 @@ void evaluate_bond_forces_streamed(Particles<D>& p, const Bonds<D>& b, const Bon
     if (!lanes) {
       detail::stream_range(p, b, adj, begin, end, n_owned, work, failure, reference);
     } else if constexpr (D == 3) {
-      const detail::OwnerLanesPlan plan = detail::lanes_plan_of(ranges, laws, b);
+      const detail::OwnerLanesPlan plan = detail::lanes_plan_of(ranges, laws);
       auto run = [&](auto* precision_tag) {
         using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
         Lanes lanes_here;

@@ -316,6 +316,7 @@ void leapfrog(benchmark::State& state) {
   in.motion_rule = &motion_rule;
   in.prescribed_velocity = &prescribed_velocity;
   in.applied = &applied;
+  in.measure = false;  // the step of most steps: no ledger measurement
   leapfrog_step(p, in);
   const auto start = Clock::now();
   for (auto _ : state) {

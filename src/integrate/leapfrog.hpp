@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 #include <vector>
 
 #include "kernels/reduce.hpp"
@@ -39,9 +40,13 @@ struct LeapfrogInputs {
   // Contact forces and torques per particle (null: contacts off); their work is booked apart for the ledger.
   const std::vector<Vec<D>>* contact_force = nullptr;
   const std::vector<AngularVector<D>>* contact_torque = nullptr;
+  // Whether this step measures the ledger: the corrections and the kinetic energy are summed only then (the
+  // powers, which the ledger integrates over every step, always).
+  bool measure = true;
 };
 
 // What one step's loop reduces (deterministically) for the ledger and the stability guard.
+// The corrections and kinetic energies are zero unless LeapfrogInputs::measure.
 struct LeapfrogSums {
   double damping_power = 0.0;      // sum g m |vbar|^2 (+ rotations), W
   double external_power = 0.0;     // sum G.vbar for gravity, loads and boundary reactions, W
@@ -125,66 +130,79 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   };
   const std::size_t blocks = (n + kReductionBlock - 1) / kReductionBlock;
   std::vector<Block> partial(blocks);
+  // Two instances of the loop, with and without the measure-only sums, so that neither tests the flag per
+  // particle.
+  auto pass = [&](auto measure_tag) {
+    constexpr bool measure = decltype(measure_tag)::value;
 #pragma omp parallel for schedule(static)
-  for (std::size_t blk = 0; blk < blocks; ++blk) {
-    Block acc;
-    const std::size_t end = std::min(n, (blk + 1) * kReductionBlock);
-    for (std::size_t a = blk * kReductionBlock; a < end; ++a) {
-      const double m = mass[a], inertia = inertia_of[a];
-      V external = m * gravity;
-      for (const AppliedForce<D>& f : applied)
-        if (group_bits[a] & f.group_bit) external += f.per_particle;
-      V contact{};
-      Ang contact_t{};
-      if (contact_force) {
-        contact = contact_force[a];
-        contact_t = contact_torque[a];
+    for (std::size_t blk = 0; blk < blocks; ++blk) {
+      Block acc;
+      const std::size_t end = std::min(n, (blk + 1) * kReductionBlock);
+      for (std::size_t a = blk * kReductionBlock; a < end; ++a) {
+        const double m = mass[a], inertia = inertia_of[a];
+        V external = m * gravity;
+        for (const AppliedForce<D>& f : applied)
+          if (group_bits[a] & f.group_bit) external += f.per_particle;
+        V contact{};
+        Ang contact_t{};
+        if (contact_force) {
+          contact = contact_force[a];
+          contact_t = contact_torque[a];
+        }
+        const V total = force[a] + external + contact;
+        const V v_old = velocity[a];
+        const Ang w_old = angular_velocity[a];
+        V v_new;
+        Ang w_new{};
+        if (rule[a] == kFreeParticle) {
+          const double g = damping_of[material[a]];
+          const double scale = kick_scale[material[a]], keep = kick_keep[material[a]];
+          v_new = keep * v_old + (scale * dt / m) * total;
+          w_new = keep * w_old + (scale * dt / inertia) * (torque[a] + contact_t);
+          const V v_bar = 0.5 * (v_old + v_new);
+          const Ang w_bar = 0.5 * (w_old + w_new);
+          acc.damp += g * (m * dot(v_bar, v_bar) + inertia * detail::ang_norm2(w_bar));
+          acc.ext += dot(external, v_bar);
+          acc.cont += dot(contact, v_bar) + angular_dot(contact_t, w_bar);
+          if constexpr (measure) {
+            acc.damp_corr += 0.5 * dt * g * (m * dot(v_bar, v_new) + inertia * angular_dot(w_bar, w_new));
+            acc.ext_corr += 0.5 * dt * dot(external, v_new);
+            acc.cont_corr += 0.5 * dt * (dot(contact, v_new) + angular_dot(contact_t, w_new));
+          }
+        } else {
+          // Prescribed translation, rotation held: the boundary reaction G makes m dv/dt = F + G.
+          v_new = prescribed[rule[a]];
+          const V reaction = (m / dt) * (v_new - v_old) - force[a] - contact;
+          const V v_bar = 0.5 * (v_old + v_new);
+          const Ang w_bar = 0.5 * w_old;
+          const Ang torque_reaction = (-inertia / dt) * w_old - torque[a] - contact_t;
+          acc.ext += dot(reaction, v_bar) + angular_dot(torque_reaction, w_bar);
+          acc.cont += dot(contact, v_bar) + angular_dot(contact_t, w_bar);
+          if constexpr (measure) {
+            acc.ext_corr += 0.5 * dt * dot(reaction, v_new);
+            acc.cont_corr += 0.5 * dt * dot(contact, v_new);
+          }
+        }
+        if constexpr (measure) {
+          acc.kin_t += 0.5 * m * dot(v_old, v_new);
+          acc.kin_r += 0.5 * inertia * angular_dot(w_old, w_new);
+        }
+        velocity[a] = v_new;
+        angular_velocity[a] = w_new;
+        position[a] += dt * v_new;
+        detail::advance_orientation(orientation[a], w_new, dt);
+        const double step_ratio2 = dt * dt * dot(v_new, v_new) / (radius[a] * radius[a]);
+        // `!(<=)` also catches NaN; a NaN, once found, stays.
+        if (!(step_ratio2 <= acc.ratio2) && !(acc.ratio2 != acc.ratio2)) {
+          acc.ratio2 = step_ratio2;
+          acc.who = a;
+        }
       }
-      const V total = force[a] + external + contact;
-      const V v_old = velocity[a];
-      const Ang w_old = angular_velocity[a];
-      V v_new;
-      Ang w_new{};
-      if (rule[a] == kFreeParticle) {
-        const double g = damping_of[material[a]];
-        const double scale = kick_scale[material[a]], keep = kick_keep[material[a]];
-        v_new = keep * v_old + (scale * dt / m) * total;
-        w_new = keep * w_old + (scale * dt / inertia) * (torque[a] + contact_t);
-        const V v_bar = 0.5 * (v_old + v_new);
-        const Ang w_bar = 0.5 * (w_old + w_new);
-        acc.damp += g * (m * dot(v_bar, v_bar) + inertia * detail::ang_norm2(w_bar));
-        acc.damp_corr += 0.5 * dt * g * (m * dot(v_bar, v_new) + inertia * angular_dot(w_bar, w_new));
-        acc.ext += dot(external, v_bar);
-        acc.ext_corr += 0.5 * dt * dot(external, v_new);
-        acc.cont += dot(contact, v_bar) + angular_dot(contact_t, w_bar);
-        acc.cont_corr += 0.5 * dt * (dot(contact, v_new) + angular_dot(contact_t, w_new));
-      } else {
-        // Prescribed translation, rotation held: the boundary reaction G makes m dv/dt = F + G.
-        v_new = prescribed[rule[a]];
-        const V reaction = (m / dt) * (v_new - v_old) - force[a] - contact;
-        const V v_bar = 0.5 * (v_old + v_new);
-        const Ang w_bar = 0.5 * w_old;
-        const Ang torque_reaction = (-inertia / dt) * w_old - torque[a] - contact_t;
-        acc.ext += dot(reaction, v_bar) + angular_dot(torque_reaction, w_bar);
-        acc.ext_corr += 0.5 * dt * dot(reaction, v_new);
-        acc.cont += dot(contact, v_bar) + angular_dot(contact_t, w_bar);
-        acc.cont_corr += 0.5 * dt * dot(contact, v_new);
-      }
-      acc.kin_t += 0.5 * m * dot(v_old, v_new);
-      acc.kin_r += 0.5 * inertia * angular_dot(w_old, w_new);
-      velocity[a] = v_new;
-      angular_velocity[a] = w_new;
-      position[a] += dt * v_new;
-      detail::advance_orientation(orientation[a], w_new, dt);
-      const double step_ratio2 = dt * dt * dot(v_new, v_new) / (radius[a] * radius[a]);
-      // `!(<=)` also catches NaN; a NaN, once found, stays.
-      if (!(step_ratio2 <= acc.ratio2) && !(acc.ratio2 != acc.ratio2)) {
-        acc.ratio2 = step_ratio2;
-        acc.who = a;
-      }
+      partial[blk] = acc;
     }
-    partial[blk] = acc;
-  }
+  };
+  if (in.measure) pass(std::true_type{});
+  else pass(std::false_type{});
   LeapfrogSums s;
   double ratio2 = 0.0;
   for (const Block& b : partial) {

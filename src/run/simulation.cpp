@@ -570,6 +570,7 @@ void Simulation<D>::step(bool measure) {
       in.contact_force = &contact_work_.force;
       in.contact_torque = &contact_work_.torque;
     }
+    in.measure = measure;
     s = leapfrog_step(body_.particles, in);
   }
   damping_sum_ += dt_ * s.damping_power;
