@@ -64,13 +64,29 @@ template <class T>
     const T ti = si * inv_ci, tj = sj * inv_cj;
     const T ratio_i = atan_ratio(ti * ti), ratio_j = atan_ratio(tj * tj);
     const T angle_i = ti * ratio_i, angle_j = tj * ratio_j;
-    // In the series' range f = angle / s = atan_ratio / c and h = (1/c - f) / s^2 = atan_ratio_defect / c^3
-    // hold down to s = 0: no tiny-s arm and no division by s, and h without the reference's cancellation
-    // of 1/c - f (a relative error of an ulp / t^2 in h, which meets terms of size t^2: the two agree to
-    // round-off, tests/kernels/test_bond_kernels.cpp).
-    const T f_i = ratio_i * inv_ci, f_j = ratio_j * inv_cj;
-    const T h_i = atan_ratio_defect(ti * ti) * inv_ci * inv_ci * inv_ci;
-    const T h_j = atan_ratio_defect(tj * tj) * inv_cj * inv_cj * inv_cj;
+    const bool tiny_i = si < T(1e-4), tiny_j = sj < T(1e-4);
+    const T si_safe = tiny_i ? T(1.0) : si, sj_safe = tiny_j ? T(1.0) : sj;
+    const T f_big_i = ratio_i * inv_ci, f_big_j = ratio_j * inv_cj;
+    // Both arms computed, then selected: a division inside a conditional arm would stay a branch. s^2 (1/6)
+    // instead of the reference's s^2 / 6: at most an ulp of s^2/6 < 2e-9, which the sum with 1 rounds away.
+    const T f_tiny_i = T(1.0) + si * si * T(1.0 / 6.0), f_tiny_j = T(1.0) + sj * sj * T(1.0 / 6.0);
+    const T h_tiny_i = T(1.0) / T(3.0) + T(0.3) * si * si, h_tiny_j = T(1.0) / T(3.0) + T(0.3) * sj * sj;
+    T f_i, f_j, h_i, h_j;
+    if constexpr (std::is_same_v<T, double>) {
+      // Beam::evaluate's arithmetic, so that the lanes match the reference law to round-off. (The series
+      // divided through, as for float below, has fewer divisions but a longer chain of dependent operations,
+      // and measured 15 % slower: docs/performance.md.)
+      const T h_big_i = (inv_ci - f_big_i) / (si_safe * si_safe);
+      const T h_big_j = (inv_cj - f_big_j) / (sj_safe * sj_safe);
+      f_i = tiny_i ? f_tiny_i : f_big_i, f_j = tiny_j ? f_tiny_j : f_big_j;
+      h_i = tiny_i ? h_tiny_i : h_big_i, h_j = tiny_j ? h_tiny_j : h_big_j;
+    } else {
+      // In the series' range f = atan_ratio / c and h = atan_ratio_defect / c^3 hold down to s = 0, without
+      // the cancellation of 1/c - f, which single precision cannot afford.
+      f_i = f_big_i, f_j = f_big_j;
+      h_i = atan_ratio_defect(ti * ti) * inv_ci * inv_ci * inv_ci;
+      h_j = atan_ratio_defect(tj * tj) * inv_cj * inv_cj * inv_cj;
+    }
     const T psix_i = f_i * wix, psiy_i = f_i * wiy, psiz_i = f_i * wiz;
     const T psix_j = f_j * wjx, psiy_j = f_j * wjy, psiz_j = f_j * wjz;
     const T kb = k_bend[l], kc = k_bend_cross[l];

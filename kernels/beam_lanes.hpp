@@ -6,9 +6,8 @@
 //   - the three angles (two bends and the twist) take their small-angle series, valid when the cosine is
 //     positive and |sin| < 0.05 cos (every elastic bond); a lane outside that range is flagged and the caller
 //     evaluates that bond with the reference law;
-//   - in that range f = angle/s and h = (1/c - f)/s^2 are taken as atan_ratio/c and atan_ratio_defect/c^3 (the
-//     series divided through), which hold down to s = 0: no tiny-s arm and fewer divisions than the
-//     reference's f = angle/s and h = (1/c - f)/s^2, which agree with them to round-off.
+//   - f = angle/s and h = (1/c - f)/s^2 take their series for s < 1e-4 as the reference does (float32: the
+//     series divided through, h = atan_ratio_defect / c^3, free of the cancellation of 1/c - f).
 // The failure measure of the elliptical criterion (physics/fracture.hpp) is computed in the same pass, so
 // the fracture test needs no second sweep over the bonds.
 // tests/kernels/test_bond_kernels.cpp compares it with Beam::evaluate on random inputs.
