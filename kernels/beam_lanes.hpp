@@ -73,7 +73,8 @@ struct BeamBondArrays {
 };
 
 // Bonds [first, min(first + kLanes, end)): gathers them into the lanes (the k_* and failure lanes are set by
-// the caller, but for per_bond_law and strength_factor), evaluates, and writes loads, energy and failure (zero for broken bonds).
+// the caller, but for per_bond_law and strength_factor), evaluates, and writes loads, energy and failure
+// (zero for broken bonds).
 // Returns a bit mask of the lanes whose bond is outside the series: the caller evaluates those with the
 // reference law. kernels/beam_lanes.cpp builds it for baseline x86-64, AVX2+FMA and AVX-512 and the loader
 // picks the best the CPU runs (GCC target_clones).
