@@ -15,6 +15,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 #include "model/bonds.hpp"
 #include "physics/beam.hpp"
@@ -49,7 +50,10 @@ struct BeamLanesT {
   // Outputs per lane.
   alignas(64) T force_j[3][kLanes], torque_i[3][kLanes], torque_j[3][kLanes];
   alignas(64) T energy[kLanes], failure[kLanes];
-  alignas(64) int outside_series[kLanes];  // 1: an angle is outside the series' range, use the reference law
+  // 1: an angle is outside the series' range, use the reference law. As wide as T: with a narrower flag the
+  // 512-bit vectorisation of the double lanes would need 16 iterations (16 ints fill a vector), so GCC fell
+  // back to 256-bit vectors, two per value, and spilled (docs/performance.md).
+  alignas(64) std::conditional_t<sizeof(T) == 8, std::int64_t, std::int32_t> outside_series[kLanes];
 };
 using BeamLanes = BeamLanesT<double>;
 using BeamLanesFloat = BeamLanesT<float>;
