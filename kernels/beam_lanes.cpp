@@ -1,6 +1,8 @@
 #include "kernels/beam_lanes.hpp"
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <type_traits>
 
 namespace numfrac {
@@ -29,6 +31,71 @@ template <class T>
 }  // namespace
 
 namespace {
+// The float64 gather and write-back move each bond's values as rows of four doubles and transpose eight rows
+// into four lanes arrays (and back) with shuffles, instead of one scalar load and store per value: GCC's
+// vector extensions, so that every clone compiles them (the AVX-512 clone as one 512-bit shuffle per step,
+// the baseline as pairs of SSE2 operations). Copies and subtractions only: the same bits as scalar code.
+// The helpers below pass vectors by value; they are always inlined, so the warning about the ABI of such
+// calls between objects built for different instruction sets does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef double Row4 __attribute__((vector_size(32)));
+typedef double Lane8 __attribute__((vector_size(64)));
+typedef std::int64_t Mask8 __attribute__((vector_size(64)));
+static_assert(kLanes == 8, "the transposes are written for eight lanes");
+static_assert(sizeof(Vec3) == 3 * sizeof(double) && sizeof(Quat) == 4 * sizeof(double));
+static_assert(sizeof(BondFrame<3>) == 12 * sizeof(double), "a frame is read as three rows of four doubles");
+static_assert(sizeof(BondLoad<3>) == 9 * sizeof(double), "eight loads are written as 72 consecutive doubles");
+
+[[gnu::always_inline]] inline Row4 load_row(const double* p) {
+  Row4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+[[gnu::always_inline]] inline Row4 load_vec3(const Vec3& v) { return Row4{v[0], v[1], v[2], 0.0}; }
+[[gnu::always_inline]] inline Lane8 load_lanes(const double* p) {
+  Lane8 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+[[gnu::always_inline]] inline void store_lanes(double* p, Lane8 v) { std::memcpy(p, &v, sizeof v); }
+[[gnu::always_inline]] inline void store_row(double* p, Row4 v) { std::memcpy(p, &v, sizeof v); }
+
+// Row l's element c into column c's lane l.
+[[gnu::always_inline]] inline void rows_to_columns(const Row4 (&row)[kLanes], Lane8 (&column)[4]) {
+  const Lane8 z0 = __builtin_shufflevector(row[0], row[4], 0, 1, 2, 3, 4, 5, 6, 7);
+  const Lane8 z1 = __builtin_shufflevector(row[1], row[5], 0, 1, 2, 3, 4, 5, 6, 7);
+  const Lane8 z2 = __builtin_shufflevector(row[2], row[6], 0, 1, 2, 3, 4, 5, 6, 7);
+  const Lane8 z3 = __builtin_shufflevector(row[3], row[7], 0, 1, 2, 3, 4, 5, 6, 7);
+  const Lane8 t0 = __builtin_shufflevector(z0, z1, 0, 8, 2, 10, 4, 12, 6, 14);
+  const Lane8 t1 = __builtin_shufflevector(z0, z1, 1, 9, 3, 11, 5, 13, 7, 15);
+  const Lane8 t2 = __builtin_shufflevector(z2, z3, 0, 8, 2, 10, 4, 12, 6, 14);
+  const Lane8 t3 = __builtin_shufflevector(z2, z3, 1, 9, 3, 11, 5, 13, 7, 15);
+  column[0] = __builtin_shufflevector(t0, t2, 0, 1, 8, 9, 4, 5, 12, 13);
+  column[1] = __builtin_shufflevector(t1, t3, 0, 1, 8, 9, 4, 5, 12, 13);
+  column[2] = __builtin_shufflevector(t0, t2, 2, 3, 10, 11, 6, 7, 14, 15);
+  column[3] = __builtin_shufflevector(t1, t3, 2, 3, 10, 11, 6, 7, 14, 15);
+}
+// The inverse: column c's lane l into row l's element c.
+[[gnu::always_inline]] inline void columns_to_rows(const Lane8 (&column)[4], Row4 (&row)[kLanes]) {
+  const Lane8 t0 = __builtin_shufflevector(column[0], column[2], 0, 1, 8, 9, 4, 5, 12, 13);
+  const Lane8 t2 = __builtin_shufflevector(column[0], column[2], 2, 3, 10, 11, 6, 7, 14, 15);
+  const Lane8 t1 = __builtin_shufflevector(column[1], column[3], 0, 1, 8, 9, 4, 5, 12, 13);
+  const Lane8 t3 = __builtin_shufflevector(column[1], column[3], 2, 3, 10, 11, 6, 7, 14, 15);
+  const Lane8 z0 = __builtin_shufflevector(t0, t1, 0, 8, 2, 10, 4, 12, 6, 14);
+  const Lane8 z1 = __builtin_shufflevector(t0, t1, 1, 9, 3, 11, 5, 13, 7, 15);
+  const Lane8 z2 = __builtin_shufflevector(t2, t3, 0, 8, 2, 10, 4, 12, 6, 14);
+  const Lane8 z3 = __builtin_shufflevector(t2, t3, 1, 9, 3, 11, 5, 13, 7, 15);
+  row[0] = __builtin_shufflevector(z0, z0, 0, 1, 2, 3);
+  row[4] = __builtin_shufflevector(z0, z0, 4, 5, 6, 7);
+  row[1] = __builtin_shufflevector(z1, z1, 0, 1, 2, 3);
+  row[5] = __builtin_shufflevector(z1, z1, 4, 5, 6, 7);
+  row[2] = __builtin_shufflevector(z2, z2, 0, 1, 2, 3);
+  row[6] = __builtin_shufflevector(z2, z2, 4, 5, 6, 7);
+  row[3] = __builtin_shufflevector(z3, z3, 0, 1, 2, 3);
+  row[7] = __builtin_shufflevector(z3, z3, 4, 5, 6, 7);
+}
+[[gnu::always_inline]] inline Lane8 masked(Lane8 v, Mask8 keep) { return reinterpret_cast<Lane8>(reinterpret_cast<Mask8>(v) & keep); }
+
 template <class T>
 [[gnu::always_inline]] inline void evaluate_lanes(BeamLanesT<T>& lanes) {
   auto& [d, qi, qj, arm_i, arm_j, perp_i, perp_j, rest_length, double_stretch, k_n, k_bend, k_twist, k_bend_cross, inv_area,
@@ -180,25 +247,49 @@ template <class T>
     end_i[l] = bonds.i[bond_of[l]];
     end_j[l] = bonds.j[bond_of[l]];
   }
-  for (int l = 0; l < kLanes; ++l) {
-    const Vec3& xi = bonds.position[end_i[l]];
-    const Vec3& xj = bonds.position[end_j[l]];
-    const Quat& qi = bonds.orientation[end_i[l]];
-    const Quat& qj = bonds.orientation[end_j[l]];
-    const BondFrame<3>& f = bonds.frames[bonds.frame_index[bond_of[l]]];
-    for (int a = 0; a < 3; ++a) {
-      lanes.d[a][l] = static_cast<T>(xj[a] - xi[a]);  // in double, then rounded
-      lanes.arm_i[a][l] = static_cast<T>(f.arm_i[a]);
-      lanes.arm_j[a][l] = static_cast<T>(f.arm_j[a]);
-      lanes.perp_i[a][l] = static_cast<T>(f.perp_i[a]);
-      lanes.perp_j[a][l] = static_cast<T>(f.perp_j[a]);
+  if constexpr (std::is_same_v<T, double>) {
+    Row4 row[kLanes];
+    Lane8 column[4];
+    for (int l = 0; l < kLanes; ++l) row[l] = load_vec3(bonds.position[end_j[l]]) - load_vec3(bonds.position[end_i[l]]);
+    rows_to_columns(row, column);
+    for (int a = 0; a < 3; ++a) store_lanes(lanes.d[a], column[a]);
+    for (int l = 0; l < kLanes; ++l) row[l] = load_row(&bonds.orientation[end_i[l]].w);
+    rows_to_columns(row, column);
+    for (int a = 0; a < 4; ++a) store_lanes(lanes.qi[a], column[a]);
+    for (int l = 0; l < kLanes; ++l) row[l] = load_row(&bonds.orientation[end_j[l]].w);
+    rows_to_columns(row, column);
+    for (int a = 0; a < 4; ++a) store_lanes(lanes.qj[a], column[a]);
+    // A frame's 12 doubles (arm_i, arm_j, perp_i, perp_j) as three rows of four.
+    const double* frame[kLanes];
+    for (int l = 0; l < kLanes; ++l) frame[l] = bonds.frames[bonds.frame_index[bond_of[l]]].arm_i.c.data();
+    double* const frame_lanes[12] = {lanes.arm_i[0], lanes.arm_i[1], lanes.arm_i[2], lanes.arm_j[0],
+                                     lanes.arm_j[1], lanes.arm_j[2], lanes.perp_i[0], lanes.perp_i[1],
+                                     lanes.perp_i[2], lanes.perp_j[0], lanes.perp_j[1], lanes.perp_j[2]};
+    for (int part = 0; part < 3; ++part) {
+      for (int l = 0; l < kLanes; ++l) row[l] = load_row(frame[l] + 4 * part);
+      rows_to_columns(row, column);
+      for (int a = 0; a < 4; ++a) store_lanes(frame_lanes[4 * part + a], column[a]);
     }
-    lanes.qi[0][l] = static_cast<T>(qi.w), lanes.qi[1][l] = static_cast<T>(qi.x);
-    lanes.qi[2][l] = static_cast<T>(qi.y), lanes.qi[3][l] = static_cast<T>(qi.z);
-    lanes.qj[0][l] = static_cast<T>(qj.w), lanes.qj[1][l] = static_cast<T>(qj.x);
-    lanes.qj[2][l] = static_cast<T>(qj.y), lanes.qj[3][l] = static_cast<T>(qj.z);
-    lanes.rest_length[l] = static_cast<T>(bonds.rest_length[bond_of[l]]);
-    if constexpr (!std::is_same_v<T, double>) {
+    for (int l = 0; l < kLanes; ++l) lanes.rest_length[l] = bonds.rest_length[bond_of[l]];
+  } else {
+    for (int l = 0; l < kLanes; ++l) {
+      const Vec3& xi = bonds.position[end_i[l]];
+      const Vec3& xj = bonds.position[end_j[l]];
+      const Quat& qi = bonds.orientation[end_i[l]];
+      const Quat& qj = bonds.orientation[end_j[l]];
+      const BondFrame<3>& f = bonds.frames[bonds.frame_index[bond_of[l]]];
+      for (int a = 0; a < 3; ++a) {
+        lanes.d[a][l] = static_cast<T>(xj[a] - xi[a]);  // in double, then rounded
+        lanes.arm_i[a][l] = static_cast<T>(f.arm_i[a]);
+        lanes.arm_j[a][l] = static_cast<T>(f.arm_j[a]);
+        lanes.perp_i[a][l] = static_cast<T>(f.perp_i[a]);
+        lanes.perp_j[a][l] = static_cast<T>(f.perp_j[a]);
+      }
+      lanes.qi[0][l] = static_cast<T>(qi.w), lanes.qi[1][l] = static_cast<T>(qi.x);
+      lanes.qi[2][l] = static_cast<T>(qi.y), lanes.qi[3][l] = static_cast<T>(qi.z);
+      lanes.qj[0][l] = static_cast<T>(qj.w), lanes.qj[1][l] = static_cast<T>(qj.x);
+      lanes.qj[2][l] = static_cast<T>(qj.y), lanes.qj[3][l] = static_cast<T>(qj.z);
+      lanes.rest_length[l] = static_cast<T>(bonds.rest_length[bond_of[l]]);
       for (int a = 0; a < 3; ++a) relative[a][l] = xj[a] - xi[a];
       rest[l] = bonds.rest_length[bond_of[l]];
     }
@@ -251,6 +342,35 @@ template <class T>
   evaluate_lanes(lanes);
   unsigned fallback = 0;
   const int count = static_cast<int>(end - first < std::size_t(kLanes) ? end - first : kLanes);
+  if constexpr (std::is_same_v<T, double>) {
+    if (count == kLanes) {
+      // Eight consecutive bonds: their loads are 72 consecutive doubles, written as two rows of four per bond
+      // and the ninth value; broken bonds get zeros.
+      Mask8 keep;
+      for (int l = 0; l < kLanes; ++l) {
+        const bool live = bonds.alive[first + l] != 0;
+        keep[l] = live ? -1 : 0;
+        if (live && lanes.outside_series[l]) fallback |= 1u << l;
+      }
+      const Lane8 front[4] = {masked(load_lanes(lanes.force_j[0]), keep), masked(load_lanes(lanes.force_j[1]), keep),
+                              masked(load_lanes(lanes.force_j[2]), keep), masked(load_lanes(lanes.torque_i[0]), keep)};
+      const Lane8 back[4] = {masked(load_lanes(lanes.torque_i[1]), keep), masked(load_lanes(lanes.torque_i[2]), keep),
+                             masked(load_lanes(lanes.torque_j[0]), keep), masked(load_lanes(lanes.torque_j[1]), keep)};
+      const Lane8 last = masked(load_lanes(lanes.torque_j[2]), keep);
+      Row4 front_row[kLanes], back_row[kLanes];
+      columns_to_rows(front, front_row);
+      columns_to_rows(back, back_row);
+      double* const out = reinterpret_cast<double*>(bonds.load + first);
+      for (int l = 0; l < kLanes; ++l) {
+        store_row(out + 9 * l, front_row[l]);
+        store_row(out + 9 * l + 4, back_row[l]);
+        out[9 * l + 8] = last[l];
+      }
+      store_lanes(bonds.energy + first, masked(load_lanes(lanes.energy), keep));
+      if (bonds.failure) store_lanes(bonds.failure + first, masked(load_lanes(lanes.failure), keep));
+      return fallback;
+    }
+  }
   for (int l = 0; l < count; ++l) {
     const std::size_t k = first + l;
     const bool live = bonds.alive[k] != 0;
