@@ -94,6 +94,27 @@ static_assert(sizeof(BondLoad<3>) == 9 * sizeof(double), "eight loads are writte
   row[3] = __builtin_shufflevector(z3, z3, 0, 1, 2, 3);
   row[7] = __builtin_shufflevector(z3, z3, 4, 5, 6, 7);
 }
+// A lanes array of T as eight doubles, and back (float32: rounded to nearest, as static_cast).
+typedef float Float8 __attribute__((vector_size(32)));
+template <class T>
+[[gnu::always_inline]] inline Lane8 load_column(const T* p) {
+  if constexpr (std::is_same_v<T, double>) {
+    return load_lanes(p);
+  } else {
+    Float8 v;
+    std::memcpy(&v, p, sizeof v);
+    return __builtin_convertvector(v, Lane8);
+  }
+}
+template <class T>
+[[gnu::always_inline]] inline void store_column(T* p, Lane8 v) {
+  if constexpr (std::is_same_v<T, double>) {
+    store_lanes(p, v);
+  } else {
+    const Float8 f = __builtin_convertvector(v, Float8);
+    std::memcpy(p, &f, sizeof f);
+  }
+}
 [[gnu::always_inline]] inline Lane8 masked(Lane8 v, Mask8 keep) { return reinterpret_cast<Lane8>(reinterpret_cast<Mask8>(v) & keep); }
 
 template <class T>
@@ -247,52 +268,34 @@ template <class T>
     end_i[l] = bonds.i[bond_of[l]];
     end_j[l] = bonds.j[bond_of[l]];
   }
-  if constexpr (std::is_same_v<T, double>) {
-    Row4 row[kLanes];
-    Lane8 column[4];
-    for (int l = 0; l < kLanes; ++l) row[l] = load_vec3(bonds.position[end_j[l]]) - load_vec3(bonds.position[end_i[l]]);
+  Row4 row[kLanes];
+  Lane8 column[4];
+  for (int l = 0; l < kLanes; ++l) row[l] = load_vec3(bonds.position[end_j[l]]) - load_vec3(bonds.position[end_i[l]]);
+  rows_to_columns(row, column);
+  for (int a = 0; a < 3; ++a) {
+    store_column(lanes.d[a], column[a]);  // in double, then rounded
+    if constexpr (!std::is_same_v<T, double>) store_lanes(relative[a], column[a]);
+  }
+  for (int l = 0; l < kLanes; ++l) row[l] = load_row(&bonds.orientation[end_i[l]].w);
+  rows_to_columns(row, column);
+  for (int a = 0; a < 4; ++a) store_column(lanes.qi[a], column[a]);
+  for (int l = 0; l < kLanes; ++l) row[l] = load_row(&bonds.orientation[end_j[l]].w);
+  rows_to_columns(row, column);
+  for (int a = 0; a < 4; ++a) store_column(lanes.qj[a], column[a]);
+  // A frame's 12 doubles (arm_i, arm_j, perp_i, perp_j) as three rows of four.
+  const double* frame[kLanes];
+  for (int l = 0; l < kLanes; ++l) frame[l] = bonds.frames[bonds.frame_index[bond_of[l]]].arm_i.c.data();
+  T* const frame_lanes[12] = {lanes.arm_i[0], lanes.arm_i[1], lanes.arm_i[2], lanes.arm_j[0],
+                              lanes.arm_j[1], lanes.arm_j[2], lanes.perp_i[0], lanes.perp_i[1],
+                              lanes.perp_i[2], lanes.perp_j[0], lanes.perp_j[1], lanes.perp_j[2]};
+  for (int part = 0; part < 3; ++part) {
+    for (int l = 0; l < kLanes; ++l) row[l] = load_row(frame[l] + 4 * part);
     rows_to_columns(row, column);
-    for (int a = 0; a < 3; ++a) store_lanes(lanes.d[a], column[a]);
-    for (int l = 0; l < kLanes; ++l) row[l] = load_row(&bonds.orientation[end_i[l]].w);
-    rows_to_columns(row, column);
-    for (int a = 0; a < 4; ++a) store_lanes(lanes.qi[a], column[a]);
-    for (int l = 0; l < kLanes; ++l) row[l] = load_row(&bonds.orientation[end_j[l]].w);
-    rows_to_columns(row, column);
-    for (int a = 0; a < 4; ++a) store_lanes(lanes.qj[a], column[a]);
-    // A frame's 12 doubles (arm_i, arm_j, perp_i, perp_j) as three rows of four.
-    const double* frame[kLanes];
-    for (int l = 0; l < kLanes; ++l) frame[l] = bonds.frames[bonds.frame_index[bond_of[l]]].arm_i.c.data();
-    double* const frame_lanes[12] = {lanes.arm_i[0], lanes.arm_i[1], lanes.arm_i[2], lanes.arm_j[0],
-                                     lanes.arm_j[1], lanes.arm_j[2], lanes.perp_i[0], lanes.perp_i[1],
-                                     lanes.perp_i[2], lanes.perp_j[0], lanes.perp_j[1], lanes.perp_j[2]};
-    for (int part = 0; part < 3; ++part) {
-      for (int l = 0; l < kLanes; ++l) row[l] = load_row(frame[l] + 4 * part);
-      rows_to_columns(row, column);
-      for (int a = 0; a < 4; ++a) store_lanes(frame_lanes[4 * part + a], column[a]);
-    }
-    for (int l = 0; l < kLanes; ++l) lanes.rest_length[l] = bonds.rest_length[bond_of[l]];
-  } else {
-    for (int l = 0; l < kLanes; ++l) {
-      const Vec3& xi = bonds.position[end_i[l]];
-      const Vec3& xj = bonds.position[end_j[l]];
-      const Quat& qi = bonds.orientation[end_i[l]];
-      const Quat& qj = bonds.orientation[end_j[l]];
-      const BondFrame<3>& f = bonds.frames[bonds.frame_index[bond_of[l]]];
-      for (int a = 0; a < 3; ++a) {
-        lanes.d[a][l] = static_cast<T>(xj[a] - xi[a]);  // in double, then rounded
-        lanes.arm_i[a][l] = static_cast<T>(f.arm_i[a]);
-        lanes.arm_j[a][l] = static_cast<T>(f.arm_j[a]);
-        lanes.perp_i[a][l] = static_cast<T>(f.perp_i[a]);
-        lanes.perp_j[a][l] = static_cast<T>(f.perp_j[a]);
-      }
-      lanes.qi[0][l] = static_cast<T>(qi.w), lanes.qi[1][l] = static_cast<T>(qi.x);
-      lanes.qi[2][l] = static_cast<T>(qi.y), lanes.qi[3][l] = static_cast<T>(qi.z);
-      lanes.qj[0][l] = static_cast<T>(qj.w), lanes.qj[1][l] = static_cast<T>(qj.x);
-      lanes.qj[2][l] = static_cast<T>(qj.y), lanes.qj[3][l] = static_cast<T>(qj.z);
-      lanes.rest_length[l] = static_cast<T>(bonds.rest_length[bond_of[l]]);
-      for (int a = 0; a < 3; ++a) relative[a][l] = xj[a] - xi[a];
-      rest[l] = bonds.rest_length[bond_of[l]];
-    }
+    for (int a = 0; a < 4; ++a) store_column(frame_lanes[4 * part + a], column[a]);
+  }
+  for (int l = 0; l < kLanes; ++l) {
+    lanes.rest_length[l] = static_cast<T>(bonds.rest_length[bond_of[l]]);
+    rest[l] = bonds.rest_length[bond_of[l]];
   }
   if constexpr (!std::is_same_v<T, double>) {
 #pragma omp simd
@@ -342,34 +345,32 @@ template <class T>
   evaluate_lanes(lanes);
   unsigned fallback = 0;
   const int count = static_cast<int>(end - first < std::size_t(kLanes) ? end - first : kLanes);
-  if constexpr (std::is_same_v<T, double>) {
-    if (count == kLanes) {
-      // Eight consecutive bonds: their loads are 72 consecutive doubles, written as two rows of four per bond
-      // and the ninth value; broken bonds get zeros.
-      Mask8 keep;
-      for (int l = 0; l < kLanes; ++l) {
-        const bool live = bonds.alive[first + l] != 0;
-        keep[l] = live ? -1 : 0;
-        if (live && lanes.outside_series[l]) fallback |= 1u << l;
-      }
-      const Lane8 front[4] = {masked(load_lanes(lanes.force_j[0]), keep), masked(load_lanes(lanes.force_j[1]), keep),
-                              masked(load_lanes(lanes.force_j[2]), keep), masked(load_lanes(lanes.torque_i[0]), keep)};
-      const Lane8 back[4] = {masked(load_lanes(lanes.torque_i[1]), keep), masked(load_lanes(lanes.torque_i[2]), keep),
-                             masked(load_lanes(lanes.torque_j[0]), keep), masked(load_lanes(lanes.torque_j[1]), keep)};
-      const Lane8 last = masked(load_lanes(lanes.torque_j[2]), keep);
-      Row4 front_row[kLanes], back_row[kLanes];
-      columns_to_rows(front, front_row);
-      columns_to_rows(back, back_row);
-      double* const out = reinterpret_cast<double*>(bonds.load + first);
-      for (int l = 0; l < kLanes; ++l) {
-        store_row(out + 9 * l, front_row[l]);
-        store_row(out + 9 * l + 4, back_row[l]);
-        out[9 * l + 8] = last[l];
-      }
-      store_lanes(bonds.energy + first, masked(load_lanes(lanes.energy), keep));
-      if (bonds.failure) store_lanes(bonds.failure + first, masked(load_lanes(lanes.failure), keep));
-      return fallback;
+  if (count == kLanes) {
+    // Eight consecutive bonds: their loads are 72 consecutive doubles, written as two rows of four per bond
+    // and the ninth value; broken bonds get zeros.
+    Mask8 keep;
+    for (int l = 0; l < kLanes; ++l) {
+      const bool live = bonds.alive[first + l] != 0;
+      keep[l] = live ? -1 : 0;
+      if (live && lanes.outside_series[l]) fallback |= 1u << l;
     }
+    const Lane8 front[4] = {masked(load_column(lanes.force_j[0]), keep), masked(load_column(lanes.force_j[1]), keep),
+                            masked(load_column(lanes.force_j[2]), keep), masked(load_column(lanes.torque_i[0]), keep)};
+    const Lane8 back[4] = {masked(load_column(lanes.torque_i[1]), keep), masked(load_column(lanes.torque_i[2]), keep),
+                           masked(load_column(lanes.torque_j[0]), keep), masked(load_column(lanes.torque_j[1]), keep)};
+    const Lane8 last = masked(load_column(lanes.torque_j[2]), keep);
+    Row4 front_row[kLanes], back_row[kLanes];
+    columns_to_rows(front, front_row);
+    columns_to_rows(back, back_row);
+    double* const out = reinterpret_cast<double*>(bonds.load + first);
+    for (int l = 0; l < kLanes; ++l) {
+      store_row(out + 9 * l, front_row[l]);
+      store_row(out + 9 * l + 4, back_row[l]);
+      out[9 * l + 8] = last[l];
+    }
+    store_lanes(bonds.energy + first, masked(load_column(lanes.energy), keep));
+    if (bonds.failure) store_lanes(bonds.failure + first, masked(load_column(lanes.failure), keep));
+    return fallback;
   }
   for (int l = 0; l < count; ++l) {
     const std::size_t k = first + l;
