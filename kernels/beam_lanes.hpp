@@ -9,7 +9,8 @@
 //   - f = angle/s and h = (1/c - f)/s^2 take their series for s < 1e-4 as the reference does (float32: the
 //     series divided through, h = atan_ratio_defect / c^3, free of the cancellation of 1/c - f).
 // The failure measure of the elliptical criterion (physics/fracture.hpp) is computed in the same pass, so
-// the fracture test needs no second sweep over the bonds.
+// the fracture test needs no second sweep over the bonds. The gather into the lanes and the write-back of
+// the results move rows of four doubles and transpose them with shuffles (beam_lanes.cpp).
 // tests/kernels/test_bond_kernels.cpp compares it with Beam::evaluate on random inputs.
 #pragma once
 

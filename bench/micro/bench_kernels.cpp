@@ -281,6 +281,23 @@ void BM_BondLaw2D(benchmark::State& state) { bond_law<2>(state); }
 BENCHMARK(BM_BondLaw3D)->Apply([](benchmark::internal::Benchmark* b) { laws_and_kernels(b, 3); });
 BENCHMARK(BM_BondLaw2D)->Apply([](benchmark::internal::Benchmark* b) { laws_and_kernels(b, 2); });
 
+// Bytes one leapfrog_step moves per free particle without the ledger's measure (the benchmark's case: no
+// contacts, no applied loads): read mass, inertia, radius (3 x 8), motion rule 1, material 2, force, torque,
+// velocity, angular velocity, position and orientation; the last four are written back.
+template <int D>
+constexpr double leapfrog_bytes_per_particle() {
+  constexpr double vec = 8.0 * D, ang = D == 3 ? 24.0 : 8.0, orient = D == 3 ? 32.0 : 8.0;
+  const double read = 3 * 8.0 + 1.0 + 2.0 + vec + ang + vec + ang + vec + orient;
+  const double written = vec + ang + vec + orient;
+  return read + written;
+}
+// Floating-point operations per free particle, counted from leapfrog.hpp. 3D: the force and torque sums
+// (12), both kicks (22), the mid-step velocities (12), the damping, external and contact powers (33), the
+// drift (6), the orientation update with its series and one Newton step of the normalisation (70) and the
+// step ratio (9). 2D, the same terms with two components and a scalar angle: 7, 13, 6, 19, 4, 2 and 7.
+template <int D>
+constexpr double kLeapfrogFlopsPerParticle = D == 3 ? 164.0 : 58.0;
+
 template <int D>
 void leapfrog(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(1));
@@ -329,6 +346,8 @@ void leapfrog(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(p.n_owned));
   state.counters["n_particles"] = n;
   state.counters["ns_per_particle"] = core_ns_per_item(state, seconds, n, threads);
+  state.counters["bytes_per_particle"] = leapfrog_bytes_per_particle<D>();
+  state.counters["flops_per_particle"] = kLeapfrogFlopsPerParticle<D>;
 }
 
 void BM_Leapfrog3D(benchmark::State& state) { leapfrog<3>(state); }
