@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "kernels/bond_forces.hpp"
@@ -144,6 +145,51 @@ double expect_kernels_agree(const RandomBonds& r, double tolerance,
 TEST(BondKernelTwins, Lanes3DMatchReferenceInTheElasticRange) {
   const double worst = expect_kernels_agree(make_bonds(1003, [](std::size_t) { return 0.02; }, false), 1e-12);
   std::printf("float64 lanes against the reference law, elastic range: largest relative difference %.2e\n", worst);
+}
+
+// The comparisons above cannot tell a lanes result from the reference law's: a bond the lanes flag as outside
+// the series is evaluated by the reference law instead. A gather that scrambled the lanes' inputs would make
+// every bond look outside the series and pass them. So in the elastic range and at tiny angles, where every
+// bond is inside, the lanes must flag none: each chunk's fallback mask (full and partial chunks,
+// evaluate_beam_chunk and evaluate_beam_lanes) is zero, in float64 and float32.
+template <class Lanes>
+void expect_lanes_evaluate_every_bond(const RandomBonds& r) {
+  BondWork<3> work;
+  work.resize(r.bonds.size(), true);
+  BeamBondArrays arrays = detail::beam_arrays_of(r.particles, r.bonds, r.laws(), true);
+  arrays.load = work.load.data();
+  arrays.energy = work.energy.data();
+  arrays.failure = work.failure.data();
+  Lanes lanes;
+  detail::set_lanes_of_type(lanes, r.laws(), 0, true);
+  const std::size_t n = r.bonds.size();
+  for (std::size_t first = 0; first < n; first += kLanes) {
+    SCOPED_TRACE(first);
+    EXPECT_EQ(evaluate_beam_chunk(arrays, first, std::min(n, first + kLanes), lanes), 0u);
+    std::size_t bond_of[kLanes];
+    for (int l = 0; l < kLanes; ++l) bond_of[l] = (first + 3 * static_cast<std::size_t>(l)) % n;
+    EXPECT_EQ(evaluate_beam_lanes(arrays, bond_of, lanes), 0u);
+  }
+  // And the lanes' own results are the reference law's (1e-12 in float64, 1e-4 in float32, as above).
+  const bool single = std::is_same_v<Lanes, BeamLanesFloat>;
+  BondWork<3> reference;
+  BondPassOptions options;
+  options.failure = true;
+  options.kernel = BondKernel::reference;
+  evaluate_bonds(r.particles, r.bonds, r.laws(), bond_type_ranges(r.bonds), reference, options);
+  double f_scale = 0.0;
+  for (std::size_t k = 0; k < n; ++k) f_scale = std::max(f_scale, norm(reference.load[k].force_j));
+  for (std::size_t k = 0; k < n; ++k)
+    EXPECT_LE(norm(work.load[k].force_j - reference.load[k].force_j), (single ? 1e-4 : 1e-12) * f_scale) << k;
+}
+
+TEST(BondKernelTwins, LanesEvaluateElasticAndTinyAngleBondsThemselves) {
+  const RandomBonds elastic = make_bonds(1003, [](std::size_t) { return 0.02; }, false);
+  const RandomBonds tiny = make_bonds(1003, [](std::size_t k) { return k % 2 ? 1e-5 : 1e-6; }, false, false);
+  expect_lanes_evaluate_every_bond<BeamLanes>(elastic);
+  expect_lanes_evaluate_every_bond<BeamLanes>(tiny);
+  expect_lanes_evaluate_every_bond<BeamLanesFloat>(elastic);
+  expect_lanes_evaluate_every_bond<BeamLanesFloat>(tiny);
 }
 
 TEST(BondKernelTwins, Lanes3DMatchReferenceWithTinyAndLargeRotations) {
