@@ -482,6 +482,18 @@ void contact_step(benchmark::State& state, bool broken) {
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
   state.counters["touching_per_particle"] = double(touching) / n;
   state.counters["ns_per_particle_step"] = core_ns_per_item(state, seconds, n, threads);
+  // Bytes and operations of one step, from the data each part touches (the linear law with friction, no
+  // rolling resistance; end particles counted once per pair, an upper bound as for the bonds):
+  // - per particle: the staleness test reads the position and the position at the build (48 B, 8 flops);
+  //   the gather reads the CSR offset and writes force and torque (56 B);
+  // - per listed pair: the ends' indices, positions and radii and the touching flag (73 B) and the distance
+  //   test (11 flops); the gather reads two CSR entries and the result at both ends (154 B, 12 flops);
+  // - per touching pair, further: both ends' velocities, angular velocities and masses (112 B), the springs
+  //   read and written (96 B), the result and the flag written (81 B); the law and the relative velocity at
+  //   the contact point, 157 flops (counted from contacts.hpp and physics/contact.hpp, sticking case).
+  const double pairs = static_cast<double>(list.size()), touching_pairs = static_cast<double>(touching);
+  state.counters["bytes_per_particle"] = (104.0 * n + 227.0 * pairs + 289.0 * touching_pairs) / n;
+  state.counters["flops_per_particle"] = (8.0 * n + 23.0 * pairs + 157.0 * touching_pairs) / n;
 }
 void BM_ContactStepBonded3D(benchmark::State& state) { contact_step(state, false); }
 void BM_ContactStepBroken3D(benchmark::State& state) { contact_step(state, true); }

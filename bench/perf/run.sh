@@ -70,8 +70,8 @@ for r in runs:
         label = label.replace("kernel:0", "reference").replace("kernel:1", "lanes").replace("kernel:2", "lanes-float32")
         print(f"{label:<70} {r['ns_per_bond']:8.1f} ns/bond  {gflops:6.2f} GFLOP/s ({100*gflops/fma_v:4.1f}% of vector peak)"
               f"  {gbs:6.2f} GB/s ({100*gbs/triad:4.0f}% of triad)")
-    elif "bytes_per_particle" in r:  # the integrator: baseline build, so its flops are against the baseline peak
-        v = r["ns_per_particle"]
+    elif "bytes_per_particle" in r:  # integrator, contact step: baseline build, so flops against the baseline peak
+        v = r.get("ns_per_particle", r.get("ns_per_particle_step"))
         gbs, gflops = r["bytes_per_particle"] / v, r["flops_per_particle"] / v
         print(f"{n.replace('/real_time', ''):<70} {v:8.1f} ns/particle  {gflops:6.2f} GFLOP/s ({100*gflops/fma:4.1f}% of baseline peak)"
               f"  {gbs:6.2f} GB/s ({100*gbs/triad:4.0f}% of triad)")
