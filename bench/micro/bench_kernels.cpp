@@ -415,6 +415,12 @@ void BM_CellListBuild3D(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
   state.counters["particles_per_cell"] = n / double(grid.cells());
   state.counters["ns_per_particle"] = core_ns_per_item(state, seconds, n, threads);
+  // bin_particles per particle: the position read twice (bounding box, cell) 48 B, its cell written and read
+  // 8 B, the cell's count and fill slot each read and written 32 B, its sorted slot written 4 B; per cell:
+  // the counts set, summed and copied to the fill slots, 40 B. Operations: a min and a max per axis (6), a
+  // subtraction and a division per axis for the cell (6).
+  state.counters["bytes_per_particle"] = 92.0 + 40.0 * double(grid.cells()) / n;
+  state.counters["flops_per_particle"] = 12.0;
 }
 BENCHMARK(BM_CellListBuild3D)->Apply(size_and_threads);
 
