@@ -380,19 +380,78 @@ BENCHMARK(BM_FullStep3D)->Apply(size_and_threads);
 
 // Contact detection: one cell-list + Verlet-list build (counting sort, two-pass CSR, bond marks, history
 // carry-over) of the lattice with a skin of 0.1 spacing. ns per particle should not grow with N (O(N)).
+// What build_contact_list's neighbour search meets, counted by walking the same cells outside the timing:
+// the entries of the 27 cells around each particle, those that pass the global-id order (the distance
+// tests), those within reach (each looks up its bond), and the adjacency entries those look-ups read.
+struct NeighbourSearchCounts {
+  double visited = 0, tested = 0, within = 0, lookup_steps = 0;
+  double cells = 0;  // of the binning grid
+};
+NeighbourSearchCounts count_neighbour_search(const Particles<3>& p, const BondAdjacency& adj, const Bonds<3>& bonds,
+                                             double skin) {
+  double max_radius = 0.0;
+  for (std::size_t a = 0; a < p.size(); ++a) max_radius = std::max(max_radius, p.radius[a]);
+  CellGrid<3> grid;
+  bin_particles(p, 2.0 * max_radius + skin, grid);
+  NeighbourSearchCounts c;
+  c.cells = static_cast<double>(grid.cells());
+  for (std::size_t a = 0; a < p.size(); ++a) {
+    std::array<std::int64_t, 3> home{};
+    for (int k = 0; k < 3; ++k) home[k] = grid.coordinate(p.position[a], k);
+    for (std::int64_t dz = -1; dz <= 1; ++dz)
+      for (std::int64_t dy = -1; dy <= 1; ++dy)
+        for (std::int64_t dx = -1; dx <= 1; ++dx) {
+          const std::array<std::int64_t, 3> q{home[0] + dx, home[1] + dy, home[2] + dz};
+          bool inside = true;
+          for (int k = 0; k < 3; ++k) inside = inside && q[k] >= 0 && q[k] < grid.dims[k];
+          if (!inside) continue;
+          const std::size_t id = grid.index(q);
+          for (std::size_t e = grid.cell_start[id]; e < grid.cell_start[id + 1]; ++e) {
+            const std::size_t b = grid.sorted[e];
+            c.visited += 1;
+            if (p.global_id[b] <= p.global_id[a]) continue;
+            c.tested += 1;
+            const Vec3 d = p.position[b] - p.position[a];
+            const double reach = p.radius[a] + p.radius[b] + skin;
+            if (!(dot(d, d) < reach * reach)) continue;
+            c.within += 1;
+            const std::int64_t k = find_bond(adj, bonds, a, b);
+            double steps = static_cast<double>(adj.offset[a + 1] - adj.offset[a]);
+            if (k >= 0)
+              for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s)
+                if (adj.bond[s] == k) steps = static_cast<double>(s - adj.offset[a] + 1);
+            c.lookup_steps += steps;
+          }
+        }
+  }
+  return c;
+}
+
 void BM_ContactListBuild3D(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(1));
   omp_set_num_threads(threads);
   const BenchBody<3>& source = bench_body<3>(state.range(0));
   const Particles<3>& p = source.body.particles;
+  const double skin = 0.1 * kSpacing;
   ContactList<3> list;
   const auto start = Clock::now();
-  for (auto _ : state) build_contact_list(p, source.adjacency, source.body.bonds, 0.1 * kSpacing, list, p.n_owned);
+  for (auto _ : state) build_contact_list(p, source.adjacency, source.body.bonds, skin, list, p.n_owned);
   const double seconds = seconds_since(start);
   const double n = static_cast<double>(p.n_owned);
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
   state.counters["pairs_per_particle"] = double(list.size()) / n;
   state.counters["ns_per_particle"] = core_ns_per_item(state, seconds, n, threads);
+  // The search runs twice (count, then fill). Per pass and particle: the position and the 27 cells' bounds
+  // (24 + 27 x 16 B), the home cell (6 flops); per visited entry: its slot and global id (12 B); per distance
+  // test: the partner's position and radius (32 B, 12 flops); per look-up step: the adjacency entry and the
+  // bond's other end (9 B), and the bond's alive flag (1 B) per pair within reach. Once: the cell binning
+  // (as BM_CellListBuild3D), and per listed pair the ends, bond, springs, flag, global ids, sort record and
+  // two CSR entries written (8 + 8 + 48 + 1 + 16 + 20 + 10 B).
+  const NeighbourSearchCounts c = count_neighbour_search(p, source.adjacency, source.body.bonds, skin);
+  const double search_bytes = (24.0 + 27.0 * 16.0) * n + 12.0 * c.visited + 32.0 * c.tested + 9.0 * c.lookup_steps + c.within;
+  const double binning_bytes = 92.0 * n + 40.0 * c.cells;
+  state.counters["bytes_per_particle"] = (2.0 * search_bytes + binning_bytes + 111.0 * double(list.size())) / n;
+  state.counters["flops_per_particle"] = (2.0 * (6.0 * n + 12.0 * c.tested) + 12.0 * n) / n;
 }
 BENCHMARK(BM_ContactListBuild3D)->Apply(size_and_threads);
 
