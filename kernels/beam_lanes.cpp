@@ -32,10 +32,10 @@ template <class T>
 
 namespace {
 // The gather and write-back move each bond's values as rows of four doubles and transpose eight rows into
-// four lanes arrays (and back) with shuffles, instead of one scalar load and store per value (float32 lanes
-// convert the columns to and from float): GCC's
-// vector extensions, so that every clone compiles them (the AVX-512 clone as one 512-bit shuffle per step,
-// the baseline as pairs of SSE2 operations). Copies and subtractions only: the same bits as scalar code.
+// four lanes arrays (and back) with shuffles, instead of one scalar load and store per value; the float32
+// lanes convert the columns to and from float. GCC's vector extensions, so that every clone compiles them
+// (the AVX-512 clone as one 512-bit shuffle per step, the baseline as pairs of SSE2 operations). Copies,
+// subtractions and roundings as static_cast's: the same bits as scalar code.
 // The helpers below pass vectors by value; they are always inlined, so the warning about the ABI of such
 // calls between objects built for different instruction sets does not apply.
 #pragma GCC diagnostic ignored "-Wpsabi"
