@@ -382,7 +382,8 @@ BENCHMARK(BM_FullStep3D)->Apply(size_and_threads);
 // carry-over) of the lattice with a skin of 0.1 spacing. ns per particle should not grow with N (O(N)).
 // What build_contact_list's neighbour search meets, counted by walking the same cells outside the timing:
 // the entries of the 27 cells around each particle, those that pass the global-id order (the distance
-// tests), those within reach (each looks up its bond), and the adjacency entries those look-ups read.
+// tests), those within reach (each looks up its bond), and the adjacency entries those look-ups read. It
+// mirrors the `visit` of build_contact_list (kernels/contacts.hpp): a change to that search belongs here too.
 struct NeighbourSearchCounts {
   double visited = 0, tested = 0, within = 0, lookup_steps = 0;
   double cells = 0;  // of the binning grid
