@@ -62,7 +62,9 @@ target_include_directories(numfrac_io PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(numfrac_io PUBLIC numfrac_scene tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES} MPI::MPI_C)
 target_compile_definitions(numfrac_io PUBLIC ${HDF5_DEFINITIONS})
 
-add_library(numfrac_run src/run/simulation.cpp src/run/distributed.cpp src/run/run_loop.cpp src/analysis/fragments.cpp)
+add_library(numfrac_run src/run/simulation.cpp src/run/parts/bond_pass.cpp src/run/parts/boundaries.cpp
+            src/run/parts/contacts.cpp src/run/parts/fracture.cpp src/run/parts/integrator.cpp src/run/parts/step_bound.cpp
+            src/run/distributed.cpp src/run/run_loop.cpp src/analysis/fragments.cpp)
 target_link_libraries(numfrac_run PUBLIC numfrac_integrate numfrac_io numfrac_partition numfrac_scene)
 
 add_executable(numfrac src/app/main.cpp)

@@ -28,8 +28,9 @@ void put(std::vector<double>& out, const T& value) {
 }
 template <class T>
 T take(const double*& in) {
+  static_assert(std::is_trivially_copyable_v<T> && sizeof(T) % sizeof(double) == 0);
   T value;
-  std::memcpy(&value, in, sizeof(T));
+  std::memcpy(static_cast<void*>(&value), in, sizeof(T));
   in += sizeof(T) / sizeof(double);
   return value;
 }

@@ -1,0 +1,160 @@
+#include "run/parts/contacts.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "model/errors.hpp"
+#include "partition/reproducible_sum.hpp"
+
+namespace numfrac {
+
+template <int D>
+Contacts<D>::Contacts(const Scene& scene, const Body<D>& body, const Halo<D>& halo) {
+  const ContactSpec& spec = scene.contacts;
+  enabled_ = spec.enabled;
+  if (!enabled_) return;
+  const MaterialSpec& material = scene.materials[scene.lattice.material];
+  law_.model = spec.model;
+  if (spec.model == ContactModel::linear) {
+    if (spec.stiffness) {
+      law_.stiffness = *spec.stiffness;
+    } else {
+      if (body.bond_types.empty() || body.bonds.size() == 0)
+        throw InputError(scene.file + ": key 'contacts.stiffness': the default is the bonds' k_n, and this body has "
+                                      "no bonds; give the stiffness in N/m");
+      if (body.bond_law.empty()) {
+        law_.stiffness = body.bond_types[0].beam.k_n;
+      } else {
+        // Bonds differ: their mean k_n, a reproducible sum (a distributed set-up gives the same bits; it
+        // passes the whole body's mean in as contacts.stiffness).
+        if (halo.distributed())
+          throw std::logic_error("Contacts: a distributed body with per-bond laws needs contacts.stiffness from the whole body");
+        std::vector<double> k_n;
+        for (const Beam& b : body.bond_law) k_n.push_back(b.k_n);
+        law_.stiffness = reproducible_sum_local(k_n) / static_cast<double>(body.bond_law.size());
+      }
+    }
+    law_.wall_stiffness = law_.stiffness;
+  } else {
+    const double plane_strain = material.young / (1.0 - material.poisson * material.poisson);
+    law_.stiffness = 0.5 * plane_strain;  // two equal spheres: 1/E* = 2 (1 - nu^2) / E
+    law_.wall_stiffness = plane_strain;   // a rigid wall
+  }
+  law_.damping_ratio = damping_ratio_for_restitution(spec.restitution);
+  law_.friction = spec.friction;
+  law_.rolling_friction = spec.rolling_friction;
+  law_.tangential_ratio =
+      spec.tangential_ratio ? *spec.tangential_ratio : 2.0 * (1.0 - material.poisson) / (2.0 - material.poisson);
+  skin_ = spec.skin * body.length_scale;
+  for (const WallSpec& w : scene.walls) {
+    Wall<D> wall;
+    for (int c = 0; c < D; ++c) {
+      wall.point[c] = w.point[c];
+      wall.normal[c] = w.normal[c];
+      wall.velocity[c] = w.velocity[c];
+    }
+    wall.friction = w.friction;
+    walls_.push_back(wall);
+  }
+  wall_force_.assign(walls_.size(), Vec<D>{});
+  for (std::size_t a = 0; a < body.particles.size(); ++a) max_radius_ = std::max(max_radius_, body.particles.radius[a]);
+  max_radius_ = halo.max(max_radius_);
+}
+
+template <int D>
+void Contacts<D>::evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t bond_breaks, Halo<D>& halo,
+                               PhaseTimers& timers, double time, double dt) {
+  Particles<D>& p = body.particles;
+  bool stale = contact_list_stale(p, list_, p.n_owned);
+  if (halo.distributed()) {
+    ScopedPhase timer(timers, Phase::reduce);
+    stale = halo.any(stale);
+  }
+  if (stale) {
+    if (Domain<D>* domain = halo.domain()) {
+      // Every pair that can touch before the next rebuild is closer than the two largest radii plus the skin.
+      domain->rebuild_contact_ghosts(p, 2.0 * max_radius_ + skin_);
+      // Contact ghosts have no bonds: the adjacency only grows by empty lists.
+      adjacency.offset.resize(p.size() + 1, adjacency.offset.back());
+    }
+    build_contact_list(p, adjacency, body.bonds, skin_, list_, p.n_owned);
+  }
+  sums_ = evaluate_contacts(p, body.bonds, bond_breaks, law_, dt, list_, work_, p.n_owned);
+  gather_contact_forces(list_, p.n_owned, work_);
+  for (std::size_t w = 0; w < walls_.size(); ++w)
+    wall_force_[w] = add_wall_contacts(p, law_, time, dt, walls_[w], work_, sums_);
+}
+
+template <int D>
+double Contacts<D>::bytes() const {
+  const ContactList<D>& l = list_;
+  auto bytes = [](const auto& v) { return static_cast<double>(v.size() * sizeof(v[0])); };
+  return bytes(l.i) + bytes(l.j) + bytes(l.bond) + bytes(l.history) + bytes(l.touching) + bytes(l.gid_i) +
+         bytes(l.gid_j) + bytes(l.offset) + bytes(l.pair) + bytes(l.is_end_j) + bytes(l.bond_seen_broken) +
+         bytes(l.position_at_build) + bytes(work_.result) + bytes(work_.force) + bytes(work_.torque);
+}
+
+template <int D>
+double Contacts<D>::stiffest_omega2(const Particles<D>& p) const {
+  double worst = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    double k = law_.wall_stiffness;
+    if (law_.model == ContactModel::hertz) k = 2.0 * k * std::sqrt(p.radius[a] * 0.05 * p.radius[a]);
+    const double rotational = 1.0 + p.mass[a] * p.radius[a] * p.radius[a] / p.inertia[a];
+    const double rolling = 2.25 * law_.rolling_friction * law_.rolling_friction * p.mass[a] * p.radius[a] *
+                           p.radius[a] / p.inertia[a];
+    worst = std::max(worst, 2.0 * D * k * std::max({1.0, law_.tangential_ratio * rotational, rolling}) / p.mass[a]);
+  }
+  return worst;
+}
+
+template <int D>
+std::size_t Contacts<D>::travelling_values() const {
+  return walls_.size() * (sizeof(ContactState<D>) / sizeof(double));
+}
+
+template <int D>
+std::vector<double> Contacts<D>::pack_travelling(const Particles<D>& p) {
+  std::vector<double> values;
+  values.reserve(p.n_owned * travelling_values());
+  for (Wall<D>& wall : walls_) wall.history.resize(p.n_owned);
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    for (const Wall<D>& wall : walls_) migration_detail::put(values, wall.history[a]);
+  return values;
+}
+
+template <int D>
+std::vector<ContactSpring<D>> Contacts<D>::touching_springs(const Particles<D>& p) const {
+  std::vector<ContactSpring<D>> springs;
+  for (std::size_t s = 0; s < list_.size(); ++s)
+    if (list_.touching[s] && list_.i[s] < p.n_owned)
+      springs.push_back({p.global_id[list_.i[s]], p.global_id[list_.j[s]], list_.history[s], list_.touching[s]});
+  return springs;
+}
+
+template <int D>
+void Contacts<D>::unpack_travelling(const Particles<D>& p, const std::vector<double>& values,
+                                        const std::vector<ContactSpring<D>>& springs) {
+  for (Wall<D>& wall : walls_) wall.history.assign(p.n_owned, ContactState<D>{});
+  const double* in = values.data();
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    for (Wall<D>& wall : walls_) wall.history[a] = migration_detail::take<ContactState<D>>(in);
+  // The list is rebuilt at the next step (with new contact ghosts); it carries these springs over.
+  ContactList<D> carried;
+  carried.skin = list_.skin;
+  carried.builds = list_.builds;
+  for (const ContactSpring<D>& spring : springs) {
+    carried.gid_i.push_back(spring.gid_i);
+    carried.gid_j.push_back(spring.gid_j);
+    carried.history.push_back(spring.history);
+    carried.touching.push_back(spring.touching);
+  }
+  list_ = std::move(carried);
+  work_.list_build = -1;
+}
+
+template class Contacts<2>;
+template class Contacts<3>;
+
+}  // namespace numfrac

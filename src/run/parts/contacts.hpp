@@ -1,0 +1,71 @@
+// Contacts<D>: frictional contacts between particles that are not bonded (or whose bond broke) and
+// against rigid walls (docs/models/contacts.md). Off unless the scene's [contacts] enables it.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "kernels/contacts.hpp"
+#include "partition/migration.hpp"
+#include "run/parts/halo.hpp"
+#include "run/phase_timers.hpp"
+#include "scene/builder.hpp"
+#include "scene/scene.hpp"
+
+namespace numfrac {
+
+template <int D>
+class Contacts {
+ public:
+  // Throws InputError for a linear law without a stiffness on a body without bonds.
+  Contacts(const Scene& scene, const Body<D>& body, const Halo<D>& halo);
+
+  bool enabled() const { return enabled_; }
+  const ContactLaw& law() const { return law_; }
+
+  // Contact forces at the current state into work().force / torque: rebuilds the list (and on several ranks
+  // the contact ghosts, growing the adjacency by their empty lists) when a particle moved more than skin/2.
+  // bond_breaks: the bonds broken so far on this rank (the list takes the pairs of new breaks in).
+  void evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t bond_breaks, Halo<D>& halo,
+                PhaseTimers& timers, double time, double dt);
+
+  const ContactWork<D>& work() const { return work_; }
+  // Of the last step: pairs and wall contacts touching, energy in their springs (whole body at measured steps).
+  ContactSums& sums() { return sums_; }
+  const ContactSums& sums() const { return sums_; }
+  std::int64_t list_builds() const { return list_.builds; }
+  std::size_t candidates() const { return list_.size(); }
+  double bytes() const;
+
+  std::size_t walls() const { return walls_.size(); }
+  // Total contact force on each wall (scene order) at the last step, N.
+  std::vector<Vec<D>>& wall_forces() { return wall_force_; }
+  const std::vector<Vec<D>>& wall_forces() const { return wall_force_; }
+  // Wall w's plane point at time t (it moves at its constant velocity).
+  Vec<D> wall_point(std::size_t w, double t) const { return walls_[w].point + t * walls_[w].velocity; }
+
+  // The largest omega^2 of a particle's stiffest contact: the smallest particle against a wall or squeezed
+  // between neighbours, with the normal and tangential springs of D contacts in series; Hertz at an overlap of
+  // 5 % of its radius (this rank's particles).
+  double stiffest_omega2(const Particles<D>& p) const;
+
+  // Migration: what travels with an owned particle (its wall springs) and with a contact's ends (its spring).
+  std::size_t travelling_values() const;
+  std::vector<double> pack_travelling(const Particles<D>& p);
+  std::vector<ContactSpring<D>> touching_springs(const Particles<D>& p) const;
+  void unpack_travelling(const Particles<D>& p, const std::vector<double>& values,
+                         const std::vector<ContactSpring<D>>& springs);
+
+ private:
+  bool enabled_ = false;
+  ContactLaw law_;
+  double skin_ = 0.0;      // m
+  double max_radius_ = 0;  // m, over the whole body
+  ContactList<D> list_;
+  ContactWork<D> work_;
+  std::vector<Wall<D>> walls_;
+  std::vector<Vec<D>> wall_force_;
+  ContactSums sums_;
+};
+
+}  // namespace numfrac

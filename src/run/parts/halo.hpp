@@ -1,0 +1,67 @@
+// Halo<D>: what the step needs from the other ranks, as a few verbs whose serial form is a no-op. On one rank
+// it holds no Domain: the ghost update does nothing, a reduction returns its argument, and a bond's index in
+// the whole body is its local index. The parts of the step talk to other ranks only through it.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "partition/domain.hpp"
+
+namespace numfrac {
+
+template <int D>
+class Halo {
+ public:
+  Halo() = default;
+  explicit Halo(std::unique_ptr<Domain<D>> domain) : domain_(std::move(domain)) {}
+
+  bool distributed() const { return domain_ != nullptr; }
+  const Domain<D>* domain() const { return domain_.get(); }
+  Domain<D>* domain() { return domain_.get(); }
+  int rank() const { return domain_ ? domain_->rank() : 0; }
+
+  // Ghost update: the owners post the state of every ghost; finish waits for and unpacks it (seconds waited).
+  void start_update(const Particles<D>& p) {
+    if (domain_) domain_->start_update(p);
+  }
+  bool update_pending() const { return domain_ && domain_->update_pending(); }
+  double finish_update(Particles<D>& p) { return domain_ ? domain_->finish_update(p) : 0.0; }
+
+  // values[a] for the owned particles a -> for every local particle, ghosts from their owners.
+  std::vector<double> share_with_ghosts(const Particles<D>& p, std::vector<double> values) {
+    if (!domain_) return values;
+    return domain_->share_with_ghosts(p, std::move(values));
+  }
+
+  // Reductions over ranks (the identity on one rank).
+  double sum(double x) const { return domain_ ? domain_->comm().sum(x) : x; }
+  std::int64_t sum(std::int64_t x) const { return domain_ ? domain_->comm().sum(x) : x; }
+  void sum(std::vector<double>& values) const {
+    if (domain_) domain_->comm().sum(values);
+  }
+  double max(double x) const { return domain_ ? domain_->comm().max(x) : x; }
+  bool any(bool x) const { return domain_ ? domain_->comm().max(x ? 1.0 : 0.0) > 0.0 : x; }
+  // The largest value and the rank holding it; NaN counts as the largest (sent as +infinity for MAXLOC).
+  std::pair<double, int> max_and_rank(double x) const {
+    if (!domain_) return {x, 0};
+    return domain_->comm().max_and_rank(std::isnan(x) ? HUGE_VAL : x);
+  }
+  void broadcast(std::string& text, int root) const {
+    if (domain_) domain_->comm().broadcast(text, root);
+  }
+
+  // Bond k's index in the whole body's bond order.
+  std::int64_t global_bond(std::size_t k) const {
+    return domain_ ? domain_->global_bond[k] : static_cast<std::int64_t>(k);
+  }
+
+ private:
+  std::unique_ptr<Domain<D>> domain_;  // null on one rank
+};
+
+}  // namespace numfrac

@@ -1,0 +1,71 @@
+#include "run/parts/integrator.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <string>
+#include <tuple>
+
+#include "model/errors.hpp"
+
+namespace numfrac {
+
+template <int D>
+Integrator<D>::Integrator(const Scene& scene) {
+  for (const MaterialSpec& m : scene.materials) damping_of_material_.push_back(m.damping);
+  for (int k = 0; k < D; ++k) gravity_[k] = scene.gravity[k];
+}
+
+template <int D>
+LeapfrogSums Integrator<D>::advance(Body<D>& body, const Boundaries<D>& boundaries, const Contacts<D>& contacts,
+                                    double dt, bool measure) const {
+  LeapfrogInputs<D> in;
+  in.dt = dt;
+  in.damping_of_material = &damping_of_material_;
+  in.motion_rule = &boundaries.motion_rule();
+  in.prescribed_velocity = &boundaries.prescribed_velocity();
+  in.gravity = gravity_;
+  in.applied = &boundaries.applied();
+  if (contacts.enabled()) {
+    in.contact_force = &contacts.work().force;
+    in.contact_torque = &contacts.work().torque;
+  }
+  in.measure = measure;
+  return leapfrog_step(body.particles, in);
+}
+
+template <int D>
+void Integrator<D>::check_stable(const Body<D>& body, const LeapfrogSums& s, const Halo<D>& halo,
+                                 PhaseTimers& timers, std::int64_t step, double dt, double critical_step) const {
+  double worst = s.max_step_ratio;
+  int worst_rank = 0;
+  if (halo.distributed()) {
+    ScopedPhase timer(timers, Phase::reduce);
+    std::tie(worst, worst_rank) = halo.max_and_rank(worst);
+  }
+  if (worst <= 0.5) return;
+  std::string text;
+  if (halo.rank() == worst_rank) {
+    const Particles<D>& p = body.particles;
+    const std::size_t a = s.fastest;
+    const double time = static_cast<double>(step) * dt;
+    std::ostringstream msg;
+    msg << "unstable at step " << step << " (t = " << time << " s): particle " << p.global_id[a] << " at (";
+    for (int k = 0; k < D; ++k) msg << (k ? ", " : "") << p.position[a][k];
+    msg << ") m ";
+    if (std::isfinite(s.max_step_ratio))
+      msg << "moved " << s.max_step_ratio << " times its radius in one step (|v| = " << norm(p.velocity[a]) << " m/s)";
+    else
+      msg << "has a non-finite position or velocity";
+    msg << "; dt = " << dt << " s";
+    if (critical_step > 0.0) msg << " is " << dt / critical_step << " of the computed critical step " << critical_step << " s";
+    msg << ". Lower time.dt (or time.safety with dt = \"auto\").";
+    text = msg.str();
+  }
+  halo.broadcast(text, worst_rank);
+  throw UnstableError(text);
+}
+
+template class Integrator<2>;
+template class Integrator<3>;
+
+}  // namespace numfrac

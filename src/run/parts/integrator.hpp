@@ -1,0 +1,40 @@
+// Integrator<D>: the damped central-difference (leapfrog) step of every owned particle under the bond,
+// contact and external forces, and the stability guard (integrate/leapfrog.hpp has the scheme).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "integrate/leapfrog.hpp"
+#include "run/parts/boundaries.hpp"
+#include "run/parts/contacts.hpp"
+#include "run/parts/halo.hpp"
+#include "run/phase_timers.hpp"
+#include "scene/builder.hpp"
+#include "scene/scene.hpp"
+
+namespace numfrac {
+
+template <int D>
+class Integrator {
+ public:
+  explicit Integrator(const Scene& scene);
+
+  // v(t + dt/2), x(t + dt) and the orientations from the forces in the particles (and the contacts'), the
+  // boundaries' prescribed velocities and applied loads, and gravity. measure: also the ledger's corrections
+  // and kinetic energies.
+  LeapfrogSums advance(Body<D>& body, const Boundaries<D>& boundaries, const Contacts<D>& contacts, double dt,
+                       bool measure) const;
+
+  // Stops the run when a particle moved more than half its radius in the step or the state is not finite
+  // (collective): UnstableError naming the step, time, particle and dt against the critical step (s, 0: not
+  // computed).
+  void check_stable(const Body<D>& body, const LeapfrogSums& s, const Halo<D>& halo, PhaseTimers& timers,
+                    std::int64_t step, double dt, double critical_step) const;
+
+ private:
+  std::vector<double> damping_of_material_;  // 1/s
+  Vec<D> gravity_{};                         // m/s^2
+};
+
+}  // namespace numfrac
