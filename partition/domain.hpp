@@ -28,12 +28,12 @@ namespace numfrac {
 template <int D>
 class Domain {
  public:
-  static constexpr int kOrientationValues = D == 2 ? 1 : 4;
-  static constexpr int kAngularValues = D == 2 ? 1 : 3;
-  // Per ghost and update: position, velocity, orientation, angular velocity.
-  static constexpr int kStateValues = 2 * D + kOrientationValues + kAngularValues;
-  // Per new contact ghost: the state and gid, mass, inertia, radius, material, group bits, initial position.
-  static constexpr int kGhostValues = kStateValues + 6 + D;
+  using Fields = typename Particles<D>::List;
+  // Per ghost and update: the state fields (model/particles.hpp: position, velocity, orientation, angular
+  // velocity).
+  static constexpr std::size_t kStateValues = Fields::record_slots(kFieldState);
+  // Per new contact ghost: every field that travels with a particle.
+  static constexpr std::size_t kGhostValues = Fields::record_slots(kFieldTravels);
 
   explicit Domain(const Communicator& comm) : comm_(&comm) {}
 
@@ -109,14 +109,7 @@ class Domain {
         contact_send[r].push_back(static_cast<std::uint32_t>(a));
         const std::size_t at = outgoing[r].size();
         outgoing[r].resize(at + kGhostValues);
-        double* out = pack_state(p, a, &outgoing[r][at]);
-        *out++ = static_cast<double>(p.global_id[a]);
-        *out++ = p.mass[a];
-        *out++ = p.inertia[a];
-        *out++ = p.radius[a];
-        *out++ = static_cast<double>(p.material[a]);
-        *out++ = static_cast<double>(p.group_bits[a]);
-        for (int c = 0; c < D; ++c) *out++ = p.initial_position[a][c];
+        Fields::pack(p, a, kFieldTravels, &outgoing[r][at]);
       }
     }
     const std::vector<std::vector<double>> incoming = comm_->all_to_all(outgoing);
@@ -131,16 +124,8 @@ class Domain {
       const double* in = incoming[r].data();
       for (std::size_t q = 0; q < incoming[r].size() / kGhostValues; ++q, ++slot) {
         const auto a = static_cast<std::uint32_t>(slot);
-        in = unpack_state(p, a, in);
-        p.global_id[a] = static_cast<std::int64_t>(*in++);
-        p.mass[a] = *in++;
-        p.inertia[a] = *in++;
-        p.radius[a] = *in++;
-        p.material[a] = static_cast<std::uint16_t>(*in++);
-        p.group_bits[a] = static_cast<std::uint32_t>(*in++);
-        for (int c = 0; c < D; ++c) p.initial_position[a][c] = *in++;
-        p.force[a] = Vec<D>{};
-        p.torque[a] = AngularVector<D>{};
+        in = Fields::unpack(p, a, kFieldTravels, in);
+        Fields::zero(p, a, kFieldScratch);
         contact_recv[r].push_back(a);
       }
     }
@@ -198,36 +183,10 @@ class Domain {
   static constexpr int kShareTag = 7102;
 
   static double* pack_state(const Particles<D>& p, std::uint32_t a, double* out) {
-    for (int c = 0; c < D; ++c) *out++ = p.position[a][c];
-    for (int c = 0; c < D; ++c) *out++ = p.velocity[a][c];
-    if constexpr (D == 2) {
-      *out++ = p.orientation[a];
-      *out++ = p.angular_velocity[a];
-    } else {
-      const Quat& q = p.orientation[a];
-      *out++ = q.w;
-      *out++ = q.x;
-      *out++ = q.y;
-      *out++ = q.z;
-      for (int c = 0; c < 3; ++c) *out++ = p.angular_velocity[a][c];
-    }
-    return out;
+    return Fields::pack(p, a, kFieldState, out);
   }
   static const double* unpack_state(Particles<D>& p, std::uint32_t a, const double* in) {
-    for (int c = 0; c < D; ++c) p.position[a][c] = *in++;
-    for (int c = 0; c < D; ++c) p.velocity[a][c] = *in++;
-    if constexpr (D == 2) {
-      p.orientation[a] = *in++;
-      p.angular_velocity[a] = *in++;
-    } else {
-      Quat& q = p.orientation[a];
-      q.w = *in++;
-      q.x = *in++;
-      q.y = *in++;
-      q.z = *in++;
-      for (int c = 0; c < 3; ++c) p.angular_velocity[a][c] = *in++;
-    }
-    return in;
+    return Fields::unpack(p, a, kFieldState, in);
   }
 
   const Communicator* comm_;
@@ -272,18 +231,7 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
   p.n_ghost = ghosts.size();
   p.resize(order.size());
   for (std::size_t q = 0; q < order.size(); ++q) {
-    const std::size_t a = order[q];
-    p.position[q] = all.position[a];
-    p.initial_position[q] = all.initial_position[a];
-    p.velocity[q] = all.velocity[a];
-    p.orientation[q] = all.orientation[a];
-    p.angular_velocity[q] = all.angular_velocity[a];
-    p.mass[q] = all.mass[a];
-    p.inertia[q] = all.inertia[a];
-    p.radius[q] = all.radius[a];
-    p.material[q] = all.material[a];
-    p.group_bits[q] = all.group_bits[a];
-    p.global_id[q] = all.global_id[a];
+    Particles<D>::List::copy(p, q, all, order[q], kFieldTravels);
   }
   if (!whole.particle_strength_factor.empty())
     for (const std::size_t a : order) part.particle_strength_factor.push_back(whole.particle_strength_factor[a]);

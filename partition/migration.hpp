@@ -70,21 +70,21 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
   std::vector<double> owned_destination(destination.begin(), destination.end());
   const std::vector<double> new_owner = domain.share_with_ghosts(p, owned_destination);
 
-  // One particle's record (without extras), from `from` with its strength factors `strength`.
+  // One particle's record (without extras): every field that travels (model/particles.hpp), then its strength
+  // factor where the body has them.
+  using Fields = typename Particles<D>::List;
+  const std::size_t field_values = Fields::record_slots(kFieldTravels);
+  const std::size_t gid_at = Fields::offset_of(kFieldTravels, &Particles<D>::global_id);
+  auto record_gid = [gid_at](const double* record) {
+    std::int64_t gid = 0;
+    unpack_value(gid, record + gid_at);
+    return gid;
+  };
   auto pack_particle = [&](std::vector<double>& out, const Particles<D>& from, const std::vector<double>& strength,
                            std::size_t a) {
-    out.push_back(double(from.global_id[a]));
-    put(out, from.position[a]);
-    put(out, from.initial_position[a]);
-    put(out, from.velocity[a]);
-    if constexpr (D == 2) {
-      out.push_back(from.orientation[a]);
-      out.push_back(from.angular_velocity[a]);
-    } else {
-      put(out, from.orientation[a]);
-      put(out, from.angular_velocity[a]);
-    }
-    out.insert(out.end(), {from.mass[a], from.inertia[a], from.radius[a], double(from.material[a]), double(from.group_bits[a])});
+    const std::size_t at = out.size();
+    out.resize(at + field_values);
+    Fields::pack(from, a, kFieldTravels, out.data() + at);
     if (has_particle_strength) out.push_back(strength[a]);
   };
   struct Incoming {
@@ -92,25 +92,17 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     const double* record;
   };
   auto unpack_particle = [&](Particles<D>& q, std::vector<double>& strength, std::size_t at, const double*& in) {
-    q.global_id[at] = static_cast<std::int64_t>(*in++);
-    q.position[at] = take<Vec<D>>(in);
-    q.initial_position[at] = take<Vec<D>>(in);
-    q.velocity[at] = take<Vec<D>>(in);
-    if constexpr (D == 2) {
-      q.orientation[at] = *in++;
-      q.angular_velocity[at] = *in++;
-    } else {
-      q.orientation[at] = take<Quat>(in);
-      q.angular_velocity[at] = take<Vec3>(in);
-    }
-    q.mass[at] = *in++;
-    q.inertia[at] = *in++;
-    q.radius[at] = *in++;
-    q.material[at] = static_cast<std::uint16_t>(*in++);
-    q.group_bits[at] = static_cast<std::uint32_t>(*in++);
+    in = Fields::unpack(q, at, kFieldTravels, in);
+    Fields::zero(q, at, kFieldScratch);
     if (has_particle_strength) strength[at] = *in++;
   };
-  const std::size_t particle_values = 1 + 3 * D + (D == 2 ? 2 : 7) + 5 + (has_particle_strength ? 1 : 0);
+  const std::size_t particle_values = field_values + (has_particle_strength ? 1 : 0);
+  // One bond's record: its global index, its ends' global ids and new owners (kBondHead doubles), the fields
+  // that travel as they are (model/bonds.hpp), the frame, then the per-bond arrays the body has.
+  using BondFields = typename Bonds<D>::List;
+  constexpr std::size_t kBondHead = 5;
+  const std::size_t bond_field_values = BondFields::record_slots(kFieldTravels);
+  const std::size_t type_at = BondFields::offset_of(kFieldTravels, &Bonds<D>::type);
 
   // 1. Owned particles to their destinations.
   std::vector<std::vector<double>> send(P);
@@ -130,8 +122,10 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     const int dj = static_cast<int>(new_owner[static_cast<std::size_t>(b.j[k])]);
     for (const int d : {di, dj}) {
       std::vector<double>& out = send[static_cast<std::size_t>(d)];
-      out.insert(out.end(), {double(domain.global_bond[k]), double(b.gid_i(p, k)), double(b.gid_j(p, k)), double(di), double(dj),
-                             double(b.type[k]), b.rest_length[k], double(b.alive[k])});
+      out.insert(out.end(), {double(domain.global_bond[k]), double(b.gid_i(p, k)), double(b.gid_j(p, k)), double(di), double(dj)});
+      const std::size_t at = out.size();
+      out.resize(at + bond_field_values);
+      BondFields::pack(b, k, kFieldTravels, out.data() + at);
       put(out, b.frame_of(k));
       if (has_bond_strength_factor) out.push_back(b.strength_factor[k]);
       if (has_bond_law) put(out, part.bond_law[k]);
@@ -165,7 +159,7 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
   const std::size_t owned_record = particle_values + extra_values;
   for (const auto& from : particles_in)
     for (std::size_t q = 0; q + owned_record <= from.size(); q += owned_record)
-      owned_in.push_back({static_cast<std::int64_t>(from[q]), &from[q]});
+      owned_in.push_back({record_gid(&from[q]), &from[q]});
   std::sort(owned_in.begin(), owned_in.end(), [](const Incoming& x, const Incoming& y) { return x.gid < y.gid; });
 
   // The new bonds, in the whole body's bond order (type-grouped), each with its ends' owners.
@@ -173,7 +167,7 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     std::int64_t global;
     const double* record;
   };
-  const std::size_t bond_values = 8 + sizeof(BondFrame<D>) / sizeof(double) + (has_bond_strength_factor ? 1 : 0) +
+  const std::size_t bond_values = kBondHead + bond_field_values + sizeof(BondFrame<D>) / sizeof(double) + (has_bond_strength_factor ? 1 : 0) +
                                   (has_bond_law ? sizeof(Beam) / sizeof(double) : 0) +
                                   (has_bond_section ? sizeof(StressSection) / sizeof(double) : 0) +
                                   (has_bond_strength ? sizeof(BondStrength) / sizeof(double) : 0);
@@ -214,8 +208,6 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     const double* in = owned_in[a].record;
     unpack_particle(q, next.particle_strength_factor, a, in);
     std::copy(in, in + extra_values, new_extras.begin() + static_cast<std::ptrdiff_t>(a * extra_values));
-    q.force[a] = Vec<D>{};
-    q.torque[a] = AngularVector<D>{};
   }
   std::vector<std::vector<std::uint32_t>> send_list(P), recv_list(P);
   std::vector<std::vector<double>> reply(P);
@@ -249,7 +241,11 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
   domain.global_bond.clear();
   for (std::size_t k = 0; k < bonds.size();) {
     std::size_t end = k;
-    const auto type_of = [&](std::size_t e) { return static_cast<std::uint16_t>(bonds[e].record[5]); };
+    const auto type_of = [&](std::size_t e) {
+      std::uint16_t type = 0;
+      unpack_value(type, bonds[e].record + kBondHead + type_at);
+      return type;
+    };
     while (end < bonds.size() && type_of(end) == type_of(k)) ++end;
     for (int boundary = 0; boundary < 2; ++boundary)
       for (std::size_t e = k; e < end; ++e) {
@@ -257,10 +253,11 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
         const bool interior = static_cast<int>(r[3]) == me && static_cast<int>(r[4]) == me;
         if (interior != (boundary == 0)) continue;
         const auto gi = static_cast<std::int64_t>(r[1]), gj = static_cast<std::int64_t>(r[2]);
-        const double* in = r + 8;
+        // The plain fields over the defaults add() gave; then the frame, which add() shares.
+        const double* in = r + kBondHead + bond_field_values;
         const BondFrame<D> frame = take<BondFrame<D>>(in);
-        nb.add(local.at(gi), local.at(gj), type_of(e), r[6], frame);
-        nb.alive.back() = static_cast<std::uint8_t>(r[7]);
+        nb.add(local.at(gi), local.at(gj), 0, 0.0, frame);
+        BondFields::unpack(nb, nb.size() - 1, kFieldTravels, r + kBondHead);
         if (has_bond_strength_factor) nb.strength_factor.push_back(*in++);
         if (has_bond_law) next.bond_law.push_back(take<Beam>(in));
         if (has_bond_section) next.bond_section.push_back(take<StressSection>(in));

@@ -22,7 +22,8 @@ numfrac_test(numfrac_unit_tests
   unit/test_snapshot_roundtrip.cpp
   unit/test_cli.cpp
   unit/test_fragments.cpp
-  unit/test_packing.cpp)
+  unit/test_packing.cpp
+  unit/test_parts.cpp)
 add_dependencies(numfrac_unit_tests numfrac)
 
 numfrac_test(numfrac_kernel_tests

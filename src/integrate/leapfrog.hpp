@@ -37,6 +37,8 @@ struct LeapfrogInputs {
   const std::vector<Vec<D>>* prescribed_velocity;     // per prescribed index, at t + dt/2 (m/s)
   Vec<D> gravity{};                                   // m/s^2
   const std::vector<AppliedForce<D>>* applied;
+  // State-dependent body forces per owned particle, N (null: none), added to gravity and the applied loads.
+  const std::vector<Vec<D>>* field_force = nullptr;
   // Contact forces and torques per particle (null: contacts off); their work is booked apart for the ledger.
   const std::vector<Vec<D>>* contact_force = nullptr;
   const std::vector<AngularVector<D>>* contact_torque = nullptr;
@@ -100,6 +102,7 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   const double* const damping_of = in.damping_of_material->data();
   const V* const prescribed = in.prescribed_velocity->data();
   const std::vector<AppliedForce<D>>& applied = *in.applied;
+  const V* const field_force = in.field_force ? in.field_force->data() : nullptr;
   const V* const contact_force = in.contact_force ? in.contact_force->data() : nullptr;
   const Ang* const contact_torque = in.contact_torque ? in.contact_torque->data() : nullptr;
   V* const position = p.position.data();
@@ -143,6 +146,7 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
         V external = m * gravity;
         for (const AppliedForce<D>& f : applied)
           if (group_bits[a] & f.group_bit) external += f.per_particle;
+        if (field_force) external += field_force[a];
         V contact{};
         Ang contact_t{};
         if (contact_force) {

@@ -43,6 +43,20 @@ struct Bonds {
   std::vector<std::uint8_t> alive;
   std::vector<double> strength_factor;  // per-bond disorder of both strengths; empty = 1 for every bond
 
+  // The per-bond fields, declared once (model/fields.hpp). The ends and the frame index travel translated (as
+  // the ends' global ids and the frame itself); strength_factor, present only where strengths are disordered,
+  // travels where it is present.
+  static constexpr auto fields() {
+    using B = Bonds;
+    return std::make_tuple(Field<B, std::int32_t>{"i", "", kFieldIndex, &B::i},
+                           Field<B, std::int32_t>{"j", "", kFieldIndex, &B::j},
+                           Field<B, std::uint16_t>{"type", "", kFieldTravels, &B::type},
+                           Field<B, double>{"rest_length", "m", kFieldTravels, &B::rest_length},
+                           Field<B, std::uint32_t>{"frame_index", "", kFieldIndex, &B::frame_index},
+                           Field<B, std::uint8_t>{"alive", "", kFieldTravels, &B::alive});
+  }
+  using List = FieldList<Bonds>;
+
   std::size_t size() const { return i.size(); }
   const BondFrame<D>& frame_of(std::size_t k) const { return frames[frame_index[k]]; }
 
@@ -61,10 +75,7 @@ struct Bonds {
   }
 
   // Bytes per bond, the frame table apart.
-  static constexpr std::size_t bytes_per_bond() {
-    return 2 * sizeof(std::int32_t) + sizeof(std::uint16_t) + sizeof(double) +
-           sizeof(std::uint32_t) + sizeof(std::uint8_t);
-  }
+  static constexpr std::size_t bytes_per_bond() { return List::bytes_per_item(); }
 
  private:
   // Frames are shared when their bits are equal. Bodies whose frames are all different (random packings) stop

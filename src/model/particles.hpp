@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "model/fields.hpp"
 #include "model/vec.hpp"
 
 namespace numfrac {
@@ -60,29 +61,37 @@ struct Particles {
   std::vector<std::uint32_t> group_bits;  // bit g set: member of scene group g
   std::vector<std::int64_t> global_id;
 
+  // The fields, declared once (model/fields.hpp): resize, the memory budget, migration, ghost updates and new
+  // ghosts iterate over this list. Travels: moves with its particle; state: sent to ghosts every step; scratch:
+  // recomputed every step.
+  static constexpr auto fields() {
+    using P = Particles;
+    constexpr unsigned travels = kFieldTravels, state = kFieldTravels | kFieldState, scratch = kFieldScratch;
+    return std::make_tuple(Field<P, V>{"position", "m", state, &P::position},
+                           Field<P, V>{"initial_position", "m", travels, &P::initial_position},
+                           Field<P, V>{"velocity", "m/s", state, &P::velocity},
+                           Field<P, Orient>{"orientation", D == 2 ? "rad" : "", state, &P::orientation},
+                           Field<P, Ang>{"angular_velocity", "rad/s", state, &P::angular_velocity},
+                           Field<P, V>{"force", "N", scratch, &P::force},
+                           Field<P, Ang>{"torque", "N m", scratch, &P::torque},
+                           Field<P, double>{"mass", "kg", travels, &P::mass},
+                           Field<P, double>{"inertia", "kg m^2", travels, &P::inertia},
+                           Field<P, double>{"radius", "m", travels, &P::radius},
+                           Field<P, std::uint16_t>{"material", "", travels, &P::material},
+                           Field<P, std::uint32_t>{"group_bits", "", travels, &P::group_bits},
+                           Field<P, std::int64_t>{"global_id", "", travels, &P::global_id});
+  }
+  using List = FieldList<Particles>;
+
   std::size_t size() const { return n_owned + n_ghost; }
 
+  // New items are zero, orientations the identity (Orient{}).
   void resize(std::size_t n) {
-    position.resize(n);
-    initial_position.resize(n);
-    velocity.resize(n);
-    orientation.resize(n, DimTraits<D>::identity());
-    angular_velocity.resize(n);
-    force.resize(n);
-    torque.resize(n);
-    mass.resize(n);
-    inertia.resize(n);
-    radius.resize(n);
-    material.resize(n);
-    group_bits.resize(n);
-    global_id.resize(n);
+    List::for_each([&](const auto& field) { (this->*field.member).resize(n); });
   }
 
   // Bytes per particle held by the fields above (the memory budget `numfrac check` reports).
-  static constexpr std::size_t bytes_per_particle() {
-    return 4 * sizeof(V) + sizeof(Orient) + 2 * sizeof(Ang) + 3 * sizeof(double) + sizeof(std::uint16_t) +
-           sizeof(std::uint32_t) + sizeof(std::int64_t);
-  }
+  static constexpr std::size_t bytes_per_particle() { return List::bytes_per_item(); }
 };
 
 }  // namespace numfrac

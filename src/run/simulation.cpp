@@ -28,6 +28,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       boundaries_(scene_, body_),
       contacts_(scene_, body_, halo_),
       fracture_(scene_, body_),
+      external_forces_(scene_),
       integrator_(scene_) {
   bond_pass_.rebuild(body_, halo_.distributed());
   ledger_.energy_floor = energy_floor();
@@ -71,7 +72,8 @@ void Simulation<D>::step(bool measure) {
   {
     ScopedPhase timer(timers_, Phase::integrate);
     boundaries_.update(time() + 0.5 * dt_);
-    sums = integrator_.advance(body_, boundaries_, contacts_, dt_, measure);
+    if (external_forces_.active()) external_forces_.evaluate(body_.particles, time());
+    sums = integrator_.advance(body_, boundaries_, contacts_, external_forces_, dt_, measure);
   }
   ledger_book_.book(sums, dt_, step_ == 0);
   if (measure) measure_ledger(sums, elastic);

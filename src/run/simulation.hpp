@@ -11,6 +11,7 @@
 #include "run/parts/bond_pass.hpp"
 #include "run/parts/boundaries.hpp"
 #include "run/parts/contacts.hpp"
+#include "run/parts/external_forces.hpp"
 #include "run/parts/energy_ledger.hpp"
 #include "run/parts/fracture.hpp"
 #include "run/parts/halo.hpp"
@@ -90,6 +91,10 @@ class Simulation {
   const std::vector<Vec<D>>& wall_forces() const { return contacts_.wall_forces(); }
   Vec<D> wall_point(std::size_t w, double t) const { return contacts_.wall_point(w, t); }
 
+  // A state-dependent body force (before the first step): its force joins gravity and the loads, its work the
+  // ledger's external work.
+  void add_force_field(std::unique_ptr<ForceField<D>> field) { external_forces_.add(std::move(field)); }
+
   // Distributed bodies, between steps (collective): moves each owned particle a to rank destination[a], with
   // its bonds, springs and wall contacts (partition/migration.hpp).
   void migrate(const std::vector<int>& destination);
@@ -109,6 +114,7 @@ class Simulation {
   Boundaries<D> boundaries_;
   Contacts<D> contacts_;
   Fracture<D> fracture_;
+  ExternalForces<D> external_forces_;
   Integrator<D> integrator_;
   LedgerBook ledger_book_;
 

@@ -17,7 +17,7 @@ Integrator<D>::Integrator(const Scene& scene) {
 
 template <int D>
 LeapfrogSums Integrator<D>::advance(Body<D>& body, const Boundaries<D>& boundaries, const Contacts<D>& contacts,
-                                    double dt, bool measure) const {
+                                    const ExternalForces<D>& fields, double dt, bool measure) const {
   LeapfrogInputs<D> in;
   in.dt = dt;
   in.damping_of_material = &damping_of_material_;
@@ -25,6 +25,7 @@ LeapfrogSums Integrator<D>::advance(Body<D>& body, const Boundaries<D>& boundari
   in.prescribed_velocity = &boundaries.prescribed_velocity();
   in.gravity = gravity_;
   in.applied = &boundaries.applied();
+  in.field_force = fields.force();
   if (contacts.enabled()) {
     in.contact_force = &contacts.work().force;
     in.contact_torque = &contacts.work().torque;

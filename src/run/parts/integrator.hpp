@@ -8,6 +8,7 @@
 #include "integrate/leapfrog.hpp"
 #include "run/parts/boundaries.hpp"
 #include "run/parts/contacts.hpp"
+#include "run/parts/external_forces.hpp"
 #include "run/parts/halo.hpp"
 #include "run/phase_timers.hpp"
 #include "scene/builder.hpp"
@@ -20,11 +21,11 @@ class Integrator {
  public:
   explicit Integrator(const Scene& scene);
 
-  // v(t + dt/2), x(t + dt) and the orientations from the forces in the particles (and the contacts'), the
-  // boundaries' prescribed velocities and applied loads, and gravity. measure: also the ledger's corrections
-  // and kinetic energies.
-  LeapfrogSums advance(Body<D>& body, const Boundaries<D>& boundaries, const Contacts<D>& contacts, double dt,
-                       bool measure) const;
+  // v(t + dt/2), x(t + dt) and the orientations from the forces in the particles (and the contacts' and the
+  // force fields'), the boundaries' prescribed velocities and applied loads, and gravity. measure: also the
+  // ledger's corrections and kinetic energies.
+  LeapfrogSums advance(Body<D>& body, const Boundaries<D>& boundaries, const Contacts<D>& contacts,
+                       const ExternalForces<D>& fields, double dt, bool measure) const;
 
   // Stops the run when a particle moved more than half its radius in the step or the state is not finite
   // (collective): UnstableError naming the step, time, particle and dt against the critical step (s, 0: not
