@@ -108,7 +108,7 @@ template <int D>
 std::int64_t find_bond(const BondAdjacency& adj, const Bonds<D>& bonds, std::size_t a, std::size_t b) {
   for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
     const auto k = static_cast<std::size_t>(adj.bond[s]);
-    if ((adj.is_end_j[s] ? bonds.i[k] : bonds.j[k]) == b) return static_cast<std::int64_t>(k);
+    if (static_cast<std::size_t>(adj.is_end_j[s] ? bonds.i[k] : bonds.j[k]) == b) return static_cast<std::int64_t>(k);
   }
   return -1;
 }

@@ -396,7 +396,9 @@ void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrec
   EXPECT_EQ(lean_differing, 0u);
   std::size_t ghost_first = 0;
   for (std::size_t k = 0; k < r.bonds.size(); ++k) ghost_first += static_cast<std::size_t>(r.bonds.i[k]) >= stored.n_owned;
-  if (stored.n_ghost > 0) EXPECT_GT(ghost_first, 0u);
+  if (stored.n_ghost > 0) {
+    EXPECT_GT(ghost_first, 0u);
+  }
   const double stored_sum = deterministic_sum<1>(stored_work.energy.size(), [&](std::size_t k, std::array<double, 1>& acc) {
     if (static_cast<std::size_t>(r.bonds.i[k]) < stored.n_owned) acc[0] += stored_work.energy[k];
   })[0];

@@ -167,7 +167,9 @@ void expect_identical_to_one_rank(const std::string& text, int steps, int repart
   const Scene scene = read_scene_text(text, "driven_body");
   std::int64_t moved = 0;
   const Outcome many = run_distributed<D>(scene, steps, repartition_every, &moved);
-  if (repartition_every > 0 && g_comm->size() > 1) EXPECT_GT(moved, 0) << "the repartitions moved no particle";
+  if (repartition_every > 0 && g_comm->size() > 1) {
+    EXPECT_GT(moved, 0) << "the repartitions moved no particle";
+  }
   if (!g_comm->is_root()) return;
   if (repartition_every > 0) std::printf("repartitions every %d steps moved %lld particles in all\n", repartition_every, static_cast<long long>(moved));
   const Outcome one = run_one_rank<D>(one_rank_text.empty() ? scene : read_scene_text(one_rank_text, "driven_body"), steps);
@@ -193,7 +195,9 @@ void expect_identical_to_one_rank(const std::string& text, int steps, int repart
     EXPECT_EQ(many.events[e].normal_stress, one.events[e].normal_stress);
   }
   // A migration rebuilds the contact list (with the springs carried over): more builds, same forces.
-  if (repartition_every == 0) EXPECT_EQ(many.list_builds, one.list_builds);
+  if (repartition_every == 0) {
+    EXPECT_EQ(many.list_builds, one.list_builds);
+  }
   EXPECT_EQ(many.touching, one.touching);
   // On one rank (whatever the bond pass: stored, streamed or recomputed, whose energies bond_energy_sum
   // evaluates again) the ledger has the same bits. Over several ranks its terms are sums over ranks: equal
@@ -342,7 +346,9 @@ TEST(Distributed, GhostsHoldTheirOwnersStateAndCountsAreConserved) {
   std::int64_t bonds_here = 0;
   for (std::size_t k = 0; k < sim.bonds().size(); ++k) bonds_here += static_cast<std::size_t>(sim.bonds().i[k]) < p.n_owned;
   EXPECT_EQ(g_comm->sum(bonds_here), static_cast<std::int64_t>(sim.total_bonds()));
-  if (g_comm->size() > 1) EXPECT_GT(ghosts_total, 0);
+  if (g_comm->size() > 1) {
+    EXPECT_GT(ghosts_total, 0);
+  }
 }
 
 // `numfrac run` on R ranks writes (collectively, parallel HDF5) the same snapshots.h5 content as one rank:

@@ -262,10 +262,13 @@ TEST(Contacts, CellListFindsExactlyTheBruteForcePairs) {
   std::set<std::pair<std::uint32_t, std::uint32_t>> found;
   for (std::size_t s = 0; s < list.size(); ++s) {
     found.insert({list.i[s], list.j[s]});
-    if (s > 0) EXPECT_TRUE(list.i[s - 1] < list.i[s] || (list.i[s - 1] == list.i[s] && list.j[s - 1] < list.j[s]));
+    if (s > 0) {
+      EXPECT_TRUE(list.i[s - 1] < list.i[s] || (list.i[s - 1] == list.i[s] && list.j[s - 1] < list.j[s]));
+    }
     const std::int64_t k = list.bond[s];
     if (k >= 0) {
-      EXPECT_TRUE((bonds.i[k] == list.i[s] && bonds.j[k] == list.j[s]));
+      EXPECT_TRUE((static_cast<std::uint32_t>(bonds.i[k]) == list.i[s] &&
+                   static_cast<std::uint32_t>(bonds.j[k]) == list.j[s]));
       EXPECT_FALSE(bonds.alive[k]);
     }
   }

@@ -109,7 +109,7 @@ TEST(Fracture, BreaksOnTheEllipseAtEveryLoadAngle) {
   const double sigma0 = 2.0e6, tau0 = 1.0e6;
   for (int k = 0; k <= 6; ++k) {
     const double phi = M_PI / 2.0 * k / 6.0;
-    const std::string velocity = "[" + std::to_string(0.01 * std::cos(phi)) + ", " + std::to_string(0.01 * std::sin(phi)) + ", 0.0]";
+    const std::string velocity = std::string("[").append(std::to_string(0.01 * std::cos(phi))) + ", " + std::to_string(0.01 * std::sin(phi)) + ", 0.0]";
     TestRun<3> run(chain_3d(2, sigma0, tau0,
                             "[groups.anchor]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [0.001, 1.0, 1.0] }\n"
                             "fixed = true\n[groups.pull]\nregion = { type = \"box\", min = [0.005, -1.0, -1.0], max = [1.0, 1.0, 1.0] }\n"
@@ -360,7 +360,9 @@ TEST(Fracture, ParticleAveragedStressUnderHomogeneousStrain) {
     if (D == 2) std::printf(", %.3e against plane-stress Hooke", worst_hooke / scale);
     std::printf("\n");
     EXPECT_LT(worst_sum / scale, 1e-4);  // geometric non-linearity at strain 1e-6, and round-off
-    if (D == 2) EXPECT_LT(worst_hooke / scale, 1e-4);
+    if (D == 2) {
+      EXPECT_LT(worst_hooke / scale, 1e-4);
+    }
   };
   std::vector<std::array<double, 3>> triangular, fcc;
   for (int k = 0; k < 6; ++k) triangular.push_back({std::cos(k * M_PI / 3.0), std::sin(k * M_PI / 3.0), 0.0});

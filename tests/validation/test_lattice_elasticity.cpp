@@ -320,7 +320,7 @@ struct RandomBlock {
   std::string toml(double poisson, const std::string& bonding) const {
     std::ostringstream s;
     const std::string z = dim == 3 ? ", " : "";
-    auto v = [&](double x, double y, double zz) { return "[" + num(x) + ", " + num(y) + (dim == 3 ? ", " + num(zz) : "") + "]"; };
+    auto v = [&](double x, double y, double zz) { return std::string("[").append(num(x)) + ", " + num(y) + (dim == 3 ? ", " + num(zz) : "") + "]"; };
     s << "dimension = " << dim << "\n[materials.solid]\ndensity = " << num(density) << "\nyoung = " << num(young)
       << "\npoisson = " << num(poisson) << "\ndamping = " << num(damping())
       << "\n[packing]\nradius = { distribution = \"uniform\", min = " << num(radius_min) << ", max = " << num(radius_max)
