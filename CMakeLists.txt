@@ -39,35 +39,81 @@ if(NUMFRAC_NATIVE)
   add_compile_options(-march=native)
 endif()
 
-# One library target per folder; dependencies point one way (ARCHITECTURE.md section 1).
+# The version's one source is project(VERSION): numfrac/version.hpp carries it to the code.
+configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/generated/numfrac/version.hpp @ONLY)
+add_library(numfrac_version INTERFACE)
+target_include_directories(numfrac_version INTERFACE ${PROJECT_BINARY_DIR}/generated)
+
+# One library target per folder; dependencies point one way (docs/architecture.md): model <- physics <- kernels
+# <- scene <- integrate / io / partition <- run <- app. The build enforces it: the folders sit side by side in
+# src/ and the root, so each target's include path is a directory of links to its own folders only, and it sees
+# the layers below through the targets it links. An include of a layer above (or beside) fails to compile.
+function(numfrac_layer_folders target)
+  set(view ${PROJECT_BINARY_DIR}/layers/${target})
+  file(MAKE_DIRECTORY ${view})
+  foreach(folder ${ARGN})
+    get_filename_component(name ${folder} NAME)
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/${folder} ${view}/${name} SYMBOLIC)
+  endforeach()
+  get_target_property(type ${target} TYPE)
+  if(type STREQUAL "INTERFACE_LIBRARY")
+    target_include_directories(${target} INTERFACE ${view})
+  else()
+    target_include_directories(${target} PUBLIC ${view})
+  endif()
+endfunction()
+
 add_library(numfrac_model INTERFACE)
-target_include_directories(numfrac_model INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
+numfrac_layer_folders(numfrac_model src/model)
+
+add_library(numfrac_physics INTERFACE)
+numfrac_layer_folders(numfrac_physics src/physics)
+target_link_libraries(numfrac_physics INTERFACE numfrac_model)
+
+add_library(numfrac_kernels kernels/beam_lanes.cpp)
+numfrac_layer_folders(numfrac_kernels kernels)
+target_link_libraries(numfrac_kernels PUBLIC numfrac_physics OpenMP::OpenMP_CXX)
 
 add_library(numfrac_scene src/scene/shape.cpp src/scene/builder.cpp src/scene/packing.cpp src/scene/packed_body.cpp
             src/scene/elastic_probe.cpp)
-target_link_libraries(numfrac_scene PUBLIC numfrac_model numfrac_kernels OpenMP::OpenMP_CXX)
+numfrac_layer_folders(numfrac_scene src/scene)
+target_link_libraries(numfrac_scene PUBLIC numfrac_kernels OpenMP::OpenMP_CXX)
 target_include_directories(numfrac_scene PRIVATE ${RANDOM123_INCLUDE_DIR})
 
-add_library(numfrac_kernels kernels/beam_lanes.cpp)
-target_link_libraries(numfrac_kernels PUBLIC numfrac_model OpenMP::OpenMP_CXX)
-
 add_library(numfrac_integrate src/integrate/stability.cpp)
-target_link_libraries(numfrac_integrate PUBLIC numfrac_kernels Eigen3::Eigen)
+numfrac_layer_folders(numfrac_integrate src/integrate)
+target_link_libraries(numfrac_integrate PUBLIC numfrac_kernels PRIVATE Eigen3::Eigen)
 
+# The only targets that see <mpi.h> are partition (the communicator) and io (parallel HDF5); no header of
+# theirs includes it, so MPI, METIS, HDF5 and toml++ stay private (their libraries still reach the link).
 add_library(numfrac_partition partition/communicator.cpp partition/decomposition.cpp)
-target_link_libraries(numfrac_partition PUBLIC numfrac_scene MPI::MPI_C METIS::METIS)
+numfrac_layer_folders(numfrac_partition partition)
+target_link_libraries(numfrac_partition PUBLIC numfrac_scene PRIVATE MPI::MPI_C METIS::METIS)
+
+add_library(numfrac_hdf5 INTERFACE)
+target_include_directories(numfrac_hdf5 INTERFACE ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(numfrac_hdf5 INTERFACE ${HDF5_DEFINITIONS})
+target_link_libraries(numfrac_hdf5 INTERFACE ${HDF5_C_LIBRARIES} MPI::MPI_C)
 
 add_library(numfrac_io io/scene_reader.cpp io/snapshot_writer.cpp io/text_output.cpp io/particle_file.cpp)
-target_include_directories(numfrac_io PUBLIC ${HDF5_INCLUDE_DIRS})
-target_link_libraries(numfrac_io PUBLIC numfrac_scene tomlplusplus::tomlplusplus ${HDF5_C_LIBRARIES} MPI::MPI_C)
-target_compile_definitions(numfrac_io PUBLIC ${HDF5_DEFINITIONS})
+numfrac_layer_folders(numfrac_io io)
+target_link_libraries(numfrac_io PUBLIC numfrac_scene PRIVATE tomlplusplus::tomlplusplus numfrac_hdf5)
 
 add_library(numfrac_run src/run/simulation.cpp src/run/distributed.cpp src/run/run_loop.cpp src/analysis/fragments.cpp)
-target_link_libraries(numfrac_run PUBLIC numfrac_integrate numfrac_io numfrac_partition numfrac_scene)
+numfrac_layer_folders(numfrac_run src/run src/analysis)
+target_link_libraries(numfrac_run PUBLIC numfrac_integrate numfrac_io numfrac_partition numfrac_scene
+                      PRIVATE numfrac_version)
 
 add_executable(numfrac src/app/main.cpp)
 target_include_directories(numfrac PRIVATE ${CLI11_INCLUDE_DIR})
-target_link_libraries(numfrac PRIVATE numfrac_run)
+target_link_libraries(numfrac PRIVATE numfrac_run numfrac_version)
+
+include(GNUInstallDirs)
+install(TARGETS numfrac RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY scenes/ DESTINATION ${CMAKE_INSTALL_DATADIR}/numfrac/scenes)
+install(DIRECTORY jobscripts/ DESTINATION ${CMAKE_INSTALL_DATADIR}/numfrac/jobscripts USE_SOURCE_PERMISSIONS)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
 if(NUMFRAC_TESTS)
   enable_testing()

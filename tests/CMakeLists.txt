@@ -4,7 +4,7 @@ include(GoogleTest)
 # One executable per folder; each test case is its own ctest test (gtest_discover_tests).
 function(numfrac_test name)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE numfrac_run GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE numfrac_run numfrac_version GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE NUMFRAC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              NUMFRAC_EXECUTABLE="$<TARGET_FILE:numfrac>")
@@ -24,6 +24,8 @@ numfrac_test(numfrac_unit_tests
   unit/test_fragments.cpp
   unit/test_packing.cpp)
 add_dependencies(numfrac_unit_tests numfrac)
+# The snapshot round trip reads the file back with the HDF5 C API.
+target_link_libraries(numfrac_unit_tests PRIVATE numfrac_hdf5)
 
 numfrac_test(numfrac_kernel_tests
   kernels/test_shear_beam.cpp

@@ -10,6 +10,7 @@ packages=(
   libtomlplusplus-dev libcli11-dev librandom123-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-h5py python3-matplotlib
+  clang-format  # tools/format-check.sh
 )
 
 missing=()

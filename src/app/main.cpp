@@ -13,6 +13,7 @@
 
 #include "analysis/fragments.hpp"
 #include "io/scene_reader.hpp"
+#include "numfrac/version.hpp"
 #include "partition/communicator.hpp"
 #include "partition/decomposition.hpp"
 #include "run/run_loop.hpp"
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
   using namespace numfrac;
   CLI::App app{"numfrac: fracture, fragmentation and flow of bonded-particle solids"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("numfrac ") + kVersion);
   std::string scene_path, out_dir;
   std::vector<std::string> overrides;
   std::int64_t steps = 0;

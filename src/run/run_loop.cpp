@@ -17,6 +17,7 @@
 #include "io/particle_file.hpp"
 #include "io/snapshot_writer.hpp"
 #include "io/text_output.hpp"
+#include "numfrac/version.hpp"
 #include "run/distributed.hpp"
 #include "run/simulation.hpp"
 
@@ -274,7 +275,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   timings.add("setup", setup_build).add("setup_step_bound", setup.bound_seconds).add("loop", loop_seconds);
   const double particle_steps = double(n_particles) * double(std::max<std::int64_t>(steps_done, 1));
   JsonObject summary;
-  summary.add("numfrac_version", std::string("0.1.0"))
+  summary.add("numfrac_version", std::string(kVersion))
       .add("scene", scene.file)
       .add("status", status)
       .add("dimension", static_cast<long long>(D))

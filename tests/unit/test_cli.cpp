@@ -17,6 +17,7 @@
 #include <string>
 
 #include "io/snapshot_writer.hpp"
+#include "numfrac/version.hpp"
 
 namespace fs = std::filesystem;
 
@@ -95,6 +96,7 @@ TEST_F(Cli, RunWritesCompleteOutput) {
                           "\"ns_per_particle_step\"", "\"bytes_per_particle\"", "\"energy\"", "\"relative_imbalance\"",
                           "\"status\": \"completed\""})
     EXPECT_NE(summary.find(key), std::string::npos) << key << " missing from\n" << summary;
+  EXPECT_NE(summary.find(std::string("\"numfrac_version\": \"") + numfrac::kVersion + "\""), std::string::npos) << summary;
   // Snapshots at steps 0, 20, 40 and the final state at 60.
   EXPECT_EQ(numfrac::snapshot_count((out / "snapshots.h5").string()), 4u);
   const numfrac::SnapshotData last = numfrac::read_snapshot((out / "snapshots.h5").string(), 3);
@@ -134,6 +136,12 @@ TEST_F(Cli, MissingSceneFileNamesIt) {
   const Result r = run("run " + (dir_ / "nowhere.toml").string());
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("nowhere.toml"), std::string::npos) << r.output;
+}
+
+TEST_F(Cli, VersionIsTheProjects) {
+  const Result r = run("--version");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output, std::string("numfrac ") + numfrac::kVersion + "\n");
 }
 
 TEST_F(Cli, BadCommandLineFails) {
