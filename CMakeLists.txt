@@ -69,6 +69,34 @@ add_executable(numfrac src/app/main.cpp)
 target_include_directories(numfrac PRIVATE ${CLI11_INCLUDE_DIR})
 target_link_libraries(numfrac PRIVATE numfrac_run)
 
+# Figures are drawn by python/numfrac_plot (matplotlib) in a child process. The binary looks for the module in
+# $NUMFRAC_PLOT, then in the installed copy (share/numfrac/python, found from the executable's folder), then in
+# this source tree. The interpreter: $NUMFRAC_PYTHON at run time, else NUMFRAC_PYTHON below (the first python3
+# that imports matplotlib, PATH's then the system's), else python3 on PATH. Without one, `numfrac fragments`
+# writes its CSV files and warns that the PNG is not drawn.
+include(GNUInstallDirs)
+set(NUMFRAC_PYTHON "" CACHE FILEPATH "Python 3 interpreter with matplotlib for the figures (empty: probe at configure time)")
+if(NOT NUMFRAC_PYTHON)
+  find_program(NUMFRAC_PYTHON3_ON_PATH python3)
+  foreach(candidate ${NUMFRAC_PYTHON3_ON_PATH} /usr/bin/python3)
+    execute_process(COMMAND ${candidate} -c "import matplotlib" RESULT_VARIABLE no_matplotlib OUTPUT_QUIET ERROR_QUIET)
+    if(no_matplotlib EQUAL 0)
+      set(NUMFRAC_PYTHON ${candidate} CACHE FILEPATH "Python 3 interpreter with matplotlib for the figures" FORCE)
+      break()
+    endif()
+  endforeach()
+  if(NOT NUMFRAC_PYTHON)
+    message(STATUS "numfrac: no python3 with matplotlib found: figures are drawn only if python3 on PATH has it at run time")
+  endif()
+endif()
+file(RELATIVE_PATH numfrac_plot_installed_relative ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/numfrac/python)
+set_property(SOURCE src/analysis/fragments.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+             NUMFRAC_PLOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}/python"
+             NUMFRAC_PLOT_INSTALLED_RELATIVE="${numfrac_plot_installed_relative}"
+             NUMFRAC_PYTHON_CONFIGURED="${NUMFRAC_PYTHON}")
+install(TARGETS numfrac RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY python/numfrac_plot DESTINATION ${CMAKE_INSTALL_DATADIR}/numfrac/python PATTERN __pycache__ EXCLUDE)
+
 if(NUMFRAC_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -43,6 +43,16 @@ numfrac_test(numfrac_validation_tests
   validation/test_contacts.cpp
   validation/test_fragmentation.cpp)
 
+# The plotting module (python/numfrac_plot) on tiny CSV files, with the interpreter numfrac draws its figures
+# with; skipped (exit status 77) where that interpreter has no matplotlib.
+if(NUMFRAC_PYTHON)
+  set(numfrac_plot_python ${NUMFRAC_PYTHON})
+else()
+  set(numfrac_plot_python python3)
+endif()
+add_test(NAME python_numfrac_plot COMMAND ${numfrac_plot_python} ${PROJECT_SOURCE_DIR}/python/tests/test_numfrac_plot.py)
+set_tests_properties(python_numfrac_plot PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+
 # Every shipped scene must stay valid: `numfrac check` reads, builds and times it.
 file(GLOB shipped_scenes CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenes/*.toml)
 foreach(scene ${shipped_scenes})

@@ -1,14 +1,19 @@
 #include "analysis/fragments.hpp"
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <numeric>
-#include <sstream>
-#include <stdexcept>
 
 #include "io/text_output.hpp"
 #include "model/errors.hpp"
@@ -120,177 +125,175 @@ PowerLawFit fit_size_distribution(const std::vector<Fragment>& fragments, double
   return fit;
 }
 
+void write_fragment_csvs(const std::string& directory, const std::vector<Fragment>& fragments, const PowerLawFit& fit) {
+  auto csv_row = [](std::string& out, const std::vector<double>& values) {
+    char b[32];
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      std::snprintf(b, sizeof b, "%.17g", values[k]);
+      if (k) out += ',';
+      out += b;
+    }
+    out += "\n";
+  };
+  std::string list = "rank,particles,mass,x,y,z,smallest_global_id\n";
+  for (std::size_t k = 0; k < fragments.size(); ++k) {
+    const Fragment& f = fragments[k];
+    csv_row(list, {double(k), double(f.particles), f.mass, f.centre[0], f.centre[1], f.centre[2], double(f.smallest_global_id)});
+  }
+  write_file_atomically(directory + "/fragments.csv", list);
+  std::string sizes = "mass_low,mass_high,count,density,in_fit\n";
+  for (const SizeBin& b : fit.bins) csv_row(sizes, {b.low, b.high, double(b.count), b.density, b.in_fit ? 1.0 : 0.0});
+  write_file_atomically(directory + "/fragment_sizes.csv", sizes);
+}
+
 // ---------------------------------------------------------------------------------------------------------
-// PNG: 8-bit RGB, zlib "stored" (uncompressed) blocks, so no library is needed.
+// Figures: python/numfrac_plot (matplotlib) in a child process.
 namespace {
 
-std::uint32_t crc32(const unsigned char* data, std::size_t n, std::uint32_t crc = 0xffffffffu) {
-  static std::uint32_t table[256];
-  static bool ready = false;
-  if (!ready) {
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = c & 1 ? 0xedb88320u ^ (c >> 1) : c >> 1;
-      table[i] = c;
-    }
-    ready = true;
-  }
-  for (std::size_t i = 0; i < n; ++i) crc = table[(crc ^ data[i]) & 0xff] ^ (crc >> 8);
-  return crc;
+bool is_file(const std::filesystem::path& path) {
+  std::error_code ec;
+  return std::filesystem::is_regular_file(path, ec);
 }
 
-void put32(std::string& s, std::uint32_t v) {
-  for (int k = 3; k >= 0; --k) s.push_back(static_cast<char>((v >> (8 * k)) & 0xff));
+// The folder that holds numfrac_plot/, or "" with *why saying where it was looked for.
+std::string plot_module_folder(std::string* why) {
+  namespace fs = std::filesystem;
+  const auto holds_module = [](const fs::path& folder) { return is_file(folder / "numfrac_plot" / "__main__.py"); };
+  if (const char* env = std::getenv("NUMFRAC_PLOT"); env && *env) {
+    if (holds_module(env)) return env;
+    *why = std::string("NUMFRAC_PLOT=") + env + " holds no numfrac_plot/__main__.py";
+    return "";
+  }
+  std::vector<fs::path> folders;
+  std::error_code ec;
+  const fs::path executable = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) folders.push_back((executable.parent_path() / NUMFRAC_PLOT_INSTALLED_RELATIVE).lexically_normal());
+  folders.emplace_back(NUMFRAC_PLOT_SOURCE_DIR);
+  for (const fs::path& folder : folders)
+    if (holds_module(folder)) return folder.string();
+  *why = "the numfrac_plot module is in none of";
+  for (const fs::path& folder : folders) *why += ' ' + folder.string();
+  *why += " (set NUMFRAC_PLOT to the folder that holds numfrac_plot/)";
+  return "";
 }
 
-void chunk(std::string& png, const char* type, const std::string& data) {
-  put32(png, static_cast<std::uint32_t>(data.size()));
-  std::string body = std::string(type, 4) + data;
-  png += body;
-  put32(png, crc32(reinterpret_cast<const unsigned char*>(body.data()), body.size()) ^ 0xffffffffu);
+// The child's environment: ours, with the module's folder first on PYTHONPATH, the file-only backend, and no
+// bytecode written next to the module (an installed copy may be read-only).
+std::vector<std::string> child_environment(const std::string& module_folder) {
+  std::vector<std::string> env;
+  std::string python_path = "PYTHONPATH=" + module_folder;
+  for (char** e = environ; *e; ++e) {
+    const std::string entry = *e;
+    if (entry.rfind("PYTHONPATH=", 0) == 0) {
+      if (entry.size() > 11) python_path += ':' + entry.substr(11);
+    } else if (entry.rfind("MPLBACKEND=", 0) != 0 && entry.rfind("PYTHONDONTWRITEBYTECODE=", 0) != 0) {
+      env.push_back(entry);
+    }
+  }
+  env.push_back(python_path);
+  env.push_back("MPLBACKEND=Agg");
+  env.push_back("PYTHONDONTWRITEBYTECODE=1");
+  return env;
 }
 
-struct Image {
-  int width, height;
-  std::vector<unsigned char> rgb;
-  Image(int w, int h) : width(w), height(h), rgb(static_cast<std::size_t>(3 * w * h), 255) {}
-  void set(int x, int y, std::array<unsigned char, 3> c) {
-    if (x < 0 || y < 0 || x >= width || y >= height) return;
-    for (int k = 0; k < 3; ++k) rgb[static_cast<std::size_t>(3 * (y * width + x) + k)] = c[k];
-  }
-  void line(double x0, double y0, double x1, double y1, std::array<unsigned char, 3> c, int thick = 1) {
-    const int steps = static_cast<int>(std::max(std::fabs(x1 - x0), std::fabs(y1 - y0))) + 1;
-    for (int s = 0; s <= steps; ++s) {
-      const double t = double(s) / steps;
-      for (int dx = 0; dx < thick; ++dx)
-        for (int dy = 0; dy < thick; ++dy)
-          set(static_cast<int>(x0 + t * (x1 - x0)) + dx, static_cast<int>(y0 + t * (y1 - y0)) + dy, c);
-    }
-  }
-  // 3x5 glyphs, scaled.
-  void text(int x, int y, const std::string& s, int scale = 2) {
-    static const std::map<char, std::array<int, 5>> font = {
-        {'0', {7, 5, 5, 5, 7}}, {'1', {2, 6, 2, 2, 7}}, {'2', {7, 1, 7, 4, 7}}, {'3', {7, 1, 7, 1, 7}},
-        {'4', {5, 5, 7, 1, 1}}, {'5', {7, 4, 7, 1, 7}}, {'6', {7, 4, 7, 5, 7}}, {'7', {7, 1, 1, 1, 1}},
-        {'8', {7, 5, 7, 5, 7}}, {'9', {7, 5, 7, 1, 7}}, {'-', {0, 0, 7, 0, 0}}, {'.', {0, 0, 0, 0, 2}},
-        {'e', {0, 7, 7, 4, 7}}, {'=', {0, 7, 0, 7, 0}}, {'t', {2, 7, 2, 2, 3}}, {'a', {0, 3, 5, 5, 3}},
-        {'u', {0, 5, 5, 5, 7}}, {'m', {0, 7, 7, 5, 5}}, {'n', {0, 6, 5, 5, 5}}, {'k', {4, 5, 6, 5, 5}},
-        {'g', {3, 5, 3, 1, 6}}, {'(', {1, 2, 2, 2, 1}}, {')', {4, 2, 2, 2, 4}}, {'/', {1, 1, 2, 4, 4}},
-        {'s', {0, 3, 6, 3, 6}}, {'o', {0, 7, 5, 5, 7}}, {'v', {0, 5, 5, 5, 2}}, {'r', {0, 7, 4, 4, 4}},
-        {'c', {0, 7, 4, 4, 7}}, {'d', {1, 1, 7, 5, 7}}, {'l', {2, 2, 2, 2, 2}}, {'f', {3, 2, 7, 2, 2}},
-        {'i', {2, 0, 2, 2, 2}}, {'x', {0, 5, 2, 5, 0}}, {'p', {0, 7, 5, 7, 4}}, {'b', {4, 4, 7, 5, 7}},
-        {'h', {4, 4, 7, 5, 5}}, {',', {0, 0, 0, 2, 4}}, {'D', {6, 5, 5, 5, 6}}, {':', {0, 2, 0, 2, 0}}};
-    for (std::size_t i = 0; i < s.size(); ++i) {
-      const auto it = font.find(s[i]);
-      if (it == font.end()) continue;
-      for (int row = 0; row < 5; ++row)
-        for (int col = 0; col < 3; ++col)
-          if (it->second[static_cast<std::size_t>(row)] >> (2 - col) & 1)
-            for (int a = 0; a < scale; ++a)
-              for (int b = 0; b < scale; ++b)
-                set(x + static_cast<int>(i) * 4 * scale + col * scale + a, y + row * scale + b, {0, 0, 0});
-    }
-  }
-  std::string png() const {
-    std::string raw;
-    for (int y = 0; y < height; ++y) {
-      raw.push_back(0);  // filter: none
-      raw.append(reinterpret_cast<const char*>(&rgb[static_cast<std::size_t>(3 * y * width)]), static_cast<std::size_t>(3 * width));
-    }
-    std::string z = {0x78, 0x01};
-    std::uint32_t a = 1, b = 0;
-    for (unsigned char c : raw) {
-      a = (a + c) % 65521;
-      b = (b + a) % 65521;
-    }
-    for (std::size_t at = 0; at < raw.size();) {
-      const std::size_t len = std::min<std::size_t>(65535, raw.size() - at);
-      z.push_back(at + len == raw.size() ? 1 : 0);
-      z.push_back(static_cast<char>(len & 0xff));
-      z.push_back(static_cast<char>(len >> 8));
-      z.push_back(static_cast<char>(~len & 0xff));
-      z.push_back(static_cast<char>((~len >> 8) & 0xff));
-      z.append(raw, at, len);
-      at += len;
-    }
-    put32(z, (b << 16) | a);
-    std::string out = "\x89PNG\r\n\x1a\n";
-    std::string header;
-    put32(header, static_cast<std::uint32_t>(width));
-    put32(header, static_cast<std::uint32_t>(height));
-    header += std::string("\x08\x02\x00\x00\x00", 5);
-    chunk(out, "IHDR", header);
-    chunk(out, "IDAT", z);
-    chunk(out, "IEND", "");
-    return out;
-  }
-};
-
-std::string fixed(double v, int digits) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", digits, v);
-  return b;
+std::string last_line(const std::string& text) {
+  const std::size_t end = text.find_last_not_of(" \t\r\n");
+  if (end == std::string::npos) return "";
+  const std::size_t newline = text.find_last_of('\n', end);
+  const std::size_t begin = newline == std::string::npos ? 0 : newline + 1;
+  return text.substr(begin, end + 1 - begin);
 }
 
 }  // namespace
 
-void write_distribution_png(const std::string& path, const PowerLawFit& fit, const std::string& title) {
-  Image img(640, 480);
-  const int left = 90, right = 610, top = 50, bottom = 420;
-  std::vector<std::pair<double, double>> points;
-  for (const SizeBin& b : fit.bins)
-    if (b.count > 0) points.emplace_back(std::log10(std::sqrt(b.low * b.high)), std::log10(b.density));
-  if (points.empty()) points.emplace_back(0.0, 0.0);
-  double x_lo = 1e300, x_hi = -1e300, y_lo = 1e300, y_hi = -1e300;
-  for (auto [x, y] : points) {
-    x_lo = std::min(x_lo, x);
-    x_hi = std::max(x_hi, x);
-    y_lo = std::min(y_lo, y);
-    y_hi = std::max(y_hi, y);
+bool draw_figure(const std::string& figure, const std::string& directory, const std::string& png,
+                 const std::vector<std::string>& options, std::string* message) {
+  // A figure that was not drawn is absent: neither a partial one nor one left from an earlier call.
+  const auto fail = [&](const std::string& reason) {
+    std::error_code ec;
+    std::filesystem::remove(png + ".tmp", ec);
+    std::filesystem::remove(png, ec);
+    *message = reason;
+    return false;
+  };
+  std::string reason;
+  const std::string module_folder = plot_module_folder(&reason);
+  if (module_folder.empty()) return fail(reason);
+
+  const char* python_env = std::getenv("NUMFRAC_PYTHON");
+  const bool from_env = python_env && *python_env;
+  const std::string configured = NUMFRAC_PYTHON_CONFIGURED;
+  const std::string python = from_env ? python_env
+                             : !configured.empty() && access(configured.c_str(), X_OK) == 0 ? configured
+                                                                                            : "python3";
+  // "--out=" and "--" keep a path that starts with '-' from reading as an option.
+  std::vector<std::string> args = {python, "-m", "numfrac_plot", figure, "--out=" + png};
+  args.insert(args.end(), options.begin(), options.end());
+  args.insert(args.end(), {"--", directory});
+  const std::vector<std::string> env = child_environment(module_folder);
+  std::vector<char*> argv, envp;
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  for (const std::string& e : env) envp.push_back(const_cast<char*>(e.c_str()));
+  argv.push_back(nullptr);
+  envp.push_back(nullptr);
+
+  // stdin from /dev/null; stdout and stderr into one pipe, kept for the reason of a failure.
+  int out[2];
+  if (pipe2(out, O_CLOEXEC) != 0) return fail(std::string("cannot make a pipe: ") + std::strerror(errno));
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_adddup2(&actions, out[1], 1);
+  posix_spawn_file_actions_adddup2(&actions, out[1], 2);
+  pid_t child = 0;
+  const int spawned = posix_spawnp(&child, python.c_str(), &actions, nullptr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&actions);
+  close(out[1]);
+  if (spawned != 0) {
+    close(out[0]);
+    if (from_env) return fail("cannot run NUMFRAC_PYTHON=" + python + ": " + std::strerror(spawned));
+    if (spawned == ENOENT)
+      return fail(python + " is not installed (not found" + (python == "python3" ? " on PATH)" : ")"));
+    return fail("cannot run " + python + ": " + std::strerror(spawned));
   }
-  x_lo = std::floor(x_lo - 0.1);
-  x_hi = std::ceil(x_hi + 0.1);
-  y_lo = std::floor(y_lo - 0.1);
-  y_hi = std::ceil(y_hi + 0.1);
-  auto px = [&](double x) { return left + (x - x_lo) / (x_hi - x_lo) * (right - left); };
-  auto py = [&](double y) { return bottom - (y - y_lo) / (y_hi - y_lo) * (bottom - top); };
-  const std::array<unsigned char, 3> grey{215, 215, 215}, black{0, 0, 0}, blue{30, 80, 200}, red{210, 40, 30};
-  for (double d = x_lo; d <= x_hi + 1e-9; d += 1.0) {
-    img.line(px(d), top, px(d), bottom, grey);
-    img.text(static_cast<int>(px(d)) - 12, bottom + 8, "1e" + std::to_string(static_cast<int>(d)));
+  std::string output;
+  char buffer[4096];
+  for (;;) {
+    const ssize_t got = read(out[0], buffer, sizeof buffer);
+    if (got > 0) {
+      output.append(buffer, static_cast<std::size_t>(got));
+      if (output.size() > 65536) output.erase(0, output.size() - 16384);  // only the tail says why
+    } else if (got == 0 || errno != EINTR) {
+      break;
+    }
   }
-  for (double d = y_lo; d <= y_hi + 1e-9; d += 1.0) {
-    img.line(left, py(d), right, py(d), grey);
-    img.text(left - 50, static_cast<int>(py(d)) - 5, "1e" + std::to_string(static_cast<int>(d)));
+  close(out[0]);
+  int status = 0;
+  while (waitpid(child, &status, 0) < 0 && errno == EINTR) {
   }
-  img.line(left, top, left, bottom, black);
-  img.line(left, bottom, right, bottom, black);
-  img.line(right, top, right, bottom, black);
-  img.line(left, top, right, top, black);
-  for (std::size_t k = 0, i = 0; k < fit.bins.size(); ++k) {
-    if (fit.bins[k].count == 0) continue;
-    const auto [x, y] = points[i++];
-    const std::array<unsigned char, 3> c = fit.bins[k].in_fit ? blue : std::array<unsigned char, 3>{120, 120, 120};
-    for (int a = -3; a <= 3; ++a) img.line(px(x) - 3, py(y) + a, px(x) + 3, py(y) + a, c);
+  const std::string said = last_line(output);
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0 && is_file(png)) {
+    *message = said;
+    return true;
   }
-  if (fit.fitted_bins > 0) {
-    const double a = std::log10(fit.fit_low), b = std::log10(fit.fit_high), c = std::log10(fit.prefactor);
-    img.line(px(a), py(c - fit.exponent * a), px(b), py(c - fit.exponent * b), red, 2);
-  }
-  img.text(left, 15, title);
-  img.text(left, 30,
-           fit.fitted_bins > 0 ? "tau = " + fixed(fit.exponent, 3) + " over " + fixed(fit.decades, 2) + " decades"
-                               : std::string("no fit: too few bins"));
-  img.text(right - 150, bottom + 30, "mass (kg)");
-  img.text(5, top - 20, "n (1/kg)");
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    const std::string bytes = img.png();
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!out) throw std::runtime_error(path + ": cannot write");
-  }
-  std::filesystem::rename(tmp, path);
+  if (!said.empty()) return fail(said);
+  if (WIFSIGNALED(status))
+    return fail(python + " -m numfrac_plot was killed by signal " + std::to_string(WTERMSIG(status)));
+  return fail(python + " -m numfrac_plot exited with status " + std::to_string(WEXITSTATUS(status)) + " and no PNG");
+}
+
+bool draw_fragment_sizes(const std::string& directory, double time, std::int64_t step, int dimension) {
+  char time_text[32];
+  std::snprintf(time_text, sizeof time_text, "%.17g", time);
+  std::string why;
+  if (draw_figure("fragments", directory, directory + "/fragment_sizes.png",
+                  {"--time", time_text, "--step", std::to_string(step), "--dimension", std::to_string(dimension)}, &why))
+    return true;
+  std::fprintf(stderr,
+               "numfrac fragments: warning: %s/fragment_sizes.png not drawn: %s; "
+               "fragments.csv and fragment_sizes.csv are written\n",
+               directory.c_str(), why.c_str());
+  return false;
 }
 
 int fragments_command(const std::string& run_dir, long long snapshot, int bins_per_decade) {
@@ -308,27 +311,8 @@ int fragments_command(const std::string& run_dir, long long snapshot, int bins_p
   const double m0 = s.mass.empty() ? 1.0 : *std::min_element(s.mass.begin(), s.mass.end());
   const PowerLawFit fit = fit_size_distribution(fragments, m0, bins_per_decade);
 
-  // Whole files through a temporary name and a rename: complete or absent.
-  auto csv_row = [](std::string& out, const std::vector<double>& values) {
-    char b[32];
-    for (std::size_t k = 0; k < values.size(); ++k) {
-      std::snprintf(b, sizeof b, "%.17g", values[k]);
-      out += (k ? "," : "") + std::string(b);
-    }
-    out += "\n";
-  };
-  std::string list = "rank,particles,mass,x,y,z,smallest_global_id\n";
-  for (std::size_t k = 0; k < fragments.size(); ++k) {
-    const Fragment& f = fragments[k];
-    csv_row(list, {double(k), double(f.particles), f.mass, f.centre[0], f.centre[1], f.centre[2], double(f.smallest_global_id)});
-  }
-  write_file_atomically(run_dir + "/fragments.csv", list);
-  std::string sizes = "mass_low,mass_high,count,density,in_fit\n";
-  for (const SizeBin& b : fit.bins) csv_row(sizes, {b.low, b.high, double(b.count), b.density, b.in_fit ? 1.0 : 0.0});
-  write_file_atomically(run_dir + "/fragment_sizes.csv", sizes);
-  std::ostringstream title;
-  title << "fragments at t = " << s.time << " s, step " << s.step << ": " << fragments.size();
-  write_distribution_png(run_dir + "/fragment_sizes.png", fit, title.str());
+  write_fragment_csvs(run_dir, fragments, fit);
+  const bool drawn = draw_fragment_sizes(run_dir, s.time, s.step, s.dimension);
 
   std::printf("snapshot %lld of %zu: step %lld, t = %.6g s, %zu particles, %zu live bonds\n", index, count,
               static_cast<long long>(s.step), s.time, s.global_id.size(), s.bonds.size() / 2);
@@ -344,7 +328,7 @@ int fragments_command(const std::string& run_dir, long long snapshot, int bins_p
                 s.dimension == 2 ? 1.5 : 5.0 / 3.0);
   else
     std::printf("power law: too few fragment sizes to fit (need 3 bins of >= 3 fragments from 2 particles up)\n");
-  std::printf("wrote %s/fragments.csv, fragment_sizes.csv, fragment_sizes.png\n", run_dir.c_str());
+  std::printf("wrote %s/fragments.csv, fragment_sizes.csv%s\n", run_dir.c_str(), drawn ? ", fragment_sizes.png" : "");
   return 0;
 }
 
