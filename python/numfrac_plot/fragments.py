@@ -78,7 +78,7 @@ def fragments(directory, out=None, time=None, step=None, dimension=None):
     if fitted:
         ax.plot(*zip(*fitted), "o", color="C0", label="bins in the fit (%d)" % len(fitted), zorder=3)
     if others:
-        ax.plot(*zip(*others), "o", mfc="none", color="0.45", label="bins outside the fit", zorder=3)
+        ax.plot(*zip(*others), "o", mfc="none", color="0.45", label="bins outside the fit" if fit else "bins", zorder=3)
     if fit:
         masses = (fit.low, fit.high)
         ax.plot(masses, [fit(m) for m in masses], "-", color="C3", zorder=2,
@@ -90,7 +90,7 @@ def fragments(directory, out=None, time=None, step=None, dimension=None):
             ax.plot(masses, [fit(middle) * (m / middle) ** -float(brittle) for m in masses], "--", color="k",
                     lw=1.0, zorder=2, label=label)
     else:
-        ax.plot([], [], " ", label="no power-law fit (fewer than 3 bins of 3 fragments from 2 particles up)")
+        ax.plot([], [], " ", label="no power-law fit: under 3 bins of ≥ 3 fragments")
     ax.set_xlabel(r"fragment mass $m$ (kg)")
     ax.set_ylabel(r"fragments per unit mass $n(m)$ (kg$^{-1}$)")
     xs = [m for m, _, _ in shown] + [bins[0]["mass_low"], bins[-1]["mass_high"]]
