@@ -8,8 +8,10 @@
 #include <random>
 
 #include "physics/beam.hpp"
+#include "support/energy_gradient.hpp"
 
 using namespace numfrac;
+using namespace numfrac::testing;
 
 namespace {
 
@@ -121,46 +123,21 @@ TEST(Beam3D, ForcesAreEnergyGradientWithCoupling) {
     const Quat qi = quat_from_rotation_vector(0.5 * Vec3{{u(rng), u(rng), u(rng)}});
     const Quat qj = quat_from_rotation_vector(0.5 * Vec3{{u(rng), u(rng), u(rng)}});
     const auto r = law.evaluate(xi0, xj, qi, qj, frame, L0);
-    const double h = 1e-7 * L, hr = 1e-7;
+    const EnergyGradient3D g = energy_gradient_3d(law, xi0, xj, qi, qj, frame, L0, 1e-7 * L, 1e-7);
     const double fs = norm(r.force_j), ts = norm(r.torque_i) + norm(r.torque_j);
     for (int c = 0; c < 3; ++c) {
-      Vec3 dx{};
-      dx[c] = h;
-      const double du = law.evaluate(xi0, xj + dx, qi, qj, frame, L0).energy -
-                        law.evaluate(xi0, xj - dx, qi, qj, frame, L0).energy;
-      EXPECT_NEAR(r.force_j[c], -du / (2 * h), 1e-6 * fs);
-      Vec3 dp{};
-      dp[c] = hr;
-      const double di = law.evaluate(xi0, xj, quat_from_rotation_vector(dp) * qi, qj, frame, L0).energy -
-                        law.evaluate(xi0, xj, quat_from_rotation_vector(-dp) * qi, qj, frame, L0).energy;
-      EXPECT_NEAR(r.torque_i[c], -di / (2 * hr), 1e-6 * ts);
-      const double dj = law.evaluate(xi0, xj, qi, quat_from_rotation_vector(dp) * qj, frame, L0).energy -
-                        law.evaluate(xi0, xj, qi, quat_from_rotation_vector(-dp) * qj, frame, L0).energy;
-      EXPECT_NEAR(r.torque_j[c], -dj / (2 * hr), 1e-6 * ts);
+      EXPECT_NEAR(r.force_j[c], g.force_j[c], 1e-6 * fs);
+      EXPECT_NEAR(r.torque_i[c], g.torque_i[c], 1e-6 * ts);
+      EXPECT_NEAR(r.torque_j[c], g.torque_j[c], 1e-6 * ts);
     }
   }
 }
 
 TEST(Beam2D, ForcesAreEnergyGradientWithCoupling) {
-  std::mt19937_64 rng(9);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const Beam law = euler_bernoulli();
-  const Vec2 xi{{0, 0}}, xj0{{0.6 * L, 0.8 * L}};
-  const auto frame = make_bond_frame(xi, xj0, 0.0, 0.0);
-  for (int trial = 0; trial < 20; ++trial) {
-    const Vec2 xj = xj0 + 0.2 * L * Vec2{{u(rng), u(rng)}};
-    const double ti = 0.5 * u(rng), tj = 0.5 * u(rng);
-    const auto r = law.evaluate(xi, xj, ti, tj, frame, L);
-    const double h = 1e-7 * L, hr = 1e-7;
-    for (int c = 0; c < 2; ++c) {
-      Vec2 dx{};
-      dx[c] = h;
-      const double du = law.evaluate(xi, xj + dx, ti, tj, frame, L).energy - law.evaluate(xi, xj - dx, ti, tj, frame, L).energy;
-      EXPECT_NEAR(r.force_j[c], -du / (2 * h), 1e-6 * norm(r.force_j));
-    }
-    const double di = law.evaluate(xi, xj, ti + hr, tj, frame, L).energy - law.evaluate(xi, xj, ti - hr, tj, frame, L).energy;
-    EXPECT_NEAR(r.torque_i, -di / (2 * hr), 1e-6 * (std::fabs(r.torque_i) + std::fabs(r.torque_j)));
-  }
+  at_random_2d_states(euler_bernoulli(), L, 9, [](const auto& r, const EnergyGradient2D& g) {
+    for (int c = 0; c < 2; ++c) EXPECT_NEAR(r.force_j[c], g.force_j[c], 1e-6 * norm(r.force_j));
+    EXPECT_NEAR(r.torque_i, g.torque_i, 1e-6 * (std::fabs(r.torque_i) + std::fabs(r.torque_j)));
+  });
 }
 
 // Rigid rotation of a deformed bond: same energy, rotated loads.

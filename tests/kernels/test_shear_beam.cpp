@@ -6,8 +6,10 @@
 #include <random>
 
 #include "physics/shear_beam.hpp"
+#include "support/energy_gradient.hpp"
 
 using namespace numfrac;
+using namespace numfrac::testing;
 
 namespace {
 
@@ -139,22 +141,12 @@ TEST(ShearBeam3D, ForcesAreEnergyGradient) {
     const Quat qi = quat_from_rotation_vector(0.4 * Vec3{{u(rng), u(rng), u(rng)}});
     const Quat qj = quat_from_rotation_vector(0.4 * Vec3{{u(rng), u(rng), u(rng)}});
     const auto r = kLaw.evaluate(xi, xj, qi, qj, frame, L);
-    const double h = 1e-7 * L, hr = 1e-7;
+    const EnergyGradient3D g = energy_gradient_3d(kLaw, xi, xj, qi, qj, frame, L, 1e-7 * L, 1e-7);
     const double force_scale = norm(r.force_j) + 1e-30, torque_scale = norm(r.torque_i) + norm(r.torque_j) + 1e-30;
     for (int c = 0; c < 3; ++c) {
-      Vec3 dx{};
-      dx[c] = h;
-      const double up = kLaw.evaluate(xi, xj + dx, qi, qj, frame, L).energy;
-      const double down = kLaw.evaluate(xi, xj - dx, qi, qj, frame, L).energy;
-      EXPECT_NEAR(r.force_j[c], -(up - down) / (2 * h), 1e-6 * force_scale) << "trial " << trial << " force_j " << c;
-      Vec3 dphi{};
-      dphi[c] = hr;
-      const double ui = kLaw.evaluate(xi, xj, quat_from_rotation_vector(dphi) * qi, qj, frame, L).energy;
-      const double di = kLaw.evaluate(xi, xj, quat_from_rotation_vector(-dphi) * qi, qj, frame, L).energy;
-      EXPECT_NEAR(r.torque_i[c], -(ui - di) / (2 * hr), 1e-6 * torque_scale) << "trial " << trial << " torque_i " << c;
-      const double uj = kLaw.evaluate(xi, xj, qi, quat_from_rotation_vector(dphi) * qj, frame, L).energy;
-      const double dj = kLaw.evaluate(xi, xj, qi, quat_from_rotation_vector(-dphi) * qj, frame, L).energy;
-      EXPECT_NEAR(r.torque_j[c], -(uj - dj) / (2 * hr), 1e-6 * torque_scale) << "trial " << trial << " torque_j " << c;
+      EXPECT_NEAR(r.force_j[c], g.force_j[c], 1e-6 * force_scale) << "trial " << trial << " force_j " << c;
+      EXPECT_NEAR(r.torque_i[c], g.torque_i[c], 1e-6 * torque_scale) << "trial " << trial << " torque_i " << c;
+      EXPECT_NEAR(r.torque_j[c], g.torque_j[c], 1e-6 * torque_scale) << "trial " << trial << " torque_j " << c;
     }
     // Newton's third law for moments: total torque about the origin vanishes.
     const Vec3 moment = cross(xj, r.force_j) + cross(xi, -r.force_j) + r.torque_i + r.torque_j;
@@ -163,29 +155,11 @@ TEST(ShearBeam3D, ForcesAreEnergyGradient) {
 }
 
 TEST(ShearBeam2D, ForcesAreEnergyGradient) {
-  std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const Vec2 xi0{{0.0, 0.0}}, xj0{{0.6 * L, 0.8 * L}};
-  const auto frame = make_bond_frame(xi0, xj0, 0.0, 0.0);
-  for (int trial = 0; trial < 20; ++trial) {
-    const Vec2 xj = xj0 + 0.2 * L * Vec2{{u(rng), u(rng)}};
-    const double ti = 0.5 * u(rng), tj = 0.5 * u(rng);
-    const auto r = kLaw.evaluate(xi0, xj, ti, tj, frame, L);
-    const double h = 1e-7 * L, hr = 1e-7;
-    for (int c = 0; c < 2; ++c) {
-      Vec2 dx{};
-      dx[c] = h;
-      const double up = kLaw.evaluate(xi0, xj + dx, ti, tj, frame, L).energy;
-      const double down = kLaw.evaluate(xi0, xj - dx, ti, tj, frame, L).energy;
-      EXPECT_NEAR(r.force_j[c], -(up - down) / (2 * h), 1e-6 * norm(r.force_j));
-    }
-    const double ui = kLaw.evaluate(xi0, xj, ti + hr, tj, frame, L).energy;
-    const double di = kLaw.evaluate(xi0, xj, ti - hr, tj, frame, L).energy;
-    EXPECT_NEAR(r.torque_i, -(ui - di) / (2 * hr), 1e-6 * (std::fabs(r.torque_i) + 1e-12));
-    const double uj = kLaw.evaluate(xi0, xj, ti, tj + hr, frame, L).energy;
-    const double dj = kLaw.evaluate(xi0, xj, ti, tj - hr, frame, L).energy;
-    EXPECT_NEAR(r.torque_j, -(uj - dj) / (2 * hr), 1e-6 * (std::fabs(r.torque_j) + 1e-12));
-  }
+  at_random_2d_states(kLaw, L, 11, [](const auto& r, const EnergyGradient2D& g) {
+    for (int c = 0; c < 2; ++c) EXPECT_NEAR(r.force_j[c], g.force_j[c], 1e-6 * norm(r.force_j));
+    EXPECT_NEAR(r.torque_i, g.torque_i, 1e-6 * (std::fabs(r.torque_i) + 1e-12));
+    EXPECT_NEAR(r.torque_j, g.torque_j, 1e-6 * (std::fabs(r.torque_j) + 1e-12));
+  });
 }
 
 }  // namespace

@@ -12,52 +12,30 @@
 #include <unistd.h>  // getpid: a temporary file name no other test run uses
 
 #include "io/scene_reader.hpp"
+#include "support/scene_text.hpp"
 
 namespace numfrac {
 namespace {
 
-// A valid 2D scene; the rows below break it one edit at a time.
-const std::string plate = R"(dimension = 2
-gravity = [0.0, -9.81]
-[materials.ice]
-density = 910.0
-young = 1.0e9
-poisson = 0.3
-[lattice]
-type = "triangular"
-spacing = 0.1
-[geometry]
-shape = { type = "box", min = [0.0, 0.0], max = [1.0, 0.5] }
-[groups.clamp]
-region = { type = "box", min = [-1.0, -1.0], max = [0.01, 1.0] }
-fixed = true
-[time]
-dt = "auto"
-steps = 100
-[output]
-snapshot_every = 10
-)";
+using testing::auto_steps;
+using testing::box_geometry;
+using testing::fixed_group;
+using testing::ice;
+using testing::lattice_table;
+using testing::rock;
+
+// A valid 2D scene; the rows below break it one edit at a time. Its line 5 is "young = 1.0e9".
+const std::string plate = "dimension = 2\ngravity = [0.0, -9.81]\n" + ice() + lattice_table("triangular", "0.1") +
+                          box_geometry("0.0, 0.0", "1.0, 0.5") + fixed_group("clamp", "-1.0, -1.0", "0.01, 1.0") +
+                          auto_steps(100) + "[output]\nsnapshot_every = 10\n";
+
+// The sphere cut out of `block`.
+const std::string hole = "{ type = \"sphere\", center = [0.05, 0.025, 0.025], radius = 0.01 }";
 
 // A valid 3D scene with the optional tables present (bonding, subtract, end_time).
-const std::string block = R"(dimension = 3
-gravity = [0.0, 0.0, -9.81]
-[materials.rock]
-density = 2500.0
-young = 3.0e9
-poisson = 0.2
-[lattice]
-type = "fcc"
-spacing = 0.01
-[geometry]
-shape = { type = "box", min = [0.0, 0.0, 0.0], max = [0.1, 0.05, 0.05] }
-subtract = [ { type = "sphere", center = [0.05, 0.025, 0.025], radius = 0.01 } ]
-[bonding]
-cutoff = 1.1
-law = "shear_beam"
-[time]
-dt = "auto"
-end_time = 0.01
-)";
+const std::string block = "dimension = 3\ngravity = [0.0, 0.0, -9.81]\n" + rock() + lattice_table("fcc", "0.01") +
+                          box_geometry("0.0, 0.0, 0.0", "0.1, 0.05, 0.05", "subtract = [ " + hole + " ]\n") +
+                          "[bonding]\ncutoff = 1.1\nlaw = \"shear_beam\"\n[time]\ndt = \"auto\"\nend_time = 0.01\n";
 
 // Replaces the first occurrence of `from` (which must be there: otherwise the scene stays valid and the
 // row fails with "did not throw", so a mistyped row cannot pass).
@@ -94,7 +72,6 @@ bool gives_a_line(const std::string& message) {
 std::vector<BadScene> bad_scenes() {
   const std::string two_materials =
       with(plate, "[lattice]", "[materials.snow]\ndensity = 300.0\nyoung = 1.0e7\npoisson = 0.1\n[lattice]");
-  const std::string hole = "{ type = \"sphere\", center = [0.05, 0.025, 0.025], radius = 0.01 }";
   const std::string shaker = with(plate, "fixed = true", "velocity_amplitude = [0.0, 0.01]");
   std::string many_groups;  // 32 more groups: 33 with the clamp
   for (int g = 0; g < 32; ++g)

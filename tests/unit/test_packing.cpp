@@ -20,15 +20,21 @@ using namespace numfrac;
 
 namespace {
 
+// The material of the packings: "[materials.grain]", 2000 kg/m^3, E = 1 GPa, nu = 0.2.
+std::string grain(const std::string& more = "") {
+  return numfrac::testing::material_table("grain", "2000.0", "1.0e9", "0.2", more);
+}
+
 // A box of `n` x `n/2` (x n/2 in 3D) mean diameters of particles with radii uniform in [0.8, 1.2] mm.
 std::string packing_scene(int dim, double length_diameters, const std::string& packing_extra = "",
                           const std::string& material_extra = "") {
   const double d = 2e-3, L = length_diameters * d, H = 0.5 * L;
   std::ostringstream s;
-  s << "dimension = " << dim << "\n[materials.grain]\ndensity = 2000.0\nyoung = 1.0e9\npoisson = 0.2\n" << material_extra
+  s << "dimension = " << dim << "\n" << grain(material_extra)
     << "\n[packing]\nradius = { distribution = \"uniform\", min = 0.0008, max = 0.0012 }\nseed = 3\n" << packing_extra
     << "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0" << (dim == 3 ? ", 0.0" : "") << "], max = [" << L << ", " << H
-    << (dim == 3 ? ", " + std::to_string(H) : std::string()) << "] }\n[time]\ndt = \"auto\"\nsteps = 1\n[output]\nsnapshots = false\n";
+    << (dim == 3 ? ", " + std::to_string(H) : std::string()) << "] }\n"
+    << numfrac::testing::auto_steps(1) << numfrac::testing::no_snapshots();
   return s.str();
 }
 
@@ -143,21 +149,12 @@ TEST(Packing, RepeatedTilesHaveNoSeams) {
 // Any shape: a ball with a cylindrical hole through it. Every centre inside the ball and outside the hole, no
 // overlaps, and the bulk as dense as in a box.
 TEST(Packing, FillsAnyShape) {
-  const std::string toml = R"(
-dimension = 3
-[materials.grain]
-density = 2000.0
-young = 1.0e9
-poisson = 0.2
-[packing]
+  const std::string toml = "\ndimension = 3\n" + grain() + R"([packing]
 radius = { distribution = "uniform", min = 0.0008, max = 0.0012 }
 [geometry]
 shape = { type = "sphere", center = [0.0, 0.0, 0.0], radius = 0.02 }
 subtract = [ { type = "cylinder", from = [0.0, 0.0, -1.0], to = [0.0, 0.0, 1.0], radius = 0.006 } ]
-[time]
-dt = "auto"
-steps = 1
-)";
+)" + numfrac::testing::auto_steps(1);
   const Body<3> body = build<3>(toml);
   const Particles<3>& p = body.particles;
   for (std::size_t a = 0; a < p.n_owned; ++a) {
@@ -293,9 +290,9 @@ TEST(Packing, ExportAndImportRoundTrip) {
     const std::string file = (dir / ("set" + ext)).string();
     std::ostringstream log;
     ASSERT_EQ(export_packing(scene, file, log), 0);
-    std::string import = "dimension = 3\n[materials.grain]\ndensity = 2000.0\nyoung = 1.0e9\npoisson = 0.2\n[packing]\nfile = \"" + file + "\"\n";
+    std::string import = "dimension = 3\n" + grain() + "[packing]\nfile = \"" + file + "\"\n";
     if (ext == ".csv") import += "bonds = \"" + (dir / "set.bonds.csv").string() + "\"\n";
-    import += "[time]\ndt = \"auto\"\nsteps = 1\n";
+    import += numfrac::testing::auto_steps(1);
     const Body<3> back = build<3>(import);
     ASSERT_EQ(back.particles.n_owned, original.particles.n_owned) << ext;
     ASSERT_EQ(back.bonds.size(), original.bonds.size()) << ext;
@@ -340,10 +337,9 @@ TEST(Packing, MalformedParticleFiles) {
     fs::remove(bonds);
     if (!c.particles.empty()) std::ofstream(particles) << c.particles;
     if (!c.bonds.empty()) std::ofstream(bonds) << c.bonds;
-    std::string toml = "dimension = 3\n[materials.grain]\ndensity = 2000.0\nyoung = 1.0e9\npoisson = 0.2\n[packing]\nfile = \"" +
-                       particles.string() + "\"\n";
+    std::string toml = "dimension = 3\n" + grain() + "[packing]\nfile = \"" + particles.string() + "\"\n";
     if (!c.bonds.empty()) toml += "bonds = \"" + bonds.string() + "\"\n";
-    toml += "[time]\ndt = \"auto\"\nsteps = 1\n";
+    toml += numfrac::testing::auto_steps(1);
     try {
       build<3>(toml);
       ADD_FAILURE() << c.name << ": no error";

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "io/scene_reader.hpp"
+#include "support/scene_text.hpp"
 
 namespace numfrac {
 namespace {
@@ -77,21 +78,8 @@ progress_seconds = 10.0
 )";
 
 // Only the required keys: everything else takes its default.
-const std::string minimal_2d = R"(
-dimension = 2
-[materials.ice]
-density = 910.0
-young = 1.0e9
-poisson = 0.3
-[lattice]
-type = "triangular"
-spacing = 0.1
-[geometry]
-shape = { type = "box", min = [0.0, 0.0], max = [1.0, 0.5] }
-[time]
-dt = "auto"
-steps = 100
-)";
+const std::string minimal_2d = "\ndimension = 2\n" + testing::ice() + testing::lattice_table("triangular", "0.1") +
+                               testing::box_geometry("0.0, 0.0", "1.0, 0.5") + testing::auto_steps(100);
 
 // full_3d with an FCC lattice, so that overriding the type to simple_cubic changes something.
 std::string full_3d_fcc() {
@@ -214,20 +202,10 @@ TEST(SceneReader, MinimalSceneTakesTheDefaults) {
 
 // In 2D the file gives two components; the third must be exactly zero everywhere.
 TEST(SceneReader, TwoDimensionalVectorsHaveZeroZ) {
-  const std::string plate = R"(
-dimension = 2
-gravity = [0.0, -9.81]
-[materials.ice]
-density = 910.0
-young = 1.0e9
-poisson = 0.3
-[lattice]
-type = "triangular"
-spacing = 0.1
-[geometry]
-shape = { type = "box", min = [0.0, 0.0], max = [1.0, 0.5] }
-subtract = [ { type = "disc", center = [0.5, 0.25], radius = 0.05 } ]
-[groups.pull]
+  const std::string hole = "subtract = [ { type = \"disc\", center = [0.5, 0.25], radius = 0.05 } ]\n";
+  const std::string plate =
+      "\ndimension = 2\ngravity = [0.0, -9.81]\n" + testing::ice() + testing::lattice_table("triangular", "0.1") +
+      testing::box_geometry("0.0, 0.0", "1.0, 0.5", hole) + R"([groups.pull]
 region = { type = "rectangle", min = [0.9, -1.0], max = [2.0, 2.0] }
 velocity = [0.1, 0.2]
 velocity_amplitude = [0.3, 0.4]
@@ -235,10 +213,7 @@ frequency = 2.0
 [groups.push]
 region = { type = "circle", center = [0.0, 0.25], radius = 0.1 }
 force = [5.0, 6.0]
-[time]
-dt = "auto"
-steps = 10
-)";
+)" + testing::auto_steps(10);
   const Scene s = read_scene_text(plate, "plate.toml");
   expect_vec(s.gravity, 0.0, -9.81, 0.0);
   expect_vec(s.shape.min, 0.0, 0.0, 0.0);

@@ -295,37 +295,27 @@ void check_static_cantilever(Chain c, const char* label) {
   EXPECT_LT(axial_error, 1e-2);
 }
 
-TEST(Cantilever, EulerBernoulliTipLoad2D) {
-  Chain c;
-  check_static_cantilever(c, "2D Euler-Bernoulli, circular section");
-}
+TEST(Cantilever, EulerBernoulliTipLoad2D) { check_static_cantilever(Chain{}, "2D Euler-Bernoulli, circular section"); }
 
 TEST(Cantilever, EulerBernoulliTipLoad3D) {
-  Chain c;
-  c.dimension = 3;
-  c.section = "square";
-  c.section_size = 0.8;
-  check_static_cantilever(c, "3D Euler-Bernoulli, square section, skew load");
+  check_static_cantilever(Chain{.dimension = 3, .section = "square", .section_size = 0.8},
+                          "3D Euler-Bernoulli, square section, skew load");
 }
 
 // A short, thick chain, so the shear term PL/(kappa G A) is several per cent of the deflection.
 TEST(Cantilever, TimoshenkoTipLoad2D) {
-  Chain c;
-  c.law = "timoshenko";
-  c.particles = 5;
-  c.section_size = 1.2;
-  check_static_cantilever(c, "2D Timoshenko, circular section");
+  check_static_cantilever(Chain{.particles = 5, .law = "timoshenko", .section_size = 1.2},
+                          "2D Timoshenko, circular section");
 }
 
 TEST(Cantilever, TimoshenkoTipLoad3D) {
-  Chain c;
-  c.dimension = 3;
-  c.law = "timoshenko";
-  c.particles = 5;
-  c.section = "square";
-  c.section_size = 0.9;
-  c.beam_poisson = 0.25;
-  check_static_cantilever(c, "3D Timoshenko, square section, skew load");
+  check_static_cantilever({.dimension = 3,
+                           .particles = 5,
+                           .law = "timoshenko",
+                           .section = "square",
+                           .section_size = 0.9,
+                           .beam_poisson = 0.25},
+                          "3D Timoshenko, square section, skew load");
 }
 
 // ---------------------------------------------------------------------------------------------------------

@@ -19,19 +19,10 @@ namespace {
 // towards a wall just below it.
 std::string single_particle(int dim, const std::string& contacts) {
   const bool three = dim == 3;
-  return std::string("dimension = ") + (three ? "3" : "2") + R"(
-[materials.rock]
-density = 2500.0
-young = 3.0e9
-poisson = 0.2
-[lattice]
-type = )" + (three ? "\"simple_cubic\"" : "\"triangular\"") + R"(
-spacing = 0.01
-[geometry]
-shape = { type = "box", min = )" +
-         (three ? "[0.0, 0.0, 0.0], max = [0.001, 0.001, 0.001] }" : "[0.0, 0.0], max = [0.001, 0.001] }") + R"(
-[contacts]
-)" + contacts + R"(
+  return std::string("dimension = ") + (three ? "3" : "2") + "\n" + rock() +
+         lattice_table(three ? "simple_cubic" : "triangular", "0.01") +
+         (three ? box_geometry("0.0, 0.0, 0.0", "0.001, 0.001, 0.001") : box_geometry("0.0, 0.0", "0.001, 0.001")) +
+         "[contacts]\n" + contacts + R"(
 [walls.floor]
 point = )" + (three ? "[0.0, 0.0, -0.0051]" : "[0.0, -0.0051]") + R"(
 normal = )" + (three ? "[0.0, 0.0, 1.0]" : "[0.0, 1.0]") + R"(
@@ -42,9 +33,7 @@ region = { type = "box", min = )" +
 [time]
 dt = 1.0e-7
 steps = 10
-[output]
-snapshots = false
-)";
+)" + no_snapshots();
 }
 
 struct Bounce {
@@ -112,18 +101,8 @@ TEST(Contacts, HertzBounceHasTheHertzContactTime) {
 
 // Two bonded particles whose bond is broken become a contact: approaching at +-v, they separate at e v.
 TEST(Contacts, BrokenNeighboursCollideWithTheRestitution) {
-  const std::string scene = R"(
-dimension = 3
-[materials.rock]
-density = 2500.0
-young = 3.0e9
-poisson = 0.2
-[lattice]
-type = "simple_cubic"
-spacing = 0.01
-[geometry]
-shape = { type = "box", min = [-0.001, -0.001, -0.001], max = [0.011, 0.001, 0.001] }
-[contacts]
+  const std::string scene = "\ndimension = 3\n" + rock() + lattice_table("simple_cubic", "0.01") +
+                            box_geometry("-0.001, -0.001, -0.001", "0.011, 0.001, 0.001") + R"([contacts]
 model = "linear"
 restitution = 0.5
 friction = 0.3
@@ -133,12 +112,7 @@ initial_velocity = [0.5, 0.0, 0.0]
 [groups.right]
 region = { type = "box", min = [0.005, -1.0, -1.0], max = [1.0, 1.0, 1.0] }
 initial_velocity = [-0.5, 0.0, 0.0]
-[time]
-dt = "auto"
-steps = 10
-[output]
-snapshots = false
-)";
+)" + auto_steps(10) + no_snapshots();
   TestRun<3> run(scene);
   ASSERT_EQ(run.sim.bonds().size(), 1u);
   run.sim.break_bond(0);
@@ -167,31 +141,15 @@ TEST(Contacts, BlockOnAnInclineSticksOrSlidesAsTanThetaAgainstMu) {
   for (const double theta_deg : {10.0, 15.0, 30.0, 40.0}) {
     const double theta = theta_deg * M_PI / 180.0;
     const std::string scene = "gravity = [" + std::to_string(g * std::sin(theta)) + ", " + std::to_string(-g * std::cos(theta)) +
-                              "]\n" + R"(
-dimension = 2
-[materials.ice]
-density = 910.0
-young = 1.0e8
-poisson = 0.2
-damping = 0.0
-[lattice]
-type = "triangular"
-spacing = 0.1
-[geometry]
-shape = { type = "box", min = [0.0, 0.0], max = [1.2, 0.3] }
-[contacts]
+                              "]\n\ndimension = 2\n" + ice("1.0e8", "0.2", "damping = 0.0\n") +
+                              lattice_table("triangular", "0.1") + box_geometry("0.0, 0.0", "1.2, 0.3") + R"([contacts]
 model = "linear"
 restitution = 0.2
 friction = )" + std::to_string(mu) + R"(
 [walls.slope]
 point = [0.0, -0.05]
 normal = [0.0, 1.0]
-[time]
-dt = "auto"
-steps = 10
-[output]
-snapshots = false
-)";
+)" + auto_steps(10) + no_snapshots();
     TestRun<2> run(scene);
     run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
     const Particles<2>& p = run.sim.particles();
@@ -262,10 +220,13 @@ TEST(Contacts, CellListFindsExactlyTheBruteForcePairs) {
   std::set<std::pair<std::uint32_t, std::uint32_t>> found;
   for (std::size_t s = 0; s < list.size(); ++s) {
     found.insert({list.i[s], list.j[s]});
-    if (s > 0) EXPECT_TRUE(list.i[s - 1] < list.i[s] || (list.i[s - 1] == list.i[s] && list.j[s - 1] < list.j[s]));
+    if (s > 0) {
+      EXPECT_TRUE(list.i[s - 1] < list.i[s] || (list.i[s - 1] == list.i[s] && list.j[s - 1] < list.j[s]));
+    }
     const std::int64_t k = list.bond[s];
     if (k >= 0) {
-      EXPECT_TRUE((bonds.i[k] == list.i[s] && bonds.j[k] == list.j[s]));
+      EXPECT_EQ(static_cast<std::uint32_t>(bonds.i[k]), list.i[s]);
+      EXPECT_EQ(static_cast<std::uint32_t>(bonds.j[k]), list.j[s]);
       EXPECT_FALSE(bonds.alive[k]);
     }
   }

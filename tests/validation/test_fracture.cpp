@@ -19,26 +19,18 @@ namespace {
 
 // A straight chain of simple cubic sites along x (3D shear beams), strengths sigma0 and tau0.
 std::string chain_3d(int particles, double sigma0, double tau0, const std::string& extra) {
-  return R"(
-dimension = 3
-[materials.rock]
-density = 2500.0
-young = 3.0e9
-poisson = 0.2
-tensile_strength = )" +
-         std::to_string(sigma0) + "\nshear_strength = " + std::to_string(tau0) + R"(
-[lattice]
-type = "simple_cubic"
-spacing = 0.01
-[geometry]
-shape = { type = "box", min = [-0.001, -0.001, -0.001], max = [)" +
-         std::to_string(0.01 * (particles - 1) + 0.001) + R"(, 0.001, 0.001] }
-[time]
-dt = 1.0e-7
-steps = 100
-[output]
-snapshots = false
-)" + extra;
+  return "\ndimension = 3\n" +
+         rock("tensile_strength = " + std::to_string(sigma0) + "\nshear_strength = " + std::to_string(tau0) + "\n") +
+         lattice_table("simple_cubic", "0.01") +
+         box_geometry("-0.001, -0.001, -0.001", std::to_string(0.01 * (particles - 1) + 0.001) + ", 0.001, 0.001") +
+         "[time]\ndt = 1.0e-7\nsteps = 100\n" + no_snapshots() + extra;
+}
+
+// Groups of a two-particle chain: particle 0 fixed, particle 1 driven at `velocity` (m/s, the array's elements).
+std::string anchored_and_pulled(const std::string& velocity) {
+  return fixed_group("anchor", "-1.0, -1.0, -1.0", "0.001, 1.0, 1.0") +
+         "[groups.pull]\nregion = { type = \"box\", min = [0.005, -1.0, -1.0], max = [1.0, 1.0, 1.0] }\nvelocity = [" +
+         velocity + "]\n";
 }
 
 }  // namespace
@@ -79,10 +71,7 @@ TEST(Fracture, CriterionLiesOnTheEllipseOverALoadAngleSweep) {
 // k_n v n dt / A >= sigma0, and the event log records that state.
 TEST(Fracture, PulledBondBreaksAtTheAnalyticStep) {
   const double sigma0 = 2.0e6, speed = 0.01;
-  TestRun<3> run(chain_3d(2, sigma0, 1e12,
-                          "[groups.anchor]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [0.001, 1.0, 1.0] }\n"
-                          "fixed = true\n[groups.pull]\nregion = { type = \"box\", min = [0.005, -1.0, -1.0], max = [1.0, 1.0, 1.0] }\n"
-                          "velocity = [0.01, 0.0, 0.0]\n"));
+  TestRun<3> run(chain_3d(2, sigma0, 1e12, anchored_and_pulled("0.01, 0.0, 0.0")));
   ASSERT_EQ(run.sim.bonds().size(), 1u);
   run.sim.set_dt(1.0e-7);
   const double area = M_PI * 0.005 * 0.005;  // circle of the particle radius
@@ -109,11 +98,9 @@ TEST(Fracture, BreaksOnTheEllipseAtEveryLoadAngle) {
   const double sigma0 = 2.0e6, tau0 = 1.0e6;
   for (int k = 0; k <= 6; ++k) {
     const double phi = M_PI / 2.0 * k / 6.0;
-    const std::string velocity = "[" + std::to_string(0.01 * std::cos(phi)) + ", " + std::to_string(0.01 * std::sin(phi)) + ", 0.0]";
-    TestRun<3> run(chain_3d(2, sigma0, tau0,
-                            "[groups.anchor]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [0.001, 1.0, 1.0] }\n"
-                            "fixed = true\n[groups.pull]\nregion = { type = \"box\", min = [0.005, -1.0, -1.0], max = [1.0, 1.0, 1.0] }\n"
-                            "velocity = " + velocity + "\n"));
+    const std::string velocity =
+        std::to_string(0.01 * std::cos(phi)) + ", " + std::to_string(0.01 * std::sin(phi)) + ", 0.0";
+    TestRun<3> run(chain_3d(2, sigma0, tau0, anchored_and_pulled(velocity)));
     run.sim.set_dt(1.0e-8);
     std::vector<BreakEvent> events;
     for (int n = 0; n < 2000000 && events.empty(); ++n) {
@@ -140,9 +127,8 @@ TEST(Fracture, CutPrestressedChainSendsACleanUnloadingWaveAndNoSpuriousBreaks) {
   const int n = 81;
   const double sigma0 = 2.0e6;
   TestRun<3> run(chain_3d(n, sigma0, 1e12,
-                          "[groups.ends]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [0.001, 1.0, 1.0] }\n"
-                          "fixed = true\n[groups.far_end]\nregion = { type = \"box\", min = [0.799, -1.0, -1.0], max = [1.0, 1.0, 1.0] }\n"
-                          "fixed = true\n"));
+                          fixed_group("ends", "-1.0, -1.0, -1.0", "0.001, 1.0, 1.0") +
+                              fixed_group("far_end", "0.799, -1.0, -1.0", "1.0, 1.0, 1.0")));
   ASSERT_EQ(run.sim.bonds().size(), std::size_t(n - 1));
   Particles<3>& p = run.sim.particles();
   const double area = M_PI * 0.005 * 0.005, k_n = run.sim.body().bond_types[0].beam.k_n, L = 0.01;
@@ -191,9 +177,18 @@ TEST(Fracture, CutPrestressedChainSendsACleanUnloadingWaveAndNoSpuriousBreaks) {
   EXPECT_LT(std::fabs(run.sim.ledger().relative_imbalance()), 1e-3);
 }
 
-// A disordered 2D plate torn apart: the ledger closes to 1e-3 throughout, and which bonds break, when, does
-// not depend on the number of threads (all criteria read step n; the breaks are applied together).
-TEST(Fracture, TornDisorderedPlateLedgerClosesAndBreaksAreThreadIndependent) {
+namespace {
+
+struct TornPlate {
+  std::vector<BreakEvent> events;  // in the order of the steps
+  double worst_imbalance = 0.0;    // of the ledger, every 10 steps
+  std::size_t most_in_a_step = 0;  // breaks
+  std::size_t particles = 0;
+};
+
+// A disordered 2D plate (strengths 1 MPa, disorder 0.5) pulled apart at 0.5 m/s by its end columns for 4000
+// steps on `threads` threads; `fracture` is a last --set of the [fracture] table.
+TornPlate torn_plate(int threads, const std::string& fracture) {
   const std::string extra = R"(
 [groups.left]
 region = { type = "box", min = [-1.0, -1.0], max = [0.001, 2.0] }
@@ -202,28 +197,28 @@ velocity = [-0.5, 0.0]
 region = { type = "box", min = [1.199, -1.0], max = [2.0, 2.0] }
 velocity = [0.5, 0.0]
 )";
-  auto torn = [&](int threads, double* worst_imbalance) {
-    omp_set_num_threads(threads);
-    TestRun<2> run(plate_2d(false, 50.0, 0.2, extra),
-                   {"materials.ice.tensile_strength=1.0e6", "materials.ice.shear_strength=1.0e6",
-                    "materials.ice.strength_disorder=0.5", "fracture.seed=7"});
-    run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
-    std::vector<BreakEvent> events;
-    *worst_imbalance = 0.0;
-    for (int s = 0; s < 4000; ++s) {
-      run.sim.step(s % 10 == 0);
-      if (s % 10 == 0) *worst_imbalance = std::max(*worst_imbalance, std::fabs(run.sim.ledger().relative_imbalance()));
-      for (const BreakEvent& e : run.sim.take_events()) events.push_back(e);
+  omp_set_num_threads(threads);
+  TestRun<2> run(plate_2d(false, 50.0, 0.2, extra),
+                 {"materials.ice.tensile_strength=1.0e6", "materials.ice.shear_strength=1.0e6",
+                  "materials.ice.strength_disorder=0.5", fracture});
+  run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
+  TornPlate out;
+  for (int s = 0; s < 4000; ++s) {
+    run.sim.step(s % 10 == 0);
+    if (s % 10 == 0) {
+      out.worst_imbalance = std::max(out.worst_imbalance, std::fabs(run.sim.ledger().relative_imbalance()));
     }
-    omp_set_num_threads(1);
-    return events;
-  };
-  double imbalance_1 = 0.0, imbalance_2 = 0.0;
-  const std::vector<BreakEvent> one = torn(1, &imbalance_1), two = torn(2, &imbalance_2);
-  std::printf("torn plate: %zu bonds broke, first at step %lld, ledger %.2e (1 thread) %.2e (2 threads)\n", one.size(),
-              one.empty() ? -1LL : static_cast<long long>(one[0].step), imbalance_1, imbalance_2);
-  ASSERT_GT(one.size(), 20u);
-  EXPECT_LT(imbalance_1, 1e-5);  // issue asks 1e-3; measured 5.7e-7 (the break keeps the leapfrog ledger exact)
+    const std::vector<BreakEvent> now = run.sim.take_events();
+    out.most_in_a_step = std::max(out.most_in_a_step, now.size());
+    out.events.insert(out.events.end(), now.begin(), now.end());
+  }
+  out.particles = run.sim.particles().n_owned;
+  omp_set_num_threads(1);
+  return out;
+}
+
+// The same bonds broke at the same steps under the same stress.
+void expect_same_breaks(const std::vector<BreakEvent>& one, const std::vector<BreakEvent>& two) {
   ASSERT_EQ(one.size(), two.size());
   for (std::size_t k = 0; k < one.size(); ++k) {
     EXPECT_EQ(one[k].step, two[k].step);
@@ -231,6 +226,20 @@ velocity = [0.5, 0.0]
     EXPECT_EQ(one[k].gid_j, two[k].gid_j);
     EXPECT_EQ(one[k].normal_stress, two[k].normal_stress);
   }
+}
+
+}  // namespace
+
+// A disordered 2D plate torn apart: the ledger closes to 1e-3 throughout, and which bonds break, when, does
+// not depend on the number of threads (all criteria read step n; the breaks are applied together).
+TEST(Fracture, TornDisorderedPlateLedgerClosesAndBreaksAreThreadIndependent) {
+  const TornPlate one = torn_plate(1, "fracture.seed=7"), two = torn_plate(2, "fracture.seed=7");
+  std::printf("torn plate: %zu bonds broke, first at step %lld, ledger %.2e (1 thread) %.2e (2 threads)\n",
+              one.events.size(), one.events.empty() ? -1LL : static_cast<long long>(one.events[0].step),
+              one.worst_imbalance, two.worst_imbalance);
+  ASSERT_GT(one.events.size(), 20u);
+  EXPECT_LT(one.worst_imbalance, 1e-5);  // issue asks 1e-3; measured 5.7e-7 (the break keeps the leapfrog ledger exact)
+  expect_same_breaks(one.events, two.events);
 }
 
 namespace {
@@ -360,7 +369,9 @@ TEST(Fracture, ParticleAveragedStressUnderHomogeneousStrain) {
     if (D == 2) std::printf(", %.3e against plane-stress Hooke", worst_hooke / scale);
     std::printf("\n");
     EXPECT_LT(worst_sum / scale, 1e-4);  // geometric non-linearity at strain 1e-6, and round-off
-    if (D == 2) EXPECT_LT(worst_hooke / scale, 1e-4);
+    if (D == 2) {
+      EXPECT_LT(worst_hooke / scale, 1e-4);
+    }
   };
   std::vector<std::array<double, 3>> triangular, fcc;
   for (int k = 0; k < 6; ++k) triangular.push_back({std::cos(k * M_PI / 3.0), std::sin(k * M_PI / 3.0), 0.0});
@@ -400,47 +411,16 @@ TEST(Fracture, ParticleCriterionUsesMeanStressAndSqrtJ2) {
 // (b) Through the step: a disordered plate torn with the particle criterion breaks one bond per failing
 // particle per step, the same with 1 and 2 threads, and the ledger closes.
 TEST(Fracture, ParticleCriterionTearsAPlateThreadIndependently) {
-  const std::string extra = R"(
-[groups.left]
-region = { type = "box", min = [-1.0, -1.0], max = [0.001, 2.0] }
-velocity = [-0.5, 0.0]
-[groups.right]
-region = { type = "box", min = [1.199, -1.0], max = [2.0, 2.0] }
-velocity = [0.5, 0.0]
-)";
-  auto torn = [&](int threads, double* worst) {
-    omp_set_num_threads(threads);
-    TestRun<2> run(plate_2d(false, 50.0, 0.2, extra),
-                   {"materials.ice.tensile_strength=1.0e6", "materials.ice.shear_strength=1.0e6",
-                    "materials.ice.strength_disorder=0.5", "fracture.criterion=particle"});
-    run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
-    std::vector<BreakEvent> events;
-    *worst = 0.0;
-    std::size_t most_in_a_step = 0;
-    for (int s = 0; s < 4000; ++s) {
-      run.sim.step(s % 10 == 0);
-      if (s % 10 == 0) *worst = std::max(*worst, std::fabs(run.sim.ledger().relative_imbalance()));
-      const std::vector<BreakEvent> now = run.sim.take_events();
-      most_in_a_step = std::max(most_in_a_step, now.size());
-      events.insert(events.end(), now.begin(), now.end());
-    }
-    EXPECT_LE(most_in_a_step, run.sim.particles().n_owned);
-    omp_set_num_threads(1);
-    return events;
-  };
-  double worst_1 = 0.0, worst_2 = 0.0;
-  const std::vector<BreakEvent> one = torn(1, &worst_1), two = torn(2, &worst_2);
-  std::printf("particle criterion, torn plate: %zu bonds broke, ledger %.2e\n", one.size(), worst_1);
-  ASSERT_GT(one.size(), 20u);
-  EXPECT_LT(worst_1, 1e-5);
-  ASSERT_EQ(one.size(), two.size());
-  for (std::size_t k = 0; k < one.size(); ++k) {
-    EXPECT_EQ(one[k].step, two[k].step);
-    EXPECT_EQ(one[k].gid_i, two[k].gid_i);
-    EXPECT_EQ(one[k].gid_j, two[k].gid_j);
-    EXPECT_EQ(one[k].normal_stress, two[k].normal_stress);
-    EXPECT_GE(failure_measure({one[k].normal_stress, one[k].shear_stress}, {1.0e6, 1.0e6}), 0.5 * 0.5);  // factor >= 0.5
-  }
+  const TornPlate one = torn_plate(1, "fracture.criterion=particle");
+  const TornPlate two = torn_plate(2, "fracture.criterion=particle");
+  EXPECT_LE(one.most_in_a_step, one.particles);
+  EXPECT_LE(two.most_in_a_step, two.particles);
+  std::printf("particle criterion, torn plate: %zu bonds broke, ledger %.2e\n", one.events.size(), one.worst_imbalance);
+  ASSERT_GT(one.events.size(), 20u);
+  EXPECT_LT(one.worst_imbalance, 1e-5);
+  expect_same_breaks(one.events, two.events);
+  for (const BreakEvent& e : one.events)
+    EXPECT_GE(failure_measure({e.normal_stress, e.shear_stress}, {1.0e6, 1.0e6}), 0.5 * 0.5);  // factor >= 0.5
 }
 
 // A loose random packing of two materials with per-particle stiffness and strength factors and per-bond

@@ -319,8 +319,18 @@ struct RandomBlock {
 
   std::string toml(double poisson, const std::string& bonding) const {
     std::ostringstream s;
-    const std::string z = dim == 3 ? ", " : "";
-    auto v = [&](double x, double y, double zz) { return "[" + num(x) + ", " + num(y) + (dim == 3 ? ", " + num(zz) : "") + "]"; };
+    // A TOML array of the first `dim` of x, y, zz (built by appending: GCC 12 warns falsely on "[" + s).
+    auto v = [&](double x, double y, double zz) {
+      std::string text = "[";
+      text += num(x);
+      text += ", ";
+      text += num(y);
+      if (dim == 3) {
+        text += ", ";
+        text += num(zz);
+      }
+      return text += "]";
+    };
     s << "dimension = " << dim << "\n[materials.solid]\ndensity = " << num(density) << "\nyoung = " << num(young)
       << "\npoisson = " << num(poisson) << "\ndamping = " << num(damping())
       << "\n[packing]\nradius = { distribution = \"uniform\", min = " << num(radius_min) << ", max = " << num(radius_max)

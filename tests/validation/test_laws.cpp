@@ -21,20 +21,6 @@ const std::array<std::string, 4> kLaws = {"shear_beam", "euler_bernoulli", "timo
 
 std::vector<std::string> law_override(const std::string& law) { return {"bonding.law=\"" + law + "\""}; }
 
-// Random strain: each particle displaced by up to 1 % of the spacing and rotated by up to 0.05 rad.
-template <int D>
-void prestrain(Particles<D>& p, double spacing) {
-  for (std::size_t a = 0; a < p.n_owned; ++a) {
-    for (int c = 0; c < D; ++c) p.position[a][c] += 0.01 * spacing * hashed_uniform(131 * a + c);
-    if constexpr (D == 2) {
-      p.orientation[a] = 0.05 * hashed_uniform(131 * a + 7);
-    } else {
-      const Vec3 phi{{hashed_uniform(131 * a + 11), hashed_uniform(131 * a + 13), hashed_uniform(131 * a + 17)}};
-      p.orientation[a] = quat_from_rotation_vector(0.05 * phi);
-    }
-  }
-}
-
 double magnitude(double t) { return std::fabs(t); }
 double magnitude(const Vec2& v) { return norm(v); }
 double magnitude(const Vec3& v) { return norm(v); }
@@ -83,62 +69,54 @@ Loads<D> loads(Simulation<D>& sim) {
   return {sim.particles().force, sim.particles().torque, e};
 }
 
-TEST(Laws, Objectivity2D) {
+// The rigid rotations of the objectivity tests, by `degrees`: about z in 2D, about (1, -2, 0.7) in 3D.
+struct Rotation2D {
+  double angle, c, s;
+  explicit Rotation2D(double degrees) : angle(degrees * M_PI / 180.0), c(std::cos(angle)), s(std::sin(angle)) {}
+  Vec2 vector(const Vec2& v) const { return Vec2{{c * v[0] - s * v[1], s * v[0] + c * v[1]}}; }
+  double orientation(double theta) const { return theta + angle; }
+  double torque(double t) const { return t; }
+};
+
+struct Rotation3D {
+  Quat R;
+  explicit Rotation3D(double degrees) : R(quat_from_axis_angle(Vec3{{1.0, -2.0, 0.7}}, degrees * M_PI / 180.0)) {}
+  Vec3 vector(const Vec3& v) const { return rotate(R, v); }
+  Quat orientation(const Quat& q) const { return R * q; }
+  Vec3 torque(const Vec3& t) const { return rotate(R, t); }
+};
+
+// For every law, the prestrained body turned rigidly by 90 and 179 degrees about `centre` (a point away from
+// the origin: rotation plus translation, in 2D the "skew" motion).
+template <int D, class Rotation>
+void expect_objective_for_every_law(const std::string& toml, double spacing, const Vec<D>& centre) {
   for (const std::string& law : kLaws) {
-    TestRun<2> run(plate_2d(false), law_override(law));
+    TestRun<D> run(toml, law_override(law));
     ASSERT_EQ(law_name(run.sim.body().bond_types[0].kind), law);
-    Particles<2>& p = run.sim.particles();
-    prestrain(p, 0.1);
-    const std::vector<Vec2> x0 = p.position;
-    const std::vector<double> th0 = p.orientation;
-    const Loads<2> before = loads(run.sim);
+    Particles<D>& p = run.sim.particles();
+    prestrain(p, spacing, 131);
+    const auto x0 = p.position;
+    const auto orientation0 = p.orientation;
+    const Loads<D> before = loads(run.sim);
     ASSERT_GT(before.energy, 0.0) << law;
-    // About a point away from the origin: rotation plus translation, the 2D "skew" motion.
-    const Vec2 centre{{0.37, -0.21}};
     for (const double degrees : {90.0, 179.0}) {
-      const double angle = degrees * M_PI / 180.0, c = std::cos(angle), s = std::sin(angle);
-      auto rotate2 = [&](const Vec2& v) { return Vec2{{c * v[0] - s * v[1], s * v[0] + c * v[1]}}; };
+      const Rotation turn(degrees);
       for (std::size_t a = 0; a < p.n_owned; ++a) {
-        p.position[a] = centre + rotate2(x0[a] - centre);
-        p.orientation[a] = th0[a] + angle;
+        p.position[a] = centre + turn.vector(x0[a] - centre);
+        p.orientation[a] = turn.orientation(orientation0[a]);
       }
-      const Loads<2> after = loads(run.sim);
-      expect_rotated(before, after, p.n_owned, law != "lennard_jones", rotate2, [](double t) { return t; },
-                     law + ", " + std::to_string(degrees) + " degrees");
+      const Loads<D> after = loads(run.sim);
+      expect_rotated(
+          before, after, p.n_owned, law != "lennard_jones", [&](const Vec<D>& v) { return turn.vector(v); },
+          [&](const AngularVector<D>& t) { return turn.torque(t); }, law + ", " + std::to_string(degrees) + " degrees");
     }
   }
 }
+
+TEST(Laws, Objectivity2D) { expect_objective_for_every_law<2, Rotation2D>(plate_2d(false), 0.1, Vec2{{0.37, -0.21}}); }
 
 TEST(Laws, Objectivity3D) {
-  for (const std::string& law : kLaws) {
-    TestRun<3> run(block_3d(false), law_override(law));
-    ASSERT_EQ(law_name(run.sim.body().bond_types[0].kind), law);
-    Particles<3>& p = run.sim.particles();
-    prestrain(p, 0.01);
-    const std::vector<Vec3> x0 = p.position;
-    const std::vector<Quat> q0 = p.orientation;
-    const Loads<3> before = loads(run.sim);
-    ASSERT_GT(before.energy, 0.0) << law;
-    const Vec3 centre{{0.04, 0.02, 0.02}};
-    for (const double degrees : {90.0, 179.0}) {
-      const Quat R = quat_from_axis_angle(Vec3{{1.0, -2.0, 0.7}}, degrees * M_PI / 180.0);
-      for (std::size_t a = 0; a < p.n_owned; ++a) {
-        p.position[a] = centre + rotate(R, x0[a] - centre);
-        p.orientation[a] = R * q0[a];
-      }
-      const Loads<3> after = loads(run.sim);
-      auto rotate3 = [&](const Vec3& v) { return rotate(R, v); };
-      expect_rotated(before, after, p.n_owned, law != "lennard_jones", rotate3, rotate3,
-                     law + ", " + std::to_string(degrees) + " degrees");
-    }
-  }
-}
-
-template <int D>
-double max_speed(const Particles<D>& p) {
-  double v = 0.0;
-  for (std::size_t a = 0; a < p.n_owned; ++a) v = std::max(v, norm(p.velocity[a]));
-  return v;
+  expect_objective_for_every_law<3, Rotation3D>(block_3d(false), 0.01, Vec3{{0.04, 0.02, 0.02}});
 }
 
 // Runs `steps` of a shaken body at `fraction` of the computed (Lanczos) critical step. Returns the largest
@@ -156,20 +134,12 @@ double shaken_run(const std::string& toml, const std::string& law, double fracti
     std::printf("%dD %-16s critical step %.4f sqrt(m/k_n) (translations only %.4f, Gershgorin %.4f)\n", D,
                 law.c_str(), bound.lanczos / unit, bound.lanczos_translation / unit, bound.gershgorin / unit);
   }
-  shake(run.sim.particles(), 1e-3, 1e-1);
-  const double v0 = max_speed(run.sim.particles());
-  double worst = 1.0;
-  try {
-    for (int n = 0; n < steps; ++n) {
-      run.sim.step(false);
-      worst = std::max(worst, max_speed(run.sim.particles()) / v0);
-    }
-  } catch (const UnstableError& e) {
-    *failure = e.what();
+  const double growth = shaken_growth(run.sim, steps, failure);
+  if (!failure->empty()) {
     std::printf("%dD %-16s at %.2f of the critical step: stopped at step %lld\n", D, law.c_str(), fraction,
                 static_cast<long long>(run.sim.step_index()));
   }
-  return worst;
+  return growth;
 }
 
 template <int D>

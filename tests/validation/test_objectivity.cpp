@@ -12,20 +12,6 @@ using namespace numfrac::testing;
 
 namespace {
 
-// Random strain of the body: each particle displaced by up to 1 % of the spacing and rotated by up to 0.05 rad.
-template <int D>
-void prestrain(Particles<D>& p, double spacing) {
-  for (std::size_t a = 0; a < p.n_owned; ++a) {
-    for (int c = 0; c < D; ++c) p.position[a][c] += 0.01 * spacing * hashed_uniform(97 * a + c);
-    if constexpr (D == 2) {
-      p.orientation[a] = 0.05 * hashed_uniform(97 * a + 7);
-    } else {
-      const Vec3 phi{{hashed_uniform(97 * a + 11), hashed_uniform(97 * a + 13), hashed_uniform(97 * a + 17)}};
-      p.orientation[a] = quat_from_rotation_vector(0.05 * phi);
-    }
-  }
-}
-
 struct Loads3D {
   std::vector<Vec3> force, torque;
   double energy;
@@ -45,7 +31,7 @@ double largest(const std::vector<Vec3>& v) {
 TEST(Objectivity, RigidRotation3D) {
   TestRun<3> run(block_3d(false));
   Particles<3>& p = run.sim.particles();
-  prestrain(p, 0.01);
+  prestrain(p, 0.01, 97);
   const std::vector<Vec3> x0 = p.position;
   const std::vector<Quat> q0 = p.orientation;
   const Loads3D before = loads(run.sim);
@@ -77,7 +63,7 @@ TEST(Objectivity, RigidRotation3D) {
 TEST(Objectivity, RigidTranslation3D) {
   TestRun<3> run(block_3d(false));
   Particles<3>& p = run.sim.particles();
-  prestrain(p, 0.01);
+  prestrain(p, 0.01, 97);
   const Loads3D before = loads(run.sim);
   for (auto& x : p.position) x += Vec3{{12.5, -3.25, 7.0}};
   const Loads3D after = loads(run.sim);
@@ -91,7 +77,7 @@ TEST(Objectivity, RigidTranslation3D) {
 TEST(Objectivity, RigidRotation2D) {
   TestRun<2> run(plate_2d(false));
   Particles<2>& p = run.sim.particles();
-  prestrain(p, 0.1);
+  prestrain(p, 0.1, 97);
   const std::vector<Vec2> x0 = p.position;
   const std::vector<double> th0 = p.orientation;
   const double e0 = run.sim.compute_bond_forces(true);

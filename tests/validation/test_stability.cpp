@@ -13,13 +13,6 @@ using namespace numfrac::testing;
 
 namespace {
 
-template <int D>
-double max_speed(const Particles<D>& p) {
-  double v = 0.0;
-  for (std::size_t a = 0; a < p.n_owned; ++a) v = std::max(v, norm(p.velocity[a]));
-  return v;
-}
-
 // Runs `steps` at `fraction` of the critical step; returns the largest speed seen relative to the start.
 template <int D>
 double run_at_fraction(const std::string& toml, double fraction, int steps, std::string* failure) {
@@ -29,18 +22,7 @@ double run_at_fraction(const std::string& toml, double fraction, int steps, std:
   // The Gershgorin bound is safe: never above the sharp one.
   EXPECT_LE(bound.gershgorin, bound.lanczos * (1.0 + 1e-9));
   run.sim.set_dt(fraction * bound.lanczos);
-  shake(run.sim.particles(), 1e-3, 1e-1);
-  const double v0 = max_speed(run.sim.particles());
-  double worst = 1.0;
-  try {
-    for (int n = 0; n < steps; ++n) {
-      run.sim.step(false);
-      worst = std::max(worst, max_speed(run.sim.particles()) / v0);
-    }
-  } catch (const UnstableError& e) {
-    *failure = e.what();
-  }
-  return worst;
+  return shaken_growth(run.sim, steps, failure);
 }
 
 TEST(Stability, Lattice3DBoundedAt095CaughtAt105) {
