@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "partition/reproducible_sum.hpp"
@@ -128,14 +130,14 @@ double reproducible_sum_reference(const std::vector<double>& terms) {
 }  // namespace
 
 // The fast scaling (a multiply by 2^shift) gives the reference's bits over magnitudes from subnormal to near
-// overflow, in any term order, and the sum is exact to the grid (2^-96 of the largest term).
+// overflow, in any term order; the sum is the exact one to within the grid (2^-96 of the largest term) and
+// its own rounding, and a term and its negative cancel exactly.
 TEST(ReproducibleSum, MatchesLdexpReferenceBitForBitInAnyOrder) {
   std::uint64_t seed = 12345;
   auto uniform = [&seed] {
     seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
     return static_cast<double>(seed >> 11) * 0x1p-53;
   };
-  int cases = 0;
   for (const int magnitude : {-1070, -1030, -600, -40, 0, 30, 500, 1000, 1020}) {
     for (int trial = 0; trial < 4; ++trial) {
       std::vector<double> terms(1000 + 37 * trial);
@@ -147,10 +149,21 @@ TEST(ReproducibleSum, MatchesLdexpReferenceBitForBitInAnyOrder) {
       std::vector<double> reversed(terms.rbegin(), terms.rend());
       const double backwards = reproducible_sum_local(reversed);
       EXPECT_EQ(std::memcmp(&fast, &backwards, sizeof(double)), 0) << "magnitude 2^" << magnitude;
-      ++cases;
+      // Against a plain sum in long double (64-bit significand, no overflow): measured within 3e-17 of the sum
+      // of magnitudes over these cases.
+      long double plain = 0.0L, magnitudes = 0.0L;
+      for (const double t : terms) {
+        plain += t;
+        magnitudes += std::fabs(t);
+      }
+      EXPECT_LE(std::fabs(fast - plain), 1e-15L * magnitudes) << "magnitude 2^" << magnitude << ": " << fast;
+      // With their negatives added the terms cancel exactly, to the last unit of the grid: a rounding that is not
+      // symmetric about zero leaves one unit per term that falls on a tie.
+      std::vector<double> cancelling = terms;
+      for (const double t : terms) cancelling.push_back(-t);
+      EXPECT_EQ(reproducible_sum_local(cancelling), 0.0) << "magnitude 2^" << magnitude;
     }
   }
-  EXPECT_EQ(cases, 36);
   // Long enough for the threaded path: 1 and 3 threads, the reference's bits.
   std::vector<double> many(200003);
   for (double& t : many) t = std::ldexp(2.0 * uniform() - 1.0, -static_cast<int>(80.0 * uniform()));

@@ -15,8 +15,11 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "io/snapshot_writer.hpp"
+#include "support/scene_text.hpp"
 
 namespace fs = std::filesystem;
 
@@ -54,28 +57,12 @@ class Cli : public ::testing::Test {
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     scene_ = dir_ / "plate.toml";
-    std::ofstream(scene_) << R"(dimension = 2
-gravity = [0.0, -9.81]
-[materials.ice]
-density = 910.0
-young = 1.0e9
-poisson = 0.3
-damping = 10.0
-[lattice]
-type = "triangular"
-spacing = 0.1
-[geometry]
-shape = { type = "box", min = [0.0, 0.0], max = [1.0, 0.4] }
-subtract = [ { type = "disc", center = [0.5, 0.2], radius = 0.12 } ]
-[groups.clamp]
-region = { type = "box", min = [-1.0, -1.0], max = [0.05, 1.0] }
-fixed = true
-[time]
-dt = "auto"
-steps = 60
-[output]
-snapshot_every = 20
-)";
+    using namespace numfrac::testing;
+    const std::string hole = "subtract = [ { type = \"disc\", center = [0.5, 0.2], radius = 0.12 } ]\n";
+    std::ofstream(scene_) << "dimension = 2\ngravity = [0.0, -9.81]\n" + ice("1.0e9", "0.3", "damping = 10.0\n") +
+                                 lattice_table("triangular", "0.1") + box_geometry("0.0, 0.0", "1.0, 0.4", hole) +
+                                 fixed_group("clamp", "-1.0, -1.0", "0.05, 1.0") + auto_steps(60) +
+                                 "[output]\nsnapshot_every = 20\n";
   }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_, scene_;
@@ -136,10 +123,17 @@ TEST_F(Cli, MissingSceneFileNamesIt) {
   EXPECT_NE(r.output.find("nowhere.toml"), std::string::npos) << r.output;
 }
 
+// Exit status 2, the input error's (a crash or a missing executable would also be non-zero), and the message
+// says what was wrong.
 TEST_F(Cli, BadCommandLineFails) {
-  EXPECT_NE(run("run").status, 0);
-  EXPECT_NE(run("run " + scene_.string() + " --steps -3").status, 0);
-  EXPECT_NE(run("frobnicate").status, 0);
+  for (const auto& [arguments, message] : std::vector<std::pair<std::string, std::string>>{
+           {"run", "scene is required"},
+           {"run " + scene_.string() + " --steps -3", "--steps"},
+           {"frobnicate", "subcommand"}}) {
+    const Result bad = run(arguments);
+    EXPECT_EQ(bad.status, 2) << arguments << ": " << bad.output;
+    EXPECT_NE(bad.output.find(message), std::string::npos) << arguments << ": " << bad.output;
+  }
   const Result r = run("run " + scene_.string() + " --set nonsense");
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("--set"), std::string::npos) << r.output;

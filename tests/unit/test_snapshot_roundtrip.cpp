@@ -467,17 +467,35 @@ TEST(ReadSnapshotErrors, ForeignHdf5FileIsRejected) {
 
 TEST(ReadSnapshotErrors, IndexOutOfRangeThrows) {
   TempDir dir;
+  const SnapshotData only = synthetic(2, 2, 0, 0.0, {});
   {
     SnapshotWriter writer(dir.str());
-    writer.write(synthetic(2, 2, 0, 0.0, {}));
+    writer.write(only);
   }
-  EXPECT_NO_THROW(read_snapshot(dir.h5(), 0));
+  expect_same(only, read_snapshot(dir.h5(), 0));  // the last index there is reads back
   EXPECT_THROW(read_snapshot(dir.h5(), 1), std::runtime_error);
 }
 
-// Three owned particles and one ghost; bonds: 0-1 alive, 1-2 broken, 0-2 alive, 2-ghost alive, 1-ghost broken.
 template <int D>
-void add_test_bonds(Bonds<D>& b) {
+struct SampleBody {
+  Particles<D> particles;
+  Bonds<D> bonds;
+};
+
+// Three owned particles and one ghost, ids 100 to 103, particle k in the state set(particles, k, 0.1 (k + 1));
+// bonds: 0-1 alive, 1-2 broken, 0-2 alive, 2-ghost alive, 1-ghost broken.
+template <int D, class Set>
+SampleBody<D> sample_body(Set&& set) {
+  SampleBody<D> body;
+  Particles<D>& p = body.particles;
+  p.resize(4);
+  p.n_owned = 3;
+  p.n_ghost = 1;
+  for (std::size_t k = 0; k < 4; ++k) {
+    set(p, k, 0.1 * static_cast<double>(k + 1));
+    p.global_id[k] = 100 + static_cast<std::int64_t>(k);
+  }
+  Bonds<D>& b = body.bonds;
   const BondFrame<D> frame{};
   b.add(0, 1, 0, 1.0, frame);
   b.add(1, 2, 0, 1.0, frame);
@@ -486,80 +504,68 @@ void add_test_bonds(Bonds<D>& b) {
   b.add(1, 3, 0, 1.0, frame);
   b.alive[1] = 0;
   b.alive[4] = 0;
+  return body;
 }
 
-TEST(MakeSnapshot, ThreeDimensional) {
-  Particles<3> p;
-  p.resize(4);
-  p.n_owned = 3;
-  p.n_ghost = 1;
-  for (std::size_t k = 0; k < 4; ++k) {
-    const double a = 0.1 * static_cast<double>(k + 1);
-    p.position[k] = Vec3{{a, -2.0 * a, 3.0 * a}};
-    p.initial_position[k] = Vec3{{a / 3.0, 0.7, -a}};
-    p.velocity[k] = Vec3{{-a, a * a, 1e-12}};
-    p.orientation[k] = Quat{0.9, 0.1 * a, -0.2 * a, 0.3 * a};
-    p.global_id[k] = 100 + static_cast<std::int64_t>(k);
-  }
-  Bonds<3> b;
-  add_test_bonds(b);
-
-  const SnapshotData s = make_snapshot(p, b, 42, 4.2e-3);
-  EXPECT_EQ(s.step, 42);
-  EXPECT_EQ(s.time, 4.2e-3);
-  EXPECT_EQ(s.dimension, 3);
+// What make_snapshot keeps of the three owned particles of sample_body's layout (ids 100 to 102) and their
+// bonds: positions, velocities and displacements as x, y, z rows (z = 0 in 2D), broken-bond counts, live bonds.
+template <int D>
+void expect_owned_particles_and_live_bonds(const SnapshotData& s, const Particles<D>& p) {
   EXPECT_EQ(s.global_id, (std::vector<std::int64_t>{100, 101, 102}));
   ASSERT_EQ(s.position.size(), 9u);
-  ASSERT_EQ(s.orientation.size(), 12u);
   for (std::size_t k = 0; k < 3; ++k) {
-    for (std::size_t c = 0; c < 3; ++c) {
+    for (std::size_t c = 0; c < D; ++c) {
       EXPECT_EQ(s.position[3 * k + c], p.position[k][c]);
       EXPECT_EQ(s.velocity[3 * k + c], p.velocity[k][c]);
       EXPECT_EQ(s.displacement[3 * k + c], p.position[k][c] - p.initial_position[k][c]);
     }
+    for (std::size_t c = D; c < 3; ++c) {
+      EXPECT_EQ(s.position[3 * k + c], 0.0);
+      EXPECT_EQ(s.velocity[3 * k + c], 0.0);
+      EXPECT_EQ(s.displacement[3 * k + c], 0.0);
+    }
+  }
+  EXPECT_EQ(s.broken_bonds, (std::vector<std::int32_t>{0, 2, 1}));
+  EXPECT_EQ(s.bonds, (std::vector<std::int64_t>{0, 1, 0, 2}));
+}
+
+TEST(MakeSnapshot, ThreeDimensional) {
+  const SampleBody<3> body = sample_body<3>([](Particles<3>& p, std::size_t k, double a) {
+    p.position[k] = Vec3{{a, -2.0 * a, 3.0 * a}};
+    p.initial_position[k] = Vec3{{a / 3.0, 0.7, -a}};
+    p.velocity[k] = Vec3{{-a, a * a, 1e-12}};
+    p.orientation[k] = Quat{0.9, 0.1 * a, -0.2 * a, 0.3 * a};
+  });
+  const Particles<3>& p = body.particles;
+
+  const SnapshotData s = make_snapshot(p, body.bonds, 42, 4.2e-3);
+  EXPECT_EQ(s.step, 42);
+  EXPECT_EQ(s.time, 4.2e-3);
+  EXPECT_EQ(s.dimension, 3);
+  ASSERT_EQ(s.orientation.size(), 12u);
+  expect_owned_particles_and_live_bonds(s, p);
+  for (std::size_t k = 0; k < 3; ++k) {
     EXPECT_EQ(s.orientation[4 * k + 0], p.orientation[k].w);
     EXPECT_EQ(s.orientation[4 * k + 1], p.orientation[k].x);
     EXPECT_EQ(s.orientation[4 * k + 2], p.orientation[k].y);
     EXPECT_EQ(s.orientation[4 * k + 3], p.orientation[k].z);
   }
-  EXPECT_EQ(s.broken_bonds, (std::vector<std::int32_t>{0, 2, 1}));
-  EXPECT_EQ(s.bonds, (std::vector<std::int64_t>{0, 1, 0, 2}));
 }
 
 TEST(MakeSnapshot, TwoDimensionalAndWritable) {
-  Particles<2> p;
-  p.resize(4);
-  p.n_owned = 3;
-  p.n_ghost = 1;
-  for (std::size_t k = 0; k < 4; ++k) {
-    const double a = 0.1 * static_cast<double>(k + 1);
+  const SampleBody<2> body = sample_body<2>([](Particles<2>& p, std::size_t k, double a) {
     p.position[k] = Vec2{{a, -a / 3.0}};
     p.initial_position[k] = Vec2{{0.05, a * a}};
     p.velocity[k] = Vec2{{1.0 / a, -a}};
     p.orientation[k] = 0.25 * a - 0.1;
-    p.global_id[k] = 100 + static_cast<std::int64_t>(k);
-  }
-  Bonds<2> b;
-  add_test_bonds(b);
+  });
+  const Particles<2>& p = body.particles;
 
-  const SnapshotData s = make_snapshot(p, b, 7, 0.5);
+  const SnapshotData s = make_snapshot(p, body.bonds, 7, 0.5);
   EXPECT_EQ(s.dimension, 2);
-  EXPECT_EQ(s.global_id, (std::vector<std::int64_t>{100, 101, 102}));
-  ASSERT_EQ(s.position.size(), 9u);
   ASSERT_EQ(s.orientation.size(), 3u);
-  for (std::size_t k = 0; k < 3; ++k) {
-    for (std::size_t c = 0; c < 2; ++c) {
-      EXPECT_EQ(s.position[3 * k + c], p.position[k][c]);
-      EXPECT_EQ(s.velocity[3 * k + c], p.velocity[k][c]);
-      EXPECT_EQ(s.displacement[3 * k + c], p.position[k][c] - p.initial_position[k][c]);
-    }
-    EXPECT_EQ(s.position[3 * k + 2], 0.0);
-    EXPECT_EQ(s.velocity[3 * k + 2], 0.0);
-    EXPECT_EQ(s.displacement[3 * k + 2], 0.0);
-    EXPECT_EQ(s.orientation[k], p.orientation[k]);
-  }
-  EXPECT_EQ(s.broken_bonds, (std::vector<std::int32_t>{0, 2, 1}));
-  EXPECT_EQ(s.bonds, (std::vector<std::int64_t>{0, 1, 0, 2}));
+  expect_owned_particles_and_live_bonds(s, p);
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(s.orientation[k], p.orientation[k]);
 
   TempDir dir;
   {

@@ -52,8 +52,11 @@ TEST(Stability, Lattice2DBoundedAt095CaughtAt105) {
 // Damping does not move the bound: the damped central difference is stable iff omega dt < 2.
 TEST(Stability, DampedLatticeSameBound) {
   std::string failure;
-  run_at_fraction<2>(plate_2d(false, 50.0), 0.95, 3000, &failure);
+  const double growth = run_at_fraction<2>(plate_2d(false, 50.0), 0.95, 3000, &failure);
   EXPECT_TRUE(failure.empty()) << failure;
+  // Not being stopped is not enough: a run stops only once a particle covers half its radius in one step, here
+  // about 2.6e5 times the shaken speed (radius 0.05 m, dt 6.8e-5 s, speeds up to 1.4e-3 m/s).
+  EXPECT_LT(growth, 10.0);
   failure.clear();
   run_at_fraction<2>(plate_2d(false, 50.0), 1.05, 3000, &failure);
   EXPECT_FALSE(failure.empty());
