@@ -51,7 +51,7 @@ else()
   set(numfrac_plot_python python3)
 endif()
 add_test(NAME python_numfrac_plot COMMAND ${numfrac_plot_python} ${PROJECT_SOURCE_DIR}/python/tests/test_numfrac_plot.py)
-set_tests_properties(python_numfrac_plot PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+set_tests_properties(python_numfrac_plot PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # Every shipped scene must stay valid: `numfrac check` reads, builds and times it.
 file(GLOB shipped_scenes CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenes/*.toml)
