@@ -508,11 +508,15 @@ void read_bonding(Reader& top, Scene& scene) {
   if (scene.bonding.precision == BondPrecision::float32 && scene.dimension != 3)
     r.fail_at(r.find("precision"), "precision",
               "\"float32\" applies to the 3D beam laws only (2D bonds are computed in float64); remove it or set dimension = 3");
-  const std::string loads = r.string("loads", "\"stored\", \"recomputed\" or \"streamed\"", std::string("stored"));
-  if (loads == "recomputed") scene.bonding.loads = BondLoads::recomputed;
-  else if (loads == "streamed") scene.bonding.loads = BondLoads::streamed;
+  const std::string loads = r.string("loads", "\"stored\" or \"streamed\"", std::string("stored"));
+  if (loads == "streamed") scene.bonding.loads = BondLoads::streamed;
+  else if (loads == "recomputed")
+    r.fail_at(r.find("loads"), "loads",
+              "\"recomputed\" was removed: \"streamed\" keeps the same data (no per-bond loads or energies) and "
+              "gives the same bits at lower cost (each bond evaluated once instead of at both ends); use loads = "
+              "\"streamed\"");
   else if (loads != "stored")
-    r.fail_at(r.find("loads"), "loads", "expected \"stored\", \"recomputed\" or \"streamed\", got \"" + loads + "\"");
+    r.fail_at(r.find("loads"), "loads", "expected \"stored\" or \"streamed\", got \"" + loads + "\"");
   const toml::table& types = r.table("types", false);
   Reader list(types, "bonding.types", scene.file);
   for (auto&& [name, node] : types) {
@@ -537,9 +541,8 @@ void read_fracture(Reader& top, Scene& scene) {
     scene.fracture.criterion = FractureSpec::Criterion::particle;
     if (scene.bonding.loads != BondLoads::stored)
       r.fail_at(r.find("criterion"), "criterion",
-                "\"particle\" averages the bonds' stored loads, which bonding.loads = \"" +
-                    std::string(scene.bonding.loads == BondLoads::recomputed ? "recomputed" : "streamed") +
-                    "\" does not keep; use criterion = \"bond\" or bonding.loads = \"stored\"");
+                "\"particle\" averages the bonds' stored loads, which bonding.loads = \"streamed\" does not keep; "
+                "use criterion = \"bond\" or bonding.loads = \"stored\"");
   } else if (criterion != "bond") {
     r.fail_at(r.find("criterion"), "criterion", "expected \"bond\" or \"particle\", got \"" + criterion + "\"");
   }

@@ -86,7 +86,7 @@ struct BeamBondArrays {
 unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanes& lanes);
 unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanesFloat& lanes);
 
-// The bonds bond_of[0..kLanes) (any bonds, repeats allowed), for the owner-computes pass (kernels/bond_owner.hpp):
+// The bonds bond_of[0..kLanes) (any bonds, repeats allowed), for the listed passes (kernels/bond_listed.hpp):
 // gathers and evaluates them and leaves the results in the lanes' outputs (load, energy and failure arrays
 // are not used; broken bonds are not zeroed). The arithmetic is evaluate_beam_chunk's, so a bond's result is
 // the same bits by either call. Returns the bit mask of the lanes outside the series.

@@ -60,8 +60,8 @@ enum class BondKernel { reference, lanes };
 struct BondPassOptions {
   bool threaded = true;  // false: on the calling thread only (an OpenMP task's block; work is sized)
   bool failure = false;  // also compute the fracture measure per bond
-  // Keep each bond's energy in work.energy. Only the streamed and recomputed passes may leave it out (they
-  // then leave work.energy empty; bond_energy_sum gives the total on the steps that need it).
+  // Keep each bond's energy in work.energy. Only the streamed pass may leave it out (it then leaves
+  // work.energy empty; bond_energy_sum gives the total on the steps that need it).
   bool energy = true;
   BondKernel kernel = BondKernel::lanes;  // lanes where the law has them, else reference
   // The lanes' arithmetic: float64, or float32 ([bonding] precision; the reference law is float64 always).

@@ -21,7 +21,7 @@
 #include <type_traits>
 #include <vector>
 
-#include "kernels/bond_owner.hpp"
+#include "kernels/bond_listed.hpp"
 
 namespace numfrac {
 
@@ -172,7 +172,7 @@ void evaluate_bond_forces_streamed(Particles<D>& p, const Bonds<D>& b, const Bon
     if (!lanes) {
       detail::stream_range(p, b, adj, begin, end, n_owned, work, failure, reference);
     } else if constexpr (D == 3) {
-      const detail::OwnerLanesPlan plan = detail::lanes_plan_of(ranges, laws);
+      const detail::ListedLanesPlan plan = detail::lanes_plan_of(ranges, laws);
       auto run = [&](auto* precision_tag) {
         using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
         Lanes lanes_here;

@@ -18,7 +18,6 @@
 #include "model/hash_random.hpp"
 #include "partition/domain.hpp"
 #include "kernels/bond_forces.hpp"
-#include "kernels/bond_owner.hpp"
 #include "kernels/bond_stream.hpp"
 #include "kernels/contacts.hpp"
 #include "run/simulation.hpp"
@@ -218,12 +217,10 @@ void BM_BondKernel2D(benchmark::State& state) { bond_kernel<2>(state); }
 BENCHMARK(BM_BondKernel3D)->Apply(size_and_threads);
 BENCHMARK(BM_BondKernel2D)->Apply(size_and_threads);
 
-// The alternative to compute-once-then-gather: owner computes ([bonding] loads = "recomputed",
-// kernels/bond_owner.hpp). Each particle evaluates every bond it holds itself and sums the loads straight into
-// its force and torque, in its adjacency order, so no per-bond loads are kept (72 bytes per bond, about 425
-// bytes per particle, less) at twice the law's arithmetic. With the fracture measure, 1e4 particles; kernel
-// as BM_BondLaw3D's (0 reference, 1 lanes float64, 2 lanes float32), whose law:0 rows are the compute-once
-// baseline measured beside it.
+// A bond pass that keeps no per-bond loads (72 bytes per bond, about 425 bytes per particle, less) and sums
+// each particle's loads straight into its force and torque. With the fracture measure, 1e4 particles; kernel
+// as BM_BondLaw3D's (0 reference, 1 lanes float64, 2 lanes float32), whose law:0 rows are the
+// compute-once-then-gather baseline measured beside it.
 template <class Pass>
 void bond_pass_without_loads(benchmark::State& state, Pass&& pass) {
   const int threads = static_cast<int>(state.range(1));
@@ -247,13 +244,8 @@ void pass_sizes(benchmark::internal::Benchmark* b) {
     for (std::int64_t kernel = 0; kernel < 3; ++kernel) b->Args({10000, threads, kernel});
   b->UseRealTime();
 }
-void BM_BondOwnerComputes3D(benchmark::State& state) {
-  bond_pass_without_loads(state, [](auto&&... args) { evaluate_bond_forces_by_owner<3>(args...); });
-}
-BENCHMARK(BM_BondOwnerComputes3D)->Apply(pass_sizes);
-
 // [bonding] loads = "streamed" (kernels/bond_stream.hpp): each bond once, the partner's share parked in a
-// ring until the partner is swept; no per-bond loads either. Same arguments and baseline as above.
+// ring until the partner is swept. Same arguments and baseline as above.
 void BM_BondStreamed3D(benchmark::State& state) {
   bond_pass_without_loads(state, [](auto&&... args) { evaluate_bond_forces_streamed<3>(args...); });
 }

@@ -36,7 +36,7 @@ echo "== microbenchmarks (1 thread unless named)"
 OMP_NUM_THREADS=1 "$micro" --benchmark_min_time=0.3 --benchmark_repetitions=3 --benchmark_format=json \
   --benchmark_out="$out/micro.json" \
   --benchmark_out_format=json \
-  --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D/particles:10000/threads:1/|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000|BM_CellListBuild3D/particles:10000|BM_GhostPackUnpack3D/particles:10000|BM_BondOwnerComputes3D/particles:10000/threads:1/|BM_BondStreamed3D/particles:10000/threads:1/' \
+  --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D/particles:10000/threads:1/|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000|BM_CellListBuild3D/particles:10000|BM_GhostPackUnpack3D/particles:10000|BM_BondStreamed3D/particles:10000/threads:1/' \
   >/dev/null
 python3 - "$out/micro.json" <<'PY'
 import json, sys
@@ -58,7 +58,7 @@ print(f"triad {triad:.2f} GB/s per core; FMA peak {fma:.2f} GFLOP/s baseline, {f
 laws = ["shear_beam", "euler_bernoulli", "timoshenko", "lennard_jones"]
 for r in runs:
     n = r["name"]
-    if "ns_per_bond" in r and "flops_per_bond" not in r:  # owner computes: time only
+    if "ns_per_bond" in r and "flops_per_bond" not in r:  # the streamed pass: time only
         label = n.replace("/real_time", "").replace("kernel:0", "reference").replace("kernel:1", "lanes").replace("kernel:2", "lanes-float32")
         print(f"{label:<70} {r['ns_per_bond']:8.1f} ns/bond")
     elif "ns_per_bond" in r:
@@ -84,7 +84,7 @@ PY
 
 echo "== standard scene, 1 rank x 1 thread, $steps steps"
 # spacing:size:precision:loads (bonding.precision, bonding.loads)
-sizes="0.00827:1e4:float64:stored 0.00384:1e5:float64:stored 0.00384:1e5:float32:stored 0.00384:1e5:float64:recomputed 0.00384:1e5:float64:streamed"
+sizes="0.00827:1e4:float64:stored 0.00384:1e5:float64:stored 0.00384:1e5:float32:stored 0.00384:1e5:float64:streamed"
 [ "$large" = 1 ] && sizes="$sizes 0.00178:1e6:float64:stored 0.00178:1e6:float64:streamed"
 for entry in $sizes; do
   IFS=: read -r spacing _ precision loads <<< "$entry"

@@ -15,11 +15,10 @@ enum class BondLawKind { shear_beam, euler_bernoulli, timoshenko, lennard_jones 
 // position (taken in float64) and computes in single precision; positions, velocities, sums stay float64.
 enum class BondPrecision { float64, float32 };
 // Where the bond pass keeps its loads ([bonding] loads): stored evaluates each bond once and keeps its loads
-// per bond for the per-particle gather (kernels/bond_forces.hpp); recomputed has each particle evaluate its
-// own bonds, so every bond is evaluated at both ends and no per-bond loads are kept (kernels/bond_owner.hpp).
-// streamed evaluates each bond once and parks the partner's share only until the partner is summed
-// (kernels/bond_stream.hpp). The three give the same bits.
-enum class BondLoads { stored, recomputed, streamed };
+// per bond for the per-particle gather (kernels/bond_forces.hpp); streamed evaluates each bond once and parks
+// the partner's share only until the partner is summed, keeping no per-bond loads (kernels/bond_stream.hpp).
+// The two give the same bits.
+enum class BondLoads { stored, streamed };
 enum class SectionShape { circular, square };
 
 inline const char* law_name(BondLawKind k) {

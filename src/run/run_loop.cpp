@@ -47,7 +47,7 @@ MemoryReport memory_of(const Simulation<D>& sim) {
                                      body.bonds.strength_factor.size() * sizeof(double));
   r.adjacency_bytes = (n + 1) * sizeof(std::size_t) + 2.0 * m * (sizeof(std::int32_t) + sizeof(std::uint8_t));
   // Per bond: its loads and energy (bonding.loads = "stored" only), and its failure measure when fracture is
-  // on (kernels/bond_forces.hpp, kernels/bond_owner.hpp).
+  // on (kernels/bond_forces.hpp, kernels/bond_stream.hpp).
   const double load_bytes = sim.bond_loads() == BondLoads::stored ? sizeof(BondLoad<D>) + sizeof(double) : 0.0;
   r.work_bytes = m * (load_bytes + (sim.fracture_enabled() ? sizeof(double) : 0)) + sim.bond_pass_buffer_bytes();
   r.contact_bytes = sim.contact_bytes();  // the list as built at set-up (it grows as cracks open)
@@ -294,8 +294,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("threads", static_cast<long long>(omp_get_max_threads()))
       .add("ranks", static_cast<long long>(comm.size()))
       .add("bond_precision", std::string(scene.bonding.precision == BondPrecision::float32 ? "float32" : "float64"))
-      .add("bond_loads", std::string(scene.bonding.loads == BondLoads::recomputed ? "recomputed"
-                                     : scene.bonding.loads == BondLoads::streamed ? "streamed" : "stored"))
+      .add("bond_loads", std::string(scene.bonding.loads == BondLoads::streamed ? "streamed" : "stored"))
       .add("energy", ledger_json(sim.ledger()))
       .add("timings_seconds", timings);
   if (!failure.empty()) summary.add("failure", failure);

@@ -10,7 +10,6 @@
 #include <tuple>
 
 #include "integrate/stability.hpp"
-#include "kernels/bond_owner.hpp"
 #include "kernels/bond_stream.hpp"
 #include "kernels/particle_stress.hpp"
 #include "partition/decomposition.hpp"
@@ -295,10 +294,7 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
     if (domain_ && domain_->update_pending()) timers_[Phase::halo] += domain_->finish_update(p);
     BondPassOptions options = bond_pass_options();
     options.energy = false;
-    if (bond_loads_ == BondLoads::recomputed)
-      evaluate_bond_forces_by_owner(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_, options);
-    else
-      evaluate_bond_forces_streamed(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_, options);
+    evaluate_bond_forces_streamed(p, body_.bonds, adjacency_, body_.laws(), type_ranges_, p.n_owned, work_, options);
     book_pending_breaks();
     return need_energy ? bond_energy_sum(p, body_.bonds, body_.laws(), p.n_owned, options) : 0.0;
   } else if (domain_ && domain_->update_pending()) {
@@ -381,7 +377,7 @@ const std::vector<StressTensor<D>>& Simulation<D>::compute_particle_stresses() {
   if (work_.load.size() == body_.bonds.size()) {
     particle_stress(body_.particles, body_.bonds, adjacency_, work_, density_of_material_, particle_stress_, volume_factor);
   } else {
-    // bonding.loads = "recomputed" keeps no loads: a stored pass for this call only (the particle criterion,
+    // bonding.loads = "streamed" keeps no loads: a stored pass for this call only (the particle criterion,
     // which would need it every step, is refused with that mode by the scene reader).
     BondWork<D> stored;
     evaluate_bonds(body_.particles, body_.bonds, body_.laws(), type_ranges_, stored, bond_pass_options());

@@ -232,7 +232,7 @@ class Simulation {
   std::vector<StressTensor<D>> particle_stress_;
   std::vector<std::int64_t> particle_pick_;  // per particle: the bond it gives up this step, or -1
   std::vector<std::size_t> breaking_;
-  // bonding.loads = "recomputed": the loads of breaking_'s bonds from this step's pass (the positions move
+  // bonding.loads = "streamed": the loads of breaking_'s bonds from this step's pass (the positions move
   // before the breaks are applied, and the pass kept no loads).
   std::vector<BondLoad<D>> breaking_load_;
   std::vector<double> breaking_energy_;  // with breaking_load_: the energies the non-stored passes do not keep

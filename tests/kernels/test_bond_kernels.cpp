@@ -14,7 +14,6 @@
 #include <vector>
 
 #include "kernels/bond_forces.hpp"
-#include "kernels/bond_owner.hpp"
 #include "kernels/bond_stream.hpp"
 #include "model/hash_random.hpp"
 #include "physics/beam.hpp"
@@ -339,12 +338,9 @@ RandomBonds make_bonded_grid(int n, std::size_t ghosts, bool per_bond, bool beam
   return r;
 }
 
-// The owner-computes pass against evaluate_bonds + gather_bond_forces: the same bits for every owned
-// particle's force and torque and every bond's energy and failure measure.
-enum class LoadsPass { recomputed, streamed };
-
-void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrecision precision,
-                               LoadsPass pass = LoadsPass::recomputed) {
+// The streamed pass against evaluate_bonds + gather_bond_forces: the same bits for every owned particle's
+// force and torque and every bond's energy and failure measure.
+void expect_streamed_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrecision precision) {
   const std::vector<BondTypeRange> ranges = bond_type_ranges(r.bonds);
   BondAdjacency adjacency;
   adjacency.build(r.particles, r.bonds);
@@ -352,29 +348,26 @@ void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrec
   options.failure = true;
   options.kernel = kernel;
   options.precision = precision;
-  Particles<3> stored = r.particles, owner = r.particles;
-  BondWork<3> stored_work, owner_work;
+  Particles<3> stored = r.particles, streamed = r.particles;
+  BondWork<3> stored_work, streamed_work;
   evaluate_bonds(stored, r.bonds, r.laws(), ranges, stored_work, options);
   gather_bond_forces(stored, adjacency, stored_work, stored.n_owned);
-  for (std::size_t a = 0; a < owner.n_owned; ++a) {
-    owner.force[a] = Vec3{{1.0, 1.0, 1.0}};  // overwritten
-    owner.torque[a] = AngularVector<3>{{1.0, 1.0, 1.0}};
+  for (std::size_t a = 0; a < streamed.n_owned; ++a) {
+    streamed.force[a] = Vec3{{1.0, 1.0, 1.0}};  // overwritten
+    streamed.torque[a] = AngularVector<3>{{1.0, 1.0, 1.0}};
   }
-  if (pass == LoadsPass::recomputed)
-    evaluate_bond_forces_by_owner(owner, r.bonds, adjacency, r.laws(), ranges, owner.n_owned, owner_work, options);
-  else
-    evaluate_bond_forces_streamed(owner, r.bonds, adjacency, r.laws(), ranges, owner.n_owned, owner_work, options);
-  EXPECT_TRUE(owner_work.load.empty());
+  evaluate_bond_forces_streamed(streamed, r.bonds, adjacency, r.laws(), ranges, streamed.n_owned, streamed_work, options);
+  EXPECT_TRUE(streamed_work.load.empty());
   double largest_force = 0.0;
   std::size_t differing = 0;
-  for (std::size_t a = 0; a < owner.n_owned; ++a) {
+  for (std::size_t a = 0; a < streamed.n_owned; ++a) {
     largest_force = std::max(largest_force, norm(stored.force[a]));
     for (int c = 0; c < 3; ++c)
-      differing += (owner.force[a][c] != stored.force[a][c]) + (owner.torque[a][c] != stored.torque[a][c]);
+      differing += (streamed.force[a][c] != stored.force[a][c]) + (streamed.torque[a][c] != stored.torque[a][c]);
   }
   EXPECT_GT(largest_force, 0.0);
   for (std::size_t k = 0; k < r.bonds.size(); ++k)
-    differing += (owner_work.energy[k] != stored_work.energy[k]) + (owner_work.failure[k] != stored_work.failure[k]);
+    differing += (streamed_work.energy[k] != stored_work.energy[k]) + (streamed_work.failure[k] != stored_work.failure[k]);
   EXPECT_EQ(differing, 0u);
 
   // Without per-bond energies: the same forces, no energy kept, and bond_energy_sum gives the stored energies'
@@ -383,10 +376,7 @@ void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrec
   BondWork<3> lean_work;
   BondPassOptions no_energy = options;
   no_energy.energy = false;
-  if (pass == LoadsPass::recomputed)
-    evaluate_bond_forces_by_owner(lean, r.bonds, adjacency, r.laws(), ranges, lean.n_owned, lean_work, no_energy);
-  else
-    evaluate_bond_forces_streamed(lean, r.bonds, adjacency, r.laws(), ranges, lean.n_owned, lean_work, no_energy);
+  evaluate_bond_forces_streamed(lean, r.bonds, adjacency, r.laws(), ranges, lean.n_owned, lean_work, no_energy);
   EXPECT_TRUE(lean_work.energy.empty());
   std::size_t lean_differing = 0;
   for (std::size_t a = 0; a < lean.n_owned; ++a)
@@ -400,31 +390,9 @@ void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrec
   const double stored_sum = deterministic_sum<1>(stored_work.energy.size(), [&](std::size_t k, std::array<double, 1>& acc) {
     if (static_cast<std::size_t>(r.bonds.i[k]) < stored.n_owned) acc[0] += stored_work.energy[k];
   })[0];
-  const double recomputed_sum = bond_energy_sum(r.particles, r.bonds, r.laws(), r.particles.n_owned, no_energy);
+  const double evaluated_sum = bond_energy_sum(r.particles, r.bonds, r.laws(), r.particles.n_owned, no_energy);
   EXPECT_GT(stored_sum, 0.0);
-  EXPECT_EQ(std::memcmp(&stored_sum, &recomputed_sum, sizeof(double)), 0) << stored_sum << " against " << recomputed_sum;
-}
-
-TEST(BondOwnerPass, MatchesComputeOnceThenGatherBitForBit) {
-  for (const bool per_bond : {false, true})
-    for (const bool beams_only : {true, false}) {
-      SCOPED_TRACE(std::string(per_bond ? "per-bond parameters" : "type parameters") +
-                   (beams_only ? ", beams" : ", beams and Lennard-Jones"));
-      const RandomBonds r = make_bonded_grid(9, 40, per_bond, beams_only);
-      ASSERT_GT(r.bonds.size(), 2000u);
-      expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
-      expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
-      expect_owner_pass_matches(r, BondKernel::reference, BondPrecision::float64);
-    }
-}
-
-// One bond type, one law: the lanes' law set once per thread.
-TEST(BondOwnerPass, MatchesWithOneBondType) {
-  RandomBonds r = make_bonded_grid(7, 0, false, true);
-  r.types.resize(1);
-  for (std::uint16_t& t : r.bonds.type) t = 0;
-  expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
-  expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
+  EXPECT_EQ(std::memcmp(&stored_sum, &evaluated_sum, sizeof(double)), 0) << stored_sum << " against " << evaluated_sum;
 }
 
 // The streamed pass (each bond once, partner shares parked in a ring) on one, two and three threads: the
@@ -437,12 +405,21 @@ TEST(BondStreamedPass, MatchesComputeOnceThenGatherBitForBit) {
         SCOPED_TRACE(std::to_string(threads) + " threads, " + (per_bond ? "per-bond parameters" : "type parameters") +
                      (beams_only ? ", beams" : ", beams and Lennard-Jones"));
         const RandomBonds r = make_bonded_grid(9, 40, per_bond, beams_only);
-        expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float64, LoadsPass::streamed);
-        expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float32, LoadsPass::streamed);
-        expect_owner_pass_matches(r, BondKernel::reference, BondPrecision::float64, LoadsPass::streamed);
+        expect_streamed_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
+        expect_streamed_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
+        expect_streamed_pass_matches(r, BondKernel::reference, BondPrecision::float64);
       }
   }
   omp_set_num_threads(2);
+}
+
+// One bond type, one law: the lanes' law set once per thread (ListedLanesPlan::single_law).
+TEST(BondStreamedPass, MatchesWithOneBondType) {
+  RandomBonds r = make_bonded_grid(7, 0, false, true);
+  r.types.resize(1);
+  for (std::uint16_t& t : r.bonds.type) t = 0;
+  expect_streamed_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
+  expect_streamed_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
 }
 
 }  // namespace

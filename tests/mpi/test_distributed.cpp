@@ -222,20 +222,14 @@ TEST(Distributed, ParticleCriterionPlate2DIsBitIdenticalToOneRank) {
 
 TEST(Distributed, CrackedBlock3DIsBitIdenticalToOneRank) { expect_identical_to_one_rank<3>(driven_body(3), 600); }
 
-// bonding.loads = "recomputed" (each particle evaluates its own bonds, no per-bond loads kept) on any rank
-// and thread count against the one-rank run that stores the loads: the same bits, the same breaks. 3D runs
-// the lanes kernel, 2D the reference law.
-TEST(Distributed, RecomputedLoadsBlock3DIsBitIdenticalToStoredOnOneRank) {
-  expect_identical_to_one_rank<3>(driven_body(3) + "\n[bonding]\nloads = \"recomputed\"\n", 600, 0, driven_body(3));
-}
+// bonding.loads = "streamed" (each bond evaluated once, no per-bond loads kept) on any rank and thread count
+// against the one-rank run that stores the loads: the same bits, the same breaks. 3D runs the lanes kernel,
+// 2D the reference law.
 TEST(Distributed, StreamedLoadsBlock3DIsBitIdenticalToStoredOnOneRank) {
   expect_identical_to_one_rank<3>(driven_body(3) + "\n[bonding]\nloads = \"streamed\"\n", 600, 0, driven_body(3));
 }
 TEST(Distributed, StreamedLoadsPlate2DIsBitIdenticalToStoredOnOneRank) {
   expect_identical_to_one_rank<2>(driven_body(2) + "\n[bonding]\nloads = \"streamed\"\n", 1500, 0, driven_body(2));
-}
-TEST(Distributed, RecomputedLoadsPlate2DIsBitIdenticalToStoredOnOneRank) {
-  expect_identical_to_one_rank<2>(driven_body(2) + "\n[bonding]\nloads = \"recomputed\"\n", 1500, 0, driven_body(2));
 }
 
 // A plate thrown across the domain at a wall: it travels many particle diameters (every particle's contact

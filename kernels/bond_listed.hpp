@@ -1,15 +1,9 @@
-// Owner-computes bond pass ([bonding] loads = "recomputed"): each owned particle evaluates every one of its
-// bonds itself and sums the loads on itself in its adjacency order (partner global id), so no per-bond
-// loads are kept (BondLoad: 72 bytes per bond in 3D, about 425 bytes per particle of an FCC solid). Every
-// bond is therefore evaluated at both ends: about twice the arithmetic of evaluate_bonds +
-// gather_bond_forces, whose sums it reproduces bit for bit (a bond's lanes result does not depend on its
-// lane or on the bonds beside it, and the sums run in the same order). The failure measure is still stored
-// per bond, and the energy unless options.energy is false, each written once, by the bond's first owned end
-// (i, or j where i is a ghost).
-//
-// Two variants, as for evaluate_bonds: the lanes (3D beams, kLanes adjacency entries per vector pass, which
-// may belong to several particles) and the reference law one entry at a time (every law, 2D and 3D).
-// tests/kernels/test_bond_kernels.cpp checks both against evaluate_bonds + gather_bond_forces.
+// Bonds evaluated from a list rather than range by range: the streamed pass (kernels/bond_stream.hpp) evaluates
+// each segment's bonds as one list, bond_load_of evaluates one bond again, bond_energy_sum every bond once more
+// on the steps that measure the ledger. Each list runs through the lanes (3D beams, kLanes listed bonds per
+// vector pass, of any types) or the reference law one bond at a time (every law, 2D and 3D), as evaluate_bonds
+// would, so a bond's results are the same bits by either route (a bond's lanes result does not depend on its
+// lane or on the bonds beside it).
 #pragma once
 
 #include <algorithm>
@@ -23,11 +17,6 @@
 namespace numfrac {
 
 namespace detail {
-
-// The particle whose entry s is the one that writes bond k's energy and failure measure.
-inline bool writes_bond(const BondAdjacency& adj, std::size_t s, std::int32_t end_i, std::size_t n_owned) {
-  return adj.is_end_j[s] == 0 || static_cast<std::size_t>(end_i) >= n_owned;
-}
 
 // What a pass without per-bond loads keeps: the failure measure (options.failure) and the energy
 // (options.energy), one entry per bond.
@@ -79,26 +68,8 @@ BondResult<D> reference_result(const Particles<D>& p, const Bonds<D>& b, const B
   return r;
 }
 
-template <int D>
-void owner_reference_block(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj, const BondLawTable& laws,
-                           std::size_t a0, std::size_t a1, std::size_t n_owned, BondWork<D>& work, bool failure) {
-  for (std::size_t a = a0; a < a1; ++a) {
-    LoadSum<D> sum;
-    for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
-      const auto k = static_cast<std::size_t>(adj.bond[s]);
-      const bool writes = writes_bond(adj, s, b.i[k], n_owned);
-      double measure = 0.0;
-      const BondResult<D> r = reference_result(p, b, laws, k, failure && writes, measure);
-      sum.add(adj.is_end_j[s] != 0, r.force_j, r.torque_i, r.torque_j);
-      if (writes) write_bond_results(work, k, r.energy, measure, failure);
-    }
-    p.force[a] = sum.force;
-    p.torque[a] = sum.torque;
-  }
-}
-
 // What the lanes pass needs to know of the bonds' laws.
-struct OwnerLanesPlan {
+struct ListedLanesPlan {
   bool single_law = false;      // one beam type and no per-bond law: the k_* lanes are set once
   bool single_failure = false;  // one type and no per-bond section or strength: failure lanes once (a per-bond
                                 // strength factor is applied in the gather, BeamBondArrays::strength_factor)
@@ -106,8 +77,8 @@ struct OwnerLanesPlan {
 };
 
 // The lanes plan of a pass over the bond-type ranges `ranges`.
-inline OwnerLanesPlan lanes_plan_of(const std::vector<BondTypeRange>& ranges, const BondLawTable& laws) {
-  OwnerLanesPlan plan;
+inline ListedLanesPlan lanes_plan_of(const std::vector<BondTypeRange>& ranges, const BondLawTable& laws) {
+  ListedLanesPlan plan;
   plan.single_law = ranges.size() == 1 && laws.per_bond_law.empty();
   plan.single_failure = ranges.size() == 1 && laws.per_bond_section.empty() && laws.per_bond_strength.empty();
   plan.type = ranges.empty() ? 0 : ranges.front().type;
@@ -161,7 +132,7 @@ void evaluate_listed_reference(const Particles<D>& p, const Bonds<D>& b, const B
 // Evaluates bonds[0..n) into out[0..n): the lanes (3D beams) or the reference law, as evaluate_bonds would.
 template <class Lanes>
 void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws,
-                           const OwnerLanesPlan& plan, const std::size_t* bonds, std::size_t n,
+                           const ListedLanesPlan& plan, const std::size_t* bonds, std::size_t n,
                            EvaluatedBond<3>* out, bool failure, Lanes& lanes) {
   const bool per_bond_law = !laws.per_bond_law.empty();
   const BeamBondArrays arrays = beam_arrays_of(p, b, laws, failure);
@@ -198,34 +169,10 @@ void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondL
   }
 }
 
-// The particles [a0, a1): their entries' bonds evaluated as one list, then summed per particle.
-template <class Lanes>
-void owner_lanes_block(Particles<3>& p, const Bonds<3>& b, const BondAdjacency& adj, const BondLawTable& laws,
-                       const OwnerLanesPlan& plan, std::size_t a0, std::size_t a1, std::size_t n_owned,
-                       BondWork<3>& work, bool failure, Lanes& lanes) {
-  thread_local std::vector<std::size_t> listed;
-  thread_local std::vector<EvaluatedBond<3>> evaluated;
-  const std::size_t e0 = adj.offset[a0], e1 = adj.offset[a1];
-  listed.assign(adj.bond.begin() + static_cast<std::ptrdiff_t>(e0), adj.bond.begin() + static_cast<std::ptrdiff_t>(e1));
-  evaluated.resize(listed.size());
-  evaluate_listed_lanes(p, b, laws, plan, listed.data(), listed.size(), evaluated.data(), failure, lanes);
-  for (std::size_t a = a0; a < a1; ++a) {
-    LoadSum<3> sum;
-    for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
-      const std::size_t k = listed[s - e0];
-      const EvaluatedBond<3>& e = evaluated[s - e0];
-      sum.add(adj.is_end_j[s] != 0, e.load.force_j, e.load.torque_i, e.load.torque_j);
-      if (writes_bond(adj, s, b.i[k], n_owned)) write_bond_results(work, k, e.energy, e.failure, failure);
-    }
-    p.force[a] = sum.force;
-    p.torque[a] = sum.torque;
-  }
-}
-
 }  // namespace detail
 
 // Bond k's loads (and, with energy given, its energy) with the bits the pass of `options` gives them (zero
-// for a broken bond): for the few bonds that break, whose loads the recomputed pass does not keep.
+// for a broken bond): for the few bonds that break, whose loads the streamed pass does not keep.
 template <int D>
 BondLoad<D> bond_load_of(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws, std::size_t k,
                          const BondPassOptions& options, double* energy = nullptr) {
@@ -306,7 +253,7 @@ double bond_energy_sum(const Particles<D>& p, const Bonds<D>& b, const BondLawTa
   if (!lanes) {
     run(reference);
   } else if constexpr (D == 3) {
-    const detail::OwnerLanesPlan plan;  // the law lanes set per bond: a measure step's pass, not worth a plan
+    const detail::ListedLanesPlan plan;  // the law lanes set per bond: a measure step's pass, not worth a plan
     auto by_lanes = [&](auto* precision_tag) {
       using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
       run([&] {
@@ -323,44 +270,6 @@ double bond_energy_sum(const Particles<D>& p, const Bonds<D>& b, const BondLawTa
   double total = 0.0;
   for (const double block_sum : partial) total += block_sum;
   return total;
-}
-
-// force[a], torque[a] (overwritten) = the bond loads on each owned particle a < n_owned; work.energy and
-// work.failure (when options.failure) per bond; work.load is left empty. Threaded over blocks of particles.
-template <int D>
-void evaluate_bond_forces_by_owner(Particles<D>& p, const Bonds<D>& b, const BondAdjacency& adj,
-                                   const BondLawTable& laws, const std::vector<BondTypeRange>& ranges,
-                                   std::size_t n_owned, BondWork<D>& work, const BondPassOptions& options = {}) {
-  if (!options.threaded) throw std::logic_error("evaluate_bond_forces_by_owner runs threaded only");
-  detail::size_work_without_loads(work, b.size(), options);
-  // Blocks of particles, so that a lanes pass seldom straddles two threads' work.
-  constexpr std::size_t kParticleBlock = 256;
-  const std::size_t blocks = (n_owned + kParticleBlock - 1) / kParticleBlock;
-  if (!detail::pass_runs_lanes<D>(ranges, laws, options)) {
-#pragma omp parallel for schedule(static)
-    for (std::size_t block = 0; block < blocks; ++block)
-      detail::owner_reference_block(p, b, adj, laws, block * kParticleBlock,
-                                    std::min(n_owned, (block + 1) * kParticleBlock), n_owned, work, options.failure);
-    return;
-  }
-  if constexpr (D == 3) {
-    const detail::OwnerLanesPlan plan = detail::lanes_plan_of(ranges, laws);
-    auto run = [&](auto* precision_tag) {
-      using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
-#pragma omp parallel
-      {
-        Lanes lanes_here;
-        detail::set_lanes_of_type(lanes_here, laws, plan.type, options.failure);
-#pragma omp for schedule(static)
-        for (std::size_t block = 0; block < blocks; ++block)
-          detail::owner_lanes_block(p, b, adj, laws, plan, block * kParticleBlock,
-                                    std::min(n_owned, (block + 1) * kParticleBlock), n_owned, work, options.failure,
-                                    lanes_here);
-      }
-    };
-    if (options.precision == BondPrecision::float32) run(static_cast<BeamLanesFloat*>(nullptr));
-    else run(static_cast<BeamLanes*>(nullptr));
-  }
 }
 
 }  // namespace numfrac
