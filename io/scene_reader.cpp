@@ -501,13 +501,15 @@ void read_bonding(Reader& top, Scene& scene) {
                              : r.number("cutoff", "a number in (1, 1.4) (times lattice.spacing)", 1.1,
                                         [](double v) { return v > 1.0 && v < 1.4; });
   scene.bonding.law = read_bond_law(r, BondLawSpec{});
-  const std::string precision = r.string("precision", "\"float64\" or \"float32\"", std::string("float64"));
-  if (precision == "float32") scene.bonding.precision = BondPrecision::float32;
-  else if (precision != "float64")
-    r.fail_at(r.find("precision"), "precision", "expected \"float64\" or \"float32\", got \"" + precision + "\"");
-  if (scene.bonding.precision == BondPrecision::float32 && scene.dimension != 3)
+  // One value left: the bond pass runs in float64 (docs/scene-file.md).
+  const std::string precision = r.string("precision", "\"float64\"", std::string("float64"));
+  if (precision == "float32")
     r.fail_at(r.find("precision"), "precision",
-              "\"float32\" applies to the 3D beam laws only (2D bonds are computed in float64); remove it or set dimension = 3");
+              "\"float32\" was removed: it gained energy steadily (its energy ledger drifted to 1e-4 .. 0.5 of the "
+              "energy at small strains, where float64 closes to 1e-6 or better) for about 4 % less time per step; "
+              "use \"float64\" or leave the key out");
+  else if (precision != "float64")
+    r.fail_at(r.find("precision"), "precision", "expected \"float64\", got \"" + precision + "\"");
   const std::string loads = r.string("loads", "\"stored\" or \"streamed\"", std::string("stored"));
   if (loads == "streamed") scene.bonding.loads = BondLoads::streamed;
   else if (loads == "recomputed")

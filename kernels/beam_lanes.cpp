@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <type_traits>
 
 namespace numfrac {
 
@@ -12,12 +11,6 @@ namespace {
 template <class T>
 [[gnu::always_inline]] inline T atan_ratio(T t2) {
   return T(1) - t2 * (T(1.0 / 3.0) - t2 * (T(1.0 / 5.0) - t2 * (T(1.0 / 7.0) - t2 * (T(1.0 / 9.0) - t2 * T(1.0 / 11.0)))));
-}
-// (1 - atan_ratio(t^2)) / t^2, the same series divided through: h = that / c^3 without the cancellation
-// of (1/c - f) / s^2, which single precision cannot afford.
-template <class T>
-[[gnu::always_inline]] inline T atan_ratio_defect(T t2) {
-  return T(1.0 / 3.0) - t2 * (T(1.0 / 5.0) - t2 * (T(1.0 / 7.0) - t2 * (T(1.0 / 9.0) - t2 * T(1.0 / 11.0))));
 }
 // Body-frame vector into space: v' = v + w t + u x t, t = 2 u x v (vec.hpp rotate). Always inlined: a call
 // inside the lanes loop would keep it scalar.
@@ -32,8 +25,8 @@ template <class T>
 
 namespace {
 // The gather and write-back move each bond's values as rows of four doubles and transpose eight rows into
-// four lanes arrays (and back) with shuffles, instead of one scalar load and store per value; the float32
-// lanes convert the columns to and from float. GCC's vector extensions, so that every clone compiles them
+// four lanes arrays (and back) with shuffles, instead of one scalar load and store per value. GCC's vector
+// extensions, so that every clone compiles them
 // (the AVX-512 clone as one 512-bit shuffle per step, the baseline as pairs of SSE2 operations). Copies,
 // subtractions and roundings as static_cast's: the same bits as scalar code.
 // The helpers below pass vectors by value; they are always inlined, so the warning about the ABI of such
@@ -95,32 +88,11 @@ static_assert(sizeof(BondLoad<3>) == 9 * sizeof(double), "eight loads are writte
   row[3] = __builtin_shufflevector(z3, z3, 0, 1, 2, 3);
   row[7] = __builtin_shufflevector(z3, z3, 4, 5, 6, 7);
 }
-// A lanes array of T as eight doubles, and back (float32: rounded to nearest, as static_cast).
-typedef float Float8 __attribute__((vector_size(32)));
-template <class T>
-[[gnu::always_inline]] inline Lane8 load_column(const T* p) {
-  if constexpr (std::is_same_v<T, double>) {
-    return load_lanes(p);
-  } else {
-    Float8 v;
-    std::memcpy(&v, p, sizeof v);
-    return __builtin_convertvector(v, Lane8);
-  }
-}
-template <class T>
-[[gnu::always_inline]] inline void store_column(T* p, Lane8 v) {
-  if constexpr (std::is_same_v<T, double>) {
-    store_lanes(p, v);
-  } else {
-    const Float8 f = __builtin_convertvector(v, Float8);
-    std::memcpy(p, &f, sizeof f);
-  }
-}
 [[gnu::always_inline]] inline Lane8 masked(Lane8 v, Mask8 keep) { return reinterpret_cast<Lane8>(reinterpret_cast<Mask8>(v) & keep); }
 
-template <class T>
-[[gnu::always_inline]] inline void evaluate_lanes(BeamLanesT<T>& lanes) {
-  auto& [d, qi, qj, arm_i, arm_j, perp_i, perp_j, rest_length, double_stretch, k_n, k_bend, k_twist, k_bend_cross, inv_area,
+[[gnu::always_inline]] inline void evaluate_lanes(BeamLanes& lanes) {
+  using T = double;
+  auto& [d, qi, qj, arm_i, arm_j, perp_i, perp_j, rest_length, k_n, k_bend, k_twist, k_bend_cross, inv_area,
          bend_modulus, twist_modulus, inv_tensile, inv_shear, tensile_strength, shear_strength, force_j, torque_i,
          torque_j, energy, failure, outside_series] = lanes;
   auto max_of = [](T a, T b) { return a > b ? a : b; };  // a select, unlike fmax's NaN rules
@@ -130,8 +102,7 @@ template <class T>
     const T r = std::sqrt(dx * dx + dy * dy + dz * dz);
     const T inv_r = T(1.0) / r;
     const T ex = inv_r * dx, ey = inv_r * dy, ez = inv_r * dz;
-    // float64: as Beam::evaluate. float32: from the gather, where it was taken in double.
-    const T stretch = std::is_same_v<T, double> ? r - rest_length[l] : double_stretch[l];
+    const T stretch = r - rest_length[l];
     const T axial_force = -k_n[l] * stretch;
     T fx = axial_force * ex, fy = axial_force * ey, fz = axial_force * ez;
 
@@ -160,22 +131,13 @@ template <class T>
     // instead of the reference's s^2 / 6: at most an ulp of s^2/6 < 2e-9, which the sum with 1 rounds away.
     const T f_tiny_i = T(1.0) + si * si * T(1.0 / 6.0), f_tiny_j = T(1.0) + sj * sj * T(1.0 / 6.0);
     const T h_tiny_i = T(1.0) / T(3.0) + T(0.3) * si * si, h_tiny_j = T(1.0) / T(3.0) + T(0.3) * sj * sj;
-    T f_i, f_j, h_i, h_j;
-    if constexpr (std::is_same_v<T, double>) {
-      // Beam::evaluate's arithmetic, so that the lanes match the reference law to round-off. (The series
-      // divided through, as for float below, has fewer divisions but a longer chain of dependent operations,
-      // and measured 15 % slower: docs/performance.md.)
-      const T h_big_i = (inv_ci - f_big_i) / (si_safe * si_safe);
-      const T h_big_j = (inv_cj - f_big_j) / (sj_safe * sj_safe);
-      f_i = tiny_i ? f_tiny_i : f_big_i, f_j = tiny_j ? f_tiny_j : f_big_j;
-      h_i = tiny_i ? h_tiny_i : h_big_i, h_j = tiny_j ? h_tiny_j : h_big_j;
-    } else {
-      // In the series' range f = atan_ratio / c and h = atan_ratio_defect / c^3 hold down to s = 0, without
-      // the cancellation of 1/c - f, which single precision cannot afford.
-      f_i = f_big_i, f_j = f_big_j;
-      h_i = atan_ratio_defect(ti * ti) * inv_ci * inv_ci * inv_ci;
-      h_j = atan_ratio_defect(tj * tj) * inv_cj * inv_cj * inv_cj;
-    }
+    // Beam::evaluate's arithmetic, so that the lanes match the reference law to round-off. (The series
+    // divided through, h = (1 - atan_ratio) / t^2 / c^3, has fewer divisions but a longer chain of dependent
+    // operations, and measured 15 % slower: docs/performance.md.)
+    const T h_big_i = (inv_ci - f_big_i) / (si_safe * si_safe);
+    const T h_big_j = (inv_cj - f_big_j) / (sj_safe * sj_safe);
+    const T f_i = tiny_i ? f_tiny_i : f_big_i, f_j = tiny_j ? f_tiny_j : f_big_j;
+    const T h_i = tiny_i ? h_tiny_i : h_big_i, h_j = tiny_j ? h_tiny_j : h_big_j;
     const T psix_i = f_i * wix, psiy_i = f_i * wiy, psiz_i = f_i * wiz;
     const T psix_j = f_j * wjx, psiy_j = f_j * wjy, psiz_j = f_j * wjz;
     const T kb = k_bend[l], kc = k_bend_cross[l];
@@ -261,10 +223,8 @@ template <class T>
 
 
 // Gathers the bonds bond_of[0..kLanes) into the lanes (the k_* lanes too when the bonds have laws of their own).
-template <class T>
-[[gnu::always_inline]] inline void gather_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanesT<T>& lanes) {
+[[gnu::always_inline]] inline void gather_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanes& lanes) {
   alignas(64) std::int32_t end_i[kLanes], end_j[kLanes];
-  alignas(64) double relative[3][kLanes], rest[kLanes];  // float32: the stretch's inputs, in double
   for (int l = 0; l < kLanes; ++l) {
     end_i[l] = bonds.i[bond_of[l]];
     end_j[l] = bonds.j[bond_of[l]];
@@ -273,38 +233,25 @@ template <class T>
   Lane8 column[4];
   for (int l = 0; l < kLanes; ++l) row[l] = load_vec3(bonds.position[end_j[l]]) - load_vec3(bonds.position[end_i[l]]);
   rows_to_columns(row, column);
-  for (int a = 0; a < 3; ++a) {
-    store_column(lanes.d[a], column[a]);  // in double, then rounded
-    if constexpr (!std::is_same_v<T, double>) store_lanes(relative[a], column[a]);
-  }
+  for (int a = 0; a < 3; ++a) store_lanes(lanes.d[a], column[a]);
   for (int l = 0; l < kLanes; ++l) row[l] = load_row(&bonds.orientation[end_i[l]].w);
   rows_to_columns(row, column);
-  for (int a = 0; a < 4; ++a) store_column(lanes.qi[a], column[a]);
+  for (int a = 0; a < 4; ++a) store_lanes(lanes.qi[a], column[a]);
   for (int l = 0; l < kLanes; ++l) row[l] = load_row(&bonds.orientation[end_j[l]].w);
   rows_to_columns(row, column);
-  for (int a = 0; a < 4; ++a) store_column(lanes.qj[a], column[a]);
+  for (int a = 0; a < 4; ++a) store_lanes(lanes.qj[a], column[a]);
   // A frame's 12 doubles (arm_i, arm_j, perp_i, perp_j) as three rows of four.
   const double* frame[kLanes];
   for (int l = 0; l < kLanes; ++l) frame[l] = bonds.frames[bonds.frame_index[bond_of[l]]].arm_i.c.data();
-  T* const frame_lanes[12] = {lanes.arm_i[0], lanes.arm_i[1], lanes.arm_i[2], lanes.arm_j[0],
+  double* const frame_lanes[12] = {lanes.arm_i[0], lanes.arm_i[1], lanes.arm_i[2], lanes.arm_j[0],
                               lanes.arm_j[1], lanes.arm_j[2], lanes.perp_i[0], lanes.perp_i[1],
                               lanes.perp_i[2], lanes.perp_j[0], lanes.perp_j[1], lanes.perp_j[2]};
   for (int part = 0; part < 3; ++part) {
     for (int l = 0; l < kLanes; ++l) row[l] = load_row(frame[l] + 4 * part);
     rows_to_columns(row, column);
-    for (int a = 0; a < 4; ++a) store_column(frame_lanes[4 * part + a], column[a]);
+    for (int a = 0; a < 4; ++a) store_lanes(frame_lanes[4 * part + a], column[a]);
   }
-  for (int l = 0; l < kLanes; ++l) {
-    lanes.rest_length[l] = static_cast<T>(bonds.rest_length[bond_of[l]]);
-    rest[l] = bonds.rest_length[bond_of[l]];
-  }
-  if constexpr (!std::is_same_v<T, double>) {
-#pragma omp simd
-    for (int l = 0; l < kLanes; ++l)
-      lanes.stretch[l] = static_cast<T>(
-          std::sqrt(relative[0][l] * relative[0][l] + relative[1][l] * relative[1][l] + relative[2][l] * relative[2][l]) -
-          rest[l]);
-  }
+  for (int l = 0; l < kLanes; ++l) lanes.rest_length[l] = bonds.rest_length[bond_of[l]];
   if (bonds.strength_factor) {
     // The division of set_failure_lane (bond_forces.hpp) with the same operands in the same order, so the
     // same bits, as one vector division per array instead of a scalar one per lane.
@@ -312,22 +259,21 @@ template <class T>
     for (int l = 0; l < kLanes; ++l) factor[l] = bonds.strength_factor[bond_of[l]];
 #pragma omp simd
     for (int l = 0; l < kLanes; ++l) {
-      lanes.inv_tensile[l] = static_cast<T>(1.0 / (factor[l] * lanes.tensile_strength[l]));
-      lanes.inv_shear[l] = static_cast<T>(1.0 / (factor[l] * lanes.shear_strength[l]));
+      lanes.inv_tensile[l] = 1.0 / (factor[l] * lanes.tensile_strength[l]);
+      lanes.inv_shear[l] = 1.0 / (factor[l] * lanes.shear_strength[l]);
     }
   }
   if (bonds.per_bond_law)
     for (int l = 0; l < kLanes; ++l) {
       const Beam& law = bonds.per_bond_law[bond_of[l]];
-      lanes.k_n[l] = static_cast<T>(law.k_n);
-      lanes.k_bend[l] = static_cast<T>(law.k_bend);
-      lanes.k_twist[l] = static_cast<T>(law.k_twist);
-      lanes.k_bend_cross[l] = static_cast<T>(law.k_bend_cross);
+      lanes.k_n[l] = law.k_n;
+      lanes.k_bend[l] = law.k_bend;
+      lanes.k_twist[l] = law.k_twist;
+      lanes.k_bend_cross[l] = law.k_bend_cross;
     }
 }
 
-template <class T>
-[[gnu::always_inline]] inline unsigned beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanesT<T>& lanes) {
+[[gnu::always_inline]] inline unsigned beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanes& lanes) {
   gather_lanes(bonds, bond_of, lanes);
   evaluate_lanes(lanes);
   unsigned outside = 0;
@@ -336,9 +282,8 @@ template <class T>
   return outside;
 }
 
-template <class T>
 [[gnu::always_inline]] inline unsigned beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end,
-                                                BeamLanesT<T>& lanes) {
+                                                BeamLanes& lanes) {
   alignas(64) std::size_t bond_of[kLanes];
   // Lanes past the range repeat its first bond (results discarded): every lane runs the same code.
   for (int l = 0; l < kLanes; ++l) bond_of[l] = first + l < end ? first + l : first;
@@ -355,11 +300,11 @@ template <class T>
       keep[l] = live ? -1 : 0;
       if (live && lanes.outside_series[l]) fallback |= 1u << l;
     }
-    const Lane8 front[4] = {masked(load_column(lanes.force_j[0]), keep), masked(load_column(lanes.force_j[1]), keep),
-                            masked(load_column(lanes.force_j[2]), keep), masked(load_column(lanes.torque_i[0]), keep)};
-    const Lane8 back[4] = {masked(load_column(lanes.torque_i[1]), keep), masked(load_column(lanes.torque_i[2]), keep),
-                           masked(load_column(lanes.torque_j[0]), keep), masked(load_column(lanes.torque_j[1]), keep)};
-    const Lane8 last = masked(load_column(lanes.torque_j[2]), keep);
+    const Lane8 front[4] = {masked(load_lanes(lanes.force_j[0]), keep), masked(load_lanes(lanes.force_j[1]), keep),
+                            masked(load_lanes(lanes.force_j[2]), keep), masked(load_lanes(lanes.torque_i[0]), keep)};
+    const Lane8 back[4] = {masked(load_lanes(lanes.torque_i[1]), keep), masked(load_lanes(lanes.torque_i[2]), keep),
+                           masked(load_lanes(lanes.torque_j[0]), keep), masked(load_lanes(lanes.torque_j[1]), keep)};
+    const Lane8 last = masked(load_lanes(lanes.torque_j[2]), keep);
     Row4 front_row[kLanes], back_row[kLanes];
     columns_to_rows(front, front_row);
     columns_to_rows(back, back_row);
@@ -369,8 +314,8 @@ template <class T>
       store_row(out + 9 * l + 4, back_row[l]);
       out[9 * l + 8] = last[l];
     }
-    store_lanes(bonds.energy + first, masked(load_column(lanes.energy), keep));
-    if (bonds.failure) store_lanes(bonds.failure + first, masked(load_column(lanes.failure), keep));
+    store_lanes(bonds.energy + first, masked(load_lanes(lanes.energy), keep));
+    if (bonds.failure) store_lanes(bonds.failure + first, masked(load_lanes(lanes.failure), keep));
     return fallback;
   }
   for (int l = 0; l < count; ++l) {
@@ -379,12 +324,12 @@ template <class T>
     if (live && lanes.outside_series[l]) fallback |= 1u << l;
     BondLoad<3>& out = bonds.load[k];
     for (int a = 0; a < 3; ++a) {
-      out.force_j[a] = live ? static_cast<double>(lanes.force_j[a][l]) : 0.0;
-      out.torque_i[a] = live ? static_cast<double>(lanes.torque_i[a][l]) : 0.0;
-      out.torque_j[a] = live ? static_cast<double>(lanes.torque_j[a][l]) : 0.0;
+      out.force_j[a] = live ? lanes.force_j[a][l] : 0.0;
+      out.torque_i[a] = live ? lanes.torque_i[a][l] : 0.0;
+      out.torque_j[a] = live ? lanes.torque_j[a][l] : 0.0;
     }
-    bonds.energy[k] = live ? static_cast<double>(lanes.energy[l]) : 0.0;
-    if (bonds.failure) bonds.failure[k] = live ? static_cast<double>(lanes.failure[l]) : 0.0;
+    bonds.energy[k] = live ? lanes.energy[l] : 0.0;
+    if (bonds.failure) bonds.failure[k] = live ? lanes.failure[l] : 0.0;
   }
   return fallback;
 }
@@ -404,15 +349,7 @@ unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std
   return beam_chunk(bonds, first, end, lanes);
 }
 NUMFRAC_CLONES
-unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanesFloat& lanes) {
-  return beam_chunk(bonds, first, end, lanes);
-}
-NUMFRAC_CLONES
 unsigned evaluate_beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanes& lanes) {
-  return beam_lanes(bonds, bond_of, lanes);
-}
-NUMFRAC_CLONES
-unsigned evaluate_beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanesFloat& lanes) {
   return beam_lanes(bonds, bond_of, lanes);
 }
 #undef NUMFRAC_CLONES

@@ -6,8 +6,7 @@
 //   - the three angles (two bends and the twist) take their small-angle series, valid when the cosine is
 //     positive and |sin| < 0.05 cos (every elastic bond); a lane outside that range is flagged and the caller
 //     evaluates that bond with the reference law;
-//   - f = angle/s and h = (1/c - f)/s^2 take their series for s < 1e-4 as the reference does (float32: the
-//     series divided through, h = atan_ratio_defect / c^3, free of the cancellation of 1/c - f).
+//   - f = angle/s and h = (1/c - f)/s^2 take their series for s < 1e-4 as the reference does.
 // The failure measure of the elliptical criterion (physics/fracture.hpp) is computed in the same pass, so
 // the fracture test needs no second sweep over the bonds. The gather into the lanes and the write-back of
 // the results move rows of four doubles and transpose them with shuffles (beam_lanes.cpp).
@@ -16,7 +15,6 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <type_traits>
 
 #include "model/bonds.hpp"
 #include "physics/beam.hpp"
@@ -26,38 +24,29 @@ namespace numfrac {
 
 inline constexpr int kLanes = 8;
 
-// T = double: the float64 path (the default). T = float: the float32 force path ([bonding] precision =
-// "float32"): the relative position x_j - x_i and the stretch |x_j - x_i| - L are taken in double and then
-// rounded, and every step after them is single precision; loads, energy and failure measure are stored in
-// double again (docs/performance.md gives the error against float64).
-template <class T>
-struct BeamLanesT {
+struct BeamLanes {
   // Inputs per lane.
-  alignas(64) T d[3][kLanes];                   // m, x_j - x_i (taken in double)
-  alignas(64) T qi[4][kLanes], qj[4][kLanes];   // w, x, y, z
-  alignas(64) T arm_i[3][kLanes], arm_j[3][kLanes], perp_i[3][kLanes], perp_j[3][kLanes];  // body frames
-  alignas(64) T rest_length[kLanes];
-  alignas(64) T stretch[kLanes];  // m, |x_j - x_i| - rest length taken in double (float32 only: a bond's
-                                  // stretch is ~1e-3 of its length, too small a difference for float)
-  alignas(64) T k_n[kLanes], k_bend[kLanes], k_twist[kLanes], k_bend_cross[kLanes];
+  alignas(64) double d[3][kLanes];                   // m, x_j - x_i
+  alignas(64) double qi[4][kLanes], qj[4][kLanes];   // w, x, y, z
+  alignas(64) double arm_i[3][kLanes], arm_j[3][kLanes], perp_i[3][kLanes], perp_j[3][kLanes];  // body frames
+  alignas(64) double rest_length[kLanes];
+  alignas(64) double k_n[kLanes], k_bend[kLanes], k_twist[kLanes], k_bend_cross[kLanes];
   // Section and strengths for the failure measure, as factors (bond_stress, failure_measure):
   // normal = N / A + |M_bend| c / I, shear = |V| / A + |M_twist| c / J; measure = (normal+ / sigma0)^2 +
   // (shear / tau0)^2. c/I and c/J are 0 where I or J is; infinite strengths give inverse 0 (measure 0).
-  alignas(64) T inv_area[kLanes], bend_modulus[kLanes], twist_modulus[kLanes];
-  alignas(64) T inv_tensile[kLanes], inv_shear[kLanes];
+  alignas(64) double inv_area[kLanes], bend_modulus[kLanes], twist_modulus[kLanes];
+  alignas(64) double inv_tensile[kLanes], inv_shear[kLanes];
   // The strengths before a bond's strength factor, Pa (set with the inv_* lanes): where the arrays carry
   // per-bond factors, the gather takes inv_tensile = 1 / (factor tensile) from them, vector for vector.
   alignas(64) double tensile_strength[kLanes], shear_strength[kLanes];
   // Outputs per lane.
-  alignas(64) T force_j[3][kLanes], torque_i[3][kLanes], torque_j[3][kLanes];
-  alignas(64) T energy[kLanes], failure[kLanes];
-  // 1: an angle is outside the series' range, use the reference law. As wide as T: with a narrower flag the
-  // 512-bit vectorisation of the double lanes would need 16 iterations (16 ints fill a vector), so GCC fell
-  // back to 256-bit vectors, two per value, and spilled (docs/performance.md).
-  alignas(64) std::conditional_t<sizeof(T) == 8, std::int64_t, std::int32_t> outside_series[kLanes];
+  alignas(64) double force_j[3][kLanes], torque_i[3][kLanes], torque_j[3][kLanes];
+  alignas(64) double energy[kLanes], failure[kLanes];
+  // 1: an angle is outside the series' range, use the reference law. As wide as a double: with a narrower
+  // flag the 512-bit vectorisation would need 16 iterations (16 ints fill a vector), so GCC fell back to
+  // 256-bit vectors, two per value, and spilled (docs/performance.md).
+  alignas(64) std::int64_t outside_series[kLanes];
 };
-using BeamLanes = BeamLanesT<double>;
-using BeamLanesFloat = BeamLanesT<float>;
 
 // The bond and particle arrays one pass reads and writes (3D; kernels/bond_forces.hpp fills it).
 struct BeamBondArrays {
@@ -84,13 +73,11 @@ struct BeamBondArrays {
 // reference law. kernels/beam_lanes.cpp builds it for baseline x86-64, AVX2+FMA and AVX-512 and the loader
 // picks the best the CPU runs (GCC target_clones).
 unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanes& lanes);
-unsigned evaluate_beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end, BeamLanesFloat& lanes);
 
 // The bonds bond_of[0..kLanes) (any bonds, repeats allowed), for the listed passes (kernels/bond_listed.hpp):
 // gathers and evaluates them and leaves the results in the lanes' outputs (load, energy and failure arrays
 // are not used; broken bonds are not zeroed). The arithmetic is evaluate_beam_chunk's, so a bond's result is
 // the same bits by either call. Returns the bit mask of the lanes outside the series.
 unsigned evaluate_beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanes& lanes);
-unsigned evaluate_beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanesFloat& lanes);
 
 }  // namespace numfrac

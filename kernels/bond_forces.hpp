@@ -5,8 +5,7 @@
 // Two variants compute the same thing (docs/performance.md):
 //   reference: Beam::evaluate / LennardJones::evaluate one bond at a time (every law, 2D and 3D);
 //   lanes:     3D beams (shear beam, Euler-Bernoulli, Timoshenko), kLanes bonds per vector pass
-//              (kernels/beam_lanes.hpp), with the fracture measure in the same pass; in float64, or in
-//              float32 after the relative position is taken in float64 (BondPrecision).
+//              (kernels/beam_lanes.hpp), with the fracture measure in the same pass.
 // tests/kernels/test_bond_kernels.cpp checks lanes against reference on random inputs.
 #pragma once
 
@@ -64,8 +63,6 @@ struct BondPassOptions {
   // work.energy empty; bond_energy_sum gives the total on the steps that need it).
   bool energy = true;
   BondKernel kernel = BondKernel::lanes;  // lanes where the law has them, else reference
-  // The lanes' arithmetic: float64, or float32 ([bonding] precision; the reference law is float64 always).
-  BondPrecision precision = BondPrecision::float64;
 };
 
 // Bonds are stored grouped by type; each range of one type is evaluated with that type's concrete law.
@@ -135,31 +132,26 @@ void with_range_law(const BondLawTable& laws, std::uint16_t type, const std::vec
     f([&laws, &rest_length](std::size_t k) { return lennard_jones_of(laws.per_bond_law[k], rest_length[k]); });
 }
 
-template <class T>
-void set_law_lane(BeamLanesT<T>& lanes, int l, const Beam& law) {
-  lanes.k_n[l] = static_cast<T>(law.k_n);
-  lanes.k_bend[l] = static_cast<T>(law.k_bend);
-  lanes.k_twist[l] = static_cast<T>(law.k_twist);
-  lanes.k_bend_cross[l] = static_cast<T>(law.k_bend_cross);
+inline void set_law_lane(BeamLanes& lanes, int l, const Beam& law) {
+  lanes.k_n[l] = law.k_n;
+  lanes.k_bend[l] = law.k_bend;
+  lanes.k_twist[l] = law.k_twist;
+  lanes.k_bend_cross[l] = law.k_bend_cross;
 }
 
-// Factors taken in double, then rounded to the lanes' precision.
-template <class T>
-void set_failure_lane(BeamLanesT<T>& lanes, int l, const StressSection& s, const BondStrength& strength, double factor) {
-  lanes.inv_area[l] = static_cast<T>(1.0 / s.area);
-  lanes.bend_modulus[l] = static_cast<T>(s.inertia > 0.0 ? s.fiber / s.inertia : 0.0);
-  lanes.twist_modulus[l] = static_cast<T>(s.torsion > 0.0 ? s.fiber / s.torsion : 0.0);
-  lanes.inv_tensile[l] = static_cast<T>(1.0 / (factor * strength.tensile));
-  lanes.inv_shear[l] = static_cast<T>(1.0 / (factor * strength.shear));
+inline void set_failure_lane(BeamLanes& lanes, int l, const StressSection& s, const BondStrength& strength, double factor) {
+  lanes.inv_area[l] = 1.0 / s.area;
+  lanes.bend_modulus[l] = s.inertia > 0.0 ? s.fiber / s.inertia : 0.0;
+  lanes.twist_modulus[l] = s.torsion > 0.0 ? s.fiber / s.torsion : 0.0;
+  lanes.inv_tensile[l] = 1.0 / (factor * strength.tensile);
+  lanes.inv_shear[l] = 1.0 / (factor * strength.shear);
   lanes.tensile_strength[l] = strength.tensile;
   lanes.shear_strength[l] = strength.shear;
 }
 
 // 3D beams, kLanes bonds per pass; lanes outside the small-angle series fall back to the reference law.
-// Parameters the range shares (one law, one section and strength) are set once, not per bond. Lanes is
-// BeamLanes (float64) or BeamLanesFloat (float32).
-template <class Lanes>
-void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws, std::uint16_t type,
+// Parameters the range shares (one law, one section and strength) are set once, not per bond.
+inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws, std::uint16_t type,
                         std::size_t begin, std::size_t end, BondWork<3>& work, bool failure, bool threaded) {
   const std::size_t chunks = (end - begin + kLanes - 1) / kLanes;
   const bool per_bond_law = !laws.per_bond_law.empty();
@@ -168,7 +160,7 @@ void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& l
   const bool per_bond_failure = failure && (!laws.per_bond_section.empty() || !laws.per_bond_strength.empty());
   const bool per_bond_factor = failure && !b.strength_factor.empty();
   const Beam& type_law = laws.types[type].beam;
-  auto shared_lanes = [&](Lanes& lanes) {
+  auto shared_lanes = [&](BeamLanes& lanes) {
     for (int l = 0; l < kLanes; ++l) {
       set_law_lane(lanes, l, type_law);
       if (failure) set_failure_lane(lanes, l, laws.types[type].stress_section, laws.types[type].strength, 1.0);
@@ -179,7 +171,7 @@ void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& l
                               b.rest_length.data(), b.alive.data(), per_bond_law ? laws.per_bond_law.data() : nullptr,
                               per_bond_factor ? b.strength_factor.data() : nullptr,
                               work.load.data(), work.energy.data(), failure ? work.failure.data() : nullptr};
-  auto chunk = [&](std::size_t c, Lanes& lanes) {
+  auto chunk = [&](std::size_t c, BeamLanes& lanes) {
     const std::size_t first = begin + c * kLanes;
     if (per_bond_failure)
       for (int l = 0; l < kLanes; ++l) {
@@ -199,13 +191,13 @@ void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& l
   if (threaded) {
 #pragma omp parallel
     {
-      Lanes lanes;
+      BeamLanes lanes;
       shared_lanes(lanes);
 #pragma omp for schedule(static)
       for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
     }
   } else {
-    Lanes lanes;
+    BeamLanes lanes;
     shared_lanes(lanes);
     for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
   }
@@ -223,11 +215,7 @@ void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const BondLawTable
   for (const BondTypeRange& r : ranges) {
     if constexpr (D == 3) {
       if (options.kernel == BondKernel::lanes && laws.types[r.type].is_beam()) {
-        if (options.precision == BondPrecision::float32)
-          detail::lanes_range<BeamLanesFloat>(p, b, laws, r.type, r.begin, r.end, work, options.failure,
-                                              options.threaded);
-        else
-          detail::lanes_range<BeamLanes>(p, b, laws, r.type, r.begin, r.end, work, options.failure, options.threaded);
+        detail::lanes_range(p, b, laws, r.type, r.begin, r.end, work, options.failure, options.threaded);
         continue;
       }
     }

@@ -96,8 +96,7 @@ bool pass_runs_lanes(const std::vector<BondTypeRange>& ranges, const BondLawTabl
   return lanes;
 }
 
-template <class Lanes>
-void set_lanes_of_type(Lanes& lanes, const BondLawTable& laws, std::uint16_t type, bool failure) {
+inline void set_lanes_of_type(BeamLanes& lanes, const BondLawTable& laws, std::uint16_t type, bool failure) {
   for (int l = 0; l < kLanes; ++l) {
     set_law_lane(lanes, l, laws.types[type].beam);
     if (failure) set_failure_lane(lanes, l, laws.types[type].stress_section, laws.types[type].strength, 1.0);
@@ -130,10 +129,9 @@ void evaluate_listed_reference(const Particles<D>& p, const Bonds<D>& b, const B
 }
 
 // Evaluates bonds[0..n) into out[0..n): the lanes (3D beams) or the reference law, as evaluate_bonds would.
-template <class Lanes>
-void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws,
-                           const ListedLanesPlan& plan, const std::size_t* bonds, std::size_t n,
-                           EvaluatedBond<3>* out, bool failure, Lanes& lanes) {
+inline void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws,
+                                  const ListedLanesPlan& plan, const std::size_t* bonds, std::size_t n,
+                                  EvaluatedBond<3>* out, bool failure, BeamLanes& lanes) {
   const bool per_bond_law = !laws.per_bond_law.empty();
   const BeamBondArrays arrays = beam_arrays_of(p, b, laws, failure);
   alignas(64) std::size_t bond_of[kLanes];
@@ -159,12 +157,12 @@ void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondL
         continue;
       }
       for (int c = 0; c < 3; ++c) {
-        e.load.force_j[c] = live ? static_cast<double>(lanes.force_j[c][l]) : 0.0;
-        e.load.torque_i[c] = live ? static_cast<double>(lanes.torque_i[c][l]) : 0.0;
-        e.load.torque_j[c] = live ? static_cast<double>(lanes.torque_j[c][l]) : 0.0;
+        e.load.force_j[c] = live ? lanes.force_j[c][l] : 0.0;
+        e.load.torque_i[c] = live ? lanes.torque_i[c][l] : 0.0;
+        e.load.torque_j[c] = live ? lanes.torque_j[c][l] : 0.0;
       }
-      e.energy = live ? static_cast<double>(lanes.energy[l]) : 0.0;
-      e.failure = live && failure ? static_cast<double>(lanes.failure[l]) : 0.0;
+      e.energy = live ? lanes.energy[l] : 0.0;
+      e.failure = live && failure ? lanes.failure[l] : 0.0;
     }
   }
 }
@@ -180,26 +178,21 @@ BondLoad<D> bond_load_of(const Particles<D>& p, const Bonds<D>& b, const BondLaw
   if (!b.alive[k]) return {};
   if constexpr (D == 3) {
     if (options.kernel == BondKernel::lanes && laws.types[b.type[k]].is_beam()) {
-      auto by_lanes = [&](auto* precision_tag, BondLoad<3>& load) {
-        using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
-        Lanes lanes;
-        detail::set_lanes_of_type(lanes, laws, b.type[k], false);
-        const BeamBondArrays arrays = detail::beam_arrays_of(p, b, laws, false);
-        alignas(64) std::size_t bond_of[kLanes];
-        for (std::size_t& bond : bond_of) bond = k;
-        if (evaluate_beam_lanes(arrays, bond_of, lanes) & 1u) return false;  // outside the series: reference
+      BeamLanes lanes;
+      detail::set_lanes_of_type(lanes, laws, b.type[k], false);
+      const BeamBondArrays arrays = detail::beam_arrays_of(p, b, laws, false);
+      alignas(64) std::size_t bond_of[kLanes];
+      for (std::size_t& bond : bond_of) bond = k;
+      if (!(evaluate_beam_lanes(arrays, bond_of, lanes) & 1u)) {  // else outside the series: reference
+        BondLoad<3> load;
         for (int c = 0; c < 3; ++c) {
-          load.force_j[c] = static_cast<double>(lanes.force_j[c][0]);
-          load.torque_i[c] = static_cast<double>(lanes.torque_i[c][0]);
-          load.torque_j[c] = static_cast<double>(lanes.torque_j[c][0]);
+          load.force_j[c] = lanes.force_j[c][0];
+          load.torque_i[c] = lanes.torque_i[c][0];
+          load.torque_j[c] = lanes.torque_j[c][0];
         }
-        if (energy) *energy = static_cast<double>(lanes.energy[0]);
-        return true;
-      };
-      BondLoad<3> load;
-      const bool done = options.precision == BondPrecision::float32 ? by_lanes(static_cast<BeamLanesFloat*>(nullptr), load)
-                                                                    : by_lanes(static_cast<BeamLanes*>(nullptr), load);
-      if (done) return load;
+        if (energy) *energy = lanes.energy[0];
+        return load;
+      }
     }
   }
   double measure = 0.0;
@@ -254,18 +247,13 @@ double bond_energy_sum(const Particles<D>& p, const Bonds<D>& b, const BondLawTa
     run(reference);
   } else if constexpr (D == 3) {
     const detail::ListedLanesPlan plan;  // the law lanes set per bond: a measure step's pass, not worth a plan
-    auto by_lanes = [&](auto* precision_tag) {
-      using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
-      run([&] {
-        Lanes lanes_here;
-        detail::set_lanes_of_type(lanes_here, laws, 0, false);
-        return [&, lanes_here](const std::size_t* bonds, std::size_t count, detail::EvaluatedBond<3>* out) mutable {
-          detail::evaluate_listed_lanes(p, b, laws, plan, bonds, count, out, false, lanes_here);
-        };
-      });
-    };
-    if (options.precision == BondPrecision::float32) by_lanes(static_cast<BeamLanesFloat*>(nullptr));
-    else by_lanes(static_cast<BeamLanes*>(nullptr));
+    run([&] {
+      BeamLanes lanes_here;
+      detail::set_lanes_of_type(lanes_here, laws, 0, false);
+      return [&, lanes_here](const std::size_t* bonds, std::size_t count, detail::EvaluatedBond<3>* out) mutable {
+        detail::evaluate_listed_lanes(p, b, laws, plan, bonds, count, out, false, lanes_here);
+      };
+    });
   }
   double total = 0.0;
   for (const double block_sum : partial) total += block_sum;

@@ -173,17 +173,12 @@ void evaluate_bond_forces_streamed(Particles<D>& p, const Bonds<D>& b, const Bon
       detail::stream_range(p, b, adj, begin, end, n_owned, work, failure, reference);
     } else if constexpr (D == 3) {
       const detail::ListedLanesPlan plan = detail::lanes_plan_of(ranges, laws);
-      auto run = [&](auto* precision_tag) {
-        using Lanes = std::remove_pointer_t<decltype(precision_tag)>;
-        Lanes lanes_here;
-        detail::set_lanes_of_type(lanes_here, laws, plan.type, failure);
-        detail::stream_range(p, b, adj, begin, end, n_owned, work, failure,
-                             [&](const std::size_t* bonds, std::size_t n, detail::EvaluatedBond<3>* out) {
-                               detail::evaluate_listed_lanes(p, b, laws, plan, bonds, n, out, failure, lanes_here);
-                             });
-      };
-      if (options.precision == BondPrecision::float32) run(static_cast<BeamLanesFloat*>(nullptr));
-      else run(static_cast<BeamLanes*>(nullptr));
+      BeamLanes lanes_here;
+      detail::set_lanes_of_type(lanes_here, laws, plan.type, failure);
+      detail::stream_range(p, b, adj, begin, end, n_owned, work, failure,
+                           [&](const std::size_t* bonds, std::size_t n, detail::EvaluatedBond<3>* out) {
+                             detail::evaluate_listed_lanes(p, b, laws, plan, bonds, n, out, failure, lanes_here);
+                           });
     }
   }
 }

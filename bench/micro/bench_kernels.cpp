@@ -185,8 +185,7 @@ const char* const kLawNames[] = {"shear_beam", "euler_bernoulli", "timoshenko", 
 // (a run with fracture on asks for it; BM_BondKernel* leave it off).
 template <int D>
 void bond_kernel(benchmark::State& state, const std::string& law = "shear_beam",
-                 BondKernel kernel = BondKernel::lanes, bool failure = false,
-                 BondPrecision precision = BondPrecision::float64) {
+                 BondKernel kernel = BondKernel::lanes, bool failure = false) {
   const int threads = static_cast<int>(state.range(1));
   omp_set_num_threads(threads);
   const BenchBody<D>& source = bench_body<D>(state.range(0), law);
@@ -197,7 +196,6 @@ void bond_kernel(benchmark::State& state, const std::string& law = "shear_beam",
   BondPassOptions options;
   options.kernel = kernel;
   options.failure = failure;
-  options.precision = precision;
   auto sweep = [&] {
     evaluate_bonds(particles, bonds, source.body.laws(), ranges, work, options);
     gather_bond_forces(particles, source.adjacency, work, particles.n_owned);
@@ -219,8 +217,8 @@ BENCHMARK(BM_BondKernel2D)->Apply(size_and_threads);
 
 // A bond pass that keeps no per-bond loads (72 bytes per bond, about 425 bytes per particle, less) and sums
 // each particle's loads straight into its force and torque. With the fracture measure, 1e4 particles; kernel
-// as BM_BondLaw3D's (0 reference, 1 lanes float64, 2 lanes float32), whose law:0 rows are the
-// compute-once-then-gather baseline measured beside it.
+// as BM_BondLaw3D's (0 reference, 1 lanes), whose law:0 rows are the compute-once-then-gather baseline
+// measured beside it.
 template <class Pass>
 void bond_pass_without_loads(benchmark::State& state, Pass&& pass) {
   const int threads = static_cast<int>(state.range(1));
@@ -233,7 +231,6 @@ void bond_pass_without_loads(benchmark::State& state, Pass&& pass) {
   BondPassOptions options;
   options.failure = true;
   options.kernel = state.range(2) ? BondKernel::lanes : BondKernel::reference;
-  options.precision = state.range(2) == 2 ? BondPrecision::float32 : BondPrecision::float64;
   auto sweep = [&] { pass(p, bonds, source.adjacency, source.body.laws(), ranges, p.n_owned, work, options); };
   sweep();
   time_bond_sweep(state, sweep, p, bonds.size(), threads);
@@ -241,7 +238,7 @@ void bond_pass_without_loads(benchmark::State& state, Pass&& pass) {
 void pass_sizes(benchmark::internal::Benchmark* b) {
   b->ArgNames({"particles", "threads", "kernel"});
   for (const std::int64_t threads : {1, 2})
-    for (std::int64_t kernel = 0; kernel < 3; ++kernel) b->Args({10000, threads, kernel});
+    for (std::int64_t kernel = 0; kernel < 2; ++kernel) b->Args({10000, threads, kernel});
   b->UseRealTime();
 }
 // [bonding] loads = "streamed" (kernels/bond_stream.hpp): each bond once, the partner's share parked in a
@@ -252,26 +249,24 @@ void BM_BondStreamed3D(benchmark::State& state) {
 BENCHMARK(BM_BondStreamed3D)->Apply(pass_sizes);
 
 // Every law, each kernel variant, with the fracture measure (as a run with fracture on): 1e4 particles, one
-// and two threads. kernel 0 = reference (one bond at a time), 1 = lanes in float64 (3D beams; other laws
-// fall back to reference), 2 = lanes in float32 (3D beams only).
-void laws_and_kernels(benchmark::internal::Benchmark* b, std::int64_t kernels) {
+// and two threads. kernel 0 = reference (one bond at a time), 1 = lanes (3D beams; other laws fall back to
+// reference).
+void laws_and_kernels(benchmark::internal::Benchmark* b) {
   b->ArgNames({"particles", "threads", "law", "kernel"});
   for (const std::int64_t threads : {1, 2})
     for (std::int64_t law = 0; law < 4; ++law)
-      for (std::int64_t kernel = 0; kernel < kernels; ++kernel)
-        if (kernel < 2 || law < 3) b->Args({10000, threads, law, kernel});
+      for (std::int64_t kernel = 0; kernel < 2; ++kernel) b->Args({10000, threads, law, kernel});
   b->UseRealTime();
 }
 template <int D>
 void bond_law(benchmark::State& state) {
   const std::int64_t kernel = state.range(3);
-  bond_kernel<D>(state, kLawNames[state.range(2)], kernel ? BondKernel::lanes : BondKernel::reference, true,
-                 kernel == 2 ? BondPrecision::float32 : BondPrecision::float64);
+  bond_kernel<D>(state, kLawNames[state.range(2)], kernel ? BondKernel::lanes : BondKernel::reference, true);
 }
 void BM_BondLaw3D(benchmark::State& state) { bond_law<3>(state); }
 void BM_BondLaw2D(benchmark::State& state) { bond_law<2>(state); }
-BENCHMARK(BM_BondLaw3D)->Apply([](benchmark::internal::Benchmark* b) { laws_and_kernels(b, 3); });
-BENCHMARK(BM_BondLaw2D)->Apply([](benchmark::internal::Benchmark* b) { laws_and_kernels(b, 2); });
+BENCHMARK(BM_BondLaw3D)->Apply(laws_and_kernels);
+BENCHMARK(BM_BondLaw2D)->Apply(laws_and_kernels);
 
 // Bytes one leapfrog_step moves per free particle without the ledger's measure (the benchmark's case: no
 // contacts, no applied loads): read mass, inertia, radius (3 x 8), motion rule 1, material 2, force, torque,

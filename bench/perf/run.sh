@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The figures of docs/performance.md, in one command, on this machine:
 #   1. machine probes: STREAM-like triad (GB/s) and FMA peaks (baseline x86-64 and the bond kernel's clone);
-#   2. kernel microbenchmarks (bench/micro): every bond law and kernel variant (float32 lanes too), leapfrog,
+#   2. kernel microbenchmarks (bench/micro): every bond law and kernel variant, leapfrog,
 #      contacts, cell binning, contact-list build, ghost pack/unpack;
 #   3. the standard scene (scenes/bench/notched_bar.toml), 1 rank x 1 thread, at 1e4 and 1e5 particles
 #      (1e6 with --large): ns per particle-step per phase and bytes per particle by field;
@@ -59,7 +59,7 @@ laws = ["shear_beam", "euler_bernoulli", "timoshenko", "lennard_jones"]
 for r in runs:
     n = r["name"]
     if "ns_per_bond" in r and "flops_per_bond" not in r:  # the streamed pass: time only
-        label = n.replace("/real_time", "").replace("kernel:0", "reference").replace("kernel:1", "lanes").replace("kernel:2", "lanes-float32")
+        label = n.replace("/real_time", "").replace("kernel:0", "reference").replace("kernel:1", "lanes")
         print(f"{label:<70} {r['ns_per_bond']:8.1f} ns/bond")
     elif "ns_per_bond" in r:
         gflops = r["flops_per_bond"] / r["ns_per_bond"] if "BondLaw3D" not in n or "law:3" not in n else float("nan")
@@ -67,7 +67,7 @@ for r in runs:
         label = n.replace("/real_time", "")
         for k, law in enumerate(laws):
             label = label.replace(f"law:{k}", law)
-        label = label.replace("kernel:0", "reference").replace("kernel:1", "lanes").replace("kernel:2", "lanes-float32")
+        label = label.replace("kernel:0", "reference").replace("kernel:1", "lanes")
         print(f"{label:<70} {r['ns_per_bond']:8.1f} ns/bond  {gflops:6.2f} GFLOP/s ({100*gflops/fma_v:4.1f}% of vector peak)"
               f"  {gbs:6.2f} GB/s ({100*gbs/triad:4.0f}% of triad)")
     elif "bytes_per_particle" in r:  # integrator, contact step: baseline build, so flops against the baseline peak
@@ -83,12 +83,12 @@ for r in runs:
 PY
 
 echo "== standard scene, 1 rank x 1 thread, $steps steps"
-# spacing:size:precision:loads (bonding.precision, bonding.loads)
-sizes="0.00827:1e4:float64:stored 0.00384:1e5:float64:stored 0.00384:1e5:float32:stored 0.00384:1e5:float64:streamed"
-[ "$large" = 1 ] && sizes="$sizes 0.00178:1e6:float64:stored 0.00178:1e6:float64:streamed"
+# spacing:size:loads (bonding.loads)
+sizes="0.00827:1e4:stored 0.00384:1e5:stored 0.00384:1e5:streamed"
+[ "$large" = 1 ] && sizes="$sizes 0.00178:1e6:stored 0.00178:1e6:streamed"
 for entry in $sizes; do
-  IFS=: read -r spacing _ precision loads <<< "$entry"
-  settings=(--set "lattice.spacing=$spacing" --set "bonding.precision=\"$precision\"" --set "bonding.loads=\"$loads\"")
+  IFS=: read -r spacing _ loads <<< "$entry"
+  settings=(--set "lattice.spacing=$spacing" --set "bonding.loads=\"$loads\"")
   OMP_NUM_THREADS=1 "$exe" run "$root/scenes/bench/notched_bar.toml" --quiet --steps "$steps" \
     "${settings[@]}" --out "$out/bar_$spacing" >/dev/null 2>"$out/bar.log" || { cat "$out/bar.log" >&2; exit 1; }
   OMP_NUM_THREADS=1 "$exe" check "$root/scenes/bench/notched_bar.toml" "${settings[@]}" 2>/dev/null |
@@ -100,7 +100,7 @@ t = s["timings_seconds"]
 n, steps = s["particles"], s["steps"]
 per = lambda k: 1e9 * t[k] / (n * steps)
 phases = "  ".join(f"{k} {per(k):.0f}" for k in ("bonds", "contacts", "fracture", "integrate", "diagnostics", "output"))
-print(f"{n:>8} particles, {s['bond_precision']}, loads {s['bond_loads']}: {s['ns_per_particle_step']:.0f} ns/particle-step (loop {t['loop']:.1f} s); per phase, ns: {phases};"
+print(f"{n:>8} particles, loads {s['bond_loads']}: {s['ns_per_particle_step']:.0f} ns/particle-step (loop {t['loop']:.1f} s); per phase, ns: {phases};"
       f" {s.get('bonds_broken', '?')} bonds broken; {s['bytes_per_particle']:.0f} bytes/particle after the run (summary.json);"
       f" set-up {t['setup']:.1f} s, of which the time-step bound {t.get('setup_step_bound', 0.0):.1f} s")
 mem = open(sys.argv[2]).read().strip()

@@ -11,9 +11,6 @@
 namespace numfrac {
 
 enum class BondLawKind { shear_beam, euler_bernoulli, timoshenko, lennard_jones };
-// The arithmetic of the 3D beams' force pass ([bonding] precision): float32 rounds each bond's relative
-// position (taken in float64) and computes in single precision; positions, velocities, sums stay float64.
-enum class BondPrecision { float64, float32 };
 // Where the bond pass keeps its loads ([bonding] loads): stored evaluates each bond once and keeps its loads
 // per bond for the per-particle gather (kernels/bond_forces.hpp); streamed evaluates each bond once and parks
 // the partner's share only until the partner is summed, keeping no per-bond loads (kernels/bond_stream.hpp).

@@ -293,7 +293,6 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("bytes_largest_rank", bytes_per_rank)
       .add("threads", static_cast<long long>(omp_get_max_threads()))
       .add("ranks", static_cast<long long>(comm.size()))
-      .add("bond_precision", std::string(scene.bonding.precision == BondPrecision::float32 ? "float32" : "float64"))
       .add("bond_loads", std::string(scene.bonding.loads == BondLoads::streamed ? "streamed" : "stored"))
       .add("energy", ledger_json(sim.ledger()))
       .add("timings_seconds", timings);

@@ -81,7 +81,6 @@ void Simulation<D>::initialise() {
   build_local_structures();
   for (std::size_t a = 0; a < body_.particles.size(); ++a) max_radius_ = std::max(max_radius_, body_.particles.radius[a]);
   if (domain_) max_radius_ = domain_->comm().max(max_radius_);
-  bond_precision_ = scene_.bonding.precision;
   bond_loads_ = scene_.bonding.loads;
   for (const BondType& t : body_.bond_types) fracture_enabled_ = fracture_enabled_ || t.strength.breakable();
   for (const BondStrength& s : body_.bond_strength) fracture_enabled_ = fracture_enabled_ || s.breakable();
@@ -258,7 +257,6 @@ template <int D>
 BondPassOptions Simulation<D>::bond_pass_options() const {
   BondPassOptions options;
   options.failure = fracture_enabled_;
-  options.precision = bond_precision_;
   return options;
 }
 
@@ -801,14 +799,6 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
   auto global_max = [&](double x) { return comm ? comm->max(x) : x; };
   const std::vector<Vec<D>> x0 = p.position;
   const std::vector<Orientation<D>> q0 = p.orientation;
-  // A central difference over 1e-7 of the spacing needs float64 forces whatever the scene's precision.
-  struct Float64Forces {
-    BondPrecision& precision;
-    const BondPrecision saved;
-    explicit Float64Forces(BondPrecision& p) : precision(p), saved(p) { precision = BondPrecision::float64; }
-    ~Float64Forces() { precision = saved; }
-  };
-  auto float64_forces = std::make_unique<Float64Forces>(bond_precision_);
   // One-sided differences from the forces at the current state: one bond pass per iteration instead of two.
   // The O(h) truncation is ~1e-7 of K v at h = 1e-7 of the spacing, far below the Lanczos tolerance (1e-5).
   if (domain_) domain_->start_update(p);
@@ -889,7 +879,6 @@ double Simulation<D>::lanczos_omega2(bool rotations, int* iterations) {
     return comm ? reproducible_sum(terms, *comm) : reproducible_sum_local(terms);
   };
   const LanczosResult r = lanczos_largest(free.size() * static_cast<std::size_t>(per), apply, 60, 1e-5, space);
-  float64_forces.reset();  // the restored state's loads in the scene's precision
   p.position = x0;
   p.orientation = q0;
   if (domain_) domain_->start_update(p);

@@ -224,8 +224,6 @@ class Simulation {
   std::vector<Vec<D>> prescribed_velocity_;
   std::vector<AppliedForce<D>> applied_;
   bool fracture_enabled_ = false;
-  // The bond pass's arithmetic: the scene's, except float64 while the step bound differentiates the forces.
-  BondPrecision bond_precision_ = BondPrecision::float64;
   BondLoads bond_loads_ = BondLoads::stored;
   std::vector<std::uint8_t> breaks_now_;  // per bond, this step
   std::vector<BondStrength> particle_strength_of_material_;  // sigma0, tau0 (particle-averaged criterion)

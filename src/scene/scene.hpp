@@ -107,8 +107,7 @@ struct BondingSpec {
   double cutoff = 1.1;
   BondLawSpec law;      // the default type
   std::vector<BondTypeSpec> types;
-  BondPrecision precision = BondPrecision::float64;  // the 3D beams' force arithmetic
-  BondLoads loads = BondLoads::stored;                // memory against bond-pass time (bond_type.hpp)
+  BondLoads loads = BondLoads::stored;  // memory against bond-pass time (bond_type.hpp)
 };
 
 struct GroupSpec {

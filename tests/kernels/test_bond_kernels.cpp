@@ -10,7 +10,6 @@
 #include <cstdio>
 #include <limits>
 #include <string>
-#include <type_traits>
 #include <vector>
 
 #include "kernels/bond_forces.hpp"
@@ -98,8 +97,7 @@ RandomBonds make_bonds(std::size_t n_bonds, AngleOf angle_of, bool per_bond, boo
 
 // Largest difference between the two kernels' results, per component kind, over the bonds, relative to
 // that kind's largest magnitude. Returns the largest of those relative differences.
-double expect_kernels_agree(const RandomBonds& r, double tolerance,
-                            BondPrecision precision = BondPrecision::float64) {
+double expect_kernels_agree(const RandomBonds& r, double tolerance) {
   const std::vector<BondTypeRange> ranges = bond_type_ranges(r.bonds);
   BondWork<3> reference, lanes;
   BondPassOptions options;
@@ -107,7 +105,6 @@ double expect_kernels_agree(const RandomBonds& r, double tolerance,
   options.kernel = BondKernel::reference;
   evaluate_bonds(r.particles, r.bonds, r.laws(), ranges, reference, options);
   options.kernel = BondKernel::lanes;
-  options.precision = precision;
   evaluate_bonds(r.particles, r.bonds, r.laws(), ranges, lanes, options);
   double f_scale = 0.0, t_scale = 0.0, e_scale = 0.0, m_scale = 0.0;
   for (std::size_t k = 0; k < r.bonds.size(); ++k) {
@@ -150,8 +147,7 @@ TEST(BondKernelTwins, Lanes3DMatchReferenceInTheElasticRange) {
 // the series is evaluated by the reference law instead. A gather that scrambled the lanes' inputs would make
 // every bond look outside the series and pass them. So in the elastic range and at tiny angles, where every
 // bond is inside, the lanes must flag none: each chunk's fallback mask (full and partial chunks,
-// evaluate_beam_chunk and evaluate_beam_lanes) is zero, in float64 and float32.
-template <class Lanes>
+// evaluate_beam_chunk and evaluate_beam_lanes) is zero.
 void expect_lanes_evaluate_every_bond(const RandomBonds& r) {
   BondWork<3> work;
   work.resize(r.bonds.size(), true);
@@ -159,7 +155,7 @@ void expect_lanes_evaluate_every_bond(const RandomBonds& r) {
   arrays.load = work.load.data();
   arrays.energy = work.energy.data();
   arrays.failure = work.failure.data();
-  Lanes lanes;
+  BeamLanes lanes;
   detail::set_lanes_of_type(lanes, r.laws(), 0, true);
   const std::size_t n = r.bonds.size();
   for (std::size_t first = 0; first < n; first += kLanes) {
@@ -169,8 +165,7 @@ void expect_lanes_evaluate_every_bond(const RandomBonds& r) {
     for (int l = 0; l < kLanes; ++l) bond_of[l] = (first + 3 * static_cast<std::size_t>(l)) % n;
     EXPECT_EQ(evaluate_beam_lanes(arrays, bond_of, lanes), 0u);
   }
-  // And the lanes' own results are the reference law's (1e-12 in float64, 1e-4 in float32, as above).
-  const bool single = std::is_same_v<Lanes, BeamLanesFloat>;
+  // And the lanes' own results are the reference law's (1e-12, as above).
   BondWork<3> reference;
   BondPassOptions options;
   options.failure = true;
@@ -179,16 +174,14 @@ void expect_lanes_evaluate_every_bond(const RandomBonds& r) {
   double f_scale = 0.0;
   for (std::size_t k = 0; k < n; ++k) f_scale = std::max(f_scale, norm(reference.load[k].force_j));
   for (std::size_t k = 0; k < n; ++k)
-    EXPECT_LE(norm(work.load[k].force_j - reference.load[k].force_j), (single ? 1e-4 : 1e-12) * f_scale) << k;
+    EXPECT_LE(norm(work.load[k].force_j - reference.load[k].force_j), 1e-12 * f_scale) << k;
 }
 
 TEST(BondKernelTwins, LanesEvaluateElasticAndTinyAngleBondsThemselves) {
   const RandomBonds elastic = make_bonds(1003, [](std::size_t) { return 0.02; }, false);
   const RandomBonds tiny = make_bonds(1003, [](std::size_t k) { return k % 2 ? 1e-5 : 1e-6; }, false, false);
-  expect_lanes_evaluate_every_bond<BeamLanes>(elastic);
-  expect_lanes_evaluate_every_bond<BeamLanes>(tiny);
-  expect_lanes_evaluate_every_bond<BeamLanesFloat>(elastic);
-  expect_lanes_evaluate_every_bond<BeamLanesFloat>(tiny);
+  expect_lanes_evaluate_every_bond(elastic);
+  expect_lanes_evaluate_every_bond(tiny);
 }
 
 TEST(BondKernelTwins, Lanes3DMatchReferenceWithTinyAndLargeRotations) {
@@ -204,62 +197,14 @@ TEST(BondKernelTwins, Lanes3DMatchReferenceWithPerBondParameters) {
   expect_kernels_agree(make_bonds(517, [](std::size_t k) { return k % 4 == 0 ? 1.5 : 0.02; }, true), 1e-12);
 }
 
-// The float32 lanes against the float64 reference law. Round-off of single precision (2^-24 = 6e-8) grows
-// through the stretch r - L (here 1e-4 m of 0.01 m: x100) and the bend and twist angles; measured here at
-// 1e-5 of each quantity's largest value (the test prints it), asserted at 1e-4. The tiny-angle bonds (1e-5 rad) need the
-// cancellation-free form of h.
-TEST(BondKernelTwins, Float32Lanes3DMatchReferenceToSinglePrecision) {
-  const double elastic = expect_kernels_agree(make_bonds(1003, [](std::size_t) { return 0.02; }, false), 1e-4,
-                                              BondPrecision::float32);
-  const double mixed = expect_kernels_agree(
-      make_bonds(1003, [](std::size_t k) { return k % 3 == 0 ? 2.0 : k % 3 == 1 ? 1e-5 : 0.03; }, false), 1e-4,
-      BondPrecision::float32);
-  const double per_bond = expect_kernels_agree(make_bonds(517, [](std::size_t k) { return k % 4 == 0 ? 1.5 : 0.02; }, true),
-                                               1e-4, BondPrecision::float32);
-  // Tiny angles only (1e-5 and 1e-6 rad, no sideways move): every bond in the series, below the float64
-  // path's s < 1e-4 switch, where (1/c - f) / s^2 would lose every digit in float (error ~ 6e-8 / s^2).
-  // Single precision rounds the arms to ~6e-8 absolute, so a 1e-6 rad angle is good to a few per cent:
-  // asserted at 0.2 of the largest torque, against the O(1e4) the cancelling form would give.
-  const double tiny = expect_kernels_agree(make_bonds(1003, [](std::size_t k) { return k % 2 ? 1e-5 : 1e-6; }, false, false),
-                                           0.2, BondPrecision::float32);
-  std::printf("float32 lanes against float64 reference, largest relative difference: elastic %.2e, tiny and "
-              "large rotations %.2e, per-bond parameters %.2e, tiny angles only %.2e\n", elastic, mixed, per_bond, tiny);
-  // Not float64 in disguise: single precision leaves a visible difference.
-  EXPECT_GT(elastic, 1e-9);
-}
-
-// The float32 path keeps positions in double: a body 1 km from the origin gets the same float32 loads as at
-// the origin (the relative position is taken in double before it is rounded), to float64 round-off of the
-// 1 km offset (1e-13 m in 0.01 m).
-TEST(BondKernelTwins, Float32LanesDoNotDependOnTheDistanceFromTheOrigin) {
-  const RandomBonds near = make_bonds(203, [](std::size_t) { return 0.02; }, false);
-  RandomBonds far = near;
-  for (Vec3& x : far.particles.position) x += Vec3{{1000.0, -1000.0, 1000.0}};
-  BondPassOptions options;
-  options.failure = true;
-  options.precision = BondPrecision::float32;
-  BondWork<3> at_origin, at_km;
-  evaluate_bonds(near.particles, near.bonds, near.laws(), bond_type_ranges(near.bonds), at_origin, options);
-  evaluate_bonds(far.particles, far.bonds, far.laws(), bond_type_ranges(far.bonds), at_km, options);
-  double f_scale = 0.0, worst = 0.0;
-  for (std::size_t k = 0; k < near.bonds.size(); ++k) f_scale = std::max(f_scale, norm(at_origin.load[k].force_j));
-  for (std::size_t k = 0; k < near.bonds.size(); ++k)
-    worst = std::max(worst, norm(at_km.load[k].force_j - at_origin.load[k].force_j) / f_scale);
-  std::printf("float32 loads, 1 km from the origin against at it: %.2e of the largest force\n", worst);
-  EXPECT_LE(worst, 1e-5);
-}
-
 // A bond's lanes result does not depend on the lane it runs in or on the other bonds of its pass (the
 // determinism contract across ranks): the same bonds evaluated from two different starting offsets agree
 // bit for bit.
 TEST(BondKernelTwins, Lanes3DResultIndependentOfPosition) {
-  for (const BondPrecision precision : {BondPrecision::float64, BondPrecision::float32}) {
-  SCOPED_TRACE(precision == BondPrecision::float64 ? "float64" : "float32");
   const RandomBonds r = make_bonds(203, [](std::size_t) { return 0.02; }, false);
   BondWork<3> whole, shifted;
   BondPassOptions options;
   options.failure = true;
-  options.precision = precision;
   evaluate_bonds(r.particles, r.bonds, r.laws(), {{0, 0, r.bonds.size()}}, whole, options);
   evaluate_bonds(r.particles, r.bonds, r.laws(), {{0, 0, 3}, {0, 3, r.bonds.size()}}, shifted, options);
   for (std::size_t k = 0; k < r.bonds.size(); ++k) {
@@ -270,7 +215,6 @@ TEST(BondKernelTwins, Lanes3DResultIndependentOfPosition) {
     }
     EXPECT_EQ(whole.energy[k], shifted.energy[k]);
     EXPECT_EQ(whole.failure[k], shifted.failure[k]);
-  }
   }
 }
 
@@ -340,14 +284,13 @@ RandomBonds make_bonded_grid(int n, std::size_t ghosts, bool per_bond, bool beam
 
 // The streamed pass against evaluate_bonds + gather_bond_forces: the same bits for every owned particle's
 // force and torque and every bond's energy and failure measure.
-void expect_streamed_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrecision precision) {
+void expect_streamed_pass_matches(const RandomBonds& r, BondKernel kernel) {
   const std::vector<BondTypeRange> ranges = bond_type_ranges(r.bonds);
   BondAdjacency adjacency;
   adjacency.build(r.particles, r.bonds);
   BondPassOptions options;
   options.failure = true;
   options.kernel = kernel;
-  options.precision = precision;
   Particles<3> stored = r.particles, streamed = r.particles;
   BondWork<3> stored_work, streamed_work;
   evaluate_bonds(stored, r.bonds, r.laws(), ranges, stored_work, options);
@@ -386,7 +329,9 @@ void expect_streamed_pass_matches(const RandomBonds& r, BondKernel kernel, BondP
   EXPECT_EQ(lean_differing, 0u);
   std::size_t ghost_first = 0;
   for (std::size_t k = 0; k < r.bonds.size(); ++k) ghost_first += static_cast<std::size_t>(r.bonds.i[k]) >= stored.n_owned;
-  if (stored.n_ghost > 0) EXPECT_GT(ghost_first, 0u);
+  if (stored.n_ghost > 0) {
+    EXPECT_GT(ghost_first, 0u);
+  }
   const double stored_sum = deterministic_sum<1>(stored_work.energy.size(), [&](std::size_t k, std::array<double, 1>& acc) {
     if (static_cast<std::size_t>(r.bonds.i[k]) < stored.n_owned) acc[0] += stored_work.energy[k];
   })[0];
@@ -405,9 +350,8 @@ TEST(BondStreamedPass, MatchesComputeOnceThenGatherBitForBit) {
         SCOPED_TRACE(std::to_string(threads) + " threads, " + (per_bond ? "per-bond parameters" : "type parameters") +
                      (beams_only ? ", beams" : ", beams and Lennard-Jones"));
         const RandomBonds r = make_bonded_grid(9, 40, per_bond, beams_only);
-        expect_streamed_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
-        expect_streamed_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
-        expect_streamed_pass_matches(r, BondKernel::reference, BondPrecision::float64);
+        expect_streamed_pass_matches(r, BondKernel::lanes);
+        expect_streamed_pass_matches(r, BondKernel::reference);
       }
   }
   omp_set_num_threads(2);
@@ -418,8 +362,7 @@ TEST(BondStreamedPass, MatchesWithOneBondType) {
   RandomBonds r = make_bonded_grid(7, 0, false, true);
   r.types.resize(1);
   for (std::uint16_t& t : r.bonds.type) t = 0;
-  expect_streamed_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
-  expect_streamed_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
+  expect_streamed_pass_matches(r, BondKernel::lanes);
 }
 
 }  // namespace

@@ -41,7 +41,6 @@ struct Chain {
   double beam_poisson = 0.3;
   double damping = 0.0;             // 1/s, mass-proportional
   std::array<double, 3> tip_load{};  // N, on the last particle; all zero: no load group
-  std::string precision = "float64";  // [bonding] precision (float32: 3D only)
 
   double length() const { return (particles - 1) * kSpacing; }  // clamped particle to tip particle
 };
@@ -76,7 +75,6 @@ law = ")" + c.law + R"("
 section = ")" + c.section + R"("
 section_size = )" + number(c.section_size) + R"(
 beam_poisson = )" + number(c.beam_poisson) + R"(
-precision = ")" + c.precision + R"("
 [time]
 dt = "auto"
 steps = 1
@@ -531,85 +529,5 @@ TEST(Elastica, TipLoad2D) {
 
 // A skew load in 3D bends the chain in the plane of the load and gives the 2D numbers.
 TEST(Elastica, TipLoad3DSkew) { check_elastica(3, kElastica[1], {0.0, 0.6, -0.8}); }
-
-// ---------------------------------------------------------------------------------------------------------
-// The float32 force path ([bonding] precision = "float32") on the 3D beam cases, against the analytic values
-// and against the float64 run (docs/performance.md, "Precision" quotes this test's output). Single precision
-// rounds the bond's unit vector and the rotated body-frame arms to 6e-8, so a bend angle carries an absolute
-// error of about 1e-7 rad where the bond is skew to the axes (a relative error of 1e-7 / angle); this chain lies
-// along x, where the rounding is relative to the small components themselves.
-TEST(Precision, Float32OnTheBeamCases) {
-  struct Result {
-    double tip_small, tip_moderate, elastica;
-  };
-  auto run_cases = [](const std::string& precision) {
-    Result out{};
-    // Static tip load, E-B, square section, skew load: deflection / L = 1e-6 (the angles 1e-6 rad) and 1e-3.
-    for (const double level : {1e-6, 1e-3}) {
-      Chain c;
-      c.dimension = 3;
-      c.section = "square";
-      c.section_size = 0.8;
-      c.precision = precision;
-      const BeamConstants b = constants_of(c);
-      const double L = c.length();
-      const double P = level * L / b.deflection_at(c, L);
-      const std::array<double, 3> direction{0.0, 0.6, -0.8};
-      for (int k = 0; k < 3; ++k) c.tip_load[k] = P * direction[k];
-      const Relaxed r = relax<3>(c, 40.0);
-      const double expected = P * L * L * L / (3.0 * b.EI());
-      (level < 1e-5 ? out.tip_small : out.tip_moderate) = relative(r.shape.along.back(), expected);
-    }
-    // Large deflection: the elastica at alpha = 2 (v/L = 0.49346).
-    Chain c;
-    c.dimension = 3;
-    c.particles = 20;
-    c.section_size = 0.25;
-    c.precision = precision;
-    const BeamConstants b = constants_of(c);
-    const double L = c.length();
-    const double P = kElastica[1].alpha * b.EI() / (L * L);
-    const std::array<double, 3> direction{0.0, 0.6, -0.8};
-    for (int k = 0; k < 3; ++k) c.tip_load[k] = P * direction[k];
-    const Relaxed r = relax<3>(c, 20.0);
-    out.elastica = relative(r.shape.along.back() / L, kElastica[1].deflection);
-    return out;
-  };
-  const Result f64 = run_cases("float64"), f32 = run_cases("float32");
-  std::printf("relative error against the analytic value | float64 | float32\n"
-              "static tip, deflection/L 1e-6 | %.2e | %.2e\n"
-              "static tip, deflection/L 1e-3 | %.2e | %.2e\n"
-              "elastica alpha 2, v/L | %.2e | %.2e\n",
-              f64.tip_small, f32.tip_small, f64.tip_moderate, f32.tip_moderate, f64.elastica, f32.elastica);
-  // float64 as the static tests assert (1e-3 adds the geometric non-linearity, ~1e-6) and as the elastica's.
-  EXPECT_LT(f64.tip_small, 1e-10);
-  EXPECT_LT(f64.tip_moderate, 1e-5);
-  EXPECT_LT(f64.elastica, 2e-3);
-  // float32: about 3x what this test measured (2.5e-8 and 1.3e-6). The chain lies along x, so the bonds' unit
-  // vectors and arms are (1, small, small): single precision keeps the small components to 6e-8 of
-  // themselves, which is why this case fares far better than the FCC bar's skew bonds (Precision.Float32Fcc*).
-  EXPECT_LT(f32.tip_small, 1e-7);
-  EXPECT_LT(f32.tip_moderate, 4e-6);
-  EXPECT_LT(f32.elastica, 2e-3);  // discretisation (4e-4) still dominates
-  // Not float64 in disguise.
-  EXPECT_GT(f32.tip_small, 3e-9);
-}
-
-// The step bound differentiates the bond forces over 1e-7 of the spacing, which single precision cannot
-// resolve: a float32 run computes it with float64 forces, so both precisions get the same bound, bit for bit
-// (before this, float32 halved it on the notched bar).
-TEST(Precision, Float32RunKeepsTheFloat64StepBound) {
-  Chain c;
-  c.dimension = 3;
-  c.section = "square";
-  c.section_size = 0.8;
-  TestRun<3> f64(chain_scene(c));
-  c.precision = "float32";
-  TestRun<3> f32(chain_scene(c));
-  const StepBound a = f64.sim.step_bound(true), b = f32.sim.step_bound(true);
-  EXPECT_EQ(a.lanczos, b.lanczos);
-  EXPECT_EQ(a.lanczos_translation, b.lanczos_translation);
-  EXPECT_EQ(a.gershgorin, b.gershgorin);
-}
 
 }  // namespace

@@ -249,54 +249,6 @@ TEST(LatticeElasticity, FccShearBeam100) {
   check_bar("shear_beam", 0.2, "law = \"shear_beam\"", 0.02, 0.01);
 }
 
-// The float32 force path ([bonding] precision = "float32") on the same bar, against the float64 run, at three
-// strains (docs/performance.md, "Precision", quotes this test's output). The stretch |x_j - x_i| - L is taken
-// in double before it is rounded, so the moduli differ from float64 by about 2.5e-10 / strain (2.7e-7 at a
-// strain of 1e-3, rock near failure). Taking the stretch in float instead gave 1.8e-8 / strain: a bond's
-// length rounded to 6e-8 of itself is that fraction of its stretch. At 1e-6 the bend angles (1e-6 rad, against
-// the arms' rounding of ~6e-8 absolute) are the limit: the float32 bar does not settle and reads E_100 1 % high.
-TEST(Precision, Float32FccShearBeam100) {
-  std::printf("strain | E_100 float64 | float32 | rel. difference | nu_100 float64 | float32 | difference\n");
-  for (const double strain : {1e-3, 1e-4, 1e-6}) {
-    Measured m[2];
-    for (int f32 = 0; f32 < 2; ++f32) {
-      Bar bar;
-      bar.strain = strain;
-      const double force = bar.strain * bar.young * bar.area();
-      TestRun<3> run(bar.toml(0.2, std::string("law = \"shear_beam\"\nprecision = ") + (f32 ? "\"float32\"" : "\"float64\""),
-                              force));
-      const double a = bar.edge(), L = bar.length(), W = bar.width();
-      const Vec3 lo{{0.25 * L - 1e-6, 1.5 * a - 1e-6, 1.5 * a - 1e-6}};
-      const Vec3 hi{{0.75 * L + 1e-6, W - 1.5 * a + 1e-6, W - 1.5 * a + 1e-6}};
-      // Settled: the strains change by less than 1e-5 of the axial strain over 500 steps (float32 at 1e-6
-      // does not get there: it stops at the step limit, which is what its row shows).
-      const long limit = strain < 1e-5 ? 4000 : 20000;
-      if (f32 && strain < 1e-5) {
-        // Expected not to settle: measured without the failure relax_and_measure reports.
-        const StepBound bound = run.sim.step_bound(true);
-        run.sim.set_dt(0.9 * bound.lanczos);
-        for (long n = 0; n < limit; ++n) run.sim.step(false);
-        const auto g = displacement_gradient(run.sim.particles(), lo, hi, &m[1].fitted);
-        m[1].young = force / bar.area() / g[0][0];
-        m[1].poisson = -(g[1][1] + g[2][2]) / (2.0 * g[0][0]);
-        m[1].steps = limit;
-      } else {
-        m[f32] = relax_and_measure(run, force / bar.area(), lo, hi, limit, 1e-5);
-      }
-    }
-    const double de = m[1].young / m[0].young - 1.0, dnu = m[1].poisson - m[0].poisson;
-    std::printf("%.0e | %.6g | %.6g | %+.2e | %.5f | %.5f | %+.2e (steps %ld, %ld)\n", strain, m[0].young, m[1].young,
-                de, m[0].poisson, m[1].poisson, dnu, m[0].steps, m[1].steps);
-    if (strain >= 1e-4) {
-      // Bounds at about 4x what this test measured (2.7e-10 / strain).
-      EXPECT_LT(std::fabs(de), 1e-9 / strain) << strain;
-      EXPECT_LT(std::fabs(dnu), 1e-9 / strain) << strain;
-    }
-    // Not float64 in disguise.
-    EXPECT_GT(std::fabs(de) + std::fabs(dnu), 1e-9) << strain;
-  }
-}
-
 // Central springs (nu_100 = 1/3): here the surface effect is larger, E_100 -2.4 %, nu_100 +0.012 (12-cell
 // section: -1.5 %, +0.009), from the bar's edges, whose sites a uniform strain leaves out of balance.
 TEST(LatticeElasticity, FccLennardJones100) {
