@@ -125,13 +125,8 @@ StepBound Simulation<D>::step_bound(bool with_lanczos, bool with_translation) {
   if (with_lanczos) {
     const std::function<void()> bond_forces = [this] { compute_bond_forces(false); };
     auto lanczos = [&](bool rotations, int* iterations) {
-      double omega2 = 0.0;
-      {
-        // A difference over 1e-7 of the spacing needs float64 forces whatever the scene's precision.
-        typename BondPass<D>::Float64Scope float64(bond_pass_);
-        omega2 = lanczos_omega2(body_, boundaries_, halo_, bond_forces, rotations, iterations);
-      }
-      // The restored state's loads, in the scene's precision.
+      const double omega2 = lanczos_omega2(body_, boundaries_, halo_, bond_forces, rotations, iterations);
+      // The loads at the restored state.
       halo_.start_update(body_.particles);
       compute_bond_forces(false);
       return omega2;

@@ -10,11 +10,9 @@
 #include <cstdio>
 #include <limits>
 #include <string>
-#include <type_traits>
 #include <vector>
 
 #include "kernels/bond_forces.hpp"
-#include "kernels/bond_owner.hpp"
 #include "kernels/bond_stream.hpp"
 #include "model/hash_random.hpp"
 #include "physics/beam.hpp"
@@ -99,8 +97,7 @@ RandomBonds make_bonds(std::size_t n_bonds, AngleOf angle_of, bool per_bond, boo
 
 // Largest difference between the two kernels' results, per component kind, over the bonds, relative to
 // that kind's largest magnitude. Returns the largest of those relative differences.
-double expect_kernels_agree(const RandomBonds& r, double tolerance,
-                            BondPrecision precision = BondPrecision::float64) {
+double expect_kernels_agree(const RandomBonds& r, double tolerance) {
   const std::vector<BondTypeRange> ranges = bond_type_ranges(r.bonds);
   BondWork<3> reference, lanes;
   BondPassOptions options;
@@ -108,7 +105,6 @@ double expect_kernels_agree(const RandomBonds& r, double tolerance,
   options.kernel = BondKernel::reference;
   evaluate_bonds(r.particles, r.bonds, r.laws(), ranges, reference, options);
   options.kernel = BondKernel::lanes;
-  options.precision = precision;
   evaluate_bonds(r.particles, r.bonds, r.laws(), ranges, lanes, options);
   double f_scale = 0.0, t_scale = 0.0, e_scale = 0.0, m_scale = 0.0;
   for (std::size_t k = 0; k < r.bonds.size(); ++k) {
@@ -151,8 +147,7 @@ TEST(BondKernelTwins, Lanes3DMatchReferenceInTheElasticRange) {
 // the series is evaluated by the reference law instead. A gather that scrambled the lanes' inputs would make
 // every bond look outside the series and pass them. So in the elastic range and at tiny angles, where every
 // bond is inside, the lanes must flag none: each chunk's fallback mask (full and partial chunks,
-// evaluate_beam_chunk and evaluate_beam_lanes) is zero, in float64 and float32.
-template <class Lanes>
+// evaluate_beam_chunk and evaluate_beam_lanes) is zero.
 void expect_lanes_evaluate_every_bond(const RandomBonds& r) {
   BondWork<3> work;
   work.resize(r.bonds.size(), true);
@@ -160,7 +155,7 @@ void expect_lanes_evaluate_every_bond(const RandomBonds& r) {
   arrays.load = work.load.data();
   arrays.energy = work.energy.data();
   arrays.failure = work.failure.data();
-  Lanes lanes;
+  BeamLanes lanes;
   detail::set_lanes_of_type(lanes, r.laws(), 0, true);
   const std::size_t n = r.bonds.size();
   for (std::size_t first = 0; first < n; first += kLanes) {
@@ -170,8 +165,7 @@ void expect_lanes_evaluate_every_bond(const RandomBonds& r) {
     for (int l = 0; l < kLanes; ++l) bond_of[l] = (first + 3 * static_cast<std::size_t>(l)) % n;
     EXPECT_EQ(evaluate_beam_lanes(arrays, bond_of, lanes), 0u);
   }
-  // And the lanes' own results are the reference law's (1e-12 in float64, 1e-4 in float32, as above).
-  const bool single = std::is_same_v<Lanes, BeamLanesFloat>;
+  // And the lanes' own results are the reference law's (1e-12, as above).
   BondWork<3> reference;
   BondPassOptions options;
   options.failure = true;
@@ -180,16 +174,14 @@ void expect_lanes_evaluate_every_bond(const RandomBonds& r) {
   double f_scale = 0.0;
   for (std::size_t k = 0; k < n; ++k) f_scale = std::max(f_scale, norm(reference.load[k].force_j));
   for (std::size_t k = 0; k < n; ++k)
-    EXPECT_LE(norm(work.load[k].force_j - reference.load[k].force_j), (single ? 1e-4 : 1e-12) * f_scale) << k;
+    EXPECT_LE(norm(work.load[k].force_j - reference.load[k].force_j), 1e-12 * f_scale) << k;
 }
 
 TEST(BondKernelTwins, LanesEvaluateElasticAndTinyAngleBondsThemselves) {
   const RandomBonds elastic = make_bonds(1003, [](std::size_t) { return 0.02; }, false);
   const RandomBonds tiny = make_bonds(1003, [](std::size_t k) { return k % 2 ? 1e-5 : 1e-6; }, false, false);
-  expect_lanes_evaluate_every_bond<BeamLanes>(elastic);
-  expect_lanes_evaluate_every_bond<BeamLanes>(tiny);
-  expect_lanes_evaluate_every_bond<BeamLanesFloat>(elastic);
-  expect_lanes_evaluate_every_bond<BeamLanesFloat>(tiny);
+  expect_lanes_evaluate_every_bond(elastic);
+  expect_lanes_evaluate_every_bond(tiny);
 }
 
 TEST(BondKernelTwins, Lanes3DMatchReferenceWithTinyAndLargeRotations) {
@@ -205,62 +197,14 @@ TEST(BondKernelTwins, Lanes3DMatchReferenceWithPerBondParameters) {
   expect_kernels_agree(make_bonds(517, [](std::size_t k) { return k % 4 == 0 ? 1.5 : 0.02; }, true), 1e-12);
 }
 
-// The float32 lanes against the float64 reference law. Round-off of single precision (2^-24 = 6e-8) grows
-// through the stretch r - L (here 1e-4 m of 0.01 m: x100) and the bend and twist angles; measured here at
-// 1e-5 of each quantity's largest value (the test prints it), asserted at 1e-4. The tiny-angle bonds (1e-5 rad) need the
-// cancellation-free form of h.
-TEST(BondKernelTwins, Float32Lanes3DMatchReferenceToSinglePrecision) {
-  const double elastic = expect_kernels_agree(make_bonds(1003, [](std::size_t) { return 0.02; }, false), 1e-4,
-                                              BondPrecision::float32);
-  const double mixed = expect_kernels_agree(
-      make_bonds(1003, [](std::size_t k) { return k % 3 == 0 ? 2.0 : k % 3 == 1 ? 1e-5 : 0.03; }, false), 1e-4,
-      BondPrecision::float32);
-  const double per_bond = expect_kernels_agree(make_bonds(517, [](std::size_t k) { return k % 4 == 0 ? 1.5 : 0.02; }, true),
-                                               1e-4, BondPrecision::float32);
-  // Tiny angles only (1e-5 and 1e-6 rad, no sideways move): every bond in the series, below the float64
-  // path's s < 1e-4 switch, where (1/c - f) / s^2 would lose every digit in float (error ~ 6e-8 / s^2).
-  // Single precision rounds the arms to ~6e-8 absolute, so a 1e-6 rad angle is good to a few per cent:
-  // asserted at 0.2 of the largest torque, against the O(1e4) the cancelling form would give.
-  const double tiny = expect_kernels_agree(make_bonds(1003, [](std::size_t k) { return k % 2 ? 1e-5 : 1e-6; }, false, false),
-                                           0.2, BondPrecision::float32);
-  std::printf("float32 lanes against float64 reference, largest relative difference: elastic %.2e, tiny and "
-              "large rotations %.2e, per-bond parameters %.2e, tiny angles only %.2e\n", elastic, mixed, per_bond, tiny);
-  // Not float64 in disguise: single precision leaves a visible difference.
-  EXPECT_GT(elastic, 1e-9);
-}
-
-// The float32 path keeps positions in double: a body 1 km from the origin gets the same float32 loads as at
-// the origin (the relative position is taken in double before it is rounded), to float64 round-off of the
-// 1 km offset (1e-13 m in 0.01 m).
-TEST(BondKernelTwins, Float32LanesDoNotDependOnTheDistanceFromTheOrigin) {
-  const RandomBonds near = make_bonds(203, [](std::size_t) { return 0.02; }, false);
-  RandomBonds far = near;
-  for (Vec3& x : far.particles.position) x += Vec3{{1000.0, -1000.0, 1000.0}};
-  BondPassOptions options;
-  options.failure = true;
-  options.precision = BondPrecision::float32;
-  BondWork<3> at_origin, at_km;
-  evaluate_bonds(near.particles, near.bonds, near.laws(), bond_type_ranges(near.bonds), at_origin, options);
-  evaluate_bonds(far.particles, far.bonds, far.laws(), bond_type_ranges(far.bonds), at_km, options);
-  double f_scale = 0.0, worst = 0.0;
-  for (std::size_t k = 0; k < near.bonds.size(); ++k) f_scale = std::max(f_scale, norm(at_origin.load[k].force_j));
-  for (std::size_t k = 0; k < near.bonds.size(); ++k)
-    worst = std::max(worst, norm(at_km.load[k].force_j - at_origin.load[k].force_j) / f_scale);
-  std::printf("float32 loads, 1 km from the origin against at it: %.2e of the largest force\n", worst);
-  EXPECT_LE(worst, 1e-5);
-}
-
 // A bond's lanes result does not depend on the lane it runs in or on the other bonds of its pass (the
 // determinism contract across ranks): the same bonds evaluated from two different starting offsets agree
 // bit for bit.
 TEST(BondKernelTwins, Lanes3DResultIndependentOfPosition) {
-  for (const BondPrecision precision : {BondPrecision::float64, BondPrecision::float32}) {
-  SCOPED_TRACE(precision == BondPrecision::float64 ? "float64" : "float32");
   const RandomBonds r = make_bonds(203, [](std::size_t) { return 0.02; }, false);
   BondWork<3> whole, shifted;
   BondPassOptions options;
   options.failure = true;
-  options.precision = precision;
   evaluate_bonds(r.particles, r.bonds, r.laws(), {{0, 0, r.bonds.size()}}, whole, options);
   evaluate_bonds(r.particles, r.bonds, r.laws(), {{0, 0, 3}, {0, 3, r.bonds.size()}}, shifted, options);
   for (std::size_t k = 0; k < r.bonds.size(); ++k) {
@@ -271,7 +215,6 @@ TEST(BondKernelTwins, Lanes3DResultIndependentOfPosition) {
     }
     EXPECT_EQ(whole.energy[k], shifted.energy[k]);
     EXPECT_EQ(whole.failure[k], shifted.failure[k]);
-  }
   }
 }
 
@@ -339,42 +282,35 @@ RandomBonds make_bonded_grid(int n, std::size_t ghosts, bool per_bond, bool beam
   return r;
 }
 
-// The owner-computes pass against evaluate_bonds + gather_bond_forces: the same bits for every owned
-// particle's force and torque and every bond's energy and failure measure.
-enum class LoadsPass { recomputed, streamed };
-
-void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrecision precision,
-                               LoadsPass pass = LoadsPass::recomputed) {
+// The streamed pass against evaluate_bonds + gather_bond_forces: the same bits for every owned particle's
+// force and torque and every bond's energy and failure measure.
+void expect_streamed_pass_matches(const RandomBonds& r, BondKernel kernel) {
   const std::vector<BondTypeRange> ranges = bond_type_ranges(r.bonds);
   BondAdjacency adjacency;
   adjacency.build(r.particles, r.bonds);
   BondPassOptions options;
   options.failure = true;
   options.kernel = kernel;
-  options.precision = precision;
-  Particles<3> stored = r.particles, owner = r.particles;
-  BondWork<3> stored_work, owner_work;
+  Particles<3> stored = r.particles, streamed = r.particles;
+  BondWork<3> stored_work, streamed_work;
   evaluate_bonds(stored, r.bonds, r.laws(), ranges, stored_work, options);
   gather_bond_forces(stored, adjacency, stored_work, stored.n_owned);
-  for (std::size_t a = 0; a < owner.n_owned; ++a) {
-    owner.force[a] = Vec3{{1.0, 1.0, 1.0}};  // overwritten
-    owner.torque[a] = AngularVector<3>{{1.0, 1.0, 1.0}};
+  for (std::size_t a = 0; a < streamed.n_owned; ++a) {
+    streamed.force[a] = Vec3{{1.0, 1.0, 1.0}};  // overwritten
+    streamed.torque[a] = AngularVector<3>{{1.0, 1.0, 1.0}};
   }
-  if (pass == LoadsPass::recomputed)
-    evaluate_bond_forces_by_owner(owner, r.bonds, adjacency, r.laws(), ranges, owner.n_owned, owner_work, options);
-  else
-    evaluate_bond_forces_streamed(owner, r.bonds, adjacency, r.laws(), ranges, owner.n_owned, owner_work, options);
-  EXPECT_TRUE(owner_work.load.empty());
+  evaluate_bond_forces_streamed(streamed, r.bonds, adjacency, r.laws(), ranges, streamed.n_owned, streamed_work, options);
+  EXPECT_TRUE(streamed_work.load.empty());
   double largest_force = 0.0;
   std::size_t differing = 0;
-  for (std::size_t a = 0; a < owner.n_owned; ++a) {
+  for (std::size_t a = 0; a < streamed.n_owned; ++a) {
     largest_force = std::max(largest_force, norm(stored.force[a]));
     for (int c = 0; c < 3; ++c)
-      differing += (owner.force[a][c] != stored.force[a][c]) + (owner.torque[a][c] != stored.torque[a][c]);
+      differing += (streamed.force[a][c] != stored.force[a][c]) + (streamed.torque[a][c] != stored.torque[a][c]);
   }
   EXPECT_GT(largest_force, 0.0);
   for (std::size_t k = 0; k < r.bonds.size(); ++k)
-    differing += (owner_work.energy[k] != stored_work.energy[k]) + (owner_work.failure[k] != stored_work.failure[k]);
+    differing += (streamed_work.energy[k] != stored_work.energy[k]) + (streamed_work.failure[k] != stored_work.failure[k]);
   EXPECT_EQ(differing, 0u);
 
   // Without per-bond energies: the same forces, no energy kept, and bond_energy_sum gives the stored energies'
@@ -383,10 +319,7 @@ void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrec
   BondWork<3> lean_work;
   BondPassOptions no_energy = options;
   no_energy.energy = false;
-  if (pass == LoadsPass::recomputed)
-    evaluate_bond_forces_by_owner(lean, r.bonds, adjacency, r.laws(), ranges, lean.n_owned, lean_work, no_energy);
-  else
-    evaluate_bond_forces_streamed(lean, r.bonds, adjacency, r.laws(), ranges, lean.n_owned, lean_work, no_energy);
+  evaluate_bond_forces_streamed(lean, r.bonds, adjacency, r.laws(), ranges, lean.n_owned, lean_work, no_energy);
   EXPECT_TRUE(lean_work.energy.empty());
   std::size_t lean_differing = 0;
   for (std::size_t a = 0; a < lean.n_owned; ++a)
@@ -402,31 +335,9 @@ void expect_owner_pass_matches(const RandomBonds& r, BondKernel kernel, BondPrec
   const double stored_sum = deterministic_sum<1>(stored_work.energy.size(), [&](std::size_t k, std::array<double, 1>& acc) {
     if (static_cast<std::size_t>(r.bonds.i[k]) < stored.n_owned) acc[0] += stored_work.energy[k];
   })[0];
-  const double recomputed_sum = bond_energy_sum(r.particles, r.bonds, r.laws(), r.particles.n_owned, no_energy);
+  const double evaluated_sum = bond_energy_sum(r.particles, r.bonds, r.laws(), r.particles.n_owned, no_energy);
   EXPECT_GT(stored_sum, 0.0);
-  EXPECT_EQ(std::memcmp(&stored_sum, &recomputed_sum, sizeof(double)), 0) << stored_sum << " against " << recomputed_sum;
-}
-
-TEST(BondOwnerPass, MatchesComputeOnceThenGatherBitForBit) {
-  for (const bool per_bond : {false, true})
-    for (const bool beams_only : {true, false}) {
-      SCOPED_TRACE(std::string(per_bond ? "per-bond parameters" : "type parameters") +
-                   (beams_only ? ", beams" : ", beams and Lennard-Jones"));
-      const RandomBonds r = make_bonded_grid(9, 40, per_bond, beams_only);
-      ASSERT_GT(r.bonds.size(), 2000u);
-      expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
-      expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
-      expect_owner_pass_matches(r, BondKernel::reference, BondPrecision::float64);
-    }
-}
-
-// One bond type, one law: the lanes' law set once per thread.
-TEST(BondOwnerPass, MatchesWithOneBondType) {
-  RandomBonds r = make_bonded_grid(7, 0, false, true);
-  r.types.resize(1);
-  for (std::uint16_t& t : r.bonds.type) t = 0;
-  expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float64);
-  expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float32);
+  EXPECT_EQ(std::memcmp(&stored_sum, &evaluated_sum, sizeof(double)), 0) << stored_sum << " against " << evaluated_sum;
 }
 
 // The streamed pass (each bond once, partner shares parked in a ring) on one, two and three threads: the
@@ -439,12 +350,19 @@ TEST(BondStreamedPass, MatchesComputeOnceThenGatherBitForBit) {
         SCOPED_TRACE(std::to_string(threads) + " threads, " + (per_bond ? "per-bond parameters" : "type parameters") +
                      (beams_only ? ", beams" : ", beams and Lennard-Jones"));
         const RandomBonds r = make_bonded_grid(9, 40, per_bond, beams_only);
-        expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float64, LoadsPass::streamed);
-        expect_owner_pass_matches(r, BondKernel::lanes, BondPrecision::float32, LoadsPass::streamed);
-        expect_owner_pass_matches(r, BondKernel::reference, BondPrecision::float64, LoadsPass::streamed);
+        expect_streamed_pass_matches(r, BondKernel::lanes);
+        expect_streamed_pass_matches(r, BondKernel::reference);
       }
   }
   omp_set_num_threads(2);
+}
+
+// One bond type, one law: the lanes' law set once per thread (ListedLanesPlan::single_law).
+TEST(BondStreamedPass, MatchesWithOneBondType) {
+  RandomBonds r = make_bonded_grid(7, 0, false, true);
+  r.types.resize(1);
+  for (std::uint16_t& t : r.bonds.type) t = 0;
+  expect_streamed_pass_matches(r, BondKernel::lanes);
 }
 
 }  // namespace

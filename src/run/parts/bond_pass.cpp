@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "kernels/bond_owner.hpp"
+#include "kernels/bond_listed.hpp"
 #include "kernels/bond_stream.hpp"
 #include "kernels/reduce.hpp"
 
@@ -22,7 +22,7 @@ bool body_has_strengths(const Body<D>& body) {
 
 template <int D>
 BondPass<D>::BondPass(const Scene& scene, const Body<D>& body)
-    : failure_(body_has_strengths(body)), precision_(scene.bonding.precision), loads_(scene.bonding.loads) {}
+    : failure_(body_has_strengths(body)), loads_(scene.bonding.loads) {}
 
 template <int D>
 void BondPass<D>::rebuild(const Body<D>& body, bool distributed) {
@@ -49,7 +49,6 @@ template <int D>
 BondPassOptions BondPass<D>::options() const {
   BondPassOptions options;
   options.failure = failure_;
-  options.precision = precision_;
   return options;
 }
 
@@ -85,15 +84,12 @@ double BondPass<D>::evaluate(Body<D>& body, Halo<D>& halo, PhaseTimers& timers, 
   has_run_ = true;
   if (loads_ != BondLoads::stored) {
     // Every owned particle sums its bonds in the pass, ghosts included, so the ghosts are awaited first (no
-    // overlap of the halo with interior bonds in these modes). No per-bond energy either: the steps that
-    // measure the ledger evaluate the bonds' energies once more.
+    // overlap of the halo with interior bonds). No per-bond energy either: the steps that measure the ledger
+    // evaluate the bonds' energies once more.
     if (halo.update_pending()) timers[Phase::halo] += halo.finish_update(p);
     BondPassOptions opts = options();
     opts.energy = false;
-    if (loads_ == BondLoads::recomputed)
-      evaluate_bond_forces_by_owner(p, body.bonds, adjacency_, body.laws(), type_ranges_, p.n_owned, work_, opts);
-    else
-      evaluate_bond_forces_streamed(p, body.bonds, adjacency_, body.laws(), type_ranges_, p.n_owned, work_, opts);
+    evaluate_bond_forces_streamed(p, body.bonds, adjacency_, body.laws(), type_ranges_, p.n_owned, work_, opts);
     return need_energy ? bond_energy_sum(p, body.bonds, body.laws(), p.n_owned, opts) : 0.0;
   }
   if (halo.update_pending()) {

@@ -55,26 +55,10 @@ class BondPass {
   // Bytes the pass holds besides the per-bond results: the streamed pass's rings, else 0.
   double buffer_bytes(const Body<D>& body) const;
 
-  // float64 forces for the scope of the returned guard (the step bound's difference quotients).
-  class Float64Scope {
-   public:
-    explicit Float64Scope(BondPass& pass) : pass_(pass), saved_(pass.precision_) {
-      pass_.precision_ = BondPrecision::float64;
-    }
-    ~Float64Scope() { pass_.precision_ = saved_; }
-    Float64Scope(const Float64Scope&) = delete;
-    Float64Scope& operator=(const Float64Scope&) = delete;
-
-   private:
-    BondPass& pass_;
-    const BondPrecision saved_;
-  };
-
  private:
   void evaluate_block(const Body<D>& body, const BondTypeRange& block);
 
   bool failure_ = false;
-  BondPrecision precision_ = BondPrecision::float64;
   BondLoads loads_ = BondLoads::stored;
   bool has_run_ = false;
   BondAdjacency adjacency_;
