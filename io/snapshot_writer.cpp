@@ -465,6 +465,8 @@ struct SnapshotWriter::Impl {
   void link_or_write_shared(hid_t group, const std::string& group_path, StoredSnapshot& record,
                             const SnapshotData& s);
   void rewrite_xdmf() const;
+  // Creates the directory and the file (collectively when parallel).
+  void create(const std::string& directory);
 };
 
 void SnapshotWriter::Impl::write_snapshot(const SnapshotData& s, const std::string& group_path,
@@ -550,18 +552,25 @@ void SnapshotWriter::Impl::rewrite_xdmf() const {
   }
 }
 
-SnapshotWriter::SnapshotWriter(const std::string& directory) : SnapshotWriter(directory, -1) {}
+SnapshotWriter::SnapshotWriter(const std::string& directory) : impl_(std::make_unique<Impl>()) {
+  impl_->create(directory);
+}
 
+// Any int can be a valid Fortran handle (MPICH's are negative for communicators made at run time, such as
+// numfrac's duplicates): so the one-process writer is a constructor of its own, not a sentinel value.
 SnapshotWriter::SnapshotWriter(const std::string& directory, int mpi_comm_fortran) : impl_(std::make_unique<Impl>()) {
-  silence_hdf5_error_printing();
   Impl& w = *impl_;
-  if (mpi_comm_fortran >= 0) {
-    w.comm = MPI_Comm_f2c(mpi_comm_fortran);
-    int size = 1;
-    MPI_Comm_size(w.comm, &size);
-    MPI_Comm_rank(w.comm, &w.rank);
-    w.parallel = size > 1;
-  }
+  w.comm = MPI_Comm_f2c(mpi_comm_fortran);
+  int size = 1;
+  MPI_Comm_size(w.comm, &size);
+  MPI_Comm_rank(w.comm, &w.rank);
+  w.parallel = size > 1;
+  w.create(directory);
+}
+
+void SnapshotWriter::Impl::create(const std::string& directory) {
+  silence_hdf5_error_printing();
+  Impl& w = *this;
   const fs::path dir(directory);
   w.h5_path = (dir / kH5FileName).string();
   w.xdmf_path = (dir / kXdmfFileName).string();

@@ -35,7 +35,7 @@ double PendingExchange::wait() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-Communicator::Communicator(int* argc, char*** argv) {
+MpiSession::MpiSession(int* argc, char*** argv) {
   int initialised = 0;
   MPI_Initialized(&initialised);
   if (!initialised) {
@@ -43,36 +43,64 @@ Communicator::Communicator(int* argc, char*** argv) {
     MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
     owns_mpi_ = true;
   }
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
-  MPI_Comm_size(MPI_COMM_WORLD, &size_);
 }
 
-Communicator::~Communicator() {
+MpiSession::~MpiSession() {
   int finalised = 0;
   MPI_Finalized(&finalised);
   if (owns_mpi_ && !finalised) MPI_Finalize();
 }
 
+Communicator MpiSession::world() const { return Communicator(MpiCommHandle{MPI_Comm_c2f(MPI_COMM_WORLD)}); }
+
+struct Communicator::Handle {
+  MPI_Comm comm = MPI_COMM_NULL;
+};
+
+Communicator::Communicator(MpiCommHandle parent) : handle_(std::make_unique<Handle>()) {
+  MPI_Comm_dup(MPI_Comm_f2c(parent.fortran), &handle_->comm);
+  MPI_Comm_rank(handle_->comm, &rank_);
+  MPI_Comm_size(handle_->comm, &size_);
+}
+
+Communicator::~Communicator() {
+  int finalised = 0;
+  MPI_Finalized(&finalised);
+  // After MPI_Finalize every communicator is gone already.
+  if (handle_ && handle_->comm != MPI_COMM_NULL && !finalised) MPI_Comm_free(&handle_->comm);
+}
+
+Communicator::Communicator(Communicator&&) noexcept = default;
+Communicator& Communicator::operator=(Communicator&& other) noexcept {
+  if (this != &other) {
+    Communicator gone(std::move(*this));  // frees this object's duplicate
+    handle_ = std::move(other.handle_);
+    rank_ = other.rank_;
+    size_ = other.size_;
+  }
+  return *this;
+}
+
 double Communicator::sum(double local) const {
   double total = 0.0;
-  MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Allreduce(&local, &total, 1, MPI_DOUBLE, MPI_SUM, handle_->comm);
   return total;
 }
 
 std::int64_t Communicator::sum(std::int64_t local) const {
   std::int64_t total = 0;
-  MPI_Allreduce(&local, &total, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Allreduce(&local, &total, 1, MPI_INT64_T, MPI_SUM, handle_->comm);
   return total;
 }
 
 void Communicator::sum(std::vector<double>& values) const {
   if (size_ == 1 || values.empty()) return;
-  MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, MPI_SUM, handle_->comm);
 }
 
 double Communicator::max(double local) const {
   double m = 0.0;
-  MPI_Allreduce(&local, &m, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Allreduce(&local, &m, 1, MPI_DOUBLE, MPI_MAX, handle_->comm);
   return m;
 }
 
@@ -81,75 +109,75 @@ std::pair<double, int> Communicator::max_and_rank(double local) const {
     double value;
     int rank;
   } in{local, rank_}, out{};
-  MPI_Allreduce(&in, &out, 1, MPI_DOUBLE_INT, MPI_MAXLOC, MPI_COMM_WORLD);
+  MPI_Allreduce(&in, &out, 1, MPI_DOUBLE_INT, MPI_MAXLOC, handle_->comm);
   return {out.value, out.rank};
 }
 
-void Communicator::barrier() const { MPI_Barrier(MPI_COMM_WORLD); }
+void Communicator::barrier() const { MPI_Barrier(handle_->comm); }
 
 std::int64_t Communicator::exclusive_prefix_sum(std::int64_t local) const {
   std::int64_t below = 0;
-  MPI_Exscan(&local, &below, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Exscan(&local, &below, 1, MPI_INT64_T, MPI_SUM, handle_->comm);
   return rank_ == 0 ? 0 : below;
 }
 
 std::vector<std::int64_t> Communicator::exclusive_prefix_sum(const std::vector<std::int64_t>& local) const {
   std::vector<std::int64_t> below(local.size(), 0);
   if (size_ > 1 && !local.empty())
-    MPI_Exscan(local.data(), below.data(), static_cast<int>(local.size()), MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+    MPI_Exscan(local.data(), below.data(), static_cast<int>(local.size()), MPI_INT64_T, MPI_SUM, handle_->comm);
   if (rank_ == 0) std::fill(below.begin(), below.end(), 0);
   return below;
 }
 
 void Communicator::sum(std::vector<std::int64_t>& values) const {
   if (size_ == 1 || values.empty()) return;
-  MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_INT64_T, MPI_SUM, handle_->comm);
 }
 
-int Communicator::fortran_handle() const { return static_cast<int>(MPI_Comm_c2f(MPI_COMM_WORLD)); }
+int Communicator::fortran_handle() const { return static_cast<int>(MPI_Comm_c2f(handle_->comm)); }
 
 void Communicator::abort(int code) const {
-  if (size_ > 1) MPI_Abort(MPI_COMM_WORLD, code);
+  if (size_ > 1) MPI_Abort(handle_->comm, code);
   std::exit(code);
 }
 
 void Communicator::broadcast(std::vector<int>& values, int root) const {
   if (size_ == 1) return;
   long long n = static_cast<long long>(values.size());
-  MPI_Bcast(&n, 1, MPI_LONG_LONG, root, MPI_COMM_WORLD);
+  MPI_Bcast(&n, 1, MPI_LONG_LONG, root, handle_->comm);
   values.resize(static_cast<std::size_t>(n));
-  MPI_Bcast(values.data(), static_cast<int>(n), MPI_INT, root, MPI_COMM_WORLD);
+  MPI_Bcast(values.data(), static_cast<int>(n), MPI_INT, root, handle_->comm);
 }
 
 void Communicator::broadcast(std::vector<double>& values, int root) const {
   if (size_ == 1) return;
   long long n = static_cast<long long>(values.size());
-  MPI_Bcast(&n, 1, MPI_LONG_LONG, root, MPI_COMM_WORLD);
+  MPI_Bcast(&n, 1, MPI_LONG_LONG, root, handle_->comm);
   values.resize(static_cast<std::size_t>(n));
-  MPI_Bcast(values.data(), static_cast<int>(n), MPI_DOUBLE, root, MPI_COMM_WORLD);
+  MPI_Bcast(values.data(), static_cast<int>(n), MPI_DOUBLE, root, handle_->comm);
 }
 
 void Communicator::broadcast(std::string& text, int root) const {
   if (size_ == 1) return;
   long long n = static_cast<long long>(text.size());
-  MPI_Bcast(&n, 1, MPI_LONG_LONG, root, MPI_COMM_WORLD);
+  MPI_Bcast(&n, 1, MPI_LONG_LONG, root, handle_->comm);
   text.resize(static_cast<std::size_t>(n));
-  MPI_Bcast(text.data(), static_cast<int>(n), MPI_CHAR, root, MPI_COMM_WORLD);
+  MPI_Bcast(text.data(), static_cast<int>(n), MPI_CHAR, root, handle_->comm);
 }
 
 std::vector<double> Communicator::allgather(const std::vector<double>& local) const {
   std::vector<double> all(local.size() * static_cast<std::size_t>(size_));
   MPI_Allgather(local.data(), static_cast<int>(local.size()), MPI_DOUBLE, all.data(), static_cast<int>(local.size()),
-                MPI_DOUBLE, MPI_COMM_WORLD);
+                MPI_DOUBLE, handle_->comm);
   return all;
 }
 
 namespace {
 template <class T>
-std::vector<T> gather_impl(const std::vector<T>& local, MPI_Datatype type, int rank, int size) {
+std::vector<T> gather_impl(const std::vector<T>& local, MPI_Datatype type, MPI_Comm comm, int rank, int size) {
   const int n = static_cast<int>(local.size());
   std::vector<int> counts(static_cast<std::size_t>(size)), displs(static_cast<std::size_t>(size), 0);
-  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, comm);
   std::vector<T> all;
   if (rank == 0) {
     long long total = 0;
@@ -160,19 +188,19 @@ std::vector<T> gather_impl(const std::vector<T>& local, MPI_Datatype type, int r
     if (total > 2147483647LL) throw std::runtime_error("gather to rank 0: more than 2^31 values");
     all.resize(static_cast<std::size_t>(total));
   }
-  MPI_Gatherv(local.data(), n, type, all.data(), counts.data(), displs.data(), type, 0, MPI_COMM_WORLD);
+  MPI_Gatherv(local.data(), n, type, all.data(), counts.data(), displs.data(), type, 0, comm);
   return all;
 }
 }  // namespace
 
 std::vector<double> Communicator::gather_to_root(const std::vector<double>& local) const {
   if (size_ == 1) return local;
-  return gather_impl(local, MPI_DOUBLE, rank_, size_);
+  return gather_impl(local, MPI_DOUBLE, handle_->comm, rank_, size_);
 }
 
 std::vector<std::int64_t> Communicator::gather_to_root(const std::vector<std::int64_t>& local) const {
   if (size_ == 1) return local;
-  return gather_impl(local, MPI_INT64_T, rank_, size_);
+  return gather_impl(local, MPI_INT64_T, handle_->comm, rank_, size_);
 }
 
 std::vector<std::vector<double>> Communicator::all_to_all(const std::vector<std::vector<double>>& send) const {
@@ -185,7 +213,7 @@ std::vector<std::vector<double>> Communicator::all_to_all(const std::vector<std:
     send_counts[r] = static_cast<int>(send[r].size());
     send_flat.insert(send_flat.end(), send[r].begin(), send[r].end());
   }
-  MPI_Alltoall(send_counts.data(), 1, MPI_INT, recv_counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  MPI_Alltoall(send_counts.data(), 1, MPI_INT, recv_counts.data(), 1, MPI_INT, handle_->comm);
   std::size_t total = 0;
   for (std::size_t r = 0; r < p; ++r) {
     recv_displs[r] = static_cast<int>(total);
@@ -193,7 +221,7 @@ std::vector<std::vector<double>> Communicator::all_to_all(const std::vector<std:
   }
   std::vector<double> recv_flat(total);
   MPI_Alltoallv(send_flat.data(), send_counts.data(), send_displs.data(), MPI_DOUBLE, recv_flat.data(),
-                recv_counts.data(), recv_displs.data(), MPI_DOUBLE, MPI_COMM_WORLD);
+                recv_counts.data(), recv_displs.data(), MPI_DOUBLE, handle_->comm);
   std::vector<std::vector<double>> recv(p);
   for (std::size_t r = 0; r < p; ++r)
     recv[r].assign(recv_flat.begin() + recv_displs[r], recv_flat.begin() + recv_displs[r] + recv_counts[r]);
@@ -210,13 +238,13 @@ PendingExchange Communicator::start_exchange(const std::vector<int>& neighbours,
   for (std::size_t k = 0; k < neighbours.size(); ++k) {
     if (recv[k].empty()) continue;
     requests.emplace_back();
-    MPI_Irecv(recv[k].data(), static_cast<int>(recv[k].size()), MPI_DOUBLE, neighbours[k], tag, MPI_COMM_WORLD,
+    MPI_Irecv(recv[k].data(), static_cast<int>(recv[k].size()), MPI_DOUBLE, neighbours[k], tag, handle_->comm,
               &requests.back());
   }
   for (std::size_t k = 0; k < neighbours.size(); ++k) {
     if (send[k].empty()) continue;
     requests.emplace_back();
-    MPI_Isend(send[k].data(), static_cast<int>(send[k].size()), MPI_DOUBLE, neighbours[k], tag, MPI_COMM_WORLD,
+    MPI_Isend(send[k].data(), static_cast<int>(send[k].size()), MPI_DOUBLE, neighbours[k], tag, handle_->comm,
               &requests.back());
   }
   return exchange;

@@ -1,6 +1,8 @@
-// The only door to MPI (ARCHITECTURE.md section 1): library code receives a Communicator explicitly and
-// never names MPI_COMM_WORLD. The verbs here are what the halo plans (partition/halo.hpp), the set-up
-// (partition/decomposition.hpp) and the run loop's gathers need; nothing else includes <mpi.h>.
+// The only door to MPI (docs/architecture.md): library code receives a Communicator explicitly and never
+// names MPI_COMM_WORLD; MpiSession::world() is the one place that does. The verbs here are what the ghost
+// plans (partition/domain.hpp), the set-up (partition/decomposition.hpp) and the run loop's gathers need;
+// nothing else in the library includes <mpi.h> but parallel HDF5 in io/, which takes the communicator's
+// handle.
 #pragma once
 
 #include <cstdint>
@@ -28,14 +30,44 @@ class PendingExchange {
   std::unique_ptr<Requests> requests_;
 };
 
+class Communicator;
+
+// An MPI communicator as MPI's Fortran handle, so that this header needs no <mpi.h>: a caller holding a C
+// MPI_Comm passes MpiCommHandle{MPI_Comm_c2f(comm)}.
+struct MpiCommHandle {
+  int fortran = 0;
+};
+
+// MPI for as long as it lives: initialises MPI (thread level "funneled": only the main thread calls MPI) if
+// nobody has yet, and finalises it on destruction only if it initialised it. main() and the test mains hold
+// one, and every Communicator made from it must be destroyed first.
+class MpiSession {
+ public:
+  MpiSession(int* argc, char*** argv);
+  ~MpiSession();
+  MpiSession(const MpiSession&) = delete;
+  MpiSession& operator=(const MpiSession&) = delete;
+
+  // A communicator over every process of the job (MPI_COMM_WORLD, duplicated).
+  Communicator world() const;
+
+ private:
+  bool owns_mpi_ = false;
+};
+
 class Communicator {
  public:
-  // Initialises MPI (thread level "funneled": only the main thread calls MPI) if nobody has yet; finalises it
-  // on destruction only if this object initialised it.
-  Communicator(int* argc, char*** argv);
+  // numfrac's own duplicate of `parent` (MPI_Comm_dup, collective over parent's processes), so that its
+  // messages never match the caller's; freed on destruction. Any communicator works: the world, or a part of
+  // it (MPI_Comm_split) for one run of an ensemble in one job.
+  explicit Communicator(MpiCommHandle parent);
   ~Communicator();
   Communicator(const Communicator&) = delete;
   Communicator& operator=(const Communicator&) = delete;
+  // Moving hands the duplicate over. A Domain keeps a pointer to its Communicator: move one only before
+  // anything uses it.
+  Communicator(Communicator&&) noexcept;
+  Communicator& operator=(Communicator&&) noexcept;
 
   int rank() const { return rank_; }
   int size() const { return size_; }
@@ -53,10 +85,11 @@ class Communicator {
   // The largest value over ranks and the lowest rank holding it.
   std::pair<double, int> max_and_rank(double local) const;
   void barrier() const;
-  // Ends every rank of the job with this exit code (after the caller printed its message).
+  // Ends every rank of this communicator (with Open MPI: of the job) with this exit code (after the caller
+  // printed its message).
   [[noreturn]] void abort(int code) const;
-  // The communicator as MPI's Fortran handle (MPI_Comm_c2f), for libraries that take one (parallel HDF5 in
-  // io/), so that their headers need no <mpi.h>.
+  // This communicator (numfrac's duplicate) as MPI's Fortran handle (MPI_Comm_c2f), for libraries that take
+  // one (parallel HDF5 in io/), so that their headers need no <mpi.h>.
   int fortran_handle() const;
 
   // Root's values on every rank (the other ranks' vectors are resized to root's).
@@ -76,9 +109,10 @@ class Communicator {
                                  std::vector<std::vector<double>>& recv, int tag) const;
 
  private:
+  struct Handle;  // the MPI_Comm
+  std::unique_ptr<Handle> handle_;
   int rank_ = 0;
   int size_ = 1;
-  bool owns_mpi_ = false;
 };
 
 }  // namespace numfrac

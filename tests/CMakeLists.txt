@@ -51,16 +51,25 @@ foreach(scene ${shipped_scenes})
   set_tests_properties(scene_check_${scene_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 300)
 endforeach()
 
-# The parallel contract under mpiexec: ranks {1, 2, 4} x threads {1, 2} (oversubscribed on a small machine).
+# The parallel contract under mpiexec: ranks {1, 2, 4} x threads {1, 2} (oversubscribed on a small machine),
+# each gtest case its own ctest test in each cell, named mpi_r<R>_t<T>.<Suite>.<Case>. The cases are listed
+# after each build of the binary (mpi/discover_mpi_tests.cmake); until it is built, ctest runs one failing
+# numfrac_mpi_tests_NOT_BUILT test instead.
 add_executable(numfrac_mpi_tests mpi/test_distributed.cpp)
 target_link_libraries(numfrac_mpi_tests PRIVATE numfrac_run GTest::gtest)
 target_include_directories(numfrac_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-foreach(ranks 1 2 4)
-  foreach(threads 1 2)
-    add_test(NAME mpi_ranks${ranks}_threads${threads}
-             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${ranks} --oversubscribe --bind-to none
-                     $<TARGET_FILE:numfrac_mpi_tests>)
-    set_tests_properties(mpi_ranks${ranks}_threads${threads} PROPERTIES TIMEOUT 900
-      ENVIRONMENT "OMP_NUM_THREADS=${threads};OMP_WAIT_POLICY=PASSIVE;OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_mpi_yield_when_idle=1")
-  endforeach()
-endforeach()
+set(mpi_tests_file "${CMAKE_CURRENT_BINARY_DIR}/numfrac_mpi_tests_cases.cmake")
+add_custom_command(TARGET numfrac_mpi_tests POST_BUILD
+  COMMAND ${CMAKE_COMMAND} -D TEST_EXECUTABLE=$<TARGET_FILE:numfrac_mpi_tests> -D MPIEXEC=${MPIEXEC_EXECUTABLE}
+          -D NUMPROC_FLAG=${MPIEXEC_NUMPROC_FLAG} -D RANKS=1,2,4 -D THREADS=1,2 -D TIMEOUT=600
+          "-DENVIRONMENT=OMP_WAIT_POLICY=PASSIVE|OMPI_ALLOW_RUN_AS_ROOT=1|OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1|OMPI_MCA_rmaps_base_oversubscribe=1|OMPI_MCA_mpi_yield_when_idle=1"
+          -D OUTPUT=${mpi_tests_file} -P ${CMAKE_CURRENT_SOURCE_DIR}/mpi/discover_mpi_tests.cmake
+  BYPRODUCTS ${mpi_tests_file}
+  VERBATIM)
+file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/numfrac_mpi_tests_include.cmake"
+  "if(EXISTS [==[${mpi_tests_file}]==])\n"
+  "  include([==[${mpi_tests_file}]==])\n"
+  "else()\n"
+  "  add_test(numfrac_mpi_tests_NOT_BUILT numfrac_mpi_tests_NOT_BUILT)\n"
+  "endif()\n")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${CMAKE_CURRENT_BINARY_DIR}/numfrac_mpi_tests_include.cmake")

@@ -40,6 +40,10 @@ int main(int argc, char** argv) {
   run->add_option("--repartition-every", repartition_every,
                   "on several MPI ranks: cut the live-bond graph anew and migrate every N steps (default 0: never)")
       ->check(CLI::NonNegativeNumber);
+  bool distributed = false;
+  run->add_flag("--distributed", distributed,
+                "take the distributed code path (partition, ghosts, halo exchanges) even on one rank; the same "
+                "results (for testing that path)");
 
   CLI::App* check = app.add_subcommand("check", "validate a scene and print what it makes, the time-step bound and the cost");
   check->add_option("scene", scene_path, "scene file (TOML)")->required();
@@ -78,6 +82,8 @@ int main(int argc, char** argv) {
   }
 
   // On several ranks an error on one of them ends them all (the others would wait in the next collective).
+  // The session outlives the world communicator (declared first, destroyed last).
+  std::unique_ptr<MpiSession> session;
   std::unique_ptr<Communicator> world;
   auto fail = [&](int code) {
     if (world && world->size() > 1) world->abort(code);
@@ -85,7 +91,8 @@ int main(int argc, char** argv) {
   };
   try {
     if (*fragments) return fragments_command(run_dir, snapshot, bins_per_decade);
-    world = std::make_unique<Communicator>(&argc, &argv);
+    session = std::make_unique<MpiSession>(&argc, &argv);
+    world = std::make_unique<Communicator>(session->world());
     const Communicator& comm = *world;
     if (threads > 0) omp_set_num_threads(threads);
     const Scene scene = read_scene_file(scene_path, overrides);
@@ -97,6 +104,7 @@ int main(int argc, char** argv) {
     if (steps > 0) options.steps = steps;
     options.progress = !quiet;
     options.repartition_every = repartition_every;
+    options.distributed = distributed;
     return run_scene(scene, options, comm);
   } catch (const InputError& e) {
     // Every rank reads the same scene and meets the same input error: rank 0 reports it (should one rank alone

@@ -232,12 +232,14 @@ bool set_up_lattice_part(const Scene& scene, const Communicator& comm, Distribut
 }  // namespace
 
 template <int D>
-DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator& comm, bool with_lanczos) {
+DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator& comm, const SetupOptions& options) {
   DistributedSetup<D> setup;
+  const bool with_lanczos = options.with_lanczos;
+  const bool distributed = options.distributed || comm.size() > 1;
   Scene scene = scene_in;
   auto t0 = std::chrono::steady_clock::now();
   // Lattices on several ranks: every rank builds only its part, and the bound is the distributed body's.
-  if (comm.size() > 1 && !scene.packing && set_up_lattice_part<D>(scene, comm, setup)) {
+  if (distributed && !scene.packing && set_up_lattice_part<D>(scene, comm, setup)) {
     t0 = std::chrono::steady_clock::now();
     setup.bound = setup.sim->step_bound(with_lanczos, false);
     setup.bound_seconds = seconds_since(t0);
@@ -254,7 +256,7 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
     for (const Beam& b : body.bond_law) k_n.push_back(b.k_n);
     scene.contacts.stiffness = reproducible_sum_local(k_n) / static_cast<double>(body.bond_law.size());
   }
-  if (comm.size() == 1) {
+  if (!distributed) {
     setup.sim = std::make_unique<Simulation<D>>(scene, std::move(body));
     t0 = std::chrono::steady_clock::now();
     setup.bound = setup.sim->step_bound(with_lanczos, false);
@@ -447,8 +449,8 @@ std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, cons
   return events;
 }
 
-template DistributedSetup<2> set_up_simulation<2>(const Scene&, const Communicator&, bool);
-template DistributedSetup<3> set_up_simulation<3>(const Scene&, const Communicator&, bool);
+template DistributedSetup<2> set_up_simulation<2>(const Scene&, const Communicator&, const SetupOptions&);
+template DistributedSetup<3> set_up_simulation<3>(const Scene&, const Communicator&, const SetupOptions&);
 template SnapshotData block_snapshot<2>(const Simulation<2>&, const Communicator&);
 template SnapshotData block_snapshot<3>(const Simulation<3>&, const Communicator&);
 template std::vector<double> gather_state<2>(const Simulation<2>&, const Communicator&);

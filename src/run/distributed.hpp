@@ -25,11 +25,19 @@ struct DistributedSetup {
 // about 64 sites, at least 32 per rank, never thinner than the bonds' reach.
 double census_cell_side(const Scene& scene, int ranks);
 
+struct SetupOptions {
+  bool with_lanczos = true;  // the Lanczos bound too (else the Gershgorin bounds only)
+  // The distributed path (partitioned body, Domain with its ghost plans, the distributed step) even on one
+  // rank, where it gives the same bits as the one-rank path (tested in tests/mpi): for testing it there.
+  bool distributed = false;
+};
+
 // Builds the scene's body, its time-step bound (without the rotations-held Lanczos bound, which a run does not
-// use) and, on several ranks, the partition and this rank's part.
+// use) and, on several ranks or with options.distributed, the partition and this rank's part (the Simulation
+// then has a domain()).
 // The same on any rank count: every result of a run depends only on the scene.
 template <int D>
-DistributedSetup<D> set_up_simulation(const Scene& scene, const Communicator& comm, bool with_lanczos = true);
+DistributedSetup<D> set_up_simulation(const Scene& scene, const Communicator& comm, const SetupOptions& options = {});
 
 // This rank's block of the whole body's snapshot, for a collective write: rows in global-id order, rank r
 // holding rows [N r / R, N (r + 1) / R); the live bonds in the body's bond order, cut into blocks likewise.

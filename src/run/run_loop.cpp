@@ -120,7 +120,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   g_stop_signal = 0;
   auto previous_int = std::signal(SIGINT, on_stop_signal);
   auto previous_term = std::signal(SIGTERM, on_stop_signal);
-  DistributedSetup<D> setup = set_up_simulation<D>(scene, comm);
+  SetupOptions setup_options;
+  setup_options.distributed = options.distributed;
+  DistributedSetup<D> setup = set_up_simulation<D>(scene, comm, setup_options);
   Simulation<D>& sim = *setup.sim;
   const double setup_build = seconds_since(t_start);
   const StepBound bound = setup.bound;
@@ -185,7 +187,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     std::fprintf(stderr, "numfrac: set-up %.3g s, of which the critical step %.3g s (Lanczos, %d iterations)\n",
                  setup_build, setup.bound_seconds, bound.lanczos_iterations);
     std::fprintf(stderr, "numfrac: output in %s\n", dir.c_str());
-    if (comm.size() > 1)
+    if (sim.domain())
       std::fprintf(stderr, "numfrac: %d ranks x %d threads; METIS cut %lld of %zu bonds (%s graph of %zu vertices, %.3g s)\n",
                    comm.size(), omp_get_max_threads(), static_cast<long long>(setup.partition.edge_cut), n_bonds,
                    setup.partition.coarsened ? "coarsened" : "particle", setup.partition.graph_vertices, setup.partition.seconds);
@@ -207,7 +209,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
         break;
       }
       if (scene.output.snapshots && n % snapshot_every == 0) write_snapshot();
-      if (comm.size() > 1 && options.repartition_every > 0 && n > 0 && n % options.repartition_every == 0) {
+      if (sim.domain() && options.repartition_every > 0 && n > 0 && n % options.repartition_every == 0) {
         const auto [moved, cut] = sim.repartition();
         if (root && options.progress)
           std::fprintf(stderr, "%snumfrac: step %lld: repartitioned, %lld particles moved rank, %lld live bonds cut\n",

@@ -1,10 +1,14 @@
 // The parallel contract (docs/parallel.md), run by ctest under mpiexec with 1, 2 and 4 ranks and 1 and 2
-// threads: a distributed run ends in the bit-identical particle states and the same broken bonds as one rank,
-// its ghosts hold their owners' state, counts are conserved, and the snapshot file is the same.
+// threads, one ctest test per case and cell: a distributed run (on one rank too: the distributed path, forced)
+// ends in the bit-identical particle states and the same broken bonds as the one-rank path, its ghosts hold
+// their owners' state, counts are conserved, and the snapshot file is the same; also when numfrac runs in a
+// part of the job (a sub-communicator) beside another run.
 #include <gtest/gtest.h>
+#include <mpi.h>
 #include <omp.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -21,7 +25,7 @@
 namespace numfrac {
 namespace {
 
-Communicator* g_comm = nullptr;
+const Communicator* g_comm = nullptr;
 
 // A plate (2D) or block (3D) held at x = 0 and driven at the other end into it and sideways: it cracks, and
 // the pairs of broken bonds squeezed together touch as contacts. Disordered strengths, damping.
@@ -89,6 +93,7 @@ snapshots = false
 }
 
 struct Outcome {
+  bool distributed = false;  // the run had a Domain (the distributed path), on every rank
   std::vector<double> state;
   std::vector<std::int64_t> broken;
   std::vector<BreakEvent> events;
@@ -97,32 +102,41 @@ struct Outcome {
   std::size_t touching = 0;
 };
 
+// The distributed path on any rank count, one rank included.
+SetupOptions distributed_path() {
+  SetupOptions options;
+  options.distributed = true;
+  return options;
+}
+
 template <int D>
-Outcome run_distributed(const Scene& scene, int steps, int repartition_every = 0, std::int64_t* moved = nullptr) {
-  DistributedSetup<D> setup = set_up_simulation<D>(scene, *g_comm);
+Outcome run_distributed(const Scene& scene, const Communicator& comm, int steps, int repartition_every = 0,
+                        std::int64_t* moved = nullptr) {
+  DistributedSetup<D> setup = set_up_simulation<D>(scene, comm, distributed_path());
   Simulation<D>& sim = *setup.sim;
   sim.set_dt(scene.time.safety * setup.bound.lanczos);
   Outcome out;
+  out.distributed = comm.sum(std::int64_t{sim.domain() != nullptr}) == comm.size();
   for (int n = 0; n < steps; ++n) {
     if (repartition_every > 0 && n > 0 && n % repartition_every == 0) {
       const auto [changed, cut] = sim.repartition();
       if (moved) *moved += changed;
       // Nothing is lost or doubled on the way.
-      EXPECT_EQ(g_comm->sum(static_cast<std::int64_t>(sim.particles().n_owned)), static_cast<std::int64_t>(sim.total_particles()));
+      EXPECT_EQ(comm.sum(static_cast<std::int64_t>(sim.particles().n_owned)), static_cast<std::int64_t>(sim.total_particles()));
       std::int64_t bonds_here = 0, alive_here = 0;
       for (std::size_t k = 0; k < sim.bonds().size(); ++k)
         if (static_cast<std::size_t>(sim.bonds().i[k]) < sim.particles().n_owned) {
           ++bonds_here;
           alive_here += sim.bonds().alive[k];
         }
-      EXPECT_EQ(g_comm->sum(bonds_here), static_cast<std::int64_t>(sim.total_bonds()));
-      EXPECT_EQ(g_comm->sum(alive_here), static_cast<std::int64_t>(sim.live_bonds()));
+      EXPECT_EQ(comm.sum(bonds_here), static_cast<std::int64_t>(sim.total_bonds()));
+      EXPECT_EQ(comm.sum(alive_here), static_cast<std::int64_t>(sim.live_bonds()));
     }
     sim.step(n % 25 == 0 || n + 1 == steps);
-    for (const BreakEvent& e : gather_events(sim.take_events(), *g_comm)) out.events.push_back(e);
+    for (const BreakEvent& e : gather_events(sim.take_events(), comm)) out.events.push_back(e);
   }
-  out.state = gather_state(sim, *g_comm);
-  out.broken = gather_broken_bonds(sim, *g_comm);
+  out.state = gather_state(sim, comm);
+  out.broken = gather_broken_bonds(sim, comm);
   out.ledger = sim.ledger();
   out.list_builds = sim.contact_list_builds();
   out.touching = sim.contacts_touching();
@@ -160,20 +174,24 @@ Outcome run_one_rank(const Scene& scene, int steps) {
   return out;
 }
 
-// one_rank_text: the one-rank reference's scene, when it differs (default: the same scene).
+// The run on comm's ranks against the one-rank path, computed on comm's rank 0 alone. one_rank_text: the
+// one-rank reference's scene, when it differs (default: the same scene).
 template <int D>
-void expect_identical_to_one_rank(const std::string& text, int steps, int repartition_every = 0,
-                                  const std::string& one_rank_text = "") {
+void expect_identical_to_one_rank_on(const Communicator& comm, const std::string& text, int steps,
+                                     int repartition_every = 0, const std::string& one_rank_text = "") {
   const Scene scene = read_scene_text(text, "driven_body");
   std::int64_t moved = 0;
-  const Outcome many = run_distributed<D>(scene, steps, repartition_every, &moved);
-  if (repartition_every > 0 && g_comm->size() > 1) EXPECT_GT(moved, 0) << "the repartitions moved no particle";
-  if (!g_comm->is_root()) return;
+  const Outcome many = run_distributed<D>(scene, comm, steps, repartition_every, &moved);
+  ASSERT_TRUE(many.distributed) << "the run took the one-rank path, not the distributed one";
+  if (repartition_every > 0 && comm.size() > 1) {
+    EXPECT_GT(moved, 0) << "the repartitions moved no particle";
+  }
+  if (!comm.is_root()) return;
   if (repartition_every > 0) std::printf("repartitions every %d steps moved %lld particles in all\n", repartition_every, static_cast<long long>(moved));
   const Outcome one = run_one_rank<D>(one_rank_text.empty() ? scene : read_scene_text(one_rank_text, "driven_body"), steps);
   std::printf("%dD on %d ranks x %d threads: %zu particles' states, %zu broken bonds, %zu contacts touching, %lld list "
               "builds; ledger %.3e (one rank %.3e)\n",
-              D, g_comm->size(), omp_get_max_threads(), one.state.size() / (D == 2 ? 6 : 13), one.broken.size() / 2,
+              D, comm.size(), omp_get_max_threads(), one.state.size() / (D == 2 ? 6 : 13), one.broken.size() / 2,
               one.touching, static_cast<long long>(one.list_builds), many.ledger.relative_imbalance(),
               one.ledger.relative_imbalance());
   // The scene must exercise what the contract is about.
@@ -193,12 +211,14 @@ void expect_identical_to_one_rank(const std::string& text, int steps, int repart
     EXPECT_EQ(many.events[e].normal_stress, one.events[e].normal_stress);
   }
   // A migration rebuilds the contact list (with the springs carried over): more builds, same forces.
-  if (repartition_every == 0) EXPECT_EQ(many.list_builds, one.list_builds);
+  if (repartition_every == 0) {
+    EXPECT_EQ(many.list_builds, one.list_builds);
+  }
   EXPECT_EQ(many.touching, one.touching);
   // On one rank (whatever the bond pass: stored, streamed or recomputed, whose energies bond_energy_sum
   // evaluates again) the ledger has the same bits. Over several ranks its terms are sums over ranks: equal
   // to round-off, not bit for bit.
-  if (g_comm->size() == 1) {
+  if (comm.size() == 1) {
     EXPECT_EQ(std::memcmp(&many.ledger.elastic, &one.ledger.elastic, sizeof(double)), 0);
     EXPECT_EQ(std::memcmp(&many.ledger.broken_bonds, &one.ledger.broken_bonds, sizeof(double)), 0);
   }
@@ -208,6 +228,12 @@ void expect_identical_to_one_rank(const std::string& text, int steps, int repart
   EXPECT_NEAR(many.ledger.broken_bonds, one.ledger.broken_bonds, 1e-12 * scale);
   EXPECT_NEAR(many.ledger.contact_work, one.ledger.contact_work, 1e-12 * scale);
   EXPECT_LT(many.ledger.relative_imbalance(), 1e-4);
+}
+
+template <int D>
+void expect_identical_to_one_rank(const std::string& text, int steps, int repartition_every = 0,
+                                  const std::string& one_rank_text = "") {
+  expect_identical_to_one_rank_on<D>(*g_comm, text, steps, repartition_every, one_rank_text);
 }
 
 TEST(Distributed, CrackedPlate2DIsBitIdenticalToOneRank) { expect_identical_to_one_rank<2>(driven_body(2), 1500); }
@@ -318,8 +344,9 @@ snapshots = false
 // Every ghost holds exactly its owner's state, and the particles and bonds add up to the whole body's.
 TEST(Distributed, GhostsHoldTheirOwnersStateAndCountsAreConserved) {
   const Scene scene = read_scene_text(driven_body(3), "driven_body");
-  DistributedSetup<3> setup = set_up_simulation<3>(scene, *g_comm);
+  DistributedSetup<3> setup = set_up_simulation<3>(scene, *g_comm, distributed_path());
   Simulation<3>& sim = *setup.sim;
+  ASSERT_NE(sim.domain(), nullptr);
   sim.set_dt(scene.time.safety * setup.bound.lanczos);
   for (int n = 0; n < 200; ++n) sim.step(false);
   std::vector<double> whole = gather_state(sim, *g_comm);
@@ -342,24 +369,27 @@ TEST(Distributed, GhostsHoldTheirOwnersStateAndCountsAreConserved) {
   std::int64_t bonds_here = 0;
   for (std::size_t k = 0; k < sim.bonds().size(); ++k) bonds_here += static_cast<std::size_t>(sim.bonds().i[k]) < p.n_owned;
   EXPECT_EQ(g_comm->sum(bonds_here), static_cast<std::int64_t>(sim.total_bonds()));
-  if (g_comm->size() > 1) EXPECT_GT(ghosts_total, 0);
+  if (g_comm->size() > 1) {
+    EXPECT_GT(ghosts_total, 0);
+  }
 }
 
-// `numfrac run` on R ranks writes (collectively, parallel HDF5) the same snapshots.h5 content as one rank:
-// rows in global-id order, bonds in the body's bond order.
-TEST(Distributed, SnapshotFileIsTheSameOnAnyRankCount) {
+// `numfrac run` on comm's ranks (the distributed path, one rank included) writes (collectively, parallel HDF5)
+// the same snapshots.h5 content as the one-rank path: rows in global-id order, bonds in the body's bond order.
+void expect_snapshot_file_as_one_rank(const Communicator& comm) {
   std::string text = driven_body(2);
   text.replace(text.find("snapshots = false"), 17, "snapshots = true\nsnapshot_every = 100");
   const Scene scene = read_scene_text(text, "driven_body");
   // One directory per run (ctest runs the rank/thread cases side by side): named by rank 0's process id.
   std::string dir = (std::filesystem::temp_directory_path() / ("numfrac_mpi_snap_" + std::to_string(getpid()))).string();
-  g_comm->broadcast(dir, 0);
+  comm.broadcast(dir, 0);
   RunOptions options;
   options.out_dir = dir;
   options.steps = 300;
   options.progress = false;
-  ASSERT_EQ(run_scene(scene, options, *g_comm), 0);
-  if (!g_comm->is_root()) return;
+  options.distributed = true;
+  ASSERT_EQ(run_scene(scene, options, comm), 0);
+  if (!comm.is_root()) return;
   // The one-rank reference state after 300 steps.
   Simulation<2> sim(scene, build_body<2>(scene));
   sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
@@ -380,13 +410,42 @@ TEST(Distributed, SnapshotFileIsTheSameOnAnyRankCount) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Distributed, SnapshotFileIsTheSameOnAnyRankCount) { expect_snapshot_file_as_one_rank(*g_comm); }
+
+// numfrac in a part of the job, as one run of an ensemble: the job split in two halves (on one rank, the
+// whole of it) by the caller's own MPI_Comm_split; each half runs the same scene on its own ranks, at the
+// same time as the other, and must give the one-rank bits. A message or collective of one run on the whole
+// job's communicator would hang or mix the runs.
+Communicator half_of_the_job() {
+  const int halves = std::min(g_comm->size(), 2);
+  const int colour = g_comm->rank() * halves / g_comm->size();
+  MPI_Comm split = MPI_COMM_NULL;
+  MPI_Comm_split(MPI_Comm_f2c(g_comm->fortran_handle()), colour, g_comm->rank(), &split);
+  Communicator half(MpiCommHandle{MPI_Comm_c2f(split)});
+  MPI_Comm_free(&split);  // the Communicator holds its own duplicate
+  EXPECT_EQ(half.size(), g_comm->size() / halves);
+  EXPECT_EQ(half.rank(), g_comm->rank() % half.size());
+  return half;
+}
+
+TEST(SubCommunicator, HalvesOfTheJobRunTheRepartitionedBlock3DAsOneRank) {
+  expect_identical_to_one_rank_on<3>(half_of_the_job(), driven_body(3), 600, 75);
+}
+
+TEST(SubCommunicator, HalvesOfTheJobWriteTheirOwnSnapshotFilesAsOneRank) {
+  expect_snapshot_file_as_one_rank(half_of_the_job());
+}
+
 }  // namespace
 }  // namespace numfrac
 
 int main(int argc, char** argv) {
-  numfrac::Communicator comm(&argc, &argv);
-  numfrac::g_comm = &comm;
   ::testing::InitGoogleTest(&argc, argv);
+  // Listing the cases (ctest's discovery after each build, without mpiexec) needs no MPI.
+  if (GTEST_FLAG_GET(list_tests)) return RUN_ALL_TESTS();
+  const numfrac::MpiSession session(&argc, &argv);
+  const numfrac::Communicator comm = session.world();
+  numfrac::g_comm = &comm;
   // One report: rank 0's. Another rank's failure still fails the run through the exit status.
   if (!comm.is_root()) delete ::testing::UnitTest::GetInstance()->listeners().Release(
       ::testing::UnitTest::GetInstance()->listeners().default_result_printer());
