@@ -61,7 +61,7 @@ target_include_directories(numfrac_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
 set(mpi_tests_file "${CMAKE_CURRENT_BINARY_DIR}/numfrac_mpi_tests_cases.cmake")
 add_custom_command(TARGET numfrac_mpi_tests POST_BUILD
   COMMAND ${CMAKE_COMMAND} -D TEST_EXECUTABLE=$<TARGET_FILE:numfrac_mpi_tests> -D MPIEXEC=${MPIEXEC_EXECUTABLE}
-          -D NUMPROC_FLAG=${MPIEXEC_NUMPROC_FLAG} -D RANKS=1,2,4 -D THREADS=1,2 -D TIMEOUT=600
+          -D NUMPROC_FLAG=${MPIEXEC_NUMPROC_FLAG} -D RANKS=1,2,4 -D THREADS=1,2 -D TIMEOUT=300
           "-DENVIRONMENT=OMP_WAIT_POLICY=PASSIVE|OMPI_ALLOW_RUN_AS_ROOT=1|OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1|OMPI_MCA_rmaps_base_oversubscribe=1|OMPI_MCA_mpi_yield_when_idle=1"
           -D OUTPUT=${mpi_tests_file} -P ${CMAKE_CURRENT_SOURCE_DIR}/mpi/discover_mpi_tests.cmake
   BYPRODUCTS ${mpi_tests_file}

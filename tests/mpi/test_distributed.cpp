@@ -2,7 +2,7 @@
 // threads, one ctest test per case and cell: a distributed run (on one rank too: the distributed path, forced)
 // ends in the bit-identical particle states and the same broken bonds as the one-rank path, its ghosts hold
 // their owners' state, counts are conserved, and the snapshot file is the same; also when numfrac runs in a
-// part of the job (a sub-communicator) beside another run.
+// part of the job (a sub-communicator) beside another run (on 2 and 4 ranks).
 #include <gtest/gtest.h>
 #include <mpi.h>
 #include <omp.h>
@@ -412,27 +412,28 @@ void expect_snapshot_file_as_one_rank(const Communicator& comm) {
 
 TEST(Distributed, SnapshotFileIsTheSameOnAnyRankCount) { expect_snapshot_file_as_one_rank(*g_comm); }
 
-// numfrac in a part of the job, as one run of an ensemble: the job split in two halves (on one rank, the
-// whole of it) by the caller's own MPI_Comm_split; each half runs the same scene on its own ranks, at the
-// same time as the other, and must give the one-rank bits. A message or collective of one run on the whole
-// job's communicator would hang or mix the runs.
+// numfrac in a part of the job, as one run of an ensemble: the job split in two halves by the caller's own
+// MPI_Comm_split; each half runs the same scene on its own ranks, at the same time as the other, and must give
+// the one-rank bits. A message or collective of one run on the whole job's communicator would hang or mix the
+// runs. (On one rank there is no other half: the Distributed cases cover it.)
 Communicator half_of_the_job() {
-  const int halves = std::min(g_comm->size(), 2);
-  const int colour = g_comm->rank() * halves / g_comm->size();
+  const int colour = g_comm->rank() * 2 / g_comm->size();
   MPI_Comm split = MPI_COMM_NULL;
   MPI_Comm_split(MPI_Comm_f2c(g_comm->fortran_handle()), colour, g_comm->rank(), &split);
   Communicator half(MpiCommHandle{MPI_Comm_c2f(split)});
   MPI_Comm_free(&split);  // the Communicator holds its own duplicate
-  EXPECT_EQ(half.size(), g_comm->size() / halves);
+  EXPECT_EQ(half.size(), g_comm->size() / 2);
   EXPECT_EQ(half.rank(), g_comm->rank() % half.size());
   return half;
 }
 
 TEST(SubCommunicator, HalvesOfTheJobRunTheRepartitionedBlock3DAsOneRank) {
+  if (g_comm->size() < 2) GTEST_SKIP() << "needs two ranks or more";
   expect_identical_to_one_rank_on<3>(half_of_the_job(), driven_body(3), 600, 75);
 }
 
 TEST(SubCommunicator, HalvesOfTheJobWriteTheirOwnSnapshotFilesAsOneRank) {
+  if (g_comm->size() < 2) GTEST_SKIP() << "needs two ranks or more";
   expect_snapshot_file_as_one_rank(half_of_the_job());
 }
 
