@@ -54,7 +54,8 @@ endforeach()
 # The parallel contract under mpiexec: ranks {1, 2, 4} x threads {1, 2} (oversubscribed on a small machine),
 # each gtest case its own ctest test in each cell, named mpi_r<R>_t<T>.<Suite>.<Case>. The cases are listed
 # after each build of the binary (mpi/discover_mpi_tests.cmake); until it is built, ctest runs one failing
-# numfrac_mpi_tests_NOT_BUILT test instead.
+# numfrac_mpi_tests_NOT_BUILT test instead. OMPI_MCA_pml=ob1 is the messaging layer Open MPI picks here anyway;
+# naming it skips the probe of the others, about 0.2 s of every mpiexec start.
 add_executable(numfrac_mpi_tests mpi/test_distributed.cpp)
 target_link_libraries(numfrac_mpi_tests PRIVATE numfrac_run GTest::gtest)
 target_include_directories(numfrac_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -62,7 +63,7 @@ set(mpi_tests_file "${CMAKE_CURRENT_BINARY_DIR}/numfrac_mpi_tests_cases.cmake")
 add_custom_command(TARGET numfrac_mpi_tests POST_BUILD
   COMMAND ${CMAKE_COMMAND} -D TEST_EXECUTABLE=$<TARGET_FILE:numfrac_mpi_tests> -D MPIEXEC=${MPIEXEC_EXECUTABLE}
           -D NUMPROC_FLAG=${MPIEXEC_NUMPROC_FLAG} -D RANKS=1,2,4 -D THREADS=1,2 -D TIMEOUT=300
-          "-DENVIRONMENT=OMP_WAIT_POLICY=PASSIVE|OMPI_ALLOW_RUN_AS_ROOT=1|OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1|OMPI_MCA_rmaps_base_oversubscribe=1|OMPI_MCA_mpi_yield_when_idle=1"
+          "-DENVIRONMENT=OMP_WAIT_POLICY=PASSIVE|OMPI_MCA_pml=ob1|OMPI_ALLOW_RUN_AS_ROOT=1|OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1|OMPI_MCA_rmaps_base_oversubscribe=1|OMPI_MCA_mpi_yield_when_idle=1"
           -D OUTPUT=${mpi_tests_file} -P ${CMAKE_CURRENT_SOURCE_DIR}/mpi/discover_mpi_tests.cmake
   BYPRODUCTS ${mpi_tests_file}
   VERBATIM)
