@@ -70,7 +70,8 @@ endforeach()
 # numfrac_mpi_tests_NOT_BUILT test instead. OMPI_MCA_pml=ob1 is the messaging layer Open MPI picks here anyway;
 # naming it skips the probe of the others, about 0.2 s of every mpiexec start.
 add_executable(numfrac_mpi_tests mpi/test_distributed.cpp)
-target_link_libraries(numfrac_mpi_tests PRIVATE numfrac_run GTest::gtest)
+# The sub-communicator tests split the world themselves (MPI_Comm_split), so this binary sees <mpi.h>.
+target_link_libraries(numfrac_mpi_tests PRIVATE numfrac_run GTest::gtest MPI::MPI_C)
 target_include_directories(numfrac_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 set(mpi_tests_file "${CMAKE_CURRENT_BINARY_DIR}/numfrac_mpi_tests_cases.cmake")
 add_custom_command(TARGET numfrac_mpi_tests POST_BUILD
