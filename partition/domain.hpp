@@ -21,7 +21,7 @@
 #include "model/bonds.hpp"
 #include "model/particles.hpp"
 #include "partition/communicator.hpp"
-#include "scene/builder.hpp"
+#include "physics/body.hpp"
 
 namespace numfrac {
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "physics/beam.hpp"
 #include "physics/fracture.hpp"
@@ -45,6 +46,22 @@ struct BondType {
   decltype(auto) with_law(F&& f) const {
     if (is_beam()) return f(beam);
     return f(lj);
+  }
+};
+
+// The law parameters of every bond: its type's, or its own where bonds differ within a type (random packings,
+// per-particle factors; Body::bond_law and friends).
+struct BondLawTable {
+  const std::vector<BondType>& types;
+  const std::vector<Beam>& per_bond_law;  // empty: the types'
+  const std::vector<StressSection>& per_bond_section;
+  const std::vector<BondStrength>& per_bond_strength;
+
+  const StressSection& section_of(std::uint16_t type, std::size_t k) const {
+    return per_bond_section.empty() ? types[type].stress_section : per_bond_section[k];
+  }
+  const BondStrength& strength_of(std::uint16_t type, std::size_t k) const {
+    return per_bond_strength.empty() ? types[type].strength : per_bond_strength[k];
   }
 };
 

@@ -1,6 +1,7 @@
 #include "run/distributed.hpp"
 
 #include "partition/reproducible_sum.hpp"
+#include "scene/builder.hpp"
 
 #include <algorithm>
 #include <array>

@@ -20,6 +20,7 @@
 #include "numfrac/version.hpp"
 #include "run/distributed.hpp"
 #include "run/simulation.hpp"
+#include "scene/builder.hpp"
 
 namespace numfrac {
 namespace {

@@ -18,7 +18,7 @@
 #include "run/parts/integrator.hpp"
 #include "run/parts/step_bound.hpp"
 #include "run/phase_timers.hpp"
-#include "scene/builder.hpp"
+#include "physics/body.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {

@@ -21,6 +21,7 @@
 #include "io/snapshot_writer.hpp"
 #include "run/distributed.hpp"
 #include "run/run_loop.hpp"
+#include "scene/builder.hpp"
 
 namespace numfrac {
 namespace {

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "integrate/leapfrog.hpp"
-#include "scene/builder.hpp"
+#include "physics/body.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {

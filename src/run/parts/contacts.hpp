@@ -9,7 +9,7 @@
 #include "partition/migration.hpp"
 #include "run/parts/halo.hpp"
 #include "run/phase_timers.hpp"
-#include "scene/builder.hpp"
+#include "physics/body.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {

@@ -11,7 +11,7 @@
 #include "kernels/particle_stress.hpp"
 #include "run/parts/bond_pass.hpp"
 #include "run/parts/halo.hpp"
-#include "scene/builder.hpp"
+#include "physics/body.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {

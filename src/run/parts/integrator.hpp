@@ -11,7 +11,7 @@
 #include "run/parts/external_forces.hpp"
 #include "run/parts/halo.hpp"
 #include "run/phase_timers.hpp"
-#include "scene/builder.hpp"
+#include "physics/body.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {

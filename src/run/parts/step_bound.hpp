@@ -8,7 +8,7 @@
 #include "kernels/bond_forces.hpp"
 #include "run/parts/boundaries.hpp"
 #include "run/parts/halo.hpp"
-#include "scene/builder.hpp"
+#include "physics/body.hpp"
 
 namespace numfrac {
 
