@@ -1,4 +1,4 @@
-// Decomposition of a body across ranks (ARCHITECTURE.md sections 4-5; docs/parallel.md).
+// Decomposition of a body across ranks (docs/parallel.md).
 // The bond graph (particles as vertices, bonds as edges) is cut by METIS k-way into one part per rank. Above
 // `coarsen_above` particles the graph is first coarsened onto the cells of a grid (cells as vertices weighted by
 // their particles, edges weighted by the bonds between cells), so the partitioner's cost and memory follow the

@@ -1,8 +1,9 @@
-// Migration: particles move to new owner ranks with everything that lives with them (ARCHITECTURE.md section
-// 5; docs/parallel.md). Owned particles travel with their per-particle extras (wall springs); each bond goes
-// to the new owners of both its ends (sent once by the rank that owns its end i); each contact spring goes
-// likewise to both ends' new owners. Then every rank asks the owners of its new bond ghosts for them, and the
-// ghost-update plan is rebuilt from the requests. No rank ever holds more than its part.
+// Migration: particles move to new owner ranks with everything that lives with them (docs/parallel.md).
+// Owned particles travel with every field that travels (model/particles.hpp) and their per-particle extras
+// (wall springs); each bond goes to the new owners of both its ends (sent once by the rank that owns its end
+// i); each contact spring goes likewise to both ends' new owners. Then every rank asks the owners of its new
+// bond ghosts for them, and the ghost-update plan is rebuilt from the requests. No rank ever holds more than
+// its part.
 #pragma once
 
 #include <algorithm>

@@ -7,7 +7,7 @@
 // Cases, for a cantilever chain of N particles (length L = 1 m, circular section of radius 0.02 m):
 //   static_tip   tip load, damped to rest: tip deflection against P L^3/(3 E I) (+ P L/(kappa G A) Timoshenko)
 //   frequency_1  free vibration: first frequency against (1.87510)^2 sqrt(E I / (rho A L_eff^4)),
-//                L_eff = (N - 1/2) h for equal lumped masses (validation-references.md, point 4)
+//                L_eff = (N - 1/2) h for equal lumped masses (docs/validation.md)
 //   elastica_5   large deflection, alpha = P L^2 / (E I) = 5: v/L against 0.71379
 #include <chrono>
 #include <cmath>

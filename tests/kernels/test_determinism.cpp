@@ -1,4 +1,4 @@
-// Determinism (ARCHITECTURE.md, Contracts): 1 and 2 threads give bit-identical states; the optimised bond
+// Determinism (docs/architecture.md, Contracts): 1 and 2 threads give bit-identical states; the optimised bond
 // gather matches a plain reference loop.
 #include <gtest/gtest.h>
 #include <omp.h>

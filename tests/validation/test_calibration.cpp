@@ -1,5 +1,5 @@
 // Shear-beam calibration: the lattice formulas give back the requested E and nu, the stiffness ratios match
-// validation-references.md, and a nu the lattice cannot represent is an input error naming the key.
+// docs/models/calibration.md, and a nu the lattice cannot represent is an input error naming the key.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Cantilever chains of beam bonds against beam theory (validation-references.md, Beams):
+// Cantilever chains of beam bonds against beam theory (docs/validation.md):
 //  - static tip load: the Euler-Bernoulli and Timoshenko beam elements are exact at the nodes, so the relaxed
 //    chain reproduces PL^3/(3EI) (+ PL/(kappa G A)), PL^2/(2EI) and the cubic deflection line to 1e-10;
 //  - free vibration: omega_n = (beta_n L)^2 sqrt(EI/(rho A L^4)) with L measured to the outer edge of the tip
@@ -132,7 +132,7 @@ BeamConstants beam_constants(const Simulation<D>& sim, const Chain& c) {
 }
 
 // First cantilever frequency of the continuous beam, rad/s, with the length taken to the tip particle's
-// outer edge (validation-references.md, point 4).
+// outer edge (docs/validation.md).
 double first_frequency(const BeamConstants& b, const Chain& c) {
   const double length = c.length() + 0.5 * kSpacing;
   return kBeta1 * kBeta1 * std::sqrt(b.EI() / (b.mass_per_length * std::pow(length, 4)));
@@ -503,7 +503,7 @@ void check_elastica(int dimension, const ElasticaCase& e, const std::array<doubl
               e.shortening, 100.0 * (shortening / e.shortening - 1.0), theta, e.rotation,
               100.0 * (theta / e.rotation - 1.0), r.shape.across.back() / L, r.shape.off_axis_rotation.back(),
               r.tip_change / L);
-  // validation-references.md: a co-rotational E-B chain of 20 particles is within 0.04 % of the elastica.
+  // A co-rotational E-B chain of 20 particles is within 0.04 % of the elastica.
   EXPECT_LT(ev, 2e-3) << "alpha " << e.alpha;
   EXPECT_LT(es, 5e-3) << "alpha " << e.alpha;
   EXPECT_LT(et, 5e-3) << "alpha " << e.alpha;

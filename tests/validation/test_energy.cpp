@@ -1,4 +1,4 @@
-// Energy (ARCHITECTURE.md, Validation): an undamped vibrating lattice keeps its total energy bounded with no
+// Energy (docs/validation.md): an undamped vibrating lattice keeps its total energy bounded with no
 // drift over 1e5 steps; with damping, gravity, clamps and driven boundaries the ledger
 // E_kin + E_el + W_damp - W_ext = E_0 closes to 1e-6.
 #include <gtest/gtest.h>

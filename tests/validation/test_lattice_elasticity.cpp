@@ -1,4 +1,4 @@
-// Lattice elasticity (validation-references.md, Elastic constants): a FREE sample pulled by equal and opposite
+// Lattice elasticity (docs/models/calibration.md): a FREE sample pulled by equal and opposite
 // end forces and damped to static equilibrium has the Young's modulus and Poisson ratio of the lattice formula
 // that calibrated its bonds, within the 1-2 % a free sample of 30+ particles allows (surface layers are
 // stiffer or softer than the bulk; the periodic 1e-10 check is the calibration's own). Measured (2D plate of
@@ -215,7 +215,7 @@ struct CubicReference {
   double young_100, poisson_100;
 };
 
-// E and nu along [100] of the FCC lattice (validation-references.md): C11 = sqrt2 (kn + ks) / l,
+// E and nu along [100] of the FCC lattice (docs/models/calibration.md): C11 = sqrt2 (kn + ks) / l,
 // C12 = (kn - ks) / (sqrt2 l), E_100 = (C11 - C12)(C11 + 2 C12) / (C11 + C12), nu_100 = C12 / (C11 + C12).
 CubicReference fcc_100(const BondCalibration& c, double spacing) {
   const double kn = c.type.beam.k_n, ks = c.alpha * kn, l = spacing;
@@ -258,7 +258,7 @@ TEST(LatticeElasticity, FccLennardJones100) {
 // Random dense packings (docs/models/random-packing.md): a free block pulled by end forces, solved statically
 // (conjugate gradients on the linearised bond forces; the damped dynamics of the lattice cases gives the same
 // E and nu to 3 digits but needs ~1e5 steps). The bonds are calibrated by the affine estimate
-// (validation-references.md, Disordered packings), which a relaxed random network does not reach: the measured
+// (docs/models/random-packing.md), which a relaxed random network does not reach: the measured
 // E and nu are reported against it, and asserted within bands around the measured values. The stress is the end
 // force over the nominal box section; the strain is fitted away from the ends and the free faces.
 struct RandomBlock {

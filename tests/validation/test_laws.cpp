@@ -1,5 +1,5 @@
 // Every bond law (shear beam, Euler-Bernoulli, Timoshenko, Lennard-Jones) in 2D and 3D keeps the contracts the
-// shear-beam tests check (ARCHITECTURE.md, Contracts and Validation): objectivity under large rigid rotations,
+// shear-beam tests check (docs/architecture.md, Contracts; docs/validation.md): objectivity under large rigid rotations,
 // the computed critical step as the stability limit, and, with laws mixed in one body by bonding.types
 // regions, a closing energy ledger.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// Objectivity (ARCHITECTURE.md, Contracts): a pre-strained body rotated rigidly by large angles about skew
+// Objectivity (docs/architecture.md, Contracts): a pre-strained body rotated rigidly by large angles about skew
 // axes has rotated forces and torques and the same energy (1e-10 relative); a rigid translation changes
 // nothing.
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
-// Stability bound (ARCHITECTURE.md, Validation): at 0.95 of the computed critical step a shaken lattice stays
+// Stability bound (docs/validation.md): at 0.95 of the computed critical step a shaken lattice stays
 // bounded; at 1.05 the run is stopped with a message naming the growing particle. The reference critical
-// step of a central-force triangular lattice is 0.8165 sqrt(m / k_n) (validation-references.md).
+// step of a central-force triangular lattice is 0.8165 sqrt(m / k_n) (docs/validation.md).
 #include <gtest/gtest.h>
 
 #include <cmath>
