@@ -1,16 +1,15 @@
-// The 3D co-rotational beam (physics/beam.hpp, Beam::evaluate) evaluated on kLanes bonds at once, laid out
-// as structure-of-arrays lanes so that the compiler turns every operation into one vector instruction
-// (`#pragma omp simd` over a fixed trip count: no remainder loop, so every lane runs the same instructions and
-// a bond's result does not depend on its position in the list: the determinism contract holds across ranks
-// and threads). The arithmetic is Beam::evaluate's, with its branches made selects:
-//   - the three angles (two bends and the twist) take their small-angle series, valid when the cosine is
-//     positive and |sin| < 0.05 cos (every elastic bond); a lane outside that range is flagged and the caller
-//     evaluates that bond with the reference law;
-//   - f = angle/s and h = (1/c - f)/s^2 take their series for s < 1e-4 as the reference does.
-// The failure measure of the elliptical criterion (physics/fracture.hpp) is computed in the same pass, so
-// the fracture test needs no second sweep over the bonds. The gather into the lanes and the write-back of
-// the results move rows of four doubles and transpose them with shuffles (beam_lanes.cpp).
-// tests/kernels/test_bond_kernels.cpp compares it with Beam::evaluate on random inputs.
+// The 3D co-rotational beam law evaluated on kLanes bonds at once, laid out as structure-of-arrays lanes so
+// that the compiler turns every operation into one vector instruction (`#pragma omp simd` over a fixed trip
+// count: no remainder loop, so every lane runs the same instructions and a bond's result does not depend on
+// its position in the list: the determinism contract holds across ranks and threads). Each lane runs the
+// law's one definition, beam_law_3d (physics/beam_law.hpp), as the reference Beam::evaluate does, but with
+// the angles' branches made selects (SeriesAngles): the three angles (two bends and the twist) take their
+// small-angle series, valid when the cosine is positive and |sin| < 0.05 cos (every elastic bond); a lane
+// outside that range is flagged and the caller evaluates that bond with the reference law. The failure
+// measure of the elliptical criterion (physics/fracture.hpp, the same source as the reference's) is computed
+// in the same pass. The gather into the lanes and the write-back of the results move rows of four doubles and
+// transpose them with shuffles (beam_lanes.cpp). tests/kernels/test_bond_kernels.cpp compares the lanes with
+// Beam::evaluate on random inputs.
 #pragma once
 
 #include <cstddef>
@@ -18,7 +17,6 @@
 
 #include "model/bonds.hpp"
 #include "physics/beam.hpp"
-
 
 namespace numfrac {
 
@@ -31,9 +29,8 @@ struct BeamLanes {
   alignas(64) double arm_i[3][kLanes], arm_j[3][kLanes], perp_i[3][kLanes], perp_j[3][kLanes];  // body frames
   alignas(64) double rest_length[kLanes];
   alignas(64) double k_n[kLanes], k_bend[kLanes], k_twist[kLanes], k_bend_cross[kLanes];
-  // Section and strengths for the failure measure, as factors (bond_stress, failure_measure):
-  // normal = N / A + |M_bend| c / I, shear = |V| / A + |M_twist| c / J; measure = (normal+ / sigma0)^2 +
-  // (shear / tau0)^2. c/I and c/J are 0 where I or J is; infinite strengths give inverse 0 (measure 0).
+  // Section and strengths for the failure measure, as reciprocals (physics/fracture.hpp SectionFactors,
+  // StrengthFactors): c/I and c/J are 0 where I or J is; infinite strengths give inverse 0 (measure 0).
   alignas(64) double inv_area[kLanes], bend_modulus[kLanes], twist_modulus[kLanes];
   alignas(64) double inv_tensile[kLanes], inv_shear[kLanes];
   // The strengths before a bond's strength factor, Pa (set with the inv_* lanes): where the arrays carry

@@ -14,12 +14,16 @@
 // k_bend_cross = (2 - Phi) EI / (L (1 + Phi)); the shear beam has k_bend_cross = 0. The transverse
 // (shear) stiffness follows: k_s = 2 (k_bend + k_bend_cross) / L^2, i.e. 12 EI / L^3 for Euler-Bernoulli.
 // Forces and torques are the exact negative gradients of U (torque = -dU/d(rotation vector)).
+// The 3D law is one definition, beam_law_3d (physics/beam_law.hpp), which the reference (evaluate below) and
+// the vector kernel (kernels/beam_lanes.cpp) both instantiate.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include "model/bonds.hpp"
 #include "model/vec.hpp"
+#include "physics/beam_law.hpp"
 
 namespace numfrac {
 
@@ -51,16 +55,6 @@ struct BondStiffness {
   double rotation = 0.0;   // N m/rad, a node's own rotation (largest of bending and twist)
   double rotation_cross = 0.0;  // N m/rad, node-to-node rotation coupling (largest magnitude)
 };
-
-// atan2(y, x), with a short odd series when x > 0 and |y| < 0.05 x (the elastic range of bond angles):
-// truncation error <= t^13/13, below round-off, and several times cheaper than libm's atan2.
-inline double bond_angle(double y, double x) {
-  if (x > 0.0 && std::fabs(y) < 0.05 * x) {
-    const double t = y / x, t2 = t * t;
-    return t * (1.0 - t2 * (1.0 / 3.0 - t2 * (1.0 / 5.0 - t2 * (1.0 / 7.0 - t2 * (1.0 / 9.0 - t2 * (1.0 / 11.0))))));
-  }
-  return std::atan2(y, x);
-}
 
 struct Beam {
   double k_n = 0.0;           // stretch stiffness, N/m
@@ -106,78 +100,23 @@ struct Beam {
 
   BondResult<3> evaluate(const Vec3& xi, const Vec3& xj, const Quat& qi, const Quat& qj,
                          const BondFrame<3>& frame, double rest_length) const {
-    BondResult<3> out;
     const Vec3 d = xj - xi;
-    const double r = norm(d);
-    const double inv_r = 1.0 / r;
-    const Vec3 e = inv_r * d;
-    const double stretch = r - rest_length;
-    Vec3 force_j = (-k_n * stretch) * e;
-
-    // Bending. Node i's arm A_i should lie along +e, node j's along -e. With w = (chord) x (arm), |w| = sin(angle),
-    // psi = f(|w|) w where f = angle / sin(angle).
-    const Vec3 arm_i = rotate(qi, frame.arm_i);
-    const Vec3 arm_j = rotate(qj, frame.arm_j);
-    const Vec3 w_i = cross(e, arm_i);
-    const Vec3 w_j = cross(arm_j, e);  // = (-e) x A_j
-    const RelativeRotation rot_i(norm(w_i), dot(e, arm_i));
-    const RelativeRotation rot_j(norm(w_j), -dot(e, arm_j));
-    const Vec3 psi_i = rot_i.f * w_i;
-    const Vec3 psi_j = rot_j.f * w_j;
-    // g = dU/dpsi, then G = dU/dw through psi(w): G = f g + h (g.w) w, h = f'(s)/s.
-    const Vec3 g_i = k_bend * psi_i + k_bend_cross * psi_j;
-    const Vec3 g_j = k_bend * psi_j + k_bend_cross * psi_i;
-    const Vec3 G_i = rot_i.f * g_i + (rot_i.h * dot(g_i, w_i)) * w_i;
-    const Vec3 G_j = rot_j.f * g_j + (rot_j.h * dot(g_j, w_j)) * w_j;
-    // dw_i = de x A_i + e x (dphi_i x A_i);  dw_j = -de x A_j - e x (dphi_j x A_j).
-    const Vec3 dU_de = cross(arm_i, G_i) - cross(arm_j, G_j);
-    out.torque_i = -1.0 * cross(arm_i, cross(G_i, e));
-    out.torque_j = cross(arm_j, cross(G_j, e));
-
-    // Twist: signed angle phi between the perpendicular markers projected on the plane normal to e.
-    const Vec3 perp_i = rotate(qi, frame.perp_i);
-    const Vec3 perp_j = rotate(qj, frame.perp_j);
-    const double ei = dot(e, perp_i), ej = dot(e, perp_j);
-    const Vec3 pij = cross(perp_i, perp_j);
-    const double y = dot(e, pij);
-    const double x = dot(perp_i, perp_j) - ei * ej;
-    const double twist = bond_angle(y, x);
-    const double scale = k_twist * twist / (x * x + y * y);
-    // dphi = (x dy - y dx) / (x^2 + y^2)
-    const Vec3 grad_e = x * pij + y * (ej * perp_i + ei * perp_j);
-    const Vec3 grad_pi = x * cross(perp_j, e) - y * (perp_j - ej * e);
-    const Vec3 grad_pj = x * cross(e, perp_i) - y * (perp_i - ei * e);
-    out.torque_i -= scale * cross(perp_i, grad_pi);
-    out.torque_j -= scale * cross(perp_j, grad_pj);
-
-    const Vec3 de_total = dU_de + scale * grad_e;
-    force_j -= inv_r * (de_total - dot(de_total, e) * e);
-    out.force_j = force_j;
-    const double bend_i = rot_i.angle, bend_j = rot_j.angle;
-    out.energy = 0.5 * k_n * stretch * stretch + 0.5 * k_bend * (bend_i * bend_i + bend_j * bend_j) +
-                 k_bend_cross * dot(psi_i, psi_j) + 0.5 * k_twist * twist * twist;
-    out.stretch = stretch;
-    out.bend_i = bend_i;
-    out.bend_j = bend_j;
-    out.twist = twist;
+    auto of = [](const Vec3& v) { return Vec3Of<double>{v[0], v[1], v[2]}; };
+    const BeamBond3<double> bond{of(d), {qi.w, qi.x, qi.y, qi.z}, {qj.w, qj.x, qj.y, qj.z}, of(frame.arm_i),
+                                 of(frame.arm_j), of(frame.perp_i), of(frame.perp_j), rest_length, k_n, k_bend,
+                                 k_twist, k_bend_cross};
+    BeamState3<double> s = beam_law_3d<ReferenceAngles>(bond);
+    BondResult<3> out;
+    out.force_j = Vec3{{s.force_j.x, s.force_j.y, s.force_j.z}};
+    out.torque_i = Vec3{{s.torque_i.x, s.torque_i.y, s.torque_i.z}};
+    out.torque_j = Vec3{{s.torque_j.x, s.torque_j.y, s.torque_j.z}};
+    out.energy = s.energy;
+    out.stretch = s.stretch;
+    out.bend_i = s.bend_i;
+    out.bend_j = s.bend_j;
+    out.twist = s.twist;
     return out;
   }
-
- private:
-  // angle = atan2(s, c) between an arm and the chord, f = angle / s and h = f'(s) / s = (1/c - f) / s^2,
-  // with their series for small s (errors below round-off for s < 1e-4).
-  struct RelativeRotation {
-    double angle, f, h;
-    RelativeRotation(double s, double c) : angle(bond_angle(s, c)) {
-      if (s < 1e-4 && c > 0.0) {
-        f = 1.0 + s * s / 6.0;
-        h = 1.0 / 3.0 + 0.3 * s * s;
-      } else {
-        f = angle / s;
-        h = (1.0 / c - f) / (s * s);
-      }
-    }
-  };
 };
 
 // Reference frame of a new bond between particles at xi, xj with current orientations (set-up time).

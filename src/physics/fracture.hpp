@@ -31,20 +31,111 @@ struct BondStrength {
   bool breakable() const { return std::isfinite(tensile) || std::isfinite(shear); }
 };
 
-struct BondStress {
-  double normal = 0.0;  // Pa, tension positive
-  double shear = 0.0;   // Pa
+template <class T>
+struct BondStressOf {
+  T normal = T(0.0);  // Pa, tension positive
+  T shear = T(0.0);   // Pa
+};
+using BondStress = BondStressOf<double>;
+
+// The criterion is written once, generic over the arithmetic type: load_measures (3D loads -> N, |V|, the
+// larger end's |M_bend| and |M_twist|), stress_of (-> sigma, tau) and failure_measure_of (-> the left-hand
+// side). The reference (bond_stress and failure_measure below) and the vector kernel (kernels/beam_lanes.cpp)
+// both instantiate them; they differ only in how the section and the strengths enter, which the overloads of
+// per_area, bending_stress, twist_stress, tension_ratio and shear_ratio say: the reference divides by the
+// section's properties and the strengths (StressSection, ScaledStrength), the kernel multiplies by their
+// reciprocals, taken once per bond type (SectionFactors, StrengthFactors).
+template <class T>
+struct LoadMeasures {
+  T axial;       // N, tension positive
+  T transverse;  // N, |V|
+  T bending;     // N m, the larger end's bending moment
+  T twist;       // N m, the larger end's twisting moment
 };
 
+// e: the unit bond axis (i -> j). The force on j pulls it back towards i under tension.
+template <class T>
+[[gnu::always_inline]] inline LoadMeasures<T> load_measures(const Vec3Of<T>& e, const Vec3Of<T>& force_j,
+                                                            const Vec3Of<T>& torque_i, const Vec3Of<T>& torque_j) {
+  const T axial = -dot(force_j, e);
+  Vec3Of<T> v = {force_j.x + axial * e.x, force_j.y + axial * e.y, force_j.z + axial * e.z};
+  const T transverse = std::sqrt(dot(v, v));
+  const T ti_e = dot(torque_i, e);
+  const T tj_e = dot(torque_j, e);
+  Vec3Of<T> bi = {torque_i.x - ti_e * e.x, torque_i.y - ti_e * e.y, torque_i.z - ti_e * e.z};
+  Vec3Of<T> bj = {torque_j.x - tj_e * e.x, torque_j.y - tj_e * e.y, torque_j.z - tj_e * e.z};
+  // max(sqrt a, sqrt b) = sqrt(max(a, b)) bit for bit (sqrt is correctly rounded and monotonic): one sqrt.
+  const T bi2 = dot(bi, bi);
+  const T bj2 = dot(bj, bj);
+  const T bending = std::sqrt(max_of(bi2, bj2));
+  const T twist = max_of(std::fabs(ti_e), std::fabs(tj_e));
+  return {axial, transverse, bending, twist};
+}
+
+// sigma = N / A + |M_bend| c / I, tau = |V| / A + |M_twist| c / J (c / I, c / J taken as 0 where I, J are).
+template <class T, class Section>
+[[gnu::always_inline]] inline BondStressOf<T> stress_of(const LoadMeasures<T>& m, const Section& s) {
+  const T axial = per_area(m.axial, s);
+  const T bending = bending_stress(m.bending, s);
+  const T transverse = per_area(m.transverse, s);
+  const T twist = twist_stress(m.twist, s);
+  return {axial + bending, transverse + twist};
+}
+
+// (sigma+ / sigma0)^2 + (tau / tau0)^2.
+template <class T, class Strength>
+[[gnu::always_inline]] inline T failure_measure_of(const BondStressOf<T>& stress, const Strength& strength) {
+  const T tension = tension_ratio(max_of(stress.normal, T(0.0)), strength);
+  const T shear = shear_ratio(stress.shear, strength);
+  return tension * tension + shear * shear;
+}
+
+// The reference's section and strengths: divisions.
+inline double per_area(double load, const StressSection& s) { return load / s.area; }
+inline double bending_stress(double moment, const StressSection& s) {
+  return s.inertia > 0.0 ? moment * s.fiber / s.inertia : 0.0;
+}
+inline double twist_stress(double moment, const StressSection& s) {
+  return s.torsion > 0.0 ? moment * s.fiber / s.torsion : 0.0;
+}
+struct ScaledStrength {
+  const BondStrength& strength;
+  double factor;  // scales both strengths (disorder)
+};
+inline double tension_ratio(double sigma, const ScaledStrength& s) { return sigma / (s.factor * s.strength.tensile); }
+inline double shear_ratio(double tau, const ScaledStrength& s) { return tau / (s.factor * s.strength.shear); }
+
+// The vector kernel's: reciprocals (1 / A, c / I or 0, c / J or 0; 1 / (factor sigma0), 1 / (factor tau0),
+// 0 for an infinite strength).
+template <class T>
+struct SectionFactors {
+  T inv_area, bend_modulus, twist_modulus;
+};
+template <class T>
+struct StrengthFactors {
+  T inv_tensile, inv_shear;
+};
+template <class T>
+[[gnu::always_inline]] inline T per_area(T load, const SectionFactors<T>& s) { return load * s.inv_area; }
+template <class T>
+[[gnu::always_inline]] inline T bending_stress(T moment, const SectionFactors<T>& s) { return moment * s.bend_modulus; }
+template <class T>
+[[gnu::always_inline]] inline T twist_stress(T moment, const SectionFactors<T>& s) { return moment * s.twist_modulus; }
+template <class T>
+[[gnu::always_inline]] inline T tension_ratio(T sigma, const StrengthFactors<T>& s) { return sigma * s.inv_tensile; }
+template <class T>
+[[gnu::always_inline]] inline T shear_ratio(T tau, const StrengthFactors<T>& s) { return tau * s.inv_shear; }
+
 namespace detail {
-inline double bending_part(double torque, double) { return std::fabs(torque); }
-inline double twist_part(double, double) { return 0.0; }
-inline double bending_part(const Vec3& torque, const Vec3& e) { return norm(torque - dot(torque, e) * e); }
-inline double twist_part(const Vec3& torque, const Vec3& e) { return std::fabs(dot(torque, e)); }
-template <int D>
-auto axis_for_moments(const Vec<D>& e) {
-  if constexpr (D == 2) return 0.0;
-  else return e;
+inline LoadMeasures<double> load_measures_of(const Vec2& force_j, double torque_i, double torque_j, const Vec2& e) {
+  const double axial = -dot(force_j, e);
+  const double transverse = norm(force_j + axial * e);
+  return {axial, transverse, max_of(std::fabs(torque_i), std::fabs(torque_j)), 0.0};
+}
+inline LoadMeasures<double> load_measures_of(const Vec3& force_j, const Vec3& torque_i, const Vec3& torque_j,
+                                             const Vec3& e) {
+  auto of = [](const Vec3& v) { return Vec3Of<double>{v[0], v[1], v[2]}; };
+  return load_measures(of(e), of(force_j), of(torque_i), of(torque_j));
 }
 }  // namespace detail
 
@@ -52,22 +143,12 @@ auto axis_for_moments(const Vec<D>& e) {
 // the current unit bond axis (i -> j).
 template <int D, class Loads>
 BondStress bond_stress(const Loads& r, const Vec<D>& e, const StressSection& s) {
-  const double axial = -dot(r.force_j, e);  // the force on j pulls it back towards i under tension
-  const double shear = norm(r.force_j + axial * e);
-  const auto axis = detail::axis_for_moments<D>(e);
-  const double bending = std::max(detail::bending_part(r.torque_i, axis), detail::bending_part(r.torque_j, axis));
-  const double twist = std::max(detail::twist_part(r.torque_i, axis), detail::twist_part(r.torque_j, axis));
-  BondStress out;
-  out.normal = axial / s.area + (s.inertia > 0.0 ? bending * s.fiber / s.inertia : 0.0);
-  out.shear = shear / s.area + (s.torsion > 0.0 ? twist * s.fiber / s.torsion : 0.0);
-  return out;
+  return stress_of(detail::load_measures_of(r.force_j, r.torque_i, r.torque_j, e), s);
 }
 
 // Left-hand side of the elliptical criterion; >= 1 means failure. factor scales both strengths (disorder).
 inline double failure_measure(const BondStress& stress, const BondStrength& strength, double factor = 1.0) {
-  const double tension = std::max(stress.normal, 0.0) / (factor * strength.tensile);
-  const double shear = stress.shear / (factor * strength.shear);
-  return tension * tension + shear * shear;
+  return failure_measure_of(stress, ScaledStrength{strength, factor});
 }
 
 // (b) On the particle-averaged stress tensor (NUMFRAC paper, Eq. 5 with the invariants): sigma is the mean
