@@ -65,6 +65,14 @@ struct BondPassOptions {
   BondKernel kernel = BondKernel::lanes;  // lanes where the law has them, else reference
 };
 
+// How a pass evaluates a bond of `type`, the one choice every pass makes through this function
+// (evaluate_bonds here, the listed passes of kernels/bond_listed.hpp: the streamed pass, bond_load_of and
+// bond_energy_sum): the lanes for the 3D beams when the pass asks for them, else the reference law.
+template <int D>
+bool evaluates_in_lanes(const BondType& type, const BondPassOptions& options) {
+  return D == 3 && options.kernel == BondKernel::lanes && type.is_beam();
+}
+
 // Bonds are stored grouped by type; each range of one type is evaluated with that type's concrete law.
 struct BondTypeRange {
   std::uint16_t type;
@@ -214,7 +222,7 @@ void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const BondLawTable
     throw std::logic_error("evaluate_bonds: a task's block needs its work sized (BondWork::resize) beforehand");
   for (const BondTypeRange& r : ranges) {
     if constexpr (D == 3) {
-      if (options.kernel == BondKernel::lanes && laws.types[r.type].is_beam()) {
+      if (evaluates_in_lanes<D>(laws.types[r.type], options)) {
         detail::lanes_range(p, b, laws, r.type, r.begin, r.end, work, options.failure, options.threaded);
         continue;
       }

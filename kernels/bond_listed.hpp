@@ -1,9 +1,10 @@
 // Bonds evaluated from a list rather than range by range: the streamed pass (kernels/bond_stream.hpp) evaluates
 // each segment's bonds as one list, bond_load_of evaluates one bond again, bond_energy_sum every bond once more
-// on the steps that measure the ledger. Each list runs through the lanes (3D beams, kLanes listed bonds per
-// vector pass, of any types) or the reference law one bond at a time (every law, 2D and 3D), as evaluate_bonds
-// would, so a bond's results are the same bits by either route (a bond's lanes result does not depend on its
-// lane or on the bonds beside it).
+// on the steps that measure the ledger. All three go through one BondListEvaluator, which evaluates each bond
+// as evaluate_bonds would (evaluates_in_lanes, kernels/bond_forces.hpp, decides for both): in the lanes (3D
+// beams, kLanes listed bonds per vector pass, of any types) or by the reference law one bond at a time (every
+// law, 2D and 3D). So a bond's results are the same bits by either route (a bond's lanes result does not
+// depend on its lane or on the bonds beside it).
 #pragma once
 
 #include <algorithm>
@@ -85,17 +86,6 @@ inline ListedLanesPlan lanes_plan_of(const std::vector<BondTypeRange>& ranges, c
   return plan;
 }
 
-// Whether a pass runs the lanes: 3D, some beam type, and the lanes kernel asked for.
-template <int D>
-bool pass_runs_lanes(const std::vector<BondTypeRange>& ranges, const BondLawTable& laws, const BondPassOptions& options) {
-  bool lanes = false;
-  if constexpr (D == 3) {
-    for (const BondTypeRange& r : ranges) lanes = lanes || laws.types[r.type].is_beam();
-    lanes = lanes && options.kernel == BondKernel::lanes;
-  }
-  return lanes;
-}
-
 inline void set_lanes_of_type(BeamLanes& lanes, const BondLawTable& laws, std::uint16_t type, bool failure) {
   for (int l = 0; l < kLanes; ++l) {
     set_law_lane(lanes, l, laws.types[type].beam);
@@ -128,10 +118,12 @@ void evaluate_listed_reference(const Particles<D>& p, const Bonds<D>& b, const B
   }
 }
 
-// Evaluates bonds[0..n) into out[0..n): the lanes (3D beams) or the reference law, as evaluate_bonds would.
+// Evaluates bonds[0..n) into out[0..n), each as evaluate_bonds would: the lanes where evaluates_in_lanes
+// says so (kLanes listed bonds per vector pass), else the reference law.
 inline void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws,
-                                  const ListedLanesPlan& plan, const std::size_t* bonds, std::size_t n,
-                                  EvaluatedBond<3>* out, bool failure, BeamLanes& lanes) {
+                                  const BondPassOptions& options, const ListedLanesPlan& plan,
+                                  const std::size_t* bonds, std::size_t n, EvaluatedBond<3>* out, BeamLanes& lanes) {
+  const bool failure = options.failure;
   const bool per_bond_law = !laws.per_bond_law.empty();
   const BeamBondArrays arrays = beam_arrays_of(p, b, laws, failure);
   alignas(64) std::size_t bond_of[kLanes];
@@ -150,7 +142,7 @@ inline void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, cons
       const std::size_t k = bond_of[l];
       EvaluatedBond<3>& e = out[first + static_cast<std::size_t>(l)];
       const bool live = b.alive[k] != 0;
-      if (!laws.types[b.type[k]].is_beam() || (live && (outside >> l & 1u))) {
+      if (!evaluates_in_lanes<3>(laws.types[b.type[k]], options) || (live && (outside >> l & 1u))) {
         const BondResult<3> r = reference_result(p, b, laws, k, failure, e.failure);
         e.load = {r.force_j, r.torque_i, r.torque_j};
         e.energy = r.energy;
@@ -167,6 +159,43 @@ inline void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, cons
   }
 }
 
+// Evaluates lists of bonds (any bonds of any types, repeats allowed), each as evaluate_bonds would: the
+// streamed pass, bond_load_of and bond_energy_sum all evaluate through it, so the choice between the lanes
+// and the reference law (evaluates_in_lanes) is made in one place. One per thread: it holds the lanes.
+template <int D>
+class BondListEvaluator {
+ public:
+  // options.failure: compute the failure measure too. plan: what the listed bonds' laws share.
+  BondListEvaluator(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws, const BondPassOptions& options,
+                    const ListedLanesPlan& plan = {})
+      : p_(p), b_(b), laws_(laws), options_(options), plan_(plan) {
+    if constexpr (D == 3) {
+      for (const BondType& t : laws.types) any_lanes_ = any_lanes_ || evaluates_in_lanes<D>(t, options);
+      if (any_lanes_) set_lanes_of_type(lanes_, laws, plan.type, options.failure);
+    }
+  }
+
+  void evaluate(const std::size_t* bonds, std::size_t n, EvaluatedBond<D>* out) {
+    if constexpr (D == 3) {
+      if (any_lanes_) {
+        evaluate_listed_lanes(p_, b_, laws_, options_, plan_, bonds, n, out, lanes_);
+        return;
+      }
+    }
+    evaluate_listed_reference(p_, b_, laws_, bonds, n, out, options_.failure);
+  }
+
+ private:
+  struct NoLanes {};
+  const Particles<D>& p_;
+  const Bonds<D>& b_;
+  const BondLawTable& laws_;
+  const BondPassOptions options_;
+  const ListedLanesPlan plan_;
+  bool any_lanes_ = false;  // some bond type evaluates in the lanes
+  std::conditional_t<D == 3, BeamLanes, NoLanes> lanes_;
+};
+
 }  // namespace detail
 
 // Bond k's loads (and, with energy given, its energy) with the bits the pass of `options` gives them (zero
@@ -176,29 +205,15 @@ BondLoad<D> bond_load_of(const Particles<D>& p, const Bonds<D>& b, const BondLaw
                          const BondPassOptions& options, double* energy = nullptr) {
   if (energy) *energy = 0.0;
   if (!b.alive[k]) return {};
-  if constexpr (D == 3) {
-    if (options.kernel == BondKernel::lanes && laws.types[b.type[k]].is_beam()) {
-      BeamLanes lanes;
-      detail::set_lanes_of_type(lanes, laws, b.type[k], false);
-      const BeamBondArrays arrays = detail::beam_arrays_of(p, b, laws, false);
-      alignas(64) std::size_t bond_of[kLanes];
-      for (std::size_t& bond : bond_of) bond = k;
-      if (!(evaluate_beam_lanes(arrays, bond_of, lanes) & 1u)) {  // else outside the series: reference
-        BondLoad<3> load;
-        for (int c = 0; c < 3; ++c) {
-          load.force_j[c] = lanes.force_j[c][0];
-          load.torque_i[c] = lanes.torque_i[c][0];
-          load.torque_j[c] = lanes.torque_j[c][0];
-        }
-        if (energy) *energy = lanes.energy[0];
-        return load;
-      }
-    }
-  }
-  double measure = 0.0;
-  const BondResult<D> r = detail::reference_result(p, b, laws, k, false, measure);
-  if (energy) *energy = r.energy;
-  return {r.force_j, r.torque_i, r.torque_j};
+  BondPassOptions loads_only = options;
+  loads_only.failure = false;
+  detail::ListedLanesPlan plan;
+  plan.type = b.type[k];
+  detail::BondListEvaluator<D> evaluator(p, b, laws, loads_only, plan);
+  detail::EvaluatedBond<D> e;
+  evaluator.evaluate(&k, 1, &e);
+  if (energy) *energy = e.energy;
+  return e.load;
 }
 
 // The elastic energy of the bonds whose end i is owned, evaluated again at the current positions with the
@@ -218,42 +233,21 @@ double bond_energy_sum(const Particles<D>& p, const Bonds<D>& b, const BondLawTa
       if (static_cast<std::size_t>(b.i[listed[m]]) < n_owned) acc += evaluated[m].energy;
     partial[block] = acc;
   };
-  auto run = [&](auto evaluate) {
+  BondPassOptions energy_only = options;
+  energy_only.failure = false;
 #pragma omp parallel
-    {
-      std::vector<std::size_t> listed(kReductionBlock);
-      std::vector<detail::EvaluatedBond<D>> evaluated(kReductionBlock);
-      auto evaluate_here = evaluate();
+  {
+    std::vector<std::size_t> listed(kReductionBlock);
+    std::vector<detail::EvaluatedBond<D>> evaluated(kReductionBlock);
+    // The law lanes set per bond: a measure step's pass, not worth a plan.
+    detail::BondListEvaluator<D> evaluator(p, b, laws, energy_only);
 #pragma omp for schedule(static)
-      for (std::size_t block = 0; block < blocks; ++block) {
-        const std::size_t first = block * kReductionBlock, count = std::min(n, first + kReductionBlock) - first;
-        for (std::size_t m = 0; m < count; ++m) listed[m] = first + m;
-        evaluate_here(listed.data(), count, evaluated.data());
-        add_block(block, listed.data(), evaluated.data());
-      }
+    for (std::size_t block = 0; block < blocks; ++block) {
+      const std::size_t first = block * kReductionBlock, count = std::min(n, first + kReductionBlock) - first;
+      for (std::size_t m = 0; m < count; ++m) listed[m] = first + m;
+      evaluator.evaluate(listed.data(), count, evaluated.data());
+      add_block(block, listed.data(), evaluated.data());
     }
-  };
-  auto reference = [&] {
-    return [&](const std::size_t* bonds, std::size_t count, detail::EvaluatedBond<D>* out) {
-      detail::evaluate_listed_reference(p, b, laws, bonds, count, out, false);
-    };
-  };
-  bool lanes = false;
-  if constexpr (D == 3) {
-    for (std::size_t t = 0; t < laws.types.size(); ++t) lanes = lanes || laws.types[t].is_beam();
-    lanes = lanes && options.kernel == BondKernel::lanes;
-  }
-  if (!lanes) {
-    run(reference);
-  } else if constexpr (D == 3) {
-    const detail::ListedLanesPlan plan;  // the law lanes set per bond: a measure step's pass, not worth a plan
-    run([&] {
-      BeamLanes lanes_here;
-      detail::set_lanes_of_type(lanes_here, laws, 0, false);
-      return [&, lanes_here](const std::size_t* bonds, std::size_t count, detail::EvaluatedBond<3>* out) mutable {
-        detail::evaluate_listed_lanes(p, b, laws, plan, bonds, count, out, false, lanes_here);
-      };
-    });
   }
   double total = 0.0;
   for (const double block_sum : partial) total += block_sum;

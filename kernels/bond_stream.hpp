@@ -18,7 +18,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <omp.h>
-#include <type_traits>
 #include <vector>
 
 #include "kernels/bond_listed.hpp"
@@ -159,27 +158,17 @@ void evaluate_bond_forces_streamed(Particles<D>& p, const Bonds<D>& b, const Bon
                                    const BondLawTable& laws, const std::vector<BondTypeRange>& ranges,
                                    std::size_t n_owned, BondWork<D>& work, const BondPassOptions& options = {}) {
   detail::size_work_without_loads(work, b.size(), options);
-  const bool lanes = detail::pass_runs_lanes<D>(ranges, laws, options);
-  const bool failure = options.failure;
+  const detail::ListedLanesPlan plan = detail::lanes_plan_of(ranges, laws);
 #pragma omp parallel
   {
     const auto threads = static_cast<std::size_t>(omp_get_num_threads());
     const auto t = static_cast<std::size_t>(omp_get_thread_num());
     const std::size_t begin = n_owned * t / threads, end = n_owned * (t + 1) / threads;
-    auto reference = [&](const std::size_t* bonds, std::size_t n, detail::EvaluatedBond<D>* out) {
-      detail::evaluate_listed_reference(p, b, laws, bonds, n, out, failure);
-    };
-    if (!lanes) {
-      detail::stream_range(p, b, adj, begin, end, n_owned, work, failure, reference);
-    } else if constexpr (D == 3) {
-      const detail::ListedLanesPlan plan = detail::lanes_plan_of(ranges, laws);
-      BeamLanes lanes_here;
-      detail::set_lanes_of_type(lanes_here, laws, plan.type, failure);
-      detail::stream_range(p, b, adj, begin, end, n_owned, work, failure,
-                           [&](const std::size_t* bonds, std::size_t n, detail::EvaluatedBond<3>* out) {
-                             detail::evaluate_listed_lanes(p, b, laws, plan, bonds, n, out, failure, lanes_here);
-                           });
-    }
+    detail::BondListEvaluator<D> evaluator(p, b, laws, options, plan);
+    detail::stream_range(p, b, adj, begin, end, n_owned, work, options.failure,
+                         [&](const std::size_t* bonds, std::size_t n, detail::EvaluatedBond<D>* out) {
+                           evaluator.evaluate(bonds, n, out);
+                         });
   }
 }
 
