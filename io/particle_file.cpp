@@ -68,16 +68,18 @@ CsvTable read_csv(const std::string& path, const std::string& where) {
       continue;
     }
     if (cells.size() != t.header.size())
-      throw InputError(path + ":" + std::to_string(number) + ": " + std::to_string(cells.size()) + " columns, the header has " +
-                       std::to_string(t.header.size()) + " (" + where + ")");
+      throw InputError(path + ":" + std::to_string(number) + ": " + std::to_string(cells.size()) +
+                       " columns, the header has " + std::to_string(t.header.size()) + " (" + where + ")");
     t.rows.push_back(std::move(cells));
     t.line.push_back(number);
   }
-  if (t.header.empty()) throw InputError(where + ": " + path + ": empty file; expected a header line and one row per entry");
+  if (t.header.empty())
+    throw InputError(where + ": " + path + ": empty file; expected a header line and one row per entry");
   return t;
 }
 
-int column(const CsvTable& t, const std::string& name, const std::string& path, const std::string& where, bool required) {
+int column(const CsvTable& t, const std::string& name, const std::string& path, const std::string& where,
+           bool required) {
   for (std::size_t c = 0; c < t.header.size(); ++c)
     if (t.header[c] == name) return static_cast<int>(c);
   if (!required) return -1;
@@ -184,19 +186,25 @@ ParticleSet read_h5_particles(const std::string& path, int dimension, const std:
   Id file{H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose};
   if (file.id < 0) throw InputError(where + ": " + path + ": cannot open" + hdf5_detail());
   std::size_t rows = 0, columns = 0;
-  const std::vector<double> position = read_h5<double>(file.id, "position", H5T_NATIVE_DOUBLE, rows, columns, false, path, where);
+  const std::vector<double> position =
+      read_h5<double>(file.id, "position", H5T_NATIVE_DOUBLE, rows, columns, false, path, where);
   const std::size_t n = rows;
   if (n == 0) throw InputError(path + ": dataset 'position' holds no particles (" + where + ")");
   if (!(columns == 3 || (dimension == 2 && columns == 2)))
-    throw InputError(path + ": dataset 'position' is " + std::to_string(n) + " x " + std::to_string(columns) + "; expected N x 3" +
-                     (dimension == 2 ? " or N x 2" : "") + " (" + where + ")");
-  const std::vector<double> radius = read_h5<double>(file.id, "radius", H5T_NATIVE_DOUBLE, rows, columns, false, path, where);
+    throw InputError(path + ": dataset 'position' is " + std::to_string(n) + " x " + std::to_string(columns) +
+                     "; expected N x 3" + (dimension == 2 ? " or N x 2" : "") + " (" + where + ")");
+  const std::vector<double> radius =
+      read_h5<double>(file.id, "radius", H5T_NATIVE_DOUBLE, rows, columns, false, path, where);
   if (rows != n || columns != 0)
-    throw InputError(path + ": dataset 'radius' must be one-dimensional with " + std::to_string(n) + " entries, like 'position' (" + where + ")");
-  const std::vector<std::int64_t> material = read_h5<std::int64_t>(file.id, "material", H5T_NATIVE_INT64, rows, columns, true, path, where);
+    throw InputError(path + ": dataset 'radius' must be one-dimensional with " + std::to_string(n) +
+                     " entries, like 'position' (" + where + ")");
+  const std::vector<std::int64_t> material =
+      read_h5<std::int64_t>(file.id, "material", H5T_NATIVE_INT64, rows, columns, true, path, where);
   if (!material.empty() && (rows != n || columns != 0))
-    throw InputError(path + ": dataset 'material' must be one-dimensional with " + std::to_string(n) + " entries (" + where + ")");
-  const std::vector<std::int64_t> bonds = read_h5<std::int64_t>(file.id, "bonds", H5T_NATIVE_INT64, rows, columns, true, path, where);
+    throw InputError(path + ": dataset 'material' must be one-dimensional with " + std::to_string(n) + " entries (" +
+                     where + ")");
+  const std::vector<std::int64_t> bonds =
+      read_h5<std::int64_t>(file.id, "bonds", H5T_NATIVE_INT64, rows, columns, true, path, where);
   if (!bonds.empty() && columns != 2)
     throw InputError(path + ": dataset 'bonds' must be M x 2 (row numbers of the two ends) (" + where + ")");
   ParticleSet set;
@@ -206,17 +214,21 @@ ParticleSet read_h5_particles(const std::string& path, int dimension, const std:
     Vec3 x{};
     for (std::size_t k = 0; k < stride; ++k) x[k] = position[a * stride + k];
     for (int k = 0; k < 3; ++k)
-      if (!std::isfinite(x[k])) throw InputError(path + ": position of row " + std::to_string(a) + " is not finite (" + where + ")");
+      if (!std::isfinite(x[k]))
+        throw InputError(path + ": position of row " + std::to_string(a) + " is not finite (" + where + ")");
     if (dimension == 2 && x[2] != 0.0)
-      throw InputError(path + ": row " + std::to_string(a) + " has z = " + std::to_string(x[2]) + "; a 2D scene needs z = 0 (" + where + ")");
+      throw InputError(path + ": row " + std::to_string(a) + " has z = " + std::to_string(x[2]) +
+                       "; a 2D scene needs z = 0 (" + where + ")");
     if (!(radius[a] > 0.0) || !std::isfinite(radius[a]))
-      throw InputError(path + ": radius of row " + std::to_string(a) + " is " + std::to_string(radius[a]) + "; expected a positive number (m) (" + where + ")");
+      throw InputError(path + ": radius of row " + std::to_string(a) + " is " + std::to_string(radius[a]) +
+                       "; expected a positive number (m) (" + where + ")");
     set.position.push_back(x);
     set.radius.push_back(radius[a]);
     if (!material.empty()) {
       if (material[a] < 0 || material[a] >= static_cast<std::int64_t>(names.size()))
         throw InputError(path + ": material of row " + std::to_string(a) + " is " + std::to_string(material[a]) +
-                         "; expected an index 0.." + std::to_string(names.size() - 1) + " into packing.materials (" + where + ")");
+                         "; expected an index 0.." + std::to_string(names.size() - 1) + " into packing.materials (" +
+                         where + ")");
       set.material.push_back(static_cast<std::uint16_t>(material[a]));
     }
   }
@@ -232,7 +244,8 @@ void check_bonds(const std::vector<std::array<std::int64_t, 2>>& bonds, std::siz
                  const std::vector<long>* lines) {
   std::set<std::pair<std::int64_t, std::int64_t>> seen;
   for (std::size_t b = 0; b < bonds.size(); ++b) {
-    const std::string at = lines ? path + ":" + std::to_string((*lines)[b]) + ": " : path + ": bond " + std::to_string(b) + ": ";
+    const std::string at =
+        lines ? path + ":" + std::to_string((*lines)[b]) + ": " : path + ": bond " + std::to_string(b) + ": ";
     const auto [i, j] = bonds[b];
     if (i < 0 || j < 0 || i >= static_cast<std::int64_t>(n) || j >= static_cast<std::int64_t>(n))
       throw InputError(at + "ends " + std::to_string(i) + ", " + std::to_string(j) + ": expected row numbers 0.." +
@@ -298,7 +311,8 @@ std::vector<std::string> write_particle_file(const std::string& path, const Part
       commit(temporary, target);
     };
     write(path, [&](std::ostream& out) {
-      out << "# numfrac particle set: " << set.size() << " particles, " << D << "D; radius in m; material names from packing.materials\n";
+      out << "# numfrac particle set: " << set.size() << " particles, " << D
+          << "D; radius in m; material names from packing.materials\n";
       out << (D == 2 ? "x,y,radius,material\n" : "x,y,z,radius,material\n");
       for (std::size_t a = 0; a < set.size(); ++a) {
         for (int k = 0; k < D; ++k) out << set.position[a][k] << ",";
@@ -323,7 +337,8 @@ std::vector<std::string> write_particle_file(const std::string& path, const Part
   {
     Id file{H5Fcreate(temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose};
     if (file.id < 0) throw std::runtime_error(path + ": cannot create" + hdf5_detail());
-    auto write = [&](const char* name, hid_t file_type, hid_t memory_type, const void* data, hsize_t rows, hsize_t columns) {
+    auto write = [&](const char* name, hid_t file_type, hid_t memory_type, const void* data, hsize_t rows,
+                     hsize_t columns) {
       const hsize_t dims[2] = {rows, columns};
       Id space{H5Screate_simple(columns ? 2 : 1, dims, nullptr), H5Sclose};
       Id dataset{H5Dcreate2(file.id, name, file_type, space.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose};

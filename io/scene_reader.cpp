@@ -44,10 +44,8 @@ class Reader {
   [[noreturn]] void fail_at(const toml::node* node, std::string_view key, const std::string& what) const {
     std::ostringstream msg;
     msg << file_;
-    if (node && node->source().begin.line > 0)
-      msg << ":" << node->source().begin.line;
-    else if (!node && table_.source().begin.line > 0)
-      msg << ":" << table_.source().begin.line;
+    if (node && node->source().begin.line > 0) msg << ":" << node->source().begin.line;
+    else if (!node && table_.source().begin.line > 0) msg << ":" << table_.source().begin.line;
     msg << ": key '" << key_path(key) << "': " << what;
     if (node && node->source().begin.line == 0) msg << " (the value came from --set)";
     throw InputError(msg.str());
@@ -74,8 +72,7 @@ class Reader {
     if (!n) return *fallback;
     if (!n->is_number()) fail_at(n, key, "expected " + expected + ", got " + type_name(*n));
     const double v = *n->value<double>();
-    if (!std::isfinite(v) || (valid && !valid(v)))
-      fail_at(n, key, "expected " + expected + ", got " + type_name(*n));
+    if (!std::isfinite(v) || (valid && !valid(v))) fail_at(n, key, "expected " + expected + ", got " + type_name(*n));
     return v;
   }
 
@@ -109,8 +106,9 @@ class Reader {
     if (!n) return *fallback;
     const toml::array* a = n->as_array();
     if (!a || a->size() != static_cast<std::size_t>(dim))
-      fail_at(n, key, "expected " + expected + ", got " + type_name(*n) +
-                          (a ? " of " + std::to_string(a->size()) + " elements" : ""));
+      fail_at(n, key,
+              "expected " + expected + ", got " + type_name(*n) +
+                  (a ? " of " + std::to_string(a->size()) + " elements" : ""));
     Vec3 v{};
     for (int k = 0; k < dim; ++k) {
       const toml::node& e = *a->get(k);
@@ -152,11 +150,11 @@ class Reader {
 bool positive(double v) { return v > 0.0; }
 bool non_negative(double v) { return v >= 0.0; }
 
-ShapeSpec read_shape(Reader& parent, std::string_view key, const toml::node& node, int dim,
-                     const std::string& path) {
+ShapeSpec read_shape(Reader& parent, std::string_view key, const toml::node& node, int dim, const std::string& path) {
   if (!node.is_table())
-    parent.fail_at(&node, key, "expected a shape table such as { type = \"box\", min = [...], max = [...] }, got " +
-                                   type_name(node));
+    parent.fail_at(
+        &node, key,
+        "expected a shape table such as { type = \"box\", min = [...], max = [...] }, got " + type_name(node));
   Reader r(*node.as_table(), path, parent.file());
   ShapeSpec s;
   const std::string type = r.string("type", "\"box\", \"sphere\" (\"disc\" in 2D) or \"cylinder\" (3D)", {});
@@ -194,9 +192,12 @@ DistributionSpec read_distribution(Reader& parent, std::string_view key, const t
     d.value = parent.number(key, "a positive number (" + unit + ")", {}, positive);
     return d;
   }
-  const std::string kinds = factor ? "\"uniform\", \"lognormal\", \"table\" or \"weibull\"" : "\"uniform\", \"lognormal\" or \"table\"";
+  const std::string kinds =
+      factor ? "\"uniform\", \"lognormal\", \"table\" or \"weibull\"" : "\"uniform\", \"lognormal\" or \"table\"";
   if (!node.is_table())
-    parent.fail_at(&node, key, "expected a positive number (" + unit + ") or a table { distribution = " + kinds + ", ... }, got " + type_name(node));
+    parent.fail_at(&node, key,
+                   "expected a positive number (" + unit + ") or a table { distribution = " + kinds + ", ... }, got " +
+                       type_name(node));
   Reader r(*node.as_table(), parent.key_path(key), parent.file());
   const std::string kind = r.string("distribution", kinds, {});
   if (kind == "uniform") {
@@ -229,12 +230,14 @@ DistributionSpec read_distribution(Reader& parent, std::string_view key, const t
       }
     }
     if (d.values.size() != d.fractions.size())
-      r.fail_at(r.find("fractions"), "fractions", "needs one fraction per entry of " + values_key + " (" +
-                                                      std::to_string(d.values.size()) + "), got " + std::to_string(d.fractions.size()));
+      r.fail_at(r.find("fractions"), "fractions",
+                "needs one fraction per entry of " + values_key + " (" + std::to_string(d.values.size()) + "), got " +
+                    std::to_string(d.fractions.size()));
     double total = 0.0;
     for (double f : d.fractions) total += f;
     if (std::fabs(total - 1.0) > 1e-6)
-      r.fail_at(r.find("fractions"), "fractions", "the number fractions must sum to 1, they sum to " + std::to_string(total));
+      r.fail_at(r.find("fractions"), "fractions",
+                "the number fractions must sum to 1, they sum to " + std::to_string(total));
   } else if (kind == "weibull" && factor) {
     d.kind = DistributionSpec::Kind::weibull;
     d.modulus = r.number("modulus", "a positive number (the Weibull modulus m)", {}, positive);
@@ -282,7 +285,8 @@ void read_materials(Reader& top, Scene& scene) {
   list.finish();
 }
 
-int material_index(Reader& r, std::string_view key, const toml::node* node, const std::string& name, const Scene& scene) {
+int material_index(Reader& r, std::string_view key, const toml::node* node, const std::string& name,
+                   const Scene& scene) {
   for (std::size_t m = 0; m < scene.materials.size(); ++m)
     if (scene.materials[m].name == name) return static_cast<int>(m);
   std::string names;
@@ -304,32 +308,40 @@ void read_packing(Reader& top, Scene& scene) {
   PackingSpec p;
   // Materials: one name, or a list with number fractions.
   if (r.has("material") && r.has("materials"))
-    r.fail_at(r.find("materials"), "materials", "give material = \"NAME\" or materials = [...] with fractions, not both");
+    r.fail_at(r.find("materials"), "materials",
+              "give material = \"NAME\" or materials = [...] with fractions, not both");
   if (const toml::node* list = r.find("materials")) {
     const toml::array* a = list->as_array();
-    if (!a || a->empty()) r.fail_at(list, "materials", "expected a non-empty array of material names, got " + type_name(*list));
+    if (!a || a->empty())
+      r.fail_at(list, "materials", "expected a non-empty array of material names, got " + type_name(*list));
     for (std::size_t k = 0; k < a->size(); ++k) {
       const toml::node& e = *a->get(k);
-      if (!e.is_string()) r.fail_at(&e, "materials", "element " + std::to_string(k) + " is " + type_name(e) + "; expected a material name");
+      if (!e.is_string())
+        r.fail_at(&e, "materials",
+                  "element " + std::to_string(k) + " is " + type_name(e) + "; expected a material name");
       p.materials.push_back(material_index(r, "materials", &e, std::string(*e.value<std::string_view>()), scene));
     }
     if (const toml::node* f = r.find("fractions")) {
       const toml::array* fa = f->as_array();
       if (!fa || fa->size() != a->size())
-        r.fail_at(f, "fractions", "expected an array of " + std::to_string(a->size()) + " number fractions (one per material)");
+        r.fail_at(f, "fractions",
+                  "expected an array of " + std::to_string(a->size()) + " number fractions (one per material)");
       double total = 0.0;
       for (std::size_t k = 0; k < fa->size(); ++k) {
         const toml::node& e = *fa->get(k);
         if (!e.is_number() || !(*e.value<double>() >= 0.0))
-          r.fail_at(&e, "fractions", "element " + std::to_string(k) + " is " + type_name(e) + "; expected a non-negative number");
+          r.fail_at(&e, "fractions",
+                    "element " + std::to_string(k) + " is " + type_name(e) + "; expected a non-negative number");
         p.material_fractions.push_back(*e.value<double>());
         total += p.material_fractions.back();
       }
-      if (std::fabs(total - 1.0) > 1e-6) r.fail_at(f, "fractions", "the fractions must sum to 1, they sum to " + std::to_string(total));
+      if (std::fabs(total - 1.0) > 1e-6)
+        r.fail_at(f, "fractions", "the fractions must sum to 1, they sum to " + std::to_string(total));
     } else if (a->size() == 1) {
       p.material_fractions = {1.0};
     } else {
-      r.fail_at(nullptr, "fractions", "missing; expected the number fraction of each of the " + std::to_string(a->size()) + " materials");
+      r.fail_at(nullptr, "fractions",
+                "missing; expected the number fraction of each of the " + std::to_string(a->size()) + " materials");
     }
   } else {
     const std::optional<std::string> only =
@@ -367,18 +379,23 @@ void read_packing(Reader& top, Scene& scene) {
     if (r.has("bonds")) r.fail_at(r.find("bonds"), "bonds", "applies to packings read from 'file'");
     const std::string mode = r.string("mode", "\"dense\" or \"loose\"", std::string("dense"));
     if (mode == "loose") p.mode = PackingSpec::Mode::loose;
-    else if (mode != "dense") r.fail_at(r.find("mode"), "mode", "expected \"dense\" or \"loose\", got \"" + mode + "\"");
+    else if (mode != "dense")
+      r.fail_at(r.find("mode"), "mode", "expected \"dense\" or \"loose\", got \"" + mode + "\"");
     if (p.mode == PackingSpec::Mode::loose)
-      p.packing_fraction = r.number("packing_fraction", std::string("a number in (0.2, 0.8) for a loose packing (the ") +
-                                                            (dim == 2 ? "area" : "volume") + " fraction of the solid)",
+      p.packing_fraction = r.number("packing_fraction",
+                                    std::string("a number in (0.2, 0.8) for a loose packing (the ") +
+                                        (dim == 2 ? "area" : "volume") + " fraction of the solid)",
                                     {}, [](double v) { return v > 0.2 && v < 0.8; });
     else if (r.has("packing_fraction"))
-      r.fail_at(r.find("packing_fraction"), "packing_fraction", "applies to mode = \"loose\"; a dense packing jams at its own fraction");
-    p.radius = read_distribution(r, "radius", r.require("radius", "a positive number (m) or a distribution table"), false);
+      r.fail_at(r.find("packing_fraction"), "packing_fraction",
+                "applies to mode = \"loose\"; a dense packing jams at its own fraction");
+    p.radius =
+        read_distribution(r, "radius", r.require("radius", "a positive number (m) or a distribution table"), false);
     const double smallest = p.radius.sample(0.0), largest = p.radius.sample(1.0 - 1e-12);
     if (largest > 20.0 * smallest)
-      r.fail_at(r.find("radius"), "radius", "the radii span a ratio of " + std::to_string(largest / smallest) +
-                                              "; at most 20 is supported (give min and max to truncate the distribution)");
+      r.fail_at(r.find("radius"), "radius",
+                "the radii span a ratio of " + std::to_string(largest / smallest) +
+                    "; at most 20 is supported (give min and max to truncate the distribution)");
     p.seed = static_cast<std::uint64_t>(r.integer("seed", "a non-negative integer", 1, 0));
     p.overlap_tolerance = r.number("overlap_tolerance", "a number in (0, 0.05] (largest overlap / (r_i + r_j))", 0.005,
                                    [](double v) { return v > 0.0 && v <= 0.05; });
@@ -390,7 +407,8 @@ void read_packing(Reader& top, Scene& scene) {
   const std::string calibration = r.string("calibration", "\"affine\" or \"measured\"", std::string("affine"));
   if (calibration == "measured") {
     if (!p.file.empty())
-      r.fail_at(r.find("calibration"), "calibration", "\"measured\" tests a generated sample of the packing; a set read from 'file' uses \"affine\"");
+      r.fail_at(r.find("calibration"), "calibration",
+                "\"measured\" tests a generated sample of the packing; a set read from 'file' uses \"affine\"");
     p.calibration = PackingSpec::Calibration::measured;
   } else if (calibration != "affine") {
     r.fail_at(r.find("calibration"), "calibration", "expected \"affine\" or \"measured\", got \"" + calibration + "\"");
@@ -408,15 +426,13 @@ void read_lattice(Reader& top, Scene& scene) {
   const int dim = scene.dimension;
   const std::string type =
       r.string("type", dim == 2 ? "\"triangular\" (or \"hexagonal\")" : "\"fcc\" or \"simple_cubic\"", {});
-  if (dim == 2 && (type == "triangular" || type == "hexagonal"))
-    scene.lattice.type = LatticeType::triangular;
-  else if (dim == 3 && type == "fcc")
-    scene.lattice.type = LatticeType::fcc;
-  else if (dim == 3 && (type == "simple_cubic" || type == "sc"))
-    scene.lattice.type = LatticeType::simple_cubic;
+  if (dim == 2 && (type == "triangular" || type == "hexagonal")) scene.lattice.type = LatticeType::triangular;
+  else if (dim == 3 && type == "fcc") scene.lattice.type = LatticeType::fcc;
+  else if (dim == 3 && (type == "simple_cubic" || type == "sc")) scene.lattice.type = LatticeType::simple_cubic;
   else
     r.fail_at(r.find("type"), "type",
-              std::string("expected ") + (dim == 2 ? "\"triangular\" or \"hexagonal\" in 2D" : "\"fcc\" or \"simple_cubic\" in 3D") +
+              std::string("expected ") +
+                  (dim == 2 ? "\"triangular\" or \"hexagonal\" in 2D" : "\"fcc\" or \"simple_cubic\" in 3D") +
                   ", got \"" + type + "\"");
   scene.lattice.spacing = r.number("spacing", "a positive number (m)", {}, positive);
   const std::optional<std::string> only =
@@ -425,11 +441,12 @@ void read_lattice(Reader& top, Scene& scene) {
   scene.lattice.material = -1;
   for (std::size_t m = 0; m < scene.materials.size(); ++m)
     if (scene.materials[m].name == mat) scene.lattice.material = static_cast<int>(m);
-  if (scene.lattice.material < 0) r.fail_at(r.find("material"), "material", [&] {
-    std::string names;
-    for (const auto& m : scene.materials) names += (names.empty() ? "\"" : ", \"") + m.name + "\"";
-    return "no material named \"" + mat + "\" (there are: " + names + ")";
-  }());
+  if (scene.lattice.material < 0)
+    r.fail_at(r.find("material"), "material", [&] {
+      std::string names;
+      for (const auto& m : scene.materials) names += (names.empty() ? "\"" : ", \"") + m.name + "\"";
+      return "no material named \"" + mat + "\" (there are: " + names + ")";
+    }());
   if (dim == 2)
     scene.lattice.thickness = r.number("thickness", "a positive number (m)", scene.lattice.spacing, positive);
   r.finish();
@@ -458,7 +475,8 @@ void read_geometry(Reader& top, Scene& scene) {
     const toml::array* a = sub->as_array();
     if (!a) r.fail_at(sub, "subtract", "expected an array of shape tables, got " + type_name(*sub));
     for (std::size_t k = 0; k < a->size(); ++k)
-      scene.subtract.push_back(read_shape(r, "subtract." + std::to_string(k), *a->get(k), dim, "geometry.subtract." + std::to_string(k)));
+      scene.subtract.push_back(
+          read_shape(r, "subtract." + std::to_string(k), *a->get(k), dim, "geometry.subtract." + std::to_string(k)));
   }
   r.finish();
 }
@@ -481,25 +499,26 @@ BondLawSpec read_bond_law(Reader& r, const BondLawSpec& base) {
   else if (section == "square") spec.section = SectionShape::square;
   else r.fail_at(r.find("section"), "section", "expected \"circular\" or \"square\", got \"" + section + "\"");
   if (r.has("section_size"))
-    spec.section_size = r.number("section_size",
-                                 "a positive number (circular: radius / particle radius; square: width / spacing)", {},
-                                 positive);
+    spec.section_size =
+        r.number("section_size", "a positive number (circular: radius / particle radius; square: width / spacing)", {},
+                 positive);
   spec.beam_poisson = r.number("beam_poisson", "a number in (-1, 0.5)", base.beam_poisson,
                                [](double v) { return v > -1.0 && v < 0.5; });
   const bool beam = spec.law == BondLawKind::euler_bernoulli || spec.law == BondLawKind::timoshenko;
   for (const char* key : {"section", "section_size"})
     if (!beam && r.has(key))
-      r.fail_at(r.find(key), key, std::string("applies to euler_bernoulli and timoshenko beams only; law is \"") +
-                                      law_name(spec.law) + "\"");
+      r.fail_at(
+          r.find(key), key,
+          std::string("applies to euler_bernoulli and timoshenko beams only; law is \"") + law_name(spec.law) + "\"");
   return spec;
 }
 
 void read_bonding(Reader& top, Scene& scene) {
   Reader r(top.table("bonding", false), "bonding", scene.file);
-  scene.bonding.cutoff = scene.packing
-                             ? r.number("cutoff", "a number in (1, 1.4) (times r_i + r_j)", 1.02, [](double v) { return v > 1.0 && v < 1.4; })
-                             : r.number("cutoff", "a number in (1, 1.4) (times lattice.spacing)", 1.1,
-                                        [](double v) { return v > 1.0 && v < 1.4; });
+  scene.bonding.cutoff = scene.packing ? r.number("cutoff", "a number in (1, 1.4) (times r_i + r_j)", 1.02,
+                                                  [](double v) { return v > 1.0 && v < 1.4; })
+                                       : r.number("cutoff", "a number in (1, 1.4) (times lattice.spacing)", 1.1,
+                                                  [](double v) { return v > 1.0 && v < 1.4; });
   scene.bonding.law = read_bond_law(r, BondLawSpec{});
   // One value left: the bond pass runs in float64 (docs/scene-file.md).
   const std::string precision = r.string("precision", "\"float64\"", std::string("float64"));
@@ -531,7 +550,8 @@ void read_bonding(Reader& top, Scene& scene) {
     t.finish();
     scene.bonding.types.push_back(spec);
   }
-  if (scene.bonding.types.size() > 1000) list.fail_at(nullptr, scene.bonding.types[1000].name, "at most 1000 bond types");
+  if (scene.bonding.types.size() > 1000)
+    list.fail_at(nullptr, scene.bonding.types[1000].name, "at most 1000 bond types");
   list.finish();
   r.finish();
 }
@@ -560,19 +580,22 @@ void read_contacts(Reader& top, Scene& scene) {
   c.enabled = true;
   const std::string model = r.string("model", "\"linear\" or \"hertz\"", std::string("linear"));
   if (model == "hertz") {
-    if (scene.dimension == 2) r.fail_at(r.find("model"), "model", "\"hertz\" is a 3D contact law (spheres); use \"linear\" in 2D");
+    if (scene.dimension == 2)
+      r.fail_at(r.find("model"), "model", "\"hertz\" is a 3D contact law (spheres); use \"linear\" in 2D");
     c.model = ContactModel::hertz;
   } else if (model != "linear") {
     r.fail_at(r.find("model"), "model", "expected \"linear\" or \"hertz\", got \"" + model + "\"");
   }
   if (r.has("stiffness")) {
     if (c.model == ContactModel::hertz)
-      r.fail_at(r.find("stiffness"), "stiffness", "the hertz law takes its stiffness from the material's young and poisson");
+      r.fail_at(r.find("stiffness"), "stiffness",
+                "the hertz law takes its stiffness from the material's young and poisson");
     c.stiffness = r.number("stiffness", "a positive number (N/m)", {}, positive);
   }
   c.restitution = r.number("restitution", "a number in (0, 1]", 0.5, [](double v) { return v > 0.0 && v <= 1.0; });
   c.friction = r.number("friction", "a non-negative number", 0.5, non_negative);
-  if (r.has("tangential_ratio")) c.tangential_ratio = r.number("tangential_ratio", "a non-negative number", {}, non_negative);
+  if (r.has("tangential_ratio"))
+    c.tangential_ratio = r.number("tangential_ratio", "a non-negative number", {}, non_negative);
   c.skin = r.number("skin", "a positive number (x lattice.spacing)", 0.1, positive);
   c.rolling_friction = r.number("rolling_friction", "a non-negative number", 0.0, non_negative);
   r.finish();
@@ -628,8 +651,8 @@ void read_groups(Reader& top, Scene& scene) {
       g.velocity = r.vector("velocity", dim, "m/s", Vec3{});
       g.velocity_amplitude = r.vector("velocity_amplitude", dim, "m/s", Vec3{});
       const bool sinusoidal = norm(g.velocity_amplitude) > 0.0;
-      g.frequency = r.number("frequency", "a positive number (Hz)", sinusoidal ? std::nullopt : std::optional<double>(0.0),
-                             positive);
+      g.frequency = r.number("frequency", "a positive number (Hz)",
+                             sinusoidal ? std::nullopt : std::optional<double>(0.0), positive);
       g.phase = r.number("phase", "a number (rad)", 0.0, nullptr);
     } else if (has_initial) {
       g.kind = GroupSpec::Kind::initial_velocity;
@@ -659,8 +682,7 @@ void read_time(Reader& top, Scene& scene) {
   }
   scene.time.safety = r.number("safety", "a number in (0, 1] (fraction of the critical step)", 0.5,
                                [](double v) { return v > 0.0 && v <= 1.0; });
-  if (r.has("end_time") == r.has("steps"))
-    r.fail_at(nullptr, "end_time", "give exactly one of end_time (s) and steps");
+  if (r.has("end_time") == r.has("steps")) r.fail_at(nullptr, "end_time", "give exactly one of end_time (s) and steps");
   if (r.has("end_time")) scene.time.end_time = r.number("end_time", "a positive number (s)", {}, positive);
   if (r.has("steps")) scene.time.steps = r.integer("steps", "a positive integer", {}, 1);
   r.finish();
@@ -746,7 +768,8 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   if (top.has("packing") == top.has("lattice"))
     top.fail_at(nullptr, top.has("packing") ? "packing" : "lattice",
                 top.has("packing") ? "give [lattice] or [packing], not both"
-                                   : "missing; expected a [lattice] table (a regular lattice) or a [packing] table (a random packing or a particle file)");
+                                   : "missing; expected a [lattice] table (a regular lattice) or a [packing] table (a "
+                                     "random packing or a particle file)");
   if (top.has("packing")) read_packing(top, scene);
   else read_lattice(top, scene);
   read_geometry(top, scene);
@@ -770,8 +793,8 @@ Scene read_scene_text(const std::string& text, const std::string& name, const st
     root = toml::parse(text, name);
   } catch (const toml::parse_error& e) {
     std::ostringstream msg;
-    msg << name << ":" << e.source().begin.line << ":" << e.source().begin.column << ": not valid TOML: "
-        << e.description();
+    msg << name << ":" << e.source().begin.line << ":" << e.source().begin.column
+        << ": not valid TOML: " << e.description();
     throw InputError(msg.str());
   }
   return read_scene(root, name, overrides);
@@ -779,7 +802,8 @@ Scene read_scene_text(const std::string& text, const std::string& name, const st
 
 Scene read_scene_file(const std::string& path, const std::vector<std::string>& overrides) {
   std::ifstream in(path, std::ios::binary);
-  if (!in || std::filesystem::is_directory(path)) throw InputError(path + ": cannot open the scene file (does it exist and is it readable?)");
+  if (!in || std::filesystem::is_directory(path))
+    throw InputError(path + ": cannot open the scene file (does it exist and is it readable?)");
   std::ostringstream text;
   text << in.rdbuf();
   return read_scene_text(text.str(), path, overrides);

@@ -14,7 +14,6 @@ namespace numfrac {
 Scene read_scene_file(const std::string& path, const std::vector<std::string>& overrides = {});
 
 // The same from TOML text already in memory; `name` is used in messages in place of a file name.
-Scene read_scene_text(const std::string& text, const std::string& name,
-                      const std::vector<std::string>& overrides = {});
+Scene read_scene_text(const std::string& text, const std::string& name, const std::vector<std::string>& overrides = {});
 
 }  // namespace numfrac

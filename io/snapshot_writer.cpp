@@ -171,9 +171,9 @@ void write_dataset(hid_t group, const std::string& path, const std::vector<T>& v
   const std::array<hsize_t, 2> dims{block.total, columns};
   Handle space = checked(H5Screate_simple(rank, dims.data(), nullptr), H5Sclose, file, what);
   const std::string name = path.substr(path.rfind('/') + 1);
-  Handle dataset = checked(
-      H5Dcreate2(group, name.c_str(), H5Types<T>::file(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-      H5Dclose, file, what);
+  Handle dataset =
+      checked(H5Dcreate2(group, name.c_str(), H5Types<T>::file(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+              H5Dclose, file, what);
   const bool collective = block.transfer != H5P_DEFAULT;
   if (!collective && values.empty()) return;
   const std::array<hsize_t, 2> start{block.offset, 0}, count{block.rows, columns == 0 ? 1 : columns};
@@ -220,8 +220,8 @@ void validate(const SnapshotData& s) {
 // A Uniform grid's DataItem referencing one dataset of snapshots.h5.
 template <class T>
 std::string data_item(const std::string& dims, const std::string& path) {
-  return "<DataItem Dimensions=\"" + dims + "\" " + H5Types<T>::xdmf + " Format=\"HDF\">" + kH5FileName + ":" +
-         path + "</DataItem>";
+  return "<DataItem Dimensions=\"" + dims + "\" " + H5Types<T>::xdmf + " Format=\"HDF\">" + kH5FileName + ":" + path +
+         "</DataItem>";
 }
 
 template <class T>
@@ -288,8 +288,8 @@ Handle open_snapshot_file(const std::string& h5_file) {
     H5Eclear2(H5E_DEFAULT);
     throw std::runtime_error(h5_file + ": not an HDF5 file (corrupt or not a numfrac snapshot file)");
   }
-  Handle file = checked(H5Fopen(h5_file.c_str(), H5F_ACC_RDONLY, unlocked_file_access(h5_file).get()), H5Fclose, h5_file,
-                        "cannot open HDF5 file");
+  Handle file = checked(H5Fopen(h5_file.c_str(), H5F_ACC_RDONLY, unlocked_file_access(h5_file).get()), H5Fclose,
+                        h5_file, "cannot open HDF5 file");
 
   const std::string not_ours = "not a numfrac snapshot file: ";
   const htri_t has_format = H5Aexists(file.get(), kFormatAttribute);
@@ -318,8 +318,7 @@ Handle open_snapshot_file(const std::string& h5_file) {
     format = buffer.substr(0, buffer.find('\0'));
   }
   if (format != kFormatName)
-    throw std::runtime_error(h5_file + ": " + not_ours + "format is '" + format + "', expected '" + kFormatName +
-                             "'");
+    throw std::runtime_error(h5_file + ": " + not_ours + "format is '" + format + "', expected '" + kFormatName + "'");
   return file;
 }
 
@@ -363,9 +362,8 @@ std::vector<T> read_dataset(hid_t group, const std::string& group_path, const ch
   if (rank < 0) fail(file, what);
   std::array<hsize_t, 2> dims{0, 0};
   const int expected_rank = columns == 0 ? 1 : 2;
-  if (rank != expected_rank ||
-      H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0 || (columns != 0 && dims[1] != columns) ||
-      (rows >= 0 && dims[0] != static_cast<hsize_t>(rows))) {
+  if (rank != expected_rank || H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0 ||
+      (columns != 0 && dims[1] != columns) || (rows >= 0 && dims[0] != static_cast<hsize_t>(rows))) {
     H5Eclear2(H5E_DEFAULT);
     std::string expected = (rows >= 0 ? std::to_string(rows) : std::string("M"));
     if (columns != 0) expected += " x " + std::to_string(columns);
@@ -462,8 +460,7 @@ struct SnapshotWriter::Impl {
   std::string last_particle_index_path;
 
   void write_snapshot(const SnapshotData& s, const std::string& group_path, StoredSnapshot& record);
-  void link_or_write_shared(hid_t group, const std::string& group_path, StoredSnapshot& record,
-                            const SnapshotData& s);
+  void link_or_write_shared(hid_t group, const std::string& group_path, StoredSnapshot& record, const SnapshotData& s);
   void rewrite_xdmf() const;
   // Creates the directory and the file (collectively when parallel).
   void create(const std::string& directory);
@@ -471,8 +468,8 @@ struct SnapshotWriter::Impl {
 
 void SnapshotWriter::Impl::write_snapshot(const SnapshotData& s, const std::string& group_path,
                                           StoredSnapshot& record) {
-  Handle group = checked(H5Gcreate2(file.get(), group_path.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                         H5Gclose, h5_path, "cannot create group " + group_path);
+  Handle group = checked(H5Gcreate2(file.get(), group_path.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
+                         h5_path, "cannot create group " + group_path);
   const RowBlock n = rows_of(s);
   write_dataset(group.get(), group_path + "/global_id", s.global_id, n, 0, h5_path);
   write_dataset(group.get(), group_path + "/position", s.position, n, 3, h5_path);
@@ -490,8 +487,8 @@ void SnapshotWriter::Impl::write_snapshot(const SnapshotData& s, const std::stri
 
 // Bond connectivity (and the particle row index) rarely changes between snapshots but can be large: an unchanged
 // one becomes a soft link to the dataset that holds it, which HDF5 readers (and read_snapshot) follow unaided.
-void SnapshotWriter::Impl::link_or_write_shared(hid_t group, const std::string& group_path,
-                                                StoredSnapshot& record, const SnapshotData& s) {
+void SnapshotWriter::Impl::link_or_write_shared(hid_t group, const std::string& group_path, StoredSnapshot& record,
+                                                const SnapshotData& s) {
   const auto n = static_cast<std::size_t>(s.rows_in_file());
   if (!last_particle_index_path.empty() && last_particle_count == n) {
     check(H5Lcreate_soft(last_particle_index_path.c_str(), group, kParticleIndexDataset, H5P_DEFAULT, H5P_DEFAULT),
@@ -588,7 +585,9 @@ void SnapshotWriter::Impl::create(const std::string& directory) {
       if (ec) problem = w.xdmf_path + ": cannot remove the previous run's file: " + ec.message();
     }
   }
-  if (!w.all(problem.empty())) throw std::runtime_error(problem.empty() ? directory + ": rank 0 could not prepare the snapshot directory" : problem);
+  if (!w.all(problem.empty()))
+    throw std::runtime_error(problem.empty() ? directory + ": rank 0 could not prepare the snapshot directory"
+                                             : problem);
 
   const Handle access = unlocked_file_access(w.h5_path);
   if (w.parallel) {
@@ -666,8 +665,8 @@ SnapshotData read_snapshot(const std::string& h5_file, std::size_t index) {
     throw std::runtime_error(h5_file + ": no snapshot " + std::to_string(index) + " (the file holds " +
                              std::to_string(count_snapshots(file.get(), h5_file)) + ")");
   const std::string group_path = "/" + name;
-  Handle group = checked(H5Gopen2(file.get(), name.c_str(), H5P_DEFAULT), H5Gclose, h5_file,
-                         "cannot open group " + group_path);
+  Handle group =
+      checked(H5Gopen2(file.get(), name.c_str(), H5P_DEFAULT), H5Gclose, h5_file, "cannot open group " + group_path);
 
   SnapshotData s;
   s.step = read_scalar_attribute<std::int64_t>(group.get(), "step", h5_file, group_path);
@@ -682,8 +681,7 @@ SnapshotData read_snapshot(const std::string& h5_file, std::size_t index) {
   s.position = read_dataset<double>(group.get(), group_path, "position", rows, 3, h5_file);
   s.velocity = read_dataset<double>(group.get(), group_path, "velocity", rows, 3, h5_file);
   s.displacement = read_dataset<double>(group.get(), group_path, "displacement", rows, 3, h5_file);
-  s.orientation =
-      read_dataset<double>(group.get(), group_path, "orientation", rows, s.dimension == 2 ? 0 : 4, h5_file);
+  s.orientation = read_dataset<double>(group.get(), group_path, "orientation", rows, s.dimension == 2 ? 0 : 4, h5_file);
   s.broken_bonds = read_dataset<std::int32_t>(group.get(), group_path, "broken_bonds", rows, 0, h5_file);
   s.mass = read_dataset<double>(group.get(), group_path, "mass", rows, 0, h5_file);
   s.bonds = read_dataset<std::int64_t>(group.get(), group_path, "bonds", -1, 2, h5_file);

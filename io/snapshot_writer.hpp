@@ -22,21 +22,25 @@ struct SnapshotData {
   double time = 0.0;
   int dimension = 3;
   std::vector<std::int64_t> global_id;
-  std::vector<double> position;      // m, 3 per particle
-  std::vector<double> velocity;      // m/s, 3 per particle
-  std::vector<double> displacement;  // m, 3 per particle
-  std::vector<double> orientation;   // 1 or 4 per particle
+  std::vector<double> position;            // m, 3 per particle
+  std::vector<double> velocity;            // m/s, 3 per particle
+  std::vector<double> displacement;        // m, 3 per particle
+  std::vector<double> orientation;         // 1 or 4 per particle
   std::vector<std::int32_t> broken_bonds;  // per particle
-  std::vector<double> mass;          // kg, per particle
-  std::vector<std::int64_t> bonds;   // live bonds, 2 particle indices (rows of the arrays above) per bond
+  std::vector<double> mass;                // kg, per particle
+  std::vector<std::int64_t> bonds;         // live bonds, 2 particle indices (rows of the arrays above) per bond
 
   // A collective write on several ranks: this rank holds rows [row_offset, row_offset + rows) of total_rows,
   // and bonds [bond_offset, bond_offset + bonds) of total_bonds; bond ends are global rows. Negative totals:
   // one writer holds everything (the defaults).
   std::int64_t row_offset = 0, total_rows = -1;
   std::int64_t bond_offset = 0, total_bonds = -1;
-  std::int64_t rows_in_file() const { return total_rows >= 0 ? total_rows : static_cast<std::int64_t>(global_id.size()); }
-  std::int64_t bonds_in_file() const { return total_bonds >= 0 ? total_bonds : static_cast<std::int64_t>(bonds.size() / 2); }
+  std::int64_t rows_in_file() const {
+    return total_rows >= 0 ? total_rows : static_cast<std::int64_t>(global_id.size());
+  }
+  std::int64_t bonds_in_file() const {
+    return total_bonds >= 0 ? total_bonds : static_cast<std::int64_t>(bonds.size() / 2);
+  }
 };
 
 template <int D>

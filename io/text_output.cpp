@@ -74,10 +74,8 @@ std::string quote(const std::string& s) {
 
 JsonObject& JsonObject::add(const std::string& key, double value) {
   char buf[32];
-  if (std::isfinite(value))
-    std::snprintf(buf, sizeof buf, "%.17g", value);
-  else
-    std::snprintf(buf, sizeof buf, "null");  // JSON has no inf/nan
+  if (std::isfinite(value)) std::snprintf(buf, sizeof buf, "%.17g", value);
+  else std::snprintf(buf, sizeof buf, "null");  // JSON has no inf/nan
   members_.emplace_back(key, buf);
   return *this;
 }

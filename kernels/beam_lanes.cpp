@@ -71,7 +71,9 @@ static_assert(sizeof(BondLoad<3>) == 9 * sizeof(double), "eight loads are writte
   row[3] = __builtin_shufflevector(z3, z3, 0, 1, 2, 3);
   row[7] = __builtin_shufflevector(z3, z3, 4, 5, 6, 7);
 }
-[[gnu::always_inline]] inline Lane8 masked(Lane8 v, Mask8 keep) { return reinterpret_cast<Lane8>(reinterpret_cast<Mask8>(v) & keep); }
+[[gnu::always_inline]] inline Lane8 masked(Lane8 v, Mask8 keep) {
+  return reinterpret_cast<Lane8>(reinterpret_cast<Mask8>(v) & keep);
+}
 
 // Lane l: the law (physics/beam_law.hpp) and the failure measure (physics/fracture.hpp), the reference's
 // source with the series' angles (SeriesAngles) and the section's reciprocals. A function of its own, called
@@ -115,7 +117,8 @@ static_assert(sizeof(BondLoad<3>) == 9 * sizeof(double), "eight loads are writte
 }
 
 // Gathers the bonds bond_of[0..kLanes) into the lanes (the k_* lanes too when the bonds have laws of their own).
-[[gnu::always_inline]] inline void gather_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanes& lanes) {
+[[gnu::always_inline]] inline void gather_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of,
+                                                BeamLanes& lanes) {
   alignas(64) std::int32_t end_i[kLanes], end_j[kLanes];
   for (int l = 0; l < kLanes; ++l) {
     end_i[l] = bonds.i[bond_of[l]];
@@ -135,9 +138,9 @@ static_assert(sizeof(BondLoad<3>) == 9 * sizeof(double), "eight loads are writte
   // A frame's 12 doubles (arm_i, arm_j, perp_i, perp_j) as three rows of four.
   const double* frame[kLanes];
   for (int l = 0; l < kLanes; ++l) frame[l] = bonds.frames[bonds.frame_index[bond_of[l]]].arm_i.c.data();
-  double* const frame_lanes[12] = {lanes.arm_i[0], lanes.arm_i[1], lanes.arm_i[2], lanes.arm_j[0],
-                              lanes.arm_j[1], lanes.arm_j[2], lanes.perp_i[0], lanes.perp_i[1],
-                              lanes.perp_i[2], lanes.perp_j[0], lanes.perp_j[1], lanes.perp_j[2]};
+  double* const frame_lanes[12] = {lanes.arm_i[0],  lanes.arm_i[1],  lanes.arm_i[2],  lanes.arm_j[0],
+                                   lanes.arm_j[1],  lanes.arm_j[2],  lanes.perp_i[0], lanes.perp_i[1],
+                                   lanes.perp_i[2], lanes.perp_j[0], lanes.perp_j[1], lanes.perp_j[2]};
   for (int part = 0; part < 3; ++part) {
     for (int l = 0; l < kLanes; ++l) row[l] = load_row(frame[l] + 4 * part);
     rows_to_columns(row, column);
@@ -165,7 +168,8 @@ static_assert(sizeof(BondLoad<3>) == 9 * sizeof(double), "eight loads are writte
     }
 }
 
-[[gnu::always_inline]] inline unsigned beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of, BeamLanes& lanes) {
+[[gnu::always_inline]] inline unsigned beam_lanes(const BeamBondArrays& bonds, const std::size_t* bond_of,
+                                                  BeamLanes& lanes) {
   gather_lanes(bonds, bond_of, lanes);
   evaluate_lanes(lanes);
   unsigned outside = 0;
@@ -175,7 +179,7 @@ static_assert(sizeof(BondLoad<3>) == 9 * sizeof(double), "eight loads are writte
 }
 
 [[gnu::always_inline]] inline unsigned beam_chunk(const BeamBondArrays& bonds, std::size_t first, std::size_t end,
-                                                BeamLanes& lanes) {
+                                                  BeamLanes& lanes) {
   alignas(64) std::size_t bond_of[kLanes];
   // Lanes past the range repeat its first bond (results discarded): every lane runs the same code.
   for (int l = 0; l < kLanes; ++l) bond_of[l] = first + l < end ? first + l : first;

@@ -24,8 +24,8 @@ inline constexpr int kLanes = 8;
 
 struct BeamLanes {
   // Inputs per lane.
-  alignas(64) double d[3][kLanes];                   // m, x_j - x_i
-  alignas(64) double qi[4][kLanes], qj[4][kLanes];   // w, x, y, z
+  alignas(64) double d[3][kLanes];                                                              // m, x_j - x_i
+  alignas(64) double qi[4][kLanes], qj[4][kLanes];                                              // w, x, y, z
   alignas(64) double arm_i[3][kLanes], arm_j[3][kLanes], perp_i[3][kLanes], perp_j[3][kLanes];  // body frames
   alignas(64) double rest_length[kLanes];
   alignas(64) double k_n[kLanes], k_bend[kLanes], k_twist[kLanes], k_bend_cross[kLanes];
@@ -51,16 +51,16 @@ struct BeamBondArrays {
   const Quat* orientation;
   const std::int32_t* i;
   const std::int32_t* j;
-  const BondFrame<3>* frames;         // the distinct frames
-  const std::uint32_t* frame_index;   // per bond
+  const BondFrame<3>* frames;        // the distinct frames
+  const std::uint32_t* frame_index;  // per bond
   const double* rest_length;
   const std::uint8_t* alive;
   const Beam* per_bond_law;  // null: the lanes' k_* hold the range's law
   // Per bond (strength disorder), or null: the lanes' inv_tensile and inv_shear hold the bonds' strengths.
   const double* strength_factor;
-  BondLoad<3>* load;         // out, per bond
-  double* energy;            // out, per bond
-  double* failure;           // out, per bond; null: not wanted
+  BondLoad<3>* load;  // out, per bond
+  double* energy;     // out, per bond
+  double* failure;    // out, per bond; null: not wanted
 };
 
 // Bonds [first, min(first + kLanes, end)): gathers them into the lanes (the k_* and failure lanes are set by

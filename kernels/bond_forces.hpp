@@ -87,8 +87,8 @@ void store_result(const BondResult<D>& r, std::size_t k, BondWork<D>& work) {
 
 // The failure measure of live bond k from its loads (fracture.hpp).
 template <int D>
-double failure_of(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws, std::uint16_t type,
-                  std::size_t k, const BondLoad<D>& load) {
+double failure_of(const Particles<D>& p, const Bonds<D>& b, const BondLawTable& laws, std::uint16_t type, std::size_t k,
+                  const BondLoad<D>& load) {
   const BondStrength& strength = laws.strength_of(type, k);
   if (!strength.breakable()) return 0.0;
   const Vec<D> d = p.position[b.j[k]] - p.position[b.i[k]];
@@ -118,10 +118,8 @@ void with_range_law(const BondLawTable& laws, std::uint16_t type, const std::vec
   const BondType& t = laws.types[type];
   if (laws.per_bond_law.empty())
     t.with_law([&](const auto& law) { f([&law](std::size_t) -> const auto& { return law; }); });
-  else if (t.is_beam())
-    f([&laws](std::size_t k) -> const Beam& { return laws.per_bond_law[k]; });
-  else
-    f([&laws, &rest_length](std::size_t k) { return lennard_jones_of(laws.per_bond_law[k], rest_length[k]); });
+  else if (t.is_beam()) f([&laws](std::size_t k) -> const Beam& { return laws.per_bond_law[k]; });
+  else f([&laws, &rest_length](std::size_t k) { return lennard_jones_of(laws.per_bond_law[k], rest_length[k]); });
 }
 
 inline void set_law_lane(BeamLanes& lanes, int l, const Beam& law) {
@@ -131,7 +129,8 @@ inline void set_law_lane(BeamLanes& lanes, int l, const Beam& law) {
   lanes.k_bend_cross[l] = law.k_bend_cross;
 }
 
-inline void set_failure_lane(BeamLanes& lanes, int l, const StressSection& s, const BondStrength& strength, double factor) {
+inline void set_failure_lane(BeamLanes& lanes, int l, const StressSection& s, const BondStrength& strength,
+                             double factor) {
   lanes.inv_area[l] = 1.0 / s.area;
   lanes.bend_modulus[l] = s.inertia > 0.0 ? s.fiber / s.inertia : 0.0;
   lanes.twist_modulus[l] = s.torsion > 0.0 ? s.fiber / s.torsion : 0.0;
@@ -159,10 +158,19 @@ inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawT
       else set_failure_lane(lanes, l, StressSection{1.0, 0.0, 0.0, 0.0}, BondStrength{}, 1.0);
     }
   };
-  const BeamBondArrays arrays{p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(), b.frame_index.data(),
-                              b.rest_length.data(), b.alive.data(), per_bond_law ? laws.per_bond_law.data() : nullptr,
+  const BeamBondArrays arrays{p.position.data(),
+                              p.orientation.data(),
+                              b.i.data(),
+                              b.j.data(),
+                              b.frames.data(),
+                              b.frame_index.data(),
+                              b.rest_length.data(),
+                              b.alive.data(),
+                              per_bond_law ? laws.per_bond_law.data() : nullptr,
                               per_bond_factor ? b.strength_factor.data() : nullptr,
-                              work.load.data(), work.energy.data(), failure ? work.failure.data() : nullptr};
+                              work.load.data(),
+                              work.energy.data(),
+                              failure ? work.failure.data() : nullptr};
   auto chunk = [&](std::size_t c, BeamLanes& lanes) {
     const std::size_t first = begin + c * kLanes;
     if (per_bond_failure)
@@ -177,7 +185,8 @@ inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawT
       fallback &= fallback - 1;
       const std::size_t k = first + l;
       const Beam& law = per_bond_law ? laws.per_bond_law[k] : type_law;
-      reference_one(p, b, laws, type, [&law](std::size_t) -> const Beam& { return law; }, k, work, failure);
+      reference_one(
+          p, b, laws, type, [&law](std::size_t) -> const Beam& { return law; }, k, work, failure);
     }
   };
   if (threaded) {
@@ -226,8 +235,7 @@ void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const BondLawTable
 
 // force[a] and torque[a] = sum of a's bond loads, for the particles [0, n_particles).
 template <int D>
-void gather_bond_forces(Particles<D>& p, const BondAdjacency& adj, const BondWork<D>& work,
-                        std::size_t n_particles) {
+void gather_bond_forces(Particles<D>& p, const BondAdjacency& adj, const BondWork<D>& work, std::size_t n_particles) {
   gather_pair_loads<D>(adj.offset, adj.bond, adj.is_end_j, work.load, n_particles, p.force, p.torque);
 }
 

@@ -63,7 +63,8 @@ BondResult<D> reference_result(const Particles<D>& p, const Bonds<D>& b, const B
   const std::uint16_t type = b.type[k];
   const auto i = b.i[k], j = b.j[k];
   with_range_law(laws, type, b.rest_length, [&](const auto& law_of) {
-    r = law_of(k).evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k), b.rest_length[k]);
+    r = law_of(k).evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k),
+                           b.rest_length[k]);
   });
   if (failure) measure = failure_of(p, b, laws, type, k, BondLoad<D>{r.force_j, r.torque_i, r.torque_j});
   return r;
@@ -96,9 +97,19 @@ inline void set_lanes_of_type(BeamLanes& lanes, const BondLawTable& laws, std::u
 
 // The arrays the lanes read (no per-bond outputs: the callers take the results from the lanes).
 inline BeamBondArrays beam_arrays_of(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws, bool failure) {
-  return {p.position.data(), p.orientation.data(), b.i.data(), b.j.data(), b.frames.data(), b.frame_index.data(),
-          b.rest_length.data(), b.alive.data(), laws.per_bond_law.empty() ? nullptr : laws.per_bond_law.data(),
-          failure && !b.strength_factor.empty() ? b.strength_factor.data() : nullptr, nullptr, nullptr, nullptr};
+  return {p.position.data(),
+          p.orientation.data(),
+          b.i.data(),
+          b.j.data(),
+          b.frames.data(),
+          b.frame_index.data(),
+          b.rest_length.data(),
+          b.alive.data(),
+          laws.per_bond_law.empty() ? nullptr : laws.per_bond_law.data(),
+          failure && !b.strength_factor.empty() ? b.strength_factor.data() : nullptr,
+          nullptr,
+          nullptr,
+          nullptr};
 }
 
 template <int D>
@@ -121,8 +132,8 @@ void evaluate_listed_reference(const Particles<D>& p, const Bonds<D>& b, const B
 // Evaluates bonds[0..n) into out[0..n), each as evaluate_bonds would: the lanes where evaluates_in_lanes
 // says so (kLanes listed bonds per vector pass), else the reference law.
 inline void evaluate_listed_lanes(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws,
-                                  const BondPassOptions& options, const ListedLanesPlan& plan,
-                                  const std::size_t* bonds, std::size_t n, EvaluatedBond<3>* out, BeamLanes& lanes) {
+                                  const BondPassOptions& options, const ListedLanesPlan& plan, const std::size_t* bonds,
+                                  std::size_t n, EvaluatedBond<3>* out, BeamLanes& lanes) {
   const bool failure = options.failure;
   const bool per_bond_law = !laws.per_bond_law.empty();
   const BeamBondArrays arrays = beam_arrays_of(p, b, laws, failure);

@@ -14,10 +14,10 @@
 // tests/kernels/test_bond_kernels.cpp checks it against evaluate_bonds + gather_bond_forces.
 #pragma once
 
+#include <omp.h>
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
-#include <omp.h>
 #include <vector>
 
 #include "kernels/bond_listed.hpp"

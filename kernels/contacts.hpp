@@ -18,11 +18,11 @@
 #include <cstdint>
 #include <vector>
 
+#include "kernels/gather.hpp"
+#include "kernels/reduce.hpp"
 #include "model/bonds.hpp"
 #include "model/particles.hpp"
 #include "physics/contact.hpp"
-#include "kernels/gather.hpp"
-#include "kernels/reduce.hpp"
 
 namespace numfrac {
 
@@ -85,10 +85,10 @@ void bin_particles(const Particles<D>& p, double cell, CellGrid<D>& grid) {
 template <int D>
 struct ContactList {
   // The pairs that can touch, by i then gid(j) as built, then the pairs of bonds broken since the build.
-  std::vector<std::uint32_t> i, j;       // local indices, gid(i) < gid(j)
-  std::vector<std::int64_t> bond;        // the (broken) bond between the ends, -1 for none
-  std::vector<ContactState<D>> history;  // the contact's springs
-  std::vector<std::uint8_t> touching;    // in contact at the last evaluation
+  std::vector<std::uint32_t> i, j;         // local indices, gid(i) < gid(j)
+  std::vector<std::int64_t> bond;          // the (broken) bond between the ends, -1 for none
+  std::vector<ContactState<D>> history;    // the contact's springs
+  std::vector<std::uint8_t> touching;      // in contact at the last evaluation
   std::vector<std::int64_t> gid_i, gid_j;  // global ids of the ends (carrying springs over a rebuild)
   // particle -> pairs CSR (both ends), for the deterministic gather
   std::vector<std::size_t> offset;
@@ -242,9 +242,8 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
     auto keyed = [](const std::vector<std::int64_t>& gi, const std::vector<std::int64_t>& gj) {
       std::vector<std::size_t> idx(gi.size());
       for (std::size_t s = 0; s < idx.size(); ++s) idx[s] = s;
-      std::sort(idx.begin(), idx.end(), [&](std::size_t x, std::size_t y) {
-        return gi[x] != gi[y] ? gi[x] < gi[y] : gj[x] < gj[y];
-      });
+      std::sort(idx.begin(), idx.end(),
+                [&](std::size_t x, std::size_t y) { return gi[x] != gi[y] ? gi[x] < gi[y] : gj[x] < gj[y]; });
       return idx;
     };
     std::vector<std::int64_t> new_i(pairs), new_j(pairs);
@@ -287,7 +286,9 @@ bool contact_list_stale(const Particles<D>& p, const ContactList<D>& list, std::
         const Vec<D> d = p.position[a] - list.position_at_build[a];
         acc[0] = std::max(acc[0], dot(d, d));
       },
-      [](std::array<double, 1>& total, const std::array<double, 1>& block) { total[0] = std::max(total[0], block[0]); });
+      [](std::array<double, 1>& total, const std::array<double, 1>& block) {
+        total[0] = std::max(total[0], block[0]);
+      });
   return moved[0] > limit;
 }
 
@@ -422,9 +423,9 @@ Vec<D> add_wall_contacts(const Particles<D>& p, const ContactLaw& law, double ti
     const Vec<D>& n = wall.normal;  // from the wall (end i) to the particle (end j)
     const double arm = p.radius[a] - overlap;
     const Vec<D> v_rel = contact_point_velocity(p, a, (-arm) * n) - wall.velocity;
-    const ContactResult<D> r = evaluate_contact<D>(law, law.wall_stiffness, wall.friction, n, overlap, v_rel,
-                                                   p.angular_velocity[a], 0.0, arm, p.mass[a], p.radius[a], dt,
-                                                   wall.history[a]);
+    const ContactResult<D> r =
+        evaluate_contact<D>(law, law.wall_stiffness, wall.friction, n, overlap, v_rel, p.angular_velocity[a], 0.0, arm,
+                            p.mass[a], p.radius[a], dt, wall.history[a]);
     work.force[a] += r.force_j;
     work.torque[a] += r.torque_j;
     for (int c = 0; c < D; ++c) acc[c] -= r.force_j[c];

@@ -1,7 +1,7 @@
 #include "partition/communicator.hpp"
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <stdexcept>
 

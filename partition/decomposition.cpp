@@ -33,7 +33,8 @@ Graph make_graph(std::size_t n, const std::vector<std::int64_t>& ea, const std::
     edges.push_back({ea[k], eb[k], w});
     edges.push_back({eb[k], ea[k], w});
   }
-  std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) { return x.from != y.from ? x.from < y.from : x.to < y.to; });
+  std::sort(edges.begin(), edges.end(),
+            [](const Edge& x, const Edge& y) { return x.from != y.from ? x.from < y.from : x.to < y.to; });
   Graph g;
   g.xadj.assign(n + 1, 0);
   for (std::size_t e = 0; e < edges.size();) {
@@ -121,7 +122,8 @@ PartitionResult partition_bond_graph(const std::vector<Vec3>& positions, const s
       for (std::size_t a = 0; a < n; ++a) {
         std::int64_t key = 0;
         for (int c = 2; c >= 0; --c) {
-          const auto q = std::clamp<std::int64_t>(static_cast<std::int64_t>((positions[a][c] - lo[c]) / side), 0, dims[c] - 1);
+          const auto q =
+              std::clamp<std::int64_t>(static_cast<std::int64_t>((positions[a][c] - lo[c]) / side), 0, dims[c] - 1);
           key = key * dims[c] + q;
         }
         cell_key[a] = key;
@@ -159,7 +161,8 @@ PartitionResult partition_bond_graph(const std::vector<Vec3>& positions, const s
 
 namespace numfrac {
 
-std::vector<int> partition_cells(const std::vector<std::int64_t>& count, const std::array<std::int64_t, 3>& dims, int parts) {
+std::vector<int> partition_cells(const std::vector<std::int64_t>& count, const std::array<std::int64_t, 3>& dims,
+                                 int parts) {
   std::vector<std::int64_t> vertex(count.size(), -1);
   std::vector<idx_t> weight;
   for (std::size_t c = 0; c < count.size(); ++c)
@@ -241,21 +244,26 @@ PartStatistics partition_statistics(const std::vector<Vec3>& positions, int dime
     for (int c = 0; c < dimension; ++c)
       dims[c] = std::max<std::int64_t>(1, static_cast<std::int64_t>((body_hi[c] - body_lo[c]) / contact_reach) + 1);
     auto cell_coord = [&](double x, int c) {
-      return std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((x - body_lo[c]) / contact_reach)), 0, dims[c] - 1);
+      return std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((x - body_lo[c]) / contact_reach)), 0,
+                                      dims[c] - 1);
     };
     std::vector<std::int64_t> key(n);
     for (std::size_t a = 0; a < n; ++a)
-      key[a] = (cell_coord(positions[a][2], 2) * dims[1] + cell_coord(positions[a][1], 1)) * dims[0] + cell_coord(positions[a][0], 0);
+      key[a] = (cell_coord(positions[a][2], 2) * dims[1] + cell_coord(positions[a][1], 1)) * dims[0] +
+               cell_coord(positions[a][0], 0);
     std::vector<std::int32_t> sorted(n);
     std::iota(sorted.begin(), sorted.end(), 0);
-    std::sort(sorted.begin(), sorted.end(), [&](std::int32_t x, std::int32_t y) { return key[static_cast<std::size_t>(x)] < key[static_cast<std::size_t>(y)]; });
+    std::sort(sorted.begin(), sorted.end(), [&](std::int32_t x, std::int32_t y) {
+      return key[static_cast<std::size_t>(x)] < key[static_cast<std::size_t>(y)];
+    });
     std::vector<std::int64_t> sorted_key(n);
     for (std::size_t q = 0; q < n; ++q) sorted_key[q] = key[static_cast<std::size_t>(sorted[q])];
     std::size_t ghost_at = 0;
     for (std::size_t r = 0; r < P; ++r) {
       if (s.owned[r] == 0) continue;
       std::vector<std::int32_t> bonded;
-      while (ghost_at < ghost.size() && static_cast<std::size_t>(ghost[ghost_at].first) == r) bonded.push_back(ghost[ghost_at++].second);
+      while (ghost_at < ghost.size() && static_cast<std::size_t>(ghost[ghost_at].first) == r)
+        bonded.push_back(ghost[ghost_at++].second);
       std::array<std::int64_t, 3> from{0, 0, 0}, to{0, 0, 0};
       for (int c = 0; c < dimension; ++c) {
         from[c] = cell_coord(lo[r][c] - contact_reach, c);
@@ -263,7 +271,8 @@ PartStatistics partition_statistics(const std::vector<Vec3>& positions, int dime
       }
       for (std::int64_t z = from[2]; z <= to[2]; ++z)
         for (std::int64_t y = from[1]; y <= to[1]; ++y) {
-          const std::int64_t row_begin = (z * dims[1] + y) * dims[0] + from[0], row_end = (z * dims[1] + y) * dims[0] + to[0];
+          const std::int64_t row_begin = (z * dims[1] + y) * dims[0] + from[0],
+                             row_end = (z * dims[1] + y) * dims[0] + to[0];
           auto q = std::lower_bound(sorted_key.begin(), sorted_key.end(), row_begin) - sorted_key.begin();
           for (; q < static_cast<std::ptrdiff_t>(n) && sorted_key[static_cast<std::size_t>(q)] <= row_end; ++q) {
             const std::int32_t a = sorted[static_cast<std::size_t>(q)];
@@ -280,13 +289,15 @@ PartStatistics partition_statistics(const std::vector<Vec3>& positions, int dime
   }
   // Neighbours: the parts a part receives ghosts from (the update is symmetric for bond ghosts).
   std::vector<std::vector<int>> from(P);
-  for (const auto& [part, particle] : ghost) from[static_cast<std::size_t>(part)].push_back(owner[static_cast<std::size_t>(particle)]);
+  for (const auto& [part, particle] : ghost)
+    from[static_cast<std::size_t>(part)].push_back(owner[static_cast<std::size_t>(particle)]);
   for (std::size_t r = 0; r < P; ++r) {
     for (const std::int32_t a : contact[r]) from[r].push_back(owner[static_cast<std::size_t>(a)]);
     std::sort(from[r].begin(), from[r].end());
     from[r].erase(std::unique(from[r].begin(), from[r].end()), from[r].end());
     s.neighbours[r] = from[r].size();
-    s.halo_bytes[r] = (s.bond_ghosts[r] + s.contact_ghosts[r]) * static_cast<std::size_t>(state_values) * sizeof(double);
+    s.halo_bytes[r] =
+        (s.bond_ghosts[r] + s.contact_ghosts[r]) * static_cast<std::size_t>(state_values) * sizeof(double);
   }
   return s;
 }

@@ -5,8 +5,8 @@
 // number of cells, not of particles.
 #pragma once
 
-#include <cstddef>
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -42,7 +42,8 @@ namespace numfrac {
 // Parts for the cells of a grid (count[c] particles in cell c, dims cells along x, y, z, x fastest), cut by
 // METIS on the graph of occupied cells (each linked to its occupied neighbours, face, edge and corner,
 // weighted by the smaller count). Returns the part of every cell; empty cells get -1.
-std::vector<int> partition_cells(const std::vector<std::int64_t>& count, const std::array<std::int64_t, 3>& dims, int parts);
+std::vector<int> partition_cells(const std::vector<std::int64_t>& count, const std::array<std::int64_t, 3>& dims,
+                                 int parts);
 
 // What a partition costs each rank: `numfrac partition` prints it; docs/parallel.md predicts scaling from it.
 struct PartStatistics {

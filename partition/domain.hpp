@@ -275,7 +275,8 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
     if (oi == me) send[static_cast<std::size_t>(oj)].push_back(static_cast<std::uint32_t>(local[wb.i[k]]));
     if (oj == me) send[static_cast<std::size_t>(oi)].push_back(static_cast<std::uint32_t>(local[wb.j[k]]));
   }
-  for (std::size_t q = n_owned; q < order.size(); ++q) recv[static_cast<std::size_t>(owner[order[q]])].push_back(static_cast<std::uint32_t>(q));
+  for (std::size_t q = n_owned; q < order.size(); ++q)
+    recv[static_cast<std::size_t>(owner[order[q]])].push_back(static_cast<std::uint32_t>(q));
   std::vector<int> neighbours;
   std::vector<std::vector<std::uint32_t>> s_list, r_list;
   for (std::size_t r = 0; r < ranks_n; ++r) {

@@ -52,8 +52,7 @@ struct ContactSpring {
 // ghosts and global bond indices are replaced. Collective.
 template <int D>
 Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& destination,
-                std::vector<double>& extras, std::size_t extra_values,
-                const std::vector<ContactSpring<D>>& springs_out,
+                std::vector<double>& extras, std::size_t extra_values, const std::vector<ContactSpring<D>>& springs_out,
                 std::vector<ContactSpring<D>>& springs_in) {
   using namespace migration_detail;
   const Communicator& comm = domain.comm();
@@ -123,7 +122,8 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     const int dj = static_cast<int>(new_owner[static_cast<std::size_t>(b.j[k])]);
     for (const int d : {di, dj}) {
       std::vector<double>& out = send[static_cast<std::size_t>(d)];
-      out.insert(out.end(), {double(domain.global_bond[k]), double(b.gid_i(p, k)), double(b.gid_j(p, k)), double(di), double(dj)});
+      out.insert(out.end(),
+                 {double(domain.global_bond[k]), double(b.gid_i(p, k)), double(b.gid_j(p, k)), double(di), double(dj)});
       const std::size_t at = out.size();
       out.resize(at + bond_field_values);
       BondFields::pack(b, k, kFieldTravels, out.data() + at);
@@ -168,7 +168,8 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     std::int64_t global;
     const double* record;
   };
-  const std::size_t bond_values = kBondHead + bond_field_values + sizeof(BondFrame<D>) / sizeof(double) + (has_bond_strength_factor ? 1 : 0) +
+  const std::size_t bond_values = kBondHead + bond_field_values + sizeof(BondFrame<D>) / sizeof(double) +
+                                  (has_bond_strength_factor ? 1 : 0) +
                                   (has_bond_law ? sizeof(Beam) / sizeof(double) : 0) +
                                   (has_bond_section ? sizeof(StressSection) / sizeof(double) : 0) +
                                   (has_bond_strength ? sizeof(BondStrength) / sizeof(double) : 0);
@@ -217,7 +218,8 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
       const auto gid = static_cast<std::int64_t>(g);
       const auto it = std::lower_bound(owned_in.begin(), owned_in.end(), gid,
                                        [](const Incoming& x, std::int64_t v) { return x.gid < v; });
-      if (it == owned_in.end() || it->gid != gid) throw std::logic_error("migrate: a ghost was requested from a rank that does not own it");
+      if (it == owned_in.end() || it->gid != gid)
+        throw std::logic_error("migrate: a ghost was requested from a rank that does not own it");
       const auto a = static_cast<std::size_t>(it - owned_in.begin());
       send_list[r].push_back(static_cast<std::uint32_t>(a));
     }

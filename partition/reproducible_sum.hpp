@@ -4,8 +4,8 @@
 // results that use these sums (time-step bounds, mean stiffnesses) resolve.
 #pragma once
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -62,7 +62,8 @@ inline double reproducible_sum(const std::vector<double>& terms, const Communica
   for (int k = 3; k >= 0; --k) total = total * (static_cast<__int128>(1) << 32) + limbs[static_cast<std::size_t>(k)];
   // To double: the high and low 64 bits separately, each exactly representable to within one rounding.
   const bool negative = total < 0;
-  const unsigned __int128 magnitude = negative ? static_cast<unsigned __int128>(-total) : static_cast<unsigned __int128>(total);
+  const unsigned __int128 magnitude =
+      negative ? static_cast<unsigned __int128>(-total) : static_cast<unsigned __int128>(total);
   const double value = std::ldexp(static_cast<double>(static_cast<std::uint64_t>(magnitude >> 64)), 64) +
                        static_cast<double>(static_cast<std::uint64_t>(magnitude));
   return std::ldexp(negative ? -value : value, -shift);

@@ -88,3 +88,10 @@ file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/numfrac_mpi_tests_include.cmake"
   "  add_test(numfrac_mpi_tests_NOT_BUILT numfrac_mpi_tests_NOT_BUILT)\n"
   "endif()\n")
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${CMAKE_CURRENT_BINARY_DIR}/numfrac_mpi_tests_include.cmake")
+
+# Every tracked C++ file follows .clang-format (tools/format-check.sh names the files that do not; fix them
+# with `clang-format -i FILE`).
+find_program(CLANG_FORMAT clang-format)
+if(CLANG_FORMAT)
+  add_test(NAME format_check COMMAND bash ${PROJECT_SOURCE_DIR}/tools/format-check.sh)
+endif()

@@ -124,8 +124,13 @@ Row static_tip(int n, const std::string& law) {
   Simulation<2> sim(scene, build_body<2>(scene));
   const std::size_t tip = tip_index(sim.particles());
   const double v = -relax(sim, tip, omega1).first;
-  const double reference = P * std::pow(kLength, 3) / (3.0 * b.EI) + (law == "timoshenko" ? P * kLength / b.GA_kappa : 0.0);
-  return {"static_tip", law, n, 0.5, std::fabs(v - reference) / reference,
+  const double reference =
+      P * std::pow(kLength, 3) / (3.0 * b.EI) + (law == "timoshenko" ? P * kLength / b.GA_kappa : 0.0);
+  return {"static_tip",
+          law,
+          n,
+          0.5,
+          std::fabs(v - reference) / reference,
           std::chrono::duration<double>(Clock::now() - t0).count()};
 }
 
@@ -139,8 +144,12 @@ Row elastica(int n, double alpha, double expected) {
   Simulation<2> sim(scene, build_body<2>(scene));
   const std::size_t tip = tip_index(sim.particles());
   const double v = -relax(sim, tip, omega1).first / kLength;
-  return {"elastica_" + std::to_string(static_cast<int>(alpha)), "euler_bernoulli", n, 0.5,
-          std::fabs(v - expected) / expected, std::chrono::duration<double>(Clock::now() - t0).count()};
+  return {"elastica_" + std::to_string(static_cast<int>(alpha)),
+          "euler_bernoulli",
+          n,
+          0.5,
+          std::fabs(v - expected) / expected,
+          std::chrono::duration<double>(Clock::now() - t0).count()};
 }
 
 Row frequency(int n, double dt_fraction) {
@@ -177,7 +186,11 @@ Row frequency(int n, double dt_fraction) {
     previous = now;
   }
   const double omega = 2.0 * M_PI * (crossings - 1) / (last_crossing - first_crossing);
-  return {"frequency_1", "euler_bernoulli", n, dt_fraction, std::fabs(omega - omega_ref) / omega_ref,
+  return {"frequency_1",
+          "euler_bernoulli",
+          n,
+          dt_fraction,
+          std::fabs(omega - omega_ref) / omega_ref,
           std::chrono::duration<double>(Clock::now() - t0).count()};
 }
 
@@ -201,7 +214,8 @@ int main(int argc, char** argv) {
   for (const std::string law : {"euler_bernoulli", "timoshenko"})
     for (int n : ladder) rows.push_back(static_tip(n, law));
   for (int n : ladder)
-    for (double f : quick ? std::vector<double>{0.5} : std::vector<double>{0.1, 0.3, 0.9}) rows.push_back(frequency(n, f));
+    for (double f : quick ? std::vector<double>{0.5} : std::vector<double>{0.1, 0.3, 0.9})
+      rows.push_back(frequency(n, f));
   for (int n : ladder) rows.push_back(elastica(n, 5.0, 0.71379));
 
   const std::string csv_path = out_dir + "/accuracy.csv";
@@ -213,8 +227,8 @@ int main(int argc, char** argv) {
     std::snprintf(line, sizeof line, "%s,%s,%d,%.3g,%.6e,%.6g\n", r.case_name.c_str(), r.law.c_str(), r.particles,
                   r.dt_fraction, r.error, r.wall_seconds);
     csv << line;
-    std::printf("| %s | %s | %d | %.3g | %.3e | %.3g |\n", r.case_name.c_str(), r.law.c_str(), r.particles, r.dt_fraction,
-                r.error, r.wall_seconds);
+    std::printf("| %s | %s | %d | %.3g | %.3e | %.3g |\n", r.case_name.c_str(), r.law.c_str(), r.particles,
+                r.dt_fraction, r.error, r.wall_seconds);
   }
   std::printf("\nwritten: %s\n", csv_path.c_str());
   return csv ? 0 : 1;

@@ -15,11 +15,11 @@
 
 #include "integrate/leapfrog.hpp"
 #include "io/scene_reader.hpp"
-#include "model/hash_random.hpp"
-#include "partition/domain.hpp"
 #include "kernels/bond_forces.hpp"
 #include "kernels/bond_stream.hpp"
 #include "kernels/contacts.hpp"
+#include "model/hash_random.hpp"
+#include "partition/domain.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
 
@@ -50,8 +50,7 @@ void size_and_threads(benchmark::internal::Benchmark* b) {
 std::string lattice_scene(int dimension, std::int64_t particles, const std::string& law = "shear_beam") {
   const double n = static_cast<double>(particles);
   // Volume per site: spacing^3 / sqrt(2) for FCC, area per site: spacing^2 sqrt(3)/2 for triangular.
-  const double side =
-      kSpacing * (dimension == 3 ? std::cbrt(n / std::sqrt(2.0)) : std::sqrt(n * std::sqrt(3.0) / 2.0));
+  const double side = kSpacing * (dimension == 3 ? std::cbrt(n / std::sqrt(2.0)) : std::sqrt(n * std::sqrt(3.0) / 2.0));
   const std::string s = std::to_string(side);
   const std::string box = dimension == 3 ? "min = [0.0, 0.0, 0.0], max = [" + s + ", " + s + ", " + s + "]"
                                          : "min = [0.0, 0.0], max = [" + s + ", " + s + "]";
@@ -62,12 +61,16 @@ young = 3.0e9
 poisson = 0.2
 damping = 1.0
 [lattice]
-type = ")" + (dimension == 3 ? std::string("fcc") : std::string("triangular")) + R"("
-spacing = )" + std::to_string(kSpacing) + R"(
+type = ")" +
+         (dimension == 3 ? std::string("fcc") : std::string("triangular")) + R"("
+spacing = )" +
+         std::to_string(kSpacing) + R"(
 [geometry]
-shape = { type = "box", )" + box + R"( }
+shape = { type = "box", )" +
+         box + R"( }
 [bonding]
-law = ")" + law + R"("
+law = ")" +
+         law + R"("
 [time]
 dt = "auto"
 steps = 100
@@ -85,8 +88,8 @@ void perturb(Particles<D>& p) {
     if constexpr (D == 2) {
       p.orientation[a] += 1e-3 * hashed_uniform(10 * a + 5);
     } else {
-      const Vec3 turn{{1e-3 * hashed_uniform(10 * a + 5), 1e-3 * hashed_uniform(10 * a + 6),
-                       1e-3 * hashed_uniform(10 * a + 7)}};
+      const Vec3 turn{
+          {1e-3 * hashed_uniform(10 * a + 5), 1e-3 * hashed_uniform(10 * a + 6), 1e-3 * hashed_uniform(10 * a + 7)}};
       p.orientation[a] = normalized(quat_from_rotation_vector(turn) * p.orientation[a]);
     }
   }
@@ -136,8 +139,8 @@ constexpr double kFlopsPerBond = D == 3 ? 392.0 : 41.0;
 // DRAM traffic since neighbours share cache lines); the loads and energy written.
 template <int D>
 constexpr double evaluate_bytes_per_bond() {
-  const std::size_t bond_fields = sizeof(std::uint8_t) + 2 * sizeof(std::int32_t) + sizeof(std::uint16_t) +
-                                  sizeof(double) + sizeof(std::uint32_t);
+  const std::size_t bond_fields =
+      sizeof(std::uint8_t) + 2 * sizeof(std::int32_t) + sizeof(std::uint16_t) + sizeof(double) + sizeof(std::uint32_t);
   const std::size_t particle_fields = 2 * (sizeof(Vec<D>) + sizeof(Orientation<D>));
   return static_cast<double>(bond_fields + particle_fields + sizeof(BondLoad<D>) + sizeof(double));
 }
@@ -184,8 +187,8 @@ const char* const kLawNames[] = {"shear_beam", "euler_bernoulli", "timoshenko", 
 // Bond forces (evaluate + gather) of one law and kernel variant. With failure, the fracture measure too
 // (a run with fracture on asks for it; BM_BondKernel* leave it off).
 template <int D>
-void bond_kernel(benchmark::State& state, const std::string& law = "shear_beam",
-                 BondKernel kernel = BondKernel::lanes, bool failure = false) {
+void bond_kernel(benchmark::State& state, const std::string& law = "shear_beam", BondKernel kernel = BondKernel::lanes,
+                 bool failure = false) {
   const int threads = static_cast<int>(state.range(1));
   omp_set_num_threads(threads);
   const BenchBody<D>& source = bench_body<D>(state.range(0), law);
@@ -436,7 +439,8 @@ void BM_ContactListBuild3D(benchmark::State& state) {
   // (as BM_CellListBuild3D), and per listed pair the ends, bond, springs, flag, global ids, sort record and
   // two CSR entries written (8 + 8 + 48 + 1 + 16 + 20 + 10 B).
   const NeighbourSearchCounts c = count_neighbour_search(p, source.adjacency, source.body.bonds, skin);
-  const double search_bytes = (24.0 + 27.0 * 16.0) * n + 12.0 * c.visited + 32.0 * c.tested + 9.0 * c.lookup_steps + c.within;
+  const double search_bytes =
+      (24.0 + 27.0 * 16.0) * n + 12.0 * c.visited + 32.0 * c.tested + 9.0 * c.lookup_steps + c.within;
   const double binning_bytes = 92.0 * n + 40.0 * c.cells;
   state.counters["bytes_per_particle"] = (2.0 * search_bytes + binning_bytes + 111.0 * double(list.size())) / n;
   state.counters["flops_per_particle"] = (2.0 * (6.0 * n + 12.0 * c.tested) + 12.0 * n) / n;
@@ -619,7 +623,8 @@ void time_fma_chains(benchmark::State& state, Chains&& chains) {
     }
   }
   const double seconds = seconds_since(start);
-  const double flops = 2.0 * Lanes * static_cast<double>(kFmaRepeats) * threads * static_cast<double>(state.iterations());
+  const double flops =
+      2.0 * Lanes * static_cast<double>(kFmaRepeats) * threads * static_cast<double>(state.iterations());
   state.counters["GFLOP_per_s"] = 1e-9 * flops / seconds;
 }
 
@@ -642,7 +647,8 @@ constexpr int kWideLanes = 112;  // 14 chains of 8 doubles
 #if defined(__x86_64__) && defined(__GNUC__)
 __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
 #endif
-__attribute__((noinline)) void fma_chains(double* acc, double scale, double shift, int repeats) {
+__attribute__((noinline)) void
+fma_chains(double* acc, double scale, double shift, int repeats) {
   for (int r = 0; r < repeats; ++r)
 #pragma omp simd
     for (int k = 0; k < kWideLanes; ++k) acc[k] = acc[k] * scale + shift;

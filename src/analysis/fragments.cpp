@@ -138,7 +138,8 @@ void write_fragment_csvs(const std::string& directory, const std::vector<Fragmen
   std::string list = "rank,particles,mass,x,y,z,smallest_global_id\n";
   for (std::size_t k = 0; k < fragments.size(); ++k) {
     const Fragment& f = fragments[k];
-    csv_row(list, {double(k), double(f.particles), f.mass, f.centre[0], f.centre[1], f.centre[2], double(f.smallest_global_id)});
+    csv_row(list, {double(k), double(f.particles), f.mass, f.centre[0], f.centre[1], f.centre[2],
+                   double(f.smallest_global_id)});
   }
   write_file_atomically(directory + "/fragments.csv", list);
   std::string sizes = "mass_low,mass_high,count,density,in_fit\n";
@@ -223,7 +224,7 @@ bool draw_figure(const std::string& figure, const std::string& directory, const 
   const char* python_env = std::getenv("NUMFRAC_PYTHON");
   const bool from_env = python_env && *python_env;
   const std::string configured = NUMFRAC_PYTHON_CONFIGURED;
-  const std::string python = from_env ? python_env
+  const std::string python = from_env                                                       ? python_env
                              : !configured.empty() && access(configured.c_str(), X_OK) == 0 ? configured
                                                                                             : "python3";
   // "--out=" and "--" keep a path that starts with '-' from reading as an option.
@@ -287,7 +288,8 @@ bool draw_fragment_sizes(const std::string& directory, double time, std::int64_t
   std::snprintf(time_text, sizeof time_text, "%.17g", time);
   std::string why;
   if (draw_figure("fragments", directory, directory + "/fragment_sizes.png",
-                  {"--time", time_text, "--step", std::to_string(step), "--dimension", std::to_string(dimension)}, &why))
+                  {"--time", time_text, "--step", std::to_string(step), "--dimension", std::to_string(dimension)},
+                  &why))
     return true;
   std::fprintf(stderr,
                "numfrac fragments: warning: %s/fragment_sizes.png not drawn: %s; "
@@ -319,15 +321,16 @@ int fragments_command(const std::string& run_dir, long long snapshot, int bins_p
   std::printf("fragments: %zu; largest %lld particles (%.4g kg, %.1f%% of the mass); single particles %lld\n",
               fragments.size(), static_cast<long long>(fragments.front().particles), fragments.front().mass,
               100.0 * fragments.front().mass /
-                  std::accumulate(fragments.begin(), fragments.end(), 0.0, [](double a, const Fragment& f) { return a + f.mass; }),
-              static_cast<long long>(std::count_if(fragments.begin(), fragments.end(), [](const Fragment& f) { return f.particles == 1; })));
+                  std::accumulate(fragments.begin(), fragments.end(), 0.0,
+                                  [](double a, const Fragment& f) { return a + f.mass; }),
+              static_cast<long long>(std::count_if(fragments.begin(), fragments.end(),
+                                                   [](const Fragment& f) { return f.particles == 1; })));
   if (fit.fitted_bins > 0)
-    std::printf("power law n(m) ~ m^-tau: tau = %.3f over %.2f decades (%.4g to %.4g kg, %d bins); "
-                "brittle fragmentation predicts (2D-1)/D = %.3f\n",
-                fit.exponent, fit.decades, fit.fit_low, fit.fit_high, fit.fitted_bins,
-                s.dimension == 2 ? 1.5 : 5.0 / 3.0);
-  else
-    std::printf("power law: too few fragment sizes to fit (need 3 bins of >= 3 fragments from 2 particles up)\n");
+    std::printf(
+        "power law n(m) ~ m^-tau: tau = %.3f over %.2f decades (%.4g to %.4g kg, %d bins); "
+        "brittle fragmentation predicts (2D-1)/D = %.3f\n",
+        fit.exponent, fit.decades, fit.fit_low, fit.fit_high, fit.fitted_bins, s.dimension == 2 ? 1.5 : 5.0 / 3.0);
+  else std::printf("power law: too few fragment sizes to fit (need 3 bins of >= 3 fragments from 2 particles up)\n");
   std::printf("wrote %s/fragments.csv, fragment_sizes.csv%s\n", run_dir.c_str(), drawn ? ", fragment_sizes.png" : "");
   return 0;
 }

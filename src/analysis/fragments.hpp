@@ -14,8 +14,8 @@ namespace numfrac {
 
 struct Fragment {
   std::int64_t particles = 0;
-  double mass = 0.0;                // kg
-  std::array<double, 3> centre{};   // m, centre of mass
+  double mass = 0.0;                    // kg
+  std::array<double, 3> centre{};       // m, centre of mass
   std::int64_t smallest_global_id = 0;  // names the fragment independently of the order of rows
 };
 
@@ -25,14 +25,14 @@ std::vector<Fragment> find_fragments(const SnapshotData& snapshot);
 struct SizeBin {
   double low = 0.0, high = 0.0;  // kg, [low, high)
   std::int64_t count = 0;
-  double density = 0.0;          // fragments per kg, count / (high - low)
+  double density = 0.0;  // fragments per kg, count / (high - low)
   bool in_fit = false;
 };
 
 struct PowerLawFit {
   std::vector<SizeBin> bins;
-  double exponent = 0.0;   // tau of n(m) ~ m^-tau
-  double decades = 0.0;    // log10(high / low) of the fitted range
+  double exponent = 0.0;                 // tau of n(m) ~ m^-tau
+  double decades = 0.0;                  // log10(high / low) of the fitted range
   double fit_low = 0.0, fit_high = 0.0;  // kg
   int fitted_bins = 0;
   double prefactor = 0.0;  // n(m) = prefactor * m^-tau

@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
-#include <memory>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -47,7 +47,8 @@ int main(int argc, char** argv) {
                 "take the distributed code path (partition, ghosts, halo exchanges) even on one rank; the same "
                 "results (for testing that path)");
 
-  CLI::App* check = app.add_subcommand("check", "validate a scene and print what it makes, the time-step bound and the cost");
+  CLI::App* check =
+      app.add_subcommand("check", "validate a scene and print what it makes, the time-step bound and the cost");
   check->add_option("scene", scene_path, "scene file (TOML)")->required();
   check->add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
   check->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
@@ -61,7 +62,8 @@ int main(int argc, char** argv) {
   int ranks = 0;
   std::size_t coarsen_above = PartitionOptions{}.coarsen_above;
   CLI::App* partition = app.add_subcommand(
-      "partition", "partition a scene's bond graph for R ranks without running: per-rank particles, ghosts, edge cut, halo bytes");
+      "partition",
+      "partition a scene's bond graph for R ranks without running: per-rank particles, ghosts, edge cut, halo bytes");
   partition->add_option("scene", scene_path, "scene file (TOML)")->required();
   partition->add_option("--ranks", ranks, "number of MPI ranks (parts)")->required()->check(CLI::Range(1, 1000000));
   partition->add_option("--coarsen-above", coarsen_above,
@@ -71,9 +73,11 @@ int main(int argc, char** argv) {
   long long snapshot = -1;
   int bins_per_decade = 5;
   CLI::App* fragments = app.add_subcommand(
-      "fragments", "fragments (connected bond clusters) of a run's snapshot: fragments.csv, fragment_sizes.csv and .png");
+      "fragments",
+      "fragments (connected bond clusters) of a run's snapshot: fragments.csv, fragment_sizes.csv and .png");
   fragments->add_option("run_dir", run_dir, "output directory of a run (holds snapshots.h5)")->required();
-  fragments->add_option("--snapshot", snapshot, "snapshot index, 0-based; negative counts from the end (default -1: the last)");
+  fragments->add_option("--snapshot", snapshot,
+                        "snapshot index, 0-based; negative counts from the end (default -1: the last)");
   fragments->add_option("--bins-per-decade", bins_per_decade, "logarithmic bins per decade of mass (default 5)")
       ->check(CLI::Range(1, 50));
 

@@ -31,11 +31,11 @@ struct AppliedForce {
 
 template <int D>
 struct LeapfrogInputs {
-  double dt = 0.0;                                    // s
-  const std::vector<double>* damping_of_material;     // 1/s
-  const std::vector<std::uint8_t>* motion_rule;       // per particle: kFreeParticle or a prescribed index
-  const std::vector<Vec<D>>* prescribed_velocity;     // per prescribed index, at t + dt/2 (m/s)
-  Vec<D> gravity{};                                   // m/s^2
+  double dt = 0.0;                                 // s
+  const std::vector<double>* damping_of_material;  // 1/s
+  const std::vector<std::uint8_t>* motion_rule;    // per particle: kFreeParticle or a prescribed index
+  const std::vector<Vec<D>>* prescribed_velocity;  // per prescribed index, at t + dt/2 (m/s)
+  Vec<D> gravity{};                                // m/s^2
   const std::vector<AppliedForce<D>>* applied;
   // State-dependent body forces per owned particle, N (null: none), added to gravity and the applied loads.
   const std::vector<Vec<D>>* field_force = nullptr;
@@ -50,16 +50,16 @@ struct LeapfrogInputs {
 // What one step's loop reduces (deterministically) for the ledger and the stability guard.
 // The corrections and kinetic energies are zero unless LeapfrogInputs::measure.
 struct LeapfrogSums {
-  double damping_power = 0.0;      // sum g m |vbar|^2 (+ rotations), W
-  double external_power = 0.0;     // sum G.vbar for gravity, loads and boundary reactions, W
-  double damping_correction = 0.0; // 1/2 dt sum g m vbar.v(t+dt/2), J
-  double external_correction = 0.0;// 1/2 dt sum G.v(t+dt/2), J
-  double contact_power = 0.0;      // sum Fc.vbar + Tc.wbar of the contact forces, W
-  double contact_correction = 0.0; // 1/2 dt sum Fc.v(t+dt/2) + Tc.w(t+dt/2), J
+  double damping_power = 0.0;        // sum g m |vbar|^2 (+ rotations), W
+  double external_power = 0.0;       // sum G.vbar for gravity, loads and boundary reactions, W
+  double damping_correction = 0.0;   // 1/2 dt sum g m vbar.v(t+dt/2), J
+  double external_correction = 0.0;  // 1/2 dt sum G.v(t+dt/2), J
+  double contact_power = 0.0;        // sum Fc.vbar + Tc.wbar of the contact forces, W
+  double contact_correction = 0.0;   // 1/2 dt sum Fc.v(t+dt/2) + Tc.w(t+dt/2), J
   double kinetic_translation = 0.0;  // leapfrog kinetic energy, J
   double kinetic_rotation = 0.0;
-  double max_step_ratio = 0.0;     // largest |x(t+dt) - x(t)| / radius
-  std::size_t fastest = 0;         // the particle with that largest ratio
+  double max_step_ratio = 0.0;  // largest |x(t+dt) - x(t)| / radius
+  std::size_t fastest = 0;      // the particle with that largest ratio
 };
 
 namespace detail {
@@ -73,8 +73,10 @@ inline void advance_orientation(Quat& q, const Vec3& omega, double dt) {
   const double a2 = dot(phi, phi);
   Quat turn;
   if (a2 < 0.05 * 0.05) {
-    const double cos_half = 1.0 - a2 * (1.0 / 8.0 - a2 * (1.0 / 384.0 - a2 * (1.0 / 46080.0 - a2 * (1.0 / 10321920.0))));
-    const double sinc_half = 0.5 - a2 * (1.0 / 48.0 - a2 * (1.0 / 3840.0 - a2 * (1.0 / 645120.0 - a2 * (1.0 / 185794560.0))));
+    const double cos_half =
+        1.0 - a2 * (1.0 / 8.0 - a2 * (1.0 / 384.0 - a2 * (1.0 / 46080.0 - a2 * (1.0 / 10321920.0))));
+    const double sinc_half =
+        0.5 - a2 * (1.0 / 48.0 - a2 * (1.0 / 3840.0 - a2 * (1.0 / 645120.0 - a2 * (1.0 / 185794560.0))));
     turn = {cos_half, sinc_half * phi[0], sinc_half * phi[1], sinc_half * phi[2]};
   } else {
     turn = quat_from_rotation_vector(phi);

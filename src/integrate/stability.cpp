@@ -8,7 +8,8 @@
 #include "model/hash_random.hpp"
 
 namespace numfrac {
-LanczosResult lanczos_largest(std::size_t n, const std::function<void(const std::vector<double>&, std::vector<double>&)>& apply,
+LanczosResult lanczos_largest(std::size_t n,
+                              const std::function<void(const std::vector<double>&, std::vector<double>&)>& apply,
                               int max_iterations, double tolerance, const LanczosSpace& space) {
   LanczosResult out;
   const std::size_t global_n = space.global_size ? space.global_size : n;
@@ -48,7 +49,8 @@ LanczosResult lanczos_largest(std::size_t n, const std::function<void(const std:
     out.largest = solver.eigenvalues().maxCoeff();
     // Converged when the largest Ritz value moved less than `tolerance` over the last 5 iterations.
     history.push_back(out.largest);
-    if (history.size() > 5 && std::fabs(out.largest - history[history.size() - 6]) <= tolerance * std::fabs(out.largest)) {
+    if (history.size() > 5 &&
+        std::fabs(out.largest - history[history.size() - 6]) <= tolerance * std::fabs(out.largest)) {
       out.converged = true;
       break;
     }

@@ -27,7 +27,8 @@ struct LanczosSpace {
 // Lanczos iteration on a symmetric operator y = A x of size n, from a fixed pseudo-random start vector
 // (deterministic), without reorthogonalisation (its ghost copies do not move the largest Ritz value). Stops
 // when the largest Ritz value changes by less than tolerance (relative) over 5 iterations.
-LanczosResult lanczos_largest(std::size_t n, const std::function<void(const std::vector<double>&, std::vector<double>&)>& apply,
+LanczosResult lanczos_largest(std::size_t n,
+                              const std::function<void(const std::vector<double>&, std::vector<double>&)>& apply,
                               int max_iterations = 60, double tolerance = 1e-5, const LanczosSpace& space = {});
 
 }  // namespace numfrac

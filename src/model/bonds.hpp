@@ -6,8 +6,8 @@
 #include <atomic>
 #include <cstdint>
 #include <cstring>
-#include <unordered_map>
 #include <numeric>
+#include <unordered_map>
 #include <vector>
 
 #include "model/particles.hpp"
@@ -33,9 +33,9 @@ struct BondFrame<3> {
 
 template <int D>
 struct Bonds {
-  std::vector<std::int32_t> i, j;           // local particle indices
-  std::vector<std::uint16_t> type;          // index into the bond-type table of law parameters
-  std::vector<double> rest_length;          // m
+  std::vector<std::int32_t> i, j;   // local particle indices
+  std::vector<std::uint16_t> type;  // index into the bond-type table of law parameters
+  std::vector<double> rest_length;  // m
   // Each bond's frame is an index into a table of distinct frames: a lattice's bonds share a dozen (12
   // doubles each in 3D), so the table replaces 96 bytes per bond by 4 (docs/performance.md, memory).
   std::vector<std::uint32_t> frame_index;
@@ -116,8 +116,8 @@ struct Bonds {
 inline std::atomic<std::uint64_t> g_adjacency_builds{0};
 
 struct BondAdjacency {
-  std::vector<std::size_t> offset;  // size n_particles + 1
-  std::vector<std::int32_t> bond;   // bond index
+  std::vector<std::size_t> offset;     // size n_particles + 1
+  std::vector<std::int32_t> bond;      // bond index
   std::vector<std::uint8_t> is_end_j;  // 1 when the particle is end j of that bond
   // Distinct for every build (process-wide), so that what is derived from an adjacency can be cached. What is
   // derived from it and the bonds (the streamed pass's window) assumes the bonds' ends change only with a

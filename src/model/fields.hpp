@@ -67,8 +67,9 @@ struct FieldList {
   }
   // Bytes per item over all fields.
   static constexpr std::size_t bytes_per_item() {
-    return std::apply([](const auto&... field) { return (sizeof(typename std::decay_t<decltype(field)>::value_type) + ... + 0); },
-                      Store::fields());
+    return std::apply(
+        [](const auto&... field) { return (sizeof(typename std::decay_t<decltype(field)>::value_type) + ... + 0); },
+        Store::fields());
   }
   // Item a's selected fields into out (record_slots(use) doubles); returns the end.
   static double* pack(const Store& s, std::size_t a, unsigned use, double* out) {

@@ -16,7 +16,7 @@ struct DimTraits;
 
 template <>
 struct DimTraits<2> {
-  using Orientation = double;  // angle about z, rad
+  using Orientation = double;    // angle about z, rad
   using AngularVector = double;  // angular velocity, torque: z-components
   static constexpr int rotational_dofs = 1;
   static constexpr Orientation identity() { return 0.0; }
@@ -47,16 +47,16 @@ struct Particles {
   std::size_t n_owned = 0;
   std::size_t n_ghost = 0;
 
-  std::vector<V> position;           // m
-  std::vector<V> initial_position;   // m, for displacement output
-  std::vector<V> velocity;           // m/s, at the half step t - dt/2 (leapfrog)
-  std::vector<Orient> orientation;   // rad (2D) or unit quaternion body->space (3D)
-  std::vector<Ang> angular_velocity; // rad/s, space frame, half step
-  std::vector<V> force;              // N, at the current step
-  std::vector<Ang> torque;           // N m
-  std::vector<double> mass;          // kg
-  std::vector<double> inertia;       // kg m^2 (isotropic: discs and spheres)
-  std::vector<double> radius;        // m
+  std::vector<V> position;            // m
+  std::vector<V> initial_position;    // m, for displacement output
+  std::vector<V> velocity;            // m/s, at the half step t - dt/2 (leapfrog)
+  std::vector<Orient> orientation;    // rad (2D) or unit quaternion body->space (3D)
+  std::vector<Ang> angular_velocity;  // rad/s, space frame, half step
+  std::vector<V> force;               // N, at the current step
+  std::vector<Ang> torque;            // N m
+  std::vector<double> mass;           // kg
+  std::vector<double> inertia;        // kg m^2 (isotropic: discs and spheres)
+  std::vector<double> radius;         // m
   std::vector<std::uint16_t> material;
   std::vector<std::uint32_t> group_bits;  // bit g set: member of scene group g
   std::vector<std::int64_t> global_id;
@@ -67,19 +67,18 @@ struct Particles {
   static constexpr auto fields() {
     using P = Particles;
     constexpr unsigned travels = kFieldTravels, state = kFieldTravels | kFieldState, scratch = kFieldScratch;
-    return std::make_tuple(Field<P, V>{"position", "m", state, &P::position},
-                           Field<P, V>{"initial_position", "m", travels, &P::initial_position},
-                           Field<P, V>{"velocity", "m/s", state, &P::velocity},
-                           Field<P, Orient>{"orientation", D == 2 ? "rad" : "", state, &P::orientation},
-                           Field<P, Ang>{"angular_velocity", "rad/s", state, &P::angular_velocity},
-                           Field<P, V>{"force", "N", scratch, &P::force},
-                           Field<P, Ang>{"torque", "N m", scratch, &P::torque},
-                           Field<P, double>{"mass", "kg", travels, &P::mass},
-                           Field<P, double>{"inertia", "kg m^2", travels, &P::inertia},
-                           Field<P, double>{"radius", "m", travels, &P::radius},
-                           Field<P, std::uint16_t>{"material", "", travels, &P::material},
-                           Field<P, std::uint32_t>{"group_bits", "", travels, &P::group_bits},
-                           Field<P, std::int64_t>{"global_id", "", travels, &P::global_id});
+    return std::make_tuple(
+        Field<P, V>{"position", "m", state, &P::position},
+        Field<P, V>{"initial_position", "m", travels, &P::initial_position},
+        Field<P, V>{"velocity", "m/s", state, &P::velocity},
+        Field<P, Orient>{"orientation", D == 2 ? "rad" : "", state, &P::orientation},
+        Field<P, Ang>{"angular_velocity", "rad/s", state, &P::angular_velocity},
+        Field<P, V>{"force", "N", scratch, &P::force}, Field<P, Ang>{"torque", "N m", scratch, &P::torque},
+        Field<P, double>{"mass", "kg", travels, &P::mass}, Field<P, double>{"inertia", "kg m^2", travels, &P::inertia},
+        Field<P, double>{"radius", "m", travels, &P::radius},
+        Field<P, std::uint16_t>{"material", "", travels, &P::material},
+        Field<P, std::uint32_t>{"group_bits", "", travels, &P::group_bits},
+        Field<P, std::int64_t>{"global_id", "", travels, &P::global_id});
   }
   using List = FieldList<Particles>;
 

@@ -32,15 +32,25 @@ using Vec2 = Vec<2>;
 using Vec3 = Vec<3>;
 
 template <int D>
-constexpr Vec<D> operator+(Vec<D> a, const Vec<D>& b) { return a += b; }
+constexpr Vec<D> operator+(Vec<D> a, const Vec<D>& b) {
+  return a += b;
+}
 template <int D>
-constexpr Vec<D> operator-(Vec<D> a, const Vec<D>& b) { return a -= b; }
+constexpr Vec<D> operator-(Vec<D> a, const Vec<D>& b) {
+  return a -= b;
+}
 template <int D>
-constexpr Vec<D> operator-(Vec<D> a) { return a *= -1.0; }
+constexpr Vec<D> operator-(Vec<D> a) {
+  return a *= -1.0;
+}
 template <int D>
-constexpr Vec<D> operator*(double s, Vec<D> a) { return a *= s; }
+constexpr Vec<D> operator*(double s, Vec<D> a) {
+  return a *= s;
+}
 template <int D>
-constexpr Vec<D> operator*(Vec<D> a, double s) { return a *= s; }
+constexpr Vec<D> operator*(Vec<D> a, double s) {
+  return a *= s;
+}
 
 template <int D>
 constexpr double dot(const Vec<D>& a, const Vec<D>& b) {
@@ -49,7 +59,9 @@ constexpr double dot(const Vec<D>& a, const Vec<D>& b) {
   return s;
 }
 template <int D>
-inline double norm(const Vec<D>& a) { return std::sqrt(dot(a, a)); }
+inline double norm(const Vec<D>& a) {
+  return std::sqrt(dot(a, a));
+}
 
 constexpr Vec3 cross(const Vec3& a, const Vec3& b) {
   return {{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]}};

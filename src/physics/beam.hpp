@@ -49,10 +49,10 @@ struct BondLoad {
 
 // Linearised stiffness of one bond about its rest state, for the time-step bound.
 struct BondStiffness {
-  double axial = 0.0;      // N/m
-  double shear = 0.0;      // N/m, transverse
-  double coupling = 0.0;   // N, translation-rotation coupling
-  double rotation = 0.0;   // N m/rad, a node's own rotation (largest of bending and twist)
+  double axial = 0.0;           // N/m
+  double shear = 0.0;           // N/m, transverse
+  double coupling = 0.0;        // N, translation-rotation coupling
+  double rotation = 0.0;        // N m/rad, a node's own rotation (largest of bending and twist)
   double rotation_cross = 0.0;  // N m/rad, node-to-node rotation coupling (largest magnitude)
 };
 
@@ -73,8 +73,8 @@ struct Beam {
     return s;
   }
 
-  BondResult<2> evaluate(const Vec2& xi, const Vec2& xj, double theta_i, double theta_j,
-                         const BondFrame<2>& frame, double rest_length) const {
+  BondResult<2> evaluate(const Vec2& xi, const Vec2& xj, double theta_i, double theta_j, const BondFrame<2>& frame,
+                         double rest_length) const {
     BondResult<2> out;
     const Vec2 d = xj - xi;
     const double r = norm(d);
@@ -90,21 +90,30 @@ struct Beam {
     out.force_j = (-k_n * stretch) * e + ((moment_i + moment_j) / r) * n;
     out.torque_i = -moment_i;
     out.torque_j = -moment_j;
-    out.energy = 0.5 * k_n * stretch * stretch + 0.5 * k_bend * (psi_i * psi_i + psi_j * psi_j) +
-                 k_bend_cross * psi_i * psi_j;
+    out.energy =
+        0.5 * k_n * stretch * stretch + 0.5 * k_bend * (psi_i * psi_i + psi_j * psi_j) + k_bend_cross * psi_i * psi_j;
     out.stretch = stretch;
     out.bend_i = std::fabs(psi_i);
     out.bend_j = std::fabs(psi_j);
     return out;
   }
 
-  BondResult<3> evaluate(const Vec3& xi, const Vec3& xj, const Quat& qi, const Quat& qj,
-                         const BondFrame<3>& frame, double rest_length) const {
+  BondResult<3> evaluate(const Vec3& xi, const Vec3& xj, const Quat& qi, const Quat& qj, const BondFrame<3>& frame,
+                         double rest_length) const {
     const Vec3 d = xj - xi;
     auto of = [](const Vec3& v) { return Vec3Of<double>{v[0], v[1], v[2]}; };
-    const BeamBond3<double> bond{of(d), {qi.w, qi.x, qi.y, qi.z}, {qj.w, qj.x, qj.y, qj.z}, of(frame.arm_i),
-                                 of(frame.arm_j), of(frame.perp_i), of(frame.perp_j), rest_length, k_n, k_bend,
-                                 k_twist, k_bend_cross};
+    const BeamBond3<double> bond{of(d),
+                                 {qi.w, qi.x, qi.y, qi.z},
+                                 {qj.w, qj.x, qj.y, qj.z},
+                                 of(frame.arm_i),
+                                 of(frame.arm_j),
+                                 of(frame.perp_i),
+                                 of(frame.perp_j),
+                                 rest_length,
+                                 k_n,
+                                 k_bend,
+                                 k_twist,
+                                 k_bend_cross};
     BeamState3<double> s = beam_law_3d<ReferenceAngles>(bond);
     BondResult<3> out;
     out.force_j = Vec3{{s.force_j.x, s.force_j.y, s.force_j.z}};

@@ -64,7 +64,8 @@ template <class T>
 // atan(t) / t as a series in t^2, for |t| < 0.05: truncation error <= t^12/13, below round-off.
 template <class T>
 [[gnu::always_inline]] inline T atan_ratio(T t2) {
-  return T(1) - t2 * (T(1.0 / 3.0) - t2 * (T(1.0 / 5.0) - t2 * (T(1.0 / 7.0) - t2 * (T(1.0 / 9.0) - t2 * T(1.0 / 11.0)))));
+  return T(1) -
+         t2 * (T(1.0 / 3.0) - t2 * (T(1.0 / 5.0) - t2 * (T(1.0 / 7.0) - t2 * (T(1.0 / 9.0) - t2 * T(1.0 / 11.0)))));
 }
 
 // atan2(y, x), with the series when x > 0 and |y| < 0.05 x (the elastic range of bond angles): several times
@@ -218,14 +219,14 @@ template <class Angles, class T>
   // d(y) and d(x) by e, P_i and P_j: grad_e = x (P_i x P_j) + y (e_pj P_i + e_pi P_j); grad_pi = x (P_j x e) -
   // y (P_j - e_pj e); grad_pj = x (e x P_i) - y (P_i - e_pi e).
   Vec3Of<T> grad_e = {x * pij.x + y * (e_pj * perp_i.x + e_pi * perp_j.x),
-                            x * pij.y + y * (e_pj * perp_i.y + e_pi * perp_j.y),
-                            x * pij.z + y * (e_pj * perp_i.z + e_pi * perp_j.z)};
+                      x * pij.y + y * (e_pj * perp_i.y + e_pi * perp_j.y),
+                      x * pij.z + y * (e_pj * perp_i.z + e_pi * perp_j.z)};
   Vec3Of<T> pj_e = cross(perp_j, e);
   Vec3Of<T> grad_pi = {x * pj_e.x - y * (perp_j.x - e_pj * e.x), x * pj_e.y - y * (perp_j.y - e_pj * e.y),
-                             x * pj_e.z - y * (perp_j.z - e_pj * e.z)};
+                       x * pj_e.z - y * (perp_j.z - e_pj * e.z)};
   Vec3Of<T> e_pi_x = cross(e, perp_i);
   Vec3Of<T> grad_pj = {x * e_pi_x.x - y * (perp_i.x - e_pi * e.x), x * e_pi_x.y - y * (perp_i.y - e_pi * e.y),
-                             x * e_pi_x.z - y * (perp_i.z - e_pi * e.z)};
+                       x * e_pi_x.z - y * (perp_i.z - e_pi * e.z)};
   Vec3Of<T> p_g_i = cross(perp_i, grad_pi);
   Vec3Of<T> p_g_j = cross(perp_j, grad_pj);
   torque_i = {torque_i.x - scale * p_g_i.x, torque_i.y - scale * p_g_i.y, torque_i.z - scale * p_g_i.z};

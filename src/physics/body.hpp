@@ -17,41 +17,41 @@ namespace numfrac {
 // What a random packing or an imported particle set became (for `numfrac check` and the tests).
 struct PackingReport {
   bool generated = false;
-  double packing_fraction = 0.0;       // of the solid in the bulk (area fraction in 2D)
+  double packing_fraction = 0.0;             // of the solid in the bulk (area fraction in 2D)
   bool fraction_estimated_from_all = false;  // imported sets too small for an interior estimate
-  double periodic_fraction = 0.0;      // generated: the jammed periodic tile's, before dilution
-  double max_overlap = 0.0;            // largest overlap / (r_i + r_j) among bonded or touching pairs
+  double periodic_fraction = 0.0;            // generated: the jammed periodic tile's, before dilution
+  double max_overlap = 0.0;                  // largest overlap / (r_i + r_j) among bonded or touching pairs
   std::size_t tile_particles = 0, tiles = 1;
   long sweeps = 0;
   double generation_seconds = 0.0;
   std::size_t removed_diluted = 0, removed_unconnected = 0;
   std::size_t particles = 0;
-  std::size_t interior_particles = 0;  // used for the bulk statistics and the calibration
+  std::size_t interior_particles = 0;               // used for the bulk statistics and the calibration
   std::vector<std::size_t> coordination_histogram;  // interior particles with 0, 1, 2, ... bonds
   double mean_coordination_interior = 0.0, mean_coordination = 0.0;
   double radius_min = 0.0, radius_mean = 0.0, radius_max = 0.0;
   std::array<double, 5> radius_percentiles{};  // 10, 25, 50, 75, 90 %
-  double bond_sum = 0.0;               // S = (1/V) sum l^2 (A/l) w(alpha): E = E_b S (affine)
-  std::vector<double> bond_modulus;    // Pa, E_b of each scene material
-  double affine_young = 0.0;           // Pa, of the built body, with its factors
+  double bond_sum = 0.0;                       // S = (1/V) sum l^2 (A/l) w(alpha): E = E_b S (affine)
+  std::vector<double> bond_modulus;            // Pa, E_b of each scene material
+  double affine_young = 0.0;                   // Pa, of the built body, with its factors
   // calibration = "measured": the sample block and the two factors applied to every bond's law.
   bool measured = false;
   std::size_t sample_particles = 0;
   double sample_young_affine = 0.0, sample_poisson_affine = 0.0;  // measured with the affine bonds
   double sample_young = 0.0, sample_poisson = 0.0;                // measured after the correction
-  double rotation_factor = 1.0;   // on k_bend, k_bend_cross, k_twist (sets nu)
-  double stiffness_factor = 1.0;  // on every stiffness (sets E)
+  double rotation_factor = 1.0;                                   // on k_bend, k_bend_cross, k_twist (sets nu)
+  double stiffness_factor = 1.0;                                  // on every stiffness (sets E)
   int sample_probes = 0;
-  long sample_iterations = 0;     // CG iterations of all the solves
+  long sample_iterations = 0;  // CG iterations of all the solves
 };
 
 template <int D>
 struct Body {
   Particles<D> particles;
   Bonds<D> bonds;
-  std::vector<BondType> bond_types;           // law parameters, indexed by Bonds::type; 0 is the default
+  std::vector<BondType> bond_types;          // law parameters, indexed by Bonds::type; 0 is the default
   std::vector<BondCalibration> calibration;  // per bond type, for reports
-  std::vector<std::size_t> group_size;            // particles per scene group
+  std::vector<std::size_t> group_size;       // particles per scene group
   // Strength factor of each particle for the particle-averaged criterion (disorder); empty = 1.
   std::vector<double> particle_strength_factor;
   // Per-bond parameters, where bonds differ within a type (random packings: radii and lengths differ;

@@ -32,8 +32,8 @@ inline const char* law_name(BondLawKind k) {
 struct BondType {
   std::string name;  // "default" or the scene's bonding.types.NAME
   BondLawKind kind = BondLawKind::shear_beam;
-  Beam beam;          // shear_beam, euler_bernoulli, timoshenko
-  LennardJones lj;    // lennard_jones
+  Beam beam;                     // shear_beam, euler_bernoulli, timoshenko
+  LennardJones lj;               // lennard_jones
   StressSection stress_section;  // turns loads into stresses for the fracture criterion
   BondStrength strength;         // infinite: unbreakable
 

@@ -1,9 +1,10 @@
 // Bond parameters from a material's Young's modulus E and Poisson ratio nu on a regular lattice of
 // nearest-neighbour spacing d (docs/models/calibration.md derives and bounds these formulas).
 // Every law is reduced to a stretch stiffness k_n and a shear stiffness k_s = alpha k_n of the bond:
-//   2D triangular (plane stress, thickness t):  nu = (1 - alpha)/(3 + alpha),  E = 2 sqrt(3) k_n (1 + alpha) / (t (3 + alpha))
-//   3D FCC (isotropic average):                  nu = (1 - alpha)/(4 + alpha),  E = (2 sqrt(2)/d) k_n (2 + 3 alpha)/(4 + alpha)
-//   3D simple cubic: E_[100] = k_n / d, shear modulus k_s / (2 d) set to E / (2 (1 + nu)); nu_[100] = 0.
+//   2D triangular (plane stress, thickness t):  nu = (1 - alpha)/(3 + alpha),  E = 2 sqrt(3) k_n (1 + alpha) / (t (3 +
+//   alpha)) 3D FCC (isotropic average):                  nu = (1 - alpha)/(4 + alpha),  E = (2 sqrt(2)/d) k_n (2 + 3
+//   alpha)/(4 + alpha) 3D simple cubic: E_[100] = k_n / d, shear modulus k_s / (2 d) set to E / (2 (1 + nu)); nu_[100]
+//   = 0.
 // Shear beam: k_bend = alpha k_n d^2 / 2, k_twist = k_bend / (1 + nu).
 // Euler-Bernoulli / Timoshenko: k_n = E_b A / d, k_s = 12 E_b I / (d^3 (1 + Phi)); the section either follows from
 // nu (alpha) or is given, and E_b follows from E.  Lennard-Jones: alpha = 0, epsilon = k_n d^2 / 72.
@@ -22,8 +23,8 @@ namespace numfrac {
 
 struct BondCalibration {
   BondType type;
-  double alpha = 0.0;              // k_s / k_n
-  double predicted_young = 0.0;    // Pa, what the lattice formula gives back
+  double alpha = 0.0;            // k_s / k_n
+  double predicted_young = 0.0;  // Pa, what the lattice formula gives back
   double predicted_poisson = 0.0;
   // Beams only:
   double beam_young = 0.0;    // Pa, E_b
@@ -49,7 +50,8 @@ inline double stretch_stiffness(LatticeType lattice, double young, double alpha,
   return 0.0;
 }
 
-inline void predicted(LatticeType lattice, double k_n, double alpha, double d, double t, double& young, double& poisson) {
+inline void predicted(LatticeType lattice, double k_n, double alpha, double d, double t, double& young,
+                      double& poisson) {
   switch (lattice) {
     case LatticeType::triangular:
       young = 2.0 * std::sqrt(3.0) * k_n * (1.0 + alpha) / (t * (3.0 + alpha));
@@ -79,8 +81,7 @@ inline double alpha_for_poisson(LatticeType lattice, double poisson, const std::
         throw InputError(where + ": Poisson ratio " + number(poisson) +
                          " is above 1/4, the most an isotropic-average FCC lattice of bonds can represent");
       return (1.0 - 4.0 * poisson) / (1.0 + poisson);
-    case LatticeType::simple_cubic:
-      return 1.0 / (1.0 + poisson);
+    case LatticeType::simple_cubic: return 1.0 / (1.0 + poisson);
   }
   return 0.0;
 }
@@ -121,8 +122,9 @@ inline BondCalibration calibrate_bond(LatticeType lattice, BondLawKind law, Sect
     }
     case BondLawKind::lennard_jones: {
       if (lattice == LatticeType::simple_cubic)
-        throw InputError(where_section + ": lennard_jones bonds carry no shear, and a simple cubic lattice of them has "
-                                         "no shear stiffness: use fcc");
+        throw InputError(where_section +
+                         ": lennard_jones bonds carry no shear, and a simple cubic lattice of them has "
+                         "no shear stiffness: use fcc");
       c.alpha = 0.0;
       const double k_n = stretch_stiffness(lattice, young, 0.0, d, thickness);
       c.type.lj.epsilon = k_n * d * d / 72.0;

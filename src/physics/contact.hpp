@@ -40,8 +40,8 @@ struct ContactLaw {
 // What a contact remembers while it lasts.
 template <int D>
 struct ContactState {
-  Vec<D> tangential{};           // xi, m
-  AngularVector<D> rolling{};    // theta_r, rad
+  Vec<D> tangential{};         // xi, m
+  AngularVector<D> rolling{};  // theta_r, rad
 };
 
 // zeta of a linear spring-dashpot with restitution e in (0, 1].

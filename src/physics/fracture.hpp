@@ -116,15 +116,25 @@ struct StrengthFactors {
   T inv_tensile, inv_shear;
 };
 template <class T>
-[[gnu::always_inline]] inline T per_area(T load, const SectionFactors<T>& s) { return load * s.inv_area; }
+[[gnu::always_inline]] inline T per_area(T load, const SectionFactors<T>& s) {
+  return load * s.inv_area;
+}
 template <class T>
-[[gnu::always_inline]] inline T bending_stress(T moment, const SectionFactors<T>& s) { return moment * s.bend_modulus; }
+[[gnu::always_inline]] inline T bending_stress(T moment, const SectionFactors<T>& s) {
+  return moment * s.bend_modulus;
+}
 template <class T>
-[[gnu::always_inline]] inline T twist_stress(T moment, const SectionFactors<T>& s) { return moment * s.twist_modulus; }
+[[gnu::always_inline]] inline T twist_stress(T moment, const SectionFactors<T>& s) {
+  return moment * s.twist_modulus;
+}
 template <class T>
-[[gnu::always_inline]] inline T tension_ratio(T sigma, const StrengthFactors<T>& s) { return sigma * s.inv_tensile; }
+[[gnu::always_inline]] inline T tension_ratio(T sigma, const StrengthFactors<T>& s) {
+  return sigma * s.inv_tensile;
+}
 template <class T>
-[[gnu::always_inline]] inline T shear_ratio(T tau, const StrengthFactors<T>& s) { return tau * s.inv_shear; }
+[[gnu::always_inline]] inline T shear_ratio(T tau, const StrengthFactors<T>& s) {
+  return tau * s.inv_shear;
+}
 
 namespace detail {
 inline LoadMeasures<double> load_measures_of(const Vec2& force_j, double torque_i, double torque_j, const Vec2& e) {

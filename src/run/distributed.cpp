@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
-#include <numeric>
 #include <cmath>
+#include <numeric>
 
 namespace numfrac {
 namespace {
@@ -17,8 +17,9 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 std::vector<double> bound_values(const StepBound& b) {
-  return {b.gershgorin, b.gershgorin_translation, b.gershgorin_rotation, b.lanczos, b.lanczos_translation,
-          double(b.lanczos_iterations), b.contact};
+  return {b.gershgorin, b.gershgorin_translation, b.gershgorin_rotation,
+          b.lanczos,    b.lanczos_translation,    double(b.lanczos_iterations),
+          b.contact};
 }
 StepBound bound_from(const std::vector<double>& v) {
   StepBound b;
@@ -33,8 +34,9 @@ StepBound bound_from(const std::vector<double>& v) {
 }
 
 // Rows of `values` (width per particle) gathered to rank 0 and put in global-id order.
-std::vector<double> gather_rows(const std::vector<std::int64_t>& gids, const std::vector<double>& values, std::size_t width,
-                                const Communicator& comm, std::vector<std::int64_t>* sorted_gids = nullptr) {
+std::vector<double> gather_rows(const std::vector<std::int64_t>& gids, const std::vector<double>& values,
+                                std::size_t width, const Communicator& comm,
+                                std::vector<std::int64_t>* sorted_gids = nullptr) {
   const std::vector<std::int64_t> all_gids = comm.gather_to_root(gids);
   const std::vector<double> all_values = comm.gather_to_root(values);
   if (!comm.is_root()) return {};
@@ -88,9 +90,12 @@ void assign_global_bond_indices(const Body<D>& part, Domain<D>& domain, std::int
   std::vector<std::vector<double>> out(static_cast<std::size_t>(R));
   for (std::size_t q = 0; q < mine.size();) {
     std::size_t e = q;
-    while (e < mine.size() && b.type[mine[e]] == b.type[mine[q]] && b.gid_i(particles, mine[e]) == b.gid_i(particles, mine[q])) ++e;
-    out[block_of(b.gid_i(particles, mine[q]))].insert(out[block_of(b.gid_i(particles, mine[q]))].end(),
-                                           {double(b.type[mine[q]]), double(b.gid_i(particles, mine[q])), double(e - q)});
+    while (e < mine.size() && b.type[mine[e]] == b.type[mine[q]] &&
+           b.gid_i(particles, mine[e]) == b.gid_i(particles, mine[q]))
+      ++e;
+    out[block_of(b.gid_i(particles, mine[q]))].insert(
+        out[block_of(b.gid_i(particles, mine[q]))].end(),
+        {double(b.type[mine[q]]), double(b.gid_i(particles, mine[q])), double(e - q)});
     per_type[b.type[mine[q]]] += static_cast<std::int64_t>(e - q);
     q = e;
   }
@@ -128,7 +133,9 @@ void assign_global_bond_indices(const Body<D>& part, Domain<D>& domain, std::int
   domain.global_bond.assign(b.size(), -1);
   for (std::size_t q = 0; q < mine.size();) {
     std::size_t e = q;
-    while (e < mine.size() && b.type[mine[e]] == b.type[mine[q]] && b.gid_i(particles, mine[e]) == b.gid_i(particles, mine[q])) ++e;
+    while (e < mine.size() && b.type[mine[e]] == b.type[mine[q]] &&
+           b.gid_i(particles, mine[e]) == b.gid_i(particles, mine[q]))
+      ++e;
     const std::size_t r = block_of(b.gid_i(particles, mine[q]));
     const auto start = static_cast<std::int64_t>(first[r][asked[r]++]);
     for (std::size_t f = q; f < e; ++f) domain.global_bond[mine[f]] = start + static_cast<std::int64_t>(f - q);
@@ -191,7 +198,8 @@ bool set_up_lattice_part(const Scene& scene, const Communicator& comm, Distribut
             }
       }
   t0 = std::chrono::steady_clock::now();
-  Body<D> superset = build_lattice_part<D>(scene, census, [&](std::int64_t c) { return keep[static_cast<std::size_t>(c)] != 0; });
+  Body<D> superset =
+      build_lattice_part<D>(scene, census, [&](std::int64_t c) { return keep[static_cast<std::size_t>(c)] != 0; });
   std::vector<int> owner(superset.particles.n_owned);
   for (std::size_t a = 0; a < owner.size(); ++a) {
     Vec3 x{};
@@ -210,13 +218,15 @@ bool set_up_lattice_part(const Scene& scene, const Communicator& comm, Distribut
   part.group_size.assign(groups.begin(), groups.end());
   check_group_sizes(scene, part.group_size);
   std::int64_t bonds_here = 0;
-  for (std::size_t k = 0; k < part.bonds.size(); ++k) bonds_here += static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned;
+  for (std::size_t k = 0; k < part.bonds.size(); ++k)
+    bonds_here += static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned;
   domain->global_particles = census.sites;
   domain->global_bonds = comm.sum(bonds_here);
   assign_global_bond_indices(part, *domain, census.sites);
   std::int64_t cut = 0;
   for (std::size_t k = 0; k < part.bonds.size(); ++k)
-    cut += static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned && static_cast<std::size_t>(part.bonds.j[k]) >= p.n_owned;
+    cut +=
+        static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned && static_cast<std::size_t>(part.bonds.j[k]) >= p.n_owned;
   setup.partition.edge_cut = comm.sum(cut);
   setup.build_seconds = seconds_since(t0);
   Scene local_scene = scene;
@@ -315,7 +325,8 @@ SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm) 
       if (j < n) broken[j] += 1.0;
     } else if (i < n) {
       const std::int64_t g = sim.domain()->global_bond[k];
-      bonds_out[bond_block(g)].insert(bonds_out[bond_block(g)].end(), {double(g), double(b.gid_i(p, k)), double(b.gid_j(p, k))});
+      bonds_out[bond_block(g)].insert(bonds_out[bond_block(g)].end(),
+                                      {double(g), double(b.gid_i(p, k)), double(b.gid_j(p, k))});
     }
   }
   for (std::size_t a = 0; a < n; ++a) {
@@ -372,7 +383,8 @@ SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm) 
   std::vector<std::array<std::int64_t, 3>> bonds;
   for (const auto& from : bonds_in)
     for (std::size_t q = 0; q + 3 <= from.size(); q += 3)
-      bonds.push_back({static_cast<std::int64_t>(from[q]), static_cast<std::int64_t>(from[q + 1]), static_cast<std::int64_t>(from[q + 2])});
+      bonds.push_back({static_cast<std::int64_t>(from[q]), static_cast<std::int64_t>(from[q + 1]),
+                       static_cast<std::int64_t>(from[q + 2])});
   std::sort(bonds.begin(), bonds.end());
   for (const auto& bond : bonds) s.bonds.insert(s.bonds.end(), {bond[1], bond[2]});  // rows = global ids
   const auto live_here = static_cast<std::int64_t>(bonds.size());
@@ -425,8 +437,9 @@ std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, cons
   constexpr std::size_t width = 12;
   std::vector<double> values;
   for (const BreakEvent& e : local)
-    values.insert(values.end(), {double(e.step), e.time, double(e.gid_i), double(e.gid_j), double(e.bond), e.position[0],
-                                 e.position[1], e.position[2], e.tensile ? 1.0 : 0.0, e.normal_stress, e.shear_stress, double(e.order)});
+    values.insert(values.end(), {double(e.step), e.time, double(e.gid_i), double(e.gid_j), double(e.bond),
+                                 e.position[0], e.position[1], e.position[2], e.tensile ? 1.0 : 0.0, e.normal_stress,
+                                 e.shear_stress, double(e.order)});
   const std::vector<double> all = comm.gather_to_root(values);
   std::vector<BreakEvent> events;
   for (std::size_t q = 0; q + width <= all.size(); q += width) {

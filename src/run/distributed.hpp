@@ -15,9 +15,9 @@ namespace numfrac {
 template <int D>
 struct DistributedSetup {
   std::unique_ptr<Simulation<D>> sim;
-  StepBound bound;               // of the whole body (computed on rank 0, the same on every rank)
-  PartitionResult partition;     // owner per particle (every rank holds it at set-up)
-  double build_seconds = 0.0;    // the body (every rank builds the whole body: docs/parallel.md)
+  StepBound bound;             // of the whole body (computed on rank 0, the same on every rank)
+  PartitionResult partition;   // owner per particle (every rank holds it at set-up)
+  double build_seconds = 0.0;  // the body (every rank builds the whole body: docs/parallel.md)
   double bound_seconds = 0.0;
 };
 

@@ -33,7 +33,9 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 struct MemoryReport {
   double particle_bytes = 0, bond_bytes = 0, adjacency_bytes = 0, work_bytes = 0, contact_bytes = 0, other_bytes = 0;
-  double total() const { return particle_bytes + bond_bytes + adjacency_bytes + work_bytes + contact_bytes + other_bytes; }
+  double total() const {
+    return particle_bytes + bond_bytes + adjacency_bytes + work_bytes + contact_bytes + other_bytes;
+  }
 };
 
 template <int D>
@@ -43,16 +45,17 @@ MemoryReport memory_of(const Simulation<D>& sim) {
   MemoryReport r;
   r.particle_bytes = n * Particles<D>::bytes_per_particle();
   const Body<D>& body = sim.body();
-  r.bond_bytes = m * Bonds<D>::bytes_per_bond() + static_cast<double>(body.bonds.frames.size() * sizeof(BondFrame<D>)) +
-                 static_cast<double>(body.bond_law.size() * sizeof(Beam) + body.bond_section.size() * sizeof(StressSection) +
-                                     body.bond_strength.size() * sizeof(BondStrength) +
-                                     body.bonds.strength_factor.size() * sizeof(double));
+  r.bond_bytes =
+      m * Bonds<D>::bytes_per_bond() + static_cast<double>(body.bonds.frames.size() * sizeof(BondFrame<D>)) +
+      static_cast<double>(body.bond_law.size() * sizeof(Beam) + body.bond_section.size() * sizeof(StressSection) +
+                          body.bond_strength.size() * sizeof(BondStrength) +
+                          body.bonds.strength_factor.size() * sizeof(double));
   r.adjacency_bytes = (n + 1) * sizeof(std::size_t) + 2.0 * m * (sizeof(std::int32_t) + sizeof(std::uint8_t));
   // Per bond: its loads and energy (bonding.loads = "stored" only), and its failure measure when fracture is
   // on (kernels/bond_forces.hpp, kernels/bond_stream.hpp).
   const double load_bytes = sim.bond_loads() == BondLoads::stored ? sizeof(BondLoad<D>) + sizeof(double) : 0.0;
   r.work_bytes = m * (load_bytes + (sim.fracture_enabled() ? sizeof(double) : 0)) + sim.bond_pass_buffer_bytes();
-  r.contact_bytes = sim.contact_bytes();  // the list as built at set-up (it grows as cracks open)
+  r.contact_bytes = sim.contact_bytes();     // the list as built at set-up (it grows as cracks open)
   r.other_bytes = n * sizeof(std::uint8_t);  // motion rule
   return r;
 }
@@ -81,19 +84,17 @@ StepPlan plan_steps(const Scene& scene, const StepBound& bound, std::optional<st
     plan.dt_origin = "time.dt";
   } else {
     if (!std::isfinite(bound.lanczos))
-      throw InputError(scene.file + ": key 'time.dt': \"auto\" needs a free particle with a bond (or contacts); every "
-                                    "particle is fixed or unbonded, so give dt in seconds");
+      throw InputError(scene.file +
+                       ": key 'time.dt': \"auto\" needs a free particle with a bond (or contacts); every "
+                       "particle is fixed or unbonded, so give dt in seconds");
     plan.dt = scene.time.safety * bound.lanczos;
     std::ostringstream o;
     o << "auto: " << scene.time.safety << " x critical step";
     plan.dt_origin = o.str();
   }
-  if (steps_override)
-    plan.steps = *steps_override;
-  else if (scene.time.steps)
-    plan.steps = *scene.time.steps;
-  else
-    plan.steps = static_cast<std::int64_t>(std::ceil(*scene.time.end_time / plan.dt - 1e-9));
+  if (steps_override) plan.steps = *steps_override;
+  else if (scene.time.steps) plan.steps = *scene.time.steps;
+  else plan.steps = static_cast<std::int64_t>(std::ceil(*scene.time.end_time / plan.dt - 1e-9));
   plan.steps = std::max<std::int64_t>(plan.steps, 1);
   return plan;
 }
@@ -133,8 +134,10 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   const std::size_t n_particles = sim.total_particles();
   const std::size_t n_bonds = sim.total_bonds();
   if (root && plan.dt > bound.lanczos)
-    std::fprintf(stderr, "numfrac: warning: dt = %.6g s exceeds the computed critical step %.6g s; expect the run "
-                         "to be stopped as unstable\n", plan.dt, bound.lanczos);
+    std::fprintf(stderr,
+                 "numfrac: warning: dt = %.6g s exceeds the computed critical step %.6g s; expect the run "
+                 "to be stopped as unstable\n",
+                 plan.dt, bound.lanczos);
 
   const std::string dir = options.out_dir;
   if (root) {
@@ -160,9 +163,18 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     ScopedPhase timer(sim.timers(), Phase::output);
     snapshots->write(block_snapshot(sim, comm));
   };
-  std::vector<std::string> columns = {"step", "time", "kinetic_translation", "kinetic_rotation", "elastic",
-                                      "damping_dissipated", "external_work", "broken_bonds_energy", "ledger_imbalance",
-                                      "relative_imbalance", "bonds_broken", "wall_seconds"};
+  std::vector<std::string> columns = {"step",
+                                      "time",
+                                      "kinetic_translation",
+                                      "kinetic_rotation",
+                                      "elastic",
+                                      "damping_dissipated",
+                                      "external_work",
+                                      "broken_bonds_energy",
+                                      "ledger_imbalance",
+                                      "relative_imbalance",
+                                      "bonds_broken",
+                                      "wall_seconds"};
   for (int p = 0; p < static_cast<int>(Phase::count); ++p)
     columns.push_back(std::string("seconds_") + phase_name(static_cast<Phase>(p)));
   if (sim.contacts_enabled()) {
@@ -183,16 +195,20 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
                                                       "normal_stress", "shear_stress"});
 
   if (root) {
-    std::fprintf(stderr, "numfrac: %zu particles, %zu bonds (%dD), dt = %.6g s (%s; critical %.6g s), %lld steps to t = %.6g s\n",
-                 n_particles, n_bonds, D, plan.dt, plan.dt_origin.c_str(), bound.lanczos,
-                 static_cast<long long>(plan.steps), plan.dt * static_cast<double>(plan.steps));
+    std::fprintf(
+        stderr,
+        "numfrac: %zu particles, %zu bonds (%dD), dt = %.6g s (%s; critical %.6g s), %lld steps to t = %.6g s\n",
+        n_particles, n_bonds, D, plan.dt, plan.dt_origin.c_str(), bound.lanczos, static_cast<long long>(plan.steps),
+        plan.dt * static_cast<double>(plan.steps));
     std::fprintf(stderr, "numfrac: set-up %.3g s, of which the critical step %.3g s (Lanczos, %d iterations)\n",
                  setup_build, setup.bound_seconds, bound.lanczos_iterations);
     std::fprintf(stderr, "numfrac: output in %s\n", dir.c_str());
     if (sim.domain())
-      std::fprintf(stderr, "numfrac: %d ranks x %d threads; METIS cut %lld of %zu bonds (%s graph of %zu vertices, %.3g s)\n",
+      std::fprintf(stderr,
+                   "numfrac: %d ranks x %d threads; METIS cut %lld of %zu bonds (%s graph of %zu vertices, %.3g s)\n",
                    comm.size(), omp_get_max_threads(), static_cast<long long>(setup.partition.edge_cut), n_bonds,
-                   setup.partition.coarsened ? "coarsened" : "particle", setup.partition.graph_vertices, setup.partition.seconds);
+                   setup.partition.coarsened ? "coarsened" : "particle", setup.partition.graph_vertices,
+                   setup.partition.seconds);
   }
 
   const bool tty = isatty(fileno(stderr));
@@ -204,7 +220,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   try {
     for (std::int64_t n = 0; n < plan.steps; ++n) {
       // Every rank stops at the same step when any of them got the signal.
-      const bool stop = comm.size() > 1 ? comm.max(g_stop_signal ? double(g_stop_signal) : 0.0) > 0.0 : g_stop_signal != 0;
+      const bool stop =
+          comm.size() > 1 ? comm.max(g_stop_signal ? double(g_stop_signal) : 0.0) > 0.0 : g_stop_signal != 0;
       if (stop) {
         if (!g_stop_signal) g_stop_signal = SIGTERM;
         status = "interrupted";
@@ -215,7 +232,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
         const auto [moved, cut] = sim.repartition();
         if (root && options.progress)
           std::fprintf(stderr, "%snumfrac: step %lld: repartitioned, %lld particles moved rank, %lld live bonds cut\n",
-                       tty ? "\r" : "", static_cast<long long>(n), static_cast<long long>(moved), static_cast<long long>(cut));
+                       tty ? "\r" : "", static_cast<long long>(n), static_cast<long long>(moved),
+                       static_cast<long long>(cut));
       }
       const bool diagnostics_row = n % diagnostics_every == 0 || n + 1 == plan.steps;
       sim.step(diagnostics_row || n % measure_every == 0);
@@ -227,12 +245,22 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       if (diagnostics_row) {
         ScopedPhase timer(sim.timers(), Phase::diagnostics);
         const EnergyLedger& l = sim.ledger();
-        std::vector<double> row = {double(l.step), l.time, l.kinetic_translation, l.kinetic_rotation, l.elastic,
-                                   l.damping_dissipated, l.external_work, l.broken_bonds, l.imbalance(), l.relative_imbalance(),
-                                   double(n_bonds - sim.live_bonds()), seconds_since(t_loop)};
+        std::vector<double> row = {double(l.step),
+                                   l.time,
+                                   l.kinetic_translation,
+                                   l.kinetic_rotation,
+                                   l.elastic,
+                                   l.damping_dissipated,
+                                   l.external_work,
+                                   l.broken_bonds,
+                                   l.imbalance(),
+                                   l.relative_imbalance(),
+                                   double(n_bonds - sim.live_bonds()),
+                                   seconds_since(t_loop)};
         for (double s : sim.timers().seconds) row.push_back(s);
         if (sim.contacts_enabled()) {
-          for (double v : {l.contact_work, l.contact_elastic, double(sim.contacts_touching()), double(sim.contact_list_builds())})
+          for (double v :
+               {l.contact_work, l.contact_elastic, double(sim.contacts_touching()), double(sim.contact_list_builds())})
             row.push_back(v);
           for (std::size_t w = 0; w < scene.walls.size(); ++w) {
             const Vec<D> at = sim.wall_point(w, l.time);
@@ -243,12 +271,14 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
         if (diagnostics) diagnostics->row(row);
       }
       const double elapsed = seconds_since(t_loop);
-      if (root && options.progress && (elapsed - last_progress >= scene.output.progress_seconds || n + 1 == plan.steps)) {
+      if (root && options.progress &&
+          (elapsed - last_progress >= scene.output.progress_seconds || n + 1 == plan.steps)) {
         last_progress = elapsed;
         const double rate = static_cast<double>(steps_done) / std::max(elapsed, 1e-9);
         const EnergyLedger& l = sim.ledger();
-        std::fprintf(stderr, "%sstep %lld/%lld (%.0f%%)  t = %.4g s  %.4g steps/s  ETA %s  E_kin %.4g J  E_el %.4g J  "
-                             "ledger %.1e%s",
+        std::fprintf(stderr,
+                     "%sstep %lld/%lld (%.0f%%)  t = %.4g s  %.4g steps/s  ETA %s  E_kin %.4g J  E_el %.4g J  "
+                     "ledger %.1e%s",
                      tty ? "\r" : "", static_cast<long long>(n + 1), static_cast<long long>(plan.steps),
                      100.0 * double(n + 1) / double(plan.steps), sim.time(), rate,
                      human_seconds(double(plan.steps - n - 1) / rate).c_str(), l.kinetic(), l.elastic,
@@ -291,9 +321,12 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("simulated_time", sim.time())
       .add("wall_seconds", seconds_since(t_start))
       .add("ns_per_particle_step", 1e9 * loop_seconds / particle_steps)
-      .add("ns_per_particle_step_compute",
-           1e9 * (sim.timers()[Phase::bonds] + sim.timers()[Phase::contacts] + sim.timers()[Phase::fracture] + sim.timers()[Phase::integrate]) / particle_steps)
-      .add("bytes_per_particle", comm.size() > 1 ? comm.sum(memory.total()) / double(n_particles) : memory.total() / double(n_particles))
+      .add("ns_per_particle_step_compute", 1e9 *
+                                               (sim.timers()[Phase::bonds] + sim.timers()[Phase::contacts] +
+                                                sim.timers()[Phase::fracture] + sim.timers()[Phase::integrate]) /
+                                               particle_steps)
+      .add("bytes_per_particle",
+           comm.size() > 1 ? comm.sum(memory.total()) / double(n_particles) : memory.total() / double(n_particles))
       .add("bytes_largest_rank", bytes_per_rank)
       .add("threads", static_cast<long long>(omp_get_max_threads()))
       .add("ranks", static_cast<long long>(comm.size()))
@@ -316,13 +349,16 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     return 128 + int(g_stop_signal);
   }
   if (root) {
-    std::fprintf(stderr, "numfrac: done: %lld steps in %s (%.3g ns per particle-step on %d threads); ledger closes to %.2e\n",
+    std::fprintf(stderr,
+                 "numfrac: done: %lld steps in %s (%.3g ns per particle-step on %d threads); ledger closes to %.2e\n",
                  static_cast<long long>(steps_done), human_seconds(loop_seconds).c_str(),
                  1e9 * loop_seconds / particle_steps, omp_get_max_threads(), sim.ledger().relative_imbalance());
     std::printf("Output: %s\n", std::filesystem::absolute(dir).c_str());
     if (snapshots)
-      std::printf("  open %s/snapshots.xdmf in ParaView (choose the Xdmf3 reader); diagnostics.csv and summary.json beside it\n",
-                  std::filesystem::absolute(dir).c_str());
+      std::printf(
+          "  open %s/snapshots.xdmf in ParaView (choose the Xdmf3 reader); diagnostics.csv and summary.json beside "
+          "it\n",
+          std::filesystem::absolute(dir).c_str());
   }
   return 0;
 }
@@ -331,7 +367,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
 void report_packing(const Scene& scene, const PackingReport& r, std::ostream& out) {
   const int D = scene.dimension;
   out << "packing      fraction " << r.packing_fraction << " (" << (D == 2 ? "area" : "volume")
-      << (r.fraction_estimated_from_all ? ", of the whole set over its bounding box: too few particles for a bulk" : ", bulk");
+      << (r.fraction_estimated_from_all ? ", of the whole set over its bounding box: too few particles for a bulk"
+                                        : ", bulk");
   if (r.generated) {
     out << "; jammed tile " << r.periodic_fraction << " with " << r.tile_particles << " particles";
     if (r.tiles > 1) out << ", repeated " << r.tiles << " times";
@@ -342,23 +379,26 @@ void report_packing(const Scene& scene, const PackingReport& r, std::ostream& ou
     out << "             removed " << r.removed_diluted << " particles to dilute, " << r.removed_unconnected
         << " not bonded to the largest cluster\n";
   out << "coordination mean " << r.mean_coordination_interior << " in the bulk (" << r.interior_particles
-      << (r.interior_particles == r.particles ? " particles: all of them, too few for a bulk" : " particles at least 2 largest diameters inside") << "), "
-      << r.mean_coordination << " overall; bulk histogram";
+      << (r.interior_particles == r.particles ? " particles: all of them, too few for a bulk"
+                                              : " particles at least 2 largest diameters inside")
+      << "), " << r.mean_coordination << " overall; bulk histogram";
   std::size_t total = 0;
   for (std::size_t c : r.coordination_histogram) total += c;
   for (std::size_t z = 0; z < r.coordination_histogram.size(); ++z)
     if (r.coordination_histogram[z] > 0)
-      out << " " << z << ":" << std::setprecision(3) << 100.0 * double(r.coordination_histogram[z]) / double(total) << "%";
+      out << " " << z << ":" << std::setprecision(3) << 100.0 * double(r.coordination_histogram[z]) / double(total)
+          << "%";
   out << std::setprecision(6) << "\n";
-  out << "radii        min " << r.radius_min << ", p10 " << r.radius_percentiles[0] << ", p25 " << r.radius_percentiles[1]
-      << ", median " << r.radius_percentiles[2] << ", p75 " << r.radius_percentiles[3] << ", p90 " << r.radius_percentiles[4]
-      << ", max " << r.radius_max << ", mean " << r.radius_mean << " m\n";
+  out << "radii        min " << r.radius_min << ", p10 " << r.radius_percentiles[0] << ", p25 "
+      << r.radius_percentiles[1] << ", median " << r.radius_percentiles[2] << ", p75 " << r.radius_percentiles[3]
+      << ", p90 " << r.radius_percentiles[4] << ", max " << r.radius_max << ", mean " << r.radius_mean << " m\n";
   out << "calibration  affine: E = E_b x " << r.bond_sum << " (the bonds' (1/V) sum l^2 (A/l) w(k_s/k_n))";
   for (std::size_t m = 0; m < scene.materials.size(); ++m)
     out << "; E_b(" << scene.materials[m].name << ") = " << r.bond_modulus[m] << " Pa";
   if (r.measured) {
     out << "\n             measured on a sample block of " << r.sample_particles << " particles (" << r.sample_probes
-        << " static solves, " << r.sample_iterations << " CG iterations): with affine bonds E = " << r.sample_young_affine << " Pa, nu = " << r.sample_poisson_affine
+        << " static solves, " << r.sample_iterations
+        << " CG iterations): with affine bonds E = " << r.sample_young_affine << " Pa, nu = " << r.sample_poisson_affine
         << "; rotational stiffnesses x " << r.rotation_factor << ", all stiffnesses x " << r.stiffness_factor
         << " give E = " << r.sample_young << " Pa, nu = " << r.sample_poisson << "\n";
   } else {
@@ -381,12 +421,13 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   if (scene.packing) {
     const PackingReport& r = *body.packing;
     out << "scene        " << scene.file << " (" << D << "D, "
-        << (r.generated ? (scene.packing->mode == PackingSpec::Mode::dense ? "random dense packing" : "random loose packing")
-                        : "particles from " + scene.packing->file)
+        << (r.generated
+                ? (scene.packing->mode == PackingSpec::Mode::dense ? "random dense packing" : "random loose packing")
+                : "particles from " + scene.packing->file)
         << ", mean diameter " << 2.0 * r.radius_mean << " m)\n";
   } else {
-    out << "scene        " << scene.file << " (" << D << "D, " << lattice_names[int(scene.lattice.type)] << " lattice, spacing "
-        << scene.lattice.spacing << " m)\n";
+    out << "scene        " << scene.file << " (" << D << "D, " << lattice_names[int(scene.lattice.type)]
+        << " lattice, spacing " << scene.lattice.spacing << " m)\n";
   }
   out << "particles    " << n << "\n";
   out << "bonds        " << m << " (mean coordination " << (n ? 2.0 * double(m) / double(n) : 0.0) << ")\n";
@@ -407,7 +448,8 @@ int check_dimension(const Scene& scene, std::ostream& out) {
     out << "packing      fraction " << lattice_fraction[int(scene.lattice.type)] << " (" << (D == 2 ? "area" : "volume")
         << ", the lattice's); coordination histogram";
     for (std::size_t z = 0; z < histogram.size(); ++z)
-      if (histogram[z] > 0) out << " " << z << ":" << std::setprecision(3) << 100.0 * double(histogram[z]) / double(n) << "%";
+      if (histogram[z] > 0)
+        out << " " << z << ":" << std::setprecision(3) << 100.0 * double(histogram[z]) / double(n) << "%";
     out << std::setprecision(6) << "; radius " << 0.5 * scene.lattice.spacing << " m (all equal)\n";
   }
   for (std::size_t g = 0; g < scene.groups.size(); ++g) {
@@ -418,8 +460,8 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   const MaterialSpec& mat = scene.materials[scene.lattice.material];
   for (const BondCalibration& cal : body.calibration) {
     const Beam& beam = cal.type.beam;
-    out << "bond type    " << cal.type.name << ": " << law_name(cal.type.kind) << (scene.packing ? ", mean k_n = " : ", k_n = ")
-        << beam.k_n << " N/m";
+    out << "bond type    " << cal.type.name << ": " << law_name(cal.type.kind)
+        << (scene.packing ? ", mean k_n = " : ", k_n = ") << beam.k_n << " N/m";
     if (cal.type.kind == BondLawKind::lennard_jones) {
       out << ", epsilon = " << cal.type.lj.epsilon << " J";
     } else {
@@ -434,23 +476,23 @@ int check_dimension(const Scene& scene, std::ostream& out) {
       if (cal.phi > 0.0) out << ", Phi = " << cal.phi;
       out << "\n";
     }
-    out << "             lattice formula gives back E = " << cal.predicted_young << " Pa, nu = " << cal.predicted_poisson;
+    out << "             lattice formula gives back E = " << cal.predicted_young
+        << " Pa, nu = " << cal.predicted_poisson;
     if (std::fabs(cal.predicted_poisson - mat.poisson) > 1e-6 && scene.lattice.type != LatticeType::simple_cubic)
       out << "  (differs from the material's nu: the section or the law fixes it)";
     out << "\n";
   }
   const MemoryReport mem = memory_of(sim);
-  out << "memory       " << mem.total() / 1048576.0 << " MiB = " << mem.total() / double(n) << " bytes/particle: particles "
-      << mem.particle_bytes / double(n) << ", bonds " << mem.bond_bytes / double(n) << ", adjacency "
-      << mem.adjacency_bytes / double(n) << ", bond results " << mem.work_bytes / double(n) << ", contacts "
-      << mem.contact_bytes / double(n) << ", other "
-      << mem.other_bytes / double(n) << "\n";
+  out << "memory       " << mem.total() / 1048576.0 << " MiB = " << mem.total() / double(n)
+      << " bytes/particle: particles " << mem.particle_bytes / double(n) << ", bonds " << mem.bond_bytes / double(n)
+      << ", adjacency " << mem.adjacency_bytes / double(n) << ", bond results " << mem.work_bytes / double(n)
+      << ", contacts " << mem.contact_bytes / double(n) << ", other " << mem.other_bytes / double(n) << "\n";
   if (sim.contacts_enabled() && mem.contact_bytes == 0.0) {
     // The contact list is built at the first step: its per-particle part (positions at the build, CSR
     // offset, gathered force and torque, a mark per bond) is known now, its pairs are not. Per pair: ends,
     // bond, springs, touching, global ids, two CSR entries, result (kernels/contacts.hpp).
-    const double per_particle = 2.0 * sizeof(Vec<D>) + sizeof(AngularVector<D>) + sizeof(std::size_t) +
-                                double(sim.bonds().size()) / double(n);
+    const double per_particle =
+        2.0 * sizeof(Vec<D>) + sizeof(AngularVector<D>) + sizeof(std::size_t) + double(sim.bonds().size()) / double(n);
     const std::size_t per_pair = 2 * sizeof(std::uint32_t) + sizeof(std::int64_t) + sizeof(ContactState<D>) + 1 +
                                  2 * sizeof(std::int64_t) + 2 * (sizeof(std::uint32_t) + 1) + sizeof(ContactResult<D>);
     out << "             contacts: the list is built at the first step, then " << per_particle
@@ -468,12 +510,13 @@ int check_dimension(const Scene& scene, std::ostream& out) {
     out << "contacts     " << (law.model == ContactModel::linear ? "linear, k = " : "hertz, E* = ") << law.stiffness
         << (law.model == ContactModel::linear ? " N/m" : " Pa") << ", damping ratio " << law.damping_ratio
         << " (restitution " << scene.contacts.restitution << "), friction " << law.friction << ", k_t/k_n "
-        << law.tangential_ratio << ", rolling friction " << law.rolling_friction << ", skin " << scene.contacts.skin * scene.lattice.spacing << " m; bound " << bound.contact
-        << " s\n";
+        << law.tangential_ratio << ", rolling friction " << law.rolling_friction << ", skin "
+        << scene.contacts.skin * scene.lattice.spacing << " m; bound " << bound.contact << " s\n";
     for (const WallSpec& w : scene.walls)
-      out << "wall         " << w.name << ": through (" << w.point[0] << ", " << w.point[1] << (D == 3 ? ", " + std::to_string(w.point[2]) : std::string())
-          << ") m, normal (" << w.normal[0] << ", " << w.normal[1] << (D == 3 ? ", " + std::to_string(w.normal[2]) : std::string())
-          << "), friction " << w.friction << "\n";
+      out << "wall         " << w.name << ": through (" << w.point[0] << ", " << w.point[1]
+          << (D == 3 ? ", " + std::to_string(w.point[2]) : std::string()) << ") m, normal (" << w.normal[0] << ", "
+          << w.normal[1] << (D == 3 ? ", " + std::to_string(w.normal[2]) : std::string()) << "), friction "
+          << w.friction << "\n";
   }
   out << "critical dt  " << bound.lanczos << " s (all modes; Lanczos, " << bound.lanczos_iterations << " iterations"
       << (sim.contacts_enabled() ? ", and the contact bound" : "") << "); " << bound.lanczos_translation
@@ -488,10 +531,11 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   const auto t1 = Clock::now();
   for (int k = 0; k < probe; ++k) sim.step(k == probe - 1);
   const double per_step = seconds_since(t1) / probe;
-  out << "cost         " << per_step * 1e3 << " ms/step measured over " << probe << " steps on " << omp_get_max_threads()
-      << " threads (" << 1e9 * per_step / double(n) << " ns per particle-step); run estimate "
-      << human_seconds(per_step * double(plan.steps)) << " plus set-up (" << human_seconds(build_seconds + bound_seconds)
-      << ", of which the critical step " << human_seconds(bound_seconds) << ")\n";
+  out << "cost         " << per_step * 1e3 << " ms/step measured over " << probe << " steps on "
+      << omp_get_max_threads() << " threads (" << 1e9 * per_step / double(n) << " ns per particle-step); run estimate "
+      << human_seconds(per_step * double(plan.steps)) << " plus set-up ("
+      << human_seconds(build_seconds + bound_seconds) << ", of which the critical step " << human_seconds(bound_seconds)
+      << ")\n";
   return 0;
 }
 
@@ -510,7 +554,8 @@ int export_dimension(const Scene& scene, const std::string& path, std::ostream& 
   ParticleSet set;
   set.dimension = D;
   std::vector<std::string> names;
-  std::vector<int> scene_materials = scene.packing ? scene.packing->materials : std::vector<int>{scene.lattice.material};
+  std::vector<int> scene_materials =
+      scene.packing ? scene.packing->materials : std::vector<int>{scene.lattice.material};
   for (int m : scene_materials) names.push_back(scene.materials[m].name);
   const Particles<D>& p = body.particles;
   for (std::size_t a = 0; a < p.n_owned; ++a) {
@@ -523,8 +568,9 @@ int export_dimension(const Scene& scene, const std::string& path, std::ostream& 
   }
   for (std::size_t k = 0; k < body.bonds.size(); ++k) set.bonds.push_back({body.bonds.i[k], body.bonds.j[k]});
   for (const std::string& file : write_particle_file(path, set, names)) out << "wrote        " << file << "\n";
-  out << "particles    " << set.size() << ", bonds " << set.bonds.size() << " (built in " << human_seconds(seconds_since(t0))
-      << "); read it back with [packing] file = \"" << std::filesystem::path(path).filename().string() << "\"\n";
+  out << "particles    " << set.size() << ", bonds " << set.bonds.size() << " (built in "
+      << human_seconds(seconds_since(t0)) << "); read it back with [packing] file = \""
+      << std::filesystem::path(path).filename().string() << "\"\n";
   return 0;
 }
 
@@ -581,9 +627,11 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
             for (const int q : around) built[static_cast<std::size_t>(q)] += census.count[c];
           }
       part.owner.resize(n);
-      for (std::size_t a = 0; a < n; ++a) part.owner[a] = cell_part[static_cast<std::size_t>(census.cell_of(positions[a]))];
+      for (std::size_t a = 0; a < n; ++a)
+        part.owner[a] = cell_part[static_cast<std::size_t>(census.cell_of(positions[a]))];
       for (std::size_t k = 0; k < body.bonds.size(); ++k)
-        part.edge_cut += part.owner[static_cast<std::size_t>(body.bonds.i[k])] != part.owner[static_cast<std::size_t>(body.bonds.j[k])];
+        part.edge_cut += part.owner[static_cast<std::size_t>(body.bonds.i[k])] !=
+                         part.owner[static_cast<std::size_t>(body.bonds.j[k])];
       part.coarsened = true;
       part.graph_vertices = static_cast<std::size_t>(occupied);
       part.seconds = seconds_since(t_cut);
@@ -591,8 +639,8 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
   }
   if (part.owner.empty()) part = partition_bond_graph(positions, body.bonds.i, body.bonds.j, options);
   const double reach = scene.contacts.enabled ? 2.0 * max_radius + scene.contacts.skin * body.length_scale : 0.0;
-  const PartStatistics s = partition_statistics(positions, D, body.bonds.i, body.bonds.j, part.owner, ranks, reach,
-                                                Domain<D>::kStateValues);
+  const PartStatistics s =
+      partition_statistics(positions, D, body.bonds.i, body.bonds.j, part.owner, ranks, reach, Domain<D>::kStateValues);
   auto stats = [](const std::vector<std::size_t>& v) {
     std::vector<std::size_t> sorted(v);
     std::sort(sorted.begin(), sorted.end());
@@ -600,49 +648,55 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
     for (std::size_t x : v) mean += double(x);
     mean /= double(std::max<std::size_t>(v.size(), 1));
     std::ostringstream o;
-    o << "min " << sorted.front() << ", median " << sorted[sorted.size() / 2] << ", mean " << std::setprecision(4) << mean
-      << ", max " << sorted.back();
+    o << "min " << sorted.front() << ", median " << sorted[sorted.size() / 2] << ", mean " << std::setprecision(4)
+      << mean << ", max " << sorted.back();
     return std::make_pair(o.str(), mean);
   };
-  out << "scene        " << scene.file << " (" << D << "D): " << n << " particles, " << body.bonds.size() << " bonds (built in "
-      << human_seconds(build_seconds) << ")\n";
+  out << "scene        " << scene.file << " (" << D << "D): " << n << " particles, " << body.bonds.size()
+      << " bonds (built in " << human_seconds(build_seconds) << ")\n";
   out << "partition    METIS k-way into " << ranks << " parts of the "
-      << (occupied > 0 && part.coarsened ? "lattice's grid cells (site census, cells of " + std::to_string(census.cell_side) + " m)"
-                                         : part.coarsened ? std::string("coarsened (grid-cell) bond graph") : std::string("particle bond graph"))
+      << (occupied > 0 && part.coarsened
+              ? "lattice's grid cells (site census, cells of " + std::to_string(census.cell_side) + " m)"
+          : part.coarsened ? std::string("coarsened (grid-cell) bond graph")
+                           : std::string("particle bond graph"))
       << ", " << part.graph_vertices << " vertices, in " << human_seconds(part.seconds) << " (census included)\n";
-  out << "edge cut     " << part.edge_cut << " bonds (" << std::setprecision(4) << 100.0 * double(part.edge_cut) / double(std::max<std::size_t>(body.bonds.size(), 1))
+  out << "edge cut     " << part.edge_cut << " bonds (" << std::setprecision(4)
+      << 100.0 * double(part.edge_cut) / double(std::max<std::size_t>(body.bonds.size(), 1))
       << " % of all): each is evaluated on both of its ranks\n";
   const auto [owned_text, owned_mean] = stats(s.owned);
   const std::size_t owned_max = *std::max_element(s.owned.begin(), s.owned.end());
-  out << "particles    per rank " << owned_text << "; imbalance max/mean " << std::setprecision(4) << double(owned_max) / owned_mean << "\n";
-  out << "bonds        per rank " << stats(s.bonds).first << " (of which both ends owned: " << stats(s.interior_bonds).first << ")\n";
+  out << "particles    per rank " << owned_text << "; imbalance max/mean " << std::setprecision(4)
+      << double(owned_max) / owned_mean << "\n";
+  out << "bonds        per rank " << stats(s.bonds).first
+      << " (of which both ends owned: " << stats(s.interior_bonds).first << ")\n";
   out << "bond ghosts  per rank " << stats(s.bond_ghosts).first << "\n";
-  if (reach > 0.0) out << "contact gh.  per rank " << stats(s.contact_ghosts).first << " (owned bounding box + " << reach << " m)\n";
+  if (reach > 0.0)
+    out << "contact gh.  per rank " << stats(s.contact_ghosts).first << " (owned bounding box + " << reach << " m)\n";
   out << "neighbours   per rank " << stats(s.neighbours).first << "\n";
   const auto [halo_text, halo_mean] = stats(s.halo_bytes);
   double halo_total = 0.0;
   for (std::size_t b : s.halo_bytes) halo_total += double(b);
-  out << "halo         bytes received per rank per step " << halo_text << "; all ranks " << halo_total << " bytes/step ("
-      << Domain<D>::kStateValues << " doubles per ghost)\n";
+  out << "halo         bytes received per rank per step " << halo_text << "; all ranks " << halo_total
+      << " bytes/step (" << Domain<D>::kStateValues << " doubles per ghost)\n";
   // Set-up memory (docs/parallel.md): lattices build only a rank's cells and the layer around them;
   // packings build the whole body on every rank.
   const double per_particle =
-      Particles<D>::bytes_per_particle() +
-      (double(body.bonds.size()) * Bonds<D>::bytes_per_bond() + double(body.bonds.frames.size() * sizeof(BondFrame<D>))) /
-          double(std::max<std::size_t>(n, 1));
+      Particles<D>::bytes_per_particle() + (double(body.bonds.size()) * Bonds<D>::bytes_per_bond() +
+                                            double(body.bonds.frames.size() * sizeof(BondFrame<D>))) /
+                                               double(std::max<std::size_t>(n, 1));
   if (occupied > 0 && part.coarsened)
     out << "memory       set-up per rank: the census, " << double(census.count.size()) * 8.0 / 1048576.0
         << " MiB, and its cells with the layer around them, at most " << *std::max_element(built.begin(), built.end())
-        << " particles = " << double(*std::max_element(built.begin(), built.end())) * per_particle / 1048576.0 << " MiB\n";
-  else
-    out << "memory       set-up: the whole body on every rank, " << double(n) * per_particle / 1048576.0 << " MiB\n";
+        << " particles = " << double(*std::max_element(built.begin(), built.end())) * per_particle / 1048576.0
+        << " MiB\n";
+  else out << "memory       set-up: the whole body on every rank, " << double(n) * per_particle / 1048576.0 << " MiB\n";
   if (ranks <= 16) {
     out << "rank  particles  bonds  interior  bond_ghosts  contact_ghosts  neighbours  halo_bytes\n";
     for (int r = 0; r < ranks; ++r) {
       const auto q = static_cast<std::size_t>(r);
-      out << std::setw(4) << r << std::setw(11) << s.owned[q] << std::setw(7) << s.bonds[q] << std::setw(10) << s.interior_bonds[q]
-          << std::setw(13) << s.bond_ghosts[q] << std::setw(16) << s.contact_ghosts[q] << std::setw(12) << s.neighbours[q]
-          << std::setw(12) << s.halo_bytes[q] << "\n";
+      out << std::setw(4) << r << std::setw(11) << s.owned[q] << std::setw(7) << s.bonds[q] << std::setw(10)
+          << s.interior_bonds[q] << std::setw(13) << s.bond_ghosts[q] << std::setw(16) << s.contact_ghosts[q]
+          << std::setw(12) << s.neighbours[q] << std::setw(12) << s.halo_bytes[q] << "\n";
     }
   }
   return 0;

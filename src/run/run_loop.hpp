@@ -12,11 +12,11 @@
 namespace numfrac {
 
 struct RunOptions {
-  std::string out_dir;                // created if missing
-  std::optional<std::int64_t> steps;  // overrides time.steps / time.end_time
-  bool progress = true;               // progress lines on stderr
-  std::int64_t repartition_every = 0; // steps between repartitions on several ranks; 0: never
-  bool distributed = false;           // the distributed path even on one rank (SetupOptions::distributed)
+  std::string out_dir;                 // created if missing
+  std::optional<std::int64_t> steps;   // overrides time.steps / time.end_time
+  bool progress = true;                // progress lines on stderr
+  std::int64_t repartition_every = 0;  // steps between repartitions on several ranks; 0: never
+  bool distributed = false;            // the distributed path even on one rank (SetupOptions::distributed)
 };
 
 // Exit status of a run: 0 completed, 3 stopped as unstable, 130/143 interrupted by SIGINT/SIGTERM (after

@@ -10,9 +10,9 @@
 namespace numfrac {
 
 double EnergyLedger::relative_imbalance() const {
-  const double scale = std::max({std::fabs(kinetic()) + std::fabs(elastic), std::fabs(damping_dissipated),
-                                 std::fabs(external_work), std::fabs(contact_work), std::fabs(broken_bonds),
-                                 std::fabs(initial_total), energy_floor});
+  const double scale =
+      std::max({std::fabs(kinetic()) + std::fabs(elastic), std::fabs(damping_dissipated), std::fabs(external_work),
+                std::fabs(contact_work), std::fabs(broken_bonds), std::fabs(initial_total), energy_floor});
   return scale > 0.0 ? std::fabs(imbalance()) / scale : 0.0;
 }
 
@@ -96,8 +96,8 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
 
 template <int D>
 void Simulation<D>::measure_ledger(const LeapfrogSums& s, double elastic) {
-  LedgerTerms terms = ledger_book_.terms(s, elastic, fracture_.broken_energy(), contacts_.sums().elastic,
-                                         contacts_.sums().touching);
+  LedgerTerms terms =
+      ledger_book_.terms(s, elastic, fracture_.broken_energy(), contacts_.sums().elastic, contacts_.sums().touching);
   if (halo_.distributed()) {
     // One collective sum: the ledger's terms, then the wall forces.
     std::vector<double> values = terms.packed();
@@ -168,7 +168,8 @@ void Simulation<D>::migrate(const std::vector<int>& destination) {
   Domain<D>* domain = halo_.domain();
   if (!domain) throw std::logic_error("Simulation::migrate on a body that is not distributed");
   Particles<D>& p = body_.particles;
-  if (destination.size() != p.n_owned) throw std::logic_error("Simulation::migrate: one destination per owned particle");
+  if (destination.size() != p.n_owned)
+    throw std::logic_error("Simulation::migrate: one destination per owned particle");
   {
     ScopedPhase timer(timers_, Phase::halo);
     halo_.finish_update(p);
@@ -198,7 +199,8 @@ std::pair<std::int64_t, std::int64_t> Simulation<D>::repartition() {
     for (int c = 0; c < 3; ++c) xyz.push_back(c < D ? p.position[a][c] : 0.0);
   std::vector<std::int64_t> live;
   for (std::size_t k = 0; k < b.size(); ++k)
-    if (b.alive[k] && static_cast<std::size_t>(b.i[k]) < p.n_owned) live.insert(live.end(), {b.gid_i(p, k), b.gid_j(p, k)});
+    if (b.alive[k] && static_cast<std::size_t>(b.i[k]) < p.n_owned)
+      live.insert(live.end(), {b.gid_i(p, k), b.gid_j(p, k)});
   const std::vector<std::int64_t> all_gids = comm.gather_to_root(gids), all_live = comm.gather_to_root(live);
   const std::vector<double> all_xyz = comm.gather_to_root(xyz);
   ScopedPhase timer(timers_, Phase::migrate);

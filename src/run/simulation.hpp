@@ -8,17 +8,17 @@
 #include <utility>
 #include <vector>
 
+#include "physics/body.hpp"
 #include "run/parts/bond_pass.hpp"
 #include "run/parts/boundaries.hpp"
 #include "run/parts/contacts.hpp"
-#include "run/parts/external_forces.hpp"
 #include "run/parts/energy_ledger.hpp"
+#include "run/parts/external_forces.hpp"
 #include "run/parts/fracture.hpp"
 #include "run/parts/halo.hpp"
 #include "run/parts/integrator.hpp"
 #include "run/parts/step_bound.hpp"
 #include "run/phase_timers.hpp"
-#include "physics/body.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {

@@ -1,8 +1,8 @@
 #include "scene/builder.hpp"
 
 #include <algorithm>
-#include <functional>
 #include <cmath>
+#include <functional>
 #include <sstream>
 #include <unordered_map>
 
@@ -82,7 +82,8 @@ std::vector<std::pair<std::int32_t, std::int32_t>> close_pairs(const std::vector
     return c;
   };
   auto key = [](long cx, long cy, long cz) {
-    return (static_cast<std::uint64_t>(cx) << 42) ^ (static_cast<std::uint64_t>(cy) << 21) ^ static_cast<std::uint64_t>(cz);
+    return (static_cast<std::uint64_t>(cx) << 42) ^ (static_cast<std::uint64_t>(cy) << 21) ^
+           static_cast<std::uint64_t>(cz);
   };
   std::unordered_map<std::uint64_t, std::vector<std::int32_t>> cells;
   cells.reserve(x.size());
@@ -261,7 +262,8 @@ Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, c
     // Counter (gid, gid): never a bond's (its two ends differ), so particle and bond draws are independent.
     if (body.particle_strength_factor.empty()) body.particle_strength_factor.assign(p.n_owned, 1.0);
     for (std::size_t a = 0; a < p.n_owned; ++a)
-      body.particle_strength_factor[a] *= 1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[a]);
+      body.particle_strength_factor[a] *=
+          1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[a]);
   }
   return body;
 }
@@ -281,8 +283,9 @@ Body<D> build_body(const Scene& scene) {
   std::vector<Vec3> sites;
   for_each_lattice_site(scene, [&](const Vec3& x) { sites.push_back(x); });
   if (sites.empty())
-    throw InputError(scene.file + ": key 'geometry.shape': the shape holds no lattice site (is lattice.spacing larger "
-                                  "than the shape?)");
+    throw InputError(scene.file +
+                     ": key 'geometry.shape': the shape holds no lattice site (is lattice.spacing larger "
+                     "than the shape?)");
   std::vector<std::int64_t> gids(sites.size());
   for (std::size_t a = 0; a < gids.size(); ++a) gids[a] = static_cast<std::int64_t>(a);
   return build_lattice_body<D>(scene, sites, gids, true);
@@ -308,14 +311,16 @@ LatticeCensus lattice_census(const Scene& scene, double cell_side) {
 std::int64_t LatticeCensus::cell_of(const Vec3& x) const {
   std::int64_t key = 0;
   for (int k = 2; k >= 0; --k) {
-    const auto q = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((x[k] - lo[k]) / cell_side)), 0, dims[k] - 1);
+    const auto q =
+        std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((x[k] - lo[k]) / cell_side)), 0, dims[k] - 1);
     key = key * dims[k] + q;
   }
   return key;
 }
 
 template <int D>
-Body<D> build_lattice_part(const Scene& scene, const LatticeCensus& census, const std::function<bool(std::int64_t)>& keep_cell) {
+Body<D> build_lattice_part(const Scene& scene, const LatticeCensus& census,
+                           const std::function<bool(std::int64_t)>& keep_cell) {
   if (scene.packing) throw std::logic_error("build_lattice_part: a lattice scene only");
   std::vector<Vec3> sites;
   std::vector<std::int64_t> gids;

@@ -33,7 +33,8 @@ LatticeCensus lattice_census(const Scene& scene, double cell_side);
 // The lattice body's particles whose census cell keep_cell() accepts (global ids as in build_body), with the
 // bonds among them. Group sizes count these particles only (the caller sums them over ranks).
 template <int D>
-Body<D> build_lattice_part(const Scene& scene, const LatticeCensus& census, const std::function<bool(std::int64_t)>& keep_cell);
+Body<D> build_lattice_part(const Scene& scene, const LatticeCensus& census,
+                           const std::function<bool(std::int64_t)>& keep_cell);
 
 // Throws InputError naming the first group that selects no particle.
 void check_group_sizes(const Scene& scene, const std::vector<std::size_t>& group_size);

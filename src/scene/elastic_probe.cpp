@@ -59,7 +59,8 @@ ElasticProbe probe_elasticity(const Body<D>& body, double force, double section,
     for (std::size_t a = 0; a < n; ++a) {
       for (int c = 0; c < D; ++c) out[a * per + c] = p.force[a][c];
       if constexpr (D == 2) out[a * per + 2] = p.torque[a] / p.radius[a];
-      else for (int c = 0; c < 3; ++c) out[a * per + 3 + c] = p.torque[a][c] / p.radius[a];
+      else
+        for (int c = 0; c < 3; ++c) out[a * per + 3 + c] = p.torque[a][c] / p.radius[a];
     }
   };
   std::vector<double> f_plus(size);

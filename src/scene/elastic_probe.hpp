@@ -11,9 +11,9 @@
 namespace numfrac {
 
 struct ElasticProbe {
-  double young = 0.0;    // Pa: end force / section over the fitted axial strain
-  double poisson = 0.0;  // minus the fitted lateral strain over the axial one (3D: mean of the two)
-  int iterations = 0;    // CG iterations
+  double young = 0.0;      // Pa: end force / section over the fitted axial strain
+  double poisson = 0.0;    // minus the fitted lateral strain over the axial one (3D: mean of the two)
+  int iterations = 0;      // CG iterations
   std::size_t fitted = 0;  // particles in the strain fit
 };
 

@@ -82,7 +82,8 @@ Candidate generate(const Scene& scene) {
     }
     for (int k = 0; k < dims; ++k) tile[k] = std::min(extent[k], hi_edge);
   }
-  for (int k = 0; k < dims; ++k) tile[k] = std::max(tile[k] * 1.02, minimum_edge);  // jammed tiles come out a little small
+  for (int k = 0; k < dims; ++k)
+    tile[k] = std::max(tile[k] * 1.02, minimum_edge);  // jammed tiles come out a little small
   double tile_volume = 1.0;
   for (int k = 0; k < dims; ++k) tile_volume *= tile[k];
   std::vector<double> radii;
@@ -127,8 +128,9 @@ Candidate generate(const Scene& scene) {
   c.report.sweeps = tile_packing.sweeps;
   c.report.generation_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (c.set.size() == 0)
-    throw InputError(scene.file + ": key 'geometry.shape': the shape holds no particle centre of the packing (are the "
-                                  "radii larger than the shape?)");
+    throw InputError(scene.file +
+                     ": key 'geometry.shape': the shape holds no particle centre of the packing (are the "
+                     "radii larger than the shape?)");
   // Spatial order (cells of two largest diameters, x fastest): neighbours near in memory.
   std::vector<std::size_t> order(c.set.size());
   std::iota(order.begin(), order.end(), 0);
@@ -170,7 +172,8 @@ std::vector<std::uint8_t> largest_cluster(std::size_t n, const std::vector<std::
     if (alive[a]) ++size[find(static_cast<std::int32_t>(a))];
   const std::size_t best = static_cast<std::size_t>(std::max_element(size.begin(), size.end()) - size.begin());
   std::vector<std::uint8_t> keep(n, 0);
-  for (std::size_t a = 0; a < n; ++a) keep[a] = alive[a] && static_cast<std::size_t>(find(static_cast<std::int32_t>(a))) == best;
+  for (std::size_t a = 0; a < n; ++a)
+    keep[a] = alive[a] && static_cast<std::size_t>(find(static_cast<std::int32_t>(a))) == best;
   return keep;
 }
 
@@ -208,8 +211,9 @@ BondGeometry bond_geometry(const BondLawSpec& law, double alpha_target, double l
     g.rho = (law.section == SectionShape::circular ? s * s / 4.0 : s * s / 12.0) / (length * length);
   } else {
     if (alpha_target <= 0.0)
-      throw InputError(where + ": this Poisson ratio needs bonds without shear stiffness, which a beam has only "
-                               "with a zero section; use lennard_jones or shear_beam, or a lower Poisson ratio");
+      throw InputError(where +
+                       ": this Poisson ratio needs bonds without shear stiffness, which a beam has only "
+                       "with a zero section; use lennard_jones or shear_beam, or a lower Poisson ratio");
     const double denominator = 12.0 - phi_per_rho * alpha_target;
     if (denominator <= 0.0)
       throw InputError(where + ": the Poisson ratio needs k_s/k_n = " + number(alpha_target) +
@@ -249,7 +253,8 @@ Beam beam_from(const BondLawSpec& law, const BondGeometry& g, double k_n, double
   return b;
 }
 
-// Affine weight of a bond: E = (1/V) sum l^2 k_n w(alpha); nu = (1 - alpha)/(3 + alpha) (2D), (1 - alpha)/(4 + alpha) (3D).
+// Affine weight of a bond: E = (1/V) sum l^2 k_n w(alpha); nu = (1 - alpha)/(3 + alpha) (2D), (1 - alpha)/(4 + alpha)
+// (3D).
 template <int D>
 double affine_weight(double alpha) {
   return D == 2 ? (1.0 + alpha) / (3.0 + alpha) : (2.0 + 3.0 * alpha) / (3.0 * (4.0 + alpha));
@@ -278,7 +283,8 @@ Body<D> build_affine_body(const Scene& scene) {
   }
   ParticleSet& set = c.set;
   const std::size_t n0 = set.size();
-  if (n0 > static_cast<std::size_t>(INT32_MAX)) throw InputError(scene.file + ": key 'packing': too many particles for one rank");
+  if (n0 > static_cast<std::size_t>(INT32_MAX))
+    throw InputError(scene.file + ": key 'packing': too many particles for one rank");
   if (set.material.empty()) {
     set.material.assign(n0, 0);
     if (!spec.imported && spec.materials.size() > 1) {
@@ -303,7 +309,8 @@ Body<D> build_affine_body(const Scene& scene) {
   const std::string where_file = scene.file + ": key 'packing.file' (" + spec.file + ")";
   if (!set.bonds.empty()) {
     for (const auto& b : set.bonds)
-      pairs.emplace_back(static_cast<std::int32_t>(std::min(b[0], b[1])), static_cast<std::int32_t>(std::max(b[0], b[1])));
+      pairs.emplace_back(static_cast<std::int32_t>(std::min(b[0], b[1])),
+                         static_cast<std::int32_t>(std::max(b[0], b[1])));
     std::sort(pairs.begin(), pairs.end());
   } else {
     pairs = proximity_pairs(set.position, set.radius, scene.bonding.cutoff);
@@ -313,9 +320,10 @@ Body<D> build_affine_body(const Scene& scene) {
     const double d = norm(set.position[b] - set.position[a]);
     const double contact = set.radius[a] + set.radius[b];
     if (d < 0.5 * contact)
-      throw InputError((spec.imported ? where_file : scene.file + ": key 'packing'") + ": particles " + std::to_string(a) +
-                       " and " + std::to_string(b) + " (0-based rows) are " + number(d) + " m apart, less than half their radii's sum " +
-                       number(contact) + " m: overlapping or duplicated particles");
+      throw InputError((spec.imported ? where_file : scene.file + ": key 'packing'") + ": particles " +
+                       std::to_string(a) + " and " + std::to_string(b) + " (0-based rows) are " + number(d) +
+                       " m apart, less than half their radii's sum " + number(contact) +
+                       " m: overlapping or duplicated particles");
     worst_overlap = std::max(worst_overlap, (contact - d) / contact);
   }
   if (spec.imported) c.report.max_overlap = worst_overlap;
@@ -372,8 +380,9 @@ Body<D> build_affine_body(const Scene& scene) {
   if (!spec.imported && spec.mode == PackingSpec::Mode::loose) {
     const double target = *spec.packing_fraction;
     if (target >= c.bulk_fraction)
-      throw InputError(scene.file + ": key 'packing.packing_fraction': " + number(target) + " is not below the jammed fraction " +
-                       number(c.bulk_fraction) + " of these radii; use mode = \"dense\" or a lower fraction");
+      throw InputError(scene.file + ": key 'packing.packing_fraction': " + number(target) +
+                       " is not below the jammed fraction " + number(c.bulk_fraction) +
+                       " of these radii; use mode = \"dense\" or a lower fraction");
     double removed = 1.0 - target / c.bulk_fraction;
     std::size_t diluted = 0;
     for (int it = 0; it < 6; ++it) {
@@ -390,9 +399,10 @@ Body<D> build_affine_body(const Scene& scene) {
     }
     c.report.removed_diluted = diluted;  // of the removal actually applied
     if (kept_volume(keep) < 0.5 * volume_all * target / c.bulk_fraction)
-      throw InputError(scene.file + ": key 'packing.packing_fraction': at " + number(target) +
-                       " the diluted packing falls apart (its largest bonded cluster holds under half the particles); raise "
-                       "the fraction or bonding.cutoff");
+      throw InputError(
+          scene.file + ": key 'packing.packing_fraction': at " + number(target) +
+          " the diluted packing falls apart (its largest bonded cluster holds under half the particles); raise "
+          "the fraction or bonding.cutoff");
   } else if (spec.keep_largest_cluster) {
     keep = largest_cluster(n0, alive, pairs);
   }
@@ -442,7 +452,8 @@ Body<D> build_affine_body(const Scene& scene) {
   }
   for (std::size_t g = 0; g < scene.groups.size(); ++g)
     if (body.group_size[g] == 0)
-      throw InputError(scene.file + ": key 'groups." + scene.groups[g].name + ".region': the region selects no particle of the body");
+      throw InputError(scene.file + ": key 'groups." + scene.groups[g].name +
+                       ".region': the region selects no particle of the body");
 
   // Bond types: as for lattices, 0 is [bonding]'s law, then each [bonding.types.NAME]; a bond's type is the first
   // whose region holds its midpoint.
@@ -468,7 +479,8 @@ Body<D> build_affine_body(const Scene& scene) {
     const Vec3 midpoint = 0.5 * (set.position[a0] + set.position[b0]);
     std::uint16_t type = 0;
     for (std::size_t t = 0; t < scene.bonding.types.size() && type == 0; ++t)
-      if (scene.bonding.types[t].region.contains(midpoint, 1e-9 * p.radius[a])) type = static_cast<std::uint16_t>(t + 1);
+      if (scene.bonding.types[t].region.contains(midpoint, 1e-9 * p.radius[a]))
+        type = static_cast<std::uint16_t>(t + 1);
     const double nu = 0.5 * (scene.materials[p.material[a]].poisson + scene.materials[p.material[b]].poisson);
     const std::string where = scene.file + ": key 'materials." + scene.materials[p.material[a]].name + ".poisson'";
     const double length = norm(p.position[b] - p.position[a]);
@@ -528,7 +540,8 @@ Body<D> build_affine_body(const Scene& scene) {
       bond_sum += share * pb.length * pb.length * pb.geometry.stretch_per_modulus * affine_weight<D>(pb.geometry.alpha);
     }
   if (!(bond_sum > 0.0))
-    throw InputError(scene.file + ": key 'bonding.cutoff': the packing makes no bonds among its bulk particles; raise the cutoff");
+    throw InputError(scene.file +
+                     ": key 'bonding.cutoff': the packing makes no bonds among its bulk particles; raise the cutoff");
   const double S = bond_sum / bulk_volume;
   std::vector<double> modulus(scene.materials.size(), 0.0);
   for (std::size_t m = 0; m < scene.materials.size(); ++m) modulus[m] = scene.materials[m].young / S;
@@ -539,7 +552,8 @@ Body<D> build_affine_body(const Scene& scene) {
   double affine_young = 0.0;
   for (const auto& list : of_type)
     for (const PendingBond& pb : list) {
-      const double e_a = modulus[p.material[pb.a]] * young_factor[pb.a], e_b = modulus[p.material[pb.b]] * young_factor[pb.b];
+      const double e_a = modulus[p.material[pb.a]] * young_factor[pb.a],
+                   e_b = modulus[p.material[pb.b]] * young_factor[pb.b];
       const double bond_modulus = 2.0 * e_a * e_b / (e_a + e_b);  // two half-bonds in series
       const double k_n = bond_modulus * pb.geometry.stretch_per_modulus;
       body.bonds.add(pb.a, pb.b, pb.type, pb.length,
@@ -556,7 +570,10 @@ Body<D> build_affine_body(const Scene& scene) {
       const double disorder = std::max(scene.materials[p.material[pb.a]].strength_disorder,
                                        scene.materials[p.material[pb.b]].strength_disorder);
       if (disorder > 0.0) {
-        const double u = 2.0 * packing_uniform(scene.fracture.seed ^ 0x626f6e64ULL, static_cast<std::uint64_t>(pb.a) << 32 | static_cast<std::uint32_t>(pb.b), 53) - 1.0;
+        const double u =
+            2.0 * packing_uniform(scene.fracture.seed ^ 0x626f6e64ULL,
+                                  static_cast<std::uint64_t>(pb.a) << 32 | static_cast<std::uint32_t>(pb.b), 53) -
+            1.0;
         strength.tensile *= 1.0 + disorder * u;
         strength.shear *= 1.0 + disorder * u;
       }
@@ -565,7 +582,8 @@ Body<D> build_affine_body(const Scene& scene) {
       affine_young += share * pb.length * pb.length * k_n * affine_weight<D>(pb.geometry.alpha);
     }
   if (!breakable_any) body.bond_strength.clear();
-  if (scene.fracture.criterion == FractureSpec::Criterion::particle && any_strength) body.particle_strength_factor = strength_factor;
+  if (scene.fracture.criterion == FractureSpec::Criterion::particle && any_strength)
+    body.particle_strength_factor = strength_factor;
 
   // Calibration records per type (for reports): the mean law of the type's bonds.
   for (std::size_t t = 0; t < laws.size(); ++t) {
@@ -580,9 +598,10 @@ Body<D> build_affine_body(const Scene& scene) {
       cal.type.beam.k_bend += body.bond_law[k].k_bend;
       cal.type.beam.k_bend_cross += body.bond_law[k].k_bend_cross;
       cal.type.beam.k_twist += body.bond_law[k].k_twist;
-      alpha += body.bond_law[k].k_n > 0.0 ? 2.0 * (body.bond_law[k].k_bend + body.bond_law[k].k_bend_cross) /
-                                                (body.bond_law[k].k_n * body.bonds.rest_length[k] * body.bonds.rest_length[k])
-                                          : 0.0;
+      alpha += body.bond_law[k].k_n > 0.0
+                   ? 2.0 * (body.bond_law[k].k_bend + body.bond_law[k].k_bend_cross) /
+                         (body.bond_law[k].k_n * body.bonds.rest_length[k] * body.bonds.rest_length[k])
+                   : 0.0;
     }
     if (count) {
       const double inv = 1.0 / static_cast<double>(count);
@@ -626,7 +645,8 @@ Body<D> build_affine_body(const Scene& scene) {
   r.radius_mean = r_sum / static_cast<double>(kept);
   const double quantiles[5] = {0.1, 0.25, 0.5, 0.75, 0.9};
   for (int k = 0; k < 5; ++k)
-    r.radius_percentiles[k] = radii[std::min(kept - 1, static_cast<std::size_t>(quantiles[k] * static_cast<double>(kept)))];
+    r.radius_percentiles[k] =
+        radii[std::min(kept - 1, static_cast<std::size_t>(quantiles[k] * static_cast<double>(kept)))];
   if (!r.generated) {
     double worst = 0.0;
     for (std::size_t k = 0; k < body.bonds.size(); ++k) {
@@ -689,8 +709,9 @@ Body<D> build_packed_body(const Scene& scene) {
   };
   ElasticProbe first = measure(1.0);
   if (!(first.young > 0.0))
-    throw InputError(scene.file + ": key 'packing.calibration': the sample block of the packing did not give a positive "
-                                  "Young's modulus (too few bonds?); use \"affine\"");
+    throw InputError(scene.file +
+                     ": key 'packing.calibration': the sample block of the packing did not give a positive "
+                     "Young's modulus (too few bonds?); use \"affine\"");
   // Secant on the rotation factor for nu; its start from the affine slope dnu/dalpha.
   double rotation = 1.0, previous_rotation = 0.0;
   ElasticProbe now = first, previous{};
@@ -712,8 +733,9 @@ Body<D> build_packed_body(const Scene& scene) {
     now = measure(rotation);
   }
   if (tunable && std::fabs(now.poisson - target.poisson) > 0.01)
-    throw InputError(scene.file + ": key 'materials." + target.name + ".poisson': the packing's bonds cannot reach nu = " +
-                     number(target.poisson) + " (the sample gives " + number(now.poisson) + "); use calibration = \"affine\"");
+    throw InputError(scene.file + ": key 'materials." + target.name +
+                     ".poisson': the packing's bonds cannot reach nu = " + number(target.poisson) +
+                     " (the sample gives " + number(now.poisson) + "); use calibration = \"affine\"");
   const double stiffness = target.young / now.young;
   Body<D> body = build_affine_body<D>(scene);
   scale_laws(body, rotation, stiffness);

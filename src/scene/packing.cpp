@@ -244,7 +244,8 @@ class Jammer {
         if (x_[a][k] >= box_[k]) x_[a][k] -= box_[k];
       }
     for (int code = 0; code < 27; ++code)
-      for (int k = 0; k < 3; ++k) shift_[code][k] = k < D ? box_[k] * static_cast<double>(code / (k == 0 ? 1 : k == 1 ? 3 : 9) % 3 - 1) : 0.0;
+      for (int k = 0; k < 3; ++k)
+        shift_[code][k] = k < D ? box_[k] * static_cast<double>(code / (k == 0 ? 1 : k == 1 ? 3 : 9) % 3 - 1) : 0.0;
     const double reach = 2.0 * r_max_ * s_ + skin_;
     grid_.build(x_, D, Vec3{}, box_, reach, 4 * x_.size() + 64);
     grid_.precompute_stencils(D, true);
@@ -466,7 +467,8 @@ std::vector<std::pair<std::int32_t, std::int32_t>> proximity_pairs(const std::ve
   for (std::size_t a = 0; a < n; ++a) {
     std::size_t fill = offset[a];
     scan(a, [&](std::int32_t b) { pairs[fill++] = {static_cast<std::int32_t>(a), b}; });
-    std::sort(pairs.begin() + static_cast<std::ptrdiff_t>(offset[a]), pairs.begin() + static_cast<std::ptrdiff_t>(fill));
+    std::sort(pairs.begin() + static_cast<std::ptrdiff_t>(offset[a]),
+              pairs.begin() + static_cast<std::ptrdiff_t>(fill));
   }
   return pairs;
 }

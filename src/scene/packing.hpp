@@ -21,9 +21,9 @@ namespace numfrac {
 // or a particle file hands to the builder. Positions have three components; z = 0 in 2D.
 struct ParticleSet {
   int dimension = 3;
-  std::vector<Vec3> position;           // m
-  std::vector<double> radius;           // m
-  std::vector<std::uint16_t> material;  // index into PackingSpec::materials; empty = all 0
+  std::vector<Vec3> position;                      // m
+  std::vector<double> radius;                      // m
+  std::vector<std::uint16_t> material;             // index into PackingSpec::materials; empty = all 0
   std::vector<std::array<std::int64_t, 2>> bonds;  // row indices; empty = bond by proximity
   std::size_t size() const { return position.size(); }
 };
@@ -31,9 +31,9 @@ struct ParticleSet {
 struct PeriodicPacking {
   std::vector<Vec3> position;  // in [0, box)
   std::vector<double> radius;
-  Vec3 box{};                  // m, periodic box edges (z unused in 2D)
+  Vec3 box{};  // m, periodic box edges (z unused in 2D)
   double packing_fraction = 0.0;
-  double max_overlap = 0.0;    // largest overlap / (r_i + r_j) left
+  double max_overlap = 0.0;  // largest overlap / (r_i + r_j) left
   int growth_steps = 0;
   long sweeps = 0;
   long list_builds = 0;

@@ -21,10 +21,10 @@ namespace numfrac {
 
 struct MaterialSpec {
   std::string name;
-  double density = 0.0;   // kg/m^3
-  double young = 0.0;     // Pa
-  double poisson = 0.0;   // 1
-  double damping = 0.0;   // 1/s, mass-proportional viscous damping rate (C = damping * M)
+  double density = 0.0;  // kg/m^3
+  double young = 0.0;    // Pa
+  double poisson = 0.0;  // 1
+  double damping = 0.0;  // 1/s, mass-proportional viscous damping rate (C = damping * M)
   // Elliptical fracture criterion sigma^2/sigma0^2 + tau^2/tau0^2 >= 1 per bond; both absent = unbreakable.
   std::optional<double> tensile_strength;  // sigma0, Pa
   std::optional<double> shear_strength;    // tau0, Pa
@@ -41,9 +41,9 @@ struct MaterialSpec {
 struct ShapeSpec {
   enum class Kind { box, sphere, cylinder };
   Kind kind = Kind::box;
-  Vec3 min{}, max{};      // box corners, m
-  Vec3 center{};          // sphere/disc centre, m
-  double radius = 0.0;    // sphere/disc/cylinder radius, m
+  Vec3 min{}, max{};            // box corners, m
+  Vec3 center{};                // sphere/disc centre, m
+  double radius = 0.0;          // sphere/disc/cylinder radius, m
   Vec3 axis_from{}, axis_to{};  // cylinder axis end points, m
 
   // tolerance: the shape is grown by this much (m), so lattice sites on its surface count as inside.
@@ -53,9 +53,9 @@ struct ShapeSpec {
 
 struct LatticeSpec {
   LatticeType type = LatticeType::fcc;
-  double spacing = 0.0;      // nearest-neighbour distance = particle diameter, m
-  int material = 0;          // index into Scene::materials
-  double thickness = 0.0;    // 2D only: out-of-plane thickness of the plate, m (default: spacing)
+  double spacing = 0.0;    // nearest-neighbour distance = particle diameter, m
+  int material = 0;        // index into Scene::materials
+  double thickness = 0.0;  // 2D only: out-of-plane thickness of the plate, m (default: spacing)
 };
 
 // A random packing of discs/spheres instead of a lattice ([packing]; docs/models/random-packing.md), or a
@@ -70,7 +70,7 @@ struct PackingSpec {
   std::vector<int> materials;              // indices into Scene::materials
   std::vector<double> material_fractions;  // number fractions, sum 1
   std::uint64_t seed = 1;
-  double overlap_tolerance = 0.005;  // largest overlap / (r_i + r_j) a generated packing keeps
+  double overlap_tolerance = 0.005;    // largest overlap / (r_i + r_j) a generated packing keeps
   std::size_t tile_particles = 20000;  // larger bodies repeat a periodic tile of about this many particles
   bool keep_largest_cluster = true;    // drop particles not bonded to the largest cluster (rattlers, islands);
                                        // the reader's default is false for imported sets
@@ -105,7 +105,7 @@ struct BondTypeSpec {
 struct BondingSpec {
   // Bond every pair closer than cutoff * spacing (lattice) or cutoff * (r_i + r_j) (packing).
   double cutoff = 1.1;
-  BondLawSpec law;      // the default type
+  BondLawSpec law;  // the default type
   std::vector<BondTypeSpec> types;
   BondLoads loads = BondLoads::stored;  // memory against bond-pass time (bond_type.hpp)
 };
@@ -127,9 +127,9 @@ struct GroupSpec {
 };
 
 struct TimeSpec {
-  std::optional<double> dt;         // s; empty = "auto"
-  double safety = 0.5;              // auto: dt = safety * critical step
-  std::optional<double> end_time;   // s
+  std::optional<double> dt;        // s; empty = "auto"
+  double safety = 0.5;             // auto: dt = safety * critical step
+  std::optional<double> end_time;  // s
   std::optional<std::int64_t> steps;
 };
 
@@ -139,7 +139,7 @@ struct OutputSpec {
   std::int64_t snapshot_every = 0;
   std::int64_t diagnostics_every = 0;
   bool snapshots = true;
-  double progress_seconds = 2.0;       // wall-clock seconds between progress lines
+  double progress_seconds = 2.0;  // wall-clock seconds between progress lines
 };
 
 struct FractureSpec {
@@ -159,15 +159,15 @@ struct ContactSpec {
   double restitution = 0.5;         // 1
   double friction = 0.5;            // 1
   std::optional<double> tangential_ratio;  // k_t / k_n; default 2 (1 - nu) / (2 - nu) (Mindlin)
-  double skin = 0.1;                // x lattice.spacing
-  double rolling_friction = 0.0;    // mu_r, 1 (0: off)
+  double skin = 0.1;                       // x lattice.spacing
+  double rolling_friction = 0.0;           // mu_r, 1 (0: off)
 };
 
 struct WallSpec {
   std::string name;
-  Vec3 point{};     // m
-  Vec3 normal{};    // unit, into the domain
-  Vec3 velocity{};  // m/s
+  Vec3 point{};           // m
+  Vec3 normal{};          // unit, into the domain
+  Vec3 velocity{};        // m/s
   double friction = 0.0;  // default: contacts.friction
 };
 

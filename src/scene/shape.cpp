@@ -10,8 +10,7 @@ bool ShapeSpec::contains(const Vec3& x, double tolerance) const {
       for (int k = 0; k < 3; ++k)
         if (x[k] < min[k] - tolerance || x[k] > max[k] + tolerance) return false;
       return true;
-    case Kind::sphere:
-      return norm(x - center) <= radius + tolerance;
+    case Kind::sphere: return norm(x - center) <= radius + tolerance;
     case Kind::cylinder: {
       const Vec3 axis = axis_to - axis_from;
       const double length = norm(axis);

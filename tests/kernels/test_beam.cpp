@@ -51,8 +51,8 @@ TEST(Beam2D, LinearisationIsEq2) {
   const auto K = jacobian<6>([](const auto& q) { return loads_2d(euler_bernoulli(), q); }, 1e-9 * L, 1e-9,
                              {false, false, true, false, false, true});
   const double a = EA / L, b = 12 * EI / (L * L * L), c = 6 * EI / (L * L), d = 4 * EI / L, e = 2 * EI / L;
-  const double eq2[6][6] = {{a, 0, 0, -a, 0, 0},   {0, b, c, 0, -b, c},   {0, c, d, 0, -c, e},
-                            {-a, 0, 0, a, 0, 0},   {0, -b, -c, 0, b, -c}, {0, c, e, 0, -c, d}};
+  const double eq2[6][6] = {{a, 0, 0, -a, 0, 0}, {0, b, c, 0, -b, c},   {0, c, d, 0, -c, e},
+                            {-a, 0, 0, a, 0, 0}, {0, -b, -c, 0, b, -c}, {0, c, e, 0, -c, d}};
   for (int i = 0; i < 6; ++i)
     for (int j = 0; j < 6; ++j) {
       // Units differ by row/column (N/m, N, N m): compare each entry against its own natural scale.

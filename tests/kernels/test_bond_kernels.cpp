@@ -139,7 +139,9 @@ double expect_kernels_agree(const RandomBonds& r, double tolerance) {
 
 // 1003 bonds: not a multiple of the lane count, so the last pass has idle lanes.
 TEST(BondKernelTwins, Lanes3DMatchReferenceInTheElasticRange) {
-  const double worst = expect_kernels_agree(make_bonds(1003, [](std::size_t) { return 0.02; }, false), 1e-12);
+  const double worst = expect_kernels_agree(make_bonds(
+                                                1003, [](std::size_t) { return 0.02; }, false),
+                                            1e-12);
   std::printf("float64 lanes against the reference law, elastic range: largest relative difference %.2e\n", worst);
 }
 
@@ -178,8 +180,10 @@ void expect_lanes_evaluate_every_bond(const RandomBonds& r) {
 }
 
 TEST(BondKernelTwins, LanesEvaluateElasticAndTinyAngleBondsThemselves) {
-  const RandomBonds elastic = make_bonds(1003, [](std::size_t) { return 0.02; }, false);
-  const RandomBonds tiny = make_bonds(1003, [](std::size_t k) { return k % 2 ? 1e-5 : 1e-6; }, false, false);
+  const RandomBonds elastic = make_bonds(
+      1003, [](std::size_t) { return 0.02; }, false);
+  const RandomBonds tiny = make_bonds(
+      1003, [](std::size_t k) { return k % 2 ? 1e-5 : 1e-6; }, false, false);
   expect_lanes_evaluate_every_bond(elastic);
   expect_lanes_evaluate_every_bond(tiny);
 }
@@ -187,21 +191,30 @@ TEST(BondKernelTwins, LanesEvaluateElasticAndTinyAngleBondsThemselves) {
 TEST(BondKernelTwins, Lanes3DMatchReferenceWithTinyAndLargeRotations) {
   // Every third bond turned by up to 2 rad (outside the series: the lanes fall back), every third by at most
   // 1e-5 rad (the s < 1e-4 branch).
-  const double worst = expect_kernels_agree(
-      make_bonds(1003, [](std::size_t k) { return k % 3 == 0 ? 2.0 : k % 3 == 1 ? 1e-5 : 0.03; }, false), 1e-12);
-  std::printf("float64 lanes against the reference law, tiny and large rotations: largest relative difference "
-              "%.2e\n", worst);
+  const double worst =
+      expect_kernels_agree(make_bonds(
+                               1003, [](std::size_t k) { return k % 3 == 0   ? 2.0
+                                                                : k % 3 == 1 ? 1e-5
+                                                                             : 0.03; }, false),
+                           1e-12);
+  std::printf(
+      "float64 lanes against the reference law, tiny and large rotations: largest relative difference "
+      "%.2e\n",
+      worst);
 }
 
 TEST(BondKernelTwins, Lanes3DMatchReferenceWithPerBondParameters) {
-  expect_kernels_agree(make_bonds(517, [](std::size_t k) { return k % 4 == 0 ? 1.5 : 0.02; }, true), 1e-12);
+  expect_kernels_agree(make_bonds(
+                           517, [](std::size_t k) { return k % 4 == 0 ? 1.5 : 0.02; }, true),
+                       1e-12);
 }
 
 // A bond's lanes result does not depend on the lane it runs in or on the other bonds of its pass (the
 // determinism contract across ranks): the same bonds evaluated from two different starting offsets agree
 // bit for bit.
 TEST(BondKernelTwins, Lanes3DResultIndependentOfPosition) {
-  const RandomBonds r = make_bonds(203, [](std::size_t) { return 0.02; }, false);
+  const RandomBonds r = make_bonds(
+      203, [](std::size_t) { return 0.02; }, false);
   BondWork<3> whole, shifted;
   BondPassOptions options;
   options.failure = true;
@@ -299,7 +312,8 @@ void expect_streamed_pass_matches(const RandomBonds& r, BondKernel kernel) {
     streamed.force[a] = Vec3{{1.0, 1.0, 1.0}};  // overwritten
     streamed.torque[a] = AngularVector<3>{{1.0, 1.0, 1.0}};
   }
-  evaluate_bond_forces_streamed(streamed, r.bonds, adjacency, r.laws(), ranges, streamed.n_owned, streamed_work, options);
+  evaluate_bond_forces_streamed(streamed, r.bonds, adjacency, r.laws(), ranges, streamed.n_owned, streamed_work,
+                                options);
   EXPECT_TRUE(streamed_work.load.empty());
   double largest_force = 0.0;
   std::size_t differing = 0;
@@ -310,7 +324,8 @@ void expect_streamed_pass_matches(const RandomBonds& r, BondKernel kernel) {
   }
   EXPECT_GT(largest_force, 0.0);
   for (std::size_t k = 0; k < r.bonds.size(); ++k)
-    differing += (streamed_work.energy[k] != stored_work.energy[k]) + (streamed_work.failure[k] != stored_work.failure[k]);
+    differing +=
+        (streamed_work.energy[k] != stored_work.energy[k]) + (streamed_work.failure[k] != stored_work.failure[k]);
   EXPECT_EQ(differing, 0u);
 
   // Without per-bond energies: the same forces, no energy kept, and bond_energy_sum gives the stored energies'
@@ -328,13 +343,15 @@ void expect_streamed_pass_matches(const RandomBonds& r, BondKernel kernel) {
   for (std::size_t k = 0; k < r.bonds.size(); ++k) lean_differing += lean_work.failure[k] != stored_work.failure[k];
   EXPECT_EQ(lean_differing, 0u);
   std::size_t ghost_first = 0;
-  for (std::size_t k = 0; k < r.bonds.size(); ++k) ghost_first += static_cast<std::size_t>(r.bonds.i[k]) >= stored.n_owned;
+  for (std::size_t k = 0; k < r.bonds.size(); ++k)
+    ghost_first += static_cast<std::size_t>(r.bonds.i[k]) >= stored.n_owned;
   if (stored.n_ghost > 0) {
     EXPECT_GT(ghost_first, 0u);
   }
-  const double stored_sum = deterministic_sum<1>(stored_work.energy.size(), [&](std::size_t k, std::array<double, 1>& acc) {
-    if (static_cast<std::size_t>(r.bonds.i[k]) < stored.n_owned) acc[0] += stored_work.energy[k];
-  })[0];
+  const double stored_sum =
+      deterministic_sum<1>(stored_work.energy.size(), [&](std::size_t k, std::array<double, 1>& acc) {
+        if (static_cast<std::size_t>(r.bonds.i[k]) < stored.n_owned) acc[0] += stored_work.energy[k];
+      })[0];
   const double evaluated_sum = bond_energy_sum(r.particles, r.bonds, r.laws(), r.particles.n_owned, no_energy);
   EXPECT_GT(stored_sum, 0.0);
   EXPECT_EQ(std::memcmp(&stored_sum, &evaluated_sum, sizeof(double)), 0) << stored_sum << " against " << evaluated_sum;

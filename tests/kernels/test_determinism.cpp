@@ -71,8 +71,8 @@ TEST(BondKernel, MatchesPlainReferenceLoop) {
   Particles<3>& p = run.sim.particles();
   for (std::size_t a = 0; a < p.n_owned; ++a) {
     for (int c = 0; c < 3; ++c) p.position[a][c] += 1e-4 * hashed_uniform(31 * a + c);
-    p.orientation[a] = quat_from_rotation_vector(0.02 * Vec3{{hashed_uniform(31 * a + 5), hashed_uniform(31 * a + 6),
-                                                              hashed_uniform(31 * a + 7)}});
+    p.orientation[a] = quat_from_rotation_vector(
+        0.02 * Vec3{{hashed_uniform(31 * a + 5), hashed_uniform(31 * a + 6), hashed_uniform(31 * a + 7)}});
   }
   const double energy = run.sim.compute_bond_forces(true);
   std::vector<Vec3> f(p.n_owned), t(p.n_owned);
@@ -80,8 +80,8 @@ TEST(BondKernel, MatchesPlainReferenceLoop) {
   const Bonds<3>& b = run.sim.bonds();
   for (std::size_t k = 0; k < b.size(); ++k) {
     const auto r = run.sim.body().bond_types[b.type[k]].beam.evaluate(p.position[b.i[k]], p.position[b.j[k]],
-                                                                  p.orientation[b.i[k]], p.orientation[b.j[k]],
-                                                                  b.frame_of(k), b.rest_length[k]);
+                                                                      p.orientation[b.i[k]], p.orientation[b.j[k]],
+                                                                      b.frame_of(k), b.rest_length[k]);
     f[b.i[k]] -= r.force_j;
     f[b.j[k]] += r.force_j;
     t[b.i[k]] += r.torque_i;
@@ -121,7 +121,8 @@ double reproducible_sum_reference(const std::vector<double>& terms) {
              static_cast<__int128>(std::llround(rest));
   }
   const bool negative = total < 0;
-  const unsigned __int128 magnitude = negative ? static_cast<unsigned __int128>(-total) : static_cast<unsigned __int128>(total);
+  const unsigned __int128 magnitude =
+      negative ? static_cast<unsigned __int128>(-total) : static_cast<unsigned __int128>(total);
   const double value = std::ldexp(static_cast<double>(static_cast<std::uint64_t>(magnitude >> 64)), 64) +
                        static_cast<double>(static_cast<std::uint64_t>(magnitude));
   return std::ldexp(negative ? -value : value, -shift);
@@ -144,8 +145,8 @@ TEST(ReproducibleSum, MatchesLdexpReferenceBitForBitInAnyOrder) {
       for (double& t : terms) t = std::ldexp(2.0 * uniform() - 1.0, magnitude - static_cast<int>(60.0 * uniform()));
       const double fast = reproducible_sum_local(terms);
       const double reference = reproducible_sum_reference(terms);
-      EXPECT_EQ(std::memcmp(&fast, &reference, sizeof(double)), 0) << "magnitude 2^" << magnitude << ": " << fast
-                                                                   << " against " << reference;
+      EXPECT_EQ(std::memcmp(&fast, &reference, sizeof(double)), 0)
+          << "magnitude 2^" << magnitude << ": " << fast << " against " << reference;
       std::vector<double> reversed(terms.rbegin(), terms.rend());
       const double backwards = reproducible_sum_local(reversed);
       EXPECT_EQ(std::memcmp(&fast, &backwards, sizeof(double)), 0) << "magnitude 2^" << magnitude;

@@ -13,7 +13,7 @@ using namespace numfrac::testing;
 
 namespace {
 
-constexpr double kTight = 1e-12;  // relative, for closed-form values
+constexpr double kTight = 1e-12;        // relative, for closed-form values
 const ShearBeam kLaw{3.0e6, 2.5, 1.5};  // k_n N/m, k_bend N m/rad, k_twist N m/rad
 constexpr double L = 0.01;              // rest length, m
 

@@ -54,7 +54,7 @@ fixed = true
 region = { type = "box", min = [1.199, -1.0], max = [2.0, 2.0] }
 velocity = [-0.4, 0.8]
 )"
-                    : R"(
+                      : R"(
 dimension = 3
 [materials.rock]
 density = 2500.0
@@ -123,7 +123,8 @@ Outcome run_distributed(const Scene& scene, const Communicator& comm, int steps,
       const auto [changed, cut] = sim.repartition();
       if (moved) *moved += changed;
       // Nothing is lost or doubled on the way.
-      EXPECT_EQ(comm.sum(static_cast<std::int64_t>(sim.particles().n_owned)), static_cast<std::int64_t>(sim.total_particles()));
+      EXPECT_EQ(comm.sum(static_cast<std::int64_t>(sim.particles().n_owned)),
+                static_cast<std::int64_t>(sim.total_particles()));
       std::int64_t bonds_here = 0, alive_here = 0;
       for (std::size_t k = 0; k < sim.bonds().size(); ++k)
         if (static_cast<std::size_t>(sim.bonds().i[k]) < sim.particles().n_owned) {
@@ -168,7 +169,9 @@ Outcome run_one_rank(const Scene& scene, int steps) {
     }
   }
   for (std::size_t k = 0; k < sim.bonds().size(); ++k)
-    if (!sim.bonds().alive[k]) out.broken.insert(out.broken.end(), {sim.bonds().gid_i(sim.particles(), k), sim.bonds().gid_j(sim.particles(), k)});
+    if (!sim.bonds().alive[k])
+      out.broken.insert(out.broken.end(),
+                        {sim.bonds().gid_i(sim.particles(), k), sim.bonds().gid_j(sim.particles(), k)});
   out.ledger = sim.ledger();
   out.list_builds = sim.contact_list_builds();
   out.touching = sim.contacts_touching();
@@ -188,13 +191,16 @@ void expect_identical_to_one_rank_on(const Communicator& comm, const std::string
     EXPECT_GT(moved, 0) << "the repartitions moved no particle";
   }
   if (!comm.is_root()) return;
-  if (repartition_every > 0) std::printf("repartitions every %d steps moved %lld particles in all\n", repartition_every, static_cast<long long>(moved));
-  const Outcome one = run_one_rank<D>(one_rank_text.empty() ? scene : read_scene_text(one_rank_text, "driven_body"), steps);
-  std::printf("%dD on %d ranks x %d threads: %zu particles' states, %zu broken bonds, %zu contacts touching, %lld list "
-              "builds; ledger %.3e (one rank %.3e)\n",
-              D, comm.size(), omp_get_max_threads(), one.state.size() / (D == 2 ? 6 : 13), one.broken.size() / 2,
-              one.touching, static_cast<long long>(one.list_builds), many.ledger.relative_imbalance(),
-              one.ledger.relative_imbalance());
+  if (repartition_every > 0)
+    std::printf("repartitions every %d steps moved %lld particles in all\n", repartition_every,
+                static_cast<long long>(moved));
+  const Outcome one =
+      run_one_rank<D>(one_rank_text.empty() ? scene : read_scene_text(one_rank_text, "driven_body"), steps);
+  std::printf(
+      "%dD on %d ranks x %d threads: %zu particles' states, %zu broken bonds, %zu contacts touching, %lld list "
+      "builds; ledger %.3e (one rank %.3e)\n",
+      D, comm.size(), omp_get_max_threads(), one.state.size() / (D == 2 ? 6 : 13), one.broken.size() / 2, one.touching,
+      static_cast<long long>(one.list_builds), many.ledger.relative_imbalance(), one.ledger.relative_imbalance());
   // The scene must exercise what the contract is about.
   ASSERT_GT(one.broken.size() / 2, 20u);
   ASSERT_GT(one.touching, 0u);
@@ -223,7 +229,8 @@ void expect_identical_to_one_rank_on(const Communicator& comm, const std::string
     EXPECT_EQ(std::memcmp(&many.ledger.elastic, &one.ledger.elastic, sizeof(double)), 0);
     EXPECT_EQ(std::memcmp(&many.ledger.broken_bonds, &one.ledger.broken_bonds, sizeof(double)), 0);
   }
-  const double scale = std::fabs(one.ledger.kinetic()) + std::fabs(one.ledger.elastic) + std::fabs(one.ledger.external_work);
+  const double scale =
+      std::fabs(one.ledger.kinetic()) + std::fabs(one.ledger.elastic) + std::fabs(one.ledger.external_work);
   EXPECT_NEAR(many.ledger.elastic, one.ledger.elastic, 1e-12 * scale);
   EXPECT_NEAR(many.ledger.kinetic(), one.ledger.kinetic(), 1e-12 * scale);
   EXPECT_NEAR(many.ledger.broken_bonds, one.ledger.broken_bonds, 1e-12 * scale);
@@ -263,10 +270,13 @@ TEST(Distributed, StreamedLoadsPlate2DIsBitIdenticalToStoredOnOneRank) {
 // neighbourhood changes ranks' bounding boxes), shatters on the wall and its pieces touch.
 std::string thrown_plate() {
   std::string text = driven_body(2);
-  const std::string drive = "[groups.drive]\nregion = { type = \"box\", min = [1.199, -1.0], max = [2.0, 2.0] }\nvelocity = [-0.4, 0.8]\n";
-  const std::string clamp = "[groups.clamp]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [0.001, 2.0] }\nfixed = true\n";
+  const std::string drive =
+      "[groups.drive]\nregion = { type = \"box\", min = [1.199, -1.0], max = [2.0, 2.0] }\nvelocity = [-0.4, 0.8]\n";
+  const std::string clamp =
+      "[groups.clamp]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [0.001, 2.0] }\nfixed = true\n";
   text.replace(text.find(drive), drive.size(),
-               "[groups.all]\nregion = { type = \"box\", min = [-10.0, -10.0], max = [10.0, 10.0] }\ninitial_velocity = [-30.0, 0.0]\n"
+               "[groups.all]\nregion = { type = \"box\", min = [-10.0, -10.0], max = [10.0, 10.0] }\ninitial_velocity "
+               "= [-30.0, 0.0]\n"
                "[walls.stop]\npoint = [-0.3, 0.0]\nnormal = [1.0, 0.0]\nfriction = 0.3\n");
   text.replace(text.find(clamp), clamp.size(), "");
   return text;
@@ -352,9 +362,11 @@ TEST(Distributed, GhostsHoldTheirOwnersStateAndCountsAreConserved) {
   std::size_t stale = 0;
   for (std::size_t a = p.n_owned; a < p.size(); ++a) {
     const double* row = &whole[static_cast<std::size_t>(p.global_id[a]) * 13];
-    const double mine[13] = {p.position[a][0], p.position[a][1], p.position[a][2], p.velocity[a][0], p.velocity[a][1],
-                             p.velocity[a][2], p.orientation[a].w, p.orientation[a].x, p.orientation[a].y, p.orientation[a].z,
-                             p.angular_velocity[a][0], p.angular_velocity[a][1], p.angular_velocity[a][2]};
+    const double mine[13] = {p.position[a][0],        p.position[a][1],         p.position[a][2],
+                             p.velocity[a][0],        p.velocity[a][1],         p.velocity[a][2],
+                             p.orientation[a].w,      p.orientation[a].x,       p.orientation[a].y,
+                             p.orientation[a].z,      p.angular_velocity[a][0], p.angular_velocity[a][1],
+                             p.angular_velocity[a][2]};
     stale += std::memcmp(row, mine, sizeof mine) != 0;
   }
   const std::int64_t stale_total = g_comm->sum(static_cast<std::int64_t>(stale));
@@ -362,7 +374,8 @@ TEST(Distributed, GhostsHoldTheirOwnersStateAndCountsAreConserved) {
   EXPECT_EQ(stale_total, 0) << "ghosts differing from their owner, of " << ghosts_total;
   EXPECT_EQ(g_comm->sum(static_cast<std::int64_t>(p.n_owned)), static_cast<std::int64_t>(sim.total_particles()));
   std::int64_t bonds_here = 0;
-  for (std::size_t k = 0; k < sim.bonds().size(); ++k) bonds_here += static_cast<std::size_t>(sim.bonds().i[k]) < p.n_owned;
+  for (std::size_t k = 0; k < sim.bonds().size(); ++k)
+    bonds_here += static_cast<std::size_t>(sim.bonds().i[k]) < p.n_owned;
   EXPECT_EQ(g_comm->sum(bonds_here), static_cast<std::int64_t>(sim.total_bonds()));
   if (g_comm->size() > 1) {
     EXPECT_GT(ghosts_total, 0);
@@ -376,7 +389,8 @@ void expect_snapshot_file_as_one_rank(const Communicator& comm) {
   text.replace(text.find("snapshots = false"), 17, "snapshots = true\nsnapshot_every = 100");
   const Scene scene = read_scene_text(text, "driven_body");
   // One directory per run (ctest runs the rank/thread cases side by side): named by rank 0's process id.
-  std::string dir = (std::filesystem::temp_directory_path() / ("numfrac_mpi_snap_" + std::to_string(getpid()))).string();
+  std::string dir =
+      (std::filesystem::temp_directory_path() / ("numfrac_mpi_snap_" + std::to_string(getpid()))).string();
   comm.broadcast(dir, 0);
   RunOptions options;
   options.out_dir = dir;
@@ -443,8 +457,9 @@ int main(int argc, char** argv) {
   const numfrac::Communicator comm = session.world();
   numfrac::g_comm = &comm;
   // One report: rank 0's. Another rank's failure still fails the run through the exit status.
-  if (!comm.is_root()) delete ::testing::UnitTest::GetInstance()->listeners().Release(
-      ::testing::UnitTest::GetInstance()->listeners().default_result_printer());
+  if (!comm.is_root())
+    delete ::testing::UnitTest::GetInstance()->listeners().Release(
+        ::testing::UnitTest::GetInstance()->listeners().default_result_printer());
   const int local = RUN_ALL_TESTS();
   const double failed = comm.max(local != 0 ? 1.0 : 0.0);
   return failed > 0.0 ? 1 : 0;

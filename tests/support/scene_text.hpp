@@ -11,7 +11,8 @@ namespace numfrac::testing {
 // [materials.NAME]: density (kg/m^3), young (Pa) and poisson, then the lines in `more` (damping, strengths, ...).
 inline std::string material_table(const std::string& name, const std::string& density, const std::string& young,
                                   const std::string& poisson, const std::string& more = "") {
-  return "[materials." + name + "]\ndensity = " + density + "\nyoung = " + young + "\npoisson = " + poisson + "\n" + more;
+  return "[materials." + name + "]\ndensity = " + density + "\nyoung = " + young + "\npoisson = " + poisson + "\n" +
+         more;
 }
 
 // The ice of the 2D scenes: 910 kg/m^3, E = 1 GPa and nu = 0.3 unless given.

@@ -26,10 +26,9 @@ inline std::string block_3d(bool clamped, double damping = 0.0, const std::strin
 
 // A 2D triangular plate (about 100 discs).
 inline std::string plate_2d(bool clamped, double damping = 0.0, double poisson = 0.2, const std::string& extra = "") {
-  std::string s = "\ndimension = 2\n" +
-                  ice("1.0e9", std::to_string(poisson), "damping = " + std::to_string(damping) + "\n") +
-                  lattice_table("triangular", "0.1") + box_geometry("0.0, 0.0", "1.2, 0.7") + auto_steps(100) +
-                  no_snapshots();
+  std::string s =
+      "\ndimension = 2\n" + ice("1.0e9", std::to_string(poisson), "damping = " + std::to_string(damping) + "\n") +
+      lattice_table("triangular", "0.1") + box_geometry("0.0, 0.0", "1.2, 0.7") + auto_steps(100) + no_snapshots();
   if (clamped) s += fixed_group("clamp", "-1.0, -1.0", "0.001, 2.0");
   return s + extra;
 }

@@ -8,13 +8,13 @@
 
 #include <array>
 #include <chrono>
-#include <thread>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -79,11 +79,12 @@ TEST_F(Cli, RunWritesCompleteOutput) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
   EXPECT_FALSE(fs::exists(out / "summary.json.tmp"));
   const std::string summary = read_text(out / "summary.json");
-  for (const char* key : {"\"particles\"", "\"bonds\"", "\"bonds_broken\"", "\"steps\": 60", "\"dt\"", "\"wall_seconds\"",
-                          "\"ns_per_particle_step\"", "\"bytes_per_particle\"", "\"energy\"", "\"relative_imbalance\"",
-                          "\"status\": \"completed\""})
+  for (const char* key : {"\"particles\"", "\"bonds\"", "\"bonds_broken\"", "\"steps\": 60", "\"dt\"",
+                          "\"wall_seconds\"", "\"ns_per_particle_step\"", "\"bytes_per_particle\"", "\"energy\"",
+                          "\"relative_imbalance\"", "\"status\": \"completed\""})
     EXPECT_NE(summary.find(key), std::string::npos) << key << " missing from\n" << summary;
-  EXPECT_NE(summary.find(std::string("\"numfrac_version\": \"") + numfrac::kVersion + "\""), std::string::npos) << summary;
+  EXPECT_NE(summary.find(std::string("\"numfrac_version\": \"") + numfrac::kVersion + "\""), std::string::npos)
+      << summary;
   // Snapshots at steps 0, 20, 40 and the final state at 60.
   EXPECT_EQ(numfrac::snapshot_count((out / "snapshots.h5").string()), 4u);
   const numfrac::SnapshotData last = numfrac::read_snapshot((out / "snapshots.h5").string(), 3);
@@ -105,8 +106,8 @@ TEST_F(Cli, StepsAndSetOverrideTheScene) {
 TEST_F(Cli, CheckReportsWhatTheSceneMakes) {
   const Result r = run("check " + scene_.string());
   ASSERT_EQ(r.status, 0) << r.output;
-  for (const char* line : {"particles", "bonds", "memory", "bytes/particle", "critical dt", "rotations held", "Gershgorin",
-                           "dt ", "ms/step"})
+  for (const char* line : {"particles", "bonds", "memory", "bytes/particle", "critical dt", "rotations held",
+                           "Gershgorin", "dt ", "ms/step"})
     EXPECT_NE(r.output.find(line), std::string::npos) << line << " missing from\n" << r.output;
 }
 
@@ -134,10 +135,10 @@ TEST_F(Cli, VersionIsTheProjects) {
 // Exit status 2, the input error's (a crash or a missing executable would also be non-zero), and the message
 // says what was wrong.
 TEST_F(Cli, BadCommandLineFails) {
-  for (const auto& [arguments, message] : std::vector<std::pair<std::string, std::string>>{
-           {"run", "scene is required"},
-           {"run " + scene_.string() + " --steps -3", "--steps"},
-           {"frobnicate", "subcommand"}}) {
+  for (const auto& [arguments, message] :
+       std::vector<std::pair<std::string, std::string>>{{"run", "scene is required"},
+                                                        {"run " + scene_.string() + " --steps -3", "--steps"},
+                                                        {"frobnicate", "subcommand"}}) {
     const Result bad = run(arguments);
     EXPECT_EQ(bad.status, 2) << arguments << ": " << bad.output;
     EXPECT_NE(bad.output.find(message), std::string::npos) << arguments << ": " << bad.output;
@@ -150,7 +151,8 @@ TEST_F(Cli, BadCommandLineFails) {
 TEST_F(Cli, UnstableRunStopsWithExitThreeAndKeepsOutput) {
   const fs::path out = dir_ / "out";
   // 50 times the default step is far past the critical step.
-  const Result r = run("run " + scene_.string() + " --out " + out.string() + " --steps 400 --set time.dt=0.002 --quiet");
+  const Result r =
+      run("run " + scene_.string() + " --out " + out.string() + " --steps 400 --set time.dt=0.002 --quiet");
   EXPECT_EQ(r.status, 3) << r.output;
   EXPECT_NE(r.output.find("unstable at step"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("particle "), std::string::npos) << r.output;

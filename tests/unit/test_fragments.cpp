@@ -79,9 +79,7 @@ void expect_valid_png(const fs::path& path) {
 
 // When the figure was not drawn, the reason must be a missing interpreter or matplotlib (then the test has
 // nothing to check): anything else is a failure of the plotting module.
-bool plotting_unavailable(const std::string& message) {
-  return message.find("is not installed") != std::string::npos;
-}
+bool plotting_unavailable(const std::string& message) { return message.find("is not installed") != std::string::npos; }
 
 // 19 fragments of 1 to 11 particles of 0.1 kg (chains bonded to their first particle), 5 single particles,
 // with a fitted range of 3 bins: what the command made of it before its figure moved to numfrac_plot.
@@ -271,7 +269,8 @@ TEST(Fragments, WithoutMatplotlibTheCsvFilesAreWrittenAndThePngIsAbsent) {
   EXPECT_FALSE(fs::exists(run.path / "fragment_sizes.png"));
   EXPECT_FALSE(fs::exists(run.path / "fragment_sizes.png.tmp"));
   if (err.find("python3 is not installed") != std::string::npos) GTEST_SKIP() << err;
-  EXPECT_NE(err.find("fragment_sizes.png not drawn: numfrac_plot: matplotlib is not installed for "), std::string::npos) << err;
+  EXPECT_NE(err.find("fragment_sizes.png not drawn: numfrac_plot: matplotlib is not installed for "), std::string::npos)
+      << err;
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
 }
 
@@ -283,8 +282,10 @@ TEST(Fragments, WithoutPythonOrTheModuleThePngIsAbsentWithAWarning) {
     const ScopedEnv python("NUMFRAC_PYTHON", (run.path / "no-such-python3").string());
     std::string err;
     ASSERT_EQ(fragments_with_stderr(run, &err), 0);
-    EXPECT_EQ(err, "numfrac fragments: warning: " + run.str() + "/fragment_sizes.png not drawn: cannot run NUMFRAC_PYTHON=" +
-                       run.str() + "/no-such-python3: No such file or directory; fragments.csv and fragment_sizes.csv are written\n");
+    EXPECT_EQ(err,
+              "numfrac fragments: warning: " + run.str() +
+                  "/fragment_sizes.png not drawn: cannot run NUMFRAC_PYTHON=" + run.str() +
+                  "/no-such-python3: No such file or directory; fragments.csv and fragment_sizes.csv are written\n");
     EXPECT_EQ(read_file(run.path / "fragment_sizes.csv"), kChainsSizesCsv);
     EXPECT_FALSE(fs::exists(run.path / "fragment_sizes.png"));
   }
@@ -293,7 +294,9 @@ TEST(Fragments, WithoutPythonOrTheModuleThePngIsAbsentWithAWarning) {
     const ScopedEnv module_path("NUMFRAC_PLOT", empty.str());
     std::string err;
     ASSERT_EQ(fragments_with_stderr(run, &err), 0);
-    EXPECT_NE(err.find("not drawn: NUMFRAC_PLOT=" + empty.str() + " holds no numfrac_plot/__main__.py"), std::string::npos) << err;
+    EXPECT_NE(err.find("not drawn: NUMFRAC_PLOT=" + empty.str() + " holds no numfrac_plot/__main__.py"),
+              std::string::npos)
+        << err;
     EXPECT_EQ(read_file(run.path / "fragments.csv"), kChainsFragmentsCsv);
     EXPECT_FALSE(fs::exists(run.path / "fragment_sizes.png"));
   }

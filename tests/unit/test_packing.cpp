@@ -5,12 +5,12 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <unistd.h>
 
 #include "io/particle_file.hpp"
 #include "run/run_loop.hpp"
@@ -30,10 +30,11 @@ std::string packing_scene(int dim, double length_diameters, const std::string& p
                           const std::string& material_extra = "") {
   const double d = 2e-3, L = length_diameters * d, H = 0.5 * L;
   std::ostringstream s;
-  s << "dimension = " << dim << "\n" << grain(material_extra)
-    << "\n[packing]\nradius = { distribution = \"uniform\", min = 0.0008, max = 0.0012 }\nseed = 3\n" << packing_extra
-    << "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0" << (dim == 3 ? ", 0.0" : "") << "], max = [" << L << ", " << H
-    << (dim == 3 ? ", " + std::to_string(H) : std::string()) << "] }\n"
+  s << "dimension = " << dim << "\n"
+    << grain(material_extra)
+    << "\n[packing]\nradius = { distribution = \"uniform\", min = 0.0008, max = 0.0012 }\nseed = 3\n"
+    << packing_extra << "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0" << (dim == 3 ? ", 0.0" : "")
+    << "], max = [" << L << ", " << H << (dim == 3 ? ", " + std::to_string(H) : std::string()) << "] }\n"
     << numfrac::testing::auto_steps(1) << numfrac::testing::no_snapshots();
   return s.str();
 }
@@ -67,14 +68,16 @@ double largest_overlap(const Particles<D>& p) {
 }
 
 template <int D>
-void expect_packing(const Body<D>& body, double fraction_lo, double fraction_hi, double z_lo, double z_hi, double tolerance) {
+void expect_packing(const Body<D>& body, double fraction_lo, double fraction_hi, double z_lo, double z_hi,
+                    double tolerance) {
   ASSERT_TRUE(body.packing);
   const PackingReport& r = *body.packing;
-  std::printf("%dD: %zu particles, fraction %.4f (tile %.4f), bulk coordination %.3f (%zu bulk particles), overall %.3f, "
-              "largest overlap %.4f %%, removed %zu + %zu, %ld sweeps, %.2f s\n",
-              D, body.particles.n_owned, r.packing_fraction, r.periodic_fraction, r.mean_coordination_interior,
-              r.interior_particles, r.mean_coordination, 100.0 * r.max_overlap, r.removed_diluted, r.removed_unconnected,
-              r.sweeps, r.generation_seconds);
+  std::printf(
+      "%dD: %zu particles, fraction %.4f (tile %.4f), bulk coordination %.3f (%zu bulk particles), overall %.3f, "
+      "largest overlap %.4f %%, removed %zu + %zu, %ld sweeps, %.2f s\n",
+      D, body.particles.n_owned, r.packing_fraction, r.periodic_fraction, r.mean_coordination_interior,
+      r.interior_particles, r.mean_coordination, 100.0 * r.max_overlap, r.removed_diluted, r.removed_unconnected,
+      r.sweeps, r.generation_seconds);
   EXPECT_GE(r.packing_fraction, fraction_lo);
   EXPECT_LE(r.packing_fraction, fraction_hi);
   EXPECT_GE(r.mean_coordination_interior, z_lo);
@@ -133,7 +136,8 @@ TEST(Packing, ReproducibleWithASeedAndAnyThreadCount) {
   }
   ASSERT_EQ(one.bonds.size(), two.bonds.size());
   bool differs = other.particles.n_owned != one.particles.n_owned;
-  for (std::size_t a = 0; !differs && a < one.particles.n_owned; ++a) differs = !same(other.particles.position[a], one.particles.position[a]);
+  for (std::size_t a = 0; !differs && a < one.particles.n_owned; ++a)
+    differs = !same(other.particles.position[a], one.particles.position[a]);
   EXPECT_TRUE(differs);
 }
 
@@ -167,15 +171,17 @@ subtract = [ { type = "cylinder", from = [0.0, 0.0, -1.0], to = [0.0, 0.0, 1.0],
 
 TEST(Packing, SizeDistributions) {
   // A table of two radii with number fractions 0.3 / 0.7.
-  const Body<2> table = build<2>(packing_scene(2, 40),
-                                 {"packing.radius={ distribution = \"table\", radii = [0.0008, 0.0012], fractions = [0.3, 0.7] }"});
+  const Body<2> table =
+      build<2>(packing_scene(2, 40),
+               {"packing.radius={ distribution = \"table\", radii = [0.0008, 0.0012], fractions = [0.3, 0.7] }"});
   std::size_t small = 0;
   for (std::size_t a = 0; a < table.particles.n_owned; ++a) small += table.particles.radius[a] < 0.001;
   const double n = static_cast<double>(table.particles.n_owned);
   EXPECT_NEAR(small / n, 0.3, 4.0 * std::sqrt(0.21 / n) + 0.02);  // 4 sigma plus the carving at the surface
   // Log-normal, median 1 mm, sigma 0.2, truncated to [0.6, 1.6] mm: the median and the bounds.
-  const Body<3> lognormal = build<3>(packing_scene(3, 16),
-                                     {"packing.radius={ distribution = \"lognormal\", median = 0.001, sigma = 0.2, min = 0.0006, max = 0.0016 }"});
+  const Body<3> lognormal = build<3>(
+      packing_scene(3, 16),
+      {"packing.radius={ distribution = \"lognormal\", median = 0.001, sigma = 0.2, min = 0.0006, max = 0.0016 }"});
   const PackingReport& r = *lognormal.packing;
   EXPECT_NEAR(r.radius_percentiles[2], 1e-3, 0.05e-3);
   EXPECT_GE(r.radius_min, 0.6e-3);
@@ -188,7 +194,8 @@ TEST(Packing, SizeDistributions) {
 // strength is the smaller of its ends' strength factors times the material's.
 TEST(Packing, PerParticleFactors) {
   const std::string factors =
-      "tensile_strength = 1.0e6\nshear_strength = 2.0e6\nyoung_factor = { distribution = \"uniform\", min = 0.5, max = 1.5 }\n"
+      "tensile_strength = 1.0e6\nshear_strength = 2.0e6\nyoung_factor = { distribution = \"uniform\", min = 0.5, max = "
+      "1.5 }\n"
       "strength_factor = { distribution = \"weibull\", modulus = 4.0 }\n";
   const Body<3> plain = build<3>(packing_scene(3, 14, "", "tensile_strength = 1.0e6\nshear_strength = 2.0e6\n"));
   const Body<3> varied = build<3>(packing_scene(3, 14, "", factors));
@@ -245,7 +252,8 @@ TEST(Packing, LennardJonesBondsConserveEnergy) {
 
 // The particle-averaged stress of a packing divides by each particle's share of space (its volume / phi):
 // under a homogeneous strain eps_xx the bulk mean of sigma_xx is the affine C11 eps, C11 = (1/V) sum l^2 k_n
-// (3 + 2 alpha) / 15 (3D, isotropic bond directions), within the packing's anisotropy and its bulk sampling (measured -2.6 %).
+// (3 + 2 alpha) / 15 (3D, isotropic bond directions), within the packing's anisotropy and its bulk sampling (measured
+// -2.6 %).
 TEST(Packing, ParticleStressUsesTheShareOfSpace) {
   numfrac::testing::TestRun<3> run(packing_scene(3, 20));
   Particles<3>& p = run.sim.particles();
@@ -264,7 +272,8 @@ TEST(Packing, ParticleStressUsesTheShareOfSpace) {
   double sum = 0.0, weight = 0.0;
   for (std::size_t a = 0; a < p.n_owned; ++a) {
     bool bulk = true;
-    for (int k = 0; k < 3; ++k) bulk = bulk && p.initial_position[a][k] > lo[k] + 6e-3 && p.initial_position[a][k] < hi[k] - 6e-3;
+    for (int k = 0; k < 3; ++k)
+      bulk = bulk && p.initial_position[a][k] > lo[k] + 6e-3 && p.initial_position[a][k] < hi[k] - 6e-3;
     if (!bulk) continue;
     const double v = p.mass[a];  // weights: the particle volumes (one density)
     sum += stress[a][0] * v;
@@ -272,7 +281,8 @@ TEST(Packing, ParticleStressUsesTheShareOfSpace) {
   }
   // C11 from the calibration's own sum: E = S_E = (1/V) sum l^2 k_n (2 + 3a)/(3 (4 + a)) is the affine E.
   const double alpha = (1.0 - 0.8) / 1.2;
-  const double c11 = body.packing->affine_young * (3.0 + 2.0 * alpha) / 15.0 * 3.0 * (4.0 + alpha) / (2.0 + 3.0 * alpha);
+  const double c11 =
+      body.packing->affine_young * (3.0 + 2.0 * alpha) / 15.0 * 3.0 * (4.0 + alpha) / (2.0 + 3.0 * alpha);
   const double measured = sum / weight / strain;
   std::printf("particle stress: bulk sigma_xx / eps = %.5g Pa, affine C11 %.5g Pa (%+.2f %%)\n", measured, c11,
               100.0 * (measured / c11 - 1.0));
@@ -297,7 +307,8 @@ TEST(Packing, ExportAndImportRoundTrip) {
     ASSERT_EQ(back.particles.n_owned, original.particles.n_owned) << ext;
     ASSERT_EQ(back.bonds.size(), original.bonds.size()) << ext;
     for (std::size_t a = 0; a < back.particles.n_owned; ++a) {
-      ASSERT_TRUE(same(back.particles.position[a], original.particles.position[a])) << ext << " " << a;  // %.17g / binary
+      ASSERT_TRUE(same(back.particles.position[a], original.particles.position[a]))
+          << ext << " " << a;  // %.17g / binary
       ASSERT_EQ(back.particles.radius[a], original.particles.radius[a]) << ext << " " << a;
     }
     for (std::size_t k = 0; k < back.bonds.size(); ++k) {
@@ -325,10 +336,22 @@ TEST(Packing, MalformedParticleFiles) {
       {"RaggedRow", "x,y,z,radius\n0,0,0,0.001,7\n", "", {"bad.csv:2", "5 columns", "header has 4"}},
       {"UnknownMaterial", "x,y,z,radius,material\n0,0,0,0.001,cheese\n", "", {"bad.csv:2", "'cheese'", "grain"}},
       {"NoRows", "x,y,z,radius\n", "", {"bad.csv", "no particle rows"}},
-      {"Duplicated", "x,y,z,radius\n0,0,0,0.001\n0,0,0,0.001\n", "", {"bad.csv", "particles 0 and 1", "overlapping or duplicated"}},
-      {"BondOutOfRange", "x,y,z,radius\n0,0,0,0.001\n0.002,0,0,0.001\n", "i,j\n0,2\n", {"bad.bonds.csv:2", "row numbers 0..1"}},
-      {"BondTwice", "x,y,z,radius\n0,0,0,0.001\n0.002,0,0,0.001\n", "i,j\n0,1\n1,0\n", {"bad.bonds.csv:3", "listed twice"}},
-      {"BondNotInteger", "x,y,z,radius\n0,0,0,0.001\n0.002,0,0,0.001\n", "i,j\n0,one\n", {"bad.bonds.csv:2", "column 'j'", "'one'"}},
+      {"Duplicated",
+       "x,y,z,radius\n0,0,0,0.001\n0,0,0,0.001\n",
+       "",
+       {"bad.csv", "particles 0 and 1", "overlapping or duplicated"}},
+      {"BondOutOfRange",
+       "x,y,z,radius\n0,0,0,0.001\n0.002,0,0,0.001\n",
+       "i,j\n0,2\n",
+       {"bad.bonds.csv:2", "row numbers 0..1"}},
+      {"BondTwice",
+       "x,y,z,radius\n0,0,0,0.001\n0.002,0,0,0.001\n",
+       "i,j\n0,1\n1,0\n",
+       {"bad.bonds.csv:3", "listed twice"}},
+      {"BondNotInteger",
+       "x,y,z,radius\n0,0,0,0.001\n0.002,0,0,0.001\n",
+       "i,j\n0,one\n",
+       {"bad.bonds.csv:2", "column 'j'", "'one'"}},
       {"MissingFile", "", "", {"packing.file", "no such file"}},
   };
   for (const Case& c : cases) {

@@ -203,9 +203,9 @@ TEST(SceneReader, MinimalSceneTakesTheDefaults) {
 // In 2D the file gives two components; the third must be exactly zero everywhere.
 TEST(SceneReader, TwoDimensionalVectorsHaveZeroZ) {
   const std::string hole = "subtract = [ { type = \"disc\", center = [0.5, 0.25], radius = 0.05 } ]\n";
-  const std::string plate =
-      "\ndimension = 2\ngravity = [0.0, -9.81]\n" + testing::ice() + testing::lattice_table("triangular", "0.1") +
-      testing::box_geometry("0.0, 0.0", "1.0, 0.5", hole) + R"([groups.pull]
+  const std::string plate = "\ndimension = 2\ngravity = [0.0, -9.81]\n" + testing::ice() +
+                            testing::lattice_table("triangular", "0.1") +
+                            testing::box_geometry("0.0, 0.0", "1.0, 0.5", hole) + R"([groups.pull]
 region = { type = "rectangle", min = [0.9, -1.0], max = [2.0, 2.0] }
 velocity = [0.1, 0.2]
 velocity_amplitude = [0.3, 0.4]

@@ -160,8 +160,7 @@ std::vector<XdmfSnapshot> xdmf_snapshots(const std::string& xml) {
     // The Time must be the collection's first child, before any of its grids.
     if (time_tag != std::string::npos && time_tag < s.body.find("<Grid ", 1))
       s.time = std::strtod(tag_attribute(s.body, time_tag, "Value").c_str(), nullptr);
-    else
-      s.time = -1.0;
+    else s.time = -1.0;
     found.push_back(s);
     at = next;
   }
@@ -250,9 +249,8 @@ TEST(SnapshotRoundTrip, ThreeDimensionalSnapshotsReadBackExactly) {
   TempDir dir;
   const std::vector<std::int64_t> bonds{0, 1, 1, 2, 2, 3, 0, 4};
   const std::vector<SnapshotData> written{
-      synthetic(3, 5, 0, 0.0, bonds),
-      synthetic(3, 5, 1500, 1.5e-4, bonds),                // unchanged connectivity: shared
-      synthetic(3, 5, 3000, 1e-3 / 3.0, {0, 1, 2, 3}),  // bonds broke: written anew
+      synthetic(3, 5, 0, 0.0, bonds), synthetic(3, 5, 1500, 1.5e-4, bonds),  // unchanged connectivity: shared
+      synthetic(3, 5, 3000, 1e-3 / 3.0, {0, 1, 2, 3}),                       // bonds broke: written anew
   };
   {
     SnapshotWriter writer(dir.str());

@@ -21,9 +21,9 @@ using namespace numfrac::testing;
 
 namespace {
 
-constexpr double kSpacing = 0.01;    // h, m
-constexpr double kDensity = 7800.0;  // kg/m^3
-constexpr double kYoung = 2.0e11;    // Pa, material E (the beams' E_b follows from the calibration)
+constexpr double kSpacing = 0.01;                     // h, m
+constexpr double kDensity = 7800.0;                   // kg/m^3
+constexpr double kYoung = 2.0e11;                     // Pa, material E (the beams' E_b follows from the calibration)
 constexpr double kBeta1 = 1.87510, kBeta2 = 4.69409;  // cantilever eigenvalues beta_n L
 
 std::string number(double v) {
@@ -39,7 +39,7 @@ struct Chain {
   std::string section = "circular";
   double section_size = 1.0;  // circular: radius / particle radius; square: width / spacing
   double beam_poisson = 0.3;
-  double damping = 0.0;             // 1/s, mass-proportional
+  double damping = 0.0;              // 1/s, mass-proportional
   std::array<double, 3> tip_load{};  // N, on the last particle; all zero: no load group
 
   double length() const { return (particles - 1) * kSpacing; }  // clamped particle to tip particle
@@ -61,27 +61,38 @@ std::string chain_scene(const Chain& c) {
   auto point = [&](double x, double t) { return array({x, t, t}); };
   std::string s = "dimension = " + std::to_string(c.dimension) + R"(
 [materials.steel]
-density = )" + number(kDensity) + R"(
-young = )" + number(kYoung) + R"(
+density = )" + number(kDensity) +
+                  R"(
+young = )" + number(kYoung) +
+                  R"(
 poisson = 0.2
-damping = )" + number(c.damping) + R"(
+damping = )" + number(c.damping) +
+                  R"(
 [lattice]
-type = )" + (three_d ? "\"simple_cubic\"" : "\"triangular\"") + R"(
-spacing = )" + number(h) + R"(
+type = )" + (three_d ? "\"simple_cubic\"" : "\"triangular\"") +
+                  R"(
+spacing = )" + number(h) +
+                  R"(
 [geometry]
-shape = { type = "box", min = )" + point(0.0, 0.0) + ", max = " + point(c.length() + 0.3 * h, 0.3 * h) + R"( }
+shape = { type = "box", min = )" +
+                  point(0.0, 0.0) + ", max = " + point(c.length() + 0.3 * h, 0.3 * h) + R"( }
 [bonding]
-law = ")" + c.law + R"("
-section = ")" + c.section + R"("
-section_size = )" + number(c.section_size) + R"(
-beam_poisson = )" + number(c.beam_poisson) + R"(
+law = ")" + c.law +
+                  R"("
+section = ")" + c.section +
+                  R"("
+section_size = )" +
+                  number(c.section_size) + R"(
+beam_poisson = )" +
+                  number(c.beam_poisson) + R"(
 [time]
 dt = "auto"
 steps = 1
 [output]
 snapshots = false
 [groups.clamp]
-region = { type = "box", min = )" + point(-h, -h) + ", max = " + point(0.3 * h, h) + R"( }
+region = { type = "box", min = )" +
+                  point(-h, -h) + ", max = " + point(0.3 * h, h) + R"( }
 fixed = true
 )";
   if (c.tip_load != std::array<double, 3>{}) {
@@ -164,11 +175,11 @@ BeamConstants constants_of(const Chain& c) {
 
 // Transverse displacement and rotation of every particle, in the plane of the load (unit direction `load`).
 struct Deflection {
-  std::vector<double> x;         // m, initial position along the chain
-  std::vector<double> along;     // m, displacement along the load
-  std::vector<double> across;    // m, largest displacement normal to the load and to the chain
-  std::vector<double> axial;     // m, displacement along the chain
-  std::vector<double> rotation;  // rad, about (chain axis) x (load)
+  std::vector<double> x;                  // m, initial position along the chain
+  std::vector<double> along;              // m, displacement along the load
+  std::vector<double> across;             // m, largest displacement normal to the load and to the chain
+  std::vector<double> axial;              // m, displacement along the chain
+  std::vector<double> rotation;           // rad, about (chain axis) x (load)
   std::vector<double> off_axis_rotation;  // rad, the rest of the rotation vector
 };
 
@@ -240,8 +251,8 @@ void check_static_cantilever(Chain c, const char* label) {
   const double L = c.length(), h = kSpacing;
   const double P = 1e-6 * L / b.deflection_at(c, L);
   // 2D: load along +y; 3D: along a skew transverse direction (the square section bends alike about any axis).
-  const std::array<double, 3> direction = c.dimension == 2 ? std::array<double, 3>{0.0, 1.0, 0.0}
-                                                           : std::array<double, 3>{0.0, 0.6, -0.8};
+  const std::array<double, 3> direction =
+      c.dimension == 2 ? std::array<double, 3>{0.0, 1.0, 0.0} : std::array<double, 3>{0.0, 0.6, -0.8};
   for (int k = 0; k < 3; ++k) c.tip_load[k] = P * direction[k];
   const Relaxed r = c.dimension == 2 ? relax<2>(c, 40.0) : relax<3>(c, 40.0);
   const Deflection& d = r.shape;
@@ -266,14 +277,14 @@ void check_static_cantilever(Chain c, const char* label) {
     axial_expected += -h * (1.0 - std::cos(chord)) + P * std::sin(chord) * h / (b.E * b.A);
   }
   const double axial_error = relative(d.axial.back(), axial_expected);
-  std::printf("%s, %d particles, %ld steps: tip deflection %.10e m (expected %.10e, shear part %.2f %%), rel. error "
-              "%.2e; tip rotation rel. error %.2e; worst node: deflection %.2e, rotation %.2e; off-plane "
-              "displacement %.1e, off-axis rotation %.1e; tip axial displacement %.4e m (expected %.4e, rel. error "
-              "%.1e); tip change over the last tenth of the steps %.1e of the deflection\n",
-              label, c.particles, r.steps, d.along.back(), tip_expected,
-              100.0 * P * L * b.shear_flexibility(c) / tip_expected, tip_error, rotation_error, node_error,
-              rotation_node_error, off_plane, twist, d.axial.back(), axial_expected, axial_error,
-              r.tip_change / tip_expected);
+  std::printf(
+      "%s, %d particles, %ld steps: tip deflection %.10e m (expected %.10e, shear part %.2f %%), rel. error "
+      "%.2e; tip rotation rel. error %.2e; worst node: deflection %.2e, rotation %.2e; off-plane "
+      "displacement %.1e, off-axis rotation %.1e; tip axial displacement %.4e m (expected %.4e, rel. error "
+      "%.1e); tip change over the last tenth of the steps %.1e of the deflection\n",
+      label, c.particles, r.steps, d.along.back(), tip_expected, 100.0 * P * L * b.shear_flexibility(c) / tip_expected,
+      tip_error, rotation_error, node_error, rotation_node_error, off_plane, twist, d.axial.back(), axial_expected,
+      axial_error, r.tip_change / tip_expected);
   // Tolerance 1e-10: the beam elements are exact at the nodes, the non-linearity is ~1e-12 and the relaxation
   // converges to round-off (its last tenth moves the tip by less than 1e-11).
   EXPECT_LT(tip_error, 1e-10);
@@ -395,9 +406,9 @@ TEST(Frequencies, PeakEstimatorRecoversKnownFrequencies) {
 }
 
 struct MeasuredFrequencies {
-  double first, second;    // rad/s, of the chain (time-step error removed)
+  double first, second;            // rad/s, of the chain (time-step error removed)
   double first_beam, second_beam;  // rad/s, continuous beam of length (N - 1/2) h
-  double omega_dt;         // first mode's omega dt
+  double omega_dt;                 // first mode's omega dt
 };
 
 // Undamped chain set moving by a small transverse velocity of its tip particle (every mode is excited);
@@ -439,17 +450,17 @@ TEST(Frequencies, CantileverChainConverges) {
     const MeasuredFrequencies m = measure_frequencies(sizes[k]);
     error1[k] = m.first / m.first_beam - 1.0;
     error2[k] = m.second / m.second_beam - 1.0;
-    std::printf("cantilever chain of %2d particles (omega_1 dt %.2e): omega_1 %.6e rad/s (beam %.6e, %+.4f %%), "
-                "omega_2 %.6e rad/s (beam %.6e, %+.4f %%)\n",
-                sizes[k], m.omega_dt, m.first, m.first_beam, 100.0 * error1[k], m.second, m.second_beam,
-                100.0 * error2[k]);
+    std::printf(
+        "cantilever chain of %2d particles (omega_1 dt %.2e): omega_1 %.6e rad/s (beam %.6e, %+.4f %%), "
+        "omega_2 %.6e rad/s (beam %.6e, %+.4f %%)\n",
+        sizes[k], m.omega_dt, m.first, m.first_beam, 100.0 * error1[k], m.second, m.second_beam, 100.0 * error2[k]);
   }
   std::array<double, 3> order1{}, order2{};
   for (std::size_t k = 1; k < sizes.size(); ++k) {
     order1[k] = std::log2(std::fabs(error1[k - 1] / error1[k]));
     order2[k] = std::log2(std::fabs(error2[k - 1] / error2[k]));
-    std::printf("N %d -> %d: observed order %.2f (first mode), %.2f (second mode)\n", sizes[k - 1], sizes[k],
-                order1[k], order2[k]);
+    std::printf("N %d -> %d: observed order %.2f (first mode), %.2f (second mode)\n", sizes[k - 1], sizes[k], order1[k],
+                order2[k]);
     EXPECT_LT(std::fabs(error1[k]), std::fabs(error1[k - 1]));
     EXPECT_LT(std::fabs(error2[k]), std::fabs(error2[k - 1]));
   }
@@ -465,10 +476,10 @@ TEST(Frequencies, CantileverChainConverges) {
 // Elastica: large deflection under a dead tip load.
 
 struct ElasticaCase {
-  double alpha;          // P L^2 / (E I)
-  double deflection;     // v / L
-  double shortening;     // (L - x) / L
-  double rotation;       // tip rotation, rad
+  double alpha;       // P L^2 / (E I)
+  double deflection;  // v / L
+  double shortening;  // (L - x) / L
+  double rotation;    // tip rotation, rad
 };
 
 constexpr std::array<ElasticaCase, 4> kElastica{{{1.0, 0.30172, 0.05643, 0.46135},
@@ -496,13 +507,13 @@ void check_elastica(int dimension, const ElasticaCase& e, const std::array<doubl
   const double theta = r.shape.rotation.back();
   const double ev = relative(v, e.deflection), es = relative(shortening, e.shortening);
   const double et = relative(theta, e.rotation);
-  std::printf("%dD elastica alpha %4.1f, %d particles, %ld steps: v/L %.5f (%.5f, %+.3f %%), (L-x)/L %.5f (%.5f, "
-              "%+.3f %%), tip rotation %.5f rad (%.5f, %+.3f %%); off-plane %.1e L, off-axis rotation %.1e rad; tip "
-              "change over the last tenth %.1e L\n",
-              dimension, e.alpha, c.particles, r.steps, v, e.deflection, 100.0 * (v / e.deflection - 1.0), shortening,
-              e.shortening, 100.0 * (shortening / e.shortening - 1.0), theta, e.rotation,
-              100.0 * (theta / e.rotation - 1.0), r.shape.across.back() / L, r.shape.off_axis_rotation.back(),
-              r.tip_change / L);
+  std::printf(
+      "%dD elastica alpha %4.1f, %d particles, %ld steps: v/L %.5f (%.5f, %+.3f %%), (L-x)/L %.5f (%.5f, "
+      "%+.3f %%), tip rotation %.5f rad (%.5f, %+.3f %%); off-plane %.1e L, off-axis rotation %.1e rad; tip "
+      "change over the last tenth %.1e L\n",
+      dimension, e.alpha, c.particles, r.steps, v, e.deflection, 100.0 * (v / e.deflection - 1.0), shortening,
+      e.shortening, 100.0 * (shortening / e.shortening - 1.0), theta, e.rotation, 100.0 * (theta / e.rotation - 1.0),
+      r.shape.across.back() / L, r.shape.off_axis_rotation.back(), r.tip_change / L);
   // A co-rotational E-B chain of 20 particles is within 0.04 % of the elastica.
   EXPECT_LT(ev, 2e-3) << "alpha " << e.alpha;
   EXPECT_LT(es, 5e-3) << "alpha " << e.alpha;

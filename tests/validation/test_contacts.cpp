@@ -24,12 +24,15 @@ std::string single_particle(int dim, const std::string& contacts) {
          (three ? box_geometry("0.0, 0.0, 0.0", "0.001, 0.001, 0.001") : box_geometry("0.0, 0.0", "0.001, 0.001")) +
          "[contacts]\n" + contacts + R"(
 [walls.floor]
-point = )" + (three ? "[0.0, 0.0, -0.0051]" : "[0.0, -0.0051]") + R"(
-normal = )" + (three ? "[0.0, 0.0, 1.0]" : "[0.0, 1.0]") + R"(
+point = )" +
+         (three ? "[0.0, 0.0, -0.0051]" : "[0.0, -0.0051]") + R"(
+normal = )" +
+         (three ? "[0.0, 0.0, 1.0]" : "[0.0, 1.0]") + R"(
 [groups.all]
 region = { type = "box", min = )" +
          (three ? "[-1.0, -1.0, -1.0], max = [1.0, 1.0, 1.0] }\ninitial_velocity = [0.0, 0.0, -1.0]"
-                : "[-1.0, -1.0], max = [1.0, 1.0] }\ninitial_velocity = [0.0, -1.0]") + R"(
+                : "[-1.0, -1.0], max = [1.0, 1.0] }\ninitial_velocity = [0.0, -1.0]") +
+         R"(
 [time]
 dt = 1.0e-7
 steps = 10
@@ -37,8 +40,8 @@ steps = 10
 }
 
 struct Bounce {
-  double rebound = 0.0;        // m/s, normal velocity after the contact
-  double contact_time = 0.0;   // s
+  double rebound = 0.0;       // m/s, normal velocity after the contact
+  double contact_time = 0.0;  // s
   double worst_imbalance = 0.0;
 };
 
@@ -72,14 +75,16 @@ TEST(Contacts, LinearBounceHasTheRestitutionTheDampingPredicts) {
   const double k = 1.0e5, m = 2500.0 * 1e-6;
   for (const double e : {0.2, 0.5, 0.8, 1.0}) {
     for (int dim : {2, 3}) {
-      const std::string law = "model = \"linear\"\nstiffness = 1.0e5\nfriction = 0.0\nrestitution = " + std::to_string(e);
+      const std::string law =
+          "model = \"linear\"\nstiffness = 1.0e5\nfriction = 0.0\nrestitution = " + std::to_string(e);
       const double mass = dim == 3 ? m : 2500.0 * (std::sqrt(3.0) / 2.0) * 1e-4 * 0.01;  // 2D: thickness = spacing
       const double zeta = damping_ratio_for_restitution(e);
       const double omega_d = std::sqrt(k / mass) * std::sqrt(1.0 - zeta * zeta);
       const double t_c = M_PI / omega_d;
-      const Bounce b = dim == 3 ? bounce<3>(single_particle(3, law), t_c / 2000.0) : bounce<2>(single_particle(2, law), t_c / 2000.0);
-      std::printf("linear %dD e = %.2f: rebound %.5f m/s, contact %.4e s (analytic %.4e), ledger %.1e\n", dim, e, b.rebound,
-                  b.contact_time, t_c, b.worst_imbalance);
+      const Bounce b = dim == 3 ? bounce<3>(single_particle(3, law), t_c / 2000.0)
+                                : bounce<2>(single_particle(2, law), t_c / 2000.0);
+      std::printf("linear %dD e = %.2f: rebound %.5f m/s, contact %.4e s (analytic %.4e), ledger %.1e\n", dim, e,
+                  b.rebound, b.contact_time, t_c, b.worst_imbalance);
       EXPECT_NEAR(b.rebound, e, 2e-3) << dim << "D";
       EXPECT_NEAR(b.contact_time / t_c, 1.0, 2e-3);
       EXPECT_LT(b.worst_imbalance, 1e-5);
@@ -140,12 +145,14 @@ TEST(Contacts, BlockOnAnInclineSticksOrSlidesAsTanThetaAgainstMu) {
   const double g = 9.81, mu = 0.4;
   for (const double theta_deg : {10.0, 15.0, 30.0, 40.0}) {
     const double theta = theta_deg * M_PI / 180.0;
-    const std::string scene = "gravity = [" + std::to_string(g * std::sin(theta)) + ", " + std::to_string(-g * std::cos(theta)) +
-                              "]\n\ndimension = 2\n" + ice("1.0e8", "0.2", "damping = 0.0\n") +
-                              lattice_table("triangular", "0.1") + box_geometry("0.0, 0.0", "1.2, 0.3") + R"([contacts]
+    const std::string scene = "gravity = [" + std::to_string(g * std::sin(theta)) + ", " +
+                              std::to_string(-g * std::cos(theta)) + "]\n\ndimension = 2\n" +
+                              ice("1.0e8", "0.2", "damping = 0.0\n") + lattice_table("triangular", "0.1") +
+                              box_geometry("0.0, 0.0", "1.2, 0.3") + R"([contacts]
 model = "linear"
 restitution = 0.2
-friction = )" + std::to_string(mu) + R"(
+friction = )" + std::to_string(mu) +
+                              R"(
 [walls.slope]
 point = [0.0, -0.05]
 normal = [0.0, 1.0]
@@ -171,11 +178,13 @@ normal = [0.0, 1.0]
       if (n % 20 == 0) worst = std::max(worst, std::fabs(run.sim.ledger().relative_imbalance()));
       if (n + 1 == static_cast<int>(t1 / run.sim.dt())) v1 = mean_velocity();
     }
-    const double acceleration = (mean_velocity() - v1) / (double(steps - static_cast<int>(t1 / run.sim.dt())) * run.sim.dt());
+    const double acceleration =
+        (mean_velocity() - v1) / (double(steps - static_cast<int>(t1 / run.sim.dt())) * run.sim.dt());
     const bool slides = std::tan(theta) > mu;
     const double expected = slides ? g * (std::sin(theta) - mu * std::cos(theta)) : 0.0;
-    std::printf("incline %4.1f deg (tan %.3f, mu %.2f): a = %.5f m/s^2, expected %.5f, v(t=0.1 s) = %.3e m/s, ledger %.1e\n",
-                theta_deg, std::tan(theta), mu, acceleration, expected, mean_velocity(), worst);
+    std::printf(
+        "incline %4.1f deg (tan %.3f, mu %.2f): a = %.5f m/s^2, expected %.5f, v(t=0.1 s) = %.3e m/s, ledger %.1e\n",
+        theta_deg, std::tan(theta), mu, acceleration, expected, mean_velocity(), worst);
     if (slides) {
       EXPECT_NEAR(acceleration / expected, 1.0, 0.01);
     } else {
@@ -277,14 +286,17 @@ TEST(Contacts, RollingResistanceDeceleratesARollingParticle) {
   for (int dim : {2, 3}) {
     for (const double mu_r : {0.0, 0.05, 0.2}) {
       const bool three = dim == 3;
-      std::string scene = single_particle(dim, "model = \"linear\"\nstiffness = 1.0e5\nrestitution = 0.1\nfriction = 0.5\n"
-                                               "rolling_friction = " + std::to_string(mu_r));
+      std::string scene = single_particle(dim,
+                                          "model = \"linear\"\nstiffness = 1.0e5\nrestitution = 0.1\nfriction = 0.5\n"
+                                          "rolling_friction = " +
+                                              std::to_string(mu_r));
       scene = "gravity = " + std::string(three ? "[0.0, 0.0, -9.81]" : "[0.0, -9.81]") + "\n" + scene;
       // Resting on the floor (no initial gap) and rolling along +x.
       const std::string gap = three ? "[0.0, 0.0, -0.0051]" : "[0.0, -0.0051]";
       scene.replace(scene.find(gap), gap.size(), three ? "[0.0, 0.0, -0.005]" : "[0.0, -0.005]");
       const std::string fall = three ? "initial_velocity = [0.0, 0.0, -1.0]" : "initial_velocity = [0.0, -1.0]";
-      scene.replace(scene.find(fall), fall.size(), three ? "initial_velocity = [0.5, 0.0, 0.0]" : "initial_velocity = [0.5, 0.0]");
+      scene.replace(scene.find(fall), fall.size(),
+                    three ? "initial_velocity = [0.5, 0.0, 0.0]" : "initial_velocity = [0.5, 0.0]");
       auto run_it = [&](auto tag) {
         constexpr int D = decltype(tag)::value;
         TestRun<D> run(scene);

@@ -52,8 +52,8 @@ TEST(Energy, UndampedLatticeBoundedNoDrift1e5Steps) {
     }
   }
   const double drift_over_run = slope(t, relative_error) * t.back();
-  std::printf("undamped 2D lattice, %d steps at 0.3 dt_c: energy error amplitude %.3e, drift over the run %.3e\n", steps,
-              amplitude, drift_over_run);
+  std::printf("undamped 2D lattice, %d steps at 0.3 dt_c: energy error amplitude %.3e, drift over the run %.3e\n",
+              steps, amplitude, drift_over_run);
   // The leapfrog energy K + U is exact for linear forces; the geometric non-linearity at strain 1e-4 leaves an
   // O((omega dt)^2) error (measured: 3.9e-6 at 0.3 dt_c, 6.7e-7 at 0.15 dt_c over 1e5 steps): bounded, no trend.
   EXPECT_LT(amplitude, 2e-5);
@@ -88,20 +88,18 @@ void damped_ledger_closes(const std::string& toml, const std::string& gravity, i
     worst = std::max(worst, run.sim.ledger().relative_imbalance());
   }
   const EnergyLedger& l = run.sim.ledger();
-  std::printf("%dD damped ledger: worst relative imbalance %.3e; final W_ext %.4e J, W_damp %.4e J, E_el %.4e J, "
-              "E_kin %.3e J\n", D, worst, l.external_work, l.damping_dissipated, l.elastic, l.kinetic());
+  std::printf(
+      "%dD damped ledger: worst relative imbalance %.3e; final W_ext %.4e J, W_damp %.4e J, E_el %.4e J, "
+      "E_kin %.3e J\n",
+      D, worst, l.external_work, l.damping_dissipated, l.elastic, l.kinetic());
   EXPECT_LT(worst, 1e-6);
   EXPECT_GT(l.damping_dissipated, 0.1 * l.external_work);  // damping did real work
   EXPECT_LT(l.kinetic(), 1e-2 * l.elastic);                // and the body is close to rest
 }
 
-TEST(Energy, DampedLedgerCloses2D) {
-  damped_ledger_closes<2>(plate_2d(true, 2000.0), "[0.0, -9.81]", 20000);
-}
+TEST(Energy, DampedLedgerCloses2D) { damped_ledger_closes<2>(plate_2d(true, 2000.0), "[0.0, -9.81]", 20000); }
 
-TEST(Energy, DampedLedgerCloses3D) {
-  damped_ledger_closes<3>(block_3d(true, 5000.0), "[0.0, 0.0, -9.81]", 6000);
-}
+TEST(Energy, DampedLedgerCloses3D) { damped_ledger_closes<3>(block_3d(true, 5000.0), "[0.0, 0.0, -9.81]", 6000); }
 
 // A sinusoidally driven boundary and an applied force: boundary work enters the ledger.
 TEST(Energy, DrivenBoundaryLedgerCloses) {

@@ -140,7 +140,9 @@ TEST(Fracture, CutPrestressedChainSendsACleanUnloadingWaveAndNoSpuriousBreaks) {
   run.sim.set_dt(dt);
   std::size_t cut = 0;
   for (std::size_t k = 0; k < run.sim.bonds().size(); ++k)
-    if (run.sim.bonds().gid_i(run.sim.particles(), k) == n / 2 - 1 || run.sim.bonds().gid_j(run.sim.particles(), k) == n / 2 - 1) cut = k;
+    if (run.sim.bonds().gid_i(run.sim.particles(), k) == n / 2 - 1 ||
+        run.sim.bonds().gid_j(run.sim.particles(), k) == n / 2 - 1)
+      cut = k;
   run.sim.step(true);
   run.sim.break_bond(cut);
   const double x_cut = 0.5 * (p.position[run.sim.bonds().i[cut]][0] + p.position[run.sim.bonds().j[cut]][0]);
@@ -164,9 +166,10 @@ TEST(Fracture, CutPrestressedChainSendsACleanUnloadingWaveAndNoSpuriousBreaks) {
     if (distance > 1.3 * front) ahead = std::max(ahead, std::fabs(p.velocity[a][0]));
   }
   behind /= behind_count;
-  std::printf("cut chain: %d steps, released speed %.5g m/s vs eps c = %.5g (ratio %.4f), ahead of the front %.3g m/s, "
-              "ledger %.2e\n",
-              steps, behind, strain * c, behind / (strain * c), ahead, worst_imbalance);
+  std::printf(
+      "cut chain: %d steps, released speed %.5g m/s vs eps c = %.5g (ratio %.4f), ahead of the front %.3g m/s, "
+      "ledger %.2e\n",
+      steps, behind, strain * c, behind / (strain * c), ahead, worst_imbalance);
   EXPECT_NEAR(behind / (strain * c), 1.0, 0.05);
   EXPECT_LT(ahead, 1e-3 * strain * c);
   EXPECT_EQ(run.sim.live_bonds(), std::size_t(n - 2));
@@ -246,8 +249,8 @@ namespace {
 
 struct Brazilian {
   double peak = 0.0, last = 0.0;  // N, platen load
-  double strength = 0.0;           // Pa, 2 P_max / (pi D t)
-  double central = 0.0;            // fraction of the breaks within |x| < 0.1 D
+  double strength = 0.0;          // Pa, 2 P_max / (pi D t)
+  double central = 0.0;           // fraction of the breaks within |x| < 0.1 D
   std::size_t breaks = 0;
   double worst_imbalance = 0.0;
 };
@@ -276,15 +279,17 @@ Brazilian brazilian(const std::string& file, double end_time, double diameter) {
   double thickness = scene.lattice.thickness;
   if (D == 3) {
     double volume = 0.0;
-    for (std::size_t a = 0; a < sim.particles().n_owned; ++a) volume += sim.particles().mass[a] / scene.materials[0].density;
+    for (std::size_t a = 0; a < sim.particles().n_owned; ++a)
+      volume += sim.particles().mass[a] / scene.materials[0].density;
     thickness = volume / (M_PI * 0.25 * diameter * diameter);
   }
   out.strength = 2.0 * out.peak / (M_PI * diameter * thickness);
   out.central = out.breaks ? double(central) / double(out.breaks) : 0.0;
-  std::printf("brazilian %dD (%s): %d steps, P_max %.4g N, final %.3g N, sigma_t = %.4g Pa = %.3f sigma0, %zu breaks, "
-              "%.0f%% within |x| < 0.1 D, ledger %.1e\n",
-              D, file.c_str(), steps, out.peak, out.last, out.strength, out.strength / 1.0e7, out.breaks,
-              100.0 * out.central, out.worst_imbalance);
+  std::printf(
+      "brazilian %dD (%s): %d steps, P_max %.4g N, final %.3g N, sigma_t = %.4g Pa = %.3f sigma0, %zu breaks, "
+      "%.0f%% within |x| < 0.1 D, ledger %.1e\n",
+      D, file.c_str(), steps, out.peak, out.last, out.strength, out.strength / 1.0e7, out.breaks, 100.0 * out.central,
+      out.worst_imbalance);
   return out;
 }
 
@@ -298,8 +303,8 @@ Brazilian brazilian(const std::string& file, double end_time, double diameter) {
 TEST(Fracture, BrazilianDiscSplitsAlongTheLoadedDiameter) {
   const Brazilian b = brazilian<2>("brazilian_2d.toml", 0.01, 1.0);  // D = 1 m, 50 particles across
   ASSERT_GT(b.breaks, 50u);
-  EXPECT_LT(b.last, 0.2 * b.peak);   // it failed: the load dropped
-  EXPECT_GT(b.central, 0.4);         // 20% of the width holds most breaks
+  EXPECT_LT(b.last, 0.2 * b.peak);  // it failed: the load dropped
+  EXPECT_GT(b.central, 0.4);        // 20% of the width holds most breaks
   EXPECT_NEAR(b.strength / 1.0e7, 0.47, 0.05);
   EXPECT_LT(b.worst_imbalance, 1e-3);
 }
@@ -349,10 +354,11 @@ TEST(Fracture, ParticleAveragedStressUnderHomogeneousStrain) {
       for (int r = 0; r < D; ++r) stretch += n[r] * eps_n[r];
       for (int r = 0; r < D; ++r)
         for (int c = 0; c < D; ++c)
-          lattice_sum[3 * r + c] += 0.5 / volume * L * n[r] *
-                                    (beam.k_n * L * stretch * n[c] + k_s * L * (eps_n[c] - stretch * n[c]));
+          lattice_sum[3 * r + c] +=
+              0.5 / volume * L * n[r] * (beam.k_n * L * stretch * n[c] + k_s * L * (eps_n[c] - stretch * n[c]));
     }
-    const double young = run.sim.body().calibration[0].predicted_young, nu = run.sim.body().calibration[0].predicted_poisson;
+    const double young = run.sim.body().calibration[0].predicted_young,
+                 nu = run.sim.body().calibration[0].predicted_poisson;
     double trace = 0.0;
     for (int r = 0; r < D; ++r) trace += strain[3 * r + r];
     double worst_sum = 0.0, worst_hooke = 0.0, scale = 0.0;
@@ -480,7 +486,8 @@ snapshots = false
     Outcome out;
     for (int s = 0; s < 3000; ++s) {
       run.sim.step(s % 10 == 0);
-      if (s % 10 == 0) out.worst_imbalance = std::max(out.worst_imbalance, std::fabs(run.sim.ledger().relative_imbalance()));
+      if (s % 10 == 0)
+        out.worst_imbalance = std::max(out.worst_imbalance, std::fabs(run.sim.ledger().relative_imbalance()));
       for (const BreakEvent& e : run.sim.take_events()) out.events.push_back(e);
     }
     out.particles = run.sim.particles();

@@ -67,8 +67,8 @@ std::vector<std::vector<double>> csv_rows(const std::filesystem::path& path) {
 // exponent (when python3 with matplotlib is there to draw it).
 void check_command_files(const std::vector<Fragment>& fragments, const PowerLawFit& fit, int dimension) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / ("numfrac_fragmentation_" + std::to_string(dimension) + "d_" +
-                                                    std::to_string(getpid()));
+  const fs::path dir = fs::temp_directory_path() /
+                       ("numfrac_fragmentation_" + std::to_string(dimension) + "d_" + std::to_string(getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   write_fragment_csvs(dir.string(), fragments, fit);
@@ -77,17 +77,20 @@ void check_command_files(const std::vector<Fragment>& fragments, const PowerLawF
   for (std::size_t k = 0; k < fragments.size(); ++k) {
     const Fragment& f = fragments[k];
     EXPECT_EQ(listed[k], (std::vector<double>{double(k), double(f.particles), f.mass, f.centre[0], f.centre[1],
-                                              f.centre[2], double(f.smallest_global_id)})) << "fragment " << k;
+                                              f.centre[2], double(f.smallest_global_id)}))
+        << "fragment " << k;
   }
   const auto bins = csv_rows(dir / "fragment_sizes.csv");
   ASSERT_EQ(bins.size(), fit.bins.size());
   for (std::size_t k = 0; k < bins.size(); ++k) {
     const SizeBin& b = fit.bins[k];
-    EXPECT_EQ(bins[k], (std::vector<double>{b.low, b.high, double(b.count), b.density, b.in_fit ? 1.0 : 0.0})) << "bin " << k;
+    EXPECT_EQ(bins[k], (std::vector<double>{b.low, b.high, double(b.count), b.density, b.in_fit ? 1.0 : 0.0}))
+        << "bin " << k;
   }
   std::string message;
   const fs::path png = dir / "fragment_sizes.png";
-  const bool drawn = draw_figure("fragments", dir.string(), png.string(), {"--dimension", std::to_string(dimension)}, &message);
+  const bool drawn =
+      draw_figure("fragments", dir.string(), png.string(), {"--dimension", std::to_string(dimension)}, &message);
   std::string bytes;
   if (drawn) {
     std::ifstream in(png, std::ios::binary);

@@ -49,7 +49,8 @@ std::array<std::array<double, D>, D> displacement_gradient(const Particles<D>& p
   Vec<D> mean{};
   for (std::size_t a = 0; a < p.n_owned; ++a) {
     bool inside = true;
-    for (int k = 0; k < D; ++k) inside = inside && p.initial_position[a][k] >= lo[k] && p.initial_position[a][k] <= hi[k];
+    for (int k = 0; k < D; ++k)
+      inside = inside && p.initial_position[a][k] >= lo[k] && p.initial_position[a][k] <= hi[k];
     if (!inside) continue;
     chosen.push_back(a);
     mean += p.initial_position[a];
@@ -105,8 +106,8 @@ Measured relax_and_measure(TestRun<D>& run, double stress, const Vec<D>& lo, con
     double lateral = 0.0;
     for (int k = 1; k < D; ++k) lateral += g[k][k] / (D - 1);
     const double xx = g[0][0];
-    const bool settled =
-        std::fabs(xx - previous_xx) < settle * std::fabs(xx) && std::fabs(lateral - previous_lateral) < settle * std::fabs(xx);
+    const bool settled = std::fabs(xx - previous_xx) < settle * std::fabs(xx) &&
+                         std::fabs(lateral - previous_lateral) < settle * std::fabs(xx);
     previous_xx = xx;
     previous_lateral = lateral;
     m.young = stress / xx;
@@ -124,7 +125,7 @@ struct Plate {
   int columns = 40, row_gaps = 24;
   double row() const { return spacing * std::sqrt(3.0) / 2.0; }
   double length() const { return columns * spacing; }
-  double height() const { return (row_gaps + 1) * row(); }  // outer rows' distance plus one row spacing
+  double height() const { return (row_gaps + 1) * row(); }              // outer rows' distance plus one row spacing
   double force() const { return strain * young * height() * spacing; }  // thickness = spacing (the default)
   // Mass-proportional damping near the slowest loaded mode, the plate's first axial mode pi c / L.
   double damping() const { return M_PI * std::sqrt(young / density) / length(); }
@@ -136,7 +137,8 @@ struct Plate {
       << "\npoisson = " << num(poisson) << "\ndamping = " << num(damping())
       << "\n[lattice]\ntype = \"triangular\"\nspacing = " << num(d)
       << "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0], max = [" << num(L + 1e-3 * d) << ", " << num(top)
-      << "] }\n[bonding]\n" << bonding
+      << "] }\n[bonding]\n"
+      << bonding
       // Each end column: the row ends at x = 0 and x = d/2 (and their mirror images).
       << "\n[groups.pull_left]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [" << num(0.75 * d)
       << ", 1.0] }\nforce = [" << num(-force()) << ", 0.0]\n[groups.pull_right]\nregion = { type = \"box\", min = ["
@@ -156,10 +158,11 @@ void check_plate(const std::string& label, double poisson, const std::string& bo
   const Vec2 lo{{0.25 * plate.length() - 1e-6, 3 * plate.row() - 1e-6}};
   const Vec2 hi{{0.75 * plate.length() + 1e-6, (plate.row_gaps - 3) * plate.row() + 1e-6}};
   const Measured m = relax_and_measure(run, plate.force() / (plate.height() * d), lo, hi, 40000);
-  std::printf("2D %-16s %zu particles, alpha %.4f: E %.5g Pa (lattice %.5g, %+.3f %%), nu %.4f (lattice %.4f); "
-              "%ld steps, %zu fitted\n",
-              label.c_str(), run.sim.particles().n_owned, c.alpha, m.young, c.predicted_young,
-              100.0 * (m.young / c.predicted_young - 1.0), m.poisson, c.predicted_poisson, m.steps, m.fitted);
+  std::printf(
+      "2D %-16s %zu particles, alpha %.4f: E %.5g Pa (lattice %.5g, %+.3f %%), nu %.4f (lattice %.4f); "
+      "%ld steps, %zu fitted\n",
+      label.c_str(), run.sim.particles().n_owned, c.alpha, m.young, c.predicted_young,
+      100.0 * (m.young / c.predicted_young - 1.0), m.poisson, c.predicted_poisson, m.steps, m.fitted);
   EXPECT_NEAR(m.young, c.predicted_young, tolerance_young * c.predicted_young) << label;
   EXPECT_NEAR(m.poisson, c.predicted_poisson, tolerance_poisson) << label;
 }
@@ -202,10 +205,11 @@ struct Bar {
       << "\npoisson = " << num(poisson) << "\ndamping = " << num(damping())
       << "\n[lattice]\ntype = \"fcc\"\nspacing = " << num(spacing)
       << "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0, 0.0], max = [" << num(L) << ", " << num(W) << ", "
-      << num(W) << "] }\n[bonding]\n" << bonding
-      << "\n[groups.pull_left]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [" << num(0.25 * a)
-      << ", 1.0, 1.0] }\nforce = [" << num(-force) << ", 0.0, 0.0]\n[groups.pull_right]\nregion = { type = \"box\", min = ["
-      << num(length() - 0.25 * a) << ", -1.0, -1.0], max = [1.0, 1.0, 1.0] }\nforce = [" << num(force)
+      << num(W) << "] }\n[bonding]\n"
+      << bonding << "\n[groups.pull_left]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = ["
+      << num(0.25 * a) << ", 1.0, 1.0] }\nforce = [" << num(-force)
+      << ", 0.0, 0.0]\n[groups.pull_right]\nregion = { type = \"box\", min = [" << num(length() - 0.25 * a)
+      << ", -1.0, -1.0], max = [1.0, 1.0, 1.0] }\nforce = [" << num(force)
       << ", 0.0, 0.0]\n[time]\ndt = \"auto\"\nsteps = 1\n[output]\nsnapshots = false\n";
     return s.str();
   }
@@ -224,7 +228,7 @@ CubicReference fcc_100(const BondCalibration& c, double spacing) {
 }
 
 void check_bar(const std::string& label, double poisson, const std::string& bonding, double tolerance_young,
-                double tolerance_poisson) {
+               double tolerance_poisson) {
   const Bar bar;
   const double force = bar.strain * bar.young * bar.area();  // strain ~ 1e-6: linear response
   TestRun<3> run(bar.toml(poisson, bonding, force));
@@ -235,25 +239,22 @@ void check_bar(const std::string& label, double poisson, const std::string& bond
   const Vec3 lo{{0.25 * L - 1e-6, 1.5 * a - 1e-6, 1.5 * a - 1e-6}};
   const Vec3 hi{{0.75 * L + 1e-6, W - 1.5 * a + 1e-6, W - 1.5 * a + 1e-6}};
   const Measured m = relax_and_measure(run, force / bar.area(), lo, hi, 20000);
-  std::printf("3D FCC [100] %-10s %zu particles, alpha %.4f: E_100 %.5g Pa (lattice %.5g, %+.3f %%), nu_100 %.4f "
-              "(lattice %.4f); isotropic-average E %.5g, nu %.4f; %ld steps, %zu fitted\n",
-              label.c_str(), run.sim.particles().n_owned, c.alpha, m.young, ref.young_100,
-              100.0 * (m.young / ref.young_100 - 1.0), m.poisson, ref.poisson_100, c.predicted_young,
-              c.predicted_poisson, m.steps, m.fitted);
+  std::printf(
+      "3D FCC [100] %-10s %zu particles, alpha %.4f: E_100 %.5g Pa (lattice %.5g, %+.3f %%), nu_100 %.4f "
+      "(lattice %.4f); isotropic-average E %.5g, nu %.4f; %ld steps, %zu fitted\n",
+      label.c_str(), run.sim.particles().n_owned, c.alpha, m.young, ref.young_100,
+      100.0 * (m.young / ref.young_100 - 1.0), m.poisson, ref.poisson_100, c.predicted_young, c.predicted_poisson,
+      m.steps, m.fitted);
   EXPECT_NEAR(m.young, ref.young_100, tolerance_young * ref.young_100) << label;
   EXPECT_NEAR(m.poisson, ref.poisson_100, tolerance_poisson) << label;
 }
 
 // Measured: E_100 -0.78 %, nu_100 +0.0048 (12-cell section: -0.55 %, +0.0039).
-TEST(LatticeElasticity, FccShearBeam100) {
-  check_bar("shear_beam", 0.2, "law = \"shear_beam\"", 0.02, 0.01);
-}
+TEST(LatticeElasticity, FccShearBeam100) { check_bar("shear_beam", 0.2, "law = \"shear_beam\"", 0.02, 0.01); }
 
 // Central springs (nu_100 = 1/3): here the surface effect is larger, E_100 -2.4 %, nu_100 +0.012 (12-cell
 // section: -1.5 %, +0.009), from the bar's edges, whose sites a uniform strain leaves out of balance.
-TEST(LatticeElasticity, FccLennardJones100) {
-  check_bar("lennard_jones", 0.2, "law = \"lennard_jones\"", 0.035, 0.02);
-}
+TEST(LatticeElasticity, FccLennardJones100) { check_bar("lennard_jones", 0.2, "law = \"lennard_jones\"", 0.035, 0.02); }
 
 // Random dense packings (docs/models/random-packing.md): a free block pulled by end forces, solved statically
 // (conjugate gradients on the linearised bond forces; the damped dynamics of the lattice cases gives the same
@@ -285,12 +286,15 @@ struct RandomBlock {
     };
     s << "dimension = " << dim << "\n[materials.solid]\ndensity = " << num(density) << "\nyoung = " << num(young)
       << "\npoisson = " << num(poisson) << "\ndamping = " << num(damping())
-      << "\n[packing]\nradius = { distribution = \"uniform\", min = " << num(radius_min) << ", max = " << num(radius_max)
-      << " }\nseed = 5\n" << (dim == 2 ? "thickness = " + num(thickness) + "\n" : "")
-      << "[geometry]\nshape = { type = \"box\", min = " << v(0, 0, 0) << ", max = " << v(length, height, height) << " }\n[bonding]\n"
-      << bonding << "\n[groups.pull_left]\nregion = { type = \"box\", min = " << v(-1, -1, -1) << ", max = " << v(0.003, 1, 1)
-      << " }\nforce = " << v(-force(), 0, 0) << "\n[groups.pull_right]\nregion = { type = \"box\", min = "
-      << v(length - 0.003, -1, -1) << ", max = " << v(1, 1, 1) << " }\nforce = " << v(force(), 0, 0)
+      << "\n[packing]\nradius = { distribution = \"uniform\", min = " << num(radius_min)
+      << ", max = " << num(radius_max) << " }\nseed = 5\n"
+      << (dim == 2 ? "thickness = " + num(thickness) + "\n" : "")
+      << "[geometry]\nshape = { type = \"box\", min = " << v(0, 0, 0) << ", max = " << v(length, height, height)
+      << " }\n[bonding]\n"
+      << bonding << "\n[groups.pull_left]\nregion = { type = \"box\", min = " << v(-1, -1, -1)
+      << ", max = " << v(0.003, 1, 1) << " }\nforce = " << v(-force(), 0, 0)
+      << "\n[groups.pull_right]\nregion = { type = \"box\", min = " << v(length - 0.003, -1, -1)
+      << ", max = " << v(1, 1, 1) << " }\nforce = " << v(force(), 0, 0)
       << "\n[time]\ndt = \"auto\"\nsteps = 1\n[output]\nsnapshots = false\n";
     return s.str();
   }
@@ -306,7 +310,8 @@ void check_random(double poisson, const std::string& bonding, double young_lo, d
     block.height = 0.024;
   }
   // NUMFRAC_RANDOM_BLOCK_SCALE=2 doubles the block's edges (the size study in docs/models/random-packing.md).
-  const double scale = std::getenv("NUMFRAC_RANDOM_BLOCK_SCALE") ? std::atof(std::getenv("NUMFRAC_RANDOM_BLOCK_SCALE")) : 1.0;
+  const double scale =
+      std::getenv("NUMFRAC_RANDOM_BLOCK_SCALE") ? std::atof(std::getenv("NUMFRAC_RANDOM_BLOCK_SCALE")) : 1.0;
   block.length *= scale;
   block.height *= scale;
   TestRun<D> run(block.toml(poisson, bonding), {"packing.calibration=\"" + calibration + "\""});
@@ -327,14 +332,15 @@ void check_random(double poisson, const std::string& bonding, double young_lo, d
   m.poisson = probe.poisson;
   m.steps = probe.iterations;
   m.fitted = probe.fitted;
-  std::printf("%dD random, %s calibration, %s: %zu particles, fraction %.4f, bulk coordination %.3f: E %.5g Pa = %.3f x "
-              "the calibration's, nu %.4f (target %.3f); %ld CG iterations, %zu fitted\n",
-              D, calibration.c_str(), bonding.c_str(), run.sim.particles().n_owned, r.packing_fraction,
-              r.mean_coordination_interior, m.young, m.young / reference, m.poisson, poisson, m.steps, m.fitted);
+  std::printf(
+      "%dD random, %s calibration, %s: %zu particles, fraction %.4f, bulk coordination %.3f: E %.5g Pa = %.3f x "
+      "the calibration's, nu %.4f (target %.3f); %ld CG iterations, %zu fitted\n",
+      D, calibration.c_str(), bonding.c_str(), run.sim.particles().n_owned, r.packing_fraction,
+      r.mean_coordination_interior, m.young, m.young / reference, m.poisson, poisson, m.steps, m.fitted);
   if (r.measured)
     std::printf("  sample %zu particles: affine bonds E %.4g nu %.4f; rotation x %.4f, stiffness x %.4f (%d solves)\n",
-                r.sample_particles, r.sample_young_affine, r.sample_poisson_affine, r.rotation_factor, r.stiffness_factor,
-                r.sample_probes);
+                r.sample_particles, r.sample_young_affine, r.sample_poisson_affine, r.rotation_factor,
+                r.stiffness_factor, r.sample_probes);
   EXPECT_GE(m.young / reference, young_lo);
   EXPECT_LE(m.young / reference, young_hi);
   EXPECT_GE(m.poisson, poisson_lo);
@@ -346,9 +352,13 @@ void check_random(double poisson, const std::string& bonding, double young_lo, d
 //   3D (4028, 13407, 31832 spheres): E / affine 0.695, 0.698, 0.714;  nu 0.220, 0.227, 0.231
 // so the relaxed network is about 20 % (2D) and 29 % (3D) softer than the affine estimate and its nu rises by
 // 0.03-0.05: the bands below hold the shipped size's values with room for round-off and platform differences.
-TEST(RandomPackingElasticity, Dense2DShearBeam) { check_random<2>(0.2, "law = \"shear_beam\"", 0.74, 0.86, 0.215, 0.26); }
+TEST(RandomPackingElasticity, Dense2DShearBeam) {
+  check_random<2>(0.2, "law = \"shear_beam\"", 0.74, 0.86, 0.215, 0.26);
+}
 
-TEST(RandomPackingElasticity, Dense3DShearBeam) { check_random<3>(0.2, "law = \"shear_beam\"", 0.66, 0.75, 0.20, 0.245); }
+TEST(RandomPackingElasticity, Dense3DShearBeam) {
+  check_random<3>(0.2, "law = \"shear_beam\"", 0.66, 0.75, 0.20, 0.245);
+}
 
 // calibration = "measured": the bonds are corrected on a sample block of another seed; this block (seed 5)
 // then has the material's E within 4 % and nu within 0.015: what carries over from one packing to another.

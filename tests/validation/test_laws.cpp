@@ -1,6 +1,6 @@
 // Every bond law (shear beam, Euler-Bernoulli, Timoshenko, Lennard-Jones) in 2D and 3D keeps the contracts the
-// shear-beam tests check (docs/architecture.md, Contracts; docs/validation.md): objectivity under large rigid rotations,
-// the computed critical step as the stability limit, and, with laws mixed in one body by bonding.types
+// shear-beam tests check (docs/architecture.md, Contracts; docs/validation.md): objectivity under large rigid
+// rotations, the computed critical step as the stability limit, and, with laws mixed in one body by bonding.types
 // regions, a closing energy ledger.
 #include <gtest/gtest.h>
 
@@ -129,10 +129,10 @@ double shaken_run(const std::string& toml, const std::string& law, double fracti
   EXPECT_LE(bound.gershgorin, bound.lanczos * (1.0 + 1e-9)) << law;  // the cheap bound stays safe
   run.sim.set_dt(fraction * bound.lanczos);
   if (fraction < 1.0) {
-    const double unit = std::sqrt(run.sim.particles().mass[0] / run.sim.body().bond_types[0].stiffness(
-                                                                      run.sim.body().bonds.rest_length[0]).axial);
-    std::printf("%dD %-16s critical step %.4f sqrt(m/k_n) (translations only %.4f, Gershgorin %.4f)\n", D,
-                law.c_str(), bound.lanczos / unit, bound.lanczos_translation / unit, bound.gershgorin / unit);
+    const double unit = std::sqrt(run.sim.particles().mass[0] /
+                                  run.sim.body().bond_types[0].stiffness(run.sim.body().bonds.rest_length[0]).axial);
+    std::printf("%dD %-16s critical step %.4f sqrt(m/k_n) (translations only %.4f, Gershgorin %.4f)\n", D, law.c_str(),
+                bound.lanczos / unit, bound.lanczos_translation / unit, bound.gershgorin / unit);
   }
   const double growth = shaken_growth(run.sim, steps, failure);
   if (!failure->empty()) {

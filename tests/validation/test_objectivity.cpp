@@ -69,7 +69,8 @@ TEST(Objectivity, RigidTranslation3D) {
   const Loads3D after = loads(run.sim);
   EXPECT_NEAR(after.energy, before.energy, 1e-10 * before.energy);
   double force_error = 0.0;
-  for (std::size_t a = 0; a < p.n_owned; ++a) force_error = std::max(force_error, norm(after.force[a] - before.force[a]));
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    force_error = std::max(force_error, norm(after.force[a] - before.force[a]));
   // Shifted coordinates round differently (ulp(12.5) ~ 2e-15 m on a 1e-4 m strain): still far below 1e-10.
   EXPECT_LT(force_error, 1e-10 * largest(before.force));
 }

@@ -65,7 +65,7 @@ TEST(Stability, DampedLatticeSameBound) {
 // Central springs only (nu = 1/3 gives k_bend = 0): the triangular lattice's critical step is
 // 0.8165 sqrt(m/k_n) for the infinite lattice; a finite free sample's top mode is at most that fast.
 TEST(Stability, TriangularCentralForceReference) {
-  const std::string toml = plate_2d(false, 0.0, 1.0 / 3.0, "") ;
+  const std::string toml = plate_2d(false, 0.0, 1.0 / 3.0, "");
   TestRun<2> run(toml, {"geometry.shape.max=[3.0, 2.6]"});
   const StepBound bound = run.sim.step_bound(true);
   const double m = run.sim.particles().mass[0];

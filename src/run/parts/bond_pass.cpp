@@ -39,7 +39,8 @@ void BondPass<D>::rebuild(const Body<D>& body, bool distributed) {
     std::size_t split = r.begin;
     while (split < r.end && interior(split)) ++split;
     for (std::size_t k = split; k < r.end; ++k)
-      if (distributed && interior(k)) throw std::logic_error("BondPass: interior bonds after boundary bonds in a type range");
+      if (distributed && interior(k))
+        throw std::logic_error("BondPass: interior bonds after boundary bonds in a type range");
     interior_ranges_.push_back({r.type, r.begin, split});
     boundary_ranges_.push_back({r.type, split, r.end});
   }

@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "kernels/bond_forces.hpp"
+#include "physics/body.hpp"
 #include "run/parts/halo.hpp"
 #include "run/phase_timers.hpp"
-#include "physics/body.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {

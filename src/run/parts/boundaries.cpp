@@ -48,8 +48,8 @@ void Boundaries<D>::set_initial_velocities(Body<D>& body) const {
     for (std::size_t a = 0; a < q.size(); ++a)
       if ((q.group_bits[a] >> g & 1u) && motion_rule_[a] == kFreeParticle)
         for (int c = 0; c < D; ++c)
-          q.velocity[a][c] = spec.initial_velocity[c] +
-                             spec.initial_strain_rate[c] * (q.position[a][c] - spec.strain_rate_origin[c]);
+          q.velocity[a][c] =
+              spec.initial_velocity[c] + spec.initial_strain_rate[c] * (q.position[a][c] - spec.strain_rate_origin[c]);
   }
 }
 

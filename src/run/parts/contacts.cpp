@@ -21,15 +21,17 @@ Contacts<D>::Contacts(const Scene& scene, const Body<D>& body, const Halo<D>& ha
       law_.stiffness = *spec.stiffness;
     } else {
       if (body.bond_types.empty() || body.bonds.size() == 0)
-        throw InputError(scene.file + ": key 'contacts.stiffness': the default is the bonds' k_n, and this body has "
-                                      "no bonds; give the stiffness in N/m");
+        throw InputError(scene.file +
+                         ": key 'contacts.stiffness': the default is the bonds' k_n, and this body has "
+                         "no bonds; give the stiffness in N/m");
       if (body.bond_law.empty()) {
         law_.stiffness = body.bond_types[0].beam.k_n;
       } else {
         // Bonds differ: their mean k_n, a reproducible sum (a distributed set-up gives the same bits; it
         // passes the whole body's mean in as contacts.stiffness).
         if (halo.distributed())
-          throw std::logic_error("Contacts: a distributed body with per-bond laws needs contacts.stiffness from the whole body");
+          throw std::logic_error(
+              "Contacts: a distributed body with per-bond laws needs contacts.stiffness from the whole body");
         std::vector<double> k_n;
         for (const Beam& b : body.bond_law) k_n.push_back(b.k_n);
         law_.stiffness = reproducible_sum_local(k_n) / static_cast<double>(body.bond_law.size());
@@ -64,7 +66,7 @@ Contacts<D>::Contacts(const Scene& scene, const Body<D>& body, const Halo<D>& ha
 
 template <int D>
 void Contacts<D>::evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t bond_breaks, Halo<D>& halo,
-                               PhaseTimers& timers, double time, double dt) {
+                           PhaseTimers& timers, double time, double dt) {
   Particles<D>& p = body.particles;
   bool stale = contact_list_stale(p, list_, p.n_owned);
   if (halo.distributed()) {
@@ -102,8 +104,8 @@ double Contacts<D>::stiffest_omega2(const Particles<D>& p) const {
     double k = law_.wall_stiffness;
     if (law_.model == ContactModel::hertz) k = 2.0 * k * std::sqrt(p.radius[a] * 0.05 * p.radius[a]);
     const double rotational = 1.0 + p.mass[a] * p.radius[a] * p.radius[a] / p.inertia[a];
-    const double rolling = 2.25 * law_.rolling_friction * law_.rolling_friction * p.mass[a] * p.radius[a] *
-                           p.radius[a] / p.inertia[a];
+    const double rolling =
+        2.25 * law_.rolling_friction * law_.rolling_friction * p.mass[a] * p.radius[a] * p.radius[a] / p.inertia[a];
     worst = std::max(worst, 2.0 * D * k * std::max({1.0, law_.tangential_ratio * rotational, rolling}) / p.mass[a]);
   }
   return worst;
@@ -135,7 +137,7 @@ std::vector<ContactSpring<D>> Contacts<D>::touching_springs(const Particles<D>& 
 
 template <int D>
 void Contacts<D>::unpack_travelling(const Particles<D>& p, const std::vector<double>& values,
-                                        const std::vector<ContactSpring<D>>& springs) {
+                                    const std::vector<ContactSpring<D>>& springs) {
   for (Wall<D>& wall : walls_) wall.history.assign(p.n_owned, ContactState<D>{});
   const double* in = values.data();
   for (std::size_t a = 0; a < p.n_owned; ++a)

@@ -7,9 +7,9 @@
 
 #include "kernels/contacts.hpp"
 #include "partition/migration.hpp"
+#include "physics/body.hpp"
 #include "run/parts/halo.hpp"
 #include "run/phase_timers.hpp"
-#include "physics/body.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {
@@ -26,8 +26,8 @@ class Contacts {
   // Contact forces at the current state into work().force / torque: rebuilds the list (and on several ranks
   // the contact ghosts, growing the adjacency by their empty lists) when a particle moved more than skin/2.
   // bond_breaks: the bonds broken so far on this rank (the list takes the pairs of new breaks in).
-  void evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t bond_breaks, Halo<D>& halo,
-                PhaseTimers& timers, double time, double dt);
+  void evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t bond_breaks, Halo<D>& halo, PhaseTimers& timers,
+                double time, double dt);
 
   const ContactWork<D>& work() const { return work_; }
   // Of the last step: pairs and wall contacts touching, energy in their springs (whole body at measured steps).

@@ -18,9 +18,9 @@ struct EnergyLedger {
   double kinetic_rotation = 0.0;
   double elastic = 0.0;
   double damping_dissipated = 0.0;
-  double external_work = 0.0;  // work of gravity, applied loads and boundary reactions
-  double broken_bonds = 0.0;   // elastic energy released by broken bonds (docs/models/fracture.md, Energy)
-  double contact_work = 0.0;   // work of contact forces (particles and walls) on the particles; <= 0 when dissipative
+  double external_work = 0.0;    // work of gravity, applied loads and boundary reactions
+  double broken_bonds = 0.0;     // elastic energy released by broken bonds (docs/models/fracture.md, Energy)
+  double contact_work = 0.0;     // work of contact forces (particles and walls) on the particles; <= 0 when dissipative
   double contact_elastic = 0.0;  // stored in the contact springs now (information: part of -contact_work)
   double initial_total = 0.0;
   // Round-off scale: the elastic energy of every bond at strain 1e-9. A ledger whose terms are all below it
@@ -39,8 +39,7 @@ struct EnergyLedger {
 // counted on the rank of end i); `terms` names their order in the one collective sum.
 struct LedgerTerms {
   double kinetic_translation = 0.0, kinetic_rotation = 0.0, elastic = 0.0, damping_dissipated = 0.0,
-         external_work = 0.0, broken_bonds = 0.0, contact_work = 0.0, contact_elastic = 0.0,
-         contacts_touching = 0.0;
+         external_work = 0.0, broken_bonds = 0.0, contact_work = 0.0, contact_elastic = 0.0, contacts_touching = 0.0;
   static constexpr std::array terms = {
       &LedgerTerms::kinetic_translation, &LedgerTerms::kinetic_rotation, &LedgerTerms::elastic,
       &LedgerTerms::damping_dissipated,  &LedgerTerms::external_work,    &LedgerTerms::broken_bonds,

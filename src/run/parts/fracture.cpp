@@ -25,10 +25,8 @@ Fracture<D>::Fracture(const Scene& scene, const Body<D>& body)
 template <int D>
 void Fracture<D>::find_breaking_bonds(const Body<D>& body, const BondPass<D>& pass, Halo<D>& halo, std::int64_t step,
                                       double time) {
-  if (criterion_ == FractureSpec::Criterion::particle)
-    find_by_particle(body, pass, halo, step, time);
-  else
-    find_by_bond(body, pass, halo, step, time);
+  if (criterion_ == FractureSpec::Criterion::particle) find_by_particle(body, pass, halo, step, time);
+  else find_by_bond(body, pass, halo, step, time);
   keep_breaking_loads(body, pass);
 }
 
@@ -88,7 +86,8 @@ void Fracture<D>::find_by_particle(const Body<D>& body, const BondPass<D>& pass,
   for (std::size_t a = 0; a < p.n_owned; ++a) {
     const double factor = body.particle_strength_factor.empty() ? 1.0 : body.particle_strength_factor[a];
     const BondStrength& strength = particle_strength_of_material_[p.material[a]];
-    if (!strength.breakable() || failure_measure(invariant_stress<D>(particle_stress_[a]), strength, factor) < 1.0) continue;
+    if (!strength.breakable() || failure_measure(invariant_stress<D>(particle_stress_[a]), strength, factor) < 1.0)
+      continue;
     double worst = -1.0;
     for (std::size_t e = adjacency.offset[a]; e < adjacency.offset[a + 1]; ++e) {
       const auto k = static_cast<std::size_t>(adjacency.bond[e]);
@@ -103,7 +102,9 @@ void Fracture<D>::find_by_particle(const Body<D>& body, const BondPass<D>& pass,
   // On several ranks a bond to a ghost breaks when either end picks it: each owner tells its ghosts the
   // global id of the partner it gives up (-1: none).
   const Bonds<D>& b = body.bonds;
-  auto other_end = [&](std::size_t k, std::size_t a) { return static_cast<std::size_t>(b.i[k]) == a ? b.j[k] : b.i[k]; };
+  auto other_end = [&](std::size_t k, std::size_t a) {
+    return static_cast<std::size_t>(b.i[k]) == a ? b.j[k] : b.i[k];
+  };
   std::vector<double> partner_picked;
   if (halo.distributed()) {
     std::vector<double> mine(p.n_owned, -1.0);
@@ -128,8 +129,8 @@ void Fracture<D>::find_by_particle(const Body<D>& body, const BondPass<D>& pass,
       breaking_.push_back(k);  // the other end's rank records it
       continue;
     }
-    record_break(body, halo, k, invariant_stress<D>(particle_stress_[a]),
-                 particle_strength_of_material_[p.material[a]], step, time, p.global_id[a]);
+    record_break(body, halo, k, invariant_stress<D>(particle_stress_[a]), particle_strength_of_material_[p.material[a]],
+                 step, time, p.global_id[a]);
   }
   if (!halo.distributed()) return;
   // Bonds that only their ghost end gives up: broken here too, recorded by the ghost's owner.
@@ -207,7 +208,8 @@ void Fracture<D>::break_bond(Body<D>& body, const BondPass<D>& pass, std::size_t
     pending_breaks_.push_back({k, load, energy});
   } else if (counts_here(body, k)) {
     broken_energy_ += body.with_law_of(k, [&](const auto& law) {
-      return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k), b.rest_length[k])
+      return law
+          .evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k), b.rest_length[k])
           .energy;
     });
   }
@@ -226,7 +228,8 @@ void Fracture<D>::book_pending_breaks(const Body<D>& body, double dt) {
     if (!counts_here(body, pb.bond)) continue;
     const auto i = body.bonds.i[pb.bond], j = body.bonds.j[pb.bond];
     const BondLoad<D>& r = pb.load;
-    const double power = dot(r.force_j, p.velocity[j] - p.velocity[i]) + angular_dot(r.torque_i, p.angular_velocity[i]) +
+    const double power = dot(r.force_j, p.velocity[j] - p.velocity[i]) +
+                         angular_dot(r.torque_i, p.angular_velocity[i]) +
                          angular_dot(r.torque_j, p.angular_velocity[j]);
     broken_energy_ += pb.energy - 0.5 * dt * power;
   }

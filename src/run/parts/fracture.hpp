@@ -9,9 +9,9 @@
 
 #include "kernels/contacts.hpp"
 #include "kernels/particle_stress.hpp"
+#include "physics/body.hpp"
 #include "run/parts/bond_pass.hpp"
 #include "run/parts/halo.hpp"
-#include "physics/body.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {
@@ -23,8 +23,8 @@ struct BreakEvent {
   std::int64_t gid_i = 0, gid_j = 0;
   std::int64_t bond = 0;   // index of the bond in the whole body
   std::int64_t order = 0;  // the event's place within its step: the bond index, or the recording particle's gid
-  Vec3 position{};  // m, bond midpoint
-  bool tensile = true;  // the tensile term of the criterion dominated
+  Vec3 position{};         // m, bond midpoint
+  bool tensile = true;     // the tensile term of the criterion dominated
   double normal_stress = 0.0, shear_stress = 0.0;  // Pa, at failure
 };
 
@@ -37,8 +37,7 @@ class Fracture {
   bool enabled() const { return enabled_; }
 
   // After the bond pass: picks the bonds that fail at this state (step, time: for the events).
-  void find_breaking_bonds(const Body<D>& body, const BondPass<D>& pass, Halo<D>& halo, std::int64_t step,
-                           double time);
+  void find_breaking_bonds(const Body<D>& body, const BondPass<D>& pass, Halo<D>& halo, std::int64_t step, double time);
   // After the step: breaks the picked bonds (the next force evaluation no longer sees them).
   void break_picked(Body<D>& body, const BondPass<D>& pass);
   bool picked_any() const { return !breaking_.empty(); }
@@ -55,7 +54,7 @@ class Fracture {
   const std::vector<StressTensor<D>>& particle_stresses(const Body<D>& body, const BondPass<D>& pass);
 
   double broken_energy() const { return broken_energy_; }  // J, on this rank
-  std::int64_t breaks() const { return bond_breaks_; }      // on this rank so far (the contacts' version)
+  std::int64_t breaks() const { return bond_breaks_; }     // on this rank so far (the contacts' version)
   std::vector<BreakEvent> take_events() { return std::exchange(events_, {}); }
 
  private:

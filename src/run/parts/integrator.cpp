@@ -35,8 +35,8 @@ LeapfrogSums Integrator<D>::advance(Body<D>& body, const Boundaries<D>& boundari
 }
 
 template <int D>
-void Integrator<D>::check_stable(const Body<D>& body, const LeapfrogSums& s, const Halo<D>& halo,
-                                 PhaseTimers& timers, std::int64_t step, double dt, double critical_step) const {
+void Integrator<D>::check_stable(const Body<D>& body, const LeapfrogSums& s, const Halo<D>& halo, PhaseTimers& timers,
+                                 std::int64_t step, double dt, double critical_step) const {
   double worst = s.max_step_ratio;
   int worst_rank = 0;
   if (halo.distributed()) {
@@ -55,10 +55,10 @@ void Integrator<D>::check_stable(const Body<D>& body, const LeapfrogSums& s, con
     msg << ") m ";
     if (std::isfinite(s.max_step_ratio))
       msg << "moved " << s.max_step_ratio << " times its radius in one step (|v| = " << norm(p.velocity[a]) << " m/s)";
-    else
-      msg << "has a non-finite position or velocity";
+    else msg << "has a non-finite position or velocity";
     msg << "; dt = " << dt << " s";
-    if (critical_step > 0.0) msg << " is " << dt / critical_step << " of the computed critical step " << critical_step << " s";
+    if (critical_step > 0.0)
+      msg << " is " << dt / critical_step << " of the computed critical step " << critical_step << " s";
     msg << ". Lower time.dt (or time.safety with dt = \"auto\").";
     text = msg.str();
   }

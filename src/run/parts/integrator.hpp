@@ -6,12 +6,12 @@
 #include <vector>
 
 #include "integrate/leapfrog.hpp"
+#include "physics/body.hpp"
 #include "run/parts/boundaries.hpp"
 #include "run/parts/contacts.hpp"
 #include "run/parts/external_forces.hpp"
 #include "run/parts/halo.hpp"
 #include "run/phase_timers.hpp"
-#include "physics/body.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {

@@ -64,7 +64,8 @@ double lanczos_omega2(Body<D>& body, const Boundaries<D>& boundaries, Halo<D>& h
   halo.start_update(p);
   bond_forces();
   const std::vector<Vec<D>> f_rest(p.force.begin(), p.force.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
-  const std::vector<AngularVector<D>> t_rest(p.torque.begin(), p.torque.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
+  const std::vector<AngularVector<D>> t_rest(p.torque.begin(),
+                                             p.torque.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
   const double spacing = body.length_scale;
 
   // Per free particle: sqrt(m) and sqrt(I), taken once (the divisions below keep the bits of dividing by
@@ -85,7 +86,8 @@ double lanczos_omega2(Body<D>& body, const Boundaries<D>& boundaries, Halo<D>& h
     for (std::ptrdiff_t n = 0; n < n_free_signed; ++n) {
       const auto k = static_cast<std::size_t>(n) * static_cast<std::size_t>(per);
       for (int c = 0; c < D; ++c) largest = std::max(largest, std::fabs(v[k + c]) / sqrt_mass[n]);
-      for (int c = D; c < per; ++c) largest = std::max(largest, std::fabs(v[k + c]) * p.radius[free[n]] / sqrt_inertia[n]);
+      for (int c = D; c < per; ++c)
+        largest = std::max(largest, std::fabs(v[k + c]) * p.radius[free[n]] / sqrt_inertia[n]);
     }
     largest = halo.max(largest);
     const double h = largest > 0.0 ? 1e-7 * spacing / largest : 1.0;
@@ -127,7 +129,8 @@ double lanczos_omega2(Body<D>& body, const Boundaries<D>& boundaries, Halo<D>& h
   space.global_size = static_cast<std::size_t>(free_total) * static_cast<std::size_t>(per);
   space.start = [&](std::size_t k) {
     return hashed_uniform(static_cast<std::uint64_t>(p.global_id[free[k / static_cast<std::size_t>(per)]]) *
-                              static_cast<std::uint64_t>(per) + k % static_cast<std::size_t>(per));
+                              static_cast<std::uint64_t>(per) +
+                          k % static_cast<std::size_t>(per));
   };
   std::vector<double> terms;
   space.dot = [&](const std::vector<double>& x, const std::vector<double>& y) {
@@ -144,8 +147,10 @@ double lanczos_omega2(Body<D>& body, const Boundaries<D>& boundaries, Halo<D>& h
   return r.largest;
 }
 
-template double gershgorin_omega2<2>(const Body<2>&, const BondAdjacency&, const Boundaries<2>&, const Halo<2>&, bool, bool);
-template double gershgorin_omega2<3>(const Body<3>&, const BondAdjacency&, const Boundaries<3>&, const Halo<3>&, bool, bool);
+template double gershgorin_omega2<2>(const Body<2>&, const BondAdjacency&, const Boundaries<2>&, const Halo<2>&, bool,
+                                     bool);
+template double gershgorin_omega2<3>(const Body<3>&, const BondAdjacency&, const Boundaries<3>&, const Halo<3>&, bool,
+                                     bool);
 template double lanczos_omega2<2>(Body<2>&, const Boundaries<2>&, Halo<2>&, const std::function<void()>&, bool, int*);
 template double lanczos_omega2<3>(Body<3>&, const Boundaries<3>&, Halo<3>&, const std::function<void()>&, bool, int*);
 

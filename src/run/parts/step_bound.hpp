@@ -6,9 +6,9 @@
 #include <limits>
 
 #include "kernels/bond_forces.hpp"
+#include "physics/body.hpp"
 #include "run/parts/boundaries.hpp"
 #include "run/parts/halo.hpp"
-#include "physics/body.hpp"
 
 namespace numfrac {
 
