@@ -222,7 +222,7 @@ void expect_identical_to_one_rank_on(const Communicator& comm, const std::string
     EXPECT_EQ(many.list_builds, one.list_builds);
   }
   EXPECT_EQ(many.touching, one.touching);
-  // On one rank (whatever the bond pass: stored, streamed or recomputed, whose energies bond_energy_sum
+  // On one rank (whatever the bond pass: stored or streamed, whose energies bond_energy_sum
   // evaluates again) the ledger has the same bits. Over several ranks its terms are sums over ranks: equal
   // to round-off, not bit for bit.
   if (comm.size() == 1) {
