@@ -140,6 +140,24 @@ inline void set_failure_lane(BeamLanes& lanes, int l, const StressSection& s, co
   lanes.shear_strength[l] = strength.shear;
 }
 
+// The arrays the lanes read (no per-bond outputs: lanes_range adds its own; the listed passes take the results from the
+// lanes).
+inline BeamBondArrays beam_arrays_of(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws, bool failure) {
+  return {p.position.data(),
+          p.orientation.data(),
+          b.i.data(),
+          b.j.data(),
+          b.frames.data(),
+          b.frame_index.data(),
+          b.rest_length.data(),
+          b.alive.data(),
+          laws.per_bond_law.empty() ? nullptr : laws.per_bond_law.data(),
+          failure && !b.strength_factor.empty() ? b.strength_factor.data() : nullptr,
+          nullptr,
+          nullptr,
+          nullptr};
+}
+
 // 3D beams, kLanes bonds per pass; lanes outside the small-angle series fall back to the reference law.
 // Parameters the range shares (one law, one section and strength) are set once, not per bond.
 inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws, std::uint16_t type,
@@ -149,7 +167,6 @@ inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawT
   // Per-bond sections or strengths set the failure lanes bond by bond; a per-bond strength factor alone is
   // applied in the gather (BeamBondArrays::strength_factor).
   const bool per_bond_failure = failure && (!laws.per_bond_section.empty() || !laws.per_bond_strength.empty());
-  const bool per_bond_factor = failure && !b.strength_factor.empty();
   const Beam& type_law = laws.types[type].beam;
   auto shared_lanes = [&](BeamLanes& lanes) {
     for (int l = 0; l < kLanes; ++l) {
@@ -158,19 +175,10 @@ inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawT
       else set_failure_lane(lanes, l, StressSection{1.0, 0.0, 0.0, 0.0}, BondStrength{}, 1.0);
     }
   };
-  const BeamBondArrays arrays{p.position.data(),
-                              p.orientation.data(),
-                              b.i.data(),
-                              b.j.data(),
-                              b.frames.data(),
-                              b.frame_index.data(),
-                              b.rest_length.data(),
-                              b.alive.data(),
-                              per_bond_law ? laws.per_bond_law.data() : nullptr,
-                              per_bond_factor ? b.strength_factor.data() : nullptr,
-                              work.load.data(),
-                              work.energy.data(),
-                              failure ? work.failure.data() : nullptr};
+  BeamBondArrays arrays = beam_arrays_of(p, b, laws, failure);
+  arrays.load = work.load.data();
+  arrays.energy = work.energy.data();
+  arrays.failure = failure ? work.failure.data() : nullptr;
   auto chunk = [&](std::size_t c, BeamLanes& lanes) {
     const std::size_t first = begin + c * kLanes;
     if (per_bond_failure)

@@ -95,23 +95,6 @@ inline void set_lanes_of_type(BeamLanes& lanes, const BondLawTable& laws, std::u
   }
 }
 
-// The arrays the lanes read (no per-bond outputs: the callers take the results from the lanes).
-inline BeamBondArrays beam_arrays_of(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws, bool failure) {
-  return {p.position.data(),
-          p.orientation.data(),
-          b.i.data(),
-          b.j.data(),
-          b.frames.data(),
-          b.frame_index.data(),
-          b.rest_length.data(),
-          b.alive.data(),
-          laws.per_bond_law.empty() ? nullptr : laws.per_bond_law.data(),
-          failure && !b.strength_factor.empty() ? b.strength_factor.data() : nullptr,
-          nullptr,
-          nullptr,
-          nullptr};
-}
-
 template <int D>
 struct EvaluatedBond {
   BondLoad<D> load;
