@@ -11,6 +11,7 @@
 #include <toml++/toml.h>
 
 #include "io/particle_file.hpp"
+#include "physics/control.hpp"
 
 namespace numfrac {
 namespace {
@@ -247,6 +248,171 @@ DistributionSpec read_distribution(Reader& parent, std::string_view key, const t
   }
   r.finish();
   return d;
+}
+
+// A path in the scene relative to the scene file's folder (absolute paths as given).
+std::string resolve_scene_path(const std::string& scene_file, const std::string& f) {
+  namespace fs = std::filesystem;
+  const fs::path scene_dir = fs::path(scene_file).parent_path();
+  const fs::path path(f);
+  return path.is_absolute() || scene_dir.empty() ? path.string() : (scene_dir / path).string();
+}
+
+// The knots of a time table from a CSV file: two numbers per line (t in s, the value), separated by a comma;
+// '#' starts a comment; a first line that is not two numbers is a header. Times strictly increasing.
+[[maybe_unused]] void read_time_table_csv(const std::string& path, const std::string& where, TimeFunction& f) {
+  std::ifstream in(path);
+  if (!in) throw InputError(where + ": cannot open the table file '" + path + "'");
+  std::string line;
+  int line_number = 0;
+  bool first = true;
+  while (std::getline(in, line)) {
+    ++line_number;
+    const std::string text = line.substr(0, line.find('#'));
+    if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::size_t comma = text.find(',');
+    double t = 0.0, v = 0.0;
+    bool ok = comma != std::string::npos;
+    if (ok) {
+      auto parse = [](std::string field, double& out) {
+        const std::size_t b = field.find_first_not_of(" \t\r"), e = field.find_last_not_of(" \t\r");
+        if (b == std::string::npos) return false;
+        field = field.substr(b, e - b + 1);
+        const auto [ptr, ec] = std::from_chars(field.data(), field.data() + field.size(), out);
+        return ec == std::errc() && ptr == field.data() + field.size() && std::isfinite(out);
+      };
+      ok = parse(text.substr(0, comma), t) && parse(text.substr(comma + 1), v);
+    }
+    if (!ok) {
+      if (first) {
+        first = false;
+        continue;  // a header
+      }
+      throw InputError(path + ":" + std::to_string(line_number) + ": expected two numbers 't, value' (" + where +
+                       "), got '" + text + "'");
+    }
+    first = false;
+    if (!f.times.empty() && !(t > f.times.back()))
+      throw InputError(path + ":" + std::to_string(line_number) + ": the times must increase strictly (" + where +
+                       "); " + std::to_string(t) + " follows " + std::to_string(f.times.back()));
+    f.times.push_back(t);
+    f.values.push_back(v);
+  }
+  if (f.times.empty()) throw InputError(path + ": no 't, value' line in the table file (" + where + ")");
+}
+
+// A function of time (docs/models/controls.md): a number (constant) or a table
+//   { type = "constant", value = c }
+//   { type = "ramp", from = a, to = b, start = t0, end = t1 }
+//   { type = "sine", amplitude = A, frequency = f, phase = p, offset = c }
+//   { type = "table", file = "u.csv" } or { type = "table", points = [[t0, v0], [t1, v1], ...] }
+// `unit`: the unit of the value, for messages.
+[[maybe_unused]] TimeFunction read_time_function(Reader& parent, std::string_view key, const toml::node& node,
+                                                 const std::string& unit, const std::string& scene_file) {
+  const std::string expected =
+      "a number (" + unit + ") or a time function { type = \"constant\" | \"ramp\" | \"sine\" | \"table\", ... }";
+  if (node.is_number()) {
+    const double v = *node.value<double>();
+    if (!std::isfinite(v)) parent.fail_at(&node, key, "expected " + expected + ", got " + type_name(node));
+    return TimeFunction::constant_value(v);
+  }
+  if (!node.is_table()) parent.fail_at(&node, key, "expected " + expected + ", got " + type_name(node));
+  Reader r(*node.as_table(), parent.key_path(key), parent.file());
+  TimeFunction f;
+  const std::string type = r.string("type", "\"constant\", \"ramp\", \"sine\" or \"table\"", {});
+  const std::string value_unit = "a number (" + unit + ")";
+  if (type == "constant") {
+    f.kind = TimeFunction::Kind::constant;
+    f.value = r.number("value", value_unit, {}, nullptr);
+  } else if (type == "ramp") {
+    f.kind = TimeFunction::Kind::ramp;
+    f.from = r.number("from", value_unit, 0.0, nullptr);
+    f.to = r.number("to", value_unit, {}, nullptr);
+    f.start = r.number("start", "a non-negative number (s)", 0.0, non_negative);
+    f.end = r.number("end", "a number (s) after start", {}, nullptr);
+    if (!(f.end > f.start))
+      r.fail_at(r.find("end"), "end", "expected a time after start (" + std::to_string(f.start) + " s)");
+  } else if (type == "sine") {
+    f.kind = TimeFunction::Kind::sine;
+    f.amplitude = r.number("amplitude", value_unit, {}, nullptr);
+    f.frequency = r.number("frequency", "a positive number (Hz)", {}, positive);
+    f.phase = r.number("phase", "a number (rad)", 0.0, nullptr);
+    f.offset = r.number("offset", value_unit, 0.0, nullptr);
+  } else if (type == "table") {
+    f.kind = TimeFunction::Kind::table;
+    if (r.has("file") == r.has("points"))
+      r.fail_at(nullptr, "file", "a table takes exactly one of file = \"t_value.csv\" and points = [[t, value], ...]");
+    if (r.has("file")) {
+      const std::string file = r.string("file", "a path to a CSV file of 't, value' lines", {});
+      read_time_table_csv(resolve_scene_path(scene_file, file), scene_file + ": key '" + r.key_path("file") + "'", f);
+    } else {
+      const toml::node* points = r.find("points");
+      const toml::array* a = points->as_array();
+      const std::string shape = "an array of [t, value] pairs (s, " + unit + ") with t strictly increasing";
+      if (!a || a->empty()) r.fail_at(points, "points", "expected " + shape + ", got " + type_name(*points));
+      for (std::size_t k = 0; k < a->size(); ++k) {
+        const toml::array* pair = a->get(k)->as_array();
+        const bool numbers = pair && pair->size() == 2 && pair->get(0)->is_number() && pair->get(1)->is_number();
+        const double t = numbers ? *pair->get(0)->value<double>() : 0.0;
+        const double v = numbers ? *pair->get(1)->value<double>() : 0.0;
+        if (!numbers || !std::isfinite(t) || !std::isfinite(v))
+          r.fail_at(a->get(k), "points", "expected " + shape + "; element " + std::to_string(k) + " is not [t, value]");
+        if (!f.times.empty() && !(t > f.times.back()))
+          r.fail_at(a->get(k), "points",
+                    "the times must increase strictly; element " + std::to_string(k) + " has t = " + std::to_string(t) +
+                        " after " + std::to_string(f.times.back()));
+        f.times.push_back(t);
+        f.values.push_back(v);
+      }
+    }
+  } else {
+    r.fail_at(r.find("type"), "type", "expected \"constant\", \"ramp\", \"sine\" or \"table\", got \"" + type + "\"");
+  }
+  r.finish();
+  return f;
+}
+
+// The control of one degree of freedom (physics/control.hpp): "free", "fixed", or a one-key table naming the
+// controlled quantity with a time function, e.g. { force = -1e3 } or { displacement = { type = "table", ... } }.
+// Translations take velocity (m/s), displacement (m), force (N); rotations angular_velocity (rad/s),
+// rotation (rad), moment (N m).
+[[maybe_unused]] ComponentControl read_component_control(Reader& parent, std::string_view key, const toml::node& node,
+                                                         bool rotation, const std::string& scene_file) {
+  struct Choice {
+    const char* name;
+    ControlMode mode;
+    const char* unit;
+  };
+  static const Choice translation_choices[] = {{"velocity", ControlMode::velocity, "m/s"},
+                                               {"displacement", ControlMode::displacement, "m"},
+                                               {"force", ControlMode::force, "N"}};
+  static const Choice rotation_choices[] = {{"angular_velocity", ControlMode::velocity, "rad/s"},
+                                            {"rotation", ControlMode::displacement, "rad"},
+                                            {"moment", ControlMode::force, "N m"}};
+  const Choice* choices = rotation ? rotation_choices : translation_choices;
+  const std::string expected = std::string("\"free\", \"fixed\" or a table with one of ") + choices[0].name + ", " +
+                               choices[1].name + ", " + choices[2].name;
+  ComponentControl c;
+  if (node.is_string()) {
+    const std::string_view s = *node.value<std::string_view>();
+    if (s == "free") c.mode = ControlMode::free;
+    else if (s == "fixed") c.mode = ControlMode::fixed;
+    else parent.fail_at(&node, key, "expected " + expected + ", got \"" + std::string(s) + "\"");
+    return c;
+  }
+  if (!node.is_table() || node.as_table()->size() != 1)
+    parent.fail_at(
+        &node, key,
+        "expected " + expected + ", got " +
+            (node.is_table() ? "a table of " + std::to_string(node.as_table()->size()) + " keys" : type_name(node)));
+  Reader r(*node.as_table(), parent.key_path(key), parent.file());
+  for (int k = 0; k < 3; ++k) {
+    if (!r.has(choices[k].name)) continue;
+    c.mode = choices[k].mode;
+    c.value = read_time_function(r, choices[k].name, *r.find(choices[k].name), choices[k].unit, scene_file);
+  }
+  r.finish();  // the one key was none of the choices: an unknown-key message that lists them
+  return c;
 }
 
 void read_materials(Reader& top, Scene& scene) {
