@@ -1,6 +1,7 @@
 // numfrac command line: run and check scenes, analyse fragments.
 #include <omp.h>
 
+#include <charconv>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -18,8 +19,28 @@
 #include "partition/decomposition.hpp"
 #include "run/run_loop.hpp"
 
+namespace {
+
+// An integer option's check, with a message that says what was expected (CLI11's own range checks print the
+// range of a double).
+CLI::Validator integer_at_least(long long lowest, const std::string& expected) {
+  return CLI::Validator(
+      [lowest, expected](std::string& text) -> std::string {
+        long long value = 0;
+        const char* end = text.data() + text.size();
+        const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+        if (ec != std::errc() || ptr != end || value < lowest) return "expected " + expected + ", got '" + text + "'";
+        return std::string();
+      },
+      expected);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace numfrac;
+  const CLI::Validator positive_integer = integer_at_least(1, "a positive integer");
+  const CLI::Validator non_negative_integer = integer_at_least(0, "a non-negative integer");
   CLI::App app{"numfrac: fracture, fragmentation and flow of bonded-particle solids"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("numfrac ") + kVersion);
@@ -33,15 +54,15 @@ int main(int argc, char** argv) {
   run->add_option("scene", scene_path, "scene file (TOML)")->required();
   run->add_option("--out", out_dir, "output directory (default: out/<scene name>)");
   run->add_option("--steps", steps, "number of steps (overrides the scene's time.steps / time.end_time)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_integer);
   run->add_option("--threads", threads, "OpenMP threads (default: OMP_NUM_THREADS, else all cores)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive_integer);
   run->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
   run->add_flag("--quiet", quiet, "no progress lines");
   std::int64_t repartition_every = 0;
   run->add_option("--repartition-every", repartition_every,
                   "on several MPI ranks: cut the live-bond graph anew and migrate every N steps (default 0: never)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(non_negative_integer);
   bool distributed = false;
   run->add_flag("--distributed", distributed,
                 "take the distributed code path (partition, ghosts, halo exchanges) even on one rank; the same "
@@ -50,14 +71,14 @@ int main(int argc, char** argv) {
   CLI::App* check =
       app.add_subcommand("check", "validate a scene and print what it makes, the time-step bound and the cost");
   check->add_option("scene", scene_path, "scene file (TOML)")->required();
-  check->add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  check->add_option("--threads", threads, "OpenMP threads")->check(positive_integer);
   check->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
   std::string packing_out;
   CLI::App* packing = app.add_subcommand(
       "packing", "build a scene's particles and bonds (e.g. a random packing) and write them to a .csv or .h5 file");
   packing->add_option("scene", scene_path, "scene file (TOML)")->required();
   packing->add_option("--out", packing_out, "output file: NAME.csv (bonds in NAME.bonds.csv) or NAME.h5")->required();
-  packing->add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber);
+  packing->add_option("--threads", threads, "OpenMP threads")->check(positive_integer);
   packing->add_option("--set", overrides, "override a scene key: key.path=value (repeatable)");
   int ranks = 0;
   std::size_t coarsen_above = PartitionOptions{}.coarsen_above;

@@ -135,10 +135,12 @@ TEST_F(Cli, VersionIsTheProjects) {
 // Exit status 2, the input error's (a crash or a missing executable would also be non-zero), and the message
 // says what was wrong.
 TEST_F(Cli, BadCommandLineFails) {
-  for (const auto& [arguments, message] :
-       std::vector<std::pair<std::string, std::string>>{{"run", "scene is required"},
-                                                        {"run " + scene_.string() + " --steps -3", "--steps"},
-                                                        {"frobnicate", "subcommand"}}) {
+  for (const auto& [arguments, message] : std::vector<std::pair<std::string, std::string>>{
+           {"run", "scene is required"},
+           {"run " + scene_.string() + " --steps -3", "--steps: expected a positive integer, got '-3'"},
+           {"run " + scene_.string() + " --steps 0", "--steps: expected a positive integer, got '0'"},
+           {"run " + scene_.string() + " --threads 2.5", "--threads: expected a positive integer, got '2.5'"},
+           {"frobnicate", "subcommand"}}) {
     const Result bad = run(arguments);
     EXPECT_EQ(bad.status, 2) << arguments << ": " << bad.output;
     EXPECT_NE(bad.output.find(message), std::string::npos) << arguments << ": " << bad.output;
