@@ -136,7 +136,9 @@ TEST(Beam3D, ForcesAreEnergyGradientWithCoupling) {
 TEST(Beam2D, ForcesAreEnergyGradientWithCoupling) {
   at_random_2d_states(euler_bernoulli(), L, 9, [](const auto& r, const EnergyGradient2D& g) {
     for (int c = 0; c < 2; ++c) EXPECT_NEAR(r.force_j[c], g.force_j[c], 1e-6 * norm(r.force_j));
-    EXPECT_NEAR(r.torque_i, g.torque_i, 1e-6 * (std::fabs(r.torque_i) + std::fabs(r.torque_j)));
+    const double ts = std::fabs(r.torque_i) + std::fabs(r.torque_j);
+    EXPECT_NEAR(r.torque_i, g.torque_i, 1e-6 * ts);
+    EXPECT_NEAR(r.torque_j, g.torque_j, 1e-6 * ts);
   });
 }
 
