@@ -95,7 +95,7 @@ target_include_directories(numfrac_hdf5 INTERFACE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(numfrac_hdf5 INTERFACE ${HDF5_DEFINITIONS})
 target_link_libraries(numfrac_hdf5 INTERFACE ${HDF5_C_LIBRARIES} MPI::MPI_C)
 
-add_library(numfrac_io io/scene_reader.cpp io/snapshot_writer.cpp io/text_output.cpp io/particle_file.cpp)
+add_library(numfrac_io io/scene_reader.cpp io/snapshot_writer.cpp io/text_output.cpp io/particle_file.cpp io/figure.cpp)
 numfrac_layer_folders(numfrac_io io)
 target_link_libraries(numfrac_io PUBLIC numfrac_scene PRIVATE tomlplusplus::tomlplusplus numfrac_hdf5)
 
@@ -138,7 +138,7 @@ if(NOT NUMFRAC_PYTHON)
   endif()
 endif()
 file(RELATIVE_PATH numfrac_plot_installed_relative ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/numfrac/python)
-set_property(SOURCE src/analysis/fragments.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+set_property(SOURCE io/figure.cpp APPEND PROPERTY COMPILE_DEFINITIONS
              NUMFRAC_PLOT_SOURCE_DIR="${PROJECT_SOURCE_DIR}/python"
              NUMFRAC_PLOT_INSTALLED_RELATIVE="${numfrac_plot_installed_relative}"
              NUMFRAC_PYTHON_CONFIGURED="${NUMFRAC_PYTHON}")

@@ -48,15 +48,6 @@ PowerLawFit fit_size_distribution(const std::vector<Fragment>& fragments, double
 // each through a temporary name and a rename: complete or absent.
 void write_fragment_csvs(const std::string& directory, const std::vector<Fragment>& fragments, const PowerLawFit& fit);
 
-// Draws a figure with the plotting module: `PYTHON -m numfrac_plot FIGURE --out=PNG OPTIONS... -- DIRECTORY`, with
-// the module's folder on PYTHONPATH. The module: $NUMFRAC_PLOT (a folder holding numfrac_plot/), else the
-// installed copy (share/numfrac/python beside the executable's bin/), else the source tree's python/. The
-// interpreter: $NUMFRAC_PYTHON, else the one CMake found with matplotlib, else python3 on PATH. Returns true when
-// PNG was written, with the module's summary line in *message; otherwise PNG is absent (a partial or stale one
-// removed) and *message is one line saying why: what is missing, or the module's last line of output.
-bool draw_figure(const std::string& figure, const std::string& directory, const std::string& png,
-                 const std::vector<std::string>& options, std::string* message);
-
 // DIR/fragment_sizes.png from the two CSV files (the figure "fragments"; time, step and dimension label it).
 // When it cannot be drawn, one warning line on stderr says why and what was written; returns whether it was.
 bool draw_fragment_sizes(const std::string& directory, double time, std::int64_t step, int dimension);

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "analysis/fragments.hpp"
+#include "io/figure.hpp"
 #include "io/snapshot_writer.hpp"
 
 using namespace numfrac;

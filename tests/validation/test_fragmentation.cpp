@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "analysis/fragments.hpp"
+#include "io/figure.hpp"
 #include "io/scene_reader.hpp"
 #include "support/scenes.hpp"
 
