@@ -284,6 +284,11 @@ std::vector<std::array<std::int64_t, 2>> read_bond_file(const std::string& path,
     }
     bonds.push_back(b);
   }
+  // An empty list would read as "no bonds given" and bond by proximity instead: say so rather than do it.
+  if (bonds.empty())
+    throw InputError(where + ": " + path +
+                     ": holds no bond rows (only a header); give at least one 'i,j' row, or leave the key out to "
+                     "bond by proximity");
   check_bonds(bonds, particles, path, &t.line);
   return bonds;
 }

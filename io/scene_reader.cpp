@@ -16,12 +16,36 @@
 namespace numfrac {
 namespace {
 
+// Integers beyond 2^53 have no exact double: read as a number they would be rounded (toml++ refuses them).
+constexpr std::int64_t kLargestExactInteger = std::int64_t(1) << 53;
+
+// The value of a number node as a double: a float, or an integer of at most 2^53 in magnitude; else none.
+std::optional<double> real_of(const toml::node& n) {
+  if (n.is_floating_point()) return *n.value<double>();
+  if (n.is_integer()) {
+    const std::int64_t i = *n.value<std::int64_t>();
+    if (i >= -kLargestExactInteger && i <= kLargestExactInteger) return static_cast<double>(i);
+  }
+  return std::nullopt;
+}
+
+// Text from the scene quoted in a message, cut to a readable length.
+std::string quote_cut(std::string_view text) {
+  constexpr std::size_t kShown = 60;
+  if (text.size() <= kShown) return "\"" + std::string(text) + "\"";
+  return "\"" + std::string(text.substr(0, kShown)) + "...\" (" + std::to_string(text.size()) + " characters)";
+}
+
 std::string type_name(const toml::node& n) {
   switch (n.type()) {
     case toml::node_type::table: return "a table";
     case toml::node_type::array: return "an array";
-    case toml::node_type::string: return "the string \"" + std::string(*n.value<std::string_view>()) + "\"";
-    case toml::node_type::integer: return "the integer " + std::to_string(*n.value<std::int64_t>());
+    case toml::node_type::string: return "the string " + quote_cut(*n.value<std::string_view>());
+    case toml::node_type::integer: {
+      const std::int64_t i = *n.value<std::int64_t>();
+      if (real_of(n)) return "the integer " + std::to_string(i);
+      return "the integer " + std::to_string(i) + ", beyond +-2^53 (not exact as a number: write it as a float)";
+    }
     case toml::node_type::floating_point: {
       std::ostringstream s;
       s << "the number " << *n.value<double>();
@@ -47,7 +71,8 @@ class Reader {
     msg << file_;
     if (node && node->source().begin.line > 0) msg << ":" << node->source().begin.line;
     else if (!node && table_.source().begin.line > 0) msg << ":" << table_.source().begin.line;
-    msg << ": key '" << key_path(key) << "': " << what;
+    const std::string shown_key = key_path(key);
+    msg << ": key '" << (shown_key.size() <= 200 ? shown_key : shown_key.substr(0, 200) + "...") << "': " << what;
     if (node && node->source().begin.line == 0) msg << " (the value came from --set)";
     throw InputError(msg.str());
   }
@@ -71,10 +96,10 @@ class Reader {
                 bool (*valid)(double)) {
     const toml::node* n = fallback ? find(key) : &require(key, expected);
     if (!n) return *fallback;
-    if (!n->is_number()) fail_at(n, key, "expected " + expected + ", got " + type_name(*n));
-    const double v = *n->value<double>();
-    if (!std::isfinite(v) || (valid && !valid(v))) fail_at(n, key, "expected " + expected + ", got " + type_name(*n));
-    return v;
+    const std::optional<double> v = real_of(*n);
+    if (!v || !std::isfinite(*v) || (valid && !valid(*v)))
+      fail_at(n, key, "expected " + expected + ", got " + type_name(*n));
+    return *v;
   }
 
   std::int64_t integer(std::string_view key, const std::string& expected, std::optional<std::int64_t> fallback,
@@ -113,9 +138,10 @@ class Reader {
     Vec3 v{};
     for (int k = 0; k < dim; ++k) {
       const toml::node& e = *a->get(k);
-      if (!e.is_number() || !std::isfinite(*e.value<double>()))
+      const std::optional<double> x = real_of(e);
+      if (!x || !std::isfinite(*x))
         fail_at(&e, key, "expected " + expected + "; element " + std::to_string(k) + " is " + type_name(e));
-      v[k] = *e.value<double>();
+      v[k] = *x;
     }
     return v;
   }
@@ -177,8 +203,8 @@ ShapeSpec read_shape(Reader& parent, std::string_view key, const toml::node& nod
     if (norm(s.axis_to - s.axis_from) <= 0.0) r.fail_at(r.find("to"), "to", "must differ from 'from'");
   } else {
     r.fail_at(r.find("type"), "type",
-              dim == 2 ? "expected \"box\" (or \"rectangle\") or \"disc\" in 2D, got \"" + type + "\""
-                       : "expected \"box\", \"sphere\" or \"cylinder\", got \"" + type + "\"");
+              dim == 2 ? "expected \"box\" (or \"rectangle\") or \"disc\" in 2D, got " + quote_cut(type)
+                       : "expected \"box\", \"sphere\" or \"cylinder\", got " + quote_cut(type));
   }
   r.finish();
   return s;
@@ -225,9 +251,10 @@ DistributionSpec read_distribution(Reader& parent, std::string_view key, const t
       std::vector<double>& out = k == "fractions" ? d.fractions : d.values;
       for (std::size_t i = 0; i < a->size(); ++i) {
         const toml::node& e = *a->get(i);
-        if (!e.is_number() || !(*e.value<double>() > 0.0) || !std::isfinite(*e.value<double>()))
+        const std::optional<double> x = real_of(e);
+        if (!x || !(*x > 0.0) || !std::isfinite(*x))
           r.fail_at(&e, k, "element " + std::to_string(i) + " is " + type_name(e) + "; expected a positive number");
-        out.push_back(*e.value<double>());
+        out.push_back(*x);
       }
     }
     if (d.values.size() != d.fractions.size())
@@ -241,10 +268,13 @@ DistributionSpec read_distribution(Reader& parent, std::string_view key, const t
                 "the number fractions must sum to 1, they sum to " + std::to_string(total));
   } else if (kind == "weibull" && factor) {
     d.kind = DistributionSpec::Kind::weibull;
-    d.modulus = r.number("modulus", "a positive number (the Weibull modulus m)", {}, positive);
+    // Below m = 1 the scatter exceeds the mean (a coefficient of variation above 1) and, as m falls further, the
+    // factors of almost every particle collapse to zero: a material without strength, not a disorder.
+    d.modulus = r.number("modulus", "a number of at least 1 (the Weibull modulus m; brittle solids: 2 to 20)", {},
+                         [](double m) { return m >= 1.0; });
     d.value = 1.0;
   } else {
-    r.fail_at(r.find("distribution"), "distribution", "expected " + kinds + ", got \"" + kind + "\"");
+    r.fail_at(r.find("distribution"), "distribution", "expected " + kinds + ", got " + quote_cut(kind));
   }
   r.finish();
   return d;
@@ -312,9 +342,9 @@ std::string resolve_scene_path(const std::string& scene_file, const std::string&
   const std::string expected =
       "a number (" + unit + ") or a time function { type = \"constant\" | \"ramp\" | \"sine\" | \"table\", ... }";
   if (node.is_number()) {
-    const double v = *node.value<double>();
-    if (!std::isfinite(v)) parent.fail_at(&node, key, "expected " + expected + ", got " + type_name(node));
-    return TimeFunction::constant_value(v);
+    const std::optional<double> v = real_of(node);
+    if (!v || !std::isfinite(*v)) parent.fail_at(&node, key, "expected " + expected + ", got " + type_name(node));
+    return TimeFunction::constant_value(*v);
   }
   if (!node.is_table()) parent.fail_at(&node, key, "expected " + expected + ", got " + type_name(node));
   Reader r(*node.as_table(), parent.key_path(key), parent.file());
@@ -352,9 +382,9 @@ std::string resolve_scene_path(const std::string& scene_file, const std::string&
       if (!a || a->empty()) r.fail_at(points, "points", "expected " + shape + ", got " + type_name(*points));
       for (std::size_t k = 0; k < a->size(); ++k) {
         const toml::array* pair = a->get(k)->as_array();
-        const bool numbers = pair && pair->size() == 2 && pair->get(0)->is_number() && pair->get(1)->is_number();
-        const double t = numbers ? *pair->get(0)->value<double>() : 0.0;
-        const double v = numbers ? *pair->get(1)->value<double>() : 0.0;
+        const bool numbers = pair && pair->size() == 2 && real_of(*pair->get(0)) && real_of(*pair->get(1));
+        const double t = numbers ? *real_of(*pair->get(0)) : 0.0;
+        const double v = numbers ? *real_of(*pair->get(1)) : 0.0;
         if (!numbers || !std::isfinite(t) || !std::isfinite(v))
           r.fail_at(a->get(k), "points", "expected " + shape + "; element " + std::to_string(k) + " is not [t, value]");
         if (!f.times.empty() && !(t > f.times.back()))
@@ -366,7 +396,7 @@ std::string resolve_scene_path(const std::string& scene_file, const std::string&
       }
     }
   } else {
-    r.fail_at(r.find("type"), "type", "expected \"constant\", \"ramp\", \"sine\" or \"table\", got \"" + type + "\"");
+    r.fail_at(r.find("type"), "type", "expected \"constant\", \"ramp\", \"sine\" or \"table\", got " + quote_cut(type));
   }
   r.finish();
   return f;
@@ -397,7 +427,7 @@ std::string resolve_scene_path(const std::string& scene_file, const std::string&
     const std::string_view s = *node.value<std::string_view>();
     if (s == "free") c.mode = ControlMode::free;
     else if (s == "fixed") c.mode = ControlMode::fixed;
-    else parent.fail_at(&node, key, "expected " + expected + ", got \"" + std::string(s) + "\"");
+    else parent.fail_at(&node, key, "expected " + expected + ", got " + quote_cut(std::string(s)));
     return c;
   }
   if (!node.is_table() || node.as_table()->size() != 1)
@@ -457,7 +487,7 @@ int material_index(Reader& r, std::string_view key, const toml::node* node, cons
     if (scene.materials[m].name == name) return static_cast<int>(m);
   std::string names;
   for (const auto& m : scene.materials) names += (names.empty() ? "\"" : ", \"") + m.name + "\"";
-  r.fail_at(node, key, "no material named \"" + name + "\" (there are: " + names + ")");
+  r.fail_at(node, key, "no material named " + quote_cut(name) + " (there are: " + names + ")");
 }
 
 // Mean of a distribution by the midpoint rule on its inverse CDF (for the length scale; exact for tables).
@@ -495,10 +525,11 @@ void read_packing(Reader& top, Scene& scene) {
       double total = 0.0;
       for (std::size_t k = 0; k < fa->size(); ++k) {
         const toml::node& e = *fa->get(k);
-        if (!e.is_number() || !(*e.value<double>() >= 0.0))
+        const std::optional<double> x = real_of(e);
+        if (!x || !(*x >= 0.0) || !std::isfinite(*x))
           r.fail_at(&e, "fractions",
                     "element " + std::to_string(k) + " is " + type_name(e) + "; expected a non-negative number");
-        p.material_fractions.push_back(*e.value<double>());
+        p.material_fractions.push_back(*x);
         total += p.material_fractions.back();
       }
       if (std::fabs(total - 1.0) > 1e-6)
@@ -546,7 +577,7 @@ void read_packing(Reader& top, Scene& scene) {
     const std::string mode = r.string("mode", "\"dense\" or \"loose\"", std::string("dense"));
     if (mode == "loose") p.mode = PackingSpec::Mode::loose;
     else if (mode != "dense")
-      r.fail_at(r.find("mode"), "mode", "expected \"dense\" or \"loose\", got \"" + mode + "\"");
+      r.fail_at(r.find("mode"), "mode", "expected \"dense\" or \"loose\", got " + quote_cut(mode));
     if (p.mode == PackingSpec::Mode::loose)
       p.packing_fraction = r.number("packing_fraction",
                                     std::string("a number in (0.2, 0.8) for a loose packing (the ") +
@@ -577,7 +608,8 @@ void read_packing(Reader& top, Scene& scene) {
                 "\"measured\" tests a generated sample of the packing; a set read from 'file' uses \"affine\"");
     p.calibration = PackingSpec::Calibration::measured;
   } else if (calibration != "affine") {
-    r.fail_at(r.find("calibration"), "calibration", "expected \"affine\" or \"measured\", got \"" + calibration + "\"");
+    r.fail_at(r.find("calibration"), "calibration",
+              "expected \"affine\" or \"measured\", got " + quote_cut(calibration));
   }
   scene.lattice.spacing = 2.0 * mean_radius;
   scene.lattice.material = p.materials[0];
@@ -599,7 +631,7 @@ void read_lattice(Reader& top, Scene& scene) {
     r.fail_at(r.find("type"), "type",
               std::string("expected ") +
                   (dim == 2 ? "\"triangular\" or \"hexagonal\" in 2D" : "\"fcc\" or \"simple_cubic\" in 3D") +
-                  ", got \"" + type + "\"");
+                  ", got " + quote_cut(type));
   scene.lattice.spacing = r.number("spacing", "a positive number (m)", {}, positive);
   const std::optional<std::string> only =
       scene.materials.size() == 1 ? std::optional<std::string>(scene.materials[0].name) : std::nullopt;
@@ -657,13 +689,14 @@ BondLawSpec read_bond_law(Reader& r, const BondLawSpec& base) {
   else if (law == "timoshenko") spec.law = BondLawKind::timoshenko;
   else if (law == "lennard_jones") spec.law = BondLawKind::lennard_jones;
   else
-    r.fail_at(r.find("law"), "law",
-              "expected \"shear_beam\", \"euler_bernoulli\", \"timoshenko\" or \"lennard_jones\", got \"" + law + "\"");
+    r.fail_at(
+        r.find("law"), "law",
+        "expected \"shear_beam\", \"euler_bernoulli\", \"timoshenko\" or \"lennard_jones\", got " + quote_cut(law));
   const std::string section = r.string("section", "\"circular\" or \"square\"",
                                        std::string(base.section == SectionShape::circular ? "circular" : "square"));
   if (section == "circular") spec.section = SectionShape::circular;
   else if (section == "square") spec.section = SectionShape::square;
-  else r.fail_at(r.find("section"), "section", "expected \"circular\" or \"square\", got \"" + section + "\"");
+  else r.fail_at(r.find("section"), "section", "expected \"circular\" or \"square\", got " + quote_cut(section));
   if (r.has("section_size"))
     spec.section_size =
         r.number("section_size", "a positive number (circular: radius / particle radius; square: width / spacing)", {},
@@ -694,7 +727,7 @@ void read_bonding(Reader& top, Scene& scene) {
               "energy at small strains, where float64 closes to 1e-6 or better) for about 4 % less time per step; "
               "use \"float64\" or leave the key out");
   else if (precision != "float64")
-    r.fail_at(r.find("precision"), "precision", "expected \"float64\", got \"" + precision + "\"");
+    r.fail_at(r.find("precision"), "precision", "expected \"float64\", got " + quote_cut(precision));
   const std::string loads = r.string("loads", "\"stored\" or \"streamed\"", std::string("stored"));
   if (loads == "streamed") scene.bonding.loads = BondLoads::streamed;
   else if (loads == "recomputed")
@@ -703,7 +736,7 @@ void read_bonding(Reader& top, Scene& scene) {
               "gives the same bits at lower cost (each bond evaluated once instead of at both ends); use loads = "
               "\"streamed\"");
   else if (loads != "stored")
-    r.fail_at(r.find("loads"), "loads", "expected \"stored\" or \"streamed\", got \"" + loads + "\"");
+    r.fail_at(r.find("loads"), "loads", "expected \"stored\" or \"streamed\", got " + quote_cut(loads));
   const toml::table& types = r.table("types", false);
   Reader list(types, "bonding.types", scene.file);
   for (auto&& [name, node] : types) {
@@ -732,7 +765,7 @@ void read_fracture(Reader& top, Scene& scene) {
                 "\"particle\" averages the bonds' stored loads, which bonding.loads = \"streamed\" does not keep; "
                 "use criterion = \"bond\" or bonding.loads = \"stored\"");
   } else if (criterion != "bond") {
-    r.fail_at(r.find("criterion"), "criterion", "expected \"bond\" or \"particle\", got \"" + criterion + "\"");
+    r.fail_at(r.find("criterion"), "criterion", "expected \"bond\" or \"particle\", got " + quote_cut(criterion));
   }
   scene.fracture.seed = static_cast<std::uint64_t>(r.integer("seed", "a non-negative integer", 1, 0));
   scene.fracture.event_log = r.boolean("event_log", true);
@@ -750,7 +783,7 @@ void read_contacts(Reader& top, Scene& scene) {
       r.fail_at(r.find("model"), "model", "\"hertz\" is a 3D contact law (spheres); use \"linear\" in 2D");
     c.model = ContactModel::hertz;
   } else if (model != "linear") {
-    r.fail_at(r.find("model"), "model", "expected \"linear\" or \"hertz\", got \"" + model + "\"");
+    r.fail_at(r.find("model"), "model", "expected \"linear\" or \"hertz\", got " + quote_cut(model));
   }
   if (r.has("stiffness")) {
     if (c.model == ContactModel::hertz)
@@ -841,8 +874,8 @@ void read_time(Reader& top, Scene& scene) {
   const toml::node& dt = r.require("dt", "\"auto\" or a positive number (s)");
   if (dt.is_string() && *dt.value<std::string_view>() == "auto") {
     scene.time.dt.reset();
-  } else if (dt.is_number() && *dt.value<double>() > 0.0 && std::isfinite(*dt.value<double>())) {
-    scene.time.dt = *dt.value<double>();
+  } else if (const std::optional<double> v = real_of(dt); v && *v > 0.0 && std::isfinite(*v)) {
+    scene.time.dt = *v;
   } else {
     r.fail_at(&dt, "dt", "expected \"auto\" or a positive number (s), got " + type_name(dt));
   }
@@ -970,9 +1003,16 @@ Scene read_scene_file(const std::string& path, const std::vector<std::string>& o
   std::ifstream in(path, std::ios::binary);
   if (!in || std::filesystem::is_directory(path))
     throw InputError(path + ": cannot open the scene file (does it exist and is it readable?)");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return read_scene_text(text.str(), path, overrides);
+  // A scene is a few kilobytes; reading stops past a limit, so that a wrong path (/dev/zero, a data file) is
+  // refused at once instead of filling the memory.
+  constexpr std::size_t kLargestScene = 16u << 20;
+  std::string text(kLargestScene + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kLargestScene)
+    throw InputError(path + ": not a scene file: longer than " + std::to_string(kLargestScene >> 20) +
+                     " MiB (a scene is a TOML text of a few kilobytes)");
+  return read_scene_text(text, path, overrides);
 }
 
 }  // namespace numfrac

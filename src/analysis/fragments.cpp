@@ -158,6 +158,26 @@ bool draw_fragment_sizes(const std::string& directory, double time, std::int64_t
   return false;
 }
 
+namespace {
+
+// A snapshot read from a file is checked before it is indexed: the arrays agree on the particle count and every
+// bond end is a row of them.
+void check_snapshot_rows(const SnapshotData& s, const std::string& where) {
+  const std::size_t n = s.global_id.size();
+  if (n == 0) throw InputError(where + ": holds no particle");
+  if (s.position.size() != 3 * n || (!s.mass.empty() && s.mass.size() != n))
+    throw InputError(where + ": the particle datasets disagree on the number of particles (global_id " +
+                     std::to_string(n) + ", position " + std::to_string(s.position.size() / 3) + ", mass " +
+                     std::to_string(s.mass.size()) + ")");
+  if (s.bonds.size() % 2 != 0) throw InputError(where + ": the bond rows do not hold two ends each");
+  for (std::size_t k = 0; k < s.bonds.size(); ++k)
+    if (s.bonds[k] < 0 || s.bonds[k] >= static_cast<std::int64_t>(n))
+      throw InputError(where + ": bond " + std::to_string(k / 2) + " has the end " + std::to_string(s.bonds[k]) +
+                       ", not a particle row 0.." + std::to_string(n - 1));
+}
+
+}  // namespace
+
 int fragments_command(const std::string& run_dir, long long snapshot, int bins_per_decade) {
   const std::string h5 = run_dir + "/snapshots.h5";
   if (!std::filesystem::exists(h5))
@@ -169,6 +189,7 @@ int fragments_command(const std::string& run_dir, long long snapshot, int bins_p
     throw InputError("--snapshot " + std::to_string(snapshot) + ": " + h5 + " holds snapshots 0.." +
                      std::to_string(count - 1) + " (negative counts from the end)");
   const SnapshotData s = read_snapshot(h5, static_cast<std::size_t>(index));
+  check_snapshot_rows(s, h5 + ", snapshot " + std::to_string(index));
   const std::vector<Fragment> fragments = find_fragments(s);
   const double m0 = s.mass.empty() ? 1.0 : *std::min_element(s.mass.begin(), s.mass.end());
   const PowerLawFit fit = fit_size_distribution(fragments, m0, bins_per_decade);

@@ -1,8 +1,12 @@
 // numfrac command line: run and check scenes, analyse fragments.
 #include <omp.h>
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <charconv>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <iostream>
@@ -33,6 +37,20 @@ CLI::Validator integer_at_least(long long lowest, const std::string& expected) {
         return std::string();
       },
       expected);
+}
+
+// The output directory must be one that can be made or written, known before the (possibly long) set-up:
+// the nearest existing folder on its path is a writable directory.
+void check_output_directory(const std::string& dir) {
+  namespace fs = std::filesystem;
+  fs::path path = fs::absolute(fs::path(dir));
+  std::error_code ec;
+  while (!fs::exists(path, ec) && path.has_parent_path() && path.parent_path() != path) path = path.parent_path();
+  if (!fs::is_directory(path, ec))
+    throw numfrac::InputError("--out " + dir + ": " + path.string() + " exists and is not a directory");
+  if (access(path.c_str(), W_OK | X_OK) != 0)
+    throw numfrac::InputError("--out " + dir + ": cannot write in " + path.string() + " (" + std::strerror(errno) +
+                              ")");
 }
 
 }  // namespace
@@ -102,10 +120,29 @@ int main(int argc, char** argv) {
   fragments->add_option("--bins-per-decade", bins_per_decade, "logarithmic bins per decade of mass (default 5)")
       ->check(CLI::Range(1, 50));
 
+  // A first word that is no command: say which ones there are (CLI11 would only say one is required).
+  if (argc > 1 && argv[1][0] != '-') {
+    const std::string word = argv[1];
+    std::string names;
+    bool known = false;
+    for (const CLI::App* command : app.get_subcommands([](const CLI::App*) { return true; })) {
+      known = known || command->get_name() == word;
+      names += (names.empty() ? "" : ", ") + command->get_name();
+    }
+    if (!known) {
+      std::fprintf(stderr, "numfrac: error: unknown command '%s'; the commands are %s (numfrac --help)\n",
+                   word.substr(0, 80).c_str(), names.c_str());
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (*run && run->count("--out") && out_dir.empty()) {
+    std::fprintf(stderr, "numfrac: error: --out: expected a directory, got an empty name\n");
+    return 2;
   }
 
   // On several ranks an error on one of them ends them all (the others would wait in the next collective).
@@ -121,13 +158,21 @@ int main(int argc, char** argv) {
     session = std::make_unique<MpiSession>(&argc, &argv);
     world = std::make_unique<Communicator>(session->world());
     const Communicator& comm = *world;
-    if (threads > 0) omp_set_num_threads(threads);
+    if (threads > 0) {
+      if (threads > omp_get_num_procs() && comm.is_root())
+        std::fprintf(stderr,
+                     "numfrac: warning: --threads %d is more than the %d processors this process may use; threads "
+                     "then share cores and the run is slower, not faster\n",
+                     threads, omp_get_num_procs());
+      omp_set_num_threads(threads);
+    }
     const Scene scene = read_scene_file(scene_path, overrides);
     if (*check) return check_scene(scene, std::cout);
     if (*packing) return export_packing(scene, packing_out, std::cout);
     if (*partition) return partition_scene(scene, ranks, coarsen_above, std::cout);
     RunOptions options;
     options.out_dir = out_dir.empty() ? "out/" + std::filesystem::path(scene_path).stem().string() : out_dir;
+    check_output_directory(options.out_dir);
     if (steps > 0) options.steps = steps;
     options.progress = !quiet;
     options.repartition_every = repartition_every;

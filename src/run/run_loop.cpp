@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <sstream>
 
@@ -88,13 +89,30 @@ StepPlan plan_steps(const Scene& scene, const StepBound& bound, std::optional<st
                        ": key 'time.dt': \"auto\" needs a free particle with a bond (or contacts); every "
                        "particle is fixed or unbonded, so give dt in seconds");
     plan.dt = scene.time.safety * bound.lanczos;
+    // A step that is zero or subnormal (an absurd density or stiffness) would run without advancing time.
+    if (!(plan.dt >= std::numeric_limits<double>::min())) {
+      std::ostringstream o;
+      o << scene.file << ": key 'time.dt': \"auto\" computes a critical step of " << bound.lanczos
+        << " s, which is no usable time step; check the materials' density and young (and the particle sizes)";
+      throw InputError(o.str());
+    }
     std::ostringstream o;
     o << "auto: " << scene.time.safety << " x critical step";
     plan.dt_origin = o.str();
   }
   if (steps_override) plan.steps = *steps_override;
   else if (scene.time.steps) plan.steps = *scene.time.steps;
-  else plan.steps = static_cast<std::int64_t>(std::ceil(*scene.time.end_time / plan.dt - 1e-9));
+  else {
+    // Step numbers and times t = step * dt stay exact up to 2^53 steps; more would also overflow the count.
+    const double steps = std::ceil(*scene.time.end_time / plan.dt - 1e-9);
+    if (!(steps <= 9007199254740992.0)) {
+      std::ostringstream o;
+      o << scene.file << ": key 'time.end_time': end_time / dt = " << *scene.time.end_time << " s / " << plan.dt
+        << " s = " << steps << " steps, more than the 2^53 a run can count; shorten end_time or raise dt";
+      throw InputError(o.str());
+    }
+    plan.steps = static_cast<std::int64_t>(steps);
+  }
   plan.steps = std::max<std::int64_t>(plan.steps, 1);
   return plan;
 }

@@ -655,6 +655,28 @@ std::vector<BadScene> bad_scenes() {
        {},
        {"'walls.floor.normal'", "non-zero vector"},
        "normal ="},
+      {"IntegerBeyondExactDoubles",
+       with(plate, "gravity = [0.0, -9.81]", "gravity = [0.0, -9007199254740993]"),
+       {},
+       {"'gravity'", "-9007199254740993", "beyond +-2^53", "write it as a float"},
+       "gravity ="},
+      {"IntegerBeyondExactDoublesInANumberKey",
+       with(plate, "young = 1.0e9", "young = 20000000000000000"),
+       {},
+       {"'materials.ice.young'", "20000000000000000", "beyond +-2^53"},
+       "young ="},
+      {"LongStringIsCutInTheMessage",
+       with(plate, "type = \"triangular\"", "type = \"" + std::string(100000, 'x') + "\""),
+       {},
+       {"'lattice.type'", "(100000 characters)"},
+       ""},
+      {"WeibullModulusBelowOne",
+       with(plate, "young = 1.0e9",
+            "young = 1.0e9\ntensile_strength = 1.0e6\nshear_strength = 1.0e6\n"
+            "strength_factor = { distribution = \"weibull\", modulus = 1e-6 }"),
+       {},
+       {"'materials.ice.strength_factor.modulus'", "at least 1"},
+       "modulus ="},
       {"WallUnknownKey",
        plate + "[contacts]\n[walls.floor]\npoint = [0.0, 0.0]\nnormal = [0.0, 1.0]\nspeed = 1.0\n",
        {},
@@ -716,6 +738,17 @@ TEST(BadSceneFile, DirectoryIsNotAScene) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("cannot"), std::string::npos) << e.what();
+  }
+}
+
+// An endless file is refused after a bounded read, not read until the memory is full.
+TEST(BadSceneFile, EndlessFileIsRefusedAtOnce) {
+  try {
+    read_scene_file("/dev/zero");
+    FAIL() << "did not throw";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/zero: not a scene file: longer than 16 MiB"), std::string::npos)
+        << e.what();
   }
 }
 

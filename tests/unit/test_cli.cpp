@@ -140,7 +140,9 @@ TEST_F(Cli, BadCommandLineFails) {
            {"run " + scene_.string() + " --steps -3", "--steps: expected a positive integer, got '-3'"},
            {"run " + scene_.string() + " --steps 0", "--steps: expected a positive integer, got '0'"},
            {"run " + scene_.string() + " --threads 2.5", "--threads: expected a positive integer, got '2.5'"},
-           {"frobnicate", "subcommand"}}) {
+           {"frobnicate", "unknown command 'frobnicate'; the commands are run, check"},
+           {"run " + scene_.string() + " --out \"\"", "--out: expected a directory, got an empty name"},
+           {"run " + scene_.string() + " --out /etc/passwd/run", "/etc/passwd exists and is not a directory"}}) {
     const Result bad = run(arguments);
     EXPECT_EQ(bad.status, 2) << arguments << ": " << bad.output;
     EXPECT_NE(bad.output.find(message), std::string::npos) << arguments << ": " << bad.output;
@@ -148,6 +150,19 @@ TEST_F(Cli, BadCommandLineFails) {
   const Result r = run("run " + scene_.string() + " --set nonsense");
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("--set"), std::string::npos) << r.output;
+}
+
+// More steps than a run can count (t = step * dt exact to 2^53 steps) is an input error before any output.
+TEST_F(Cli, EndTimeBeyondCountableStepsIsAnInputError) {
+  std::string text = read_text(scene_);
+  text.replace(text.find("steps = 60"), 10, "end_time = 1e300");
+  const fs::path scene = dir_ / "forever.toml", out = dir_ / "forever";
+  std::ofstream(scene) << text;
+  const Result r = run("run " + scene.string() + " --out " + out.string() + " --quiet");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_NE(r.output.find("key 'time.end_time': end_time / dt"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("more than the 2^53"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "summary.json"));
 }
 
 TEST_F(Cli, UnstableRunStopsWithExitThreeAndKeepsOutput) {

@@ -2,6 +2,7 @@
 // the two CSV files `numfrac fragments` writes, and its figure (drawn by python/numfrac_plot, or absent with
 // a warning when python3 or matplotlib is missing).
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -15,6 +16,7 @@
 #include "analysis/fragments.hpp"
 #include "io/figure.hpp"
 #include "io/snapshot_writer.hpp"
+#include "model/errors.hpp"
 
 using namespace numfrac;
 
@@ -300,5 +302,40 @@ TEST(Fragments, WithoutPythonOrTheModuleThePngIsAbsentWithAWarning) {
         << err;
     EXPECT_EQ(read_file(run.path / "fragments.csv"), kChainsFragmentsCsv);
     EXPECT_FALSE(fs::exists(run.path / "fragment_sizes.png"));
+  }
+}
+
+// A snapshot whose bond rows point outside its particles (a damaged or foreign file) is one clear error, not a
+// crash; so is an index of 2^62.
+TEST(Fragments, BondEndOutsideTheParticlesIsAnInputError) {
+  for (const std::int64_t bad : {std::int64_t(1000000), std::int64_t(-5), std::int64_t(1) << 62}) {
+    const TempDir run("fragments_bad_bond");
+    write_chains_run(run);
+    // The writer refuses such a row, so the file is damaged afterwards, as a foreign writer or a bad disk would.
+    {
+      const std::string h5 = run.str() + "/snapshots.h5";
+      const hid_t file = H5Fopen(h5.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+      ASSERT_GE(file, 0);
+      const hid_t dataset = H5Dopen2(file, "/snapshot_000000/bonds", H5P_DEFAULT);
+      ASSERT_GE(dataset, 0);
+      const hid_t space = H5Dget_space(dataset);
+      const hsize_t start[2] = {1, 1}, count[2] = {1, 1};
+      H5Sselect_hyperslab(space, H5S_SELECT_SET, start, nullptr, count, nullptr);
+      const hid_t one = H5Screate_simple(2, count, nullptr);
+      ASSERT_GE(H5Dwrite(dataset, H5T_NATIVE_INT64, one, space, H5P_DEFAULT, &bad), 0);
+      H5Sclose(one);
+      H5Sclose(space);
+      H5Dclose(dataset);
+      H5Fclose(file);
+    }
+    try {
+      fragments_command(run.str(), -1, 5);
+      ADD_FAILURE() << "no error for the end " << bad;
+    } catch (const numfrac::InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("snapshots.h5, snapshot 0: bond 1 has the end " + std::to_string(bad)), std::string::npos)
+          << what;
+      EXPECT_NE(what.find("not a particle row 0.."), std::string::npos) << what;
+    }
   }
 }

@@ -352,6 +352,10 @@ TEST(Packing, MalformedParticleFiles) {
        "x,y,z,radius\n0,0,0,0.001\n0.002,0,0,0.001\n",
        "i,j\n0,one\n",
        {"bad.bonds.csv:2", "column 'j'", "'one'"}},
+      {"BondsHeaderOnly",
+       "x,y,z,radius\n0,0,0,0.001\n0.002,0,0,0.001\n",
+       "i,j\n",
+       {"packing.bonds", "bad.bonds.csv", "no bond rows", "bond by proximity"}},
       {"MissingFile", "", "", {"packing.file", "no such file"}},
   };
   for (const Case& c : cases) {
