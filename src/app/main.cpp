@@ -140,6 +140,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
+  if (*run) catch_stop_signals();  // before the scene is read and the body built: an early signal is not fatal
   if (*run && run->count("--out") && out_dir.empty()) {
     std::fprintf(stderr, "numfrac: error: --out: expected a directory, got an empty name\n");
     return 2;

@@ -27,7 +27,9 @@ namespace numfrac {
 namespace {
 
 volatile std::sig_atomic_t g_stop_signal = 0;
-extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+extern "C" void on_stop_signal(int sig) {
+  if (!g_stop_signal) g_stop_signal = sig;
+}
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
@@ -138,9 +140,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   const bool root = comm.is_root();
   const auto t_start = Clock::now();
   // Installed before set-up, so a signal during the build or the time-step bound still ends in a summary.
-  g_stop_signal = 0;
-  auto previous_int = std::signal(SIGINT, on_stop_signal);
-  auto previous_term = std::signal(SIGTERM, on_stop_signal);
+  catch_stop_signals();
   SetupOptions setup_options;
   setup_options.distributed = options.distributed;
   DistributedSetup<D> setup = set_up_simulation<D>(scene, comm, setup_options);
@@ -308,8 +308,6 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     failure = e.what();
   }
   if (root && options.progress && tty) std::fprintf(stderr, "\n");
-  std::signal(SIGINT, previous_int);
-  std::signal(SIGTERM, previous_term);
   const double loop_seconds = seconds_since(t_loop);
 
   // The final state: after the last completed step (also when interrupted or unstable, for inspection).
@@ -361,10 +359,12 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     return 3;
   }
   if (status == "interrupted") {
-    if (!root) return 128 + int(g_stop_signal);
+    const int signal_number = int(g_stop_signal);
+    g_stop_signal = 0;  // consumed: a later run in the same process starts afresh
+    if (!root) return 128 + signal_number;
     std::fprintf(stderr, "numfrac: interrupted by signal %d after %lld steps; state and summary written to %s\n",
-                 int(g_stop_signal), static_cast<long long>(steps_done), dir.c_str());
-    return 128 + int(g_stop_signal);
+                 signal_number, static_cast<long long>(steps_done), dir.c_str());
+    return 128 + signal_number;
   }
   if (root) {
     std::fprintf(stderr,
@@ -558,6 +558,14 @@ int check_dimension(const Scene& scene, std::ostream& out) {
 }
 
 }  // namespace
+
+void catch_stop_signals() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESTART;
+  for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGUSR1}) sigaction(sig, &action, nullptr);
+}
 
 int run_scene(const Scene& scene, const RunOptions& options, const Communicator& comm) {
   return scene.dimension == 2 ? run_dimension<2>(scene, options, comm) : run_dimension<3>(scene, options, comm);

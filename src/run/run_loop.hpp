@@ -19,8 +19,14 @@ struct RunOptions {
   bool distributed = false;            // the distributed path even on one rank (SetupOptions::distributed)
 };
 
-// Exit status of a run: 0 completed, 3 stopped as unstable, 130/143 interrupted by SIGINT/SIGTERM (after
-// writing a final snapshot and the summary).
+// Exit status of a run: 0 completed, 3 stopped as unstable, 128 + the signal when interrupted by SIGINT (130),
+// SIGTERM (143), SIGHUP (129) or SIGUSR1 (138), after writing a final snapshot and the summary.
+// From now on SIGINT, SIGTERM, SIGHUP and SIGUSR1 ask a run to stop at the end of its current step (the first
+// signal is the one reported); a signal during set-up stops the run before its first step. `numfrac run` calls
+// this first thing, so that an early signal is not fatal; run_scene calls it too. The handlers stay installed,
+// so a second signal cannot cut the final writes short.
+void catch_stop_signals();
+
 int run_scene(const Scene& scene, const RunOptions& options, const Communicator& comm);
 
 // Prints what the scene makes: particles, bonds, memory, the time-step bounds and the chosen dt, and the

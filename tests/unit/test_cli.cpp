@@ -178,6 +178,48 @@ TEST_F(Cli, UnstableRunStopsWithExitThreeAndKeepsOutput) {
 
 // SIGTERM (what Slurm sends at the time limit) ends the run after the current step, with a final snapshot and a
 // complete summary, and exit status 128 + 15.
+// Whether process `pid` catches signal `sig` (its SigCgt mask in /proc).
+bool catches(pid_t pid, int sig) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(status, line);)
+    if (line.rfind("SigCgt:", 0) == 0) return (std::stoull(line.substr(7), nullptr, 16) >> (sig - 1)) & 1u;
+  return false;
+}
+
+// Starts `numfrac run SCENE --out OUT` for many steps; returns its pid (or -1).
+pid_t spawn_long_run(const std::string& scene, const std::string& out_dir) {
+  const std::string exe = NUMFRAC_EXECUTABLE;
+  std::vector<std::string> args = {exe, "run", scene, "--out", out_dir, "--steps", "100000000", "--quiet"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  return pid;
+}
+
+// A signal the moment the handlers are in place (before the scene is read and the body built) and a second
+// one right after: the run stops before its first step and still writes its state and summary whole.
+TEST_F(Cli, EarlyAndRepeatedSignalsStillWriteTheSummary) {
+  for (const int sig : {SIGTERM, SIGHUP, SIGUSR1}) {
+    const fs::path out = dir_ / ("early_" + std::to_string(sig));
+    const pid_t pid = spawn_long_run(scene_.string(), out.string());
+    ASSERT_GT(pid, 0);
+    for (int k = 0; k < 5000 && !catches(pid, sig); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    ASSERT_TRUE(catches(pid, sig)) << "signal " << sig << " never caught";
+    kill(pid, sig);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    kill(pid, sig);
+    int raw = 0;
+    waitpid(pid, &raw, 0);
+    ASSERT_TRUE(WIFEXITED(raw)) << "signal " << sig << " killed the run";
+    EXPECT_EQ(WEXITSTATUS(raw), 128 + sig);
+    const std::string summary = read_text(out / "summary.json");
+    EXPECT_NE(summary.find("\"status\": \"interrupted\""), std::string::npos) << summary;
+    EXPECT_NE(summary.find("\"steps\": 0"), std::string::npos) << summary;
+  }
+}
+
 TEST_F(Cli, SigtermWritesFinalStateAndSummary) {
   const fs::path out = dir_ / "out";
   const std::string exe = NUMFRAC_EXECUTABLE, scene = scene_.string(), out_dir = out.string();
