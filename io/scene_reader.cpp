@@ -1,5 +1,6 @@
 #include "io/scene_reader.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include <toml++/toml.h>
 
 #include "io/particle_file.hpp"
+#include "io/snapshot_writer.hpp"
 
 namespace numfrac {
 namespace {
@@ -694,7 +696,57 @@ void read_output(Reader& top, Scene& scene) {
   scene.output.diagnostics_every = r.integer("diagnostics_every", "a positive integer (steps)", 0, 1);
   scene.output.snapshots = r.boolean("snapshots", true);
   scene.output.progress_seconds = r.number("progress_seconds", "a positive number (s)", 2.0, positive);
+  // Snapshots limited to some fields (by name) and to a region.
+  const std::vector<std::string> valid = snapshot_field_names();
+  std::string listed;
+  for (const std::string& v : valid) listed += (listed.empty() ? "\"" : ", \"") + v + "\"";
+  const std::string expected = "an array of field names (" + listed + ")";
+  if (const toml::node* n = r.find("snapshot_fields")) {
+    const toml::array* a = n->as_array();
+    if (!a || a->empty()) r.fail_at(n, "snapshot_fields", "expected " + expected + ", got " + type_name(*n));
+    for (const toml::node& e : *a) {
+      const std::string name = e.is_string() ? std::string(*e.value<std::string_view>()) : std::string();
+      if (!e.is_string() || std::find(valid.begin(), valid.end(), name) == valid.end())
+        r.fail_at(&e, "snapshot_fields",
+                  (e.is_string() ? "unknown field \"" + name + "\"" : "expected a string, got " + type_name(e)) +
+                      "; the valid names are " + listed);
+      scene.output.snapshot_fields.push_back(name);
+    }
+  }
+  if (const toml::node* n = r.find("snapshot_region"))
+    scene.output.snapshot_region = read_shape(r, "snapshot_region", *n, scene.dimension, "output.snapshot_region");
   r.finish();
+}
+
+// [probes.NAME]: a region (a shape table, as groups take), optional every (steps) and a plane (point, normal).
+void read_probes(Reader& top, Scene& scene) {
+  const toml::table& probes = top.table("probes", false);
+  Reader list(probes, "probes", scene.file);
+  const int dim = scene.dimension;
+  for (auto&& [name, node] : probes) {
+    const std::string path = "probes." + std::string(name.str());
+    Reader r(list.table(name.str(), true), path, scene.file);
+    ProbeSpec probe;
+    probe.name = std::string(name.str());
+    if (probe.name.find_first_of(",\"\n") != std::string::npos)
+      list.fail_at(&node, name.str(), "a probe name is a CSV column prefix: no commas, quotes or line breaks");
+    probe.region = read_shape(r, "region", r.require("region", "a shape table"), dim, path + ".region");
+    probe.every = r.integer("every", "a positive integer (steps)", 0, 1);
+    if (r.has("plane_point") != r.has("plane_normal"))
+      r.fail_at(nullptr, r.has("plane_point") ? "plane_normal" : "plane_point",
+                "a plane needs both plane_point (m) and plane_normal");
+    if (r.has("plane_point")) {
+      probe.has_plane = true;
+      probe.plane_point = r.vector("plane_point", dim, "m", {});
+      const Vec3 normal = r.vector("plane_normal", dim, "1", {});
+      const double length = norm(normal);
+      if (!(length > 0.0)) r.fail_at(r.find("plane_normal"), "plane_normal", "expected a non-zero vector");
+      probe.plane_normal = (1.0 / length) * normal;
+    }
+    r.finish();
+    scene.probes.push_back(probe);
+  }
+  list.finish();
 }
 
 // A key-path component that indexes an array: all digits, or an error.
@@ -781,6 +833,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   scene.gravity = top.vector("gravity", scene.dimension, "m/s^2", Vec3{});
   read_time(top, scene);
   read_output(top, scene);
+  read_probes(top, scene);
   top.finish();
   return scene;
 }

@@ -11,12 +11,39 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
 #include <utility>
 
 namespace numfrac {
+
+const std::vector<SnapshotColumn>& snapshot_columns() {
+  using S = SnapshotData;
+  static const std::vector<SnapshotColumn> columns = {
+      {"global_id", 0, 0, nullptr, &S::global_id, nullptr, true},
+      {"position", 3, 3, &S::position, nullptr, nullptr, true},
+      {"velocity", 3, 3, &S::velocity},
+      {"displacement", 3, 3, &S::displacement},
+      {"orientation", 0, 4, &S::orientation},
+      {"broken_bonds", 0, 0, nullptr, nullptr, &S::broken_bonds},
+      {"mass", 0, 0, &S::mass},
+  };
+  return columns;
+}
+
+std::vector<std::string> snapshot_field_names() {
+  std::vector<std::string> names;
+  for (const SnapshotColumn& c : snapshot_columns()) names.emplace_back(c.name);
+  names.emplace_back("bonds");
+  return names;
+}
+
+bool SnapshotData::holds(const std::string& column) const {
+  return std::find(omitted.begin(), omitted.end(), column) == omitted.end();
+}
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -199,18 +226,21 @@ void validate(const SnapshotData& s) {
   if (!std::isfinite(s.time)) bad("time is not finite");
   const std::size_t n = s.global_id.size();
   const auto rows = static_cast<std::size_t>(s.rows_in_file());
-  const std::size_t orientation_width = s.dimension == 2 ? 1 : 4;
   const auto expect = [&](const char* field, std::size_t actual, std::size_t expected) {
     if (actual != expected)
       bad(std::string(field) + " has " + std::to_string(actual) + " values, expected " + std::to_string(expected) +
           " for " + std::to_string(n) + " particles");
   };
-  expect("position", s.position.size(), 3 * n);
-  expect("velocity", s.velocity.size(), 3 * n);
-  expect("displacement", s.displacement.size(), 3 * n);
-  expect("orientation", s.orientation.size(), orientation_width * n);
-  expect("broken_bonds", s.broken_bonds.size(), n);
-  expect("mass", s.mass.size(), n);
+  for (const std::string& name : s.omitted) {
+    const auto& columns = snapshot_columns();
+    const auto c =
+        std::find_if(columns.begin(), columns.end(), [&](const SnapshotColumn& c) { return c.name == name; });
+    if (c == columns.end() || c->required) bad("column '" + name + "' cannot be omitted");
+  }
+  for (const SnapshotColumn& c : snapshot_columns()) {
+    const std::size_t size = c.real ? (s.*c.real).size() : c.int64 ? (s.*c.int64).size() : (s.*c.int32).size();
+    expect(c.name, size, s.holds(c.name) ? c.values_per_row(s.dimension) * n : 0);
+  }
   if (s.bonds.size() % 2 != 0) bad("bonds has an odd number of particle indices");
   for (const std::int64_t row : s.bonds)
     if (row < 0 || static_cast<std::size_t>(row) >= rows)
@@ -240,6 +270,7 @@ struct StoredSnapshot {
   std::size_t bonds = 0;
   std::string particle_index_path;
   std::string bonds_path;
+  std::set<std::string> omitted;
 };
 
 std::string xdmf_fragment(const StoredSnapshot& s) {
@@ -257,13 +288,21 @@ std::string xdmf_fragment(const StoredSnapshot& s) {
         << "          <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n << "\" NodesPerElement=\"1\">\n"
         << "            " << data_item<std::int64_t>(n, s.particle_index_path) << "\n"
         << "          </Topology>\n"
-        << geometry << xdmf_attribute<double>("velocity", "Vector", vectors, base + "velocity")
-        << xdmf_attribute<double>("displacement", "Vector", vectors, base + "displacement")
-        << (s.dimension == 2 ? xdmf_attribute<double>("orientation", "Scalar", n, base + "orientation")
-                             : xdmf_attribute<double>("orientation", "Matrix", n + " 4", base + "orientation"))
-        << xdmf_attribute<std::int32_t>("broken_bonds", "Scalar", n, base + "broken_bonds")
-        << xdmf_attribute<double>("mass", "Scalar", n, base + "mass")
-        << xdmf_attribute<std::int64_t>("global_id", "Scalar", n, base + "global_id") << "        </Grid>\n";
+        << geometry;
+    // Every column but the geometry, global_id last.
+    const auto attribute = [&](const SnapshotColumn& c) {
+      const std::string path = base + c.name;
+      const std::size_t width = c.width(s.dimension);
+      const char* type = width == 0 ? "Scalar" : width == 3 ? "Vector" : "Matrix";
+      const std::string dims = width == 0 ? n : n + " " + std::to_string(width);
+      return c.real    ? xdmf_attribute<double>(c.name, type, dims, path)
+             : c.int64 ? xdmf_attribute<std::int64_t>(c.name, type, dims, path)
+                       : xdmf_attribute<std::int32_t>(c.name, type, dims, path);
+    };
+    for (const SnapshotColumn& c : snapshot_columns())
+      if (c.real != &SnapshotData::position && c.int64 != &SnapshotData::global_id && s.omitted.count(c.name) == 0)
+        out << attribute(c);
+    out << attribute(snapshot_columns().front()) << "        </Grid>\n";
     if (s.bonds > 0) {
       const std::string m = std::to_string(s.bonds);
       out << "        <Grid Name=\"bonds\" GridType=\"Uniform\">\n"
@@ -378,53 +417,89 @@ std::vector<T> read_dataset(hid_t group, const std::string& group_path, const ch
 
 }  // namespace
 
+namespace {
+
+// One value of a field into its column: vectors as 3 values (z = 0 in 2D), quaternions as w, x, y, z.
+void append(SnapshotData& s, const SnapshotColumn& c, double value) {
+  if (c.real) (s.*c.real).push_back(value);
+  else if (c.int64) (s.*c.int64).push_back(static_cast<std::int64_t>(value));
+  else (s.*c.int32).push_back(static_cast<std::int32_t>(value));
+}
+template <class T>
+void append_value(SnapshotData& s, const SnapshotColumn& c, const T& value) {
+  if constexpr (std::is_integral_v<T>) {
+    if (c.int64) (s.*c.int64).push_back(static_cast<std::int64_t>(value));
+    else if (c.int32) (s.*c.int32).push_back(static_cast<std::int32_t>(value));
+    else (s.*c.real).push_back(static_cast<double>(value));
+  } else if constexpr (std::is_same_v<T, double>) {
+    append(s, c, value);
+  } else if constexpr (std::is_same_v<T, Quat>) {
+    for (const double v : {value.w, value.x, value.y, value.z}) append(s, c, v);
+  } else {
+    for (std::size_t k = 0; k < 3; ++k) append(s, c, k < value.c.size() ? value[k] : 0.0);
+  }
+}
+
+const SnapshotColumn& column_named(const char* name) {
+  for (const SnapshotColumn& c : snapshot_columns())
+    if (std::string(c.name) == name) return c;
+  throw std::logic_error(std::string("the field '") + name + "' is written to snapshots but has no snapshot column");
+}
+
+}  // namespace
+
 template <int D>
-SnapshotData make_snapshot(const Particles<D>& p, const Bonds<D>& b, std::int64_t step, double time) {
+SnapshotData make_snapshot(const Particles<D>& p, const Bonds<D>& b, std::int64_t step, double time,
+                           const SnapshotSelection& selection) {
   SnapshotData s;
   s.step = step;
   s.time = time;
   s.dimension = D;
   const std::size_t n = p.n_owned;
-  s.global_id.assign(p.global_id.begin(), p.global_id.begin() + static_cast<std::ptrdiff_t>(n));
-  s.mass.assign(p.mass.begin(), p.mass.begin() + static_cast<std::ptrdiff_t>(n));
-  s.position.reserve(3 * n);
-  s.velocity.reserve(3 * n);
-  s.displacement.reserve(3 * n);
-  s.orientation.reserve((D == 2 ? 1 : 4) * n);
-  for (std::size_t k = 0; k < n; ++k) {
-    for (int c = 0; c < 3; ++c) {
-      const bool in_plane = c < D;  // 2D vectors get z = 0
-      s.position.push_back(in_plane ? p.position[k][c] : 0.0);
-      s.velocity.push_back(in_plane ? p.velocity[k][c] : 0.0);
-      s.displacement.push_back(in_plane ? p.position[k][c] - p.initial_position[k][c] : 0.0);
+  for (const SnapshotColumn& c : snapshot_columns())
+    if (!c.required && !selection.columns.empty() &&
+        std::find(selection.columns.begin(), selection.columns.end(), c.name) == selection.columns.end())
+      s.omitted.emplace_back(c.name);
+  // Rows: the owned particles the selection keeps, in local order.
+  std::vector<std::int64_t> row_of(p.size(), -1);
+  std::vector<std::size_t> kept;
+  for (std::size_t a = 0; a < n; ++a)
+    if (selection.keeps(a)) {
+      row_of[a] = static_cast<std::int64_t>(kept.size());
+      kept.push_back(a);
     }
-    if constexpr (D == 2) {
-      s.orientation.push_back(p.orientation[k]);
-    } else {
-      const Quat& q = p.orientation[k];
-      s.orientation.insert(s.orientation.end(), {q.w, q.x, q.y, q.z});
-    }
+  // The written fields (model/particles.hpp), then the derived quantities (model/bonds.hpp), each into the
+  // column of its name.
+  Particles<D>::List::for_each([&](const auto& field) {
+    if (!(field.use & kFieldWritten)) return;
+    const SnapshotColumn& c = column_named(field.name);
+    if (!s.holds(c.name)) return;
+    for (const std::size_t a : kept) append_value(s, c, (p.*field.member)[a]);
+  });
+  std::vector<double> values;
+  for (const DerivedField<D>& quantity : derived_fields<D>()) {
+    const SnapshotColumn& c = column_named(quantity.name);
+    if (!s.holds(c.name)) continue;
+    quantity.evaluate(p, b, values);
+    const std::size_t width = c.values_per_row(D);
+    for (const std::size_t a : kept)
+      for (std::size_t k = 0; k < width; ++k)
+        append(s, c, k < quantity.components ? values[a * quantity.components + k] : 0.0);
   }
-
-  // Ghost rows are another rank's particles: a bond reaching one is that rank's to draw, but a broken bond
-  // still counts towards the owned end.
-  s.broken_bonds.assign(n, 0);
-  const auto owned = [n](std::int32_t row) { return row >= 0 && static_cast<std::size_t>(row) < n; };
-  for (std::size_t k = 0; k < b.size(); ++k) {
-    const std::int32_t i = b.i[k], j = b.j[k];
-    if (b.alive[k] == 0) {
-      if (owned(i)) ++s.broken_bonds[static_cast<std::size_t>(i)];
-      if (owned(j)) ++s.broken_bonds[static_cast<std::size_t>(j)];
-    } else if (owned(i) && owned(j)) {
-      s.bonds.push_back(i);
-      s.bonds.push_back(j);
+  // Ghost rows are another rank's particles: a bond reaching one is that rank's to draw.
+  if (selection.bonds)
+    for (std::size_t k = 0; k < b.size(); ++k) {
+      if (b.alive[k] == 0) continue;
+      const std::int64_t ri = row_of[static_cast<std::size_t>(b.i[k])], rj = row_of[static_cast<std::size_t>(b.j[k])];
+      if (ri >= 0 && rj >= 0) s.bonds.insert(s.bonds.end(), {ri, rj});
     }
-  }
   return s;
 }
 
-template SnapshotData make_snapshot<2>(const Particles<2>&, const Bonds<2>&, std::int64_t, double);
-template SnapshotData make_snapshot<3>(const Particles<3>&, const Bonds<3>&, std::int64_t, double);
+template SnapshotData make_snapshot<2>(const Particles<2>&, const Bonds<2>&, std::int64_t, double,
+                                       const SnapshotSelection&);
+template SnapshotData make_snapshot<3>(const Particles<3>&, const Bonds<3>&, std::int64_t, double,
+                                       const SnapshotSelection&);
 
 struct SnapshotWriter::Impl {
   std::string h5_path;
@@ -471,13 +546,14 @@ void SnapshotWriter::Impl::write_snapshot(const SnapshotData& s, const std::stri
   Handle group = checked(H5Gcreate2(file.get(), group_path.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
                          h5_path, "cannot create group " + group_path);
   const RowBlock n = rows_of(s);
-  write_dataset(group.get(), group_path + "/global_id", s.global_id, n, 0, h5_path);
-  write_dataset(group.get(), group_path + "/position", s.position, n, 3, h5_path);
-  write_dataset(group.get(), group_path + "/velocity", s.velocity, n, 3, h5_path);
-  write_dataset(group.get(), group_path + "/displacement", s.displacement, n, 3, h5_path);
-  write_dataset(group.get(), group_path + "/orientation", s.orientation, n, s.dimension == 2 ? 0 : 4, h5_path);
-  write_dataset(group.get(), group_path + "/broken_bonds", s.broken_bonds, n, 0, h5_path);
-  write_dataset(group.get(), group_path + "/mass", s.mass, n, 0, h5_path);
+  for (const SnapshotColumn& c : snapshot_columns()) {
+    if (!s.holds(c.name)) continue;
+    const std::string path = group_path + "/" + c.name;
+    const std::size_t width = c.width(s.dimension);
+    if (c.real) write_dataset(group.get(), path, s.*c.real, n, width, h5_path);
+    else if (c.int64) write_dataset(group.get(), path, s.*c.int64, n, width, h5_path);
+    else write_dataset(group.get(), path, s.*c.int32, n, width, h5_path);
+  }
   link_or_write_shared(group.get(), group_path, record, s);
   // Attributes last: a group without them was interrupted mid-write, and read_snapshot says so.
   write_scalar_attribute<std::int64_t>(group.get(), "step", s.step, h5_path, group_path);
@@ -620,6 +696,7 @@ void SnapshotWriter::write(const SnapshotData& snapshot) {
   record.dimension = snapshot.dimension;
   record.particles = static_cast<std::size_t>(snapshot.rows_in_file());
   record.bonds = static_cast<std::size_t>(snapshot.bonds_in_file());
+  record.omitted.insert(snapshot.omitted.begin(), snapshot.omitted.end());
   const std::string group_path = "/" + record.group;
   try {
     w.write_snapshot(snapshot, group_path, record);
@@ -678,12 +755,18 @@ SnapshotData read_snapshot(const std::string& h5_file, std::size_t index) {
   std::size_t n = 0;
   s.global_id = read_dataset<std::int64_t>(group.get(), group_path, "global_id", -1, 0, h5_file, &n);
   const auto rows = static_cast<long long>(n);
-  s.position = read_dataset<double>(group.get(), group_path, "position", rows, 3, h5_file);
-  s.velocity = read_dataset<double>(group.get(), group_path, "velocity", rows, 3, h5_file);
-  s.displacement = read_dataset<double>(group.get(), group_path, "displacement", rows, 3, h5_file);
-  s.orientation = read_dataset<double>(group.get(), group_path, "orientation", rows, s.dimension == 2 ? 0 : 4, h5_file);
-  s.broken_bonds = read_dataset<std::int32_t>(group.get(), group_path, "broken_bonds", rows, 0, h5_file);
-  s.mass = read_dataset<double>(group.get(), group_path, "mass", rows, 0, h5_file);
+  for (const SnapshotColumn& c : snapshot_columns()) {
+    if (c.int64 == &SnapshotData::global_id) continue;
+    // A snapshot limited to some fields lacks the others; a missing required one is an incomplete snapshot.
+    if (!c.required && H5Lexists(group.get(), c.name, H5P_DEFAULT) == 0) {
+      s.omitted.emplace_back(c.name);
+      continue;
+    }
+    const std::size_t width = c.width(s.dimension);
+    if (c.real) s.*c.real = read_dataset<double>(group.get(), group_path, c.name, rows, width, h5_file);
+    else if (c.int64) s.*c.int64 = read_dataset<std::int64_t>(group.get(), group_path, c.name, rows, width, h5_file);
+    else s.*c.int32 = read_dataset<std::int32_t>(group.get(), group_path, c.name, rows, width, h5_file);
+  }
   s.bonds = read_dataset<std::int64_t>(group.get(), group_path, "bonds", -1, 2, h5_file);
   return s;
 }

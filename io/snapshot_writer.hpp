@@ -4,6 +4,7 @@
 // so it only ever points at complete snapshots; the HDF5 file is flushed after each.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -29,6 +30,9 @@ struct SnapshotData {
   std::vector<std::int32_t> broken_bonds;  // per particle
   std::vector<double> mass;                // kg, per particle
   std::vector<std::int64_t> bonds;         // live bonds, 2 particle indices (rows of the arrays above) per bond
+  // Columns of snapshot_columns() this snapshot does not hold ([output] snapshot_fields); empty: it holds all.
+  std::vector<std::string> omitted;
+  bool holds(const std::string& column) const;
 
   // A collective write on several ranks: this rank holds rows [row_offset, row_offset + rows) of total_rows,
   // and bonds [bond_offset, bond_offset + bonds) of total_bonds; bond ends are global rows. Negative totals:
@@ -43,8 +47,38 @@ struct SnapshotData {
   }
 };
 
+// The particle columns of a snapshot, declared once: make_snapshot, the writer, its checks, the XDMF index and
+// the reader all iterate this table, in its order. Each is a particle field marked kFieldWritten
+// (model/particles.hpp) or a derived quantity (model/bonds.hpp, derived_fields) of the same name; make_snapshot
+// fails on a written field without a column. Vectors take 3 values per row (z = 0 in 2D), the orientation 1
+// (2D angle, a one-dimensional dataset) or 4 (3D quaternion w, x, y, z).
+struct SnapshotColumn {
+  const char* name;
+  std::size_t width_2d, width_3d;                     // values per row; 0: a one-dimensional dataset
+  std::vector<double> SnapshotData::*real = nullptr;  // the member that holds it: one of the three
+  std::vector<std::int64_t> SnapshotData::*int64 = nullptr;
+  std::vector<std::int32_t> SnapshotData::*int32 = nullptr;
+  bool required = false;  // global_id and position: every snapshot holds them
+  std::size_t width(int dimension) const { return dimension == 2 ? width_2d : width_3d; }
+  std::size_t values_per_row(int dimension) const { return std::max<std::size_t>(width(dimension), 1); }
+};
+const std::vector<SnapshotColumn>& snapshot_columns();
+// Names a snapshot may be limited to ([output] snapshot_fields): the columns, and "bonds" (the connectivity).
+std::vector<std::string> snapshot_field_names();
+
+// What a snapshot holds: the columns (empty: all; the required ones always), whether it holds the live bonds,
+// and which particles (keep: per local particle, owned and ghosts, 1 = written; empty: every owned one).
+struct SnapshotSelection {
+  std::vector<std::string> columns;
+  bool bonds = true;
+  std::vector<std::uint8_t> keep;
+  bool keeps(std::size_t a) const { return keep.empty() || keep[a] != 0; }
+};
+
+// The owned particles (those the selection keeps) and the live bonds between them.
 template <int D>
-SnapshotData make_snapshot(const Particles<D>& p, const Bonds<D>& b, std::int64_t step, double time);
+SnapshotData make_snapshot(const Particles<D>& p, const Bonds<D>& b, std::int64_t step, double time,
+                           const SnapshotSelection& selection = {});
 
 class SnapshotWriter {
  public:

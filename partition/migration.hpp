@@ -1,14 +1,15 @@
 // Migration: particles move to new owner ranks with everything that lives with them (docs/parallel.md).
 // Owned particles travel with every field that travels (model/particles.hpp) and their per-particle extras
-// (wall springs); each bond goes to the new owners of both its ends (sent once by the rank that owns its end
-// i); each contact spring goes likewise to both ends' new owners. Then every rank asks the owners of its new
-// bond ghosts for them, and the ghost-update plan is rebuilt from the requests. No rank ever holds more than
-// its part.
+// (wall springs); each bond goes, with every bond field that travels (BondRecord: Bonds::fields() and
+// Body::bond_fields()), to the new owners of both its ends (sent once by the rank that owns its end i); each contact
+// spring goes likewise to both ends' new owners. Then every rank asks the owners of its new bond ghosts for them, and
+// the ghost-update plan is rebuilt from the requests. No rank ever holds more than its part.
 #pragma once
 
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <tuple>
 #include <type_traits>
 #include <unordered_map>
 #include <vector>
@@ -38,6 +39,114 @@ T take(const double*& in) {
 
 }  // namespace migration_detail
 
+// One bond's migration record, from the field declarations: every field of Bonds::fields() and of
+// Body::bond_fields() that travels (optional ones where the body has them), the ends as their global ids and
+// the frame by value (model/fields.hpp, kFieldParticleIndex and kFieldSharedIndex).
+template <int D>
+class BondRecord {
+ public:
+  // Collective: an optional field travels when any rank has it (a rank with no bonds has it empty either way).
+  BondRecord(const Body<D>& part, const Communicator& comm) {
+    for_each_field([&](const auto& field, auto store_tag) {
+      const auto& store = store_of(part, store_tag);
+      const bool optional = (field.use & kFieldOptional) != 0;
+      const bool present = !optional || comm.max((store.*field.member).empty() ? 0.0 : 1.0) > 0.0;
+      present_.push_back(present);
+      if (field.member_is(&Bonds<D>::type)) type_at_ = slots_;
+      if (field.member_is(&Bonds<D>::i)) gid_i_at_ = slots_;
+      if (field.member_is(&Bonds<D>::j)) gid_j_at_ = slots_;
+      slots_ += present ? record_slots_of(field) : 0;
+    });
+  }
+  std::size_t slots() const { return slots_; }
+
+  // Bond k of `part` into out (slots() doubles).
+  void pack(const Body<D>& part, std::size_t k, double* out) const {
+    std::size_t f = 0;
+    for_each_field([&](const auto& field, auto store_tag) {
+      if (!present_[f++]) return;
+      const auto& store = store_of(part, store_tag);
+      const auto& value = (store.*field.member)[k];
+      using T = std::decay_t<decltype(value)>;
+      if constexpr (std::is_integral_v<T>) {
+        if (field.use & kFieldParticleIndex) {
+          out = pack_value(part.particles.global_id[static_cast<std::size_t>(value)], out);
+          return;
+        }
+        if constexpr (requires { store.shared_value(value); })
+          if (field.use & kFieldSharedIndex) {
+            out = pack_value(store.shared_value(value), out);
+            return;
+          }
+      }
+      if (field.use & kFieldTravels) out = pack_value(value, out);
+    });
+  }
+  // A record appended to `next` as its last bond; local_of: a global id's local index in next.particles.
+  template <class LocalOf>
+  void unpack(Body<D>& next, const double* in, LocalOf&& local_of) const {
+    std::size_t f = 0;
+    for_each_field([&](const auto& field, auto store_tag) {
+      if (!present_[f++]) return;
+      auto& store = store_of(next, store_tag);
+      using T = typename std::decay_t<decltype(field)>::value_type;
+      T value{};
+      bool translated = false;
+      if constexpr (std::is_integral_v<T>) {
+        if (field.use & kFieldParticleIndex) {
+          std::int64_t gid = 0;
+          in = unpack_value(gid, in);
+          value = static_cast<T>(local_of(gid));
+          translated = true;
+        }
+        if constexpr (requires { store.share(store.shared_value(0)); })
+          if (field.use & kFieldSharedIndex) {
+            typename std::decay_t<decltype(store)>::shared_type shared{};
+            in = unpack_value(shared, in);
+            value = static_cast<T>(store.share(shared));
+            translated = true;
+          }
+      }
+      if (!translated && (field.use & kFieldTravels)) in = unpack_value(value, in);
+      (store.*field.member).push_back(value);
+    });
+  }
+  std::uint16_t type(const double* record) const { return read<std::uint16_t>(record, type_at_); }
+  std::int64_t gid_i(const double* record) const { return read<std::int64_t>(record, gid_i_at_); }
+  std::int64_t gid_j(const double* record) const { return read<std::int64_t>(record, gid_j_at_); }
+
+ private:
+  struct BondsTag {};
+  struct BodyTag {};
+  template <class F>
+  static void for_each_field(F&& f) {
+    std::apply([&](const auto&... field) { (f(field, BondsTag{}), ...); }, Bonds<D>::fields());
+    std::apply([&](const auto&... field) { (f(field, BodyTag{}), ...); }, Body<D>::bond_fields());
+  }
+  template <class B>
+  static auto& store_of(B& body, BondsTag) {
+    return body.bonds;
+  }
+  template <class B>
+  static auto& store_of(B& body, BodyTag) {
+    return body;
+  }
+  template <class FieldT>
+  static std::size_t record_slots_of(const FieldT& field) {
+    if (field.use & kFieldParticleIndex) return 1;
+    if (field.use & kFieldSharedIndex) return (sizeof(typename Bonds<D>::shared_type) + 7) / 8;
+    return (field.use & kFieldTravels) ? FieldT::slots : 0;
+  }
+  template <class T>
+  static T read(const double* record, std::size_t at) {
+    T value{};
+    unpack_value(value, record + at);
+    return value;
+  }
+  std::vector<bool> present_;
+  std::size_t slots_ = 0, type_at_ = 0, gid_i_at_ = 0, gid_j_at_ = 0;
+};
+
 // One contact's spring, keyed by its ends' global ids (gid_i < gid_j).
 template <int D>
 struct ContactSpring {
@@ -62,10 +171,6 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
   const std::size_t n_owned = p.n_owned;
   // Whether the body has per-particle / per-bond arrays: a rank with no bonds has them empty either way.
   const bool has_particle_strength = comm.max(part.particle_strength_factor.empty() ? 0.0 : 1.0) > 0.0;
-  const bool has_bond_strength_factor = comm.max(b.strength_factor.empty() ? 0.0 : 1.0) > 0.0;
-  const bool has_bond_law = comm.max(part.bond_law.empty() ? 0.0 : 1.0) > 0.0;
-  const bool has_bond_section = comm.max(part.bond_section.empty() ? 0.0 : 1.0) > 0.0;
-  const bool has_bond_strength = comm.max(part.bond_strength.empty() ? 0.0 : 1.0) > 0.0;
 
   std::vector<double> owned_destination(destination.begin(), destination.end());
   const std::vector<double> new_owner = domain.share_with_ghosts(p, owned_destination);
@@ -97,12 +202,10 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     if (has_particle_strength) strength[at] = *in++;
   };
   const std::size_t particle_values = field_values + (has_particle_strength ? 1 : 0);
-  // One bond's record: its global index, its ends' global ids and new owners (kBondHead doubles), the fields
-  // that travel as they are (model/bonds.hpp), the frame, then the per-bond arrays the body has.
-  using BondFields = typename Bonds<D>::List;
-  constexpr std::size_t kBondHead = 5;
-  const std::size_t bond_field_values = BondFields::record_slots(kFieldTravels);
-  const std::size_t type_at = BondFields::offset_of(kFieldTravels, &Bonds<D>::type);
+  // One bond's record: its global index and its ends' new owners (kBondHead doubles), then its fields
+  // (BondRecord).
+  const BondRecord<D> bond_record(part, comm);
+  constexpr std::size_t kBondHead = 3;
 
   // 1. Owned particles to their destinations.
   std::vector<std::vector<double>> send(P);
@@ -122,16 +225,10 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     const int dj = static_cast<int>(new_owner[static_cast<std::size_t>(b.j[k])]);
     for (const int d : {di, dj}) {
       std::vector<double>& out = send[static_cast<std::size_t>(d)];
-      out.insert(out.end(),
-                 {double(domain.global_bond[k]), double(b.gid_i(p, k)), double(b.gid_j(p, k)), double(di), double(dj)});
+      out.insert(out.end(), {double(domain.global_bond[k]), double(di), double(dj)});
       const std::size_t at = out.size();
-      out.resize(at + bond_field_values);
-      BondFields::pack(b, k, kFieldTravels, out.data() + at);
-      put(out, b.frame_of(k));
-      if (has_bond_strength_factor) out.push_back(b.strength_factor[k]);
-      if (has_bond_law) put(out, part.bond_law[k]);
-      if (has_bond_section) put(out, part.bond_section[k]);
-      if (has_bond_strength) put(out, part.bond_strength[k]);
+      out.resize(at + bond_record.slots());
+      bond_record.pack(part, k, out.data() + at);
       if (di == dj) break;
     }
   }
@@ -168,11 +265,7 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     std::int64_t global;
     const double* record;
   };
-  const std::size_t bond_values = kBondHead + bond_field_values + sizeof(BondFrame<D>) / sizeof(double) +
-                                  (has_bond_strength_factor ? 1 : 0) +
-                                  (has_bond_law ? sizeof(Beam) / sizeof(double) : 0) +
-                                  (has_bond_section ? sizeof(StressSection) / sizeof(double) : 0) +
-                                  (has_bond_strength ? sizeof(BondStrength) / sizeof(double) : 0);
+  const std::size_t bond_values = kBondHead + bond_record.slots();
   std::vector<BondIn> bonds;
   for (const auto& from : bonds_in)
     for (std::size_t q = 0; q + bond_values <= from.size(); q += bond_values)
@@ -186,9 +279,9 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
     std::vector<std::pair<int, std::int64_t>> wanted;
     for (const BondIn& bond : bonds) {
       const double* r = bond.record;
-      const int di = static_cast<int>(r[3]), dj = static_cast<int>(r[4]);
-      if (di != me) wanted.emplace_back(di, static_cast<std::int64_t>(r[1]));
-      if (dj != me) wanted.emplace_back(dj, static_cast<std::int64_t>(r[2]));
+      const int di = static_cast<int>(r[1]), dj = static_cast<int>(r[2]);
+      if (di != me) wanted.emplace_back(di, bond_record.gid_i(r + kBondHead));
+      if (dj != me) wanted.emplace_back(dj, bond_record.gid_j(r + kBondHead));
     }
     std::sort(wanted.begin(), wanted.end());
     wanted.erase(std::unique(wanted.begin(), wanted.end()), wanted.end());
@@ -240,31 +333,17 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
   for (std::size_t a = 0; a < q.size(); ++a) local.emplace(q.global_id[a], static_cast<std::int32_t>(a));
 
   // Bonds: per type range, both ends owned first.
-  Bonds<D>& nb = next.bonds;
   domain.global_bond.clear();
   for (std::size_t k = 0; k < bonds.size();) {
     std::size_t end = k;
-    const auto type_of = [&](std::size_t e) {
-      std::uint16_t type = 0;
-      unpack_value(type, bonds[e].record + kBondHead + type_at);
-      return type;
-    };
+    const auto type_of = [&](std::size_t e) { return bond_record.type(bonds[e].record + kBondHead); };
     while (end < bonds.size() && type_of(end) == type_of(k)) ++end;
     for (int boundary = 0; boundary < 2; ++boundary)
       for (std::size_t e = k; e < end; ++e) {
         const double* r = bonds[e].record;
-        const bool interior = static_cast<int>(r[3]) == me && static_cast<int>(r[4]) == me;
+        const bool interior = static_cast<int>(r[1]) == me && static_cast<int>(r[2]) == me;
         if (interior != (boundary == 0)) continue;
-        const auto gi = static_cast<std::int64_t>(r[1]), gj = static_cast<std::int64_t>(r[2]);
-        // The plain fields over the defaults add() gave; then the frame, which add() shares.
-        const double* in = r + kBondHead + bond_field_values;
-        const BondFrame<D> frame = take<BondFrame<D>>(in);
-        nb.add(local.at(gi), local.at(gj), 0, 0.0, frame);
-        BondFields::unpack(nb, nb.size() - 1, kFieldTravels, r + kBondHead);
-        if (has_bond_strength_factor) nb.strength_factor.push_back(*in++);
-        if (has_bond_law) next.bond_law.push_back(take<Beam>(in));
-        if (has_bond_section) next.bond_section.push_back(take<StressSection>(in));
-        if (has_bond_strength) next.bond_strength.push_back(take<BondStrength>(in));
+        bond_record.unpack(next, r + kBondHead, [&](std::int64_t gid) { return local.at(gid); });
         domain.global_bond.push_back(bonds[e].global);
       }
     k = end;

@@ -23,7 +23,8 @@ numfrac_test(numfrac_unit_tests
   unit/test_cli.cpp
   unit/test_fragments.cpp
   unit/test_packing.cpp
-  unit/test_parts.cpp)
+  unit/test_parts.cpp
+  unit/test_probes.cpp)
 add_dependencies(numfrac_unit_tests numfrac)
 # The snapshot round trip reads the file back with the HDF5 C API.
 target_link_libraries(numfrac_unit_tests PRIVATE numfrac_hdf5)

@@ -43,22 +43,28 @@ struct Bonds {
   std::vector<std::uint8_t> alive;
   std::vector<double> strength_factor;  // per-bond disorder of both strengths; empty = 1 for every bond
 
-  // The per-bond fields, declared once (model/fields.hpp). The ends and the frame index travel translated (as
-  // the ends' global ids and the frame itself); strength_factor, present only where strengths are disordered,
-  // travels where it is present.
+  // The per-bond fields, declared once (model/fields.hpp); migration iterates them. The ends travel as their
+  // particles' global ids and the frame index as the frame itself; strength_factor, present only where
+  // strengths are disordered, travels where it is present.
   static constexpr auto fields() {
     using B = Bonds;
-    return std::make_tuple(Field<B, std::int32_t>{"i", "", kFieldIndex, &B::i},
-                           Field<B, std::int32_t>{"j", "", kFieldIndex, &B::j},
-                           Field<B, std::uint16_t>{"type", "", kFieldTravels, &B::type},
-                           Field<B, double>{"rest_length", "m", kFieldTravels, &B::rest_length},
-                           Field<B, std::uint32_t>{"frame_index", "", kFieldIndex, &B::frame_index},
-                           Field<B, std::uint8_t>{"alive", "", kFieldTravels, &B::alive});
+    constexpr unsigned end = kFieldIndex | kFieldParticleIndex;
+    return std::make_tuple(
+        Field<B, std::int32_t>{"i", "", end, &B::i}, Field<B, std::int32_t>{"j", "", end, &B::j},
+        Field<B, std::uint16_t>{"type", "", kFieldTravels, &B::type},
+        Field<B, double>{"rest_length", "m", kFieldTravels, &B::rest_length},
+        Field<B, std::uint32_t>{"frame_index", "", kFieldIndex | kFieldSharedIndex, &B::frame_index},
+        Field<B, std::uint8_t>{"alive", "", kFieldTravels, &B::alive},
+        Field<B, double>{"strength_factor", "", kFieldTravels | kFieldOptional, &B::strength_factor});
   }
   using List = FieldList<Bonds>;
 
   std::size_t size() const { return i.size(); }
   const BondFrame<D>& frame_of(std::size_t k) const { return frames[frame_index[k]]; }
+  // The table of shared values behind frame_index (kFieldSharedIndex): a frame's index, and a frame made an index.
+  using shared_type = BondFrame<D>;
+  const BondFrame<D>& shared_value(std::uint32_t index) const { return frames[index]; }
+  std::uint32_t share(const BondFrame<D>& f) { return shared_frame(f); }
 
   // The global ids of bond k's ends, through the particles that hold them: every end, owned or ghost, carries
   // its id, so keeping them per bond as well would cost 16 bytes a bond (docs/performance.md, memory).
@@ -109,6 +115,37 @@ struct Bonds {
     return static_cast<std::uint32_t>(frames.size() - 1);
   }
 };
+
+// Per-particle quantities written to snapshots like the fields but derived from the stores, declared once
+// next to them (snapshots write the fields marked kFieldWritten and these, each as the column of its name:
+// io/snapshot_writer.hpp).
+template <int D>
+struct DerivedField {
+  const char* name;
+  const char* unit;
+  std::size_t components;  // values per particle
+  // The owned particles' values, `components` per particle, into out.
+  void (*evaluate)(const Particles<D>& p, const Bonds<D>& b, std::vector<double>& out);
+};
+
+template <int D>
+std::array<DerivedField<D>, 2> derived_fields() {
+  return {{{"displacement", "m", D,
+            [](const Particles<D>& p, const Bonds<D>&, std::vector<double>& out) {
+              out.resize(D * p.n_owned);
+              for (std::size_t a = 0; a < p.n_owned; ++a)
+                for (int c = 0; c < D; ++c) out[D * a + c] = p.position[a][c] - p.initial_position[a][c];
+            }},
+           // Broken bonds at each owned end (a bond to another rank's particle counts at this rank's end).
+           {"broken_bonds", "", 1, [](const Particles<D>& p, const Bonds<D>& b, std::vector<double>& out) {
+              out.assign(p.n_owned, 0.0);
+              for (std::size_t k = 0; k < b.size(); ++k) {
+                if (b.alive[k]) continue;
+                for (const std::int32_t end : {b.i[k], b.j[k]})
+                  if (end >= 0 && static_cast<std::size_t>(end) < p.n_owned) out[static_cast<std::size_t>(end)] += 1.0;
+              }
+            }}}};
+}
 
 // particle -> its bonds, each particle's list sorted by partner global id so that per-particle sums run in
 // a fixed order whatever the storage order of the bonds (determinism contract).

@@ -1,7 +1,7 @@
 // Fields declared once: a store (Particles, ...) lists its per-item arrays as Field entries (name, unit, what
 // the field is used for, the member), and everything that has to handle "every field" - resizing, the memory
-// budget, migration, ghost updates, new ghosts, and later checkpoints - iterates over that list instead of
-// naming the fields by hand. A new field is one line in the list.
+// budget, migration, ghost updates, new ghosts, snapshots, and later checkpoints - iterates over that list
+// instead of naming the fields by hand. A new field is one line in the list.
 #pragma once
 
 #include <cstddef>
@@ -14,15 +14,22 @@ namespace numfrac {
 
 // What a field is used for (bits).
 enum FieldUse : unsigned {
-  kFieldTravels = 1u << 0,  // moves with its item: migration, distribution over ranks, new ghosts, checkpoints
-  kFieldState = 1u << 1,    // changes every step: sent to the ghosts by every ghost update
-  kFieldScratch = 1u << 2,  // recomputed every step (forces): never sent; zero where an item arrives
-  kFieldIndex = 1u << 3,    // an index into another store or table: travels translated (bond ends as global
-                            // ids, frames by value), so a plain record leaves it out
+  kFieldTravels = 1u << 0,        // moves with its item: migration, distribution over ranks, new ghosts, checkpoints
+  kFieldState = 1u << 1,          // changes every step: sent to the ghosts by every ghost update
+  kFieldScratch = 1u << 2,        // recomputed every step (forces): never sent; zero where an item arrives
+  kFieldIndex = 1u << 3,          // an index into another store or table: travels translated (bond ends as global
+                                  // ids, frames by value), so a plain record leaves it out
+  kFieldWritten = 1u << 4,        // written to snapshots, as the column of the field's name (io/snapshot_writer)
+  kFieldOptional = 1u << 5,       // present only where a body needs it (empty: a default for every item); travels
+                                  // where any rank has it; not in bytes_per_item (the memory report adds it where held)
+  kFieldParticleIndex = 1u << 6,  // with kFieldIndex: a local particle index, travels as that particle's global id
+  kFieldSharedIndex = 1u << 7,    // with kFieldIndex: an index into the store's table of shared values
+                                  // (Store::shared_value, Store::share), travels as the value itself
 };
 
 template <class Store, class T>
 struct Field {
+  using store_type = Store;
   using value_type = T;
   const char* name;
   const char* unit;  // SI; "" for dimensionless, ids and flags
@@ -31,6 +38,12 @@ struct Field {
   // Doubles one value takes in a message: its bytes, rounded up (integers travel as their bits, not converted).
   static constexpr std::size_t slots = (sizeof(T) + sizeof(double) - 1) / sizeof(double);
   static_assert(std::is_trivially_copyable_v<T>, "a field's values travel as bytes");
+  // Whether this field is the store's member m (false for a member of another type or store).
+  template <class S, class U>
+  constexpr bool member_is(std::vector<U> S::*m) const {
+    if constexpr (std::is_same_v<S, Store> && std::is_same_v<U, T>) return member == m;
+    else return false;
+  }
 };
 
 // A value's bytes into `slots` doubles (the padding zeroed) and back.
@@ -57,18 +70,25 @@ struct FieldList {
   static void for_each(F&& f) {
     std::apply([&](const auto&... field) { (f(field), ...); }, Store::fields());
   }
-  // Whether a field with these use bits is in a record of `use` (every bit of use set in the field's).
-  static constexpr bool selected(unsigned field_use, unsigned use) { return (field_use & use) == use; }
+  // Whether a field with these use bits is in a record of `use` (every bit of use set in the field's; an
+  // optional field only where use asks for optional ones).
+  static constexpr bool selected(unsigned field_use, unsigned use) {
+    return (field_use & use) == use && ((field_use & kFieldOptional) == 0 || (use & kFieldOptional) != 0);
+  }
   // Doubles per item in a record of the fields selected by `use`.
   static constexpr std::size_t record_slots(unsigned use) {
     return std::apply(
         [&](const auto&... field) { return ((selected(field.use, use) ? field.slots : std::size_t{0}) + ... + 0); },
         Store::fields());
   }
-  // Bytes per item over all fields.
+  // Bytes per item over the fields every item has (optional ones apart).
   static constexpr std::size_t bytes_per_item() {
     return std::apply(
-        [](const auto&... field) { return (sizeof(typename std::decay_t<decltype(field)>::value_type) + ... + 0); },
+        [](const auto&... field) {
+          return (((field.use & kFieldOptional) ? std::size_t{0}
+                                                : sizeof(typename std::decay_t<decltype(field)>::value_type)) +
+                  ... + 0);
+        },
         Store::fields());
   }
   // Item a's selected fields into out (record_slots(use) doubles); returns the end.

@@ -61,24 +61,26 @@ struct Particles {
   std::vector<std::uint32_t> group_bits;  // bit g set: member of scene group g
   std::vector<std::int64_t> global_id;
 
-  // The fields, declared once (model/fields.hpp): resize, the memory budget, migration, ghost updates and new
-  // ghosts iterate over this list. Travels: moves with its particle; state: sent to ghosts every step; scratch:
-  // recomputed every step.
+  // The fields, declared once (model/fields.hpp): resize, the memory budget, migration, ghost updates, new
+  // ghosts and snapshots iterate over this list. Travels: moves with its particle; state: sent to ghosts every
+  // step; scratch: recomputed every step; written: a snapshot column (io/snapshot_writer.hpp).
   static constexpr auto fields() {
     using P = Particles;
-    constexpr unsigned travels = kFieldTravels, state = kFieldTravels | kFieldState, scratch = kFieldScratch;
-    return std::make_tuple(
-        Field<P, V>{"position", "m", state, &P::position},
-        Field<P, V>{"initial_position", "m", travels, &P::initial_position},
-        Field<P, V>{"velocity", "m/s", state, &P::velocity},
-        Field<P, Orient>{"orientation", D == 2 ? "rad" : "", state, &P::orientation},
-        Field<P, Ang>{"angular_velocity", "rad/s", state, &P::angular_velocity},
-        Field<P, V>{"force", "N", scratch, &P::force}, Field<P, Ang>{"torque", "N m", scratch, &P::torque},
-        Field<P, double>{"mass", "kg", travels, &P::mass}, Field<P, double>{"inertia", "kg m^2", travels, &P::inertia},
-        Field<P, double>{"radius", "m", travels, &P::radius},
-        Field<P, std::uint16_t>{"material", "", travels, &P::material},
-        Field<P, std::uint32_t>{"group_bits", "", travels, &P::group_bits},
-        Field<P, std::int64_t>{"global_id", "", travels, &P::global_id});
+    constexpr unsigned travels = kFieldTravels, state = kFieldTravels | kFieldState, scratch = kFieldScratch,
+                       written = kFieldWritten;
+    return std::make_tuple(Field<P, V>{"position", "m", state | written, &P::position},
+                           Field<P, V>{"initial_position", "m", travels, &P::initial_position},
+                           Field<P, V>{"velocity", "m/s", state | written, &P::velocity},
+                           Field<P, Orient>{"orientation", D == 2 ? "rad" : "", state | written, &P::orientation},
+                           Field<P, Ang>{"angular_velocity", "rad/s", state, &P::angular_velocity},
+                           Field<P, V>{"force", "N", scratch, &P::force},
+                           Field<P, Ang>{"torque", "N m", scratch, &P::torque},
+                           Field<P, double>{"mass", "kg", travels | written, &P::mass},
+                           Field<P, double>{"inertia", "kg m^2", travels, &P::inertia},
+                           Field<P, double>{"radius", "m", travels, &P::radius},
+                           Field<P, std::uint16_t>{"material", "", travels, &P::material},
+                           Field<P, std::uint32_t>{"group_bits", "", travels, &P::group_bits},
+                           Field<P, std::int64_t>{"global_id", "", travels | written, &P::global_id});
   }
   using List = FieldList<Particles>;
 

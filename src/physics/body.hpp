@@ -62,6 +62,16 @@ struct Body {
   std::optional<PackingReport> packing;  // what the packing generator or import made
   double length_scale = 0.0;             // m: lattice spacing, or the mean particle diameter
 
+  // The per-bond arrays above, declared as fields (model/fields.hpp) like Bonds::fields(): optional, they
+  // travel with their bond where the body has them (partition/migration.hpp).
+  static constexpr auto bond_fields() {
+    using B = Body;
+    constexpr unsigned optional = kFieldTravels | kFieldOptional;
+    return std::make_tuple(Field<B, Beam>{"bond_law", "", optional, &B::bond_law},
+                           Field<B, StressSection>{"bond_section", "", optional, &B::bond_section},
+                           Field<B, BondStrength>{"bond_strength", "", optional, &B::bond_strength});
+  }
+
   // Calls f(law) with bond k's concrete law struct: its type's, or its own parameters.
   template <class F>
   decltype(auto) with_law_of(std::size_t k, F&& f) const {

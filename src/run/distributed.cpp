@@ -303,48 +303,66 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
 }
 
 template <int D>
-SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm) {
+SnapshotSelection snapshot_selection(const Scene& scene, const Particles<D>& p) {
+  SnapshotSelection selection;
+  const std::vector<std::string>& fields = scene.output.snapshot_fields;
+  selection.columns = fields;
+  selection.bonds = fields.empty() || std::find(fields.begin(), fields.end(), "bonds") != fields.end();
+  if (scene.output.snapshot_region) {
+    const double tolerance = 1e-9 * scene.lattice.spacing;
+    selection.keep.resize(p.size());
+    for (std::size_t a = 0; a < p.size(); ++a) {
+      Vec3 x{};
+      for (int c = 0; c < D; ++c) x[c] = p.initial_position[a][c];
+      selection.keep[a] = scene.output.snapshot_region->contains(x, tolerance) ? 1 : 0;
+    }
+  }
+  return selection;
+}
+
+template <int D>
+SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm, const SnapshotSelection& selection) {
   const Particles<D>& p = sim.particles();
   const Bonds<D>& b = sim.bonds();
-  if (!sim.domain()) return make_snapshot(p, b, sim.step_index(), sim.time());
+  if (!sim.domain()) return make_snapshot(p, b, sim.step_index(), sim.time(), selection);
   const auto R = static_cast<std::int64_t>(comm.size());
   const auto N = static_cast<std::int64_t>(sim.total_particles());
   const auto M = static_cast<std::int64_t>(sim.total_bonds());
   auto row_block = [&](std::int64_t gid) { return static_cast<std::size_t>(gid * R / std::max<std::int64_t>(N, 1)); };
   auto bond_block = [&](std::int64_t g) { return static_cast<std::size_t>(g * R / std::max<std::int64_t>(M, 1)); };
-  // Per owned particle: gid, position 3, velocity 3, displacement 3, orientation 1|4, broken bonds, mass.
-  constexpr std::size_t kOrient = D == 2 ? 1 : 4;
-  constexpr std::size_t width = 10 + kOrient + 2;
-  const std::size_t n = p.n_owned;
-  std::vector<double> broken(n, 0.0);
+  // This rank's rows, as one rank would write them (make_snapshot: the columns from the field declarations),
+  // then sent to the rank whose block of global ids holds them: per row its columns' values, in table order.
+  SnapshotSelection rows_only = selection;
+  rows_only.bonds = false;
+  const SnapshotData mine = make_snapshot(p, b, sim.step_index(), sim.time(), rows_only);
+  std::vector<const SnapshotColumn*> held;
+  std::size_t width = 0;
+  for (const SnapshotColumn& c : snapshot_columns())
+    if (mine.holds(c.name)) {
+      held.push_back(&c);
+      width += c.values_per_row(D);
+    }
   std::vector<std::vector<double>> rows_out(static_cast<std::size_t>(R)), bonds_out(static_cast<std::size_t>(R));
-  for (std::size_t k = 0; k < b.size(); ++k) {
-    const auto i = static_cast<std::size_t>(b.i[k]), j = static_cast<std::size_t>(b.j[k]);
-    if (!b.alive[k]) {
-      if (i < n) broken[i] += 1.0;
-      if (j < n) broken[j] += 1.0;
-    } else if (i < n) {
+  for (std::size_t q = 0; q < mine.global_id.size(); ++q) {
+    const std::int64_t gid = mine.global_id[q];
+    if (gid < 0 || gid >= N) throw std::logic_error("block_snapshot: global ids are not 0..N-1");
+    std::vector<double>& out = rows_out[row_block(gid)];
+    for (const SnapshotColumn* c : held) {
+      const std::size_t w = c->values_per_row(D);
+      for (std::size_t k = 0; k < w; ++k)
+        out.push_back(c->real    ? (mine.*c->real)[q * w + k]
+                      : c->int64 ? double((mine.*c->int64)[q * w + k])
+                                 : double((mine.*c->int32)[q * w + k]));
+    }
+  }
+  if (selection.bonds)
+    for (std::size_t k = 0; k < b.size(); ++k) {
+      const auto i = static_cast<std::size_t>(b.i[k]), j = static_cast<std::size_t>(b.j[k]);
+      if (!b.alive[k] || i >= p.n_owned || !selection.keeps(i) || !selection.keeps(j)) continue;
       const std::int64_t g = sim.domain()->global_bond[k];
       bonds_out[bond_block(g)].insert(bonds_out[bond_block(g)].end(),
                                       {double(g), double(b.gid_i(p, k)), double(b.gid_j(p, k))});
     }
-  }
-  for (std::size_t a = 0; a < n; ++a) {
-    if (p.global_id[a] < 0 || p.global_id[a] >= N) throw std::logic_error("block_snapshot: global ids are not 0..N-1");
-    std::vector<double>& out = rows_out[row_block(p.global_id[a])];
-    out.push_back(double(p.global_id[a]));
-    for (int c = 0; c < 3; ++c) out.push_back(c < D ? p.position[a][c] : 0.0);
-    for (int c = 0; c < 3; ++c) out.push_back(c < D ? p.velocity[a][c] : 0.0);
-    for (int c = 0; c < 3; ++c) out.push_back(c < D ? p.position[a][c] - p.initial_position[a][c] : 0.0);
-    if constexpr (D == 2) {
-      out.push_back(p.orientation[a]);
-    } else {
-      const Quat& q = p.orientation[a];
-      out.insert(out.end(), {q.w, q.x, q.y, q.z});
-    }
-    out.push_back(broken[a]);
-    out.push_back(p.mass[a]);
-  }
   const std::vector<std::vector<double>> rows_in = comm.all_to_all(rows_out);
   const std::vector<std::vector<double>> bonds_in = comm.all_to_all(bonds_out);
 
@@ -352,41 +370,61 @@ SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm) 
   s.step = sim.step_index();
   s.time = sim.time();
   s.dimension = D;
-  const auto r = static_cast<std::int64_t>(comm.rank());
-  const std::int64_t first = (N * r + R - 1) / R, last = (N * (r + 1) + R - 1) / R;  // rows whose block is r
-  s.row_offset = first;
-  s.total_rows = N;
-  const auto count = static_cast<std::size_t>(last - first);
-  s.global_id.resize(count);
-  s.position.resize(3 * count);
-  s.velocity.resize(3 * count);
-  s.displacement.resize(3 * count);
-  s.orientation.resize(kOrient * count);
-  s.broken_bonds.resize(count);
-  s.mass.resize(count);
-  std::size_t filled = 0;
+  s.omitted = mine.omitted;
+  // The rows of this rank's block of global ids, in global-id order (global_id is the first column).
+  std::vector<const double*> received;
   for (const auto& from : rows_in)
-    for (std::size_t q = 0; q + width <= from.size(); q += width, ++filled) {
-      const double* v = &from[q];
-      const auto gid = static_cast<std::int64_t>(v[0]);
-      if (gid < first || gid >= last) throw std::logic_error("block_snapshot: a row reached the wrong block");
-      const auto row = static_cast<std::size_t>(gid - first);
-      s.global_id[row] = gid;
-      std::copy_n(v + 1, 3, &s.position[3 * row]);
-      std::copy_n(v + 4, 3, &s.velocity[3 * row]);
-      std::copy_n(v + 7, 3, &s.displacement[3 * row]);
-      std::copy_n(v + 10, kOrient, &s.orientation[kOrient * row]);
-      s.broken_bonds[row] = static_cast<std::int32_t>(v[10 + kOrient]);
-      s.mass[row] = v[11 + kOrient];
+    for (std::size_t q = 0; q + width <= from.size(); q += width) received.push_back(&from[q]);
+  std::sort(received.begin(), received.end(), [](const double* x, const double* y) { return x[0] < y[0]; });
+  const auto r = static_cast<std::int64_t>(comm.rank());
+  const std::int64_t first = (N * r + R - 1) / R, last = (N * (r + 1) + R - 1) / R;  // gids whose block is r
+  const auto count = static_cast<std::int64_t>(received.size());
+  // Every particle written: row = global id. A region: rows are the kept particles in global-id order.
+  const bool all_rows = selection.keep.empty();
+  if (all_rows && count != last - first) throw std::logic_error("block_snapshot: rows missing from a block");
+  s.row_offset = all_rows ? first : comm.exclusive_prefix_sum(count);
+  s.total_rows = all_rows ? N : comm.sum(count);
+  for (const double* v : received) {
+    const auto gid = static_cast<std::int64_t>(v[0]);
+    if (gid < first || gid >= last) throw std::logic_error("block_snapshot: a row reached the wrong block");
+    for (const SnapshotColumn* c : held) {
+      const std::size_t w = c->values_per_row(D);
+      for (std::size_t k = 0; k < w; ++k, ++v) {
+        if (c->real) (s.*c->real).push_back(*v);
+        else if (c->int64) (s.*c->int64).push_back(static_cast<std::int64_t>(*v));
+        else (s.*c->int32).push_back(static_cast<std::int32_t>(*v));
+      }
     }
-  if (filled != count) throw std::logic_error("block_snapshot: rows missing from a block");
+  }
   std::vector<std::array<std::int64_t, 3>> bonds;
   for (const auto& from : bonds_in)
     for (std::size_t q = 0; q + 3 <= from.size(); q += 3)
       bonds.push_back({static_cast<std::int64_t>(from[q]), static_cast<std::int64_t>(from[q + 1]),
                        static_cast<std::int64_t>(from[q + 2])});
   std::sort(bonds.begin(), bonds.end());
-  for (const auto& bond : bonds) s.bonds.insert(s.bonds.end(), {bond[1], bond[2]});  // rows = global ids
+  if (!all_rows) {
+    // Bond ends to rows: asked of the rank whose block holds the end's global id.
+    std::vector<std::vector<double>> ask(static_cast<std::size_t>(R));
+    for (const auto& bond : bonds)
+      for (const std::int64_t gid : {bond[1], bond[2]}) ask[row_block(gid)].push_back(double(gid));
+    const std::vector<std::vector<double>> asked = comm.all_to_all(ask);
+    std::vector<std::vector<double>> answer(static_cast<std::size_t>(R));
+    for (std::size_t from = 0; from < asked.size(); ++from)
+      for (const double g : asked[from]) {
+        const auto gid = static_cast<std::int64_t>(g);
+        const auto at = std::lower_bound(s.global_id.begin(), s.global_id.end(), gid);
+        if (at == s.global_id.end() || *at != gid) throw std::logic_error("block_snapshot: a bond end is not a row");
+        answer[from].push_back(double(s.row_offset + (at - s.global_id.begin())));
+      }
+    const std::vector<std::vector<double>> rows_of_ends = comm.all_to_all(answer);
+    std::vector<std::size_t> next(static_cast<std::size_t>(R), 0);
+    for (auto& bond : bonds)
+      for (const int e : {1, 2}) {
+        const std::size_t owner = row_block(bond[static_cast<std::size_t>(e)]);
+        bond[static_cast<std::size_t>(e)] = static_cast<std::int64_t>(rows_of_ends[owner][next[owner]++]);
+      }
+  }
+  for (const auto& bond : bonds) s.bonds.insert(s.bonds.end(), {bond[1], bond[2]});  // rows (= global ids)
   const auto live_here = static_cast<std::int64_t>(bonds.size());
   s.bond_offset = comm.exclusive_prefix_sum(live_here);
   s.total_bonds = comm.sum(live_here);
@@ -465,8 +503,10 @@ std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, cons
 
 template DistributedSetup<2> set_up_simulation<2>(const Scene&, const Communicator&, const SetupOptions&);
 template DistributedSetup<3> set_up_simulation<3>(const Scene&, const Communicator&, const SetupOptions&);
-template SnapshotData block_snapshot<2>(const Simulation<2>&, const Communicator&);
-template SnapshotData block_snapshot<3>(const Simulation<3>&, const Communicator&);
+template SnapshotSelection snapshot_selection<2>(const Scene&, const Particles<2>&);
+template SnapshotSelection snapshot_selection<3>(const Scene&, const Particles<3>&);
+template SnapshotData block_snapshot<2>(const Simulation<2>&, const Communicator&, const SnapshotSelection&);
+template SnapshotData block_snapshot<3>(const Simulation<3>&, const Communicator&, const SnapshotSelection&);
 template std::vector<double> gather_state<2>(const Simulation<2>&, const Communicator&);
 template std::vector<double> gather_state<3>(const Simulation<3>&, const Communicator&);
 template std::vector<std::int64_t> gather_broken_bonds<2>(const Simulation<2>&, const Communicator&);

@@ -41,9 +41,16 @@ DistributedSetup<D> set_up_simulation(const Scene& scene, const Communicator& co
 
 // This rank's block of the whole body's snapshot, for a collective write: rows in global-id order, rank r
 // holding rows [N r / R, N (r + 1) / R); the live bonds in the body's bond order, cut into blocks likewise.
-// On one rank: the whole snapshot.
+// On one rank: the whole snapshot. A selection limits the columns and the particles (then the rows are the
+// kept particles in global-id order, cut likewise).
+// What [output] snapshot_fields and snapshot_region keep of this rank's particles (the region by initial
+// position, as groups are): an empty selection (everything) without them.
 template <int D>
-SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm);
+SnapshotSelection snapshot_selection(const Scene& scene, const Particles<D>& p);
+
+template <int D>
+SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm,
+                            const SnapshotSelection& selection = {});
 
 // Rank 0: per particle in global-id order, position (D), velocity (D), orientation (1 or 4), angular velocity
 // (1 or 3): the state the determinism contract compares bit for bit. Empty on the other ranks.

@@ -143,7 +143,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (root) {
     std::filesystem::create_directories(options.out_dir);
     // A directory never mixes two runs: an earlier run's files (say snapshots, when this run writes none) go.
-    for (const char* name : {"snapshots.h5", "snapshots.xdmf", "diagnostics.csv", "summary.json", "events.csv"})
+    for (const char* name :
+         {"snapshots.h5", "snapshots.xdmf", "diagnostics.csv", "summary.json", "events.csv", "probes.csv"})
       std::filesystem::remove(std::filesystem::path(dir) / name);
   }
   const std::int64_t snapshot_every =
@@ -161,7 +162,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
                                 : std::make_unique<SnapshotWriter>(dir);
   auto write_snapshot = [&] {
     ScopedPhase timer(sim.timers(), Phase::output);
-    snapshots->write(block_snapshot(sim, comm));
+    snapshots->write(block_snapshot(sim, comm, snapshot_selection(scene, sim.particles())));
   };
   std::vector<std::string> columns = {"step",
                                       "time",
@@ -187,6 +188,10 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   }
   std::unique_ptr<CsvWriter> diagnostics;
   if (root) diagnostics = std::make_unique<CsvWriter>(dir + "/diagnostics.csv", columns);
+  // Probes (src/run/parts/probes.hpp): measured inside the step, written here.
+  sim.probes().set_default_every(diagnostics_every);
+  std::unique_ptr<CsvWriter> probes;
+  if (root && sim.probes().any()) probes = std::make_unique<CsvWriter>(dir + "/probes.csv", sim.probes().columns());
   std::unique_ptr<CsvWriter> events;
   const bool log_events = sim.fracture_enabled() && scene.fracture.event_log;
   if (root && log_events)
@@ -238,6 +243,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       const bool diagnostics_row = n % diagnostics_every == 0 || n + 1 == plan.steps;
       sim.step(diagnostics_row || n % measure_every == 0);
       ++steps_done;
+      if (sim.probes().any())
+        for (const std::vector<double>& row : sim.probes().take_rows())
+          if (probes) probes->row(row);
       if (log_events)
         for (const BreakEvent& e : gather_events(sim.take_events(), comm))
           events->row({double(e.step), e.time, double(e.gid_i), double(e.gid_j), e.position[0], e.position[1],

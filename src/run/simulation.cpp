@@ -29,7 +29,8 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       contacts_(scene_, body_, halo_),
       fracture_(scene_, body_),
       external_forces_(scene_),
-      integrator_(scene_) {
+      integrator_(scene_),
+      probes_(scene_, body_) {
   bond_pass_.rebuild(body_, halo_.distributed());
   ledger_.energy_floor = energy_floor();
   boundaries_.set_initial_velocities(body_);
@@ -67,6 +68,10 @@ void Simulation<D>::step(bool measure) {
   if (fracture_.enabled()) {
     ScopedPhase timer(timers_, Phase::fracture);
     fracture_.find_breaking_bonds(body_, bond_pass_, halo_, step_, time());
+  }
+  if (probes_.due(step_)) {
+    ScopedPhase timer(timers_, Phase::diagnostics);
+    probes_.measure(body_, bond_pass_, halo_, step_, time());
   }
   LeapfrogSums sums;
   {

@@ -17,6 +17,7 @@
 #include "run/parts/fracture.hpp"
 #include "run/parts/halo.hpp"
 #include "run/parts/integrator.hpp"
+#include "run/parts/probes.hpp"
 #include "run/parts/step_bound.hpp"
 #include "run/phase_timers.hpp"
 #include "scene/scene.hpp"
@@ -91,6 +92,9 @@ class Simulation {
   const std::vector<Vec<D>>& wall_forces() const { return contacts_.wall_forces(); }
   Vec<D> wall_point(std::size_t w, double t) const { return contacts_.wall_point(w, t); }
 
+  // Probes ([probes.NAME]): measured inside the step, at its start's state; the run loop takes the rows.
+  Probes<D>& probes() { return probes_; }
+
   // A state-dependent body force (before the first step): its force joins gravity and the loads, its work the
   // ledger's external work.
   void add_force_field(std::unique_ptr<ForceField<D>> field) { external_forces_.add(std::move(field)); }
@@ -117,6 +121,7 @@ class Simulation {
   ExternalForces<D> external_forces_;
   Integrator<D> integrator_;
   LedgerBook ledger_book_;
+  Probes<D> probes_;
 
   EnergyLedger ledger_;
   PhaseTimers timers_;

@@ -140,6 +140,21 @@ struct OutputSpec {
   std::int64_t diagnostics_every = 0;
   bool snapshots = true;
   double progress_seconds = 2.0;  // wall-clock seconds between progress lines
+  // Snapshots limited to some columns (io/snapshot_writer.hpp, snapshot_field_names; empty: all) and to the
+  // particles whose initial position is in a region (absent: all).
+  std::vector<std::string> snapshot_fields;
+  std::optional<ShapeSpec> snapshot_region;
+};
+
+// [probes.NAME]: means over the particles of a region (by initial position), and the force carried by the
+// region's bonds across a plane, written to probes.csv (src/run/parts/probes.hpp).
+struct ProbeSpec {
+  std::string name;
+  ShapeSpec region;
+  std::int64_t every = 0;  // steps between rows; 0 (key absent) = output.diagnostics_every
+  bool has_plane = false;
+  Vec3 plane_point{};   // m
+  Vec3 plane_normal{};  // unit
 };
 
 struct FractureSpec {
@@ -187,6 +202,7 @@ struct Scene {
   Vec3 gravity{};  // m/s^2
   TimeSpec time;
   OutputSpec output;
+  std::vector<ProbeSpec> probes;
 };
 
 }  // namespace numfrac

@@ -421,6 +421,66 @@ void expect_snapshot_file_as_one_rank(const Communicator& comm) {
 
 TEST(Distributed, SnapshotFileIsTheSameOnAnyRankCount) { expect_snapshot_file_as_one_rank(*g_comm); }
 
+// Probes (probes.csv) and snapshots limited to a region and to some fields give the same bits on comm's ranks as
+// on one: every probe sum is a reproducible sum, and the region's rows are numbered across the ranks' blocks.
+TEST(Distributed, ProbesAndRegionSnapshotsAreTheSameOnAnyRankCount) {
+  const Communicator& comm = *g_comm;
+  std::string text = driven_body(2);
+  text.replace(text.find("snapshots = false"), 17,
+               "snapshots = true\nsnapshot_every = 100\nsnapshot_fields = [\"position\", \"velocity\", \"bonds\"]\n"
+               "snapshot_region = { type = \"box\", min = [0.3, 0.1], max = [0.9, 0.45] }");
+  text +=
+      "[probes.middle]\nregion = { type = \"box\", min = [0.2, 0.0], max = [1.0, 0.6] }\nevery = 25\n"
+      "plane_point = [0.61, 0.0]\nplane_normal = [1.0, 0.0]\n"
+      "[probes.corner]\nregion = { type = \"disc\", center = [1.2, 0.6], radius = 0.2 }\nevery = 40\n";
+  const Scene scene = read_scene_text(text, "driven_body");
+  std::string dir =
+      (std::filesystem::temp_directory_path() / ("numfrac_mpi_probes_" + std::to_string(getpid()))).string();
+  comm.broadcast(dir, 0);
+  RunOptions options;
+  options.out_dir = dir;
+  options.steps = 300;
+  options.progress = false;
+  options.distributed = true;
+  ASSERT_EQ(run_scene(scene, options, comm), 0);
+  if (!comm.is_root()) return;
+  Simulation<2> sim(scene, build_body<2>(scene));
+  sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
+  std::vector<std::vector<double>> rows;
+  for (int n = 0; n < 300; ++n) {
+    sim.step(false);
+    for (auto& row : sim.probes().take_rows()) rows.push_back(std::move(row));
+  }
+  ASSERT_EQ(rows.size(), 18u);  // steps 0, 25, ..., 275 (12) and 0, 40, ..., 280 (8), 0 and 200 shared
+  std::FILE* csv = std::fopen((dir + "/probes.csv").c_str(), "r");
+  ASSERT_NE(csv, nullptr);
+  char header[4096];
+  ASSERT_NE(std::fgets(header, sizeof header, csv), nullptr);
+  std::size_t r = 0;
+  for (; r < rows.size(); ++r)
+    for (std::size_t c = 0; c < rows[r].size(); ++c) {
+      double value = 0.0;
+      ASSERT_EQ(std::fscanf(csv, c ? ",%lf" : "%lf", &value), 1) << "row " << r << " column " << c;
+      if (std::isnan(rows[r][c])) EXPECT_TRUE(std::isnan(value)) << "row " << r << " column " << c;
+      else EXPECT_EQ(value, rows[r][c]) << "row " << r << " column " << c;
+    }
+  std::fclose(csv);
+  // The last snapshot (the final state at step 300), limited to the region and the fields.
+  const SnapshotData one = make_snapshot(sim.particles(), sim.bonds(), sim.step_index(), sim.time(),
+                                         snapshot_selection(scene, sim.particles()));
+  const SnapshotData many = read_snapshot(dir + "/snapshots.h5", 3);
+  EXPECT_GT(one.global_id.size(), 20u);
+  EXPECT_LT(one.global_id.size(), sim.particles().n_owned / 2);
+  EXPECT_EQ(many.omitted, (std::vector<std::string>{"displacement", "orientation", "broken_bonds", "mass"}));
+  EXPECT_EQ(many.global_id, one.global_id);
+  EXPECT_EQ(many.position, one.position);
+  EXPECT_EQ(many.velocity, one.velocity);
+  EXPECT_TRUE(many.mass.empty());
+  EXPECT_EQ(many.bonds, one.bonds);
+  EXPECT_FALSE(one.bonds.empty());
+  std::filesystem::remove_all(dir);
+}
+
 // numfrac in a part of the job, as one run of an ensemble: the job split in two halves by the caller's own
 // MPI_Comm_split; each half runs the same scene on its own ranks, at the same time as the other, and must give
 // the one-rank bits. A message or collective of one run on the whole job's communicator would hang or mix the
