@@ -260,7 +260,7 @@ std::string resolve_scene_path(const std::string& scene_file, const std::string&
 
 // The knots of a time table from a CSV file: two numbers per line (t in s, the value), separated by a comma;
 // '#' starts a comment; a first line that is not two numbers is a header. Times strictly increasing.
-[[maybe_unused]] void read_time_table_csv(const std::string& path, const std::string& where, TimeFunction& f) {
+void read_time_table_csv(const std::string& path, const std::string& where, TimeFunction& f) {
   std::ifstream in(path);
   if (!in) throw InputError(where + ": cannot open the table file '" + path + "'");
   std::string line;
@@ -307,8 +307,8 @@ std::string resolve_scene_path(const std::string& scene_file, const std::string&
 //   { type = "sine", amplitude = A, frequency = f, phase = p, offset = c }
 //   { type = "table", file = "u.csv" } or { type = "table", points = [[t0, v0], [t1, v1], ...] }
 // `unit`: the unit of the value, for messages.
-[[maybe_unused]] TimeFunction read_time_function(Reader& parent, std::string_view key, const toml::node& node,
-                                                 const std::string& unit, const std::string& scene_file) {
+TimeFunction read_time_function(Reader& parent, std::string_view key, const toml::node& node, const std::string& unit,
+                                const std::string& scene_file) {
   const std::string expected =
       "a number (" + unit + ") or a time function { type = \"constant\" | \"ramp\" | \"sine\" | \"table\", ... }";
   if (node.is_number()) {
@@ -376,8 +376,8 @@ std::string resolve_scene_path(const std::string& scene_file, const std::string&
 // controlled quantity with a time function, e.g. { force = -1e3 } or { displacement = { type = "table", ... } }.
 // Translations take velocity (m/s), displacement (m), force (N); rotations angular_velocity (rad/s),
 // rotation (rad), moment (N m).
-[[maybe_unused]] ComponentControl read_component_control(Reader& parent, std::string_view key, const toml::node& node,
-                                                         bool rotation, const std::string& scene_file) {
+ComponentControl read_component_control(Reader& parent, std::string_view key, const toml::node& node, bool rotation,
+                                        const std::string& scene_file) {
   struct Choice {
     const char* name;
     ControlMode mode;
@@ -792,6 +792,75 @@ void read_walls(Reader& top, Scene& scene) {
   list.finish();
 }
 
+// The per-component keys of a controlled group (docs/models/controls.md): x, y(, z), rz (2D) or rx, ry, rz (3D),
+// symmetry, rotation_about, moment_frame. Returns whether the group has any of them.
+bool read_component_controls(Reader& r, GroupSpec& g, int dim, const std::string& scene_file) {
+  static const char* translation_keys[] = {"x", "y", "z"};
+  static const char* rotation_keys[] = {"rx", "ry", "rz"};
+  bool any = false, any_rotation = false;
+  std::array<bool, 3> t_given{}, r_given{};
+  for (int c = 0; c < dim; ++c)
+    if (const toml::node* n = r.find(translation_keys[c])) {
+      g.translation[c] = read_component_control(r, translation_keys[c], *n, false, scene_file);
+      t_given[c] = any = true;
+    }
+  for (int c = dim == 2 ? 2 : 0; c < 3; ++c)
+    if (const toml::node* n = r.find(rotation_keys[c])) {
+      g.rotation[c] = read_component_control(r, rotation_keys[c], *n, true, scene_file);
+      r_given[c] = any = any_rotation = true;
+    }
+  const toml::node* about = r.find("rotation_about");
+  const toml::node* symmetry = r.find("symmetry");
+  if (symmetry) {
+    const std::string axis = r.string("symmetry", "\"x\", \"y\"" + std::string(dim == 3 ? " or \"z\"" : " "), {});
+    const int normal = axis == "x" ? 0 : axis == "y" ? 1 : axis == "z" && dim == 3 ? 2 : -1;
+    if (normal < 0)
+      r.fail_at(symmetry, "symmetry",
+                "expected the normal axis of the symmetry plane, \"x\", \"y\"" +
+                    std::string(dim == 3 ? " or \"z\"" : "") + ", got \"" + axis + "\"");
+    // Normal displacement held, and the rotations that would turn the plane's particles out of it: 2D rz; 3D
+    // the two about the in-plane axes.
+    auto hold = [&](ComponentControl& c, bool& given, const char* key) {
+      if (given)
+        r.fail_at(r.find(key), key,
+                  "component controlled twice: symmetry = \"" + axis + "\" already holds " + std::string(key));
+      c.mode = ControlMode::fixed;
+      given = true;
+    };
+    hold(g.translation[normal], t_given[normal], translation_keys[normal]);
+    for (int c = dim == 2 ? 2 : 0; c < 3; ++c)
+      if (c != normal) hold(g.rotation[c], r_given[c], rotation_keys[c]);
+    if (about && r.string("rotation_about", "", {}) == "centroid")
+      r.fail_at(about, "rotation_about", "a symmetry plane holds each particle's own rotations: expected \"particle\"");
+    g.rotation_about_centroid = false;
+    any = true;
+  }
+  if (about) {
+    const std::string s = r.string("rotation_about", "\"centroid\" or \"particle\"", {});
+    if (s != "centroid" && s != "particle")
+      r.fail_at(about, "rotation_about", "expected \"centroid\" or \"particle\", got \"" + s + "\"");
+    g.rotation_about_centroid = s == "centroid";
+  }
+  g.rigid = g.rotation_about_centroid && any_rotation && !symmetry;
+  if (const toml::node* frame = r.find("moment_frame")) {
+    const std::string s = r.string("moment_frame", "\"space\" or \"body\"", {});
+    if (s != "space" && s != "body")
+      r.fail_at(frame, "moment_frame", "expected \"space\" or \"body\", got \"" + s + "\"");
+    g.moment_in_body_frame = s == "body";
+    if (g.moment_in_body_frame) {
+      if (!g.rigid)
+        r.fail_at(frame, "moment_frame",
+                  "a body-fixed moment needs a rigid group: rotation_about = \"centroid\" and a rotation key");
+      for (int c = 0; c < 3; ++c)
+        if (g.rotation[c].controls_motion())
+          r.fail_at(frame, "moment_frame",
+                    std::string("a body-fixed moment needs every rotation free or moment-controlled; ") +
+                        rotation_keys[c] + " prescribes the motion");
+    }
+  }
+  return any;
+}
+
 void read_groups(Reader& top, Scene& scene) {
   const toml::table& groups = top.table("groups", false);
   Reader list(groups, "groups", scene.file);
@@ -806,11 +875,30 @@ void read_groups(Reader& top, Scene& scene) {
     const bool has_velocity = r.has("velocity") || r.has("velocity_amplitude");
     const bool has_force = r.has("force");
     const bool has_initial = r.has("initial_velocity");
-    if (int(fixed) + int(has_velocity) + int(has_force) + int(has_initial) != 1)
+    const bool has_components = read_component_controls(r, g, dim, scene.file);
+    if (has_components && (fixed || has_velocity || has_force))
+      r.fail_at(nullptr,
+                fixed          ? "fixed"
+                : has_velocity ? "velocity"
+                               : "force",
+                std::string("component controlled twice: ") +
+                    (fixed          ? "fixed = true"
+                     : has_velocity ? "velocity"
+                                    : "force") +
+                    " controls every component, and the group also has per-component keys (x, y, z, rx, ry, rz, "
+                    "symmetry); use the component keys alone, e.g. x = \"fixed\"");
+    if (has_components && has_initial)
+      r.fail_at(r.find("initial_velocity"), "initial_velocity",
+                "an initial-velocity group takes no per-component control (x, y, z, rx, ry, rz, symmetry): use a "
+                "second group over the same region");
+    if (int(fixed) + int(has_velocity) + int(has_force) + int(has_initial) + int(has_components) != 1)
       r.fail_at(nullptr, "fixed",
                 "a group takes exactly one of: fixed = true, velocity = [...] (with optional velocity_amplitude, "
-                "frequency, phase), force = [...], initial_velocity = [...]");
-    if (fixed) {
+                "frequency, phase), force = [...], initial_velocity = [...], per-component keys (x, y, z, rx, ry, "
+                "rz, symmetry)");
+    if (has_components) {
+      g.kind = GroupSpec::Kind::controlled;
+    } else if (fixed) {
       g.kind = GroupSpec::Kind::fixed;
     } else if (has_velocity) {
       g.kind = GroupSpec::Kind::velocity;
@@ -825,6 +913,10 @@ void read_groups(Reader& top, Scene& scene) {
       g.initial_velocity = r.vector("initial_velocity", dim, "m/s", {});
       g.initial_strain_rate = r.vector("initial_strain_rate", dim, "1/s", Vec3{});
       g.strain_rate_origin = r.vector("strain_rate_origin", dim, "m", Vec3{});
+      if (dim == 2)
+        g.initial_angular_velocity[2] = r.number("initial_angular_velocity", "a number (rad/s)", 0.0, nullptr);
+      else g.initial_angular_velocity = r.vector("initial_angular_velocity", 3, "rad/s", Vec3{});
+      if (r.has("rotation_center")) g.rotation_center = r.vector("rotation_center", dim, "m", {});
     } else {
       g.kind = GroupSpec::Kind::force;
       g.force = r.vector("force", dim, "N, total on the group", {});

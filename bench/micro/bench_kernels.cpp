@@ -314,7 +314,7 @@ void leapfrog(benchmark::State& state) {
   }
   std::vector<double> damping_of_material;
   for (const MaterialSpec& m : source.scene.materials) damping_of_material.push_back(m.damping);
-  const std::vector<std::uint8_t> motion_rule(p.size(), kFreeParticle);
+  const std::vector<std::uint32_t> motion_rule(p.size(), kFreeParticle);
   const std::vector<Vec<D>> prescribed_velocity;
   const std::vector<AppliedForce<D>> applied;
   LeapfrogInputs<D> in;

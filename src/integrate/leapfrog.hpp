@@ -21,7 +21,29 @@
 
 namespace numfrac {
 
-inline constexpr std::uint8_t kFreeParticle = 0xFF;
+// A particle's motion rule: free, an index below LeapfrogInputs::first_controlled (a fixed or prescribed-velocity
+// group: translation prescribed, rotation held), or first_controlled + the index of its ControlledMotion.
+inline constexpr std::uint32_t kFreeParticle = 0xFFFFFFFF;
+
+// How a controlled particle moves in one component (docs/models/controls.md): by the damped step like a free
+// particle, at a given velocity, or to a given displacement from its initial position at t + dt.
+enum class ComponentRule : std::uint8_t { free, velocity, target };
+
+// The motion of the particles of one combination of controlled groups over one step. rigid: every component
+// follows the group's rigid motion, x(t + dt) = center + center_step + turn (x(t) - center), spin = spin_rate.
+template <int D>
+struct ControlledMotion {
+  static constexpr int R = D == 2 ? 1 : 3;
+  std::array<ComponentRule, D> translation{};
+  Vec<D> translation_value{};  // m/s (velocity) or m (target: the displacement at t + dt)
+  std::array<ComponentRule, R> rotation{};
+  std::array<double, R> rotation_value{};  // rad/s (velocity only)
+  bool rigid = false;
+  Vec<D> center{};                   // m, the group's centroid at t
+  Vec<D> center_step{};              // m, its translation over the step
+  std::array<double, D * D> turn{};  // row-major rotation over the step
+  AngularVector<D> spin_rate{};      // rad/s
+};
 
 template <int D>
 struct AppliedForce {
@@ -33,9 +55,12 @@ template <int D>
 struct LeapfrogInputs {
   double dt = 0.0;                                 // s
   const std::vector<double>* damping_of_material;  // 1/s
-  const std::vector<std::uint8_t>* motion_rule;    // per particle: kFreeParticle or a prescribed index
+  const std::vector<std::uint32_t>* motion_rule;   // per particle: kFreeParticle or a prescribed index
   const std::vector<Vec<D>>* prescribed_velocity;  // per prescribed index, at t + dt/2 (m/s)
-  Vec<D> gravity{};                                // m/s^2
+  // Controlled particles (null: none): rule first_controlled + k moves by controlled[k].
+  const std::vector<ControlledMotion<D>>* controlled = nullptr;
+  std::uint32_t first_controlled = kFreeParticle;
+  Vec<D> gravity{};  // m/s^2
   const std::vector<AppliedForce<D>>* applied;
   // State-dependent body forces per owned particle, N (null: none), added to gravity and the applied loads.
   const std::vector<Vec<D>>* field_force = nullptr;
@@ -65,6 +90,10 @@ struct LeapfrogSums {
 namespace detail {
 inline double ang_norm2(double w) { return w * w; }
 inline double ang_norm2(const Vec3& w) { return dot(w, w); }
+inline double& component(double& w, int) { return w; }
+inline double& component(Vec3& w, int k) { return w[k]; }
+inline double component(const double& w, int) { return w; }
+inline double component(const Vec3& w, int k) { return w[k]; }
 inline void advance_orientation(double& theta, double omega, double dt) { theta += dt * omega; }
 // q <- exp(omega dt) q. One step turns a particle by far less than 0.05 rad, where the series of cos(a/2) and
 // sin(a/2)/a to a^8 are exact to round-off (next terms below 1e-22); larger turns take sin and cos.
@@ -100,7 +129,10 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   using Ang = AngularVector<D>;
   const double dt = in.dt;
   const std::size_t n = p.n_owned;
-  const std::uint8_t* const rule = in.motion_rule->data();
+  const std::uint32_t* const rule = in.motion_rule->data();
+  const ControlledMotion<D>* const controlled = in.controlled ? in.controlled->data() : nullptr;
+  const std::uint32_t first_controlled = in.first_controlled;
+  const V* const initial_position = p.initial_position.data();
   const double* const damping_of = in.damping_of_material->data();
   const V* const prescribed = in.prescribed_velocity->data();
   const std::vector<AppliedForce<D>>& applied = *in.applied;
@@ -175,6 +207,70 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
             acc.ext_corr += 0.5 * dt * dot(external, v_new);
             acc.cont_corr += 0.5 * dt * (dot(contact, v_new) + angular_dot(contact_t, w_new));
           }
+        } else if (rule[a] >= first_controlled) {
+          // Per component: the free ones by the damped step, the others as their group prescribes, with the
+          // reaction G_c = m (v_new - v_old)_c / dt - F_c booked as external work.
+          const ControlledMotion<D>& c = controlled[rule[a] - first_controlled];
+          constexpr int R = ControlledMotion<D>::R;
+          const double g = damping_of[material[a]];
+          const double scale = kick_scale[material[a]], keep = kick_keep[material[a]];
+          const V v_free = keep * v_old + (scale * dt / m) * total;
+          const Ang w_free = keep * w_old + (scale * dt / inertia) * (torque[a] + contact_t);
+          std::array<bool, D> t_free{};
+          std::array<bool, R> r_free{};
+          if (c.rigid) {
+            const V r = position[a] - c.center;
+            V turned{};
+            for (int i = 0; i < D; ++i)
+              for (int j = 0; j < D; ++j) turned[i] += c.turn[static_cast<std::size_t>(i * D + j)] * r[j];
+            v_new = (1.0 / dt) * (c.center_step + (turned - r));
+            w_new = c.spin_rate;
+          } else {
+            for (int k = 0; k < D; ++k) {
+              const ComponentRule mode = c.translation[static_cast<std::size_t>(k)];
+              t_free[static_cast<std::size_t>(k)] = mode == ComponentRule::free;
+              v_new[k] = mode == ComponentRule::free ? v_free[k]
+                         : mode == ComponentRule::velocity
+                             ? c.translation_value[k]
+                             : (initial_position[a][k] + c.translation_value[k] - position[a][k]) / dt;
+            }
+            for (int k = 0; k < R; ++k) {
+              r_free[static_cast<std::size_t>(k)] = c.rotation[static_cast<std::size_t>(k)] == ComponentRule::free;
+              detail::component(w_new, k) = r_free[static_cast<std::size_t>(k)]
+                                                ? detail::component(w_free, k)
+                                                : c.rotation_value[static_cast<std::size_t>(k)];
+            }
+          }
+          const V v_bar = 0.5 * (v_old + v_new);
+          const Ang w_bar = 0.5 * (w_old + w_new);
+          for (int k = 0; k < D; ++k) {
+            if (t_free[static_cast<std::size_t>(k)]) {
+              acc.damp += g * m * v_bar[k] * v_bar[k];
+              acc.ext += external[k] * v_bar[k];
+              if constexpr (measure) {
+                acc.damp_corr += 0.5 * dt * g * m * v_bar[k] * v_new[k];
+                acc.ext_corr += 0.5 * dt * external[k] * v_new[k];
+              }
+            } else {
+              const double reaction = (m / dt) * (v_new[k] - v_old[k]) - force[a][k] - contact[k];
+              acc.ext += reaction * v_bar[k];
+              if constexpr (measure) acc.ext_corr += 0.5 * dt * reaction * v_new[k];
+            }
+          }
+          for (int k = 0; k < R; ++k) {
+            const double wb = detail::component(w_bar, k), wn = detail::component(w_new, k);
+            if (r_free[static_cast<std::size_t>(k)]) {
+              acc.damp += g * inertia * wb * wb;
+              if constexpr (measure) acc.damp_corr += 0.5 * dt * g * inertia * wb * wn;
+            } else {
+              const double reaction = (inertia / dt) * (wn - detail::component(w_old, k)) -
+                                      detail::component(torque[a], k) - detail::component(contact_t, k);
+              acc.ext += reaction * wb;
+              if constexpr (measure) acc.ext_corr += 0.5 * dt * reaction * wn;
+            }
+          }
+          acc.cont += dot(contact, v_bar) + angular_dot(contact_t, w_bar);
+          if constexpr (measure) acc.cont_corr += 0.5 * dt * (dot(contact, v_new) + angular_dot(contact_t, w_new));
         } else {
           // Prescribed translation, rotation held: the boundary reaction G makes m dv/dt = F + G.
           v_new = prescribed[rule[a]];

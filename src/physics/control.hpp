@@ -80,4 +80,16 @@ inline double controlled_velocity(const ComponentControl& c, double t, double dt
   return 0.0;
 }
 
+// As controlled_velocity, with the mass-proportional damping rate g (1/s) acting on a free or force-controlled
+// dof as on a free particle (the damped kick of integrate/leapfrog.hpp):
+// v(t + dt/2) = [(1 - g dt/2) v(t - dt/2) + dt (value(t) + reaction) / mass] / (1 + g dt/2).
+inline double damped_controlled_velocity(const ComponentControl& c, double t, double dt, double x0, double x,
+                                         double v_old, double mass, double reaction, double g) {
+  if (c.mode != ControlMode::free && c.mode != ControlMode::force)
+    return controlled_velocity(c, t, dt, x0, x, v_old, mass, reaction);
+  const double h = 0.5 * g * dt;
+  const double load = c.mode == ControlMode::force ? c.value(t) + reaction : reaction;
+  return ((1.0 - h) * v_old + (dt / mass) * load) / (1.0 + h);
+}
+
 }  // namespace numfrac

@@ -453,7 +453,8 @@ int check_dimension(const Scene& scene, std::ostream& out) {
     out << std::setprecision(6) << "; radius " << 0.5 * scene.lattice.spacing << " m (all equal)\n";
   }
   for (std::size_t g = 0; g < scene.groups.size(); ++g) {
-    static const char* kinds[] = {"fixed", "prescribed velocity", "applied force", "initial velocity"};
+    static const char* kinds[] = {"fixed", "prescribed velocity", "applied force", "initial velocity",
+                                  "per-component control"};
     out << "group        " << scene.groups[g].name << ": " << body.group_size[g] << " particles, "
         << kinds[int(scene.groups[g].kind)] << "\n";
   }

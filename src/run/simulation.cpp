@@ -25,7 +25,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       body_(std::move(part)),
       halo_(std::move(domain)),
       bond_pass_(scene_, body_),
-      boundaries_(scene_, body_),
+      boundaries_(scene_, body_, halo_),
       contacts_(scene_, body_, halo_),
       fracture_(scene_, body_),
       external_forces_(scene_),
@@ -71,8 +71,10 @@ void Simulation<D>::step(bool measure) {
   LeapfrogSums sums;
   {
     ScopedPhase timer(timers_, Phase::integrate);
-    boundaries_.update(time() + 0.5 * dt_);
     if (external_forces_.active()) external_forces_.evaluate(body_.particles, time());
+    const bool touching = contacts_.enabled();
+    boundaries_.update(body_, halo_, time(), dt_, touching ? &contacts_.work().force : nullptr,
+                       touching ? &contacts_.work().torque : nullptr, external_forces_.force());
     sums = integrator_.advance(body_, boundaries_, contacts_, external_forces_, dt_, measure);
   }
   ledger_book_.book(sums, dt_, step_ == 0);

@@ -59,6 +59,7 @@ class Simulation {
   const Particles<D>& particles() const { return body_.particles; }
   const Bonds<D>& bonds() const { return body_.bonds; }
   const Body<D>& body() const { return body_; }
+  const Boundaries<D>& boundaries() const { return boundaries_; }
   const Domain<D>* domain() const { return halo_.domain(); }
 
   // Live bonds and all bonds of the whole body (collective on a distributed body).

@@ -2,6 +2,7 @@
 // Vectors are stored with three components; in 2D the third is zero.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -14,6 +15,7 @@
 #include "model/vec.hpp"
 #include "physics/bond_type.hpp"
 #include "physics/contact.hpp"
+#include "physics/control.hpp"
 #include "scene/distribution.hpp"
 #include "scene/packing.hpp"
 
@@ -111,7 +113,8 @@ struct BondingSpec {
 };
 
 struct GroupSpec {
-  enum class Kind { fixed, velocity, force, initial_velocity };
+  // controlled: per-component control (keys x, y, z, rx, ry, rz, symmetry; docs/models/controls.md).
+  enum class Kind { fixed, velocity, force, initial_velocity, controlled };
   std::string name;
   ShapeSpec region;
   Kind kind = Kind::fixed;
@@ -124,6 +127,19 @@ struct GroupSpec {
   // Initial-velocity groups: plus a ramp, v_c += initial_strain_rate_c (x_c - strain_rate_origin_c) (1/s, m).
   Vec3 initial_strain_rate{};
   Vec3 strain_rate_origin{};
+  // Initial-velocity groups: plus a rigid rotation, v += omega x (x - rotation_center), spin = omega (rad/s; 2D:
+  // z only). Without rotation_center, the group's mass centroid.
+  Vec3 initial_angular_velocity{};
+  std::optional<Vec3> rotation_center;  // m
+  // Controlled groups: translation[c] for x, y, z; rotation[c] for rx, ry, rz (2D: rz only, rotation[2]).
+  std::array<ComponentControl, 3> translation{};
+  std::array<ComponentControl, 3> rotation{};
+  // Rotations about the group's centroid (the group moves as one rigid body) or each particle's own.
+  bool rotation_about_centroid = true;
+  // Rigid: rotations about the centroid with at least one rotation key; every component then moves the group
+  // as one body (a free component by the group's equation of motion).
+  bool rigid = false;
+  bool moment_in_body_frame = false;  // 3D rigid groups: the applied moment turns with the group
 };
 
 struct TimeSpec {

@@ -25,6 +25,8 @@ LeapfrogSums Integrator<D>::advance(Body<D>& body, const Boundaries<D>& boundari
   in.prescribed_velocity = &boundaries.prescribed_velocity();
   in.gravity = gravity_;
   in.applied = &boundaries.applied();
+  in.controlled = boundaries.controlled_motion();
+  if (in.controlled) in.first_controlled = boundaries.first_controlled();
   in.field_force = fields.force();
   if (contacts.enabled()) {
     in.contact_force = &contacts.work().force;

@@ -1,0 +1,218 @@
+// Per-component control of groups and initial rigid motion (docs/models/controls.md, docs/validation.md):
+//  - roll-up: a 2D Euler-Bernoulli chain under a pure end moment M = phi EI / L bends into a circular arc,
+//    its tip at ((L/phi) sin phi, (L/phi)(1 - cos phi)), and closes to a full circle at M = 2 pi EI / L;
+//  - a force-controlled component holds its force at steady state while the other follows its displacement;
+//    a displacement table is followed at its knots;
+//  - a free 3D bar started in rigid rotation keeps its angular momentum, and its strain energy stays at the
+//    centrifugal stretch of an elastic rod instead of growing.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "support/scenes.hpp"
+
+using namespace numfrac;
+using namespace numfrac::testing;
+
+namespace {
+
+std::string number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Roll-up of a chain under a pure end moment.
+
+constexpr double kSpacing = 0.01;  // m
+constexpr int kChain = 10;         // particles; particle 0 is clamped, the tip is the last
+constexpr double kSectionSize = 1.0;
+
+// The chain with the moment ramped from 0 to `moment` over `ramp` s and then held; damping g (1/s).
+std::string roll_up_scene(double moment, double ramp, double damping) {
+  const double h = kSpacing, length = (kChain - 1) * h;
+  return "dimension = 2\n[materials.steel]\ndensity = 7800.0\nyoung = 2.0e11\npoisson = 0.2\ndamping = " +
+         number(damping) + "\n" + lattice_table("triangular", number(h)) +
+         box_geometry("0.0, 0.0", number(length + 0.3 * h) + ", " + number(0.3 * h)) +
+         "[bonding]\nlaw = \"euler_bernoulli\"\nsection_size = " + number(kSectionSize) +
+         "\n[time]\ndt = \"auto\"\nsteps = 1\n[output]\nsnapshots = false\n" +
+         fixed_group("clamp", number(-h) + ", " + number(-h), number(0.3 * h) + ", " + number(h)) +
+         "[groups.tip]\nregion = { type = \"box\", min = [" + number(length - 0.3 * h) + ", " + number(-h) +
+         "], max = [" + number(length + h) + ", " + number(h) +
+         "] }\nrz = { moment = { type = \"ramp\", to = " + number(moment) + ", end = " + number(ramp) + " } }\n";
+}
+
+struct RollUp {
+  double tip_x = 0, tip_y = 0, tip_rotation = 0;  // relative to the clamped particle
+  double EI = 0, length = 0;
+};
+
+RollUp roll_up(double phi) {
+  // E_b I of the calibrated beams (circular section of kSectionSize particle radii).
+  TestRun<2> probe(roll_up_scene(0.0, 1.0, 0.0));
+  const double r = probe.sim.body().calibration.at(0).section_size * 0.5 * kSpacing;
+  RollUp out;
+  out.EI = probe.sim.body().calibration.at(0).beam_young * M_PI * r * r * r * r / 4.0;
+  out.length = (kChain - 1) * kSpacing;
+  // First cantilever frequency of the chain (beta_1 L)^2 sqrt(EI / (mu L^4)); damping 2 omega_1 critically
+  // damps it, the moment rises over 20 / omega_1 and is then held for 20 / omega_1.
+  const double mu = probe.sim.particles().mass[0] / kSpacing;
+  const double omega = 1.8751 * 1.8751 * std::sqrt(out.EI / (mu * std::pow(out.length, 4)));
+  const double ramp = 20.0 / omega;
+  TestRun<2> run(roll_up_scene(phi * out.EI / out.length, ramp, 2.0 * omega));
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  const long steps = static_cast<long>(std::ceil(2.0 * ramp / run.sim.dt()));
+  for (long n = 0; n < steps; ++n) run.sim.step(false);
+  const Particles<2>& p = run.sim.particles();
+  const std::size_t tip = p.n_owned - 1;
+  out.tip_x = p.position[tip][0] - p.position[0][0];
+  out.tip_y = p.position[tip][1] - p.position[0][1];
+  out.tip_rotation = p.orientation[tip];
+  std::printf("roll-up phi = %.4f: %ld steps, tip (%.6f, %.6f) L, rotation %.6f rad\n", phi, steps,
+              out.tip_x / out.length, out.tip_y / out.length, out.tip_rotation);
+  return out;
+}
+
+// The chain is a polygon of n = N - 1 chords of length h, turning by delta = phi / n at each node, each chord
+// along the mean of its ends' rotations (a constant moment bends an element symmetrically): its tip lies at
+// h sin(phi/2) / sin(delta/2) along the angle phi/2, farther than the arc's 2 (L/phi) sin(phi/2) by the factor
+// (delta/2) / sin(delta/2) = 1 + delta^2/24 + ... (the polygon error).
+TEST(RollUp, PureEndMomentBendsTheChainIntoAnArc) {
+  for (const double phi : {M_PI / 2.0, M_PI}) {
+    const RollUp r = roll_up(phi);
+    const double L = r.length, n = kChain - 1, delta = phi / n;
+    const double arc_x = L / phi * std::sin(phi), arc_y = L / phi * (1.0 - std::cos(phi));
+    const double polygon = (0.5 * delta) / std::sin(0.5 * delta);
+    const double error = std::hypot(r.tip_x - arc_x, r.tip_y - arc_y) / L;
+    const double polygon_error = (polygon - 1.0) * std::hypot(arc_x, arc_y) / L;
+    std::printf("  arc tip (%.6f, %.6f) L: distance %.3e L, polygon error %.3e L; against the polygon %.3e L\n",
+                arc_x / L, arc_y / L, error, polygon_error,
+                std::hypot(r.tip_x - polygon * arc_x, r.tip_y - polygon * arc_y) / L);
+    EXPECT_NEAR(r.tip_rotation, phi, 1e-6 * phi);
+    EXPECT_LT(error, 1.05 * polygon_error + 1e-6);
+    EXPECT_LT(std::hypot(r.tip_x - polygon * arc_x, r.tip_y - polygon * arc_y) / L, 1e-6);
+  }
+}
+
+TEST(RollUp, ClosesToAFullCircleAtTwoPiEIOverL) {
+  const RollUp r = roll_up(2.0 * M_PI);
+  EXPECT_NEAR(r.tip_rotation, 2.0 * M_PI, 1e-6);
+  EXPECT_LT(std::hypot(r.tip_x, r.tip_y) / r.length, 1e-6);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// A platen: force-controlled in y, displacement-controlled in x.
+
+std::string platen_scene(const std::string& x_control, double damping) {
+  return "\ndimension = 2\n" + ice("1.0e9", "0.2", "damping = " + number(damping) + "\n") +
+         lattice_table("triangular", "0.1") + box_geometry("0.0, 0.0", "1.2, 0.7") +
+         "[time]\ndt = 1.0e-6\nsteps = 1\n" + no_snapshots() + fixed_group("base", "-1.0, -1.0", "2.0, 0.001") +
+         "[groups.platen]\nregion = { type = \"box\", min = [-1.0, 0.6], max = [2.0, 1.0] }\ny = { force = -2.0e5 "
+         "}\nx = " +
+         x_control + "\n";
+}
+
+TEST(ComponentControl, ForceHeldAtSteadyStateWhileTheOtherComponentFollowsItsDisplacement) {
+  TestRun<2> probe(platen_scene("{ displacement = 0.0 }", 0.0));
+  const double dt = 0.5 * probe.sim.step_bound(true).lanczos;
+  // Damping at about twice the lowest frequency of the clamped plate (~1.2 krad/s for E = 1 GPa, 1 m).
+  const double damping = 3000.0, ramp = 2e-3, u = 1e-4;
+  TestRun<2> run(platen_scene(
+      "{ displacement = { type = \"ramp\", to = " + number(u) + ", end = " + number(ramp) + " } }", damping));
+  run.sim.set_dt(dt);
+  const long steps = static_cast<long>(std::ceil(0.05 / dt));
+  for (long n = 0; n < steps; ++n) run.sim.step(false);
+  const auto* state = run.sim.boundaries().controlled_state("platen");
+  ASSERT_NE(state, nullptr);
+  const double held = state->member_force[1];  // the bonds' pull on the platen balances the -2e5 N applied
+  std::printf("platen after %ld steps: member force (%.9g, %.9g) N against 2e5 N\n", steps, state->member_force[0],
+              held);
+  EXPECT_LT(std::fabs(held - 2.0e5) / 2.0e5, 1e-6);
+  const Particles<2>& p = run.sim.particles();
+  double worst = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    if (p.initial_position[a][1] > 0.6)
+      worst = std::max(worst, std::fabs(p.position[a][0] - p.initial_position[a][0] - u));
+  EXPECT_LT(worst, 1e-15);
+}
+
+TEST(ComponentControl, ADisplacementTableIsFollowedAtItsKnots) {
+  const double dt = 1e-6;
+  const std::string table = "{ displacement = { type = \"table\", points = [[0.0, 0.0], [" + number(100 * dt) +
+                            ", 2.0e-5], [" + number(250 * dt) + ", -1.0e-5], [" + number(400 * dt) + ", 0.5e-5]] } }";
+  TestRun<2> run(platen_scene(table, 100.0));
+  run.sim.set_dt(dt);
+  const Particles<2>& p = run.sim.particles();
+  const std::pair<long, double> knots[] = {{100, 2.0e-5}, {250, -1.0e-5}, {400, 0.5e-5}};
+  long done = 0;
+  for (const auto& [step, value] : knots) {
+    for (; done < step; ++done) run.sim.step(false);
+    double worst = 0.0;
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      if (p.initial_position[a][1] > 0.6)
+        worst = std::max(worst, std::fabs(p.position[a][0] - p.initial_position[a][0] - value));
+    EXPECT_LT(worst, 1e-15) << "at step " << step;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Rigid spin of a free 3D bar.
+
+TEST(RigidSpin, AngularMomentumKeptAndStrainEnergyAtTheCentrifugalStretch) {
+  const double omega = 40.0;  // rad/s: rim speed 4 m/s, strain rho omega^2 l^2 / E ~ 1e-5
+  const std::string scene = "\ndimension = 3\n" + rock() + lattice_table("fcc", "0.01") +
+                            box_geometry("0.0, 0.0, 0.0", "0.2, 0.03, 0.03") + auto_steps(1) + no_snapshots() +
+                            "[groups.spin]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, "
+                            "1.0] }\ninitial_velocity = [0.0, 0.0, 0.0]\ninitial_angular_velocity = [0.0, 0.0, " +
+                            number(omega) + "]\n";
+  TestRun<3> run(scene);
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  const Particles<3>& p = run.sim.particles();
+  auto angular_momentum = [&] {
+    Vec3 l{};
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      l += p.mass[a] * cross(p.position[a], p.velocity[a]) + p.inertia[a] * p.angular_velocity[a];
+    return l;
+  };
+  double mass = 0.0, lo = 1e9, hi = -1e9;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    mass += p.mass[a];
+    lo = std::min(lo, p.position[a][0]);
+    hi = std::max(hi, p.position[a][0]);
+  }
+  // The rod: length (layers x layer spacing a/2), mass per length, EA = E x the bar's section.
+  const double layer = std::sqrt(2.0) * 0.01 / 2.0, length = hi - lo + layer;
+  const double mu = mass / length, ell = 0.5 * length;
+  double area_lo = 1e9, area_hi = -1e9;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    area_lo = std::min(area_lo, p.position[a][1]);
+    area_hi = std::max(area_hi, p.position[a][1]);
+  }
+  const double side = area_hi - area_lo + layer, EA = 3.0e9 * side * side;
+  // N(x) = mu omega^2 (l^2 - x^2) / 2 and U = int N^2 / (2 EA) dx = 2 mu^2 omega^4 l^5 / (15 EA).
+  const double static_energy = 2.0 * mu * mu * std::pow(omega, 4) * std::pow(ell, 5) / (15.0 * EA);
+  // Started unstretched, each mode oscillates about its stretched state: the time-mean energy is 3/2 of it.
+  run.sim.step(true);
+  const Vec3 l0 = angular_momentum();
+  const long steps = 6000;
+  double first = 0.0, second = 0.0, largest = 0.0, drift = 0.0;
+  for (long n = 1; n < steps; ++n) {
+    run.sim.step(true);
+    const double u = run.sim.ledger().elastic;
+    (n < steps / 2 ? first : second) += u / (steps / 2);
+    largest = std::max(largest, u);
+    drift = std::max(drift, norm(angular_momentum() - l0) / norm(l0));
+  }
+  std::printf(
+      "rigid spin: %zu particles, L drift %.2e, mean U %.4e / %.4e J (first / second half), max %.4e J, "
+      "rod 1.5 U_s %.4e J\n",
+      p.n_owned, drift, first, second, largest, 1.5 * static_energy);
+  EXPECT_LT(drift, 1e-12);
+  EXPECT_NEAR(second / (1.5 * static_energy), 1.0, 0.1);
+  EXPECT_NEAR(second / first, 1.0, 0.05);
+}
+
+}  // namespace
