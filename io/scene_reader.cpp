@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -302,8 +303,10 @@ double distribution_mean(const DistributionSpec& d) {
   return sum / n;
 }
 
-void read_packing(Reader& top, Scene& scene) {
-  Reader r(top.table("packing", true), "packing", scene.file);
+// A [packing] table (or a body's), read into `lattice` (its length scale, first material, thickness) and
+// `packing`; imported positions are translated by `offset`.
+void read_packing_table(Reader& r, const Scene& scene, LatticeSpec& lattice, std::optional<PackingSpec>& packing,
+                        const Vec3& offset) {
   const int dim = scene.dimension;
   PackingSpec p;
   // Materials: one name, or a list with number fractions.
@@ -364,13 +367,15 @@ void read_packing(Reader& top, Scene& scene) {
     };
     std::vector<std::string> names;
     for (int m : p.materials) names.push_back(scene.materials[m].name);
-    const std::string where = scene.file + ": key 'packing.file'";
+    const std::string where = scene.file + ": key '" + r.key_path("file") + "'";
     auto set = std::make_shared<ParticleSet>(read_particle_file(resolve(p.file), dim, names, where));
     if (!p.bonds_file.empty()) {
       if (!set->bonds.empty())
         r.fail_at(r.find("bonds"), "bonds", "the particle file already holds bonds; give them in one place");
-      set->bonds = read_bond_file(resolve(p.bonds_file), set->size(), scene.file + ": key 'packing.bonds'");
+      set->bonds =
+          read_bond_file(resolve(p.bonds_file), set->size(), scene.file + ": key '" + r.key_path("bonds") + "'");
     }
+    for (Vec3& x : set->position) x = x + offset;
     double sum = 0.0;
     for (double x : set->radius) sum += x;
     mean_radius = sum / static_cast<double>(set->size());
@@ -413,72 +418,179 @@ void read_packing(Reader& top, Scene& scene) {
   } else if (calibration != "affine") {
     r.fail_at(r.find("calibration"), "calibration", "expected \"affine\" or \"measured\", got \"" + calibration + "\"");
   }
-  scene.lattice.spacing = 2.0 * mean_radius;
-  scene.lattice.material = p.materials[0];
-  if (dim == 2)
-    scene.lattice.thickness = r.number("thickness", "a positive number (m)", scene.lattice.spacing, positive);
+  lattice.spacing = 2.0 * mean_radius;
+  lattice.material = p.materials[0];
+  if (dim == 2) lattice.thickness = r.number("thickness", "a positive number (m)", lattice.spacing, positive);
   r.finish();
-  scene.packing = std::move(p);
+  packing = std::move(p);
 }
 
-void read_lattice(Reader& top, Scene& scene) {
-  Reader r(top.table("lattice", true), "lattice", scene.file);
+void read_packing(Reader& top, Scene& scene) {
+  Reader r(top.table("packing", true), "packing", scene.file);
+  read_packing_table(r, scene, scene.lattice, scene.packing, Vec3{});
+}
+
+// A [lattice] table (or a body's) into `lattice`.
+void read_lattice_table(Reader& r, const Scene& scene, LatticeSpec& lattice) {
   const int dim = scene.dimension;
   const std::string type =
       r.string("type", dim == 2 ? "\"triangular\" (or \"hexagonal\")" : "\"fcc\" or \"simple_cubic\"", {});
-  if (dim == 2 && (type == "triangular" || type == "hexagonal")) scene.lattice.type = LatticeType::triangular;
-  else if (dim == 3 && type == "fcc") scene.lattice.type = LatticeType::fcc;
-  else if (dim == 3 && (type == "simple_cubic" || type == "sc")) scene.lattice.type = LatticeType::simple_cubic;
+  if (dim == 2 && (type == "triangular" || type == "hexagonal")) lattice.type = LatticeType::triangular;
+  else if (dim == 3 && type == "fcc") lattice.type = LatticeType::fcc;
+  else if (dim == 3 && (type == "simple_cubic" || type == "sc")) lattice.type = LatticeType::simple_cubic;
   else
     r.fail_at(r.find("type"), "type",
               std::string("expected ") +
                   (dim == 2 ? "\"triangular\" or \"hexagonal\" in 2D" : "\"fcc\" or \"simple_cubic\" in 3D") +
                   ", got \"" + type + "\"");
-  scene.lattice.spacing = r.number("spacing", "a positive number (m)", {}, positive);
+  lattice.spacing = r.number("spacing", "a positive number (m)", {}, positive);
   const std::optional<std::string> only =
       scene.materials.size() == 1 ? std::optional<std::string>(scene.materials[0].name) : std::nullopt;
   const std::string mat = r.string("material", "the name of a [materials.NAME] table", only);
-  scene.lattice.material = -1;
+  lattice.material = -1;
   for (std::size_t m = 0; m < scene.materials.size(); ++m)
-    if (scene.materials[m].name == mat) scene.lattice.material = static_cast<int>(m);
-  if (scene.lattice.material < 0)
+    if (scene.materials[m].name == mat) lattice.material = static_cast<int>(m);
+  if (lattice.material < 0)
     r.fail_at(r.find("material"), "material", [&] {
       std::string names;
       for (const auto& m : scene.materials) names += (names.empty() ? "\"" : ", \"") + m.name + "\"";
       return "no material named \"" + mat + "\" (there are: " + names + ")";
     }());
-  if (dim == 2)
-    scene.lattice.thickness = r.number("thickness", "a positive number (m)", scene.lattice.spacing, positive);
+  if (dim == 2) lattice.thickness = r.number("thickness", "a positive number (m)", lattice.spacing, positive);
   r.finish();
+}
+
+void read_lattice(Reader& top, Scene& scene) {
+  Reader r(top.table("lattice", true), "lattice", scene.file);
+  read_lattice_table(r, scene, scene.lattice);
+}
+
+// An imported particle set needs no shape: its bounding box, grown by the largest radius.
+ShapeSpec bounding_box_of(const ParticleSet& set, int dim) {
+  ShapeSpec box;
+  box.kind = ShapeSpec::Kind::box;
+  double r_max = 0.0;
+  for (double r : set.radius) r_max = std::max(r_max, r);
+  box.min = box.max = set.position[0];
+  for (const Vec3& x : set.position)
+    for (int k = 0; k < dim; ++k) {
+      box.min[k] = std::min(box.min[k], x[k] - r_max);
+      box.max[k] = std::max(box.max[k], x[k] + r_max);
+    }
+  return box;
+}
+
+// The keys `shape` (required) and `subtract` of a [geometry] table or a body's table.
+void read_shape_keys(Reader& r, int dim, ShapeSpec& shape, std::vector<ShapeSpec>& subtract) {
+  shape = read_shape(r, "shape", r.require("shape", "a shape table"), dim, r.key_path("shape"));
+  if (const toml::node* sub = r.find("subtract")) {
+    const toml::array* a = sub->as_array();
+    if (!a) r.fail_at(sub, "subtract", "expected an array of shape tables, got " + type_name(*sub));
+    for (std::size_t k = 0; k < a->size(); ++k)
+      subtract.push_back(
+          read_shape(r, "subtract." + std::to_string(k), *a->get(k), dim, r.key_path("subtract." + std::to_string(k))));
+  }
 }
 
 void read_geometry(Reader& top, Scene& scene) {
   const int dim = scene.dimension;
   if (!top.has("geometry") && scene.packing && scene.packing->imported) {
-    // An imported particle set needs no shape: its bounding box, grown by the largest radius.
-    const ParticleSet& set = *scene.packing->imported;
-    ShapeSpec& box = scene.shape;
-    box.kind = ShapeSpec::Kind::box;
-    double r_max = 0.0;
-    for (double r : set.radius) r_max = std::max(r_max, r);
-    box.min = box.max = set.position[0];
-    for (const Vec3& x : set.position)
-      for (int k = 0; k < dim; ++k) {
-        box.min[k] = std::min(box.min[k], x[k] - r_max);
-        box.max[k] = std::max(box.max[k], x[k] + r_max);
-      }
+    scene.shape = bounding_box_of(*scene.packing->imported, dim);
     return;
   }
   Reader r(top.table("geometry", true), "geometry", scene.file);
-  scene.shape = read_shape(r, "shape", r.require("shape", "a shape table"), dim, "geometry.shape");
-  if (const toml::node* sub = r.find("subtract")) {
-    const toml::array* a = sub->as_array();
-    if (!a) r.fail_at(sub, "subtract", "expected an array of shape tables, got " + type_name(*sub));
-    for (std::size_t k = 0; k < a->size(); ++k)
-      scene.subtract.push_back(
-          read_shape(r, "subtract." + std::to_string(k), *a->get(k), dim, "geometry.subtract." + std::to_string(k)));
-  }
+  read_shape_keys(r, dim, scene.shape, scene.subtract);
   r.finish();
+}
+
+ShapeSpec translated(ShapeSpec s, const Vec3& offset) {
+  s.min = s.min + offset;
+  s.max = s.max + offset;
+  s.center = s.center + offset;
+  s.axis_from = s.axis_from + offset;
+  s.axis_to = s.axis_to + offset;
+  return s;
+}
+
+// [bodies.NAME]: several bodies, each with its own lattice or packing, shape, offset and initial motion.
+void read_bodies(Reader& top, Scene& scene) {
+  const int dim = scene.dimension;
+  const toml::table& bodies = top.table("bodies", true);
+  if (bodies.empty()) top.fail_at(top.find("bodies"), "bodies", "expected at least one [bodies.NAME] table");
+  Reader list(bodies, "bodies", scene.file);
+  for (auto&& [name, node] : bodies) {
+    const std::string path = "bodies." + std::string(name.str());
+    Reader r(list.table(name.str(), true), path, scene.file);
+    BodySpec b;
+    b.name = std::string(name.str());
+    b.offset = r.vector("offset", dim, "m", Vec3{});
+    if (r.has("packing") == r.has("lattice"))
+      r.fail_at(nullptr, r.has("packing") ? "packing" : "lattice",
+                r.has("packing") ? "give lattice or packing, not both"
+                                 : "missing; expected a lattice table (a regular lattice) or a packing table (a "
+                                   "random packing or a particle file)");
+    if (r.has("packing")) {
+      Reader t(r.table("packing", true), path + ".packing", scene.file);
+      read_packing_table(t, scene, b.lattice, b.packing, b.offset);
+    } else {
+      Reader t(r.table("lattice", true), path + ".lattice", scene.file);
+      read_lattice_table(t, scene, b.lattice);
+    }
+    if (!r.has("shape") && b.packing && b.packing->imported) {
+      if (r.has("subtract")) r.fail_at(r.find("subtract"), "subtract", "needs a shape to subtract from");
+      b.shape = bounding_box_of(*b.packing->imported, dim);  // the positions are translated already
+    } else {
+      read_shape_keys(r, dim, b.shape, b.subtract);
+      b.shape = translated(b.shape, b.offset);
+      for (ShapeSpec& s : b.subtract) s = translated(s, b.offset);
+    }
+    b.velocity = r.vector("velocity", dim, "m/s", Vec3{});
+    if (dim == 2) b.angular_velocity[2] = r.number("angular_velocity", "a number (rad/s, about z)", 0.0, nullptr);
+    else b.angular_velocity = r.vector("angular_velocity", dim, "rad/s", Vec3{});
+    if (r.has("rotation_center")) b.center = r.vector("rotation_center", dim, "m", {});
+    if (dim == 2 && !scene.bodies.empty() && b.lattice.thickness != scene.bodies[0].lattice.thickness)
+      r.fail_at(r.find(b.packing ? "packing" : "lattice"), b.packing ? "packing.thickness" : "lattice.thickness",
+                "every 2D body must have the same thickness (the energies are those of one plate); body '" +
+                    scene.bodies[0].name + "' has " + std::to_string(scene.bodies[0].lattice.thickness) + " m");
+    r.finish();
+    scene.bodies.push_back(std::move(b));
+  }
+  list.finish();
+  scene.lattice = scene.bodies[0].lattice;
+  scene.shape = scene.bodies[0].shape;
+}
+
+// The bodies' bond cutoff: bonding.cutoff when given, else each body's default (lattice 1.1, packing 1.02).
+void settle_body_cutoffs(const toml::table& root, Scene& scene) {
+  const toml::table* bonding = root.get_as<toml::table>("bonding");
+  const bool given = bonding && bonding->contains("cutoff");
+  for (BodySpec& b : scene.bodies) b.cutoff = given ? scene.bonding.cutoff : (b.packing ? 1.02 : 1.1);
+}
+
+// groups.NAME.body (several-body scenes): read and removed before read_groups sees the group, so that the
+// group's own reader stays as it is. Returns the body index per group name.
+std::map<std::string, int> take_group_bodies(toml::table& root, const Scene& scene) {
+  std::map<std::string, int> body_of;
+  toml::table* groups = root.get_as<toml::table>("groups");
+  if (!groups) return body_of;
+  for (auto&& [name, node] : *groups) {
+    toml::table* t = node.as_table();
+    if (!t || !t->contains("body")) continue;
+    Reader r(*t, "groups." + std::string(name.str()), scene.file);
+    if (scene.bodies.empty())
+      r.fail_at(r.find("body"), "body", "applies to scenes with [bodies.NAME] tables; this scene has one body");
+    const std::string body = r.string("body", "the name of a [bodies.NAME] table", {});
+    int index = -1;
+    std::string names;
+    for (std::size_t k = 0; k < scene.bodies.size(); ++k) {
+      if (scene.bodies[k].name == body) index = static_cast<int>(k);
+      names += (names.empty() ? "\"" : ", \"") + scene.bodies[k].name + "\"";
+    }
+    if (index < 0) r.fail_at(r.find("body"), "body", "no body named \"" + body + "\" (there are: " + names + ")");
+    body_of[std::string(name.str())] = index;
+    t->erase("body");
+  }
+  return body_of;
 }
 
 // law, section, section_size, beam_poisson; `base` supplies the defaults.
@@ -765,19 +877,37 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
     top.fail_at(top.find("dimension"), "dimension", "expected 2 or 3, got " + std::to_string(dimension));
   scene.dimension = static_cast<int>(dimension);
   read_materials(top, scene);
-  if (top.has("packing") == top.has("lattice"))
-    top.fail_at(nullptr, top.has("packing") ? "packing" : "lattice",
-                top.has("packing") ? "give [lattice] or [packing], not both"
-                                   : "missing; expected a [lattice] table (a regular lattice) or a [packing] table (a "
-                                     "random packing or a particle file)");
-  if (top.has("packing")) read_packing(top, scene);
-  else read_lattice(top, scene);
-  read_geometry(top, scene);
+  if (root.contains("bodies")) {
+    for (const char* key : {"lattice", "packing", "geometry"})
+      if (root.contains(key))
+        top.fail_at(top.find(key), key,
+                    "a scene with [bodies.NAME] tables gives each body its own lattice or packing and shape; move [" +
+                        std::string(key) + "] into the bodies");
+    read_bodies(top, scene);
+  } else {
+    if (top.has("packing") == top.has("lattice"))
+      top.fail_at(nullptr, top.has("packing") ? "packing" : "lattice",
+                  top.has("packing")
+                      ? "give [lattice] or [packing], not both"
+                      : "missing; expected a [lattice] table (a regular lattice) or a [packing] table (a "
+                        "random packing or a particle file)");
+    if (top.has("packing")) read_packing(top, scene);
+    else read_lattice(top, scene);
+    read_geometry(top, scene);
+  }
   read_bonding(top, scene);
+  if (!scene.bodies.empty()) settle_body_cutoffs(root, scene);
   read_fracture(top, scene);
   read_contacts(top, scene);
   read_walls(top, scene);
+  const std::map<std::string, int> group_bodies = take_group_bodies(root, scene);
   read_groups(top, scene);
+  if (!group_bodies.empty()) {
+    scene.group_body.assign(scene.groups.size(), -1);
+    for (std::size_t g = 0; g < scene.groups.size(); ++g)
+      if (const auto it = group_bodies.find(scene.groups[g].name); it != group_bodies.end())
+        scene.group_body[g] = it->second;
+  }
   scene.gravity = top.vector("gravity", scene.dimension, "m/s^2", Vec3{});
   read_time(top, scene);
   read_output(top, scene);

@@ -44,7 +44,8 @@ numfrac_test(numfrac_validation_tests
   validation/test_laws.cpp
   validation/test_fracture.cpp
   validation/test_contacts.cpp
-  validation/test_fragmentation.cpp)
+  validation/test_fragmentation.cpp
+  validation/test_bodies.cpp)
 
 # The plotting module (python/numfrac_plot) on tiny CSV files, with the interpreter numfrac draws its figures
 # with; skipped (exit status 77) where that interpreter has no matplotlib.

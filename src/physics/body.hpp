@@ -5,6 +5,7 @@
 #include <array>
 #include <cstddef>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "model/bonds.hpp"
@@ -45,6 +46,17 @@ struct PackingReport {
   long sample_iterations = 0;  // CG iterations of all the solves
 };
 
+// One body of a several-body scene: its particles are [first_particle, first_particle + particles) of the
+// built body (global ids likewise), its bonds [first_bond, first_bond + bonds), its bond types
+// [first_type, first_type + types).
+struct BodyReport {
+  std::string name;
+  std::size_t first_particle = 0, particles = 0, first_bond = 0, bonds = 0, first_type = 0, types = 0;
+  std::vector<int> materials;            // indices into Scene::materials
+  double mass = 0.0;                     // kg
+  std::optional<PackingReport> packing;  // what a packing body's generator or import made
+};
+
 template <int D>
 struct Body {
   Particles<D> particles;
@@ -61,6 +73,7 @@ struct Body {
   std::vector<BondStrength> bond_strength;
   std::optional<PackingReport> packing;  // what the packing generator or import made
   double length_scale = 0.0;             // m: lattice spacing, or the mean particle diameter
+  std::vector<BodyReport> bodies;        // several-body scenes only (on the building rank)
 
   // Calls f(law) with bond k's concrete law struct: its type's, or its own parameters.
   template <class F>

@@ -250,7 +250,8 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
   Scene scene = scene_in;
   auto t0 = std::chrono::steady_clock::now();
   // Lattices on several ranks: every rank builds only its part, and the bound is the distributed body's.
-  if (distributed && !scene.packing && set_up_lattice_part<D>(scene, comm, setup)) {
+  // Several bodies are built whole on the root and distributed, as packings are.
+  if (distributed && !scene.packing && scene.bodies.empty() && set_up_lattice_part<D>(scene, comm, setup)) {
     t0 = std::chrono::steady_clock::now();
     setup.bound = setup.sim->step_bound(with_lanczos, false);
     setup.bound_seconds = seconds_since(t0);

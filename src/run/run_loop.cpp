@@ -408,6 +408,38 @@ void report_packing(const Scene& scene, const PackingReport& r, std::ostream& ou
   }
 }
 
+// check's lines for a several-body scene: one per body.
+template <int D>
+void report_bodies(const Scene& scene, const Body<D>& body, std::ostream& out) {
+  static const char* lattice_names[] = {"triangular", "fcc", "simple_cubic"};
+  for (std::size_t b = 0; b < body.bodies.size(); ++b) {
+    const BodyReport& r = body.bodies[b];
+    const BodySpec& spec = scene.bodies[b];
+    out << "body         " << r.name << ": " << r.particles << " particles (global ids " << r.first_particle << " to "
+        << r.first_particle + r.particles - 1 << "), " << r.bonds << " bonds, mass " << r.mass << " kg, material";
+    for (std::size_t m = 0; m < r.materials.size(); ++m)
+      out << (m ? ", " : " ") << scene.materials[static_cast<std::size_t>(r.materials[m])].name;
+    if (!spec.packing)
+      out << "; " << lattice_names[int(spec.lattice.type)] << " lattice, spacing " << spec.lattice.spacing << " m";
+    else if (r.packing && r.packing->generated)
+      out << "; random " << (spec.packing->mode == PackingSpec::Mode::dense ? "dense" : "loose")
+          << " packing, fraction " << r.packing->packing_fraction << ", mean diameter " << 2.0 * r.packing->radius_mean
+          << " m";
+    else out << "; particles from " << spec.packing->file;
+    if (norm(spec.velocity) > 0.0 || norm(spec.angular_velocity) > 0.0) {
+      out << "; initial velocity (" << spec.velocity[0] << ", " << spec.velocity[1];
+      if (D == 3) out << ", " << spec.velocity[2];
+      out << ") m/s, angular velocity ";
+      if (D == 2) out << spec.angular_velocity[2];
+      else
+        out << "(" << spec.angular_velocity[0] << ", " << spec.angular_velocity[1] << ", " << spec.angular_velocity[2]
+            << ")";
+      out << " rad/s";
+    }
+    out << "\n";
+  }
+}
+
 template <int D>
 int check_dimension(const Scene& scene, std::ostream& out) {
   const auto t0 = Clock::now();
@@ -418,7 +450,9 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   const std::size_t m = sim.bonds().size();
   static const char* lattice_names[] = {"triangular", "fcc", "simple_cubic"};
   out << std::setprecision(6);
-  if (scene.packing) {
+  if (!scene.bodies.empty()) {
+    out << "scene        " << scene.file << " (" << D << "D, " << scene.bodies.size() << " bodies)\n";
+  } else if (scene.packing) {
     const PackingReport& r = *body.packing;
     out << "scene        " << scene.file << " (" << D << "D, "
         << (r.generated
@@ -431,7 +465,9 @@ int check_dimension(const Scene& scene, std::ostream& out) {
   }
   out << "particles    " << n << "\n";
   out << "bonds        " << m << " (mean coordination " << (n ? 2.0 * double(m) / double(n) : 0.0) << ")\n";
-  if (scene.packing) {
+  if (!scene.bodies.empty()) {
+    report_bodies(scene, body, out);
+  } else if (scene.packing) {
     report_packing(scene, *body.packing, out);
   } else {
     // The lattice's own packing fraction (discs / spheres of diameter = spacing) and the body's coordination.
@@ -457,11 +493,20 @@ int check_dimension(const Scene& scene, std::ostream& out) {
     out << "group        " << scene.groups[g].name << ": " << body.group_size[g] << " particles, "
         << kinds[int(scene.groups[g].kind)] << "\n";
   }
-  const MaterialSpec& mat = scene.materials[scene.lattice.material];
-  for (const BondCalibration& cal : body.calibration) {
+  for (std::size_t t = 0; t < body.calibration.size(); ++t) {
+    const BondCalibration& cal = body.calibration[t];
+    // Several bodies: the body whose type this is gives the material and the lattice.
+    bool packed = scene.packing.has_value();
+    const LatticeSpec* lattice = &scene.lattice;
+    for (std::size_t b = 0; b < body.bodies.size(); ++b)
+      if (t >= body.bodies[b].first_type && t < body.bodies[b].first_type + body.bodies[b].types) {
+        packed = scene.bodies[b].packing.has_value();
+        lattice = &scene.bodies[b].lattice;
+      }
+    const MaterialSpec& mat = scene.materials[lattice->material];
     const Beam& beam = cal.type.beam;
     out << "bond type    " << cal.type.name << ": " << law_name(cal.type.kind)
-        << (scene.packing ? ", mean k_n = " : ", k_n = ") << beam.k_n << " N/m";
+        << (packed ? ", mean k_n = " : ", k_n = ") << beam.k_n << " N/m";
     if (cal.type.kind == BondLawKind::lennard_jones) {
       out << ", epsilon = " << cal.type.lj.epsilon << " J";
     } else {
@@ -470,7 +515,7 @@ int check_dimension(const Scene& scene, std::ostream& out) {
       if (D == 3) out << ", k_twist = " << beam.k_twist << " N m/rad";
     }
     out << " (k_s/k_n = " << cal.alpha << ")\n";
-    if (scene.packing) continue;
+    if (packed) continue;
     if (cal.beam_young > 0.0) {
       out << "             beam: E_b = " << cal.beam_young << " Pa, section size " << cal.section_size;
       if (cal.phi > 0.0) out << ", Phi = " << cal.phi;
@@ -478,7 +523,7 @@ int check_dimension(const Scene& scene, std::ostream& out) {
     }
     out << "             lattice formula gives back E = " << cal.predicted_young
         << " Pa, nu = " << cal.predicted_poisson;
-    if (std::fabs(cal.predicted_poisson - mat.poisson) > 1e-6 && scene.lattice.type != LatticeType::simple_cubic)
+    if (std::fabs(cal.predicted_poisson - mat.poisson) > 1e-6 && lattice->type != LatticeType::simple_cubic)
       out << "  (differs from the material's nu: the section or the law fixes it)";
     out << "\n";
   }
@@ -598,7 +643,7 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
   std::int64_t occupied = 0;
   LatticeCensus census;
   std::vector<std::int64_t> built(static_cast<std::size_t>(ranks), 0);  // particles each rank builds at set-up
-  if (!scene.packing && ranks > 1) {
+  if (!scene.packing && scene.bodies.empty() && ranks > 1) {
     // What a run does with a lattice: cut the grid cells of a site census (docs/parallel.md).
     const auto t_cut = Clock::now();
     census = lattice_census(scene, census_cell_side(scene, ranks));

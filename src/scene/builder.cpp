@@ -279,6 +279,7 @@ void check_group_sizes(const Scene& scene, const std::vector<std::size_t>& group
 
 template <int D>
 Body<D> build_body(const Scene& scene) {
+  if (!scene.bodies.empty()) return build_bodies<D>(scene);
   if (scene.packing) return build_packed_body<D>(scene);
   std::vector<Vec3> sites;
   for_each_lattice_site(scene, [&](const Vec3& x) { sites.push_back(x); });

@@ -39,6 +39,11 @@ Body<D> build_lattice_part(const Scene& scene, const LatticeCensus& census,
 // Throws InputError naming the first group that selects no particle.
 void check_group_sizes(const Scene& scene, const std::vector<std::size_t>& group_size);
 
+// The part of build_body for scenes with several [bodies.NAME] (src/scene/bodies.cpp): each body built
+// alone, then joined; the report of each is in Body::bodies.
+template <int D>
+Body<D> build_bodies(const Scene& scene);
+
 // The part of build_body for scenes with a [packing] (src/scene/packed_body.cpp).
 template <int D>
 Body<D> build_packed_body(const Scene& scene);

@@ -171,6 +171,22 @@ struct WallSpec {
   double friction = 0.0;  // default: contacts.friction
 };
 
+// One of several named bodies ([bodies.NAME]): its own lattice or packing, material and shape, bonded only
+// within itself; bodies touch each other through contacts only. Shapes, subtracted shapes and imported
+// positions are stored already translated by `offset`. Initial motion: v = velocity + omega x (x - center).
+struct BodySpec {
+  std::string name;
+  LatticeSpec lattice;                 // as Scene::lattice (for a packing: its mean diameter and first material)
+  std::optional<PackingSpec> packing;  // set: a random packing or an imported set, not the lattice
+  ShapeSpec shape;
+  std::vector<ShapeSpec> subtract;
+  double cutoff = 1.1;         // bonding.cutoff, or this body's default (1.1 lattice, 1.02 packing)
+  Vec3 offset{};               // m, already applied to shape, subtract and imported positions
+  Vec3 velocity{};             // m/s, v0
+  Vec3 angular_velocity{};     // rad/s (2D: component z only), each particle's own too
+  std::optional<Vec3> center;  // m, x0 of the rigid motion; empty = the body's centre of mass
+};
+
 struct Scene {
   std::string file;  // where it was read from (for messages)
   int dimension = 3;
@@ -184,6 +200,11 @@ struct Scene {
   ContactSpec contacts;
   std::vector<WallSpec> walls;
   std::vector<GroupSpec> groups;
+  // Several bodies (empty: the single body of lattice / packing, shape and subtract). With bodies, lattice is
+  // the first body's (length scale of skins, contact material) and packing is empty.
+  std::vector<BodySpec> bodies;
+  // Per group (indexed like groups, or empty): the index of the body a group is restricted to, -1 = any.
+  std::vector<int> group_body;
   Vec3 gravity{};  // m/s^2
   TimeSpec time;
   OutputSpec output;
