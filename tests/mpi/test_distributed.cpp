@@ -346,6 +346,47 @@ snapshots = false
   expect_identical_to_one_rank<2>(text, 1200);
 }
 
+// Two bodies ([bodies.NAME]: a spinning, disordered rock disc thrown at an ice block) take the whole-body
+// path: built on every rank, cut by the bond graph; the impact breaks bonds in both and they touch.
+TEST(Distributed, BallThrownAtABlockIsBitIdenticalToOneRank) {
+  const std::string text = R"(
+dimension = 2
+[materials.ice]
+density = 910.0
+young = 1.0e9
+poisson = 0.3
+tensile_strength = 1.0e6
+shear_strength = 2.0e6
+[materials.rock]
+density = 2600.0
+young = 2.0e10
+poisson = 0.2
+tensile_strength = 5.0e6
+shear_strength = 1.0e7
+strength_disorder = 0.3
+[bodies.ball]
+lattice = { type = "triangular", spacing = 0.01, material = "rock" }
+shape = { type = "disc", center = [0.0, 0.0], radius = 0.05 }
+offset = [0.15, 0.1555]
+velocity = [0.0, -10.0]
+angular_velocity = 50.0
+[bodies.block]
+lattice = { type = "triangular", spacing = 0.01, material = "ice" }
+shape = { type = "box", min = [0.0, 0.0], max = [0.3, 0.1] }
+[fracture]
+seed = 3
+[contacts]
+restitution = 0.5
+friction = 0.3
+[time]
+dt = "auto"
+steps = 1500
+[output]
+snapshots = false
+)";
+  expect_identical_to_one_rank<2>(text, 1500);
+}
+
 // Every ghost holds exactly its owner's state, and the particles and bonds add up to the whole body's.
 TEST(Distributed, GhostsHoldTheirOwnersStateAndCountsAreConserved) {
   const Scene scene = read_scene_text(driven_body(3), "driven_body");

@@ -23,12 +23,13 @@ std::string ball_and_block(const std::string& ball_extra = "", const std::string
 lattice = { type = "triangular", spacing = 0.01, material = "rock" }
 shape = { type = "disc", center = [0.0, 0.0], radius = 0.05 }
 offset = [0.15, 0.15449588707259793]
-)" + ball_extra + R"(
+)" + ball_extra +
+         R"(
 [bodies.block]
 lattice = { type = "triangular", spacing = 0.01, material = "ice" }
 shape = { type = "box", min = [0.0, 0.0], max = [0.3, 0.1] }
-)" + more + auto_steps(10) +
-         no_snapshots();
+)" + more +
+         auto_steps(10) + no_snapshots();
 }
 
 // The same body as a single-body scene: its lattice, shape (translated) and material.
@@ -49,10 +50,9 @@ TEST(Bodies, TwoBodiesBuildTheirOwnParticlesAndNoBondCrossesThem) {
       read_scene_text(single("type = \"triangular\"\nspacing = 0.01\nmaterial = \"rock\"",
                              "{ type = \"disc\", center = [0.15, 0.15449588707259793], radius = 0.05 }"),
                       "ball.toml");
-  const Scene block_scene =
-      read_scene_text(single("type = \"triangular\"\nspacing = 0.01\nmaterial = \"ice\"",
-                             "{ type = \"box\", min = [0.0, 0.0], max = [0.3, 0.1] }"),
-                      "block.toml");
+  const Scene block_scene = read_scene_text(single("type = \"triangular\"\nspacing = 0.01\nmaterial = \"ice\"",
+                                                   "{ type = \"box\", min = [0.0, 0.0], max = [0.3, 0.1] }"),
+                                            "block.toml");
   const Body<2> ball = build_body<2>(ball_scene);
   const Body<2> block = build_body<2>(block_scene);
   const std::size_t n_ball = ball.particles.n_owned, n_block = block.particles.n_owned;
@@ -74,7 +74,8 @@ TEST(Bodies, TwoBodiesBuildTheirOwnParticlesAndNoBondCrossesThem) {
   }
   std::size_t crossing = 0, close_across = 0;
   for (std::size_t k = 0; k < body.bonds.size(); ++k)
-    crossing += (static_cast<std::size_t>(body.bonds.i[k]) < n_ball) != (static_cast<std::size_t>(body.bonds.j[k]) < n_ball);
+    crossing +=
+        (static_cast<std::size_t>(body.bonds.i[k]) < n_ball) != (static_cast<std::size_t>(body.bonds.j[k]) < n_ball);
   for (std::size_t a = 0; a < n_ball; ++a)
     for (std::size_t b = n_ball; b < body.particles.n_owned; ++b)
       close_across += norm(body.particles.position[b] - body.particles.position[a]) < 1.1 * 0.01;
@@ -155,6 +156,7 @@ TEST(Bodies, BallThrownAtABlockPushesItAndTheLedgerCloses) {
   std::string text = ball_and_block("velocity = [0.0, -4.0]\nangular_velocity = 10.0\n", contacts);
   text.replace(text.find("0.15449588707259793"), 19, "0.16149588707259793");  // a 7 mm gap
   TestRun<2> run(text);
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
   const Particles<2>& p = run.sim.particles();
   const std::size_t n_ball = run.sim.body().bodies[0].particles;
   auto momentum_y = [&](std::size_t from, std::size_t to) {
@@ -181,10 +183,11 @@ TEST(Bodies, BallThrownAtABlockPushesItAndTheLedgerCloses) {
   ASSERT_EQ(run.sim.contacts_touching(), 0u) << "still touching after " << steps << " steps";
   const double v_block = momentum_y(n_ball, p.n_owned) / m_block;
   const double plastic = -m_ball * 4.0 / (m_ball + m_block), elastic = 2.0 * plastic;
-  std::printf("ball on block: %d steps (%d touching), block v = %.4f m/s (bounds %.4f, %.4f), momentum drift %.2e, "
-              "ledger %.2e\n",
-              steps, touching_steps, v_block, plastic, elastic, std::fabs(momentum_y(0, p.n_owned) - p0) / std::fabs(p0),
-              worst);
+  std::printf(
+      "ball on block: %d steps (%d touching), block v = %.4f m/s (bounds %.4f, %.4f), momentum drift %.2e, "
+      "ledger %.2e\n",
+      steps, touching_steps, v_block, plastic, elastic, std::fabs(momentum_y(0, p.n_owned) - p0) / std::fabs(p0),
+      worst);
   EXPECT_LT(v_block, plastic);  // moving down, faster than a perfectly plastic impact leaves it
   EXPECT_GT(v_block, elastic);
   EXPECT_NEAR(momentum_y(0, p.n_owned), p0, 1e-12 * std::fabs(p0));
@@ -208,23 +211,26 @@ TEST(Bodies, BadBodiesAreInputErrorsNamingTheBody) {
   std::string inside = ball_and_block();
   inside.replace(inside.find("0.15449588707259793"), 19, "0.05");
   expect_error(inside, "bodies.toml: key 'bodies.block': overlaps body 'ball' at the start: particles ");
-  expect_error(ball_and_block("colour = \"red\"\n"), "bodies.toml:7: key 'bodies.ball.colour': unknown key");
+  expect_error(ball_and_block("colour = \"red\"\n"), "bodies.toml:15: key 'bodies.ball.colour': unknown key");
   std::string empty = ball_and_block();
   empty.replace(empty.find("radius = 0.05"), 13, "radius = 0.001");
   empty.replace(empty.find("center = [0.0, 0.0]"), 19, "center = [0.003, 0.003]");
   expect_error(empty, "bodies.toml: key 'bodies.ball.shape': the shape holds no lattice site");
   expect_error(ball_and_block("", "[lattice]\ntype = \"triangular\"\nspacing = 0.01\n"),
                "key 'lattice': a scene with [bodies.NAME] tables gives each body its own lattice or packing");
-  expect_error(ball_and_block("", "[groups.g]\nregion = { type = \"disc\", center = [0.0, 0.0], radius = 9.0 }\n"
-                                  "body = \"bal\"\nfixed = true\n"),
+  expect_error(ball_and_block("",
+                              "[groups.g]\nregion = { type = \"disc\", center = [0.0, 0.0], radius = 9.0 }\n"
+                              "body = \"bal\"\nfixed = true\n"),
                "key 'groups.g.body': no body named \"bal\" (there are: \"ball\", \"block\")");
-  expect_error(ball_and_block("", "[groups.g]\nregion = { type = \"box\", min = [0.0, 0.0], max = [0.3, 0.1] }\n"
-                                  "body = \"ball\"\nfixed = true\n"),
+  expect_error(ball_and_block("",
+                              "[groups.g]\nregion = { type = \"box\", min = [0.0, 0.0], max = [0.3, 0.1] }\n"
+                              "body = \"ball\"\nfixed = true\n"),
                "key 'groups.g.region': the region selects no particle of body 'ball'");
   std::string thick = ball_and_block();
   thick.replace(thick.find("material = \"ice\""), 16, "material = \"ice\", thickness = 0.02");
   expect_error(thick, "key 'bodies.block.lattice.thickness': every 2D body must have the same thickness");
-  expect_error(plate_2d(false) + "[groups.g]\nregion = { type = \"disc\", center = [0.0, 0.0], radius = 9.0 }\n"
-                                 "body = \"ball\"\nfixed = true\n",
+  expect_error(plate_2d(false) +
+                   "[groups.g]\nregion = { type = \"disc\", center = [0.0, 0.0], radius = 9.0 }\n"
+                   "body = \"ball\"\nfixed = true\n",
                "key 'groups.g.body': applies to scenes with [bodies.NAME] tables");
 }
