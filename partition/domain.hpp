@@ -264,6 +264,7 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
   part.group_size = whole.group_size;
   part.packing = whole.packing;
   part.length_scale = whole.length_scale;
+  part.bodies = whole.bodies;
 
   // Plans: to rank r go the owned particles bonded to one of r's; from r come the ghosts r owns. Both sides
   // list them in global-id order, so the lists match without a handshake.

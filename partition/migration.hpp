@@ -274,6 +274,7 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
   next.group_size = part.group_size;
   next.packing = part.packing;
   next.length_scale = part.length_scale;
+  next.bodies = part.bodies;
 
   std::vector<int> neighbours;
   std::vector<std::vector<std::uint32_t>> s_list, r_list;

@@ -18,6 +18,7 @@
 #include "io/snapshot_writer.hpp"
 #include "io/text_output.hpp"
 #include "numfrac/version.hpp"
+#include "partition/reproducible_sum.hpp"
 #include "run/distributed.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
@@ -113,6 +114,39 @@ JsonObject ledger_json(const EnergyLedger& l) {
       .add("imbalance", l.imbalance())
       .add("relative_imbalance", l.relative_imbalance());
   return j;
+}
+
+// summary.json's per-body totals of a several-body scene: counts, broken bonds, mass and centre-of-mass
+// velocity (from the half-step velocities), summed over ranks reproducibly (the same bits on any ranks).
+template <int D>
+JsonObject bodies_json(const Simulation<D>& sim, const Communicator& comm) {
+  const Body<D>& body = sim.body();
+  const Particles<D>& p = body.particles;
+  JsonObject out;
+  for (const BodyReport& r : body.bodies) {
+    const auto first = static_cast<std::int64_t>(r.first_particle);
+    const auto end = first + static_cast<std::int64_t>(r.particles);
+    auto inside = [&](std::int64_t gid) { return gid >= first && gid < end; };
+    std::array<std::vector<double>, D> momentum;
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      if (inside(p.global_id[a]))
+        for (int c = 0; c < D; ++c) momentum[c].push_back(p.mass[a] * p.velocity[a][c]);
+    std::int64_t broken = 0;  // each bond counted by the rank that owns its end i
+    for (std::size_t k = 0; k < body.bonds.size(); ++k)
+      if (static_cast<std::size_t>(body.bonds.i[k]) < p.n_owned && !body.bonds.alive[k] &&
+          inside(body.bonds.gid_i(p, k)))
+        ++broken;
+    JsonObject velocity;
+    static const char* axes[] = {"x", "y", "z"};
+    for (int c = 0; c < D; ++c) velocity.add(axes[c], reproducible_sum(momentum[c], comm) / r.mass);
+    out.add(r.name, JsonObject{}
+                        .add("particles", static_cast<long long>(r.particles))
+                        .add("bonds", static_cast<long long>(r.bonds))
+                        .add("bonds_broken", static_cast<long long>(comm.sum(static_cast<std::int64_t>(broken))))
+                        .add("mass", r.mass)
+                        .add("velocity", velocity));
+  }
+  return out;
 }
 
 template <int D>
@@ -333,6 +367,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("bond_loads", std::string(scene.bonding.loads == BondLoads::streamed ? "streamed" : "stored"))
       .add("energy", ledger_json(sim.ledger()))
       .add("timings_seconds", timings);
+  if (!sim.body().bodies.empty()) summary.add("bodies", bodies_json(sim, comm));
   if (!failure.empty()) summary.add("failure", failure);
   if (root) write_file_atomically(dir + "/summary.json", summary.str() + "\n");
 

@@ -187,3 +187,29 @@ TEST_F(Cli, SigtermWritesFinalStateAndSummary) {
 }
 
 }  // namespace
+
+// The shipped several-body scene: check lists each body; run writes per-body totals in summary.json. Before
+// the ball reaches the block (100 steps, 29 us) its centre of mass moves at exactly its v0 = (0, -5) m/s: the
+// spin about the centre of mass adds no momentum, and the bonds' forces cancel.
+TEST_F(Cli, SeveralBodiesAreListedAndTotalledPerBody) {
+  const std::string scene = std::string(NUMFRAC_SOURCE_DIR) + "/scenes/ball_on_block_2d.toml";
+  const Result check = run("check " + scene + " --threads 1");
+  ASSERT_EQ(check.status, 0) << check.output;
+  EXPECT_NE(check.output.find("body         ball: 161 particles (global ids 0 to 160), 437 bonds"), std::string::npos)
+      << check.output;
+  EXPECT_NE(check.output.find("body         block: 383 particles (global ids 161 to 543), 1068 bonds"),
+            std::string::npos)
+      << check.output;
+  const fs::path out = dir_ / "out";
+  const Result r = run("run " + scene + " --out " + out.string() + " --steps 100 --quiet --threads 1 --set " +
+                       "output.snapshots=false");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string summary = read_text(out / "summary.json");
+  const std::size_t ball = summary.find("\"ball\": {");
+  ASSERT_NE(ball, std::string::npos) << summary;
+  EXPECT_EQ(summary.find("\"particles\": 161", ball), summary.find("\"particles\"", ball)) << summary;
+  const std::size_t x = summary.find("\"x\": ", ball), y = summary.find("\"y\": ", ball);
+  ASSERT_NE(y, std::string::npos) << summary;
+  EXPECT_NEAR(std::stod(summary.substr(x + 5)), 0.0, 1e-12) << summary;
+  EXPECT_NEAR(std::stod(summary.substr(y + 5)), -5.0, 1e-12) << summary;
+}
