@@ -591,7 +591,7 @@ int check_dimension(const Scene& scene, std::ostream& out) {
         << (law.model == ContactModel::linear ? " N/m" : " Pa") << ", damping ratio " << law.damping_ratio
         << " (restitution " << scene.contacts.restitution << "), friction " << law.friction << ", k_t/k_n "
         << law.tangential_ratio << ", rolling friction " << law.rolling_friction << ", skin "
-        << scene.contacts.skin * scene.lattice.spacing << " m; bound " << bound.contact << " s\n";
+        << scene.contacts.skin * body.length_scale << " m; bound " << bound.contact << " s\n";
     for (const WallSpec& w : scene.walls)
       out << "wall         " << w.name << ": through (" << w.point[0] << ", " << w.point[1]
           << (D == 3 ? ", " + std::to_string(w.point[2]) : std::string()) << ") m, normal (" << w.normal[0] << ", "
