@@ -260,7 +260,7 @@ std::string resolve_scene_path(const std::string& scene_file, const std::string&
 
 // The knots of a time table from a CSV file: two numbers per line (t in s, the value), separated by a comma;
 // '#' starts a comment; a first line that is not two numbers is a header. Times strictly increasing.
-[[maybe_unused]] void read_time_table_csv(const std::string& path, const std::string& where, TimeFunction& f) {
+void read_time_table_csv(const std::string& path, const std::string& where, TimeFunction& f) {
   std::ifstream in(path);
   if (!in) throw InputError(where + ": cannot open the table file '" + path + "'");
   std::string line;
@@ -307,8 +307,8 @@ std::string resolve_scene_path(const std::string& scene_file, const std::string&
 //   { type = "sine", amplitude = A, frequency = f, phase = p, offset = c }
 //   { type = "table", file = "u.csv" } or { type = "table", points = [[t0, v0], [t1, v1], ...] }
 // `unit`: the unit of the value, for messages.
-[[maybe_unused]] TimeFunction read_time_function(Reader& parent, std::string_view key, const toml::node& node,
-                                                 const std::string& unit, const std::string& scene_file) {
+TimeFunction read_time_function(Reader& parent, std::string_view key, const toml::node& node, const std::string& unit,
+                                const std::string& scene_file) {
   const std::string expected =
       "a number (" + unit + ") or a time function { type = \"constant\" | \"ramp\" | \"sine\" | \"table\", ... }";
   if (node.is_number()) {
@@ -376,8 +376,8 @@ std::string resolve_scene_path(const std::string& scene_file, const std::string&
 // controlled quantity with a time function, e.g. { force = -1e3 } or { displacement = { type = "table", ... } }.
 // Translations take velocity (m/s), displacement (m), force (N); rotations angular_velocity (rad/s),
 // rotation (rad), moment (N m).
-[[maybe_unused]] ComponentControl read_component_control(Reader& parent, std::string_view key, const toml::node& node,
-                                                         bool rotation, const std::string& scene_file) {
+ComponentControl read_component_control(Reader& parent, std::string_view key, const toml::node& node, bool rotation,
+                                        const std::string& scene_file) {
   struct Choice {
     const char* name;
     ControlMode mode;
@@ -767,6 +767,59 @@ void read_contacts(Reader& top, Scene& scene) {
   r.finish();
 }
 
+// The per-component control of a rigid boundary (docs/models/rigid-boundaries.md): translation keys x, y, z
+// and, where `rotations` names them, rotation keys (rz in 2D; rx, ry, rz in 3D); the mass that free and
+// force-controlled components need, and their initial velocity. velocity_key: the key (walls' `velocity`) that
+// sets every translation component to a constant velocity, or null.
+void read_rigid_controls(Reader& r, const Scene& scene, bool rotations, const char* velocity_key,
+                         std::array<ComponentControl, 3>& translation, std::array<ComponentControl, 3>* rotation,
+                         std::optional<double>& mass, Vec3& initial_velocity) {
+  const int dim = scene.dimension;
+  static const char* axes[] = {"x", "y", "z"};
+  static const char* turns[] = {"rx", "ry", "rz"};
+  bool any_component = false;
+  for (int c = 0; c < dim; ++c) {
+    if (const toml::node* n = r.find(axes[c])) {
+      translation[c] = read_component_control(r, axes[c], *n, false, scene.file);
+      any_component = true;
+    }
+  }
+  if (velocity_key && r.has(velocity_key)) {
+    if (any_component)
+      r.fail_at(r.find(velocity_key), velocity_key,
+                "a component is controlled twice: velocity = [...] sets every component's velocity; give it or the "
+                "per-component keys x, y" +
+                    std::string(dim == 3 ? ", z" : "") + ", not both");
+    const Vec3 v = r.vector(velocity_key, dim, "m/s", Vec3{});
+    for (int c = 0; c < dim; ++c) {
+      translation[c].mode = ControlMode::velocity;
+      translation[c].value = TimeFunction::constant_value(v[c]);
+    }
+  }
+  bool dynamic = false;
+  for (int c = 0; c < dim; ++c)
+    dynamic = dynamic || translation[c].mode == ControlMode::free || translation[c].mode == ControlMode::force;
+  if (rotation) {
+    for (int c = dim == 2 ? 2 : 0; c < 3; ++c) {
+      if (const toml::node* n = r.find(turns[c])) {
+        if (!rotations)
+          r.fail_at(n, turns[c], "a cylinder's rotation is held (only a sphere or a 2D disc takes rotation keys)");
+        (*rotation)[c] = read_component_control(r, turns[c], *n, true, scene.file);
+        dynamic = dynamic || (*rotation)[c].mode == ControlMode::free || (*rotation)[c].mode == ControlMode::force;
+      }
+    }
+  }
+  if (dynamic) {
+    mass = r.number("mass", "a positive number (kg): a free or force-controlled component moves with it", {}, positive);
+    initial_velocity = r.vector("initial_velocity", dim, "m/s", Vec3{});
+  } else {
+    for (const char* key : {"mass", "initial_velocity"})
+      if (r.has(key))
+        r.fail_at(r.find(key), key,
+                  "only used when a component is free or force-controlled (e.g. y = \"free\" or y = { force = -1e3 })");
+  }
+}
+
 void read_walls(Reader& top, Scene& scene) {
   if (!top.has("walls")) return;
   const toml::table& walls = top.table("walls", true);
@@ -784,10 +837,52 @@ void read_walls(Reader& top, Scene& scene) {
     const double length = norm(w.normal);
     if (!(length > 0.0)) r.fail_at(r.find("normal"), "normal", "a non-zero vector (pointing into the domain)");
     w.normal = (1.0 / length) * w.normal;
-    w.velocity = r.vector("velocity", dim, "m/s", Vec3{});
+    read_rigid_controls(r, scene, false, "velocity", w.translation, nullptr, w.mass, w.initial_velocity);
+    for (int c = 0; c < dim; ++c)
+      if (w.translation[c].mode == ControlMode::velocity && w.translation[c].value.kind == TimeFunction::Kind::constant)
+        w.velocity[c] = w.translation[c].value.value;
     w.friction = r.number("friction", "a non-negative number", scene.contacts.friction, non_negative);
     r.finish();
     scene.walls.push_back(w);
+  }
+  list.finish();
+}
+
+void read_indenters(Reader& top, Scene& scene) {
+  if (!top.has("indenters")) return;
+  const toml::table& indenters = top.table("indenters", true);
+  Reader list(indenters, "indenters", scene.file);
+  const int dim = scene.dimension;
+  for (auto&& [name, node] : indenters) {
+    const std::string path = "indenters." + std::string(name.str());
+    Reader r(list.table(name.str(), true), path, scene.file);
+    if (!scene.contacts.enabled)
+      r.fail_at(nullptr, "shape", "indenters need a [contacts] table (the contact law they push with)");
+    IndenterSpec s;
+    s.name = std::string(name.str());
+    for (const WallSpec& w : scene.walls)
+      if (w.name == s.name)
+        list.fail_at(&node, s.name, "a wall has this name already: rigid boundaries need distinct names");
+    const std::string shapes = dim == 2 ? "\"disc\" (or \"cylinder\")" : "\"sphere\" or \"cylinder\"";
+    const std::string shape = r.string("shape", shapes, {});
+    if ((dim == 2 && (shape == "disc" || shape == "cylinder")) || (dim == 3 && shape == "sphere")) {
+      s.shape = IndenterSpec::Shape::sphere;
+    } else if (dim == 3 && shape == "cylinder") {
+      s.shape = IndenterSpec::Shape::cylinder;
+      s.axis = r.vector("axis", dim, "1, the cylinder's direction", {});
+      const double length = norm(s.axis);
+      if (!(length > 0.0)) r.fail_at(r.find("axis"), "axis", "a non-zero vector (the cylinder's direction)");
+      s.axis = (1.0 / length) * s.axis;
+    } else {
+      r.fail_at(r.find("shape"), "shape", "expected " + shapes + ", got \"" + shape + "\"");
+    }
+    s.center = r.vector("center", dim, "m", {});
+    s.radius = r.number("radius", "a positive number (m)", {}, positive);
+    read_rigid_controls(r, scene, s.shape == IndenterSpec::Shape::sphere, nullptr, s.translation, &s.rotation, s.mass,
+                        s.initial_velocity);
+    s.friction = r.number("friction", "a non-negative number", scene.contacts.friction, non_negative);
+    r.finish();
+    scene.indenters.push_back(s);
   }
   list.finish();
 }
@@ -943,6 +1038,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   read_fracture(top, scene);
   read_contacts(top, scene);
   read_walls(top, scene);
+  read_indenters(top, scene);
   read_groups(top, scene);
   scene.gravity = top.vector("gravity", scene.dimension, "m/s^2", Vec3{});
   read_time(top, scene);

@@ -397,46 +397,135 @@ void gather_contact_forces(const ContactList<D>& list, std::size_t n_particles, 
   gather_pair_loads<D>(list.offset, list.pair, list.is_end_j, work.result, n_particles, work.force, work.torque);
 }
 
-// A plane wall: particles live on the side its normal points to.
+// ---- Rigid boundaries (walls and indenters; src/run/parts/rigid_boundaries.hpp moves them) ----
+
+// A rigid surface at the current time: a plane (particles live on the side its normal points to), a sphere
+// (2D: a disc) or, in 3D, a cylinder of infinite length along its axis. It is the contact's end i, of infinite
+// radius (plane) or its own radius, moving with velocity and angular velocity (its rotation only enters the
+// velocity of its surface at the contact point: friction).
 template <int D>
-struct Wall {
-  Vec<D> point{};     // m, at t = 0
-  Vec<D> normal{};    // unit
-  Vec<D> velocity{};  // m/s, constant
+struct RigidSurface {
+  enum class Shape { plane, sphere, cylinder };
+  Shape shape = Shape::plane;
+  Vec<D> point{};                       // m: plane: a point of it; sphere: the centre; cylinder: a point of the axis
+  Vec<D> normal{};                      // unit: plane: into the domain; cylinder: the axis
+  double radius = 0.0;                  // m (sphere, cylinder)
+  Vec<D> velocity{};                    // m/s, of the reference point
+  AngularVector<D> angular_velocity{};  // rad/s (held at 0 for planes and cylinders)
   double friction = 0.0;
-  std::vector<ContactState<D>> history;  // per particle
+  double mass = 0.0;  // kg; 0: infinite (the contact damping then uses the particle's mass alone)
 };
 
-// Adds the wall's forces into work.force / work.torque; returns the total force on the wall (N), summed in
-// fixed blocks, and how many particles touch it with how much energy in their springs.
+// What a rigid surface's contacts give back: per touching particle, the force on the surface (N) and its
+// moment about the surface's reference point (N m), as rows of kRigidTermWidth doubles in no fixed order
+// (their sum is taken with the reproducible sum, which does not depend on order or ranks); the largest overlap
+// over the particle radius.
 template <int D>
-Vec<D> add_wall_contacts(const Particles<D>& p, const ContactLaw& law, double time, double dt, Wall<D>& wall,
-                         ContactWork<D>& work, ContactSums& sums_out) {
-  wall.history.resize(p.n_owned);
-  const Vec<D> point = wall.point + time * wall.velocity;
-  const auto sums = deterministic_sum<D + 2>(p.n_owned, [&](std::size_t a, std::array<double, D + 2>& acc) {
-    const double overlap = p.radius[a] - dot(p.position[a] - point, wall.normal);
+inline constexpr std::size_t kRigidTermWidth = D == 2 ? 3 : 6;
+
+template <int D>
+struct RigidContactOut {
+  std::vector<double> terms;
+  double max_overlap_ratio = 0.0;
+};
+
+namespace contact_detail {
+inline std::array<double, 1> angular_components(double w) { return {w}; }
+inline std::array<double, 3> angular_components(const Vec3& w) { return {w[0], w[1], w[2]}; }
+}  // namespace contact_detail
+
+// Adds the surface's contact forces into work.force / work.torque (owned particles), counts the touching
+// particles and their springs' energy into sums_out, and returns the per-particle terms. history: the contact
+// springs per owned particle. A plane evaluates exactly as the constant-velocity walls always did.
+template <int D>
+RigidContactOut<D> add_rigid_contacts(const Particles<D>& p, const ContactLaw& law, double dt,
+                                      const RigidSurface<D>& surface, std::vector<ContactState<D>>& history,
+                                      ContactWork<D>& work, ContactSums& sums_out) {
+  using Shape = typename RigidSurface<D>::Shape;
+  constexpr std::size_t width = kRigidTermWidth<D>;
+  history.resize(p.n_owned);
+  RigidContactOut<D> out;
+  // Per block of kReductionBlock particles (one thread each): its terms and largest overlap ratio.
+  const std::size_t blocks = (p.n_owned + kReductionBlock - 1) / kReductionBlock;
+  std::vector<std::vector<double>> block_terms(blocks);
+  std::vector<double> block_worst(blocks, 0.0);
+  const auto sums = deterministic_sum<2>(p.n_owned, [&](std::size_t a, std::array<double, 2>& acc) {
+    Vec<D> n_hat{};        // from the surface (end i) to the particle (end j)
+    double overlap = 0.0;  // m
+    Vec<D> offset{};       // contact point - reference point - radius n (moment arm beyond the radius)
+    if (surface.shape == Shape::plane) {
+      overlap = p.radius[a] - dot(p.position[a] - surface.point, surface.normal);
+      n_hat = surface.normal;
+    } else {
+      Vec<D> d = p.position[a] - surface.point;
+      if (surface.shape == Shape::cylinder) {
+        offset = dot(d, surface.normal) * surface.normal;
+        d = d - offset;
+      }
+      const double distance = norm(d);
+      overlap = surface.radius + p.radius[a] - distance;
+      if (overlap > 0.0 && distance > 0.0) n_hat = (1.0 / distance) * d;
+      else overlap = 0.0;
+    }
     if (overlap <= 0.0) {
-      wall.history[a] = ContactState<D>{};
+      history[a] = ContactState<D>{};
       return;
     }
-    const Vec<D>& n = wall.normal;  // from the wall (end i) to the particle (end j)
-    const double arm = p.radius[a] - overlap;
-    const Vec<D> v_rel = contact_point_velocity(p, a, (-arm) * n) - wall.velocity;
-    const ContactResult<D> r =
-        evaluate_contact<D>(law, law.wall_stiffness, wall.friction, n, overlap, v_rel, p.angular_velocity[a], 0.0, arm,
-                            p.mass[a], p.radius[a], dt, wall.history[a]);
+    const double arm = p.radius[a] - overlap;  // the contact point lies on the rigid surface
+    const double r_i = surface.shape == Shape::plane ? 0.0 : surface.radius;
+    Vec<D> v_surface = surface.velocity;
+    if (surface.shape != Shape::plane)
+      v_surface += contact_detail::spin_velocity(surface.angular_velocity, r_i * n_hat);
+    const Vec<D> v_rel = contact_point_velocity(p, a, (-arm) * n_hat) - v_surface;
+    const double m_eff = surface.mass > 0.0 ? p.mass[a] * surface.mass / (p.mass[a] + surface.mass) : p.mass[a];
+    // Hertz radius: a plane is a sphere of infinite radius; a sphere R gives R r / (R + r); a cylinder (the
+    // curvatures 1/r + 1/R and 1/r) the equivalent radius sqrt(r R r / (R + r)) (Johnson, Contact Mechanics 4.2).
+    double r_eff = p.radius[a];
+    if (surface.shape == Shape::sphere) r_eff = p.radius[a] * surface.radius / (p.radius[a] + surface.radius);
+    else if (surface.shape == Shape::cylinder)
+      r_eff = std::sqrt(p.radius[a] * p.radius[a] * surface.radius / (p.radius[a] + surface.radius));
+    const AngularVector<D> w_rel =
+        surface.shape == Shape::plane ? p.angular_velocity[a] : p.angular_velocity[a] - surface.angular_velocity;
+    const ContactResult<D> r = evaluate_contact<D>(law, law.wall_stiffness, surface.friction, n_hat, overlap, v_rel,
+                                                   w_rel, r_i, arm, m_eff, r_eff, dt, history[a]);
     work.force[a] += r.force_j;
     work.torque[a] += r.torque_j;
-    for (int c = 0; c < D; ++c) acc[c] -= r.force_j[c];
-    acc[D] += 1.0;
-    acc[D + 1] += r.elastic;
+    acc[0] += 1.0;
+    acc[1] += r.elastic;
+    const std::size_t block = a / kReductionBlock;
+    block_worst[block] = std::max(block_worst[block], overlap / p.radius[a]);
+    std::vector<double>& mine = block_terms[block];
+    const Vec<D> on_surface = -1.0 * r.force_j;
+    if (surface.shape == Shape::plane) offset = (p.position[a] - arm * n_hat) - surface.point;
+    const auto moment = contact_detail::angular_components(r.torque_i + contact_detail::arm_torque(offset, on_surface));
+    for (int c = 0; c < D; ++c) mine.push_back(on_surface[c]);
+    for (double m : moment) mine.push_back(m);
   });
-  Vec<D> on_wall;
-  for (int c = 0; c < D; ++c) on_wall[c] = sums[c];
-  sums_out.touching += static_cast<std::size_t>(sums[D]);
-  sums_out.elastic += sums[D + 1];
-  return on_wall;
+  static_assert(width == static_cast<std::size_t>(D) + (D == 2 ? 1 : 3));
+  for (std::size_t b = 0; b < blocks; ++b) {
+    out.terms.insert(out.terms.end(), block_terms[b].begin(), block_terms[b].end());
+    out.max_overlap_ratio = std::max(out.max_overlap_ratio, block_worst[b]);
+  }
+  sums_out.touching += static_cast<std::size_t>(sums[0]);
+  sums_out.elastic += sums[1];
+  return out;
+}
+
+// The largest overlap over the smaller radius among the touching pairs of the list (the contact bound's
+// assumption is checked against it).
+template <int D>
+double max_pair_overlap_ratio(const Particles<D>& p, const ContactList<D>& list) {
+  double worst = 0.0;
+  const std::ptrdiff_t pairs = static_cast<std::ptrdiff_t>(list.size());
+#pragma omp parallel for schedule(static) reduction(max : worst)
+  for (std::ptrdiff_t q = 0; q < pairs; ++q) {
+    const std::size_t s = static_cast<std::size_t>(q);
+    if (!list.touching[s]) continue;
+    const std::size_t a = list.i[s], b = list.j[s];
+    const double overlap = p.radius[a] + p.radius[b] - norm(p.position[b] - p.position[a]);
+    worst = std::max(worst, overlap / std::min(p.radius[a], p.radius[b]));
+  }
+  return worst;
 }
 
 }  // namespace numfrac

@@ -45,6 +45,7 @@ numfrac_test(numfrac_validation_tests
   validation/test_laws.cpp
   validation/test_fracture.cpp
   validation/test_contacts.cpp
+  validation/test_rigid_boundaries.cpp
   validation/test_fragmentation.cpp)
 
 # The plotting module (python/numfrac_plot) on tiny CSV files, with the interpreter numfrac draws its figures

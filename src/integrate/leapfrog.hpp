@@ -58,7 +58,7 @@ struct LeapfrogSums {
   double contact_correction = 0.0;   // 1/2 dt sum Fc.v(t+dt/2) + Tc.w(t+dt/2), J
   double kinetic_translation = 0.0;  // leapfrog kinetic energy, J
   double kinetic_rotation = 0.0;
-  double max_step_ratio = 0.0;  // largest |x(t+dt) - x(t)| / radius
+  double max_step_ratio = 0.0;  // largest dt |v(t+dt/2) - v(t-dt/2)| / radius (off the inertial path)
   std::size_t fastest = 0;      // the particle with that largest ratio
 };
 
@@ -130,7 +130,7 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
 
   struct Block {
     double damp = 0, ext = 0, damp_corr = 0, ext_corr = 0, cont = 0, cont_corr = 0, kin_t = 0, kin_r = 0;
-    double ratio2 = 0;  // largest (|x(t+dt) - x(t)| / radius)^2, NaN once any is NaN
+    double ratio2 = 0;  // largest (dt |v_new - v_old| / radius)^2, NaN once any is NaN
     std::size_t who = 0;
   };
   const std::size_t blocks = (n + kReductionBlock - 1) / kReductionBlock;
@@ -197,7 +197,11 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
         angular_velocity[a] = w_new;
         position[a] += dt * v_new;
         detail::advance_orientation(orientation[a], w_new, dt);
-        const double step_ratio2 = dt * dt * dot(v_new, v_new) / (radius[a] * radius[a]);
+        // The guard's measure: how far the step left the particle's inertial path, dt |v_new - v_old| (the second
+        // difference of its position, dt^2 F/m), over its radius. Rigid motion at any speed leaves it near 0; an
+        // unstable mode, whose velocity flips sign each step, makes it twice the step.
+        const V kick = v_new - v_old;
+        const double step_ratio2 = dt * dt * dot(kick, kick) / (radius[a] * radius[a]);
         // `!(<=)` also catches NaN; a NaN, once found, stays.
         if (!(step_ratio2 <= acc.ratio2) && !(acc.ratio2 != acc.ratio2)) {
           acc.ratio2 = step_ratio2;

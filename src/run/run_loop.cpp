@@ -179,10 +179,14 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     columns.push_back(std::string("seconds_") + phase_name(static_cast<Phase>(p)));
   if (sim.contacts_enabled()) {
     for (const char* c : {"contact_work", "contact_elastic", "contacts", "contact_list_builds"}) columns.push_back(c);
+    // Per rigid boundary (walls, then indenters): NAME.x .. (m), NAME.vx .. (m/s), NAME.fx .. (N), NAME.mz
+    // (2D) or NAME.mx, NAME.my, NAME.mz (N m, about its reference point).
     static const char* axes[] = {"x", "y", "z"};
-    for (const WallSpec& w : scene.walls) {
-      for (int c = 0; c < D; ++c) columns.push_back("wall_" + w.name + "_position_" + axes[c]);
-      for (int c = 0; c < D; ++c) columns.push_back("wall_" + w.name + "_force_" + axes[c]);
+    for (std::size_t b = 0; b < sim.rigid().size(); ++b) {
+      const std::string& name = sim.rigid().name(b);
+      for (const char* quantity : {"", "v", "f"})
+        for (int c = 0; c < D; ++c) columns.push_back(name + "." + quantity + axes[c]);
+      for (int c = D == 2 ? 2 : 0; c < 3; ++c) columns.push_back(name + ".m" + axes[c]);
     }
   }
   std::unique_ptr<CsvWriter> diagnostics;
@@ -214,6 +218,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   const bool tty = isatty(fileno(stderr));
   std::string status = "completed";
   std::string failure;
+  std::string contact_warning;  // once: a Hertz overlap beyond the contact bound's assumption
   const auto t_loop = Clock::now();
   double last_progress = 0.0;
   std::int64_t steps_done = 0;
@@ -238,6 +243,10 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       const bool diagnostics_row = n % diagnostics_every == 0 || n + 1 == plan.steps;
       sim.step(diagnostics_row || n % measure_every == 0);
       ++steps_done;
+      if (contact_warning.empty() && !sim.contact_warning().empty()) {
+        contact_warning = sim.contact_warning();
+        if (root) std::fprintf(stderr, "%snumfrac: warning: %s\n", tty ? "\r" : "", contact_warning.c_str());
+      }
       if (log_events)
         for (const BreakEvent& e : gather_events(sim.take_events(), comm))
           events->row({double(e.step), e.time, double(e.gid_i), double(e.gid_j), e.position[0], e.position[1],
@@ -262,10 +271,14 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
           for (double v :
                {l.contact_work, l.contact_elastic, double(sim.contacts_touching()), double(sim.contact_list_builds())})
             row.push_back(v);
-          for (std::size_t w = 0; w < scene.walls.size(); ++w) {
-            const Vec<D> at = sim.wall_point(w, l.time);
-            for (int c = 0; c < D; ++c) row.push_back(at[c]);
-            for (int c = 0; c < D; ++c) row.push_back(sim.wall_forces()[w][c]);
+          const RigidBoundaries<D>& rigid = sim.rigid();
+          for (std::size_t b = 0; b < rigid.size(); ++b) {
+            for (int c = 0; c < D; ++c) row.push_back(rigid.positions()[b][c]);
+            for (int c = 0; c < D; ++c) row.push_back(rigid.velocities()[b][c]);
+            for (int c = 0; c < D; ++c) row.push_back(rigid.forces()[b][c]);
+            if constexpr (D == 2) row.push_back(rigid.moments()[b]);
+            else
+              for (int c = 0; c < 3; ++c) row.push_back(rigid.moments()[b][c]);
           }
         }
         if (diagnostics) diagnostics->row(row);
@@ -334,6 +347,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("energy", ledger_json(sim.ledger()))
       .add("timings_seconds", timings);
   if (!failure.empty()) summary.add("failure", failure);
+  if (!contact_warning.empty()) summary.add("contact_warning", contact_warning);
   if (root) write_file_atomically(dir + "/summary.json", summary.str() + "\n");
 
   if (status == "unstable") {
@@ -517,6 +531,17 @@ int check_dimension(const Scene& scene, std::ostream& out) {
           << (D == 3 ? ", " + std::to_string(w.point[2]) : std::string()) << ") m, normal (" << w.normal[0] << ", "
           << w.normal[1] << (D == 3 ? ", " + std::to_string(w.normal[2]) : std::string()) << "), friction "
           << w.friction << "\n";
+    for (const IndenterSpec& in : scene.indenters) {
+      out << "indenter     " << in.name << ": "
+          << (in.shape == IndenterSpec::Shape::cylinder ? "cylinder"
+              : D == 2                                  ? "disc"
+                                                        : "sphere")
+          << " of radius " << in.radius << " m at (";
+      for (int c = 0; c < D; ++c) out << (c ? ", " : "") << in.center[c];
+      out << ") m, friction " << in.friction;
+      if (in.mass) out << ", mass " << *in.mass << " kg";
+      out << "\n";
+    }
   }
   out << "critical dt  " << bound.lanczos << " s (all modes; Lanczos, " << bound.lanczos_iterations << " iterations"
       << (sim.contacts_enabled() ? ", and the contact bound" : "") << "); " << bound.lanczos_translation

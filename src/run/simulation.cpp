@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 #include "partition/decomposition.hpp"
@@ -27,6 +28,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       bond_pass_(scene_, body_),
       boundaries_(scene_, body_),
       contacts_(scene_, body_, halo_),
+      rigid_(scene_, body_, halo_),
       fracture_(scene_, body_),
       external_forces_(scene_),
       integrator_(scene_) {
@@ -62,7 +64,7 @@ void Simulation<D>::step(bool measure) {
   }
   if (contacts_.enabled()) {
     ScopedPhase timer(timers_, Phase::contacts);
-    contacts_.evaluate(body_, bond_pass_.adjacency(), fracture_.breaks(), halo_, timers_, time(), dt_);
+    contacts_.evaluate(body_, bond_pass_.adjacency(), fracture_.breaks(), halo_, timers_, rigid_.surfaces(), dt_);
   }
   if (fracture_.enabled()) {
     ScopedPhase timer(timers_, Phase::fracture);
@@ -74,6 +76,7 @@ void Simulation<D>::step(bool measure) {
     boundaries_.update(time() + 0.5 * dt_);
     if (external_forces_.active()) external_forces_.evaluate(body_.particles, time());
     sums = integrator_.advance(body_, boundaries_, contacts_, external_forces_, dt_, measure);
+    if (rigid_.size() > 0) rigid_.advance(contacts_.rigid_contacts(), halo_, step_, dt_, measure, sums);
   }
   ledger_book_.book(sums, dt_, step_ == 0);
   if (measure) measure_ledger(sums, elastic);
@@ -99,20 +102,29 @@ void Simulation<D>::measure_ledger(const LeapfrogSums& s, double elastic) {
   LedgerTerms terms =
       ledger_book_.terms(s, elastic, fracture_.broken_energy(), contacts_.sums().elastic, contacts_.sums().touching);
   if (halo_.distributed()) {
-    // One collective sum: the ledger's terms, then the wall forces.
     std::vector<double> values = terms.packed();
-    for (const Vec<D>& f : contacts_.wall_forces())
-      for (int c = 0; c < D; ++c) values.push_back(f[c]);
     ScopedPhase timer(timers_, Phase::reduce);
     halo_.sum(values);
     terms.unpack(values);
-    std::size_t at = LedgerTerms::terms.size();
-    for (Vec<D>& f : contacts_.wall_forces())
-      for (int c = 0; c < D; ++c) f[c] = values[at++];
   }
   ledger_book_.record(ledger_, terms, step_, time());
   contacts_.sums().elastic = terms.contact_elastic;
   contacts_.sums().touching = static_cast<std::size_t>(terms.contacts_touching);
+  if (contacts_.enabled() && contacts_.law().model == ContactModel::hertz && contact_warning_.empty()) {
+    const double seen = halo_.max(contacts_.largest_overlap_ratio());
+    if (seen > Contacts<D>::kHertzBoundOverlap) {
+      // The Hertz tangent stiffness grows as sqrt(overlap), the contact's frequency as its fourth root.
+      const double bound = critical_step_of(halo_.max(contacts_.stiffest_omega2(body_.particles)));
+      const double covering = bound * std::pow(Contacts<D>::kHertzBoundOverlap / seen, 0.25);
+      std::ostringstream msg;
+      msg << "by step " << step_ << " (t = " << time() << " s) a Hertz contact overlap reached " << seen
+          << " of the particle radius, beyond the " << Contacts<D>::kHertzBoundOverlap
+          << " the contact step bound assumes: that contact's critical step is " << covering << " s (the bound "
+          << bound << " s x (" << Contacts<D>::kHertzBoundOverlap << " / " << seen << ")^(1/4)) against dt = " << dt_
+          << " s; a dt of " << 0.5 * covering << " s or less (half of it) resolves such an impact";
+      contact_warning_ = msg.str();
+    }
+  }
 }
 
 template <int D>

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -17,6 +18,7 @@
 #include "run/parts/fracture.hpp"
 #include "run/parts/halo.hpp"
 #include "run/parts/integrator.hpp"
+#include "run/parts/rigid_boundaries.hpp"
 #include "run/parts/step_bound.hpp"
 #include "run/phase_timers.hpp"
 #include "scene/scene.hpp"
@@ -88,8 +90,13 @@ class Simulation {
   std::int64_t contact_list_builds() const { return contacts_.list_builds(); }
   std::size_t contact_candidates() const { return contacts_.candidates(); }
   double contact_bytes() const { return contacts_.bytes(); }
-  const std::vector<Vec<D>>& wall_forces() const { return contacts_.wall_forces(); }
-  Vec<D> wall_point(std::size_t w, double t) const { return contacts_.wall_point(w, t); }
+  // The walls and indenters (rigid boundaries, walls first, each in name order): the total contact force on
+  // each (N) and its reference point (m) at the last measured step (every step when one has a mass).
+  const RigidBoundaries<D>& rigid() const { return rigid_; }
+  const std::vector<Vec<D>>& wall_forces() const { return rigid_.forces(); }
+  // Once a Hertz contact's overlap went beyond what the contact step bound assumes: a warning saying by how
+  // much and what step would cover it (empty until then; checked at measured steps).
+  const std::string& contact_warning() const { return contact_warning_; }
 
   // A state-dependent body force (before the first step): its force joins gravity and the loads, its work the
   // ledger's external work.
@@ -113,6 +120,7 @@ class Simulation {
   BondPass<D> bond_pass_;
   Boundaries<D> boundaries_;
   Contacts<D> contacts_;
+  RigidBoundaries<D> rigid_;
   Fracture<D> fracture_;
   ExternalForces<D> external_forces_;
   Integrator<D> integrator_;
@@ -120,6 +128,7 @@ class Simulation {
 
   EnergyLedger ledger_;
   PhaseTimers timers_;
+  std::string contact_warning_;
   double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
   double dt_ = 0.0;
   std::int64_t step_ = 0;

@@ -2,6 +2,7 @@
 // Vectors are stored with three components; in 2D the third is zero.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -14,6 +15,7 @@
 #include "model/vec.hpp"
 #include "physics/bond_type.hpp"
 #include "physics/contact.hpp"
+#include "physics/control.hpp"
 #include "scene/distribution.hpp"
 #include "scene/packing.hpp"
 
@@ -167,8 +169,31 @@ struct WallSpec {
   std::string name;
   Vec3 point{};           // m
   Vec3 normal{};          // unit, into the domain
-  Vec3 velocity{};        // m/s
+  Vec3 velocity{};        // m/s (the key `velocity`: every component velocity-controlled at this constant)
   double friction = 0.0;  // default: contacts.friction
+  // Rigid-boundary control (docs/models/rigid-boundaries.md): per translation component; fixed unless given.
+  std::array<ComponentControl, 3> translation{
+      {{ControlMode::fixed, {}}, {ControlMode::fixed, {}}, {ControlMode::fixed, {}}}};
+  std::optional<double> mass;  // kg; required when a component is free or force-controlled
+  Vec3 initial_velocity{};     // m/s, of the free and force-controlled components
+};
+
+// A rigid indenter ([indenters.NAME]): a sphere (2D: a disc) or, in 3D, a cylinder of infinite length.
+struct IndenterSpec {
+  enum class Shape { sphere, cylinder };
+  std::string name;
+  Shape shape = Shape::sphere;
+  Vec3 center{};          // m: the centre (a point of the cylinder's axis)
+  Vec3 axis{};            // unit, 3D cylinders
+  double radius = 0.0;    // m
+  double friction = 0.0;  // default: contacts.friction
+  std::array<ComponentControl, 3> translation{
+      {{ControlMode::fixed, {}}, {ControlMode::fixed, {}}, {ControlMode::fixed, {}}}};
+  // About x, y, z (2D: z only); held unless given (3D cylinders: always held).
+  std::array<ComponentControl, 3> rotation{
+      {{ControlMode::fixed, {}}, {ControlMode::fixed, {}}, {ControlMode::fixed, {}}}};
+  std::optional<double> mass;  // kg
+  Vec3 initial_velocity{};     // m/s
 };
 
 struct Scene {
@@ -183,6 +208,7 @@ struct Scene {
   FractureSpec fracture;
   ContactSpec contacts;
   std::vector<WallSpec> walls;
+  std::vector<IndenterSpec> indenters;
   std::vector<GroupSpec> groups;
   Vec3 gravity{};  // m/s^2
   TimeSpec time;

@@ -284,6 +284,27 @@ std::string thrown_plate() {
 
 TEST(Distributed, PlateThrownAtAWallIsBitIdenticalToOneRank) { expect_identical_to_one_rank<2>(thrown_plate(), 1500); }
 
+// The cracking plate pressed from above by a disc indenter under force control, free to slide and roll: the
+// disc's equation of motion takes the contact force summed over every rank's particles (the reproducible sum),
+// so its path, and the plate's, are the same bits on any ranks x threads.
+std::string plate_under_disc() {
+  return driven_body(2) + R"(
+[indenters.press]
+shape = "disc"
+center = [0.6, 0.7905]
+radius = 0.2
+x = "free"
+y = { force = -2.0e4 }
+rz = "free"
+mass = 10.0
+initial_velocity = [0.5, -2.0]
+)";
+}
+
+TEST(Distributed, PlatePressedByAForceControlledDiscIsBitIdenticalToOneRank) {
+  expect_identical_to_one_rank<2>(plate_under_disc(), 1500);
+}
+
 // The same with the graph cut anew every 100 steps: particles, bonds, contact and wall springs migrate to new
 // ranks as the plate shatters, and the run stays bit-identical to one rank.
 TEST(Distributed, RepartitionedThrownPlateMigratesAndStaysBitIdentical) {

@@ -49,24 +49,15 @@ Contacts<D>::Contacts(const Scene& scene, const Body<D>& body, const Halo<D>& ha
   law_.tangential_ratio =
       spec.tangential_ratio ? *spec.tangential_ratio : 2.0 * (1.0 - material.poisson) / (2.0 - material.poisson);
   skin_ = spec.skin * body.length_scale;
-  for (const WallSpec& w : scene.walls) {
-    Wall<D> wall;
-    for (int c = 0; c < D; ++c) {
-      wall.point[c] = w.point[c];
-      wall.normal[c] = w.normal[c];
-      wall.velocity[c] = w.velocity[c];
-    }
-    wall.friction = w.friction;
-    walls_.push_back(wall);
-  }
-  wall_force_.assign(walls_.size(), Vec<D>{});
+  rigid_history_.resize(scene.walls.size() + scene.indenters.size());
+  rigid_out_.resize(rigid_history_.size());
   for (std::size_t a = 0; a < body.particles.size(); ++a) max_radius_ = std::max(max_radius_, body.particles.radius[a]);
   max_radius_ = halo.max(max_radius_);
 }
 
 template <int D>
 void Contacts<D>::evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t bond_breaks, Halo<D>& halo,
-                           PhaseTimers& timers, double time, double dt) {
+                           PhaseTimers& timers, const std::vector<RigidSurface<D>>& rigid, double dt) {
   Particles<D>& p = body.particles;
   bool stale = contact_list_stale(p, list_, p.n_owned);
   if (halo.distributed()) {
@@ -84,8 +75,13 @@ void Contacts<D>::evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t
   }
   sums_ = evaluate_contacts(p, body.bonds, bond_breaks, law_, dt, list_, work_, p.n_owned);
   gather_contact_forces(list_, p.n_owned, work_);
-  for (std::size_t w = 0; w < walls_.size(); ++w)
-    wall_force_[w] = add_wall_contacts(p, law_, time, dt, walls_[w], work_, sums_);
+  for (std::size_t w = 0; w < rigid.size(); ++w) {
+    rigid_out_[w] = add_rigid_contacts(p, law_, dt, rigid[w], rigid_history_[w], work_, sums_);
+    largest_overlap_ratio_ = std::max(largest_overlap_ratio_, rigid_out_[w].max_overlap_ratio);
+  }
+  // Only the Hertz bound assumes an overlap (the linear spring's stiffness does not depend on it).
+  if (law_.model == ContactModel::hertz)
+    largest_overlap_ratio_ = std::max(largest_overlap_ratio_, max_pair_overlap_ratio(p, list_));
 }
 
 template <int D>
@@ -113,16 +109,16 @@ double Contacts<D>::stiffest_omega2(const Particles<D>& p) const {
 
 template <int D>
 std::size_t Contacts<D>::travelling_values() const {
-  return walls_.size() * (sizeof(ContactState<D>) / sizeof(double));
+  return rigid_history_.size() * (sizeof(ContactState<D>) / sizeof(double));
 }
 
 template <int D>
 std::vector<double> Contacts<D>::pack_travelling(const Particles<D>& p) {
   std::vector<double> values;
   values.reserve(p.n_owned * travelling_values());
-  for (Wall<D>& wall : walls_) wall.history.resize(p.n_owned);
+  for (std::vector<ContactState<D>>& history : rigid_history_) history.resize(p.n_owned);
   for (std::size_t a = 0; a < p.n_owned; ++a)
-    for (const Wall<D>& wall : walls_) migration_detail::put(values, wall.history[a]);
+    for (const std::vector<ContactState<D>>& history : rigid_history_) migration_detail::put(values, history[a]);
   return values;
 }
 
@@ -138,10 +134,11 @@ std::vector<ContactSpring<D>> Contacts<D>::touching_springs(const Particles<D>& 
 template <int D>
 void Contacts<D>::unpack_travelling(const Particles<D>& p, const std::vector<double>& values,
                                     const std::vector<ContactSpring<D>>& springs) {
-  for (Wall<D>& wall : walls_) wall.history.assign(p.n_owned, ContactState<D>{});
+  for (std::vector<ContactState<D>>& history : rigid_history_) history.assign(p.n_owned, ContactState<D>{});
   const double* in = values.data();
   for (std::size_t a = 0; a < p.n_owned; ++a)
-    for (Wall<D>& wall : walls_) wall.history[a] = migration_detail::take<ContactState<D>>(in);
+    for (std::vector<ContactState<D>>& history : rigid_history_)
+      history[a] = migration_detail::take<ContactState<D>>(in);
   // The list is rebuilt at the next step (with new contact ghosts); it carries these springs over.
   ContactList<D> carried;
   carried.skin = list_.skin;

@@ -26,8 +26,9 @@ class Contacts {
   // Contact forces at the current state into work().force / torque: rebuilds the list (and on several ranks
   // the contact ghosts, growing the adjacency by their empty lists) when a particle moved more than skin/2.
   // bond_breaks: the bonds broken so far on this rank (the list takes the pairs of new breaks in).
+  // rigid: the walls' and indenters' surfaces now (RigidBoundaries), whose contacts go to rigid_contacts().
   void evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t bond_breaks, Halo<D>& halo, PhaseTimers& timers,
-                double time, double dt);
+                const std::vector<RigidSurface<D>>& rigid, double dt);
 
   const ContactWork<D>& work() const { return work_; }
   // Of the last step: pairs and wall contacts touching, energy in their springs (whole body at measured steps).
@@ -37,19 +38,20 @@ class Contacts {
   std::size_t candidates() const { return list_.size(); }
   double bytes() const;
 
-  std::size_t walls() const { return walls_.size(); }
-  // Total contact force on each wall (scene order) at the last step, N.
-  std::vector<Vec<D>>& wall_forces() { return wall_force_; }
-  const std::vector<Vec<D>>& wall_forces() const { return wall_force_; }
-  // Wall w's plane point at time t (it moves at its constant velocity).
-  Vec<D> wall_point(std::size_t w, double t) const { return walls_[w].point + t * walls_[w].velocity; }
+  // Per rigid boundary (walls, then indenters), the last step's contact terms (kernels/contacts.hpp).
+  const std::vector<RigidContactOut<D>>& rigid_contacts() const { return rigid_out_; }
+  // The largest overlap over the particle radius of any contact (pairs and rigid boundaries) since the start,
+  // on this rank; the contact bound assumes 0.05 with the Hertz law (kHertzBoundOverlap).
+  static constexpr double kHertzBoundOverlap = 0.05;
+  double largest_overlap_ratio() const { return largest_overlap_ratio_; }
 
   // The largest omega^2 of a particle's stiffest contact: the smallest particle against a wall or squeezed
   // between neighbours, with the normal and tangential springs of D contacts in series; Hertz at an overlap of
   // 5 % of its radius (this rank's particles).
   double stiffest_omega2(const Particles<D>& p) const;
 
-  // Migration: what travels with an owned particle (its wall springs) and with a contact's ends (its spring).
+  // Migration: what travels with an owned particle (its springs with walls and indenters) and with a contact's ends
+  // (its spring).
   std::size_t travelling_values() const;
   std::vector<double> pack_travelling(const Particles<D>& p);
   std::vector<ContactSpring<D>> touching_springs(const Particles<D>& p) const;
@@ -63,8 +65,9 @@ class Contacts {
   double max_radius_ = 0;  // m, over the whole body
   ContactList<D> list_;
   ContactWork<D> work_;
-  std::vector<Wall<D>> walls_;
-  std::vector<Vec<D>> wall_force_;
+  std::vector<std::vector<ContactState<D>>> rigid_history_;  // per rigid boundary, per owned particle
+  std::vector<RigidContactOut<D>> rigid_out_;
+  double largest_overlap_ratio_ = 0.0;
   ContactSums sums_;
 };
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "partition/domain.hpp"
+#include "partition/reproducible_sum.hpp"
 
 namespace numfrac {
 
@@ -43,6 +44,11 @@ class Halo {
   std::int64_t sum(std::int64_t x) const { return domain_ ? domain_->comm().sum(x) : x; }
   void sum(std::vector<double>& values) const {
     if (domain_) domain_->comm().sum(values);
+  }
+  // The sum of every rank's terms, to the same bits whatever their order and however they are spread over
+  // ranks (partition/reproducible_sum.hpp); on one rank the same rounding as on many.
+  double reproducible_sum(const std::vector<double>& terms) const {
+    return numfrac::reproducible_sum(terms, domain_ ? &domain_->comm() : nullptr);
   }
   double max(double x) const { return domain_ ? domain_->comm().max(x) : x; }
   bool any(bool x) const { return domain_ ? domain_->comm().max(x ? 1.0 : 0.0) > 0.0 : x; }

@@ -54,7 +54,9 @@ void Integrator<D>::check_stable(const Body<D>& body, const LeapfrogSums& s, con
     for (int k = 0; k < D; ++k) msg << (k ? ", " : "") << p.position[a][k];
     msg << ") m ";
     if (std::isfinite(s.max_step_ratio))
-      msg << "moved " << s.max_step_ratio << " times its radius in one step (|v| = " << norm(p.velocity[a]) << " m/s)";
+      msg << "left its inertial path by " << s.max_step_ratio
+          << " times its radius in one step (dt |v(t+dt/2) - v(t-dt/2)|; |v| = " << norm(p.velocity[a])
+          << " m/s): neighbours' forces that flip it each step, the signature of a step above the critical one";
     else msg << "has a non-finite position or velocity";
     msg << "; dt = " << dt << " s";
     if (critical_step > 0.0)

@@ -27,7 +27,8 @@ class Integrator {
   LeapfrogSums advance(Body<D>& body, const Boundaries<D>& boundaries, const Contacts<D>& contacts,
                        const ExternalForces<D>& fields, double dt, bool measure) const;
 
-  // Stops the run when a particle moved more than half its radius in the step or the state is not finite
+  // Stops the run when a particle left its inertial path by more than half its radius in the step (dt |dv|:
+  // the motion its bonds' and contacts' forces gave it, not its speed) or the state is not finite
   // (collective): UnstableError naming the step, time, particle and dt against the critical step (s, 0: not
   // computed).
   void check_stable(const Body<D>& body, const LeapfrogSums& s, const Halo<D>& halo, PhaseTimers& timers,
