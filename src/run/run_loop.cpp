@@ -218,7 +218,6 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   const bool tty = isatty(fileno(stderr));
   std::string status = "completed";
   std::string failure;
-  std::string contact_warning;  // once: a Hertz overlap beyond the contact bound's assumption
   const auto t_loop = Clock::now();
   double last_progress = 0.0;
   std::int64_t steps_done = 0;
@@ -243,10 +242,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       const bool diagnostics_row = n % diagnostics_every == 0 || n + 1 == plan.steps;
       sim.step(diagnostics_row || n % measure_every == 0);
       ++steps_done;
-      if (contact_warning.empty() && !sim.contact_warning().empty()) {
-        contact_warning = sim.contact_warning();
-        if (root) std::fprintf(stderr, "%snumfrac: warning: %s\n", tty ? "\r" : "", contact_warning.c_str());
-      }
+
       if (log_events)
         for (const BreakEvent& e : gather_events(sim.take_events(), comm))
           events->row({double(e.step), e.time, double(e.gid_i), double(e.gid_j), e.position[0], e.position[1],
@@ -303,6 +299,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     failure = e.what();
   }
   if (root && options.progress && tty) std::fprintf(stderr, "\n");
+  // Once, at the end, with the largest overlap of the run.
+  const std::string contact_warning = sim.contact_warning();
+  if (root && !contact_warning.empty()) std::fprintf(stderr, "numfrac: warning: %s\n", contact_warning.c_str());
   std::signal(SIGINT, previous_int);
   std::signal(SIGTERM, previous_term);
   const double loop_seconds = seconds_since(t_loop);

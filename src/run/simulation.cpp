@@ -110,15 +110,17 @@ void Simulation<D>::measure_ledger(const LeapfrogSums& s, double elastic) {
   ledger_book_.record(ledger_, terms, step_, time());
   contacts_.sums().elastic = terms.contact_elastic;
   contacts_.sums().touching = static_cast<std::size_t>(terms.contacts_touching);
-  if (contacts_.enabled() && contacts_.law().model == ContactModel::hertz && contact_warning_.empty()) {
+  if (contacts_.enabled() && contacts_.law().model == ContactModel::hertz) {
+    // Rewritten while the largest overlap grows, so that it names the largest one seen so far.
     const double seen = halo_.max(contacts_.largest_overlap_ratio());
-    if (seen > Contacts<D>::kHertzBoundOverlap) {
+    if (seen > Contacts<D>::kHertzBoundOverlap && seen > largest_overlap_warned_) {
+      largest_overlap_warned_ = seen;
       // The Hertz tangent stiffness grows as sqrt(overlap), the contact's frequency as its fourth root.
       const double bound = critical_step_of(halo_.max(contacts_.stiffest_omega2(body_.particles)));
       const double covering = bound * std::pow(Contacts<D>::kHertzBoundOverlap / seen, 0.25);
       std::ostringstream msg;
-      msg << "by step " << step_ << " (t = " << time() << " s) a Hertz contact overlap reached " << seen
-          << " of the particle radius, beyond the " << Contacts<D>::kHertzBoundOverlap
+      msg << "a Hertz contact overlap reached " << seen << " of the particle radius (largest by step " << step_
+          << ", t = " << time() << " s), beyond the " << Contacts<D>::kHertzBoundOverlap
           << " the contact step bound assumes: that contact's critical step is " << covering << " s (the bound "
           << bound << " s x (" << Contacts<D>::kHertzBoundOverlap << " / " << seen << ")^(1/4)) against dt = " << dt_
           << " s; a dt of " << 0.5 * covering << " s or less (half of it) resolves such an impact";

@@ -94,8 +94,8 @@ class Simulation {
   // each (N) and its reference point (m) at the last measured step (every step when one has a mass).
   const RigidBoundaries<D>& rigid() const { return rigid_; }
   const std::vector<Vec<D>>& wall_forces() const { return rigid_.forces(); }
-  // Once a Hertz contact's overlap went beyond what the contact step bound assumes: a warning saying by how
-  // much and what step would cover it (empty until then; checked at measured steps).
+  // Once a Hertz contact's overlap went beyond what the contact step bound assumes: a warning naming the
+  // largest overlap seen so far and what step would cover it (empty until then; checked at measured steps).
   const std::string& contact_warning() const { return contact_warning_; }
 
   // A state-dependent body force (before the first step): its force joins gravity and the loads, its work the
@@ -129,7 +129,8 @@ class Simulation {
   EnergyLedger ledger_;
   PhaseTimers timers_;
   std::string contact_warning_;
-  double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
+  double largest_overlap_warned_ = 0.0;  // the overlap ratio contact_warning_ names
+  double critical_step_ = 0.0;           // s, from the last step_bound(); 0 = not computed
   double dt_ = 0.0;
   std::int64_t step_ = 0;
 };

@@ -50,7 +50,7 @@ std::string block_with_disc(const std::string& indenter, double damping, bool cl
 // The top row of that block is at y = 5 * 0.01 * sqrt(3)/2 = 0.0433 m; a disc of 0.03 m over its middle,
 // `gap` above the particles' tops.
 std::string disc_center(double gap) {
-  return "center = [0.05, " + std::to_string(0.05 * std::sqrt(3.0) + 0.005 + 0.03 + gap) + "]\n";
+  return "center = [0.05, " + std::to_string(0.025 * std::sqrt(3.0) + 0.005 + 0.03 + gap) + "]\n";
 }
 
 }  // namespace
@@ -62,7 +62,7 @@ TEST(RigidBoundaries, SphereIndenterForceIsTheHertzLawOfOneParticle) {
   run.sim.set_dt(1.0e-6);
   const double e_star = 3.0e9 / (1.0 - 0.04), r = 0.005, big = 0.02, r_eff = big * r / (big + r);
   double worst = 0.0, deepest = 0.0;
-  for (int n = 0; n < 1000; ++n) {
+  for (int n = 0; n <= 1000; ++n) {
     run.sim.step(true);
     const RigidBoundaries<3>& rigid = run.sim.rigid();
     const double z = rigid.positions()[0][2];
@@ -79,15 +79,15 @@ TEST(RigidBoundaries, SphereIndenterForceIsTheHertzLawOfOneParticle) {
   EXPECT_LT(worst, 1e-12);
 }
 
-// A force-controlled disc (mass 0.1 kg) pushed down with 200 N onto a damped block: at rest its contact force
-// balances the applied force within 1e-6 relative, while x (fixed) stays where it was.
+// A force-controlled disc (mass 5 g, a few particles' mass) pushed down with 200 N onto a damped block: at rest its
+// contact force balances the applied force within 1e-6 relative, while x (fixed) stays where it was.
 TEST(RigidBoundaries, ForceControlledIndenterHoldsItsForceAtSteadyState) {
-  TestRun<2> run(block_with_disc(disc_center(0.0) + "x = \"fixed\"\ny = { force = -200.0 }\nmass = 0.1\n", 2000.0));
+  TestRun<2> run(block_with_disc(disc_center(0.0) + "x = \"fixed\"\ny = { force = -200.0 }\nmass = 0.005\n", 2000.0));
   run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
   for (int n = 0; n < 40000; ++n) run.sim.step(n % 100 == 0);
   run.sim.step(true);
   const RigidBoundaries<2>& rigid = run.sim.rigid();
-  std::printf("force control: contact force %.9g N on the disc (applied -200 N), x %.6g m, vy %.3g m/s\n",
+  std::printf("force control: contact force %.12g N on the disc (applied -200 N), x %.6g m, vy %.3g m/s\n",
               rigid.forces()[0][1], rigid.positions()[0][0], rigid.velocities()[0][1]);
   EXPECT_NEAR(rigid.forces()[0][1] / 200.0, 1.0, 1e-6);
   EXPECT_EQ(rigid.positions()[0][0], 0.05);

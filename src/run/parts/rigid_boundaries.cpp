@@ -126,7 +126,8 @@ void RigidBoundaries<D>::advance(const std::vector<RigidContactOut<D>>& contact,
                                  double dt, bool measure, LeapfrogSums& sums) {
   constexpr std::size_t width = kRigidTermWidth<D>;
   const double t = static_cast<double>(step) * dt, t_next = static_cast<double>(step + 1) * dt;
-  const bool reduce = dynamic_ || measure;
+  // On several ranks the reduction costs collectives: only when the motion needs it or the step is measured.
+  const bool reduce = dynamic_ || measure || !halo.distributed();
   const bool book = halo.rank() == 0;
   for (std::size_t b = 0; b < surfaces_.size(); ++b) {
     State& s = states_[b];

@@ -36,9 +36,9 @@ class RigidBoundaries {
   // Whether some component moves with the body's mass (its force is then reduced every step).
   bool dynamic() const { return dynamic_; }
 
-  // After the contacts of step `step` (t = step dt): the contact force and moment on each body (needed every
-  // step when dynamic, else only at measured steps), then v(t + dt/2) and x(t + dt); the work of the free and
-  // force-controlled components into sums (on rank 0, so that the sum over ranks counts it once).
+  // After the contacts of step `step` (t = step dt): the contact force and moment on each body (every step on
+  // one rank or when a body is dynamic, else at measured steps), then v(t + dt/2) and x(t + dt); the work of the free
+  // and force-controlled components into sums (on rank 0, so that the sum over ranks counts it once).
   void advance(const std::vector<RigidContactOut<D>>& contact, const Halo<D>& halo, std::int64_t step, double dt,
                bool measure, LeapfrogSums& sums);
 
