@@ -46,6 +46,7 @@ numfrac_test(numfrac_validation_tests
   validation/test_laws.cpp
   validation/test_fracture.cpp
   validation/test_contacts.cpp
+  validation/test_rigid_boundaries.cpp
   validation/test_fragmentation.cpp
   validation/test_group_controls.cpp
   validation/test_bodies.cpp)

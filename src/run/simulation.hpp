@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -18,6 +19,7 @@
 #include "run/parts/halo.hpp"
 #include "run/parts/integrator.hpp"
 #include "run/parts/probes.hpp"
+#include "run/parts/rigid_boundaries.hpp"
 #include "run/parts/step_bound.hpp"
 #include "run/phase_timers.hpp"
 #include "scene/scene.hpp"
@@ -90,8 +92,13 @@ class Simulation {
   std::int64_t contact_list_builds() const { return contacts_.list_builds(); }
   std::size_t contact_candidates() const { return contacts_.candidates(); }
   double contact_bytes() const { return contacts_.bytes(); }
-  const std::vector<Vec<D>>& wall_forces() const { return contacts_.wall_forces(); }
-  Vec<D> wall_point(std::size_t w, double t) const { return contacts_.wall_point(w, t); }
+  // The walls and indenters (rigid boundaries, walls first, each in name order): the total contact force on
+  // each (N) and its reference point (m) at the last measured step (every step when one has a mass).
+  const RigidBoundaries<D>& rigid() const { return rigid_; }
+  const std::vector<Vec<D>>& wall_forces() const { return rigid_.forces(); }
+  // Once a Hertz contact's overlap went beyond what the contact step bound assumes: a warning naming the
+  // largest overlap seen so far and what step would cover it (empty until then; checked at measured steps).
+  const std::string& contact_warning() const { return contact_warning_; }
 
   // Probes ([probes.NAME]): measured inside the step, at its start's state; the run loop takes the rows.
   Probes<D>& probes() { return probes_; }
@@ -118,6 +125,7 @@ class Simulation {
   BondPass<D> bond_pass_;
   Boundaries<D> boundaries_;
   Contacts<D> contacts_;
+  RigidBoundaries<D> rigid_;
   Fracture<D> fracture_;
   ExternalForces<D> external_forces_;
   Integrator<D> integrator_;
@@ -126,7 +134,9 @@ class Simulation {
 
   EnergyLedger ledger_;
   PhaseTimers timers_;
-  double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
+  std::string contact_warning_;
+  double largest_overlap_warned_ = 0.0;  // the overlap ratio contact_warning_ names
+  double critical_step_ = 0.0;           // s, from the last step_bound(); 0 = not computed
   double dt_ = 0.0;
   std::int64_t step_ = 0;
 };

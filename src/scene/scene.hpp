@@ -198,8 +198,31 @@ struct WallSpec {
   std::string name;
   Vec3 point{};           // m
   Vec3 normal{};          // unit, into the domain
-  Vec3 velocity{};        // m/s
+  Vec3 velocity{};        // m/s (the key `velocity`: every component velocity-controlled at this constant)
   double friction = 0.0;  // default: contacts.friction
+  // Rigid-boundary control (docs/models/rigid-boundaries.md): per translation component; fixed unless given.
+  std::array<ComponentControl, 3> translation{
+      {{ControlMode::fixed, {}}, {ControlMode::fixed, {}}, {ControlMode::fixed, {}}}};
+  std::optional<double> mass;  // kg; required when a component is free or force-controlled
+  Vec3 initial_velocity{};     // m/s, of the free and force-controlled components
+};
+
+// A rigid indenter ([indenters.NAME]): a sphere (2D: a disc) or, in 3D, a cylinder of infinite length.
+struct IndenterSpec {
+  enum class Shape { sphere, cylinder };
+  std::string name;
+  Shape shape = Shape::sphere;
+  Vec3 center{};          // m: the centre (a point of the cylinder's axis)
+  Vec3 axis{};            // unit, 3D cylinders
+  double radius = 0.0;    // m
+  double friction = 0.0;  // default: contacts.friction
+  std::array<ComponentControl, 3> translation{
+      {{ControlMode::fixed, {}}, {ControlMode::fixed, {}}, {ControlMode::fixed, {}}}};
+  // About x, y, z (2D: z only); held unless given (3D cylinders: always held).
+  std::array<ComponentControl, 3> rotation{
+      {{ControlMode::fixed, {}}, {ControlMode::fixed, {}}, {ControlMode::fixed, {}}}};
+  std::optional<double> mass;  // kg
+  Vec3 initial_velocity{};     // m/s
 };
 
 // One of several named bodies ([bodies.NAME]): its own lattice or packing, material and shape, bonded only
@@ -230,6 +253,7 @@ struct Scene {
   FractureSpec fracture;
   ContactSpec contacts;
   std::vector<WallSpec> walls;
+  std::vector<IndenterSpec> indenters;
   std::vector<GroupSpec> groups;
   // Several bodies (empty: the single body of lattice / packing, shape and subtract). With bodies, lattice is
   // the first body's (length scale of skins, contact material) and packing is empty.
