@@ -75,7 +75,7 @@ numfrac_layer_folders(numfrac_kernels kernels)
 target_link_libraries(numfrac_kernels PUBLIC numfrac_physics OpenMP::OpenMP_CXX)
 
 add_library(numfrac_scene src/scene/shape.cpp src/scene/builder.cpp src/scene/packing.cpp src/scene/packed_body.cpp
-            src/scene/elastic_probe.cpp)
+            src/scene/elastic_probe.cpp src/scene/periodic.cpp)
 numfrac_layer_folders(numfrac_scene src/scene)
 target_link_libraries(numfrac_scene PUBLIC numfrac_kernels OpenMP::OpenMP_CXX)
 target_include_directories(numfrac_scene PRIVATE ${RANDOM123_INCLUDE_DIR})

@@ -11,6 +11,7 @@
 #include <toml++/toml.h>
 
 #include "io/particle_file.hpp"
+#include "scene/periodic.hpp"
 
 namespace numfrac {
 namespace {
@@ -452,6 +453,46 @@ void read_lattice(Reader& top, Scene& scene) {
   r.finish();
 }
 
+// [geometry] periodic, shear_rate, shear_until (docs/models/periodic.md).
+void read_periodic(Reader& r, Scene& scene) {
+  const int dim = scene.dimension;
+  const toml::node* list = r.find("periodic");
+  if (list) {
+    const std::string expected =
+        dim == 2 ? "an array of axis names from \"x\", \"y\"" : "an array of axis names from \"x\", \"y\", \"z\"";
+    const toml::array* a = list->as_array();
+    if (!a) r.fail_at(list, "periodic", "expected " + expected + ", got " + type_name(*list));
+    for (std::size_t k = 0; k < a->size(); ++k) {
+      const toml::node& e = *a->get(k);
+      const std::string name = e.is_string() ? std::string(*e.value<std::string_view>()) : std::string();
+      const int axis = name == "x" ? 0 : name == "y" ? 1 : name == "z" ? 2 : -1;
+      if (axis < 0 || axis >= dim)
+        r.fail_at(&e, "periodic",
+                  "expected " + expected + "; element " + std::to_string(k) + " is " +
+                      (e.is_string() ? "\"" + name + "\"" : type_name(e)));
+      if (scene.periodic.axes[axis]) r.fail_at(&e, "periodic", "axis \"" + name + "\" is listed twice");
+      scene.periodic.axes[axis] = true;
+    }
+    if (scene.periodic.any() && scene.shape.kind != ShapeSpec::Kind::box)
+      r.fail_at(r.find("shape"), "shape", "periodic boundaries need a box shape (its faces are the cell's)");
+    for (int k = 0; k < dim; ++k) {
+      if (!scene.periodic.axes[k]) continue;
+      const std::string problem = periodic_length_problem(scene, k);
+      if (!problem.empty()) r.fail_at(r.find("shape"), "shape", problem);
+    }
+  }
+  if (r.has("shear_rate")) {
+    scene.periodic.shear_rate = r.number("shear_rate", "a number (1/s)", 0.0, nullptr);
+    if (!scene.periodic.axes[0] || !scene.periodic.axes[1])
+      r.fail_at(r.find("shear_rate"), "shear_rate",
+                "a shearing cell needs periodic = [\"x\", \"y\", ...] (x along the flow, y across it)");
+  }
+  if (r.has("shear_until")) {
+    if (!r.has("shear_rate")) r.fail_at(r.find("shear_until"), "shear_until", "given without shear_rate");
+    scene.periodic.shear_until = r.number("shear_until", "a number >= 0 (s)", 0.0, non_negative);
+  }
+}
+
 void read_geometry(Reader& top, Scene& scene) {
   const int dim = scene.dimension;
   if (!top.has("geometry") && scene.packing && scene.packing->imported) {
@@ -478,6 +519,7 @@ void read_geometry(Reader& top, Scene& scene) {
       scene.subtract.push_back(
           read_shape(r, "subtract." + std::to_string(k), *a->get(k), dim, "geometry.subtract." + std::to_string(k)));
   }
+  read_periodic(r, scene);
   r.finish();
 }
 

@@ -207,15 +207,20 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
   const Bonds<D>& wb = whole.bonds;
   const std::size_t n = all.n_owned;
   if (owner.size() != n) throw std::logic_error("distribute_body: one owner per particle");
-  std::vector<std::int32_t> local(n, -1);
+  // A bond's end j may be a periodic image (model/periodic.hpp): its origin's owner decides, and the rank
+  // makes its own image slot from the origin (owned or a bond ghost here).
+  const std::vector<std::int32_t> origin_ends_j = whole.origin_ends_j();
+  auto end_j = [&](std::size_t k) { return static_cast<std::size_t>(origin_ends_j[k]); };
+  auto is_image = [&](std::size_t k) { return static_cast<std::size_t>(wb.j[k]) >= n; };
+  std::vector<std::int32_t> local(all.size(), -1);
   std::vector<std::size_t> order;
   for (std::size_t a = 0; a < n; ++a)
     if (owner[a] == me) order.push_back(a);
   const std::size_t n_owned = order.size();
   std::vector<std::size_t> ghosts;
   for (std::size_t k = 0; k < wb.size(); ++k) {
-    const bool oi = owner[wb.i[k]] == me, oj = owner[wb.j[k]] == me;
-    if (oi && !oj) ghosts.push_back(static_cast<std::size_t>(wb.j[k]));
+    const bool oi = owner[wb.i[k]] == me, oj = owner[end_j(k)] == me;
+    if (oi && !oj) ghosts.push_back(end_j(k));
     if (oj && !oi) ghosts.push_back(static_cast<std::size_t>(wb.i[k]));
   }
   auto by_gid = [&](std::size_t x, std::size_t y) { return all.global_id[x] < all.global_id[y]; };
@@ -223,15 +228,29 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
   std::sort(ghosts.begin(), ghosts.end(), by_gid);
   ghosts.erase(std::unique(ghosts.begin(), ghosts.end()), ghosts.end());
   order.insert(order.end(), ghosts.begin(), ghosts.end());
+  // The images this rank's bonds reach, after the ghosts, in the whole body's image order.
+  std::vector<std::size_t> images;
+  for (std::size_t k = 0; k < wb.size(); ++k)
+    if (is_image(k) && (owner[wb.i[k]] == me || owner[end_j(k)] == me))
+      images.push_back(static_cast<std::size_t>(wb.j[k]));
+  std::sort(images.begin(), images.end());
+  images.erase(std::unique(images.begin(), images.end()), images.end());
+  const std::size_t n_real = order.size();
+  order.insert(order.end(), images.begin(), images.end());
   for (std::size_t q = 0; q < order.size(); ++q) local[order[q]] = static_cast<std::int32_t>(q);
 
   Body<D> part;
   Particles<D>& p = part.particles;
   p.n_owned = n_owned;
-  p.n_ghost = ghosts.size();
+  p.n_ghost = order.size() - n_owned;
   p.resize(order.size());
   for (std::size_t q = 0; q < order.size(); ++q) {
     Particles<D>::List::copy(p, q, all, order[q], kFieldTravels);
+  }
+  part.cell = whole.cell;
+  for (const PeriodicImage& image : whole.images) {
+    const std::int32_t slot = local[static_cast<std::size_t>(image.slot)];
+    if (slot >= 0) part.images.push_back({slot, local[static_cast<std::size_t>(image.origin)], image.cells});
   }
   if (!whole.particle_strength_factor.empty())
     for (const std::size_t a : order) part.particle_strength_factor.push_back(whole.particle_strength_factor[a]);
@@ -243,9 +262,9 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
     while (end < wb.size() && wb.type[end] == wb.type[k]) ++end;
     for (int boundary = 0; boundary < 2; ++boundary)
       for (std::size_t q = k; q < end; ++q) {
-        const bool oi = owner[wb.i[q]] == me, oj = owner[wb.j[q]] == me;
+        const bool oi = owner[wb.i[q]] == me, oj = owner[end_j(q)] == me;
         if (!oi && !oj) continue;
-        if ((oi && oj) == (boundary == 0)) kept.push_back(q);
+        if ((oi && oj && !is_image(q)) == (boundary == 0)) kept.push_back(q);
       }
     k = end;
   }
@@ -270,12 +289,12 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
   const std::size_t ranks_n = static_cast<std::size_t>(domain.ranks());
   std::vector<std::vector<std::uint32_t>> send(ranks_n), recv(ranks_n);
   for (std::size_t k = 0; k < wb.size(); ++k) {
-    const int oi = owner[wb.i[k]], oj = owner[wb.j[k]];
+    const int oi = owner[wb.i[k]], oj = owner[end_j(k)];
     if (oi == oj) continue;
     if (oi == me) send[static_cast<std::size_t>(oj)].push_back(static_cast<std::uint32_t>(local[wb.i[k]]));
-    if (oj == me) send[static_cast<std::size_t>(oi)].push_back(static_cast<std::uint32_t>(local[wb.j[k]]));
+    if (oj == me) send[static_cast<std::size_t>(oi)].push_back(static_cast<std::uint32_t>(local[end_j(k)]));
   }
-  for (std::size_t q = n_owned; q < order.size(); ++q)
+  for (std::size_t q = n_owned; q < n_real; ++q)
     recv[static_cast<std::size_t>(owner[order[q]])].push_back(static_cast<std::uint32_t>(q));
   std::vector<int> neighbours;
   std::vector<std::vector<std::uint32_t>> s_list, r_list;
@@ -288,7 +307,7 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
     r_list.push_back(recv[r]);
   }
   domain.set_plan(neighbours, s_list, r_list, s_list, r_list);
-  domain.n_bond_ghosts = ghosts.size();
+  domain.n_bond_ghosts = p.n_ghost;  // the images too: contact ghosts go after them
   domain.global_particles = static_cast<std::int64_t>(n);
   domain.global_bonds = static_cast<std::int64_t>(wb.size());
   return part;

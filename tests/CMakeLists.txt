@@ -41,6 +41,7 @@ numfrac_test(numfrac_validation_tests
   validation/test_calibration.cpp
   validation/test_cantilever.cpp
   validation/test_lattice_elasticity.cpp
+  validation/test_periodic.cpp
   validation/test_laws.cpp
   validation/test_fracture.cpp
   validation/test_contacts.cpp

@@ -9,6 +9,7 @@
 
 #include "model/bonds.hpp"
 #include "model/particles.hpp"
+#include "model/periodic.hpp"
 #include "physics/bond_type.hpp"
 #include "physics/calibration.hpp"
 
@@ -61,6 +62,10 @@ struct Body {
   std::vector<BondStrength> bond_strength;
   std::optional<PackingReport> packing;  // what the packing generator or import made
   double length_scale = 0.0;             // m: lattice spacing, or the mean particle diameter
+  // Periodic boundaries (model/periodic.hpp): the cell, and the image slots after the ghosts that the bonds
+  // across a periodic face reach. Both empty for a body without periodic axes.
+  PeriodicCell cell;
+  std::vector<PeriodicImage> images;
 
   // Calls f(law) with bond k's concrete law struct: its type's, or its own parameters.
   template <class F>
@@ -80,6 +85,15 @@ struct Body {
     return bond_strength.empty() ? bond_types[bonds.type[k]].strength : bond_strength[k];
   }
   BondLawTable laws() const { return {bond_types, bond_law, bond_section, bond_strength}; }
+  // Each bond's end j as a particle of the body: the origin where the end is a periodic image (the bond graph
+  // the partitioner and the reports see). Equal to bonds.j without images.
+  std::vector<std::int32_t> origin_ends_j() const {
+    std::vector<std::int32_t> j = bonds.j;
+    if (images.empty()) return j;
+    const std::vector<std::int32_t> origin = image_origins(particles, images);
+    for (std::int32_t& end : j) end = origin[static_cast<std::size_t>(end)];
+    return j;
+  }
 };
 
 }  // namespace numfrac

@@ -250,7 +250,7 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
   Scene scene = scene_in;
   auto t0 = std::chrono::steady_clock::now();
   // Lattices on several ranks: every rank builds only its part, and the bound is the distributed body's.
-  if (distributed && !scene.packing && set_up_lattice_part<D>(scene, comm, setup)) {
+  if (distributed && !scene.packing && !scene.periodic.any() && set_up_lattice_part<D>(scene, comm, setup)) {
     t0 = std::chrono::steady_clock::now();
     setup.bound = setup.sim->step_bound(with_lanczos, false);
     setup.bound_seconds = seconds_since(t0);
@@ -286,7 +286,7 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
       for (int c = 0; c < D; ++c) positions[a][c] = body.particles.position[a][c];
     PartitionOptions options;
     options.parts = comm.size();
-    setup.partition = partition_bond_graph(positions, body.bonds.i, body.bonds.j, options);
+    setup.partition = partition_bond_graph(positions, body.bonds.i, body.origin_ends_j(), options);
     owner = setup.partition.owner;
   }
   comm.broadcast(bound);

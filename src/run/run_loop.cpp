@@ -185,6 +185,14 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       for (int c = 0; c < D; ++c) columns.push_back("wall_" + w.name + "_force_" + axes[c]);
     }
   }
+  // A periodic cell's mean stress (docs/models/periodic.md): xx, yy, (zz,) xy(, xz, yz).
+  static const std::vector<std::pair<int, int>> stress_components =
+      D == 2 ? std::vector<std::pair<int, int>>{{0, 0}, {1, 1}, {0, 1}}
+             : std::vector<std::pair<int, int>>{{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
+  const bool periodic = sim.body().cell.any();
+  if (periodic)
+    for (const auto& [row, col] : stress_components)
+      columns.push_back(std::string("cell_stress_") + "xyz"[row] + "xyz"[col]);
   std::unique_ptr<CsvWriter> diagnostics;
   if (root) diagnostics = std::make_unique<CsvWriter>(dir + "/diagnostics.csv", columns);
   std::unique_ptr<CsvWriter> events;
@@ -267,6 +275,10 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
             for (int c = 0; c < D; ++c) row.push_back(at[c]);
             for (int c = 0; c < D; ++c) row.push_back(sim.wall_forces()[w][c]);
           }
+        }
+        if (periodic) {
+          const StressTensor<D> stress = sim.cell_stress();
+          for (const auto& [r, c] : stress_components) row.push_back(stress[static_cast<std::size_t>(r * D + c)]);
         }
         if (diagnostics) diagnostics->row(row);
       }
@@ -437,9 +449,10 @@ int check_dimension(const Scene& scene, std::ostream& out) {
     // The lattice's own packing fraction (discs / spheres of diameter = spacing) and the body's coordination.
     static const double lattice_fraction[] = {M_PI / (2.0 * std::sqrt(3.0)), M_PI / (3.0 * std::sqrt(2.0)), M_PI / 6.0};
     std::vector<std::size_t> degree(n, 0), histogram;
+    const std::vector<std::int32_t> ends_j = body.origin_ends_j();
     for (std::size_t k = 0; k < m; ++k) {
       ++degree[body.bonds.i[k]];
-      ++degree[body.bonds.j[k]];
+      ++degree[ends_j[k]];
     }
     for (std::size_t z : degree) {
       if (histogram.size() <= z) histogram.resize(z + 1, 0);
@@ -566,7 +579,8 @@ int export_dimension(const Scene& scene, const std::string& path, std::ostream& 
     const auto found = std::find(scene_materials.begin(), scene_materials.end(), p.material[a]);
     set.material.push_back(static_cast<std::uint16_t>(found - scene_materials.begin()));
   }
-  for (std::size_t k = 0; k < body.bonds.size(); ++k) set.bonds.push_back({body.bonds.i[k], body.bonds.j[k]});
+  const std::vector<std::int32_t> ends_j = body.origin_ends_j();
+  for (std::size_t k = 0; k < body.bonds.size(); ++k) set.bonds.push_back({body.bonds.i[k], ends_j[k]});
   for (const std::string& file : write_particle_file(path, set, names)) out << "wrote        " << file << "\n";
   out << "particles    " << set.size() << ", bonds " << set.bonds.size() << " (built in "
       << human_seconds(seconds_since(t0)) << "); read it back with [packing] file = \""
@@ -598,7 +612,8 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
   std::int64_t occupied = 0;
   LatticeCensus census;
   std::vector<std::int64_t> built(static_cast<std::size_t>(ranks), 0);  // particles each rank builds at set-up
-  if (!scene.packing && ranks > 1) {
+  const std::vector<std::int32_t> ends_j = body.origin_ends_j();
+  if (!scene.packing && !scene.periodic.any() && ranks > 1) {
     // What a run does with a lattice: cut the grid cells of a site census (docs/parallel.md).
     const auto t_cut = Clock::now();
     census = lattice_census(scene, census_cell_side(scene, ranks));
@@ -630,17 +645,17 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
       for (std::size_t a = 0; a < n; ++a)
         part.owner[a] = cell_part[static_cast<std::size_t>(census.cell_of(positions[a]))];
       for (std::size_t k = 0; k < body.bonds.size(); ++k)
-        part.edge_cut += part.owner[static_cast<std::size_t>(body.bonds.i[k])] !=
-                         part.owner[static_cast<std::size_t>(body.bonds.j[k])];
+        part.edge_cut +=
+            part.owner[static_cast<std::size_t>(body.bonds.i[k])] != part.owner[static_cast<std::size_t>(ends_j[k])];
       part.coarsened = true;
       part.graph_vertices = static_cast<std::size_t>(occupied);
       part.seconds = seconds_since(t_cut);
     }
   }
-  if (part.owner.empty()) part = partition_bond_graph(positions, body.bonds.i, body.bonds.j, options);
+  if (part.owner.empty()) part = partition_bond_graph(positions, body.bonds.i, ends_j, options);
   const double reach = scene.contacts.enabled ? 2.0 * max_radius + scene.contacts.skin * body.length_scale : 0.0;
   const PartStatistics s =
-      partition_statistics(positions, D, body.bonds.i, body.bonds.j, part.owner, ranks, reach, Domain<D>::kStateValues);
+      partition_statistics(positions, D, body.bonds.i, ends_j, part.owner, ranks, reach, Domain<D>::kStateValues);
   auto stats = [](const std::vector<std::size_t>& v) {
     std::vector<std::size_t> sorted(v);
     std::sort(sorted.begin(), sorted.end());

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "kernels/reduce.hpp"
 #include "partition/decomposition.hpp"
 #include "partition/migration.hpp"
 
@@ -30,6 +31,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       fracture_(scene_, body_),
       external_forces_(scene_),
       integrator_(scene_) {
+  halo_.set_images(body_.cell, body_.images);
   bond_pass_.rebuild(body_, halo_.distributed());
   ledger_.energy_floor = energy_floor();
   boundaries_.set_initial_velocities(body_);
@@ -83,7 +85,9 @@ void Simulation<D>::step(bool measure) {
   }
   integrator_.check_stable(body_, sums, halo_, timers_, step_, dt_, critical_step_);
   ++step_;
-  // The owners send the new state of every ghost; the next force evaluation waits for it.
+  // The owners send the new state of every ghost; the next force evaluation waits for it. Periodic images
+  // follow, placed by the cell at the new time (a shearing cell moves them).
+  body_.cell.time = time();
   halo_.start_update(body_.particles);
 }
 
@@ -146,6 +150,29 @@ StepBound Simulation<D>::step_bound(bool with_lanczos, bool with_translation) {
 }
 
 template <int D>
+StressTensor<D> Simulation<D>::cell_stress() const {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  const BondWork<D>& work = bond_pass_.work();
+  std::vector<double> sum(D * D, 0.0);
+  if (work.load.size() == b.size()) {
+    const auto total = deterministic_sum<D * D>(b.size(), [&](std::size_t k, std::array<double, D * D>& acc) {
+      if (!b.alive[k] || static_cast<std::size_t>(b.i[k]) >= p.n_owned) return;
+      const Vec<D> r = p.position[b.j[k]] - p.position[b.i[k]];
+      const Vec<D>& f = work.load[k].force_j;
+      for (int row = 0; row < D; ++row)
+        for (int col = 0; col < D; ++col) acc[static_cast<std::size_t>(row * D + col)] -= r[row] * f[col];
+    });
+    std::copy(total.begin(), total.end(), sum.begin());
+  }
+  halo_.sum(sum);
+  const double volume = body_.cell.template measure<D>() * (D == 2 ? scene_.lattice.thickness : 1.0);
+  StressTensor<D> stress{};
+  for (std::size_t c = 0; c < stress.size(); ++c) stress[c] = sum[c] / volume;
+  return stress;
+}
+
+template <int D>
 std::size_t Simulation<D>::live_bonds() const {
   std::int64_t live = 0;
   for (std::size_t k = 0; k < body_.bonds.size(); ++k)
@@ -167,6 +194,10 @@ template <int D>
 void Simulation<D>::migrate(const std::vector<int>& destination) {
   Domain<D>* domain = halo_.domain();
   if (!domain) throw std::logic_error("Simulation::migrate on a body that is not distributed");
+  if (body_.cell.any())
+    throw InputError(
+        "--repartition-every: a periodic body keeps the partition it started with (its periodic "
+        "images do not migrate)");
   Particles<D>& p = body_.particles;
   if (destination.size() != p.n_owned)
     throw std::logic_error("Simulation::migrate: one destination per owned particle");

@@ -82,6 +82,11 @@ class Simulation {
   }
   std::vector<BreakEvent> take_events() { return fracture_.take_events(); }
 
+  // A periodic body's mean stress over its cell (Pa, row-major; docs/models/periodic.md), from the bond loads
+  // of the last force evaluation: sigma = -(1/V) sum over bonds of r (x) f_j (r = x_j - x_i, f_j the force on
+  // end j; V the deformed cell's volume, in 2D its area times the thickness). Collective.
+  StressTensor<D> cell_stress() const;
+
   bool contacts_enabled() const { return contacts_.enabled(); }
   const ContactLaw& contact_law() const { return contacts_.law(); }
   std::size_t contacts_touching() const { return contacts_.sums().touching; }

@@ -10,6 +10,7 @@
 #include <Random123/uniform.hpp>
 
 #include "scene/packing.hpp"
+#include "scene/periodic.hpp"
 
 namespace numfrac {
 namespace {
@@ -57,6 +58,9 @@ void for_each_lattice_site(const Scene& scene, F&& site) {
           bool inside = true;
           for (int k = 0; k < dims; ++k)
             if (x[k] > hi[k] + tol) inside = false;
+          // A periodic axis's far face is the near face's copy (periodic.hpp).
+          for (int k = 0; k < dims; ++k)
+            if (scene.periodic.axes[k] && x[k] > hi[k] - tol) inside = false;
           if (!inside || !scene.shape.contains(x, tol)) continue;
           bool removed = false;
           for (const ShapeSpec& s : scene.subtract) removed = removed || s.contains(x, tol);
@@ -210,9 +214,20 @@ Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, c
   calibrate(scene.bonding.law, "default", "bonding.law");
   for (const BondTypeSpec& t : scene.bonding.types) calibrate(t.law, t.name, "bonding.types." + t.name + ".law");
 
-  std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> pairs_of_type(body.bond_types.size());
-  for (const auto& pair : close_pairs(sites, scene.bonding.cutoff * scene.lattice.spacing)) {
-    const Vec3 midpoint = 0.5 * (sites[pair.first] + sites[pair.second]);
+  std::vector<std::vector<PeriodicPair>> pairs_of_type(body.bond_types.size());
+  const double range = scene.bonding.cutoff * scene.lattice.spacing;
+  std::vector<PeriodicPair> pairs;
+  if (scene.periodic.any()) {
+    pairs = periodic_close_pairs(sites, range, scene);
+  } else {
+    for (const auto& [a, b] : close_pairs(sites, range)) pairs.push_back({a, b, {}});
+  }
+  // Periodic bonds reach end j's image (periodic.hpp): `cells` cell edges away.
+  const PeriodicCell cell = periodic_cell_of(scene);
+  auto image_offset = [&](const PeriodicPair& pair) { return periodic_offset(cell, pair.cells); };
+  for (const PeriodicPair& pair : pairs) {
+    const bool crossing = pair.cells != std::array<std::int8_t, 3>{};
+    const Vec3 midpoint = 0.5 * (sites[pair.i] + (crossing ? sites[pair.j] + image_offset(pair) : sites[pair.j]));
     std::size_t type = 0;
     for (std::size_t t = 0; t < scene.bonding.types.size() && type == 0; ++t)
       if (scene.bonding.types[t].region.contains(midpoint, tol)) type = t + 1;
@@ -220,11 +235,16 @@ Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, c
   }
   // Stored grouped by type (the kernel runs one law per contiguous range), each group in (i, j) order.
   const double disorder = material.strength_disorder;
+  std::vector<std::array<std::int8_t, 3>> bond_cells;
   for (std::size_t type = 0; type < pairs_of_type.size(); ++type)
-    for (const auto& [a, b] : pairs_of_type[type]) {
-      const double length = norm(p.position[b] - p.position[a]);
+    for (const PeriodicPair& pair : pairs_of_type[type]) {
+      const std::int32_t a = pair.i, b = pair.j;
+      const bool crossing = pair.cells != std::array<std::int8_t, 3>{};
+      const Vec<D> xb = crossing ? p.position[b] + to_dim<D>(image_offset(pair)) : p.position[b];
+      const double length = norm(xb - p.position[a]);
       body.bonds.add(a, b, static_cast<std::uint16_t>(type), length,
-                     make_bond_frame(p.position[a], p.position[b], p.orientation[a], p.orientation[b]));
+                     make_bond_frame(p.position[a], xb, p.orientation[a], p.orientation[b]));
+      bond_cells.push_back(pair.cells);
       if (disorder > 0.0)
         body.bonds.strength_factor.push_back(
             1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[b]));
@@ -265,6 +285,7 @@ Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, c
       body.particle_strength_factor[a] *=
           1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[a]);
   }
+  if (scene.periodic.any()) attach_periodic_images(body, cell, bond_cells);
   return body;
 }
 
@@ -279,6 +300,7 @@ void check_group_sizes(const Scene& scene, const std::vector<std::size_t>& group
 
 template <int D>
 Body<D> build_body(const Scene& scene) {
+  check_periodic_scene(scene);
   if (scene.packing) return build_packed_body<D>(scene);
   std::vector<Vec3> sites;
   for_each_lattice_site(scene, [&](const Vec3& x) { sites.push_back(x); });

@@ -176,6 +176,133 @@ ElasticProbe probe_elasticity(const Body<D>& body, double force, double section,
   return out;
 }
 
+template <int D>
+PeriodicStress<D> periodic_stress(const Body<D>& body, const std::array<double, D * D>& strain, double thickness,
+                                  double tolerance) {
+  Particles<D> p = body.particles;
+  const Bonds<D>& bonds = body.bonds;
+  PeriodicCell cell = body.cell;
+  for (int r = 0; r < D; ++r)
+    for (int c = 0; c < D; ++c) cell.deformation[r][c] += strain[static_cast<std::size_t>(r * D + c)];
+  BondAdjacency adjacency;
+  adjacency.build(p, bonds, image_origins(p, body.images));
+  const std::vector<BondTypeRange> ranges = bond_type_ranges(bonds);
+  BondWork<D> work;
+  constexpr int R = DimTraits<D>::rotational_dofs;
+  const std::size_t n = p.n_owned, per = D + R, size = n * per;
+  // The affine state: x -> F x for the owned particles, the images from them.
+  for (std::size_t a = 0; a < n; ++a) {
+    const Vec<D> x = p.position[a];
+    for (int r = 0; r < D; ++r) {
+      double y = 0.0;
+      for (int c = 0; c < D; ++c) y += cell.deformation[r][c] * x[c];
+      p.position[a][r] = y;
+    }
+  }
+  refresh_images(p, cell, body.images);
+  std::vector<Vec<D>> x0 = p.position;
+  std::vector<Orientation<D>> q0 = p.orientation;
+  // Unknowns: translations, and rotations times the radius (for conditioning), as in probe_elasticity.
+  auto place = [&](const std::vector<double>& u, double h) {
+    for (std::size_t a = 0; a < n; ++a) {
+      for (int c = 0; c < D; ++c) p.position[a][c] = x0[a][c] + h * u[a * per + c];
+      if constexpr (D == 2) {
+        p.orientation[a] = q0[a] + h * u[a * per + 2] / p.radius[a];
+      } else {
+        Vec3 phi;
+        for (int c = 0; c < 3; ++c) phi[c] = h * u[a * per + 3 + c] / p.radius[a];
+        p.orientation[a] = quat_from_rotation_vector(phi) * q0[a];
+      }
+    }
+    refresh_images(p, cell, body.images);
+  };
+  auto forces = [&](std::vector<double>& out) {
+    evaluate_bonds(p, bonds, body.laws(), ranges, work);
+    gather_bond_forces(p, adjacency, work, n);
+    for (std::size_t a = 0; a < n; ++a) {
+      for (int c = 0; c < D; ++c) out[a * per + c] = p.force[a][c];
+      if constexpr (D == 2) out[a * per + 2] = p.torque[a] / p.radius[a];
+      else
+        for (int c = 0; c < 3; ++c) out[a * per + 3 + c] = p.torque[a][c] / p.radius[a];
+    }
+  };
+  auto dot_of = [&](const std::vector<double>& a, const std::vector<double>& b) {
+    double s = 0.0;
+    for (std::size_t k = 0; k < size; ++k) s += a[k] * b[k];
+    return s;
+  };
+  auto largest = [](const std::vector<double>& v) {
+    double m = 0.0;
+    for (const double x : v) m = std::max(m, std::fabs(x));
+    return m;
+  };
+  // The uniform translations are the periodic cell's only zero modes.
+  auto project = [&](std::vector<double>& v) {
+    for (int c = 0; c < D; ++c) {
+      double mean = 0.0;
+      for (std::size_t a = 0; a < n; ++a) mean += v[a * per + c];
+      mean /= static_cast<double>(n);
+      for (std::size_t a = 0; a < n; ++a) v[a * per + c] -= mean;
+    }
+  };
+  std::vector<double> f_plus(size), f_minus(size);
+  auto apply = [&](const std::vector<double>& v, std::vector<double>& y) {
+    const double m = largest(v);
+    const double h = m > 0.0 ? 1e-6 * body.length_scale / m : 1.0;
+    place(v, h);
+    forces(f_plus);
+    place(v, -h);
+    forces(f_minus);
+    for (std::size_t k = 0; k < size; ++k) y[k] = -(f_plus[k] - f_minus[k]) / (2.0 * h);
+  };
+  PeriodicStress<D> out;
+  std::vector<double> residual(size), u(size), r(size), d(size), q(size);
+  place(std::vector<double>(size, 0.0), 0.0);
+  forces(residual);
+  double bond_force = 0.0;
+  for (const BondLoad<D>& load : work.load) bond_force = std::max(bond_force, norm(load.force_j));
+  const double target = tolerance * bond_force;
+  for (; out.newton_steps < 8 && largest(residual) > target; ++out.newton_steps) {
+    // K u = residual by conjugate gradients, to a tenth of the target.
+    std::fill(u.begin(), u.end(), 0.0);
+    r = residual;
+    project(r);
+    d = r;
+    double rr = dot_of(r, r);
+    for (int it = 0; it < 5000 && largest(r) > 0.1 * target; ++it, ++out.iterations) {
+      apply(d, q);
+      project(q);
+      const double step = rr / dot_of(d, q);
+      for (std::size_t k = 0; k < size; ++k) {
+        u[k] += step * d[k];
+        r[k] -= step * q[k];
+      }
+      const double rr_new = dot_of(r, r);
+      for (std::size_t k = 0; k < size; ++k) d[k] = r[k] + (rr_new / rr) * d[k];
+      rr = rr_new;
+    }
+    place(u, 1.0);
+    x0 = p.position;
+    q0 = p.orientation;
+    forces(residual);
+  }
+  out.residual = bond_force > 0.0 ? largest(residual) / bond_force : 0.0;
+  std::array<double, D * D> sum{};
+  for (std::size_t k = 0; k < bonds.size(); ++k) {
+    if (!bonds.alive[k]) continue;
+    const Vec<D> rij = p.position[bonds.j[k]] - p.position[bonds.i[k]];
+    const Vec<D>& f = work.load[k].force_j;
+    for (int row = 0; row < D; ++row)
+      for (int col = 0; col < D; ++col) sum[static_cast<std::size_t>(row * D + col)] -= rij[row] * f[col];
+  }
+  const double volume = cell.template measure<D>() * (D == 2 ? thickness : 1.0);
+  for (std::size_t c = 0; c < sum.size(); ++c) out.stress[c] = sum[c] / volume;
+  return out;
+}
+
+template PeriodicStress<2> periodic_stress<2>(const Body<2>&, const std::array<double, 4>&, double, double);
+template PeriodicStress<3> periodic_stress<3>(const Body<3>&, const std::array<double, 9>&, double, double);
+
 template ElasticProbe probe_elasticity<2>(const Body<2>&, double, double, double, double, double);
 template ElasticProbe probe_elasticity<3>(const Body<3>&, double, double, double, double, double);
 

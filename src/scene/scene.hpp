@@ -2,6 +2,7 @@
 // Vectors are stored with three components; in 2D the third is zero.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -171,6 +172,15 @@ struct WallSpec {
   double friction = 0.0;  // default: contacts.friction
 };
 
+// Periodic boundaries ([geometry] periodic, shear_rate, shear_until; docs/models/periodic.md): the box shape's
+// faces normal to these axes are joined, and a shearing cell moves the images across y along x.
+struct PeriodicSpec {
+  std::array<bool, 3> axes{};         // x, y, z
+  double shear_rate = 0.0;            // 1/s
+  std::optional<double> shear_until;  // s: the shear strain holds from then on (absent: it grows for ever)
+  bool any() const { return axes[0] || axes[1] || axes[2]; }
+};
+
 struct Scene {
   std::string file;  // where it was read from (for messages)
   int dimension = 3;
@@ -179,6 +189,7 @@ struct Scene {
   std::optional<PackingSpec> packing;  // set: particles from a random packing or a file, not the lattice
   ShapeSpec shape;
   std::vector<ShapeSpec> subtract;  // notches and holes: removed from shape
+  PeriodicSpec periodic;
   BondingSpec bonding;
   FractureSpec fracture;
   ContactSpec contacts;

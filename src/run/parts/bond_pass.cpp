@@ -26,7 +26,7 @@ BondPass<D>::BondPass(const Scene& scene, const Body<D>& body)
 
 template <int D>
 void BondPass<D>::rebuild(const Body<D>& body, bool distributed) {
-  adjacency_.build(body.particles, body.bonds);
+  adjacency_.build(body.particles, body.bonds, image_origins(body.particles, body.images));
   type_ranges_ = bond_type_ranges(body.bonds);
   interior_ranges_.clear();
   boundary_ranges_.clear();

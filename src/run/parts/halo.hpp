@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "model/periodic.hpp"
 #include "partition/domain.hpp"
 
 namespace numfrac {
@@ -25,12 +26,30 @@ class Halo {
   Domain<D>* domain() { return domain_.get(); }
   int rank() const { return domain_ ? domain_->rank() : 0; }
 
-  // Ghost update: the owners post the state of every ghost; finish waits for and unpacks it (seconds waited).
-  void start_update(const Particles<D>& p) {
-    if (domain_) domain_->start_update(p);
+  // Periodic images (model/periodic.hpp), placed from their origins after every ghost update: the body's cell
+  // and image list (they stay where the body holds them).
+  void set_images(const PeriodicCell& cell, const std::vector<PeriodicImage>& images) {
+    cell_ = &cell;
+    images_ = images.empty() ? nullptr : &images;
   }
-  bool update_pending() const { return domain_ && domain_->update_pending(); }
-  double finish_update(Particles<D>& p) { return domain_ ? domain_->finish_update(p) : 0.0; }
+
+  // Ghost update: the owners post the state of every ghost; finish waits for and unpacks it (seconds waited).
+  // Periodic images follow: at once on one rank, after the ghosts (their origins may be ghosts) on several.
+  void start_update(Particles<D>& p) {
+    if (domain_) domain_->start_update(p);
+    if (!images_) return;
+    if (domain_) images_stale_ = true;
+    else refresh_images(p, *cell_, *images_);
+  }
+  bool update_pending() const { return (domain_ && domain_->update_pending()) || images_stale_; }
+  double finish_update(Particles<D>& p) {
+    const double waited = domain_ ? domain_->finish_update(p) : 0.0;
+    if (images_stale_) {
+      refresh_images(p, *cell_, *images_);
+      images_stale_ = false;
+    }
+    return waited;
+  }
 
   // values[a] for the owned particles a -> for every local particle, ghosts from their owners.
   std::vector<double> share_with_ghosts(const Particles<D>& p, std::vector<double> values) {
@@ -62,6 +81,9 @@ class Halo {
 
  private:
   std::unique_ptr<Domain<D>> domain_;  // null on one rank
+  const PeriodicCell* cell_ = nullptr;
+  const std::vector<PeriodicImage>* images_ = nullptr;  // null without images
+  bool images_stale_ = false;
 };
 
 }  // namespace numfrac
