@@ -433,7 +433,16 @@ std::vector<std::int64_t> gather_broken_bonds(const Simulation<D>& sim, const Co
 }
 
 std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, const Communicator& comm) {
-  if (comm.size() == 1) return local;
+  auto by_step_and_order = [](const BreakEvent& x, const BreakEvent& y) {
+    return x.step != y.step ? x.step < y.step : x.order < y.order;
+  };
+  if (comm.size() == 1) {
+    // Already in order, except where a rank's bonds are not in the whole body's order (periodic images
+    // put the bonds across the faces after the others).
+    std::vector<BreakEvent> events = local;
+    std::stable_sort(events.begin(), events.end(), by_step_and_order);
+    return events;
+  }
   constexpr std::size_t width = 12;
   std::vector<double> values;
   for (const BreakEvent& e : local)
@@ -457,9 +466,7 @@ std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, cons
     e.order = static_cast<std::int64_t>(v[11]);
     events.push_back(e);
   }
-  std::stable_sort(events.begin(), events.end(), [](const BreakEvent& x, const BreakEvent& y) {
-    return x.step != y.step ? x.step < y.step : x.order < y.order;
-  });
+  std::stable_sort(events.begin(), events.end(), by_step_and_order);
   return events;
 }
 

@@ -346,6 +346,85 @@ snapshots = false
   expect_identical_to_one_rank<2>(text, 1200);
 }
 
+// Periodic cells (docs/models/periodic.md) take the whole-body path; the bonds across the periodic faces reach
+// image slots that every rank places from their origins (owned or ghosts) after each ghost update. A cell
+// sheared until its bonds break: the same states and broken bonds as one rank, bit for bit.
+template <int D>
+void expect_periodic_identical_to_one_rank(const std::string& text, int steps) {
+  const Scene scene = read_scene_text(text, "periodic_cell");
+  const Outcome many = run_distributed<D>(scene, *g_comm, steps);
+  ASSERT_TRUE(many.distributed);
+  if (!g_comm->is_root()) return;
+  const Outcome one = run_one_rank<D>(scene, steps);
+  std::printf("%dD periodic cell on %d ranks x %d threads: %zu broken bonds\n", D, g_comm->size(),
+              omp_get_max_threads(), one.broken.size() / 2);
+  ASSERT_GT(one.broken.size() / 2, 10u);
+  ASSERT_EQ(many.state.size(), one.state.size());
+  std::size_t differing = 0;
+  for (std::size_t k = 0; k < one.state.size(); ++k)
+    differing += std::memcmp(&many.state[k], &one.state[k], sizeof(double)) != 0;
+  EXPECT_EQ(differing, 0u) << "state values that differ in any bit from the one-rank run";
+  EXPECT_EQ(many.broken, one.broken);
+  ASSERT_EQ(many.events.size(), one.events.size());
+  for (std::size_t e = 0; e < one.events.size(); ++e) EXPECT_EQ(many.events[e].gid_j, one.events[e].gid_j);
+}
+
+TEST(Distributed, ShearedPeriodicPlate2DIsBitIdenticalToOneRank) {
+  // 24 x 7 cells, periodic along x and y, sheared at 1 1/s: bonds break from about gamma = 1.5e-3 on.
+  expect_periodic_identical_to_one_rank<2>(R"(
+dimension = 2
+[materials.ice]
+density = 910.0
+young = 1.0e9
+poisson = 0.2
+damping = 20.0
+tensile_strength = 1.5e6
+shear_strength = 1.5e6
+strength_disorder = 0.5
+[lattice]
+type = "triangular"
+spacing = 0.05
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [1.2, 0.606217782649107] }
+periodic = ["x", "y"]
+shear_rate = 0.2
+[time]
+dt = "auto"
+steps = 1
+[output]
+snapshots = false
+)",
+                                           1500);
+}
+
+TEST(Distributed, ShearedPeriodicBlock3DIsBitIdenticalToOneRank) {
+  // 6 x 3 x 3 cubic cells, periodic along x, y and z (the lanes kernel across the faces).
+  expect_periodic_identical_to_one_rank<3>(R"(
+dimension = 3
+[materials.rock]
+density = 2500.0
+young = 3.0e9
+poisson = 0.2
+damping = 20.0
+tensile_strength = 3.0e6
+shear_strength = 3.0e6
+strength_disorder = 0.5
+[lattice]
+type = "fcc"
+spacing = 0.01
+[geometry]
+shape = { type = "box", min = [0.0, 0.0, 0.0], max = [0.0848528137423857, 0.0424264068711929, 0.0424264068711929] }
+periodic = ["x", "y", "z"]
+shear_rate = 2.0
+[time]
+dt = "auto"
+steps = 1
+[output]
+snapshots = false
+)",
+                                           600);
+}
+
 // Every ghost holds exactly its owner's state, and the particles and bonds add up to the whole body's.
 TEST(Distributed, GhostsHoldTheirOwnersStateAndCountsAreConserved) {
   const Scene scene = read_scene_text(driven_body(3), "driven_body");
