@@ -824,6 +824,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   read_time(top, scene);
   read_output(top, scene);
   top.finish();
+  check_periodic_scene(scene);
   return scene;
 }
 

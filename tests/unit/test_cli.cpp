@@ -120,6 +120,18 @@ TEST_F(Cli, BadSceneIsOneClearErrorAndExitTwo) {
   EXPECT_NE(r.output.find("unknown key"), std::string::npos) << r.output;
 }
 
+// A periodic edge that is not a whole number of lattice cells (docs/models/periodic.md): exit 2, one message
+// naming the key and the lengths that would fit.
+TEST_F(Cli, PeriodicEdgeThatDoesNotTileIsExitTwo) {
+  std::string text = read_text(std::string(NUMFRAC_SOURCE_DIR) + "/scenes/periodic_shear_2d.toml");
+  text.replace(text.find("0.08660254037844385"), 19, "0.09");
+  std::ofstream(dir_ / "bad_periodic.toml") << text;
+  const Result r = run("check " + (dir_ / "bad_periodic.toml").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  for (const char* part : {"bad_periodic.toml:", "'geometry.shape'", "periodic axis y", "0.08660254038 m (5 cells)"})
+    EXPECT_NE(r.output.find(part), std::string::npos) << part << " missing from\n" << r.output;
+}
+
 TEST_F(Cli, MissingSceneFileNamesIt) {
   const Result r = run("run " + (dir_ / "nowhere.toml").string());
   EXPECT_EQ(r.status, 2) << r.output;
