@@ -18,7 +18,7 @@ namespace numfrac {
 
 struct PeriodicCell {
   std::array<bool, 3> periodic{};  // per axis x, y, z
-  Vec3 length{};                   // m, the undeformed cell's edges along the periodic axes
+  Vec3 length{};                   // m, the undeformed cell's (the box shape's) edges
   // Homogeneous deformation gradient of the cell: an image n cells away sits at F (n_x L_x, n_y L_y, n_z L_z)
   // from its origin. The identity for a rigid cell; the static probes set it to impose a strain.
   std::array<std::array<double, 3>, 3> deformation{{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}}};

@@ -70,7 +70,7 @@ PeriodicCell periodic_cell_of(const Scene& scene) {
   PeriodicCell cell;
   for (int k = 0; k < scene.dimension; ++k) {
     cell.periodic[static_cast<std::size_t>(k)] = scene.periodic.axes[k];
-    cell.length[k] = scene.periodic.axes[k] ? scene.shape.max[k] - scene.shape.min[k] : 0.0;
+    cell.length[k] = scene.shape.max[k] - scene.shape.min[k];  // every axis: the cell's volume is the box's
   }
   cell.shear_rate = scene.periodic.shear_rate;
   if (scene.periodic.shear_until) cell.shear_until = *scene.periodic.shear_until;
