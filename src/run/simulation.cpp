@@ -62,6 +62,12 @@ void Simulation<D>::step(bool measure) {
     ScopedPhase timer(timers_, Phase::bonds);
     elastic = compute_bond_forces(measure);
   }
+  if (body_.cell.shear_rate != 0.0) {
+    const PeriodicCell& cell = body_.cell;
+    cell_shear_force_ = cell_shear_force();
+    cell_work_sum_ += 0.5 * cell_shear_force_ * (cell.shear_strain(time() + dt_) - cell.shear_strain(time() - dt_));
+    if (step_ == 0) cell_work_start_ = 0.5 * cell_shear_force_ * (cell.shear_strain(0.0) - cell.shear_strain(-dt_));
+  }
   if (contacts_.enabled()) {
     ScopedPhase timer(timers_, Phase::contacts);
     contacts_.evaluate(body_, bond_pass_.adjacency(), fracture_.breaks(), halo_, timers_, time(), dt_);
@@ -102,6 +108,11 @@ template <int D>
 void Simulation<D>::measure_ledger(const LeapfrogSums& s, double elastic) {
   LedgerTerms terms =
       ledger_book_.terms(s, elastic, fracture_.broken_energy(), contacts_.sums().elastic, contacts_.sums().touching);
+  if (body_.cell.shear_rate != 0.0) {
+    const PeriodicCell& cell = body_.cell;
+    terms.external_work += cell_work_sum_ - cell_work_start_ -
+                           0.5 * cell_shear_force_ * (cell.shear_strain(time() + dt_) - cell.shear_strain(time()));
+  }
   if (halo_.distributed()) {
     // One collective sum: the ledger's terms, then the wall forces.
     std::vector<double> values = terms.packed();
@@ -147,6 +158,20 @@ StepBound Simulation<D>::step_bound(bool with_lanczos, bool with_translation) {
   }
   critical_step_ = with_lanczos ? b.lanczos : b.gershgorin;
   return b;
+}
+
+template <int D>
+double Simulation<D>::cell_shear_force() const {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  const BondWork<D>& work = bond_pass_.work();
+  std::vector<std::int8_t> cells_y(p.size(), 0);
+  for (const PeriodicImage& image : body_.images) cells_y[static_cast<std::size_t>(image.slot)] = image.cells[1];
+  return deterministic_sum<1>(b.size(), [&](std::size_t k, std::array<double, 1>& acc) {
+    const auto j = static_cast<std::size_t>(b.j[k]);
+    if (!b.alive[k] || static_cast<std::size_t>(b.i[k]) >= p.n_owned || cells_y[j] == 0) return;
+    acc[0] -= work.load[k].force_j[0] * static_cast<double>(cells_y[j]) * body_.cell.length[1];
+  })[0];
 }
 
 template <int D>

@@ -109,6 +109,9 @@ class Simulation {
 
  private:
   void measure_ledger(const LeapfrogSums& s, double elastic);
+  // A shearing periodic cell (docs/models/periodic.md): S = sum over the bonds to images across y of
+  // -f_j,x n_y L_y (N m), the cell's generalized force on its shear strain, counted on end i's rank.
+  double cell_shear_force() const;
   double energy_floor() const;
 
   // The parts (each its own file in src/run/parts/), in the order they are made.
@@ -125,6 +128,9 @@ class Simulation {
 
   EnergyLedger ledger_;
   PhaseTimers timers_;
+  // The shearing cell's work on the body, booked as external work like a prescribed motion's (J):
+  // sum_k S_k (gamma_k+1 - gamma_k-1) / 2, and the start term 1/2 S_0 (gamma_0 - gamma_-1).
+  double cell_work_sum_ = 0.0, cell_work_start_ = 0.0, cell_shear_force_ = 0.0;
   double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
   double dt_ = 0.0;
   std::int64_t step_ = 0;

@@ -150,6 +150,11 @@ TEST(PeriodicShear, ShearedCellAtRestHasTheLatticeShearModulus) {
   sim.set_dt(0.5 * sim.step_bound(true).lanczos);
   const double until = *run.scene.periodic.shear_until, gamma = run.scene.periodic.shear_rate * until;
   while (sim.time() < until + 0.015) sim.step(false);
+  sim.step(true);
+  // The cell's work on the body is booked as external work: the ledger closes to round-off.
+  EXPECT_LT(sim.ledger().relative_imbalance(), 1e-9);
+  EXPECT_NEAR(sim.ledger().external_work, sim.ledger().elastic + sim.ledger().damping_dissipated,
+              1e-9 * sim.ledger().external_work);
   sim.compute_bond_forces(false);
   const StressTensor<2> stress = sim.cell_stress();
   const Stiffness k = stiffness_of(sim.body());
