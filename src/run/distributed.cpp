@@ -250,8 +250,9 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
   Scene scene = scene_in;
   auto t0 = std::chrono::steady_clock::now();
   // Lattices on several ranks: every rank builds only its part, and the bound is the distributed body's.
-  // Several bodies are built whole on the root and distributed, as packings are.
-  if (distributed && !scene.packing && scene.bodies.empty() && set_up_lattice_part<D>(scene, comm, setup)) {
+  // Several bodies and periodic scenes are built whole on the root and distributed, as packings are.
+  if (distributed && !scene.packing && scene.bodies.empty() && !scene.periodic.any() &&
+      set_up_lattice_part<D>(scene, comm, setup)) {
     t0 = std::chrono::steady_clock::now();
     setup.bound = setup.sim->step_bound(with_lanczos, false);
     setup.bound_seconds = seconds_since(t0);
@@ -287,7 +288,7 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
       for (int c = 0; c < D; ++c) positions[a][c] = body.particles.position[a][c];
     PartitionOptions options;
     options.parts = comm.size();
-    setup.partition = partition_bond_graph(positions, body.bonds.i, body.bonds.j, options);
+    setup.partition = partition_bond_graph(positions, body.bonds.i, body.origin_ends_j(), options);
     owner = setup.partition.owner;
   }
   comm.broadcast(bound);
@@ -472,7 +473,16 @@ std::vector<std::int64_t> gather_broken_bonds(const Simulation<D>& sim, const Co
 }
 
 std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, const Communicator& comm) {
-  if (comm.size() == 1) return local;
+  auto by_step_and_order = [](const BreakEvent& x, const BreakEvent& y) {
+    return x.step != y.step ? x.step < y.step : x.order < y.order;
+  };
+  if (comm.size() == 1) {
+    // Already in order, except where a rank's bonds are not in the whole body's order (periodic images
+    // put the bonds across the faces after the others).
+    std::vector<BreakEvent> events = local;
+    std::stable_sort(events.begin(), events.end(), by_step_and_order);
+    return events;
+  }
   constexpr std::size_t width = 12;
   std::vector<double> values;
   for (const BreakEvent& e : local)
@@ -496,9 +506,7 @@ std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, cons
     e.order = static_cast<std::int64_t>(v[11]);
     events.push_back(e);
   }
-  std::stable_sort(events.begin(), events.end(), [](const BreakEvent& x, const BreakEvent& y) {
-    return x.step != y.step ? x.step < y.step : x.order < y.order;
-  });
+  std::stable_sort(events.begin(), events.end(), by_step_and_order);
   return events;
 }
 

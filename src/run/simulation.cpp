@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "kernels/reduce.hpp"
 #include "partition/decomposition.hpp"
 #include "partition/migration.hpp"
 
@@ -33,6 +34,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       external_forces_(scene_),
       integrator_(scene_),
       probes_(scene_, body_) {
+  halo_.set_images(body_.cell, body_.images);
   bond_pass_.rebuild(body_, halo_.distributed());
   ledger_.energy_floor = energy_floor();
   boundaries_.set_initial_velocities(body_);
@@ -62,6 +64,12 @@ void Simulation<D>::step(bool measure) {
   {
     ScopedPhase timer(timers_, Phase::bonds);
     elastic = compute_bond_forces(measure);
+  }
+  if (body_.cell.shear_rate != 0.0) {
+    const PeriodicCell& cell = body_.cell;
+    cell_shear_force_ = cell_shear_force();
+    cell_work_sum_ += 0.5 * cell_shear_force_ * (cell.shear_strain(time() + dt_) - cell.shear_strain(time() - dt_));
+    if (step_ == 0) cell_work_start_ = 0.5 * cell_shear_force_ * (cell.shear_strain(0.0) - cell.shear_strain(-dt_));
   }
   if (contacts_.enabled()) {
     ScopedPhase timer(timers_, Phase::contacts);
@@ -93,7 +101,9 @@ void Simulation<D>::step(bool measure) {
   }
   integrator_.check_stable(body_, sums, halo_, timers_, step_, dt_, critical_step_);
   ++step_;
-  // The owners send the new state of every ghost; the next force evaluation waits for it.
+  // The owners send the new state of every ghost; the next force evaluation waits for it. Periodic images
+  // follow, placed by the cell at the new time (a shearing cell moves them).
+  body_.cell.time = time();
   halo_.start_update(body_.particles);
 }
 
@@ -108,6 +118,11 @@ template <int D>
 void Simulation<D>::measure_ledger(const LeapfrogSums& s, double elastic) {
   LedgerTerms terms =
       ledger_book_.terms(s, elastic, fracture_.broken_energy(), contacts_.sums().elastic, contacts_.sums().touching);
+  if (body_.cell.shear_rate != 0.0) {
+    const PeriodicCell& cell = body_.cell;
+    terms.external_work += cell_work_sum_ - cell_work_start_ -
+                           0.5 * cell_shear_force_ * (cell.shear_strain(time() + dt_) - cell.shear_strain(time()));
+  }
   if (halo_.distributed()) {
     std::vector<double> values = terms.packed();
     ScopedPhase timer(timers_, Phase::reduce);
@@ -167,6 +182,43 @@ StepBound Simulation<D>::step_bound(bool with_lanczos, bool with_translation) {
 }
 
 template <int D>
+double Simulation<D>::cell_shear_force() const {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  const BondWork<D>& work = bond_pass_.work();
+  std::vector<std::int8_t> cells_y(p.size(), 0);
+  for (const PeriodicImage& image : body_.images) cells_y[static_cast<std::size_t>(image.slot)] = image.cells[1];
+  return deterministic_sum<1>(b.size(), [&](std::size_t k, std::array<double, 1>& acc) {
+    const auto j = static_cast<std::size_t>(b.j[k]);
+    if (!b.alive[k] || static_cast<std::size_t>(b.i[k]) >= p.n_owned || cells_y[j] == 0) return;
+    acc[0] -= work.load[k].force_j[0] * static_cast<double>(cells_y[j]) * body_.cell.length[1];
+  })[0];
+}
+
+template <int D>
+StressTensor<D> Simulation<D>::cell_stress() const {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  const BondWork<D>& work = bond_pass_.work();
+  std::vector<double> sum(D * D, 0.0);
+  if (work.load.size() == b.size()) {
+    const auto total = deterministic_sum<D * D>(b.size(), [&](std::size_t k, std::array<double, D * D>& acc) {
+      if (!b.alive[k] || static_cast<std::size_t>(b.i[k]) >= p.n_owned) return;
+      const Vec<D> r = p.position[b.j[k]] - p.position[b.i[k]];
+      const Vec<D>& f = work.load[k].force_j;
+      for (int row = 0; row < D; ++row)
+        for (int col = 0; col < D; ++col) acc[static_cast<std::size_t>(row * D + col)] -= r[row] * f[col];
+    });
+    std::copy(total.begin(), total.end(), sum.begin());
+  }
+  halo_.sum(sum);
+  const double volume = body_.cell.template measure<D>() * (D == 2 ? scene_.lattice.thickness : 1.0);
+  StressTensor<D> stress{};
+  for (std::size_t c = 0; c < stress.size(); ++c) stress[c] = sum[c] / volume;
+  return stress;
+}
+
+template <int D>
 std::size_t Simulation<D>::live_bonds() const {
   std::int64_t live = 0;
   for (std::size_t k = 0; k < body_.bonds.size(); ++k)
@@ -188,6 +240,10 @@ template <int D>
 void Simulation<D>::migrate(const std::vector<int>& destination) {
   Domain<D>* domain = halo_.domain();
   if (!domain) throw std::logic_error("Simulation::migrate on a body that is not distributed");
+  if (body_.cell.any())
+    throw InputError(
+        "--repartition-every: a periodic body keeps the partition it started with (its periodic "
+        "images do not migrate)");
   Particles<D>& p = body_.particles;
   if (destination.size() != p.n_owned)
     throw std::logic_error("Simulation::migrate: one destination per owned particle");

@@ -86,6 +86,11 @@ class Simulation {
   }
   std::vector<BreakEvent> take_events() { return fracture_.take_events(); }
 
+  // A periodic body's mean stress over its cell (Pa, row-major; docs/models/periodic.md), from the bond loads
+  // of the last force evaluation: sigma = -(1/V) sum over bonds of r (x) f_j (r = x_j - x_i, f_j the force on
+  // end j; V the deformed cell's volume, in 2D its area times the thickness). Collective.
+  StressTensor<D> cell_stress() const;
+
   bool contacts_enabled() const { return contacts_.enabled(); }
   const ContactLaw& contact_law() const { return contacts_.law(); }
   std::size_t contacts_touching() const { return contacts_.sums().touching; }
@@ -116,6 +121,9 @@ class Simulation {
 
  private:
   void measure_ledger(const LeapfrogSums& s, double elastic);
+  // A shearing periodic cell (docs/models/periodic.md): S = sum over the bonds to images across y of
+  // -f_j,x n_y L_y (N m), the cell's generalized force on its shear strain, counted on end i's rank.
+  double cell_shear_force() const;
   double energy_floor() const;
 
   // The parts (each its own file in src/run/parts/), in the order they are made.
@@ -136,7 +144,10 @@ class Simulation {
   PhaseTimers timers_;
   std::string contact_warning_;
   double largest_overlap_warned_ = 0.0;  // the overlap ratio contact_warning_ names
-  double critical_step_ = 0.0;           // s, from the last step_bound(); 0 = not computed
+  // The shearing cell's work on the body, booked as external work like a prescribed motion's (J):
+  // sum_k S_k (gamma_k+1 - gamma_k-1) / 2, and the start term 1/2 S_0 (gamma_0 - gamma_-1).
+  double cell_work_sum_ = 0.0, cell_work_start_ = 0.0, cell_shear_force_ = 0.0;
+  double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
   double dt_ = 0.0;
   std::int64_t step_ = 0;
 };

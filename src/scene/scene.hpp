@@ -241,6 +241,15 @@ struct BodySpec {
   std::optional<Vec3> center;  // m, x0 of the rigid motion; empty = the body's centre of mass
 };
 
+// Periodic boundaries ([geometry] periodic, shear_rate, shear_until; docs/models/periodic.md): the box shape's
+// faces normal to these axes are joined, and a shearing cell moves the images across y along x.
+struct PeriodicSpec {
+  std::array<bool, 3> axes{};         // x, y, z
+  double shear_rate = 0.0;            // 1/s
+  std::optional<double> shear_until;  // s: the shear strain holds from then on (absent: it grows for ever)
+  bool any() const { return axes[0] || axes[1] || axes[2]; }
+};
+
 struct Scene {
   std::string file;  // where it was read from (for messages)
   int dimension = 3;
@@ -249,6 +258,7 @@ struct Scene {
   std::optional<PackingSpec> packing;  // set: particles from a random packing or a file, not the lattice
   ShapeSpec shape;
   std::vector<ShapeSpec> subtract;  // notches and holes: removed from shape
+  PeriodicSpec periodic;
   BondingSpec bonding;
   FractureSpec fracture;
   ContactSpec contacts;
