@@ -180,6 +180,23 @@ Outcome run_one_rank(const Scene& scene, int steps) {
 
 // The run on comm's ranks against the one-rank path, computed on comm's rank 0 alone. one_rank_text: the
 // one-rank reference's scene, when it differs (default: the same scene).
+// Every state value of every particle in every bit, the same broken bonds, and the same events in the same order.
+void expect_same_states_and_breaks(const Outcome& many, const Outcome& one) {
+  ASSERT_EQ(many.state.size(), one.state.size());
+  std::size_t differing = 0;
+  for (std::size_t k = 0; k < one.state.size(); ++k)
+    differing += std::memcmp(&many.state[k], &one.state[k], sizeof(double)) != 0;
+  EXPECT_EQ(differing, 0u) << "state values that differ in any bit from the one-rank run";
+  EXPECT_EQ(many.broken, one.broken);
+  ASSERT_EQ(many.events.size(), one.events.size());
+  for (std::size_t e = 0; e < one.events.size(); ++e) {
+    EXPECT_EQ(many.events[e].step, one.events[e].step);
+    EXPECT_EQ(many.events[e].gid_i, one.events[e].gid_i);
+    EXPECT_EQ(many.events[e].gid_j, one.events[e].gid_j);
+    EXPECT_EQ(many.events[e].normal_stress, one.events[e].normal_stress);
+  }
+}
+
 template <int D>
 void expect_identical_to_one_rank_on(const Communicator& comm, const std::string& text, int steps,
                                      int repartition_every = 0, const std::string& one_rank_text = "") {
@@ -204,19 +221,7 @@ void expect_identical_to_one_rank_on(const Communicator& comm, const std::string
   // The scene must exercise what the contract is about.
   ASSERT_GT(one.broken.size() / 2, 20u);
   ASSERT_GT(one.touching, 0u);
-  ASSERT_EQ(many.state.size(), one.state.size());
-  std::size_t differing = 0;
-  for (std::size_t k = 0; k < one.state.size(); ++k)
-    differing += std::memcmp(&many.state[k], &one.state[k], sizeof(double)) != 0;
-  EXPECT_EQ(differing, 0u) << "state values that differ in any bit from the one-rank run";
-  EXPECT_EQ(many.broken, one.broken);
-  ASSERT_EQ(many.events.size(), one.events.size());
-  for (std::size_t e = 0; e < one.events.size(); ++e) {
-    EXPECT_EQ(many.events[e].step, one.events[e].step);
-    EXPECT_EQ(many.events[e].gid_i, one.events[e].gid_i);
-    EXPECT_EQ(many.events[e].gid_j, one.events[e].gid_j);
-    EXPECT_EQ(many.events[e].normal_stress, one.events[e].normal_stress);
-  }
+  expect_same_states_and_breaks(many, one);
   // A migration rebuilds the contact list (with the springs carried over): more builds, same forces.
   if (repartition_every == 0) {
     EXPECT_EQ(many.list_builds, one.list_builds);
@@ -421,14 +426,7 @@ void expect_periodic_identical_to_one_rank(const std::string& text, int steps) {
   std::printf("%dD periodic cell on %d ranks x %d threads: %zu broken bonds\n", D, g_comm->size(),
               omp_get_max_threads(), one.broken.size() / 2);
   ASSERT_GT(one.broken.size() / 2, 10u);
-  ASSERT_EQ(many.state.size(), one.state.size());
-  std::size_t differing = 0;
-  for (std::size_t k = 0; k < one.state.size(); ++k)
-    differing += std::memcmp(&many.state[k], &one.state[k], sizeof(double)) != 0;
-  EXPECT_EQ(differing, 0u) << "state values that differ in any bit from the one-rank run";
-  EXPECT_EQ(many.broken, one.broken);
-  ASSERT_EQ(many.events.size(), one.events.size());
-  for (std::size_t e = 0; e < one.events.size(); ++e) EXPECT_EQ(many.events[e].gid_j, one.events[e].gid_j);
+  expect_same_states_and_breaks(many, one);
 }
 
 TEST(Distributed, ShearedPeriodicPlate2DIsBitIdenticalToOneRank) {

@@ -4,11 +4,22 @@
 // test_bad_scenes.cpp (which find lines by their text) find them.
 #pragma once
 
+#include <cstdio>
 #include <string>
 
 namespace numfrac::testing {
 
 // [materials.NAME]: density (kg/m^3), young (Pa) and poisson, then the lines in `more` (damping, strengths, ...).
+// A TOML float with every digit of v (always with a '.' or an exponent, so that the reader never sees an
+// integer).
+inline std::string toml_number(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::string s = buf;
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
 inline std::string material_table(const std::string& name, const std::string& density, const std::string& young,
                                   const std::string& poisson, const std::string& more = "") {
   return "[materials." + name + "]\ndensity = " + density + "\nyoung = " + young + "\npoisson = " + poisson + "\n" +

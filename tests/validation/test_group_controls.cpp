@@ -18,12 +18,6 @@ using namespace numfrac::testing;
 
 namespace {
 
-std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
 // ---------------------------------------------------------------------------------------------------------
 // Roll-up of a chain under a pure end moment.
 
@@ -35,14 +29,15 @@ constexpr double kSectionSize = 1.0;
 std::string roll_up_scene(double moment, double ramp, double damping) {
   const double h = kSpacing, length = (kChain - 1) * h;
   return "dimension = 2\n[materials.steel]\ndensity = 7800.0\nyoung = 2.0e11\npoisson = 0.2\ndamping = " +
-         number(damping) + "\n" + lattice_table("triangular", number(h)) +
-         box_geometry("0.0, 0.0", number(length + 0.3 * h) + ", " + number(0.3 * h)) +
-         "[bonding]\nlaw = \"euler_bernoulli\"\nsection_size = " + number(kSectionSize) +
+         toml_number(damping) + "\n" + lattice_table("triangular", toml_number(h)) +
+         box_geometry("0.0, 0.0", toml_number(length + 0.3 * h) + ", " + toml_number(0.3 * h)) +
+         "[bonding]\nlaw = \"euler_bernoulli\"\nsection_size = " + toml_number(kSectionSize) +
          "\n[time]\ndt = \"auto\"\nsteps = 1\n[output]\nsnapshots = false\n" +
-         fixed_group("clamp", number(-h) + ", " + number(-h), number(0.3 * h) + ", " + number(h)) +
-         "[groups.tip]\nregion = { type = \"box\", min = [" + number(length - 0.3 * h) + ", " + number(-h) +
-         "], max = [" + number(length + h) + ", " + number(h) +
-         "] }\nrz = { moment = { type = \"ramp\", to = " + number(moment) + ", end = " + number(ramp) + " } }\n";
+         fixed_group("clamp", toml_number(-h) + ", " + toml_number(-h), toml_number(0.3 * h) + ", " + toml_number(h)) +
+         "[groups.tip]\nregion = { type = \"box\", min = [" + toml_number(length - 0.3 * h) + ", " + toml_number(-h) +
+         "], max = [" + toml_number(length + h) + ", " + toml_number(h) +
+         "] }\nrz = { moment = { type = \"ramp\", to = " + toml_number(moment) + ", end = " + toml_number(ramp) +
+         " } }\n";
 }
 
 struct RollUp {
@@ -107,7 +102,7 @@ TEST(RollUp, ClosesToAFullCircleAtTwoPiEIOverL) {
 // A platen: force-controlled in y, displacement-controlled in x.
 
 std::string platen_scene(const std::string& x_control, double damping) {
-  return "\ndimension = 2\n" + ice("1.0e9", "0.2", "damping = " + number(damping) + "\n") +
+  return "\ndimension = 2\n" + ice("1.0e9", "0.2", "damping = " + toml_number(damping) + "\n") +
          lattice_table("triangular", "0.1") + box_geometry("0.0, 0.0", "1.2, 0.7") +
          "[time]\ndt = 1.0e-6\nsteps = 1\n" + no_snapshots() + fixed_group("base", "-1.0, -1.0", "2.0, 0.001") +
          "[groups.platen]\nregion = { type = \"box\", min = [-1.0, 0.6], max = [2.0, 1.0] }\ny = { force = -2.0e5 "
@@ -121,7 +116,7 @@ TEST(ComponentControl, ForceHeldAtSteadyStateWhileTheOtherComponentFollowsItsDis
   // Damping at about twice the lowest frequency of the clamped plate (~1.2 krad/s for E = 1 GPa, 1 m).
   const double damping = 3000.0, ramp = 2e-3, u = 1e-4;
   TestRun<2> run(platen_scene(
-      "{ displacement = { type = \"ramp\", to = " + number(u) + ", end = " + number(ramp) + " } }", damping));
+      "{ displacement = { type = \"ramp\", to = " + toml_number(u) + ", end = " + toml_number(ramp) + " } }", damping));
   run.sim.set_dt(dt);
   const long steps = static_cast<long>(std::ceil(0.05 / dt));
   for (long n = 0; n < steps; ++n) run.sim.step(false);
@@ -141,8 +136,9 @@ TEST(ComponentControl, ForceHeldAtSteadyStateWhileTheOtherComponentFollowsItsDis
 
 TEST(ComponentControl, ADisplacementTableIsFollowedAtItsKnots) {
   const double dt = 1e-6;
-  const std::string table = "{ displacement = { type = \"table\", points = [[0.0, 0.0], [" + number(100 * dt) +
-                            ", 2.0e-5], [" + number(250 * dt) + ", -1.0e-5], [" + number(400 * dt) + ", 0.5e-5]] } }";
+  const std::string table = "{ displacement = { type = \"table\", points = [[0.0, 0.0], [" + toml_number(100 * dt) +
+                            ", 2.0e-5], [" + toml_number(250 * dt) + ", -1.0e-5], [" + toml_number(400 * dt) +
+                            ", 0.5e-5]] } }";
   TestRun<2> run(platen_scene(table, 100.0));
   run.sim.set_dt(dt);
   const Particles<2>& p = run.sim.particles();
@@ -167,7 +163,7 @@ TEST(RigidSpin, AngularMomentumKeptAndStrainEnergyAtTheCentrifugalStretch) {
                             box_geometry("0.0, 0.0, 0.0", "0.2, 0.03, 0.03") + auto_steps(1) + no_snapshots() +
                             "[groups.spin]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, "
                             "1.0] }\ninitial_velocity = [0.0, 0.0, 0.0]\ninitial_angular_velocity = [0.0, 0.0, " +
-                            number(omega) + "]\n";
+                            toml_number(omega) + "]\n";
   TestRun<3> run(scene);
   run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
   const Particles<3>& p = run.sim.particles();

@@ -32,15 +32,6 @@ using namespace numfrac::testing;
 
 namespace {
 
-// A TOML float (always with a '.' or an exponent, so that the reader never sees an integer).
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  std::string s = buf;
-  if (s.find_first_of(".eE") == std::string::npos) s += ".0";
-  return s;
-}
-
 // Least-squares affine fit of the displacement of the particles inside [lo, hi]: grad[c][k] = du_c / dx_k.
 template <int D>
 std::array<std::array<double, D>, D> displacement_gradient(const Particles<D>& p, const Vec<D>& lo, const Vec<D>& hi,
@@ -133,16 +124,17 @@ struct Plate {
   std::string toml(double poisson, const std::string& bonding) const {
     const double d = spacing, L = length(), top = row_gaps * row() + 1e-3 * d;
     std::ostringstream s;
-    s << "dimension = 2\n[materials.solid]\ndensity = " << num(density) << "\nyoung = " << num(young)
-      << "\npoisson = " << num(poisson) << "\ndamping = " << num(damping())
-      << "\n[lattice]\ntype = \"triangular\"\nspacing = " << num(d)
-      << "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0], max = [" << num(L + 1e-3 * d) << ", " << num(top)
-      << "] }\n[bonding]\n"
+    s << "dimension = 2\n[materials.solid]\ndensity = " << toml_number(density) << "\nyoung = " << toml_number(young)
+      << "\npoisson = " << toml_number(poisson) << "\ndamping = " << toml_number(damping())
+      << "\n[lattice]\ntype = \"triangular\"\nspacing = " << toml_number(d)
+      << "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0], max = [" << toml_number(L + 1e-3 * d) << ", "
+      << toml_number(top) << "] }\n[bonding]\n"
       << bonding
       // Each end column: the row ends at x = 0 and x = d/2 (and their mirror images).
-      << "\n[groups.pull_left]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [" << num(0.75 * d)
-      << ", 1.0] }\nforce = [" << num(-force()) << ", 0.0]\n[groups.pull_right]\nregion = { type = \"box\", min = ["
-      << num(L - 0.75 * d) << ", -1.0], max = [1.0, 1.0] }\nforce = [" << num(force())
+      << "\n[groups.pull_left]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [" << toml_number(0.75 * d)
+      << ", 1.0] }\nforce = [" << toml_number(-force())
+      << ", 0.0]\n[groups.pull_right]\nregion = { type = \"box\", min = [" << toml_number(L - 0.75 * d)
+      << ", -1.0], max = [1.0, 1.0] }\nforce = [" << toml_number(force())
       << ", 0.0]\n[time]\ndt = \"auto\"\nsteps = 1\n[output]\nsnapshots = false\n";
     return s.str();
   }
@@ -201,15 +193,15 @@ struct Bar {
   std::string toml(double poisson, const std::string& bonding, double force) const {
     const double a = edge(), L = length() + 1e-3 * spacing, W = width() + 1e-3 * spacing;
     std::ostringstream s;
-    s << "dimension = 3\n[materials.solid]\ndensity = " << num(density) << "\nyoung = " << num(young)
-      << "\npoisson = " << num(poisson) << "\ndamping = " << num(damping())
-      << "\n[lattice]\ntype = \"fcc\"\nspacing = " << num(spacing)
-      << "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0, 0.0], max = [" << num(L) << ", " << num(W) << ", "
-      << num(W) << "] }\n[bonding]\n"
+    s << "dimension = 3\n[materials.solid]\ndensity = " << toml_number(density) << "\nyoung = " << toml_number(young)
+      << "\npoisson = " << toml_number(poisson) << "\ndamping = " << toml_number(damping())
+      << "\n[lattice]\ntype = \"fcc\"\nspacing = " << toml_number(spacing)
+      << "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0, 0.0], max = [" << toml_number(L) << ", "
+      << toml_number(W) << ", " << toml_number(W) << "] }\n[bonding]\n"
       << bonding << "\n[groups.pull_left]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = ["
-      << num(0.25 * a) << ", 1.0, 1.0] }\nforce = [" << num(-force)
-      << ", 0.0, 0.0]\n[groups.pull_right]\nregion = { type = \"box\", min = [" << num(length() - 0.25 * a)
-      << ", -1.0, -1.0], max = [1.0, 1.0, 1.0] }\nforce = [" << num(force)
+      << toml_number(0.25 * a) << ", 1.0, 1.0] }\nforce = [" << toml_number(-force)
+      << ", 0.0, 0.0]\n[groups.pull_right]\nregion = { type = \"box\", min = [" << toml_number(length() - 0.25 * a)
+      << ", -1.0, -1.0], max = [1.0, 1.0, 1.0] }\nforce = [" << toml_number(force)
       << ", 0.0, 0.0]\n[time]\ndt = \"auto\"\nsteps = 1\n[output]\nsnapshots = false\n";
     return s.str();
   }
@@ -275,20 +267,21 @@ struct RandomBlock {
     // A TOML array of the first `dim` of x, y, zz (built by appending: GCC 12 warns falsely on "[" + s).
     auto v = [&](double x, double y, double zz) {
       std::string text = "[";
-      text += num(x);
+      text += toml_number(x);
       text += ", ";
-      text += num(y);
+      text += toml_number(y);
       if (dim == 3) {
         text += ", ";
-        text += num(zz);
+        text += toml_number(zz);
       }
       return text += "]";
     };
-    s << "dimension = " << dim << "\n[materials.solid]\ndensity = " << num(density) << "\nyoung = " << num(young)
-      << "\npoisson = " << num(poisson) << "\ndamping = " << num(damping())
-      << "\n[packing]\nradius = { distribution = \"uniform\", min = " << num(radius_min)
-      << ", max = " << num(radius_max) << " }\nseed = 5\n"
-      << (dim == 2 ? "thickness = " + num(thickness) + "\n" : "")
+    s << "dimension = " << dim << "\n[materials.solid]\ndensity = " << toml_number(density)
+      << "\nyoung = " << toml_number(young) << "\npoisson = " << toml_number(poisson)
+      << "\ndamping = " << toml_number(damping())
+      << "\n[packing]\nradius = { distribution = \"uniform\", min = " << toml_number(radius_min)
+      << ", max = " << toml_number(radius_max) << " }\nseed = 5\n"
+      << (dim == 2 ? "thickness = " + toml_number(thickness) + "\n" : "")
       << "[geometry]\nshape = { type = \"box\", min = " << v(0, 0, 0) << ", max = " << v(length, height, height)
       << " }\n[bonding]\n"
       << bonding << "\n[groups.pull_left]\nregion = { type = \"box\", min = " << v(-1, -1, -1)
