@@ -5,6 +5,7 @@
 #include <hdf5.h>
 #include <mpi.h>
 
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -15,29 +16,188 @@
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
+#include <tuple>
+#include <type_traits>
 #include <utility>
+#include <variant>
 
 namespace numfrac {
 
-const std::vector<SnapshotColumn>& snapshot_columns() {
-  using S = SnapshotData;
-  static const std::vector<SnapshotColumn> columns = {
-      {"global_id", 0, 0, nullptr, &S::global_id, nullptr, true},
-      {"position", 3, 3, &S::position, nullptr, nullptr, true},
-      {"velocity", 3, 3, &S::velocity},
-      {"displacement", 3, 3, &S::displacement},
-      {"orientation", 0, 4, &S::orientation},
-      {"broken_bonds", 0, 0, nullptr, nullptr, &S::broken_bonds},
-      {"mass", 0, 0, &S::mass},
-  };
+namespace {
+
+// What a value of a declared field becomes in its snapshot column: the element type and the values per row
+// (0: a one-dimensional dataset), and the values themselves (vectors with z = 0 in 2D, quaternions w, x, y, z).
+template <class T>
+struct ColumnForm {
+  static_assert(std::is_integral_v<T>, "a written field's value type has no snapshot column form (ColumnForm)");
+  // Integers keep their value: 64-bit ones and unsigned 32-bit ones need int64, narrower ones fit int32.
+  static constexpr bool wide = sizeof(T) > 4 || (sizeof(T) == 4 && std::is_unsigned_v<T>);
+  using element = std::conditional_t<wide, std::int64_t, std::int32_t>;
+  static constexpr std::size_t width = 0;
+  static void append(std::vector<element>& out, T value) { out.push_back(static_cast<element>(value)); }
+};
+template <>
+struct ColumnForm<double> {
+  using element = double;
+  static constexpr std::size_t width = 0;
+  static void append(std::vector<double>& out, double value) { out.push_back(value); }
+};
+template <int D>
+struct ColumnForm<Vec<D>> {
+  using element = double;
+  static constexpr std::size_t width = 3;
+  static void append(std::vector<double>& out, const Vec<D>& value) {
+    for (int k = 0; k < 3; ++k) out.push_back(k < D ? value[k] : 0.0);
+  }
+};
+template <>
+struct ColumnForm<Quat> {
+  using element = double;
+  static constexpr std::size_t width = 4;
+  static void append(std::vector<double>& out, const Quat& value) {
+    out.insert(out.end(), {value.w, value.x, value.y, value.z});
+  }
+};
+
+template <class E>
+constexpr ColumnType column_type() {
+  if constexpr (std::is_same_v<E, double>) return ColumnType::real;
+  else if constexpr (std::is_same_v<E, std::int64_t>) return ColumnType::int64;
+  else return ColumnType::int32;
+}
+
+constexpr const char* kRowIdColumn = "global_id";    // the rows' identity: written and read first
+constexpr const char* kGeometryColumn = "position";  // the XDMF geometry
+
+// One dimension's columns, in the file's order (snapshot_columns()).
+struct DeclaredColumn {
+  std::string name;
+  ColumnType type;
+  std::size_t width;
+  const char* after;  // a derived field: the column it follows
+};
+
+template <int D>
+std::vector<DeclaredColumn> declared_columns() {
+  std::vector<DeclaredColumn> columns;
+  Particles<D>::List::for_each([&](const auto& field) {
+    using Form = ColumnForm<typename std::decay_t<decltype(field)>::value_type>;
+    if (field.use & kFieldWritten)
+      columns.push_back({field.name, column_type<typename Form::element>(), Form::width, nullptr});
+  });
+  std::apply(
+      [&](const auto&... quantity) {
+        const auto place = [&](const auto& q) {
+          using Form = ColumnForm<typename std::decay_t<decltype(q)>::value_type>;
+          const DeclaredColumn column{q.name, column_type<typename Form::element>(), Form::width, q.after};
+          if (q.after == nullptr) return columns.push_back(column);
+          auto at =
+              std::find_if(columns.begin(), columns.end(), [&](const DeclaredColumn& c) { return c.name == q.after; });
+          if (at == columns.end())
+            throw std::logic_error(std::string("the derived field '") + q.name + "' follows '" + q.after +
+                                   "', which is no snapshot column");
+          // After the derived ones already placed there, so that they keep their declaration order.
+          ++at;
+          while (at != columns.end() && at->after != nullptr && std::string_view(at->after) == q.after) ++at;
+          columns.insert(at, column);
+        };
+        (place(quantity), ...);
+      },
+      derived_fields<D>());
+  const auto id =
+      std::find_if(columns.begin(), columns.end(), [](const DeclaredColumn& c) { return c.name == kRowIdColumn; });
+  if (id == columns.end()) throw std::logic_error("no particle field 'global_id' is marked kFieldWritten");
+  std::rotate(columns.begin(), id, id + 1);
   return columns;
+}
+
+std::vector<SnapshotColumn> build_snapshot_columns() {
+  const std::vector<DeclaredColumn> two = declared_columns<2>(), three = declared_columns<3>();
+  std::vector<SnapshotColumn> columns;
+  for (std::size_t k = 0; k < three.size(); ++k) {
+    // Both dimensions declare the same fields; only their widths differ (vectors and orientations).
+    if (k >= two.size() || two[k].name != three[k].name || two[k].type != three[k].type)
+      throw std::logic_error("the 2D and 3D snapshot columns differ at '" + three[k].name + "'");
+    for (const SnapshotColumn& c : columns)
+      if (c.name == three[k].name) throw std::logic_error("two snapshot columns are named '" + c.name + "'");
+    const bool required = three[k].name == kRowIdColumn || three[k].name == kGeometryColumn;
+    columns.push_back({three[k].name, three[k].type, two[k].width, three[k].width, required});
+  }
+  if (two.size() != three.size()) throw std::logic_error("the 2D and 3D snapshot columns differ in number");
+  const auto geometry =
+      std::find_if(columns.begin(), columns.end(), [](const SnapshotColumn& c) { return c.name == kGeometryColumn; });
+  if (geometry == columns.end() || geometry->width_2d != 3 || geometry->width_3d != 3)
+    throw std::logic_error("the particle field 'position' must be written, as a vector");
+  return columns;
+}
+
+static_assert(std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(ColumnType::real), ColumnValues>,
+                             std::vector<double>> &&
+                  std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(ColumnType::int64), ColumnValues>,
+                                 std::vector<std::int64_t>> &&
+                  std::is_same_v<std::variant_alternative_t<static_cast<std::size_t>(ColumnType::int32), ColumnValues>,
+                                 std::vector<std::int32_t>>,
+              "a ColumnType is the index of its alternative of ColumnValues");
+
+// An empty column of each element type (ColumnValues' alternatives), for a column a snapshot has no values of.
+const ColumnValues& empty_values(ColumnType type) {
+  static const std::array<ColumnValues, 3> empty{
+      ColumnValues(std::in_place_index<0>), ColumnValues(std::in_place_index<1>), ColumnValues(std::in_place_index<2>)};
+  return empty[static_cast<std::size_t>(type)];
+}
+
+}  // namespace
+
+const std::vector<SnapshotColumn>& snapshot_columns() {
+  static const std::vector<SnapshotColumn> columns = build_snapshot_columns();
+  return columns;
+}
+
+const SnapshotColumn& snapshot_column(std::string_view name) {
+  for (const SnapshotColumn& c : snapshot_columns())
+    if (c.name == name) return c;
+  throw std::logic_error("no snapshot column is named '" + std::string(name) + "'");
 }
 
 std::vector<std::string> snapshot_field_names() {
   std::vector<std::string> names;
-  for (const SnapshotColumn& c : snapshot_columns()) names.emplace_back(c.name);
+  for (const SnapshotColumn& c : snapshot_columns()) names.push_back(c.name);
   names.emplace_back("bonds");
   return names;
+}
+
+ColumnValues& SnapshotData::values(std::string_view name) {
+  const SnapshotColumn& c = snapshot_column(name);
+  auto at = columns_.find(name);
+  if (at == columns_.end()) at = columns_.emplace(c.name, empty_values(c.type)).first;
+  return at->second;
+}
+
+const ColumnValues& SnapshotData::values(std::string_view name) const {
+  const SnapshotColumn& c = snapshot_column(name);
+  const auto at = columns_.find(name);
+  return at == columns_.end() ? empty_values(c.type) : at->second;
+}
+
+namespace {
+void check_column_type(std::string_view name, const ColumnValues& values, std::size_t type_index) {
+  static const char* const type_names[] = {"double", "int64", "int32"};
+  if (values.index() != type_index)
+    throw std::logic_error("the snapshot column '" + std::string(name) + "' holds " + type_names[values.index()] +
+                           " values, not " + type_names[type_index]);
+}
+}  // namespace
+
+ColumnValues& SnapshotData::values_checked(std::string_view name, std::size_t type_index) {
+  ColumnValues& v = values(name);
+  check_column_type(name, v, type_index);
+  return v;
+}
+
+const ColumnValues& SnapshotData::values_checked(std::string_view name, std::size_t type_index) const {
+  const ColumnValues& v = values(name);
+  check_column_type(name, v, type_index);
+  return v;
 }
 
 bool SnapshotData::holds(const std::string& column) const {
@@ -224,7 +384,7 @@ void validate(const SnapshotData& s) {
   };
   if (s.dimension != 2 && s.dimension != 3) bad("dimension must be 2 or 3, not " + std::to_string(s.dimension));
   if (!std::isfinite(s.time)) bad("time is not finite");
-  const std::size_t n = s.global_id.size();
+  const std::size_t n = s.global_id().size();
   const auto rows = static_cast<std::size_t>(s.rows_in_file());
   const auto expect = [&](const char* field, std::size_t actual, std::size_t expected) {
     if (actual != expected)
@@ -238,8 +398,8 @@ void validate(const SnapshotData& s) {
     if (c == columns.end() || c->required) bad("column '" + name + "' cannot be omitted");
   }
   for (const SnapshotColumn& c : snapshot_columns()) {
-    const std::size_t size = c.real ? (s.*c.real).size() : c.int64 ? (s.*c.int64).size() : (s.*c.int32).size();
-    expect(c.name, size, s.holds(c.name) ? c.values_per_row(s.dimension) * n : 0);
+    const std::size_t size = std::visit([](const auto& values) { return values.size(); }, s.values(c.name));
+    expect(c.name.c_str(), size, s.holds(c.name) ? c.values_per_row(s.dimension) * n : 0);
   }
   if (s.bonds.size() % 2 != 0) bad("bonds has an odd number of particle indices");
   for (const std::int64_t row : s.bonds)
@@ -255,7 +415,8 @@ std::string data_item(const std::string& dims, const std::string& path) {
 }
 
 template <class T>
-std::string xdmf_attribute(const char* name, const char* type, const std::string& dims, const std::string& path) {
+std::string xdmf_attribute(const std::string& name, const char* type, const std::string& dims,
+                           const std::string& path) {
   return std::string("          <Attribute Name=\"") + name + "\" AttributeType=\"" + type + "\" Center=\"Node\">\n" +
          "            " + data_item<T>(dims, path) + "\n          </Attribute>\n";
 }
@@ -295,14 +456,16 @@ std::string xdmf_fragment(const StoredSnapshot& s) {
       const std::size_t width = c.width(s.dimension);
       const char* type = width == 0 ? "Scalar" : width == 3 ? "Vector" : "Matrix";
       const std::string dims = width == 0 ? n : n + " " + std::to_string(width);
-      return c.real    ? xdmf_attribute<double>(c.name, type, dims, path)
-             : c.int64 ? xdmf_attribute<std::int64_t>(c.name, type, dims, path)
-                       : xdmf_attribute<std::int32_t>(c.name, type, dims, path);
+      switch (c.type) {
+        case ColumnType::real: return xdmf_attribute<double>(c.name, type, dims, path);
+        case ColumnType::int64: return xdmf_attribute<std::int64_t>(c.name, type, dims, path);
+        case ColumnType::int32: break;
+      }
+      return xdmf_attribute<std::int32_t>(c.name, type, dims, path);
     };
     for (const SnapshotColumn& c : snapshot_columns())
-      if (c.real != &SnapshotData::position && c.int64 != &SnapshotData::global_id && s.omitted.count(c.name) == 0)
-        out << attribute(c);
-    out << attribute(snapshot_columns().front()) << "        </Grid>\n";
+      if (c.name != kGeometryColumn && c.name != kRowIdColumn && s.omitted.count(c.name) == 0) out << attribute(c);
+    out << attribute(snapshot_column(kRowIdColumn)) << "        </Grid>\n";
     if (s.bonds > 0) {
       const std::string m = std::to_string(s.bonds);
       out << "        <Grid Name=\"bonds\" GridType=\"Uniform\">\n"
@@ -419,31 +582,14 @@ std::vector<T> read_dataset(hid_t group, const std::string& group_path, const ch
 
 namespace {
 
-// One value of a field into its column: vectors as 3 values (z = 0 in 2D), quaternions as w, x, y, z.
-void append(SnapshotData& s, const SnapshotColumn& c, double value) {
-  if (c.real) (s.*c.real).push_back(value);
-  else if (c.int64) (s.*c.int64).push_back(static_cast<std::int64_t>(value));
-  else (s.*c.int32).push_back(static_cast<std::int32_t>(value));
-}
+// The kept particles' values of a field (or derived quantity) into the column of its name.
 template <class T>
-void append_value(SnapshotData& s, const SnapshotColumn& c, const T& value) {
-  if constexpr (std::is_integral_v<T>) {
-    if (c.int64) (s.*c.int64).push_back(static_cast<std::int64_t>(value));
-    else if (c.int32) (s.*c.int32).push_back(static_cast<std::int32_t>(value));
-    else (s.*c.real).push_back(static_cast<double>(value));
-  } else if constexpr (std::is_same_v<T, double>) {
-    append(s, c, value);
-  } else if constexpr (std::is_same_v<T, Quat>) {
-    for (const double v : {value.w, value.x, value.y, value.z}) append(s, c, v);
-  } else {
-    for (std::size_t k = 0; k < 3; ++k) append(s, c, k < value.c.size() ? value[k] : 0.0);
-  }
-}
-
-const SnapshotColumn& column_named(const char* name) {
-  for (const SnapshotColumn& c : snapshot_columns())
-    if (std::string(c.name) == name) return c;
-  throw std::logic_error(std::string("the field '") + name + "' is written to snapshots but has no snapshot column");
+void append_rows(SnapshotData& s, std::string_view name, const std::vector<T>& values,
+                 const std::vector<std::size_t>& kept) {
+  using Form = ColumnForm<T>;
+  std::vector<typename Form::element>& out = s.column<typename Form::element>(name);
+  out.reserve(out.size() + kept.size() * std::max<std::size_t>(Form::width, 1));
+  for (const std::size_t a : kept) Form::append(out, values[a]);
 }
 
 }  // namespace
@@ -471,21 +617,19 @@ SnapshotData make_snapshot(const Particles<D>& p, const Bonds<D>& b, std::int64_
   // The written fields (model/particles.hpp), then the derived quantities (model/bonds.hpp), each into the
   // column of its name.
   Particles<D>::List::for_each([&](const auto& field) {
-    if (!(field.use & kFieldWritten)) return;
-    const SnapshotColumn& c = column_named(field.name);
-    if (!s.holds(c.name)) return;
-    for (const std::size_t a : kept) append_value(s, c, (p.*field.member)[a]);
+    if ((field.use & kFieldWritten) && s.holds(field.name)) append_rows(s, field.name, p.*field.member, kept);
   });
-  std::vector<double> values;
-  for (const DerivedField<D>& quantity : derived_fields<D>()) {
-    const SnapshotColumn& c = column_named(quantity.name);
-    if (!s.holds(c.name)) continue;
-    quantity.evaluate(p, b, values);
-    const std::size_t width = c.values_per_row(D);
-    for (const std::size_t a : kept)
-      for (std::size_t k = 0; k < width; ++k)
-        append(s, c, k < quantity.components ? values[a * quantity.components + k] : 0.0);
-  }
+  std::apply(
+      [&](const auto&... quantity) {
+        const auto derive = [&](const auto& q) {
+          if (!s.holds(q.name)) return;
+          std::vector<typename std::decay_t<decltype(q)>::value_type> values;
+          q.evaluate(p, b, values);
+          append_rows(s, q.name, values, kept);
+        };
+        (derive(quantity), ...);
+      },
+      derived_fields<D>());
   // Ghost rows are another rank's particles: a bond reaching one is that rank's to draw.
   if (selection.bonds)
     for (std::size_t k = 0; k < b.size(); ++k) {
@@ -517,7 +661,7 @@ struct SnapshotWriter::Impl {
     return out != 0;
   }
   RowBlock rows_of(const SnapshotData& s) const {
-    return {static_cast<hsize_t>(s.rows_in_file()), static_cast<hsize_t>(s.row_offset), s.global_id.size(),
+    return {static_cast<hsize_t>(s.rows_in_file()), static_cast<hsize_t>(s.row_offset), s.global_id().size(),
             parallel ? transfer.get() : H5P_DEFAULT};
   }
   RowBlock bonds_of(const SnapshotData& s) const {
@@ -550,9 +694,8 @@ void SnapshotWriter::Impl::write_snapshot(const SnapshotData& s, const std::stri
     if (!s.holds(c.name)) continue;
     const std::string path = group_path + "/" + c.name;
     const std::size_t width = c.width(s.dimension);
-    if (c.real) write_dataset(group.get(), path, s.*c.real, n, width, h5_path);
-    else if (c.int64) write_dataset(group.get(), path, s.*c.int64, n, width, h5_path);
-    else write_dataset(group.get(), path, s.*c.int32, n, width, h5_path);
+    std::visit([&](const auto& values) { write_dataset(group.get(), path, values, n, width, h5_path); },
+               s.values(c.name));
   }
   link_or_write_shared(group.get(), group_path, record, s);
   // Attributes last: a group without them was interrupted mid-write, and read_snapshot says so.
@@ -753,19 +896,22 @@ SnapshotData read_snapshot(const std::string& h5_file, std::size_t index) {
     throw std::runtime_error(h5_file + ": " + group_path + " has dimension " + std::to_string(s.dimension));
 
   std::size_t n = 0;
-  s.global_id = read_dataset<std::int64_t>(group.get(), group_path, "global_id", -1, 0, h5_file, &n);
+  s.global_id() = read_dataset<std::int64_t>(group.get(), group_path, kRowIdColumn, -1, 0, h5_file, &n);
   const auto rows = static_cast<long long>(n);
   for (const SnapshotColumn& c : snapshot_columns()) {
-    if (c.int64 == &SnapshotData::global_id) continue;
+    if (c.name == kRowIdColumn) continue;
     // A snapshot limited to some fields lacks the others; a missing required one is an incomplete snapshot.
-    if (!c.required && H5Lexists(group.get(), c.name, H5P_DEFAULT) == 0) {
-      s.omitted.emplace_back(c.name);
+    if (!c.required && H5Lexists(group.get(), c.name.c_str(), H5P_DEFAULT) == 0) {
+      s.omitted.push_back(c.name);
       continue;
     }
     const std::size_t width = c.width(s.dimension);
-    if (c.real) s.*c.real = read_dataset<double>(group.get(), group_path, c.name, rows, width, h5_file);
-    else if (c.int64) s.*c.int64 = read_dataset<std::int64_t>(group.get(), group_path, c.name, rows, width, h5_file);
-    else s.*c.int32 = read_dataset<std::int32_t>(group.get(), group_path, c.name, rows, width, h5_file);
+    std::visit(
+        [&](auto& values) {
+          using T = typename std::decay_t<decltype(values)>::value_type;
+          values = read_dataset<T>(group.get(), group_path, c.name.c_str(), rows, width, h5_file);
+        },
+        s.values(c.name));
   }
   s.bonds = read_dataset<std::int64_t>(group.get(), group_path, "bonds", -1, 2, h5_file);
   return s;

@@ -6,8 +6,12 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
+#include <map>
 #include <memory>
 #include <string>
+#include <string_view>
+#include <variant>
 #include <vector>
 
 #include "model/bonds.hpp"
@@ -15,24 +19,66 @@
 
 namespace numfrac {
 
-// Plain, dimension-independent copy of one snapshot (what the writer stores; what tests read back).
-// Vectors are 3 components per particle (z = 0 in 2D); orientation is 1 value (2D angle, rad) or
-// 4 (3D quaternion w, x, y, z) per particle.
-struct SnapshotData {
+// The particle columns of a snapshot, derived from the declarations, so that marking a particle field
+// kFieldWritten (model/particles.hpp) or adding a derived field (model/bonds.hpp, derived_fields) is all a new
+// column takes: make_snapshot, the writer, its checks, the XDMF index, the reader and the distributed gather
+// iterate this table. Each column has the name of its field, and its width and element type follow the field's
+// value type: a vector takes 3 values per row (z = 0 in 2D), the orientation 1 (2D angle, a one-dimensional
+// dataset) or 4 (3D quaternion w, x, y, z), a double 1, a 64-bit integer int64 and a narrower one int32 (a
+// compile error for any other type). Order: global_id first (the rows' identity, read first), then the written
+// fields in declaration order, each derived field after the column its declaration names.
+enum class ColumnType { real, int64, int32 };
+struct SnapshotColumn {
+  std::string name;
+  ColumnType type = ColumnType::real;
+  std::size_t width_2d = 0, width_3d = 0;  // values per row; 0: a one-dimensional dataset
+  bool required = false;                   // global_id and position (the XDMF geometry): every snapshot holds them
+  std::size_t width(int dimension) const { return dimension == 2 ? width_2d : width_3d; }
+  std::size_t values_per_row(int dimension) const { return std::max<std::size_t>(width(dimension), 1); }
+};
+const std::vector<SnapshotColumn>& snapshot_columns();
+// The column of that name; std::logic_error for a name that is none.
+const SnapshotColumn& snapshot_column(std::string_view name);
+
+// One column's values, in the element type of its column.
+using ColumnValues = std::variant<std::vector<double>, std::vector<std::int64_t>, std::vector<std::int32_t>>;
+
+// Plain, dimension-independent copy of one snapshot (what the writer stores; what tests read back): per column
+// of snapshot_columns(), values_per_row values per particle row, looked up by the column's name.
+class SnapshotData {
+ public:
   std::int64_t step = 0;
   double time = 0.0;
   int dimension = 3;
-  std::vector<std::int64_t> global_id;
-  std::vector<double> position;            // m, 3 per particle
-  std::vector<double> velocity;            // m/s, 3 per particle
-  std::vector<double> displacement;        // m, 3 per particle
-  std::vector<double> orientation;         // 1 or 4 per particle
-  std::vector<std::int32_t> broken_bonds;  // per particle
-  std::vector<double> mass;                // kg, per particle
-  std::vector<std::int64_t> bonds;         // live bonds, 2 particle indices (rows of the arrays above) per bond
+  std::vector<std::int64_t> bonds;  // live bonds, 2 particle indices (rows of the columns) per bond
   // Columns of snapshot_columns() this snapshot does not hold ([output] snapshot_fields); empty: it holds all.
   std::vector<std::string> omitted;
   bool holds(const std::string& column) const;
+
+  // A column's values (empty where none were given, as in a column not held). The non-const forms create the
+  // column on first use. std::logic_error for a name that is no column or the wrong element type.
+  template <class T>
+  std::vector<T>& column(std::string_view name) {
+    return std::get<std::vector<T>>(values_checked(name, ColumnValues(std::in_place_type<std::vector<T>>).index()));
+  }
+  template <class T>
+  const std::vector<T>& column(std::string_view name) const {
+    return std::get<std::vector<T>>(values_checked(name, ColumnValues(std::in_place_type<std::vector<T>>).index()));
+  }
+  std::vector<double>& real(std::string_view name) { return column<double>(name); }
+  const std::vector<double>& real(std::string_view name) const { return column<double>(name); }
+  std::vector<std::int64_t>& int64(std::string_view name) { return column<std::int64_t>(name); }
+  const std::vector<std::int64_t>& int64(std::string_view name) const { return column<std::int64_t>(name); }
+  std::vector<std::int32_t>& int32(std::string_view name) { return column<std::int32_t>(name); }
+  const std::vector<std::int32_t>& int32(std::string_view name) const { return column<std::int32_t>(name); }
+  // Any column, in its element type (for code that handles every column alike).
+  ColumnValues& values(std::string_view name);
+  const ColumnValues& values(std::string_view name) const;
+  // The two columns every snapshot holds.
+  std::vector<std::int64_t>& global_id() { return int64("global_id"); }
+  const std::vector<std::int64_t>& global_id() const { return int64("global_id"); }
+  std::vector<double>& position() { return real("position"); }  // m, 3 per particle
+  const std::vector<double>& position() const { return real("position"); }
 
   // A collective write on several ranks: this rank holds rows [row_offset, row_offset + rows) of total_rows,
   // and bonds [bond_offset, bond_offset + bonds) of total_bonds; bond ends are global rows. Negative totals:
@@ -40,29 +86,19 @@ struct SnapshotData {
   std::int64_t row_offset = 0, total_rows = -1;
   std::int64_t bond_offset = 0, total_bonds = -1;
   std::int64_t rows_in_file() const {
-    return total_rows >= 0 ? total_rows : static_cast<std::int64_t>(global_id.size());
+    return total_rows >= 0 ? total_rows : static_cast<std::int64_t>(global_id().size());
   }
   std::int64_t bonds_in_file() const {
     return total_bonds >= 0 ? total_bonds : static_cast<std::int64_t>(bonds.size() / 2);
   }
+
+ private:
+  // The column's values, checked to hold the alternative `type_index` of ColumnValues (the caller's type).
+  ColumnValues& values_checked(std::string_view name, std::size_t type_index);
+  const ColumnValues& values_checked(std::string_view name, std::size_t type_index) const;
+  std::map<std::string, ColumnValues, std::less<>> columns_;
 };
 
-// The particle columns of a snapshot, declared once: make_snapshot, the writer, its checks, the XDMF index and
-// the reader all iterate this table, in its order. Each is a particle field marked kFieldWritten
-// (model/particles.hpp) or a derived quantity (model/bonds.hpp, derived_fields) of the same name; make_snapshot
-// fails on a written field without a column. Vectors take 3 values per row (z = 0 in 2D), the orientation 1
-// (2D angle, a one-dimensional dataset) or 4 (3D quaternion w, x, y, z).
-struct SnapshotColumn {
-  const char* name;
-  std::size_t width_2d, width_3d;                     // values per row; 0: a one-dimensional dataset
-  std::vector<double> SnapshotData::*real = nullptr;  // the member that holds it: one of the three
-  std::vector<std::int64_t> SnapshotData::*int64 = nullptr;
-  std::vector<std::int32_t> SnapshotData::*int32 = nullptr;
-  bool required = false;  // global_id and position: every snapshot holds them
-  std::size_t width(int dimension) const { return dimension == 2 ? width_2d : width_3d; }
-  std::size_t values_per_row(int dimension) const { return std::max<std::size_t>(width(dimension), 1); }
-};
-const std::vector<SnapshotColumn>& snapshot_columns();
 // Names a snapshot may be limited to ([output] snapshot_fields): the columns, and "bonds" (the connectivity).
 std::vector<std::string> snapshot_field_names();
 

@@ -37,17 +37,20 @@ struct UnionFind {
 }  // namespace
 
 std::vector<Fragment> find_fragments(const SnapshotData& s) {
-  const std::size_t n = s.global_id.size();
+  const std::vector<std::int64_t>& global_id = s.global_id();
+  const std::vector<double>& position = s.position();
+  const std::vector<double>& mass = s.real("mass");
+  const std::size_t n = global_id.size();
   UnionFind sets(n);
   for (std::size_t k = 0; k + 1 < s.bonds.size(); k += 2) sets.unite(s.bonds[k], s.bonds[k + 1]);
   std::map<std::int64_t, Fragment> by_root;
   for (std::size_t a = 0; a < n; ++a) {
     Fragment& f = by_root[sets.find(static_cast<std::int64_t>(a))];
-    const double m = s.mass.empty() ? 1.0 : s.mass[a];
-    if (f.particles == 0 || s.global_id[a] < f.smallest_global_id) f.smallest_global_id = s.global_id[a];
+    const double m = mass.empty() ? 1.0 : mass[a];
+    if (f.particles == 0 || global_id[a] < f.smallest_global_id) f.smallest_global_id = global_id[a];
     ++f.particles;
     f.mass += m;
-    for (int c = 0; c < 3; ++c) f.centre[c] += m * s.position[3 * a + c];
+    for (int c = 0; c < 3; ++c) f.centre[c] += m * position[3 * a + c];
   }
   std::vector<Fragment> out;
   out.reserve(by_root.size());
@@ -163,12 +166,13 @@ namespace {
 // A snapshot read from a file is checked before it is indexed: the arrays agree on the particle count and every
 // bond end is a row of them.
 void check_snapshot_rows(const SnapshotData& s, const std::string& where) {
-  const std::size_t n = s.global_id.size();
+  const std::size_t n = s.global_id().size();
+  const std::vector<double>& mass = s.real("mass");
   if (n == 0) throw InputError(where + ": holds no particle");
-  if (s.position.size() != 3 * n || (!s.mass.empty() && s.mass.size() != n))
+  if (s.position().size() != 3 * n || (!mass.empty() && mass.size() != n))
     throw InputError(where + ": the particle datasets disagree on the number of particles (global_id " +
-                     std::to_string(n) + ", position " + std::to_string(s.position.size() / 3) + ", mass " +
-                     std::to_string(s.mass.size()) + ")");
+                     std::to_string(n) + ", position " + std::to_string(s.position().size() / 3) + ", mass " +
+                     std::to_string(mass.size()) + ")");
   if (s.bonds.size() % 2 != 0) throw InputError(where + ": the bond rows do not hold two ends each");
   for (std::size_t k = 0; k < s.bonds.size(); ++k)
     if (s.bonds[k] < 0 || s.bonds[k] >= static_cast<std::int64_t>(n))
@@ -191,14 +195,15 @@ int fragments_command(const std::string& run_dir, long long snapshot, int bins_p
   const SnapshotData s = read_snapshot(h5, static_cast<std::size_t>(index));
   check_snapshot_rows(s, h5 + ", snapshot " + std::to_string(index));
   const std::vector<Fragment> fragments = find_fragments(s);
-  const double m0 = s.mass.empty() ? 1.0 : *std::min_element(s.mass.begin(), s.mass.end());
+  const std::vector<double>& mass = s.real("mass");
+  const double m0 = mass.empty() ? 1.0 : *std::min_element(mass.begin(), mass.end());
   const PowerLawFit fit = fit_size_distribution(fragments, m0, bins_per_decade);
 
   write_fragment_csvs(run_dir, fragments, fit);
   const bool drawn = draw_fragment_sizes(run_dir, s.time, s.step, s.dimension);
 
   std::printf("snapshot %lld of %zu: step %lld, t = %.6g s, %zu particles, %zu live bonds\n", index, count,
-              static_cast<long long>(s.step), s.time, s.global_id.size(), s.bonds.size() / 2);
+              static_cast<long long>(s.step), s.time, s.global_id().size(), s.bonds.size() / 2);
   std::printf("fragments: %zu; largest %lld particles (%.4g kg, %.1f%% of the mass); single particles %lld\n",
               fragments.size(), static_cast<long long>(fragments.front().particles), fragments.front().mass,
               100.0 * fragments.front().mass /

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstring>
 #include <numeric>
+#include <tuple>
 #include <unordered_map>
 #include <vector>
 
@@ -117,34 +118,39 @@ struct Bonds {
 };
 
 // Per-particle quantities written to snapshots like the fields but derived from the stores, declared once
-// next to them (snapshots write the fields marked kFieldWritten and these, each as the column of its name:
-// io/snapshot_writer.hpp).
-template <int D>
+// next to them: snapshots write the fields marked kFieldWritten and these, each as the column of its name,
+// its width and element type taken from T as for a field (io/snapshot_writer.hpp). A new one is one entry
+// in derived_fields().
+template <int D, class T>
 struct DerivedField {
+  using value_type = T;
   const char* name;
   const char* unit;
-  std::size_t components;  // values per particle
-  // The owned particles' values, `components` per particle, into out.
-  void (*evaluate)(const Particles<D>& p, const Bonds<D>& b, std::vector<double>& out);
+  const char* after;  // the snapshot column it follows in the file's order; nullptr: after all the others
+  // The owned particles' values, one per particle, into out.
+  void (*evaluate)(const Particles<D>& p, const Bonds<D>& b, std::vector<T>& out);
 };
 
 template <int D>
-std::array<DerivedField<D>, 2> derived_fields() {
-  return {{{"displacement", "m", D,
-            [](const Particles<D>& p, const Bonds<D>&, std::vector<double>& out) {
-              out.resize(D * p.n_owned);
-              for (std::size_t a = 0; a < p.n_owned; ++a)
-                for (int c = 0; c < D; ++c) out[D * a + c] = p.position[a][c] - p.initial_position[a][c];
-            }},
-           // Broken bonds at each owned end (a bond to another rank's particle counts at this rank's end).
-           {"broken_bonds", "", 1, [](const Particles<D>& p, const Bonds<D>& b, std::vector<double>& out) {
-              out.assign(p.n_owned, 0.0);
-              for (std::size_t k = 0; k < b.size(); ++k) {
-                if (b.alive[k]) continue;
-                for (const std::int32_t end : {b.i[k], b.j[k]})
-                  if (end >= 0 && static_cast<std::size_t>(end) < p.n_owned) out[static_cast<std::size_t>(end)] += 1.0;
-              }
-            }}}};
+auto derived_fields() {
+  return std::make_tuple(
+      DerivedField<D, Vec<D>>{"displacement", "m", "velocity",
+                              [](const Particles<D>& p, const Bonds<D>&, std::vector<Vec<D>>& out) {
+                                out.resize(p.n_owned);
+                                for (std::size_t a = 0; a < p.n_owned; ++a)
+                                  out[a] = p.position[a] - p.initial_position[a];
+                              }},
+      // Broken bonds at each owned end (a bond to another rank's particle counts at this rank's end).
+      DerivedField<D, std::int32_t>{"broken_bonds", "", "orientation",
+                                    [](const Particles<D>& p, const Bonds<D>& b, std::vector<std::int32_t>& out) {
+                                      out.assign(p.n_owned, 0);
+                                      for (std::size_t k = 0; k < b.size(); ++k) {
+                                        if (b.alive[k]) continue;
+                                        for (const std::int32_t end : {b.i[k], b.j[k]})
+                                          if (end >= 0 && static_cast<std::size_t>(end) < p.n_owned)
+                                            ++out[static_cast<std::size_t>(end)];
+                                      }
+                                    }});
 }
 
 // particle -> its bonds, each particle's list sorted by partner global id so that per-particle sums run in

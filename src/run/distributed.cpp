@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <variant>
 
 namespace numfrac {
 namespace {
@@ -338,23 +339,27 @@ SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm, 
   rows_only.bonds = false;
   const SnapshotData mine = make_snapshot(p, b, sim.step_index(), sim.time(), rows_only);
   std::vector<const SnapshotColumn*> held;
+  std::vector<const ColumnValues*> held_values;
   std::size_t width = 0;
   for (const SnapshotColumn& c : snapshot_columns())
     if (mine.holds(c.name)) {
       held.push_back(&c);
+      held_values.push_back(&mine.values(c.name));
       width += c.values_per_row(D);
     }
   std::vector<std::vector<double>> rows_out(static_cast<std::size_t>(R)), bonds_out(static_cast<std::size_t>(R));
-  for (std::size_t q = 0; q < mine.global_id.size(); ++q) {
-    const std::int64_t gid = mine.global_id[q];
+  const std::vector<std::int64_t>& my_ids = mine.global_id();
+  for (std::size_t q = 0; q < my_ids.size(); ++q) {
+    const std::int64_t gid = my_ids[q];
     if (gid < 0 || gid >= N) throw std::logic_error("block_snapshot: global ids are not 0..N-1");
     std::vector<double>& out = rows_out[row_block(gid)];
-    for (const SnapshotColumn* c : held) {
-      const std::size_t w = c->values_per_row(D);
-      for (std::size_t k = 0; k < w; ++k)
-        out.push_back(c->real    ? (mine.*c->real)[q * w + k]
-                      : c->int64 ? double((mine.*c->int64)[q * w + k])
-                                 : double((mine.*c->int32)[q * w + k]));
+    for (std::size_t h = 0; h < held.size(); ++h) {
+      const std::size_t w = held[h]->values_per_row(D);
+      std::visit(
+          [&](const auto& values) {
+            for (std::size_t k = 0; k < w; ++k) out.push_back(static_cast<double>(values[q * w + k]));
+          },
+          *held_values[h]);
     }
   }
   if (selection.bonds)
@@ -386,16 +391,19 @@ SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm, 
   if (all_rows && count != last - first) throw std::logic_error("block_snapshot: rows missing from a block");
   s.row_offset = all_rows ? first : comm.exclusive_prefix_sum(count);
   s.total_rows = all_rows ? N : comm.sum(count);
+  std::vector<ColumnValues*> columns_in;
+  for (const SnapshotColumn* c : held) columns_in.push_back(&s.values(c->name));
   for (const double* v : received) {
     const auto gid = static_cast<std::int64_t>(v[0]);
     if (gid < first || gid >= last) throw std::logic_error("block_snapshot: a row reached the wrong block");
-    for (const SnapshotColumn* c : held) {
-      const std::size_t w = c->values_per_row(D);
-      for (std::size_t k = 0; k < w; ++k, ++v) {
-        if (c->real) (s.*c->real).push_back(*v);
-        else if (c->int64) (s.*c->int64).push_back(static_cast<std::int64_t>(*v));
-        else (s.*c->int32).push_back(static_cast<std::int32_t>(*v));
-      }
+    for (std::size_t h = 0; h < held.size(); ++h) {
+      const std::size_t w = held[h]->values_per_row(D);
+      std::visit(
+          [&](auto& values) {
+            using T = typename std::decay_t<decltype(values)>::value_type;
+            for (std::size_t k = 0; k < w; ++k, ++v) values.push_back(static_cast<T>(*v));
+          },
+          *columns_in[h]);
     }
   }
   std::vector<std::array<std::int64_t, 3>> bonds;
@@ -414,9 +422,9 @@ SnapshotData block_snapshot(const Simulation<D>& sim, const Communicator& comm, 
     for (std::size_t from = 0; from < asked.size(); ++from)
       for (const double g : asked[from]) {
         const auto gid = static_cast<std::int64_t>(g);
-        const auto at = std::lower_bound(s.global_id.begin(), s.global_id.end(), gid);
-        if (at == s.global_id.end() || *at != gid) throw std::logic_error("block_snapshot: a bond end is not a row");
-        answer[from].push_back(double(s.row_offset + (at - s.global_id.begin())));
+        const auto at = std::lower_bound(s.global_id().begin(), s.global_id().end(), gid);
+        if (at == s.global_id().end() || *at != gid) throw std::logic_error("block_snapshot: a bond end is not a row");
+        answer[from].push_back(double(s.row_offset + (at - s.global_id().begin())));
       }
     const std::vector<std::vector<double>> rows_of_ends = comm.all_to_all(answer);
     std::vector<std::size_t> next(static_cast<std::size_t>(R), 0);

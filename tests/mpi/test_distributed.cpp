@@ -549,13 +549,13 @@ void expect_snapshot_file_as_one_rank(const Communicator& comm) {
   ASSERT_EQ(snapshot_count(h5), 4u);  // steps 0, 100, 200 and the final state at 300
   const SnapshotData many = read_snapshot(h5, 3);
   EXPECT_EQ(many.step, one.step);
-  EXPECT_EQ(many.global_id, one.global_id);
-  EXPECT_EQ(many.position, one.position);
-  EXPECT_EQ(many.velocity, one.velocity);
-  EXPECT_EQ(many.displacement, one.displacement);
-  EXPECT_EQ(many.orientation, one.orientation);
-  EXPECT_EQ(many.broken_bonds, one.broken_bonds);
-  EXPECT_EQ(many.mass, one.mass);
+  EXPECT_EQ(many.global_id(), one.global_id());
+  EXPECT_EQ(many.position(), one.position());
+  EXPECT_EQ(many.real("velocity"), one.real("velocity"));
+  EXPECT_EQ(many.real("displacement"), one.real("displacement"));
+  EXPECT_EQ(many.real("orientation"), one.real("orientation"));
+  EXPECT_EQ(many.int32("broken_bonds"), one.int32("broken_bonds"));
+  EXPECT_EQ(many.real("mass"), one.real("mass"));
   EXPECT_EQ(many.bonds, one.bonds);
   std::filesystem::remove_all(dir);
 }
@@ -610,13 +610,13 @@ TEST(Distributed, ProbesAndRegionSnapshotsAreTheSameOnAnyRankCount) {
   const SnapshotData one = make_snapshot(sim.particles(), sim.bonds(), sim.step_index(), sim.time(),
                                          snapshot_selection(scene, sim.particles()));
   const SnapshotData many = read_snapshot(dir + "/snapshots.h5", 3);
-  EXPECT_GT(one.global_id.size(), 20u);
-  EXPECT_LT(one.global_id.size(), sim.particles().n_owned / 2);
+  EXPECT_GT(one.global_id().size(), 20u);
+  EXPECT_LT(one.global_id().size(), sim.particles().n_owned / 2);
   EXPECT_EQ(many.omitted, (std::vector<std::string>{"displacement", "orientation", "broken_bonds", "mass"}));
-  EXPECT_EQ(many.global_id, one.global_id);
-  EXPECT_EQ(many.position, one.position);
-  EXPECT_EQ(many.velocity, one.velocity);
-  EXPECT_TRUE(many.mass.empty());
+  EXPECT_EQ(many.global_id(), one.global_id());
+  EXPECT_EQ(many.position(), one.position());
+  EXPECT_EQ(many.real("velocity"), one.real("velocity"));
+  EXPECT_TRUE(many.real("mass").empty());
   EXPECT_EQ(many.bonds, one.bonds);
   EXPECT_FALSE(one.bonds.empty());
   std::filesystem::remove_all(dir);

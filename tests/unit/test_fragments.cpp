@@ -27,9 +27,9 @@ SnapshotData particles(std::size_t n) {
   SnapshotData s;
   s.dimension = 2;
   for (std::size_t a = 0; a < n; ++a) {
-    s.global_id.push_back(static_cast<std::int64_t>(100 + a));
-    s.position.insert(s.position.end(), {double(a), 0.0, 0.0});
-    s.mass.push_back(2.0);
+    s.global_id().push_back(static_cast<std::int64_t>(100 + a));
+    s.position().insert(s.position().end(), {double(a), 0.0, 0.0});
+    s.real("mass").push_back(2.0);
   }
   return s;
 }
@@ -89,20 +89,20 @@ bool plotting_unavailable(const std::string& message) { return message.find("is 
 SnapshotData chains_snapshot() {
   SnapshotData s = particles(0);
   for (const int size : {11, 7, 7, 6, 5, 5, 4, 4, 3, 3, 3, 2, 2, 2, 1, 1, 1, 1, 1}) {
-    const std::size_t first = s.global_id.size();
+    const std::size_t first = s.global_id().size();
     for (int k = 0; k < size; ++k) {
-      const std::size_t a = s.global_id.size();
-      s.global_id.push_back(static_cast<std::int64_t>(1000 - 3 * a));
-      s.position.insert(s.position.end(), {0.013 * double(a), 0.007 * double(a % 5), 0.0});
-      s.mass.push_back(0.1);
+      const std::size_t a = s.global_id().size();
+      s.global_id().push_back(static_cast<std::int64_t>(1000 - 3 * a));
+      s.position().insert(s.position().end(), {0.013 * double(a), 0.007 * double(a % 5), 0.0});
+      s.real("mass").push_back(0.1);
       if (k > 0) s.bonds.insert(s.bonds.end(), {static_cast<std::int64_t>(first), static_cast<std::int64_t>(a)});
     }
   }
-  const std::size_t n = s.global_id.size();
-  s.velocity.assign(3 * n, 0.0);
-  s.displacement.assign(3 * n, 0.0);
-  s.orientation.assign(n, 0.0);
-  s.broken_bonds.assign(n, 0);
+  const std::size_t n = s.global_id().size();
+  s.real("velocity").assign(3 * n, 0.0);
+  s.real("displacement").assign(3 * n, 0.0);
+  s.real("orientation").assign(n, 0.0);
+  s.int32("broken_bonds").assign(n, 0);
   s.step = 1234;
   s.time = 0.0125;
   return s;
@@ -161,7 +161,7 @@ const fs::path kPythonDir = fs::path(NUMFRAC_SOURCE_DIR) / "python";
 TEST(Fragments, ComponentsOfTheLiveBondGraph) {
   SnapshotData s = particles(7);
   s.bonds = {0, 1, 1, 2, 2, 0, 4, 5, 6, 5};  // {0,1,2} (a loop), {3} alone, {4,5,6}
-  s.mass[6] = 4.0;
+  s.real("mass")[6] = 4.0;
   const std::vector<Fragment> f = find_fragments(s);
   ASSERT_EQ(f.size(), 3u);
   EXPECT_EQ(f[0].particles, 3);  // {4,5,6}: 8 kg, the heaviest

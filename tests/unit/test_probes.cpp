@@ -156,12 +156,12 @@ TEST(Snapshots, LimitedToARegionAndToFields) {
   for (std::size_t a = 0; a < p.n_owned; ++a)
     inside += p.initial_position[a][0] <= 0.45 + 1e-10 && p.initial_position[a][1] <= 0.3 + 1e-10;
   ASSERT_GT(inside, 3u);
-  EXPECT_EQ(s.global_id.size(), inside);
-  EXPECT_EQ(s.position.size(), 3 * inside);
-  EXPECT_EQ(s.velocity.size(), 3 * inside);
-  EXPECT_EQ(s.broken_bonds.size(), inside);
-  EXPECT_TRUE(s.displacement.empty());
-  EXPECT_TRUE(s.mass.empty());
+  EXPECT_EQ(s.global_id().size(), inside);
+  EXPECT_EQ(s.position().size(), 3 * inside);
+  EXPECT_EQ(s.real("velocity").size(), 3 * inside);
+  EXPECT_EQ(s.int32("broken_bonds").size(), inside);
+  EXPECT_TRUE(s.real("displacement").empty());
+  EXPECT_TRUE(s.real("mass").empty());
   EXPECT_TRUE(s.bonds.empty());  // "bonds" not listed
   EXPECT_EQ(s.omitted, (std::vector<std::string>{"displacement", "orientation", "mass"}));
 
@@ -174,9 +174,9 @@ TEST(Snapshots, LimitedToARegionAndToFields) {
   }
   const SnapshotData back = read_snapshot((dir / "snapshots.h5").string(), 0);
   EXPECT_EQ(back.omitted, s.omitted);
-  EXPECT_EQ(back.global_id, s.global_id);
-  EXPECT_EQ(back.velocity, s.velocity);
-  EXPECT_EQ(back.broken_bonds, s.broken_bonds);
+  EXPECT_EQ(back.global_id(), s.global_id());
+  EXPECT_EQ(back.real("velocity"), s.real("velocity"));
+  EXPECT_EQ(back.int32("broken_bonds"), s.int32("broken_bonds"));
   std::filesystem::remove_all(dir);
 
   // With "bonds" listed, the live bonds whose both ends are in the region, as rows of the snapshot.

@@ -11,7 +11,9 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <utility>
+#include <variant>
 #include <vector>
 
 #include "io/snapshot_writer.hpp"
@@ -64,34 +66,31 @@ SnapshotData synthetic(int dimension, std::size_t n, std::int64_t step, double t
   s.dimension = dimension;
   for (std::size_t k = 0; k < n; ++k) {
     const double x = 0.1 * static_cast<double>(k) + 1e-3 * static_cast<double>(step);
-    s.global_id.push_back(1000 + 7 * static_cast<std::int64_t>(k));
+    s.global_id().push_back(1000 + 7 * static_cast<std::int64_t>(k));
     const double z = dimension == 3 ? -x / 3.0 : 0.0;
-    s.position.insert(s.position.end(), {x, 2.0 * x + 1e-17, z});
-    s.velocity.insert(s.velocity.end(), {-x * 1e-9, 1e300 * x, dimension == 3 ? 0.7 : 0.0});
-    s.displacement.insert(s.displacement.end(), {x / 7.0, -x / 11.0, dimension == 3 ? x / 13.0 : 0.0});
+    s.position().insert(s.position().end(), {x, 2.0 * x + 1e-17, z});
+    s.real("velocity").insert(s.real("velocity").end(), {-x * 1e-9, 1e300 * x, dimension == 3 ? 0.7 : 0.0});
+    s.real("displacement").insert(s.real("displacement").end(), {x / 7.0, -x / 11.0, dimension == 3 ? x / 13.0 : 0.0});
     if (dimension == 2) {
-      s.orientation.push_back(0.3 * static_cast<double>(k) - 1.0);
+      s.real("orientation").push_back(0.3 * static_cast<double>(k) - 1.0);
     } else {
-      s.orientation.insert(s.orientation.end(), {0.5, -0.5, 0.5, 0.1 * static_cast<double>(k)});
+      s.real("orientation").insert(s.real("orientation").end(), {0.5, -0.5, 0.5, 0.1 * static_cast<double>(k)});
     }
-    s.broken_bonds.push_back(static_cast<std::int32_t>(k % 3));
-    s.mass.push_back(1.0 + 0.5 * double(k));
+    s.int32("broken_bonds").push_back(static_cast<std::int32_t>(k % 3));
+    s.real("mass").push_back(1.0 + 0.5 * double(k));
   }
   s.bonds = std::move(bonds);
   return s;
 }
 
+// Every column of snapshot_columns(), by name, and the rest of the snapshot.
 void expect_same(const SnapshotData& expected, const SnapshotData& actual) {
   EXPECT_EQ(expected.step, actual.step);
   EXPECT_EQ(expected.time, actual.time);
   EXPECT_EQ(expected.dimension, actual.dimension);
-  EXPECT_EQ(expected.global_id, actual.global_id);
-  EXPECT_EQ(expected.position, actual.position);
-  EXPECT_EQ(expected.velocity, actual.velocity);
-  EXPECT_EQ(expected.displacement, actual.displacement);
-  EXPECT_EQ(expected.orientation, actual.orientation);
-  EXPECT_EQ(expected.broken_bonds, actual.broken_bonds);
-  EXPECT_EQ(expected.mass, actual.mass);
+  EXPECT_EQ(expected.omitted, actual.omitted);
+  for (const SnapshotColumn& c : snapshot_columns())
+    EXPECT_TRUE(expected.values(c.name) == actual.values(c.name)) << "column " << c.name;
   EXPECT_EQ(expected.bonds, actual.bonds);
 }
 
@@ -231,7 +230,7 @@ void expect_xdmf_consistent(const TempDir& dir, const std::vector<SnapshotData>&
     const bool has_bonds = !written[k].bonds.empty();
     EXPECT_EQ(grids[k].body.find(R"(<Grid Name="bonds")") != std::string::npos, has_bonds) << name;
     EXPECT_NE(grids[k].body.find(R"(<Grid Name="particles")"), std::string::npos) << name;
-    EXPECT_NE(grids[k].body.find("NumberOfElements=\"" + std::to_string(written[k].global_id.size()) + "\""),
+    EXPECT_NE(grids[k].body.find("NumberOfElements=\"" + std::to_string(written[k].global_id().size()) + "\""),
               std::string::npos)
         << name;
   }
@@ -371,7 +370,7 @@ TEST(SnapshotWriterBehaviour, MalformedSnapshotIsRejectedAndTheWriterCarriesOn) 
   TempDir dir;
   SnapshotWriter writer(dir.str());
   SnapshotData bad = synthetic(3, 3, 0, 0.0, {0, 1});
-  bad.velocity.pop_back();
+  bad.real("velocity").pop_back();
   EXPECT_THROW(writer.write(bad), std::invalid_argument);
   SnapshotData bad_bond = synthetic(3, 3, 0, 0.0, {0, 3});
   EXPECT_THROW(writer.write(bad_bond), std::invalid_argument);
@@ -509,21 +508,21 @@ SampleBody<D> sample_body(Set&& set) {
 // bonds: positions, velocities and displacements as x, y, z rows (z = 0 in 2D), broken-bond counts, live bonds.
 template <int D>
 void expect_owned_particles_and_live_bonds(const SnapshotData& s, const Particles<D>& p) {
-  EXPECT_EQ(s.global_id, (std::vector<std::int64_t>{100, 101, 102}));
-  ASSERT_EQ(s.position.size(), 9u);
+  EXPECT_EQ(s.global_id(), (std::vector<std::int64_t>{100, 101, 102}));
+  ASSERT_EQ(s.position().size(), 9u);
   for (std::size_t k = 0; k < 3; ++k) {
     for (std::size_t c = 0; c < D; ++c) {
-      EXPECT_EQ(s.position[3 * k + c], p.position[k][c]);
-      EXPECT_EQ(s.velocity[3 * k + c], p.velocity[k][c]);
-      EXPECT_EQ(s.displacement[3 * k + c], p.position[k][c] - p.initial_position[k][c]);
+      EXPECT_EQ(s.position()[3 * k + c], p.position[k][c]);
+      EXPECT_EQ(s.real("velocity")[3 * k + c], p.velocity[k][c]);
+      EXPECT_EQ(s.real("displacement")[3 * k + c], p.position[k][c] - p.initial_position[k][c]);
     }
     for (std::size_t c = D; c < 3; ++c) {
-      EXPECT_EQ(s.position[3 * k + c], 0.0);
-      EXPECT_EQ(s.velocity[3 * k + c], 0.0);
-      EXPECT_EQ(s.displacement[3 * k + c], 0.0);
+      EXPECT_EQ(s.position()[3 * k + c], 0.0);
+      EXPECT_EQ(s.real("velocity")[3 * k + c], 0.0);
+      EXPECT_EQ(s.real("displacement")[3 * k + c], 0.0);
     }
   }
-  EXPECT_EQ(s.broken_bonds, (std::vector<std::int32_t>{0, 2, 1}));
+  EXPECT_EQ(s.int32("broken_bonds"), (std::vector<std::int32_t>{0, 2, 1}));
   EXPECT_EQ(s.bonds, (std::vector<std::int64_t>{0, 1, 0, 2}));
 }
 
@@ -540,13 +539,13 @@ TEST(MakeSnapshot, ThreeDimensional) {
   EXPECT_EQ(s.step, 42);
   EXPECT_EQ(s.time, 4.2e-3);
   EXPECT_EQ(s.dimension, 3);
-  ASSERT_EQ(s.orientation.size(), 12u);
+  ASSERT_EQ(s.real("orientation").size(), 12u);
   expect_owned_particles_and_live_bonds(s, p);
   for (std::size_t k = 0; k < 3; ++k) {
-    EXPECT_EQ(s.orientation[4 * k + 0], p.orientation[k].w);
-    EXPECT_EQ(s.orientation[4 * k + 1], p.orientation[k].x);
-    EXPECT_EQ(s.orientation[4 * k + 2], p.orientation[k].y);
-    EXPECT_EQ(s.orientation[4 * k + 3], p.orientation[k].z);
+    EXPECT_EQ(s.real("orientation")[4 * k + 0], p.orientation[k].w);
+    EXPECT_EQ(s.real("orientation")[4 * k + 1], p.orientation[k].x);
+    EXPECT_EQ(s.real("orientation")[4 * k + 2], p.orientation[k].y);
+    EXPECT_EQ(s.real("orientation")[4 * k + 3], p.orientation[k].z);
   }
 }
 
@@ -561,9 +560,9 @@ TEST(MakeSnapshot, TwoDimensionalAndWritable) {
 
   const SnapshotData s = make_snapshot(p, body.bonds, 7, 0.5);
   EXPECT_EQ(s.dimension, 2);
-  ASSERT_EQ(s.orientation.size(), 3u);
+  ASSERT_EQ(s.real("orientation").size(), 3u);
   expect_owned_particles_and_live_bonds(s, p);
-  for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(s.orientation[k], p.orientation[k]);
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(s.real("orientation")[k], p.orientation[k]);
 
   TempDir dir;
   {
@@ -571,6 +570,120 @@ TEST(MakeSnapshot, TwoDimensionalAndWritable) {
     writer.write(s);
   }
   expect_same(s, read_snapshot(dir.h5(), 0));
+}
+
+// The snapshot columns are the particle fields marked written and the derived fields, nothing else, each once;
+// global_id first, the written fields in declaration order, each derived field right after the column its
+// declaration names.
+template <int D>
+void expect_columns_from_declarations() {
+  std::vector<std::string> expected;
+  Particles<D>::List::for_each([&](const auto& field) {
+    if (field.use & kFieldWritten) expected.emplace_back(field.name);
+  });
+  const auto id = std::find(expected.begin(), expected.end(), "global_id");
+  ASSERT_NE(id, expected.end());
+  std::rotate(expected.begin(), id, id + 1);
+  std::apply(
+      [&](const auto&... quantity) {
+        const auto place = [&](const auto& q) {
+          const auto after = std::find(expected.begin(), expected.end(), q.after);
+          ASSERT_NE(after, expected.end()) << q.name << " follows " << q.after;
+          expected.insert(after + 1, q.name);
+        };
+        (place(quantity), ...);
+      },
+      derived_fields<D>());
+  std::vector<std::string> names;
+  for (const SnapshotColumn& c : snapshot_columns()) names.push_back(c.name);
+  EXPECT_EQ(names, expected) << D << "D";
+}
+
+TEST(SnapshotColumns, AreTheWrittenAndDerivedFieldsOfTheDeclarations) {
+  expect_columns_from_declarations<2>();
+  expect_columns_from_declarations<3>();
+  // The file's schema as the fields declare it today: name, element type, values per row in 2D and 3D (0: a
+  // one-dimensional dataset), always present.
+  struct Expected {
+    const char* name;
+    ColumnType type;
+    std::size_t width_2d, width_3d;
+    bool required;
+  };
+  const std::vector<Expected> schema{
+      {"global_id", ColumnType::int64, 0, 0, true},   {"position", ColumnType::real, 3, 3, true},
+      {"velocity", ColumnType::real, 3, 3, false},    {"displacement", ColumnType::real, 3, 3, false},
+      {"orientation", ColumnType::real, 0, 4, false}, {"broken_bonds", ColumnType::int32, 0, 0, false},
+      {"mass", ColumnType::real, 0, 0, false},
+  };
+  const std::vector<SnapshotColumn>& columns = snapshot_columns();
+  ASSERT_EQ(columns.size(), schema.size());
+  for (std::size_t k = 0; k < schema.size(); ++k) {
+    EXPECT_EQ(columns[k].name, schema[k].name);
+    EXPECT_EQ(columns[k].type, schema[k].type) << schema[k].name;
+    EXPECT_EQ(columns[k].width_2d, schema[k].width_2d) << schema[k].name;
+    EXPECT_EQ(columns[k].width_3d, schema[k].width_3d) << schema[k].name;
+    EXPECT_EQ(columns[k].required, schema[k].required) << schema[k].name;
+  }
+  std::vector<std::string> selectable;
+  for (const SnapshotColumn& c : columns) selectable.push_back(c.name);
+  selectable.emplace_back("bonds");
+  EXPECT_EQ(snapshot_field_names(), selectable);
+}
+
+TEST(SnapshotColumns, AreLookedUpByNameAndType) {
+  SnapshotData s;
+  s.real("mass").push_back(2.5);
+  EXPECT_EQ(s.real("mass"), std::vector<double>{2.5});
+  const SnapshotData& view = s;
+  EXPECT_TRUE(view.real("velocity").empty());  // not given: empty, as a column not held
+  EXPECT_THROW(s.int64("mass"), std::logic_error);
+  EXPECT_THROW(view.int32("position"), std::logic_error);
+  EXPECT_THROW(s.real("no_such_column"), std::logic_error);
+  EXPECT_THROW(snapshot_column("no_such_column"), std::logic_error);
+}
+
+// make_snapshot fills every column from the declarations; the file holds every one (the XDMF lists all but the
+// geometry, global_id last) and reads back by name.
+template <int D>
+void expect_every_column_round_trips(const SampleBody<D>& body) {
+  const SnapshotData s = make_snapshot(body.particles, body.bonds, 3, 0.25);
+  for (const SnapshotColumn& c : snapshot_columns()) {
+    const std::size_t size = std::visit([](const auto& v) { return v.size(); }, s.values(c.name));
+    EXPECT_EQ(size, 3 * c.values_per_row(D)) << c.name;
+  }
+  TempDir dir;
+  {
+    SnapshotWriter writer(dir.str());
+    writer.write(s);
+  }
+  const SnapshotData back = read_snapshot(dir.h5(), 0);
+  for (const SnapshotColumn& c : snapshot_columns())
+    EXPECT_TRUE(back.values(c.name) == s.values(c.name)) << c.name << " in " << D << "D";
+  const std::string xml = read_text(dir.xdmf());
+  std::vector<std::string> attributes;
+  const std::string open = "<Attribute Name=\"";
+  for (std::size_t at = xml.find(open); at != std::string::npos; at = xml.find(open, at + 1))
+    attributes.push_back(xml.substr(at + open.size(), xml.find('"', at + open.size()) - at - open.size()));
+  EXPECT_EQ(attributes,
+            (std::vector<std::string>{"velocity", "displacement", "orientation", "broken_bonds", "mass", "global_id"}));
+}
+
+TEST(SnapshotColumns, EveryColumnRoundTripsByName) {
+  expect_every_column_round_trips(sample_body<2>([](Particles<2>& p, std::size_t k, double a) {
+    p.position[k] = Vec2{{a, 1.0 / a}};
+    p.initial_position[k] = Vec2{{a / 7.0, 0.1}};
+    p.velocity[k] = Vec2{{-a, 3.0 * a}};
+    p.orientation[k] = a - 0.3;
+    p.mass[k] = 1e-3 * a;
+  }));
+  expect_every_column_round_trips(sample_body<3>([](Particles<3>& p, std::size_t k, double a) {
+    p.position[k] = Vec3{{a, 1.0 / a, -a}};
+    p.initial_position[k] = Vec3{{a / 7.0, 0.1, a / 3.0}};
+    p.velocity[k] = Vec3{{-a, 3.0 * a, 1e-9}};
+    p.orientation[k] = Quat{0.5, 0.5, -0.5, a};
+    p.mass[k] = 1e-3 * a;
+  }));
 }
 
 }  // namespace
