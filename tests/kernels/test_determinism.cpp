@@ -180,3 +180,35 @@ TEST(ReproducibleSum, MatchesLdexpReferenceBitForBitInAnyOrder) {
   EXPECT_EQ(reproducible_sum_local({1.0, 0x1p-60, -1.0}), 0x1p-60);
   EXPECT_EQ(reproducible_sum_local({}), 0.0);
 }
+
+// The batch form gives each quantity the bits of its own sum: quantities of different sizes and magnitudes,
+// an empty one, one of zeros, one long enough for the threaded path.
+TEST(ReproducibleSum, BatchGivesEachQuantityItsOwnSumsBits) {
+  std::uint64_t seed = 777;
+  auto uniform = [&seed] {
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(seed >> 11) * 0x1p-53;
+  };
+  std::vector<std::vector<double>> terms;
+  for (const int magnitude : {-1060, -30, 0, 40, 1015}) {
+    std::vector<double> q(1 + static_cast<std::size_t>(50.0 * uniform()));
+    for (double& t : q) t = std::ldexp(2.0 * uniform() - 1.0, magnitude - static_cast<int>(40.0 * uniform()));
+    terms.push_back(q);
+  }
+  terms.push_back({});
+  terms.push_back({0.0, -0.0, 0.0});
+  std::vector<double> many(70001);
+  for (double& t : many) t = 2.0 * uniform() - 1.0;
+  terms.push_back(many);
+  std::vector<double> sums;
+  reproducible_sums(terms, nullptr, sums);
+  ASSERT_EQ(sums.size(), terms.size());
+  for (std::size_t k = 0; k < terms.size(); ++k) {
+    const double one = reproducible_sum_local(terms[k]);
+    EXPECT_EQ(std::memcmp(&sums[k], &one, sizeof(double)), 0)
+        << "quantity " << k << ": " << sums[k] << " against " << one;
+  }
+  EXPECT_EQ(sums[5], 0.0);
+  reproducible_sums({}, nullptr, sums);
+  EXPECT_TRUE(sums.empty());
+}

@@ -19,6 +19,7 @@
 
 #include "io/scene_reader.hpp"
 #include "io/snapshot_writer.hpp"
+#include "partition/reproducible_sum.hpp"
 #include "run/distributed.hpp"
 #include "run/run_loop.hpp"
 #include "scene/builder.hpp"
@@ -479,6 +480,40 @@ TEST(Distributed, ProbesAndRegionSnapshotsAreTheSameOnAnyRankCount) {
   EXPECT_EQ(many.bonds, one.bonds);
   EXPECT_FALSE(one.bonds.empty());
   std::filesystem::remove_all(dir);
+}
+
+// The batch of reproducible sums (the controlled groups' and probes' per-step sums) over comm's ranks gives each
+// quantity the bits of the one-rank sum of all its terms, whichever rank holds which term, also where a rank
+// holds none of a quantity's terms.
+TEST(Distributed, BatchOfReproducibleSumsIsTheSameOnAnyRankCount) {
+  const Communicator& comm = *g_comm;
+  std::uint64_t seed = 4242;
+  auto uniform = [&seed] {
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(seed >> 11) * 0x1p-53;
+  };
+  std::vector<std::vector<double>> all;
+  for (const int magnitude : {-500, -20, 0, 3, 300}) {
+    std::vector<double> q(1 + static_cast<std::size_t>(40.0 * uniform()));
+    for (double& t : q) t = std::ldexp(2.0 * uniform() - 1.0, magnitude - static_cast<int>(50.0 * uniform()));
+    all.push_back(q);
+  }
+  all.push_back({});
+  all.push_back({2.5});  // one term: on one rank only
+  std::vector<std::vector<double>> mine(all.size());
+  for (std::size_t k = 0; k < all.size(); ++k)
+    for (std::size_t t = 0; t < all[k].size(); ++t)
+      if (static_cast<int>((t * 7 + k) % static_cast<std::size_t>(comm.size())) == comm.rank())
+        mine[k].push_back(all[k][t]);
+  std::vector<double> sums;
+  reproducible_sums(mine, &comm, sums);
+  ASSERT_EQ(sums.size(), all.size());
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    const double one = reproducible_sum_local(all[k]);
+    EXPECT_EQ(std::memcmp(&sums[k], &one, sizeof(double)), 0)
+        << "quantity " << k << ": " << sums[k] << " against " << one;
+  }
+  EXPECT_EQ(sums[6], 2.5);
 }
 
 // numfrac in a part of the job, as one run of an ensemble: the job split in two halves by the caller's own

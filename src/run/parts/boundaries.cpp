@@ -278,53 +278,69 @@ void Boundaries<D>::update(const Body<D>& body, const Halo<D>& halo, double t, d
   update(t + 0.5 * dt);
   if (controlled_.empty()) return;
   const Particles<D>& p = body.particles;
+  // Every controlled group's sums over its members, in one batch of reproducible sums (two collectives per
+  // step in all): force and torque, and for a rigid group the first and second mass moments and the moment of
+  // the forces, all about the initial centroid.
+  constexpr std::size_t inertia_terms = D == 2 ? 1 : 6;
+  auto quantities_of = [&](const ControlledGroup& c) -> std::size_t {
+    if (!needs_sums(c)) return 0;
+    return D + R + (groups_[c.group].rigid ? D + R + inertia_terms : 0);
+  };
+  std::size_t quantities = 0;
+  for (const ControlledGroup& c : controlled_) quantities += quantities_of(c);
+  sum_terms_.resize(quantities);
+  for (std::vector<double>& v : sum_terms_) v.clear();
+  std::size_t base = 0;
+  for (const ControlledGroup& c : controlled_) {
+    const std::size_t q = quantities_of(c);
+    if (q == 0) continue;
+    const bool rigid = groups_[c.group].rigid;
+    std::vector<double>* const terms = sum_terms_.data() + base;
+    for (std::size_t k = 0; k < q; ++k) terms[k].reserve(c.members.size());
+    for (const std::size_t a : c.members) {
+      const double m = p.mass[a];
+      Vec<D> f = p.force[a] + m * gravity_;
+      if (contact_force) f += (*contact_force)[a];
+      if (field_force) f += (*field_force)[a];
+      for (const AppliedForce<D>& load : applied_)
+        if (p.group_bits[a] & load.group_bit) f += load.per_particle;
+      Ang tq = p.torque[a];
+      if (contact_torque) tq += (*contact_torque)[a];
+      std::size_t n = 0;
+      for (int k = 0; k < D; ++k) terms[n++].push_back(f[k]);
+      for (int k = 0; k < R; ++k) terms[n++].push_back(detail::component(tq, k));
+      if (!rigid) continue;
+      const Vec<D> r = p.position[a] - c.initial_center;
+      for (int k = 0; k < D; ++k) terms[n++].push_back(m * r[k]);
+      if constexpr (D == 2) {
+        terms[n++].push_back(cross(r, f));
+        terms[n++].push_back(m * dot(r, r));
+      } else {
+        const Vec3 rf = cross(r, f);
+        for (int k = 0; k < 3; ++k) terms[n++].push_back(rf[k]);
+        for (const auto& [i, j] : {std::pair{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}})
+          terms[n++].push_back(m * r[i] * r[j]);
+      }
+    }
+    base += q;
+  }
+  halo.reproducible_sums(sum_terms_, sums_);
+  base = 0;
   for (ControlledGroup& c : controlled_) {
     const GroupSpec& g = groups_[c.group];
     const bool rigid = g.rigid;
-    constexpr std::size_t inertia_terms = D == 2 ? 1 : 6;
-    // The sums over the members: force and torque, and for a rigid group the first and second mass moments
-    // and the moment of the forces, all about the initial centroid.
     Vec<D> force{}, first_moment{};
     std::array<double, R> torque{}, force_moment{};
     std::array<double, inertia_terms> second_moment{};
-    if (needs_sums(c)) {
-      const std::size_t q = D + R + (rigid ? D + R + inertia_terms : 0);
-      std::vector<std::vector<double>> terms(q);
-      for (auto& v : terms) v.reserve(c.members.size());
-      for (const std::size_t a : c.members) {
-        const double m = p.mass[a];
-        Vec<D> f = p.force[a] + m * gravity_;
-        if (contact_force) f += (*contact_force)[a];
-        if (field_force) f += (*field_force)[a];
-        for (const AppliedForce<D>& load : applied_)
-          if (p.group_bits[a] & load.group_bit) f += load.per_particle;
-        Ang tq = p.torque[a];
-        if (contact_torque) tq += (*contact_torque)[a];
-        std::size_t n = 0;
-        for (int k = 0; k < D; ++k) terms[n++].push_back(f[k]);
-        for (int k = 0; k < R; ++k) terms[n++].push_back(detail::component(tq, k));
-        if (!rigid) continue;
-        const Vec<D> r = p.position[a] - c.initial_center;
-        for (int k = 0; k < D; ++k) terms[n++].push_back(m * r[k]);
-        if constexpr (D == 2) {
-          terms[n++].push_back(cross(r, f));
-          terms[n++].push_back(m * dot(r, r));
-        } else {
-          const Vec3 rf = cross(r, f);
-          for (int k = 0; k < 3; ++k) terms[n++].push_back(rf[k]);
-          for (const auto& [i, j] : {std::pair{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}})
-            terms[n++].push_back(m * r[i] * r[j]);
-        }
-      }
-      std::vector<double> total(q);
-      for (std::size_t k = 0; k < q; ++k) total[k] = halo.reproducible_sum(terms[k]);
-      std::size_t n = 0;
-      for (int k = 0; k < D; ++k) force[k] = total[n++];
-      for (int k = 0; k < R; ++k) torque[static_cast<std::size_t>(k)] = total[n++];
+    if (const std::size_t q = quantities_of(c); q > 0) {
+      const double* total = sums_.data() + base;
+      base += q;
+      for (int k = 0; k < D; ++k) force[k] = *total++;
+      for (int k = 0; k < R; ++k) torque[static_cast<std::size_t>(k)] = *total++;
       if (rigid) {
-        for (int k = 0; k < D; ++k) first_moment[k] = total[n++];
-        for (int k = 0; k < R; ++k) force_moment[static_cast<std::size_t>(k)] = total[n++];
-        for (std::size_t k = 0; k < inertia_terms; ++k) second_moment[k] = total[n++];
+        for (int k = 0; k < D; ++k) first_moment[k] = *total++;
+        for (int k = 0; k < R; ++k) force_moment[static_cast<std::size_t>(k)] = *total++;
+        for (std::size_t k = 0; k < inertia_terms; ++k) second_moment[k] = *total++;
       }
     }
     c.report.member_force = force;

@@ -95,6 +95,10 @@ class Boundaries {
   std::vector<std::array<int, D>> translation_owner_;
   std::vector<std::array<int, R>> rotation_owner_;
   std::vector<Vec<D>> initial_center_;  // per scene group: mass centroid of the initial positions
+  // The controlled groups' per-step sums: each summed quantity's terms, and the sums (kept to reuse their
+  // storage).
+  std::vector<std::vector<double>> sum_terms_;
+  std::vector<double> sums_;
 };
 
 }  // namespace numfrac

@@ -50,6 +50,11 @@ class Halo {
   double reproducible_sum(const std::vector<double>& terms) const {
     return ::numfrac::reproducible_sum(terms, domain_ ? &domain_->comm() : nullptr);
   }
+  // Several such sums in one batch (sums[q] the sum of terms[q], the same bits as one by one), with two
+  // collectives in all; every rank passes the same number of quantities.
+  void reproducible_sums(const std::vector<std::vector<double>>& terms, std::vector<double>& sums) const {
+    ::numfrac::reproducible_sums(terms, domain_ ? &domain_->comm() : nullptr, sums);
+  }
   double max(double x) const { return domain_ ? domain_->comm().max(x) : x; }
   bool any(bool x) const { return domain_ ? domain_->comm().max(x ? 1.0 : 0.0) > 0.0 : x; }
   // The largest value and the rank holding it; NaN counts as the largest (sent as +infinity for MAXLOC).

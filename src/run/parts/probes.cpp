@@ -138,9 +138,12 @@ void Probes<D>::measure(const Body<D>& body, const BondPass<D>& pass, const Halo
     const std::int64_t total = halo.sum(count);
     row.push_back(static_cast<double>(total));
     const double mean = total > 0 ? 1.0 / static_cast<double>(total) : nan;
-    for (std::size_t t = 0; t < quantities; ++t) row.push_back(halo.reproducible_sum(terms[t]) * mean);
+    // One batch of sums (two collectives) for the probe's quantities; the plane's (empty without one) with them.
+    std::vector<double> sums;
+    halo.reproducible_sums(terms, sums);
+    for (std::size_t t = 0; t < quantities; ++t) row.push_back(sums[t] * mean);
     if (probe.has_plane)
-      for (int c = 0; c < D; ++c) row.push_back(halo.reproducible_sum(terms[quantities + c]));
+      for (int c = 0; c < D; ++c) row.push_back(sums[quantities + static_cast<std::size_t>(c)]);
   }
   rows_.push_back(std::move(row));
 }
