@@ -98,6 +98,31 @@ ParticleSet read_csv_particles(const std::string& path, int dimension, const std
     throw InputError(path + ": a 2D scene reads x and y; the file has a 'z' column (" + where + ")");
   const int radius = column(t, "radius", path, where, true);
   const int material = column(t, "material", path, where, false);
+  // The optional initial motion: velocity vx, vy(, vz) and angular velocity wz (2D) or wx, wy, wz (3D), each
+  // all of its columns or none.
+  const char* velocity_names[] = {"vx", "vy", "vz"};
+  const char* spin_names[] = {"wx", "wy", "wz"};
+  if (dimension == 2)
+    for (const char* name : {"vz", "wx", "wy"})
+      if (column(t, name, path, where, false) >= 0)
+        throw InputError(path + ": a 2D scene reads vx, vy and wz; the file has a '" + name + "' column (" + where +
+                         ")");
+  auto motion_columns = [&](const char* const* names_of, int first, const char* what) {
+    std::vector<int> cols;
+    std::string present, missing;
+    for (int k = first; k < (first == 2 ? 3 : dimension); ++k) {
+      cols.push_back(column(t, names_of[k], path, where, false));
+      std::string& list = cols.back() >= 0 ? present : missing;
+      list += (list.empty() ? "" : "', '") + std::string(names_of[k]);
+    }
+    if (!present.empty() && !missing.empty())
+      throw InputError(path + ": the header has the " + what + " column(s) '" + present + "' but not '" + missing +
+                       "' (give all of them or none; " + where + ")");
+    if (present.empty()) cols.clear();
+    return cols;
+  };
+  const std::vector<int> velocity = motion_columns(velocity_names, 0, "velocity");
+  const std::vector<int> spin = motion_columns(spin_names, dimension == 2 ? 2 : 0, "angular velocity");
   ParticleSet set;
   set.dimension = dimension;
   if (t.rows.empty()) throw InputError(path + ": no particle rows after the header (" + where + ")");
@@ -113,6 +138,20 @@ ParticleSet read_csv_particles(const std::string& path, int dimension, const std
       throw InputError(at + "column 'radius': expected a positive number (m), got '" + row[radius] + "'");
     set.position.push_back(x);
     set.radius.push_back(rad);
+    auto read_motion = [&](const std::vector<int>& cols, const char* const* names_of, int first, const char* unit,
+                           std::vector<Vec3>& into) {
+      if (cols.empty()) return;
+      Vec3 v{};
+      for (std::size_t k = 0; k < cols.size(); ++k) {
+        const int axis_k = first + static_cast<int>(k);
+        if (!parse_number(row[static_cast<std::size_t>(cols[k])], v[axis_k]))
+          throw InputError(at + "column '" + names_of[axis_k] + "': expected a finite number (" + unit + "), got '" +
+                           row[static_cast<std::size_t>(cols[k])] + "'");
+      }
+      into.push_back(v);
+    };
+    read_motion(velocity, velocity_names, 0, "m/s", set.velocity);
+    read_motion(spin, spin_names, dimension == 2 ? 2 : 0, "rad/s", set.angular_velocity);
     if (material >= 0) {
       const std::string& m = row[material];
       std::int64_t index = -1;
@@ -207,6 +246,38 @@ ParticleSet read_h5_particles(const std::string& path, int dimension, const std:
       read_h5<std::int64_t>(file.id, "bonds", H5T_NATIVE_INT64, rows, columns, true, path, where);
   if (!bonds.empty() && columns != 2)
     throw InputError(path + ": dataset 'bonds' must be M x 2 (row numbers of the two ends) (" + where + ")");
+  // The optional initial motion: velocity N x 3 (2D: N x 2 too, or z = 0) in m/s, angular velocity N x 3 (3D)
+  // or N (2D: about z) in rad/s.
+  const std::vector<double> velocity =
+      read_h5<double>(file.id, "velocity", H5T_NATIVE_DOUBLE, rows, columns, true, path, where);
+  if (!velocity.empty() && !(rows == n && (columns == 3 || (dimension == 2 && columns == 2))))
+    throw InputError(path + ": dataset 'velocity' must be " + std::to_string(n) + " x 3" +
+                     (dimension == 2 ? " or " + std::to_string(n) + " x 2" : "") + ", like 'position' (" + where + ")");
+  const std::size_t velocity_stride = velocity.empty() ? 0 : columns;
+  const std::vector<double> spin =
+      read_h5<double>(file.id, "angular_velocity", H5T_NATIVE_DOUBLE, rows, columns, true, path, where);
+  if (!spin.empty() && !(rows == n && columns == (dimension == 2 ? 0u : 3u)))
+    throw InputError(path + ": dataset 'angular_velocity' must be " +
+                     (dimension == 2 ? "one-dimensional with " + std::to_string(n) + " entries (about z)"
+                                     : std::to_string(n) + " x 3") +
+                     " (" + where + ")");
+  const std::size_t spin_stride = dimension == 2 ? 1 : 3;
+  auto motion_row = [&](const std::vector<double>& values, std::size_t stride, int first, const char* name,
+                        const char* unit, std::size_t a) {
+    Vec3 v{};
+    for (std::size_t k = 0; k < stride; ++k) {
+      const double value = values[a * stride + k];
+      const int axis = first + static_cast<int>(k);
+      if (!std::isfinite(value))
+        throw InputError(path + ": dataset '" + name + "', row " + std::to_string(a) + ", column " + std::to_string(k) +
+                         ": " + std::to_string(value) + "; expected a finite number (" + unit + ") (" + where + ")");
+      v[axis] = value;
+    }
+    if (dimension == 2 && first == 0 && v[2] != 0.0)
+      throw InputError(path + ": dataset 'velocity', row " + std::to_string(a) + ": vz = " + std::to_string(v[2]) +
+                       "; a 2D scene needs vz = 0 (" + where + ")");
+    return v;
+  };
   ParticleSet set;
   set.dimension = dimension;
   const std::size_t stride = position.size() / n;
@@ -224,6 +295,10 @@ ParticleSet read_h5_particles(const std::string& path, int dimension, const std:
                        "; expected a positive number (m) (" + where + ")");
     set.position.push_back(x);
     set.radius.push_back(radius[a]);
+    if (!velocity.empty()) set.velocity.push_back(motion_row(velocity, velocity_stride, 0, "velocity", "m/s", a));
+    if (!spin.empty())
+      set.angular_velocity.push_back(
+          motion_row(spin, spin_stride, dimension == 2 ? 2 : 0, "angular_velocity", "rad/s", a));
     if (!material.empty()) {
       if (material[a] < 0 || material[a] >= static_cast<std::int64_t>(names.size()))
         throw InputError(path + ": material of row " + std::to_string(a) + " is " + std::to_string(material[a]) +
@@ -318,11 +393,19 @@ std::vector<std::string> write_particle_file(const std::string& path, const Part
     write(path, [&](std::ostream& out) {
       out << "# numfrac particle set: " << set.size() << " particles, " << D
           << "D; radius in m; material names from packing.materials\n";
-      out << (D == 2 ? "x,y,radius,material\n" : "x,y,z,radius,material\n");
+      const bool moving = !set.velocity.empty(), spinning = !set.angular_velocity.empty();
+      out << (D == 2 ? "x,y,radius,material" : "x,y,z,radius,material")
+          << (moving ? (D == 2 ? ",vx,vy" : ",vx,vy,vz") : "") << (spinning ? (D == 2 ? ",wz" : ",wx,wy,wz") : "")
+          << "\n";
       for (std::size_t a = 0; a < set.size(); ++a) {
         for (int k = 0; k < D; ++k) out << set.position[a][k] << ",";
         const std::size_t m = set.material.empty() ? 0 : set.material[a];
-        out << set.radius[a] << "," << (m < names.size() ? names[m] : std::to_string(m)) << "\n";
+        out << set.radius[a] << "," << (m < names.size() ? names[m] : std::to_string(m));
+        if (moving)
+          for (int k = 0; k < D; ++k) out << "," << set.velocity[a][k];
+        if (spinning)
+          for (int k = D == 2 ? 2 : 0; k < 3; ++k) out << "," << set.angular_velocity[a][k];
+        out << "\n";
       }
     });
     std::vector<std::string> written{path};
@@ -358,6 +441,18 @@ std::vector<std::string> write_particle_file(const std::string& path, const Part
     std::vector<std::int64_t> material(set.size(), 0);
     for (std::size_t a = 0; a < set.material.size(); ++a) material[a] = set.material[a];
     write("material", H5T_STD_I64LE, H5T_NATIVE_INT64, material.data(), set.size(), 0);
+    if (!set.velocity.empty()) {
+      std::vector<double> velocity(3 * set.size());
+      for (std::size_t a = 0; a < set.size(); ++a)
+        for (int k = 0; k < 3; ++k) velocity[3 * a + k] = set.velocity[a][k];
+      write("velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, velocity.data(), set.size(), 3);
+    }
+    if (!set.angular_velocity.empty()) {
+      std::vector<double> spin;
+      for (std::size_t a = 0; a < set.size(); ++a)
+        for (int k = D == 2 ? 2 : 0; k < 3; ++k) spin.push_back(set.angular_velocity[a][k]);
+      write("angular_velocity", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, spin.data(), set.size(), D == 2 ? 0 : 3);
+    }
     std::vector<std::int64_t> bonds;
     for (const auto& b : set.bonds) bonds.insert(bonds.end(), b.begin(), b.end());
     write("bonds", H5T_STD_I64LE, H5T_NATIVE_INT64, bonds.data(), set.bonds.size(), 2);

@@ -959,7 +959,6 @@ void read_groups(Reader& top, Scene& scene) {
     r.finish();
     scene.groups.push_back(g);
   }
-  if (scene.groups.size() > 32) list.fail_at(nullptr, scene.groups[32].name, "at most 32 groups");
   list.finish();
 }
 

@@ -262,6 +262,7 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
   part.bond_types = whole.bond_types;
   part.calibration = whole.calibration;
   part.group_size = whole.group_size;
+  part.group_sets = whole.group_sets;
   part.packing = whole.packing;
   part.length_scale = whole.length_scale;
 

@@ -25,7 +25,8 @@ numfrac_test(numfrac_unit_tests
   unit/test_packing.cpp
   unit/test_parts.cpp
   unit/test_controls.cpp
-  unit/test_probes.cpp)
+  unit/test_probes.cpp
+  unit/test_group_sets.cpp)
 add_dependencies(numfrac_unit_tests numfrac)
 # The snapshot round trip reads the file back with the HDF5 C API.
 target_link_libraries(numfrac_unit_tests PRIVATE numfrac_hdf5)

@@ -316,7 +316,7 @@ void leapfrog(benchmark::State& state) {
   for (const MaterialSpec& m : source.scene.materials) damping_of_material.push_back(m.damping);
   const std::vector<std::uint32_t> motion_rule(p.size(), kFreeParticle);
   const std::vector<Vec<D>> prescribed_velocity;
-  const std::vector<AppliedForce<D>> applied;
+  const AppliedLoads<D> applied;
   LeapfrogInputs<D> in;
   in.dt = source.dt;
   in.damping_of_material = &damping_of_material;

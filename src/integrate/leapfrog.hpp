@@ -45,10 +45,14 @@ struct ControlledMotion {
   AngularVector<D> spin_rate{};      // rad/s
 };
 
+// The applied loads, spread over their groups' members, and which of them act on each set of groups
+// (Particles::group_set): the members of set s take per_particle[index[k]] for k in [first[s], first[s + 1]),
+// in the order of the scene's groups.
 template <int D>
-struct AppliedForce {
-  std::uint32_t group_bit = 0;
-  Vec<D> per_particle{};  // N
+struct AppliedLoads {
+  std::vector<Vec<D>> per_particle;  // N, one per force group
+  std::vector<std::uint32_t> first, index;
+  bool empty() const { return per_particle.empty(); }
 };
 
 template <int D>
@@ -60,8 +64,8 @@ struct LeapfrogInputs {
   // Controlled particles (null: none): rule first_controlled + k moves by controlled[k].
   const std::vector<ControlledMotion<D>>* controlled = nullptr;
   std::uint32_t first_controlled = kFreeParticle;
-  Vec<D> gravity{};  // m/s^2
-  const std::vector<AppliedForce<D>>* applied;
+  Vec<D> gravity{};                          // m/s^2
+  const AppliedLoads<D>* applied = nullptr;  // null: none
   // State-dependent body forces per owned particle, N (null: none), added to gravity and the applied loads.
   const std::vector<Vec<D>>* field_force = nullptr;
   // Contact forces and torques per particle (null: contacts off); their work is booked apart for the ledger.
@@ -135,7 +139,10 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   const V* const initial_position = p.initial_position.data();
   const double* const damping_of = in.damping_of_material->data();
   const V* const prescribed = in.prescribed_velocity->data();
-  const std::vector<AppliedForce<D>>& applied = *in.applied;
+  const bool any_applied = in.applied && !in.applied->empty();
+  const V* const applied_load = any_applied ? in.applied->per_particle.data() : nullptr;
+  const std::uint32_t* const applied_first = any_applied ? in.applied->first.data() : nullptr;
+  const std::uint32_t* const applied_index = any_applied ? in.applied->index.data() : nullptr;
   const V* const field_force = in.field_force ? in.field_force->data() : nullptr;
   const V* const contact_force = in.contact_force ? in.contact_force->data() : nullptr;
   const Ang* const contact_torque = in.contact_torque ? in.contact_torque->data() : nullptr;
@@ -149,7 +156,7 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   const double* const inertia_of = p.inertia.data();
   const double* const radius = p.radius.data();
   const std::uint16_t* const material = p.material.data();
-  const std::uint32_t* const group_bits = p.group_bits.data();
+  const std::uint32_t* const group_set = p.group_set.data();
   const V gravity = in.gravity;
   // Per material: the damped kick's factors 1/(1 + g dt/2) and (1 - g dt/2)/(1 + g dt/2), once, not per particle.
   const std::size_t n_materials = in.damping_of_material->size();
@@ -178,8 +185,9 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
       for (std::size_t a = blk * kReductionBlock; a < end; ++a) {
         const double m = mass[a], inertia = inertia_of[a];
         V external = m * gravity;
-        for (const AppliedForce<D>& f : applied)
-          if (group_bits[a] & f.group_bit) external += f.per_particle;
+        if (any_applied)
+          for (std::uint32_t k = applied_first[group_set[a]]; k < applied_first[group_set[a] + 1]; ++k)
+            external += applied_load[applied_index[k]];
         if (field_force) external += field_force[a];
         V contact{};
         Ang contact_t{};

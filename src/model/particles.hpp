@@ -58,7 +58,7 @@ struct Particles {
   std::vector<double> inertia;        // kg m^2 (isotropic: discs and spheres)
   std::vector<double> radius;         // m
   std::vector<std::uint16_t> material;
-  std::vector<std::uint32_t> group_bits;  // bit g set: member of scene group g
+  std::vector<std::uint32_t> group_set;  // the scene groups it is in: an index into Body::group_sets
   std::vector<std::int64_t> global_id;
 
   // The fields, declared once (model/fields.hpp): resize, the memory budget, migration, ghost updates, new
@@ -79,7 +79,7 @@ struct Particles {
                            Field<P, double>{"inertia", "kg m^2", travels, &P::inertia},
                            Field<P, double>{"radius", "m", travels, &P::radius},
                            Field<P, std::uint16_t>{"material", "", travels, &P::material},
-                           Field<P, std::uint32_t>{"group_bits", "", travels, &P::group_bits},
+                           Field<P, std::uint32_t>{"group_set", "", travels, &P::group_set},
                            Field<P, std::int64_t>{"global_id", "", travels | written, &P::global_id});
   }
   using List = FieldList<Particles>;

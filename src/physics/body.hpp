@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "model/bonds.hpp"
+#include "model/group_sets.hpp"
 #include "model/particles.hpp"
 #include "physics/bond_type.hpp"
 #include "physics/calibration.hpp"
@@ -52,6 +53,7 @@ struct Body {
   std::vector<BondType> bond_types;          // law parameters, indexed by Bonds::type; 0 is the default
   std::vector<BondCalibration> calibration;  // per bond type, for reports
   std::vector<std::size_t> group_size;       // particles per scene group
+  GroupSets group_sets;                      // the distinct sets of groups particles are in (the same on every rank)
   // Strength factor of each particle for the particle-averaged criterion (disorder); empty = 1.
   std::vector<double> particle_strength_factor;
   // Per-bond parameters, where bonds differ within a type (random packings: radii and lengths differ;

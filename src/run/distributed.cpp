@@ -200,6 +200,22 @@ bool set_up_lattice_part(const Scene& scene, const Communicator& comm, Distribut
   t0 = std::chrono::steady_clock::now();
   Body<D> superset =
       build_lattice_part<D>(scene, census, [&](std::int64_t c) { return keep[static_cast<std::size_t>(c)] != 0; });
+  // Each rank found the sets of groups of its own sites: their union over the ranks, sorted, is the table every
+  // rank uses, so that a particle's index into it means the same everywhere and travels as it is.
+  {
+    const std::vector<std::int64_t> found = comm.gather_to_root(superset.group_sets.flatten());
+    std::vector<int> table;
+    if (comm.is_root()) {
+      GroupSets merged;
+      merged.add_flattened(found);
+      merged.sort();
+      for (const std::int64_t v : merged.flatten()) table.push_back(static_cast<int>(v));
+    }
+    comm.broadcast(table);
+    GroupSets merged;
+    merged.add_flattened(table);
+    renumber_into(superset.group_sets, std::move(merged), superset.particles.group_set);
+  }
   std::vector<int> owner(superset.particles.n_owned);
   for (std::size_t a = 0; a < owner.size(); ++a) {
     Vec3 x{};
@@ -213,7 +229,7 @@ bool set_up_lattice_part(const Scene& scene, const Communicator& comm, Distribut
   const Particles<D>& p = part.particles;
   std::vector<std::int64_t> groups(scene.groups.size(), 0);
   for (std::size_t a = 0; a < p.n_owned; ++a)
-    for (std::size_t g = 0; g < scene.groups.size(); ++g) groups[g] += p.group_bits[a] >> g & 1u;
+    for (const std::uint32_t g : part.group_sets.groups(p.group_set[a])) ++groups[g];
   comm.sum(groups);
   part.group_size.assign(groups.begin(), groups.end());
   check_group_sizes(scene, part.group_size);

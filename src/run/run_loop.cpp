@@ -602,6 +602,23 @@ int export_dimension(const Scene& scene, const std::string& path, std::ostream& 
     set.material.push_back(static_cast<std::uint16_t>(found - scene_materials.begin()));
   }
   for (std::size_t k = 0; k < body.bonds.size(); ++k) set.bonds.push_back({body.bonds.i[k], body.bonds.j[k]});
+  // The initial motion an imported file gave the body (before its groups), written where there is any.
+  bool moving = false, spinning = false;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    moving = moving || norm(p.velocity[a]) > 0.0;
+    spinning = spinning || detail::ang_norm2(p.angular_velocity[a]) > 0.0;
+  }
+  for (std::size_t a = 0; moving && a < p.n_owned; ++a) {
+    Vec3 v{};
+    for (int k = 0; k < D; ++k) v[k] = p.velocity[a][k];
+    set.velocity.push_back(v);
+  }
+  for (std::size_t a = 0; spinning && a < p.n_owned; ++a) {
+    Vec3 w{};
+    if constexpr (D == 2) w[2] = p.angular_velocity[a];
+    else w = p.angular_velocity[a];
+    set.angular_velocity.push_back(w);
+  }
   for (const std::string& file : write_particle_file(path, set, names)) out << "wrote        " << file << "\n";
   out << "particles    " << set.size() << ", bonds " << set.bonds.size() << " (built in "
       << human_seconds(seconds_since(t0)) << "); read it back with [packing] file = \""

@@ -162,6 +162,7 @@ Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, c
   p.n_owned = sites.size();
   body.group_size.assign(scene.groups.size(), 0);
   const double tol = 1e-9 * scene.lattice.spacing;
+  std::vector<std::uint32_t> in_groups;
   for (std::size_t a = 0; a < sites.size(); ++a) {
     p.position[a] = to_dim<D>(sites[a]);
     p.initial_position[a] = p.position[a];
@@ -170,14 +171,15 @@ Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, c
     p.radius[a] = site.radius;
     p.material[a] = static_cast<std::uint16_t>(scene.lattice.material);
     p.global_id[a] = gids[a];
-    std::uint32_t bits = 0;
+    in_groups.clear();
     for (std::size_t g = 0; g < scene.groups.size(); ++g)
       if (scene.groups[g].region.contains(sites[a], tol)) {
-        bits |= 1u << g;
+        in_groups.push_back(static_cast<std::uint32_t>(g));
         ++body.group_size[g];
       }
-    p.group_bits[a] = bits;
+    p.group_set[a] = body.group_sets.index_of(in_groups);
   }
+  sort_and_renumber(body.group_sets, p.group_set);
   if (check_groups) check_group_sizes(scene, body.group_size);
 
   // Bond types: 0 is [bonding]'s law, then each [bonding.types.NAME] in the scene's (alphabetical) order.

@@ -426,6 +426,7 @@ Body<D> build_affine_body(const Scene& scene) {
   body.group_size.assign(scene.groups.size(), 0);
   std::vector<double> young_factor(kept, 1.0), strength_factor(kept, 1.0);
   bool any_strength = false;
+  std::vector<std::uint32_t> in_groups;
   for (std::size_t a = 0; a < n0; ++a) {
     if (!keep[a]) continue;
     const std::size_t q = static_cast<std::size_t>(new_index[a]);
@@ -439,17 +440,25 @@ Body<D> build_affine_body(const Scene& scene) {
     p.inertia[q] = (D == 2 ? 0.5 : 0.4) * p.mass[q] * r * r;
     p.material[q] = static_cast<std::uint16_t>(m);
     p.global_id[q] = static_cast<std::int64_t>(q);
-    std::uint32_t bits = 0;
+    in_groups.clear();
     for (std::size_t g = 0; g < scene.groups.size(); ++g)
       if (scene.groups[g].region.contains(set.position[a], 1e-9 * r)) {
-        bits |= 1u << g;
+        in_groups.push_back(static_cast<std::uint32_t>(g));
         ++body.group_size[g];
       }
-    p.group_bits[q] = bits;
+    p.group_set[q] = body.group_sets.index_of(in_groups);
+    // An imported file's initial motion, as v(-dt/2) (Boundaries::set_initial_velocities: groups win over it).
+    if (!set.velocity.empty())
+      for (int k = 0; k < D; ++k) p.velocity[q][k] = set.velocity[a][k];
+    if (!set.angular_velocity.empty()) {
+      if constexpr (D == 2) p.angular_velocity[q] = set.angular_velocity[a][2];
+      else p.angular_velocity[q] = set.angular_velocity[a];
+    }
     young_factor[q] = mat.young_factor.sample(packing_uniform(scene.fracture.seed, q, 51));
     strength_factor[q] = mat.strength_factor.sample(packing_uniform(scene.fracture.seed, q, 52));
     any_strength = any_strength || !mat.strength_factor.is_constant();
   }
+  sort_and_renumber(body.group_sets, p.group_set);
   for (std::size_t g = 0; g < scene.groups.size(); ++g)
     if (body.group_size[g] == 0)
       throw InputError(scene.file + ": key 'groups." + scene.groups[g].name +

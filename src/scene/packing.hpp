@@ -25,6 +25,9 @@ struct ParticleSet {
   std::vector<double> radius;                      // m
   std::vector<std::uint16_t> material;             // index into PackingSpec::materials; empty = all 0
   std::vector<std::array<std::int64_t, 2>> bonds;  // row indices; empty = bond by proximity
+  // Initial motion (imported files): v(-dt/2) in m/s, and the angular velocity in rad/s (2D: its z component
+  // only). Empty = at rest.
+  std::vector<Vec3> velocity, angular_velocity;
   std::size_t size() const { return position.size(); }
 };
 

@@ -23,6 +23,7 @@
 #include "run/distributed.hpp"
 #include "run/run_loop.hpp"
 #include "scene/builder.hpp"
+#include "support/scene_text.hpp"
 
 namespace numfrac {
 namespace {
@@ -514,6 +515,56 @@ TEST(Distributed, BatchOfReproducibleSumsIsTheSameOnAnyRankCount) {
         << "quantity " << k << ": " << sums[k] << " against " << one;
   }
   EXPECT_EQ(sums[6], 2.5);
+}
+
+// More groups than bits in a word (100 force slabs and one over the whole strip; tests/support/scene_text.hpp):
+// each rank builds its part of the lattice and finds its own sets of groups, merged into one table; the run has
+// the one-rank bits, and after the first step each slab's m v / dt sums to its force and its share of the
+// whole-strip force. A repartition later moves particles with their set's index.
+TEST(Distributed, AHundredForceGroupsApplyTheirForcesOnAnyRankCount) {
+  const Communicator& comm = *g_comm;
+  constexpr int slabs = 100;
+  const Scene scene = read_scene_text(testing::force_slabs_scene(slabs), "slabs.toml");
+  const Outcome first = run_distributed<2>(scene, comm, 1);
+  ASSERT_TRUE(first.distributed);
+  std::int64_t moved = 0;
+  const Outcome later = run_distributed<2>(scene, comm, 40, 15, &moved);
+  if (comm.size() > 1) {
+    EXPECT_GT(moved, 0) << "the repartitions moved no particle";
+  }
+  if (!comm.is_root()) return;
+  Simulation<2> sim(scene, build_body<2>(scene));
+  sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
+  const double dt = sim.dt();
+  const Particles<2>& p = sim.particles();
+  constexpr std::size_t width = 6;  // gather_state: position, velocity, orientation, angular velocity
+  ASSERT_EQ(first.state.size(), width * p.n_owned);
+  std::vector<double> slab(2 * slabs, 0.0);
+  std::vector<int> members(slabs, 0);
+  for (std::size_t a = 0; a < p.n_owned; ++a) {  // global-id order on both sides
+    const double x = p.initial_position[a][0];
+    const long g = std::lround(x / 0.01);
+    if (g >= slabs || std::fabs(x - 0.01 * static_cast<double>(g)) > 0.0021) continue;
+    ++members[static_cast<std::size_t>(g)];
+    for (int c = 0; c < 2; ++c)
+      slab[2 * static_cast<std::size_t>(g) + static_cast<std::size_t>(c)] +=
+          p.mass[a] / dt * first.state[width * a + 2 + static_cast<std::size_t>(c)];
+  }
+  const double all[2] = {10.0, 20.0};
+  for (int g = 0; g < slabs; ++g)
+    for (int c = 0; c < 2; ++c) {
+      const double expected =
+          testing::slab_force(g, c) + members[static_cast<std::size_t>(g)] * all[c] / static_cast<double>(p.n_owned);
+      EXPECT_NEAR(slab[2 * static_cast<std::size_t>(g) + static_cast<std::size_t>(c)], expected,
+                  1e-12 * std::fabs(expected))
+          << "slab " << g;
+    }
+  const Outcome one = run_one_rank<2>(scene, 40);
+  ASSERT_EQ(later.state.size(), one.state.size());
+  std::size_t differing = 0;
+  for (std::size_t k = 0; k < one.state.size(); ++k)
+    differing += std::memcmp(&later.state[k], &one.state[k], sizeof(double)) != 0;
+  EXPECT_EQ(differing, 0u) << "state values that differ in any bit from the one-rank run";
 }
 
 // numfrac in a part of the job, as one run of an ensemble: the job split in two halves by the caller's own

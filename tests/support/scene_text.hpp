@@ -46,4 +46,20 @@ inline std::string auto_steps(int steps) { return "[time]\ndt = \"auto\"\nsteps 
 // [output] without snapshot files.
 inline std::string no_snapshots() { return "[output]\nsnapshots = false\n"; }
 
+// A free 2D ice strip (triangular lattice, spacing 1 cm, no damping) cut by `slabs` thin slab groups across x,
+// slab g (the lattice's column at x = g cm, even rows) loaded with the force slab_force(g), and a group `all`
+// over the whole strip with the force [10, 20] N on top: many groups, and particles in two of them.
+inline std::string force_slabs_scene(int slabs) {
+  std::string s = "dimension = 2\n" + ice() + lattice_table("triangular", "0.01") +
+                  "[geometry]\nshape = { type = " + "\"box\", min = [0.0, 0.0], max = [" +
+                  std::to_string(0.01 * slabs - 0.005) + ", 0.05] }\n";
+  for (int g = 0; g < slabs; ++g)
+    s += "[groups.slab" + std::to_string(g) + "]\nregion = { type = \"box\", min = [" +
+         std::to_string(0.01 * g - 0.002) + ", -1.0], max = [" + std::to_string(0.01 * g + 0.002) +
+         ", 1.0] }\nforce = [" + std::to_string(1.0 + g) + ", " + std::to_string(-2.0 - 0.5 * g) + "]\n";
+  return s + "[groups.all]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [2.0, 1.0] }\nforce = [10.0, 20.0]\n" +
+         auto_steps(1) + no_snapshots();
+}
+inline double slab_force(int g, int component) { return component == 0 ? 1.0 + g : -2.0 - 0.5 * g; }
+
 }  // namespace numfrac::testing

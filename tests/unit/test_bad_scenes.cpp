@@ -73,10 +73,6 @@ std::vector<BadScene> bad_scenes() {
   const std::string two_materials =
       with(plate, "[lattice]", "[materials.snow]\ndensity = 300.0\nyoung = 1.0e7\npoisson = 0.1\n[lattice]");
   const std::string shaker = with(plate, "fixed = true", "velocity_amplitude = [0.0, 0.01]");
-  std::string many_groups;  // 32 more groups: 33 with the clamp
-  for (int g = 0; g < 32; ++g)
-    many_groups += "[groups.g" + std::to_string(g) +
-                   "]\nregion = { type = \"disc\", center = [0.5, 0.25], radius = 0.1 }\nfixed = true\n";
   return {
       // Invalid TOML: line and column of the offending character.
       {"SyntaxMissingValue", with(plate, "young = 1.0e9", "young ="), {}, {"bad.toml:5:8: not valid TOML"}, ""},
@@ -477,7 +473,6 @@ std::vector<BadScene> bad_scenes() {
        {},
        {"'groups.clamp", "exactly one of"},
        "[groups.clamp]"},
-      {"TooManyGroups", plate + many_groups, {}, {"'groups.", "at most 32 groups"}, ""},
       {"AmplitudeWithoutFrequency",
        shaker,
        {},

@@ -319,6 +319,59 @@ TEST(Packing, ExportAndImportRoundTrip) {
   fs::remove_all(dir);
 }
 
+// A particle file's velocity and angular velocity columns (CSV and HDF5, written by write_particle_file and
+// read back) are the particles' v(-dt/2) and spin at step 0, bit for bit; a fixed group's member starts at rest
+// and an initial-velocity group's member with the group's velocity (and no spin), whatever the file says.
+template <int D>
+void expect_file_motion_at_step_zero() {
+  namespace fs = std::filesystem;
+  const fs::path dir =
+      fs::temp_directory_path() / ("numfrac_motion_" + std::to_string(D) + "_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  ParticleSet set;
+  set.dimension = D;
+  constexpr int n = 6;  // a touching chain along x, 1 mm radii
+  for (int a = 0; a < n; ++a) {
+    set.position.push_back(Vec3{{0.002 * a, 0.0, 0.0}});
+    set.radius.push_back(0.001);
+    set.velocity.push_back(Vec3{{0.1 + a / 3.0, -0.7 * a, D == 3 ? 1.0 / (a + 7.0) : 0.0}});
+    set.angular_velocity.push_back(D == 3 ? Vec3{{2.0 * a, -1.0 / 3.0, 0.25}} : Vec3{{0.0, 0.0, 5.0 / (a + 1.0)}});
+  }
+  const std::string dims = D == 2 ? "" : ", -1.0";
+  const std::string groups = "[groups.hold]\nregion = { type = \"box\", min = [-1.0, -1.0" + dims +
+                             "], max = [0.0005, 1.0" + std::string(D == 2 ? "" : ", 1.0") + "] }\nfixed = true\n" +
+                             "[groups.throw]\nregion = { type = \"box\", min = [0.0095, -1.0" + dims +
+                             "], max = [1.0, 1.0" + std::string(D == 2 ? "" : ", 1.0") +
+                             "] }\ninitial_velocity = [3.0, 4.0" + std::string(D == 2 ? "" : ", 5.0") + "]\n";
+  for (const std::string ext : {".csv", ".h5"}) {
+    const std::string file = (dir / ("moving" + ext)).string();
+    write_particle_file(file, set, {"grain"});
+    const std::string toml = "dimension = " + std::to_string(D) + "\n" + grain() + "[packing]\nfile = \"" + file +
+                             "\"\n" + groups + numfrac::testing::auto_steps(1) + numfrac::testing::no_snapshots();
+    const Scene scene = read_scene_text(toml, "moving.toml");
+    Simulation<D> sim(scene, build_body<D>(scene));
+    const Particles<D>& p = sim.particles();
+    ASSERT_EQ(p.n_owned, static_cast<std::size_t>(n)) << ext;
+    for (std::size_t a = 0; a < p.n_owned; ++a) {
+      const std::size_t row = static_cast<std::size_t>(p.global_id[a]);  // imported: the file's row
+      for (int k = 0; k < D; ++k) {
+        const double expected = row == 0 ? 0.0 : row == n - 1 ? 3.0 + k : set.velocity[row][k];
+        EXPECT_EQ(p.velocity[a][k], expected) << ext << " row " << row << " component " << k;
+      }
+      for (int k = D == 2 ? 2 : 0; k < 3; ++k) {
+        double w = 0.0;
+        if constexpr (D == 2) w = p.angular_velocity[a];
+        else w = p.angular_velocity[a][k];
+        EXPECT_EQ(w, row == 0 || row == n - 1 ? 0.0 : set.angular_velocity[row][k]) << ext << " row " << row;
+      }
+    }
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Packing, FileVelocitiesAreTheStartingMotion2D) { expect_file_motion_at_step_zero<2>(); }
+TEST(Packing, FileVelocitiesAreTheStartingMotion3D) { expect_file_motion_at_step_zero<3>(); }
+
 // Malformed particle files: one message naming the file (and line or dataset) and what was expected.
 TEST(Packing, MalformedParticleFiles) {
   namespace fs = std::filesystem;
@@ -357,6 +410,16 @@ TEST(Packing, MalformedParticleFiles) {
        "i,j\n",
        {"packing.bonds", "bad.bonds.csv", "no bond rows", "bond by proximity"}},
       {"MissingFile", "", "", {"packing.file", "no such file"}},
+      {"VelocityNotANumber",
+       "x,y,z,radius,vx,vy,vz\n0,0,0,0.001,1,2,3\n0.002,0,0,0.001,1,fast,3\n",
+       "",
+       {"bad.csv:3", "column 'vy'", "finite number (m/s)", "'fast'"}},
+      {"VelocityNotFinite", "x,y,z,radius,vx,vy,vz\n0,0,0,0.001,1,2,inf\n", "", {"bad.csv:2", "column 'vz'", "'inf'"}},
+      {"SpinNotFinite",
+       "x,y,z,radius,wx,wy,wz\n0,0,0,0.001,nan,0,0\n",
+       "",
+       {"bad.csv:2", "column 'wx'", "finite number (rad/s)", "'nan'"}},
+      {"VelocityIncomplete", "x,y,z,radius,vx,vy\n0,0,0,0.001,1,2\n", "", {"bad.csv", "'vx', 'vy'", "not 'vz'"}},
   };
   for (const Case& c : cases) {
     const fs::path particles = dir / "bad.csv", bonds = dir / "bad.bonds.csv";
@@ -391,6 +454,16 @@ TEST(Packing, MalformedParticleFiles) {
       EXPECT_NE(std::string(e.what()).find("not an HDF5 file"), std::string::npos) << e.what();
     }
     EXPECT_EQ(read_particle_file(good, 3, {"grain"}, "here").size(), 1u);
+    set.velocity = {Vec3{{1.0, std::nan(""), 0.0}}};
+    const std::string moving = (dir / "moving.h5").string();
+    write_particle_file(moving, set, {"grain"});
+    try {
+      read_particle_file(moving, 3, {"grain"}, "scene.toml: key 'packing.file'");
+      ADD_FAILURE() << "moving.h5: no error";
+    } catch (const InputError& e) {
+      for (const std::string piece : {"moving.h5", "dataset 'velocity', row 0, column 1", "finite number (m/s)"})
+        EXPECT_NE(std::string(e.what()).find(piece), std::string::npos) << e.what();
+    }
   }
   fs::remove_all(dir);
 }

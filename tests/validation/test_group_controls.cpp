@@ -247,3 +247,44 @@ TEST(ComponentControl, AComponentControlledTwiceIsAnError) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------------------------------------
+// No fixed limit on the number of groups: 100 force groups (thin slabs) and one over the whole strip, so each
+// slab particle is in two. After one step from rest, with no bond stretched and no damping, m v(dt/2) / dt of
+// each particle is its applied load: each slab's sum gives back its force plus its members' share of the
+// whole-strip force, and the strip's sum the sum of all the forces.
+TEST(ManyGroups, AHundredForceGroupsEachApplyTheirForce) {
+  constexpr int slabs = 100;
+  const Scene scene = read_scene_text(force_slabs_scene(slabs), "slabs.toml");
+  ASSERT_EQ(scene.groups.size(), static_cast<std::size_t>(slabs + 1));
+  Simulation<2> sim(scene, build_body<2>(scene));
+  sim.set_dt(0.5 * sim.step_bound(true).lanczos);
+  const double dt = sim.dt();
+  sim.step(true);
+  const Particles<2>& p = sim.particles();
+  std::vector<Vec<2>> slab(slabs);
+  std::vector<int> members(slabs, 0);
+  Vec<2> total{};
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const Vec<2> load = (p.mass[a] / dt) * p.velocity[a];
+    total += load;
+    const double x = p.initial_position[a][0];
+    const long g = std::lround(x / 0.01);
+    if (g < slabs && std::fabs(x - 0.01 * static_cast<double>(g)) < 0.0021) {
+      slab[static_cast<std::size_t>(g)] += load;
+      ++members[static_cast<std::size_t>(g)];
+    }
+  }
+  const double n = static_cast<double>(p.n_owned);
+  const double all[2] = {10.0, 20.0};
+  double sum[2] = {all[0], all[1]};
+  for (int g = 0; g < slabs; ++g) {
+    ASSERT_GT(members[static_cast<std::size_t>(g)], 0) << "slab " << g;
+    for (int c = 0; c < 2; ++c) {
+      sum[c] += slab_force(g, c);
+      const double expected = slab_force(g, c) + members[static_cast<std::size_t>(g)] * all[c] / n;
+      EXPECT_NEAR(slab[static_cast<std::size_t>(g)][c], expected, 1e-12 * std::fabs(expected)) << "slab " << g;
+    }
+  }
+  for (int c = 0; c < 2; ++c) EXPECT_NEAR(total[c], sum[c], 1e-12 * std::fabs(sum[c]));
+}

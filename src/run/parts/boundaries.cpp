@@ -10,8 +10,9 @@
 namespace numfrac {
 namespace {
 
-bool in_group(const std::vector<std::uint32_t>& group_bits, std::size_t a, std::size_t g) {
-  return (group_bits[a] >> g & 1u) != 0;
+template <int D>
+bool in_group(const Body<D>& body, std::size_t a, std::size_t g) {
+  return body.group_sets.contains(body.particles.group_set[a], g);
 }
 
 // x over the step: the damped kick of a dof of `mass` under `load` (leapfrog.hpp's rule).
@@ -64,10 +65,31 @@ void Boundaries<D>::build(const Scene& scene, const Body<D>& body) {
       controlled_.push_back(c);
     }
     if (spec.kind != GroupSpec::Kind::force) continue;
-    AppliedForce<D> f;
-    f.group_bit = 1u << g;
-    for (int k = 0; k < D; ++k) f.per_particle[k] = spec.force[k] / static_cast<double>(body.group_size[g]);
-    applied_.push_back(f);
+    Vec<D> f{};
+    for (int k = 0; k < D; ++k) f[k] = spec.force[k] / static_cast<double>(body.group_size[g]);
+    applied_.per_particle.push_back(f);
+  }
+  // Per set of groups (the body's table, the same on every rank and kept through migrations): its applied
+  // loads in the scene's order, its prescribed index (the first fixed, then the first velocity group; as
+  // assign() numbers them) and its controlled groups.
+  std::vector<std::uint32_t> force_index(groups_.size(), kFreeParticle),
+      prescribed_index(groups_.size(), kFreeParticle);
+  for (std::size_t g = 0, f = 0; g < groups_.size(); ++g)
+    if (groups_[g].kind == GroupSpec::Kind::force) force_index[g] = static_cast<std::uint32_t>(f++);
+  for (std::size_t k = 0; k < prescribed_group_.size(); ++k)
+    prescribed_index[prescribed_group_[k]] = static_cast<std::uint32_t>(k);
+  const GroupSets& sets = body.group_sets;
+  applied_.first.assign(1, 0);
+  prescribed_of_set_.assign(sets.size(), kFreeParticle);
+  controlled_of_set_.assign(sets.size(), {});
+  for (std::uint32_t s = 0; s < sets.size(); ++s) {
+    for (const std::uint32_t g : sets.groups(s)) {
+      if (force_index[g] != kFreeParticle) applied_.index.push_back(force_index[g]);
+      prescribed_of_set_[s] = std::min(prescribed_of_set_[s], prescribed_index[g]);
+    }
+    applied_.first.push_back(static_cast<std::uint32_t>(applied_.index.size()));
+    for (std::size_t k = 0; k < controlled_.size(); ++k)
+      if (sets.contains(s, controlled_[k].group)) controlled_of_set_[s].push_back(k);
   }
 }
 
@@ -94,17 +116,8 @@ Boundaries<D>::Boundaries(const Scene& scene, const Body<D>& body, const Halo<D>
 template <int D>
 std::string Boundaries<D>::assign(const Body<D>& body) {
   const Particles<D>& p = body.particles;
-  motion_rule_.assign(p.size(), kFreeParticle);
-  std::uint32_t index = 0;
-  for (int pass = 0; pass < 2; ++pass) {
-    const auto wanted = pass == 0 ? GroupSpec::Kind::fixed : GroupSpec::Kind::velocity;
-    for (std::size_t g = 0; g < groups_.size(); ++g) {
-      if (groups_[g].kind != wanted) continue;
-      for (std::size_t a = 0; a < p.size(); ++a)
-        if (in_group(p.group_bits, a, g) && motion_rule_[a] == kFreeParticle) motion_rule_[a] = index;
-      ++index;
-    }
-  }
+  motion_rule_.resize(p.size());
+  for (std::size_t a = 0; a < p.size(); ++a) motion_rule_[a] = prescribed_of_set_[p.group_set[a]];
   motion_.clear();
   combination_.clear();
   translation_owner_.clear();
@@ -120,11 +133,8 @@ std::string Boundaries<D>::assign(const Body<D>& body) {
     return s.str();
   };
   std::map<std::vector<std::size_t>, std::uint32_t> combination_index;
-  std::vector<std::size_t> combo;
   for (std::size_t a = 0; a < p.size(); ++a) {
-    combo.clear();
-    for (std::size_t k = 0; k < controlled_.size(); ++k)
-      if (in_group(p.group_bits, a, controlled_[k].group)) combo.push_back(k);
+    const std::vector<std::size_t>& combo = controlled_of_set_[p.group_set[a]];
     if (combo.empty()) continue;
     if (a < p.n_owned)
       for (const std::size_t k : combo) controlled_[k].members.push_back(a);
@@ -205,7 +215,7 @@ void Boundaries<D>::set_up_controlled(const Body<D>& body, const Halo<D>* halo) 
     std::vector<double> m_terms;
     std::array<std::vector<double>, D> x_terms;
     for (std::size_t a = 0; a < p.n_owned; ++a) {
-      if (!in_group(p.group_bits, a, g)) continue;
+      if (!in_group(body, a, g)) continue;
       m_terms.push_back(p.mass[a]);
       for (int k = 0; k < D; ++k) x_terms[static_cast<std::size_t>(k)].push_back(p.mass[a] * p.initial_position[a][k]);
     }
@@ -232,6 +242,14 @@ void Boundaries<D>::set_up_controlled(const Body<D>& body, const Halo<D>* halo) 
 template <int D>
 void Boundaries<D>::set_initial_velocities(Body<D>& body) const {
   Particles<D>& q = body.particles;
+  // The body may arrive moving (an imported file's velocities). Fixed and velocity groups win: their members
+  // start at rest, as without a file. Then each initial-velocity group sets its members' motion, in the scene's
+  // order (a later group over an earlier one).
+  for (std::size_t a = 0; a < q.size(); ++a)
+    if (!free(a)) {
+      q.velocity[a] = Vec<D>{};
+      q.angular_velocity[a] = Ang{};
+    }
   for (std::size_t g = 0; g < groups_.size(); ++g) {
     const GroupSpec& spec = groups_[g];
     if (spec.kind != GroupSpec::Kind::initial_velocity) continue;
@@ -239,11 +257,14 @@ void Boundaries<D>::set_initial_velocities(Body<D>& body) const {
     Vec<D> center{};
     for (int k = 0; k < D; ++k) center[k] = spec.rotation_center ? (*spec.rotation_center)[k] : initial_center_[g][k];
     for (std::size_t a = 0; a < q.size(); ++a) {
-      if (!in_group(q.group_bits, a, g) || !free(a)) continue;
+      if (!in_group(body, a, g) || !free(a)) continue;
       for (int c = 0; c < D; ++c)
         q.velocity[a][c] =
             spec.initial_velocity[c] + spec.initial_strain_rate[c] * (q.position[a][c] - spec.strain_rate_origin[c]);
-      if (!spins) continue;
+      if (!spins) {
+        q.angular_velocity[a] = Ang{};
+        continue;
+      }
       // Rigid rotation: v += omega x (x - x0), and every particle spins at omega.
       const Vec<D> r = q.position[a] - center;
       if constexpr (D == 2) {
@@ -302,8 +323,8 @@ void Boundaries<D>::update(const Body<D>& body, const Halo<D>& halo, double t, d
       Vec<D> f = p.force[a] + m * gravity_;
       if (contact_force) f += (*contact_force)[a];
       if (field_force) f += (*field_force)[a];
-      for (const AppliedForce<D>& load : applied_)
-        if (p.group_bits[a] & load.group_bit) f += load.per_particle;
+      for (std::uint32_t k = applied_.first[p.group_set[a]]; k < applied_.first[p.group_set[a] + 1]; ++k)
+        f += applied_.per_particle[applied_.index[k]];
       Ang tq = p.torque[a];
       if (contact_torque) tq += (*contact_torque)[a];
       std::size_t n = 0;

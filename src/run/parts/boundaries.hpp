@@ -46,7 +46,7 @@ class Boundaries {
   // counts it.
   bool free(std::size_t a) const { return motion_rule_[a] == kFreeParticle || motion_rule_[a] >= first_controlled(); }
   const std::vector<Vec<D>>& prescribed_velocity() const { return prescribed_velocity_; }
-  const std::vector<AppliedForce<D>>& applied() const { return applied_; }
+  const AppliedLoads<D>& applied() const { return applied_; }
   const std::vector<ControlledMotion<D>>* controlled_motion() const { return controlled_.empty() ? nullptr : &motion_; }
   std::uint32_t first_controlled() const { return static_cast<std::uint32_t>(prescribed_group_.size()); }
 
@@ -86,7 +86,11 @@ class Boundaries {
   std::vector<std::uint32_t> motion_rule_;     // per particle: kFreeParticle or an index (leapfrog.hpp)
   std::vector<std::size_t> prescribed_group_;  // index into groups_
   std::vector<Vec<D>> prescribed_velocity_;
-  std::vector<AppliedForce<D>> applied_;
+  AppliedLoads<D> applied_;
+  // Per set of groups (Body::group_sets): the prescribed index of its particles (kFreeParticle: none) and its
+  // controlled groups (indices into controlled_, ascending).
+  std::vector<std::uint32_t> prescribed_of_set_;
+  std::vector<std::vector<std::size_t>> controlled_of_set_;
   std::vector<ControlledGroup> controlled_;
   // One motion per distinct combination of controlled groups on this rank's particles, and per component the
   // controlled group (index into controlled_) that prescribes it, -1: free.
