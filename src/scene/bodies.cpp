@@ -220,19 +220,22 @@ Body<D> build_bodies(const Scene& scene) {
 
   // Groups select space regions over all bodies (or one body's particles with groups.NAME.body).
   body.group_size.assign(scene.groups.size(), 0);
+  body.group_sets = GroupSets{};
+  std::vector<std::uint32_t> in_groups;
   for (std::size_t a = 0; a < particles; ++a) {
     Vec3 x{};
     for (int k = 0; k < D; ++k) x[k] = p.position[a][k];
-    std::uint32_t bits = 0;
+    in_groups.clear();
     for (std::size_t g = 0; g < scene.groups.size(); ++g) {
       const int only = scene.group_body.empty() ? -1 : scene.group_body[g];
       if ((only < 0 || only == body_of[a]) && scene.groups[g].region.contains(x, group_tolerance[a])) {
-        bits |= 1u << g;
+        in_groups.push_back(static_cast<std::uint32_t>(g));
         ++body.group_size[g];
       }
     }
-    p.group_bits[a] = bits;
+    p.group_set[a] = body.group_sets.index_of(in_groups);
   }
+  sort_and_renumber(body.group_sets, p.group_set);
   for (std::size_t g = 0; g < scene.groups.size(); ++g)
     if (body.group_size[g] == 0 && !scene.group_body.empty() && scene.group_body[g] >= 0)
       throw InputError(scene.file + ": key 'groups." + scene.groups[g].name +

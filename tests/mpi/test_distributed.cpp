@@ -19,9 +19,11 @@
 
 #include "io/scene_reader.hpp"
 #include "io/snapshot_writer.hpp"
+#include "partition/reproducible_sum.hpp"
 #include "run/distributed.hpp"
 #include "run/run_loop.hpp"
 #include "scene/builder.hpp"
+#include "support/scene_text.hpp"
 
 namespace numfrac {
 namespace {
@@ -618,6 +620,90 @@ TEST(Distributed, ProbesAndRegionSnapshotsAreTheSameOnAnyRankCount) {
   EXPECT_EQ(many.bonds, one.bonds);
   EXPECT_FALSE(one.bonds.empty());
   std::filesystem::remove_all(dir);
+}
+
+// The batch of reproducible sums (the controlled groups' and probes' per-step sums) over comm's ranks gives each
+// quantity the bits of the one-rank sum of all its terms, whichever rank holds which term, also where a rank
+// holds none of a quantity's terms.
+TEST(Distributed, BatchOfReproducibleSumsIsTheSameOnAnyRankCount) {
+  const Communicator& comm = *g_comm;
+  std::uint64_t seed = 4242;
+  auto uniform = [&seed] {
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(seed >> 11) * 0x1p-53;
+  };
+  std::vector<std::vector<double>> all;
+  for (const int magnitude : {-500, -20, 0, 3, 300}) {
+    std::vector<double> q(1 + static_cast<std::size_t>(40.0 * uniform()));
+    for (double& t : q) t = std::ldexp(2.0 * uniform() - 1.0, magnitude - static_cast<int>(50.0 * uniform()));
+    all.push_back(q);
+  }
+  all.push_back({});
+  all.push_back({2.5});  // one term: on one rank only
+  std::vector<std::vector<double>> mine(all.size());
+  for (std::size_t k = 0; k < all.size(); ++k)
+    for (std::size_t t = 0; t < all[k].size(); ++t)
+      if (static_cast<int>((t * 7 + k) % static_cast<std::size_t>(comm.size())) == comm.rank())
+        mine[k].push_back(all[k][t]);
+  std::vector<double> sums;
+  reproducible_sums(mine, &comm, sums);
+  ASSERT_EQ(sums.size(), all.size());
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    const double one = reproducible_sum_local(all[k]);
+    EXPECT_EQ(std::memcmp(&sums[k], &one, sizeof(double)), 0)
+        << "quantity " << k << ": " << sums[k] << " against " << one;
+  }
+  EXPECT_EQ(sums[6], 2.5);
+}
+
+// More groups than bits in a word (100 force slabs and one over the whole strip; tests/support/scene_text.hpp):
+// each rank builds its part of the lattice and finds its own sets of groups, merged into one table; the run has
+// the one-rank bits, and after the first step each slab's m v / dt sums to its force and its share of the
+// whole-strip force. A repartition later moves particles with their set's index.
+TEST(Distributed, AHundredForceGroupsApplyTheirForcesOnAnyRankCount) {
+  const Communicator& comm = *g_comm;
+  constexpr int slabs = 100;
+  const Scene scene = read_scene_text(testing::force_slabs_scene(slabs), "slabs.toml");
+  const Outcome first = run_distributed<2>(scene, comm, 1);
+  ASSERT_TRUE(first.distributed);
+  std::int64_t moved = 0;
+  const Outcome later = run_distributed<2>(scene, comm, 40, 15, &moved);
+  if (comm.size() > 1) {
+    EXPECT_GT(moved, 0) << "the repartitions moved no particle";
+  }
+  if (!comm.is_root()) return;
+  Simulation<2> sim(scene, build_body<2>(scene));
+  sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
+  const double dt = sim.dt();
+  const Particles<2>& p = sim.particles();
+  constexpr std::size_t width = 6;  // gather_state: position, velocity, orientation, angular velocity
+  ASSERT_EQ(first.state.size(), width * p.n_owned);
+  std::vector<double> slab(2 * slabs, 0.0);
+  std::vector<int> members(slabs, 0);
+  for (std::size_t a = 0; a < p.n_owned; ++a) {  // global-id order on both sides
+    const double x = p.initial_position[a][0];
+    const long g = std::lround(x / 0.01);
+    if (g >= slabs || std::fabs(x - 0.01 * static_cast<double>(g)) > 0.0021) continue;
+    ++members[static_cast<std::size_t>(g)];
+    for (int c = 0; c < 2; ++c)
+      slab[2 * static_cast<std::size_t>(g) + static_cast<std::size_t>(c)] +=
+          p.mass[a] / dt * first.state[width * a + 2 + static_cast<std::size_t>(c)];
+  }
+  const double all[2] = {10.0, 20.0};
+  for (int g = 0; g < slabs; ++g)
+    for (int c = 0; c < 2; ++c) {
+      const double expected =
+          testing::slab_force(g, c) + members[static_cast<std::size_t>(g)] * all[c] / static_cast<double>(p.n_owned);
+      EXPECT_NEAR(slab[2 * static_cast<std::size_t>(g) + static_cast<std::size_t>(c)], expected,
+                  1e-12 * std::fabs(expected))
+          << "slab " << g;
+    }
+  const Outcome one = run_one_rank<2>(scene, 40);
+  ASSERT_EQ(later.state.size(), one.state.size());
+  std::size_t differing = 0;
+  for (std::size_t k = 0; k < one.state.size(); ++k)
+    differing += std::memcmp(&later.state[k], &one.state[k], sizeof(double)) != 0;
+  EXPECT_EQ(differing, 0u) << "state values that differ in any bit from the one-rank run";
 }
 
 // numfrac in a part of the job, as one run of an ensemble: the job split in two halves by the caller's own

@@ -144,7 +144,7 @@ force = [0.0, -1.0]
   EXPECT_EQ(body.group_size[0], body.particles.n_owned);
   EXPECT_EQ(body.group_size[1], body.bodies[0].particles);
   for (std::size_t a = 0; a < body.particles.n_owned; ++a)
-    EXPECT_EQ((body.particles.group_bits[a] >> 1) & 1u, a < body.bodies[0].particles ? 1u : 0u);
+    EXPECT_EQ(body.group_sets.contains(body.particles.group_set[a], 1), a < body.bodies[0].particles);
 }
 
 // A rock disc thrown at 4 m/s onto a free ice block (no gravity, no walls): the block is pushed, momentum is
