@@ -129,17 +129,27 @@ void RigidBoundaries<D>::advance(const std::vector<RigidContactOut<D>>& contact,
   // On several ranks the reduction costs collectives: only when the motion needs it or the step is measured.
   const bool reduce = dynamic_ || measure || !halo.distributed();
   const bool book = halo.rank() == 0;
+  // Column k of each body's per-particle rows, summed to the same bits whatever their order or rank: every
+  // column of every body in one batch (two collectives in all on several ranks).
+  std::vector<double> column_sums;
+  if (reduce) {
+    std::vector<std::vector<double>> columns(surfaces_.size() * width);
+    for (std::size_t b = 0; b < surfaces_.size(); ++b) {
+      const std::vector<double>& terms = contact[b].terms;
+      const std::size_t rows = terms.size() / width;
+      for (std::size_t k = 0; k < width; ++k) {
+        std::vector<double>& column = columns[b * width + k];
+        column.resize(rows);
+        for (std::size_t r = 0; r < rows; ++r) column[r] = terms[r * width + k];
+      }
+    }
+    halo.reproducible_sums(columns, column_sums);
+  }
   for (std::size_t b = 0; b < surfaces_.size(); ++b) {
     State& s = states_[b];
     std::array<double, width> load{};
     if (reduce) {
-      // Column k of the per-particle rows, summed to the same bits whatever their order or rank.
-      const std::vector<double>& terms = contact[b].terms;
-      std::vector<double> column(terms.size() / width);
-      for (std::size_t k = 0; k < width; ++k) {
-        for (std::size_t r = 0; r < column.size(); ++r) column[r] = terms[r * width + k];
-        load[k] = halo.reproducible_sum(column);
-      }
+      for (std::size_t k = 0; k < width; ++k) load[k] = column_sums[b * width + k];
       position_at_force_[b] = surfaces_[b].point;
       velocity_at_force_[b] = surfaces_[b].velocity;
       for (int c = 0; c < D; ++c) force_[b][c] = load[c];
