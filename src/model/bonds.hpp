@@ -174,50 +174,11 @@ struct BondAdjacency {
     generation = ++g_adjacency_builds;
     const std::size_t n = p.size();
     offset.assign(n + 1, 0);
-    if (!origin.empty()) {
-      build_mapped(p, b, origin);
-      return;
-    }
-    for (std::size_t k = 0; k < b.size(); ++k) {
-      ++offset[b.i[k] + 1];
-      ++offset[b.j[k] + 1];
-    }
-    std::partial_sum(offset.begin(), offset.end(), offset.begin());
-    bond.resize(offset[n]);
-    is_end_j.resize(offset[n]);
-    std::vector<std::size_t> fill(offset.begin(), offset.end() - 1);
-    for (std::size_t k = 0; k < b.size(); ++k) {
-      bond[fill[b.i[k]]] = static_cast<std::int32_t>(k);
-      is_end_j[fill[b.i[k]]++] = 0;
-      bond[fill[b.j[k]]] = static_cast<std::int32_t>(k);
-      is_end_j[fill[b.j[k]]++] = 1;
-    }
-    std::vector<std::pair<std::int64_t, std::size_t>> order;
-    for (std::size_t a = 0; a < n; ++a) {
-      order.clear();
-      for (std::size_t s = offset[a]; s < offset[a + 1]; ++s) {
-        const std::int32_t k = bond[s];
-        order.emplace_back(is_end_j[s] ? b.gid_i(p, k) : b.gid_j(p, k), s);
-      }
-      std::sort(order.begin(), order.end());
-      std::vector<std::int32_t> sorted_bond(order.size());
-      std::vector<std::uint8_t> sorted_end(order.size());
-      for (std::size_t q = 0; q < order.size(); ++q) {
-        sorted_bond[q] = bond[order[q].second];
-        sorted_end[q] = is_end_j[order[q].second];
-      }
-      std::copy(sorted_bond.begin(), sorted_bond.end(), bond.begin() + offset[a]);
-      std::copy(sorted_end.begin(), sorted_end.end(), is_end_j.begin() + offset[a]);
-    }
-  }
-
- private:
-  // build() with each end listed under origin[end]: the same lists in the same order (by partner global id,
-  // an image carrying its origin's id).
-  template <int D>
-  void build_mapped(const Particles<D>& p, const Bonds<D>& b, const std::vector<std::int32_t>& origin) {
-    const std::size_t n = p.size();
-    auto at = [&](std::int32_t end) { return static_cast<std::size_t>(origin[static_cast<std::size_t>(end)]); };
+    // The particle an end is listed under: itself, or its origin.
+    const bool mapped = !origin.empty();
+    auto at = [&](std::int32_t end) {
+      return static_cast<std::size_t>(mapped ? origin[static_cast<std::size_t>(end)] : end);
+    };
     for (std::size_t k = 0; k < b.size(); ++k) {
       ++offset[at(b.i[k]) + 1];
       ++offset[at(b.j[k]) + 1];
@@ -232,6 +193,7 @@ struct BondAdjacency {
       bond[fill[at(b.j[k])]] = static_cast<std::int32_t>(k);
       is_end_j[fill[at(b.j[k])]++] = 1;
     }
+    // Each list by partner global id (an image carries its origin's id).
     std::vector<std::pair<std::int64_t, std::size_t>> order;
     std::vector<std::int32_t> sorted_bond;
     std::vector<std::uint8_t> sorted_end;
