@@ -8,6 +8,41 @@
 
 namespace numfrac {
 
+namespace {
+
+double dot_of(const std::vector<double>& a, const std::vector<double>& b) {
+  double s = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k) s += a[k] * b[k];
+  return s;
+}
+
+// Conjugate gradients on K u = r0 restricted to the space `project` maps onto (K symmetric and positive
+// there; apply(v, Kv), project(v) in place). On entry u = 0 and r the projected right-hand side; on exit u the
+// solution and r its residual; rr is r.r on entry as the caller computed it. Stops when converged(r, r.r) or
+// after max_iterations; returns the iterations.
+template <class Apply, class Project, class Converged>
+int projected_cg(Apply&& apply, Project&& project, std::vector<double>& u, std::vector<double>& r, double rr,
+                 int max_iterations, Converged&& converged) {
+  const std::size_t size = r.size();
+  std::vector<double> d = r, q(size);
+  int iterations = 0;
+  for (; iterations < max_iterations && !converged(r, rr); ++iterations) {
+    apply(d, q);
+    project(q);
+    const double step = rr / dot_of(d, q);
+    for (std::size_t k = 0; k < size; ++k) {
+      u[k] += step * d[k];
+      r[k] -= step * q[k];
+    }
+    const double rr_new = dot_of(r, r);
+    for (std::size_t k = 0; k < size; ++k) d[k] = r[k] + (rr_new / rr) * d[k];
+    rr = rr_new;
+  }
+  return iterations;
+}
+
+}  // namespace
+
 template <int D>
 ElasticProbe probe_elasticity(const Body<D>& body, double force, double section, double end_zone, double margin,
                               double relative_residual) {
@@ -74,11 +109,6 @@ ElasticProbe probe_elasticity(const Body<D>& body, double force, double section,
     forces(y);
     for (std::size_t k = 0; k < size; ++k) y[k] = -(f_plus[k] - y[k]) / (2.0 * h);
   };
-  auto dot_of = [&](const std::vector<double>& a, const std::vector<double>& b) {
-    double s = 0.0;
-    for (std::size_t k = 0; k < size; ++k) s += a[k] * b[k];
-    return s;
-  };
   // Rigid modes (translations; rotations: u = omega x (x - centre) with the particles' own rotation), projected
   // out of the residual and the search directions: the end loads of a random body balance in force but not
   // exactly in moment, and K's null space must not take up the remainder.
@@ -117,24 +147,13 @@ ElasticProbe probe_elasticity(const Body<D>& body, double force, double section,
       for (std::size_t k = 0; k < size; ++k) v[k] -= c * mode[k];
     }
   };
-  std::vector<double> u(size, 0.0), r = rhs, q(size);
+  std::vector<double> u(size, 0.0), r = rhs;
   project(r);
-  std::vector<double> d = r;
   const double r0 = std::sqrt(dot_of(r, r));
-  double rr = r0 * r0;
   ElasticProbe out;
-  for (; out.iterations < 20000 && std::sqrt(rr) > relative_residual * r0; ++out.iterations) {
-    apply(d, q);
-    project(q);
-    const double step = rr / dot_of(d, q);
-    for (std::size_t k = 0; k < size; ++k) {
-      u[k] += step * d[k];
-      r[k] -= step * q[k];
-    }
-    const double rr_new = dot_of(r, r);
-    for (std::size_t k = 0; k < size; ++k) d[k] = r[k] + (rr_new / rr) * d[k];
-    rr = rr_new;
-  }
+  out.iterations = projected_cg(apply, project, u, r, r0 * r0, 20000, [&](const std::vector<double>&, double rr) {
+    return !(std::sqrt(rr) > relative_residual * r0);
+  });
 
   // Least-squares affine fit of the displacement in the middle half, `margin` off the lateral faces.
   std::array<std::array<double, D>, D> M{}, b{};
@@ -226,11 +245,6 @@ PeriodicStress<D> periodic_stress(const Body<D>& body, const std::array<double, 
         for (int c = 0; c < 3; ++c) out[a * per + 3 + c] = p.torque[a][c] / p.radius[a];
     }
   };
-  auto dot_of = [&](const std::vector<double>& a, const std::vector<double>& b) {
-    double s = 0.0;
-    for (std::size_t k = 0; k < size; ++k) s += a[k] * b[k];
-    return s;
-  };
   auto largest = [](const std::vector<double>& v) {
     double m = 0.0;
     for (const double x : v) m = std::max(m, std::fabs(x));
@@ -256,7 +270,7 @@ PeriodicStress<D> periodic_stress(const Body<D>& body, const std::array<double, 
     for (std::size_t k = 0; k < size; ++k) y[k] = -(f_plus[k] - f_minus[k]) / (2.0 * h);
   };
   PeriodicStress<D> out;
-  std::vector<double> residual(size), u(size), r(size), d(size), q(size);
+  std::vector<double> residual(size), u(size), r(size);
   place(std::vector<double>(size, 0.0), 0.0);
   forces(residual);
   double bond_force = 0.0;
@@ -267,20 +281,8 @@ PeriodicStress<D> periodic_stress(const Body<D>& body, const std::array<double, 
     std::fill(u.begin(), u.end(), 0.0);
     r = residual;
     project(r);
-    d = r;
-    double rr = dot_of(r, r);
-    for (int it = 0; it < 5000 && largest(r) > 0.1 * target; ++it, ++out.iterations) {
-      apply(d, q);
-      project(q);
-      const double step = rr / dot_of(d, q);
-      for (std::size_t k = 0; k < size; ++k) {
-        u[k] += step * d[k];
-        r[k] -= step * q[k];
-      }
-      const double rr_new = dot_of(r, r);
-      for (std::size_t k = 0; k < size; ++k) d[k] = r[k] + (rr_new / rr) * d[k];
-      rr = rr_new;
-    }
+    out.iterations += projected_cg(apply, project, u, r, dot_of(r, r), 5000,
+                                   [&](const std::vector<double>& v, double) { return !(largest(v) > 0.1 * target); });
     place(u, 1.0);
     x0 = p.position;
     q0 = p.orientation;
