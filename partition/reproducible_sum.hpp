@@ -1,12 +1,14 @@
 // Sums whose bits do not depend on how the terms are spread over ranks or ordered: every term is rounded to a
 // fixed-point integer on a grid set by the largest term over all ranks (2^-96 of it), and integers add
 // exactly in any order. Terms below that grid are lost (relative 1e-29 of the largest): far below what the
-// results that use these sums (time-step bounds, mean stiffnesses) resolve.
+// results that use these sums (time-step bounds, mean stiffnesses) resolve. A sum with a non-finite term (on
+// any rank) is NaN: an infinity has no place on the grid, and a NaN must not be dropped by the maximum.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "partition/communicator.hpp"
@@ -19,17 +21,33 @@ namespace detail {
 // per step tiny groups (a few particles) pay it once per summed quantity.
 constexpr std::ptrdiff_t kReproducibleSumParallelTerms = 65536;
 
+// A term's magnitude for the maximum, a NaN counted as infinite: std::max would drop it, and a maximum over
+// ranks of a NaN is not defined, while one of an infinity is.
+inline double magnitude_for_max(double t) {
+  const double m = std::fabs(t);
+  return m == m ? m : std::numeric_limits<double>::infinity();
+}
+
+// The largest magnitude of the terms; infinite if any term is not finite.
 inline double largest_magnitude(const std::vector<double>& terms) {
   const auto n = static_cast<std::ptrdiff_t>(terms.size());
   double largest = 0.0;
   if (n <= kReproducibleSumParallelTerms) {
-    for (const double t : terms) largest = std::max(largest, std::fabs(t));
+    for (const double t : terms) largest = std::max(largest, magnitude_for_max(t));
     return largest;
   }
 #pragma omp parallel for schedule(static) reduction(max : largest)
-  for (std::ptrdiff_t k = 0; k < n; ++k) largest = std::max(largest, std::fabs(terms[static_cast<std::size_t>(k)]));
+  for (std::ptrdiff_t k = 0; k < n; ++k)
+    largest = std::max(largest, magnitude_for_max(terms[static_cast<std::size_t>(k)]));
   return largest;
 }
+
+// The sum when its largest magnitude is not a positive finite number: zero for zero, NaN for a non-finite term.
+inline double sum_without_grid(double largest) {
+  return largest == 0.0 ? 0.0 : std::numeric_limits<double>::quiet_NaN();
+}
+
+inline bool on_grid(double largest) { return largest > 0.0 && largest < std::numeric_limits<double>::infinity(); }
 
 // The grid of a sum whose largest term (over all ranks) is `largest` > 0: each term t becomes t 2^shift.
 inline int grid_shift(double largest) {
@@ -100,7 +118,7 @@ inline double from_grid_limbs(const std::int64_t* limbs, int shift) {
 inline double reproducible_sum(const std::vector<double>& terms, const Communicator* comm) {
   double largest = detail::largest_magnitude(terms);
   largest = comm && comm->size() > 1 ? comm->max(largest) : largest;
-  if (!(largest > 0.0)) return largest == 0.0 ? 0.0 : largest;  // zero, or NaN / infinity passed on
+  if (!detail::on_grid(largest)) return detail::sum_without_grid(largest);
   const int shift = detail::grid_shift(largest);
   std::vector<std::int64_t> limbs;
   limbs.reserve(4);
@@ -129,7 +147,7 @@ inline void reproducible_sums(const std::vector<std::vector<double>>& terms, con
   std::vector<std::int64_t> limbs;
   limbs.reserve(4 * q);
   for (std::size_t k = 0; k < q; ++k) {
-    if (largest[k] > 0.0) {
+    if (detail::on_grid(largest[k])) {
       shift[k] = detail::grid_shift(largest[k]);
       detail::append_grid_limbs(terms[k], shift[k], limbs);
     } else {
@@ -138,8 +156,8 @@ inline void reproducible_sums(const std::vector<std::vector<double>>& terms, con
   }
   if (comm && comm->size() > 1) comm->sum(limbs);
   for (std::size_t k = 0; k < q; ++k)
-    sums[k] = !(largest[k] > 0.0) ? (largest[k] == 0.0 ? 0.0 : largest[k])
-                                  : detail::from_grid_limbs(limbs.data() + 4 * k, shift[k]);
+    sums[k] = detail::on_grid(largest[k]) ? detail::from_grid_limbs(limbs.data() + 4 * k, shift[k])
+                                          : detail::sum_without_grid(largest[k]);
 }
 
 inline double reproducible_sum(const std::vector<double>& terms, const Communicator& comm) {

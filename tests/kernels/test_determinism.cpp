@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "partition/reproducible_sum.hpp"
 #include "support/scenes.hpp"
@@ -179,6 +180,28 @@ TEST(ReproducibleSum, MatchesLdexpReferenceBitForBitInAnyOrder) {
   // Exact where a plain sum is not: 1 + 2^-60 - 1 keeps the 2^-60.
   EXPECT_EQ(reproducible_sum_local({1.0, 0x1p-60, -1.0}), 0x1p-60);
   EXPECT_EQ(reproducible_sum_local({}), 0.0);
+}
+
+// A non-finite term makes the sum NaN, wherever it stands: an infinity is not placed on a grid (whose shift
+// would be garbage), and a NaN is not dropped by the maximum. A batch keeps its finite quantities exact.
+TEST(ReproducibleSum, NonFiniteTermGivesNaN) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const std::vector<double>& terms :
+       {std::vector<double>{1.0, inf, 2.0}, std::vector<double>{-inf, 1.0}, std::vector<double>{nan, 3.0},
+        std::vector<double>{3.0, nan}, std::vector<double>{0.0, nan}})
+    EXPECT_TRUE(std::isnan(reproducible_sum_local(terms))) << terms[0] << ", " << terms[1];
+  std::vector<double> many(70001, 0.5);
+  many[40000] = nan;
+  EXPECT_TRUE(std::isnan(reproducible_sum_local(many)));
+  std::vector<double> sums;
+  reproducible_sums({{1.0, 2.0}, {inf}, {nan, 1.0}, {}, {0x1p-60, 1.0, -1.0}}, nullptr, sums);
+  ASSERT_EQ(sums.size(), 5U);
+  EXPECT_EQ(sums[0], 3.0);
+  EXPECT_TRUE(std::isnan(sums[1]));
+  EXPECT_TRUE(std::isnan(sums[2]));
+  EXPECT_EQ(sums[3], 0.0);
+  EXPECT_EQ(sums[4], 0x1p-60);
 }
 
 // The batch form gives each quantity the bits of its own sum: quantities of different sizes and magnitudes,
