@@ -60,7 +60,8 @@ MemoryReport memory_of(const Simulation<D>& sim) {
   const double load_bytes = sim.bond_loads() == BondLoads::stored ? sizeof(BondLoad<D>) + sizeof(double) : 0.0;
   r.work_bytes = m * (load_bytes + (sim.fracture_enabled() ? sizeof(double) : 0)) + sim.bond_pass_buffer_bytes();
   r.contact_bytes = sim.contact_bytes();     // the list as built at set-up (it grows as cracks open)
-  r.other_bytes = n * sizeof(std::uint8_t);  // motion rule
+  // The motion rule per particle, and the table of group sets (the same on every rank).
+  r.other_bytes = n * sizeof(std::uint8_t) + static_cast<double>(body.group_sets.bytes());
   return r;
 }
 
