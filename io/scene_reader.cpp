@@ -449,6 +449,57 @@ ComponentControl read_component_control(Reader& parent, std::string_view key, co
   return c;
 }
 
+// ---- [materials.NAME.rheology]: melting and freezing of bonds (docs/models/melting-freezing.md) ----
+RheologySpec read_rheology(Reader& material) {
+  const toml::table& t = material.table("rheology", false);
+  Reader r(t, material.key_path("rheology"), material.file());
+  RheologySpec h;
+  if (r.has("A") && r.has("temperature"))
+    r.fail_at(r.find("temperature"), "temperature",
+              "give A (Pa^-n s^-1, a constant rate factor) or temperature (deg C: A(T) by the Arrhenius law of "
+              "ice), not both");
+  if (!r.has("A") && !r.has("temperature"))
+    r.fail_at(nullptr, "A",
+              "missing; expected A (a positive number, Pa^-n s^-1) or temperature (deg C, for A(T) by the Arrhenius "
+              "law of ice)");
+  if (r.has("A")) h.rate_factor = r.number("A", "a positive number (Pa^-n s^-1)", {}, positive);
+  h.exponent = r.number("n", "a positive number (Glen's exponent)", 3.0, positive);
+  h.rate_scale = r.number("A_scale", "a positive number (a factor on A)", 1.0, positive);
+  if (r.has("lattice_factor"))
+    h.lattice_factor = r.number("lattice_factor", "a positive number (the rate's lattice factor c)", {}, positive);
+  h.seed = static_cast<std::uint64_t>(r.integer("seed", "a non-negative integer", 1, 0));
+  if (r.has("temperature")) {
+    h.temperature = r.number("temperature", "a number of degrees Celsius at or below 0 (ice)", {},
+                             [](double v) { return v <= 0.0 && v > -273.15; });
+    h.temperature_gradient = r.number("temperature_gradient", "a number (K/m)", 0.0, nullptr);
+    h.temperature_height = r.number("temperature_height", "a number (m)", 0.0, nullptr);
+  } else {
+    for (const char* key : {"temperature_gradient", "temperature_height"})
+      if (r.has(key)) r.fail_at(r.find(key), key, "needs temperature (deg C at temperature_height)");
+  }
+  r.finish();
+  return h;
+}
+
+// Melting needs each bond's elastic energy U from a beam law, kept per bond by the stored pass.
+void check_rheology(Reader& top, const Scene& scene) {
+  for (const MaterialSpec& m : scene.materials) {
+    if (!m.rheology) continue;
+    const std::string key = "materials." + m.name + ".rheology";
+    bool lennard_jones = scene.bonding.law.law == BondLawKind::lennard_jones;
+    for (const BondTypeSpec& t : scene.bonding.types) lennard_jones |= t.law.law == BondLawKind::lennard_jones;
+    if (lennard_jones)
+      top.fail_at(nullptr, key,
+                  "melting needs the bonds' elastic energy U from a beam law (shear_beam, euler_bernoulli or "
+                  "timoshenko); a lennard_jones bond has no stress-free rest state to measure U from");
+    if (scene.bonding.loads != BondLoads::stored)
+      top.fail_at(nullptr, key,
+                  "melting reads each bond's elastic energy U from the bond pass, which bonding.loads = \"streamed\" "
+                  "does not keep; use bonding.loads = \"stored\"");
+  }
+}
+// ---- end of rheology ----
+
 void read_materials(Reader& top, Scene& scene) {
   const toml::table& mats = top.table("materials", true);
   if (mats.empty()) top.fail_at(top.find("materials"), "materials", "expected at least one [materials.NAME] table");
@@ -479,6 +530,7 @@ void read_materials(Reader& top, Scene& scene) {
       if (!m.tensile_strength) r.fail_at(n, "strength_factor", "needs tensile_strength and shear_strength");
       m.strength_factor = read_distribution(r, "strength_factor", *n, true);
     }
+    if (r.has("rheology")) m.rheology = read_rheology(r);
     r.finish();
     scene.materials.push_back(m);
   }
@@ -1375,6 +1427,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
     read_geometry(top, scene);
   }
   read_bonding(top, scene);
+  check_rheology(top, scene);
   if (!scene.bodies.empty()) settle_body_cutoffs(root, scene);
   read_fracture(top, scene);
   read_contacts(top, scene);

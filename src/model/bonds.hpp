@@ -9,6 +9,7 @@
 #include <numeric>
 #include <tuple>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "model/particles.hpp"
@@ -79,6 +80,20 @@ struct Bonds {
     rest_length.push_back(length);
     frame_index.push_back(shared_frame(f));
     alive.push_back(1);
+  }
+
+  // Rebuilds the frame table from the frames the bonds use, each bond keeping its own frame's bits (melting
+  // gives bonds new frames, which would otherwise accumulate). Frames are no longer shared afterwards.
+  void compact_frames() {
+    std::vector<BondFrame<D>> used;
+    used.reserve(size());
+    for (std::uint32_t& f : frame_index) {
+      used.push_back(frames[f]);
+      f = static_cast<std::uint32_t>(used.size() - 1);
+    }
+    frames = std::move(used);
+    frame_lookup_ = {};
+    share_frames_ = false;
   }
 
   // Bytes per bond, the frame table apart.

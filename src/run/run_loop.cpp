@@ -120,7 +120,7 @@ StepPlan plan_steps(const Scene& scene, const StepBound& bound, std::optional<st
   return plan;
 }
 
-JsonObject ledger_json(const EnergyLedger& l) {
+JsonObject ledger_json(const EnergyLedger& l, bool melting) {
   JsonObject j;
   j.add("time", l.time)
       .add("kinetic_translation", l.kinetic_translation)
@@ -129,8 +129,9 @@ JsonObject ledger_json(const EnergyLedger& l) {
       .add("damping_dissipated", l.damping_dissipated)
       .add("external_work", l.external_work)
       .add("broken_bonds_energy", l.broken_bonds)
-      .add("contact_work", l.contact_work)
-      .add("initial_total", l.initial_total)
+      .add("contact_work", l.contact_work);
+  if (melting) j.add("melted_energy", l.melted_energy);
+  j.add("initial_total", l.initial_total)
       .add("imbalance", l.imbalance())
       .add("relative_imbalance", l.relative_imbalance());
   return j;
@@ -250,6 +251,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (periodic)
     for (const auto& [row, col] : stress_components)
       columns.push_back(std::string("cell_stress_") + "xyz"[row] + "xyz"[col]);
+  // Melting (docs/models/melting-freezing.md): the energy melted bonds released (J) and their count.
+  if (sim.melting_enabled())
+    for (const char* c : {"melted_energy", "bonds_melted"}) columns.push_back(c);
   std::unique_ptr<CsvWriter> diagnostics;
   if (root) diagnostics = std::make_unique<CsvWriter>(dir + "/diagnostics.csv", columns);
   // Probes (src/run/parts/probes.hpp): measured inside the step, written here.
@@ -348,6 +352,10 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
           const StressTensor<D> stress = sim.cell_stress();
           for (const auto& [r, c] : stress_components) row.push_back(stress[static_cast<std::size_t>(r * D + c)]);
         }
+        if (sim.melting_enabled()) {
+          row.push_back(l.melted_energy);
+          row.push_back(static_cast<double>(sim.bonds_melted()));
+        }
         if (diagnostics) diagnostics->row(row);
       }
       const double elapsed = seconds_since(t_loop);
@@ -379,6 +387,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (scene.output.snapshots) write_snapshot();
   if (snapshots) snapshots->close();
   const std::size_t bonds_broken = n_bonds - sim.live_bonds();
+  const std::int64_t bonds_melted = sim.melting_enabled() ? sim.bonds_melted() : 0;
   // Memory and phase times: the largest over the ranks (the slowest rank sets the pace).
   const MemoryReport memory = memory_of(sim);
   const double bytes_per_rank = comm.max(memory.total());
@@ -412,8 +421,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("threads", static_cast<long long>(omp_get_max_threads()))
       .add("ranks", static_cast<long long>(comm.size()))
       .add("bond_loads", std::string(scene.bonding.loads == BondLoads::streamed ? "streamed" : "stored"))
-      .add("energy", ledger_json(sim.ledger()))
+      .add("energy", ledger_json(sim.ledger(), sim.melting_enabled()))
       .add("timings_seconds", timings);
+  if (sim.melting_enabled()) summary.add("bonds_melted", static_cast<long long>(bonds_melted));
   if (!sim.body().bodies.empty()) summary.add("bodies", bodies_json(sim, comm));
   if (!failure.empty()) summary.add("failure", failure);
   if (!contact_warning.empty()) summary.add("contact_warning", contact_warning);

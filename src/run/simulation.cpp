@@ -12,9 +12,9 @@
 namespace numfrac {
 
 double EnergyLedger::relative_imbalance() const {
-  const double scale =
-      std::max({std::fabs(kinetic()) + std::fabs(elastic), std::fabs(damping_dissipated), std::fabs(external_work),
-                std::fabs(contact_work), std::fabs(broken_bonds), std::fabs(initial_total), energy_floor});
+  const double scale = std::max({std::fabs(kinetic()) + std::fabs(elastic), std::fabs(damping_dissipated),
+                                 std::fabs(external_work), std::fabs(contact_work), std::fabs(broken_bonds),
+                                 std::fabs(melted_energy), std::fabs(initial_total), energy_floor});
   return scale > 0.0 ? std::fabs(imbalance()) / scale : 0.0;
 }
 
@@ -31,6 +31,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       contacts_(scene_, body_, halo_),
       rigid_(scene_, body_, halo_),
       fracture_(scene_, body_),
+      melting_(scene_, body_),
       external_forces_(scene_),
       integrator_(scene_),
       probes_(scene_, body_) {
@@ -79,6 +80,10 @@ void Simulation<D>::step(bool measure) {
     ScopedPhase timer(timers_, Phase::fracture);
     fracture_.find_breaking_bonds(body_, bond_pass_, halo_, step_, time());
   }
+  if (melting_.enabled()) {
+    ScopedPhase timer(timers_, Phase::fracture);
+    melting_.find_melting_bonds(body_, bond_pass_, step_, dt_);
+  }
   if (probes_.due(step_)) {
     ScopedPhase timer(timers_, Phase::diagnostics);
     probes_.measure(body_, bond_pass_, halo_, step_, time());
@@ -99,6 +104,10 @@ void Simulation<D>::step(bool measure) {
     ScopedPhase timer(timers_, Phase::fracture);
     fracture_.break_picked(body_, bond_pass_);
   }
+  if (melting_.enabled()) {
+    ScopedPhase timer(timers_, Phase::fracture);
+    melting_.melt_and_freeze(body_);
+  }
   integrator_.check_stable(body_, sums, halo_, timers_, step_, dt_, critical_step_);
   ++step_;
   // The owners send the new state of every ghost; the next force evaluation waits for it. Periodic images
@@ -111,13 +120,14 @@ template <int D>
 double Simulation<D>::compute_bond_forces(bool need_energy) {
   const double elastic = bond_pass_.evaluate(body_, halo_, timers_, need_energy);
   fracture_.book_pending_breaks(body_, dt_);
+  if (melting_.enabled()) melting_.book_pending_melts(body_, dt_);
   return elastic;
 }
 
 template <int D>
 void Simulation<D>::measure_ledger(const LeapfrogSums& s, double elastic) {
-  LedgerTerms terms =
-      ledger_book_.terms(s, elastic, fracture_.broken_energy(), contacts_.sums().elastic, contacts_.sums().touching);
+  LedgerTerms terms = ledger_book_.terms(s, elastic, fracture_.broken_energy(), contacts_.sums().elastic,
+                                         contacts_.sums().touching, melting_.melted_energy());
   if (body_.cell.shear_rate != 0.0) {
     const PeriodicCell& cell = body_.cell;
     terms.external_work += cell_work_sum_ - cell_work_start_ -
@@ -227,6 +237,11 @@ std::size_t Simulation<D>::live_bonds() const {
 }
 
 template <int D>
+std::int64_t Simulation<D>::bonds_melted() const {
+  return halo_.sum(melting_.melts());
+}
+
+template <int D>
 std::size_t Simulation<D>::total_bonds() const {
   return halo_.distributed() ? static_cast<std::size_t>(halo_.domain()->global_bonds) : body_.bonds.size();
 }
@@ -252,6 +267,7 @@ void Simulation<D>::migrate(const std::vector<int>& destination) {
     halo_.finish_update(p);
   }
   fracture_.book_pending_breaks(body_, dt_);
+  if (melting_.enabled()) melting_.book_pending_melts(body_, dt_);
   // Wall springs travel with their particle; contact springs with both ends.
   std::vector<double> extras = contacts_.pack_travelling(p);
   std::vector<ContactSpring<D>> springs_in;

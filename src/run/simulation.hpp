@@ -18,6 +18,7 @@
 #include "run/parts/fracture.hpp"
 #include "run/parts/halo.hpp"
 #include "run/parts/integrator.hpp"
+#include "run/parts/melting.hpp"
 #include "run/parts/probes.hpp"
 #include "run/parts/rigid_boundaries.hpp"
 #include "run/parts/step_bound.hpp"
@@ -86,6 +87,12 @@ class Simulation {
   }
   std::vector<BreakEvent> take_events() { return fracture_.take_events(); }
 
+  // Melting and freezing of bonds ([materials.NAME.rheology], docs/models/melting-freezing.md): whether any
+  // material has a rheology, and the bonds melted so far (collective: the whole body's count).
+  bool melting_enabled() const { return melting_.enabled(); }
+  std::int64_t bonds_melted() const;
+  const Melting<D>& melting() const { return melting_; }
+
   // A periodic body's mean stress over its cell (Pa, row-major; docs/models/periodic.md), from the bond loads
   // of the last force evaluation: sigma = -(1/V) sum over bonds of r (x) f_j (r = x_j - x_i, f_j the force on
   // end j; V the deformed cell's volume, in 2D its area times the thickness). Collective.
@@ -135,6 +142,7 @@ class Simulation {
   Contacts<D> contacts_;
   RigidBoundaries<D> rigid_;
   Fracture<D> fracture_;
+  Melting<D> melting_;
   ExternalForces<D> external_forces_;
   Integrator<D> integrator_;
   LedgerBook ledger_book_;

@@ -21,6 +21,22 @@
 
 namespace numfrac {
 
+// [materials.NAME.rheology]: melting and freezing of bonds (docs/models/melting-freezing.md). Each live bond
+// melts in a step with probability 1 - exp(-lambda dt), lambda = c A E (2 E U / V)^((n-1)/2), and freezes at
+// once, stress-free at its geometry of that step.
+struct RheologySpec {
+  std::optional<double> rate_factor;     // A, Pa^-n s^-1; absent: A(T) by the Arrhenius law of ice (temperature)
+  double exponent = 3.0;                 // n, Glen's exponent
+  double rate_scale = 1.0;               // A_scale: A is multiplied by it (time acceleration)
+  std::optional<double> lattice_factor;  // c; absent: the measured factor of the body's lattice
+  std::uint64_t seed = 1;                // of the melting draws (Philox keyed by seed, the ends' ids, the step)
+  // Temperature (deg C) at a particle's initial position: temperature + temperature_gradient (height -
+  // temperature_height), the height being y in 2D and z in 3D (m, K/m).
+  std::optional<double> temperature;
+  double temperature_gradient = 0.0;
+  double temperature_height = 0.0;
+};
+
 struct MaterialSpec {
   std::string name;
   double density = 0.0;  // kg/m^3
@@ -36,6 +52,7 @@ struct MaterialSpec {
   // ends' stiffness factors and the smaller of their strength factors.
   DistributionSpec young_factor;
   DistributionSpec strength_factor;
+  std::optional<RheologySpec> rheology;  // absent: bonds never melt
   bool has_particle_factors() const { return !young_factor.is_constant() || !strength_factor.is_constant(); }
 };
 

@@ -20,6 +20,7 @@ struct EnergyLedger {
   double damping_dissipated = 0.0;
   double external_work = 0.0;    // work of gravity, applied loads and boundary reactions
   double broken_bonds = 0.0;     // elastic energy released by broken bonds (docs/models/fracture.md, Energy)
+  double melted_energy = 0.0;    // elastic energy released by melted bonds (docs/models/melting-freezing.md)
   double contact_work = 0.0;     // work of contact forces (particles and walls) on the particles; <= 0 when dissipative
   double contact_elastic = 0.0;  // stored in the contact springs now (information: part of -contact_work)
   double initial_total = 0.0;
@@ -29,7 +30,8 @@ struct EnergyLedger {
 
   double kinetic() const { return kinetic_translation + kinetic_rotation; }
   double imbalance() const {
-    return kinetic() + elastic + damping_dissipated + broken_bonds - external_work - contact_work - initial_total;
+    return kinetic() + elastic + damping_dissipated + broken_bonds + melted_energy - external_work - contact_work -
+           initial_total;
   }
   // |imbalance| over the largest magnitude in the ledger (at least energy_floor).
   double relative_imbalance() const;
@@ -39,11 +41,13 @@ struct EnergyLedger {
 // counted on the rank of end i); `terms` names their order in the one collective sum.
 struct LedgerTerms {
   double kinetic_translation = 0.0, kinetic_rotation = 0.0, elastic = 0.0, damping_dissipated = 0.0,
-         external_work = 0.0, broken_bonds = 0.0, contact_work = 0.0, contact_elastic = 0.0, contacts_touching = 0.0;
+         external_work = 0.0, broken_bonds = 0.0, contact_work = 0.0, contact_elastic = 0.0, contacts_touching = 0.0,
+         melted_energy = 0.0;
   static constexpr std::array terms = {
       &LedgerTerms::kinetic_translation, &LedgerTerms::kinetic_rotation, &LedgerTerms::elastic,
       &LedgerTerms::damping_dissipated,  &LedgerTerms::external_work,    &LedgerTerms::broken_bonds,
-      &LedgerTerms::contact_work,        &LedgerTerms::contact_elastic,  &LedgerTerms::contacts_touching};
+      &LedgerTerms::contact_work,        &LedgerTerms::contact_elastic,  &LedgerTerms::contacts_touching,
+      &LedgerTerms::melted_energy};
   std::vector<double> packed() const {
     std::vector<double> v;
     for (const auto member : terms) v.push_back(this->*member);
@@ -71,7 +75,7 @@ class LedgerBook {
   }
   // This rank's terms at a measured step.
   LedgerTerms terms(const LeapfrogSums& s, double elastic, double broken_energy, double contact_elastic,
-                    std::size_t contacts_touching) const {
+                    std::size_t contacts_touching, double melted_energy = 0.0) const {
     LedgerTerms t;
     t.kinetic_translation = s.kinetic_translation;
     t.kinetic_rotation = s.kinetic_rotation;
@@ -82,6 +86,7 @@ class LedgerBook {
     t.contact_work = contact_sum_ - s.contact_correction - contact_start_;
     t.contact_elastic = contact_elastic;
     t.contacts_touching = static_cast<double>(contacts_touching);
+    t.melted_energy = melted_energy;
     return t;
   }
   // The ledger from the whole body's terms.
@@ -96,6 +101,7 @@ class LedgerBook {
     ledger.broken_bonds = t.broken_bonds;
     ledger.contact_work = t.contact_work;
     ledger.contact_elastic = t.contact_elastic;
+    ledger.melted_energy = t.melted_energy;
     if (step == 0) ledger.initial_total = ledger.kinetic() + ledger.elastic;
   }
 

@@ -1,0 +1,245 @@
+// Melting and freezing of bonds (docs/models/melting-freezing.md, docs/validation.md, "Glen's flow law"):
+//  - the melting rate of a bond is c A E (2 E U / V)^((n-1)/2), and Arrhenius A(T) gives Cuffey & Paterson's
+//    2.4e-24 Pa^-3 s^-1 at 0 deg C;
+//  - a melted bond freezes stress-free at the geometry of its step, and the ledger (with melted_energy) closes;
+//  - Glen test: a sheared layer under a constant shear stress creeps at D = a tau^b with b = 3 +- 0.15 and
+//    a = A +- 20 %, at two lattice spacings;
+//  - bad rheology input: one clear message each.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "support/scenes.hpp"
+
+using namespace numfrac;
+using namespace numfrac::testing;
+
+namespace {
+
+constexpr double kA = 2.4e-24;  // Pa^-3 s^-1
+constexpr double kYoung = 1.0e9;
+
+std::string rheology(const std::string& more) { return "[materials.ice.rheology]\n" + more; }
+
+// ---------------------------------------------------------------------------------------------------------
+// The rate and A(T).
+
+TEST(Melting, RateIsTheLatticeFactorTimesTwoAUOverVTimesESquared) {
+  TestRun<2> run(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\nA_scale = 10.0\nlattice_factor = 0.7\n")));
+  const Body<2>& body = run.sim.body();
+  const double a = 0.1, t = run.scene.lattice.thickness, U = 1e-3;
+  // n = 3: lambda = c 2 A (U / (a^2 t)) E^2.
+  EXPECT_NEAR(run.sim.melting().rate(body, 0, U), 0.7 * 2.0 * 2.4e-23 * U / (a * a * t) * kYoung * kYoung,
+              1e-12 * run.sim.melting().rate(body, 0, U));
+  EXPECT_EQ(run.sim.melting().rate(body, 0, 0.0), 0.0);
+  // n = 5: lambda = c A E (2 E U / V)^2.
+  TestRun<2> five(plate_2d(false, 0.0, 0.3, rheology("A = 1.0e-30\nn = 5\nlattice_factor = 1.0\n")));
+  const double s2 = 2.0 * kYoung * U / (a * a * t);
+  EXPECT_NEAR(five.sim.melting().rate(five.sim.body(), 0, U), 1e-30 * kYoung * s2 * s2,
+              1e-12 * 1e-30 * kYoung * s2 * s2);
+}
+
+TEST(Melting, ArrheniusRateFactorOfIce) {
+  // Cuffey & Paterson (2010), Table 3.4: 2.4e-24 at 0 deg C, 3.5e-25 at -10, about 3.6e-26 at -30 (Q = 60 kJ/mol).
+  EXPECT_NEAR(ice_rate_factor(0.0), 2.4e-24, 0.05e-24);
+  EXPECT_NEAR(ice_rate_factor(-10.0), 3.5e-25, 1e-30);
+  EXPECT_NEAR(ice_rate_factor(-30.0), 3.7e-26, 0.2e-26);
+  // A linear profile: a bond takes the mean of its ends' temperatures.
+  TestRun<2> run(plate_2d(false, 0.0, 0.3,
+                          rheology("temperature = -20.0\ntemperature_gradient = 20.0\ntemperature_height = 0.0\n"
+                                   "lattice_factor = 1.0\n")));
+  const Body<2>& body = run.sim.body();
+  const Particles<2>& p = body.particles;
+  for (std::size_t k = 0; k < body.bonds.size(); k += 7) {
+    const double y = 0.5 * (p.initial_position[body.bonds.i[k]][1] + p.initial_position[body.bonds.j[k]][1]);
+    const double a = 0.1, t = run.scene.lattice.thickness, U = 1e-3;
+    const double expected = ice_rate_factor(-20.0 + 20.0 * y) * 2.0 * U / (a * a * t) * kYoung * kYoung;
+    EXPECT_NEAR(run.sim.melting().rate(body, k, U), expected, 1e-9 * expected) << "bond " << k;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Freezing: with a rate far above 1/dt every bond melts in the first step and freezes at the state x_0 the
+// step's bond pass saw: it then carries no load there. The ledger closes through the melts.
+
+TEST(Melting, MeltedBondFreezesStressFreeAtItsGeometryAndTheLedgerCloses) {
+  TestRun<2> run(plate_2d(true, 0.0, 0.3, rheology("A = 1.0e-6\nlattice_factor = 1.0\n")));
+  Particles<2>& p = run.sim.particles();
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    p.position[a][0] += 1e-4 * hashed_uniform(3 * a + 1);
+    p.position[a][1] += 1e-4 * hashed_uniform(3 * a + 2);
+    p.orientation[a] += 1e-3 * hashed_uniform(3 * a + 3);
+  }
+  const std::vector<Vec2> x0(p.position.begin(), p.position.end());
+  const std::vector<double> theta0(p.orientation.begin(), p.orientation.end());
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  run.sim.step(true);
+  const Bonds<2>& b = run.sim.bonds();
+  EXPECT_EQ(run.sim.bonds_melted(), static_cast<std::int64_t>(b.size()));
+  const Body<2>& body = run.sim.body();
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    const auto i = b.i[k], j = b.j[k];
+    ASSERT_TRUE(b.alive[k]);
+    EXPECT_EQ(b.rest_length[k], norm(x0[j] - x0[i]));
+    const BondResult<2> r = body.with_law_of(k, [&](const auto& law) {
+      return law.evaluate(x0[i], x0[j], theta0[i], theta0[j], b.frame_of(k), b.rest_length[k]);
+    });
+    EXPECT_LT(norm(r.force_j), 1e-9) << "bond " << k;
+    EXPECT_LT(std::fabs(r.torque_i) + std::fabs(r.torque_j), 1e-12) << "bond " << k;
+  }
+  // Every bond melts again in every step (the extreme case): the ledger still closes, to the third-order
+  // error of each melt's booking (docs/models/melting-freezing.md, Energy).
+  for (int n = 0; n < 400; ++n) run.sim.step(n % 50 == 0);
+  run.sim.step(true);
+  const EnergyLedger& l = run.sim.ledger();
+  EXPECT_GT(l.melted_energy, 0.0);
+  EXPECT_LT(l.relative_imbalance(), 1e-5) << "melted " << l.melted_energy << " J, elastic " << l.elastic << " J";
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// The Glen test: a layer periodic along x, base fixed, the top row force-controlled along x (held in y) under
+// the shear traction tau. The shear rate d(gamma)/dt = 2 D is measured from the top row's mean displacement
+// over the window [4, 12] / lambda, lambda = A_scale A tau^2 E (the melting time scale).
+
+struct GlenPoint {
+  double tau = 0.0, strain_rate = 0.0;  // Pa, D_xy = (d gamma / dt) / 2 (1/s)
+  double melted_fraction = 0.0;         // of the external work, melted_energy
+  double imbalance = 0.0;               // the ledger's relative imbalance at the end
+};
+
+constexpr double kLength = 0.08;    // m, periodic along x
+constexpr double kHeight = 0.026;   // m, the layer's thickness (about)
+constexpr double kAScale = 4.0e5;   // A_scale
+constexpr double kDamping = 2.0e4;  // 1/s
+
+GlenPoint glen_2d(double spacing, double tau) {
+  const double row = spacing * std::sqrt(3.0) / 2.0;
+  const double h = std::round(kHeight / row) * row;
+  const double rate = kAScale * kA * tau * tau * kYoung;
+  const double force = tau * kLength * spacing;
+  const std::string scene =
+      "dimension = 2\n[materials.ice]\ndensity = 1000.0\nyoung = 1.0e9\npoisson = 0.3\ndamping = " +
+      toml_number(kDamping) + "\n" + rheology("A = 2.4e-24\nA_scale = " + toml_number(kAScale) + "\n") +
+      "[lattice]\ntype = \"triangular\"\nspacing = " + toml_number(spacing) + "\nthickness = " + toml_number(spacing) +
+      "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0], max = [" + toml_number(kLength) + ", " +
+      toml_number(h + 0.3 * row) + "] }\nperiodic = [\"x\"]\n" +
+      fixed_group("base", "-1.0, -1.0", "1.0, " + toml_number(0.3 * row)) +
+      "[groups.top]\nregion = { type = \"box\", min = [-1.0, " + toml_number(h - 0.3 * row) +
+      "], max = [1.0, 1.0] }\nx = { force = { type = \"ramp\", from = 0.0, to = " + toml_number(force) +
+      ", start = 0.0, end = " + toml_number(1.0 / rate) + " } }\ny = \"fixed\"\n" + auto_steps(1) + no_snapshots();
+  TestRun<2> run(scene);
+  Simulation<2>& sim = run.sim;
+  sim.set_dt(0.5 * sim.step_bound(true, false).lanczos);
+  std::vector<std::size_t> top;
+  for (std::size_t a = 0; a < sim.particles().n_owned; ++a)
+    if (sim.particles().initial_position[a][1] > h - 0.3 * row) top.push_back(a);
+  const auto steps = static_cast<long>(std::ceil(12.0 / rate / sim.dt()));
+  const auto window = static_cast<long>(std::ceil(4.0 / rate / sim.dt()));
+  double st = 0, su = 0, stt = 0, stu = 0, count = 0;
+  for (long n = 0; n < steps; ++n) {
+    sim.step(n + 1 == steps);
+    if (n < window || n % 20 != 0) continue;
+    double u = 0.0;
+    for (const std::size_t a : top) u += sim.particles().position[a][0] - sim.particles().initial_position[a][0];
+    u /= static_cast<double>(top.size());
+    const double t = sim.time();
+    st += t;
+    su += u;
+    stt += t * t;
+    stu += t * u;
+    ++count;
+  }
+  const double slope = (count * stu - st * su) / (count * stt - st * st);
+  const EnergyLedger& l = sim.ledger();
+  GlenPoint g{tau, 0.5 * slope / h, l.melted_energy / l.external_work, l.relative_imbalance()};
+  std::printf(
+      "Glen 2D spacing %.4g m, tau %.4g Pa: D = %.5g 1/s = %.4f A tau^3 (%ld steps, %zu particles); melted "
+      "energy %.3f of the work, ledger %.2g\n",
+      spacing, tau, g.strain_rate, g.strain_rate / (kAScale * kA * tau * tau * tau), steps, sim.particles().n_owned,
+      g.melted_fraction, g.imbalance);
+  return g;
+}
+
+// Least squares of log D on log tau: returns {a, b}; a3 = the geometric mean of D / tau^3.
+struct GlenFit {
+  double a = 0.0, b = 0.0, a3 = 0.0;
+};
+GlenFit fit(const std::vector<GlenPoint>& points) {
+  double sx = 0, sy = 0, sxx = 0, sxy = 0, s3 = 0;
+  const double n = static_cast<double>(points.size());
+  for (const GlenPoint& g : points) {
+    const double x = std::log(g.tau), y = std::log(g.strain_rate);
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    sxy += x * y;
+    s3 += y - 3.0 * x;
+  }
+  GlenFit f;
+  f.b = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+  f.a = std::exp((sy - f.b * sx) / n);
+  f.a3 = std::exp(s3 / n);
+  return f;
+}
+
+TEST(Glen, ShearedLayerCreepsWithExponentThreeAndRateFactorA2D) {
+  const double A = kAScale * kA;
+  std::vector<GlenPoint> coarse;
+  for (const double tau : {1.0e5, 1.78e5, 3.16e5, 5.62e5, 1.0e6}) coarse.push_back(glen_2d(0.01, tau));
+  for (const GlenPoint& g : coarse) {
+    EXPECT_LT(g.imbalance, 1e-5) << "tau " << g.tau;
+    EXPECT_GT(g.melted_fraction, 0.5) << "tau " << g.tau;  // the work goes mostly into melting, not elasticity
+  }
+  const GlenFit c = fit(coarse);
+  std::printf("Glen 2D spacing 0.01 m: D = %.4g tau^%.4f; at b = 3, a = %.4f A\n", c.a, c.b, c.a3 / A);
+  EXPECT_NEAR(c.b, 3.0, 0.15);
+  EXPECT_NEAR(c.a3 / A, 1.0, 0.2);
+  // Half the spacing, the same layer: the upper half of the decade (the lower costs 8 times as much).
+  std::vector<GlenPoint> fine;
+  for (const double tau : {3.16e5, 1.0e6}) fine.push_back(glen_2d(0.005, tau));
+  const GlenFit f = fit(fine);
+  std::printf("Glen 2D spacing 0.005 m: D = %.4g tau^%.4f; at b = 3, a = %.4f A\n", f.a, f.b, f.a3 / A);
+  EXPECT_NEAR(f.a3 / A, 1.0, 0.2);
+  EXPECT_NEAR(f.a3 / c.a3, 1.0, 0.2);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Bad input: one clear message each (the command line turns InputError into exit status 2).
+
+void expect_refused(const std::string& toml, const std::vector<std::string>& expected) {
+  try {
+    TestRun<2> run(toml);
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    for (const std::string& s : expected) EXPECT_NE(what.find(s), std::string::npos) << s << " not in: " << what;
+  }
+}
+
+TEST(Melting, BadRheologyIsOneClearMessage) {
+  const std::string key = "materials.ice.rheology";
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = -1.0e-24\n")),
+                 {"test.toml", key + ".A'", "expected a positive number (Pa^-n s^-1)"});
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\nn = 0.0\n")), {key + ".n'", "positive"});
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\nn = -3.0\n")), {key + ".n'", "positive"});
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("n = 3.0\n")), {key + ".A'", "missing"});
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\ntemperature = -5.0\n")),
+                 {key + ".temperature'", "not both"});
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("temperature = 5.0\n")), {key + ".temperature'", "at or below 0"});
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\nspeed = 1.0\n")), {key + ".speed'", "unknown key"});
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\n") + "[bonding]\nlaw = \"lennard_jones\"\n"),
+                 {key + "'", "elastic energy U", "beam law"});
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\n") + "[bonding]\nloads = \"streamed\"\n"),
+                 {key + "'", "stored"});
+  expect_refused(
+      "dimension = 2\n" + ice("1.0e9", "0.3", rheology("A = 2.4e-24\n")) +
+          "[packing]\nradius = { distribution = \"uniform\", min = 0.008, max = 0.012 }\n[geometry]\nshape = { type = "
+          "\"box\", min = [0.0, 0.0], max = [0.2, 0.1] }\n" +
+          auto_steps(1) + no_snapshots(),
+      {key + ".lattice_factor'", "missing", "random packing"});
+}
+
+}  // namespace
