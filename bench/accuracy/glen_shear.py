@@ -20,11 +20,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 sys.path.insert(0, os.path.join(ROOT, "python"))
 
 A = 2.4e-24        # Pa^-3 s^-1, the scenes' A
-A_SCALE = 1.0e6    # the scenes' A_scale
+A_SCALE = 4.0e5    # the scenes' A_scale
 YOUNG = 1.0e9      # Pa
 STRESSES = [1.0e5, 1.78e5, 3.16e5, 5.62e5, 1.0e6]  # Pa, a decade
-LENGTH = 0.08      # m, the periodic length (2D: x; 3D: x and z)
-HEIGHT = 0.078     # m, about the layer's thickness
+LENGTH = 0.08      # m, the periodic length along x in 2D
+LENGTH_3D = 0.03 * math.sqrt(2.0)  # m, along x and z in 3D: 3 FCC cells at spacing 0.01 m, 4 at 0.0075 m
+HEIGHT = 0.026     # m, about the layer's thickness
 
 
 def geometry(dim, spacing):
@@ -42,8 +43,8 @@ def geometry(dim, spacing):
         gaps = round(HEIGHT / row)
         top = gaps * row
         sets = [f"lattice.spacing={spacing}",
-                f"geometry.shape.max=[{LENGTH}, {top + 0.3 * row}, {LENGTH}]"]
-        area = LENGTH * LENGTH
+                f"geometry.shape.max=[{LENGTH_3D}, {top + 0.3 * row}, {LENGTH_3D}]"]
+        area = LENGTH_3D * LENGTH_3D
     low = top - 0.3 * row
     for name in ("groups.top.region", "probes.top.region"):
         if dim == 2:
@@ -102,19 +103,21 @@ def main():
     ap.add_argument("--spacings", default=None, help="comma-separated, m (default 0.01,0.005 in 2D)")
     ap.add_argument("--height", type=float, default=HEIGHT, help="layer thickness, m")
     ap.add_argument("--a-scale", type=float, default=A_SCALE, help="A_scale of the runs")
+    ap.add_argument("--stresses", default=None, help="comma-separated, Pa (default: 5 over the decade 0.1-1 MPa)")
     ap.add_argument("--set", action="append", default=[], help="more numfrac --set overrides")
     args = ap.parse_args()
     globals()["HEIGHT"] = args.height
     globals()["A_SCALE"] = args.a_scale
+    stresses = [float(t) for t in args.stresses.split(",")] if args.stresses else STRESSES
     args.set.append(f"materials.ice.rheology.A_scale={args.a_scale}")
     scene = os.path.join(ROOT, "scenes", f"glen_shear_{args.dim}d.toml")
     spacings = [float(s) for s in args.spacings.split(",")] if args.spacings else (
-        [0.01, 0.005] if args.dim == 2 else [0.02, 0.0133])
+        [0.01, 0.005] if args.dim == 2 else [0.01, 0.0075])
     os.makedirs(args.out, exist_ok=True)
     results = []
     with tempfile.TemporaryDirectory() as work:
         for spacing in spacings:
-            for tau in STRESSES:
+            for tau in stresses:
                 r = run_one(args.binary, scene, args.dim, spacing, tau, work, 1.0, args.set)
                 results.append(r)
                 print(f"{args.dim}D a = {spacing} m  tau = {tau:.3g} Pa  D = {r['D']:.4g} 1/s  "
@@ -125,6 +128,8 @@ def main():
         w.writeheader()
         w.writerows(results)
     fits = {}
+    if len(stresses) < 2:
+        return
     for spacing in spacings:
         a, b, a3 = fit([r for r in results if r["spacing"] == spacing])
         fits[spacing] = (a, b, a3)
@@ -138,7 +143,7 @@ def main():
         print("matplotlib missing: no PNG", file=sys.stderr)
         return
     fig, ax = plt.subplots(figsize=(5.5, 4.2))
-    taus = [STRESSES[0] * 0.8, STRESSES[-1] * 1.25]
+    taus = [stresses[0] * 0.8, stresses[-1] * 1.25]
     for spacing, marker in zip(spacings, "os^"):
         pts = [r for r in results if r["spacing"] == spacing]
         a, b, _ = fits[spacing]

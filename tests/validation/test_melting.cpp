@@ -102,7 +102,7 @@ TEST(Melting, MeltedBondFreezesStressFreeAtItsGeometryAndTheLedgerCloses) {
 // ---------------------------------------------------------------------------------------------------------
 // The Glen test: a layer periodic along x, base fixed, the top row force-controlled along x (held in y) under
 // the shear traction tau. The shear rate d(gamma)/dt = 2 D is measured from the top row's mean displacement
-// over the window [4, 12] / lambda, lambda = A_scale A tau^2 E (the melting time scale).
+// over the window [3, 9] / lambda, lambda = A_scale A tau^2 E (the melting time scale).
 
 struct GlenPoint {
   double tau = 0.0, strain_rate = 0.0;  // Pa, D_xy = (d gamma / dt) / 2 (1/s)
@@ -114,30 +114,46 @@ constexpr double kLength = 0.08;    // m, periodic along x
 constexpr double kHeight = 0.026;   // m, the layer's thickness (about)
 constexpr double kAScale = 4.0e5;   // A_scale
 constexpr double kDamping = 2.0e4;  // 1/s
+constexpr double k3DCells = 2.0;    // FCC cubic cells of spacing 0.01 m along x and z (3D)
 
-GlenPoint glen_2d(double spacing, double tau) {
-  const double row = spacing * std::sqrt(3.0) / 2.0;
-  const double h = std::round(kHeight / row) * row;
+// The layer's scene: 2D triangular, periodic along x (length kLength); 3D FCC, periodic along x and z (2
+// cubic cells at spacing 0.01 m), its (010) planes a half cell apart.
+template <int D>
+std::string glen_scene(double spacing, double tau, double rate, double& h, double& row) {
+  const double length = D == 2 ? kLength : k3DCells * 0.01 * std::sqrt(2.0);
+  row = D == 2 ? spacing * std::sqrt(3.0) / 2.0 : spacing * std::sqrt(2.0) / 2.0;
+  h = std::round(kHeight / row) * row;
+  const double force = tau * length * (D == 2 ? spacing : length);
+  auto point = [&](double x, double y, double z) {
+    return toml_number(x) + ", " + toml_number(y) + (D == 3 ? ", " + toml_number(z) : std::string());
+  };
+  return "dimension = " + std::to_string(D) +
+         "\n[materials.ice]\ndensity = 1000.0\nyoung = 1.0e9\npoisson = " + (D == 2 ? "0.3" : "0.2") +
+         "\ndamping = " + toml_number(kDamping) + "\n" +
+         rheology("A = 2.4e-24\nA_scale = " + toml_number(kAScale) + "\n") + "[lattice]\ntype = \"" +
+         (D == 2 ? "triangular" : "fcc") + "\"\nspacing = " + toml_number(spacing) + "\n" +
+         (D == 2 ? "thickness = " + toml_number(spacing) + "\n" : std::string()) +
+         "[geometry]\nshape = { type = \"box\", min = [" + point(0.0, 0.0, 0.0) + "], max = [" +
+         point(length, h + 0.3 * row, length) + "] }\nperiodic = " + (D == 2 ? "[\"x\"]" : "[\"x\", \"z\"]") + "\n" +
+         fixed_group("base", point(-1.0, -1.0, -1.0), point(1.0, 0.3 * row, 1.0)) +
+         "[groups.top]\nregion = { type = \"box\", min = [" + point(-1.0, h - 0.3 * row, -1.0) + "], max = [" +
+         point(1.0, 1.0, 1.0) + "] }\nx = { force = { type = \"ramp\", from = 0.0, to = " + toml_number(force) +
+         ", start = 0.0, end = " + toml_number(1.0 / rate) + " } }\ny = \"fixed\"\n" +
+         (D == 3 ? "z = \"fixed\"\n" : "") + auto_steps(1) + no_snapshots();
+}
+
+template <int D>
+GlenPoint glen(double spacing, double tau) {
   const double rate = kAScale * kA * tau * tau * kYoung;
-  const double force = tau * kLength * spacing;
-  const std::string scene =
-      "dimension = 2\n[materials.ice]\ndensity = 1000.0\nyoung = 1.0e9\npoisson = 0.3\ndamping = " +
-      toml_number(kDamping) + "\n" + rheology("A = 2.4e-24\nA_scale = " + toml_number(kAScale) + "\n") +
-      "[lattice]\ntype = \"triangular\"\nspacing = " + toml_number(spacing) + "\nthickness = " + toml_number(spacing) +
-      "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0], max = [" + toml_number(kLength) + ", " +
-      toml_number(h + 0.3 * row) + "] }\nperiodic = [\"x\"]\n" +
-      fixed_group("base", "-1.0, -1.0", "1.0, " + toml_number(0.3 * row)) +
-      "[groups.top]\nregion = { type = \"box\", min = [-1.0, " + toml_number(h - 0.3 * row) +
-      "], max = [1.0, 1.0] }\nx = { force = { type = \"ramp\", from = 0.0, to = " + toml_number(force) +
-      ", start = 0.0, end = " + toml_number(1.0 / rate) + " } }\ny = \"fixed\"\n" + auto_steps(1) + no_snapshots();
-  TestRun<2> run(scene);
-  Simulation<2>& sim = run.sim;
-  sim.set_dt(0.5 * sim.step_bound(true, false).lanczos);
+  double h = 0.0, row = 0.0;
+  TestRun<D> run(glen_scene<D>(spacing, tau, rate, h, row));
+  Simulation<D>& sim = run.sim;
+  sim.set_dt(0.8 * sim.step_bound(true, false).lanczos);
   std::vector<std::size_t> top;
   for (std::size_t a = 0; a < sim.particles().n_owned; ++a)
     if (sim.particles().initial_position[a][1] > h - 0.3 * row) top.push_back(a);
-  const auto steps = static_cast<long>(std::ceil(12.0 / rate / sim.dt()));
-  const auto window = static_cast<long>(std::ceil(4.0 / rate / sim.dt()));
+  const auto steps = static_cast<long>(std::ceil(9.0 / rate / sim.dt()));
+  const auto window = static_cast<long>(std::ceil(3.0 / rate / sim.dt()));
   double st = 0, su = 0, stt = 0, stu = 0, count = 0;
   for (long n = 0; n < steps; ++n) {
     sim.step(n + 1 == steps);
@@ -156,9 +172,9 @@ GlenPoint glen_2d(double spacing, double tau) {
   const EnergyLedger& l = sim.ledger();
   GlenPoint g{tau, 0.5 * slope / h, l.melted_energy / l.external_work, l.relative_imbalance()};
   std::printf(
-      "Glen 2D spacing %.4g m, tau %.4g Pa: D = %.5g 1/s = %.4f A tau^3 (%ld steps, %zu particles); melted "
+      "Glen %dD spacing %.4g m, tau %.4g Pa: D = %.5g 1/s = %.4f A tau^3 (%ld steps, %zu particles); melted "
       "energy %.3f of the work, ledger %.2g\n",
-      spacing, tau, g.strain_rate, g.strain_rate / (kAScale * kA * tau * tau * tau), steps, sim.particles().n_owned,
+      D, spacing, tau, g.strain_rate, g.strain_rate / (kAScale * kA * tau * tau * tau), steps, sim.particles().n_owned,
       g.melted_fraction, g.imbalance);
   return g;
 }
@@ -188,7 +204,7 @@ GlenFit fit(const std::vector<GlenPoint>& points) {
 TEST(Glen, ShearedLayerCreepsWithExponentThreeAndRateFactorA2D) {
   const double A = kAScale * kA;
   std::vector<GlenPoint> coarse;
-  for (const double tau : {1.0e5, 1.78e5, 3.16e5, 5.62e5, 1.0e6}) coarse.push_back(glen_2d(0.01, tau));
+  for (const double tau : {1.0e5, 1.78e5, 3.16e5, 5.62e5, 1.0e6}) coarse.push_back(glen<2>(0.01, tau));
   for (const GlenPoint& g : coarse) {
     EXPECT_LT(g.imbalance, 1e-5) << "tau " << g.tau;
     EXPECT_GT(g.melted_fraction, 0.5) << "tau " << g.tau;  // the work goes mostly into melting, not elasticity
@@ -199,9 +215,28 @@ TEST(Glen, ShearedLayerCreepsWithExponentThreeAndRateFactorA2D) {
   EXPECT_NEAR(c.a3 / A, 1.0, 0.2);
   // Half the spacing, the same layer: the upper half of the decade (the lower costs 8 times as much).
   std::vector<GlenPoint> fine;
-  for (const double tau : {3.16e5, 1.0e6}) fine.push_back(glen_2d(0.005, tau));
+  for (const double tau : {3.16e5, 1.0e6}) fine.push_back(glen<2>(0.005, tau));
   const GlenFit f = fit(fine);
   std::printf("Glen 2D spacing 0.005 m: D = %.4g tau^%.4f; at b = 3, a = %.4f A\n", f.a, f.b, f.a3 / A);
+  EXPECT_NEAR(f.a3 / A, 1.0, 0.2);
+  EXPECT_NEAR(f.a3 / c.a3, 1.0, 0.2);
+}
+
+// 3D: the FCC layer, three stresses over the decade at spacing 0.01 m (40 particles), and the upper two at
+// 0.00667 m (3 cells across, 126 particles).
+TEST(Glen, ShearedLayerCreepsWithExponentThreeAndRateFactorA3D) {
+  const double A = kAScale * kA;
+  std::vector<GlenPoint> coarse;
+  for (const double tau : {1.0e5, 3.16e5, 1.0e6}) coarse.push_back(glen<3>(0.01, tau));
+  for (const GlenPoint& g : coarse) EXPECT_LT(g.imbalance, 1e-5) << "tau " << g.tau;
+  const GlenFit c = fit(coarse);
+  std::printf("Glen 3D spacing 0.01 m: D = %.4g tau^%.4f; at b = 3, a = %.4f A\n", c.a, c.b, c.a3 / A);
+  EXPECT_NEAR(c.b, 3.0, 0.15);
+  EXPECT_NEAR(c.a3 / A, 1.0, 0.2);
+  std::vector<GlenPoint> fine;
+  for (const double tau : {3.16e5, 1.0e6}) fine.push_back(glen<3>(0.02 / 3.0, tau));
+  const GlenFit f = fit(fine);
+  std::printf("Glen 3D spacing 0.00667 m: D = %.4g tau^%.4f; at b = 3, a = %.4f A\n", f.a, f.b, f.a3 / A);
   EXPECT_NEAR(f.a3 / A, 1.0, 0.2);
   EXPECT_NEAR(f.a3 / c.a3, 1.0, 0.2);
 }

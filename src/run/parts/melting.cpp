@@ -35,7 +35,7 @@ double measured_lattice_factor(LatticeType type) {
   // measured by tests/validation/test_melting.cpp's Glen tests).
   switch (type) {
     case LatticeType::triangular: return 0.55;
-    case LatticeType::fcc: return 1.0;
+    case LatticeType::fcc: return 1.6;
     case LatticeType::simple_cubic: return 0.0;
   }
   return 0.0;
