@@ -103,6 +103,7 @@ struct Outcome {
   EnergyLedger ledger;
   std::int64_t list_builds = 0;
   std::size_t touching = 0;
+  std::int64_t melted = 0;  // bonds melted (docs/models/melting-freezing.md)
 };
 
 // The distributed path on any rank count, one rank included.
@@ -144,6 +145,7 @@ Outcome run_distributed(const Scene& scene, const Communicator& comm, int steps,
   out.ledger = sim.ledger();
   out.list_builds = sim.contact_list_builds();
   out.touching = sim.contacts_touching();
+  out.melted = sim.bonds_melted();
   return out;
 }
 
@@ -177,6 +179,7 @@ Outcome run_one_rank(const Scene& scene, int steps) {
   out.ledger = sim.ledger();
   out.list_builds = sim.contact_list_builds();
   out.touching = sim.contacts_touching();
+  out.melted = sim.bonds_melted();
   return out;
 }
 
@@ -485,6 +488,101 @@ steps = 1
 snapshots = false
 )",
                                            600);
+}
+
+// Melting and freezing (docs/models/melting-freezing.md): a block sheared by a force-controlled top creeps as
+// its bonds melt and freeze again, also those between particles of different ranks (each rank that holds the
+// bond draws the same number from the ends' ids and the step, and resets it the same way). The same states
+// and melts as one rank, bit for bit, also through repartitions (the new rest states travel with the bonds).
+template <int D>
+void expect_creep_identical_to_one_rank(const std::string& text, int steps, int repartition_every) {
+  const Scene scene = read_scene_text(text, "creeping_block");
+  std::int64_t moved = 0;
+  const Outcome many = run_distributed<D>(scene, *g_comm, steps, repartition_every, &moved);
+  ASSERT_TRUE(many.distributed);
+  if (repartition_every > 0 && g_comm->size() > 1) {
+    EXPECT_GT(moved, 0) << "the repartitions moved no particle";
+  }
+  if (!g_comm->is_root()) return;
+  const Outcome one = run_one_rank<D>(scene, steps);
+  std::printf("%dD creeping block on %d ranks x %d threads: %lld bonds melted; ledger %.3e (one rank %.3e)\n", D,
+              g_comm->size(), omp_get_max_threads(), static_cast<long long>(one.melted),
+              many.ledger.relative_imbalance(), one.ledger.relative_imbalance());
+  ASSERT_GT(one.melted, 200);
+  EXPECT_EQ(many.melted, one.melted);
+  expect_same_states_and_breaks(many, one);
+  const double scale = std::fabs(one.ledger.melted_energy) + std::fabs(one.ledger.external_work);
+  EXPECT_NEAR(many.ledger.melted_energy, one.ledger.melted_energy, 1e-12 * scale);
+  EXPECT_LT(many.ledger.relative_imbalance(), 1e-6);
+}
+
+const std::string creeping_block_3d = R"(
+dimension = 3
+[materials.ice]
+density = 1000.0
+young = 1.0e9
+poisson = 0.2
+damping = 2.0e4
+[materials.ice.rheology]
+A = 2.4e-24
+A_scale = 1.0e6
+seed = 7
+[lattice]
+type = "fcc"
+spacing = 0.01
+[geometry]
+shape = { type = "box", min = [0.0, 0.0, 0.0], max = [0.06, 0.04, 0.04] }
+[groups.base]
+region = { type = "box", min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, 0.002] }
+fixed = true
+[groups.top]
+region = { type = "box", min = [-1.0, -1.0, 0.035], max = [1.0, 1.0, 1.0] }
+x = { force = 2400.0 }
+[time]
+dt = "auto"
+steps = 1
+[output]
+snapshots = false
+)";
+
+TEST(Distributed, CreepingBlock3DWithMeltingIsBitIdenticalToOneRank) {
+  expect_creep_identical_to_one_rank<3>(creeping_block_3d, 600, 0);
+}
+
+TEST(Distributed, RepartitionedCreepingBlock3DWithMeltingStaysBitIdentical) {
+  expect_creep_identical_to_one_rank<3>(creeping_block_3d, 600, 150);
+}
+
+TEST(Distributed, CreepingPlate2DWithMeltingIsBitIdenticalToOneRank) {
+  expect_creep_identical_to_one_rank<2>(R"(
+dimension = 2
+[materials.ice]
+density = 1000.0
+young = 1.0e9
+poisson = 0.3
+damping = 2.0e4
+[materials.ice.rheology]
+A = 2.4e-24
+A_scale = 1.0e6
+seed = 7
+[lattice]
+type = "triangular"
+spacing = 0.01
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [0.2, 0.06] }
+[groups.base]
+region = { type = "box", min = [-1.0, -1.0], max = [1.0, 0.002] }
+fixed = true
+[groups.top]
+region = { type = "box", min = [-1.0, 0.048], max = [1.0, 1.0] }
+x = { force = 1000.0 }
+[time]
+dt = "auto"
+steps = 1
+[output]
+snapshots = false
+)",
+                                        1000, 0);
 }
 
 // Every ghost holds exactly its owner's state, and the particles and bonds add up to the whole body's.
