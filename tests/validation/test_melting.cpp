@@ -7,8 +7,15 @@
 //  - bad rheology input: one clear message each.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -275,6 +282,54 @@ TEST(Melting, BadRheologyIsOneClearMessage) {
           "\"box\", min = [0.0, 0.0], max = [0.2, 0.1] }\n" +
           auto_steps(1) + no_snapshots(),
       {key + ".lattice_factor'", "missing", "random packing"});
+}
+
+// The command line: a bad rheology exits with status 2 and one message naming the file and key; the two Glen
+// scenes are accepted, and a run of one writes the melting columns and closes its ledger.
+struct CommandResult {
+  int status = -1;
+  std::string output;
+};
+CommandResult run_numfrac(const std::string& arguments) {
+  CommandResult r;
+  FILE* pipe = popen((std::string(NUMFRAC_EXECUTABLE) + " " + arguments + " 2>&1").c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buffer;
+  while (fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
+  const int raw = pclose(pipe);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+  return r;
+}
+
+TEST(Melting, CommandLineRefusesBadRheologyWithStatusTwo) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("numfrac_melting_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string scene = std::string(NUMFRAC_SOURCE_DIR) + "/scenes/glen_shear_2d.toml";
+  for (const std::string& set :
+       {std::string("materials.ice.rheology.A=-1.0"), std::string("materials.ice.rheology.n=0.0"),
+        std::string("bonding.law=lennard_jones")}) {
+    const CommandResult r = run_numfrac("check " + scene + " --set " + set);
+    EXPECT_EQ(r.status, 2) << set << ": " << r.output;
+    EXPECT_NE(r.output.find("numfrac: error: " + scene), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("materials.ice.rheology"), std::string::npos) << r.output;
+  }
+  for (const char* name : {"glen_shear_2d.toml", "glen_shear_3d.toml"}) {
+    const CommandResult r = run_numfrac("check " + std::string(NUMFRAC_SOURCE_DIR) + "/scenes/" + name);
+    EXPECT_EQ(r.status, 0) << name << ": " << r.output;
+  }
+  const CommandResult r = run_numfrac("run " + scene + " --steps 1000 --quiet --out " + dir.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream in(dir / "diagnostics.csv");
+  std::string header;
+  std::getline(in, header);
+  EXPECT_NE(header.find(",melted_energy,bonds_melted"), std::string::npos) << header;
+  std::ifstream summary_file(dir / "summary.json");
+  std::stringstream summary;
+  summary << summary_file.rdbuf();
+  EXPECT_NE(summary.str().find("\"bonds_melted\""), std::string::npos);
+  EXPECT_NE(summary.str().find("\"melted_energy\""), std::string::npos);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
