@@ -99,6 +99,13 @@ add_library(numfrac_io io/scene_reader.cpp io/snapshot_writer.cpp io/text_output
 numfrac_layer_folders(numfrac_io io)
 target_link_libraries(numfrac_io PUBLIC numfrac_scene PRIVATE tomlplusplus::tomlplusplus numfrac_hdf5)
 
+# Raster geometry ([geometry] raster / profile, docs/models/raster-geometry.md): the columns are scene code; GDAL
+# reads the rasters in io, and its headers stay private there (io/raster_reader.hpp shows none of its types).
+find_package(GDAL CONFIG REQUIRED)
+target_sources(numfrac_scene PRIVATE src/scene/raster_geometry.cpp)
+target_sources(numfrac_io PRIVATE io/raster_reader.cpp)
+target_link_libraries(numfrac_io PRIVATE GDAL::GDAL)
+
 add_library(numfrac_run src/run/simulation.cpp src/run/parts/bond_pass.cpp src/run/parts/boundaries.cpp
             src/run/parts/contacts.cpp src/run/parts/rigid_boundaries.cpp src/run/parts/fracture.cpp src/run/parts/integrator.cpp src/run/parts/step_bound.cpp
             src/run/parts/probes.cpp

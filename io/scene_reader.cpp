@@ -13,6 +13,7 @@
 #include <toml++/toml.h>
 
 #include "io/particle_file.hpp"
+#include "io/raster_reader.hpp"
 #include "io/snapshot_writer.hpp"
 #include "physics/control.hpp"
 #include "scene/periodic.hpp"
@@ -181,7 +182,9 @@ class Reader {
 bool positive(double v) { return v > 0.0; }
 bool non_negative(double v) { return v >= 0.0; }
 
-ShapeSpec read_shape(Reader& parent, std::string_view key, const toml::node& node, int dim, const std::string& path) {
+// geometry: the scene's shape, for the regions that follow it (a raster geometry's base and surface layers).
+ShapeSpec read_shape(Reader& parent, std::string_view key, const toml::node& node, int dim, const std::string& path,
+                     const ShapeSpec* geometry = nullptr) {
   if (!node.is_table())
     parent.fail_at(
         &node, key,
@@ -205,6 +208,16 @@ ShapeSpec read_shape(Reader& parent, std::string_view key, const toml::node& nod
     s.axis_to = r.vector("to", dim, "m", {});
     s.radius = r.number("radius", "a positive number (m)", {}, positive);
     if (norm(s.axis_to - s.axis_from) <= 0.0) r.fail_at(r.find("to"), "to", "must differ from 'from'");
+  } else if (geometry && (type == "base_layer" || type == "surface_layer")) {
+    // The ice within `depth` of the raster geometry's base or surface (docs/models/raster-geometry.md).
+    if (geometry->kind != ShapeSpec::Kind::raster)
+      r.fail_at(r.find("type"), "type",
+                quote_cut(type) +
+                    " follows a raster geometry ([geometry] raster or profile); this scene's shape is "
+                    "not one");
+    s = *geometry;
+    s.layer = type == "base_layer" ? ShapeSpec::Layer::base : ShapeSpec::Layer::top;
+    s.layer_depth = r.number("depth", "a positive number (m)", {}, positive);
   } else {
     r.fail_at(r.find("type"), "type",
               dim == 2 ? "expected \"box\" (or \"rectangle\") or \"disc\" in 2D, got " + quote_cut(type)
@@ -682,8 +695,8 @@ ShapeSpec bounding_box_of(const ParticleSet& set, int dim) {
 }
 
 // The keys `shape` (required) and `subtract` of a [geometry] table or a body's table.
-void read_shape_keys(Reader& r, int dim, ShapeSpec& shape, std::vector<ShapeSpec>& subtract) {
-  shape = read_shape(r, "shape", r.require("shape", "a shape table"), dim, r.key_path("shape"));
+void read_shape_keys(Reader& r, int dim, ShapeSpec& shape, std::vector<ShapeSpec>& subtract, bool with_shape = true) {
+  if (with_shape) shape = read_shape(r, "shape", r.require("shape", "a shape table"), dim, r.key_path("shape"));
   if (const toml::node* sub = r.find("subtract")) {
     const toml::array* a = sub->as_array();
     if (!a) r.fail_at(sub, "subtract", "expected an array of shape tables, got " + type_name(*sub));
@@ -691,6 +704,244 @@ void read_shape_keys(Reader& r, int dim, ShapeSpec& shape, std::vector<ShapeSpec
       subtract.push_back(
           read_shape(r, "subtract." + std::to_string(k), *a->get(k), dim, r.key_path("subtract." + std::to_string(k))));
   }
+}
+
+// ---- Raster geometry: [geometry] raster = { ... } (2D and 3D) or profile = "file.csv" (2D) ----------------------
+// docs/models/raster-geometry.md.
+
+// "file:line: key 'path.key'" for messages raised outside a Reader (the raster reader's).
+std::string key_location(const Reader& r, const toml::node* node, std::string_view key) {
+  std::string where = r.file();
+  if (node && node->source().begin.line > 0) where += ":" + std::to_string(node->source().begin.line);
+  return where + ": key '" + r.key_path(key) + "'";
+}
+
+// An array of `count` numbers, or of pairs of numbers (count = 0: any number of pairs, at least two).
+std::vector<double> read_numbers(Reader& r, std::string_view key, std::size_t count, const std::string& expected) {
+  const toml::node* n = r.find(key);
+  const toml::array* a = n ? n->as_array() : nullptr;
+  if (!a || (count > 0 && a->size() != count) || (count == 0 && a->size() < 2))
+    r.fail_at(n, key, n ? "expected " + expected + ", got " + type_name(*n) : "missing; expected " + expected);
+  std::vector<double> v;
+  for (std::size_t k = 0; k < a->size(); ++k) {
+    const toml::node& e = *a->get(k);
+    if (count == 0) {
+      const toml::array* pair = e.as_array();
+      if (!pair || pair->size() != 2 || !real_of(*pair->get(0)) || !real_of(*pair->get(1)))
+        r.fail_at(&e, key, "expected " + expected + "; element " + std::to_string(k) + " is " + type_name(e));
+      v.push_back(*real_of(*pair->get(0)));
+      v.push_back(*real_of(*pair->get(1)));
+    } else {
+      if (!real_of(e))
+        r.fail_at(&e, key, "expected " + expected + "; element " + std::to_string(k) + " is " + type_name(e));
+      v.push_back(*real_of(e));
+    }
+  }
+  for (double x : v)
+    if (!std::isfinite(x)) r.fail_at(n, key, "expected " + expected + "; an element is not finite");
+  return v;
+}
+
+// A flow-line profile: CSV with a header naming x, surface and bed and/or thickness (m); '#' starts a comment.
+void read_profile_csv(const std::string& path, const std::string& where, RasterColumns& c) {
+  std::ifstream in(path);
+  if (!in || std::filesystem::is_directory(path))
+    throw InputError(where + ": cannot open the profile file '" + path + "'");
+  std::string line;
+  int line_number = 0;
+  std::vector<std::string> names;
+  int col_x = -1, col_s = -1, col_b = -1, col_h = -1;
+  auto fail = [&](const std::string& what) {
+    throw InputError(where + ": " + path + ":" + std::to_string(line_number) + ": " + what);
+  };
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (const auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) {
+      const auto b = cell.find_first_not_of(" \t\r"), e = cell.find_last_not_of(" \t\r");
+      cells.push_back(b == std::string::npos ? std::string() : cell.substr(b, e - b + 1));
+    }
+    if (names.empty()) {
+      names = cells;
+      for (std::size_t k = 0; k < names.size(); ++k) {
+        int* col = names[k] == "x"           ? &col_x
+                   : names[k] == "surface"   ? &col_s
+                   : names[k] == "bed"       ? &col_b
+                   : names[k] == "thickness" ? &col_h
+                                             : nullptr;
+        if (!col)
+          fail("unknown column " + quote_cut(names[k]) +
+               "; expected a header naming the columns x, surface, and bed and/or thickness (m), e.g. x,surface,bed");
+        if (*col >= 0) fail("column " + quote_cut(names[k]) + " is named twice");
+        *col = static_cast<int>(k);
+      }
+      if (col_x < 0 || col_s < 0 || (col_b < 0 && col_h < 0))
+        fail("expected a header naming the columns x, surface, and bed and/or thickness (m), e.g. x,surface,bed");
+      continue;
+    }
+    if (cells.size() != names.size())
+      fail(std::to_string(cells.size()) + " values; the header names " + std::to_string(names.size()) + " columns");
+    std::vector<double> v(cells.size());
+    for (std::size_t k = 0; k < cells.size(); ++k) {
+      const char* end = cells[k].data() + cells[k].size();
+      const auto [ptr, err] = std::from_chars(cells[k].data(), end, v[k]);
+      if (err != std::errc() || ptr != end || !std::isfinite(v[k]))
+        fail("column " + names[k] + ": expected a number (m), got " + quote_cut(cells[k]));
+    }
+    if (!c.profile_x.empty() && !(v[col_x] > c.profile_x.back())) fail("x must increase from row to row");
+    double base = col_h >= 0 ? v[col_s] - v[col_h] : v[col_b];
+    if (col_h >= 0 && col_b >= 0) base = std::max(base, v[col_b]);
+    c.profile_x.push_back(v[col_x]);
+    c.profile_top.push_back(v[col_s]);
+    c.profile_base.push_back(base);
+  }
+  if (c.profile_x.size() < 2) fail("expected a header and at least two rows");
+  bool any_ice = false;
+  for (std::size_t k = 0; k < c.profile_x.size(); ++k) any_ice = any_ice || c.profile_top[k] > c.profile_base[k];
+  if (!any_ice) throw InputError(where + ": " + path + ": the base is at or above the surface in every row: no ice");
+}
+
+ShapeSpec read_raster_geometry(Reader& g, const Scene& scene) {
+  const int dim = scene.dimension;
+  if (g.has("shape"))
+    g.fail_at(g.find("shape"), "shape", "give either a shape or a raster geometry (raster / profile), not both");
+  auto c = std::make_shared<RasterColumns>();
+  c->dimension = dim;
+  ShapeSpec shape;
+  shape.kind = ShapeSpec::Kind::raster;
+  if (g.has("profile")) {
+    if (g.has("raster")) g.fail_at(g.find("raster"), "raster", "give either raster or profile, not both");
+    if (dim == 3)
+      g.fail_at(g.find("profile"), "profile", "a profile is a 2D flow-line section; in 3D give raster = { ... }");
+    const std::string file = g.string("profile", "a CSV file with columns x, surface, bed (m)", {});
+    read_profile_csv(resolve_scene_path(scene.file, file), key_location(g, g.find("profile"), "profile"), *c);
+    c->finish();
+    shape.columns = c;
+    return shape;
+  }
+  const toml::node& node = g.require("raster", "a table { surface = \"...\", bed = \"...\", ... }");
+  if (!node.is_table())
+    g.fail_at(&node, "raster", "expected a table { surface = \"...\", bed = \"...\", ... }, got " + type_name(node));
+  Reader r(*node.as_table(), "geometry.raster", scene.file);
+  RasterRequest request;
+  request.band = static_cast<int>(r.integer("band", "a band number >= 1", 1, 1));
+  if (request.band > 1'000'000)
+    r.fail_at(r.find("band"), "band", "expected a band number, got " + std::to_string(request.band));
+  const std::string resample = r.string("resample", "\"none\" or \"bilinear\"", std::string("none"));
+  if (resample != "none" && resample != "bilinear")
+    r.fail_at(r.find("resample"), "resample", "expected \"none\" or \"bilinear\", got " + quote_cut(resample));
+  std::array<double, 4> window{};
+  if (dim == 3) {
+    if (r.has("line")) r.fail_at(r.find("line"), "line", "a 2D flow line; a 3D geometry takes a window");
+    if (r.has("window")) {
+      const std::vector<double> w = read_numbers(r, "window", 4, "[x_min, y_min, x_max, y_max] (m)");
+      if (!(w[2] > w[0] && w[3] > w[1]))
+        r.fail_at(r.find("window"), "window", "expected x_max > x_min and y_max > y_min");
+      std::copy(w.begin(), w.end(), window.begin());
+      request.window = window;
+    }
+  } else {
+    if (r.has("window"))
+      r.fail_at(r.find("window"), "window", "a 3D window; a 2D section follows line = [[x, y], ...]");
+    const std::vector<double> v =
+        read_numbers(r, "line", 0, "an array of at least two [x, y] map points (m): the flow line");
+    double along = 0.0;
+    window = {v[0], v[1], v[0], v[1]};
+    for (std::size_t k = 0; k < v.size(); k += 2) {
+      if (k > 0) {
+        const double step = std::hypot(v[k] - v[k - 2], v[k + 1] - v[k - 1]);
+        if (!(step > 0.0))
+          r.fail_at(r.find("line"), "line",
+                    "points " + std::to_string(k / 2 - 1) + " and " + std::to_string(k / 2) + " coincide");
+        along += step;
+      }
+      c->line.push_back({v[k], v[k + 1]});
+      c->line_distance.push_back(along);
+      window = {std::min(window[0], v[k]), std::min(window[1], v[k + 1]), std::max(window[2], v[k]),
+                std::max(window[3], v[k + 1])};
+    }
+  }
+  if (dim == 2) {
+    request.window = window;
+    request.window_name = "the line's bounding box";
+  }
+  auto read = [&](std::string_view key) -> std::optional<RasterField> {
+    if (!r.has(key)) return std::nullopt;
+    const std::string file = r.string(key, "a raster file name (GeoTIFF, NetCDF, ...)", {});
+    return read_raster(resolve_scene_path(scene.file, file), request, key_location(r, r.find(key), key));
+  };
+  if (!r.has("surface")) r.fail_at(nullptr, "surface", "missing; expected a raster file of the surface elevation (m)");
+  if (!r.has("bed") && !r.has("thickness"))
+    r.fail_at(nullptr, "bed", "missing; expected a raster of the bed elevation (m) or a thickness raster (m)");
+  c->surface = *read("surface");
+  if (!request.window) {
+    // No window: the surface raster's nodes; the other rasters must cover them.
+    const RasterGrid& s = c->surface.grid;
+    window = {s.x_min(), s.y_min(), s.x_max(), s.y_max()};
+    request.window = window;
+    request.window_name = "the surface raster's extent (no window given)";
+  }
+  c->window = window;
+  c->bed = read("bed");
+  c->thickness = read("thickness");
+  r.finish();
+  for (const char* key : {"bed", "thickness"}) {
+    const std::optional<RasterField>& f = std::string_view(key) == "bed" ? c->bed : c->thickness;
+    if (f && resample == "none" && !f->grid.same_nodes(c->surface.grid))
+      r.fail_at(r.find(key), key,
+                "'" + f->source + "' and the surface '" + c->surface.source +
+                    "' lie on different grids (origin, pixel size or size differ); numfrac does not resample "
+                    "unless told: regrid them alike (gdalwarp) or give resample = \"bilinear\" (each raster "
+                    "interpolated on its own grid)");
+  }
+  c->finish();
+  // Somewhere there must be ice: probe the surface's nodes and cell centres (2D: along the line).
+  bool data = false, ice = false;
+  const RasterGrid& grid = c->surface.grid;
+  auto probe = [&](double x, double y) {
+    const bool has = c->surface.at(x, y) && (!c->bed || c->bed->at(x, y)) && (!c->thickness || c->thickness->at(x, y));
+    data = data || has;
+    ice = ice || (has && c->column(x, y));
+  };
+  if (dim == 3) {
+    for (std::int64_t j = 0; j + 1 < 2 * grid.ny; ++j)
+      for (std::int64_t i = 0; i + 1 < 2 * grid.nx; ++i) {
+        const double x = grid.x0 + 0.5 * static_cast<double>(i) * grid.dx,
+                     y = grid.y0 + 0.5 * static_cast<double>(j) * grid.dy;
+        if (x >= window[0] && x <= window[2] && y >= window[1] && y <= window[3]) probe(x, y);
+      }
+  } else {
+    const double step = 0.25 * std::min(std::abs(grid.dx), std::abs(grid.dy));
+    const double length = c->line_distance.back();
+    const auto n = static_cast<std::int64_t>(std::ceil(length / step));
+    for (std::int64_t k = 0; k <= n; ++k) {
+      const double s = std::min(length, static_cast<double>(k) * step);
+      const auto seg = static_cast<std::size_t>(std::clamp<std::ptrdiff_t>(
+          std::upper_bound(c->line_distance.begin(), c->line_distance.end(), s) - c->line_distance.begin() - 1, 0,
+          static_cast<std::ptrdiff_t>(c->line.size()) - 2));
+      const double f = (s - c->line_distance[seg]) / (c->line_distance[seg + 1] - c->line_distance[seg]);
+      const double x = (1.0 - f) * c->line[seg][0] + f * c->line[seg + 1][0];
+      const double y = (1.0 - f) * c->line[seg][1] + f * c->line[seg + 1][1];
+      data =
+          data || (c->surface.at(x, y) && (!c->bed || c->bed->at(x, y)) && (!c->thickness || c->thickness->at(x, y)));
+      ice = ice || c->column(s, 0.0);
+    }
+  }
+  const std::string where = dim == 3 ? "window" : "line";
+  if (!data)
+    r.fail_at(r.find(where), where,
+              "no point of the " + where + " has data in every raster (surface '" + c->surface.source +
+                  "'): every node there is no-data");
+  if (!ice)
+    r.fail_at(r.find(where), where,
+              std::string("the ") + (c->thickness ? "base (surface - thickness, or the bed)" : "bed") +
+                  " is at or above the surface everywhere in the " + where + ": no ice (surface '" + c->surface.source +
+                  "')");
+  shape.columns = c;
+  return shape;
 }
 
 // [geometry] periodic, shear_rate, shear_until (docs/models/periodic.md).
@@ -740,7 +991,8 @@ void read_geometry(Reader& top, Scene& scene) {
     return;
   }
   Reader r(top.table("geometry", true), "geometry", scene.file);
-  read_shape_keys(r, dim, scene.shape, scene.subtract);
+  if (r.has("raster") || r.has("profile")) scene.shape = read_raster_geometry(r, scene);
+  read_shape_keys(r, dim, scene.shape, scene.subtract, scene.shape.kind != ShapeSpec::Kind::raster);
   read_periodic(r, scene);
   r.finish();
 }
@@ -1154,7 +1406,7 @@ void read_groups(Reader& top, Scene& scene) {
     Reader r(list.table(name.str(), true), path, scene.file);
     GroupSpec g;
     g.name = std::string(name.str());
-    g.region = read_shape(r, "region", r.require("region", "a shape table"), dim, path + ".region");
+    g.region = read_shape(r, "region", r.require("region", "a shape table"), dim, path + ".region", &scene.shape);
     const bool fixed = r.boolean("fixed", false);
     const bool has_velocity = r.has("velocity") || r.has("velocity_amplitude");
     const bool has_force = r.has("force");
@@ -1269,7 +1521,7 @@ void read_probes(Reader& top, Scene& scene) {
     probe.name = std::string(name.str());
     if (probe.name.find_first_of(",\"\n") != std::string::npos)
       list.fail_at(&node, name.str(), "a probe name is a CSV column prefix: no commas, quotes or line breaks");
-    probe.region = read_shape(r, "region", r.require("region", "a shape table"), dim, path + ".region");
+    probe.region = read_shape(r, "region", r.require("region", "a shape table"), dim, path + ".region", &scene.shape);
     probe.every = r.integer("every", "a positive integer (steps)", 0, 1);
     if (r.has("plane_point") != r.has("plane_normal"))
       r.fail_at(nullptr, r.has("plane_point") ? "plane_normal" : "plane_point",

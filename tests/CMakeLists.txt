@@ -30,6 +30,9 @@ numfrac_test(numfrac_unit_tests
 add_dependencies(numfrac_unit_tests numfrac)
 # The snapshot round trip reads the file back with the HDF5 C API.
 target_link_libraries(numfrac_unit_tests PRIVATE numfrac_hdf5)
+# The raster geometry's tests write their rasters with GDAL.
+target_sources(numfrac_unit_tests PRIVATE unit/test_raster_geometry.cpp)
+target_link_libraries(numfrac_unit_tests PRIVATE GDAL::GDAL)
 
 numfrac_test(numfrac_kernel_tests
   kernels/test_shear_beam.cpp

@@ -10,6 +10,7 @@ packages=(
   libtomlplusplus-dev libcli11-dev librandom123-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-h5py python3-matplotlib
+  libgdal-dev gdal-bin python3-gdal  # raster geometry (io/raster_reader), its tests and scenes/data scripts
   clang-format  # tools/format-check.sh
 )
 

@@ -18,6 +18,7 @@
 #include "physics/control.hpp"
 #include "scene/distribution.hpp"
 #include "scene/packing.hpp"
+#include "scene/raster_geometry.hpp"
 
 namespace numfrac {
 
@@ -39,14 +40,21 @@ struct MaterialSpec {
   bool has_particle_factors() const { return !young_factor.is_constant() || !strength_factor.is_constant(); }
 };
 
-// A solid region: box, sphere (3D) / disc (2D), cylinder (3D, finite, between two axis points).
+// A solid region: box, sphere (3D) / disc (2D), cylinder (3D, finite, between two axis points), or the ice
+// columns of rasters or a flow-line profile (raster_geometry.hpp).
 struct ShapeSpec {
-  enum class Kind { box, sphere, cylinder };
+  enum class Kind { box, sphere, cylinder, raster };
   Kind kind = Kind::box;
   Vec3 min{}, max{};            // box corners, m
   Vec3 center{};                // sphere/disc centre, m
   double radius = 0.0;          // sphere/disc/cylinder radius, m
   Vec3 axis_from{}, axis_to{};  // cylinder axis end points, m
+  // raster: the columns; a region may keep only the layer of `layer_depth` (m) above their base or below
+  // their top.
+  std::shared_ptr<const RasterColumns> columns;
+  enum class Layer { whole, base, top };
+  Layer layer = Layer::whole;
+  double layer_depth = 0.0;
 
   // tolerance: the shape is grown by this much (m), so lattice sites on its surface count as inside.
   bool contains(const Vec3& x, double tolerance = 0.0) const;

@@ -19,6 +19,15 @@ bool ShapeSpec::contains(const Vec3& x, double tolerance) const {
       const Vec3 off = x - axis_from - (along / length) * axis;
       return norm(off) <= radius + tolerance;
     }
+    case Kind::raster: {
+      const int vertical = columns->dimension - 1;
+      const std::optional<IceColumn> c = columns->column(x[0], x[1]);
+      if (!c) return false;
+      const double z = x[vertical];
+      const double base = layer == Layer::top ? std::max(c->base, c->top - layer_depth) : c->base;
+      const double top = layer == Layer::base ? std::min(c->top, c->base + layer_depth) : c->top;
+      return z >= base - tolerance && z <= top + tolerance;
+    }
   }
   return false;
 }
@@ -40,6 +49,10 @@ void ShapeSpec::bounding_box(Vec3& lo, Vec3& hi) const {
         lo[k] = std::min(axis_from[k], axis_to[k]) - radius;
         hi[k] = std::max(axis_from[k], axis_to[k]) + radius;
       }
+      return;
+    case Kind::raster:
+      lo = columns->lo;
+      hi = columns->hi;
       return;
   }
 }
