@@ -17,6 +17,7 @@
 #include "io/snapshot_writer.hpp"
 #include "physics/control.hpp"
 #include "scene/periodic.hpp"
+#include "scene/raster_geometry.hpp"
 
 namespace numfrac {
 namespace {
@@ -797,11 +798,44 @@ void read_profile_csv(const std::string& path, const std::string& where, RasterC
     c.profile_x.push_back(v[col_x]);
     c.profile_top.push_back(v[col_s]);
     c.profile_base.push_back(base);
+    if (col_b >= 0) c.profile_bed.push_back(v[col_b]);
   }
   if (c.profile_x.size() < 2) fail("expected a header and at least two rows");
   bool any_ice = false;
   for (std::size_t k = 0; k < c.profile_x.size(); ++k) any_ice = any_ice || c.profile_top[k] > c.profile_base[k];
   if (!any_ice) throw InputError(where + ": " + path + ": the base is at or above the surface in every row: no ice");
+}
+
+// [geometry.fields]: NAME = "file" or NAME = { file = "...", band = N }: map fields sampled per particle
+// (docs/models/raster-geometry.md), on the surface's grid unless resampling is allowed.
+void read_map_fields(Reader& g, const Scene& scene, const RasterRequest& geometry_request, bool same_grid,
+                     RasterColumns& c) {
+  const toml::table& table = g.table("fields", false);
+  Reader list(table, g.key_path("fields"), scene.file);
+  for (auto&& [name, node] : table) {
+    const std::string key(name.str());
+    RasterRequest request = geometry_request;
+    std::string file;
+    const toml::node* at = list.find(key);
+    if (node.is_string()) {
+      file = list.string(key, "a raster file name or { file = \"...\", band = N }", {});
+    } else if (node.is_table()) {
+      Reader r(*node.as_table(), list.key_path(key), scene.file);
+      file = r.string("file", "a raster file name (GeoTIFF, NetCDF, ...)", {});
+      request.band = static_cast<int>(r.integer("band", "a band number >= 1", geometry_request.band, 1));
+      r.finish();
+    } else {
+      list.fail_at(at, key, "expected a raster file name or { file = \"...\", band = N }, got " + type_name(node));
+    }
+    RasterField field = read_raster(resolve_scene_path(scene.file, file), request, key_location(list, at, key));
+    if (same_grid && !field.grid.same_nodes(c.surface.grid))
+      list.fail_at(at, key,
+                   "'" + field.source + "' and the surface '" + c.surface.source +
+                       "' lie on different grids; regrid them alike (gdalwarp) or give geometry.raster.resample = "
+                       "\"bilinear\"");
+    c.fields.emplace_back(key, std::move(field));
+  }
+  list.finish();
 }
 
 ShapeSpec read_raster_geometry(Reader& g, const Scene& scene) {
@@ -818,6 +852,9 @@ ShapeSpec read_raster_geometry(Reader& g, const Scene& scene) {
       g.fail_at(g.find("profile"), "profile", "a profile is a 2D flow-line section; in 3D give raster = { ... }");
     const std::string file = g.string("profile", "a CSV file with columns x, surface, bed (m)", {});
     read_profile_csv(resolve_scene_path(scene.file, file), key_location(g, g.find("profile"), "profile"), *c);
+    if (g.has("fields"))
+      g.fail_at(g.find("fields"), "fields",
+                "map fields need a map: a raster geometry (3D, or a 2D line), not a profile");
     c->finish();
     shape.columns = c;
     return shape;
@@ -897,38 +934,35 @@ ShapeSpec read_raster_geometry(Reader& g, const Scene& scene) {
                     "unless told: regrid them alike (gdalwarp) or give resample = \"bilinear\" (each raster "
                     "interpolated on its own grid)");
   }
+  read_map_fields(g, scene, request, resample == "none", *c);
   c->finish();
-  // Somewhere there must be ice: probe the surface's nodes and cell centres (2D: along the line).
+  // Somewhere there must be ice, and the fields must cover it: probe the surface's nodes and cell centres (2D:
+  // points along the line, a quarter pixel apart).
   bool data = false, ice = false;
-  const RasterGrid& grid = c->surface.grid;
-  auto probe = [&](double x, double y) {
-    const bool has = c->surface.at(x, y) && (!c->bed || c->bed->at(x, y)) && (!c->thickness || c->thickness->at(x, y));
+  std::vector<std::optional<Vec3>> field_gap(c->fields.size());
+  auto probe = [&](const Vec3& model) {
+    const std::array<double, 2> m = *c->map_point(model);
+    const bool has = c->surface.at(m[0], m[1]) && (!c->bed || c->bed->at(m[0], m[1])) &&
+                     (!c->thickness || c->thickness->at(m[0], m[1]));
     data = data || has;
-    ice = ice || (has && c->column(x, y));
+    if (!(has && c->column(model[0], model[1]))) return;
+    ice = true;
+    for (std::size_t f = 0; f < c->fields.size(); ++f)
+      if (!field_gap[f] && !c->field_at(f, model)) field_gap[f] = Vec3{{m[0], m[1], 0.0}};
   };
+  const RasterGrid& grid = c->surface.grid;
   if (dim == 3) {
     for (std::int64_t j = 0; j + 1 < 2 * grid.ny; ++j)
       for (std::int64_t i = 0; i + 1 < 2 * grid.nx; ++i) {
         const double x = grid.x0 + 0.5 * static_cast<double>(i) * grid.dx,
                      y = grid.y0 + 0.5 * static_cast<double>(j) * grid.dy;
-        if (x >= window[0] && x <= window[2] && y >= window[1] && y <= window[3]) probe(x, y);
+        if (x >= window[0] && x <= window[2] && y >= window[1] && y <= window[3]) probe(Vec3{{x, y, 0.0}});
       }
   } else {
     const double step = 0.25 * std::min(std::abs(grid.dx), std::abs(grid.dy));
     const double length = c->line_distance.back();
     const auto n = static_cast<std::int64_t>(std::ceil(length / step));
-    for (std::int64_t k = 0; k <= n; ++k) {
-      const double s = std::min(length, static_cast<double>(k) * step);
-      const auto seg = static_cast<std::size_t>(std::clamp<std::ptrdiff_t>(
-          std::upper_bound(c->line_distance.begin(), c->line_distance.end(), s) - c->line_distance.begin() - 1, 0,
-          static_cast<std::ptrdiff_t>(c->line.size()) - 2));
-      const double f = (s - c->line_distance[seg]) / (c->line_distance[seg + 1] - c->line_distance[seg]);
-      const double x = (1.0 - f) * c->line[seg][0] + f * c->line[seg + 1][0];
-      const double y = (1.0 - f) * c->line[seg][1] + f * c->line[seg + 1][1];
-      data =
-          data || (c->surface.at(x, y) && (!c->bed || c->bed->at(x, y)) && (!c->thickness || c->thickness->at(x, y)));
-      ice = ice || c->column(s, 0.0);
-    }
+    for (std::int64_t k = 0; k <= n; ++k) probe(Vec3{{std::min(length, static_cast<double>(k) * step), 0.0, 0.0}});
   }
   const std::string where = dim == 3 ? "window" : "line";
   if (!data)
@@ -940,6 +974,15 @@ ShapeSpec read_raster_geometry(Reader& g, const Scene& scene) {
               std::string("the ") + (c->thickness ? "base (surface - thickness, or the bed)" : "bed") +
                   " is at or above the surface everywhere in the " + where + ": no ice (surface '" + c->surface.source +
                   "')");
+  for (std::size_t f = 0; f < c->fields.size(); ++f)
+    if (field_gap[f]) {
+      std::ostringstream msg;
+      msg.precision(10);
+      msg << key_location(g, nullptr, "fields." + c->fields[f].first) << ": raster '" << c->fields[f].second.source
+          << "' has no data at the map point (" << (*field_gap[f])[0] << ", " << (*field_gap[f])[1]
+          << ") m, which holds ice: a field must cover all the ice";
+      throw InputError(msg.str());
+    }
   shape.columns = c;
   return shape;
 }

@@ -13,7 +13,7 @@ m) and v = y + 2272000 (across, m), over 2 km along flow and 1.5 km across:
   surface= 30 + 170 (1 - u/2000) + 20 c       (30 .. 220 m)
   front  : u_front(v) = 1850 + 150 c          (the centre reaches further out); no surface data beyond
 
-so the ice is 190 m (front, margins) to 380 m (upstream, centre) thick. The scenes
+so the ice is about 190 m (front, margins) to 380 m (upstream, centre) thick. The scenes
 scenes/glacier_flowline_2d.toml and scenes/glacier_terminus_3d.toml build from these files.
 
 Usage: python3 scenes/data/make_terminus.py [output folder]   (default: this script's folder)

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -46,9 +47,13 @@ struct RasterField {
   bool valid_at(std::int64_t i, std::int64_t j) const { return valid[index(i, j)] != 0; }
   double at_node(std::int64_t i, std::int64_t j) const { return value[index(i, j)]; }
 
-  // Bilinear interpolation of the four nodes around (x, y); none outside the nodes' hull or where any of the
-  // four has no data (so a no-data node removes the cells around it, and nothing is extrapolated).
-  std::optional<double> at(double x, double y) const {
+  // The cell around (x, y) and the point's place in it: node (i, j) and fractions (fu, fv) in [0, 1]; none
+  // outside the nodes' hull or where any of the cell's four nodes has no data.
+  struct Cell {
+    std::int64_t i, j;
+    double fu, fv;
+  };
+  std::optional<Cell> cell_at(double x, double y) const {
     if (grid.nx < 2 || grid.ny < 2) return std::nullopt;
     const double u = (x - grid.x0) / grid.dx, v = (y - grid.y0) / grid.dy;
     const double last_u = static_cast<double>(grid.nx - 1), last_v = static_cast<double>(grid.ny - 1);
@@ -57,11 +62,29 @@ struct RasterField {
     const auto i = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(u)), 0, grid.nx - 2);
     const auto j = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(v)), 0, grid.ny - 2);
     if (!valid_at(i, j) || !valid_at(i + 1, j) || !valid_at(i, j + 1) || !valid_at(i + 1, j + 1)) return std::nullopt;
-    const double fu = std::clamp(u - static_cast<double>(i), 0.0, 1.0);
-    const double fv = std::clamp(v - static_cast<double>(j), 0.0, 1.0);
-    const double low = (1.0 - fu) * at_node(i, j) + fu * at_node(i + 1, j);
-    const double high = (1.0 - fu) * at_node(i, j + 1) + fu * at_node(i + 1, j + 1);
-    return (1.0 - fv) * low + fv * high;
+    return Cell{i, j, std::clamp(u - static_cast<double>(i), 0.0, 1.0),
+                std::clamp(v - static_cast<double>(j), 0.0, 1.0)};
+  }
+
+  // Bilinear interpolation of the four nodes around (x, y); none outside the nodes' hull or where any of the
+  // four has no data (so a no-data node removes the cells around it, and nothing is extrapolated).
+  std::optional<double> at(double x, double y) const {
+    const std::optional<Cell> c = cell_at(x, y);
+    if (!c) return std::nullopt;
+    const double low = (1.0 - c->fu) * at_node(c->i, c->j) + c->fu * at_node(c->i + 1, c->j);
+    const double high = (1.0 - c->fu) * at_node(c->i, c->j + 1) + c->fu * at_node(c->i + 1, c->j + 1);
+    return (1.0 - c->fv) * low + c->fv * high;
+  }
+
+  // The gradient (d/dx, d/dy) of the bilinear interpolant at (x, y) (on a cell edge: the cell at and above
+  // the point, as at() picks); none where at() has none.
+  std::optional<std::array<double, 2>> gradient(double x, double y) const {
+    const std::optional<Cell> c = cell_at(x, y);
+    if (!c) return std::nullopt;
+    const double v00 = at_node(c->i, c->j), v10 = at_node(c->i + 1, c->j);
+    const double v01 = at_node(c->i, c->j + 1), v11 = at_node(c->i + 1, c->j + 1);
+    return std::array<double, 2>{((1.0 - c->fv) * (v10 - v00) + c->fv * (v11 - v01)) / grid.dx,
+                                 ((1.0 - c->fu) * (v01 - v00) + c->fu * (v11 - v10)) / grid.dy};
   }
 
   // The smallest and largest valid node value (none if no node is valid).

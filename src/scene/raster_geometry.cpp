@@ -1,6 +1,7 @@
 #include "scene/raster_geometry.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 namespace numfrac {
@@ -25,6 +26,28 @@ std::optional<IceColumn> column_of(const RasterColumns& c, double x, double y) {
   return IceColumn{*base, *top};
 }
 
+// The point at distance s along the line and the index of its segment; none off the line.
+struct LinePoint {
+  double x, y;
+  std::size_t segment;
+};
+std::optional<LinePoint> line_point(const RasterColumns& c, double s) {
+  if (c.line.size() < 2 || !(s >= 0.0 && s <= c.line_distance.back())) return std::nullopt;
+  const auto k = static_cast<std::size_t>(std::clamp<std::ptrdiff_t>(
+      std::upper_bound(c.line_distance.begin(), c.line_distance.end(), s) - c.line_distance.begin() - 1, 0,
+      static_cast<std::ptrdiff_t>(c.line_distance.size()) - 2));
+  const double f = (s - c.line_distance[k]) / (c.line_distance[k + 1] - c.line_distance[k]);
+  return LinePoint{(1.0 - f) * c.line[k][0] + f * c.line[k + 1][0], (1.0 - f) * c.line[k][1] + f * c.line[k + 1][1], k};
+}
+
+// The table row k with profile_x[k] <= x < profile_x[k + 1] (the last interval at its end) and the fraction.
+std::pair<std::size_t, double> profile_interval(const RasterColumns& c, double x) {
+  const auto k = static_cast<std::size_t>(
+      std::clamp<std::ptrdiff_t>(std::upper_bound(c.profile_x.begin(), c.profile_x.end(), x) - c.profile_x.begin() - 1,
+                                 0, static_cast<std::ptrdiff_t>(c.profile_x.size()) - 2));
+  return {k, (x - c.profile_x[k]) / (c.profile_x[k + 1] - c.profile_x[k])};
+}
+
 }  // namespace
 
 std::optional<IceColumn> RasterColumns::column(double x, double y) const {
@@ -34,22 +57,62 @@ std::optional<IceColumn> RasterColumns::column(double x, double y) const {
   }
   if (!profile_x.empty()) {
     if (!(x >= profile_x.front() && x <= profile_x.back())) return std::nullopt;
-    const auto k = static_cast<std::size_t>(
-        std::clamp<std::ptrdiff_t>(std::upper_bound(profile_x.begin(), profile_x.end(), x) - profile_x.begin() - 1, 0,
-                                   static_cast<std::ptrdiff_t>(profile_x.size()) - 2));
-    const double f = (x - profile_x[k]) / (profile_x[k + 1] - profile_x[k]);
+    const auto [k, f] = profile_interval(*this, x);
     const double top = (1.0 - f) * profile_top[k] + f * profile_top[k + 1];
     const double base = (1.0 - f) * profile_base[k] + f * profile_base[k + 1];
     if (!(top > base)) return std::nullopt;
     return IceColumn{base, top};
   }
   // Along the line: x is the distance from its first vertex.
-  if (!(x >= 0.0 && x <= line_distance.back())) return std::nullopt;
-  const auto k = static_cast<std::size_t>(std::clamp<std::ptrdiff_t>(
-      std::upper_bound(line_distance.begin(), line_distance.end(), x) - line_distance.begin() - 1, 0,
-      static_cast<std::ptrdiff_t>(line_distance.size()) - 2));
-  const double f = (x - line_distance[k]) / (line_distance[k + 1] - line_distance[k]);
-  return column_of(*this, (1.0 - f) * line[k][0] + f * line[k + 1][0], (1.0 - f) * line[k][1] + f * line[k + 1][1]);
+  const std::optional<LinePoint> p = line_point(*this, x);
+  if (!p) return std::nullopt;
+  return column_of(*this, p->x, p->y);
+}
+
+std::optional<std::array<double, 2>> RasterColumns::map_point(const Vec3& model) const {
+  if (dimension == 3) return std::array<double, 2>{model[0], model[1]};
+  const std::optional<LinePoint> p = line_point(*this, model[0]);
+  if (!p) return std::nullopt;
+  return std::array<double, 2>{p->x, p->y};
+}
+
+std::optional<double> RasterColumns::field_at(std::size_t index, const Vec3& model) const {
+  const std::optional<std::array<double, 2>> p = map_point(model);
+  if (!p) return std::nullopt;
+  return fields[index].second.at((*p)[0], (*p)[1]);
+}
+
+std::optional<std::size_t> RasterColumns::field_index(const std::string& name) const {
+  for (std::size_t k = 0; k < fields.size(); ++k)
+    if (fields[k].first == name) return k;
+  return std::nullopt;
+}
+
+std::optional<RasterColumns::BedPoint> RasterColumns::bed_at(const Vec3& model) const {
+  if (dimension == 2 && !profile_x.empty()) {
+    const double x = model[0];
+    if (profile_bed.empty() || !(x >= profile_x.front() && x <= profile_x.back())) return std::nullopt;
+    const auto [k, f] = profile_interval(*this, x);
+    const double slope = (profile_bed[k + 1] - profile_bed[k]) / (profile_x[k + 1] - profile_x[k]);
+    const double n = std::sqrt(1.0 + slope * slope);
+    return BedPoint{(1.0 - f) * profile_bed[k] + f * profile_bed[k + 1], Vec3{{-slope / n, 1.0 / n, 0.0}}};
+  }
+  if (!bed) return std::nullopt;
+  const std::optional<std::array<double, 2>> p = map_point(model);
+  if (!p) return std::nullopt;
+  const std::optional<double> height = bed->at((*p)[0], (*p)[1]);
+  const std::optional<std::array<double, 2>> g = bed->gradient((*p)[0], (*p)[1]);
+  if (!height || !g) return std::nullopt;
+  if (dimension == 3) {
+    const double n = std::sqrt(1.0 + (*g)[0] * (*g)[0] + (*g)[1] * (*g)[1]);
+    return BedPoint{*height, Vec3{{-(*g)[0] / n, -(*g)[1] / n, 1.0 / n}}};
+  }
+  // Along the line: the slope is the gradient along the segment's direction.
+  const std::size_t k = line_point(*this, model[0])->segment;
+  const double length = line_distance[k + 1] - line_distance[k];
+  const double slope = ((*g)[0] * (line[k + 1][0] - line[k][0]) + (*g)[1] * (line[k + 1][1] - line[k][1])) / length;
+  const double n = std::sqrt(1.0 + slope * slope);
+  return BedPoint{*height, Vec3{{-slope / n, 1.0 / n, 0.0}}};
 }
 
 void RasterColumns::finish() {

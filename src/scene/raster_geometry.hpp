@@ -6,6 +6,8 @@
 
 #include <array>
 #include <optional>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "model/raster_field.hpp"
@@ -29,8 +31,12 @@ struct RasterColumns {
   // from the first (the section's x).
   std::vector<std::array<double, 2>> line;
   std::vector<double> line_distance;
-  // 2D from a table: x (m, increasing), surface and base elevations (m), linear between rows.
-  std::vector<double> profile_x, profile_top, profile_base;
+  // 2D from a table: x (m, increasing), surface and base elevations (m), linear between rows; the bed column
+  // if the table has one (else empty).
+  std::vector<double> profile_x, profile_top, profile_base, profile_bed;
+  // Named map fields ([geometry.fields]: a friction coefficient, a temperature, ...), sampled at a model
+  // point's map point.
+  std::vector<std::pair<std::string, RasterField>> fields;
 
   // Set by finish(): a box that holds every column (x, y, z; 2D: x along the line, y elevation).
   Vec3 lo{}, hi{};
@@ -40,6 +46,23 @@ struct RasterColumns {
   std::optional<IceColumn> column(double x, double y) const;
   // Computes lo and hi; call once the members above are set.
   void finish();
+
+  // The map point (x, y) of a model point: 3D its x and y; 2D along a line, the line's point at distance x;
+  // none for a 2D table profile (it has no map) or off the line.
+  std::optional<std::array<double, 2>> map_point(const Vec3& model) const;
+  // Field `index` of `fields` at a model point; none off the map or where the field has no data.
+  std::optional<double> field_at(std::size_t index, const Vec3& model) const;
+  // The index of the field of that name in `fields`, or none.
+  std::optional<std::size_t> field_index(const std::string& name) const;
+
+  // The bed as a height field under a model point: its elevation and its unit normal, pointing up out of the
+  // bed (3D: (-db/dx, -db/dy, 1) normalised; 2D: (-db/ds, 1) along the section). From the bed raster, or a
+  // table profile's bed column; none where there is no bed data (or no bed was given).
+  struct BedPoint {
+    double height = 0.0;
+    Vec3 normal{};
+  };
+  std::optional<BedPoint> bed_at(const Vec3& model) const;
 };
 
 }  // namespace numfrac

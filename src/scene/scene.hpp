@@ -18,7 +18,6 @@
 #include "physics/control.hpp"
 #include "scene/distribution.hpp"
 #include "scene/packing.hpp"
-#include "scene/raster_geometry.hpp"
 
 namespace numfrac {
 
@@ -39,6 +38,8 @@ struct MaterialSpec {
   DistributionSpec strength_factor;
   bool has_particle_factors() const { return !young_factor.is_constant() || !strength_factor.is_constant(); }
 };
+
+struct RasterColumns;  // scene/raster_geometry.hpp
 
 // A solid region: box, sphere (3D) / disc (2D), cylinder (3D, finite, between two axis points), or the ice
 // columns of rasters or a flow-line profile (raster_geometry.hpp).

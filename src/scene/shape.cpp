@@ -1,5 +1,6 @@
 #include <algorithm>
 
+#include "scene/raster_geometry.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {

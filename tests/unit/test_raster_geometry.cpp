@@ -23,6 +23,7 @@
 #include "io/scene_reader.hpp"
 #include "model/errors.hpp"
 #include "scene/builder.hpp"
+#include "scene/raster_geometry.hpp"
 
 namespace fs = std::filesystem;
 
@@ -438,6 +439,84 @@ TEST_F(RasterGeometry, ARandomPackingFillsTheSectionToo) {
     EXPECT_GE(top, top_of(x) - spacing_ * (1.0 + 1.0 / 6.0)) << x;
     EXPECT_LE(bottom, base_of(x) + spacing_ * (1.0 + 1.0 / 12.0)) << x;
   }
+}
+
+// ---- Map fields and the bed as a height field ------------------------------------------------------------
+
+double friction_of(double x, double y) { return 1e6 + 300.0 * (x - 1000.0) + 100.0 * (5000.0 - y); }
+
+TEST_F(RasterGeometry, MapFieldsAreSampledAtTheParticlesMapPoints) {
+  write_raster(dir_ / "surface.tif", glacier_grid(surface_of));
+  write_raster(dir_ / "bed.tif", glacier_grid(bed_of));
+  RasterSpec two = glacier_grid([](double x, double y) { return friction_of(x, y); });
+  two.bands.push_back([](double x, double) { return 260.0 - 0.01 * x; });
+  write_raster(dir_ / "friction.tif", two);
+  const std::string fields =
+      "[geometry.fields]\nbasal_friction = \"friction.tif\"\ntemperature = { file = \"friction.tif\", band = 2 }\n";
+  const Scene scene = read_scene_file(
+      scene_file("raster = { surface = \"surface.tif\", bed = \"bed.tif\", " + kWindow + " }\n" + fields).string());
+  const RasterColumns& c = *scene.shape.columns;
+  const std::size_t beta = *c.field_index("basal_friction"), temperature = *c.field_index("temperature");
+  EXPECT_FALSE(c.field_index("velocity"));
+  const Body<3> body = build_body<3>(scene);
+  for (std::size_t a = 0; a < body.particles.n_owned; a += 97) {
+    const Vec3& x = body.particles.position[a];
+    ASSERT_NEAR(*c.field_at(beta, x), friction_of(x[0], x[1]), 1e-6);
+    ASSERT_NEAR(*c.field_at(temperature, x), 260.0 - 0.01 * x[0], 1e-9);
+  }
+  // 2D along a line: the field at the line's point.
+  const Scene section = read_scene_file(
+      scene_file("raster = { surface = \"surface.tif\", bed = \"bed.tif\", line = [[1100.0, 4500.0], [1100.0, "
+                 "4800.0]] }\n" +
+                     fields,
+                 2, "triangular")
+          .string());
+  EXPECT_NEAR(*section.shape.columns->field_at(0, Vec3{{120.0, 0.0, 0.0}}), friction_of(1100.0, 4620.0), 1e-6);
+  // A field with no data under the ice is refused, naming it and the point.
+  write_raster(dir_ / "holed.tif",
+               glacier_grid([](double x, double y) { return x > 1500.0 ? NAN : friction_of(x, y); }));
+  const std::string message = error_of(scene_file("raster = { surface = \"surface.tif\", bed = \"bed.tif\", " +
+                                                  kWindow + " }\n[geometry.fields]\nbasal_friction = \"holed.tif\"\n"));
+  EXPECT_NE(message.find("key 'geometry.fields.basal_friction': raster '"), std::string::npos) << message;
+  // Nodes from x = 1525 on have no data, so the cells from the node at 1475 on have none.
+  EXPECT_NE(message.find("holed.tif' has no data at the map point (1475, "), std::string::npos) << message;
+}
+
+TEST_F(RasterGeometry, TheBedIsAHeightFieldWithItsNormal) {
+  write_raster(dir_ / "surface.tif", glacier_grid(surface_of));
+  write_raster(dir_ / "bed.tif", glacier_grid(bed_of));
+  const Scene scene = read_scene_file(
+      scene_file("raster = { surface = \"surface.tif\", bed = \"bed.tif\", " + kWindow + " }").string());
+  const RasterColumns& c = *scene.shape.columns;
+  for (double x : {1110.0, 1333.0, 1600.0, 1890.0})
+    for (double y : {4410.0, 4555.0, 4890.0}) {
+      const auto bed = c.bed_at(Vec3{{x, y, 0.0}});
+      ASSERT_TRUE(bed);
+      EXPECT_NEAR(bed->height, bed_of(x, y), 1e-9);
+      // bed_of is bilinear: its gradient is exact, db/dx = 0.05 + 1e-5 (5000 - y), db/dy = -1e-5 (x - 1000).
+      const double gx = 0.05 + 1e-5 * (5000.0 - y), gy = -1e-5 * (x - 1000.0), n = std::sqrt(1.0 + gx * gx + gy * gy);
+      EXPECT_NEAR(bed->normal[0], -gx / n, 1e-12);
+      EXPECT_NEAR(bed->normal[1], -gy / n, 1e-12);
+      EXPECT_NEAR(bed->normal[2], 1.0 / n, 1e-12);
+    }
+  // 2D: along a 45-degree segment the slope is the gradient along it; from a profile, its bed column's slope.
+  const double r2 = 300.0 / std::sqrt(2.0);
+  const Scene line = read_scene_file(
+      scene_file("raster = { surface = \"surface.tif\", bed = \"bed.tif\", line = [[1200.0, 4500.0], [" +
+                     std::to_string(1200.0 + r2) + ", " + std::to_string(4500.0 + r2) + "]] }",
+                 2, "triangular")
+          .string());
+  const double s = 100.0, x = 1200.0 + s / std::sqrt(2.0), y = 4500.0 + s / std::sqrt(2.0);
+  const auto bed = line.shape.columns->bed_at(Vec3{{s, 0.0, 0.0}});
+  const double slope = (0.05 + 1e-5 * (5000.0 - y) - 1e-5 * (x - 1000.0)) / std::sqrt(2.0);
+  EXPECT_NEAR(bed->height, bed_of(x, y), 1e-6);
+  EXPECT_NEAR(bed->normal[0], -slope / std::sqrt(1.0 + slope * slope), 1e-9);
+  std::ofstream(dir_ / "profile.csv") << "x,surface,bed\n0,300,-100\n1000,150,-300\n";
+  const Scene profile = read_scene_file(scene_file("profile = \"profile.csv\"", 2, "triangular").string());
+  const auto b = profile.shape.columns->bed_at(Vec3{{250.0, 0.0, 0.0}});
+  EXPECT_NEAR(b->height, -150.0, 1e-12);
+  EXPECT_NEAR(b->normal[0], 0.2 / std::sqrt(1.04), 1e-12);
+  EXPECT_NEAR(b->normal[1], 1.0 / std::sqrt(1.04), 1e-12);
 }
 
 // ---- Bad input: one message naming the file and key each, exit status 2 -------------------------------------
