@@ -473,6 +473,9 @@ RheologySpec read_rheology(Reader& material) {
                              [](double v) { return v <= 0.0 && v > -273.15; });
     h.temperature_gradient = r.number("temperature_gradient", "a number (K/m)", 0.0, nullptr);
     h.temperature_height = r.number("temperature_height", "a number (m)", 0.0, nullptr);
+    if (h.exponent != 3.0)
+      r.fail_at(r.find("n"), "n",
+                "temperature gives ice's A(T) in Pa^-3 s^-1, which is for n = 3; give A (Pa^-n s^-1) for another n");
   } else {
     for (const char* key : {"temperature_gradient", "temperature_height"})
       if (r.has(key)) r.fail_at(r.find(key), key, "needs temperature (deg C at temperature_height)");

@@ -271,6 +271,7 @@ TEST(Melting, BadRheologyIsOneClearMessage) {
   expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\ntemperature = -5.0\n")),
                  {key + ".temperature'", "not both"});
   expect_refused(plate_2d(false, 0.0, 0.3, rheology("temperature = 5.0\n")), {key + ".temperature'", "at or below 0"});
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("temperature = -5.0\nn = 4.0\n")), {key + ".n'", "n = 3"});
   expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\nspeed = 1.0\n")), {key + ".speed'", "unknown key"});
   expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\n") + "[bonding]\nlaw = \"lennard_jones\"\n"),
                  {key + "'", "elastic energy U", "beam law"});
