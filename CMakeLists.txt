@@ -95,14 +95,15 @@ target_include_directories(numfrac_hdf5 INTERFACE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(numfrac_hdf5 INTERFACE ${HDF5_DEFINITIONS})
 target_link_libraries(numfrac_hdf5 INTERFACE ${HDF5_C_LIBRARIES} MPI::MPI_C)
 
-add_library(numfrac_io io/scene_reader.cpp io/snapshot_writer.cpp io/text_output.cpp io/particle_file.cpp io/figure.cpp)
+add_library(numfrac_io io/scene_reader.cpp io/snapshot_writer.cpp io/text_output.cpp io/particle_file.cpp io/figure.cpp
+            io/checkpoint_file.cpp)
 numfrac_layer_folders(numfrac_io io)
 target_link_libraries(numfrac_io PUBLIC numfrac_scene PRIVATE tomlplusplus::tomlplusplus numfrac_hdf5)
 
 add_library(numfrac_run src/run/simulation.cpp src/run/parts/bond_pass.cpp src/run/parts/boundaries.cpp
             src/run/parts/contacts.cpp src/run/parts/rigid_boundaries.cpp src/run/parts/fracture.cpp src/run/parts/integrator.cpp src/run/parts/step_bound.cpp
             src/run/parts/probes.cpp
-            src/run/distributed.cpp src/run/run_loop.cpp src/analysis/fragments.cpp)
+            src/run/distributed.cpp src/run/checkpoint.cpp src/run/run_loop.cpp src/analysis/fragments.cpp)
 numfrac_layer_folders(numfrac_run src/run src/analysis)
 target_link_libraries(numfrac_run PUBLIC numfrac_integrate numfrac_io numfrac_partition numfrac_scene
                       PRIVATE numfrac_version)

@@ -1235,6 +1235,9 @@ void read_output(Reader& top, Scene& scene) {
   scene.output.diagnostics_every = r.integer("diagnostics_every", "a positive integer (steps)", 0, 1);
   scene.output.snapshots = r.boolean("snapshots", true);
   scene.output.progress_seconds = r.number("progress_seconds", "a positive number (s)", 2.0, positive);
+  scene.output.checkpoint_every = r.integer("checkpoint_every", "a positive integer (steps)", 0, 1);
+  scene.output.checkpoint_seconds = r.number("checkpoint_seconds", "a positive number (s)", 0.0, positive);
+  scene.output.checkpoint_keep = r.integer("checkpoint_keep", "a positive integer (checkpoints)", 2, 1);
   // Snapshots limited to some fields (by name) and to a region.
   const std::vector<std::string> valid = snapshot_field_names();
   std::string listed;

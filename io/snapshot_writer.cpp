@@ -362,7 +362,8 @@ void write_dataset(hid_t group, const std::string& path, const std::vector<T>& v
       checked(H5Dcreate2(group, name.c_str(), H5Types<T>::file(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
               H5Dclose, file, what);
   const bool collective = block.transfer != H5P_DEFAULT;
-  if (!collective && values.empty()) return;
+  // An empty dataset (say every bond broken) has no storage to write to, on every rank alike.
+  if ((!collective && values.empty()) || block.total == 0) return;
   const std::array<hsize_t, 2> start{block.offset, 0}, count{block.rows, columns == 0 ? 1 : columns};
   const std::array<hsize_t, 2> memory_dims{block.rows, columns};
   Handle memory = checked(H5Screate_simple(rank, memory_dims.data(), nullptr), H5Sclose, file, what);

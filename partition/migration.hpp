@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
+#include <string>
 #include <tuple>
 #include <type_traits>
 #include <unordered_map>
@@ -110,6 +111,42 @@ class BondRecord {
       if (!translated && (field.use & kFieldTravels)) in = unpack_value(value, in);
       (store.*field.member).push_back(value);
     });
+  }
+  // A record into the existing bond k of `body` (a checkpoint's restore): every field that travels overwritten, the
+  // frame shared anew; false (and nothing changed) when the record's ends are not bond k's ends.
+  bool restore(Body<D>& body, std::size_t k, const double* record) const {
+    if (gid_i(record) != body.bonds.gid_i(body.particles, k) || gid_j(record) != body.bonds.gid_j(body.particles, k))
+      return false;
+    std::size_t f = 0;
+    const double* in = record;
+    for_each_field([&](const auto& field, auto store_tag) {
+      if (!present_[f++]) return;
+      auto& store = store_of(body, store_tag);
+      using T = typename std::decay_t<decltype(field)>::value_type;
+      if (field.use & kFieldParticleIndex) {
+        in += 1;
+        return;
+      }
+      if constexpr (std::is_integral_v<T> && requires { store.share(store.shared_value(0)); })
+        if (field.use & kFieldSharedIndex) {
+          typename std::decay_t<decltype(store)>::shared_type shared{};
+          in = unpack_value(shared, in);
+          (store.*field.member)[k] = static_cast<T>(store.share(shared));
+          return;
+        }
+      if (field.use & kFieldTravels) in = unpack_value((store.*field.member)[k], in);
+    });
+    return true;
+  }
+  // The record's layout: each present field's name and doubles, "name:slots" joined by commas.
+  std::string layout() const {
+    std::string text;
+    std::size_t f = 0;
+    for_each_field([&](const auto& field, auto) {
+      if (!present_[f++]) return;
+      text += (text.empty() ? "" : ",") + std::string(field.name) + ":" + std::to_string(record_slots_of(field));
+    });
+    return text;
   }
   std::uint16_t type(const double* record) const { return read<std::uint16_t>(record, type_at_); }
   std::int64_t gid_i(const double* record) const { return read<std::int64_t>(record, gid_i_at_); }

@@ -21,6 +21,7 @@ numfrac_test(numfrac_unit_tests
   unit/test_bad_scenes.cpp
   unit/test_snapshot_roundtrip.cpp
   unit/test_cli.cpp
+  unit/test_checkpoint.cpp
   unit/test_fragments.cpp
   unit/test_packing.cpp
   unit/test_parts.cpp

@@ -9,14 +9,17 @@
 #include <cstring>
 #include <exception>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "analysis/fragments.hpp"
+#include "io/checkpoint_file.hpp"
 #include "io/scene_reader.hpp"
 #include "numfrac/version.hpp"
 #include "partition/communicator.hpp"
@@ -53,6 +56,19 @@ void check_output_directory(const std::string& dir) {
                               ")");
 }
 
+std::string file_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::string joined_lines(const std::vector<std::string>& lines) {
+  std::string text;
+  for (const std::string& line : lines) text += line + "\n";
+  return text;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -69,8 +85,10 @@ int main(int argc, char** argv) {
   bool quiet = false;
 
   CLI::App* run = app.add_subcommand("run", "run a scene");
-  run->add_option("scene", scene_path, "scene file (TOML)")->required();
-  run->add_option("--out", out_dir, "output directory (default: out/<scene name>)");
+  run->add_option("scene", scene_path, "scene file (TOML); with --restart, the checkpoint's scene unless given");
+  run->add_option(
+      "--out", out_dir,
+      "output directory (default: out/<scene name>; with --restart, the run directory the checkpoint is in)");
   run->add_option("--steps", steps, "number of steps (overrides the scene's time.steps / time.end_time)")
       ->check(positive_integer);
   run->add_option("--threads", threads, "OpenMP threads (default: OMP_NUM_THREADS, else all cores)")
@@ -81,6 +99,19 @@ int main(int argc, char** argv) {
   run->add_option("--repartition-every", repartition_every,
                   "on several MPI ranks: cut the live-bond graph anew and migrate every N steps (default 0: never)")
       ->check(non_negative_integer);
+  std::int64_t checkpoint_every = 0;
+  double checkpoint_seconds = 0.0;
+  std::string restart;
+  bool allow_scene_change = false;
+  run->add_option("--checkpoint-every", checkpoint_every,
+                  "write a checkpoint every N steps into OUT/checkpoints (overrides output.checkpoint_every)")
+      ->check(positive_integer);
+  run->add_option("--checkpoint-seconds", checkpoint_seconds,
+                  "write a checkpoint every S seconds of wall-clock time (overrides output.checkpoint_seconds)")
+      ->check(CLI::PositiveNumber);
+  run->add_option("--restart", restart, "continue the run a checkpoint file holds (docs/checkpoint-restart.md)");
+  run->add_flag("--allow-scene-change", allow_scene_change,
+                "with --restart and a scene file: continue although the scene differs from the checkpoint's");
   bool distributed = false;
   run->add_flag("--distributed", distributed,
                 "take the distributed code path (partition, ghosts, halo exchanges) even on one rank; the same "
@@ -167,12 +198,56 @@ int main(int argc, char** argv) {
                      threads, omp_get_num_procs());
       omp_set_num_threads(threads);
     }
-    const Scene scene = read_scene_file(scene_path, overrides);
+    if (*run && scene_path.empty() && restart.empty())
+      throw InputError("command line: numfrac run needs a scene file or --restart CHECKPOINT");
+    // A restart runs the scene its checkpoint holds; a scene file given with it must be that scene.
+    std::string scene_text = scene_path.empty() ? std::string() : file_text(scene_path);
+    std::string scene_file = scene_path, scene_overrides = joined_lines(overrides);
+    if (*run && !restart.empty()) {
+      const CheckpointContents stored = read_checkpoint_strings(restart);
+      auto stored_string = [&](const char* name) {
+        const std::string* s = stored.string(name);
+        if (!s) throw InputError(restart + ": not a usable numfrac checkpoint: it holds no " + name);
+        return *s;
+      };
+      if (scene_path.empty()) {
+        scene_text = stored_string("scene_text");
+        scene_file = stored_string("scene_file");
+        scene_overrides = stored_string("scene_overrides");
+        overrides.clear();
+        std::istringstream lines(scene_overrides);
+        for (std::string line; std::getline(lines, line);) overrides.push_back(line);
+      } else {
+        const std::string old_text = stored_string("scene_text"), old_overrides = stored_string("scene_overrides");
+        if (text_hash(scene_text + '\0' + scene_overrides) != stored_string("scene_hash")) {
+          std::vector<std::string> changed = changed_toml_keys(old_text, scene_text);
+          if (old_overrides != scene_overrides) changed.push_back("--set " + joined_lines(overrides));
+          std::string keys;
+          for (const std::string& k : changed) keys += (keys.empty() ? "" : ", ") + k;
+          if (keys.empty()) keys = "(formatting or comments only)";
+          if (!allow_scene_change)
+            throw InputError(restart + ": the scene " + scene_path + " differs from the checkpoint's in " + keys +
+                             "; restart without the scene file to run the checkpoint's, or pass --allow-scene-change");
+          std::fprintf(stderr, "numfrac: warning: restarting with a changed scene (%s)\n", keys.c_str());
+        }
+      }
+    }
+    const Scene scene = scene_path.empty() ? read_scene_text(scene_text, scene_file, overrides)
+                                           : read_scene_file(scene_path, overrides);
     if (*check) return check_scene(scene, std::cout);
     if (*packing) return export_packing(scene, packing_out, std::cout);
     if (*partition) return partition_scene(scene, ranks, coarsen_above, std::cout);
     RunOptions options;
-    options.out_dir = out_dir.empty() ? "out/" + std::filesystem::path(scene_path).stem().string() : out_dir;
+    options.out_dir = out_dir.empty() ? "out/" + std::filesystem::path(scene_file).stem().string() : out_dir;
+    // A restart writes into the run directory its checkpoint lies in (RUN/checkpoints/checkpoint_*.h5).
+    if (!restart.empty() && out_dir.empty())
+      options.out_dir = std::filesystem::absolute(restart).parent_path().parent_path().string();
+    options.restart = restart;
+    options.checkpoint_every = checkpoint_every;
+    options.checkpoint_seconds = checkpoint_seconds;
+    options.scene_text = scene_text;
+    options.scene_file = scene_file;
+    options.scene_overrides = scene_overrides;
     check_output_directory(options.out_dir);
     if (steps > 0) options.steps = steps;
     options.progress = !quiet;

@@ -49,14 +49,15 @@ struct Bonds {
   // strengths are disordered, travels where it is present.
   static constexpr auto fields() {
     using B = Bonds;
-    constexpr unsigned end = kFieldIndex | kFieldParticleIndex;
+    constexpr unsigned kept = kFieldCheckpointed, travels = kFieldTravels | kept;
+    constexpr unsigned end = kFieldIndex | kFieldParticleIndex | kept;
     return std::make_tuple(
         Field<B, std::int32_t>{"i", "", end, &B::i}, Field<B, std::int32_t>{"j", "", end, &B::j},
-        Field<B, std::uint16_t>{"type", "", kFieldTravels, &B::type},
-        Field<B, double>{"rest_length", "m", kFieldTravels, &B::rest_length},
-        Field<B, std::uint32_t>{"frame_index", "", kFieldIndex | kFieldSharedIndex, &B::frame_index},
-        Field<B, std::uint8_t>{"alive", "", kFieldTravels, &B::alive},
-        Field<B, double>{"strength_factor", "", kFieldTravels | kFieldOptional, &B::strength_factor});
+        Field<B, std::uint16_t>{"type", "", travels, &B::type},
+        Field<B, double>{"rest_length", "m", travels, &B::rest_length},
+        Field<B, std::uint32_t>{"frame_index", "", kFieldIndex | kFieldSharedIndex | kept, &B::frame_index},
+        Field<B, std::uint8_t>{"alive", "", travels, &B::alive},
+        Field<B, double>{"strength_factor", "", travels | kFieldOptional, &B::strength_factor});
   }
   using List = FieldList<Bonds>;
 

@@ -1,6 +1,6 @@
 // Fields declared once: a store (Particles, ...) lists its per-item arrays as Field entries (name, unit, what
 // the field is used for, the member), and everything that has to handle "every field" - resizing, the memory
-// budget, migration, ghost updates, new ghosts, snapshots, and later checkpoints - iterates over that list
+// budget, migration, ghost updates, new ghosts, snapshots and checkpoints - iterates over that list
 // instead of naming the fields by hand. A new field is one line in the list.
 #pragma once
 
@@ -14,7 +14,7 @@ namespace numfrac {
 
 // What a field is used for (bits).
 enum FieldUse : unsigned {
-  kFieldTravels = 1u << 0,        // moves with its item: migration, distribution over ranks, new ghosts, checkpoints
+  kFieldTravels = 1u << 0,        // moves with its item: migration, distribution over ranks, new ghosts
   kFieldState = 1u << 1,          // changes every step: sent to the ghosts by every ghost update
   kFieldScratch = 1u << 2,        // recomputed every step (forces): never sent; zero where an item arrives
   kFieldIndex = 1u << 3,          // an index into another store or table: travels translated (bond ends as global
@@ -25,6 +25,8 @@ enum FieldUse : unsigned {
   kFieldParticleIndex = 1u << 6,  // with kFieldIndex: a local particle index, travels as that particle's global id
   kFieldSharedIndex = 1u << 7,    // with kFieldIndex: an index into the store's table of shared values
                                   // (Store::shared_value, Store::share), travels as the value itself
+  kFieldCheckpointed = 1u << 8,   // part of the run's state in a checkpoint (src/run/checkpoint.hpp): written by
+                                  // global id and restored; scratch fields are recomputed instead
 };
 
 template <class Store, class T>

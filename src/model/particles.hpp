@@ -62,12 +62,13 @@ struct Particles {
   std::vector<std::int64_t> global_id;
 
   // The fields, declared once (model/fields.hpp): resize, the memory budget, migration, ghost updates, new
-  // ghosts and snapshots iterate over this list. Travels: moves with its particle; state: sent to ghosts every
-  // step; scratch: recomputed every step; written: a snapshot column (io/snapshot_writer.hpp).
+  // ghosts, snapshots and checkpoints iterate over this list. Travels: moves with its particle (and is checkpointed);
+  // state: sent to ghosts every step; scratch: recomputed every step; written: a snapshot column
+  // (io/snapshot_writer.hpp).
   static constexpr auto fields() {
     using P = Particles;
-    constexpr unsigned travels = kFieldTravels, state = kFieldTravels | kFieldState, scratch = kFieldScratch,
-                       written = kFieldWritten;
+    constexpr unsigned travels = kFieldTravels | kFieldCheckpointed, state = travels | kFieldState,
+                       scratch = kFieldScratch, written = kFieldWritten;
     return std::make_tuple(Field<P, V>{"position", "m", state | written, &P::position},
                            Field<P, V>{"initial_position", "m", travels, &P::initial_position},
                            Field<P, V>{"velocity", "m/s", state | written, &P::velocity},

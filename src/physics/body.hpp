@@ -86,7 +86,7 @@ struct Body {
   // travel with their bond where the body has them (partition/migration.hpp).
   static constexpr auto bond_fields() {
     using B = Body;
-    constexpr unsigned optional = kFieldTravels | kFieldOptional;
+    constexpr unsigned optional = kFieldTravels | kFieldOptional | kFieldCheckpointed;
     return std::make_tuple(Field<B, Beam>{"bond_law", "", optional, &B::bond_law},
                            Field<B, StressSection>{"bond_section", "", optional, &B::bond_section},
                            Field<B, BondStrength>{"bond_strength", "", optional, &B::bond_strength});

@@ -15,11 +15,13 @@
 #include <memory>
 #include <sstream>
 
+#include "io/checkpoint_file.hpp"
 #include "io/particle_file.hpp"
 #include "io/snapshot_writer.hpp"
 #include "io/text_output.hpp"
 #include "numfrac/version.hpp"
 #include "partition/reproducible_sum.hpp"
+#include "run/checkpoint.hpp"
 #include "run/distributed.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
@@ -169,6 +171,59 @@ JsonObject bodies_json(const Simulation<D>& sim, const Communicator& comm) {
   return out;
 }
 
+// This rank's block of a whole snapshot read back from a file (rows and bonds cut as block_snapshot cuts them),
+// for writing it again collectively.
+SnapshotData snapshot_block(const SnapshotData& whole, const Communicator& comm) {
+  if (comm.size() == 1) return whole;
+  const auto R = static_cast<std::int64_t>(comm.size()), r = static_cast<std::int64_t>(comm.rank());
+  auto block = [&](std::int64_t total) {
+    return std::make_pair((total * r + R - 1) / R, (total * (r + 1) + R - 1) / R);
+  };
+  SnapshotData s;
+  s.step = whole.step;
+  s.time = whole.time;
+  s.dimension = whole.dimension;
+  s.omitted = whole.omitted;
+  const auto rows = static_cast<std::int64_t>(whole.global_id().size());
+  const auto [first, last] = block(rows);
+  for (const SnapshotColumn& c : snapshot_columns()) {
+    if (!whole.holds(c.name)) continue;
+    const std::size_t w = c.values_per_row(whole.dimension);
+    std::visit(
+        [&](const auto& values) {
+          using T = typename std::decay_t<decltype(values)>::value_type;
+          std::vector<T>& out = s.column<T>(c.name);
+          out.assign(values.begin() + first * static_cast<std::int64_t>(w),
+                     values.begin() + last * static_cast<std::int64_t>(w));
+        },
+        whole.values(c.name));
+  }
+  const auto bonds = static_cast<std::int64_t>(whole.bonds.size() / 2);
+  const auto [bond_first, bond_last] = block(bonds);
+  s.bonds.assign(whole.bonds.begin() + 2 * bond_first, whole.bonds.begin() + 2 * bond_last);
+  s.row_offset = first;
+  s.total_rows = rows;
+  s.bond_offset = bond_first;
+  s.total_bonds = bonds;
+  return s;
+}
+
+// A CSV output continued from a checkpoint's step: its rows before that step kept (a crash may have cut the
+// last one short), the rest dropped; a new file where there is none.
+std::unique_ptr<CsvWriter> continued_csv(const std::string& path, const std::vector<std::string>& columns,
+                                         std::optional<std::int64_t> from_step) {
+  if (!from_step) return std::make_unique<CsvWriter>(path, columns);
+  const std::vector<std::vector<double>> kept = csv_rows_before(path, columns, *from_step);
+  const std::string temp = path + ".restart";
+  auto writer = std::make_unique<CsvWriter>(temp, columns);
+  for (const std::vector<double>& row : kept) writer->row(row);
+  // The open file keeps its rows under the new name.
+  std::error_code ec;
+  std::filesystem::rename(temp, path, ec);
+  if (ec) throw std::runtime_error(path + ": cannot replace with " + temp + ": " + ec.message());
+  return writer;
+}
+
 template <int D>
 int run_dimension(const Scene& scene, const RunOptions& options, const Communicator& comm) {
   const bool root = comm.is_root();
@@ -181,8 +236,34 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   Simulation<D>& sim = *setup.sim;
   const double setup_build = seconds_since(t_start);
   const StepBound bound = setup.bound;
-  const StepPlan plan = plan_steps<D>(scene, bound, options.steps);
+  StepPlan plan = plan_steps<D>(scene, bound, options.steps);
   sim.set_dt(plan.dt);
+  // A restart: the state of the checkpoint's step, and the run it was part of (its planned steps, unless --steps
+  // asks for another total).
+  std::optional<std::int64_t> restart_step;
+  if (!options.restart.empty()) {
+    const CheckpointContents contents = read_checkpoint_file(options.restart);
+    const RestoredRun restored = restore_checkpoint(sim, comm, contents, options.restart);
+    restart_step = restored.step;
+    if (!options.steps) plan.steps = restored.planned_steps;
+    if (root)
+      std::fprintf(stderr, "numfrac: restarting from %s at step %lld (t = %.6g s)\n", options.restart.c_str(),
+                   static_cast<long long>(restored.step), sim.time());
+  }
+  const std::int64_t checkpoint_every =
+      options.checkpoint_every > 0 ? options.checkpoint_every : scene.output.checkpoint_every;
+  const double checkpoint_seconds =
+      options.checkpoint_seconds > 0.0 ? options.checkpoint_seconds : scene.output.checkpoint_seconds;
+  const std::string checkpoint_dir = (std::filesystem::path(options.out_dir) / "checkpoints").string();
+  CheckpointRun checkpoint_run{options.scene_text, options.scene_file, options.scene_overrides, plan.steps};
+  auto write_checkpoint_now = [&] {
+    ScopedPhase timer(sim.timers(), Phase::output);
+    const std::string path =
+        write_checkpoint(sim, comm, checkpoint_dir, checkpoint_run, static_cast<int>(scene.output.checkpoint_keep));
+    if (root && options.progress)
+      std::fprintf(stderr, "%snumfrac: step %lld: checkpoint %s\n", isatty(fileno(stderr)) ? "\r" : "",
+                   static_cast<long long>(sim.step_index()), path.c_str());
+  };
   const std::size_t n_particles = sim.total_particles();
   const std::size_t n_bonds = sim.total_bonds();
   if (root && plan.dt > bound.lanczos)
@@ -192,7 +273,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
                  plan.dt, bound.lanczos);
 
   const std::string dir = options.out_dir;
-  if (root) {
+  if (root && !restart_step) {
     std::filesystem::create_directories(options.out_dir);
     // A directory never mixes two runs: an earlier run's files (say snapshots, when this run writes none) go.
     for (const char* name :
@@ -208,10 +289,40 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
 
   // Snapshots: one file, written collectively by every rank (parallel HDF5), each rank a block of rows in
   // global-id order. Rank 0 writes the other files; the other ranks send it their events.
+  if (root && restart_step) std::filesystem::create_directories(options.out_dir);
   std::unique_ptr<SnapshotWriter> snapshots;
+  // A restart keeps the snapshots of the steps before its own: read from the old file, written again.
+  const std::string snapshot_file = (std::filesystem::path(dir) / "snapshots.h5").string();
+  const std::string snapshot_before = snapshot_file + ".before-restart";
+  std::vector<SnapshotData> kept_snapshots;
+  if (scene.output.snapshots && restart_step) {
+    if (root && std::filesystem::exists(snapshot_file)) std::filesystem::rename(snapshot_file, snapshot_before);
+    comm.barrier();
+    // Up to the first snapshot a crash cut short (or a file it left unreadable).
+    try {
+      if (std::filesystem::exists(snapshot_before)) {
+        const std::size_t count = snapshot_count(snapshot_before);
+        for (std::size_t k = 0; k < count; ++k) {
+          SnapshotData s = read_snapshot(snapshot_before, k);
+          if (s.step >= *restart_step) break;
+          kept_snapshots.push_back(snapshot_block(s, comm));
+        }
+      }
+    } catch (const std::exception& e) {
+      if (root)
+        std::fprintf(stderr, "numfrac: warning: %s: %s; the snapshots before it are kept\n", snapshot_before.c_str(),
+                     e.what());
+    }
+  }
   if (scene.output.snapshots)
     snapshots = comm.size() > 1 ? std::make_unique<SnapshotWriter>(dir, comm.fortran_handle())
                                 : std::make_unique<SnapshotWriter>(dir);
+  if (snapshots && restart_step) {
+    for (const SnapshotData& s : kept_snapshots) snapshots->write(s);
+    kept_snapshots.clear();
+    comm.barrier();
+    if (root) std::filesystem::remove(snapshot_before);
+  }
   auto write_snapshot = [&] {
     ScopedPhase timer(sim.timers(), Phase::output);
     snapshots->write(block_snapshot(sim, comm, snapshot_selection(scene, sim.particles())));
@@ -251,17 +362,18 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     for (const auto& [row, col] : stress_components)
       columns.push_back(std::string("cell_stress_") + "xyz"[row] + "xyz"[col]);
   std::unique_ptr<CsvWriter> diagnostics;
-  if (root) diagnostics = std::make_unique<CsvWriter>(dir + "/diagnostics.csv", columns);
+  if (root) diagnostics = continued_csv(dir + "/diagnostics.csv", columns, restart_step);
   // Probes (src/run/parts/probes.hpp): measured inside the step, written here.
   sim.probes().set_default_every(diagnostics_every);
   std::unique_ptr<CsvWriter> probes;
-  if (root && sim.probes().any()) probes = std::make_unique<CsvWriter>(dir + "/probes.csv", sim.probes().columns());
+  if (root && sim.probes().any()) probes = continued_csv(dir + "/probes.csv", sim.probes().columns(), restart_step);
   std::unique_ptr<CsvWriter> events;
   const bool log_events = sim.fracture_enabled() && scene.fracture.event_log;
   if (root && log_events)
-    events = std::make_unique<CsvWriter>(
-        dir + "/events.csv", std::vector<std::string>{"step", "time", "gid_i", "gid_j", "x", "y", "z", "tensile",
-                                                      "normal_stress", "shear_stress"});
+    events = continued_csv(dir + "/events.csv",
+                           std::vector<std::string>{"step", "time", "gid_i", "gid_j", "x", "y", "z", "tensile",
+                                                    "normal_stress", "shear_stress"},
+                           restart_step);
 
   if (root) {
     std::fprintf(
@@ -286,8 +398,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   const auto t_loop = Clock::now();
   double last_progress = 0.0;
   std::int64_t steps_done = 0;
+  auto last_checkpoint = Clock::now();
   try {
-    for (std::int64_t n = 0; n < plan.steps; ++n) {
+    for (std::int64_t n = sim.step_index(); n < plan.steps; ++n) {
       // Every rank stops at the same step when any of them got the signal.
       const bool stop =
           comm.size() > 1 ? comm.max(g_stop_signal ? double(g_stop_signal) : 0.0) > 0.0 : g_stop_signal != 0;
@@ -364,6 +477,17 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
                      human_seconds(double(plan.steps - n - 1) / rate).c_str(), l.kinetic(), l.elastic,
                      l.relative_imbalance(), tty ? "   " : "\n");
       }
+      // Checkpoints after the step's outputs: the rows of step n are in the files, the checkpoint is at n + 1.
+      bool checkpoint_due = checkpoint_every > 0 && (n + 1) % checkpoint_every == 0;
+      if (checkpoint_seconds > 0.0) {
+        // The slowest rank's clock decides, so that every rank agrees.
+        const double since = seconds_since(last_checkpoint);
+        checkpoint_due = checkpoint_due || (comm.size() > 1 ? comm.max(since) : since) >= checkpoint_seconds;
+      }
+      if (checkpoint_due) {
+        write_checkpoint_now();
+        last_checkpoint = Clock::now();
+      }
     }
   } catch (const UnstableError& e) {
     status = "unstable";
@@ -375,6 +499,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (root && !contact_warning.empty()) std::fprintf(stderr, "numfrac: warning: %s\n", contact_warning.c_str());
   const double loop_seconds = seconds_since(t_loop);
 
+  // A run stopped by a signal leaves a checkpoint to continue from.
+  if (status == "interrupted") write_checkpoint_now();
   // The final state: after the last completed step (also when interrupted or unstable, for inspection).
   if (scene.output.snapshots) write_snapshot();
   if (snapshots) snapshots->close();
@@ -396,7 +522,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("particles", static_cast<long long>(n_particles))
       .add("bonds", static_cast<long long>(n_bonds))
       .add("bonds_broken", static_cast<long long>(bonds_broken))
-      .add("steps", static_cast<long long>(steps_done))
+      .add("steps", static_cast<long long>(sim.step_index()))
       .add("dt", plan.dt)
       .add("critical_dt", bound.lanczos)
       .add("simulated_time", sim.time())
@@ -428,10 +554,14 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (status == "interrupted") {
     const int signal_number = int(g_stop_signal);
     g_stop_signal = 0;  // consumed: a later run in the same process starts afresh
-    if (!root) return 128 + signal_number;
-    std::fprintf(stderr, "numfrac: interrupted by signal %d after %lld steps; state and summary written to %s\n",
-                 signal_number, static_cast<long long>(steps_done), dir.c_str());
-    return 128 + signal_number;
+    const int code = signal_number == SIGUSR1 ? kExitRequeue : 128 + signal_number;
+    if (!root) return code;
+    std::fprintf(stderr,
+                 "numfrac: interrupted by signal %d at step %lld; checkpoint, state and summary written to %s "
+                 "(continue with numfrac run --restart %s)\n",
+                 signal_number, static_cast<long long>(sim.step_index()), dir.c_str(),
+                 checkpoint_path(checkpoint_dir, sim.step_index()).c_str());
+    return code;
   }
   if (root) {
     std::fprintf(stderr,

@@ -17,10 +17,22 @@ struct RunOptions {
   bool progress = true;                // progress lines on stderr
   std::int64_t repartition_every = 0;  // steps between repartitions on several ranks; 0: never
   bool distributed = false;            // the distributed path even on one rank (SetupOptions::distributed)
+  // Checkpoints (docs/checkpoint-restart.md), into out_dir/checkpoints: every this many steps (0: the scene's
+  // output.checkpoint_every), every this many wall-clock seconds (0: the scene's output.checkpoint_seconds).
+  std::int64_t checkpoint_every = 0;
+  double checkpoint_seconds = 0.0;
+  // The scene as a checkpoint records it: its text, file and the --set overrides (one per line).
+  std::string scene_text, scene_file, scene_overrides;
+  std::string restart;  // a checkpoint to continue from (empty: a new run)
 };
 
+// The exit status after SIGUSR1: a checkpoint was written and the run wants to be requeued
+// (docs/checkpoint-restart.md).
+inline constexpr int kExitRequeue = 99;
+
 // Exit status of a run: 0 completed, 3 stopped as unstable, 128 + the signal when interrupted by SIGINT (130),
-// SIGTERM (143), SIGHUP (129) or SIGUSR1 (138), after writing a final snapshot and the summary.
+// SIGTERM (143) or SIGHUP (129), and kExitRequeue (99) for SIGUSR1, after writing a checkpoint, a final snapshot
+// and the summary.
 // From now on SIGINT, SIGTERM, SIGHUP and SIGUSR1 ask a run to stop at the end of its current step (the first
 // signal is the one reported); a signal during set-up stops the run before its first step. `numfrac run` calls
 // this first thing, so that an early signal is not fatal; run_scene calls it too. The handlers stay installed,

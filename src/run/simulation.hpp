@@ -26,6 +26,8 @@
 
 namespace numfrac {
 
+struct CheckpointAccess;  // src/run/checkpoint.cpp: reads and restores every part's state
+
 template <int D>
 class Simulation {
  public:
@@ -120,6 +122,7 @@ class Simulation {
   std::pair<std::int64_t, std::int64_t> repartition();
 
  private:
+  friend struct CheckpointAccess;
   void measure_ledger(const LeapfrogSums& s, double elastic);
   // A shearing periodic cell (docs/models/periodic.md): S = sum over the bonds to images across y of
   // -f_j,x n_y L_y (N m), the cell's generalized force on its shear strain, counted on end i's rank.

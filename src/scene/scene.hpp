@@ -156,6 +156,11 @@ struct OutputSpec {
   std::int64_t diagnostics_every = 0;
   bool snapshots = true;
   double progress_seconds = 2.0;  // wall-clock seconds between progress lines
+  // Checkpoints (docs/checkpoint-restart.md): steps between them (0: none), wall-clock seconds between them (0:
+  // none), how many to keep. The command line's --checkpoint-every / --checkpoint-seconds win.
+  std::int64_t checkpoint_every = 0;
+  double checkpoint_seconds = 0.0;
+  std::int64_t checkpoint_keep = 2;
   // Snapshots limited to some columns (io/snapshot_writer.hpp, snapshot_field_names; empty: all) and to the
   // particles whose initial position is in a region (absent: all).
   std::vector<std::string> snapshot_fields;

@@ -20,6 +20,7 @@
 #include "io/scene_reader.hpp"
 #include "io/snapshot_writer.hpp"
 #include "partition/reproducible_sum.hpp"
+#include "run/checkpoint.hpp"
 #include "run/distributed.hpp"
 #include "run/run_loop.hpp"
 #include "scene/builder.hpp"
@@ -704,6 +705,73 @@ TEST(Distributed, AHundredForceGroupsApplyTheirForcesOnAnyRankCount) {
   for (std::size_t k = 0; k < one.state.size(); ++k)
     differing += std::memcmp(&later.state[k], &one.state[k], sizeof(double)) != 0;
   EXPECT_EQ(differing, 0u) << "state values that differ in any bit from the one-rank run";
+}
+
+// Checkpoint and restart across rank and thread counts (docs/checkpoint-restart.md): the thrown plate runs
+// steps [0, 1150) on one rank and one thread, is checkpointed, continues on this job's ranks to step 1300, is
+// checkpointed again and ends on one rank with two threads at step 1500: the same bits, breaks and events as the
+// run never interrupted. At both checkpoints contacts touch and bonds keep breaking, so every spring, break and
+// part state the checkpoint holds is in play.
+template <int D>
+Outcome run_segment(const Scene& scene, const Communicator& comm, std::int64_t to, const std::string& restart,
+                    const std::string& directory, std::size_t* touching_at_end) {
+  DistributedSetup<D> setup = set_up_simulation<D>(scene, comm, distributed_path());
+  Simulation<D>& sim = *setup.sim;
+  sim.set_dt(scene.time.safety * setup.bound.lanczos);
+  if (!restart.empty()) restore_checkpoint(sim, comm, read_checkpoint_file(restart), restart);
+  Outcome out;
+  for (std::int64_t n = sim.step_index(); n < to; ++n) {
+    sim.step(n % 25 == 0 || n + 1 == to);
+    for (const BreakEvent& e : gather_events(sim.take_events(), comm)) out.events.push_back(e);
+  }
+  if (touching_at_end) *touching_at_end = sim.contacts_touching();
+  CheckpointRun run;
+  run.scene_text = "(test)";
+  run.planned_steps = to;
+  write_checkpoint(sim, comm, directory, run, 2);
+  out.state = gather_state(sim, comm);
+  out.broken = gather_broken_bonds(sim, comm);
+  return out;
+}
+
+Communicator own_rank() {
+  MPI_Comm split = MPI_COMM_NULL;
+  MPI_Comm_split(MPI_Comm_f2c(g_comm->fortran_handle()), g_comm->rank(), 0, &split);
+  Communicator alone(MpiCommHandle{MPI_Comm_c2f(split)});
+  MPI_Comm_free(&split);
+  return alone;
+}
+
+TEST(Checkpoint, RestartsOnOneRankThenManyThenTwoThreadsContinueBitForBit) {
+  const Scene scene = read_scene_text(thrown_plate(), "thrown_plate");
+  const Outcome whole = run_distributed<2>(scene, *g_comm, 1500);
+  const std::string directory = ::testing::TempDir() + "numfrac_checkpoint_ranks_" + std::to_string(::getppid());
+  const Communicator alone = own_rank();
+  Outcome first;
+  std::size_t touching_first = 0, touching_second = 0;
+  if (g_comm->is_root()) {
+    std::filesystem::remove_all(directory);
+    first = run_segment<2>(scene, alone, 1150, "", directory, &touching_first);
+  }
+  g_comm->barrier();
+  const Outcome second =
+      run_segment<2>(scene, *g_comm, 1300, checkpoint_path(directory, 1150), directory, &touching_second);
+  if (!g_comm->is_root()) return;
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(2);
+  Outcome last = run_segment<2>(scene, alone, 1500, checkpoint_path(directory, 1300), directory, nullptr);
+  omp_set_num_threads(threads);
+  std::filesystem::remove_all(directory);
+  EXPECT_GT(touching_first, 0u);
+  EXPECT_GT(touching_second, 0u);
+  auto breaks_after = [](const Outcome& o) { return !o.events.empty(); };
+  EXPECT_TRUE(breaks_after(second)) << "no bond broke between the two checkpoints";
+  EXPECT_TRUE(breaks_after(last)) << "no bond broke after the second checkpoint";
+  Outcome chained = last;
+  chained.events = first.events;
+  chained.events.insert(chained.events.end(), second.events.begin(), second.events.end());
+  chained.events.insert(chained.events.end(), last.events.begin(), last.events.end());
+  expect_same_states_and_breaks(chained, whole);
 }
 
 // numfrac in a part of the job, as one run of an ensemble: the job split in two halves by the caller's own

@@ -225,7 +225,7 @@ TEST_F(Cli, EarlyAndRepeatedSignalsStillWriteTheSummary) {
     int raw = 0;
     waitpid(pid, &raw, 0);
     ASSERT_TRUE(WIFEXITED(raw)) << "signal " << sig << " killed the run";
-    EXPECT_EQ(WEXITSTATUS(raw), 128 + sig);
+    EXPECT_EQ(WEXITSTATUS(raw), sig == SIGUSR1 ? 99 : 128 + sig);  // SIGUSR1: checkpoint written, requeue
     const std::string summary = read_text(out / "summary.json");
     EXPECT_NE(summary.find("\"status\": \"interrupted\""), std::string::npos) << summary;
     EXPECT_NE(summary.find("\"steps\": 0"), std::string::npos) << summary;

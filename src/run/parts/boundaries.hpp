@@ -12,6 +12,7 @@
 #include "integrate/leapfrog.hpp"
 #include "physics/body.hpp"
 #include "run/parts/halo.hpp"
+#include "run/parts/part_state.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {
@@ -60,6 +61,28 @@ class Boundaries {
     std::array<double, R> rotation{}, spin{};
   };
   const GroupState* controlled_state(const std::string& name) const;
+
+  // Checkpoints: the controlled groups' state between steps (the same on every rank).
+  void save_state(PartStateOut& out) const {
+    for (const ControlledGroup& c : controlled_) {
+      out.put(c.velocity);
+      out.put(c.spin);
+      out.put(c.angular_momentum);
+      out.put(c.rotation);
+      out.put(c.orientation);
+      out.put(c.report);
+    }
+  }
+  void restore_state(PartStateIn& in) {
+    for (ControlledGroup& c : controlled_) {
+      in.get(c.velocity);
+      in.get(c.spin);
+      in.get(c.angular_momentum);
+      in.get(c.rotation);
+      in.get(c.orientation);
+      in.get(c.report);
+    }
+  }
 
  private:
   struct ControlledGroup {

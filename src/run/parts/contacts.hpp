@@ -9,6 +9,7 @@
 #include "partition/migration.hpp"
 #include "physics/body.hpp"
 #include "run/parts/halo.hpp"
+#include "run/parts/part_state.hpp"
 #include "run/phase_timers.hpp"
 #include "scene/scene.hpp"
 
@@ -57,6 +58,17 @@ class Contacts {
   std::vector<ContactSpring<D>> touching_springs(const Particles<D>& p) const;
   void unpack_travelling(const Particles<D>& p, const std::vector<double>& values,
                          const std::vector<ContactSpring<D>>& springs);
+
+  // Checkpoints: the list's build count and the largest overlap so far (over every rank: collective); the
+  // springs go with pack_travelling and touching_springs, as in a migration.
+  void save_state(PartStateOut& out, const Halo<D>& halo) const {
+    out.put(list_.builds);
+    out.put(halo.max(largest_overlap_ratio_));
+  }
+  void restore_state(PartStateIn& in) {
+    in.get(list_.builds);
+    in.get(largest_overlap_ratio_);
+  }
 
  private:
   bool enabled_ = false;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "integrate/leapfrog.hpp"
+#include "run/parts/part_state.hpp"
 
 namespace numfrac {
 
@@ -97,6 +98,16 @@ class LedgerBook {
     ledger.contact_work = t.contact_work;
     ledger.contact_elastic = t.contact_elastic;
     if (step == 0) ledger.initial_total = ledger.kinetic() + ledger.elastic;
+  }
+
+  // Checkpoints: this rank's running sums.
+  void save_state(PartStateOut& out) const {
+    for (const double v : {damping_sum_, external_sum_, contact_sum_, damping_start_, external_start_, contact_start_})
+      out.put(v);
+  }
+  void restore_state(PartStateIn& in) {
+    for (double* v : {&damping_sum_, &external_sum_, &contact_sum_, &damping_start_, &external_start_, &contact_start_})
+      in.get(*v);
   }
 
  private:

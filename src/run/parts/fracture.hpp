@@ -53,8 +53,9 @@ class Fracture {
   // Particle-averaged stress tensors (Pa) from the pass's loads (a stored pass of its own where it keeps none).
   const std::vector<StressTensor<D>>& particle_stresses(const Body<D>& body, const BondPass<D>& pass);
 
-  double broken_energy() const { return broken_energy_; }  // J, on this rank
-  std::int64_t breaks() const { return bond_breaks_; }     // on this rank so far (the contacts' version)
+  double broken_energy() const { return broken_energy_; }             // J, on this rank
+  void set_broken_energy(double energy) { broken_energy_ = energy; }  // a checkpoint's restore
+  std::int64_t breaks() const { return bond_breaks_; }                // on this rank so far (the contacts' version)
   std::vector<BreakEvent> take_events() { return std::exchange(events_, {}); }
 
  private:

@@ -16,6 +16,7 @@
 #include "physics/body.hpp"
 #include "physics/control.hpp"
 #include "run/parts/halo.hpp"
+#include "run/parts/part_state.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {
@@ -48,6 +49,11 @@ class RigidBoundaries {
   const std::vector<Vec<D>>& velocities() const { return velocity_at_force_; }
   const std::vector<Vec<D>>& forces() const { return force_; }
   const std::vector<AngularVector<D>>& moments() const { return moment_; }
+
+  // Checkpoints: every body's coordinates and velocities, and the last reduced step's report (the same on
+  // every rank).
+  void save_state(PartStateOut& out) const;
+  void restore_state(PartStateIn& in);
 
  private:
   struct Dof {

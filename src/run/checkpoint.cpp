@@ -1,0 +1,400 @@
+#include "run/checkpoint.hpp"
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <stdexcept>
+#include <utility>
+
+#include "model/errors.hpp"
+#include "numfrac/version.hpp"
+#include "partition/migration.hpp"
+
+namespace numfrac {
+
+namespace {
+
+template <int D>
+using ParticleFields = typename Particles<D>::List;
+
+// The "particles" table's row layout: the checkpointed fields, then the extras.
+template <int D>
+std::string particle_layout(bool strength_factor, std::size_t contact_values) {
+  std::string text;
+  ParticleFields<D>::for_each([&](const auto& field) {
+    if (FieldList<Particles<D>>::selected(field.use, kFieldCheckpointed))
+      text += (text.empty() ? "" : ",") + std::string(field.name) + ":" + std::to_string(field.slots);
+  });
+  if (strength_factor) text += ",particle_strength_factor:1";
+  text += ",rigid_contact_springs:" + std::to_string(contact_values);
+  return text;
+}
+
+double word_of(std::int64_t value) {
+  double w = 0.0;
+  pack_value(value, &w);
+  return w;
+}
+std::int64_t int_of(double word) {
+  std::int64_t value = 0;
+  unpack_value(value, &word);
+  return value;
+}
+
+// Rows [first, last) of `total`, this rank's block (global index g belongs to rank floor(g R / total)).
+struct Block {
+  std::int64_t first = 0, last = 0;
+};
+Block block_of_rank(std::int64_t total, int rank, int ranks) {
+  const auto r = static_cast<std::int64_t>(rank), R = static_cast<std::int64_t>(ranks);
+  return {(total * r + R - 1) / R, (total * (r + 1) + R - 1) / R};
+}
+
+// Rows keyed by a global index, each on its rank, into the table of this rank's block: every row sent as
+// [index, values...] to the rank whose block holds it, sorted there.
+CheckpointTable gather_block(const std::string& name, const std::string& layout, std::size_t width, std::int64_t total,
+                             const std::vector<std::vector<double>>& keyed, const Communicator& comm) {
+  const auto R = static_cast<std::int64_t>(comm.size());
+  std::vector<std::vector<double>> in;
+  if (comm.size() > 1) {
+    std::vector<std::vector<double>> out(static_cast<std::size_t>(R));
+    for (const std::vector<double>& row : keyed) {
+      const std::int64_t g = int_of(row[0]);
+      auto& to = out[static_cast<std::size_t>(g * R / std::max<std::int64_t>(total, 1))];
+      to.insert(to.end(), row.begin(), row.end());
+    }
+    in = comm.all_to_all(out);
+  } else {
+    in.emplace_back();
+    for (const std::vector<double>& row : keyed) in[0].insert(in[0].end(), row.begin(), row.end());
+  }
+  std::vector<const double*> rows;
+  for (const std::vector<double>& from : in)
+    for (std::size_t q = 0; q + width + 1 <= from.size(); q += width + 1) rows.push_back(&from[q]);
+  std::sort(rows.begin(), rows.end(), [](const double* x, const double* y) { return int_of(x[0]) < int_of(y[0]); });
+  const Block block = block_of_rank(total, comm.rank(), comm.size());
+  if (static_cast<std::int64_t>(rows.size()) != block.last - block.first)
+    throw std::logic_error("checkpoint: table " + name + " misses rows of its block");
+  CheckpointTable t;
+  t.name = name;
+  t.layout = layout;
+  t.width = width;
+  t.total_rows = total;
+  t.row_offset = block.first;
+  t.values.reserve(rows.size() * width);
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    if (int_of(rows[r][0]) != block.first + static_cast<std::int64_t>(r))
+      throw std::logic_error("checkpoint: table " + name + " has a gap in its global indices");
+    t.values.insert(t.values.end(), rows[r] + 1, rows[r] + 1 + width);
+  }
+  return t;
+}
+
+// A table every rank knows whole, written by rank 0 (single row tables) or one row per rank.
+CheckpointTable rank_row_table(const std::string& name, const std::string& layout, const std::vector<double>& row,
+                               const Communicator& comm, bool one_row_per_rank) {
+  CheckpointTable t;
+  t.name = name;
+  t.layout = layout;
+  t.width = row.size();
+  if (one_row_per_rank) {
+    t.total_rows = comm.size();
+    t.row_offset = comm.rank();
+    t.values = row;
+  } else {
+    t.total_rows = 1;
+    t.row_offset = 0;
+    if (comm.is_root()) t.values = row;
+  }
+  return t;
+}
+
+[[noreturn]] void unfit(const std::string& file, const std::string& what) {
+  throw InputError(file + ": the checkpoint does not fit this scene's body: " + what);
+}
+
+const CheckpointTable& table_of(const CheckpointContents& c, const std::string& name, const std::string& file) {
+  const CheckpointTable* t = c.table(name);
+  if (!t) throw InputError(file + ": not a usable numfrac checkpoint: table " + name + " is missing");
+  return *t;
+}
+
+}  // namespace
+
+std::string scene_identity_hash(const std::string& text, const std::string& overrides) {
+  return text_hash(text + '\0' + overrides);
+}
+
+struct CheckpointAccess {
+  // The parts' state that is the same on every rank (collective: the contacts' largest overlap).
+  template <int D>
+  static std::vector<double> shared_state(Simulation<D>& sim) {
+    PartStateOut out;
+    sim.boundaries_.save_state(out);
+    sim.rigid_.save_state(out);
+    sim.contacts_.save_state(out, sim.halo_);
+    out.put(sim.ledger_);
+    out.put(sim.largest_overlap_warned_);
+    return out.values;
+  }
+  template <int D>
+  static void restore_shared_state(Simulation<D>& sim, PartStateIn& in) {
+    sim.boundaries_.restore_state(in);
+    sim.rigid_.restore_state(in);
+    sim.contacts_.restore_state(in);
+    in.get(sim.ledger_);
+    in.get(sim.largest_overlap_warned_);
+  }
+  static constexpr std::size_t kRankValues = 9;
+  template <int D>
+  static std::vector<double> rank_state(const Simulation<D>& sim) {
+    PartStateOut out;
+    sim.ledger_book_.save_state(out);
+    out.put(sim.fracture_.broken_energy());
+    out.put(sim.cell_work_sum_);
+    out.put(sim.cell_work_start_);
+    return out.values;
+  }
+  template <int D>
+  static void restore_rank_state(Simulation<D>& sim, const double* row) {
+    PartStateIn in{row, row + kRankValues};
+    sim.ledger_book_.restore_state(in);
+    double broken = 0.0;
+    in.get(broken);
+    sim.fracture_.set_broken_energy(broken);
+    in.get(sim.cell_work_sum_);
+    in.get(sim.cell_work_start_);
+  }
+
+  template <int D>
+  static std::string write(Simulation<D>& sim, const Communicator& comm, const std::string& directory,
+                           const CheckpointRun& run, int keep) {
+    Particles<D>& p = sim.body_.particles;
+    // The bonds broken after the last step are booked now, with the ghosts' fresh velocities: what the next
+    // step does first, in the same order, so the bits are the same.
+    if (sim.halo_.update_pending()) sim.halo_.finish_update(p);
+    sim.fracture_.book_pending_breaks(sim.body_, sim.dt_);
+
+    CheckpointContents c;
+    c.strings = {{"numfrac_version", std::string(kVersion)},
+                 {"scene_text", run.scene_text},
+                 {"scene_file", run.scene_file},
+                 {"scene_overrides", run.scene_overrides},
+                 {"scene_hash", scene_identity_hash(run.scene_text, run.scene_overrides)},
+                 {"contact_warning", sim.contact_warning_}};
+    const std::int64_t N = static_cast<std::int64_t>(sim.total_particles());
+    const std::int64_t M = static_cast<std::int64_t>(sim.total_bonds());
+
+    // Particles by global id.
+    const bool strength_factor = comm.max(sim.body_.particle_strength_factor.empty() ? 0.0 : 1.0) > 0.0;
+    const std::size_t contact_values = sim.contacts_.travelling_values();
+    const std::vector<double> contact_extras = sim.contacts_.pack_travelling(p);
+    const std::size_t field_slots = ParticleFields<D>::record_slots(kFieldCheckpointed);
+    const std::size_t width = field_slots + (strength_factor ? 1 : 0) + contact_values;
+    std::vector<std::vector<double>> keyed(p.n_owned);
+    for (std::size_t a = 0; a < p.n_owned; ++a) {
+      std::vector<double>& row = keyed[a];
+      row.resize(1 + width);
+      row[0] = word_of(p.global_id[a]);
+      ParticleFields<D>::pack(p, a, kFieldCheckpointed, row.data() + 1);
+      std::size_t at = 1 + field_slots;
+      if (strength_factor) row[at++] = sim.body_.particle_strength_factor[a];
+      std::copy(contact_extras.begin() + static_cast<std::ptrdiff_t>(a * contact_values),
+                contact_extras.begin() + static_cast<std::ptrdiff_t>((a + 1) * contact_values), row.begin() + at);
+    }
+    c.tables.push_back(
+        gather_block("particles", particle_layout<D>(strength_factor, contact_values), width, N, keyed, comm));
+
+    // Bonds by their index in the whole body, each from the rank that owns its end i.
+    const BondRecord<D> record(sim.body_, comm);
+    const Bonds<D>& b = sim.body_.bonds;
+    keyed.clear();
+    for (std::size_t k = 0; k < b.size(); ++k) {
+      if (static_cast<std::size_t>(b.i[k]) >= p.n_owned) continue;
+      std::vector<double> row(1 + record.slots());
+      row[0] = word_of(sim.halo_.global_bond(k));
+      record.pack(sim.body_, k, row.data() + 1);
+      keyed.push_back(std::move(row));
+    }
+    c.tables.push_back(gather_block("bonds", record.layout(), record.slots(), M, keyed, comm));
+
+    // Contact springs: each rank its own, in a block of its own.
+    {
+      constexpr std::size_t history = sizeof(ContactState<D>) / sizeof(double);
+      CheckpointTable t;
+      t.name = "springs";
+      t.layout = "gid_i:1,gid_j:1,history:" + std::to_string(history) + ",touching:1";
+      t.width = 3 + history;
+      for (const ContactSpring<D>& s : sim.contacts_.touching_springs(p)) {
+        PartStateOut out;
+        out.put(s.gid_i);
+        out.put(s.gid_j);
+        out.put(s.history);
+        out.put(s.touching);
+        t.values.insert(t.values.end(), out.values.begin(), out.values.end());
+      }
+      const auto rows = static_cast<std::int64_t>(t.rows());
+      t.row_offset = comm.size() > 1 ? comm.exclusive_prefix_sum(rows) : 0;
+      t.total_rows = comm.size() > 1 ? comm.sum(rows) : rows;
+      c.tables.push_back(std::move(t));
+    }
+
+    const std::vector<double> shared = shared_state(sim);
+    c.tables.push_back(rank_row_table("parts", "boundaries,rigid,contacts,ledger,overlap_warned", shared, comm, false));
+    c.tables.push_back(
+        rank_row_table("ranks", "ledger_book:6,broken_energy:1,cell_work:2", rank_state(sim), comm, true));
+    PartStateOut head;
+    head.put(sim.step_);
+    head.put(sim.dt_);
+    head.put(run.planned_steps);
+    head.put(N);
+    head.put(M);
+    head.put(static_cast<std::int64_t>(D));
+    c.tables.push_back(
+        rank_row_table("run", "step,dt,planned_steps,particles,bonds,dimension", head.values, comm, false));
+
+    const std::string path = checkpoint_path(directory, sim.step_);
+    write_checkpoint_file(path, c, comm.fortran_handle());
+    if (comm.is_root()) prune_checkpoints(directory, keep);
+    return path;
+  }
+
+  template <int D>
+  static RestoredRun restore(Simulation<D>& sim, const Communicator& comm, const CheckpointContents& c,
+                             const std::string& file) {
+    Particles<D>& p = sim.body_.particles;
+    if (sim.step_ != 0) throw std::logic_error("restore_checkpoint after the first step");
+    const CheckpointTable& run = table_of(c, "run", file);
+    if (run.rows() != 1 || run.width != 6) unfit(file, "its run table has the wrong shape");
+    RestoredRun restored;
+    PartStateIn head{run.row(0), run.row(0) + run.width};
+    std::int64_t N = 0, M = 0, dimension = 0;
+    head.get(restored.step);
+    head.get(restored.dt);
+    head.get(restored.planned_steps);
+    head.get(N);
+    head.get(M);
+    head.get(dimension);
+    if (dimension != D) unfit(file, "it is of a " + std::to_string(dimension) + "D run");
+    if (N != static_cast<std::int64_t>(sim.total_particles()) || M != static_cast<std::int64_t>(sim.total_bonds()))
+      unfit(file, "it holds " + std::to_string(N) + " particles and " + std::to_string(M) + " bonds, the scene makes " +
+                      std::to_string(sim.total_particles()) + " and " + std::to_string(sim.total_bonds()));
+
+    // Particles: every local one but the periodic images (placed from their origins by the ghost update).
+    const CheckpointTable& particles = table_of(c, "particles", file);
+    const bool strength_factor = comm.max(sim.body_.particle_strength_factor.empty() ? 0.0 : 1.0) > 0.0;
+    const std::size_t contact_values = sim.contacts_.travelling_values();
+    const std::size_t field_slots = ParticleFields<D>::record_slots(kFieldCheckpointed);
+    if (particles.layout != particle_layout<D>(strength_factor, contact_values) || particles.total_rows != N)
+      unfit(file, "its particle rows hold '" + particles.layout + "', this build and scene need '" +
+                      particle_layout<D>(strength_factor, contact_values) + "'");
+    std::vector<std::uint8_t> image(p.size(), 0);
+    for (const PeriodicImage& im : sim.body_.images) image[static_cast<std::size_t>(im.slot)] = 1;
+    std::vector<double> contact_extras(p.n_owned * contact_values);
+    for (std::size_t a = 0; a < p.size(); ++a) {
+      if (image[a]) continue;
+      const std::int64_t gid = p.global_id[a];
+      if (gid < 0 || gid >= N) unfit(file, "particle global id " + std::to_string(gid) + " is out of its range");
+      const double* row = particles.row(static_cast<std::size_t>(gid));
+      ParticleFields<D>::unpack(p, a, kFieldCheckpointed, row);
+      if (p.global_id[a] != gid) unfit(file, "its particle rows are not in global-id order");
+      std::size_t at = field_slots;
+      if (strength_factor && a < sim.body_.particle_strength_factor.size())
+        sim.body_.particle_strength_factor[a] = row[at];
+      at += strength_factor ? 1 : 0;
+      if (a < p.n_owned)
+        std::copy(row + at, row + at + contact_values,
+                  contact_extras.begin() + static_cast<std::ptrdiff_t>(a * contact_values));
+    }
+
+    // Bonds, matched by their ends' global ids.
+    const CheckpointTable& bonds = table_of(c, "bonds", file);
+    const BondRecord<D> record(sim.body_, comm);
+    if (bonds.layout != record.layout() || bonds.total_rows != M || bonds.width != record.slots())
+      unfit(file, "its bond rows hold '" + bonds.layout + "', this scene's bonds need '" + record.layout() + "'");
+    std::map<std::pair<std::int64_t, std::int64_t>, std::size_t> row_of;
+    for (std::size_t r = 0; r < bonds.rows(); ++r) row_of[{record.gid_i(bonds.row(r)), record.gid_j(bonds.row(r))}] = r;
+    Bonds<D>& b = sim.body_.bonds;
+    for (std::size_t k = 0; k < b.size(); ++k) {
+      const auto it = row_of.find({b.gid_i(p, k), b.gid_j(p, k)});
+      if (it == row_of.end() || !record.restore(sim.body_, k, bonds.row(it->second)))
+        unfit(file, "it has no bond between particles " + std::to_string(b.gid_i(p, k)) + " and " +
+                        std::to_string(b.gid_j(p, k)));
+    }
+
+    // The parts' shared state, then the springs (which rebuild the contact list at the next step).
+    const CheckpointTable& parts = table_of(c, "parts", file);
+    const std::vector<double> expected = shared_state(sim);
+    if (parts.rows() != 1 || parts.width != expected.size())
+      unfit(file, "its parts' state has " + std::to_string(parts.width) + " values, this scene's parts " +
+                      std::to_string(expected.size()));
+    PartStateIn in{parts.row(0), parts.row(0) + parts.width};
+    restore_shared_state(sim, in);
+    if (const std::string* warning = c.string("contact_warning")) sim.contact_warning_ = *warning;
+    std::vector<ContactSpring<D>> springs;
+    {
+      const CheckpointTable& table = table_of(c, "springs", file);
+      constexpr std::size_t history = sizeof(ContactState<D>) / sizeof(double);
+      if (table.width != 3 + history) unfit(file, "its contact springs have the wrong width");
+      std::vector<std::int64_t> owned(p.global_id.begin(),
+                                      p.global_id.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
+      std::sort(owned.begin(), owned.end());
+      auto here = [&](std::int64_t gid) { return std::binary_search(owned.begin(), owned.end(), gid); };
+      for (std::size_t r = 0; r < table.rows(); ++r) {
+        PartStateIn s{table.row(r), table.row(r) + table.width};
+        ContactSpring<D> spring;
+        s.get(spring.gid_i);
+        s.get(spring.gid_j);
+        s.get(spring.history);
+        s.get(spring.touching);
+        if (here(spring.gid_i) || here(spring.gid_j)) springs.push_back(spring);
+      }
+    }
+    if (sim.contacts_.enabled()) sim.contacts_.unpack_travelling(p, contact_extras, springs);
+
+    // Each rank's sums: row by row on the same rank count, else all of them on rank 0 (the totals are the same
+    // to round-off; docs/checkpoint-restart.md).
+    const CheckpointTable& ranks = table_of(c, "ranks", file);
+    if (ranks.width != kRankValues || ranks.rows() < 1) unfit(file, "its per-rank sums have the wrong shape");
+    if (static_cast<int>(ranks.rows()) == comm.size()) {
+      restore_rank_state(sim, ranks.row(static_cast<std::size_t>(comm.rank())));
+    } else {
+      std::vector<double> total(kRankValues, 0.0);
+      if (comm.is_root())
+        for (std::size_t r = 0; r < ranks.rows(); ++r)
+          for (std::size_t v = 0; v < kRankValues; ++v) total[v] += ranks.row(r)[v];
+      restore_rank_state(sim, total.data());
+    }
+
+    if (restored.dt != sim.dt_) unfit(file, "its dt differs from the scene's");
+    sim.step_ = restored.step;
+    sim.bond_pass_.forget_results();
+    // Ghosts and images from the restored owners, as after a step.
+    sim.body_.cell.time = sim.time();
+    sim.halo_.start_update(p);
+    return restored;
+  }
+};
+
+template <int D>
+std::string write_checkpoint(Simulation<D>& sim, const Communicator& comm, const std::string& directory,
+                             const CheckpointRun& run, int keep) {
+  return CheckpointAccess::write(sim, comm, directory, run, keep);
+}
+
+template <int D>
+RestoredRun restore_checkpoint(Simulation<D>& sim, const Communicator& comm, const CheckpointContents& contents,
+                               const std::string& file) {
+  return CheckpointAccess::restore(sim, comm, contents, file);
+}
+
+template std::string write_checkpoint<2>(Simulation<2>&, const Communicator&, const std::string&, const CheckpointRun&,
+                                         int);
+template std::string write_checkpoint<3>(Simulation<3>&, const Communicator&, const std::string&, const CheckpointRun&,
+                                         int);
+template RestoredRun restore_checkpoint<2>(Simulation<2>&, const Communicator&, const CheckpointContents&,
+                                           const std::string&);
+template RestoredRun restore_checkpoint<3>(Simulation<3>&, const Communicator&, const CheckpointContents&,
+                                           const std::string&);
+
+}  // namespace numfrac

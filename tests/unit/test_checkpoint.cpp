@@ -1,0 +1,399 @@
+// Checkpoint and restart end to end (docs/checkpoint-restart.md): a disc thrown at a wall shatters (fracture,
+// contacts, a wall); a run restarted from a checkpoint taken while contacts touch and bonds break ends in the same
+// bits as the run never interrupted (summary, events, diagnostics, every snapshot), its output files carry on with
+// no duplicated or missing row; bad checkpoints and changed scenes are refused with one message (exit 2); signals
+// leave a checkpoint to continue from; and a run killed at random moments always leaves one.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "io/checkpoint_file.hpp"
+#include "io/snapshot_writer.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string output;
+};
+
+Result run(const std::string& arguments) {
+  const std::string command = std::string(NUMFRAC_EXECUTABLE) + " " + arguments + " 2>&1";
+  Result r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buffer;
+  while (fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
+  const int raw = pclose(pipe);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+  return r;
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// summary.json without what measures the process rather than the run: timings, memory, threads and ranks.
+std::string summary_results(const fs::path& dir) {
+  std::istringstream in(read_text(dir / "summary.json"));
+  std::string kept, line;
+  int depth_skipped = 0;
+  for (std::string l; std::getline(in, l);) {
+    if (depth_skipped > 0) {
+      if (l.find('}') != std::string::npos) --depth_skipped;
+      continue;
+    }
+    if (l.find("\"timings_seconds\"") != std::string::npos) {
+      depth_skipped = 1;
+      continue;
+    }
+    bool process = false;
+    for (const char* key : {"\"wall_seconds\"", "\"ns_per_particle_step", "\"bytes_", "\"threads\"", "\"ranks\""})
+      process = process || l.find(key) != std::string::npos;
+    if (!process) kept += l + "\n";
+  }
+  return kept;
+}
+
+// diagnostics.csv without the wall-clock columns, the contact list's build count (a restart builds the list once
+// more, at its first step) and the energy in the contact springs (a sum over the list's pairs in the list's order,
+// which its builds set: information only, the last bits may differ after a restart).
+std::vector<std::string> diagnostics_results(const fs::path& dir) {
+  std::istringstream in(read_text(dir / "diagnostics.csv"));
+  std::string header;
+  std::getline(in, header);
+  std::vector<bool> keep;
+  std::istringstream names(header);
+  for (std::string name; std::getline(names, name, ',');)
+    keep.push_back(name != "wall_seconds" && name.rfind("seconds_", 0) != 0 && name != "contact_list_builds" &&
+                   name != "contact_elastic");
+  std::vector<std::string> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream cells(line);
+    std::string row;
+    std::size_t c = 0;
+    for (std::string cell; std::getline(cells, cell, ','); ++c)
+      if (c < keep.size() && keep[c]) row += cell + ",";
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// A column of diagnostics.csv at the row of `step`.
+double diagnostics_value(const fs::path& dir, const std::string& column, long long step) {
+  std::istringstream in(read_text(dir / "diagnostics.csv"));
+  std::string header;
+  std::getline(in, header);
+  std::istringstream names(header);
+  std::size_t at = 0;
+  for (std::string name; std::getline(names, name, ',') && name != column;) ++at;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> cells;
+    std::istringstream s(line);
+    for (std::string cell; std::getline(s, cell, ',');) cells.push_back(cell);
+    if (std::stoll(cells[0]) == step) return std::stod(cells.at(at));
+  }
+  return -1.0;
+}
+
+// Every snapshot's positions, velocities and live bonds, bit for bit.
+void expect_same_snapshots(const fs::path& a, const fs::path& b) {
+  const std::string fa = (a / "snapshots.h5").string(), fb = (b / "snapshots.h5").string();
+  const std::size_t n = numfrac::snapshot_count(fa);
+  ASSERT_EQ(numfrac::snapshot_count(fb), n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const numfrac::SnapshotData x = numfrac::read_snapshot(fa, k), y = numfrac::read_snapshot(fb, k);
+    EXPECT_EQ(x.step, y.step);
+    EXPECT_EQ(x.position(), y.position()) << "snapshot " << k;
+    EXPECT_EQ(x.real("velocity"), y.real("velocity")) << "snapshot " << k;
+    EXPECT_EQ(x.bonds, y.bonds) << "snapshot " << k;
+  }
+}
+
+// About 140 particles of brittle, disordered rock thrown at a wall at 40 m/s: it hits the wall at once, and by
+// step 200 of 300 contacts touch and bonds keep breaking.
+const char* kScene = R"(dimension = 2
+[materials.rock]
+density = 2600.0
+young = 2.0e10
+poisson = 0.2
+tensile_strength = 5.0e6
+shear_strength = 1.5e7
+strength_disorder = 0.3
+[lattice]
+type = "triangular"
+spacing = 0.08
+thickness = 0.01
+[geometry]
+shape = { type = "disc", center = [0.0, 0.0], radius = 0.5 }
+[fracture]
+seed = 1
+[contacts]
+model = "linear"
+restitution = 0.5
+friction = 0.3
+[walls.target]
+point = [0.0, -0.545]
+normal = [0.0, 1.0]
+[groups.thrown]
+region = { type = "disc", center = [0.0, 0.0], radius = 1.0 }
+initial_velocity = [0.0, -40.0]
+[time]
+dt = "auto"
+safety = 0.5
+steps = 300
+[output]
+snapshot_every = 50
+diagnostics_every = 10
+)";
+
+class Checkpoint : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("numfrac_checkpoint_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    scene_ = dir_ / "disc.toml";
+    std::ofstream(scene_) << kScene;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  // The uninterrupted run, with checkpoints every `every` steps.
+  fs::path reference(const std::string& extra = "") {
+    const fs::path out = dir_ / "whole";
+    const Result r = run("run " + scene_.string() + " --out " + out.string() + " --quiet " + extra);
+    EXPECT_EQ(r.status, 0) << r.output;
+    return out;
+  }
+  fs::path dir_, scene_;
+};
+
+TEST_F(Checkpoint, RestartContinuesBitForBitAndItsOutputsCarryOn) {
+  const fs::path whole = reference("--checkpoint-every 100");
+  // Keeps the newest two (checkpoint_keep's default).
+  std::vector<std::string> kept;
+  for (const auto& e : fs::directory_iterator(whole / "checkpoints")) kept.push_back(e.path().filename().string());
+  std::sort(kept.begin(), kept.end());
+  EXPECT_EQ(kept, (std::vector<std::string>{"checkpoint_000000000200.h5", "checkpoint_000000000300.h5"}));
+  // At the checkpoint's step contacts touch and bonds break after it: springs, breaks and the ledger's sums are
+  // all in play.
+  EXPECT_GT(diagnostics_value(whole, "contacts", 200), 0.0);
+  const std::string events = read_text(whole / "events.csv");
+  EXPECT_NE(events.find("\n25"), std::string::npos) << "no break in steps 250..259";
+
+  // Restarted in a copy of the run's directory, which holds every row and snapshot to step 300: cut back to
+  // step 200, then continued.
+  const fs::path again = dir_ / "again";
+  fs::copy(whole, again, fs::copy_options::recursive);
+  const Result r = run("run --restart " + (again / "checkpoints" / "checkpoint_000000000200.h5").string() + " --quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(summary_results(again), summary_results(whole));
+  EXPECT_EQ(read_text(again / "events.csv"), events);
+  EXPECT_EQ(diagnostics_results(again), diagnostics_results(whole));
+  EXPECT_EQ(read_text(again / "snapshots.xdmf"), read_text(whole / "snapshots.xdmf"));
+  expect_same_snapshots(again, whole);
+
+  // Into a new directory: the files start at the checkpoint's step, the final state is the same.
+  const fs::path fresh = dir_ / "fresh";
+  const Result f = run("run --restart " + (whole / "checkpoints" / "checkpoint_000000000200.h5").string() + " --out " +
+                       fresh.string() + " --quiet");
+  ASSERT_EQ(f.status, 0) << f.output;
+  EXPECT_EQ(summary_results(fresh), summary_results(whole));
+  const std::string h5 = (whole / "snapshots.h5").string(), fresh_h5 = (fresh / "snapshots.h5").string();
+  const numfrac::SnapshotData last = numfrac::read_snapshot(h5, numfrac::snapshot_count(h5) - 1);
+  const numfrac::SnapshotData fresh_last = numfrac::read_snapshot(fresh_h5, numfrac::snapshot_count(fresh_h5) - 1);
+  EXPECT_EQ(fresh_last.step, 300);
+  EXPECT_EQ(fresh_last.position(), last.position());
+}
+
+TEST_F(Checkpoint, BadCheckpointsAreRefusedWithOneMessageNamingTheFile) {
+  const fs::path whole = reference("--checkpoint-every 100");
+  const fs::path good = whole / "checkpoints" / "checkpoint_000000000200.h5";
+  const std::string bytes = read_text(good);
+  const fs::path truncated = dir_ / "truncated.h5", damaged = dir_ / "damaged.h5", missing = dir_ / "none.h5";
+  std::ofstream(truncated, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  // A flipped bit in the particle rows (the bulk of the file, after its metadata).
+  std::string flipped = bytes;
+  flipped[flipped.size() * 3 / 4] ^= 0x10;
+  std::ofstream(damaged, std::ios::binary) << flipped;
+  for (const fs::path& bad : {truncated, damaged, missing}) {
+    const Result r = run("run --restart " + bad.string() + " --out " + (dir_ / "bad").string() + " --quiet");
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find("numfrac: error: " + bad.string()), std::string::npos) << r.output;
+  }
+  const Result r = run("run --restart " + damaged.string() + " --out " + (dir_ / "bad").string() + " --quiet");
+  EXPECT_NE(r.output.find("checksum"), std::string::npos) << r.output;
+}
+
+TEST_F(Checkpoint, AChangedSceneIsRefusedUnlessAllowedAndNamesTheKeys) {
+  const fs::path whole = reference("--checkpoint-every 100");
+  const std::string checkpoint = (whole / "checkpoints" / "checkpoint_000000000200.h5").string();
+  std::string text = kScene;
+  text.replace(text.find("friction = 0.3"), 14, "friction = 0.4");
+  const fs::path changed = dir_ / "changed.toml";
+  std::ofstream(changed) << text;
+  const Result refused = run("run " + changed.string() + " --restart " + checkpoint + " --out " +
+                             (dir_ / "changed").string() + " --quiet");
+  EXPECT_EQ(refused.status, 2) << refused.output;
+  EXPECT_NE(refused.output.find("contacts.friction"), std::string::npos) << refused.output;
+  EXPECT_NE(refused.output.find("--allow-scene-change"), std::string::npos) << refused.output;
+  const Result allowed = run("run " + changed.string() + " --restart " + checkpoint + " --allow-scene-change --out " +
+                             (dir_ / "changed").string() + " --quiet");
+  EXPECT_EQ(allowed.status, 0) << allowed.output;
+  // The same scene file is no change.
+  const Result same =
+      run("run " + scene_.string() + " --restart " + checkpoint + " --out " + (dir_ / "same").string() + " --quiet");
+  EXPECT_EQ(same.status, 0) << same.output;
+}
+
+// numfrac with these arguments, its output to /dev/null; returns its pid (or -1).
+pid_t spawn(const std::vector<std::string>& arguments) {
+  std::vector<std::string> args = arguments;
+  args.insert(args.begin(), NUMFRAC_EXECUTABLE);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t quiet;
+  posix_spawn_file_actions_init(&quiet);
+  posix_spawn_file_actions_addopen(&quiet, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&quiet, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  const int failed = posix_spawn(&pid, NUMFRAC_EXECUTABLE, &quiet, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&quiet);
+  return failed ? -1 : pid;
+}
+
+// The newest checkpoint file in DIR/checkpoints ("" if none).
+std::string newest_checkpoint(const fs::path& dir) {
+  std::vector<std::string> found;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir / "checkpoints", ec))
+    if (e.path().extension() == ".h5") found.push_back(e.path().string());
+  std::sort(found.begin(), found.end());
+  return found.empty() ? std::string() : found.back();
+}
+
+TEST_F(Checkpoint, SigtermAndSigusr1WriteACheckpointThatContinuesBitForBit) {
+  const fs::path whole = reference("--steps 3000");
+  for (const int sig : {SIGTERM, SIGUSR1}) {
+    const fs::path out = dir_ / ("signal_" + std::to_string(sig));
+    const pid_t pid = spawn({"run", scene_.string(), "--out", out.string(), "--steps", "3000", "--quiet"});
+    ASSERT_GT(pid, 0);
+    for (int k = 0; k < 400 && !fs::exists(out / "diagnostics.csv"); ++k)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    kill(pid, sig);
+    int raw = 0;
+    waitpid(pid, &raw, 0);
+    ASSERT_TRUE(WIFEXITED(raw));
+    const std::string checkpoint = newest_checkpoint(out);
+    if (WEXITSTATUS(raw) == 0) continue;  // finished before the signal came: nothing to continue
+    EXPECT_EQ(WEXITSTATUS(raw), sig == SIGTERM ? 143 : 99);
+    ASSERT_FALSE(checkpoint.empty());
+    const Result r = run("run --restart " + checkpoint + " --quiet");
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_EQ(summary_results(out), summary_results(whole));
+    EXPECT_EQ(read_text(out / "events.csv"), read_text(whole / "events.csv"));
+    expect_same_snapshots(out, whole);
+  }
+}
+
+// SIGKILL at random moments, also while a checkpoint or a snapshot is being written: the newest checkpoint file
+// is always complete, the snapshots up to it readable, and the run continued from it ends in the same bits. The
+// 20 runs go side by side (most of a run's wall time is MPI's start, spent waiting), each killed a random time
+// after its first checkpoint appeared, while it writes one every 20 steps and a snapshot every 20.
+TEST_F(Checkpoint, AKilledRunLeavesACompleteCheckpointAtAnyMoment) {
+  const std::vector<std::string> options = {"--steps", "400", "--set", "output.snapshot_every=20", "--quiet"};
+  const fs::path whole = dir_ / "whole";
+  {
+    std::vector<std::string> args = {"run", scene_.string(), "--out", whole.string()};
+    args.insert(args.end(), options.begin(), options.end());
+    int raw = 0;
+    waitpid(spawn(args), &raw, 0);
+    ASSERT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0);
+  }
+  const std::string h5 = (whole / "snapshots.h5").string();
+  const std::vector<double> final_positions = numfrac::read_snapshot(h5, numfrac::snapshot_count(h5) - 1).position();
+  const std::string events = read_text(whole / "events.csv");
+
+  constexpr int kTrials = 20;
+  std::mt19937 random(12345);
+  std::vector<pid_t> child(kTrials);
+  std::vector<fs::path> out(kTrials);
+  std::vector<int> delay_ms(kTrials);
+  for (int t = 0; t < kTrials; ++t) {
+    out[t] = dir_ / ("killed_" + std::to_string(t));
+    std::vector<std::string> args = {"run", scene_.string(), "--out", out[t].string(), "--checkpoint-every", "20"};
+    args.insert(args.end(), options.begin(), options.end());
+    child[t] = spawn(args);
+    ASSERT_GT(child[t], 0);
+    delay_ms[t] = std::uniform_int_distribution<int>(0, 250)(random);
+  }
+  // Each killed delay_ms after its first checkpoint (or left to finish, if it does first).
+  std::vector<std::chrono::steady_clock::time_point> seen(kTrials);
+  std::vector<bool> waiting(kTrials, true), found(kTrials, false);
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  for (int left = kTrials; left > 0 && std::chrono::steady_clock::now() < give_up;) {
+    for (int t = 0; t < kTrials; ++t) {
+      if (!waiting[t]) continue;
+      const auto now = std::chrono::steady_clock::now();
+      if (!found[t] && !newest_checkpoint(out[t]).empty()) {
+        found[t] = true;
+        seen[t] = now;
+      }
+      if (found[t] && now - seen[t] >= std::chrono::milliseconds(delay_ms[t])) {
+        kill(child[t], SIGKILL);
+        waitpid(child[t], nullptr, 0);
+        waiting[t] = false;
+        --left;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  for (int t = 0; t < kTrials; ++t)
+    if (waiting[t]) {
+      kill(child[t], SIGKILL);
+      waitpid(child[t], nullptr, 0);
+      ADD_FAILURE() << "run " << t << " wrote no checkpoint within a minute";
+    }
+  // Every newest checkpoint reads (format, checksums), and the restarts, side by side, end in the same bits.
+  std::vector<pid_t> restart(kTrials, -1);
+  for (int t = 0; t < kTrials; ++t) {
+    const std::string checkpoint = newest_checkpoint(out[t]);
+    ASSERT_FALSE(checkpoint.empty());
+    EXPECT_NO_THROW(numfrac::read_checkpoint_file(checkpoint)) << checkpoint;
+    restart[t] = spawn({"run", "--restart", checkpoint, "--quiet"});
+  }
+  for (int t = 0; t < kTrials; ++t) {
+    int raw = 0;
+    waitpid(restart[t], &raw, 0);
+    ASSERT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0) << "restart of run " << t << " failed";
+    const std::string file = (out[t] / "snapshots.h5").string();
+    EXPECT_EQ(numfrac::snapshot_count(file), numfrac::snapshot_count(h5)) << "run " << t;
+    EXPECT_EQ(numfrac::read_snapshot(file, numfrac::snapshot_count(file) - 1).position(), final_positions)
+        << "run " << t;
+    EXPECT_EQ(read_text(out[t] / "events.csv"), events) << "run " << t;
+  }
+}
+
+}  // namespace
