@@ -199,7 +199,8 @@ int main(int argc, char** argv) {
       omp_set_num_threads(threads);
     }
     if (*run && scene_path.empty() && restart.empty())
-      throw InputError("command line: numfrac run needs a scene file or --restart CHECKPOINT");
+      throw InputError(
+          "command line: a scene is required: numfrac run SCENE.toml, or numfrac run --restart CHECKPOINT");
     // A restart runs the scene its checkpoint holds; a scene file given with it must be that scene.
     std::string scene_text = scene_path.empty() ? std::string() : file_text(scene_path);
     std::string scene_file = scene_path, scene_overrides = joined_lines(overrides);
