@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "integrate/leapfrog.hpp"
+#include "run/parts/part_state.hpp"
 
 namespace numfrac {
 
@@ -103,6 +104,16 @@ class LedgerBook {
     ledger.contact_elastic = t.contact_elastic;
     ledger.melted_energy = t.melted_energy;
     if (step == 0) ledger.initial_total = ledger.kinetic() + ledger.elastic;
+  }
+
+  // Checkpoints: this rank's running sums.
+  void save_state(PartStateOut& out) const {
+    for (const double v : {damping_sum_, external_sum_, contact_sum_, damping_start_, external_start_, contact_start_})
+      out.put(v);
+  }
+  void restore_state(PartStateIn& in) {
+    for (double* v : {&damping_sum_, &external_sum_, &contact_sum_, &damping_start_, &external_start_, &contact_start_})
+      in.get(*v);
   }
 
  private:

@@ -45,6 +45,11 @@ class Melting {
 
   double melted_energy() const { return melted_energy_; }  // J, on this rank (bonds counted at end i)
   std::int64_t melts() const { return melts_; }            // on this rank, bonds counted at end i
+  // Checkpoints: this rank's running sums restored.
+  void set_totals(double melted_energy, std::int64_t melts) {
+    melted_energy_ = melted_energy;
+    melts_ = melts;
+  }
 
  private:
   struct Law {
