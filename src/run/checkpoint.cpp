@@ -249,8 +249,8 @@ struct CheckpointAccess {
 
     const std::vector<double> shared = shared_state(sim);
     c.tables.push_back(rank_row_table("parts", "boundaries,rigid,contacts,ledger,overlap_warned", shared, comm, false));
-    c.tables.push_back(
-        rank_row_table("ranks", "ledger_book:6,broken_energy:1,cell_work:2,melted_energy:1,melts:1", rank_state(sim), comm, true));
+    c.tables.push_back(rank_row_table("ranks", "ledger_book:6,broken_energy:1,cell_work:2,melted_energy:1,melts:1",
+                                      rank_state(sim), comm, true));
     PartStateOut head;
     head.put(sim.step_);
     head.put(sim.dt_);
