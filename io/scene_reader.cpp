@@ -1258,6 +1258,119 @@ void read_output(Reader& top, Scene& scene) {
 }
 
 // [probes.NAME]: a region (a shape table, as groups take), optional every (steps) and a plane (point, normal).
+// ---- The ocean and the bed ([ocean], [ocean.drag], [bed]; docs/models/water-pressure.md, drag.md,
+// basal-friction.md) ----
+
+// The surface patches that water pressure and basal friction act on come from a lattice's missing neighbours
+// (a lattice bonds nearest neighbours only: bonding.cutoff is below the second shell).
+void require_lattice_surface(Reader& r, const toml::node* at, std::string_view key, const Scene& scene,
+                             const std::string& what) {
+  if (!scene.bodies.empty() || scene.packing)
+    r.fail_at(at, key,
+              what + " acts on a lattice body's surface (its missing neighbours); this scene has " +
+                  (scene.packing ? std::string("a [packing]") : std::string("[bodies.NAME] tables")) +
+                  ": use one [lattice] and [geometry]");
+}
+
+void read_ocean(Reader& top, Scene& scene) {
+  if (!top.has("ocean")) return;
+  Reader r(top.table("ocean", true), "ocean", scene.file);
+  OceanSpec& o = scene.ocean;
+  o.enabled = true;
+  o.sea_level = r.number("sea_level", "a number (m, the height z_w of the sea surface)", {}, nullptr);
+  o.density = r.number("density", "a positive number (kg/m^3)", 1027.0, positive);
+  if (const toml::node* n = r.find("tide")) {
+    if (!n->is_table())
+      r.fail_at(n, "tide", "expected a table { amplitude = m, period = s, phase = rad }, got " + type_name(*n));
+    Reader t(*n->as_table(), "ocean.tide", scene.file);
+    o.tide_amplitude = t.number("amplitude", "a number (m)", {}, nullptr);
+    o.tide_period = t.number("period", "a positive number (s)", {}, positive);
+    o.tide_phase = t.number("phase", "a number (rad)", 0.0, nullptr);
+    t.finish();
+  }
+  o.pressure = r.boolean("pressure", true);
+  if (const toml::node* n = r.find("region")) o.region = read_shape(r, "region", *n, scene.dimension, "ocean.region");
+  if (const toml::node* n = r.find("drag")) {
+    if (!n->is_table())
+      r.fail_at(n, "drag", "expected a table { coefficient = C_d, linear = kg/(m^2 s), ... }, got " + type_name(*n));
+    Reader d(*n->as_table(), "ocean.drag", scene.file);
+    o.drag_coefficient = d.number("coefficient", "a non-negative number (C_d)", 0.0, non_negative);
+    o.drag_linear = d.number("linear", "a non-negative number (kg/(m^2 s))", 0.0, non_negative);
+    o.air_drag_coefficient = d.number("air_coefficient", "a non-negative number (C_d of air)", 0.0, non_negative);
+    o.air_density = d.number("air_density", "a positive number (kg/m^3)", 1.225, positive);
+    d.finish();
+  }
+  if (o.pressure) {
+    const Vec3& g = scene.gravity;
+    bool down = g[scene.dimension - 1] < 0.0;
+    for (int k = 0; k < scene.dimension - 1; ++k) down = down && g[k] == 0.0;
+    if (!down)
+      r.fail_at(r.find("sea_level"), "sea_level",
+                std::string("the hydrostatic pressure needs gravity pointing down the vertical axis (gravity = ") +
+                    (scene.dimension == 2 ? "[0.0, -9.81]" : "[0.0, 0.0, -9.81]") +
+                    "); without it, set ocean.pressure = false");
+    require_lattice_surface(r, r.find("sea_level"), "sea_level", scene, "water pressure");
+  }
+  r.finish();
+}
+
+void read_bed(Reader& top, Scene& scene) {
+  if (!top.has("bed")) return;
+  Reader r(top.table("bed", true), "bed", scene.file);
+  BedSpec& b = scene.bed;
+  b.enabled = true;
+  const int dim = scene.dimension;
+  if (!scene.contacts.enabled)
+    r.fail_at(nullptr, "plane", "the bed needs a [contacts] table (its normal reaction is a wall contact)");
+  const toml::node& plane_node = r.require("plane", "a table { point = [...], normal = [...] }");
+  if (!plane_node.is_table())
+    r.fail_at(&plane_node, "plane", "expected a table { point = [...], normal = [...] }, got " + type_name(plane_node));
+  {
+    Reader plane(*plane_node.as_table(), "bed.plane", scene.file);
+    b.point = plane.vector("point", dim, "m", {});
+    b.normal = plane.vector("normal", dim, "1, pointing up into the ice", {});
+    const double length = norm(b.normal);
+    if (!(length > 0.0) || !(b.normal[dim - 1] > 0.0))
+      plane.fail_at(plane.find("normal"), "normal", "a vector pointing up (a positive vertical component)");
+    b.normal = (1.0 / length) * b.normal;
+    plane.finish();
+  }
+  const toml::node& law_node = r.require("friction", "a table { law = \"coulomb\" | \"linear\" | \"weertman\", ... }");
+  if (!law_node.is_table())
+    r.fail_at(&law_node, "friction",
+              "expected a table { law = \"coulomb\" | \"linear\" | \"weertman\", ... }, got " + type_name(law_node));
+  Reader f(*law_node.as_table(), "bed.friction", scene.file);
+  const std::string law = f.string("law", "\"coulomb\", \"linear\" or \"weertman\"", {});
+  if (law == "coulomb") {
+    b.law = BedSpec::Law::coulomb;
+    b.coefficient = f.number("coefficient", "a non-negative number (mu)", {}, non_negative);
+  } else if (law == "linear") {
+    b.law = BedSpec::Law::linear;
+    b.beta = f.number("beta", "a positive number (Pa s/m)", {}, positive);
+  } else if (law == "weertman") {
+    b.law = BedSpec::Law::weertman;
+    b.weertman_c = f.number("c", "a positive number (Pa (s/m)^(1/m))", {}, positive);
+    b.weertman_m = f.number("m", "a positive number (the exponent m)", 3.0, positive);
+    b.velocity_floor = f.number("velocity_floor", "a positive number (m/s)", 1e-6, positive);
+  } else {
+    f.fail_at(f.find("law"), "law", "expected \"coulomb\", \"linear\" or \"weertman\", got " + quote_cut(law));
+  }
+  f.finish();
+  if (b.law != BedSpec::Law::coulomb)
+    require_lattice_surface(r, r.find("friction"), "friction", scene, "basal friction");
+  for (const WallSpec& w : scene.walls)
+    if (w.name == "bed") r.fail_at(nullptr, "plane", "the bed makes a wall named 'bed'; rename [walls.bed]");
+  // The bed's normal reaction (and Coulomb friction) is a fixed wall of the contact law.
+  WallSpec wall;
+  wall.name = "bed";
+  wall.point = b.point;
+  wall.normal = b.normal;
+  wall.friction = b.law == BedSpec::Law::coulomb ? b.coefficient : 0.0;
+  scene.walls.push_back(wall);
+  r.finish();
+}
+// ---- end of the ocean and the bed ----
+
 void read_probes(Reader& top, Scene& scene) {
   const toml::table& probes = top.table("probes", false);
   Reader list(probes, "probes", scene.file);
@@ -1392,6 +1505,8 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   read_time(top, scene);
   read_output(top, scene);
   read_probes(top, scene);
+  read_ocean(top, scene);
+  read_bed(top, scene);
   top.finish();
   check_periodic_scene(scene);
   return scene;

@@ -51,7 +51,8 @@ numfrac_test(numfrac_validation_tests
   validation/test_rigid_boundaries.cpp
   validation/test_fragmentation.cpp
   validation/test_group_controls.cpp
-  validation/test_bodies.cpp)
+  validation/test_bodies.cpp
+  validation/test_ocean.cpp)
 
 # The plotting module (python/numfrac_plot) on tiny CSV files, with the interpreter numfrac draws its figures
 # with; skipped (exit status 77) where that interpreter has no matplotlib.

@@ -133,6 +133,8 @@ JsonObject ledger_json(const EnergyLedger& l) {
       .add("initial_total", l.initial_total)
       .add("imbalance", l.imbalance())
       .add("relative_imbalance", l.relative_imbalance());
+  // Force fields ([ocean], [bed]): each one's work, a part of external_work.
+  for (std::size_t f = 0; f < l.field_work.size(); ++f) j.add("work_" + l.field_names[f], l.field_work[f]);
   return j;
 }
 
@@ -250,6 +252,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (periodic)
     for (const auto& [row, col] : stress_components)
       columns.push_back(std::string("cell_stress_") + "xyz"[row] + "xyz"[col]);
+  // Force fields ([ocean], [bed]): each one's work (J), a part of external_work.
+  const std::size_t n_fields = sim.external_forces().size();
+  for (std::size_t f = 0; f < n_fields; ++f) columns.push_back(std::string("work_") + sim.external_forces().name(f));
   std::unique_ptr<CsvWriter> diagnostics;
   if (root) diagnostics = std::make_unique<CsvWriter>(dir + "/diagnostics.csv", columns);
   // Probes (src/run/parts/probes.hpp): measured inside the step, written here.
@@ -348,6 +353,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
           const StressTensor<D> stress = sim.cell_stress();
           for (const auto& [r, c] : stress_components) row.push_back(stress[static_cast<std::size_t>(r * D + c)]);
         }
+        for (std::size_t f = 0; f < n_fields; ++f) row.push_back(f < l.field_work.size() ? l.field_work[f] : 0.0);
         if (diagnostics) diagnostics->row(row);
       }
       const double elapsed = seconds_since(t_loop);

@@ -31,7 +31,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       contacts_(scene_, body_, halo_),
       rigid_(scene_, body_, halo_),
       fracture_(scene_, body_),
-      external_forces_(scene_),
+      external_forces_(scene_, body_, bond_pass_),
       integrator_(scene_),
       probes_(scene_, body_) {
   halo_.set_images(body_.cell, body_.images);
@@ -91,6 +91,7 @@ void Simulation<D>::step(bool measure) {
     boundaries_.update(body_, halo_, time(), dt_, touching ? &contacts_.work().force : nullptr,
                        touching ? &contacts_.work().torque : nullptr, external_forces_.force());
     sums = integrator_.advance(body_, boundaries_, contacts_, external_forces_, dt_, measure);
+    if (external_forces_.active()) external_forces_.book(body_.particles, dt_, step_ == 0);
     if (rigid_.size() > 0) rigid_.advance(contacts_.rigid_contacts(), halo_, step_, dt_, measure, sums);
   }
   ledger_book_.book(sums, dt_, step_ == 0);
@@ -130,6 +131,15 @@ void Simulation<D>::measure_ledger(const LeapfrogSums& s, double elastic) {
     terms.unpack(values);
   }
   ledger_book_.record(ledger_, terms, step_, time());
+  if (external_forces_.active()) {
+    // Each force field's share of the external work (information, like contact_elastic).
+    std::vector<double> works = external_forces_.works(dt_);
+    halo_.sum(works);
+    ledger_.field_names.clear();
+    for (std::size_t f = 0; f < external_forces_.size(); ++f)
+      ledger_.field_names.emplace_back(external_forces_.name(f));
+    ledger_.field_work = std::move(works);
+  }
   contacts_.sums().elastic = terms.contact_elastic;
   contacts_.sums().touching = static_cast<std::size_t>(terms.contacts_touching);
   if (contacts_.enabled() && contacts_.law().model == ContactModel::hertz) {

@@ -111,6 +111,8 @@ class Simulation {
   // A state-dependent body force (before the first step): its force joins gravity and the loads, its work the
   // ledger's external work.
   void add_force_field(std::unique_ptr<ForceField<D>> field) { external_forces_.add(std::move(field)); }
+  // The force fields (the scene's [ocean] and [bed] ones first) and their forces at the last step.
+  const ExternalForces<D>& external_forces() const { return external_forces_; }
 
   // Distributed bodies, between steps (collective): moves each owned particle a to rank destination[a], with
   // its bonds, springs and wall contacts (partition/migration.hpp).

@@ -250,6 +250,39 @@ struct PeriodicSpec {
   bool any() const { return axes[0] || axes[1] || axes[2]; }
 };
 
+// The ocean and the bed (docs/models/water-pressure.md, drag.md, basal-friction.md): absent tables = off.
+// The vertical axis is the last one (y in 2D, z in 3D).
+struct OceanSpec {
+  bool enabled = false;
+  double sea_level = 0.0;  // m, the mean z_w
+  // Tide: z_w(t) = sea_level + amplitude sin(2 pi t / period + phase); amplitude 0 = none.
+  double tide_amplitude = 0.0;      // m
+  double tide_period = 0.0;         // s
+  double tide_phase = 0.0;          // rad
+  double density = 1027.0;          // kg/m^3, rho_w
+  bool pressure = true;             // hydrostatic pressure (and so buoyancy) on the exposed surface
+  std::optional<ShapeSpec> region;  // where there is water (absent: everywhere below z_w)
+  // Drag F = -A (1/2 rho C_d |v| + linear) v on the submerged share; air drag with air_* above z_w.
+  double drag_coefficient = 0.0;      // C_d, 1 (0: no quadratic water drag)
+  double drag_linear = 0.0;           // kg/(m^2 s)
+  double air_density = 1.225;         // kg/m^3
+  double air_drag_coefficient = 0.0;  // 1 (0: no air drag)
+  bool drag() const { return drag_coefficient > 0.0 || drag_linear > 0.0 || air_drag_coefficient > 0.0; }
+};
+
+struct BedSpec {
+  enum class Law { coulomb, linear, weertman };
+  bool enabled = false;
+  Vec3 point{};   // m, a point of the plane bed
+  Vec3 normal{};  // unit, upward (into the ice)
+  Law law = Law::coulomb;
+  double coefficient = 0.0;      // Coulomb: mu, 1 (applied by the bed's wall contact)
+  double beta = 0.0;             // linear: Pa s/m
+  double weertman_c = 0.0;       // Weertman: C, Pa (s/m)^(1/m)
+  double weertman_m = 3.0;       // Weertman: m, 1
+  double velocity_floor = 1e-6;  // Weertman: m/s, regularises |u|^(1/m - 1) at rest
+};
+
 struct Scene {
   std::string file;  // where it was read from (for messages)
   int dimension = 3;
@@ -274,6 +307,8 @@ struct Scene {
   TimeSpec time;
   OutputSpec output;
   std::vector<ProbeSpec> probes;
+  OceanSpec ocean;
+  BedSpec bed;
 };
 
 }  // namespace numfrac

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "integrate/leapfrog.hpp"
@@ -23,6 +24,10 @@ struct EnergyLedger {
   double contact_work = 0.0;     // work of contact forces (particles and walls) on the particles; <= 0 when dissipative
   double contact_elastic = 0.0;  // stored in the contact springs now (information: part of -contact_work)
   double initial_total = 0.0;
+  // Each force field's work (J, in the order of field_names: water_pressure, drag, basal_friction): parts of
+  // external_work, for information. Empty without force fields.
+  std::vector<std::string> field_names;
+  std::vector<double> field_work;
   // Round-off scale: the elastic energy of every bond at strain 1e-9. A ledger whose terms are all below it
   // (a body at rest) reports a relative imbalance against this instead of against round-off.
   double energy_floor = 0.0;

@@ -1,13 +1,18 @@
 // ExternalForces<D>: body forces that depend on the state (buoyancy, water pressure, drag, basal friction, ...),
 // each a ForceField. The step evaluates them once, before the integrator, into one per-particle force that the
-// integrator adds to gravity and the applied loads; the ledger books their work as external work. A scene
-// without force fields allocates nothing and the integrator reads no array: the results keep their bits.
+// integrator adds to gravity and the applied loads; the ledger books their work as external work, and this part
+// books each field's own share of it (EnergyLedger::field_work). A scene without force fields allocates nothing
+// and the integrator reads no array: the results keep their bits.
 #pragma once
 
 #include <memory>
+#include <string>
 #include <vector>
 
+#include "kernels/reduce.hpp"
 #include "model/particles.hpp"
+#include "run/parts/bond_pass.hpp"
+#include "run/parts/halo.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {
@@ -24,25 +29,60 @@ class ForceField {
 template <int D>
 class ExternalForces {
  public:
-  // The scene's force fields. No scene key makes one yet; the ocean and bed forces are the first.
-  explicit ExternalForces(const Scene& scene);
+  // The scene's force fields ([ocean], [bed]: run/parts/ocean_forces.hpp).
+  ExternalForces(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds);
 
-  void add(std::unique_ptr<ForceField<D>> field) { fields_.push_back(std::move(field)); }
+  void add(std::unique_ptr<ForceField<D>> field) {
+    fields_.push_back(std::move(field));
+    field_force_.emplace_back();
+    work_.push_back({});
+  }
   bool active() const { return !fields_.empty(); }
-  // The sum of the fields on every owned particle at time t.
+  std::size_t size() const { return fields_.size(); }
+  const char* name(std::size_t f) const { return fields_[f]->name(); }
+  // The sum of the fields on every owned particle at time t, each field's force kept for its work.
   void evaluate(const Particles<D>& p, double t) {
     force_.assign(p.n_owned, Vec<D>{});
-    for (const auto& field : fields_) field->add(p, t, force_);
+    for (std::size_t f = 0; f < fields_.size(); ++f) {
+      field_force_[f].assign(p.n_owned, Vec<D>{});
+      fields_[f]->add(p, t, field_force_[f]);
+      for (std::size_t a = 0; a < p.n_owned; ++a) force_[a] += field_force_[f][a];
+      work_[f].power_old = power(p, field_force_[f]);
+    }
+  }
+  // After the integrator (velocities at t + dt/2): each field's work, booked as the ledger books the external
+  // work (integrate/leapfrog.hpp): sum_k dt F_k.vbar_k - 1/2 dt F_n.v(t_n + dt/2) - 1/2 dt F_0.v(-dt/2).
+  void book(const Particles<D>& p, double dt, bool first_step) {
+    for (std::size_t f = 0; f < fields_.size(); ++f) {
+      Work& w = work_[f];
+      w.power_new = power(p, field_force_[f]);
+      w.sum += 0.5 * dt * (w.power_old + w.power_new);
+      if (first_step) w.start = 0.5 * dt * w.power_old;
+    }
+  }
+  // This rank's share of each field's work (J) at the step just booked; the caller sums it over ranks.
+  std::vector<double> works(double dt) const {
+    std::vector<double> out;
+    for (const Work& w : work_) out.push_back(w.sum - 0.5 * dt * w.power_new - w.start);
+    return out;
   }
   // Per owned particle (N), or null without fields.
   const std::vector<Vec<D>>* force() const { return active() ? &force_ : nullptr; }
+  // Field f's own force on every owned particle at the last evaluation (N).
+  const std::vector<Vec<D>>& field_force(std::size_t f) const { return field_force_[f]; }
 
  private:
+  struct Work {
+    double power_old = 0.0, power_new = 0.0, sum = 0.0, start = 0.0;
+  };
+  static double power(const Particles<D>& p, const std::vector<Vec<D>>& f) {
+    return deterministic_sum<1>(
+        p.n_owned, [&](std::size_t a, std::array<double, 1>& acc) { acc[0] += dot(f[a], p.velocity[a]); })[0];
+  }
   std::vector<std::unique_ptr<ForceField<D>>> fields_;
   std::vector<Vec<D>> force_;
+  std::vector<std::vector<Vec<D>>> field_force_;
+  std::vector<Work> work_;
 };
-
-template <int D>
-ExternalForces<D>::ExternalForces(const Scene&) {}
 
 }  // namespace numfrac

@@ -1,0 +1,288 @@
+#include "run/parts/ocean_forces.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "run/parts/external_forces.hpp"
+
+namespace numfrac {
+
+namespace {
+
+// The nearest-neighbour directions of the lattice (unit, in the body frame of the builder's lattice).
+template <int D>
+std::vector<Vec<D>> lattice_directions(LatticeType type) {
+  std::vector<Vec<D>> out;
+  if constexpr (D == 2) {
+    for (int k = 0; k < 6; ++k) {
+      const double angle = k * std::numbers::pi / 3.0;
+      out.push_back(Vec<2>{{std::cos(angle), std::sin(angle)}});
+    }
+  } else if (type == LatticeType::simple_cubic) {
+    for (int axis = 0; axis < 3; ++axis)
+      for (const double sign : {1.0, -1.0}) {
+        Vec<3> d{};
+        d[axis] = sign;
+        out.push_back(d);
+      }
+  } else {
+    const double s = 1.0 / std::sqrt(2.0);
+    for (int a = 0; a < 3; ++a)
+      for (int b = a + 1; b < 3; ++b)
+        for (const double sa : {s, -s})
+          for (const double sb : {s, -s}) {
+            Vec<3> d{};
+            d[a] = sa;
+            d[b] = sb;
+            out.push_back(d);
+          }
+  }
+  return out;
+}
+
+inline Vec<2> to_space(double theta, const Vec<2>& v) {
+  const double c = std::cos(theta), s = std::sin(theta);
+  return Vec<2>{{c * v[0] - s * v[1], s * v[0] + c * v[1]}};
+}
+inline Vec<2> to_body(double theta, const Vec<2>& v) { return to_space(-theta, v); }
+inline Vec<3> to_space(const Quat& q, const Vec<3>& v) { return rotate(q, v); }
+inline Vec<3> to_body(const Quat& q, const Vec<3>& v) { return rotate_inverse(q, v); }
+
+// 3D positions for ShapeSpec::contains (z = 0 in 2D).
+template <int D>
+Vec3 as_vec3(const Vec<D>& x) {
+  Vec3 out{};
+  for (int k = 0; k < D; ++k) out[k] = x[k];
+  return out;
+}
+
+template <int D>
+SeaLevel sea_level_of(const OceanSpec& o) {
+  return SeaLevel{o.sea_level, o.tide_amplitude, o.tide_period, o.tide_phase};
+}
+
+// Hydrostatic pressure on every wet patch of the surface: -p a n on the patch's particle.
+template <int D>
+class WaterPressureField final : public ForceField<D> {
+ public:
+  WaterPressureField(const Scene& scene, const LatticeSurface<D>& surface, const BedSurface* bed)
+      : surface_(surface), bed_(bed), sea_(sea_level_of<D>(scene.ocean)), region_(scene.ocean.region) {
+    law_.density = scene.ocean.density;
+    law_.gravity = norm(scene.gravity);
+  }
+  const char* name() const override { return "water_pressure"; }
+  void add(const Particles<D>& p, double t, std::vector<Vec<D>>& force) const override {
+    const double z_w = sea_.at(t);
+    const double h = surface_.spacing();
+#pragma omp parallel for schedule(static)
+    for (std::size_t a = 0; a < p.n_owned; ++a) {
+      // No patch centre lies more than h above the particle.
+      if (p.position[a][D - 1] - h > z_w) continue;
+      const bool on_bed = bed_ && bed_->gap(p.position[a]) <= p.radius[a];
+      const Vec<D> bed_normal = on_bed ? bed_->normal_at(p.position[a]) : Vec<D>{};
+      Vec<D> f{};
+      surface_.for_each_patch(a, [&](const Vec<D>& n, const Vec<D>& centre, double area) {
+        // Grounded: no water between the bed and the patches of a particle on it that face the bed.
+        if (on_bed && dot(n, bed_normal) < 0.0) return;
+        if (region_ && !region_->contains(as_vec3(centre))) return;
+        const double vertical = std::sqrt(std::max(0.0, 1.0 - n[D - 1] * n[D - 1]));
+        const double half_extent = 0.5 * surface_.patch_width(area) * vertical;
+        f -= (law_.on_patch(z_w, centre[D - 1], half_extent) * area) * n;
+      });
+      force[a] += f;
+    }
+  }
+
+ private:
+  const LatticeSurface<D>& surface_;
+  const BedSurface* bed_;
+  SeaLevel sea_;
+  HydrostaticPressure law_;
+  std::optional<ShapeSpec> region_;
+};
+
+// Drag on every particle: water drag on its submerged share (of its height 2r below z_w, in the water's region),
+// air drag on the rest.
+template <int D>
+class DragField final : public ForceField<D> {
+ public:
+  DragField(const Scene& scene) : sea_(sea_level_of<D>(scene.ocean)), region_(scene.ocean.region) {
+    water_ = DragLaw{scene.ocean.density, scene.ocean.drag_coefficient, scene.ocean.drag_linear};
+    air_ = DragLaw{scene.ocean.air_density, scene.ocean.air_drag_coefficient, 0.0};
+    thickness_ = D == 2 ? scene.lattice.thickness : 0.0;
+  }
+  const char* name() const override { return "drag"; }
+  void add(const Particles<D>& p, double t, std::vector<Vec<D>>& force) const override {
+    const double z_w = sea_.at(t);
+#pragma omp parallel for schedule(static)
+    for (std::size_t a = 0; a < p.n_owned; ++a) {
+      const double r = p.radius[a];
+      const double area = D == 2 ? 2.0 * r * thickness_ : std::numbers::pi * r * r;
+      double wet = std::clamp((z_w - (p.position[a][D - 1] - r)) / (2.0 * r), 0.0, 1.0);
+      if (region_ && !region_->contains(as_vec3(p.position[a]))) wet = 0.0;
+      const Vec<D>& v = p.velocity[a];
+      Vec<D> f{};
+      if (wet > 0.0) f += water_.force(wet * area, v);
+      if (wet < 1.0 && air_.coefficient > 0.0) f += air_.force((1.0 - wet) * area, v);
+      force[a] += f;
+    }
+  }
+
+ private:
+  SeaLevel sea_;
+  std::optional<ShapeSpec> region_;
+  DragLaw water_, air_;
+  double thickness_ = 0.0;
+};
+
+// Viscous (linear or Weertman) basal friction on the particles that touch the bed (gap <= radius: where the bed's
+// wall contact pushes them), on their patches that face the bed: -tau_b(|u|) a_b u/|u|, u the velocity along
+// the bed, a_b = sum over those patches of a max(0, -n.n_bed).
+template <int D, class Law>
+class BasalFrictionField final : public ForceField<D> {
+ public:
+  BasalFrictionField(const LatticeSurface<D>& surface, const BedSurface& bed, Law law)
+      : surface_(surface), bed_(bed), law_(law) {}
+  const char* name() const override { return "basal_friction"; }
+  void add(const Particles<D>& p, double, std::vector<Vec<D>>& force) const override {
+#pragma omp parallel for schedule(static)
+    for (std::size_t a = 0; a < p.n_owned; ++a) {
+      if (bed_.gap(p.position[a]) > p.radius[a]) continue;
+      const Vec<D> bed_normal = bed_.normal_at(p.position[a]);
+      double basal_area = 0.0;
+      surface_.for_each_patch(a, [&](const Vec<D>& n, const Vec<D>&, double area) {
+        basal_area += area * std::max(0.0, -dot(n, bed_normal));
+      });
+      const Vec<D>& v = p.velocity[a];
+      const Vec<D> u = v - dot(v, bed_normal) * bed_normal;
+      const double speed = norm(u);
+      if (speed > 0.0 && basal_area > 0.0) force[a] -= (law_.stress(speed) * basal_area / speed) * u;
+    }
+  }
+
+ private:
+  const LatticeSurface<D>& surface_;
+  const BedSurface& bed_;
+  Law law_;
+};
+
+// The fields keep the surface and the bed they read: the holder owns both.
+template <int D>
+struct OceanShared {
+  std::unique_ptr<LatticeSurface<D>> surface;
+  std::unique_ptr<BedSurface> bed;
+};
+
+// A field that also owns what it shares with the others (the last field made holds them).
+template <int D>
+class Owning final : public ForceField<D> {
+ public:
+  Owning(std::unique_ptr<ForceField<D>> field, std::shared_ptr<OceanShared<D>> shared)
+      : field_(std::move(field)), shared_(std::move(shared)) {}
+  const char* name() const override { return field_->name(); }
+  void add(const Particles<D>& p, double t, std::vector<Vec<D>>& force) const override { field_->add(p, t, force); }
+
+ private:
+  std::unique_ptr<ForceField<D>> field_;
+  std::shared_ptr<OceanShared<D>> shared_;
+};
+
+}  // namespace
+
+template <int D>
+LatticeSurface<D>::LatticeSurface(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds)
+    : body_(body), bonds_(bonds), directions_(lattice_directions<D>(scene.lattice.type)) {
+  spacing_ = scene.lattice.spacing;
+  thickness_ = D == 2 ? scene.lattice.thickness : 1.0;
+  const double z = static_cast<double>(directions_.size());
+  for (const MaterialSpec& m : scene.materials) {
+    area_per_volume_.push_back(2.0 * D / (z * spacing_));
+    inverse_density_.push_back(1.0 / m.density);
+  }
+}
+
+template <int D>
+double LatticeSurface<D>::patch_width(double area) const {
+  return D == 2 ? area / thickness_ : std::sqrt(area);
+}
+
+template <int D>
+template <class F>
+void LatticeSurface<D>::for_each_patch(std::size_t a, F&& f) const {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  const BondAdjacency& adj = bonds_.adjacency();
+  const std::size_t first = adj.offset[a], end = adj.offset[a + 1];
+  std::size_t live = 0;
+  for (std::size_t e = first; e < end; ++e) live += b.alive[static_cast<std::size_t>(adj.bond[e])] ? 1 : 0;
+  if (live >= directions_.size()) return;
+  // Which lattice directions have a live bond: each bond's direction in the particle's frame, matched to the
+  // nearest lattice direction (neighbours are 60 or 90 degrees apart, a bond turns far less).
+  std::uint32_t present = 0;
+  for (std::size_t e = first; e < end; ++e) {
+    const auto k = static_cast<std::size_t>(adj.bond[e]);
+    if (!b.alive[k]) continue;
+    const std::size_t self = static_cast<std::size_t>(adj.is_end_j[e] ? b.j[k] : b.i[k]);
+    const std::size_t other = static_cast<std::size_t>(adj.is_end_j[e] ? b.i[k] : b.j[k]);
+    const Vec<D> r = to_body(p.orientation[a], p.position[other] - p.position[self]);
+    std::size_t best = 0;
+    double best_dot = -2.0;
+    for (std::size_t m = 0; m < directions_.size(); ++m) {
+      const double c = dot(r, directions_[m]);
+      if (c > best_dot) {
+        best_dot = c;
+        best = m;
+      }
+    }
+    present |= std::uint32_t(1) << best;
+  }
+  const std::uint16_t material = p.material[a];
+  const double area = area_per_volume_[material] * p.mass[a] * inverse_density_[material];
+  for (std::size_t m = 0; m < directions_.size(); ++m) {
+    if (present & (std::uint32_t(1) << m)) continue;
+    const Vec<D> n = to_space(p.orientation[a], directions_[m]);
+    f(n, p.position[a] + (0.5 * spacing_) * n, area);
+  }
+}
+
+template <int D>
+std::vector<std::unique_ptr<ForceField<D>>> make_ocean_fields(const Scene& scene, const Body<D>& body,
+                                                              const BondPass<D>& bonds) {
+  std::vector<std::unique_ptr<ForceField<D>>> made;
+  const bool pressure = scene.ocean.enabled && scene.ocean.pressure;
+  const bool viscous_bed = scene.bed.enabled && scene.bed.law != BedSpec::Law::coulomb;
+  if (!pressure && !(scene.ocean.enabled && scene.ocean.drag()) && !viscous_bed) return made;
+  auto shared = std::make_shared<OceanShared<D>>();
+  if (pressure || viscous_bed) shared->surface = std::make_unique<LatticeSurface<D>>(scene, body, bonds);
+  if (scene.bed.enabled) shared->bed = std::make_unique<PlaneBed>(scene.bed.point, scene.bed.normal, scene.dimension);
+  auto keep = [&](std::unique_ptr<ForceField<D>> field) {
+    made.push_back(std::make_unique<Owning<D>>(std::move(field), shared));
+  };
+  if (pressure) keep(std::make_unique<WaterPressureField<D>>(scene, *shared->surface, shared->bed.get()));
+  if (scene.ocean.enabled && scene.ocean.drag()) keep(std::make_unique<DragField<D>>(scene));
+  if (scene.bed.law == BedSpec::Law::linear && viscous_bed)
+    keep(std::make_unique<BasalFrictionField<D, LinearSliding>>(*shared->surface, *shared->bed,
+                                                                LinearSliding{scene.bed.beta}));
+  else if (viscous_bed)
+    keep(std::make_unique<BasalFrictionField<D, WeertmanSliding>>(
+        *shared->surface, *shared->bed,
+        WeertmanSliding{scene.bed.weertman_c, scene.bed.weertman_m, scene.bed.velocity_floor}));
+  return made;
+}
+
+template <int D>
+ExternalForces<D>::ExternalForces(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds) {
+  for (auto& field : make_ocean_fields<D>(scene, body, bonds)) add(std::move(field));
+}
+
+template class LatticeSurface<2>;
+template class LatticeSurface<3>;
+template class ExternalForces<2>;
+template class ExternalForces<3>;
+template std::vector<std::unique_ptr<ForceField<2>>> make_ocean_fields(const Scene&, const Body<2>&,
+                                                                       const BondPass<2>&);
+template std::vector<std::unique_ptr<ForceField<3>>> make_ocean_fields(const Scene&, const Body<3>&,
+                                                                       const BondPass<3>&);
+
+}  // namespace numfrac

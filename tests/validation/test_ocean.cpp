@@ -1,0 +1,351 @@
+// The ocean and bed forces (issue 21): hydrostatic water pressure (a floating slab's freeboard, the push on a
+// grounded cliff's front), drag (a block decelerating), basal friction (steady viscous sliding; Coulomb on an
+// inclined bed) and the laws themselves.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "physics/basal_friction.hpp"
+#include "physics/water_pressure.hpp"
+#include "support/scenes.hpp"
+
+using namespace numfrac;
+using namespace numfrac::testing;
+
+namespace {
+
+constexpr double kG = 9.81, kIce = 910.0, kWater = 1027.0;
+
+template <int D>
+double mean_of(const Particles<D>& p, int c, bool velocity = false) {
+  double m = 0.0, s = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    m += p.mass[a];
+    s += p.mass[a] * (velocity ? p.velocity[a][c] : p.position[a][c]);
+  }
+  return s / m;
+}
+
+// The index of a named force field of the run.
+template <int D>
+std::size_t field_index(const Simulation<D>& sim, const std::string& name) {
+  for (std::size_t f = 0; f < sim.external_forces().size(); ++f)
+    if (sim.external_forces().name(f) == name) return f;
+  ADD_FAILURE() << "no force field " << name;
+  return 0;
+}
+
+// ---- the laws ----
+
+TEST(OceanLaws, PatchPressureIsTheMeanOfTheClippedProfile) {
+  const HydrostaticPressure law{kWater, kG};
+  EXPECT_DOUBLE_EQ(law.on_patch(1.0, 0.0, 0.0), kWater * kG);         // a horizontal patch 1 m deep
+  EXPECT_DOUBLE_EQ(law.on_patch(1.0, 0.5, 0.25), kWater * kG * 0.5);  // fully wet band: the centre's depth
+  EXPECT_DOUBLE_EQ(law.on_patch(0.0, 0.5, 0.25), 0.0);                // dry
+  // Waterline at the band's centre: the wet half's mean depth e/2 times 1/2 of the band: rho g e / 4.
+  EXPECT_NEAR(law.on_patch(0.5, 0.5, 0.2), kWater * kG * 0.2 / 4.0, 1e-9);
+  // Continuous where the waterline leaves the band.
+  EXPECT_NEAR(law.on_patch(0.7, 0.5, 0.2), kWater * kG * 0.2, 1e-9);
+}
+
+TEST(OceanLaws, TideAndSlidingLaws) {
+  const SeaLevel tide{2.0, 1.5, 100.0, 0.0};
+  EXPECT_DOUBLE_EQ(tide.at(0.0), 2.0);
+  EXPECT_NEAR(tide.at(25.0), 3.5, 1e-12);
+  EXPECT_NEAR(tide.at(75.0), 0.5, 1e-12);
+  EXPECT_DOUBLE_EQ((SeaLevel{-1.0, 0.0, 0.0, 0.0}).at(123.0), -1.0);
+  EXPECT_DOUBLE_EQ((LinearSliding{2e6}).stress(0.5), 1e6);
+  // Weertman, m = 3: tau = C u^(1/3) far above the floor.
+  const WeertmanSliding w{1e5, 3.0, 1e-9};
+  EXPECT_NEAR(w.stress(8e-3) / (1e5 * 0.2), 1.0, 1e-9);
+  EXPECT_EQ(w.stress(0.0), 0.0);
+}
+
+TEST(OceanLaws, InclinedPlaneBed) {
+  const double alpha = 0.3;
+  // 3D: the plane through (1, 2, 3) rising along x at slope tan(alpha).
+  const PlaneBed bed(Vec3{{1.0, 2.0, 3.0}}, Vec3{{-std::sin(alpha), 0.0, std::cos(alpha)}}, 3);
+  EXPECT_NEAR(bed.height(2.0, 7.0), 3.0 + std::tan(alpha), 1e-12);
+  // A point 0.5 m above the plane along its normal.
+  const Vec3 n = bed.normal(0.0, 0.0);
+  const Vec<3> above{{1.0 + 0.5 * n[0], 2.0, 3.0 + 0.5 * n[2]}};
+  EXPECT_NEAR(bed.gap(above), 0.5, 1e-12);
+  // 2D: the vertical is y (the second component of point and normal).
+  const PlaneBed line(Vec3{{0.0, -1.0, 0.0}}, Vec3{{0.0, 2.0, 0.0}}, 2);
+  EXPECT_NEAR(line.gap(Vec<2>{{5.0, 0.25}}), 1.25, 1e-12);
+}
+
+// ---- water pressure ----
+
+// A slab of `rows` lattice rows (triangular, spacing h; in 3D fcc layers) floating in sea water, started
+// `offset` of its thickness above its equilibrium, settled by damping.
+std::string floating_slab(int dim, double h, int rows, double sea_level) {
+  const bool three = dim == 3;
+  const double layer = three ? h / std::sqrt(2.0) : h * std::sqrt(3.0) / 2.0;
+  const double top = (rows - 1) * layer + 1e-3 * h;
+  std::string s = std::string("dimension = ") +
+                  (three ? "3\ngravity = [0.0, 0.0, -9.81]" : "2\ngravity = [0.0, -9.81]") + "\n" +
+                  ice(three ? "5.0e7" : "1.0e8", three ? "0.2" : "0.3", "damping = 4.0\n") +
+                  lattice_table(three ? "fcc" : "triangular", toml_number(h));
+  if (three) {
+    // fcc cube edge a = h sqrt(2): 5 cells along x and y.
+    const double side = 5.0 * h * std::sqrt(2.0) - 0.25 * h;
+    s += box_geometry("0.0, 0.0, 0.0", toml_number(side) + ", " + toml_number(side) + ", " + toml_number(top));
+  } else {
+    // Odd rows shifted by h/2: both kinds of row hold 30 sites.
+    s += box_geometry("0.0, 0.0", toml_number(29.5 * h + 1e-3 * h) + ", " + toml_number(top));
+  }
+  return s + "[ocean]\nsea_level = " + toml_number(sea_level) + "\ndensity = " + toml_number(kWater) + "\n" +
+         auto_steps(1) + no_snapshots();
+}
+
+template <int D>
+void floating_slab_has_its_freeboard(double h, int rows, double offset, double settle) {
+  const double layer = D == 3 ? h / std::sqrt(2.0) : h * std::sqrt(3.0) / 2.0;
+  const double thickness = rows * layer;  // the lattice's rows, each a layer thick
+  const double base = -0.5 * layer;       // the bottom row's lower face
+  const double freeboard = (1.0 - kIce / kWater) * thickness;
+  // Sea level `offset` of the thickness below the equilibrium: the slab starts too high and sinks to it.
+  const double sea_level = base + thickness - freeboard - offset * thickness;
+  TestRun<D> run(floating_slab(D, h, rows, sea_level));
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  const Particles<D>& p = run.sim.particles();
+  auto top_face = [&] {
+    double top = -1e9;
+    for (std::size_t a = 0; a < p.n_owned; ++a) top = std::max(top, p.position[a][D - 1]);
+    double s = 0.0;
+    int n = 0;
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      if (p.position[a][D - 1] > top - 0.25 * layer) {
+        s += p.position[a][D - 1];
+        ++n;
+      }
+    return s / n + 0.5 * layer;
+  };
+  // The heave's period is 2 pi sqrt(rho_i H / (rho_w g)); damping 4/s settles it as e^(-2t).
+  const double watch = D == 3 ? 0.5 : 1.0;
+  const int steps = static_cast<int>(settle / run.sim.dt());
+  double worst = 0.0;
+  for (int n = 0; n < steps; ++n) {
+    run.sim.step(n % 100 == 0);
+    if (n % 100 == 0) worst = std::max(worst, run.sim.ledger().relative_imbalance());
+  }
+  std::array<double, D> settled{};
+  for (int c = 0; c < D; ++c) settled[c] = mean_of(p, c);
+  const double measured = top_face() - sea_level;
+  for (int n = 0; n < static_cast<int>(watch / run.sim.dt()); ++n) run.sim.step(n % 100 == 0);
+  double drift = 0.0;
+  for (int c = 0; c < D; ++c) drift = std::max(drift, std::fabs(mean_of(p, c) - settled[c]));
+  std::printf(
+      "%dD floating slab, %zu particles, H = %.4f m: freeboard %.6f m, (1 - rho_i/rho_w) H = %.6f m (%+.3f %%); "
+      "drift over %.1f s %.2e m; ledger %.1e\n",
+      D, p.n_owned, thickness, measured, freeboard, 100.0 * (measured / freeboard - 1.0), watch, drift, worst);
+  EXPECT_NEAR(measured / freeboard, 1.0, 0.01);
+  EXPECT_LT(drift, 1e-4 * thickness);
+  EXPECT_LT(worst, 1e-4);
+}
+
+TEST(WaterPressure, FloatingSlabFreeboard2D) { floating_slab_has_its_freeboard<2>(0.1, 12, 0.05, 5.0); }
+TEST(WaterPressure, FloatingSlabFreeboard3D) { floating_slab_has_its_freeboard<3>(0.2, 9, 0.01, 2.5); }
+
+// A cliff (its base row fixed) standing in water of depth D (above its lower face): the horizontal water force on
+// its front half (the particles beyond x = L/2; the back face takes the opposite force) is 1/2 rho_w g D^2 per
+// unit width, pointing into the cliff.
+template <int D>
+void cliff_front_force(double depth_in_layers) {
+  const double h = 0.1;
+  const bool three = D == 3;
+  const double layer = three ? h / std::sqrt(2.0) : h * std::sqrt(3.0) / 2.0;
+  const int rows = 40;
+  const double top = (rows - 1) * layer + 1e-3 * h;
+  const double length = three ? 4.0 * h * std::sqrt(2.0) : 10.0 * h;
+  const double width = three ? 3.0 * h * std::sqrt(2.0) : 0.0;
+  const double base = -0.5 * layer;
+  const double depth = depth_in_layers * layer;
+  std::string s = std::string("dimension = ") +
+                  (three ? "3\ngravity = [0.0, 0.0, -9.81]" : "2\ngravity = [0.0, -9.81]") + "\n" +
+                  ice("1.0e9", three ? "0.2" : "0.3", "damping = 0.0\n") +
+                  lattice_table(three ? "fcc" : "triangular", toml_number(h));
+  if (three) {
+    // Periodic across y: a front without lateral edges, width the cell's length.
+    s += box_geometry("0.0, 0.0, 0.0", toml_number(length) + ", " + toml_number(width) + ", " + toml_number(top),
+                      "periodic = [\"y\"]\n");
+    s += fixed_group("base", "-1.0, -1.0, -1.0", "10.0, 10.0, " + toml_number(0.5 * layer));
+    s += "[ocean]\n";
+  } else {
+    s += box_geometry("0.0, 0.0", toml_number(length) + ", " + toml_number(top));
+    s += fixed_group("base", "-1.0, -1.0", "10.0, " + toml_number(0.5 * layer));
+    s += "[ocean]\n";
+  }
+  s += "sea_level = " + toml_number(base + depth) + "\n" + auto_steps(1) + no_snapshots();
+  TestRun<D> run(s);
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  run.sim.step(true);
+  const Particles<D>& p = run.sim.particles();
+  const std::vector<Vec<D>>& f = run.sim.external_forces().field_force(field_index(run.sim, "water_pressure"));
+  Vec<D> total{};
+  for (std::size_t k = 0; k < p.n_owned; ++k)
+    if (p.initial_position[k][0] > 0.5 * length) total += f[k];
+  // Per unit width: 2D the thickness (the lattice's default, one spacing); 3D the periodic cell's width.
+  const double per_width = three ? width : h;
+  const double expected = 0.5 * kWater * kG * depth * depth;
+  std::printf(
+      "%dD cliff, water depth %.3f m (%.2f layers): F_x / width = %.2f N/m, 1/2 rho_w g D^2 = %.2f N/m "
+      "(%+.3f %%)\n",
+      D, depth, depth_in_layers, -total[0] / per_width, expected, 100.0 * (-total[0] / per_width / expected - 1.0));
+  EXPECT_NEAR(-total[0] / per_width / expected, 1.0, 0.02);
+}
+
+TEST(WaterPressure, CliffFrontForce2D) {
+  cliff_front_force<2>(30.0);  // the waterline between two rows' faces
+  cliff_front_force<2>(29.5);  // the waterline through a row: its submerged share
+}
+TEST(WaterPressure, CliffFrontForce3D) {
+  cliff_front_force<3>(30.0);
+  cliff_front_force<3>(29.5);
+}
+
+// ---- drag ----
+
+// A 2D block moving at v0 through still water (fully submerged, no pressure, no gravity): every particle has
+// the same area and mass, so the block stays rigid and follows dv/dt = -k v^2, k = 1/2 rho_w C_d A / m:
+// v(t) = v0 / (1 + k v0 t). With a linear part only, v = v0 exp(-lambda A t / m).
+TEST(Drag, BlockDeceleratesAsTheQuadraticLaw) {
+  const double h = 0.1, v0 = 2.0, cd = 0.8;
+  const std::string block = "dimension = 2\n" + ice("1.0e8", "0.3", "damping = 0.0\n") +
+                            lattice_table("triangular", toml_number(h)) + box_geometry("0.0, 0.0", "1.0, 0.5") +
+                            "[groups.all]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [2.0, 2.0] }\n"
+                            "initial_velocity = [" +
+                            toml_number(v0) + ", 0.0]\n" + auto_steps(1) + no_snapshots();
+  {
+    TestRun<2> run(block + "[ocean]\nsea_level = 10.0\npressure = false\ndrag = { coefficient = " + toml_number(cd) +
+                   " }\n");
+    run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+    const Particles<2>& p = run.sim.particles();
+    const double area = 2.0 * p.radius[0] * h, mass = p.mass[0];
+    const double k = 0.5 * kWater * cd * area / mass;
+    double worst = 0.0, worst_ledger = 0.0;
+    const double end = 3.0 / (k * v0);  // v falls to v0 / 4
+    const int steps = static_cast<int>(end / run.sim.dt());
+    for (int n = 1; n <= steps; ++n) {
+      run.sim.step(n % 50 == 0);
+      if (n % 50 == 0) worst_ledger = std::max(worst_ledger, run.sim.ledger().relative_imbalance());
+      if (n % 200 != 0 && n != steps) continue;
+      // v(t - dt/2) is in the particles after the step to t.
+      const double t = (n - 0.5) * run.sim.dt();
+      worst = std::max(worst, std::fabs(mean_of(p, 0, true) / (v0 / (1.0 + k * v0 * t)) - 1.0));
+    }
+    const EnergyLedger& l = run.sim.ledger();
+    std::printf(
+        "quadratic drag: v(t) against v0/(1 + k v0 t) to v0/4, worst %.2e; drag work %.4e J, "
+        "kinetic energy lost %.4e J; ledger %.1e\n",
+        worst, l.field_work.at(0), l.initial_total - l.kinetic() - l.elastic, worst_ledger);
+    EXPECT_LT(worst, 0.02);
+    ASSERT_EQ(l.field_names.at(0), "drag");
+    EXPECT_LT(l.field_work[0], 0.0);
+    EXPECT_NEAR(l.field_work[0], l.kinetic() + l.elastic - l.initial_total, 1e-6 * l.initial_total);
+    EXPECT_LT(worst_ledger, 1e-6);
+  }
+  {
+    const double lambda = 50.0;
+    TestRun<2> run(block + "[ocean]\nsea_level = 10.0\npressure = false\ndrag = { linear = " + toml_number(lambda) +
+                   " }\n");
+    run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+    const Particles<2>& p = run.sim.particles();
+    const double rate = lambda * 2.0 * p.radius[0] * h / p.mass[0];
+    const int steps = static_cast<int>(1.0 / rate / run.sim.dt());
+    for (int n = 1; n <= steps; ++n) run.sim.step(false);
+    const double t = (steps - 0.5) * run.sim.dt();
+    std::printf("linear drag: v / (v0 exp(-rate t)) = %.5f\n", mean_of(p, 0, true) / (v0 * std::exp(-rate * t)));
+    EXPECT_NEAR(mean_of(p, 0, true) / (v0 * std::exp(-rate * t)), 1.0, 0.02);
+  }
+}
+
+// ---- basal friction ----
+
+// A slab on a bed with linear viscous friction, gravity tilted by alpha: it reaches the steady sliding speed
+// u = rho_i g H sin(alpha) / beta (H: the slab's mass per bed area over rho_i: its rows times their spacing).
+TEST(BasalFriction, LinearViscousSlidingReachesItsSteadySpeed) {
+  const double h = 0.1, alpha = 5.0 * M_PI / 180.0, beta = 2.0e4;
+  const int rows = 6;
+  const double layer = h * std::sqrt(3.0) / 2.0;
+  const double thickness = rows * layer;
+  const std::string scene =
+      "dimension = 2\ngravity = [" + toml_number(kG * std::sin(alpha)) + ", " + toml_number(-kG * std::cos(alpha)) +
+      "]\n" + ice("1.0e8", "0.3", "damping = 0.0\n") + lattice_table("triangular", toml_number(h)) +
+      box_geometry("0.0, 0.0", toml_number(19.5 * h + 1e-4) + ", " + toml_number((rows - 1) * layer + 1e-4)) +
+      "[contacts]\nrestitution = 0.2\n[bed]\nplane = { point = [0.0, " + toml_number(-0.5 * h) +
+      "], normal = [0.0, 1.0] }\nfriction = { law = \"linear\", beta = " + toml_number(beta) + " }\n" + auto_steps(1) +
+      no_snapshots();
+  TestRun<2> run(scene);
+  run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
+  const Particles<2>& p = run.sim.particles();
+  const double expected = kIce * kG * thickness * std::sin(alpha) / beta;
+  const double tau = kIce * thickness / beta;  // the approach's time constant
+  const double t_end = 12.0 * tau;
+  const int steps = static_cast<int>(t_end / run.sim.dt());
+  // The mean over the last 2 tau (the elastic slab's shear vibrations average out).
+  const int from = static_cast<int>((t_end - 2.0 * tau) / run.sim.dt());
+  double sum = 0.0, worst = 0.0;
+  int count = 0;
+  for (int n = 0; n < steps; ++n) {
+    run.sim.step(n % 50 == 0);
+    if (n % 50 == 0) worst = std::max(worst, run.sim.ledger().relative_imbalance());
+    if (n >= from) {
+      sum += mean_of(p, 0, true);
+      ++count;
+    }
+  }
+  const double u = sum / count;
+  const EnergyLedger& l = run.sim.ledger();
+  std::printf(
+      "viscous sliding: u = %.6f m/s, rho_i g H sin(alpha)/beta = %.6f m/s (%+.3f %%); basal friction work "
+      "%.4e J; ledger %.1e\n",
+      u, expected, 100.0 * (u / expected - 1.0), l.field_work.at(0), worst);
+  EXPECT_NEAR(u / expected, 1.0, 0.02);
+  EXPECT_LT(l.field_work.at(0), 0.0);
+  EXPECT_LT(worst, 1e-4);
+}
+
+// One disc that cannot turn, on a bed inclined by alpha with Coulomb friction mu: it sticks when
+// tan(alpha) < mu and slides with a = g (sin(alpha) - mu cos(alpha)) when tan(alpha) > mu.
+TEST(BasalFriction, CoulombOnAnInclinedBedSticksOrSlides) {
+  const double mu = 0.4, r = 0.005;
+  for (const double alpha_deg : {15.0, 30.0}) {
+    const double alpha = alpha_deg * M_PI / 180.0;
+    // The bed through (0, -r) falling towards +x; the disc at the origin touches it.
+    const std::string scene =
+        "dimension = 2\ngravity = [0.0, -9.81]\n" + rock() + lattice_table("triangular", "0.01") +
+        box_geometry("0.0, 0.0", "0.001, 0.001") +
+        "[contacts]\nstiffness = 1.0e5\nrestitution = 0.2\n[bed]\nplane = { point = [" +
+        toml_number(-r * std::sin(alpha)) + ", " + toml_number(-r * std::cos(alpha)) + "], normal = [" +
+        toml_number(std::sin(alpha)) + ", " + toml_number(std::cos(alpha)) +
+        "] }\nfriction = { law = \"coulomb\", coefficient = " + toml_number(mu) +
+        " }\n[groups.disc]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [1.0, 1.0] }\nrz = \"fixed\"\n"
+        "rotation_about = \"particle\"\n" +
+        auto_steps(1) + no_snapshots();
+    TestRun<2> run(scene);
+    run.sim.set_dt(0.1 * run.sim.step_bound(true).lanczos);
+    const Particles<2>& p = run.sim.particles();
+    const double t1 = 0.02, t2 = 0.1;
+    const int n1 = static_cast<int>(t1 / run.sim.dt()), n2 = static_cast<int>(t2 / run.sim.dt());
+    // The speed along the slope, down it.
+    auto along = [&] { return p.velocity[0][0] * std::cos(alpha) - p.velocity[0][1] * std::sin(alpha); };
+    double v1 = 0.0;
+    for (int n = 0; n < n2; ++n) {
+      run.sim.step(false);
+      if (n + 1 == n1) v1 = along();
+    }
+    const double a = (along() - v1) / ((n2 - n1) * run.sim.dt());
+    const bool slides = std::tan(alpha) > mu;
+    const double expected = slides ? kG * (std::sin(alpha) - mu * std::cos(alpha)) : 0.0;
+    std::printf("Coulomb bed %.0f deg (tan %.3f, mu %.2f): a = %.5f m/s^2, expected %.5f\n", alpha_deg, std::tan(alpha),
+                mu, a, expected);
+    if (slides) EXPECT_NEAR(a / expected, 1.0, 0.02);
+    else EXPECT_LT(std::fabs(along()), 1e-3 * kG * std::sin(alpha) * t2);
+  }
+}
+
+}  // namespace
