@@ -145,7 +145,12 @@ struct CheckpointAccess {
     in.get(sim.ledger_);
     in.get(sim.largest_overlap_warned_);
   }
-  static constexpr std::size_t kRankValues = 11;
+  // Per rank: the ledger book's 6 sums, the broken energy, the cell work (2), melting's 2 sums, and each force
+  // field's work sums (2 per field).
+  template <int D>
+  static std::size_t rank_values(const Simulation<D>& sim) {
+    return 11 + 2 * sim.external_forces_.size();
+  }
   template <int D>
   static std::vector<double> rank_state(const Simulation<D>& sim) {
     PartStateOut out;
@@ -156,11 +161,12 @@ struct CheckpointAccess {
     // Melting's running sums: the count as a double (exact below 2^53) so rows add across rank counts.
     out.put(sim.melting_.melted_energy());
     out.put(static_cast<double>(sim.melting_.melts()));
+    sim.external_forces_.save_state(out);
     return out.values;
   }
   template <int D>
   static void restore_rank_state(Simulation<D>& sim, const double* row) {
-    PartStateIn in{row, row + kRankValues};
+    PartStateIn in{row, row + rank_values(sim)};
     sim.ledger_book_.restore_state(in);
     double broken = 0.0;
     in.get(broken);
@@ -171,6 +177,7 @@ struct CheckpointAccess {
     in.get(melted_energy);
     in.get(melts);
     sim.melting_.set_totals(melted_energy, static_cast<std::int64_t>(melts));
+    sim.external_forces_.restore_state(in);
   }
 
   template <int D>
@@ -249,7 +256,9 @@ struct CheckpointAccess {
 
     const std::vector<double> shared = shared_state(sim);
     c.tables.push_back(rank_row_table("parts", "boundaries,rigid,contacts,ledger,overlap_warned", shared, comm, false));
-    c.tables.push_back(rank_row_table("ranks", "ledger_book:6,broken_energy:1,cell_work:2,melted_energy:1,melts:1",
+    c.tables.push_back(rank_row_table("ranks",
+                                      "ledger_book:6,broken_energy:1,cell_work:2,melted_energy:1,melts:1,field_work:" +
+                                          std::to_string(2 * sim.external_forces_.size()),
                                       rank_state(sim), comm, true));
     PartStateOut head;
     head.put(sim.step_);
@@ -363,6 +372,7 @@ struct CheckpointAccess {
     // Each rank's sums: row by row on the same rank count, else all of them on rank 0 (the totals are the same
     // to round-off; docs/checkpoint-restart.md).
     const CheckpointTable& ranks = table_of(c, "ranks", file);
+    const std::size_t kRankValues = rank_values(sim);
     if (ranks.width != kRankValues || ranks.rows() < 1) unfit(file, "its per-rank sums have the wrong shape");
     if (static_cast<int>(ranks.rows()) == comm.size()) {
       restore_rank_state(sim, ranks.row(static_cast<std::size_t>(comm.rank())));

@@ -137,6 +137,8 @@ JsonObject ledger_json(const EnergyLedger& l, bool melting) {
   j.add("initial_total", l.initial_total)
       .add("imbalance", l.imbalance())
       .add("relative_imbalance", l.relative_imbalance());
+  // Force fields ([ocean], [bed]): each one's work, a part of external_work.
+  for (std::size_t f = 0; f < l.field_work.size(); ++f) j.add("work_" + l.field_names[f], l.field_work[f]);
   return j;
 }
 
@@ -366,6 +368,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // Melting (docs/models/melting-freezing.md): the energy melted bonds released (J) and their count.
   if (sim.melting_enabled())
     for (const char* c : {"melted_energy", "bonds_melted"}) columns.push_back(c);
+  // Force fields ([ocean], [bed]): each one's work (J), a part of external_work.
+  const std::size_t n_fields = sim.external_forces().size();
+  for (std::size_t f = 0; f < n_fields; ++f) columns.push_back(std::string("work_") + sim.external_forces().name(f));
   std::unique_ptr<CsvWriter> diagnostics;
   if (root) diagnostics = continued_csv(dir + "/diagnostics.csv", columns, restart_step);
   // Probes (src/run/parts/probes.hpp): measured inside the step, written here.
@@ -470,6 +475,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
           row.push_back(l.melted_energy);
           row.push_back(static_cast<double>(sim.bonds_melted()));
         }
+        for (std::size_t f = 0; f < n_fields; ++f) row.push_back(f < l.field_work.size() ? l.field_work[f] : 0.0);
         if (diagnostics) diagnostics->row(row);
       }
       const double elapsed = seconds_since(t_loop);

@@ -245,6 +245,22 @@ TEST_F(Checkpoint, RestartWithMeltingContinuesBitForBit) {
   EXPECT_EQ(read_text(again / "probes.csv"), read_text(whole / "probes.csv"));
 }
 
+// Water pressure, drag and a bed (scenes/floating_slab_2d.toml): each force field's work sums carry over.
+TEST_F(Checkpoint, RestartWithOceanForcesContinuesBitForBit) {
+  const std::string scene = std::string(NUMFRAC_SOURCE_DIR) + "/scenes/floating_slab_2d.toml";
+  const std::string common = " --set output.diagnostics_every=50 --steps 600 --quiet";
+  const fs::path whole = dir_ / "whole";
+  const Result w = run("run " + scene + " --out " + whole.string() + " --checkpoint-every 300" + common);
+  ASSERT_EQ(w.status, 0) << w.output;
+  EXPECT_NE(diagnostics_value(whole, "work_water_pressure", 600), 0.0);
+  const fs::path again = dir_ / "again";
+  fs::copy(whole, again, fs::copy_options::recursive);
+  const Result r = run("run --restart " + (again / "checkpoints" / "checkpoint_000000000300.h5").string() + " --quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(summary_results(again), summary_results(whole));
+  EXPECT_EQ(diagnostics_results(again), diagnostics_results(whole));
+}
+
 TEST_F(Checkpoint, BadCheckpointsAreRefusedWithOneMessageNamingTheFile) {
   const fs::path whole = reference("--checkpoint-every 100");
   const fs::path good = whole / "checkpoints" / "checkpoint_000000000200.h5";
