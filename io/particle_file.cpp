@@ -13,6 +13,7 @@
 
 #include "io/hdf5_error.hpp"
 #include "model/errors.hpp"
+#include "scene/sizing.hpp"
 
 namespace numfrac {
 namespace {
@@ -37,6 +38,12 @@ bool parse_number(const std::string& text, double& value) {
   const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
   return ec == std::errc() && end == text.data() + text.size() && std::isfinite(value);
 }
+
+// Particle sizes and coordinates outside these are a corrupt or mistaken file, not a body (the scene reader
+// takes the same radii): inside them cell lists and stiffnesses stay far from overflow.
+constexpr double kRadiusMin = 1e-9, kRadiusMax = 1e6, kCoordinateMax = 1e9;  // m
+bool radius_in_range(double r) { return r >= kRadiusMin && r <= kRadiusMax; }
+const char* const kRadiusExpected = "a positive number (m) from 1e-9 to 1e6";
 
 bool parse_index(const std::string& text, std::int64_t& value) {
   const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
@@ -131,11 +138,12 @@ ParticleSet read_csv_particles(const std::string& path, int dimension, const std
     const std::string at = path + ":" + std::to_string(t.line[r]) + ": ";
     Vec3 x{};
     for (int k = 0; k < dimension; ++k)
-      if (!parse_number(row[axis[k]], x[k]))
-        throw InputError(at + "column '" + axes[k] + "': expected a number (m), got '" + row[axis[k]] + "'");
+      if (!parse_number(row[axis[k]], x[k]) || std::abs(x[k]) > kCoordinateMax)
+        throw InputError(at + "column '" + axes[k] + "': expected a number (m) within +-1e9, got '" + row[axis[k]] +
+                         "'");
     double rad = 0.0;
-    if (!parse_number(row[radius], rad) || !(rad > 0.0))
-      throw InputError(at + "column 'radius': expected a positive number (m), got '" + row[radius] + "'");
+    if (!parse_number(row[radius], rad) || !radius_in_range(rad))
+      throw InputError(at + "column 'radius': expected " + kRadiusExpected + ", got '" + row[radius] + "'");
     set.position.push_back(x);
     set.radius.push_back(rad);
     auto read_motion = [&](const std::vector<int>& cols, const char* const* names_of, int first, const char* unit,
@@ -205,6 +213,15 @@ std::vector<T> read_h5(hid_t file, const char* name, hid_t memory_type, std::siz
   hsize_t dims[2] = {0, 1};
   if (rank < 1 || rank > 2 || H5Sget_simple_extent_dims(space.id, dims, nullptr) < 0)
     throw InputError(path + ": dataset '" + std::string(name) + "' must be 1- or 2-dimensional (" + where + ")");
+  // The dimensions are the file's word, not its size (a chunked dataset that was never written takes no
+  // space): refuse what cannot fit before allocating it.
+  const double bytes = static_cast<double>(dims[0]) * static_cast<double>(rank == 2 ? dims[1] : 1) * sizeof(T);
+  const double memory = physical_memory_bytes();
+  if (memory > 0.0 && bytes > memory)
+    throw InputError(path + ": dataset '" + std::string(name) + "' declares " + std::to_string(dims[0]) +
+                     (rank == 2 ? " x " + std::to_string(dims[1]) : std::string()) + " values, " +
+                     std::to_string(bytes / (1024.0 * 1024.0 * 1024.0)) + " GiB, more than this machine's " +
+                     std::to_string(memory / (1024.0 * 1024.0 * 1024.0)) + " GiB of memory (" + where + ")");
   rows = dims[0];
   columns = rank == 2 ? dims[1] : 0;
   std::vector<T> values(rows * std::max<std::size_t>(columns, 1));
@@ -285,14 +302,18 @@ ParticleSet read_h5_particles(const std::string& path, int dimension, const std:
     Vec3 x{};
     for (std::size_t k = 0; k < stride; ++k) x[k] = position[a * stride + k];
     for (int k = 0; k < 3; ++k)
-      if (!std::isfinite(x[k]))
-        throw InputError(path + ": position of row " + std::to_string(a) + " is not finite (" + where + ")");
+      if (!std::isfinite(x[k]) || std::abs(x[k]) > kCoordinateMax)
+        throw InputError(path + ": position of row " + std::to_string(a) + " is not finite or beyond +-1e9 m (" +
+                         where + ")");
     if (dimension == 2 && x[2] != 0.0)
       throw InputError(path + ": row " + std::to_string(a) + " has z = " + std::to_string(x[2]) +
                        "; a 2D scene needs z = 0 (" + where + ")");
-    if (!(radius[a] > 0.0) || !std::isfinite(radius[a]))
-      throw InputError(path + ": radius of row " + std::to_string(a) + " is " + std::to_string(radius[a]) +
-                       "; expected a positive number (m) (" + where + ")");
+    if (!radius_in_range(radius[a])) {
+      std::ostringstream shown;
+      shown << radius[a];
+      throw InputError(path + ": radius of row " + std::to_string(a) + " is " + shown.str() + "; expected " +
+                       kRadiusExpected + " (" + where + ")");
+    }
     set.position.push_back(x);
     set.radius.push_back(radius[a]);
     if (!velocity.empty()) set.velocity.push_back(motion_row(velocity, velocity_stride, 0, "velocity", "m/s", a));

@@ -181,6 +181,15 @@ class Reader {
 bool positive(double v) { return v > 0.0; }
 bool non_negative(double v) { return v >= 0.0; }
 
+// Ranges outside which a density, a modulus or a particle size is a typo, not a material: inside them the
+// masses, stiffnesses and the critical step stay far from overflow and underflow (docs/reliability.md).
+constexpr double kDensityMin = 1e-6, kDensityMax = 1e8;  // kg/m^3
+constexpr double kYoungMin = 1e-6, kYoungMax = 1e15;     // Pa
+constexpr double kSizeMin = 1e-9, kSizeMax = 1e6;        // m, particle radii and lattice spacings
+bool density_in_range(double v) { return v >= kDensityMin && v <= kDensityMax; }
+bool young_in_range(double v) { return v >= kYoungMin && v <= kYoungMax; }
+bool size_in_range(double v) { return v >= kSizeMin && v <= kSizeMax; }
+
 ShapeSpec read_shape(Reader& parent, std::string_view key, const toml::node& node, int dim, const std::string& path) {
   if (!node.is_table())
     parent.fail_at(
@@ -458,8 +467,8 @@ void read_materials(Reader& top, Scene& scene) {
     Reader r(t, "materials." + std::string(name.str()), scene.file);
     MaterialSpec m;
     m.name = std::string(name.str());
-    m.density = r.number("density", "a positive number (kg/m^3)", {}, positive);
-    m.young = r.number("young", "a positive number (Pa)", {}, positive);
+    m.density = r.number("density", "a positive number (kg/m^3) from 1e-6 to 1e8", {}, density_in_range);
+    m.young = r.number("young", "a positive number (Pa) from 1e-6 to 1e15", {}, young_in_range);
     m.poisson = r.number("poisson", "a number in (-1, 0.5)", {}, [](double v) { return v > -1.0 && v < 0.5; });
     m.damping = r.number("damping", "a non-negative number (1/s)", 0.0, non_negative);
     if (r.has("tensile_strength") != r.has("shear_strength"))
@@ -601,6 +610,11 @@ void read_packing_table(Reader& r, const Scene& scene, LatticeSpec& lattice, std
       r.fail_at(r.find("radius"), "radius",
                 "the radii span a ratio of " + std::to_string(largest / smallest) +
                     "; at most 20 is supported (give min and max to truncate the distribution)");
+    if (!size_in_range(smallest) || !size_in_range(largest)) {
+      std::ostringstream o;
+      o << "the radii span " << smallest << " to " << largest << " m; expected radii from 1e-9 to 1e6 m";
+      r.fail_at(r.find("radius"), "radius", o.str());
+    }
     p.seed = static_cast<std::uint64_t>(r.integer("seed", "a non-negative integer", 1, 0));
     p.overlap_tolerance = r.number("overlap_tolerance", "a number in (0, 0.05] (largest overlap / (r_i + r_j))", 0.005,
                                    [](double v) { return v > 0.0 && v <= 0.05; });
@@ -644,7 +658,7 @@ void read_lattice_table(Reader& r, const Scene& scene, LatticeSpec& lattice) {
               std::string("expected ") +
                   (dim == 2 ? "\"triangular\" or \"hexagonal\" in 2D" : "\"fcc\" or \"simple_cubic\" in 3D") +
                   ", got " + quote_cut(type));
-  lattice.spacing = r.number("spacing", "a positive number (m)", {}, positive);
+  lattice.spacing = r.number("spacing", "a positive number (m) from 1e-9 to 1e6", {}, size_in_range);
   const std::optional<std::string> only =
       scene.materials.size() == 1 ? std::optional<std::string>(scene.materials[0].name) : std::nullopt;
   const std::string mat = r.string("material", "the name of a [materials.NAME] table", only);

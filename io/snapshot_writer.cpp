@@ -683,6 +683,7 @@ struct SnapshotWriter::Impl {
   void rewrite_xdmf() const;
   // Creates the directory and the file (collectively when parallel).
   void create(const std::string& directory);
+  void remove_file();
 };
 
 void SnapshotWriter::Impl::write_snapshot(const SnapshotData& s, const std::string& group_path,
@@ -814,10 +815,26 @@ void SnapshotWriter::Impl::create(const std::string& directory) {
     w.transfer = checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose, w.h5_path, "cannot create a transfer property list");
     check(H5Pset_dxpl_mpio(w.transfer.get(), H5FD_MPIO_COLLECTIVE), w.h5_path, "cannot set collective transfers");
   }
-  w.file = checked(H5Fcreate(w.h5_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), H5Fclose, w.h5_path,
-                   "cannot create HDF5 file");
-  write_string_attribute(w.file.get(), kFormatAttribute, kFormatName, w.h5_path);
-  check(H5Fflush(w.file.get(), H5F_SCOPE_LOCAL), w.h5_path, "cannot flush");
+  try {
+    w.file = checked(H5Fcreate(w.h5_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access.get()), H5Fclose, w.h5_path,
+                     "cannot create HDF5 file");
+    write_string_attribute(w.file.get(), kFormatAttribute, kFormatName, w.h5_path);
+    check(H5Fflush(w.file.get(), H5F_SCOPE_LOCAL), w.h5_path, "cannot flush");
+  } catch (...) {
+    w.remove_file();
+    throw;
+  }
+}
+
+// A file that holds no snapshot yet (its creation or first write failed: a full disk) goes, rather than stay
+// as an empty or header-only snapshots.h5.
+void SnapshotWriter::Impl::remove_file() {
+  if (file.valid()) file.close();
+  H5Eclear2(H5E_DEFAULT);
+  if (rank == 0) {
+    std::error_code ignored;
+    fs::remove(h5_path, ignored);
+  }
 }
 
 SnapshotWriter::~SnapshotWriter() {
@@ -849,6 +866,7 @@ void SnapshotWriter::write(const SnapshotData& snapshot) {
     if (H5Lexists(w.file.get(), record.group.c_str(), H5P_DEFAULT) > 0)
       H5Ldelete(w.file.get(), record.group.c_str(), H5P_DEFAULT);
     H5Eclear2(H5E_DEFAULT);
+    if (w.stored.empty()) w.remove_file();
     throw;
   }
 

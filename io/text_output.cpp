@@ -5,6 +5,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace numfrac {
@@ -28,25 +30,61 @@ void write_file_atomically(const std::string& path, const std::string& content) 
   }
 }
 
+// Rows go to the file with write(2) in one piece each; a write that fails or is cut short (a full disk, a file
+// size limit) is undone by truncating the file back to its last whole row, so the file never ends in a partial
+// row, and the error names the file.
 CsvWriter::CsvWriter(const std::string& path, const std::vector<std::string>& columns)
     : path_(path), columns_(columns.size()) {
-  file_ = std::fopen(path.c_str(), "w");
-  if (!file_) throw std::runtime_error(path + ": cannot create: " + std::strerror(errno));
-  for (std::size_t k = 0; k < columns.size(); ++k) std::fprintf(file_, "%s%s", k ? "," : "", columns[k].c_str());
-  std::fprintf(file_, "\n");
-  std::fflush(file_);
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error(path + ": cannot create: " + std::strerror(errno));
+  std::string header;
+  for (std::size_t k = 0; k < columns.size(); ++k) header += (k ? "," : "") + columns[k];
+  header += "\n";
+  try {
+    append(header);
+  } catch (...) {
+    // Not even the header fits: no file rather than an empty one (a regular file only: never /dev/full).
+    struct stat status {};
+    const bool regular = ::fstat(fd_, &status) == 0 && S_ISREG(status.st_mode);
+    ::close(fd_);
+    fd_ = -1;
+    if (regular) std::remove(path.c_str());
+    throw;
+  }
 }
 
 CsvWriter::~CsvWriter() {
-  if (file_) std::fclose(file_);
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void CsvWriter::append(const std::string& text) {
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd_, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : ENOSPC;
+      // Back to the last whole row; where even that fails, the file is at least no longer than it was.
+      if (::ftruncate(fd_, static_cast<off_t>(size_)) == 0) ::lseek(fd_, static_cast<off_t>(size_), SEEK_SET);
+      throw std::runtime_error(path_ + ": write failed after " + std::to_string(size_) +
+                               " bytes (the file keeps its whole rows): " + std::strerror(err));
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  size_ += text.size();
 }
 
 void CsvWriter::row(const std::vector<double>& values) {
   if (values.size() != columns_) throw std::logic_error(path_ + ": row has the wrong number of columns");
-  for (std::size_t k = 0; k < values.size(); ++k) std::fprintf(file_, "%s%.17g", k ? "," : "", values[k]);
-  std::fprintf(file_, "\n");
-  // Flushed per row: a run that dies keeps every row written so far.
-  if (std::fflush(file_) != 0) throw std::runtime_error(path_ + ": write failed: " + std::strerror(errno));
+  std::string line;
+  char cell[40];
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    std::snprintf(cell, sizeof cell, "%s%.17g", k ? "," : "", values[k]);
+    line += cell;
+  }
+  line += "\n";
+  // Written through at once (no stdio buffer): a run that dies keeps every row written so far.
+  append(line);
 }
 
 namespace {

@@ -1,5 +1,6 @@
-// Plain-text outputs: the diagnostics CSV (one row per diagnostics step, flushed as written) and files
-// written whole through a temporary name and a rename, so that they are complete or absent.
+// Plain-text outputs: the diagnostics CSV (one row per diagnostics step, written through as it comes, never a
+// partial row) and files written whole through a temporary name and a rename, so that they are complete or
+// absent.
 #pragma once
 
 #include <cstdio>
@@ -18,11 +19,15 @@ class CsvWriter {
   ~CsvWriter();
   CsvWriter(const CsvWriter&) = delete;
   CsvWriter& operator=(const CsvWriter&) = delete;
+  // Throws std::runtime_error naming the file when the row cannot be written whole (the file then ends at
+  // the previous row).
   void row(const std::vector<double>& values);
 
  private:
+  void append(const std::string& text);
   std::string path_;
-  std::FILE* file_ = nullptr;
+  int fd_ = -1;
+  std::size_t size_ = 0;  // bytes of whole rows (and the header) in the file
   std::size_t columns_ = 0;
 };
 

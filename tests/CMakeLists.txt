@@ -11,8 +11,10 @@ function(numfrac_test name)
   # ctest runs tests side by side; one OpenMP thread each keeps spinning threads from fighting over the cores
   # (tests that need two threads ask for them with omp_set_num_threads), and a passive wait policy makes those
   # two-thread phases sleep at barriers instead of spinning on a core the neighbouring test needs.
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=1"
-                       ENVIRONMENT_MODIFICATION "OMP_WAIT_POLICY=set:PASSIVE")
+  # Label: the folder (unit, kernel, validation), so that a preset can pick folders (the asan test preset).
+  string(REGEX REPLACE "^numfrac_(.*)_tests$" "\\1" label ${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${label}
+                       ENVIRONMENT "OMP_NUM_THREADS=1" ENVIRONMENT_MODIFICATION "OMP_WAIT_POLICY=set:PASSIVE")
 endfunction()
 
 numfrac_test(numfrac_unit_tests
@@ -26,10 +28,21 @@ numfrac_test(numfrac_unit_tests
   unit/test_parts.cpp
   unit/test_controls.cpp
   unit/test_probes.cpp
-  unit/test_group_sets.cpp)
+  unit/test_group_sets.cpp
+  unit/test_absurd_input.cpp
+  unit/test_disk_full.cpp)
 add_dependencies(numfrac_unit_tests numfrac)
 # The snapshot round trip reads the file back with the HDF5 C API.
 target_link_libraries(numfrac_unit_tests PRIVATE numfrac_hdf5)
+
+# The readers' tests on the libraries below run/ alone (scene, io), a small build: what tools/test.sh runs
+# under CI in the asan preset. Built only when asked for (not part of `all`, not a ctest test: the unit tests
+# run the same cases).
+add_executable(numfrac_reader_tests EXCLUDE_FROM_ALL unit/test_scene_reader.cpp unit/test_bad_scenes.cpp
+               unit/test_absurd_input.cpp unit/test_disk_full.cpp)
+target_link_libraries(numfrac_reader_tests PRIVATE numfrac_io numfrac_hdf5 GTest::gtest GTest::gtest_main)
+target_include_directories(numfrac_reader_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(numfrac_reader_tests PRIVATE NUMFRAC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 numfrac_test(numfrac_kernel_tests
   kernels/test_shear_beam.cpp
@@ -68,7 +81,7 @@ file(GLOB shipped_scenes CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/scenes/*.toml)
 foreach(scene ${shipped_scenes})
   get_filename_component(scene_name ${scene} NAME_WE)
   add_test(NAME scene_check_${scene_name} COMMAND numfrac check ${scene})
-  set_tests_properties(scene_check_${scene_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 300)
+  set_tests_properties(scene_check_${scene_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1" TIMEOUT 300 LABELS scenes)
 endforeach()
 
 # The parallel contract under mpiexec: ranks {1, 2, 4} x threads {1, 2} (oversubscribed on a small machine),

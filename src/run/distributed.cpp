@@ -2,6 +2,7 @@
 
 #include "partition/reproducible_sum.hpp"
 #include "scene/builder.hpp"
+#include "scene/sizing.hpp"
 
 #include <algorithm>
 #include <array>
@@ -171,6 +172,7 @@ namespace {
 // then builds the particles of its cells and of the cells around them (the bonds' reach), and keeps its part.
 template <int D>
 bool set_up_lattice_part(const Scene& scene, const Communicator& comm, DistributedSetup<D>& setup) {
+  check_scene_size(scene, comm.size());  // before the census, which visits every site
   const double side = census_cell_side(scene, comm.size());
   const LatticeCensus census = lattice_census(scene, side);
   std::int64_t occupied = 0;

@@ -11,6 +11,7 @@
 
 #include "scene/packing.hpp"
 #include "scene/periodic.hpp"
+#include "scene/sizing.hpp"
 
 namespace numfrac {
 namespace {
@@ -303,6 +304,7 @@ void check_group_sizes(const Scene& scene, const std::vector<std::size_t>& group
 template <int D>
 Body<D> build_body(const Scene& scene) {
   check_periodic_scene(scene);
+  check_scene_size(scene);
   if (!scene.bodies.empty()) return build_bodies<D>(scene);
   if (scene.packing) return build_packed_body<D>(scene);
   std::vector<Vec3> sites;
