@@ -44,7 +44,7 @@ foreach(ranks IN LISTS RANKS)
       string(APPEND script
         "add_test([==[${name}]==] [==[${MPIEXEC}]==] ${NUMPROC_FLAG} ${ranks} --oversubscribe --bind-to none "
         "[==[${TEST_EXECUTABLE}]==] [==[--gtest_filter=${case}]==])\n"
-        "set_tests_properties([==[${name}]==] PROPERTIES TIMEOUT ${TIMEOUT} SKIP_REGULAR_EXPRESSION [==[\\[  SKIPPED \\]]==] "
+        "set_tests_properties([==[${name}]==] PROPERTIES TIMEOUT ${TIMEOUT} LABELS mpi SKIP_REGULAR_EXPRESSION [==[\\[  SKIPPED \\]]==] "
         "ENVIRONMENT [==[OMP_NUM_THREADS=${threads};${ENVIRONMENT}]==])\n")
     endforeach()
   endforeach()
