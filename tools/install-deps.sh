@@ -13,6 +13,11 @@ packages=(
   clang-format  # tools/format-check.sh
 )
 
+# `install-deps.sh --fuzz` adds what the fuzz preset builds with (clang 14 with libFuzzer, LLVM's OpenMP).
+if [ "${1:-}" = "--fuzz" ]; then
+  packages+=(clang libomp-dev)
+fi
+
 missing=()
 for p in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
