@@ -61,7 +61,7 @@ MemoryReport memory_of(const Simulation<D>& sim) {
   // on (kernels/bond_forces.hpp, kernels/bond_stream.hpp).
   const double load_bytes = sim.bond_loads() == BondLoads::stored ? sizeof(BondLoad<D>) + sizeof(double) : 0.0;
   r.work_bytes = m * (load_bytes + (sim.fracture_enabled() ? sizeof(double) : 0)) + sim.bond_pass_buffer_bytes();
-  r.contact_bytes = sim.contact_bytes();     // the list as built at set-up (it grows as cracks open)
+  r.contact_bytes = sim.contact_bytes();  // the list as built at set-up (it grows as cracks open)
   // The motion rule per particle, and the table of group sets (the same on every rank).
   r.other_bytes = n * sizeof(std::uint8_t) + static_cast<double>(body.group_sets.bytes());
   return r;
@@ -138,7 +138,8 @@ JsonObject ledger_json(const EnergyLedger& l, bool melting) {
       .add("imbalance", l.imbalance())
       .add("relative_imbalance", l.relative_imbalance());
   // Force fields ([ocean], [bed]): each one's work, a part of external_work.
-  for (std::size_t f = 0; f < l.field_work.size(); ++f) j.add("work_" + l.field_names[f], l.field_work[f]);
+  for (std::size_t f = 0; f < l.field_work.size() && f < l.field_names.size(); ++f)
+    j.add("work_" + l.field_names[f], l.field_work[f]);
   return j;
 }
 
