@@ -254,6 +254,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (root) diagnostics = std::make_unique<CsvWriter>(dir + "/diagnostics.csv", columns);
   // Probes (src/run/parts/probes.hpp): measured inside the step, written here.
   sim.probes().set_default_every(diagnostics_every);
+  sim.probes().set_last_step(sim.step_index() + plan.steps - 1);
   std::unique_ptr<CsvWriter> probes;
   if (root && sim.probes().any()) probes = std::make_unique<CsvWriter>(dir + "/probes.csv", sim.probes().columns());
   std::unique_ptr<CsvWriter> events;

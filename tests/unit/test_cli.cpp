@@ -94,6 +94,33 @@ TEST_F(Cli, RunWritesCompleteOutput) {
   EXPECT_NE(csv.find("seconds_bonds"), std::string::npos);
 }
 
+// probes.csv has a row at each probe's interval and one at the run's last step (the state diagnostics.csv's
+// last row reports), whatever the interval.
+TEST_F(Cli, ProbesWriteARowAtTheLastStep) {
+  std::ofstream(scene_, std::ios::app) << "[probes.tip]\nregion = { type = \"box\", min = [0.8, 0.0], max = [1.1, "
+                                          "0.5] }\nevery = 25\n[probes.all]\nregion = { type = \"box\", min = "
+                                          "[-1.0, -1.0], max = [2.0, 2.0] }\nevery = 7\n";
+  const fs::path out = dir_ / "out";
+  const Result r = run("run " + scene_.string() + " --out " + out.string() + " --threads 1 --steps 60 --quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::istringstream probes(read_text(out / "probes.csv"));
+  std::string line;
+  std::getline(probes, line);  // the header
+  std::vector<std::string> steps;
+  std::string last;
+  while (std::getline(probes, line)) {
+    steps.push_back(line.substr(0, line.find(',')));
+    last = line;
+  }
+  const std::vector<std::string> expected = {"0", "7", "14", "21", "25", "28", "35", "42", "49", "50", "56", "59"};
+  EXPECT_EQ(steps, expected);
+  EXPECT_EQ(last.find("nan"), std::string::npos) << "every probe measures at the last step: " << last;
+  std::istringstream diagnostics(read_text(out / "diagnostics.csv"));
+  std::string diagnostics_last;
+  while (std::getline(diagnostics, line)) diagnostics_last = line;
+  EXPECT_EQ(diagnostics_last.substr(0, diagnostics_last.find(',')), "59");
+}
+
 TEST_F(Cli, StepsAndSetOverrideTheScene) {
   const fs::path out = dir_ / "out";
   const Result r = run("run " + scene_.string() + " --out " + out.string() + " --steps 7 --quiet --set " +

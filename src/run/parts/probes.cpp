@@ -91,7 +91,7 @@ void Probes<D>::measure(const Body<D>& body, const BondPass<D>& pass, const Halo
   std::vector<std::vector<double>> terms;
   for (std::size_t q = 0; q < probes_.size(); ++q) {
     const ProbeSpec& probe = probes_[q];
-    if (!(every_[q] > 0 && step % every_[q] == 0)) {
+    if (!(step == last_step_ || (every_[q] > 0 && step % every_[q] == 0))) {
       row.insert(row.end(), values_per_probe(probe), nan);
       continue;
     }

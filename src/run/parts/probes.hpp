@@ -24,8 +24,11 @@ class Probes {
   bool any() const { return !probes_.empty(); }
   // The interval of the probes without `every` (the run's diagnostics interval), before the first step.
   void set_default_every(std::int64_t every);
+  // The run's last step: every probe measures there too, so that probes.csv ends with the final state's row
+  // whatever the intervals (-1: none).
+  void set_last_step(std::int64_t step) { last_step_ = step; }
   // Whether some probe measures at this step.
-  bool due(std::int64_t step) const { return any() && due_any(step); }
+  bool due(std::int64_t step) const { return any() && (step == last_step_ || due_any(step)); }
   // The state at the step's start: positions x(t), velocities v(t - dt/2), the bond pass's loads at x(t).
   // Collective. Appends one row (step, time, then every probe's columns; NaN for a probe not due).
   void measure(const Body<D>& body, const BondPass<D>& pass, const Halo<D>& halo, std::int64_t step, double time);
@@ -40,6 +43,7 @@ class Probes {
 
   std::vector<ProbeSpec> probes_;
   std::vector<std::int64_t> every_;
+  std::int64_t last_step_ = -1;
   std::vector<double> density_of_material_;  // kg/m^3, for the particle volumes
   double volume_factor_ = 1.0;               // particle stress volumes (kernels/particle_stress.hpp)
   double tolerance_ = 0.0;                   // m, regions are grown by this (as groups are)
