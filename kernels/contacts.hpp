@@ -22,6 +22,7 @@
 #include "kernels/reduce.hpp"
 #include "model/bonds.hpp"
 #include "model/particles.hpp"
+#include "model/periodic.hpp"
 #include "physics/contact.hpp"
 
 namespace numfrac {
@@ -46,14 +47,14 @@ struct CellGrid {
 };
 
 template <int D>
-void bin_particles(const Particles<D>& p, double cell, CellGrid<D>& grid) {
-  const std::size_t n = p.size();
+void bin_points(const std::vector<Vec<D>>& position, double cell, CellGrid<D>& grid) {
+  const std::size_t n = position.size();
   Vec<D> lo, hi;
-  for (int c = 0; c < D; ++c) lo[c] = hi[c] = n ? p.position[0][c] : 0.0;
+  for (int c = 0; c < D; ++c) lo[c] = hi[c] = n ? position[0][c] : 0.0;
   for (std::size_t a = 0; a < n; ++a)
     for (int c = 0; c < D; ++c) {
-      lo[c] = std::min(lo[c], p.position[a][c]);
-      hi[c] = std::max(hi[c], p.position[a][c]);
+      lo[c] = std::min(lo[c], position[a][c]);
+      hi[c] = std::max(hi[c], position[a][c]);
     }
   grid.dims = {1, 1, 1};
   grid.size = {1, 1, 1};
@@ -72,7 +73,7 @@ void bin_particles(const Particles<D>& p, double cell, CellGrid<D>& grid) {
   std::vector<std::uint32_t> cell_of(n);
   for (std::size_t a = 0; a < n; ++a) {
     std::array<std::int64_t, 3> q{0, 0, 0};
-    for (int c = 0; c < D; ++c) q[c] = grid.coordinate(p.position[a], c);
+    for (int c = 0; c < D; ++c) q[c] = grid.coordinate(position[a], c);
     cell_of[a] = static_cast<std::uint32_t>(grid.index(q));
     ++grid.cell_start[cell_of[a] + 1];
   }
@@ -83,6 +84,43 @@ void bin_particles(const Particles<D>& p, double cell, CellGrid<D>& grid) {
 }
 
 template <int D>
+void bin_particles(const Particles<D>& p, double cell, CellGrid<D>& grid) {
+  bin_points(p.position, cell, grid);
+}
+
+// Contacts across periodic faces (docs/models/periodic.md): a pair's end j is then read `cells` whole cells
+// away (model/periodic.hpp, image_shift), and the search runs over the particles' primary copies in the cell
+// and the copies of them within reach of it. The image slots of bonds (one per bond across a face) take no
+// part: their origin stands for them. Null where the body has no periodic axis (the plain path, unchanged).
+template <int D>
+struct PeriodicContacts {
+  const PeriodicCell* cell = nullptr;
+  std::vector<std::int32_t> origin;               // per local particle: itself, or an image slot's origin
+  std::vector<std::array<std::int8_t, 3>> cells;  // per local particle: 0, or an image slot's cells
+  bool is_image(std::size_t a) const { return static_cast<std::size_t>(origin[a]) != a; }
+};
+
+template <int D>
+PeriodicContacts<D> periodic_contacts(const Particles<D>& p, const PeriodicCell& cell,
+                                      const std::vector<PeriodicImage>& images) {
+  PeriodicContacts<D> out;
+  out.cell = &cell;
+  out.origin.resize(p.size());
+  for (std::size_t a = 0; a < p.size(); ++a) out.origin[a] = static_cast<std::int32_t>(a);
+  out.cells.assign(p.size(), {});
+  for (const PeriodicImage& image : images) {
+    out.origin[static_cast<std::size_t>(image.slot)] = image.origin;
+    out.cells[static_cast<std::size_t>(image.slot)] = image.cells;
+  }
+  return out;
+}
+
+using PeriodicCells = std::array<std::int8_t, 3>;
+inline PeriodicCells negated(const PeriodicCells& m) {
+  return {static_cast<std::int8_t>(-m[0]), static_cast<std::int8_t>(-m[1]), static_cast<std::int8_t>(-m[2])};
+}
+
+template <int D>
 struct ContactList {
   // The pairs that can touch, by i then gid(j) as built, then the pairs of bonds broken since the build.
   std::vector<std::uint32_t> i, j;         // local indices, gid(i) < gid(j)
@@ -90,6 +128,10 @@ struct ContactList {
   std::vector<ContactState<D>> history;    // the contact's springs
   std::vector<std::uint8_t> touching;      // in contact at the last evaluation
   std::vector<std::int64_t> gid_i, gid_j;  // global ids of the ends (carrying springs over a rebuild)
+  // Periodic cells only: per pair, the whole cells end j is read at (x_j + F (m L)); empty otherwise.
+  std::vector<PeriodicCells> cells;
+  double shear_at_build = 0.0;  // the cell's shear strain at the build
+  int reach_cells_y = 1;        // the largest |m_y| a pair within reach can have (images across y drift)
   // particle -> pairs CSR (both ends), for the deterministic gather
   std::vector<std::size_t> offset;
   std::vector<std::uint32_t> pair;
@@ -109,6 +151,21 @@ std::int64_t find_bond(const BondAdjacency& adj, const Bonds<D>& bonds, std::siz
   for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
     const auto k = static_cast<std::size_t>(adj.bond[s]);
     if (static_cast<std::size_t>(adj.is_end_j[s] ? bonds.i[k] : bonds.j[k]) == b) return static_cast<std::int64_t>(k);
+  }
+  return -1;
+}
+
+// The same across periodic faces: the bond (live or broken) between a and b read `m` cells away, or -1.
+template <int D>
+std::int64_t find_bond(const BondAdjacency& adj, const Bonds<D>& bonds, std::size_t a, std::size_t b,
+                       const PeriodicCells& m, const PeriodicContacts<D>& periodic) {
+  for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
+    const auto k = static_cast<std::size_t>(adj.bond[s]);
+    const auto j = static_cast<std::size_t>(bonds.j[k]);
+    // a is end i: its partner is end j's origin, `cells` away; a is end j (or its image): end i, -cells away.
+    const bool match = adj.is_end_j[s] ? static_cast<std::size_t>(bonds.i[k]) == b && negated(periodic.cells[j]) == m
+                                       : static_cast<std::size_t>(periodic.origin[j]) == b && periodic.cells[j] == m;
+    if (match) return static_cast<std::int64_t>(k);
   }
   return -1;
 }
@@ -156,21 +213,55 @@ void index_pairs_by_particle(const std::vector<std::int64_t>& gid, std::size_t n
 }
 
 // n_owned: pairs need at least one end below it (the rank's own particles; all of them on one rank).
-// Pairs joined by a live bond (bonds.alive) are left out.
+// Pairs joined by a live bond (bonds.alive) are left out. periodic: the cell's faces join (null: none).
 template <int D>
 void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const Bonds<D>& bonds, double skin,
-                        ContactList<D>& list, std::size_t n_owned) {
+                        ContactList<D>& list, std::size_t n_owned, const PeriodicContacts<D>* periodic = nullptr) {
   const std::size_t n = p.size();
   const std::vector<std::int64_t>& gid = p.global_id;
   double max_radius = 0.0;
   for (std::size_t a = 0; a < n; ++a) max_radius = std::max(max_radius, p.radius[a]);
+  const double search = 2.0 * max_radius + skin;
+  // The points binned: the particles themselves, or across periodic faces every particle's primary copy
+  // (x + F (n L), moved into the cell) and its copies within reach of the cell, each with its cells.
+  std::vector<Vec<D>> copies;
+  std::vector<std::uint32_t> copy_of;
+  std::vector<PeriodicCells> copy_cells, primary_cells;
+  std::vector<Vec<D>> primary;
+  int reach_cells_y = 1;
+  if (periodic) {
+    const CellFrame<D> frame(*periodic->cell, search);
+    primary.resize(n);
+    primary_cells.resize(n);
+    int largest_y = 0;
+    for (std::size_t b = 0; b < n; ++b) {
+      if (periodic->is_image(b)) continue;
+      Vec3 s = frame.fractional(p.position[b]);
+      const PeriodicCells n1 = frame.primary(s);
+      for (int k = 0; k < D; ++k) s[k] += n1[k];
+      primary_cells[b] = n1;
+      primary[b] = p.position[b] + image_shift<D>(*periodic->cell, n1);
+      largest_y = std::max(largest_y, std::abs(static_cast<int>(n1[1])));
+      frame.for_each_copy(s, [&](const PeriodicCells& e) {
+        PeriodicCells t = n1;
+        for (int k = 0; k < 3; ++k) t[k] = static_cast<std::int8_t>(t[k] + e[k]);
+        copies.push_back(p.position[b] + image_shift<D>(*periodic->cell, t));
+        copy_of.push_back(static_cast<std::uint32_t>(b));
+        copy_cells.push_back(t);
+      });
+    }
+    reach_cells_y = 2 * largest_y + 1;
+  }
+  const std::vector<Vec<D>>& points = periodic ? copies : p.position;
+  const std::vector<Vec<D>>& home_position = periodic ? primary : p.position;
   CellGrid<D> grid;
-  bin_particles(p, 2.0 * max_radius + skin, grid);
-  // emit(b, bond) for each candidate b of a; returns how many were left out for a live bond.
+  bin_points(points, search, grid);
+  // emit(b, bond, cells) for each candidate b of a; returns how many were left out for a live bond.
   auto visit = [&](std::size_t a, auto&& emit) {
     std::size_t bonded = 0;
+    if (periodic && periodic->is_image(a)) return bonded;
     std::array<std::int64_t, 3> home{0, 0, 0};
-    for (int c = 0; c < D; ++c) home[c] = grid.coordinate(p.position[a], c);
+    for (int c = 0; c < D; ++c) home[c] = grid.coordinate(home_position[a], c);
     const std::int64_t reach_z = D == 3 ? 1 : 0;
     for (std::int64_t dz = -reach_z; dz <= reach_z; ++dz)
       for (std::int64_t dy = -1; dy <= 1; ++dy)
@@ -181,17 +272,21 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
           if (!inside) continue;
           const std::size_t id = grid.index(q);
           for (std::size_t s = grid.cell_start[id]; s < grid.cell_start[id + 1]; ++s) {
-            const std::size_t b = grid.sorted[s];
+            const std::size_t point = grid.sorted[s];
+            const std::size_t b = periodic ? copy_of[point] : point;
             if (gid[b] <= gid[a] || (a >= n_owned && b >= n_owned)) continue;
-            const Vec<D> d = p.position[b] - p.position[a];
+            const Vec<D> d = points[point] - home_position[a];
             const double reach = p.radius[a] + p.radius[b] + skin;
             if (!(dot(d, d) < reach * reach)) continue;
-            const std::int64_t k = find_bond(adj, bonds, a, b);
+            PeriodicCells m{};
+            if (periodic)
+              for (int k = 0; k < 3; ++k) m[k] = static_cast<std::int8_t>(copy_cells[point][k] - primary_cells[a][k]);
+            const std::int64_t k = periodic ? find_bond(adj, bonds, a, b, m, *periodic) : find_bond(adj, bonds, a, b);
             if (k >= 0 && bonds.alive[static_cast<std::size_t>(k)]) {
               ++bonded;
               continue;
             }
-            emit(b, k);
+            emit(b, k, m);
           }
         }
     return bonded;
@@ -200,7 +295,8 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
   std::vector<std::size_t> count(n + 1, 0);
   std::size_t bonded = 0;
 #pragma omp parallel for schedule(dynamic, 256) reduction(+ : bonded)
-  for (std::size_t a = 0; a < n; ++a) bonded += visit(a, [&](std::size_t, std::int64_t) { ++count[a + 1]; });
+  for (std::size_t a = 0; a < n; ++a)
+    bonded += visit(a, [&](std::size_t, std::int64_t, const PeriodicCells&) { ++count[a + 1]; });
   for (std::size_t a = 0; a < n; ++a) count[a + 1] += count[a];
   ContactList<D> next;
   next.skin = skin;
@@ -212,24 +308,42 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
   next.bond.resize(pairs);
   next.history.assign(pairs, ContactState<D>{});
   next.touching.assign(pairs, 0);
+  if (periodic) {
+    next.cells.resize(pairs);
+    next.shear_at_build = periodic->cell->shear_strain(periodic->cell->time);
+    next.reach_cells_y = reach_cells_y;
+  }
 #pragma omp parallel for schedule(dynamic, 256)
   for (std::size_t a = 0; a < n; ++a) {
     const std::size_t first = count[a];
     std::size_t at = first;
-    visit(a, [&](std::size_t b, std::int64_t k) {
+    visit(a, [&](std::size_t b, std::int64_t k, const PeriodicCells& m) {
       next.i[at] = static_cast<std::uint32_t>(a);
       next.j[at] = static_cast<std::uint32_t>(b);
       next.bond[at] = k;
+      if (periodic) next.cells[at] = m;
       ++at;
     });
-    // By gid(j), the bond marks with them (a buffer per thread: this runs once per particle).
-    thread_local std::vector<std::pair<std::int64_t, std::pair<std::uint32_t, std::int64_t>>> order;
+    // By gid(j) (one pair per partner), the bond marks and cells with them (buffers per thread: this runs once
+    // per particle).
+    thread_local std::vector<std::pair<std::int64_t, std::size_t>> order;
+    thread_local std::vector<std::uint32_t> j_of;
+    thread_local std::vector<std::int64_t> bond_of;
+    thread_local std::vector<PeriodicCells> cells_of;
     order.clear();
-    for (std::size_t s = first; s < at; ++s) order.push_back({gid[next.j[s]], {next.j[s], next.bond[s]}});
+    j_of.assign(next.j.begin() + static_cast<std::ptrdiff_t>(first), next.j.begin() + static_cast<std::ptrdiff_t>(at));
+    bond_of.assign(next.bond.begin() + static_cast<std::ptrdiff_t>(first),
+                   next.bond.begin() + static_cast<std::ptrdiff_t>(at));
+    if (periodic)
+      cells_of.assign(next.cells.begin() + static_cast<std::ptrdiff_t>(first),
+                      next.cells.begin() + static_cast<std::ptrdiff_t>(at));
+    for (std::size_t s = first; s < at; ++s) order.push_back({gid[next.j[s]], s - first});
     std::sort(order.begin(), order.end());
     for (std::size_t s = first; s < at; ++s) {
-      next.j[s] = order[s - first].second.first;
-      next.bond[s] = order[s - first].second.second;
+      const std::size_t from = order[s - first].second;
+      next.j[s] = j_of[from];
+      next.bond[s] = bond_of[from];
+      if (periodic) next.cells[s] = cells_of[from];
     }
   }
   // Bonds broken by now are in the list where their ends are within reach; those that break later are taken
@@ -275,9 +389,11 @@ void build_contact_list(const Particles<D>& p, const BondAdjacency& adj, const B
   list = std::move(next);
 }
 
-// Whether one of the particles [0, n) has moved more than half the skin since the list was built.
+// Whether one of the particles [0, n) has moved more than half the skin since the list was built. A shearing
+// periodic cell (cell non-null) also moves the images across y along x: half that drift counts too.
 template <int D>
-bool contact_list_stale(const Particles<D>& p, const ContactList<D>& list, std::size_t n) {
+bool contact_list_stale(const Particles<D>& p, const ContactList<D>& list, std::size_t n,
+                        const PeriodicCell* cell = nullptr) {
   if (list.position_at_build.size() < n || list.builds == 0) return true;
   const double limit = 0.25 * list.skin * list.skin;
   const auto moved = deterministic_reduce<1>(
@@ -289,6 +405,11 @@ bool contact_list_stale(const Particles<D>& p, const ContactList<D>& list, std::
       [](std::array<double, 1>& total, const std::array<double, 1>& block) {
         total[0] = std::max(total[0], block[0]);
       });
+  if (cell && cell->shear_rate != 0.0) {
+    const double drift =
+        std::fabs(cell->shear_strain(cell->time) - list.shear_at_build) * cell->length[1] * list.reach_cells_y;
+    return std::sqrt(moved[0]) + 0.5 * drift > 0.5 * list.skin;
+  }
   return moved[0] > limit;
 }
 
@@ -315,17 +436,27 @@ struct ContactSums {
 // Adds the pairs of the bonds broken since the list last took breaks in (their ends were left out of the
 // build while the bond held; they can touch from now on, wherever they are). Pairs of two ghosts are left
 // out, as in the build. Returns whether any pair was added.
+// Across periodic faces (periodic non-null) a bond to an image slot gives the pair of its origin, `cells` away.
 template <int D>
 bool add_broken_bond_pairs(const Particles<D>& p, const Bonds<D>& bonds, ContactList<D>& list, ContactWork<D>& work,
-                           std::size_t n_owned) {
+                           std::size_t n_owned, const PeriodicContacts<D>* periodic = nullptr) {
   bool added = false;
   list.bond_seen_broken.resize(bonds.size(), 0);
   for (std::size_t k = 0; k < bonds.size(); ++k) {
     if (bonds.alive[k] || list.bond_seen_broken[k]) continue;
     list.bond_seen_broken[k] = 1;
     std::uint32_t a = static_cast<std::uint32_t>(bonds.i[k]), b = static_cast<std::uint32_t>(bonds.j[k]);
+    PeriodicCells m{};
+    if (periodic) {
+      m = periodic->cells[b];
+      b = static_cast<std::uint32_t>(periodic->origin[b]);
+    }
     if (a >= n_owned && b >= n_owned) continue;
-    if (p.global_id[b] < p.global_id[a]) std::swap(a, b);
+    if (p.global_id[b] < p.global_id[a]) {
+      std::swap(a, b);
+      m = negated(m);
+    }
+    if (periodic) list.cells.push_back(m);
     list.i.push_back(a);
     list.j.push_back(b);
     list.bond.push_back(static_cast<std::int64_t>(k));
@@ -345,10 +476,11 @@ bool add_broken_bond_pairs(const Particles<D>& p, const Bonds<D>& bonds, Contact
 // Evaluates every pair of the list. bond_alive_version changes whenever bonds.alive does (a count of breaks):
 // the pairs of newly broken bonds are added then. The sums count the pairs whose end i is below n_owned (on a
 // rank: each pair once over all ranks).
+// Across periodic faces (periodic non-null) end j of a pair is read at its cells (model/periodic.hpp).
 template <int D>
 ContactSums evaluate_contacts(const Particles<D>& p, const Bonds<D>& bonds, std::int64_t bond_alive_version,
                               const ContactLaw& law, double dt, ContactList<D>& list, ContactWork<D>& work,
-                              std::size_t n_owned) {
+                              std::size_t n_owned, const PeriodicContacts<D>* periodic = nullptr) {
   // A pair that is not touching keeps a zero result and history, so only pairs that touch now or did at the
   // last evaluation are written.
   if (work.list_build != list.builds) {
@@ -356,7 +488,7 @@ ContactSums evaluate_contacts(const Particles<D>& p, const Bonds<D>& bonds, std:
     work.result.assign(list.size(), ContactResult<D>{});
   }
   if (list.bond_version != bond_alive_version) {
-    add_broken_bond_pairs(p, bonds, list, work, n_owned);
+    add_broken_bond_pairs(p, bonds, list, work, n_owned, periodic);
     list.bond_version = bond_alive_version;
   }
   const auto sums = deterministic_sum<2>(list.size(), [&](std::size_t s, std::array<double, 2>& acc) {
@@ -368,13 +500,16 @@ ContactSums evaluate_contacts(const Particles<D>& p, const Bonds<D>& bonds, std:
       }
     };
     const std::size_t a = list.i[s], b = list.j[s];
-    const Vec<D> d = p.position[b] - p.position[a];
+    const bool across = periodic && list.cells[s] != PeriodicCells{};
+    const Vec<D> d = across ? (p.position[b] + image_shift<D>(*periodic->cell, list.cells[s])) - p.position[a]
+                            : p.position[b] - p.position[a];
     const double distance = norm(d);
     const double overlap = p.radius[a] + p.radius[b] - distance;
     if (overlap <= 0.0 || distance <= 0.0) return part();
     const Vec<D> n = (1.0 / distance) * d;
     const double r_a = p.radius[a] - 0.5 * overlap, r_b = p.radius[b] - 0.5 * overlap;  // arms to the contact point
-    const Vec<D> v_rel = contact_point_velocity(p, b, (-r_b) * n) - contact_point_velocity(p, a, r_a * n);
+    Vec<D> v_rel = contact_point_velocity(p, b, (-r_b) * n) - contact_point_velocity(p, a, r_a * n);
+    if (across) v_rel += image_velocity_shift<D>(*periodic->cell, list.cells[s]);
     const double m_eff = p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]);
     const double r_eff = p.radius[a] * p.radius[b] / (p.radius[a] + p.radius[b]);
     const AngularVector<D> w_rel = p.angular_velocity[b] - p.angular_velocity[a];
@@ -437,10 +572,13 @@ inline std::array<double, 3> angular_components(const Vec3& w) { return {w[0], w
 // Adds the surface's contact forces into work.force / work.torque (owned particles), counts the touching
 // particles and their springs' energy into sums_out, and returns the per-particle terms. history: the contact
 // springs per owned particle. A plane evaluates exactly as the constant-velocity walls always did.
+// frame (non-null for a periodic body): a sphere or cylinder touches each particle's nearest image, so that a
+// periodic body meets one copy of the indenter per cell.
 template <int D>
 RigidContactOut<D> add_rigid_contacts(const Particles<D>& p, const ContactLaw& law, double dt,
                                       const RigidSurface<D>& surface, std::vector<ContactState<D>>& history,
-                                      ContactWork<D>& work, ContactSums& sums_out) {
+                                      ContactWork<D>& work, ContactSums& sums_out,
+                                      const CellFrame<D>* frame = nullptr) {
   using Shape = typename RigidSurface<D>::Shape;
   constexpr std::size_t width = kRigidTermWidth<D>;
   history.resize(p.n_owned);
@@ -458,6 +596,7 @@ RigidContactOut<D> add_rigid_contacts(const Particles<D>& p, const ContactLaw& l
       n_hat = surface.normal;
     } else {
       Vec<D> d = p.position[a] - surface.point;
+      if (frame) d = frame->nearest(d);
       if (surface.shape == Shape::cylinder) {
         offset = dot(d, surface.normal) * surface.normal;
         d = d - offset;
@@ -514,7 +653,8 @@ RigidContactOut<D> add_rigid_contacts(const Particles<D>& p, const ContactLaw& l
 // The largest overlap over the smaller radius among the touching pairs of the list (the contact bound's
 // assumption is checked against it).
 template <int D>
-double max_pair_overlap_ratio(const Particles<D>& p, const ContactList<D>& list) {
+double max_pair_overlap_ratio(const Particles<D>& p, const ContactList<D>& list,
+                              const PeriodicContacts<D>* periodic = nullptr) {
   double worst = 0.0;
   const std::ptrdiff_t pairs = static_cast<std::ptrdiff_t>(list.size());
 #pragma omp parallel for schedule(static) reduction(max : worst)
@@ -522,7 +662,8 @@ double max_pair_overlap_ratio(const Particles<D>& p, const ContactList<D>& list)
     const std::size_t s = static_cast<std::size_t>(q);
     if (!list.touching[s]) continue;
     const std::size_t a = list.i[s], b = list.j[s];
-    const double overlap = p.radius[a] + p.radius[b] - norm(p.position[b] - p.position[a]);
+    const Vec<D> xb = periodic ? p.position[b] + image_shift<D>(*periodic->cell, list.cells[s]) : p.position[b];
+    const double overlap = p.radius[a] + p.radius[b] - norm(xb - p.position[a]);
     worst = std::max(worst, overlap / std::min(p.radius[a], p.radius[b]));
   }
   return worst;

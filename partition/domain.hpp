@@ -20,6 +20,7 @@
 
 #include "model/bonds.hpp"
 #include "model/particles.hpp"
+#include "model/periodic.hpp"
 #include "partition/communicator.hpp"
 #include "physics/body.hpp"
 
@@ -76,8 +77,10 @@ class Domain {
 
   // Replaces the contact ghosts by every other rank's owned particle that lies within `reach` of this rank's
   // owned bounding box (and is not a bond ghost here already). reach >= the largest r_i + r_j + skin, so every
-  // pair that can touch before the next rebuild has both particles on the rank of each owned end.
-  void rebuild_contact_ghosts(Particles<D>& p, double reach) {
+  // pair that can touch before the next rebuild has both particles on the rank of each owned end. With a
+  // periodic cell the boxes hold the owned particles' primary copies (model/periodic.hpp, CellFrame), and a
+  // particle goes where any copy of its primary copy is within reach.
+  void rebuild_contact_ghosts(Particles<D>& p, double reach, const PeriodicCell* cell = nullptr) {
     finish_update(p);
     const std::size_t ranks_n = static_cast<std::size_t>(ranks());
     std::vector<double> box(2 * D);
@@ -85,10 +88,32 @@ class Domain {
       box[c] = std::numeric_limits<double>::infinity();
       box[D + c] = -std::numeric_limits<double>::infinity();
     }
+    // Per owned particle, the positions tested against the other ranks' boxes: itself, or its primary copy
+    // and that copy moved by -1, 0, 1 cells along each periodic axis.
+    std::vector<Vec<D>> copies;
+    std::vector<std::size_t> first_copy(p.n_owned + 1, 0);
+    if (cell) {
+      const CellFrame<D> frame(*cell, reach);
+      for (std::size_t a = 0; a < p.n_owned; ++a) {
+        Vec3 s = frame.fractional(p.position[a]);
+        const std::array<std::int8_t, 3> n1 = frame.primary(s);
+        for (int k = 0; k < D; ++k) s[k] += n1[k];
+        frame.for_each_copy(
+            s,
+            [&](const std::array<std::int8_t, 3>& e) {
+              std::array<std::int8_t, 3> t = n1;
+              for (int k = 0; k < 3; ++k) t[k] = static_cast<std::int8_t>(t[k] + e[k]);
+              copies.push_back(p.position[a] + image_shift<D>(*cell, t));
+            },
+            true);
+        first_copy[a + 1] = copies.size();
+      }
+    }
+    auto primary = [&](std::size_t a) -> const Vec<D>& { return cell ? copies[first_copy[a]] : p.position[a]; };
     for (std::size_t a = 0; a < p.n_owned; ++a)
       for (int c = 0; c < D; ++c) {
-        box[c] = std::min(box[c], p.position[a][c]);
-        box[D + c] = std::max(box[D + c], p.position[a][c]);
+        box[c] = std::min(box[c], primary(a)[c]);
+        box[D + c] = std::max(box[D + c], primary(a)[c]);
       }
     const std::vector<double> boxes = comm_->allgather(box);
     std::vector<std::vector<double>> outgoing(ranks_n);
@@ -100,10 +125,18 @@ class Domain {
       const std::vector<std::uint32_t>* bonded = nullptr;
       for (std::size_t k = 0; k < neighbours_.size(); ++k)
         if (neighbours_[k] == static_cast<int>(r)) bonded = &static_send_[k];
-      for (std::size_t a = 0; a < p.n_owned; ++a) {
+      auto near_box = [&](const Vec<D>& x) {
         bool near = true;
-        for (int c = 0; c < D && near; ++c)
-          near = p.position[a][c] >= b[c] - reach && p.position[a][c] <= b[D + c] + reach;
+        for (int c = 0; c < D && near; ++c) near = x[c] >= b[c] - reach && x[c] <= b[D + c] + reach;
+        return near;
+      };
+      for (std::size_t a = 0; a < p.n_owned; ++a) {
+        bool near = false;
+        if (cell) {
+          for (std::size_t q = first_copy[a]; q < first_copy[a + 1] && !near; ++q) near = near_box(copies[q]);
+        } else {
+          near = near_box(p.position[a]);
+        }
         if (!near) continue;
         if (bonded && std::binary_search(bonded->begin(), bonded->end(), static_cast<std::uint32_t>(a))) continue;
         contact_send[r].push_back(static_cast<std::uint32_t>(a));

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -19,6 +20,7 @@ namespace numfrac {
 struct PeriodicCell {
   std::array<bool, 3> periodic{};  // per axis x, y, z
   Vec3 length{};                   // m, the undeformed cell's (the box shape's) edges
+  Vec3 origin{};                   // m, the box's lower corner (where the contact search's primary cell starts)
   // Homogeneous deformation gradient of the cell: an image n cells away sits at F (n_x L_x, n_y L_y, n_z L_z)
   // from its origin. The identity for a rigid cell; the static probes set it to impose a strain.
   std::array<std::array<double, 3>, 3> deformation{{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}}};
@@ -72,6 +74,97 @@ Vec<D> image_velocity_shift(const PeriodicCell& cell, const std::array<std::int8
   if (cells[1] != 0) v[0] = cell.shear_strain_rate(cell.time) * static_cast<double>(cells[1]) * cell.length[1];
   return v;
 }
+
+using CellMatrix = std::array<std::array<double, 3>, 3>;
+
+// The cell's deformation gradient at its time: the static deformation and the shear.
+inline CellMatrix cell_gradient(const PeriodicCell& cell) {
+  CellMatrix F = cell.deformation;
+  F[0][1] += cell.shear_strain(cell.time);
+  return F;
+}
+
+inline CellMatrix inverse(const CellMatrix& F) {
+  const double c00 = F[1][1] * F[2][2] - F[1][2] * F[2][1], c01 = F[1][2] * F[2][0] - F[1][0] * F[2][2],
+               c02 = F[1][0] * F[2][1] - F[1][1] * F[2][0];
+  const double det = F[0][0] * c00 + F[0][1] * c01 + F[0][2] * c02;
+  CellMatrix inv;
+  inv[0] = {c00 / det, (F[0][2] * F[2][1] - F[0][1] * F[2][2]) / det, (F[0][1] * F[1][2] - F[0][2] * F[1][1]) / det};
+  inv[1] = {c01 / det, (F[0][0] * F[2][2] - F[0][2] * F[2][0]) / det, (F[0][2] * F[1][0] - F[0][0] * F[1][2]) / det};
+  inv[2] = {c02 / det, (F[0][1] * F[2][0] - F[0][0] * F[2][1]) / det, (F[0][0] * F[1][1] - F[0][1] * F[1][0]) / det};
+  return inv;
+}
+
+// Where points lie in the periodic cell, for contacts across its faces (kernels/contacts.hpp, the contact
+// ghosts of partition/domain.hpp). A point's fractional coordinates are s = F^-1 (x - origin) / L along the
+// periodic axes; its primary copy is the one moved by whole cells into [0, 1) along each of them, and a copy
+// of a primary point lies within `reach` of the primary cell only where s + e is in (-margin, 1 + margin),
+// e in {-1, 0, 1} per periodic axis (margin = reach |row k of F^-1| / L_k: the reach across the faces).
+template <int D>
+struct CellFrame {
+  const PeriodicCell* cell = nullptr;
+  CellMatrix inverse_gradient{};
+  std::array<double, 3> margin{};
+  CellFrame(const PeriodicCell& c, double reach) : cell(&c), inverse_gradient(inverse(cell_gradient(c))) {
+    for (int k = 0; k < D; ++k) {
+      double row = 0.0;
+      for (int q = 0; q < D; ++q) row += inverse_gradient[k][q] * inverse_gradient[k][q];
+      margin[k] = reach * std::sqrt(row) / c.length[k];
+    }
+  }
+  bool periodic(int k) const { return cell->periodic[static_cast<std::size_t>(k)]; }
+  // Fractional coordinates of x along the periodic axes (0 along the others).
+  Vec3 fractional(const Vec<D>& x) const {
+    Vec3 s{};
+    for (int k = 0; k < D; ++k) {
+      if (!periodic(k)) continue;
+      for (int q = 0; q < D; ++q) s[k] += inverse_gradient[k][q] * (x[q] - cell->origin[q]);
+      s[k] /= cell->length[k];
+    }
+    return s;
+  }
+  // The whole cells that move a point of fractional coordinates s into the primary cell (within +-120).
+  std::array<std::int8_t, 3> primary(const Vec3& s) const {
+    std::array<std::int8_t, 3> n{};
+    for (int k = 0; k < D; ++k)
+      if (periodic(k)) n[k] = static_cast<std::int8_t>(std::clamp(-std::floor(s[k]), -120.0, 120.0));
+    return n;
+  }
+  // f(e) for every copy e of a primary point (fractional coordinates s + its primary cells) that lies within
+  // the reach of the primary cell, e = 0 first. All 3^k copies where `every` is set.
+  template <class F>
+  void for_each_copy(const Vec3& s_primary, F&& f, bool every = false) const {
+    std::array<std::array<std::int8_t, 3>, 27> copies;
+    std::size_t count = 1;
+    copies[0] = {0, 0, 0};
+    for (int k = 0; k < D; ++k) {
+      if (!periodic(k)) continue;
+      const std::size_t before = count;
+      for (const std::int8_t e : {std::int8_t{1}, std::int8_t{-1}}) {
+        const double t = s_primary[k] + e;
+        if (!every && !(t > -margin[k] && t < 1.0 + margin[k])) continue;
+        for (std::size_t q = 0; q < before; ++q) {
+          copies[count] = copies[q];
+          copies[count++][static_cast<std::size_t>(k)] = e;
+        }
+      }
+    }
+    for (std::size_t q = 0; q < count; ++q) f(copies[q]);
+  }
+  // The displacement d moved by whole cells to its nearest image (along the periodic axes).
+  Vec<D> nearest(const Vec<D>& d) const {
+    std::array<std::int8_t, 3> n{};
+    bool any = false;
+    for (int k = 0; k < D; ++k) {
+      if (!periodic(k)) continue;
+      double s = 0.0;
+      for (int q = 0; q < D; ++q) s += inverse_gradient[k][q] * d[q];
+      n[k] = static_cast<std::int8_t>(std::clamp(-std::round(s / cell->length[k]), -120.0, 120.0));
+      any = any || n[k] != 0;
+    }
+    return any ? d + image_shift<D>(*cell, n) : d;
+  }
+};
 
 // Places every image at its origin's state moved by its shift (origins are owned particles or ghosts already
 // updated, never other images).

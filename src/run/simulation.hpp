@@ -96,6 +96,7 @@ class Simulation {
   std::size_t contacts_touching() const { return contacts_.sums().touching; }
   std::int64_t contact_list_builds() const { return contacts_.list_builds(); }
   std::size_t contact_candidates() const { return contacts_.candidates(); }
+  std::size_t contacts_touching_across_faces() const { return contacts_.touching_across_faces(); }
   double contact_bytes() const { return contacts_.bytes(); }
   // The walls and indenters (rigid boundaries, walls first, each in name order): the total contact force on
   // each (N) and its reference point (m) at the last measured step (every step when one has a mass).

@@ -43,12 +43,6 @@ void check_periodic_scene(const Scene& scene) {
     throw InputError(scene.file +
                      ": key 'geometry.periodic': periodic boundaries are for lattices; a [packing] does not tile the "
                      "box (use a [lattice])");
-  if (scene.contacts.enabled)
-    throw InputError(scene.file +
-                     ": key 'contacts': contacts do not yet reach across periodic boundaries; remove [contacts] or "
-                     "geometry.periodic");
-  if (scene.fracture.criterion == FractureSpec::Criterion::particle)
-    throw InputError(scene.file + ": key 'fracture.criterion': periodic boundaries need criterion = \"bond\"");
   if (scene.bonding.loads == BondLoads::streamed)
     throw InputError(scene.file + ": key 'bonding.loads': periodic boundaries need loads = \"stored\"");
   const double reach = scene.bonding.cutoff * scene.lattice.spacing;
@@ -63,6 +57,18 @@ void check_periodic_scene(const Scene& scene) {
         << reach << " m), so that no particle is bonded to two images of one partner";
       throw InputError(s.str());
     }
+    // A pair touches across a face through one image only: the contact search's reach (two particle radii and
+    // the skin) fits twice into the edge.
+    const double contact_reach = scene.lattice.spacing * (1.0 + scene.contacts.skin);
+    if (scene.contacts.enabled && length <= 2.0 * contact_reach) {
+      std::ostringstream s;
+      s.precision(10);
+      s << scene.file << ": key 'geometry.shape': periodic axis " << axis_name(k) << ": the box is " << length
+        << " m long; with [contacts] a periodic edge must be longer than twice the contact reach (lattice.spacing x "
+           "(1 + contacts.skin) = "
+        << contact_reach << " m), so that a pair touches across a face through one image only";
+      throw InputError(s.str());
+    }
   }
 }
 
@@ -71,6 +77,7 @@ PeriodicCell periodic_cell_of(const Scene& scene) {
   for (int k = 0; k < scene.dimension; ++k) {
     cell.periodic[static_cast<std::size_t>(k)] = scene.periodic.axes[k];
     cell.length[k] = scene.shape.max[k] - scene.shape.min[k];  // every axis: the cell's volume is the box's
+    cell.origin[k] = scene.shape.min[k];
   }
   cell.shear_rate = scene.periodic.shear_rate;
   if (scene.periodic.shear_until) cell.shear_until = *scene.periodic.shear_until;

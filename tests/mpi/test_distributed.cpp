@@ -103,6 +103,7 @@ struct Outcome {
   EnergyLedger ledger;
   std::int64_t list_builds = 0;
   std::size_t touching = 0;
+  std::size_t most_touching_across_faces = 0;  // one rank: the most pairs touching across periodic faces at a step
 };
 
 // The distributed path on any rank count, one rank included.
@@ -156,6 +157,7 @@ Outcome run_one_rank(const Scene& scene, int steps) {
   for (int n = 0; n < steps; ++n) {
     sim.step(n % 25 == 0 || n + 1 == steps);
     for (const BreakEvent& e : sim.take_events()) out.events.push_back(e);
+    out.most_touching_across_faces = std::max(out.most_touching_across_faces, sim.contacts_touching_across_faces());
   }
   const Particles<D>& p = sim.particles();
   for (std::size_t a = 0; a < p.n_owned; ++a) {
@@ -431,9 +433,9 @@ void expect_periodic_identical_to_one_rank(const std::string& text, int steps) {
   expect_same_states_and_breaks(many, one);
 }
 
-TEST(Distributed, ShearedPeriodicPlate2DIsBitIdenticalToOneRank) {
-  // 24 x 7 cells, periodic along x and y, sheared at 1 1/s: bonds break from about gamma = 1.5e-3 on.
-  expect_periodic_identical_to_one_rank<2>(R"(
+// 24 x 7 cells, periodic along x and y, sheared at 0.2 1/s: bonds break from about gamma = 1.5e-3 on.
+std::string sheared_periodic_plate(const std::string& extra = "") {
+  return R"(
 dimension = 2
 [materials.ice]
 density = 910.0
@@ -455,8 +457,17 @@ dt = "auto"
 steps = 1
 [output]
 snapshots = false
-)",
-                                           1500);
+)" + extra;
+}
+
+TEST(Distributed, ShearedPeriodicPlate2DIsBitIdenticalToOneRank) {
+  expect_periodic_identical_to_one_rank<2>(sheared_periodic_plate(), 1500);
+}
+
+// The particle-averaged criterion across the faces: a particle's stress sums its bonds to images, and a bond
+// to an image breaks when its end i or the image's origin gives it up.
+TEST(Distributed, ShearedPeriodicPlateWithTheParticleCriterionIsBitIdenticalToOneRank) {
+  expect_periodic_identical_to_one_rank<2>(sheared_periodic_plate("[fracture]\ncriterion = \"particle\"\n"), 1500);
 }
 
 TEST(Distributed, ShearedPeriodicBlock3DIsBitIdenticalToOneRank) {
@@ -485,6 +496,68 @@ steps = 1
 snapshots = false
 )",
                                            600);
+}
+
+// Contacts across the periodic faces: a strip periodic along x on a fixed base, cracked by a disc indenter
+// pressed over the joined faces (it meets each particle's nearest image), so that the pairs of bonds broken
+// across the faces touch; and the sheared plate above with contacts, its cracks closing across the faces
+// while the images across y move along x. The same states and broken bonds as one rank, bit for bit.
+template <int D>
+void expect_periodic_contacts_identical_to_one_rank(const std::string& text, int steps) {
+  const Scene scene = read_scene_text(text, "periodic_contacts");
+  const Outcome many = run_distributed<D>(scene, *g_comm, steps);
+  ASSERT_TRUE(many.distributed);
+  if (!g_comm->is_root()) return;
+  const Outcome one = run_one_rank<D>(scene, steps);
+  std::printf(
+      "%dD periodic contacts on %d ranks x %d threads: %zu broken bonds, %zu touching at the end, at most "
+      "%zu across the faces\n",
+      D, g_comm->size(), omp_get_max_threads(), one.broken.size() / 2, one.touching, one.most_touching_across_faces);
+  ASSERT_GT(one.broken.size() / 2, 10u);
+  ASSERT_GT(one.most_touching_across_faces, 0u);
+  expect_same_states_and_breaks(many, one);
+}
+
+TEST(Distributed, PeriodicStripCrackedByAnIndenterOverTheFacesIsBitIdenticalToOneRank) {
+  expect_periodic_contacts_identical_to_one_rank<2>(R"(
+dimension = 2
+[materials.rock]
+density = 2500.0
+young = 1.0e9
+poisson = 0.2
+damping = 20.0
+tensile_strength = 1.0e6
+shear_strength = 1.0e6
+strength_disorder = 0.5
+[lattice]
+type = "triangular"
+spacing = 0.01
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [0.3, 0.08] }
+periodic = ["x"]
+[contacts]
+friction = 0.3
+[indenters.press]
+shape = "disc"
+center = [0.0, 0.1335]
+radius = 0.05
+x = "fixed"
+y = { velocity = -2.0 }
+rz = "fixed"
+[groups.base]
+region = { type = "box", min = [-1.0, -1.0], max = [1.0, 0.001] }
+fixed = true
+[time]
+dt = "auto"
+steps = 1
+[output]
+snapshots = false
+)",
+                                                    1500);
+}
+
+TEST(Distributed, ShearedPeriodicPlateWithContactsIsBitIdenticalToOneRank) {
+  expect_periodic_contacts_identical_to_one_rank<2>(sheared_periodic_plate("[contacts]\nfriction = 0.3\n"), 2500);
 }
 
 // Every ghost holds exactly its owner's state, and the particles and bonds add up to the whole body's.

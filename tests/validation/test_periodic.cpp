@@ -11,9 +11,12 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
+#include <tuple>
 
+#include "kernels/contacts.hpp"
 #include "scene/elastic_probe.hpp"
 #include "support/scenes.hpp"
 
@@ -167,6 +170,229 @@ TEST(PeriodicShear, ShearedCellAtRestHasTheLatticeShearModulus) {
   EXPECT_NEAR(stress[1], expected, 1e-6 * expected);
   EXPECT_NEAR(stress[2], stress[1], 1e-9 * expected);  // symmetric at rest
   EXPECT_LT(max_speed(sim.particles()), 1e-9);
+}
+
+// ---- Contacts across the periodic faces ----
+
+// A rock strip on a fixed base, periodic along x when `periodic`, pressed 1.5 mm by a disc indenter (radius
+// 0.05 m) at x = `centre` over 10 ms and held: the indenter's force at rest (N).
+std::string indented_strip(double width, double centre, bool periodic) {
+  const double top = 6.0 * std::sqrt(3.0) / 2.0 * 0.01;  // the seventh row
+  char text[2000];
+  std::snprintf(text, sizeof text, R"(dimension = 2
+[materials.rock]
+density = 2500.0
+young = 1.0e9
+poisson = 0.2
+damping = 300.0
+[lattice]
+type = "triangular"
+spacing = 0.01
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [%.17g, 0.052] }
+%s
+[contacts]
+model = "linear"
+friction = 0.3
+[indenters.press]
+shape = "disc"
+center = [%.17g, %.17g]
+radius = 0.05
+x = "fixed"
+y = { displacement = { type = "ramp", from = 0.0, to = -0.0015, start = 0.0, end = 0.01 } }
+rz = "fixed"
+[groups.base]
+region = { type = "box", min = [-1.0, -1.0], max = [10.0, 0.001] }
+fixed = true
+[time]
+dt = "auto"
+steps = 1
+[output]
+snapshots = false
+)",
+                width, periodic ? "periodic = [\"x\"]" : "", centre, top + 0.0555);
+  return text;
+}
+
+Vec<2> indenter_force_at_rest(const std::string& scene, double* imbalance) {
+  TestRun<2> run(scene);
+  Simulation<2>& sim = run.sim;
+  sim.set_dt(0.5 * sim.step_bound(true).lanczos);
+  while (sim.time() < 0.02) sim.step(false);
+  sim.step(true);
+  *imbalance = sim.ledger().relative_imbalance();
+  return sim.rigid().forces()[0];
+}
+
+// A periodic strip (20 cells) pressed by an indenter over the joined faces (x = 0) feels what one over its
+// middle feels, to round-off, and what a single indenter on a free strip three and five times as wide feels,
+// to 1e-4 (the periodic strip has an indenter every 0.2 m; the free strip's ends are far from it).
+TEST(PeriodicContacts, IndenterOverTheFacesFeelsTheForceOfOneOverTheMiddleAndOfAWideStrip) {
+  double imbalance[4];
+  const Vec<2> face = indenter_force_at_rest(indented_strip(0.2, 0.0, true), &imbalance[0]);
+  const Vec<2> middle = indenter_force_at_rest(indented_strip(0.2, 0.1, true), &imbalance[1]);
+  const Vec<2> wide = indenter_force_at_rest(indented_strip(0.6, 0.3, false), &imbalance[2]);
+  const Vec<2> wider = indenter_force_at_rest(indented_strip(1.0, 0.5, false), &imbalance[3]);
+  std::printf(
+      "indenter force at rest: periodic 0.2 m, over the faces %.12g N, over the middle %.12g N (%.2e); "
+      "free 0.6 m %.12g N (%.2e), 1.0 m %.12g N (%.2e); ledgers %.1e %.1e %.1e %.1e\n",
+      face[1], middle[1], face[1] / middle[1] - 1.0, wide[1], middle[1] / wide[1] - 1.0, wider[1],
+      middle[1] / wider[1] - 1.0, imbalance[0], imbalance[1], imbalance[2], imbalance[3]);
+  ASSERT_GT(middle[1], 1000.0);  // pressed (about 3.4 kN per metre of thickness... of the lattice's thickness)
+  EXPECT_NEAR(face[1], middle[1], 1e-10 * middle[1]);
+  EXPECT_NEAR(face[0], middle[0], 1e-10 * middle[1]);
+  EXPECT_NEAR(middle[1], wide[1], 1e-4 * wide[1]);
+  EXPECT_NEAR(middle[1], wider[1], 1e-4 * wider[1]);
+  for (const double r : imbalance) EXPECT_LT(r, 1e-8);
+}
+
+// Two discs touching across a joined face (x) of a shearing cell (its images across y move along x) feel, on
+// each, the force and torque of the same pair placed side by side inside the cell, step after step: the
+// pair's end j is read at its image, position and velocity (the friction spring grows with the sliding).
+TEST(PeriodicContacts, PairAcrossTheFacesFeelsTheForceOfThePairInside) {
+  PeriodicCell cell;
+  cell.periodic = {true, true, false};
+  cell.length = {{0.2, 0.1, 0.0}};
+  cell.shear_rate = 2.0;
+  cell.time = 0.01;  // gamma = 0.02
+  auto pair = [&](const Vec<2>& xa, const Vec<2>& xb, const Vec<2>& vb) {
+    Particles<2> p;
+    p.n_owned = 2;
+    p.resize(2);
+    for (std::size_t a = 0; a < 2; ++a) {
+      p.radius[a] = 0.005;
+      p.mass[a] = 0.2;
+      p.inertia[a] = 0.5 * 0.2 * 0.005 * 0.005;
+      p.global_id[a] = static_cast<std::int64_t>(a);
+    }
+    p.position[0] = xa;
+    p.position[1] = xb;
+    p.velocity[0] = {{0.3, -0.1}};
+    p.velocity[1] = vb;
+    p.angular_velocity[0] = 20.0;
+    p.angular_velocity[1] = -5.0;
+    return p;
+  };
+  // Across x and y: b sits near the upper corner, its image (-1, -1) cells away touches a near the origin.
+  const std::array<std::int8_t, 3> m{-1, -1, 0};
+  const Vec<2> xa{{0.003, 0.002}}, xb{{0.2 - 0.0035 + 0.0017, 0.1 + 0.0018}}, vb{{-0.2, 0.4}};
+  Particles<2> across = pair(xa, xb, vb);
+  Particles<2> inside = pair(xa, xb + image_shift<2>(cell, m), vb + image_velocity_shift<2>(cell, m));
+  ASSERT_LT(norm(inside.position[1] - xa), 0.01);  // they overlap
+  const Bonds<2> bonds;
+  BondAdjacency adjacency;
+  adjacency.build(across, bonds);
+  ContactLaw law;
+  law.stiffness = law.wall_stiffness = 1.0e6;
+  law.friction = 0.5;
+  law.tangential_ratio = 0.8;
+  law.damping_ratio = 0.1;
+  const PeriodicContacts<2> periodic = periodic_contacts(across, cell, {});
+  ContactList<2> list_across, list_inside;
+  ContactWork<2> work_across, work_inside;
+  build_contact_list(across, adjacency, bonds, 0.001, list_across, 2, &periodic);
+  build_contact_list(inside, adjacency, bonds, 0.001, list_inside, 2);
+  ASSERT_EQ(list_across.size(), 1u);
+  ASSERT_EQ(list_inside.size(), 1u);
+  EXPECT_EQ(list_across.cells[0], m);
+  const double dt = 1e-6;
+  double largest = 0.0;
+  for (int n = 0; n < 50; ++n) {
+    evaluate_contacts(across, bonds, 0, law, dt, list_across, work_across, 2, &periodic);
+    evaluate_contacts(inside, bonds, 0, law, dt, list_inside, work_inside, 2);
+    gather_contact_forces(list_across, 2, work_across);
+    gather_contact_forces(list_inside, 2, work_inside);
+    const double scale = norm(work_inside.force[0]);
+    ASSERT_GT(scale, 10.0);
+    for (std::size_t a = 0; a < 2; ++a) {
+      largest = std::max(largest, norm(work_across.force[a] - work_inside.force[a]) / scale);
+      largest = std::max(largest, std::fabs(work_across.torque[a] - work_inside.torque[a]) / (scale * 0.005));
+    }
+    for (Particles<2>* p : {&across, &inside})
+      for (std::size_t a = 0; a < 2; ++a) p->position[a] += dt * p->velocity[a];
+    cell.time += dt;  // the images across y move along x with the cell
+  }
+  std::printf("pair across the faces of a sheared cell: largest force difference %.2e of the force\n", largest);
+  EXPECT_LT(largest, 1e-12);
+}
+
+// The Verlet list of a shaken, partly broken periodic FCC cell holds exactly the pairs a brute-force search
+// over the 27 images finds within r_i + r_j + skin that no live bond joins (a live bond across a face joins
+// the same pair at the same cells), each with the cells it is read at.
+TEST(PeriodicContacts, CellListFindsExactlyTheBruteForcePairsAcrossTheFaces) {
+  const double edge = 3.0 * std::sqrt(2.0) * 0.01;
+  char box[200];
+  std::snprintf(box, sizeof box, "%.17g, %.17g, %.17g", edge, edge, edge);
+  TestRun<3> run("dimension = 3\n" + ice("1.0e9", "0.2") + lattice_table("fcc", "0.01") +
+                 box_geometry("0.0, 0.0, 0.0", box, "periodic = [\"x\", \"y\", \"z\"]\n") + auto_steps(1) +
+                 no_snapshots());
+  Body<3> body = run.sim.body();
+  Particles<3>& p = body.particles;
+  shake(p, 1.0, 0.0, 3);
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    for (int c = 0; c < 3; ++c) p.position[a][c] += 0.004 * p.velocity[a][c];  // up to 4 mm off the lattice
+  refresh_images(p, body.cell, body.images);
+  Bonds<3>& bonds = body.bonds;
+  for (std::size_t k = 0; k < bonds.size(); k += 3) bonds.alive[k] = 0;
+  BondAdjacency adjacency;
+  adjacency.build(p, bonds, image_origins(p, body.images));
+  const PeriodicContacts<3> periodic = periodic_contacts(p, body.cell, body.images);
+  const double skin = 0.002;
+  ContactList<3> list;
+  build_contact_list(p, adjacency, bonds, skin, list, p.n_owned, &periodic);
+  using Key = std::tuple<std::uint32_t, std::uint32_t, std::array<std::int8_t, 3>>;
+  std::set<Key> live;
+  std::size_t live_across = 0;
+  for (std::size_t k = 0; k < bonds.size(); ++k)
+    if (bonds.alive[k]) {
+      const auto j = static_cast<std::size_t>(bonds.j[k]);
+      live.insert({bonds.i[k], periodic.origin[j], periodic.cells[j]});
+      live_across += periodic.is_image(j);
+    }
+  std::set<Key> brute;
+  std::size_t brute_bonded = 0, brute_across = 0;
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    for (std::size_t b = a + 1; b < p.n_owned; ++b)
+      for (std::int8_t mx = -1; mx <= 1; ++mx)
+        for (std::int8_t my = -1; my <= 1; ++my)
+          for (std::int8_t mz = -1; mz <= 1; ++mz) {
+            const std::array<std::int8_t, 3> m{mx, my, mz};
+            const Vec3 xb = p.position[b] + image_shift<3>(body.cell, m);
+            if (!(norm(xb - p.position[a]) < p.radius[a] + p.radius[b] + skin)) continue;
+            const Key key{static_cast<std::uint32_t>(a), static_cast<std::uint32_t>(b), m};
+            if (live.count(key)) {
+              ++brute_bonded;
+            } else {
+              brute.insert(key);
+              brute_across += m != std::array<std::int8_t, 3>{};
+            }
+          }
+  std::set<Key> found;
+  for (std::size_t s = 0; s < list.size(); ++s) found.insert({list.i[s], list.j[s], list.cells[s]});
+  std::printf(
+      "periodic cell list: %zu pairs (%zu across the faces), %zu left out for a live bond (%zu live bonds "
+      "across); brute force %zu, %zu\n",
+      found.size(), brute_across, list.bonded_candidates, live_across, brute.size(), brute_bonded);
+  ASSERT_GT(brute_across, 10u);
+  ASSERT_GT(live_across, 10u);
+  EXPECT_EQ(found, brute);
+  EXPECT_EQ(found.size(), list.size());
+  EXPECT_EQ(list.bonded_candidates, brute_bonded);
+
+  // A bond across a face that breaks after the build: its pair comes in at the next evaluation, at its cells.
+  std::size_t k = 1;
+  while (!bonds.alive[k] || !periodic.is_image(static_cast<std::size_t>(bonds.j[k]))) ++k;
+  bonds.alive[k] = 0;
+  ContactLaw law;
+  law.stiffness = law.wall_stiffness = 1.0e6;
+  ContactWork<3> work;
+  const std::size_t before = list.size();
+  evaluate_contacts(p, bonds, 0, law, 1e-6, list, work, p.n_owned, &periodic);
+  ASSERT_EQ(list.size(), before + 1);
+  const auto j = static_cast<std::size_t>(bonds.j[k]);
+  EXPECT_EQ(list.i.back(), static_cast<std::uint32_t>(bonds.i[k]));
+  EXPECT_EQ(list.j.back(), static_cast<std::uint32_t>(periodic.origin[j]));
+  EXPECT_EQ(list.cells.back(), periodic.cells[j]);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "model/errors.hpp"
@@ -59,7 +60,9 @@ template <int D>
 void Contacts<D>::evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t bond_breaks, Halo<D>& halo,
                            PhaseTimers& timers, const std::vector<RigidSurface<D>>& rigid, double dt) {
   Particles<D>& p = body.particles;
-  bool stale = contact_list_stale(p, list_, p.n_owned);
+  // A periodic body: pairs and indenters reach across the cell's faces (docs/models/periodic.md).
+  const PeriodicCell* cell = body.cell.any() ? &body.cell : nullptr;
+  bool stale = contact_list_stale(p, list_, p.n_owned, cell);
   if (halo.distributed()) {
     ScopedPhase timer(timers, Phase::reduce);
     stale = halo.any(stale);
@@ -67,21 +70,26 @@ void Contacts<D>::evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t
   if (stale) {
     if (Domain<D>* domain = halo.domain()) {
       // Every pair that can touch before the next rebuild is closer than the two largest radii plus the skin.
-      domain->rebuild_contact_ghosts(p, 2.0 * max_radius_ + skin_);
+      domain->rebuild_contact_ghosts(p, 2.0 * max_radius_ + skin_, cell);
       // Contact ghosts have no bonds: the adjacency only grows by empty lists.
       adjacency.offset.resize(p.size() + 1, adjacency.offset.back());
     }
-    build_contact_list(p, adjacency, body.bonds, skin_, list_, p.n_owned);
+    if (cell) periodic_ = periodic_contacts(p, *cell, body.images);
+    build_contact_list(p, adjacency, body.bonds, skin_, list_, p.n_owned, cell ? &periodic_ : nullptr);
   }
-  sums_ = evaluate_contacts(p, body.bonds, bond_breaks, law_, dt, list_, work_, p.n_owned);
+  const PeriodicContacts<D>* periodic = cell ? &periodic_ : nullptr;
+  sums_ = evaluate_contacts(p, body.bonds, bond_breaks, law_, dt, list_, work_, p.n_owned, periodic);
   gather_contact_forces(list_, p.n_owned, work_);
+  std::optional<CellFrame<D>> frame;
+  if (cell && !rigid.empty()) frame.emplace(*cell, 0.0);
   for (std::size_t w = 0; w < rigid.size(); ++w) {
-    rigid_out_[w] = add_rigid_contacts(p, law_, dt, rigid[w], rigid_history_[w], work_, sums_);
+    rigid_out_[w] =
+        add_rigid_contacts(p, law_, dt, rigid[w], rigid_history_[w], work_, sums_, frame ? &*frame : nullptr);
     largest_overlap_ratio_ = std::max(largest_overlap_ratio_, rigid_out_[w].max_overlap_ratio);
   }
   // Only the Hertz bound assumes an overlap (the linear spring's stiffness does not depend on it).
   if (law_.model == ContactModel::hertz)
-    largest_overlap_ratio_ = std::max(largest_overlap_ratio_, max_pair_overlap_ratio(p, list_));
+    largest_overlap_ratio_ = std::max(largest_overlap_ratio_, max_pair_overlap_ratio(p, list_, periodic));
 }
 
 template <int D>

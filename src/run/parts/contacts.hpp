@@ -36,6 +36,12 @@ class Contacts {
   const ContactSums& sums() const { return sums_; }
   std::int64_t list_builds() const { return list_.builds; }
   std::size_t candidates() const { return list_.size(); }
+  // Pairs of the list touching at the last step across a periodic face (end j read at an image).
+  std::size_t touching_across_faces() const {
+    std::size_t n = 0;
+    for (std::size_t s = 0; s < list_.cells.size(); ++s) n += list_.touching[s] && list_.cells[s] != PeriodicCells{};
+    return n;
+  }
   double bytes() const;
 
   // Per rigid boundary (walls, then indenters), the last step's contact terms (kernels/contacts.hpp).
@@ -64,6 +70,7 @@ class Contacts {
   double skin_ = 0.0;      // m
   double max_radius_ = 0;  // m, over the whole body
   ContactList<D> list_;
+  PeriodicContacts<D> periodic_;  // a periodic body's image slots, as of the last list build
   ContactWork<D> work_;
   std::vector<std::vector<ContactState<D>>> rigid_history_;  // per rigid boundary, per owned particle
   std::vector<RigidContactOut<D>> rigid_out_;

@@ -102,8 +102,19 @@ void Fracture<D>::find_by_particle(const Body<D>& body, const BondPass<D>& pass,
   // On several ranks a bond to a ghost breaks when either end picks it: each owner tells its ghosts the
   // global id of the partner it gives up (-1: none).
   const Bonds<D>& b = body.bonds;
-  auto other_end = [&](std::size_t k, std::size_t a) {
-    return static_cast<std::size_t>(b.i[k]) == a ? b.j[k] : b.i[k];
+  // A periodic body's bond to an image slot joins its end i to the image's origin (model/periodic.hpp).
+  const std::vector<std::int32_t> origin = image_origins(p, body.images);
+  auto end_of = [&](std::int32_t end) {
+    return static_cast<std::size_t>(origin.empty() ? end : origin[static_cast<std::size_t>(end)]);
+  };
+  auto other_end = [&](std::size_t k, std::size_t a) { return end_of(b.i[k]) == a ? end_of(b.j[k]) : end_of(b.i[k]); };
+  auto bond_between = [&](std::size_t q, std::size_t a) -> std::int64_t {
+    if (origin.empty()) return find_bond(adjacency, b, q, a);
+    for (std::size_t e = adjacency.offset[q]; e < adjacency.offset[q + 1]; ++e) {
+      const auto k = static_cast<std::size_t>(adjacency.bond[e]);
+      if (other_end(k, q) == a) return static_cast<std::int64_t>(k);
+    }
+    return -1;
   };
   std::vector<double> partner_picked;
   if (halo.distributed()) {
@@ -140,7 +151,7 @@ void Fracture<D>::find_by_particle(const Body<D>& body, const BondPass<D>& pass,
     const auto owned_end = p.global_id.begin() + static_cast<std::ptrdiff_t>(p.n_owned);
     const auto it = std::lower_bound(p.global_id.begin(), owned_end, gid);
     if (it == owned_end || *it != gid) continue;  // not bonded here
-    const std::int64_t k = find_bond(adjacency, b, q, static_cast<std::size_t>(it - p.global_id.begin()));
+    const std::int64_t k = bond_between(q, static_cast<std::size_t>(it - p.global_id.begin()));
     if (k < 0 || breaks_now_[static_cast<std::size_t>(k)]) continue;
     breaks_now_[static_cast<std::size_t>(k)] = 1;
     breaking_.push_back(static_cast<std::size_t>(k));
