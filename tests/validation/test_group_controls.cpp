@@ -212,6 +212,45 @@ TEST(RigidSpin, AngularMomentumKeptAndStrainEnergyAtTheCentrifugalStretch) {
   EXPECT_NEAR(second / first, 1.0, 0.05);
 }
 
+// A free 2D disc (rock, radius b = 0.1 m, spacing 0.01 m: 362 discs) started in rigid rotation at omega = 100
+// rad/s, undamped, 10000 steps at half the critical step (about 125 periods of its breathing mode). The plane-stress
+// solution of a spinning disc (Timoshenko & Goodier, rotating discs): u(r) = (1 - nu) rho omega^2 r ((3 + nu) b^2 -
+// (1 + nu) r^2) / (8 E), whose strain energy, half the work of the centrifugal load rho omega^2 r on it, is
+//   U_s = pi t rho^2 omega^4 (1 - nu) (7 + nu) b^6 / (96 E),
+// with E, nu the triangular lattice's own (its calibration's: isotropic, plane stress) and b the radius of the
+// lattice's area, N (sqrt(3)/2) d^2 = pi b^2. Started unstretched, each mode of the linear problem oscillates
+// about its stretched state, U = sum_k U_k (1 - cos w_k t)^2, whose time mean is 1.5 U_s (Coriolis and
+// centrifugal-stiffness terms are of order (omega / w)^2 ~ 2e-5 here). Measured 1.019 x 1.5 U_s at d = 0.01 m
+// and 1.008 at d = 0.005 m (the lattice's boundary layer, O(d / b)); asserted to 3 %.
+TEST(RigidSpin, SpinningDiscHasThePlaneStressCentrifugalEnergy) {
+  const double omega = 100.0, density = 2500.0, young = 3.0e9, nu = 0.2, spacing = 0.01;
+  const std::string scene = "dimension = 2\n" + rock() + lattice_table("triangular", toml_number(spacing)) +
+                            "[geometry]\nshape = { type = \"disc\", center = [0.0, 0.0], radius = 0.1 }\n" +
+                            auto_steps(1) + no_snapshots() +
+                            "[groups.spin]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [1.0, 1.0] }\n"
+                            "initial_velocity = [0.0, 0.0]\ninitial_angular_velocity = " +
+                            toml_number(omega) + "\n";
+  TestRun<2> run(scene);
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  const Particles<2>& p = run.sim.particles();
+  const double t = run.scene.lattice.thickness;
+  const double b = std::sqrt(static_cast<double>(p.n_owned) * std::sqrt(3.0) / 2.0 * spacing * spacing / M_PI);
+  const double static_energy =
+      M_PI * t * density * density * std::pow(omega, 4) * (1.0 - nu) * (7.0 + nu) * std::pow(b, 6) / (96.0 * young);
+  const long steps = 10000;
+  double first = 0.0, second = 0.0;
+  for (long n = 0; n < steps; ++n) {
+    run.sim.step(true);
+    (n < steps / 2 ? first : second) += run.sim.ledger().elastic / (steps / 2);
+  }
+  const double mean = 0.5 * (first + second);
+  std::printf("spinning disc: %zu discs, b = %.6g m, mean U %.5e J (halves %.5e, %.5e) = %.4f x 1.5 U_s (%.5e J)\n",
+              p.n_owned, b, mean, first, second, mean / (1.5 * static_energy), 1.5 * static_energy);
+  EXPECT_NEAR(mean / (1.5 * static_energy), 1.0, 0.03);
+  EXPECT_NEAR(second / first, 1.0, 0.01);  // it does not grow
+  EXPECT_LT(run.sim.ledger().relative_imbalance(), 1e-6);
+}
+
 }  // namespace
 
 namespace {
