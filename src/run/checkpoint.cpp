@@ -133,7 +133,7 @@ struct CheckpointAccess {
     sim.boundaries_.save_state(out);
     sim.rigid_.save_state(out);
     sim.contacts_.save_state(out, sim.halo_);
-    sim.ledger_.save_state(out);
+    sim.ledger_.save_state(out, sim.external_forces_.size());
     out.put(sim.largest_overlap_warned_);
     return out.values;
   }
@@ -142,7 +142,7 @@ struct CheckpointAccess {
     sim.boundaries_.restore_state(in);
     sim.rigid_.restore_state(in);
     sim.contacts_.restore_state(in);
-    sim.ledger_.restore_state(in);
+    sim.ledger_.restore_state(in, sim.external_forces_.size());
     in.get(sim.largest_overlap_warned_);
   }
   // Per rank: the ledger book's 6 sums, the broken energy, the cell work (2), melting's 2 sums, and each force

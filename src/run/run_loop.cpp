@@ -376,7 +376,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (root) diagnostics = continued_csv(dir + "/diagnostics.csv", columns, restart_step);
   // Probes (src/run/parts/probes.hpp): measured inside the step, written here.
   sim.probes().set_default_every(diagnostics_every);
-  sim.probes().set_last_step(sim.step_index() + plan.steps - 1);
+  sim.probes().set_last_step(plan.steps - 1);  // plan.steps counts from step 0, also on a restart
   std::unique_ptr<CsvWriter> probes;
   if (root && sim.probes().any()) probes = continued_csv(dir + "/probes.csv", sim.probes().columns(), restart_step);
   std::unique_ptr<CsvWriter> events;

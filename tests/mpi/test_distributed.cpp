@@ -577,6 +577,26 @@ damping = 2.0e4
 A = 2.4e-24
 A_scale = 1.0e6
 seed = 7
+[lattice]
+type = "triangular"
+spacing = 0.01
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [0.2, 0.06] }
+[groups.base]
+region = { type = "box", min = [-1.0, -1.0], max = [1.0, 0.002] }
+fixed = true
+[groups.top]
+region = { type = "box", min = [-1.0, 0.048], max = [1.0, 1.0] }
+x = { force = 1000.0 }
+[time]
+dt = "auto"
+steps = 1
+[output]
+snapshots = false
+)",
+                                        1000, 0);
+}
+
 // Contacts across the periodic faces: a strip periodic along x on a fixed base, cracked by a disc indenter
 // pressed over the joined faces (it meets each particle's nearest image), so that the pairs of bonds broken
 // across the faces touch; and the sheared plate above with contacts, its cracks closing across the faces
@@ -612,13 +632,6 @@ strength_disorder = 0.5
 type = "triangular"
 spacing = 0.01
 [geometry]
-shape = { type = "box", min = [0.0, 0.0], max = [0.2, 0.06] }
-[groups.base]
-region = { type = "box", min = [-1.0, -1.0], max = [1.0, 0.002] }
-fixed = true
-[groups.top]
-region = { type = "box", min = [-1.0, 0.048], max = [1.0, 1.0] }
-x = { force = 1000.0 }
 shape = { type = "box", min = [0.0, 0.0], max = [0.3, 0.08] }
 periodic = ["x"]
 [contacts]
@@ -639,7 +652,6 @@ steps = 1
 [output]
 snapshots = false
 )",
-                                        1000, 0);
                                                     1500);
 }
 

@@ -226,16 +226,18 @@ TEST_F(Checkpoint, RestartContinuesBitForBitAndItsOutputsCarryOn) {
   EXPECT_EQ(fresh_last.position(), last.position());
 }
 
-// Melting and freezing (scenes/glen_shear_2d.toml, a creeping layer): bonds melt in every step around the
-// checkpoint, so its bonds' rest state, the melts booked at the write and the melting sums must all carry over.
+// Melting and freezing (scenes/glen_shear_2d.toml, a creeping layer, its melting 1000 times faster): bonds
+// melt in most steps around the checkpoint, so its bonds' rest state, the melts booked at the write and the melting
+// sums must all carry over.
 TEST_F(Checkpoint, RestartWithMeltingContinuesBitForBit) {
   const std::string scene = std::string(NUMFRAC_SOURCE_DIR) + "/scenes/glen_shear_2d.toml";
-  const std::string common = " --set output.diagnostics_every=50 --steps 600 --quiet";
+  const std::string common =
+      " --set output.diagnostics_every=50 --set materials.ice.rheology.A_scale=4e8 --steps 600 --quiet";
   const fs::path whole = dir_ / "whole";
   const Result w = run("run " + scene + " --out " + whole.string() + " --checkpoint-every 300" + common);
   ASSERT_EQ(w.status, 0) << w.output;
-  EXPECT_GT(diagnostics_value(whole, "bonds_melted", 300), 0.0);
-  EXPECT_GT(diagnostics_value(whole, "bonds_melted", 600), diagnostics_value(whole, "bonds_melted", 300));
+  EXPECT_GT(diagnostics_value(whole, "bonds_melted", 300), 100.0);
+  EXPECT_GT(diagnostics_value(whole, "bonds_melted", 550), diagnostics_value(whole, "bonds_melted", 300));
   const fs::path again = dir_ / "again";
   fs::copy(whole, again, fs::copy_options::recursive);
   const Result r = run("run --restart " + (again / "checkpoints" / "checkpoint_000000000300.h5").string() + " --quiet");
@@ -252,7 +254,7 @@ TEST_F(Checkpoint, RestartWithOceanForcesContinuesBitForBit) {
   const fs::path whole = dir_ / "whole";
   const Result w = run("run " + scene + " --out " + whole.string() + " --checkpoint-every 300" + common);
   ASSERT_EQ(w.status, 0) << w.output;
-  EXPECT_NE(diagnostics_value(whole, "work_water_pressure", 600), 0.0);
+  EXPECT_NE(diagnostics_value(whole, "work_water_pressure", 550), 0.0);
   const fs::path again = dir_ / "again";
   fs::copy(whole, again, fs::copy_options::recursive);
   const Result r = run("run --restart " + (again / "checkpoints" / "checkpoint_000000000300.h5").string() + " --quiet");

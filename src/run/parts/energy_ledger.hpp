@@ -3,7 +3,6 @@
 
 #include <array>
 #include <cstdint>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -43,26 +42,23 @@ struct EnergyLedger {
   // |imbalance| over the largest magnitude in the ledger (at least energy_floor).
   double relative_imbalance() const;
 
-  // Checkpoints: every value (the field names come from the scene again; their works travel).
-  void save_state(PartStateOut& out) const {
+  // Checkpoints: every value, with the works of the scene's `fields` force fields (zero before the first
+  // measuring step); the field names come from the scene again.
+  void save_state(PartStateOut& out, std::size_t fields) const {
     for (const double v : {kinetic_translation, kinetic_rotation, elastic, damping_dissipated, external_work,
                            broken_bonds, melted_energy, contact_work, contact_elastic, initial_total, energy_floor})
       out.put(v);
     out.put(step);
     out.put(time);
-    out.put(static_cast<std::int64_t>(field_work.size()));
-    for (const double w : field_work) out.put(w);
+    for (std::size_t f = 0; f < fields; ++f) out.put(f < field_work.size() ? field_work[f] : 0.0);
   }
-  void restore_state(PartStateIn& in) {
+  void restore_state(PartStateIn& in, std::size_t fields) {
     for (double* v : {&kinetic_translation, &kinetic_rotation, &elastic, &damping_dissipated, &external_work,
                       &broken_bonds, &melted_energy, &contact_work, &contact_elastic, &initial_total, &energy_floor})
       in.get(*v);
     in.get(step);
     in.get(time);
-    std::int64_t fields = 0;
-    in.get(fields);
-    if (fields < 0 || fields > 64) throw std::runtime_error("checkpoint: the ledger's force fields are out of range");
-    field_work.assign(static_cast<std::size_t>(fields), 0.0);
+    field_work.assign(fields, 0.0);
     for (double& w : field_work) in.get(w);
   }
 };
