@@ -2,15 +2,9 @@
 
 #include <algorithm>
 
+#include "run/parts/bond_release.hpp"
+
 namespace numfrac {
-namespace {
-
-template <int D>
-bool counts_here(const Body<D>& body, std::size_t k) {
-  return static_cast<std::size_t>(body.bonds.i[k]) < body.particles.n_owned;
-}
-
-}  // namespace
 
 template <int D>
 Fracture<D>::Fracture(const Scene& scene, const Body<D>& body)
@@ -45,7 +39,7 @@ void Fracture<D>::find_by_bond(const Body<D>& body, const BondPass<D>& pass, con
   breaking_.clear();
   for (std::size_t k = 0; k < b.size(); ++k) {
     if (!breaks_now_[k]) continue;
-    if (!counts_here(body, k)) {
+    if (!books_bond_here(body, k)) {
       breaking_.push_back(k);  // the rank owning end i records the event
       continue;
     }
@@ -217,7 +211,7 @@ void Fracture<D>::break_bond(Body<D>& body, const BondPass<D>& pass, std::size_t
     double energy = 0.0;
     const BondLoad<D> load = pass.load_and_energy(body, k, energy);
     pending_breaks_.push_back({k, load, energy});
-  } else if (counts_here(body, k)) {
+  } else if (books_bond_here(body, k)) {
     broken_energy_ += body.with_law_of(k, [&](const auto& law) {
       return law
           .evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k), b.rest_length[k])
@@ -230,20 +224,9 @@ void Fracture<D>::break_bond(Body<D>& body, const BondPass<D>& pass, std::size_t
 
 template <int D>
 void Fracture<D>::book_pending_breaks(const Body<D>& body, double dt) {
-  // The leapfrog ledger counts a force's work over the step as the trapezoid 1/2 (F_n + F_n+1) . dx, and a
-  // broken bond's F_n+1 is zero, so of the energy U_n it held, 1/2 F_n . dx went into motion and the rest is
-  // what the break releases (this keeps the ledger exact through a break). Each bond is booked on the rank
-  // that owns its end i.
-  const Particles<D>& p = body.particles;
-  for (const PendingBreak& pb : pending_breaks_) {
-    if (!counts_here(body, pb.bond)) continue;
-    const auto i = body.bonds.i[pb.bond], j = body.bonds.j[pb.bond];
-    const BondLoad<D>& r = pb.load;
-    const double power = dot(r.force_j, p.velocity[j] - p.velocity[i]) +
-                         angular_dot(r.torque_i, p.angular_velocity[i]) +
-                         angular_dot(r.torque_j, p.angular_velocity[j]);
-    broken_energy_ += pb.energy - 0.5 * dt * power;
-  }
+  // Each bond is booked on the rank that owns its end i (run/parts/bond_release.hpp).
+  for (const PendingBreak& pb : pending_breaks_)
+    if (books_bond_here(body, pb.bond)) broken_energy_ += released_bond_energy(body, pb.bond, pb.load, pb.energy, dt);
   pending_breaks_.clear();
 }
 

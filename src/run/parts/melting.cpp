@@ -7,14 +7,10 @@
 #include <cmath>
 
 #include "physics/beam.hpp"
+#include "run/parts/bond_release.hpp"
 
 namespace numfrac {
 namespace {
-
-template <int D>
-bool counts_here(const Body<D>& body, std::size_t k) {
-  return static_cast<std::size_t>(body.bonds.i[k]) < body.particles.n_owned;
-}
 
 // Uniform in (0, 1], from the bond's two end ids (lower first) and the step only: every rank that holds the
 // bond, and any thread, draws the same number.
@@ -156,7 +152,7 @@ void Melting<D>::melt_and_freeze(Body<D>& body) {
     pending_.push_back({m.bond, m.load, m.energy});
     b.rest_length[m.bond] = m.rest_length;
     b.frame_index[m.bond] = b.share(m.frame);
-    if (counts_here(body, m.bond)) ++melts_;
+    if (books_bond_here(body, m.bond)) ++melts_;
   }
   picked_.clear();
   // Each freeze adds a frame; the table is made anew from the frames in use when it outgrows the bonds.
@@ -165,19 +161,10 @@ void Melting<D>::melt_and_freeze(Body<D>& body) {
 
 template <int D>
 void Melting<D>::book_pending_melts(const Body<D>& body, double dt) {
-  // As for a broken bond (Fracture::book_pending_breaks): the leapfrog ledger counts the old bond's work over
-  // the step as 1/2 F_n . dx; the new bond, stress-free at x_n, stores at x_n+1 what its own half-step work
-  // takes (to second order), so of U_n the melt releases U_n - 1/2 dt F_n . (v_j - v_i) (and the torques').
-  const Particles<D>& p = body.particles;
-  for (const PendingMelt& m : pending_) {
-    if (!counts_here(body, m.bond)) continue;
-    const auto i = body.bonds.i[m.bond], j = body.bonds.j[m.bond];
-    const BondLoad<D>& r = m.load;
-    const double power = dot(r.force_j, p.velocity[j] - p.velocity[i]) +
-                         angular_dot(r.torque_i, p.angular_velocity[i]) +
-                         angular_dot(r.torque_j, p.angular_velocity[j]);
-    melted_energy_ += m.energy - 0.5 * dt * power;
-  }
+  // As for a broken bond (run/parts/bond_release.hpp): the new bond, stress-free at x_n, stores at x_n+1 what its
+  // own half-step work takes, so the melt releases what a break would.
+  for (const PendingMelt& m : pending_)
+    if (books_bond_here(body, m.bond)) melted_energy_ += released_bond_energy(body, m.bond, m.load, m.energy, dt);
   pending_.clear();
 }
 
