@@ -24,27 +24,14 @@
 
 #include "io/checkpoint_file.hpp"
 #include "io/snapshot_writer.hpp"
+#include "support/command.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string output;
-};
-
-Result run(const std::string& arguments) {
-  const std::string command = std::string(NUMFRAC_EXECUTABLE) + " " + arguments + " 2>&1";
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buffer;
-  while (fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
-  const int raw = pclose(pipe);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-  return r;
-}
+using Result = numfrac::testing::CommandResult;
+Result run(const std::string& arguments) { return numfrac::testing::run_numfrac(arguments); }
 
 std::string read_text(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

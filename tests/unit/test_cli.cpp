@@ -20,28 +20,15 @@
 
 #include "io/snapshot_writer.hpp"
 #include "numfrac/version.hpp"
+#include "support/command.hpp"
 #include "support/scene_text.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int status = -1;
-  std::string output;  // stdout and stderr together
-};
-
-Result run(const std::string& arguments) {
-  const std::string command = std::string(NUMFRAC_EXECUTABLE) + " " + arguments + " 2>&1";
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buffer;
-  while (fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
-  const int raw = pclose(pipe);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-  return r;
-}
+using Result = numfrac::testing::CommandResult;
+Result run(const std::string& arguments) { return numfrac::testing::run_numfrac(arguments); }
 
 std::string read_text(const fs::path& p) {
   std::ifstream in(p);

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "support/command.hpp"
 #include "support/scenes.hpp"
 
 using namespace numfrac;
@@ -287,20 +288,8 @@ TEST(Melting, BadRheologyIsOneClearMessage) {
 
 // The command line: a bad rheology exits with status 2 and one message naming the file and key; the two Glen
 // scenes are accepted, and a run of one writes the melting columns and closes its ledger.
-struct CommandResult {
-  int status = -1;
-  std::string output;
-};
-CommandResult run_numfrac(const std::string& arguments) {
-  CommandResult r;
-  FILE* pipe = popen((std::string(NUMFRAC_EXECUTABLE) + " " + arguments + " 2>&1").c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buffer;
-  while (fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
-  const int raw = pclose(pipe);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-  return r;
-}
+using numfrac::testing::CommandResult;
+using numfrac::testing::run_numfrac;
 
 TEST(Melting, CommandLineRefusesBadRheologyWithStatusTwo) {
   const std::filesystem::path dir =
