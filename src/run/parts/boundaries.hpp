@@ -63,26 +63,8 @@ class Boundaries {
   const GroupState* controlled_state(const std::string& name) const;
 
   // Checkpoints: the controlled groups' state between steps (the same on every rank).
-  void save_state(PartStateOut& out) const {
-    for (const ControlledGroup& c : controlled_) {
-      out.put(c.velocity);
-      out.put(c.spin);
-      out.put(c.angular_momentum);
-      out.put(c.rotation);
-      out.put(c.orientation);
-      out.put(c.report);
-    }
-  }
-  void restore_state(PartStateIn& in) {
-    for (ControlledGroup& c : controlled_) {
-      in.get(c.velocity);
-      in.get(c.spin);
-      in.get(c.angular_momentum);
-      in.get(c.rotation);
-      in.get(c.orientation);
-      in.get(c.report);
-    }
-  }
+  void save_state(PartStateOut& out) const { state_fields(*this, out); }
+  void restore_state(PartStateIn& in) { state_fields(*this, in); }
 
  private:
   struct ControlledGroup {
@@ -114,6 +96,18 @@ class Boundaries {
   // controlled groups (indices into controlled_, ascending).
   std::vector<std::uint32_t> prescribed_of_set_;
   std::vector<std::vector<std::size_t>> controlled_of_set_;
+  // The state checkpoints hold, listed once for writing (PartStateOut) and reading (PartStateIn).
+  template <class Self, class State>
+  static void state_fields(Self& self, State& state) {
+    for (auto& c : self.controlled_) {
+      state.field(c.velocity);
+      state.field(c.spin);
+      state.field(c.angular_momentum);
+      state.field(c.rotation);
+      state.field(c.orientation);
+      state.field(c.report);
+    }
+  }
   std::vector<ControlledGroup> controlled_;
   // One motion per distinct combination of controlled groups on this rank's particles, and per component the
   // controlled group (index into controlled_) that prescribes it, -1: free.

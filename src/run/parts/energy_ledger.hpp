@@ -132,16 +132,16 @@ class LedgerBook {
   }
 
   // Checkpoints: this rank's running sums.
-  void save_state(PartStateOut& out) const {
-    for (const double v : {damping_sum_, external_sum_, contact_sum_, damping_start_, external_start_, contact_start_})
-      out.put(v);
-  }
-  void restore_state(PartStateIn& in) {
-    for (double* v : {&damping_sum_, &external_sum_, &contact_sum_, &damping_start_, &external_start_, &contact_start_})
-      in.get(*v);
-  }
+  void save_state(PartStateOut& out) const { state_fields(*this, out); }
+  void restore_state(PartStateIn& in) { state_fields(*this, in); }
 
  private:
+  template <class Self, class State>
+  static void state_fields(Self& self, State& state) {
+    for (auto* v : {&self.damping_sum_, &self.external_sum_, &self.contact_sum_, &self.damping_start_,
+                    &self.external_start_, &self.contact_start_})
+      state.field(*v);
+  }
   double damping_sum_ = 0.0, external_sum_ = 0.0, contact_sum_ = 0.0;
   double damping_start_ = 0.0, external_start_ = 0.0, contact_start_ = 0.0;
 };

@@ -68,18 +68,8 @@ class ExternalForces {
     return out;
   }
   // Checkpoints: this rank's running sums of each field's work (the powers are evaluated again before use).
-  void save_state(PartStateOut& out) const {
-    for (const Work& w : work_) {
-      out.put(w.sum);
-      out.put(w.start);
-    }
-  }
-  void restore_state(PartStateIn& in) {
-    for (Work& w : work_) {
-      in.get(w.sum);
-      in.get(w.start);
-    }
-  }
+  void save_state(PartStateOut& out) const { state_fields(*this, out); }
+  void restore_state(PartStateIn& in) { state_fields(*this, in); }
   // Per owned particle (N), or null without fields.
   const std::vector<Vec<D>>* force() const { return active() ? &force_ : nullptr; }
   // Field f's own force on every owned particle at the last evaluation (N).
@@ -89,6 +79,13 @@ class ExternalForces {
   struct Work {
     double power_old = 0.0, power_new = 0.0, sum = 0.0, start = 0.0;
   };
+  template <class Self, class State>
+  static void state_fields(Self& self, State& state) {
+    for (auto& w : self.work_) {
+      state.field(w.sum);
+      state.field(w.start);
+    }
+  }
   static double power(const Particles<D>& p, const std::vector<Vec<D>>& f) {
     return deterministic_sum<1>(
         p.n_owned, [&](std::size_t a, std::array<double, 1>& acc) { acc[0] += dot(f[a], p.velocity[a]); })[0];

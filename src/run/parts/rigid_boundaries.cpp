@@ -201,27 +201,13 @@ void RigidBoundaries<D>::advance(const std::vector<RigidContactOut<D>>& contact,
 
 template <int D>
 void RigidBoundaries<D>::save_state(PartStateOut& out) const {
-  for (std::size_t b = 0; b < states_.size(); ++b) {
-    for (const Dof& d : states_[b].translation) out.put(d.x), out.put(d.v);
-    for (const Dof& d : states_[b].rotation) out.put(d.x), out.put(d.v);
-    out.put(position_at_force_[b]);
-    out.put(velocity_at_force_[b]);
-    out.put(force_[b]);
-    out.put(moment_[b]);
-  }
+  state_fields(*this, out);
 }
 
 template <int D>
 void RigidBoundaries<D>::restore_state(PartStateIn& in) {
-  for (std::size_t b = 0; b < states_.size(); ++b) {
-    for (Dof& d : states_[b].translation) in.get(d.x), in.get(d.v);
-    for (Dof& d : states_[b].rotation) in.get(d.x), in.get(d.v);
-    in.get(position_at_force_[b]);
-    in.get(velocity_at_force_[b]);
-    in.get(force_[b]);
-    in.get(moment_[b]);
-    publish(b);
-  }
+  state_fields(*this, in);
+  for (std::size_t b = 0; b < states_.size(); ++b) publish(b);
 }
 
 template class RigidBoundaries<2>;

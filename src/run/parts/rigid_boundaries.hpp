@@ -56,6 +56,18 @@ class RigidBoundaries {
   void restore_state(PartStateIn& in);
 
  private:
+  // The state checkpoints hold, listed once for writing (PartStateOut) and reading (PartStateIn).
+  template <class Self, class State>
+  static void state_fields(Self& self, State& state) {
+    for (std::size_t b = 0; b < self.states_.size(); ++b) {
+      for (auto& d : self.states_[b].translation) state.field(d.x), state.field(d.v);
+      for (auto& d : self.states_[b].rotation) state.field(d.x), state.field(d.v);
+      state.field(self.position_at_force_[b]);
+      state.field(self.velocity_at_force_[b]);
+      state.field(self.force_[b]);
+      state.field(self.moment_[b]);
+    }
+  }
   struct Dof {
     ComponentControl control;
     double x0 = 0.0, x = 0.0, v = 0.0;  // coordinate at t = 0 and now, velocity v(t - dt/2)
