@@ -342,6 +342,34 @@ TEST_F(Checkpoint, SigtermAndSigusr1WriteACheckpointThatContinuesBitForBit) {
   }
 }
 
+// --checkpoint-seconds: checkpoints come on the wall clock, not at step multiples; with a short interval a run of a
+// few seconds writes several (the newest two are kept), each of a step inside the run, and a restart from the
+// oldest one kept ends in the same bits as the run never interrupted.
+TEST_F(Checkpoint, CheckpointSecondsWritesOnTheWallClockAndContinuesBitForBit) {
+  const fs::path whole = reference("--steps 3000 --threads 1");
+  const fs::path out = dir_ / "timed";
+  const Result first = run("run " + scene_.string() + " --out " + out.string() +
+                           " --steps 3000 --threads 1 --checkpoint-seconds 0.005 --quiet");
+  ASSERT_EQ(first.status, 0) << first.output;
+  std::vector<std::string> kept;
+  for (const auto& e : fs::directory_iterator(out / "checkpoints"))
+    if (e.path().extension() == ".h5") kept.push_back(e.path().string());
+  std::sort(kept.begin(), kept.end());
+  ASSERT_EQ(kept.size(), 2u) << "checkpoint_keep is 2 by default";
+  for (const std::string& file : kept) {
+    const std::string name = fs::path(file).stem().string();  // checkpoint_<12 digits>
+    const long long step = std::stoll(name.substr(name.size() - 12));
+    EXPECT_GT(step, 0);
+    EXPECT_LE(step, 3000);
+  }
+  // Into the run's own directory, whose outputs are cut back to the checkpoint's step and carried on.
+  const Result again = run("run --restart " + kept.front() + " --threads 1 --quiet");
+  ASSERT_EQ(again.status, 0) << again.output;
+  EXPECT_EQ(read_text(out / "events.csv"), read_text(whole / "events.csv"));
+  EXPECT_EQ(summary_results(out), summary_results(whole));
+  expect_same_snapshots(out, whole);
+}
+
 // SIGKILL at random moments, also while a checkpoint or a snapshot is being written: the newest checkpoint file
 // is always complete, the snapshots up to it readable, and the run continued from it ends in the same bits. The
 // 20 runs go side by side (most of a run's wall time is MPI's start, spent waiting), each killed a random time
