@@ -250,6 +250,31 @@ TEST_F(Checkpoint, RestartWithOceanForcesContinuesBitForBit) {
   EXPECT_EQ(diagnostics_results(again), diagnostics_results(whole));
 }
 
+// A sheared periodic cell that shatters (scenes/periodic_shear_2d.toml, made brittle and sheared fast, with
+// contacts): at the checkpoint contacts touch across the periodic faces and bonds still break after it; the
+// cell's shear, its work and the contacts' springs carry over.
+TEST_F(Checkpoint, RestartOfAPeriodicCellWithContactsContinuesBitForBit) {
+  const std::string scene = std::string(NUMFRAC_SOURCE_DIR) + "/scenes/periodic_shear_2d.toml";
+  const std::string common =
+      " --threads 1 --steps 600 --set materials.solid.tensile_strength=2e5 --set materials.solid.shear_strength=6e5"
+      " --set geometry.shear_rate=2.0 --set geometry.shear_until=1.0 --set contacts.model=\"linear\""
+      " --set contacts.friction=0.3 --set fracture.seed=3 --set output.diagnostics_every=50"
+      " --set output.checkpoint_keep=3 --quiet";
+  const fs::path whole = dir_ / "whole";
+  const Result w = run("run " + scene + " --out " + whole.string() + " --checkpoint-every 200" + common);
+  ASSERT_EQ(w.status, 0) << w.output;
+  EXPECT_GT(diagnostics_value(whole, "contacts", 200), 0.0);
+  EXPECT_GT(diagnostics_value(whole, "bonds_broken", 550), diagnostics_value(whole, "bonds_broken", 200));
+  const fs::path again = dir_ / "again";
+  fs::copy(whole, again, fs::copy_options::recursive);
+  const Result r =
+      run("run --restart " + (again / "checkpoints" / "checkpoint_000000000200.h5").string() + " --threads 1 --quiet");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(summary_results(again), summary_results(whole));
+  EXPECT_EQ(read_text(again / "events.csv"), read_text(whole / "events.csv"));
+  EXPECT_EQ(diagnostics_results(again), diagnostics_results(whole));
+}
+
 TEST_F(Checkpoint, BadCheckpointsAreRefusedWithOneMessageNamingTheFile) {
   const fs::path whole = reference("--checkpoint-every 100");
   const fs::path good = whole / "checkpoints" / "checkpoint_000000000200.h5";
