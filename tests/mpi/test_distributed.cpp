@@ -318,6 +318,29 @@ TEST(Distributed, PlatePressedByAForceControlledDiscIsBitIdenticalToOneRank) {
   expect_identical_to_one_rank<2>(plate_under_disc(), 1500);
 }
 
+// The cracking plate under gravity, half in the sea (water pressure with a tide, drag) and on a bed with a
+// Weertman sliding law: the ocean forces read each particle's missing neighbours (its surface patch), which on
+// several ranks include ghosts, and the bed's wall springs migrate with their particles; the states stay the
+// same bits on any ranks x threads.
+std::string plate_in_the_sea() {
+  std::string text = driven_body(2);
+  text.insert(text.find("[materials.ice]"), "gravity = [0.0, -9.81]\n");
+  text.insert(text.find("[fracture]"), R"([ocean]
+sea_level = 0.35
+density = 1027.0
+tide = { amplitude = 0.05, period = 0.01 }
+drag = { coefficient = 1.0 }
+[bed]
+plane = { point = [0.0, -0.025], normal = [0.0, 1.0] }
+friction = { law = "weertman", c = 1.0e5, m = 3.0 }
+)");
+  return text;
+}
+
+TEST(Distributed, CrackingPlateInTheSeaOnABedIsBitIdenticalToOneRank) {
+  expect_identical_to_one_rank<2>(plate_in_the_sea(), 1500);
+}
+
 // The same with the graph cut anew every 100 steps: particles, bonds, contact and wall springs migrate to new
 // ranks as the plate shatters, and the run stays bit-identical to one rank.
 TEST(Distributed, RepartitionedThrownPlateMigratesAndStaysBitIdentical) {
