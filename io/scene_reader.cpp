@@ -1689,10 +1689,30 @@ void read_bed(Reader& top, Scene& scene) {
   const int dim = scene.dimension;
   if (!scene.contacts.enabled)
     r.fail_at(nullptr, "plane", "the bed needs a [contacts] table (its normal reaction is a wall contact)");
-  const toml::node& plane_node = r.require("plane", "a table { point = [...], normal = [...] }");
-  if (!plane_node.is_table())
-    r.fail_at(&plane_node, "plane", "expected a table { point = [...], normal = [...] }, got " + type_name(plane_node));
-  {
+  if (r.has("surface")) {
+    // The bed of the raster geometry (or a profile's bed column) as the contact surface.
+    const std::string surface = r.string("surface", "\"raster\" (the [geometry] raster's bed)", {});
+    if (surface != "raster")
+      r.fail_at(r.find("surface"), "surface",
+                "expected \"raster\" (or give plane = { point, normal }), got " + quote_cut(surface));
+    if (r.has("plane")) r.fail_at(r.find("plane"), "plane", "give either plane or surface = \"raster\", not both");
+    const std::shared_ptr<const RasterColumns>& columns = scene.shape.columns;
+    if (scene.shape.kind != ShapeSpec::Kind::raster || !columns || (!columns->bed && columns->profile_bed.empty()))
+      r.fail_at(r.find("surface"), "surface",
+                "\"raster\" needs a [geometry] raster with a bed raster, or a profile with a bed column");
+    std::optional<double> radius;
+    if (!scene.packing && scene.bodies.empty()) radius = 0.5 * scene.lattice.spacing;
+    const double lowered =
+        r.number("lowered", "a non-negative number (m; default: half the lattice spacing)", radius, non_negative);
+    b.raster = std::make_shared<RasterBed>(columns, lowered);
+    b.normal = Vec3{};
+    b.normal[dim - 1] = 1.0;
+  } else {
+    const toml::node& plane_node =
+        r.require("plane", "a table { point = [...], normal = [...] } (or surface = \"raster\")");
+    if (!plane_node.is_table())
+      r.fail_at(&plane_node, "plane",
+                "expected a table { point = [...], normal = [...] }, got " + type_name(plane_node));
     Reader plane(*plane_node.as_table(), "bed.plane", scene.file);
     b.point = plane.vector("point", dim, "m", {});
     b.normal = plane.vector("normal", dim, "1, pointing up into the ice", {});
@@ -1733,6 +1753,7 @@ void read_bed(Reader& top, Scene& scene) {
   wall.point = b.point;
   wall.normal = b.normal;
   wall.friction = b.law == BedSpec::Law::coulomb ? b.coefficient : 0.0;
+  wall.height_field = b.raster;
   scene.walls.push_back(wall);
   r.finish();
 }

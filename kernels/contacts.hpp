@@ -23,6 +23,7 @@
 #include "model/bonds.hpp"
 #include "model/particles.hpp"
 #include "model/periodic.hpp"
+#include "physics/basal_friction.hpp"
 #include "physics/contact.hpp"
 
 namespace numfrac {
@@ -540,8 +541,11 @@ void gather_contact_forces(const ContactList<D>& list, std::size_t n_particles, 
 // velocity of its surface at the contact point: friction).
 template <int D>
 struct RigidSurface {
-  enum class Shape { plane, sphere, cylinder };
+  // height_field: a fixed bed of varying height (a raster's: BedSurface), evaluated as a plane tangent to it
+  // under each particle.
+  enum class Shape { plane, sphere, cylinder, height_field };
   Shape shape = Shape::plane;
+  const BedSurface* height_field = nullptr;  // Shape::height_field
   Vec<D> point{};                       // m: plane: a point of it; sphere: the centre; cylinder: a point of the axis
   Vec<D> normal{};                      // unit: plane: into the domain; cylinder: the axis
   double radius = 0.0;                  // m (sphere, cylinder)
@@ -591,9 +595,14 @@ RigidContactOut<D> add_rigid_contacts(const Particles<D>& p, const ContactLaw& l
     Vec<D> n_hat{};        // from the surface (end i) to the particle (end j)
     double overlap = 0.0;  // m
     Vec<D> offset{};       // contact point - reference point - radius n (moment arm beyond the radius)
+    const bool flat = surface.shape == Shape::plane || surface.shape == Shape::height_field;
     if (surface.shape == Shape::plane) {
       overlap = p.radius[a] - dot(p.position[a] - surface.point, surface.normal);
       n_hat = surface.normal;
+    } else if (surface.shape == Shape::height_field) {
+      double gap = 0.0;
+      surface.height_field->gap_and_normal(p.position[a], gap, n_hat);
+      overlap = p.radius[a] - gap;
     } else {
       Vec<D> d = p.position[a] - surface.point;
       if (frame) d = frame->nearest(d);
@@ -611,10 +620,9 @@ RigidContactOut<D> add_rigid_contacts(const Particles<D>& p, const ContactLaw& l
       return;
     }
     const double arm = p.radius[a] - overlap;  // the contact point lies on the rigid surface
-    const double r_i = surface.shape == Shape::plane ? 0.0 : surface.radius;
+    const double r_i = flat ? 0.0 : surface.radius;
     Vec<D> v_surface = surface.velocity;
-    if (surface.shape != Shape::plane)
-      v_surface += contact_detail::spin_velocity(surface.angular_velocity, r_i * n_hat);
+    if (!flat) v_surface += contact_detail::spin_velocity(surface.angular_velocity, r_i * n_hat);
     const Vec<D> v_rel = contact_point_velocity(p, a, (-arm) * n_hat) - v_surface;
     const double m_eff = surface.mass > 0.0 ? p.mass[a] * surface.mass / (p.mass[a] + surface.mass) : p.mass[a];
     // Hertz radius: a plane is a sphere of infinite radius; a sphere R gives R r / (R + r); a cylinder (the
@@ -623,8 +631,7 @@ RigidContactOut<D> add_rigid_contacts(const Particles<D>& p, const ContactLaw& l
     if (surface.shape == Shape::sphere) r_eff = p.radius[a] * surface.radius / (p.radius[a] + surface.radius);
     else if (surface.shape == Shape::cylinder)
       r_eff = std::sqrt(p.radius[a] * p.radius[a] * surface.radius / (p.radius[a] + surface.radius));
-    const AngularVector<D> w_rel =
-        surface.shape == Shape::plane ? p.angular_velocity[a] : p.angular_velocity[a] - surface.angular_velocity;
+    const AngularVector<D> w_rel = flat ? p.angular_velocity[a] : p.angular_velocity[a] - surface.angular_velocity;
     const ContactResult<D> r = evaluate_contact<D>(law, law.wall_stiffness, surface.friction, n_hat, overlap, v_rel,
                                                    w_rel, r_i, arm, m_eff, r_eff, dt, history[a]);
     work.force[a] += r.force_j;
@@ -635,7 +642,7 @@ RigidContactOut<D> add_rigid_contacts(const Particles<D>& p, const ContactLaw& l
     block_worst[block] = std::max(block_worst[block], overlap / p.radius[a]);
     std::vector<double>& mine = block_terms[block];
     const Vec<D> on_surface = -1.0 * r.force_j;
-    if (surface.shape == Shape::plane) offset = (p.position[a] - arm * n_hat) - surface.point;
+    if (flat) offset = (p.position[a] - arm * n_hat) - surface.point;
     const auto moment = contact_detail::angular_components(r.torque_i + contact_detail::arm_torque(offset, on_surface));
     for (int c = 0; c < D; ++c) mine.push_back(on_surface[c]);
     for (double m : moment) mine.push_back(m);

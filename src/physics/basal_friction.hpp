@@ -8,12 +8,17 @@
 namespace numfrac {
 
 // A bed surface: its height z_b over the horizontal position (x in 2D; x, y in 3D) and its unit upward normal
-// there. A plane implements it now; a raster height field can implement it the same way.
+// there: a plane (PlaneBed, below) or a raster's bed (RasterBed, scene/raster_geometry.hpp).
 class BedSurface {
  public:
   virtual ~BedSurface() = default;
   virtual double height(double x, double y) const = 0;  // m
   virtual Vec3 normal(double x, double y) const = 0;    // unit, pointing up, into the ice
+  // Both at once (a height field looks its cell up once).
+  virtual void height_and_normal(double x, double y, double& h, Vec3& n) const {
+    h = height(x, y);
+    n = normal(x, y);
+  }
 
   // m: the distance of the point p (the vertical axis last) above the bed along its normal, (z - z_b) n_z:
   // exact for a plane, to first order in the slope's change for a height field. Negative below the bed.
@@ -21,6 +26,16 @@ class BedSurface {
   double gap(const Vec<D>& p) const {
     const double y = D == 3 ? p[1] : 0.0;
     return (p[D - 1] - height(p[0], y)) * normal(p[0], y)[2];
+  }
+  // gap and normal_at with one look-up.
+  template <int D>
+  void gap_and_normal(const Vec<D>& p, double& gap_out, Vec<D>& normal_out) const {
+    double h = 0.0;
+    Vec3 n{};
+    height_and_normal(p[0], D == 3 ? p[1] : 0.0, h, n);
+    gap_out = (p[D - 1] - h) * n[2];
+    for (int k = 0; k < D - 1; ++k) normal_out[k] = n[k];
+    normal_out[D - 1] = n[2];
   }
   template <int D>
   Vec<D> normal_at(const Vec<D>& p) const {

@@ -115,6 +115,40 @@ std::optional<RasterColumns::BedPoint> RasterColumns::bed_at(const Vec3& model) 
   return BedPoint{*height, Vec3{{-slope / n, 1.0 / n, 0.0}}};
 }
 
+// The model point over (x, y) (BedSurface's horizontal coordinates; 2D: x along the section).
+namespace {
+Vec3 model_point(const RasterColumns& c, double x, double y) {
+  return c.dimension == 3 ? Vec3{{x, y, 0.0}} : Vec3{{x, 0.0, 0.0}};
+}
+}  // namespace
+
+void RasterBed::height_and_normal(double x, double y, double& h, Vec3& n) const {
+  const std::optional<RasterColumns::BedPoint> b = columns_->bed_at(model_point(*columns_, x, y));
+  if (!b) {
+    h = -std::numeric_limits<double>::infinity();
+    n = Vec3{{0.0, 0.0, 1.0}};
+    return;
+  }
+  // bed_at's normal is in model coordinates (2D: x, then the vertical); BedSurface's has the vertical last of three.
+  n = columns_->dimension == 3 ? b->normal : Vec3{{b->normal[0], 0.0, b->normal[1]}};
+  // Lowered along the normal: a point on the bed lies `lowered` above the contact surface.
+  h = b->height - lowered_ / n[2];
+}
+
+double RasterBed::height(double x, double y) const {
+  double h = 0.0;
+  Vec3 n{};
+  height_and_normal(x, y, h, n);
+  return h;
+}
+
+Vec3 RasterBed::normal(double x, double y) const {
+  double h = 0.0;
+  Vec3 n{};
+  height_and_normal(x, y, h, n);
+  return n;
+}
+
 void RasterColumns::finish() {
   const int vertical = dimension - 1;
   double low = std::numeric_limits<double>::infinity(), high = -low;

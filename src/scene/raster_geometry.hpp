@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -12,6 +13,7 @@
 
 #include "model/raster_field.hpp"
 #include "model/vec.hpp"
+#include "physics/basal_friction.hpp"
 
 namespace numfrac {
 
@@ -63,6 +65,23 @@ struct RasterColumns {
     Vec3 normal{};
   };
   std::optional<BedPoint> bed_at(const Vec3& model) const;
+};
+
+// The bed of a raster geometry (or of a flow-line profile's bed column) as a BedSurface ([bed] surface =
+// "raster"; docs/models/basal-friction.md): bed_at's surface moved down along its normal by `lowered` (m; the
+// particle radius, so that a particle whose centre lies on the bed just touches it), and its normal. Where the bed has no data there
+// is no bed (the height is -infinity, so nothing touches it).
+class RasterBed final : public BedSurface {
+ public:
+  RasterBed(std::shared_ptr<const RasterColumns> columns, double lowered)
+      : columns_(std::move(columns)), lowered_(lowered) {}
+  double height(double x, double y) const override;
+  Vec3 normal(double x, double y) const override;
+  void height_and_normal(double x, double y, double& h, Vec3& n) const override;
+
+ private:
+  std::shared_ptr<const RasterColumns> columns_;
+  double lowered_ = 0.0;  // m
 };
 
 }  // namespace numfrac

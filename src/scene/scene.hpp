@@ -57,6 +57,7 @@ struct MaterialSpec {
 };
 
 struct RasterColumns;  // scene/raster_geometry.hpp
+class BedSurface;      // physics/basal_friction.hpp
 
 // A solid region: box, sphere (3D) / disc (2D), cylinder (3D, finite, between two axis points), or the ice
 // columns of rasters or a flow-line profile (raster_geometry.hpp).
@@ -236,6 +237,8 @@ struct WallSpec {
       {{ControlMode::fixed, {}}, {ControlMode::fixed, {}}, {ControlMode::fixed, {}}}};
   std::optional<double> mass;  // kg; required when a component is free or force-controlled
   Vec3 initial_velocity{};     // m/s, of the free and force-controlled components
+  // Not a plane but a fixed height field (the bed of [bed] surface = "raster"); point and normal unused.
+  std::shared_ptr<const BedSurface> height_field;
 };
 
 // A rigid indenter ([indenters.NAME]): a sphere (2D: a disc) or, in 3D, a cylinder of infinite length.
@@ -306,6 +309,9 @@ struct BedSpec {
   bool enabled = false;
   Vec3 point{};   // m, a point of the plane bed
   Vec3 normal{};  // unit, upward (into the ice)
+  // surface = "raster": the bed of the [geometry] raster or profile, lowered by a particle radius (RasterBed);
+  // null: the plane above.
+  std::shared_ptr<const BedSurface> raster;
   Law law = Law::coulomb;
   double coefficient = 0.0;      // Coulomb: mu, 1 (applied by the bed's wall contact)
   double beta = 0.0;             // linear: Pa s/m

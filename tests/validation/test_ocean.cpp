@@ -3,9 +3,13 @@
 // inclined bed) and the laws themselves.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <string>
+#include <vector>
 
 #include "physics/basal_friction.hpp"
 #include "physics/water_pressure.hpp"
@@ -346,6 +350,67 @@ TEST(BasalFriction, CoulombOnAnInclinedBedSticksOrSlides) {
     if (slides) EXPECT_NEAR(a / expected, 1.0, 0.02);
     else EXPECT_LT(std::fabs(along()), 1e-3 * kG * std::sin(alpha) * t2);
   }
+}
+
+// The bed of a flow-line profile as the contact surface ([bed] surface = "raster"): a bonded block of ice on a bed
+// that falls by alpha = 20 degrees (the profile's bed column) moves as on the plane bed through the same points,
+// lowered by a particle radius along its normal, to round-off, whether it slides (Coulomb mu = 0.2 < tan alpha)
+// or holds (mu = 0.5). (The lattice's bottom is a staircase on the slope, so the block lands, rocks and rings
+// rather than sliding as one rigid body: the analytic law of a sliding particle is the plane bed's test above.)
+TEST(BasalFriction, RasterBedUnderAnInclinedBlockActsAsItsPlane) {
+  const double alpha = 20.0 * M_PI / 180.0, spacing = 0.05, r = 0.5 * spacing;
+  const std::filesystem::path profile =
+      std::filesystem::temp_directory_path() / ("numfrac_incline_" + std::to_string(::getpid()) + ".csv");
+  {
+    // Ice 0.2 m thick over x in [0, 0.5]; beyond, the bed goes on without ice, for the block to slide onto.
+    std::ofstream csv(profile);
+    csv << "x,surface,bed\n";
+    for (const double x : {0.0, 0.25, 0.5, 0.5001, 2.0}) {
+      const double bed = -x * std::tan(alpha);
+      csv << toml_number(x) << "," << toml_number(bed + (x <= 0.5 ? 0.2 : 0.0)) << "," << toml_number(bed) << "\n";
+    }
+  }
+  const std::string head = "dimension = 2\ngravity = [0.0, -9.81]\n" + material_table("ice", "910.0", "2.0e7", "0.3") +
+                           lattice_table("triangular", toml_number(spacing)) + "[geometry]\nprofile = \"" +
+                           profile.string() + "\"\n[contacts]\nmodel = \"linear\"\nrestitution = 0.2\n";
+  const std::string tail = auto_steps(1) + no_snapshots();
+  std::vector<double> speed;
+  for (const double mu : {0.2, 0.5}) {
+    const std::string friction = "friction = { law = \"coulomb\", coefficient = " + toml_number(mu) + " }\n";
+    TestRun<2> raster(head + "[bed]\nsurface = \"raster\"\n" + friction + tail);
+    TestRun<2> plane(head + "[bed]\nplane = { point = [0.0, " + toml_number(-r / std::cos(alpha)) + "], normal = [" +
+                     toml_number(std::sin(alpha)) + ", " + toml_number(std::cos(alpha)) + "] }\n" + friction + tail);
+    const double dt = 0.3 * raster.sim.step_bound(true).lanczos;
+    raster.sim.set_dt(dt);
+    plane.sim.set_dt(dt);
+    // The block's mean speed down the slope after 0.15 s.
+    auto along = [&](const Particles<2>& p) {
+      return mean_of(p, 0, true) * std::cos(alpha) - mean_of(p, 1, true) * std::sin(alpha);
+    };
+    std::size_t touching = 0;
+    for (int n = 0; n < static_cast<int>(0.15 / dt); ++n) {
+      raster.sim.step(false);
+      plane.sim.step(false);
+      touching = std::max(touching, raster.sim.contacts_touching());
+    }
+    const double v = along(raster.sim.particles());
+    speed.push_back(v);
+    std::printf(
+        "raster bed, %zu particles, 20 deg, mu %.2f: speed down the slope %.5f m/s (plane bed %+.2e), up "
+        "to %zu particles on the bed\n",
+        raster.sim.particles().n_owned, mu, v, along(plane.sim.particles()) - v, touching);
+    EXPECT_GE(touching, 3u);
+    EXPECT_NEAR(along(plane.sim.particles()), v, 1e-9 + 1e-9 * std::fabs(v));
+    const Particles<2>& a = raster.sim.particles();
+    const Particles<2>& b = plane.sim.particles();
+    double worst = 0.0;
+    for (std::size_t k = 0; k < a.n_owned; ++k) worst = std::max(worst, norm(a.position[k] - b.position[k]));
+    EXPECT_LT(worst, 1e-9) << "m: the largest distance between the two runs' particles";
+  }
+  // It slides with mu = 0.2, and faster than with mu = 0.5.
+  EXPECT_GT(speed[0], 0.5 * kG * (std::sin(alpha) - 0.2 * std::cos(alpha)) * 0.1);
+  EXPECT_GT(speed[0], 2.0 * speed[1]);
+  std::filesystem::remove(profile);
 }
 
 }  // namespace

@@ -171,7 +171,7 @@ class BasalFrictionField final : public ForceField<D> {
 template <int D>
 struct OceanShared {
   std::unique_ptr<LatticeSurface<D>> surface;
-  std::unique_ptr<BedSurface> bed;
+  std::shared_ptr<const BedSurface> bed;
 };
 
 // A field that also owns what it shares with the others (the last field made holds them).
@@ -255,7 +255,9 @@ std::vector<std::unique_ptr<ForceField<D>>> make_ocean_fields(const Scene& scene
   if (!pressure && !(scene.ocean.enabled && scene.ocean.drag()) && !viscous_bed) return made;
   auto shared = std::make_shared<OceanShared<D>>();
   if (pressure || viscous_bed) shared->surface = std::make_unique<LatticeSurface<D>>(scene, body, bonds);
-  if (scene.bed.enabled) shared->bed = std::make_unique<PlaneBed>(scene.bed.point, scene.bed.normal, scene.dimension);
+  if (scene.bed.enabled)
+    shared->bed = scene.bed.raster ? scene.bed.raster
+                                   : std::make_shared<PlaneBed>(scene.bed.point, scene.bed.normal, scene.dimension);
   auto keep = [&](std::unique_ptr<ForceField<D>> field) {
     made.push_back(std::make_unique<Owning<D>>(std::move(field), shared));
   };

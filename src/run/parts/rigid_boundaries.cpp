@@ -50,6 +50,11 @@ RigidBoundaries<D>::RigidBoundaries(const Scene& scene, const Body<D>& body, con
     RigidSurface<D> s;
     for (int c = 0; c < D; ++c) s.normal[c] = w.normal[c];
     s.friction = w.friction;
+    if (w.height_field) {
+      s.shape = RigidSurface<D>::Shape::height_field;
+      s.height_field = w.height_field.get();
+      beds_.push_back(w.height_field);
+    }
     add(w.name, w.translation, nullptr, w.mass, w.point, w.initial_velocity, s);
   }
   for (const IndenterSpec& in : scene.indenters) {
@@ -74,15 +79,22 @@ RigidBoundaries<D>::RigidBoundaries(const Scene& scene, const Body<D>& body, con
   // An indenter placed into the body: the first contact would fire the particles off. Named with the particle
   // that overlaps it most (of the whole body).
   const Particles<D>& p = body.particles;
+  // Likewise a raster bed (a height field) that the body's base sinks into.
   for (std::size_t b = 0; b < n; ++b) {
-    if (!is_indenter(b)) continue;
+    const bool bed = surfaces_[b].shape == RigidSurface<D>::Shape::height_field;
+    if (!is_indenter(b) && !bed) continue;
     const RigidSurface<D>& s = surfaces_[b];
     double worst = 0.0;
     std::size_t who = 0;
     for (std::size_t a = 0; a < p.n_owned; ++a) {
-      Vec<D> d = p.position[a] - s.point;
-      if (s.shape == RigidSurface<D>::Shape::cylinder) d = d - dot(d, s.normal) * s.normal;
-      const double ratio = (s.radius + p.radius[a] - norm(d)) / p.radius[a];
+      double ratio = 0.0;
+      if (bed) {
+        ratio = (p.radius[a] - s.height_field->gap(p.position[a])) / p.radius[a];
+      } else {
+        Vec<D> d = p.position[a] - s.point;
+        if (s.shape == RigidSurface<D>::Shape::cylinder) d = d - dot(d, s.normal) * s.normal;
+        ratio = (s.radius + p.radius[a] - norm(d)) / p.radius[a];
+      }
       if (ratio > worst) {
         worst = ratio;
         who = a;
@@ -94,11 +106,13 @@ RigidBoundaries<D>::RigidBoundaries(const Scene& scene, const Body<D>& body, con
     std::string text;
     if (halo.rank() == rank) {
       std::ostringstream msg;
-      msg << scene.file << ": key 'indenters." << names_[b] << "': the indenter starts overlapping the body: particle "
-          << p.global_id[who] << " at (";
+      msg << scene.file << (bed ? ": key 'bed.lowered': the bed" : ": key 'indenters." + names_[b] + "': the indenter")
+          << " starts overlapping the body: particle " << p.global_id[who] << " at (";
       for (int c = 0; c < D; ++c) msg << (c ? ", " : "") << p.position[who][c];
       msg << ") m lies " << worst * p.radius[who] << " m = " << worst << " of its radius inside it (at most "
-          << kStartOverlapTolerance << " allowed); move center or change radius so that it starts touching or apart";
+          << kStartOverlapTolerance << " allowed); "
+          << (bed ? "lower the bed (lowered, m) to at least the largest particle radius"
+                  : "move center or change radius so that it starts touching or apart");
       text = msg.str();
     }
     halo.broadcast(text, rank);

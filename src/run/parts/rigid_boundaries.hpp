@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -31,7 +32,10 @@ class RigidBoundaries {
 
   std::size_t size() const { return surfaces_.size(); }
   const std::string& name(std::size_t b) const { return names_[b]; }
-  bool is_indenter(std::size_t b) const { return surfaces_[b].shape != RigidSurface<D>::Shape::plane; }
+  bool is_indenter(std::size_t b) const {
+    return surfaces_[b].shape == RigidSurface<D>::Shape::sphere ||
+           surfaces_[b].shape == RigidSurface<D>::Shape::cylinder;
+  }
   // The surfaces at the current time t_n (position x(t_n), velocity v(t_n - dt/2)).
   const std::vector<RigidSurface<D>>& surfaces() const { return surfaces_; }
   // Whether some component moves with the body's mass (its force is then reduced every step).
@@ -68,6 +72,7 @@ class RigidBoundaries {
       state.field(self.moment_[b]);
     }
   }
+  std::vector<std::shared_ptr<const BedSurface>> beds_;  // the height fields the surfaces point to, kept alive
   struct Dof {
     ComponentControl control;
     double x0 = 0.0, x = 0.0, v = 0.0;  // coordinate at t = 0 and now, velocity v(t - dt/2)
