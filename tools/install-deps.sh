@@ -12,6 +12,7 @@ packages=(
   python3 python3-numpy python3-h5py python3-matplotlib
   libgdal-dev gdal-bin python3-gdal  # raster geometry (io/raster_reader), its tests and scenes/data scripts
   clang-format  # tools/format-check.sh
+  slurm-wlm munge  # tools/slurm-local.sh: the one-node Slurm the batch tests (tests/batch) submit to
 )
 
 # `install-deps.sh --fuzz` adds what the fuzz preset builds with (clang 14 with libFuzzer, LLVM's OpenMP).
