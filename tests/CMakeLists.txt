@@ -121,3 +121,31 @@ find_program(CLANG_FORMAT clang-format)
 if(CLANG_FORMAT)
   add_test(NAME format_check COMMAND bash ${PROJECT_SOURCE_DIR}/tools/format-check.sh)
 endif()
+
+# The job scripts of jobscripts/ submitted to a real one-node Slurm (tools/slurm-local.sh, tests/batch): a
+# single run, a checkpoint chain of three jobs against the run never stopped, a job array. The fixture's
+# batch_start starts this build's own Slurm (its directory and ports derived from the build directory, so that
+# two build trees do not meet) and batch_stop stops it, also after a failed test; the tests take the node one
+# at a time. Where Slurm is not installed, one skipped test says so.
+find_program(NUMFRAC_SBATCH sbatch)
+if(NUMFRAC_SBATCH)
+  string(MD5 batch_build_hash "${CMAKE_BINARY_DIR}")
+  string(SUBSTRING "${batch_build_hash}" 0 3 batch_port_hex)
+  math(EXPR batch_slurm_port "20000 + 0x${batch_port_hex} * 2")
+  string(SUBSTRING "${batch_build_hash}" 0 8 batch_build_tag)
+  set(batch_environment "NUMFRAC_SOURCE_DIR=${PROJECT_SOURCE_DIR}" "BATCH_WORK=${CMAKE_CURRENT_BINARY_DIR}/batch"
+      "NUMFRAC_SLURM_DIR=/tmp/numfrac-slurm-${batch_build_tag}" "NUMFRAC_SLURM_PORT=${batch_slurm_port}"
+      "BATCH_PYTHON=${numfrac_plot_python}")
+  foreach(mode start single chain array stop)
+    add_test(NAME batch_${mode} COMMAND bash ${PROJECT_SOURCE_DIR}/tests/batch/batch_test.sh ${mode} $<TARGET_FILE:numfrac>)
+    set_tests_properties(batch_${mode} PROPERTIES ENVIRONMENT "${batch_environment}" LABELS batch TIMEOUT 300
+                         RESOURCE_LOCK numfrac_slurm SKIP_RETURN_CODE 77)
+  endforeach()
+  set_tests_properties(batch_start PROPERTIES FIXTURES_SETUP numfrac_slurm)
+  set_tests_properties(batch_stop PROPERTIES FIXTURES_CLEANUP numfrac_slurm)
+  set_tests_properties(batch_single batch_chain batch_array PROPERTIES FIXTURES_REQUIRED numfrac_slurm)
+else()
+  add_test(NAME batch_slurm_not_installed COMMAND sh -c
+           "echo 'batch tests skipped: sbatch not found (install slurm-wlm and munge: bash tools/install-deps.sh)'; exit 77")
+  set_tests_properties(batch_slurm_not_installed PROPERTIES LABELS batch SKIP_RETURN_CODE 77)
+endif()
