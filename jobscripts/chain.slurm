@@ -74,7 +74,7 @@ echo "  ${SLURM_NTASKS:-1} ranks x ${threads} threads on $(hostname)"
 # numfrac runs in the background so that this shell can take the signal (bash runs a trap only between
 # commands, and `wait` is interrupted by one) and hand it on: srun forwards SIGUSR1 to every rank.
 forwarded=no
-# shellcheck disable=SC2064
+child=""
 trap 'forwarded=yes; echo "numfrac chain: SIGUSR1 (time limit near): asking numfrac to checkpoint"; kill -USR1 "${child}" 2>/dev/null || true' USR1
 trap 'forwarded=yes; kill -TERM "${child}" 2>/dev/null || true' TERM
 # shellcheck disable=SC2086  # NUMFRAC_ARGS is a list of options
