@@ -526,6 +526,43 @@ void check_rheology(Reader& top, const Scene& scene) {
 }
 // ---- end of rheology ----
 
+// ---- [materials.NAME.plasticity]: bonds that yield and re-form (docs/models/plasticity.md) ----
+PlasticitySpec read_plasticity(Reader& material) {
+  const toml::table& t = material.table("plasticity", false);
+  Reader r(t, material.key_path("plasticity"), material.file());
+  PlasticitySpec y;
+  if (!r.has("yield_tensile") && !r.has("yield_shear"))
+    r.fail_at(nullptr, "yield_tensile",
+              "missing; expected yield_tensile and/or yield_shear (positive numbers, Pa: the bond yield strengths)");
+  const double infinite = std::numeric_limits<double>::infinity();
+  y.yield_tensile =
+      r.number("yield_tensile", "a positive number (Pa, the bond tensile yield strength)", infinite, positive);
+  y.yield_shear = r.number("yield_shear", "a positive number (Pa, the bond shear yield strength)", infinite, positive);
+  y.yield_compressive = r.number("yield_compressive", "a positive number (Pa, the bond compressive yield strength)",
+                                 y.yield_tensile, positive);
+  r.finish();
+  return y;
+}
+
+// A re-formed bond needs a beam law's stress-free rest state and the bond loads every step.
+void check_plasticity(Reader& top, const Scene& scene) {
+  for (const MaterialSpec& m : scene.materials) {
+    if (!m.plasticity) continue;
+    const std::string key = "materials." + m.name + ".plasticity";
+    bool lennard_jones = scene.bonding.law.law == BondLawKind::lennard_jones;
+    for (const BondTypeSpec& t : scene.bonding.types) lennard_jones |= t.law.law == BondLawKind::lennard_jones;
+    if (lennard_jones)
+      top.fail_at(nullptr, key,
+                  "plasticity re-forms bonds at a new rest state of a beam law (shear_beam, euler_bernoulli or "
+                  "timoshenko); a lennard_jones bond has none");
+    if (scene.bonding.loads != BondLoads::stored)
+      top.fail_at(nullptr, key,
+                  "plasticity reads each bond's loads and energy from the bond pass, which bonding.loads = "
+                  "\"streamed\" does not keep; use bonding.loads = \"stored\"");
+  }
+}
+// ---- end of plasticity ----
+
 void read_materials(Reader& top, Scene& scene) {
   const toml::table& mats = top.table("materials", true);
   if (mats.empty()) top.fail_at(top.find("materials"), "materials", "expected at least one [materials.NAME] table");
@@ -557,6 +594,7 @@ void read_materials(Reader& top, Scene& scene) {
       m.strength_factor = read_distribution(r, "strength_factor", *n, true);
     }
     if (r.has("rheology")) m.rheology = read_rheology(r);
+    if (r.has("plasticity")) m.plasticity = read_plasticity(r);
     r.finish();
     scene.materials.push_back(m);
   }
@@ -1856,6 +1894,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   }
   read_bonding(top, scene);
   check_rheology(top, scene);
+  check_plasticity(top, scene);
   if (!scene.bodies.empty()) settle_body_cutoffs(root, scene);
   read_fracture(top, scene);
   read_contacts(top, scene);

@@ -145,11 +145,11 @@ struct CheckpointAccess {
     sim.ledger_.restore_state(in, sim.external_forces_.size());
     in.get(sim.largest_overlap_warned_);
   }
-  // Per rank: the ledger book's 6 sums, the broken energy, the cell work (2), melting's 2 sums, and each force
-  // field's work sums (2 per field).
+  // Per rank: the ledger book's 6 sums, the broken energy, the cell work (2), melting's 2 sums, each force
+  // field's work sums (2 per field), and plasticity's 2 sums.
   template <int D>
   static std::size_t rank_values(const Simulation<D>& sim) {
-    return 11 + 2 * sim.external_forces_.size();
+    return 13 + 2 * sim.external_forces_.size();
   }
   template <int D>
   static std::vector<double> rank_state(const Simulation<D>& sim) {
@@ -162,6 +162,9 @@ struct CheckpointAccess {
     out.put(sim.melting_.melted_energy());
     out.put(static_cast<double>(sim.melting_.melts()));
     sim.external_forces_.save_state(out);
+    // Plasticity's running sums, the count as a double as melting's.
+    out.put(sim.plasticity_.plastic_work());
+    out.put(static_cast<double>(sim.plasticity_.yields()));
     return out.values;
   }
   template <int D>
@@ -178,6 +181,10 @@ struct CheckpointAccess {
     in.get(melts);
     sim.melting_.set_totals(melted_energy, static_cast<std::int64_t>(melts));
     sim.external_forces_.restore_state(in);
+    double plastic_work = 0.0, yields = 0.0;
+    in.get(plastic_work);
+    in.get(yields);
+    sim.plasticity_.set_totals(plastic_work, static_cast<std::int64_t>(yields));
   }
 
   template <int D>
@@ -189,6 +196,7 @@ struct CheckpointAccess {
     if (sim.halo_.update_pending()) sim.halo_.finish_update(p);
     sim.fracture_.book_pending_breaks(sim.body_, sim.dt_);
     if (sim.melting_.enabled()) sim.melting_.book_pending_melts(sim.body_, sim.dt_);
+    if (sim.plasticity_.enabled()) sim.plasticity_.book_pending(sim.body_, sim.dt_);
 
     CheckpointContents c;
     c.strings = {{"numfrac_version", std::string(kVersion)},
@@ -258,7 +266,7 @@ struct CheckpointAccess {
     c.tables.push_back(rank_row_table("parts", "boundaries,rigid,contacts,ledger,overlap_warned", shared, comm, false));
     c.tables.push_back(rank_row_table("ranks",
                                       "ledger_book:6,broken_energy:1,cell_work:2,melted_energy:1,melts:1,field_work:" +
-                                          std::to_string(2 * sim.external_forces_.size()),
+                                          std::to_string(2 * sim.external_forces_.size()) + ",plastic_work:1,yields:1",
                                       rank_state(sim), comm, true));
     PartStateOut head;
     head.put(sim.step_);

@@ -123,7 +123,7 @@ StepPlan plan_steps(const Scene& scene, const StepBound& bound, std::optional<st
   return plan;
 }
 
-JsonObject ledger_json(const EnergyLedger& l, bool melting) {
+JsonObject ledger_json(const EnergyLedger& l, bool melting, bool plasticity = false) {
   JsonObject j;
   j.add("time", l.time)
       .add("kinetic_translation", l.kinetic_translation)
@@ -134,6 +134,7 @@ JsonObject ledger_json(const EnergyLedger& l, bool melting) {
       .add("broken_bonds_energy", l.broken_bonds)
       .add("contact_work", l.contact_work);
   if (melting) j.add("melted_energy", l.melted_energy);
+  if (plasticity) j.add("plastic_work", l.plastic_work);
   j.add("initial_total", l.initial_total)
       .add("imbalance", l.imbalance())
       .add("relative_imbalance", l.relative_imbalance());
@@ -377,6 +378,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // Force fields ([ocean], [bed]): each one's work (J), a part of external_work.
   const std::size_t n_fields = sim.external_forces().size();
   for (std::size_t f = 0; f < n_fields; ++f) columns.push_back(std::string("work_") + sim.external_forces().name(f));
+  // Plasticity (docs/models/plasticity.md): the energy released by bonds re-formed at yield (J) and their count.
+  if (sim.plasticity_enabled())
+    for (const char* c : {"plastic_work", "bonds_yielded"}) columns.push_back(c);
   std::unique_ptr<CsvWriter> diagnostics;
   if (root) diagnostics = continued_csv(dir + "/diagnostics.csv", columns, restart_step);
   // Probes (src/run/parts/probes.hpp): measured inside the step, written here.
@@ -483,6 +487,10 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
           row.push_back(static_cast<double>(sim.bonds_melted()));
         }
         for (std::size_t f = 0; f < n_fields; ++f) row.push_back(f < l.field_work.size() ? l.field_work[f] : 0.0);
+        if (sim.plasticity_enabled()) {
+          row.push_back(l.plastic_work);
+          row.push_back(static_cast<double>(sim.bonds_yielded()));
+        }
         if (diagnostics) diagnostics->row(row);
       }
       const double elapsed = seconds_since(t_loop);
@@ -528,6 +536,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (snapshots) snapshots->close();
   const std::size_t bonds_broken = n_bonds - sim.live_bonds();
   const std::int64_t bonds_melted = sim.melting_enabled() ? sim.bonds_melted() : 0;
+  const std::int64_t bonds_yielded = sim.plasticity_enabled() ? sim.bonds_yielded() : 0;
   // Memory and phase times: the largest over the ranks (the slowest rank sets the pace).
   const MemoryReport memory = memory_of(sim);
   const double bytes_per_rank = comm.max(memory.total());
@@ -561,9 +570,10 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("threads", static_cast<long long>(omp_get_max_threads()))
       .add("ranks", static_cast<long long>(comm.size()))
       .add("bond_loads", std::string(scene.bonding.loads == BondLoads::streamed ? "streamed" : "stored"))
-      .add("energy", ledger_json(sim.ledger(), sim.melting_enabled()))
+      .add("energy", ledger_json(sim.ledger(), sim.melting_enabled(), sim.plasticity_enabled()))
       .add("timings_seconds", timings);
   if (sim.melting_enabled()) summary.add("bonds_melted", static_cast<long long>(bonds_melted));
+  if (sim.plasticity_enabled()) summary.add("bonds_yielded", static_cast<long long>(bonds_yielded));
   if (!sim.body().bodies.empty()) summary.add("bodies", bodies_json(sim, comm));
   if (!failure.empty()) summary.add("failure", failure);
   if (!contact_warning.empty()) summary.add("contact_warning", contact_warning);

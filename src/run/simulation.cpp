@@ -12,9 +12,10 @@
 namespace numfrac {
 
 double EnergyLedger::relative_imbalance() const {
-  const double scale = std::max({std::fabs(kinetic()) + std::fabs(elastic), std::fabs(damping_dissipated),
-                                 std::fabs(external_work), std::fabs(contact_work), std::fabs(broken_bonds),
-                                 std::fabs(melted_energy), std::fabs(initial_total), energy_floor});
+  const double scale =
+      std::max({std::fabs(kinetic()) + std::fabs(elastic), std::fabs(damping_dissipated), std::fabs(external_work),
+                std::fabs(contact_work), std::fabs(broken_bonds), std::fabs(melted_energy), std::fabs(plastic_work),
+                std::fabs(initial_total), energy_floor});
   return scale > 0.0 ? std::fabs(imbalance()) / scale : 0.0;
 }
 
@@ -32,6 +33,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       rigid_(scene_, body_, halo_),
       fracture_(scene_, body_),
       melting_(scene_, body_),
+      plasticity_(scene_, body_),
       external_forces_(scene_, body_, bond_pass_),
       integrator_(scene_),
       probes_(scene_, body_) {
@@ -84,6 +86,10 @@ void Simulation<D>::step(bool measure) {
     ScopedPhase timer(timers_, Phase::fracture);
     melting_.find_melting_bonds(body_, bond_pass_, step_, dt_);
   }
+  if (plasticity_.enabled()) {
+    ScopedPhase timer(timers_, Phase::fracture);
+    plasticity_.find_yielding_bonds(body_, bond_pass_, melting_);
+  }
   if (probes_.due(step_)) {
     ScopedPhase timer(timers_, Phase::diagnostics);
     probes_.measure(body_, bond_pass_, halo_, step_, time());
@@ -109,6 +115,10 @@ void Simulation<D>::step(bool measure) {
     ScopedPhase timer(timers_, Phase::fracture);
     melting_.melt_and_freeze(body_);
   }
+  if (plasticity_.enabled()) {
+    ScopedPhase timer(timers_, Phase::fracture);
+    plasticity_.reform_yielded(body_);
+  }
   integrator_.check_stable(body_, sums, halo_, timers_, step_, dt_, critical_step_);
   ++step_;
   // The owners send the new state of every ghost; the next force evaluation waits for it. Periodic images
@@ -122,13 +132,15 @@ double Simulation<D>::compute_bond_forces(bool need_energy) {
   const double elastic = bond_pass_.evaluate(body_, halo_, timers_, need_energy);
   fracture_.book_pending_breaks(body_, dt_);
   if (melting_.enabled()) melting_.book_pending_melts(body_, dt_);
+  if (plasticity_.enabled()) plasticity_.book_pending(body_, dt_);
   return elastic;
 }
 
 template <int D>
 void Simulation<D>::measure_ledger(const LeapfrogSums& s, double elastic) {
-  LedgerTerms terms = ledger_book_.terms(s, elastic, fracture_.broken_energy(), contacts_.sums().elastic,
-                                         contacts_.sums().touching, melting_.melted_energy());
+  LedgerTerms terms =
+      ledger_book_.terms(s, elastic, fracture_.broken_energy(), contacts_.sums().elastic, contacts_.sums().touching,
+                         melting_.melted_energy(), plasticity_.plastic_work());
   if (body_.cell.shear_rate != 0.0) {
     const PeriodicCell& cell = body_.cell;
     terms.external_work += cell_work_sum_ - cell_work_start_ -
@@ -252,6 +264,11 @@ std::int64_t Simulation<D>::bonds_melted() const {
 }
 
 template <int D>
+std::int64_t Simulation<D>::bonds_yielded() const {
+  return halo_.sum(plasticity_.yields());
+}
+
+template <int D>
 std::size_t Simulation<D>::total_bonds() const {
   return halo_.distributed() ? static_cast<std::size_t>(halo_.domain()->global_bonds) : body_.bonds.size();
 }
@@ -278,6 +295,7 @@ void Simulation<D>::migrate(const std::vector<int>& destination) {
   }
   fracture_.book_pending_breaks(body_, dt_);
   if (melting_.enabled()) melting_.book_pending_melts(body_, dt_);
+  if (plasticity_.enabled()) plasticity_.book_pending(body_, dt_);
   // Wall springs travel with their particle; contact springs with both ends.
   std::vector<double> extras = contacts_.pack_travelling(p);
   std::vector<ContactSpring<D>> springs_in;

@@ -19,6 +19,7 @@
 #include "run/parts/halo.hpp"
 #include "run/parts/integrator.hpp"
 #include "run/parts/melting.hpp"
+#include "run/parts/plasticity.hpp"
 #include "run/parts/probes.hpp"
 #include "run/parts/rigid_boundaries.hpp"
 #include "run/parts/step_bound.hpp"
@@ -95,6 +96,12 @@ class Simulation {
   std::int64_t bonds_melted() const;
   const Melting<D>& melting() const { return melting_; }
 
+  // Plasticity ([materials.NAME.plasticity], docs/models/plasticity.md): whether any material yields, and the
+  // bonds re-formed at yield so far (collective: the whole body's count).
+  bool plasticity_enabled() const { return plasticity_.enabled(); }
+  std::int64_t bonds_yielded() const;
+  const Plasticity<D>& plasticity() const { return plasticity_; }
+
   // A periodic body's mean stress over its cell (Pa, row-major; docs/models/periodic.md), from the bond loads
   // of the last force evaluation: sigma = -(1/V) sum over bonds of r (x) f_j (r = x_j - x_i, f_j the force on
   // end j; V the deformed cell's volume, in 2D its area times the thickness). Collective.
@@ -149,6 +156,7 @@ class Simulation {
   RigidBoundaries<D> rigid_;
   Fracture<D> fracture_;
   Melting<D> melting_;
+  Plasticity<D> plasticity_;
   ExternalForces<D> external_forces_;
   Integrator<D> integrator_;
   LedgerBook ledger_book_;

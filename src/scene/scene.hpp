@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,6 +38,15 @@ struct RheologySpec {
   double temperature_height = 0.0;
 };
 
+// [materials.NAME.plasticity]: bonds that yield (docs/models/plasticity.md). A bond whose stresses reach the
+// yield ellipse (the fracture criterion with these strengths; the compressive fibre against yield_compressive)
+// re-forms stress-free at its geometry of that step instead of breaking. Absent strengths never yield.
+struct PlasticitySpec {
+  double yield_tensile = std::numeric_limits<double>::infinity();      // sigma_y, Pa
+  double yield_shear = std::numeric_limits<double>::infinity();        // tau_y, Pa
+  double yield_compressive = std::numeric_limits<double>::infinity();  // sigma_yc, Pa (default: yield_tensile)
+};
+
 struct MaterialSpec {
   std::string name;
   double density = 0.0;  // kg/m^3
@@ -52,7 +62,8 @@ struct MaterialSpec {
   // ends' stiffness factors and the smaller of their strength factors.
   DistributionSpec young_factor;
   DistributionSpec strength_factor;
-  std::optional<RheologySpec> rheology;  // absent: bonds never melt
+  std::optional<RheologySpec> rheology;      // absent: bonds never melt
+  std::optional<PlasticitySpec> plasticity;  // absent: bonds never yield
   bool has_particle_factors() const { return !young_factor.is_constant() || !strength_factor.is_constant(); }
 };
 

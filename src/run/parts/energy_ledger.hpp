@@ -23,6 +23,7 @@ struct EnergyLedger {
   double external_work = 0.0;    // work of gravity, applied loads and boundary reactions
   double broken_bonds = 0.0;     // elastic energy released by broken bonds (docs/models/fracture.md, Energy)
   double melted_energy = 0.0;    // elastic energy released by melted bonds (docs/models/melting-freezing.md)
+  double plastic_work = 0.0;     // elastic energy released by bonds re-formed at yield (docs/models/plasticity.md)
   double contact_work = 0.0;     // work of contact forces (particles and walls) on the particles; <= 0 when dissipative
   double contact_elastic = 0.0;  // stored in the contact springs now (information: part of -contact_work)
   double initial_total = 0.0;
@@ -36,8 +37,8 @@ struct EnergyLedger {
 
   double kinetic() const { return kinetic_translation + kinetic_rotation; }
   double imbalance() const {
-    return kinetic() + elastic + damping_dissipated + broken_bonds + melted_energy - external_work - contact_work -
-           initial_total;
+    return kinetic() + elastic + damping_dissipated + broken_bonds + melted_energy + plastic_work - external_work -
+           contact_work - initial_total;
   }
   // |imbalance| over the largest magnitude in the ledger (at least energy_floor).
   double relative_imbalance() const;
@@ -51,6 +52,7 @@ struct EnergyLedger {
     out.put(step);
     out.put(time);
     for (std::size_t f = 0; f < fields; ++f) out.put(f < field_work.size() ? field_work[f] : 0.0);
+    out.put(plastic_work);
   }
   void restore_state(PartStateIn& in, std::size_t fields) {
     for (double* v : {&kinetic_translation, &kinetic_rotation, &elastic, &damping_dissipated, &external_work,
@@ -60,6 +62,7 @@ struct EnergyLedger {
     in.get(time);
     field_work.assign(fields, 0.0);
     for (double& w : field_work) in.get(w);
+    in.get(plastic_work);
   }
 };
 
@@ -68,12 +71,12 @@ struct EnergyLedger {
 struct LedgerTerms {
   double kinetic_translation = 0.0, kinetic_rotation = 0.0, elastic = 0.0, damping_dissipated = 0.0,
          external_work = 0.0, broken_bonds = 0.0, contact_work = 0.0, contact_elastic = 0.0, contacts_touching = 0.0,
-         melted_energy = 0.0;
+         melted_energy = 0.0, plastic_work = 0.0;
   static constexpr std::array terms = {
       &LedgerTerms::kinetic_translation, &LedgerTerms::kinetic_rotation, &LedgerTerms::elastic,
       &LedgerTerms::damping_dissipated,  &LedgerTerms::external_work,    &LedgerTerms::broken_bonds,
       &LedgerTerms::contact_work,        &LedgerTerms::contact_elastic,  &LedgerTerms::contacts_touching,
-      &LedgerTerms::melted_energy};
+      &LedgerTerms::melted_energy,       &LedgerTerms::plastic_work};
   std::vector<double> packed() const {
     std::vector<double> v;
     for (const auto member : terms) v.push_back(this->*member);
@@ -101,7 +104,7 @@ class LedgerBook {
   }
   // This rank's terms at a measured step.
   LedgerTerms terms(const LeapfrogSums& s, double elastic, double broken_energy, double contact_elastic,
-                    std::size_t contacts_touching, double melted_energy = 0.0) const {
+                    std::size_t contacts_touching, double melted_energy = 0.0, double plastic_work = 0.0) const {
     LedgerTerms t;
     t.kinetic_translation = s.kinetic_translation;
     t.kinetic_rotation = s.kinetic_rotation;
@@ -113,6 +116,7 @@ class LedgerBook {
     t.contact_elastic = contact_elastic;
     t.contacts_touching = static_cast<double>(contacts_touching);
     t.melted_energy = melted_energy;
+    t.plastic_work = plastic_work;
     return t;
   }
   // The ledger from the whole body's terms.
@@ -128,6 +132,7 @@ class LedgerBook {
     ledger.contact_work = t.contact_work;
     ledger.contact_elastic = t.contact_elastic;
     ledger.melted_energy = t.melted_energy;
+    ledger.plastic_work = t.plastic_work;
     if (step == 0) ledger.initial_total = ledger.kinetic() + ledger.elastic;
   }
 

@@ -7,7 +7,6 @@
 #include <cmath>
 
 #include "physics/beam.hpp"
-#include "run/parts/bond_release.hpp"
 
 namespace numfrac {
 namespace {
@@ -133,39 +132,18 @@ void Melting<D>::find_melting_bonds(const Body<D>& body, const BondPass<D>& pass
     if (melting_draw(law_of_material_[p.material[first]].seed, b.gid_i(p, k), b.gid_j(p, k), step) <= probability)
       melts_now_[k] = 1;
   }
-  picked_.clear();
-  for (std::size_t k = 0; k < b.size(); ++k) {
-    if (!melts_now_[k]) continue;
-    const auto i = b.i[k], j = b.j[k];
-    // The new rest state: the bond's length and frames at x_n, so that it carries no load at x_n.
-    picked_.push_back({k, norm(p.position[j] - p.position[i]),
-                       make_bond_frame(p.position[i], p.position[j], p.orientation[i], p.orientation[j]),
-                       pass.load(body, k), energy[k]});
-  }
+  for (std::size_t k = 0; k < b.size(); ++k)
+    if (melts_now_[k]) reforming_.pick(body, pass, k);
 }
 
 template <int D>
 void Melting<D>::melt_and_freeze(Body<D>& body) {
-  Bonds<D>& b = body.bonds;
-  for (const Picked& m : picked_) {
-    if (!b.alive[m.bond]) continue;  // broken by fracture in the same step
-    pending_.push_back({m.bond, m.load, m.energy});
-    b.rest_length[m.bond] = m.rest_length;
-    b.frame_index[m.bond] = b.share(m.frame);
-    if (books_bond_here(body, m.bond)) ++melts_;
-  }
-  picked_.clear();
-  // Each freeze adds a frame; the table is made anew from the frames in use when it outgrows the bonds.
-  if (b.frames.size() > 2 * b.size() + 4096) b.compact_frames();
+  melts_ += reforming_.reform(body);
 }
 
 template <int D>
 void Melting<D>::book_pending_melts(const Body<D>& body, double dt) {
-  // As for a broken bond (run/parts/bond_release.hpp): the new bond, stress-free at x_n, stores at x_n+1 what its
-  // own half-step work takes, so the melt releases what a break would.
-  for (const PendingMelt& m : pending_)
-    if (books_bond_here(body, m.bond)) melted_energy_ += released_bond_energy(body, m.bond, m.load, m.energy, dt);
-  pending_.clear();
+  reforming_.book_pending(body, dt, melted_energy_);
 }
 
 template class Melting<2>;

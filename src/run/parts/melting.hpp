@@ -11,6 +11,7 @@
 
 #include "physics/body.hpp"
 #include "run/parts/bond_pass.hpp"
+#include "run/parts/bond_reform.hpp"
 #include "run/parts/halo.hpp"
 #include "scene/scene.hpp"
 
@@ -39,6 +40,9 @@ class Melting {
   // Books the energy the melted bonds released; needs both ends' v(t + dt/2) (fresh ghosts), as
   // Fracture::book_pending_breaks.
   void book_pending_melts(const Body<D>& body, double dt);
+
+  // Whether bond k melts after this step (picked by the last find_melting_bonds).
+  bool melts_now(std::size_t k) const { return k < melts_now_.size() && melts_now_[k]; }
 
   // The melting rate lambda (1/s) of bond k at elastic energy U (J).
   double rate(const Body<D>& body, std::size_t k, double energy) const;
@@ -69,20 +73,7 @@ class Melting {
   double thickness_ = 1.0;  // 2D: the plate's thickness, m
   std::vector<Law> law_of_material_;
   std::vector<std::uint8_t> melts_now_;  // per bond, this step
-  struct Picked {
-    std::size_t bond;
-    double rest_length;
-    BondFrame<D> frame;
-    BondLoad<D> load;
-    double energy;
-  };
-  std::vector<Picked> picked_;
-  struct PendingMelt {
-    std::size_t bond;
-    BondLoad<D> load;
-    double energy;
-  };
-  std::vector<PendingMelt> pending_;
+  BondReforming<D> reforming_;           // the melted bonds' new rest states, then their energies
   double melted_energy_ = 0.0;
   std::int64_t melts_ = 0;
 };
