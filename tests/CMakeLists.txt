@@ -70,6 +70,7 @@ numfrac_test(numfrac_validation_tests
   validation/test_group_controls.cpp
   validation/test_bodies.cpp
   validation/test_melting.cpp
+  validation/test_plasticity.cpp
   validation/test_ocean.cpp)
 
 # The plotting module (python/numfrac_plot) on tiny CSV files, with the interpreter numfrac draws its figures
