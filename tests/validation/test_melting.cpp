@@ -250,6 +250,126 @@ TEST(Glen, ShearedLayerCreepsWithExponentThreeAndRateFactorA3D) {
 }
 
 // ---------------------------------------------------------------------------------------------------------
+// Stress relaxation: the layer of the Glen test (2D, spacing 0.01 m, periodic along x), its top row displaced
+// along x to a shear strain gamma_0 by a ramp and then held there. In the Maxwell picture the total shear
+// strain stays constant, so the elastic strain tau / G turns into creep at Glen's rate 2 D = 2 A tau^3:
+// d tau / dt = -2 G A tau^3, i.e. 1 / tau^2 - 1 / tau_0^2 = 4 G A t ((n - 1) 2 G A t for any n). G is the
+// layer's own shear modulus, measured on the same layer without a rheology.
+
+constexpr double kRelaxLength = 0.64;     // m: 64 columns, 640 bonds
+constexpr int kRelaxSeeds = 16;           // runs of other melting draws, averaged
+constexpr double kRelaxRamp = 5e-4;       // s, the ramp to gamma_0
+constexpr double kRelaxStrain = 2.6e-3;   // gamma_0: tau_0 about 1 MPa
+constexpr double kRelaxThickness = 0.01;  // m, the 2D thickness (the spacing, as the Glen layer's)
+
+std::string relaxation_scene(bool melting, int seed, double& h, double& row) {
+  const double spacing = 0.01;
+  row = spacing * std::sqrt(3.0) / 2.0;
+  h = std::round(kHeight / row) * row;
+  return "dimension = 2\n[materials.ice]\ndensity = 1000.0\nyoung = 1.0e9\npoisson = 0.3\ndamping = " +
+         toml_number(kDamping) + "\n" +
+         (melting
+              ? rheology("A = 2.4e-24\nA_scale = " + toml_number(kAScale) + "\nseed = " + std::to_string(seed) + "\n")
+              : std::string()) +
+         "[lattice]\ntype = \"triangular\"\nspacing = " + toml_number(spacing) +
+         "\nthickness = " + toml_number(kRelaxThickness) +
+         "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0], max = [" + toml_number(kRelaxLength) + ", " +
+         toml_number(h + 0.3 * row) + "] }\nperiodic = [\"x\"]\n" +
+         fixed_group("base", "-1.0, -1.0", "1.0, " + toml_number(0.3 * row)) +
+         "[groups.top]\nregion = { type = \"box\", min = [-1.0, " + toml_number(h - 0.3 * row) +
+         "], max = [1.0, 1.0] }\nx = { displacement = { type = \"ramp\", from = 0.0, to = " +
+         toml_number(kRelaxStrain * h) + ", start = 0.0, end = " + toml_number(kRelaxRamp) + " } }\ny = \"fixed\"\n" +
+         auto_steps(1) + no_snapshots();
+}
+
+// The shear stress across the layer's mid-plane (Pa): the x-forces of the bonds that cross it, on their lower
+// ends, over the plane's area L t.
+double mid_plane_shear(const Simulation<2>& sim, double y_mid) {
+  const Body<2>& body = sim.body();
+  const Particles<2>& p = body.particles;
+  const Bonds<2>& b = body.bonds;
+  double force = 0.0;
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    const auto i = b.i[k], j = b.j[k];
+    if (!b.alive[k] || (p.position[i][1] - y_mid) * (p.position[j][1] - y_mid) >= 0.0) continue;
+    const BondResult<2> r = body.with_law_of(k, [&](const auto& law) {
+      return law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], b.frame_of(k),
+                          b.rest_length[k]);
+    });
+    // The force on end j is r.force_j, on end i its opposite.
+    force += p.position[j][1] < y_mid ? r.force_j[0] : -r.force_j[0];
+  }
+  return force / (kRelaxLength * kRelaxThickness);
+}
+
+// The layer's shear stress: the mean over the planes between its rows.
+double layer_shear(const Simulation<2>& sim, double h, double row) {
+  double sum = 0.0;
+  int planes = 0;
+  for (double y = 0.5 * row; y < h; y += row, ++planes) sum += mid_plane_shear(sim, y);
+  return sum / planes;
+}
+
+TEST(Melting, HeldShearStressRelaxesAsGlensLawPredicts) {
+  const double A = kAScale * kA;
+  double h = 0.0, row = 0.0;
+  // The elastic layer: G = tau / gamma_0 once the ramp is over and the damping has settled it.
+  TestRun<2> elastic(relaxation_scene(false, 1, h, row));
+  elastic.sim.set_dt(0.8 * elastic.sim.step_bound(true, false).lanczos);
+  const double dt = elastic.sim.dt();
+  const auto ramp_steps = static_cast<long>(std::ceil(kRelaxRamp / dt));
+  for (long n = 0; n < 2 * ramp_steps; ++n) elastic.sim.step(false);
+  const double G = layer_shear(elastic.sim, h, row) / kRelaxStrain;
+  const double predicted = 4.0 * G * A;  // d(1/tau^2)/dt, 1/(Pa^2 s)
+  // The layer with melting, from the end of the ramp on, until 1/tau^2 has grown by a factor 4 (tau halved):
+  // about 3 / (predicted tau_0^2), tau_0 = G gamma_0. tau(t) is the mean over kRelaxSeeds melting seeds.
+  const double tau_elastic = G * kRelaxStrain;
+  const auto hold_steps = static_cast<long>(std::ceil(3.0 / (predicted * tau_elastic * tau_elastic) / dt));
+  constexpr long kEvery = 10;
+  std::vector<double> tau(static_cast<std::size_t>(hold_steps / kEvery + 1), 0.0);
+  std::int64_t melts = 0;
+  double worst_ledger = 0.0;
+  for (int seed = 1; seed <= kRelaxSeeds; ++seed) {
+    TestRun<2> run(relaxation_scene(true, seed, h, row));
+    Simulation<2>& sim = run.sim;
+    sim.set_dt(dt);
+    for (long n = 0; n < ramp_steps; ++n) sim.step(false);
+    tau[0] += layer_shear(sim, h, row) / kRelaxSeeds;
+    for (long n = 1; n <= hold_steps; ++n) {
+      sim.step(n == hold_steps);
+      if (n % kEvery == 0) tau[static_cast<std::size_t>(n / kEvery)] += layer_shear(sim, h, row) / kRelaxSeeds;
+    }
+    melts += sim.bonds_melted();
+    worst_ledger = std::max(worst_ledger, sim.ledger().relative_imbalance());
+  }
+  // Least squares of 1/tau^2 on t over the hold and over each half of it.
+  struct Fit {
+    double st = 0, sy = 0, stt = 0, sty = 0, n = 0;
+    void add(double t, double y) { st += t, sy += y, stt += t * t, sty += t * y, n += 1; }
+    double slope() const { return (n * sty - st * sy) / (n * stt - st * st); }
+  } whole, first, second;
+  for (std::size_t m = 0; m < tau.size(); ++m) {
+    const double t = static_cast<double>(m) * kEvery * dt, y = 1.0 / (tau[m] * tau[m]);
+    whole.add(t, y);
+    (2 * m < tau.size() ? first : second).add(t, y);
+  }
+  std::printf(
+      "relaxation: G = %.4g Pa, tau_0 = %.4g Pa, tau falls to %.3f tau_0 in %.4g s (%ld steps, %d seeds, %lld "
+      "melts); d(1/tau^2)/dt = %.4f x 4 G A (first half %.4f, second half %.4f); ledger %.2g\n",
+      G, tau[0], tau.back() / tau[0], static_cast<double>(hold_steps) * dt, hold_steps, kRelaxSeeds,
+      static_cast<long long>(melts), whole.slope() / predicted, first.slope() / predicted, second.slope() / predicted,
+      worst_ledger);
+  // The rate: within 20 % of the Maxwell-Glen prediction (the tolerance of the Glen test's calibration).
+  EXPECT_NEAR(whole.slope() / predicted, 1.0, 0.2);
+  // The shape: 1/tau^2 grows about linearly (n = 3). It speeds up somewhat, by 1.34 from the first half to the
+  // second: the bonds' strains start equal, and the spread that the lattice factor c was calibrated in (steady
+  // creep) builds up as they melt. A linear (n = 1) relaxation, tau = tau_0 exp(-k t), would give 2 here.
+  EXPECT_GT(second.slope() / first.slope(), 0.8);
+  EXPECT_LT(second.slope() / first.slope(), 1.6);
+  EXPECT_LT(worst_ledger, 1e-5);
+}
+
+// ---------------------------------------------------------------------------------------------------------
 // Bad input: one clear message each (the command line turns InputError into exit status 2).
 
 void expect_refused(const std::string& toml, const std::vector<std::string>& expected) {
