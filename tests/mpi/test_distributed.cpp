@@ -105,6 +105,7 @@ struct Outcome {
   std::int64_t list_builds = 0;
   std::size_t touching = 0;
   std::int64_t melted = 0;                     // bonds melted (docs/models/melting-freezing.md)
+  std::int64_t yielded = 0;                    // bonds re-formed at yield (docs/models/plasticity.md)
   std::size_t most_touching_across_faces = 0;  // one rank: the most pairs touching across periodic faces at a step
 };
 
@@ -148,6 +149,7 @@ Outcome run_distributed(const Scene& scene, const Communicator& comm, int steps,
   out.list_builds = sim.contact_list_builds();
   out.touching = sim.contacts_touching();
   out.melted = sim.bonds_melted();
+  out.yielded = sim.bonds_yielded();
   return out;
 }
 
@@ -183,6 +185,7 @@ Outcome run_one_rank(const Scene& scene, int steps) {
   out.list_builds = sim.contact_list_builds();
   out.touching = sim.contacts_touching();
   out.melted = sim.bonds_melted();
+  out.yielded = sim.bonds_yielded();
   return out;
 }
 
@@ -595,6 +598,36 @@ steps = 1
 snapshots = false
 )",
                                         1000, 0);
+}
+
+// Plasticity with melting (docs/models/plasticity.md): the creeping block above whose bonds also yield and
+// re-form at their yield ellipse, also those between particles of different ranks (each rank that holds the
+// bond evaluates the same loads and re-forms it the same way). The same states, melts and yields as one rank,
+// bit for bit, also through repartitions.
+void expect_plastic_creep_identical_to_one_rank(int repartition_every) {
+  std::string text = creeping_block_3d;
+  text.replace(text.find("[lattice]"), 0, "[materials.ice.plasticity]\nyield_tensile = 0.6e6\nyield_shear = 0.6e6\n");
+  const Scene scene = read_scene_text(text, "plastic_block");
+  const Outcome many = run_distributed<3>(scene, *g_comm, 600, repartition_every);
+  ASSERT_TRUE(many.distributed);
+  if (!g_comm->is_root()) return;
+  const Outcome one = run_one_rank<3>(scene, 600);
+  std::printf("3D plastic creeping block on %d ranks x %d threads: %lld melted, %lld yielded; ledger %.3e\n",
+              g_comm->size(), omp_get_max_threads(), static_cast<long long>(one.melted),
+              static_cast<long long>(one.yielded), many.ledger.relative_imbalance());
+  ASSERT_GT(one.yielded, 50);
+  EXPECT_EQ(many.melted, one.melted);
+  EXPECT_EQ(many.yielded, one.yielded);
+  expect_same_states_and_breaks(many, one);
+  const double scale = std::fabs(one.ledger.plastic_work) + std::fabs(one.ledger.external_work);
+  EXPECT_NEAR(many.ledger.plastic_work, one.ledger.plastic_work, 1e-12 * scale);
+  EXPECT_LT(many.ledger.relative_imbalance(), 1e-6);
+}
+
+TEST(Distributed, PlasticCreepingBlock3DIsBitIdenticalToOneRank) { expect_plastic_creep_identical_to_one_rank(0); }
+
+TEST(Distributed, RepartitionedPlasticCreepingBlock3DStaysBitIdentical) {
+  expect_plastic_creep_identical_to_one_rank(150);
 }
 
 // Contacts across the periodic faces: a strip periodic along x on a fixed base, cracked by a disc indenter

@@ -4,6 +4,8 @@
 //  - a melted bond freezes stress-free at the geometry of its step, and the ledger (with melted_energy) closes;
 //  - Glen test: a sheared layer under a constant shear stress creeps at D = a tau^b with b = 3 +- 0.15 and
 //    a = A +- 20 %, at two lattice spacings;
+//  - stress relaxation: the layer held at a constant shear strain relaxes as 1/tau^2 - 1/tau_0^2 = 4 G A t
+//    (+- 20 %);
 //  - bad rheology input: one clear message each.
 #include <gtest/gtest.h>
 
