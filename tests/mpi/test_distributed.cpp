@@ -606,7 +606,7 @@ snapshots = false
 // bit for bit, also through repartitions.
 void expect_plastic_creep_identical_to_one_rank(int repartition_every) {
   std::string text = creeping_block_3d;
-  text.replace(text.find("[lattice]"), 0, "[materials.ice.plasticity]\nyield_tensile = 0.6e6\nyield_shear = 0.6e6\n");
+  text.replace(text.find("[lattice]"), 0, "[materials.ice.plasticity]\nyield_tensile = 1.5e6\nyield_shear = 1.5e6\n");
   const Scene scene = read_scene_text(text, "plastic_block");
   const Outcome many = run_distributed<3>(scene, *g_comm, 600, repartition_every);
   ASSERT_TRUE(many.distributed);
