@@ -111,6 +111,7 @@ target_link_libraries(numfrac_io PRIVATE GDAL::GDAL)
 add_library(numfrac_run src/run/simulation.cpp src/run/parts/bond_pass.cpp src/run/parts/boundaries.cpp
             src/run/parts/contacts.cpp src/run/parts/rigid_boundaries.cpp src/run/parts/fracture.cpp src/run/parts/integrator.cpp src/run/parts/step_bound.cpp
             src/run/parts/probes.cpp src/run/parts/melting.cpp src/run/parts/ocean_forces.cpp
+            src/run/parts/calving.cpp src/analysis/calving.cpp
             src/run/distributed.cpp src/run/checkpoint.cpp src/run/run_loop.cpp src/analysis/fragments.cpp)
 numfrac_layer_folders(numfrac_run src/run src/analysis)
 target_link_libraries(numfrac_run PUBLIC numfrac_integrate numfrac_io numfrac_partition numfrac_scene

@@ -1681,6 +1681,32 @@ void read_ocean(Reader& top, Scene& scene) {
   r.finish();
 }
 
+// [calving]: online iceberg detection (docs/calving.md). The glacier group must be a scene group.
+void read_calving(Reader& top, Scene& scene) {
+  if (!top.has("calving")) return;
+  if (scene.periodic.any())
+    top.fail_at(top.find("calving"), "calving", "iceberg detection does not run on a periodic body (its images)");
+  Reader r(top.table("calving", true), "calving", scene.file);
+  CalvingSpec& c = scene.calving;
+  c.enabled = true;
+  c.every = r.integer("every", "a positive integer (steps between detections)", 100, 1);
+  c.min_particles = r.integer("min_particles", "a positive integer (particles an iceberg holds at least)", 10, 1);
+  c.glacier_group = r.string("glacier_group", "the name of a scene group (its clusters are the glacier)", {});
+  bool known = false;
+  for (const GroupSpec& g : scene.groups) known = known || g.name == c.glacier_group;
+  if (!known) r.fail_at(r.find("glacier_group"), "glacier_group", "no scene group is named '" + c.glacier_group + "'");
+  const int dim = scene.dimension;
+  const Vec3 seaward = r.vector("seaward", dim, "1, a horizontal direction", Vec3{1.0, 0.0, 0.0});
+  const double length = norm(seaward);
+  if (!(length > 0.0) || seaward[dim - 1] != 0.0)
+    r.fail_at(r.find("seaward"), "seaward",
+              "expected a non-zero horizontal direction (its vertical component, the last, 0)");
+  c.seaward = (1.0 / length) * seaward;
+  c.floating_fraction = r.number("floating_fraction", "a number in (0, 1] (submerged volume share)", 0.8,
+                                 [](double v) { return v > 0.0 && v <= 1.0; });
+  r.finish();
+}
+
 void read_bed(Reader& top, Scene& scene) {
   if (!top.has("bed")) return;
   Reader r(top.table("bed", true), "bed", scene.file);
@@ -1875,6 +1901,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   read_probes(top, scene);
   read_ocean(top, scene);
   read_bed(top, scene);
+  read_calving(top, scene);
   top.finish();
   check_periodic_scene(scene);
   return scene;

@@ -70,7 +70,8 @@ numfrac_test(numfrac_validation_tests
   validation/test_group_controls.cpp
   validation/test_bodies.cpp
   validation/test_melting.cpp
-  validation/test_ocean.cpp)
+  validation/test_ocean.cpp
+  validation/test_calving.cpp)
 
 # The plotting module (python/numfrac_plot) on tiny CSV files, with the interpreter numfrac draws its figures
 # with; skipped (exit status 77) where that interpreter has no matplotlib.

@@ -19,7 +19,7 @@ using ParticleFields = typename Particles<D>::List;
 
 // The "particles" table's row layout: the checkpointed fields, then the extras.
 template <int D>
-std::string particle_layout(bool strength_factor, std::size_t contact_values) {
+std::string particle_layout(bool strength_factor, std::size_t contact_values, std::size_t calving_values = 0) {
   std::string text;
   ParticleFields<D>::for_each([&](const auto& field) {
     if (FieldList<Particles<D>>::selected(field.use, kFieldCheckpointed))
@@ -27,6 +27,7 @@ std::string particle_layout(bool strength_factor, std::size_t contact_values) {
   });
   if (strength_factor) text += ",particle_strength_factor:1";
   text += ",rigid_contact_springs:" + std::to_string(contact_values);
+  if (calving_values > 0) text += ",calving_label:" + std::to_string(calving_values);
   return text;
 }
 
@@ -135,6 +136,7 @@ struct CheckpointAccess {
     sim.contacts_.save_state(out, sim.halo_);
     sim.ledger_.save_state(out, sim.external_forces_.size());
     out.put(sim.largest_overlap_warned_);
+    sim.calving_.save_state(out);  // nothing without [calving]
     return out.values;
   }
   template <int D>
@@ -144,6 +146,7 @@ struct CheckpointAccess {
     sim.contacts_.restore_state(in);
     sim.ledger_.restore_state(in, sim.external_forces_.size());
     in.get(sim.largest_overlap_warned_);
+    sim.calving_.restore_state(in);
   }
   // Per rank: the ledger book's 6 sums, the broken energy, the cell work (2), melting's 2 sums, and each force
   // field's work sums (2 per field).
@@ -205,7 +208,8 @@ struct CheckpointAccess {
     const std::size_t contact_values = sim.contacts_.travelling_values();
     const std::vector<double> contact_extras = sim.contacts_.pack_travelling(p);
     const std::size_t field_slots = ParticleFields<D>::record_slots(kFieldCheckpointed);
-    const std::size_t width = field_slots + (strength_factor ? 1 : 0) + contact_values;
+    const std::size_t calving_values = sim.calving_.travelling_values();
+    const std::size_t width = field_slots + (strength_factor ? 1 : 0) + contact_values + calving_values;
     std::vector<std::vector<double>> keyed(p.n_owned);
     for (std::size_t a = 0; a < p.n_owned; ++a) {
       std::vector<double>& row = keyed[a];
@@ -216,9 +220,10 @@ struct CheckpointAccess {
       if (strength_factor) row[at++] = sim.body_.particle_strength_factor[a];
       std::copy(contact_extras.begin() + static_cast<std::ptrdiff_t>(a * contact_values),
                 contact_extras.begin() + static_cast<std::ptrdiff_t>((a + 1) * contact_values), row.begin() + at);
+      if (calving_values > 0) sim.calving_.pack_travelling(a, row.data() + at + contact_values);
     }
-    c.tables.push_back(
-        gather_block("particles", particle_layout<D>(strength_factor, contact_values), width, N, keyed, comm));
+    c.tables.push_back(gather_block("particles", particle_layout<D>(strength_factor, contact_values, calving_values),
+                                    width, N, keyed, comm));
 
     // Bonds by their index in the whole body, each from the rank that owns its end i.
     const BondRecord<D> record(sim.body_, comm);
@@ -302,9 +307,12 @@ struct CheckpointAccess {
     const bool strength_factor = comm.max(sim.body_.particle_strength_factor.empty() ? 0.0 : 1.0) > 0.0;
     const std::size_t contact_values = sim.contacts_.travelling_values();
     const std::size_t field_slots = ParticleFields<D>::record_slots(kFieldCheckpointed);
-    if (particles.layout != particle_layout<D>(strength_factor, contact_values) || particles.total_rows != N)
+    const std::size_t calving_values = sim.calving_.travelling_values();
+    if (particles.layout != particle_layout<D>(strength_factor, contact_values, calving_values) ||
+        particles.total_rows != N)
       unfit(file, "its particle rows hold '" + particles.layout + "', this build and scene need '" +
-                      particle_layout<D>(strength_factor, contact_values) + "'");
+                      particle_layout<D>(strength_factor, contact_values, calving_values) + "'");
+    std::vector<double> calving_labels(calving_values > 0 ? p.n_owned : 0);
     std::vector<std::uint8_t> image(p.size(), 0);
     for (const PeriodicImage& im : sim.body_.images) image[static_cast<std::size_t>(im.slot)] = 1;
     std::vector<double> contact_extras(p.n_owned * contact_values);
@@ -322,7 +330,9 @@ struct CheckpointAccess {
       if (a < p.n_owned)
         std::copy(row + at, row + at + contact_values,
                   contact_extras.begin() + static_cast<std::ptrdiff_t>(a * contact_values));
+      if (calving_values > 0 && a < p.n_owned) calving_labels[a] = row[at + contact_values];
     }
+    if (calving_values > 0) sim.calving_.unpack_travelling(p.n_owned, calving_labels);
 
     // Bonds, matched by their ends' global ids.
     const CheckpointTable& bonds = table_of(c, "bonds", file);

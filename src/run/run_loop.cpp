@@ -384,6 +384,14 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   sim.probes().set_last_step(plan.steps - 1);  // plan.steps counts from step 0, also on a restart
   std::unique_ptr<CsvWriter> probes;
   if (root && sim.probes().any()) probes = continued_csv(dir + "/probes.csv", sim.probes().columns(), restart_step);
+  // Calving ([calving], src/run/parts/calving.hpp): the iceberg catalogue and a row per detection.
+  std::unique_ptr<CsvWriter> icebergs, calving_rows;
+  if (root && !restart_step && sim.calving().enabled())
+    for (const char* name : {"icebergs.csv", "calving.csv"}) std::filesystem::remove(std::filesystem::path(dir) / name);
+  if (root && sim.calving().enabled()) {
+    icebergs = continued_csv(dir + "/icebergs.csv", Calving<D>::iceberg_columns(), restart_step);
+    calving_rows = continued_csv(dir + "/calving.csv", Calving<D>::calving_columns(), restart_step);
+  }
   std::unique_ptr<CsvWriter> events;
   const bool log_events = sim.fracture_enabled() && scene.fracture.event_log;
   if (root && log_events)
@@ -440,6 +448,12 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       if (sim.probes().any())
         for (const std::vector<double>& row : sim.probes().take_rows())
           if (probes) probes->row(row);
+      if (sim.calving().enabled()) {
+        for (const std::vector<double>& row : sim.calving().take_iceberg_rows())
+          if (icebergs) icebergs->row(row);
+        for (const std::vector<double>& row : sim.calving().take_calving_rows())
+          if (calving_rows) calving_rows->row(row);
+      }
       if (log_events)
         for (const BreakEvent& e : gather_events(sim.take_events(), comm))
           events->row({double(e.step), e.time, double(e.gid_i), double(e.gid_j), e.position[0], e.position[1],
@@ -528,6 +542,13 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (snapshots) snapshots->close();
   const std::size_t bonds_broken = n_bonds - sim.live_bonds();
   const std::int64_t bonds_melted = sim.melting_enabled() ? sim.bonds_melted() : 0;
+  const double calving_seconds = sim.calving().enabled() ? comm.max(sim.calving().seconds()) : 0.0;
+  if (root && sim.calving().enabled() && sim.calving().detections() > 0)
+    std::fprintf(
+        stderr,
+        "numfrac: calving: %lld detections, %lld icebergs, %.3g s detecting (%.3g ns per particle per detection)\n",
+        static_cast<long long>(sim.calving().detections()), static_cast<long long>(sim.calving().icebergs_reported()),
+        calving_seconds, 1e9 * calving_seconds / (double(sim.calving().detections()) * double(n_particles)));
   // Memory and phase times: the largest over the ranks (the slowest rank sets the pace).
   const MemoryReport memory = memory_of(sim);
   const double bytes_per_rank = comm.max(memory.total());
@@ -564,6 +585,11 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("energy", ledger_json(sim.ledger(), sim.melting_enabled()))
       .add("timings_seconds", timings);
   if (sim.melting_enabled()) summary.add("bonds_melted", static_cast<long long>(bonds_melted));
+  if (sim.calving().enabled())
+    summary.add("calving", JsonObject()
+                               .add("detections", static_cast<long long>(sim.calving().detections()))
+                               .add("icebergs", static_cast<long long>(sim.calving().icebergs_reported()))
+                               .add("detection_seconds", calving_seconds));
   if (!sim.body().bodies.empty()) summary.add("bodies", bodies_json(sim, comm));
   if (!failure.empty()) summary.add("failure", failure);
   if (!contact_warning.empty()) summary.add("contact_warning", contact_warning);

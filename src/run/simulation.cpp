@@ -34,7 +34,8 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       melting_(scene_, body_),
       external_forces_(scene_, body_, bond_pass_),
       integrator_(scene_),
-      probes_(scene_, body_) {
+      probes_(scene_, body_),
+      calving_(scene_, body_) {
   halo_.set_images(body_.cell, body_.images);
   bond_pass_.rebuild(body_, halo_.distributed());
   ledger_.energy_floor = energy_floor();
@@ -65,6 +66,11 @@ void Simulation<D>::step(bool measure) {
   {
     ScopedPhase timer(timers_, Phase::bonds);
     elastic = compute_bond_forces(measure);
+  }
+  // Icebergs at this step's state (the bonds broken after the last step are gone; the ghosts are fresh).
+  if (calving_.due(step_)) {
+    ScopedPhase timer(timers_, Phase::diagnostics);
+    calving_.detect(body_, halo_, step_, time());
   }
   if (body_.cell.shear_rate != 0.0) {
     const PeriodicCell& cell = body_.cell;
@@ -261,6 +267,37 @@ std::size_t Simulation<D>::total_particles() const {
   return halo_.distributed() ? static_cast<std::size_t>(halo_.domain()->global_particles) : body_.particles.n_owned;
 }
 
+// The per-particle extras of a migration with the calving labels after each particle's contact values, and
+// back: the contacts' part returned, the labels handed to the calving part.
+template <int D>
+std::vector<double> Simulation<D>::interleave_calving(const std::vector<double>& contact, std::size_t contact_values,
+                                                      std::size_t owned) const {
+  std::vector<double> out;
+  out.reserve(owned * (contact_values + 1));
+  for (std::size_t a = 0; a < owned; ++a) {
+    out.insert(out.end(), contact.begin() + static_cast<std::ptrdiff_t>(a * contact_values),
+               contact.begin() + static_cast<std::ptrdiff_t>((a + 1) * contact_values));
+    out.push_back(0.0);
+    calving_.pack_travelling(a, &out.back());
+  }
+  return out;
+}
+
+template <int D>
+std::vector<double> Simulation<D>::take_calving(const std::vector<double>& extras, std::size_t contact_values,
+                                                std::size_t owned) {
+  std::vector<double> contact, labels;
+  contact.reserve(owned * contact_values);
+  labels.reserve(owned);
+  for (std::size_t a = 0; a < owned; ++a) {
+    const auto row = extras.begin() + static_cast<std::ptrdiff_t>(a * (contact_values + 1));
+    contact.insert(contact.end(), row, row + static_cast<std::ptrdiff_t>(contact_values));
+    labels.push_back(row[static_cast<std::ptrdiff_t>(contact_values)]);
+  }
+  calving_.unpack_travelling(owned, labels);
+  return contact;
+}
+
 template <int D>
 void Simulation<D>::migrate(const std::vector<int>& destination) {
   Domain<D>* domain = halo_.domain();
@@ -280,9 +317,13 @@ void Simulation<D>::migrate(const std::vector<int>& destination) {
   if (melting_.enabled()) melting_.book_pending_melts(body_, dt_);
   // Wall springs travel with their particle; contact springs with both ends.
   std::vector<double> extras = contacts_.pack_travelling(p);
+  // The calving labels travel after the contacts' values, one per particle.
+  const std::size_t contact_values = contacts_.travelling_values(), calving_values = calving_.travelling_values();
+  if (calving_values > 0) extras = interleave_calving(extras, contact_values, p.n_owned);
   std::vector<ContactSpring<D>> springs_in;
-  body_ = numfrac::migrate(body_, *domain, destination, extras, contacts_.travelling_values(),
+  body_ = numfrac::migrate(body_, *domain, destination, extras, contact_values + calving_values,
                            contacts_.touching_springs(p), springs_in);
+  if (calving_values > 0) extras = take_calving(extras, contact_values, body_.particles.n_owned);
   bond_pass_.rebuild(body_, true);
   boundaries_.assign(body_);
   contacts_.unpack_travelling(body_.particles, extras, springs_in);

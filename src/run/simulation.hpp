@@ -12,6 +12,7 @@
 #include "physics/body.hpp"
 #include "run/parts/bond_pass.hpp"
 #include "run/parts/boundaries.hpp"
+#include "run/parts/calving.hpp"
 #include "run/parts/contacts.hpp"
 #include "run/parts/energy_ledger.hpp"
 #include "run/parts/external_forces.hpp"
@@ -118,6 +119,10 @@ class Simulation {
   // Probes ([probes.NAME]): measured inside the step, at its start's state; the run loop takes the rows.
   Probes<D>& probes() { return probes_; }
 
+  // Calving ([calving], docs/calving.md): icebergs detected every calving.every steps, after the step.
+  Calving<D>& calving() { return calving_; }
+  const Calving<D>& calving() const { return calving_; }
+
   // A state-dependent body force (before the first step): its force joins gravity and the loads, its work the
   // ledger's external work.
   void add_force_field(std::unique_ptr<ForceField<D>> field) { external_forces_.add(std::move(field)); }
@@ -138,6 +143,9 @@ class Simulation {
   // -f_j,x n_y L_y (N m), the cell's generalized force on its shear strain, counted on end i's rank.
   double cell_shear_force() const;
   double energy_floor() const;
+  std::vector<double> interleave_calving(const std::vector<double>& contact, std::size_t contact_values,
+                                         std::size_t owned) const;
+  std::vector<double> take_calving(const std::vector<double>& extras, std::size_t contact_values, std::size_t owned);
 
   // The parts (each its own file in src/run/parts/), in the order they are made.
   Scene scene_;
@@ -153,6 +161,7 @@ class Simulation {
   Integrator<D> integrator_;
   LedgerBook ledger_book_;
   Probes<D> probes_;
+  Calving<D> calving_;
 
   EnergyLedger ledger_;
   PhaseTimers timers_;

@@ -314,6 +314,16 @@ struct BedSpec {
   double velocity_floor = 1e-6;  // Weertman: m/s, regularises |u|^(1/m - 1) at rest
 };
 
+// [calving]: online iceberg detection (src/run/parts/calving.hpp, docs/calving.md). Absent: off.
+struct CalvingSpec {
+  bool enabled = false;
+  std::int64_t every = 100;         // steps between detections
+  std::int64_t min_particles = 10;  // particles an iceberg holds at least; smaller clusters are debris
+  std::string glacier_group;        // the scene group whose clusters are the glacier (e.g. the held bed layer)
+  Vec3 seaward{1.0, 0.0, 0.0};      // unit, horizontal: the front position is the largest x . seaward
+  double floating_fraction = 0.8;   // 1: an iceberg floats when its submerged volume share reaches this
+};
+
 struct Scene {
   std::string file;  // where it was read from (for messages)
   int dimension = 3;
@@ -340,6 +350,7 @@ struct Scene {
   std::vector<ProbeSpec> probes;
   OceanSpec ocean;
   BedSpec bed;
+  CalvingSpec calving;
 };
 
 }  // namespace numfrac

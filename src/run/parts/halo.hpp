@@ -85,6 +85,13 @@ class Halo {
     if (domain_) domain_->comm().broadcast(text, root);
   }
 
+  int ranks() const { return domain_ ? domain_->comm().size() : 1; }
+  // send[r]: what this rank sends to rank r (ranks() vectors); returns what each rank sent here, in rank order
+  // (on one rank: send itself).
+  std::vector<std::vector<double>> all_to_all(const std::vector<std::vector<double>>& send) const {
+    return domain_ ? domain_->comm().all_to_all(send) : send;
+  }
+
   // Bond k's index in the whole body's bond order.
   std::int64_t global_bond(std::size_t k) const {
     return domain_ ? domain_->global_bond[k] : static_cast<std::int64_t>(k);

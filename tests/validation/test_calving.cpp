@@ -1,0 +1,190 @@
+// Calving ([calving], src/run/parts/calving.hpp): a hand-built strip of four blocks whose joining bonds are cut
+// at known steps gives exactly the expected catalogue (ids, parents, sizes, volumes, steps); bad [calving]
+// keys are refused naming the key; the maximum-likelihood fits (src/analysis/calving.hpp) recover the exponent
+// of synthetic samples drawn from a known power law within their stated uncertainty.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "analysis/calving.hpp"
+#include "support/calving_strip.hpp"
+#include "support/scenes.hpp"
+
+namespace numfrac {
+namespace {
+
+using testing::TestRun;
+
+// The particles whose initial x lies in [low, high): their count, 1 + their smallest global id, their volume.
+struct Block {
+  std::int64_t particles = 0, id = 0;
+  double volume = 0.0;
+};
+Block block(const Particles<2>& p, double low, double high) {
+  Block b;
+  std::int64_t smallest = std::numeric_limits<std::int64_t>::max();
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const double x = p.initial_position[a][0];
+    if (x < low || x >= high) continue;
+    ++b.particles;
+    smallest = std::min(smallest, p.global_id[a]);
+    b.volume += p.mass[a] / 910.0;
+  }
+  b.id = smallest + 1;
+  return b;
+}
+
+TEST(Calving, CutBlocksGiveTheExpectedCatalogue) {
+  TestRun<2> run(testing::calving_strip_scene());
+  Simulation<2>& sim = run.sim;
+  sim.set_dt(1e-5);
+  const std::int64_t debris_gid = testing::strip_debris_particle(sim.particles());
+  testing::run_calving_strip(sim, debris_gid);
+  const Particles<2>& p = sim.particles();
+  const Block glacier = block(p, -1.0, testing::kStripCuts[1]);
+  const Block middle = block(p, testing::kStripCuts[1], testing::kStripCuts[0]);   // cut free at step 17
+  const Block seaward = block(p, testing::kStripCuts[0], testing::kStripCuts[2]);  // cut free at step 7
+  const Block tip = block(p, testing::kStripCuts[2], 10.0);                        // split off the seaward block
+  ASSERT_GE(tip.particles, 4);
+  ASSERT_LT(seaward.id, tip.id);  // the seaward block keeps its id: it holds the smaller global id
+
+  const std::vector<std::vector<double>> icebergs = sim.calving().take_iceberg_rows();
+  ASSERT_EQ(icebergs.size(), 3u);
+  // step, time, id, parent, particles, volume
+  const std::vector<std::vector<double>> expected = {
+      {10.0, 10 * 1e-5, double(seaward.id), 0.0, double(seaward.particles + tip.particles),
+       seaward.volume + tip.volume},
+      {20.0, 20 * 1e-5, double(middle.id), 0.0, double(middle.particles), middle.volume},
+      {30.0, 30 * 1e-5, double(tip.id), double(seaward.id), double(tip.particles), tip.volume}};
+  for (std::size_t r = 0; r < 3; ++r) {
+    EXPECT_EQ(icebergs[r][0], expected[r][0]) << "row " << r;
+    EXPECT_DOUBLE_EQ(icebergs[r][1], expected[r][1]) << "row " << r;
+    EXPECT_EQ(icebergs[r][2], expected[r][2]) << "row " << r;
+    EXPECT_EQ(icebergs[r][3], expected[r][3]) << "row " << r;
+    EXPECT_EQ(icebergs[r][4], expected[r][4]) << "row " << r;
+    EXPECT_NEAR(icebergs[r][5], expected[r][5], 1e-12 * expected[r][5]) << "row " << r;
+    // Nothing moves: the box lies within the blocks' initial extent and floats on no ocean.
+    EXPECT_EQ(icebergs[r][20], 0.0);
+  }
+
+  // calving.csv: a row per detection (steps 5 .. 40); at the last, three icebergs and one particle of debris.
+  const std::vector<std::vector<double>> rows = sim.calving().take_calving_rows();
+  ASSERT_EQ(rows.size(), 8u);
+  const std::vector<double>& last = rows.back();
+  EXPECT_EQ(last[0], 40.0);
+  EXPECT_EQ(last[2], double(glacier.particles));
+  EXPECT_EQ(last[3], 3.0);  // icebergs now
+  EXPECT_EQ(last[4], 3.0);  // icebergs reported
+  double debris_volume = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    if (p.global_id[a] == debris_gid) debris_volume = p.mass[a] / 910.0;
+  EXPECT_NEAR(last[7], debris_volume, 1e-12 * debris_volume);
+  EXPECT_NEAR(last[5], middle.volume + seaward.volume + tip.volume, 1e-12 * last[5]);
+  EXPECT_NEAR(last[6], middle.volume - debris_volume + seaward.volume + tip.volume, 1e-12 * last[6]);
+  // The front: the glacier's most seaward particle centre.
+  double front = -HUGE_VAL;
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    if (p.initial_position[a][0] < testing::kStripCuts[1]) front = std::max(front, p.position[a][0]);
+  EXPECT_EQ(last[9], front);
+  EXPECT_EQ(rows[0][3], 0.0);  // no iceberg before the first cut
+  // Labels: glacier 0, each iceberg its id, the isolated particle debris.
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const double x = p.initial_position[a][0];
+    const std::int64_t label = sim.calving().labels()[a];
+    if (p.global_id[a] == debris_gid) EXPECT_EQ(label, kCalvingDebris);
+    else if (x < testing::kStripCuts[1]) EXPECT_EQ(label, kCalvingGlacier);
+    else if (x < testing::kStripCuts[0]) EXPECT_EQ(label, middle.id);
+    else if (x < testing::kStripCuts[2]) EXPECT_EQ(label, seaward.id);
+    else EXPECT_EQ(label, tip.id);
+  }
+}
+
+TEST(Calving, PrincipalExtentsOfARectangleOfPointsAreItsSides) {
+  // Points uniform on an a x b grid: the variances (n^2 - 1)/12 h^2 -> sides as n grows; here exactly.
+  const double a = 3.0, b = 1.0;
+  const double sxx = a * a / 12.0, syy = b * b / 12.0;
+  // Rotated by 30 degrees: the extents do not depend on the axes.
+  const double c = std::cos(M_PI / 6.0), s = std::sin(M_PI / 6.0);
+  const std::array<double, 6> m = {
+      c * c * sxx + s * s * syy, s * s * sxx + c * c * syy, 0.0, c * s * (sxx - syy), 0.0, 0.0};
+  const Vec3 e = principal_extents(m);
+  EXPECT_NEAR(e[0], a, 1e-12);
+  EXPECT_NEAR(e[1], b, 1e-12);
+  EXPECT_NEAR(e[2], 0.0, 1e-12);
+}
+
+TEST(Calving, BadKeysAreRefusedNamingTheKey) {
+  const std::string base = testing::calving_strip_scene();
+  auto message = [&](const std::vector<std::string>& overrides) -> std::string {
+    try {
+      read_scene_text(base, "strip.toml", overrides);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(message({"calving.every=0"}).find("calving.every"), std::string::npos);
+  EXPECT_NE(message({"calving.min_particles=-3"}).find("calving.min_particles"), std::string::npos);
+  EXPECT_NE(message({"calving.glacier_group=\"nowhere\""}).find("no scene group is named 'nowhere'"),
+            std::string::npos);
+  EXPECT_NE(message({"calving.floating_fraction=1.5"}).find("calving.floating_fraction"), std::string::npos);
+  EXPECT_NE(message({"calving.seaward=[0.0, 1.0]"}).find("calving.seaward"), std::string::npos);
+  EXPECT_NE(message({"calving.size=3"}).find("calving.size"), std::string::npos);
+}
+
+// Synthetic sizes v = v_min (1 - u)^(-1/(tau - 1)) for u uniform on [0, 1) (the inverse of the power law's
+// distribution function), u from a fixed 64-bit generator (splitmix64), so that the samples are the same on
+// every machine.
+std::vector<double> power_law_samples(double tau, double v_min, std::size_t n, std::uint64_t seed,
+                                      double cutoff = HUGE_VAL) {
+  std::vector<double> out;
+  std::uint64_t state = seed;
+  auto uniform = [&] {
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return double((z ^ (z >> 31)) >> 11) * 0x1p-53;
+  };
+  while (out.size() < n) {
+    const double v = v_min * std::pow(1.0 - uniform(), -1.0 / (tau - 1.0));
+    // The cut-off by rejection: kept with probability exp(-(v - v_min) / v_c).
+    if (cutoff == HUGE_VAL || uniform() < std::exp(-(v - v_min) / cutoff)) out.push_back(v);
+  }
+  return out;
+}
+
+TEST(Calving, PowerLawFitRecoversTheExponentWithinItsUncertainty) {
+  for (const double tau : {1.5, 1.8, 2.2}) {
+    const std::vector<double> v = power_law_samples(tau, 2.0, 3000, 7 + static_cast<std::uint64_t>(10 * tau));
+    const PowerLawMle fit = fit_power_law_mle(v, 2.0);
+    EXPECT_EQ(fit.samples, 3000);
+    // The stated error (tau - 1)/sqrt(n): 0.009 to 0.022 here; within 3 of them.
+    EXPECT_NEAR(fit.uncertainty, (tau - 1.0) / std::sqrt(3000.0), 0.1 * fit.uncertainty);
+    EXPECT_LT(std::fabs(fit.exponent - tau), 3.0 * fit.uncertainty) << "tau " << tau << " fitted " << fit.exponent;
+  }
+}
+
+TEST(Calving, CutoffFitRecoversExponentAndCutoffWithinTheirUncertainty) {
+  const double tau = 1.6, v_min = 1.0, v_c = 200.0;
+  const std::vector<double> v = power_law_samples(tau, v_min, 5000, 11, v_c);
+  const CutoffFit fit = fit_power_law_cutoff(v, v_min);
+  ASSERT_TRUE(fit.converged);
+  EXPECT_GT(fit.exponent_uncertainty, 0.0);
+  EXPECT_LT(std::fabs(fit.exponent - tau), 3.0 * fit.exponent_uncertainty) << "fitted " << fit.exponent;
+  EXPECT_LT(std::fabs(fit.cutoff - v_c), 3.0 * fit.cutoff_uncertainty) << "fitted " << fit.cutoff;
+  // The cut-off model explains these samples better than the pure power law.
+  EXPECT_GT(fit.log_likelihood, fit.power_law_log_likelihood + 10.0);
+  // On a pure power law it finds a cut-off far beyond the samples (no cut-off).
+  const std::vector<double> pure = power_law_samples(tau, v_min, 5000, 13);
+  const CutoffFit none = fit_power_law_cutoff(pure, v_min);
+  EXPECT_GT(none.cutoff, *std::max_element(pure.begin(), pure.end()) / 10.0);
+  EXPECT_LT(std::fabs(none.exponent - tau), 3.0 * std::max(none.exponent_uncertainty, 0.01));
+}
+
+}  // namespace
+}  // namespace numfrac
