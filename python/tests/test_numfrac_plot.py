@@ -91,6 +91,23 @@ class Figures(unittest.TestCase):
         self.assertEqual(done.returncode, 0, done.stderr)
         self.assertTrue(Png(os.path.join(self.dir, "accuracy.png")).valid())
 
+    def test_calving_figures_are_pngs(self):
+        write(os.path.join(self.dir, "calving_sizes.csv"),
+              "volume_low,volume_high,count,density\n1,1.585,6,10.2\n1.585,2.512,3,3.2\n2.512,3.981,0,0\n"
+              "3.981,6.31,1,0.43\n")
+        write(os.path.join(self.dir, "calving_fit.csv"),
+              "model,samples,v_min,exponent,exponent_uncertainty,cutoff,cutoff_uncertainty,log_likelihood\n"
+              "power_law,10,1,2.1,0.35,inf,0,-8.5\ncutoff,10,1,1.9,0.5,8.0,6.0,-8.2\n")
+        write(os.path.join(self.dir, "calving.csv"),
+              "step,time,glacier_particles,icebergs,icebergs_calved,calved_volume,iceberg_volume,debris_volume,"
+              "calving_rate,front,largest_iceberg,largest_iceberg_volume\n"
+              "200,1.0,100,0,0,0,0,0,0,50.0,0,0\n400,2.0,90,1,1,10,9,1,10,45.0,7,9\n"
+              "600,3.0,80,2,2,20,18,2,10,40.0,7,9\n")
+        for figure in ("calving_sizes", "calving_history"):
+            done = run_module(figure, self.dir)
+            self.assertEqual(done.returncode, 0, done.stderr)
+            self.assertTrue(Png(os.path.join(self.dir, figure + ".png")).valid())
+
     def test_bad_csv_is_one_line_naming_file_and_line(self):
         power_law_run(self.dir)
         path = os.path.join(self.dir, "fragment_sizes.csv")

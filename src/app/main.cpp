@@ -18,6 +18,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "analysis/calving.hpp"
 #include "analysis/fragments.hpp"
 #include "io/checkpoint_file.hpp"
 #include "io/scene_reader.hpp"
@@ -150,6 +151,11 @@ int main(int argc, char** argv) {
                         "snapshot index, 0-based; negative counts from the end (default -1: the last)");
   fragments->add_option("--bins-per-decade", bins_per_decade, "logarithmic bins per decade of mass (default 5)")
       ->check(CLI::Range(1, 50));
+  CLI::App* calving = app.add_subcommand(
+      "calving", "iceberg statistics of a calving run: calving_sizes.csv, calving_fit.csv and the figures");
+  calving->add_option("run_dir", run_dir, "output directory of a run with [calving] (holds icebergs.csv)")->required();
+  calving->add_option("--bins-per-decade", bins_per_decade, "logarithmic bins per decade of volume (default 5)")
+      ->check(CLI::Range(1, 50));
 
   // A first word that is no command: say which ones there are (CLI11 would only say one is required).
   if (argc > 1 && argv[1][0] != '-') {
@@ -187,6 +193,7 @@ int main(int argc, char** argv) {
   };
   try {
     if (*fragments) return fragments_command(run_dir, snapshot, bins_per_decade);
+    if (*calving) return calving_command(run_dir, bins_per_decade);
     session = std::make_unique<MpiSession>(&argc, &argv);
     world = std::make_unique<Communicator>(session->world());
     const Communicator& comm = *world;

@@ -24,6 +24,7 @@
 #include "run/distributed.hpp"
 #include "run/run_loop.hpp"
 #include "scene/builder.hpp"
+#include "support/calving_strip.hpp"
 #include "support/scene_text.hpp"
 
 namespace numfrac {
@@ -969,6 +970,35 @@ TEST(SubCommunicator, HalvesOfTheJobWriteTheirOwnSnapshotFilesAsOneRank) {
   if (g_comm->size() < 2) GTEST_SKIP() << "needs two ranks or more";
   expect_snapshot_file_as_one_rank(half_of_the_job());
 }
+
+// Calving (src/run/parts/calving.hpp): the hand-built strip whose blocks are cut loose at known steps gives the
+// one-rank catalogue bit for bit, and every particle the one-rank label, also when the body is repartitioned
+// between two detections (the labels travel with their particles).
+void expect_calving_strip_identical(std::int64_t repartition_after) {
+  const Scene scene = read_scene_text(testing::calving_strip_scene(), "strip.toml");
+  Simulation<2> one(scene, build_body<2>(scene));
+  one.set_dt(1e-5);
+  const std::int64_t debris_gid = testing::strip_debris_particle(one.particles());
+  testing::run_calving_strip(one, debris_gid);
+  DistributedSetup<2> setup = set_up_simulation<2>(scene, *g_comm, distributed_path());
+  Simulation<2>& many = *setup.sim;
+  many.set_dt(1e-5);
+  testing::run_calving_strip(many, debris_gid, repartition_after);
+  const auto icebergs = one.calving().take_iceberg_rows();
+  ASSERT_EQ(icebergs.size(), 3u);
+  EXPECT_EQ(many.calving().take_iceberg_rows(), icebergs);
+  EXPECT_EQ(many.calving().take_calving_rows(), one.calving().take_calving_rows());
+  std::vector<std::int64_t> label_of(one.particles().n_owned);
+  for (std::size_t a = 0; a < one.particles().n_owned; ++a)
+    label_of[static_cast<std::size_t>(one.particles().global_id[a])] = one.calving().labels()[a];
+  std::int64_t wrong = 0;
+  for (std::size_t a = 0; a < many.particles().n_owned; ++a)
+    wrong += many.calving().labels()[a] != label_of[static_cast<std::size_t>(many.particles().global_id[a])];
+  EXPECT_EQ(g_comm->sum(wrong), 0);
+}
+
+TEST(Distributed, CalvingStripCatalogueIsBitIdenticalToOneRank) { expect_calving_strip_identical(0); }
+TEST(Distributed, RepartitionedCalvingStripKeepsItsLabels) { expect_calving_strip_identical(25); }
 
 }  // namespace
 }  // namespace numfrac

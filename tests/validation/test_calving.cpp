@@ -4,14 +4,21 @@
 // of synthetic samples drawn from a known power law within their stated uncertainty.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "analysis/calving.hpp"
+#include "model/errors.hpp"
 #include "support/calving_strip.hpp"
 #include "support/scenes.hpp"
 
@@ -184,6 +191,47 @@ TEST(Calving, CutoffFitRecoversExponentAndCutoffWithinTheirUncertainty) {
   const CutoffFit none = fit_power_law_cutoff(pure, v_min);
   EXPECT_GT(none.cutoff, *std::max_element(pure.begin(), pure.end()) / 10.0);
   EXPECT_LT(std::fabs(none.exponent - tau), 3.0 * std::max(none.exponent_uncertainty, 0.01));
+}
+
+TEST(Calving, CommandFitsTheCatalogueItReads) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("numfrac_calving_command_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::vector<double> v = power_law_samples(1.8, 5.0, 200, 3);
+  {
+    std::ofstream icebergs(dir / "icebergs.csv");
+    icebergs.precision(17);
+    icebergs << "step,time,id,parent,particles,volume\n";
+    for (std::size_t k = 0; k < v.size(); ++k) icebergs << 10 * (k + 1) << ",1.0," << k + 1 << ",0,10," << v[k] << "\n";
+    std::ofstream rows(dir / "calving.csv");
+    rows << "step,time,glacier_particles,icebergs,icebergs_calved,calved_volume\n10,1.0,100,1,1,5.0\n";
+  }
+  // The figures are python/tests' business: an interpreter that fails leaves them out (a warning) quickly.
+  const char* python = std::getenv("NUMFRAC_PYTHON");
+  const std::string saved = python ? python : "";
+  ::setenv("NUMFRAC_PYTHON", "/bin/false", 1);
+  EXPECT_EQ(calving_command(dir.string(), 5), 0);
+  if (python) ::setenv("NUMFRAC_PYTHON", saved.c_str(), 1);
+  else ::unsetenv("NUMFRAC_PYTHON");
+  std::ifstream fits(dir / "calving_fit.csv");
+  std::string header, power_law;
+  std::getline(fits, header);
+  std::getline(fits, power_law);
+  const PowerLawMle expected = fit_power_law_mle(v, *std::min_element(v.begin(), v.end()));
+  std::stringstream cells(power_law);
+  std::vector<std::string> cell;
+  for (std::string c; std::getline(cells, c, ',');) cell.push_back(c);
+  ASSERT_GE(cell.size(), 5u);
+  EXPECT_EQ(cell[0], "power_law");
+  EXPECT_EQ(std::stoll(cell[1]), 200);
+  // The same fit (the command sums the sizes in ascending order: the last bits may differ).
+  EXPECT_DOUBLE_EQ(std::strtod(cell[3].c_str(), nullptr), expected.exponent);
+  EXPECT_DOUBLE_EQ(std::strtod(cell[4].c_str(), nullptr), expected.uncertainty);
+  // A run without the catalogue is named.
+  fs::remove(dir / "icebergs.csv");
+  EXPECT_THROW(calving_command(dir.string(), 5), InputError);
+  fs::remove_all(dir);
 }
 
 }  // namespace

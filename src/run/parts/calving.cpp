@@ -118,8 +118,12 @@ Calving<D>::Calving(const Scene& scene, const Body<D>& body) : enabled_(scene.ca
   const CalvingSpec& c = scene.calving;
   every_ = c.every;
   min_particles_ = c.min_particles;
+  std::size_t glacier_group = 0;
   for (std::size_t g = 0; g < scene.groups.size(); ++g)
-    if (scene.groups[g].name == c.glacier_group) glacier_group_ = g;
+    if (scene.groups[g].name == c.glacier_group) glacier_group = g;
+  // Per set of groups (the table is the same on every rank and for the whole run): whether it holds the group.
+  for (std::uint32_t set = 0; set < body.group_sets.size(); ++set)
+    glacier_set_.push_back(body.group_sets.contains(set, glacier_group) ? 1 : 0);
   seaward_ = c.seaward;
   floating_fraction_ = c.floating_fraction;
   ocean_ = scene.ocean;
@@ -166,7 +170,7 @@ void Calving<D>::detect(const Body<D>& body, Halo<D>& halo, std::int64_t step, d
   // below 2^53) so that they travel through the ghost share.
   std::vector<double> label(n);
   for (std::size_t a = 0; a < n; ++a)
-    label[a] = body.group_sets.contains(p.group_set[a], glacier_group_) ? -1.0 : static_cast<double>(p.global_id[a]);
+    label[a] = glacier_set_[p.group_set[a]] ? -1.0 : static_cast<double>(p.global_id[a]);
   UnionFind local(n);
   for (std::size_t k = 0; k < b.size(); ++k)
     if (b.alive[k]) local.unite(static_cast<std::uint32_t>(b.i[k]), static_cast<std::uint32_t>(b.j[k]));

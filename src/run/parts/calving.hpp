@@ -88,7 +88,7 @@ class Calving {
   bool enabled_ = false;
   std::int64_t every_ = 1;
   std::int64_t min_particles_ = 1;
-  std::size_t glacier_group_ = 0;
+  std::vector<std::uint8_t> glacier_set_;  // per group set: whether it holds the glacier group
   Vec3 seaward_{};
   double floating_fraction_ = 1.0;
   OceanSpec ocean_;
