@@ -160,6 +160,9 @@ CutoffFit fit_power_law_cutoff(const std::vector<double>& sizes, double v_min) {
     return cutoff_log_likelihood(tau, std::exp(log_lambda), mean_log, mean_y);
   };
   const std::array<double, 2> at = maximise(f, {pure.exponent, std::log(0.1 / mean_y)}, &fit.converged);
+  // A maximum on the edge of the searched box (tau in [-3, 10], v_min/v_c in [e^-40, e^8]) is no maximum: too
+  // few samples, or no cut-off in them.
+  if (at[0] < -2.99 || at[0] > 9.99 || at[1] < -39.9 || at[1] > 7.9) fit.converged = false;
   const double tau = at[0], lambda = std::exp(at[1]);
   fit.exponent = tau;
   fit.log_likelihood = n * f(tau, at[1]);
