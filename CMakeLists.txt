@@ -71,7 +71,9 @@ add_library(numfrac_physics INTERFACE)
 numfrac_layer_folders(numfrac_physics src/physics)
 target_link_libraries(numfrac_physics INTERFACE numfrac_model)
 
-add_library(numfrac_kernels kernels/beam_lanes.cpp)
+add_library(numfrac_kernels kernels/beam_lanes.cpp kernels/beam_lanes_2d.cpp)
+# The 2D lanes give the reference law's bits: no FMA contraction in their clones (kernels/beam_lanes_2d.hpp).
+set_source_files_properties(kernels/beam_lanes_2d.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 numfrac_layer_folders(numfrac_kernels kernels)
 target_link_libraries(numfrac_kernels PUBLIC numfrac_physics OpenMP::OpenMP_CXX)
 

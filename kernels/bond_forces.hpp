@@ -5,7 +5,8 @@
 // Two variants compute the same thing (docs/performance.md):
 //   reference: Beam::evaluate / LennardJones::evaluate one bond at a time (every law, 2D and 3D);
 //   lanes:     3D beams (shear beam, Euler-Bernoulli, Timoshenko), kLanes bonds per vector pass
-//              (kernels/beam_lanes.hpp), with the fracture measure in the same pass.
+//              (kernels/beam_lanes.hpp), with the fracture measure in the same pass; 2D beams, kLanes2D bonds
+//              per pass (kernels/beam_lanes_2d.hpp), the reference's bits.
 // tests/kernels/test_bond_kernels.cpp checks lanes against reference on random inputs.
 #pragma once
 
@@ -15,6 +16,7 @@
 #include <vector>
 
 #include "kernels/beam_lanes.hpp"
+#include "kernels/beam_lanes_2d.hpp"
 #include "kernels/gather.hpp"
 #include "kernels/reduce.hpp"
 #include "model/bonds.hpp"
@@ -51,10 +53,11 @@ struct BondPassOptions {
 
 // How a pass evaluates a bond of `type`, the one choice every pass makes through this function
 // (evaluate_bonds here, the listed passes of kernels/bond_listed.hpp: the streamed pass, bond_load_of and
-// bond_energy_sum): the lanes for the 3D beams when the pass asks for them, else the reference law.
+// bond_energy_sum): the lanes for the beams when the pass asks for them, else the reference law. (The 2D
+// listed passes evaluate by the reference law: the 2D lanes give its bits, so the choice does not show.)
 template <int D>
 bool evaluates_in_lanes(const BondType& type, const BondPassOptions& options) {
-  return D == 3 && options.kernel == BondKernel::lanes && type.is_beam();
+  return options.kernel == BondKernel::lanes && type.is_beam();
 }
 
 // Bonds are stored grouped by type; each range of one type is evaluated with that type's concrete law.
@@ -212,6 +215,70 @@ inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawT
   }
 }
 
+// The 2D lanes' failure lanes for one section and strength (the reference's StressSection and BondStrength
+// as they are: the lanes divide as the reference does).
+inline void set_failure_lane_2d(BeamLanes2D& lanes, int l, const StressSection& s, const BondStrength& strength) {
+  lanes.area[l] = s.area;
+  lanes.inertia[l] = s.inertia;
+  lanes.torsion[l] = s.torsion;
+  lanes.fiber[l] = s.fiber;
+  lanes.tensile[l] = strength.tensile;
+  lanes.shear[l] = strength.shear;
+  lanes.breakable[l] = strength.breakable() ? 1 : 0;
+  lanes.factor[l] = 1.0;
+}
+
+// 2D beams, kLanes2D bonds per pass; every bond is the lanes' (no range to fall back from).
+inline void lanes_range_2d(const Particles<2>& p, const Bonds<2>& b, const BondLawTable& laws, std::uint16_t type,
+                           std::size_t begin, std::size_t end, BondWork<2>& work, bool failure, bool threaded) {
+  const std::size_t chunks = (end - begin + kLanes2D - 1) / kLanes2D;
+  const bool per_bond_failure = failure && (!laws.per_bond_section.empty() || !laws.per_bond_strength.empty());
+  const BondType& t = laws.types[type];
+  auto shared_lanes = [&](BeamLanes2D& lanes) {
+    for (int l = 0; l < kLanes2D; ++l) {
+      lanes.k_n[l] = t.beam.k_n;
+      lanes.k_bend[l] = t.beam.k_bend;
+      lanes.k_bend_cross[l] = t.beam.k_bend_cross;
+      set_failure_lane_2d(lanes, l, t.stress_section, t.strength);
+    }
+  };
+  const BeamBondArrays2D arrays{p.position.data(),
+                                p.orientation.data(),
+                                b.i.data(),
+                                b.j.data(),
+                                b.frames.data(),
+                                b.frame_index.data(),
+                                b.rest_length.data(),
+                                b.alive.data(),
+                                laws.per_bond_law.empty() ? nullptr : laws.per_bond_law.data(),
+                                failure && !b.strength_factor.empty() ? b.strength_factor.data() : nullptr,
+                                work.load.data(),
+                                work.energy.data(),
+                                failure ? work.failure.data() : nullptr};
+  auto chunk = [&](std::size_t c, BeamLanes2D& lanes) {
+    const std::size_t first = begin + c * kLanes2D;
+    if (per_bond_failure)
+      for (int l = 0; l < kLanes2D; ++l) {
+        const std::size_t k = first + l < end ? first + l : first;
+        set_failure_lane_2d(lanes, l, laws.section_of(type, k), laws.strength_of(type, k));
+      }
+    evaluate_beam_chunk_2d(arrays, first, end, lanes);
+  };
+  if (threaded) {
+#pragma omp parallel
+    {
+      BeamLanes2D lanes;
+      shared_lanes(lanes);
+#pragma omp for schedule(static)
+      for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
+    }
+  } else {
+    BeamLanes2D lanes;
+    shared_lanes(lanes);
+    for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
+  }
+}
+
 }  // namespace detail
 
 // Evaluates the bonds of `ranges` into work (broken bonds get zero loads).
@@ -225,6 +292,11 @@ void evaluate_bonds(const Particles<D>& p, const Bonds<D>& b, const BondLawTable
     if constexpr (D == 3) {
       if (evaluates_in_lanes<D>(laws.types[r.type], options)) {
         detail::lanes_range(p, b, laws, r.type, r.begin, r.end, work, options.failure, options.threaded);
+        continue;
+      }
+    } else {
+      if (evaluates_in_lanes<D>(laws.types[r.type], options)) {
+        detail::lanes_range_2d(p, b, laws, r.type, r.begin, r.end, work, options.failure, options.threaded);
         continue;
       }
     }

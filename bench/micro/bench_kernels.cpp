@@ -123,16 +123,18 @@ const BenchBody<D>& bench_body(std::int64_t particles, const std::string& law = 
 }
 
 // Arithmetic operations (+ - * / sqrt, one each; an FMA counts as two, as in the peak) per bond, counted
-// from ShearBeam::evaluate and gather_bond_forces. libm calls are not counted: 3D makes none in the elastic
-// range (its three angles use a short series, counted) and sqrt; 2D makes 1 atan2 and 2 remainder calls.
+// from the laws (physics/beam_law.hpp, beam_law_2d.hpp) and gather_bond_forces. Neither makes a libm call:
+// 3D's three angles use a short series in the elastic range, 2D's chord angle a polynomial (counted).
 //  3D evaluate: axis, length, unit vector, stretch force 18; 4 quaternion rotations 4 x 30 = 120; bending
 //  (dots, crosses, norms, theta/sin) 42; bending forces and torques 36; twist angle (2 dots, cross, x, y)
 //  31; its denominator and scale 6; twist gradients 77; twist force and torques 37; energy 13 -> 380.
 //  3D gather: per end 3 force + 3 torque additions -> 12.                               Total 392.
-//  2D evaluate: axis, length, unit vector 9; bend angles 4; stretch 1; force 10; torques 2; energy 9 -> 35.
-//  2D gather: per end 2 force + 1 torque additions -> 6.                                 Total 41.
+//  2D evaluate: length and unit vector 7; chord angle (octant scalings 5, reduced fraction 5, polynomial 22,
+//  sum with its table values 5, octant and half-plane 4) 41; both arm angles with their reduction 18; stretch,
+//  moments and forces 16; energy 12 -> 94.
+//  2D gather: per end 2 force + 1 torque additions -> 6.                                 Total 100.
 template <int D>
-constexpr double kFlopsPerBond = D == 3 ? 392.0 : 41.0;
+constexpr double kFlopsPerBond = D == 3 ? 392.0 : 100.0;
 
 // Bytes evaluate_bonds touches per bond: alive, ends, type, rest length, frame index (a lattice's dozen
 // shared frames stay in cache); position and orientation of both ends (counted per bond, an upper bound on
@@ -252,8 +254,8 @@ void BM_BondStreamed3D(benchmark::State& state) {
 BENCHMARK(BM_BondStreamed3D)->Apply(pass_sizes);
 
 // Every law, each kernel variant, with the fracture measure (as a run with fracture on): 1e4 particles, one
-// and two threads. kernel 0 = reference (one bond at a time), 1 = lanes (3D beams; other laws fall back to
-// reference).
+// and two threads. kernel 0 = reference (one bond at a time), 1 = lanes (the beams, 3D and 2D; Lennard-Jones
+// bonds take the reference either way).
 void laws_and_kernels(benchmark::internal::Benchmark* b) {
   b->ArgNames({"particles", "threads", "law", "kernel"});
   for (const std::int64_t threads : {1, 2})

@@ -14,8 +14,9 @@
 // k_bend_cross = (2 - Phi) EI / (L (1 + Phi)); the shear beam has k_bend_cross = 0. The transverse
 // (shear) stiffness follows: k_s = 2 (k_bend + k_bend_cross) / L^2, i.e. 12 EI / L^3 for Euler-Bernoulli.
 // Forces and torques are the exact negative gradients of U (torque = -dU/d(rotation vector)).
-// The 3D law is one definition, beam_law_3d (physics/beam_law.hpp), which the reference (evaluate below) and
-// the vector kernel (kernels/beam_lanes.cpp) both instantiate.
+// Each law is one definition, beam_law_3d (physics/beam_law.hpp) and beam_law_2d (physics/beam_law_2d.hpp),
+// which the reference (evaluate below) and the vector kernels (kernels/beam_lanes.cpp, beam_lanes_2d.cpp)
+// instantiate.
 #pragma once
 
 #include <algorithm>
@@ -24,6 +25,7 @@
 #include "model/bonds.hpp"
 #include "model/vec.hpp"
 #include "physics/beam_law.hpp"
+#include "physics/beam_law_2d.hpp"
 
 namespace numfrac {
 
@@ -75,26 +77,18 @@ struct Beam {
 
   BondResult<2> evaluate(const Vec2& xi, const Vec2& xj, double theta_i, double theta_j, const BondFrame<2>& frame,
                          double rest_length) const {
-    BondResult<2> out;
     const Vec2 d = xj - xi;
-    const double r = norm(d);
-    const Vec2 e = (1.0 / r) * d;
-    const Vec2 n{{-e[1], e[0]}};
-    const double alpha = std::atan2(d[1], d[0]);
-    const double psi_i = std::remainder(theta_i + frame.arm_angle_i - alpha, 2.0 * M_PI);
-    const double psi_j = std::remainder(theta_j + frame.arm_angle_j - alpha, 2.0 * M_PI);
-    const double stretch = r - rest_length;
-    // Moments dU/dpsi at each node; the chord angle alpha enters both psi with sign -1.
-    const double moment_i = k_bend * psi_i + k_bend_cross * psi_j;
-    const double moment_j = k_bend * psi_j + k_bend_cross * psi_i;
-    out.force_j = (-k_n * stretch) * e + ((moment_i + moment_j) / r) * n;
-    out.torque_i = -moment_i;
-    out.torque_j = -moment_j;
-    out.energy =
-        0.5 * k_n * stretch * stretch + 0.5 * k_bend * (psi_i * psi_i + psi_j * psi_j) + k_bend_cross * psi_i * psi_j;
-    out.stretch = stretch;
-    out.bend_i = std::fabs(psi_i);
-    out.bend_j = std::fabs(psi_j);
+    const BeamBond2<double> bond{d[0],        d[1], theta_i, theta_j,     frame.arm_angle_i, frame.arm_angle_j,
+                                 rest_length, k_n,  k_bend,  k_bend_cross};
+    const BeamState2<double> s = beam_law_2d(bond);
+    BondResult<2> out;
+    out.force_j = Vec2{{s.force_x, s.force_y}};
+    out.torque_i = s.torque_i;
+    out.torque_j = s.torque_j;
+    out.energy = s.energy;
+    out.stretch = s.stretch;
+    out.bend_i = std::fabs(s.psi_i);
+    out.bend_j = std::fabs(s.psi_j);
     return out;
   }
 
@@ -131,7 +125,8 @@ struct Beam {
 // Reference frame of a new bond between particles at xi, xj with current orientations (set-up time).
 inline BondFrame<2> make_bond_frame(const Vec2& xi, const Vec2& xj, double theta_i, double theta_j) {
   const Vec2 d = xj - xi;
-  const double alpha = std::atan2(d[1], d[0]);
+  // The law's own chord angle, so that a bond at rest has psi = 0 to round-off.
+  const double alpha = chord_angle(d[1], d[0]);
   return {alpha - theta_i, alpha - theta_j};
 }
 

@@ -383,3 +383,219 @@ TEST(BondStreamedPass, MatchesWithOneBondType) {
 }
 
 }  // namespace
+
+// The 2D beam lanes (kernels/beam_lanes_2d.hpp) against the reference Beam::evaluate: both instantiate
+// beam_law_2d, and the lanes' file is compiled without FMA contraction, as this file is in the baseline build,
+// so every result is the same bits. (A build for the host CPU, NUMFRAC_NATIVE, may contract the reference's
+// products into FMAs: the comparison then allows round-off.)
+namespace {
+
+using namespace numfrac;
+
+#if defined(__FMA__)
+constexpr double kLanes2DTolerance = 1e-12;  // relative to each quantity's largest magnitude
+#else
+constexpr double kLanes2DTolerance = 0.0;  // the same bits
+#endif
+
+struct RandomBonds2D {
+  Particles<2> particles;
+  Bonds<2> bonds;
+  std::vector<BondType> types;
+  std::vector<Beam> per_bond_law;
+  std::vector<StressSection> per_bond_section;
+  std::vector<BondStrength> per_bond_strength;
+  BondLawTable laws() const { return {types, per_bond_law, per_bond_section, per_bond_strength}; }
+};
+
+// n_bonds bonds of 0.01 m in every direction between ends turned by up to 60 rad (many turns) before the frames
+// are made; then end j moved by 1e-4 m and both ends turned by up to angle_of(k) rad; one bond in 13 broken.
+template <class AngleOf>
+RandomBonds2D make_bonds_2d(std::size_t n_bonds, AngleOf angle_of, bool per_bond) {
+  RandomBonds2D r;
+  Particles<2>& p = r.particles;
+  p.resize(2 * n_bonds);
+  p.n_owned = 2 * n_bonds;
+  BondType type;
+  type.beam = Beam{2.0e7, 40.0, 0.0, 10.0};
+  type.stress_section = StressSection{1e-4, 8.3e-10, 0.0, 0.005};
+  type.strength = BondStrength{3.0e6, 6.0e6};
+  r.types = {type};
+  for (std::size_t k = 0; k < n_bonds; ++k) {
+    const std::size_t i = 2 * k, j = 2 * k + 1;
+    const std::uint64_t key = 1000 * k + 7;
+    const double direction = M_PI * uniform(key);
+    p.position[i] = Vec2{{uniform(key + 1), uniform(key + 2)}};
+    p.position[j] = p.position[i] + Vec2{{0.01 * std::cos(direction), 0.01 * std::sin(direction)}};
+    p.orientation[i] = 60.0 * uniform(key + 3);
+    p.orientation[j] = 60.0 * uniform(key + 4);
+    p.global_id[i] = static_cast<std::int64_t>(i);
+    p.global_id[j] = static_cast<std::int64_t>(j);
+    r.bonds.add(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j), 0, 0.01,
+                make_bond_frame(p.position[i], p.position[j], p.orientation[i], p.orientation[j]));
+    p.position[j] += Vec2{{1e-4 * uniform(key + 5), 1e-4 * uniform(key + 6)}};
+    p.orientation[i] += angle_of(k) * uniform(key + 8);
+    p.orientation[j] += angle_of(k) * uniform(key + 9);
+    if (k % 13 == 5) r.bonds.alive[k] = 0;
+  }
+  if (per_bond)
+    for (std::size_t k = 0; k < n_bonds; ++k) {
+      const double factor = 1.0 + 0.5 * uniform(1000 * k + 50);
+      r.per_bond_law.push_back(Beam{2.0e7 * factor, 40.0 / factor, 0.0, k % 2 ? 0.0 : 10.0});
+      StressSection s = type.stress_section;
+      if (k % 11 == 4) s.inertia = 0.0;
+      r.per_bond_section.push_back(s);
+      BondStrength strength = type.strength;
+      if (k % 5 == 2) strength = BondStrength{};  // unbreakable
+      if (k % 9 == 1) strength.shear = std::numeric_limits<double>::infinity();
+      r.per_bond_strength.push_back(strength);
+      r.bonds.strength_factor.push_back(1.0 + 0.3 * uniform(1000 * k + 51));
+    }
+  return r;
+}
+
+struct Work2D {
+  std::vector<BondLoad<2>> load;
+  std::vector<double> energy, failure;
+};
+
+Work2D evaluated_2d(const RandomBonds2D& r, BondKernel kernel, const std::vector<BondTypeRange>& ranges) {
+  BondWork<2> work;
+  BondPassOptions options;
+  options.failure = true;
+  options.kernel = kernel;
+  evaluate_bonds(r.particles, r.bonds, r.laws(), ranges, work, options);
+  return {work.load, work.energy, work.failure};
+}
+
+// Every component of a and b within kLanes2DTolerance of its kind's largest magnitude (0: equal); returns the
+// number of bonds whose forces are non-zero.
+std::size_t expect_same_2d(const Work2D& a, const Work2D& b) {
+  double f = 0.0, t = 0.0, e = 0.0, m = 0.0;
+  std::size_t loaded = 0;
+  for (std::size_t k = 0; k < a.load.size(); ++k) {
+    f = std::max(f, norm(a.load[k].force_j));
+    t = std::max({t, std::fabs(a.load[k].torque_i), std::fabs(a.load[k].torque_j)});
+    e = std::max(e, a.energy[k]);
+    m = std::max(m, a.failure[k]);
+    loaded += norm(a.load[k].force_j) > 0.0;
+  }
+  EXPECT_GT(t, 0.0);
+  EXPECT_GT(m, 0.0);
+  EXPECT_EQ(a.load.size(), b.load.size());
+  for (std::size_t k = 0; k < a.load.size() && k < b.load.size(); ++k) {
+    SCOPED_TRACE(k);
+    for (int c = 0; c < 2; ++c)
+      EXPECT_LE(std::fabs(a.load[k].force_j[c] - b.load[k].force_j[c]), kLanes2DTolerance * f);
+    EXPECT_LE(std::fabs(a.load[k].torque_i - b.load[k].torque_i), kLanes2DTolerance * t);
+    EXPECT_LE(std::fabs(a.load[k].torque_j - b.load[k].torque_j), kLanes2DTolerance * t);
+    EXPECT_LE(std::fabs(a.energy[k] - b.energy[k]), kLanes2DTolerance * e);
+    EXPECT_LE(std::fabs(a.failure[k] - b.failure[k]), kLanes2DTolerance * m);
+  }
+  return loaded;
+}
+
+// 1003 bonds (the last pass has idle lanes); end turns in the elastic range, of 1 rad, and of up to 4 rad (arm
+// angles beyond pi, where the reduction wraps).
+TEST(BondKernelTwins, Lanes2DGiveTheReferenceBits) {
+  for (const bool per_bond : {false, true}) {
+    SCOPED_TRACE(per_bond);
+    const RandomBonds2D r = make_bonds_2d(
+        1003, [](std::size_t k) { return k % 3 == 0   ? 0.02
+                                         : k % 3 == 1 ? 1.0
+                                                      : 4.0; }, per_bond);
+    const std::vector<BondTypeRange> ranges = bond_type_ranges(r.bonds);
+    const std::size_t loaded =
+        expect_same_2d(evaluated_2d(r, BondKernel::reference, ranges), evaluated_2d(r, BondKernel::lanes, ranges));
+    EXPECT_GT(loaded, 900u);
+  }
+}
+
+// The lanes evaluate the bonds themselves: evaluate_beam_chunk_2d called directly, chunk by chunk (full and
+// partial chunks, ranges starting at any offset), gives the reference's results; a broken bond gives zeros.
+TEST(BondKernelTwins, Lanes2DEvaluateEveryBondThemselves) {
+  const RandomBonds2D r = make_bonds_2d(
+      203, [](std::size_t) { return 0.02; }, false);
+  const std::size_t n = r.bonds.size();
+  const Work2D reference = evaluated_2d(r, BondKernel::reference, bond_type_ranges(r.bonds));
+  for (const std::size_t start : {std::size_t(0), std::size_t(3)}) {
+    SCOPED_TRACE(start);
+    BondWork<2> work;
+    work.resize(n, true);
+    const BondType& t = r.types[0];
+    BeamLanes2D lanes;
+    for (int l = 0; l < kLanes2D; ++l) {
+      lanes.k_n[l] = t.beam.k_n;
+      lanes.k_bend[l] = t.beam.k_bend;
+      lanes.k_bend_cross[l] = t.beam.k_bend_cross;
+      detail::set_failure_lane_2d(lanes, l, t.stress_section, t.strength);
+    }
+    const BeamBondArrays2D arrays{r.particles.position.data(),
+                                  r.particles.orientation.data(),
+                                  r.bonds.i.data(),
+                                  r.bonds.j.data(),
+                                  r.bonds.frames.data(),
+                                  r.bonds.frame_index.data(),
+                                  r.bonds.rest_length.data(),
+                                  r.bonds.alive.data(),
+                                  nullptr,
+                                  nullptr,
+                                  work.load.data(),
+                                  work.energy.data(),
+                                  work.failure.data()};
+    evaluate_beam_chunk_2d(arrays, 0, start, lanes);
+    for (std::size_t first = start; first < n; first += kLanes2D)
+      evaluate_beam_chunk_2d(arrays, first, std::min(n, first + kLanes2D), lanes);
+    EXPECT_EQ(expect_same_2d(reference, {work.load, work.energy, work.failure}), n - (n + 7) / 13);
+    EXPECT_EQ(work.energy[5], 0.0);
+    EXPECT_EQ(work.load[5].torque_i, 0.0);
+  }
+}
+
+// The 2D law's chord angle and angle reduction against libm's atan2 and remainder, and the law against its
+// earlier form that called them (atan2 of the chord, remainder of each arm angle): equal to round-off over
+// the whole circle and over many turns.
+TEST(BeamLaw2D, ChordAngleAndReductionAgreeWithLibm) {
+  double worst_angle = 0.0;
+  for (std::uint64_t k = 0; k < 20000; ++k) {
+    const double direction = M_PI * uniform(3 * k);
+    const double length = std::exp(5.0 * uniform(3 * k + 1));
+    double y = length * std::sin(direction), x = length * std::cos(direction);
+    if (k % 101 == 0) y = 0.0;  // on the axes
+    if (k % 103 == 0) x = 0.0;
+    if (k % 107 == 0) x = -x, y = -0.0;
+    if (x == 0.0 && y == 0.0) continue;
+    const double expected = std::atan2(y, x);
+    const double ulp = std::nextafter(std::fabs(expected), 10.0) - std::fabs(expected);
+    EXPECT_LE(std::fabs(chord_angle(y, x) - expected), 2.0 * ulp) << y << " " << x;
+    EXPECT_EQ(std::signbit(chord_angle(y, x)), std::signbit(expected)) << y << " " << x;
+    worst_angle = std::max(worst_angle, std::fabs(chord_angle(y, x) - expected) / ulp);
+    const double turns = 1000.0 * uniform(3 * k + 2);
+    const double angle = 3.1 * uniform(3 * k + 3) + 2.0 * M_PI * std::nearbyint(turns);
+    // remainder reduces by the double nearest 2 pi, 2.4e-16 off: n of those apart.
+    EXPECT_LE(std::fabs(angle_reduced(angle) - std::remainder(angle, 2.0 * M_PI)), 4e-16 * (8.0 + std::fabs(turns)))
+        << angle;
+  }
+  std::printf("chord_angle against atan2: largest difference %.2f ulp\n", worst_angle);
+  const RandomBonds2D r = make_bonds_2d(
+      1003, [](std::size_t k) { return k % 2 ? 0.02 : 2.0; }, false);
+  const Beam& law = r.types[0].beam;
+  double worst = 0.0, scale = 0.0;
+  for (std::size_t k = 0; k < r.bonds.size(); ++k) {
+    const Particles<2>& p = r.particles;
+    const std::size_t i = r.bonds.i[k], j = r.bonds.j[k];
+    const BondFrame<2>& frame = r.bonds.frame_of(k);
+    const Vec2 d = p.position[j] - p.position[i];
+    const double alpha = std::atan2(d[1], d[0]);
+    const double psi_i = std::remainder(p.orientation[i] + frame.arm_angle_i - alpha, 2.0 * M_PI);
+    const double psi_j = std::remainder(p.orientation[j] + frame.arm_angle_j - alpha, 2.0 * M_PI);
+    const double moment_i = law.k_bend * psi_i + law.k_bend_cross * psi_j;
+    const BondResult<2> now =
+        law.evaluate(p.position[i], p.position[j], p.orientation[i], p.orientation[j], frame, 0.01);
+    scale = std::max(scale, std::fabs(moment_i));
+    worst = std::max(worst, std::fabs(now.torque_i + moment_i));
+  }
+  EXPECT_LE(worst, 1e-12 * scale);
+}
+
+}  // namespace
