@@ -83,7 +83,9 @@ numfrac_layer_folders(numfrac_scene src/scene)
 target_link_libraries(numfrac_scene PUBLIC numfrac_kernels OpenMP::OpenMP_CXX)
 target_include_directories(numfrac_scene PRIVATE ${RANDOM123_INCLUDE_DIR})
 
-add_library(numfrac_integrate src/integrate/stability.cpp)
+add_library(numfrac_integrate src/integrate/stability.cpp src/integrate/leapfrog_lanes.cpp)
+# The leapfrog's lanes give the scalar loop's bits: no FMA contraction in their clones (leapfrog_lanes.hpp).
+set_source_files_properties(src/integrate/leapfrog_lanes.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 numfrac_layer_folders(numfrac_integrate src/integrate)
 target_link_libraries(numfrac_integrate PUBLIC numfrac_kernels PRIVATE Eigen3::Eigen)
 

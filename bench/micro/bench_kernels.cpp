@@ -326,6 +326,7 @@ void leapfrog(benchmark::State& state) {
   in.prescribed_velocity = &prescribed_velocity;
   in.applied = &applied;
   in.measure = false;  // the step of most steps: no ledger measurement
+  in.lanes = state.range(2) != 0;
   leapfrog_step(p, in);
   const auto start = Clock::now();
   for (auto _ : state) {
@@ -344,8 +345,16 @@ void leapfrog(benchmark::State& state) {
 
 void BM_Leapfrog3D(benchmark::State& state) { leapfrog<3>(state); }
 void BM_Leapfrog2D(benchmark::State& state) { leapfrog<2>(state); }
-BENCHMARK(BM_Leapfrog3D)->Apply(size_and_threads);
-BENCHMARK(BM_Leapfrog2D)->Apply(size_and_threads);
+// lanes: 0 the scalar loop, 1 runs of free particles in the vector lanes (the default; the same bits).
+void size_threads_and_lanes(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"particles", "threads", "lanes"});
+  for (const std::int64_t n : particle_counts())
+    for (const std::int64_t threads : {1, 2})
+      for (const std::int64_t lanes : {0, 1}) b->Args({n, threads, lanes});
+  b->UseRealTime();
+}
+BENCHMARK(BM_Leapfrog3D)->Apply(size_threads_and_lanes);
+BENCHMARK(BM_Leapfrog2D)->Apply(size_threads_and_lanes);
 
 void BM_FullStep3D(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(1));

@@ -36,7 +36,7 @@ echo "== microbenchmarks (1 thread unless named)"
 OMP_NUM_THREADS=1 "$micro" --benchmark_min_time=0.3 --benchmark_repetitions=3 --benchmark_format=json \
   --benchmark_out="$out/micro.json" \
   --benchmark_out_format=json \
-  --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D/particles:10000/threads:1/|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000|BM_CellListBuild3D/particles:10000|BM_GhostPackUnpack3D/particles:10000|BM_BondStreamed3D/particles:10000/threads:1/' \
+  --benchmark_filter='BM_StreamTriad|BM_FmaPeak|BM_BondKernel3D/particles:10000|BM_BondLaw3D/particles:10000/threads:1/|BM_BondLaw2D/particles:10000/threads:1/law:0|BM_Leapfrog3D/particles:10000/threads:1/|BM_ContactStep.*/particles:10000|BM_ContactListBuild3D/particles:10000|BM_CellListBuild3D/particles:10000|BM_GhostPackUnpack3D/particles:10000|BM_BondStreamed3D/particles:10000/threads:1/' \
   >/dev/null
 python3 - "$out/micro.json" <<'PY'
 import json, sys

@@ -16,6 +16,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "integrate/leapfrog_lanes.hpp"
 #include "kernels/reduce.hpp"
 #include "model/particles.hpp"
 
@@ -74,6 +75,9 @@ struct LeapfrogInputs {
   // Whether this step measures the ledger: the corrections and the kinetic energy are summed only then (the
   // powers, which the ledger integrates over every step, always).
   bool measure = true;
+  // Step runs of kLeapfrogLanes free particles in the vector lanes (integrate/leapfrog_lanes.hpp), the same
+  // bits as the scalar loop; false: every particle by the scalar loop (the lanes' twin in tests and benchmarks).
+  bool lanes = true;
 };
 
 // What one step's loop reduces (deterministically) for the ledger and the stability guard.
@@ -126,7 +130,9 @@ inline void advance_orientation(Quat& q, const Vec3& omega, double dt) {
 
 // One pass over the owned particles. The ledger sums run in fixed blocks of kReductionBlock particles and the
 // block sums in block order (kernels/reduce.hpp): bit-identical for any thread count. The loop body is written
-// out (no per-particle callback) so that the compiler keeps the accumulators in registers.
+// out (no per-particle callback) so that the compiler keeps the accumulators in registers. Runs of
+// kLeapfrogLanes free particles are stepped in the vector lanes, which return each particle's terms; they are
+// added here in particle order, so the sums are the scalar loop's bits.
 template <int D>
 LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   using V = Vec<D>;
@@ -172,17 +178,102 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
     double ratio2 = 0;  // largest (dt |v_new - v_old| / radius)^2, NaN once any is NaN
     std::size_t who = 0;
   };
+  constexpr int R = FreeParticleLanes<D>::R, Q = FreeParticleLanes<D>::Q;
+  auto all_free = [&](std::size_t a) {
+    bool free = true;
+    for (int l = 0; l < kLeapfrogLanes; ++l) free = free && rule[a + l] == kFreeParticle;
+    return free;
+  };
+  auto orientation_component = [](Orientation<D>& q, int c) -> double& {
+    if constexpr (D == 3) return c == 0 ? q.w : c == 1 ? q.x : c == 2 ? q.y : q.z;
+    else return q;
+  };
+  // The lanes' inputs for particles [a, a + kLeapfrogLanes), the forces summed as the scalar loop sums them.
+  auto fill_lanes = [&](std::size_t a, FreeParticleLanes<D>& lanes) {
+    for (int l = 0; l < kLeapfrogLanes; ++l) {
+      const std::size_t i = a + static_cast<std::size_t>(l);
+      const double m = mass[i];
+      V external = m * gravity;
+      if (any_applied)
+        for (std::uint32_t k = applied_first[group_set[i]]; k < applied_first[group_set[i] + 1]; ++k)
+          external += applied_load[applied_index[k]];
+      if (field_force) external += field_force[i];
+      V contact{};
+      Ang contact_t{};
+      if (contact_force) {
+        contact = contact_force[i];
+        contact_t = contact_torque[i];
+      }
+      const V total = force[i] + external + contact;
+      const Ang spin_load = torque[i] + contact_t;
+      lanes.mass[l] = m;
+      lanes.inertia[l] = inertia_of[i];
+      lanes.radius[l] = radius[i];
+      lanes.damping[l] = damping_of[material[i]];
+      lanes.kick_scale[l] = kick_scale[material[i]];
+      lanes.kick_keep[l] = kick_keep[material[i]];
+      for (int c = 0; c < D; ++c) {
+        lanes.total[c][l] = total[c];
+        lanes.external[c][l] = external[c];
+        lanes.contact[c][l] = contact[c];
+        lanes.velocity[c][l] = velocity[i][c];
+        lanes.position[c][l] = position[i][c];
+      }
+      for (int c = 0; c < R; ++c) {
+        lanes.spin_load[c][l] = detail::component(spin_load, c);
+        lanes.contact_torque[c][l] = detail::component(contact_t, c);
+        lanes.angular_velocity[c][l] = detail::component(angular_velocity[i], c);
+      }
+      for (int c = 0; c < Q; ++c) lanes.orientation[c][l] = orientation_component(orientation[i], c);
+    }
+  };
   const std::size_t blocks = (n + kReductionBlock - 1) / kReductionBlock;
   std::vector<Block> partial(blocks);
   // Two instances of the loop, with and without the measure-only sums, so that neither tests the flag per
   // particle.
   auto pass = [&](auto measure_tag) {
     constexpr bool measure = decltype(measure_tag)::value;
+    // The lanes' results into the particles and their terms into the block's sums, particle by particle.
+    auto take_lanes = [&](std::size_t a, const FreeParticleLanes<D>& lanes, Block& acc) {
+      for (int l = 0; l < kLeapfrogLanes; ++l) {
+        const std::size_t i = a + static_cast<std::size_t>(l);
+        acc.damp += lanes.damping_power[l];
+        acc.ext += lanes.external_power[l];
+        acc.cont += lanes.contact_power[l];
+        if constexpr (measure) {
+          acc.damp_corr += lanes.damping_correction[l];
+          acc.ext_corr += lanes.external_correction[l];
+          acc.cont_corr += lanes.contact_correction[l];
+          acc.kin_t += lanes.kinetic_translation[l];
+          acc.kin_r += lanes.kinetic_rotation[l];
+        }
+        for (int c = 0; c < D; ++c) {
+          velocity[i][c] = lanes.velocity[c][l];
+          position[i][c] = lanes.position[c][l];
+        }
+        for (int c = 0; c < R; ++c) detail::component(angular_velocity[i], c) = lanes.angular_velocity[c][l];
+        for (int c = 0; c < Q; ++c) orientation_component(orientation[i], c) = lanes.orientation[c][l];
+        if (lanes.outside_series[l]) detail::advance_orientation(orientation[i], angular_velocity[i], dt);
+        const double step_ratio2 = lanes.step_ratio2[l];
+        if (!(step_ratio2 <= acc.ratio2) && !(acc.ratio2 != acc.ratio2)) {
+          acc.ratio2 = step_ratio2;
+          acc.who = i;
+        }
+      }
+    };
 #pragma omp parallel for schedule(static)
     for (std::size_t blk = 0; blk < blocks; ++blk) {
       Block acc;
       const std::size_t end = std::min(n, (blk + 1) * kReductionBlock);
+      FreeParticleLanes<D> lanes;
       for (std::size_t a = blk * kReductionBlock; a < end; ++a) {
+        if (in.lanes && a + kLeapfrogLanes <= end && all_free(a)) {
+          fill_lanes(a, lanes);
+          step_free_particle_lanes(lanes, dt, measure);
+          take_lanes(a, lanes, acc);
+          a += kLeapfrogLanes - 1;
+          continue;
+        }
         const double m = mass[a], inertia = inertia_of[a];
         V external = m * gravity;
         if (any_applied)

@@ -8,6 +8,9 @@
 #include <cstring>
 #include <limits>
 
+#include "integrate/leapfrog.hpp"
+#include "kernels/reduce.hpp"
+#include "model/hash_random.hpp"
 #include "partition/reproducible_sum.hpp"
 #include "support/scenes.hpp"
 
@@ -235,3 +238,109 @@ TEST(ReproducibleSum, BatchGivesEachQuantityItsOwnSumsBits) {
   reproducible_sums({}, nullptr, sums);
   EXPECT_TRUE(sums.empty());
 }
+
+// The leapfrog's vector lanes (integrate/leapfrog_lanes.hpp) against its scalar loop: the same bits for every
+// particle's state and every ledger sum, with and without the measure, with free, prescribed and controlled
+// particles mixed (runs of eight free ones take the lanes, the rest the loop), contact and field forces,
+// two materials, a tail shorter than the lanes, and some particles turned by more than the series' 0.05 rad.
+namespace {
+
+template <int D>
+Particles<D> random_particles(std::size_t n) {
+  Particles<D> p;
+  p.resize(n);
+  p.n_owned = n;
+  for (std::size_t a = 0; a < n; ++a) {
+    auto u = [a](std::uint64_t k) { return hashed_uniform(100 * a + k); };
+    for (int c = 0; c < D; ++c) {
+      p.position[a][c] = u(c);
+      p.velocity[a][c] = u(3 + c);
+      p.force[a][c] = 10.0 * u(6 + c);
+    }
+    if constexpr (D == 3) {
+      p.orientation[a] = quat_from_rotation_vector(Vec3{{u(9), u(10), u(11)}});
+      const double spin = a % 29 == 4 ? 2e3 : 20.0;  // 2e3 rad/s x 1e-4 s: beyond the series
+      p.angular_velocity[a] = Vec3{{spin * u(12), spin * u(13), spin * u(14)}};
+      p.torque[a] = Vec3{{u(15), u(16), u(17)}};
+    } else {
+      p.orientation[a] = 3.0 * u(9);
+      p.angular_velocity[a] = 20.0 * u(12);
+      p.torque[a] = u(15);
+    }
+    p.mass[a] = 1.0 + 0.5 * u(20);
+    p.inertia[a] = 1e-3 * (1.0 + 0.5 * u(21));
+    p.radius[a] = 0.01 * (1.0 + 0.2 * u(22));
+    p.material[a] = a % 3 == 0 ? 1 : 0;
+    p.group_set[a] = 0;
+  }
+  return p;
+}
+
+template <int D>
+void expect_leapfrog_lanes_match(bool measure) {
+  const std::size_t n = 2 * kReductionBlock + 203;
+  Particles<D> lanes = random_particles<D>(n);
+  std::vector<Vec<D>> contact_force(n), field_force(n);
+  std::vector<AngularVector<D>> contact_torque(n);
+  std::vector<std::uint32_t> rule(n, kFreeParticle);
+  for (std::size_t a = 0; a < n; ++a) {
+    for (int c = 0; c < D; ++c) {
+      contact_force[a][c] = hashed_uniform(7 * a + 1);
+      field_force[a][c] = 0.1 * hashed_uniform(7 * a + 2);
+    }
+    if constexpr (D == 3) contact_torque[a] = Vec3{{0.01, -0.02, 0.03}};
+    else contact_torque[a] = 0.01;
+    if (a % 37 == 11) rule[a] = 0;  // prescribed
+    if (a % 53 == 7) rule[a] = 1;   // controlled: the loop's controlled branch
+  }
+  const std::vector<double> damping{2.0, 0.5};
+  std::vector<Vec<D>> prescribed(1);
+  prescribed[0][0] = 0.3;
+  std::vector<ControlledMotion<D>> controlled(1);
+  controlled[0].translation[0] = ComponentRule::velocity;
+  controlled[0].translation_value[0] = -0.2;
+  const AppliedLoads<D> applied;
+  LeapfrogInputs<D> in;
+  in.dt = 1e-4;
+  in.damping_of_material = &damping;
+  in.motion_rule = &rule;
+  in.prescribed_velocity = &prescribed;
+  in.controlled = &controlled;
+  in.first_controlled = 1;
+  in.gravity[D - 1] = -9.81;
+  in.applied = &applied;
+  in.field_force = &field_force;
+  in.contact_force = &contact_force;
+  in.contact_torque = &contact_torque;
+  in.measure = measure;
+  Particles<D> scalar = lanes;
+  LeapfrogInputs<D> scalar_in = in;
+  scalar_in.lanes = false;
+  for (int step = 0; step < 3; ++step) {
+    const LeapfrogSums a = leapfrog_step(lanes, in);
+    const LeapfrogSums b = leapfrog_step(scalar, scalar_in);
+    EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "step " << step;
+    EXPECT_GT(std::fabs(a.damping_power), 0.0);
+    if (measure) EXPECT_GT(a.kinetic_translation, 0.0);
+  }
+  EXPECT_TRUE(same_bits(lanes.position, scalar.position));
+  EXPECT_TRUE(same_bits(lanes.velocity, scalar.velocity));
+  EXPECT_TRUE(same_bits(lanes.orientation, scalar.orientation));
+  EXPECT_TRUE(same_bits(lanes.angular_velocity, scalar.angular_velocity));
+  // The lanes moved the particles (a twin that did nothing would also agree with a loop that did nothing).
+  const Particles<D> start = random_particles<D>(n);
+  EXPECT_NE(lanes.position[0][0], start.position[0][0]);
+  EXPECT_NE(std::memcmp(&lanes.orientation[8], &start.orientation[8], sizeof start.orientation[8]), 0);
+}
+
+TEST(LeapfrogLanes, SameBitsAsTheScalarLoop3D) {
+  expect_leapfrog_lanes_match<3>(false);
+  expect_leapfrog_lanes_match<3>(true);
+}
+
+TEST(LeapfrogLanes, SameBitsAsTheScalarLoop2D) {
+  expect_leapfrog_lanes_match<2>(false);
+  expect_leapfrog_lanes_match<2>(true);
+}
+
+}  // namespace
