@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <filesystem>
@@ -69,10 +70,22 @@ std::string joined_lines(const std::vector<std::string>& lines) {
   return text;
 }
 
+// OpenMP threads wait at barriers by sleeping unless the user chose a policy (OMP_WAIT_POLICY or
+// GOMP_SPINCOUNT): on a machine where other processes keep the cores busy, spinning waiters took the cores from
+// the threads with work, and two threads ran several times slower than one (docs/performance.md, Threads).
+// libgomp reads the variable when it loads, before main, so numfrac sets it and runs itself again; if that
+// fails it runs on with the default policy.
+void wait_passively_unless_chosen(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr || std::getenv("GOMP_SPINCOUNT") != nullptr) return;
+  if (setenv("OMP_WAIT_POLICY", "passive", 0) != 0) return;
+  execv("/proc/self/exe", argv);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace numfrac;
+  wait_passively_unless_chosen(argv);
   const CLI::Validator positive_integer = integer_at_least(1, "a positive integer");
   const CLI::Validator non_negative_integer = integer_at_least(0, "a non-negative integer");
   CLI::App app{"numfrac: fracture, fragmentation and flow of bonded-particle solids"};
