@@ -321,7 +321,9 @@ void expect_leapfrog_lanes_match(bool measure) {
     const LeapfrogSums b = leapfrog_step(scalar, scalar_in);
     EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "step " << step;
     EXPECT_GT(std::fabs(a.damping_power), 0.0);
-    if (measure) EXPECT_GT(a.kinetic_translation, 0.0);
+    if (measure) {
+      EXPECT_GT(a.kinetic_translation, 0.0);
+    }
   }
   EXPECT_TRUE(same_bits(lanes.position, scalar.position));
   EXPECT_TRUE(same_bits(lanes.velocity, scalar.velocity));
