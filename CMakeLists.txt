@@ -71,7 +71,9 @@ add_library(numfrac_physics INTERFACE)
 numfrac_layer_folders(numfrac_physics src/physics)
 target_link_libraries(numfrac_physics INTERFACE numfrac_model)
 
-add_library(numfrac_kernels kernels/beam_lanes.cpp)
+add_library(numfrac_kernels kernels/beam_lanes.cpp kernels/beam_lanes_2d.cpp)
+# The 2D lanes give the reference law's bits: no FMA contraction in their clones (kernels/beam_lanes_2d.hpp).
+set_source_files_properties(kernels/beam_lanes_2d.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 numfrac_layer_folders(numfrac_kernels kernels)
 target_link_libraries(numfrac_kernels PUBLIC numfrac_physics OpenMP::OpenMP_CXX)
 
@@ -81,7 +83,9 @@ numfrac_layer_folders(numfrac_scene src/scene)
 target_link_libraries(numfrac_scene PUBLIC numfrac_kernels OpenMP::OpenMP_CXX)
 target_include_directories(numfrac_scene PRIVATE ${RANDOM123_INCLUDE_DIR})
 
-add_library(numfrac_integrate src/integrate/stability.cpp)
+add_library(numfrac_integrate src/integrate/stability.cpp src/integrate/leapfrog_lanes.cpp)
+# The leapfrog's lanes give the scalar loop's bits: no FMA contraction in their clones (leapfrog_lanes.hpp).
+set_source_files_properties(src/integrate/leapfrog_lanes.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 numfrac_layer_folders(numfrac_integrate src/integrate)
 target_link_libraries(numfrac_integrate PUBLIC numfrac_kernels PRIVATE Eigen3::Eigen)
 
