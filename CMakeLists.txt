@@ -112,6 +112,8 @@ add_library(numfrac_run src/run/simulation.cpp src/run/parts/bond_pass.cpp src/r
             src/run/parts/contacts.cpp src/run/parts/rigid_boundaries.cpp src/run/parts/fracture.cpp src/run/parts/integrator.cpp src/run/parts/step_bound.cpp
             src/run/parts/probes.cpp src/run/parts/melting.cpp src/run/parts/ocean_forces.cpp
             src/run/distributed.cpp src/run/checkpoint.cpp src/run/run_loop.cpp src/analysis/fragments.cpp)
+# Fretting: the indenter contact diagnostics and the fretting part (docs/fretting.md).
+target_sources(numfrac_run PRIVATE src/run/parts/fretting.cpp src/analysis/fretting.cpp)
 numfrac_layer_folders(numfrac_run src/run src/analysis)
 target_link_libraries(numfrac_run PUBLIC numfrac_integrate numfrac_io numfrac_partition numfrac_scene
                       PRIVATE numfrac_version)

@@ -361,7 +361,7 @@ void read_time_table_csv(const std::string& path, const std::string& where, Time
 // A function of time (docs/models/controls.md): a number (constant) or a table
 //   { type = "constant", value = c }
 //   { type = "ramp", from = a, to = b, start = t0, end = t1 }
-//   { type = "sine", amplitude = A, frequency = f, phase = p, offset = c }
+//   { type = "sine", amplitude = A, frequency = f, phase = p, offset = c, start = t0 }
 //   { type = "table", file = "u.csv" } or { type = "table", points = [[t0, v0], [t1, v1], ...] }
 // `unit`: the unit of the value, for messages.
 TimeFunction read_time_function(Reader& parent, std::string_view key, const toml::node& node, const std::string& unit,
@@ -395,6 +395,7 @@ TimeFunction read_time_function(Reader& parent, std::string_view key, const toml
     f.frequency = r.number("frequency", "a positive number (Hz)", {}, positive);
     f.phase = r.number("phase", "a number (rad)", 0.0, nullptr);
     f.offset = r.number("offset", value_unit, 0.0, nullptr);
+    f.start = r.number("start", "a non-negative number (s)", 0.0, non_negative);
   } else if (type == "table") {
     f.kind = TimeFunction::Kind::table;
     if (r.has("file") == r.has("points"))
@@ -1768,6 +1769,57 @@ void read_probes(Reader& top, Scene& scene) {
   list.finish();
 }
 
+// [fretting] (docs/fretting.md): the indenter it drives along x, the slip amplitude (m) and frequency (Hz), the
+// start of the cycling (s), the cycles that must fit the run, the cycles whose steps are recorded.
+void read_fretting(Reader& top, Scene& scene) {
+  if (!top.has("fretting")) return;
+  Reader r(top.table("fretting", true), "fretting", scene.file);
+  FrettingSpec f;
+  f.indenter = r.string("indenter", "the name of an [indenters.NAME] table", {});
+  IndenterSpec* pad = nullptr;
+  for (IndenterSpec& in : scene.indenters)
+    if (in.name == f.indenter) pad = &in;
+  if (!pad)
+    r.fail_at(r.find("indenter"), "indenter",
+              "expected the name of an [indenters.NAME] table, got " + quote_cut(f.indenter));
+  if (pad->translation[0].mode != ControlMode::fixed)
+    r.fail_at(r.find("indenter"), "indenter",
+              "[fretting] drives the x component of indenters." + f.indenter + "; leave its x out (or \"fixed\")");
+  f.amplitude = r.number("amplitude", "a positive number (m): the slip amplitude", {}, positive);
+  f.frequency = r.number("frequency", "a positive number (Hz)", {}, positive);
+  f.start = r.number("start", "a non-negative number (s): when the cycling starts", 0.0, non_negative);
+  f.cycles = r.integer("cycles", "a positive integer", {}, 1);
+  if (scene.time.end_time) {
+    const double end = f.start + static_cast<double>(f.cycles) / f.frequency;
+    if (end > *scene.time.end_time * (1.0 + 1e-12))
+      r.fail_at(r.find("cycles"), "cycles",
+                std::to_string(f.cycles) + " cycles at " + std::to_string(f.frequency) +
+                    " Hz from start = " + std::to_string(f.start) + " s end at t = " + std::to_string(end) +
+                    " s, after the run's time.end_time = " + std::to_string(*scene.time.end_time) +
+                    " s; give fewer cycles or a later end_time");
+  }
+  if (const toml::node* n = r.find("record_cycles")) {
+    const toml::array* a = n->as_array();
+    const std::string expected = "an array of cycle numbers from 1 to cycles (" + std::to_string(f.cycles) + ")";
+    if (!a) r.fail_at(n, "record_cycles", "expected " + expected + ", got " + type_name(*n));
+    for (std::size_t k = 0; k < a->size(); ++k) {
+      const toml::node* e = a->get(k);
+      if (!e->is_integer() || *e->value<std::int64_t>() < 1 || *e->value<std::int64_t>() > f.cycles)
+        r.fail_at(e, "record_cycles", "expected " + expected + "; element " + std::to_string(k) + " is not one");
+      f.record_cycles.push_back(*e->value<std::int64_t>());
+    }
+  }
+  f.loop_every = r.integer("loop_every", "a positive integer (steps)", 1, 1);
+  r.finish();
+  TimeFunction slide;
+  slide.kind = TimeFunction::Kind::sine;
+  slide.amplitude = f.amplitude;
+  slide.frequency = f.frequency;
+  slide.start = f.start;
+  pad->translation[0] = ComponentControl{ControlMode::displacement, slide};
+  scene.fretting = f;
+}
+
 // A key-path component that indexes an array: all digits, or an error.
 std::size_t array_index(const std::string& part, const std::string& assignment) {
   std::size_t index = 0;
@@ -1875,6 +1927,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   read_probes(top, scene);
   read_ocean(top, scene);
   read_bed(top, scene);
+  read_fretting(top, scene);
   top.finish();
   check_periodic_scene(scene);
   return scene;

@@ -71,6 +71,7 @@ numfrac_test(numfrac_validation_tests
   validation/test_bodies.cpp
   validation/test_melting.cpp
   validation/test_ocean.cpp)
+target_sources(numfrac_validation_tests PRIVATE validation/test_fretting.cpp)
 
 # The plotting module (python/numfrac_plot) on tiny CSV files, with the interpreter numfrac draws its figures
 # with; skipped (exit status 77) where that interpreter has no matplotlib.

@@ -12,4 +12,4 @@ decorated with ``@core.figure("name", "what it shows", options...)``, and list t
 This file imports nothing, so that ``python3 -m numfrac_plot`` can say clearly when matplotlib is missing.
 """
 
-FIGURE_MODULES = ("fragments", "accuracy")
+FIGURE_MODULES = ("fragments", "accuracy", "fretting")

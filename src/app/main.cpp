@@ -1,4 +1,4 @@
-// numfrac command line: run and check scenes, analyse fragments.
+// numfrac command line: run and check scenes, analyse fragments and fretting runs.
 #include <omp.h>
 
 #include <unistd.h>
@@ -19,6 +19,7 @@
 #include <CLI/CLI.hpp>
 
 #include "analysis/fragments.hpp"
+#include "analysis/fretting.hpp"
 #include "io/checkpoint_file.hpp"
 #include "io/scene_reader.hpp"
 #include "numfrac/version.hpp"
@@ -151,6 +152,12 @@ int main(int argc, char** argv) {
   fragments->add_option("--bins-per-decade", bins_per_decade, "logarithmic bins per decade of mass (default 5)")
       ->check(CLI::Range(1, 50));
 
+  CLI::App* fretting = app.add_subcommand(
+      "fretting",
+      "plots of a fretting run ([fretting]): fretting_loops.png and fretting_cycles.png from its CSV files");
+  fretting->add_option("run_dir", run_dir, "output directory of a run (holds fretting.csv, fretting_loops.csv)")
+      ->required();
+
   // A first word that is no command: say which ones there are (CLI11 would only say one is required).
   if (argc > 1 && argv[1][0] != '-') {
     const std::string word = argv[1];
@@ -187,6 +194,7 @@ int main(int argc, char** argv) {
   };
   try {
     if (*fragments) return fragments_command(run_dir, snapshot, bins_per_decade);
+    if (*fretting) return fretting_command(run_dir);
     session = std::make_unique<MpiSession>(&argc, &argv);
     world = std::make_unique<Communicator>(session->world());
     const Communicator& comm = *world;

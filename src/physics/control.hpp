@@ -17,7 +17,8 @@ struct TimeFunction {
   double value = 0.0;  // constant
   // ramp: `from` until t = start, linear to `to` at t = end, `to` after (s; start < end).
   double from = 0.0, to = 0.0, start = 0.0, end = 0.0;
-  // sine: offset + amplitude sin(2 pi frequency t + phase) (Hz, rad).
+  // sine: offset + amplitude sin(2 pi frequency (t - start) + phase) (Hz, rad) from t = start on, its start value
+  // before (start 0 by default: the sine at every t).
   double offset = 0.0, amplitude = 0.0, frequency = 0.0, phase = 0.0;
   // table: knots (times strictly increasing), linear between them, the end values held outside.
   std::vector<double> times, values;
@@ -35,7 +36,11 @@ struct TimeFunction {
         if (t <= start) return from;
         if (t >= end) return to;
         return from + (to - from) * ((t - start) / (end - start));
-      case Kind::sine: return offset + amplitude * std::sin(2.0 * M_PI * frequency * t + phase);
+      case Kind::sine: {
+        // start = 0 gives t - 0 = t: the bits of the plain sine at every t.
+        const double since = start > 0.0 && t < start ? 0.0 : t - start;
+        return offset + amplitude * std::sin(2.0 * M_PI * frequency * since + phase);
+      }
       case Kind::table: {
         if (t <= times.front()) return values.front();
         if (t >= times.back()) return values.back();

@@ -23,6 +23,7 @@
 #include "partition/reproducible_sum.hpp"
 #include "run/checkpoint.hpp"
 #include "run/distributed.hpp"
+#include "run/parts/fretting.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
 
@@ -384,6 +385,13 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   sim.probes().set_last_step(plan.steps - 1);  // plan.steps counts from step 0, also on a restart
   std::unique_ptr<CsvWriter> probes;
   if (root && sim.probes().any()) probes = continued_csv(dir + "/probes.csv", sim.probes().columns(), restart_step);
+  // Fretting ([fretting], src/run/parts/fretting.hpp): per cycle and per recorded step of the driven indenter.
+  Fretting<D> fretting(scene, sim, plan.steps, plan.dt);
+  std::unique_ptr<CsvWriter> fretting_cycles, fretting_loops;
+  if (root && fretting.enabled()) {
+    fretting_cycles = continued_csv(dir + "/fretting.csv", Fretting<D>::cycle_columns(), restart_step);
+    fretting_loops = continued_csv(dir + "/fretting_loops.csv", Fretting<D>::loop_columns(), restart_step);
+  }
   std::unique_ptr<CsvWriter> events;
   const bool log_events = sim.fracture_enabled() && scene.fracture.event_log;
   if (root && log_events)
@@ -440,6 +448,13 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       if (sim.probes().any())
         for (const std::vector<double>& row : sim.probes().take_rows())
           if (probes) probes->row(row);
+      if (fretting.enabled()) {
+        fretting.observe(sim, [&](double v) { return comm.size() > 1 ? comm.max(v) : v; });
+        for (const std::vector<double>& row : fretting.take_cycle_rows())
+          if (fretting_cycles) fretting_cycles->row(row);
+        for (const std::vector<double>& row : fretting.take_loop_rows())
+          if (fretting_loops) fretting_loops->row(row);
+      }
       if (log_events)
         for (const BreakEvent& e : gather_events(sim.take_events(), comm))
           events->row({double(e.step), e.time, double(e.gid_i), double(e.gid_j), e.position[0], e.position[1],

@@ -110,6 +110,9 @@ class Simulation {
   // The walls and indenters (rigid boundaries, walls first, each in name order): the total contact force on
   // each (N) and its reference point (m) at the last measured step (every step when one has a mass).
   const RigidBoundaries<D>& rigid() const { return rigid_; }
+  RigidBoundaries<D>& rigid() { return rigid_; }
+  // The contacts part (its law and the springs with each rigid boundary: run/parts/fretting.hpp reads them).
+  const Contacts<D>& contacts() const { return contacts_; }
   const std::vector<Vec<D>>& wall_forces() const { return rigid_.forces(); }
   // Once a Hertz contact's overlap went beyond what the contact step bound assumes: a warning naming the
   // largest overlap seen so far and what step would cover it (empty until then; checked at measured steps).

@@ -256,6 +256,19 @@ struct IndenterSpec {
   Vec3 initial_velocity{};     // m/s
 };
 
+// [fretting] (docs/fretting.md): an indenter pressed on the body and slid back and forth along x by a
+// displacement x = amplitude sin(2 pi frequency (t - start)) from t = start on; per cycle, the loop's figures
+// into fretting.csv, and each recorded cycle's steps into fretting_loops.csv (src/run/parts/fretting.hpp).
+struct FrettingSpec {
+  std::string indenter;                     // the indenter's name; its x component is driven
+  double amplitude = 0.0;                   // m, > 0
+  double frequency = 0.0;                   // Hz, > 0
+  double start = 0.0;                       // s, >= 0: when the cycling starts (the press before it)
+  std::int64_t cycles = 0;                  // cycles in fretting.csv; start + cycles / frequency <= the run's end
+  std::vector<std::int64_t> record_cycles;  // 1-based cycles whose steps go to fretting_loops.csv
+  std::int64_t loop_every = 1;              // steps between the loop file's rows
+};
+
 // One of several named bodies ([bodies.NAME]): its own lattice or packing, material and shape, bonded only
 // within itself; bodies touch each other through contacts only. Shapes, subtracted shapes and imported
 // positions are stored already translated by `offset`. Initial motion: v = velocity + omega x (x - center).
@@ -340,6 +353,7 @@ struct Scene {
   std::vector<ProbeSpec> probes;
   OceanSpec ocean;
   BedSpec bed;
+  std::optional<FrettingSpec> fretting;
 };
 
 }  // namespace numfrac

@@ -47,6 +47,8 @@ class Contacts {
 
   // Per rigid boundary (walls, then indenters), the last step's contact terms (kernels/contacts.hpp).
   const std::vector<RigidContactOut<D>>& rigid_contacts() const { return rigid_out_; }
+  // Per rigid boundary, each owned particle's contact springs with it after the last step (zero: not touching).
+  const std::vector<ContactState<D>>& rigid_history(std::size_t b) const { return rigid_history_[b]; }
   // The largest overlap over the particle radius of any contact (pairs and rigid boundaries) since the start,
   // on this rank; the contact bound assumes 0.05 with the Hertz law (kHertzBoundOverlap).
   static constexpr double kHertzBoundOverlap = 0.05;

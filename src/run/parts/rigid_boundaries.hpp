@@ -36,6 +36,8 @@ class RigidBoundaries {
   const std::vector<RigidSurface<D>>& surfaces() const { return surfaces_; }
   // Whether some component moves with the body's mass (its force is then reduced every step).
   bool dynamic() const { return dynamic_; }
+  // Sets body b's friction coefficient from now on (not checkpointed: for tests that press frictionless, then shear).
+  void set_friction(std::size_t b, double friction) { surfaces_[b].friction = friction; }
 
   // After the contacts of step `step` (t = step dt): the contact force and moment on each body (every step on
   // one rank or when a body is dynamic, else at measured steps), then v(t + dt/2) and x(t + dt); the work of the free
