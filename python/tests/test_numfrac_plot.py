@@ -91,6 +91,23 @@ class Figures(unittest.TestCase):
         self.assertEqual(done.returncode, 0, done.stderr)
         self.assertTrue(Png(os.path.join(self.dir, "accuracy.png")).valid())
 
+    def test_fretting_figures_are_pngs(self):
+        cycles = ["cycle,time,normal_load,tangential_force_amplitude,displacement_amplitude,slip_amplitude,"
+                  "dissipated_energy,broken_bonds,broken_in_cycle,crack_depth"]
+        loops = ["cycle,step,time,displacement,tangential_force,normal_load"]
+        for k in range(1, 4):
+            cycles.append("%d,%g,6.9,0.03,5e-5,4.9e-5,%g,%d,1,%g" % (k, 1e-5 + 2e-5 * k, 1e-7 * k, 2 * k, 1e-5 * k))
+            for n in range(40):
+                x = 5e-5 * __import__("math").sin(2 * 3.14159265 * n / 40)
+                loops.append("%d,%d,%g,%g,%g,6.9" % (k, 40 * k + n, 1e-6 * n, x, 0.03 if n < 20 else -0.03))
+        write(os.path.join(self.dir, "fretting.csv"), "\n".join(cycles) + "\n")
+        write(os.path.join(self.dir, "fretting_loops.csv"), "\n".join(loops) + "\n")
+        for figure in ("fretting_loops", "fretting_cycles"):
+            done = run_module(figure, self.dir)
+            self.assertEqual(done.returncode, 0, done.stderr)
+            self.assertTrue(Png(os.path.join(self.dir, figure + ".png")).valid())
+        self.assertIn("3 loops", run_module("fretting_loops", self.dir).stdout)
+
     def test_bad_csv_is_one_line_naming_file_and_line(self):
         power_law_run(self.dir)
         path = os.path.join(self.dir, "fragment_sizes.csv")
