@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -1769,6 +1770,13 @@ void read_probes(Reader& top, Scene& scene) {
   list.finish();
 }
 
+// A number as %.6g (the messages' times and frequencies).
+std::string shortest(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", v);
+  return text;
+}
+
 // [fretting] (docs/fretting.md): the indenter it drives along x, the slip amplitude (m) and frequency (Hz), the
 // start of the cycling (s), the cycles that must fit the run, the cycles whose steps are recorded.
 void read_fretting(Reader& top, Scene& scene) {
@@ -1793,9 +1801,9 @@ void read_fretting(Reader& top, Scene& scene) {
     const double end = f.start + static_cast<double>(f.cycles) / f.frequency;
     if (end > *scene.time.end_time * (1.0 + 1e-12))
       r.fail_at(r.find("cycles"), "cycles",
-                std::to_string(f.cycles) + " cycles at " + std::to_string(f.frequency) +
-                    " Hz from start = " + std::to_string(f.start) + " s end at t = " + std::to_string(end) +
-                    " s, after the run's time.end_time = " + std::to_string(*scene.time.end_time) +
+                std::to_string(f.cycles) + " cycles at " + shortest(f.frequency) +
+                    " Hz from start = " + shortest(f.start) + " s end at t = " + shortest(end) +
+                    " s, after the run's time.end_time = " + shortest(*scene.time.end_time) +
                     " s; give fewer cycles or a later end_time");
   }
   if (const toml::node* n = r.find("record_cycles")) {

@@ -1,6 +1,7 @@
 #include "run/parts/fretting.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <string>
 
 #include "model/errors.hpp"
@@ -98,6 +99,16 @@ LineContactFigures line_contact_figures(const std::vector<IndenterContact<2>>& c
   return f;
 }
 
+namespace {
+// A number as %.6g (the messages' times and frequencies).
+std::string shortest(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", v);
+  return text;
+}
+
+}  // namespace
+
 template <int D>
 Fretting<D>::Fretting(const Scene& scene, const Simulation<D>& sim, std::int64_t steps, double dt) {
   if (!scene.fretting) return;
@@ -111,10 +122,9 @@ Fretting<D>::Fretting(const Scene& scene, const Simulation<D>& sim, std::int64_t
   const double run_end = static_cast<double>(steps) * dt;
   if (end > run_end * (1.0 + 1e-12))
     throw InputError(scene.file + ": key 'fretting.cycles': " + std::to_string(spec_.cycles) + " cycles at " +
-                     std::to_string(spec_.frequency) + " Hz from start = " + std::to_string(spec_.start) +
-                     " s end at t = " + std::to_string(end) +
-                     " s, after the run's end at t = " + std::to_string(run_end) + " s (" + std::to_string(steps) +
-                     " steps); give fewer cycles or a longer run");
+                     shortest(spec_.frequency) + " Hz from start = " + shortest(spec_.start) +
+                     " s end at t = " + shortest(end) + " s, after the run's end at t = " + shortest(run_end) + " s (" +
+                     std::to_string(steps) + " steps); give fewer cycles or a longer run");
   const Particles<D>& p = sim.particles();
   double top = -1e300;
   for (std::size_t a = 0; a < p.n_owned; ++a) top = std::max(top, p.initial_position[a][D - 1]);
