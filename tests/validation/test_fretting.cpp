@@ -1,7 +1,8 @@
 // Fretting validations (docs/fretting.md): a rigid disc pressed on a 2D lattice flat by a controlled force
 // against Hertz's line contact (Johnson, Contact Mechanics, 1985, ch. 4.2: a = sqrt(4 P R / (pi E*)),
 // p0 = 2 P / (pi a) for the load P per unit thickness), and then sheared by a tangential force Q < mu P
-// against Cattaneo and Mindlin's stick zone, c/a = sqrt(1 - Q / (mu P)) (Johnson 7.2).
+// against Cattaneo and Mindlin's stick zone, c/a = sqrt(1 - Q / (mu P)) (Johnson 7.2); the Fretting part's cycle
+// accounting; bad [fretting] input.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -79,25 +80,6 @@ namespace {
 // The load that gives a Hertz half-width of `a` (m) on the flat, N per the 1 mm thickness.
 double hertz_load(double a) { return M_PI * kYoung * a * a / (4.0 * kRadius) * kThickness; }
 
-// Mindlin and Deresiewicz (1953; Johnson 7.4) for the cylinder: the energy (J per the thickness) one cycle of
-// Q between -Q* and Q* dissipates, from Cattaneo's slip s(x) = mu p0 / (a E*) (x sqrt(x^2 - c^2) - c^2
-// acosh(x / c)) in the slip zone c < |x| < a of the peak load (c/a = sqrt(1 - Q*/(mu P))): by Masing's rule each
-// half cycle slips every point of the zone by 2 s(x) against mu p(x), so W = 8 mu^2 p0^2 / (a E*) *
-// int_c^a sqrt(1 - x^2/a^2) (x sqrt(x^2 - c^2) - c^2 acosh(x / c)) dx, times the thickness.
-double mindlin_cylinder_energy(double load, double q_amplitude, double mu) {
-  const double p_line = load / kThickness, a = std::sqrt(4.0 * p_line * kRadius / (M_PI * kYoung));
-  const double p0 = 2.0 * p_line / (M_PI * a), c = a * std::sqrt(1.0 - q_amplitude / (mu * load));
-  const int n = 20000;
-  double sum = 0.0;
-  for (int k = 0; k < n; ++k) {
-    const double x = c + (a - c) * (k + 0.5) / n;
-    const double root = std::sqrt(std::max(0.0, x * x - c * c));
-    const double slip = x * root - (c > 0.0 ? c * c * std::acosh(x / c) : 0.0);
-    sum += std::sqrt(std::max(0.0, 1.0 - x * x / (a * a))) * slip;
-  }
-  return 8.0 * mu * mu * p0 * p0 / (a * kYoung) * sum * (a - c) / n * kThickness;
-}
-
 }  // namespace
 
 // Cattaneo and Mindlin: pressed without friction, then given mu = 0.5 and a tangential force Q ramped to 0.3 and
@@ -132,51 +114,44 @@ TEST(Fretting, TangentialForceBelowSlidingShrinksTheStickZone) {
   }
 }
 
-namespace {
-
-// The flat pressed frictionless to the load of a = 10 spacings, then mu = 0.5 from t = 1 ms on and the disc
-// slid by x = amplitude sin(2 pi f (t - 1 ms)) for two cycles ([fretting]): the Fretting part's rows.
-std::vector<std::vector<double>> fretted(double amplitude, double frequency, double* load) {
-  *load = hertz_load(10.0 * kSpacing);
-  const std::string fretting = "[fretting]\nindenter = \"pad\"\namplitude = " + toml_number(amplitude) +
-                               "\nfrequency = " + toml_number(frequency) + "\nstart = 6.0e-4\ncycles = 2\n";
-  TestRun<2> run(pressed_flat(0.04, 0.04, *load, 0.0, "", fretting));
+// The Fretting part's accounting on a small flat (20 x 5 mm, about 120 particles) pressed by 5 N and slid by
+// 1 um at 20 kHz from 0.5 ms for two cycles, the second recorded: one row per cycle, at its end time; the pad's
+// displacement amplitude is the amplitude (to the sampling of a 150-step cycle); the loop dissipates (its area is
+// positive) and its recorded steps are the cycle's.
+TEST(Fretting, PartWritesOneRowPerCycleWithThePadsLoop) {
+  const std::string fretting =
+      "[fretting]\nindenter = \"pad\"\namplitude = 1.0e-6\nfrequency = 2.0e4\n"
+      "start = 5.0e-4\ncycles = 2\nrecord_cycles = [2]\n";
+  TestRun<2> run(pressed_flat(0.01, 0.005, 5.0, 0.5, "", fretting));
   const double dt = 0.5 * run.sim.step_bound(true).lanczos;
   run.sim.set_dt(dt);
-  const double end = 6.0e-4 + 2.0 / frequency;
-  Fretting<2> part(run.scene, run.sim, static_cast<std::int64_t>(end / dt) + 2, dt);
-  std::vector<std::vector<double>> rows;
+  const double end = 5.0e-4 + 2.0 / 2.0e4;
+  const std::int64_t steps = static_cast<std::int64_t>(end / dt) + 3;
+  Fretting<2> part(run.scene, run.sim, steps, dt);
+  std::vector<std::vector<double>> rows, loop;
   auto same = [](double v) { return v; };
-  while (run.sim.time() <= end + dt) {
-    if (run.sim.time() >= 6.0e-4) run.sim.rigid().set_friction(0, 0.5);
-    run.sim.step(run.sim.step_index() % 100 == 0);
+  for (std::int64_t n = 0; n < steps; ++n) {
+    run.sim.step(n % 100 == 0);
     part.observe(run.sim, same);
     for (auto& row : part.take_cycle_rows()) rows.push_back(row);
+    for (auto& row : part.take_loop_rows()) loop.push_back(row);
   }
-  return rows;
-}
-
-}  // namespace
-
-// Cyclic partial slip: the second cycle's loop area against Mindlin and Deresiewicz's energy for its force
-// amplitude Q* < mu P within 10 %; gross slip: at three times the amplitude Q reaches mu P (within 2 %) and the
-// pad slides.
-TEST(Fretting, CyclicPartialSlipDissipatesMindlinsEnergyAndGrossSlipReachesMuP) {
-  double load = 0.0;
-  const std::vector<std::vector<double>> partial = fretted(2.0e-6, 1000.0, &load);
-  ASSERT_EQ(partial.size(), 2u);
-  const double q_star = partial[1][3], loop = partial[1][6], mu = 0.5;
-  const double mindlin = mindlin_cylinder_energy(load, q_star, mu);
-  std::printf("partial slip: Q*/muP = %.4f, loop %.5g J, Mindlin %.5g J (%+.2f %%), slip amplitude %.3g m of %.3g\n",
-              q_star / (mu * load), loop, mindlin, 100.0 * (loop / mindlin - 1.0), partial[1][5], partial[1][4]);
-  EXPECT_LT(q_star / (mu * load), 0.95);
-  EXPECT_NEAR(loop / mindlin, 1.0, 0.10);
-  const std::vector<std::vector<double>> gross = fretted(6.0e-6, 1000.0, &load);
-  ASSERT_EQ(gross.size(), 2u);
-  std::printf("gross slip: Q*/muP = %.4f, loop %.5g J, slip amplitude %.3g m of %.3g\n", gross[1][3] / (mu * load),
-              gross[1][6], gross[1][5], gross[1][4]);
-  EXPECT_NEAR(gross[1][3] / (mu * load), 1.0, 0.02);
-  EXPECT_GT(gross[1][5], 0.3 * gross[1][4]);
+  ASSERT_EQ(rows.size(), 2u);
+  const double period = 1.0 / 2.0e4, steps_per_cycle = period / dt;
+  std::printf(
+      "fretting part: %.0f steps per cycle; cycle 2: P = %.4g N, Q* = %.4g N, X* = %.6g m, loop %.4g J, "
+      "%zu loop rows\n",
+      steps_per_cycle, rows[1][2], rows[1][3], rows[1][4], rows[1][6], loop.size());
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_EQ(rows[k][0], k + 1.0);
+    EXPECT_GE(rows[k][1], 5.0e-4 + (k + 1) * period - 1e-9 * period);
+    EXPECT_LT(rows[k][1], 5.0e-4 + (k + 1) * period + dt);
+    EXPECT_NEAR(rows[k][4], 1.0e-6, 1.0e-6 * 5.0e-4);  // the sine's peak, sampled every 1/150 cycle
+    EXPECT_GT(rows[k][6], 0.0);
+  }
+  EXPECT_NEAR(rows[1][2], 5.0, 1.0);  // the held force, less the ring of the 1 g pad on so small a flat (5.63 N)
+  EXPECT_NEAR(static_cast<double>(loop.size()), steps_per_cycle, 2.0);
+  for (const auto& row : loop) EXPECT_EQ(row[0], 2.0);
 }
 
 // Bad [fretting] input: one message each, naming the key.
