@@ -182,3 +182,17 @@ TEST(Fretting, BadInputGetsOneClearMessage) {
   const std::string record = message(ok + "record_cycles = [2]\n");
   EXPECT_NE(record.find("key 'fretting.record_cycles'"), std::string::npos) << record;
 }
+
+// The slide's time function: a sine with start = 0 is the plain sine to the bit at every t; with a start it holds
+// its start value before it and runs from it after.
+TEST(Fretting, SineWithAStartHoldsItsStartValueBefore) {
+  TimeFunction f;
+  f.kind = TimeFunction::Kind::sine;
+  f.amplitude = 2.0, f.frequency = 5.0, f.phase = 0.3, f.offset = 1.0;
+  for (const double t : {0.0, 1.0e-7, 0.013, 0.25, 3.7})
+    EXPECT_EQ(f(t), 1.0 + 2.0 * std::sin(2.0 * M_PI * 5.0 * t + 0.3));
+  f.start = 0.1;
+  EXPECT_EQ(f(0.0), 1.0 + 2.0 * std::sin(0.3));
+  EXPECT_EQ(f(0.099), 1.0 + 2.0 * std::sin(0.3));
+  EXPECT_NEAR(f(0.15), 1.0 + 2.0 * std::sin(2.0 * M_PI * 5.0 * 0.05 + 0.3), 1e-14);
+}
