@@ -23,6 +23,7 @@
 #include "partition/reproducible_sum.hpp"
 #include "run/checkpoint.hpp"
 #include "run/distributed.hpp"
+#include "run/parts/fretting.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
 
@@ -396,6 +397,13 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
     icebergs = continued_csv(dir + "/icebergs.csv", Calving<D>::iceberg_columns(), restart_step);
     calving_rows = continued_csv(dir + "/calving.csv", Calving<D>::calving_columns(), restart_step);
   }
+  // Fretting ([fretting], src/run/parts/fretting.hpp): per cycle and per recorded step of the driven indenter.
+  Fretting<D> fretting(scene, sim, plan.steps, plan.dt);
+  std::unique_ptr<CsvWriter> fretting_cycles, fretting_loops;
+  if (root && fretting.enabled()) {
+    fretting_cycles = continued_csv(dir + "/fretting.csv", Fretting<D>::cycle_columns(), restart_step);
+    fretting_loops = continued_csv(dir + "/fretting_loops.csv", Fretting<D>::loop_columns(), restart_step);
+  }
   std::unique_ptr<CsvWriter> events;
   const bool log_events = sim.fracture_enabled() && scene.fracture.event_log;
   if (root && log_events)
@@ -457,6 +465,13 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
           if (icebergs) icebergs->row(row);
         for (const std::vector<double>& row : sim.calving().take_calving_rows())
           if (calving_rows) calving_rows->row(row);
+      }
+      if (fretting.enabled()) {
+        fretting.observe(sim, [&](double v) { return comm.size() > 1 ? comm.max(v) : v; });
+        for (const std::vector<double>& row : fretting.take_cycle_rows())
+          if (fretting_cycles) fretting_cycles->row(row);
+        for (const std::vector<double>& row : fretting.take_loop_rows())
+          if (fretting_loops) fretting_loops->row(row);
       }
       if (log_events)
         for (const BreakEvent& e : gather_events(sim.take_events(), comm))
