@@ -388,6 +388,7 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
   next.bond_types = part.bond_types;
   next.calibration = part.calibration;
   next.group_size = part.group_size;
+  next.group_sets = part.group_sets;  // the same table on every rank; the particles' indices into it travel
   next.packing = part.packing;
   next.length_scale = part.length_scale;
   next.bodies = part.bodies;
