@@ -90,6 +90,13 @@ target_link_libraries(numfrac_integrate PUBLIC numfrac_kernels PRIVATE Eigen3::E
 add_library(numfrac_partition partition/communicator.cpp partition/decomposition.cpp)
 numfrac_layer_folders(numfrac_partition partition)
 target_link_libraries(numfrac_partition PUBLIC numfrac_scene PRIVATE MPI::MPI_C METIS::METIS)
+# Zoltan (Debian's libtrilinos-zoltan-dev) repartitions a running body in parallel (partition/repartition.cpp);
+# private like METIS.
+find_path(ZOLTAN_INCLUDE_DIR zoltan.h PATH_SUFFIXES trilinos REQUIRED)
+find_library(ZOLTAN_LIBRARY NAMES trilinos_zoltan zoltan REQUIRED)
+target_sources(numfrac_partition PRIVATE partition/repartition.cpp)
+target_include_directories(numfrac_partition PRIVATE ${ZOLTAN_INCLUDE_DIR})
+target_link_libraries(numfrac_partition PRIVATE ${ZOLTAN_LIBRARY})
 
 add_library(numfrac_hdf5 INTERFACE)
 target_include_directories(numfrac_hdf5 INTERFACE ${HDF5_INCLUDE_DIRS})

@@ -1624,6 +1624,30 @@ void read_output(Reader& top, Scene& scene) {
   r.finish();
 }
 
+// [parallel]: the rebalancing rule and the cost model (docs/parallel.md, "Rebalancing").
+void read_parallel(Reader& top, Scene& scene) {
+  Reader r(top.table("parallel", false), "parallel", scene.file);
+  ParallelSpec& p = scene.parallel;
+  auto non_negative = [](double x) { return x >= 0.0; };
+  auto at_least_one = [](double x) { return x >= 1.0; };
+  // Defaults (docs/parallel.md): RCB cuts the bar as well as the graph method at a fraction of its time;
+  // 0.5 is the fitted cost of a bond end, and contacts and ghosts take it too.
+  p.repartitioner = "rcb";
+  p.cost_bond = p.cost_contact = p.cost_ghost = 0.5;
+  p.rebalance = r.boolean("rebalance", p.rebalance);
+  p.balance_every = r.integer("balance_every", "a positive integer (steps)", p.balance_every, 1);
+  p.imbalance_threshold =
+      r.number("imbalance_threshold", "a number >= 1 (max/mean modelled cost)", p.imbalance_threshold, at_least_one);
+  p.repartitioner = r.string("repartitioner", "\"graph\" or \"rcb\"", p.repartitioner);
+  if (p.repartitioner != "graph" && p.repartitioner != "rcb")
+    r.fail_at(r.find("repartitioner"), "repartitioner",
+              "expected \"graph\" or \"rcb\", got \"" + p.repartitioner + "\"");
+  p.cost_bond = r.number("cost_bond", "a number >= 0 (particle integrations)", p.cost_bond, non_negative);
+  p.cost_contact = r.number("cost_contact", "a number >= 0 (particle integrations)", p.cost_contact, non_negative);
+  p.cost_ghost = r.number("cost_ghost", "a number >= 0 (particle integrations)", p.cost_ghost, non_negative);
+  r.finish();
+}
+
 // [probes.NAME]: a region (a shape table, as groups take), optional every (steps) and a plane (point, normal).
 // ---- The ocean and the bed ([ocean], [ocean.drag], [bed]; docs/models/water-pressure.md, drag.md,
 // basal-friction.md) ----
@@ -1872,6 +1896,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   scene.gravity = top.vector("gravity", scene.dimension, "m/s^2", Vec3{});
   read_time(top, scene);
   read_output(top, scene);
+  read_parallel(top, scene);
   read_probes(top, scene);
   read_ocean(top, scene);
   read_bed(top, scene);

@@ -258,6 +258,40 @@ PartStatistics partition_statistics(const std::vector<Vec3>& positions, int dime
     });
     std::vector<std::int64_t> sorted_key(n);
     for (std::size_t q = 0; q < n; ++q) sorted_key[q] = key[static_cast<std::size_t>(sorted[q])];
+    // The cell rule of Domain::rebuild_contact_ghosts: particle a (of part o) goes to part r only if one of
+    // the 3^D cells of side reach around it holds a particle of r within reach of o's box.
+    const double side = contact_reach * (1.0 + 1e-9);
+    using CellKey = std::array<std::int64_t, 3>;
+    auto fine_cell = [&](const Vec3& x) {
+      CellKey k{0, 0, 0};
+      for (int c = 0; c < dimension; ++c) k[c] = static_cast<std::int64_t>(std::floor(x[c] / side));
+      return k;
+    };
+    std::vector<std::pair<CellKey, std::int32_t>> by_fine_cell(n);
+    for (std::size_t a = 0; a < n; ++a) by_fine_cell[a] = {fine_cell(positions[a]), static_cast<std::int32_t>(a)};
+    std::sort(by_fine_cell.begin(), by_fine_cell.end());
+    auto near_part_box = [&](std::size_t part, const Vec3& x) {
+      bool near = true;
+      for (int c = 0; c < dimension && near; ++c)
+        near = x[c] >= lo[part][c] - contact_reach && x[c] <= hi[part][c] + contact_reach;
+      return near;
+    };
+    auto touches_part = [&](std::int32_t a, std::size_t r) {
+      const auto o = static_cast<std::size_t>(owner[static_cast<std::size_t>(a)]);
+      const CellKey home = fine_cell(positions[static_cast<std::size_t>(a)]);
+      const std::int64_t reach_z = dimension == 3 ? 1 : 0;
+      for (std::int64_t dz = -reach_z; dz <= reach_z; ++dz)
+        for (std::int64_t dy = -1; dy <= 1; ++dy)
+          for (std::int64_t dx = -1; dx <= 1; ++dx) {
+            const CellKey k{home[0] + dx, home[1] + dy, home[2] + dz};
+            auto q = std::lower_bound(by_fine_cell.begin(), by_fine_cell.end(), std::make_pair(k, std::int32_t{-1}));
+            for (; q != by_fine_cell.end() && q->first == k; ++q) {
+              const auto b = static_cast<std::size_t>(q->second);
+              if (static_cast<std::size_t>(owner[b]) == r && near_part_box(o, positions[b])) return true;
+            }
+          }
+      return false;
+    };
     std::size_t ghost_at = 0;
     for (std::size_t r = 0; r < P; ++r) {
       if (s.owned[r] == 0) continue;
@@ -281,7 +315,8 @@ PartStatistics partition_statistics(const std::vector<Vec3>& positions, int dime
             for (int c = 0; c < dimension && near; ++c)
               near = positions[static_cast<std::size_t>(a)][c] >= lo[r][c] - contact_reach &&
                      positions[static_cast<std::size_t>(a)][c] <= hi[r][c] + contact_reach;
-            if (near && !std::binary_search(bonded.begin(), bonded.end(), a)) contact[r].push_back(a);
+            if (near && !std::binary_search(bonded.begin(), bonded.end(), a) && touches_part(a, r))
+              contact[r].push_back(a);
           }
         }
       s.contact_ghosts[r] = contact[r].size();

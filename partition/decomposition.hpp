@@ -53,7 +53,8 @@ struct PartStatistics {
 };
 
 // contact_reach: 0 without contacts, else the contact ghosts' reach (2 largest radii + skin, m): the particles
-// of other parts within it of a part's owned bounding box, as Domain::rebuild_contact_ghosts selects them.
+// of other parts within it of a part's owned bounding box and in a cell (of side reach) next to one holding a
+// particle of that part, as Domain::rebuild_contact_ghosts selects them.
 // state_values: doubles per ghost per update (2D 6, 3D 13).
 PartStatistics partition_statistics(const std::vector<Vec3>& positions, int dimension,
                                     const std::vector<std::int32_t>& bond_i, const std::vector<std::int32_t>& bond_j,

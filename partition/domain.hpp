@@ -4,14 +4,15 @@
 //   bond ghosts   other ranks' particles bonded to an owned one (global-id order; fixed for the run);
 //   contact ghosts other ranks' particles near this rank's owned particles (rebuilt with the contact list).
 // Three verbs, each a reusable plan: update_ghosts (start / finish: the owners send the state of every ghost),
-// rebuild_contact_ghosts (bounding boxes + all-to-all), and distribute_body (the set-up migration: every
-// rank keeps its owned particles, their bonds and the ghosts those bonds reach).
-// A bond between two ranks is stored and evaluated on both from identical data, so both make the same break
-// decision; every per-particle sum runs in partner-global-id order, so a particle's force is bit-identical
-// whatever the partition.
+// rebuild_contact_ghosts (bounding boxes, then cells of side the contact reach, + all-to-all), and distribute_body (the
+// set-up migration: every rank keeps its owned particles, their bonds and the ghosts those bonds reach). A bond between
+// two ranks is stored and evaluated on both from identical data, so both make the same break decision; every
+// per-particle sum runs in partner-global-id order, so a particle's force is bit-identical whatever the partition.
 #pragma once
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -43,6 +44,12 @@ class Domain {
   int ranks() const { return comm_->size(); }
 
   std::size_t n_bond_ghosts = 0;
+  // Contact ghosts sent by this rank, summed over the rebuilds: by the cell rule (what was sent) and by the
+  // owned bounding boxes alone (what that rule would have sent); and the doubles of all ghost updates sent.
+  struct ContactGhostStats {
+    std::int64_t rebuilds = 0, sent = 0, box_rule_sent = 0;
+    double update_doubles = 0.0;
+  } contact_stats;
   std::int64_t global_particles = 0;
   std::int64_t global_bonds = 0;
   std::vector<std::int64_t> global_bond;  // per local bond: its index in the whole body
@@ -51,6 +58,7 @@ class Domain {
   void start_update(const Particles<D>& p) {
     for (std::size_t k = 0; k < neighbours_.size(); ++k) {
       pack_states(p, send_[k], send_buffer_[k]);
+      contact_stats.update_doubles += static_cast<double>(send_buffer_[k].size());
       recv_buffer_[k].resize(recv_[k].size() * kStateValues);
     }
     pending_ = comm_->start_exchange(neighbours_, send_buffer_, recv_buffer_, kUpdateTag);
@@ -75,11 +83,16 @@ class Domain {
   }
   bool update_pending() const { return pending_.active(); }
 
-  // Replaces the contact ghosts by every other rank's owned particle that lies within `reach` of this rank's
-  // owned bounding box (and is not a bond ghost here already). reach >= the largest r_i + r_j + skin, so every
-  // pair that can touch before the next rebuild has both particles on the rank of each owned end. With a
-  // periodic cell the boxes hold the owned particles' primary copies (model/periodic.hpp, CellFrame), and a
-  // particle goes where any copy of its primary copy is within reach.
+  // Replaces the contact ghosts by every other rank's owned particle that can touch one of this rank's owned
+  // particles before the next rebuild (and is not a bond ghost here already). reach >= the largest
+  // r_i + r_j + skin. The rule is by cells of side reach: every rank allgathers its owned bounding box, sends
+  // each rank whose box is within reach of its particles the cells (of side reach) those particles occupy,
+  // and then sends a particle to a rank only if one of the 3^D cells around it holds a particle of that rank.
+  // Two particles closer than reach lie in neighbouring cells, so every pair that can touch is present on the
+  // rank of each owned end; far fewer particles go than by the boxes alone when parts are not compact boxes
+  // (docs/parallel.md, measured). With a periodic cell the tests use the owned particles' primary copies
+  // (model/periodic.hpp, CellFrame), a particle goes where any copy of its primary copy is near, and each rank
+  // sends all its cells (the copies reach beyond the boxes).
   void rebuild_contact_ghosts(Particles<D>& p, double reach, const PeriodicCell* cell = nullptr) {
     finish_update(p);
     const std::size_t ranks_n = static_cast<std::size_t>(ranks());
@@ -116,35 +129,86 @@ class Domain {
         box[D + c] = std::max(box[D + c], primary(a)[c]);
       }
     const std::vector<double> boxes = comm_->allgather(box);
+    // Cells a little wider than reach, so that rounding in x / side cannot put two particles closer than
+    // reach two cells apart.
+    const double side = reach * (1.0 + 1e-9);
+    using CellKey = std::array<std::int64_t, 3>;
+    auto cell_of = [&](const Vec<D>& x) {
+      CellKey k{0, 0, 0};
+      for (int c = 0; c < D; ++c) k[c] = static_cast<std::int64_t>(std::floor(x[c] / side));
+      return k;
+    };
+    auto near_box = [&](std::size_t r, const Vec<D>& x) {
+      const double* b = &boxes[r * 2 * D];
+      bool near = b[0] <= b[D];  // else that rank owns nothing
+      for (int c = 0; c < D && near; ++c) near = x[c] >= b[c] - reach && x[c] <= b[D + c] + reach;
+      return near;
+    };
+    // Whether owned particle a (any copy) is within reach of rank r's box.
+    auto near_rank = [&](std::size_t r, std::size_t a) {
+      if (!cell) return near_box(r, p.position[a]);
+      for (std::size_t q = first_copy[a]; q < first_copy[a + 1]; ++q)
+        if (near_box(r, copies[q])) return true;
+      return false;
+    };
+    // To each other rank, the cells of this rank's particles near that rank's box (periodic: of every primary
+    // copy), as coordinates; then each rank holds the cells of the other ranks' particles near its own box.
+    std::vector<std::vector<double>> cells_out(ranks_n);
+    for (std::size_t r = 0; r < ranks_n; ++r) {
+      if (static_cast<int>(r) == rank()) continue;
+      std::vector<CellKey> mine;
+      for (std::size_t a = 0; a < p.n_owned; ++a)
+        if (cell ? boxes[r * 2 * D] <= boxes[r * 2 * D + D] : near_box(r, p.position[a]))
+          mine.push_back(cell_of(primary(a)));
+      std::sort(mine.begin(), mine.end());
+      mine.erase(std::unique(mine.begin(), mine.end()), mine.end());
+      for (const CellKey& k : mine)
+        for (int c = 0; c < D; ++c) cells_out[r].push_back(static_cast<double>(k[c]));
+    }
+    const std::vector<std::vector<double>> cells_in = comm_->all_to_all(cells_out);
     std::vector<std::vector<double>> outgoing(ranks_n);
     std::vector<std::vector<std::uint32_t>> contact_send(ranks_n);
     for (std::size_t r = 0; r < ranks_n; ++r) {
-      if (static_cast<int>(r) == rank()) continue;
-      const double* b = &boxes[r * 2 * D];
-      if (!(b[0] <= b[D])) continue;  // that rank owns nothing
+      if (static_cast<int>(r) == rank() || cells_in[r].empty()) continue;
+      std::vector<CellKey> theirs;
+      for (std::size_t q = 0; q + D <= cells_in[r].size(); q += D) {
+        CellKey k{0, 0, 0};
+        for (int c = 0; c < D; ++c) k[c] = static_cast<std::int64_t>(cells_in[r][q + static_cast<std::size_t>(c)]);
+        theirs.push_back(k);
+      }
+      std::sort(theirs.begin(), theirs.end());
+      auto touches_theirs = [&](const Vec<D>& x) {
+        const CellKey home = cell_of(x);
+        const std::int64_t reach_z = D == 3 ? 1 : 0;
+        for (std::int64_t dz = -reach_z; dz <= reach_z; ++dz)
+          for (std::int64_t dy = -1; dy <= 1; ++dy)
+            for (std::int64_t dx = -1; dx <= 1; ++dx)
+              if (std::binary_search(theirs.begin(), theirs.end(), CellKey{home[0] + dx, home[1] + dy, home[2] + dz}))
+                return true;
+        return false;
+      };
       const std::vector<std::uint32_t>* bonded = nullptr;
       for (std::size_t k = 0; k < neighbours_.size(); ++k)
         if (neighbours_[k] == static_cast<int>(r)) bonded = &static_send_[k];
-      auto near_box = [&](const Vec<D>& x) {
-        bool near = true;
-        for (int c = 0; c < D && near; ++c) near = x[c] >= b[c] - reach && x[c] <= b[D + c] + reach;
-        return near;
-      };
       for (std::size_t a = 0; a < p.n_owned; ++a) {
+        if (!near_rank(r, a)) continue;
+        if (bonded && std::binary_search(bonded->begin(), bonded->end(), static_cast<std::uint32_t>(a))) continue;
+        ++contact_stats.box_rule_sent;
         bool near = false;
         if (cell) {
-          for (std::size_t q = first_copy[a]; q < first_copy[a + 1] && !near; ++q) near = near_box(copies[q]);
+          for (std::size_t q = first_copy[a]; q < first_copy[a + 1] && !near; ++q) near = touches_theirs(copies[q]);
         } else {
-          near = near_box(p.position[a]);
+          near = touches_theirs(p.position[a]);
         }
         if (!near) continue;
-        if (bonded && std::binary_search(bonded->begin(), bonded->end(), static_cast<std::uint32_t>(a))) continue;
         contact_send[r].push_back(static_cast<std::uint32_t>(a));
         const std::size_t at = outgoing[r].size();
         outgoing[r].resize(at + kGhostValues);
         Fields::pack(p, a, kFieldTravels, &outgoing[r][at]);
       }
+      contact_stats.sent += contact_send[r].size();
     }
+    ++contact_stats.rebuilds;
     const std::vector<std::vector<double>> incoming = comm_->all_to_all(outgoing);
     std::size_t total = 0;
     for (const auto& in : incoming) total += in.size() / kGhostValues;
@@ -183,6 +247,20 @@ class Domain {
       static_recv.push_back(std::move(sv));
     }
     set_plan(std::move(neighbours), std::move(send), std::move(recv), std::move(static_send), std::move(static_recv));
+  }
+
+  // Per local particle (n of them: owned, then ghosts), the rank that owns it now.
+  std::vector<int> owners(std::size_t n) const {
+    std::vector<int> owner(n, rank());
+    for (std::size_t k = 0; k < neighbours_.size(); ++k)
+      for (const std::uint32_t a : recv_[k]) owner[a] = neighbours_[k];
+    return owner;
+  }
+  // ghosts[a] += the ranks owned particle a is sent to at every update (as a bond or contact ghost).
+  void count_sends(std::size_t n_owned, std::vector<double>& ghosts) const {
+    for (const auto& send : send_)
+      for (const std::uint32_t a : send)
+        if (a < n_owned) ghosts[a] += 1.0;
   }
 
   // values[a] for the owned particles a; returns them for every local particle, ghosts from their owners.

@@ -237,7 +237,7 @@ int main(int argc, char** argv) {
                                            : read_scene_file(scene_path, overrides);
     if (*check) return check_scene(scene, std::cout);
     if (*packing) return export_packing(scene, packing_out, std::cout);
-    if (*partition) return partition_scene(scene, ranks, coarsen_above, std::cout);
+    if (*partition) return partition_scene(scene, ranks, coarsen_above, std::cout, comm);
     RunOptions options;
     options.out_dir = out_dir.empty() ? "out/" + std::filesystem::path(scene_file).stem().string() : out_dir;
     // A restart writes into the run directory its checkpoint lies in (RUN/checkpoints/checkpoint_*.h5).

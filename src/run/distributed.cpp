@@ -536,6 +536,63 @@ std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, cons
   return events;
 }
 
+template <int D>
+Rebalancer<D>::Rebalancer(const Scene& scene, Simulation<D>& sim) : sim_(&sim) {
+  const ParallelSpec& spec = scene.parallel;
+  every_ = spec.balance_every;
+  threshold_ = spec.imbalance_threshold;
+  RepartitionOptions options;
+  options.method = spec.repartitioner == "rcb" ? RepartitionMethod::rcb : RepartitionMethod::graph;
+  options.imbalance_tolerance = tolerance_;
+  // Zoltan weighs a moved particle against a cut bond over the steps the partition is to serve.
+  options.migration_multiplier = static_cast<double>(every_);
+  CostModel model;
+  model.bond = spec.cost_bond;
+  model.contact = spec.cost_contact;
+  model.ghost = spec.cost_ghost;
+  sim.set_repartitioning(options, model);
+  active_ = spec.rebalance && sim.domain() && sim.domain()->ranks() > 1 && !sim.body().cell.any();
+}
+
+template <int D>
+std::int64_t Rebalancer<D>::repartitions() const {
+  std::int64_t n = 0;
+  for (const Check& c : checks_) n += c.repartitioned;
+  return n;
+}
+
+template <int D>
+bool Rebalancer<D>::check(std::int64_t n, std::int64_t steps_done, double loop_seconds) {
+  if (!active_ || n == 0 || n % every_ != 0) return false;
+  const Communicator& comm = sim_->domain()->comm();
+  double local = 0.0;
+  for (const double c : sim_->particle_costs(sim_->cost_model())) local += c;
+  Check c;
+  c.step = n;
+  c.imbalance = imbalance_of(local, comm);
+  const std::int64_t steps = steps_done - last_steps_;
+  c.step_seconds = steps > 0 ? comm.max(loop_seconds - last_seconds_) / static_cast<double>(steps) : 0.0;
+  c.repartition_cost = repartition_seconds_ >= 0.0 ? repartition_seconds_ : 10.0 * c.step_seconds;
+  c.predicted_saving = static_cast<double>(every_) * c.step_seconds * std::max(0.0, 1.0 - tolerance_ / c.imbalance);
+  if (c.imbalance > threshold_ && c.predicted_saving > c.repartition_cost) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto [moved, cut] = sim_->repartition();
+    (void)cut;
+    repartition_seconds_ = comm.max(seconds_since(t0));
+    repartition_seconds_total_ += repartition_seconds_;
+    c.repartitioned = true;
+    c.moved = moved;
+    c.imbalance_after = sim_->last_repartition().imbalance_after;
+  }
+  checks_.push_back(c);
+  // The next interval's step time leaves the repartition out (it is counted as its cost).
+  last_steps_ = steps_done;
+  last_seconds_ = loop_seconds + (c.repartitioned ? repartition_seconds_ : 0.0);
+  return c.repartitioned;
+}
+
+template class Rebalancer<2>;
+template class Rebalancer<3>;
 template DistributedSetup<2> set_up_simulation<2>(const Scene&, const Communicator&, const SetupOptions&);
 template DistributedSetup<3> set_up_simulation<3>(const Scene&, const Communicator&, const SetupOptions&);
 template SnapshotSelection snapshot_selection<2>(const Scene&, const Particles<2>&);

@@ -61,6 +61,49 @@ std::vector<double> gather_state(const Simulation<D>& sim, const Communicator& c
 template <int D>
 std::vector<std::int64_t> gather_broken_bonds(const Simulation<D>& sim, const Communicator& comm);
 
+// The rebalancing rule of [parallel] (docs/parallel.md, "Rebalancing"). Every balance_every steps it measures
+// the modelled imbalance I = max/mean over ranks of the summed particle costs; it repartitions when I exceeds
+// the threshold and the predicted saving over the next interval, balance_every * t_step * (1 - 1.03 / I) with
+// t_step the measured seconds per step since the last check, exceeds the measured cost of a repartition (the
+// last one's wall time; before the first, 10 steps' time). Collective; does nothing on one rank unless the
+// body is distributed, nor for a periodic body (which keeps its partition).
+template <int D>
+class Rebalancer {
+ public:
+  Rebalancer(const Scene& scene, Simulation<D>& sim);
+  bool active() const { return active_; }
+  // Between steps, at step n (after steps_done steps of the loop and loop_seconds of wall time, this rank's):
+  // returns whether it repartitioned.
+  bool check(std::int64_t n, std::int64_t steps_done, double loop_seconds);
+  // Records the cost of a repartition made by other means (--repartition-every).
+  void repartitioned(double seconds) { repartition_seconds_ = seconds; }
+
+  struct Check {
+    std::int64_t step = 0;
+    double imbalance = 1.0;                                 // modelled, before any repartition at this step
+    double step_seconds = 0.0;                              // measured, slowest rank, since the last check
+    double predicted_saving = 0.0, repartition_cost = 0.0;  // s
+    bool repartitioned = false;
+    double imbalance_after = 1.0;  // modelled (the partitioner's), when repartitioned
+    std::int64_t moved = 0;
+  };
+  const std::vector<Check>& checks() const { return checks_; }
+  std::int64_t repartitions() const;
+  double repartition_seconds_total() const { return repartition_seconds_total_; }
+
+ private:
+  Simulation<D>* sim_;
+  bool active_ = false;
+  std::int64_t every_ = 100;
+  double threshold_ = 1.1;
+  double tolerance_ = 1.03;
+  double repartition_seconds_ = -1.0;  // < 0: none measured yet
+  double repartition_seconds_total_ = 0.0;
+  std::int64_t last_steps_ = 0;
+  double last_seconds_ = 0.0;
+  std::vector<Check> checks_;
+};
+
 // Rank 0: every rank's events, in the order one rank records them (step, then bond order).
 std::vector<BreakEvent> gather_events(const std::vector<BreakEvent>& local, const Communicator& comm);
 

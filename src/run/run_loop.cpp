@@ -416,6 +416,9 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   double last_progress = 0.0;
   std::int64_t steps_done = 0;
   auto last_checkpoint = Clock::now();
+  Rebalancer<D> rebalancer(scene, sim);  // [parallel]: repartitions when the modelled imbalance pays for it
+  // The set-up's ghost updates (the step bound's) are not the run's traffic.
+  const double update_doubles_at_start = sim.domain() ? sim.domain()->contact_stats.update_doubles : 0.0;
   try {
     for (std::int64_t n = sim.step_index(); n < plan.steps; ++n) {
       // Every rank stops at the same step when any of them got the signal.
@@ -428,11 +431,20 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       }
       if (scene.output.snapshots && n % snapshot_every == 0) write_snapshot();
       if (sim.domain() && options.repartition_every > 0 && n > 0 && n % options.repartition_every == 0) {
+        const auto t_repartition = Clock::now();
         const auto [moved, cut] = sim.repartition();
+        rebalancer.repartitioned(comm.max(seconds_since(t_repartition)));
         if (root && options.progress)
           std::fprintf(stderr, "%snumfrac: step %lld: repartitioned, %lld particles moved rank, %lld live bonds cut\n",
                        tty ? "\r" : "", static_cast<long long>(n), static_cast<long long>(moved),
                        static_cast<long long>(cut));
+      }
+      if (rebalancer.check(n, steps_done, seconds_since(t_loop)) && root && options.progress) {
+        const auto& c = rebalancer.checks().back();
+        std::fprintf(stderr,
+                     "%snumfrac: step %lld: modelled imbalance %.3f, rebalanced to %.3f, %lld particles moved rank\n",
+                     tty ? "\r" : "", static_cast<long long>(n), c.imbalance, c.imbalance_after,
+                     static_cast<long long>(c.moved));
       }
       const bool diagnostics_row = n % diagnostics_every == 0 || n + 1 == plan.steps;
       sim.step(diagnostics_row || n % measure_every == 0);
@@ -567,6 +579,31 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   if (!sim.body().bodies.empty()) summary.add("bodies", bodies_json(sim, comm));
   if (!failure.empty()) summary.add("failure", failure);
   if (!contact_warning.empty()) summary.add("contact_warning", contact_warning);
+  if (const Domain<D>* domain = sim.domain()) {
+    // Halo traffic over the run, summed over the ranks (docs/parallel.md, contact ghosts).
+    const auto& g = domain->contact_stats;
+    JsonObject halo;
+    halo.add("contact_ghost_rebuilds", static_cast<long long>(g.rebuilds))
+        .add("contact_ghosts_sent", static_cast<long long>(comm.sum(g.sent)))
+        .add("contact_ghosts_sent_by_bounding_boxes", static_cast<long long>(comm.sum(g.box_rule_sent)))
+        .add("ghost_update_bytes", comm.sum(g.update_doubles - update_doubles_at_start) * double(sizeof(double)));
+    summary.add("halo", halo);
+  }
+  if (rebalancer.active()) {
+    // Per check, by step: the modelled imbalance; per repartition, the particles moved (docs/parallel.md).
+    JsonObject imbalance, moved;
+    for (const auto& c : rebalancer.checks()) {
+      imbalance.add(std::to_string(c.step), c.imbalance);
+      if (c.repartitioned) moved.add(std::to_string(c.step), static_cast<long long>(c.moved));
+    }
+    JsonObject balance;
+    balance.add("checks", static_cast<long long>(rebalancer.checks().size()))
+        .add("repartitions", static_cast<long long>(rebalancer.repartitions()))
+        .add("repartition_seconds", rebalancer.repartition_seconds_total())
+        .add("imbalance_by_step", imbalance)
+        .add("moved_by_step", moved);
+    summary.add("rebalance", balance);
+  }
   if (root) write_file_atomically(dir + "/summary.json", summary.str() + "\n");
 
   if (status == "unstable") {
@@ -902,7 +939,8 @@ int export_dimension(const Scene& scene, const std::string& path, std::ostream& 
 namespace {
 
 template <int D>
-int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above, std::ostream& out) {
+int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above, std::ostream& out,
+                        const Communicator* comm = nullptr) {
   const auto t0 = Clock::now();
   const Body<D> body = build_body<D>(scene);
   const double build_seconds = seconds_since(t0);
@@ -995,7 +1033,8 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
       << " (of which both ends owned: " << stats(s.interior_bonds).first << ")\n";
   out << "bond ghosts  per rank " << stats(s.bond_ghosts).first << "\n";
   if (reach > 0.0)
-    out << "contact gh.  per rank " << stats(s.contact_ghosts).first << " (owned bounding box + " << reach << " m)\n";
+    out << "contact gh.  per rank " << stats(s.contact_ghosts).first << " (cells within " << reach
+        << " m of owned particles)\n";
   out << "neighbours   per rank " << stats(s.neighbours).first << "\n";
   const auto [halo_text, halo_mean] = stats(s.halo_bytes);
   double halo_total = 0.0;
@@ -1023,6 +1062,53 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
           << std::setw(12) << s.neighbours[q] << std::setw(12) << s.halo_bytes[q] << "\n";
     }
   }
+  if (comm && comm->size() == 1 && ranks > 1) {
+    // The repartitioner from this cut (docs/parallel.md, "Repartitioning"): the particle graph, every vertex
+    // weighted by the cost model at the start (1 + cost_bond x bonds + cost_ghost x the parts it is a bond
+    // ghost on; no contact pairs yet), repartitioned by each Zoltan method for `ranks` parts.
+    LocalGraph graph;
+    graph.dimension = D;
+    graph.parts = ranks;
+    graph.part = part.owner;
+    std::vector<std::vector<std::int64_t>> partners(n);
+    for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+      const auto i = static_cast<std::size_t>(body.bonds.i[k]), j = static_cast<std::size_t>(ends_j[k]);
+      if (i == j) continue;
+      partners[i].push_back(static_cast<std::int64_t>(j));
+      partners[j].push_back(static_cast<std::int64_t>(i));
+    }
+    graph.edge_offset.assign(1, 0);
+    for (std::size_t a = 0; a < n; ++a) {
+      graph.gid.push_back(static_cast<std::int64_t>(a));
+      for (int c = 0; c < 3; ++c) graph.xyz.push_back(positions[a][static_cast<std::size_t>(c)]);
+      std::vector<int> ghost_on;
+      for (const std::int64_t b : partners[a]) {
+        graph.edge_gid.push_back(b);
+        graph.edge_rank.push_back(0);
+        if (part.owner[static_cast<std::size_t>(b)] != part.owner[a])
+          ghost_on.push_back(part.owner[static_cast<std::size_t>(b)]);
+      }
+      std::sort(ghost_on.begin(), ghost_on.end());
+      ghost_on.erase(std::unique(ghost_on.begin(), ghost_on.end()), ghost_on.end());
+      graph.weight.push_back(static_cast<float>(1.0 + scene.parallel.cost_bond * double(partners[a].size()) +
+                                                scene.parallel.cost_ghost * double(ghost_on.size())));
+      graph.edge_offset.push_back(graph.edge_gid.size());
+    }
+    partners.clear();
+    for (const RepartitionMethod method : {RepartitionMethod::graph, RepartitionMethod::rcb}) {
+      RepartitionOptions options;
+      options.method = method;
+      options.migration_multiplier = static_cast<double>(scene.parallel.balance_every);
+      const RepartitionOutcome r = repartition_graph(graph, *comm, options);
+      out << (method == RepartitionMethod::graph ? "repart graph " : "repart rcb   ") << "Zoltan "
+          << (method == RepartitionMethod::graph ? "graph (PHG, REPARTITION)" : "RCB") << " from this cut: cut "
+          << r.cut << " bonds (" << std::setprecision(4)
+          << 100.0 * double(r.cut) / double(std::max<std::size_t>(body.bonds.size(), 1)) << " %), modelled imbalance "
+          << r.imbalance_before << " -> " << r.imbalance_after << ", moved " << r.moved << " particles ("
+          << 100.0 * double(r.moved) / double(std::max<std::size_t>(n, 1)) << " %), in " << human_seconds(r.seconds)
+          << "\n";
+    }
+  }
   return 0;
 }
 
@@ -1036,6 +1122,13 @@ int partition_scene(const Scene& scene, int ranks, std::size_t coarsen_above, st
 
 int export_packing(const Scene& scene, const std::string& path, std::ostream& out) {
   return scene.dimension == 2 ? export_dimension<2>(scene, path, out) : export_dimension<3>(scene, path, out);
+}
+
+int partition_scene(const Scene& scene, int ranks, std::size_t coarsen_above, std::ostream& out,
+                    const Communicator& comm) {
+  if (ranks < 1) throw InputError("command line: --ranks must be at least 1");
+  return scene.dimension == 2 ? partition_dimension<2>(scene, ranks, coarsen_above, out, &comm)
+                              : partition_dimension<3>(scene, ranks, coarsen_above, out, &comm);
 }
 
 int check_scene(const Scene& scene, std::ostream& out) {

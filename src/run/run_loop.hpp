@@ -48,6 +48,10 @@ int check_scene(const Scene& scene, std::ostream& out);
 // Partitions the scene's body into `ranks` parts as a run would (METIS on the bond graph) without running, and
 // prints per-rank particles, bonds, ghosts, the edge cut, the imbalance and the halo bytes per step. Returns 0.
 int partition_scene(const Scene& scene, int ranks, std::size_t coarsen_above, std::ostream& out);
+// The same, and then what the repartitioner ([parallel] repartitioner, Zoltan) makes of that cut for `ranks`
+// parts in this process (comm: one process) under the cost model: its cut, imbalance and migrated share.
+int partition_scene(const Scene& scene, int ranks, std::size_t coarsen_above, std::ostream& out,
+                    const Communicator& comm);
 
 // Builds the scene's body and writes its particles (positions, radii, materials) and bonds to path (.csv, with
 // the bonds beside it in <stem>.bonds.csv, or .h5), in the format [packing] file = "..." reads. Returns 0.

@@ -290,53 +290,61 @@ void Simulation<D>::migrate(const std::vector<int>& destination) {
 }
 
 template <int D>
+std::vector<double> Simulation<D>::particle_costs(const CostModel& model) const {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  std::vector<double> bonds(p.n_owned, 0.0), contacts(p.n_owned, 0.0), ghosts(p.n_owned, 0.0);
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    if (!b.alive[k]) continue;
+    for (const auto end : {static_cast<std::size_t>(b.i[k]), static_cast<std::size_t>(b.j[k])})
+      if (end < p.n_owned) bonds[end] += 1.0;
+  }
+  contacts_.count_pairs(p.n_owned, contacts);
+  if (const Domain<D>* domain = halo_.domain()) domain->count_sends(p.n_owned, ghosts);
+  std::vector<double> cost(p.n_owned);
+  for (std::size_t a = 0; a < p.n_owned; ++a) cost[a] = model.of(bonds[a], contacts[a], ghosts[a]);
+  return cost;
+}
+
+template <int D>
 std::pair<std::int64_t, std::int64_t> Simulation<D>::repartition() {
   Domain<D>* domain = halo_.domain();
   if (!domain) return {0, 0};
-  const Communicator& comm = domain->comm();
+  if (body_.cell.any())
+    throw InputError(
+        "--repartition-every: a periodic body keeps the partition it started with (its periodic "
+        "images do not migrate)");
+  ScopedPhase timer(timers_, Phase::migrate);
   const Particles<D>& p = body_.particles;
   const Bonds<D>& b = body_.bonds;
-  std::vector<std::int64_t> gids(p.global_id.begin(), p.global_id.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
-  std::vector<double> xyz;
+  // This rank's part of the live-bond graph: its owned particles, each with its live partners and their ranks.
+  LocalGraph graph;
+  graph.dimension = D;
+  graph.gid.assign(p.global_id.begin(), p.global_id.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
   for (std::size_t a = 0; a < p.n_owned; ++a)
-    for (int c = 0; c < 3; ++c) xyz.push_back(c < D ? p.position[a][c] : 0.0);
-  std::vector<std::int64_t> live;
-  for (std::size_t k = 0; k < b.size(); ++k)
-    if (b.alive[k] && static_cast<std::size_t>(b.i[k]) < p.n_owned)
-      live.insert(live.end(), {b.gid_i(p, k), b.gid_j(p, k)});
-  const std::vector<std::int64_t> all_gids = comm.gather_to_root(gids), all_live = comm.gather_to_root(live);
-  const std::vector<double> all_xyz = comm.gather_to_root(xyz);
-  ScopedPhase timer(timers_, Phase::migrate);
-  std::vector<int> owner;
-  std::int64_t cut = 0;
-  if (comm.is_root()) {
-    const std::size_t n = all_gids.size();
-    std::vector<Vec3> positions(n);
-    for (std::size_t q = 0; q < n; ++q) {
-      const auto g = static_cast<std::size_t>(all_gids[q]);
-      if (g >= n) throw std::logic_error("Simulation::repartition: global ids are not 0..N-1");
-      for (int c = 0; c < 3; ++c) positions[g][c] = all_xyz[3 * q + static_cast<std::size_t>(c)];
-    }
-    std::vector<std::int32_t> bi, bj;
-    for (std::size_t e = 0; e + 1 < all_live.size(); e += 2) {
-      bi.push_back(static_cast<std::int32_t>(all_live[e]));
-      bj.push_back(static_cast<std::int32_t>(all_live[e + 1]));
-    }
-    PartitionOptions options;
-    options.parts = comm.size();
-    PartitionResult result = partition_bond_graph(positions, bi, bj, options);
-    owner = std::move(result.owner);
-    cut = result.edge_cut;
+    for (int c = 0; c < 3; ++c) graph.xyz.push_back(c < D ? p.position[a][c] : 0.0);
+  const std::vector<double> cost = particle_costs(cost_model_);
+  graph.weight.assign(cost.begin(), cost.end());
+  const std::vector<int> rank_of = domain->owners(p.size());
+  std::vector<std::vector<std::pair<std::int64_t, int>>> partners(p.n_owned);
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    if (!b.alive[k]) continue;
+    const auto i = static_cast<std::size_t>(b.i[k]), j = static_cast<std::size_t>(b.j[k]);
+    if (i < p.n_owned) partners[i].emplace_back(p.global_id[j], rank_of[j]);
+    if (j < p.n_owned) partners[j].emplace_back(p.global_id[i], rank_of[i]);
   }
-  comm.broadcast(owner);
-  std::vector<int> destination(p.n_owned);
-  std::int64_t moved = 0;
+  graph.edge_offset.assign(1, 0);
   for (std::size_t a = 0; a < p.n_owned; ++a) {
-    destination[a] = owner[static_cast<std::size_t>(p.global_id[a])];
-    moved += destination[a] != domain->rank();
+    for (const auto& [gid, r] : partners[a]) {
+      graph.edge_gid.push_back(gid);
+      graph.edge_rank.push_back(r);
+    }
+    graph.edge_offset.push_back(graph.edge_gid.size());
   }
-  migrate(destination);
-  return {comm.sum(moved), static_cast<std::int64_t>(comm.max(static_cast<double>(cut)))};
+  partners.clear();
+  last_repartition_ = repartition_graph(graph, domain->comm(), repartition_options_);
+  migrate(last_repartition_.destination);
+  return {last_repartition_.moved, last_repartition_.cut};
 }
 
 template class Simulation<2>;

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "partition/repartition.hpp"
 #include "physics/body.hpp"
 #include "run/parts/bond_pass.hpp"
 #include "run/parts/boundaries.hpp"
@@ -130,6 +131,16 @@ class Simulation {
   // Cuts the current graph (live bonds) anew with METIS on rank 0 and migrates to it. Returns the number of
   // particles that changed rank and the new edge cut.
   std::pair<std::int64_t, std::int64_t> repartition();
+  // Distributed bodies: per owned particle, its modelled cost (partition/repartition.hpp, CostModel), and
+  // what the last repartition found (its partitioner's time, the moved particles, cut, imbalance before and
+  // after). The repartitioner is Zoltan's, run over the ranks' own parts of the live-bond graph.
+  std::vector<double> particle_costs(const CostModel& model) const;
+  void set_repartitioning(const RepartitionOptions& options, const CostModel& model) {
+    repartition_options_ = options;
+    cost_model_ = model;
+  }
+  const CostModel& cost_model() const { return cost_model_; }
+  const RepartitionOutcome& last_repartition() const { return last_repartition_; }
 
  private:
   friend struct CheckpointAccess;
@@ -161,6 +172,9 @@ class Simulation {
   // The shearing cell's work on the body, booked as external work like a prescribed motion's (J):
   // sum_k S_k (gamma_k+1 - gamma_k-1) / 2, and the start term 1/2 S_0 (gamma_0 - gamma_-1).
   double cell_work_sum_ = 0.0, cell_work_start_ = 0.0, cell_shear_force_ = 0.0;
+  RepartitionOptions repartition_options_;
+  CostModel cost_model_;
+  RepartitionOutcome last_repartition_;
   double critical_step_ = 0.0;  // s, from the last step_bound(); 0 = not computed
   double dt_ = 0.0;
   std::int64_t step_ = 0;

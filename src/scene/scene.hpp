@@ -193,6 +193,20 @@ struct OutputSpec {
   std::optional<ShapeSpec> snapshot_region;
 };
 
+// [parallel] (docs/parallel.md, "Rebalancing"): on several ranks, every balance_every steps the modelled
+// imbalance (max/mean over ranks of the summed particle costs) is measured, and the body is repartitioned when
+// it exceeds imbalance_threshold and the predicted saving over the next interval exceeds the repartition's
+// measured cost. The costs are per owned particle, in units of one particle's integration.
+struct ParallelSpec {
+  bool rebalance = true;
+  std::int64_t balance_every = 100;     // steps
+  double imbalance_threshold = 1.1;     // max/mean modelled cost
+  std::string repartitioner = "graph";  // "graph" (Zoltan PHG, REPARTITION) or "rcb" (Zoltan RCB)
+  double cost_bond = 1.0;               // per live bond end
+  double cost_contact = 1.0;            // per contact-list pair end
+  double cost_ghost = 1.0;              // per ghost copy sent each step
+};
+
 // [probes.NAME]: means over the particles of a region (by initial position), and the force carried by the
 // region's bonds across a plane, written to probes.csv (src/run/parts/probes.hpp).
 struct ProbeSpec {
@@ -337,6 +351,7 @@ struct Scene {
   Vec3 gravity{};  // m/s^2
   TimeSpec time;
   OutputSpec output;
+  ParallelSpec parallel;
   std::vector<ProbeSpec> probes;
   OceanSpec ocean;
   BedSpec bed;

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -326,6 +327,49 @@ TEST(Distributed, RepartitionedThrownPlateMigratesAndStaysBitIdentical) {
 
 TEST(Distributed, RepartitionedCrackedBlock3DMigratesAndStaysBitIdentical) {
   expect_identical_to_one_rank<3>(driven_body(3), 600, 75);
+}
+
+// The [parallel] rule (run/distributed.hpp, Rebalancer) on the thrown plate, with contacts weighted heavily
+// so that the ranks holding the pieces on the wall carry more modelled cost: on several ranks it measures the
+// imbalance every 100 steps, repartitions with Zoltan when it exceeds 1.1 and pays, brings it to at most 1.1,
+// and the run keeps the bits of one rank.
+TEST(Distributed, RebalancedThrownPlateRepartitionsWhenImbalancedAndStaysBitIdentical) {
+  const std::string text =
+      thrown_plate() + "[parallel]\nbalance_every = 100\nimbalance_threshold = 1.1\ncost_contact = 20.0\n";
+  const Scene scene = read_scene_text(text, "rebalanced_plate");
+  const int steps = 1500;
+  DistributedSetup<2> setup = set_up_simulation<2>(scene, *g_comm, distributed_path());
+  Simulation<2>& sim = *setup.sim;
+  sim.set_dt(scene.time.safety * setup.bound.lanczos);
+  Rebalancer<2> rebalancer(scene, sim);
+  EXPECT_EQ(rebalancer.active(), g_comm->size() > 1);
+  Outcome many;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int n = 0; n < steps; ++n) {
+    rebalancer.check(n, n, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    sim.step(n % 25 == 0 || n + 1 == steps);
+    for (const BreakEvent& e : gather_events(sim.take_events(), *g_comm)) many.events.push_back(e);
+  }
+  many.state = gather_state(sim, *g_comm);
+  many.broken = gather_broken_bonds(sim, *g_comm);
+  if (g_comm->size() > 1) {
+    EXPECT_EQ(rebalancer.checks().size(), static_cast<std::size_t>((steps - 1) / 100));
+    EXPECT_GT(rebalancer.repartitions(), 0) << "the rule never repartitioned";
+    for (const auto& c : rebalancer.checks()) {
+      if (c.repartitioned) {
+        EXPECT_GT(c.imbalance, 1.1);
+        EXPECT_LE(c.imbalance_after, 1.1) << "at step " << c.step;
+        EXPECT_GT(c.moved, 0);
+      }
+      if (g_comm->is_root())
+        std::printf("step %lld: modelled imbalance %.3f%s\n", static_cast<long long>(c.step), c.imbalance,
+                    c.repartitioned ? (", repartitioned to " + std::to_string(c.imbalance_after)).c_str() : "");
+    }
+  }
+  if (!g_comm->is_root()) return;
+  const Outcome one = run_one_rank<2>(scene, steps);
+  ASSERT_GT(one.broken.size() / 2, 20u);
+  expect_same_states_and_breaks(many, one);
 }
 
 // A random packing (two materials, per-particle stiffness and Weibull strength factors, contacts) takes the

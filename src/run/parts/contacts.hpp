@@ -44,6 +44,12 @@ class Contacts {
     return n;
   }
   double bytes() const;
+  // pairs[a] += the pairs of the list with owned particle a as an end (a < n_owned).
+  void count_pairs(std::size_t n_owned, std::vector<double>& pairs) const {
+    for (std::size_t s = 0; s < list_.size(); ++s)
+      for (const std::uint32_t a : {list_.i[s], list_.j[s]})
+        if (a < n_owned) pairs[a] += 1.0;
+  }
 
   // Per rigid boundary (walls, then indenters), the last step's contact terms (kernels/contacts.hpp).
   const std::vector<RigidContactOut<D>>& rigid_contacts() const { return rigid_out_; }
