@@ -1065,7 +1065,7 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
   if (comm && comm->size() == 1 && ranks > 1) {
     // The repartitioner from this cut (docs/parallel.md, "Repartitioning"): the particle graph, every vertex
     // weighted by the cost model at the start (1 + cost_bond x bonds + cost_ghost x the parts it is a bond
-    // ghost on; no contact pairs yet), repartitioned by each Zoltan method for `ranks` parts.
+    // ghost on; no contact pairs yet), repartitioned by Zoltan for `ranks` parts.
     LocalGraph graph;
     graph.dimension = D;
     graph.parts = ranks;
@@ -1095,7 +1095,9 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
       graph.edge_offset.push_back(graph.edge_gid.size());
     }
     partners.clear();
-    for (const RepartitionMethod method : {RepartitionMethod::graph, RepartitionMethod::rcb}) {
+    // The scene's repartitioner ([parallel] repartitioner; --set parallel.repartitioner=graph compares).
+    for (const RepartitionMethod method :
+         {scene.parallel.repartitioner == "graph" ? RepartitionMethod::graph : RepartitionMethod::rcb}) {
       RepartitionOptions options;
       options.method = method;
       options.migration_multiplier = static_cast<double>(scene.parallel.balance_every);

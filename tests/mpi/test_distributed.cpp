@@ -122,6 +122,7 @@ Outcome run_distributed(const Scene& scene, const Communicator& comm, int steps,
   DistributedSetup<D> setup = set_up_simulation<D>(scene, comm, distributed_path());
   Simulation<D>& sim = *setup.sim;
   sim.set_dt(scene.time.safety * setup.bound.lanczos);
+  const Rebalancer<D> scene_options(scene, sim);  // [parallel]'s repartitioner and costs, as a run sets them
   Outcome out;
   out.distributed = comm.sum(std::int64_t{sim.domain() != nullptr}) == comm.size();
   for (int n = 0; n < steps; ++n) {
@@ -329,13 +330,15 @@ TEST(Distributed, RepartitionedCrackedBlock3DMigratesAndStaysBitIdentical) {
   expect_identical_to_one_rank<3>(driven_body(3), 600, 75);
 }
 
-// The [parallel] rule (run/distributed.hpp, Rebalancer) on the thrown plate, with contacts weighted heavily
+// The [parallel] rule (run/distributed.hpp, Rebalancer) on the thrown plate, with Zoltan's graph method (the
+// other tests repartition with the default, RCB) and contacts weighted heavily
 // so that the ranks holding the pieces on the wall carry more modelled cost: on several ranks it measures the
-// imbalance every 100 steps, repartitions with Zoltan when it exceeds 1.1 and pays, brings it to at most 1.1,
+// imbalance every 100 steps, repartitions when it exceeds 1.1 and pays, brings it to at most 1.1,
 // and the run keeps the bits of one rank.
 TEST(Distributed, RebalancedThrownPlateRepartitionsWhenImbalancedAndStaysBitIdentical) {
   const std::string text =
-      thrown_plate() + "[parallel]\nbalance_every = 100\nimbalance_threshold = 1.1\ncost_contact = 20.0\n";
+      thrown_plate() +
+      "[parallel]\nbalance_every = 100\nimbalance_threshold = 1.1\ncost_contact = 20.0\nrepartitioner = \"graph\"\n";
   const Scene scene = read_scene_text(text, "rebalanced_plate");
   const int steps = 1500;
   DistributedSetup<2> setup = set_up_simulation<2>(scene, *g_comm, distributed_path());
