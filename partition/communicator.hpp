@@ -1,8 +1,8 @@
 // The only door to MPI (docs/architecture.md): library code receives a Communicator explicitly and never
 // names MPI_COMM_WORLD; MpiSession::world() is the one place that does. The verbs here are what the ghost
 // plans (partition/domain.hpp), the set-up (partition/decomposition.hpp) and the run loop's gathers need;
-// nothing else in the library includes <mpi.h> but parallel HDF5 in io/, which takes the communicator's
-// handle.
+// nothing else in the library includes <mpi.h> but parallel HDF5 in io/ and Zoltan in partition/repartition.cpp,
+// which take the communicator's handle.
 #pragma once
 
 #include <cstdint>
