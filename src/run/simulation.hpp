@@ -128,8 +128,8 @@ class Simulation {
   // Distributed bodies, between steps (collective): moves each owned particle a to rank destination[a], with
   // its bonds, springs and wall contacts (partition/migration.hpp).
   void migrate(const std::vector<int>& destination);
-  // Cuts the current graph (live bonds) anew with METIS on rank 0 and migrates to it. Returns the number of
-  // particles that changed rank and the new edge cut.
+  // Repartitions the current graph (live bonds, particle costs) with Zoltan over the ranks (no rank gathers
+  // it) and migrates to it. Returns the number of particles that changed rank and the new edge cut.
   std::pair<std::int64_t, std::int64_t> repartition();
   // Distributed bodies: per owned particle, its modelled cost (partition/repartition.hpp, CostModel), and
   // what the last repartition found (its partitioner's time, the moved particles, cut, imbalance before and
