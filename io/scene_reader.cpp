@@ -1670,10 +1670,6 @@ void read_parallel(Reader& top, Scene& scene) {
   ParallelSpec& p = scene.parallel;
   auto non_negative = [](double x) { return x >= 0.0; };
   auto at_least_one = [](double x) { return x >= 1.0; };
-  // Defaults (docs/parallel.md): RCB cuts the bar as well as the graph method at a fraction of its time;
-  // 0.5 is the fitted cost of a bond end, and contacts and ghosts take it too.
-  p.repartitioner = "rcb";
-  p.cost_bond = p.cost_contact = p.cost_ghost = 0.5;
   p.rebalance = r.boolean("rebalance", p.rebalance);
   p.balance_every = r.integer("balance_every", "a positive integer (steps)", p.balance_every, 1);
   p.imbalance_threshold =

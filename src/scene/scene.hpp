@@ -211,12 +211,14 @@ struct OutputSpec {
 // measured cost. The costs are per owned particle, in units of one particle's integration.
 struct ParallelSpec {
   bool rebalance = true;
-  std::int64_t balance_every = 100;     // steps
-  double imbalance_threshold = 1.1;     // max/mean modelled cost
-  std::string repartitioner = "graph";  // "graph" (Zoltan PHG, REPARTITION) or "rcb" (Zoltan RCB)
-  double cost_bond = 1.0;               // per live bond end
-  double cost_contact = 1.0;            // per contact-list pair end
-  double cost_ghost = 1.0;              // per ghost copy sent each step
+  std::int64_t balance_every = 100;  // steps
+  double imbalance_threshold = 1.1;  // max/mean modelled cost
+  // RCB cuts the bar as well as the graph method at a fraction of its time (docs/parallel.md).
+  std::string repartitioner = "rcb";  // "rcb" (Zoltan RCB) or "graph" (Zoltan PHG, REPARTITION)
+  // In particle integrations; 0.5 is the fitted cost of a bond end, and contacts and ghosts take it too.
+  double cost_bond = 0.5;     // per live bond end
+  double cost_contact = 0.5;  // per contact-list pair end
+  double cost_ghost = 0.5;    // per ghost copy sent each step
 };
 
 // [probes.NAME]: means over the particles of a region (by initial position), and the force carried by the
