@@ -69,8 +69,8 @@ struct RasterColumns {
 
 // The bed of a raster geometry (or of a flow-line profile's bed column) as a BedSurface ([bed] surface =
 // "raster"; docs/models/basal-friction.md): bed_at's surface moved down along its normal by `lowered` (m; the
-// particle radius, so that a particle whose centre lies on the bed just touches it), and its normal. Where the bed has no data there
-// is no bed (the height is -infinity, so nothing touches it).
+// particle radius, so that a particle whose centre lies on the bed just touches it), and its normal. Where the bed has
+// no data there is no bed (the height is -infinity, so nothing touches it).
 class RasterBed final : public BedSurface {
  public:
   RasterBed(std::shared_ptr<const RasterColumns> columns, double lowered)

@@ -118,9 +118,13 @@ case "$mode" in
     ;;
 
   chain)
+    # A longer run (2267 particles, 30000 steps: about 5 s on 2 idle cores), so that each link is still running
+    # when its signal comes however fast the machine.
+    chain_spacing=0.02
+    chain_steps=30000
     # The reference: the same run never stopped, as one job step on the same 2 ranks.
     srun --ntasks=2 --cpus-per-task=1 --time=5 --job-name=reference \
-      "$numfrac" run "$scene" --out "$dir/reference" --set "lattice.spacing=$spacing" --steps 1800 \
+      "$numfrac" run "$scene" --out "$dir/reference" --set "lattice.spacing=$chain_spacing" --steps "$chain_steps" \
       --quiet --threads 1 >reference.log 2>&1 ||
       { cat reference.log; fail "the reference run failed"; }
     check_completed "$dir/reference/summary.json" 2 1
@@ -132,7 +136,7 @@ case "$mode" in
     # so that the test does not wait out Slurm's one-minute granularity of time limits and warning signals.
     # The links' own --signal=B:USR1@300 of the script would come 5 minutes into their 10-minute limit: never
     # here. (A time limit at or below the signal's offset sends it at once, at Slurm's next check.)
-    id="$(SCENE="$scene" RUN="$dir/run" OVERRIDES="lattice.spacing=$spacing" NUMFRAC_ARGS="--steps 1800 --quiet" CHAIN_MAX_LINKS=5 \
+    id="$(SCENE="$scene" RUN="$dir/run" OVERRIDES="lattice.spacing=$chain_spacing" NUMFRAC_ARGS="--steps $chain_steps --quiet" CHAIN_MAX_LINKS=5 \
       sbatch --parsable --ntasks=2 --ntasks-per-node=2 --cpus-per-task=1 --time=10 "${src}/jobscripts/chain.slurm")"
     links=("$id")
     for link in 1 2; do

@@ -7,7 +7,8 @@ Compared exactly: every dataset and attribute of every snapshot in snapshots.h5 
 orientations, broken bonds, ...), events.csv, diagnostics.csv without its wall-clock columns and the two
 columns a restart may change (contact_list_builds: a restart builds the contact list once more;
 contact_elastic: a sum in the contact list's order; docs/checkpoint-restart.md), and summary.json without
-its timings and memory figures. Prints each difference; exit 1 if there is one.
+its timings, memory figures and the process's halo and rebalancing counts (a restarted process counts from its
+own start). Prints each difference; exit 1 if there is one.
 """
 import csv
 import json
@@ -17,7 +18,7 @@ import h5py
 
 REPORT_ONLY_DIAGNOSTICS = {"wall_seconds", "contact_list_builds", "contact_elastic"}
 REPORT_ONLY_SUMMARY = {"wall_seconds", "ns_per_particle_step", "ns_per_particle_step_compute",
-                       "bytes_per_particle", "bytes_largest_rank", "timings_seconds"}
+                       "bytes_per_particle", "bytes_largest_rank", "timings_seconds", "halo", "rebalance"}
 
 
 def compare_snapshots(ref_path, run_path, differences):
