@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <utility>
 
 #include "physics/water_pressure.hpp"
 
@@ -30,12 +31,9 @@ struct UnionFind {
   }
 };
 
-std::vector<double> summary_of(const CalvingCluster& c) {
-  return {double(c.id),
-          double(c.label),
-          c.is_new ? 1.0 : 0.0,
-          double(c.parent),
-          double(c.particles),
+// What icebergs.csv and the clusters' summaries share: size, centroid, bounding box, extents, floating.
+std::vector<double> measures_of(const CalvingCluster& c) {
+  return {double(c.particles),
           c.volume,
           c.mass,
           c.centroid[0],
@@ -51,10 +49,17 @@ std::vector<double> summary_of(const CalvingCluster& c) {
           c.extents[1],
           c.extents[2],
           c.submerged_fraction,
-          c.floating ? 1.0 : 0.0,
-          0.0,
-          0.0,
-          0.0};
+          c.floating ? 1.0 : 0.0};
+}
+
+// A cluster's summary as every rank receives it (cluster_of reads it back): id, label, new, parent, the
+// measures, three values spare.
+std::vector<double> summary_of(const CalvingCluster& c) {
+  std::vector<double> row = {double(c.id), double(c.label), c.is_new ? 1.0 : 0.0, double(c.parent)};
+  const std::vector<double> measures = measures_of(c);
+  row.insert(row.end(), measures.begin(), measures.end());
+  row.insert(row.end(), {0.0, 0.0, 0.0});
+  return row;
 }
 
 CalvingCluster cluster_of(const double* s) {
@@ -323,27 +328,10 @@ void Calving<D>::detect(const Body<D>& body, Halo<D>& halo, std::int64_t step, d
     if (!largest || c.volume > largest->volume) largest = &c;
     if (!c.is_new) continue;
     ++icebergs_reported_;
-    iceberg_rows_.push_back({double(step),
-                             time,
-                             double(c.id),
-                             double(c.parent),
-                             double(c.particles),
-                             c.volume,
-                             c.mass,
-                             c.centroid[0],
-                             c.centroid[1],
-                             c.centroid[2],
-                             c.low[0],
-                             c.low[1],
-                             c.low[2],
-                             c.high[0],
-                             c.high[1],
-                             c.high[2],
-                             c.extents[0],
-                             c.extents[1],
-                             c.extents[2],
-                             c.submerged_fraction,
-                             c.floating ? 1.0 : 0.0});
+    std::vector<double> row = {double(step), time, double(c.id), double(c.parent)};
+    const std::vector<double> measures = measures_of(c);
+    row.insert(row.end(), measures.begin(), measures.end());
+    iceberg_rows_.push_back(std::move(row));
   }
   const double calved = iceberg_volume + debris_volume;
   const double rate = time > previous_time_ ? (calved - previous_volume_) / (time - previous_time_) : 0.0;
