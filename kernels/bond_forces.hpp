@@ -161,6 +161,25 @@ inline BeamBondArrays beam_arrays_of(const Particles<3>& p, const Bonds<3>& b, c
           nullptr};
 }
 
+// Runs chunk(c, lanes) for every chunk c, over the threads (static schedule) or on this one: each thread keeps
+// its own lanes, set up once by shared_lanes with what every chunk of the range shares.
+template <class Lanes, class Shared, class Chunk>
+void for_each_lanes_chunk(std::size_t chunks, bool threaded, Shared&& shared_lanes, Chunk&& chunk) {
+  if (threaded) {
+#pragma omp parallel
+    {
+      Lanes lanes;
+      shared_lanes(lanes);
+#pragma omp for schedule(static)
+      for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
+    }
+  } else {
+    Lanes lanes;
+    shared_lanes(lanes);
+    for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
+  }
+}
+
 // 3D beams, kLanes bonds per pass; lanes outside the small-angle series fall back to the reference law.
 // Parameters the range shares (one law, one section and strength) are set once, not per bond.
 inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawTable& laws, std::uint16_t type,
@@ -200,19 +219,7 @@ inline void lanes_range(const Particles<3>& p, const Bonds<3>& b, const BondLawT
           p, b, laws, type, [&law](std::size_t) -> const Beam& { return law; }, k, work, failure);
     }
   };
-  if (threaded) {
-#pragma omp parallel
-    {
-      BeamLanes lanes;
-      shared_lanes(lanes);
-#pragma omp for schedule(static)
-      for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
-    }
-  } else {
-    BeamLanes lanes;
-    shared_lanes(lanes);
-    for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
-  }
+  for_each_lanes_chunk<BeamLanes>(chunks, threaded, shared_lanes, chunk);
 }
 
 // The 2D lanes' failure lanes for one section and strength (the reference's StressSection and BondStrength
@@ -264,19 +271,7 @@ inline void lanes_range_2d(const Particles<2>& p, const Bonds<2>& b, const BondL
       }
     evaluate_beam_chunk_2d(arrays, first, end, lanes);
   };
-  if (threaded) {
-#pragma omp parallel
-    {
-      BeamLanes2D lanes;
-      shared_lanes(lanes);
-#pragma omp for schedule(static)
-      for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
-    }
-  } else {
-    BeamLanes2D lanes;
-    shared_lanes(lanes);
-    for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
-  }
+  for_each_lanes_chunk<BeamLanes2D>(chunks, threaded, shared_lanes, chunk);
 }
 
 }  // namespace detail

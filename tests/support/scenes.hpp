@@ -1,6 +1,8 @@
 // Small scenes and helpers shared by the tests.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -8,6 +10,7 @@
 #include <vector>
 
 #include "io/scene_reader.hpp"
+#include "model/errors.hpp"
 #include "model/hash_random.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
@@ -94,5 +97,16 @@ struct TestRun {
   explicit TestRun(const std::string& toml, const std::vector<std::string>& overrides = {})
       : scene(read_scene_text(toml, "test.toml", overrides)), sim(scene, build_body<D>(scene)) {}
 };
+
+// A 2D scene that reading or setting up must refuse: one InputError whose message holds each of `expected`.
+inline void expect_refused(const std::string& toml, const std::vector<std::string>& expected) {
+  try {
+    TestRun<2> run(toml);
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    for (const std::string& s : expected) EXPECT_NE(what.find(s), std::string::npos) << s << " not in: " << what;
+  }
+}
 
 }  // namespace numfrac::testing

@@ -374,16 +374,6 @@ TEST(Melting, HeldShearStressRelaxesAsGlensLawPredicts) {
 // ---------------------------------------------------------------------------------------------------------
 // Bad input: one clear message each (the command line turns InputError into exit status 2).
 
-void expect_refused(const std::string& toml, const std::vector<std::string>& expected) {
-  try {
-    TestRun<2> run(toml);
-    ADD_FAILURE() << "accepted";
-  } catch (const InputError& e) {
-    const std::string what = e.what();
-    for (const std::string& s : expected) EXPECT_NE(what.find(s), std::string::npos) << s << " not in: " << what;
-  }
-}
-
 TEST(Melting, BadRheologyIsOneClearMessage) {
   const std::string key = "materials.ice.rheology";
   expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = -1.0e-24\n")),

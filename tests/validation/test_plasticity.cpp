@@ -300,16 +300,6 @@ TEST(Plasticity, RestartFromACheckpointContinuesBitForBit) {
 // ---------------------------------------------------------------------------------------------------------
 // Bad input: one clear message each (the command line turns InputError into exit status 2).
 
-void expect_refused(const std::string& toml, const std::vector<std::string>& expected) {
-  try {
-    TestRun<2> run(toml);
-    ADD_FAILURE() << "accepted";
-  } catch (const InputError& e) {
-    const std::string what = e.what();
-    for (const std::string& s : expected) EXPECT_NE(what.find(s), std::string::npos) << s << " not in: " << what;
-  }
-}
-
 TEST(Plasticity, BadPlasticityIsOneClearMessage) {
   const std::string key = "materials.ice.plasticity";
   expect_refused(plate_2d(false, 0.0, 0.3, plasticity("yield_tensile = -1.0e6\n")),
