@@ -1656,6 +1656,8 @@ void read_output(Reader& top, Scene& scene) {
         r.fail_at(&e, "snapshot_fields",
                   (e.is_string() ? "unknown field \"" + name + "\"" : "expected a string, got " + type_name(e)) +
                       "; the valid names are " + listed);
+      if (name == "calving_label" && !top.has("calving"))
+        r.fail_at(&e, "snapshot_fields", "\"calving_label\" is written only by a scene with [calving]");
       scene.output.snapshot_fields.push_back(name);
     }
   }

@@ -124,6 +124,13 @@ std::vector<SnapshotColumn> build_snapshot_columns() {
     columns.push_back({three[k].name, three[k].type, two[k].width, three[k].width, required});
   }
   if (two.size() != three.size()) throw std::logic_error("the 2D and 3D snapshot columns differ in number");
+  // Columns a run part supplies where it is on (one int64 per row), after the declared ones:
+  // calving_label (src/run/parts/calving.hpp): 0 the glacier, an iceberg's id, -1 debris.
+  for (const char* name : {"calving_label"}) {
+    for (const SnapshotColumn& c : columns)
+      if (c.name == name) throw std::logic_error("two snapshot columns are named '" + c.name + "'");
+    columns.push_back({name, ColumnType::int64, 0, 0, false, true});
+  }
   const auto geometry =
       std::find_if(columns.begin(), columns.end(), [](const SnapshotColumn& c) { return c.name == kGeometryColumn; });
   if (geometry == columns.end() || geometry->width_2d != 3 || geometry->width_3d != 3)
@@ -201,6 +208,10 @@ const ColumnValues& SnapshotData::values_checked(std::string_view name, std::siz
 }
 
 bool SnapshotData::holds(const std::string& column) const {
+  // A supplied column (a run part's) is held where values were given for it, never listed as omitted.
+  const auto& all = snapshot_columns();
+  const auto c = std::find_if(all.begin(), all.end(), [&](const SnapshotColumn& c) { return c.name == column; });
+  if (c != all.end() && c->supplied) return columns_.count(column) > 0;
   return std::find(omitted.begin(), omitted.end(), column) == omitted.end();
 }
 
@@ -604,7 +615,7 @@ SnapshotData make_snapshot(const Particles<D>& p, const Bonds<D>& b, std::int64_
   s.dimension = D;
   const std::size_t n = p.n_owned;
   for (const SnapshotColumn& c : snapshot_columns())
-    if (!c.required && !selection.columns.empty() &&
+    if (!c.required && !c.supplied && !selection.columns.empty() &&
         std::find(selection.columns.begin(), selection.columns.end(), c.name) == selection.columns.end())
       s.omitted.emplace_back(c.name);
   // Rows: the owned particles the selection keeps, in local order.
@@ -631,6 +642,15 @@ SnapshotData make_snapshot(const Particles<D>& p, const Bonds<D>& b, std::int64_
         (derive(quantity), ...);
       },
       derived_fields<D>());
+  for (const auto& [name, values] : selection.supplied) {
+    if (!snapshot_column(name).supplied) throw std::logic_error("the snapshot column '" + name + "' is not supplied");
+    if (values.size() < n)
+      throw std::logic_error("the supplied column '" + name + "' has " + std::to_string(values.size()) +
+                             " values for " + std::to_string(n) + " particles");
+    if (selection.columns.empty() ||
+        std::find(selection.columns.begin(), selection.columns.end(), name) != selection.columns.end())
+      append_rows(s, name, values, kept);
+  }
   // Ghost rows are another rank's particles: a bond reaching one is that rank's to draw.
   if (selection.bonds)
     for (std::size_t k = 0; k < b.size(); ++k) {
@@ -857,7 +877,8 @@ void SnapshotWriter::write(const SnapshotData& snapshot) {
   record.dimension = snapshot.dimension;
   record.particles = static_cast<std::size_t>(snapshot.rows_in_file());
   record.bonds = static_cast<std::size_t>(snapshot.bonds_in_file());
-  record.omitted.insert(snapshot.omitted.begin(), snapshot.omitted.end());
+  for (const SnapshotColumn& c : snapshot_columns())
+    if (!snapshot.holds(c.name)) record.omitted.insert(c.name);
   const std::string group_path = "/" + record.group;
   try {
     w.write_snapshot(snapshot, group_path, record);
@@ -921,7 +942,7 @@ SnapshotData read_snapshot(const std::string& h5_file, std::size_t index) {
     if (c.name == kRowIdColumn) continue;
     // A snapshot limited to some fields lacks the others; a missing required one is an incomplete snapshot.
     if (!c.required && H5Lexists(group.get(), c.name.c_str(), H5P_DEFAULT) == 0) {
-      s.omitted.push_back(c.name);
+      if (!c.supplied) s.omitted.push_back(c.name);  // a supplied one is held only where it has values
       continue;
     }
     const std::size_t width = c.width(s.dimension);

@@ -33,6 +33,7 @@ struct SnapshotColumn {
   ColumnType type = ColumnType::real;
   std::size_t width_2d = 0, width_3d = 0;  // values per row; 0: a one-dimensional dataset
   bool required = false;                   // global_id and position (the XDMF geometry): every snapshot holds them
+  bool supplied = false;  // a run part's column (SnapshotSelection::supplied): only where that part is on
   std::size_t width(int dimension) const { return dimension == 2 ? width_2d : width_3d; }
   std::size_t values_per_row(int dimension) const { return std::max<std::size_t>(width(dimension), 1); }
 };
@@ -51,7 +52,8 @@ class SnapshotData {
   double time = 0.0;
   int dimension = 3;
   std::vector<std::int64_t> bonds;  // live bonds, 2 particle indices (rows of the columns) per bond
-  // Columns of snapshot_columns() this snapshot does not hold ([output] snapshot_fields); empty: it holds all.
+  // Columns of snapshot_columns() this snapshot does not hold ([output] snapshot_fields); empty: it holds all
+  // (a supplied column is never listed: it is held where it has values).
   std::vector<std::string> omitted;
   bool holds(const std::string& column) const;
 
@@ -109,6 +111,9 @@ struct SnapshotSelection {
   bool bonds = true;
   std::vector<std::uint8_t> keep;
   bool keeps(std::size_t a) const { return keep.empty() || keep[a] != 0; }
+  // The supplied columns' values (snapshot_columns(), SnapshotColumn::supplied), one per owned particle, by
+  // column name; a supplied column not given here is omitted, so runs without its part keep their files.
+  std::map<std::string, std::vector<std::int64_t>, std::less<>> supplied;
 };
 
 // The owned particles (those the selection keeps) and the live bonds between them.

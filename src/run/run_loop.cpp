@@ -337,7 +337,13 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   }
   auto write_snapshot = [&] {
     ScopedPhase timer(sim.timers(), Phase::output);
-    snapshots->write(block_snapshot(sim, comm, snapshot_selection(scene, sim.particles())));
+    SnapshotSelection selection = snapshot_selection(scene, sim.particles());
+    if (sim.calving().enabled()) {
+      std::vector<std::int64_t> labels = sim.calving().labels();
+      labels.resize(sim.particles().n_owned, kCalvingGlacier);  // before the first detection: all glacier
+      selection.supplied.emplace("calving_label", std::move(labels));
+    }
+    snapshots->write(block_snapshot(sim, comm, selection));
   };
   std::vector<std::string> columns = {"step",
                                       "time",

@@ -14,6 +14,8 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -1102,6 +1104,57 @@ void expect_calving_strip_identical(std::int64_t repartition_after) {
 
 TEST(Distributed, CalvingStripCatalogueIsBitIdenticalToOneRank) { expect_calving_strip_identical(0); }
 TEST(Distributed, RepartitionedCalvingStripKeepsItsLabels) { expect_calving_strip_identical(25); }
+
+// The snapshots of a run with [calving] carry each particle's cluster label (calving_label: 0 the glacier, an
+// iceberg's id, -1 debris), on any rank count: a strip with a gap across it, whose seaward block is an iceberg
+// from the first detection on (id 1 + its smallest global id), written by `numfrac run`.
+TEST(Distributed, SnapshotsCarryTheCalvingLabel) {
+  const Communicator& comm = *g_comm;
+  std::string text = testing::calving_strip_scene();
+  text.replace(text.find("max = [1.2, 0.4] }\n"), 19,
+               "max = [1.2, 0.4] }\nsubtract = [ { type = \"box\", min = [0.6, -1.0], max = [0.8, 1.0] } ]\n");
+  text.replace(text.find("snapshots = false"), 17, "snapshots = true\nsnapshot_every = 5");
+  const Scene scene = read_scene_text(text, "gapped_strip");
+  std::string dir =
+      (std::filesystem::temp_directory_path() / ("numfrac_mpi_calving_" + std::to_string(getpid()))).string();
+  comm.broadcast(dir, 0);
+  RunOptions options;
+  options.out_dir = dir;
+  options.steps = 10;
+  options.progress = false;
+  options.distributed = true;
+  ASSERT_EQ(run_scene(scene, options, comm), 0);
+  if (!comm.is_root()) return;
+  const std::string h5 = dir + "/snapshots.h5";
+  ASSERT_EQ(snapshot_count(h5), 3u);  // steps 0, 5, 10
+  const SnapshotData first = read_snapshot(h5, 0), last = read_snapshot(h5, 2);
+  const std::vector<std::int64_t>& gid = last.global_id();
+  const std::vector<double>& x = last.real("displacement");
+  const Body<2> body = build_body<2>(scene);
+  std::int64_t smallest_seaward = -1;
+  for (std::size_t a = 0; a < body.particles.n_owned; ++a)
+    if (body.particles.initial_position[a][0] > 0.7 &&
+        (smallest_seaward < 0 || body.particles.global_id[a] < smallest_seaward))
+      smallest_seaward = body.particles.global_id[a];
+  ASSERT_GE(smallest_seaward, 0);
+  ASSERT_TRUE(first.holds("calving_label"));
+  EXPECT_EQ(first.int64("calving_label"), std::vector<std::int64_t>(gid.size(), 0));  // before any detection
+  ASSERT_EQ(last.int64("calving_label").size(), gid.size());
+  ASSERT_EQ(x.size(), 3 * gid.size());
+  std::int64_t icebergs = 0;
+  for (std::size_t r = 0; r < gid.size(); ++r) {
+    const double x0 = body.particles.initial_position[static_cast<std::size_t>(gid[r])][0];
+    const std::int64_t expected = x0 > 0.7 ? smallest_seaward + 1 : kCalvingGlacier;
+    EXPECT_EQ(last.int64("calving_label")[r], expected) << "particle " << gid[r];
+    icebergs += expected != kCalvingGlacier;
+  }
+  EXPECT_GT(icebergs, 4);
+  // The XDMF lists the column, so ParaView can colour by it.
+  std::ifstream xdmf(dir + "/snapshots.xdmf");
+  const std::string index((std::istreambuf_iterator<char>(xdmf)), std::istreambuf_iterator<char>());
+  EXPECT_NE(index.find("Name=\"calving_label\""), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
 
 }  // namespace
 }  // namespace numfrac

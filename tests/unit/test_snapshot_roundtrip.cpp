@@ -595,7 +595,8 @@ void expect_columns_from_declarations() {
       },
       derived_fields<D>());
   std::vector<std::string> names;
-  for (const SnapshotColumn& c : snapshot_columns()) names.push_back(c.name);
+  for (const SnapshotColumn& c : snapshot_columns())
+    if (!c.supplied) names.push_back(c.name);
   EXPECT_EQ(names, expected) << D << "D";
 }
 
@@ -609,12 +610,13 @@ TEST(SnapshotColumns, AreTheWrittenAndDerivedFieldsOfTheDeclarations) {
     ColumnType type;
     std::size_t width_2d, width_3d;
     bool required;
+    bool supplied = false;
   };
   const std::vector<Expected> schema{
       {"global_id", ColumnType::int64, 0, 0, true},   {"position", ColumnType::real, 3, 3, true},
       {"velocity", ColumnType::real, 3, 3, false},    {"displacement", ColumnType::real, 3, 3, false},
       {"orientation", ColumnType::real, 0, 4, false}, {"broken_bonds", ColumnType::int32, 0, 0, false},
-      {"mass", ColumnType::real, 0, 0, false},
+      {"mass", ColumnType::real, 0, 0, false},        {"calving_label", ColumnType::int64, 0, 0, false, true},
   };
   const std::vector<SnapshotColumn>& columns = snapshot_columns();
   ASSERT_EQ(columns.size(), schema.size());
@@ -624,6 +626,7 @@ TEST(SnapshotColumns, AreTheWrittenAndDerivedFieldsOfTheDeclarations) {
     EXPECT_EQ(columns[k].width_2d, schema[k].width_2d) << schema[k].name;
     EXPECT_EQ(columns[k].width_3d, schema[k].width_3d) << schema[k].name;
     EXPECT_EQ(columns[k].required, schema[k].required) << schema[k].name;
+    EXPECT_EQ(columns[k].supplied, schema[k].supplied) << schema[k].name;
   }
   std::vector<std::string> selectable;
   for (const SnapshotColumn& c : columns) selectable.push_back(c.name);
@@ -647,7 +650,11 @@ TEST(SnapshotColumns, AreLookedUpByNameAndType) {
 // geometry, global_id last) and reads back by name.
 template <int D>
 void expect_every_column_round_trips(const SampleBody<D>& body) {
-  const SnapshotData s = make_snapshot(body.particles, body.bonds, 3, 0.25);
+  // Every column, the run parts' supplied ones too (calving_label: glacier, an iceberg, debris).
+  SnapshotSelection every;
+  every.supplied.emplace("calving_label", std::vector<std::int64_t>{0, 17, -1});
+  const SnapshotData s = make_snapshot(body.particles, body.bonds, 3, 0.25, every);
+  EXPECT_EQ(s.int64("calving_label"), (std::vector<std::int64_t>{0, 17, -1}));
   for (const SnapshotColumn& c : snapshot_columns()) {
     const std::size_t size = std::visit([](const auto& v) { return v.size(); }, s.values(c.name));
     EXPECT_EQ(size, 3 * c.values_per_row(D)) << c.name;
@@ -665,8 +672,18 @@ void expect_every_column_round_trips(const SampleBody<D>& body) {
   const std::string open = "<Attribute Name=\"";
   for (std::size_t at = xml.find(open); at != std::string::npos; at = xml.find(open, at + 1))
     attributes.push_back(xml.substr(at + open.size(), xml.find('"', at + open.size()) - at - open.size()));
-  EXPECT_EQ(attributes,
-            (std::vector<std::string>{"velocity", "displacement", "orientation", "broken_bonds", "mass", "global_id"}));
+  EXPECT_EQ(attributes, (std::vector<std::string>{"velocity", "displacement", "orientation", "broken_bonds", "mass",
+                                                  "calving_label", "global_id"}));
+  // Without the part's values the column is absent from the file and its index (runs without [calving]).
+  const SnapshotData plain = make_snapshot(body.particles, body.bonds, 3, 0.25);
+  EXPECT_FALSE(plain.holds("calving_label"));
+  TempDir other;
+  {
+    SnapshotWriter writer(other.str());
+    writer.write(plain);
+  }
+  EXPECT_FALSE(read_snapshot(other.h5(), 0).holds("calving_label"));
+  EXPECT_EQ(read_text(other.xdmf()).find("calving_label"), std::string::npos);
 }
 
 TEST(SnapshotColumns, EveryColumnRoundTripsByName) {
