@@ -1766,6 +1766,11 @@ void read_calving(Reader& top, Scene& scene) {
   c.seaward = (1.0 / length) * seaward;
   c.floating_fraction = r.number("floating_fraction", "a number in (0, 1] (submerged volume share)", 0.8,
                                  [](double v) { return v > 0.0 && v <= 1.0; });
+  if (r.has("front_bin_width") && dim != 3)
+    r.fail_at(r.find("front_bin_width"), "front_bin_width",
+              "the front per across-flow bin is for 3D scenes (a 2D section has one front)");
+  c.front_bin_width =
+      r.number("front_bin_width", "a positive number (m, the across-flow width of a front bin)", 0.0, positive);
   r.finish();
 }
 

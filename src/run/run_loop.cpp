@@ -396,12 +396,15 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   std::unique_ptr<CsvWriter> probes;
   if (root && sim.probes().any()) probes = continued_csv(dir + "/probes.csv", sim.probes().columns(), restart_step);
   // Calving ([calving], src/run/parts/calving.hpp): the iceberg catalogue and a row per detection.
-  std::unique_ptr<CsvWriter> icebergs, calving_rows;
+  std::unique_ptr<CsvWriter> icebergs, calving_rows, calving_front;
   if (root && !restart_step && sim.calving().enabled())
-    for (const char* name : {"icebergs.csv", "calving.csv"}) std::filesystem::remove(std::filesystem::path(dir) / name);
+    for (const char* name : {"icebergs.csv", "calving.csv", "calving_front.csv"})
+      std::filesystem::remove(std::filesystem::path(dir) / name);
   if (root && sim.calving().enabled()) {
     icebergs = continued_csv(dir + "/icebergs.csv", Calving<D>::iceberg_columns(), restart_step);
     calving_rows = continued_csv(dir + "/calving.csv", Calving<D>::calving_columns(), restart_step);
+    if (sim.calving().writes_front_bins())
+      calving_front = continued_csv(dir + "/calving_front.csv", Calving<D>::front_columns(), restart_step);
   }
   // Fretting ([fretting], src/run/parts/fretting.hpp): per cycle and per recorded step of the driven indenter.
   Fretting<D> fretting(scene, sim, plan.steps, plan.dt);
@@ -483,6 +486,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
           if (icebergs) icebergs->row(row);
         for (const std::vector<double>& row : sim.calving().take_calving_rows())
           if (calving_rows) calving_rows->row(row);
+        for (const std::vector<double>& row : sim.calving().take_front_rows())
+          if (calving_front) calving_front->row(row);
       }
       if (fretting.enabled()) {
         fretting.observe(sim, [&](double v) { return comm.size() > 1 ? comm.max(v) : v; });

@@ -368,6 +368,7 @@ struct CalvingSpec {
   std::string glacier_group;        // the scene group whose clusters are the glacier (e.g. the held bed layer)
   Vec3 seaward{1.0, 0.0, 0.0};      // unit, horizontal: the front position is the largest x . seaward
   double floating_fraction = 0.8;   // 1: an iceberg floats when its submerged volume share reaches this
+  double front_bin_width = 0.0;     // m, 3D: the front per across-flow bin of this width (calving_front.csv); 0: none
 };
 
 struct Scene {

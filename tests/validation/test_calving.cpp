@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -142,6 +143,42 @@ TEST(Calving, BadKeysAreRefusedNamingTheKey) {
   EXPECT_NE(message({"calving.floating_fraction=1.5"}).find("calving.floating_fraction"), std::string::npos);
   EXPECT_NE(message({"calving.seaward=[0.0, 1.0]"}).find("calving.seaward"), std::string::npos);
   EXPECT_NE(message({"calving.size=3"}).find("calving.size"), std::string::npos);
+  EXPECT_NE(message({"calving.front_bin_width=10.0"}).find("for 3D scenes"), std::string::npos);  // a 2D strip
+}
+
+// calving_front.csv's rows (3D): a block whose seaward half is cut away on one side has a stepped front; each
+// across-flow bin reports the largest x of its glacier particles, computed here from the particles.
+TEST(Calving, FrontPerAcrossFlowBinFollowsAStep) {
+  const std::string scene =
+      "dimension = 3\n" + testing::rock() + testing::lattice_table("simple_cubic", "0.1") +
+      testing::box_geometry("0.0, 0.0, 0.0", "1.0, 0.39, 0.2",
+                            "subtract = [ { type = \"box\", min = [0.55, -1.0, -1.0], max = [2.0, 0.15, 1.0] } ]\n") +
+      testing::fixed_group("anchor", "-1.0, -1.0, -1.0", "0.15, 1.0, 1.0") + testing::auto_steps(2) +
+      testing::no_snapshots() + "[calving]\nevery = 1\nglacier_group = \"anchor\"\nfront_bin_width = 0.2\n";
+  TestRun<3> run(scene);
+  run.sim.step(false);
+  run.sim.step(false);  // the detection at step 1 runs in the second step
+  const Particles<3>& p = run.sim.particles();
+  std::map<std::int64_t, double> expected;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const auto bin = static_cast<std::int64_t>(std::floor(p.position[a][1] / 0.2));
+    const auto [at, added] = expected.emplace(bin, p.position[a][0]);
+    if (!added) at->second = std::max(at->second, p.position[a][0]);
+  }
+  ASSERT_EQ(expected.size(), 2u);
+  const std::vector<std::vector<double>> rows = run.sim.calving().take_front_rows();
+  ASSERT_EQ(rows.size(), 2u);  // one detection (step 1), two bins
+  std::size_t r = 0;
+  for (const auto& [bin, front] : expected) {
+    EXPECT_EQ(rows[r][0], 1.0);
+    EXPECT_EQ(rows[r][2], double(bin));
+    EXPECT_DOUBLE_EQ(rows[r][3], 0.2 * double(bin));
+    EXPECT_DOUBLE_EQ(rows[r][4], 0.2 * double(bin + 1));
+    EXPECT_EQ(rows[r][5], front);
+    ++r;
+  }
+  EXPECT_NEAR(rows[0][5], 0.5, 1e-6);  // the cut side: sites up to x = 0.5
+  EXPECT_NEAR(rows[1][5], 1.0, 1e-6);  // the whole length
 }
 
 // Synthetic sizes v = v_min (1 - u)^(-1/(tau - 1)) for u uniform on [0, 1) (the inverse of the power law's

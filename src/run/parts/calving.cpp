@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <numeric>
 #include <utility>
 
@@ -131,6 +132,8 @@ Calving<D>::Calving(const Scene& scene, const Body<D>& body) : enabled_(scene.ca
     glacier_set_.push_back(body.group_sets.contains(set, glacier_group) ? 1 : 0);
   seaward_ = c.seaward;
   floating_fraction_ = c.floating_fraction;
+  front_bin_width_ = c.front_bin_width;
+  across_ = cross(Vec3{0.0, 0.0, 1.0}, seaward_);  // 3D: z up, so a right-handed (seaward, across, up)
   ocean_ = scene.ocean;
   for (const MaterialSpec& m : scene.materials) density_of_material_.push_back(m.density);
   label_.assign(body.particles.n_owned, kCalvingGlacier);
@@ -150,6 +153,11 @@ std::vector<std::string> Calving<D>::calving_columns() {
   return {
       "step",           "time",          "glacier_particles", "icebergs", "icebergs_calved", "calved_volume",
       "iceberg_volume", "debris_volume", "calving_rate",      "front",    "largest_iceberg", "largest_iceberg_volume"};
+}
+
+template <int D>
+std::vector<std::string> Calving<D>::front_columns() {
+  return {"step", "time", "bin", "across_min", "across_max", "front"};
 }
 
 template <int D>
@@ -208,6 +216,7 @@ void Calving<D>::detect(const Body<D>& body, Halo<D>& halo, std::int64_t step, d
   std::vector<std::vector<double>> send(static_cast<std::size_t>(ranks));
   std::vector<std::pair<int, std::size_t>> sent_from;  // (destination, owned particle), in send order per rank
   double front = -std::numeric_limits<double>::infinity();
+  std::map<std::int64_t, double> front_of_bin;  // across-flow bin -> its glacier front
   std::int64_t glacier_particles = 0;
   for (std::size_t a = 0; a < owned; ++a) {
     Vec3 x{};
@@ -215,6 +224,11 @@ void Calving<D>::detect(const Body<D>& body, Halo<D>& halo, std::int64_t step, d
     if (label[a] < 0.0) {
       ++glacier_particles;
       front = std::max(front, dot(x, seaward_));
+      if (front_bin_width_ > 0.0) {
+        const auto bin = static_cast<std::int64_t>(std::floor(dot(x, across_) / front_bin_width_));
+        const auto [at, added] = front_of_bin.emplace(bin, dot(x, seaward_));
+        if (!added) at->second = std::max(at->second, dot(x, seaward_));
+      }
       label_[a] = kCalvingGlacier;
       continue;
     }
@@ -315,6 +329,21 @@ void Calving<D>::detect(const Body<D>& body, Halo<D>& halo, std::int64_t step, d
   // 5. The catalogue's new rows and this detection's row, from the clusters in id order.
   front = halo.max(front);
   glacier_particles = halo.sum(glacier_particles);
+  if (front_bin_width_ > 0.0) {
+    // Every rank's (bin, front) pairs to every rank; the maximum per bin does not depend on the order.
+    std::vector<double> mine;
+    for (const auto& [bin, x] : front_of_bin) mine.insert(mine.end(), {double(bin), x});
+    if (halo.distributed())
+      for (const std::vector<double>& from :
+           halo.all_to_all(std::vector<std::vector<double>>(static_cast<std::size_t>(ranks), mine)))
+        for (std::size_t q = 0; q + 2 <= from.size(); q += 2) {
+          const auto [at, added] = front_of_bin.emplace(static_cast<std::int64_t>(from[q]), from[q + 1]);
+          if (!added) at->second = std::max(at->second, from[q + 1]);
+        }
+    for (const auto& [bin, x] : front_of_bin)
+      front_rows_.push_back(
+          {double(step), time, double(bin), double(bin) * front_bin_width_, double(bin + 1) * front_bin_width_, x});
+  }
   double iceberg_volume = 0.0, debris_volume = 0.0;
   std::int64_t icebergs = 0;
   const CalvingCluster* largest = nullptr;

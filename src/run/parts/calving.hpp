@@ -56,6 +56,11 @@ class Calving {
   static std::vector<std::string> calving_columns();
   std::vector<std::vector<double>> take_iceberg_rows() { return std::exchange(iceberg_rows_, {}); }
   std::vector<std::vector<double>> take_calving_rows() { return std::exchange(calving_rows_, {}); }
+  // calving_front.csv (3D, calving.front_bin_width > 0): per detection, a row per across-flow bin that holds
+  // glacier particles: the bin's across-flow range and the largest x . seaward of its glacier particles.
+  bool writes_front_bins() const { return enabled_ && front_bin_width_ > 0.0; }
+  static std::vector<std::string> front_columns();
+  std::vector<std::vector<double>> take_front_rows() { return std::exchange(front_rows_, {}); }
 
   // Per owned particle: 0 the glacier (or no detection yet), an iceberg's id, or -1 debris.
   const std::vector<std::int64_t>& labels() const { return label_; }
@@ -91,12 +96,14 @@ class Calving {
   std::vector<std::uint8_t> glacier_set_;  // per group set: whether it holds the glacier group
   Vec3 seaward_{};
   double floating_fraction_ = 1.0;
+  double front_bin_width_ = 0.0;  // m
+  Vec3 across_{};                 // unit, horizontal, across flow: vertical x seaward
   OceanSpec ocean_;
   std::vector<double> density_of_material_;  // kg/m^3
 
   std::vector<std::int64_t> label_;  // per owned particle
   std::vector<CalvingCluster> clusters_;
-  std::vector<std::vector<double>> iceberg_rows_, calving_rows_;
+  std::vector<std::vector<double>> iceberg_rows_, calving_rows_, front_rows_;
   double previous_volume_ = 0.0;  // m^3, calved at the last detection
   double previous_time_ = 0.0;    // s
   std::int64_t icebergs_reported_ = 0;
