@@ -130,6 +130,18 @@ JsonObject& JsonObject::add(const std::string& key, const JsonObject& value) {
   return *this;
 }
 
+JsonObject& JsonObject::add(const std::string& key, const std::vector<double>& values) {
+  std::string array = "[";
+  char buf[32];
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (std::isfinite(values[i])) std::snprintf(buf, sizeof buf, "%.17g", values[i]);
+    else std::snprintf(buf, sizeof buf, "null");
+    array += (i > 0 ? ", " : "") + std::string(buf);
+  }
+  members_.emplace_back(key, array + "]");
+  return *this;
+}
+
 std::string JsonObject::str(int indent) const {
   const std::string pad(2 * (indent + 1), ' '), end_pad(2 * indent, ' ');
   std::string out = "{\n";

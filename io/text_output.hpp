@@ -38,6 +38,8 @@ class JsonObject {
   JsonObject& add(const std::string& key, long long value);
   JsonObject& add(const std::string& key, const std::string& value);
   JsonObject& add(const std::string& key, const JsonObject& value);
+  // An array of numbers on one line (null for a value that is not finite).
+  JsonObject& add(const std::string& key, const std::vector<double>& values);
   std::string str(int indent = 0) const;
 
  private:

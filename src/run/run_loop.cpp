@@ -588,6 +588,20 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // Memory and phase times: the largest over the ranks (the slowest rank sets the pace).
   const MemoryReport memory = memory_of(sim);
   const double bytes_per_rank = comm.max(memory.total());
+  // Every rank's phase times and loop time, in rank order, before they are reduced to the slowest rank's: the
+  // per-rank breakdown and each phase's imbalance (summary.json "timings_per_rank_seconds", docs/scaling.md).
+  std::vector<double> local_times(sim.timers().seconds.begin(), sim.timers().seconds.end());
+  local_times.push_back(loop_seconds);
+  const std::vector<double> times_by_rank = comm.gather_to_root(local_times);
+  JsonObject timings_per_rank;
+  if (root) {
+    const auto ranks = static_cast<std::size_t>(comm.size()), n_times = local_times.size();
+    for (std::size_t p = 0; p < n_times; ++p) {
+      std::vector<double> of_phase(ranks);
+      for (std::size_t r = 0; r < ranks; ++r) of_phase[r] = times_by_rank[r * n_times + p];
+      timings_per_rank.add(p + 1 < n_times ? phase_name(static_cast<Phase>(p)) : "loop", of_phase);
+    }
+  }
   for (double& t : sim.timers().seconds) t = comm.max(t);
   JsonObject timings;
   for (int p = 0; p < static_cast<int>(Phase::count); ++p)
@@ -619,7 +633,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("ranks", static_cast<long long>(comm.size()))
       .add("bond_loads", std::string(scene.bonding.loads == BondLoads::streamed ? "streamed" : "stored"))
       .add("energy", ledger_json(sim.ledger(), sim.melting_enabled(), sim.plasticity_enabled()))
-      .add("timings_seconds", timings);
+      .add("timings_seconds", timings)
+      .add("timings_per_rank_seconds", timings_per_rank);
   if (sim.melting_enabled()) summary.add("bonds_melted", static_cast<long long>(bonds_melted));
   if (sim.plasticity_enabled()) summary.add("bonds_yielded", static_cast<long long>(bonds_yielded));
   if (sim.calving().enabled())

@@ -50,7 +50,8 @@ std::string summary_results(const fs::path& dir) {
       if (l.find('}') != std::string::npos) --depth_skipped;
       continue;
     }
-    if (l.find("\"timings_seconds\"") != std::string::npos) {
+    if (l.find("\"timings_seconds\"") != std::string::npos ||
+        l.find("\"timings_per_rank_seconds\"") != std::string::npos) {
       depth_skipped = 1;
       continue;
     }
