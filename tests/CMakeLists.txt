@@ -126,7 +126,9 @@ if(CLANG_FORMAT)
 endif()
 
 # The job scripts of jobscripts/ submitted to a real one-node Slurm (tools/slurm-local.sh, tests/batch): a
-# single run, a checkpoint chain of three jobs against the run never stopped, a job array. The fixture's
+# single run, a checkpoint chain of three jobs against the run never stopped (signalled by the test), a chain
+# signalled by Slurm at its time limit, bench/scaling/scaling.slurm as one allocation and as a job array, a
+# job array; and the plain scaling driver (mpiexec). The fixture's
 # batch_start starts this build's own Slurm (its directory and ports derived from the build directory, so that
 # two build trees do not meet) and batch_stop stops it, also after a failed test; the tests take the node one
 # at a time. Where Slurm is not installed, one skipped test says so.
@@ -139,14 +141,21 @@ if(NUMFRAC_SBATCH)
   set(batch_environment "NUMFRAC_SOURCE_DIR=${PROJECT_SOURCE_DIR}" "BATCH_WORK=${CMAKE_CURRENT_BINARY_DIR}/batch"
       "NUMFRAC_SLURM_DIR=/tmp/numfrac-slurm-${batch_build_tag}" "NUMFRAC_SLURM_PORT=${batch_slurm_port}"
       "BATCH_PYTHON=${numfrac_plot_python}")
-  foreach(mode start single chain array stop)
+  foreach(mode start single chain chain_limit scaling array stop)
     add_test(NAME batch_${mode} COMMAND bash ${PROJECT_SOURCE_DIR}/tests/batch/batch_test.sh ${mode} $<TARGET_FILE:numfrac>)
     set_tests_properties(batch_${mode} PROPERTIES ENVIRONMENT "${batch_environment}" LABELS batch TIMEOUT 300
                          RESOURCE_LOCK numfrac_slurm SKIP_RETURN_CODE 77)
   endforeach()
   set_tests_properties(batch_start PROPERTIES FIXTURES_SETUP numfrac_slurm)
   set_tests_properties(batch_stop PROPERTIES FIXTURES_CLEANUP numfrac_slurm)
-  set_tests_properties(batch_single batch_chain batch_array PROPERTIES FIXTURES_REQUIRED numfrac_slurm)
+  set_tests_properties(batch_single batch_chain batch_chain_limit batch_scaling batch_array PROPERTIES FIXTURES_REQUIRED
+                       numfrac_slurm)
+  # The chain at Slurm's own time limit runs for minutes (its links are signalled at Slurm's 30-s checks).
+  set_tests_properties(batch_chain_limit PROPERTIES TIMEOUT 600)
+  # The plain scaling driver (mpiexec, no Slurm) beside the fixture's tests.
+  add_test(NAME batch_scaling_local COMMAND bash ${PROJECT_SOURCE_DIR}/tests/batch/batch_test.sh scaling_local
+                                            $<TARGET_FILE:numfrac>)
+  set_tests_properties(batch_scaling_local PROPERTIES ENVIRONMENT "${batch_environment}" LABELS batch TIMEOUT 300)
 else()
   add_test(NAME batch_slurm_not_installed COMMAND sh -c
            "echo 'batch tests skipped: sbatch not found (install slurm-wlm and munge: bash tools/install-deps.sh)'; exit 77")

@@ -3,11 +3,12 @@
 
     collect.py DIR        reads DIR/<study>/r<R>_t<T>/{summary.json,meta.json,partition.txt}
                           writes DIR/scaling.csv, DIR/scaling_time.png, DIR/scaling_efficiency.png,
-                          DIR/scaling_phases.png
+                          DIR/scaling_phases.png, DIR/scaling_phases_per_rank.png
 
 Per run: the loop's wall-clock time per step, and per phase the slowest rank's seconds per step
 (summary.json "timings_seconds": bonds, contacts, fracture, integrate, halo = waiting for ghost messages,
-reduce = collective sums, ...); from `numfrac partition` for the same R: the load imbalance (max/mean owned
+reduce = collective sums, ...); from every rank's phase times (summary.json "timings_per_rank_seconds") each
+phase's mean over the ranks and its imbalance max/mean over the ranks; from `numfrac partition` for the same R: the load imbalance (max/mean owned
 particles), the bond ghosts and halo bytes received per step (mean and max over ranks), the edge cut.
 Efficiency against the study's smallest rank count R0 (with T threads):
   strong: E = (t0 R0) / (t R)      ideal 1: time per step falls as 1/R
@@ -63,6 +64,14 @@ def read_runs(root):
             for p in PHASES:
                 row[f"{p}_s_per_step"] = t.get(p, 0.0) / steps
             row["halo_share"] = t.get("halo", 0.0) / t["loop"] if t["loop"] > 0 else 0.0
+            # Every rank's phase times (absent from summaries written before numfrac recorded them).
+            per_rank = s.get("timings_per_rank_seconds", {})
+            row["_per_rank"] = per_rank
+            for p in PHASES + ["loop"]:
+                values = per_rank.get(p)
+                mean = sum(values) / len(values) if values else None
+                row[f"{p}_mean_s_per_step"] = mean / steps if mean is not None else ""
+                row[f"{p}_max_over_mean"] = max(values) / mean if mean else ""
             row.update(partition_figures(os.path.join(d, "partition.txt")))
             rows.append(row)
     for study in ("strong", "weak"):
@@ -79,12 +88,12 @@ def read_runs(root):
 
 
 def write_csv(rows, path):
-    fields = list(rows[0].keys())
+    fields = [k for k in rows[0].keys() if not k.startswith("_")]
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fields)
         w.writeheader()
         for r in sorted(rows, key=lambda r: (r["study"], r["ranks"])):
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items() if k in fields})
 
 
 def plot(rows, root):
@@ -160,6 +169,39 @@ def plot(rows, root):
     fig.savefig(os.path.join(root, "scaling_phases.png"), dpi=120)
     plt.close(fig)
 
+    # Per rank: each configuration's ranks side by side, each rank's phases stacked, so that a phase in which
+    # one rank waits for the others (halo, reduce) or works longer (bonds, contacts) shows as unequal bars.
+    bars = [(r, k) for r in pts for k in range(r["ranks"]) if r["_per_rank"]]
+    fig, ax = plt.subplots(figsize=(max(0.35 * len(bars) + 3, 6), 4.2))
+    x = list(range(len(bars)))
+    bottom = [0.0] * len(bars)
+    for i, p in enumerate(PHASES):
+        h = [r["_per_rank"].get(p, [0.0] * r["ranks"])[k] / r["steps"] * 1e3 for r, k in bars]
+        if not any(h):
+            continue
+        ax.bar(x, h, bottom=bottom, color=f"C{i}", label=p, width=0.8)
+        bottom = [b + v for b, v in zip(bottom, h)]
+    ax.plot(x, [r["_per_rank"]["loop"][k] / r["steps"] * 1e3 for r, k in bars], "k_", ms=12, label="loop (wall)")
+    ax.set_xticks(x, [str(k) for _, k in bars], fontsize=7)
+    start = 0
+    for r in pts:
+        if not r["_per_rank"]:
+            continue
+        mid = start + (r["ranks"] - 1) / 2
+        over = " (over)" if r["oversubscribed"] else ""
+        ax.annotate(f"{r['study']}\n{r['ranks']}x{r['threads']}{over}", (mid, 0), xytext=(0, -16),
+                    textcoords="offset points", ha="center", va="top", fontsize=7, annotation_clip=False)
+        if start > 0:
+            ax.axvline(start - 0.5, color="0.7", lw=0.8)
+        start += r["ranks"]
+    ax.set_xlabel("rank, per configuration", labelpad=26)
+    ax.set_ylabel("ms per step, each rank's own phases")
+    ax.set_title(f"phase breakdown per rank, {title_host}", fontsize=9)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    fig.savefig(os.path.join(root, "scaling_phases_per_rank.png"), dpi=120)
+    plt.close(fig)
+
 
 def main():
     root = sys.argv[1] if len(sys.argv) > 1 else "bench/scaling/results"
@@ -174,7 +216,8 @@ def main():
               f"halo wait {r['halo_share'] * 100:.1f} %, imbalance {r['imbalance']:.3f}, "
               f"halo {r['halo_bytes_max'] / 1e3:.0f} kB/step (max rank)")
     plot(rows, root)
-    print(f"collect.py: plots -> {root}/scaling_time.png, scaling_efficiency.png, scaling_phases.png")
+    print(f"collect.py: plots -> {root}/scaling_time.png, scaling_efficiency.png, scaling_phases.png, "
+          "scaling_phases_per_rank.png")
 
 
 if __name__ == "__main__":

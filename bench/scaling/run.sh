@@ -13,6 +13,8 @@
 #   --out DIR                  results [bench/scaling/results]
 #   --launcher mpiexec|srun    [mpiexec; scaling.slurm passes srun]
 #   --numfrac EXE              [build/release/numfrac]
+#   --predict                  then bench/scaling/predict.py DIR: the predicted curve to 10^4 ranks beside
+#                              the measured points (DIR/prediction.csv, DIR/scaling_prediction.png)
 #   --point I                  run only the I-th point (0-based, strong points first, then weak) and collect:
 #                              what each task of a job array does (scaling.slurm with --array)
 #
@@ -29,8 +31,10 @@ scene="$root/scenes/bench/notched_bar.toml"
 study=both ranks="1 2 4" threads=1 steps=200 spacing=0.008 out="$root/bench/scaling/results" launcher=mpiexec
 numfrac="$root/build/release/numfrac"
 point=""
+predict=false
 while [ $# -gt 0 ]; do
   case "$1" in
+    --predict) predict=true; shift; continue ;;
     --study) study="$2" ;;
     --ranks) ranks="$2" ;;
     --threads) threads="$2" ;;
@@ -74,7 +78,8 @@ for s in "${studies[@]}"; do
     mkdir -p "$dir"
     over=false
     [ $((r * threads)) -gt "$cores" ] && over=true
-    "$numfrac" partition "$scene" --ranks "$r" --set "lattice.spacing=$sp" >"$dir/partition.txt" 2>&1
+    "$numfrac" partition "$scene" --ranks "$r" --set "lattice.spacing=$sp" >"$dir/partition.txt" 2>&1 ||
+      { cat "$dir/partition.txt" >&2; echo "bench/scaling: numfrac partition of the $s point on $r ranks failed" >&2; exit 1; }
     args=(run "$scene" --quiet --steps "$steps" --threads "$threads" --set "lattice.spacing=$sp" --out "$dir/run")
     if [ "$launcher" = srun ]; then
       srun_opts=(--ntasks="$r" --cpus-per-task="$threads" --cpu-bind=cores)
@@ -89,7 +94,10 @@ for s in "${studies[@]}"; do
 {"study": "$s", "ranks": $r, "threads": $threads, "cores": $cores, "oversubscribed": $over, "spacing": $sp,
  "steps": $steps, "launcher": "$launcher", "load": "$(cut -d' ' -f1-3 /proc/loadavg)"}
 EOF
-    echo "bench/scaling: $s r=$r t=$threads spacing=$sp$($over && echo ' (oversubscribed)'): $(grep -o '"loop": [0-9.e+-]*' "$dir/summary.json")"
+    echo "bench/scaling: $s r=$r t=$threads spacing=$sp$($over && echo ' (oversubscribed)'): $(grep -m1 -o '"loop": [0-9.e+-]*' "$dir/summary.json")"
   done
 done
 "$python" "$root/bench/scaling/collect.py" "$out"
+if $predict; then
+  "$python" "$root/bench/scaling/predict.py" "$out" --numfrac "$numfrac"
+fi

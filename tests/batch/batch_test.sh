@@ -2,18 +2,22 @@
 # The job scripts of jobscripts/ submitted to a real one-node Slurm (tools/slurm-local.sh), as ctest runs them:
 #
 #   batch_test.sh start|stop [NUMFRAC]           the fixture: start the local Slurm / stop it and remove it
-#   batch_test.sh single|chain|array NUMFRAC     one test: submit, wait with squeue, check the outputs
+#   batch_test.sh single|chain|chain_limit|array NUMFRAC
+#                                                one test: submit, wait with squeue (and read the finished
+#                                                job's record with sacct --completion), check the outputs
 #
 # Environment (set by tests/CMakeLists.txt): NUMFRAC_SOURCE_DIR, BATCH_WORK (a directory for the tests'
 # runs), NUMFRAC_SLURM_DIR and NUMFRAC_SLURM_PORT (this build's Slurm), BATCH_PYTHON (python3 with h5py).
 # Exit 77 (ctest: skipped) only where Slurm is not installed or the tests do not run as root.
 set -euo pipefail
 
-mode="${1:?usage: batch_test.sh start|stop|single|chain|array NUMFRAC}"
+mode="${1:?usage: batch_test.sh start|stop|single|chain|chain_limit|scaling|scaling_local|array NUMFRAC}"
 numfrac="${2:-${NUMFRAC:-}}"
 src="${NUMFRAC_SOURCE_DIR:?}"
 work="${BATCH_WORK:?}"
-export SLURM_CONF="${NUMFRAC_SLURM_DIR:?}/slurm.conf"
+# scaling_local needs no Slurm; every other mode needs this build's.
+[ "$mode" = scaling_local ] || : "${NUMFRAC_SLURM_DIR:?}" "${NUMFRAC_SLURM_PORT:?}"
+export SLURM_CONF="${NUMFRAC_SLURM_DIR:-}/slurm.conf"
 # Open MPI under srun (PMIx) as root.
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_pml=ob1
 # Ranks waiting for messages give up their core (the machine may run other tests beside these).
@@ -49,6 +53,22 @@ wait_job() {
   echo "${state} $(scontrol show job -o "$id" | tr ' ' '\n' | sed -n 's/^ExitCode=//p')"
 }
 
+# The job completion record of finished job $1 (sacct --completion reads log/jobcomp.txt: there is no
+# accounting database), fields $2 (sacct -o), '|'-separated. slurmctld writes it as the job ends.
+# An array task (ID_TASK) is recorded under its own job id, which squeue's %A gives.
+job_record() {
+  local record t=0 job_id
+  job_id="$(squeue -h -t all -j "$1" -o %A 2>/dev/null | head -n 1)"
+  job_id="${job_id:-$1}"
+  while :; do
+    record="$(sacct --completion -X -n -P -j "$job_id" -o "$2" 2>/dev/null | head -n 1)"
+    [ -n "$record" ] && { echo "$record"; return 0; }
+    [ "$t" -lt 20 ] || fail "no job completion record for job $1 after 10 s"
+    sleep 0.5
+    t=$((t + 1))
+  done
+}
+
 wait_running() {
   local id="$1" t=0 state
   while :; do
@@ -72,6 +92,24 @@ if bad:
 PY
 }
 
+# The scaling drivers (bench/scaling) on a tiny bar: the notched bar at 0.018 m spacing (1024 spheres; the
+# weak points grow it with R: 1985 and 4199 on 2 and 4 ranks), 20 steps per point, so that a point takes seconds. Their timings mean nothing here;
+# the test checks the CSV's points and the plots (tests/batch/check_scaling.py).
+scaling_args=(--steps 20 --spacing 0.018 --numfrac "$numfrac")
+if [ "$mode" = scaling_local ]; then
+  # The plain driver, mpiexec on this machine without Slurm: 1, 2 and 4 ranks (oversubscribed where the
+  # machine has fewer than 4 cores).
+  [ -x "$numfrac" ] || fail "the numfrac executable '$numfrac' is missing"
+  rm -rf "$work/$mode"
+  mkdir -p "$work/$mode"
+  NUMFRAC_PYTHON="$python" bash "${src}/bench/scaling/run.sh" --ranks "1 2 4" --out "$work/$mode/results" \
+    "${scaling_args[@]}" >"$work/$mode/run.log" 2>&1 || { cat "$work/$mode/run.log"; fail "bench/scaling/run.sh failed"; }
+  "$python" "${src}/tests/batch/check_scaling.py" "$work/$mode/results" mpiexec "$(nproc)" 1 2 4 ||
+    { cat "$work/$mode/run.log"; fail "the local scaling driver's results are not as expected"; }
+  echo "batch test scaling_local: passed ($work/$mode/results)"
+  exit 0
+fi
+
 for t in sbatch slurmctld slurmd munged; do
   command -v "$t" >/dev/null ||
     { echo "batch tests skipped: $t not found (install slurm-wlm and munge: bash tools/install-deps.sh)"; exit 77; }
@@ -90,7 +128,7 @@ case "$mode" in
 esac
 
 # A test that fails leaves no job behind to hold the node: its jobs (by name) are cancelled on exit.
-cleanup_jobs() { scancel --quiet --name=numfrac,numfrac-chain,numfrac-sweep,reference 2>/dev/null || true; }
+cleanup_jobs() { scancel --quiet --name=numfrac,numfrac-chain,numfrac-sweep,numfrac-scaling,reference 2>/dev/null || true; }
 trap cleanup_jobs EXIT
 
 [ -x "$numfrac" ] || fail "the numfrac executable '$numfrac' is missing"
@@ -170,6 +208,94 @@ case "$mode" in
     echo "batch test chain: passed (jobs ${links[*]}: two restarts, the same bits as the run never stopped)"
     ;;
 
+  chain_limit)
+    # The chain forced by Slurm's own time limit: every link has --time=1 and --signal=B:USR1@20, and nothing
+    # but slurmctld signals it. slurmctld checks time limits every 30 s and sends a warning signal up to one
+    # check early: at its first check once the job is 60 - 20 - 30 = 10 s old, so link 1 is signalled 10 to
+    # 40 s after it starts, and each later link about 27 s after (it starts a few seconds after the check that
+    # signalled its predecessor). The run must outlast two links whatever the machine's load: its step count
+    # is set from a calibration run so that it takes about $limit_seconds on one core, against at most
+    # 40 + 27 s in links 1 and 2. The reference (the run never stopped) runs at the same time on the other core.
+    limit_spacing=0.01 # 9060 particles
+    limit_seconds="${BATCH_CHAIN_LIMIT_SECONDS:-120}"
+    signal_offset=20
+    calibration_steps=300
+    srun --ntasks=1 --cpus-per-task=1 --time=5 --job-name=reference \
+      "$numfrac" run "$scene" --out "$dir/calibration" --set "lattice.spacing=$limit_spacing" \
+      --steps "$calibration_steps" --quiet --threads 1 >calibration.log 2>&1 ||
+      { cat calibration.log; fail "the calibration run failed"; }
+    read -r limit_steps snapshot_every < <("$python" - "$dir/calibration/summary.json" "$calibration_steps" "$limit_seconds" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+steps = int(int(sys.argv[2]) * float(sys.argv[3]) / s["timings_seconds"]["loop"]) // 100 * 100
+print(steps, max(steps // 6, 1))
+PY
+    )
+    echo "chain_limit: ${limit_steps} steps (about ${limit_seconds} s on one core at the calibrated speed), a snapshot every ${snapshot_every}"
+    overrides="lattice.spacing=$limit_spacing output.snapshot_every=$snapshot_every"
+    srun --ntasks=1 --cpus-per-task=1 --time=15 --job-name=reference \
+      "$numfrac" run "$scene" --out "$dir/reference" --set "lattice.spacing=$limit_spacing" \
+      --set "output.snapshot_every=$snapshot_every" --steps "$limit_steps" --quiet --threads 1 >reference.log 2>&1 &
+    reference_pid=$!
+    # The successors get the same signal through CHAIN_SBATCH_ARGS (chain.slurm passes on the time limit).
+    id="$(SCENE="$scene" RUN="$dir/run" OVERRIDES="$overrides" NUMFRAC_ARGS="--steps $limit_steps --quiet" CHAIN_MAX_LINKS=12 \
+      CHAIN_SBATCH_ARGS="--signal=B:USR1@$signal_offset" sbatch --parsable --ntasks=1 --cpus-per-task=1 --time=1 \
+      --signal=B:USR1@$signal_offset "${src}/jobscripts/chain.slurm")"
+    links=()
+    while :; do
+      links+=("$id")
+      result="$(wait_job "$id" 150)"
+      log="numfrac-chain-$id.out"
+      [ "$result" = "COMPLETED 0:0" ] || { cat "$log"; fail "link ${#links[@]} (job $id) ended '$result'"; }
+      # The finished job as the job completion record has it (sacct --completion): state, run time, limit.
+      record="$(job_record "$id" State,ExitCode,ElapsedRaw,Timelimit)"
+      echo "link ${#links[@]}: job $id, sacct: $record"
+      grep -q "run complete after" "$log" && break
+      grep -q "SIGUSR1 (time limit near)" "$log" || { cat "$log"; fail "link ${#links[@]} (job $id) ended without Slurm's signal"; }
+      grep -q "stopped with status 99" "$log" || { cat "$log"; fail "link ${#links[@]} (job $id): numfrac did not stop with 99"; }
+      IFS='|' read -r _ _ elapsed limit <<<"$record"
+      [ "$limit" = 1 ] && [ "$elapsed" -lt 60 ] ||
+        fail "link ${#links[@]} (job $id) ran ${elapsed} s under a ${limit}-minute limit: expected the signal before the limit"
+      id="$(sed -n 's/^numfrac chain: next link \([0-9]*\) .*/\1/p' "$log")"
+      [ -n "$id" ] || { cat "$log"; fail "link ${#links[@]} submitted no next link"; }
+    done
+    wait "$reference_pid" || { cat reference.log; fail "the reference run failed"; }
+    check_completed "$dir/reference/summary.json" 1 1
+    check_completed "$dir/run/summary.json" 1 1
+    [ "${#links[@]}" -ge 3 ] ||
+      fail "the run completed after ${#links[@]} link(s), expected at least 3 (two restarts): the machine ran faster than calibrated; raise BATCH_CHAIN_LIMIT_SECONDS (${limit_seconds})"
+    "$python" "${src}/tests/batch/compare_runs.py" "$dir/reference" "$dir/run" || fail "the chained run differs from the reference"
+    echo "batch test chain_limit: passed (jobs ${links[*]}: $((${#links[@]} - 1)) restarts at Slurm's time-limit signal, the same bits as the run never stopped)"
+    ;;
+
+  scaling)
+    # bench/scaling/scaling.slurm both ways on 2 tasks, 1 and 2 ranks: one allocation with one srun step per
+    # point, and a job array with one point per task (each task collects what is there; the last one the
+    # whole CSV). Submitted from the source tree (the script runs bench/scaling/run.sh from the directory
+    # sbatch was called in); results and logs go to this test's directory.
+    for how in allocation array; do
+      array_args=()
+      [ "$how" = array ] && array_args=(--array=0-3)
+      id="$(cd "$src" && NUMFRAC_PYTHON="$python" sbatch --parsable --ntasks=2 --cpus-per-task=1 --time=10 "${array_args[@]}" \
+        --output="$dir/numfrac-scaling-%A-%a.out" bench/scaling/scaling.slurm --ranks "1 2" --out "$dir/$how" "${scaling_args[@]}")"
+      tasks=("$id")
+      [ "$how" = array ] && tasks=("${id}_0" "${id}_1" "${id}_2" "${id}_3")
+      for task in "${tasks[@]}"; do
+        result="$(wait_job "$task" 200)"
+        [ "$result" = "COMPLETED 0:0" ] || { cat "$dir"/numfrac-scaling-"$id"-*.out; fail "$how job $task ended '$result'"; }
+        job_record "$task" State,ExitCode >/dev/null
+      done
+      # The array's tasks run one after another here (each takes both CPUs): the last collected every point.
+      "$python" "${src}/tests/batch/check_scaling.py" "$dir/$how" srun 2 1 2 ||
+        { cat "$dir"/numfrac-scaling-"$id"-*.out; fail "the $how results of scaling.slurm are not as expected"; }
+      [ "$how" = array ] && for point in 0 1 2 3; do
+        grep -q "bench/scaling: .* r=" "$dir/numfrac-scaling-${id}-${point}.out" ||
+          fail "array task $point ran no point"
+      done
+    done
+    echo "batch test scaling: passed (scaling.slurm as one allocation and as a job array, 4 points each)"
+    ;;
+
   array)
     # Two tensile strengths x two seeds: four tasks, one output directory each.
     id="$(SCENE="$scene" OUT="$dir/sweep" NUMFRAC_ARGS="--steps 1500 --set lattice.spacing=$spacing --quiet" \
@@ -201,7 +327,7 @@ PY
     echo "batch test array: passed (array job $id, 4 tasks)"
     ;;
   *)
-    echo "usage: batch_test.sh start|stop|single|chain|array" >&2
+    echo "usage: batch_test.sh start|stop|single|chain|chain_limit|scaling|scaling_local|array" >&2
     exit 2
     ;;
 esac
