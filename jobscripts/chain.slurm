@@ -4,7 +4,8 @@
 #   SCENE=scenes/my.toml RUN=$SCRATCH/my-run sbatch --time=12:00:00 jobscripts/chain.slurm
 #
 # --signal=B:USR1@300 makes Slurm send SIGUSR1 to this batch script 300 s before the time limit (Slurm may
-# send it up to a minute earlier; a --time at or below 5 minutes gets it at once, so keep --time well above). The script forwards it to numfrac (through srun), which finishes its step,
+# send it up to 30 s earlier, at its first 30-s check with under 330 s left; a --time at or below 5 minutes gets
+# it at once, so keep --time well above; give --signal in CHAIN_SBATCH_ARGS too where it differs). The script forwards it to numfrac (through srun), which finishes its step,
 # writes a checkpoint, a snapshot and summary.json, and exits with 99. The script then submits the next link
 # of the chain, --dependency=afterany on this job, with the same resources and RUN; the next link restarts
 # from the newest checkpoint in RUN/checkpoints. The chain ends when numfrac completes the run (exit 0), fails

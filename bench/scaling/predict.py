@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """Predicted strong-scaling efficiency to 1e4 ranks from `numfrac partition` and a network model.
 
-    predict.py DIR [--spacing 0.00178] [--ranks "1 2 ... 10000"] [--ranks-per-node 8]
+    predict.py DIR [--spacing 0.00178] [--ranks "1 2 ... 10000"] [--ranks-per-node 8] [--jobs N] [--numfrac EXE]
 
 Needs DIR/scaling.csv (bench/scaling/run.sh: the measured 1-rank time per step and bond count) and runs
 `numfrac partition` on scenes/bench/notched_bar.toml at --spacing (0.00178 m: 1.0e6 spheres, 6.0e6 bonds) for
-each R, keeping the outputs in DIR/predict/partition_r<R>.txt (reused when present). Writes
+each R, N at a time (default: the cores), keeping the outputs in DIR/predict/partition_r<R>.txt (reused when
+present: delete them after a change to the partitioner). Writes
 DIR/prediction.csv and DIR/scaling_prediction.png (predicted curves beside the measured points).
 
 The model, per step on R ranks (every figure per step, the slowest rank's):
@@ -26,6 +27,7 @@ node's injection bandwidth per direction, shared by its ranks):
 The latencies are round figures of the order those sources give for MPI between nodes; they are model
 inputs, not measurements of numfrac.
 """
+import concurrent.futures
 import csv
 import math
 import os
@@ -86,6 +88,11 @@ def main():
     base = min(measured, key=lambda r: int(r["ranks"]))
     seconds_per_bond_step = float(base["time_per_step_s"]) / float(base["bonds"])
 
+    # The partitions first, as many at a time as there are cores (each builds the whole 1e6-sphere body, most
+    # of its time, and needs about 1 GB); partition() then reads the files.
+    jobs = int(arg("--jobs", str(os.cpu_count() or 1)))
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(jobs, 1)) as pool:
+        list(pool.map(lambda r: partition(root, numfrac, scene, spacing, r), ranks_list))
     rows = []
     for ranks in ranks_list:
         p = partition(root, numfrac, scene, spacing, ranks)

@@ -13,8 +13,9 @@
 #   --out DIR                  results [bench/scaling/results]
 #   --launcher mpiexec|srun    [mpiexec; scaling.slurm passes srun]
 #   --numfrac EXE              [build/release/numfrac]
-#   --predict                  then bench/scaling/predict.py DIR: the predicted curve to 10^4 ranks beside
-#                              the measured points (DIR/prediction.csv, DIR/scaling_prediction.png)
+#   --predict                  then bench/scaling/predict.py DIR (its partitions made afresh): the predicted
+#                              curve to 10^4 ranks beside the measured points (DIR/prediction.csv,
+#                              DIR/scaling_prediction.png)
 #   --point I                  run only the I-th point (0-based, strong points first, then weak) and collect:
 #                              what each task of a job array does (scaling.slurm with --array)
 #
@@ -99,5 +100,7 @@ EOF
 done
 "$python" "$root/bench/scaling/collect.py" "$out"
 if $predict; then
+  # Partitions made by this numfrac only (predict.py reuses the files it finds).
+  rm -rf "$out/predict"
   "$python" "$root/bench/scaling/predict.py" "$out" --numfrac "$numfrac"
 fi

@@ -148,6 +148,8 @@ case "$mode" in
     result="$(wait_job "$id")"
     echo "job $id: $result"
     [ "$result" = "COMPLETED 0:0" ] || { cat "numfrac-$id.out"; fail "job $id ended '$result', expected 'COMPLETED 0:0'"; }
+    record="$(job_record "$id" State,ExitCode)"
+    [ "$record" = "COMPLETED|0:0" ] || fail "sacct --completion says '$record' for job $id, squeue '$result'"
     grep -q "2 ranks x 1 threads" "numfrac-$id.out" || fail "numfrac-$id.out does not report 2 ranks x 1 thread"
     grep -q "run complete" "numfrac-$id.out" || fail "numfrac-$id.out does not report the run complete"
     check_completed "$dir/run/summary.json" 2 1
