@@ -7,7 +7,8 @@
 
 Per run: the loop's wall-clock time per step, and per phase the slowest rank's seconds per step
 (summary.json "timings_seconds": bonds, contacts, fracture, integrate, halo = waiting for ghost messages,
-reduce = collective sums, ...); from every rank's phase times (summary.json "timings_per_rank_seconds") each
+reduce = collective sums, ...); the ghost-update bytes sent per step over all ranks (summary.json "halo",
+measured); from every rank's phase times (summary.json "timings_per_rank_seconds") each
 phase's mean over the ranks and its imbalance max/mean over the ranks; from `numfrac partition` for the same R: the load imbalance (max/mean owned
 particles), the bond ghosts and halo bytes received per step (mean and max over ranks), the edge cut.
 Efficiency against the study's smallest rank count R0 (with T threads):
@@ -64,6 +65,8 @@ def read_runs(root):
             for p in PHASES:
                 row[f"{p}_s_per_step"] = t.get(p, 0.0) / steps
             row["halo_share"] = t.get("halo", 0.0) / t["loop"] if t["loop"] > 0 else 0.0
+            # Measured: the bytes of the ghost updates over the run, summed over the ranks (summary.json "halo").
+            row["ghost_update_bytes_per_step"] = s.get("halo", {}).get("ghost_update_bytes", 0.0) / steps
             # Every rank's phase times (absent from summaries written before numfrac recorded them).
             per_rank = s.get("timings_per_rank_seconds", {})
             row["_per_rank"] = per_rank

@@ -100,7 +100,7 @@ if [ "$mode" = scaling_local ]; then
   # The plain driver, mpiexec on this machine without Slurm: 1, 2 and 4 ranks (oversubscribed where the
   # machine has fewer than 4 cores).
   [ -x "$numfrac" ] || fail "the numfrac executable '$numfrac' is missing"
-  rm -rf "$work/$mode"
+  rm -rf "${work:?}/${mode:?}"
   mkdir -p "$work/$mode"
   NUMFRAC_PYTHON="$python" bash "${src}/bench/scaling/run.sh" --ranks "1 2 4" --out "$work/$mode/results" \
     "${scaling_args[@]}" >"$work/$mode/run.log" 2>&1 || { cat "$work/$mode/run.log"; fail "bench/scaling/run.sh failed"; }
