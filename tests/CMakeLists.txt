@@ -152,6 +152,8 @@ if(NUMFRAC_SBATCH)
                        numfrac_slurm)
   # The chain at Slurm's own time limit runs for minutes (its links are signalled at Slurm's 30-s checks).
   set_tests_properties(batch_chain_limit PROPERTIES TIMEOUT 600)
+  # The two-rank chain slows with the load of the machine (about 4 minutes on 2 busy cores).
+  set_tests_properties(batch_chain PROPERTIES TIMEOUT 600)
   # The plain scaling driver (mpiexec, no Slurm) beside the fixture's tests.
   add_test(NAME batch_scaling_local COMMAND bash ${PROJECT_SOURCE_DIR}/tests/batch/batch_test.sh scaling_local
                                             $<TARGET_FILE:numfrac>)
