@@ -238,7 +238,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // Installed before set-up, so a signal during the build or the time-step bound still ends in a summary.
   catch_stop_signals();
   // Refused before set-up rather than at the first repartition (Simulation::migrate).
-  if (options.repartition_every > 0 && comm.size() > 1 && scene.periodic.any())
+  if (options.repartition_every > 0 && (comm.size() > 1 || options.distributed) && scene.periodic.any())
     throw InputError(
         "--repartition-every: a periodic body keeps the partition it started with (its periodic images do not "
         "migrate)");

@@ -548,6 +548,41 @@ TEST(Distributed, ShearedPeriodicPlateWithTheParticleCriterionIsBitIdenticalToOn
   expect_periodic_identical_to_one_rank<2>(sheared_periodic_plate("[fracture]\ncriterion = \"particle\"\n"), 1500);
 }
 
+// `--repartition-every` with a periodic body on the distributed path (several ranks, or `--distributed` on one)
+// is refused before set-up (the images do not migrate): one InputError naming the option, and no output
+// directory made. On one rank without `--distributed` there is nothing to repartition and the run goes on.
+TEST(Distributed, RepartitionEveryWithAPeriodicBodyIsRefusedBeforeSetUp) {
+  const Communicator& comm = *g_comm;
+  const Scene scene = read_scene_text(sheared_periodic_plate(), "periodic_cell");
+  std::string dir =
+      (std::filesystem::temp_directory_path() / ("numfrac_mpi_periodic_rep_" + std::to_string(getpid()))).string();
+  comm.broadcast(dir, 0);
+  RunOptions options;
+  options.out_dir = dir;
+  options.steps = 5;
+  options.progress = false;
+  options.repartition_every = 2;
+  for (const bool distributed : {true, false}) {
+    if (!distributed && comm.size() > 1) continue;
+    options.distributed = distributed;
+    std::string refusal;
+    int status = -1;
+    try {
+      status = run_scene(scene, options, comm);
+    } catch (const InputError& e) {
+      refusal = e.what();
+    }
+    if (!distributed) {
+      EXPECT_EQ(status, 0) << refusal;
+    } else {
+      EXPECT_NE(refusal.find("--repartition-every: a periodic body keeps the partition"), std::string::npos) << refusal;
+      EXPECT_FALSE(std::filesystem::exists(dir)) << "the refused run wrote " << dir;
+    }
+    comm.barrier();
+  }
+  if (comm.is_root()) std::filesystem::remove_all(dir);
+}
+
 TEST(Distributed, ShearedPeriodicBlock3DIsBitIdenticalToOneRank) {
   // 6 x 3 x 3 cubic cells, periodic along x, y and z (the lanes kernel across the faces).
   expect_periodic_identical_to_one_rank<3>(R"(

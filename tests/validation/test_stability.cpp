@@ -3,7 +3,9 @@
 // step of a central-force triangular lattice is 0.8165 sqrt(m / k_n) (docs/validation.md).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "support/scenes.hpp"
@@ -74,6 +76,64 @@ TEST(Stability, TriangularCentralForceReference) {
   // Finite-size: the free-surface modes lie just below the bulk band edge; 1 % covers a 30 x 30 sample.
   EXPECT_GE(bound.lanczos_translation, reference * (1.0 - 1e-3));
   EXPECT_LE(bound.lanczos_translation, reference * 1.01);
+}
+
+// The measured case: a bonded FCC ball of rock (wave speed sqrt(E/rho) = 2774 m/s) thrown at a wall at
+// 1000 m/s (0.36 of it) at the default safety 0.5. Its particles change speed by up to 2000 m/s within the
+// contact, but the guard watches dt |dv| against the radius, which the bounce keeps below a half: the impact
+// completes and its energy never rises above the initial kinetic energy. The same ball at 1.05 of the critical
+// step is stopped with the named-particle message.
+std::string ball_at_a_wall() {
+  return "dimension = 3\n" + material_table("rock", "2600.0", "2.0e10", "0.2", "damping = 0.0\n") +
+         lattice_table("fcc", "0.004") +
+         "[geometry]\nshape = { type = \"sphere\", center = [0.0, 0.0, 0.0], radius = 0.02 }\n"
+         "[contacts]\nmodel = \"hertz\"\nrestitution = 0.5\nfriction = 0.3\n"
+         "[walls.target]\npoint = [0.0, 0.0, -0.0215]\nnormal = [0.0, 0.0, 1.0]\n"
+         "[groups.thrown]\nregion = { type = \"sphere\", center = [0.0, 0.0, 0.0], radius = 1.0 }\n"
+         "initial_velocity = [0.0, 0.0, -1000.0]\n" +
+         auto_steps(10) + no_snapshots();
+}
+
+TEST(StabilityGuard, BallThrownAtAWallAt036OfTheWaveSpeedCompletes) {
+  TestRun<3> run(ball_at_a_wall());
+  const double critical = run.sim.step_bound(true).lanczos;
+  run.sim.set_dt(0.5 * critical);
+  double initial = 0.0, highest = 0.0, worst_imbalance = 0.0, mean_vz = 0.0;
+  std::string failure;
+  try {
+    // 120 steps of 0.46 us: through the 40 us of the impact and the rebound.
+    for (int n = 0; n <= 120; ++n) {
+      run.sim.step(true);
+      const EnergyLedger& l = run.sim.ledger();
+      const double total = l.kinetic() + l.elastic + l.contact_elastic;
+      if (n == 0) initial = total;
+      highest = std::max(highest, total);
+      worst_imbalance = std::max(worst_imbalance, std::fabs(l.relative_imbalance()));
+    }
+  } catch (const UnstableError& e) {
+    failure = e.what();
+  }
+  EXPECT_TRUE(failure.empty()) << failure;
+  const Particles<3>& p = run.sim.particles();
+  for (std::size_t a = 0; a < p.n_owned; ++a) mean_vz += p.velocity[a][2] / static_cast<double>(p.n_owned);
+  std::printf("critical step %.4g s; highest energy / initial %.6f; ledger %.2e; mean vz after %.1f m/s\n", critical,
+              highest / initial, worst_imbalance, mean_vz);
+  EXPECT_GT(mean_vz, 0.0) << "the ball did not rebound";
+  EXPECT_LE(highest, initial * (1.0 + 1e-3));  // the energy never rose
+  EXPECT_LT(worst_imbalance, 2e-3);
+
+  TestRun<3> unstable(ball_at_a_wall());
+  unstable.sim.set_dt(1.05 * critical);
+  failure.clear();
+  try {
+    for (int n = 0; n < 3000; ++n) unstable.sim.step(false);
+  } catch (const UnstableError& e) {
+    failure = e.what();
+  }
+  ASSERT_FALSE(failure.empty()) << "the ball at 1.05 of the critical step was not stopped";
+  EXPECT_NE(failure.find("unstable at step"), std::string::npos) << failure;
+  EXPECT_NE(failure.find("particle "), std::string::npos) << failure;
+  EXPECT_NE(failure.find("left its inertial path"), std::string::npos) << failure;
 }
 
 }  // namespace
