@@ -10,6 +10,7 @@
 #include "scene/builder.hpp"
 #include "scene/elastic_probe.hpp"
 #include "scene/packing.hpp"
+#include "scene/periodic.hpp"
 
 namespace numfrac {
 namespace {
@@ -32,9 +33,11 @@ struct Candidate {
 };
 
 // Is x at least `margin` inside the shape and away from every subtracted shape (along the coordinate axes)?
-bool interior_point(const Scene& scene, const Vec3& x, double margin) {
+// A periodic axis has no faces: every position is interior along it.
+bool interior_point(const Scene& scene, const Vec3& x, double margin, const std::array<bool, 3>& periodic = {}) {
   for (int k = 0; k < scene.dimension; ++k)
     for (double sign : {-1.0, 1.0}) {
+      if (periodic[static_cast<std::size_t>(k)]) continue;
       Vec3 y = x;
       y[k] += sign * margin;
       if (!scene.shape.contains(y)) return false;
@@ -84,6 +87,16 @@ Candidate generate(const Scene& scene) {
   }
   for (int k = 0; k < dims; ++k)
     tile[k] = std::max(tile[k] * 1.02, minimum_edge);  // jammed tiles come out a little small
+  // A periodic axis holds a whole number of tiles (docs/models/periodic.md): the tile's edge is the box's edge
+  // over that number (check_periodic_scene refused edges shorter than one tile), and the jammed tile is scaled
+  // below to fit it exactly.
+  std::array<long, 3> tiles_along{1, 1, 1};
+  for (int k = 0; k < dims; ++k) {
+    if (!scene.periodic.axes[k]) continue;
+    const long most = std::max(1L, static_cast<long>(std::floor(extent[k] / minimum_edge)));
+    tiles_along[k] = std::clamp(static_cast<long>(std::lround(extent[k] / tile[k])), 1L, most);
+    tile[k] = extent[k] / static_cast<double>(tiles_along[k]);
+  }
   double tile_volume = 1.0;
   for (int k = 0; k < dims; ++k) tile_volume *= tile[k];
   std::vector<double> radii;
@@ -99,13 +112,29 @@ Candidate generate(const Scene& scene) {
   options.seed = spec.seed;
   options.overlap_tolerance = spec.overlap_tolerance;
   options.momentum = 0.8;
-  const PeriodicPacking tile_packing = jam_periodic(dims, radii, tile, options);
+  PeriodicPacking tile_packing = jam_periodic(dims, radii, tile, options);
+  if (scene.periodic.any()) {
+    // The jammed box is the requested tile shape times one factor: scaling positions and radii by its inverse
+    // keeps the packing (fraction, contacts, overlaps relative to the radii) and fills each periodic edge with
+    // its whole number of tiles (exactly along the periodic axes, whose positions scale by their own edge).
+    int first = 0;
+    while (!scene.periodic.axes[first]) ++first;
+    const double scale = tile[first] / tile_packing.box[first];
+    for (int k = 0; k < dims; ++k) {
+      const double axis_scale = scene.periodic.axes[k] ? tile[k] / tile_packing.box[k] : scale;
+      for (Vec3& x : tile_packing.position) x[k] = std::min(x[k] * axis_scale, tile[k] * (1.0 - 1e-15));
+      tile_packing.box[k] = scene.periodic.axes[k] ? tile[k] : tile_packing.box[k] * scale;
+    }
+    for (double& r : tile_packing.radius) r *= scale;
+  }
 
   Candidate c;
   c.bulk_fraction = tile_packing.packing_fraction;
   c.set.dimension = dims;
   std::array<long, 3> images{1, 1, 1};
-  for (int k = 0; k < dims; ++k) images[k] = static_cast<long>(std::ceil(extent[k] / tile_packing.box[k] - 1e-12));
+  for (int k = 0; k < dims; ++k)
+    images[k] =
+        scene.periodic.axes[k] ? tiles_along[k] : static_cast<long>(std::ceil(extent[k] / tile_packing.box[k] - 1e-12));
   const double tol = 1e-9 * r_largest;
   for (long iz = 0; iz < images[2]; ++iz)
     for (long iy = 0; iy < images[1]; ++iy)
@@ -114,6 +143,8 @@ Candidate generate(const Scene& scene) {
           Vec3 x{};
           const long image[3] = {ix, iy, iz};
           for (int k = 0; k < dims; ++k) x[k] = lo[k] + tile_packing.position[a][k] + image[k] * tile_packing.box[k];
+          for (int k = 0; k < dims; ++k)  // round-off at the far face of a periodic axis: its copy at the near one
+            if (scene.periodic.axes[k] && x[k] >= hi[k]) x[k] -= extent[k];
           bool inside = scene.shape.contains(x, tol);
           for (const ShapeSpec& s : scene.subtract) inside = inside && !s.contains(x, tol);
           if (!inside) continue;
@@ -151,6 +182,27 @@ Candidate generate(const Scene& scene) {
   }
   c.set = std::move(sorted);
   return c;
+}
+
+// The proximity rule |x_a - x_b| < cutoff (r_a + r_b) across the periodic faces: the pairs (a < b, sorted) into
+// `pairs`, and the cells at which each pair's end b is read (docs/models/periodic.md).
+std::vector<std::array<std::int8_t, 3>> periodic_proximity_pairs(
+    const ParticleSet& set, const Scene& scene, std::vector<std::pair<std::int32_t, std::int32_t>>& pairs) {
+  const double r_max = *std::max_element(set.radius.begin(), set.radius.end());
+  const double cutoff = scene.bonding.cutoff;
+  const PeriodicCell cell = periodic_cell_of(scene);
+  std::vector<std::array<std::int8_t, 3>> cells;
+  pairs.clear();
+  for (const PeriodicPair& q : periodic_close_pairs(set.position, cutoff * 2.0 * r_max, scene)) {
+    const Vec3 r = set.position[static_cast<std::size_t>(q.j)] + periodic_offset(cell, q.cells) -
+                   set.position[static_cast<std::size_t>(q.i)];
+    const double reach =
+        cutoff * (set.radius[static_cast<std::size_t>(q.i)] + set.radius[static_cast<std::size_t>(q.j)]);
+    if (dot(r, r) >= reach * reach) continue;
+    pairs.emplace_back(q.i, q.j);
+    cells.push_back(q.cells);
+  }
+  return cells;
 }
 
 // Union-find over the live particles and pairs: the largest connected cluster (ties: the lowest index).
@@ -304,20 +356,30 @@ Body<D> build_affine_body(const Scene& scene) {
     }
   }
 
-  // Pairs: the file's bonds, or the proximity rule.
+  // Pairs: the file's bonds, or the proximity rule (across the periodic faces too).
   std::vector<std::pair<std::int32_t, std::int32_t>> pairs;
+  std::vector<std::array<std::int8_t, 3>> pair_cells;  // periodic: pair k's end b read pair_cells[k] cells away
   const std::string where_file = scene.file + ": key 'packing.file' (" + spec.file + ")";
   if (!set.bonds.empty()) {
     for (const auto& b : set.bonds)
       pairs.emplace_back(static_cast<std::int32_t>(std::min(b[0], b[1])),
                          static_cast<std::int32_t>(std::max(b[0], b[1])));
     std::sort(pairs.begin(), pairs.end());
+  } else if (scene.periodic.any()) {
+    pair_cells = periodic_proximity_pairs(set, scene, pairs);
   } else {
     pairs = proximity_pairs(set.position, set.radius, scene.bonding.cutoff);
   }
+  const PeriodicCell cell = periodic_cell_of(scene);
+  // Where end b of pair k is read: its copy pair_cells[k] cell edges away (periodic axes; else b itself).
+  auto partner_position = [&](std::size_t k) {
+    const std::size_t b = static_cast<std::size_t>(pairs[k].second);
+    return pair_cells.empty() ? set.position[b] : set.position[b] + periodic_offset(cell, pair_cells[k]);
+  };
   double worst_overlap = 0.0;
-  for (const auto& [a, b] : pairs) {
-    const double d = norm(set.position[b] - set.position[a]);
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const auto [a, b] = pairs[k];
+    const double d = norm(partner_position(k) - set.position[a]);
     const double contact = set.radius[a] + set.radius[b];
     if (d < 0.5 * contact)
       throw InputError((spec.imported ? where_file : scene.file + ": key 'packing'") + ": particles " +
@@ -480,23 +542,30 @@ Body<D> build_affine_body(const Scene& scene) {
     double length;
     BondGeometry geometry;
     double poisson;
+    std::array<std::int8_t, 3> cells;  // periodic: end b's image this many cells away (all 0: b itself)
+    Vec<D> b_position;                 // where end b is read
   };
   std::vector<std::vector<PendingBond>> of_type(laws.size());
-  for (const auto& [a0, b0] : pairs) {
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const auto [a0, b0] = pairs[k];
     if (!keep[a0] || !keep[b0]) continue;
     const std::int32_t a = new_index[a0], b = new_index[b0];
-    const Vec3 midpoint = 0.5 * (set.position[a0] + set.position[b0]);
+    const Vec3 b_seen = partner_position(k);
+    const Vec3 midpoint = 0.5 * (set.position[a0] + b_seen);
     std::uint16_t type = 0;
     for (std::size_t t = 0; t < scene.bonding.types.size() && type == 0; ++t)
       if (scene.bonding.types[t].region.contains(midpoint, 1e-9 * p.radius[a]))
         type = static_cast<std::uint16_t>(t + 1);
     const double nu = 0.5 * (scene.materials[p.material[a]].poisson + scene.materials[p.material[b]].poisson);
     const std::string where = scene.file + ": key 'materials." + scene.materials[p.material[a]].name + ".poisson'";
-    const double length = norm(p.position[b] - p.position[a]);
+    Vec<D> xb;
+    for (int c = 0; c < D; ++c) xb[c] = b_seen[c];
+    const double length = norm(xb - p.position[a]);
     // Lennard-Jones bonds carry no shear: their nu is the network's (alpha = 0), not the material's.
     const double alpha = laws[type]->law == BondLawKind::lennard_jones ? 0.0 : affine_alpha<D>(nu, where);
     const BondGeometry g = bond_geometry<D>(*laws[type], alpha, length, p.radius[a], p.radius[b], thickness, where);
-    of_type[type].push_back({a, b, type, length, g, nu});
+    const std::array<std::int8_t, 3> cells = pair_cells.empty() ? std::array<std::int8_t, 3>{} : pair_cells[k];
+    of_type[type].push_back({a, b, type, length, g, nu, cells, xb});
   }
 
   // Calibration: the bond modulus E_b of each material so that a body of it alone has E (affine): E = E_b S,
@@ -513,7 +582,7 @@ Body<D> build_affine_body(const Scene& scene) {
   for (std::size_t q = 0; q < kept; ++q) {
     Vec3 x{};
     for (int k = 0; k < D; ++k) x[k] = p.position[q][k];
-    interior[q] = spec.imported ? 1 : interior_point(scene, x, margin);
+    interior[q] = spec.imported ? 1 : interior_point(scene, x, margin, scene.periodic.axes);
     n_interior += interior[q];
   }
   if (spec.imported) {
@@ -559,6 +628,7 @@ Body<D> build_affine_body(const Scene& scene) {
   const bool breakable_any = std::any_of(scene.materials.begin(), scene.materials.end(),
                                          [](const MaterialSpec& m) { return m.tensile_strength.has_value(); });
   double affine_young = 0.0;
+  std::vector<std::array<std::int8_t, 3>> bond_cells;
   for (const auto& list : of_type)
     for (const PendingBond& pb : list) {
       const double e_a = modulus[p.material[pb.a]] * young_factor[pb.a],
@@ -566,7 +636,8 @@ Body<D> build_affine_body(const Scene& scene) {
       const double bond_modulus = 2.0 * e_a * e_b / (e_a + e_b);  // two half-bonds in series
       const double k_n = bond_modulus * pb.geometry.stretch_per_modulus;
       body.bonds.add(pb.a, pb.b, pb.type, pb.length,
-                     make_bond_frame(p.position[pb.a], p.position[pb.b], p.orientation[pb.a], p.orientation[pb.b]));
+                     make_bond_frame(p.position[pb.a], pb.b_position, p.orientation[pb.a], p.orientation[pb.b]));
+      bond_cells.push_back(pb.cells);
       body.bond_law.push_back(beam_from(*laws[pb.type], pb.geometry, k_n, pb.length, pb.poisson));
       body.bond_section.push_back(pb.geometry.section);
       BondStrength strength;
@@ -665,6 +736,8 @@ Body<D> build_affine_body(const Scene& scene) {
     r.max_overlap = worst;
   }
   body.packing = r;
+  // Bonds across the periodic faces reach image slots (after the report, which counts bonds by their ends).
+  if (scene.periodic.any()) attach_periodic_images(body, cell, bond_cells);
   return body;
 }
 
@@ -700,6 +773,7 @@ Body<D> build_packed_body(const Scene& scene) {
   sample.shape.min = Vec3{};
   sample.shape.max = Vec3{{length, height, D == 3 ? height : 0.0}};
   sample.subtract.clear();
+  sample.periodic = {};  // the sample is a free block
   sample.groups.clear();
   sample.bonding.types.clear();
   Body<D> probe_body = build_affine_body<D>(sample);

@@ -37,12 +37,39 @@ std::string periodic_length_problem(const Scene& scene, int axis) {
   return s.str();
 }
 
+namespace {
+
+// A generated packing tiles a periodic axis with whole jammed tiles, each at least 10 largest radii long (the
+// generator's smallest tile); an imported particle set is not known to tile the box.
+void check_periodic_packing(const Scene& scene) {
+  const PackingSpec& spec = *scene.packing;
+  if (spec.imported || !spec.file.empty())
+    throw InputError(scene.file +
+                     ": key 'geometry.periodic': a particle set read from a file ('packing.file') is "
+                     "not known to tile the periodic box; generate the packing (no packing.file) or use a [lattice]");
+  double r_largest = 0.0;
+  for (int k = 0; k < 4096; ++k) r_largest = std::max(r_largest, spec.radius.sample((k + 0.5) / 4096));
+  const double tile = 10.0 * r_largest, reach = 2.0 * r_largest * scene.bonding.cutoff;
+  for (int k = 0; k < scene.dimension; ++k) {
+    if (!scene.periodic.axes[k]) continue;
+    const double length = scene.shape.max[k] - scene.shape.min[k];
+    if (length < tile || length <= 2.0 * reach) {
+      std::ostringstream s;
+      s.precision(10);
+      s << scene.file << ": key 'geometry.shape': periodic axis " << axis_name(k) << ": the box is " << length
+        << " m long; a random packing tiles a periodic edge with whole jammed tiles of at least 10 largest radii ("
+        << tile << " m), so the packing does not tile this edge: make it at least " << std::max(tile, 2.0 * reach)
+        << " m long";
+      throw InputError(s.str());
+    }
+  }
+}
+
+}  // namespace
+
 void check_periodic_scene(const Scene& scene) {
   if (!scene.periodic.any()) return;
-  if (scene.packing)
-    throw InputError(scene.file +
-                     ": key 'geometry.periodic': periodic boundaries are for lattices; a [packing] does not tile the "
-                     "box (use a [lattice])");
+  if (scene.packing) check_periodic_packing(scene);
   if (scene.bonding.loads == BondLoads::streamed)
     throw InputError(scene.file + ": key 'bonding.loads': periodic boundaries need loads = \"stored\"");
   const double reach = scene.bonding.cutoff * scene.lattice.spacing;

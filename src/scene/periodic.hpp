@@ -20,8 +20,9 @@ Vec3 lattice_cell_edges(LatticeType type, double spacing);
 // lengths would fit (the scene reader names the key).
 std::string periodic_length_problem(const Scene& scene, int axis);
 
-// InputError for the periodic scenes numfrac cannot build: a packing, the streamed loads, an edge not longer
-// than two bond reaches (a particle would be bonded to two images of one partner).
+// InputError for the periodic scenes numfrac cannot build: an imported packing or one that does not tile a
+// periodic edge, the streamed loads, an edge not longer than two bond reaches (a particle would be bonded to
+// two images of one partner).
 void check_periodic_scene(const Scene& scene);
 
 // The cell of a periodic scene (the box shape's edges, the shear), for Body::cell.

@@ -396,3 +396,130 @@ TEST(PeriodicContacts, CellListFindsExactlyTheBruteForcePairsAcrossTheFaces) {
 }
 
 }  // namespace
+
+// ---- Random packings in a periodic cell ----
+
+namespace {
+
+// A dense 2D packing of discs (radii 4-6 mm) in a periodic box of edge `edge` m, tiled by jammed tiles of about
+// `tile_particles` particles (the generator's tile is a whole fraction of each periodic edge).
+std::string periodic_packing(double edge, int tile_particles) {
+  const std::string e = toml_number(edge);
+  return "dimension = 2\n" + ice("1.0e9", "0.2") +
+         "[packing]\nmode = \"dense\"\nradius = { distribution = \"uniform\", min = 0.004, max = 0.006 }\nseed = "
+         "3\ntile_particles = " +
+         std::to_string(tile_particles) + "\n" + box_geometry("0.0, 0.0", e + ", " + e, "periodic = [\"x\", \"y\"]\n") +
+         "[bonding]\nlaw = \"shear_beam\"\ncutoff = 1.02\n" + auto_steps(1) + no_snapshots();
+}
+
+// The relaxed stress (Pa) of the cell under the homogeneous strain `strain` (row-major 2 x 2).
+std::array<double, 4> relaxed_stress(const Body<2>& body, const std::array<double, 4>& strain, double thickness) {
+  const PeriodicStress<2> s = periodic_stress(body, strain, thickness);
+  EXPECT_LT(s.residual, 1e-9) << "not relaxed: " << s.newton_steps << " Newton steps";
+  return s.stress;
+}
+
+}  // namespace
+
+// Every pair of the cell closer than cutoff (r_a + r_b), directly or across the joined faces (the nearest image,
+// found by brute force over the 9 images), is a bond, and every bond is such a pair: no particle near a face
+// lacks its bonds across it, and the particles within two diameters of a face have the bulk's coordination.
+TEST(PeriodicPacking, EveryPairWithinTheCutoffAcrossTheFacesIsBonded) {
+  const Scene scene = read_scene_text(periodic_packing(0.2, 20000), "packing.toml");
+  const Body<2> body = build_body<2>(scene);
+  const Particles<2>& p = body.particles;
+  const std::size_t n = p.n_owned;
+  ASSERT_GT(n, 300u);
+  const double edge = 0.2, cutoff = scene.bonding.cutoff;
+  std::set<std::tuple<std::int64_t, std::int64_t, int, int>> expected, found;
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = a + 1; b < n; ++b)
+      for (int mx = -1; mx <= 1; ++mx)
+        for (int my = -1; my <= 1; ++my) {
+          const Vec2 r = p.position[b] + Vec2{mx * edge, my * edge} - p.position[a];
+          if (norm(r) < cutoff * (p.radius[a] + p.radius[b])) expected.insert({p.global_id[a], p.global_id[b], mx, my});
+        }
+  std::size_t across = 0;
+  std::vector<int> degree(n, 0);
+  for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+    const std::int32_t i = body.bonds.i[k], j = body.bonds.j[k];
+    std::int32_t origin = j;
+    std::array<std::int8_t, 3> cells{};
+    if (static_cast<std::size_t>(j) >= n) {
+      const PeriodicImage& image = body.images[static_cast<std::size_t>(j) - n];
+      ASSERT_EQ(image.slot, j);
+      origin = image.origin;
+      cells = image.cells;
+      ++across;
+    }
+    std::int64_t gi = p.global_id[static_cast<std::size_t>(i)], gj = p.global_id[static_cast<std::size_t>(origin)];
+    int mx = cells[0], my = cells[1];
+    if (gi > gj) {
+      std::swap(gi, gj);
+      mx = -mx;
+      my = -my;
+    }
+    found.insert({gi, gj, mx, my});
+    ++degree[static_cast<std::size_t>(i)];
+    ++degree[static_cast<std::size_t>(origin)];
+  }
+  EXPECT_EQ(found.size(), body.bonds.size()) << "a pair bonded twice";
+  EXPECT_EQ(found, expected);
+  double near = 0.0, far = 0.0;
+  std::size_t n_near = 0, n_far = 0;
+  for (std::size_t a = 0; a < n; ++a) {
+    EXPECT_GT(degree[a], 0) << "particle " << p.global_id[a] << " has no bond";
+    const double x = p.position[a][0], y = p.position[a][1];
+    const double to_face = std::min({x, edge - x, y, edge - y});
+    (to_face < 0.02 ? near : far) += degree[a];
+    (to_face < 0.02 ? n_near : n_far) += 1;
+  }
+  std::printf(
+      "periodic packing: %zu particles, %zu bonds, %zu across the faces; coordination %.3f within 2 "
+      "diameters of a face, %.3f further in\n",
+      n, body.bonds.size(), across, near / n_near, far / n_far);
+  EXPECT_GT(across, 40u);
+  EXPECT_NEAR(near / n_near, far / n_far, 0.15 * far / n_far);
+}
+
+// A periodic packing cell under a homogeneous strain has a homogeneous response: a 2 x 2 cell made of four
+// copies of the same jammed tile has the one-tile cell's relaxed stress under each strain (to the relaxation's
+// tolerance), though its bonds cross the joined faces at other particles.
+TEST(PeriodicPacking, TwoByTwoCellHasTheStressOfOneTile) {
+  const Scene one_scene = read_scene_text(periodic_packing(0.2, 20000), "one.toml");
+  const Scene four_scene = read_scene_text(periodic_packing(0.4, 500), "four.toml");
+  const Body<2> one = build_body<2>(one_scene), four = build_body<2>(four_scene);
+  ASSERT_EQ(four.particles.n_owned, 4 * one.particles.n_owned);
+  ASSERT_EQ(four.bonds.size(), 4 * one.bonds.size());
+  const double t = one_scene.lattice.thickness, e = 1e-4;
+  std::array<double, 4> stretched{};
+  for (const std::array<double, 4>& strain :
+       {std::array<double, 4>{e, 0.0, 0.0, 0.0}, std::array<double, 4>{0.0, 0.5 * e, 0.5 * e, 0.0}}) {
+    const std::array<double, 4> s1 = relaxed_stress(one, strain, t), s4 = relaxed_stress(four, strain, t);
+    double scale = 0.0;
+    for (const double v : s1) scale = std::max(scale, std::fabs(v));
+    std::printf("strain (%g, %g, %g): one tile (%.10g, %.10g, %.10g) Pa, 2 x 2 (%.10g, %.10g, %.10g) Pa\n", strain[0],
+                strain[1], strain[3], s1[0], s1[1], s1[3], s4[0], s4[1], s4[3]);
+    for (std::size_t c = 0; c < 4; ++c) EXPECT_NEAR(s4[c], s1[c], 1e-7 * scale) << "component " << c;
+    if (strain[0] != 0.0) stretched = s1;
+  }
+  // The relaxed cell's moduli (C11 = sigma_xx / e_xx, C12 = sigma_yy / e_xx) are those of a random network:
+  // below the affine estimate the calibration gave the bonds (E = 1 GPa), as docs/models/random-packing.md has it.
+  const double c11 = stretched[0] / e, c12 = stretched[3] / e;
+  const double young = (c11 * c11 - c12 * c12) / c11;
+  std::printf("one tile: E %.4g Pa, nu %.4f (affine calibration: E 1e9 Pa, nu 0.2)\n", young, c12 / c11);
+  EXPECT_GT(young, 0.6e9);
+  EXPECT_LT(young, 1.0e9);
+}
+
+// The packings a periodic cell cannot take: one clear message each.
+TEST(PeriodicPacking, APackingThatDoesNotTileIsRefused) {
+  try {
+    read_scene_text(periodic_packing(0.05, 20000), "short.toml");
+    ADD_FAILURE() << "a periodic edge shorter than a jammed tile was accepted";
+  } catch (const InputError& error) {
+    const std::string what = error.what();
+    EXPECT_NE(what.find("key 'geometry.shape': periodic axis x: the box is 0.05 m long"), std::string::npos) << what;
+    EXPECT_NE(what.find("the packing does not tile this edge: make it at least 0.05999"), std::string::npos) << what;
+  }
+}
