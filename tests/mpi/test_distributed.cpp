@@ -548,6 +548,39 @@ TEST(Distributed, ShearedPeriodicPlateWithTheParticleCriterionIsBitIdenticalToOn
   expect_periodic_identical_to_one_rank<2>(sheared_periodic_plate("[fracture]\ncriterion = \"particle\"\n"), 1500);
 }
 
+// A random packing in a periodic cell (one jammed tile, bonds across the faces to image slots), sheared until
+// its bonds break: the same states and broken bonds as one rank, bit for bit.
+TEST(Distributed, ShearedPeriodicPackingIsBitIdenticalToOneRank) {
+  expect_periodic_identical_to_one_rank<2>(R"(
+dimension = 2
+[materials.ice]
+density = 910.0
+young = 1.0e9
+poisson = 0.2
+damping = 20.0
+tensile_strength = 1.5e6
+shear_strength = 1.5e6
+strength_disorder = 0.5
+[packing]
+mode = "dense"
+radius = { distribution = "uniform", min = 0.004, max = 0.006 }
+seed = 3
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [0.1, 0.1] }
+periodic = ["x", "y"]
+shear_rate = 1.0
+[bonding]
+law = "shear_beam"
+cutoff = 1.02
+[time]
+dt = "auto"
+steps = 1
+[output]
+snapshots = false
+)",
+                                           1500);
+}
+
 // `--repartition-every` with a periodic body on the distributed path (several ranks, or `--distributed` on one)
 // is refused before set-up (the images do not migrate): one InputError naming the option, and no output
 // directory made. On one rank without `--distributed` there is nothing to repartition and the run goes on.
