@@ -473,6 +473,13 @@ std::vector<BadScene> bad_scenes() {
        {},
        {"'groups.clamp", "exactly one of"},
        "[groups.clamp]"},
+      // A displacement table whose times do not increase (docs/scene-file.md, Time functions).
+      {"TableTimesNotIncreasing",
+       with(plate, "fixed = true",
+            "x = { displacement = { type = \"table\", points = [[0.0, 0.0], [2.0e-3, 1.0e-5], [1.0e-3, 2.0e-5]] } }"),
+       {},
+       {"'groups.clamp.x", "the times must increase strictly; element 2 has t = 0.001"},
+       ""},
       {"AmplitudeWithoutFrequency",
        shaker,
        {},

@@ -155,6 +155,45 @@ TEST(ComponentControl, ADisplacementTableIsFollowedAtItsKnots) {
 }
 
 // ---------------------------------------------------------------------------------------------------------
+// A symmetry (roller) plane: a free plate with a roller at x = 0, pulled along x at its right edge and falling
+// under gravity. The roller's particles keep x and their rotation exactly, and the plane takes no tangential
+// force: the plate's mean y displacement is the leapfrog free fall g dt^2 n (n + 1) / 2, to round-off, while
+// the pull contracts the roller column (Poisson), so its particles slide along y by different amounts.
+TEST(SymmetryPlane, HoldsTheNormalAndTheRotationAndLeavesTheTangentFree) {
+  const std::string extra =
+      "[groups.mirror]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [0.001, 2.0] }\nsymmetry = \"x\"\n"
+      "[groups.pull]\nregion = { type = \"box\", min = [1.15, -1.0], max = [2.0, 2.0] }\nx = { force = 2.0e5 }\n";
+  TestRun<2> run(plate_2d(false, 0.0, 0.2, extra), {"gravity=[0.0, -9.81]"});
+  const double dt = 0.5 * run.sim.step_bound(true).lanczos;
+  run.sim.set_dt(dt);
+  const int steps = 400;
+  for (int n = 0; n < steps; ++n) run.sim.step(false);
+  const Particles<2>& p = run.sim.particles();
+  double mean_dy = 0.0, worst_x = 0.0, worst_rotation = 0.0, roller_low = 1e9, roller_high = -1e9;
+  std::size_t rollers = 0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const double dy = p.position[a][1] - p.initial_position[a][1];
+    mean_dy += dy / static_cast<double>(p.n_owned);
+    if (p.initial_position[a][0] > 0.001) continue;
+    ++rollers;
+    worst_x = std::max(worst_x, std::fabs(p.position[a][0] - p.initial_position[a][0]));
+    worst_rotation = std::max(worst_rotation, std::fabs(p.orientation[a]));
+    roller_low = std::min(roller_low, dy);
+    roller_high = std::max(roller_high, dy);
+  }
+  const double fall = -9.81 * dt * dt * steps * (steps + 1) / 2.0;
+  std::printf(
+      "symmetry plane: %zu rollers, |dx| <= %.3g m, |rz| <= %.3g rad; mean dy %.12g m (free fall %.12g m); "
+      "roller dy from %.4g to %.4g m\n",
+      rollers, worst_x, worst_rotation, mean_dy, fall, roller_low, roller_high);
+  ASSERT_GE(rollers, 3u);
+  EXPECT_EQ(worst_x, 0.0);
+  EXPECT_EQ(worst_rotation, 0.0);
+  EXPECT_NEAR(mean_dy, fall, 1e-9 * std::fabs(fall));
+  EXPECT_GT(roller_high - roller_low, 1e-3 * std::fabs(fall));  // the column deforms: the rollers slide apart
+}
+
+// ---------------------------------------------------------------------------------------------------------
 // Rigid spin of a free 3D bar.
 
 TEST(RigidSpin, AngularMomentumKeptAndStrainEnergyAtTheCentrifugalStretch) {
