@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "support/scenes.hpp"
 
@@ -200,4 +201,59 @@ TEST(ContactBound, FastHertzImpactWarnsAndASlowOneDoesNot) {
       EXPECT_NE(run.sim.contact_warning().find("critical step is"), std::string::npos);
     }
   }
+}
+
+// Hertz on a lattice: a rigid sphere (R = 0.1 m) pressed 4.2 mm into an FCC block (spacing 1 cm, 0.17 x 0.17 x
+// 0.07 m on a fixed base, about 3200 particles; E = 1 GPa, nu = 0, the FCC lattice's isotropic case: E* = E)
+// through stiff linear contacts (10 k_n, so that the contact springs add little compliance), the depth ramped
+// over 2 ms with damping. Over a/l = sqrt(R d)/l from 1.2 to 2 the force follows d^(3/2) (fitted exponent
+// 1.505, asserted 1.5 +- 0.1); its level is above Hertz's (4/3) E* sqrt(R) d^(3/2) for a half-space by the
+// block's finite size (depth 3.5 a): 1.44 x at the deepest (asserted between 1.0 and 1.6). The study of larger
+// blocks (bench/hertz_lattice/run.sh) gives 1.37 and 1.17 for blocks 0.1 and 0.2 m deep under R = 0.2 m.
+TEST(RigidBoundaries, SphereIndenterOnAnFccBlockFollowsHertzForceDepth) {
+  const std::string scene =
+      "dimension = 3\n" + material_table("rock", "2500.0", "1.0e9", "0.0", "damping = 300.0\n") +
+      lattice_table("fcc", "0.01") +
+      box_geometry("-0.0848528137, -0.0848528137, 0.0", "0.0848528137, 0.0848528137, 0.0708") +
+      "[contacts]\nmodel = \"linear\"\nstiffness = 3.5e7\nfriction = 0.0\n"
+      "[indenters.press]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.1759107]\nradius = 0.1\nx = \"fixed\"\ny = "
+      "\"fixed\"\nz = { displacement = { type = \"ramp\", to = -0.0042, end = 0.002 } }\n"
+      "[groups.base]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, 0.001] }\nfixed = "
+      "true\n" +
+      auto_steps(10) + no_snapshots();
+  TestRun<3> run(scene);
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  // The top layer (10 layers of a / 2 = 7.07 mm) is at z = 0.0707107 m, a particle at its centre; the sphere
+  // starts 0.2 mm above its particles' tops (radius 5 mm).
+  const double top = 0.0707107, R = 0.1, l = 0.01, young = 1.0e9, start = top + 0.005 + R;
+  std::vector<double> log_depth, log_force;
+  double last_ratio = 0.0;
+  for (long n = 0; n < 100000 && run.sim.time() < 0.002; ++n) {
+    const bool measure = n % 20 == 0;
+    run.sim.step(measure);
+    if (!measure) continue;
+    const double depth = start - run.sim.rigid().positions()[0][2], force = run.sim.rigid().forces()[0][2];
+    const double a = std::sqrt(R * std::max(depth, 0.0));
+    if (a < 1.2 * l || a > 2.05 * l) continue;
+    log_depth.push_back(std::log(depth));
+    log_force.push_back(std::log(force));
+    last_ratio = force / ((4.0 / 3.0) * young * std::sqrt(R) * std::pow(depth, 1.5));
+  }
+  ASSERT_GE(log_depth.size(), 10u);
+  double mx = 0.0, my = 0.0;
+  for (std::size_t k = 0; k < log_depth.size(); ++k) {
+    mx += log_depth[k] / static_cast<double>(log_depth.size());
+    my += log_force[k] / static_cast<double>(log_depth.size());
+  }
+  double sxy = 0.0, sxx = 0.0;
+  for (std::size_t k = 0; k < log_depth.size(); ++k) {
+    sxy += (log_depth[k] - mx) * (log_force[k] - my);
+    sxx += (log_depth[k] - mx) * (log_depth[k] - mx);
+  }
+  const double exponent = sxy / sxx;
+  std::printf("lattice Hertz: %zu samples over a/l 1.2 to 2, exponent %.4f, force / Hertz at the deepest %.4f\n",
+              log_depth.size(), exponent, last_ratio);
+  EXPECT_NEAR(exponent, 1.5, 0.1);
+  EXPECT_GT(last_ratio, 1.0);
+  EXPECT_LT(last_ratio, 1.6);
 }
