@@ -550,6 +550,74 @@ TEST(Distributed, ShearedPeriodicPlateWithTheParticleCriterionIsBitIdenticalToOn
   expect_periodic_identical_to_one_rank<2>(sheared_periodic_plate("[fracture]\ncriterion = \"particle\"\n"), 1500);
 }
 
+// A random packing in a periodic cell (one jammed tile, bonds across the faces to image slots), sheared until
+// its bonds break: the same states and broken bonds as one rank, bit for bit.
+TEST(Distributed, ShearedPeriodicPackingIsBitIdenticalToOneRank) {
+  expect_periodic_identical_to_one_rank<2>(R"(
+dimension = 2
+[materials.ice]
+density = 910.0
+young = 1.0e9
+poisson = 0.2
+damping = 20.0
+tensile_strength = 1.5e6
+shear_strength = 1.5e6
+strength_disorder = 0.5
+[packing]
+mode = "dense"
+radius = { distribution = "uniform", min = 0.004, max = 0.006 }
+seed = 3
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [0.1, 0.1] }
+periodic = ["x", "y"]
+shear_rate = 1.0
+[bonding]
+law = "shear_beam"
+cutoff = 1.02
+[time]
+dt = "auto"
+steps = 1
+[output]
+snapshots = false
+)",
+                                           1500);
+}
+
+// `--repartition-every` with a periodic body on the distributed path (several ranks, or `--distributed` on one)
+// is refused before set-up (the images do not migrate): one InputError naming the option, and no output
+// directory made. On one rank without `--distributed` there is nothing to repartition and the run goes on.
+TEST(Distributed, RepartitionEveryWithAPeriodicBodyIsRefusedBeforeSetUp) {
+  const Communicator& comm = *g_comm;
+  const Scene scene = read_scene_text(sheared_periodic_plate(), "periodic_cell");
+  std::string dir =
+      (std::filesystem::temp_directory_path() / ("numfrac_mpi_periodic_rep_" + std::to_string(getpid()))).string();
+  comm.broadcast(dir, 0);
+  RunOptions options;
+  options.out_dir = dir;
+  options.steps = 5;
+  options.progress = false;
+  options.repartition_every = 2;
+  for (const bool distributed : {true, false}) {
+    if (!distributed && comm.size() > 1) continue;
+    options.distributed = distributed;
+    std::string refusal;
+    int status = -1;
+    try {
+      status = run_scene(scene, options, comm);
+    } catch (const InputError& e) {
+      refusal = e.what();
+    }
+    if (!distributed) {
+      EXPECT_EQ(status, 0) << refusal;
+    } else {
+      EXPECT_NE(refusal.find("--repartition-every: a periodic body keeps the partition"), std::string::npos) << refusal;
+      EXPECT_FALSE(std::filesystem::exists(dir)) << "the refused run wrote " << dir;
+    }
+    comm.barrier();
+  }
+  if (comm.is_root()) std::filesystem::remove_all(dir);
+}
+
 TEST(Distributed, ShearedPeriodicBlock3DIsBitIdenticalToOneRank) {
   // 6 x 3 x 3 cubic cells, periodic along x, y and z (the lanes kernel across the faces).
   expect_periodic_identical_to_one_rank<3>(R"(
