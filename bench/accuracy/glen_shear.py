@@ -26,6 +26,7 @@ STRESSES = [1.0e5, 1.78e5, 3.16e5, 5.62e5, 1.0e6]  # Pa, a decade
 LENGTH = 0.08      # m, the periodic length along x in 2D
 LENGTH_3D = 0.03 * math.sqrt(2.0)  # m, along x and z in 3D: 3 FCC cells at spacing 0.01 m, 4 at 0.0075 m
 HEIGHT = 0.026     # m, about the layer's thickness
+REACH = 1.0e3      # m, how far the held groups' regions reach along the periodic axes: past any cell
 
 
 def geometry(dim, spacing):
@@ -48,10 +49,10 @@ def geometry(dim, spacing):
     low = top - 0.3 * row
     for name in ("groups.top.region", "probes.top.region"):
         if dim == 2:
-            sets.append(f"{name}={{type=\"box\", min=[-1.0, {low}], max=[1.0, 1.0]}}")
+            sets.append(f"{name}={{type=\"box\", min=[-{REACH}, {low}], max=[{REACH}, 1.0]}}")
         else:
-            sets.append(f"{name}={{type=\"box\", min=[-1.0, {low}, -1.0], max=[1.0, 1.0, 1.0]}}")
-    sets.append(f"groups.base.region.max=[1.0, {0.3 * row}" + (", 1.0]" if dim == 3 else "]"))
+            sets.append(f"{name}={{type=\"box\", min=[-{REACH}, {low}, -{REACH}], max=[{REACH}, 1.0, {REACH}]}}")
+    sets.append(f"groups.base.region.max=[{REACH}, {0.3 * row}" + (f", {REACH}]" if dim == 3 else "]"))
     return sets, top, area
 
 
