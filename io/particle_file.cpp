@@ -95,6 +95,10 @@ int column(const CsvTable& t, const std::string& name, const std::string& path, 
   throw InputError(path + ": the header has no column '" + name + "' (it has: " + have + "; " + where + ")");
 }
 
+// A particle's temperature (deg C) for ice's A(T): above absolute zero and at or below the melting point.
+constexpr const char* kTemperatureExpected = "a number of degrees Celsius, -273.15 < T <= 0 (ice)";
+bool temperature_in_range(double t) { return std::isfinite(t) && t > -273.15 && t <= 0.0; }
+
 ParticleSet read_csv_particles(const std::string& path, int dimension, const std::vector<std::string>& names,
                                const std::string& where) {
   const CsvTable t = read_csv(path, where);
@@ -130,6 +134,7 @@ ParticleSet read_csv_particles(const std::string& path, int dimension, const std
   };
   const std::vector<int> velocity = motion_columns(velocity_names, 0, "velocity");
   const std::vector<int> spin = motion_columns(spin_names, dimension == 2 ? 2 : 0, "angular velocity");
+  const int temperature = column(t, "temperature", path, where, false);
   ParticleSet set;
   set.dimension = dimension;
   if (t.rows.empty()) throw InputError(path + ": no particle rows after the header (" + where + ")");
@@ -160,6 +165,13 @@ ParticleSet read_csv_particles(const std::string& path, int dimension, const std
     };
     read_motion(velocity, velocity_names, 0, "m/s", set.velocity);
     read_motion(spin, spin_names, dimension == 2 ? 2 : 0, "rad/s", set.angular_velocity);
+    if (temperature >= 0) {
+      double value = 0.0;
+      if (!parse_number(row[static_cast<std::size_t>(temperature)], value) || !temperature_in_range(value))
+        throw InputError(at + "column 'temperature': expected " + kTemperatureExpected + ", got '" +
+                         row[static_cast<std::size_t>(temperature)] + "'");
+      set.temperature.push_back(value);
+    }
     if (material >= 0) {
       const std::string& m = row[material];
       std::int64_t index = -1;
@@ -279,6 +291,11 @@ ParticleSet read_h5_particles(const std::string& path, int dimension, const std:
                                      : std::to_string(n) + " x 3") +
                      " (" + where + ")");
   const std::size_t spin_stride = dimension == 2 ? 1 : 3;
+  const std::vector<double> temperature =
+      read_h5<double>(file.id, "temperature", H5T_NATIVE_DOUBLE, rows, columns, true, path, where);
+  if (!temperature.empty() && (rows != n || columns != 0))
+    throw InputError(path + ": dataset 'temperature' must be one-dimensional with " + std::to_string(n) +
+                     " entries, like 'position' (" + where + ")");
   auto motion_row = [&](const std::vector<double>& values, std::size_t stride, int first, const char* name,
                         const char* unit, std::size_t a) {
     Vec3 v{};
@@ -320,6 +337,15 @@ ParticleSet read_h5_particles(const std::string& path, int dimension, const std:
     if (!spin.empty())
       set.angular_velocity.push_back(
           motion_row(spin, spin_stride, dimension == 2 ? 2 : 0, "angular_velocity", "rad/s", a));
+    if (!temperature.empty()) {
+      if (!temperature_in_range(temperature[a])) {
+        std::ostringstream shown;
+        shown << temperature[a];
+        throw InputError(path + ": temperature of row " + std::to_string(a) + " is " + shown.str() + "; expected " +
+                         kTemperatureExpected + " (" + where + ")");
+      }
+      set.temperature.push_back(temperature[a]);
+    }
     if (!material.empty()) {
       if (material[a] < 0 || material[a] >= static_cast<std::int64_t>(names.size()))
         throw InputError(path + ": material of row " + std::to_string(a) + " is " + std::to_string(material[a]) +
@@ -417,7 +443,7 @@ std::vector<std::string> write_particle_file(const std::string& path, const Part
       const bool moving = !set.velocity.empty(), spinning = !set.angular_velocity.empty();
       out << (D == 2 ? "x,y,radius,material" : "x,y,z,radius,material")
           << (moving ? (D == 2 ? ",vx,vy" : ",vx,vy,vz") : "") << (spinning ? (D == 2 ? ",wz" : ",wx,wy,wz") : "")
-          << "\n";
+          << (set.temperature.empty() ? "" : ",temperature") << "\n";
       for (std::size_t a = 0; a < set.size(); ++a) {
         for (int k = 0; k < D; ++k) out << set.position[a][k] << ",";
         const std::size_t m = set.material.empty() ? 0 : set.material[a];
@@ -426,6 +452,7 @@ std::vector<std::string> write_particle_file(const std::string& path, const Part
           for (int k = 0; k < D; ++k) out << "," << set.velocity[a][k];
         if (spinning)
           for (int k = D == 2 ? 2 : 0; k < 3; ++k) out << "," << set.angular_velocity[a][k];
+        if (!set.temperature.empty()) out << "," << set.temperature[a];
         out << "\n";
       }
     });
@@ -462,6 +489,8 @@ std::vector<std::string> write_particle_file(const std::string& path, const Part
     std::vector<std::int64_t> material(set.size(), 0);
     for (std::size_t a = 0; a < set.material.size(); ++a) material[a] = set.material[a];
     write("material", H5T_STD_I64LE, H5T_NATIVE_INT64, material.data(), set.size(), 0);
+    if (!set.temperature.empty())
+      write("temperature", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, set.temperature.data(), set.temperature.size(), 0);
     if (!set.velocity.empty()) {
       std::vector<double> velocity(3 * set.size());
       for (std::size_t a = 0; a < set.size(); ++a)

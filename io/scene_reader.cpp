@@ -493,7 +493,18 @@ RheologySpec read_rheology(Reader& material) {
   if (r.has("lattice_factor"))
     h.lattice_factor = r.number("lattice_factor", "a positive number (the rate's lattice factor c)", {}, positive);
   h.seed = static_cast<std::uint64_t>(r.integer("seed", "a non-negative integer", 1, 0));
-  if (r.has("temperature")) {
+  if (r.has("temperature") && r.find("temperature")->is_string()) {
+    if (r.string("temperature", "a number (deg C) or \"particles\"", {}) != "particles")
+      r.fail_at(r.find("temperature"), "temperature",
+                "expected a number (deg C) or \"particles\" (the [packing] file's temperature column)");
+    h.temperature_from_particles = true;
+    for (const char* key : {"temperature_gradient", "temperature_height"})
+      if (r.has(key))
+        r.fail_at(r.find(key), key, "not with temperature = \"particles\" (the file gives each particle's)");
+    if (h.exponent != 3.0)
+      r.fail_at(r.find("n"), "n",
+                "temperature gives ice's A(T) in Pa^-3 s^-1, which is for n = 3; give A (Pa^-n s^-1) for another n");
+  } else if (r.has("temperature")) {
     h.temperature = r.number("temperature", "a number of degrees Celsius at or below 0 (ice)", {},
                              [](double v) { return v <= 0.0 && v > -273.15; });
     h.temperature_gradient = r.number("temperature_gradient", "a number (K/m)", 0.0, nullptr);
@@ -524,6 +535,18 @@ void check_rheology(Reader& top, const Scene& scene) {
       top.fail_at(nullptr, key,
                   "melting reads each bond's elastic energy U from the bond pass, which bonding.loads = \"streamed\" "
                   "does not keep; use bonding.loads = \"stored\"");
+    if (m.rheology->temperature_from_particles) {
+      if (!scene.bodies.empty() || !scene.packing || !scene.packing->imported)
+        top.fail_at(nullptr, key + ".temperature",
+                    "\"particles\" reads the temperature column of the particle file of [packing] file = \"...\"; "
+                    "this scene has none (" +
+                        std::string(scene.bodies.empty() ? "no imported [packing]" : "[bodies] are not supported") +
+                        ")");
+      if (scene.packing->imported->temperature.empty())
+        top.fail_at(nullptr, key + ".temperature",
+                    "\"particles\" needs a temperature column (CSV) or dataset (HDF5) in " + scene.packing->file +
+                        " (deg C, -273.15 < T <= 0); it has none");
+    }
   }
 }
 // ---- end of rheology ----

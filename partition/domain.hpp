@@ -387,6 +387,7 @@ Body<D> distribute_body(const Body<D>& whole, const std::vector<int>& owner, Dom
     if (!whole.bond_law.empty()) part.bond_law.push_back(whole.bond_law[k]);
     if (!whole.bond_section.empty()) part.bond_section.push_back(whole.bond_section[k]);
     if (!whole.bond_strength.empty()) part.bond_strength.push_back(whole.bond_strength[k]);
+    if (!whole.bond_temperature.empty()) part.bond_temperature.push_back(whole.bond_temperature[k]);
     domain.global_bond.push_back(static_cast<std::int64_t>(k));
   }
   part.bond_types = whole.bond_types;

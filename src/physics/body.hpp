@@ -74,6 +74,9 @@ struct Body {
   std::vector<Beam> bond_law;
   std::vector<StressSection> bond_section;
   std::vector<BondStrength> bond_strength;
+  // Each bond's temperature (deg C, the mean of its ends'), where a rheology reads the particles' temperatures
+  // from a particle file (temperature = "particles"); empty otherwise.
+  std::vector<double> bond_temperature;
   std::optional<PackingReport> packing;  // what the packing generator or import made
   double length_scale = 0.0;             // m: lattice spacing, or the mean particle diameter
   // Periodic boundaries (model/periodic.hpp): the cell, and the image slots after the ghosts that the bonds
@@ -89,7 +92,8 @@ struct Body {
     constexpr unsigned optional = kFieldTravels | kFieldOptional | kFieldCheckpointed;
     return std::make_tuple(Field<B, Beam>{"bond_law", "", optional, &B::bond_law},
                            Field<B, StressSection>{"bond_section", "", optional, &B::bond_section},
-                           Field<B, BondStrength>{"bond_strength", "", optional, &B::bond_strength});
+                           Field<B, BondStrength>{"bond_strength", "", optional, &B::bond_strength},
+                           Field<B, double>{"bond_temperature", "deg C", optional, &B::bond_temperature});
   }
 
   // Calls f(law) with bond k's concrete law struct: its type's, or its own parameters.

@@ -56,7 +56,8 @@ MemoryReport memory_of(const Simulation<D>& sim) {
       m * Bonds<D>::bytes_per_bond() + static_cast<double>(body.bonds.frames.size() * sizeof(BondFrame<D>)) +
       static_cast<double>(body.bond_law.size() * sizeof(Beam) + body.bond_section.size() * sizeof(StressSection) +
                           body.bond_strength.size() * sizeof(BondStrength) +
-                          body.bonds.strength_factor.size() * sizeof(double));
+                          body.bonds.strength_factor.size() * sizeof(double) +
+                          body.bond_temperature.size() * sizeof(double));
   r.adjacency_bytes = (n + 1) * sizeof(std::size_t) + 2.0 * m * (sizeof(std::int32_t) + sizeof(std::uint8_t));
   // Per bond: its loads and energy (bonding.loads = "stored" only), and its failure measure when fracture is
   // on (kernels/bond_forces.hpp, kernels/bond_stream.hpp).

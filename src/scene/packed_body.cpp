@@ -591,6 +591,17 @@ Body<D> build_affine_body(const Scene& scene) {
       affine_young += share * pb.length * pb.length * k_n * affine_weight<D>(pb.geometry.alpha);
     }
   if (!breakable_any) body.bond_strength.clear();
+  // A rheology's A(T) from the file's temperatures: each bond at the mean of its ends' (in bond order).
+  const bool temperature_from_particles =
+      std::any_of(scene.materials.begin(), scene.materials.end(),
+                  [](const MaterialSpec& m) { return m.rheology && m.rheology->temperature_from_particles; });
+  if (temperature_from_particles && !set.temperature.empty()) {
+    std::vector<double> temperature(kept, 0.0);
+    for (std::size_t a = 0; a < n0; ++a)
+      if (keep[a]) temperature[static_cast<std::size_t>(new_index[a])] = set.temperature[a];
+    for (const auto& list : of_type)
+      for (const PendingBond& pb : list) body.bond_temperature.push_back(0.5 * (temperature[pb.a] + temperature[pb.b]));
+  }
   if (scene.fracture.criterion == FractureSpec::Criterion::particle && any_strength)
     body.particle_strength_factor = strength_factor;
 

@@ -28,6 +28,8 @@ struct ParticleSet {
   // Initial motion (imported files): v(-dt/2) in m/s, and the angular velocity in rad/s (2D: its z component
   // only). Empty = at rest.
   std::vector<Vec3> velocity, angular_velocity;
+  // Imported files' temperature column (deg C, -273.15 < T <= 0), for a rheology's A(T); empty = none.
+  std::vector<double> temperature;
   std::size_t size() const { return position.size(); }
 };
 

@@ -36,6 +36,9 @@ struct RheologySpec {
   std::optional<double> temperature;
   double temperature_gradient = 0.0;
   double temperature_height = 0.0;
+  // temperature = "particles": each particle's temperature from the [packing] file's temperature column (deg C);
+  // a bond takes the mean of its ends'.
+  bool temperature_from_particles = false;
 };
 
 // [materials.NAME.plasticity]: bonds that yield (docs/models/plasticity.md). A bond whose stresses reach the

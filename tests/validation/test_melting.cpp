@@ -6,6 +6,8 @@
 //    a = A +- 20 %, at two lattice spacings;
 //  - stress relaxation: the layer held at a constant shear strain relaxes as 1/tau^2 - 1/tau_0^2 = 4 G A t
 //    (+- 20 %);
+//  - temperature from a particle file: each bond's A(T) at the mean of its ends' file temperatures, a strip of
+//    two temperature halves creeps in each half at that half's rate (+- 20 %), bad temperatures refused;
 //  - bad rheology input: one clear message each.
 #include <gtest/gtest.h>
 
@@ -21,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "io/particle_file.hpp"
 #include "support/command.hpp"
 #include "support/scenes.hpp"
 
@@ -126,6 +129,10 @@ constexpr double kAScale = 4.0e5;   // A_scale
 constexpr double kDamping = 2.0e4;  // 1/s
 constexpr double k3DCells = 2.0;    // FCC cubic cells of spacing 0.01 m along x and z (3D)
 
+// The groups' regions reach this far along the periodic axes (m): far beyond any layer's length, so that the
+// base and top rows are held all along (a region shorter than the layer leaves its far end free).
+constexpr double kReach = 1.0e3;
+
 // The layer's scene: 2D triangular, periodic along x (length kLength); 3D FCC, periodic along x and z (2
 // cubic cells at spacing 0.01 m), its (010) planes a half cell apart.
 template <int D>
@@ -145,9 +152,9 @@ std::string glen_scene(double spacing, double tau, double rate, double& h, doubl
          (D == 2 ? "thickness = " + toml_number(spacing) + "\n" : std::string()) +
          "[geometry]\nshape = { type = \"box\", min = [" + point(0.0, 0.0, 0.0) + "], max = [" +
          point(length, h + 0.3 * row, length) + "] }\nperiodic = " + (D == 2 ? "[\"x\"]" : "[\"x\", \"z\"]") + "\n" +
-         fixed_group("base", point(-1.0, -1.0, -1.0), point(1.0, 0.3 * row, 1.0)) +
-         "[groups.top]\nregion = { type = \"box\", min = [" + point(-1.0, h - 0.3 * row, -1.0) + "], max = [" +
-         point(1.0, 1.0, 1.0) + "] }\nx = { force = { type = \"ramp\", from = 0.0, to = " + toml_number(force) +
+         fixed_group("base", point(-kReach, -1.0, -kReach), point(kReach, 0.3 * row, kReach)) +
+         "[groups.top]\nregion = { type = \"box\", min = [" + point(-kReach, h - 0.3 * row, -kReach) + "], max = [" +
+         point(kReach, 1.0, kReach) + "] }\nx = { force = { type = \"ramp\", from = 0.0, to = " + toml_number(force) +
          ", start = 0.0, end = " + toml_number(1.0 / rate) + " } }\ny = \"fixed\"\n" +
          (D == 3 ? "z = \"fixed\"\n" : "") + auto_steps(1) + no_snapshots();
 }
@@ -277,9 +284,9 @@ std::string relaxation_scene(bool melting, int seed, double& h, double& row) {
          "\nthickness = " + toml_number(kRelaxThickness) +
          "\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0], max = [" + toml_number(kRelaxLength) + ", " +
          toml_number(h + 0.3 * row) + "] }\nperiodic = [\"x\"]\n" +
-         fixed_group("base", "-1.0, -1.0", "1.0, " + toml_number(0.3 * row)) +
-         "[groups.top]\nregion = { type = \"box\", min = [-1.0, " + toml_number(h - 0.3 * row) +
-         "], max = [1.0, 1.0] }\nx = { displacement = { type = \"ramp\", from = 0.0, to = " +
+         fixed_group("base", "-1.0e3, -1.0", "1.0e3, " + toml_number(0.3 * row)) +
+         "[groups.top]\nregion = { type = \"box\", min = [-1.0e3, " + toml_number(h - 0.3 * row) +
+         "], max = [1.0e3, 1.0] }\nx = { displacement = { type = \"ramp\", from = 0.0, to = " +
          toml_number(kRelaxStrain * h) + ", start = 0.0, end = " + toml_number(kRelaxRamp) + " } }\ny = \"fixed\"\n" +
          auto_steps(1) + no_snapshots();
 }
@@ -373,6 +380,209 @@ TEST(Melting, HeldShearStressRelaxesAsGlensLawPredicts) {
 
 // ---------------------------------------------------------------------------------------------------------
 // Bad input: one clear message each (the command line turns InputError into exit status 2).
+
+// ---------------------------------------------------------------------------------------------------------
+// Temperature from a particle file (temperature = "particles"): the particles of a triangular strip (built
+// as a lattice, written as a particle file with its bonds and a temperature per particle, read back).
+
+constexpr double kStripLength = 0.2;   // m, 20 columns of spacing 0.01 m
+constexpr double kStripHeight = 0.04;  // m, 5 rows
+constexpr double kColdC = -10.0, kWarmC = -2.0;
+
+// The strip's particles and bonds, with the temperature temperature_at(x) of each particle (deg C).
+template <class TemperatureAt>
+ParticleSet strip_set(TemperatureAt&& temperature_at) {
+  const Scene lattice = read_scene_text(
+      "dimension = 2\n" + ice() + lattice_table("triangular", "0.01") +
+          box_geometry("0.0, 0.0", toml_number(kStripLength + 1e-6) + ", " + toml_number(kStripHeight)) +
+          auto_steps(1) + no_snapshots(),
+      "strip.toml");
+  const Body<2> body = build_body<2>(lattice);
+  ParticleSet set;
+  set.dimension = 2;
+  const Particles<2>& p = body.particles;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    set.position.push_back(Vec3{{p.position[a][0], p.position[a][1], 0.0}});
+    set.radius.push_back(p.radius[a]);
+    set.temperature.push_back(temperature_at(p.position[a][0]));
+  }
+  for (std::size_t k = 0; k < body.bonds.size(); ++k) set.bonds.push_back({body.bonds.i[k], body.bonds.j[k]});
+  return set;
+}
+
+std::filesystem::path temperature_dir() {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("numfrac_temperature_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+// The imported strip: the left column held along x, the right one pulled along x by a force ramped over 1 ms
+// to `force`, then held.
+std::string strip_scene(const std::string& file, double force, const std::string& rheology_lines) {
+  return "dimension = 2\n" + ice("1.0e9", "0.3", "damping = 1.0e4\n" + rheology(rheology_lines)) +
+         "[packing]\nfile = \"" + file + "\"\n" +
+         "[groups.left]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [0.001, 1.0] }\nx = \"fixed\"\n" +
+         "[groups.right]\nregion = { type = \"box\", min = [" + toml_number(kStripLength - 0.001) +
+         ", -1.0], max = [1.0, 1.0] }\nx = { force = { type = \"ramp\", from = 0.0, to = " + toml_number(force) +
+         ", start = 0.0, end = 0.001 } }\n" + auto_steps(1) + no_snapshots();
+}
+
+TEST(Melting, TemperatureFromAParticleFileGivesEachBondTheArrheniusFactorOfItsEndsMean) {
+  const std::filesystem::path dir = temperature_dir();
+  // A temperature that differs for every particle: -30 deg C at x = 0 up to -1 deg C at the right end.
+  const ParticleSet set = strip_set([](double x) { return -30.0 + 29.0 * x / kStripLength; });
+  for (const char* name : {"strip.csv", "strip.h5"}) {
+    const std::string file = (dir / name).string();
+    write_particle_file(file, set, {"ice"});
+    std::string scene = strip_scene(file, 0.0, "temperature = \"particles\"\nA_scale = 10.0\nlattice_factor = 1.0\n");
+    // The CSV writer puts the bonds beside the particles (strip.bonds.csv); HDF5 keeps them in the one file.
+    if (std::string(name) == "strip.csv")
+      scene.insert(scene.find("[groups.left]"), "bonds = \"" + (dir / "strip.bonds.csv").string() + "\"\n");
+    TestRun<2> run(scene);
+    const Body<2>& body = run.sim.body();
+    ASSERT_EQ(body.bonds.size(), set.bonds.size()) << name;
+    ASSERT_EQ(body.bond_temperature.size(), body.bonds.size()) << name;
+    const Particles<2>& p = body.particles;
+    const double U = 1e-3, t = run.scene.lattice.thickness;
+    for (std::size_t k = 0; k < body.bonds.size(); k += 5) {
+      const auto i = body.bonds.i[k], j = body.bonds.j[k];
+      const double mean = 0.5 * (set.temperature[static_cast<std::size_t>(p.global_id[i])] +
+                                 set.temperature[static_cast<std::size_t>(p.global_id[j])]);
+      const double a = p.radius[i] + p.radius[j];
+      const double expected = 10.0 * ice_rate_factor(mean) * 2.0 * U / (a * a * t) * kYoung * kYoung;
+      EXPECT_NEAR(run.sim.melting().rate(body, k, U), expected, 1e-12 * expected) << name << " bond " << k;
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// The strip's creep: the mean x displacements of its middle column and of its right end, fitted over a window
+// after the load is on; the cold half's strain rate is the middle's over the half length, the warm half's that
+// of the end less the middle. Both halves carry the same force, and with n = 3 the creep rate of a bond is its
+// melting rate times its elastic strain, so each half creeps at a rate proportional to its A(T).
+struct StripCreep {
+  double left = 0.0, right = 0.0;  // 1/s, the strain rates of the halves x < L/2 and x > L/2
+  std::int64_t melts = 0;
+  double imbalance = 0.0;
+};
+
+StripCreep strip_creep(const std::string& file, double window_start, double window_end) {
+  TestRun<2> run(strip_scene(file, 200.0, "temperature = \"particles\"\nA_scale = 4.0e6\nlattice_factor = 1.0\n"));
+  Simulation<2>& sim = run.sim;
+  sim.set_dt(0.8 * sim.step_bound(true, false).lanczos);
+  const Particles<2>& p = sim.particles();
+  std::vector<std::size_t> middle, end;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const double x = p.initial_position[a][0];
+    if (std::fabs(x - 0.5 * kStripLength) < 0.006) middle.push_back(a);
+    if (x > kStripLength - 0.006) end.push_back(a);
+  }
+  auto mean_u = [&](const std::vector<std::size_t>& set) {
+    double u = 0.0;
+    for (const std::size_t a : set) u += p.position[a][0] - p.initial_position[a][0];
+    return u / static_cast<double>(set.size());
+  };
+  const auto steps = static_cast<long>(std::ceil(window_end / sim.dt()));
+  double st = 0, sm = 0, se = 0, stt = 0, stm = 0, ste = 0, count = 0;
+  for (long n = 0; n < steps; ++n) {
+    sim.step(n + 1 == steps);
+    if (sim.time() < window_start || n % 10 != 0) continue;
+    const double t = sim.time(), um = mean_u(middle), ue = mean_u(end) - um;
+    st += t, sm += um, se += ue, stt += t * t, stm += t * um, ste += t * ue, ++count;
+  }
+  const double denominator = count * stt - st * st;
+  StripCreep c;
+  c.left = (count * stm - st * sm) / denominator / (0.5 * kStripLength);
+  c.right = (count * ste - st * se) / denominator / (0.5 * kStripLength);
+  c.melts = sim.bonds_melted();
+  c.imbalance = sim.ledger().relative_imbalance();
+  return c;
+}
+
+TEST(Melting, StripOfTwoTemperatureHalvesCreepsInEachHalfAtItsArrheniusRate) {
+  const std::filesystem::path dir = temperature_dir();
+  const std::string uniform = (dir / "cold.h5").string(), halves = (dir / "halves.h5").string();
+  write_particle_file(uniform, strip_set([](double) { return kColdC; }), {"ice"});
+  write_particle_file(halves, strip_set([](double x) { return x < 0.5 * kStripLength ? kColdC : kWarmC; }), {"ice"});
+  // The window: after the load ramp (1 ms) and the elastic transient, over about 6 melts per cold bond.
+  const double start = 0.01, end = 0.07;
+  const StripCreep cold = strip_creep(uniform, start, end);
+  const StripCreep split = strip_creep(halves, start, end);
+  const double factor = ice_rate_factor(kWarmC) / ice_rate_factor(kColdC);
+  std::printf(
+      "strip creep: uniform %.1f C: left %.4g 1/s, right %.4g 1/s (%lld melts); halves %.1f / %.1f C: left %.4g "
+      "1/s = %.4f x uniform, right %.4g 1/s = %.4f x uniform = %.4f x A(%.0f C)/A(%.0f C) = %.4f (%lld melts); "
+      "ledger %.2g, %.2g\n",
+      kColdC, cold.left, cold.right, static_cast<long long>(cold.melts), kColdC, kWarmC, split.left,
+      split.left / cold.left, split.right, split.right / cold.right, split.right / cold.right / factor, kWarmC, kColdC,
+      factor, static_cast<long long>(split.melts), cold.imbalance, split.imbalance);
+  ASSERT_GT(cold.left, 0.0);
+  ASSERT_GT(cold.right, 0.0);
+  // The uniform strip creeps alike in its two halves (the statistics and end effects of the test: 20 %).
+  EXPECT_NEAR(cold.right / cold.left, 1.0, 0.2);
+  // The cold half of the split strip creeps as the uniform cold strip's; the warm half faster by A(-2)/A(-10)
+  // (4.7): each within 20 %.
+  EXPECT_NEAR(split.left / cold.left, 1.0, 0.2);
+  EXPECT_NEAR(split.right / cold.right / factor, 1.0, 0.2);
+  EXPECT_LT(split.imbalance, 1e-5);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Melting, BadParticleTemperatureIsOneClearMessage) {
+  const std::filesystem::path dir = temperature_dir();
+  const std::string key = "materials.ice.rheology.temperature";
+  const std::string lines = "temperature = \"particles\"\nlattice_factor = 1.0\n";
+  // A file without a temperature column.
+  ParticleSet set = strip_set([](double) { return kColdC; });
+  ParticleSet plain = set;
+  plain.temperature.clear();
+  const std::string plain_file = (dir / "plain.h5").string();
+  write_particle_file(plain_file, plain, {"ice"});
+  expect_refused(strip_scene(plain_file, 0.0, lines), {key + "'", "needs a temperature column", plain_file});
+  // Not a number, NaN, above the melting point, at or below absolute zero (CSV: the line; HDF5: the row).
+  const std::string csv = (dir / "bad.csv").string();
+  for (const std::string& value :
+       {std::string("warm"), std::string("nan"), std::string("0.5"), std::string("-273.15")}) {
+    ParticleSet bad = set;
+    write_particle_file(csv, bad, {"ice"});
+    std::ifstream in(csv);
+    std::stringstream text;
+    text << in.rdbuf();
+    std::string body = text.str();
+    // The third data row's temperature (the last cell of its line) becomes `value`.
+    std::size_t at = body.find('\n', body.find("temperature"));
+    for (int row = 0; row < 3; ++row) at = body.find('\n', at + 1);
+    const std::size_t cell = body.rfind(',', at) + 1;
+    body.replace(cell, at - cell, value);
+    std::ofstream(csv) << body;
+    expect_refused(strip_scene(csv, 0.0, lines),
+                   {csv + ":5: column 'temperature'", "-273.15 < T <= 0", "got '" + value + "'"});
+  }
+  for (const double value : {std::nan(""), 1.0, -300.0}) {
+    ParticleSet bad = set;
+    bad.temperature[7] = value;
+    const std::string h5 = (dir / "bad.h5").string();
+    write_particle_file(h5, bad, {"ice"});
+    expect_refused(strip_scene(h5, 0.0, lines), {h5 + ": temperature of row 7", "-273.15 < T <= 0"});
+  }
+  // A temperature dataset of the wrong length (HDF5).
+  {
+    ParticleSet short_field = set;
+    short_field.temperature.pop_back();
+    const std::string h5 = (dir / "short.h5").string();
+    write_particle_file(h5, short_field, {"ice"});
+    expect_refused(strip_scene(h5, 0.0, lines), {h5 + ": dataset 'temperature' must be one-dimensional with " +
+                                                 std::to_string(set.size()) + " entries"});
+  }
+  // A lattice has no particle file; "particles" with a gradient; a word other than "particles".
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology(lines)), {key + "'", "particle file", "no imported [packing]"});
+  expect_refused(strip_scene(plain_file, 0.0, lines + "temperature_gradient = 1.0\n"),
+                 {"materials.ice.rheology.temperature_gradient'", "not with temperature = \"particles\""});
+  expect_refused(strip_scene(plain_file, 0.0, "temperature = \"file\"\nlattice_factor = 1.0\n"),
+                 {key + "'", "\"particles\""});
+  std::filesystem::remove_all(dir);
+}
 
 TEST(Melting, BadRheologyIsOneClearMessage) {
   const std::string key = "materials.ice.rheology";

@@ -63,7 +63,14 @@ Melting<D>::Melting(const Scene& scene, const Body<D>& body) {
       law.seed = h.seed;
       law.arrhenius = !h.rate_factor;
       if (h.rate_factor) law.rate_factor = *h.rate_factor * h.rate_scale;
-      else {
+      else if (h.temperature_from_particles) {
+        law.from_particles = true;
+        if (body.bond_temperature.size() != body.bonds.size())
+          throw InputError(scene.file + ": key 'materials." + m.name +
+                           ".rheology.temperature': \"particles\" found no temperature for the body's bonds (" +
+                           std::to_string(body.bond_temperature.size()) + " of " + std::to_string(body.bonds.size()) +
+                           "); the particle file needs a temperature column");
+      } else {
         law.temperature = *h.temperature;
         law.temperature_gradient = h.temperature_gradient;
         law.temperature_height = h.temperature_height;
@@ -84,7 +91,6 @@ Melting<D>::Melting(const Scene& scene, const Body<D>& body) {
     }
     law_of_material_.push_back(law);
   }
-  (void)body;
 }
 
 template <int D>
@@ -102,7 +108,9 @@ double Melting<D>::rate(const Body<D>& body, std::size_t k, double energy) const
   const Law& law = law_of_material_[p.material[first]];
   if (!law.on || !(energy > 0.0)) return 0.0;
   double rate_factor = law.rate_factor;
-  if (law.arrhenius) {
+  if (law.from_particles) {
+    rate_factor = ice_rate_factor(body.bond_temperature[k]) * law.rate_scale;
+  } else if (law.arrhenius) {
     // A bond takes the mean temperature of its ends.
     const double t = 0.5 * (temperature_of(law, p.initial_position[i]) + temperature_of(law, p.initial_position[j]));
     rate_factor = ice_rate_factor(std::min(t, 0.0)) * law.rate_scale;

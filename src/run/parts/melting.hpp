@@ -62,7 +62,8 @@ class Melting {
     double exponent = 3.0;
     double young = 0.0;  // Pa
     double lattice_factor = 1.0;
-    bool arrhenius = false;  // A from the particles' temperatures
+    bool arrhenius = false;       // A from the particles' temperatures
+    bool from_particles = false;  // ... read from the particle file (Body::bond_temperature)
     double rate_scale = 1.0;
     double temperature = 0.0, temperature_gradient = 0.0, temperature_height = 0.0;
     std::uint64_t seed = 1;
