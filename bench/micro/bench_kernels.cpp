@@ -379,6 +379,63 @@ void BM_FullStep3D(benchmark::State& state) {
 }
 BENCHMARK(BM_FullStep3D)->Apply(size_and_threads);
 
+// The full step with the rheology parts on (docs/performance.md, "Melting and plasticity"): variant 0 the plain
+// scene of BM_FullStep3D, 1 with melting ([materials.rock.rheology]: every live bond's rate and Philox draw each
+// step; about 1e-4 of the bonds melt per step at the perturbed lattice's strains), 2 with plasticity (every
+// bond's yield measure; yield strengths of 30 and 60 MPa, which no bond reaches: the cost of the test alone),
+// 3 with both.
+// Counters: ns per particle-step, and the melts and yields per bond-step the variant made.
+std::string rheology_tables(std::int64_t variant) {
+  std::string s;
+  if (variant == 1 || variant == 3) s += "[materials.rock.rheology]\nA = 2.4e-24\nA_scale = 2000.0\n";
+  if (variant == 2 || variant == 3) s += "[materials.rock.plasticity]\nyield_tensile = 3.0e7\nyield_shear = 6.0e7\n";
+  return s;
+}
+
+void BM_FullStepRheology3D(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(1));
+  const std::int64_t variant = state.range(2);
+  omp_set_num_threads(threads);
+  static std::map<std::pair<std::int64_t, std::int64_t>, std::unique_ptr<BenchBody<3>>> cache;
+  auto& slot = cache[{state.range(0), variant}];
+  if (!slot) {
+    auto made = std::make_unique<BenchBody<3>>();
+    made->scene = read_scene_text(lattice_scene(3, state.range(0)) + rheology_tables(variant), "bench.toml");
+    made->body = build_body<3>(made->scene);
+    perturb(made->body.particles);
+    Simulation<3> probe(made->scene, made->body);
+    made->dt = 0.5 * probe.step_bound(false).gershgorin;
+    slot = std::move(made);
+  }
+  Simulation<3> sim(slot->scene, slot->body);
+  sim.set_dt(slot->dt);
+  double seconds = 0.0;
+  std::int64_t steps = 0;
+  try {
+    sim.step(false);  // step 0 always measures the ledger and allocates; keep it out of the timing
+    const auto start = Clock::now();
+    for (auto _ : state) {
+      sim.step(false);
+      ++steps;
+    }
+    seconds = seconds_since(start);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  const double n = static_cast<double>(sim.particles().n_owned);
+  const double bond_steps = static_cast<double>(sim.bonds().size()) * static_cast<double>(steps + 1);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+  state.counters["n_particles"] = n;
+  state.counters["ns_per_particle_step"] = core_ns_per_item(state, seconds, n, threads);
+  state.counters["melts_per_bond_step"] = static_cast<double>(sim.bonds_melted()) / bond_steps;
+  state.counters["yields_per_bond_step"] = static_cast<double>(sim.bonds_yielded()) / bond_steps;
+}
+BENCHMARK(BM_FullStepRheology3D)->ArgNames({"particles", "threads", "variant"})->UseRealTime()->Apply([](auto* b) {
+  for (const std::int64_t threads : {1, 2})
+    for (const std::int64_t variant : {0, 1, 2, 3}) b->Args({10000, threads, variant});
+});
+
 // Contact detection: one cell-list + Verlet-list build (counting sort, two-pass CSR, bond marks, history
 // carry-over) of the lattice with a skin of 0.1 spacing. ns per particle should not grow with N (O(N)).
 // What build_contact_list's neighbour search meets, counted by walking the same cells outside the timing:
