@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "io/particle_file.hpp"
 #include "io/scene_reader.hpp"
 #include "io/snapshot_writer.hpp"
 #include "partition/reproducible_sum.hpp"
@@ -699,6 +700,67 @@ TEST(Distributed, PlasticCreepingBlock3DIsBitIdenticalToOneRank) { expect_plasti
 
 TEST(Distributed, RepartitionedPlasticCreepingBlock3DStaysBitIdentical) {
   expect_plastic_creep_identical_to_one_rank(150);
+}
+
+// Melting with the temperatures of a particle file (rheology.temperature = "particles"): each bond's
+// temperature, the mean of its ends' file values, travels with the bond between ranks. A 2D plate imported from
+// a file (its lattice's particles and bonds, a temperature per particle from -25 deg C at the base to -1 deg C
+// at the top), sheared as the creeping plate above: the same states and melts as one rank, bit for bit, also
+// through repartitions.
+void expect_file_temperature_creep_identical_to_one_rank(int repartition_every) {
+  using testing::auto_steps, testing::box_geometry, testing::ice, testing::lattice_table, testing::no_snapshots;
+  const Body<2> lattice =
+      build_body<2>(read_scene_text("dimension = 2\n" + ice() + lattice_table("triangular", "0.01") +
+                                        box_geometry("0.0, 0.0", "0.2, 0.06") + auto_steps(1) + no_snapshots(),
+                                    "plate"));
+  ParticleSet set;
+  set.dimension = 2;
+  const Particles<2>& p = lattice.particles;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    set.position.push_back(Vec3{{p.position[a][0], p.position[a][1], 0.0}});
+    set.radius.push_back(p.radius[a]);
+    set.temperature.push_back(-25.0 + 24.0 * p.position[a][1] / 0.06 + 0.1 * static_cast<double>(a % 7));
+  }
+  for (std::size_t k = 0; k < lattice.bonds.size(); ++k) set.bonds.push_back({lattice.bonds.i[k], lattice.bonds.j[k]});
+  // Each rank writes and reads its own copy (the same bytes).
+  const std::string file =
+      (std::filesystem::temp_directory_path() / ("numfrac_mpi_temperature_" + std::to_string(getpid()) + ".h5"))
+          .string();
+  write_particle_file(file, set, {"ice"});
+  const std::string text = "dimension = 2\n" +
+                           ice("1.0e9", "0.3",
+                               "damping = 2.0e4\n[materials.ice.rheology]\ntemperature = \"particles\"\n"
+                               "A_scale = 1.2e7\nlattice_factor = 0.55\nseed = 7\n") +
+                           "[packing]\nfile = \"" + file +
+                           "\"\n[groups.base]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [1.0, 0.002] }\n"
+                           "fixed = true\n[groups.top]\nregion = { type = \"box\", min = [-1.0, 0.048], max = [1.0, "
+                           "1.0] }\nx = { force = 1000.0 }\n" +
+                           auto_steps(1) + no_snapshots();
+  const Scene scene = read_scene_text(text, "file_temperature_plate");
+  std::int64_t moved = 0;
+  const Outcome many = run_distributed<2>(scene, *g_comm, 1000, repartition_every, &moved);
+  std::filesystem::remove(file);
+  ASSERT_TRUE(many.distributed);
+  if (repartition_every > 0 && g_comm->size() > 1) {
+    EXPECT_GT(moved, 0) << "the repartitions moved no particle";
+  }
+  if (!g_comm->is_root()) return;
+  const Outcome one = run_one_rank<2>(scene, 1000);
+  std::printf("2D plate with file temperatures on %d ranks x %d threads: %lld bonds melted; ledger %.3e\n",
+              g_comm->size(), omp_get_max_threads(), static_cast<long long>(one.melted),
+              many.ledger.relative_imbalance());
+  ASSERT_GT(one.melted, 100);
+  EXPECT_EQ(many.melted, one.melted);
+  expect_same_states_and_breaks(many, one);
+  EXPECT_LT(many.ledger.relative_imbalance(), 1e-6);
+}
+
+TEST(Distributed, CreepingPlate2DWithFileTemperaturesIsBitIdenticalToOneRank) {
+  expect_file_temperature_creep_identical_to_one_rank(0);
+}
+
+TEST(Distributed, RepartitionedCreepingPlate2DWithFileTemperaturesStaysBitIdentical) {
+  expect_file_temperature_creep_identical_to_one_rank(250);
 }
 
 // Contacts across the periodic faces: a strip periodic along x on a fixed base, cracked by a disc indenter
