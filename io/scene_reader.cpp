@@ -1549,6 +1549,35 @@ void read_indenters(Reader& top, Scene& scene) {
   list.finish();
 }
 
+// A group's velocity_fields / initial_velocity_fields = { x = "NAME", ... }: per component, a [geometry.fields]
+// map field (m/s) added to the group's constant velocity, sampled at each particle's initial map point.
+void read_velocity_fields(Reader& r, const char* key, const Scene& scene, GroupSpec& g) {
+  const toml::node* node = r.find(key);
+  if (!node) return;
+  const std::string path = r.key_path(key);
+  if (!node->is_table())
+    r.fail_at(node, key, "expected a table { x = \"NAME\", ... } of [geometry.fields] names, got " + type_name(*node));
+  Reader fields(*node->as_table(), path, scene.file);
+  const std::shared_ptr<const RasterColumns>& columns = scene.shape.columns;
+  bool any = false;
+  for (int c = 0; c < scene.dimension; ++c) {
+    const char* component = c == 0 ? "x" : c == 1 ? "y" : "z";
+    if (!fields.has(component)) continue;
+    const std::string name = fields.string(component, "the name of a [geometry.fields] map field (m/s)", {});
+    const std::optional<std::size_t> index = columns ? columns->field_index(name) : std::nullopt;
+    if (!index)
+      fields.fail_at(fields.find(component), component,
+                     "expected the name of a [geometry.fields] map field, got " + quote_cut(name) +
+                         (columns && !columns->fields.empty() ? "" : " (the scene has no map fields)"));
+    g.velocity_field[static_cast<std::size_t>(c)] = *index;
+    any = true;
+  }
+  if (!any)
+    r.fail_at(node, key,
+              "expected at least one component (x, y" + std::string(scene.dimension == 3 ? ", z" : "") + ")");
+  fields.finish();
+}
+
 void read_groups(Reader& top, Scene& scene) {
   const toml::table& groups = top.table("groups", false);
   Reader list(groups, "groups", scene.file);
@@ -1560,9 +1589,9 @@ void read_groups(Reader& top, Scene& scene) {
     g.name = std::string(name.str());
     g.region = read_shape(r, "region", r.require("region", "a shape table"), dim, path + ".region", &scene.shape);
     const bool fixed = r.boolean("fixed", false);
-    const bool has_velocity = r.has("velocity") || r.has("velocity_amplitude");
+    const bool has_velocity = r.has("velocity") || r.has("velocity_amplitude") || r.has("velocity_fields");
     const bool has_force = r.has("force");
-    const bool has_initial = r.has("initial_velocity");
+    const bool has_initial = r.has("initial_velocity") || r.has("initial_velocity_fields");
     const bool has_components = read_component_controls(r, g, dim, scene.file);
     if (has_components && (fixed || has_velocity || has_force))
       r.fail_at(nullptr,
@@ -1596,9 +1625,12 @@ void read_groups(Reader& top, Scene& scene) {
       g.frequency = r.number("frequency", "a positive number (Hz)",
                              sinusoidal ? std::nullopt : std::optional<double>(0.0), positive);
       g.phase = r.number("phase", "a number (rad)", 0.0, nullptr);
+      read_velocity_fields(r, "velocity_fields", scene, g);
     } else if (has_initial) {
       g.kind = GroupSpec::Kind::initial_velocity;
-      g.initial_velocity = r.vector("initial_velocity", dim, "m/s", {});
+      read_velocity_fields(r, "initial_velocity_fields", scene, g);
+      g.initial_velocity = r.vector("initial_velocity", dim, "m/s",
+                                    r.has("initial_velocity_fields") ? std::optional<Vec3>(Vec3{}) : std::nullopt);
       g.initial_strain_rate = r.vector("initial_strain_rate", dim, "1/s", Vec3{});
       g.strain_rate_origin = r.vector("strain_rate_origin", dim, "m", Vec3{});
       if (dim == 2)
@@ -1692,11 +1724,27 @@ void read_parallel(Reader& top, Scene& scene) {
 // (a lattice bonds nearest neighbours only: bonding.cutoff is below the second shell).
 void require_lattice_surface(Reader& r, const toml::node* at, std::string_view key, const Scene& scene,
                              const std::string& what) {
-  if (!scene.bodies.empty() || scene.packing)
+  if (scene.packing)
     r.fail_at(at, key,
-              what + " acts on a lattice body's surface (its missing neighbours); this scene has " +
-                  (scene.packing ? std::string("a [packing]") : std::string("[bodies.NAME] tables")) +
-                  ": use one [lattice] and [geometry]");
+              what +
+                  " acts on a lattice body's surface (its missing neighbours); this scene has a [packing]: use "
+                  "a [lattice]");
+  // Several bodies: each a lattice, and each particle's lattice known from its material.
+  for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
+    const BodySpec& body = scene.bodies[b];
+    if (body.packing)
+      r.fail_at(at, key,
+                what + " acts on a lattice body's surface (its missing neighbours); body '" + body.name +
+                    "' is a packing: give every body a lattice");
+    for (std::size_t e = 0; e < b; ++e) {
+      const LatticeSpec& other = scene.bodies[e].lattice;
+      if (other.material == body.lattice.material &&
+          (other.type != body.lattice.type || other.spacing != body.lattice.spacing))
+        r.fail_at(at, key,
+                  what + " finds a particle's lattice by its material: bodies '" + scene.bodies[e].name + "' and '" +
+                      body.name + "' share a material on different lattices; give each its own material");
+    }
+  }
 }
 
 void read_ocean(Reader& top, Scene& scene) {
@@ -1767,6 +1815,33 @@ void read_calving(Reader& top, Scene& scene) {
   r.finish();
 }
 
+// A sliding law's coefficient given as the name of a map field ([bed] friction.beta or .c = "NAME"): sets
+// scene.bed.coefficient_field and returns true; false when the key is not a string (a number follows). The field
+// must exist and hold no negative value (zero, e.g. under floating ice, is no friction).
+bool read_bed_coefficient_field(Reader& f, const char* key, Scene& scene) {
+  const toml::node* node = f.find(key);
+  if (!node || !node->is_string()) return false;
+  const std::string name = f.string(key, "a positive number or the name of a [geometry.fields] map field", {});
+  const std::shared_ptr<const RasterColumns>& columns = scene.shape.columns;
+  const std::optional<std::size_t> index = columns ? columns->field_index(name) : std::nullopt;
+  if (!index) {
+    std::string known;
+    if (columns)
+      for (const auto& field : columns->fields) known += (known.empty() ? "" : ", ") + field.first;
+    f.fail_at(node, key,
+              "expected the name of a [geometry.fields] map field, got " + quote_cut(name) +
+                  (known.empty() ? " (the scene has no map fields)" : " (the fields: " + known + ")"));
+  }
+  const RasterField& field = columns->fields[*index].second;
+  for (std::size_t k = 0; k < field.value.size(); ++k)
+    if (field.valid[k] && field.value[k] < 0.0)
+      f.fail_at(node, key,
+                "the map field '" + name + "' (raster '" + field.source + "') holds a negative value, " +
+                    std::to_string(field.value[k]) + "; expected values >= 0");
+  scene.bed.coefficient_field = *index;
+  return true;
+}
+
 void read_bed(Reader& top, Scene& scene) {
   if (!top.has("bed")) return;
   Reader r(top.table("bed", true), "bed", scene.file);
@@ -1819,10 +1894,12 @@ void read_bed(Reader& top, Scene& scene) {
     b.coefficient = f.number("coefficient", "a non-negative number (mu)", {}, non_negative);
   } else if (law == "linear") {
     b.law = BedSpec::Law::linear;
-    b.beta = f.number("beta", "a positive number (Pa s/m)", {}, positive);
+    if (!read_bed_coefficient_field(f, "beta", scene))
+      b.beta = f.number("beta", "a positive number (Pa s/m) or a [geometry.fields] name", {}, positive);
   } else if (law == "weertman") {
     b.law = BedSpec::Law::weertman;
-    b.weertman_c = f.number("c", "a positive number (Pa (s/m)^(1/m))", {}, positive);
+    if (!read_bed_coefficient_field(f, "c", scene))
+      b.weertman_c = f.number("c", "a positive number (Pa (s/m)^(1/m)) or a [geometry.fields] name", {}, positive);
     b.weertman_m = f.number("m", "a positive number (the exponent m)", 3.0, positive);
     b.velocity_floor = f.number("velocity_floor", "a positive number (m/s)", 1e-6, positive);
   } else {

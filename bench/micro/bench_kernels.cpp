@@ -429,6 +429,49 @@ NeighbourSearchCounts count_neighbour_search(const Particles<3>& p, const BondAd
   return c;
 }
 
+// The ocean and bed forces' cost ([ocean], [bed]; run/parts/ocean_forces.cpp): the full 3D step of a cube with
+// contacts, under gravity, half below sea level, with forces:0 none of them, forces:1 water pressure and drag,
+// forces:2 those and a plane bed under it with linear viscous friction (its wall contact included). The rows
+// side by side give the forces' cost per particle-step; forces:0 is the off-cost (the step without them).
+void BM_OceanStep3D(benchmark::State& state) {
+  const int forces = static_cast<int>(state.range(1));
+  omp_set_num_threads(1);
+  const std::int64_t particles = state.range(0);
+  const double n_sites = static_cast<double>(particles);
+  const double side = kSpacing * std::cbrt(n_sites / std::sqrt(2.0));
+  std::string text = "gravity = [0.0, 0.0, -9.81]\n" + lattice_scene(3, particles) + "[contacts]\n";
+  if (forces >= 1)
+    text += "[ocean]\nsea_level = " + std::to_string(0.5 * side) + "\ndrag = { coefficient = 1.0, linear = 10.0 }\n";
+  if (forces >= 2)
+    text += "[bed]\nplane = { point = [0.0, 0.0, " + std::to_string(-0.5 * kSpacing) +
+            "], normal = [0.0, 0.0, 1.0] }\nfriction = { law = \"linear\", beta = 1.0e5 }\n";
+  const Scene scene = read_scene_text(text, "bench.toml");
+  Body<3> body = build_body<3>(scene);
+  perturb(body.particles);
+  Simulation<3> sim(scene, body);
+  sim.set_dt(0.5 * sim.step_bound(false).gershgorin);
+  double seconds = 0.0;
+  try {
+    sim.step(false);
+    const auto start = Clock::now();
+    for (auto _ : state) sim.step(false);
+    seconds = seconds_since(start);
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+    return;
+  }
+  const double n = static_cast<double>(sim.particles().n_owned);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+  state.counters["n_particles"] = n;
+  state.counters["force_fields"] = static_cast<double>(sim.external_forces().size());
+  state.counters["ns_per_particle_step"] = core_ns_per_item(state, seconds, n, 1);
+}
+BENCHMARK(BM_OceanStep3D)->ArgNames({"particles", "forces"})->Apply([](benchmark::internal::Benchmark* b) {
+  for (const std::int64_t n : particle_counts())
+    for (const std::int64_t forces : {0, 1, 2}) b->Args({n, forces});
+  b->UseRealTime();
+});
+
 void BM_ContactListBuild3D(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(1));
   omp_set_num_threads(threads);

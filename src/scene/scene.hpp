@@ -178,6 +178,10 @@ struct GroupSpec {
   // as one body (a free component by the group's equation of motion).
   bool rigid = false;
   bool moment_in_body_frame = false;  // 3D rigid groups: the applied moment turns with the group
+  // Velocity and initial-velocity groups (velocity_fields / initial_velocity_fields): per component, the
+  // [geometry.fields] map field (an index into shape.columns->fields) whose value at each particle's initial
+  // map point is added to that component's velocity (m/s); none: the constant alone.
+  std::array<std::optional<std::size_t>, 3> velocity_field{};
 };
 
 struct TimeSpec {
@@ -358,6 +362,9 @@ struct BedSpec {
   double weertman_c = 0.0;       // Weertman: C, Pa (s/m)^(1/m)
   double weertman_m = 3.0;       // Weertman: m, 1
   double velocity_floor = 1e-6;  // Weertman: m/s, regularises |u|^(1/m - 1) at rest
+  // beta or c = "NAME": the coefficient from the [geometry.fields] map field of that name (an index into
+  // shape.columns->fields), sampled under each particle's current position; none: the constant above.
+  std::optional<std::size_t> coefficient_field;
 };
 
 // [calving]: online iceberg detection (src/run/parts/calving.hpp, docs/calving.md). Absent: off.

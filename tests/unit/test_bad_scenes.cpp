@@ -833,6 +833,28 @@ std::vector<BadScene> bad_scenes() {
        {},
        {"'ocean.sea_level'", "lattice body", "[packing]"},
        "sea_level ="},
+      {"OceanPressureOnAPackingBody",
+       "dimension = 2\ngravity = [0.0, -9.81]\n" + ice() +
+           "[bodies.block]\nlattice = { type = \"triangular\", spacing = 0.05, thickness = 0.1 }\nshape = { type = "
+           "\"box\", min = "
+           "[0.0, 0.0], max = [1.0, 0.5] }\n[bodies.heap]\npacking = { radius = 0.05, thickness = 0.1 }\nshape = { "
+           "type = \"box\", "
+           "min = [2.0, 0.0], max = [3.0, 0.5] }\n" +
+           auto_steps(10) + "[ocean]\nsea_level = 0.2\n",
+       {},
+       {"'ocean.sea_level'", "lattice body", "body 'heap' is a packing"},
+       "sea_level ="},
+      {"OceanPressureOnBodiesSharingAMaterial",
+       "dimension = 2\ngravity = [0.0, -9.81]\n" + ice() +
+           "[bodies.coarse]\nlattice = { type = \"triangular\", spacing = 0.1, thickness = 0.1 }\nshape = { type = "
+           "\"box\", min = "
+           "[0.0, 0.0], max = [1.0, 0.5] }\n[bodies.fine]\nlattice = { type = \"triangular\", spacing = 0.05, "
+           "thickness = 0.1 }\n"
+           "shape = { type = \"box\", min = [2.0, 0.0], max = [3.0, 0.5] }\n" +
+           auto_steps(10) + "[ocean]\nsea_level = 0.2\n",
+       {},
+       {"'ocean.sea_level'", "bodies 'coarse' and 'fine' share a material on different lattices"},
+       "sea_level ="},
       {"BedWithoutContacts",
        plate +
            "[bed]\nplane = { point = [0.0, 0.0], normal = [0.0, 1.0] }\nfriction = { law = \"linear\", beta = 1e6 }\n",

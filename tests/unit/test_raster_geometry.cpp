@@ -482,6 +482,46 @@ TEST_F(RasterGeometry, MapFieldsAreSampledAtTheParticlesMapPoints) {
   EXPECT_NE(message.find("holed.tif' has no data at the map point (1475, "), std::string::npos) << message;
 }
 
+// The laws that read map fields name them: a sliding coefficient (beta, c) or a group's velocity components
+// that name no field, a coefficient field with a negative value, a velocity_fields that is not a table.
+TEST_F(RasterGeometry, FieldNamesOfTheLawsAreChecked) {
+  write_raster(dir_ / "surface.tif", glacier_grid(surface_of));
+  write_raster(dir_ / "bed.tif", glacier_grid(bed_of));
+  write_raster(dir_ / "beta.tif", glacier_grid([](double x, double y) { return friction_of(x, y); }));
+  write_raster(dir_ / "negative.tif", glacier_grid([](double x, double) { return x < 1300.0 ? -5.0 : 1.0; }));
+  const std::string geometry = "raster = { surface = \"surface.tif\", bed = \"bed.tif\", " + kWindow +
+                               " }\n[geometry.fields]\nbeta = \"beta.tif\"\nnegative = \"negative.tif\"\n";
+  const std::string bed = "[contacts]\n[bed]\nsurface = \"raster\"\n";
+  struct Row {
+    std::string more;
+    std::vector<std::string> expected;
+  };
+  const std::vector<Row> rows = {
+      {bed + "friction = { law = \"linear\", beta = \"bta\" }\n",
+       {"key 'bed.friction.beta'",
+        "the name of a [geometry.fields] map field, got \"bta\" (the fields: beta, negative)"}},
+      {bed + "friction = { law = \"weertman\", c = \"negative\" }\n",
+       {"key 'bed.friction.c'", "the map field 'negative' (raster '", "negative.tif') holds a negative value, -5",
+        "expected values >= 0"}},
+      {"[groups.inflow]\nregion = { type = \"box\", min = [0.0, 0.0, -1000.0], max = [1200.0, 9000.0, 1000.0] }\n"
+       "velocity_fields = { x = \"speed\" }\n",
+       {"key 'groups.inflow.velocity_fields.x'", "map field, got \"speed\""}},
+      {"[groups.inflow]\nregion = { type = \"box\", min = [0.0, 0.0, -1000.0], max = [1200.0, 9000.0, 1000.0] }\n"
+       "initial_velocity_fields = \"beta\"\n",
+       {"key 'groups.inflow.initial_velocity_fields'", "expected a table { x = \"NAME\", ... }"}},
+  };
+  for (const Row& row : rows) {
+    const std::string message = error_of(scene_file(geometry, 3, "simple_cubic", row.more));
+    for (const std::string& e : row.expected)
+      EXPECT_NE(message.find(e), std::string::npos) << e << " not in: " << message;
+  }
+  // Without map fields the message says so.
+  const std::string message =
+      error_of(scene_file("raster = { surface = \"surface.tif\", bed = \"bed.tif\", " + kWindow + " }\n", 3,
+                          "simple_cubic", bed + "friction = { law = \"linear\", beta = \"beta\" }\n"));
+  EXPECT_NE(message.find("(the scene has no map fields)"), std::string::npos) << message;
+}
+
 TEST_F(RasterGeometry, TheBedIsAHeightFieldWithItsNormal) {
   write_raster(dir_ / "surface.tif", glacier_grid(surface_of));
   write_raster(dir_ / "bed.tif", glacier_grid(bed_of));

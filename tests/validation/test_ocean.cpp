@@ -4,8 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <unistd.h>
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -153,6 +155,62 @@ void floating_slab_has_its_freeboard(double h, int rows, double offset, double s
 
 TEST(WaterPressure, FloatingSlabFreeboard2D) { floating_slab_has_its_freeboard<2>(0.1, 12, 0.05, 5.0); }
 TEST(WaterPressure, FloatingSlabFreeboard3D) { floating_slab_has_its_freeboard<3>(0.2, 9, 0.01, 2.5); }
+
+// Two bodies ([bodies.NAME]) on different lattices float side by side: 2D slabs of 6 rows of spacing 0.2 m and
+// of 5 rows of 0.25 m, each of its own material, each started 1 % of its thickness above its equilibrium: the water
+// pressure finds each particle's lattice by its material, and each slab settles at (1 - rho_i/rho_w) H above the
+// sea.
+TEST(WaterPressure, TwoFloatingBodiesOnDifferentLatticesEachHaveTheirFreeboard) {
+  const std::array<double, 2> spacing{0.2, 0.25};
+  const std::array<int, 2> rows{6, 5}, columns{15, 12};
+  const double sea_level = 0.0;
+  std::array<double, 2> layer{}, thickness{}, freeboard{};
+  std::string scene = "dimension = 2\ngravity = [0.0, -9.81]\n" + ice("1.0e8", "0.3", "damping = 4.0\n") +
+                      material_table("ice_b", toml_number(kIce), "1.0e8", "0.3", "damping = 4.0\n");
+  const std::array<std::string, 2> names{"a", "b"}, materials{"ice", "ice_b"};
+  for (int k = 0; k < 2; ++k) {
+    layer[k] = spacing[k] * std::sqrt(3.0) / 2.0;
+    thickness[k] = rows[k] * layer[k];
+    freeboard[k] = (1.0 - kIce / kWater) * thickness[k];
+    // The bottom row's centre, half a layer above the base; the base 1 % of H above its equilibrium.
+    const double bottom = sea_level + freeboard[k] - thickness[k] + 0.01 * thickness[k] + 0.5 * layer[k];
+    scene += "[bodies." + names[k] + "]\nlattice = { type = \"triangular\", spacing = " + toml_number(spacing[k]) +
+             ", thickness = 0.1, material = \"" + materials[k] +
+             "\" }\nshape = { type = \"box\", min = [0.0, 0.0], "
+             "max = [" +
+             toml_number((columns[k] - 0.5) * spacing[k] + 1e-3 * spacing[k]) + ", " +
+             toml_number((rows[k] - 1) * layer[k] + 1e-3 * spacing[k]) + "] }\noffset = [" + toml_number(4.0 * k) +
+             ", " + toml_number(bottom) + "]\n";
+  }
+  scene += "[ocean]\nsea_level = " + toml_number(sea_level) + "\ndensity = " + toml_number(kWater) + "\n" +
+           auto_steps(1) + no_snapshots();
+  TestRun<2> run(scene);
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  const Particles<2>& p = run.sim.particles();
+  // The heave's period is 2 pi sqrt(rho_i H / (rho_w g)), about 1.9 s; damping 4/s settles it as e^(-2t).
+  const int steps = static_cast<int>(2.5 / run.sim.dt());
+  for (int n = 0; n < steps; ++n) run.sim.step(false);
+  for (int k = 0; k < 2; ++k) {
+    auto mine = [&](std::size_t a) { return (p.position[a][0] > 3.5) == (k == 1); };
+    double top = -1e9;
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      if (mine(a)) top = std::max(top, p.position[a][1]);
+    double sum = 0.0;
+    int count = 0;
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      if (mine(a) && p.position[a][1] > top - 0.25 * layer[k]) {
+        sum += p.position[a][1];
+        ++count;
+      }
+    const double measured = sum / count + 0.5 * layer[k] - sea_level;
+    std::printf(
+        "body %s (spacing %.2f m, %d rows, H = %.4f m, %zu particles in all, %d steps): freeboard %.6f m "
+        "against %.6f m (%+.3f %%)\n",
+        names[k].c_str(), spacing[k], rows[k], thickness[k], p.n_owned, steps, measured, freeboard[k],
+        100.0 * (measured / freeboard[k] - 1.0));
+    EXPECT_NEAR(measured / freeboard[k], 1.0, 0.01) << names[k];
+  }
+}
 
 // A cliff (its base row fixed) standing in water of depth D (above its lower face): the horizontal water force on
 // its front half (the particles beyond x = L/2; the back face takes the opposite force) is 1/2 rho_w g D^2 per
@@ -411,6 +469,209 @@ TEST(BasalFriction, RasterBedUnderAnInclinedBlockActsAsItsPlane) {
   EXPECT_GT(speed[0], 0.5 * kG * (std::sin(alpha) - 0.2 * std::cos(alpha)) * 0.1);
   EXPECT_GT(speed[0], 2.0 * speed[1]);
   std::filesystem::remove(profile);
+}
+
+// An Esri ASCII grid (GDAL's AAIGrid, no coordinate system): nx x ny nodes from (x0, y0) at spacing `cell`, node
+// (i, j) at (x0 + i cell, y0 + j cell) holding value(x, y) (NaN: no data).
+template <class F>
+void write_ascii_grid(const std::filesystem::path& path, double x0, double y0, double cell, int nx, int ny, F value) {
+  // GDAL reads a grid with decimals as Float32 unless told otherwise (a configuration option it takes from the
+  // environment): these tests want the values to the last bit.
+  ::setenv("AAIGRID_DATATYPE", "Float64", 1);
+  std::ofstream out(path);
+  out << "ncols " << nx << "\nnrows " << ny << "\nxllcorner " << toml_number(x0 - 0.5 * cell) << "\nyllcorner "
+      << toml_number(y0 - 0.5 * cell) << "\ncellsize " << toml_number(cell) << "\nNODATA_value -9999\n";
+  for (int j = ny - 1; j >= 0; --j) {
+    for (int i = 0; i < nx; ++i) {
+      const double v = value(x0 + i * cell, y0 + j * cell);
+      out << (std::isnan(v) ? std::string("-9999") : toml_number(v)) << (i + 1 < nx ? " " : "\n");
+    }
+  }
+}
+
+// beta from a map raster ([bed] friction.beta = "NAME", a [geometry.fields] field): a 3D slab on a flat raster bed,
+// gravity tilted by alpha along x, cut along the flow into two halves (a strip of no-data nodes of the surface
+// raster between them) whose beta differs (1e5 Pa s/m for y < 0, 2e5 for y > 0): each half reaches its own
+// steady speed u = rho_i g H sin(alpha) / beta.
+TEST(BasalFriction, BetaFromARasterGivesEachHalfItsSlidingSpeed) {
+  const double h = 0.1, alpha = 5.0 * M_PI / 180.0, beta_low = 1.0e5, beta_high = 2.0e5;
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("numfrac_beta_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  // Nodes every h over x in [-0.2, 1.2], y in [-0.7, 0.7]; ice 0.35 m thick on a bed at 0 over x in [0, 1],
+  // except the nodes |y| <= 0.1 (their cells, |y| < 0.2, hold none).
+  const int nx = 15, ny = 15;
+  const double x0 = -0.2, y0 = -0.7;
+  auto ice_at = [&](double x, double y) { return x > -1e-9 && x < 1.0 + 1e-9 && std::fabs(y) > 0.15; };
+  write_ascii_grid(dir / "surface.asc", x0, y0, h, nx, ny,
+                   [&](double x, double y) { return ice_at(x, y) ? 0.35 : NAN; });
+  write_ascii_grid(dir / "bed.asc", x0, y0, h, nx, ny, [](double, double) { return 0.0; });
+  write_ascii_grid(dir / "beta.asc", x0, y0, h, nx, ny, [&](double, double y) {
+    return y < -0.05 ? beta_low : y > 0.05 ? beta_high : 0.0;
+  });
+  const std::string scene =
+      "dimension = 3\ngravity = [" + toml_number(kG * std::sin(alpha)) + ", 0.0, " +
+      toml_number(-kG * std::cos(alpha)) + "]\n" + ice("1.0e8", "0.3", "damping = 0.0\n") +
+      lattice_table("simple_cubic", toml_number(h)) + "[geometry]\nraster = { surface = \"" +
+      (dir / "surface.asc").string() + "\", bed = \"" + (dir / "bed.asc").string() +
+      "\", window = [-0.2, -0.7, 1.2, 0.7] }\n[geometry.fields]\nbeta = \"" + (dir / "beta.asc").string() +
+      "\"\n[contacts]\nrestitution = 0.2\n[bed]\nsurface = \"raster\"\nfriction = { law = \"linear\", beta = "
+      "\"beta\" }\n" +
+      auto_steps(1) + no_snapshots();
+  TestRun<3> run(scene);
+  run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
+  const Particles<3>& p = run.sim.particles();
+  // Per half (0: y < 0, 1: y > 0): its mass, its particles in the bottom layer (each on h^2 of bed) and H, the
+  // mass per bed area over rho_i.
+  double bottom_z = 1e300;
+  for (std::size_t a = 0; a < p.n_owned; ++a) bottom_z = std::min(bottom_z, p.position[a][2]);
+  std::array<double, 2> mass{}, on_bed{}, height{}, expected{}, sum{};
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const int half = p.position[a][1] > 0.0 ? 1 : 0;
+    mass[half] += p.mass[a];
+    if (p.position[a][2] < bottom_z + 0.5 * h) on_bed[half] += 1.0;
+  }
+  const std::array<double, 2> beta{beta_low, beta_high};
+  for (int k = 0; k < 2; ++k) {
+    height[k] = mass[k] / (kIce * on_bed[k] * h * h);
+    expected[k] = kIce * kG * height[k] * std::sin(alpha) / beta[k];
+  }
+  const double tau = kIce * std::max(height[0], height[1]) / beta_low;  // the slower approach's time constant
+  const double t_end = 12.0 * tau;
+  const int steps = static_cast<int>(t_end / run.sim.dt());
+  const int from = static_cast<int>((t_end - 2.0 * tau) / run.sim.dt());
+  int count = 0;
+  for (int n = 0; n < steps; ++n) {
+    run.sim.step(false);
+    if (n < from) continue;
+    std::array<double, 2> momentum{};
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      momentum[p.position[a][1] > 0.0 ? 1 : 0] += p.mass[a] * p.velocity[a][0];
+    for (int k = 0; k < 2; ++k) sum[k] += momentum[k] / mass[k];
+    ++count;
+  }
+  for (int k = 0; k < 2; ++k) {
+    const double u = sum[k] / count;
+    std::printf(
+        "beta from a raster, half %d (%zu particles in all, %d steps, H = %.4f m, beta %.0f): u = %.6f m/s, "
+        "rho_i g H sin(alpha)/beta = %.6f m/s (%+.3f %%)\n",
+        k, p.n_owned, steps, height[k], beta[k], u, expected[k], 100.0 * (u / expected[k] - 1.0));
+    EXPECT_NEAR(u / expected[k], 1.0, 0.02) << "half " << k;
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// Velocities from map rasters: an inflow group (velocity_fields) holds each of its particles at the field's velocity
+// at its initial map point, plus the group's constant; an initial-velocity group (initial_velocity_fields) starts
+// its particles at the field's value plus initial_velocity. The field varies across the flow, u = 0.01 + 0.02 y
+// (m/s; bilinear, so interpolation gives it exactly).
+TEST(Inflow, VelocityFromARasterHoldsTheUpstreamEnd) {
+  const double h = 0.1;
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("numfrac_inflow_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const int nx = 25, ny = 11;
+  const double x0 = -0.2, y0 = -0.5;
+  auto speed = [](double y) { return 0.01 + 0.02 * y; };
+  write_ascii_grid(dir / "surface.asc", x0, y0, h, nx, ny, [](double, double) { return 0.25; });
+  write_ascii_grid(dir / "bed.asc", x0, y0, h, nx, ny, [](double, double) { return 0.0; });
+  write_ascii_grid(dir / "u.asc", x0, y0, h, nx, ny, [&](double, double y) { return speed(y); });
+  const std::string scene =
+      "dimension = 3\n" + ice("1.0e8", "0.3", "damping = 0.0\n") + lattice_table("simple_cubic", toml_number(h)) +
+      "[geometry]\nraster = { surface = \"" + (dir / "surface.asc").string() + "\", bed = \"" +
+      (dir / "bed.asc").string() + "\", window = [0.0, -0.4, 2.0, 0.4] }\n[geometry.fields]\nu = \"" +
+      (dir / "u.asc").string() +
+      "\"\n[groups.inflow]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [0.15, 1.0, 1.0] }\n"
+      "velocity = [0.0, 0.0, 0.001]\nvelocity_fields = { x = \"u\" }\n"
+      "[groups.moving]\nregion = { type = \"box\", min = [1.5, -1.0, -1.0], max = [3.0, 1.0, 1.0] }\n"
+      "initial_velocity = [0.0, 0.002, 0.0]\ninitial_velocity_fields = { x = \"u\" }\n" +
+      auto_steps(1) + no_snapshots();
+  TestRun<3> run(scene);
+  const Particles<3>& p = run.sim.particles();
+  std::size_t held = 0, started = 0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    if (p.position[a][0] < 1.5) continue;
+    ++started;
+    EXPECT_NEAR(p.velocity[a][0], speed(p.position[a][1]), 1e-15);
+    EXPECT_NEAR(p.velocity[a][1], 0.002, 1e-15);
+  }
+  std::vector<Vec<3>> start(p.position.begin(), p.position.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
+  run.sim.set_dt(0.3 * run.sim.step_bound(true).lanczos);
+  const int steps = 200;
+  for (int n = 0; n < steps; ++n) run.sim.step(false);
+  const double t = steps * run.sim.dt();
+  double worst = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    if (start[a][0] > 0.15) continue;
+    ++held;
+    const Vec<3> expected{{speed(start[a][1]) * t, 0.0, 0.001 * t}};
+    worst = std::max(worst, norm(p.position[a] - start[a] - expected));
+  }
+  std::printf(
+      "inflow from a raster: %zu particles held, %zu started moving; largest distance from x0 + u(y0) t "
+      "after %d steps: %.2e m\n",
+      held, started, steps, worst);
+  EXPECT_GE(held, 9u * 3u);
+  EXPECT_GE(started, 9u * 3u);
+  EXPECT_LT(worst, 1e-12);
+  std::filesystem::remove_all(dir);
+}
+
+// The shipped 3D terminus (scenes/glacier_terminus_3d.toml) at twice its spacing (about 6000 particles), 100
+// steps (1.45 s): it sets up with every ocean and bed force (water pressure, drag, basal friction with beta from a
+// raster, the raster bed as its contact surface, the inflow from a raster) and runs stably: the base (its lattice
+// rows up to a layer above the sloping bed) starts landing on the bed, the water's vertical total is the uplift
+// rho_w g V_sub of the submerged ice (V_sub counted by particle centres, within 10 %), the front is pushed
+// upstream, drag and basal friction dissipate, and the inflow end moves at its speed.
+TEST(GlacierScenes, Terminus3DRunsWithEveryOceanAndBedForce) {
+  const Scene scene =
+      read_scene_file(std::string(NUMFRAC_SOURCE_DIR) + "/scenes/glacier_terminus_3d.toml", {"lattice.spacing=60.0"});
+  Simulation<3> sim(scene, build_body<3>(scene));
+  sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
+  const ExternalForces<3>& fields = sim.external_forces();
+  const std::size_t pressure = field_index(sim, "water_pressure"), drag = field_index(sim, "drag"),
+                    friction = field_index(sim, "basal_friction");
+  const Particles<3>& p = sim.particles();
+  std::vector<Vec<3>> start(p.position.begin(), p.position.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
+  double submerged_volume = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    if (p.position[a][2] < 0.0) submerged_volume += p.mass[a] / kIce;
+  const int steps = 100;
+  std::size_t touching = 0;
+  for (int n = 0; n < steps; ++n) {
+    sim.step(n % 20 == 0);
+    touching = std::max(touching, sim.contacts_touching());
+  }
+  Vec<3> water{};
+  for (const Vec<3>& f : fields.field_force(pressure)) water += f;
+  const std::vector<double> works = fields.works(sim.dt());
+  const double archimedes = kWater * kG * submerged_volume;
+  // The inflow particles (the first 30 m along flow) move at their raster speed, 5e-6 (0.3 + 0.7 c) m/s.
+  double inflow_error = 0.0;
+  std::size_t inflow = 0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    if (start[a][0] > -181970.0) continue;
+    ++inflow;
+    const double v = start[a][1] + 2272000.0, c = 1.0 - ((v - 750.0) / 750.0) * ((v - 750.0) / 750.0);
+    inflow_error = std::max(inflow_error, std::fabs(p.velocity[a][0] - 5e-6 * (0.3 + 0.7 * c)));
+  }
+  std::printf(
+      "terminus (spacing 60 m): %zu particles, %d steps of %.3e s; water force (%.3e, %.3e, %.3e) N against "
+      "Archimedes %.3e N; up to %zu contacts touching; works: pressure %.3e, drag %.3e, basal friction %.3e J; "
+      "%zu inflow particles, worst speed error %.1e m/s; ledger %.1e\n",
+      p.n_owned, steps, sim.dt(), water[0], water[1], water[2], archimedes, touching, works[pressure], works[drag],
+      works[friction], inflow, inflow_error, sim.ledger().relative_imbalance());
+  EXPECT_GT(p.n_owned, 4000u);
+  EXPECT_GE(touching, 10u) << "the base lands on the raster bed";
+  EXPECT_NEAR(water[2] / archimedes, 1.0, 0.1);
+  EXPECT_LT(water[0], 0.0) << "the sea pushes the front upstream";
+  EXPECT_LE(works[drag], 0.0);
+  EXPECT_LE(works[friction], 0.0);
+  EXPECT_GT(inflow, 20u);
+  // Bilinear between 50 m nodes of a profile quadratic across flow: within (50 m)^2 / 8 |d2c/dv2| 3.5e-6 m/s
+  // = 3.9e-9 m/s.
+  EXPECT_LT(inflow_error, 4e-9);
+  EXPECT_LT(sim.ledger().relative_imbalance(), 1e-3);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "model/errors.hpp"
+#include "scene/raster_geometry.hpp"
 
 namespace numfrac {
 namespace {
@@ -56,6 +57,8 @@ void Boundaries<D>::build(const Scene& scene, const Body<D>& body) {
       if (groups_[g].kind == wanted) prescribed_group_.push_back(g);
   }
   prescribed_velocity_.resize(prescribed_group_.size());
+  group_slots_ = prescribed_group_.size();
+  columns_ = scene.shape.columns;
   for (std::size_t g = 0; g < groups_.size(); ++g) {
     const GroupSpec& spec = groups_[g];
     if (spec.kind == GroupSpec::Kind::controlled) {
@@ -118,6 +121,21 @@ std::string Boundaries<D>::assign(const Body<D>& body) {
   const Particles<D>& p = body.particles;
   motion_rule_.resize(p.size());
   for (std::size_t a = 0; a < p.size(); ++a) motion_rule_[a] = prescribed_of_set_[p.group_set[a]];
+  // Velocity groups from map fields: a prescribed index per particle, after the groups' own.
+  prescribed_group_.resize(group_slots_);
+  prescribed_velocity_.resize(group_slots_);
+  field_velocity_.clear();
+  for (std::size_t a = 0; a < p.size(); ++a) {
+    const std::uint32_t rule = motion_rule_[a];
+    if (rule == kFreeParticle) continue;
+    const GroupSpec& g = groups_[prescribed_group_[rule]];
+    if (g.kind != GroupSpec::Kind::velocity || !(g.velocity_field[0] || g.velocity_field[1] || g.velocity_field[2]))
+      continue;
+    motion_rule_[a] = static_cast<std::uint32_t>(prescribed_group_.size());
+    prescribed_group_.push_back(prescribed_group_[rule]);
+    field_velocity_.push_back(field_velocity_at(g, p.initial_position[a]));
+    prescribed_velocity_.push_back(prescribed_velocity_[rule] + field_velocity_.back());
+  }
   motion_.clear();
   combination_.clear();
   translation_owner_.clear();
@@ -261,6 +279,7 @@ void Boundaries<D>::set_initial_velocities(Body<D>& body) const {
       for (int c = 0; c < D; ++c)
         q.velocity[a][c] =
             spec.initial_velocity[c] + spec.initial_strain_rate[c] * (q.position[a][c] - spec.strain_rate_origin[c]);
+      q.velocity[a] += field_velocity_at(spec, q.initial_position[a]);
       if (!spins) {
         q.angular_velocity[a] = Ang{};
         continue;
@@ -288,8 +307,22 @@ void Boundaries<D>::update(double t_mid) {
       const double wave = std::sin(2.0 * M_PI * g.frequency * t_mid + g.phase);
       for (int c = 0; c < D; ++c) v[c] = g.velocity[c] + g.velocity_amplitude[c] * wave;
     }
+    if (k >= group_slots_) v += field_velocity_[k - group_slots_];
     prescribed_velocity_[k] = v;
   }
+}
+
+template <int D>
+Vec<D> Boundaries<D>::field_velocity_at(const GroupSpec& g, const Vec<D>& initial_position) const {
+  Vec<D> v{};
+  if (!columns_) return v;
+  Vec3 x{};
+  for (int c = 0; c < D; ++c) x[c] = initial_position[c];
+  // The reader checked that every field has data under all the ice.
+  for (int c = 0; c < D; ++c)
+    if (const std::optional<std::size_t> f = g.velocity_field[static_cast<std::size_t>(c)])
+      v[c] = columns_->field_at(*f, x).value_or(0.0);
+  return v;
 }
 
 template <int D>

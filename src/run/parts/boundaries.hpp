@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -91,6 +92,13 @@ class Boundaries {
   std::vector<std::uint32_t> motion_rule_;     // per particle: kFreeParticle or an index (leapfrog.hpp)
   std::vector<std::size_t> prescribed_group_;  // index into groups_
   std::vector<Vec<D>> prescribed_velocity_;
+  // A velocity group with velocity_fields gives each of its particles a prescribed index of its own, after the
+  // groups' (group_slots_ of them): prescribed index group_slots_ + k holds field_velocity_[k], the fields'
+  // velocity at that particle's initial map point (assign() numbers them).
+  std::shared_ptr<const RasterColumns> columns_;
+  std::size_t group_slots_ = 0;
+  std::vector<Vec<D>> field_velocity_;
+  Vec<D> field_velocity_at(const GroupSpec& g, const Vec<D>& initial_position) const;
   AppliedLoads<D> applied_;
   // Per set of groups (Body::group_sets): the prescribed index of its particles (kFreeParticle: none) and its
   // controlled groups (indices into controlled_, ascending).

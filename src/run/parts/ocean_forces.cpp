@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "run/parts/external_forces.hpp"
+#include "scene/raster_geometry.hpp"
 
 namespace numfrac {
 
@@ -139,11 +140,18 @@ class DragField final : public ForceField<D> {
 // Viscous (linear or Weertman) basal friction on the particles that touch the bed (gap <= radius: where the bed's
 // wall contact pushes them), on their patches that face the bed: -tau_b(|u|) a_b u/|u|, u the velocity along
 // the bed, a_b = sum over those patches of a max(0, -n.n_bed).
+// With a coefficient field (beta or C from a map raster), the law's coefficient is the field under the particle's
+// current position (the bed's property: ice sliding on carries no friction with it); none where the field has
+// no data or off the map.
+inline void set_coefficient(LinearSliding& law, double value) { law.beta = value; }
+inline void set_coefficient(WeertmanSliding& law, double value) { law.c = value; }
+
 template <int D, class Law>
 class BasalFrictionField final : public ForceField<D> {
  public:
-  BasalFrictionField(const LatticeSurface<D>& surface, const BedSurface& bed, Law law)
-      : surface_(surface), bed_(bed), law_(law) {}
+  BasalFrictionField(const LatticeSurface<D>& surface, const BedSurface& bed, Law law,
+                     const RasterColumns* columns = nullptr, std::size_t field = 0)
+      : surface_(surface), bed_(bed), law_(law), columns_(columns), field_(field) {}
   const char* name() const override { return "basal_friction"; }
   void add(const Particles<D>& p, double, std::vector<Vec<D>>& force) const override {
 #pragma omp parallel for schedule(static)
@@ -157,7 +165,10 @@ class BasalFrictionField final : public ForceField<D> {
       const Vec<D>& v = p.velocity[a];
       const Vec<D> u = v - dot(v, bed_normal) * bed_normal;
       const double speed = norm(u);
-      if (speed > 0.0 && basal_area > 0.0) force[a] -= (law_.stress(speed) * basal_area / speed) * u;
+      if (!(speed > 0.0 && basal_area > 0.0)) continue;
+      Law law = law_;
+      if (columns_) set_coefficient(law, columns_->field_at(field_, as_vec3(p.position[a])).value_or(0.0));
+      force[a] -= (law.stress(speed) * basal_area / speed) * u;
     }
   }
 
@@ -165,6 +176,8 @@ class BasalFrictionField final : public ForceField<D> {
   const LatticeSurface<D>& surface_;
   const BedSurface& bed_;
   Law law_;
+  const RasterColumns* columns_;  // null: the law's constant coefficient
+  std::size_t field_ = 0;
 };
 
 // The fields keep the surface and the bed they read: the holder owns both.
@@ -172,6 +185,7 @@ template <int D>
 struct OceanShared {
   std::unique_ptr<LatticeSurface<D>> surface;
   std::shared_ptr<const BedSurface> bed;
+  std::shared_ptr<const RasterColumns> columns;  // the map fields a law reads (null: none)
 };
 
 // A field that also owns what it shares with the others (the last field made holds them).
@@ -192,13 +206,20 @@ class Owning final : public ForceField<D> {
 
 template <int D>
 LatticeSurface<D>::LatticeSurface(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds)
-    : body_(body), bonds_(bonds), directions_(lattice_directions<D>(scene.lattice.type)) {
-  spacing_ = scene.lattice.spacing;
+    : body_(body), bonds_(bonds) {
   thickness_ = D == 2 ? scene.lattice.thickness : 1.0;
-  const double z = static_cast<double>(directions_.size());
-  for (const MaterialSpec& m : scene.materials) {
-    area_per_volume_.push_back(2.0 * D / (z * spacing_));
-    inverse_density_.push_back(1.0 / m.density);
+  for (std::size_t m = 0; m < scene.materials.size(); ++m) {
+    // The material's lattice: the scene's, or that of the body made of it (a material no body uses keeps the
+    // scene's; it has no particles).
+    const LatticeSpec* lattice = &scene.lattice;
+    for (const BodySpec& b : scene.bodies)
+      if (!b.packing && b.lattice.material == static_cast<int>(m)) lattice = &b.lattice;
+    directions_.push_back(lattice_directions<D>(lattice->type));
+    spacing_of_.push_back(lattice->spacing);
+    spacing_ = std::max(spacing_, lattice->spacing);
+    const double z = static_cast<double>(directions_.back().size());
+    area_per_volume_.push_back(2.0 * D / (z * lattice->spacing));
+    inverse_density_.push_back(1.0 / scene.materials[m].density);
   }
 }
 
@@ -213,10 +234,12 @@ void LatticeSurface<D>::for_each_patch(std::size_t a, F&& f) const {
   const Particles<D>& p = body_.particles;
   const Bonds<D>& b = body_.bonds;
   const BondAdjacency& adj = bonds_.adjacency();
+  const std::uint16_t material = p.material[a];
+  const std::vector<Vec<D>>& directions = directions_[material];
   const std::size_t first = adj.offset[a], end = adj.offset[a + 1];
   std::size_t live = 0;
   for (std::size_t e = first; e < end; ++e) live += b.alive[static_cast<std::size_t>(adj.bond[e])] ? 1 : 0;
-  if (live >= directions_.size()) return;
+  if (live >= directions.size()) return;
   // Which lattice directions have a live bond: each bond's direction in the particle's frame, matched to the
   // nearest lattice direction (neighbours are 60 or 90 degrees apart, a bond turns far less).
   std::uint32_t present = 0;
@@ -228,8 +251,8 @@ void LatticeSurface<D>::for_each_patch(std::size_t a, F&& f) const {
     const Vec<D> r = to_body(p.orientation[a], p.position[other] - p.position[self]);
     std::size_t best = 0;
     double best_dot = -2.0;
-    for (std::size_t m = 0; m < directions_.size(); ++m) {
-      const double c = dot(r, directions_[m]);
+    for (std::size_t m = 0; m < directions.size(); ++m) {
+      const double c = dot(r, directions[m]);
       if (c > best_dot) {
         best_dot = c;
         best = m;
@@ -237,12 +260,12 @@ void LatticeSurface<D>::for_each_patch(std::size_t a, F&& f) const {
     }
     present |= std::uint32_t(1) << best;
   }
-  const std::uint16_t material = p.material[a];
   const double area = area_per_volume_[material] * p.mass[a] * inverse_density_[material];
-  for (std::size_t m = 0; m < directions_.size(); ++m) {
+  const double h = spacing_of_[material];
+  for (std::size_t m = 0; m < directions.size(); ++m) {
     if (present & (std::uint32_t(1) << m)) continue;
-    const Vec<D> n = to_space(p.orientation[a], directions_[m]);
-    f(n, p.position[a] + (0.5 * spacing_) * n, area);
+    const Vec<D> n = to_space(p.orientation[a], directions[m]);
+    f(n, p.position[a] + (0.5 * h) * n, area);
   }
 }
 
@@ -263,13 +286,16 @@ std::vector<std::unique_ptr<ForceField<D>>> make_ocean_fields(const Scene& scene
   };
   if (pressure) keep(std::make_unique<WaterPressureField<D>>(scene, *shared->surface, shared->bed.get()));
   if (scene.ocean.enabled && scene.ocean.drag()) keep(std::make_unique<DragField<D>>(scene));
+  shared->columns = scene.bed.coefficient_field ? scene.shape.columns : nullptr;
+  const std::size_t field = scene.bed.coefficient_field.value_or(0);
   if (scene.bed.law == BedSpec::Law::linear && viscous_bed)
-    keep(std::make_unique<BasalFrictionField<D, LinearSliding>>(*shared->surface, *shared->bed,
-                                                                LinearSliding{scene.bed.beta}));
+    keep(std::make_unique<BasalFrictionField<D, LinearSliding>>(
+        *shared->surface, *shared->bed, LinearSliding{scene.bed.beta}, shared->columns.get(), field));
   else if (viscous_bed)
     keep(std::make_unique<BasalFrictionField<D, WeertmanSliding>>(
         *shared->surface, *shared->bed,
-        WeertmanSliding{scene.bed.weertman_c, scene.bed.weertman_m, scene.bed.velocity_floor}));
+        WeertmanSliding{scene.bed.weertman_c, scene.bed.weertman_m, scene.bed.velocity_floor}, shared->columns.get(),
+        field));
   return made;
 }
 

@@ -23,12 +23,13 @@ class ForceField;
 // with the particle), the centre x + (h/2) n half-way to the missing neighbour, and the area a = 2 D V / (Z h)
 // (V the particle's volume m/rho, Z the lattice's coordination, h the spacing). On any flat face of the lattice
 // the patches' area vectors sum to the face's area, and over a whole body to zero, so that a linear pressure
-// over them integrates exactly (the divergence theorem).
+// over them integrates exactly (the divergence theorem). With several lattice bodies ([bodies.NAME]) each
+// particle takes its material's body's lattice (the reader refuses a material shared by two lattices).
 template <int D>
 class LatticeSurface {
  public:
   LatticeSurface(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds);
-  std::size_t coordination() const { return directions_.size(); }
+  // The largest lattice spacing (m): no patch centre lies further from its particle than half of it.
   double spacing() const { return spacing_; }
   // The patch's extent along one in-plane direction (m): 2D a / thickness, 3D sqrt(a).
   double patch_width(double area) const;
@@ -40,9 +41,10 @@ class LatticeSurface {
  private:
   const Body<D>& body_;
   const BondPass<D>& bonds_;
-  std::vector<Vec<D>> directions_;       // unit, in the particles' body frame
-  std::vector<double> area_per_volume_;  // per material: a / V = 2 D / (Z h), and 1/rho
-  std::vector<double> inverse_density_;
+  // Per material: its lattice's nearest-neighbour directions (unit, in the particles' body frame), spacing h,
+  // a / V = 2 D / (Z h), and 1/rho.
+  std::vector<std::vector<Vec<D>>> directions_;
+  std::vector<double> spacing_of_, area_per_volume_, inverse_density_;
   double spacing_ = 0.0, thickness_ = 1.0;
 };
 
