@@ -19,8 +19,8 @@ m) and v = y + 2272000 (across, m), over 2 km along flow and 1.5 km across:
 
 so the ice is about 190 m (front, margins) to 380 m (upstream, centre) thick. The explicit sliding law is
 stable while dt beta a_b / m < 2 (docs/models/basal-friction.md): at the scenes' step (some ms) and layers of
-about 20 m that allows beta up to a few 1e6 Pa s/m, so beta here is a model value, far below real beds' 1e9-1e11. The scenes
-scenes/glacier_flowline_2d.toml and scenes/glacier_terminus_3d.toml build from these files.
+about 20 m that allows beta up to a few 1e6 Pa s/m, so beta here is a model value, far below real beds'
+1e9-1e11. The scenes scenes/glacier_flowline_2d.toml and scenes/glacier_terminus_3d.toml build from these files.
 
 Usage: python3 scenes/data/make_terminus.py [output folder]   (default: this script's folder)
 """
