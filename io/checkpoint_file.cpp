@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -151,7 +152,8 @@ void fsync_path(const std::string& path, bool directory) {
   if (!ok && !directory) throw std::runtime_error(path + ": cannot flush to disk: " + std::strerror(err));
 }
 
-CheckpointContents read_file(const std::string& path, bool with_tables) {
+CheckpointContents read_file(const std::string& path, bool with_tables,
+                             const std::vector<CheckpointRowFilter>& filters = {}) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(path + ": no such checkpoint file");
@@ -192,15 +194,66 @@ CheckpointContents read_file(const std::string& path, bool with_tables) {
     if (space.get() < 0 || H5Sget_simple_extent_ndims(space.get()) != 2 ||
         H5Sget_simple_extent_dims(space.get(), dims, nullptr) < 0)
       bad_file(path, "dataset " + where + " is not a table of rows");
+    // The writer stores every value (a contiguous dataset): fewer stored bytes than declared values is a
+    // damaged or foreign file, refused before the declared size is allocated.
+    if (dims[1] > 0 && dims[0] > std::numeric_limits<hsize_t>::max() / 8 / dims[1])
+      bad_file(path, "dataset " + where + " declares more values than a file can hold");
+    if (H5Dget_storage_size(dataset.get()) != dims[0] * dims[1] * 8)
+      bad_file(path, "dataset " + where + " does not hold the " + std::to_string(dims[0]) + " x " +
+                         std::to_string(dims[1]) + " 64-bit words it declares");
     table.total_rows = static_cast<std::int64_t>(dims[0]);
     table.width = static_cast<std::size_t>(dims[1]);
-    table.values.resize(static_cast<std::size_t>(dims[0] * dims[1]));
-    if (!table.values.empty() &&
-        H5Dread(dataset.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, table.values.data()) < 0)
-      bad_file(path, "cannot read dataset " + where);
-    const std::string sum = hex(rows_checksum(table.values.data(), table.rows(), table.width, 0));
-    if (read_string(dataset.get(), "checksum", path) != sum)
-      bad_file(path, "dataset " + where + " fails its checksum (the file is damaged)");
+    const CheckpointRowFilter* filter = nullptr;
+    for (const CheckpointRowFilter& f : filters)
+      if (f.table == name) filter = &f;
+    table.filtered = filter != nullptr;
+    const std::string stored_checksum = read_string(dataset.get(), "checksum", path);
+    auto verify = [&](std::uint64_t checksum) {
+      if (stored_checksum != hex(checksum))
+        bad_file(path, "dataset " + where + " fails its checksum (the file is damaged)");
+    };
+    if (!filter) {
+      table.values.resize(static_cast<std::size_t>(dims[0] * dims[1]));
+      if (!table.values.empty() &&
+          H5Dread(dataset.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, table.values.data()) < 0)
+        bad_file(path, "cannot read dataset " + where);
+      verify(rows_checksum(table.values.data(), table.rows(), table.width, 0));
+      c.tables.push_back(std::move(table));
+      continue;
+    }
+    // Filtered: blocks of about 1 MiB of rows, each read by a hyperslab. A first pass adds up the checksum and
+    // picks the rows; a second reads the blocks holding picked rows into storage of their exact size, so that
+    // memory holds the kept rows and one block.
+    const hsize_t block_rows = std::max<hsize_t>(1, (hsize_t{1} << 17) / std::max<hsize_t>(dims[1], 1));
+    std::vector<double> block;
+    auto read_block = [&](hsize_t first) {
+      const hsize_t count[2] = {std::min(block_rows, dims[0] - first), dims[1]};
+      const hsize_t start[2] = {first, 0};
+      block.resize(static_cast<std::size_t>(count[0] * count[1]));
+      Id memory(H5Screate_simple(2, count, nullptr), H5Sclose);
+      if (memory.get() < 0 || H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) < 0 ||
+          H5Dread(dataset.get(), H5T_NATIVE_UINT64, memory.get(), space.get(), H5P_DEFAULT, block.data()) < 0)
+        bad_file(path, "cannot read dataset " + where);
+      return static_cast<std::size_t>(count[0]);
+    };
+    std::uint64_t checksum = 0;
+    for (hsize_t first = 0; dims[1] > 0 && first < dims[0]; first += block_rows) {
+      const std::size_t rows = read_block(first);
+      checksum += rows_checksum(block.data(), rows, table.width, static_cast<std::int64_t>(first));
+      for (std::size_t r = 0; r < rows; ++r)
+        if (filter->keep(static_cast<std::int64_t>(first + r), block.data() + r * table.width, table.width))
+          table.row_index.push_back(static_cast<std::int64_t>(first + r));
+    }
+    verify(checksum);
+    table.row_index.shrink_to_fit();
+    table.values.resize(table.row_index.size() * table.width);
+    for (std::size_t k = 0; k < table.row_index.size();) {
+      const hsize_t first = static_cast<hsize_t>(table.row_index[k]) / block_rows * block_rows;
+      const std::size_t rows = read_block(first);
+      for (; k < table.row_index.size() && static_cast<hsize_t>(table.row_index[k]) < first + rows; ++k)
+        std::copy_n(block.data() + (static_cast<hsize_t>(table.row_index[k]) - first) * table.width, table.width,
+                    table.values.begin() + static_cast<std::ptrdiff_t>(k * table.width));
+    }
     c.tables.push_back(std::move(table));
   }
   return c;
@@ -208,10 +261,23 @@ CheckpointContents read_file(const std::string& path, bool with_tables) {
 
 }  // namespace
 
+std::uint64_t checkpoint_rows_checksum(const double* values, std::size_t rows, std::size_t width,
+                                       std::int64_t first_row) {
+  return rows_checksum(values, rows, width, first_row);
+}
+std::string checkpoint_checksum_text(std::uint64_t checksum) { return hex(checksum); }
+
 const std::string* CheckpointContents::string(const std::string& name) const {
   for (const auto& [key, value] : strings)
     if (key == name) return &value;
   return nullptr;
+}
+
+const double* CheckpointTable::find_row(std::int64_t index) const {
+  if (!filtered)
+    return index >= 0 && static_cast<std::size_t>(index) < rows() ? row(static_cast<std::size_t>(index)) : nullptr;
+  const auto it = std::lower_bound(row_index.begin(), row_index.end(), index);
+  return it != row_index.end() && *it == index ? row(static_cast<std::size_t>(it - row_index.begin())) : nullptr;
 }
 
 const CheckpointTable* CheckpointContents::table(const std::string& name) const {
@@ -314,6 +380,9 @@ void write_checkpoint_file(const std::string& path, const CheckpointContents& co
 }
 
 CheckpointContents read_checkpoint_file(const std::string& path) { return read_file(path, true); }
+CheckpointContents read_checkpoint_file(const std::string& path, const std::vector<CheckpointRowFilter>& filters) {
+  return read_file(path, true, filters);
+}
 CheckpointContents read_checkpoint_strings(const std::string& path) { return read_file(path, false); }
 
 std::string checkpoint_path(const std::string& directory, std::int64_t step) {

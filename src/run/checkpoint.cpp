@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <limits>
 #include <map>
+#include <memory>
 #include <stdexcept>
+#include <tuple>
 #include <utility>
 
 #include "model/errors.hpp"
@@ -289,6 +292,32 @@ struct CheckpointAccess {
     return path;
   }
 
+  // The rows this rank's part needs: its particles' (owned, ghosts, images), the bonds between two of them,
+  // the springs touching one.
+  template <int D>
+  static CheckpointContents read_for(const Simulation<D>& sim, const Communicator& comm, const std::string& file) {
+    const Particles<D>& p = sim.body_.particles;
+    const std::size_t N = sim.total_particles();
+    auto local = std::make_shared<std::vector<bool>>(N, false);
+    for (std::size_t a = 0; a < p.size(); ++a)
+      if (p.global_id[a] >= 0 && static_cast<std::size_t>(p.global_id[a]) < N)
+        (*local)[static_cast<std::size_t>(p.global_id[a])] = true;
+    auto here = [local](std::int64_t gid) {
+      return gid >= 0 && static_cast<std::size_t>(gid) < local->size() && (*local)[static_cast<std::size_t>(gid)];
+    };
+    auto record = std::make_shared<BondRecord<D>>(sim.body_, comm);
+    std::vector<CheckpointRowFilter> filters;
+    filters.push_back({"particles", [here](std::int64_t index, const double*, std::size_t) { return here(index); }});
+    // A row of another width is kept by none: restore refuses the table by its width.
+    filters.push_back({"bonds", [here, record](std::int64_t, const double* row, std::size_t width) {
+                         return width == record->slots() && here(record->gid_i(row)) && here(record->gid_j(row));
+                       }});
+    filters.push_back({"springs", [here](std::int64_t, const double* row, std::size_t width) {
+                         return width >= 2 && (here(int_of(row[0])) || here(int_of(row[1])));
+                       }});
+    return read_checkpoint_file(file, filters);
+  }
+
   template <int D>
   static RestoredRun restore(Simulation<D>& sim, const Communicator& comm, const CheckpointContents& c,
                              const std::string& file) {
@@ -317,7 +346,8 @@ struct CheckpointAccess {
     const std::size_t field_slots = ParticleFields<D>::record_slots(kFieldCheckpointed);
     const std::size_t calving_values = sim.calving_.travelling_values();
     if (particles.layout != particle_layout<D>(strength_factor, contact_values, calving_values) ||
-        particles.total_rows != N)
+        particles.total_rows != N ||
+        particles.width != field_slots + (strength_factor ? 1 : 0) + contact_values + calving_values)
       unfit(file, "its particle rows hold '" + particles.layout + "', this build and scene need '" +
                       particle_layout<D>(strength_factor, contact_values, calving_values) + "'");
     std::vector<double> calving_labels(calving_values > 0 ? p.n_owned : 0);
@@ -328,7 +358,8 @@ struct CheckpointAccess {
       if (image[a]) continue;
       const std::int64_t gid = p.global_id[a];
       if (gid < 0 || gid >= N) unfit(file, "particle global id " + std::to_string(gid) + " is out of its range");
-      const double* row = particles.row(static_cast<std::size_t>(gid));
+      const double* row = particles.find_row(gid);
+      if (!row) unfit(file, "it has no row for particle " + std::to_string(gid));
       ParticleFields<D>::unpack(p, a, kFieldCheckpointed, row);
       if (p.global_id[a] != gid) unfit(file, "its particle rows are not in global-id order");
       std::size_t at = field_slots;
@@ -347,12 +378,24 @@ struct CheckpointAccess {
     const BondRecord<D> record(sim.body_, comm);
     if (bonds.layout != record.layout() || bonds.total_rows != M || bonds.width != record.slots())
       unfit(file, "its bond rows hold '" + bonds.layout + "', this scene's bonds need '" + record.layout() + "'");
-    std::map<std::pair<std::int64_t, std::int64_t>, std::size_t> row_of;
-    for (std::size_t r = 0; r < bonds.rows(); ++r) row_of[{record.gid_i(bonds.row(r)), record.gid_j(bonds.row(r))}] = r;
+    // The rows by their ends (a sorted array: a third of a map's memory); of rows with the same ends, the last.
+    struct Ends {
+      std::int64_t gid_i, gid_j;
+      std::size_t row;
+    };
+    std::vector<Ends> row_of(bonds.rows());
+    for (std::size_t r = 0; r < bonds.rows(); ++r)
+      row_of[r] = {record.gid_i(bonds.row(r)), record.gid_j(bonds.row(r)), r};
+    auto before = [](const Ends& x, const Ends& y) {
+      return std::tie(x.gid_i, x.gid_j, x.row) < std::tie(y.gid_i, y.gid_j, y.row);
+    };
+    std::sort(row_of.begin(), row_of.end(), before);
     Bonds<D>& b = sim.body_.bonds;
     for (std::size_t k = 0; k < b.size(); ++k) {
-      const auto it = row_of.find({b.gid_i(p, k), b.gid_j(p, k)});
-      if (it == row_of.end() || !record.restore(sim.body_, k, bonds.row(it->second)))
+      const Ends key{b.gid_i(p, k), b.gid_j(p, k), std::numeric_limits<std::size_t>::max()};
+      const auto it = std::upper_bound(row_of.begin(), row_of.end(), key, before);
+      const bool found = it != row_of.begin() && std::prev(it)->gid_i == key.gid_i && std::prev(it)->gid_j == key.gid_j;
+      if (!found || !record.restore(sim.body_, k, bonds.row(std::prev(it)->row)))
         unfit(file, "it has no bond between particles " + std::to_string(b.gid_i(p, k)) + " and " +
                         std::to_string(b.gid_j(p, k)));
     }
@@ -424,6 +467,11 @@ RestoredRun restore_checkpoint(Simulation<D>& sim, const Communicator& comm, con
   return CheckpointAccess::restore(sim, comm, contents, file);
 }
 
+template <int D>
+CheckpointContents read_checkpoint_for(const Simulation<D>& sim, const Communicator& comm, const std::string& file) {
+  return CheckpointAccess::read_for(sim, comm, file);
+}
+
 template std::string write_checkpoint<2>(Simulation<2>&, const Communicator&, const std::string&, const CheckpointRun&,
                                          int);
 template std::string write_checkpoint<3>(Simulation<3>&, const Communicator&, const std::string&, const CheckpointRun&,
@@ -432,5 +480,7 @@ template RestoredRun restore_checkpoint<2>(Simulation<2>&, const Communicator&, 
                                            const std::string&);
 template RestoredRun restore_checkpoint<3>(Simulation<3>&, const Communicator&, const CheckpointContents&,
                                            const std::string&);
+template CheckpointContents read_checkpoint_for<2>(const Simulation<2>&, const Communicator&, const std::string&);
+template CheckpointContents read_checkpoint_for<3>(const Simulation<3>&, const Communicator&, const std::string&);
 
 }  // namespace numfrac

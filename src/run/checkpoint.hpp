@@ -53,4 +53,11 @@ template <int D>
 RestoredRun restore_checkpoint(Simulation<D>& sim, const Communicator& comm, const CheckpointContents& contents,
                                const std::string& file);
 
+// Reads of a checkpoint what this rank's part of sim (set up from the checkpoint's scene) needs to restore: the
+// rows of its particles, of the bonds between them and of the contact springs touching them, and the small tables
+// whole; every checksum verified over the whole file (read_checkpoint_file with row filters). Collective. Throws
+// InputError naming the file.
+template <int D>
+CheckpointContents read_checkpoint_for(const Simulation<D>& sim, const Communicator& comm, const std::string& file);
+
 }  // namespace numfrac

@@ -254,7 +254,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // asks for another total).
   std::optional<std::int64_t> restart_step;
   if (!options.restart.empty()) {
-    const CheckpointContents contents = read_checkpoint_file(options.restart);
+    // Each rank reads only its part's rows.
+    const CheckpointContents contents = read_checkpoint_for(sim, comm, options.restart);
     const RestoredRun restored = restore_checkpoint(sim, comm, contents, options.restart);
     restart_step = restored.step;
     if (!options.steps) plan.steps = restored.planned_steps;

@@ -12,3 +12,6 @@ numfrac_fuzzer(fuzz_particle_file fuzz_particle_file.cpp)
 numfrac_fuzzer(fuzz_particle_h5 fuzz_particle_file.cpp)
 target_compile_definitions(fuzz_particle_h5 PRIVATE NUMFRAC_FUZZ_HDF5)
 numfrac_fuzzer(fuzz_snapshot_reader fuzz_snapshot_reader.cpp)
+# The checkpoint reader and restore (a simulation of a small scene is set up to restore into).
+numfrac_fuzzer(fuzz_checkpoint_reader fuzz_checkpoint_reader.cpp)
+target_link_libraries(fuzz_checkpoint_reader PRIVATE numfrac_run)

@@ -1049,6 +1049,51 @@ TEST(Checkpoint, RestartsOnOneRankThenManyThenTwoThreadsContinueBitForBit) {
   expect_same_states_and_breaks(chained, whole);
 }
 
+// Each rank reads only its part's rows of a checkpoint (read_checkpoint_for, what `numfrac run --restart` does):
+// on several ranks fewer particle and bond rows than the whole body's, and the run restored from them continues
+// with the same bits and breaks as one restored from the whole file.
+TEST(Checkpoint, EachRankReadsOnlyItsRowsAndContinuesAsFromTheWholeFile) {
+  const Scene scene = read_scene_text(thrown_plate(), "thrown_plate");
+  const std::string directory = ::testing::TempDir() + "numfrac_checkpoint_rows_" + std::to_string(::getppid());
+  const Communicator alone = own_rank();
+  if (g_comm->is_root()) {
+    std::filesystem::remove_all(directory);
+    run_segment<2>(scene, alone, 1150, "", directory, nullptr);
+  }
+  g_comm->barrier();
+  const std::string file = checkpoint_path(directory, 1150);
+  auto continued = [&](bool rows_only) {
+    DistributedSetup<2> setup = set_up_simulation<2>(scene, *g_comm, distributed_path());
+    Simulation<2>& sim = *setup.sim;
+    sim.set_dt(scene.time.safety * setup.bound.lanczos);
+    const CheckpointContents contents =
+        rows_only ? read_checkpoint_for(sim, *g_comm, file) : read_checkpoint_file(file);
+    const std::size_t particle_rows = contents.table("particles")->rows(), bond_rows = contents.table("bonds")->rows();
+    if (rows_only && g_comm->size() > 1) {
+      EXPECT_LT(particle_rows, sim.total_particles());
+      EXPECT_LT(bond_rows, sim.total_bonds());
+    } else {
+      EXPECT_EQ(particle_rows, sim.total_particles());
+      EXPECT_EQ(bond_rows, sim.total_bonds());
+    }
+    restore_checkpoint(sim, *g_comm, contents, file);
+    Outcome out;
+    for (std::int64_t n = sim.step_index(); n < 1300; ++n) {
+      sim.step(n % 25 == 0 || n + 1 == 1300);
+      for (const BreakEvent& e : gather_events(sim.take_events(), *g_comm)) out.events.push_back(e);
+    }
+    out.state = gather_state(sim, *g_comm);
+    out.broken = gather_broken_bonds(sim, *g_comm);
+    return out;
+  };
+  const Outcome from_rows = continued(true), from_whole = continued(false);
+  g_comm->barrier();
+  if (!g_comm->is_root()) return;
+  std::filesystem::remove_all(directory);
+  EXPECT_FALSE(from_whole.events.empty()) << "no bond broke after the checkpoint";
+  expect_same_states_and_breaks(from_rows, from_whole);
+}
+
 // numfrac in a part of the job, as one run of an ensemble: the job split in two halves by the caller's own
 // MPI_Comm_split; each half runs the same scene on its own ranks, at the same time as the other, and must give
 // the one-rank bits. A message or collective of one run on the whole job's communicator would hang or mix the

@@ -5,6 +5,7 @@
 // leave a checkpoint to continue from; and a run killed at random moments always leaves one.
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <hdf5.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -313,6 +314,92 @@ TEST_F(Checkpoint, AChangedSceneIsRefusedUnlessAllowedAndNamesTheKeys) {
   const Result same =
       run("run " + scene_.string() + " --restart " + checkpoint + " --out " + (dir_ / "same").string() + " --quiet");
   EXPECT_EQ(same.status, 0) << same.output;
+}
+
+// A string attribute of an HDF5 object, replaced.
+void put_string_attribute(hid_t where, const std::string& name, const std::string& value) {
+  if (H5Aexists(where, name.c_str()) > 0) H5Adelete(where, name.c_str());
+  const hid_t type = H5Tcopy(H5T_C_S1);
+  H5Tset_size(type, value.size());
+  const hid_t space = H5Screate(H5S_SCALAR);
+  const hid_t attr = H5Acreate2(where, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT);
+  H5Awrite(attr, type, value.data());
+  H5Aclose(attr);
+  H5Sclose(space);
+  H5Tclose(type);
+}
+
+// Replaces table `name` of a checkpoint by `table` (its rows, width and layout) with a right checksum, as a
+// foreign or forged file could hold it, so that the checks behind the checksum are what refuse it. With
+// declared_rows > 0 the dataset is chunked, declares that many rows and holds none (it takes no space on disk).
+void replace_table(const std::string& path, const numfrac::CheckpointTable& table, hsize_t declared_rows = 0) {
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0) << path;
+  H5Ldelete(file, table.name.c_str(), H5P_DEFAULT);
+  const hsize_t dims[2] = {declared_rows > 0 ? declared_rows : table.rows(), table.width};
+  const hid_t space = H5Screate_simple(2, dims, nullptr);
+  const hid_t create = H5Pcreate(H5P_DATASET_CREATE);
+  const hsize_t chunk[2] = {1024, table.width};
+  if (declared_rows > 0) H5Pset_chunk(create, 2, chunk);
+  const hid_t dataset = H5Dcreate2(file, table.name.c_str(), H5T_STD_U64LE, space, H5P_DEFAULT, create, H5P_DEFAULT);
+  ASSERT_GE(dataset, 0);
+  if (declared_rows == 0) H5Dwrite(dataset, H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, table.values.data());
+  put_string_attribute(dataset, "layout", table.layout);
+  put_string_attribute(dataset, "checksum",
+                       numfrac::checkpoint_checksum_text(
+                           numfrac::checkpoint_rows_checksum(table.values.data(), table.rows(), table.width, 0)));
+  H5Dclose(dataset);
+  H5Pclose(create);
+  H5Sclose(space);
+  H5Fclose(file);
+}
+
+// Checkpoints whose checksums are right but whose contents are not what numfrac wrote (found by the checkpoint
+// fuzz target, tests/fuzz/fuzz_checkpoint_reader.cpp): each refused with one message naming the file, exit 2.
+TEST_F(Checkpoint, ACheckpointThatPassesItsChecksumsButNotItsShapesIsRefused) {
+  const fs::path whole = reference("--checkpoint-every 100 --steps 100");
+  const fs::path good = whole / "checkpoints" / "checkpoint_000000000100.h5";
+  const numfrac::CheckpointContents contents = numfrac::read_checkpoint_file(good.string());
+  const numfrac::CheckpointTable particles = *contents.table("particles");
+  auto copy = [&](const std::string& name) {
+    const fs::path bad = dir_ / (name + ".h5");
+    fs::copy_file(good, bad);
+    return bad.string();
+  };
+  // A word less per particle row, the layout as before: the last rows were read past the table's end before the
+  // width was checked.
+  numfrac::CheckpointTable narrower = particles;
+  narrower.width = particles.width - 1;
+  narrower.values.clear();
+  for (std::size_t r = 0; r < particles.rows(); ++r)
+    narrower.values.insert(narrower.values.end(), particles.row(r), particles.row(r) + narrower.width);
+  const std::string narrowed = copy("narrower");
+  replace_table(narrowed, narrower);
+  // 10^12 particle rows declared, none stored: refused before the rows are allocated.
+  const std::string declared = copy("declared");
+  replace_table(declared, particles, hsize_t{1000000000000});
+  // Another format version.
+  const std::string version = copy("version");
+  {
+    const hid_t file = H5Fopen(version.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t attr = H5Aopen(file, "format_version", H5P_DEFAULT);
+    const std::int64_t two = 2;
+    H5Awrite(attr, H5T_NATIVE_INT64, &two);
+    H5Aclose(attr);
+    H5Fclose(file);
+  }
+  for (const auto& [bad, message] : std::vector<std::pair<std::string, std::string>>{
+           {narrowed, "the checkpoint does not fit this scene's body: its particle rows hold"},
+           {declared, "dataset /particles does not hold the 1000000000000 x " + std::to_string(particles.width) +
+                          " 64-bit words it declares"},
+           {version, "checkpoint format version 2, this numfrac reads 1"}}) {
+    const auto start = std::chrono::steady_clock::now();
+    const Result r = run("run --restart " + bad + " --out " + (dir_ / "bad").string() + " --quiet");
+    EXPECT_EQ(r.status, 2) << bad << ": " << r.output;
+    EXPECT_NE(r.output.find("numfrac: error: " + bad), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(message), std::string::npos) << r.output;
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 60.0) << bad;
+  }
 }
 
 // numfrac with these arguments, its output to /dev/null; returns its pid (or -1).
