@@ -354,8 +354,9 @@ void replace_table(const std::string& path, const numfrac::CheckpointTable& tabl
   H5Fclose(file);
 }
 
-// Checkpoints whose checksums are right but whose contents are not what numfrac wrote (found by the checkpoint
-// fuzz target, tests/fuzz/fuzz_checkpoint_reader.cpp): each refused with one message naming the file, exit 2.
+// Checkpoints whose checksums are right but whose contents are not what numfrac wrote (files of the kind the
+// checkpoint fuzz target, tests/fuzz/fuzz_checkpoint_reader.cpp, writes): each refused with one message naming
+// the file, exit 2, and none read past a table's end or allocates what a dataset merely declares.
 TEST_F(Checkpoint, ACheckpointThatPassesItsChecksumsButNotItsShapesIsRefused) {
   const fs::path whole = reference("--checkpoint-every 100 --steps 100");
   const fs::path good = whole / "checkpoints" / "checkpoint_000000000100.h5";
@@ -431,7 +432,8 @@ std::string newest_checkpoint(const fs::path& dir) {
 
 TEST_F(Checkpoint, SigtermAndSigusr1WriteACheckpointThatContinuesBitForBit) {
   const fs::path whole = reference("--steps 3000");
-  for (const int sig : {SIGTERM, SIGUSR1}) {
+  // SIGINT (Ctrl-C) as SIGTERM, with its own status.
+  for (const int sig : {SIGTERM, SIGUSR1, SIGINT}) {
     const fs::path out = dir_ / ("signal_" + std::to_string(sig));
     const pid_t pid = spawn({"run", scene_.string(), "--out", out.string(), "--steps", "3000", "--quiet"});
     ASSERT_GT(pid, 0);
@@ -444,8 +446,8 @@ TEST_F(Checkpoint, SigtermAndSigusr1WriteACheckpointThatContinuesBitForBit) {
     ASSERT_TRUE(WIFEXITED(raw));
     const std::string checkpoint = newest_checkpoint(out);
     if (WEXITSTATUS(raw) == 0) continue;  // finished before the signal came: nothing to continue
-    EXPECT_EQ(WEXITSTATUS(raw), sig == SIGTERM ? 143 : 99);
-    ASSERT_FALSE(checkpoint.empty());
+    EXPECT_EQ(WEXITSTATUS(raw), sig == SIGTERM ? 143 : sig == SIGINT ? 130 : 99);
+    ASSERT_FALSE(checkpoint.empty()) << "signal " << sig;
     const Result r = run("run --restart " + checkpoint + " --quiet");
     ASSERT_EQ(r.status, 0) << r.output;
     EXPECT_EQ(summary_results(out), summary_results(whole));

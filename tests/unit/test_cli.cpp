@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdio>
@@ -176,6 +177,23 @@ TEST_F(Cli, BadCommandLineFails) {
   const Result r = run("run " + scene_.string() + " --set nonsense");
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_NE(r.output.find("--set"), std::string::npos) << r.output;
+}
+
+// A step count beyond any integer and a word for a count are one short message (not the validator's 309-digit
+// range), exit 2; more threads than processors run, with a warning that they share cores.
+TEST_F(Cli, HugeOrWordStepCountsAreOneShortMessageAndTooManyThreadsAWarning) {
+  for (const std::string steps : {"99999999999999999999", "abc"}) {
+    const Result r = run("run " + scene_.string() + " --steps " + steps + " --out " + (dir_ / "bad").string());
+    EXPECT_EQ(r.status, 2) << r.output;
+    EXPECT_NE(r.output.find("--steps: expected a positive integer, got '" + steps + "'"), std::string::npos)
+        << r.output;
+    EXPECT_LT(r.output.size(), 200u) << r.output;
+  }
+  const unsigned threads = 2 * std::max(1u, std::thread::hardware_concurrency());
+  const Result r = run("run " + scene_.string() + " --threads " + std::to_string(threads) + " --steps 2 --out " +
+                       (dir_ / "threads").string() + " --quiet");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("--threads " + std::to_string(threads) + " is more than the"), std::string::npos) << r.output;
 }
 
 // More steps than a run can count (t = step * dt exact to 2^53 steps) is an input error before any output.
