@@ -2,14 +2,15 @@
 # Seed corpora for the libFuzzer targets (tests/fuzz, the fuzz preset), written under DIR (default
 # build/fuzz/corpus): scene/ holds every shipped scene; particles/ small CSV particle and bond files (the first
 # byte: bit 0 the dimension, 0: 2D, 1: 3D; bit 1 the reader, 0: particles, 1: bonds); particles_h5/
-# fuzz_particle_h5's descriptions of HDF5 particle files (the first byte: the dimension); snapshot/ the
+# fuzz_particle_h5's descriptions of HDF5 particle files (the first byte: the dimension); checkpoint/
+# fuzz_checkpoint_reader's edit lists (op, table or string, arguments), one seed per edit and target; snapshot/ the
 # snapshots.h5 of a short run of a small plate, written by NUMFRAC (default build/release/numfrac; skipped
 # when it is not built).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-build/fuzz/corpus}
 numfrac=${NUMFRAC:-build/release/numfrac}
-mkdir -p "$out/scene" "$out/particles" "$out/particles_h5" "$out/snapshot"
+mkdir -p "$out/scene" "$out/particles" "$out/particles_h5" "$out/snapshot" "$out/checkpoint"
 
 for scene in scenes/*.toml scenes/*/*.toml; do
   [ -f "$scene" ] && cp "$scene" "$out/scene/$(echo "$scene" | tr / _)"
@@ -35,6 +36,13 @@ two_d = bytes([2 << 1]) + dataset(3, 3, 2, [0, 0, 2, 0, 1, 2]) + dataset(1, 3, 0
     + dataset(1, 3, 0, [5, 5, 5])
 open(f"{sys.argv[1]}/h5_3d", "wb").write(three_d)
 open(f"{sys.argv[1]}/h5_2d", "wb").write(two_d)
+PY
+# Checkpoint edits: each of the 16 operations on each of the first 7 tables or strings, with arguments 1, 2, 3.
+python3 - "$out/checkpoint" <<'PY'
+import sys
+for op in range(16):
+    for pick in range(7):
+        open(f"{sys.argv[1]}/edit_{op:02d}_{pick}", "wb").write(bytes([op, pick, 1, 2, 3, 0, 0, 0, 0, 0, 0]))
 PY
 if [ -x "$numfrac" ]; then
   work=$(mktemp -d)
@@ -64,4 +72,4 @@ TOML
   cp "$work/out/snapshots.h5" "$out/snapshot/plate.h5"
   rm -rf "$work"
 fi
-echo "fuzz corpus: $(ls "$out/scene" | wc -l) scenes, $(ls "$out/particles" | wc -l) CSV and $(ls "$out/particles_h5" | wc -l) HDF5 particle files, $(ls "$out/snapshot" | wc -l) snapshot files in $out"
+echo "fuzz corpus: $(ls "$out/scene" | wc -l) scenes, $(ls "$out/particles" | wc -l) CSV and $(ls "$out/particles_h5" | wc -l) HDF5 particle files, $(ls "$out/snapshot" | wc -l) snapshot files, $(ls "$out/checkpoint" | wc -l) checkpoint edits in $out"

@@ -197,7 +197,8 @@ SnapshotData snapshot_block(const SnapshotData& whole, const Communicator& comm)
     if (!whole.holds(c.name)) continue;
     const std::size_t w = c.values_per_row(whole.dimension);
     std::visit(
-        [&](const auto& values) {
+        // The bounds copied in: clang 14 (the fuzz preset's) cannot capture structured bindings.
+        [&, first = first, last = last](const auto& values) {
           using T = typename std::decay_t<decltype(values)>::value_type;
           std::vector<T>& out = s.column<T>(c.name);
           out.assign(values.begin() + first * static_cast<std::int64_t>(w),
