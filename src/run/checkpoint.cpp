@@ -1,6 +1,7 @@
 #include "run/checkpoint.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -174,8 +175,15 @@ struct CheckpointAccess {
     return out.values;
   }
   template <int D>
-  static void restore_rank_state(Simulation<D>& sim, const double* row) {
+  static void restore_rank_state(Simulation<D>& sim, const double* row, const std::string& file) {
     PartStateIn in{row, row + rank_values(sim)};
+    // The counts travel as doubles: one that is no count (negative, fractional, beyond 2^53, not finite) is a
+    // damaged or forged file, refused before it is converted.
+    auto count = [&](double value, const char* what) {
+      if (!(value >= 0.0 && value <= 9007199254740992.0 && value == std::floor(value)))
+        unfit(file, std::string("its per-rank ") + what + " count is " + std::to_string(value) + ", not a count");
+      return static_cast<std::int64_t>(value);
+    };
     sim.ledger_book_.restore_state(in);
     double broken = 0.0;
     in.get(broken);
@@ -185,12 +193,12 @@ struct CheckpointAccess {
     double melted_energy = 0.0, melts = 0.0;
     in.get(melted_energy);
     in.get(melts);
-    sim.melting_.set_totals(melted_energy, static_cast<std::int64_t>(melts));
+    sim.melting_.set_totals(melted_energy, count(melts, "melt"));
     sim.external_forces_.restore_state(in);
     double plastic_work = 0.0, yields = 0.0;
     in.get(plastic_work);
     in.get(yields);
-    sim.plasticity_.set_totals(plastic_work, static_cast<std::int64_t>(yields));
+    sim.plasticity_.set_totals(plastic_work, count(yields, "yield"));
   }
 
   template <int D>
@@ -436,13 +444,13 @@ struct CheckpointAccess {
     const std::size_t kRankValues = rank_values(sim);
     if (ranks.width != kRankValues || ranks.rows() < 1) unfit(file, "its per-rank sums have the wrong shape");
     if (static_cast<int>(ranks.rows()) == comm.size()) {
-      restore_rank_state(sim, ranks.row(static_cast<std::size_t>(comm.rank())));
+      restore_rank_state(sim, ranks.row(static_cast<std::size_t>(comm.rank())), file);
     } else {
       std::vector<double> total(kRankValues, 0.0);
       if (comm.is_root())
         for (std::size_t r = 0; r < ranks.rows(); ++r)
           for (std::size_t v = 0; v < kRankValues; ++v) total[v] += ranks.row(r)[v];
-      restore_rank_state(sim, total.data());
+      restore_rank_state(sim, total.data(), file);
     }
 
     if (restored.dt != sim.dt_) unfit(file, "its dt differs from the scene's");

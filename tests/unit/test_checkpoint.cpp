@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <sstream>
 #include <string>
@@ -389,7 +390,13 @@ TEST_F(Checkpoint, ACheckpointThatPassesItsChecksumsButNotItsShapesIsRefused) {
     H5Aclose(attr);
     H5Fclose(file);
   }
+  // A rank's melt count of -inf (found by the fuzz target: converted to an integer, undefined behaviour).
+  numfrac::CheckpointTable ranks = *contents.table("ranks");
+  ranks.values[10] = -std::numeric_limits<double>::infinity();  // ledger book 6, broken 1, cell work 2, melted 1
+  const std::string uncounted = copy("uncounted");
+  replace_table(uncounted, ranks);
   for (const auto& [bad, message] : std::vector<std::pair<std::string, std::string>>{
+           {uncounted, "the checkpoint does not fit this scene's body: its per-rank melt count is -inf, not a count"},
            {narrowed, "the checkpoint does not fit this scene's body: its particle rows hold"},
            {declared, "dataset /particles does not hold the 1000000000000 x " + std::to_string(particles.width) +
                           " 64-bit words it declares"},
