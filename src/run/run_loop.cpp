@@ -198,7 +198,8 @@ SnapshotData snapshot_block(const SnapshotData& whole, const Communicator& comm)
     if (!whole.holds(c.name)) continue;
     const std::size_t w = c.values_per_row(whole.dimension);
     std::visit(
-        [&](const auto& values) {
+        // The bounds copied in: clang 14 (the fuzz preset's) cannot capture structured bindings.
+        [&, first = first, last = last](const auto& values) {
           using T = typename std::decay_t<decltype(values)>::value_type;
           std::vector<T>& out = s.column<T>(c.name);
           out.assign(values.begin() + first * static_cast<std::int64_t>(w),
@@ -255,7 +256,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // asks for another total).
   std::optional<std::int64_t> restart_step;
   if (!options.restart.empty()) {
-    const CheckpointContents contents = read_checkpoint_file(options.restart);
+    // Each rank reads only its part's rows.
+    const CheckpointContents contents = read_checkpoint_for(sim, comm, options.restart);
     const RestoredRun restored = restore_checkpoint(sim, comm, contents, options.restart);
     restart_step = restored.step;
     if (!options.steps) plan.steps = restored.planned_steps;
