@@ -5,8 +5,10 @@
 #      contacts, cell binning, contact-list build, ghost pack/unpack;
 #   3. the standard scene (scenes/bench/notched_bar.toml), 1 rank x 1 thread, at 1e4 and 1e5 particles
 #      (1e6 with --large): ns per particle-step per phase and bytes per particle by field;
-#   4. strong scaling 1x1, 1x2, 2x1 of the 1e5 scene (bench/parallel/run.sh).
-# Usage: bash bench/perf/run.sh [--large] [--steps N]   (default 200 steps; the scene file says 1000)
+#   4. strong scaling 1x1, 1x2, 2x1 of the 1e5 scene (bench/parallel/run.sh);
+#   5. with LAMMPS=/path/to/lmp set, numfrac against LAMMPS BPM on the same bar (bench/lammps/side_by_side.sh).
+# Usage: [LAMMPS=/path/to/lmp] bash bench/perf/run.sh [--large] [--steps N]   (default 200 steps; the scene file
+#        says 1000; the LAMMPS side-by-side always runs 1000)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 exe="$root/build/release/numfrac"
@@ -111,3 +113,8 @@ done
 
 echo "== strong scaling (1e5 particles, $steps steps)"
 bash "$root/bench/parallel/run.sh" "$steps" 0.00384
+
+if [ -n "${LAMMPS:-}" ]; then
+  echo "== numfrac against LAMMPS BPM (1 core each, 1000 steps, bench/lammps)"
+  bash "$root/bench/lammps/side_by_side.sh" 1
+fi
