@@ -161,8 +161,14 @@ inline BeamBondArrays beam_arrays_of(const Particles<3>& p, const Bonds<3>& b, c
           nullptr};
 }
 
-// Runs chunk(c, lanes) for every chunk c, over the threads (static schedule) or on this one: each thread keeps
-// its own lanes, set up once by shared_lanes with what every chunk of the range shares.
+// Chunks a thread takes at a time in the threaded bond pass: 512 bonds, some microseconds of work, so that
+// taking them costs little, while a thread slowed by another process on its core takes fewer of them instead
+// of holding up the pass (a static halving waits for the slower half). A chunk's results are its bonds' own,
+// so the bits do not depend on which thread takes it.
+inline constexpr int kLanesChunksPerTake = 64;
+
+// Runs chunk(c, lanes) for every chunk c, over the threads (taken kLanesChunksPerTake at a time) or on this
+// one: each thread keeps its own lanes, set up once by shared_lanes with what every chunk of the range shares.
 template <class Lanes, class Shared, class Chunk>
 void for_each_lanes_chunk(std::size_t chunks, bool threaded, Shared&& shared_lanes, Chunk&& chunk) {
   if (threaded) {
@@ -170,7 +176,7 @@ void for_each_lanes_chunk(std::size_t chunks, bool threaded, Shared&& shared_lan
     {
       Lanes lanes;
       shared_lanes(lanes);
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, kLanesChunksPerTake)
       for (std::size_t c = 0; c < chunks; ++c) chunk(c, lanes);
     }
   } else {

@@ -1,6 +1,7 @@
 // Deterministic parallel reductions: the range is cut into fixed blocks (independent of the thread count),
 // each block is summed in index order, and the block sums are added in block order. The result is
-// bit-identical for any number of threads.
+// bit-identical for any number of threads. Threads take the blocks one at a time (a thread slowed by another
+// process on its core takes fewer): which thread sums a block does not change its sum.
 #pragma once
 
 #include <array>
@@ -17,7 +18,7 @@ template <std::size_t K, class F>
 std::array<double, K> deterministic_sum(std::size_t n, F&& f) {
   const std::size_t blocks = (n + kReductionBlock - 1) / kReductionBlock;
   std::vector<std::array<double, K>> partial(blocks);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic)
   for (std::size_t b = 0; b < blocks; ++b) {
     std::array<double, K> acc{};
     const std::size_t end = (b + 1) * kReductionBlock < n ? (b + 1) * kReductionBlock : n;
@@ -35,7 +36,7 @@ template <std::size_t K, class F, class Merge>
 std::array<double, K> deterministic_reduce(std::size_t n, F&& f, Merge&& merge) {
   const std::size_t blocks = (n + kReductionBlock - 1) / kReductionBlock;
   std::vector<std::array<double, K>> partial(blocks);
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic)
   for (std::size_t b = 0; b < blocks; ++b) {
     std::array<double, K> acc{};
     const std::size_t end = (b + 1) * kReductionBlock < n ? (b + 1) * kReductionBlock : n;

@@ -125,16 +125,15 @@ const BenchBody<D>& bench_body(std::int64_t particles, const std::string& law = 
 // Arithmetic operations (+ - * / sqrt, one each; an FMA counts as two, as in the peak) per bond, counted
 // from the laws (physics/beam_law.hpp, beam_law_2d.hpp) and gather_bond_forces. Neither makes a libm call:
 // 3D's three angles use a short series in the elastic range, 2D's chord angle a polynomial (counted).
-//  3D evaluate: axis, length, unit vector, stretch force 18; 4 quaternion rotations 4 x 30 = 120; bending
-//  (dots, crosses, norms, theta/sin) 42; bending forces and torques 36; twist angle (2 dots, cross, x, y)
-//  31; its denominator and scale 6; twist gradients 77; twist force and torques 37; energy 13 -> 380.
-//  3D gather: per end 3 force + 3 torque additions -> 12.                               Total 392.
+//  3D evaluate: counted by instantiating the law with a counting type (tests/kernels/test_beam.cpp,
+//  Beam3D.OperationCountOfTheKernelsLaw) -> 520, of which 4 quaternion rotations 4 x 30 = 120.
+//  3D gather: per end 3 force + 3 torque additions -> 12.                               Total 532.
 //  2D evaluate: length and unit vector 7; chord angle (octant scalings 5, reduced fraction 5, polynomial 22,
 //  sum with its table values 5, octant and half-plane 4) 41; both arm angles with their reduction 18; stretch,
 //  moments and forces 16; energy 12 -> 94.
 //  2D gather: per end 2 force + 1 torque additions -> 6.                                 Total 100.
 template <int D>
-constexpr double kFlopsPerBond = D == 3 ? 392.0 : 100.0;
+constexpr double kFlopsPerBond = D == 3 ? 532.0 : 100.0;
 
 // Bytes evaluate_bonds touches per bond: alive, ends, type, rest length, frame index (a lattice's dozen
 // shared frames stay in cache); position and orientation of both ends (counted per bond, an upper bound on

@@ -261,7 +261,8 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
         }
       }
     };
-#pragma omp parallel for schedule(static)
+    // Blocks taken one at a time (a thread slowed by another process takes fewer; a block's sums are its own).
+#pragma omp parallel for schedule(dynamic)
     for (std::size_t blk = 0; blk < blocks; ++blk) {
       Block acc;
       const std::size_t end = std::min(n, (blk + 1) * kReductionBlock);

@@ -55,87 +55,139 @@ template <class T>
   return {v.x + q.w * tx + (q.y * tz - q.z * ty), v.y + q.w * ty + (q.z * tx - q.x * tz),
           v.z + q.w * tz + (q.x * ty - q.y * tx)};
 }
+// std::sqrt and std::fabs, or the arithmetic type's own (found by argument-dependent lookup: the operation
+// count of tests/kernels/test_beam.cpp instantiates the law with a counting type).
+template <class T>
+[[gnu::always_inline]] inline T square_root(T v) {
+  using std::sqrt;
+  return sqrt(v);
+}
+template <class T>
+[[gnu::always_inline]] inline T magnitude(T v) {
+  using std::fabs;
+  return fabs(v);
+}
 // std::max's choice, as a select.
 template <class T>
 [[gnu::always_inline]] inline T max_of(T a, T b) {
   return a < b ? b : a;
 }
 
-// atan(t) / t as a series in t^2, for |t| < 0.05: truncation error <= t^12/13, below round-off.
+// atan(t) / t = 1 - t^2 atan_tail(t^2) as a series in t^2, for |t| < 0.05: atan_tail(t^2) = 1/3 - t^2/5 + ...
+// (the series of (1 - atan(t)/t) / t^2), truncation error <= t^12/13 in atan(t)/t, below round-off. The
+// bend's h needs atan_tail itself, so the law evaluates the tail and takes the ratio from it.
+template <class T>
+[[gnu::always_inline]] inline T atan_tail(T t2) {
+  return T(1.0 / 3.0) - t2 * (T(1.0 / 5.0) - t2 * (T(1.0 / 7.0) - t2 * (T(1.0 / 9.0) - t2 * T(1.0 / 11.0))));
+}
 template <class T>
 [[gnu::always_inline]] inline T atan_ratio(T t2) {
-  return T(1) -
-         t2 * (T(1.0 / 3.0) - t2 * (T(1.0 / 5.0) - t2 * (T(1.0 / 7.0) - t2 * (T(1.0 / 9.0) - t2 * T(1.0 / 11.0)))));
+  return T(1) - t2 * atan_tail(t2);
 }
 
-// atan2(y, x), with the series when x > 0 and |y| < 0.05 x (the elastic range of bond angles): several times
-// cheaper than libm's atan2.
-inline double bond_angle(double y, double x) {
-  if (x > 0.0 && std::fabs(y) < 0.05 * x) {
-    const double t = y / x, t2 = t * t;
-    return t * atan_ratio(t2);
-  }
-  return std::atan2(y, x);
-}
-
-// A node's bend: angle = atan2(s, c) between its arm and the chord (s = |w| = sin, c = cos), f = angle / s
-// and h = f'(s) / s = (1/c - f) / s^2, the factors of psi = f w and of its gradient.
+// A node's bend, from s^2 = |w|^2 (s = sin) and c = cos of the angle between its arm and the chord:
+// angle = atan2(s, c), f = angle / s and h = f'(s) / s = (1/c - f) / s^2, the factors of psi = f w and of its
+// gradient; angle_sq = angle^2 for the energy.
 template <class T>
 struct ArmBend {
-  T angle, f, h;
-  bool in_series;  // SeriesAngles: inside the series' range (outside, the values are not valid)
+  T angle, angle_sq, f, h;
 };
+// The twist: angle = atan2(y, x) and per_norm = angle / (x^2 + y^2), the factor of its gradients.
 template <class T>
 struct TwistAngle {
-  T angle;
-  bool in_series;
+  T angle, per_norm;
+};
+template <class T>
+struct BondAngles {
+  ArmBend<T> bend_i, bend_j;
+  TwistAngle<T> twist;
+  bool in_series;  // SeriesAngles: all three inside the series' range (outside, the values are not valid)
 };
 
-// Every angle, with branches: f and h take their series for s < 1e-4 (errors below round-off).
+// Inside the series (c > 0, s < 0.05 c), given inv_c = 1/c: with t = s/c, angle = t atan_ratio(t^2), so
+// f = atan_ratio / c and h = (1/c - f) / s^2 = atan_tail / c^3, neither divided by s (valid down to s = 0,
+// no branch for tiny angles) and without s itself: the energy takes angle_sq = t^2 atan_ratio^2, and the
+// angle (a diagnostic the kernels do not use) is the reference's alone, so no square root is left there.
+template <class T>
+[[gnu::always_inline]] inline ArmBend<T> series_bend(T s2, T inv_c) {
+  const T inv_c2 = inv_c * inv_c;
+  const T t2 = s2 * inv_c2;
+  const T tail = atan_tail(t2);
+  const T ratio = T(1) - t2 * tail;
+  ArmBend<T> r;
+  r.angle = T(0.0);  // the reference's alone (ReferenceAngles); the kernels use angle_sq
+  r.angle_sq = t2 * (ratio * ratio);
+  r.f = ratio * inv_c;
+  r.h = tail * (inv_c2 * inv_c);
+  return r;
+}
+// Inside the series (x > 0, |y| < 0.05 x), given t = y/x and inv_norm = 1 / (x^2 + y^2).
+template <class T>
+[[gnu::always_inline]] inline TwistAngle<T> series_twist(T t, T inv_norm) {
+  const T angle = t * atan_ratio(t * t);
+  return {angle, angle * inv_norm};
+}
+// The series' ranges, the same test for both forms (so both take the series for the same bonds).
+template <class T>
+[[gnu::always_inline]] inline bool bend_in_series(T s2, T c) {
+  return (c > T(0.0)) & (s2 < T(0.0025) * (c * c));
+}
+template <class T>
+[[gnu::always_inline]] inline bool twist_in_series(T y, T x) {
+  return (x > T(0.0)) & (magnitude(y) < T(0.05) * x);
+}
+
+// Every angle, with branches: the series where it holds, each with its own divisions; atan2 elsewhere.
 struct ReferenceAngles {
-  static ArmBend<double> bend(double s, double c) {
+  static ArmBend<double> bend(double s2, double c) {
     ArmBend<double> r;
-    r.angle = bond_angle(s, c);
-    r.in_series = true;
-    if (s < 1e-4 && c > 0.0) {
-      r.f = 1.0 + s * s / 6.0;
-      r.h = 1.0 / 3.0 + 0.3 * s * s;
-    } else {
-      r.f = r.angle / s;
-      r.h = (1.0 / c - r.f) / (s * s);
+    if (bend_in_series(s2, c)) {
+      const double inv_c = 1.0 / c;
+      r = series_bend(s2, inv_c);
+      r.angle = std::sqrt(s2) * inv_c * atan_ratio(s2 * (inv_c * inv_c));
+      return r;
     }
+    const double s = std::sqrt(s2);
+    r.angle = std::atan2(s, c);
+    r.angle_sq = r.angle * r.angle;
+    r.f = r.angle / s;
+    r.h = (1.0 / c - r.f) / s2;
     return r;
   }
-  static TwistAngle<double> twist(double y, double x) { return {bond_angle(y, x), true}; }
+  static TwistAngle<double> twist(double y, double x) {
+    if (twist_in_series(y, x)) return series_twist(y / x, 1.0 / (x * x + y * y));
+    const double angle = std::atan2(y, x);
+    return {angle, angle / (x * x + y * y)};
+  }
+  static BondAngles<double> angles(double s2_i, double c_i, double s2_j, double c_j, double y, double x) {
+    return {bend(s2_i, c_i), bend(s2_j, c_j), twist(y, x), true};
+  }
 };
 
-// The small-angle series only, branch-free (both arms computed, then selected: a division inside a
-// conditional arm would stay a branch, which does not vectorise; bitwise & for the same reason). In the
-// series angle = t atan_ratio(t^2) with t = s/c, so f = angle/s = atan_ratio/c needs no division by s.
-// s^2 (1/6) instead of the reference's s^2 / 6: at most an ulp of s^2/6 < 2e-9, which the sum with 1 rounds
-// away. (The series divided through for h, (1 - atan_ratio) / t^2 / c^3, has fewer divisions but a longer
-// chain of dependent operations, and measured 15 % slower: docs/performance.md.)
+// The series only, branch-free (a division inside a conditional arm would stay a branch, which does not
+// vectorise; bitwise & for the same reason). The three angles' divisions are one: with q = x (x^2 + y^2) and
+// inv = 1 / (c_i c_j q), 1/c_i = c_j q inv, 1/c_j = c_i q inv, 1/q = c_i c_j inv, so y/x = y (x^2 + y^2) / q
+// and 1/(x^2 + y^2) = x / q (a few ulps, where the reference's own divisions give half of one). A lane
+// outside a range divides by 1 there instead (its values are not used).
 struct SeriesAngles {
   template <class T>
-  [[gnu::always_inline]] static ArmBend<T> bend(T s, T c) {
-    const bool series = (c > T(0.0)) & (s < T(0.05) * c);
-    const T inv_c = T(1.0) / (series ? c : T(1.0));
-    const T t = s * inv_c;
-    const T ratio = atan_ratio(t * t);
-    const T angle = t * ratio;
-    const bool tiny = s < T(1e-4);
-    const T s_safe = tiny ? T(1.0) : s;
-    const T f_big = ratio * inv_c;
-    const T f_tiny = T(1.0) + s * s * T(1.0 / 6.0);
-    const T h_tiny = T(1.0) / T(3.0) + T(0.3) * s * s;
-    const T h_big = (inv_c - f_big) / (s_safe * s_safe);
-    return {angle, tiny ? f_tiny : f_big, tiny ? h_tiny : h_big, series};
-  }
-  template <class T>
-  [[gnu::always_inline]] static TwistAngle<T> twist(T y, T x) {
-    const bool series = (x > T(0.0)) & (std::fabs(y) < T(0.05) * x);
-    const T t = y / (series ? x : T(1.0));
-    return {t * atan_ratio(t * t), series};
+  [[gnu::always_inline]] static BondAngles<T> angles(T s2_i, T c_i, T s2_j, T c_j, T y, T x) {
+    const bool series_i = bend_in_series(s2_i, c_i);
+    const bool series_j = bend_in_series(s2_j, c_j);
+    const bool series_t = twist_in_series(y, x);
+    const T ci = series_i ? c_i : T(1.0);
+    const T cj = series_j ? c_j : T(1.0);
+    const T norm2 = x * x + y * y;
+    const T q = series_t ? x * norm2 : T(1.0);
+    const T cc = ci * cj;
+    const T inv = T(1.0) / (cc * q);
+    const T inv_q = cc * inv;
+    BondAngles<T> r;
+    r.bend_i = series_bend(s2_i, cj * q * inv);
+    r.bend_j = series_bend(s2_j, ci * q * inv);
+    r.twist = series_twist(y * norm2 * inv_q, x * inv_q);
+    r.in_series = series_i & series_j & series_t;
+    return r;
   }
 };
 
@@ -168,7 +220,7 @@ template <class Angles, class T>
 [[gnu::always_inline]] inline BeamState3<T> beam_law_3d(const BeamBond3<T>& b) {
   BeamState3<T> out;
   Vec3Of<T> d = b.d;
-  const T r = std::sqrt(dot(d, d));
+  const T r = square_root(dot(d, d));
   const T inv_r = T(1.0) / r;
   Vec3Of<T> e = scaled(inv_r, d);
   const T stretch = r - b.rest_length;
@@ -183,12 +235,21 @@ template <class Angles, class T>
   // Bending: w_i = e x A_i, w_j = A_j x e = (-e) x A_j.
   Vec3Of<T> w_i = cross(e, arm_i);
   Vec3Of<T> w_j = cross(arm_j, e);
-  const T s_i = std::sqrt(dot(w_i, w_i));
+  const T s2_i = dot(w_i, w_i);
   const T c_i = dot(e, arm_i);
-  const T s_j = std::sqrt(dot(w_j, w_j));
+  const T s2_j = dot(w_j, w_j);
   const T c_j = -dot(e, arm_j);
-  ArmBend<T> bend_i = Angles::bend(s_i, c_i);
-  ArmBend<T> bend_j = Angles::bend(s_j, c_j);
+  // Twist: the signed angle between the perpendicular markers projected on the plane normal to e (taken with
+  // the bends, which share its reciprocal in SeriesAngles).
+  const T e_pi = dot(e, perp_i);
+  const T e_pj = dot(e, perp_j);
+  Vec3Of<T> pij = cross(perp_i, perp_j);
+  const T y = dot(e, pij);
+  const T x = dot(perp_i, perp_j) - e_pi * e_pj;
+  BondAngles<T> angles = Angles::angles(s2_i, c_i, s2_j, c_j, y, x);
+  ArmBend<T> bend_i = angles.bend_i;
+  ArmBend<T> bend_j = angles.bend_j;
+  TwistAngle<T> twist = angles.twist;
   Vec3Of<T> psi_i = scaled(bend_i.f, w_i);
   Vec3Of<T> psi_j = scaled(bend_j.f, w_j);
   Vec3Of<T> g_i = combined(b.k_bend, psi_i, b.k_bend_cross, psi_j);
@@ -208,14 +269,7 @@ template <class Angles, class T>
   Vec3Of<T> torque_i = {-t_i.x, -t_i.y, -t_i.z};
   Vec3Of<T> torque_j = cross(arm_j, G_e_j);
 
-  // Twist: the signed angle between the perpendicular markers projected on the plane normal to e.
-  const T e_pi = dot(e, perp_i);
-  const T e_pj = dot(e, perp_j);
-  Vec3Of<T> pij = cross(perp_i, perp_j);
-  const T y = dot(e, pij);
-  const T x = dot(perp_i, perp_j) - e_pi * e_pj;
-  TwistAngle<T> twist = Angles::twist(y, x);
-  const T scale = b.k_twist * twist.angle / (x * x + y * y);
+  const T scale = b.k_twist * twist.per_norm;
   // d(y) and d(x) by e, P_i and P_j: grad_e = x (P_i x P_j) + y (e_pj P_i + e_pi P_j); grad_pi = x (P_j x e) -
   // y (P_j - e_pj e); grad_pj = x (e x P_i) - y (P_i - e_pi e).
   Vec3Of<T> grad_e = {x * pij.x + y * (e_pj * perp_i.x + e_pi * perp_j.x),
@@ -240,14 +294,13 @@ template <class Angles, class T>
   out.torque_i = torque_i;
   out.torque_j = torque_j;
   out.e = e;
-  out.energy = T(0.5) * b.k_n * stretch * stretch +
-               T(0.5) * b.k_bend * (bend_i.angle * bend_i.angle + bend_j.angle * bend_j.angle) +
+  out.energy = T(0.5) * b.k_n * stretch * stretch + T(0.5) * b.k_bend * (bend_i.angle_sq + bend_j.angle_sq) +
                b.k_bend_cross * dot(psi_i, psi_j) + T(0.5) * b.k_twist * twist.angle * twist.angle;
   out.stretch = stretch;
   out.bend_i = bend_i.angle;
   out.bend_j = bend_j.angle;
   out.twist = twist.angle;
-  out.in_series = bend_i.in_series & bend_j.in_series & twist.in_series;
+  out.in_series = angles.in_series;
   return out;
 }
 

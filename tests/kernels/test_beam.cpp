@@ -162,3 +162,70 @@ TEST(Beam3D, ObjectiveUnderLargeRotation) {
 }
 
 }  // namespace
+
+// The arithmetic of the vector kernels' law (beam_law_3d with SeriesAngles, kernels/beam_lanes.cpp) counted
+// by instantiating it with a type that counts its operations: + and - (binary), *, /, sqrt, one each (an FMA
+// counts as two, as in the peak; sign flips and selects are not counted). docs/performance.md reports these
+// counts; the divisions and square roots are the law's slowest operations, so their number is asserted.
+namespace {
+
+struct OperationCounts {
+  int additions = 0, multiplications = 0, divisions = 0, square_roots = 0;
+  int total() const { return additions + multiplications + divisions + square_roots; }
+};
+OperationCounts counted_operations;
+
+struct Counted {
+  double v = 0.0;
+  Counted() = default;
+  Counted(double x) : v(x) {}  // NOLINT: the law writes its constants as T(1.0)
+  friend Counted operator+(Counted a, Counted b) { return ++counted_operations.additions, Counted(a.v + b.v); }
+  friend Counted operator-(Counted a, Counted b) { return ++counted_operations.additions, Counted(a.v - b.v); }
+  friend Counted operator*(Counted a, Counted b) { return ++counted_operations.multiplications, Counted(a.v * b.v); }
+  friend Counted operator/(Counted a, Counted b) { return ++counted_operations.divisions, Counted(a.v / b.v); }
+  friend Counted operator-(Counted a) { return Counted(-a.v); }
+  friend bool operator<(Counted a, Counted b) { return a.v < b.v; }
+  friend bool operator>(Counted a, Counted b) { return a.v > b.v; }
+  friend Counted sqrt(Counted a) { return ++counted_operations.square_roots, Counted(std::sqrt(a.v)); }
+  friend Counted fabs(Counted a) { return Counted(std::fabs(a.v)); }
+};
+
+}  // namespace
+
+TEST(Beam3D, OperationCountOfTheKernelsLaw) {
+  // A bond in the elastic range (every angle in the series), in the kernel's arithmetic and as doubles.
+  const Vec3 xi{{0.0, 0.1, 0.2}}, xj0{{0.3 * L, 0.9 * L, -0.3 * L}};
+  const BondFrame<3> frame = make_bond_frame(xi, xj0, Quat{}, Quat{});
+  const Vec3 d = xj0 - xi + Vec3{{1e-4 * L, -2e-4 * L, 3e-4 * L}};
+  const Quat qi = quat_from_rotation_vector(Vec3{{0.01, -0.02, 0.005}});
+  const Quat qj = quat_from_rotation_vector(Vec3{{-0.015, 0.01, 0.02}});
+  const Beam law = timoshenko(0.4);
+  auto vec = [](const Vec3& v) { return Vec3Of<Counted>{v[0], v[1], v[2]}; };
+  const BeamBond3<Counted> bond{vec(d),
+                                {qi.w, qi.x, qi.y, qi.z},
+                                {qj.w, qj.x, qj.y, qj.z},
+                                vec(frame.arm_i),
+                                vec(frame.arm_j),
+                                vec(frame.perp_i),
+                                vec(frame.perp_j),
+                                norm(xj0 - xi),
+                                law.k_n,
+                                law.k_bend,
+                                law.k_twist,
+                                law.k_bend_cross};
+  counted_operations = {};
+  const BeamState3<Counted> s = beam_law_3d<SeriesAngles>(bond);
+  const OperationCounts c = counted_operations;
+  std::printf(
+      "3D beam law (kernels' form), per bond: %d additions, %d multiplications, %d divisions, %d square "
+      "roots: %d operations\n",
+      c.additions, c.multiplications, c.divisions, c.square_roots, c.total());
+  EXPECT_TRUE(s.in_series);
+  // The counted evaluation is the law's: the same loads as the reference, to round-off.
+  const BondResult<3> r = law.evaluate(xi, xi + d, qi, qj, frame, norm(xj0 - xi));
+  const Vec3 force{{s.force_j.x.v, s.force_j.y.v, s.force_j.z.v}};
+  EXPECT_LE(norm(force - r.force_j), 1e-12 * norm(r.force_j));
+  EXPECT_EQ(c.divisions, 2);
+  EXPECT_EQ(c.square_roots, 1);
+  EXPECT_EQ(c.total(), 520);
+}
