@@ -47,7 +47,7 @@ print(f"LAMMPS:  {atoms} particles, {steps} steps, loop {loop:.2f} s, {1e9 * loo
 PY
 }
 
-echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), load $(cut -d' ' -f1-3 /proc/loadavg); core $core"
+echo "machine: $(nproc --all) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), load $(cut -d' ' -f1-3 /proc/loadavg); core $core"
 for pair in $(seq 1 "$pairs"); do
   run_numfrac "$pair"
   run_lammps "$pair"
