@@ -1156,6 +1156,59 @@ TEST(Distributed, SnapshotsCarryTheCalvingLabel) {
   std::filesystem::remove_all(dir);
 }
 
+// The energy ledger on any rank count, bit for bit against one rank: a 3D block under gravity, held at its base
+// (no fracture, contacts or force fields), 60 steps. Disabled: the ledger's terms are per-rank floating-point
+// sums (the integrator's blocks of owned particles, the bond pass's energies, the LedgerBook's running sums
+// over the steps) added over ranks by Simulation::measure_ledger with a plain MPI sum, so on 2 and 4 ranks
+// they agree with one rank to round-off only (docs/parallel.md). Enable once every ledger term is an
+// order-independent sum of per-particle or per-bond terms.
+TEST(Distributed, DISABLED_LedgerOfAHeldBlockUnderGravityIsBitIdenticalToOneRank) {
+  const Scene scene = read_scene_text(R"(
+dimension = 3
+gravity = [0.0, 0.0, -9.81]
+[materials.ice]
+density = 910.0
+young = 1.0e9
+poisson = 0.2
+damping = 5.0
+[lattice]
+type = "fcc"
+spacing = 0.01
+[geometry]
+shape = { type = "box", min = [0.0, 0.0, 0.0], max = [0.1, 0.06, 0.06] }
+[groups.base]
+region = { type = "box", min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, 0.001] }
+fixed = true
+[time]
+dt = "auto"
+safety = 0.5
+steps = 1
+[output]
+snapshots = false
+)",
+                                      "held_block");
+  const Outcome many = run_distributed<3>(scene, *g_comm, 60);
+  ASSERT_TRUE(many.distributed);
+  if (!g_comm->is_root()) return;
+  const Outcome one = run_one_rank<3>(scene, 60);
+  expect_same_states_and_breaks(many, one);
+  ASSERT_GT(one.ledger.kinetic(), 0.0);
+  ASSERT_GT(one.ledger.elastic, 0.0);
+  const auto same_bits = [](double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; };
+  EXPECT_TRUE(same_bits(many.ledger.kinetic_translation, one.ledger.kinetic_translation))
+      << many.ledger.kinetic_translation << " vs " << one.ledger.kinetic_translation;
+  EXPECT_TRUE(same_bits(many.ledger.kinetic_rotation, one.ledger.kinetic_rotation))
+      << many.ledger.kinetic_rotation << " vs " << one.ledger.kinetic_rotation;
+  EXPECT_TRUE(same_bits(many.ledger.elastic, one.ledger.elastic))
+      << many.ledger.elastic << " vs " << one.ledger.elastic;
+  EXPECT_TRUE(same_bits(many.ledger.damping_dissipated, one.ledger.damping_dissipated))
+      << many.ledger.damping_dissipated << " vs " << one.ledger.damping_dissipated;
+  EXPECT_TRUE(same_bits(many.ledger.external_work, one.ledger.external_work))
+      << many.ledger.external_work << " vs " << one.ledger.external_work;
+  EXPECT_TRUE(same_bits(many.ledger.initial_total, one.ledger.initial_total))
+      << many.ledger.initial_total << " vs " << one.ledger.initial_total;
+}
+
 }  // namespace
 }  // namespace numfrac
 
