@@ -7,9 +7,16 @@
 //    (the same mean over both halves of the run) instead of growing.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <string>
+#include <vector>
 
 #include "support/scenes.hpp"
 
@@ -152,6 +159,41 @@ TEST(ComponentControl, ADisplacementTableIsFollowedAtItsKnots) {
         worst = std::max(worst, std::fabs(p.position[a][0] - p.initial_position[a][0] - value));
     EXPECT_LT(worst, 1e-15) << "at step " << step;
   }
+}
+
+// The same table from a CSV file (t, value per line; a header) is followed at its knots as well; a file whose
+// times do not increase is refused naming the file, its line and the key.
+TEST(ComponentControl, ADisplacementTableFromAFileIsFollowedAndABadOneRefused) {
+  const double dt = 1e-6;
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("numfrac_table_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string good = (dir / "good.csv").string(), bad = (dir / "bad.csv").string();
+  std::ofstream(good) << "t,ux\n0.0,0.0\n"
+                      << toml_number(100 * dt) << ",2.0e-5\n# a comment\n"
+                      << toml_number(250 * dt) << ",-1.0e-5\n";
+  std::ofstream(bad) << "t,ux\n0.0,0.0\n2.0e-4,1.0e-5\n1.0e-4,2.0e-5\n";
+  TestRun<2> run(platen_scene("{ displacement = { type = \"table\", file = \"" + good + "\" } }", 100.0));
+  run.sim.set_dt(dt);
+  const Particles<2>& p = run.sim.particles();
+  long done = 0;
+  for (const auto& [step, value] : {std::pair<long, double>{100, 2.0e-5}, std::pair<long, double>{250, -1.0e-5}}) {
+    for (; done < step; ++done) run.sim.step(false);
+    double worst = 0.0;
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      if (p.initial_position[a][1] > 0.6)
+        worst = std::max(worst, std::fabs(p.position[a][0] - p.initial_position[a][0] - value));
+    EXPECT_LT(worst, 1e-15) << "at step " << step;
+  }
+  std::string message;
+  try {
+    read_scene_text(platen_scene("{ displacement = { type = \"table\", file = \"" + bad + "\" } }", 100.0),
+                    "platen.toml");
+  } catch (const InputError& e) {
+    message = e.what();
+  }
+  EXPECT_NE(message.find(bad + ":4: the times must increase strictly"), std::string::npos) << message;
+  std::filesystem::remove_all(dir);
 }
 
 // ---------------------------------------------------------------------------------------------------------
@@ -361,4 +403,76 @@ TEST(ManyGroups, AHundredForceGroupsEachApplyTheirForce) {
     }
   }
   for (int c = 0; c < 2; ++c) EXPECT_NEAR(total[c], sum[c], 1e-12 * std::fabs(sum[c]));
+}
+
+// moment_frame: a free 3D rigid group (a rock cube, rotation_about the centroid) spun up about z by a moment of
+// 12 N m for the first half of the run, then pushed by a moment of 3 N m about x. Space frame: the moments keep
+// their axes, so the angular momentum gains (3 t2, 0, 12 t1). Body frame: they turn with the group, so dL/dt =
+// R(t) M(t) with R(t) the group's rotation (measured from three of its particles, exact for a rigid motion):
+// the x-moment acts along the body's turned x axis and gives the momentum a y component. Angular momenta from
+// the half-step velocities: a step's offset, 1/steps of the total, well within the 1 % asserted.
+namespace {
+constexpr int kSpinSteps = 3000;
+Vec3 rigid_cube_momentum_change(const std::string& frame, double dt, Vec3* predicted_body) {
+  // The moments switch between steps 1500 and 1501 (the table is linear between its knots).
+  const std::string t1 = toml_number(1500.25 * dt), t2 = toml_number(1500.75 * dt), end = toml_number(1e3);
+  const std::string scene = "dimension = 3\n" + rock() + lattice_table("fcc", "0.01") +
+                            box_geometry("0.0, 0.0, 0.0", "0.04, 0.04, 0.04") + auto_steps(1) + no_snapshots() +
+                            "[groups.cube]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, "
+                            "1.0] }\nrx = { moment = { type = \"table\", points = [[0.0, 0.0], [" +
+                            t1 + ", 0.0], [" + t2 + ", 3.0], [" + end +
+                            ", 3.0]] } }\nrz = { moment = { type = \"table\", points = [[0.0, 12.0], [" + t1 +
+                            ", 12.0], [" + t2 + ", 0.0], [" + end + ", 0.0]] } }\nmoment_frame = \"" + frame + "\"\n";
+  TestRun<3> run(scene);
+  run.sim.set_dt(dt);
+  const Particles<3>& p = run.sim.particles();
+  auto momentum = [&] {
+    Vec3 l{};
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      l += p.mass[a] * cross(p.position[a], p.velocity[a]) + p.inertia[a] * p.angular_velocity[a];
+    return l;
+  };
+  // Three particles spanning the cube, and the frame they make: e1, e2, e3.
+  const std::size_t a0 = 0, a1 = p.n_owned / 2, a2 = p.n_owned - 1;
+  auto frame_now = [&] {
+    const Vec3 u = p.position[a1] - p.position[a0], w = p.position[a2] - p.position[a0];
+    const Vec3 e1 = (1.0 / norm(u)) * u, n = cross(u, w), e3 = (1.0 / norm(n)) * n, e2 = cross(e3, e1);
+    return std::array<Vec3, 3>{e1, e2, e3};
+  };
+  const std::array<Vec3, 3> f0 = frame_now();
+  const Vec3 l0 = momentum();  // zero: the group starts at rest
+  Vec3 body_sum{};
+  for (int n = 0; n < kSpinSteps; ++n) {
+    const Vec3 moment = n <= 1500 ? Vec3{0.0, 0.0, 12.0} : Vec3{3.0, 0.0, 0.0};
+    // R = F F0^T applied to the body-frame moment: sum_k (f0_k . M) f_k.
+    const std::array<Vec3, 3> f = frame_now();
+    for (std::size_t k = 0; k < 3; ++k) body_sum += (dot(f0[k], moment) * dt) * f[k];
+    run.sim.step(false);
+  }
+  if (predicted_body) *predicted_body = body_sum;
+  std::printf("moment_frame %s: %zu particles, a body vector turned by %.3g rad\n", frame.c_str(), p.n_owned,
+              std::acos(std::clamp(dot(frame_now()[0], f0[0]), -1.0, 1.0)));
+  return momentum() - l0;
+}
+}  // namespace
+
+TEST(ComponentControl, MomentFrameSpaceKeepsItsAxesAndBodyTurnsWithTheGroup) {
+  const double dt = 0.5 * TestRun<3>("dimension = 3\n" + rock() + lattice_table("fcc", "0.01") +
+                                     box_geometry("0.0, 0.0, 0.0", "0.04, 0.04, 0.04") + auto_steps(1) + no_snapshots())
+                              .sim.step_bound(true)
+                              .lanczos;
+  Vec3 predicted{};
+  const Vec3 space = rigid_cube_momentum_change("space", dt, nullptr);
+  const Vec3 body = rigid_cube_momentum_change("body", dt, &predicted);
+  const double t1 = 1501 * dt, t2 = (kSpinSteps - 1501) * dt;
+  std::printf(
+      "moment_frame: space dL (%.6g, %.6g, %.6g) [expected (%.6g, 0, %.6g)], body dL (%.6g, %.6g, %.6g), "
+      "body predicted (%.6g, %.6g, %.6g)\n",
+      space[0], space[1], space[2], 3.0 * t2, 12.0 * t1, body[0], body[1], body[2], predicted[0], predicted[1],
+      predicted[2]);
+  EXPECT_NEAR(space[0], 3.0 * t2, 0.01 * 3.0 * t2);
+  EXPECT_NEAR(space[1], 0.0, 1e-9 * norm(space));
+  EXPECT_NEAR(space[2], 12.0 * t1, 0.01 * 12.0 * t1);
+  EXPECT_LT(norm(body - predicted), 0.01 * norm(predicted));
+  EXPECT_GT(std::fabs(body[1]), 0.3 * 3.0 * t2);  // the turned x-moment's y component: order one
 }

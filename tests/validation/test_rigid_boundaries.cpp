@@ -4,11 +4,19 @@
 // contact-bound warning of fast Hertz impacts.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "support/command.hpp"
 #include "support/scenes.hpp"
 
 using namespace numfrac;
@@ -257,3 +265,83 @@ TEST(RigidBoundaries, SphereIndenterOnAnFccBlockFollowsHertzForceDepth) {
   EXPECT_GT(last_ratio, 1.0);
   EXPECT_LT(last_ratio, 1.6);
 }
+
+namespace {
+
+// A 3D cylinder indenter (axis along x, R = 20 mm) pressed 0.5 mm into a row of four fixed spheres (r = 5 mm)
+// along its axis: each carries the Hertz force of the cylinder-sphere contact, R* = sqrt(r R r / (R + r))
+// (docs/models/rigid-boundaries.md), wherever it lies along the axis, so the total is four times it.
+TEST(RigidBoundaries, CylinderIndenterPressesEverySphereAlongItsAxisWithHertzForce) {
+  std::string scene = sphere_under_indenter();
+  scene.replace(scene.find("max = [0.001, 0.001, 0.001]"), 27, "max = [0.031, 0.001, 0.001]");
+  scene.replace(scene.find("shape = \"sphere\""), 16, "shape = \"cylinder\"\naxis = [1.0, 0.0, 0.0]");
+  TestRun<3> run(scene);
+  ASSERT_EQ(run.sim.particles().n_owned, 4u);
+  run.sim.set_dt(1.0e-6);
+  const double e_star = 3.0e9 / (1.0 - 0.04), big = 0.02;
+  double worst = 0.0;
+  for (int n = 0; n <= 1000; ++n) {
+    run.sim.step(true);
+    const RigidBoundaries<3>& rigid = run.sim.rigid();
+    const double r = run.sim.particles().radius[0];
+    const double r_star = std::sqrt(r * big * r / (big + r));
+    const double delta = big + r - rigid.positions()[0][2];
+    const double hertz = delta > 0.0 ? (4.0 / 3.0) * e_star * std::sqrt(r_star) * std::pow(delta, 1.5) : 0.0;
+    if (hertz > 0.0) worst = std::max(worst, std::fabs(rigid.forces()[0][2] - 4.0 * hertz) / (4.0 * hertz));
+    EXPECT_NEAR(rigid.forces()[0][0], 0.0, 1e-9 * (1.0 + hertz));
+    EXPECT_NEAR(rigid.forces()[0][1], 0.0, 1e-9 * (1.0 + hertz));
+  }
+  std::printf("cylinder indenter: worst relative force error %.2e (four spheres)\n", worst);
+  EXPECT_LT(worst, 1e-12);
+}
+
+// diagnostics.csv of `numfrac run` reports each rigid boundary's reference point, velocity, contact force and
+// moment (docs/scene-file.md): the sphere pressed on one particle, every 100 steps: tip.z follows the ramp,
+// tip.vz is its speed, tip.fz the Hertz force at that depth, the other force and every moment component 0.
+TEST(RigidBoundaries, DiagnosticsReportTheIndentersPositionForceAndMoment) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("numfrac_indenter_columns_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream scene(dir / "tip.toml");
+    scene << sphere_under_indenter() << "diagnostics_every = 100\n";
+  }
+  const numfrac::testing::CommandResult r =
+      numfrac::testing::run_numfrac("run " + (dir / "tip.toml").string() + " --quiet --out " + (dir / "out").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream in(dir / "out" / "diagnostics.csv");
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  std::stringstream cells(line);
+  for (std::string c; std::getline(cells, c, ',');) header.push_back(c);
+  auto column = [&](const std::string& name) {
+    const auto at = std::find(header.begin(), header.end(), name);
+    EXPECT_NE(at, header.end()) << name << " in " << line;
+    return static_cast<std::size_t>(at - header.begin());
+  };
+  const std::size_t step = column("step"), z = column("tip.z"), vz = column("tip.vz"), fx = column("tip.fx"),
+                    fz = column("tip.fz"), mx = column("tip.mx"), my = column("tip.my"), mz = column("tip.mz");
+  const double e_star = 3.0e9 / (1.0 - 0.04), radius = 0.005, big = 0.02, r_eff = big * radius / (big + radius);
+  int rows = 0;
+  while (std::getline(in, line)) {
+    std::vector<double> v;
+    std::stringstream row(line);
+    for (std::string c; std::getline(row, c, ',');) v.push_back(std::strtod(c.c_str(), nullptr));
+    ASSERT_EQ(v.size(), header.size());
+    const double t = v[step] * 1e-6;
+    EXPECT_NEAR(v[z], 0.025 - 0.0005 * std::min(1.0, t / 1e-3), 1e-15) << "step " << v[step];
+    if (v[step] > 0.0 && t <= 1e-3) {
+      EXPECT_NEAR(v[vz], -0.5, 1e-9) << "step " << v[step];  // 0.5 mm per ms
+    }
+    const double depth = big + radius - v[z];
+    const double hertz = depth > 0.0 ? (4.0 / 3.0) * e_star * std::sqrt(r_eff) * std::pow(depth, 1.5) : 0.0;
+    EXPECT_NEAR(v[fz], hertz, 1e-12 * (1.0 + hertz)) << "step " << v[step];
+    for (const std::size_t c : {fx, mx, my, mz}) EXPECT_NEAR(v[c], 0.0, 1e-9 * (1.0 + hertz)) << header[c];
+    ++rows;
+  }
+  EXPECT_EQ(rows, 11);  // steps 0, 100, ..., 1000
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
