@@ -217,6 +217,10 @@ void Calving<D>::detect(const Body<D>& body, Halo<D>& halo, std::int64_t step, d
   std::vector<std::pair<int, std::size_t>> sent_from;  // (destination, owned particle), in send order per rank
   double front = -std::numeric_limits<double>::infinity();
   std::map<std::int64_t, double> front_of_bin;  // across-flow bin -> its glacier front
+  const auto raise_front = [&](std::int64_t bin, double x) {
+    const auto [at, added] = front_of_bin.emplace(bin, x);
+    if (!added) at->second = std::max(at->second, x);
+  };
   std::int64_t glacier_particles = 0;
   for (std::size_t a = 0; a < owned; ++a) {
     Vec3 x{};
@@ -225,9 +229,7 @@ void Calving<D>::detect(const Body<D>& body, Halo<D>& halo, std::int64_t step, d
       ++glacier_particles;
       front = std::max(front, dot(x, seaward_));
       if (front_bin_width_ > 0.0) {
-        const auto bin = static_cast<std::int64_t>(std::floor(dot(x, across_) / front_bin_width_));
-        const auto [at, added] = front_of_bin.emplace(bin, dot(x, seaward_));
-        if (!added) at->second = std::max(at->second, dot(x, seaward_));
+        raise_front(static_cast<std::int64_t>(std::floor(dot(x, across_) / front_bin_width_)), dot(x, seaward_));
       }
       label_[a] = kCalvingGlacier;
       continue;
@@ -336,10 +338,8 @@ void Calving<D>::detect(const Body<D>& body, Halo<D>& halo, std::int64_t step, d
     if (halo.distributed())
       for (const std::vector<double>& from :
            halo.all_to_all(std::vector<std::vector<double>>(static_cast<std::size_t>(ranks), mine)))
-        for (std::size_t q = 0; q + 2 <= from.size(); q += 2) {
-          const auto [at, added] = front_of_bin.emplace(static_cast<std::int64_t>(from[q]), from[q + 1]);
-          if (!added) at->second = std::max(at->second, from[q + 1]);
-        }
+        for (std::size_t q = 0; q + 2 <= from.size(); q += 2)
+          raise_front(static_cast<std::int64_t>(from[q]), from[q + 1]);
     for (const auto& [bin, x] : front_of_bin)
       front_rows_.push_back(
           {double(step), time, double(bin), double(bin) * front_bin_width_, double(bin + 1) * front_bin_width_, x});
