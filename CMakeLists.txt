@@ -101,6 +101,13 @@ find_library(ZOLTAN_LIBRARY NAMES trilinos_zoltan zoltan REQUIRED)
 target_sources(numfrac_partition PRIVATE partition/repartition.cpp)
 target_include_directories(numfrac_partition PRIVATE ${ZOLTAN_INCLUDE_DIR})
 target_link_libraries(numfrac_partition PRIVATE ${ZOLTAN_LIBRARY})
+# PT-Scotch (Debian's libptscotch-dev, 32-bit numbers) as the second distributed repartitioner
+# (partition/scotch_repartition.cpp); private like Zoltan.
+find_library(PTSCOTCH_LIBRARY NAMES ptscotch REQUIRED)
+find_library(PTSCOTCHERR_LIBRARY NAMES ptscotcherr REQUIRED)
+find_library(SCOTCH_LIBRARY NAMES scotch REQUIRED)
+target_sources(numfrac_partition PRIVATE partition/scotch_repartition.cpp)
+target_link_libraries(numfrac_partition PRIVATE ${PTSCOTCH_LIBRARY} ${SCOTCH_LIBRARY} ${PTSCOTCHERR_LIBRARY})
 
 add_library(numfrac_hdf5 INTERFACE)
 target_include_directories(numfrac_hdf5 INTERFACE ${HDF5_INCLUDE_DIRS})

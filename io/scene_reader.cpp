@@ -1731,10 +1731,10 @@ void read_parallel(Reader& top, Scene& scene) {
   p.balance_every = r.integer("balance_every", "a positive integer (steps)", p.balance_every, 1);
   p.imbalance_threshold =
       r.number("imbalance_threshold", "a number >= 1 (max/mean modelled cost)", p.imbalance_threshold, at_least_one);
-  p.repartitioner = r.string("repartitioner", "\"graph\" or \"rcb\"", p.repartitioner);
-  if (p.repartitioner != "graph" && p.repartitioner != "rcb")
+  p.repartitioner = r.string("repartitioner", "\"graph\", \"rcb\" or \"scotch\"", p.repartitioner);
+  if (p.repartitioner != "graph" && p.repartitioner != "rcb" && p.repartitioner != "scotch")
     r.fail_at(r.find("repartitioner"), "repartitioner",
-              "expected \"graph\" or \"rcb\", got \"" + p.repartitioner + "\"");
+              "expected \"graph\", \"rcb\" or \"scotch\", got \"" + p.repartitioner + "\"");
   p.cost_bond = r.number("cost_bond", "a number >= 0 (particle integrations)", p.cost_bond, non_negative);
   p.cost_contact = r.number("cost_contact", "a number >= 0 (particle integrations)", p.cost_contact, non_negative);
   p.cost_ghost = r.number("cost_ghost", "a number >= 0 (particle integrations)", p.cost_ghost, non_negative);

@@ -109,7 +109,9 @@ RepartitionOutcome repartition_graph(const LocalGraph& graph, const Communicator
   };
   out.imbalance_before = part_imbalance(out.destination);
   const std::vector<int> before = out.destination;
-  if (parts > 1) {
+  if (parts > 1 && options.method == RepartitionMethod::scotch) {
+    out.destination = scotch_parts(graph, comm, parts, options.imbalance_tolerance, before);
+  } else if (parts > 1) {
     static bool initialised = false;
     if (!initialised) {
       float version = 0.0f;

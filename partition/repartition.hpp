@@ -1,7 +1,8 @@
 // Distributed repartitioning of a running body (docs/parallel.md, "Repartitioning"): every rank describes only
 // its owned particles and their live bonds, and Zoltan (graph partitioning in its REPARTITION approach, which
 // weighs the cut against the particles moved, or geometric recursive bisection) computes the new owner of each
-// in parallel. No rank holds more than its own part of the graph, and the header needs no <mpi.h>.
+// in parallel; or PT-Scotch partitions the distributed graph. No rank holds more than its own part of the
+// graph, and the header needs no <mpi.h>.
 #pragma once
 
 #include <cstdint>
@@ -27,7 +28,7 @@ struct LocalGraph {
   std::vector<int> part;
 };
 
-enum class RepartitionMethod { graph, rcb };
+enum class RepartitionMethod { graph, rcb, scotch };
 
 // The modelled cost of an owned particle, in units of one particle's integration: its own integration, its
 // live bonds (each evaluated and summed at both ends), the contact pairs it is an end of, and the ghost copies
@@ -61,6 +62,12 @@ struct RepartitionOutcome {
 // Collective. The graph's edges must be symmetric (each edge listed by both ends' ranks).
 RepartitionOutcome repartition_graph(const LocalGraph& graph, const Communicator& comm,
                                      const RepartitionOptions& options = {});
+
+// PT-Scotch's partition of the distributed graph into `parts` (SCOTCH_dgraphPart, balanced within
+// `tolerance`), relabelled so that each new part keeps the label of the current part it shares the most weight
+// with: per owned vertex, its part (partition/scotch_repartition.cpp). Collective.
+std::vector<int> scotch_parts(const LocalGraph& graph, const Communicator& comm, int parts, double tolerance,
+                              const std::vector<int>& current);
 
 // max/mean over ranks of `local` (collective); 1 when the mean is 0.
 double imbalance_of(double local, const Communicator& comm);

@@ -8,6 +8,7 @@ packages=(
   libopenmpi-dev openmpi-bin
   libeigen3-dev libhdf5-openmpi-dev libmetis-dev
   libtrilinos-zoltan-dev  # the distributed repartitioner (partition/repartition.cpp)
+  libptscotch-dev  # the second distributed repartitioner (partition/scotch_repartition.cpp)
   libtomlplusplus-dev libcli11-dev librandom123-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy python3-h5py python3-matplotlib

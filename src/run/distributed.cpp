@@ -542,7 +542,9 @@ Rebalancer<D>::Rebalancer(const Scene& scene, Simulation<D>& sim) : sim_(&sim) {
   every_ = spec.balance_every;
   threshold_ = spec.imbalance_threshold;
   RepartitionOptions options;
-  options.method = spec.repartitioner == "rcb" ? RepartitionMethod::rcb : RepartitionMethod::graph;
+  options.method = spec.repartitioner == "rcb"      ? RepartitionMethod::rcb
+                   : spec.repartitioner == "scotch" ? RepartitionMethod::scotch
+                                                    : RepartitionMethod::graph;
   options.imbalance_tolerance = tolerance_;
   // Zoltan weighs a moved particle against a cut bond over the steps the partition is to serve.
   options.migration_multiplier = static_cast<double>(every_);
@@ -569,12 +571,35 @@ bool Rebalancer<D>::check(std::int64_t n, std::int64_t steps_done, double loop_s
   for (const double c : sim_->particle_costs(sim_->cost_model())) local += c;
   Check c;
   c.step = n;
+  c.rank_costs = comm.allgather(std::vector<double>{local});
+  std::vector<double> terms;
+  for (const CostModel unit :
+       {CostModel{1, 0, 0, 0}, CostModel{0, 1, 0, 0}, CostModel{0, 0, 1, 0}, CostModel{0, 0, 0, 1}}) {
+    double sum = 0.0;
+    for (const double t : sim_->particle_costs(unit)) sum += t;
+    terms.push_back(sum);
+  }
+  c.rank_terms = comm.allgather(terms);
   c.imbalance = imbalance_of(local, comm);
+  // The imbalance at the next check if it rises by as much as it rose in the largest of the last
+  // `rise_window` intervals (it rises in bursts, as contacts form): acting on that holds it at or below the
+  // threshold at the checks instead of letting it cross first. A repartition starts the rises afresh.
+  constexpr std::size_t rise_window = 10;
+  double largest_rise = last_imbalance_ > 0.0 ? std::max(0.0, c.imbalance - last_imbalance_) : 0.0;
+  for (std::size_t k = checks_.size(), seen = 1; k >= 2 && seen < rise_window; --k, ++seen) {
+    const Check& later = checks_[k - 1];
+    const Check& earlier = checks_[k - 2];
+    if (earlier.repartitioned || later.repartitioned) break;
+    largest_rise = std::max(largest_rise, later.imbalance - earlier.imbalance);
+  }
+  c.predicted_imbalance = c.imbalance + largest_rise;
   const std::int64_t steps = steps_done - last_steps_;
   c.step_seconds = steps > 0 ? comm.max(loop_seconds - last_seconds_) / static_cast<double>(steps) : 0.0;
   c.repartition_cost = repartition_seconds_ >= 0.0 ? repartition_seconds_ : 10.0 * c.step_seconds;
-  c.predicted_saving = static_cast<double>(every_) * c.step_seconds * std::max(0.0, 1.0 - tolerance_ / c.imbalance);
-  if (c.imbalance > threshold_ && c.predicted_saving > c.repartition_cost) {
+  const std::int64_t horizon = end_step_ >= 0 ? std::max<std::int64_t>(0, end_step_ - n) : every_;
+  const double reachable = std::max(tolerance_, reached_imbalance_);
+  c.predicted_saving = static_cast<double>(horizon) * c.step_seconds * std::max(0.0, 1.0 - reachable / c.imbalance);
+  if (c.predicted_imbalance > threshold_ && c.predicted_saving > c.repartition_cost) {
     const auto t0 = std::chrono::steady_clock::now();
     const auto [moved, cut] = sim_->repartition();
     (void)cut;
@@ -583,7 +608,9 @@ bool Rebalancer<D>::check(std::int64_t n, std::int64_t steps_done, double loop_s
     c.repartitioned = true;
     c.moved = moved;
     c.imbalance_after = sim_->last_repartition().imbalance_after;
+    reached_imbalance_ = c.imbalance_after;
   }
+  last_imbalance_ = c.repartitioned ? c.imbalance_after : c.imbalance;
   checks_.push_back(c);
   // The next interval's step time leaves the repartition out (it is counted as its cost).
   last_steps_ = steps_done;

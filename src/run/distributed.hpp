@@ -62,11 +62,14 @@ template <int D>
 std::vector<std::int64_t> gather_broken_bonds(const Simulation<D>& sim, const Communicator& comm);
 
 // The rebalancing rule of [parallel] (docs/parallel.md, "Rebalancing"). Every balance_every steps it measures
-// the modelled imbalance I = max/mean over ranks of the summed particle costs; it repartitions when I exceeds
-// the threshold and the predicted saving over the next interval, balance_every * t_step * (1 - 1.03 / I) with
-// t_step the measured seconds per step since the last check, exceeds the measured cost of a repartition (the
-// last one's wall time; before the first, 10 steps' time). Collective; does nothing on one rank unless the
-// body is distributed, nor for a periodic body (which keeps its partition).
+// the modelled imbalance I = max/mean over ranks of the summed particle costs, and extrapolates it to the next
+// check by the largest rise per interval of the last 10 checks. It repartitions when that predicted imbalance
+// exceeds the threshold and the predicted saving over the horizon, H * t_step * (1 - I_after / I) with t_step
+// the measured seconds per step since the last check, H the steps left in the run (balance_every when not
+// known) and I_after what the partitioner reaches (1.03, or the last repartition's result if worse), exceeds
+// the measured cost of a repartition (the last one's wall time; before the first, 10 steps' time).
+// Collective; does nothing on one rank unless the body is distributed, nor for a periodic body (which keeps
+// its partition).
 template <int D>
 class Rebalancer {
  public:
@@ -77,10 +80,18 @@ class Rebalancer {
   bool check(std::int64_t n, std::int64_t steps_done, double loop_seconds);
   // Records the cost of a repartition made by other means (--repartition-every).
   void repartitioned(double seconds) { repartition_seconds_ = seconds; }
+  // The run's last step: the saving of a repartition is counted over the steps left (a repartition keeps
+  // paying until the end, since a fragmenting body's imbalance does not go away by itself).
+  void set_end_step(std::int64_t end_step) { end_step_ = end_step; }
 
   struct Check {
     std::int64_t step = 0;
-    double imbalance = 1.0;                                 // modelled, before any repartition at this step
+    double imbalance = 1.0;            // modelled, before any repartition at this step
+    double predicted_imbalance = 1.0;  // extrapolated to the next check
+    std::vector<double> rank_costs;    // modelled cost per rank (summed), before
+    // Per rank, its owned particles, live bond ends, contact-pair ends and ghost copies sent per step (the
+    // cost model's terms, for fitting its weights to measured times).
+    std::vector<double> rank_terms;
     double step_seconds = 0.0;                              // measured, slowest rank, since the last check
     double predicted_saving = 0.0, repartition_cost = 0.0;  // s
     bool repartitioned = false;
@@ -100,6 +111,9 @@ class Rebalancer {
   double repartition_seconds_ = -1.0;  // < 0: none measured yet
   double repartition_seconds_total_ = 0.0;
   std::int64_t last_steps_ = 0;
+  std::int64_t end_step_ = -1;      // < 0: not known
+  double last_imbalance_ = -1.0;    // at the last check, after any repartition there; < 0: none yet
+  double reached_imbalance_ = 0.0;  // the last repartition's result
   double last_seconds_ = 0.0;
   std::vector<Check> checks_;
 };

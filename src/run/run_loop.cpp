@@ -449,6 +449,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   std::int64_t steps_done = 0;
   auto last_checkpoint = Clock::now();
   Rebalancer<D> rebalancer(scene, sim);  // [parallel]: repartitions when the modelled imbalance pays for it
+  rebalancer.set_end_step(plan.steps);
   // The set-up's ghost updates (the step bound's) are not the run's traffic.
   const double update_doubles_at_start = sim.domain() ? sim.domain()->contact_stats.update_doubles : 0.0;
   try {
@@ -671,17 +672,21 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   }
   if (rebalancer.active()) {
     // Per check, by step: the modelled imbalance; per repartition, the particles moved (docs/parallel.md).
-    JsonObject imbalance, moved;
+    JsonObject imbalance, moved, rank_costs, rank_terms;
     for (const auto& c : rebalancer.checks()) {
       imbalance.add(std::to_string(c.step), c.imbalance);
       if (c.repartitioned) moved.add(std::to_string(c.step), static_cast<long long>(c.moved));
+      rank_costs.add(std::to_string(c.step), c.rank_costs);
+      rank_terms.add(std::to_string(c.step), c.rank_terms);
     }
     JsonObject balance;
     balance.add("checks", static_cast<long long>(rebalancer.checks().size()))
         .add("repartitions", static_cast<long long>(rebalancer.repartitions()))
         .add("repartition_seconds", rebalancer.repartition_seconds_total())
         .add("imbalance_by_step", imbalance)
-        .add("moved_by_step", moved);
+        .add("moved_by_step", moved)
+        .add("cost_by_rank_by_step", rank_costs)
+        .add("cost_terms_by_rank_by_step", rank_terms);  // per rank: particles, bond ends, pair ends, ghosts sent
     summary.add("rebalance", balance);
   }
   if (root) write_file_atomically(dir + "/summary.json", summary.str() + "\n");
@@ -1176,15 +1181,17 @@ int partition_dimension(const Scene& scene, int ranks, std::size_t coarsen_above
     }
     partners.clear();
     // The scene's repartitioner ([parallel] repartitioner; --set parallel.repartitioner=graph compares).
-    for (const RepartitionMethod method :
-         {scene.parallel.repartitioner == "graph" ? RepartitionMethod::graph : RepartitionMethod::rcb}) {
+    for (const RepartitionMethod method : {scene.parallel.repartitioner == "graph"    ? RepartitionMethod::graph
+                                           : scene.parallel.repartitioner == "scotch" ? RepartitionMethod::scotch
+                                                                                      : RepartitionMethod::rcb}) {
       RepartitionOptions options;
       options.method = method;
       options.migration_multiplier = static_cast<double>(scene.parallel.balance_every);
       const RepartitionOutcome r = repartition_graph(graph, *comm, options);
-      out << (method == RepartitionMethod::graph ? "repart graph " : "repart rcb   ") << "Zoltan "
-          << (method == RepartitionMethod::graph ? "graph (PHG, REPARTITION)" : "RCB") << " from this cut: cut "
-          << r.cut << " bonds (" << std::setprecision(4)
+      out << (method == RepartitionMethod::graph    ? "repart graph  Zoltan graph (PHG, REPARTITION)"
+              : method == RepartitionMethod::scotch ? "repart scotch PT-Scotch (dgraphPart, relabelled)"
+                                                    : "repart rcb    Zoltan RCB")
+          << " from this cut: cut " << r.cut << " bonds (" << std::setprecision(4)
           << 100.0 * double(r.cut) / double(std::max<std::size_t>(body.bonds.size(), 1)) << " %), modelled imbalance "
           << r.imbalance_before << " -> " << r.imbalance_after << ", moved " << r.moved << " particles ("
           << 100.0 * double(r.moved) / double(std::max<std::size_t>(n, 1)) << " %), in " << human_seconds(r.seconds)

@@ -360,6 +360,15 @@ TEST(Distributed, RepartitionedCrackedBlock3DMigratesAndStaysBitIdentical) {
   expect_identical_to_one_rank<3>(driven_body(3), 600, 75);
 }
 
+// The same with PT-Scotch as the repartitioner ([parallel] repartitioner = "scotch", docs/parallel.md).
+TEST(Distributed, RepartitionedByScotchThrownPlateMigratesAndStaysBitIdentical) {
+  expect_identical_to_one_rank<2>(thrown_plate() + "[parallel]\nrepartitioner = \"scotch\"\n", 1500, 100);
+}
+
+TEST(Distributed, RepartitionedByScotchCrackedBlock3DMigratesAndStaysBitIdentical) {
+  expect_identical_to_one_rank<3>(driven_body(3) + "[parallel]\nrepartitioner = \"scotch\"\n", 600, 75);
+}
+
 // The [parallel] rule (run/distributed.hpp, Rebalancer) on the thrown plate, with Zoltan's graph method (the
 // other tests repartition with the default, RCB) and contacts weighted heavily
 // so that the ranks holding the pieces on the wall carry more modelled cost: on several ranks it measures the
@@ -390,7 +399,7 @@ TEST(Distributed, RebalancedThrownPlateRepartitionsWhenImbalancedAndStaysBitIden
     EXPECT_GT(rebalancer.repartitions(), 0) << "the rule never repartitioned";
     for (const auto& c : rebalancer.checks()) {
       if (c.repartitioned) {
-        EXPECT_GT(c.imbalance, 1.1);
+        EXPECT_GT(c.predicted_imbalance, 1.1);  // the imbalance extrapolated to the next check
         EXPECT_LE(c.imbalance_after, 1.1) << "at step " << c.step;
         EXPECT_GT(c.moved, 0);
       }
