@@ -1331,6 +1331,62 @@ TEST(Distributed, SnapshotsCarryTheCalvingLabel) {
   std::filesystem::remove_all(dir);
 }
 
+// calving_front.csv (3D, front_bin_width) from `numfrac run` on comm's ranks has the bytes of the one-rank run's:
+// a block held at x < 0.15 m sagging under gravity, three across-flow bins of 0.2 m (y), the first cut back to
+// x = 0.5 m, the third split off beyond x = 0.7 m by a slit and a gap (that piece is an iceberg, not the front).
+std::string calving_front_block_scene() {
+  return "dimension = 3\ngravity = [0.0, 0.0, -9.81]\n" + testing::rock() +
+         testing::lattice_table("simple_cubic", "0.05") +
+         testing::box_geometry("0.0, 0.025, 0.0", "1.0, 0.6, 0.2",
+                               "subtract = [ { type = \"box\", min = [0.52, -1.0, -1.0], max = [2.0, 0.2, 1.0] },\n"
+                               "  { type = \"box\", min = [0.72, 0.4, -1.0], max = [2.0, 0.45, 1.0] },\n"
+                               "  { type = \"box\", min = [0.72, 0.45, -1.0], max = [0.78, 1.0, 1.0] } ]\n") +
+         testing::fixed_group("anchor", "-1.0, -1.0, -1.0", "0.15, 1.0, 1.0") + testing::auto_steps(40) +
+         testing::no_snapshots() +
+         "[calving]\nevery = 10\nmin_particles = 4\nglacier_group = \"anchor\"\nfront_bin_width = 0.2\n";
+}
+
+// A communicator of this rank alone (the one-rank reference run beside the distributed one).
+Communicator this_rank_alone() {
+  MPI_Comm split = MPI_COMM_NULL;
+  MPI_Comm_split(MPI_Comm_f2c(g_comm->fortran_handle()), g_comm->rank(), 0, &split);
+  Communicator alone(MpiCommHandle{MPI_Comm_c2f(split)});
+  MPI_Comm_free(&split);  // the Communicator holds its own duplicate
+  return alone;
+}
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST(Distributed, CalvingFrontFileHasTheBytesOfOneRank) {
+  const Communicator& comm = *g_comm;
+  const Scene scene = read_scene_text(calving_front_block_scene(), "front_block");
+  std::string dir =
+      (std::filesystem::temp_directory_path() / ("numfrac_mpi_front_" + std::to_string(getpid()))).string();
+  comm.broadcast(dir, 0);
+  RunOptions options;
+  options.out_dir = dir + "/many";
+  options.steps = 40;
+  options.progress = false;
+  options.distributed = true;
+  ASSERT_EQ(run_scene(scene, options, comm), 0);
+  const Communicator alone = this_rank_alone();
+  if (!comm.is_root()) return;
+  options.out_dir = dir + "/one";
+  options.distributed = false;
+  ASSERT_EQ(run_scene(scene, options, alone), 0);
+  const std::string one = file_bytes(dir + "/one/calving_front.csv");
+  EXPECT_EQ(file_bytes(dir + "/many/calving_front.csv"), one);
+  EXPECT_EQ(file_bytes(dir + "/many/icebergs.csv"), file_bytes(dir + "/one/icebergs.csv"));
+  // A header and three bins at each of the detections at steps 10, 20 and 30; one iceberg, from step 10.
+  EXPECT_EQ(std::count(one.begin(), one.end(), '\n'), 1 + 3 * 3) << one;
+  const std::string bergs = file_bytes(dir + "/one/icebergs.csv");
+  EXPECT_EQ(std::count(bergs.begin(), bergs.end(), '\n'), 2) << bergs;
+  std::filesystem::remove_all(dir);
+}
+
 // The energy ledger on any rank count, bit for bit against one rank: a 3D block under gravity, held at its base
 // (no fracture, contacts or force fields), 60 steps. Disabled: the ledger's terms are per-rank floating-point
 // sums (the integrator's blocks of owned particles, the bond pass's energies, the LedgerBook's running sums
