@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -269,6 +270,38 @@ TEST(Calving, CommandFitsTheCatalogueItReads) {
   fs::remove(dir / "icebergs.csv");
   EXPECT_THROW(calving_command(dir.string(), 5), InputError);
   fs::remove_all(dir);
+}
+
+// The footloose mechanism (scenes/footloose_tongue_2d.toml, docs/calving.md): a floating tongue whose front is a
+// submerged foot 50 m long calves one berg, floating, whose length is where the bending moment of an elastic
+// beam on the water's foundation under the foot's buoyancy peaks: s* = pi / (2 sqrt 2) l + f / 2 from the
+// front (the end-load solution's peak, the foot's load at its middle), l = (E h^3 / (12 rho_w g))^(1/4) the
+// flexural length of the plane-stress tongue. Stated: within a factor 1.25 (the lattice's break point against
+// the continuous beam's peak, a 5 m lattice across 52 m of ice).
+TEST(Calving, FootlooseTongueCalvesABergOfTheFlexuralLength) {
+  const Scene scene = read_scene_file(std::string(NUMFRAC_SOURCE_DIR) + "/scenes/footloose_tongue_2d.toml");
+  Simulation<2> sim(scene, build_body<2>(scene));
+  sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
+  ASSERT_EQ(sim.particles().n_owned, 2376u);
+  const double young = 1.0e9, water = 1027.0, g = 9.81, foot = 50.0;
+  const double thickness = 12 * 5.0 * std::sqrt(3.0) / 2.0;  // 12 rows 4.33 m apart
+  const double flexural = std::pow(young * thickness * thickness * thickness / (12.0 * water * g), 0.25);
+  const double predicted = M_PI / (2.0 * std::sqrt(2.0)) * flexural + 0.5 * foot;  // 230 m
+  std::vector<std::vector<double>> icebergs;
+  while (icebergs.empty() && sim.time() < 30.0) {
+    sim.step(false);
+    icebergs = sim.calving().take_iceberg_rows();
+  }
+  ASSERT_EQ(icebergs.size(), 1u) << "one berg calves by t = 30 s";
+  const std::vector<double>& berg = icebergs[0];
+  const double length = berg[13] - berg[10];  // max_x - min_x, centres +- radius
+  std::printf("footloose: berg at t = %.2f s, %g particles, length %.1f m, predicted %.1f m (l = %.1f m)\n", berg[1],
+              berg[4], length, predicted, flexural);
+  EXPECT_EQ(berg[3], 0.0);      // off the glacier
+  EXPECT_EQ(berg[20], 1.0);     // floating
+  EXPECT_GT(berg[13], 1000.0);  // it holds the front (the foot): the tongue broke, not the foot
+  EXPECT_GT(length, predicted / 1.25);
+  EXPECT_LT(length, predicted * 1.25);
 }
 
 }  // namespace
