@@ -768,6 +768,9 @@ void read_packing_table(Reader& r, const Scene& scene, LatticeSpec& lattice, std
   lattice.spacing = 2.0 * mean_radius;
   lattice.material = p.materials[0];
   if (dim == 2) lattice.thickness = r.number("thickness", "a positive number (m)", lattice.spacing, positive);
+  lattice.follows_base = r.boolean("follows_base", false);
+  if (lattice.follows_base && &lattice != &scene.lattice)
+    r.fail_at(r.find("follows_base"), "follows_base", "is for the scene's [lattice] over a raster geometry");
   r.finish();
   packing = std::move(p);
 }
@@ -804,6 +807,9 @@ void read_lattice_table(Reader& r, const Scene& scene, LatticeSpec& lattice) {
       return "no material named \"" + mat + "\" (there are: " + names + ")";
     }());
   if (dim == 2) lattice.thickness = r.number("thickness", "a positive number (m)", lattice.spacing, positive);
+  lattice.follows_base = r.boolean("follows_base", false);
+  if (lattice.follows_base && &lattice != &scene.lattice)
+    r.fail_at(r.find("follows_base"), "follows_base", "is for the scene's [lattice] over a raster geometry");
   r.finish();
 }
 
@@ -1842,6 +1848,7 @@ void read_calving(Reader& top, Scene& scene) {
               "the front per across-flow bin is for 3D scenes (a 2D section has one front)");
   c.front_bin_width =
       r.number("front_bin_width", "a positive number (m, the across-flow width of a front bin)", 0.0, positive);
+  c.front_excludes_glacier_group = r.boolean("front_excludes_glacier_group", false);
   r.finish();
 }
 
@@ -2125,6 +2132,9 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
     if (top.has("packing")) read_packing(top, scene);
     else read_lattice(top, scene);
     read_geometry(top, scene);
+    if (scene.lattice.follows_base && scene.shape.kind != ShapeSpec::Kind::raster)
+      top.fail_at(top.find("lattice"), "lattice.follows_base",
+                  "follows a raster geometry's base; give [geometry] raster or profile");
   }
   read_bonding(top, scene);
   check_rheology(top, scene);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <optional>
 #include <sstream>
 #include <unordered_map>
 
@@ -11,6 +12,7 @@
 
 #include "scene/packing.hpp"
 #include "scene/periodic.hpp"
+#include "scene/raster_geometry.hpp"
 #include "scene/sizing.hpp"
 
 namespace numfrac {
@@ -44,6 +46,16 @@ void for_each_lattice_site(const Scene& scene, F&& site) {
       break;
   }
   const int dims = scene.dimension;
+  // lattice.follows_base: each site moved up by its column's base above the lowest base (lo's vertical), so
+  // the layer at lo lies on the base everywhere. The shift varies with the bed's slope only, so neighbours
+  // stay neighbours (bonds take their lengths from the shifted sites). Off the columns there is no site.
+  const bool follows_base = scene.lattice.follows_base && scene.shape.columns;
+  const auto shift_to_base = [&](Vec3& x) {
+    const std::optional<IceColumn> column = scene.shape.columns->column(x[0], dims == 3 ? x[1] : 0.0);
+    if (!column) return false;
+    x[dims - 1] += column->base - lo[dims - 1];
+    return true;
+  };
   std::array<long, 3> count{1, 1, 1};
   for (int k = 0; k < dims; ++k) count[k] = static_cast<long>(std::floor((hi[k] - lo[k] + tol) / cell[k])) + 1;
   const double expected = double(count[0]) * double(count[1]) * double(count[2]) * double(basis.size());
@@ -54,8 +66,9 @@ void for_each_lattice_site(const Scene& scene, F&& site) {
     for (long ky = 0; ky < count[1]; ++ky)
       for (long kx = 0; kx < count[0]; ++kx)
         for (const Vec3& b : basis) {
-          const Vec3 x{{lo[0] + kx * cell[0] + b[0], lo[1] + ky * cell[1] + b[1],
-                        dims == 3 ? lo[2] + kz * cell[2] + b[2] : 0.0}};
+          Vec3 x{{lo[0] + kx * cell[0] + b[0], lo[1] + ky * cell[1] + b[1],
+                  dims == 3 ? lo[2] + kz * cell[2] + b[2] : 0.0}};
+          if (follows_base && !shift_to_base(x)) continue;
           bool inside = true;
           for (int k = 0; k < dims; ++k)
             if (x[k] > hi[k] + tol) inside = false;

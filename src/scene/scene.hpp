@@ -99,6 +99,9 @@ struct LatticeSpec {
   double spacing = 0.0;    // nearest-neighbour distance = particle diameter, m
   int material = 0;        // index into Scene::materials
   double thickness = 0.0;  // 2D only: out-of-plane thickness of the plate, m (default: spacing)
+  // A raster geometry's lattice with its layers shifted vertically to follow the base (follows_base = true):
+  // the lowest layer's centres on the bed, so that a body resting on the raster bed sits on it from the start.
+  bool follows_base = false;
 };
 
 // A random packing of discs/spheres instead of a lattice ([packing]; docs/models/random-packing.md), or a
@@ -379,6 +382,7 @@ struct CalvingSpec {
   Vec3 seaward{1.0, 0.0, 0.0};      // unit, horizontal: the front position is the largest x . seaward
   double floating_fraction = 0.8;   // 1: an iceberg floats when its submerged volume share reaches this
   double front_bin_width = 0.0;     // m, 3D: the front per across-flow bin of this width (calving_front.csv); 0: none
+  bool front_excludes_glacier_group = false;  // the front over the glacier's particles outside glacier_group
 };
 
 struct Scene {

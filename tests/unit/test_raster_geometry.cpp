@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <string>
 #include <vector>
@@ -286,6 +287,68 @@ TEST_F(RasterGeometry, FccFillsTheColumnsToo) {
       EXPECT_GE(bottom, bed_of(x, y) - slack);
       EXPECT_LE(bottom, bed_of(x, y) + 0.71 * spacing_ + slack) << x << ", " << y;
     }
+}
+
+// lattice.follows_base: the fcc lattice shifted up by the bed's rise, so its lowest layer's centres lie on the
+// (sloping) bed, where the plain lattice's staircase leaves them up to a layer (0.71 d) above it; every site
+// stays a whole number of layers above the bed, and the bonds, from the shifted sites, keep their count.
+TEST_F(RasterGeometry, LatticeFollowingTheBaseRestsItsLowestLayerOnTheBed) {
+  write_raster(dir_ / "surface.tif", glacier_grid(surface_of));
+  write_raster(dir_ / "bed.tif", glacier_grid(bed_of));
+  spacing_ = 20.0;
+  const std::string raster =
+      "raster = { surface = \"surface.tif\", bed = \"bed.tif\", window = [1100.0, 4600.0, 1400.0, 4900.0] }";
+  const Body<3> plain = build_body<3>(read_scene_file(scene_file(raster, 3, "fcc").string()));
+  const fs::path path = scene_file(raster, 3, "fcc");
+  std::string text;
+  {
+    std::ifstream in(path);
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const std::string key = "spacing = 20\n";
+  ASSERT_NE(text.find(key), std::string::npos);
+  text.insert(text.find(key) + key.size(), "follows_base = true\n");
+  std::ofstream(path) << text;
+  const Body<3> shifted = build_body<3>(read_scene_file(path.string()));
+
+  const double layer = spacing_ / std::sqrt(2.0);
+  const auto heights = [&](const Body<3>& body, double& lowest_gap, std::size_t& on_bed) {
+    lowest_gap = 0.0;
+    on_bed = 0;
+    std::map<std::pair<long, long>, double> bottom;  // per column of sites: its lowest height above the bed
+    for (std::size_t a = 0; a < body.particles.n_owned; ++a) {
+      const Vec3& x = body.particles.position[a];
+      const double above = x[2] - bed_of(x[0], x[1]);
+      EXPECT_GE(above, -1e-6);
+      EXPECT_LE(x[2], surface_of(x[0], x[1]) + 1e-6);
+      if (std::abs(above) < 1e-6) ++on_bed;
+      const std::pair<long, long> column{std::lround(x[0] * 1e3), std::lround(x[1] * 1e3)};
+      const auto [at, added] = bottom.emplace(column, above);
+      if (!added) at->second = std::min(at->second, above);
+    }
+    for (const auto& [column, above] : bottom) lowest_gap = std::max(lowest_gap, above);
+  };
+  double plain_gap = 0.0, shifted_gap = 0.0;
+  std::size_t plain_on_bed = 0, shifted_on_bed = 0;
+  heights(plain, plain_gap, plain_on_bed);
+  heights(shifted, shifted_gap, shifted_on_bed);
+  // The staircase: a column of sites (one every two layers) starts up to two layers above the bed.
+  EXPECT_GT(plain_gap, 1.5 * layer);
+  EXPECT_LT(plain_on_bed, 10u);
+  // Shifted: a column's lowest site on the bed or one layer (its other sublattice) above it.
+  EXPECT_NEAR(shifted_gap, layer, 1e-6);
+  EXPECT_GT(shifted_on_bed, 200u);  // the whole lowest layer: 2 sites per 28.3 m square cell over 300 m x 300 m
+  for (std::size_t a = 0; a < shifted.particles.n_owned; ++a) {
+    const Vec3& x = shifted.particles.position[a];
+    const double layers = (x[2] - bed_of(x[0], x[1])) / layer;
+    ASSERT_NEAR(layers, std::round(layers), 1e-6) << x[0] << ", " << x[1];
+  }
+  // The bed's slope (0.05) shears the lattice a little: every bond within 5 % of d, as many per particle.
+  for (std::size_t k = 0; k < shifted.bonds.size(); ++k)
+    ASSERT_NEAR(shifted.bonds.rest_length[k], spacing_, 0.05 * spacing_);
+  const double plain_per = double(plain.bonds.size()) / double(plain.particles.n_owned);
+  const double shifted_per = double(shifted.bonds.size()) / double(shifted.particles.n_owned);
+  EXPECT_NEAR(shifted_per, plain_per, 0.02 * plain_per);
 }
 
 TEST_F(RasterGeometry, NoDataHolesHoldNoIce) {

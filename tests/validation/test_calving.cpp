@@ -145,6 +145,10 @@ TEST(Calving, BadKeysAreRefusedNamingTheKey) {
   EXPECT_NE(message({"calving.seaward=[0.0, 1.0]"}).find("calving.seaward"), std::string::npos);
   EXPECT_NE(message({"calving.size=3"}).find("calving.size"), std::string::npos);
   EXPECT_NE(message({"calving.front_bin_width=10.0"}).find("for 3D scenes"), std::string::npos);  // a 2D strip
+  EXPECT_NE(message({"calving.front_excludes_glacier_group=1"}).find("calving.front_excludes_glacier_group"),
+            std::string::npos);
+  // The strip is a box: no raster base for its lattice to follow.
+  EXPECT_NE(message({"lattice.follows_base=true"}).find("key 'lattice.follows_base'"), std::string::npos);
 }
 
 // calving_front.csv's rows (3D): a block whose seaward half is cut away on one side has a stepped front; each
@@ -180,6 +184,37 @@ TEST(Calving, FrontPerAcrossFlowBinFollowsAStep) {
   }
   EXPECT_NEAR(rows[0][5], 0.5, 1e-6);  // the cut side: sites up to x = 0.5
   EXPECT_NEAR(rows[1][5], 1.0, 1e-6);  // the whole length
+}
+
+// calving.front_excludes_glacier_group: a held bottom layer (the glacier group) reaching 0.4 past the ice above
+// it, as a raster body's held bed layer does at a calving front, is the front unless it is left out: then the
+// front is the ice's, at x = 0.6, in calving.csv and in every across-flow bin.
+TEST(Calving, FrontExcludingTheGlacierGroupIsTheIceAboveIt) {
+  const auto rows_of = [](bool excludes) {
+    const std::string scene =
+        "dimension = 3\n" + testing::rock() + testing::lattice_table("simple_cubic", "0.1") +
+        testing::box_geometry("0.0, 0.0, 0.0", "1.0, 0.39, 0.2",
+                              "subtract = [ { type = \"box\", min = [0.65, -1.0, 0.05], max = [2.0, 1.0, 1.0] } ]\n") +
+        testing::fixed_group("bed", "-1.0, -1.0, -1.0", "2.0, 1.0, 0.05") + testing::auto_steps(2) +
+        testing::no_snapshots() + "[calving]\nevery = 1\nglacier_group = \"bed\"\nfront_bin_width = 0.2\n" +
+        "front_excludes_glacier_group = " + (excludes ? "true" : "false") + "\n";
+    TestRun<3> run(scene);
+    run.sim.step(false);
+    run.sim.step(false);  // the detection at step 1 runs in the second step
+    std::vector<std::vector<double>> rows = run.sim.calving().take_front_rows();
+    const std::vector<std::vector<double>> calving = run.sim.calving().take_calving_rows();
+    EXPECT_EQ(calving.size(), 1u);
+    if (!calving.empty()) rows.push_back({calving.back()[9]});  // calving.csv's front, last
+    return rows;
+  };
+  for (const bool excludes : {false, true}) {
+    const std::vector<std::vector<double>> rows = rows_of(excludes);
+    ASSERT_EQ(rows.size(), 3u);  // two bins and calving.csv's front
+    const double expected = excludes ? 0.6 : 1.0;
+    EXPECT_NEAR(rows[0][5], expected, 1e-6) << "excludes = " << excludes;
+    EXPECT_NEAR(rows[1][5], expected, 1e-6) << "excludes = " << excludes;
+    EXPECT_NEAR(rows[2][0], expected, 1e-6) << "excludes = " << excludes;
+  }
 }
 
 // Synthetic sizes v = v_min (1 - u)^(-1/(tau - 1)) for u uniform on [0, 1) (the inverse of the power law's

@@ -133,6 +133,7 @@ Calving<D>::Calving(const Scene& scene, const Body<D>& body) : enabled_(scene.ca
   seaward_ = c.seaward;
   floating_fraction_ = c.floating_fraction;
   front_bin_width_ = c.front_bin_width;
+  front_excludes_glacier_group_ = c.front_excludes_glacier_group;
   across_ = cross(Vec3{0.0, 0.0, 1.0}, seaward_);  // 3D: z up, so a right-handed (seaward, across, up)
   ocean_ = scene.ocean;
   for (const MaterialSpec& m : scene.materials) density_of_material_.push_back(m.density);
@@ -227,8 +228,10 @@ void Calving<D>::detect(const Body<D>& body, Halo<D>& halo, std::int64_t step, d
     for (int c = 0; c < D; ++c) x[c] = p.position[a][c];
     if (label[a] < 0.0) {
       ++glacier_particles;
-      front = std::max(front, dot(x, seaward_));
-      if (front_bin_width_ > 0.0) {
+      // The glacier group (a held bed layer) may reach past the ice's front: then it is left out of the front.
+      const bool on_front = !front_excludes_glacier_group_ || !glacier_set_[p.group_set[a]];
+      if (on_front) front = std::max(front, dot(x, seaward_));
+      if (on_front && front_bin_width_ > 0.0) {
         raise_front(static_cast<std::int64_t>(std::floor(dot(x, across_) / front_bin_width_)), dot(x, seaward_));
       }
       label_[a] = kCalvingGlacier;

@@ -96,8 +96,9 @@ class Calving {
   std::vector<std::uint8_t> glacier_set_;  // per group set: whether it holds the glacier group
   Vec3 seaward_{};
   double floating_fraction_ = 1.0;
-  double front_bin_width_ = 0.0;  // m
-  Vec3 across_{};                 // unit, horizontal, across flow: vertical x seaward
+  double front_bin_width_ = 0.0;               // m
+  bool front_excludes_glacier_group_ = false;  // the front over the glacier's particles outside its group
+  Vec3 across_{};                              // unit, horizontal, across flow: vertical x seaward
   OceanSpec ocean_;
   std::vector<double> density_of_material_;  // kg/m^3
 
