@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -144,6 +145,10 @@ TEST(Calving, BadKeysAreRefusedNamingTheKey) {
   EXPECT_NE(message({"calving.seaward=[0.0, 1.0]"}).find("calving.seaward"), std::string::npos);
   EXPECT_NE(message({"calving.size=3"}).find("calving.size"), std::string::npos);
   EXPECT_NE(message({"calving.front_bin_width=10.0"}).find("for 3D scenes"), std::string::npos);  // a 2D strip
+  EXPECT_NE(message({"calving.front_excludes_glacier_group=1"}).find("calving.front_excludes_glacier_group"),
+            std::string::npos);
+  // The strip is a box: no raster base for its lattice to follow.
+  EXPECT_NE(message({"lattice.follows_base=true"}).find("key 'lattice.follows_base'"), std::string::npos);
 }
 
 // calving_front.csv's rows (3D): a block whose seaward half is cut away on one side has a stepped front; each
@@ -179,6 +184,37 @@ TEST(Calving, FrontPerAcrossFlowBinFollowsAStep) {
   }
   EXPECT_NEAR(rows[0][5], 0.5, 1e-6);  // the cut side: sites up to x = 0.5
   EXPECT_NEAR(rows[1][5], 1.0, 1e-6);  // the whole length
+}
+
+// calving.front_excludes_glacier_group: a held bottom layer (the glacier group) reaching 0.4 past the ice above
+// it, as a raster body's held bed layer does at a calving front, is the front unless it is left out: then the
+// front is the ice's, at x = 0.6, in calving.csv and in every across-flow bin.
+TEST(Calving, FrontExcludingTheGlacierGroupIsTheIceAboveIt) {
+  const auto rows_of = [](bool excludes) {
+    const std::string scene =
+        "dimension = 3\n" + testing::rock() + testing::lattice_table("simple_cubic", "0.1") +
+        testing::box_geometry("0.0, 0.0, 0.0", "1.0, 0.39, 0.2",
+                              "subtract = [ { type = \"box\", min = [0.65, -1.0, 0.05], max = [2.0, 1.0, 1.0] } ]\n") +
+        testing::fixed_group("bed", "-1.0, -1.0, -1.0", "2.0, 1.0, 0.05") + testing::auto_steps(2) +
+        testing::no_snapshots() + "[calving]\nevery = 1\nglacier_group = \"bed\"\nfront_bin_width = 0.2\n" +
+        "front_excludes_glacier_group = " + (excludes ? "true" : "false") + "\n";
+    TestRun<3> run(scene);
+    run.sim.step(false);
+    run.sim.step(false);  // the detection at step 1 runs in the second step
+    std::vector<std::vector<double>> rows = run.sim.calving().take_front_rows();
+    const std::vector<std::vector<double>> calving = run.sim.calving().take_calving_rows();
+    EXPECT_EQ(calving.size(), 1u);
+    if (!calving.empty()) rows.push_back({calving.back()[9]});  // calving.csv's front, last
+    return rows;
+  };
+  for (const bool excludes : {false, true}) {
+    const std::vector<std::vector<double>> rows = rows_of(excludes);
+    ASSERT_EQ(rows.size(), 3u);  // two bins and calving.csv's front
+    const double expected = excludes ? 0.6 : 1.0;
+    EXPECT_NEAR(rows[0][5], expected, 1e-6) << "excludes = " << excludes;
+    EXPECT_NEAR(rows[1][5], expected, 1e-6) << "excludes = " << excludes;
+    EXPECT_NEAR(rows[2][0], expected, 1e-6) << "excludes = " << excludes;
+  }
 }
 
 // Synthetic sizes v = v_min (1 - u)^(-1/(tau - 1)) for u uniform on [0, 1) (the inverse of the power law's
@@ -269,6 +305,38 @@ TEST(Calving, CommandFitsTheCatalogueItReads) {
   fs::remove(dir / "icebergs.csv");
   EXPECT_THROW(calving_command(dir.string(), 5), InputError);
   fs::remove_all(dir);
+}
+
+// The footloose mechanism (scenes/footloose_tongue_2d.toml, docs/calving.md): a floating tongue whose front is a
+// submerged foot 50 m long calves one berg, floating, whose length is where the bending moment of an elastic
+// beam on the water's foundation under the foot's buoyancy peaks: s* = pi / (2 sqrt 2) l + f / 2 from the
+// front (the end-load solution's peak, the foot's load at its middle), l = (E h^3 / (12 rho_w g))^(1/4) the
+// flexural length of the plane-stress tongue. Stated: within a factor 1.25 (the lattice's break point against
+// the continuous beam's peak, a 5 m lattice across 52 m of ice).
+TEST(Calving, FootlooseTongueCalvesABergOfTheFlexuralLength) {
+  const Scene scene = read_scene_file(std::string(NUMFRAC_SOURCE_DIR) + "/scenes/footloose_tongue_2d.toml");
+  Simulation<2> sim(scene, build_body<2>(scene));
+  sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
+  ASSERT_EQ(sim.particles().n_owned, 2376u);
+  const double young = 1.0e9, water = 1027.0, g = 9.81, foot = 50.0;
+  const double thickness = 12 * 5.0 * std::sqrt(3.0) / 2.0;  // 12 rows 4.33 m apart
+  const double flexural = std::pow(young * thickness * thickness * thickness / (12.0 * water * g), 0.25);
+  const double predicted = M_PI / (2.0 * std::sqrt(2.0)) * flexural + 0.5 * foot;  // 230 m
+  std::vector<std::vector<double>> icebergs;
+  while (icebergs.empty() && sim.time() < 30.0) {
+    sim.step(false);
+    icebergs = sim.calving().take_iceberg_rows();
+  }
+  ASSERT_EQ(icebergs.size(), 1u) << "one berg calves by t = 30 s";
+  const std::vector<double>& berg = icebergs[0];
+  const double length = berg[13] - berg[10];  // max_x - min_x, centres +- radius
+  std::printf("footloose: berg at t = %.2f s, %g particles, length %.1f m, predicted %.1f m (l = %.1f m)\n", berg[1],
+              berg[4], length, predicted, flexural);
+  EXPECT_EQ(berg[3], 0.0);      // off the glacier
+  EXPECT_EQ(berg[20], 1.0);     // floating
+  EXPECT_GT(berg[13], 1000.0);  // it holds the front (the foot): the tongue broke, not the foot
+  EXPECT_GT(length, predicted / 1.25);
+  EXPECT_LT(length, predicted * 1.25);
 }
 
 }  // namespace
