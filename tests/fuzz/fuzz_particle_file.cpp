@@ -1,5 +1,5 @@
 // libFuzzer targets: the particle-file reader (io/particle_file). fuzz_particle_file: CSV text, written to a
-// file in the temporary directory that the reader opens by name as numfrac does; the first byte picks the
+// file in TMPDIR (default /dev/shm, memory) that the reader opens by name as numfrac does; the first byte picks the
 // dimension (bit 0) and the particle or the bond reader (bit 1). fuzz_particle_h5 (NUMFRAC_FUZZ_HDF5): the
 // bytes after the first (bit 0: the dimension) describe the datasets (which of the six are present, their
 // rank, dimensions, element type and values), written as a valid HDF5 file, so that the fuzzer explores
@@ -13,6 +13,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -22,9 +23,19 @@
 
 namespace {
 
+// The file the reader opens: in TMPDIR when it is set, else in /dev/shm (memory, not a disk) where it exists.
 std::string temporary_path(const char* extension) {
-  return (std::filesystem::temp_directory_path() / ("numfrac_fuzz_" + std::to_string(getpid()) + extension)).string();
+  std::error_code ec;
+  const std::filesystem::path dir = std::getenv("TMPDIR") == nullptr && std::filesystem::is_directory("/dev/shm", ec)
+                                        ? std::filesystem::path("/dev/shm")
+                                        : std::filesystem::temp_directory_path();
+  return (dir / ("numfrac_fuzz_" + std::to_string(getpid()) + extension)).string();
 }
+
+// libhdf5 keeps freed blocks on its free lists for reuse only up to a size limit; a file's metadata cache is
+// larger, so every file created or opened took fresh pages and faulted them in, most of an execution's time.
+// Unlimited free lists reuse it: the same library calls on the same files, without the page faults.
+bool hdf5_free_lists_unlimited() { return H5set_free_list_limits(-1, -1, -1, -1, -1, -1) >= 0; }
 
 bool write_file(const std::string& path, const std::uint8_t* data, std::size_t size) {
   std::FILE* f = std::fopen(path.c_str(), "wb");
@@ -95,6 +106,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const int kind = (data[0] >> 1) & 1;  // 0: CSV particles, 1: CSV bonds
 #endif
   static const std::string csv = temporary_path(".csv"), h5 = temporary_path(".h5");
+  static const bool free_lists = hdf5_free_lists_unlimited();
+  (void)free_lists;
   const std::string& path = kind == 2 ? h5 : csv;
   Bytes in(data + 1, size - 1);
   if (kind == 2 ? !write_hdf5(path, in) : !write_file(path, data + 1, size - 1)) return 0;
