@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -314,8 +315,15 @@ struct Fixture {
   std::string path;
 
   Fixture() {
-    const std::string dir =
-        (std::filesystem::temp_directory_path() / ("numfrac_fuzz_checkpoint_" + std::to_string(getpid()))).string();
+    // libhdf5 keeps freed blocks on its free lists for reuse only up to a size limit; a file's metadata cache is
+    // larger, so every file written and read took fresh pages and faulted them in. Unlimited free lists reuse it.
+    H5set_free_list_limits(-1, -1, -1, -1, -1, -1);
+    // In TMPDIR when it is set, else in /dev/shm (memory, not a disk) where it exists.
+    std::error_code ec;
+    const std::filesystem::path temp = std::getenv("TMPDIR") == nullptr && std::filesystem::is_directory("/dev/shm", ec)
+                                           ? std::filesystem::path("/dev/shm")
+                                           : std::filesystem::temp_directory_path();
+    const std::string dir = (temp / ("numfrac_fuzz_checkpoint_" + std::to_string(getpid()))).string();
     std::filesystem::create_directories(dir);
     path = dir + "/fuzzed.h5";
     Simulation<2> sim(scene, body);
