@@ -7,6 +7,7 @@
 // spoils one), then read and restored into a freshly set-up simulation of the same scene, as `numfrac run
 // --restart` does. Every input must end in a restored simulation or one InputError.
 #include <hdf5.h>
+#include <omp.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -318,6 +319,9 @@ struct Fixture {
     // libhdf5 keeps freed blocks on its free lists for reuse only up to a size limit; a file's metadata cache is
     // larger, so every file written and read took fresh pages and faulted them in. Unlimited free lists reuse it.
     H5set_free_list_limits(-1, -1, -1, -1, -1, -1);
+    // One thread: the fuzzer is one process on one core, and threads spinning at a barrier on a loaded machine
+    // stalled the set-up's run past the timeout. Reading and restoring do not depend on the thread count.
+    omp_set_num_threads(1);
     // In TMPDIR when it is set, else in /dev/shm (memory, not a disk) where it exists.
     std::error_code ec;
     const std::filesystem::path temp = std::getenv("TMPDIR") == nullptr && std::filesystem::is_directory("/dev/shm", ec)
