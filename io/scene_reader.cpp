@@ -2030,6 +2030,18 @@ void read_fretting(Reader& top, Scene& scene) {
     }
   }
   f.loop_every = r.integer("loop_every", "a positive integer (steps)", 1, 1);
+  f.platelet_bonds = r.integer("platelet_bonds", "a positive integer (bonds)", 3, 1);
+  if (const toml::node* n = r.find("damage_region")) {
+    f.damage_region = read_shape(r, "damage_region", *n, scene.dimension, "fretting.damage_region", &scene.shape);
+    Vec3 lo{}, hi{}, body_lo{}, body_hi{};
+    f.damage_region->bounding_box(lo, hi);
+    scene.shape.bounding_box(body_lo, body_hi);
+    bool overlaps = true;
+    for (int d = 0; d < scene.dimension; ++d) overlaps = overlaps && lo[d] <= body_hi[d] && hi[d] >= body_lo[d];
+    if (!overlaps)
+      r.fail_at(n, "damage_region",
+                "expected a region that overlaps the body (geometry.shape); this one lies outside it");
+  }
   r.finish();
   TimeFunction slide;
   slide.kind = TimeFunction::Kind::sine;

@@ -163,3 +163,7 @@ else()
            "echo 'batch tests skipped: sbatch not found (install slurm-wlm and munge: bash tools/install-deps.sh)'; exit 77")
   set_tests_properties(batch_slurm_not_installed PROPERTIES LABELS batch SKIP_RETURN_CODE 77)
 endif()
+# The fretting part's damage measures (cracks, platelets, wear) on hand-made lattices.
+target_sources(numfrac_unit_tests PRIVATE unit/test_fretting_damage.cpp)
+# The 3D fretting contact: Hertz's point contact and Mindlin's stick radius under a sphere.
+target_sources(numfrac_validation_tests PRIVATE validation/test_fretting_3d.cpp)

@@ -47,7 +47,10 @@ int fretting_command(const std::string& run_dir) {
   const std::vector<std::vector<double>> rows = read_rows(cycles_csv);
   if (rows.empty() || rows.back().size() < 10)
     throw InputError(cycles_csv + ": holds no cycle (the run ended before its first cycle did)");
-  for (const char* figure : {"fretting_loops", "fretting_cycles"}) {
+  // The damage picture where the run recorded a cycle's damage (fretting_damage.csv, older runs have none).
+  std::vector<std::string> figures = {"fretting_loops", "fretting_cycles"};
+  if (std::ifstream(run_dir + "/fretting_damage.csv")) figures.push_back("fretting_damage");
+  for (const std::string& figure : figures) {
     std::string why;
     const std::string png = run_dir + "/" + figure + ".png";
     if (draw_figure(figure, run_dir, png, {}, &why)) {
@@ -61,6 +64,11 @@ int fretting_command(const std::string& run_dir) {
       "fretting: %zu cycles; cycle %.0f: normal load %.6g N, Q* %.6g N, displacement amplitude %.6g m, slip "
       "amplitude %.6g m, dissipated %.6g J, %.0f broken bonds, deepest %.6g m\n",
       rows.size(), last[0], last[2], last[3], last[4], last[5], last[6], last[7], last[9]);
+  if (last.size() >= 17)
+    std::printf(
+        "fretting: cycle %.0f: %.0f cracks, the longest %.6g m at %.3g degrees to the surface (bent by %.3g), %.0f "
+        "platelets (%.6g m^3), wear %.6g m^3\n",
+        last[0], last[10], last[11], last[12], last[13], last[14], last[15], last[16]);
   return 0;
 }
 

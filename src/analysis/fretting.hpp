@@ -1,6 +1,7 @@
 // `numfrac fretting RUN_DIR`: the figures of a fretting run ([fretting], docs/fretting.md) from the CSV files it
 // wrote, drawn by python/numfrac_plot: RUN_DIR/fretting_loops.png (the recorded cycles' loops overlaid) and
-// RUN_DIR/fretting_cycles.png (the per-cycle figures against cycle number).
+// RUN_DIR/fretting_cycles.png (the per-cycle figures against cycle number) and, where the run recorded damage
+// (fretting_damage.csv), RUN_DIR/fretting_damage.png (broken bonds and platelets under the pad in cross-section).
 #pragma once
 
 #include <string>

@@ -411,11 +411,15 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   }
   // Fretting ([fretting], src/run/parts/fretting.hpp): per cycle and per recorded step of the driven indenter.
   Fretting<D> fretting(scene, sim, plan.steps, plan.dt);
-  std::unique_ptr<CsvWriter> fretting_cycles, fretting_loops;
+  std::unique_ptr<CsvWriter> fretting_cycles, fretting_loops, fretting_damage;
   if (root && fretting.enabled()) {
     fretting_cycles = continued_csv(dir + "/fretting.csv", Fretting<D>::cycle_columns(), restart_step);
     fretting_loops = continued_csv(dir + "/fretting_loops.csv", Fretting<D>::loop_columns(), restart_step);
+    fretting_damage = continued_csv(dir + "/fretting_damage.csv", Fretting<D>::damage_columns(), restart_step);
   }
+  const FrettingReductions fretting_ranks{
+      [&](double v) { return comm.size() > 1 ? comm.max(v) : v; },
+      [&](const std::vector<double>& v) { return comm.size() > 1 ? comm.gather_to_root(v) : v; }};
   std::unique_ptr<CsvWriter> events;
   const bool log_events = sim.fracture_enabled() && scene.fracture.event_log;
   if (root && log_events)
@@ -493,11 +497,13 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
           if (calving_front) calving_front->row(row);
       }
       if (fretting.enabled()) {
-        fretting.observe(sim, [&](double v) { return comm.size() > 1 ? comm.max(v) : v; });
+        fretting.observe(sim, fretting_ranks);
         for (const std::vector<double>& row : fretting.take_cycle_rows())
           if (fretting_cycles) fretting_cycles->row(row);
         for (const std::vector<double>& row : fretting.take_loop_rows())
           if (fretting_loops) fretting_loops->row(row);
+        for (const std::vector<double>& row : fretting.take_damage_rows())
+          if (fretting_damage) fretting_damage->row(row);
       }
       if (log_events)
         for (const BreakEvent& e : gather_events(sim.take_events(), comm))

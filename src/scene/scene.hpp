@@ -304,6 +304,8 @@ struct FrettingSpec {
   std::int64_t cycles = 0;                  // cycles in fretting.csv; start + cycles / frequency <= the run's end
   std::vector<std::int64_t> record_cycles;  // 1-based cycles whose steps go to fretting_loops.csv
   std::int64_t loop_every = 1;              // steps between the loop file's rows
+  std::int64_t platelet_bonds = 3;          // a near-surface piece held by fewer live bonds is a platelet
+  std::optional<ShapeSpec> damage_region;   // where cracks, platelets and wear are measured (none: the body)
 };
 
 // One of several named bodies ([bodies.NAME]): its own lattice or packing, material and shape, bonded only

@@ -59,6 +59,75 @@ struct LineContactFigures {
 LineContactFigures line_contact_figures(const std::vector<IndenterContact<2>>& contacts, double spacing,
                                         double thickness);
 
+// The figures of a point contact (3D, the flat's surface normal to z, the indenter above it) from the contacts,
+// r the distance from the indenter's axis in x-y; `area` (m^2) the surface particles' area each: the load, the
+// contact radius a from the pressure's second moment (Hertz's p0 sqrt(1 - r^2/a^2) over the disc has
+// <r^2> = 2 a^2/5), the peak pressure of the fit of p^2 = p0^2 (1 - r^2/a^2), and the stick radius c from the
+// friction margin's second moment (Mindlin's deficit mu p0 (c/a) sqrt(1 - r^2/c^2) has <r^2> = 2 c^2/5); the
+// stuck count and extent as for the line contact (the largest stuck r plus half a spacing, sqrt(area)).
+LineContactFigures point_contact_figures(const std::vector<IndenterContact<3>>& contacts, double area);
+
+// The damage under the pad (docs/fretting.md, "Damage"), from the particles of the damage region at their initial
+// positions and the bonds between them, vertical = y in 2D, z in 3D:
+//   cracks: the broken bonds joined when their midpoints are within a bond length (the longest, 1 % over), as
+//     round one lattice cell; clusters of kMinCrackBonds or more; each crack's
+//     depth (its deepest broken bond's midpoint below the surface), length (the midpoints' extent along their
+//     principal direction), angle to the surface (of the plane, 3D, or line, 2D, the midpoints fit: the angle
+//     between its normal and the vertical) and bend (the angle between the fits of its shallower and its deeper
+//     half, split at the median depth: a straight crack has none);
+//   platelets: live bonds between two particles that both have a broken bond are ligaments; the particles joined
+//     by the other live bonds make components, those holding an anchored particle (a live bond out of the region;
+//     none anchored: the largest) are the flat, the others joined through ligaments make pieces; a piece of
+//     kMinPlateletParticles or more whose top is within near_surface of the surface and that the flat holds by
+//     fewer than platelet_bonds ligaments is a platelet (a detached one by none);
+//   wear: the particles that no live-bond path joins to the flat (detached fragments, loose particles).
+struct DamageSite {
+  std::int64_t global_id = 0;
+  Vec3 position{};        // m, initial (z = 0 in 2D)
+  double volume = 0.0;    // m^3: mass / density (in 2D of the lattice's thickness)
+  bool anchored = false;  // has a live bond to a particle outside the region
+};
+struct DamageBond {
+  std::int64_t a = 0, b = 0;  // the ends' global ids
+  bool alive = true;
+};
+struct CrackFigures {
+  std::size_t bonds = 0;
+  double depth = 0.0;   // m
+  double length = 0.0;  // m
+  double angle = 0.0;   // degrees, 0 parallel to the surface, 90 perpendicular
+  double bend = 0.0;    // degrees
+};
+struct FrettingDamage {
+  std::vector<CrackFigures> cracks;  // longest first
+  std::size_t platelets = 0;
+  double platelet_volume = 0.0;                                      // m^3
+  double wear_volume = 0.0;                                          // m^3
+  std::vector<std::int64_t> platelet_particles, detached_particles;  // global ids, sorted
+};
+inline constexpr std::size_t kMinCrackBonds = 3;
+inline constexpr std::size_t kMinPlateletParticles = 2;
+
+// The damage of `sites` and the `bonds` between them (any order; bonds with an end outside `sites` are ignored).
+// surface: the flat's top (m, vertical); near_surface (m): how close to it a platelet's top must be.
+FrettingDamage measure_damage(int dimension, std::vector<DamageSite> sites, std::vector<DamageBond> bonds,
+                              double surface, double near_surface, std::int64_t platelet_bonds);
+
+// The principal directions of points' scatter: the unit vectors of the largest and the smallest variance
+// (dimension 2 or 3; in 2D z is ignored) and the extent of the points along the first.
+struct PrincipalAxes {
+  Vec3 major{}, minor{};
+  double extent = 0.0;
+};
+PrincipalAxes principal_axes(int dimension, const std::vector<Vec3>& points);
+
+// The rank-count independent gathers the part needs at a cycle's end: the largest value over ranks, and every
+// rank's values concatenated on the first rank (empty on the others).
+struct FrettingReductions {
+  std::function<double(double)> max_over_ranks;
+  std::function<std::vector<double>(const std::vector<double>&)> gather_to_root;
+};
+
 // Fretting<D> ([fretting], docs/fretting.md): follows the driven indenter through its cycles. After every step it
 // takes the indenter's position X (along x, from its start) and the tangential force Q it puts on the body (N,
 // minus the x component of the contact force on the indenter) at the step's time, and adds the loop's work
@@ -76,6 +145,13 @@ class Fretting {
   // After a step (collective at the end of a cycle: live bonds, the deepest broken bond over ranks through
   // max_over_ranks).
   void observe(const Simulation<D>& sim, const std::function<double(double)>& max_over_ranks);
+  // The same on several ranks: the damage's particles and bonds are gathered on the first rank, whose rows alone
+  // hold the damage columns (the others' are zero there).
+  void observe(const Simulation<D>& sim, const FrettingReductions& ranks);
+  static std::vector<std::string> damage_columns();
+  // The recorded cycles' damage for the cross-section picture (fretting_damage.csv): cycle, kind (1 a broken
+  // bond's midpoint, 2 a platelet's particle, 3 a detached particle), x, y, z (initial positions).
+  std::vector<std::vector<double>> take_damage_rows() { return std::move(damage_rows_); }
   std::vector<std::vector<double>> take_cycle_rows() { return std::move(cycle_rows_); }
   std::vector<std::vector<double>> take_loop_rows() { return std::move(loop_rows_); }
 
@@ -95,7 +171,12 @@ class Fretting {
   double rising_zero_ = 0.0, falling_zero_ = 0.0;  // X where Q crossed zero upwards / downwards
   bool rose_ = false, fell_ = false;
   double broken_before_ = 0.0;
-  std::vector<std::vector<double>> cycle_rows_, loop_rows_;
+  std::vector<std::vector<double>> cycle_rows_, loop_rows_, damage_rows_;
+  std::vector<double> density_;  // kg/m^3 of each scene material
+  double near_surface_ = 0.0;    // m: a particle diameter (the largest)
+  // The damage region's particles and bonds of this rank, then the figures over all ranks.
+  FrettingDamage damage(const Simulation<D>& sim, const FrettingReductions& ranks, bool recorded,
+                        std::int64_t cycle_number);
 };
 
 }  // namespace numfrac
