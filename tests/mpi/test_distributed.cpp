@@ -26,6 +26,7 @@
 #include "partition/reproducible_sum.hpp"
 #include "run/checkpoint.hpp"
 #include "run/distributed.hpp"
+#include "run/parts/fretting.hpp"
 #include "run/run_loop.hpp"
 #include "scene/builder.hpp"
 #include "support/calving_strip.hpp"
@@ -1382,6 +1383,121 @@ snapshots = false
       << many.ledger.external_work << " vs " << one.ledger.external_work;
   EXPECT_TRUE(same_bits(many.ledger.initial_total, one.ledger.initial_total))
       << many.ledger.initial_total << " vs " << one.ledger.initial_total;
+}
+
+// A short cracking 3D fretting run: a 1300-particle FCC flat (10 um spacing, 40 MPa in tension) pressed by
+// a rigid sphere under force control, a load ramped in 0.1 us, then slid by 5 um at 10 MHz for 3 cycles. The
+// particles' states, the broken bonds, every column of fretting.csv (none is ledger-derived: the pad's force and
+// position, the loop, the bond counts, the damage measures) and the recorded damage rows are the same bits on
+// comm's ranks as on one, the damage's particles and bonds gathered as the run loop gathers them.
+std::string fretting_flat_3d() {
+  return R"(dimension = 3
+[materials.flat]
+density = 1740.0
+young = 4.5e10
+poisson = 0.25
+damping = 2.0e6
+tensile_strength = 4.0e7
+shear_strength = 1.2e8
+strength_disorder = 0.3
+[lattice]
+type = "fcc"
+spacing = 1.0e-5
+[geometry]
+shape = { type = "box", min = [-6.0e-5, -6.0e-5, 0.0], max = [6.0e-5, 6.0e-5, 6.0e-5] }
+[fracture]
+seed = 3
+[contacts]
+model = "linear"
+friction = 0.5
+restitution = 0.5
+[indenters.pad]
+shape = "sphere"
+center = [0.0, 0.0, 0.0236815]
+radius = 0.0236198
+mass = 1.0e-10
+y = "fixed"
+z = { force = { type = "ramp", to = -0.17, end = 1.0e-7 } }
+[fretting]
+indenter = "pad"
+amplitude = 5.0e-6
+frequency = 1.0e7
+start = 1.0e-7
+cycles = 3
+record_cycles = [2, 3]
+damage_region = { type = "box", min = [-6.0e-5, -6.0e-5, 2.0e-5], max = [6.0e-5, 6.0e-5, 6.0e-5] }
+[groups.base]
+region = { type = "box", min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, 1.0e-6] }
+fixed = true
+[time]
+dt = "auto"
+end_time = 4.2e-7
+[output]
+snapshots = false
+)";
+}
+
+TEST(Distributed, CrackingFrettingRun3DIsBitIdenticalToOneRank) {
+  const Communicator& comm = *g_comm;
+  const Scene scene = read_scene_text(fretting_flat_3d(), "fretting_flat_3d");
+  DistributedSetup<3> setup = set_up_simulation<3>(scene, comm, distributed_path());
+  Simulation<3>& many = *setup.sim;
+  many.set_dt(scene.time.safety * setup.bound.lanczos);
+  const auto steps = static_cast<std::int64_t>(std::ceil(*scene.time.end_time / many.dt()));
+  Fretting<3> many_part(scene, many, steps, many.dt());
+  const FrettingReductions ranks{[&](double v) { return comm.max(v); },
+                                 [&](const std::vector<double>& v) { return comm.gather_to_root(v); }};
+  for (std::int64_t n = 0; n < steps; ++n) {
+    many.step(n % 25 == 0 || n + 1 == steps);
+    many_part.observe(many, ranks);
+  }
+  const std::vector<double> state = gather_state(many, comm);
+  const std::vector<std::int64_t> broken = gather_broken_bonds(many, comm);
+  if (!comm.is_root()) return;
+  Simulation<3> one(scene, build_body<3>(scene));
+  one.set_dt(scene.time.safety * one.step_bound(true).lanczos);
+  ASSERT_EQ(one.dt(), many.dt());
+  Fretting<3> one_part(scene, one, steps, one.dt());
+  for (std::int64_t n = 0; n < steps; ++n) {
+    one.step(n % 25 == 0 || n + 1 == steps);
+    one_part.observe(one, [](double v) { return v; });
+  }
+  Outcome reference;
+  const Particles<3>& p = one.particles();
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    for (int c = 0; c < 3; ++c) reference.state.push_back(p.position[a][c]);
+    for (int c = 0; c < 3; ++c) reference.state.push_back(p.velocity[a][c]);
+    const Quat& q = p.orientation[a];
+    reference.state.insert(reference.state.end(), {q.w, q.x, q.y, q.z});
+    for (int c = 0; c < 3; ++c) reference.state.push_back(p.angular_velocity[a][c]);
+  }
+  ASSERT_EQ(state.size(), reference.state.size());
+  std::size_t differing = 0;
+  for (std::size_t k = 0; k < state.size(); ++k)
+    differing += std::memcmp(&state[k], &reference.state[k], sizeof(double)) != 0;
+  EXPECT_EQ(differing, 0u) << "state values that differ in any bit from the one-rank run";
+  for (std::size_t k = 0; k < one.bonds().size(); ++k)
+    if (!one.bonds().alive[k])
+      reference.broken.insert(reference.broken.end(),
+                              {one.bonds().gid_i(one.particles(), k), one.bonds().gid_j(one.particles(), k)});
+  EXPECT_EQ(broken, reference.broken);
+  const auto rows = one_part.take_cycle_rows(), many_rows = many_part.take_cycle_rows();
+  ASSERT_EQ(rows.size(), 3u);
+  const std::vector<std::string> columns = Fretting<3>::cycle_columns();
+  for (std::size_t r = 0; r < rows.size(); ++r)
+    for (std::size_t c = 0; c < columns.size(); ++c)
+      EXPECT_EQ(std::memcmp(&many_rows[r][c], &rows[r][c], sizeof(double)), 0)
+          << "cycle " << r + 1 << " " << columns[c] << ": " << many_rows[r][c] << " vs " << rows[r][c];
+  EXPECT_EQ(many_part.take_damage_rows(), one_part.take_damage_rows());
+  const std::vector<double>& last = rows.back();
+  std::printf(
+      "fretting 3D on %d ranks x %d threads: %zu broken bonds, %.0f cracks (longest %.3g m at %.3g deg), "
+      "%.0f platelets, wear %.3g m^3\n",
+      comm.size(), omp_get_max_threads(), reference.broken.size() / 2, last[10], last[11], last[12], last[14],
+      last[16]);
+  // The run must crack, and under the pad.
+  EXPECT_GT(reference.broken.size() / 2, 20u);
+  EXPECT_GE(last[10], 1.0);
 }
 
 }  // namespace
