@@ -165,5 +165,3 @@ else()
 endif()
 # The fretting part's damage measures (cracks, platelets, wear) on hand-made lattices.
 target_sources(numfrac_unit_tests PRIVATE unit/test_fretting_damage.cpp)
-# The 3D fretting contact: Hertz's point contact and Mindlin's stick radius under a sphere.
-target_sources(numfrac_validation_tests PRIVATE validation/test_fretting_3d.cpp)

@@ -1395,7 +1395,7 @@ std::string fretting_flat_3d() {
 [materials.flat]
 density = 1740.0
 young = 4.5e10
-poisson = 0.25
+poisson = 0.2
 damping = 2.0e6
 tensile_strength = 4.0e7
 shear_strength = 1.2e8

@@ -103,36 +103,6 @@ LineContactFigures line_contact_figures(const std::vector<IndenterContact<2>>& c
   return f;
 }
 
-LineContactFigures point_contact_figures(const std::vector<IndenterContact<3>>& contacts, double area) {
-  LineContactFigures f;
-  f.touching = contacts.size();
-  double sum_f = 0.0, sum_fr2 = 0.0, sum_m = 0.0, sum_mr2 = 0.0, stuck_max = 0.0;
-  for (const IndenterContact<3>& c : contacts) {
-    const double r2 = c.offset[0] * c.offset[0] + c.offset[1] * c.offset[1];
-    f.load += -c.normal_force * c.normal[2];
-    f.tangential += c.tangential_force[0];
-    sum_f += c.normal_force, sum_fr2 += c.normal_force * r2;
-    f.peak_sample = std::max(f.peak_sample, c.normal_force / area);
-    const double margin = std::max(0.0, c.friction_cap - norm(c.tangential_force));
-    sum_m += margin, sum_mr2 += margin * r2;
-    if (!c.sliding) stuck_max = std::max(stuck_max, std::sqrt(r2)), ++f.stuck;
-  }
-  if (sum_f > 0.0) f.half_width = std::sqrt(sum_fr2 / sum_f / 0.4);
-  if (sum_m > 0.0) f.stick_half_width = std::sqrt(sum_mr2 / sum_m / 0.4);
-  if (f.stuck > 0) f.stuck_extent = stuck_max + 0.5 * std::sqrt(area);
-  double s1 = 0.0, sx = 0.0, sxx = 0.0, sy = 0.0, sxy = 0.0;
-  for (const IndenterContact<3>& c : contacts) {
-    const double u = c.offset[0] * c.offset[0] + c.offset[1] * c.offset[1], p = c.normal_force / area;
-    s1 += 1.0, sx += u, sxx += u * u, sy += p * p, sxy += u * p * p;
-  }
-  const double det = s1 * sxx - sx * sx;
-  if (contacts.size() >= 3 && det > 0.0) {
-    const double intercept = (sy * sxx - sx * sxy) / det;
-    f.peak_pressure_fit = intercept > 0.0 ? std::sqrt(intercept) : 0.0;
-  }
-  return f;
-}
-
 namespace {
 
 // Union-find with path halving; the root of a set is its smallest member, so labels do not depend on the order
@@ -380,12 +350,14 @@ Fretting<D>::Fretting(const Scene& scene, const Simulation<D>& sim, std::int64_t
     if (rigid.is_indenter(b) && rigid.name(b) == spec_.indenter) pad_ = b;
   x0_ = rigid.surfaces()[pad_].point[0];
   const double end = spec_.start + static_cast<double>(spec_.cycles) / spec_.frequency;
-  const double run_end = static_cast<double>(steps) * dt;
-  if (end > run_end * (1.0 + 1e-12))
+  // observe() samples each step at its start time: the last sample is at (steps - 1) dt, and a cycle ends at the
+  // first sample at or after its end time (to round-off).
+  const double last_sample = static_cast<double>(steps - 1) * dt;
+  if (end - 1e-9 / spec_.frequency > last_sample)
     throw InputError(scene.file + ": key 'fretting.cycles': " + std::to_string(spec_.cycles) + " cycles at " +
-                     shortest(spec_.frequency) + " Hz from start = " + shortest(spec_.start) +
-                     " s end at t = " + shortest(end) + " s, after the run's end at t = " + shortest(run_end) + " s (" +
-                     std::to_string(steps) + " steps); give fewer cycles or a longer run");
+                     shortest(spec_.frequency) + " Hz from start = " + shortest(spec_.start) + " s end at t = " +
+                     shortest(end) + " s, after the run's end (its last step starts at t = " + shortest(last_sample) +
+                     " s, " + std::to_string(steps) + " steps); give fewer cycles or a longer run");
   const Particles<D>& p = sim.particles();
   double top = -1e300;
   double largest_radius = 0.0;

@@ -59,14 +59,6 @@ struct LineContactFigures {
 LineContactFigures line_contact_figures(const std::vector<IndenterContact<2>>& contacts, double spacing,
                                         double thickness);
 
-// The figures of a point contact (3D, the flat's surface normal to z, the indenter above it) from the contacts,
-// r the distance from the indenter's axis in x-y; `area` (m^2) the surface particles' area each: the load, the
-// contact radius a from the pressure's second moment (Hertz's p0 sqrt(1 - r^2/a^2) over the disc has
-// <r^2> = 2 a^2/5), the peak pressure of the fit of p^2 = p0^2 (1 - r^2/a^2), and the stick radius c from the
-// friction margin's second moment (Mindlin's deficit mu p0 (c/a) sqrt(1 - r^2/c^2) has <r^2> = 2 c^2/5); the
-// stuck count and extent as for the line contact (the largest stuck r plus half a spacing, sqrt(area)).
-LineContactFigures point_contact_figures(const std::vector<IndenterContact<3>>& contacts, double area);
-
 // The damage under the pad (docs/fretting.md, "Damage"), from the particles of the damage region at their initial
 // positions and the bonds between them, vertical = y in 2D, z in 3D:
 //   cracks: the broken bonds joined when their midpoints are within a bond length (the longest, 1 % over), as
