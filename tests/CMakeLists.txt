@@ -163,3 +163,5 @@ else()
            "echo 'batch tests skipped: sbatch not found (install slurm-wlm and munge: bash tools/install-deps.sh)'; exit 77")
   set_tests_properties(batch_slurm_not_installed PROPERTIES LABELS batch SKIP_RETURN_CODE 77)
 endif()
+# The fretting part's damage measures (cracks, platelets, wear) on hand-made lattices.
+target_sources(numfrac_unit_tests PRIVATE unit/test_fretting_damage.cpp)
