@@ -125,6 +125,7 @@ add_library(numfrac_run src/run/simulation.cpp src/run/parts/bond_pass.cpp src/r
             src/run/parts/calving.cpp src/analysis/calving.cpp
             src/run/distributed.cpp src/run/checkpoint.cpp src/run/run_loop.cpp src/analysis/fragments.cpp)
 target_sources(numfrac_run PRIVATE src/run/parts/plasticity.cpp)
+target_sources(numfrac_run PRIVATE src/run/parts/freezing.cpp)
 # Fretting: the indenter contact diagnostics and the fretting part (docs/fretting.md).
 target_sources(numfrac_run PRIVATE src/run/parts/fretting.cpp src/analysis/fretting.cpp)
 numfrac_layer_folders(numfrac_run src/run src/analysis)

@@ -588,6 +588,45 @@ void check_plasticity(Reader& top, const Scene& scene) {
 }
 // ---- end of plasticity ----
 
+// ---- [materials.NAME.freezing]: new bonds between near particles (docs/models/melting-freezing.md) ----
+FreezingSpec read_freezing(Reader& material) {
+  const toml::table& t = material.table("freezing", false);
+  Reader r(t, material.key_path("freezing"), material.file());
+  FreezingSpec f;
+  f.rate = r.number("rate", "a positive number (1/s, the freezing rate of a pair within the freezing distance)", {},
+                    positive);
+  f.distance = r.number("distance", "a number in (0, 1] (the freezing distance over r_i + r_j)", 1.0,
+                        [](double v) { return v > 0.0 && v <= 1.0; });
+  f.seed = static_cast<std::uint64_t>(r.integer("seed", "a non-negative integer", 1, 0));
+  r.finish();
+  return f;
+}
+
+// New bonds come from the contact list's pairs, need a beam law's stress-free rest state, and join one body.
+void check_freezing(Reader& top, const Scene& scene) {
+  for (const MaterialSpec& m : scene.materials) {
+    if (!m.freezing) continue;
+    const std::string key = "materials." + m.name + ".freezing";
+    bool lennard_jones = scene.bonding.law.law == BondLawKind::lennard_jones;
+    for (const BondTypeSpec& t : scene.bonding.types) lennard_jones |= t.law.law == BondLawKind::lennard_jones;
+    if (lennard_jones)
+      top.fail_at(nullptr, key,
+                  "a new bond is made stress-free at its geometry by a beam law (shear_beam, euler_bernoulli or "
+                  "timoshenko); a lennard_jones bond has no rest state to set");
+    if (!scene.contacts.enabled)
+      top.fail_at(nullptr, key,
+                  "freezing finds its pairs in the contact list; enable [contacts] (the pairs within the freezing "
+                  "distance are the contacts within distance x (r_i + r_j))");
+    if (scene.bonding.loads != BondLoads::stored)
+      top.fail_at(nullptr, key, "freezing needs bonding.loads = \"stored\" (the streamed pass's window is fixed)");
+    if (!scene.bodies.empty())
+      top.fail_at(nullptr, key, "freezing is for a single body ([bodies] keep their bond ranges fixed)");
+    if (scene.periodic.any())
+      top.fail_at(nullptr, key, "freezing does not run on a periodic body (its bonds to images are fixed at set-up)");
+  }
+}
+// ---- end of freezing ----
+
 void read_materials(Reader& top, Scene& scene) {
   const toml::table& mats = top.table("materials", true);
   if (mats.empty()) top.fail_at(top.find("materials"), "materials", "expected at least one [materials.NAME] table");
@@ -620,6 +659,7 @@ void read_materials(Reader& top, Scene& scene) {
     }
     if (r.has("rheology")) m.rheology = read_rheology(r);
     if (r.has("plasticity")) m.plasticity = read_plasticity(r);
+    if (r.has("freezing")) m.freezing = read_freezing(r);
     r.finish();
     scene.materials.push_back(m);
   }
@@ -2132,6 +2172,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   if (!scene.bodies.empty()) settle_body_cutoffs(root, scene);
   read_fracture(top, scene);
   read_contacts(top, scene);
+  check_freezing(top, scene);
   read_walls(top, scene);
   read_indenters(top, scene);
   const std::map<std::string, int> group_bodies = take_group_bodies(root, scene);

@@ -146,14 +146,18 @@ struct ContactList {
   std::size_t size() const { return i.size(); }
 };
 
-// Index of the bond (live or broken) between local particles a and b, or -1 (a's bonds: a dozen at most).
+// Index of the bond (live or broken) between local particles a and b, or -1 (a's bonds: a dozen at most). A pair
+// with a broken bond and one made at run time (freezing at a distance) gives the live one.
 template <int D>
 std::int64_t find_bond(const BondAdjacency& adj, const Bonds<D>& bonds, std::size_t a, std::size_t b) {
+  std::int64_t found = -1;
   for (std::size_t s = adj.offset[a]; s < adj.offset[a + 1]; ++s) {
     const auto k = static_cast<std::size_t>(adj.bond[s]);
-    if (static_cast<std::size_t>(adj.is_end_j[s] ? bonds.i[k] : bonds.j[k]) == b) return static_cast<std::int64_t>(k);
+    if (static_cast<std::size_t>(adj.is_end_j[s] ? bonds.i[k] : bonds.j[k]) != b) continue;
+    if (bonds.alive[k]) return static_cast<std::int64_t>(k);
+    found = static_cast<std::int64_t>(k);
   }
-  return -1;
+  return found;
 }
 
 // The same across periodic faces: the bond (live or broken) between a and b read `m` cells away, or -1.

@@ -74,6 +74,7 @@ numfrac_test(numfrac_validation_tests
   validation/test_ocean.cpp
   validation/test_calving.cpp)
 target_sources(numfrac_validation_tests PRIVATE validation/test_fretting.cpp)
+target_sources(numfrac_validation_tests PRIVATE validation/test_freezing.cpp)
 
 # The plotting module (python/numfrac_plot) on tiny CSV files, with the interpreter numfrac draws its figures
 # with; skipped (exit status 77) where that interpreter has no matplotlib.

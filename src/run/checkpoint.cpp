@@ -8,6 +8,7 @@
 #include <memory>
 #include <stdexcept>
 #include <tuple>
+#include <unordered_map>
 #include <utility>
 
 #include "model/errors.hpp"
@@ -343,7 +344,10 @@ struct CheckpointAccess {
     head.get(M);
     head.get(dimension);
     if (dimension != D) unfit(file, "it is of a " + std::to_string(dimension) + "D run");
-    if (N != static_cast<std::int64_t>(sim.total_particles()) || M != static_cast<std::int64_t>(sim.total_bonds()))
+    // With freezing at a distance the checkpoint also holds the bonds made at run time, after the set-up ones.
+    const auto set_up_bonds = static_cast<std::int64_t>(sim.total_bonds());
+    const bool created_bonds = sim.freezing_.enabled() && M > set_up_bonds;
+    if (N != static_cast<std::int64_t>(sim.total_particles()) || (M != set_up_bonds && !created_bonds))
       unfit(file, "it holds " + std::to_string(N) + " particles and " + std::to_string(M) + " bonds, the scene makes " +
                       std::to_string(sim.total_particles()) + " and " + std::to_string(sim.total_bonds()));
 
@@ -391,9 +395,13 @@ struct CheckpointAccess {
       std::int64_t gid_i, gid_j;
       std::size_t row;
     };
-    std::vector<Ends> row_of(bonds.rows());
+    auto index_of_row = [&](std::size_t r) {
+      return bonds.filtered ? bonds.row_index[r] : bonds.row_offset + static_cast<std::int64_t>(r);
+    };
+    std::vector<Ends> row_of;
+    row_of.reserve(bonds.rows());
     for (std::size_t r = 0; r < bonds.rows(); ++r)
-      row_of[r] = {record.gid_i(bonds.row(r)), record.gid_j(bonds.row(r)), r};
+      if (index_of_row(r) < set_up_bonds) row_of.push_back({record.gid_i(bonds.row(r)), record.gid_j(bonds.row(r)), r});
     auto before = [](const Ends& x, const Ends& y) {
       return std::tie(x.gid_i, x.gid_j, x.row) < std::tie(y.gid_i, y.gid_j, y.row);
     };
@@ -406,6 +414,21 @@ struct CheckpointAccess {
       if (!found || !record.restore(sim.body_, k, bonds.row(std::prev(it)->row)))
         unfit(file, "it has no bond between particles " + std::to_string(b.gid_i(p, k)) + " and " +
                         std::to_string(b.gid_j(p, k)));
+    }
+    if (created_bonds) {
+      // The bonds made at run time, appended in their index order (the table's), as the run made them.
+      std::unordered_map<std::int64_t, std::size_t> local;
+      for (std::size_t a = 0; a < p.size(); ++a) local.emplace(p.global_id[a], a);
+      for (std::size_t r = 0; r < bonds.rows(); ++r) {
+        if (index_of_row(r) < set_up_bonds) continue;
+        const double* row = bonds.row(r);
+        if (!local.count(record.gid_i(row)) || !local.count(record.gid_j(row)))
+          unfit(file, "its bond " + std::to_string(index_of_row(r)) + " joins a particle this run does not hold");
+        if (index_of_row(r) != static_cast<std::int64_t>(b.size()))
+          unfit(file, "its bonds made at run time are not in index order");
+        record.unpack(sim.body_, row, [&](std::int64_t gid) { return static_cast<std::int32_t>(local.at(gid)); });
+      }
+      sim.bond_pass_.rebuild(sim.body_, sim.halo_.distributed());
     }
 
     // The parts' shared state, then the springs (which rebuild the contact list at the next step).

@@ -391,6 +391,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // Plasticity (docs/models/plasticity.md): the energy released by bonds re-formed at yield (J) and their count.
   if (sim.plasticity_enabled())
     for (const char* c : {"plastic_work", "bonds_yielded"}) columns.push_back(c);
+  // Freezing at a distance (docs/models/melting-freezing.md): the bonds made at run time so far.
+  if (sim.freezing_enabled()) columns.push_back("bonds_frozen");
   std::unique_ptr<CsvWriter> diagnostics;
   if (root) diagnostics = continued_csv(dir + "/diagnostics.csv", columns, restart_step);
   // Probes (src/run/parts/probes.hpp): measured inside the step, written here.
@@ -516,7 +518,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
                                    l.broken_bonds,
                                    l.imbalance(),
                                    l.relative_imbalance(),
-                                   double(n_bonds - sim.live_bonds()),
+                                   double(sim.total_bonds() - sim.live_bonds()),
                                    seconds_since(t_loop)};
         for (double s : sim.timers().seconds) row.push_back(s);
         if (sim.contacts_enabled()) {
@@ -546,6 +548,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
           row.push_back(l.plastic_work);
           row.push_back(static_cast<double>(sim.bonds_yielded()));
         }
+        if (sim.freezing_enabled()) row.push_back(static_cast<double>(sim.bonds_frozen()));
         if (diagnostics) diagnostics->row(row);
       }
       const double elapsed = seconds_since(t_loop);
@@ -589,7 +592,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // The final state: after the last completed step (also when interrupted or unstable, for inspection).
   if (scene.output.snapshots) write_snapshot();
   if (snapshots) snapshots->close();
-  const std::size_t bonds_broken = n_bonds - sim.live_bonds();
+  const std::size_t bonds_broken = sim.total_bonds() - sim.live_bonds();
   const std::int64_t bonds_melted = sim.melting_enabled() ? sim.bonds_melted() : 0;
   const std::int64_t bonds_yielded = sim.plasticity_enabled() ? sim.bonds_yielded() : 0;
   const double calving_seconds = sim.calving().enabled() ? comm.max(sim.calving().seconds()) : 0.0;
@@ -651,6 +654,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("timings_per_rank_seconds", timings_per_rank);
   if (sim.melting_enabled()) summary.add("bonds_melted", static_cast<long long>(bonds_melted));
   if (sim.plasticity_enabled()) summary.add("bonds_yielded", static_cast<long long>(bonds_yielded));
+  if (sim.freezing_enabled()) summary.add("bonds_frozen", static_cast<long long>(sim.bonds_frozen()));
   if (sim.calving().enabled())
     summary.add("calving", JsonObject()
                                .add("detections", static_cast<long long>(sim.calving().detections()))

@@ -34,12 +34,14 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       fracture_(scene_, body_),
       melting_(scene_, body_),
       plasticity_(scene_, body_),
+      freezing_(scene_, body_, halo_),
       external_forces_(scene_, body_, bond_pass_),
       integrator_(scene_),
       probes_(scene_, body_),
       calving_(scene_, body_) {
   halo_.set_images(body_.cell, body_.images);
   bond_pass_.rebuild(body_, halo_.distributed());
+  if (freezing_.enabled()) bond_pass_.set_created_from(freezing_.set_up_bonds());
   ledger_.energy_floor = energy_floor();
   boundaries_.set_initial_velocities(body_);
 }
@@ -96,6 +98,10 @@ void Simulation<D>::step(bool measure) {
     ScopedPhase timer(timers_, Phase::fracture);
     plasticity_.find_yielding_bonds(body_, bond_pass_, melting_);
   }
+  if (freezing_.enabled()) {
+    ScopedPhase timer(timers_, Phase::fracture);
+    freezing_.find_freezing_pairs(body_, bond_pass_.adjacency(), contacts_.list(), step_, dt_);
+  }
   if (probes_.due(step_)) {
     ScopedPhase timer(timers_, Phase::diagnostics);
     probes_.measure(body_, bond_pass_, halo_, step_, time());
@@ -124,6 +130,13 @@ void Simulation<D>::step(bool measure) {
   if (plasticity_.enabled()) {
     ScopedPhase timer(timers_, Phase::fracture);
     plasticity_.reform_yielded(body_);
+  }
+  if (freezing_.enabled()) {
+    ScopedPhase timer(timers_, Phase::fracture);
+    if (freezing_.create_picked(body_) > 0) {
+      bond_pass_.rebuild(body_, halo_.distributed());
+      contacts_.rebuild_list_next();
+    }
   }
   integrator_.check_stable(body_, sums, halo_, timers_, step_, dt_, critical_step_);
   ++step_;

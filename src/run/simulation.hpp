@@ -18,6 +18,7 @@
 #include "run/parts/energy_ledger.hpp"
 #include "run/parts/external_forces.hpp"
 #include "run/parts/fracture.hpp"
+#include "run/parts/freezing.hpp"
 #include "run/parts/halo.hpp"
 #include "run/parts/integrator.hpp"
 #include "run/parts/melting.hpp"
@@ -104,6 +105,12 @@ class Simulation {
   std::int64_t bonds_yielded() const;
   const Plasticity<D>& plasticity() const { return plasticity_; }
 
+  // Freezing at a distance ([materials.NAME.freezing], docs/models/melting-freezing.md): whether any material
+  // makes new bonds, and how many it made so far (bonds [freezing().set_up_bonds(), bonds().size())).
+  bool freezing_enabled() const { return freezing_.enabled(); }
+  std::int64_t bonds_frozen() const { return freezing_.created(body_); }
+  const Freezing<D>& freezing() const { return freezing_; }
+
   // A periodic body's mean stress over its cell (Pa, row-major; docs/models/periodic.md), from the bond loads
   // of the last force evaluation: sigma = -(1/V) sum over bonds of r (x) f_j (r = x_j - x_i, f_j the force on
   // end j; V the deformed cell's volume, in 2D its area times the thickness). Collective.
@@ -179,6 +186,7 @@ class Simulation {
   Fracture<D> fracture_;
   Melting<D> melting_;
   Plasticity<D> plasticity_;
+  Freezing<D> freezing_;
   ExternalForces<D> external_forces_;
   Integrator<D> integrator_;
   LedgerBook ledger_book_;

@@ -50,6 +50,15 @@ struct PlasticitySpec {
   double yield_compressive = std::numeric_limits<double>::infinity();  // sigma_yc, Pa (default: yield_tensile)
 };
 
+// [materials.NAME.freezing]: freezing at a distance (docs/models/melting-freezing.md). Each pair of particles
+// without a live bond, closer than distance (r_i + r_j), gains a new bond in a step with probability
+// 1 - exp(-rate dt), stress-free at its geometry of that step.
+struct FreezingSpec {
+  double rate = 0.0;       // lambda_f, 1/s
+  double distance = 1.0;   // the freezing distance over r_i + r_j, in (0, 1]
+  std::uint64_t seed = 1;  // of the freezing draws (Philox keyed by seed, the pair's ids, the step)
+};
+
 struct MaterialSpec {
   std::string name;
   double density = 0.0;  // kg/m^3
@@ -67,6 +76,7 @@ struct MaterialSpec {
   DistributionSpec strength_factor;
   std::optional<RheologySpec> rheology;      // absent: bonds never melt
   std::optional<PlasticitySpec> plasticity;  // absent: bonds never yield
+  std::optional<FreezingSpec> freezing;      // absent: no bond is made at run time
   bool has_particle_factors() const { return !young_factor.is_constant() || !strength_factor.is_constant(); }
 };
 

@@ -27,7 +27,20 @@ BondPass<D>::BondPass(const Scene& scene, const Body<D>& body)
 template <int D>
 void BondPass<D>::rebuild(const Body<D>& body, bool distributed) {
   adjacency_.build(body.particles, body.bonds, image_origins(body.particles, body.images));
-  type_ranges_ = bond_type_ranges(body.bonds);
+  if (created_from_ < body.bonds.size()) {
+    // The set-up bonds by type, then the created ones in runs of equal types.
+    Bonds<D> set_up;
+    set_up.type.assign(body.bonds.type.begin(), body.bonds.type.begin() + static_cast<std::ptrdiff_t>(created_from_));
+    set_up.i.resize(created_from_);
+    type_ranges_ = bond_type_ranges(set_up);
+    for (std::size_t k = created_from_; k < body.bonds.size(); ++k) {
+      if (k == created_from_ || type_ranges_.back().type != body.bonds.type[k])
+        type_ranges_.push_back({body.bonds.type[k], k, k});
+      type_ranges_.back().end = k + 1;
+    }
+  } else {
+    type_ranges_ = bond_type_ranges(body.bonds);
+  }
   interior_ranges_.clear();
   boundary_ranges_.clear();
   const std::size_t n_owned = body.particles.n_owned;

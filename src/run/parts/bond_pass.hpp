@@ -26,6 +26,9 @@ class BondPass {
   // The adjacency and the bond ranges, after the body was built or migrated. distributed: each type range
   // splits where its bonds start reaching a ghost (distribute_body and migrate order them so).
   void rebuild(const Body<D>& body, bool distributed);
+  // Bonds from `first` on were made at run time (freezing at a distance), in creation order: they are not grouped
+  // by type, and form a range per run of equal types after the set-up bonds' ranges.
+  void set_created_from(std::size_t first) { created_from_ = first; }
 
   // Forces and torques of every live bond into p.force / p.torque (owned particles), at the current state;
   // returns the elastic energy of the bonds counted here when need_energy. Waits for the ghost update.
@@ -61,6 +64,7 @@ class BondPass {
   bool failure_ = false;
   BondLoads loads_ = BondLoads::stored;
   bool has_run_ = false;
+  std::size_t created_from_ = static_cast<std::size_t>(-1);
   BondAdjacency adjacency_;
   BondWork<D> work_;
   std::vector<BondTypeRange> type_ranges_;

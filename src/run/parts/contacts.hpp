@@ -44,6 +44,11 @@ class Contacts {
     return n;
   }
   double bytes() const;
+  // The Verlet list as of the last evaluation (freezing at a distance takes its candidates from it).
+  const ContactList<D>& list() const { return list_; }
+  // New bonds were made between listed pairs: the next evaluation rebuilds the list (carrying the springs of the
+  // pairs still unbonded), which leaves the newly bonded pairs out.
+  void rebuild_list_next() { list_.position_at_build.clear(); }
   // pairs[a] += the pairs of the list with owned particle a as an end (a < n_owned).
   void count_pairs(std::size_t n_owned, std::vector<double>& pairs) const {
     for (std::size_t s = 0; s < list_.size(); ++s)
