@@ -4,13 +4,14 @@
 //    candidate pair once, and the ledger closes;
 //  - a new bond leaves the contact list and carries load: a refrozen pair pulled apart feels the bond's axial
 //    stiffness;
-//  - a run with new bonds continues bit for bit from a checkpoint;
+//  - a run with new bonds continues bit for bit from a checkpoint, and gives the same bits on 1 and 2 threads;
 //  - bad input: one clear message each.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -211,6 +212,17 @@ TEST(Freezing, RestartFromACheckpointRestoresTheNewBondsBitForBit) {
       run_numfrac("run --restart " + (again / "checkpoints" / "checkpoint_000000001000.h5").string() + " --quiet");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_EQ(diagnostics_rows(again), rows);
+  // The same bits on another thread count (the candidates are drawn per pair and created in global-id order).
+  const char* threads = std::getenv("OMP_NUM_THREADS");
+  const std::string saved = threads ? threads : "";
+  setenv("OMP_NUM_THREADS", saved == "2" ? "1" : "2", 1);
+  const fs::path other = dir / "other";
+  const CommandResult t = run_numfrac("run " + (dir / "impact.toml").string() + " --out " + other.string() +
+                                      " --steps 2000 --checkpoint-every 1000 --quiet");
+  if (threads) setenv("OMP_NUM_THREADS", saved.c_str(), 1);
+  else unsetenv("OMP_NUM_THREADS");
+  ASSERT_EQ(t.status, 0) << t.output;
+  EXPECT_EQ(diagnostics_rows(other), rows);
   fs::remove_all(dir);
 }
 

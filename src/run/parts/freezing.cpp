@@ -68,6 +68,9 @@ void Freezing<D>::find_freezing_pairs(const Body<D>& body, const BondAdjacency& 
   picked_.clear();
   const bool per_bond_arrays = !b.strength_factor.empty() || !body.bond_law.empty() || !body.bond_section.empty() ||
                                !body.bond_strength.empty() || !body.bond_temperature.empty();
+  // Per material, this step's freezing probability (one expm1 per material, not per pair).
+  std::vector<double> chance(law_of_material_.size());
+  for (std::size_t m = 0; m < chance.size(); ++m) chance[m] = probability(m, dt);
   // Per pair of the list: 1 a candidate (within the distance, no live bond), 2 a candidate that freezes.
   std::vector<std::uint8_t> state(list.size(), 0);
 #pragma omp parallel for schedule(static)
@@ -80,7 +83,7 @@ void Freezing<D>::find_freezing_pairs(const Body<D>& body, const BondAdjacency& 
     const Vec<D> d = p.position[c] - p.position[a];
     if (!(dot(d, d) < reach * reach)) continue;
     state[s] = 1;
-    if (freezing_draw(law.seed, p.global_id[a], p.global_id[c], step) <= -std::expm1(-law.rate * dt)) state[s] = 2;
+    if (freezing_draw(law.seed, p.global_id[a], p.global_id[c], step) <= chance[p.material[a]]) state[s] = 2;
   }
   candidates_ = 0;
   for (std::size_t s = 0; s < list.size(); ++s) {
