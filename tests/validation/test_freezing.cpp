@@ -48,30 +48,32 @@ std::size_t break_and_shrink(TestRun<D>& run) {
   return n;
 }
 
-TEST(Freezing, PairsWithinTheFreezingDistanceFreezeAtTheRateLaw) {
-  const double dt = 1.0e-6, rate = 1.0 / (50.0 * dt);  // lambda_f dt = 0.02
-  TestRun<2> run(frozen_plate(rate));
+// The rate law on a body whose former bonds' pairs (spacing a, now 0.99 a apart) are the candidates: the frozen
+// count after 25 and 100 steps of lambda_f dt = 0.02 (lambda_f t = 0.5, 2) is N0 (1 - exp(-lambda_f t)) within 4
+// binomial standard deviations; each new bond joins a former pair once, stress-free at 0.99 a; the ledger closes.
+template <int D>
+void check_rate_law(TestRun<D>& run, double dt, double spacing, std::size_t at_least) {
+  const double rate = 1.0 / (50.0 * dt);
   run.sim.set_dt(dt);
   const std::size_t candidates = break_and_shrink(run);
-  ASSERT_GT(candidates, 900u);
-  const Particles<2>& p = run.sim.particles();
+  ASSERT_GT(candidates, at_least);
+  const Particles<D>& p = run.sim.particles();
   std::set<std::pair<std::int64_t, std::int64_t>> former;
   for (std::size_t k = 0; k < candidates; ++k) {
     const std::int64_t gi = run.sim.bonds().gid_i(p, k), gj = run.sim.bonds().gid_j(p, k);
     former.insert({std::min(gi, gj), std::max(gi, gj)});
   }
   int steps = 0;
-  for (const int until : {25, 100}) {  // lambda_f t = 0.5, then 2
+  for (const int until : {25, 100}) {
     for (; steps < until; ++steps) run.sim.step(steps % 25 == 0);
     const double expected_fraction = -std::expm1(-rate * dt * steps);
     const double expected = expected_fraction * static_cast<double>(candidates);
     const double sigma = std::sqrt(static_cast<double>(candidates) * expected_fraction * (1.0 - expected_fraction));
     EXPECT_NEAR(static_cast<double>(run.sim.bonds_frozen()), expected, 4.0 * sigma) << "after " << steps << " steps";
-    std::cout << "after " << steps << " steps: " << run.sim.bonds_frozen() << " of " << candidates
+    std::cout << D << "D, after " << steps << " steps: " << run.sim.bonds_frozen() << " of " << candidates
               << " frozen, expected " << expected << " +- " << sigma << "\n";
   }
-  // Each new bond joins a former pair once, stress-free where it formed (the pairs have barely moved).
-  const Bonds<2>& b = run.sim.bonds();
+  const Bonds<D>& b = run.sim.bonds();
   std::set<std::pair<std::int64_t, std::int64_t>> joined;
   for (std::size_t k = candidates; k < b.size(); ++k) {
     const std::int64_t gi = b.gid_i(p, k), gj = b.gid_j(p, k);
@@ -79,12 +81,26 @@ TEST(Freezing, PairsWithinTheFreezingDistanceFreezeAtTheRateLaw) {
     EXPECT_TRUE(former.count({gi, gj})) << "bond " << k;
     EXPECT_TRUE(joined.insert({gi, gj}).second) << "pair frozen twice: bond " << k;
     EXPECT_TRUE(b.alive[k]);
-    EXPECT_NEAR(b.rest_length[k], 0.099, 1e-9);
+    EXPECT_NEAR(b.rest_length[k], 0.99 * spacing, 1e-9 * spacing);
   }
   run.sim.step(true);
   const EnergyLedger& l = run.sim.ledger();
   EXPECT_LT(l.elastic, 1e-12);
   EXPECT_LT(l.relative_imbalance(), 1e-9);
+}
+
+TEST(Freezing, PairsWithinTheFreezingDistanceFreezeAtTheRateLaw) {
+  TestRun<2> run(frozen_plate(1.0 / (50.0 * 1.0e-6)));
+  check_rate_law(run, 1.0e-6, 0.1, 900);
+}
+
+// The same in 3D: an FCC block (spacing 0.01 m; next neighbours 0.0141 m apart, beyond the freezing distance).
+TEST(Freezing, PairsWithinTheFreezingDistanceFreezeAtTheRateLaw3D) {
+  const double dt = 1.0e-7;
+  TestRun<3> run("\ndimension = 3\n" + rock() + "[materials.rock.freezing]\nrate = " + toml_number(1.0 / (50.0 * dt)) +
+                 "\nseed = 3\n" + lattice_table("fcc", "0.01") + box_geometry("0.0, 0.0, 0.0", "0.05, 0.05, 0.05") +
+                 "[contacts]\nmodel = \"linear\"\nstiffness = 1.0e-6\n" + auto_steps(100) + no_snapshots());
+  check_rate_law(run, dt, 0.01, 1000);
 }
 
 // A pair that froze is bonded: the contact list drops it, and pulling it apart meets the bond's axial stiffness.
