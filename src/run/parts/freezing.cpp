@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <tuple>
 #include <type_traits>
 
@@ -37,9 +38,11 @@ std::int64_t first_bond_of(const BondAdjacency& adjacency, std::size_t a) {
 
 template <int D>
 Freezing<D>::Freezing(const Scene& scene, const Body<D>& body, const Halo<D>& halo) : set_up_bonds_(body.bonds.size()) {
+  std::string first_freezing_material;
   for (const MaterialSpec& m : scene.materials) {
     Law law;
     if (m.freezing) {
+      if (first_freezing_material.empty()) first_freezing_material = m.name;
       law.on = true;
       law.rate = m.freezing->rate;
       law.distance = m.freezing->distance;
@@ -49,8 +52,8 @@ Freezing<D>::Freezing(const Scene& scene, const Body<D>& body, const Halo<D>& ha
     law_of_material_.push_back(law);
   }
   if (enabled_ && halo.distributed())
-    throw InputError(scene.file +
-                     ": key 'materials.*.freezing': freezing at a distance runs on one rank (run numfrac without "
+    throw InputError(scene.file + ": key 'materials." + first_freezing_material +
+                     ".freezing': freezing at a distance runs on one rank (run numfrac without "
                      "mpirun, or with one rank)");
 }
 
