@@ -120,6 +120,8 @@ class Simulation {
   // each (N) and its reference point (m) at the last measured step (every step when one has a mass).
   const RigidBoundaries<D>& rigid() const { return rigid_; }
   RigidBoundaries<D>& rigid() { return rigid_; }
+  // Material m's damping rate (1/s) from the next step on (Integrator::set_damping; not checkpointed).
+  void set_material_damping(std::size_t material, double g) { integrator_.set_damping(material, g); }
   // The contacts part (its law and the springs with each rigid boundary: run/parts/fretting.hpp reads them).
   const Contacts<D>& contacts() const { return contacts_; }
   const std::vector<Vec<D>>& wall_forces() const { return rigid_.forces(); }

@@ -1,8 +1,8 @@
 // Fretting validations (docs/fretting.md): a rigid disc pressed on a 2D lattice flat by a controlled force
 // against Hertz's line contact (Johnson, Contact Mechanics, 1985, ch. 4.2: a = sqrt(4 P R / (pi E*)),
-// p0 = 2 P / (pi a) for the load P per unit thickness), and then sheared by a tangential force Q < mu P
-// against Cattaneo and Mindlin's stick zone, c/a = sqrt(1 - Q / (mu P)) (Johnson 7.2); the Fretting part's cycle
-// accounting; bad [fretting] input.
+// p0 = 2 P / (pi a) for the load P per unit thickness), then displaced tangentially below sliding against Cattaneo
+// and Mindlin's stick zone, c/a = sqrt(1 - Q / (mu P)) (Johnson 7.2), and cycled against Mindlin and Deresiewicz's
+// energy per cycle and into gross slip; the Fretting part's cycle accounting; bad [fretting] input.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -31,16 +31,29 @@ double top_row(double depth) {
 }
 
 std::string pressed_flat(double half_width, double depth, double load, double friction,
-                         const std::string& x_control = "\"fixed\"", const std::string& extra = "") {
+                         const std::string& x_control = "\"fixed\"", const std::string& extra = "",
+                         const std::string& contacts_extra = "") {
   const double center_y = top_row(depth) + 0.5 * kSpacing + kRadius + 1.0e-7;
   return "dimension = 2\n" + material_table("flat", "1000.0", "1.0e9", "0.25", "damping = 4.0e4\n") +
          lattice_table("triangular", toml_number(kSpacing)) +
          box_geometry(toml_number(-half_width) + ", 0.0", toml_number(half_width) + ", " + toml_number(depth)) +
-         "[contacts]\nmodel = \"linear\"\nfriction = 0.0\n[indenters.pad]\nshape = \"disc\"\nradius = " +
-         toml_number(kRadius) + "\ncenter = [0.0, " + toml_number(center_y) + "]\nfriction = " + toml_number(friction) +
-         "\nmass = 0.001\n" + (x_control.empty() ? std::string() : "x = " + x_control + "\n") +
+         "[contacts]\nmodel = \"linear\"\nfriction = 0.0\n" + contacts_extra +
+         "[indenters.pad]\nshape = \"disc\"\nradius = " + toml_number(kRadius) + "\ncenter = [0.0, " +
+         toml_number(center_y) + "]\nfriction = " + toml_number(friction) + "\nmass = 0.001\n" +
+         (x_control.empty() ? std::string() : "x = " + x_control + "\n") +
          "y = { force = { type = \"ramp\", to = " + toml_number(-load) + ", end = 4.0e-4 } }\nrz = \"fixed\"\n" +
          fixed_group("base", "-1.0, -1.0", "1.0, 1.0e-4") + auto_steps(10) + no_snapshots() + extra;
+}
+
+// A time function table rising from 0 at t0 to `value` at t1 as (1 - cos)/2, so that it starts and stops at rest.
+std::string smooth_ramp(double t0, double t1, double value, int knots = 40) {
+  std::string points = "[[0.0, 0.0]";
+  for (int k = 0; k <= knots; ++k) {
+    const double s = static_cast<double>(k) / knots;
+    points +=
+        ", [" + toml_number(t0 + s * (t1 - t0)) + ", " + toml_number(0.5 * value * (1.0 - std::cos(M_PI * s))) + "]";
+  }
+  return "{ type = \"table\", points = " + points + "] }";
 }
 
 // Steps the run to time t (measuring every 100 steps).
@@ -80,38 +93,178 @@ namespace {
 // The load that gives a Hertz half-width of `a` (m) on the flat, N per the 1 mm thickness.
 double hertz_load(double a) { return M_PI * kYoung * a * a / (4.0 * kRadius) * kThickness; }
 
+// The tangential contact spring of the partial-slip tests: k_t = 30 k_n. A spring at its cap is stretched by
+// mu f_n / k_t; at the default k_t (0.86 k_n, about E t) that is 3 um at the stick zone's edge, more than Cattaneo's
+// slip there (1 um at x = 0.8 a for Q = 0.44 mu P), so the springs took up the slip and the edges stayed below mu p.
+const std::string kStiffTangentialSpring = "tangential_ratio = 30.0\n";
+
+// The contact's half-width and its stick zone's from central second moments (about each distribution's own mean):
+// on an elastic flat under a rigid pad (Dundurs' beta = 0.375 for nu = 0.25) the tangential traction shifts the
+// pressure and the stick zone against the pad's centre (by 0.5 and 0.6 spacings at Q = 0.44 mu P).
+struct CentralWidths {
+  double a = 0.0, c = 0.0;
+};
+CentralWidths central_widths(const std::vector<IndenterContact<2>>& contacts) {
+  double sum_f = 0.0, sum_fx = 0.0, sum_fxx = 0.0, sum_m = 0.0, sum_mx = 0.0, sum_mxx = 0.0;
+  for (const IndenterContact<2>& c : contacts) {
+    const double x = c.offset[0], margin = std::max(0.0, c.friction_cap - norm(c.tangential_force));
+    sum_f += c.normal_force, sum_fx += c.normal_force * x, sum_fxx += c.normal_force * x * x;
+    sum_m += margin, sum_mx += margin * x, sum_mxx += margin * x * x;
+  }
+  CentralWidths w;
+  if (sum_f > 0.0) w.a = 2.0 * std::sqrt(sum_fxx / sum_f - (sum_fx / sum_f) * (sum_fx / sum_f));
+  if (sum_m > 0.0) w.c = 2.0 * std::sqrt(sum_mxx / sum_m - (sum_mx / sum_m) * (sum_mx / sum_m));
+  return w;
+}
+
 }  // namespace
 
-// Cattaneo and Mindlin: pressed without friction, then given mu = 0.5 and a tangential force Q ramped to 0.3 and
-// 0.6 of mu P and held. The springs carry Q; the stick zone's half-width c (from the second moment of the
-// springs' friction margins) shrinks as Q grows, but on this flat (a = 10 spacings) it stays wider than Cattaneo's
-// c/a = sqrt(1 - Q / (mu P)): measured +5.2 % at 0.3 and +23.6 % at 0.6, and no spring reaches its cap
-// (docs/fretting.md: the contacts' own tangential compliance, in series with the flat's, spreads the traction).
-// Asserted: what this size meets, c/a between Cattaneo's and 1.3 times it, and c(0.6) < c(0.3).
-TEST(Fretting, TangentialForceBelowSlidingShrinksTheStickZone) {
+// Cattaneo and Mindlin: pressed without friction, then given mu = 0.5 and the pad's x displaced by a smooth ramp
+// ((1 - cos)/2 over 1.6 ms, at rest at its end) to 40 and 80 um, which load the contact to Q = 0.22 and 0.44 mu P.
+// The stick zone's half-width c (central second moment of the springs' friction margins mu f_n - |f_t|, zero where
+// they slide) against Cattaneo's c/a = sqrt(1 - Q / (mu P)) (Johnson 7.2) for the measured Q and P, within 5 %.
+// A force-controlled Q (the 1 g pad then rings in x) and the default tangential spring left the edges below their
+// cap (c/a +23.6 % at 0.6 mu P); what is left at 0.44 is the rigid pad's normal-tangential coupling (docs/fretting.md).
+TEST(Fretting, TangentialLoadBelowSlidingHasCattaneosStickZone) {
   const double mu = 0.5, load = hertz_load(10.0 * kSpacing);
   double previous = 1.0;
-  for (const double ratio : {0.3, 0.6}) {
-    const std::string x_force =
-        "{ force = { type = \"ramp\", to = " + toml_number(ratio * mu * load) + ", start = 6.0e-4, end = 1.0e-3 } }";
-    TestRun<2> run(pressed_flat(0.04, 0.04, load, 0.0, x_force));
+  for (const double displacement : {4.0e-5, 8.0e-5}) {
+    const std::string x_control = "{ displacement = " + smooth_ramp(6.0e-4, 2.2e-3, displacement) + " }";
+    TestRun<2> run(pressed_flat(0.04, 0.04, load, 0.0, x_control, "", kStiffTangentialSpring));
     run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
     run_to(run.sim, 6.0e-4);
     run.sim.rigid().set_friction(0, mu);
-    run_to(run.sim, 1.4e-3);
-    const LineContactFigures f = line_contact_figures(indenter_contacts(run.sim, 0), kSpacing, kThickness);
-    const double expected = std::sqrt(1.0 - f.tangential / (mu * f.load)), measured = f.stick_half_width / f.half_width;
+    run_to(run.sim, 2.2e-3);
+    const std::vector<IndenterContact<2>> contacts = indenter_contacts(run.sim, 0);
+    const LineContactFigures f = line_contact_figures(contacts, kSpacing, kThickness);
+    const CentralWidths w = central_widths(contacts);
+    const double ratio = f.tangential / (mu * f.load), expected = std::sqrt(1.0 - ratio), measured = w.c / w.a;
     std::printf(
-        "cattaneo Q/muP = %.3f (disc %.4f): c = %.4g m, a = %.4g m, c/a = %.4f (theory %.4f, %+.2f %%); "
-        "%zu of %zu below their cap\n",
-        f.tangential / (mu * f.load), -run.sim.rigid().forces()[0][0] / (mu * f.load), f.stick_half_width, f.half_width,
-        measured, expected, 100.0 * (measured / expected - 1.0), f.stuck, f.touching);
-    EXPECT_NEAR(f.tangential / (mu * f.load), ratio, 0.01);
-    EXPECT_GT(measured, 0.98 * expected);
-    EXPECT_LT(measured, 1.3 * expected);
+        "cattaneo X = %.3g m: Q/muP = %.4f (disc %.4f), c = %.4g m, a = %.4g m, c/a = %.4f (theory %.4f, %+.2f %%; "
+        "about the pad's centre %.4f); %zu of %zu below their cap; dt %.3g\n",
+        displacement, ratio, -run.sim.rigid().forces()[0][0] / (mu * f.load), w.c, w.a, measured, expected,
+        100.0 * (measured / expected - 1.0), f.stick_half_width / f.half_width, f.stuck, f.touching, run.sim.dt());
+    EXPECT_NEAR(ratio, displacement == 4.0e-5 ? 0.22 : 0.44, 0.03);
+    EXPECT_NEAR(measured / expected, 1.0, 0.05);
     EXPECT_LT(measured, previous - 0.05);
     previous = measured;
   }
+}
+
+namespace {
+
+// Mindlin and Deresiewicz's energy per cycle of a cylinder in partial slip (per the thickness t), for load P per unit
+// thickness, Hertz half-width a and peak pressure p0, and the stick zone c/a = sqrt(1 - Q*/(mu P)) at the
+// amplitude Q*. Cattaneo's slip in c < |x| < a under a monotonic Q (Johnson, Contact Mechanics, 1985, 7.2) is
+// s(x) = mu p0 / (a E*) (x sqrt(x^2 - c^2) - c^2 acosh(x/c)); a reversal by 2 Q* is Cattaneo's problem with 2 mu and
+// 2 Q* (Mindlin and Deresiewicz 1953; Johnson 7.4-7.5), so each half cycle slips the zone by 2 s(x) against mu p,
+// and W = 8 mu^2 p0^2 / (a E*) int_c^a sqrt(1 - x^2/a^2) (x sqrt(x^2 - c^2) - c^2 acosh(x/c)) dx, by Simpson's rule.
+double mindlin_cylinder_loop_energy(double mu, double p0, double a, double e_star, double c) {
+  auto integrand = [&](double x) {
+    const double slip =
+        x * std::sqrt(std::max(0.0, x * x - c * c)) - (c > 0.0 ? c * c * std::acosh(std::max(1.0, x / c)) : 0.0);
+    return std::sqrt(std::max(0.0, 1.0 - x * x / (a * a))) * slip;
+  };
+  const int n = 4000;
+  const double h = (a - c) / n;
+  double sum = integrand(c) + integrand(a);
+  for (int k = 1; k < n; ++k) sum += (k % 2 == 1 ? 4.0 : 2.0) * integrand(c + k * h);
+  return 8.0 * mu * mu * p0 * p0 / (a * e_star) * (sum * h / 3.0) * kThickness;
+}
+
+// One cycle's loop of the pad: the work sum Q dX (trapezoids), Q's half range and its zero crossings.
+struct Loop {
+  double work = 0.0, q_min = 0.0, q_max = 0.0, x_min = 0.0, x_max = 0.0, rising_zero = 0.0, falling_zero = 0.0;
+  bool started = false, rose = false, fell = false;
+  double last_x = 0.0, last_q = 0.0;
+  void add(double x, double q) {
+    if (!started) {
+      q_min = q_max = q, x_min = x_max = x, started = true;
+    } else {
+      work += 0.5 * (q + last_q) * (x - last_x);
+      // The first crossing of each branch: Q rising while X rises, falling while X falls (the ring after a turn
+      // crosses zero back and forth near the turn).
+      if (last_q < 0.0 && q >= 0.0 && x > last_x && !rose)
+        rising_zero = last_x + (x - last_x) * (-last_q / (q - last_q)), rose = true;
+      if (last_q > 0.0 && q <= 0.0 && x < last_x && !fell)
+        falling_zero = last_x + (x - last_x) * (last_q / (last_q - q)), fell = true;
+    }
+    q_min = std::min(q_min, q), q_max = std::max(q_max, q), x_min = std::min(x_min, x), x_max = std::max(x_max, x);
+    last_x = x, last_q = q;
+  }
+  double q_amplitude() const { return 0.5 * (q_max - q_min); }
+  double x_amplitude() const { return 0.5 * (x_max - x_min); }
+  double slip() const { return 0.5 * std::fabs(rising_zero - falling_zero); }
+};
+
+}  // namespace
+
+// Cyclic slip (Mindlin and Deresiewicz): the flat pressed without friction and settled by its damping, then
+// mu = 0.5, no damping, k_t = 10 k_n, and the pad's x driven by a displacement (a smooth table, at rest at each
+// turn): raised to amplitude1 by (1 - cos)/2, one cycle amplitude1 cos (partial slip, measured), a half cycle down
+// to -amplitude2, one cycle -amplitude2 cos (gross slip, measured). The partial-slip loop's area against Mindlin's W
+// for the measured Q*: -15.9 % (the stick zone 2-4 % too wide, and W steep in it: docs/fretting.md), 20 % asserted.
+// In gross slip Q* reaches mu P (the pad's spikes over the lattice: within 5 %) and the loop is a rectangle of
+// height 2 mu P and the width of its own slip.
+TEST(Fretting, CyclicSlipDissipatesMindlinsEnergyAndGrossSlipIsRectangular) {
+  const double mu = 0.5, a_hertz = 10.0 * kSpacing, load = hertz_load(a_hertz);
+  // A cycle of 1 ms is six periods of the flat's lowest mode (4 depth / c = 0.16 ms); amplitude1 loads the contact to
+  // Q* = 0.43 mu P, amplitude2 is about five times the displacement at which it slides.
+  const double period = 1.0e-3, amplitude1 = 8.0e-5, amplitude2 = 1.0e-3;
+  const double t0 = 6.0e-4, t1 = t0 + 0.5 * period, t2 = t1 + period, t3 = t2 + 0.5 * period, t4 = t3 + period;
+  std::string points = "[[0.0, 0.0]";
+  auto segment = [&](double start, double length, auto x_of) {
+    const int knots = 200;
+    for (int k = 1; k <= knots; ++k) {
+      const double s = static_cast<double>(k) / knots;
+      points += ", [" + toml_number(start + s * length) + ", " + toml_number(x_of(s)) + "]";
+    }
+  };
+  points += ", [" + toml_number(t0) + ", 0.0]";
+  segment(t0, t1 - t0, [&](double s) { return 0.5 * amplitude1 * (1.0 - std::cos(M_PI * s)); });
+  segment(t1, period, [&](double s) { return amplitude1 * std::cos(2.0 * M_PI * s); });
+  segment(t2, t3 - t2, [&](double s) {
+    return 0.5 * (amplitude1 + amplitude2) * std::cos(M_PI * s) + 0.5 * (amplitude1 - amplitude2);
+  });
+  segment(t3, period, [&](double s) { return -amplitude2 * std::cos(2.0 * M_PI * s); });
+  TestRun<2> run(pressed_flat(0.04, 0.04, load, 0.0,
+                              "{ displacement = { type = \"table\", points = " + points + "] } }", "",
+                              "tangential_ratio = 10.0\n"));
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  run_to(run.sim, t0);
+  const LineContactFigures pressed = line_contact_figures(indenter_contacts(run.sim, 0), kSpacing, kThickness);
+  run.sim.rigid().set_friction(0, mu);
+  run.sim.set_material_damping(0, 0.0);
+  const double x_start = run.sim.rigid().positions()[0][0];
+  Loop partial, gross;
+  double load_sum = 0.0;
+  std::int64_t samples = 0;
+  while (run.sim.time() < t4) {
+    run.sim.step(run.sim.step_index() % 100 == 0);
+    const double t = static_cast<double>(run.sim.step_index() - 1) * run.sim.dt();
+    const double x = run.sim.rigid().positions()[0][0] - x_start, q = -run.sim.rigid().forces()[0][0];
+    if (t >= t1 && t <= t2) partial.add(x, q), load_sum += run.sim.rigid().forces()[0][1], ++samples;
+    if (t >= t3 && t <= t4) gross.add(x, q);
+  }
+  // Mindlin's W for the partial-slip loop's Q* and the mean load over it (the pad's Hertz figures from that load).
+  const double p_line = load_sum / static_cast<double>(samples) / kThickness;
+  const double a = std::sqrt(4.0 * p_line * kRadius / (M_PI * kYoung)), p0 = 2.0 * p_line / (M_PI * a);
+  const double mu_p = mu * p_line * kThickness, ratio = partial.q_amplitude() / mu_p;
+  const double w_mindlin = mindlin_cylinder_loop_energy(mu, p0, a, kYoung, a * std::sqrt(1.0 - ratio));
+  std::printf(
+      "cyclic slip: pressed load %.5g N; partial: X* %.4g m, Q*/(mu P) %.4f, loop %.5g J, Mindlin %.5g J (%+.2f %%); "
+      "gross: X* %.4g m, Q*/(mu P) %.4f, slip %.4g m (zeros %.4g, %.4g), loop %.5g J, 4 mu P s %.5g J (%+.2f %%); dt "
+      "%.3g, %lld steps\n",
+      pressed.load, partial.x_amplitude(), ratio, partial.work, w_mindlin, 100.0 * (partial.work / w_mindlin - 1.0),
+      gross.x_amplitude(), gross.q_amplitude() / mu_p, gross.slip(), gross.rising_zero, gross.falling_zero, gross.work,
+      4.0 * mu_p * gross.slip(), 100.0 * (gross.work / (4.0 * mu_p * gross.slip()) - 1.0), run.sim.dt(),
+      static_cast<long long>(run.sim.step_index()));
+  EXPECT_GT(ratio, 0.3);
+  EXPECT_LT(ratio, 0.9);
+  EXPECT_NEAR(partial.work / w_mindlin, 1.0, 0.20);
+  EXPECT_NEAR(gross.q_amplitude() / mu_p, 1.0, 0.05);
+  EXPECT_GT(gross.slip(), 0.5 * gross.x_amplitude());
+  EXPECT_NEAR(gross.work / (4.0 * mu_p * gross.slip()), 1.0, 0.05);
 }
 
 // The Fretting part's accounting on a small flat (20 x 5 mm, about 120 particles) pressed by 5 N and slid by

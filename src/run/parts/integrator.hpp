@@ -34,6 +34,10 @@ class Integrator {
   void check_stable(const Body<D>& body, const LeapfrogSums& s, const Halo<D>& halo, PhaseTimers& timers,
                     std::int64_t step, double dt, double critical_step) const;
 
+  // Material m's damping rate g (1/s) from the next step on, for the free particles (controlled groups keep the
+  // rate they were set up with): a body settled by damping and then loaded without it (tests/validation).
+  void set_damping(std::size_t material, double g) { damping_of_material_.at(material) = g; }
+
  private:
   std::vector<double> damping_of_material_;  // 1/s
   Vec<D> gravity_{};                         // m/s^2
