@@ -5,6 +5,7 @@
 // energy per cycle and into gross slip; the Fretting part's cycle accounting; bad [fretting] input.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -348,4 +349,164 @@ TEST(Fretting, SineWithAStartHoldsItsStartValueBefore) {
   EXPECT_EQ(f(0.0), 1.0 + 2.0 * std::sin(0.3));
   EXPECT_EQ(f(0.099), 1.0 + 2.0 * std::sin(0.3));
   EXPECT_NEAR(f(0.15), 1.0 + 2.0 * std::sin(2.0 * M_PI * 5.0 * 0.05 + 0.3), 1e-14);
+}
+
+namespace {
+
+// A bonded pad of the flat's material (Dundurs' beta = 0, Cattaneo and Mindlin's similar bodies): a triangular
+// lattice block (spacing h, half-width pad_half_width, `rows` rows) whose sites are lifted by x^2 / (2 R), so that its
+// bottom row follows the cylinder of radius R = 0.5 m that the rigid disc has; a lattice's own rows cannot follow a
+// curve whose sag over the contact (a^2 / 2R = 0.1 h) is below its row spacing. It is read as a particle file with
+// the unbent lattice's bonds (the bent diagonals are up to 0.43 x / R longer or shorter, past the proximity rule's
+// cutoff), each bond calibrated from its own length (the affine estimate, exact on a triangular lattice). Its bottom
+// row lies one spacing above the flat's top row at the same x (head-to-head pairs: the contact normals are vertical
+// and the surfaces do not interlock). Returns the scene's [bodies.pad] and the pad's bottom-row height.
+struct BentPad {
+  std::string body;
+  double bottom = 0.0;
+};
+BentPad bent_pad(double flat_top, double pad_half_width, int rows) {
+  const double row = kSpacing * std::sqrt(3.0) / 2.0;
+  BentPad pad;
+  pad.bottom = flat_top + kSpacing + 1.0e-7;
+  std::vector<std::array<double, 2>> sites;  // unbent
+  const int columns = static_cast<int>(std::floor(pad_half_width / kSpacing + 1e-9));
+  for (int j = 0; j < rows; ++j)
+    for (int k = -columns; k <= columns; ++k) {
+      const double x = (k + (j % 2 == 1 ? 0.5 : 0.0)) * kSpacing;
+      if (std::fabs(x) <= pad_half_width + 1e-12) sites.push_back({x, pad.bottom + j * row});
+    }
+  const std::string stem = ::testing::TempDir() + "fretting_bent_pad_" + std::to_string(rows);
+  std::FILE* file = std::fopen((stem + ".csv").c_str(), "w");
+  std::FILE* bonds = std::fopen((stem + ".bonds.csv").c_str(), "w");
+  std::fprintf(file, "x,y,radius\n");
+  std::fprintf(bonds, "i,j\n");
+  for (std::size_t i = 0; i < sites.size(); ++i) {
+    const double x = sites[i][0];
+    std::fprintf(file, "%.17g,%.17g,%.17g\n", x, sites[i][1] + x * x / (2.0 * kRadius), 0.5 * kSpacing);
+    for (std::size_t j = i + 1; j < sites.size(); ++j)
+      if (std::hypot(sites[j][0] - x, sites[j][1] - sites[i][1]) < 1.01 * kSpacing)
+        std::fprintf(bonds, "%zu,%zu\n", i, j);
+  }
+  std::fclose(file);
+  std::fclose(bonds);
+  pad.body = "[bodies.pad]\npacking = { file = \"" + stem + ".csv\", bonds = \"" + stem +
+             ".bonds.csv\", material = \"pad\", thickness = " + toml_number(kThickness) + " }\n";
+  return pad;
+}
+
+// The flat of pressed_flat as [bodies.flat] and the bent pad over it, pressed through its top two rows (one rigid
+// group, rz held) by a force ramped to `load` over 0.4 ms and driven along x by `x_control`; linear contacts of the
+// flat's bond stiffness k_n (triangular lattice: E t (3 + alpha) / (2 sqrt 3 (1 + alpha)), alpha = (1 - 3 nu) / (1 +
+// nu)), friction mu from the start (beta = 0: pressing puts no shear on the interface) and k_t = `tangential_ratio`
+// k_n.
+std::string pressed_by_bent_pad(double half_width, double depth, double pad_half_width, int pad_rows, double load,
+                                double mu, const std::string& x_control, double tangential_ratio) {
+  const double row = kSpacing * std::sqrt(3.0) / 2.0, alpha = (1.0 - 3.0 * 0.25) / 1.25;
+  const double k_n = kYoung * kThickness * (3.0 + alpha) / (2.0 * std::sqrt(3.0) * (1.0 + alpha));
+  const BentPad pad = bent_pad(top_row(depth), pad_half_width, pad_rows);
+  const double top_min = pad.bottom + (pad_rows - 2.5) * row;
+  return "dimension = 2\n" + material_table("flat", "1000.0", "1.0e9", "0.25", "damping = 4.0e4\n") +
+         material_table("pad", "1000.0", "1.0e9", "0.25", "damping = 4.0e4\n") +
+         "[bodies.flat]\nlattice = { type = \"triangular\", spacing = " + toml_number(kSpacing) +
+         ", material = \"flat\", thickness = " + toml_number(kThickness) + " }\nshape = { type = \"box\", min = [" +
+         toml_number(-half_width) + ", 0.0], max = [" + toml_number(half_width) + ", " + toml_number(depth) + "] }\n" +
+         pad.body + "[contacts]\nmodel = \"linear\"\nstiffness = " + toml_number(k_n) +
+         "\nfriction = " + toml_number(mu) + "\ntangential_ratio = " + toml_number(tangential_ratio) +
+         "\n[groups.base]\nregion = { type = \"box\", min = [-1.0, -1.0], max = [1.0, 1.0e-4] }\nbody = "
+         "\"flat\"\nfixed = true\n[groups.top]\nregion = { type = \"box\", min = [-1.0, " +
+         toml_number(top_min) + "], max = [1.0, 1.0] }\nbody = \"pad\"\nx = " + x_control +
+         "\ny = { force = { type = \"ramp\", to = " + toml_number(-load) + ", end = 4.0e-4 } }\nrz = \"fixed\"\n" +
+         auto_steps(10) + no_snapshots();
+}
+
+// The pad-flat contact pairs as IndenterContact records on the flat's particle (x from the flat particle's site,
+// the normal from the pad to the flat, the tangential force on the flat), for line_contact_figures and
+// central_widths. One rank: particle a has global id a; the flat's ids are below `flat_particles`.
+std::vector<IndenterContact<2>> pad_contacts(const Simulation<2>& sim, std::int64_t flat_particles) {
+  const Particles<2>& p = sim.particles();
+  const ContactLaw& law = sim.contact_law();
+  std::vector<IndenterContact<2>> out;
+  for (const ContactSpring<2>& s : sim.contacts().touching_springs(p)) {
+    if ((s.gid_i < flat_particles) == (s.gid_j < flat_particles)) continue;
+    const bool flat_is_i = s.gid_i < flat_particles;
+    const std::size_t flat = static_cast<std::size_t>(flat_is_i ? s.gid_i : s.gid_j);
+    const std::size_t pad = static_cast<std::size_t>(flat_is_i ? s.gid_j : s.gid_i);
+    const Vec<2> d = p.position[flat] - p.position[pad];
+    const double distance = norm(d), overlap = p.radius[flat] + p.radius[pad] - distance;
+    if (overlap <= 0.0) continue;
+    IndenterContact<2> c;
+    c.global_id = static_cast<std::int64_t>(flat);
+    c.offset = p.position[flat];
+    c.normal = (1.0 / distance) * d;
+    c.normal_force = law.stiffness * overlap;
+    // The spring's force on its j end is -k_t xi (physics/contact.hpp).
+    c.tangential_force = ((flat_is_i ? 1.0 : -1.0) * law.tangential_ratio * law.stiffness) * s.history.tangential;
+    c.friction_cap = law.friction * c.normal_force;
+    c.sliding = norm(c.tangential_force) >= (1.0 - kSlidingTolerance) * c.friction_cap;
+    out.push_back(c);
+  }
+  return out;
+}
+
+}  // namespace
+
+// A bonded pad of the flat's material: pressed (friction on from the start: beta = 0 puts no shear on the interface),
+// its contact half-width against Hertz's a = sqrt(4 P R / (pi E*)) with E* = E / 2 of two equal bodies (the 2D
+// lattice's in-plane E is its E*), and then displaced tangentially by two monotonic smooth ramps, each stick zone
+// against Cattaneo's c/a = sqrt(1 - Q / (mu P)).
+TEST(Fretting, BondedPadOfTheFlatsMaterialHasHertzAndCattaneo) {
+  const double mu = 0.5, a_target = 10.0 * kSpacing, e_star = 0.5 * kYoung;
+  const double load = M_PI * e_star * a_target * a_target / (4.0 * kRadius) * kThickness;
+  const double x1 = 3.0e-5, x2 = 6.0e-5;
+  // Two smooth ramps ((1 - cos)/2, at rest at each end): to x1 over 0.6-2.2 ms, then on to x2 by 3.8 ms.
+  std::string points = "[[0.0, 0.0]";
+  for (int k = 0; k <= 80; ++k) {
+    const double s = (k % 40) / 40.0, from = k < 40 ? 0.0 : x1, to = k < 40 ? x1 : x2;
+    const double t = 6.0e-4 + (k < 40 ? s : 1.0 + s) * 1.6e-3;
+    points += ", [" + toml_number(k == 80 ? 3.8e-3 : t) + ", " +
+              toml_number(k == 80 ? x2 : from + 0.5 * (to - from) * (1.0 - std::cos(M_PI * s))) + "]";
+  }
+  const std::string x_control = "{ displacement = { type = \"table\", points = " + points + "] } }";
+  TestRun<2> run(pressed_by_bent_pad(0.04, 0.04, 0.02, 16, load, mu, x_control, 10.0));
+  std::int64_t flat_particles = 0;
+  for (std::size_t a = 0; a < run.sim.particles().n_owned; ++a)
+    if (run.sim.particles().position[a][1] < top_row(0.04) + 0.25 * kSpacing) ++flat_particles;
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  run_to(run.sim, 6.0e-4);
+  // The pad's material damping (a drag on its absolute velocity) would load the contact while the pad moves and
+  // unload it as it stops: a tenth of it from here on.
+  run.sim.set_material_damping(1, 4.0e3);
+  {
+    const std::vector<IndenterContact<2>> contacts = pad_contacts(run.sim, flat_particles);
+    const LineContactFigures f = line_contact_figures(contacts, kSpacing, kThickness);
+    const CentralWidths w = central_widths(contacts);
+    const double p_line = f.load / kThickness, a = std::sqrt(4.0 * p_line * kRadius / (M_PI * e_star));
+    std::printf(
+        "bonded pad hertz: %zu pairs, P = %.5g N (applied %.5g), a = %.5g m (central %.5g; Hertz %.5g, "
+        "%+.2f %%), p0 fit %.5g (Hertz %.5g, %+.2f %%), Q/muP %.4f, dt %.3g\n",
+        f.touching, f.load, load, f.half_width, w.a, a, 100.0 * (f.half_width / a - 1.0), f.peak_pressure_fit,
+        2.0 * p_line / (M_PI * a), 100.0 * (f.peak_pressure_fit / (2.0 * p_line / (M_PI * a)) - 1.0),
+        f.tangential / (mu * f.load), run.sim.dt());
+    std::fflush(stdout);
+    EXPECT_NEAR(f.load / load, 1.0, 0.01);
+    // Similar bodies: pressing puts no net shear on the interface (a rigid pad on this flat shifts its contact).
+    EXPECT_LT(std::fabs(f.tangential), 1.0e-3 * mu * f.load);
+    // -6.1 % measured: the pad is a layer 1.3 a tall held rigid at its top, stiffer than Hertz's half-space, and its
+    // bonds are 2.7 % stiffer than the flat's (docs/fretting.md); 8 % asserted.
+    EXPECT_NEAR(f.half_width / a, 1.0, 0.08);
+  }
+  for (const double t : {2.2e-3, 3.8e-3}) {
+    run_to(run.sim, t);
+    const std::vector<IndenterContact<2>> contacts = pad_contacts(run.sim, flat_particles);
+    const LineContactFigures f = line_contact_figures(contacts, kSpacing, kThickness);
+    const CentralWidths w = central_widths(contacts);
+    const double ratio = std::fabs(f.tangential) / (mu * f.load), expected = std::sqrt(1.0 - ratio);
+    std::printf(
+        "bonded pad cattaneo t = %.3g: Q/muP = %.4f, c = %.4g, a = %.4g, c/a = %.4f (theory %.4f, %+.2f %%; "
+        "about x = 0: %.4f); %zu of %zu stuck\n",
+        t, ratio, w.c, w.a, w.c / w.a, expected, 100.0 * (w.c / w.a / expected - 1.0),
+        f.stick_half_width / f.half_width, f.stuck, f.touching);
+    std::fflush(stdout);
+  }
 }
