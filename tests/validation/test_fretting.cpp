@@ -453,30 +453,16 @@ std::vector<IndenterContact<2>> pad_contacts(const Simulation<2>& sim, std::int6
 
 // A bonded pad of the flat's material: pressed (friction on from the start: beta = 0 puts no shear on the interface),
 // its contact half-width against Hertz's a = sqrt(4 P R / (pi E*)) with E* = E / 2 of two equal bodies (the 2D
-// lattice's in-plane E is its E*), and then displaced tangentially by two monotonic smooth ramps, each stick zone
-// against Cattaneo's c/a = sqrt(1 - Q / (mu P)).
-TEST(Fretting, BondedPadOfTheFlatsMaterialHasHertzAndCattaneo) {
+// lattice's in-plane E is its E*). Its stick zone and cyclic energy are not measured (docs/fretting.md).
+TEST(Fretting, BondedPadOfTheFlatsMaterialPressesWithoutShearAndNearHertz) {
   const double mu = 0.5, a_target = 10.0 * kSpacing, e_star = 0.5 * kYoung;
   const double load = M_PI * e_star * a_target * a_target / (4.0 * kRadius) * kThickness;
-  const double x1 = 3.0e-5, x2 = 6.0e-5;
-  // Two smooth ramps ((1 - cos)/2, at rest at each end): to x1 over 0.6-2.2 ms, then on to x2 by 3.8 ms.
-  std::string points = "[[0.0, 0.0]";
-  for (int k = 0; k <= 80; ++k) {
-    const double s = (k % 40) / 40.0, from = k < 40 ? 0.0 : x1, to = k < 40 ? x1 : x2;
-    const double t = 6.0e-4 + (k < 40 ? s : 1.0 + s) * 1.6e-3;
-    points += ", [" + toml_number(k == 80 ? 3.8e-3 : t) + ", " +
-              toml_number(k == 80 ? x2 : from + 0.5 * (to - from) * (1.0 - std::cos(M_PI * s))) + "]";
-  }
-  const std::string x_control = "{ displacement = { type = \"table\", points = " + points + "] } }";
-  TestRun<2> run(pressed_by_bent_pad(0.04, 0.04, 0.02, 16, load, mu, x_control, 10.0));
+  TestRun<2> run(pressed_by_bent_pad(0.04, 0.04, 0.02, 16, load, mu, "{ displacement = 0.0 }", 10.0));
   std::int64_t flat_particles = 0;
   for (std::size_t a = 0; a < run.sim.particles().n_owned; ++a)
     if (run.sim.particles().position[a][1] < top_row(0.04) + 0.25 * kSpacing) ++flat_particles;
   run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
   run_to(run.sim, 6.0e-4);
-  // The pad's material damping (a drag on its absolute velocity) would load the contact while the pad moves and
-  // unload it as it stops: a tenth of it from here on.
-  run.sim.set_material_damping(1, 4.0e3);
   {
     const std::vector<IndenterContact<2>> contacts = pad_contacts(run.sim, flat_particles);
     const LineContactFigures f = line_contact_figures(contacts, kSpacing, kThickness);
@@ -495,18 +481,5 @@ TEST(Fretting, BondedPadOfTheFlatsMaterialHasHertzAndCattaneo) {
     // -6.1 % measured: the pad is a layer 1.3 a tall held rigid at its top, stiffer than Hertz's half-space, and its
     // bonds are 2.7 % stiffer than the flat's (docs/fretting.md); 8 % asserted.
     EXPECT_NEAR(f.half_width / a, 1.0, 0.08);
-  }
-  for (const double t : {2.2e-3, 3.8e-3}) {
-    run_to(run.sim, t);
-    const std::vector<IndenterContact<2>> contacts = pad_contacts(run.sim, flat_particles);
-    const LineContactFigures f = line_contact_figures(contacts, kSpacing, kThickness);
-    const CentralWidths w = central_widths(contacts);
-    const double ratio = std::fabs(f.tangential) / (mu * f.load), expected = std::sqrt(1.0 - ratio);
-    std::printf(
-        "bonded pad cattaneo t = %.3g: Q/muP = %.4f, c = %.4g, a = %.4g, c/a = %.4f (theory %.4f, %+.2f %%; "
-        "about x = 0: %.4f); %zu of %zu stuck\n",
-        t, ratio, w.c, w.a, w.c / w.a, expected, 100.0 * (w.c / w.a / expected - 1.0),
-        f.stick_half_width / f.half_width, f.stuck, f.touching);
-    std::fflush(stdout);
   }
 }
