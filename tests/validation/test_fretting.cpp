@@ -453,16 +453,17 @@ std::vector<IndenterContact<2>> pad_contacts(const Simulation<2>& sim, std::int6
 
 // A bonded pad of the flat's material: pressed (friction on from the start: beta = 0 puts no shear on the interface),
 // its contact half-width against Hertz's a = sqrt(4 P R / (pi E*)) with E* = E / 2 of two equal bodies (the 2D
-// lattice's in-plane E is its E*). Its stick zone and cyclic energy are not measured (docs/fretting.md).
+// lattice's in-plane E is its E*), with the pad 60 mm wide and 46 rows (39 mm, 3.9 a) tall, at rest by 1 ms. Its
+// stick zone and cyclic energy are not measured (docs/fretting.md).
 TEST(Fretting, BondedPadOfTheFlatsMaterialPressesWithoutShearAndNearHertz) {
   const double mu = 0.5, a_target = 10.0 * kSpacing, e_star = 0.5 * kYoung;
   const double load = M_PI * e_star * a_target * a_target / (4.0 * kRadius) * kThickness;
-  TestRun<2> run(pressed_by_bent_pad(0.04, 0.04, 0.02, 16, load, mu, "{ displacement = 0.0 }", 10.0));
+  TestRun<2> run(pressed_by_bent_pad(0.04, 0.04, 0.03, 46, load, mu, "{ displacement = 0.0 }", 10.0));
   std::int64_t flat_particles = 0;
   for (std::size_t a = 0; a < run.sim.particles().n_owned; ++a)
     if (run.sim.particles().position[a][1] < top_row(0.04) + 0.25 * kSpacing) ++flat_particles;
   run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
-  run_to(run.sim, 6.0e-4);
+  run_to(run.sim, 1.0e-3);
   {
     const std::vector<IndenterContact<2>> contacts = pad_contacts(run.sim, flat_particles);
     const LineContactFigures f = line_contact_figures(contacts, kSpacing, kThickness);
@@ -478,8 +479,9 @@ TEST(Fretting, BondedPadOfTheFlatsMaterialPressesWithoutShearAndNearHertz) {
     EXPECT_NEAR(f.load / load, 1.0, 0.01);
     // Similar bodies: pressing puts no net shear on the interface (a rigid pad on this flat shifts its contact).
     EXPECT_LT(std::fabs(f.tangential), 1.0e-3 * mu * f.load);
-    // -6.1 % measured: the pad is a layer 1.3 a tall held rigid at its top, stiffer than Hertz's half-space, and its
-    // bonds are 2.7 % stiffer than the flat's (docs/fretting.md); 8 % asserted.
-    EXPECT_NEAR(f.half_width / a, 1.0, 0.08);
+    // -0.85 % and +0.63 % measured; a pad 1.3 a tall (16 rows) gave -6.1 %: a thin layer held rigid at its top is
+    // stiffer than Hertz's half-space (docs/fretting.md).
+    EXPECT_NEAR(f.half_width / a, 1.0, 0.03);
+    EXPECT_NEAR(f.peak_pressure_fit / (2.0 * p_line / (M_PI * a)), 1.0, 0.03);
   }
 }
