@@ -3,8 +3,8 @@
 //    its tip at ((L/phi) sin phi, (L/phi)(1 - cos phi)), and closes to a full circle at M = 2 pi EI / L;
 //  - a force-controlled component holds its force at steady state while the other follows its displacement;
 //    a displacement table is followed at its knots;
-//  - a free 3D bar started in rigid rotation keeps its angular momentum, and its strain energy stays bounded
-//    (the same mean over both halves of the run) instead of growing.
+//  - a free 3D disc started in rigid rotation keeps its angular momentum, and its strain energy is the
+//    centrifugal stretch's (the plane-stress rotating disc, exact in 3D at nu = 0) and does not grow.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -236,61 +236,76 @@ TEST(SymmetryPlane, HoldsTheNormalAndTheRotationAndLeavesTheTangentFree) {
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// Rigid spin of a free 3D bar.
+// Rigid spin of a free 3D disc.
 
+// A free 3D FCC disc (rock with nu = 0, where the FCC lattice is isotropic and its calibration gives E back
+// exactly; radius 0.1 m, spacing d = 0.01 m, 4 (001) layers: 1248 particles) started in rigid rotation about
+// its axis z at omega = 100 rad/s, undamped, 10000 steps at half the critical step (about 44 periods of its
+// breathing mode). With nu = 0 the plane-stress solution of the spinning disc (Timoshenko & Goodier),
+// u_r = rho omega^2 r (3 b^2 - r^2) / (8 E), u_z = 0, is an exact 3D solution at any thickness h: it has no
+// strain along z and no shear, so the flat faces are traction-free. Its strain energy is
+//   U_s = pi h rho^2 omega^4 7 b^6 / (96 E)
+// (the 2D test's formula at nu = 0), with b from the lattice's area per (001) layer, N d^2 / n = pi b^2, and
+// h = n d / sqrt(2) for n layers. The lattice's flat faces: each face layer lacks the bonds to the layer beyond,
+// and at alpha = 1 (k_s = k_n) a layer's in-plane stiffness comes half from its own bonds and half from those
+// to its two neighbouring layers (the 4 in-layer and 8 out-of-layer neighbours each give sum n_x^2 = 2), so
+// the disc's in-plane stiffness is that of n - 1/2 layers while its mass is n layers': the expected mean is
+// 1.5 U_s n / (n - 1/2) (started unstretched, each mode oscillates about the stretched state: the time mean is
+// 1.5 times its energy). Measured: 1.018 x that at 4 layers (1.164 x 1.5 U_s; the face factor is 8/7 = 1.143),
+// the rim's boundary layer O(d / b) as in the 2D disc (1.019); asserted to 3 %. Half or twice omega^2 would
+// give a quarter or four times the energy. The angular momentum is kept to round-off and the energy does not
+// grow.
 TEST(RigidSpin, AngularMomentumKeptAndStrainEnergyAtTheCentrifugalStretch) {
-  const double omega = 40.0;  // rad/s: rim speed 4 m/s, strain rho omega^2 l^2 / E ~ 1e-5
-  const std::string scene = "\ndimension = 3\n" + rock() + lattice_table("fcc", "0.01") +
-                            box_geometry("0.0, 0.0, 0.0", "0.2, 0.03, 0.03") + auto_steps(1) + no_snapshots() +
+  const double omega = 100.0, density = 2500.0, young = 3.0e9, spacing = 0.01;
+  const int layers = 4;
+  const double layer = spacing / std::sqrt(2.0), thickness = layers * layer;
+  // The lattice's layers lie at z = -0.1 m + k d / sqrt(2) (from the shape's bounding box): an axis n layer
+  // spacings long holds n of them (asserted below).
+  const std::string scene = "\ndimension = 3\n" + material_table("rock", "2500.0", "3.0e9", "0.0") +
+                            lattice_table("fcc", toml_number(spacing)) +
+                            "[geometry]\nshape = { type = \"cylinder\", from = [0.0, 0.0, 0.0], to = [0.0, 0.0, " +
+                            toml_number(thickness) + "], radius = 0.1 }\n" + auto_steps(1) + no_snapshots() +
                             "[groups.spin]\nregion = { type = \"box\", min = [-1.0, -1.0, -1.0], max = [1.0, 1.0, "
                             "1.0] }\ninitial_velocity = [0.0, 0.0, 0.0]\ninitial_angular_velocity = [0.0, 0.0, " +
                             toml_number(omega) + "]\n";
   TestRun<3> run(scene);
   run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
   const Particles<3>& p = run.sim.particles();
+  double z_low = 1e9, z_high = -1e9;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    z_low = std::min(z_low, p.position[a][2]);
+    z_high = std::max(z_high, p.position[a][2]);
+  }
+  ASSERT_NEAR((z_high - z_low) / layer, layers - 1.0, 1e-9);
   auto angular_momentum = [&] {
     Vec3 l{};
     for (std::size_t a = 0; a < p.n_owned; ++a)
       l += p.mass[a] * cross(p.position[a], p.velocity[a]) + p.inertia[a] * p.angular_velocity[a];
     return l;
   };
-  double mass = 0.0, lo = 1e9, hi = -1e9;
-  for (std::size_t a = 0; a < p.n_owned; ++a) {
-    mass += p.mass[a];
-    lo = std::min(lo, p.position[a][0]);
-    hi = std::max(hi, p.position[a][0]);
-  }
-  // The rod: length (layers x layer spacing a/2), mass per length, EA = E x the bar's section.
-  const double layer = std::sqrt(2.0) * 0.01 / 2.0, length = hi - lo + layer;
-  const double mu = mass / length, ell = 0.5 * length;
-  double area_lo = 1e9, area_hi = -1e9;
-  for (std::size_t a = 0; a < p.n_owned; ++a) {
-    area_lo = std::min(area_lo, p.position[a][1]);
-    area_hi = std::max(area_hi, p.position[a][1]);
-  }
-  const double side = area_hi - area_lo + layer, EA = 3.0e9 * side * side;
-  // N(x) = mu omega^2 (l^2 - x^2) / 2 and U = int N^2 / (2 EA) dx = 2 mu^2 omega^4 l^5 / (15 EA).
-  const double static_energy = 2.0 * mu * mu * std::pow(omega, 4) * std::pow(ell, 5) / (15.0 * EA);
-  // Started unstretched, each mode oscillates about its stretched state: the time-mean energy is 3/2 of it.
+  const double b = std::sqrt(static_cast<double>(p.n_owned) / layers * spacing * spacing / M_PI);
+  const double static_energy =
+      M_PI * thickness * density * density * std::pow(omega, 4) * 7.0 * std::pow(b, 6) / (96.0 * young);
+  const double faces = layers / (layers - 0.5);
   run.sim.step(true);
   const Vec3 l0 = angular_momentum();
-  const long steps = 6000;
-  double first = 0.0, second = 0.0, largest = 0.0, drift = 0.0;
-  for (long n = 1; n < steps; ++n) {
+  const long steps = 10000;
+  double first = 0.0, second = 0.0, drift = 0.0;
+  for (long n = 1; n <= steps; ++n) {
     run.sim.step(true);
-    const double u = run.sim.ledger().elastic;
-    (n < steps / 2 ? first : second) += u / (steps / 2);
-    largest = std::max(largest, u);
-    drift = std::max(drift, norm(angular_momentum() - l0) / norm(l0));
+    (n <= steps / 2 ? first : second) += run.sim.ledger().elastic / (steps / 2);
+    if (n % 10 == 0) drift = std::max(drift, norm(angular_momentum() - l0) / norm(l0));
   }
+  const double mean = 0.5 * (first + second);
   std::printf(
-      "rigid spin: %zu particles, L drift %.2e, mean U %.4e / %.4e J (first / second half), max %.4e J, "
-      "rod 1.5 U_s %.4e J\n",
-      p.n_owned, drift, first, second, largest, 1.5 * static_energy);
+      "spinning 3D disc: %zu particles, %d layers, b = %.6g m, L drift %.2e, mean U %.5e J (halves %.5e, %.5e) = "
+      "%.4f x 1.5 U_s (%.5e J) = %.4f x 1.5 U_s n / (n - 1/2)\n",
+      p.n_owned, layers, b, drift, mean, first, second, mean / (1.5 * static_energy), 1.5 * static_energy,
+      mean / (1.5 * static_energy * faces));
   EXPECT_LT(drift, 1e-12);
-  // The slender-rod estimate is printed, not asserted: measured 1.66 x 1.5 U_s for this 0.2 x 0.03 x 0.03 m bar
-  // (the transverse centrifugal load and the rod model's limits are not yet accounted for).
-  EXPECT_NEAR(second / first, 1.0, 0.05);
+  EXPECT_NEAR(mean / (1.5 * static_energy * faces), 1.0, 0.03);
+  EXPECT_NEAR(second / first, 1.0, 0.01);  // it does not grow
+  EXPECT_LT(run.sim.ledger().relative_imbalance(), 1e-6);
 }
 
 // A free 2D disc (rock, radius b = 0.1 m, spacing 0.01 m: 362 discs) started in rigid rotation at omega = 100
