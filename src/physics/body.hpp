@@ -25,6 +25,7 @@ struct PackingReport {
   double periodic_fraction = 0.0;            // generated: the jammed periodic tile's, before dilution
   double max_overlap = 0.0;                  // largest overlap / (r_i + r_j) among bonded or touching pairs
   std::size_t tile_particles = 0, tiles = 1;
+  double periodic_radius_scale = 1.0;  // generated, periodic: the factor on the jammed tile's radii and positions
   long sweeps = 0;
   double generation_seconds = 0.0;
   std::size_t removed_diluted = 0, removed_unconnected = 0;

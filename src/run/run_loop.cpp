@@ -729,6 +729,10 @@ void report_packing(const Scene& scene, const PackingReport& r, std::ostream& ou
     out << "; jammed tile " << r.periodic_fraction << " with " << r.tile_particles << " particles";
     if (r.tiles > 1) out << ", repeated " << r.tiles << " times";
     out << ", " << r.sweeps << " sweeps, " << human_seconds(r.generation_seconds);
+    // The factor that made each periodic edge a whole number of tiles (docs/models/periodic.md).
+    if (scene.periodic.any())
+      out << "; radii scaled by " << std::setprecision(9) << r.periodic_radius_scale << std::setprecision(6)
+          << " to tile the periodic edges";
   }
   out << "); largest overlap " << 100.0 * r.max_overlap << " % of r_i + r_j\n";
   if (r.removed_diluted + r.removed_unconnected > 0)

@@ -113,6 +113,7 @@ Candidate generate(const Scene& scene) {
   options.overlap_tolerance = spec.overlap_tolerance;
   options.momentum = 0.8;
   PeriodicPacking tile_packing = jam_periodic(dims, radii, tile, options);
+  double radius_scale = 1.0;
   if (scene.periodic.any()) {
     // The jammed box is the requested tile shape times one factor: scaling positions and radii by its inverse
     // keeps the packing (fraction, contacts, overlaps relative to the radii) and fills each periodic edge with
@@ -126,6 +127,7 @@ Candidate generate(const Scene& scene) {
       tile_packing.box[k] = scene.periodic.axes[k] ? tile[k] : tile_packing.box[k] * scale;
     }
     for (double& r : tile_packing.radius) r *= scale;
+    radius_scale = scale;
   }
 
   Candidate c;
@@ -155,6 +157,7 @@ Candidate generate(const Scene& scene) {
   c.report.periodic_fraction = tile_packing.packing_fraction;
   c.report.max_overlap = tile_packing.max_overlap;
   c.report.tile_particles = tile_packing.position.size();
+  c.report.periodic_radius_scale = radius_scale;
   c.report.tiles = static_cast<std::size_t>(images[0] * images[1] * images[2]);
   c.report.sweeps = tile_packing.sweeps;
   c.report.generation_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

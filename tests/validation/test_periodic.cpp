@@ -8,6 +8,8 @@
 // the strain's second- and third-order terms cancel: C = (4 C(e) - C(2e)) / 3, C(e) = (s(e) - s(-e)) / 2e.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -18,6 +20,7 @@
 
 #include "kernels/contacts.hpp"
 #include "scene/elastic_probe.hpp"
+#include "support/command.hpp"
 #include "support/scenes.hpp"
 
 using namespace numfrac;
@@ -522,4 +525,32 @@ TEST(PeriodicPacking, APackingThatDoesNotTileIsRefused) {
     EXPECT_NE(what.find("key 'geometry.shape': periodic axis x: the box is 0.05 m long"), std::string::npos) << what;
     EXPECT_NE(what.find("the packing does not tile this edge: make it at least 0.05999"), std::string::npos) << what;
   }
+}
+
+// `numfrac check` names the factor the periodic packing's jammed tile was scaled by to fill each periodic edge
+// with a whole number of tiles. With equal radii r0 every built radius is r0 times that factor, which gives
+// the value to expect.
+TEST(PeriodicPacking, CheckShowsTheRadiusScaleFactor) {
+  const double r0 = 0.005;
+  std::string text = periodic_packing(0.2, 20000);
+  const std::string distribution = "{ distribution = \"uniform\", min = 0.004, max = 0.006 }";
+  text.replace(text.find(distribution), distribution.size(), toml_number(r0));
+  const Body<2> body = build_body<2>(read_scene_text(text, "equal.toml"));
+  const double scale = body.particles.radius[0] / r0;
+  for (std::size_t a = 0; a < body.particles.n_owned; ++a)
+    ASSERT_EQ(body.particles.radius[a], body.particles.radius[0]);
+  const std::string path = ::testing::TempDir() + "numfrac_periodic_scale_" + std::to_string(::getpid()) + ".toml";
+  std::ofstream(path) << text;
+  const CommandResult r = run_numfrac("check " + path);
+  std::remove(path.c_str());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string words = "radii scaled by ";
+  const auto at = r.output.find(words);
+  ASSERT_NE(at, std::string::npos) << r.output;
+  const double shown = std::stod(r.output.substr(at + words.size()));
+  std::printf("periodic packing, equal radii %g m: built radius / r0 = %.12g, check shows %.9g\n", r0, scale, shown);
+  EXPECT_NEAR(shown, scale, 1e-8 * scale);
+  EXPECT_NE(r.output.find("to tile the periodic edges"), std::string::npos) << r.output;
+  EXPECT_GT(std::fabs(scale - 1.0), 1e-6);  // the jammed tile did need scaling: the value is the generator's
+  EXPECT_LT(std::fabs(scale - 1.0), 0.05);
 }
