@@ -1138,6 +1138,8 @@ Outcome run_segment(const Scene& scene, const Communicator& comm, std::int64_t t
   write_checkpoint(sim, comm, directory, run, 2);
   out.state = gather_state(sim, comm);
   out.broken = gather_broken_bonds(sim, comm);
+  out.ledger = sim.ledger();
+  out.melted = sim.bonds_melted();
   return out;
 }
 
@@ -1175,6 +1177,49 @@ TEST(Checkpoint, RestartsOnOneRankThenManyThenTwoThreadsContinueBitForBit) {
   EXPECT_TRUE(breaks_after(second)) << "no bond broke between the two checkpoints";
   EXPECT_TRUE(breaks_after(last)) << "no bond broke after the second checkpoint";
   Outcome chained = last;
+  chained.events = first.events;
+  chained.events.insert(chained.events.end(), second.events.begin(), second.events.end());
+  chained.events.insert(chained.events.end(), last.events.begin(), last.events.end());
+  expect_same_states_and_breaks(chained, whole);
+}
+
+// The same with melting and freezing on (docs/models/melting-freezing.md): the creeping block runs steps [0, 250)
+// on one rank, is checkpointed, continues on this job's ranks to step 420, is checkpointed again and ends on one
+// rank with two threads at step 600. Bonds melt in every segment, so the melted bonds' new rest states, the
+// bonds melting at a checkpoint's step (booked when it is written) and the melt counters cross both restarts;
+// the random draws depend on the seed, the ends' ids and the step only. The same bits and melts as the run
+// never interrupted.
+TEST(Checkpoint, MeltingBlockRestartsOnOneRankThenManyThenTwoThreadsContinueBitForBit) {
+  const Scene scene = read_scene_text(creeping_block_3d, "creeping_block");
+  const Outcome whole = run_distributed<3>(scene, *g_comm, 600);
+  const std::string directory = ::testing::TempDir() + "numfrac_checkpoint_melting_" + std::to_string(::getppid());
+  const Communicator alone = own_rank();
+  Outcome first;
+  if (g_comm->is_root()) {
+    std::filesystem::remove_all(directory);
+    first = run_segment<3>(scene, alone, 250, "", directory, nullptr);
+  }
+  g_comm->barrier();
+  const Outcome second = run_segment<3>(scene, *g_comm, 420, checkpoint_path(directory, 250), directory, nullptr);
+  if (!g_comm->is_root()) return;
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(2);
+  const Outcome last = run_segment<3>(scene, alone, 600, checkpoint_path(directory, 420), directory, nullptr);
+  omp_set_num_threads(threads);
+  std::filesystem::remove_all(directory);
+  std::printf(
+      "melting restart 1 -> %d ranks -> 1 rank x 2 threads: %lld, %lld, %lld bonds melted by steps 250, 420, "
+      "600 (uninterrupted %lld)\n",
+      g_comm->size(), static_cast<long long>(first.melted), static_cast<long long>(second.melted),
+      static_cast<long long>(last.melted), static_cast<long long>(whole.melted));
+  EXPECT_GT(first.melted, 0);
+  EXPECT_GT(second.melted, first.melted) << "no bond melted between the two checkpoints";
+  EXPECT_GT(last.melted, second.melted) << "no bond melted after the second checkpoint";
+  EXPECT_EQ(last.melted, whole.melted);
+  const double scale = std::fabs(whole.ledger.melted_energy) + std::fabs(whole.ledger.external_work);
+  EXPECT_NEAR(last.ledger.melted_energy, whole.ledger.melted_energy, 1e-12 * scale);
+  EXPECT_LT(last.ledger.relative_imbalance(), 1e-6);
+  Outcome chained = last;  // melting breaks no bond: the events (none) of all three segments
   chained.events = first.events;
   chained.events.insert(chained.events.end(), second.events.begin(), second.events.end());
   chained.events.insert(chained.events.end(), last.events.begin(), last.events.end());
