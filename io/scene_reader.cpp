@@ -697,7 +697,8 @@ void read_packing_table(Reader& r, const Scene& scene, LatticeSpec& lattice, std
   p.file = r.string("file", "a path to a .csv or .h5 particle file", std::string());
   double mean_radius = 0.0;
   if (!p.file.empty()) {
-    for (const char* key : {"mode", "packing_fraction", "radius", "seed", "overlap_tolerance", "tile_particles"})
+    for (const char* key :
+         {"mode", "packing_fraction", "radius", "seed", "overlap_tolerance", "tile_particles", "generator"})
       if (r.has(key)) r.fail_at(r.find(key), key, "applies to generated packings, not to one read from 'file'");
     p.bonds_file = r.string("bonds", "a path to a .csv file of bonds (columns i,j)", std::string());
     namespace fs = std::filesystem;
@@ -751,6 +752,15 @@ void read_packing_table(Reader& r, const Scene& scene, LatticeSpec& lattice, std
     p.overlap_tolerance = r.number("overlap_tolerance", "a number in (0, 0.05] (largest overlap / (r_i + r_j))", 0.005,
                                    [](double v) { return v > 0.0 && v <= 0.05; });
     p.tile_particles = static_cast<std::size_t>(r.integer("tile_particles", "an integer >= 500", 20000, 500));
+    const std::string generator = r.string("generator", "\"jammed\" or \"grown\"", std::string("jammed"));
+    if (generator == "grown") {
+      p.generator = PackingSpec::Generator::grown;
+      if (r.has("tile_particles"))
+        r.fail_at(r.find("tile_particles"), "tile_particles",
+                  "applies to generator = \"jammed\"; \"grown\" never tiles");
+    } else if (generator != "jammed") {
+      r.fail_at(r.find("generator"), "generator", "expected \"jammed\" or \"grown\", got " + quote_cut(generator));
+    }
     mean_radius = distribution_mean(p.radius);
   }
   // Imported sets are kept as they are (their rows are the user's numbering) unless asked.

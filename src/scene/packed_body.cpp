@@ -73,7 +73,8 @@ Candidate generate(const Scene& scene) {
   // never below 5 largest diameters (the periodic cell list needs 3 cells of the reach).
   Vec3 tile = extent;
   const double minimum_edge = 10.0 * r_largest;
-  if (body_particles > static_cast<double>(spec.tile_particles)) {
+  const bool grown = spec.generator == PackingSpec::Generator::grown;  // one box over the whole body: no tiles
+  if (!grown && body_particles > static_cast<double>(spec.tile_particles)) {
     const double tile_volume = static_cast<double>(spec.tile_particles) * mean_volume / expected;
     double lo_edge = 0.0, hi_edge = 0.0;
     for (int k = 0; k < dims; ++k) hi_edge = std::max(hi_edge, extent[k]);
@@ -112,7 +113,11 @@ Candidate generate(const Scene& scene) {
   options.seed = spec.seed;
   options.overlap_tolerance = spec.overlap_tolerance;
   options.momentum = 0.8;
-  PeriodicPacking tile_packing = jam_periodic(dims, radii, tile, options);
+  GrowthSchedule schedule;  // the model page's schedule: 60 steps of at most 16 sweeps, then at most 400
+  schedule.sweeps_per_step = 16;
+  schedule.final_sweeps = 400;
+  PeriodicPacking tile_packing =
+      grown ? grow_periodic(dims, radii, tile, options, schedule) : jam_periodic(dims, radii, tile, options);
   double radius_scale = 1.0;
   if (scene.periodic.any()) {
     // The jammed box is the requested tile shape times one factor: scaling positions and radii by its inverse

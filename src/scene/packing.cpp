@@ -217,6 +217,44 @@ class Jammer {
     return out;
   }
 
+  // Growth on a fixed schedule (docs/models/random-packing.md, "Grown packings"): the radii grow from s_start
+  // to s_target in `steps` steps that shrink towards the end, each relaxed by at most `sweeps_per_step`
+  // sweeps; then at most `final_sweeps` sweeps towards the tolerance, and the radii are shrunk by exactly what
+  // the largest overlap left exceeds it. The sweep count is fixed, so the cost is O(N).
+  PeriodicPacking run_scheduled(double s_start, double s_target, int steps, int sweeps_per_step, int final_sweeps) {
+    PeriodicPacking out;
+    const double tight = options_.overlap_tolerance, loose = std::max(options_.growth_tolerance, tight);
+    s_ = s_start;
+    relax(loose, sweeps_per_step * 4);
+    const double log_start = std::log(s_start), log_span = std::log(s_target) - log_start;
+    for (int i = 1; i <= steps; ++i) {
+      const double t = static_cast<double>(i) / steps;
+      const double u = 1.0 - (1.0 - t) * (1.0 - t);  // equal steps in u: the growth per step falls to 0 at the end
+      s_ = std::exp(log_start + u * log_span);
+      relax(tight + (loose - tight) * (1.0 - u), sweeps_per_step);
+      ++out.growth_steps;
+    }
+    relax(tight, final_sweeps);
+    const double worst = largest_overlap();
+    // overlap / contact = 1 - d / (s (r_a + r_b)): at s' = s (1 - worst) / (1 - tight) the worst pair is at tight.
+    if (worst > tight) s_ *= (1.0 - worst) / (1.0 - tight) * (1.0 - 1e-12);
+    list_valid_ = false;
+    out.max_overlap = largest_overlap();
+    out.radius = r_;
+    out.position.resize(x_.size());
+    for (std::size_t a = 0; a < x_.size(); ++a)
+      for (int k = 0; k < D; ++k) {
+        double v = x_[a][k] - box_[k] * std::floor(x_[a][k] * inverse_box_[k]);
+        if (v >= box_[k]) v -= box_[k];
+        out.position[a][k] = v / s_;
+      }
+    for (int k = 0; k < D; ++k) out.box[k] = box_[k] / s_;
+    out.packing_fraction = fraction_at(s_);
+    out.sweeps = sweeps_;
+    out.list_builds = builds_;
+    return out;
+  }
+
  private:
   // Sweeps until the largest overlap is below `tolerance`: the number of sweeps it took, or -1 if it did not
   // get there within `max_sweeps` (the positions are then those of the last sweep).
@@ -417,6 +455,38 @@ PeriodicPacking jam_periodic(int dimension, const std::vector<double>& radii, co
   }
   Jammer<3> j(radii, box_shape, with_expected);
   return j.run(std::cbrt(expected / 3.0 / j.fraction_at(1.0)));
+}
+
+PeriodicPacking grow_periodic(int dimension, const std::vector<double>& radii, const Vec3& box_shape,
+                              const JammingOptions& options, const GrowthSchedule& schedule) {
+  if (radii.empty()) throw std::invalid_argument("grow_periodic: no particles");
+  // The target: the jammed fraction of a periodic cube of the first radii (the same distribution), jammed by
+  // jam_periodic; its cost does not grow with N.
+  const std::size_t sample_size = std::min(radii.size(), schedule.sample_particles);
+  const std::vector<double> sample(radii.begin(), radii.begin() + static_cast<std::ptrdiff_t>(sample_size));
+  double sample_volume = 0.0;
+  for (double r : sample) sample_volume += dimension == 2 ? M_PI * r * r : 4.0 / 3.0 * M_PI * r * r * r;
+  const double cube_edge = std::pow(sample_volume / (dimension == 2 ? 0.84 : 0.64), 1.0 / dimension);
+  const Vec3 cube{cube_edge, cube_edge, dimension == 2 ? 0.0 : cube_edge};
+  const double target = jam_periodic(dimension, sample, cube, options).packing_fraction * schedule.target_factor;
+  const double expected = dimension == 2 ? 0.84 : 0.64;
+  JammingOptions with_expected = options;
+  with_expected.expected_fraction = expected;
+  auto run = [&](auto& j) {
+    const double f1 = j.fraction_at(1.0);
+    return j.run_scheduled(std::pow(expected / 3.0 / f1, 1.0 / dimension), std::pow(target / f1, 1.0 / dimension),
+                           schedule.growth_steps, schedule.sweeps_per_step, schedule.final_sweeps);
+  };
+  PeriodicPacking out;
+  if (dimension == 2) {
+    Jammer<2> j(radii, box_shape, with_expected);
+    out = run(j);
+  } else {
+    Jammer<3> j(radii, box_shape, with_expected);
+    out = run(j);
+  }
+  out.target_fraction = target;
+  return out;
 }
 
 std::vector<std::pair<std::int32_t, std::int32_t>> proximity_pairs(const std::vector<Vec3>& x,

@@ -42,6 +42,7 @@ struct PeriodicPacking {
   int growth_steps = 0;
   long sweeps = 0;
   long list_builds = 0;
+  double target_fraction = 0.0;  // grow_periodic: the fraction grown to (before the final shrink)
 };
 
 struct JammingOptions {
@@ -58,6 +59,22 @@ struct JammingOptions {
 // and particle index) before jamming.
 PeriodicPacking jam_periodic(int dimension, const std::vector<double>& radii, const Vec3& box_shape,
                              const JammingOptions& options);
+
+// A fixed growth schedule (grow_periodic): its sweep count does not depend on the number of particles.
+struct GrowthSchedule {
+  std::size_t sample_particles = 2000;  // the jammed sample that sets the target fraction
+  double target_factor = 1.0;           // grow to this times the sample's jammed fraction
+  int growth_steps = 60;
+  int sweeps_per_step = 8;
+  int final_sweeps = 200;
+};
+
+// The particles with these radii grown on a fixed schedule in a periodic box of edges box_shape (scaled, as
+// jam_periodic, to the fraction reached): random start (Philox keyed by seed and index), growth to the
+// jammed fraction of a small sample of the same radii, relaxation, and a final shrink to the tolerance.
+// O(N) time, the same result for any thread count.
+PeriodicPacking grow_periodic(int dimension, const std::vector<double>& radii, const Vec3& box_shape,
+                              const JammingOptions& options, const GrowthSchedule& schedule);
 
 // Uniform in [0, 1) from (seed, index, stream): Philox, independent of order, threads and ranks.
 double packing_uniform(std::uint64_t seed, std::uint64_t index, std::uint64_t stream);

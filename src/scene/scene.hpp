@@ -117,6 +117,10 @@ struct PackingSpec {
   std::size_t tile_particles = 20000;  // larger bodies repeat a periodic tile of about this many particles
   bool keep_largest_cluster = true;    // drop particles not bonded to the largest cluster (rattlers, islands);
                                        // the reader's default is false for imported sets
+  // jammed: jam_periodic on one tile, repeated above tile_particles (the default; its bits are the scenes').
+  // grown: grow_periodic over the whole body, untiled, O(N) (docs/models/random-packing.md).
+  enum class Generator { jammed, grown };
+  Generator generator = Generator::jammed;
   // affine: bond moduli from the affine estimate (fast; the relaxed network is softer, docs/models/random-packing.md).
   // measured: then corrected by a static test of a sample block of the same packing, so that its E and nu
   // are the material's.

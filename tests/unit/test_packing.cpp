@@ -150,6 +150,55 @@ TEST(Packing, RepeatedTilesHaveNoSeams) {
   expect_packing(body, 0.80, 0.86, 4.0, 5.5, 0.005);
 }
 
+// generator = "grown" (a fixed growth schedule, O(N), never tiled) against the jammed default on the same
+// scene and radii: the fraction at most 1.5 % lower, the bulk coordination within 5 %, the radii's quartiles
+// within 2 % (they are the same draws, cut by the same shape), no overlap beyond the tolerance, one tile
+// however large the body, and the same bits on 1 and 2 threads.
+template <int D>
+void expect_grown_like_jammed(double length_diameters) {
+  const std::string toml = packing_scene(D, length_diameters);
+  const Body<D> jammed = build<D>(toml);
+  omp_set_num_threads(1);
+  const Body<D> grown = build<D>(toml, {"packing.generator=\"grown\""});
+  omp_set_num_threads(2);
+  const Body<D> grown_two = build<D>(toml, {"packing.generator=\"grown\""});
+  const PackingReport &j = *jammed.packing, &g = *grown.packing;
+  expect_packing(grown, 0.0, 1.0, 0.0, 100.0, 0.005);
+  EXPECT_GE(g.packing_fraction, 0.985 * j.packing_fraction);
+  EXPECT_GE(g.periodic_fraction, 0.985 * j.periodic_fraction);
+  EXPECT_NEAR(g.mean_coordination_interior, j.mean_coordination_interior, 0.05 * j.mean_coordination_interior);
+  for (int q = 1; q <= 3; ++q)
+    EXPECT_NEAR(g.radius_percentiles[q], j.radius_percentiles[q], 0.02 * j.radius_percentiles[q]);
+  EXPECT_EQ(g.tiles, 1u);
+  ASSERT_EQ(grown.particles.n_owned, grown_two.particles.n_owned);
+  for (std::size_t a = 0; a < grown.particles.n_owned; ++a)
+    ASSERT_TRUE(same(grown.particles.position[a], grown_two.particles.position[a])) << a;
+  EXPECT_LT(g.sweeps, j.sweeps);
+}
+
+TEST(Packing, GrownMatchesJammed2D) { expect_grown_like_jammed<2>(50); }
+TEST(Packing, GrownMatchesJammed3D) { expect_grown_like_jammed<3>(24); }
+
+TEST(Packing, GrownIsNeverTiled) {
+  const std::string toml = packing_scene(2, 70, "generator = \"grown\"\n");
+  const Body<2> body = build<2>(toml);
+  EXPECT_EQ(body.packing->tiles, 1u);
+  EXPECT_GT(body.packing->tile_particles, 4000u);
+  expect_packing(body, 0.80, 0.86, 4.0, 5.5, 0.005);
+  try {
+    build<2>(packing_scene(2, 20, "generator = \"grown\"\ntile_particles = 1200\n"));
+    ADD_FAILURE() << "tile_particles with generator = grown accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("tile_particles"), std::string::npos) << e.what();
+  }
+  try {
+    build<2>(packing_scene(2, 20, "generator = \"fast\"\n"));
+    ADD_FAILURE() << "generator = fast accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("\"jammed\" or \"grown\""), std::string::npos) << e.what();
+  }
+}
+
 // Any shape: a ball with a cylindrical hole through it. Every centre inside the ball and outside the hole, no
 // overlaps, and the bulk as dense as in a box.
 TEST(Packing, FillsAnyShape) {
