@@ -183,7 +183,7 @@ TEST(Packing, GrownIsNeverTiled) {
   const std::string toml = packing_scene(2, 70, "generator = \"grown\"\n");
   const Body<2> body = build<2>(toml);
   EXPECT_EQ(body.packing->tiles, 1u);
-  EXPECT_GT(body.packing->tile_particles, 4000u);
+  EXPECT_GE(body.packing->tile_particles, body.particles.n_owned);  // one box holds the whole body
   expect_packing(body, 0.80, 0.86, 4.0, 5.5, 0.005);
   try {
     build<2>(packing_scene(2, 20, "generator = \"grown\"\ntile_particles = 1200\n"));
