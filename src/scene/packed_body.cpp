@@ -73,7 +73,8 @@ Candidate generate(const Scene& scene) {
   // never below 5 largest diameters (the periodic cell list needs 3 cells of the reach).
   Vec3 tile = extent;
   const double minimum_edge = 10.0 * r_largest;
-  if (body_particles > static_cast<double>(spec.tile_particles)) {
+  const bool grown = spec.generator == PackingSpec::Generator::grown;  // one box over the whole body: no tiles
+  if (!grown && body_particles > static_cast<double>(spec.tile_particles)) {
     const double tile_volume = static_cast<double>(spec.tile_particles) * mean_volume / expected;
     double lo_edge = 0.0, hi_edge = 0.0;
     for (int k = 0; k < dims; ++k) hi_edge = std::max(hi_edge, extent[k]);
@@ -112,7 +113,12 @@ Candidate generate(const Scene& scene) {
   options.seed = spec.seed;
   options.overlap_tolerance = spec.overlap_tolerance;
   options.momentum = 0.8;
-  PeriodicPacking tile_packing = jam_periodic(dims, radii, tile, options);
+  GrowthSchedule schedule;  // the model page's schedule: 60 steps of at most 16 sweeps, then at most 400
+  schedule.sweeps_per_step = 16;
+  schedule.final_sweeps = 400;
+  PeriodicPacking tile_packing =
+      grown ? grow_periodic(dims, radii, tile, options, schedule) : jam_periodic(dims, radii, tile, options);
+  double radius_scale = 1.0;
   if (scene.periodic.any()) {
     // The jammed box is the requested tile shape times one factor: scaling positions and radii by its inverse
     // keeps the packing (fraction, contacts, overlaps relative to the radii) and fills each periodic edge with
@@ -126,6 +132,7 @@ Candidate generate(const Scene& scene) {
       tile_packing.box[k] = scene.periodic.axes[k] ? tile[k] : tile_packing.box[k] * scale;
     }
     for (double& r : tile_packing.radius) r *= scale;
+    radius_scale = scale;
   }
 
   Candidate c;
@@ -155,6 +162,7 @@ Candidate generate(const Scene& scene) {
   c.report.periodic_fraction = tile_packing.packing_fraction;
   c.report.max_overlap = tile_packing.max_overlap;
   c.report.tile_particles = tile_packing.position.size();
+  c.report.periodic_radius_scale = radius_scale;
   c.report.tiles = static_cast<std::size_t>(images[0] * images[1] * images[2]);
   c.report.sweeps = tile_packing.sweeps;
   c.report.generation_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
