@@ -113,9 +113,7 @@ Candidate generate(const Scene& scene) {
   options.seed = spec.seed;
   options.overlap_tolerance = spec.overlap_tolerance;
   options.momentum = 0.8;
-  GrowthSchedule schedule;  // the model page's schedule: 60 steps of at most 16 sweeps, then at most 400
-  schedule.sweeps_per_step = 16;
-  schedule.final_sweeps = 400;
+  const GrowthSchedule schedule;  // the model page's schedule: 60 steps of at most 16 sweeps, then at most 400
   PeriodicPacking tile_packing =
       grown ? grow_periodic(dims, radii, tile, options, schedule) : jam_periodic(dims, radii, tile, options);
   double radius_scale = 1.0;

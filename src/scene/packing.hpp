@@ -65,8 +65,8 @@ struct GrowthSchedule {
   std::size_t sample_particles = 2000;  // the jammed sample that sets the target fraction
   double target_factor = 1.0;           // grow to this times the sample's jammed fraction
   int growth_steps = 60;
-  int sweeps_per_step = 8;
-  int final_sweeps = 200;
+  int sweeps_per_step = 16;
+  int final_sweeps = 400;
 };
 
 // The particles with these radii grown on a fixed schedule in a periodic box of edges box_shape (scaled, as
