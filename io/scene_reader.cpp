@@ -1746,25 +1746,31 @@ void read_parallel(Reader& top, Scene& scene) {
 // basal-friction.md) ----
 
 // The surface patches that water pressure and basal friction act on come from a lattice's missing neighbours
-// (a lattice bonds nearest neighbours only: bonding.cutoff is below the second shell).
+// (a lattice bonds nearest neighbours only: bonding.cutoff is below the second shell), or for a random packing
+// from its bonds' sums; each particle's kind is its material's.
 void require_lattice_surface(Reader& r, const toml::node* at, std::string_view key, const Scene& scene,
                              const std::string& what) {
-  if (scene.packing)
-    r.fail_at(at, key,
-              what +
-                  " acts on a lattice body's surface (its missing neighbours); this scene has a [packing]: use "
-                  "a [lattice]");
-  // Several bodies: each a lattice, and each particle's lattice known from its material.
+  // Several bodies: each particle's lattice (or packing) known from its material.
+  auto materials_of = [](const BodySpec& body) {
+    std::vector<int> out{body.lattice.material};
+    if (body.packing) out.insert(out.end(), body.packing->materials.begin(), body.packing->materials.end());
+    return out;
+  };
   for (std::size_t b = 0; b < scene.bodies.size(); ++b) {
     const BodySpec& body = scene.bodies[b];
-    if (body.packing)
-      r.fail_at(at, key,
-                what + " acts on a lattice body's surface (its missing neighbours); body '" + body.name +
-                    "' is a packing: give every body a lattice");
     for (std::size_t e = 0; e < b; ++e) {
-      const LatticeSpec& other = scene.bodies[e].lattice;
-      if (other.material == body.lattice.material &&
-          (other.type != body.lattice.type || other.spacing != body.lattice.spacing))
+      const BodySpec& other_body = scene.bodies[e];
+      const LatticeSpec& other = other_body.lattice;
+      bool shared = false;
+      for (const int m : materials_of(body))
+        for (const int o : materials_of(other_body)) shared = shared || m == o;
+      if (!shared) continue;
+      if (body.packing && other_body.packing) continue;
+      if (body.packing || other_body.packing)
+        r.fail_at(at, key,
+                  what + " finds a particle's surface by its material: bodies '" + other_body.name + "' and '" +
+                      body.name + "' share a material, one a lattice and one a packing; give each its own material");
+      if (other.type != body.lattice.type || other.spacing != body.lattice.spacing)
         r.fail_at(at, key,
                   what + " finds a particle's lattice by its material: bodies '" + scene.bodies[e].name + "' and '" +
                       body.name + "' share a material on different lattices; give each its own material");

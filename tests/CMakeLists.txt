@@ -102,6 +102,7 @@ add_executable(numfrac_mpi_tests mpi/test_distributed.cpp)
 # The sub-communicator tests split the world themselves (MPI_Comm_split), so this binary sees <mpi.h>.
 target_link_libraries(numfrac_mpi_tests PRIVATE numfrac_run GTest::gtest MPI::MPI_C)
 target_include_directories(numfrac_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(numfrac_mpi_tests PRIVATE NUMFRAC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set(mpi_tests_file "${CMAKE_CURRENT_BINARY_DIR}/numfrac_mpi_tests_cases.cmake")
 add_custom_command(TARGET numfrac_mpi_tests POST_BUILD
   COMMAND ${CMAKE_COMMAND} -D TEST_EXECUTABLE=$<TARGET_FILE:numfrac_mpi_tests> -D MPIEXEC=${MPIEXEC_EXECUTABLE}

@@ -26,6 +26,7 @@
 #include "run/parts/fretting.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
+#include "scene/raster_geometry.hpp"
 
 namespace numfrac {
 namespace {
@@ -67,6 +68,45 @@ MemoryReport memory_of(const Simulation<D>& sim) {
   // The motion rule per particle, and the table of group sets (the same on every rank).
   r.other_bytes = n * sizeof(std::uint8_t) + static_cast<double>(body.group_sets.bytes());
   return r;
+}
+
+// `numfrac check`'s line for the [bed]: its surface (the plane, or the raster bed's file, extent, heights and
+// lowering) and its friction law with the coefficient's source (a number, or a [geometry.fields] raster).
+std::string bed_description(const Scene& scene) {
+  const BedSpec& b = scene.bed;
+  std::ostringstream out;
+  out << std::setprecision(10) << "bed          ";
+  if (const auto* raster = dynamic_cast<const RasterBed*>(b.raster.get())) out << raster->describe();
+  else
+    out << "plane through (" << b.point[0] << ", " << b.point[1] << ", " << b.point[2] << ") m, normal (" << b.normal[0]
+        << ", " << b.normal[1] << ", " << b.normal[2] << ")";
+  out << "; friction ";
+  auto coefficient = [&](const char* name, double value, const char* unit) {
+    out << name << " = ";
+    if (b.coefficient_field && scene.shape.columns) {
+      const auto& field = scene.shape.columns->fields[*b.coefficient_field];
+      out << "field '" << field.first << "' (" << field.second.source << ")";
+      if (const auto range = field.second.range()) out << ", " << range->first << " to " << range->second;
+    } else {
+      out << value;
+    }
+    out << " " << unit;
+  };
+  switch (b.law) {
+    case BedSpec::Law::coulomb:
+      out << "Coulomb, coefficient " << b.coefficient << " (the bed wall's contact friction)";
+      break;
+    case BedSpec::Law::linear:
+      out << "linear, ";
+      coefficient("beta", b.beta, "Pa s/m");
+      break;
+    case BedSpec::Law::weertman:
+      out << "Weertman, ";
+      coefficient("C", b.weertman_c, "Pa (s/m)^(1/m)");
+      out << ", m = " << b.weertman_m << ", velocity floor " << b.velocity_floor << " m/s";
+      break;
+  }
+  return out.str();
 }
 
 std::string human_seconds(double s) {
@@ -916,10 +956,13 @@ int check_dimension(const Scene& scene, std::ostream& out) {
         << law.tangential_ratio << ", rolling friction " << law.rolling_friction << ", skin "
         << scene.contacts.skin * body.length_scale << " m; bound " << bound.contact << " s\n";
     for (const WallSpec& w : scene.walls)
-      out << "wall         " << w.name << ": through (" << w.point[0] << ", " << w.point[1]
-          << (D == 3 ? ", " + std::to_string(w.point[2]) : std::string()) << ") m, normal (" << w.normal[0] << ", "
-          << w.normal[1] << (D == 3 ? ", " + std::to_string(w.normal[2]) : std::string()) << "), friction "
-          << w.friction << "\n";
+      if (scene.bed.enabled && w.name == "bed")
+        out << bed_description(scene) << "\n";  // the [bed] table's wall: what the bed is
+      else
+        out << "wall         " << w.name << ": through (" << w.point[0] << ", " << w.point[1]
+            << (D == 3 ? ", " + std::to_string(w.point[2]) : std::string()) << ") m, normal (" << w.normal[0] << ", "
+            << w.normal[1] << (D == 3 ? ", " + std::to_string(w.normal[2]) : std::string()) << "), friction "
+            << w.friction << "\n";
     for (const IndenterSpec& in : scene.indenters) {
       out << "indenter     " << in.name << ": "
           << (in.shape == IndenterSpec::Shape::cylinder ? "cylinder"

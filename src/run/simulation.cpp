@@ -34,7 +34,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       fracture_(scene_, body_),
       melting_(scene_, body_),
       plasticity_(scene_, body_),
-      external_forces_(scene_, body_, bond_pass_),
+      external_forces_(scene_, body_, bond_pass_, &halo_),
       integrator_(scene_),
       probes_(scene_, body_),
       calving_(scene_, body_) {

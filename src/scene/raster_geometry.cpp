@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <limits>
+#include <sstream>
 
 namespace numfrac {
 namespace {
@@ -147,6 +149,30 @@ Vec3 RasterBed::normal(double x, double y) const {
   Vec3 n{};
   height_and_normal(x, y, h, n);
   return n;
+}
+
+std::string RasterBed::describe() const {
+  std::ostringstream out;
+  out << std::setprecision(10);  // map coordinates in metres, whole
+  const RasterColumns& c = *columns_;
+  if (!c.profile_bed.empty()) {
+    const auto [low, high] = std::minmax_element(c.profile_bed.begin(), c.profile_bed.end());
+    out << "the flow-line profile's bed column (" << c.profile_x.size() << " rows, x from " << c.profile_x.front()
+        << " to " << c.profile_x.back() << " m), heights " << *low << " to " << *high << " m";
+  } else if (c.bed) {
+    const RasterGrid& g = c.bed->grid;
+    out << "raster " << c.bed->source << " (" << g.nx << " x " << g.ny << " nodes, x " << g.x_min() << " to "
+        << g.x_max() << " m, y " << g.y_min() << " to " << g.y_max() << " m";
+    if (c.dimension == 3)
+      out << "; cut to the window x " << c.window[0] << " to " << c.window[2] << ", y " << c.window[1] << " to "
+          << c.window[3] << " m";
+    out << ")";
+    if (const auto range = c.bed->range()) out << ", heights " << range->first << " to " << range->second << " m";
+  } else {
+    out << "no bed data";
+  }
+  out << ", lowered " << lowered_ << " m along its normal";
+  return out.str();
 }
 
 void RasterColumns::finish() {

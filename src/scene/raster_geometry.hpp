@@ -78,6 +78,9 @@ class RasterBed final : public BedSurface {
   double height(double x, double y) const override;
   Vec3 normal(double x, double y) const override;
   void height_and_normal(double x, double y, double& h, Vec3& n) const override;
+  // What the bed is, for `numfrac check`: the raster file (or the profile's bed column), its extent, the bed
+  // heights' range over it and the lowering, in one line without a newline.
+  std::string describe() const;
 
  private:
   std::shared_ptr<const RasterColumns> columns_;

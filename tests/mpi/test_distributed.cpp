@@ -350,6 +350,27 @@ TEST(Distributed, CrackingPlateInTheSeaOnABedIsBitIdenticalToOneRank) {
   expect_identical_to_one_rank<2>(plate_in_the_sea(), 1500);
 }
 
+// The shipped 3D terminus (scenes/glacier_terminus_3d.toml) at twice its spacing (60 m, about 6000 particles),
+// with tensile and shear strengths so that bonds break: the raster bed as its contact surface with linear
+// sliding (beta from a raster), water pressure (no water on the upstream cut), drag and the inflow from a raster,
+// all read by ghosts near the cuts. The states, broken bonds and events are the one-rank run's bits; the ledger's
+// terms are sums over ranks and differ in the last bits (not compared).
+TEST(Distributed, GlacierTerminus3DIsBitIdenticalToOneRank) {
+  const Scene scene = read_scene_file(
+      std::string(NUMFRAC_SOURCE_DIR) + "/scenes/glacier_terminus_3d.toml",
+      {"lattice.spacing=60.0", "materials.ice.tensile_strength=2.0e5", "materials.ice.shear_strength=4.0e5"});
+  const int steps = 100;
+  const Outcome many = run_distributed<3>(scene, *g_comm, steps);
+  ASSERT_TRUE(many.distributed) << "the run took the one-rank path, not the distributed one";
+  if (!g_comm->is_root()) return;
+  const Outcome one = run_one_rank<3>(scene, steps);
+  std::printf("terminus on %d ranks x %d threads: %zu particles, %zu broken bonds, %zu contacts touching\n",
+              g_comm->size(), omp_get_max_threads(), one.state.size() / 13, one.broken.size() / 2, one.touching);
+  ASSERT_GT(one.touching, 0u) << "the ice must reach the bed, where friction and the grounded rule act";
+  expect_same_states_and_breaks(many, one);
+  EXPECT_EQ(many.touching, one.touching);
+}
+
 // The same with the graph cut anew every 100 steps: particles, bonds, contact and wall springs migrate to new
 // ranks as the plate shatters, and the run stays bit-identical to one rank.
 TEST(Distributed, RepartitionedThrownPlateMigratesAndStaysBitIdentical) {

@@ -833,14 +833,7 @@ std::vector<BadScene> bad_scenes() {
        {},
        {"'ocean.sea_level'", "gravity pointing down", "ocean.pressure = false"},
        "sea_level ="},
-      {"OceanPressureOnAPacking",
-       "dimension = 2\ngravity = [0.0, -9.81]\n" + ice() +
-           "[packing]\nradius = 0.05\n[geometry]\nshape = { type = \"box\", min = [0.0, 0.0], max = [1.0, 0.5] }\n" +
-           auto_steps(10) + "[ocean]\nsea_level = 0.2\n",
-       {},
-       {"'ocean.sea_level'", "lattice body", "[packing]"},
-       "sea_level ="},
-      {"OceanPressureOnAPackingBody",
+      {"OceanPressureOnALatticeAndAPackingSharingAMaterial",
        "dimension = 2\ngravity = [0.0, -9.81]\n" + ice() +
            "[bodies.block]\nlattice = { type = \"triangular\", spacing = 0.05, thickness = 0.1 }\nshape = { type = "
            "\"box\", min = "
@@ -849,7 +842,7 @@ std::vector<BadScene> bad_scenes() {
            "min = [2.0, 0.0], max = [3.0, 0.5] }\n" +
            auto_steps(10) + "[ocean]\nsea_level = 0.2\n",
        {},
-       {"'ocean.sea_level'", "lattice body", "body 'heap' is a packing"},
+       {"'ocean.sea_level'", "bodies 'block' and 'heap' share a material, one a lattice and one a packing"},
        "sea_level ="},
       {"OceanPressureOnBodiesSharingAMaterial",
        "dimension = 2\ngravity = [0.0, -9.81]\n" + ice() +

@@ -10,11 +10,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "physics/basal_friction.hpp"
 #include "physics/water_pressure.hpp"
+#include "run/run_loop.hpp"
 #include "support/scenes.hpp"
 
 using namespace numfrac;
@@ -672,6 +674,135 @@ TEST(GlacierScenes, Terminus3DRunsWithEveryOceanAndBedForce) {
   // = 3.9e-9 m/s.
   EXPECT_LT(inflow_error, 4e-9);
   EXPECT_LT(sim.ledger().relative_imbalance(), 1e-3);
+}
+
+// ---- water pressure on random packings ----
+
+// A block of a random packing (discs of radius 0.02-0.03 m, 2D, thickness 0.1 m; or spheres of 0.04-0.06 m,
+// 3D) filling the box [0, L] x [0, H] (3D: [0, L]^2 x [0, H]), in the sea at `sea_level`.
+std::string packed_block(int dim, double length, double height, double sea_level,
+                         const std::string& radii_3d = "min = 0.04, max = 0.06") {
+  const bool three = dim == 3;
+  const std::string lo = three ? "0.0, 0.0, 0.0" : "0.0, 0.0";
+  const std::string hi = three ? toml_number(length) + ", " + toml_number(length) + ", " + toml_number(height)
+                               : toml_number(length) + ", " + toml_number(height);
+  return std::string("dimension = ") + (three ? "3\ngravity = [0.0, 0.0, -9.81]" : "2\ngravity = [0.0, -9.81]") + "\n" +
+         ice("1.0e7", "0.2", "damping = 4.0\n") + "[packing]\nradius = { distribution = \"uniform\", " +
+         (three ? radii_3d : std::string("min = 0.02, max = 0.03")) + " }\nseed = 3\n" +
+         (three ? "" : "thickness = 0.1\n") + box_geometry(lo, hi) + "[ocean]\nsea_level = " + toml_number(sea_level) +
+         "\ndensity = " + toml_number(kWater) + "\n" + auto_steps(1) + no_snapshots();
+}
+
+// Fully submerged (the top 5 m below the sea): the pressure's resultant is rho_w g V upwards, V = sum m / rho_i
+// the particles' volume (exact by construction of the bond-sum patches: to round-off), nothing sideways. Also
+// printed, not asserted: the push along -x on the half of the block beyond x = L/2 (the force its particles take,
+// carried by the bonds cut at L/2) against the pressure at mid-depth on the box's face, rho_w g (z_w - H/2) H w
+// (w the thickness in 2D, L in 3D) (docs/models/water-pressure.md, Limits).
+template <int D>
+void submerged_packing_feels_archimedes() {
+  const double length = D == 2 ? 1.0 : 0.8, height = D == 2 ? 0.6 : 0.6, sea_level = height + 5.0;
+  TestRun<D> run(packed_block(D, length, height, sea_level));
+  run.sim.set_dt(1e-6);
+  run.sim.step(false);  // the fields are evaluated at the built state
+  const Particles<D>& p = run.sim.particles();
+  const std::vector<Vec<D>>& force = run.sim.external_forces().field_force(field_index(run.sim, "water_pressure"));
+  Vec<D> total{}, right{};
+  double volume = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    total += force[a];
+    volume += p.mass[a] / kIce;
+    if (p.initial_position[a][0] > 0.5 * length) right += force[a];
+  }
+  const double archimedes = kWater * kG * volume;
+  const double width = D == 2 ? 0.1 : length;
+  const double face = kWater * kG * (sea_level - 0.5 * height) * height * width;
+  std::printf(
+      "%dD packed block, %zu particles, V = %.6f m^3: pressure resultant %+.3e N vertical (rho_w g V = %.6e N, "
+      "%+.2e relative), %+.2e N sideways; half beyond L/2: %+.6e N along x against -%.6e N (%+.2f %%)\n",
+      D, p.n_owned, volume, total[D - 1], archimedes, total[D - 1] / archimedes - 1.0, total[0], right[0], face,
+      100.0 * (-right[0] / face - 1.0));
+  EXPECT_GT(p.n_owned, 200u);
+  EXPECT_NEAR(total[D - 1] / archimedes, 1.0, 1e-12);
+  for (int c = 0; c < D - 1; ++c) EXPECT_LT(std::fabs(total[c]), 1e-12 * archimedes);
+  EXPECT_LT(right[0], 0.0) << "the water outside pushes the half towards the block's middle";
+}
+
+TEST(WaterPressure, SubmergedPackedBlockFeelsArchimedes2D) { submerged_packing_feels_archimedes<2>(); }
+TEST(WaterPressure, SubmergedPackedBlockFeelsArchimedes3D) { submerged_packing_feels_archimedes<3>(); }
+
+// A packed block started 5 % of H above its Archimedes draft, settled by damping (4/s): its draft (the sea level
+// above the box's base, moved with the centre of mass) against (rho_i / rho_w) H. The pressure's resultant is exact
+// only for a fully submerged body; floating, the few layers above the waterline have fewer bonds per particle than
+// the fabric tensor's mean, so the submerged part takes more than its share of V and the block floats high by an
+// error that falls as 1/H (20 particle layers in 2D, 8 in 3D here). Also printed: the submerged share of the
+// particles' volume (each particle a column of height 2r).
+template <int D>
+void floating_packing_has_its_draft(double settle, double draft_tolerance) {
+  const double length = D == 2 ? 2.0 : 0.8, height = D == 2 ? 1.0 : 0.6;
+  const double draft = kIce / kWater * height, sea_level = draft - 0.05 * height;
+  TestRun<D> run(packed_block(D, length, height, sea_level, "min = 0.03, max = 0.045"));
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  const Particles<D>& p = run.sim.particles();
+  const double start = mean_of(p, D - 1);
+  const int steps = static_cast<int>(settle / run.sim.dt());
+  double worst = 0.0;
+  for (int n = 0; n < steps; ++n) {
+    run.sim.step(n % 200 == 0);
+    if (n % 200 == 0) worst = std::max(worst, run.sim.ledger().relative_imbalance());
+  }
+  const double settled = mean_of(p, D - 1);
+  const double measured = sea_level - (settled - start);
+  double volume = 0.0, wet = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const double r = p.radius[a], v = p.mass[a] / kIce;
+    volume += v;
+    wet += v * std::clamp((sea_level - (p.position[a][D - 1] - r)) / (2.0 * r), 0.0, 1.0);
+  }
+  std::printf(
+      "%dD floating packed block, %zu particles, H = %.2f m, %d steps: submerged share %.6f against rho_i/rho_w = "
+      "%.6f (%+.3f %%); draft %.6f m against (rho_i/rho_w) H = %.6f m (%+.3f %%); vertical speed %.1e m/s; "
+      "ledger %.1e\n",
+      D, p.n_owned, height, steps, wet / volume, kIce / kWater, 100.0 * (wet / volume * kWater / kIce - 1.0), measured,
+      draft, 100.0 * (measured / draft - 1.0), mean_of(p, D - 1, true), worst);
+  EXPECT_NEAR(measured / draft, 1.0, draft_tolerance);
+  EXPECT_LT(std::fabs(mean_of(p, D - 1, true)), 1e-3 * height);
+  EXPECT_LT(worst, 1e-4);
+}
+
+TEST(WaterPressure, FloatingPackedBlockHasItsDraft2D) { floating_packing_has_its_draft<2>(5.0, 0.015); }
+TEST(WaterPressure, FloatingPackedBlockHasItsDraft3D) { floating_packing_has_its_draft<3>(4.0, 0.05); }
+
+// `numfrac check` says what a raster bed is: its file, nodes and extent, the window, the bed heights' range, the
+// lowering, and the friction law with its coefficient's source (the field, its file and range).
+TEST(BasalFriction, CheckDescribesARasterBedAndItsFriction) {
+  const double h = 0.1;
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("numfrac_bed_check_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  // Nodes every 0.1 m over [0, 1] x [0, 0.6]; a bed falling from 0.1 to -0.4 m along x, ice up to 0.4 m.
+  write_ascii_grid(dir / "surface.asc", 0.0, 0.0, h, 11, 7, [](double, double) { return 0.4; });
+  write_ascii_grid(dir / "bed.asc", 0.0, 0.0, h, 11, 7, [](double x, double) { return 0.1 - 0.5 * x; });
+  write_ascii_grid(dir / "beta.asc", 0.0, 0.0, h, 11, 7, [](double x, double) { return 1.0e5 * (1.0 + x); });
+  const std::string scene = "dimension = 3\ngravity = [0.0, 0.0, -9.81]\n" + ice("1.0e8", "0.3") +
+                            lattice_table("simple_cubic", toml_number(h)) + "[geometry]\nraster = { surface = \"" +
+                            (dir / "surface.asc").string() + "\", bed = \"" + (dir / "bed.asc").string() +
+                            "\", window = [0.0, 0.0, 1.0, 0.6] }\n[geometry.fields]\nbeta = \"" +
+                            (dir / "beta.asc").string() +
+                            "\"\n[contacts]\n[bed]\nsurface = \"raster\"\nfriction = { law = \"linear\", beta = "
+                            "\"beta\" }\n" +
+                            auto_steps(1) + no_snapshots();
+  std::ostringstream out;
+  EXPECT_EQ(check_scene(read_scene_text(scene, "bed_check"), out), 0);
+  const std::string text = out.str();
+  std::filesystem::remove_all(dir);
+  std::printf("%s",
+              text.substr(text.find("bed   "), text.find('\n', text.find("bed   ")) - text.find("bed   ") + 1).c_str());
+  EXPECT_EQ(text.find("wall         bed"), std::string::npos) << "the bed is not printed as a plane wall";
+  for (const std::string& expected :
+       {"bed          raster " + (dir / "bed.asc").string() + " (11 x 7 nodes, x 0 to 1 m, y ",
+        std::string(" to 0.6 m; cut to the window x 0 to 1, y 0 to 0.6 m), heights -0.4 to 0.1 m, lowered 0.05 m"),
+        "friction linear, beta = field 'beta' (" + (dir / "beta.asc").string() + "), 100000 to 200000 Pa s/m"})
+    EXPECT_NE(text.find(expected), std::string::npos) << "missing: " << expected << "\nin:\n" << text;
 }
 
 }  // namespace

@@ -30,8 +30,9 @@ class ForceField {
 template <int D>
 class ExternalForces {
  public:
-  // The scene's force fields ([ocean], [bed]: run/parts/ocean_forces.hpp).
-  ExternalForces(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds);
+  // The scene's force fields ([ocean], [bed]: run/parts/ocean_forces.hpp); halo: their set-up's sums over ranks
+  // (null: one rank).
+  ExternalForces(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds, const Halo<D>* halo = nullptr);
 
   void add(std::unique_ptr<ForceField<D>> field) {
     fields_.push_back(std::move(field));

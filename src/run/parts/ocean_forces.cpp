@@ -67,7 +67,7 @@ SeaLevel sea_level_of(const OceanSpec& o) {
 template <int D>
 class WaterPressureField final : public ForceField<D> {
  public:
-  WaterPressureField(const Scene& scene, const LatticeSurface<D>& surface, const BedSurface* bed)
+  WaterPressureField(const Scene& scene, const BodySurface<D>& surface, const BedSurface* bed)
       : surface_(surface), bed_(bed), sea_(sea_level_of<D>(scene.ocean)), region_(scene.ocean.region) {
     law_.density = scene.ocean.density;
     law_.gravity = norm(scene.gravity);
@@ -87,16 +87,14 @@ class WaterPressureField final : public ForceField<D> {
         // Grounded: no water between the bed and the patches of a particle on it that face the bed.
         if (on_bed && dot(n, bed_normal) < 0.0) return;
         if (region_ && !region_->contains(as_vec3(centre))) return;
-        const double vertical = std::sqrt(std::max(0.0, 1.0 - n[D - 1] * n[D - 1]));
-        const double half_extent = 0.5 * surface_.patch_width(area) * vertical;
-        f -= (law_.on_patch(z_w, centre[D - 1], half_extent) * area) * n;
+        f -= (law_.on_patch(z_w, centre[D - 1], surface_.half_extent(a, n, area)) * area) * n;
       });
       force[a] += f;
     }
   }
 
  private:
-  const LatticeSurface<D>& surface_;
+  const BodySurface<D>& surface_;
   const BedSurface* bed_;
   SeaLevel sea_;
   HydrostaticPressure law_;
@@ -149,7 +147,7 @@ inline void set_coefficient(WeertmanSliding& law, double value) { law.c = value;
 template <int D, class Law>
 class BasalFrictionField final : public ForceField<D> {
  public:
-  BasalFrictionField(const LatticeSurface<D>& surface, const BedSurface& bed, Law law,
+  BasalFrictionField(const BodySurface<D>& surface, const BedSurface& bed, Law law,
                      const RasterColumns* columns = nullptr, std::size_t field = 0)
       : surface_(surface), bed_(bed), law_(law), columns_(columns), field_(field) {}
   const char* name() const override { return "basal_friction"; }
@@ -173,7 +171,7 @@ class BasalFrictionField final : public ForceField<D> {
   }
 
  private:
-  const LatticeSurface<D>& surface_;
+  const BodySurface<D>& surface_;
   const BedSurface& bed_;
   Law law_;
   const RasterColumns* columns_;  // null: the law's constant coefficient
@@ -183,7 +181,7 @@ class BasalFrictionField final : public ForceField<D> {
 // The fields keep the surface and the bed they read: the holder owns both.
 template <int D>
 struct OceanShared {
-  std::unique_ptr<LatticeSurface<D>> surface;
+  std::unique_ptr<BodySurface<D>> surface;
   std::shared_ptr<const BedSurface> bed;
   std::shared_ptr<const RasterColumns> columns;  // the map fields a law reads (null: none)
 };
@@ -205,38 +203,122 @@ class Owning final : public ForceField<D> {
 }  // namespace
 
 template <int D>
-LatticeSurface<D>::LatticeSurface(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds)
+BodySurface<D>::BodySurface(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds, const Halo<D>* halo)
     : body_(body), bonds_(bonds) {
   thickness_ = D == 2 ? scene.lattice.thickness : 1.0;
-  for (std::size_t m = 0; m < scene.materials.size(); ++m) {
+  const std::size_t materials = scene.materials.size();
+  packing_.assign(materials, 0);
+  auto mark_packing = [&](const PackingSpec& packing, int first) {
+    packing_[static_cast<std::size_t>(first)] = 1;
+    for (const int m : packing.materials) packing_[static_cast<std::size_t>(m)] = 1;
+  };
+  if (scene.packing) mark_packing(*scene.packing, scene.lattice.material);
+  for (const BodySpec& b : scene.bodies)
+    if (b.packing) mark_packing(*b.packing, b.lattice.material);
+  for (std::size_t m = 0; m < materials; ++m) {
     // The material's lattice: the scene's, or that of the body made of it (a material no body uses keeps the
     // scene's; it has no particles).
     const LatticeSpec* lattice = &scene.lattice;
     for (const BodySpec& b : scene.bodies)
       if (!b.packing && b.lattice.material == static_cast<int>(m)) lattice = &b.lattice;
-    directions_.push_back(lattice_directions<D>(lattice->type));
-    spacing_of_.push_back(lattice->spacing);
-    spacing_ = std::max(spacing_, lattice->spacing);
+    directions_.push_back(packing_[m] ? std::vector<Vec<D>>{} : lattice_directions<D>(lattice->type));
+    spacing_of_.push_back(packing_[m] ? 0.0 : lattice->spacing);
+    spacing_ = std::max(spacing_, spacing_of_.back());
     const double z = static_cast<double>(directions_.back().size());
-    area_per_volume_.push_back(2.0 * D / (z * lattice->spacing));
+    area_per_volume_.push_back(packing_[m] ? 0.0 : 2.0 * D / (z * lattice->spacing));
     inverse_density_.push_back(1.0 / scene.materials[m].density);
+  }
+  fabric_.assign(materials, {});
+  if (std::find(packing_.begin(), packing_.end(), 1) == packing_.end()) return;
+  // The packings' volumes and fabric tensors T = sum r r^T over their bonds (each bond on the rank that owns its
+  // end i), at the built state, summed so that the bits do not depend on the ranks.
+  const Particles<D>& p = body.particles;
+  constexpr std::size_t kTerms = 1 + D * D;
+  std::vector<std::vector<double>> terms(materials * kTerms);
+  double largest_radius = 0.0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    const std::size_t m = p.material[a];
+    if (!packing_[m]) continue;
+    terms[m * kTerms].push_back(p.mass[a] * inverse_density_[m]);
+    largest_radius = std::max(largest_radius, p.radius[a]);
+  }
+  const Bonds<D>& b = body.bonds;
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    const auto i = static_cast<std::size_t>(b.i[k]), j = static_cast<std::size_t>(b.j[k]);
+    const std::size_t m = p.material[i];
+    if (i >= p.n_owned || !packing_[m]) continue;
+    const Vec<D> r = p.initial_position[j] - p.initial_position[i];
+    for (int row = 0; row < D; ++row)
+      for (int col = 0; col < D; ++col) terms[m * kTerms + 1 + row * D + col].push_back(r[row] * r[col]);
+  }
+  std::vector<double> sums;
+  if (halo) halo->reproducible_sums(terms, sums);
+  else reproducible_sums(terms, nullptr, sums);
+  for (std::size_t m = 0; m < materials; ++m) {
+    if (!packing_[m]) continue;
+    // A packing patch spans its particle's height 2r; patches of particles more than this above z_w are dry.
+    spacing_of_[m] = 2.0 * largest_radius;
+    spacing_ = std::max(spacing_, spacing_of_[m]);
+    const double volume = sums[m * kTerms];
+    std::array<double, D * D> t{};
+    for (std::size_t c = 0; c < D * D; ++c) t[c] = sums[m * kTerms + 1 + c];
+    std::array<double, D * D> g{};
+    if constexpr (D == 2) {
+      const double det = t[0] * t[3] - t[1] * t[2];
+      if (!(det > 0.0)) continue;  // a material without bonds: no patches
+      g = {t[3] / det, -t[1] / det, -t[2] / det, t[0] / det};
+    } else {
+      const double c00 = t[4] * t[8] - t[5] * t[7], c01 = t[5] * t[6] - t[3] * t[8], c02 = t[3] * t[7] - t[4] * t[6];
+      const double det = t[0] * c00 + t[1] * c01 + t[2] * c02;
+      if (!(det > 0.0)) continue;
+      g = {c00 / det, (t[2] * t[7] - t[1] * t[8]) / det, (t[1] * t[5] - t[2] * t[4]) / det,
+           c01 / det, (t[0] * t[8] - t[2] * t[6]) / det, (t[2] * t[3] - t[0] * t[5]) / det,
+           c02 / det, (t[1] * t[6] - t[0] * t[7]) / det, (t[0] * t[4] - t[1] * t[3]) / det};
+    }
+    for (double& v : g) v *= volume;
+    fabric_[m] = g;
   }
 }
 
 template <int D>
-double LatticeSurface<D>::patch_width(double area) const {
+double BodySurface<D>::patch_width(double area) const {
   return D == 2 ? area / thickness_ : std::sqrt(area);
 }
 
 template <int D>
+double BodySurface<D>::half_extent(std::size_t a, const Vec<D>& n, double area) const {
+  const Particles<D>& p = body_.particles;
+  if (packing_[p.material[a]]) return p.radius[a];
+  const double vertical = std::sqrt(std::max(0.0, 1.0 - n[D - 1] * n[D - 1]));
+  return 0.5 * patch_width(area) * vertical;
+}
+
+template <int D>
 template <class F>
-void LatticeSurface<D>::for_each_patch(std::size_t a, F&& f) const {
+void BodySurface<D>::for_each_patch(std::size_t a, F&& f) const {
   const Particles<D>& p = body_.particles;
   const Bonds<D>& b = body_.bonds;
   const BondAdjacency& adj = bonds_.adjacency();
   const std::uint16_t material = p.material[a];
   const std::vector<Vec<D>>& directions = directions_[material];
   const std::size_t first = adj.offset[a], end = adj.offset[a + 1];
+  if (packing_[material]) {
+    // One patch: A = -G sum_b (x_b - x_a) over the live bonds, in partner order (the same bits on any ranks).
+    Vec<D> bond_sum{};
+    for (std::size_t e = first; e < end; ++e) {
+      const auto k = static_cast<std::size_t>(adj.bond[e]);
+      if (!b.alive[k]) continue;
+      const std::size_t other = static_cast<std::size_t>(adj.is_end_j[e] ? b.i[k] : b.j[k]);
+      bond_sum += p.position[other] - p.position[a];
+    }
+    const std::array<double, D* D>& g = fabric_[material];
+    Vec<D> area_vector{};
+    for (int row = 0; row < D; ++row)
+      for (int col = 0; col < D; ++col) area_vector[row] -= g[row * D + col] * bond_sum[col];
+    const double area = norm(area_vector);
+    if (area > 0.0) f((1.0 / area) * area_vector, p.position[a], area);
+    return;
+  }
   std::size_t live = 0;
   for (std::size_t e = first; e < end; ++e) live += b.alive[static_cast<std::size_t>(adj.bond[e])] ? 1 : 0;
   if (live >= directions.size()) return;
@@ -271,13 +353,13 @@ void LatticeSurface<D>::for_each_patch(std::size_t a, F&& f) const {
 
 template <int D>
 std::vector<std::unique_ptr<ForceField<D>>> make_ocean_fields(const Scene& scene, const Body<D>& body,
-                                                              const BondPass<D>& bonds) {
+                                                              const BondPass<D>& bonds, const Halo<D>* halo) {
   std::vector<std::unique_ptr<ForceField<D>>> made;
   const bool pressure = scene.ocean.enabled && scene.ocean.pressure;
   const bool viscous_bed = scene.bed.enabled && scene.bed.law != BedSpec::Law::coulomb;
   if (!pressure && !(scene.ocean.enabled && scene.ocean.drag()) && !viscous_bed) return made;
   auto shared = std::make_shared<OceanShared<D>>();
-  if (pressure || viscous_bed) shared->surface = std::make_unique<LatticeSurface<D>>(scene, body, bonds);
+  if (pressure || viscous_bed) shared->surface = std::make_unique<BodySurface<D>>(scene, body, bonds, halo);
   if (scene.bed.enabled)
     shared->bed = scene.bed.raster ? scene.bed.raster
                                    : std::make_shared<PlaneBed>(scene.bed.point, scene.bed.normal, scene.dimension);
@@ -300,17 +382,18 @@ std::vector<std::unique_ptr<ForceField<D>>> make_ocean_fields(const Scene& scene
 }
 
 template <int D>
-ExternalForces<D>::ExternalForces(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds) {
-  for (auto& field : make_ocean_fields<D>(scene, body, bonds)) add(std::move(field));
+ExternalForces<D>::ExternalForces(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds,
+                                  const Halo<D>* halo) {
+  for (auto& field : make_ocean_fields<D>(scene, body, bonds, halo)) add(std::move(field));
 }
 
-template class LatticeSurface<2>;
-template class LatticeSurface<3>;
+template class BodySurface<2>;
+template class BodySurface<3>;
 template class ExternalForces<2>;
 template class ExternalForces<3>;
-template std::vector<std::unique_ptr<ForceField<2>>> make_ocean_fields(const Scene&, const Body<2>&,
-                                                                       const BondPass<2>&);
-template std::vector<std::unique_ptr<ForceField<3>>> make_ocean_fields(const Scene&, const Body<3>&,
-                                                                       const BondPass<3>&);
+template std::vector<std::unique_ptr<ForceField<2>>> make_ocean_fields(const Scene&, const Body<2>&, const BondPass<2>&,
+                                                                       const Halo<2>*);
+template std::vector<std::unique_ptr<ForceField<3>>> make_ocean_fields(const Scene&, const Body<3>&, const BondPass<3>&,
+                                                                       const Halo<3>*);
 
 }  // namespace numfrac

@@ -3,6 +3,7 @@
 // drag, and basal friction. docs/models/water-pressure.md, drag.md and basal-friction.md give the laws.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "physics/drag.hpp"
 #include "physics/water_pressure.hpp"
 #include "run/parts/bond_pass.hpp"
+#include "run/parts/halo.hpp"
 #include "scene/scene.hpp"
 
 namespace numfrac {
@@ -18,39 +20,55 @@ namespace numfrac {
 template <int D>
 class ForceField;
 
-// A lattice body's surface as patches: each lattice direction in which a particle has no live bond (its
-// "missing neighbours") is one flat patch of the surface, with the outward normal n (that direction, turned
-// with the particle), the centre x + (h/2) n half-way to the missing neighbour, and the area a = 2 D V / (Z h)
-// (V the particle's volume m/rho, Z the lattice's coordination, h the spacing). On any flat face of the lattice
-// the patches' area vectors sum to the face's area, and over a whole body to zero, so that a linear pressure
-// over them integrates exactly (the divergence theorem). With several lattice bodies ([bodies.NAME]) each
-// particle takes its material's body's lattice (the reader refuses a material shared by two lattices).
+// The body's surface as patches, per material: a lattice's or a random packing's.
+//
+// Lattice: each lattice direction in which a particle has no live bond (its "missing neighbours") is one flat
+// patch of the surface, with the outward normal n (that direction, turned with the particle), the centre
+// x + (h/2) n half-way to the missing neighbour, and the area a = 2 D V / (Z h) (V the particle's volume m/rho,
+// Z the lattice's coordination, h the spacing). On any flat face of the lattice the patches' area vectors sum to
+// the face's area, and over a whole body to zero, so that a linear pressure over them integrates exactly (the
+// divergence theorem). With several lattice bodies ([bodies.NAME]) each particle takes its material's body's
+// lattice (the reader refuses a material shared by two lattices).
+//
+// Random packing (no lattice directions): each particle has one patch, its area vector A = -G sum_b (x_b - x_a)
+// over its live bonds, centred on the particle, with G = V T^-1 the material's fabric tensor inverse (V the
+// material's volume sum m/rho, T = sum over its bonds of r r^T at the built state). A bond adds +G r and -G r to
+// its ends, so the vectors sum to zero over a body, and sum_a p_a A_a = V grad p for any linear p: the
+// pressure's resultant is the hydrostatic one exactly (the divergence theorem in the bonds), and broken bonds
+// open faces as on a lattice. Interior particles carry small vectors that a uniform pressure balances by the
+// bonds' uniform compression.
 template <int D>
-class LatticeSurface {
+class BodySurface {
  public:
-  LatticeSurface(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds);
-  // The largest lattice spacing (m): no patch centre lies further from its particle than half of it.
+  // halo: the sums over ranks of the packings' fabric tensors (null: one rank).
+  BodySurface(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds, const Halo<D>* halo);
+  // No patch centre lies more than this (m) above or below its particle, nor spans more than this.
   double spacing() const { return spacing_; }
   // The patch's extent along one in-plane direction (m): 2D a / thickness, 3D sqrt(a).
   double patch_width(double area) const;
+  // The vertical half-extent (m) over which a patch's pressure is averaged: a lattice patch's own (half its width
+  // times sqrt(1 - n_z^2)), a packing particle's radius (the pressure of its column of height 2r).
+  double half_extent(std::size_t a, const Vec<D>& n, double area) const;
   // Calls f(n, centre, area) for each patch of owned particle a at the current state; none for an interior
-  // particle (every bond alive).
+  // lattice particle (every bond alive).
   template <class F>
   void for_each_patch(std::size_t a, F&& f) const;
 
  private:
   const Body<D>& body_;
   const BondPass<D>& bonds_;
-  // Per material: its lattice's nearest-neighbour directions (unit, in the particles' body frame), spacing h,
-  // a / V = 2 D / (Z h), and 1/rho.
+  // Per material: its lattice's nearest-neighbour directions (unit, in the particles' body frame; empty for a
+  // packing's), spacing h, a / V = 2 D / (Z h), and 1/rho.
   std::vector<std::vector<Vec<D>>> directions_;
   std::vector<double> spacing_of_, area_per_volume_, inverse_density_;
+  std::vector<char> packing_;                      // per material: a packing's (one bond-sum patch per particle)
+  std::vector<std::array<double, D * D>> fabric_;  // per packing material: G = V T^-1 (m), row-major
   double spacing_ = 0.0, thickness_ = 1.0;
 };
 
 // The scene's ocean and bed fields, in this order: water pressure, drag, basal friction (absent ones left out).
 template <int D>
 std::vector<std::unique_ptr<ForceField<D>>> make_ocean_fields(const Scene& scene, const Body<D>& body,
-                                                              const BondPass<D>& bonds);
+                                                              const BondPass<D>& bonds, const Halo<D>* halo = nullptr);
 
 }  // namespace numfrac
