@@ -478,6 +478,55 @@ snapshots = false
   expect_identical_to_one_rank<2>(text, 1200);
 }
 
+// A random packing half in the sea (water pressure with a tide, drag) on a plane bed with linear sliding, torn
+// apart: its bond-sum surface patches read ghosts' positions, and each material's fabric tensor is a sum over
+// ranks made at set-up (reproducible), so the states and breaks are the one-rank run's bits.
+TEST(Distributed, TornRandomPackingInTheSeaIsBitIdenticalToOneRank) {
+  const std::string text = R"(
+dimension = 2
+gravity = [0.0, -9.81]
+[materials.ice]
+density = 910.0
+young = 9.0e9
+poisson = 0.2
+damping = 200.0
+tensile_strength = 1.0e6
+shear_strength = 2.0e6
+strength_factor = { distribution = "weibull", modulus = 4.0 }
+[packing]
+radius = { distribution = "uniform", min = 0.008, max = 0.012 }
+seed = 2
+thickness = 0.02
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [0.5, 0.25] }
+[contacts]
+model = "linear"
+restitution = 0.3
+friction = 0.5
+[groups.left]
+region = { type = "box", min = [-1.0, -1.0], max = [0.03, 2.0] }
+velocity = [-0.5, 0.2]
+[groups.right]
+region = { type = "box", min = [0.47, -1.0], max = [3.0, 2.0] }
+velocity = [0.5, -0.2]
+[ocean]
+sea_level = 0.15
+density = 1027.0
+tide = { amplitude = 0.02, period = 0.01 }
+drag = { coefficient = 1.0 }
+[bed]
+plane = { point = [0.0, -0.002], normal = [0.0, 1.0] }
+friction = { law = "linear", beta = 1.0e6 }
+[time]
+dt = "auto"
+safety = 0.3
+steps = 1
+[output]
+snapshots = false
+)";
+  expect_identical_to_one_rank<2>(text, 1200);
+}
+
 // Two bodies ([bodies.NAME]: a spinning, disordered rock disc thrown at an ice block) take the whole-body
 // path: built on every rank, cut by the bond graph; the impact breaks bonds in both and they touch.
 TEST(Distributed, BallThrownAtABlockIsBitIdenticalToOneRank) {
