@@ -17,10 +17,9 @@ m) and v = y + 2272000 (across, m), over 2 km along flow and 1.5 km across:
   beta   = 1e5 (1 + 4 (1 - u/2000)) (2 - c)   (1e5 .. 1e6 Pa s/m: a "model" beta, see below)
   inflow = 5e-6 (0.3 + 0.7 c)                (1.5e-6 .. 5e-6 m/s, about 50 .. 160 m per year)
 
-so the ice is about 190 m (front, margins) to 380 m (upstream, centre) thick. The explicit sliding law is
-stable while dt beta a_b / m < 2 (docs/models/basal-friction.md): at the scenes' step (some ms) and layers of
-about 20 m that allows beta up to a few 1e6 Pa s/m, so beta here is a model value, far below real beds'
-1e9-1e11. The scenes scenes/glacier_flowline_2d.toml and scenes/glacier_terminus_3d.toml build from these files.
+so the ice is about 190 m (front, margins) to 380 m (upstream, centre) thick. beta here is a model value, far
+below real beds' 1e9-1e11 Pa s/m (the implicit sliding law is stable at those too: docs/models/basal-friction.md,
+and `--set bed.friction.beta=1e10` runs the terminus so). The scenes scenes/glacier_flowline_2d.toml and scenes/glacier_terminus_3d.toml build from these files.
 
 Usage: python3 scenes/data/make_terminus.py [output folder]   (default: this script's folder)
 """

@@ -72,6 +72,13 @@ struct LeapfrogInputs {
   // Contact forces and torques per particle (null: contacts off); their work is booked apart for the ledger.
   const std::vector<Vec<D>>* contact_force = nullptr;
   const std::vector<AngularVector<D>>* contact_torque = nullptr;
+  // Implicit viscous drag along a surface (basal friction, docs/models/basal-friction.md; null: none): per owned
+  // particle its coefficient c (N s/m; 0: none) and the surface's unit normal n. A free particle takes
+  // F = -c (I - n n^T) v(t+dt/2), solved with the damped kick; a controlled one the explicit -c (I - n n^T) v(t-dt/2).
+  // Either is written to drag_force (N) and booked as external work.
+  const std::vector<double>* drag_coefficient = nullptr;
+  const std::vector<Vec<D>>* drag_normal = nullptr;
+  std::vector<Vec<D>>* drag_force = nullptr;
   // Whether this step measures the ledger: the corrections and the kinetic energy are summed only then (the
   // powers, which the ledger integrates over every step, always).
   bool measure = true;
@@ -152,6 +159,9 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   const V* const field_force = in.field_force ? in.field_force->data() : nullptr;
   const V* const contact_force = in.contact_force ? in.contact_force->data() : nullptr;
   const Ang* const contact_torque = in.contact_torque ? in.contact_torque->data() : nullptr;
+  const double* const drag_coefficient = in.drag_coefficient ? in.drag_coefficient->data() : nullptr;
+  const V* const drag_normal = in.drag_normal ? in.drag_normal->data() : nullptr;
+  V* const drag_force = in.drag_force ? in.drag_force->data() : nullptr;
   V* const position = p.position.data();
   V* const velocity = p.velocity.data();
   Ang* const angular_velocity = p.angular_velocity.data();
@@ -181,7 +191,8 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
   constexpr int R = FreeParticleLanes<D>::R, Q = FreeParticleLanes<D>::Q;
   auto all_free = [&](std::size_t a) {
     bool free = true;
-    for (int l = 0; l < kLeapfrogLanes; ++l) free = free && rule[a + l] == kFreeParticle;
+    for (int l = 0; l < kLeapfrogLanes; ++l)
+      free = free && rule[a + l] == kFreeParticle && !(drag_coefficient && drag_coefficient[a + l] > 0.0);
     return free;
   };
   auto orientation_component = [](Orientation<D>& q, int c) -> double& {
@@ -287,8 +298,15 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
           contact = contact_force[a];
           contact_t = contact_torque[a];
         }
-        const V total = force[a] + external + contact;
         const V v_old = velocity[a];
+        const bool dragged = drag_coefficient && drag_coefficient[a] > 0.0;
+        if (dragged && rule[a] != kFreeParticle) {
+          // A controlled particle: the drag explicit, at v(t - dt/2), as any external force.
+          const V tangential = v_old - dot(v_old, drag_normal[a]) * drag_normal[a];
+          drag_force[a] = -drag_coefficient[a] * tangential;
+          external += drag_force[a];
+        }
+        const V total = force[a] + external + contact;
         const Ang w_old = angular_velocity[a];
         V v_new;
         Ang w_new{};
@@ -297,6 +315,15 @@ LeapfrogSums leapfrog_step(Particles<D>& p, const LeapfrogInputs<D>& in) {
           const double scale = kick_scale[material[a]], keep = kick_keep[material[a]];
           v_new = keep * v_old + (scale * dt / m) * total;
           w_new = keep * w_old + (scale * dt / inertia) * (torque[a] + contact_t);
+          if (dragged) {
+            // (1 + g dt/2) v_new = (1 - g dt/2) v_old + dt (total - c P v_new) / m, P = I - n n^T: the normal part
+            // is the kick's, the tangential part that kick's over (1 + g dt/2 + x), x = dt c / m (stable for any c).
+            const V n_bed = drag_normal[a];
+            const double x = dt * drag_coefficient[a] / m;
+            v_new -= (x / (1.0 + 0.5 * g * dt + x)) * (v_new - dot(v_new, n_bed) * n_bed);
+            drag_force[a] = -drag_coefficient[a] * (v_new - dot(v_new, n_bed) * n_bed);
+            external += drag_force[a];
+          }
           const V v_bar = 0.5 * (v_old + v_new);
           const Ang w_bar = 0.5 * (w_old + w_new);
           acc.damp += g * (m * dot(v_bar, v_bar) + inertia * detail::ang_norm2(w_bar));

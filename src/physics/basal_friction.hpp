@@ -72,13 +72,15 @@ class PlaneBed final : public BedSurface {
 struct LinearSliding {
   double beta = 0.0;  // Pa s/m
   double stress(double u) const { return beta * u; }
+  double stress_over_speed(double) const { return beta; }  // Pa s/m: tau_b / u
 };
 
 struct WeertmanSliding {
   double c = 0.0;         // Pa (s/m)^(1/m)
   double m = 3.0;         // 1
   double u_floor = 1e-6;  // m/s
-  double stress(double u) const { return c * u * std::pow(u * u + u_floor * u_floor, 0.5 * (1.0 / m - 1.0)); }
+  double stress(double u) const { return u * stress_over_speed(u); }
+  double stress_over_speed(double u) const { return c * std::pow(u * u + u_floor * u_floor, 0.5 * (1.0 / m - 1.0)); }
 };
 
 }  // namespace numfrac

@@ -345,4 +345,162 @@ TEST(LeapfrogLanes, SameBitsAsTheScalarLoop2D) {
   expect_leapfrog_lanes_match<2>(true);
 }
 
+// The implicit drag along a surface (basal friction): a free particle's step solves
+//   (1 + g dt/2) v_new + x P v_new = (1 - g dt/2) v_old + dt F / m,   x = dt c / m,  P = I - n n^T,
+// which the test solves by Gaussian elimination (partial pivoting) and compares with the step's closed form; the
+// drag force -c P v_new is written back and booked in the external power; particles with drag leave the lanes
+// (the lanes and the loop keep the same bits).
+template <int D>
+Vec<D> solve_implicit_drag_step(const Vec<D>& v_old, const Vec<D>& force, const Vec<D>& n, double m, double g, double c,
+                                double dt) {
+  const double h = 0.5 * g * dt, x = dt * c / m;
+  std::array<std::array<double, D + 1>, D> a{};
+  for (int i = 0; i < D; ++i) {
+    for (int j = 0; j < D; ++j) a[i][j] = (i == j ? 1.0 + h + x : 0.0) - x * n[i] * n[j];
+    a[i][D] = (1.0 - h) * v_old[i] + dt * force[i] / m;
+  }
+  for (int col = 0; col < D; ++col) {
+    int pivot = col;
+    for (int r = col + 1; r < D; ++r)
+      if (std::fabs(a[r][col]) > std::fabs(a[pivot][col])) pivot = r;
+    std::swap(a[col], a[pivot]);
+    for (int r = col + 1; r < D; ++r) {
+      const double f = a[r][col] / a[col][col];
+      for (int k = col; k <= D; ++k) a[r][k] -= f * a[col][k];
+    }
+  }
+  Vec<D> v{};
+  for (int i = D - 1; i >= 0; --i) {
+    double s = a[i][D];
+    for (int k = i + 1; k < D; ++k) s -= a[i][k] * v[k];
+    v[i] = s / a[i][i];
+  }
+  return v;
+}
+
+template <int D>
+void expect_implicit_drag_step() {
+  const std::size_t n = 3 * kLeapfrogLanes + 5;
+  Particles<D> p = random_particles<D>(n);
+  std::vector<double> coefficient(n, 0.0);
+  std::vector<Vec<D>> normal(n), drag(n);
+  std::vector<std::uint32_t> rule(n, kFreeParticle);
+  Vec<D> tilted{};
+  tilted[0] = 0.3;
+  tilted[D - 1] = 1.0;
+  tilted = (1.0 / norm(tilted)) * tilted;
+  // Coefficients from x = 1e-3 to x = 1e9 (a real bed's beta on a small particle), in one run of lanes too.
+  for (std::size_t a = 0; a < n; ++a) {
+    normal[a] = tilted;
+    if (a % 3 != 1) coefficient[a] = std::pow(10.0, static_cast<double>(a % 13)) * p.mass[a] / 1e-4 * 1e-3;
+  }
+  const std::vector<double> damping{2.0, 0.5};
+  const std::vector<Vec<D>> prescribed(1);
+  const AppliedLoads<D> applied;
+  LeapfrogInputs<D> in;
+  in.dt = 1e-4;
+  in.damping_of_material = &damping;
+  in.motion_rule = &rule;
+  in.prescribed_velocity = &prescribed;
+  in.gravity[D - 1] = -9.81;
+  in.applied = &applied;
+  in.drag_coefficient = &coefficient;
+  in.drag_normal = &normal;
+  in.drag_force = &drag;
+  const Particles<D> start = p;
+  Particles<D> scalar = p;
+  std::vector<Vec<D>> scalar_drag(n);
+  LeapfrogInputs<D> scalar_in = in;
+  scalar_in.lanes = false;
+  scalar_in.drag_force = &scalar_drag;
+  const LeapfrogSums sums = leapfrog_step(p, in);
+  const LeapfrogSums scalar_sums = leapfrog_step(scalar, scalar_in);
+  EXPECT_EQ(std::memcmp(&sums, &scalar_sums, sizeof sums), 0);
+  EXPECT_TRUE(same_bits(p.velocity, scalar.velocity));
+  EXPECT_TRUE(same_bits(drag, scalar_drag));
+  double worst = 0.0, worst_force = 0.0, external_power = 0.0;
+  for (std::size_t a = 0; a < n; ++a) {
+    const double m = start.mass[a], g = damping[start.material[a]];
+    const Vec<D> force = start.force[a] + m * in.gravity;
+    const Vec<D> exact = solve_implicit_drag_step<D>(start.velocity[a], force, normal[a], m, g, coefficient[a], in.dt);
+    // The system's condition number is about 1 + x (up to 1e9 here): the elimination's own error is eps (1 + x).
+    const double x = in.dt * coefficient[a] / m;
+    worst = std::max(worst, norm(p.velocity[a] - exact) / (norm(exact) * (1.0 + x)));
+    const Vec<D> tangential = exact - dot(exact, normal[a]) * normal[a];
+    const Vec<D> expected_drag = -coefficient[a] * tangential;
+    // The velocity's round-off eps |v| times c: the force's conditioning at large x.
+    worst_force =
+        std::max(worst_force, norm(drag[a] - expected_drag) / (norm(force) + coefficient[a] * norm(start.velocity[a])));
+    external_power += dot(m * in.gravity + expected_drag, 0.5 * (start.velocity[a] + exact));
+    if (coefficient[a] == 0.0) {
+      EXPECT_EQ(norm(drag[a]), 0.0);
+    }
+  }
+  std::printf("implicit drag step (%dD): v_new against the linear system's solution %.1e (1 + x), drag force %.1e\n", D,
+              worst, worst_force);
+  EXPECT_LT(worst, 1e-15);
+  EXPECT_LT(worst_force, 1e-13);
+  double drag_scale = 0.0;
+  for (std::size_t a = 0; a < n; ++a) drag_scale += coefficient[a] * norm(start.velocity[a]) * norm(start.velocity[a]);
+  EXPECT_NEAR(sums.external_power, external_power, 1e-13 * drag_scale);
+}
+
+TEST(ImplicitDrag, StepSolvesTheLinearSystem3D) { expect_implicit_drag_step<3>(); }
+TEST(ImplicitDrag, StepSolvesTheLinearSystem2D) { expect_implicit_drag_step<2>(); }
+
+// Many steps of one particle sliding on a tilted surface under a tangential load F_t, against the exact solution
+// of m du/dt = F_t - (c + g m) u: u = u_inf + (u_0 - u_inf) exp(-(g + c/m) t) with u_inf = F_t / (c + g m), at
+// x = dt c/m = 0.01 and x = 1e6 (the explicit bound is x < 2). The drag at v(t + dt/2) is backward Euler, first
+// order: the velocity decays by 1/(1 + x) a step against exp(-x), the largest error x/(2e) of the change (at
+// t = m/c), asserted below x/4; at x = 1e6 the particle is steady, u_inf to round-off (eps x: the correction
+// removes all but 1/x of the kick), from the first step.
+TEST(ImplicitDrag, SlidingParticleFollowsTheLinearOde) {
+  for (const double x : {0.01, 1e6}) {
+    Particles<3> p;
+    p.resize(1);
+    p.n_owned = 1;
+    p.mass[0] = 2.0;
+    p.inertia[0] = 1.0;
+    p.radius[0] = 0.1;
+    p.material[0] = 0;
+    p.group_set[0] = 0;
+    const double dt = 1e-3, g = 0.5, m = 2.0, c = x * m / dt, load = 3.0, u0 = 0.7;
+    p.velocity[0] = Vec3{{u0, 0.0, 0.0}};
+    p.force[0] = Vec3{{load, 0.0, -5.0}};  // pressed on the surface: no normal motion from the drag
+    const std::vector<double> damping{g}, coefficient{c};
+    const std::vector<Vec3> normal{Vec3{{0.0, 0.0, 1.0}}}, prescribed(1);
+    std::vector<Vec3> drag(1);
+    const std::vector<std::uint32_t> rule{kFreeParticle};
+    const AppliedLoads<3> applied;
+    LeapfrogInputs<3> in;
+    in.dt = dt;
+    in.damping_of_material = &damping;
+    in.motion_rule = &rule;
+    in.prescribed_velocity = &prescribed;
+    in.applied = &applied;
+    in.drag_coefficient = &coefficient;
+    in.drag_normal = &normal;
+    in.drag_force = &drag;
+    const double rate = g + c / m, u_inf = load / (c + g * m);
+    double worst = 0.0;
+    for (int step = 1; step <= 400; ++step) {
+      leapfrog_step(p, in);
+      // v(t + dt/2) after the step from t = (step - 1) dt, the start v(-dt/2) = u0.
+      const double exact = u_inf + (u0 - u_inf) * std::exp(-rate * step * dt);
+      worst = std::max(worst, std::fabs(p.velocity[0][0] - exact) / std::fabs(u0 - u_inf));
+      ASSERT_TRUE(std::isfinite(p.velocity[0][0]));
+    }
+    std::printf(
+        "implicit drag, x = %g: u against the ODE's exact solution, worst %.2e of the change; end u / "
+        "u_inf - 1 = %.1e\n",
+        x, worst, p.velocity[0][0] / u_inf - 1.0);
+    if (x < 1.0) {
+      EXPECT_LT(worst, 0.25 * x);
+    } else {
+      EXPECT_NEAR(p.velocity[0][0] / u_inf, 1.0, 1e-15 * x);  // the correction cancels all but 1/x of v*
+    }
+    EXPECT_NEAR(drag[0][0], -c * p.velocity[0][0], 1e-12 * c * std::fabs(p.velocity[0][0]));
+  }
+}
+
 }  // namespace

@@ -17,7 +17,7 @@ Integrator<D>::Integrator(const Scene& scene) {
 
 template <int D>
 LeapfrogSums Integrator<D>::advance(Body<D>& body, const Boundaries<D>& boundaries, const Contacts<D>& contacts,
-                                    const ExternalForces<D>& fields, double dt, bool measure) const {
+                                    ExternalForces<D>& fields, double dt, bool measure) const {
   LeapfrogInputs<D> in;
   in.dt = dt;
   in.damping_of_material = &damping_of_material_;
@@ -28,6 +28,9 @@ LeapfrogSums Integrator<D>::advance(Body<D>& body, const Boundaries<D>& boundari
   in.controlled = boundaries.controlled_motion();
   if (in.controlled) in.first_controlled = boundaries.first_controlled();
   in.field_force = fields.force();
+  in.drag_coefficient = fields.drag_coefficient();
+  in.drag_normal = fields.drag_normal();
+  in.drag_force = fields.drag_force();
   if (contacts.enabled()) {
     in.contact_force = &contacts.work().force;
     in.contact_torque = &contacts.work().torque;

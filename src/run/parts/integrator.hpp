@@ -25,7 +25,7 @@ class Integrator {
   // force fields'), the boundaries' prescribed velocities and applied loads, and gravity. measure: also the
   // ledger's corrections and kinetic energies.
   LeapfrogSums advance(Body<D>& body, const Boundaries<D>& boundaries, const Contacts<D>& contacts,
-                       const ExternalForces<D>& fields, double dt, bool measure) const;
+                       ExternalForces<D>& fields, double dt, bool measure) const;
 
   // Stops the run when a particle left its inertial path by more than half its radius in the step (dt |dv|:
   // the motion its bonds' and contacts' forces gave it, not its speed) or the state is not finite

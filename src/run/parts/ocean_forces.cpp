@@ -169,6 +169,30 @@ class BasalFrictionField final : public ForceField<D> {
       force[a] -= (law.stress(speed) * basal_area / speed) * u;
     }
   }
+  // The integrator applies it implicitly: F = -c (I - n n^T) v(t + dt/2), c = (tau_b / u) a_b at the sliding
+  // speed of v(t - dt/2) (the Weertman law's slope lagged by a step), stable at any beta.
+  bool implicit_drag() const override { return true; }
+  void drag(const Particles<D>& p, std::vector<double>& c, std::vector<Vec<D>>& n) const override {
+    c.assign(p.n_owned, 0.0);
+    n.assign(p.n_owned, Vec<D>{});
+#pragma omp parallel for schedule(static)
+    for (std::size_t a = 0; a < p.n_owned; ++a) {
+      double gap = 0.0;
+      Vec<D> bed_normal{};
+      bed_.gap_and_normal(p.position[a], gap, bed_normal);
+      if (gap > p.radius[a]) continue;
+      double basal_area = 0.0;
+      surface_.for_each_patch(a, [&](const Vec<D>& patch_normal, const Vec<D>&, double area) {
+        basal_area += area * std::max(0.0, -dot(patch_normal, bed_normal));
+      });
+      if (!(basal_area > 0.0)) continue;
+      Law law = law_;
+      if (columns_) set_coefficient(law, columns_->field_at(field_, as_vec3(p.position[a])).value_or(0.0));
+      const Vec<D>& v = p.velocity[a];
+      c[a] = law.stress_over_speed(norm(v - dot(v, bed_normal) * bed_normal)) * basal_area;
+      n[a] = bed_normal;
+    }
+  }
 
  private:
   const BodySurface<D>& surface_;
@@ -194,6 +218,10 @@ class Owning final : public ForceField<D> {
       : field_(std::move(field)), shared_(std::move(shared)) {}
   const char* name() const override { return field_->name(); }
   void add(const Particles<D>& p, double t, std::vector<Vec<D>>& force) const override { field_->add(p, t, force); }
+  bool implicit_drag() const override { return field_->implicit_drag(); }
+  void drag(const Particles<D>& p, std::vector<double>& c, std::vector<Vec<D>>& n) const override {
+    field_->drag(p, c, n);
+  }
 
  private:
   std::unique_ptr<ForceField<D>> field_;
