@@ -35,7 +35,7 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
       melting_(scene_, body_),
       plasticity_(scene_, body_),
       freezing_(scene_, body_, halo_),
-      external_forces_(scene_, body_, bond_pass_),
+      external_forces_(scene_, body_, bond_pass_, &halo_),
       integrator_(scene_),
       probes_(scene_, body_),
       calving_(scene_, body_) {

@@ -351,6 +351,27 @@ TEST(Distributed, CrackingPlateInTheSeaOnABedIsBitIdenticalToOneRank) {
   expect_identical_to_one_rank<2>(plate_in_the_sea(), 1500);
 }
 
+// The shipped 3D terminus (scenes/glacier_terminus_3d.toml) at twice its spacing (60 m, about 6000 particles),
+// with tensile and shear strengths so that bonds break: the raster bed as its contact surface with linear
+// sliding (beta from a raster), water pressure (no water on the upstream cut), drag and the inflow from a raster,
+// all read by ghosts near the cuts. The states, broken bonds and events are the one-rank run's bits; the ledger's
+// terms are sums over ranks and differ in the last bits (not compared).
+TEST(Distributed, GlacierTerminus3DIsBitIdenticalToOneRank) {
+  const Scene scene = read_scene_file(
+      std::string(NUMFRAC_SOURCE_DIR) + "/scenes/glacier_terminus_3d.toml",
+      {"lattice.spacing=60.0", "materials.ice.tensile_strength=2.0e5", "materials.ice.shear_strength=4.0e5"});
+  const int steps = 100;
+  const Outcome many = run_distributed<3>(scene, *g_comm, steps);
+  ASSERT_TRUE(many.distributed) << "the run took the one-rank path, not the distributed one";
+  if (!g_comm->is_root()) return;
+  const Outcome one = run_one_rank<3>(scene, steps);
+  std::printf("terminus on %d ranks x %d threads: %zu particles, %zu broken bonds, %zu contacts touching\n",
+              g_comm->size(), omp_get_max_threads(), one.state.size() / 13, one.broken.size() / 2, one.touching);
+  ASSERT_GT(one.touching, 0u) << "the ice must reach the bed, where friction and the grounded rule act";
+  expect_same_states_and_breaks(many, one);
+  EXPECT_EQ(many.touching, one.touching);
+}
+
 // The same with the graph cut anew every 100 steps: particles, bonds, contact and wall springs migrate to new
 // ranks as the plate shatters, and the run stays bit-identical to one rank.
 TEST(Distributed, RepartitionedThrownPlateMigratesAndStaysBitIdentical) {
@@ -457,6 +478,55 @@ velocity = [-0.5, 0.2]
 [groups.right]
 region = { type = "box", min = [0.47, -1.0], max = [3.0, 2.0] }
 velocity = [0.5, -0.2]
+[time]
+dt = "auto"
+safety = 0.3
+steps = 1
+[output]
+snapshots = false
+)";
+  expect_identical_to_one_rank<2>(text, 1200);
+}
+
+// A random packing half in the sea (water pressure with a tide, drag) on a plane bed with linear sliding, torn
+// apart: its bond-sum surface patches read ghosts' positions, and each material's fabric tensor is a sum over
+// ranks made at set-up (reproducible), so the states and breaks are the one-rank run's bits.
+TEST(Distributed, TornRandomPackingInTheSeaIsBitIdenticalToOneRank) {
+  const std::string text = R"(
+dimension = 2
+gravity = [0.0, -9.81]
+[materials.ice]
+density = 910.0
+young = 9.0e9
+poisson = 0.2
+damping = 200.0
+tensile_strength = 1.0e6
+shear_strength = 2.0e6
+strength_factor = { distribution = "weibull", modulus = 4.0 }
+[packing]
+radius = { distribution = "uniform", min = 0.008, max = 0.012 }
+seed = 2
+thickness = 0.02
+[geometry]
+shape = { type = "box", min = [0.0, 0.0], max = [0.5, 0.25] }
+[contacts]
+model = "linear"
+restitution = 0.3
+friction = 0.5
+[groups.left]
+region = { type = "box", min = [-1.0, -1.0], max = [0.03, 2.0] }
+velocity = [-0.5, 0.2]
+[groups.right]
+region = { type = "box", min = [0.47, -1.0], max = [3.0, 2.0] }
+velocity = [0.5, -0.2]
+[ocean]
+sea_level = 0.15
+density = 1027.0
+tide = { amplitude = 0.02, period = 0.01 }
+drag = { coefficient = 1.0 }
+[bed]
+plane = { point = [0.0, -0.002], normal = [0.0, 1.0] }
+friction = { law = "linear", beta = 1.0e6 }
 [time]
 dt = "auto"
 safety = 0.3
