@@ -377,9 +377,11 @@ TEST(BasalFriction, LinearViscousSlidingReachesItsSteadySpeed) {
 // bound 2, so the friction is implicit (docs/models/basal-friction.md). With mass-proportional damping g (which
 // resists the sliding as well) the steady speed is u = rho_i g_n H sin(alpha) / (beta + g rho_i H); the damping
 // ends the slab's elastic vibrations (their velocities are 1e4 u) within the run. Only the bottom particles that
-// touch the bed (gap <= radius) take friction: u = M g sin(alpha) / (beta a_b n + g M) over the n touching. The
-// measured speed is 5.25 % above it, steady from 0.2 s to 0.6 s (an excess not explained yet; the slab's mean
-// normal velocity, -3.5e-9 m/s, decays over tens of seconds), hence the tolerance of 6 %.
+// touch the bed (gap <= radius) take friction: their mean speed is u = M g sin(alpha) / (beta a_b n + g M) over
+// the n touching (the force balance of the whole slab once it no longer accelerates). The slab above still creeps
+// relative to its bottom row (rows 1 to 5 move 2.4 % to 12 % faster at 0.3 s; the strain that the bed holds
+// relaxes over a time of order beta L^2 / (E H) ~ 1e2 s), so the whole slab's mean speed is +5.25 % above u at
+// 0.3 s and still +5.23 % at 2 s: it is printed, not asserted.
 TEST(BasalFriction, RealBetaSlidesAtItsSteadySpeedAtTheDefaultStep) {
   const double h = 0.1, alpha = 5.0 * M_PI / 180.0, beta = 1.0e10, damping = 200.0;
   const int rows = 6;
@@ -404,25 +406,32 @@ TEST(BasalFriction, RealBetaSlidesAtItsSteadySpeedAtTheDefaultStep) {
     run.sim.step(n % 50 == 0);
     if (n % 50 == 0) worst = std::max(worst, run.sim.ledger().relative_imbalance());
   }
-  double total_mass = 0.0;
+  double total_mass = 0.0, touching_mass = 0.0, touching_momentum = 0.0;
   int touching = 0;
   for (std::size_t a = 0; a < p.n_owned; ++a) {
     fastest = std::max(fastest, norm(p.velocity[a]));
     total_mass += p.mass[a];
-    if (p.position[a][1] + 0.5 * h <= p.radius[a]) ++touching;
+    if (p.position[a][1] + 0.5 * h <= p.radius[a]) {
+      ++touching;
+      touching_mass += p.mass[a];
+      touching_momentum += p.mass[a] * p.velocity[a][0];
+    }
   }
-  // a_b = h t per bottom particle, t the 2D lattice's thickness: m = rho_i h layer t.
+  // a_b = h t per bottom particle, t the 2D lattice's thickness: m = rho_i h layer t (all lattice particles have
+  // the same mass, so the touching particles' mean is the mean of theirs).
   const double basal_area = p.mass[0] / (kIce * layer);
   const double expected = total_mass * kG * std::sin(alpha) / (beta * basal_area * touching + damping * total_mass);
-  const double u = mean_of(p, 0, true);
+  const double u = touching_momentum / touching_mass, slab = mean_of(p, 0, true);
   const EnergyLedger& l = run.sim.ledger();
   std::printf(
-      "real beta: dt = %.3e s, x = dt beta a_b / m = %.3e; %d particles touch the bed; u = %.6e m/s, expected "
-      "%.6e m/s (%+.4f %%); fastest particle %.3e m/s; basal friction work %.4e J; ledger %.1e\n",
-      dt, x, touching, u, expected, 100.0 * (u / expected - 1.0), fastest, l.field_work.at(0), worst);
+      "real beta: dt = %.3e s, x = dt beta a_b / m = %.3e; %d particles touch the bed; their mean speed u = %.6e "
+      "m/s, expected %.6e m/s (%+.2e); the whole slab's mean %.6e m/s (%+.3f %%, still creeping); fastest "
+      "particle %.3e m/s; basal friction work %.4e J; ledger %.1e\n",
+      dt, x, touching, u, expected, u / expected - 1.0, slab, 100.0 * (slab / expected - 1.0), fastest,
+      l.field_work.at(0), worst);
   EXPECT_GT(x, 100.0);      // the explicit law's bound is x < 2
   EXPECT_GE(touching, 19);  // of the bottom row's 20
-  EXPECT_NEAR(u / expected, 1.0, 0.06);
+  EXPECT_NEAR(u / expected, 1.0, 1e-4);
   EXPECT_LT(fastest, 10.0 * expected);  // an unstable step would reach g dt = 1e4 u in one step
   EXPECT_LT(l.field_work.at(0), 0.0);
   EXPECT_LT(worst, 1e-6);
