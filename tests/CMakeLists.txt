@@ -38,6 +38,8 @@ target_link_libraries(numfrac_unit_tests PRIVATE numfrac_hdf5)
 # The raster geometry's tests write their rasters with GDAL.
 target_sources(numfrac_unit_tests PRIVATE unit/test_raster_geometry.cpp)
 target_link_libraries(numfrac_unit_tests PRIVATE GDAL::GDAL)
+# A periodic body's per-slot arrays (the image slots included).
+target_sources(numfrac_unit_tests PRIVATE unit/test_periodic_body.cpp)
 
 # The readers' tests on the libraries below run/ alone (scene, io), a small build: what tools/test.sh runs
 # under CI in the asan preset. Built only when asked for (not part of `all`, not a ctest test: the unit tests

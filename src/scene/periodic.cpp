@@ -187,6 +187,9 @@ void attach_periodic_images(Body<D>& body, const PeriodicCell& cell,
     p.position[slot] += shift;
     p.initial_position[slot] += shift;
     body.images.push_back({static_cast<std::int32_t>(slot), origin, key.second});
+    // One factor per particle slot, images included, as distribute_body indexes it: the origin's.
+    if (!body.particle_strength_factor.empty())
+      body.particle_strength_factor.push_back(body.particle_strength_factor[static_cast<std::size_t>(origin)]);
     origin = static_cast<std::int32_t>(slot);  // the map now gives the slot
     ++slot;
   }
