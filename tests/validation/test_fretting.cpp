@@ -240,8 +240,16 @@ TEST(Fretting, CyclicSlipDissipatesMindlinsEnergyAndGrossSlipIsRectangular) {
   Loop partial, gross;
   double load_sum = 0.0;
   std::int64_t samples = 0;
+  // The stick zone at the partial-slip loop's two turns (X = +amplitude1 at t1, -amplitude1 half a cycle later).
+  std::array<double, 2> turn_c_over_a{0.0, 0.0};
+  std::array<double, 2> turn_times{t1, t1 + 0.5 * period};
+  int turns = 0;
   while (run.sim.time() < t4) {
     run.sim.step(run.sim.step_index() % 100 == 0);
+    if (turns < 2 && run.sim.time() >= turn_times[static_cast<std::size_t>(turns)]) {
+      const CentralWidths w = central_widths(indenter_contacts(run.sim, 0));
+      turn_c_over_a[static_cast<std::size_t>(turns++)] = w.c / w.a;
+    }
     const double t = static_cast<double>(run.sim.step_index() - 1) * run.sim.dt();
     const double x = run.sim.rigid().positions()[0][0] - x_start, q = -run.sim.rigid().forces()[0][0];
     if (t >= t1 && t <= t2) partial.add(x, q), load_sum += run.sim.rigid().forces()[0][1], ++samples;
@@ -252,6 +260,13 @@ TEST(Fretting, CyclicSlipDissipatesMindlinsEnergyAndGrossSlipIsRectangular) {
   const double a = std::sqrt(4.0 * p_line * kRadius / (M_PI * kYoung)), p0 = 2.0 * p_line / (M_PI * a);
   const double mu_p = mu * p_line * kThickness, ratio = partial.q_amplitude() / mu_p;
   const double w_mindlin = mindlin_cylinder_loop_energy(mu, p0, a, kYoung, a * std::sqrt(1.0 - ratio));
+  const double c_over_a = 0.5 * (turn_c_over_a[0] + turn_c_over_a[1]);
+  const double w_measured_c = mindlin_cylinder_loop_energy(mu, p0, a, kYoung, a * c_over_a);
+  std::printf(
+      "cyclic slip turns: c/a %.4f and %.4f (Cattaneo %.4f); Mindlin's W for the mean measured c/a %.5g J, loop "
+      "%+.2f %%\n",
+      turn_c_over_a[0], turn_c_over_a[1], std::sqrt(1.0 - ratio), w_measured_c,
+      100.0 * (partial.work / w_measured_c - 1.0));
   std::printf(
       "cyclic slip: pressed load %.5g N; partial: X* %.4g m, Q*/(mu P) %.4f, loop %.5g J, Mindlin %.5g J (%+.2f %%); "
       "gross: X* %.4g m, Q*/(mu P) %.4f, slip %.4g m (zeros %.4g, %.4g), loop %.5g J, 4 mu P s %.5g J (%+.2f %%); dt "
@@ -484,4 +499,98 @@ TEST(Fretting, BondedPadOfTheFlatsMaterialPressesWithoutShearAndNearHertz) {
     EXPECT_NEAR(f.half_width / a, 1.0, 0.03);
     EXPECT_NEAR(f.peak_pressure_fit / (2.0 * p_line / (M_PI * a)), 1.0, 0.03);
   }
+}
+
+namespace {
+
+// The figures of a point contact (3D, the flat's surface normal to z, the indenter above it) from the contacts, r
+// measured from the indenter's reference point in x-y. The radius from the pressure's second moment (a Hertz
+// distribution p0 sqrt(1 - r^2/a^2) has <r^2> = 2 a^2 / 5), and the same about the pressure's own centre; the largest
+// pressure f / area (area: the surface's area per particle) and the fit of p^2 = p0^2 (1 - r^2/a^2) by least
+// squares (its p0 and a); the stick zone's radius from the central second moment of the friction margins
+// mu f_n - |f_t| (Mindlin's margin mu p0 (c/a) sqrt(1 - r^2/c^2) has <r^2> = 2 c^2 / 5).
+struct PointContactFigures {
+  std::size_t touching = 0;
+  double load = 0.0;        // N, the sum of the normal forces' components along -z
+  double tangential = 0.0;  // N, the sum of the tangential forces' x components (on the flat)
+  double radius = 0.0, central_radius = 0.0, fit_radius = 0.0;      // m
+  double peak_sample = 0.0, peak_pressure_fit = 0.0;                // Pa
+  double centre_x = 0.0, stick_centre_x = 0.0, stick_radius = 0.0;  // m
+};
+PointContactFigures point_contact_figures(const std::vector<IndenterContact<3>>& contacts, double area) {
+  PointContactFigures f;
+  f.touching = contacts.size();
+  double sf = 0.0, sfx = 0.0, sfy = 0.0, sfr = 0.0, sm = 0.0, smx = 0.0, smy = 0.0, smr = 0.0;
+  double s1 = 0.0, su = 0.0, suu = 0.0, sp = 0.0, sup = 0.0;
+  for (const IndenterContact<3>& c : contacts) {
+    const double x = c.offset[0], y = c.offset[1], r2 = x * x + y * y;
+    const double margin = std::max(0.0, c.friction_cap - norm(c.tangential_force));
+    f.load += -c.normal_force * c.normal[2];
+    f.tangential += c.tangential_force[0];
+    f.peak_sample = std::max(f.peak_sample, c.normal_force / area);
+    sf += c.normal_force, sfx += c.normal_force * x, sfy += c.normal_force * y, sfr += c.normal_force * r2;
+    sm += margin, smx += margin * x, smy += margin * y, smr += margin * r2;
+    const double p2 = (c.normal_force / area) * (c.normal_force / area);
+    s1 += 1.0, su += r2, suu += r2 * r2, sp += p2, sup += r2 * p2;
+  }
+  if (sf > 0.0) {
+    f.radius = std::sqrt(2.5 * sfr / sf);
+    f.centre_x = sfx / sf;
+    f.central_radius = std::sqrt(2.5 * (sfr / sf - f.centre_x * f.centre_x - (sfy / sf) * (sfy / sf)));
+  }
+  if (sm > 0.0) {
+    f.stick_centre_x = smx / sm;
+    f.stick_radius = std::sqrt(2.5 * (smr / sm - f.stick_centre_x * f.stick_centre_x - (smy / sm) * (smy / sm)));
+  }
+  const double det = s1 * suu - su * su;
+  if (contacts.size() >= 3 && det > 0.0) {
+    const double intercept = (sp * suu - su * sup) / det;
+    f.peak_pressure_fit = intercept > 0.0 ? std::sqrt(intercept) : 0.0;
+    const double slope = (s1 * sup - su * sp) / det;
+    f.fit_radius = slope < 0.0 ? std::sqrt(-intercept / slope) : 0.0;
+  }
+  return f;
+}
+
+}  // namespace
+
+// Hertz's point contact (Johnson, Contact Mechanics, 1985, 4.2: a = (3 P R / (4 E*))^(1/3), p0 = 3 P / (2 pi a^2)):
+// a rigid sphere (R = 50 a) pressed by a force ramped over 80 us, then held, on an FCC flat of spacing l = 1 mm
+// (cube axes along x, y, z; E = 1 GPa and nu = 0, the FCC lattice's isotropic case (docs/models/calibration.md,
+// FCC anisotropy: A = 1), so E* = E; 1000 kg/m^3, damped at g = 1.3e5 1/s, about its lowest mode's frequency) on a
+// fixed base, 2.1 a to each side and 2.8 a deep (17k particles), through linear contacts of 10 k_n. The load
+// makes Hertz's a = 6 l (109 particles touch). Read at 160 us (at rest: the figures do not change to 240 us). The
+// contact radius from the pressure's second moment and the peak pressure (the central particle's force over its
+// area l^2 of the (100) surface) within 3 % of Hertz's for the measured load. The lattice's contact is stiffer than
+// Hertz's by about 0.18 l in a (a = 3, 4, 6 l: -6.95, -4.64, -2.85 %; docs/fretting.md).
+TEST(Fretting, RigidSphereOnAnFccFlatHasHertzPointContact) {
+  const double l = kSpacing, layer = l / std::sqrt(2.0), a_target = 6.0 * l, radius = 50.0 * a_target;
+  const double half_width = 9.0 * l * std::sqrt(2.0), top = 24.0 * layer;  // a particle at the top's centre
+  const double load = 4.0 * kYoung * a_target * a_target * a_target / (3.0 * radius);
+  const double k_n = kYoung * l / (2.0 * std::sqrt(2.0));  // FCC at alpha = 1: E l / (2 sqrt 2)
+  const std::string scene =
+      "dimension = 3\n" + material_table("flat", "1000.0", "1.0e9", "0.0", "damping = 1.3e5\n") +
+      lattice_table("fcc", toml_number(l)) +
+      box_geometry(toml_number(-half_width) + ", " + toml_number(-half_width) + ", 0.0",
+                   toml_number(half_width) + ", " + toml_number(half_width) + ", " + toml_number(top + 0.1 * layer)) +
+      "[contacts]\nmodel = \"linear\"\nstiffness = " + toml_number(10.0 * k_n) +
+      "\nfriction = 0.0\n[indenters.pad]\nshape = \"sphere\"\nradius = " + toml_number(radius) +
+      "\ncenter = [0.0, 0.0, " + toml_number(top + 0.5 * l + radius + 1.0e-7) +
+      "]\nfriction = 0.0\nmass = 1.0e-4\nx = \"fixed\"\ny = \"fixed\"\nz = { force = { type = \"ramp\", to = " +
+      toml_number(-load) + ", end = 8.0e-5 } }\n" + fixed_group("base", "-1.0, -1.0, -1.0", "1.0, 1.0, 1.0e-4") +
+      auto_steps(10) + no_snapshots();
+  TestRun<3> run(scene);
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  run_to(run.sim, 1.6e-4);
+  const PointContactFigures f = point_contact_figures(indenter_contacts(run.sim, 0), l * l);
+  const double a = std::cbrt(3.0 * f.load * radius / (4.0 * kYoung)), p0 = 3.0 * f.load / (2.0 * M_PI * a * a);
+  std::printf(
+      "hertz point: %zu particles, %zu touch, P = %.5g N (applied %.5g), a = %.5g m (Hertz %.5g, %+.2f %%; fit "
+      "%+.2f %%), p0 central %.5g Pa (Hertz %.5g, %+.2f %%; fit %+.2f %%), dt %.3g, %lld steps\n",
+      run.sim.particles().n_owned, f.touching, f.load, load, f.radius, a, 100.0 * (f.radius / a - 1.0),
+      100.0 * (f.fit_radius / a - 1.0), f.peak_sample, p0, 100.0 * (f.peak_sample / p0 - 1.0),
+      100.0 * (f.peak_pressure_fit / p0 - 1.0), run.sim.dt(), static_cast<long long>(run.sim.step_index()));
+  EXPECT_NEAR(f.load / load, 1.0, 0.001);
+  EXPECT_NEAR(f.radius / a, 1.0, 0.03);
+  EXPECT_NEAR(f.peak_sample / p0, 1.0, 0.03);
 }
