@@ -200,18 +200,21 @@ struct Loop {
 
 }  // namespace
 
-// Cyclic slip (Mindlin and Deresiewicz): the flat pressed without friction and settled by its damping, then
-// mu = 0.5, no damping, k_t = 10 k_n, and the pad's x driven by a displacement (a smooth table, at rest at each
-// turn): raised to amplitude1 by (1 - cos)/2, one cycle amplitude1 cos (partial slip, measured), a half cycle down
-// to -amplitude2, one cycle -amplitude2 cos (gross slip, measured). The partial-slip loop's area against Mindlin's W
-// for the measured Q*: -15.9 % (the stick zone 2-4 % too wide, and W steep in it: docs/fretting.md), 20 % asserted.
-// In gross slip Q* reaches mu P (the pad's spikes over the lattice: within 5 %) and the loop is a rectangle of
-// height 2 mu P and the width of its own slip.
+// Cyclic slip (Mindlin and Deresiewicz): the flat pressed without friction and settled by its damping, then no
+// damping, k_t = 10 k_n, and the pad's x driven by a displacement (a smooth table, at rest at each turn): raised to
+// amplitude1 by (1 - cos)/2, one cycle amplitude1 cos (partial slip, measured, mu = 1), a half cycle down to
+// -amplitude2, one cycle -amplitude2 cos (gross slip, measured, mu = 0.5). The partial-slip loop's area against
+// Mindlin's W for the measured Q*, within 10 %. W is that of elastically similar bodies; a rigid pad on this flat
+// couples normal and tangential tractions (Dundurs' beta = 0.375), which matters against friction as beta / mu: at
+// Q* = 0.44 mu P the loop is -21.8, -15.9 and -6.8 % off W at mu = 0.25, 0.5 and 1, but +23.6 % at mu = 2, where the
+// amplitude is a third of a spacing (docs/fretting.md). In gross slip Q* reaches mu P (the pad's spikes over the
+// lattice: within 5 %) and the loop is a rectangle of height 2 mu P and the width of its own slip.
 TEST(Fretting, CyclicSlipDissipatesMindlinsEnergyAndGrossSlipIsRectangular) {
-  const double mu = 0.5, a_hertz = 10.0 * kSpacing, load = hertz_load(a_hertz);
+  const double mu_partial = 1.0, mu_gross = 0.5;
+  const double a_hertz = 10.0 * kSpacing, load = hertz_load(a_hertz);
   // A cycle of 1 ms is six periods of the flat's lowest mode (4 depth / c = 0.16 ms); amplitude1 loads the contact to
-  // Q* = 0.43 mu P, amplitude2 is about five times the displacement at which it slides.
-  const double period = 1.0e-3, amplitude1 = 8.0e-5, amplitude2 = 1.0e-3;
+  // Q* = 0.44 mu_partial P, amplitude2 is about five times the displacement at which it slides under mu_gross.
+  const double period = 1.0e-3, amplitude1 = 1.6e-4, amplitude2 = 1.0e-3;
   const double t0 = 6.0e-4, t1 = t0 + 0.5 * period, t2 = t1 + period, t3 = t2 + 0.5 * period, t4 = t3 + period;
   std::string points = "[[0.0, 0.0]";
   auto segment = [&](double start, double length, auto x_of) {
@@ -234,7 +237,7 @@ TEST(Fretting, CyclicSlipDissipatesMindlinsEnergyAndGrossSlipIsRectangular) {
   run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
   run_to(run.sim, t0);
   const LineContactFigures pressed = line_contact_figures(indenter_contacts(run.sim, 0), kSpacing, kThickness);
-  run.sim.rigid().set_friction(0, mu);
+  run.sim.rigid().set_friction(0, mu_partial);
   run.sim.set_material_damping(0, 0.0);
   const double x_start = run.sim.rigid().positions()[0][0];
   Loop partial, gross;
@@ -244,8 +247,17 @@ TEST(Fretting, CyclicSlipDissipatesMindlinsEnergyAndGrossSlipIsRectangular) {
   std::array<double, 2> turn_c_over_a{0.0, 0.0};
   std::array<double, 2> turn_times{t1, t1 + 0.5 * period};
   int turns = 0;
+  bool gross_friction = false;
   while (run.sim.time() < t4) {
     run.sim.step(run.sim.step_index() % 100 == 0);
+    // After the partial-slip loop, at the turn that starts the (unmeasured) half cycle into gross slip: the cap
+    // lowered, and the flat damped again (g = 4e4 1/s, as pressed): undamped, it rang after each turn of the 6 m/s
+    // slide and Q relaxed towards zero while the pad stood, so the loop's zero crossings and area followed the ring's
+    // phase (-8.5 % against 4 mu P s; damped -2.1 %, the damping's work included).
+    if (!gross_friction && run.sim.time() >= t2) {
+      run.sim.rigid().set_friction(0, mu_gross), gross_friction = true;
+      run.sim.set_material_damping(0, 4.0e4);
+    }
     if (turns < 2 && run.sim.time() >= turn_times[static_cast<std::size_t>(turns)]) {
       const CentralWidths w = central_widths(indenter_contacts(run.sim, 0));
       turn_c_over_a[static_cast<std::size_t>(turns++)] = w.c / w.a;
@@ -258,10 +270,11 @@ TEST(Fretting, CyclicSlipDissipatesMindlinsEnergyAndGrossSlipIsRectangular) {
   // Mindlin's W for the partial-slip loop's Q* and the mean load over it (the pad's Hertz figures from that load).
   const double p_line = load_sum / static_cast<double>(samples) / kThickness;
   const double a = std::sqrt(4.0 * p_line * kRadius / (M_PI * kYoung)), p0 = 2.0 * p_line / (M_PI * a);
-  const double mu_p = mu * p_line * kThickness, ratio = partial.q_amplitude() / mu_p;
-  const double w_mindlin = mindlin_cylinder_loop_energy(mu, p0, a, kYoung, a * std::sqrt(1.0 - ratio));
+  const double ratio = partial.q_amplitude() / (mu_partial * p_line * kThickness);
+  const double mu_p = mu_gross * p_line * kThickness;
+  const double w_mindlin = mindlin_cylinder_loop_energy(mu_partial, p0, a, kYoung, a * std::sqrt(1.0 - ratio));
   const double c_over_a = 0.5 * (turn_c_over_a[0] + turn_c_over_a[1]);
-  const double w_measured_c = mindlin_cylinder_loop_energy(mu, p0, a, kYoung, a * c_over_a);
+  const double w_measured_c = mindlin_cylinder_loop_energy(mu_partial, p0, a, kYoung, a * c_over_a);
   std::printf(
       "cyclic slip turns: c/a %.4f and %.4f (Cattaneo %.4f); Mindlin's W for the mean measured c/a %.5g J, loop "
       "%+.2f %%\n",
@@ -277,7 +290,7 @@ TEST(Fretting, CyclicSlipDissipatesMindlinsEnergyAndGrossSlipIsRectangular) {
       static_cast<long long>(run.sim.step_index()));
   EXPECT_GT(ratio, 0.3);
   EXPECT_LT(ratio, 0.9);
-  EXPECT_NEAR(partial.work / w_mindlin, 1.0, 0.20);
+  EXPECT_NEAR(partial.work / w_mindlin, 1.0, 0.10);
   EXPECT_NEAR(gross.q_amplitude() / mu_p, 1.0, 0.05);
   EXPECT_GT(gross.slip(), 0.5 * gross.x_amplitude());
   EXPECT_NEAR(gross.work / (4.0 * mu_p * gross.slip()), 1.0, 0.05);
@@ -593,4 +606,62 @@ TEST(Fretting, RigidSphereOnAnFccFlatHasHertzPointContact) {
   EXPECT_NEAR(f.load / load, 1.0, 0.001);
   EXPECT_NEAR(f.radius / a, 1.0, 0.03);
   EXPECT_NEAR(f.peak_sample / p0, 1.0, 0.03);
+}
+
+// Mindlin's stick zone under the sphere (Johnson 7.2: c/a = (1 - Q / (mu P))^(1/3)): the flat of the Hertz test at
+// a = 4 l (2.1 a to each side, 2.8 a deep, 5.3k particles), pressed without friction, then mu = 0.5 and the sphere's
+// x displaced by a smooth ramp ((1 - cos)/2 over 250 us, about five of the flat's lowest periods, at rest at its end)
+// to 14 um, read, and on by a second such ramp to 24 um, read, with a stiff tangential contact spring (k_t = 3 k_c =
+// 30 k_n, as in the line contact's test). The stick zone's radius c (central second moment of the springs' friction
+// margins) over the contact's (central second moment of the pressure) against Mindlin's for the measured Q and P,
+// within 5 %, and c shrinking with Q. As in 2D no spring is at its cap to 1e-6 (the slip zones' are a few per cent
+// below it), so c is read from the margins.
+TEST(Fretting, TangentialLoadOnTheSphereHasMindlinsStickZone) {
+  const double l = kSpacing, layer = l / std::sqrt(2.0), a_target = 4.0 * l, radius = 50.0 * a_target;
+  const double half_width = 6.0 * l * std::sqrt(2.0), top = 16.0 * layer;
+  const double load = 4.0 * kYoung * a_target * a_target * a_target / (3.0 * radius);
+  const double k_n = kYoung * l / (2.0 * std::sqrt(2.0)), mu = 0.5;
+  const double t0 = 1.6e-4, t1 = t0 + 2.5e-4, t2 = t1 + 2.5e-4, x1 = 1.4e-5, x2 = 2.4e-5;
+  std::string points = "[[0.0, 0.0]";
+  for (int k = 0; k <= 81; ++k) {
+    const double s = static_cast<double>(k % 41) / 40.0, from = k <= 40 ? 0.0 : x1, to = k <= 40 ? x1 : x2;
+    if (k == 41) continue;
+    points += ", [" + toml_number((k <= 40 ? t0 : t1) + s * (t1 - t0)) + ", " +
+              toml_number(from + 0.5 * (to - from) * (1.0 - std::cos(M_PI * s))) + "]";
+  }
+  const std::string scene =
+      "dimension = 3\n" + material_table("flat", "1000.0", "1.0e9", "0.0", "damping = 1.3e5\n") +
+      lattice_table("fcc", toml_number(l)) +
+      box_geometry(toml_number(-half_width) + ", " + toml_number(-half_width) + ", 0.0",
+                   toml_number(half_width) + ", " + toml_number(half_width) + ", " + toml_number(top + 0.1 * layer)) +
+      "[contacts]\nmodel = \"linear\"\nstiffness = " + toml_number(10.0 * k_n) +
+      "\nfriction = 0.0\ntangential_ratio = 3.0\n[indenters.pad]\nshape = \"sphere\"\nradius = " + toml_number(radius) +
+      "\ncenter = [0.0, 0.0, " + toml_number(top + 0.5 * l + radius + 1.0e-7) +
+      "]\nfriction = 0.0\nmass = 1.0e-4\nx = { displacement = { type = \"table\", points = " + points +
+      "] } }\ny = \"fixed\"\nz = { force = { type = \"ramp\", to = " + toml_number(-load) + ", end = 8.0e-5 } }\n" +
+      fixed_group("base", "-1.0, -1.0, -1.0", "1.0, 1.0, 1.0e-4") + auto_steps(10) + no_snapshots();
+  TestRun<3> run(scene);
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
+  run_to(run.sim, t0);
+  run.sim.rigid().set_friction(0, mu);
+  double previous = 1.0;
+  for (const double t : {t1, t2}) {
+    run_to(run.sim, t);
+    const std::vector<IndenterContact<3>> contacts = indenter_contacts(run.sim, 0);
+    const PointContactFigures f = point_contact_figures(contacts, l * l);
+    std::size_t stuck = 0;
+    for (const IndenterContact<3>& c : contacts) stuck += c.sliding ? 0 : 1;
+    const double ratio = f.tangential / (mu * f.load), expected = std::cbrt(1.0 - ratio);
+    const double measured = f.stick_radius / f.central_radius;
+    std::printf(
+        "mindlin sphere X = %.3g m: %zu touch, %zu below their cap, Q/muP = %.4f (sphere %.4f), a = %.5g m, c = "
+        "%.5g m, c/a = %.4f (Mindlin %.4f, %+.2f %%); centres x %.3g, %.3g m; dt %.3g, %lld steps\n",
+        run.sim.rigid().positions()[0][0], f.touching, stuck, ratio, -run.sim.rigid().forces()[0][0] / (mu * f.load),
+        f.central_radius, f.stick_radius, measured, expected, 100.0 * (measured / expected - 1.0), f.centre_x,
+        f.stick_centre_x, run.sim.dt(), static_cast<long long>(run.sim.step_index()));
+    EXPECT_NEAR(ratio, t == t1 ? 0.31 : 0.53, 0.03);
+    EXPECT_NEAR(measured / expected, 1.0, 0.05);
+    EXPECT_LT(measured, previous - 0.05);
+    previous = measured;
+  }
 }
