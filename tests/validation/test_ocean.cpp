@@ -437,6 +437,76 @@ TEST(BasalFriction, RealBetaSlidesAtItsSteadySpeedAtTheDefaultStep) {
   EXPECT_LT(worst, 1e-6);
 }
 
+// Weertman sliding, tau_b = C |u|^(1/m - 1) u (C = 2e4 Pa (s/m)^(1/3), m = 3, a floor u_f = 1e-9 m/s far below u),
+// of the same slab (E = 1e9 Pa, so that its shear along the bed relaxes within the run) at the default step: at the
+// steady speed u = 8.2e-6 m/s the law's secant is tau_b / u = 4.9e7 Pa s/m, so a bottom particle's
+// x = dt (tau_b / u) a_b / m is 19, far above the explicit bound 2. The implicit update takes the secant at the
+// previous step's speed, a fixed-point iteration u_n = (F / (C a_b)) u_(n-1)^(1 - 1/m) that contracts by 1 - 1/m
+// per step. Steady: the touching particles' friction and the damping on all carry the slab's weight along the
+// bed, n a_b tau_b(u) + g M u = M g sin(alpha) (solved for u by bisection); the bottom row's speeds spread by
+// +-60 % at 0.03 s as the slab shears and settle to +-2e-5 by 0.25 s.
+TEST(BasalFriction, WeertmanSlidesAtItsSteadySpeedAtTheDefaultStep) {
+  const double h = 0.1, alpha = 5.0 * M_PI / 180.0, c = 2.0e4, m = 3.0, floor = 1e-9, damping = 200.0;
+  const int rows = 6;
+  const double layer = h * std::sqrt(3.0) / 2.0;
+  const std::string scene =
+      "dimension = 2\ngravity = [" + toml_number(kG * std::sin(alpha)) + ", " + toml_number(-kG * std::cos(alpha)) +
+      "]\n" + ice("1.0e9", "0.3", "damping = " + toml_number(damping) + "\n") +
+      lattice_table("triangular", toml_number(h)) +
+      box_geometry("0.0, 0.0", toml_number(19.5 * h + 1e-4) + ", " + toml_number((rows - 1) * layer + 1e-4)) +
+      "[contacts]\nrestitution = 0.2\n[bed]\nplane = { point = [0.0, " + toml_number(-0.5 * h) +
+      "], normal = [0.0, 1.0] }\nfriction = { law = \"weertman\", c = " + toml_number(c) + ", m = " + toml_number(m) +
+      ", velocity_floor = " + toml_number(floor) + " }\n" + auto_steps(1) + no_snapshots();
+  TestRun<2> run(scene);
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);  // dt = "auto"
+  const Particles<2>& p = run.sim.particles();
+  const double dt = run.sim.dt();
+  const int steps = static_cast<int>(0.25 / dt);
+  double worst = 0.0;
+  for (int n = 0; n < steps; ++n) {
+    run.sim.step(n % 50 == 0);
+    if (n % 50 == 0) worst = std::max(worst, run.sim.ledger().relative_imbalance());
+  }
+  double total_mass = 0.0, touching_mass = 0.0, touching_momentum = 0.0, slowest = 1e300, fastest = 0.0;
+  int touching = 0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    total_mass += p.mass[a];
+    if (p.position[a][1] + 0.5 * h <= p.radius[a]) {
+      ++touching;
+      touching_mass += p.mass[a];
+      touching_momentum += p.mass[a] * p.velocity[a][0];
+      slowest = std::min(slowest, p.velocity[a][0]);
+      fastest = std::max(fastest, p.velocity[a][0]);
+    }
+  }
+  const double basal_area = p.mass[0] / (kIce * layer);  // h t: each bottom particle's share of the bed
+  const WeertmanSliding law{c, m, floor};
+  // n a_b tau_b(u) + g M u rises with u: bisection between 0 and the speed at which friction alone would carry it.
+  const double weight = total_mass * kG * std::sin(alpha);
+  double lo = 0.0, hi = 2.0 * std::pow(weight / (touching * basal_area * c), m);
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (touching * basal_area * law.stress(mid) + damping * total_mass * mid < weight ? lo : hi) = mid;
+  }
+  const double expected = 0.5 * (lo + hi);
+  const double u = touching_momentum / touching_mass;
+  // The explicit law's measure of stiffness at the steady speed: x = dt (tau_b / u) a_b / m.
+  const double x = dt * law.stress_over_speed(expected) * basal_area / p.mass[0];
+  const EnergyLedger& l = run.sim.ledger();
+  std::printf(
+      "weertman: dt = %.3e s, x = dt (tau_b/u) a_b / m = %.3e at the steady speed; %d particles touch the bed; "
+      "their mean speed u = %.6e m/s (%.6e to %.6e), expected %.6e m/s (%+.2e); the whole slab's mean %.6e m/s "
+      "(%+.3f %%); basal friction work %.4e J; ledger %.1e\n",
+      dt, x, touching, u, slowest, fastest, expected, u / expected - 1.0, mean_of(p, 0, true),
+      100.0 * (mean_of(p, 0, true) / expected - 1.0), l.field_work.at(0), worst);
+  EXPECT_GT(x, 10.0);       // the explicit law's bound is x < 2
+  EXPECT_GE(touching, 19);  // of the bottom row's 20
+  EXPECT_NEAR(u / expected, 1.0, 1e-4);
+  EXPECT_NEAR(mean_of(p, 0, true) / expected, 1.0, 1e-3);
+  EXPECT_LT(l.field_work.at(0), 0.0);
+  EXPECT_LT(worst, 1e-6);
+}
+
 // One disc that cannot turn, on a bed inclined by alpha with Coulomb friction mu: it sticks when
 // tan(alpha) < mu and slides with a = g (sin(alpha) - mu cos(alpha)) when tan(alpha) > mu.
 TEST(BasalFriction, CoulombOnAnInclinedBedSticksOrSlides) {
