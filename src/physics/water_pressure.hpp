@@ -33,6 +33,14 @@ struct HydrostaticPressure {
     const double wet = depth + e;  // the submerged height of the band, in (0, 2e)
     return density * gravity * wet * wet / (4.0 * e);
   }
+  // Pa/m: -d/dz_c of on_patch, the pressure's mean downward gradient over the band: rho_w g times its submerged
+  // share (a band of e = 0 is a point: rho_w g below z_w, 0 above).
+  double downward_gradient(double sea_level, double z_c, double e) const {
+    const double depth = sea_level - z_c;
+    if (depth >= e) return depth > 0.0 || e > 0.0 ? density * gravity : 0.0;
+    if (depth <= -e) return 0.0;
+    return density * gravity * (depth + e) / (2.0 * e);
+  }
 };
 
 }  // namespace numfrac

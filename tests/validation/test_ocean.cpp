@@ -56,6 +56,16 @@ TEST(OceanLaws, PatchPressureIsTheMeanOfTheClippedProfile) {
   EXPECT_NEAR(law.on_patch(0.5, 0.5, 0.2), kWater * kG * 0.2 / 4.0, 1e-9);
   // Continuous where the waterline leaves the band.
   EXPECT_NEAR(law.on_patch(0.7, 0.5, 0.2), kWater * kG * 0.2, 1e-9);
+  // The band's mean downward gradient (a packing particle's buoyancy per volume): rho_w g times its submerged
+  // share, -d/dz_c of the mean pressure.
+  EXPECT_DOUBLE_EQ(law.downward_gradient(1.0, 0.5, 0.2), kWater * kG);
+  EXPECT_DOUBLE_EQ(law.downward_gradient(0.0, 0.5, 0.2), 0.0);
+  EXPECT_NEAR(law.downward_gradient(0.55, 0.5, 0.2), kWater * kG * 0.25 / 0.4, 1e-9);
+  for (const double z : {0.35, 0.45, 0.6}) {
+    const double dz = 1e-7;  // central differences: exact for the quadratic, ~dz rho g / e at the band's edge
+    EXPECT_NEAR(law.downward_gradient(0.55, z, 0.2),
+                -(law.on_patch(0.55, z + dz, 0.2) - law.on_patch(0.55, z - dz, 0.2)) / (2.0 * dz), 1e-6 * kWater * kG);
+  }
 }
 
 TEST(OceanLaws, TideAndSlidingLaws) {
@@ -865,13 +875,12 @@ TEST(WaterPressure, SubmergedPackedBlockFeelsArchimedes2D) { submerged_packing_f
 TEST(WaterPressure, SubmergedPackedBlockFeelsArchimedes3D) { submerged_packing_feels_archimedes<3>(); }
 
 // A packed block started 5 % of H above its Archimedes draft, settled by damping (4/s): its draft (the sea level
-// above the box's base, moved with the centre of mass) against (rho_i / rho_w) H. The pressure's resultant is exact
-// only for a fully submerged body; floating, the few layers above the waterline have fewer bonds per particle than
-// the fabric tensor's mean, so the submerged part takes more than its share of V and the block floats high by an
-// error that falls as 1/H (20 particle layers in 2D, 8 in 3D here). Also printed: the submerged share of the
-// particles' volume (each particle a column of height 2r).
+// above the box's base, moved with the centre of mass) against (rho_i / rho_w) H, and its freeboard against
+// (1 - rho_i / rho_w) H (the particles' centres fill the box [0, H], so their volume is spread evenly over it). The
+// pressure's resultant is rho_w g times the submerged share of each particle's volume (a column of height 2r), so
+// at rest that share is rho_i / rho_w (asserted), whatever the layers' numbers of bonds.
 template <int D>
-void floating_packing_has_its_draft(double settle, double draft_tolerance) {
+void floating_packing_has_its_draft(double settle, double draft_tolerance, double freeboard_tolerance) {
   const double length = D == 2 ? 2.0 : 0.8, height = D == 2 ? 1.0 : 0.6;
   const double draft = kIce / kWater * height, sea_level = draft - 0.05 * height;
   TestRun<D> run(packed_block(D, length, height, sea_level, "min = 0.03, max = 0.045"));
@@ -892,19 +901,23 @@ void floating_packing_has_its_draft(double settle, double draft_tolerance) {
     volume += v;
     wet += v * std::clamp((sea_level - (p.position[a][D - 1] - r)) / (2.0 * r), 0.0, 1.0);
   }
+  const double freeboard = height - draft, measured_freeboard = height - measured;
   std::printf(
       "%dD floating packed block, %zu particles, H = %.2f m, %d steps: submerged share %.6f against rho_i/rho_w = "
-      "%.6f (%+.3f %%); draft %.6f m against (rho_i/rho_w) H = %.6f m (%+.3f %%); vertical speed %.1e m/s; "
-      "ledger %.1e\n",
+      "%.6f (%+.3f %%); draft %.6f m against (rho_i/rho_w) H = %.6f m (%+.3f %%); freeboard %.6f m against "
+      "(1 - rho_i/rho_w) H = %.6f m (%+.3f %%); vertical speed %.1e m/s; ledger %.1e\n",
       D, p.n_owned, height, steps, wet / volume, kIce / kWater, 100.0 * (wet / volume * kWater / kIce - 1.0), measured,
-      draft, 100.0 * (measured / draft - 1.0), mean_of(p, D - 1, true), worst);
+      draft, 100.0 * (measured / draft - 1.0), measured_freeboard, freeboard,
+      100.0 * (measured_freeboard / freeboard - 1.0), mean_of(p, D - 1, true), worst);
+  EXPECT_NEAR(wet / volume, kIce / kWater, 1e-3 * kIce / kWater);
   EXPECT_NEAR(measured / draft, 1.0, draft_tolerance);
+  EXPECT_NEAR(measured_freeboard / freeboard, 1.0, freeboard_tolerance);
   EXPECT_LT(std::fabs(mean_of(p, D - 1, true)), 1e-3 * height);
   EXPECT_LT(worst, 1e-4);
 }
 
-TEST(WaterPressure, FloatingPackedBlockHasItsDraft2D) { floating_packing_has_its_draft<2>(5.0, 0.015); }
-TEST(WaterPressure, FloatingPackedBlockHasItsDraft3D) { floating_packing_has_its_draft<3>(4.0, 0.05); }
+TEST(WaterPressure, FloatingPackedBlockHasItsDraft2D) { floating_packing_has_its_draft<2>(5.0, 0.01, 0.01); }
+TEST(WaterPressure, FloatingPackedBlockHasItsDraft3D) { floating_packing_has_its_draft<3>(4.0, 0.01, 0.01); }
 
 // `numfrac check` says what a raster bed is: its file, nodes and extent, the window, the bed heights' range, the
 // lowering, and the friction law with its coefficient's source (the field, its file and range).

@@ -50,6 +50,32 @@ inline Vec<2> to_body(double theta, const Vec<2>& v) { return to_space(-theta, v
 inline Vec<3> to_space(const Quat& q, const Vec<3>& v) { return rotate(q, v); }
 inline Vec<3> to_body(const Quat& q, const Vec<3>& v) { return rotate_inverse(q, v); }
 
+// The inverse of a D x D matrix (row-major) and its determinant (the inverse is left unset where det = 0).
+template <int D>
+double invert(const std::array<double, D * D>& t, std::array<double, D * D>& inverse) {
+  if constexpr (D == 2) {
+    const double det = t[0] * t[3] - t[1] * t[2];
+    if (det != 0.0) inverse = {t[3] / det, -t[1] / det, -t[2] / det, t[0] / det};
+    return det;
+  } else {
+    const double c00 = t[4] * t[8] - t[5] * t[7], c01 = t[5] * t[6] - t[3] * t[8], c02 = t[3] * t[7] - t[4] * t[6];
+    const double det = t[0] * c00 + t[1] * c01 + t[2] * c02;
+    if (det != 0.0)
+      inverse = {c00 / det, (t[2] * t[7] - t[1] * t[8]) / det, (t[1] * t[5] - t[2] * t[4]) / det,
+                 c01 / det, (t[0] * t[8] - t[2] * t[6]) / det, (t[2] * t[3] - t[0] * t[5]) / det,
+                 c02 / det, (t[1] * t[6] - t[0] * t[7]) / det, (t[0] * t[4] - t[1] * t[3]) / det};
+    return det;
+  }
+}
+
+template <int D>
+Vec<D> apply(const std::array<double, D * D>& m, const Vec<D>& v) {
+  Vec<D> out{};
+  for (int row = 0; row < D; ++row)
+    for (int col = 0; col < D; ++col) out[row] += m[row * D + col] * v[col];
+  return out;
+}
+
 // 3D positions for ShapeSpec::contains (z = 0 in 2D).
 template <int D>
 Vec3 as_vec3(const Vec<D>& x) {
@@ -78,10 +104,23 @@ class WaterPressureField final : public ForceField<D> {
     const double h = surface_.spacing();
 #pragma omp parallel for schedule(static)
     for (std::size_t a = 0; a < p.n_owned; ++a) {
-      // No patch centre lies more than h above the particle.
-      if (p.position[a][D - 1] - h > z_w) continue;
+      const bool packing = surface_.packing(a);
+      // No patch centre lies more than h above the particle (a packing particle's force also takes its partners'
+      // pressure).
+      if (!packing && p.position[a][D - 1] - h > z_w) continue;
       const bool on_bed = bed_ && bed_->gap(p.position[a]) <= p.radius[a];
       const Vec<D> bed_normal = on_bed ? bed_->normal_at(p.position[a]) : Vec<D>{};
+      if (packing) {
+        // As for a patch: none on a particle whose patch faces the bed it touches, or outside the water's region.
+        bool dry = region_ && !region_->contains(as_vec3(p.position[a]));
+        if (on_bed)
+          surface_.for_each_patch(a, [&](const Vec<D>& n, const Vec<D>&, double) { dry |= dot(n, bed_normal) < 0.0; });
+        if (!dry)
+          force[a] += surface_.packing_force(
+              a, [&](std::size_t k) { return law_.on_patch(z_w, p.position[k][D - 1], p.radius[k]); },
+              law_.downward_gradient(z_w, p.position[a][D - 1], p.radius[a]));
+        continue;
+      }
       Vec<D> f{};
       surface_.for_each_patch(a, [&](const Vec<D>& n, const Vec<D>& centre, double area) {
         // Grounded: no water between the bed and the patches of a particle on it that face the bed.
@@ -291,21 +330,41 @@ BodySurface<D>::BodySurface(const Scene& scene, const Body<D>& body, const BondP
     std::array<double, D * D> t{};
     for (std::size_t c = 0; c < D * D; ++c) t[c] = sums[m * kTerms + 1 + c];
     std::array<double, D * D> g{};
-    if constexpr (D == 2) {
-      const double det = t[0] * t[3] - t[1] * t[2];
-      if (!(det > 0.0)) continue;  // a material without bonds: no patches
-      g = {t[3] / det, -t[1] / det, -t[2] / det, t[0] / det};
-    } else {
-      const double c00 = t[4] * t[8] - t[5] * t[7], c01 = t[5] * t[6] - t[3] * t[8], c02 = t[3] * t[7] - t[4] * t[6];
-      const double det = t[0] * c00 + t[1] * c01 + t[2] * c02;
-      if (!(det > 0.0)) continue;
-      g = {c00 / det, (t[2] * t[7] - t[1] * t[8]) / det, (t[1] * t[5] - t[2] * t[4]) / det,
-           c01 / det, (t[0] * t[8] - t[2] * t[6]) / det, (t[2] * t[3] - t[0] * t[5]) / det,
-           c02 / det, (t[1] * t[6] - t[0] * t[7]) / det, (t[0] * t[4] - t[1] * t[3]) / det};
-    }
+    if (!(invert<D>(t, g) > 0.0)) continue;  // a material without bonds: no patches
     for (double& v : g) v *= volume;
     fabric_[m] = g;
   }
+}
+
+template <int D>
+template <class Pressure>
+Vec<D> BodySurface<D>::packing_force(std::size_t a, Pressure&& pressure, double gradient) const {
+  const Particles<D>& p = body_.particles;
+  const Bonds<D>& b = body_.bonds;
+  const BondAdjacency& adj = bonds_.adjacency();
+  const std::uint16_t material = p.material[a];
+  const double p_a = pressure(a);
+  // In partner order (the same bits on any ranks). The two ends of a bond compute the same G_ab and p_a + p_b,
+  // and r_ba = -r_ab exactly, so a bond's two pair forces cancel to the bit.
+  Vec<D> pair{};
+  for (std::size_t e = adj.offset[a]; e < adj.offset[a + 1]; ++e) {
+    const auto k = static_cast<std::size_t>(adj.bond[e]);
+    if (!b.alive[k]) continue;
+    const std::size_t other = static_cast<std::size_t>(adj.is_end_j[e] ? b.i[k] : b.j[k]);
+    const double p_b = pressure(other);
+    if (p_a == 0.0 && p_b == 0.0) continue;
+    const std::uint16_t other_material = p.material[other];
+    const Vec<D> r = p.position[other] - p.position[a];
+    if (other_material == material) {
+      pair += (0.5 * (p_a + p_b)) * apply<D>(fabric_[material], r);
+    } else {
+      std::array<double, D * D> g{};
+      for (std::size_t c = 0; c < D * D; ++c) g[c] = 0.5 * (fabric_[material][c] + fabric_[other_material][c]);
+      pair += (0.5 * (p_a + p_b)) * apply<D>(g, r);
+    }
+  }
+  pair[D - 1] += p.mass[a] * inverse_density_[material] * gradient;
+  return pair;
 }
 
 template <int D>

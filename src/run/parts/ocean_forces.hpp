@@ -33,10 +33,15 @@ class ForceField;
 // Random packing (no lattice directions): each particle has one patch, its area vector A = -G sum_b (x_b - x_a)
 // over its live bonds, centred on the particle, with G = V T^-1 the material's fabric tensor inverse (V the
 // material's volume sum m/rho, T = sum over its bonds of r r^T at the built state). A bond adds +G r and -G r to
-// its ends, so the vectors sum to zero over a body, and sum_a p_a A_a = V grad p for any linear p: the
-// pressure's resultant is the hydrostatic one exactly (the divergence theorem in the bonds), and broken bonds
-// open faces as on a lattice. Interior particles carry small vectors that a uniform pressure balances by the
-// bonds' uniform compression.
+// its ends, so the vectors sum to zero over a body; broken bonds open faces as on a lattice. The water pressure
+// on a packing (packing_force) is -p_a A_a with its fabric part made exact. For one material and a linear p,
+// -p_a A_a = sum_b (p_a + p_b)/2 G r_ab
+// (a pair force per bond, equal and opposite at its ends: the compression the pressure causes, and the push that
+// opens a crack) - G T_a grad p (T_a = 1/2 sum_b r_ab r_ab^T, for a linear p), and the second part, a body force
+// of volume G T_a that is short of the particle's own V_a where it has fewer bonds than the mean (the surface
+// layers), is replaced by -V_a grad p. The pair forces sum to zero, so the resultant on a body is -sum_a V_a grad p
+// for any pressure: rho_w g times the submerged share of each particle's volume (a particle whose bonds all broke
+// still floats).
 template <int D>
 class BodySurface {
  public:
@@ -53,6 +58,14 @@ class BodySurface {
   // lattice particle (every bond alive).
   template <class F>
   void for_each_patch(std::size_t a, F&& f) const;
+  // Whether owned particle a is a random packing's (its water pressure is packing_force, not its patch's).
+  bool packing(std::size_t a) const { return packing_[body_.particles.material[a]] != 0; }
+  // The water pressure's force on owned packing particle a at the current state, pressure(k) the mean pressure
+  // (Pa) over particle k's height (k owned or a ghost), gradient = -dp/dz at a (Pa/m, of that mean):
+  //   sum over live bonds b of (p_a + p_b)/2 G_ab r_ab  +  V_a gradient e_z,   r_ab = x_b - x_a,
+  // G_ab the mean of the two ends' materials' G, V_a = m_a / rho.
+  template <class Pressure>
+  Vec<D> packing_force(std::size_t a, Pressure&& pressure, double gradient) const;
 
  private:
   const Body<D>& body_;
