@@ -56,6 +56,16 @@ TEST(OceanLaws, PatchPressureIsTheMeanOfTheClippedProfile) {
   EXPECT_NEAR(law.on_patch(0.5, 0.5, 0.2), kWater * kG * 0.2 / 4.0, 1e-9);
   // Continuous where the waterline leaves the band.
   EXPECT_NEAR(law.on_patch(0.7, 0.5, 0.2), kWater * kG * 0.2, 1e-9);
+  // The band's mean downward gradient (a packing particle's buoyancy per volume): rho_w g times its submerged
+  // share, -d/dz_c of the mean pressure.
+  EXPECT_DOUBLE_EQ(law.downward_gradient(1.0, 0.5, 0.2), kWater * kG);
+  EXPECT_DOUBLE_EQ(law.downward_gradient(0.0, 0.5, 0.2), 0.0);
+  EXPECT_NEAR(law.downward_gradient(0.55, 0.5, 0.2), kWater * kG * 0.25 / 0.4, 1e-9);
+  for (const double z : {0.35, 0.45, 0.6}) {
+    const double dz = 1e-7;  // central differences: exact for the quadratic, ~dz rho g / e at the band's edge
+    EXPECT_NEAR(law.downward_gradient(0.55, z, 0.2),
+                -(law.on_patch(0.55, z + dz, 0.2) - law.on_patch(0.55, z - dz, 0.2)) / (2.0 * dz), 1e-6 * kWater * kG);
+  }
 }
 
 TEST(OceanLaws, TideAndSlidingLaws) {
@@ -437,6 +447,76 @@ TEST(BasalFriction, RealBetaSlidesAtItsSteadySpeedAtTheDefaultStep) {
   EXPECT_LT(worst, 1e-6);
 }
 
+// Weertman sliding, tau_b = C |u|^(1/m - 1) u (C = 2e4 Pa (s/m)^(1/3), m = 3, a floor u_f = 1e-9 m/s far below u),
+// of the same slab (E = 1e9 Pa, so that its shear along the bed relaxes within the run) at the default step: at the
+// steady speed u = 8.2e-6 m/s the law's secant is tau_b / u = 4.9e7 Pa s/m, so a bottom particle's
+// x = dt (tau_b / u) a_b / m is 19, far above the explicit bound 2. The implicit update takes the secant at the
+// previous step's speed, a fixed-point iteration u_n = (F / (C a_b)) u_(n-1)^(1 - 1/m) that contracts by 1 - 1/m
+// per step. Steady: the touching particles' friction and the damping on all carry the slab's weight along the
+// bed, n a_b tau_b(u) + g M u = M g sin(alpha) (solved for u by bisection); the bottom row's speeds spread by
+// +-60 % at 0.03 s as the slab shears and settle to +-2e-5 by 0.25 s.
+TEST(BasalFriction, WeertmanSlidesAtItsSteadySpeedAtTheDefaultStep) {
+  const double h = 0.1, alpha = 5.0 * M_PI / 180.0, c = 2.0e4, m = 3.0, floor = 1e-9, damping = 200.0;
+  const int rows = 6;
+  const double layer = h * std::sqrt(3.0) / 2.0;
+  const std::string scene =
+      "dimension = 2\ngravity = [" + toml_number(kG * std::sin(alpha)) + ", " + toml_number(-kG * std::cos(alpha)) +
+      "]\n" + ice("1.0e9", "0.3", "damping = " + toml_number(damping) + "\n") +
+      lattice_table("triangular", toml_number(h)) +
+      box_geometry("0.0, 0.0", toml_number(19.5 * h + 1e-4) + ", " + toml_number((rows - 1) * layer + 1e-4)) +
+      "[contacts]\nrestitution = 0.2\n[bed]\nplane = { point = [0.0, " + toml_number(-0.5 * h) +
+      "], normal = [0.0, 1.0] }\nfriction = { law = \"weertman\", c = " + toml_number(c) + ", m = " + toml_number(m) +
+      ", velocity_floor = " + toml_number(floor) + " }\n" + auto_steps(1) + no_snapshots();
+  TestRun<2> run(scene);
+  run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);  // dt = "auto"
+  const Particles<2>& p = run.sim.particles();
+  const double dt = run.sim.dt();
+  const int steps = static_cast<int>(0.25 / dt);
+  double worst = 0.0;
+  for (int n = 0; n < steps; ++n) {
+    run.sim.step(n % 50 == 0);
+    if (n % 50 == 0) worst = std::max(worst, run.sim.ledger().relative_imbalance());
+  }
+  double total_mass = 0.0, touching_mass = 0.0, touching_momentum = 0.0, slowest = 1e300, fastest = 0.0;
+  int touching = 0;
+  for (std::size_t a = 0; a < p.n_owned; ++a) {
+    total_mass += p.mass[a];
+    if (p.position[a][1] + 0.5 * h <= p.radius[a]) {
+      ++touching;
+      touching_mass += p.mass[a];
+      touching_momentum += p.mass[a] * p.velocity[a][0];
+      slowest = std::min(slowest, p.velocity[a][0]);
+      fastest = std::max(fastest, p.velocity[a][0]);
+    }
+  }
+  const double basal_area = p.mass[0] / (kIce * layer);  // h t: each bottom particle's share of the bed
+  const WeertmanSliding law{c, m, floor};
+  // n a_b tau_b(u) + g M u rises with u: bisection between 0 and the speed at which friction alone would carry it.
+  const double weight = total_mass * kG * std::sin(alpha);
+  double lo = 0.0, hi = 2.0 * std::pow(weight / (touching * basal_area * c), m);
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (touching * basal_area * law.stress(mid) + damping * total_mass * mid < weight ? lo : hi) = mid;
+  }
+  const double expected = 0.5 * (lo + hi);
+  const double u = touching_momentum / touching_mass;
+  // The explicit law's measure of stiffness at the steady speed: x = dt (tau_b / u) a_b / m.
+  const double x = dt * law.stress_over_speed(expected) * basal_area / p.mass[0];
+  const EnergyLedger& l = run.sim.ledger();
+  std::printf(
+      "weertman: dt = %.3e s, x = dt (tau_b/u) a_b / m = %.3e at the steady speed; %d particles touch the bed; "
+      "their mean speed u = %.6e m/s (%.6e to %.6e), expected %.6e m/s (%+.2e); the whole slab's mean %.6e m/s "
+      "(%+.3f %%); basal friction work %.4e J; ledger %.1e\n",
+      dt, x, touching, u, slowest, fastest, expected, u / expected - 1.0, mean_of(p, 0, true),
+      100.0 * (mean_of(p, 0, true) / expected - 1.0), l.field_work.at(0), worst);
+  EXPECT_GT(x, 10.0);       // the explicit law's bound is x < 2
+  EXPECT_GE(touching, 19);  // of the bottom row's 20
+  EXPECT_NEAR(u / expected, 1.0, 1e-4);
+  EXPECT_NEAR(mean_of(p, 0, true) / expected, 1.0, 1e-3);
+  EXPECT_LT(l.field_work.at(0), 0.0);
+  EXPECT_LT(worst, 1e-6);
+}
+
 // One disc that cannot turn, on a bed inclined by alpha with Coulomb friction mu: it sticks when
 // tan(alpha) < mu and slides with a = g (sin(alpha) - mu cos(alpha)) when tan(alpha) > mu.
 TEST(BasalFriction, CoulombOnAnInclinedBedSticksOrSlides) {
@@ -795,13 +875,12 @@ TEST(WaterPressure, SubmergedPackedBlockFeelsArchimedes2D) { submerged_packing_f
 TEST(WaterPressure, SubmergedPackedBlockFeelsArchimedes3D) { submerged_packing_feels_archimedes<3>(); }
 
 // A packed block started 5 % of H above its Archimedes draft, settled by damping (4/s): its draft (the sea level
-// above the box's base, moved with the centre of mass) against (rho_i / rho_w) H. The pressure's resultant is exact
-// only for a fully submerged body; floating, the few layers above the waterline have fewer bonds per particle than
-// the fabric tensor's mean, so the submerged part takes more than its share of V and the block floats high by an
-// error that falls as 1/H (20 particle layers in 2D, 8 in 3D here). Also printed: the submerged share of the
-// particles' volume (each particle a column of height 2r).
+// above the box's base, moved with the centre of mass) against (rho_i / rho_w) H, and its freeboard against
+// (1 - rho_i / rho_w) H (the particles' centres fill the box [0, H], so their volume is spread evenly over it). The
+// pressure's resultant is rho_w g times the submerged share of each particle's volume (a column of height 2r), so
+// at rest that share is rho_i / rho_w (asserted), whatever the layers' numbers of bonds.
 template <int D>
-void floating_packing_has_its_draft(double settle, double draft_tolerance) {
+void floating_packing_has_its_draft(double settle, double draft_tolerance, double freeboard_tolerance) {
   const double length = D == 2 ? 2.0 : 0.8, height = D == 2 ? 1.0 : 0.6;
   const double draft = kIce / kWater * height, sea_level = draft - 0.05 * height;
   TestRun<D> run(packed_block(D, length, height, sea_level, "min = 0.03, max = 0.045"));
@@ -822,19 +901,23 @@ void floating_packing_has_its_draft(double settle, double draft_tolerance) {
     volume += v;
     wet += v * std::clamp((sea_level - (p.position[a][D - 1] - r)) / (2.0 * r), 0.0, 1.0);
   }
+  const double freeboard = height - draft, measured_freeboard = height - measured;
   std::printf(
       "%dD floating packed block, %zu particles, H = %.2f m, %d steps: submerged share %.6f against rho_i/rho_w = "
-      "%.6f (%+.3f %%); draft %.6f m against (rho_i/rho_w) H = %.6f m (%+.3f %%); vertical speed %.1e m/s; "
-      "ledger %.1e\n",
+      "%.6f (%+.3f %%); draft %.6f m against (rho_i/rho_w) H = %.6f m (%+.3f %%); freeboard %.6f m against "
+      "(1 - rho_i/rho_w) H = %.6f m (%+.3f %%); vertical speed %.1e m/s; ledger %.1e\n",
       D, p.n_owned, height, steps, wet / volume, kIce / kWater, 100.0 * (wet / volume * kWater / kIce - 1.0), measured,
-      draft, 100.0 * (measured / draft - 1.0), mean_of(p, D - 1, true), worst);
+      draft, 100.0 * (measured / draft - 1.0), measured_freeboard, freeboard,
+      100.0 * (measured_freeboard / freeboard - 1.0), mean_of(p, D - 1, true), worst);
+  EXPECT_NEAR(wet / volume, kIce / kWater, 1e-3 * kIce / kWater);
   EXPECT_NEAR(measured / draft, 1.0, draft_tolerance);
+  EXPECT_NEAR(measured_freeboard / freeboard, 1.0, freeboard_tolerance);
   EXPECT_LT(std::fabs(mean_of(p, D - 1, true)), 1e-3 * height);
   EXPECT_LT(worst, 1e-4);
 }
 
-TEST(WaterPressure, FloatingPackedBlockHasItsDraft2D) { floating_packing_has_its_draft<2>(5.0, 0.015); }
-TEST(WaterPressure, FloatingPackedBlockHasItsDraft3D) { floating_packing_has_its_draft<3>(4.0, 0.05); }
+TEST(WaterPressure, FloatingPackedBlockHasItsDraft2D) { floating_packing_has_its_draft<2>(5.0, 0.01, 0.01); }
+TEST(WaterPressure, FloatingPackedBlockHasItsDraft3D) { floating_packing_has_its_draft<3>(4.0, 0.01, 0.01); }
 
 // `numfrac check` says what a raster bed is: its file, nodes and extent, the window, the bed heights' range, the
 // lowering, and the friction law with its coefficient's source (the field, its file and range).
