@@ -2184,6 +2184,11 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   scene.dimension = static_cast<int>(dimension);
   read_materials(top, scene);
   if (root.contains("bodies")) {
+    const toml::table* geometry = root["geometry"].as_table();
+    if (geometry != nullptr && geometry->contains("raster"))
+      top.fail_at(top.find("geometry"), "geometry.raster",
+                  "a raster geometry builds the scene's one body; [bodies.NAME] take box, sphere or cylinder shapes "
+                  "only: remove [bodies] or the raster");
     for (const char* key : {"lattice", "packing", "geometry"})
       if (root.contains(key))
         top.fail_at(top.find(key), key,

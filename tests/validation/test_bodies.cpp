@@ -218,6 +218,9 @@ TEST(Bodies, BadBodiesAreInputErrorsNamingTheBody) {
   expect_error(empty, "bodies.toml: key 'bodies.ball.shape': the shape holds no lattice site");
   expect_error(ball_and_block("", "[lattice]\ntype = \"triangular\"\nspacing = 0.01\n"),
                "key 'lattice': a scene with [bodies.NAME] tables gives each body its own lattice or packing");
+  expect_error(ball_and_block("", "[geometry]\nraster = { surface = \"s.tif\", bed = \"b.tif\" }\n"),
+               "key 'geometry.raster': a raster geometry builds the scene's one body; [bodies.NAME] take box, "
+               "sphere or cylinder shapes only");
   expect_error(ball_and_block("",
                               "[groups.g]\nregion = { type = \"disc\", center = [0.0, 0.0], radius = 9.0 }\n"
                               "body = \"bal\"\nfixed = true\n"),
