@@ -74,6 +74,13 @@ struct Bonds {
   std::int64_t gid_i(const Particles<D>& p, std::size_t k) const { return p.global_id[static_cast<std::size_t>(i[k])]; }
   std::int64_t gid_j(const Particles<D>& p, std::size_t k) const { return p.global_id[static_cast<std::size_t>(j[k])]; }
 
+  // Room for n bonds in every field that each bond has (the optional ones stay as they are).
+  void reserve(std::size_t n) {
+    List::for_each([&](const auto& field) {
+      if (!(field.use & kFieldOptional)) (this->*field.member).reserve(n);
+    });
+  }
+
   void add(std::int32_t a, std::int32_t b, std::uint16_t bond_type, double length, const BondFrame<D>& f) {
     i.push_back(a);
     j.push_back(b);

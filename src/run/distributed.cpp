@@ -1,6 +1,7 @@
 #include "run/distributed.hpp"
 
 #include "partition/reproducible_sum.hpp"
+#include "run/resident_memory.hpp"
 #include "scene/builder.hpp"
 #include "scene/sizing.hpp"
 
@@ -278,7 +279,9 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
     setup.sim->timers() = PhaseTimers{};  // the bound's ghost updates are set-up, not steps
     return setup;
   }
+  report_resident_memory("the start of set-up");
   Body<D> body = build_body<D>(scene_in);
+  report_resident_memory("the body built");
   setup.build_seconds = seconds_since(t0);
   if (scene.contacts.enabled && !scene.contacts.stiffness && !body.bond_law.empty()) {
     // The default contact stiffness of a body whose bonds differ is their mean k_n: taken over the whole
@@ -290,8 +293,10 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
   }
   if (!distributed) {
     setup.sim = std::make_unique<Simulation<D>>(scene, std::move(body));
+    report_resident_memory("the parts made");
     t0 = std::chrono::steady_clock::now();
     setup.bound = setup.sim->step_bound(with_lanczos, false);
+    report_resident_memory("the step bound taken");
     setup.bound_seconds = seconds_since(t0);
     setup.partition.owner.assign(setup.sim->particles().n_owned, 0);
     return setup;

@@ -2,6 +2,9 @@
 
 #include <omp.h>
 #include <unistd.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
@@ -24,6 +27,7 @@
 #include "run/checkpoint.hpp"
 #include "run/distributed.hpp"
 #include "run/parts/fretting.hpp"
+#include "run/resident_memory.hpp"
 #include "run/simulation.hpp"
 #include "scene/builder.hpp"
 #include "scene/raster_geometry.hpp"
@@ -38,6 +42,15 @@ extern "C" void on_stop_signal(int sig) {
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// Gives the free pages of the heap back to the system. Set-up frees its temporaries (the lattice's pair lists,
+// the step bound's Lanczos vectors) in many sizes, and glibc keeps what lies between live blocks resident
+// until asked: 36 bytes a particle on the 1e6 bar (docs/performance.md, Memory).
+void release_free_heap() {
+#ifdef __GLIBC__
+  malloc_trim(0);
+#endif
+}
 
 struct MemoryReport {
   double particle_bytes = 0, bond_bytes = 0, adjacency_bytes = 0, work_bytes = 0, contact_bytes = 0, other_bytes = 0;
@@ -65,8 +78,8 @@ MemoryReport memory_of(const Simulation<D>& sim) {
   const double load_bytes = sim.bond_loads() == BondLoads::stored ? sizeof(BondLoad<D>) + sizeof(double) : 0.0;
   r.work_bytes = m * (load_bytes + (sim.fracture_enabled() ? sizeof(double) : 0)) + sim.bond_pass_buffer_bytes();
   r.contact_bytes = sim.contact_bytes();  // the list as built at set-up (it grows as cracks open)
-  // The motion rule per particle, and the table of group sets (the same on every rank).
-  r.other_bytes = n * sizeof(std::uint8_t) + static_cast<double>(body.group_sets.bytes());
+  // The motion rule per particle (Boundaries), and the table of group sets (the same on every rank).
+  r.other_bytes = n * sizeof(std::uint32_t) + static_cast<double>(body.group_sets.bytes());
   return r;
 }
 
@@ -287,6 +300,8 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   SetupOptions setup_options;
   setup_options.distributed = options.distributed;
   DistributedSetup<D> setup = set_up_simulation<D>(scene, comm, setup_options);
+  release_free_heap();
+  report_resident_memory("set-up's end");
   Simulation<D>& sim = *setup.sim;
   const double setup_build = seconds_since(t_start);
   const StepBound bound = setup.bound;
@@ -652,6 +667,11 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // Memory and phase times: the largest over the ranks (the slowest rank sets the pace).
   const MemoryReport memory = memory_of(sim);
   const double bytes_per_rank = comm.max(memory.total());
+  // What the processes hold beside that count (libraries, heap slack, set-up's peak), summed over the ranks.
+  const ResidentMemory resident = resident_memory();
+  const double resident_bytes = comm.size() > 1 ? comm.sum(resident.now) : resident.now;
+  const double peak_resident_bytes = comm.size() > 1 ? comm.sum(resident.peak) : resident.peak;
+  const double counted_bytes = comm.size() > 1 ? comm.sum(memory.total()) : memory.total();
   // Every rank's phase times and loop time, in rank order, before they are reduced to the slowest rank's: the
   // per-rank breakdown and each phase's imbalance (summary.json "timings_per_rank_seconds", docs/scaling.md).
   std::vector<double> local_times(sim.timers().seconds.begin(), sim.timers().seconds.end());
@@ -670,6 +690,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   JsonObject timings;
   for (int p = 0; p < static_cast<int>(Phase::count); ++p)
     timings.add(phase_name(static_cast<Phase>(p)), sim.timers().seconds[p]);
+  report_resident_memory("the loop's end");
   timings.add("setup", setup_build).add("setup_step_bound", setup.bound_seconds).add("loop", loop_seconds);
   const double particle_steps = double(n_particles) * double(std::max<std::int64_t>(steps_done, 1));
   JsonObject summary;
@@ -764,6 +785,12 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
                  "numfrac: done: %lld steps in %s (%.3g ns per particle-step on %d threads); ledger closes to %.2e\n",
                  static_cast<long long>(steps_done), human_seconds(loop_seconds).c_str(),
                  1e9 * loop_seconds / particle_steps, omp_get_max_threads(), sim.ledger().relative_imbalance());
+    if (resident_bytes > 0.0)
+      std::fprintf(stderr,
+                   "numfrac: memory: %.0f bytes per particle counted (summary.json bytes_per_particle); resident "
+                   "%.0f, at the peak %.0f\n",
+                   counted_bytes / double(n_particles), resident_bytes / double(n_particles),
+                   peak_resident_bytes / double(n_particles));
     std::printf("Output: %s\n", std::filesystem::absolute(dir).c_str());
     if (snapshots)
       std::printf(
@@ -951,14 +978,16 @@ int check_dimension(const Scene& scene, std::ostream& out) {
       << ", contacts " << mem.contact_bytes / double(n) << ", other " << mem.other_bytes / double(n) << "\n";
   if (sim.contacts_enabled() && mem.contact_bytes == 0.0) {
     // The contact list is built at the first step: its per-particle part (positions at the build, CSR
-    // offset, gathered force and torque, a mark per bond) is known now, its pairs are not. Per pair: ends,
-    // bond, springs, touching, global ids, two CSR entries, result (kernels/contacts.hpp).
-    const double per_particle =
-        2.0 * sizeof(Vec<D>) + sizeof(AngularVector<D>) + sizeof(std::size_t) + double(sim.bonds().size()) / double(n);
+    // offset, a mark per bond; the gathered force and torque once a pair or a rigid surface can touch) is known
+    // now, its pairs are not. Per pair: ends, bond, springs, touching, global ids, two CSR entries, result
+    // (kernels/contacts.hpp).
+    const double per_particle = sizeof(Vec<D>) + sizeof(std::size_t) + double(sim.bonds().size()) / double(n);
+    const std::size_t gather = sizeof(Vec<D>) + sizeof(AngularVector<D>);
     const std::size_t per_pair = 2 * sizeof(std::uint32_t) + sizeof(std::int64_t) + sizeof(ContactState<D>) + 1 +
                                  2 * sizeof(std::int64_t) + 2 * (sizeof(std::uint32_t) + 1) + sizeof(ContactResult<D>);
     out << "             contacts: the list is built at the first step, then " << per_particle
-        << " bytes/particle plus " << per_pair << " bytes per pair that can touch (unbonded or bond broken)\n";
+        << " bytes/particle plus " << per_pair << " bytes per pair that can touch (unbonded or bond broken), and "
+        << gather << " bytes/particle for the contact loads once any pair is listed or a wall or indenter is on\n";
   }
   // The bound takes the longest on a large scene (two Lanczos runs of up to 61 bond passes each): what is
   // known already is on the screen while it runs.

@@ -236,22 +236,36 @@ Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, c
   if (scene.periodic.any()) {
     pairs = periodic_close_pairs(sites, range, scene);
   } else {
-    for (const auto& [a, b] : close_pairs(sites, range)) pairs.push_back({a, b, {}});
+    const std::vector<std::pair<std::int32_t, std::int32_t>> close = close_pairs(sites, range);
+    pairs.reserve(close.size());
+    for (const auto& [a, b] : close) pairs.push_back({a, b, {}});
   }
   // Periodic bonds reach end j's image (periodic.hpp): `cells` cell edges away.
   const PeriodicCell cell = periodic_cell_of(scene);
   auto image_offset = [&](const PeriodicPair& pair) { return periodic_offset(cell, pair.cells); };
-  for (const PeriodicPair& pair : pairs) {
-    const bool crossing = pair.cells != std::array<std::int8_t, 3>{};
-    const Vec3 midpoint = 0.5 * (sites[pair.i] + (crossing ? sites[pair.j] + image_offset(pair) : sites[pair.j]));
-    std::size_t type = 0;
-    for (std::size_t t = 0; t < scene.bonding.types.size() && type == 0; ++t)
-      if (scene.bonding.types[t].region.contains(midpoint, tol)) type = t + 1;
-    pairs_of_type[type].push_back(pair);
+  if (scene.bonding.types.empty()) {
+    pairs_of_type[0] = std::move(pairs);  // one type: every pair is of it, in the same order, without a copy
+  } else {
+    for (const PeriodicPair& pair : pairs) {
+      const bool crossing = pair.cells != std::array<std::int8_t, 3>{};
+      const Vec3 midpoint = 0.5 * (sites[pair.i] + (crossing ? sites[pair.j] + image_offset(pair) : sites[pair.j]));
+      std::size_t type = 0;
+      for (std::size_t t = 0; t < scene.bonding.types.size() && type == 0; ++t)
+        if (scene.bonding.types[t].region.contains(midpoint, tol)) type = t + 1;
+      pairs_of_type[type].push_back(pair);
+    }
   }
+  pairs = {};
   // Stored grouped by type (the kernel runs one law per contiguous range), each group in (i, j) order.
   const double disorder = material.strength_disorder;
   std::vector<std::array<std::int8_t, 3>> bond_cells;
+  // The bond arrays sized once: grown bond by bond they would end with up to twice the capacity they need,
+  // and every doubling copies them (set-up's peak memory).
+  std::size_t bond_count = 0;
+  for (const std::vector<PeriodicPair>& of_type : pairs_of_type) bond_count += of_type.size();
+  body.bonds.reserve(bond_count);
+  if (disorder > 0.0) body.bonds.strength_factor.reserve(bond_count);
+  if (scene.periodic.any()) bond_cells.reserve(bond_count);
   for (std::size_t type = 0; type < pairs_of_type.size(); ++type)
     for (const PeriodicPair& pair : pairs_of_type[type]) {
       const std::int32_t a = pair.i, b = pair.j;
@@ -260,11 +274,12 @@ Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, c
       const double length = norm(xb - p.position[a]);
       body.bonds.add(a, b, static_cast<std::uint16_t>(type), length,
                      make_bond_frame(p.position[a], xb, p.orientation[a], p.orientation[b]));
-      bond_cells.push_back(pair.cells);
+      if (scene.periodic.any()) bond_cells.push_back(pair.cells);
       if (disorder > 0.0)
         body.bonds.strength_factor.push_back(
             1.0 + disorder * bond_uniform(scene.fracture.seed, p.global_id[a], p.global_id[b]));
     }
+  pairs_of_type = {};
   if (material.has_particle_factors()) {
     // Per-particle factors: a bond's stiffness scales with the series mean of its ends' Young's factors, its
     // strengths with the smaller of their strength factors. All of a beam's stiffnesses scale with E.
@@ -274,6 +289,9 @@ Body<D> build_lattice_body(const Scene& scene, const std::vector<Vec3>& sites, c
       young[a] = material.young_factor.sample(packing_uniform(scene.fracture.seed, gid, 51));
       strength[a] = material.strength_factor.sample(packing_uniform(scene.fracture.seed, gid, 52));
     }
+    body.bond_law.reserve(body.bonds.size());
+    body.bond_section.reserve(body.bonds.size());
+    body.bond_strength.reserve(body.bonds.size());
     for (std::size_t k = 0; k < body.bonds.size(); ++k) {
       const BondType& type = body.bond_types[body.bonds.type[k]];
       const auto a = body.bonds.i[k], b = body.bonds.j[k];

@@ -65,5 +65,44 @@ TEST(Parts, ForceFieldActsLikeGravity3D) {
   field_reproduces_gravity<3>(testing::block_3d(true, 2000.0), g, "[0.0, 0.0, -9.81]");
 }
 
+// An intact solid's contact list is empty, so Contacts holds no per-particle gather of contact loads (48 bytes a
+// particle in 3D) and the integrator reads none; the body steps with the bits of the same body whose gather is
+// held (a wall that never touches keeps it), and the gather comes back once broken bonds put pairs in the list.
+TEST(Parts, ContactsHoldNoLoadGatherWhileNothingCanTouch) {
+  const std::string intact = testing::block_3d(true, 0.0, "[contacts]\n");
+  const std::string walled = intact + "[walls.far]\npoint = [0.0, 0.0, -1.0]\nnormal = [0.0, 0.0, 1.0]\n";
+  TestRun<3> bare(intact);
+  TestRun<3> held(walled);
+  const double dt = 0.5 * bare.sim.step_bound(true).lanczos;
+  bare.sim.set_dt(dt);
+  held.sim.set_dt(dt);
+  testing::shake(bare.sim.particles(), 1e-3, 1e-1);
+  testing::shake(held.sim.particles(), 1e-3, 1e-1);
+  for (int n = 0; n < 200; ++n) {
+    bare.sim.step(n % 50 == 0);
+    held.sim.step(n % 50 == 0);
+  }
+  const std::size_t n_owned = bare.sim.particles().n_owned;
+  ASSERT_EQ(bare.sim.contacts().list().size(), 0u);
+  EXPECT_TRUE(bare.sim.contacts().work().force.empty());
+  EXPECT_TRUE(bare.sim.contacts().work().torque.empty());
+  EXPECT_EQ(held.sim.contacts().work().force.size(), n_owned);
+  // What the list holds for an intact body: its positions at the build (24 bytes) and offsets (8) per particle,
+  // a mark per bond (1); less than the 48 bytes per particle of the gather alone.
+  EXPECT_LT(bare.sim.contact_bytes(), 48.0 * static_cast<double>(n_owned));
+  const Particles<3>& a = bare.sim.particles();
+  const Particles<3>& b = held.sim.particles();
+  for (std::size_t k = 0; k < n_owned; ++k)
+    for (int c = 0; c < 3; ++c) {
+      ASSERT_EQ(a.position[k][c], b.position[k][c]) << "particle " << k << " component " << c;
+      ASSERT_EQ(a.angular_velocity[k][c], b.angular_velocity[k][c]) << "particle " << k << " component " << c;
+    }
+  EXPECT_EQ(bare.sim.ledger().kinetic_translation, held.sim.ledger().kinetic_translation);
+  for (std::size_t k = 0; k < bare.sim.bonds().size(); ++k) bare.sim.break_bond(k);
+  bare.sim.step(true);
+  EXPECT_GT(bare.sim.contacts().list().size(), 0u);
+  EXPECT_EQ(bare.sim.contacts().work().force.size(), n_owned);
+}
+
 }  // namespace
 }  // namespace numfrac

@@ -354,12 +354,13 @@ void Boundaries<D>::update(const Body<D>& body, const Halo<D>& halo, double t, d
     for (const std::size_t a : c.members) {
       const double m = p.mass[a];
       Vec<D> f = p.force[a] + m * gravity_;
-      if (contact_force) f += (*contact_force)[a];
+      // An empty gather holds no contact loads (Contacts::evaluate): zero, added as the gather's zeros were.
+      if (contact_force) f += contact_force->empty() ? Vec<D>{} : (*contact_force)[a];
       if (field_force) f += (*field_force)[a];
       for (std::uint32_t k = applied_.first[p.group_set[a]]; k < applied_.first[p.group_set[a] + 1]; ++k)
         f += applied_.per_particle[applied_.index[k]];
       Ang tq = p.torque[a];
-      if (contact_torque) tq += (*contact_torque)[a];
+      if (contact_torque) tq += contact_torque->empty() ? Ang{} : (*contact_torque)[a];
       std::size_t n = 0;
       for (int k = 0; k < D; ++k) terms[n++].push_back(f[k]);
       for (int k = 0; k < R; ++k) terms[n++].push_back(detail::component(tq, k));

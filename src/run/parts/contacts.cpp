@@ -79,7 +79,15 @@ void Contacts<D>::evaluate(Body<D>& body, BondAdjacency& adjacency, std::int64_t
   }
   const PeriodicContacts<D>* periodic = cell ? &periodic_ : nullptr;
   sums_ = evaluate_contacts(p, body.bonds, bond_breaks, law_, dt, list_, work_, p.n_owned, periodic);
-  gather_contact_forces(list_, p.n_owned, work_);
+  if (list_.size() == 0 && rigid.empty()) {
+    // Nothing can touch (an intact solid's list is empty): no per-particle contact loads are held, 48 bytes
+    // a particle in 3D. The integrator and the boundaries read an empty gather as the zero loads the gather
+    // would have written, with the same bits.
+    work_.force = {};
+    work_.torque = {};
+  } else {
+    gather_contact_forces(list_, p.n_owned, work_);
+  }
   std::optional<CellFrame<D>> frame;
   if (cell && !rigid.empty()) frame.emplace(*cell, 0.0);
   for (std::size_t w = 0; w < rigid.size(); ++w) {

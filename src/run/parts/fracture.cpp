@@ -30,15 +30,10 @@ void Fracture<D>::find_by_bond(const Body<D>& body, const BondPass<D>& pass, con
   const Particles<D>& p = body.particles;
   const Bonds<D>& b = body.bonds;
   const std::vector<double>& failure = pass.work().failure;
-  breaks_now_.assign(b.size(), 0);
-  // The bond pass computed each bond's measure.
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < b.size(); ++k) {
-    if (failure[k] >= 1.0) breaks_now_[k] = 1;
-  }
+  // The bond pass computed each bond's measure; the bonds at or beyond it, in bond order (no per-bond flags).
   breaking_.clear();
   for (std::size_t k = 0; k < b.size(); ++k) {
-    if (!breaks_now_[k]) continue;
+    if (!(failure[k] >= 1.0)) continue;
     if (!books_bond_here(body, k)) {
       breaking_.push_back(k);  // the rank owning end i records the event
       continue;

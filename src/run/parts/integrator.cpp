@@ -31,7 +31,7 @@ LeapfrogSums Integrator<D>::advance(Body<D>& body, const Boundaries<D>& boundari
   in.drag_coefficient = fields.drag_coefficient();
   in.drag_normal = fields.drag_normal();
   in.drag_force = fields.drag_force();
-  if (contacts.enabled()) {
+  if (contacts.enabled() && !contacts.work().force.empty()) {  // empty: no contact loads this step (all zero)
     in.contact_force = &contacts.work().force;
     in.contact_torque = &contacts.work().torque;
   }
