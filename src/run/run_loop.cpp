@@ -45,7 +45,7 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 // Gives the free pages of the heap back to the system. Set-up frees its temporaries (the lattice's pair lists,
 // the step bound's Lanczos vectors) in many sizes, and glibc keeps what lies between live blocks resident
-// until asked: 36 bytes a particle on the 1e6 bar (docs/performance.md, Memory).
+// until asked: 37 bytes a particle on the 1e6 bar (docs/performance.md, Memory).
 void release_free_heap() {
 #ifdef __GLIBC__
   malloc_trim(0);
