@@ -479,19 +479,46 @@ std::vector<IndenterContact<2>> pad_contacts(const Simulation<2>& sim, std::int6
 
 }  // namespace
 
-// A bonded pad of the flat's material: pressed (friction on from the start: beta = 0 puts no shear on the interface),
-// its contact half-width against Hertz's a = sqrt(4 P R / (pi E*)) with E* = E / 2 of two equal bodies (the 2D
-// lattice's in-plane E is its E*), with the pad 60 mm wide and 46 rows (39 mm, 3.9 a) tall, at rest by 1 ms. Its
-// stick zone and cyclic energy are not measured (docs/fretting.md).
-TEST(Fretting, BondedPadOfTheFlatsMaterialPressesWithoutShearAndNearHertz) {
-  const double mu = 0.5, a_target = 10.0 * kSpacing, e_star = 0.5 * kYoung;
+namespace {
+
+// The bonded pad's run: pressed (friction mu from the start: beta = 0 puts no shear on the interface) and read at
+// 1 ms (Hertz), then undamped (both bodies; a drag on the moving pad's absolute velocity would load its contact) and
+// its top's x driven by a smooth table: raised to `amplitude` by (1 - cos)/2 over 0.5 ms (read at rest at the turn:
+// Cattaneo's monotonic load), then one cycle amplitude cos (2 pi t / period) (the loop; read again at its -amplitude
+// turn, Masing's mirror of the first; without `cycle` the run stops at the first turn). Q is the interface's: the sum
+// of the pairs' tangential forces on the flat; X the top's prescribed displacement at the step's start, as the springs'
+// forces are.
+struct BondedPadFigures {
+  LineContactFigures pressed;
+  double pressed_a = 0.0, applied = 0.0;  // Hertz's a with E* = E / 2 for the pressed load (m); the applied load (N)
+  std::array<double, 2> turn_c_over_a{0.0, 0.0}, turn_ratio{0.0, 0.0};  // at the turns +amplitude, -amplitude
+  double ratio = 0.0;                                                   // the loop's Q* / (mu P)
+  double work = 0.0, w_mindlin = 0.0;
+};
+
+BondedPadFigures bonded_pad_run(double mu, double amplitude, double tangential_ratio, double period, bool cycle) {
+  const double a_target = 10.0 * kSpacing, e_star = 0.5 * kYoung;
   const double load = M_PI * e_star * a_target * a_target / (4.0 * kRadius) * kThickness;
-  TestRun<2> run(pressed_by_bent_pad(0.04, 0.04, 0.03, 46, load, mu, "{ displacement = 0.0 }", 10.0));
+  const double t0 = 1.0e-3, t1 = t0 + 5.0e-4, t2 = t1 + period;
+  auto x_of = [&](double t) {
+    if (t <= t0) return 0.0;
+    if (t <= t1) return 0.5 * amplitude * (1.0 - std::cos(M_PI * (t - t0) / (t1 - t0)));
+    return amplitude * std::cos(2.0 * M_PI * (std::min(t, t2) - t1) / period);
+  };
+  std::string points = "[[0.0, 0.0], [" + toml_number(t0) + ", 0.0]";
+  for (int k = 1; k <= 300; ++k) {
+    const double t = k <= 100 ? t0 + (t1 - t0) * k / 100.0 : t1 + period * (k - 100) / 200.0;
+    points += ", [" + toml_number(t) + ", " + toml_number(x_of(t)) + "]";
+  }
+  const std::string x_control = "{ displacement = { type = \"table\", points = " + points + "] } }";
+  TestRun<2> run(pressed_by_bent_pad(0.04, 0.04, 0.03, 46, load, mu, x_control, tangential_ratio));
   std::int64_t flat_particles = 0;
   for (std::size_t a = 0; a < run.sim.particles().n_owned; ++a)
     if (run.sim.particles().position[a][1] < top_row(0.04) + 0.25 * kSpacing) ++flat_particles;
   run.sim.set_dt(0.5 * run.sim.step_bound(true).lanczos);
-  run_to(run.sim, 1.0e-3);
+  run_to(run.sim, t0);
+  BondedPadFigures out;
+  out.applied = load;
   {
     const std::vector<IndenterContact<2>> contacts = pad_contacts(run.sim, flat_particles);
     const LineContactFigures f = line_contact_figures(contacts, kSpacing, kThickness);
@@ -504,15 +531,97 @@ TEST(Fretting, BondedPadOfTheFlatsMaterialPressesWithoutShearAndNearHertz) {
         2.0 * p_line / (M_PI * a), 100.0 * (f.peak_pressure_fit / (2.0 * p_line / (M_PI * a)) - 1.0),
         f.tangential / (mu * f.load), run.sim.dt());
     std::fflush(stdout);
-    EXPECT_NEAR(f.load / load, 1.0, 0.01);
-    // Similar bodies: pressing puts no net shear on the interface (a rigid pad on this flat shifts its contact).
-    EXPECT_LT(std::fabs(f.tangential), 1.0e-3 * mu * f.load);
-    // -0.85 % and +0.63 % measured; a pad 1.3 a tall (16 rows) gave -6.1 %: a thin layer held rigid at its top is
-    // stiffer than Hertz's half-space (docs/fretting.md).
-    EXPECT_NEAR(f.half_width / a, 1.0, 0.03);
-    EXPECT_NEAR(f.peak_pressure_fit / (2.0 * p_line / (M_PI * a)), 1.0, 0.03);
+    out.pressed = f, out.pressed_a = a;
   }
+  run.sim.set_material_damping(0, 0.0);
+  run.sim.set_material_damping(1, 0.0);
+  Loop loop;
+  double load_sum = 0.0;
+  std::int64_t samples = 0;
+  int turns = 0;
+  const std::array<double, 2> turn_times{t1, t1 + 0.5 * period};
+  while (run.sim.time() < (cycle ? t2 : t1)) {
+    run.sim.step(run.sim.step_index() % 100 == 0);
+    const double t = static_cast<double>(run.sim.step_index() - 1) * run.sim.dt();
+    if (run.sim.time() < t1) continue;  // the interface is read from the first turn on
+    const std::vector<IndenterContact<2>> contacts = pad_contacts(run.sim, flat_particles);
+    const LineContactFigures f = line_contact_figures(contacts, kSpacing, kThickness);
+    if (turns < 2 && run.sim.time() >= turn_times[static_cast<std::size_t>(turns)]) {
+      const CentralWidths w = central_widths(contacts);
+      const double ratio = std::fabs(f.tangential) / (mu * f.load);
+      out.turn_c_over_a[static_cast<std::size_t>(turns)] = w.c / w.a;
+      out.turn_ratio[static_cast<std::size_t>(turns)] = ratio;
+      std::printf("bonded pad turn %d: X %.4g m, Q/muP %.4f, c/a %.4f (Cattaneo %.4f, %+.2f %%), %zu pairs\n",
+                  turns + 1, x_of(t), ratio, w.c / w.a, std::sqrt(1.0 - ratio),
+                  100.0 * (w.c / w.a / std::sqrt(1.0 - ratio) - 1.0), f.touching);
+      ++turns;
+    }
+    if (t >= t1 && t <= t2) loop.add(x_of(t), f.tangential), load_sum += f.load, ++samples;
+  }
+  if (!cycle) return out;
+  // Mindlin's W for the loop's Q* and its mean load (the Hertz figures of that load with E* = E / 2).
+  const double p_line = load_sum / static_cast<double>(samples) / kThickness;
+  const double a = std::sqrt(4.0 * p_line * kRadius / (M_PI * e_star)), p0 = 2.0 * p_line / (M_PI * a);
+  out.ratio = loop.q_amplitude() / (mu * p_line * kThickness);
+  out.work = loop.work;
+  out.w_mindlin = mindlin_cylinder_loop_energy(mu, p0, a, e_star, a * std::sqrt(1.0 - out.ratio));
+  // W for the stick zone measured at the turns instead: W falls steeply as c grows at small Q* / (mu P).
+  const double w_measured_c =
+      mindlin_cylinder_loop_energy(mu, p0, a, e_star, 0.5 * a * (out.turn_c_over_a[0] + out.turn_c_over_a[1]));
+  std::printf(
+      "bonded pad loop, mu %.3g: X* %.4g m, mean load %.5g N, Q*/(mu P) %.4f, loop %.5g J, Mindlin %.5g J "
+      "(%+.2f %%), Mindlin for the turns' mean c/a %.5g J (%+.2f %%); dt %.3g, %lld steps\n",
+      mu, loop.x_amplitude(), p_line * kThickness, out.ratio, out.work, out.w_mindlin,
+      100.0 * (out.work / out.w_mindlin - 1.0), w_measured_c, 100.0 * (out.work / w_measured_c - 1.0), run.sim.dt(),
+      static_cast<long long>(run.sim.step_index()));
+  std::fflush(stdout);
+  return out;
 }
+
+}  // namespace
+
+// A bonded pad of the flat's material (Dundurs' beta = 0, Cattaneo and Mindlin's similar bodies, E* = E / 2 of two
+// equal bodies: the 2D lattice's in-plane E is its E*), 60 mm wide and 46 rows (39 mm, 3.9 a) tall, mu = 0.5.
+// Pressed, at rest by 1 ms: no net shear on the interface, and the contact half-width and the fitted peak pressure
+// against Hertz's, within 3 %. Then slid to 80 um (Q = 0.38 mu P): the stick zone against Cattaneo's
+// c/a = sqrt(1 - Q / (mu P)) for the measured Q and P, within 5 %. The cyclic loop is not asserted: on this pad it
+// is 34.5 % below Mindlin's W at mu = 0.25 and 0.5 alike (BondedPadSweep below; docs/fretting.md).
+TEST(Fretting, BondedPadPressesNearHertzAndHasCattaneosStickZone) {
+  const double mu = 0.5;
+  const BondedPadFigures r = bonded_pad_run(mu, 8.0e-5, 10.0, 1.0e-3, false);
+  const LineContactFigures& f = r.pressed;
+  EXPECT_NEAR(f.load / r.applied, 1.0, 0.01);
+  // Similar bodies: pressing puts no net shear on the interface (a rigid pad on this flat shifts its contact).
+  EXPECT_LT(std::fabs(f.tangential), 1.0e-3 * mu * f.load);
+  // -0.85 % and +0.63 % measured; a pad 1.3 a tall (16 rows) gave -6.1 %: a thin layer held rigid at its top is
+  // stiffer than Hertz's half-space (docs/fretting.md).
+  const double p_line = f.load / kThickness;
+  EXPECT_NEAR(f.half_width / r.pressed_a, 1.0, 0.03);
+  EXPECT_NEAR(f.peak_pressure_fit / (2.0 * p_line / (M_PI * r.pressed_a)), 1.0, 0.03);
+  // +3.16 % measured at Q / (mu P) = 0.383; at 0.75 (160 um) +7.3 % (docs/fretting.md).
+  EXPECT_NEAR(r.turn_ratio[0], 0.38, 0.03);
+  EXPECT_NEAR(r.turn_c_over_a[0] / std::sqrt(1.0 - r.turn_ratio[0]), 1.0, 0.05);
+}
+
+// The bonded pad's stick zone and cyclic loop against Cattaneo and Mindlin over friction, amplitude, tangential
+// spring and period, for docs/fretting.md; not in CI for its cost (2-4 min each under load). One case:
+// --gtest_also_run_disabled_tests --gtest_filter='Fretting/BondedPadSweep.*/K'.
+struct BondedPadCase {
+  double mu, amplitude, tangential_ratio, period;
+};
+class BondedPadSweep : public ::testing::TestWithParam<BondedPadCase> {};
+TEST_P(BondedPadSweep, DISABLED_PrintsTheStickZoneAndTheLoop) {
+  const BondedPadCase& c = GetParam();
+  const BondedPadFigures r = bonded_pad_run(c.mu, c.amplitude, c.tangential_ratio, c.period, true);
+  EXPECT_GT(r.work, 0.0);
+  EXPECT_LT(r.ratio, 1.01);
+}
+INSTANTIATE_TEST_SUITE_P(
+    Fretting, BondedPadSweep,
+    ::testing::Values(BondedPadCase{0.5, 8.0e-5, 10.0, 1.0e-3}, BondedPadCase{0.25, 4.0e-5, 10.0, 1.0e-3},
+                      BondedPadCase{0.5, 4.0e-5, 10.0, 1.0e-3}, BondedPadCase{0.5, 1.6e-4, 10.0, 1.0e-3},
+                      BondedPadCase{0.5, 2.2e-4, 10.0, 1.0e-3}, BondedPadCase{0.5, 8.0e-5, 30.0, 1.0e-3},
+                      BondedPadCase{0.5, 8.0e-5, 10.0, 2.0e-3}));
 
 namespace {
 
