@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <ostream>
 #include <string>
 
 #include "run/parts/fretting.hpp"
@@ -606,9 +607,16 @@ TEST(Fretting, BondedPadPressesNearHertzAndHasCattaneosStickZone) {
 // The bonded pad's stick zone and cyclic loop against Cattaneo and Mindlin over friction, amplitude, tangential
 // spring and period, for docs/fretting.md; not in CI for its cost (2-4 min each under load). One case:
 // --gtest_also_run_disabled_tests --gtest_filter='Fretting/BondedPadSweep.*/K'.
+namespace {
 struct BondedPadCase {
   double mu, amplitude, tangential_ratio, period;
 };
+// The case's name in ctest's list (gtest prints the parameter's bytes otherwise).
+void PrintTo(const BondedPadCase& c, std::ostream* os) {
+  *os << "mu " << c.mu << ", X " << c.amplitude * 1.0e6 << " um, k_t " << c.tangential_ratio << " k_n, T "
+      << c.period * 1.0e3 << " ms";
+}
+}  // namespace
 class BondedPadSweep : public ::testing::TestWithParam<BondedPadCase> {};
 TEST_P(BondedPadSweep, DISABLED_PrintsTheStickZoneAndTheLoop) {
   const BondedPadCase& c = GetParam();
