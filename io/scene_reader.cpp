@@ -493,6 +493,9 @@ RheologySpec read_rheology(Reader& material) {
   if (r.has("lattice_factor"))
     h.lattice_factor = r.number("lattice_factor", "a positive number (the rate's lattice factor c)", {}, positive);
   h.seed = static_cast<std::uint64_t>(r.integer("seed", "a non-negative integer", 1, 0));
+  if (r.has("refreeze_rate"))
+    h.refreeze_rate =
+        r.number("refreeze_rate", "a positive number (1/s, the rate at which a melted bond refreezes)", {}, positive);
   if (r.has("temperature") && r.find("temperature")->is_string()) {
     if (r.string("temperature", "a number (deg C) or \"particles\"", {}) != "particles")
       r.fail_at(r.find("temperature"), "temperature",
@@ -626,6 +629,25 @@ void check_freezing(Reader& top, const Scene& scene) {
   }
 }
 // ---- end of freezing ----
+
+// A melted bond that waits to refreeze (rheology.refreeze_rate) is broken meanwhile: its ends must not meet as a
+// contact pair while the bond may come back, and freezing at a distance would give the pair a second bond.
+void check_refreezing(Reader& top, const Scene& scene) {
+  for (const MaterialSpec& m : scene.materials) {
+    if (!m.rheology || !m.rheology->refreeze_rate) continue;
+    const std::string key = "materials." + m.name + ".rheology.refreeze_rate";
+    for (const MaterialSpec& other : scene.materials)
+      if (other.freezing)
+        top.fail_at(nullptr, key,
+                    "not with [materials." + other.name +
+                        ".freezing]: a melted bond refreezes itself, and freezing at a distance would give its pair "
+                        "a second bond");
+    if (scene.contacts.enabled)
+      top.fail_at(nullptr, key,
+                  "a melted bond that waits to refreeze is not a contact pair; refreeze_rate does not run with "
+                  "[contacts] (leave refreeze_rate out: melted bonds then freeze at once)");
+  }
+}
 
 void read_materials(Reader& top, Scene& scene) {
   const toml::table& mats = top.table("materials", true);
@@ -2211,6 +2233,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   read_fracture(top, scene);
   read_contacts(top, scene);
   check_freezing(top, scene);
+  check_refreezing(top, scene);
   read_walls(top, scene);
   read_indenters(top, scene);
   const std::map<std::string, int> group_bodies = take_group_bodies(root, scene);

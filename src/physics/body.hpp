@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -78,6 +79,9 @@ struct Body {
   // Each bond's temperature (deg C, the mean of its ends'), where a rheology reads the particles' temperatures
   // from a particle file (temperature = "particles"); empty otherwise.
   std::vector<double> bond_temperature;
+  // 1 for a bond that melted and waits to refreeze (a rheology with refreeze_rate; it is broken meanwhile), 0
+  // otherwise; empty without such a rheology.
+  std::vector<std::uint8_t> bond_melted;
   std::optional<PackingReport> packing;  // what the packing generator or import made
   double length_scale = 0.0;             // m: lattice spacing, or the mean particle diameter
   // Periodic boundaries (model/periodic.hpp): the cell, and the image slots after the ghosts that the bonds
@@ -94,7 +98,8 @@ struct Body {
     return std::make_tuple(Field<B, Beam>{"bond_law", "", optional, &B::bond_law},
                            Field<B, StressSection>{"bond_section", "", optional, &B::bond_section},
                            Field<B, BondStrength>{"bond_strength", "", optional, &B::bond_strength},
-                           Field<B, double>{"bond_temperature", "deg C", optional, &B::bond_temperature});
+                           Field<B, double>{"bond_temperature", "deg C", optional, &B::bond_temperature},
+                           Field<B, std::uint8_t>{"bond_melted", "", optional, &B::bond_melted});
   }
 
   // Calls f(law) with bond k's concrete law struct: its type's, or its own parameters.

@@ -39,6 +39,9 @@ struct RheologySpec {
   // temperature = "particles": each particle's temperature from the [packing] file's temperature column (deg C);
   // a bond takes the mean of its ends'.
   bool temperature_from_particles = false;
+  // refreeze_rate (lambda_f, 1/s): a melted bond stays broken and refreezes, stress-free at the geometry of its
+  // step, with probability 1 - exp(-lambda_f dt) per step; absent: it freezes at once, in the step it melted.
+  std::optional<double> refreeze_rate;
 };
 
 // [materials.NAME.plasticity]: bonds that yield (docs/models/plasticity.md). A bond whose stresses reach the

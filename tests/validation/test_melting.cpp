@@ -608,6 +608,196 @@ TEST(Melting, BadRheologyIsOneClearMessage) {
       {key + ".lattice_factor'", "missing", "random packing"});
 }
 
+// ---------------------------------------------------------------------------------------------------------
+// Bond balance: melting with refreeze_rate lambda_f. A melted bond stays broken and refreezes, stress-free at its
+// geometry, at the rate lambda_f; a live bond melts at lambda = c A E (2 E U / V) (n = 3). Each bond is a
+// two-state chain, live -> melted with p_m = 1 - exp(-lambda dt) and melted -> live with p_f = 1 - exp(-lambda_f
+// dt) per step; in the steady state the melts balance the refreezes, N_live p_m_mean = N_melted p_f, so the
+// live fraction is p_f / (p_f + p_m_mean) (lambda_f / (lambda_f + lambda_mean) to O(lambda dt)), p_m_mean the mean
+// over the live bonds. The Glen layer (2D, periodic along x, 32 columns) under a constant shear stress tau, with
+// lambda_f = 9 c A E tau^2 at each tau: every rate then scales as tau^2 and every strain as tau, so the steady
+// creep is self-similar and D grows as tau^n, n = 3, whatever the live fraction.
+
+struct BalancePoint {
+  double tau = 0.0, strain_rate = 0.0;          // Pa, D_xy (1/s)
+  double live_fraction = 0.0, predicted = 0.0;  // measured over the window; p_f / (p_f + p_m_mean)
+  double fraction_sigma = 0.0;                  // its standard deviation (correlated two-state chains)
+  double melts = 0.0, melts_expected = 0.0;     // over the window; sum of p_m over the live bonds and steps
+  double refreezes = 0.0, refreezes_expected = 0.0;
+  double imbalance = 0.0;
+};
+
+constexpr double kBalanceLength = 0.32;  // m (2D): 32 columns, 4 rows
+constexpr double kBalanceCells = 3.0;    // 3D: FCC cubic cells along x and z (spacing 0.01 m), 5 planes
+// lambda_f / (c A E tau^2): a live fraction of about 0.95 (the 2D network loses its rigidity at about 0.7: at
+// 9 it flows, held up by the damping alone).
+constexpr double kBalanceRatio2D = 30.0;
+constexpr double kBalanceRatio3D = 9.0;
+
+template <int D>
+BalancePoint bond_balance(double tau) {
+  const double A = kAScale * kA;
+  const double c = measured_lattice_factor(D == 2 ? LatticeType::triangular : LatticeType::fcc);
+  const double lambda0 = c * A * kYoung * tau * tau;  // 1/s, the nominal melting rate
+  const double refreeze = (D == 2 ? kBalanceRatio2D : kBalanceRatio3D) * lambda0;
+  const double spacing = 0.01;
+  const double row = D == 2 ? spacing * std::sqrt(3.0) / 2.0 : spacing * std::sqrt(2.0) / 2.0;
+  const double length = D == 2 ? kBalanceLength : kBalanceCells * spacing * std::sqrt(2.0);
+  const double h = std::round(kHeight / row) * row;
+  const double force = tau * length * (D == 2 ? spacing : length);
+  auto point = [&](double x, double y, double z) {
+    return toml_number(x) + ", " + toml_number(y) + (D == 3 ? ", " + toml_number(z) : std::string());
+  };
+  const std::string scene =
+      "dimension = " + std::to_string(D) +
+      "\n[materials.ice]\ndensity = 1000.0\nyoung = 1.0e9\npoisson = " + (D == 2 ? "0.3" : "0.2") +
+      "\ndamping = " + toml_number(kDamping) + "\n" +
+      rheology("A = 2.4e-24\nA_scale = " + toml_number(kAScale) + "\nrefreeze_rate = " + toml_number(refreeze) + "\n") +
+      "[lattice]\ntype = \"" + (D == 2 ? "triangular" : "fcc") + "\"\nspacing = 0.01\n" +
+      (D == 2 ? "thickness = 0.01\n" : "") + "[geometry]\nshape = { type = \"box\", min = [" + point(0.0, 0.0, 0.0) +
+      "], max = [" + point(length, h + 0.3 * row, length) +
+      "] }\nperiodic = " + (D == 2 ? "[\"x\"]" : "[\"x\", \"z\"]") + "\n" +
+      fixed_group("base", point(-kReach, -1.0, -kReach), point(kReach, 0.3 * row, kReach)) +
+      "[groups.top]\nregion = { type = \"box\", min = [" + point(-kReach, h - 0.3 * row, -kReach) + "], max = [" +
+      point(kReach, 1.0, kReach) + "] }\nx = { force = { type = \"ramp\", from = 0.0, to = " + toml_number(force) +
+      ", start = 0.0, end = " + toml_number(1.0 / lambda0) + " } }\ny = \"fixed\"\n" +
+      (D == 3 ? "z = \"fixed\"\n" : "") + auto_steps(1) + no_snapshots();
+  TestRun<D> run(scene);
+  Simulation<D>& sim = run.sim;
+  sim.set_dt(0.8 * sim.step_bound(true, false).lanczos);
+  const double dt = sim.dt();
+  const Particles<D>& p = sim.particles();
+  const Body<D>& body = sim.body();
+  const Bonds<D>& b = body.bonds;
+  std::vector<std::size_t> top;
+  auto in_base = [&](std::size_t a) { return p.position[a][1] < 0.3 * row; };  // j may be an image slot
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    if (p.initial_position[a][1] > h - 0.3 * row) top.push_back(a);
+  // The bonds that can melt: all but those within the fixed base (they carry no load, U = 0).
+  std::vector<std::size_t> meltable;
+  for (std::size_t k = 0; k < b.size(); ++k)
+    if (!in_base(b.i[k]) || !in_base(b.j[k])) meltable.push_back(k);
+  const double volume = spacing * spacing * spacing;  // a^2 t (t = a) in 2D, a^3 in 3D
+  const double p_f = -std::expm1(-refreeze * dt);
+  const auto steps = static_cast<long>(std::ceil(9.0 / lambda0 / dt));
+  const auto window = static_cast<long>(std::ceil(3.0 / lambda0 / dt));
+  constexpr long kEvery = 10;
+  double st = 0, su = 0, stt = 0, stu = 0, count = 0;
+  double live_sum = 0, melted_sum = 0, p_m_sum = 0, melts0 = 0, refreezes0 = 0;
+  for (long n = 0; n < steps; ++n) {
+    sim.step(n + 1 == steps);
+    if (n + 1 == window) {
+      melts0 = static_cast<double>(sim.melting().melts());
+      refreezes0 = static_cast<double>(sim.melting().refreezes());
+    }
+    if (n + 1 <= window || (n + 1) % kEvery != 0) continue;
+    // The state the next step's bond pass sees: each live bond's melting probability from its energy.
+    double live = 0, melted = 0, p_m = 0;
+    for (const std::size_t k : meltable) {
+      if (!b.alive[k]) {
+        EXPECT_EQ(body.bond_melted[k], 1) << "bond " << k;
+        ++melted;
+        continue;
+      }
+      ++live;
+      const double u = body.with_law_of(k, [&](const auto& law) {
+        return law
+            .evaluate(p.position[b.i[k]], p.position[b.j[k]], p.orientation[b.i[k]], p.orientation[b.j[k]],
+                      b.frame_of(k), b.rest_length[k])
+            .energy;
+      });
+      p_m += -std::expm1(-c * A * kYoung * (2.0 * kYoung * u / volume) * dt);
+    }
+    live_sum += live;
+    melted_sum += melted;
+    p_m_sum += p_m;
+    double u = 0.0;
+    for (const std::size_t a : top) u += p.position[a][0] - p.initial_position[a][0];
+    u /= static_cast<double>(top.size());
+    const double t = sim.time();
+    st += t;
+    su += u;
+    stt += t * t;
+    stu += t * u;
+    ++count;
+  }
+  BalancePoint g;
+  g.tau = tau;
+  g.strain_rate = 0.5 * (count * stu - st * su) / (count * stt - st * st) / h;
+  g.live_fraction = live_sum / (live_sum + melted_sum);
+  const double p_m_mean = p_m_sum / live_sum;
+  g.predicted = p_f / (p_f + p_m_mean);
+  // A two-state chain's time mean over T has the variance 2 f (1 - f) / ((lambda_f + lambda) T) per bond.
+  const double f = g.predicted, duration = static_cast<double>(steps - window) * dt;
+  g.fraction_sigma =
+      std::sqrt(2.0 * f * (1.0 - f) / (static_cast<double>(meltable.size()) * (refreeze + p_m_mean / dt) * duration));
+  g.melts = static_cast<double>(sim.melting().melts()) - melts0;
+  g.melts_expected = p_m_sum * kEvery;
+  g.refreezes = static_cast<double>(sim.melting().refreezes()) - refreezes0;
+  g.refreezes_expected = melted_sum * p_f * kEvery;
+  g.imbalance = sim.ledger().relative_imbalance();
+  // Every melt so far either refroze or waits: the marked bonds.
+  std::int64_t waiting = 0;
+  for (std::size_t k = 0; k < b.size(); ++k) waiting += body.bond_melted[k];
+  EXPECT_EQ(sim.melting().melts() - sim.melting().refreezes(), waiting);
+  std::printf(
+      "Bond balance %dD tau %.4g Pa: live fraction %.4f, predicted %.4f +- %.4f (lambda_mean / lambda_f = %.4f); "
+      "melts %.0f (expected %.0f), refreezes %.0f (expected %.0f); D = %.5g 1/s = %.4f A tau^3 (%ld steps, %zu "
+      "bonds that melt); ledger %.2g\n",
+      D, tau, g.live_fraction, g.predicted, g.fraction_sigma, p_m_mean / p_f, g.melts, g.melts_expected, g.refreezes,
+      g.refreezes_expected, g.strain_rate, g.strain_rate / (A * tau * tau * tau), steps, meltable.size(), g.imbalance);
+  return g;
+}
+
+// Each rate law over the window: the counts within 4 Poisson deviations (and 2 % for the sampling of the energies
+// every 10 steps); the steady live fraction within 4 standard deviations of the balance; the ledger closed.
+void expect_balance(const BalancePoint& g) {
+  EXPECT_NEAR(g.melts, g.melts_expected, 4.0 * std::sqrt(g.melts_expected) + 0.02 * g.melts_expected)
+      << "tau " << g.tau;
+  EXPECT_NEAR(g.refreezes, g.refreezes_expected, 4.0 * std::sqrt(g.refreezes_expected) + 0.02 * g.refreezes_expected)
+      << "tau " << g.tau;
+  EXPECT_NEAR(g.live_fraction, g.predicted, 4.0 * g.fraction_sigma) << "tau " << g.tau;
+  EXPECT_LT(g.imbalance, 1e-5) << "tau " << g.tau;
+}
+
+TEST(Melting, BondBalanceOfMeltingAndRefreezingGivesItsLiveFractionAndGlensExponent2D) {
+  std::vector<GlenPoint> points;
+  for (const double tau : {2.5e5, 5.0e5}) {
+    const BalancePoint g = bond_balance<2>(tau);
+    expect_balance(g);
+    points.push_back({g.tau, g.strain_rate, 0.0, g.imbalance});
+  }
+  const GlenFit c = fit(points);
+  std::printf("Bond balance 2D: D = %.4g tau^%.4f; at b = 3, a = %.4f A\n", c.a, c.b, c.a3 / (kAScale * kA));
+  EXPECT_NEAR(c.b, 3.0, 0.15);
+}
+
+TEST(Melting, BondBalanceOfMeltingAndRefreezingGivesItsLiveFractionAndGlensExponent3D) {
+  std::vector<GlenPoint> points;
+  for (const double tau : {2.5e5, 5.0e5, 1.0e6}) {
+    const BalancePoint g = bond_balance<3>(tau);
+    expect_balance(g);
+    points.push_back({g.tau, g.strain_rate, 0.0, g.imbalance});
+  }
+  const GlenFit c = fit(points);
+  std::printf("Bond balance 3D: D = %.4g tau^%.4f; at b = 3, a = %.4f A\n", c.a, c.b, c.a3 / (kAScale * kA));
+  EXPECT_NEAR(c.b, 3.0, 0.15);
+}
+
+TEST(Melting, BadRefreezingIsOneClearMessage) {
+  const std::string key = "materials.ice.rheology.refreeze_rate";
+  expect_refused(plate_2d(false, 0.0, 0.3, rheology("A = 2.4e-24\nrefreeze_rate = 0.0\n")),
+                 {"test.toml", key + "'", "positive number (1/s"});
+  expect_refused(
+      plate_2d(false, 0.0, 0.3,
+               rheology("A = 2.4e-24\nrefreeze_rate = 10.0\n") + "[contacts]\nmodel = \"linear\"\nstiffness = 1.0e6\n"),
+      {key + "'", "[contacts]"});
+  expect_refused(plate_2d(false, 0.0, 0.3,
+                          rheology("A = 2.4e-24\nrefreeze_rate = 10.0\n") + "[materials.ice.freezing]\nrate = 10.0\n" +
+                              "[contacts]\nmodel = \"linear\"\nstiffness = 1.0e6\n"),
+                 {key + "'", "[materials.ice.freezing]", "second bond"});
+}
+
 // The command line: a bad rheology exits with status 2 and one message naming the file and key; the two Glen
 // scenes are accepted, and a run of one writes the melting columns and closes its ledger.
 using numfrac::testing::CommandResult;

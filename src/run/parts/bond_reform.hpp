@@ -45,6 +45,22 @@ class BondReforming {
     if (b.frames.size() > 2 * b.size() + 4096) b.compact_frames();
     return booked;
   }
+  // After the step, instead of reform: the picked bonds that are still alive break and are marked melted
+  // (Body::bond_melted) until they refreeze; their energy is booked as a re-form's. Returns how many of them this
+  // rank books (end i owned).
+  std::int64_t melt_apart(Body<D>& body) {
+    Bonds<D>& b = body.bonds;
+    std::int64_t booked = 0;
+    for (const Picked& m : picked_) {
+      if (!b.alive[m.bond]) continue;
+      pending_.push_back({m.bond, m.load, m.energy});
+      b.alive[m.bond] = 0;
+      body.bond_melted[m.bond] = 1;
+      if (books_bond_here(body, m.bond)) ++booked;
+    }
+    picked_.clear();
+    return booked;
+  }
   // Adds the energy the re-formed bonds released (J, the bonds booked on this rank) to `term`, bond by bond: as
   // for a broken bond (bond_release.hpp), the new bond, stress-free at x_n, stores at x_n+1 what its own
   // half-step work takes, so a re-form releases what a break would.

@@ -11,14 +11,17 @@
 namespace numfrac {
 namespace {
 
+constexpr std::uint64_t kMeltingStream = 0x6d656c74696e67ULL;   // "melting": apart from other Philox users
+constexpr std::uint64_t kRefreezeStream = 0x7265667265657aULL;  // "refreez": a melted bond's refreezing
+
 // Uniform in (0, 1], from the bond's two end ids (lower first) and the step only: every rank that holds the
 // bond, and any thread, draws the same number.
-double melting_draw(std::uint64_t seed, std::int64_t gid_a, std::int64_t gid_b, std::int64_t step) {
+double melting_draw(std::uint64_t seed, std::int64_t gid_a, std::int64_t gid_b, std::int64_t step,
+                    std::uint64_t stream = kMeltingStream) {
   const auto lo = static_cast<std::uint64_t>(std::min(gid_a, gid_b));
   const auto hi = static_cast<std::uint64_t>(std::max(gid_a, gid_b));
-  constexpr std::uint64_t kMeltingStream = 0x6d656c74696e67ULL;  // "melting": apart from other Philox users
   r123::Philox4x64 philox;
-  const r123::Philox4x64::ctr_type counter = {{lo, hi, static_cast<std::uint64_t>(step), kMeltingStream}};
+  const r123::Philox4x64::ctr_type counter = {{lo, hi, static_cast<std::uint64_t>(step), stream}};
   const r123::Philox4x64::key_type key = {{seed, 0}};
   return r123::u01<double>(philox(counter, key)[0]);
 }
@@ -48,7 +51,7 @@ double ice_rate_factor(double temperature_celsius) {
 }
 
 template <int D>
-Melting<D>::Melting(const Scene& scene, const Body<D>& body) {
+Melting<D>::Melting(const Scene& scene, Body<D>& body) {
   thickness_ = D == 2 ? scene.lattice.thickness : 1.0;
   const double measured = scene.packing ? 0.0 : measured_lattice_factor(scene.lattice.type);
   for (const MaterialSpec& m : scene.materials) {
@@ -61,6 +64,10 @@ Melting<D>::Melting(const Scene& scene, const Body<D>& body) {
       law.young = m.young;
       law.rate_scale = h.rate_scale;
       law.seed = h.seed;
+      if (h.refreeze_rate) {
+        law.refreeze_rate = *h.refreeze_rate;
+        refreeze_at_rate_ = true;
+      }
       law.arrhenius = !h.rate_factor;
       if (h.rate_factor) law.rate_factor = *h.rate_factor * h.rate_scale;
       else if (h.temperature_from_particles) {
@@ -91,6 +98,7 @@ Melting<D>::Melting(const Scene& scene, const Body<D>& body) {
     }
     law_of_material_.push_back(law);
   }
+  if (refreeze_at_rate_ && body.bond_melted.size() != body.bonds.size()) body.bond_melted.assign(body.bonds.size(), 0);
 }
 
 template <int D>
@@ -130,6 +138,18 @@ void Melting<D>::find_melting_bonds(const Body<D>& body, const BondPass<D>& pass
   const Bonds<D>& b = body.bonds;
   const std::vector<double>& energy = pass.work().energy;
   melts_now_.assign(b.size(), 0);
+  if (refreeze_at_rate_) {
+    // A melted bond refreezes with probability 1 - exp(-lambda_f dt), whatever its ends' distance.
+    for (std::size_t k = 0; k < b.size(); ++k) {
+      if (b.alive[k] || !body.bond_melted[k]) continue;
+      const std::size_t i = b.i[k], j = b.j[k];
+      const Law& law = law_of_material_[p.material[p.global_id[i] < p.global_id[j] ? i : j]];
+      if (melting_draw(law.seed, b.gid_i(p, k), b.gid_j(p, k), step, kRefreezeStream) <=
+          -std::expm1(-law.refreeze_rate * dt))
+        refreezing_.push_back({k, norm(p.position[j] - p.position[i]),
+                               make_bond_frame(p.position[i], p.position[j], p.orientation[i], p.orientation[j])});
+    }
+  }
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < b.size(); ++k) {
     if (!b.alive[k]) continue;
@@ -146,7 +166,24 @@ void Melting<D>::find_melting_bonds(const Body<D>& body, const BondPass<D>& pass
 
 template <int D>
 void Melting<D>::melt_and_freeze(Body<D>& body) {
-  melts_ += reforming_.reform(body);
+  if (!refreeze_at_rate_) {
+    melts_ += reforming_.reform(body);
+    return;
+  }
+  // The melted bonds picked at x_n refreeze stress-free there; nothing is booked (as for a bond made at a
+  // distance: stress-free at x_n, it stores at x_n+1 what its own half-step work takes). Then this step's melts
+  // break and wait.
+  Bonds<D>& b = body.bonds;
+  for (const Refreezing& r : refreezing_) {
+    b.rest_length[r.bond] = r.rest_length;
+    b.frame_index[r.bond] = b.share(r.frame);
+    b.alive[r.bond] = 1;
+    body.bond_melted[r.bond] = 0;
+    if (books_bond_here(body, r.bond)) ++refreezes_;
+  }
+  refreezing_.clear();
+  if (b.frames.size() > 2 * b.size() + 4096) b.compact_frames();
+  melts_ += reforming_.melt_apart(body);
 }
 
 template <int D>

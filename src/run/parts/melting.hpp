@@ -3,7 +3,9 @@
 // (for n = 3 the NUMFRAC paper's 2 A (U / a^2) E^2), drawn by Philox from (seed, the ends' global ids, step);
 // a melted bond freezes at once, stress-free at the geometry of the step it melted in (new rest length and
 // reference frames), so it relaxes its elastic strain and nothing else changes. Its energy goes to the
-// ledger's melted_energy, booked like a broken bond's.
+// ledger's melted_energy, booked like a broken bond's. With refreeze_rate lambda_f a melted bond stays broken
+// (Body::bond_melted) and refreezes in a step with probability 1 - exp(-lambda_f dt), stress-free at that step's
+// geometry: the bonds reach a balance, a live fraction of lambda_f / (lambda_f + lambda) for a rate lambda.
 #pragma once
 
 #include <cstdint>
@@ -27,15 +29,17 @@ double ice_rate_factor(double temperature_celsius);
 template <int D>
 class Melting {
  public:
-  Melting(const Scene& scene, const Body<D>& body);
+  // Sizes body.bond_melted where a rheology refreezes at a rate.
+  Melting(const Scene& scene, Body<D>& body);
 
   // Whether any material has a rheology: the step runs this part only then.
   bool enabled() const { return enabled_; }
 
   // After the bond pass (the state x_n it evaluated): draws which bonds melt and records each one's loads,
-  // energy and its new rest state at x_n.
+  // energy and its new rest state at x_n; with refreeze_rate also which melted bonds refreeze, at x_n.
   void find_melting_bonds(const Body<D>& body, const BondPass<D>& pass, std::int64_t step, double dt);
-  // After the step: the picked bonds that are still alive take their new rest state (they freeze).
+  // After the step: the picked bonds that are still alive take their new rest state (they freeze), or with
+  // refreeze_rate break and wait; the picked melted bonds refreeze.
   void melt_and_freeze(Body<D>& body);
   // Books the energy the melted bonds released; needs both ends' v(t + dt/2) (fresh ghosts), as
   // Fracture::book_pending_breaks.
@@ -49,6 +53,9 @@ class Melting {
 
   double melted_energy() const { return melted_energy_; }  // J, on this rank (bonds counted at end i)
   std::int64_t melts() const { return melts_; }            // on this rank, bonds counted at end i
+  std::int64_t refreezes() const { return refreezes_; }    // on this rank, bonds counted at end i
+  // Whether a material's melted bonds wait to refreeze (refreeze_rate).
+  bool refreezes_at_a_rate() const { return refreeze_at_rate_; }
   // Checkpoints: this rank's running sums restored.
   void set_totals(double melted_energy, std::int64_t melts) {
     melted_energy_ = melted_energy;
@@ -67,16 +74,26 @@ class Melting {
     double rate_scale = 1.0;
     double temperature = 0.0, temperature_gradient = 0.0, temperature_height = 0.0;
     std::uint64_t seed = 1;
+    double refreeze_rate = 0.0;  // 1/s; 0: a melted bond freezes at once
+  };
+  // A melted bond that refreezes after this step: its rest state at x_n.
+  struct Refreezing {
+    std::size_t bond;
+    double rest_length;
+    BondFrame<D> frame;
   };
   double temperature_of(const Law& law, const Vec<D>& initial_position) const;
 
   bool enabled_ = false;
+  bool refreeze_at_rate_ = false;
   double thickness_ = 1.0;  // 2D: the plate's thickness, m
   std::vector<Law> law_of_material_;
   std::vector<std::uint8_t> melts_now_;  // per bond, this step
   BondReforming<D> reforming_;           // the melted bonds' new rest states, then their energies
   double melted_energy_ = 0.0;
   std::int64_t melts_ = 0;
+  std::vector<Refreezing> refreezing_;
+  std::int64_t refreezes_ = 0;
 };
 
 }  // namespace numfrac
