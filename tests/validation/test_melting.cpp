@@ -74,6 +74,36 @@ TEST(Melting, ArrheniusRateFactorOfIce) {
   }
 }
 
+// A constant temperature (no profile) gives every bond A(T); in 3D the profile's height is z, and a bond whose
+// ends' mean temperature lies above 0 deg C takes A(0 deg C) (ice at its melting point).
+TEST(Melting, ConstantTemperatureAndAProfileAlongZGiveEachBondItsArrheniusFactor) {
+  const double U = 1e-3;
+  TestRun<2> flat(plate_2d(false, 0.0, 0.3, rheology("temperature = -15.0\nlattice_factor = 1.0\n")));
+  const Body<2>& plate = flat.sim.body();
+  const double t = flat.scene.lattice.thickness;
+  for (std::size_t k = 0; k < plate.bonds.size(); ++k) {
+    const double expected = ice_rate_factor(-15.0) * kYoung * (2.0 * kYoung * U / (0.1 * 0.1 * t));
+    EXPECT_NEAR(flat.sim.melting().rate(plate, k, U), expected, 1e-12 * expected) << "bond " << k;
+  }
+  // -10 deg C at z = 0, 500 K/m: 0 deg C at z = 0.02 m, +10 at the block's top (z = 0.04 m).
+  TestRun<3> block(block_3d(false, 0.0,
+                            "[materials.rock.rheology]\ntemperature = -10.0\ntemperature_gradient = 500.0\n"
+                            "lattice_factor = 1.0\n"));
+  const Body<3>& body = block.sim.body();
+  const Particles<3>& p = body.particles;
+  const double young = block.scene.materials[0].young, a = 0.01;
+  int capped = 0, below = 0;
+  for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+    const double z = 0.5 * (p.initial_position[body.bonds.i[k]][2] + p.initial_position[body.bonds.j[k]][2]);
+    const double temperature = -10.0 + 500.0 * z;
+    (temperature > 0.0 ? capped : below) += 1;
+    const double expected = ice_rate_factor(std::min(temperature, 0.0)) * young * (2.0 * young * U / (a * a * a));
+    EXPECT_NEAR(block.sim.melting().rate(body, k, U), expected, 1e-12 * expected) << "bond " << k << " at z " << z;
+  }
+  EXPECT_GT(capped, 100);
+  EXPECT_GT(below, 100);
+}
+
 // ---------------------------------------------------------------------------------------------------------
 // Freezing: with a rate far above 1/dt every bond melts in the first step and freezes at the state x_0 the
 // step's bond pass saw: it then carries no load there. The ledger closes through the melts.

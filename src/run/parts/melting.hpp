@@ -53,7 +53,8 @@ class Melting {
 
   double melted_energy() const { return melted_energy_; }  // J, on this rank (bonds counted at end i)
   std::int64_t melts() const { return melts_; }            // on this rank, bonds counted at end i
-  std::int64_t refreezes() const { return refreezes_; }    // on this rank, bonds counted at end i
+  // On this rank, bonds counted at end i, since the Simulation was made (not in checkpoints: a diagnostic).
+  std::int64_t refreezes() const { return refreezes_; }
   // Whether a material's melted bonds wait to refreeze (refreeze_rate).
   bool refreezes_at_a_rate() const { return refreeze_at_rate_; }
   // Checkpoints: this rank's running sums restored.
