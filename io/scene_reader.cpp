@@ -636,6 +636,12 @@ void check_refreezing(Reader& top, const Scene& scene) {
   for (const MaterialSpec& m : scene.materials) {
     if (!m.rheology || !m.rheology->refreeze_rate) continue;
     const std::string key = "materials." + m.name + ".rheology.refreeze_rate";
+    // The melted bonds wait or freeze at once for the whole body, not per material.
+    for (const MaterialSpec& other : scene.materials)
+      if (other.rheology && !other.rheology->refreeze_rate)
+        top.fail_at(nullptr, "materials." + other.name + ".rheology.refreeze_rate",
+                    "missing; when one material's melted bonds refreeze at a rate (" + key +
+                        "), every material with a rheology gives refreeze_rate");
     for (const MaterialSpec& other : scene.materials)
       if (other.freezing)
         top.fail_at(nullptr, key,

@@ -826,6 +826,10 @@ TEST(Melting, BadRefreezingIsOneClearMessage) {
                           rheology("A = 2.4e-24\nrefreeze_rate = 10.0\n") + "[materials.ice.freezing]\nrate = 10.0\n" +
                               "[contacts]\nmodel = \"linear\"\nstiffness = 1.0e6\n"),
                  {key + "'", "[materials.ice.freezing]", "second bond"});
+  expect_refused("dimension = 2\n" + ice("1.0e9", "0.3", rheology("A = 2.4e-24\nrefreeze_rate = 10.0\n")) +
+                     rock("[materials.rock.rheology]\nA = 2.4e-24\n") + lattice_table("triangular", "0.1") +
+                     "material = \"ice\"\n" + box_geometry("0.0, 0.0", "1.2, 0.7") + auto_steps(1) + no_snapshots(),
+                 {"materials.rock.rheology.refreeze_rate'", "missing", "every material with a rheology"});
 }
 
 // The command line: a bad rheology exits with status 2 and one message naming the file and key; the two Glen
