@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <system_error>
@@ -99,20 +100,26 @@ int column(const CsvTable& t, const std::string& name, const std::string& path, 
 constexpr const char* kTemperatureExpected = "a number of degrees Celsius, -273.15 < T <= 0 (ice)";
 bool temperature_in_range(double t) { return std::isfinite(t) && t > -273.15 && t <= 0.0; }
 
-ParticleSet read_csv_particles(const std::string& path, int dimension, const std::vector<std::string>& names,
-                               const std::string& where) {
-  const CsvTable t = read_csv(path, where);
-  const char* axes[] = {"x", "y", "z"};
+const char* const kAxes[] = {"x", "y", "z"};
+const char* const kVelocityNames[] = {"vx", "vy", "vz"};
+const char* const kSpinNames[] = {"wx", "wy", "wz"};
+
+// Where a CSV particle file's header puts each column (-1: absent; velocity, spin: empty when absent).
+struct CsvColumns {
   std::array<int, 3> axis{-1, -1, -1};
-  for (int k = 0; k < dimension; ++k) axis[k] = column(t, axes[k], path, where, true);
+  int radius = -1, material = -1, temperature = -1;
+  std::vector<int> velocity, spin;
+};
+
+CsvColumns csv_columns(const CsvTable& t, const std::string& path, int dimension, const std::string& where) {
+  CsvColumns c;
+  for (int k = 0; k < dimension; ++k) c.axis[k] = column(t, kAxes[k], path, where, true);
   if (dimension == 2 && column(t, "z", path, where, false) >= 0)
     throw InputError(path + ": a 2D scene reads x and y; the file has a 'z' column (" + where + ")");
-  const int radius = column(t, "radius", path, where, true);
-  const int material = column(t, "material", path, where, false);
+  c.radius = column(t, "radius", path, where, true);
+  c.material = column(t, "material", path, where, false);
   // The optional initial motion: velocity vx, vy(, vz) and angular velocity wz (2D) or wx, wy, wz (3D), each
   // all of its columns or none.
-  const char* velocity_names[] = {"vx", "vy", "vz"};
-  const char* spin_names[] = {"wx", "wy", "wz"};
   if (dimension == 2)
     for (const char* name : {"vz", "wx", "wy"})
       if (column(t, name, path, where, false) >= 0)
@@ -132,63 +139,142 @@ ParticleSet read_csv_particles(const std::string& path, int dimension, const std
     if (present.empty()) cols.clear();
     return cols;
   };
-  const std::vector<int> velocity = motion_columns(velocity_names, 0, "velocity");
-  const std::vector<int> spin = motion_columns(spin_names, dimension == 2 ? 2 : 0, "angular velocity");
-  const int temperature = column(t, "temperature", path, where, false);
+  c.velocity = motion_columns(kVelocityNames, 0, "velocity");
+  c.spin = motion_columns(kSpinNames, dimension == 2 ? 2 : 0, "angular velocity");
+  c.temperature = column(t, "temperature", path, where, false);
+  return c;
+}
+
+// One data row (file line `line`) appended to `set`.
+void parse_csv_row(const std::vector<std::string>& row, long line, const CsvColumns& c, int dimension,
+                   const std::vector<std::string>& names, const std::string& path, ParticleSet& set) {
+  const std::string at = path + ":" + std::to_string(line) + ": ";
+  Vec3 x{};
+  for (int k = 0; k < dimension; ++k)
+    if (!parse_number(row[c.axis[k]], x[k]) || std::abs(x[k]) > kCoordinateMax)
+      throw InputError(at + "column '" + kAxes[k] + "': expected a number (m) within +-1e9, got '" + row[c.axis[k]] +
+                       "'");
+  double rad = 0.0;
+  if (!parse_number(row[c.radius], rad) || !radius_in_range(rad))
+    throw InputError(at + "column 'radius': expected " + kRadiusExpected + ", got '" + row[c.radius] + "'");
+  set.position.push_back(x);
+  set.radius.push_back(rad);
+  auto read_motion = [&](const std::vector<int>& cols, const char* const* names_of, int first, const char* unit,
+                         std::vector<Vec3>& into) {
+    if (cols.empty()) return;
+    Vec3 v{};
+    for (std::size_t k = 0; k < cols.size(); ++k) {
+      const int axis_k = first + static_cast<int>(k);
+      if (!parse_number(row[static_cast<std::size_t>(cols[k])], v[axis_k]))
+        throw InputError(at + "column '" + names_of[axis_k] + "': expected a finite number (" + unit + "), got '" +
+                         row[static_cast<std::size_t>(cols[k])] + "'");
+    }
+    into.push_back(v);
+  };
+  read_motion(c.velocity, kVelocityNames, 0, "m/s", set.velocity);
+  read_motion(c.spin, kSpinNames, dimension == 2 ? 2 : 0, "rad/s", set.angular_velocity);
+  if (c.temperature >= 0) {
+    double value = 0.0;
+    if (!parse_number(row[static_cast<std::size_t>(c.temperature)], value) || !temperature_in_range(value))
+      throw InputError(at + "column 'temperature': expected " + kTemperatureExpected + ", got '" +
+                       row[static_cast<std::size_t>(c.temperature)] + "'");
+    set.temperature.push_back(value);
+  }
+  if (c.material >= 0) {
+    const std::string& m = row[c.material];
+    std::int64_t index = -1;
+    if (!parse_index(m, index)) {
+      for (std::size_t k = 0; k < names.size(); ++k)
+        if (names[k] == m) index = static_cast<std::int64_t>(k);
+    }
+    if (index < 0 || index >= static_cast<std::int64_t>(names.size())) {
+      std::string list;
+      for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+      throw InputError(at + "column 'material': '" + m + "' is neither a name in packing.materials (" + list +
+                       ") nor an index 0.." + std::to_string(names.size() - 1) + " into it");
+    }
+    set.material.push_back(static_cast<std::uint16_t>(index));
+  }
+}
+
+ParticleSet read_csv_particles(const std::string& path, int dimension, const std::vector<std::string>& names,
+                               const std::string& where) {
+  const CsvTable t = read_csv(path, where);
+  const CsvColumns c = csv_columns(t, path, dimension, where);
   ParticleSet set;
   set.dimension = dimension;
   if (t.rows.empty()) throw InputError(path + ": no particle rows after the header (" + where + ")");
-  for (std::size_t r = 0; r < t.rows.size(); ++r) {
-    const auto& row = t.rows[r];
-    const std::string at = path + ":" + std::to_string(t.line[r]) + ": ";
-    Vec3 x{};
-    for (int k = 0; k < dimension; ++k)
-      if (!parse_number(row[axis[k]], x[k]) || std::abs(x[k]) > kCoordinateMax)
-        throw InputError(at + "column '" + axes[k] + "': expected a number (m) within +-1e9, got '" + row[axis[k]] +
-                         "'");
-    double rad = 0.0;
-    if (!parse_number(row[radius], rad) || !radius_in_range(rad))
-      throw InputError(at + "column 'radius': expected " + kRadiusExpected + ", got '" + row[radius] + "'");
-    set.position.push_back(x);
-    set.radius.push_back(rad);
-    auto read_motion = [&](const std::vector<int>& cols, const char* const* names_of, int first, const char* unit,
-                           std::vector<Vec3>& into) {
-      if (cols.empty()) return;
-      Vec3 v{};
-      for (std::size_t k = 0; k < cols.size(); ++k) {
-        const int axis_k = first + static_cast<int>(k);
-        if (!parse_number(row[static_cast<std::size_t>(cols[k])], v[axis_k]))
-          throw InputError(at + "column '" + names_of[axis_k] + "': expected a finite number (" + unit + "), got '" +
-                           row[static_cast<std::size_t>(cols[k])] + "'");
-      }
-      into.push_back(v);
-    };
-    read_motion(velocity, velocity_names, 0, "m/s", set.velocity);
-    read_motion(spin, spin_names, dimension == 2 ? 2 : 0, "rad/s", set.angular_velocity);
-    if (temperature >= 0) {
-      double value = 0.0;
-      if (!parse_number(row[static_cast<std::size_t>(temperature)], value) || !temperature_in_range(value))
-        throw InputError(at + "column 'temperature': expected " + kTemperatureExpected + ", got '" +
-                         row[static_cast<std::size_t>(temperature)] + "'");
-      set.temperature.push_back(value);
-    }
-    if (material >= 0) {
-      const std::string& m = row[material];
-      std::int64_t index = -1;
-      if (!parse_index(m, index)) {
-        for (std::size_t k = 0; k < names.size(); ++k)
-          if (names[k] == m) index = static_cast<std::int64_t>(k);
-      }
-      if (index < 0 || index >= static_cast<std::int64_t>(names.size())) {
-        std::string list;
-        for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
-        throw InputError(at + "column 'material': '" + m + "' is neither a name in packing.materials (" + list +
-                         ") nor an index 0.." + std::to_string(names.size() - 1) + " into it");
-      }
-      set.material.push_back(static_cast<std::uint16_t>(index));
-    }
-  }
+  for (std::size_t r = 0; r < t.rows.size(); ++r) parse_csv_row(t.rows[r], t.line[r], c, dimension, names, path, set);
   return set;
+}
+
+// A CSV file's header (the first line that is neither blank nor a '#' comment), its line number and the byte
+// where the data after it begins.
+struct CsvHead {
+  CsvTable table;  // the header only
+  long header_line = 0;
+  std::uint64_t data_begin = 0, size = 0;
+};
+
+CsvHead read_csv_head(const std::string& path, const std::string& where) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError(where + ": " + path + ": no such file (or not a regular file)");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(where + ": " + path + ": cannot open for reading");
+  CsvHead h;
+  h.size = static_cast<std::uint64_t>(fs::file_size(path, ec));
+  std::string text;
+  long number = 0;
+  while (std::getline(in, text)) {
+    ++number;
+    const std::string line = trim(text);
+    if (line.empty() || line[0] == '#') continue;
+    h.table.header = split_csv(line);
+    h.header_line = number;
+    h.data_begin = in.eof() ? h.size : static_cast<std::uint64_t>(in.tellg());
+    return h;
+  }
+  throw InputError(where + ": " + path + ": empty file; expected a header line and one row per entry");
+}
+
+// Calls line(text) for each line of the file whose first byte lies in [begin, end) (begin >= the data's start).
+template <class F>
+void for_csv_lines(const std::string& path, const CsvHead& h, std::uint64_t begin, std::uint64_t end, F&& line) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open for reading");
+  std::uint64_t at = begin;
+  if (begin > h.data_begin) {
+    // A line that began before `begin` belongs to the part before.
+    in.seekg(static_cast<std::streamoff>(begin - 1));
+    char previous = '\n';
+    in.get(previous);
+    if (previous != '\n') {
+      std::string skipped;
+      std::getline(in, skipped);
+    }
+    at = in.eof() || !in ? h.size : static_cast<std::uint64_t>(in.tellg());
+  } else {
+    in.seekg(static_cast<std::streamoff>(begin));
+  }
+  std::string text;
+  while (at < end && at < h.size && std::getline(in, text)) {
+    line(text);
+    at = in.eof() ? h.size : static_cast<std::uint64_t>(in.tellg());
+  }
+}
+
+// One data line of a CSV particle file into `set` (blank and comment lines: nothing); false if it was not a row.
+bool csv_particle_line(const std::string& text, long number, const CsvHead& h, const CsvColumns& c, int dimension,
+                       const std::vector<std::string>& names, const std::string& path, const std::string& where,
+                       ParticleSet& set) {
+  const std::string line = trim(text);
+  if (line.empty() || line[0] == '#') return false;
+  const std::vector<std::string> cells = split_csv(line);
+  if (cells.size() != h.table.header.size())
+    throw InputError(path + ":" + std::to_string(number) + ": " + std::to_string(cells.size()) +
+                     " columns, the header has " + std::to_string(h.table.header.size()) + " (" + where + ")");
+  parse_csv_row(cells, number, c, dimension, names, path, set);
+  return true;
 }
 
 // --- HDF5 ---
@@ -207,15 +293,18 @@ struct Id {
   }
 };
 
-// A 1- or 2-dimensional dataset, converted to T; absent + optional = empty.
-template <class T>
-std::vector<T> read_h5(hid_t file, const char* name, hid_t memory_type, std::size_t& rows, std::size_t& columns,
-                       bool optional, const std::string& path, const std::string& where) {
-  rows = columns = 0;
+// A dataset's shape: rows, and columns (0 for a one-dimensional dataset); absent + optional = not exists.
+struct H5Shape {
+  bool exists = false;
+  std::size_t rows = 0, columns = 0;
+};
+
+H5Shape h5_shape(hid_t file, const char* name, bool optional, const std::string& path, const std::string& where) {
+  H5Shape shape;
   const htri_t exists = H5Lexists(file, name, H5P_DEFAULT);
   if (exists <= 0) {
     H5Eclear2(H5E_DEFAULT);
-    if (optional) return {};
+    if (optional) return shape;
     throw InputError(path + ": no dataset '" + name + "' (" + where + ")");
   }
   Id dataset{H5Dopen2(file, name, H5P_DEFAULT), H5Dclose};
@@ -225,25 +314,91 @@ std::vector<T> read_h5(hid_t file, const char* name, hid_t memory_type, std::siz
   hsize_t dims[2] = {0, 1};
   if (rank < 1 || rank > 2 || H5Sget_simple_extent_dims(space.id, dims, nullptr) < 0)
     throw InputError(path + ": dataset '" + std::string(name) + "' must be 1- or 2-dimensional (" + where + ")");
+  shape.exists = true;
+  shape.rows = dims[0];
+  shape.columns = rank == 2 ? dims[1] : 0;
+  return shape;
+}
+
+// Rows [first, first + count) of a dataset of this shape, converted to T (a hyperslab: only those rows are read).
+template <class T>
+std::vector<T> read_h5_rows(hid_t file, const char* name, hid_t memory_type, const H5Shape& shape, std::size_t first,
+                            std::size_t count, const std::string& path, const std::string& where) {
+  if (!shape.exists) return {};
+  const std::size_t width = std::max<std::size_t>(shape.columns, 1);
   // The dimensions are the file's word, not its size (a chunked dataset that was never written takes no
   // space): refuse what cannot fit before allocating it.
-  const double bytes = static_cast<double>(dims[0]) * static_cast<double>(rank == 2 ? dims[1] : 1) * sizeof(T);
+  const double bytes = static_cast<double>(count) * static_cast<double>(width) * sizeof(T);
   const double memory = physical_memory_bytes();
   if (memory > 0.0 && bytes > memory)
-    throw InputError(path + ": dataset '" + std::string(name) + "' declares " + std::to_string(dims[0]) +
-                     (rank == 2 ? " x " + std::to_string(dims[1]) : std::string()) + " values, " +
+    throw InputError(path + ": dataset '" + std::string(name) + "' declares " + std::to_string(count) +
+                     (shape.columns ? " x " + std::to_string(shape.columns) : std::string()) + " values, " +
                      std::to_string(bytes / (1024.0 * 1024.0 * 1024.0)) + " GiB, more than this machine's " +
                      std::to_string(memory / (1024.0 * 1024.0 * 1024.0)) + " GiB of memory (" + where + ")");
-  rows = dims[0];
-  columns = rank == 2 ? dims[1] : 0;
-  std::vector<T> values(rows * std::max<std::size_t>(columns, 1));
-  if (!values.empty() && H5Dread(dataset.id, memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()) < 0)
+  std::vector<T> values(count * width);
+  if (values.empty()) return values;
+  Id dataset{H5Dopen2(file, name, H5P_DEFAULT), H5Dclose};
+  Id space{H5Dget_space(dataset.id), H5Sclose};
+  const hsize_t start[2] = {first, 0}, extent[2] = {count, width};
+  const int rank = shape.columns ? 2 : 1;
+  Id memory_space{H5Screate_simple(rank, extent, nullptr), H5Sclose};
+  if (dataset.id < 0 || H5Sselect_hyperslab(space.id, H5S_SELECT_SET, start, nullptr, extent, nullptr) < 0 ||
+      H5Dread(dataset.id, memory_type, memory_space.id, space.id, H5P_DEFAULT, values.data()) < 0)
     throw InputError(path + ": cannot read dataset '" + std::string(name) + "' as numbers" + hdf5_detail());
   return values;
 }
 
-ParticleSet read_h5_particles(const std::string& path, int dimension, const std::vector<std::string>& names,
-                              const std::string& where) {
+// The shapes of a particle file's datasets, checked against each other.
+struct H5Layout {
+  std::size_t n = 0;
+  H5Shape position, radius, material, bonds, velocity, spin, temperature;
+};
+
+H5Layout h5_layout(hid_t file, int dimension, const std::string& path, const std::string& where) {
+  H5Layout l;
+  l.position = h5_shape(file, "position", false, path, where);
+  const std::size_t n = l.n = l.position.rows;
+  if (n == 0) throw InputError(path + ": dataset 'position' holds no particles (" + where + ")");
+  const std::size_t columns = l.position.columns;
+  if (!(columns == 3 || (dimension == 2 && columns == 2)))
+    throw InputError(path + ": dataset 'position' is " + std::to_string(n) + " x " + std::to_string(columns) +
+                     "; expected N x 3" + (dimension == 2 ? " or N x 2" : "") + " (" + where + ")");
+  l.radius = h5_shape(file, "radius", false, path, where);
+  if (l.radius.rows != n || l.radius.columns != 0)
+    throw InputError(path + ": dataset 'radius' must be one-dimensional with " + std::to_string(n) +
+                     " entries, like 'position' (" + where + ")");
+  l.material = h5_shape(file, "material", true, path, where);
+  if (l.material.exists && l.material.rows > 0 && (l.material.rows != n || l.material.columns != 0))
+    throw InputError(path + ": dataset 'material' must be one-dimensional with " + std::to_string(n) + " entries (" +
+                     where + ")");
+  l.bonds = h5_shape(file, "bonds", true, path, where);
+  if (l.bonds.exists && l.bonds.rows > 0 && l.bonds.columns != 2)
+    throw InputError(path + ": dataset 'bonds' must be M x 2 (row numbers of the two ends) (" + where + ")");
+  // The optional initial motion: velocity N x 3 (2D: N x 2 too, or z = 0) in m/s, angular velocity N x 3 (3D)
+  // or N (2D: about z) in rad/s.
+  l.velocity = h5_shape(file, "velocity", true, path, where);
+  if (l.velocity.exists && l.velocity.rows > 0 &&
+      !(l.velocity.rows == n && (l.velocity.columns == 3 || (dimension == 2 && l.velocity.columns == 2))))
+    throw InputError(path + ": dataset 'velocity' must be " + std::to_string(n) + " x 3" +
+                     (dimension == 2 ? " or " + std::to_string(n) + " x 2" : "") + ", like 'position' (" + where + ")");
+  l.spin = h5_shape(file, "angular_velocity", true, path, where);
+  if (l.spin.exists && l.spin.rows > 0 && !(l.spin.rows == n && l.spin.columns == (dimension == 2 ? 0u : 3u)))
+    throw InputError(path + ": dataset 'angular_velocity' must be " +
+                     (dimension == 2 ? "one-dimensional with " + std::to_string(n) + " entries (about z)"
+                                     : std::to_string(n) + " x 3") +
+                     " (" + where + ")");
+  l.temperature = h5_shape(file, "temperature", true, path, where);
+  if (l.temperature.exists && l.temperature.rows > 0 && (l.temperature.rows != n || l.temperature.columns != 0))
+    throw InputError(path + ": dataset 'temperature' must be one-dimensional with " + std::to_string(n) +
+                     " entries, like 'position' (" + where + ")");
+  // An empty optional dataset reads as absent, as a whole read of it did.
+  for (H5Shape* optional : {&l.material, &l.bonds, &l.velocity, &l.spin, &l.temperature})
+    if (optional->rows == 0) optional->exists = false;
+  return l;
+}
+
+// Opens an HDF5 particle file for reading (the caller closes it).
+hid_t open_h5_particles(const std::string& path, const std::string& where) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(where + ": " + path + ": no such file (or not a regular file)");
@@ -251,109 +406,99 @@ ParticleSet read_h5_particles(const std::string& path, int dimension, const std:
     H5Eclear2(H5E_DEFAULT);
     throw InputError(where + ": " + path + ": not an HDF5 file");
   }
-  Id file{H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose};
-  if (file.id < 0) throw InputError(where + ": " + path + ": cannot open" + hdf5_detail());
-  std::size_t rows = 0, columns = 0;
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) throw InputError(where + ": " + path + ": cannot open" + hdf5_detail());
+  return file;
+}
+
+// Rows [first, first + count) of the file's particles, each checked, appended to `set` (messages name the file's
+// row numbers).
+void read_h5_particle_rows(hid_t file, const H5Layout& l, std::size_t first, std::size_t count, int dimension,
+                           const std::vector<std::string>& names, const std::string& path, const std::string& where,
+                           ParticleSet& set) {
   const std::vector<double> position =
-      read_h5<double>(file.id, "position", H5T_NATIVE_DOUBLE, rows, columns, false, path, where);
-  const std::size_t n = rows;
-  if (n == 0) throw InputError(path + ": dataset 'position' holds no particles (" + where + ")");
-  if (!(columns == 3 || (dimension == 2 && columns == 2)))
-    throw InputError(path + ": dataset 'position' is " + std::to_string(n) + " x " + std::to_string(columns) +
-                     "; expected N x 3" + (dimension == 2 ? " or N x 2" : "") + " (" + where + ")");
+      read_h5_rows<double>(file, "position", H5T_NATIVE_DOUBLE, l.position, first, count, path, where);
   const std::vector<double> radius =
-      read_h5<double>(file.id, "radius", H5T_NATIVE_DOUBLE, rows, columns, false, path, where);
-  if (rows != n || columns != 0)
-    throw InputError(path + ": dataset 'radius' must be one-dimensional with " + std::to_string(n) +
-                     " entries, like 'position' (" + where + ")");
+      read_h5_rows<double>(file, "radius", H5T_NATIVE_DOUBLE, l.radius, first, count, path, where);
   const std::vector<std::int64_t> material =
-      read_h5<std::int64_t>(file.id, "material", H5T_NATIVE_INT64, rows, columns, true, path, where);
-  if (!material.empty() && (rows != n || columns != 0))
-    throw InputError(path + ": dataset 'material' must be one-dimensional with " + std::to_string(n) + " entries (" +
-                     where + ")");
-  const std::vector<std::int64_t> bonds =
-      read_h5<std::int64_t>(file.id, "bonds", H5T_NATIVE_INT64, rows, columns, true, path, where);
-  if (!bonds.empty() && columns != 2)
-    throw InputError(path + ": dataset 'bonds' must be M x 2 (row numbers of the two ends) (" + where + ")");
-  // The optional initial motion: velocity N x 3 (2D: N x 2 too, or z = 0) in m/s, angular velocity N x 3 (3D)
-  // or N (2D: about z) in rad/s.
+      read_h5_rows<std::int64_t>(file, "material", H5T_NATIVE_INT64, l.material, first, count, path, where);
   const std::vector<double> velocity =
-      read_h5<double>(file.id, "velocity", H5T_NATIVE_DOUBLE, rows, columns, true, path, where);
-  if (!velocity.empty() && !(rows == n && (columns == 3 || (dimension == 2 && columns == 2))))
-    throw InputError(path + ": dataset 'velocity' must be " + std::to_string(n) + " x 3" +
-                     (dimension == 2 ? " or " + std::to_string(n) + " x 2" : "") + ", like 'position' (" + where + ")");
-  const std::size_t velocity_stride = velocity.empty() ? 0 : columns;
+      read_h5_rows<double>(file, "velocity", H5T_NATIVE_DOUBLE, l.velocity, first, count, path, where);
+  const std::size_t velocity_stride = l.velocity.columns;
   const std::vector<double> spin =
-      read_h5<double>(file.id, "angular_velocity", H5T_NATIVE_DOUBLE, rows, columns, true, path, where);
-  if (!spin.empty() && !(rows == n && columns == (dimension == 2 ? 0u : 3u)))
-    throw InputError(path + ": dataset 'angular_velocity' must be " +
-                     (dimension == 2 ? "one-dimensional with " + std::to_string(n) + " entries (about z)"
-                                     : std::to_string(n) + " x 3") +
-                     " (" + where + ")");
+      read_h5_rows<double>(file, "angular_velocity", H5T_NATIVE_DOUBLE, l.spin, first, count, path, where);
   const std::size_t spin_stride = dimension == 2 ? 1 : 3;
   const std::vector<double> temperature =
-      read_h5<double>(file.id, "temperature", H5T_NATIVE_DOUBLE, rows, columns, true, path, where);
-  if (!temperature.empty() && (rows != n || columns != 0))
-    throw InputError(path + ": dataset 'temperature' must be one-dimensional with " + std::to_string(n) +
-                     " entries, like 'position' (" + where + ")");
-  auto motion_row = [&](const std::vector<double>& values, std::size_t stride, int first, const char* name,
-                        const char* unit, std::size_t a) {
+      read_h5_rows<double>(file, "temperature", H5T_NATIVE_DOUBLE, l.temperature, first, count, path, where);
+  auto motion_row = [&](const std::vector<double>& values, std::size_t stride, int first_axis, const char* name,
+                        const char* unit, std::size_t a, std::size_t row) {
     Vec3 v{};
     for (std::size_t k = 0; k < stride; ++k) {
       const double value = values[a * stride + k];
-      const int axis = first + static_cast<int>(k);
+      const int axis = first_axis + static_cast<int>(k);
       if (!std::isfinite(value))
-        throw InputError(path + ": dataset '" + name + "', row " + std::to_string(a) + ", column " + std::to_string(k) +
-                         ": " + std::to_string(value) + "; expected a finite number (" + unit + ") (" + where + ")");
+        throw InputError(path + ": dataset '" + name + "', row " + std::to_string(row) + ", column " +
+                         std::to_string(k) + ": " + std::to_string(value) + "; expected a finite number (" + unit +
+                         ") (" + where + ")");
       v[axis] = value;
     }
-    if (dimension == 2 && first == 0 && v[2] != 0.0)
-      throw InputError(path + ": dataset 'velocity', row " + std::to_string(a) + ": vz = " + std::to_string(v[2]) +
+    if (dimension == 2 && first_axis == 0 && v[2] != 0.0)
+      throw InputError(path + ": dataset 'velocity', row " + std::to_string(row) + ": vz = " + std::to_string(v[2]) +
                        "; a 2D scene needs vz = 0 (" + where + ")");
     return v;
   };
-  ParticleSet set;
-  set.dimension = dimension;
-  const std::size_t stride = position.size() / n;
-  for (std::size_t a = 0; a < n; ++a) {
+  const std::size_t stride = l.position.columns;
+  for (std::size_t a = 0; a < count; ++a) {
+    const std::size_t row = first + a;
     Vec3 x{};
     for (std::size_t k = 0; k < stride; ++k) x[k] = position[a * stride + k];
     for (int k = 0; k < 3; ++k)
       if (!std::isfinite(x[k]) || std::abs(x[k]) > kCoordinateMax)
-        throw InputError(path + ": position of row " + std::to_string(a) + " is not finite or beyond +-1e9 m (" +
+        throw InputError(path + ": position of row " + std::to_string(row) + " is not finite or beyond +-1e9 m (" +
                          where + ")");
     if (dimension == 2 && x[2] != 0.0)
-      throw InputError(path + ": row " + std::to_string(a) + " has z = " + std::to_string(x[2]) +
+      throw InputError(path + ": row " + std::to_string(row) + " has z = " + std::to_string(x[2]) +
                        "; a 2D scene needs z = 0 (" + where + ")");
     if (!radius_in_range(radius[a])) {
       std::ostringstream shown;
       shown << radius[a];
-      throw InputError(path + ": radius of row " + std::to_string(a) + " is " + shown.str() + "; expected " +
+      throw InputError(path + ": radius of row " + std::to_string(row) + " is " + shown.str() + "; expected " +
                        kRadiusExpected + " (" + where + ")");
     }
     set.position.push_back(x);
     set.radius.push_back(radius[a]);
-    if (!velocity.empty()) set.velocity.push_back(motion_row(velocity, velocity_stride, 0, "velocity", "m/s", a));
+    if (!velocity.empty()) set.velocity.push_back(motion_row(velocity, velocity_stride, 0, "velocity", "m/s", a, row));
     if (!spin.empty())
       set.angular_velocity.push_back(
-          motion_row(spin, spin_stride, dimension == 2 ? 2 : 0, "angular_velocity", "rad/s", a));
+          motion_row(spin, spin_stride, dimension == 2 ? 2 : 0, "angular_velocity", "rad/s", a, row));
     if (!temperature.empty()) {
       if (!temperature_in_range(temperature[a])) {
         std::ostringstream shown;
         shown << temperature[a];
-        throw InputError(path + ": temperature of row " + std::to_string(a) + " is " + shown.str() + "; expected " +
+        throw InputError(path + ": temperature of row " + std::to_string(row) + " is " + shown.str() + "; expected " +
                          kTemperatureExpected + " (" + where + ")");
       }
       set.temperature.push_back(temperature[a]);
     }
     if (!material.empty()) {
       if (material[a] < 0 || material[a] >= static_cast<std::int64_t>(names.size()))
-        throw InputError(path + ": material of row " + std::to_string(a) + " is " + std::to_string(material[a]) +
+        throw InputError(path + ": material of row " + std::to_string(row) + " is " + std::to_string(material[a]) +
                          "; expected an index 0.." + std::to_string(names.size() - 1) + " into packing.materials (" +
                          where + ")");
       set.material.push_back(static_cast<std::uint16_t>(material[a]));
     }
   }
+}
+
+ParticleSet read_h5_particles(const std::string& path, int dimension, const std::vector<std::string>& names,
+                              const std::string& where) {
+  Id file{open_h5_particles(path, where), H5Fclose};
+  const H5Layout l = h5_layout(file.id, dimension, path, where);
+  ParticleSet set;
+  set.dimension = dimension;
+  read_h5_particle_rows(file.id, l, 0, l.n, dimension, names, path, where, set);
+  const std::vector<std::int64_t> bonds =
+      read_h5_rows<std::int64_t>(file.id, "bonds", H5T_NATIVE_INT64, l.bonds, 0, l.bonds.rows, path, where);
   for (std::size_t b = 0; b < bonds.size() / 2; ++b) set.bonds.push_back({bonds[2 * b], bonds[2 * b + 1]});
   return set;
 }
@@ -413,6 +558,127 @@ std::vector<std::array<std::int64_t, 2>> read_bond_file(const std::string& path,
                      "bond by proximity");
   check_bonds(bonds, particles, path, &t.line);
   return bonds;
+}
+
+namespace {
+
+void add_to_scan(ParticleFileScan& scan, const ParticleSet& rows, const Vec3& offset) {
+  for (std::size_t a = 0; a < rows.size(); ++a) {
+    const Vec3 x = rows.position[a] + offset;
+    if (scan.rows == 0) scan.lo = scan.hi = x;
+    for (int k = 0; k < 3; ++k) {
+      scan.lo[k] = std::min(scan.lo[k], x[k]);
+      scan.hi[k] = std::max(scan.hi[k], x[k]);
+    }
+    scan.radius_max = std::max(scan.radius_max, rows.radius[a]);
+    scan.radius_sum += rows.radius[a];
+    ++scan.rows;
+  }
+}
+
+void clear_rows(ParticleSet& set) {
+  set.position.clear();
+  set.radius.clear();
+  set.material.clear();
+  set.velocity.clear();
+  set.angular_velocity.clear();
+  set.temperature.clear();
+}
+
+}  // namespace
+
+ParticleFileScan scan_particle_file(const std::string& path, int dimension, const std::vector<std::string>& names,
+                                    const std::string& where, const Vec3& offset) {
+  ParticleFileScan scan;
+  ParticleSet rows;
+  rows.dimension = dimension;
+  if (ends_with(path, ".csv")) {
+    const CsvHead h = read_csv_head(path, where);
+    const CsvColumns c = csv_columns(h.table, path, dimension, where);
+    scan.temperature = c.temperature >= 0;
+    long number = h.header_line;
+    for_csv_lines(path, h, h.data_begin, h.size, [&](const std::string& text) {
+      ++number;
+      if (!csv_particle_line(text, number, h, c, dimension, names, path, where, rows)) return;
+      add_to_scan(scan, rows, offset);
+      clear_rows(rows);
+    });
+    if (scan.rows == 0) throw InputError(path + ": no particle rows after the header (" + where + ")");
+    return scan;
+  }
+  if (!(ends_with(path, ".h5") || ends_with(path, ".hdf5")))
+    throw InputError(where + ": " + path + ": expected a .csv or .h5 particle file");
+  Id file{open_h5_particles(path, where), H5Fclose};
+  const H5Layout l = h5_layout(file.id, dimension, path, where);
+  scan.temperature = l.temperature.exists;
+  scan.bonds = l.bonds.exists;
+  constexpr std::size_t chunk = 1 << 16;  // rows read at a time
+  for (std::size_t first = 0; first < l.n; first += chunk) {
+    read_h5_particle_rows(file.id, l, first, std::min(chunk, l.n - first), dimension, names, path, where, rows);
+    add_to_scan(scan, rows, offset);
+    clear_rows(rows);
+  }
+  return scan;
+}
+
+ParticleBlock read_particle_block(
+    const std::string& path, int dimension, const std::vector<std::string>& names, const std::string& where,
+    const Vec3& offset, int part, int parts,
+    const std::function<std::pair<std::int64_t, std::int64_t>(std::int64_t, std::int64_t)>& before) {
+  ParticleBlock block;
+  block.set.dimension = dimension;
+  const auto P = static_cast<std::uint64_t>(parts), p = static_cast<std::uint64_t>(part);
+  if (ends_with(path, ".csv")) {
+    // First the lines and rows of this part, so that every part knows its first line and row number.
+    std::optional<CsvHead> h;
+    std::uint64_t begin = 0, end = 0;
+    std::int64_t lines = 0, rows = 0;
+    std::exception_ptr failed;
+    try {
+      h = read_csv_head(path, where);
+      const std::uint64_t data = h->size - h->data_begin;
+      begin = h->data_begin + data * p / P;
+      end = h->data_begin + data * (p + 1) / P;
+      for_csv_lines(path, *h, begin, end, [&](const std::string& text) {
+        ++lines;
+        const std::string line = trim(text);
+        rows += !(line.empty() || line[0] == '#');
+      });
+    } catch (...) {
+      failed = std::current_exception();
+      lines = rows = 0;
+    }
+    const auto [lines_before, rows_before] = before(lines, rows);
+    if (failed) std::rethrow_exception(failed);
+    const CsvColumns c = csv_columns(h->table, path, dimension, where);
+    long number = h->header_line + static_cast<long>(lines_before);
+    for_csv_lines(path, *h, begin, end, [&](const std::string& text) {
+      ++number;
+      csv_particle_line(text, number, *h, c, dimension, names, path, where, block.set);
+    });
+    block.first_row = rows_before;
+  } else {
+    Id file{-1, H5Fclose};
+    std::optional<H5Layout> l;
+    std::exception_ptr failed;
+    std::size_t first = 0, count = 0;
+    try {
+      if (!(ends_with(path, ".h5") || ends_with(path, ".hdf5")))
+        throw InputError(where + ": " + path + ": expected a .csv or .h5 particle file");
+      file.id = open_h5_particles(path, where);
+      l = h5_layout(file.id, dimension, path, where);
+      first = static_cast<std::size_t>(l->n * p / P);
+      count = static_cast<std::size_t>(l->n * (p + 1) / P) - first;
+    } catch (...) {
+      failed = std::current_exception();
+    }
+    before(0, static_cast<std::int64_t>(count));
+    if (failed) std::rethrow_exception(failed);
+    read_h5_particle_rows(file.id, *l, first, count, dimension, names, path, where, block.set);
+    block.first_row = static_cast<std::int64_t>(first);
+  }
+  for (Vec3& x : block.set.position) x = x + offset;
+  return block;
 }
 
 std::vector<std::string> write_particle_file(const std::string& path, const ParticleSet& set,

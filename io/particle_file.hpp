@@ -10,6 +10,8 @@
 // angular_velocity (N x 3 in 3D, N in 2D; rad/s) and temperature (N; deg C, as the CSV column).
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -23,6 +25,37 @@ ParticleSet read_particle_file(const std::string& path, int dimension, const std
                                const std::string& where);
 std::vector<std::array<std::int64_t, 2>> read_bond_file(const std::string& path, std::size_t particles,
                                                         const std::string& where);
+
+// A particle file read through once (every row checked as read_particle_file checks it, with the same
+// messages) without holding its rows: what the scene needs before the body is built. Positions are translated by
+// `offset` before they are summarised, as the scene reader translates them.
+struct ParticleFileScan {
+  std::int64_t rows = 0;
+  Vec3 lo{}, hi{};           // the positions' bounding box (m)
+  double radius_max = 0.0;   // m
+  double radius_sum = 0.0;   // summed in row order (the mean radius, bit for bit as over a read set)
+  bool temperature = false;  // has a temperature column or dataset
+  bool bonds = false;        // an HDF5 file holding a bonds dataset
+};
+ParticleFileScan scan_particle_file(const std::string& path, int dimension,
+                                    const std::vector<std::string>& material_names, const std::string& where,
+                                    const Vec3& offset);
+
+// One of `parts` contiguous blocks of a particle file's rows, checked as read_particle_file checks them (the same
+// messages, with the file's line or row numbers). CSV: the data lines whose first byte lies in this part of the
+// bytes after the header (cut evenly by bytes, so no rank needs to find row boundaries it does not read); HDF5:
+// rows [N part / parts, N (part + 1) / parts) read as hyperslabs. `before(lines, rows)` is given this block's
+// count of lines and rows and returns how many lies before it (the caller's prefix sum over the parts); it is
+// called exactly once, also when the block cannot be read (then with zeros, and the error is thrown after it),
+// so that a collective prefix sum never waits for a part that failed. Positions are translated by `offset`.
+struct ParticleBlock {
+  ParticleSet set;
+  std::int64_t first_row = 0;  // the file's row number of set's first particle
+};
+ParticleBlock read_particle_block(
+    const std::string& path, int dimension, const std::vector<std::string>& material_names, const std::string& where,
+    const Vec3& offset, int part, int parts,
+    const std::function<std::pair<std::int64_t, std::int64_t>(std::int64_t, std::int64_t)>& before);
 
 // Writes path (.csv: particles, and the bonds to <stem>.bonds.csv beside it; .h5: one file) through a
 // temporary name, so that the files are complete or absent. Returns the paths written.

@@ -23,6 +23,9 @@
 namespace numfrac {
 namespace {
 
+// read_scene_*'s SceneReadOptions::defer_particle_files, for the [packing] reader (set for one read).
+thread_local bool g_defer_particle_files = false;
+
 // Integers beyond 2^53 have no exact double: read as a number they would be rounded (toml++ refuses them).
 constexpr std::int64_t kLargestExactInteger = std::int64_t(1) << 53;
 
@@ -542,7 +545,8 @@ void check_rheology(Reader& top, const Scene& scene) {
                     "this scene has none (" +
                         std::string(scene.bodies.empty() ? "no imported [packing]" : "[bodies] are not supported") +
                         ")");
-      if (scene.packing->imported->temperature.empty())
+      if (scene.packing->imported ? scene.packing->imported->temperature.empty()
+                                  : !scene.packing->deferred->temperature)
         top.fail_at(nullptr, key + ".temperature",
                     "\"particles\" needs a temperature column (CSV) or dataset (HDF5) in " + scene.packing->file +
                         " (deg C, -273.15 < T <= 0); it has none");
@@ -750,6 +754,41 @@ void read_packing_table(Reader& r, const Scene& scene, LatticeSpec& lattice, std
     std::vector<std::string> names;
     for (int m : p.materials) names.push_back(scene.materials[m].name);
     const std::string where = scene.file + ": key '" + r.key_path("file") + "'";
+    // A distributed run's particle file: checked and summarised here, each rank reads its block at set-up. Bonds
+    // from a file, or the largest cluster (which needs the whole bond graph), keep the whole read.
+    if (g_defer_particle_files && &packing == &scene.packing && p.bonds_file.empty() &&
+        !r.has("keep_largest_cluster")) {
+      const ParticleFileScan scan = scan_particle_file(resolve(p.file), dim, names, where, offset);
+      if (!scan.bonds) {
+        auto file = std::make_shared<PackingSpec::DeferredFile>();
+        file->path = resolve(p.file);
+        file->where = where;
+        file->material_names = names;
+        file->offset = offset;
+        file->rows = scan.rows;
+        file->temperature = scan.temperature;
+        // The shape an imported set gets without [geometry] (bounding_box_of), from the scan.
+        file->box_min = scan.lo;
+        file->box_max = scan.hi;
+        for (int k = 0; k < dim; ++k) {
+          file->box_min[k] = scan.lo[k] - scan.radius_max;
+          file->box_max[k] = scan.hi[k] + scan.radius_max;
+        }
+        p.deferred = file;
+        mean_radius = scan.radius_sum / static_cast<double>(scan.rows);
+      }
+    }
+  }
+  if (!p.file.empty() && !p.deferred) {
+    namespace fs = std::filesystem;
+    const fs::path scene_dir = fs::path(scene.file).parent_path();
+    auto resolve = [&](const std::string& f) {
+      const fs::path path(f);
+      return path.is_absolute() || scene_dir.empty() ? path.string() : (scene_dir / path).string();
+    };
+    std::vector<std::string> names;
+    for (int m : p.materials) names.push_back(scene.materials[m].name);
+    const std::string where = scene.file + ": key '" + r.key_path("file") + "'";
     auto set = std::make_shared<ParticleSet>(read_particle_file(resolve(p.file), dim, names, where));
     if (!p.bonds_file.empty()) {
       if (!set->bonds.empty())
@@ -762,7 +801,8 @@ void read_packing_table(Reader& r, const Scene& scene, LatticeSpec& lattice, std
     for (double x : set->radius) sum += x;
     mean_radius = sum / static_cast<double>(set->size());
     p.imported = set;
-  } else {
+  }
+  if (p.file.empty()) {
     if (r.has("bonds")) r.fail_at(r.find("bonds"), "bonds", "applies to packings read from 'file'");
     const std::string mode = r.string("mode", "\"dense\" or \"loose\"", std::string("dense"));
     if (mode == "loose") p.mode = PackingSpec::Mode::loose;
@@ -1219,6 +1259,13 @@ void read_geometry(Reader& top, Scene& scene) {
   const int dim = scene.dimension;
   if (!top.has("geometry") && scene.packing && scene.packing->imported) {
     scene.shape = bounding_box_of(*scene.packing->imported, dim);
+    return;
+  }
+  if (!top.has("geometry") && scene.packing && scene.packing->deferred) {
+    scene.shape = ShapeSpec{};
+    scene.shape.kind = ShapeSpec::Kind::box;
+    scene.shape.min = scene.packing->deferred->box_min;
+    scene.shape.max = scene.packing->deferred->box_max;
     return;
   }
   Reader r(top.table("geometry", true), "geometry", scene.file);
@@ -2264,6 +2311,26 @@ Scene read_scene_file(const std::string& path, const std::vector<std::string>& o
     throw InputError(path + ": not a scene file: longer than " + std::to_string(kLargestScene >> 20) +
                      " MiB (a scene is a TOML text of a few kilobytes)");
   return read_scene_text(text, path, overrides);
+}
+
+namespace {
+// Sets the reader's deferral for one read.
+struct DeferParticleFiles {
+  explicit DeferParticleFiles(bool on) { g_defer_particle_files = on; }
+  ~DeferParticleFiles() { g_defer_particle_files = false; }
+};
+}  // namespace
+
+Scene read_scene_file(const std::string& path, const std::vector<std::string>& overrides,
+                      const SceneReadOptions& options) {
+  const DeferParticleFiles defer(options.defer_particle_files);
+  return read_scene_file(path, overrides);
+}
+
+Scene read_scene_text(const std::string& text, const std::string& name, const std::vector<std::string>& overrides,
+                      const SceneReadOptions& options) {
+  const DeferParticleFiles defer(options.defer_particle_files);
+  return read_scene_text(text, name, overrides);
 }
 
 }  // namespace numfrac

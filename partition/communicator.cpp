@@ -165,6 +165,17 @@ void Communicator::broadcast(std::string& text, int root) const {
   MPI_Bcast(text.data(), static_cast<int>(n), MPI_CHAR, root, handle_->comm);
 }
 
+std::vector<double> Communicator::chain(std::vector<double> carried,
+                                        const std::function<void(std::vector<double>&)>& step) const {
+  constexpr int kChainTag = 7301;
+  const int n = static_cast<int>(carried.size());
+  if (rank_ > 0) MPI_Recv(carried.data(), n, MPI_DOUBLE, rank_ - 1, kChainTag, handle_->comm, MPI_STATUS_IGNORE);
+  step(carried);
+  if (rank_ + 1 < size_) MPI_Send(carried.data(), n, MPI_DOUBLE, rank_ + 1, kChainTag, handle_->comm);
+  if (size_ > 1) MPI_Bcast(carried.data(), n, MPI_DOUBLE, size_ - 1, handle_->comm);
+  return carried;
+}
+
 std::vector<double> Communicator::allgather(const std::vector<double>& local) const {
   std::vector<double> all(local.size() * static_cast<std::size_t>(size_));
   MPI_Allgather(local.data(), static_cast<int>(local.size()), MPI_DOUBLE, all.data(), static_cast<int>(local.size()),

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -103,6 +104,10 @@ class Communicator {
   std::vector<std::int64_t> gather_to_root(const std::vector<std::int64_t>& local) const;
   // send[r]: what this rank sends to rank r (any length; size() entries). Returns what each rank sent here.
   std::vector<std::vector<double>> all_to_all(const std::vector<std::vector<double>>& send) const;
+  // A fold in rank order: rank 0 applies step to `carried`, each later rank to the previous rank's result (sent
+  // to it); every rank returns the last rank's. A sum over items held in rank order then has the bits of one
+  // loop over all of them (O(ranks) latency: for set-up, not for steps).
+  std::vector<double> chain(std::vector<double> carried, const std::function<void(std::vector<double>&)>& step) const;
   // Posts the receives (recv[k] from neighbours[k], already sized) and sends (send[k] to neighbours[k]); the
   // buffers must outlive the returned exchange's wait().
   PendingExchange start_exchange(const std::vector<int>& neighbours, const std::vector<std::vector<double>>& send,

@@ -261,8 +261,11 @@ int main(int argc, char** argv) {
         }
       }
     }
-    const Scene scene = scene_path.empty() ? read_scene_text(scene_text, scene_file, overrides)
-                                           : read_scene_file(scene_path, overrides);
+    // A distributed run reads a particle file by blocks at set-up (docs/parallel.md): the reader only checks it.
+    SceneReadOptions read_options;
+    read_options.defer_particle_files = *run && (comm.size() > 1 || distributed);
+    const Scene scene = scene_path.empty() ? read_scene_text(scene_text, scene_file, overrides, read_options)
+                                           : read_scene_file(scene_path, overrides, read_options);
     if (*check) return check_scene(scene, std::cout);
     if (*packing) return export_packing(scene, packing_out, std::cout);
     if (*partition) return partition_scene(scene, ranks, coarsen_above, std::cout, comm);

@@ -1,5 +1,7 @@
 #include "run/distributed.hpp"
 
+#include "io/particle_file.hpp"
+#include "model/errors.hpp"
 #include "partition/reproducible_sum.hpp"
 #include "scene/builder.hpp"
 #include "scene/sizing.hpp"
@@ -8,7 +10,11 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <functional>
+#include <limits>
 #include <numeric>
+#include <optional>
+#include <string>
 #include <variant>
 
 namespace numfrac {
@@ -203,6 +209,7 @@ bool set_up_lattice_part(const Scene& scene, const Communicator& comm, Distribut
   t0 = std::chrono::steady_clock::now();
   Body<D> superset =
       build_lattice_part<D>(scene, census, [&](std::int64_t c) { return keep[static_cast<std::size_t>(c)] != 0; });
+  setup.setup_particles_held = static_cast<std::int64_t>(superset.particles.size());
   // Each rank found the sets of groups of its own sites: their union over the ranks, sorted, is the table every
   // rank uses, so that a particle's index into it means the same everywhere and travels as it is.
   {
@@ -259,6 +266,246 @@ bool set_up_lattice_part(const Scene& scene, const Communicator& comm, Distribut
   return true;
 }
 
+// Throws the same InputError on every rank when any rank has one: the lowest key's (lowest rank on a tie).
+void agree_on_error(const Communicator& comm, const std::string* error, double key) {
+  constexpr double none = -std::numeric_limits<double>::infinity();
+  const auto [best, root] = comm.max_and_rank(error ? -key : none);
+  if (best == none) return;
+  std::string message = error ? *error : std::string();
+  comm.broadcast(message, root);
+  throw InputError(message);
+}
+
+// The sets of groups the ranks' particles are in: their union, sorted, becomes every rank's table, so that a
+// group-set index means the same on every rank and travels as it is.
+template <int D>
+void merge_group_sets(Body<D>& body, const Communicator& comm) {
+  const std::vector<std::int64_t> found = comm.gather_to_root(body.group_sets.flatten());
+  std::vector<int> table;
+  if (comm.is_root()) {
+    GroupSets merged;
+    merged.add_flattened(found);
+    merged.sort();
+    for (const std::int64_t v : merged.flatten()) table.push_back(static_cast<int>(v));
+  }
+  comm.broadcast(table);
+  GroupSets merged;
+  merged.add_flattened(table);
+  renumber_into(body.group_sets, std::move(merged), body.particles.group_set);
+}
+
+// Imported particle sets on several ranks (PackingSpec::deferred): no rank reads or builds the whole set.
+// 1. Each rank reads a contiguous block of the file's rows (CSV: a byte range cut at line starts; HDF5: a
+//    hyperslab of rows); an error in any block ends every rank with the first block's message.
+// 2. The whole set's figures (bounding box, volumes, interior count, radius percentiles) from the blocks, by
+//    reductions and folds in row order (imported_set_figures: the bits of one loop over every row).
+// 3. A census of the rows per cell of a grid (cells of about 64 particles, at least 32 per rank, never thinner
+//    than the bonds' reach), summed over the ranks; rank 0 cuts the occupied cells with METIS.
+// 4. Every row goes to the owners of its cell and of the cells around it: each rank then holds its cells'
+//    particles and one layer of cells around them, which holds every bond partner of its own particles.
+// 5. Each rank builds that subset (build_imported_part: bonds by proximity, laws from the whole set's
+//    calibration, summed over the ranks in bond order) and keeps its part (distribute_body).
+// Returns false (nothing built) when the set has too few cells per rank to cut, as lattices do.
+template <int D>
+bool set_up_imported_part(const Scene& scene, const Communicator& comm, DistributedSetup<D>& setup) {
+  const PackingSpec::DeferredFile& file = *scene.packing->deferred;
+  const int me = comm.rank();
+  const auto ranks = static_cast<std::size_t>(comm.size());
+  auto t0 = std::chrono::steady_clock::now();
+  ParticleBlock block;
+  {
+    std::optional<std::string> error;
+    try {
+      block = read_particle_block(file.path, D, file.material_names, file.where, file.offset, me, comm.size(),
+                                  [&](std::int64_t lines, std::int64_t rows) {
+                                    return std::pair<std::int64_t, std::int64_t>{comm.exclusive_prefix_sum(lines),
+                                                                                 comm.exclusive_prefix_sum(rows)};
+                                  });
+    } catch (const InputError& e) {
+      error = e.what();
+    }
+    agree_on_error(comm, error ? &*error : nullptr, static_cast<double>(me));
+  }
+  const ParticleSet& rows = block.set;
+  std::int64_t held = static_cast<std::int64_t>(rows.size());
+  // Every rank's first row: a row's block is the last rank whose first row is at or below it.
+  const std::vector<double> firsts = comm.allgather(std::vector<double>{static_cast<double>(block.first_row)});
+  auto block_of = [&](std::int64_t gid) {
+    return static_cast<std::size_t>(std::upper_bound(firsts.begin(), firsts.end(), static_cast<double>(gid)) -
+                                    firsts.begin() - 1);
+  };
+  PackingCollectives all;
+  all.max = [&](double x) { return comm.max(x); };
+  all.sum = [&](std::vector<std::int64_t>& v) { comm.sum(v); };
+  all.chain = [&](std::vector<double> carried, const std::function<void(std::vector<double>&)>& step) {
+    return comm.chain(std::move(carried), step);
+  };
+  all.agree = [&](const std::string* error, double key) { agree_on_error(comm, error, key); };
+  all.bond_sums = [&](const std::vector<std::array<std::int64_t, 3>>& key, const std::vector<double>& values,
+                      std::size_t width, std::size_t types, bool across_types) {
+    // Each bond's terms to the rank whose row block holds its end i: the ranks then hold the bonds in the
+    // whole body's bond order, type by type, block after block.
+    std::vector<std::vector<double>> out(ranks);
+    for (std::size_t b = 0; b < key.size(); ++b) {
+      std::vector<double>& to = out[block_of(key[b][1])];
+      to.insert(to.end(), {double(key[b][0]), double(key[b][1]), double(key[b][2])});
+      to.insert(to.end(), values.begin() + static_cast<std::ptrdiff_t>(b * width),
+                values.begin() + static_cast<std::ptrdiff_t>((b + 1) * width));
+    }
+    const std::vector<std::vector<double>> in = comm.all_to_all(out);
+    std::vector<const double*> records;
+    for (const auto& from : in)
+      for (std::size_t q = 0; q + 3 + width <= from.size(); q += 3 + width) records.push_back(&from[q]);
+    std::sort(records.begin(), records.end(),
+              [](const double* x, const double* y) { return std::lexicographical_compare(x, x + 3, y, y + 3); });
+    if (!across_types)
+      return comm.chain(std::vector<double>(types * width, 0.0), [&](std::vector<double>& acc) {
+        for (const double* r : records)
+          for (std::size_t c = 0; c < width; ++c) acc[static_cast<std::size_t>(r[0]) * width + c] += r[3 + c];
+      });
+    std::vector<double> acc(width, 0.0);
+    for (std::size_t t = 0; t < types; ++t)
+      acc = comm.chain(std::move(acc), [&](std::vector<double>& running) {
+        for (const double* r : records)
+          if (static_cast<std::size_t>(r[0]) == t)
+            for (std::size_t c = 0; c < width; ++c) running[c] += r[3 + c];
+      });
+    return acc;
+  };
+  const ImportedSetFigures whole = imported_set_figures<D>(scene, rows, all);
+  check_scene_size(scene, comm.size());
+  // The census: cells of about 64 rows, at least 32 per rank, never thinner than the bonds' reach.
+  const double reach = scene.bonding.cutoff * 2.0 * whole.radius_max * (1.0 + 1e-6);
+  double volume = 1.0;
+  for (int k = 0; k < D; ++k) volume *= std::max(whole.hi[k] - whole.lo[k], reach);
+  const double side_64 = std::pow(volume * 64.0 / static_cast<double>(whole.rows), 1.0 / D);
+  const double side_ranks = std::pow(volume / (32.0 * static_cast<double>(ranks)), 1.0 / D);
+  const double side = std::max(reach, std::min(side_64, side_ranks));
+  std::array<std::int64_t, 3> dims{1, 1, 1};
+  for (int k = 0; k < D; ++k) dims[k] = static_cast<std::int64_t>(std::floor((whole.hi[k] - whole.lo[k]) / side)) + 1;
+  auto cell_of = [&](const Vec3& x) {
+    std::array<std::int64_t, 3> c{0, 0, 0};
+    for (int k = 0; k < D; ++k)
+      c[k] =
+          std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor((x[k] - whole.lo[k]) / side)), 0, dims[k] - 1);
+    return c;
+  };
+  auto index_of = [&](const std::array<std::int64_t, 3>& c) { return (c[2] * dims[1] + c[1]) * dims[0] + c[0]; };
+  std::vector<std::int64_t> count(static_cast<std::size_t>(dims[0] * dims[1] * dims[2]), 0);
+  for (const Vec3& x : rows.position) ++count[static_cast<std::size_t>(index_of(cell_of(x)))];
+  comm.sum(count);
+  std::int64_t occupied = 0;
+  for (const std::int64_t c : count) occupied += c > 0;
+  if (occupied < 16 * static_cast<std::int64_t>(ranks)) return false;  // too few cells to cut: the whole set
+  auto t_cut = std::chrono::steady_clock::now();
+  std::vector<int> cell_part;
+  if (comm.is_root()) cell_part = partition_cells(count, dims, comm.size());
+  comm.broadcast(cell_part);
+  count = {};
+  setup.partition.coarsened = true;
+  setup.partition.graph_vertices = static_cast<std::size_t>(occupied);
+  setup.partition.seconds = seconds_since(t_cut);
+  // Rows to the owners of their cell and of the cells around it; each row as: row, owner, position (3), radius,
+  // then the columns the file has (the same on every rank).
+  const bool with_material = comm.max(rows.material.empty() ? 0.0 : 1.0) > 0.0;
+  const bool with_velocity = comm.max(rows.velocity.empty() ? 0.0 : 1.0) > 0.0;
+  const bool with_spin = comm.max(rows.angular_velocity.empty() ? 0.0 : 1.0) > 0.0;
+  const bool with_temperature = comm.max(rows.temperature.empty() ? 0.0 : 1.0) > 0.0;
+  const std::size_t width = 6 + with_material + 3 * with_velocity + 3 * with_spin + with_temperature;
+  std::vector<std::vector<double>> out(ranks);
+  std::vector<int> to;
+  for (std::size_t a = 0; a < rows.size(); ++a) {
+    const std::array<std::int64_t, 3> c = cell_of(rows.position[a]);
+    const int owner = cell_part[static_cast<std::size_t>(index_of(c))];
+    to.clear();
+    for (std::int64_t dz = D == 3 ? -1 : 0; dz <= (D == 3 ? 1 : 0); ++dz)
+      for (std::int64_t dy = -1; dy <= 1; ++dy)
+        for (std::int64_t dx = -1; dx <= 1; ++dx) {
+          const std::array<std::int64_t, 3> n{c[0] + dx, c[1] + dy, c[2] + dz};
+          if (n[0] < 0 || n[1] < 0 || n[2] < 0 || n[0] >= dims[0] || n[1] >= dims[1] || n[2] >= dims[2]) continue;
+          const int r = cell_part[static_cast<std::size_t>(index_of(n))];
+          if (r >= 0) to.push_back(r);
+        }
+    std::sort(to.begin(), to.end());
+    to.erase(std::unique(to.begin(), to.end()), to.end());
+    for (const int r : to) {
+      std::vector<double>& o = out[static_cast<std::size_t>(r)];
+      o.insert(o.end(), {double(block.first_row + static_cast<std::int64_t>(a)), double(owner), rows.position[a][0],
+                         rows.position[a][1], rows.position[a][2], rows.radius[a]});
+      if (with_material) o.push_back(double(rows.material[a]));
+      if (with_velocity) o.insert(o.end(), {rows.velocity[a][0], rows.velocity[a][1], rows.velocity[a][2]});
+      if (with_spin)
+        o.insert(o.end(), {rows.angular_velocity[a][0], rows.angular_velocity[a][1], rows.angular_velocity[a][2]});
+      if (with_temperature) o.push_back(rows.temperature[a]);
+    }
+  }
+  block = ParticleBlock{};
+  const std::vector<std::vector<double>> in = comm.all_to_all(out);
+  out = {};
+  std::vector<const double*> received;
+  for (const auto& from : in)
+    for (std::size_t q = 0; q + width <= from.size(); q += width) received.push_back(&from[q]);
+  std::sort(received.begin(), received.end(), [](const double* x, const double* y) { return x[0] < y[0]; });
+  ParticleSet subset;
+  subset.dimension = D;
+  std::vector<std::int64_t> gids;
+  std::vector<std::uint8_t> owned;
+  std::vector<int> owner;
+  for (const double* v : received) {
+    gids.push_back(static_cast<std::int64_t>(v[0]));
+    owner.push_back(static_cast<int>(v[1]));
+    owned.push_back(owner.back() == me);
+    subset.position.push_back({v[2], v[3], v[4]});
+    subset.radius.push_back(v[5]);
+    std::size_t q = 6;
+    if (with_material) subset.material.push_back(static_cast<std::uint16_t>(v[q++]));
+    if (with_velocity) {
+      subset.velocity.push_back({v[q], v[q + 1], v[q + 2]});
+      q += 3;
+    }
+    if (with_spin) {
+      subset.angular_velocity.push_back({v[q], v[q + 1], v[q + 2]});
+      q += 3;
+    }
+    if (with_temperature) subset.temperature.push_back(v[q]);
+  }
+  held = std::max<std::int64_t>(held, static_cast<std::int64_t>(subset.size()));
+  Body<D> superset = build_imported_part<D>(scene, subset, gids, owned, whole, all);
+  subset = ParticleSet{};
+  merge_group_sets(superset, comm);
+  auto domain = std::make_unique<Domain<D>>(comm);
+  Body<D> part = distribute_body(superset, owner, *domain);
+  superset = Body<D>{};
+  const Particles<D>& p = part.particles;
+  std::vector<std::int64_t> groups(scene.groups.size(), 0);
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    for (const std::uint32_t g : part.group_sets.groups(p.group_set[a])) ++groups[g];
+  comm.sum(groups);
+  part.group_size.assign(groups.begin(), groups.end());
+  check_group_sizes(scene, part.group_size);
+  std::int64_t bonds_here = 0, cut = 0;
+  for (std::size_t k = 0; k < part.bonds.size(); ++k) {
+    const bool i_owned = static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned;
+    bonds_here += i_owned;
+    cut += i_owned && static_cast<std::size_t>(part.bonds.j[k]) >= p.n_owned;
+  }
+  domain->global_particles = whole.rows;
+  domain->global_bonds = comm.sum(bonds_here);
+  assign_global_bond_indices(part, *domain, whole.rows);
+  setup.partition.edge_cut = comm.sum(cut);
+  setup.setup_particles_held = held;
+  setup.build_seconds = seconds_since(t0);
+  Scene local_scene = scene;
+  if (scene.contacts.enabled && !scene.contacts.stiffness && comm.max(part.bond_law.empty() ? 0.0 : 1.0) > 0.0) {
+    std::vector<Beam> mine;
+    for (std::size_t k = 0; k < part.bonds.size(); ++k)
+      if (static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned) mine.push_back(part.bond_law[k]);
+    local_scene.contacts.stiffness = mean_bond_stiffness(mine, comm, static_cast<std::size_t>(domain->global_bonds));
+  }
+  setup.sim = std::make_unique<Simulation<D>>(local_scene, std::move(part), std::move(domain));
+  return true;
+}
+
 }  // namespace
 
 template <int D>
@@ -278,7 +525,25 @@ DistributedSetup<D> set_up_simulation(const Scene& scene_in, const Communicator&
     setup.sim->timers() = PhaseTimers{};  // the bound's ghost updates are set-up, not steps
     return setup;
   }
-  Body<D> body = build_body<D>(scene_in);
+  // Imported sets read by blocks likewise; the bound is the distributed body's, as for lattices.
+  if (scene.packing && scene.packing->deferred) {
+    if (distributed && scene.bodies.empty() && !scene.periodic.any() && set_up_imported_part<D>(scene, comm, setup)) {
+      t0 = std::chrono::steady_clock::now();
+      setup.bound = setup.sim->step_bound(with_lanczos, false);
+      setup.bound_seconds = seconds_since(t0);
+      setup.sim->timers() = PhaseTimers{};
+      return setup;
+    }
+    // Too small to cut by cells (or one rank): the whole set, read as the scene reader reads it.
+    const PackingSpec::DeferredFile& file = *scene.packing->deferred;
+    auto set = std::make_shared<ParticleSet>(read_particle_file(file.path, D, file.material_names, file.where));
+    for (Vec3& x : set->position) x = x + file.offset;
+    scene.packing->imported = set;
+    scene.packing->deferred = nullptr;
+    t0 = std::chrono::steady_clock::now();
+  }
+  Body<D> body = build_body<D>(scene.packing && scene.packing->imported ? scene : scene_in);
+  setup.setup_particles_held = static_cast<std::int64_t>(body.particles.size());
   setup.build_seconds = seconds_since(t0);
   if (scene.contacts.enabled && !scene.contacts.stiffness && !body.bond_law.empty()) {
     // The default contact stiffness of a body whose bonds differ is their mean k_n: taken over the whole

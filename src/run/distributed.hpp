@@ -19,6 +19,9 @@ struct DistributedSetup {
   PartitionResult partition;   // owner per particle (every rank holds it at set-up)
   double build_seconds = 0.0;  // the body (every rank builds the whole body: docs/parallel.md)
   double bound_seconds = 0.0;
+  // The most particles this rank held at once while setting up: the whole body where every rank builds it,
+  // else its block of a file's rows or its part with the layer around it (docs/parallel.md).
+  std::int64_t setup_particles_held = 0;
 };
 
 // Lattice scenes on several ranks are cut by cells of this side (m) before any particle is built: cells of

@@ -8,7 +8,9 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <limits>
@@ -29,6 +31,18 @@
 #include "scene/raster_geometry.hpp"
 
 namespace numfrac {
+namespace {
+
+// This process's peak resident memory so far (VmHWM of /proc/self/status), bytes; 0 where it is not known.
+double peak_resident_bytes() {
+  std::ifstream status("/proc/self/status");
+  for (std::string line; std::getline(status, line);)
+    if (line.rfind("VmHWM:", 0) == 0) return 1024.0 * std::atof(line.c_str() + 6);  // "VmHWM:   1234 kB"
+  return 0.0;
+}
+
+}  // namespace
+
 namespace {
 
 volatile std::sig_atomic_t g_stop_signal = 0;
@@ -288,6 +302,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   setup_options.distributed = options.distributed;
   DistributedSetup<D> setup = set_up_simulation<D>(scene, comm, setup_options);
   Simulation<D>& sim = *setup.sim;
+  const double setup_peak_rss_bytes = peak_resident_bytes();
   const double setup_build = seconds_since(t_start);
   const StepBound bound = setup.bound;
   StepPlan plan = plan_steps<D>(scene, bound, options.steps);
@@ -652,6 +667,15 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   // Memory and phase times: the largest over the ranks (the slowest rank sets the pace).
   const MemoryReport memory = memory_of(sim);
   const double bytes_per_rank = comm.max(memory.total());
+  // Set-up memory per rank: the most particles each rank held while setting up (the whole body where every rank
+  // builds it) and its peak resident memory after set-up (summary.json "setup_memory", docs/parallel.md).
+  JsonObject setup_memory;
+  {
+    std::vector<double> held =
+        comm.gather_to_root(std::vector<double>{static_cast<double>(setup.setup_particles_held)});
+    std::vector<double> peak = comm.gather_to_root(std::vector<double>{setup_peak_rss_bytes});
+    setup_memory.add("particles_held_by_rank", held).add("peak_rss_bytes_by_rank", peak);
+  }
   // Every rank's phase times and loop time, in rank order, before they are reduced to the slowest rank's: the
   // per-rank breakdown and each phase's imbalance (summary.json "timings_per_rank_seconds", docs/scaling.md).
   std::vector<double> local_times(sim.timers().seconds.begin(), sim.timers().seconds.end());
@@ -693,6 +717,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("bytes_per_particle",
            comm.size() > 1 ? comm.sum(memory.total()) / double(n_particles) : memory.total() / double(n_particles))
       .add("bytes_largest_rank", bytes_per_rank)
+      .add("setup_memory", setup_memory)
       .add("threads", static_cast<long long>(omp_get_max_threads()))
       .add("ranks", static_cast<long long>(comm.size()))
       .add("bond_loads", std::string(scene.bonding.loads == BondLoads::streamed ? "streamed" : "stored"))

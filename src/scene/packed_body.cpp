@@ -4,7 +4,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <numeric>
+#include <optional>
 #include <sstream>
 
 #include "scene/builder.hpp"
@@ -329,23 +332,104 @@ double affine_alpha(double poisson, const std::string& where) {
 
 }  // namespace
 
+namespace {
+
+// A rank's part of a distributed imported set (build_imported_part): its rows' ids and owners, the whole set's
+// figures and the collectives; absent for a whole body.
+struct PartOfSet {
+  const std::vector<std::int64_t>& global_id;
+  const std::vector<std::uint8_t>& owned;
+  const ImportedSetFigures& whole;
+  const PackingCollectives& all;
+};
+
+template <int D>
+Body<D> build_affine_body(const Scene& scene, const ParticleSet* subset, const PartOfSet* part);
+
+}  // namespace
+
 template <int D>
 Body<D> build_affine_body(const Scene& scene) {
+  return build_affine_body<D>(scene, nullptr, nullptr);
+}
+
+namespace {
+
+// A part's report: coordination over its owned particles summed over the ranks, the radii and overlaps of the
+// whole set (the same numbers as the whole body's report).
+template <int D>
+void report_part(PackingReport& r, const Body<D>& body, const std::vector<std::uint8_t>& interior,
+                 const PartOfSet& part) {
+  const ImportedSetFigures& whole = part.whole;
+  const Particles<D>& p = body.particles;
+  std::vector<std::int64_t> degree(p.n_owned, 0);
+  double worst = 0.0;
+  for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+    const auto i = static_cast<std::size_t>(body.bonds.i[k]), j = static_cast<std::size_t>(body.bonds.j[k]);
+    ++degree[i];
+    ++degree[j];
+    if (!part.owned[i]) continue;
+    const double contact = p.radius[i] + p.radius[j];
+    worst = std::max(worst, (contact - body.bonds.rest_length[k]) / contact);
+  }
+  std::int64_t most = 0;
+  for (std::size_t q = 0; q < degree.size(); ++q)
+    if (part.owned[q]) most = std::max(most, degree[q]);
+  most = static_cast<std::int64_t>(part.all.max(static_cast<double>(most)));
+  // Degree sums (integers: exact in any order), then the interior particles' histogram.
+  std::vector<std::int64_t> counts(2 + static_cast<std::size_t>(most) + 1, 0);
+  for (std::size_t q = 0; q < degree.size(); ++q) {
+    if (!part.owned[q]) continue;
+    counts[0] += degree[q];
+    if (!interior[q]) continue;
+    counts[1] += degree[q];
+    ++counts[2 + static_cast<std::size_t>(degree[q])];
+  }
+  part.all.sum(counts);
+  r.coordination_histogram.clear();
+  for (std::size_t d = 2; d < counts.size(); ++d)
+    if (counts[d] > 0) {
+      r.coordination_histogram.resize(d - 1, 0);
+      r.coordination_histogram[d - 2] = static_cast<std::size_t>(counts[d]);
+    }
+  const auto kept = static_cast<std::size_t>(whole.rows);
+  r.particles = kept;
+  r.mean_coordination = kept ? static_cast<double>(counts[0]) / static_cast<double>(kept) : 0.0;
+  r.mean_coordination_interior =
+      static_cast<double>(counts[1]) / static_cast<double>(whole.interior < 50 ? whole.rows : whole.interior);
+  r.radius_min = whole.radius_min;
+  r.radius_max = whole.radius_max;
+  r.radius_mean = whole.radius_sum / static_cast<double>(kept);
+  for (int k = 0; k < 5; ++k) r.radius_percentiles[k] = whole.radius_percentiles[k];
+  r.max_overlap = part.all.max(worst);
+}
+
+template <int D>
+Body<D> build_affine_body(const Scene& scene, const ParticleSet* subset, const PartOfSet* part) {
   const PackingSpec& spec = *scene.packing;
   const double thickness = D == 2 ? scene.lattice.thickness : 0.0;
+  const bool imported = spec.imported || part;
   Candidate c;
-  if (spec.imported) {
+  if (part) {
+    c.set = *subset;
+    c.bulk_fraction = part->whole.bulk_fraction;
+    c.report.fraction_estimated_from_all = part->whole.fraction_estimated_from_all;
+  } else if (spec.imported) {
     c.set = *spec.imported;
   } else {
     c = generate(scene);
   }
+  // A particle's id in the whole body (a part's local index is not).
+  auto gid_of = [&](std::size_t q) -> std::uint64_t {
+    return part ? static_cast<std::uint64_t>(part->global_id[q]) : static_cast<std::uint64_t>(q);
+  };
   ParticleSet& set = c.set;
   const std::size_t n0 = set.size();
   if (n0 > static_cast<std::size_t>(INT32_MAX))
     throw InputError(scene.file + ": key 'packing': too many particles for one rank");
   if (set.material.empty()) {
     set.material.assign(n0, 0);
-    if (!spec.imported && spec.materials.size() > 1) {
+    if (!imported && spec.materials.size() > 1) {
       for (std::size_t a = 0; a < n0; ++a) {
         const double u = packing_uniform(spec.seed, a, 50);
         double cumulative = 0.0;
@@ -376,6 +460,10 @@ Body<D> build_affine_body(const Scene& scene) {
   } else {
     pairs = proximity_pairs(set.position, set.radius, scene.bonding.cutoff);
   }
+  if (part)  // a part keeps the pairs with an end it owns (the halo's own pairs may lack partners)
+    pairs.erase(std::remove_if(pairs.begin(), pairs.end(),
+                               [&](const auto& q) { return !part->owned[q.first] && !part->owned[q.second]; }),
+                pairs.end());
   const PeriodicCell cell = periodic_cell_of(scene);
   // Where end b of pair k is read: its copy pair_cells[k] cell edges away (periodic axes; else b itself).
   auto partner_position = [&](std::size_t k) {
@@ -383,18 +471,30 @@ Body<D> build_affine_body(const Scene& scene) {
     return pair_cells.empty() ? set.position[b] : set.position[b] + periodic_offset(cell, pair_cells[k]);
   };
   double worst_overlap = 0.0;
+  std::optional<std::string> too_close;  // a part's first such pair, agreed on below
+  double too_close_key = 0.0;
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const auto [a, b] = pairs[k];
     const double d = norm(partner_position(k) - set.position[a]);
     const double contact = set.radius[a] + set.radius[b];
-    if (d < 0.5 * contact)
-      throw InputError((spec.imported ? where_file : scene.file + ": key 'packing'") + ": particles " +
-                       std::to_string(a) + " and " + std::to_string(b) + " (0-based rows) are " + number(d) +
-                       " m apart, less than half their radii's sum " + number(contact) +
-                       " m: overlapping or duplicated particles");
+    if (d < 0.5 * contact) {
+      const std::string message = (imported ? where_file : scene.file + ": key 'packing'") + ": particles " +
+                                  std::to_string(gid_of(static_cast<std::size_t>(a))) + " and " +
+                                  std::to_string(gid_of(static_cast<std::size_t>(b))) + " (0-based rows) are " +
+                                  number(d) + " m apart, less than half their radii's sum " + number(contact) +
+                                  " m: overlapping or duplicated particles";
+      if (!part) throw InputError(message);
+      if (!too_close) {
+        too_close = message;
+        too_close_key =
+            static_cast<double>(gid_of(static_cast<std::size_t>(a))) * static_cast<double>(part->whole.rows) +
+            static_cast<double>(gid_of(static_cast<std::size_t>(b)));
+      }
+    }
     worst_overlap = std::max(worst_overlap, (contact - d) / contact);
   }
-  if (spec.imported) c.report.max_overlap = worst_overlap;
+  if (part) part->all.agree(too_close ? &*too_close : nullptr, too_close_key);
+  if (imported) c.report.max_overlap = worst_overlap;
 
   // Which particles stay: loose packings are diluted (random removal, a fixed priority per particle), then
   // everything outside the largest bonded cluster goes (rattlers without bonds, cut-off islands).
@@ -445,7 +545,7 @@ Body<D> build_affine_body(const Scene& scene) {
     }
   }
   std::vector<std::uint8_t> keep = alive;
-  if (!spec.imported && spec.mode == PackingSpec::Mode::loose) {
+  if (!imported && spec.mode == PackingSpec::Mode::loose) {
     const double target = *spec.packing_fraction;
     if (target >= c.bulk_fraction)
       throw InputError(scene.file + ": key 'packing.packing_fraction': " + number(target) +
@@ -478,6 +578,7 @@ Body<D> build_affine_body(const Scene& scene) {
   for (std::uint8_t k : keep) kept += k;
   c.report.removed_unconnected = n0 - kept - c.report.removed_diluted;
   c.report.packing_fraction = c.bulk_fraction * kept_volume(keep) / volume_all;
+  if (part) c.report.packing_fraction = part->whole.packing_fraction;  // the whole set's volumes
 
   // Renumber: kept particles in their order; global id = new index (imported: file rows stay in order).
   std::vector<std::int32_t> new_index(n0, -1);
@@ -507,7 +608,7 @@ Body<D> build_affine_body(const Scene& scene) {
     p.mass[q] = mat.density * volume_of<D>(r, thickness);
     p.inertia[q] = (D == 2 ? 0.5 : 0.4) * p.mass[q] * r * r;
     p.material[q] = static_cast<std::uint16_t>(m);
-    p.global_id[q] = static_cast<std::int64_t>(q);
+    p.global_id[q] = static_cast<std::int64_t>(gid_of(q));
     in_groups.clear();
     for (std::size_t g = 0; g < scene.groups.size(); ++g)
       if (scene.groups[g].region.contains(set.position[a], 1e-9 * r)) {
@@ -522,12 +623,12 @@ Body<D> build_affine_body(const Scene& scene) {
       if constexpr (D == 2) p.angular_velocity[q] = set.angular_velocity[a][2];
       else p.angular_velocity[q] = set.angular_velocity[a];
     }
-    young_factor[q] = mat.young_factor.sample(packing_uniform(scene.fracture.seed, q, 51));
-    strength_factor[q] = mat.strength_factor.sample(packing_uniform(scene.fracture.seed, q, 52));
+    young_factor[q] = mat.young_factor.sample(packing_uniform(scene.fracture.seed, gid_of(q), 51));
+    strength_factor[q] = mat.strength_factor.sample(packing_uniform(scene.fracture.seed, gid_of(q), 52));
     any_strength = any_strength || !mat.strength_factor.is_constant();
   }
   sort_and_renumber(body.group_sets, p.group_set);
-  for (std::size_t g = 0; g < scene.groups.size(); ++g)
+  for (std::size_t g = 0; g < scene.groups.size() && !part; ++g)  // a part's groups: summed over the ranks
     if (body.group_size[g] == 0)
       throw InputError(scene.file + ": key 'groups." + scene.groups[g].name +
                        ".region': the region selects no particle of the body");
@@ -552,6 +653,7 @@ Body<D> build_affine_body(const Scene& scene) {
     Vec<D> b_position;                 // where end b is read
   };
   std::vector<std::vector<PendingBond>> of_type(laws.size());
+  std::optional<std::string> unbuildable;
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const auto [a0, b0] = pairs[k];
     if (!keep[a0] || !keep[b0]) continue;
@@ -568,11 +670,20 @@ Body<D> build_affine_body(const Scene& scene) {
     for (int c = 0; c < D; ++c) xb[c] = b_seen[c];
     const double length = norm(xb - p.position[a]);
     // Lennard-Jones bonds carry no shear: their nu is the network's (alpha = 0), not the material's.
-    const double alpha = laws[type]->law == BondLawKind::lennard_jones ? 0.0 : affine_alpha<D>(nu, where);
-    const BondGeometry g = bond_geometry<D>(*laws[type], alpha, length, p.radius[a], p.radius[b], thickness, where);
+    double alpha = 0.0;
+    BondGeometry g;
+    try {
+      alpha = laws[type]->law == BondLawKind::lennard_jones ? 0.0 : affine_alpha<D>(nu, where);
+      g = bond_geometry<D>(*laws[type], alpha, length, p.radius[a], p.radius[b], thickness, where);
+    } catch (const InputError& e) {
+      if (!part) throw;
+      if (!unbuildable) unbuildable = e.what();  // agreed on after the loop: another rank may not meet it
+      continue;
+    }
     const std::array<std::int8_t, 3> cells = pair_cells.empty() ? std::array<std::int8_t, 3>{} : pair_cells[k];
     of_type[type].push_back({a, b, type, length, g, nu, cells, xb});
   }
+  if (part) part->all.agree(unbuildable ? &*unbuildable : nullptr, 0.0);
 
   // Calibration: the bond modulus E_b of each material so that a body of it alone has E (affine): E = E_b S,
   // S = (1/V) sum_b l_b^2 (A_b / l_b) w(alpha_b), summed over the bulk: each interior particle with half of
@@ -609,20 +720,47 @@ Body<D> build_affine_body(const Scene& scene) {
       n_interior += in;
     }
   }
+  if (part) {
+    // The whole set's inner box and interior count (imported_set_figures, the same rule over every row).
+    const ImportedSetFigures& whole = part->whole;
+    n_interior = static_cast<std::size_t>(whole.interior);
+    for (std::size_t q = 0; q < kept; ++q) {
+      bool in = true;
+      for (int k = 0; k < D; ++k)
+        in = in && p.position[q][k] > whole.lo[k] + whole.margin && p.position[q][k] < whole.hi[k] - whole.margin;
+      interior[q] = in;
+    }
+    r_max = whole.radius_max;
+    r_sum = whole.radius_sum;
+  }
   if (n_interior < 50) {
     std::fill(interior.begin(), interior.end(), 1);  // too small for a bulk: the whole body
-    n_interior = kept;
+    n_interior = part ? static_cast<std::size_t>(part->whole.rows) : kept;
   }
   double bulk_volume = 0.0, bond_sum = 0.0;
   for (std::size_t q = 0; q < kept; ++q)
     if (interior[q]) bulk_volume += volume_of<D>(p.radius[q], D == 2 ? thickness : 1.0);
+  if (part) bulk_volume = part->whole.bulk_volume;
   const double fraction = c.report.packing_fraction > 0.0 ? c.report.packing_fraction : 1.0;
   bulk_volume /= fraction;
+  // A part counts each bond once, on the rank owning its end a (the lower id), in the whole body's bond order.
+  auto counted = [&](const PendingBond& pb) { return !part || part->owned[static_cast<std::size_t>(pb.a)]; };
+  std::vector<std::array<std::int64_t, 3>> bond_keys;
+  std::vector<double> bond_terms;
   for (const auto& list : of_type)
     for (const PendingBond& pb : list) {
       const double share = 0.5 * (interior[pb.a] + interior[pb.b]);
-      bond_sum += share * pb.length * pb.length * pb.geometry.stretch_per_modulus * affine_weight<D>(pb.geometry.alpha);
+      const double term =
+          share * pb.length * pb.length * pb.geometry.stretch_per_modulus * affine_weight<D>(pb.geometry.alpha);
+      if (!part) {
+        bond_sum += term;
+      } else if (counted(pb)) {
+        bond_keys.push_back({pb.type, static_cast<std::int64_t>(gid_of(static_cast<std::size_t>(pb.a))),
+                             static_cast<std::int64_t>(gid_of(static_cast<std::size_t>(pb.b)))});
+        bond_terms.push_back(term);
+      }
     }
+  if (part) bond_sum = part->all.bond_sums(bond_keys, bond_terms, 1, laws.size(), true)[0];
   if (!(bond_sum > 0.0))
     throw InputError(scene.file +
                      ": key 'bonding.cutoff': the packing makes no bonds among its bulk particles; raise the cutoff");
@@ -634,6 +772,7 @@ Body<D> build_affine_body(const Scene& scene) {
   const bool breakable_any = std::any_of(scene.materials.begin(), scene.materials.end(),
                                          [](const MaterialSpec& m) { return m.tensile_strength.has_value(); });
   double affine_young = 0.0;
+  std::vector<double> young_terms;  // a part's, in bond_keys' order
   std::vector<std::array<std::int8_t, 3>> bond_cells;
   for (const auto& list : of_type)
     for (const PendingBond& pb : list) {
@@ -656,17 +795,21 @@ Body<D> build_affine_body(const Scene& scene) {
       const double disorder = std::max(scene.materials[p.material[pb.a]].strength_disorder,
                                        scene.materials[p.material[pb.b]].strength_disorder);
       if (disorder > 0.0) {
-        const double u =
-            2.0 * packing_uniform(scene.fracture.seed ^ 0x626f6e64ULL,
-                                  static_cast<std::uint64_t>(pb.a) << 32 | static_cast<std::uint32_t>(pb.b), 53) -
-            1.0;
+        const double u = 2.0 * packing_uniform(scene.fracture.seed ^ 0x626f6e64ULL,
+                                               gid_of(static_cast<std::size_t>(pb.a)) << 32 |
+                                                   static_cast<std::uint32_t>(gid_of(static_cast<std::size_t>(pb.b))),
+                                               53) -
+                         1.0;
         strength.tensile *= 1.0 + disorder * u;
         strength.shear *= 1.0 + disorder * u;
       }
       body.bond_strength.push_back(strength);
       const double share = 0.5 * (interior[pb.a] + interior[pb.b]);
-      affine_young += share * pb.length * pb.length * k_n * affine_weight<D>(pb.geometry.alpha);
+      const double young_term = share * pb.length * pb.length * k_n * affine_weight<D>(pb.geometry.alpha);
+      if (!part) affine_young += young_term;
+      else if (counted(pb)) young_terms.push_back(young_term);
     }
+  if (part) affine_young = part->all.bond_sums(bond_keys, young_terms, 1, laws.size(), true)[0];
   if (!breakable_any) body.bond_strength.clear();
   // A rheology's A(T) from the file's temperatures: each bond at the mean of its ends' (in bond order).
   const bool temperature_from_particles =
@@ -683,12 +826,35 @@ Body<D> build_affine_body(const Scene& scene) {
     body.particle_strength_factor = strength_factor;
 
   // Calibration records per type (for reports): the mean law of the type's bonds.
+  // A part: each counted bond's count, k_n, k_bend, k_bend_cross, k_twist and alpha term, summed per type over
+  // the ranks in bond order.
+  std::vector<double> type_sums;
+  if (part) {
+    std::vector<double> terms;
+    for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+      if (!part->owned[static_cast<std::size_t>(body.bonds.i[k])]) continue;
+      const Beam& law = body.bond_law[k];
+      const double l = body.bonds.rest_length[k];
+      terms.insert(terms.end(), {1.0, law.k_n, law.k_bend, law.k_bend_cross, law.k_twist,
+                                 law.k_n > 0.0 ? 2.0 * (law.k_bend + law.k_bend_cross) / (law.k_n * l * l) : 0.0});
+    }
+    type_sums = part->all.bond_sums(bond_keys, terms, 6, laws.size(), false);
+  }
   for (std::size_t t = 0; t < laws.size(); ++t) {
     BondCalibration cal;
     cal.type = body.bond_types[t];
     std::size_t count = 0;
     double alpha = 0.0;
-    for (std::size_t k = 0; k < body.bonds.size(); ++k) {
+    if (part) {
+      const double* sums = &type_sums[6 * t];
+      count = static_cast<std::size_t>(sums[0]);
+      cal.type.beam.k_n = sums[1];
+      cal.type.beam.k_bend = sums[2];
+      cal.type.beam.k_bend_cross = sums[3];
+      cal.type.beam.k_twist = sums[4];
+      alpha = sums[5];
+    }
+    for (std::size_t k = 0; k < body.bonds.size() && !part; ++k) {
       if (body.bonds.type[k] != t) continue;
       ++count;
       cal.type.beam.k_n += body.bond_law[k].k_n;
@@ -715,6 +881,15 @@ Body<D> build_affine_body(const Scene& scene) {
 
   // Report.
   PackingReport& r = c.report;
+  if (part) {
+    report_part(r, body, interior, *part);
+    r.interior_particles = n_interior;
+    r.bond_sum = S;
+    r.bond_modulus = modulus;
+    r.affine_young = affine_young / bulk_volume;
+    body.packing = r;
+    return body;
+  }
   r.particles = kept;
   r.interior_particles = n_interior;
   r.bond_sum = S;
@@ -757,6 +932,8 @@ Body<D> build_affine_body(const Scene& scene) {
   if (scene.periodic.any()) attach_periodic_images(body, cell, bond_cells);
   return body;
 }
+
+}  // namespace
 
 namespace {
 
@@ -864,6 +1041,140 @@ Body<D> build_packed_body(const Scene& scene) {
   return body;
 }
 
+template <int D>
+ImportedSetFigures imported_set_figures(const Scene& scene, const ParticleSet& block, const PackingCollectives& all) {
+  // build_affine_body's loops over every row, each a fold over the rank-ordered blocks: the same bits.
+  ImportedSetFigures f;
+  std::vector<std::int64_t> rows{static_cast<std::int64_t>(block.size())};
+  all.sum(rows);
+  f.rows = rows[0];
+  const double huge = std::numeric_limits<double>::infinity();
+  double r_max = 0.0, r_min = huge;
+  Vec3 lo{huge, huge, huge}, hi{-huge, -huge, -huge};
+  for (std::size_t a = 0; a < block.size(); ++a) {
+    r_max = std::max(r_max, block.radius[a]);
+    r_min = std::min(r_min, block.radius[a]);
+    for (int k = 0; k < D; ++k) {
+      lo[k] = std::min(lo[k], block.position[a][k]);
+      hi[k] = std::max(hi[k], block.position[a][k]);
+    }
+  }
+  r_max = all.max(r_max);
+  r_min = -all.max(-r_min);
+  for (int k = 0; k < D; ++k) {
+    lo[k] = -all.max(-lo[k]);
+    hi[k] = all.max(hi[k]);
+  }
+  f.lo = lo;
+  f.hi = hi;
+  f.radius_max = r_max;
+  f.radius_min = r_min;
+  f.margin = 4.0 * r_max;
+  // The fraction's inner box (build_affine_body: the bounding box less two largest diameters each side).
+  Vec3 inner_lo = lo, inner_hi = hi;
+  double inner = 1.0;
+  bool usable = true;
+  for (int k = 0; k < D; ++k) {
+    inner_lo[k] += 4.0 * r_max;
+    inner_hi[k] -= 4.0 * r_max;
+    usable = usable && inner_hi[k] > inner_lo[k];
+    inner *= inner_hi[k] - inner_lo[k];
+  }
+  const double thickness = D == 2 ? scene.lattice.thickness : 0.0;
+  const auto n0 = static_cast<double>(f.rows);
+  std::int64_t interior_here = 0;
+  for (std::size_t a = 0; a < block.size(); ++a) {
+    bool in = true;
+    for (int k = 0; k < D; ++k)
+      in = in && block.position[a][k] > lo[k] + f.margin && block.position[a][k] < hi[k] - f.margin;
+    interior_here += in;
+  }
+  std::vector<std::int64_t> interior{interior_here};
+  all.sum(interior);
+  f.interior = interior[0];
+  const bool all_interior = f.interior < 50;
+  // Carried: volume_all, solid, mean radius, the interior (or every) particle's volume, radius sum.
+  const std::vector<double> sums = all.chain({0.0, 0.0, 0.0, 0.0, 0.0}, [&](std::vector<double>& acc) {
+    for (std::size_t a = 0; a < block.size(); ++a) {
+      const double r = block.radius[a];
+      acc[0] += volume_of<D>(r, 1.0);
+      if (usable) {
+        bool in = true;
+        for (int k = 0; k < D; ++k)
+          in = in && block.position[a][k] >= inner_lo[k] && block.position[a][k] < inner_hi[k];
+        if (in) acc[1] += volume_of<D>(r, 1.0);
+      }
+      acc[2] += r / n0;
+      bool interior_a = all_interior;
+      for (int k = 0; k < D && !all_interior; ++k) {
+        if (k == 0) interior_a = true;
+        interior_a = interior_a && block.position[a][k] > lo[k] + f.margin && block.position[a][k] < hi[k] - f.margin;
+      }
+      if (interior_a) acc[3] += volume_of<D>(r, D == 2 ? thickness : 1.0);
+      acc[4] += r;
+    }
+  });
+  const double volume_all = sums[0], solid = sums[1];
+  if (usable && solid > 0.0) {
+    f.bulk_fraction = solid / inner;
+  } else {
+    double box = 1.0;
+    for (int k = 0; k < D; ++k) box *= inner_hi[k] - inner_lo[k] + 8.0 * r_max + 2.0 * sums[2];
+    f.bulk_fraction = volume_all / box;
+    f.fraction_estimated_from_all = true;
+  }
+  f.packing_fraction = f.bulk_fraction * volume_all / volume_all;  // every row is kept: kept_volume = volume_all
+  f.bulk_volume = sums[3];
+  f.radius_sum = sums[4];
+  // Percentiles: the radius of rank floor(q N) in sorted order, by bisection on the (positive) radii's bits.
+  const double quantiles[5] = {0.1, 0.25, 0.5, 0.75, 0.9};
+  const auto kept = static_cast<std::size_t>(f.rows);
+  std::array<std::uint64_t, 5> low{}, high{};
+  std::array<std::int64_t, 5> target{};
+  std::uint64_t top = 0;
+  std::memcpy(&top, &r_max, sizeof top);
+  for (int k = 0; k < 5; ++k) {
+    target[k] = static_cast<std::int64_t>(
+        std::min(kept - 1, static_cast<std::size_t>(quantiles[k] * static_cast<double>(kept))));
+    high[k] = top;
+  }
+  for (int it = 0; it < 64; ++it) {
+    std::vector<std::int64_t> at_most(5, 0);
+    std::array<double, 5> mid{};
+    for (int k = 0; k < 5; ++k) {
+      const std::uint64_t m = low[k] + (high[k] - low[k]) / 2;
+      std::memcpy(&mid[k], &m, sizeof m);
+    }
+    for (const double r : block.radius)
+      for (int k = 0; k < 5; ++k) at_most[k] += r <= mid[k];
+    all.sum(at_most);
+    for (int k = 0; k < 5; ++k) {
+      const std::uint64_t m = low[k] + (high[k] - low[k]) / 2;
+      if (low[k] >= high[k]) continue;
+      if (at_most[k] > target[k]) high[k] = m;
+      else low[k] = m + 1;
+    }
+  }
+  for (int k = 0; k < 5; ++k) std::memcpy(&f.radius_percentiles[k], &low[k], sizeof low[k]);
+  return f;
+}
+
+template <int D>
+Body<D> build_imported_part(const Scene& scene, const ParticleSet& subset, const std::vector<std::int64_t>& global_id,
+                            const std::vector<std::uint8_t>& owned, const ImportedSetFigures& whole,
+                            const PackingCollectives& all) {
+  const PartOfSet part{global_id, owned, whole, all};
+  return build_affine_body<D>(scene, &subset, &part);
+}
+
+template ImportedSetFigures imported_set_figures<2>(const Scene&, const ParticleSet&, const PackingCollectives&);
+template ImportedSetFigures imported_set_figures<3>(const Scene&, const ParticleSet&, const PackingCollectives&);
+template Body<2> build_imported_part<2>(const Scene&, const ParticleSet&, const std::vector<std::int64_t>&,
+                                        const std::vector<std::uint8_t>&, const ImportedSetFigures&,
+                                        const PackingCollectives&);
+template Body<3> build_imported_part<3>(const Scene&, const ParticleSet&, const std::vector<std::int64_t>&,
+                                        const std::vector<std::uint8_t>&, const ImportedSetFigures&,
+                                        const PackingCollectives&);
 template Body<2> build_packed_body<2>(const Scene&);
 template Body<3> build_packed_body<3>(const Scene&);
 

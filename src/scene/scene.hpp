@@ -143,6 +143,19 @@ struct PackingSpec {
   std::string file;
   std::string bonds_file;
   std::shared_ptr<const ParticleSet> imported;
+  // Set instead of `imported` when the scene was read for a distributed run (read_scene_file's
+  // defer_particle_files): the file was checked row by row and summarised, and each rank reads only its block
+  // of rows at set-up (docs/parallel.md).
+  struct DeferredFile {
+    std::string path;   // resolved against the scene's folder
+    std::string where;  // the scene file and key, for messages
+    std::vector<std::string> material_names;
+    Vec3 offset{};  // m, added to every position
+    std::int64_t rows = 0;
+    bool temperature = false;   // has a temperature column or dataset
+    Vec3 box_min{}, box_max{};  // m: the positions' bounding box grown by the largest radius
+  };
+  std::shared_ptr<const DeferredFile> deferred;
 };
 
 // A bond law and, for beams, its cross-section. Without section_size the section is sized so that the

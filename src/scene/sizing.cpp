@@ -46,8 +46,8 @@ struct BodyEstimate {
 BodyEstimate estimate_body(int dimension, const LatticeSpec& lattice, const std::optional<PackingSpec>& packing,
                            const ShapeSpec& shape, const std::vector<ShapeSpec>& subtract, const std::string& prefix) {
   BodyEstimate e;
-  if (packing && packing->imported) {
-    e.particles = static_cast<double>(packing->imported->size());
+  if (packing && (packing->imported || packing->deferred)) {
+    e.particles = static_cast<double>(packing->imported ? packing->imported->size() : packing->deferred->rows);
     e.coordination = dimension == 2 ? 6 : 12;
     e.key = prefix + "packing.file";
     return e;

@@ -1680,6 +1680,188 @@ TEST(Distributed, CrackingFrettingRun3DIsBitIdenticalToOneRank) {
   EXPECT_GE(last[10], 1.0);
 }
 
+// Imported particle sets read by blocks (docs/parallel.md, "Imported particle sets"): a file's rows, read by
+// each rank in its block and built by each rank in its cells with their layer, give the bits of the one-rank
+// path (the whole set read and built on one rank), and no rank holds the whole set.
+
+// A set of discs on a jittered triangular grid (rows in a shuffled order, so a rank's block of rows lies all over
+// the body), two materials by name, an initial velocity; written by rank 0 as CSV or HDF5 at a path every rank
+// gets. N = nx * ny.
+std::string write_imported_set(const Communicator& comm, const std::string& extension, int nx, int ny) {
+  std::string path;
+  if (comm.is_root()) {
+    path = (std::filesystem::temp_directory_path() /
+            ("numfrac_imported_" + std::to_string(::getpid()) + "_" + std::to_string(nx * ny) + extension))
+               .string();
+    ParticleSet set;
+    set.dimension = 2;
+    const double s = 0.02;
+    std::vector<std::size_t> order(static_cast<std::size_t>(nx * ny));
+    for (std::size_t q = 0; q < order.size(); ++q) order[q] = (q * 7919) % order.size();  // 7919 is prime
+    for (const std::size_t q : order) {
+      const int ix = static_cast<int>(q % static_cast<std::size_t>(nx)),
+                iy = static_cast<int>(q / static_cast<std::size_t>(nx));
+      const double jx = 2e-4 * (packing_uniform(5, q, 1) - 0.5), jy = 2e-4 * (packing_uniform(5, q, 2) - 0.5);
+      set.position.push_back({s * (ix + 0.5 * (iy % 2)) + jx, s * 0.8660254037844386 * iy + jy, 0.0});
+      set.radius.push_back(0.0099 + 0.0005 * packing_uniform(5, q, 3));
+      set.material.push_back(packing_uniform(5, q, 4) < 0.1 ? 1 : 0);
+      set.velocity.push_back({0.1 * packing_uniform(5, q, 5), 0.0, 0.0});
+    }
+    write_particle_file(path, set, {"ice", "grit"});
+  }
+  comm.broadcast(path, 0);
+  comm.barrier();
+  return path;
+}
+
+std::string imported_scene_text(const std::string& path) {
+  return R"(
+dimension = 2
+[materials.ice]
+density = 910.0
+young = 9.0e9
+poisson = 0.2
+damping = 200.0
+tensile_strength = 1.0e6
+shear_strength = 2.0e6
+young_factor = { distribution = "uniform", min = 0.7, max = 1.3 }
+strength_factor = { distribution = "weibull", modulus = 4.0 }
+strength_disorder = 0.3
+[materials.grit]
+density = 2600.0
+young = 30.0e9
+poisson = 0.25
+tensile_strength = 5.0e6
+shear_strength = 10.0e6
+[packing]
+file = ")" +
+         path + R"("
+materials = ["ice", "grit"]
+fractions = [0.9, 0.1]
+thickness = 0.02
+[bonding]
+law = "shear_beam"
+[contacts]
+model = "linear"
+friction = 0.5
+[groups.left]
+region = { type = "box", min = [-1.0, -1.0], max = [0.05, 9.0] }
+velocity = [-0.5, 0.2]
+[groups.right]
+region = { type = "box", min = [1.15, -1.0], max = [9.0, 9.0] }
+velocity = [0.5, -0.2]
+[time]
+dt = "auto"
+steps = 150
+)";
+}
+
+void expect_imported_set_bit_identical(const std::string& extension) {
+  const Communicator& comm = *g_comm;
+  const int nx = 60, ny = 80;  // 4800 discs: at least 16 occupied cells of ~64 per rank on 4 ranks
+  const std::string path = write_imported_set(comm, extension, nx, ny);
+  const std::string text = imported_scene_text(path);
+  SceneReadOptions deferred;
+  deferred.defer_particle_files = true;
+  const Scene scene = read_scene_text(text, "imported_set", {}, deferred);
+  ASSERT_TRUE(scene.packing && scene.packing->deferred && !scene.packing->imported)
+      << "the reader held the particle file instead of deferring it";
+  constexpr int steps = 150;
+  DistributedSetup<2> setup = set_up_simulation<2>(scene, comm, distributed_path());
+  Simulation<2>& sim = *setup.sim;
+  ASSERT_TRUE(comm.sum(std::int64_t{sim.domain() != nullptr}) == comm.size());
+  sim.set_dt(scene.time.safety * setup.bound.lanczos);
+  Outcome many;
+  for (int n = 0; n < steps; ++n) {
+    sim.step(n % 25 == 0 || n + 1 == steps);
+    for (const BreakEvent& e : gather_events(sim.take_events(), comm)) many.events.push_back(e);
+  }
+  many.state = gather_state(sim, comm);
+  many.broken = gather_broken_bonds(sim, comm);
+  const std::vector<double> held = comm.allgather(std::vector<double>{static_cast<double>(setup.setup_particles_held)});
+  const auto N = static_cast<double>(nx * ny);
+  if (comm.size() > 1) {
+    for (std::size_t r = 0; r < held.size(); ++r)
+      EXPECT_LT(held[r], N) << "rank " << r << " held the whole set while setting up";
+  }
+  const PackingReport part_report = *sim.body().packing;
+  if (!comm.is_root()) return;
+  std::string per_rank;
+  for (const double h : held) per_rank += " " + std::to_string(static_cast<long long>(h));
+  // The one-rank path: the whole file read with the scene and built on one rank.
+  const Scene whole = read_scene_text(text, "imported_set");
+  ASSERT_TRUE(whole.packing->imported);
+  Simulation<2> one_sim(whole, build_body<2>(whole));
+  const StepBound one_bound = one_sim.step_bound(true);
+  EXPECT_EQ(std::memcmp(&setup.bound.lanczos, &one_bound.lanczos, sizeof(double)), 0)
+      << setup.bound.lanczos << " vs " << one_bound.lanczos;
+  EXPECT_EQ(std::memcmp(&setup.bound.gershgorin, &one_bound.gershgorin, sizeof(double)), 0);
+  const PackingReport& one_report = *one_sim.body().packing;
+  EXPECT_EQ(std::memcmp(&part_report.bond_sum, &one_report.bond_sum, sizeof(double)), 0);
+  EXPECT_EQ(std::memcmp(&part_report.affine_young, &one_report.affine_young, sizeof(double)), 0);
+  EXPECT_EQ(std::memcmp(&part_report.packing_fraction, &one_report.packing_fraction, sizeof(double)), 0);
+  EXPECT_EQ(std::memcmp(&part_report.mean_coordination, &one_report.mean_coordination, sizeof(double)), 0);
+  EXPECT_EQ(part_report.coordination_histogram, one_report.coordination_histogram);
+  EXPECT_EQ(part_report.radius_percentiles, one_report.radius_percentiles);
+  EXPECT_EQ(part_report.max_overlap, one_report.max_overlap);
+  EXPECT_EQ(part_report.interior_particles, one_report.interior_particles);
+  const Outcome one = run_one_rank<2>(whole, steps);
+  std::printf(
+      "imported %s set of %d discs on %d ranks x %d threads: %zu broken bonds; particles held at set-up per rank:%s\n",
+      extension.c_str(), nx * ny, comm.size(), omp_get_max_threads(), one.broken.size() / 2, per_rank.c_str());
+  ASSERT_GT(one.broken.size() / 2, 20u);
+  expect_same_states_and_breaks(many, one);
+  std::filesystem::remove(path);
+}
+
+TEST(Distributed, ImportedCsvSetReadByBlocksIsBitIdenticalToOneRank) { expect_imported_set_bit_identical(".csv"); }
+TEST(Distributed, ImportedHdf5SetReadByBlocksIsBitIdenticalToOneRank) { expect_imported_set_bit_identical(".h5"); }
+
+// A bad row in a rank's block: every rank throws the same InputError, naming the file's line (the scene
+// reader's check of every row, and, should the file change after it, the block read's agreement), never a hang.
+TEST(Distributed, ImportedSetWithABadRowFailsTheSameOnEveryRank) {
+  const Communicator& comm = *g_comm;
+  const int nx = 60, ny = 80;
+  const std::string path = write_imported_set(comm, ".csv", nx, ny);
+  const std::string text = imported_scene_text(path);
+  SceneReadOptions deferred;
+  deferred.defer_particle_files = true;
+  const Scene scene = read_scene_text(text, "imported_set", {}, deferred);
+  // The file's line 3 + 4000: a data row in the last blocks (a comment line and the header come first).
+  const long bad_line = 4003;
+  if (comm.is_root()) {
+    std::ifstream in(path);
+    std::vector<std::string> lines;
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+    in.close();
+    lines[static_cast<std::size_t>(bad_line - 1)] = "0.5,0.5,-1.0,ice,0.0,0.0";
+    std::ofstream out(path);
+    for (const std::string& line : lines) out << line << "\n";
+  }
+  comm.barrier();
+  const std::string expected = path + ":" + std::to_string(bad_line) + ": column 'radius'";
+  auto message_of = [&](const auto& action) {
+    try {
+      action();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no InputError");
+  };
+  // At set-up, from the blocks (the reader's check was passed before the file changed).
+  const std::string at_setup = message_of([&] { set_up_simulation<2>(scene, comm, distributed_path()); });
+  EXPECT_NE(at_setup.find(expected), std::string::npos) << at_setup;
+  // And when the scene is read.
+  const std::string at_reading = message_of([&] { read_scene_text(text, "imported_set", {}, deferred); });
+  EXPECT_NE(at_reading.find(expected), std::string::npos) << at_reading;
+  // Every rank has the same message.
+  std::string root_message = at_setup;
+  comm.broadcast(root_message, 0);
+  EXPECT_EQ(at_setup, root_message);
+  comm.barrier();
+  if (comm.is_root()) std::filesystem::remove(path);
+}
+
 }  // namespace
 }  // namespace numfrac
 
