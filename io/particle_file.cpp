@@ -299,7 +299,24 @@ struct H5Shape {
   std::size_t rows = 0, columns = 0;
 };
 
-H5Shape h5_shape(hid_t file, const char* name, bool optional, const std::string& path, const std::string& where) {
+// `count` rows of the dataset (8-byte values) must fit in this machine's memory. The dimensions are the file's
+// word, not its size (a chunked dataset that was never written takes no space): refuse what cannot fit before
+// allocating it.
+void check_fits(const H5Shape& shape, const char* name, std::size_t count, const std::string& path,
+                const std::string& where) {
+  const double bytes = static_cast<double>(count) * static_cast<double>(std::max<std::size_t>(shape.columns, 1)) * 8.0;
+  const double memory = physical_memory_bytes();
+  if (memory > 0.0 && bytes > memory)
+    throw InputError(path + ": dataset '" + std::string(name) + "' declares " + std::to_string(count) +
+                     (shape.columns ? " x " + std::to_string(shape.columns) : std::string()) + " values, " +
+                     std::to_string(bytes / (1024.0 * 1024.0 * 1024.0)) + " GiB, more than this machine's " +
+                     std::to_string(memory / (1024.0 * 1024.0 * 1024.0)) + " GiB of memory (" + where + ")");
+}
+
+// whole: the dataset is to be read at once, so one that cannot fit in memory is refused here, before any other
+// check (a block or scan reads it in parts, each checked as it is read).
+H5Shape h5_shape(hid_t file, const char* name, bool optional, const std::string& path, const std::string& where,
+                 bool whole) {
   H5Shape shape;
   const htri_t exists = H5Lexists(file, name, H5P_DEFAULT);
   if (exists <= 0) {
@@ -317,6 +334,7 @@ H5Shape h5_shape(hid_t file, const char* name, bool optional, const std::string&
   shape.exists = true;
   shape.rows = dims[0];
   shape.columns = rank == 2 ? dims[1] : 0;
+  if (whole) check_fits(shape, name, shape.rows, path, where);
   return shape;
 }
 
@@ -325,16 +343,9 @@ template <class T>
 std::vector<T> read_h5_rows(hid_t file, const char* name, hid_t memory_type, const H5Shape& shape, std::size_t first,
                             std::size_t count, const std::string& path, const std::string& where) {
   if (!shape.exists) return {};
+  static_assert(sizeof(T) == 8, "check_fits counts 8-byte values");
   const std::size_t width = std::max<std::size_t>(shape.columns, 1);
-  // The dimensions are the file's word, not its size (a chunked dataset that was never written takes no
-  // space): refuse what cannot fit before allocating it.
-  const double bytes = static_cast<double>(count) * static_cast<double>(width) * sizeof(T);
-  const double memory = physical_memory_bytes();
-  if (memory > 0.0 && bytes > memory)
-    throw InputError(path + ": dataset '" + std::string(name) + "' declares " + std::to_string(count) +
-                     (shape.columns ? " x " + std::to_string(shape.columns) : std::string()) + " values, " +
-                     std::to_string(bytes / (1024.0 * 1024.0 * 1024.0)) + " GiB, more than this machine's " +
-                     std::to_string(memory / (1024.0 * 1024.0 * 1024.0)) + " GiB of memory (" + where + ")");
+  check_fits(shape, name, count, path, where);
   std::vector<T> values(count * width);
   if (values.empty()) return values;
   Id dataset{H5Dopen2(file, name, H5P_DEFAULT), H5Dclose};
@@ -354,40 +365,40 @@ struct H5Layout {
   H5Shape position, radius, material, bonds, velocity, spin, temperature;
 };
 
-H5Layout h5_layout(hid_t file, int dimension, const std::string& path, const std::string& where) {
+H5Layout h5_layout(hid_t file, int dimension, const std::string& path, const std::string& where, bool whole) {
   H5Layout l;
-  l.position = h5_shape(file, "position", false, path, where);
+  l.position = h5_shape(file, "position", false, path, where, whole);
   const std::size_t n = l.n = l.position.rows;
   if (n == 0) throw InputError(path + ": dataset 'position' holds no particles (" + where + ")");
   const std::size_t columns = l.position.columns;
   if (!(columns == 3 || (dimension == 2 && columns == 2)))
     throw InputError(path + ": dataset 'position' is " + std::to_string(n) + " x " + std::to_string(columns) +
                      "; expected N x 3" + (dimension == 2 ? " or N x 2" : "") + " (" + where + ")");
-  l.radius = h5_shape(file, "radius", false, path, where);
+  l.radius = h5_shape(file, "radius", false, path, where, whole);
   if (l.radius.rows != n || l.radius.columns != 0)
     throw InputError(path + ": dataset 'radius' must be one-dimensional with " + std::to_string(n) +
                      " entries, like 'position' (" + where + ")");
-  l.material = h5_shape(file, "material", true, path, where);
+  l.material = h5_shape(file, "material", true, path, where, whole);
   if (l.material.exists && l.material.rows > 0 && (l.material.rows != n || l.material.columns != 0))
     throw InputError(path + ": dataset 'material' must be one-dimensional with " + std::to_string(n) + " entries (" +
                      where + ")");
-  l.bonds = h5_shape(file, "bonds", true, path, where);
+  l.bonds = h5_shape(file, "bonds", true, path, where, whole);
   if (l.bonds.exists && l.bonds.rows > 0 && l.bonds.columns != 2)
     throw InputError(path + ": dataset 'bonds' must be M x 2 (row numbers of the two ends) (" + where + ")");
   // The optional initial motion: velocity N x 3 (2D: N x 2 too, or z = 0) in m/s, angular velocity N x 3 (3D)
   // or N (2D: about z) in rad/s.
-  l.velocity = h5_shape(file, "velocity", true, path, where);
+  l.velocity = h5_shape(file, "velocity", true, path, where, whole);
   if (l.velocity.exists && l.velocity.rows > 0 &&
       !(l.velocity.rows == n && (l.velocity.columns == 3 || (dimension == 2 && l.velocity.columns == 2))))
     throw InputError(path + ": dataset 'velocity' must be " + std::to_string(n) + " x 3" +
                      (dimension == 2 ? " or " + std::to_string(n) + " x 2" : "") + ", like 'position' (" + where + ")");
-  l.spin = h5_shape(file, "angular_velocity", true, path, where);
+  l.spin = h5_shape(file, "angular_velocity", true, path, where, whole);
   if (l.spin.exists && l.spin.rows > 0 && !(l.spin.rows == n && l.spin.columns == (dimension == 2 ? 0u : 3u)))
     throw InputError(path + ": dataset 'angular_velocity' must be " +
                      (dimension == 2 ? "one-dimensional with " + std::to_string(n) + " entries (about z)"
                                      : std::to_string(n) + " x 3") +
                      " (" + where + ")");
-  l.temperature = h5_shape(file, "temperature", true, path, where);
+  l.temperature = h5_shape(file, "temperature", true, path, where, whole);
   if (l.temperature.exists && l.temperature.rows > 0 && (l.temperature.rows != n || l.temperature.columns != 0))
     throw InputError(path + ": dataset 'temperature' must be one-dimensional with " + std::to_string(n) +
                      " entries, like 'position' (" + where + ")");
@@ -493,7 +504,7 @@ void read_h5_particle_rows(hid_t file, const H5Layout& l, std::size_t first, std
 ParticleSet read_h5_particles(const std::string& path, int dimension, const std::vector<std::string>& names,
                               const std::string& where) {
   Id file{open_h5_particles(path, where), H5Fclose};
-  const H5Layout l = h5_layout(file.id, dimension, path, where);
+  const H5Layout l = h5_layout(file.id, dimension, path, where, true);
   ParticleSet set;
   set.dimension = dimension;
   read_h5_particle_rows(file.id, l, 0, l.n, dimension, names, path, where, set);
@@ -609,7 +620,7 @@ ParticleFileScan scan_particle_file(const std::string& path, int dimension, cons
   if (!(ends_with(path, ".h5") || ends_with(path, ".hdf5")))
     throw InputError(where + ": " + path + ": expected a .csv or .h5 particle file");
   Id file{open_h5_particles(path, where), H5Fclose};
-  const H5Layout l = h5_layout(file.id, dimension, path, where);
+  const H5Layout l = h5_layout(file.id, dimension, path, where, false);
   scan.temperature = l.temperature.exists;
   scan.bonds = l.bonds.exists;
   constexpr std::size_t chunk = 1 << 16;  // rows read at a time
@@ -666,7 +677,7 @@ ParticleBlock read_particle_block(
       if (!(ends_with(path, ".h5") || ends_with(path, ".hdf5")))
         throw InputError(where + ": " + path + ": expected a .csv or .h5 particle file");
       file.id = open_h5_particles(path, where);
-      l = h5_layout(file.id, dimension, path, where);
+      l = h5_layout(file.id, dimension, path, where, false);
       first = static_cast<std::size_t>(l->n * p / P);
       count = static_cast<std::size_t>(l->n * (p + 1) / P) - first;
     } catch (...) {

@@ -1827,6 +1827,7 @@ TEST(Distributed, ImportedSetWithABadRowFailsTheSameOnEveryRank) {
   SceneReadOptions deferred;
   deferred.defer_particle_files = true;
   const Scene scene = read_scene_text(text, "imported_set", {}, deferred);
+  comm.barrier();  // every rank has read the good file before rank 0 spoils it
   // The file's line 3 + 4000: a data row in the last blocks (a comment line and the header come first).
   const long bad_line = 4003;
   if (comm.is_root()) {
