@@ -11,7 +11,9 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <limits>
@@ -303,6 +305,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   release_free_heap();
   report_resident_memory("set-up's end");
   Simulation<D>& sim = *setup.sim;
+  const double setup_peak_rss_bytes = resident_memory().peak;
   const double setup_build = seconds_since(t_start);
   const StepBound bound = setup.bound;
   StepPlan plan = plan_steps<D>(scene, bound, options.steps);
@@ -672,6 +675,15 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
   const double resident_bytes = comm.size() > 1 ? comm.sum(resident.now) : resident.now;
   const double peak_resident_bytes = comm.size() > 1 ? comm.sum(resident.peak) : resident.peak;
   const double counted_bytes = comm.size() > 1 ? comm.sum(memory.total()) : memory.total();
+  // Set-up memory per rank: the most particles each rank held while setting up (the whole body where every rank
+  // builds it) and its peak resident memory after set-up (summary.json "setup_memory", docs/parallel.md).
+  JsonObject setup_memory;
+  {
+    std::vector<double> held =
+        comm.gather_to_root(std::vector<double>{static_cast<double>(setup.setup_particles_held)});
+    std::vector<double> peak = comm.gather_to_root(std::vector<double>{setup_peak_rss_bytes});
+    setup_memory.add("particles_held_by_rank", held).add("peak_rss_bytes_by_rank", peak);
+  }
   // Every rank's phase times and loop time, in rank order, before they are reduced to the slowest rank's: the
   // per-rank breakdown and each phase's imbalance (summary.json "timings_per_rank_seconds", docs/scaling.md).
   std::vector<double> local_times(sim.timers().seconds.begin(), sim.timers().seconds.end());
@@ -714,6 +726,7 @@ int run_dimension(const Scene& scene, const RunOptions& options, const Communica
       .add("bytes_per_particle",
            comm.size() > 1 ? comm.sum(memory.total()) / double(n_particles) : memory.total() / double(n_particles))
       .add("bytes_largest_rank", bytes_per_rank)
+      .add("setup_memory", setup_memory)
       .add("threads", static_cast<long long>(omp_get_max_threads()))
       .add("ranks", static_cast<long long>(comm.size()))
       .add("bond_loads", std::string(scene.bonding.loads == BondLoads::streamed ? "streamed" : "stored"))
