@@ -53,6 +53,9 @@ class Domain {
   std::int64_t global_particles = 0;
   std::int64_t global_bonds = 0;
   std::vector<std::int64_t> global_bond;  // per local bond: its index in the whole body
+  // Bonds of global index created_from or more were made at run time (freezing at a distance): a migration keeps
+  // them after the set-up bonds, in ranges of their own (the whole body's order on one rank). None by default.
+  std::int64_t created_from = std::numeric_limits<std::int64_t>::max();
 
   // The state of every ghost from its owner. start_update packs and posts; finish_update waits and unpacks.
   void start_update(const Particles<D>& p) {

@@ -192,6 +192,14 @@ struct ContactSpring {
   std::uint8_t touching = 0;
 };
 
+// A bond that a migration adds (a checkpoint's bond made at run time whose end j this rank does not hold): sent by
+// this rank as if it held it, to the ranks owner_i and owner_j that will own its ends; record: BondRecord's.
+struct AddedBond {
+  std::int64_t global = 0;
+  int owner_i = 0, owner_j = 0;
+  std::vector<double> record;
+};
+
 // extras: per owned particle, `extra_values` doubles that travel with it (in: the old owned order; out: the
 // new). springs_out: the contacts whose end i is owned here; springs_in (out): every contact with an end owned
 // here after the move. destination: per owned particle. Returns this rank's new part; the domain's plan, bond
@@ -199,7 +207,7 @@ struct ContactSpring {
 template <int D>
 Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& destination,
                 std::vector<double>& extras, std::size_t extra_values, const std::vector<ContactSpring<D>>& springs_out,
-                std::vector<ContactSpring<D>>& springs_in) {
+                std::vector<ContactSpring<D>>& springs_in, const std::vector<AddedBond>& added = {}) {
   using namespace migration_detail;
   const Communicator& comm = domain.comm();
   const auto P = static_cast<std::size_t>(comm.size());
@@ -269,6 +277,13 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
       if (di == dj) break;
     }
   }
+  for (const AddedBond& bond : added)
+    for (const int d : {bond.owner_i, bond.owner_j}) {
+      std::vector<double>& out = send[static_cast<std::size_t>(d)];
+      out.insert(out.end(), {double(bond.global), double(bond.owner_i), double(bond.owner_j)});
+      out.insert(out.end(), bond.record.begin(), bond.record.end());
+      if (bond.owner_i == bond.owner_j) break;
+    }
   const std::vector<std::vector<double>> bonds_in = comm.all_to_all(send);
 
   // 3. Contact springs to the new owners of both ends.
@@ -369,12 +384,13 @@ Body<D> migrate(const Body<D>& part, Domain<D>& domain, const std::vector<int>& 
   std::unordered_map<std::int64_t, std::int32_t> local;
   for (std::size_t a = 0; a < q.size(); ++a) local.emplace(q.global_id[a], static_cast<std::int32_t>(a));
 
-  // Bonds: per type range, both ends owned first.
+  // Bonds: per type range, both ends owned first; the bonds made at run time in ranges of their own.
   domain.global_bond.clear();
   for (std::size_t k = 0; k < bonds.size();) {
     std::size_t end = k;
     const auto type_of = [&](std::size_t e) { return bond_record.type(bonds[e].record + kBondHead); };
-    while (end < bonds.size() && type_of(end) == type_of(k)) ++end;
+    const auto created = [&](std::size_t e) { return bonds[e].global >= domain.created_from; };
+    while (end < bonds.size() && type_of(end) == type_of(k) && created(end) == created(k)) ++end;
     for (int boundary = 0; boundary < 2; ++boundary)
       for (std::size_t e = k; e < end; ++e) {
         const double* r = bonds[e].record;

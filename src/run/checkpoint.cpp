@@ -315,16 +315,72 @@ struct CheckpointAccess {
       return gid >= 0 && static_cast<std::size_t>(gid) < local->size() && (*local)[static_cast<std::size_t>(gid)];
     };
     auto record = std::make_shared<BondRecord<D>>(sim.body_, comm);
+    // A bond made at run time (freezing at a distance) is read by the owner of its end i, which sends it on.
+    auto owned = std::make_shared<std::vector<bool>>(N, false);
+    for (std::size_t a = 0; a < p.n_owned; ++a)
+      if (p.global_id[a] >= 0 && static_cast<std::size_t>(p.global_id[a]) < N)
+        (*owned)[static_cast<std::size_t>(p.global_id[a])] = true;
+    const auto created_from = sim.freezing_.enabled() ? static_cast<std::int64_t>(sim.freezing_.set_up_bonds())
+                                                      : std::numeric_limits<std::int64_t>::max();
     std::vector<CheckpointRowFilter> filters;
     filters.push_back({"particles", [here](std::int64_t index, const double*, std::size_t) { return here(index); }});
     // A row of another width is kept by none: restore refuses the table by its width.
-    filters.push_back({"bonds", [here, record](std::int64_t, const double* row, std::size_t width) {
-                         return width == record->slots() && here(record->gid_i(row)) && here(record->gid_j(row));
-                       }});
+    filters.push_back(
+        {"bonds", [here, record, owned, created_from](std::int64_t index, const double* row, std::size_t width) {
+           if (width != record->slots()) return false;
+           if (index >= created_from) {
+             const std::int64_t gid = record->gid_i(row);
+             return gid >= 0 && static_cast<std::size_t>(gid) < owned->size() &&
+                    (*owned)[static_cast<std::size_t>(gid)];
+           }
+           return here(record->gid_i(row)) && here(record->gid_j(row));
+         }});
     filters.push_back({"springs", [here](std::int64_t, const double* row, std::size_t width) {
                          return width >= 2 && (here(int_of(row[0])) || here(int_of(row[1])));
                        }});
     return read_checkpoint_file(file, filters);
+  }
+
+  // Several ranks: the bonds made at run time whose end i this rank owns, sent to both ends' owners (each end j's
+  // owner found by asking every rank) by a migration in place, which also makes each end j a bond ghost.
+  template <int D>
+  static void restore_created_bonds(Simulation<D>& sim, const Communicator& comm, const CheckpointTable& bonds,
+                                    const BondRecord<D>& record, std::int64_t set_up_bonds, std::int64_t M,
+                                    const std::string& file) {
+    const Particles<D>& p = sim.body_.particles;
+    std::vector<std::int64_t> owned(p.global_id.begin(), p.global_id.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
+    std::sort(owned.begin(), owned.end());
+    auto owns = [&](std::int64_t gid) { return std::binary_search(owned.begin(), owned.end(), gid); };
+    std::vector<AddedBond> added;
+    std::vector<double> partners;
+    for (std::size_t r = 0; r < bonds.rows(); ++r) {
+      const std::int64_t index = bonds.filtered ? bonds.row_index[r] : bonds.row_offset + static_cast<std::int64_t>(r);
+      if (index < set_up_bonds || !owns(record.gid_i(bonds.row(r)))) continue;
+      AddedBond bond;
+      bond.global = index;
+      bond.owner_i = comm.rank();
+      bond.record.assign(bonds.row(r), bonds.row(r) + bonds.width);
+      added.push_back(std::move(bond));
+      partners.push_back(static_cast<double>(record.gid_j(bonds.row(r))));
+    }
+    const auto P = static_cast<std::size_t>(comm.size());
+    const std::vector<std::vector<double>> asked = comm.all_to_all(std::vector<std::vector<double>>(P, partners));
+    std::vector<std::vector<double>> answer(P);
+    for (std::size_t r = 0; r < P; ++r)
+      for (const double gid : asked[r]) answer[r].push_back(owns(static_cast<std::int64_t>(gid)) ? 1.0 : 0.0);
+    const std::vector<std::vector<double>> answered = comm.all_to_all(answer);
+    for (std::size_t q = 0; q < added.size(); ++q) {
+      added[q].owner_j = -1;
+      for (std::size_t r = 0; r < P; ++r)
+        if (answered[r][q] != 0.0) added[q].owner_j = static_cast<int>(r);
+      if (added[q].owner_j < 0)
+        unfit(file, "its bond " + std::to_string(added[q].global) + " joins particle " +
+                        std::to_string(static_cast<std::int64_t>(partners[q])) + ", which no rank holds");
+    }
+    if (comm.sum(static_cast<std::int64_t>(added.size())) != M - set_up_bonds)
+      unfit(file, "its bonds made at run time are not " + std::to_string(M - set_up_bonds) + " whole rows");
+    sim.halo_.domain()->global_bonds = M;
+    sim.migrate_in_place(added);
   }
 
   template <int D>
@@ -415,7 +471,9 @@ struct CheckpointAccess {
         unfit(file, "it has no bond between particles " + std::to_string(b.gid_i(p, k)) + " and " +
                         std::to_string(b.gid_j(p, k)));
     }
-    if (created_bonds) {
+    if (created_bonds && sim.halo_.distributed())
+      restore_created_bonds(sim, comm, bonds, record, set_up_bonds, M, file);
+    if (created_bonds && !sim.halo_.distributed()) {
       // The bonds made at run time, appended in their index order (the table's), as the run made them.
       std::unordered_map<std::int64_t, std::size_t> local;
       for (std::size_t a = 0; a < p.size(); ++a) local.emplace(p.global_id[a], a);

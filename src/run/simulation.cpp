@@ -44,6 +44,12 @@ Simulation<D>::Simulation(const Scene& scene, Body<D> part, std::unique_ptr<Doma
   if (freezing_.enabled()) bond_pass_.set_created_from(freezing_.set_up_bonds());
   ledger_.energy_floor = energy_floor();
   boundaries_.set_initial_velocities(body_);
+  if (freezing_.enabled() && halo_.distributed()) {
+    // Freezing picks the bond a new one copies by whole-body index: a migration in place gives every bond its
+    // index on every rank that holds it (set-up gives it on end i's rank only).
+    halo_.domain()->created_from = static_cast<std::int64_t>(freezing_.set_up_bonds());
+    migrate_in_place();
+  }
 }
 
 template <int D>
@@ -131,11 +137,16 @@ void Simulation<D>::step(bool measure) {
     ScopedPhase timer(timers_, Phase::fracture);
     plasticity_.reform_yielded(body_);
   }
+  bool frozen_across_ranks = false;
   if (freezing_.enabled()) {
     ScopedPhase timer(timers_, Phase::fracture);
-    if (freezing_.create_picked(body_) > 0) {
-      bond_pass_.rebuild(body_, halo_.distributed());
-      contacts_.rebuild_list_next();
+    if (freezing_.create_picked(body_, bond_pass_.adjacency(), halo_) > 0) {
+      if (halo_.distributed()) {
+        frozen_across_ranks = true;  // migrated in place after the step
+      } else {
+        bond_pass_.rebuild(body_, false);
+        contacts_.rebuild_list_next();
+      }
     }
   }
   integrator_.check_stable(body_, sums, halo_, timers_, step_, dt_, critical_step_);
@@ -144,6 +155,7 @@ void Simulation<D>::step(bool measure) {
   // follow, placed by the cell at the new time (a shearing cell moves them).
   body_.cell.time = time();
   halo_.start_update(body_.particles);
+  if (frozen_across_ranks) migrate_in_place();
 }
 
 template <int D>
@@ -330,6 +342,17 @@ std::vector<double> Simulation<D>::take_calving(const std::vector<double>& extra
 
 template <int D>
 void Simulation<D>::migrate(const std::vector<int>& destination) {
+  migrate(destination, {});
+}
+
+template <int D>
+void Simulation<D>::migrate_in_place(const std::vector<AddedBond>& added) {
+  ScopedPhase timer(timers_, Phase::migrate);
+  migrate(std::vector<int>(body_.particles.n_owned, halo_.rank()), added);
+}
+
+template <int D>
+void Simulation<D>::migrate(const std::vector<int>& destination, const std::vector<AddedBond>& added) {
   Domain<D>* domain = halo_.domain();
   if (!domain) throw std::logic_error("Simulation::migrate on a body that is not distributed");
   if (body_.cell.any())
@@ -353,8 +376,9 @@ void Simulation<D>::migrate(const std::vector<int>& destination) {
   if (calving_values > 0) extras = interleave_calving(extras, contact_values, p.n_owned);
   std::vector<ContactSpring<D>> springs_in;
   body_ = numfrac::migrate(body_, *domain, destination, extras, contact_values + calving_values,
-                           contacts_.touching_springs(p), springs_in);
+                           contacts_.touching_springs(p), springs_in, added);
   if (calving_values > 0) extras = take_calving(extras, contact_values, body_.particles.n_owned);
+  if (freezing_.enabled()) bond_pass_.set_created_from(freezing_.first_created(body_, halo_));
   bond_pass_.rebuild(body_, true);
   boundaries_.assign(body_);
   contacts_.unpack_travelling(body_.particles, extras, springs_in);

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "partition/migration.hpp"
 #include "partition/repartition.hpp"
 #include "physics/body.hpp"
 #include "run/parts/bond_pass.hpp"
@@ -108,7 +109,9 @@ class Simulation {
   // Freezing at a distance ([materials.NAME.freezing], docs/models/melting-freezing.md): whether any material
   // makes new bonds, and how many it made so far (bonds [freezing().set_up_bonds(), bonds().size())).
   bool freezing_enabled() const { return freezing_.enabled(); }
-  std::int64_t bonds_frozen() const { return freezing_.created(body_); }
+  std::int64_t bonds_frozen() const {
+    return static_cast<std::int64_t>(total_bonds()) - static_cast<std::int64_t>(freezing_.set_up_bonds());
+  }
   const Freezing<D>& freezing() const { return freezing_; }
 
   // A periodic body's mean stress over its cell (Pa, row-major; docs/models/periodic.md), from the bond loads
@@ -152,6 +155,11 @@ class Simulation {
   // Distributed bodies, between steps (collective): moves each owned particle a to rank destination[a], with
   // its bonds, springs and wall contacts (partition/migration.hpp).
   void migrate(const std::vector<int>& destination);
+  // The same with bonds this rank sends as if it held them (a checkpoint's bonds made at run time).
+  void migrate(const std::vector<int>& destination, const std::vector<AddedBond>& added);
+  // Freezing on several ranks (collective): every particle stays, the bonds made at run time reach both ends'
+  // owners and the ghost plans and bond ranges are rebuilt.
+  void migrate_in_place(const std::vector<AddedBond>& added = {});
   // Repartitions the current graph (live bonds, particle costs) with Zoltan over the ranks (no rank gathers
   // it) and migrates to it. Returns the number of particles that changed rank and the new edge cut.
   std::pair<std::int64_t, std::int64_t> repartition();

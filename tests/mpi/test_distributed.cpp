@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -31,6 +32,7 @@
 #include "scene/builder.hpp"
 #include "support/calving_strip.hpp"
 #include "support/scene_text.hpp"
+#include "support/thrown_disc.hpp"
 
 namespace numfrac {
 namespace {
@@ -1678,6 +1680,187 @@ TEST(Distributed, CrackingFrettingRun3DIsBitIdenticalToOneRank) {
   // The run must crack, and under the pad.
   EXPECT_GT(reference.broken.size() / 2, 20u);
   EXPECT_GE(last[10], 1.0);
+}
+
+// Freezing at a distance (docs/models/melting-freezing.md): the crushed disc's pairs freeze into new bonds, many
+// of them between particles of different ranks (the partner a contact ghost that becomes a bond ghost). The same
+// states, breaks, events, new bonds (whole-body index, ends, rest length, alive, type) and counts as one rank, bit
+// for bit, also through repartitions and across restarts on other rank counts.
+struct FrozenOutcome {
+  Outcome run;
+  std::vector<std::int64_t> created;  // per bond made at run time, by index: index, gid_i, gid_j, alive, rest, type
+  std::int64_t frozen = 0, live = 0, total = 0, across_ranks = 0;
+};
+
+// comm: the ranks of a distributed run (the rows gathered on its rank 0); null: a run of the one-rank path.
+void gather_freezing(const Simulation<2>& sim, const Communicator* comm, FrozenOutcome& out) {
+  const Particles<2>& p = sim.particles();
+  const Bonds<2>& b = sim.bonds();
+  std::vector<std::int64_t> mine;
+  std::vector<std::pair<std::int64_t, std::int64_t>> broken;
+  for (std::size_t k = 0; k < b.size(); ++k) {
+    if (static_cast<std::size_t>(b.i[k]) >= p.n_owned) continue;
+    if (!b.alive[k]) broken.emplace_back(b.gid_i(p, k), b.gid_j(p, k));
+    const std::int64_t index = sim.domain() ? sim.domain()->global_bond[k] : static_cast<std::int64_t>(k);
+    if (index < static_cast<std::int64_t>(sim.freezing().set_up_bonds())) continue;
+    std::int64_t rest = 0;
+    std::memcpy(&rest, &b.rest_length[k], sizeof rest);
+    mine.insert(mine.end(),
+                {index, b.gid_i(p, k), b.gid_j(p, k), std::int64_t{b.alive[k]}, rest, std::int64_t{b.type[k]}});
+    out.across_ranks += static_cast<std::size_t>(b.j[k]) >= p.n_owned;
+  }
+  const std::vector<std::int64_t> all = comm ? comm->gather_to_root(mine) : mine;
+  std::vector<std::array<std::int64_t, 6>> rows(all.size() / 6);
+  for (std::size_t r = 0; r < rows.size(); ++r)
+    std::copy_n(all.begin() + static_cast<std::ptrdiff_t>(6 * r), 6, rows[r].begin());
+  std::sort(rows.begin(), rows.end());
+  out.created.clear();
+  for (const auto& row : rows) out.created.insert(out.created.end(), row.begin(), row.end());
+  if (comm) {
+    out.across_ranks = comm->sum(out.across_ranks);
+    out.run.state = gather_state(sim, *comm);
+    out.run.broken = gather_broken_bonds(sim, *comm);
+  } else {
+    for (std::size_t a = 0; a < p.n_owned; ++a) {
+      for (int c = 0; c < 2; ++c) out.run.state.push_back(p.position[a][c]);
+      for (int c = 0; c < 2; ++c) out.run.state.push_back(p.velocity[a][c]);
+      out.run.state.push_back(p.orientation[a]);
+      out.run.state.push_back(p.angular_velocity[a]);
+    }
+    std::sort(broken.begin(), broken.end());  // as gather_broken_bonds: the new bonds are not in gid order
+    for (const auto& [i, j] : broken) out.run.broken.insert(out.run.broken.end(), {i, j});
+  }
+  out.frozen = sim.bonds_frozen();
+  out.live = static_cast<std::int64_t>(sim.live_bonds());
+  out.total = static_cast<std::int64_t>(sim.total_bonds());
+  out.run.ledger = sim.ledger();
+  out.run.list_builds = sim.contact_list_builds();
+  out.run.touching = sim.contacts_touching();
+}
+
+// Steps [from the checkpoint's step or 0, to) on comm (the distributed path), checkpointed at `to` when a directory
+// is given.
+FrozenOutcome run_freezing_segment(const Scene& scene, const Communicator& comm, std::int64_t to,
+                                   const std::string& restart = "", const std::string& directory = "",
+                                   int repartition_every = 0, std::int64_t* moved = nullptr) {
+  DistributedSetup<2> setup = set_up_simulation<2>(scene, comm, distributed_path());
+  Simulation<2>& sim = *setup.sim;
+  sim.set_dt(scene.time.safety * setup.bound.lanczos);
+  if (!restart.empty()) restore_checkpoint(sim, comm, read_checkpoint_file(restart), restart);
+  FrozenOutcome out;
+  out.run.distributed = comm.sum(std::int64_t{sim.domain() != nullptr}) == comm.size();
+  for (std::int64_t n = sim.step_index(); n < to; ++n) {
+    if (repartition_every > 0 && n > 0 && n % repartition_every == 0) {
+      const std::int64_t changed = sim.repartition().first;
+      if (moved) *moved += changed;
+    }
+    sim.step(n % 25 == 0 || n + 1 == to);
+    for (const BreakEvent& e : gather_events(sim.take_events(), comm)) out.run.events.push_back(e);
+  }
+  if (!directory.empty()) {
+    CheckpointRun run;
+    run.scene_text = "(test)";
+    run.planned_steps = to;
+    write_checkpoint(sim, comm, directory, run, 2);
+  }
+  gather_freezing(sim, &comm, out);
+  return out;
+}
+
+FrozenOutcome run_freezing_one_rank(const Scene& scene, int steps) {
+  Simulation<2> sim(scene, build_body<2>(scene));
+  sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
+  FrozenOutcome out;
+  for (int n = 0; n < steps; ++n) {
+    sim.step(n % 25 == 0 || n + 1 == steps);
+    for (const BreakEvent& e : sim.take_events()) out.run.events.push_back(e);
+  }
+  gather_freezing(sim, nullptr, out);
+  return out;
+}
+
+void expect_same_freezing(const FrozenOutcome& many, const FrozenOutcome& one, bool same_list_builds) {
+  expect_same_states_and_breaks(many.run, one.run);
+  EXPECT_EQ(many.created, one.created) << "the bonds made at run time differ from the one-rank run's";
+  EXPECT_EQ(many.frozen, one.frozen);
+  EXPECT_EQ(many.live, one.live);
+  EXPECT_EQ(many.total, one.total);
+  EXPECT_EQ(many.run.touching, one.run.touching);
+  if (same_list_builds) {
+    EXPECT_EQ(many.run.list_builds, one.run.list_builds);
+  }
+  const double scale =
+      std::fabs(one.run.ledger.kinetic()) + std::fabs(one.run.ledger.elastic) + std::fabs(one.run.ledger.external_work);
+  EXPECT_NEAR(many.run.ledger.elastic, one.run.ledger.elastic, 1e-12 * scale);
+  EXPECT_NEAR(many.run.ledger.kinetic(), one.run.ledger.kinetic(), 1e-12 * scale);
+  EXPECT_NEAR(many.run.ledger.broken_bonds, one.run.ledger.broken_bonds, 1e-12 * scale);
+  EXPECT_NEAR(many.run.ledger.contact_work, one.run.ledger.contact_work, 1e-12 * scale);
+}
+
+void expect_freezing_identical_to_one_rank(int repartition_every) {
+  const Scene scene = read_scene_text(testing::freezing_disc_scene(), "freezing_disc");
+  constexpr int kSteps = 500;
+  std::int64_t moved = 0;
+  const FrozenOutcome many = run_freezing_segment(scene, *g_comm, kSteps, "", "", repartition_every, &moved);
+  ASSERT_TRUE(many.run.distributed);
+  if (repartition_every > 0 && g_comm->size() > 1) {
+    EXPECT_GT(moved, 0) << "the repartitions moved no particle";
+  }
+  if (!g_comm->is_root()) return;
+  const FrozenOutcome one = run_freezing_one_rank(scene, kSteps);
+  std::printf(
+      "freezing disc on %d ranks x %d threads: %lld bonds made (%lld live of %lld), %lld of them across ranks, "
+      "%zu broken, %lld list builds (one rank %lld); repartitions moved %lld\n",
+      g_comm->size(), omp_get_max_threads(), static_cast<long long>(one.frozen), static_cast<long long>(one.live),
+      static_cast<long long>(one.total), static_cast<long long>(many.across_ranks), one.run.broken.size() / 2,
+      static_cast<long long>(many.run.list_builds), static_cast<long long>(one.run.list_builds),
+      static_cast<long long>(moved));
+  ASSERT_GT(one.frozen, 1000);
+  ASSERT_GT(one.run.broken.size() / 2, 100u);
+  if (g_comm->size() > 1) {
+    EXPECT_GT(many.across_ranks, 0) << "no new bond joins particles of two ranks";
+  }
+  expect_same_freezing(many, one, repartition_every == 0);
+}
+
+TEST(Distributed, FreezingDiscIsBitIdenticalToOneRank) { expect_freezing_identical_to_one_rank(0); }
+
+TEST(Distributed, RepartitionedFreezingDiscStaysBitIdentical) { expect_freezing_identical_to_one_rank(100); }
+
+// Checkpointed on one rank at step 200, continued on this job's ranks to step 350 (checkpointed again: the new
+// bonds written by the owners of their ends i), ended on one rank with two threads at step 500: the same bits and
+// new bonds as the run never interrupted.
+TEST(Checkpoint, FreezingDiscRestartsOnOneRankThenManyThenTwoThreadsContinueBitForBit) {
+  const Scene scene = read_scene_text(testing::freezing_disc_scene(), "freezing_disc");
+  const std::string directory = ::testing::TempDir() + "numfrac_checkpoint_freezing_" + std::to_string(::getppid());
+  const Communicator alone = own_rank();
+  FrozenOutcome first;
+  if (g_comm->is_root()) {
+    std::filesystem::remove_all(directory);
+    first = run_freezing_segment(scene, alone, 200, "", directory);
+  }
+  g_comm->barrier();
+  const FrozenOutcome second = run_freezing_segment(scene, *g_comm, 350, checkpoint_path(directory, 200), directory);
+  if (!g_comm->is_root()) return;
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(2);
+  FrozenOutcome last = run_freezing_segment(scene, alone, 500, checkpoint_path(directory, 350), directory);
+  omp_set_num_threads(threads);
+  std::filesystem::remove_all(directory);
+  const FrozenOutcome whole = run_freezing_one_rank(scene, 500);
+  std::printf(
+      "freezing restart 1 -> %d ranks -> 1 rank x 2 threads: %lld, %lld, %lld bonds made by steps 200, 350, "
+      "500 (uninterrupted %lld)\n",
+      g_comm->size(), static_cast<long long>(first.frozen), static_cast<long long>(second.frozen),
+      static_cast<long long>(last.frozen), static_cast<long long>(whole.frozen));
+  EXPECT_GT(first.frozen, 0);
+  EXPECT_GT(second.frozen, first.frozen) << "no bond made between the two checkpoints";
+  EXPECT_GT(last.frozen, second.frozen) << "no bond made after the second checkpoint";
+  FrozenOutcome chained = last;
+  chained.run.events = first.run.events;
+  chained.run.events.insert(chained.run.events.end(), second.run.events.begin(), second.run.events.end());
+  chained.run.events.insert(chained.run.events.end(), last.run.events.begin(), last.run.events.end());
+  expect_same_freezing(chained, whole, false);
 }
 
 }  // namespace

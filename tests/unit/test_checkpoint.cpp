@@ -27,6 +27,7 @@
 #include "io/checkpoint_file.hpp"
 #include "io/snapshot_writer.hpp"
 #include "support/command.hpp"
+#include "support/thrown_disc.hpp"
 
 namespace fs = std::filesystem;
 
@@ -120,42 +121,8 @@ void expect_same_snapshots(const fs::path& a, const fs::path& b) {
   }
 }
 
-// About 140 particles of brittle, disordered rock thrown at a wall at 40 m/s: it hits the wall at once, and by
-// step 200 of 300 contacts touch and bonds keep breaking.
-const char* kScene = R"(dimension = 2
-[materials.rock]
-density = 2600.0
-young = 2.0e10
-poisson = 0.2
-tensile_strength = 5.0e6
-shear_strength = 1.5e7
-strength_disorder = 0.3
-[lattice]
-type = "triangular"
-spacing = 0.08
-thickness = 0.01
-[geometry]
-shape = { type = "disc", center = [0.0, 0.0], radius = 0.5 }
-[fracture]
-seed = 1
-[contacts]
-model = "linear"
-restitution = 0.5
-friction = 0.3
-[walls.target]
-point = [0.0, -0.545]
-normal = [0.0, 1.0]
-[groups.thrown]
-region = { type = "disc", center = [0.0, 0.0], radius = 1.0 }
-initial_velocity = [0.0, -40.0]
-[time]
-dt = "auto"
-safety = 0.5
-steps = 300
-[output]
-snapshot_every = 50
-diagnostics_every = 10
-)";
+// About 140 particles of brittle, disordered rock thrown at a wall at 40 m/s (tests/support/thrown_disc.hpp).
+const std::string kScene = numfrac::testing::checkpoint_disc_scene();
 
 class Checkpoint : public ::testing::Test {
  protected:

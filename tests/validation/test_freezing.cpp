@@ -23,6 +23,7 @@
 
 #include "support/command.hpp"
 #include "support/scenes.hpp"
+#include "support/thrown_disc.hpp"
 
 using namespace numfrac;
 using namespace numfrac::testing;
@@ -159,44 +160,7 @@ std::vector<std::string> diagnostics_rows(const std::filesystem::path& dir) {
 
 // A small disordered brittle disc thrown at a wall: bonds break at the impact and the crushed pairs freeze into
 // new bonds, before and after the checkpoint.
-std::string impact_scene() {
-  return R"(dimension = 2
-[materials.rock]
-density = 2600.0
-young = 2.0e10
-poisson = 0.2
-tensile_strength = 2.0e6
-shear_strength = 6.0e6
-strength_disorder = 0.3
-[materials.rock.freezing]
-rate = 2.0e5
-[lattice]
-type = "triangular"
-spacing = 0.01
-thickness = 0.01
-[geometry]
-shape = { type = "disc", center = [0.0, 0.0], radius = 0.08 }
-[fracture]
-seed = 1
-[contacts]
-model = "linear"
-restitution = 0.5
-friction = 0.3
-[walls.target]
-point = [0.0, -0.0852]
-normal = [0.0, 1.0]
-[groups.thrown]
-region = { type = "disc", center = [0.0, 0.0], radius = 1.0 }
-initial_velocity = [0.0, -10.0]
-[time]
-dt = "auto"
-safety = 0.5
-steps = 2000
-[output]
-snapshots = false
-diagnostics_every = 50
-)";
-}
+std::string impact_scene() { return freezing_disc_scene(); }
 
 TEST(Freezing, RestartFromACheckpointRestoresTheNewBondsBitForBit) {
   namespace fs = std::filesystem;

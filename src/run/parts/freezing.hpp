@@ -4,7 +4,11 @@
 // step). The new bond is appended to the bond store after the step, stress-free at the geometry of the step
 // (rest length |x_j - x_i|, reference frames from the current orientations), with the laws of a bond its lower-id
 // end already has. Candidates are the contact list's pairs (no second neighbour search), taken in order of their
-// global-id pair, so the created bonds and their indices do not depend on threads.
+// global-id pair, so the created bonds and their indices do not depend on threads. On several ranks every rank
+// that holds a picked pair draws the same number; the ranks exchange the pairs (with the bond each owned end would
+// copy) so that all give the new bonds the same whole-body indices, in global-id-pair order, and the owner of end
+// i appends it; a migration in place (Simulation::migrate) then takes it to the owner of end j and makes the
+// partner a bond ghost there.
 #pragma once
 
 #include <cstdint>
@@ -21,7 +25,7 @@ namespace numfrac {
 template <int D>
 class Freezing {
  public:
-  // Throws InputError on several ranks (freezing at a distance runs on one rank).
+  // Collective on several ranks.
   Freezing(const Scene& scene, const Body<D>& body, const Halo<D>& halo);
 
   // Whether any material freezes at a distance: the step runs this part only then.
@@ -31,14 +35,16 @@ class Freezing {
   // bond's ends, rest length and frames at x_n.
   void find_freezing_pairs(const Body<D>& body, const BondAdjacency& adjacency, const ContactList<D>& list,
                            std::int64_t step, double dt);
-  // After the step: appends the picked bonds to the body's bond store (every per-bond field). Returns how many.
-  std::size_t create_picked(Body<D>& body);
+  // After the step: appends the picked bonds to the body's bond store (every per-bond field). Returns how many
+  // (over all ranks). On several ranks (collective) the new bonds get their whole-body indices (the domain's
+  // global_bond and global_bonds) and are appended where end i is owned: the caller then migrates in place.
+  std::size_t create_picked(Body<D>& body, const BondAdjacency& adjacency, Halo<D>& halo);
 
-  // Bonds at set-up; bonds [set_up_bonds(), size) were made at run time, in the order they were created.
+  // Bonds of the whole body at set-up; bonds of whole-body index set_up_bonds() or more were made at run time, in
+  // the order they were created.
   std::size_t set_up_bonds() const { return set_up_bonds_; }
-  std::int64_t created(const Body<D>& body) const {
-    return static_cast<std::int64_t>(body.bonds.size()) - static_cast<std::int64_t>(set_up_bonds_);
-  }
+  // The first local bond made at run time: the bonds before it were set up (a migration keeps them first).
+  std::size_t first_created(const Body<D>& body, const Halo<D>& halo) const;
   // Candidate pairs examined by the last find_freezing_pairs (within the freezing distance, no live bond).
   std::size_t candidates() const { return candidates_; }
 
@@ -60,7 +66,11 @@ class Freezing {
     BondFrame<D> frame;
   };
 
+  std::size_t create_distributed(Body<D>& body, const BondAdjacency& adjacency, Domain<D>& domain);
+
   bool enabled_ = false;
+  bool distributed_ = false;
+  bool per_bond_arrays_ = false;  // any rank's body has per-bond laws or strength factors
   std::size_t set_up_bonds_ = 0;
   std::size_t candidates_ = 0;
   std::vector<Law> law_of_material_;
