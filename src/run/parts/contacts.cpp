@@ -133,6 +133,16 @@ std::vector<double> Contacts<D>::pack_travelling(const Particles<D>& p) {
 template <int D>
 std::vector<ContactSpring<D>> Contacts<D>::touching_springs(const Particles<D>& p) const {
   std::vector<ContactSpring<D>> springs;
+  if (list_.i.empty() && !list_.gid_i.empty()) {
+    // The springs a migration carried over, not yet rebuilt into a list (a second migration, or a checkpoint, before
+    // the next step): those whose end i is owned here, as a list would give them.
+    std::vector<std::int64_t> owned(p.global_id.begin(), p.global_id.begin() + static_cast<std::ptrdiff_t>(p.n_owned));
+    std::sort(owned.begin(), owned.end());
+    for (std::size_t s = 0; s < list_.gid_i.size(); ++s)
+      if (list_.touching[s] && std::binary_search(owned.begin(), owned.end(), list_.gid_i[s]))
+        springs.push_back({list_.gid_i[s], list_.gid_j[s], list_.history[s], list_.touching[s]});
+    return springs;
+  }
   for (std::size_t s = 0; s < list_.size(); ++s)
     if (list_.touching[s] && list_.i[s] < p.n_owned)
       springs.push_back({p.global_id[list_.i[s]], p.global_id[list_.j[s]], list_.history[s], list_.touching[s]});
