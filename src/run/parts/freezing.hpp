@@ -7,7 +7,7 @@
 // global-id pair, so the created bonds and their indices do not depend on threads. On several ranks every rank
 // that holds a picked pair draws the same number; the ranks exchange the pairs (with the bond each owned end would
 // copy) so that all give the new bonds the same whole-body indices, in global-id-pair order, and the owner of end
-// i appends it; a migration in place (Simulation::migrate) then takes it to the owner of end j and makes the
+// i appends it; a migration in place (Simulation::migrate_in_place) then takes it to the owner of end j and makes the
 // partner a bond ghost there.
 #pragma once
 
@@ -25,7 +25,7 @@ namespace numfrac {
 template <int D>
 class Freezing {
  public:
-  // Collective on several ranks.
+  // Collective on several ranks (where a material freezes).
   Freezing(const Scene& scene, const Body<D>& body, const Halo<D>& halo);
 
   // Whether any material freezes at a distance: the step runs this part only then.
