@@ -1436,6 +1436,7 @@ void read_contacts(Reader& top, Scene& scene) {
     c.tangential_ratio = r.number("tangential_ratio", "a non-negative number", {}, non_negative);
   c.skin = r.number("skin", "a positive number (x lattice.spacing)", 0.1, positive);
   c.rolling_friction = r.number("rolling_friction", "a non-negative number", 0.0, non_negative);
+  c.broken_bonds_touch_at_rest_length = r.boolean("broken_bonds_touch_at_rest_length", false);
   r.finish();
 }
 
@@ -1834,6 +1835,15 @@ void require_lattice_surface(Reader& r, const toml::node* at, std::string_view k
   }
 }
 
+void read_gravity_ramp(Reader& top, Scene& scene) {
+  if (!top.has("gravity_ramp")) return;
+  Reader r(top.table("gravity_ramp", true), "gravity_ramp", scene.file);
+  scene.gravity_ramp.enabled = true;
+  scene.gravity_ramp.time =
+      r.number("time", "a positive number (s, the time over which gravity rises to full)", {}, positive);
+  r.finish();
+}
+
 void read_ocean(Reader& top, Scene& scene) {
   if (!top.has("ocean")) return;
   Reader r(top.table("ocean", true), "ocean", scene.file);
@@ -2230,6 +2240,7 @@ Scene read_scene(toml::table& root, const std::string& name, const std::vector<s
   read_bed(top, scene);
   read_calving(top, scene);
   read_fretting(top, scene);
+  read_gravity_ramp(top, scene);
   top.finish();
   check_periodic_scene(scene);
   return scene;

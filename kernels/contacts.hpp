@@ -509,10 +509,16 @@ ContactSums evaluate_contacts(const Particles<D>& p, const Bonds<D>& bonds, std:
     const Vec<D> d = across ? (p.position[b] + image_shift<D>(*periodic->cell, list.cells[s])) - p.position[a]
                             : p.position[b] - p.position[a];
     const double distance = norm(d);
-    const double overlap = p.radius[a] + p.radius[b] - distance;
+    const double radii_overlap = p.radius[a] + p.radius[b] - distance;
+    double overlap = radii_overlap;
+    if (law.broken_bonds_touch_at_rest_length && list.bond[s] >= 0) {
+      const double rest = bonds.rest_length[static_cast<std::size_t>(list.bond[s])];
+      if (rest < p.radius[a] + p.radius[b]) overlap = rest - distance;
+    }
     if (overlap <= 0.0 || distance <= 0.0) return part();
     const Vec<D> n = (1.0 / distance) * d;
-    const double r_a = p.radius[a] - 0.5 * overlap, r_b = p.radius[b] - 0.5 * overlap;  // arms to the contact point
+    // arms to the contact point (midway through the radii's overlap)
+    const double r_a = p.radius[a] - 0.5 * radii_overlap, r_b = p.radius[b] - 0.5 * radii_overlap;
     Vec<D> v_rel = contact_point_velocity(p, b, (-r_b) * n) - contact_point_velocity(p, a, r_a * n);
     if (across) v_rel += image_velocity_shift<D>(*periodic->cell, list.cells[s]);
     const double m_eff = p.mass[a] * p.mass[b] / (p.mass[a] + p.mass[b]);

@@ -35,6 +35,10 @@ struct ContactLaw {
   double friction = 0.0;          // mu, particle-particle
   double tangential_ratio = 1.0;  // k_t / k_n (hertz: of the tangent normal stiffness)
   double rolling_friction = 0.0;  // mu_r (0: no rolling resistance)
+  // A pair whose bond broke touches at the bond's rest length where that is shorter than the sum of the radii
+  // (a lattice whose bonds are shorter than its spacing, e.g. lattice.follows_base on a sloping bed), so a
+  // bond shorter than the radii that breaks does not start a contact already deep in overlap.
+  bool broken_bonds_touch_at_rest_length = false;
 };
 
 // What a contact remembers while it lasts.

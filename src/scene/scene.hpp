@@ -275,6 +275,8 @@ struct ContactSpec {
   std::optional<double> tangential_ratio;  // k_t / k_n; default 2 (1 - nu) / (2 - nu) (Mindlin)
   double skin = 0.1;                       // x lattice.spacing
   double rolling_friction = 0.0;           // mu_r, 1 (0: off)
+  // A broken bond's pair touches at min(rest length, r_i + r_j).
+  bool broken_bonds_touch_at_rest_length = false;
 };
 
 struct WallSpec {
@@ -401,6 +403,14 @@ struct CalvingSpec {
   bool front_excludes_glacier_group = false;  // the front over the glacier's particles outside glacier_group
 };
 
+// [gravity_ramp]: gravity, and the sea's pressure with it, rise from zero to full over `time` (s) as
+// (1 - cos(pi t / time)) / 2, so that a body starts unstressed and settles under a load that grows smoothly
+// (src/run/parts/gravity_ramp.hpp).
+struct GravityRampSpec {
+  bool enabled = false;
+  double time = 0.0;  // s
+};
+
 struct Scene {
   std::string file;  // where it was read from (for messages)
   int dimension = 3;
@@ -430,6 +440,7 @@ struct Scene {
   BedSpec bed;
   CalvingSpec calving;
   std::optional<FrettingSpec> fretting;
+  GravityRampSpec gravity_ramp;
 };
 
 }  // namespace numfrac

@@ -47,6 +47,7 @@ Contacts<D>::Contacts(const Scene& scene, const Body<D>& body, const Halo<D>& ha
   law_.damping_ratio = damping_ratio_for_restitution(spec.restitution);
   law_.friction = spec.friction;
   law_.rolling_friction = spec.rolling_friction;
+  law_.broken_bonds_touch_at_rest_length = spec.broken_bonds_touch_at_rest_length;
   law_.tangential_ratio =
       spec.tangential_ratio ? *spec.tangential_ratio : 2.0 * (1.0 - material.poisson) / (2.0 - material.poisson);
   skin_ = spec.skin * body.length_scale;

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "run/parts/external_forces.hpp"
+#include "run/parts/gravity_ramp.hpp"
 #include "scene/raster_geometry.hpp"
 
 namespace numfrac {
@@ -412,7 +413,17 @@ std::vector<std::unique_ptr<ForceField<D>>> make_ocean_fields(const Scene& scene
 template <int D>
 ExternalForces<D>::ExternalForces(const Scene& scene, const Body<D>& body, const BondPass<D>& bonds,
                                   const Halo<D>* halo) {
-  for (auto& field : make_ocean_fields<D>(scene, body, bonds, halo)) add(std::move(field));
+  for (auto& field : make_ocean_fields<D>(scene, body, bonds, halo)) {
+    // [gravity_ramp]: the sea's pressure, proportional to g, rises with it (run/parts/gravity_ramp.hpp).
+    if (scene.gravity_ramp.enabled && std::string(field->name()) == "water_pressure")
+      field = std::make_unique<RampedField<D>>(std::move(field), scene.gravity_ramp.time);
+    add(std::move(field));
+  }
+  if (scene.gravity_ramp.enabled) {
+    Vec<D> gravity{};
+    for (int k = 0; k < D; ++k) gravity[k] = scene.gravity[k];
+    add(std::make_unique<GravityRampField<D>>(gravity, scene.gravity_ramp.time));
+  }
 }
 
 template class BodySurface<2>;
