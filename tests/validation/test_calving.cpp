@@ -21,6 +21,7 @@
 
 #include "analysis/calving.hpp"
 #include "model/errors.hpp"
+#include "physics/basal_friction.hpp"
 #include "support/calving_strip.hpp"
 #include "support/scenes.hpp"
 
@@ -337,6 +338,75 @@ TEST(Calving, FootlooseTongueCalvesABergOfTheFlexuralLength) {
   EXPECT_GT(berg[13], 1000.0);  // it holds the front (the foot): the tongue broke, not the foot
   EXPECT_GT(length, predicted / 1.25);
   EXPECT_LT(length, predicted * 1.25);
+}
+
+// [gravity_ramp]: a free plate (no damping, nothing but gravity) falls by the ramp's double integral, g T^2 (1/4 -
+// 1/pi^2) at t = T for r(t) = (1 - cos(pi t / T)) / 2, and afterwards at g's full rate, its velocity g (t - T/2).
+// Stated: 1e-3 relative (the leapfrog's error at 100 steps per T is O(dt^2 / T^2)).
+TEST(Calving, GravityRampLetsAFreePlateFallByTheRampsIntegral) {
+  const double g = 9.81, ramp = 0.05;
+  const Scene scene = read_scene_text(
+      "gravity = [0.0, -9.81]\n" + testing::plate_2d(false) + "\n[gravity_ramp]\ntime = " + std::to_string(ramp) + "\n",
+      "ramp.toml");
+  Simulation<2> sim(scene, build_body<2>(scene));
+  sim.set_dt(ramp / 100.0);
+  const Particles<2>& p = sim.particles();
+  const auto mean_drop = [&] {
+    double sum = 0.0;
+    for (std::size_t a = 0; a < p.n_owned; ++a) sum += p.initial_position[a][1] - p.position[a][1];
+    return sum / double(p.n_owned);
+  };
+  for (int n = 0; n < 100; ++n) sim.step(false);
+  EXPECT_NEAR(mean_drop(), g * ramp * ramp * (0.25 - 1.0 / (M_PI * M_PI)), 1e-3 * g * ramp * ramp * 0.149);
+  for (int n = 0; n < 100; ++n) sim.step(false);
+  // The velocity after the step from 2 T - dt is v(2 T - dt/2) = g (2 T - dt/2 - T/2).
+  const double expected_speed = g * (1.5 * ramp - 0.5 * sim.dt());
+  for (std::size_t a = 0; a < p.n_owned; ++a) ASSERT_NEAR(-p.velocity[a][1], expected_speed, 1e-3 * expected_speed);
+  // Without the table the plate falls at g from the first step: the ramp field is the only difference.
+  const Scene whole = read_scene_text("gravity = [0.0, -9.81]\n" + testing::plate_2d(false), "whole.toml");
+  Simulation<2> falling(whole, build_body<2>(whole));
+  falling.set_dt(ramp / 100.0);
+  EXPECT_EQ(falling.external_forces().size(), 0u);
+  EXPECT_EQ(sim.external_forces().size(), 1u);
+  EXPECT_STREQ(sim.external_forces().name(0), "gravity_ramp");
+}
+
+// The terminus resting on its bed raster (scenes/calving_terminus_resting_3d.toml at 60 m, 6338 particles):
+// no layer held, the lattice following the bed, gravity and the sea's pressure ramped up over 2 s, a broken
+// bond's pair touching at its rest length. At the ramp's end (t = 2 s) fewer than 10 % of the bonds are broken
+// (measured 5.9 %; without the contact key 80 %, without the ramp 19 %, the held-layer scene at 60 m 32 %:
+// docs/calving.md), and the lowest layer, which starts touching the bed, still rests on it: every such
+// particle's gap to the contact surface within 0.05 of its radius of touching (none sunk in or lifted off).
+TEST(Calving, TerminusRestingOnItsBedSettlesWithoutShattering) {
+  const Scene scene = read_scene_file(std::string(NUMFRAC_SOURCE_DIR) + "/scenes/calving_terminus_resting_3d.toml",
+                                      {"lattice.spacing=60.0"});
+  Simulation<3> sim(scene, build_body<3>(scene));
+  sim.set_dt(scene.time.safety * sim.step_bound(true).lanczos);
+  const Particles<3>& p = sim.particles();
+  ASSERT_EQ(p.n_owned, 6338u);
+  const BedSurface& bed = *scene.bed.raster;
+  std::vector<std::size_t> on_bed;  // the lowest layer: touching the contact surface at the start
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    if (std::abs(bed.gap<3>(p.position[a]) - p.radius[a]) < 1e-6 * p.radius[a]) on_bed.push_back(a);
+  ASSERT_GT(on_bed.size(), 800u);
+  while (sim.time() < scene.gravity_ramp.time) sim.step(false);
+  std::size_t broken = 0;
+  for (std::size_t k = 0; k < sim.bonds().size(); ++k) broken += sim.bonds().alive[k] ? 0 : 1;
+  const double broken_fraction = double(broken) / double(sim.bonds().size());
+  double deepest = 0.0, highest = 0.0;  // m: the lowest layer's gap less its radius, most negative and positive
+  for (const std::size_t a : on_bed) {
+    const double off = bed.gap<3>(p.position[a]) - p.radius[a];
+    deepest = std::min(deepest, off);
+    highest = std::max(highest, off);
+  }
+  std::printf(
+      "resting terminus at t = %.2f s: %zu of %zu bonds broken (%.2f %%); lowest layer (%zu) from %.3f to %.3f m "
+      "of touching the bed\n",
+      sim.time(), broken, sim.bonds().size(), 100.0 * broken_fraction, on_bed.size(), deepest, highest);
+  EXPECT_LT(broken_fraction, 0.10);
+  const double radius = 30.0;  // half the spacing
+  EXPECT_GT(deepest, -0.05 * radius);
+  EXPECT_LT(highest, 0.05 * radius);
 }
 
 }  // namespace
