@@ -342,41 +342,49 @@ TEST(Calving, FootlooseTongueCalvesABergOfTheFlexuralLength) {
 
 // [gravity_ramp]: a free plate (no damping, nothing but gravity) falls by the ramp's double integral, g T^2 (1/4 -
 // 1/pi^2) at t = T for r(t) = (1 - cos(pi t / T)) / 2, and afterwards at g's full rate, its velocity g (t - T/2).
-// Stated: 1e-3 relative (the leapfrog's error at 100 steps per T is O(dt^2 / T^2)).
+// Stated: 1e-3 relative (the leapfrog's error at 100 steps or more per T is O(dt^2 / T^2)).
 TEST(Calving, GravityRampLetsAFreePlateFallByTheRampsIntegral) {
-  const double g = 9.81, ramp = 0.05;
+  const double g = 9.81, ramp = 0.01;
   const Scene scene = read_scene_text(
       "gravity = [0.0, -9.81]\n" + testing::plate_2d(false) + "\n[gravity_ramp]\ntime = " + std::to_string(ramp) + "\n",
       "ramp.toml");
   Simulation<2> sim(scene, build_body<2>(scene));
-  sim.set_dt(ramp / 100.0);
+  // A whole number of steps per ramp, at most half the critical step.
+  const int steps = static_cast<int>(std::ceil(ramp / (0.5 * sim.step_bound(true).lanczos)));
+  ASSERT_GE(steps, 100);
+  sim.set_dt(ramp / steps);
   const Particles<2>& p = sim.particles();
   const auto mean_drop = [&] {
     double sum = 0.0;
     for (std::size_t a = 0; a < p.n_owned; ++a) sum += p.initial_position[a][1] - p.position[a][1];
     return sum / double(p.n_owned);
   };
-  for (int n = 0; n < 100; ++n) sim.step(false);
-  EXPECT_NEAR(mean_drop(), g * ramp * ramp * (0.25 - 1.0 / (M_PI * M_PI)), 1e-3 * g * ramp * ramp * 0.149);
-  for (int n = 0; n < 100; ++n) sim.step(false);
+  for (int n = 0; n < steps; ++n) sim.step(false);
+  const double drop = g * ramp * ramp * (0.25 - 1.0 / (M_PI * M_PI));
+  EXPECT_NEAR(mean_drop(), drop, 1e-3 * drop);
+  for (int n = 0; n < steps; ++n) sim.step(false);
   // The velocity after the step from 2 T - dt is v(2 T - dt/2) = g (2 T - dt/2 - T/2).
   const double expected_speed = g * (1.5 * ramp - 0.5 * sim.dt());
   for (std::size_t a = 0; a < p.n_owned; ++a) ASSERT_NEAR(-p.velocity[a][1], expected_speed, 1e-3 * expected_speed);
   // Without the table the plate falls at g from the first step: the ramp field is the only difference.
   const Scene whole = read_scene_text("gravity = [0.0, -9.81]\n" + testing::plate_2d(false), "whole.toml");
   Simulation<2> falling(whole, build_body<2>(whole));
-  falling.set_dt(ramp / 100.0);
   EXPECT_EQ(falling.external_forces().size(), 0u);
   EXPECT_EQ(sim.external_forces().size(), 1u);
   EXPECT_STREQ(sim.external_forces().name(0), "gravity_ramp");
+  // A settling time that is not positive, or a missing one, is refused naming the key.
+  testing::expect_refused(testing::plate_2d(false) + "\n[gravity_ramp]\ntime = 0.0\n",
+                          {"gravity_ramp.time", "a positive number"});
+  testing::expect_refused(testing::plate_2d(false) + "\n[gravity_ramp]\n", {"gravity_ramp.time"});
 }
 
 // The terminus resting on its bed raster (scenes/calving_terminus_resting_3d.toml at 60 m, 6338 particles):
 // no layer held, the lattice following the bed, gravity and the sea's pressure ramped up over 2 s, a broken
 // bond's pair touching at its rest length. At the ramp's end (t = 2 s) fewer than 10 % of the bonds are broken
-// (measured 5.9 %; without the contact key 80 %, without the ramp 19 %, the held-layer scene at 60 m 32 %:
+// (measured 3.9 %; without the contact key 53 %, without the ramp 12 %, the held-layer scene at 60 m 32 %:
 // docs/calving.md), and the lowest layer, which starts touching the bed, still rests on it: every such
-// particle's gap to the contact surface within 0.05 of its radius of touching (none sunk in or lifted off).
+// particle's gap to the contact surface within 0.05 of its radius of touching (none sunk in or lifted off;
+// measured from 0.375 m in to touching, of a 30 m radius).
 TEST(Calving, TerminusRestingOnItsBedSettlesWithoutShattering) {
   const Scene scene = read_scene_file(std::string(NUMFRAC_SOURCE_DIR) + "/scenes/calving_terminus_resting_3d.toml",
                                       {"lattice.spacing=60.0"});
