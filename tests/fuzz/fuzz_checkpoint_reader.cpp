@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -123,8 +124,13 @@ void put_int(hid_t where, const std::string& name, std::int64_t value) {
   H5Sclose(space);
 }
 
+// The file is built in memory by libhdf5's core driver and its image written to `path` in one write: the same
+// HDF5 file as one written through the default driver, without the many small writes and the file lock of it.
 bool write_file(const std::string& path, const FuzzFile& f) {
-  const hid_t file = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t access = H5Pcreate(H5P_FILE_ACCESS);
+  H5Pset_fapl_core(access, 1 << 16, false);
+  const hid_t file = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access);
+  H5Pclose(access);
   if (file < 0) return false;
   put_string(file, "format", f.format);
   put_int(file, "format_version", f.format_version);
@@ -177,7 +183,16 @@ bool write_file(const std::string& path, const FuzzFile& f) {
     H5Tclose(type);
     H5Sclose(space);
   }
-  return H5Fclose(file) >= 0;
+  bool written = H5Fflush(file, H5F_SCOPE_GLOBAL) >= 0;
+  const ssize_t bytes = written ? H5Fget_file_image(file, nullptr, 0) : -1;
+  std::vector<char> image(bytes > 0 ? static_cast<std::size_t>(bytes) : 0);
+  written = bytes > 0 && H5Fget_file_image(file, image.data(), image.size()) == bytes;
+  written = H5Fclose(file) >= 0 && written;
+  if (!written) return false;
+  std::FILE* out = std::fopen(path.c_str(), "wb");
+  if (!out) return false;
+  written = std::fwrite(image.data(), 1, image.size(), out) == image.size();
+  return std::fclose(out) == 0 && written;
 }
 
 // A word an edit writes: small integers (indices near the tables' sizes), the limits, special doubles, or raw.
@@ -327,9 +342,10 @@ struct Fixture {
     const std::filesystem::path temp = std::getenv("TMPDIR") == nullptr && std::filesystem::is_directory("/dev/shm", ec)
                                            ? std::filesystem::path("/dev/shm")
                                            : std::filesystem::temp_directory_path();
-    const std::string dir = (temp / ("numfrac_fuzz_checkpoint_" + std::to_string(getpid()))).string();
+    const std::string stem = (temp / ("numfrac_fuzz_" + std::to_string(getpid()))).string();
+    const std::string dir = stem + ".setup";
     std::filesystem::create_directories(dir);
-    path = dir + "/fuzzed.h5";
+    path = stem + ".checkpoint.h5";
     Simulation<2> sim(scene, body);
     const StepBound bound = sim.step_bound(false);
     dt = 0.5 * std::min(critical_step_of(bound.gershgorin), bound.contact);
@@ -338,7 +354,7 @@ struct Fixture {
     CheckpointRun run{kScene, "fuzz.toml", "", 300};
     const std::string written = write_checkpoint(sim, comm, dir, run, 1);
     const CheckpointContents c = read_checkpoint_file(written);
-    std::filesystem::remove(written);
+    std::filesystem::remove_all(dir);
     for (const auto& [name, value] : c.strings) base.strings.push_back({name, value});
     for (const CheckpointTable& t : c.tables) base.tables.push_back({t});
     particles = static_cast<std::int64_t>(sim.total_particles());
@@ -353,13 +369,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Bytes in(data, size);
   for (int edits = 0; edits < 8 && !in.done(); ++edits) edit(f, in, fixture->particles);
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  if (!write_file(fixture->path, f)) return 0;
-  try {
-    const CheckpointContents contents = read_checkpoint_file(fixture->path);
-    Simulation<2> sim(fixture->scene, fixture->body);
-    sim.set_dt(fixture->dt);
-    restore_checkpoint(sim, fixture->comm, contents, fixture->path);
-  } catch (const InputError&) {
+  // The file is removed after each input, so that none is left in /dev/shm when the fuzzer exits (libFuzzer ends
+  // an interrupted run with _Exit, past any handler at exit).
+  if (write_file(fixture->path, f)) {
+    try {
+      const CheckpointContents contents = read_checkpoint_file(fixture->path);
+      Simulation<2> sim(fixture->scene, fixture->body);
+      sim.set_dt(fixture->dt);
+      restore_checkpoint(sim, fixture->comm, contents, fixture->path);
+    } catch (const InputError&) {
+    }
   }
+  std::remove(fixture->path.c_str());
   return 0;
 }

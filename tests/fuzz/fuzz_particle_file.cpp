@@ -110,12 +110,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   (void)free_lists;
   const std::string& path = kind == 2 ? h5 : csv;
   Bytes in(data + 1, size - 1);
-  if (kind == 2 ? !write_hdf5(path, in) : !write_file(path, data + 1, size - 1)) return 0;
+  // The file is removed after each input, so that none is left in /dev/shm when the fuzzer exits (libFuzzer ends
+  // an interrupted run with _Exit, past any handler at exit).
+  const bool written = kind == 2 ? write_hdf5(path, in) : write_file(path, data + 1, size - 1);
   static const std::vector<std::string> materials{"rock", "ice"};
-  try {
-    if (kind == 1) numfrac::read_bond_file(path, 16, "fuzz.toml: key 'packing.bonds'");
-    else numfrac::read_particle_file(path, dimension, materials, "fuzz.toml: key 'packing.file'");
-  } catch (const numfrac::InputError&) {
+  if (written) {
+    try {
+      if (kind == 1) numfrac::read_bond_file(path, 16, "fuzz.toml: key 'packing.bonds'");
+      else numfrac::read_particle_file(path, dimension, materials, "fuzz.toml: key 'packing.file'");
+    } catch (const numfrac::InputError&) {
+    }
   }
+  std::remove(path.c_str());
   return 0;
 }
