@@ -768,20 +768,20 @@ void read_packing_table(Reader& r, const Scene& scene, LatticeSpec& lattice, std
   }
   p.file = r.string("file", "a path to a .csv or .h5 particle file", std::string());
   double mean_radius = 0.0;
+  namespace fs = std::filesystem;
+  const fs::path scene_dir = fs::path(scene.file).parent_path();
+  auto resolve = [&](const std::string& f) {
+    const fs::path path(f);
+    return path.is_absolute() || scene_dir.empty() ? path.string() : (scene_dir / path).string();
+  };
+  std::vector<std::string> names;
+  for (int m : p.materials) names.push_back(scene.materials[m].name);
+  const std::string where = scene.file + ": key '" + r.key_path("file") + "'";
   if (!p.file.empty()) {
     for (const char* key :
          {"mode", "packing_fraction", "radius", "seed", "overlap_tolerance", "tile_particles", "generator"})
       if (r.has(key)) r.fail_at(r.find(key), key, "applies to generated packings, not to one read from 'file'");
     p.bonds_file = r.string("bonds", "a path to a .csv file of bonds (columns i,j)", std::string());
-    namespace fs = std::filesystem;
-    const fs::path scene_dir = fs::path(scene.file).parent_path();
-    auto resolve = [&](const std::string& f) {
-      const fs::path path(f);
-      return path.is_absolute() || scene_dir.empty() ? path.string() : (scene_dir / path).string();
-    };
-    std::vector<std::string> names;
-    for (int m : p.materials) names.push_back(scene.materials[m].name);
-    const std::string where = scene.file + ": key '" + r.key_path("file") + "'";
     // A distributed run's particle file: checked and summarised here, each rank reads its block at set-up. Bonds
     // from a file, or the largest cluster (which needs the whole bond graph), keep the whole read.
     if (g_defer_particle_files && &packing == &scene.packing && p.bonds_file.empty() &&
@@ -808,15 +808,6 @@ void read_packing_table(Reader& r, const Scene& scene, LatticeSpec& lattice, std
     }
   }
   if (!p.file.empty() && !p.deferred) {
-    namespace fs = std::filesystem;
-    const fs::path scene_dir = fs::path(scene.file).parent_path();
-    auto resolve = [&](const std::string& f) {
-      const fs::path path(f);
-      return path.is_absolute() || scene_dir.empty() ? path.string() : (scene_dir / path).string();
-    };
-    std::vector<std::string> names;
-    for (int m : p.materials) names.push_back(scene.materials[m].name);
-    const std::string where = scene.file + ": key '" + r.key_path("file") + "'";
     auto set = std::make_shared<ParticleSet>(read_particle_file(resolve(p.file), dim, names, where));
     if (!p.bonds_file.empty()) {
       if (!set->bonds.empty())

@@ -174,6 +174,24 @@ double census_cell_side(const Scene& scene, int ranks) {
 
 namespace {
 
+// The sets of groups the ranks' particles are in: their union, sorted, becomes every rank's table, so that a
+// group-set index means the same on every rank and travels as it is.
+template <int D>
+void merge_group_sets(Body<D>& body, const Communicator& comm) {
+  const std::vector<std::int64_t> found = comm.gather_to_root(body.group_sets.flatten());
+  std::vector<int> table;
+  if (comm.is_root()) {
+    GroupSets merged;
+    merged.add_flattened(found);
+    merged.sort();
+    for (const std::int64_t v : merged.flatten()) table.push_back(static_cast<int>(v));
+  }
+  comm.broadcast(table);
+  GroupSets merged;
+  merged.add_flattened(table);
+  renumber_into(body.group_sets, std::move(merged), body.particles.group_set);
+}
+
 // Lattice scenes on several ranks: no rank builds the whole body. Every rank counts the lattice sites per
 // cell of a grid (a census: O(N) time, O(cells) memory); rank 0 cuts the cell graph with METIS; every rank
 // then builds the particles of its cells and of the cells around them (the bonds' reach), and keeps its part.
@@ -211,22 +229,7 @@ bool set_up_lattice_part(const Scene& scene, const Communicator& comm, Distribut
   Body<D> superset =
       build_lattice_part<D>(scene, census, [&](std::int64_t c) { return keep[static_cast<std::size_t>(c)] != 0; });
   setup.setup_particles_held = static_cast<std::int64_t>(superset.particles.size());
-  // Each rank found the sets of groups of its own sites: their union over the ranks, sorted, is the table every
-  // rank uses, so that a particle's index into it means the same everywhere and travels as it is.
-  {
-    const std::vector<std::int64_t> found = comm.gather_to_root(superset.group_sets.flatten());
-    std::vector<int> table;
-    if (comm.is_root()) {
-      GroupSets merged;
-      merged.add_flattened(found);
-      merged.sort();
-      for (const std::int64_t v : merged.flatten()) table.push_back(static_cast<int>(v));
-    }
-    comm.broadcast(table);
-    GroupSets merged;
-    merged.add_flattened(table);
-    renumber_into(superset.group_sets, std::move(merged), superset.particles.group_set);
-  }
+  merge_group_sets(superset, comm);
   std::vector<int> owner(superset.particles.n_owned);
   for (std::size_t a = 0; a < owner.size(); ++a) {
     Vec3 x{};
@@ -275,24 +278,6 @@ void agree_on_error(const Communicator& comm, const std::string* error, double k
   std::string message = error ? *error : std::string();
   comm.broadcast(message, root);
   throw InputError(message);
-}
-
-// The sets of groups the ranks' particles are in: their union, sorted, becomes every rank's table, so that a
-// group-set index means the same on every rank and travels as it is.
-template <int D>
-void merge_group_sets(Body<D>& body, const Communicator& comm) {
-  const std::vector<std::int64_t> found = comm.gather_to_root(body.group_sets.flatten());
-  std::vector<int> table;
-  if (comm.is_root()) {
-    GroupSets merged;
-    merged.add_flattened(found);
-    merged.sort();
-    for (const std::int64_t v : merged.flatten()) table.push_back(static_cast<int>(v));
-  }
-  comm.broadcast(table);
-  GroupSets merged;
-  merged.add_flattened(table);
-  renumber_into(body.group_sets, std::move(merged), body.particles.group_set);
 }
 
 // Imported particle sets on several ranks (PackingSpec::deferred): no rank reads or builds the whole set.
