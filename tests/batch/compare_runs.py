@@ -19,7 +19,7 @@ import h5py
 REPORT_ONLY_DIAGNOSTICS = {"wall_seconds", "contact_list_builds", "contact_elastic"}
 REPORT_ONLY_SUMMARY = {"wall_seconds", "ns_per_particle_step", "ns_per_particle_step_compute",
                        "bytes_per_particle", "bytes_largest_rank", "timings_seconds",
-                       "timings_per_rank_seconds", "halo", "rebalance"}
+                       "timings_per_rank_seconds", "halo", "rebalance", "setup_memory"}
 
 
 def compare_snapshots(ref_path, run_path, differences):

@@ -54,7 +54,8 @@ std::string summary_results(const fs::path& dir) {
       continue;
     }
     if (l.find("\"timings_seconds\"") != std::string::npos ||
-        l.find("\"timings_per_rank_seconds\"") != std::string::npos) {
+        l.find("\"timings_per_rank_seconds\"") != std::string::npos ||
+        l.find("\"setup_memory\"") != std::string::npos) {
       depth_skipped = 1;
       continue;
     }
