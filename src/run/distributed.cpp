@@ -174,6 +174,19 @@ double census_cell_side(const Scene& scene, int ranks) {
 
 namespace {
 
+// Each group's whole-body size, summed over the ranks' owned particles, into part.group_size; checked against
+// the scene's expectations.
+template <int D>
+void count_group_sizes(const Scene& scene, Body<D>& part, const Communicator& comm) {
+  const Particles<D>& p = part.particles;
+  std::vector<std::int64_t> groups(scene.groups.size(), 0);
+  for (std::size_t a = 0; a < p.n_owned; ++a)
+    for (const std::uint32_t g : part.group_sets.groups(p.group_set[a])) ++groups[g];
+  comm.sum(groups);
+  part.group_size.assign(groups.begin(), groups.end());
+  check_group_sizes(scene, part.group_size);
+}
+
 // The sets of groups the ranks' particles are in: their union, sorted, becomes every rank's table, so that a
 // group-set index means the same on every rank and travels as it is.
 template <int D>
@@ -241,12 +254,7 @@ bool set_up_lattice_part(const Scene& scene, const Communicator& comm, Distribut
   superset = Body<D>{};
   // Whole-body counts, summed over the ranks' owned particles and bonds.
   const Particles<D>& p = part.particles;
-  std::vector<std::int64_t> groups(scene.groups.size(), 0);
-  for (std::size_t a = 0; a < p.n_owned; ++a)
-    for (const std::uint32_t g : part.group_sets.groups(p.group_set[a])) ++groups[g];
-  comm.sum(groups);
-  part.group_size.assign(groups.begin(), groups.end());
-  check_group_sizes(scene, part.group_size);
+  count_group_sizes(scene, part, comm);
   std::int64_t bonds_here = 0;
   for (std::size_t k = 0; k < part.bonds.size(); ++k)
     bonds_here += static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned;
@@ -463,12 +471,7 @@ bool set_up_imported_part(const Scene& scene, const Communicator& comm, Distribu
   Body<D> part = distribute_body(superset, owner, *domain);
   superset = Body<D>{};
   const Particles<D>& p = part.particles;
-  std::vector<std::int64_t> groups(scene.groups.size(), 0);
-  for (std::size_t a = 0; a < p.n_owned; ++a)
-    for (const std::uint32_t g : part.group_sets.groups(p.group_set[a])) ++groups[g];
-  comm.sum(groups);
-  part.group_size.assign(groups.begin(), groups.end());
-  check_group_sizes(scene, part.group_size);
+  count_group_sizes(scene, part, comm);
   std::int64_t bonds_here = 0, cut = 0;
   for (std::size_t k = 0; k < part.bonds.size(); ++k) {
     const bool i_owned = static_cast<std::size_t>(part.bonds.i[k]) < p.n_owned;
